@@ -6,7 +6,11 @@ Prints the measured figures and the ratios, all measured in this run on one core
   [5, 175] deg, at MARECS-A's lam_p = 162.6 deg, and near-axial (lam_p in [176, 179] deg: nearly
   every member takes the split rule), mu_p uniform, beta = 474 (Table 3, 200 km);
 * the same cases through ``asymptotic_kick_arrays`` (no validation) writing into reused ``out``
-  buffers (``empty_kick_arrays``), as a propagator's inner loop can;
+  buffers (``empty_kick_buffers``), as a propagator's inner loop can; the difference to the
+  public call is validation and the first touch of ~64 MB of fresh output memory;
+* the inner call for lam_p in [15, 165] deg with per-member rho_p, H_p (as the propagator passes
+  them), then also per-member coefficients and perigee frames (as a dispersed Monte Carlo):
+  every per-member input adds memory traffic;
 * with --threads N (default 2), the same inner call split over N threads (the kernel releases the
   GIL; each thread writes its own slice of the buffers): the multi-core figure, reported apart;
 * the same ensemble by the baseline: a plain numpy evaluation of the leading term, Eq. (57) with
@@ -38,10 +42,10 @@ import numpy as np  # noqa: E402
 from gtoattitude.constants import MU_EARTH  # noqa: E402
 from gtoattitude.models.fmf import FlowConditions  # noqa: E402
 from gtoattitude.propagator.kick import (  # noqa: E402
-    KickArrays,
+    KickBuffers,
     asymptotic_kick_arrays,
     coefficient_arrays,
-    empty_kick_arrays,
+    empty_kick_buffers,
     kick_from_coefficients,
 )
 from gtoattitude.propagator.orbit import perigee_frame  # noqa: E402
@@ -108,9 +112,26 @@ def threaded_kicks(pool, threads, z, frame, shared, up, lo, buffers):
     """`asymptotic_kick_arrays` over ``threads`` contiguous member chunks, each into its slice of ``buffers``."""
     edges = np.linspace(0, z.shape[0], threads + 1).astype(int)
     jobs = [pool.submit(asymptotic_kick_arrays, z[i:j], frame, *shared, up, lo,
-                        out=KickArrays(*(b[i:j] for b in buffers))) for i, j in zip(edges[:-1], edges[1:])]
+                        out=KickBuffers(*(b[i:j] for b in buffers))) for i, j in zip(edges[:-1], edges[1:])]
     for job in jobs:
         job.result()
+
+
+def per_member_kicks(rng, n, coeffs, buffers):
+    """Print the inner rate for lam_p in [15, 165] deg with per-member inputs (2 % dispersions)."""
+    z, frame = _ensemble(rng, n, (15.0, 165.0))
+    up, lo = coefficient_arrays(coeffs)
+    rho_p, H_p = RHO_P * rng.lognormal(0.0, 0.2, n), H_P * rng.uniform(0.98, 1.02, n)
+    scale = rng.uniform(0.98, 1.02, (n, 1))
+    upper, lower = up * scale, lo * scale
+    frames = np.ascontiguousarray(np.broadcast_to(frame, (n, 3, 3)))
+    orbit = [np.array([A]), np.array([E]), rho_p, H_p, np.array([H])]
+    for label, inputs in (("per-member rho_p, H_p", (frame[None], *orbit, up, lo)),
+                          ("and coefficients", (frame[None], *orbit, upper, lower)),
+                          ("and perigee frames", (frames, *orbit, upper, lower))):
+        rate = n / _time(lambda: asymptotic_kick_arrays(z, *inputs, out=buffers))
+        print(f"asymptotic_kick_arrays, {n} members, lam_p in [15, 165] deg, {label}: {rate:.3g} kicks/s "
+              f"({rate / TARGET:.2f} x target)")
 
 
 def _first_call_seconds():
@@ -148,7 +169,7 @@ def main(argv=None):
              ("lam_p in [176, 179] deg (near-axial, split rule)", (176.0, 179.0)))
     shared = [np.array([v]) for v in (A, E, RHO_P, H_P, H)]
     up, lo = coefficient_arrays(coeffs)
-    buffers = empty_kick_arrays(n)
+    buffers = empty_kick_buffers(n)
     for label, lam_range in cases:
         z, frame = _ensemble(rng, n, lam_range)
         seconds = _time(lambda: kick_from_coefficients(coeffs, perigee_frame=frame, spin_axis=z, **kw))
@@ -161,6 +182,7 @@ def main(argv=None):
               f"asymptotic_kick_arrays into reused out buffers {inner:.3g} kicks/s ({inner / TARGET:.2f} x target); "
               f"{args.threads} threads {multi:.3g} kicks/s ({multi / inner:.2f} x one thread)")
     fast = rates[cases[0][0]]
+    per_member_kicks(rng, n, coeffs, buffers)
 
     z1, frame1 = _ensemble(rng, 1, (15.0, 165.0))
     calls = 2000

@@ -70,21 +70,23 @@ class KickResult:
     ----------
     delta_h : ndarray, shape S + (3,), N m s
         Change of the inertial angular momentum, Eq. (52).
-    delta_z : ndarray, shape S + (3,)
-        z+ - z-, inertial (Eq. 60).
     spin_axis_new : ndarray, shape S + (3,)
         z+ = H+ / |H+|, unit vectors.
     delta_z_norm : ndarray, shape S, rad
         Angle between z- and z+ (|Delta z| of Eq. 58 to third order).
     beta : ndarray, shape S
-        a e / H_p (Eq. 47).
+        a e / H_p (Eq. 47); a read-only broadcast view where all members share it.
     error_estimate : ndarray, shape S, rad
         Estimated absolute error of ``delta_z``.
     spin_axis : ndarray, shape S + (3,)
         z- (unit vectors), inertial.
-    spin_axis_perigee : ndarray, shape S + (3,)
-        z- in the perigee frame, (z_xi, z_eta, z_zeta) of Eq. (48a).
+    perigee_frame : ndarray, shape S + (3, 3)
+        A of Eq. (59b), rows xi_p, eta_p, zeta_p (a read-only broadcast view where shared).
     method : str
+    delta_z : ndarray, shape S + (3,) (property, computed on access)
+        z+ - z-, inertial (Eq. 60).
+    spin_axis_perigee : ndarray, shape S + (3,) (property, computed on access)
+        z- in the perigee frame, (z_xi, z_eta, z_zeta) of Eq. (48a).
     delta_ra, delta_dec : ndarray, shape S, rad (properties, computed on access)
         alpha(z+) - alpha(z-) wrapped to (-pi, pi], and delta(z+) - delta(z-) (Eq. 61,
         with z = (cos a cos d, sin a cos d, sin d)).
@@ -93,13 +95,12 @@ class KickResult:
     """
 
     delta_h: np.ndarray
-    delta_z: np.ndarray
     spin_axis_new: np.ndarray
     delta_z_norm: np.ndarray
     beta: np.ndarray
     error_estimate: np.ndarray
     spin_axis: np.ndarray
-    spin_axis_perigee: np.ndarray
+    perigee_frame: np.ndarray
     method: str
 
     def __post_init__(self):
@@ -107,6 +108,16 @@ class KickResult:
         for name in self.__slots__:
             if name != "method" and not _all_finite(np.asarray(getattr(self, name), dtype=float).reshape(-1)):
                 raise ValueError(f"KickResult.{name} must be finite, got a NaN or infinity")
+
+    @property
+    def delta_z(self) -> np.ndarray:
+        """z+ - z-, inertial (Eq. 60)."""
+        return self.spin_axis_new - self.spin_axis
+
+    @property
+    def spin_axis_perigee(self) -> np.ndarray:
+        """z- in the perigee frame, (z_xi, z_eta, z_zeta) = A z- (Eq. 48a)."""
+        return _rotate(self.perigee_frame, self.spin_axis)
 
     @property
     def lam_p(self) -> np.ndarray:
@@ -173,20 +184,48 @@ def coefficient_arrays(coeffs: TorqueCoefficients, shape=()) -> tuple[np.ndarray
     return _coefficient_table(coeffs.upper, shape), _coefficient_table(coeffs.lower, shape)
 
 
-class KickArrays(NamedTuple):
-    """Flat outputs of `asymptotic_kick_arrays` for n members (meanings and units as `KickResult`)."""
+def _rotate(frame, z):
+    """A z for frames (..., 3, 3) and vectors (..., 3) that broadcast: (z_xi, z_eta, z_zeta) of Eq. (48a)."""
+    return np.einsum("...ij,...j->...i", frame, z)
+
+
+class KickBuffers(NamedTuple):
+    """What the compiled kick writes for n members (`empty_kick_buffers`; meanings and units as `KickResult`)."""
 
     delta_h: np.ndarray  # (n, 3), N m s
-    delta_z: np.ndarray  # (n, 3)
     spin_axis_new: np.ndarray  # (n, 3)
     delta_z_norm: np.ndarray  # (n,), rad
-    beta: np.ndarray  # (n,)
     error_estimate: np.ndarray  # (n,), rad
-    spin_axis_perigee: np.ndarray  # (n, 3), (z_xi, z_eta, z_zeta)
+
+
+class KickArrays(NamedTuple):
+    """Flat outputs of `asymptotic_kick_arrays` for n members (meanings and units as `KickResult`).
+
+    The first four fields are the kernel's (`KickBuffers`); spin_axis and perigee_frame are the
+    inputs, beta = a e / H_p (Eq. 47); delta_z and spin_axis_perigee are computed on access.
+    """
+
+    delta_h: np.ndarray  # (n, 3), N m s
+    spin_axis_new: np.ndarray  # (n, 3)
+    delta_z_norm: np.ndarray  # (n,), rad
+    error_estimate: np.ndarray  # (n,), rad
+    spin_axis: np.ndarray  # (n, 3), z- (inertial, unit)
+    perigee_frame: np.ndarray  # (n, 3, 3) or (1, 3, 3)
+    beta: np.ndarray  # (n,), a read-only broadcast view where shared
+
+    @property
+    def delta_z(self) -> np.ndarray:
+        """(n, 3): z+ - z-, inertial (Eq. 60)."""
+        return self.spin_axis_new - self.spin_axis
+
+    @property
+    def spin_axis_perigee(self) -> np.ndarray:
+        """(n, 3): (z_xi, z_eta, z_zeta) of Eq. (48a)."""
+        return _rotate(self.perigee_frame, self.spin_axis)
 
 
 def asymptotic_kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C_upper, C_lower,
-                           mu: float = MU_EARTH, out: KickArrays | None = None) -> KickArrays:
+                           mu: float = MU_EARTH, out: KickBuffers | None = None) -> KickArrays:
     """Asymptotic kick of n members from plain float64 arrays, without validation or warning.
 
     The compiled loop behind ``kick_from_coefficients(..., method="asymptotic")``, for inner
@@ -207,17 +246,18 @@ def asymptotic_kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_m
         (C0, C1, C2, C3) for z . v >= 0 and z . v < 0 (``TorqueCoefficients.upper/lower``;
         `coefficient_arrays` builds them).
     mu : float, m^3/s^2
-    out : KickArrays, optional
-        Preallocated C-contiguous float64 arrays of the shapes below (`empty_kick_arrays`),
-        overwritten and returned; they must not overlap the inputs.  Reusing them across
+    out : KickBuffers, optional
+        Preallocated C-contiguous float64 arrays (`empty_kick_buffers`), overwritten and
+        returned inside the result; they must not overlap the inputs.  Reusing them across
         calls saves the allocation and first-touch cost of fresh output memory.
 
     Returns
     -------
     KickArrays
-        delta_h, delta_z, spin_axis_new, spin_axis_perigee of shape (n, 3), delta_z_norm,
-        beta, error_estimate of shape (n,) (fresh arrays, or ``out``).  lam_p, mu_p follow
-        from spin_axis_perigee (`cone_clock_angles`).
+        delta_h, spin_axis_new of shape (n, 3), delta_z_norm, error_estimate of shape (n,)
+        (fresh arrays, or ``out``), the inputs spin_axis and perigee_frame, beta (n,), and
+        delta_z, spin_axis_perigee (n, 3) on access; lam_p, mu_p follow from
+        spin_axis_perigee (`cone_clock_angles`).
 
     Raises
     ------
@@ -235,28 +275,26 @@ def asymptotic_kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_m
     return _kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C_upper, C_lower, mu, out)[0]
 
 
-def empty_kick_arrays(n: int) -> KickArrays:
-    """Uninitialised `KickArrays` for n members: the ``out`` buffers of `asymptotic_kick_arrays`."""
-    return KickArrays(*(np.empty((n, 3) if k in _VECTOR_FIELDS else n) for k in KickArrays._fields))
-
-
-_VECTOR_FIELDS = ("delta_h", "delta_z", "spin_axis_new", "spin_axis_perigee")
+def empty_kick_buffers(n: int) -> KickBuffers:
+    """Uninitialised `KickBuffers` for n members: the ``out`` of `asymptotic_kick_arrays` and `kick_from_coefficients`."""
+    return KickBuffers(np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n))
 
 
 def _kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C_upper, C_lower, mu, out):
-    """(`asymptotic_kick_arrays`, max of error_estimate / delta_z_norm over the members)."""
+    """(`asymptotic_kick_arrays`, True when some error_estimate > WARN_TOL delta_z_norm, True when all is finite)."""
     n = spin_axis.shape[0]
     if out is None:
-        out = empty_kick_arrays(n)
+        out = empty_kick_buffers(n)
     else:
-        out = KickArrays(*out)
-        for name, arr in zip(KickArrays._fields, out):
-            expected = (n, 3) if name in _VECTOR_FIELDS else (n,)
+        out = KickBuffers(*out)
+        for name, arr in zip(KickBuffers._fields, out):
+            expected = (n, 3) if name in ("delta_h", "spin_axis_new") else (n,)
             if arr.shape != expected:
                 raise ValueError(f"out.{name} must have shape {expected}, got shape {arr.shape}")
-    worst = laplace.kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C_upper, C_lower,
-                                float(mu), *out)
-    return out, worst
+    inaccurate, non_finite = laplace.kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum,
+                                                 C_upper, C_lower, float(mu), WARN_TOL, *out)
+    beta = np.broadcast_to(a * e / H_p, (n,))  # Eq. (47), as in the kernel
+    return KickArrays(*out, spin_axis, perigee_frame, beta), inaccurate > 0, non_finite == 0
 
 
 def _take(coeffs: TorqueCoefficients, index) -> TorqueCoefficients:
@@ -398,7 +436,7 @@ def kick_from_coefficients(
     angular_momentum,
     mu: float = MU_EARTH,
     method: str = "asymptotic",
-    out: KickArrays | None = None,
+    out: KickBuffers | None = None,
 ) -> KickResult:
     """Spin-axis change over one perigee pass from the torque coefficients C0..C3 (Eqs. 52-62).
 
@@ -425,9 +463,9 @@ def kick_from_coefficients(
         Gravitational parameter.
     method : {"asymptotic", "quadrature"}
         See the module docstring.
-    out : KickArrays, optional
+    out : KickBuffers, optional
         For method="asymptotic": preallocated flat buffers for the n = prod(S) members
-        (`empty_kick_arrays`; see `asymptotic_kick_arrays`).  The result's arrays are then
+        (`empty_kick_buffers`; see `asymptotic_kick_arrays`).  The result's arrays are then
         reshaped views of them, overwritten by the next call that is given the same buffers.
 
     Returns
@@ -502,14 +540,15 @@ def _kick(coeffs, a, e, perigee_frame, rho_p, H_p, spin_axis, angular_momentum, 
         return _quadrature_kick(coeffs, a, e, frame, rho_p, H_p, z, H, mu, shape, None)
     z = _flat(z, shape, (3,))
     frame = frame.reshape(1, 3, 3) if frame.size == 9 else _flat(frame, shape, (3, 3))
-    out, worst = _kick_arrays(
+    out, inaccurate, finite = _kick_arrays(
         z, frame, *(_per_member(v, shape) for v in (a, e, rho_p, H_p, H)),
         *coefficient_arrays(coeffs, shape), mu, out,
     )
-    if worst > WARN_TOL:
+    if inaccurate:
         _warn_if_inaccurate(out.error_estimate, out.delta_z_norm, out.beta, stacklevel=4)
-    return _result(shape, out.delta_h, out.delta_z, out.spin_axis_new, out.delta_z_norm, out.beta,
-                   out.error_estimate, z, out.spin_axis_perigee, method)
+    # the kernel has checked that its outputs are finite (KickResult would scan them again)
+    return _result(shape, out.delta_h, out.spin_axis_new, out.delta_z_norm, out.beta, out.error_estimate, z, frame,
+                   method, checked=finite)
 
 
 def _quadrature_kick(coeffs, a, e, frame, rho_p, H_p, z, H, mu, shape, torque) -> KickResult:
@@ -522,16 +561,26 @@ def _quadrature_kick(coeffs, a, e, frame, rho_p, H_p, z, H, mu, shape, torque) -
     W, err_W = _quadrature_W(z, frame, a, e, beta, coeffs, mu, torque)
     scale = -0.5 * rho_p * np.sqrt(mu * a)  # Delta H = scale * W
     delta_h = W * scale[:, None]
-    delta_z, z_new, dz_norm = laplace.axis_update_kernel(z, delta_h, H)
-    return _result(shape, delta_h, delta_z, z_new, dz_norm, beta, np.abs(scale) * err_W / H, z,
-                   np.einsum("nij,nj->ni", frame, z), "quadrature")
+    z_new, dz_norm = laplace.axis_update_kernel(z, delta_h, H)
+    return _result(shape, delta_h, z_new, dz_norm, beta, np.abs(scale) * err_W / H, z, frame, "quadrature")
 
 
-def _result(shape, delta_h, delta_z, z_new, dz_norm, beta, err, z, z_perigee, method) -> KickResult:
-    """KickResult with the flat (n, ...) arrays reshaped to the member shape."""
+def _result(shape, delta_h, z_new, dz_norm, beta, err, z, frame, method, checked=False) -> KickResult:
+    """KickResult with the flat (n, ...) arrays reshaped to the member shape (frame: (1 or n, 3, 3)).
+
+    ``checked``: the arrays are known to be finite (``laplace.kick_kernel`` says so), and the
+    method valid; the result is then built without `KickResult`'s scan of every element.
+    """
     vec = shape + (3,)
-    return KickResult(delta_h.reshape(vec), delta_z.reshape(vec), z_new.reshape(vec), dz_norm.reshape(shape),
-                      beta.reshape(shape), err.reshape(shape), z.reshape(vec), z_perigee.reshape(vec), method)
+    frame = np.broadcast_to(frame[0], shape + (3, 3)) if frame.shape[0] == 1 else frame.reshape(shape + (3, 3))
+    fields = (delta_h.reshape(vec), z_new.reshape(vec), dz_norm.reshape(shape), beta.reshape(shape),
+              err.reshape(shape), z.reshape(vec), frame, method)
+    if not checked:
+        return KickResult(*fields)
+    result = object.__new__(KickResult)
+    for name, value in zip(KickResult.__slots__, fields):
+        object.__setattr__(result, name, value)  # as the frozen dataclass's own __init__ does
+    return result
 
 
 def _warn_if_inaccurate(err, dz_norm, beta, stacklevel):

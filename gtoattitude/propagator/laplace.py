@@ -32,15 +32,17 @@ Gaussian moments int_{s*}^inf s^k exp(-beta s^2/2) ds (closed forms in erfc and 
 Near-axial members (spin axis within a few Gaussian widths of the velocity direction) make
 the series non-uniform (A_k ~ C0 / sin(lam_p)^(2k+1)).  Members whose estimate is too large,
 or flagged by `near_axial`, are re-evaluated by `split_rule`, a fixed Gauss-Kronrod rule in
-E split at the face switch and at the point of closest approach of v to z.  `member_W`
-combines the three for one member.
+u = tan(E/2) split at the face switch and at the point of closest approach of v to z.
+`series_part`, `switch_terms` and `finish_W` are the three steps of one member.
 
 Implementation: every function here works on ONE member (float64 scalars, coefficient sets
 as 4-tuples (C0, C1, C2, C3)) and is compiled by numba (``@njit``, cached on disk next to
-this file); ``kick.asymptotic_kick_arrays`` loops over the members inside compiled code.
-They do not validate their inputs (``kick.kick_from_coefficients`` does).  Division follows
-IEEE rules (``error_model="numpy"``), as the numpy evaluation this replaces did.  Cost:
-scripts/bench_kick.py and docs/design/asymptotic-kick.md, section 7.
+this file); `kick_kernel` (behind ``kick.asymptotic_kick_arrays``) loops over the members in
+blocks, with the branch-free steps inlined (``_inline``) into loops that LLVM vectorises.
+They do not validate their inputs (``kick.kick_from_coefficients`` does).  Arithmetic is
+IEEE (no fast-math, ``error_model="numpy"``: x/0 = inf), so a member's numbers do not depend
+on the loop that computed them.  Cost: scripts/bench_kick.py and
+docs/design/asymptotic-kick.md, section 7.
 
 Symbols: lam_p, mu_p cone and clock angles (Eq. 48), sigma = sin(lam_p), X = z_xi^2,
 s_e = sqrt(1 - e^2), beta = a e / H_p (Eq. 47), C0..C3 (m^3).
@@ -58,19 +60,27 @@ SERIES_SAFETY = 2.0  # estimate = 2 x (first omitted term + its progression gues
 REFINE_TOL = 1e-3  # -, series error estimate / |W| above which the split rule replaces the series: the
 # 0.1 % accuracy criterion itself (the estimate bounds the error: test_error_estimate_bounds_error_on_random_grid)
 WINDOW_EXPONENT = 45.0  # pass window: beta (1 - cos E) <= 45, i.e. rho >= 2.9e-20 rho_p
+WINDOW_MAX = 2.5  # rad, largest half-width of the window (`pass_window`)
 GAUSS_NODES = 10  # Gauss-Legendre nodes per segment of split_rule, nested in its 21-node Kronrod rule
 # the 5 positive Kronrod nodes added to the 10 Gauss nodes (and 0), on [-1, 1]: QUADPACK dqk21 (Piessens et al.
 # 1983), as in scipy.integrate._quad_vec._quadrature_gk21; weights follow from exactness (`_kronrod_rule`)
 KRONROD_EXTRA_NODES = (0.995657163025808080735527280689003, 0.930157491355708226001207180059508,
                        0.780817726586416897063717578345042, 0.562757134668604683339000099272694,
                        0.294392862701460198131126603103866)
-AXIAL_REACH = 3.0  # members whose nearest branch point of f lies within AXIAL_REACH Gaussian widths are refined
+AXIAL_REACH = 2.75  # members whose nearest branch point of f lies within AXIAL_REACH Gaussian widths are refined;
+# beyond it the series estimate still bounds the error (>= 1.5x at 2.75-3 widths, docs/design/asymptotic-kick.md
+# section 5; tests/propagator/test_kick.py::test_members_near_the_axial_reach_keep_an_honest_estimate)
+ASIN_SERIES_MAX = 0.01  # `chord_angle` uses the arcsin series below it (kicks < 0.02 rad)
 SWITCH_REACH = 5.0  # face switches with |s*| sqrt(beta/2) > SWITCH_REACH are ignored (erfc(5) = 1.5e-12)
 
-#: numba options of every kernel: on-disk cache, no fast-math (IEEE results as numpy), GIL released,
-#: IEEE division (x/0 = inf, 0/0 = nan, as numpy) instead of Python's ZeroDivisionError checks
+#: numba options of every kernel: on-disk cache, no fast-math (IEEE results as numpy, no reassociation or
+#: contraction: the vectorised and the one-by-one loops give the same bits), GIL released, IEEE division
+#: (x/0 = inf, 0/0 = nan, as numpy) instead of Python's ZeroDivisionError checks
 JIT_OPTIONS = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _jit = njit(**JIT_OPTIONS)
+#: the same, inlined into the compiled caller (numba IR inlining): what the vectorised member loop of
+#: `kick_kernel` calls must be inlined, or LLVM cannot vectorise it
+_inline = njit(inline="always", **JIT_OPTIONS)
 
 
 def _kronrod_rule():
@@ -91,25 +101,21 @@ def _kronrod_rule():
 
 
 def _mapped_rule():
-    """`_kronrod_rule` on [0, 1] after the smoothstep map m(t) = 3t^2 - 2t^3, as offsets from the midpoint.
+    """`_kronrod_rule` on [0, 1] after the smoothstep map m(t) = 3t^2 - 2t^3.
 
-    Returns m(t) - 1/2 and the weights m'(t) w (Kronrod, Gauss) of the 10 nodes below the
-    midpoint (the rule and the map are symmetric, m(1 - t) = 1 - m(t)), and the two weights of
-    the midpoint node.
+    Returns the node positions m(t) in [0, 1] and the weights m'(t) w (Kronrod, Gauss; the
+    Gauss weights are zero at the Kronrod-only nodes), each of shape (21,).
     """
     x, kronrod_w, gauss_w = _kronrod_rule()
     t = 0.5 * (x + 1.0)
     jac = 0.5 * 6.0 * t * (1.0 - t)
-    half = x.size // 2  # x[half] = 0
-    offsets = t * t * (3.0 - 2.0 * t) - 0.5
-    kronrod_w, gauss_w = jac * kronrod_w, jac * gauss_w
-    return offsets[:half], kronrod_w[:half], gauss_w[:half], kronrod_w[half], gauss_w[half]
+    return t * t * (3.0 - 2.0 * t), jac * kronrod_w, jac * gauss_w
 
 
-_RULE_OFFSETS, _KRONROD_WEIGHTS, _GAUSS_WEIGHTS, _KRONROD_MID, _GAUSS_MID = _mapped_rule()
+_RULE_NODES, _KRONROD_WEIGHTS, _GAUSS_WEIGHTS = _mapped_rule()
 
 
-@_jit
+@_inline
 def _series_even(C, z_xi, z_eta, sigma, e):
     """(A0, A2, A4, Q1, Q3): the even-order whole-line coefficients, each linear in C0..C3."""
     C0, C1, C2, C3 = C
@@ -119,19 +125,23 @@ def _series_even(C, z_xi, z_eta, sigma, e):
     s4 = s2 * s2
     inv_s = 1.0 / sigma
     inv_s2 = inv_s * inv_s
+    inv_t = 1.0 / t  # the divisions by functions of e below are multiplications by it (vectorised loops are
+    # bound by divisions)
+    inv_8t = 0.125 * inv_t
+    inv_8t2 = inv_8t * inv_t
     e2 = e * e
     # A0 = gamma_10 = (1 + e) {C0 / sin(lam_p) + C1 + C2 sin(lam_p) + C3 z_eta}          (56a)
     A0 = (1.0 + e) * (C0 * inv_s + C1 + C2 * sigma + C3 * z_eta)
     # A2 = gamma_11 / 2 (sympy, docs/design/asymptotic-kick.md)
     A2 = (
-        C0 * (-(3.0 * e - 1.0) / 8.0 * inv_s - (s2 * (1.0 + 2.0 * X) - 3.0 * X) * inv_s2 * inv_s2 * inv_s / (2.0 * t))
-        + C1 * (3.0 * e2 - 4.0 * e - 3.0) / (8.0 * t)
-        + C2 * (s4 * (3.0 * e2 - 4.0 * e - 7.0) + 4.0 * (s2 - X)) * inv_s2 * inv_s / (8.0 * t)
-        + C3 * z_eta * (1.0 + e) * (3.0 * e - 7.0) / (8.0 * t)
+        C0 * (-(3.0 * e - 1.0) * 0.125 * inv_s - (s2 * (1.0 + 2.0 * X) - 3.0 * X) * inv_s2 * inv_s2 * inv_s * (0.5 * inv_t))
+        + C1 * (3.0 * e2 - 4.0 * e - 3.0) * inv_8t
+        + C2 * (s4 * (3.0 * e2 - 4.0 * e - 7.0) + 4.0 * (s2 - X)) * inv_s2 * inv_s * inv_8t
+        + C3 * z_eta * (1.0 + e) * (3.0 * e - 7.0) * inv_8t
     )
     # Q1 = gamma_21 / 2 = z_xi / (1 - e) [z_eta (C2 / sigma - C0 / sigma^3) - C3]
-    Q1 = z_xi / t * (z_eta * (C2 * inv_s - C0 * inv_s2 * inv_s) - C3)
-    d4 = 128.0 * t * t * (1.0 + e)
+    Q1 = z_xi * inv_t * (z_eta * (C2 * inv_s - C0 * inv_s2 * inv_s) - C3)
+    inv_d4 = inv_8t2 / (16.0 * (1.0 + e))  # 1 / (128 (1 - e)^2 (1 + e))
     s6 = s4 * s2
     s8 = s4 * s4
     P0 = (
@@ -152,17 +162,17 @@ def _series_even(C, z_xi, z_eta, sigma, e):
     A4 = (
         -(C0 * P0 * inv_s2 + C2 * P2) * inv_s7
         - C1 * ((((5.0 * e - 8.0) * e - 26.0) * e - 24.0) * e + 5.0)
-    ) / d4 - C3 * z_eta * (1.0 + e) * (5.0 * e2 - 18.0 * e - 19.0) / (128.0 * t * t)
-    u = z_eta * z_xi / (8.0 * t * t * (1.0 + e))
+    ) * inv_d4 - C3 * z_eta * (1.0 + e) * (5.0 * e2 - 18.0 * e - 19.0) * (0.0625 * inv_8t2)
+    u = z_eta * z_xi * (16.0 * inv_d4)  # z_eta z_xi / (8 (1 - e)^2 (1 + e))
     Q3 = (
         u * C0 * (s4 * (3.0 * e2 + 4.0 * e - 7.0) + 8.0 * s2 * X + 12.0 * s2 - 20.0 * X) * inv_s7
         - u * C2 * (s4 * (3.0 * e2 + 4.0 * e + 1.0) + 4.0 * s2 - 4.0 * X) * inv_s2 * inv_s2 * inv_s
-        + C3 * z_xi * (3.0 * e + 1.0) / (8.0 * t * t)
+        + C3 * z_xi * (3.0 * e + 1.0) * inv_8t2
     )
     return A0, A2, A4, Q1, Q3
 
 
-@_jit
+@_inline
 def _series_odd(C, z_xi, z_eta, sigma, e):
     """(A1, A3, Q0, Q2): the coefficients that cancel on the whole line (face switch only)."""
     C0, C1, C2, C3 = C
@@ -173,24 +183,27 @@ def _series_odd(C, z_xi, z_eta, sigma, e):
     s4 = s2 * s2
     inv_s = 1.0 / sigma
     inv_s3 = inv_s * inv_s * inv_s
-    A1 = s_e * z_xi / t * (z_eta * (C2 * inv_s - C0 * inv_s3) - C3)
-    v = z_eta * z_xi / (2.0 * s_e * t)
+    inv_t = 1.0 / t  # divisions by functions of e as multiplications (see _series_even)
+    inv_2set = 0.5 * inv_t / s_e  # 1 / (2 s_e (1 - e))
+    inv_2t2 = 0.5 * inv_t * inv_t
+    A1 = s_e * z_xi * inv_t * (z_eta * (C2 * inv_s - C0 * inv_s3) - C3)
+    v = z_eta * z_xi * inv_2set
     A3 = (
         v * C0 * ((e - 1.0) * s4 + 2.0 * s2 * X + 3.0 * s2 - 5.0 * X) * inv_s3 * inv_s3 * inv_s
         - v * C2 * ((1.0 + e) * s4 + s2 - X) * inv_s3 * inv_s * inv_s
-        + C3 * z_xi * s_e / (2.0 * t * t)
+        + C3 * z_xi * s_e * inv_2t2
     )
-    Q0 = s_e / t * (C0 * inv_s + C1 + C2 * sigma + C3 * z_eta)
+    Q0 = s_e * inv_t * (C0 * inv_s + C1 + C2 * sigma + C3 * z_eta)
     Q2 = (
-        -C0 * (s2 * (1.0 + 2.0 * X) - 3.0 * X - t * s4) * inv_s3 * inv_s * inv_s / (2.0 * s_e * t)
-        - C1 * e / (2.0 * s_e * t)
-        - C2 * s_e * (X + (1.0 + e) * s4 - s2) * inv_s3 / (2.0 * t * t * (1.0 + e))
-        - C3 * z_eta * s_e / (2.0 * t * t)
+        -C0 * (s2 * (1.0 + 2.0 * X) - 3.0 * X - t * s4) * inv_s3 * inv_s * inv_s * inv_2set
+        - C1 * e * inv_2set
+        - C2 * s_e * (X + (1.0 + e) * s4 - s2) * inv_s3 * inv_2t2 / (1.0 + e)
+        - C3 * z_eta * s_e * inv_2t2
     )
     return A1, A3, Q0, Q2
 
 
-@_jit
+@_inline
 def whole_line(C, z_xi, z_eta, sigma, e, beta):
     """Asymptotic K1, K2 (value through beta^-3/2) and bounds dK1, dK2 of their truncation errors.
 
@@ -203,8 +216,8 @@ def whole_line(C, z_xi, z_eta, sigma, e, beta):
         part keeps the estimate honest where the beta^-5/2 coefficient happens to cross zero.
     """
     A0, A2, A4, Q1, Q3 = _series_even(C, z_xi, z_eta, sigma, e)
-    root = math.sqrt(2.0 * math.pi / beta)
     inv_b = 1.0 / beta
+    root = math.sqrt(2.0 * math.pi * inv_b)
     K1 = root * (A0 + A2 * inv_b)
     K2 = root * Q1 * inv_b
     ratio = abs(A2 * inv_b) / max(abs(A0), 1e-300)  # |T_2 / T_0| of K1
@@ -240,7 +253,7 @@ def face_switch_point(z_xi, z_eta, e):
     return math.atan2(z_eta * s_e * sign, abs(z_xi))
 
 
-@_jit
+@_inline
 def switch_in_reach(z_xi, z_eta, e, beta):
     """True where the face switch lies within |s*| sqrt(beta/2) < SWITCH_REACH of perigee.
 
@@ -252,22 +265,12 @@ def switch_in_reach(z_xi, z_eta, e, beta):
     return abs(z_eta) * math.sqrt(1.0 - e * e) < abs(z_xi) * tan_reach
 
 
-@_jit
-def face_switch_correction(delta_C, z_xi, z_eta, sigma, e, beta, side_sign):
-    """Correction (dK1, dK2) for the other face set beyond E*, and its error estimate.
+@_inline
+def switch_distance(z_xi, z_eta, e, side_sign):
+    """(x, d): the face switch at s = d x, x = |s*| >= 0, with d = +1 or -1 the side beyond it.
 
-    Parameters
-    ----------
-    delta_C : 4-tuple of float, m^3
-        C_other - C_side.
-    side_sign : float
-        +1 where the perigee side uses the upper set (g >= 0 there), -1 otherwise.
-
-    Returns
-    -------
-    dK1, dK2, err1, err2 : float, m^3
-        Terms k = 0..3 of sum_k c_k int_other s^k exp(-beta s^2/2) ds, and the magnitudes
-        of the k = 4 terms (the first omitted ones).
+    side_sign is +1 where the perigee side uses the upper set (g >= 0 there), -1 otherwise.
+    Branch-free; meaningful where z_xi != 0 (true wherever `switch_in_reach`).
     """
     s_e = math.sqrt(1.0 - e * e)
     # E* of `face_switch_point`, algebraically: tan E* = z_eta s_e / z_xi, |E*| < pi/2 (z_xi != 0 in reach)
@@ -278,10 +281,31 @@ def face_switch_correction(delta_C, z_xi, z_eta, sigma, e, beta, side_sign):
     g_prime = -z_eta * s_e * sin_E - z_xi * cos_E
     d = 1.0 if side_sign * g_prime < 0.0 else -1.0
     # s* = 2 sin(E*/2) = sin E* / cos(E*/2) = 2 sin E* / sqrt(2 (1 + cos E*)) (no cancellation at small E*)
-    x = d * 2.0 * sin_E / math.sqrt(2.0 * (1.0 + cos_E))  # >= 0 (up to rounding): distance into the other side
+    return d * 2.0 * sin_E / math.sqrt(2.0 * (1.0 + cos_E)), d  # x >= 0 up to rounding
+
+
+@_inline
+def face_switch_correction(delta_C, z_xi, z_eta, sigma, e, d, M):
+    """Correction (dK1, dK2) for the other face set beyond the switch, and its error estimate.
+
+    Parameters
+    ----------
+    delta_C : 4-tuple of float, m^3
+        C_other - C_side.
+    d : float
+        Side of the switch (`switch_distance`).
+    M : 5-tuple of float
+        `incomplete_moments` (M_0 .. M_4) at x = |s*|.
+
+    Returns
+    -------
+    dK1, dK2, err1, err2 : float, m^3
+        Terms k = 0..3 of sum_k c_k int_other s^k exp(-beta s^2/2) ds, and the magnitudes
+        of the k = 4 terms (the first omitted ones).
+    """
+    M0, M1, M2, M3, M4 = M
     A0, A2, A4, Q1, Q3 = _series_even(delta_C, z_xi, z_eta, sigma, e)
     A1, A3, Q0, Q2 = _series_odd(delta_C, z_xi, z_eta, sigma, e)
-    M0, M1, M2, M3, M4 = incomplete_moments(x, beta)
     # int_other s^k ... = d^k M_k(x)
     dK1 = A0 * M0 + d * A1 * M1 + A2 * M2 + d * A3 * M3
     dK2 = d * Q0 * M1 + Q1 * M2 + d * Q2 * M3
@@ -290,15 +314,21 @@ def face_switch_correction(delta_C, z_xi, z_eta, sigma, e, beta, side_sign):
 
 @_jit
 def pass_window(beta):
-    """Half-width E1 (rad) of the pass window beta (1 - cos E) <= WINDOW_EXPONENT, at most pi."""
-    return math.acos(max(1.0 - WINDOW_EXPONENT / beta, -1.0))
+    """Half-width E1 (rad) of the pass window beta (1 - cos E) <= WINDOW_EXPONENT, at most WINDOW_MAX.
+
+    The cap keeps u = tan(E/2) of `_segment_rule` finite; it binds for beta < 25.0 only, where
+    beta (1 - cos WINDOW_MAX) >= 40.5 still (beta >= WINDOW_EXPONENT/2 for the split rule).
+    """
+    return min(math.acos(max(1.0 - WINDOW_EXPONENT / beta, -1.0)), WINDOW_MAX)
 
 
-@_jit
-def integrand(c, s, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper, C_lower):
-    """B w / q exp(-beta (1 - cos E)) in perigee-frame components (3-tuple), m^3, at c = cos E, s = sin E.
+@_inline
+def integrand(c, s, z_xi, z_eta, z_zeta, e, s_e, C_upper, C_lower, weight):
+    """B w / q times ``weight`` in perigee-frame components (3-tuple), m^3, at c = cos E, s = sin E.
 
-    s_e = sqrt(1 - e^2).
+    With weight = exp(-beta (1 - cos E)) (Eq. 46) this is the integrand of W (module docstring);
+    the caller supplies it so that the node loop of `_segment_rule` stays branch-free and
+    vectorises (the exponentials are taken one by one).  s_e = sqrt(1 - e^2).
 
     Notes
     -----
@@ -309,47 +339,49 @@ def integrand(c, s, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper, C_lower):
     g = z_eta * s_e * c - z_xi * s
     w0, w1, w2 = -z_zeta * s_e * c, -z_zeta * s, z_xi * s_e * c + z_eta * s
     f = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-    C0, C1, C2, C3 = C_upper if g >= 0.0 else C_lower
+    up = g >= 0.0
+    C0 = C_upper[0] if up else C_lower[0]
+    C1 = C_upper[1] if up else C_lower[1]
+    C2 = C_upper[2] if up else C_lower[2]
+    C3 = C_upper[3] if up else C_lower[3]
     rest = C1 * math.sqrt(p) + C2 * f + C3 * g
     q = 1.0 - e * c
     # B / q = (C0 p + f rest) / (f q): one division
     B_over_q = (C0 * p + f * rest) / (f * q) if f > 0.0 else rest / q
-    factor = B_over_q * math.exp(-beta * (1.0 - c))
+    factor = B_over_q * weight
     return factor * w0, factor * w1, factor * w2
 
 
 @_jit
-def _segment_rule(a, b, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper, C_lower):
-    """Gauss-Kronrod (10, 21) rule on [a, b] after the smoothstep map E = a + (b-a)(3t^2 - 2t^3) (`_mapped_rule`).
+def _segment_rule(ua, ub, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper, C_lower, work):
+    """Gauss-Kronrod (10, 21) rule over u = tan(E/2) in [ua, ub] after the smoothstep map (`_mapped_rule`).
 
-    Returns the 21-node Kronrod and the nested 10-node Gauss values (6 floats) from the same
-    21 integrand evaluations.  The map has zero slope at both ends, so a kink or jump of the
+    With u = tan(E/2): cos E = (1 - u^2)/(1 + u^2), sin E = 2u/(1 + u^2), dE = 2 du/(1 + u^2),
+    so no node needs a sine or cosine (u is smooth and monotone in E for |E| < pi).  The map
+    u = ua + (ub - ua)(3t^2 - 2t^3) has zero slope at both ends, so a kink or jump of the
     integrand at a segment end (face switch, axial crossing) becomes a smooth end point in t.
-    The nodes come in pairs E_m +- d about the midpoint E_m: cos and sin of both follow from
-    those of E_m and d by angle addition (11 sine-cosine pairs instead of 21).
+    Returns the 21-node Kronrod and the nested 10-node Gauss values (6 floats) from the same
+    21 integrand evaluations.  ``work``: scratch (7, 21); the node loops vectorise except the
+    exponentials.
     """
-    h = b - a
-    mid = 0.5 * (a + b)
-    cm, sm = math.cos(mid), math.sin(mid)
-    v0, v1, v2 = integrand(cm, sm, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper, C_lower)
-    W0, W1, W2 = _KRONROD_MID * v0, _KRONROD_MID * v1, _KRONROD_MID * v2
-    V0, V1, V2 = _GAUSS_MID * v0, _GAUSS_MID * v1, _GAUSS_MID * v2
-    for k in range(_RULE_OFFSETS.size):
-        d = h * _RULE_OFFSETS[k]
-        cd, sd = math.cos(d), math.sin(d)
+    h = ub - ua
+    for k in range(_RULE_NODES.size):  # vectorised
+        u = ua + h * _RULE_NODES[k]
+        tau = 1.0 / (1.0 + u * u)
+        c = (1.0 - u * u) * tau
+        work[0, k], work[1, k], work[2, k], work[3, k] = c, 2.0 * u * tau, 2.0 * tau * h, -beta * (1.0 - c)
+    for k in range(_RULE_NODES.size):
+        work[3, k] = math.exp(work[3, k])  # exp(-beta (1 - cos E)), Eq. (46)
+    for k in range(_RULE_NODES.size):  # vectorised
+        v0, v1, v2 = integrand(work[0, k], work[1, k], z_xi, z_eta, z_zeta, e, s_e, C_upper, C_lower,
+                               work[3, k] * work[2, k])  # times dE/dt
+        work[4, k], work[5, k], work[6, k] = v0, v1, v2
+    W0 = W1 = W2 = V0 = V1 = V2 = 0.0
+    for k in range(_RULE_NODES.size):
         wk, wg = _KRONROD_WEIGHTS[k], _GAUSS_WEIGHTS[k]
-        # E_m + d and E_m - d
-        l0, l1, l2 = integrand(cm * cd - sm * sd, sm * cd + cm * sd, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper,
-                               C_lower)
-        r0, r1, r2 = integrand(cm * cd + sm * sd, sm * cd - cm * sd, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper,
-                               C_lower)
-        W0 += wk * (l0 + r0)
-        W1 += wk * (l1 + r1)
-        W2 += wk * (l2 + r2)
-        V0 += wg * (l0 + r0)
-        V1 += wg * (l1 + r1)
-        V2 += wg * (l2 + r2)
-    return W0 * h, W1 * h, W2 * h, V0 * h, V1 * h, V2 * h
+        W0, W1, W2 = W0 + wk * work[4, k], W1 + wk * work[5, k], W2 + wk * work[6, k]
+        V0, V1, V2 = V0 + wg * work[4, k], V1 + wg * work[5, k], V2 + wg * work[6, k]
+    return W0, W1, W2, V0, V1, V2
 
 
 @_jit
@@ -363,7 +395,7 @@ def closest_approach(z_xi, z_eta, e):
     return math.atan2(-s_e * z_xi * sign, abs(z_eta))
 
 
-@_jit
+@_inline
 def near_axial(z_xi, z_eta, z_zeta, e, beta):
     """True where a branch point of f (Eq. 49d) lies within AXIAL_REACH Gaussian widths of perigee.
 
@@ -377,22 +409,24 @@ def near_axial(z_xi, z_eta, z_zeta, e, beta):
     t = -s_e * z_xi / (1e-300 if z_eta == 0.0 else z_eta)
     c = 1.0 / math.sqrt(1.0 + t * t)
     h_prime = c * (z_eta + s_e * z_xi * t)  # -z_xi s_e sin E0 + z_eta cos E0
-    h2 = h_prime * h_prime
-    if math.isnan(h2):  # z_eta = 0, z_xi != 0: E0 = +-pi/2, far from perigee
-        return False
+    h2 = h_prime * h_prime  # h^2 + h'^2 = z_xi^2 s_e^2 + z_eta^2: h2 = 0 only for z = +-zeta_p (far from v)
     p = 1.0 - (e * c) ** 2
-    dist2 = 2.0 * (1.0 - c) + z_zeta * z_zeta * p / max(h2, 1e-300)
+    dist2 = 2.0 * (1.0 - c) + z_zeta * z_zeta * p / h2
+    # branch-free (it runs in the vectorised loop): h2 = 0 gives dist2 = inf, and z_eta = 0 (E0 = +-pi/2,
+    # far from perigee) gives h2 = 0 * inf = NaN; both compare False
     return 0.5 * beta * dist2 < AXIAL_REACH**2
 
 
 @_jit
-def split_rule(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower):
+def split_rule(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower, work):
     """W (perigee frame, m^3) by a split Gauss-Kronrod rule, and its error estimate.
 
     The window [-E1, E1] (`pass_window`) is cut at +-E1/3 and at the face switch E* and the
     closest approach E0 (`closest_approach`) where they fall inside it: up to five segments
-    of 21 Kronrod nodes, each with the smoothstep map of `_segment_rule` (segments of zero
-    length, where E* or E0 lie outside the window, contribute nothing and are skipped).
+    of 21 Kronrod nodes in u = tan(E/2), each with the smoothstep map of `_segment_rule`
+    (segments of zero length, where E* or E0 lie outside the window, are skipped).
+
+    ``work`` is `_segment_rule`'s scratch, shape (7, 21).
 
     Returns
     -------
@@ -413,71 +447,113 @@ def split_rule(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower):
     for k in range(5):
         a, b = edges[k], edges[k + 1]
         if b > a:
-            f0, f1, f2, c0, c1, c2 = _segment_rule(a, b, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper, C_lower)
+            f0, f1, f2, c0, c1, c2 = _segment_rule(math.tan(0.5 * a), math.tan(0.5 * b), z_xi, z_eta, z_zeta, e, s_e,
+                                                   beta, C_upper, C_lower, work)
             W0, W1, W2 = W0 + f0, W1 + f1, W2 + f2
             V0, V1, V2 = V0 + c0, V1 + c1, V2 + c2
     return W0, W1, W2, math.sqrt((W0 - V0) ** 2 + (W1 - V1) ** 2 + (W2 - V2) ** 2)
 
 
-@_jit
-def member_W(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower):
-    """W (perigee frame, m^3) of one member by the asymptotic method, and its error estimate (m^3).
+@_inline
+def series_part(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower):
+    """First step of the asymptotic method for one member (branch-free: `kick_kernel` vectorises it).
 
-    Series of the perigee side's set (`whole_line`), the face-switch correction where the sets
-    differ and the switch is in reach (`face_switch_correction`), and the split rule where the
-    estimate exceeds REFINE_TOL |W| or the member is `near_axial` (needs beta >= WINDOW_EXPONENT/2
-    so that the window stays inside the orbit; below, the series is kept).
-
-    Parameters
-    ----------
-    z_xi, z_eta, z_zeta : float
-        Unit spin axis in the perigee frame (Eq. 48a).
-    e, beta : float
-        Eccentricity in [0, 1) and beta = a e / H_p > 0 (Eq. 47).
-    C_upper, C_lower : 4-tuple of float, m^3
-        (C0, C1, C2, C3) for z . v >= 0 and z . v < 0 (``TorqueCoefficients.upper/lower``).
+    The series of the perigee side's set (sign of z_eta) over the whole line (`whole_line`).
 
     Returns
     -------
-    W_xi, W_eta, W_zeta, err : float, m^3
+    K1, K2 : float, m^3
+    bound : float, m^3
+        Bound of |(z x eta_p) dK1| + |(z x xi_p) dK2| componentwise (before SERIES_SAFETY).
+    switch : bool
+        True where the sets differ and the switch is in reach (`switch_in_reach`): then
+        `switch_terms` corrects K1, K2 and bound.
     """
-    sigma = math.sqrt(max(1.0 - z_eta * z_eta, 1e-300))
     upper = z_eta >= 0.0
-    side = C_upper if upper else C_lower
-    other = C_lower if upper else C_upper
-    # DeltaC = C_other - C_side
-    delta_C = (other[0] - side[0], other[1] - side[1], other[2] - side[2], other[3] - side[3])
+    # the perigee side's set, component by component (selects, no branches)
+    side = (C_upper[0] if upper else C_lower[0], C_upper[1] if upper else C_lower[1],
+            C_upper[2] if upper else C_lower[2], C_upper[3] if upper else C_lower[3])
+    differ = ((C_upper[0] != C_lower[0]) | (C_upper[1] != C_lower[1]) | (C_upper[2] != C_lower[2])
+              | (C_upper[3] != C_lower[3]))
+    sigma = math.sqrt(max(1.0 - z_eta * z_eta, 1e-300))
     K1, K2, dK1, dK2 = whole_line(side, z_xi, z_eta, sigma, e, beta)
-    # bound of |(z x eta_p) dK1| + |(z x xi_p) dK2| componentwise (dK1, dK2 are magnitudes)
-    err = math.sqrt((z_zeta * dK1) ** 2 + (z_zeta * dK2) ** 2 + (abs(z_xi) * dK1 + abs(z_eta) * dK2) ** 2)
-    differ = delta_C[0] != 0.0 or delta_C[1] != 0.0 or delta_C[2] != 0.0 or delta_C[3] != 0.0
-    if differ and switch_in_reach(z_xi, z_eta, e, beta):
-        c1, c2, r1, r2 = face_switch_correction(delta_C, z_xi, z_eta, sigma, e, beta, 1.0 if upper else -1.0)
-        K1 += c1
-        K2 += c2
-        # |(z x eta_p) r1| + |(z x xi_p) r2| bounds the correction's own truncation error
-        err += r1 * math.sqrt(z_zeta * z_zeta + z_xi * z_xi) + r2 * math.sqrt(z_zeta * z_zeta + z_eta * z_eta)
+    bound = math.sqrt((z_zeta * dK1) ** 2 + (z_zeta * dK2) ** 2 + (abs(z_xi) * dK1 + abs(z_eta) * dK2) ** 2)
+    return K1, K2, bound, differ & switch_in_reach(z_xi, z_eta, e, beta)
+
+
+@_inline
+def switch_terms(z_xi, z_eta, z_zeta, e, C_upper, C_lower, d, M):
+    """Face-switch correction (dK1, dK2) of one member and the bound of its own truncation error (m^3).
+
+    `face_switch_correction` with DeltaC = C_other - C_side and the moments M = `incomplete_moments`
+    at x; the bound |(z x eta_p) err1| + |(z x xi_p) err2| is added to `series_part`'s.
+    """
+    # DeltaC = C_other - C_side = +-(C_lower - C_upper) (exact: negation)
+    sign = 1.0 if z_eta >= 0.0 else -1.0
+    delta_C = (sign * (C_lower[0] - C_upper[0]), sign * (C_lower[1] - C_upper[1]),
+               sign * (C_lower[2] - C_upper[2]), sign * (C_lower[3] - C_upper[3]))
+    sigma = math.sqrt(max(1.0 - z_eta * z_eta, 1e-300))
+    c1, c2, r1, r2 = face_switch_correction(delta_C, z_xi, z_eta, sigma, e, d, M)
+    bound = r1 * math.sqrt(z_zeta * z_zeta + z_xi * z_xi) + r2 * math.sqrt(z_zeta * z_zeta + z_eta * z_eta)
+    return c1, c2, bound
+
+
+@_inline
+def finish_W(z_xi, z_eta, z_zeta, e, beta, K1, K2, bound):
+    """W (perigee frame, m^3) from K1, K2, its estimate SERIES_SAFETY x bound (m^3), and the refinement flag.
+
+    W = (z x eta_p) K1 - (z x xi_p) K2.  The flag is True where the estimate exceeds
+    REFINE_TOL |W| or the member is `near_axial`, and beta >= WINDOW_EXPONENT/2 (so that the
+    window of `split_rule` stays inside the orbit; below, the series is kept).  Branch-free.
+    """
+    err = SERIES_SAFETY * bound
     # W = (z x eta_p) K1 - (z x xi_p) K2 = (-z_zeta K1, -z_zeta K2, z_xi K1 + z_eta K2)
     W0, W1, W2 = -z_zeta * K1, -z_zeta * K2, z_xi * K1 + z_eta * K2
-    err *= SERIES_SAFETY
-    if beta >= 0.5 * WINDOW_EXPONENT and (
-        err > REFINE_TOL * math.sqrt(W0 * W0 + W1 * W1 + W2 * W2) or near_axial(z_xi, z_eta, z_zeta, e, beta)
-    ):
-        return split_rule(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower)
-    return W0, W1, W2, err
+    refine = (beta >= 0.5 * WINDOW_EXPONENT) & (
+        (err > REFINE_TOL * math.sqrt(W0 * W0 + W1 * W1 + W2 * W2)) | near_axial(z_xi, z_eta, z_zeta, e, beta))
+    return W0, W1, W2, err, refine
 
 
-@_jit
+@_inline
 def new_axis(z0, z1, z2, dh0, dh1, dh2, H):
-    """z+ = H+ / |H+| with H+ = H z + Delta H, and the angle between z and z+ (rad).
-
-    The angle is 2 arcsin(|z+ - z| / 2) (exact for unit vectors, accurate for small kicks).
-    """
+    """z+ = H+ / |H+| with H+ = H z + Delta H, and the chord |z+ - z| (unit vectors: angle = `chord_angle`)."""
     h0, h1, h2 = H * z0 + dh0, H * z1 + dh1, H * z2 + dh2
     inv = 1.0 / math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
     n0, n1, n2 = h0 * inv, h1 * inv, h2 * inv
-    chord = math.sqrt((n0 - z0) ** 2 + (n1 - z1) ** 2 + (n2 - z2) ** 2)
-    return n0, n1, n2, 2.0 * math.asin(min(0.5 * chord, 1.0))
+    return n0, n1, n2, math.sqrt((n0 - z0) ** 2 + (n1 - z1) ** 2 + (n2 - z2) ** 2)
+
+
+@_inline
+def asin_series(x):
+    """arcsin(x) for 0 <= x < ASIN_SERIES_MAX: x + x^3/6 + 3x^5/40 + 5x^7/112 (branch-free).
+
+    The first omitted term, 35 x^9/1152, is below 3.1e-18 x there: under rounding.  The
+    kicks of a perigee pass are small, and the polynomial vectorises (math.asin does not).
+    """
+    x2 = x * x
+    return x * (1.0 + x2 * (1.0 / 6.0 + x2 * (3.0 / 40.0 + x2 * (5.0 / 112.0))))
+
+
+@_inline
+def chord_angle(chord):
+    """Angle (rad) between unit vectors a chord ``chord`` apart: 2 arcsin(chord / 2) (`asin_series` when small)."""
+    x = min(0.5 * chord, 1.0)
+    return 2.0 * asin_series(x) if x < ASIN_SERIES_MAX else 2.0 * math.asin(x)
+
+
+@_inline
+def _update(W0, W1, W2, err, z0, z1, z2, A, scale, H):
+    """Delta H (inertial, N m s), z+ and the chord of one member from W; the estimate in rad.
+
+    Delta H = scale (W_xi xi_p + W_eta eta_p + W_zeta zeta_p), scale = -1/2 rho_p sqrt(mu a)
+    (Eq. 52); A = (A00, ..., A22), the rows of Eq. (59b).
+    """
+    A00, A01, A02, A10, A11, A12, A20, A21, A22 = A
+    dh0 = scale * (W0 * A00 + W1 * A10 + W2 * A20)
+    dh1 = scale * (W0 * A01 + W1 * A11 + W2 * A21)
+    dh2 = scale * (W0 * A02 + W1 * A12 + W2 * A22)
+    n0, n1, n2, chord = new_axis(z0, z1, z2, dh0, dh1, dh2, H)
+    return dh0, dh1, dh2, n0, n1, n2, chord, abs(scale) * err / H  # rad: |delta(Delta H)| / H
 
 
 # Compiled member loops.  Explicit signatures: one compilation (at import, or loaded from the
@@ -486,67 +562,191 @@ def new_axis(z0, z1, z2, dh0, dh1, dh2, H):
 _IN1, _IN2, _IN3 = (types.Array(types.float64, ndim, "A", readonly=True) for ndim in (1, 2, 3))
 _OUT1, _OUT2 = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
 
+BLOCK = 64  # members per block of `kick_kernel`: its scratch rows (~60 x BLOCK doubles) stay in L1/L2
+# scratch rows of kick_kernel: gathered inputs, intermediate results, results
+(_Z0, _Z1, _Z2, _A00, _A01, _A02, _A10, _A11, _A12, _A20, _A21, _A22, _E, _BETA, _SCALE, _H,
+ _CU0, _CU1, _CU2, _CU3, _CL0, _CL1, _CL2, _CL3, _ZX, _ZY, _ZZ, _K1, _K2, _BOUND, _X, _D,
+ _DH0, _DH1, _DH2, _N0, _N1, _N2, _CHORD, _ERR, _ANGLE, _M0, _M1, _M2, _M3, _M4, _ROWS) = range(47)
+_RESULT_ROWS = (_DH0, _DH1, _DH2, _N0, _N1, _N2, _CHORD, _ERR)
 
-@njit(types.float64(_IN2, _IN3, _IN1, _IN1, _IN1, _IN1, _IN1, _IN2, _IN2, types.float64,
-                    _OUT2, _OUT2, _OUT2, _OUT1, _OUT1, _OUT1, _OUT2), **JIT_OPTIONS)
-def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu,
-                delta_h, delta_z, z_new, dz_norm, beta_out, err_out, z_perigee):
+
+@_jit
+def _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, shared_only):
+    """Copy members start .. start+count-1 into the scratch rows (structure of arrays), or with
+    ``shared_only`` fill the rows of the inputs that all members share (once per call)."""
+    frame_per_member = perigee_frame.shape[0] > 1
+    orbit_per_member = max(a.shape[0], e.shape[0], rho_p.shape[0], H_p.shape[0], H.shape[0]) > 1
+    coefficients_per_member = max(C_upper.shape[0], C_lower.shape[0]) > 1
+    if not shared_only:
+        for j in range(count):
+            buf[_Z0, j], buf[_Z1, j], buf[_Z2, j] = spin_axis[start + j, 0], spin_axis[start + j, 1], spin_axis[start + j, 2]
+    if frame_per_member != shared_only:
+        for j in range(count):
+            A = perigee_frame[start + j if frame_per_member else 0]
+            for r in range(3):
+                for c in range(3):
+                    buf[_A00 + 3 * r + c, j] = A[r, c]
+    if orbit_per_member != shared_only:
+        for j in range(count):
+            i = start + j
+            a_i = a[i if a.shape[0] > 1 else 0]
+            e_i = e[i if e.shape[0] > 1 else 0]
+            buf[_E, j] = e_i
+            buf[_BETA, j] = a_i * e_i / H_p[i if H_p.shape[0] > 1 else 0]  # Eq. (47)
+            buf[_SCALE, j] = -0.5 * rho_p[i if rho_p.shape[0] > 1 else 0] * math.sqrt(mu * a_i)  # Eq. (52)
+            buf[_H, j] = H[i if H.shape[0] > 1 else 0]
+    if coefficients_per_member != shared_only:
+        for j in range(count):
+            for k in range(4):
+                buf[_CU0 + k, j] = C_upper[start + j if C_upper.shape[0] > 1 else 0, k]
+                buf[_CL0 + k, j] = C_lower[start + j if C_lower.shape[0] > 1 else 0, k]
+
+
+@_jit
+def _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower):
+    """Scratch rows that differ from member to member (`_gather`'s groups), and those of `series_part`."""
+    rows = [_Z0, _Z1, _Z2]
+    if perigee_frame.shape[0] > 1:
+        rows.extend([_A00, _A01, _A02, _A10, _A11, _A12, _A20, _A21, _A22])
+    if max(a.shape[0], e.shape[0], rho_p.shape[0], H_p.shape[0], H.shape[0]) > 1:
+        rows.extend([_E, _BETA, _SCALE, _H])
+    if max(C_upper.shape[0], C_lower.shape[0]) > 1:
+        rows.extend([_CU0, _CU1, _CU2, _CU3, _CL0, _CL1, _CL2, _CL3])
+    rows.extend([_ZX, _ZY, _ZZ, _K1, _K2, _BOUND])
+    return np.array(rows)
+
+
+@njit(types.UniTuple(types.int64, 2)(_IN2, _IN3, _IN1, _IN1, _IN1, _IN1, _IN1, _IN2, _IN2, types.float64, types.float64,
+                                     _OUT2, _OUT2, _OUT1, _OUT1), **JIT_OPTIONS)
+def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, warn_tol,
+                delta_h, z_new, dz_norm, err_out):
     """Asymptotic kick of n members (the loop behind ``kick.asymptotic_kick_arrays``), into given arrays.
 
     Inputs are trusted: spin_axis (n, 3) unit vectors; perigee_frame (m, 3, 3) rotations;
     a, e, rho_p, H_p, H (m,) and C_upper, C_lower (m, 4), each with m = n or m = 1 (shared).
-    Writes delta_h, delta_z, z_new, z_perigee (n, 3) and dz_norm, beta_out, err_out (n,)
-    (meanings and units of ``kick.KickResult``; C-contiguous, shapes NOT checked here) and
-    returns max(err_out / dz_norm), for the warning of ``kick``.
+    Writes delta_h, z_new (n, 3) and dz_norm, err_out (n,) (meanings and units of
+    ``kick.KickResult``; C-contiguous, shapes NOT checked here).
+
+    Returns
+    -------
+    inaccurate : int
+        Number of members with err_out > warn_tol dz_norm (for the warning of ``kick``).
+    non_finite : int
+        Number of members with a NaN or infinity among the values written.
+
+    Notes
+    -----
+    Per block of BLOCK members, in scratch rows (structure of arrays): `_gather`; a loop that
+    LLVM vectorises (everything it calls is inlined and branch-free) of `series_part`,
+    `finish_W` and `_update` for all members; for the members with a face switch in reach,
+    compacted: `incomplete_moments` (erfc, exp: one by one), then a vectorised loop of
+    `switch_terms`, `finish_W` and `_update`; `split_rule` for the members `finish_W` flags;
+    the outputs, member by member.  A member's numbers do not depend on its block or loop.
     """
     n = spin_axis.shape[0]
-    worst = 0.0
-    for i in range(n):
-        f = i if perigee_frame.shape[0] > 1 else 0
-        cu = i if C_upper.shape[0] > 1 else 0
-        cl = i if C_lower.shape[0] > 1 else 0
-        a_i = a[i if a.shape[0] > 1 else 0]
-        e_i = e[i if e.shape[0] > 1 else 0]
-        H_i = H[i if H.shape[0] > 1 else 0]
-        beta = a_i * e_i / H_p[i if H_p.shape[0] > 1 else 0]  # Eq. (47)
-        z0, z1, z2 = spin_axis[i, 0], spin_axis[i, 1], spin_axis[i, 2]
-        A = perigee_frame[f]
-        # perigee-frame components z_xi = z . xi_p, ... (Eq. 48a)
-        zx = A[0, 0] * z0 + A[0, 1] * z1 + A[0, 2] * z2
-        zy = A[1, 0] * z0 + A[1, 1] * z1 + A[1, 2] * z2
-        zz = A[2, 0] * z0 + A[2, 1] * z1 + A[2, 2] * z2
-        W0, W1, W2, err = member_W(
-            zx, zy, zz, e_i, beta,
-            (C_upper[cu, 0], C_upper[cu, 1], C_upper[cu, 2], C_upper[cu, 3]),
-            (C_lower[cl, 0], C_lower[cl, 1], C_lower[cl, 2], C_lower[cl, 3]),
-        )
-        # Delta H = -1/2 rho_p sqrt(mu a) (W_xi xi_p + W_eta eta_p + W_zeta zeta_p)   (52)
-        scale = -0.5 * rho_p[i if rho_p.shape[0] > 1 else 0] * math.sqrt(mu * a_i)
-        dh0 = scale * (W0 * A[0, 0] + W1 * A[1, 0] + W2 * A[2, 0])
-        dh1 = scale * (W0 * A[0, 1] + W1 * A[1, 1] + W2 * A[2, 1])
-        dh2 = scale * (W0 * A[0, 2] + W1 * A[1, 2] + W2 * A[2, 2])
-        n0, n1, n2, angle = new_axis(z0, z1, z2, dh0, dh1, dh2, H_i)
-        delta_h[i, 0], delta_h[i, 1], delta_h[i, 2] = dh0, dh1, dh2
-        z_new[i, 0], z_new[i, 1], z_new[i, 2] = n0, n1, n2
-        delta_z[i, 0], delta_z[i, 1], delta_z[i, 2] = n0 - z0, n1 - z1, n2 - z2
-        z_perigee[i, 0], z_perigee[i, 1], z_perigee[i, 2] = zx, zy, zz
-        dz_norm[i] = angle
-        beta_out[i] = beta
-        err_i = abs(scale) * err / H_i  # rad: |delta(Delta H)| / H
-        err_out[i] = err_i
-        worst = max(worst, err_i / max(angle, 1e-300))
-    return worst
+    buf = np.empty((_ROWS, BLOCK))
+    cbuf = np.empty((_ROWS, BLOCK))  # the same rows for the face-switch members, compacted
+    switch = np.empty(BLOCK, dtype=np.bool_)
+    refine = np.empty(BLOCK, dtype=np.bool_)
+    crefine = np.empty(BLOCK, dtype=np.bool_)
+    index = np.empty(BLOCK, dtype=np.int64)
+    work = np.empty((7, _RULE_NODES.size))  # split_rule's
+    for scratch in (buf, cbuf):
+        _gather(scratch, 0, min(BLOCK, n), spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, True)
+    copied = _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower)
+    inaccurate, non_finite = 0, 0
+    for start in range(0, n, BLOCK):
+        count = min(BLOCK, n - start)
+        _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, False)
+        # (the loops write buf rows themselves: handing buf to an inlined function adds reference
+        # counting, which stops the vectoriser)
+        for j in range(count):  # vectorised
+            z0, z1, z2 = buf[_Z0, j], buf[_Z1, j], buf[_Z2, j]
+            A = (buf[_A00, j], buf[_A01, j], buf[_A02, j], buf[_A10, j], buf[_A11, j], buf[_A12, j],
+                 buf[_A20, j], buf[_A21, j], buf[_A22, j])
+            # perigee-frame components z_xi = z . xi_p, ... (Eq. 48a)
+            zx = A[0] * z0 + A[1] * z1 + A[2] * z2
+            zy = A[3] * z0 + A[4] * z1 + A[5] * z2
+            zz = A[6] * z0 + A[7] * z1 + A[8] * z2
+            e_j, beta_j = buf[_E, j], buf[_BETA, j]
+            K1, K2, bound, switch[j] = series_part(
+                zx, zy, zz, e_j, beta_j, (buf[_CU0, j], buf[_CU1, j], buf[_CU2, j], buf[_CU3, j]),
+                (buf[_CL0, j], buf[_CL1, j], buf[_CL2, j], buf[_CL3, j]))
+            W0, W1, W2, err, refine[j] = finish_W(zx, zy, zz, e_j, beta_j, K1, K2, bound)
+            (buf[_DH0, j], buf[_DH1, j], buf[_DH2, j], buf[_N0, j], buf[_N1, j], buf[_N2, j], buf[_CHORD, j],
+             buf[_ERR, j]) = _update(W0, W1, W2, err, z0, z1, z2, A, buf[_SCALE, j], buf[_H, j])
+            buf[_ZX, j], buf[_ZY, j], buf[_ZZ, j], buf[_K1, j], buf[_K2, j], buf[_BOUND, j] = zx, zy, zz, K1, K2, bound
+        m = 0
+        for j in range(count):  # compaction
+            index[m] = j
+            m += switch[j]
+        for k in range(m):  # the member's own inputs and its series into column k of cbuf
+            j = index[k]
+            for row in copied:
+                cbuf[row, k] = buf[row, j]
+        for k in range(m):  # vectorised: the switch points
+            cbuf[_X, k], cbuf[_D, k] = switch_distance(cbuf[_ZX, k], cbuf[_ZY, k], cbuf[_E, k],
+                                                       1.0 if cbuf[_ZY, k] >= 0.0 else -1.0)
+        for k in range(m):  # erfc, exp: one by one
+            cbuf[_M0, k], cbuf[_M1, k], cbuf[_M2, k], cbuf[_M3, k], cbuf[_M4, k] = incomplete_moments(
+                cbuf[_X, k], cbuf[_BETA, k])
+        for k in range(m):  # vectorised
+            z0, z1, z2 = cbuf[_Z0, k], cbuf[_Z1, k], cbuf[_Z2, k]
+            A = (cbuf[_A00, k], cbuf[_A01, k], cbuf[_A02, k], cbuf[_A10, k], cbuf[_A11, k], cbuf[_A12, k],
+                 cbuf[_A20, k], cbuf[_A21, k], cbuf[_A22, k])
+            zx, zy, zz, e_k, beta_k = cbuf[_ZX, k], cbuf[_ZY, k], cbuf[_ZZ, k], cbuf[_E, k], cbuf[_BETA, k]
+            c1, c2, extra = switch_terms(
+                zx, zy, zz, e_k, (cbuf[_CU0, k], cbuf[_CU1, k], cbuf[_CU2, k], cbuf[_CU3, k]),
+                (cbuf[_CL0, k], cbuf[_CL1, k], cbuf[_CL2, k], cbuf[_CL3, k]), cbuf[_D, k],
+                (cbuf[_M0, k], cbuf[_M1, k], cbuf[_M2, k], cbuf[_M3, k], cbuf[_M4, k]))
+            W0, W1, W2, err, crefine[k] = finish_W(zx, zy, zz, e_k, beta_k, cbuf[_K1, k] + c1, cbuf[_K2, k] + c2,
+                                                   cbuf[_BOUND, k] + extra)
+            (cbuf[_DH0, k], cbuf[_DH1, k], cbuf[_DH2, k], cbuf[_N0, k], cbuf[_N1, k], cbuf[_N2, k],
+             cbuf[_CHORD, k], cbuf[_ERR, k]) = _update(W0, W1, W2, err, z0, z1, z2, A, cbuf[_SCALE, k], cbuf[_H, k])
+        for k in range(m):  # back into the block
+            j = index[k]
+            refine[j] = crefine[k]
+            for row in _RESULT_ROWS:
+                buf[row, j] = cbuf[row, k]
+        for j in range(count):
+            if refine[j]:
+                W0, W1, W2, err = split_rule(
+                    buf[_ZX, j], buf[_ZY, j], buf[_ZZ, j], buf[_E, j], buf[_BETA, j],
+                    (buf[_CU0, j], buf[_CU1, j], buf[_CU2, j], buf[_CU3, j]),
+                    (buf[_CL0, j], buf[_CL1, j], buf[_CL2, j], buf[_CL3, j]), work)
+                A = (buf[_A00, j], buf[_A01, j], buf[_A02, j], buf[_A10, j], buf[_A11, j], buf[_A12, j],
+                     buf[_A20, j], buf[_A21, j], buf[_A22, j])
+                (buf[_DH0, j], buf[_DH1, j], buf[_DH2, j], buf[_N0, j], buf[_N1, j], buf[_N2, j], buf[_CHORD, j],
+                 buf[_ERR, j]) = _update(W0, W1, W2, err, buf[_Z0, j], buf[_Z1, j], buf[_Z2, j], A, buf[_SCALE, j],
+                                         buf[_H, j])
+        for j in range(count):  # vectorised: the arcsin series
+            buf[_ANGLE, j] = 2.0 * asin_series(0.5 * buf[_CHORD, j])
+        for j in range(count):
+            if buf[_CHORD, j] >= 2.0 * ASIN_SERIES_MAX:  # large kicks (rare)
+                buf[_ANGLE, j] = chord_angle(buf[_CHORD, j])
+        for j in range(count):  # the outputs (vectorised; integer counts reduce without reordering sums)
+            i = start + j
+            for k in range(3):
+                delta_h[i, k] = buf[_DH0 + k, j]
+                z_new[i, k] = buf[_N0 + k, j]
+            angle, err = buf[_ANGLE, j], buf[_ERR, j]
+            dz_norm[i] = angle
+            err_out[i] = err
+            inaccurate += err > warn_tol * angle
+            # the outputs are bounded (unit vectors, small kicks): their sum is finite iff each is
+            total = buf[_DH0, j] + buf[_DH1, j] + buf[_DH2, j] + buf[_N0, j] + buf[_N1, j] + buf[_N2, j] + angle + err
+            non_finite += not abs(total) < np.inf
+    return inaccurate, non_finite
 
 
-@njit(types.Tuple((_OUT2, _OUT2, _OUT1))(_IN2, _IN2, _IN1), **JIT_OPTIONS)
+@njit(types.Tuple((_OUT2, _OUT1))(_IN2, _IN2, _IN1), **JIT_OPTIONS)
 def axis_update_kernel(spin_axis, delta_h, H):
-    """(delta_z, spin_axis_new, delta_z_norm) of n members from Delta H (`new_axis`); H has n or 1 entries."""
+    """(spin_axis_new, delta_z_norm) of n members from Delta H (`new_axis`, `chord_angle`); H has n or 1 entries."""
     n = spin_axis.shape[0]
-    delta_z, z_new, dz_norm = np.empty((n, 3)), np.empty((n, 3)), np.empty(n)
+    z_new, dz_norm = np.empty((n, 3)), np.empty(n)
     for i in range(n):
         z0, z1, z2 = spin_axis[i, 0], spin_axis[i, 1], spin_axis[i, 2]
-        n0, n1, n2, dz_norm[i] = new_axis(z0, z1, z2, delta_h[i, 0], delta_h[i, 1], delta_h[i, 2],
-                                          H[i if H.shape[0] > 1 else 0])
-        z_new[i, 0], z_new[i, 1], z_new[i, 2] = n0, n1, n2
-        delta_z[i, 0], delta_z[i, 1], delta_z[i, 2] = n0 - z0, n1 - z1, n2 - z2
-    return delta_z, z_new, dz_norm
+        z_new[i, 0], z_new[i, 1], z_new[i, 2], chord = new_axis(z0, z1, z2, delta_h[i, 0], delta_h[i, 1],
+                                                                delta_h[i, 2], H[i if H.shape[0] > 1 else 0])
+        dz_norm[i] = chord_angle(chord)
+    return z_new, dz_norm

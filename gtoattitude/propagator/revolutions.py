@@ -568,8 +568,8 @@ class _Loop:
             coeffs = self.coefficients if isinstance(sel, slice) else _take_coefficients(self.coefficients, self.n, sel)
             r = kick_from_coefficients(coeffs, a=a, e=e, perigee_frame=frame, rho_p=rho_p, H_p=H_p, spin_axis=z,
                                        angular_momentum=H, mu=model.mu, method="quadrature")
-            return KickArrays(r.delta_h, r.delta_z, r.spin_axis_new, r.delta_z_norm, r.beta, r.error_estimate,
-                              r.spin_axis_perigee)
+            return KickArrays(r.delta_h, r.spin_axis_new, r.delta_z_norm, r.error_estimate, r.spin_axis,
+                              r.perigee_frame, r.beta)
         upper, lower = self.C_upper, self.C_lower
         if upper.shape[0] > 1 and not isinstance(sel, slice):
             upper, lower = upper[sel], lower[sel]

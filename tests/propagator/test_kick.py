@@ -14,7 +14,7 @@ from gtoattitude.propagator.kick import (
     asymptotic_kick_arrays,
     coefficient_arrays,
     cone_clock_angles,
-    empty_kick_arrays,
+    empty_kick_buffers,
     kick_from_coefficients,
     perigee_density,
     spin_axis_from_cone_clock,
@@ -202,9 +202,9 @@ def test_kick_arrays_shared_and_per_member_inputs_agree():
 def test_out_buffers_give_the_same_results_and_are_reused():
     z = _axis(np.radians([20.0, 89.0, 150.0, 163.0]), np.radians([0.0, 45.0, 300.0, 10.0])).reshape(2, 2, 3)
     fresh = _kick(z)
-    buffers = empty_kick_arrays(4)
+    buffers = empty_kick_buffers(4)
     reused = _kick(z, out=buffers)
-    assert reused.delta_z.shape == (2, 2, 3) and np.shares_memory(reused.delta_z, buffers.delta_z)
+    assert reused.delta_z.shape == (2, 2, 3) and np.shares_memory(reused.spin_axis_new, buffers.spin_axis_new)
     for name in ("delta_h", "delta_z", "spin_axis_new", "delta_z_norm", "beta", "error_estimate", "spin_axis_perigee"):
         np.testing.assert_array_equal(getattr(reused, name), getattr(fresh, name), err_msg=name)  # same arithmetic
     flat = z.reshape(4, 3)
@@ -217,9 +217,9 @@ def test_out_buffers_give_the_same_results_and_are_reused():
 
 def test_out_buffers_rejected_when_wrong():
     with pytest.raises(ValueError, match=r"out.delta_z_norm must have shape \(2,\), got shape \(3,\)"):
-        _kick(_axis([0.3, 0.5], 0.0), out=empty_kick_arrays(2)._replace(delta_z_norm=np.empty(3)))
+        _kick(_axis([0.3, 0.5], 0.0), out=empty_kick_buffers(2)._replace(delta_z_norm=np.empty(3)))
     with pytest.raises(ValueError, match="out is only supported by method='asymptotic'"):
-        _kick(_axis(0.3, 0.0), "quadrature", out=empty_kick_arrays(1))
+        _kick(_axis(0.3, 0.0), "quadrature", out=empty_kick_buffers(1))
 
 
 def test_kick_result_rejects_non_finite_fields():
@@ -228,6 +228,64 @@ def test_kick_result_rejects_non_finite_fields():
     fields["error_estimate"] = np.array(np.nan)
     with pytest.raises(ValueError, match="KickResult.error_estimate must be finite"):
         KickResult(**fields)
+
+
+def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them():
+    # the kernel vouches for finiteness (KickResult then skips its scan): a NaN axis must be counted
+    from gtoattitude.propagator.kick import _kick_arrays
+
+    z = _axis(np.radians([30.0, 60.0, 100.0]), 0.2)
+    z[1] = np.nan
+    up, lo = coefficient_arrays(COEFFS)
+    shared = [np.array([v]) for v in (A, E, RHO_P, 37.5e3, H)]
+    out, inaccurate, finite = _kick_arrays(z, np.eye(3)[None], *shared, up, lo, 3.986004418e14, None)
+    assert not finite and np.isfinite(out.delta_z_norm[[0, 2]]).all()
+
+
+def test_a_member_does_not_depend_on_its_block_or_neighbours():
+    # the kernel works in blocks with compacted face-switch and refined members: each member's numbers
+    # must be those it gets alone (bit for bit), whatever its position
+    rng = np.random.default_rng(21)
+    n = 700
+    z = _axis(np.radians(rng.uniform(1.0, 179.0, n)), rng.uniform(-np.pi, np.pi, n))
+    H_p = rng.uniform(20e3, 60e3, n)
+    whole = _kick(z, H_p=H_p)
+    order = rng.permutation(n)
+    shuffled = _kick(z[order], H_p=H_p[order])
+    for name in ("delta_h", "spin_axis_new", "delta_z_norm", "error_estimate"):
+        np.testing.assert_array_equal(getattr(shuffled, name), getattr(whole, name)[order], err_msg=name)
+    for k in rng.choice(n, 25, replace=False):
+        alone = _kick(z[k], H_p=H_p[k])
+        np.testing.assert_array_equal(alone.delta_h, whole.delta_h[k])
+        np.testing.assert_array_equal(alone.error_estimate, whole.error_estimate[k])
+
+
+@pytest.mark.slow
+def test_members_near_the_axial_reach_keep_an_honest_estimate():
+    # AXIAL_REACH = 2.75 (was 3): members whose nearest branch point of f lies 2.75-3.2 Gaussian widths
+    # from perigee now keep the series unless its estimate exceeds 0.1 %; against quadrature the
+    # estimate must still bound the error, and the kept members must meet the 0.1 % criterion
+    from gtoattitude.propagator import laplace
+
+    rng = np.random.default_rng(5)
+    for e, beta in ((0.73, 300.0), (0.73, 2000.0), (0.5, 700.0), (0.9, 150.0)):
+        lam = np.radians(rng.uniform(3.0, 40.0, 40000))
+        lam = np.where(rng.random(lam.size) < 0.5, lam, np.pi - lam)
+        z = _axis(lam, rng.uniform(-np.pi, np.pi, lam.size))
+        s_e = math.sqrt(1 - e * e)
+        t = -s_e * z[:, 0] / z[:, 1]
+        c = 1 / np.sqrt(1 + t * t)
+        h2 = (c * (z[:, 1] + s_e * z[:, 0] * t)) ** 2
+        reach = np.sqrt(0.5 * beta * (2 * (1 - c) + z[:, 2] ** 2 * (1 - (e * c) ** 2) / h2))
+        pick = np.flatnonzero((reach > laplace.AXIAL_REACH) & (reach < 3.2))[:40]
+        assert pick.size == 40
+        a = (6378.137e3 + 200e3) / (1 - e)  # 200 km perigee
+        fast = _kick(z[pick], H_p=a * e / beta, e=e, a=a)
+        ref = _kick(z[pick], "quadrature", H_p=a * e / beta, e=e, a=a)
+        err = np.linalg.norm(fast.delta_z - ref.delta_z, axis=-1)
+        assert np.all(err <= fast.error_estimate + ref.error_estimate), (e, beta)
+        kept = fast.error_estimate <= laplace.REFINE_TOL * fast.delta_z_norm
+        assert np.all(err[kept] <= ACCURACY_INNER * fast.delta_z_norm[kept]), (e, beta)
 
 
 def test_perigee_density_at_the_geodetic_perigee():

@@ -96,10 +96,45 @@ def test_split_rule_segment_matches_quad():
     z_xi, z_eta, z_zeta = np.sin(lam) * np.cos(mu), np.cos(lam), np.sin(lam) * np.sin(mu)
     s_e, beta = np.sqrt(1 - E_TABLE3**2), 474.0
     a, b = -0.05, 0.1
-    rule = laplace._segment_rule(a, b, z_xi, z_eta, z_zeta, E_TABLE3, s_e, beta, C, C)
+    rule = laplace._segment_rule(np.tan(a / 2), np.tan(b / 2), z_xi, z_eta, z_zeta, E_TABLE3, s_e, beta, C, C,
+                                 np.empty((7, 21)))  # u = tan(E/2)
     for k in range(3):
-        ref = quad(lambda E: laplace.integrand(np.cos(E), np.sin(E), z_xi, z_eta, z_zeta, E_TABLE3, s_e, beta, C, C)[k],
+        ref = quad(lambda E: laplace.integrand(np.cos(E), np.sin(E), z_xi, z_eta, z_zeta, E_TABLE3, s_e, C, C,
+                                               np.exp(-beta * (1 - np.cos(E))))[k],
                    a, b, epsabs=0, epsrel=1e-13)[0]
         np.testing.assert_allclose(rule[k], ref, rtol=1e-10)  # 21 mapped Kronrod nodes on a smooth segment
         # the estimate |Kronrod - Gauss| of split_rule over-estimates the Kronrod error
         assert abs(rule[k] - ref) <= abs(rule[k] - rule[3 + k]) < 1e-3 * abs(ref)
+
+
+def test_chord_angle_matches_arcsin_on_both_branches():
+    # independent computation: numpy's arcsin; the series branch (chord < 0.02) is exact to rounding
+    chord = np.concatenate([np.geomspace(1e-12, 2 * laplace.ASIN_SERIES_MAX, 2000, endpoint=False),
+                            np.linspace(2 * laplace.ASIN_SERIES_MAX, 2.0, 500)])
+    ref = 2.0 * np.arcsin(0.5 * chord)
+    got = np.array([laplace.chord_angle(c) for c in chord])
+    np.testing.assert_allclose(got, ref, rtol=4e-16, atol=0)
+
+
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")  # components that vanish by symmetry
+def test_split_rule_in_u_matches_quad_at_small_and_large_beta():
+    # independent computation: scipy quad over E of the integrand, split at the same points; the
+    # rule integrates over u = tan(E/2) (window capped at WINDOW_MAX for beta < 25)
+    from scipy.integrate import quad
+
+    work = np.empty((7, 21))
+    for beta in (22.5, 30.0, 474.0, 3000.0):
+        for lam_deg, mu_deg in ((3.0, 10.0), (178.0, 90.0), (60.0, 200.0)):
+            lam, mu = np.radians(lam_deg), np.radians(mu_deg)
+            z = (np.sin(lam) * np.cos(mu), np.cos(lam), np.sin(lam) * np.sin(mu))
+            W = laplace.split_rule(*z, E_TABLE3, beta, C, C, work)
+            s_e = np.sqrt(1 - E_TABLE3**2)
+            E1 = np.arccos(max(1 - 60.0 / beta, -1.0))  # a wider window than the rule's
+            points = [p for p in (laplace.face_switch_point(z[0], z[1], E_TABLE3),
+                                  laplace.closest_approach(z[0], z[1], E_TABLE3), 0.0) if -E1 < p < E1]
+            scale = np.linalg.norm(W[:3])
+            for k in range(3):
+                ref = quad(lambda E: laplace.integrand(np.cos(E), np.sin(E), *z, E_TABLE3, s_e, C, C,
+                                                       np.exp(-beta * (1 - np.cos(E))))[k],
+                           -E1, E1, points=points, epsabs=1e-14 * scale, epsrel=1e-11, limit=200)[0]
+                assert abs(W[k] - ref) <= max(W[3], 1e-12 * scale), (beta, lam_deg, mu_deg, k)
