@@ -293,7 +293,9 @@ def _kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C
                 raise ValueError(f"out.{name} must have shape {expected}, got shape {arr.shape}")
     inaccurate, non_finite = laplace.kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum,
                                                  C_upper, C_lower, float(mu), WARN_TOL, *out)
-    beta = np.broadcast_to(a * e / H_p, (n,))  # Eq. (47), as in the kernel
+    beta = a * e / H_p  # Eq. (47), as in the kernel
+    if beta.shape[0] != n:
+        beta = np.broadcast_to(beta, (n,))
     return KickArrays(*out, spin_axis, perigee_frame, beta), inaccurate > 0, non_finite == 0
 
 

@@ -605,15 +605,18 @@ def _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_
 @_jit
 def _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower):
     """Scratch rows that differ from member to member (`_gather`'s groups), and those of `series_part`."""
-    rows = [_Z0, _Z1, _Z2]
-    if perigee_frame.shape[0] > 1:
-        rows.extend([_A00, _A01, _A02, _A10, _A11, _A12, _A20, _A21, _A22])
-    if max(a.shape[0], e.shape[0], rho_p.shape[0], H_p.shape[0], H.shape[0]) > 1:
-        rows.extend([_E, _BETA, _SCALE, _H])
-    if max(C_upper.shape[0], C_lower.shape[0]) > 1:
-        rows.extend([_CU0, _CU1, _CU2, _CU3, _CL0, _CL1, _CL2, _CL3])
-    rows.extend([_ZX, _ZY, _ZZ, _K1, _K2, _BOUND])
-    return np.array(rows)
+    frame = perigee_frame.shape[0] > 1
+    orbit = max(a.shape[0], e.shape[0], rho_p.shape[0], H_p.shape[0], H.shape[0]) > 1
+    coefficients = max(C_upper.shape[0], C_lower.shape[0]) > 1
+    rows = np.empty(_BOUND + 1, dtype=np.int64)
+    count = 0
+    for row in range(_BOUND + 1):
+        if ((_A00 <= row <= _A22 and not frame) or (_E <= row <= _H and not orbit)
+                or (_CU0 <= row <= _CL3 and not coefficients)):
+            continue
+        rows[count] = row
+        count += 1
+    return rows[:count]
 
 
 @njit(types.UniTuple(types.int64, 2)(_IN2, _IN3, _IN1, _IN1, _IN1, _IN1, _IN1, _IN2, _IN2, types.float64, types.float64,
@@ -644,11 +647,10 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
     the outputs, member by member.  A member's numbers do not depend on its block or loop.
     """
     n = spin_axis.shape[0]
-    buf = np.empty((_ROWS, BLOCK))
-    cbuf = np.empty((_ROWS, BLOCK))  # the same rows for the face-switch members, compacted
-    switch = np.empty(BLOCK, dtype=np.bool_)
-    refine = np.empty(BLOCK, dtype=np.bool_)
-    crefine = np.empty(BLOCK, dtype=np.bool_)
+    scratch = np.empty((2, _ROWS, BLOCK))
+    buf, cbuf = scratch[0], scratch[1]  # cbuf: the same rows for the face-switch members, compacted
+    flags = np.empty((3, BLOCK), dtype=np.bool_)
+    switch, refine, crefine = flags[0], flags[1], flags[2]
     index = np.empty(BLOCK, dtype=np.int64)
     work = np.empty((7, _RULE_NODES.size))  # split_rule's
     for scratch in (buf, cbuf):
