@@ -13,7 +13,7 @@ Methods
     the near-axial rule of ``gtoattitude.propagator.laplace`` (docs/design/asymptotic-kick.md),
     compiled with numba and looped over the members (`asymptotic_kick_arrays`; speed in
     docs/design/asymptotic-kick.md, section 7, from scripts/bench_kick.py).
-    Error vs quadrature <= 2.5e-4 |Delta z| for lam_p in [5, 175] deg, beta = 474-697.
+    Error vs quadrature <= 3.8e-4 |Delta z| for lam_p in [5, 175] deg, beta = 474-697.
 "quadrature"
     scipy.integrate.quad_vec of Eq. (52) with the torque of Eq. (43b) (``generic_torque``)
     along the exact Keplerian velocity, over the arc where rho > 1e-9 rho_p, split at the
@@ -276,7 +276,7 @@ def asymptotic_kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_m
 
 
 def empty_kick_buffers(n: int) -> KickBuffers:
-    """Uninitialised `KickBuffers` for n members: the ``out`` of `asymptotic_kick_arrays` and `kick_from_coefficients`."""
+    """Uninitialised `KickBuffers` for n members: ``out`` of `asymptotic_kick_arrays`, `kick_from_coefficients`."""
     return KickBuffers(np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n))
 
 

@@ -134,7 +134,8 @@ def _series_even(C, z_xi, z_eta, sigma, e):
     A0 = (1.0 + e) * (C0 * inv_s + C1 + C2 * sigma + C3 * z_eta)
     # A2 = gamma_11 / 2 (sympy, docs/design/asymptotic-kick.md)
     A2 = (
-        C0 * (-(3.0 * e - 1.0) * 0.125 * inv_s - (s2 * (1.0 + 2.0 * X) - 3.0 * X) * inv_s2 * inv_s2 * inv_s * (0.5 * inv_t))
+        C0 * (-(3.0 * e - 1.0) * 0.125 * inv_s
+              - (s2 * (1.0 + 2.0 * X) - 3.0 * X) * inv_s2 * inv_s2 * inv_s * (0.5 * inv_t))
         + C1 * (3.0 * e2 - 4.0 * e - 3.0) * inv_8t
         + C2 * (s4 * (3.0 * e2 - 4.0 * e - 7.0) + 4.0 * (s2 - X)) * inv_s2 * inv_s * inv_8t
         + C3 * z_eta * (1.0 + e) * (3.0 * e - 7.0) * inv_8t
@@ -412,8 +413,8 @@ def near_axial(z_xi, z_eta, z_zeta, e, beta):
     h2 = h_prime * h_prime  # h^2 + h'^2 = z_xi^2 s_e^2 + z_eta^2: h2 = 0 only for z = +-zeta_p (far from v)
     p = 1.0 - (e * c) ** 2
     dist2 = 2.0 * (1.0 - c) + z_zeta * z_zeta * p / h2
-    # branch-free (it runs in the vectorised loop): h2 = 0 gives dist2 = inf, and z_eta = 0 (E0 = +-pi/2,
-    # far from perigee) gives h2 = 0 * inf = NaN; both compare False
+    # branch-free (it runs in the vectorised loop): z_eta = 0 (E0 = +-pi/2, far from perigee) gives c = 0 and
+    # h2 = 0, so dist2 = inf (or 0/0 = NaN for z_zeta = 0), and both compare False
     return 0.5 * beta * dist2 < AXIAL_REACH**2
 
 
@@ -579,7 +580,8 @@ def _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_
     coefficients_per_member = max(C_upper.shape[0], C_lower.shape[0]) > 1
     if not shared_only:
         for j in range(count):
-            buf[_Z0, j], buf[_Z1, j], buf[_Z2, j] = spin_axis[start + j, 0], spin_axis[start + j, 1], spin_axis[start + j, 2]
+            i = start + j
+            buf[_Z0, j], buf[_Z1, j], buf[_Z2, j] = spin_axis[i, 0], spin_axis[i, 1], spin_axis[i, 2]
     if frame_per_member != shared_only:
         for j in range(count):
             A = perigee_frame[start + j if frame_per_member else 0]
@@ -653,8 +655,8 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
     switch, refine, crefine = flags[0], flags[1], flags[2]
     index = np.empty(BLOCK, dtype=np.int64)
     work = np.empty((7, _RULE_NODES.size))  # split_rule's
-    for scratch in (buf, cbuf):
-        _gather(scratch, 0, min(BLOCK, n), spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, True)
+    for rows in (buf, cbuf):
+        _gather(rows, 0, min(BLOCK, n), spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, True)
     copied = _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower)
     inaccurate, non_finite = 0, 0
     for start in range(0, n, BLOCK):
@@ -726,7 +728,7 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
         for j in range(count):
             if buf[_CHORD, j] >= 2.0 * ASIN_SERIES_MAX:  # large kicks (rare)
                 buf[_ANGLE, j] = chord_angle(buf[_CHORD, j])
-        for j in range(count):  # the outputs (vectorised; integer counts reduce without reordering sums)
+        for j in range(count):  # the outputs; integer counts (no floating-point reduction to reorder)
             i = start + j
             for k in range(3):
                 delta_h[i, k] = buf[_DH0 + k, j]

@@ -49,12 +49,12 @@ own indices at the reference perigee).  The Sun position of a pass is computed o
 Sun direction and the shadow.
 
 Performance (``scripts/bench_propagate.py``, 2-core machine shared with other jobs):
-one satellite x 1000 revolutions (MARECS-A) 27 ms, of which 5 ms in the kick (target 50 ms;
-was 1.2 s); 1e5 members x 100 revolutions with variability 2.9 s at lambda_p = 90 deg (2.1 s
-in the kick; 4.0 s for the first large run of a process, which also touches fresh memory)
-and 1.5 s with the MARECS-A axis (target 5 s; were 18.7 s and ~166 s); the same with
-NRLMSIS 2.1 (one fly-through call) 3.2 s.  The remaining loop cost is ~20 us per pass plus
-~80 ns per member-pass (mostly the per-block density draws and first-touch writes of the records).
+one satellite x 1000 revolutions (MARECS-A) 33 ms, of which 5 ms in the kick (target 50 ms;
+was 1.2 s); 1e5 members x 100 revolutions with variability 1.4 s at lambda_p = 90 deg (0.9 s
+in the kick; 2.9 s for the first large run of a process, which also touches fresh memory)
+and 1.0 s with the MARECS-A axis (target 5 s; were 18.7 s and ~166 s); the same with
+NRLMSIS 2.1 (one fly-through call) 1.4 s.  The remaining loop cost is ~25 us per pass plus
+~55 ns per member-pass (mostly the per-block density draws and first-touch writes of the records).
 """
 
 from __future__ import annotations
