@@ -84,7 +84,8 @@ def _ensemble(rng, n, lam_range_deg):
     return zp @ frame, frame
 
 
-def _time(fn, repeat=3):
+def _time(fn, repeat=7):
+    """Best of ``repeat`` wall-clock runs, s (the machine is shared: the minimum is the repeatable figure)."""
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()

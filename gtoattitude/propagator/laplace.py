@@ -54,6 +54,7 @@ import math
 
 import numpy as np
 from numba import njit, types
+from numba.extending import overload
 
 SERIES_SAFETY = 2.0  # estimate = 2 x (first omitted term + its progression guess); calibrated by
 # tests/propagator/test_kick.py::test_error_estimate_bounds_error_on_random_grid (never below the error)
@@ -604,6 +605,19 @@ def _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_
                 buf[_CL0 + k, j] = C_lower[start + j if C_lower.shape[0] > 1 else 0, k]
 
 
+def _at(x, j):
+    """x[j] of a scratch row, or x itself where all members share the value (compiled: `_at_overload`)."""
+    return x if np.ndim(x) == 0 else x[j]
+
+
+@overload(_at, inline="always")
+def _at_overload(x, j):
+    """`_at` in compiled code: one specialisation for a float, one for a row."""
+    if isinstance(x, types.Float):
+        return lambda x, j: x
+    return lambda x, j: x[j]
+
+
 @_jit
 def _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower):
     """Scratch rows that differ from member to member (`_gather`'s groups), and those of `series_part`."""
@@ -643,7 +657,9 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
     -----
     Per block of BLOCK members, in scratch rows (structure of arrays): `_gather`; a loop that
     LLVM vectorises (everything it calls is inlined and branch-free) of `series_part`,
-    `finish_W` and `_update` for all members; for the members with a face switch in reach,
+    `finish_W` and `_update` for all members (a closure, inlined twice: with e one float when
+    all members share it, so that LLVM hoists the e-only terms, or e's scratch row); for the
+    members with a face switch in reach,
     compacted: `incomplete_moments` (erfc, exp: one by one), then a vectorised loop of
     `switch_terms`, `finish_W` and `_update`; `split_rule` for the members `finish_W` flags;
     the outputs, member by member.  A member's numbers do not depend on its block or loop.
@@ -658,28 +674,37 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
     for rows in (buf, cbuf):
         _gather(rows, 0, min(BLOCK, n), spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, True)
     copied = _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower)
+    e_shared = e.shape[0] == 1
     inaccurate, non_finite = 0, 0
     for start in range(0, n, BLOCK):
         count = min(BLOCK, n - start)
         _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, False)
         # (the loops write buf rows themselves: handing buf to an inlined function adds reference
         # counting, which stops the vectoriser)
-        for j in range(count):  # vectorised
-            z0, z1, z2 = buf[_Z0, j], buf[_Z1, j], buf[_Z2, j]
-            A = (buf[_A00, j], buf[_A01, j], buf[_A02, j], buf[_A10, j], buf[_A11, j], buf[_A12, j],
-                 buf[_A20, j], buf[_A21, j], buf[_A22, j])
-            # perigee-frame components z_xi = z . xi_p, ... (Eq. 48a)
-            zx = A[0] * z0 + A[1] * z1 + A[2] * z2
-            zy = A[3] * z0 + A[4] * z1 + A[5] * z2
-            zz = A[6] * z0 + A[7] * z1 + A[8] * z2
-            e_j, beta_j = buf[_E, j], buf[_BETA, j]
-            K1, K2, bound, switch[j] = series_part(
-                zx, zy, zz, e_j, beta_j, (buf[_CU0, j], buf[_CU1, j], buf[_CU2, j], buf[_CU3, j]),
-                (buf[_CL0, j], buf[_CL1, j], buf[_CL2, j], buf[_CL3, j]))
-            W0, W1, W2, err, refine[j] = finish_W(zx, zy, zz, e_j, beta_j, K1, K2, bound)
-            (buf[_DH0, j], buf[_DH1, j], buf[_DH2, j], buf[_N0, j], buf[_N1, j], buf[_N2, j], buf[_CHORD, j],
-             buf[_ERR, j]) = _update(W0, W1, W2, err, z0, z1, z2, A, buf[_SCALE, j], buf[_H, j])
-            buf[_ZX, j], buf[_ZY, j], buf[_ZZ, j], buf[_K1, j], buf[_K2, j], buf[_BOUND, j] = zx, zy, zz, K1, K2, bound
+        def series_loop(e_src):
+            """The vectorised loop; numba inlines this closure at each call (e_src a float or buf's row)."""
+            for j in range(count):
+                z0, z1, z2 = buf[_Z0, j], buf[_Z1, j], buf[_Z2, j]
+                A = (buf[_A00, j], buf[_A01, j], buf[_A02, j], buf[_A10, j], buf[_A11, j], buf[_A12, j],
+                     buf[_A20, j], buf[_A21, j], buf[_A22, j])
+                # perigee-frame components z_xi = z . xi_p, ... (Eq. 48a)
+                zx = A[0] * z0 + A[1] * z1 + A[2] * z2
+                zy = A[3] * z0 + A[4] * z1 + A[5] * z2
+                zz = A[6] * z0 + A[7] * z1 + A[8] * z2
+                e_j, beta_j = _at(e_src, j), buf[_BETA, j]
+                K1, K2, bound, switch[j] = series_part(
+                    zx, zy, zz, e_j, beta_j, (buf[_CU0, j], buf[_CU1, j], buf[_CU2, j], buf[_CU3, j]),
+                    (buf[_CL0, j], buf[_CL1, j], buf[_CL2, j], buf[_CL3, j]))
+                W0, W1, W2, err, refine[j] = finish_W(zx, zy, zz, e_j, beta_j, K1, K2, bound)
+                (buf[_DH0, j], buf[_DH1, j], buf[_DH2, j], buf[_N0, j], buf[_N1, j], buf[_N2, j], buf[_CHORD, j],
+                 buf[_ERR, j]) = _update(W0, W1, W2, err, z0, z1, z2, A, buf[_SCALE, j], buf[_H, j])
+                buf[_ZX, j], buf[_ZY, j], buf[_ZZ, j] = zx, zy, zz
+                buf[_K1, j], buf[_K2, j], buf[_BOUND, j] = K1, K2, bound
+
+        if e_shared:  # e a constant of the loop: LLVM hoists what depends on e alone
+            series_loop(e[0])
+        else:
+            series_loop(buf[_E])
         m = 0
         for j in range(count):  # compaction
             index[m] = j

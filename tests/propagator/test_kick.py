@@ -258,6 +258,10 @@ def test_a_member_does_not_depend_on_its_block_or_neighbours():
         alone = _kick(z[k], H_p=H_p[k])
         np.testing.assert_array_equal(alone.delta_h, whole.delta_h[k])
         np.testing.assert_array_equal(alone.error_estimate, whole.error_estimate[k])
+    # a shared eccentricity is a loop constant of its own compiled loop: same numbers as one per member
+    per_member_e = _kick(z, H_p=H_p, e=np.full(n, E))
+    for name in ("delta_h", "spin_axis_new", "delta_z_norm", "error_estimate"):
+        np.testing.assert_array_equal(getattr(per_member_e, name), getattr(whole, name), err_msg=name)
 
 
 @pytest.mark.slow
