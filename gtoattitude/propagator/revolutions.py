@@ -49,7 +49,7 @@ own indices at the reference perigee).  The Sun position of a pass is computed o
 Sun direction and the shadow.
 
 Performance (``scripts/bench_propagate.py``, 2-core machine shared with other jobs):
-one satellite x 1000 revolutions (MARECS-A) 33 ms, of which 5 ms in the kick (target 50 ms;
+one satellite x 1000 revolutions (MARECS-A) 29 ms, of which 5 ms in the kick (target 50 ms;
 was 1.2 s); 1e5 members x 100 revolutions with variability 1.4 s at lambda_p = 90 deg (0.9 s
 in the kick; 2.9 s for the first large run of a process, which also touches fresh memory)
 and 1.0 s with the MARECS-A axis (target 5 s; were 18.7 s and ~166 s); the same with
@@ -73,7 +73,8 @@ from ..models.sun import in_eclipse, sun_aspect_angle, sun_position
 from ..models.variability import DensityVariability
 from . import j2
 from .drag_decay import drag_decay_per_pass
-from .kick import MIN_PERIGEE_ALTITUDE, WARN_TOL, KickArrays, asymptotic_kick_arrays, kick_from_coefficients
+from .kick import (MIN_PERIGEE_ALTITUDE, WARN_TOL, KickArrays, asymptotic_kick_arrays, cone_clock_angles,
+                   kick_from_coefficients)
 from .orbit import KeplerElements, perigee_frame, perigee_position, propagate_kepler
 from .state import ACTIVE, END_EPOCH, REENTERED, EnsembleState
 
@@ -112,13 +113,26 @@ RECORD_FIELDS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
 }
 """Every per-pass quantity :func:`propagate_ensemble` can record: arrays (n_passes, N, ...)."""
 
+class _KickRecord:
+    """One kick's recordable quantities (``kick.KickArrays``); the cone and clock angles computed once."""
+
+    def __init__(self, kick: KickArrays):
+        self.kick = kick
+        self._angles = None
+
+    def cone_clock(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lam_p, mu_p) of Eq. (48), from the axis in the perigee frame (one rotation per kick)."""
+        if self._angles is None:
+            self._angles = cone_clock_angles(self.kick.spin_axis_perigee)
+        return self._angles
+
+
 _KICK_FIELDS = {
-    "delta_z": lambda k: k.delta_z, "delta_z_norm": lambda k: k.delta_z_norm, "beta": lambda k: k.beta,
-    "lam_p": lambda k: np.arccos(np.clip(k.spin_axis_perigee[:, 1], -1.0, 1.0)),  # Eq. (48)
-    "mu_p": lambda k: np.arctan2(k.spin_axis_perigee[:, 2], k.spin_axis_perigee[:, 0]),
-    "kick_error_estimate": lambda k: k.error_estimate,
+    "delta_z": lambda r: r.kick.delta_z, "delta_z_norm": lambda r: r.kick.delta_z_norm, "beta": lambda r: r.kick.beta,
+    "lam_p": lambda r: r.cone_clock()[0], "mu_p": lambda r: r.cone_clock()[1],
+    "kick_error_estimate": lambda r: r.kick.error_estimate,
 }
-"""Record fields that come from the kick, from its ``kick.KickArrays``."""
+"""Record fields that come from the kick, from a `_KickRecord` of its ``kick.KickArrays``."""
 _PASS_FIELDS = {"epoch": "epoch", "osculating_elements": "osc", "altitude": "alt", "latitude": "lat",
                 "longitude": "lon", "local_solar_time": "lst", "sun_direction": "sun", "eclipse": "eclipse"}
 """Record fields that are properties of the pass (the orbit), with their key in the geometry dict."""
@@ -622,8 +636,9 @@ class _Loop:
                 out = self.kick_members(sel, osc_a[k:k + 1], osc_e[k:k + 1], frame[k:k + 1], rho_eff[sel],
                                         H_p[k][sel], cur.z[sel], H)
                 cur.z[sel] = out.spin_axis_new
+                view = _KickRecord(out)
                 for name in kicked:
-                    rec[name][k][sel] = _KICK_FIELDS[name](out)
+                    rec[name][k][sel] = _KICK_FIELDS[name](view)
             if after is not None:
                 after[k] = cur.z
             if progress is not None:
@@ -712,6 +727,7 @@ class _Loop:
     def write(self, k, cur: _Members, geo: dict, sel, go, all_go: bool, kick, rho_eff, H_p, factor) -> None:
         """Row k of every recorded field; members that did not make the pass repeat row k - 1."""
         rec, z = self.records, cur.z
+        view = None if kick is None else _KickRecord(kick)
         for name, out in rec.items():
             row = out[k]
             if name in _PASS_FIELDS:  # shared orbit: shape (1,), broadcast on writing
@@ -719,8 +735,8 @@ class _Loop:
             elif name in _KICK_FIELDS:
                 if not all_go:
                     row[...] = 0.0
-                if kick is not None:
-                    row[sel] = _KICK_FIELDS[name](kick)
+                if view is not None:
+                    row[sel] = _KICK_FIELDS[name](view)
             elif name == "mean_elements":
                 for j, f in enumerate(("a", "e", "i", "raan", "argp")):
                     row[:, j] = geo[f]
