@@ -69,8 +69,11 @@ KRONROD_EXTRA_NODES = (0.995657163025808080735527280689003, 0.930157491355708226
                        0.780817726586416897063717578345042, 0.562757134668604683339000099272694,
                        0.294392862701460198131126603103866)
 AXIAL_REACH = 2.75  # members whose nearest branch point of f lies within AXIAL_REACH Gaussian widths are refined;
-# beyond it the series estimate still bounds the error (>= 1.5x at 2.75-3 widths, docs/design/asymptotic-kick.md
-# section 5; tests/propagator/test_kick.py::test_members_near_the_axial_reach_keep_an_honest_estimate)
+# beyond it the series and its estimate (with the branch-point term) serve (docs/design/asymptotic-kick.md sections
+# 3 and 5; tests/propagator/test_kick.py::test_members_near_the_axial_reach_keep_an_honest_estimate)
+BRANCH_POINT_SHARE = 2e-3  # -, estimate term BRANCH_POINT_SHARE |W| exp(-r^2/2) for a branch point r widths out:
+# the series estimate misses that contribution (it fell to 0.24x the error at r ~ 3, mu_p ~ +-90 deg); the largest
+# share needed in a survey was 4.4e-4 (docs/design/asymptotic-kick.md section 3)
 ASIN_SERIES_MAX = 0.01  # `chord_angle` uses the arcsin series below it (kicks < 0.02 rad)
 SWITCH_REACH = 5.0  # face switches with |s*| sqrt(beta/2) > SWITCH_REACH are ignored (erfc(5) = 1.5e-12)
 
@@ -398,13 +401,14 @@ def closest_approach(z_xi, z_eta, e):
 
 
 @_inline
-def near_axial(z_xi, z_eta, z_zeta, e, beta):
-    """True where a branch point of f (Eq. 49d) lies within AXIAL_REACH Gaussian widths of perigee.
+def axial_distance2(z_xi, z_eta, z_zeta, e, beta):
+    """(distance of the nearest branch point of f (Eq. 49d) from perigee, in Gaussian widths)^2.
 
     Near E0 (`closest_approach`), f^2 = z_zeta^2 p + h^2 with h ~ h'(E0) (E - E0): the branch
-    points sit at E0 +- i |z_zeta| sqrt(p) / |h'|.  Within reach, the Taylor series in s is
-    either slowly convergent or (z_zeta = 0: f = |h| has a kink) blind to the singularity, so
-    its error estimate cannot be trusted.
+    points sit at E0 +- i |z_zeta| sqrt(p) / |h'|; in s = 2 sin(E/2) their squared distance
+    from perigee is ~ 2 (1 - cos E0) + z_zeta^2 p / h'^2, in widths (beta/2) times that.
+    Branch-free; inf or NaN (both compare False) where there is no closest approach near
+    perigee.
     """
     s_e = math.sqrt(1.0 - e * e)
     # algebraic in t = tan E0 (|E0| <= pi/2): cos E0 = 1/sqrt(1 + t^2), s0^2 = 2 (1 - cos E0)
@@ -413,10 +417,18 @@ def near_axial(z_xi, z_eta, z_zeta, e, beta):
     h_prime = c * (z_eta + s_e * z_xi * t)  # -z_xi s_e sin E0 + z_eta cos E0
     h2 = h_prime * h_prime  # h^2 + h'^2 = z_xi^2 s_e^2 + z_eta^2: h2 = 0 only for z = +-zeta_p (far from v)
     p = 1.0 - (e * c) ** 2
-    dist2 = 2.0 * (1.0 - c) + z_zeta * z_zeta * p / h2
-    # branch-free (it runs in the vectorised loop): z_eta = 0 (E0 = +-pi/2, far from perigee) gives c = 0 and
-    # h2 = 0, so dist2 = inf (or 0/0 = NaN for z_zeta = 0), and both compare False
-    return 0.5 * beta * dist2 < AXIAL_REACH**2
+    # z_eta = 0 (E0 = +-pi/2, far from perigee) gives c = 0 and h2 = 0: inf (or 0/0 = NaN for z_zeta = 0)
+    return 0.5 * beta * (2.0 * (1.0 - c) + z_zeta * z_zeta * p / h2)
+
+
+@_inline
+def near_axial(z_xi, z_eta, z_zeta, e, beta):
+    """True where a branch point of f lies within AXIAL_REACH Gaussian widths of perigee (`axial_distance2`).
+
+    Within reach, the Taylor series in s is either slowly convergent or (z_zeta = 0: f = |h|
+    has a kink) blind to the singularity, so its error estimate cannot be trusted.
+    """
+    return axial_distance2(z_xi, z_eta, z_zeta, e, beta) < AXIAL_REACH**2
 
 
 @_jit
@@ -502,18 +514,33 @@ def switch_terms(z_xi, z_eta, z_zeta, e, C_upper, C_lower, d, M):
 
 @_inline
 def finish_W(z_xi, z_eta, z_zeta, e, beta, K1, K2, bound):
-    """W (perigee frame, m^3) from K1, K2, its estimate SERIES_SAFETY x bound (m^3), and the refinement flag.
+    """W (perigee frame, m^3) from K1, K2, its error estimate (m^3), and the refinement flag.
 
-    W = (z x eta_p) K1 - (z x xi_p) K2.  The flag is True where the estimate exceeds
+    W = (z x eta_p) K1 - (z x xi_p) K2.  The estimate is SERIES_SAFETY x bound plus
+    BRANCH_POINT_SHARE |W| `branch_point_weight` for the branch point of f (`axial_distance2`),
+    which the truncated series does not see.  The flag is True where the estimate exceeds
     REFINE_TOL |W| or the member is `near_axial`, and beta >= WINDOW_EXPONENT/2 (so that the
     window of `split_rule` stays inside the orbit; below, the series is kept).  Branch-free.
     """
-    err = SERIES_SAFETY * bound
     # W = (z x eta_p) K1 - (z x xi_p) K2 = (-z_zeta K1, -z_zeta K2, z_xi K1 + z_eta K2)
     W0, W1, W2 = -z_zeta * K1, -z_zeta * K2, z_xi * K1 + z_eta * K2
-    refine = (beta >= 0.5 * WINDOW_EXPONENT) & (
-        (err > REFINE_TOL * math.sqrt(W0 * W0 + W1 * W1 + W2 * W2)) | near_axial(z_xi, z_eta, z_zeta, e, beta))
+    norm_W = math.sqrt(W0 * W0 + W1 * W1 + W2 * W2)
+    r2 = axial_distance2(z_xi, z_eta, z_zeta, e, beta)
+    err = SERIES_SAFETY * bound + BRANCH_POINT_SHARE * branch_point_weight(r2) * norm_W
+    refine = (beta >= 0.5 * WINDOW_EXPONENT) & ((err > REFINE_TOL * norm_W) | (r2 < AXIAL_REACH**2))
     return W0, W1, W2, err, refine
+
+
+@_inline
+def branch_point_weight(r2):
+    """Upper bound of exp(-r2/2) (the Gaussian weight at the branch point), 0 for r2 = inf or NaN.
+
+    1 / (1 + x + x^2/2 + ... + x^5/120) with x = r2/2 >= 0 (e^x exceeds its Taylor sums):
+    branch-free, unlike math.exp, so the loop stays vectorised; 1.4x exp(-x) at r = 3 widths.
+    """
+    x = 0.5 * r2
+    poly = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0)))))
+    return 1.0 / poly if r2 < 1e300 else 0.0
 
 
 @_inline

@@ -264,32 +264,63 @@ def test_a_member_does_not_depend_on_its_block_or_neighbours():
         np.testing.assert_array_equal(getattr(per_member_e, name), getattr(whole, name), err_msg=name)
 
 
+JUMPS = TorqueCoefficients(C0=0.01, C1=0.05, C2=1.0, C3=0.5, C0_below=0.03, C1_below=-0.1, C2_below=0.6,
+                           C3_below=-3.0)  # synthetic record: every coefficient jumps at z . v = 0
+
+
+def _axial_reach(z, e, beta):
+    """Distance of the nearest branch point of f from perigee in Gaussian widths (as laplace.axial_distance2)."""
+    s_e = math.sqrt(1 - e * e)
+    t = -s_e * z[:, 0] / z[:, 1]
+    c = 1 / np.sqrt(1 + t * t)
+    h2 = (c * (z[:, 1] + s_e * z[:, 0] * t)) ** 2
+    return np.sqrt(0.5 * beta * (2 * (1 - c) + z[:, 2] ** 2 * (1 - (e * c) ** 2) / h2))
+
+
 @pytest.mark.slow
-def test_members_near_the_axial_reach_keep_an_honest_estimate():
-    # AXIAL_REACH = 2.75 (was 3): members whose nearest branch point of f lies 2.75-3.2 Gaussian widths
-    # from perigee now keep the series unless its estimate exceeds 0.1 %; against quadrature the
-    # estimate must still bound the error, and the kept members must meet the 0.1 % criterion
+@pytest.mark.parametrize("coeffs", [COEFFS, JUMPS], ids=["marecs-box", "jumps"])
+def test_members_near_the_axial_reach_keep_an_honest_estimate(coeffs):
+    # Members 2.75 to 3.5 Gaussian widths from a branch point of f keep the series (AXIAL_REACH = 2.75) unless
+    # their estimate exceeds 0.1 %. Against quadrature the estimate must bound the error and the kept members
+    # must meet 0.1 %. Half the members sit at mu_p ~ +-90 deg, where the branch points straddle perigee and the
+    # bare series estimate fell to 0.24x the error (found by a survey; the branch-point term now covers it).
     from gtoattitude.propagator import laplace
 
     rng = np.random.default_rng(5)
-    for e, beta in ((0.73, 300.0), (0.73, 2000.0), (0.5, 700.0), (0.9, 150.0)):
-        lam = np.radians(rng.uniform(3.0, 40.0, 40000))
-        lam = np.where(rng.random(lam.size) < 0.5, lam, np.pi - lam)
-        z = _axis(lam, rng.uniform(-np.pi, np.pi, lam.size))
-        s_e = math.sqrt(1 - e * e)
-        t = -s_e * z[:, 0] / z[:, 1]
-        c = 1 / np.sqrt(1 + t * t)
-        h2 = (c * (z[:, 1] + s_e * z[:, 0] * t)) ** 2
-        reach = np.sqrt(0.5 * beta * (2 * (1 - c) + z[:, 2] ** 2 * (1 - (e * c) ** 2) / h2))
-        pick = np.flatnonzero((reach > laplace.AXIAL_REACH) & (reach < 3.2))[:40]
-        assert pick.size == 40
+    cases = [(0.73, 300.0), (0.73, 3000.0), (0.5, 700.0), (0.5, 1000.0), (0.9, 150.0), (0.9, 3000.0)]
+    for e, beta in cases:
+        m = 60000
+        lam = np.radians(rng.uniform(2.0, 40.0, m))
+        lam = np.where(rng.random(m) < 0.5, lam, np.pi - lam)
+        mu = np.where(rng.random(m) < 0.5, rng.uniform(-np.pi, np.pi, m),
+                      np.sign(rng.random(m) - 0.5) * np.pi / 2 + rng.normal(0.0, 0.03, m))
+        z = _axis(lam, mu)
+        reach = _axial_reach(z, e, beta)
+        pick = np.flatnonzero((reach > laplace.AXIAL_REACH) & (reach < 3.5))[:30]
+        assert pick.size == 30
         a = (6378.137e3 + 200e3) / (1 - e)  # 200 km perigee
-        fast = _kick(z[pick], H_p=a * e / beta, e=e, a=a)
-        ref = _kick(z[pick], "quadrature", H_p=a * e / beta, e=e, a=a)
+        fast = _kick(z[pick], H_p=a * e / beta, e=e, a=a, coeffs=coeffs)
+        ref = _kick(z[pick], "quadrature", H_p=a * e / beta, e=e, a=a, coeffs=coeffs)
         err = np.linalg.norm(fast.delta_z - ref.delta_z, axis=-1)
         assert np.all(err <= fast.error_estimate + ref.error_estimate), (e, beta)
         kept = fast.error_estimate <= laplace.REFINE_TOL * fast.delta_z_norm
         assert np.all(err[kept] <= ACCURACY_INNER * fast.delta_z_norm[kept]), (e, beta)
+
+
+def test_estimate_covers_the_branch_point_where_the_series_estimate_fell_short():
+    # members found by a survey where SERIES_SAFETY x (first omitted term + progression guess) was 0.24-0.94x
+    # the error against quadrature: the branch points at mu_p ~ +-90 deg straddle perigee ~3 widths out
+    members = [(COEFFS, 0.73, 3000.0, 173.55, -90.5), (JUMPS, 0.9, 3000.0, 9.58, 87.9),
+               (JUMPS, 0.5, 1000.0, 9.71, 90.7), (JUMPS, 0.4383552290430773, 665.4770901150765, 9.724121416575862,
+                                                   92.29298850562450)]
+    for coeffs, e, beta, lam_deg, mu_deg in members:
+        z = _axis(math.radians(lam_deg), math.radians(mu_deg))
+        a = (6378.137e3 + 200e3) / (1 - e)
+        fast = _kick(z, H_p=a * e / beta, e=e, a=a, coeffs=coeffs)
+        ref = _kick(z, "quadrature", H_p=a * e / beta, e=e, a=a, coeffs=coeffs)
+        err = np.linalg.norm(fast.delta_z - ref.delta_z)
+        assert err <= fast.error_estimate + ref.error_estimate, (e, beta, lam_deg, mu_deg)
+        assert err <= ACCURACY_INNER * ref.delta_z_norm
 
 
 def test_perigee_density_at_the_geodetic_perigee():
