@@ -684,8 +684,9 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
     -----
     Per block of BLOCK members, in scratch rows (structure of arrays): `_gather`; a loop that
     LLVM vectorises (everything it calls is inlined and branch-free) of `series_part`,
-    `finish_W` and `_update` for all members (a closure, inlined twice: with e one float when
-    all members share it, so that LLVM hoists the e-only terms, or e's scratch row); for the
+    `finish_W` and `_update` for all members (a closure, inlined three times: with e and beta
+    one float each when all members share them, so that LLVM hoists the terms that depend on
+    them alone, with e shared, or with both from the scratch rows); for the
     members with a face switch in reach,
     compacted: `incomplete_moments` (erfc, exp: one by one), then a vectorised loop of
     `switch_terms`, `finish_W` and `_update`; `split_rule` for the members `finish_W` flags;
@@ -702,14 +703,15 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
         _gather(rows, 0, min(BLOCK, n), spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, True)
     copied = _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower)
     e_shared = e.shape[0] == 1
+    beta_shared = e_shared and a.shape[0] == 1 and H_p.shape[0] == 1
     inaccurate, non_finite = 0, 0
     for start in range(0, n, BLOCK):
         count = min(BLOCK, n - start)
         _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, False)
         # (the loops write buf rows themselves: handing buf to an inlined function adds reference
         # counting, which stops the vectoriser)
-        def series_loop(e_src):
-            """The vectorised loop; numba inlines this closure at each call (e_src a float or buf's row)."""
+        def series_loop(e_src, beta_src):
+            """The vectorised loop; numba inlines this closure at each call (sources: a float or buf's row)."""
             for j in range(count):
                 z0, z1, z2 = buf[_Z0, j], buf[_Z1, j], buf[_Z2, j]
                 A = (buf[_A00, j], buf[_A01, j], buf[_A02, j], buf[_A10, j], buf[_A11, j], buf[_A12, j],
@@ -718,7 +720,7 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
                 zx = A[0] * z0 + A[1] * z1 + A[2] * z2
                 zy = A[3] * z0 + A[4] * z1 + A[5] * z2
                 zz = A[6] * z0 + A[7] * z1 + A[8] * z2
-                e_j, beta_j = _at(e_src, j), buf[_BETA, j]
+                e_j, beta_j = _at(e_src, j), _at(beta_src, j)
                 K1, K2, bound, switch[j] = series_part(
                     zx, zy, zz, e_j, beta_j, (buf[_CU0, j], buf[_CU1, j], buf[_CU2, j], buf[_CU3, j]),
                     (buf[_CL0, j], buf[_CL1, j], buf[_CL2, j], buf[_CL3, j]))
@@ -728,10 +730,13 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
                 buf[_ZX, j], buf[_ZY, j], buf[_ZZ, j] = zx, zy, zz
                 buf[_K1, j], buf[_K2, j], buf[_BOUND, j] = K1, K2, bound
 
-        if e_shared:  # e a constant of the loop: LLVM hoists what depends on e alone
-            series_loop(e[0])
+        # shared e (and beta) are constants of the loop: LLVM hoists what depends on them alone
+        if beta_shared:
+            series_loop(e[0], buf[_BETA, 0])  # the value _gather wrote in every column
+        elif e_shared:
+            series_loop(e[0], buf[_BETA])
         else:
-            series_loop(buf[_E])
+            series_loop(buf[_E], buf[_BETA])
         m = 0
         for j in range(count):  # compaction
             index[m] = j

@@ -258,10 +258,12 @@ def test_a_member_does_not_depend_on_its_block_or_neighbours():
         alone = _kick(z[k], H_p=H_p[k])
         np.testing.assert_array_equal(alone.delta_h, whole.delta_h[k])
         np.testing.assert_array_equal(alone.error_estimate, whole.error_estimate[k])
-    # a shared eccentricity is a loop constant of its own compiled loop: same numbers as one per member
+    # a shared eccentricity (and beta) is a loop constant of its own inlined loop: same numbers as one per member
     per_member_e = _kick(z, H_p=H_p, e=np.full(n, E))
+    shared_beta, per_member_beta = _kick(z), _kick(z, H_p=np.full(n, 37.5e3))
     for name in ("delta_h", "spin_axis_new", "delta_z_norm", "error_estimate"):
         np.testing.assert_array_equal(getattr(per_member_e, name), getattr(whole, name), err_msg=name)
+        np.testing.assert_array_equal(getattr(shared_beta, name), getattr(per_member_beta, name), err_msg=name)
 
 
 JUMPS = TorqueCoefficients(C0=0.01, C1=0.05, C2=1.0, C3=0.5, C0_below=0.03, C1_below=-0.1, C2_below=0.6,
