@@ -231,8 +231,9 @@ def test_kick_result_rejects_non_finite_fields():
 
 
 def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them():
-    # the kernel vouches for finiteness (KickResult then skips its scan): a NaN axis must be counted
-    from gtoattitude.propagator.kick import _kick_arrays
+    # the kernel vouches for finiteness (KickResult then skips its scan): a NaN axis must be counted, and the
+    # result then built with the scan, which refuses it
+    from gtoattitude.propagator.kick import _kick_arrays, _result
 
     z = _axis(np.radians([30.0, 60.0, 100.0]), 0.2)
     z[1] = np.nan
@@ -240,6 +241,9 @@ def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them():
     shared = [np.array([v]) for v in (A, E, RHO_P, 37.5e3, H)]
     out, inaccurate, finite = _kick_arrays(z, np.eye(3)[None], *shared, up, lo, 3.986004418e14, None)
     assert not finite and np.isfinite(out.delta_z_norm[[0, 2]]).all()
+    with pytest.raises(ValueError, match="must be finite"):
+        _result((3,), out.delta_h, out.spin_axis_new, out.delta_z_norm, out.beta, out.error_estimate, z,
+                np.eye(3)[None], "asymptotic", checked=finite)
 
 
 def test_a_member_does_not_depend_on_its_block_or_neighbours():
