@@ -213,15 +213,9 @@ class KickArrays(NamedTuple):
     perigee_frame: np.ndarray  # (n, 3, 3) or (1, 3, 3)
     beta: np.ndarray  # (n,), a read-only broadcast view where shared
 
-    @property
-    def delta_z(self) -> np.ndarray:
-        """(n, 3): z+ - z-, inertial (Eq. 60)."""
-        return self.spin_axis_new - self.spin_axis
-
-    @property
-    def spin_axis_perigee(self) -> np.ndarray:
-        """(n, 3): (z_xi, z_eta, z_zeta) of Eq. (48a)."""
-        return _rotate(self.perigee_frame, self.spin_axis)
+    # computed on access, as for KickResult: (n, 3) each
+    delta_z = KickResult.delta_z
+    spin_axis_perigee = KickResult.spin_axis_perigee
 
 
 def asymptotic_kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C_upper, C_lower,

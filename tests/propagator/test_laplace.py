@@ -138,3 +138,14 @@ def test_split_rule_in_u_matches_quad_at_small_and_large_beta():
                                                        np.exp(-beta * (1 - np.cos(E))))[k],
                            -E1, E1, points=points, epsabs=1e-14 * scale, epsrel=1e-11, limit=200)[0]
                 assert abs(W[k] - ref) <= max(W[3], 1e-12 * scale), (beta, lam_deg, mu_deg, k)
+
+
+def test_branch_point_weight_bounds_the_gaussian_weight():
+    # the vectorisable stand-in for exp(-r2/2) of the branch-point estimate term must never fall below it
+    # (independent computation: numpy's exp), stay within 1.5x of it at 3 widths, and vanish where there is
+    # no branch point near perigee (r2 = inf or NaN)
+    r2 = np.concatenate([[0.0], np.geomspace(1e-6, 1e4, 4000)])
+    weight = np.array([laplace.branch_point_weight(x) for x in r2])
+    assert np.all(weight >= np.exp(-0.5 * r2) * (1 - 4e-16)) and weight[0] == 1.0  # (2 ulp: both round near 1)
+    assert laplace.branch_point_weight(9.0) < 1.5 * np.exp(-4.5)
+    assert laplace.branch_point_weight(np.inf) == 0.0 and laplace.branch_point_weight(np.nan) == 0.0
