@@ -60,7 +60,8 @@ def run(args) -> int:
 
     import numpy as np
 
-    from ..montecarlo.planning import plan_firing, unit_from_radec
+    from ..models.vectors import unit_from_radec
+    from ..montecarlo.planning import plan_firing
     from ..montecarlo.propagation import problem_from_scenario
     from ..montecarlo.report import format_plan, write_plan_plots
 

@@ -41,6 +41,7 @@ import numpy as np
 
 from .._validation import as_epochs, as_finite
 from ..constants import FLATTENING_EARTH, J2000_EPOCH, OBLIQUITY_J2000, R_EARTH, SECONDS_PER_DAY
+from .vectors import unit_from_radec
 
 ARCSEC = np.pi / (180.0 * 3600.0)  # rad per arcsecond
 _J2000_NS = np.datetime64(J2000_EPOCH, "ns")
@@ -272,7 +273,7 @@ def sun_direction_from_ra(sun_ra) -> np.ndarray:
     """
     ra = as_finite("sun_ra", sun_ra)
     dec = np.arctan(np.sin(ra) * np.tan(OBLIQUITY_J2000))
-    return np.stack([np.cos(ra) * np.cos(dec), np.sin(ra) * np.cos(dec), np.sin(dec)], -1)
+    return unit_from_radec(ra, dec)
 
 
 def local_solar_time(longitude, epoch, sun_ra) -> np.ndarray:

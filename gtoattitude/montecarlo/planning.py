@@ -28,6 +28,7 @@ from scipy.stats import rankdata
 
 from .._validation import in_range, unit_vectors
 from ..estimation.tangent_plane import exp_map, log_map, tangent_basis
+from ..models.vectors import angle_between, radec_from_unit
 from ..outputs.montecarlo_hdf5 import read_datasets
 from ..propagator.state import ACTIVE
 from .dispersions import ATTITUDE_INPUT
@@ -44,26 +45,6 @@ NEWTON_TOLERANCE = 1e-9
 #: Central-difference step of the pre-bias Jacobian, rad (the kick map is smooth on the
 #: scale of degrees; truncation O(h^2) and round-off O(1e-16/h) both ~1e-10 relative).
 JACOBIAN_STEP = 1e-5
-
-
-def unit_from_radec(ra, dec) -> np.ndarray:
-    """Unit vectors (..., 3) from right ascension and declination, rad (Eq. 61a)."""
-    ra, dec = np.asarray(ra, dtype=float), np.asarray(dec, dtype=float)
-    return np.stack([np.cos(ra) * np.cos(dec), np.sin(ra) * np.cos(dec), np.sin(dec)], axis=-1)
-
-
-def radec_from_unit(z) -> tuple[np.ndarray, np.ndarray]:
-    """(RA in [0, 2 pi), Dec in [-pi/2, pi/2]) in rad of unit vectors (..., 3)."""
-    z = np.asarray(z, dtype=float)
-    ra = np.mod(np.arctan2(z[..., 1], z[..., 0]), 2.0 * np.pi)
-    dec = np.arctan2(z[..., 2], np.hypot(z[..., 0], z[..., 1]))
-    return ra, dec
-
-
-def angle_between(a, b) -> np.ndarray:
-    """Angle between unit vectors, rad, via atan2(|a x b|, a . b) (accurate at small angles)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
 
 
 @dataclass(frozen=True, slots=True)

@@ -45,6 +45,7 @@ from ..models.fmf import FlowConditions
 from ..models.generic_torque import TorqueCoefficients
 from ..models.geometry import Box
 from ..models.variability import DensityVariability
+from ..models.vectors import angle_between
 from ..propagator.orbit import KeplerElements
 from ..propagator.revolutions import propagate_ensemble
 from ..propagator.state import EnsembleState
@@ -219,7 +220,7 @@ class ScenarioEnsembleModel:
             z_final[rows] = history.final.spin_axis
             path[rows] = history["delta_z_norm"].sum(axis=0)
             status[rows] = history.final.status
-        change = np.arctan2(np.linalg.norm(np.cross(z0, z_final), axis=-1), np.sum(z0 * z_final, axis=-1))
+        change = angle_between(z0, z_final)
         return {"z_initial": z0, "z_final": z_final, "attitude_change": change, "path_length": path, "status": status}
 
     def passes_before(self, epoch) -> int:

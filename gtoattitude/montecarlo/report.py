@@ -15,14 +15,8 @@ import numpy as np
 from ..outputs.montecarlo_hdf5 import read_attributes, read_datasets
 from ..outputs.montecarlo_plots import plot_attitude_change_histogram, plot_firing_scatter, plot_sensitivity
 from ..propagator.state import ACTIVE, STATUS
-from .planning import (
-    AttitudeStatistics,
-    FiringPlan,
-    angle_between,
-    attitude_statistics,
-    dispersion_ellipse,
-    radec_from_unit,
-)
+from ..models.vectors import angle_between, radec_from_unit
+from .planning import AttitudeStatistics, FiringPlan, attitude_statistics, dispersion_ellipse
 
 K_SIGMAS = (1, 2, 3)
 GAUSS_CONTENT = {k: 1.0 - np.exp(-0.5 * k * k) for k in K_SIGMAS}  # 2-D Gaussian mass inside k sigma

@@ -19,6 +19,7 @@ from ..models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere, Piecew
 from ..models.fmf import FlowConditions
 from ..models.geometry import Box, Cylinder
 from ..models.variability import DensityVariability
+from ..models.vectors import unit_from_radec
 from ..propagator import j2
 from ..propagator.orbit import KeplerElements
 from ..propagator.revolutions import History, PropagationModel, propagate_ensemble
@@ -60,12 +61,6 @@ class ScenarioSetup:
     def initial_state(self, n_members: int = 1) -> EnsembleState:
         """``n_members`` identical copies of the scenario's initial state."""
         return EnsembleState.identical(self.elements, self.spin_axis, self.angular_momentum, n_members)
-
-
-def spin_axis_from_ra_dec(ra, dec) -> np.ndarray:
-    """Unit vector (cos a cos d, sin a cos d, sin d), Eq. (61a) (read with sin(delta) for z_3)."""
-    ra, dec = np.asarray(ra, dtype=float), np.asarray(dec, dtype=float)
-    return np.stack([np.cos(ra) * np.cos(dec), np.sin(ra) * np.cos(dec), np.sin(dec)], axis=-1)
 
 
 def _elements(orbit: dict, use_j2: bool) -> KeplerElements:
@@ -158,7 +153,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     if isinstance(revolutions, bool) or not isinstance(revolutions, (int, np.integer)) or revolutions < 0:
         raise ValueError(f"revolutions must be an integer >= 0, got {revolutions!r}")
     angular_momentum = att["axial_inertia_kg_m2"] * att["spin_rate_rpm"] * RPM
-    spin_axis = spin_axis_from_ra_dec(att["spin_axis_ra_deg"] * DEG, att["spin_axis_dec_deg"] * DEG)
+    spin_axis = unit_from_radec(att["spin_axis_ra_deg"] * DEG, att["spin_axis_dec_deg"] * DEG)
     return ScenarioSetup(elements, spin_axis, angular_momentum, body, flow, model, int(revolutions), end_epoch)
 
 

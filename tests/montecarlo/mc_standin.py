@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gtoattitude.montecarlo.planning import unit_from_radec
+from gtoattitude.models.vectors import unit_from_radec
 from gtoattitude.montecarlo.sampling import ATTITUDE_OFFSET, apply_attitude_offset
 
 NOMINAL_H = 2412.0  # N m s, Table 3 of the paper

@@ -8,7 +8,7 @@ import pytest
 import gtoattitude.cli.montecarlo as cli_mc
 
 from gtoattitude.cli import main
-from gtoattitude.montecarlo.planning import angle_between, unit_from_radec
+from gtoattitude.models.vectors import angle_between, unit_from_radec
 from gtoattitude.outputs.montecarlo_hdf5 import read_attributes, read_datasets
 
 DISPERSIONS = """

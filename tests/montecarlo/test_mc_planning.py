@@ -8,9 +8,9 @@ from mc_standin import StandInModel
 
 from gtoattitude.estimation.tangent_plane import exp_map, log_map, tangent_basis
 from gtoattitude.montecarlo.dispersions import parse_dispersions
+from gtoattitude.models.vectors import angle_between, unit_from_radec
 from gtoattitude.montecarlo.planning import (
     PREBIAS_TOLERANCE,
-    angle_between,
     attitude_statistics,
     deterministic_final_axes,
     dispersion_ellipse,
@@ -18,7 +18,6 @@ from gtoattitude.montecarlo.planning import (
     sampled_inputs,
     sensitivity,
     solve_prebias,
-    unit_from_radec,
 )
 from gtoattitude.montecarlo.propagation import problem_from_scenario
 from gtoattitude.montecarlo.runner import MonteCarloProblem, run_in_memory

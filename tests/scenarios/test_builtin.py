@@ -10,7 +10,8 @@ from gtoattitude.models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphe
 from gtoattitude.models.geometry import Box, Cylinder
 from gtoattitude.propagator.orbit import KeplerElements, perigee_frame
 from gtoattitude.propagator.state import ACTIVE, END_EPOCH
-from gtoattitude.scenarios.build import build_setup, run_scenario, spin_axis_from_ra_dec
+from gtoattitude.models.vectors import unit_from_radec
+from gtoattitude.scenarios.build import build_setup, run_scenario
 from gtoattitude.scenarios.loader import load_scenario
 
 
@@ -28,7 +29,7 @@ def test_marecs_a_is_table_3():
 def test_marecs_axis_is_lambda_162_6_mu_270():
     """The RA/Dec in the file are lambda_p = 162.6 deg, mu_p = 270 deg in the frame of the file's elements."""
     el = KeplerElements(24363e3, 0.73, 10.565 * DEG, 273.7 * DEG, 174.8 * DEG, 0.0, np.datetime64("1981-12-20"))
-    zp = perigee_frame(el) @ spin_axis_from_ra_dec(358.703 * DEG, -6.877 * DEG)
+    zp = perigee_frame(el) @ unit_from_radec(358.703 * DEG, -6.877 * DEG)
     assert np.degrees(np.arccos(zp[1])) == pytest.approx(162.6, abs=1e-3)  # RA/Dec printed to 1e-3 deg
     assert np.degrees(np.arctan2(zp[2], zp[0])) % 360 == pytest.approx(270.0, abs=1e-2)
 
