@@ -1,4 +1,4 @@
-"""Benchmark of the revolution loop (propagator/revolutions.py); prints figures, targets and ratios.
+"""Benchmark of the revolution loop (propagator/revolutions.py and its per-pass step); prints figures, targets and ratios.
 
 Run: python scripts/bench_propagate.py [--members N] [--quick]
 
@@ -39,7 +39,7 @@ from gtoattitude.models.variability import DensityVariability
 from gtoattitude.propagator import j2
 from gtoattitude.propagator.kick import kick_from_coefficients
 from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, perigee_position
-from gtoattitude.propagator import revolutions
+from gtoattitude.propagator import perigee_step
 from gtoattitude.propagator.revolutions import propagate_ensemble
 from gtoattitude.propagator.state import EnsembleState
 from gtoattitude.scenarios.build import build_setup
@@ -63,11 +63,11 @@ def _timed(fn, repeat=1):
 
 
 class _KickClock:
-    """Times the kick calls made inside propagate_ensemble (wraps revolutions.asymptotic_kick_arrays)."""
+    """Times the kick calls made inside propagate_ensemble (wraps perigee_step.asymptotic_kick_arrays)."""
 
     def __enter__(self):
         self.seconds = 0.0
-        self._original = revolutions.asymptotic_kick_arrays
+        self._original = perigee_step.asymptotic_kick_arrays
 
         def timed(*args, **kwargs):
             t0 = time.perf_counter()
@@ -76,11 +76,11 @@ class _KickClock:
             finally:
                 self.seconds += time.perf_counter() - t0
 
-        revolutions.asymptotic_kick_arrays = timed
+        perigee_step.asymptotic_kick_arrays = timed
         return self
 
     def __exit__(self, *exc):
-        revolutions.asymptotic_kick_arrays = self._original
+        perigee_step.asymptotic_kick_arrays = self._original
 
 
 def _plain_loop(setup, n_passes):

@@ -5,7 +5,7 @@
 
 SCENARIO is a built-in name or a path to a scenario TOML file (docs/scenarios.md).  The pass
 is the one the propagator (``gtoattitude propagate``) flies first, obtained from the
-propagator itself (one revolution of ``propagate_ensemble``, not re-derived here):
+propagator's own building blocks (``scenarios.perigee.first_perigee``, not re-derived here):
 
 * the first J2 *mean*-perigee passage strictly after the scenario epoch (for elements given
   at a perigee, M = 0, this is that same passage, a few ms later, not one period later);
@@ -31,81 +31,10 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
-from dataclasses import dataclass, replace
 
 import numpy as np
 
 PAPER_CASE = "marecs-a"
-PASS_FIELDS = ("epoch", "osculating_elements", "altitude", "latitude", "longitude", "density", "scale_height",
-               "status")
-"""Propagator record fields that describe the first pass."""
-
-
-@dataclass(frozen=True, slots=True)
-class PerigeePass:
-    """One perigee pass: where and in what air the kick is computed (SI units, rad).
-
-    Attributes
-    ----------
-    elements : KeplerElements, shape (), osculating at the pass epoch
-        Their a, e and perigee frame feed the kick.
-    altitude : float, m
-        WGS 84 geodetic altitude of the perigee point.
-    latitude, longitude : float, rad
-        Geodetic latitude and east longitude of the perigee point.
-    rho_p : float, kg/m^3
-        Density used by the kick (model x density_multiplier).
-    H_p : float, m
-        Scale height at the perigee point.
-    """
-
-    elements: object
-    altitude: float
-    latitude: float
-    longitude: float
-    rho_p: float
-    H_p: float
-
-    def __post_init__(self):
-        from .._validation import positive
-
-        positive("rho_p", self.rho_p, unit="kg/m^3")
-        positive("H_p", self.H_p, unit="m")
-
-
-def first_perigee(setup) -> PerigeePass:
-    """The first perigee pass of a ``ScenarioSetup``, as ``propagate_ensemble`` flies it.
-
-    One revolution of the propagator for one member without density variability; the kick it
-    computes is discarded (its accuracy warning too: `scenario_kick` warns for its own kick).
-
-    Raises
-    ------
-    ValueError
-        When the propagator does not make the pass (perigee below the re-entry altitude, or
-        after the scenario's end epoch / the end of its space-weather table).
-    """
-    from ..propagator.orbit import KeplerElements
-    from ..propagator.revolutions import propagate_ensemble
-    from ..propagator.state import ACTIVE, END_EPOCH
-
-    model = replace(setup.model, variability=None, kick_method="asymptotic")
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r"beta = .* is too small", category=UserWarning)
-        history = propagate_ensemble(setup.initial_state(1), model, n_revolutions=1,
-                                     rng=np.random.default_rng(0),  # no variability: no draws
-                                     end_epoch=setup.end_epoch, record=PASS_FIELDS)
-    rec = {name: values[0, 0] for name, values in history.records.items()}
-    if rec["status"] != ACTIVE:
-        why = ("is after the scenario's end epoch (or the end of its space-weather table)"
-               if rec["status"] == END_EPOCH else
-               f"is below the re-entry altitude {setup.model.reentry_altitude / 1e3:g} km or the kick's 100-km limit")
-        raise ValueError(f"the first perigee pass {why}: no kick")
-    a, e, i, raan, argp, M = rec["osculating_elements"]
-    elements = KeplerElements(a, e, i, raan, argp, M, rec["epoch"], element_type="osculating")
-    return PerigeePass(elements, float(rec["altitude"]), float(rec["latitude"]), float(rec["longitude"]),
-                       float(rec["density"]), float(rec["scale_height"]))
 
 
 def axis_from_angles(lambda_deg: float, mu_deg: float, elements) -> np.ndarray:
@@ -122,38 +51,6 @@ def axis_from_angles(lambda_deg: float, mu_deg: float, elements) -> np.ndarray:
     lam = math.radians(float(in_range("lambda_deg", lambda_deg, 0.0, 180.0, unit="deg")))
     mu = math.radians(float(in_range("mu_deg", mu_deg, -360.0, 360.0, unit="deg")))
     return spin_axis_from_cone_clock(lam, mu, perigee_frame(elements))
-
-
-def scenario_kick(setup, perigee: PerigeePass, *, spin_axis=None, method: str | None = None):
-    """KickResult of ``setup`` at ``perigee`` with the propagator's kick inputs.
-
-    ``spin_axis`` (inertial, default the scenario's initial axis) and ``method`` (default the
-    scenario's ``kick_method``) as in `propagate_ensemble`'s pass: same coefficients, a, e, A,
-    rho_p, H_p, H and mu.
-    """
-    from ..propagator.kick import kick_from_coefficients
-    from ..propagator.orbit import perigee_frame
-
-    el = perigee.elements
-    return kick_from_coefficients(
-        setup.model.coefficients, a=el.a, e=el.e, perigee_frame=perigee_frame(el), rho_p=perigee.rho_p,
-        H_p=perigee.H_p, spin_axis=setup.spin_axis if spin_axis is None else spin_axis,
-        angular_momentum=setup.angular_momentum, mu=setup.model.mu, method=method or setup.model.kick_method,
-    )
-
-
-def paper_pass(perigee_altitude_km: float, density: str) -> PerigeePass:
-    """The pass of the paper's MARECS-A case (``scenarios.paper``), as ``perigee_kick`` computes it."""
-    from ..models.earth import geodetic_from_eci
-    from ..propagator.kick import perigee_density
-    from ..propagator.orbit import next_perigee_epoch, perigee_position
-    from ..scenarios.paper import marecs_a_atmosphere, marecs_a_orbit
-
-    orbit = marecs_a_orbit(perigee_altitude_km)
-    rho_p, H_p = perigee_density(orbit, marecs_a_atmosphere(perigee_altitude_km, density))
-    lat, lon, alt = geodetic_from_eci(perigee_position(orbit), next_perigee_epoch(orbit))
-    return PerigeePass(orbit.with_(epoch=next_perigee_epoch(orbit)), float(alt), float(lat), float(lon),
-                       float(rho_p), float(H_p))
 
 
 def _paper_only(args) -> bool:
@@ -174,7 +71,7 @@ def _angles(args) -> tuple[float, float] | None:
 
 
 def compute(args):
-    """(source, PerigeePass, KickResult) of the parsed ``kick`` arguments."""
+    """(source, ``scenarios.perigee.PerigeePass``, KickResult) of the parsed ``kick`` arguments."""
     angles = _angles(args)
     if _paper_only(args):
         from ..scenarios.paper import MARECS_A, run_marecs_a
@@ -182,10 +79,13 @@ def compute(args):
         h = 200.0 if args.perigee_altitude_km is None else args.perigee_altitude_km
         density = args.density or "mean"
         lam, mu = angles or (MARECS_A["lam_p_deg"], MARECS_A["mu_p_deg"])
+        from ..scenarios.perigee import paper_pass
+
         result = run_marecs_a(lam, mu, h, density, args.method or "asymptotic")
         return f"paper:{PAPER_CASE} (Table 3, Figure 7: {h:g} km, {density})", paper_pass(h, density), result
     from ..scenarios.build import build_setup
     from ..scenarios.loader import load_scenario
+    from ..scenarios.perigee import first_perigee, scenario_kick
 
     scenario = load_scenario(args.scenario)
     setup = build_setup(scenario, n_revolutions=1)
@@ -194,7 +94,7 @@ def compute(args):
     return scenario.source, perigee, scenario_kick(setup, perigee, spin_axis=axis, method=args.method)
 
 
-def _rows(source: str, perigee: PerigeePass, result) -> list[tuple[str, object, str]]:
+def _rows(source: str, perigee, result) -> list[tuple[str, object, str]]:
     deg = math.degrees
     el = perigee.elements
     return [

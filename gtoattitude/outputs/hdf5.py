@@ -240,8 +240,8 @@ def write_run(path, history: History | RunArrays, *, scenario_text: str, scenari
                 codes.attrs[str(code)] = name
             perigee = f.create_group("perigee")
             for name, data in arrays.records.items():
-                trailing, _, unit, meaning = RECORD_FIELDS[name]
-                attrs = {"units": unit, "description": meaning}
+                spec = RECORD_FIELDS[name]
+                attrs = {"units": spec.unit, "description": spec.meaning}
                 if name.endswith("elements"):
                     attrs["columns"] = ELEMENT_COLUMNS
                 _dataset(perigee, name, np.asarray(data), **attrs)

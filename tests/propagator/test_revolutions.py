@@ -146,6 +146,19 @@ def test_drag_decay_lowers_perigee_until_reentry(marecs):
     assert np.isfinite(hist["mean_elements"]).all()
 
 
+def test_recorded_mean_elements_are_each_members_orbit_after_its_drag_decay(marecs):
+    """Row k of mean_elements is the member's own mean orbit after pass k (its decay), even on a shared orbit."""
+    model = dataclasses.replace(_with_variability(marecs.model), ballistic_coefficient=0.5)
+    one = propagate_ensemble(marecs.initial_state(3), model, n_revolutions=1, rng=_rng())
+    two = propagate_ensemble(marecs.initial_state(3), model, n_revolutions=2, rng=_rng())
+    for hist in (one, two):
+        final = hist.final.elements
+        np.testing.assert_array_equal(hist["mean_elements"][-1], np.stack(
+            [final.a, final.e, final.i, final.raan, final.argp, final.mean_anomaly], axis=-1))
+    np.testing.assert_array_equal(two["mean_elements"][0], one["mean_elements"][0])
+    assert len(set(one["mean_elements"][0, :, 0])) == 3  # different density factors, different decays
+
+
 def test_end_epoch_stops_members(marecs):
     hist0 = propagate_ensemble(marecs.initial_state(2), marecs.model, n_revolutions=2, rng=_rng())
     end = hist0["epoch"][1, 0] + np.timedelta64(1, "s")
