@@ -211,7 +211,9 @@ class PerigeeStep:
     def kick(self, cur: Members, geo: PassGeometry, row, sel, rho_eff, H_p) -> KickArrays:
         """``kick.KickArrays`` of the members ``sel`` at the perigee ``geo[row]``."""
         osc, frame = geo.osculating[row], geo.frame[row]
-        if osc.shape[0] > 1:  # one orbit per member; a shared one is passed as (1,) and broadcast
+        if isinstance(sel, slice):  # everyone: the arrays as they are (a shared orbit's (1,) broadcasts)
+            return self.kick_members(sel, osc[:, 0], osc[:, 1], frame, rho_eff, H_p, cur.z, cur.H)
+        if osc.shape[0] > 1:  # one orbit per member
             osc, frame = osc[sel], frame[sel]
         return self.kick_members(sel, osc[:, 0], osc[:, 1], frame, rho_eff[sel], H_p[sel], cur.z[sel], cur.H[sel])
 
