@@ -156,8 +156,10 @@ class PerigeeStep:
         before = (cur.z if go is None else cur.z.copy()) if self.keep_before else None
         kick = None
         if go is None or sel.size:
+            # (an effect on cur.z / cur.H of the members sel along the arc since their last perigee goes here)
             rho, H_p = self.air(self.n, geo, row, sel, air)
             rho_eff = rho * self.model.density_multiplier * factor
+            # at perigee: the kick, then the new state (axis, orbit after drag decay, epoch, AR(1) state)
             kick = self.kick(cur, geo, row, sel, rho_eff, H_p)
             self.advance(cur, geo, row, sel, rho_eff, H_p, kick, x)
         else:
