@@ -18,6 +18,8 @@ C. The same ensemble with NRLMSIS 2.1 (gto-ariane orbit and body): with one shar
    atmosphere is called once for all passes (fly-through over the passes); baseline: one MSIS
    evaluation per member and pass.  For dispersed orbits, density_sampling="member" (one MSIS
    point per member and pass) against "reference" (one call per pass and exponential scaling).
+   With the CelesTrak space-weather file (observed indices, 3-hourly ap in MSIS's storm-time
+   mode) against constant indices: target <= 1.5x.
 
 Only the fields an ensemble study needs are recorded (spin_axis_after, delta_z_norm, status,
 density_factor): recording all 24 fields of 1e5 x 100 would need ~3.5 GB.  Each timing is
@@ -33,7 +35,9 @@ import time
 
 import numpy as np
 
+from gtoattitude.models.atmosphere import NRLMSISAtmosphere
 from gtoattitude.models.earth import geodetic_from_eci
+from gtoattitude.models.space_weather import read_celestrak
 from gtoattitude.models.sun import in_eclipse, sun_direction
 from gtoattitude.models.variability import DensityVariability
 from gtoattitude.propagator import j2
@@ -176,6 +180,11 @@ def main() -> None:
     per_point = t_points / m
     print(f"   propagate_ensemble (1 MSIS call for all passes) {t_msis:8.2f} s  (1e5 x 100: {t_msis * scale:.2f} s; "
           f"exponential case above: {t_ens:.2f} s)")
+    celestrak = dataclasses.replace(gmodel, atmosphere=NRLMSISAtmosphere.from_space_weather(read_celestrak()))
+    t_sw, _ = _timed(lambda: propagate_ensemble(gstate, celestrak, n_revolutions=passes, rng=rng, record=RECORD), rep)
+    t_read, _ = _timed(read_celestrak)
+    print(f"   with the CelesTrak file (storm-time ap)         {t_sw:8.2f} s  (1e5 x 100: {t_sw * scale:.2f} s; "
+          f"ratio {t_sw / t_msis:.2f}x to constant indices, target <= 1.5x; reading the file {t_read:.2f} s)")
     print(f"   MSIS per member and pass would add {per_point * n * passes:8.2f} s "
           f"({per_point * 1e6:.1f} us per point, measured on {m})  ratio {(t_msis + per_point * n * passes) / t_msis:.1f}x")
     disp = _dispersed(gto, n, rng)

@@ -17,9 +17,11 @@ Models
     A table of (base altitude, density, scale height) bands; ``.vallado()`` is Vallado's
     Table 8-4 (0-1000 km).
 ``NRLMSISAtmosphere``
-    NRLMSIS 2.1 / 2.0 / 00 through pymsis, with constant space weather or a daily table
-    (``from_csv``), optionally per member (``with_member_indices``, for dispersed space
-    weather).  pymsis is imported here only, lazily (STYLE.md section 1).
+    NRLMSIS 2.1 / 2.0 / 00 through pymsis, with constant space weather, a daily table
+    (``from_csv``) or the CelesTrak/CSSI file with 3-hourly ap in MSIS's storm-time mode
+    (``from_space_weather``, models/space_weather.py), optionally per member
+    (``with_member_indices``, for dispersed space weather).  pymsis is imported here only,
+    lazily (STYLE.md section 1).
 
 Comparison with the paper's Fig. 7 / Table 3 (SMAD-based, Wertz et al.):
 rho_p = 2.4e-10 kg/m^3, H_p = 37.5 km at 200 km and rho_p = 17.3e-10 kg/m^3, H_p = 25.5 km
@@ -38,6 +40,7 @@ from typing import Protocol
 import numpy as np
 
 from .._validation import as_epochs, as_finite, in_range, positive
+from .space_weather import SpaceWeather, ThreeHourlyAp
 
 #: Half-step (m) of the central difference that gives the NRLMSIS scale height.
 #: pymsis computes in float32; measured at F10.7 = 150, Ap = 15 (2020-03-20, 0 N 0 E):
@@ -212,7 +215,8 @@ class NRLMSISAtmosphere:
     f107a : float or array_like shape (n,), sfu, in [60, 400]
         81-day centred average of F10.7 for the epoch's day.
     ap : float or array_like shape (n,), in [0, 400]
-        Daily Ap of the epoch's day (MSIS daily-Ap mode: all seven MSIS ap slots get it).
+        Daily Ap of the epoch's day (without ``three_hourly_ap``, MSIS's daily-Ap mode: all
+        seven MSIS ap slots get it).
     version : {2.1, 2.0, 0}
         NRLMSIS version passed to ``pymsis.calculate`` (0 is NRLMSISE-00).
     epochs : array_like of numpy.datetime64, shape (n,), strictly increasing, optional
@@ -222,6 +226,10 @@ class NRLMSISAtmosphere:
         Per-member offsets (F10.7 sfu, F10.7a sfu, Ap) added to the indices above, for an
         ensemble whose space weather is dispersed (``with_member_indices``); ``None``
         (default): one set of indices for every point.
+    three_hourly_ap : ThreeHourlyAp, optional
+        The 3-hourly ap series behind a daily table (``from_space_weather``): MSIS then runs
+        in storm-time mode (``geomagnetic_activity = -1``) with ap[1:7] from this series
+        (:meth:`ThreeHourlyAp.msis_history`); ``None`` (default): daily-Ap mode.
 
     Notes
     -----
@@ -263,6 +271,7 @@ class NRLMSISAtmosphere:
     version: float = 2.1
     epochs: np.ndarray | None = None
     member_offsets: np.ndarray | None = None
+    three_hourly_ap: ThreeHourlyAp | None = None
 
     def __post_init__(self):
         f107 = in_range("f107", self.f107, *MSIS_F107_RANGE, unit="sfu")
@@ -287,11 +296,23 @@ class NRLMSISAtmosphere:
                 i = int(np.flatnonzero(steps <= np.timedelta64(0, "us"))[0]) + 1
                 raise ValueError(f"epochs must be strictly increasing; row {i} ({epochs[i]}) follows {epochs[i - 1]}")
             object.__setattr__(self, "epochs", epochs)
+        if self.three_hourly_ap is not None:
+            self._check_three_hourly()
         for name, arr in (("f107", f107), ("f107a", f107a), ("ap", ap)):
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
         if self.member_offsets is not None:
             object.__setattr__(self, "member_offsets", self._checked_offsets(self.member_offsets))
+
+    def _check_three_hourly(self) -> None:
+        """The 3-hourly series spans the daily table (``span`` starts once it has 57 h of history)."""
+        series = self.three_hourly_ap
+        if not isinstance(series, ThreeHourlyAp) or self.epochs is None:
+            raise ValueError("three_hourly_ap must be a ThreeHourlyAp and needs a daily table (epochs)")
+        if series.start > self.epochs[0] or series.end < self.epochs[-1] + _DAY:
+            raise ValueError(f"three_hourly_ap must span the daily table [{self.epochs[0]}, {self.epochs[-1] + _DAY}); "
+                             f"it spans [{series.start}, {series.end})")
+        in_range("three_hourly_ap", series.values, *MSIS_AP_RANGE)
 
     def _checked_offsets(self, offsets) -> np.ndarray:
         """``member_offsets`` as a read-only float array (N, 3), every row x member in range."""
@@ -299,7 +320,8 @@ class NRLMSISAtmosphere:
         if d.ndim != 2 or d.shape[0] == 0 or d.shape[1] != 3:
             raise ValueError(f"member_offsets must have shape (N, 3) with N >= 1, got shape {d.shape}")
         limits = ((*MSIS_F107_RANGE, " sfu"), (*MSIS_F107_RANGE, " sfu"), (*MSIS_AP_RANGE, ""))
-        for j, (name, base, (lo, hi, unit)) in enumerate(zip(("f107", "f107a", "ap"), (self.f107, self.f107a, self.ap),
+        ap_values = self.ap if self.three_hourly_ap is None else np.append(self.ap, self.three_hourly_ap.values)
+        for j, (name, base, (lo, hi, unit)) in enumerate(zip(("f107", "f107a", "ap"), (self.f107, self.f107a, ap_values),
                                                              limits)):
             # extremes over the table: row + offset in range for every row iff for these two
             low, high = float(np.min(base)) + d[:, j], float(np.max(base)) + d[:, j]
@@ -340,7 +362,7 @@ class NRLMSISAtmosphere:
             raise ValueError("with_member_indices: f107, f107a and ap must have one member count, got shapes "
                              f"{', '.join(str(c.shape) for c in cols)}") from None
         return NRLMSISAtmosphere(self.f107, self.f107a, self.ap, version=self.version, epochs=self.epochs,
-                                 member_offsets=np.stack(cols, axis=-1))
+                                 member_offsets=np.stack(cols, axis=-1), three_hourly_ap=self.three_hourly_ap)
 
     @property
     def n_members(self) -> int | None:
@@ -356,7 +378,7 @@ class NRLMSISAtmosphere:
             raise ValueError(f"take: members must select at least one of {self.n_members} members as a 1-D "
                              f"index or slice, got {members!r}")
         return NRLMSISAtmosphere(self.f107, self.f107a, self.ap, version=self.version, epochs=self.epochs,
-                                 member_offsets=offsets)
+                                 member_offsets=offsets, three_hourly_ap=self.three_hourly_ap)
 
     @classmethod
     def from_csv(cls, path, *, version: float = 2.1) -> NRLMSISAtmosphere:
@@ -383,13 +405,33 @@ class NRLMSISAtmosphere:
             raise ValueError(f"{path}: f107, f107a and ap must be numbers ({exc})") from exc
         return cls(*values, version=version, epochs=as_epochs(f"{path}: date", list(dates), "us"))
 
+    @classmethod
+    def from_space_weather(cls, space_weather: SpaceWeather, *, version: float = 2.1) -> NRLMSISAtmosphere:
+        """NRLMSIS driven by a CelesTrak/CSSI table (models/space_weather.py), in storm-time mode.
+
+        F10.7 is the observed flux of the day before, F10.7a the observed centred 81-day mean,
+        ap the daily Ap plus the 3-hourly history (module docstring of space_weather.py).  The
+        table is usable from 57 h after the file's first day to the end of its last day.
+        """
+        days, f107, f107a, ap = space_weather.msis_rows()
+        return cls(f107, f107a, ap, version=version, epochs=days.astype("datetime64[us]"),
+                   three_hourly_ap=space_weather.three_hourly_ap())
+
+    @property
+    def span(self) -> tuple[np.datetime64, np.datetime64] | None:
+        """[first, end) of the epochs this atmosphere has indices for; None for constant indices."""
+        if self.epochs is None:
+            return None
+        first = self.epochs[0] if self.three_hourly_ap is None else max(self.epochs[0], self.three_hourly_ap.first_epoch)
+        return first, self.epochs[-1] + _DAY
+
     def _indices(self, epoch: np.ndarray, offsets) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """f107s (n,), f107as (n,), aps (n, 7) for flat epochs (n,), by the step rule, plus ``offsets`` (n, 3)."""
         n = epoch.size
         if self.epochs is None:
             f107, f107a, ap = (np.full(n, float(x)) for x in (self.f107, self.f107a, self.ap))
         else:
-            first, end = self.epochs[0], self.epochs[-1] + _DAY
+            first, end = self.span
             outside = (epoch < first) | (epoch >= end)
             if outside.any():
                 bad = epoch[np.flatnonzero(outside)[0]]
@@ -401,7 +443,10 @@ class NRLMSISAtmosphere:
             f107, f107a, ap = self.f107[row], self.f107a[row], self.ap[row]
         if offsets is not None:
             f107, f107a, ap = f107 + offsets[:, 0], f107a + offsets[:, 1], ap + offsets[:, 2]
-        return f107, f107a, np.repeat(ap[:, None], 7, axis=1)
+        if self.three_hourly_ap is None:
+            return f107, f107a, np.repeat(ap[:, None], 7, axis=1)
+        history = self.three_hourly_ap.msis_history(epoch, None if offsets is None else offsets[:, 2])
+        return f107, f107a, np.concatenate((ap[:, None], history), axis=1)
 
     def _points(self, altitude, latitude, longitude, epoch):
         """Validated, broadcast inputs: (shape, h m, lat deg, lon deg, epoch, offsets (n, 3) or None) flat."""
@@ -429,7 +474,10 @@ class NRLMSISAtmosphere:
         import pymsis
 
         f107s, f107as, aps = self._indices(t, offsets)
-        out = pymsis.calculate(t, lon_deg, lat_deg, h / 1e3, f107s, f107as, aps, version=_MSIS_VERSIONS[float(self.version)])
+        # geomagnetic_activity: -1 is MSIS's storm-time mode (ap[1:7] used), 1 its daily-Ap mode
+        storm = -1 if self.three_hourly_ap is not None else 1
+        out = pymsis.calculate(t, lon_deg, lat_deg, h / 1e3, f107s, f107as, aps,
+                               version=_MSIS_VERSIONS[float(self.version)], geomagnetic_activity=storm)
         return out[:, pymsis.Variable.MASS_DENSITY].astype(float)
 
     def density(self, altitude, *, latitude, longitude, epoch) -> np.ndarray:

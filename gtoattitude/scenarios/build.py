@@ -11,6 +11,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass
 from importlib.resources import as_file
+from pathlib import Path
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from ..constants import DEG, R_EARTH
 from ..models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere, PiecewiseExponentialAtmosphere
 from ..models.fmf import FlowConditions
 from ..models.geometry import Box, Cylinder
+from ..models.space_weather import SpaceWeather, read_celestrak, read_cssi
 from ..models.variability import DensityVariability
 from ..models.vectors import unit_from_radec
 from ..propagator import j2
@@ -91,6 +93,21 @@ def _body(body: dict) -> Box | Cylinder:
     return Cylinder(body["radius_m"], body["length_above_m"], body["length_below_m"], body["top"], body["bottom"])
 
 
+def _space_weather(scenario: Scenario, atm: dict) -> SpaceWeather:
+    """The CSSI table named by ``atmosphere.space_weather`` ('celestrak' or a file path)."""
+    name = atm["space_weather"]
+    if atm["space_weather_csv"]:
+        raise ScenarioError(f"{scenario.source}: atmosphere.space_weather and atmosphere.space_weather_csv are "
+                            "alternatives; give one")
+    if name == "celestrak":
+        return read_celestrak()
+    path = Path(name) if scenario.base_dir is None else scenario.base_dir / name
+    if not path.is_file():
+        raise FileNotFoundError(f"{scenario.source}: atmosphere.space_weather file {str(path)!r} does not exist "
+                                "(use 'celestrak' for the file shipped with the package)")
+    return read_cssi(path)
+
+
 def _atmosphere(scenario: Scenario, stack: ExitStack):
     atm = scenario["atmosphere"]
     if atm["model"] == "exponential":
@@ -108,6 +125,8 @@ def _atmosphere(scenario: Scenario, stack: ExitStack):
         if (H <= 0).any():
             raise ScenarioError(f"{scenario.source}: atmosphere.densities_kg_m3 must decrease with altitude")
         return PiecewiseExponentialAtmosphere(tuple(h), tuple(rho), tuple(np.append(H, H[-1])))
+    if atm["space_weather"]:
+        return NRLMSISAtmosphere.from_space_weather(_space_weather(scenario, atm), version=atm["version"])
     if atm["space_weather_csv"]:
         name = atm["space_weather_csv"]
         if scenario.base_dir is not None:
@@ -145,9 +164,13 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         drag_method="king-hele" if drag is None else drag["method"],
     )
     end_epoch = prop["end_epoch"]
-    table = getattr(atmosphere, "epochs", None)
-    if table is not None:  # stop cleanly (status end_epoch) where the space-weather table ends
-        table_end = np.datetime64(table[-1], "ns") + np.timedelta64(1, "D")
+    span = getattr(atmosphere, "span", None)
+    if span is not None:  # stop cleanly (status end_epoch) where the space-weather table ends
+        first, table_end = (np.datetime64(t, "ns") for t in span)
+        if not first <= np.datetime64(elements.epoch, "ns") < table_end:
+            key = "space_weather" if scenario["atmosphere"]["space_weather"] else "space_weather_csv"
+            raise ScenarioError(f"{scenario.source}: orbit.epoch {elements.epoch} lies outside the span of "
+                                f"atmosphere.{key} [{first}, {table_end})")
         end_epoch = table_end if end_epoch is None else min(end_epoch, table_end)
     revolutions = prop["revolutions"] if n_revolutions is None else n_revolutions
     if isinstance(revolutions, bool) or not isinstance(revolutions, (int, np.integer)) or revolutions < 0:

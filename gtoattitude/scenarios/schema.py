@@ -180,6 +180,11 @@ SECTIONS: tuple[Section, ...] = (
                 _f("ap", "Daily geomagnetic Ap (ignored with space_weather_csv).", 15.0, "-", 0.0, 400.0),
                 Key("space_weather_csv", "str", "CSV time series (columns: date, f107, f107a, ap), "
                     "a path relative to the scenario file or a file shipped with the built-in scenarios.", ""),
+                Key("space_weather", "str", "'celestrak' for the CelesTrak space-weather file shipped with the "
+                    "package (observed 1957-10-01 to 2025-07-20), or a path (relative to the scenario file) to a file "
+                    "in that CSSI format, e.g. a newer SW-All.txt or SW-Last5Years.txt: observed F10.7, its centred "
+                    "81-day mean and 3-hourly ap in MSIS's storm-time mode (models/space_weather.py). Overrides "
+                    "f107_sfu, f107a_sfu and ap; not with space_weather_csv.", ""),
                 Key("version", "float", "NRLMSIS version (0 = NRLMSISE-00).", 2.1, choices=(2.1, 2.0, 0.0)),
             ),
         },

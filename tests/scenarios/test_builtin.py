@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -64,3 +66,23 @@ def test_density_storm_variability_gives_the_papers_factor_of_3():
     ratio = np.percentile(dz, 84.134) / np.percentile(dz, 15.866)
     # exp(2 sigma_ln) = 3.00; sampling error of the two percentiles with 8000 members ~ 2 %
     assert ratio == pytest.approx(3.0, rel=0.06)
+
+
+def test_space_weather_file_errors_name_key_and_range(tmp_path):
+    from gtoattitude.scenarios.schema import ScenarioError
+
+    base = Path(__file__).resolve().parents[2] / "gtoattitude" / "scenarios" / "builtin" / "marecs-a-1981.toml"
+    text = base.read_text()
+    late = tmp_path / "late.toml"
+    late.write_text(text.replace("epoch = 1981-12-20T00:00:00Z", "epoch = 2030-01-01T00:00:00Z"))
+    with pytest.raises(ScenarioError, match=r"orbit.epoch 2030-01-01.* outside the span of atmosphere.space_weather "
+                                            r"\[1957-10-03T09:00:00.000000000, 2025-07-21T00:00:00.000000000\)"):
+        build_setup(load_scenario(late))
+    missing = tmp_path / "missing.toml"
+    missing.write_text(text.replace('space_weather = "celestrak"', 'space_weather = "SW-nothing.txt"'))
+    with pytest.raises(FileNotFoundError, match=r"atmosphere.space_weather file .*SW-nothing.txt.* does not exist"):
+        build_setup(load_scenario(missing))
+    both = tmp_path / "both.toml"
+    both.write_text(text.replace('space_weather = "celestrak"', 'space_weather = "celestrak"\nspace_weather_csv = "x.csv"'))
+    with pytest.raises(ScenarioError, match="alternatives; give one"):
+        build_setup(load_scenario(both))

@@ -130,7 +130,7 @@ def test_malformed_toml_reports_syntax_line():
 
 def test_unknown_builtin_name_lists_the_choices():
     with pytest.raises(ScenarioError, match=r"unknown scenario 'marecs'; built-in scenarios: density-storm, .*"
-                                            r"gto-ariane, marecs-a \(or give a path"):
+                                            r"gto-ariane, marecs-a.* \(or give a path"):
         load_scenario("marecs")
 
 
