@@ -31,11 +31,10 @@ def register(subparsers) -> None:
 
 
 def _firing(args, table: dict) -> dict:
-    """Firing apogee / epoch and target from the options, falling back on the scenario's [firing] table."""
-    allowed = {"apogee", "epoch", "target_ra_deg", "target_dec_deg"}
-    unknown = set(table) - allowed
-    if unknown:
-        raise ValueError(f"[firing]: unknown key(s) {', '.join(sorted(unknown))} (allowed: {', '.join(sorted(allowed))})")
+    """Firing apogee / epoch and target from the options, falling back on the scenario's [firing] table.
+
+    ``table`` is validated by the scenario schema (``scenarios/schema.py``); the options are checked here.
+    """
     out = {
         "apogee": args.firing_apogee if args.firing_apogee is not None or args.firing_epoch else table.get("apogee"),
         "epoch": args.firing_epoch if args.firing_epoch or args.firing_apogee is not None else table.get("epoch"),

@@ -16,7 +16,7 @@ def register(subparsers) -> None:
     show = actions.add_parser("show", help="print the TOML of a scenario")
     show.add_argument("scenario", help="built-in scenario name or path to a .toml file")
     show.set_defaults(func=show_scenario)
-    check = actions.add_parser("check", help="validate a scenario (schema and physics set-up)")
+    check = actions.add_parser("check", help="validate a scenario (every table, and the physics set-up)")
     check.add_argument("scenario", help="built-in scenario name or path to a .toml file")
     check.set_defaults(func=check_scenario)
 
@@ -41,11 +41,15 @@ def show_scenario(args: argparse.Namespace) -> int:
 
 
 def check_scenario(args: argparse.Namespace) -> int:
-    """Validate the scenario and build its physics objects; print one line."""
-    from ..scenarios.build import build_setup
+    """Validate every table of the scenario and build what each command would build; print one line."""
+    from ..estimation.config import build_filter_scenario
+    from ..montecarlo.dispersions import parse_dispersions
+    from ..montecarlo.propagation import ScenarioEnsembleModel
     from ..scenarios.loader import load_scenario
 
-    scenario = load_scenario(args.scenario)
-    setup = build_setup(scenario)
-    print(f"{scenario.source}: ok ({scenario.name}, {setup.n_revolutions} revolutions)")
+    scenario = load_scenario(args.scenario)  # the schema: every table, key, range and rule
+    model = ScenarioEnsembleModel.from_scenario(scenario)  # the physics set-up
+    build_filter_scenario(scenario)
+    parse_dispersions(scenario.values.get("dispersions"), model.nominal_inputs(), scenario.where)
+    print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions)")
     return 0

@@ -156,55 +156,6 @@ class InitialEstimate:
         return cls(spin_axis, np.diag(np.square(as_finite("sigma", sig))), scale_factor, bias)
 
 
-# ---- scenario sections [sensor], [filter], [truth], [tuning] -------------------------------
-# Kept here (not in scenarios/schema.py) so the filter layer owns its keys; the sections are
-# removed from the text before the scenario loader sees it, with line numbers preserved.
-
-FILTER_SECTIONS = ("sensor", "filter", "truth", "tuning")
-
-# key: (kind, default, low, high, unit, meaning); kind in float, int, bool, str, windows, floats
-_KEYS: dict[str, dict[str, tuple]] = {
-    "sensor": {
-        "noise_sigma_deg": ("float", 0.05, 0.0, 90.0, "deg", "1-sigma Gaussian noise"),
-        "sample_interval_s": ("float", 60.0, 1e-3, 86400.0, "s", "time between samples in a contact window"),
-        "bias_deg": ("float", 0.0, -90.0, 90.0, "deg", "constant bias b"),
-        "quantization_deg": ("float", 0.0, 0.0, 90.0, "deg", "output step q (0: none)"),
-        "outlier_probability": ("float", 0.0, 0.0, 1.0, "-", "probability of an outlier"),
-        "outlier_sigma_deg": ("float", 1.0, 0.0, 180.0, "deg", "1-sigma extra error of an outlier"),
-        "aspect_min_deg": ("float", 5.0, 0.0, 180.0, "deg", "smallest aspect angle seen"),
-        "aspect_max_deg": ("float", 175.0, 0.0, 180.0, "deg", "largest aspect angle seen"),
-        "contact_windows_h": ("windows", [[1.0, 9.0]], 0.0, 1000.0, "h",
-                              "ground-contact windows [start, end] in hours after each perigee"),
-    },
-    "filter": {
-        "method": ("str", "ekf", ("ekf", "ukf", "both"), None, "-", "filter(s) to run"),
-        "measurement_sigma_deg": ("float", None, 0.0, 90.0, "deg", "noise assumed by the filter (default: sensor's)"),
-        "estimate_scale_factor": ("bool", True, None, None, "-", "estimate the FMF scale factor k"),
-        "estimate_bias": ("bool", False, None, None, "-", "estimate the sensor bias b"),
-        "sigma_axis0_deg": ("float", 0.5, 0.0, 90.0, "deg", "initial 1-sigma of each axis component"),
-        "sigma_scale_factor0": ("float", 0.3, 0.0, 10.0, "-", "initial 1-sigma of k"),
-        "sigma_bias0_deg": ("float", 0.2, 0.0, 90.0, "deg", "initial 1-sigma of b"),
-        "sigma_ln": ("float", None, 0.0, 3.0, "-", "density variability assumed (default: [variability])"),
-        "axis_random_walk_deg_per_sqrt_h": ("float", 0.0, 0.0, 10.0, "deg/sqrt(h)", "axis random walk"),
-        "scale_factor_random_walk": ("float", 0.0, 0.0, 10.0, "-", "1-sigma change of k per pass"),
-        "gate_probability": ("float", 0.9999, 0.0, 1.0, "-", "chi^2 gate probability"),
-        "divergence_count": ("int", 50, 1, 10**9, "-", "consecutive gated measurements = divergence"),
-        "smoother": ("bool", True, None, None, "-", "run the RTS smoother"),
-    },
-    "truth": {
-        "scale_factor": ("float", None, 0.0, 100.0, "-",
-                         "true kick / filter's modelled kick (default: drawn from the filter's prior)"),
-    },
-    "tuning": {
-        "runs": ("int", 20, 1, 100000, "-", "Monte Carlo runs per grid point"),
-        "measurement_sigma_factors": ("floats", [0.5, 1.0, 2.0], 0.0, 1000.0, "-",
-                                      "filter sigma / sensor sigma values of the grid"),
-        "sigma_ln_factors": ("floats", [0.0, 1.0, 2.0], 0.0, 1000.0, "-",
-                             "filter sigma_ln / scenario sigma_ln values of the grid"),
-    },
-}
-
-
 @dataclass(frozen=True, slots=True)
 class FilterScenario:
     """The sensor, filter, truth and tuning settings of a scenario, SI units and radians.
@@ -248,69 +199,38 @@ class FilterScenario:
         return np.diag(np.square(sig))
 
 
-def _value(section: str, key: str, value, spec, source: str):
-    kind, _, low, high, unit, _ = spec
-    where = f"{source}, key '{section}.{key}'"
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ValueError(f"{where}: must be true or false, got {value!r}")
-        return value
-    if kind == "str":
-        if value not in low:
-            raise ValueError(f"{where}: must be one of {', '.join(repr(c) for c in low)}, got {value!r}")
-        return value
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-            raise ValueError(f"{where}: must be an integer in [{low}, {high}], got {value!r}")
-        return value
-    items = value if kind in ("floats", "windows") else [value]
-    if kind == "windows":
-        if not isinstance(value, list) or not value or not all(isinstance(w, list) and len(w) == 2 for w in value):
-            raise ValueError(f"{where}: must be a list of [start, end] pairs in {unit}, got {value!r}")
-        items = [x for w in value for x in w]
-    if kind == "floats" and (not isinstance(value, list) or not value):
-        raise ValueError(f"{where}: must be a non-empty list of numbers, got {value!r}")
-    for x in items:
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or not low <= x <= high:
-            raise ValueError(f"{where}: must be in [{low:g}, {high:g}] {unit}, got {value!r}")
-    if kind == "windows":
-        windows = np.asarray(value, dtype=float)
-        if (windows[:, 1] < windows[:, 0]).any() or (windows[1:, 0] < windows[:-1, 1]).any():
-            raise ValueError(f"{where}: windows must have start <= end, be sorted and not overlap, got {value!r}")
-        return windows
-    return tuple(float(x) for x in value) if kind == "floats" else float(value)
+def build_filter_scenario(scenario) -> FilterScenario:
+    """The :class:`FilterScenario` of a loaded scenario, from its validated tables.
 
+    The tables ``[sensor]``, ``[filter]``, ``[truth]`` and ``[tuning]`` are declared and checked
+    in ``scenarios/schema.py`` (defaults filled in); this converts them to SI and radians.
+    Omitted ``filter.sigma_ln`` takes the scenario's ``[variability]`` (0 without one).
 
-def parse_filter_sections(tables: dict, source: str, *, scenario_sigma_ln: float = 0.0,
-                          scenario_normalisation: str = "mean") -> FilterScenario:
-    """Validate the filter sections (defaults filled in) and build a :class:`FilterScenario`."""
+    Raises
+    ------
+    ValueError
+        If the filter's measurement sigma would be 0 (``filter.measurement_sigma_deg`` omitted
+        and a sensor without noise).
+    """
     from ..models.sensor import SunSensorConfig
 
-    values = {}
-    for section, keys in _KEYS.items():
-        table = tables.get(section, {})
-        if not isinstance(table, dict):
-            raise ValueError(f"{source}, key '{section}': must be a table [{section}], got {table!r}")
-        for key in table:
-            if key not in keys:
-                raise ValueError(f"{source}, key '{section}.{key}': unknown key; allowed: {', '.join(keys)}")
-        values[section] = {k: (spec[1] if k not in table else _value(section, k, table[k], spec, source))
-                           for k, spec in keys.items()}
-    s, f, t, g = values["sensor"], values["filter"], values["truth"], values["tuning"]
+    s, f, t, g = (scenario[name] for name in ("sensor", "filter", "truth", "tuning"))
+    var = scenario.values.get("variability")
     deg = math.pi / 180.0
     sensor = SunSensorConfig(
         noise_sigma=s["noise_sigma_deg"] * deg, sample_interval=s["sample_interval_s"], bias=s["bias_deg"] * deg,
         quantization=s["quantization_deg"] * deg, outlier_probability=s["outlier_probability"],
         outlier_sigma=s["outlier_sigma_deg"] * deg, aspect_min=s["aspect_min_deg"] * deg,
         aspect_max=s["aspect_max_deg"] * deg)
+    if f["measurement_sigma_deg"] is None and sensor.variance == 0.0:
+        raise ValueError(f"{scenario.where('sensor.noise_sigma_deg')}: the filter needs a noise > 0 deg; give "
+                         f"filter.measurement_sigma_deg or a sensor noise, got {s['noise_sigma_deg']!r}")
     sigma_meas = sensor.variance**0.5 if f["measurement_sigma_deg"] is None else f["measurement_sigma_deg"] * deg
-    if sigma_meas <= 0.0:
-        raise ValueError(f"{source}, key 'filter.measurement_sigma_deg': must be > 0 (or the sensor noise "
-                         f"must be > 0 when it is omitted), got {sigma_meas!r}")
     config = FilterConfig(
         measurement_sigma=sigma_meas, estimate_scale_factor=f["estimate_scale_factor"],
         estimate_bias=f["estimate_bias"],
-        sigma_ln=scenario_sigma_ln if f["sigma_ln"] is None else f["sigma_ln"], normalisation=scenario_normalisation,
+        sigma_ln=(0.0 if var is None else var["sigma_ln"]) if f["sigma_ln"] is None else f["sigma_ln"],
+        normalisation="mean" if var is None else var["normalisation"],
         axis_random_walk=f["axis_random_walk_deg_per_sqrt_h"] * deg / math.sqrt(3600.0),
         scale_factor_random_walk=f["scale_factor_random_walk"],
         gate_probability=f["gate_probability"], divergence_count=f["divergence_count"])
@@ -322,17 +242,12 @@ def parse_filter_sections(tables: dict, source: str, *, scenario_sigma_ln: float
 
 
 def load_filter_scenario(name_or_path):
-    """A scenario (built-in name or TOML path) split into its :class:`Scenario` and :class:`FilterScenario`.
+    """A scenario (built-in name or TOML path) and its :class:`FilterScenario`.
 
-    Scenarios without filter sections get the defaults of the table above (0.05 deg sensor
-    noise, one sample a minute from 1 h to 9 h after each perigee).
+    Scenarios without filter tables get the defaults of ``scenarios/schema.py`` (0.05 deg
+    sensor noise, one sample a minute from 1 h to 9 h after each perigee).
     """
-    from ..scenarios.loader import load_scenario, read_toml
+    from ..scenarios.loader import load_scenario
 
-    scenario = load_scenario(name_or_path)  # the scenario schema skips the filter tables
-    document = read_toml(scenario.text, scenario.source)
-    tables = {name: document[name] for name in FILTER_SECTIONS if name in document}
-    var = scenario.values.get("variability")
-    fsc = parse_filter_sections(tables, scenario.source, scenario_sigma_ln=0.0 if var is None else var["sigma_ln"],
-                                scenario_normalisation="mean" if var is None else var["normalisation"])
-    return scenario, fsc
+    scenario = load_scenario(name_or_path)
+    return scenario, build_filter_scenario(scenario)

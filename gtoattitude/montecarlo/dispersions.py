@@ -5,6 +5,9 @@ A scenario's ``[dispersions]`` table names dispersed inputs; each entry is a dis
 the input's name (``perigee_altitude_km`` in km, ``sigma_d`` dimensionless).  A centre value
 (``mean`` of a normal, ``median`` of a log-normal) that is left out defaults to the
 scenario's nominal value, so ``sigma = 0`` everywhere reproduces the deterministic run.
+The table's keys, ranges and rules are declared in ``scenarios/schema.py``
+(``MONTECARLO_SECTIONS``) and checked when the scenario is loaded; this module builds the
+distributions and checks what needs the scenario's models (:func:`parse_dispersions`).
 
 Two entries are not scalar distributions:
 
@@ -49,8 +52,8 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 from .._validation import choice, in_range, non_negative, positive
-from ..models.atmosphere import MSIS_AP_RANGE, MSIS_F107_RANGE
 from ..models.variability import DensityVariability
+from ..scenarios.schema import DISPERSION_INPUTS, Key
 
 #: Standard deviations beyond which an unbounded distribution is taken never to reach: a
 #: normal input whose physical domain lies outside mean +- this many sigma is accepted
@@ -58,68 +61,10 @@ from ..models.variability import DensityVariability
 UNBOUNDED_REACH_SIGMA = 8.0
 
 
-@dataclass(frozen=True, slots=True)
-class InputDomain:
-    """Physical domain of one dispersible input, in the unit of its name.
-
-    Parameters
-    ----------
-    name : str
-        Input name as written in the scenario (unit in the name).
-    low, high : float
-        Closed bounds of the physically allowed values (``-inf``/``inf`` when unbounded).
-    low_inclusive : bool
-        Whether ``low`` itself is allowed (``False`` for strictly positive quantities).
-    description : str
-        One line for the documentation and error messages.
-    """
-
-    name: str
-    low: float
-    high: float
-    low_inclusive: bool
-    description: str
-
-    def contains(self, values) -> np.ndarray:
-        """Mask of ``values`` inside the domain."""
-        v = np.asarray(values, dtype=float)
-        above = v >= self.low if self.low_inclusive else v > self.low
-        return above & (v <= self.high)
-
-    @property
-    def text(self) -> str:
-        """The domain as an interval, e.g. ``(0, inf)``."""
-        lo = "[" if self.low_inclusive else "("
-        hi = "]" if np.isfinite(self.high) else ")"
-        return f"{lo}{self.low:g}, {self.high:g}{hi}"
-
-
-_INF = float("inf")
-
-#: Every scalar input a dispersion may name.  Which of them a given model supports is the
-#: model's ``nominal_inputs()``.
-SCALAR_INPUTS: dict[str, InputDomain] = {
-    d.name: d
-    for d in (
-        InputDomain("density_multiplier", 0.0, _INF, False, "constant factor on the perigee density of every pass"),
-        InputDomain("f107", *MSIS_F107_RANGE, True, "daily F10.7 solar flux, sfu (NRLMSIS, constant indices)"),
-        InputDomain("f107a", *MSIS_F107_RANGE, True, "81-day mean F10.7 solar flux, sfu (NRLMSIS, constant indices)"),
-        InputDomain("ap", *MSIS_AP_RANGE, True, "daily geomagnetic Ap index (NRLMSIS, constant indices)"),
-        InputDomain("sigma_d", 0.0, 1.0, True, "diffuse reflection fraction sigma_d (Eq. 8)"),
-        InputDomain("speed_ratio", 0.0, _INF, False, "molecular speed ratio S = v_i / v_m (Eq. 2)"),
-        InputDomain("temperature_ratio", 0.0, _INF, False, "wall-to-ambient temperature ratio T_w / T_m (Eq. 10e)"),
-        InputDomain("cm_offset_z_m", -_INF, _INF, True, "shift of the centre of mass along the spin axis, m (changes R_z)"),
-        InputDomain("area_factor_top", 0.0, _INF, False, "factor on the top/bottom face areas (A_0)"),
-        InputDomain("area_factor_side", 0.0, _INF, False, "factor on the side face areas (A_1, A_2, shell)"),
-        InputDomain("angular_momentum_Nms", 0.0, _INF, False, "spin angular momentum H = I_z omega, N m s"),
-        InputDomain("perigee_altitude_km", 0.0, _INF, False, "perigee altitude above the equatorial radius, km"),
-        InputDomain("apogee_altitude_km", 0.0, _INF, False, "apogee altitude above the equatorial radius, km"),
-        InputDomain("inclination_deg", 0.0, 180.0, True, "orbit inclination, deg"),
-        InputDomain("arg_perigee_deg", -_INF, _INF, True, "argument of perigee, deg"),
-        InputDomain("raan_deg", -_INF, _INF, True, "right ascension of the ascending node, deg"),
-        InputDomain("epoch_offset_s", -_INF, _INF, True, "shift of the injection epoch, s"),
-    )
-}
+#: Every scalar input a dispersion may name, with its domain (``scenarios/schema.py``, where the
+#: ``[dispersions]`` table is declared and checked).  Which of them a given model supports is
+#: the model's ``nominal_inputs()``.
+SCALAR_INPUTS: dict[str, Key] = {key.name: key for key in DISPERSION_INPUTS}
 
 _CONSTANT_MSIS = 'atmosphere.model = "nrlmsis" with constant indices (f107_sfu, f107a_sfu, ap; no space_weather_csv)'
 _HYPERTHERMAL = 'flow.model = "hyperthermal" (the exact model\'s panel fit is not vectorized)'
@@ -132,7 +77,6 @@ INPUT_REQUIREMENTS: dict[str, str] = {
 
 ATTITUDE_INPUT = "initial_attitude"
 VARIABILITY_INPUT = "density_variability"
-DISTRIBUTION_KINDS = ("normal", "truncated_normal", "uniform", "lognormal")
 
 
 @dataclass(frozen=True, slots=True)
@@ -379,10 +323,16 @@ def _kind(dist: Distribution) -> str:
     ]
 
 
-def _check_support(name: str, dist: Distribution) -> None:
+def _inside(domain: Key, value: float) -> bool:
+    above = value >= domain.low if domain.low_inclusive else value > domain.low
+    below = value <= domain.high if domain.high_inclusive else value < domain.high
+    return bool(above and below)
+
+
+def _check_support(name: str, dist: Distribution, where=None) -> None:
     domain = SCALAR_INPUTS[name]
     low, high = dist.support
-    if domain.contains(low) and domain.contains(high):
+    if _inside(domain, low) and _inside(domain, high):
         return
     hint = ""
     if isinstance(dist, Normal):
@@ -391,98 +341,58 @@ def _check_support(name: str, dist: Distribution) -> None:
             "use distribution = 'truncated_normal' with low/high inside the domain)"
         )
     raise ValueError(
-        f"dispersions.{name}: a {_kind(dist)} distribution reaching [{low:g}, {high:g}] leaves the allowed "
-        f"range {domain.text} of {name}{hint}"
+        f"{(where or _plain)(f'dispersions.{name}')}: a {_kind(dist)} distribution reaching [{low:g}, {high:g}] "
+        f"leaves the allowed range {domain.range_text()} of {name}{hint}"
     )
 
 
-_PARAMETERS = {
-    "normal": ({"sigma"}, {"mean"}),
-    "truncated_normal": ({"sigma", "low", "high"}, {"mean"}),
-    "uniform": ({"low", "high"}, set()),
-    "lognormal": ({"sigma_ln"}, {"median"}),
-}
+def _plain(dotted: str) -> str:
+    return dotted
 
 
-def _number(where: str, key: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{where}.{key} must be a number, got {value!r}")
-    return float(value)
-
-
-def _parse_scalar(name: str, table: Mapping, nominal: float) -> Distribution:
-    where = f"dispersions.{name}"
-    if not isinstance(table, Mapping):
-        raise ValueError(f"{where} must be a table with a 'distribution' key, got {table!r}")
-    kind = choice(f"{where}.distribution", table.get("distribution"), DISTRIBUTION_KINDS)
-    required, optional = _PARAMETERS[kind]
-    given = set(table) - {"distribution"}
-    missing, unknown = required - given, given - required - optional
-    if missing:
-        raise ValueError(f"{where}: a {kind} distribution needs {', '.join(sorted(missing))}")
-    if unknown:
-        allowed = ", ".join(sorted(required | optional))
-        raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} for a {kind} distribution (allowed: {allowed})")
-    p = {key: _number(where, key, value) for key, value in table.items() if key != "distribution"}
-    try:
-        if kind == "normal":
-            return Normal(mean=p.get("mean", nominal), sigma=p["sigma"])
-        if kind == "truncated_normal":
-            return TruncatedNormal(mean=p.get("mean", nominal), sigma=p["sigma"], low=p["low"], high=p["high"])
-        if kind == "uniform":
-            return Uniform(low=p["low"], high=p["high"])
-        return LogNormal(median=p.get("median", nominal), sigma_ln=p["sigma_ln"])
-    except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from None
-
-
-def _parse_attitude(table: Mapping) -> AttitudeError:
-    where = f"dispersions.{ATTITUDE_INPUT}"
-    if not isinstance(table, Mapping):
-        raise ValueError(f"{where} must be a table, got {table!r}")
-    kind = choice(f"{where}.distribution", table.get("distribution", "normal"), ("normal", "uniform"))
-    key = "sigma_deg" if kind == "normal" else "max_deg"
-    unknown = set(table) - {"distribution", key}
-    if key not in table:
-        raise ValueError(f"{where}: a {kind} attitude error needs {key}")
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (allowed: distribution, {key})")
-    value = np.radians(_number(where, key, table[key]))
+def _scalar(name: str, table: Mapping, nominal: float) -> Distribution:
+    kind = table["distribution"]
     if kind == "normal":
-        return AttitudeError("normal", sigma=float(value))
-    return AttitudeError("uniform", max_angle=float(value))
+        return Normal(mean=_or(table.get("mean"), nominal), sigma=table["sigma"])
+    if kind == "truncated_normal":
+        return TruncatedNormal(mean=_or(table.get("mean"), nominal), sigma=table["sigma"], low=table["low"],
+                               high=table["high"])
+    if kind == "uniform":
+        return Uniform(low=table["low"], high=table["high"])
+    return LogNormal(median=_or(table.get("median"), nominal), sigma_ln=table["sigma_ln"])
 
 
-def _parse_variability(table: Mapping) -> DensityVariability:
-    where = f"dispersions.{VARIABILITY_INPUT}"
-    if not isinstance(table, Mapping):
-        raise ValueError(f"{where} must be a table, got {table!r}")
-    allowed = {"sigma_ln", "correlation", "normalisation"}
-    unknown = set(table) - allowed
-    if "sigma_ln" not in table:
-        raise ValueError(f"{where} needs sigma_ln")
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {', '.join(sorted(unknown))} (allowed: {', '.join(sorted(allowed))})")
-    try:
-        return DensityVariability(
-            sigma_ln=_number(where, "sigma_ln", table["sigma_ln"]),
-            correlation=_number(where, "correlation", table.get("correlation", 0.0)),
-            normalisation=table.get("normalisation", "median"),
-        )
-    except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from None
+def _or(value, default):
+    return default if value is None else value
 
 
-def parse_dispersions(table: Mapping | None, nominal: Mapping[str, float]) -> DispersionSpec:
-    """Build a ``DispersionSpec`` from a scenario's raw ``[dispersions]`` table.
+def _attitude(table: Mapping) -> AttitudeError:
+    if table.get("distribution", "normal") == "normal":
+        return AttitudeError("normal", sigma=float(np.radians(table["sigma_deg"])))
+    return AttitudeError("uniform", max_angle=float(np.radians(table["max_deg"])))
+
+
+def _variability(table: Mapping) -> DensityVariability:
+    return DensityVariability(sigma_ln=table["sigma_ln"], correlation=table.get("correlation", 0.0),
+                              normalisation=table.get("normalisation", "median"))
+
+
+def parse_dispersions(table: Mapping | None, nominal: Mapping[str, float], where=None) -> DispersionSpec:
+    """Build a ``DispersionSpec`` from a scenario's validated ``[dispersions]`` table.
+
+    The table's keys, types, ranges and rules (low < high, ...) are checked by the scenario
+    schema (``scenarios/schema.py``, ``MONTECARLO_SECTIONS``); what needs the scenario's
+    models is checked here.
 
     Parameters
     ----------
     table : mapping or None
-        The ``[dispersions]`` table (``None`` or empty: no dispersion).
+        ``Scenario.values["dispersions"]`` (``None`` or empty: no dispersion).
     nominal : mapping of str to float
         Nominal value of every scalar input the model supports (in the unit of the name);
         it supplies omitted means/medians and defines which inputs may be dispersed.
+    where : callable, optional
+        ``where(dotted_key)`` -> location prefix of messages (``Scenario.where``).
 
     Returns
     -------
@@ -491,23 +401,28 @@ def parse_dispersions(table: Mapping | None, nominal: Mapping[str, float]) -> Di
     Raises
     ------
     ValueError
-        For an unknown input, one the model does not support (naming what it needs,
-        ``INPUT_REQUIREMENTS``), an unknown distribution or key, a missing or
-        invalid parameter (sigma < 0, low >= high, ...), or a distribution that reaches
-        outside the input's physical domain.
+        For an input the model does not support (naming what it needs,
+        ``INPUT_REQUIREMENTS``), a nominal centre outside a truncated normal's bounds, or a
+        distribution that reaches outside the input's physical domain.
     """
+    where = where or _plain
     table = {} if table is None else table
-    if not isinstance(table, Mapping):
-        raise ValueError(f"dispersions must be a table, got {table!r}")
     allowed = tuple(n for n in SCALAR_INPUTS if n in nominal) + (ATTITUDE_INPUT, VARIABILITY_INPUT)
     for name in table:
         if name not in allowed and name in INPUT_REQUIREMENTS:
-            raise ValueError(f"dispersions.{name} needs {INPUT_REQUIREMENTS[name]}; this scenario does not have it")
+            raise ValueError(f"{where(f'dispersions.{name}')}: needs {INPUT_REQUIREMENTS[name]}; this scenario does "
+                             "not have it")
         if name not in allowed:
-            raise ValueError(f"dispersions: unknown or unsupported input {name!r} (allowed: {', '.join(allowed)})")
-    scalars = tuple(
-        (name, _parse_scalar(name, table[name], float(nominal[name]))) for name in SCALAR_INPUTS if name in table
-    )
-    attitude = _parse_attitude(table[ATTITUDE_INPUT]) if ATTITUDE_INPUT in table else None
-    variability = _parse_variability(table[VARIABILITY_INPUT]) if VARIABILITY_INPUT in table else None
-    return DispersionSpec(scalars=scalars, attitude=attitude, variability=variability)
+            raise ValueError(f"{where(f'dispersions.{name}')}: unknown or unsupported input {name!r} "
+                             f"(allowed: {', '.join(allowed)})")
+    scalars = []
+    for name in (n for n in SCALAR_INPUTS if n in table):
+        try:
+            dist = _scalar(name, table[name], float(nominal[name]))
+        except ValueError as exc:
+            raise ValueError(f"{where(f'dispersions.{name}')}: {exc}") from None
+        _check_support(name, dist, where)
+        scalars.append((name, dist))
+    attitude = _attitude(table[ATTITUDE_INPUT]) if ATTITUDE_INPUT in table else None
+    variability = _variability(table[VARIABILITY_INPUT]) if VARIABILITY_INPUT in table else None
+    return DispersionSpec(scalars=tuple(scalars), attitude=attitude, variability=variability)

@@ -50,8 +50,7 @@ from ..propagator.orbit import KeplerElements
 from ..propagator.revolutions import propagate_ensemble
 from ..propagator.state import EnsembleState
 from ..scenarios.build import ScenarioSetup, build_setup
-from ..scenarios.loader import Scenario, load_scenario, read_toml
-from ..scenarios.schema import ScenarioError
+from ..scenarios.loader import Scenario, load_scenario, load_tables, locator
 from .sampling import ATTITUDE_OFFSET, apply_attitude_offset
 
 _COEFF_FIELDS = ("C0", "C1", "C2", "C3", "C0_below", "C1_below", "C2_below", "C3_below")
@@ -237,47 +236,39 @@ class ScenarioEnsembleModel:
         return int(history.final.passes[0])
 
 
-#: Tables of a scenario file that belong to the Monte Carlo layer, not to the scenario schema.
-MONTECARLO_TABLES = ("dispersions", "firing")
+def load_montecarlo_scenario(name_or_path, *, dispersions_file=None) -> tuple[Scenario, dict, dict, object]:
+    """A scenario with its validated ``[dispersions]`` and ``[firing]`` tables.
 
-
-def load_montecarlo_scenario(name_or_path, *, dispersions_file=None) -> tuple[Scenario, dict, dict]:
-    """A scenario with its ``[dispersions]`` and ``[firing]`` tables.
-
-    The scenario schema skips the two tables (``schema.OTHER_LAYER_SECTIONS``); they are
-    validated by ``dispersions.parse_dispersions`` and the planner.
+    Both tables are declared and checked by the scenario schema (``scenarios/schema.py``).
 
     Parameters
     ----------
     name_or_path : str or Path
         Built-in scenario name or TOML path (as ``scenarios.loader.load_scenario``).
     dispersions_file : path-like, optional
-        A TOML file whose ``[dispersions]`` table replaces the scenario's.
+        A TOML file whose ``[dispersions]`` table replaces the scenario's (checked by the same
+        schema; it may hold no other table).
 
     Returns
     -------
-    (Scenario, dict, dict)
-        The validated scenario, its dispersions table and its firing table (empty if absent).
+    (Scenario, dict, dict, callable)
+        The scenario, its dispersions table (empty if absent), its firing table (keys ``None``
+        if absent) and ``where(dotted_key)`` naming the line of a dispersions key.
     """
-    scenario = load_scenario(name_or_path)  # the schema skips the Monte Carlo tables
-    document = read_toml(scenario.text, scenario.source)
-    tables = {name: document.get(name, {}) for name in MONTECARLO_TABLES}
+    scenario = load_scenario(name_or_path)
+    dispersions, where = scenario.values.get("dispersions", {}), scenario.where
     if dispersions_file is not None:
         path = Path(dispersions_file)
-        if not path.is_file():
-            raise FileNotFoundError(f"dispersions file {str(path)!r} does not exist")
+        dispersions = load_tables(path, ("dispersions",)).get("dispersions", {})
         extra = path.read_text(encoding="utf-8")
-        tables["dispersions"] = read_toml(extra, str(path)).get("dispersions", {})
+        where = locator(extra, str(path))
         scenario = dataclasses.replace(scenario, text=scenario.text + "\n# --dispersions " + str(path) + "\n" + extra)
-    for name, table in tables.items():
-        if not isinstance(table, dict):
-            raise ScenarioError(f"{source}: [{name}] must be a table, got {table!r}")
-    return scenario, tables["dispersions"], tables["firing"]
+    return scenario, dispersions, scenario.values["firing"], where
 
 
 def problem_from_scenario(name_or_path, *, n_samples: int, seed: int, chunk_size: int, block_size: int,
                           dispersions_file=None, n_revolutions: int | None = None):
-    """A ``MonteCarloProblem`` for a scenario, and the scenario's ``[firing]`` table.
+    """A ``MonteCarloProblem`` for a scenario, and the scenario's validated ``[firing]`` table.
 
     The scenario's ``[variability]`` section stands for ``dispersions.density_variability``
     when the latter is not given.
@@ -294,13 +285,13 @@ def problem_from_scenario(name_or_path, *, n_samples: int, seed: int, chunk_size
 
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
         raise ValueError(f"--samples must be an integer >= 1, got {n_samples!r}")
-    scenario, dispersions, firing = load_montecarlo_scenario(name_or_path, dispersions_file=dispersions_file)
+    scenario, dispersions, firing, where = load_montecarlo_scenario(name_or_path, dispersions_file=dispersions_file)
     model = ScenarioEnsembleModel.from_scenario(scenario)
     if n_revolutions is not None:
         if isinstance(n_revolutions, bool) or not isinstance(n_revolutions, (int, np.integer)) or n_revolutions < 0:
             raise ValueError(f"--revolutions must be an integer >= 0, got {n_revolutions!r}")
         model = model.with_revolutions(n_revolutions)
-    spec = parse_dispersions(dispersions, model.nominal_inputs())
+    spec = parse_dispersions(dispersions, model.nominal_inputs(), where)
     if spec.variability is None and model.setup.model.variability is not None:
         spec = dataclasses.replace(spec, variability=model.setup.model.variability)
     plan = BlockPlan.from_chunk_size(int(n_samples), chunk_size, block_size)

@@ -74,9 +74,6 @@ def _elements(orbit: dict, use_j2: bool) -> KeplerElements:
         el = KeplerElements(a, e, orbit["i_deg"] * DEG, orbit["raan_deg"] * DEG, orbit["argp_deg"] * DEG,
                             orbit["mean_anomaly_deg"] * DEG, orbit["epoch"], element_type=orbit["element_type"])
     else:
-        if orbit["apogee_altitude_km"] < orbit["perigee_altitude_km"]:
-            raise ScenarioError(f"orbit: apogee_altitude_km = {orbit['apogee_altitude_km']} is below "
-                                f"perigee_altitude_km = {orbit['perigee_altitude_km']}")
         el = KeplerElements.from_degrees_km(
             orbit["perigee_altitude_km"], orbit["apogee_altitude_km"], orbit["i_deg"], orbit["raan_deg"],
             orbit["argp_deg"], orbit["mean_anomaly_deg"], orbit["epoch"], element_type=orbit["element_type"],

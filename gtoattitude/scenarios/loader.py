@@ -3,6 +3,9 @@
 ``tomllib`` reports line numbers for syntax errors only, so :func:`locate_keys` scans the
 text for table headers and ``key = value`` lines to name the line of every dotted key in
 validation messages ("gto.toml, line 14, key 'orbit.e': must be in [0, 0.99), got 1.2").
+Every table of the file -- the filter's and the Monte Carlo's too -- is validated here against
+``schema.TABLES``; the layers above read ``Scenario.values`` (and :meth:`Scenario.where` to
+name a line in their own messages).
 """
 
 from __future__ import annotations
@@ -13,12 +16,12 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from .schema import ScenarioError, validate
+from .schema import SECTION_BY_NAME, ScenarioError, validate
 
 _PACKAGE = "gtoattitude.scenarios"
 _BUILTIN_FOLDER = "builtin"  # package data (pyproject.toml [tool.setuptools.package-data])
 
-_HEADER = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\-\s\"']+?)\s*\]\s*(#.*)?$")
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([A-Za-z0-9_.\-\s\"']+?)\s*\]\]?\s*(#.*)?$")
 _ASSIGN = re.compile(r"^\s*([A-Za-z0-9_\-\"'.]+)\s*=")
 
 
@@ -37,7 +40,9 @@ class Scenario:
     text : str
         The TOML text as read (stored in every output file).
     values : dict
-        Validated values by section and key, defaults filled in, units as in the key names.
+        Validated values by table and key, defaults filled in, units as in the key names
+        (every table of ``schema.TABLES`` present in the file, and the optional ones whose keys
+        all have defaults).
     base_dir : Path or None
         Folder against which relative file names (``space_weather_csv``) are resolved;
         ``None`` for built-in scenarios (resolved among the shipped files).
@@ -53,16 +58,26 @@ class Scenario:
     def __getitem__(self, section: str) -> dict:
         return self.values[section]
 
+    def where(self, dotted: str) -> str:
+        """Location prefix of a dotted key for messages: ``"<source>, line N, key '<dotted>'"``."""
+        return locator(self.text, self.source)(dotted)
+
 
 def locate_keys(text: str) -> dict[str, int]:
     """Map each table name and dotted key of a TOML text to its 1-based line number."""
     lines: dict[str, int] = {}
+    arrays: dict[str, int] = {}
     table = ""
     for number, line in enumerate(text.splitlines(), start=1):
         header = _HEADER.match(line)
         if header:
-            table = header.group(1).replace(" ", "").replace('"', "").replace("'", "")
-            lines.setdefault(table, number)
+            table = header.group(2).replace(" ", "").replace('"', "").replace("'", "")
+            if header.group(1) == "[[":  # the n-th [[table]] is table[n]
+                arrays[table] = arrays.get(table, -1) + 1
+                table = f"{table}[{arrays[table]}]"
+            parts = table.split(".")
+            for n in range(1, len(parts) + 1):  # [a.b] also defines the table a
+                lines.setdefault(".".join(parts[:n]), number)
             continue
         assign = _ASSIGN.match(line)
         if assign:
@@ -79,17 +94,23 @@ def read_toml(text: str, source: str) -> dict:
         raise ScenarioError(f"{source}: malformed TOML: {exc}") from None
 
 
-def parse_scenario(text: str, source: str, base_dir: Path | None = None) -> Scenario:
-    """Parse and validate scenario TOML ``text``; ``source`` names it in messages."""
-    document = read_toml(text, source)
+def locator(text: str, source: str):
+    """``where(dotted)`` -> ``"<source>, line N, key '<dotted>'"``, N the line of the longest located prefix."""
     located = locate_keys(text)
 
     def where(dotted: str) -> str:
-        line = located.get(dotted) or located.get(dotted.split(".")[0])
+        parts = dotted.split(".")
+        line = next((located[k] for k in (".".join(parts[:n]) for n in range(len(parts), 0, -1)) if k in located),
+                    None)
         at = f", line {line}" if line else ""
         return f"{source}{at}, key '{dotted}'"
 
-    values = validate(document, where)
+    return where
+
+
+def parse_scenario(text: str, source: str, base_dir: Path | None = None) -> Scenario:
+    """Parse and validate scenario TOML ``text``; ``source`` names it in messages."""
+    values = validate(read_toml(text, source), locator(text, source))
     return Scenario(values["scenario"]["name"], values["scenario"]["description"], source, text, values, base_dir)
 
 
@@ -133,3 +154,15 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             raise FileNotFoundError(f"scenario file {str(path)!r} does not exist")
         return parse_scenario(path.read_text(encoding="utf-8"), str(path), path.resolve().parent)
     return parse_scenario(builtin_text(text_name), f"builtin:{text_name}")
+
+
+def load_tables(path: str | Path, names: tuple[str, ...]) -> dict:
+    """The validated tables ``names`` of another TOML file (e.g. ``--dispersions FILE``).
+
+    Any other table in the file is an error, so a misspelt table name is not silently ignored.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"file {str(path)!r} does not exist")
+    text = path.read_text(encoding="utf-8")
+    return validate(read_toml(text, str(path)), locator(text, str(path)), tuple(SECTION_BY_NAME[n] for n in names))

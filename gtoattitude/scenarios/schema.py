@@ -1,22 +1,40 @@
-"""The scenario schema: every TOML section and key, its type, unit, range and default.
+"""The scenario schema: every TOML table and key, its type, unit, range and default.
 
-A scenario file is TOML with the sections below.  Units live in the key names
-(``a_km``, ``i_deg``, ``spin_rate_rpm``); the builder (``scenarios/build.py``) converts to SI
-and radians once.  Sections whose content depends on a choice (``body.type``,
-``atmosphere.model``) list their keys per variant.  ``docs/scenarios.md`` is generated from
-this table by :func:`schema_markdown`, so the documentation cannot drift from the checks.
+A scenario file is TOML with the tables below.  Units live in the key names (``a_km``,
+``i_deg``, ``spin_rate_rpm``); the builders (``scenarios/build.py``, ``estimation/config.py``,
+``montecarlo/``) convert to SI and radians once.  Every table of the file is declared here --
+the scenario's physics (:data:`SECTIONS`), the filter's (:data:`FILTER_SECTIONS`) and the
+Monte Carlo's (:data:`MONTECARLO_SECTIONS`) -- so ``gtoattitude scenario check`` validates all
+of them and ``docs/scenarios.md`` is generated from them (:func:`schema_markdown`;
+``scripts/make_scenario_docs.py`` rewrites its "Keys" part).
 
 Validation (:func:`validate`) returns a new nested dict with defaults filled in, and raises
-:class:`ScenarioError` naming the dotted key, its TOML line and the allowed values.
+:class:`ScenarioError` naming the file, the TOML line, the dotted key, its value and what is
+allowed.  The layers above read their tables from ``Scenario.values`` and never see raw TOML.
+
+Declaring a table or a key
+--------------------------
+* A key: ``Key(name, kind, doc, default, unit, low, high, ...)`` (``_f(...)`` for a float);
+  ``kind`` is "float", "int", "str", "bool", "datetime", "floats" or "windows";
+  ``default=REQUIRED`` makes it mandatory, ``None`` optional without a value.
+* A table: ``Section(name, doc, keys, optional=True, ...)`` appended to one of the tuples above.
+  Keys that depend on a choice: ``selector="type", variants={"box": (...), ...}``.
+  Rules across keys: ``rules=(Ordered("low", "high"), Exclusive(("a", "b")), Together(...))``.
+  Sub-tables ``[name.sub]``: ``subsections=(Section("sub", ...),)``; sub-tables named by the
+  user from a list (``[dispersions.<input>]``): ``entries=(Key, ...)`` and one ``entry`` shape
+  whose ``Key(..., from_entry="bounds")`` take the bounds and unit of the chosen entry.
+  An array of tables ``[[name]]``: ``array=True`` (the value is a list of validated dicts).
+* Then run ``scripts/make_scenario_docs.py``; ``tests/scenarios/test_loader.py`` checks the docs.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from .._validation import interval_text
+from ..models.atmosphere import MSIS_AP_RANGE, MSIS_F107_RANGE
 
 REQUIRED = object()
 """Sentinel default of a key that must be given."""
@@ -31,7 +49,11 @@ class Key:
     """One TOML key: its kind, unit, allowed range or choices, default and meaning.
 
     ``kind`` is one of "float", "int", "str", "bool", "datetime", "floats" (a non-empty list
-    of numbers).  ``low``/``high`` bound numbers (and every element of "floats").
+    of numbers), "windows" (a non-empty list of sorted, non-overlapping ``[start, end]``
+    pairs).  ``low``/``high`` bound numbers (and every element of "floats" and "windows").
+    ``from_entry`` (keys of an ``entry`` shape only): "unit" takes the unit of the entry chosen;
+    "bounds" also intersects the key's bounds with the entry's (a dispersion's ``low`` lies in
+    its input's domain).
     """
 
     name: str
@@ -44,19 +66,116 @@ class Key:
     low_inclusive: bool = True
     high_inclusive: bool = True
     choices: tuple = ()
+    from_entry: str = ""
 
     def range_text(self) -> str:
         """The allowed values in words, e.g. "[0, 1)" or "one of 'box', 'cylinder'"."""
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
-        if self.kind not in ("float", "int", "floats") or (math.isinf(self.low) and math.isinf(self.high)):
-            return "any" if self.kind in ("float", "int", "floats") else "-"
-        return interval_text(self.low, self.high, low_inclusive=self.low_inclusive, high_inclusive=self.high_inclusive)
+        numeric = self.kind in ("float", "int", "floats", "windows")
+        own = "any" if math.isinf(self.low) and math.isinf(self.high) else interval_text(
+            self.low, self.high, low_inclusive=self.low_inclusive, high_inclusive=self.high_inclusive)
+        if self.from_entry == "bounds":
+            return "the input's domain" + ("" if own == "any" else f" and {own}")
+        return own if numeric else "-"
+
+    def within(self, domain: Key) -> Key:
+        """This key with ``domain``'s unit and (for ``from_entry="bounds"``) bounds intersected with it."""
+        if self.from_entry == "unit":
+            return replace(self, unit=domain.unit, from_entry="")
+        low, low_inc = max((self.low, not self.low_inclusive), (domain.low, not domain.low_inclusive))
+        high, high_inc = min((self.high, self.high_inclusive), (domain.high, domain.high_inclusive))
+        return replace(self, unit=domain.unit, low=low, high=high, low_inclusive=not low_inc,
+                       high_inclusive=high_inc, from_entry="")
+
+
+@dataclass(frozen=True, slots=True)
+class Ordered:
+    """Rule: key ``low`` < key ``high`` (``<=`` unless ``strict``), checked when both are given."""
+
+    low: str
+    high: str
+    strict: bool = True
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return f"`{self.low}` {'<' if self.strict else '<='} `{self.high}`"
+
+    def check(self, values: dict, path: str, where) -> None:
+        """Raise ScenarioError if both keys are given and out of order."""
+        low, high = values.get(self.low), values.get(self.high)
+        if low is None or high is None or (low < high if self.strict else low <= high):
+            return
+        raise ScenarioError(f"{where(f'{path}.{self.high}')}: must be {'>' if self.strict else '>='} "
+                            f"'{path}.{self.low}' = {low!r}, got {high!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Exclusive:
+    """Rule: at most one of the keys ``names`` is given."""
+
+    names: tuple[str, ...]
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return "at most one of " + ", ".join(f"`{n}`" for n in self.names)
+
+    def check(self, values: dict, path: str, where) -> None:
+        """Raise ScenarioError if more than one of the keys is given."""
+        given = [n for n in self.names if values.get(n) is not None]
+        if len(given) > 1:
+            raise ScenarioError(f"{where(f'{path}.{given[1]}')}: give at most one of "
+                                + ", ".join(f"'{path}.{n}'" for n in self.names) + f", got {', '.join(given)}")
+
+
+@dataclass(frozen=True, slots=True)
+class Together:
+    """Rule: the keys ``names`` are given all together or not at all."""
+
+    names: tuple[str, ...]
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return ", ".join(f"`{n}`" for n in self.names) + " together"
+
+    def check(self, values: dict, path: str, where) -> None:
+        """Raise ScenarioError if some but not all of the keys are given."""
+        given = [n for n in self.names if values.get(n) is not None]
+        if given and len(given) != len(self.names):
+            missing = next(n for n in self.names if n not in given)
+            raise ScenarioError(f"{where(f'{path}.{given[0]}')}: '{path}.{missing}' is needed with "
+                                f"'{path}.{given[0]}'")
 
 
 @dataclass(frozen=True, slots=True)
 class Section:
-    """A TOML table: common keys, plus per-variant keys selected by the ``selector`` key."""
+    """A TOML table: common keys, per-variant keys selected by the ``selector`` key, rules, sub-tables.
+
+    Parameters
+    ----------
+    name, doc : str
+    keys : tuple of Key
+        Keys of every variant (the selector, if any, first).
+    optional : bool
+        The table may be omitted (it is then absent from the result unless all its keys have
+        defaults).
+    selector : str
+        Name of the key whose value picks ``variants[value]``.
+    variants : dict of str to tuple of Key
+    one_of : tuple of tuple of str
+        Groups of keys of which exactly one group is given complete.
+    rules : tuple of Ordered, Exclusive or Together
+    subsections : tuple of Section
+        Sub-tables with fixed names, ``[name.sub]``; each is optional.
+    entries : tuple of Key
+        Names the user may give to sub-tables of shape ``entry``, with their domains.
+    entry : Section or None
+    array : bool
+        ``[[name]]``: an array of tables, each validated against this section.
+    """
 
     name: str
     doc: str
@@ -65,6 +184,11 @@ class Section:
     selector: str = ""
     variants: dict[str, tuple[Key, ...]] = field(default_factory=dict)
     one_of: tuple[tuple[str, ...], ...] = ()
+    rules: tuple = ()
+    subsections: tuple[Section, ...] = ()
+    entries: tuple[Key, ...] = ()
+    entry: Section | None = None
+    array: bool = False
 
     def keys_for(self, variant: str | None) -> tuple[Key, ...]:
         """Common keys followed by those of ``variant`` (if the section has variants)."""
@@ -77,6 +201,13 @@ def _f(name, doc, default=REQUIRED, unit="", low=-math.inf, high=math.inf, lo_in
 
 _POS = dict(low=0.0, lo_inc=False)
 
+_VARIABILITY_KEYS = (
+    _f("sigma_ln", "Standard deviation of ln(factor).", REQUIRED, "-", 0.0, 3.0),
+    _f("correlation", "Lag-1 correlation of ln(factor) between successive passes (AR(1)).", 0.0, "-",
+       -1.0, 1.0, lo_inc=False, hi_inc=False),
+    Key("normalisation", "str", "Whether the factor has unit median or unit mean.", "median",
+        choices=("mean", "median")),
+)
 SECTIONS: tuple[Section, ...] = (
     Section(
         "scenario",
@@ -105,6 +236,7 @@ SECTIONS: tuple[Section, ...] = (
             _f("mean_anomaly_deg", "Mean anomaly M at the epoch (180 = start at apogee).", 180.0, "deg", 0.0, 360.0),
         ),
         one_of=(("a_km", "e"), ("perigee_altitude_km", "apogee_altitude_km")),
+        rules=(Ordered("perigee_altitude_km", "apogee_altitude_km", strict=False),),
     ),
     Section(
         "attitude",
@@ -193,13 +325,7 @@ SECTIONS: tuple[Section, ...] = (
         "variability",
         "Pass-to-pass density variability: log-normal factor with AR(1) correlation between "
         "passes (models/variability.py). Omit the section for none.",
-        (
-            _f("sigma_ln", "Standard deviation of ln(factor).", REQUIRED, "-", 0.0, 3.0),
-            _f("correlation", "Lag-1 correlation of ln(factor) between successive passes (AR(1)).", 0.0, "-",
-               -1.0, 1.0, lo_inc=False, hi_inc=False),
-            Key("normalisation", "str", "Whether the factor has unit median or unit mean.", "median",
-                choices=("mean", "median")),
-        ),
+        _VARIABILITY_KEYS,
         optional=True,
     ),
     Section(
@@ -228,15 +354,174 @@ SECTIONS: tuple[Section, ...] = (
     ),
 )
 
-SECTION_BY_NAME = {s.name: s for s in SECTIONS}
 
-OTHER_LAYER_SECTIONS = {
-    "sensor": "gtoattitude.estimation.config", "filter": "gtoattitude.estimation.config",
-    "truth": "gtoattitude.estimation.config", "tuning": "gtoattitude.estimation.config",
-    "dispersions": "gtoattitude.montecarlo", "firing": "gtoattitude.montecarlo",
-}
-"""Tables that belong to the filter and Monte Carlo layers: :func:`validate` leaves them to
-the modules named here (which check them) and does not return them."""
+FILTER_SECTIONS: tuple[Section, ...] = (
+    Section(
+        "sensor",
+        "The Sun sensor (`gtoattitude filter`; models/sensor.py): aspect angle between the spin axis "
+        "and the Sun, sampled in ground-contact windows repeated every revolution.",
+        (
+            _f("noise_sigma_deg", "1-sigma Gaussian measurement noise.", 0.05, "deg", 0.0, 90.0),
+            _f("sample_interval_s", "Time between samples in a contact window.", 60.0, "s", 1e-3, 86400.0),
+            _f("bias_deg", "Constant sensor bias b.", 0.0, "deg", -90.0, 90.0),
+            _f("quantization_deg", "Output step q (0: none).", 0.0, "deg", 0.0, 90.0),
+            _f("outlier_probability", "Probability that a sample is an outlier.", 0.0, "-", 0.0, 1.0),
+            _f("outlier_sigma_deg", "1-sigma extra error of an outlier.", 1.0, "deg", 0.0, 180.0),
+            _f("aspect_min_deg", "Smallest aspect angle the sensor sees.", 5.0, "deg", 0.0, 180.0),
+            _f("aspect_max_deg", "Largest aspect angle the sensor sees.", 175.0, "deg", 0.0, 180.0),
+            Key("contact_windows_h", "windows", "Ground-contact windows [start, end] after each perigee.",
+                [[1.0, 9.0]], "h", 0.0, 1000.0),
+        ),
+        optional=True,
+        rules=(Ordered("aspect_min_deg", "aspect_max_deg"),),
+    ),
+    Section(
+        "filter",
+        "The EKF/UKF (estimation/config.py): state, initial uncertainty and process noise.",
+        (
+            Key("method", "str", "Filter(s) to run.", "ekf", choices=("ekf", "ukf", "both")),
+            _f("measurement_sigma_deg", "Noise assumed by the filter (default: the sensor's).", None, "deg",
+               **_POS, high=90.0),
+            Key("estimate_scale_factor", "bool", "Estimate the FMF scale factor k.", True),
+            Key("estimate_bias", "bool", "Estimate the sensor bias b.", False),
+            _f("sigma_axis0_deg", "Initial 1-sigma of each axis component.", 0.5, "deg", 0.0, 90.0),
+            _f("sigma_scale_factor0", "Initial 1-sigma of k.", 0.3, "-", 0.0, 10.0),
+            _f("sigma_bias0_deg", "Initial 1-sigma of b.", 0.2, "deg", 0.0, 90.0),
+            _f("sigma_ln", "Density variability assumed (default: [variability]).", None, "-", 0.0, 3.0),
+            _f("axis_random_walk_deg_per_sqrt_h", "Axis random walk.", 0.0, "deg/sqrt(h)", 0.0, 10.0),
+            _f("scale_factor_random_walk", "1-sigma change of k per pass.", 0.0, "-", 0.0, 10.0),
+            _f("gate_probability", "Chi^2 gate probability of a measurement.", 0.9999, "-", 0.0, 1.0,
+               lo_inc=False, hi_inc=False),
+            Key("divergence_count", "int", "Consecutive gated measurements that mean divergence.", 50, "-",
+                1, 10**9),
+            Key("smoother", "bool", "Run the RTS smoother.", True),
+        ),
+        optional=True,
+    ),
+    Section(
+        "truth",
+        "The simulated truth of `gtoattitude filter`.",
+        (_f("scale_factor", "True kick / the filter's modelled kick (default: drawn from the filter's prior).",
+            None, "-", 0.0, 100.0),),
+        optional=True,
+    ),
+    Section(
+        "tuning",
+        "The grid of `gtoattitude filter --tuning` (estimation/tuning.py).",
+        (
+            Key("runs", "int", "Monte Carlo runs per grid point.", 20, "-", 1, 100_000),
+            Key("measurement_sigma_factors", "floats", "Filter sigma / sensor sigma values of the grid.",
+                [0.5, 1.0, 2.0], "-", 0.0, 1000.0),
+            Key("sigma_ln_factors", "floats", "Filter sigma_ln / scenario sigma_ln values of the grid.",
+                [0.0, 1.0, 2.0], "-", 0.0, 1000.0),
+        ),
+        optional=True,
+    ),
+)
+
+_INF = math.inf
+
+DISPERSION_INPUTS: tuple[Key, ...] = (
+    _f("density_multiplier", "Constant factor on the perigee density of every pass.", None, "-", **_POS),
+    _f("f107", "Daily F10.7 solar flux (NRLMSIS, constant indices).", None, "sfu", *MSIS_F107_RANGE),
+    _f("f107a", "81-day mean F10.7 solar flux (NRLMSIS, constant indices).", None, "sfu", *MSIS_F107_RANGE),
+    _f("ap", "Daily geomagnetic Ap index (NRLMSIS, constant indices).", None, "-", *MSIS_AP_RANGE),
+    _f("sigma_d", "Diffuse reflection fraction sigma_d (Eq. 8).", None, "-", 0.0, 1.0),
+    _f("speed_ratio", "Molecular speed ratio S = v_i / v_m (Eq. 2).", None, "-", **_POS),
+    _f("temperature_ratio", "Wall-to-ambient temperature ratio T_w / T_m (Eq. 10e).", None, "-", **_POS),
+    _f("cm_offset_z_m", "Shift of the centre of mass along the spin axis (changes R_z).", None, "m"),
+    _f("area_factor_top", "Factor on the top/bottom face areas (A_0).", None, "-", **_POS),
+    _f("area_factor_side", "Factor on the side face areas (A_1, A_2, shell).", None, "-", **_POS),
+    _f("angular_momentum_Nms", "Spin angular momentum H = I_z omega.", None, "N m s", **_POS),
+    _f("perigee_altitude_km", "Perigee altitude above the equatorial radius (J2 mean elements).", None, "km", **_POS),
+    _f("apogee_altitude_km", "Apogee altitude above the equatorial radius (J2 mean elements).", None, "km", **_POS),
+    _f("inclination_deg", "Orbit inclination (J2 mean elements).", None, "deg", 0.0, 180.0),
+    _f("arg_perigee_deg", "Argument of perigee (J2 mean elements).", None, "deg"),
+    _f("raan_deg", "Right ascension of the ascending node (J2 mean elements).", None, "deg"),
+    _f("epoch_offset_s", "Shift of the injection epoch.", None, "s"),
+)
+"""Every scalar input a ``[dispersions.<input>]`` table may name, with its physical domain
+(the unit is the one in the name).  Which of them a scenario supports is decided by its
+models (``montecarlo/propagation.py``, ``nominal_inputs``)."""
+
+DISTRIBUTION_KINDS = ("normal", "truncated_normal", "uniform", "lognormal")
+
+
+def _centre(name: str, doc: str, **bounds) -> Key:
+    return Key(name, "float", doc, None, from_entry="bounds", **bounds)
+
+
+def _dispersion_entry() -> Section:
+    sigma = Key("sigma", "float", "Standard deviation (before truncation).", REQUIRED, low=0.0, from_entry="unit")
+    low = Key("low", "float", "Lower bound.", REQUIRED, from_entry="bounds")
+    high = Key("high", "float", "Upper bound.", REQUIRED, from_entry="bounds")
+    mean = _centre("mean", "Mean (default: the scenario's nominal value).")
+    return Section(
+        "<input>",
+        "A dispersed scalar input, in the unit of its name. Allowed names and their domains:",
+        (Key("distribution", "str", "Distribution of the input.", choices=DISTRIBUTION_KINDS),),
+        selector="distribution",
+        variants={
+            "normal": (mean, sigma),
+            "truncated_normal": (mean, sigma, low, high),
+            "uniform": (low, high),
+            "lognormal": (_centre("median", "Median (default: the scenario's nominal value).", low=0.0,
+                                  low_inclusive=False),
+                          _f("sigma_ln", "Standard deviation of ln(x).", REQUIRED, "-", 0.0)),
+        },
+        rules=(Ordered("low", "high"), Ordered("low", "mean", strict=False), Ordered("mean", "high", strict=False)),
+    )
+
+
+MONTECARLO_SECTIONS: tuple[Section, ...] = (
+    Section(
+        "dispersions",
+        "Random inputs of `gtoattitude montecarlo` and `plan` (montecarlo/dispersions.py; docs/montecarlo.md): "
+        "one sub-table per dispersed input. An input not named is held at its nominal value.",
+        (),
+        optional=True,
+        subsections=(
+            Section(
+                "initial_attitude",
+                "2-D angular error of the initial spin axis about its nominal direction, in the tangent plane.",
+                (Key("distribution", "str", "Circular Gaussian, or uniform over a disc.", "normal",
+                     choices=("normal", "uniform")),),
+                selector="distribution",
+                variants={
+                    "normal": (_f("sigma_deg", "1-sigma error per tangent-plane axis.", REQUIRED, "deg", 0.0, 90.0),),
+                    "uniform": (_f("max_deg", "Radius of the disc.", REQUIRED, "deg", **_POS, high=90.0),),
+                },
+            ),
+            Section(
+                "density_variability",
+                "Pass-to-pass log-normal density variability drawn at every perigee (models/variability.py); "
+                "replaces the scenario's [variability].",
+                _VARIABILITY_KEYS,
+            ),
+        ),
+        entries=DISPERSION_INPUTS,
+        entry=_dispersion_entry(),
+    ),
+    Section(
+        "firing",
+        "The apogee-motor firing of `gtoattitude plan` (montecarlo/planning.py); the command-line options "
+        "override each key.",
+        (
+            Key("apogee", "int", "Fire at the apogee after this many perigee passes.", None, "-", 1, 1_000_000),
+            Key("epoch", "datetime", "Fire at the apogee after the last nominal perigee before this epoch (UTC).",
+                None),
+            _f("target_ra_deg", "Target right ascension of the spin axis (EME2000).", None, "deg", 0.0, 360.0),
+            _f("target_dec_deg", "Target declination of the spin axis (EME2000).", None, "deg", -90.0, 90.0),
+        ),
+        optional=True,
+        rules=(Exclusive(("apogee", "epoch")), Together(("target_ra_deg", "target_dec_deg"))),
+    ),
+)
+
+TABLES: tuple[Section, ...] = SECTIONS + FILTER_SECTIONS + MONTECARLO_SECTIONS
+"""Every table a scenario file may hold, in the order of the docs."""
+
+SECTION_BY_NAME = {s.name: s for s in TABLES}
 
 
 def _check_value(key: Key, value, where):
@@ -258,6 +543,8 @@ def _check_value(key: Key, value, where):
         if not isinstance(value, list) or not value:
             raise ScenarioError(f"{where}: must be a non-empty list of numbers, got {value!r}")
         return [_check_number(key, v, f"{where}[{n}]", float) for n, v in enumerate(value)]
+    if kind == "windows":
+        return _check_windows(key, value, where)
     return _check_number(key, value, where, int if kind == "int" else float)
 
 
@@ -280,6 +567,18 @@ def _check_number(key: Key, value, where, kind):
     return kind(value)
 
 
+def _check_windows(key: Key, value, where) -> list[list[float]]:
+    """A non-empty list of [start, end] pairs, start <= end, sorted and not overlapping."""
+    if not isinstance(value, list) or not value or not all(isinstance(w, list) and len(w) == 2 for w in value):
+        raise ScenarioError(f"{where}: must be a non-empty list of [start, end] pairs in {key.unit}, got {value!r}")
+    windows = [[_check_number(key, x, where, float) for x in w] for w in value]
+    for n, (start, end) in enumerate(windows):
+        if end < start or (n and start < windows[n - 1][1]):
+            raise ScenarioError(f"{where}: windows must have start <= end, be sorted and not overlap, "
+                                f"got {value!r}")
+    return windows
+
+
 def _check_datetime(value, where):
     """A TOML date-time (naive = UTC, or with offset) or an ISO string -> numpy.datetime64[ns] UTC."""
     import numpy as np
@@ -298,95 +597,143 @@ def _check_datetime(value, where):
     raise ScenarioError(f"{where}: must be a UTC date-time such as 1981-12-20T00:00:00Z, got {value!r}")
 
 
-def validate(document: dict, where) -> dict:
-    """Check a parsed TOML document against :data:`SECTIONS`; return it with defaults filled in.
+def _plain(dotted: str) -> str:
+    return f"key '{dotted}'"
+
+
+def validate(document: dict, where=_plain, sections: tuple[Section, ...] = TABLES) -> dict:
+    """Check a parsed TOML document against ``sections``; return it with defaults filled in.
 
     Parameters
     ----------
     document : dict
         Output of ``tomllib.loads``.
-    where : callable
+    where : callable, optional
         ``where(dotted_key)`` returns the location prefix for messages, e.g.
-        ``"marecs-a.toml, line 12, key 'orbit.e'"``.
-
-    Tables of :data:`OTHER_LAYER_SECTIONS` are skipped (their owners validate them).
+        ``"marecs-a.toml, line 12, key 'orbit.e'"`` (default: ``"key 'orbit.e'"``).
+    sections : tuple of Section, optional
+        The tables allowed (default: every table, :data:`TABLES`).
 
     Raises
     ------
     ScenarioError
-        On an unknown section or key, a missing required key, a wrong type, or a value out of
-        range; the message names the key, its line and what is allowed.
+        On an unknown table or key, a missing required key, a wrong type, a value out of
+        range or a broken rule; the message names the key, its line and what is allowed.
     """
-    out: dict = {}
+    by_name = {s.name: s for s in sections}
     for name in document:
-        if name in OTHER_LAYER_SECTIONS:
-            continue
-        if name not in SECTION_BY_NAME:
-            raise ScenarioError(f"{where(name)}: unknown section [{name}]; allowed: "
-                                + ", ".join([s.name for s in SECTIONS] + list(OTHER_LAYER_SECTIONS)))
-        if not isinstance(document[name], dict):
-            raise ScenarioError(f"{where(name)}: must be a table [{name}], got {document[name]!r}")
-    for section in SECTIONS:
+        if name not in by_name:
+            raise ScenarioError(f"{where(name)}: unknown section [{name}]; allowed: " + ", ".join(by_name))
+    out: dict = {}
+    for section in sections:
         if section.name not in document:
             if not section.optional:
                 raise ScenarioError(f"{where(section.name)}: missing required section [{section.name}]")
-            if any(k.default is REQUIRED for k in section.keys):
+            if section.array or any(k.default is REQUIRED for k in section.keys_for(None)):
                 continue
-        out[section.name] = _validate_section(section, document.get(section.name, {}), where)
+        out[section.name] = _validate_any(section, document.get(section.name, [] if section.array else {}),
+                                          section.name, where)
     return out
 
 
-def _validate_section(section: Section, table: dict, where) -> dict:
+def _validate_any(section: Section, value, path: str, where):
+    if not section.array:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where(path)}: must be a table [{path}], got {value!r}")
+        return _validate_table(section, value, path, where)
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise ScenarioError(f"{where(path)}: must be an array of tables [[{path}]], got {value!r}")
+    return [_validate_table(section, v, f"{path}[{n}]", where) for n, v in enumerate(value)]
+
+
+def _validate_table(section: Section, table: dict, path: str, where, domain: Key | None = None) -> dict:
     variant = None
     if section.selector:
         selector_key = section.keys[0]
-        dotted = f"{section.name}.{section.selector}"
-        if section.selector not in table:
-            raise ScenarioError(f"{where(section.name)}: missing required key '{dotted}' "
-                                f"({selector_key.range_text()})")
-        variant = _check_value(selector_key, table[section.selector], where(dotted))
-    keys = {k.name: k for k in section.keys_for(variant)}
+        dotted = f"{path}.{section.selector}"
+        if section.selector in table:
+            variant = _check_value(selector_key, table[section.selector], where(dotted))
+        elif selector_key.default is REQUIRED:
+            raise ScenarioError(f"{where(path)}: missing required key '{dotted}' ({selector_key.range_text()})")
+        else:
+            variant = selector_key.default
+    keys = {k.name: (k.within(domain) if k.from_entry else k) for k in section.keys_for(variant)}
+    tables = {s.name: s for s in section.subsections}
+    entries = {e.name: e for e in section.entries}
     values = {}
     for name, value in table.items():
-        dotted = f"{section.name}.{name}"
-        if name not in keys:
+        dotted = f"{path}.{name}"
+        if name in keys:
+            values[name] = _check_value(keys[name], value, where(dotted))
+        elif name in tables:
+            values[name] = _validate_any(tables[name], value, dotted, where)
+        elif name in entries:
+            if not isinstance(value, dict):
+                raise ScenarioError(f"{where(dotted)}: must be a table [{dotted}], got {value!r}")
+            values[name] = _validate_table(section.entry, value, dotted, where, entries[name])
+        else:
             context = f" for {section.selector} = {variant!r}" if variant else ""
-            raise ScenarioError(f"{where(dotted)}: unknown key '{dotted}'{context}; allowed: " + ", ".join(keys))
-        values[name] = _check_value(keys[name], value, where(dotted))
-    for group in section.one_of:
-        given = [g for g in group if g in values]
-        if given and len(given) != len(group):
-            missing = [g for g in group if g not in values]
-            raise ScenarioError(f"{where(section.name + '.' + given[0])}: '{section.name}.{missing[0]}' "
-                                f"is needed with '{section.name}.{given[0]}'")
-    if section.one_of:
-        complete = [g for g in section.one_of if all(k in values for k in g)]
-        if len(complete) != 1:
-            options = " or ".join("(" + ", ".join(g) + ")" for g in section.one_of)
-            raise ScenarioError(f"{where(section.name)}: give exactly one of {options}")
+            allowed = list(keys) + list(tables) + list(entries)
+            raise ScenarioError(f"{where(dotted)}: unknown key '{dotted}'{context}; allowed: " + ", ".join(allowed))
+    _check_one_of(section, values, path, where)
     for key in keys.values():
         if key.name in values:
             continue
         if key.default is REQUIRED:
-            raise ScenarioError(f"{where(section.name)}: missing required key '{section.name}.{key.name}' "
-                                f"({key.range_text()}{' ' + key.unit if key.unit not in ('', '-') else ''})")
+            unit = f" {key.unit}" if key.unit not in ("", "-") else ""
+            context = f" for {section.selector} = {variant!r}" if variant and key not in section.keys else ""
+            raise ScenarioError(f"{where(path)}: missing required key '{path}.{key.name}'{context} "
+                                f"({key.range_text()}{unit})")
         values[key.name] = key.default
+    for rule in section.rules:
+        rule.check(values, path, where)
     return values
 
 
+def _check_one_of(section: Section, values: dict, path: str, where) -> None:
+    for group in section.one_of:
+        Together(group).check(values, path, where)
+    if section.one_of:
+        complete = [g for g in section.one_of if all(k in values for k in g)]
+        if len(complete) != 1:
+            options = " or ".join("(" + ", ".join(g) + ")" for g in section.one_of)
+            raise ScenarioError(f"{where(path)}: give exactly one of {options}")
+
+
+def _key_table(keys) -> list[str]:
+    lines = ["| key | type | unit | allowed | default | meaning |", "|---|---|---|---|---|---|"]
+    for k in keys:
+        default = "**required**" if k.default is REQUIRED else ("-" if k.default is None else repr(k.default))
+        unit = "as the input" if k.from_entry else (k.unit or "-")
+        lines.append(f"| `{k.name}` | {k.kind} | {unit} | {k.range_text()} | {default} | {k.doc} |")
+    return lines + [""]
+
+
+def _section_markdown(section: Section, path: str, level: int, entries: tuple[Key, ...] = ()) -> list[str]:
+    brackets = ("[[", "]]") if section.array else ("[", "]")
+    flag = " (optional)" if section.optional or level > 3 else ""
+    lines = [f"{'#' * level} {brackets[0]}{path}{brackets[1]}{flag}", "", section.doc, ""]
+    if entries:
+        lines += ["| input | unit | domain | meaning |", "|---|---|---|---|"]
+        lines += [f"| `{e.name}` | {e.unit or '-'} | {e.range_text()} | {e.doc} |" for e in entries] + [""]
+    groups = [("", section.keys)] + [(f"{section.selector} = \"{v}\"", ks) for v, ks in section.variants.items()]
+    for title, keys in groups:
+        if title:
+            lines += [f"With `{title}`:", ""]
+        if keys:
+            lines += _key_table(keys)
+    if section.rules:
+        lines += ["Rules: " + "; ".join(rule.text for rule in section.rules) + ".", ""]
+    for sub in section.subsections:
+        lines += _section_markdown(sub, f"{path}.{sub.name}", level + 1)
+    if section.entry is not None:
+        lines += _section_markdown(section.entry, f"{path}.{section.entry.name}", level + 1, section.entries)
+    return lines
+
+
 def schema_markdown() -> str:
-    """The schema as Markdown tables, one per section (the body of ``docs/scenarios.md``)."""
+    """The schema as Markdown tables, one per table (the "Keys" part of ``docs/scenarios.md``)."""
     lines = []
-    for section in SECTIONS:
-        flag = " (optional)" if section.optional else ""
-        lines += [f"### [{section.name}]{flag}", "", section.doc, ""]
-        groups = [("", section.keys)] + [(f"{section.selector} = \"{v}\"", ks) for v, ks in section.variants.items()]
-        for title, keys in groups:
-            if title:
-                lines += [f"With `{title}`:", ""]
-            lines += ["| key | type | unit | allowed | default | meaning |", "|---|---|---|---|---|---|"]
-            for k in keys:
-                default = "**required**" if k.default is REQUIRED else ("-" if k.default is None else repr(k.default))
-                lines.append(f"| `{k.name}` | {k.kind} | {k.unit or '-'} | {k.range_text()} | {default} | {k.doc} |")
-            lines.append("")
+    for section in TABLES:
+        lines += _section_markdown(section, section.name, 3)
     return "\n".join(lines)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.cli import main
-from gtoattitude.estimation.config import load_filter_scenario, parse_filter_sections
+from gtoattitude.estimation.config import load_filter_scenario
 from gtoattitude.scenarios.loader import builtin_text
 from gtoattitude.outputs.filter_hdf5 import is_filter_file, read_filter_file
 from gtoattitude.outputs.filter_plots import plot_filter_file
@@ -93,20 +93,6 @@ def test_filter_sections_are_read_from_the_scenario_file():
     scenario, fsc = load_filter_scenario("filter-tuning")
     assert scenario.name == "filter-tuning"
     assert fsc.sensor.noise_sigma > 0.0
-
-
-@pytest.mark.parametrize("tables, match", [
-    ({"sensor": {"noise_sigma": 0.1}}, r"t.toml, key 'sensor.noise_sigma': unknown key; allowed: noise_sigma_deg"),
-    ({"sensor": {"noise_sigma_deg": -1.0}}, r"key 'sensor.noise_sigma_deg': must be in \[0, 90\] deg, got -1.0"),
-    ({"filter": {"method": "pf"}}, r"key 'filter.method': must be one of 'ekf', 'ukf', 'both', got 'pf'"),
-    ({"sensor": {"contact_windows_h": [[5.0, 1.0]]}}, r"windows must have start <= end"),
-    ({"filter": {"divergence_count": 0}}, r"key 'filter.divergence_count': must be an integer in \[1, "),
-    ({"sensor": {"noise_sigma_deg": 0.0}}, r"filter.measurement_sigma_deg': must be > 0"),
-    ({"filter": {"gate_probability": 1.0}}, r"gate_probability must be in \(0, 1\), got 1.0"),
-])
-def test_filter_sections_reject_bad_values(tables, match):
-    with pytest.raises(ValueError, match=match):
-        parse_filter_sections(tables, "t.toml")
 
 
 def test_scenario_without_sections_gets_defaults():

@@ -108,7 +108,8 @@ def test_invalid_distribution_in_a_dispersions_file(tmp_path, capsys):
     path.write_text('[dispersions.sigma_d]\ndistribution = "uniform"\nlow = 1.0\nhigh = 0.9\n')
     assert main(["montecarlo", "marecs-a", "--samples", "10", "--dispersions", str(path), "--quiet",
                  "-o", str(tmp_path / "mc.h5")]) == 2
-    assert "dispersions.sigma_d: uniform needs low < high, got low = 1.0, high = 0.9" in capsys.readouterr().err
+    assert ("bad.toml, line 4, key 'dispersions.sigma_d.high': must be > 'dispersions.sigma_d.low' = 1.0, got 0.9"
+            in capsys.readouterr().err)
 
 
 def test_unreachable_scheduler_is_a_clear_error_and_writes_nothing(tmp_path, capsys):
@@ -166,4 +167,5 @@ def test_dispersions_and_firing_tables_inside_the_scenario_file(tmp_path, capsys
     assert "Sensitivity" not in text
     scenario.write_text(base + "\n[firing]\napogee = 2\nthrust = 1\n")
     assert main(["plan", str(scenario), "--quiet", "-o", str(tmp_path / "q.h5")]) == 2
-    assert r"[firing]: unknown key(s) thrust" in capsys.readouterr().err
+    assert f"mine.toml, line {len(scenario.read_text().splitlines())}, key 'firing.thrust': unknown key" in \
+        capsys.readouterr().err

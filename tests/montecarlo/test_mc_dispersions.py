@@ -89,30 +89,15 @@ def test_attitude_error_is_circular_with_the_stated_sigma():
 @pytest.mark.parametrize(
     "table, message",
     [
-        ({"angular_momentum_Nms": {"distribution": "normal", "sigma": -1.0}}, r"angular_momentum_Nms: sigma must be in \[0, inf\), got -1.0"),
-        ({"sigma_d": {"distribution": "uniform", "low": 1.0, "high": 0.9}}, r"uniform needs low < high, got low = 1.0"),
-        ({"sigma_d": {"distribution": "truncated_normal", "sigma": 0.1, "low": 0.9, "high": 0.9}},
-         "truncated_normal needs low < high"),
+        # what needs the scenario's models (the table's own keys and ranges: tests/scenarios/test_tables.py)
         ({"sigma_d": {"distribution": "truncated_normal", "sigma": 0.1, "low": 0.5, "high": 0.9}},
          r"dispersions.sigma_d: mean must be in \[0.5, 0.9\], got 1.0"),
-        ({"density_multiplier": {"distribution": "lognormal", "sigma_ln": 0.1, "median": 0.0}},
-         r"median must be in \(0, inf\), got 0.0"),
-        ({"density_multiplier": {"distribution": "gamma", "sigma": 1.0}},
-         "dispersions.density_multiplier.distribution must be one of 'normal', 'truncated_normal'"),
-        ({"density_multiplier": {"distribution": "normal"}}, "a normal distribution needs sigma"),
-        ({"density_multiplier": {"distribution": "normal", "sigma": 0.1, "sd": 1}}, r"unknown key\(s\) sd"),
-        ({"density_multiplier": {"distribution": "normal", "sigma": "big"}}, "sigma must be a number, got 'big'"),
         ({"f107": {"distribution": "normal", "sigma": 10.0}},
-         r'dispersions.f107 needs atmosphere.model = "nrlmsis" with constant indices .*; this scenario does not'),
-        ({"f107_sfu": {"distribution": "normal", "sigma": 10.0}}, "unknown or unsupported input 'f107_sfu'"),
+         r'dispersions.f107: needs atmosphere.model = "nrlmsis" with constant indices .*; this scenario does not'),
+        ({"raan_deg": {"distribution": "normal", "sigma": 0.1}}, "unknown or unsupported input 'raan_deg'"),
         ({"sigma_d": {"distribution": "normal", "sigma": 0.01}},
          r"a normal distribution reaching \[0.92, 1.08\] leaves the allowed range \[0, 1\] of sigma_d.*truncated_normal"),
         ({"density_multiplier": {"distribution": "normal", "sigma": 0.2}}, r"leaves the allowed range \(0, inf\)"),
-        ({"initial_attitude": {"distribution": "normal"}}, "a normal attitude error needs sigma_deg"),
-        ({"initial_attitude": {"sigma_deg": -0.1}}, r"initial_attitude.sigma_deg must be in \[0, inf\)"),
-        ({"initial_attitude": {"distribution": "uniform", "max_deg": 95.0}}, r"max_deg must be in \(0, 90\]"),
-        ({"density_variability": {"sigma_ln": 0.2, "correlation": 1.0}}, r"correlation must be in \(-1, 1\)"),
-        ({"density_variability": {"correlation": 0.5}}, "density_variability needs sigma_ln"),
     ],
 )
 def test_invalid_dispersions_are_refused_with_a_clear_message(table, message):

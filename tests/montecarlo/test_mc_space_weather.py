@@ -101,5 +101,6 @@ def test_space_weather_outside_the_msis_ranges_is_refused(ariane, table, message
 
 @pytest.mark.parametrize("scenario", ["marecs-a", "density-storm"])  # exponential; NRLMSIS daily table
 def test_space_weather_needs_a_constant_index_nrlmsis_atmosphere(tmp_path, scenario):
-    with pytest.raises(ValueError, match=r'dispersions.ap needs atmosphere.model = "nrlmsis" with constant indices'):
+    with pytest.raises(ValueError, match=r"disp.toml, line 1, key 'dispersions.ap': needs atmosphere.model = "
+                                         r".nrlmsis. with constant indices"):
         _problem(tmp_path, {"ap": {"distribution": "uniform", "low": 5.0, "high": 30.0}}, 10, scenario=scenario)

@@ -6,30 +6,17 @@ import re
 from pathlib import Path
 
 import pytest
+from scenario_edits import edit, line_of
 
 from gtoattitude.scenarios.loader import builtin_names, builtin_text, load_scenario, locate_keys, parse_scenario
-from gtoattitude.scenarios.schema import SECTIONS, ScenarioError, schema_markdown
+from gtoattitude.scenarios.schema import TABLES, ScenarioError, schema_markdown
 
 BUILTINS = ("density-storm", "gto-ariane", "marecs-a")
-
-
-def _edit(text: str, old: str, new: str) -> str:
-    """Replace ``old`` on the first non-comment line that starts with it."""
-    lines = text.splitlines(keepends=True)
-    for n, line in enumerate(lines):
-        if line.startswith(old):
-            lines[n] = line.replace(old, new, 1)
-            return "".join(lines)
-    raise AssertionError(f"{old!r} not found: the edit must hit the template, or the test tests nothing")
 
 
 @pytest.fixture
 def marecs() -> str:
     return builtin_text("marecs-a")
-
-
-def _line_of(text: str, needle: str) -> int:
-    return next(n for n, line in enumerate(text.splitlines(), 1) if line.startswith(needle))
 
 
 def test_builtin_scenarios_are_listed_and_valid():
@@ -47,8 +34,8 @@ def test_locate_keys_finds_tables_and_keys():
 
 
 def test_unknown_key_names_line_and_key(marecs):
-    text = _edit(marecs, "e = 0.73", "e = 0.73\necc = 0.7")
-    with pytest.raises(ScenarioError, match=rf"x.toml, line {_line_of(text, 'ecc =')}, key 'orbit.ecc': unknown key"):
+    text = edit(marecs, "e = 0.73", "e = 0.73\necc = 0.7")
+    with pytest.raises(ScenarioError, match=rf"x.toml, line {line_of(text, 'ecc =')}, key 'orbit.ecc': unknown key"):
         parse_scenario(text, "x.toml")
 
 
@@ -58,7 +45,7 @@ def test_unknown_section(marecs):
 
 
 def test_missing_required_key(marecs):
-    text = _edit(marecs, "element_type = \"osculating\"", "#")
+    text = edit(marecs, "element_type = \"osculating\"", "#")
     with pytest.raises(ScenarioError, match=r"key 'orbit': missing required key 'orbit.element_type' "
                                             r"\(one of 'osculating', 'mean'\)"):
         parse_scenario(text, "x.toml")
@@ -88,39 +75,41 @@ def test_missing_section(marecs):
     ],
 )
 def test_wrong_value_names_line_key_and_range(marecs, old, new, key, message):
-    text = _edit(marecs, old, new)
-    line = _line_of(text, new)
+    text = edit(marecs, old, new)
+    line = line_of(text, new)
     with pytest.raises(ScenarioError, match=rf"x.toml, line {line}, key '{re.escape(key)}': {message}"):
         parse_scenario(text, "x.toml")
 
 
 def test_variant_keys_are_checked_against_the_variant(marecs):
-    text = _edit(marecs, "A1_m2 = 1.770", "radius_m = 1.0\nA1_m2 = 1.770")
+    text = edit(marecs, "A1_m2 = 1.770", "radius_m = 1.0\nA1_m2 = 1.770")
     with pytest.raises(ScenarioError, match=r"unknown key 'body.radius_m' for type = 'box'; allowed: type, A1_m2"):
         parse_scenario(text, "x.toml")
 
 
 def test_orbit_needs_exactly_one_size_pair(marecs):
-    both = _edit(marecs, "a_km = 24363.0", "a_km = 24363.0\nperigee_altitude_km = 200.0\napogee_altitude_km = 3e4")
+    both = edit(marecs, "a_km = 24363.0", "a_km = 24363.0\nperigee_altitude_km = 200.0\napogee_altitude_km = 3e4")
     with pytest.raises(ScenarioError, match=r"give exactly one of \(a_km, e\) or \(perigee_altitude_km, apogee"):
         parse_scenario(both, "x.toml")
-    half = _edit(marecs, "e = 0.73", "#")
+    half = edit(marecs, "e = 0.73", "#")
     with pytest.raises(ScenarioError, match=r"key 'orbit.a_km': 'orbit.e' is needed with 'orbit.a_km'"):
         parse_scenario(half, "x.toml")
 
 
 def test_nrlmsis_indices_out_of_range():
-    text = _edit(builtin_text("gto-ariane"), "f107_sfu = 150.0", "f107_sfu = 900.0")
+    text = edit(builtin_text("gto-ariane"), "f107_sfu = 150.0", "f107_sfu = 900.0")
     with pytest.raises(ScenarioError, match=r"key 'atmosphere.f107_sfu': must be in \[60, 400\] sfu, got 900.0"):
         parse_scenario(text, "x.toml")
-    text = _edit(builtin_text("gto-ariane"), "ap = 15.0", "ap = -3.0")
+    text = edit(builtin_text("gto-ariane"), "ap = 15.0", "ap = -3.0")
     with pytest.raises(ScenarioError, match=r"key 'atmosphere.ap': must be in \[0, 400\], got -3.0"):
         parse_scenario(text, "x.toml")
 
 
-def test_other_layer_tables_are_left_to_their_owners(marecs):
-    scenario = parse_scenario(marecs + "\n[sensor]\nnoise_sigma_deg = 0.05\n[dispersions]\nx = 1\n", "x.toml")
-    assert "sensor" not in scenario.values and "[sensor]" in scenario.text
+def test_tables_of_other_layers_are_validated_too(marecs):
+    scenario = parse_scenario(marecs + "\n[sensor]\nnoise_sigma_deg = 0.05\n", "x.toml")
+    assert scenario["sensor"]["noise_sigma_deg"] == 0.05 and scenario["firing"]["apogee"] == 3
+    with pytest.raises(ScenarioError, match=r"line \d+, key 'dispersions.x': unknown key 'dispersions.x'"):
+        parse_scenario(marecs + "\n[dispersions]\nx = 1\n", "x.toml")
 
 
 def test_malformed_toml_reports_syntax_line():
@@ -150,6 +139,9 @@ def test_defaults_are_filled(marecs):
 def test_docs_list_every_key():
     doc = (Path(__file__).parents[2] / "docs" / "scenarios.md").read_text(encoding="utf-8")
     assert schema_markdown() in doc  # docs/scenarios.md embeds the generated tables verbatim
-    for section in SECTIONS:
-        for key in section.keys + tuple(k for ks in section.variants.values() for k in ks):
+    sections = list(TABLES)
+    while sections:  # every table, sub-table and entry shape, every key and entry name
+        section = sections.pop()
+        sections += list(section.subsections) + ([section.entry] if section.entry else [])
+        for key in section.keys + tuple(k for ks in section.variants.values() for k in ks) + section.entries:
             assert f"`{key.name}`" in doc
