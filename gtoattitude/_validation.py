@@ -52,7 +52,16 @@ def in_range(
     high_inclusive: bool = True,
     unit: str = "",
 ) -> np.ndarray:
-    """Return ``value`` as a finite float64 array after checking it lies in the stated interval."""
+    """Return ``value`` as a finite float64 array after checking it lies in the stated interval.
+
+    For an ensemble the message counts the offenders and names the first one:
+
+    >>> in_range("e", [0.1, 0.73], 0.0, 1.0, high_inclusive=False)
+    array([0.1 , 0.73])
+    >>> in_range("e", [0.1, 0.73, 1.02, 1.5], 0.0, 1.0, high_inclusive=False)
+    Traceback (most recent call last):
+    ValueError: e must be in [0, 1) for every member; 2 of 4 are not (first: index 2, e = 1.02)
+    """
     arr = as_finite(name, value)
     bad = np.zeros(arr.shape, dtype=bool)
     if np.isfinite(low):
@@ -77,7 +86,12 @@ def non_negative(name: str, value, *, unit: str = "") -> np.ndarray:
 
 
 def unit_vectors(name: str, value) -> np.ndarray:
-    """Return ``value`` (shape (..., 3)) normalised to unit length; refuse zero length and NaN."""
+    """Return ``value`` (shape (..., 3)) normalised to unit length; refuse zero length and NaN.
+
+    >>> unit_vectors("spin_axis", [[3.0, 0.0, 4.0], [0.0, 2.0, 0.0]])
+    array([[0.6, 0. , 0.8],
+           [0. , 1. , 0. ]])
+    """
     arr = as_finite(name, value)
     if arr.shape[-1:] != (3,):
         raise ValueError(f"{name} must have shape (..., 3), got shape {arr.shape}")

@@ -47,6 +47,17 @@ def tangent_basis(z) -> np.ndarray:
     -------
     ndarray, shape (..., 3, 2)
         Columns e_1 (East), e_2 (North), both orthogonal to z, with e_1 x e_2 = z.
+
+    Examples
+    --------
+    One basis per axis of a stack; at RA = 0, Dec = 0 East is +y and North is +z:
+
+    >>> B = tangent_basis([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> B.shape
+    (2, 3, 2)
+    >>> print(B[0].T)
+    [[0. 1. 0.]
+     [0. 0. 1.]]
     """
     z = np.asarray(z, dtype=float)
     helper = np.where((np.abs(z[..., 2]) < POLE_SWITCH)[..., None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
@@ -83,6 +94,18 @@ def log_map(z_ref, basis, w) -> np.ndarray:
     -------
     ndarray, shape (..., 2), rad
         d with |d| = angle between z_ref and w, in [0, pi).  Undefined at the antipode.
+
+    Examples
+    --------
+    Three axes 0.1 rad East, 0.2 rad North and 0 rad from z_ref = x, in one call:
+
+    >>> z = np.array([1.0, 0.0, 0.0])
+    >>> B = tangent_basis(z)
+    >>> d = np.array([[0.1, 0.0], [0.0, 0.2], [0.0, 0.0]])
+    >>> print(np.round(log_map(z, B, exp_map(z, B, d)), 12))
+    [[0.1 0. ]
+     [0.  0.2]
+     [0.  0. ]]
     """
     z_ref = np.asarray(z_ref, dtype=float)
     w = np.asarray(w, dtype=float)

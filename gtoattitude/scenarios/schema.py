@@ -69,7 +69,13 @@ class Key:
     from_entry: str = ""
 
     def range_text(self) -> str:
-        """The allowed values in words, e.g. "[0, 1)" or "one of 'box', 'cylinder'"."""
+        """The allowed values in words, e.g. "[0, 1)" or "one of 'box', 'cylinder'".
+
+        >>> Key("e", "float", "Eccentricity.", low=0.0, high=0.99, high_inclusive=False).range_text()
+        '[0, 0.99)'
+        >>> Key("model", "str", "Density model.", choices=("exponential", "nrlmsis")).range_text()
+        "one of 'exponential', 'nrlmsis'"
+        """
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         numeric = self.kind in ("float", "int", "floats", "windows")
