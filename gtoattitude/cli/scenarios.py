@@ -45,11 +45,14 @@ def check_scenario(args: argparse.Namespace) -> int:
     from ..estimation.config import build_filter_scenario
     from ..montecarlo.dispersions import parse_dispersions
     from ..montecarlo.propagation import ScenarioEnsembleModel
-    from ..scenarios.loader import load_scenario
+    from ..scenarios.loader import load_scenario, read_toml
 
     scenario = load_scenario(args.scenario)  # the schema: every table, key, range and rule
     model = ScenarioEnsembleModel.from_scenario(scenario)  # the physics set-up
     build_filter_scenario(scenario)
-    parse_dispersions(scenario.values.get("dispersions"), model.nominal_inputs(), scenario.where)
-    print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions)")
+    spec = parse_dispersions(scenario.values.get("dispersions"), model.nominal_inputs(), scenario.where)
+    tables = ", ".join(f"[{name}]" for name in read_toml(scenario.text, scenario.source))
+    dispersed = f"; {len(spec.names)} dispersed inputs" if spec.names else ""
+    print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions{dispersed}; "
+          f"tables {tables})")
     return 0

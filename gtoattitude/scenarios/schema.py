@@ -24,6 +24,8 @@ Declaring a table or a key
   user from a list (``[dispersions.<input>]``): ``entries=(Key, ...)`` and one ``entry`` shape
   whose ``Key(..., from_entry="bounds")`` take the bounds and unit of the chosen entry.
   An array of tables ``[[name]]``: ``array=True`` (the value is a list of validated dicts).
+* The consumer reads ``scenario.values.get(name)``: an omitted optional table is absent unless
+  all its keys have defaults (then it is there, defaults filled in); an omitted array is absent.
 * Then run ``scripts/make_scenario_docs.py``; ``tests/scenarios/test_loader.py`` checks the docs.
 """
 

@@ -40,6 +40,13 @@ from gtoattitude.scenarios.schema import Key, Ordered, ScenarioError, Section, v
          ".distribution", r"must be one of 'normal', 'truncated_normal', 'uniform', 'lognormal', got 'gamma'"),
         ("marecs-a", "sigma_deg = 0.02", "max_deg = 0.02", "dispersions.initial_attitude.max_deg",
          r"unknown key 'dispersions.initial_attitude.max_deg' for distribution = 'normal'"),
+        ("marecs-a", "sigma = 24.0", "#", "dispersions.angular_momentum_Nms",
+         r"missing required key 'dispersions.angular_momentum_Nms.sigma' for distribution = 'normal' "
+         r"\(\[0, inf\) N m s\)"),
+        # a centre or bound outside the input's domain, intersected with the key's own range
+        ("marecs-a", "sigma_ln = 0.3", "sigma_ln = 0.3\nmedian = 0.0", "dispersions.density_multiplier.median",
+         r"must be in \(0, inf\), got 0.0"),
+        ("marecs-a", "low = 0.9", "mean = 1.2\nlow = 0.9", "dispersions.sigma_d.mean", r"must be in \[0, 1\], got 1.2"),
         ("marecs-a", "sigma = 0.01", 'sigma = "big"', "dispersions.cm_offset_z_m.sigma",
          r"must be a number in m, got 'big'"),
         # firing
@@ -68,7 +75,9 @@ from gtoattitude.scenarios.schema import Key, Ordered, ScenarioError, Section, v
 )
 def test_bad_value_in_any_table_names_file_line_key_and_range(scenario, old, new, key, message):
     text = edit(builtin_text(scenario), old, new)
-    line = line_of(text, new.splitlines()[-1])
+    edited = [n for n in new.splitlines() if n.startswith(key.rsplit(".", 1)[-1] + " =")]
+    # the line of the offending key, else of its table's header
+    line = line_of(text, edited[0] if edited else f"[{key}]" if new == "#" else new.splitlines()[-1])
     location = rf"x.toml, line {line}, key '{re.escape(key)}'"
     with pytest.raises(ScenarioError, match=rf"^{location}: {message}"):
         parse_scenario(text, "x.toml")
