@@ -323,16 +323,10 @@ def _kind(dist: Distribution) -> str:
     ]
 
 
-def _inside(domain: Key, value: float) -> bool:
-    above = value >= domain.low if domain.low_inclusive else value > domain.low
-    below = value <= domain.high if domain.high_inclusive else value < domain.high
-    return bool(above and below)
-
-
 def _check_support(name: str, dist: Distribution, where=None) -> None:
     domain = SCALAR_INPUTS[name]
     low, high = dist.support
-    if _inside(domain, low) and _inside(domain, high):
+    if domain.contains(low) and domain.contains(high):
         return
     hint = ""
     if isinstance(dist, Normal):

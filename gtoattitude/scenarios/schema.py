@@ -87,6 +87,12 @@ class Key:
             return "the input's domain" + ("" if own == "any" else f" and {own}")
         return own if numeric else "-"
 
+    def contains(self, value: float) -> bool:
+        """Whether the number ``value`` lies within ``low``/``high`` (choices are not looked at)."""
+        above = value >= self.low if self.low_inclusive else value > self.low
+        below = value <= self.high if self.high_inclusive else value < self.high
+        return bool(above and below)
+
     def within(self, domain: Key) -> Key:
         """This key with ``domain``'s unit and (for ``from_entry="bounds"``) bounds intersected with it."""
         if self.from_entry == "unit":
@@ -567,9 +573,7 @@ def _check_number(key: Key, value, where, kind):
         if value not in key.choices:
             raise ScenarioError(f"{where}: must be {key.range_text()}, got {value!r}")
         return kind(value)
-    bad_low = value < key.low if key.low_inclusive else value <= key.low
-    bad_high = value > key.high if key.high_inclusive else value >= key.high
-    if bad_low or bad_high:
+    if not key.contains(value):
         unit = f" {key.unit}" if key.unit and key.unit != "-" else ""
         raise ScenarioError(f"{where}: must be in {key.range_text()}{unit}, got {value!r}")
     return kind(value)
