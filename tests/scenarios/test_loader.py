@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import runpy
 from pathlib import Path
 
 import pytest
@@ -138,10 +139,21 @@ def test_defaults_are_filled(marecs):
 
 def test_docs_list_every_key():
     doc = (Path(__file__).parents[2] / "docs" / "scenarios.md").read_text(encoding="utf-8")
-    assert schema_markdown() in doc  # docs/scenarios.md embeds the generated tables verbatim
+    # docs/scenarios.md embeds the generated tables verbatim
+    assert schema_markdown() in doc, "docs/scenarios.md is stale: run scripts/make_scenario_docs.py"
     sections = list(TABLES)
     while sections:  # every table, sub-table and entry shape, every key and entry name
         section = sections.pop()
         sections += list(section.subsections) + ([section.entry] if section.entry else [])
         for key in section.keys + tuple(k for ks in section.variants.values() for k in ks) + section.entries:
             assert f"`{key.name}`" in doc
+
+
+def test_docs_script_rewrites_only_the_keys_part(tmp_path, capsys):
+    namespace = runpy.run_path(str(Path(__file__).parents[2] / "scripts" / "make_scenario_docs.py"), run_name="docs")
+    committed = namespace["DOC"].read_text(encoding="utf-8")
+    stale = tmp_path / "scenarios.md"
+    stale.write_text(committed.replace("| `e` |", "| `ecc` |"), encoding="utf-8")
+    namespace["main"].__globals__["DOC"] = stale
+    assert namespace["main"]([]) == 0 and "updated" in capsys.readouterr().out
+    assert stale.read_text(encoding="utf-8") == committed  # the committed file is what the script writes
