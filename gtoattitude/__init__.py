@@ -17,6 +17,7 @@ atmosphere         ``ExponentialAtmosphere``, ``PiecewiseExponentialAtmosphere``
 orbit, frames      ``KeplerElements`` (osculating or J2 mean, EME2000, UTC epochs),
                    ``perigee_frame`` (Eq. 59b), ``state_vectors``, ``elements_from_state``,
                    ``sun_direction``
+sky vectors        ``unit_from_radec``, ``radec_from_unit``, ``angle_between``
 one perigee pass   ``perigee_kick``, ``KickResult``, ``spin_axis_from_cone_clock``,
                    ``cone_clock_angles``
 revolutions        ``EnsembleState``, ``PropagationModel``, ``propagate_ensemble``, ``History``
@@ -41,11 +42,12 @@ _HOMES = {
     "ExponentialAtmosphere": "models.atmosphere", "PiecewiseExponentialAtmosphere": "models.atmosphere",
     "NRLMSISAtmosphere": "models.atmosphere", "DensityVariability": "models.variability",
     "sun_direction": "models.sun",
+    "unit_from_radec": "models.vectors", "radec_from_unit": "models.vectors", "angle_between": "models.vectors",
     "KeplerElements": "propagator.orbit", "perigee_frame": "propagator.orbit", "state_vectors": "propagator.orbit",
     "elements_from_state": "propagator.orbit",
     "perigee_kick": "propagator.kick", "KickResult": "propagator.kick",
     "spin_axis_from_cone_clock": "propagator.kick", "cone_clock_angles": "propagator.kick",
-    "EnsembleState": "propagator.state", "PropagationModel": "propagator.revolutions",
+    "EnsembleState": "propagator.state", "PropagationModel": "propagator.model",
     "propagate_ensemble": "propagator.revolutions", "History": "propagator.revolutions",
     "load_scenario": "scenarios.loader", "builtin_names": "scenarios.loader",
     "build_setup": "scenarios.build", "run_scenario": "scenarios.build",

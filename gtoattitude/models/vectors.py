@@ -32,6 +32,17 @@ def radec_from_unit(z) -> tuple[np.ndarray, np.ndarray]:
     mapped to 0); dec = arcsin(z_3), the argument clipped to [-1, 1] against rounding (for a
     unit vector to rounding, the error in dec is ~1e-16 / cos(dec) rad, below 1e-10 rad up to
     0.0001 deg from a pole).  The inverse of :func:`unit_from_radec`.
+
+    Examples
+    --------
+    Three directions in one call, there and back:
+
+    >>> z = unit_from_radec(np.radians([0.0, 90.0, 180.0]), np.radians([0.0, 30.0, -45.0]))
+    >>> z.shape
+    (3, 3)
+    >>> ra, dec = radec_from_unit(z)
+    >>> print(np.degrees(ra).round(9), np.degrees(dec).round(9))
+    [  0.  90. 180.] [  0.  30. -45.]
     """
     z = np.asarray(z, dtype=float)
     ra = np.mod(np.arctan2(z[..., 1], z[..., 0]), TWO_PI)
@@ -43,6 +54,13 @@ def angle_between(a, b) -> np.ndarray:
 
     atan2(|a x b|, a . b): accurate at small and near-pi angles, where arccos(a . b) loses
     half the digits; ``a`` and ``b`` need not be unit vectors.  Shapes broadcast.
+
+    Examples
+    --------
+    One direction against a stack; the 1e-9 rad angle is exact, where arccos(a . b) gives 0:
+
+    >>> print(angle_between([1.0, 0.0, 0.0], [[1.0, 1e-9, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]))
+    [1.00000000e-09 1.57079633e+00 3.14159265e+00]
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
