@@ -51,6 +51,8 @@ s_e = sqrt(1 - e^2), beta = a e / H_p (Eq. 47), C0..C3 (m^3).
 from __future__ import annotations
 
 import math
+from enum import IntEnum
+from functools import cache
 
 import numpy as np
 from numba import njit, types
@@ -455,7 +457,12 @@ def split_rule(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower, work):
     edges[0], edges[1], edges[2], edges[3] = -E1, -E1 / 3.0, E1 / 3.0, E1
     edges[4] = min(max(face_switch_point(z_xi, z_eta, e), -E1), E1)
     edges[5] = min(max(closest_approach(z_xi, z_eta, e), -E1), E1)
-    edges.sort()
+    for i in range(1, 6):  # insertion sort of the six edges (np.sort would add ~1 s of compilation)
+        x, k = edges[i], i
+        while k > 0 and edges[k - 1] > x:
+            edges[k] = edges[k - 1]
+            k -= 1
+        edges[k] = x
     W0 = W1 = W2 = 0.0
     V0 = V1 = V2 = 0.0
     for k in range(5):
@@ -585,18 +592,43 @@ def _update(W0, W1, W2, err, z0, z1, z2, A, scale, H):
     return dh0, dh1, dh2, n0, n1, n2, chord, abs(scale) * err / H  # rad: |delta(Delta H)| / H
 
 
-# Compiled member loops.  Explicit signatures: one compilation (at import, or loaded from the
-# cache) accepts float64 arrays of any layout, read-only views included.  They live in this
-# file with everything they call because numba's cache does not see edits to other files.
+# Compiled member loops, compiled on their first call (not at import).  `_kick_kernel` has explicit
+# signatures: one compilation per kind of shared orbit accepts float64 arrays of any layout,
+# read-only views included.  They live in this file with everything they call because numba's
+# cache does not see edits to other files.
 _IN1, _IN2, _IN3 = (types.Array(types.float64, ndim, "A", readonly=True) for ndim in (1, 2, 3))
 _OUT1, _OUT2 = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
 
-BLOCK = 64  # members per block of `kick_kernel`: its scratch rows (~60 x BLOCK doubles) stay in L1/L2
-# scratch rows of kick_kernel: gathered inputs, intermediate results, results
-(_Z0, _Z1, _Z2, _A00, _A01, _A02, _A10, _A11, _A12, _A20, _A21, _A22, _E, _BETA, _SCALE, _H,
- _CU0, _CU1, _CU2, _CU3, _CL0, _CL1, _CL2, _CL3, _ZX, _ZY, _ZZ, _K1, _K2, _BOUND, _X, _D,
- _DH0, _DH1, _DH2, _N0, _N1, _N2, _CHORD, _ERR, _ANGLE, _M0, _M1, _M2, _M3, _M4, _ROWS) = range(47)
-_RESULT_ROWS = (_DH0, _DH1, _DH2, _N0, _N1, _N2, _CHORD, _ERR)
+BLOCK = 64  # members per block of `kick_kernel`: its scratch rows (2 x 46 x BLOCK doubles) stay in L1/L2
+
+
+class Row(IntEnum):
+    """Scratch rows of `kick_kernel`: one row of BLOCK members per quantity (structure of arrays).
+
+    The groups are contiguous and in this order, which the kernel uses: the frame row-major
+    (A00 + 3 r + c), the coefficients (CU0 + k, CL0 + k), Delta H and z+ (DH0 + k, N0 + k);
+    the orbit group E .. H and the coefficient groups are skipped where shared
+    (`_per_member_rows`); the rows up to BOUND (inputs and series) go with a member into
+    the compacted face-switch block.  tests/propagator/test_laplace.py checks the layout.
+    """
+
+    # gathered inputs: spin axis z- (inertial), perigee frame A (Eq. 59b), orbit and body
+    Z0, Z1, Z2 = 0, 1, 2
+    A00, A01, A02, A10, A11, A12, A20, A21, A22 = 3, 4, 5, 6, 7, 8, 9, 10, 11
+    E, BETA, SCALE, H = 12, 13, 14, 15  # e, beta (Eq. 47), -1/2 rho_p sqrt(mu a) (Eq. 52), H
+    CU0, CU1, CU2, CU3, CL0, CL1, CL2, CL3 = 16, 17, 18, 19, 20, 21, 22, 23  # C_upper, C_lower
+    # series (`series_part`): z in the perigee frame (Eq. 48a), K1, K2 and the bound of their error
+    ZX, ZY, ZZ, K1, K2, BOUND = 24, 25, 26, 27, 28, 29
+    # face switch: distance and side (`switch_distance`)
+    X, D = 30, 31
+    # results of `_update`: Delta H, z+, chord |z+ - z-|, error estimate (rad); then the angle
+    DH0, DH1, DH2, N0, N1, N2, CHORD, ERR, ANGLE = 32, 33, 34, 35, 36, 37, 38, 39, 40
+    # incomplete moments M_0 .. M_4 (`incomplete_moments`)
+    M0, M1, M2, M3, M4 = 41, 42, 43, 44, 45
+
+
+ROWS = len(Row)  # rows of one scratch block
+_RESULT_ROWS = (Row.DH0, Row.DH1, Row.DH2, Row.N0, Row.N1, Row.N2, Row.CHORD, Row.ERR)
 
 
 @_jit
@@ -609,27 +641,27 @@ def _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_
     if not shared_only:
         for j in range(count):
             i = start + j
-            buf[_Z0, j], buf[_Z1, j], buf[_Z2, j] = spin_axis[i, 0], spin_axis[i, 1], spin_axis[i, 2]
+            buf[Row.Z0, j], buf[Row.Z1, j], buf[Row.Z2, j] = spin_axis[i, 0], spin_axis[i, 1], spin_axis[i, 2]
     if frame_per_member != shared_only:
         for j in range(count):
             A = perigee_frame[start + j if frame_per_member else 0]
             for r in range(3):
                 for c in range(3):
-                    buf[_A00 + 3 * r + c, j] = A[r, c]
+                    buf[Row.A00 + 3 * r + c, j] = A[r, c]
     if orbit_per_member != shared_only:
         for j in range(count):
             i = start + j
             a_i = a[i if a.shape[0] > 1 else 0]
             e_i = e[i if e.shape[0] > 1 else 0]
-            buf[_E, j] = e_i
-            buf[_BETA, j] = a_i * e_i / H_p[i if H_p.shape[0] > 1 else 0]  # Eq. (47)
-            buf[_SCALE, j] = -0.5 * rho_p[i if rho_p.shape[0] > 1 else 0] * math.sqrt(mu * a_i)  # Eq. (52)
-            buf[_H, j] = H[i if H.shape[0] > 1 else 0]
+            buf[Row.E, j] = e_i
+            buf[Row.BETA, j] = a_i * e_i / H_p[i if H_p.shape[0] > 1 else 0]  # Eq. (47)
+            buf[Row.SCALE, j] = -0.5 * rho_p[i if rho_p.shape[0] > 1 else 0] * math.sqrt(mu * a_i)  # Eq. (52)
+            buf[Row.H, j] = H[i if H.shape[0] > 1 else 0]
     if coefficients_per_member != shared_only:
         for j in range(count):
             for k in range(4):
-                buf[_CU0 + k, j] = C_upper[start + j if C_upper.shape[0] > 1 else 0, k]
-                buf[_CL0 + k, j] = C_lower[start + j if C_lower.shape[0] > 1 else 0, k]
+                buf[Row.CU0 + k, j] = C_upper[start + j if C_upper.shape[0] > 1 else 0, k]
+                buf[Row.CL0 + k, j] = C_lower[start + j if C_lower.shape[0] > 1 else 0, k]
 
 
 def _at(x, j):
@@ -651,27 +683,25 @@ def _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower):
     frame = perigee_frame.shape[0] > 1
     orbit = max(a.shape[0], e.shape[0], rho_p.shape[0], H_p.shape[0], H.shape[0]) > 1
     coefficients = max(C_upper.shape[0], C_lower.shape[0]) > 1
-    rows = np.empty(_BOUND + 1, dtype=np.int64)
+    rows = np.empty(Row.BOUND + 1, dtype=np.int64)
     count = 0
-    for row in range(_BOUND + 1):
-        if ((_A00 <= row <= _A22 and not frame) or (_E <= row <= _H and not orbit)
-                or (_CU0 <= row <= _CL3 and not coefficients)):
+    for row in range(Row.BOUND + 1):
+        if ((Row.A00 <= row <= Row.A22 and not frame) or (Row.E <= row <= Row.H and not orbit)
+                or (Row.CU0 <= row <= Row.CL3 and not coefficients)):
             continue
         rows[count] = row
         count += 1
     return rows[:count]
 
 
-@njit(types.UniTuple(types.int64, 2)(_IN2, _IN3, _IN1, _IN1, _IN1, _IN1, _IN1, _IN2, _IN2, types.float64, types.float64,
-                                     _OUT2, _OUT2, _OUT1, _OUT1), **JIT_OPTIONS)
 def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, warn_tol,
                 delta_h, z_new, dz_norm, err_out):
     """Asymptotic kick of n members (the loop behind ``kick.asymptotic_kick_arrays``), into given arrays.
 
     Inputs are trusted: spin_axis (n, 3) unit vectors; perigee_frame (m, 3, 3) rotations;
-    a, e, rho_p, H_p, H (m,) and C_upper, C_lower (m, 4), each with m = n or m = 1 (shared).
-    Writes delta_h, z_new (n, 3) and dz_norm, err_out (n,) (meanings and units of
-    ``kick.KickResult``; C-contiguous, shapes NOT checked here).
+    a, e, rho_p, H_p, H (m,) and C_upper, C_lower (m, 4), each with m = n or m = 1 (shared),
+    all float64 (any layout); mu, warn_tol floats.  Writes delta_h, z_new (n, 3) and dz_norm,
+    err_out (n,) (meanings and units of ``kick.KickResult``; C-contiguous, shapes NOT checked).
 
     Returns
     -------
@@ -682,61 +712,122 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
 
     Notes
     -----
-    Per block of BLOCK members, in scratch rows (structure of arrays): `_gather`; a loop that
-    LLVM vectorises (everything it calls is inlined and branch-free) of `series_part`,
-    `finish_W` and `_update` for all members (a closure, inlined three times: with e and beta
-    one float each when all members share them, so that LLVM hoists the terms that depend on
-    them alone, with e shared, or with both from the scratch rows); for the
-    members with a face switch in reach,
-    compacted: `incomplete_moments` (erfc, exp: one by one), then a vectorised loop of
-    `switch_terms`, `finish_W` and `_update`; `split_rule` for the members `finish_W` flags;
-    the outputs, member by member.  A member's numbers do not depend on its block or loop.
+    Calls the compiled `_kick_kernel` specialised for what the members share: e and
+    beta = a e / H_p (Eq. 47) both shared, e only, or neither (`_shared_orbit`).  Each
+    specialisation is compiled (or loaded from numba's cache) on its first call, so a run
+    compiles only the one it needs (`_compiled_kernel`; compile cost in
+    docs/design/asymptotic-kick.md, section 7).
+    """
+    shared = _shared_orbit(a, e, H_p)
+    return _compiled_kernel(_SHARED_KINDS[type(shared)])(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper,
+                                                         C_lower, float(mu), float(warn_tol), delta_h, z_new, dz_norm,
+                                                         err_out, shared)
+
+
+def _shared_orbit(a, e, H_p):
+    """(e, beta) as floats where all members share them, e alone where only e is shared, else None."""
+    if e.shape[0] != 1:
+        return None
+    e0 = float(e[0])
+    if a.shape[0] == 1 and H_p.shape[0] == 1:
+        return e0, float(a[0]) * e0 / float(H_p[0])  # Eq. (47): the same IEEE operations as `_gather`
+    return e0
+
+
+#: numba type of `_kick_kernel`'s last argument for each kind of `_shared_orbit` value
+_SHARED_KINDS = {tuple: types.UniTuple(types.float64, 2), float: types.float64, type(None): types.none}
+
+
+@cache
+def _compiled_kernel(shared_type):
+    """`_kick_kernel` compiled for one type of its ``shared`` argument (explicit signature: any array layout)."""
+    signature = types.UniTuple(types.int64, 2)(_IN2, _IN3, _IN1, _IN1, _IN1, _IN1, _IN1, _IN2, _IN2, types.float64,
+                                               types.float64, _OUT2, _OUT2, _OUT1, _OUT1, shared_type)
+    return njit(signature, **JIT_OPTIONS)(_kick_kernel)
+
+
+def _loop_e(shared, row):
+    """e of the series loop: the shared float, or the scratch row (compiled: `_loop_e_overload`)."""
+    return row if shared is None else (shared if isinstance(shared, float) else shared[0])
+
+
+@overload(_loop_e, inline="always")
+def _loop_e_overload(shared, row):
+    """`_loop_e` in compiled code, resolved by the type of ``shared``."""
+    if isinstance(shared, types.NoneType):
+        return lambda shared, row: row
+    if isinstance(shared, types.Float):
+        return lambda shared, row: shared
+    return lambda shared, row: shared[0]
+
+
+def _loop_beta(shared, row):
+    """beta of the series loop: the shared float, or the scratch row (compiled: `_loop_beta_overload`)."""
+    return shared[1] if isinstance(shared, tuple) else row
+
+
+@overload(_loop_beta, inline="always")
+def _loop_beta_overload(shared, row):
+    """`_loop_beta` in compiled code, resolved by the type of ``shared``."""
+    if isinstance(shared, types.UniTuple):
+        return lambda shared, row: shared[1]
+    return lambda shared, row: row
+
+
+def _kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, warn_tol,
+                 delta_h, z_new, dz_norm, err_out, shared):
+    """`kick_kernel`, compiled by `_compiled_kernel`; ``shared`` is `_shared_orbit`'s value.
+
+    Per block of BLOCK members, in scratch rows (`Row`, structure of arrays): `_gather`; a loop
+    that LLVM vectorises (everything it calls is inlined and branch-free) of `series_part`,
+    `finish_W` and `_update` for all members, with e and beta taken from ``shared`` where the
+    members share them, so that LLVM hoists the terms that depend on them alone; for the
+    members with a face switch in reach, compacted: `incomplete_moments` (erfc, exp: one by
+    one), then a vectorised loop of `switch_terms`, `finish_W` and `_update`; `split_rule` for
+    the members `finish_W` flags; the outputs, member by member.  A member's numbers do not
+    depend on its block or loop (nor on ``shared``: the same values either way).
     """
     n = spin_axis.shape[0]
-    scratch = np.empty((2, _ROWS, BLOCK))
+    scratch = np.empty((2, ROWS, BLOCK))
     buf, cbuf = scratch[0], scratch[1]  # cbuf: the same rows for the face-switch members, compacted
     flags = np.empty((3, BLOCK), dtype=np.bool_)
     switch, refine, crefine = flags[0], flags[1], flags[2]
     index = np.empty(BLOCK, dtype=np.int64)
     work = np.empty((7, _RULE_NODES.size))  # split_rule's
-    for rows in (buf, cbuf):
-        _gather(rows, 0, min(BLOCK, n), spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, True)
+    # the shared inputs into every column of both blocks; start and flag as run-time values (literal
+    # arguments would make numba compile a second specialisation of _gather, ~0.5 s)
+    start, first, shared_only = n - n, min(BLOCK, n), n >= 0
+    _gather(buf, start, first, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, shared_only)
+    _gather(cbuf, start, first, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, shared_only)
     copied = _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower)
-    e_shared = e.shape[0] == 1
-    beta_shared = e_shared and a.shape[0] == 1 and H_p.shape[0] == 1
     inaccurate, non_finite = 0, 0
     for start in range(0, n, BLOCK):
         count = min(BLOCK, n - start)
-        _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, False)
+        _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, not shared_only)
         # (the loops write buf rows themselves: handing buf to an inlined function adds reference
         # counting, which stops the vectoriser)
         def series_loop(e_src, beta_src):
-            """The vectorised loop; numba inlines this closure at each call (sources: a float or buf's row)."""
+            """The vectorised loop (a closure, which numba inlines; sources: a float or buf's row)."""
             for j in range(count):
-                z0, z1, z2 = buf[_Z0, j], buf[_Z1, j], buf[_Z2, j]
-                A = (buf[_A00, j], buf[_A01, j], buf[_A02, j], buf[_A10, j], buf[_A11, j], buf[_A12, j],
-                     buf[_A20, j], buf[_A21, j], buf[_A22, j])
+                z0, z1, z2 = buf[Row.Z0, j], buf[Row.Z1, j], buf[Row.Z2, j]
+                A = (buf[Row.A00, j], buf[Row.A01, j], buf[Row.A02, j], buf[Row.A10, j], buf[Row.A11, j], buf[Row.A12, j],
+                     buf[Row.A20, j], buf[Row.A21, j], buf[Row.A22, j])
                 # perigee-frame components z_xi = z . xi_p, ... (Eq. 48a)
                 zx = A[0] * z0 + A[1] * z1 + A[2] * z2
                 zy = A[3] * z0 + A[4] * z1 + A[5] * z2
                 zz = A[6] * z0 + A[7] * z1 + A[8] * z2
                 e_j, beta_j = _at(e_src, j), _at(beta_src, j)
                 K1, K2, bound, switch[j] = series_part(
-                    zx, zy, zz, e_j, beta_j, (buf[_CU0, j], buf[_CU1, j], buf[_CU2, j], buf[_CU3, j]),
-                    (buf[_CL0, j], buf[_CL1, j], buf[_CL2, j], buf[_CL3, j]))
+                    zx, zy, zz, e_j, beta_j, (buf[Row.CU0, j], buf[Row.CU1, j], buf[Row.CU2, j], buf[Row.CU3, j]),
+                    (buf[Row.CL0, j], buf[Row.CL1, j], buf[Row.CL2, j], buf[Row.CL3, j]))
                 W0, W1, W2, err, refine[j] = finish_W(zx, zy, zz, e_j, beta_j, K1, K2, bound)
-                (buf[_DH0, j], buf[_DH1, j], buf[_DH2, j], buf[_N0, j], buf[_N1, j], buf[_N2, j], buf[_CHORD, j],
-                 buf[_ERR, j]) = _update(W0, W1, W2, err, z0, z1, z2, A, buf[_SCALE, j], buf[_H, j])
-                buf[_ZX, j], buf[_ZY, j], buf[_ZZ, j] = zx, zy, zz
-                buf[_K1, j], buf[_K2, j], buf[_BOUND, j] = K1, K2, bound
+                (buf[Row.DH0, j], buf[Row.DH1, j], buf[Row.DH2, j], buf[Row.N0, j], buf[Row.N1, j], buf[Row.N2, j], buf[Row.CHORD, j],
+                 buf[Row.ERR, j]) = _update(W0, W1, W2, err, z0, z1, z2, A, buf[Row.SCALE, j], buf[Row.H, j])
+                buf[Row.ZX, j], buf[Row.ZY, j], buf[Row.ZZ, j] = zx, zy, zz
+                buf[Row.K1, j], buf[Row.K2, j], buf[Row.BOUND, j] = K1, K2, bound
 
         # shared e (and beta) are constants of the loop: LLVM hoists what depends on them alone
-        if beta_shared:
-            series_loop(e[0], buf[_BETA, 0])  # the value _gather wrote in every column
-        elif e_shared:
-            series_loop(e[0], buf[_BETA])
-        else:
-            series_loop(buf[_E], buf[_BETA])
+        series_loop(_loop_e(shared, buf[Row.E]), _loop_beta(shared, buf[Row.BETA]))
         m = 0
         for j in range(count):  # compaction
             index[m] = j
@@ -746,24 +837,24 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
             for row in copied:
                 cbuf[row, k] = buf[row, j]
         for k in range(m):  # vectorised: the switch points
-            cbuf[_X, k], cbuf[_D, k] = switch_distance(cbuf[_ZX, k], cbuf[_ZY, k], cbuf[_E, k],
-                                                       1.0 if cbuf[_ZY, k] >= 0.0 else -1.0)
+            cbuf[Row.X, k], cbuf[Row.D, k] = switch_distance(cbuf[Row.ZX, k], cbuf[Row.ZY, k], cbuf[Row.E, k],
+                                                       1.0 if cbuf[Row.ZY, k] >= 0.0 else -1.0)
         for k in range(m):  # erfc, exp: one by one
-            cbuf[_M0, k], cbuf[_M1, k], cbuf[_M2, k], cbuf[_M3, k], cbuf[_M4, k] = incomplete_moments(
-                cbuf[_X, k], cbuf[_BETA, k])
+            cbuf[Row.M0, k], cbuf[Row.M1, k], cbuf[Row.M2, k], cbuf[Row.M3, k], cbuf[Row.M4, k] = incomplete_moments(
+                cbuf[Row.X, k], cbuf[Row.BETA, k])
         for k in range(m):  # vectorised
-            z0, z1, z2 = cbuf[_Z0, k], cbuf[_Z1, k], cbuf[_Z2, k]
-            A = (cbuf[_A00, k], cbuf[_A01, k], cbuf[_A02, k], cbuf[_A10, k], cbuf[_A11, k], cbuf[_A12, k],
-                 cbuf[_A20, k], cbuf[_A21, k], cbuf[_A22, k])
-            zx, zy, zz, e_k, beta_k = cbuf[_ZX, k], cbuf[_ZY, k], cbuf[_ZZ, k], cbuf[_E, k], cbuf[_BETA, k]
+            z0, z1, z2 = cbuf[Row.Z0, k], cbuf[Row.Z1, k], cbuf[Row.Z2, k]
+            A = (cbuf[Row.A00, k], cbuf[Row.A01, k], cbuf[Row.A02, k], cbuf[Row.A10, k], cbuf[Row.A11, k], cbuf[Row.A12, k],
+                 cbuf[Row.A20, k], cbuf[Row.A21, k], cbuf[Row.A22, k])
+            zx, zy, zz, e_k, beta_k = cbuf[Row.ZX, k], cbuf[Row.ZY, k], cbuf[Row.ZZ, k], cbuf[Row.E, k], cbuf[Row.BETA, k]
             c1, c2, extra = switch_terms(
-                zx, zy, zz, e_k, (cbuf[_CU0, k], cbuf[_CU1, k], cbuf[_CU2, k], cbuf[_CU3, k]),
-                (cbuf[_CL0, k], cbuf[_CL1, k], cbuf[_CL2, k], cbuf[_CL3, k]), cbuf[_D, k],
-                (cbuf[_M0, k], cbuf[_M1, k], cbuf[_M2, k], cbuf[_M3, k], cbuf[_M4, k]))
-            W0, W1, W2, err, crefine[k] = finish_W(zx, zy, zz, e_k, beta_k, cbuf[_K1, k] + c1, cbuf[_K2, k] + c2,
-                                                   cbuf[_BOUND, k] + extra)
-            (cbuf[_DH0, k], cbuf[_DH1, k], cbuf[_DH2, k], cbuf[_N0, k], cbuf[_N1, k], cbuf[_N2, k],
-             cbuf[_CHORD, k], cbuf[_ERR, k]) = _update(W0, W1, W2, err, z0, z1, z2, A, cbuf[_SCALE, k], cbuf[_H, k])
+                zx, zy, zz, e_k, (cbuf[Row.CU0, k], cbuf[Row.CU1, k], cbuf[Row.CU2, k], cbuf[Row.CU3, k]),
+                (cbuf[Row.CL0, k], cbuf[Row.CL1, k], cbuf[Row.CL2, k], cbuf[Row.CL3, k]), cbuf[Row.D, k],
+                (cbuf[Row.M0, k], cbuf[Row.M1, k], cbuf[Row.M2, k], cbuf[Row.M3, k], cbuf[Row.M4, k]))
+            W0, W1, W2, err, crefine[k] = finish_W(zx, zy, zz, e_k, beta_k, cbuf[Row.K1, k] + c1, cbuf[Row.K2, k] + c2,
+                                                   cbuf[Row.BOUND, k] + extra)
+            (cbuf[Row.DH0, k], cbuf[Row.DH1, k], cbuf[Row.DH2, k], cbuf[Row.N0, k], cbuf[Row.N1, k], cbuf[Row.N2, k],
+             cbuf[Row.CHORD, k], cbuf[Row.ERR, k]) = _update(W0, W1, W2, err, z0, z1, z2, A, cbuf[Row.SCALE, k], cbuf[Row.H, k])
         for k in range(m):  # back into the block
             j = index[k]
             refine[j] = crefine[k]
@@ -772,35 +863,35 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
         for j in range(count):
             if refine[j]:
                 W0, W1, W2, err = split_rule(
-                    buf[_ZX, j], buf[_ZY, j], buf[_ZZ, j], buf[_E, j], buf[_BETA, j],
-                    (buf[_CU0, j], buf[_CU1, j], buf[_CU2, j], buf[_CU3, j]),
-                    (buf[_CL0, j], buf[_CL1, j], buf[_CL2, j], buf[_CL3, j]), work)
-                A = (buf[_A00, j], buf[_A01, j], buf[_A02, j], buf[_A10, j], buf[_A11, j], buf[_A12, j],
-                     buf[_A20, j], buf[_A21, j], buf[_A22, j])
-                (buf[_DH0, j], buf[_DH1, j], buf[_DH2, j], buf[_N0, j], buf[_N1, j], buf[_N2, j], buf[_CHORD, j],
-                 buf[_ERR, j]) = _update(W0, W1, W2, err, buf[_Z0, j], buf[_Z1, j], buf[_Z2, j], A, buf[_SCALE, j],
-                                         buf[_H, j])
+                    buf[Row.ZX, j], buf[Row.ZY, j], buf[Row.ZZ, j], buf[Row.E, j], buf[Row.BETA, j],
+                    (buf[Row.CU0, j], buf[Row.CU1, j], buf[Row.CU2, j], buf[Row.CU3, j]),
+                    (buf[Row.CL0, j], buf[Row.CL1, j], buf[Row.CL2, j], buf[Row.CL3, j]), work)
+                A = (buf[Row.A00, j], buf[Row.A01, j], buf[Row.A02, j], buf[Row.A10, j], buf[Row.A11, j], buf[Row.A12, j],
+                     buf[Row.A20, j], buf[Row.A21, j], buf[Row.A22, j])
+                (buf[Row.DH0, j], buf[Row.DH1, j], buf[Row.DH2, j], buf[Row.N0, j], buf[Row.N1, j], buf[Row.N2, j], buf[Row.CHORD, j],
+                 buf[Row.ERR, j]) = _update(W0, W1, W2, err, buf[Row.Z0, j], buf[Row.Z1, j], buf[Row.Z2, j], A, buf[Row.SCALE, j],
+                                         buf[Row.H, j])
         for j in range(count):  # vectorised: the arcsin series
-            buf[_ANGLE, j] = 2.0 * asin_series(0.5 * buf[_CHORD, j])
+            buf[Row.ANGLE, j] = 2.0 * asin_series(0.5 * buf[Row.CHORD, j])
         for j in range(count):
-            if buf[_CHORD, j] >= 2.0 * ASIN_SERIES_MAX:  # large kicks (rare)
-                buf[_ANGLE, j] = chord_angle(buf[_CHORD, j])
+            if buf[Row.CHORD, j] >= 2.0 * ASIN_SERIES_MAX:  # large kicks (rare)
+                buf[Row.ANGLE, j] = chord_angle(buf[Row.CHORD, j])
         for j in range(count):  # the outputs; integer counts (no floating-point reduction to reorder)
             i = start + j
             for k in range(3):
-                delta_h[i, k] = buf[_DH0 + k, j]
-                z_new[i, k] = buf[_N0 + k, j]
-            angle, err = buf[_ANGLE, j], buf[_ERR, j]
+                delta_h[i, k] = buf[Row.DH0 + k, j]
+                z_new[i, k] = buf[Row.N0 + k, j]
+            angle, err = buf[Row.ANGLE, j], buf[Row.ERR, j]
             dz_norm[i] = angle
             err_out[i] = err
             inaccurate += err > warn_tol * angle
             # the outputs are bounded (unit vectors, small kicks): their sum is finite iff each is
-            total = buf[_DH0, j] + buf[_DH1, j] + buf[_DH2, j] + buf[_N0, j] + buf[_N1, j] + buf[_N2, j] + angle + err
+            total = buf[Row.DH0, j] + buf[Row.DH1, j] + buf[Row.DH2, j] + buf[Row.N0, j] + buf[Row.N1, j] + buf[Row.N2, j] + angle + err
             non_finite += not abs(total) < np.inf
     return inaccurate, non_finite
 
 
-@njit(types.Tuple((_OUT2, _OUT1))(_IN2, _IN2, _IN1), **JIT_OPTIONS)
+@_jit
 def axis_update_kernel(spin_axis, delta_h, H):
     """(spin_axis_new, delta_z_norm) of n members from Delta H (`new_axis`, `chord_angle`); H has n or 1 entries."""
     n = spin_axis.shape[0]
