@@ -207,3 +207,40 @@ def sun_aspect_angle(spin_axis, sun_dir) -> np.ndarray:
     z = unit_vectors("spin_axis", spin_axis)
     s = unit_vectors("sun_dir", sun_dir)
     return np.arccos(np.clip(np.einsum("...i,...i->...", z, s), -1.0, 1.0))
+
+
+def sun_aspect_change(delta_z, spin_axis, sun_direction):
+    """Linearised change of the Sun aspect angle theta = arccos(z . s), rad, Eq. (63).
+
+    Delta theta = -(Delta z . s) / sin(theta).
+
+    Parameters
+    ----------
+    delta_z : array_like, shape (..., 3)
+        Change of the spin axis (e.g. ``KickResult.delta_z``).
+    spin_axis : array_like, shape (..., 3)
+        Spin axis before the change (normalised here).
+    sun_direction : array_like, shape (..., 3)
+        Direction of the Sun from the satellite (normalised here).
+
+    Returns
+    -------
+    ndarray, shape (...), rad
+        Zero where the axis points at or away from the Sun (sin(theta) = 0), where the
+        linearisation does not hold; use `sun_aspect_change_exact` there.
+    """
+    dz = as_finite("delta_z", delta_z)
+    z = unit_vectors("spin_axis", spin_axis)
+    s = unit_vectors("sun_direction", sun_direction)
+    cos_t = np.clip(np.sum(z * s, axis=-1), -1.0, 1.0)
+    sin_t = np.sqrt(1.0 - cos_t * cos_t)
+    return np.where(sin_t > 0.0, -np.sum(dz * s, axis=-1) / np.where(sin_t > 0.0, sin_t, 1.0), 0.0)
+
+
+def sun_aspect_change_exact(delta_z, spin_axis, sun_direction):
+    """Exact change arccos(z+ . s) - arccos(z- . s), rad, with z+ = (z + Delta z)/|z + Delta z|."""
+    dz = as_finite("delta_z", delta_z)
+    z = unit_vectors("spin_axis", spin_axis)
+    s = unit_vectors("sun_direction", sun_direction)
+    z_new = unit_vectors("spin_axis + delta_z", z + dz)
+    return np.arccos(np.clip(np.sum(z_new * s, axis=-1), -1.0, 1.0)) - np.arccos(np.clip(np.sum(z * s, axis=-1), -1.0, 1.0))

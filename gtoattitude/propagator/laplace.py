@@ -38,10 +38,13 @@ u = tan(E/2) split at the face switch and at the point of closest approach of v 
 Implementation: every function here works on ONE member (float64 scalars, coefficient sets
 as 4-tuples (C0, C1, C2, C3)) and is compiled by numba (``@njit``, cached on disk next to
 this file); `kick_kernel` (behind ``kick.asymptotic_kick_arrays``) loops over the members in
-blocks, with the branch-free steps inlined (``_inline``) into loops that LLVM vectorises.
-They do not validate their inputs (``kick.kick_from_coefficients`` does).  Arithmetic is
-IEEE (no fast-math, ``error_model="numpy"``: x/0 = inf), so a member's numbers do not depend
-on the loop that computed them.  Cost: scripts/bench_kick.py and
+blocks (scratch rows named by `Row`), with the branch-free steps inlined (``_inline``) into
+loops that LLVM vectorises; it is compiled on its first call, for the kind of orbit sharing
+the call has (`_compiled_kernel`).  They do not validate their inputs
+(``kick.kick_from_coefficients`` does).  Arithmetic is IEEE (no fast-math,
+``error_model="numpy"``: x/0 = inf), so a member's numbers do not depend on the loop that
+computed them.  ``laplace_reference`` is the same method in plain numpy, one member at a
+time, for reading and for the test of the kernel.  Cost: scripts/bench_kick.py and
 docs/design/asymptotic-kick.md, section 7.
 
 Symbols: lam_p, mu_p cone and clock angles (Eq. 48), sigma = sin(lam_p), X = z_xi^2,
@@ -416,7 +419,7 @@ def axial_distance2(z_xi, z_eta, z_zeta, e, beta):
     # algebraic in t = tan E0 (|E0| <= pi/2): cos E0 = 1/sqrt(1 + t^2), s0^2 = 2 (1 - cos E0)
     t = -s_e * z_xi / (1e-300 if z_eta == 0.0 else z_eta)
     c = 1.0 / math.sqrt(1.0 + t * t)
-    h_prime = c * (z_eta + s_e * z_xi * t)  # -z_xi s_e sin E0 + z_eta cos E0
+    h_prime = c * (z_eta - s_e * z_xi * t)  # -z_xi s_e sin E0 + z_eta cos E0, sin E0 = t cos E0
     h2 = h_prime * h_prime  # h^2 + h'^2 = z_xi^2 s_e^2 + z_eta^2: h2 = 0 only for z = +-zeta_p (far from v)
     p = 1.0 - (e * c) ** 2
     # z_eta = 0 (E0 = +-pi/2, far from perigee) gives c = 0 and h2 = 0: inf (or 0/0 = NaN for z_zeta = 0)

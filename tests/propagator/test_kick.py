@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from gtoattitude.scenarios.paper import MARECS_A, marecs_a_box, marecs_a_flow
 from gtoattitude.models.generic_torque import TorqueCoefficients
+from gtoattitude.models.sun import sun_aspect_change, sun_aspect_change_exact
 from gtoattitude.propagator.kick import (
     KickResult,
     asymptotic_kick_arrays,
@@ -18,8 +19,6 @@ from gtoattitude.propagator.kick import (
     kick_from_coefficients,
     perigee_density,
     spin_axis_from_cone_clock,
-    sun_aspect_change,
-    sun_aspect_change_exact,
 )
 
 A, E, H = 24363e3, 0.73, 2412.0  # Table 3
@@ -233,16 +232,17 @@ def test_kick_result_rejects_non_finite_fields():
 def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them():
     # the kernel vouches for finiteness (KickResult then skips its scan): a NaN axis must be counted, and the
     # result then built with the scan, which refuses it
-    from gtoattitude.propagator.kick import _kick_arrays, _result
+    from gtoattitude.propagator.kick_arrays import kick_arrays_and_flags
+    from gtoattitude.propagator.kick_result import result_from_flat
 
     z = _axis(np.radians([30.0, 60.0, 100.0]), 0.2)
     z[1] = np.nan
     up, lo = coefficient_arrays(COEFFS)
     shared = [np.array([v]) for v in (A, E, RHO_P, 37.5e3, H)]
-    out, inaccurate, finite = _kick_arrays(z, np.eye(3)[None], *shared, up, lo, 3.986004418e14, None)
+    out, inaccurate, finite = kick_arrays_and_flags(z, np.eye(3)[None], *shared, up, lo, 3.986004418e14, None)
     assert not finite and np.isfinite(out.delta_z_norm[[0, 2]]).all()
     with pytest.raises(ValueError, match="must be finite"):
-        _result((3,), out.delta_h, out.spin_axis_new, out.delta_z_norm, out.beta, out.error_estimate, z,
+        result_from_flat((3,), out.delta_h, out.spin_axis_new, out.delta_z_norm, out.beta, out.error_estimate, z,
                 np.eye(3)[None], "asymptotic", checked=finite)
 
 

@@ -149,3 +149,22 @@ def test_branch_point_weight_bounds_the_gaussian_weight():
     assert np.all(weight >= np.exp(-0.5 * r2) * (1 - 4e-16)) and weight[0] == 1.0  # (2 ulp: both round near 1)
     assert laplace.branch_point_weight(9.0) < 1.5 * np.exp(-4.5)
     assert laplace.branch_point_weight(np.inf) == 0.0 and laplace.branch_point_weight(np.nan) == 0.0
+
+
+def test_scratch_rows_are_distinct_complete_and_grouped():
+    # kick_kernel indexes groups by offset (A00 + 3 r + c, CU0 + k, DH0 + k, ...) and copies the rows up to
+    # BOUND into the face-switch block: the layout those rely on
+    rows = laplace.Row
+    assert sorted(r.value for r in rows) == list(range(laplace.ROWS))  # distinct, no gap
+    for r in range(3):
+        for c in range(3):
+            assert rows[f"A{r}{c}"] == rows.A00 + 3 * r + c
+    for k in range(4):
+        assert rows[f"CU{k}"] == rows.CU0 + k and rows[f"CL{k}"] == rows.CL0 + k
+    for k in range(3):
+        assert rows[f"Z{k}"] == rows.Z0 + k and rows[f"DH{k}"] == rows.DH0 + k and rows[f"N{k}"] == rows.N0 + k
+    for k in range(5):
+        assert rows[f"M{k}"] == rows.M0 + k
+    assert [rows.E, rows.BETA, rows.SCALE, rows.H] == list(range(rows.E, rows.H + 1))
+    # inputs and the series results precede the switch and result rows (copied with a member: range(BOUND + 1))
+    assert max(rows.Z2, rows.A22, rows.H, rows.CL3, rows.ZZ, rows.K1, rows.K2) < rows.BOUND < min(rows.X, rows.DH0)
