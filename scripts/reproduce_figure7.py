@@ -37,7 +37,8 @@ def curves(lam_deg, mu_deg=0.0):
         orbit = marecs_a_orbit(h)
         axes = spin_axis_from_cone_clock(lam, mu, perigee_frame(orbit))
         result = perigee_kick(marecs_a_box(), orbit, axes, MARECS_A["angular_momentum"],
-                              marecs_a_atmosphere(h, density), marecs_a_flow())
+                              marecs_a_atmosphere(h, density), marecs_a_flow(),
+                              co_rotation=False)  # the paper's non-rotating atmosphere
         rho, H_p = DENSITY_TABLE[h][density]
         label = f"({panel}) {h:.0f} km, {density}: rho_p = {rho:.3g} kg/m^3, H_p = {H_p / 1e3:.1f} km"
         out[label] = np.degrees(result.delta_z_norm)

@@ -167,7 +167,7 @@ def compare(lam_p_deg, *, half_width=None, steps_per_spin=64, basilisk_steps_per
     atmosphere = ExponentialAtmosphere(rho_ref=RHO_P, scale_height=H_P, h_ref=h_ref)
     rho_p, h_p = perigee_density(MARECS_ORBIT, atmosphere)
     ours = spin_resolved_kick(panels, MARECS_INERTIA, MARECS_ORBIT, z0, MARECS_H, atmosphere, BASILISK_FLOW,
-                              steps_per_spin=steps_per_spin, half_width=half_width)
+                              steps_per_spin=steps_per_spin, half_width=half_width, co_rotation=False)
     figures = {"ours": ours, "z0": z0, "bsk": {}}
     for n in basilisk_steps_per_spin:
         figures["bsk"][n] = basilisk_pass(panels, MARECS_INERTIA, MARECS_ORBIT, z0, MARECS_H, rho_p, h_p,
@@ -177,7 +177,7 @@ def compare(lam_p_deg, *, half_width=None, steps_per_spin=64, basilisk_steps_per
 
         start = time.perf_counter()
         figures["quad"] = perigee_kick(MARECS_BOX, MARECS_ORBIT, z0, MARECS_H, atmosphere, BASILISK_FLOW,
-                                       method="quadrature")
+                                       method="quadrature", co_rotation=False)
         figures["quad_time"] = time.perf_counter() - start
     return figures
 

@@ -41,10 +41,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import choice, in_range, positive
+from .._validation import as_finite, choice, in_range, positive
 from ..constants import MU_EARTH
 from ..models.generic_torque import TorqueCoefficients
 from ..models.sun import sun_aspect_change, sun_aspect_change_exact
+from .co_rotation import EARTH_ROTATION, flow_pass, flow_pass_error
 from .kick_arrays import asymptotic_kick_arrays, coefficient_arrays, flat_members, kick_arrays_and_flags, per_member
 from .kick_checks import MIN_PERIGEE_ALTITUDE, ROTATION_TOL, WARN_TOL, validate, warn_if_inaccurate
 from .kick_quadrature import QUAD_DENSITY_CUTOFF, QUAD_EPSREL, body_torque, quadrature_kick
@@ -70,6 +71,7 @@ def kick_from_coefficients(
     mu: float = MU_EARTH,
     method: str = "asymptotic",
     out: KickBuffers | None = None,
+    air_angular_velocity=None,
 ) -> KickResult:
     """Spin-axis change over one perigee pass from the torque coefficients C0..C3 (Eqs. 52-62).
 
@@ -100,6 +102,13 @@ def kick_from_coefficients(
         For method="asymptotic": preallocated flat buffers for the n = prod(S) members
         (`empty_kick_buffers`; see `asymptotic_kick_arrays`).  The result's arrays are then
         reshaped views of them, overwritten by the next call that is given the same buffers.
+    air_angular_velocity : array_like, shape (3,) or S + (3,), rad/s, optional
+        Angular velocity of the atmosphere (inertial axes).  None (the default, as the paper):
+        a non-rotating atmosphere, the flow is the inertial velocity.  Given (e.g.
+        ``co_rotation.EARTH_ROTATION``): the flow is the velocity relative to the air,
+        v - Omega x r; "asymptotic" evaluates the equivalent Keplerian pass of that flow
+        (``co_rotation.flow_pass``), "quadrature" integrates the relative velocity itself.
+        The result's ``perigee_frame`` and ``beta`` stay those of the orbit.
 
     Returns
     -------
@@ -135,34 +144,56 @@ def kick_from_coefficients(
     >>> r.delta_z.shape, r.beta.round(1)
     ((2, 3), array([474.3, 474.3]))
     """
-    return _kick(coeffs, a, e, perigee_frame, rho_p, H_p, spin_axis, angular_momentum, mu, method, out)
+    return _kick(coeffs, a, e, perigee_frame, rho_p, H_p, spin_axis, angular_momentum, mu, method, out,
+                 air_angular_velocity)
 
-def _kick(coeffs, a, e, perigee_frame, rho_p, H_p, spin_axis, angular_momentum, mu, method, out=None) -> KickResult:
-    """`kick_from_coefficients` without the keyword interface (two frames below the caller)."""
+
+def _kick(coeffs, a, e, perigee_frame, rho_p, H_p, spin_axis, angular_momentum, mu, method, out=None,
+          air_angular_velocity=None, torque=None) -> KickResult:
+    """`kick_from_coefficients` without the keyword interface (two frames below the caller).
+
+    ``torque``: for method="quadrature", an exact torque (``kick_quadrature.body_torque``)
+    instead of the coefficients' Eq. (43b).
+    """
     a, e, frame, rho_p, H_p, z, H, mu = validate(
         coeffs, a, e, perigee_frame, rho_p, H_p, spin_axis, angular_momentum, mu, method
     )
+    omega = None if air_angular_velocity is None else as_finite("air_angular_velocity", air_angular_velocity)
+    if omega is not None and omega.shape[-1:] != (3,):
+        raise ValueError(f"air_angular_velocity must have shape (..., 3), got shape {omega.shape}")
     coeff_shapes = [getattr(coeffs, n).shape for n in TorqueCoefficients.__slots__]
     try:
         shape = np.broadcast_shapes(a.shape, e.shape, rho_p.shape, H_p.shape, H.shape, z.shape[:-1], frame.shape[:-2],
-                                    *coeff_shapes)
+                                    *coeff_shapes, *(() if omega is None else (omega.shape[:-1],)))
     except ValueError as exc:
         raise ValueError(f"kick inputs must broadcast to one member shape: {exc}") from exc
     if method == "quadrature":
         if out is not None:
             raise ValueError("out is only supported by method='asymptotic', got method='quadrature'")
-        return quadrature_kick(coeffs, a, e, frame, rho_p, H_p, z, H, mu, shape, None)
+        return quadrature_kick(coeffs, a, e, frame, rho_p, H_p, z, H, mu, shape, torque, omega)
     z = flat_members(z, shape, (3,))
-    frame = frame.reshape(1, 3, 3) if frame.size == 9 else flat_members(frame, shape, (3, 3))
+    orbit = (a, e, frame, H_p)
+    if omega is not None:  # the equivalent Keplerian pass of the flow relative to the air
+        passing = flow_pass(a, e, frame, H_p, omega, mu)
+        orbit = passing.a, passing.e, passing.perigee_frame, passing.H_p
+    kernel_frame = orbit[2].reshape(1, 3, 3) if orbit[2].size == 9 else flat_members(orbit[2], shape, (3, 3))
     out, inaccurate, finite = kick_arrays_and_flags(
-        z, frame, *(per_member(v, shape) for v in (a, e, rho_p, H_p, H)),
+        z, kernel_frame, *(per_member(v, shape) for v in (orbit[0], orbit[1], rho_p, orbit[3], H)),
         *coefficient_arrays(coeffs, shape), mu, out,
     )
+    beta = per_member(a * e / H_p, shape)  # Eq. (47) of the orbit (the kernel's is that of the pass it evaluated)
+    beta = beta if beta.shape[0] == out.delta_z_norm.shape[0] else np.broadcast_to(beta, out.delta_z_norm.shape)
+    error = out.error_estimate
+    if omega is not None:
+        error += flow_pass_error(per_member(passing.speed_ratio2, shape), out.delta_z_norm)
+        inaccurate = bool(np.any(error > WARN_TOL * out.delta_z_norm))
     if inaccurate:
-        warn_if_inaccurate(out.error_estimate, out.delta_z_norm, out.beta, stacklevel=4)
+        warn_if_inaccurate(error, out.delta_z_norm, beta, stacklevel=4)
+    frame = frame.reshape(1, 3, 3) if frame.size == 9 else flat_members(frame, shape, (3, 3))
     # the kernel has checked that its outputs are finite (KickResult would scan them again)
-    return result_from_flat(shape, out.delta_h, out.spin_axis_new, out.delta_z_norm, out.beta, out.error_estimate, z, frame,
-                   method, checked=finite)
+    return result_from_flat(shape, out.delta_h, out.spin_axis_new, out.delta_z_norm, beta, error, z, frame,
+                            method, checked=finite and np.isfinite(error).all())
+
 
 def perigee_density(orbit, atmosphere) -> tuple[np.ndarray, np.ndarray]:
     """rho_p (kg/m^3) and H_p (m) of Eq. (46) at the perigee point of ``orbit``, shape S.
@@ -195,7 +226,9 @@ def perigee_density(orbit, atmosphere) -> tuple[np.ndarray, np.ndarray]:
     H_p = positive("H_p (density model at perigee)", H_p, unit="m")
     return rho_p[()], H_p[()]  # [()]: a numpy float64 (a float) for one orbit
 
-def perigee_kick(body, orbit, spin_axis, angular_momentum, atmosphere, flow, *, method: str = "asymptotic") -> KickResult:
+
+def perigee_kick(body, orbit, spin_axis, angular_momentum, atmosphere, flow, *, method: str = "asymptotic",
+                 co_rotation: bool = True) -> KickResult:
     """Spin-axis change over the next perigee pass of ``orbit`` for a body in an atmosphere model.
 
     Parameters
@@ -215,6 +248,10 @@ def perigee_kick(body, orbit, spin_axis, angular_momentum, atmosphere, flow, *, 
         C0..C3 (`kick_from_coefficients`).  "quadrature" with ``flow.model == "exact"``
         integrates ``body.spin_averaged_torque`` (exact Eqs. 9-10, panel spin average) along the
         arc instead, so it also measures the hyperthermal approximation (about 10x slower).
+    co_rotation : bool
+        True (default): the atmosphere rotates with the Earth (``co_rotation.EARTH_ROTATION``)
+        and the flow is the velocity relative to it (``air_angular_velocity`` of
+        `kick_from_coefficients`); False: a non-rotating atmosphere, as the paper.
 
     Returns
     -------
@@ -230,11 +267,7 @@ def perigee_kick(body, orbit, spin_axis, angular_momentum, atmosphere, flow, *, 
     choice("method", method, METHODS)
     rho_p, H_p = perigee_density(orbit, atmosphere)
     coeffs = body.torque_coefficients(flow)
-    frame = perigee_frame(orbit)
-    if method == "asymptotic" or flow.model != "exact":
-        return _kick(coeffs, orbit.a, orbit.e, frame, rho_p, H_p, spin_axis, angular_momentum, MU_EARTH, method)
-    a, e, frame, rho_p, H_p, z, H, mu = validate(
-        coeffs, orbit.a, orbit.e, frame, rho_p, H_p, spin_axis, angular_momentum, MU_EARTH, method
-    )
-    shape = np.broadcast_shapes(a.shape, e.shape, rho_p.shape, H_p.shape, H.shape, z.shape[:-1], frame.shape[:-2])
-    return quadrature_kick(coeffs, a, e, frame, rho_p, H_p, z, H, mu, shape, body_torque(body, flow))
+    omega = EARTH_ROTATION if co_rotation else None
+    torque = body_torque(body, flow) if method == "quadrature" and flow.model == "exact" else None
+    return _kick(coeffs, orbit.a, orbit.e, perigee_frame(orbit), rho_p, H_p, spin_axis, angular_momentum, MU_EARTH,
+                 method, None, omega, torque)

@@ -29,6 +29,7 @@ def coefficient_arrays(coeffs: TorqueCoefficients, shape=()) -> tuple[np.ndarray
     shape = tuple(shape)
     return coefficient_table(coeffs.upper, shape), coefficient_table(coeffs.lower, shape)
 
+
 def asymptotic_kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C_upper, C_lower,
                            mu: float = MU_EARTH, out: KickBuffers | None = None) -> KickArrays:
     """Asymptotic kick of n members from plain float64 arrays, without validation or warning.
@@ -79,6 +80,7 @@ def asymptotic_kick_arrays(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_m
     """
     return kick_arrays_and_flags(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C_upper, C_lower, mu, out)[0]
 
+
 def kick_arrays_and_flags(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_momentum, C_upper, C_lower, mu, out):
     """(`asymptotic_kick_arrays`, True when some error_estimate > WARN_TOL delta_z_norm, True when all is finite)."""
     n = spin_axis.shape[0]
@@ -97,14 +99,17 @@ def kick_arrays_and_flags(spin_axis, perigee_frame, a, e, rho_p, H_p, angular_mo
         beta = np.broadcast_to(beta, (n,))
     return KickArrays(*out, spin_axis, perigee_frame, beta), inaccurate > 0, non_finite == 0
 
+
 def flat_members(value: np.ndarray, shape, trailing=()) -> np.ndarray:
     """``value`` broadcast to ``shape + trailing`` and flattened to (n,) + trailing."""
     full = shape + trailing
     return (value if value.shape == full else np.broadcast_to(value, full)).reshape((-1,) + trailing)
 
+
 def per_member(value: np.ndarray, shape) -> np.ndarray:
     """(1,) when shared by all members, else flattened to (n,)."""
     return value.reshape(1) if value.size == 1 else flat_members(value, shape)
+
 
 def coefficient_table(fields, shape) -> np.ndarray:
     """(C0, C1, C2, C3) as an array (1, 4) when shared by all members, else (n, 4)."""

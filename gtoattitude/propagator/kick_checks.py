@@ -41,8 +41,11 @@ def frame_defects(frames):
         det_min = min(det_min, det)
     return worst, det_min
 
+
 @njit(types.Tuple((types.Array(types.float64, 2, "C"), types.boolean))(
     types.Array(types.float64, 2, "A", readonly=True)), **laplace.JIT_OPTIONS)
+
+
 def unit_axes(z):
     """(z / |z| of shape (m, 3), True when every |z|^2 is finite and > 1e-24): one compiled pass."""
     out = np.empty(z.shape)
@@ -54,12 +57,14 @@ def unit_axes(z):
         out[i, 0], out[i, 1], out[i, 2] = z[i, 0] * inv, z[i, 1] * inv, z[i, 2] * inv
     return out, ok
 
+
 def within(arr: np.ndarray, low: float, high: float = np.inf, *, low_inclusive: bool = False) -> bool:
     """True when every element lies in (low, high) ([low, high) if ``low_inclusive``); False for NaN."""
     if arr.ndim == 0:
         x = float(arr)
         return (low <= x if low_inclusive else low < x) and x < high
     return bool((arr >= low if low_inclusive else arr > low).all() and (arr < high).all())
+
 
 def validate(coeffs, a, e, frame, rho_p, H_p, spin_axis, angular_momentum, mu, method):
     """Validated float64 arrays (spin axis normalised): one fast pass, the messages from `reject`."""
@@ -85,6 +90,7 @@ def validate(coeffs, a, e, frame, rho_p, H_p, spin_axis, angular_momentum, mu, m
         return reject(*args)
     return a, e, frame, rho_p, H_p, z_unit.reshape(z.shape), H, float(mu)
 
+
 def reject(a, e, frame, rho_p, H_p, spin_axis, angular_momentum, mu):
     """The checks of `validate` one by one, raising ValueError with the message of the first failure."""
     a = positive("a", a, unit="m")
@@ -105,6 +111,7 @@ def reject(a, e, frame, rho_p, H_p, spin_axis, angular_momentum, mu):
         )
     in_range("perigee altitude a (1 - e) - R_EARTH", a * (1.0 - e) - R_EARTH, MIN_PERIGEE_ALTITUDE, unit="m")
     return a, e, frame, rho_p, H_p, z, H, mu
+
 
 def warn_if_inaccurate(err, dz_norm, beta, stacklevel):
     """UserWarning when some member's error estimate exceeds WARN_TOL |Delta z|."""

@@ -24,8 +24,13 @@ def _take(coeffs: TorqueCoefficients, index) -> TorqueCoefficients:
     """Member ``index`` of a record whose fields are (n,)."""
     return TorqueCoefficients(**{name: getattr(coeffs, name)[index] for name in TorqueCoefficients.__slots__})
 
-def _quadrature_W(z, frame, a, e, beta, coeffs: TorqueCoefficients, mu, torque=None):
-    """Delta H / (-1/2 rho_p sqrt(mu a)) by quad_vec, inertial (N, 3), and its error estimate."""
+
+def _quadrature_W(z, frame, a, e, beta, coeffs: TorqueCoefficients, mu, torque=None, omega=None):
+    """Delta H / (-1/2 rho_p sqrt(mu a)) by quad_vec, inertial (N, 3), and its error estimate.
+
+    ``omega``: the air's angular velocity (n, 3), rad/s, or None (non-rotating): the torque
+    then takes the relative velocity v - omega x r at every point.
+    """
     from scipy.integrate import quad_vec
 
     n = z.shape[0]
@@ -41,6 +46,9 @@ def _quadrature_W(z, frame, a, e, beta, coeffs: TorqueCoefficients, mu, torque=N
             q = 1.0 - e[k] * np.cos(E)
             # v(E) = sqrt(mu/a) (-sin E xi_p + s_e cos E eta_p) / (1 - e cos E)      (44)
             v = np.sqrt(mu / a[k]) * (-np.sin(E) * xi + s_e * np.cos(E) * eta) / q
+            if omega is not None:
+                # relative to the air: v - omega x r, r(E) = a ((cos E - e) xi_p + s_e sin E eta_p)
+                v = v - np.cross(omega[k], a[k] * ((np.cos(E) - e[k]) * xi + s_e * np.sin(E) * eta))
             rel_rho = np.exp(-beta[k] * (1.0 - np.cos(E)))  # rho / rho_p, Eq. (46)
             M = generic_torque(z[k], v, rel_rho, coeffs_k) if torque is None else torque(z[k], v, rel_rho)
             # dt = sqrt(a^3/mu) (1 - e cos E) dE; W = Delta H / (-1/2 rho_p sqrt(mu a))
@@ -53,23 +61,31 @@ def _quadrature_W(z, frame, a, e, beta, coeffs: TorqueCoefficients, mu, torque=N
         err[k] += tail
     return W, err
 
+
 def _quadrature_points(z_xi, z_eta, e, E1):
     E_star = laplace.face_switch_point(z_xi, z_eta, e)
     E_zero = laplace.closest_approach(z_xi, z_eta, e)
     return [p for p in (E_star, E_zero, 0.0) if -E1 < p < E1]
 
-def quadrature_kick(coeffs, a, e, frame, rho_p, H_p, z, H, mu, shape, torque) -> KickResult:
-    """Quadrature of Eq. (52) for validated inputs that broadcast to the member shape ``shape``."""
+
+def quadrature_kick(coeffs, a, e, frame, rho_p, H_p, z, H, mu, shape, torque, omega=None) -> KickResult:
+    """Quadrature of Eq. (52) for validated inputs that broadcast to the member shape ``shape``.
+
+    ``omega``: None, or the air's angular velocity (rad/s, inertial) broadcasting to shape + (3,).
+    """
     z = flat_members(z, shape, (3,))
     a, e, rho_p, H_p, H = (flat_members(v, shape) for v in (a, e, rho_p, H_p, H))
     frame = flat_members(frame, shape, (3, 3))
     coeffs = TorqueCoefficients(**{k: flat_members(getattr(coeffs, k), shape) for k in TorqueCoefficients.__slots__})
     beta = a * e / H_p
-    W, err_W = _quadrature_W(z, frame, a, e, beta, coeffs, mu, torque)
+    if omega is not None:
+        omega = flat_members(np.asarray(omega, dtype=float), shape, (3,))
+    W, err_W = _quadrature_W(z, frame, a, e, beta, coeffs, mu, torque, omega)
     scale = -0.5 * rho_p * np.sqrt(mu * a)  # Delta H = scale * W
     delta_h = W * scale[:, None]
     z_new, dz_norm = laplace.axis_update_kernel(z, delta_h, H)
     return result_from_flat(shape, delta_h, z_new, dz_norm, beta, np.abs(scale) * err_W / H, z, frame, "quadrature")
+
 
 def body_torque(body, flow):
     """Inertial spin-averaged torque per unit rho_p of ``body`` (exact FMF model), for the quadrature."""

@@ -28,6 +28,7 @@ def _all_finite(values):
             return False
     return True
 
+
 @dataclass(frozen=True, slots=True)
 class KickResult:
     """Outcome of one perigee pass for N members (arrays broadcast to the members' shape S).
@@ -112,6 +113,7 @@ class KickResult:
         # difference of the angles atan2(z3, |z_xy|) as one atan2
         return np.arctan2(z_new[..., 2] * rho_old - z[..., 2] * rho_new, rho_old * rho_new + z[..., 2] * z_new[..., 2])
 
+
 def cone_clock_angles(spin_axis_perigee) -> tuple[np.ndarray, np.ndarray]:
     """(lam_p, mu_p), rad, of unit axes given in the perigee frame (Eq. 48), shape (...).
 
@@ -120,6 +122,7 @@ def cone_clock_angles(spin_axis_perigee) -> tuple[np.ndarray, np.ndarray]:
     """
     z = np.asarray(spin_axis_perigee, dtype=float)
     return np.arccos(np.clip(z[..., 1], -1.0, 1.0)), np.arctan2(z[..., 2], z[..., 0])
+
 
 def spin_axis_from_cone_clock(lam_p, mu_p, perigee_frame) -> np.ndarray:
     """Inertial unit spin axes at cone/clock angles (lam_p, mu_p), rad, in a perigee frame (Eq. 48).
@@ -133,9 +136,11 @@ def spin_axis_from_cone_clock(lam_p, mu_p, perigee_frame) -> np.ndarray:
     z_perigee = np.stack([np.sin(lam) * np.cos(mu), np.cos(lam), np.sin(lam) * np.sin(mu)], axis=-1)
     return np.einsum("...i,...ij->...j", z_perigee, np.asarray(perigee_frame, dtype=float))
 
+
 def _rotate(frame, z):
     """A z for frames (..., 3, 3) and vectors (..., 3) that broadcast: (z_xi, z_eta, z_zeta) of Eq. (48a)."""
     return np.einsum("...ij,...j->...i", frame, z)
+
 
 class KickBuffers(NamedTuple):
     """What the compiled kick writes for n members (`empty_kick_buffers`; meanings and units as `KickResult`)."""
@@ -144,6 +149,7 @@ class KickBuffers(NamedTuple):
     spin_axis_new: np.ndarray  # (n, 3)
     delta_z_norm: np.ndarray  # (n,), rad
     error_estimate: np.ndarray  # (n,), rad
+
 
 class KickArrays(NamedTuple):
     """Flat outputs of `asymptotic_kick_arrays` for n members (meanings and units as `KickResult`).
@@ -164,9 +170,11 @@ class KickArrays(NamedTuple):
     delta_z = KickResult.delta_z
     spin_axis_perigee = KickResult.spin_axis_perigee
 
+
 def empty_kick_buffers(n: int) -> KickBuffers:
     """Uninitialised `KickBuffers` for n members: ``out`` of `asymptotic_kick_arrays`, `kick_from_coefficients`."""
     return KickBuffers(np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n))
+
 
 def result_from_flat(shape, delta_h, z_new, dz_norm, beta, err, z, frame, method, checked=False) -> KickResult:
     """KickResult with the flat (n, ...) arrays reshaped to the member shape (frame: (1 or n, 3, 3)).

@@ -6,7 +6,8 @@ This module drops both approximations.  It integrates the attitude of the spinni
 body through the perigee arc with the *instantaneous* torque of every panel of a
 :class:`~gtoattitude.models.panels.PanelBody`, the flow direction seen by the panels
 rotating with the body at the spin rate, along the Keplerian orbit, in the exponential
-atmosphere of Eq. (46).  Its results are the reference against which the spin-averaged
+atmosphere of Eq. (46), which by default rotates with the Earth (the flow is then the
+velocity relative to the air, v - Omega x r, at every step).  Its results are the reference against which the spin-averaged
 quadrature kick and the asymptotic kick of Eq. (55) are checked.
 
 Symbols and frames (SI, rad)
@@ -17,7 +18,7 @@ R            rotation matrix B -> N, x_N = R x_B; quaternion q = (q0, q1, q2, q3
 H_N          rotational angular momentum in N, N m s;  H_N = R I omega_B.
 omega_B      body angular velocity in B, rad/s.
 M_B          panel torque about the centre of mass in B, N m.
-u_B          incident-flow direction in B, u = -v/|v| (the paper's u of Eq. 21).
+u_B          incident-flow direction in B, u = -v/|v| (the paper's u of Eq. 21), v relative to the air.
 rho_p, H_p   density and scale height at perigee (Eq. 46); beta = a e / H_p (Eq. 47).
 
 Equations of motion
@@ -51,6 +52,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from .._validation import as_finite, choice, in_range, positive, unit_vectors
+from .co_rotation import EARTH_ROTATION
 from .kick import perigee_density
 from .orbit import mean_motion, perigee_frame, perigee_radius, state_vectors
 
@@ -232,6 +234,7 @@ def spin_resolved_kick(
     steps_per_spin: int = 64,
     initial_phase: float = 0.0,
     half_width: float | None = None,
+    co_rotation: bool = True,
 ) -> SpinResolvedResult:
     """Integrate the attitude of a spinning rigid body through one perigee pass.
 
@@ -270,6 +273,10 @@ def spin_resolved_kick(
     half_width : float or None, s, > 0
         Integrate over |t| <= half_width from perigee instead of the default arc (where
         rho = 1e-9 rho_p); a short arc makes a cheap test case.
+    co_rotation : bool
+        True (default): the atmosphere rotates with the Earth (``co_rotation.EARTH_ROTATION``,
+        about the EME2000 z axis) and the panels meet the air at the relative velocity
+        v - Omega x r, exactly at every step; False: a non-rotating atmosphere, as the paper.
 
     Returns
     -------
@@ -320,6 +327,7 @@ def spin_resolved_kick(
     else:
         t_half = float(positive("half_width", half_width, unit="s"))
     spline = _orbit_spline(orbit, t_half, n_mean)
+    omega_air = EARTH_ROTATION if co_rotation else np.zeros(3)
     eta_p = np.asarray(perigee_frame(orbit), dtype=float)[1]
 
     inertia_inv = np.linalg.inv(inertia)
@@ -332,7 +340,8 @@ def spin_resolved_kick(
         q = y[3:] / math.sqrt(y[3:] @ y[3:])
         rot = _quat_to_matrix(q)
         state = spline(t)
-        r_n, v_n = state[:3], state[3:]
+        r_n = state[:3]
+        v_n = state[3:] - np.cross(omega_air, r_n)  # relative to the air (zero omega_air: inertial)
         speed = math.sqrt(v_n @ v_n)
         # rho = rho_p exp(-(r - r_p) / H_p)                                   (46)
         rho = rho_p * math.exp(-(math.sqrt(r_n @ r_n) - r_p) / h_p)

@@ -105,4 +105,5 @@ def run_marecs_a(lambda_deg: float, mu_deg: float, perigee_altitude_km: float = 
     orbit = marecs_a_orbit(perigee_altitude_km)
     axis = spin_axis_from_cone_clock(lam, mu, perigee_frame(orbit))
     return perigee_kick(marecs_a_box(), orbit, axis, MARECS_A["angular_momentum"],
-                        marecs_a_atmosphere(perigee_altitude_km, density), marecs_a_flow(), method=method)
+                        marecs_a_atmosphere(perigee_altitude_km, density), marecs_a_flow(), method=method,
+                        co_rotation=False)  # the paper's non-rotating atmosphere

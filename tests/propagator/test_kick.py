@@ -387,7 +387,7 @@ def test_perigee_kick_exact_flow_quadrature_close_to_hyperthermal():
     flow = FlowConditions.from_speeds(10.2e3, 950.0, 0.3, 1.0, model="exact")
     orbit = marecs_a_orbit(200.0)
     exact = perigee_kick(marecs_a_box(), orbit, hyper.spin_axis_new - hyper.delta_z, H, marecs_a_atmosphere(200.0),
-                         flow, method="quadrature")
+                         flow, method="quadrature", co_rotation=False)  # as run_marecs_a: the paper's still air
     # the hyperthermal model (Eqs. 11-15) is within a few % of Eqs. (9-10) at S = 10.7 (Figure 2 text)
     np.testing.assert_allclose(exact.delta_z_norm, hyper.delta_z_norm, rtol=0.05)
 

@@ -22,7 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from gtoattitude.constants import DEG, R_EARTH
+from gtoattitude.constants import DEG, OMEGA_EARTH, R_EARTH
 from gtoattitude.models.atmosphere import ExponentialAtmosphere
 from gtoattitude.models.fmf import FlowConditions
 from gtoattitude.models.geometry import Box
@@ -56,7 +56,11 @@ def spin_axis(lam_p, mu_p=30.0 * DEG):
 
 
 def _moving_axis_kick(z0, h0, flow, rtol=1e-11):
-    """Delta H of the spin-averaged torque with the axis following H: dH/dt = <M>(H/|H|, t)."""
+    """Delta H of the spin-averaged torque with the axis following H: dH/dt = <M>(H/|H|, t).
+
+    The flow is the velocity relative to the co-rotating air, v - Omega x r (Omega = omega_E z,
+    EME2000), as in spin_resolved_kick's default.
+    """
     a, e = float(ORBIT.a), float(ORBIT.e)
     n = float(mean_motion(a))
     r_p = float(perigee_radius(ORBIT))
@@ -65,6 +69,7 @@ def _moving_axis_kick(z0, h0, flow, rtol=1e-11):
 
     def rate(t, H):
         r, v = state_vectors(ORBIT.with_(mean_anomaly=n * t))
+        v = v - np.cross([0.0, 0.0, OMEGA_EARTH], r)  # relative to the co-rotating air
         speed = np.linalg.norm(v)
         z = H / np.linalg.norm(H)
         cos_lam = v @ z / speed
