@@ -7,26 +7,14 @@ lam_p, mu_p cone and clock angles of z in it (Eq. 48), beta = a e / H_p (Eq. 47)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, types
 
 from .._validation import choice
-from . import laplace
 
 METHODS = ("asymptotic", "quadrature")
-
-
-@njit(types.boolean(types.Array(types.float64, 1, "A", readonly=True)), **laplace.JIT_OPTIONS)
-def _all_finite(values):
-    """True when no element is NaN or infinite (compiled: ~0.3 us per call, no temporaries)."""
-    for x in values:
-        if not math.isfinite(x):
-            return False
-    return True
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,7 +61,7 @@ class KickResult:
     def __post_init__(self):
         choice("method", self.method, METHODS)
         for name in self.__slots__:
-            if name != "method" and not _all_finite(np.asarray(getattr(self, name), dtype=float).reshape(-1)):
+            if name != "method" and not np.isfinite(np.asarray(getattr(self, name), dtype=float)).all():
                 raise ValueError(f"KickResult.{name} must be finite, got a NaN or infinity")
 
     @property
