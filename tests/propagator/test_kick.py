@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from gtoattitude.scenarios.paper import MARECS_A, marecs_a_box, marecs_a_flow
 from gtoattitude.models.generic_torque import TorqueCoefficients
+from gtoattitude.models.sun import sun_aspect_change, sun_aspect_change_exact
 from gtoattitude.propagator.kick import (
     KickResult,
     asymptotic_kick_arrays,
@@ -18,8 +19,6 @@ from gtoattitude.propagator.kick import (
     kick_from_coefficients,
     perigee_density,
     spin_axis_from_cone_clock,
-    sun_aspect_change,
-    sun_aspect_change_exact,
 )
 
 A, E, H = 24363e3, 0.73, 2412.0  # Table 3
@@ -233,16 +232,17 @@ def test_kick_result_rejects_non_finite_fields():
 def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them():
     # the kernel vouches for finiteness (KickResult then skips its scan): a NaN axis must be counted, and the
     # result then built with the scan, which refuses it
-    from gtoattitude.propagator.kick import _kick_arrays, _result
+    from gtoattitude.propagator.kick_arrays import kick_arrays_and_flags
+    from gtoattitude.propagator.kick_result import result_from_flat
 
     z = _axis(np.radians([30.0, 60.0, 100.0]), 0.2)
     z[1] = np.nan
     up, lo = coefficient_arrays(COEFFS)
     shared = [np.array([v]) for v in (A, E, RHO_P, 37.5e3, H)]
-    out, inaccurate, finite = _kick_arrays(z, np.eye(3)[None], *shared, up, lo, 3.986004418e14, None)
+    out, inaccurate, finite = kick_arrays_and_flags(z, np.eye(3)[None], *shared, up, lo, 3.986004418e14, None)
     assert not finite and np.isfinite(out.delta_z_norm[[0, 2]]).all()
     with pytest.raises(ValueError, match="must be finite"):
-        _result((3,), out.delta_h, out.spin_axis_new, out.delta_z_norm, out.beta, out.error_estimate, z,
+        result_from_flat((3,), out.delta_h, out.spin_axis_new, out.delta_z_norm, out.beta, out.error_estimate, z,
                 np.eye(3)[None], "asymptotic", checked=finite)
 
 
@@ -387,7 +387,7 @@ def test_perigee_kick_exact_flow_quadrature_close_to_hyperthermal():
     flow = FlowConditions.from_speeds(10.2e3, 950.0, 0.3, 1.0, model="exact")
     orbit = marecs_a_orbit(200.0)
     exact = perigee_kick(marecs_a_box(), orbit, hyper.spin_axis_new - hyper.delta_z, H, marecs_a_atmosphere(200.0),
-                         flow, method="quadrature")
+                         flow, method="quadrature", co_rotation=False)  # as run_marecs_a: the paper's still air
     # the hyperthermal model (Eqs. 11-15) is within a few % of Eqs. (9-10) at S = 10.7 (Figure 2 text)
     np.testing.assert_allclose(exact.delta_z_norm, hyper.delta_z_norm, rtol=0.05)
 
