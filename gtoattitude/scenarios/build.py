@@ -27,6 +27,7 @@ from ..propagator.orbit import KeplerElements
 from ..propagator.revolutions import History, PropagationModel, propagate_ensemble
 from ..propagator.state import EnsembleState
 from .loader import Scenario, builtin_data_path
+from .orbit_state import StateVector, osculating_elements, read_opm
 from .schema import ScenarioError
 
 RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
@@ -65,8 +66,28 @@ class ScenarioSetup:
         return EnsembleState.identical(self.elements, self.spin_axis, self.angular_momentum, n_members)
 
 
-def _elements(orbit: dict, use_j2: bool) -> KeplerElements:
-    if orbit["a_km"] is not None:
+def _state_elements(scenario: Scenario) -> KeplerElements:
+    """Osculating elements of ``[orbit]`` given as a state vector or an OPM file (scenarios/orbit_state.py)."""
+    orbit = scenario["orbit"]
+    if orbit["input"] == "opm":
+        path = Path(orbit["opm_file"])
+        path = path if scenario.base_dir is None else scenario.base_dir / path
+        if not path.is_file():
+            raise FileNotFoundError(f"{scenario.source}: orbit.opm_file {str(path)!r} does not exist")
+        return osculating_elements(read_opm(path), where=f"{scenario.source}: orbit.opm_file {path.name}")
+    for key in ("position_km", "velocity_km_s"):
+        if len(orbit[key]) != 3:
+            raise ScenarioError(f"{scenario.source}: orbit.{key} must have 3 components, got {orbit[key]}")
+    state = StateVector(np.array(orbit["position_km"]) * 1e3, np.array(orbit["velocity_km_s"]) * 1e3,
+                        np.datetime64(orbit["epoch"], "ns"))
+    return osculating_elements(state, where=f"{scenario.source}: orbit.position_km/velocity_km_s")
+
+
+def _elements(scenario: Scenario, use_j2: bool) -> KeplerElements:
+    orbit = scenario["orbit"]
+    if orbit["input"] != "elements":
+        el = _state_elements(scenario)
+    elif orbit["a_km"] is not None:
         a, e = orbit["a_km"] * 1e3, orbit["e"]
         if a * (1.0 - e) <= R_EARTH:
             raise ScenarioError(f"orbit: perigee radius a (1 - e) = {a * (1 - e) / 1e3:.1f} km is inside the Earth "
@@ -140,7 +161,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     """Physics objects for ``scenario``; ``n_revolutions`` overrides ``propagation.revolutions``."""
     prop = scenario["propagation"]
     att = scenario["attitude"]
-    elements = _elements(scenario["orbit"], prop["j2"])
+    elements = _elements(scenario, prop["j2"])
     body = _body(scenario["body"])
     fl = scenario["flow"]
     flow = FlowConditions.from_speeds(fl["incident_speed_km_s"] * 1e3, fl["most_probable_speed_m_s"],

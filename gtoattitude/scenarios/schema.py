@@ -180,7 +180,8 @@ class Section:
         Name of the key whose value picks ``variants[value]``.
     variants : dict of str to tuple of Key
     one_of : tuple of tuple of str
-        Groups of keys of which exactly one group is given complete.
+        Groups of keys of which exactly one group is given complete (only the groups whose keys
+        belong to the selected variant count).
     rules : tuple of Ordered, Exclusive or Together
     subsections : tuple of Section
         Sub-tables with fixed names, ``[name.sub]``; each is optional.
@@ -233,22 +234,41 @@ SECTIONS: tuple[Section, ...] = (
     ),
     Section(
         "orbit",
-        "Initial orbit. Give either `a_km` and `e`, or `perigee_altitude_km` and "
-        "`apogee_altitude_km` (altitudes above the equatorial radius R_EARTH).",
-        (
-            Key("element_type", "str", "Whether the elements are osculating or J2 mean elements; "
-                "osculating ones are converted to mean elements, which the propagator carries.",
-                choices=("osculating", "mean")),
-            Key("epoch", "datetime", "Epoch of the elements, UTC (TOML date-time, or ISO string)."),
-            _f("a_km", "Semi-major axis a.", None, "km", 6478.137, 1.0e6),
-            _f("e", "Eccentricity e.", None, "-", 0.0, 0.99, hi_inc=False),
-            _f("perigee_altitude_km", "Perigee altitude r_p - R_EARTH (instead of a, e).", None, "km", 80.0, 1.0e6),
-            _f("apogee_altitude_km", "Apogee altitude r_a - R_EARTH (instead of a, e).", None, "km", 80.0, 1.0e6),
-            _f("i_deg", "Inclination i.", REQUIRED, "deg", 0.0, 180.0),
-            _f("raan_deg", "Right ascension of the ascending node Omega.", REQUIRED, "deg", 0.0, 360.0),
-            _f("argp_deg", "Argument of perigee omega.", REQUIRED, "deg", 0.0, 360.0),
-            _f("mean_anomaly_deg", "Mean anomaly M at the epoch (180 = start at apogee).", 180.0, "deg", 0.0, 360.0),
-        ),
+        "Initial orbit, one of three inputs (`input`): Keplerian elements -- either `a_km` and `e`, or "
+        "`perigee_altitude_km` and `apogee_altitude_km` (altitudes above the equatorial radius R_EARTH) --; "
+        "an EME2000 state vector (`position_km`, `velocity_km_s`); or a CCSDS OPM file (`opm_file`, KVN or "
+        "XML, EME2000, UTC). A state vector is osculating; it is converted to osculating and then to J2 mean "
+        "elements (scenarios/orbit_state.py).",
+        (Key("input", "str", "How the orbit is given.", "elements", choices=("elements", "state", "opm")),),
+        selector="input",
+        variants={
+            "elements": (
+                Key("element_type", "str", "Whether the elements are osculating or J2 mean elements; "
+                    "osculating ones are converted to mean elements, which the propagator carries.",
+                    choices=("osculating", "mean")),
+                Key("epoch", "datetime", "Epoch of the elements, UTC (TOML date-time, or ISO string)."),
+                _f("a_km", "Semi-major axis a.", None, "km", 6478.137, 1.0e6),
+                _f("e", "Eccentricity e.", None, "-", 0.0, 0.99, hi_inc=False),
+                _f("perigee_altitude_km", "Perigee altitude r_p - R_EARTH (instead of a, e).", None, "km", 80.0,
+                   1.0e6),
+                _f("apogee_altitude_km", "Apogee altitude r_a - R_EARTH (instead of a, e).", None, "km", 80.0, 1.0e6),
+                _f("i_deg", "Inclination i.", REQUIRED, "deg", 0.0, 180.0),
+                _f("raan_deg", "Right ascension of the ascending node Omega.", REQUIRED, "deg", 0.0, 360.0),
+                _f("argp_deg", "Argument of perigee omega.", REQUIRED, "deg", 0.0, 360.0),
+                _f("mean_anomaly_deg", "Mean anomaly M at the epoch (180 = start at apogee).", 180.0, "deg", 0.0,
+                   360.0),
+            ),
+            "state": (
+                Key("epoch", "datetime", "Epoch of the state vector, UTC (TOML date-time, or ISO string)."),
+                Key("position_km", "floats", "Position [x, y, z] in EME2000.", REQUIRED, "km"),
+                Key("velocity_km_s", "floats", "Velocity [vx, vy, vz] in EME2000.", REQUIRED, "km/s"),
+            ),
+            "opm": (
+                Key("opm_file", "str", "CCSDS Orbit Parameter Message (KVN or XML), a path relative to the scenario "
+                    "file; its state vector and epoch are used (CENTER_NAME EARTH, REF_FRAME EME2000, "
+                    "TIME_SYSTEM UTC)."),
+            ),
+        },
         one_of=(("a_km", "e"), ("perigee_altitude_km", "apogee_altitude_km")),
         rules=(Ordered("perigee_altitude_km", "apogee_altitude_km", strict=False),),
     ),
@@ -687,7 +707,7 @@ def _validate_table(section: Section, table: dict, path: str, where, domain: Key
             context = f" for {section.selector} = {variant!r}" if variant else ""
             allowed = list(keys) + list(tables) + list(entries)
             raise ScenarioError(f"{where(dotted)}: unknown key '{dotted}'{context}; allowed: " + ", ".join(allowed))
-    _check_one_of(section, values, path, where)
+    _check_one_of(section, values, path, where, keys)
     for key in keys.values():
         if key.name in values:
             continue
@@ -702,13 +722,14 @@ def _validate_table(section: Section, table: dict, path: str, where, domain: Key
     return values
 
 
-def _check_one_of(section: Section, values: dict, path: str, where) -> None:
-    for group in section.one_of:
+def _check_one_of(section: Section, values: dict, path: str, where, keys) -> None:
+    groups = [g for g in section.one_of if all(k in keys for k in g)]  # those of the selected variant
+    for group in groups:
         Together(group).check(values, path, where)
-    if section.one_of:
-        complete = [g for g in section.one_of if all(k in values for k in g)]
+    if groups:
+        complete = [g for g in groups if all(k in values for k in g)]
         if len(complete) != 1:
-            options = " or ".join("(" + ", ".join(g) + ")" for g in section.one_of)
+            options = " or ".join("(" + ", ".join(g) + ")" for g in groups)
             raise ScenarioError(f"{where(path)}: give exactly one of {options}")
 
 

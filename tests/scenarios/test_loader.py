@@ -48,7 +48,7 @@ def test_unknown_section(marecs):
 def test_missing_required_key(marecs):
     text = edit(marecs, "element_type = \"osculating\"", "#")
     with pytest.raises(ScenarioError, match=r"key 'orbit': missing required key 'orbit.element_type' "
-                                            r"\(one of 'osculating', 'mean'\)"):
+                                            r"for input = 'elements' \(one of 'osculating', 'mean'\)"):
         parse_scenario(text, "x.toml")
 
 

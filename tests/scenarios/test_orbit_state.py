@@ -97,3 +97,56 @@ def test_states_that_are_no_usable_orbit_are_refused():
     with pytest.raises(ScenarioError, match=r"perigee radius .* km is below the Earth's surface"):
         osculating_elements(StateVector(ra, 0.5 * va, epoch), where="orbit.velocity_km_s")
     assert R_EARTH < np.linalg.norm(ra)
+
+
+def _marecs_with_orbit(tmp_path, orbit_table: str, name="state.toml"):
+    """The marecs-a scenario file with its [orbit] table replaced."""
+    from gtoattitude.scenarios.loader import builtin_text
+
+    text = builtin_text("marecs-a")
+    start, end = text.index("[orbit]"), text.index("[attitude]")
+    path = tmp_path / name
+    path.write_text(text[:start] + orbit_table + "\n" + text[end:])
+    return path
+
+
+def test_scenario_from_state_vector_or_opm_equals_the_elements_scenario(tmp_path):
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import load_scenario
+
+    reference = build_setup(load_scenario("marecs-a")).elements  # J2 mean elements of Table 3
+    r, v = state_vectors(MARECS)  # the same orbit as the marecs-a file: osculating at perigee
+    fmt = lambda x: "[" + ", ".join(f"{c:.12f}" for c in x) + "]"  # noqa: E731
+    state = _marecs_with_orbit(tmp_path, f'[orbit]\ninput = "state"\nepoch = 1981-12-20T00:00:00Z\n'
+                                          f"position_km = {fmt(r / 1e3)}\nvelocity_km_s = {fmt(v / 1e3)}\n")
+    (tmp_path / "marecs.opm").write_text(_kvn(r / 1e3, v / 1e3))
+    opm = _marecs_with_orbit(tmp_path, '[orbit]\ninput = "opm"\nopm_file = "marecs.opm"\n', "opm.toml")
+    for path in (state, opm):
+        el = build_setup(load_scenario(path)).elements
+        assert el.element_type == "mean" and el.epoch == reference.epoch
+        np.testing.assert_allclose(el.a, reference.a, rtol=1e-10)  # the printed 12 digits
+        np.testing.assert_allclose([el.e, el.i, el.raan, el.argp], [reference.e, reference.i, reference.raan,
+                                                                     reference.argp], atol=1e-9)
+
+
+def test_scenario_state_vector_refusals_name_the_key(tmp_path):
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import load_scenario
+
+    short = _marecs_with_orbit(tmp_path, '[orbit]\ninput = "state"\nepoch = 1981-12-20T00:00:00Z\n'
+                                         "position_km = [7000.0, 0.0]\nvelocity_km_s = [0.0, 7.0, 1.0]\n")
+    with pytest.raises(ScenarioError, match=r"orbit.position_km must have 3 components"):
+        build_setup(load_scenario(short))
+    inside = _marecs_with_orbit(tmp_path, '[orbit]\ninput = "state"\nepoch = 1981-12-20T00:00:00Z\n'
+                                          "position_km = [6000.0, 0.0, 0.0]\nvelocity_km_s = [0.0, 7.0, 1.0]\n")
+    with pytest.raises(ScenarioError, match=r"orbit.position_km/velocity_km_s: \|r\| = 6000.000 km is below"):
+        build_setup(load_scenario(inside))
+    missing = _marecs_with_orbit(tmp_path, '[orbit]\ninput = "opm"\nopm_file = "none.opm"\n', "m.toml")
+    with pytest.raises(FileNotFoundError, match=r"orbit.opm_file .*none.opm.* does not exist"):
+        build_setup(load_scenario(missing))
+    mixed = _marecs_with_orbit(tmp_path, '[orbit]\ninput = "state"\nepoch = 1981-12-20T00:00:00Z\na_km = 24363.0\n'
+                                         "position_km = [7000.0, 0.0, 0.0]\nvelocity_km_s = [0.0, 7.0, 1.0]\n",
+                               "x.toml")
+    with pytest.raises(ScenarioError, match=r"x.toml, line \d+, key 'orbit.a_km': unknown key 'orbit.a_km' "
+                                            r"for input = 'state'"):
+        load_scenario(mixed)
