@@ -301,3 +301,13 @@ def local_solar_time(longitude, epoch, sun_ra) -> np.ndarray:
     hours = 12.0 + (lon - sun_lon) * (12.0 / np.pi)
     wrapped = np.mod(hours, 24.0)
     return np.where(wrapped >= 24.0, 0.0, wrapped)
+
+
+def pole_of_date(epoch) -> np.ndarray:
+    """Earth's rotation pole (mean pole of date) in EME2000 axes, unit vectors, shape epoch.shape + (3,).
+
+    The Earth-fixed Z axis of :func:`eci_to_ecef` expressed in EME2000: P^T e_z, the third row
+    of the IAU 1976 precession matrix (nutation and polar motion ignored, < 10 arcsec).
+    """
+    T, _ = _centuries(epoch)
+    return np.stack(precession_entries(T)[2], axis=-1)
