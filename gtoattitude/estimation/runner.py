@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..models.earth import pole_of_date
 from ..models.sensor import SunSensorData, sample_times, simulate_measurements
 from ..models.sun import in_eclipse, sun_direction_from_satellite
 from ..propagator import j2
@@ -66,6 +67,10 @@ class TruthArc:
     orbit_table : ndarray, shape (P + 1, 6)
         Mean elements at the start and at each pass (for :meth:`geometry_at`).
     use_j2 : bool
+    r_sat : ndarray, shape (M, 3), m
+        Satellite position (EME2000) at ``times`` (Earth-sensor geometry).
+    pole : ndarray, shape (M, 3)
+        Earth's pole of date at ``times``.
     """
 
     epoch: np.datetime64
@@ -79,6 +84,8 @@ class TruthArc:
     kicks: ModelKicks
     orbit_table: np.ndarray
     use_j2: bool
+    r_sat: np.ndarray | None = None
+    pole: np.ndarray | None = None
 
     @property
     def n_runs(self) -> int:
@@ -171,7 +178,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
                        method=setup.model.kick_method)
     return TruthArc(epoch0, pass_times, times, sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs),
                     setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
-                    history["density_factor"].T.copy(), kicks, table, setup.model.j2)
+                    history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs))
 
 
 def run_generators(seed: int | None, n_runs: int) -> list[list[np.random.SeedSequence]]:

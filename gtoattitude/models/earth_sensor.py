@@ -166,8 +166,47 @@ def _tangent_phases(coef):
     return np.mod(phi, 2.0 * np.pi), real
 
 
-def _crossings(z, s, r, pole, gamma, ellipsoid: HorizonEllipsoid) -> HorizonCrossings:
-    """Kernel of :func:`horizon_crossings` (inputs trusted: unit z, s, pole; shapes (N, 3), gamma (N,))."""
+def _spherical_start(z, r, e1, e2, gamma, a):
+    """Crossing phases on the sphere of radius a (closed form), shape (N, 2), and where they exist.
+
+    psi -+ w/2, psi the nadir's phase about z and w the chord of :func:`spherical_chord_width`.
+    """
+    dist = np.linalg.norm(r, axis=-1)
+    nadir = -r / dist[:, None]
+    cos_eta = np.sum(z * nadir, -1)
+    sin_eta = np.sqrt(np.maximum(1.0 - cos_eta**2, 0.0))
+    psi = np.arctan2(np.sum(nadir * e2, -1), np.sum(nadir * e1, -1))
+    denom = np.sin(gamma) * sin_eta
+    c = (np.sqrt(np.maximum(1.0 - (a / dist) ** 2, 0.0)) - np.cos(gamma) * cos_eta) / np.where(denom > 0, denom, 1.0)
+    half = np.arccos(np.clip(c, -1.0, 1.0))
+    return np.stack([psi - half, psi + half], -1), (np.abs(c) < 1.0) & (denom > 0.0)
+
+
+def _polish(coef, phi, steps: int):
+    """Newton steps on f(phi) = 0; returns phi and the size of the last step (N, k)."""
+    step = np.full(phi.shape, np.inf)
+    for _ in range(steps):
+        f, df = _f_and_derivative(coef, phi)
+        step = np.where(df != 0.0, f / np.where(df != 0.0, df, 1.0), np.inf)
+        phi = phi - np.where(np.isfinite(step), step, 0.0)
+    return phi, np.abs(step)
+
+
+_FAST_STEPS = 5
+"""Newton steps from the spherical start: the flattening moves the phases by ~1e-3 rad, so
+three steps reach ~1e-12 rad; five leave margin and a last step below ``_FAST_CONVERGED``."""
+_FAST_CONVERGED = 1e-10
+
+
+def _crossings(z, s, r, pole, gamma, ellipsoid: HorizonEllipsoid, method: str = "fast") -> HorizonCrossings:
+    """Kernel of :func:`horizon_crossings` (inputs trusted: unit z, s, pole; shapes (N, 3), gamma (N,)).
+
+    ``method="quartic"`` (the reference) finds all tangent phases as roots of the quartic;
+    ``"fast"`` starts Newton from the spherical closed form (two phases) and falls back to
+    the quartic for rows where that does not converge to one Earth-in and one Earth-out
+    (grazing scans, start on the wrong side).  They agree to rounding (tests) and the fast
+    one is ~10x faster (``scripts/bench_filter.py``).
+    """
     a, ratio = ellipsoid.equatorial, ellipsoid.equatorial / ellipsoid.polar
     e1, e2, norm_m = _scan_frame(z, s)
     cg, sg = np.cos(gamma)[:, None], np.sin(gamma)[:, None]
@@ -179,15 +218,33 @@ def _crossings(z, s, r, pole, gamma, ellipsoid: HorizonEllipsoid) -> HorizonCros
     K = (np.sum(rs * rs, -1) - a * a)[:, None, None] * np.eye(3) - rs[:, :, None] * rs[:, None, :]
     Q = np.swapaxes(Us, -1, -2) @ K @ Us
     coef = _trig_coefficients(Q)
-    phi, real = _tangent_phases(coef)
-    w = np.stack([np.ones_like(phi), np.cos(phi), np.sin(phi)], axis=-2)  # (N, 3, 4)
-    front = np.einsum("ni,nij->nj", rs, Us @ w) < 0.0
-    _, df = _f_and_derivative(coef, phi)
-    is_in = real & front & (df < 0.0)
-    is_out = real & front & (df > 0.0)
-    valid = (is_in.sum(-1) == 1) & (is_out.sum(-1) == 1) & (norm_m > 0.0)
-    phi_in = np.where(valid, np.sum(np.where(is_in, phi, 0.0), -1), 0.0)
-    phi_out = np.where(valid, np.sum(np.where(is_out, phi, 0.0), -1), 0.0)
+
+    def classify(phi, real, rows):
+        phi = np.mod(phi, 2.0 * np.pi)
+        w = np.stack([np.ones_like(phi), np.cos(phi), np.sin(phi)], axis=-2)  # (n, 3, k)
+        front = np.einsum("ni,nij->nj", rs[rows], Us[rows] @ w) < 0.0
+        _, df = _f_and_derivative(tuple(c[rows] for c in coef), phi)
+        is_in = real & front & (df < 0.0)
+        is_out = real & front & (df > 0.0)
+        ok = (is_in.sum(-1) == 1) & (is_out.sum(-1) == 1) & (norm_m[rows] > 0.0)
+        return ok, np.sum(np.where(is_in, phi, 0.0), -1), np.sum(np.where(is_out, phi, 0.0), -1)
+
+    n = z.shape[0]
+    valid = np.zeros(n, bool)
+    phi_in, phi_out = np.zeros(n), np.zeros(n)
+    todo = np.arange(n)
+    if method == "fast":
+        start, exists = _spherical_start(z, r, e1, e2, gamma, a)
+        phi, step = _polish(coef, start, _FAST_STEPS)
+        ok, p_in, p_out = classify(phi, (step < _FAST_CONVERGED) & exists[:, None], todo)
+        ok &= np.abs(np.angle(np.exp(1j * (p_out - p_in)))) > _FAST_CONVERGED
+        valid[ok], phi_in[ok], phi_out[ok] = True, p_in[ok], p_out[ok]
+        todo = np.flatnonzero(~ok)
+    if todo.size:
+        phi, real = _tangent_phases(tuple(c[todo] for c in coef))
+        ok, p_in, p_out = classify(phi, real, todo)
+        valid[todo] = ok
+        phi_in[todo], phi_out[todo] = np.where(ok, p_in, 0.0), np.where(ok, p_out, 0.0)
 
     def derivatives(ph):
         c, sn = np.cos(ph)[:, None], np.sin(ph)[:, None]

@@ -79,11 +79,12 @@ def _angle_diff(a, b):
     return np.angle(np.exp(1j * (np.asarray(a) - np.asarray(b))))
 
 
-def test_crossings_match_brute_force_ray_cast_on_the_ellipsoid():
+@pytest.mark.parametrize("method", ["fast", "quartic"])
+def test_crossings_match_brute_force_ray_cast_on_the_ellipsoid(method):
     rng = np.random.default_rng(5)
     z, s, r, pole, gamma = _geometries(12, rng)
     ell = es.HorizonEllipsoid(40e3)
-    res = es.horizon_crossings(z, s, r, pole, gamma, ellipsoid=ell)
+    res = es._crossings(z, s, r, pole, gamma, ell, method)
     assert res.valid.all()
     for i in range(len(gamma)):
         phi_in, phi_out = _ray_cast(z[i], s[i], r[i], pole[i], gamma[i], ell.equatorial, ell.polar)
@@ -241,3 +242,21 @@ def test_bad_input_messages():
         es.horizon_crossings([0, 0, 1], [1, 0, 0], [R_EARTH, 0, 0], [0, 0, 1], 1.0)
     with pytest.raises(ValueError, match="height must be in"):
         es.HorizonEllipsoid(-1.0)
+
+
+def test_fast_kernel_equals_quartic_reference():
+    rng = np.random.default_rng(9)
+    z, s, r, pole, gamma = _geometries(500, rng)
+    # add misses and grazing scans: random axes over the sphere
+    z2 = rng.normal(size=(500, 3))
+    z2 /= np.linalg.norm(z2, axis=-1, keepdims=True)
+    z, s, r, pole, gamma = (np.concatenate([x, x]) for x in (z, s, r, pole, gamma))
+    z[500:] = z2
+    ell = es.HorizonEllipsoid(40e3)
+    fast = es._crossings(z, s, r, pole, gamma, ell, "fast")
+    ref = es._crossings(z, s, r, pole, gamma, ell, "quartic")
+    assert (fast.valid == ref.valid).all() and ref.valid[500:].sum() > 50
+    # the same roots polished by Newton: agreement to rounding of ~1e-12 rad
+    assert np.abs(_angle_diff(fast.phase_in, ref.phase_in)).max() < 1e-10
+    assert np.abs(_angle_diff(fast.phase_out, ref.phase_out)).max() < 1e-10
+    assert_allclose(fast.d_in_dz, ref.d_in_dz, rtol=1e-7, atol=1e-9)
