@@ -105,6 +105,15 @@ class MeasurementSet:
     def __len__(self) -> int:
         return self.times.size
 
+    @classmethod
+    def from_sun_data(cls, data, *, sigma: float, r_sat, pole, earth_sensors=()) -> MeasurementSet:
+        """Sun-aspect rows only, from ``models.sensor.SunSensorData`` (r_sat, pole: (M, 3) or (3,))."""
+        m = len(data)
+        r_sat = np.broadcast_to(np.asarray(r_sat, float), (m, 3))
+        pole = np.broadcast_to(np.asarray(pole, float), (m, 3))
+        return cls(data.times, np.full(m, SUN_ASPECT), np.full(m, -1), data.aspect, data.sun, r_sat, pole,
+                   tuple(earth_sensors), np.full(m, float(sigma)))
+
     def subset(self, mask) -> MeasurementSet:
         """The rows where ``mask`` is true (a boolean array of shape (M,))."""
         mask = np.asarray(mask, bool)
