@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_finite, in_range, non_negative, positive, unit_vectors
+from .._validation import as_finite, in_range, non_negative, unit_vectors
 from ..constants import FLATTENING_EARTH, R_EARTH
 
 CO2_LAYER_HEIGHT = 40e3
@@ -365,6 +365,8 @@ def nadir_from_chord(chord, gamma, rho) -> tuple[np.ndarray, np.ndarray]:
 class EarthSensorConfig:
     """One pencil-beam Earth horizon sensor (SI units, radians of spin phase).
 
+    It samples at the Sun sensor's times (one chord and one dihedral per reported spin).
+
     Parameters
     ----------
     name : str
@@ -382,7 +384,6 @@ class EarthSensorConfig:
         Added to the dihedral angle (Sun-/Earth-sensor azimuth misalignment, delays).
     quantization : float, rad, >= 0
         Phase step of the crossing times (0: none).
-    sample_interval : float, s, > 0
     min_chord : float, rad, >= 0
         Chords shorter than this are not reported (grazing scans).
     fov_half_width : float, rad, >= 0
@@ -398,7 +399,6 @@ class EarthSensorConfig:
     trigger_bias: float = 0.0
     azimuth_bias: float = 0.0
     quantization: float = 0.0
-    sample_interval: float = 60.0
     min_chord: float = 0.0
     fov_half_width: float = 0.0
     horizon_height: float = CO2_LAYER_HEIGHT
@@ -412,7 +412,6 @@ class EarthSensorConfig:
         for name in ("mounting_bias", "trigger_bias", "azimuth_bias"):
             in_range(name, getattr(self, name), -0.1, 0.1, unit="rad")
         non_negative("quantization", self.quantization, unit="rad")
-        positive("sample_interval", self.sample_interval, unit="s")
         non_negative("min_chord", self.min_chord, unit="rad")
         non_negative("fov_half_width", self.fov_half_width, unit="rad")
         for name in EarthSensorConfig.__slots__[1:]:

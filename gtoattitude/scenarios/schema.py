@@ -366,6 +366,34 @@ SECTIONS: tuple[Section, ...] = (
         ),
         optional=True,
     ),
+    Section(
+        "earth_sensors",
+        "Pencil-beam infrared Earth horizon sensors (models/earth_sensor.py), named es1, es2, ... in the "
+        "order of `mounting_angles_deg`; every list has one entry per sensor. They report the chord width "
+        "and the Sun-to-Earth-mid dihedral angle at the Sun sensor's sample times. Omit the section for none.",
+        (
+            Key("mounting_angles_deg", "floats", "Nominal angle gamma between each line of sight and the spin axis.",
+                REQUIRED, "deg", 0.0, 180.0, False, False),
+            _f("noise_sigma_deg", "1-sigma timing noise of one horizon crossing, in spin phase.", 0.05, "deg", **_POS,
+               high=10.0),
+            Key("mounting_biases_deg", "floats", "True mounting-angle error of each sensor (simulation).", None,
+                "deg", -5.0, 5.0),
+            Key("azimuth_biases_deg", "floats", "True dihedral-angle bias of each sensor (simulation).", None,
+                "deg", -5.0, 5.0),
+            _f("trigger_bias_deg", "True horizon-trigger bias (chord 2x shorter), all sensors (simulation).", 0.0,
+               "deg", -5.0, 5.0),
+            _f("quantization_deg", "Phase step of the crossing times.", 0.0, "deg", 0.0, 10.0),
+            _f("min_chord_deg", "Shorter chords (grazing scans) are not reported.", 2.0, "deg", 0.0, 180.0),
+            _f("fov_half_width_deg", "Sun or Moon this close to the scan cone blanks the data.", 1.0, "deg", 0.0, 30.0),
+            _f("horizon_height_km", "Height of the CO2-layer horizon over the WGS 84 ellipsoid.", 40.0, "km", 0.0,
+               200.0),
+            Key("dihedral", "bool", "Whether the sensors report the dihedral angle (else chord widths only).", True),
+            Key("estimate_mounting_bias", "bool", "Estimate each sensor's mounting-angle bias.", True),
+            _f("sigma_mounting_bias0_deg", "Prior 1-sigma of a mounting-angle bias (also draws the truth per "
+               "Monte Carlo run when `mounting_biases_deg` is omitted).", 0.1, "deg", **_POS, high=5.0),
+        ),
+        optional=True,
+    ),
 )
 
 
