@@ -53,6 +53,9 @@ class FilterConfig:
         This many consecutive rejected measurements mark the run as diverged.
     ukf_alpha, ukf_beta, ukf_kappa : float
         Merwe scaled sigma-point parameters (alpha in (0, 1], beta >= 0).
+    extra_biases : tuple of str
+        Earth-sensor biases estimated as further states ("es1.mounting", ...; see
+        ``measurements.BiasLayout``), after k and b; only with a ``MeasurementSet``.
     """
 
     measurement_sigma: float
@@ -67,6 +70,7 @@ class FilterConfig:
     ukf_alpha: float = 0.5
     ukf_beta: float = 2.0
     ukf_kappa: float = 0.0
+    extra_biases: tuple = ()
 
     def __post_init__(self):
         positive("measurement_sigma", self.measurement_sigma, unit="rad")
@@ -84,7 +88,8 @@ class FilterConfig:
     @property
     def state_names(self) -> tuple[str, ...]:
         """Names of the state components, in order."""
-        return ("d_1", "d_2") + (("k",) if self.estimate_scale_factor else ()) + (("b",) if self.estimate_bias else ())
+        return (("d_1", "d_2") + (("k",) if self.estimate_scale_factor else ()) + (("b",) if self.estimate_bias else ())
+                + tuple(self.extra_biases))
 
     @property
     def dim(self) -> int:
@@ -127,19 +132,24 @@ class InitialEstimate:
         Initial k (finite; a draw near or below 0 is allowed, the filter corrects it).
     bias : float, rad
         Initial b.
+    extra_biases : tuple of float, rad
+        Initial values of ``FilterConfig.extra_biases``.
     """
 
     spin_axis: np.ndarray
     covariance: np.ndarray
     scale_factor: float = 1.0
     bias: float = 0.0
+    extra_biases: tuple = ()
 
     def __post_init__(self):
         object.__setattr__(self, "spin_axis", unit_vectors("spin_axis", np.asarray(self.spin_axis, float).reshape(3)))
         cov = np.asarray(self.covariance, dtype=float)
         n = cov.shape[0] if cov.ndim == 2 else -1
-        if n not in (2, 3, 4):
-            raise ValueError(f"covariance must be a 2x2, 3x3 or 4x4 matrix, got shape {cov.shape}")
+        n_extra = len(self.extra_biases)
+        if n < 2 + n_extra or n > 4 + n_extra:
+            plus = f" plus one row per extra bias ({n_extra})" if n_extra else ""
+            raise ValueError(f"covariance must be a 2x2, 3x3 or 4x4 matrix{plus}, got shape {cov.shape}")
         object.__setattr__(self, "covariance", _check_covariance("covariance", cov, n))
         object.__setattr__(self, "scale_factor", float(as_finite("scale_factor", self.scale_factor)))
         object.__setattr__(self, "bias", float(in_range("bias", self.bias, -math.pi / 2, math.pi / 2, unit="rad")))

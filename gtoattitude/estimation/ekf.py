@@ -15,6 +15,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 
 from .config import FilterConfig, InitialEstimate
 from .engine import FilterProblem, State, run_filter
+from .measurements import MeasurementSet
 from .result import FilterResult
 
 
@@ -39,9 +40,42 @@ class EKFBackend:
     def update(self, st: State, theta: float, sun: np.ndarray, r_var: float) -> tuple[float, float]:
         kf = self.kf
         kf.x, kf.P = st.x.copy(), st.P.copy()
-        kf.update(np.array([theta]), st.H, st.h, R=np.array([[r_var]]), args=(sun,), hx_args=(sun,))
+        if isinstance(st.meas, MeasurementSet):
+            x_i = _iterate(st, theta, sun, r_var)
+            H_i, h_i = st.H(x_i, sun), st.h(x_i, sun)
+            # filterpy's update with the model linearised at x_i: h(x) ~ h(x_i) + H_i (x - x_i)
+            # (kf.y is then the linearised innovation y - h(x_i) - H_i (x_0 - x_i), S = H_i P H_i^T + R)
+            kf.update(np.array([theta]), lambda x: H_i, lambda x: h_i + H_i @ (x - x_i), R=np.array([[r_var]]))
+        else:
+            kf.update(np.array([theta]), st.H, st.h, R=np.array([[r_var]]), args=(sun,), hx_args=(sun,))
         st.x, st.P = np.asarray(kf.x, dtype=float).reshape(-1), 0.5 * (kf.P + kf.P.T)
         return float(np.asarray(kf.y).reshape(-1)[0]), float(np.asarray(kf.S).reshape(-1)[0])
+
+
+_IEKF_ITERATIONS = 4
+_IEKF_TOL = 1e-9
+"""Iterated-EKF (Gauss-Newton on one measurement) steps and the step size (rad) that ends them."""
+
+
+def _iterate(st: State, y: float, arg, r_var: float) -> np.ndarray:
+    """Iterated EKF linearisation point (Bell & Cathey 1993): x_{i+1} = x_0 + K_i (y - h(x_i) - H_i (x_0 - x_i)).
+
+    Used for mixed measurements: the chord width and dihedral angle bend on the scale of a
+    0.5-deg prior, so a single linearisation at the prior biases the first updates (and the
+    smoother with them) by up to ~3 sigma (measured on marecs-a-ses, docs/design/filter.md).
+    """
+    x0, P = st.x, st.P
+    x = x0.copy()
+    for _ in range(_IEKF_ITERATIONS):
+        H = st.H(x, arg)[0]
+        S = float(H @ P @ H) + r_var
+        K = (P @ H) / S
+        x_new = x0 + K * (y - st.h(x, arg)[0] - float(H @ (x0 - x)))
+        done = np.abs(x_new - x).max() < _IEKF_TOL
+        x = x_new
+        if done:
+            break
+    return x
 
 
 def run_ekf(problem: FilterProblem, config: FilterConfig, initial: InitialEstimate) -> FilterResult:

@@ -26,6 +26,7 @@ from ..models.sensor import SunSensorData
 from . import result as R
 from .config import FilterConfig, InitialEstimate
 from .kick_map import KickMap, apply_kick, kick_jacobian
+from .measurements import SUN_SENSOR, BiasLayout, MeasurementSet, predict_one
 from .tangent_plane import exp_map, exp_map_jacobian, recenter, tangent_basis
 
 LOG = logging.getLogger(__name__)
@@ -40,14 +41,16 @@ class FilterProblem:
 
     Parameters
     ----------
-    measurements : SunSensorData
+    measurements : SunSensorData or MeasurementSet
+        Sun aspect angles only, or mixed measurements (``measurements.py``: chord widths,
+        dihedral and nadir angles with their own sigmas and bias states).
     kicks : KickMap or None
         Perigee-pass kick model (None: no passes).
     start_time : float, s
         Epoch of the initial estimate; no event may precede it.
     """
 
-    measurements: SunSensorData
+    measurements: SunSensorData | MeasurementSet
     kicks: KickMap | None
     start_time: float
 
@@ -91,6 +94,51 @@ class State:
         if self.ib is not None:
             self.x[self.ib] = initial.bias
         self.P = initial.covariance.copy()
+        extra = tuple(config.extra_biases)
+        self.i_extra = list(range(self.n - len(extra), self.n))
+        if len(initial.extra_biases) != len(extra):
+            raise ValueError(f"initial extra_biases must have {len(extra)} values for {extra}, "
+                             f"got {len(initial.extra_biases)}")
+        self.x[self.i_extra] = initial.extra_biases
+        self.meas = None
+        self.layout = None
+        self._last = None
+
+    def attach(self, meas):
+        """Use ``meas`` (SunSensorData or MeasurementSet) for :meth:`h` and :meth:`H`."""
+        self.meas = meas
+        if isinstance(meas, MeasurementSet):
+            estimated = ((SUN_SENSOR,) if self.ib is not None else ()) + tuple(self.config.extra_biases)
+            held = {SUN_SENSOR: self.b_fixed} if self.ib is None else {}
+            self.layout = BiasLayout.for_sensors(meas.earth_sensors, estimated=estimated, values=held)
+        elif self.config.extra_biases:
+            raise ValueError(f"extra_biases {self.config.extra_biases} need a MeasurementSet, got Sun-sensor data")
+
+    def _bias_values(self, x) -> np.ndarray:
+        idx = ([self.ib] if self.ib is not None else []) + self.i_extra
+        return x[idx]
+
+    def measurement(self, index: int, config: FilterConfig) -> tuple[float, object, float]:
+        """(value, argument of h and H, R) of measurement ``index``."""
+        meas = self.meas
+        if isinstance(meas, MeasurementSet):
+            return float(meas.value[index]), int(index), float(meas.sigma[index]) ** 2
+        return float(meas.aspect[index]), meas.sun[index], config.measurement_sigma**2
+
+    def _predict(self, x, index: int):
+        """``measurements.predict_one`` at the state x, remembering the last call (h, H and
+        :meth:`usable` ask for the same point in one update)."""
+        key = (index, x.tobytes(), self.z.tobytes())
+        if self._last is None or self._last[0] != key:
+            z = exp_map(self.z, self.B, x[:2])
+            self._last = (key, z, predict_one(self.meas, index, z, self.layout, self._bias_values(x)))
+        return self._last[1], self._last[2]
+
+    def usable(self, arg) -> bool:
+        """False when the model cannot predict the measurement at the current axis (beam misses the Earth)."""
+        if not isinstance(self.meas, MeasurementSet):
+            return True
+        return self._predict(self.x, arg)[1][3]
 
     def copy_from(self, other: "State"):
         self.z, self.B, self.x, self.P = other.z.copy(), other.B.copy(), other.x.copy(), other.P.copy()
@@ -127,12 +175,22 @@ class State:
 
     # ---- models shared by both filters -------------------------------------------------
     def h(self, x, sun) -> np.ndarray:
-        """theta = arccos(z(d) . s) + b, shape (1,)."""
+        """theta = arccos(z(d) . s) + b, shape (1,); with a MeasurementSet ``sun`` is the row index."""
+        if isinstance(self.meas, MeasurementSet):
+            return np.array([self._predict(np.asarray(x, float), sun)[1][0]])
         z = exp_map(self.z, self.B, x[:2])
         return np.array([np.arccos(np.clip(z @ sun, -1.0, 1.0)) + self.b_of(x)])
 
     def H(self, x, sun) -> np.ndarray:
         """Jacobian of :meth:`h`, shape (1, n): -(s^T dz/dd)/sin(theta), 0 for k, 1 for b."""
+        if isinstance(self.meas, MeasurementSet):
+            z, (_, d_dz, d_db, _) = self._predict(np.asarray(x, float), sun)
+            row = np.zeros((1, self.n))
+            dz = exp_map_jacobian(self.z, self.B, x[:2])
+            # only the tangent part of dz moves the model: d_dz (I - z z^T) dz/dd
+            row[0, :2] = (d_dz - (d_dz @ z) * z) @ dz
+            row[0, ([self.ib] if self.ib is not None else []) + self.i_extra] = d_db
+            return row
         z = exp_map(self.z, self.B, x[:2])
         sin_theta = max(np.sqrt(max(1.0 - float(z @ sun) ** 2, 0.0)), _SIN_FLOOR)
         row = np.zeros((1, self.n))
@@ -176,7 +234,7 @@ def _is_pd(P: np.ndarray) -> bool:
 class _Recorder:
     """Preallocated node and measurement arrays of one run."""
 
-    def __init__(self, n_nodes: int, n_meas: int, n: int):
+    def __init__(self, n_nodes: int, n_meas: int, n: int, n_extra: int):
         self.axis_prior = np.zeros((n_nodes, 3))
         self.axis_post = np.zeros((n_nodes, 3))
         self.cov_prior = np.zeros((n_nodes, n, n))
@@ -185,6 +243,8 @@ class _Recorder:
         self.k_post = np.zeros(n_nodes)
         self.b_prior = np.zeros(n_nodes)
         self.b_post = np.zeros(n_nodes)
+        self.extra_prior = np.zeros((n_nodes, n_extra))
+        self.extra_post = np.zeros((n_nodes, n_extra))
         self.F = np.tile(np.eye(n), (n_nodes, 1, 1))
         self.Q = np.zeros((n_nodes, n, n))
         self.residual = np.zeros(n_meas)
@@ -194,9 +254,11 @@ class _Recorder:
 
     def prior(self, j: int, st: State):
         self.axis_prior[j], self.cov_prior[j], self.k_prior[j], self.b_prior[j] = st.z, st.P, st.k, st.b
+        self.extra_prior[j] = st.x[st.i_extra]
 
     def post(self, j: int, st: State):
         self.axis_post[j], self.cov_post[j], self.k_post[j], self.b_post[j] = st.z, st.P, st.k, st.b
+        self.extra_post[j] = st.x[st.i_extra]
 
 
 def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEstimate, backend) -> R.FilterResult:
@@ -210,11 +272,11 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
     meas = problem.measurements
     n_nodes = time.size + 1
     st = State(config, initial)
-    rec = _Recorder(n_nodes, len(meas), st.n)
+    st.attach(meas)
+    rec = _Recorder(n_nodes, len(meas), st.n, len(config.extra_biases))
     rec.prior(0, st)
     rec.post(0, st)
     gate = float(chi2.ppf(config.gate_probability, 1))
-    r_var = config.measurement_sigma**2
     status, message, run_of_gated = R.OK, "", 0
     t_last = problem.start_time
     node_time = np.concatenate([[problem.start_time], time])
@@ -235,9 +297,12 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
                 st.P = st.P + walk
             rec.F[j], rec.Q[j] = F, Q
             rec.prior(j, st)
-            if ev_kind == R.MEASUREMENT:
+            if ev_kind == R.MEASUREMENT and not st.usable(st.measurement(ev_index, config)[1]):
+                # the model cannot predict it here (Earth-sensor beam misses the Earth at this axis)
+                rec.flag[ev_index] = R.NOT_PROCESSED
+            elif ev_kind == R.MEASUREMENT:
                 before = st.snapshot()
-                theta, sun = meas.aspect[ev_index], meas.sun[ev_index]
+                theta, sun, r_var = st.measurement(ev_index, config)
                 y, S = backend.update(st, theta, sun, r_var)
                 rec.residual[ev_index], rec.S[ev_index] = y, S
                 if y * y / S > gate:
@@ -274,13 +339,13 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
     node_kind = np.concatenate([[R.INITIAL], kind]).astype(np.int8)
     node_index = np.concatenate([[-1], index])
 
-    def history(axis, cov, k, b):
-        return R.StateHistory(node_time, node_kind, node_index, axis, cov, k, b)
+    def history(axis, cov, k, b, extra):
+        return R.StateHistory(node_time, node_kind, node_index, axis, cov, k, b, extra)
 
     nis = rec.residual**2 / rec.S
     return R.FilterResult(
         method=backend.name, state_names=config.state_names,
-        posterior=history(rec.axis_post, rec.cov_post, rec.k_post, rec.b_post),
-        prior=history(rec.axis_prior, rec.cov_prior, rec.k_prior, rec.b_prior),
+        posterior=history(rec.axis_post, rec.cov_post, rec.k_post, rec.b_post, rec.extra_post),
+        prior=history(rec.axis_prior, rec.cov_prior, rec.k_prior, rec.b_prior, rec.extra_prior),
         transition=rec.F, process_noise=rec.Q, residual=rec.residual, innovation_variance=rec.S, nis=nis,
         posterior_residual=rec.post_residual, flag=rec.flag, gate=gate, status=status, message=message)

@@ -24,12 +24,13 @@ Symbols: z spin axis (M, 3), s Sun direction, r satellite position (m), p Earth 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._validation import as_finite, unit_vectors
-from ..models.earth_sensor import EarthSensorConfig, horizon_crossings
+from ..models.earth_sensor import EarthSensorConfig, crossing_one, horizon_crossings, horizon_radii
 
 SUN_ASPECT, CHORD, DIHEDRAL, NADIR = 0, 1, 2, 3
 KINDS = {"sun_aspect": SUN_ASPECT, "chord_width": CHORD, "dihedral": DIHEDRAL, "nadir_angle": NADIR}
@@ -238,6 +239,60 @@ def _earth_rows(meas, z, j, cfg: EarthSensorConfig, full, col, value, d_dz, d_db
         d_db[rows, col[f"{name}.trigger"]] = np.where(chord, -2.0, 0.0)
     if f"{name}.azimuth" in col:
         d_db[rows, col[f"{name}.azimuth"]] = np.where(chord, 0.0, 1.0)
+
+
+def predict_one(meas: MeasurementSet, i: int, z, biases: BiasLayout, bias_values=()):
+    """:func:`predict` for row ``i`` at one axis z (3,), without building a subset (the filters' path).
+
+    Returns
+    -------
+    value : float, rad
+        Dihedral predictions are returned within pi of the measured value (so a plain
+        difference is the wrapped residual, for the EKF and the UKF's sigma-point means).
+    d_dz : ndarray, shape (3,)
+    d_dbias : ndarray, shape (B,)
+    usable : bool
+    """
+    z = np.asarray(z, dtype=float)
+    kind = int(meas.kind[i])
+    full = biases.full(bias_values)
+    d_db = np.zeros(len(biases.estimated))
+    col = {n: j for j, n in enumerate(biases.estimated)}
+    if kind in (SUN_ASPECT, NADIR):
+        target = meas.sun[i] if kind == SUN_ASPECT else -meas.r_sat[i] / np.linalg.norm(meas.r_sat[i])
+        c = min(max(float(z @ target), -1.0), 1.0)
+        value = math.acos(c)
+        if kind == SUN_ASPECT:
+            value += full[SUN_SENSOR]
+            if SUN_SENSOR in col:
+                d_db[col[SUN_SENSOR]] = 1.0
+        return value, -target / max(math.sqrt(1.0 - c * c), _SIN_FLOOR), d_db, True
+    cfg = meas.earth_sensors[int(meas.sensor[i])]
+    name = cfg.name
+    gamma = cfg.mounting_angle + full[f"{name}.mounting"]
+    one = crossing_one(tuple(z), tuple(meas.sun[i]), tuple(meas.r_sat[i]), tuple(meas.pole[i]), gamma,
+                       *horizon_radii(cfg.horizon_height))
+    if one is None:  # grazing or missing: the vectorised kernel decides (quartic fallback)
+        hc = horizon_crossings(z, meas.sun[i], meas.r_sat[i], meas.pole[i], gamma, ellipsoid=cfg.ellipsoid)
+        if not hc.valid[0]:
+            return 0.0, np.zeros(3), d_db, False
+        one = (hc.phase_in[0], hc.phase_out[0], hc.d_in_dz[0], hc.d_out_dz[0], hc.d_in_dgamma[0], hc.d_out_dgamma[0])
+    p_in, p_out, d_in, d_out, g_in, g_out = one
+    chord = (p_out - p_in) % (2.0 * math.pi)
+    if kind == CHORD:
+        value = chord - 2.0 * full[f"{name}.trigger"]
+        d_dz, d_dg = np.subtract(d_out, d_in), float(g_out - g_in)
+        if f"{name}.trigger" in col:
+            d_db[col[f"{name}.trigger"]] = -2.0
+    else:
+        raw = p_in + 0.5 * chord + full[f"{name}.azimuth"]
+        value = float(meas.value[i]) + math.remainder(raw - float(meas.value[i]), 2.0 * math.pi)
+        d_dz, d_dg = 0.5 * np.add(d_in, d_out), float(0.5 * (g_in + g_out))
+        if f"{name}.azimuth" in col:
+            d_db[col[f"{name}.azimuth"]] = 1.0
+    if f"{name}.mounting" in col:
+        d_db[col[f"{name}.mounting"]] = d_dg
+    return value, d_dz, d_db, True
 
 
 def residuals(meas: MeasurementSet, predicted: np.ndarray) -> np.ndarray:

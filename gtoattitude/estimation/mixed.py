@@ -153,13 +153,14 @@ def batch_config(fsc) -> BatchConfig:
 
 
 def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, guess_axis=None,
-              prior_axis=None, scale_factor: float = 1.0) -> BatchResult:
+              prior_axis=None, scale_factor: float = 1.0, prior_biases=None) -> BatchResult:
     """Batch fit of a mixed arc with the filter's priors on k and the mounting biases.
 
     The starting axis is ``guess_axis`` or, with Earth-sensor data, the two-cone solution of
     the first arc that has data (mapped to before the first pass by the inverse kick).  The
     prior: k ~ N(scale_factor, sigma_k0^2), mounting biases ~ N(0, sigma_b0^2), and the axis
-    ~ N(prior_axis, sigma_axis0^2 I) when ``prior_axis`` is given (else no axis prior).
+    ~ N(prior_axis, sigma_axis0^2 I) when ``prior_axis`` is given (else a vague 10-deg one);
+    ``prior_biases`` (rad, one per estimated bias) centres the bias prior (default 0).
     """
     names = () if setup is None else setup.bias_names
     layout = BiasLayout.for_sensors(meas.earth_sensors, estimated=names)
@@ -173,7 +174,8 @@ def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, gue
         sig += [fsc.sigma_scale_factor0] if config.estimate_scale_factor else []
         sig += [setup.sigma_mounting_bias0] * len(names) if setup is not None else []
         prior = BatchPrior(np.asarray(prior_axis if prior_axis is not None else guess_axis, float),
-                           np.diag(np.square(sig)), scale_factor, tuple([0.0] * len(names)))
+                           np.diag(np.square(sig)), scale_factor,
+                           tuple(prior_biases) if prior_biases is not None else tuple([0.0] * len(names)))
     return solve_batch(meas, kicks, layout, config, guess_axis=guess_axis, guess_scale_factor=scale_factor,
                        prior=prior)
 

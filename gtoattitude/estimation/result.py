@@ -66,6 +66,8 @@ class StateHistory:
         Estimated (or fixed) k.
     bias : ndarray, shape (K,), rad
         Estimated (or fixed) b.
+    extra_bias : ndarray, shape (K, E), rad, optional
+        Estimated Earth-sensor biases (``FilterConfig.extra_biases`` order); (K, 0) when none.
     """
 
     time: np.ndarray
@@ -75,8 +77,11 @@ class StateHistory:
     covariance: np.ndarray
     scale_factor: np.ndarray
     bias: np.ndarray
+    extra_bias: np.ndarray | None = None
 
     def __post_init__(self):
+        if self.extra_bias is None:
+            object.__setattr__(self, "extra_bias", np.zeros((np.shape(self.time)[0], 0)))
         _frozen_arrays(self, StateHistory.__slots__)
         k = self.time.shape[0]
         if self.spin_axis.shape != (k, 3) or self.covariance.shape[:1] != (k,):

@@ -69,11 +69,15 @@ def smooth(result: FilterResult) -> StateHistory:
         rest[k] = rest_post[k] + xs[0, scalars]
     k_s = rest[:, result.state_names.index("k") - 2] if "k" in result.state_names else post.scale_factor
     b_s = rest[:, result.state_names.index("b") - 2] if "b" in result.state_names else post.bias
-    return StateHistory(post.time, post.kind, post.index, axis, cov, k_s, b_s)
+    n_extra = post.extra_bias.shape[1]
+    extra = rest[:, rest.shape[1] - n_extra:] if n_extra else post.extra_bias
+    return StateHistory(post.time, post.kind, post.index, axis, cov, k_s, b_s, extra)
 
 
 def _scalars(history: StateHistory, names: tuple) -> np.ndarray:
-    cols = [history.scale_factor] if "k" in names else []
+    """Columns k, b and the extra biases present in ``names``, in state order, shape (K, n - 2)."""
+    cols = [history.scale_factor[:, None]] if "k" in names else []
     if "b" in names:
-        cols.append(history.bias)
-    return np.stack(cols, axis=-1) if cols else np.zeros((history.time.size, 0))
+        cols.append(history.bias[:, None])
+    cols.append(history.extra_bias)
+    return np.concatenate(cols, axis=-1)

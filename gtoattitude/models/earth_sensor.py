@@ -56,6 +56,11 @@ _UNIT_CIRCLE_TOL = 1e-6
 _NEWTON_STEPS = 3
 
 
+def horizon_radii(height: float) -> tuple[float, float]:
+    """Semi-axes (a + h, b + h) of the horizon ellipsoid, m, for a CO2-layer height h (m)."""
+    return R_EARTH + height, R_EARTH * (1.0 - FLATTENING_EARTH) + height
+
+
 @dataclass(frozen=True, slots=True)
 class HorizonEllipsoid:
     """Semi-axes of the horizon surface: WGS 84 radii plus the CO2-layer height ``height`` (m)."""
@@ -69,12 +74,12 @@ class HorizonEllipsoid:
     @property
     def equatorial(self) -> float:
         """a + h, m."""
-        return R_EARTH + self.height
+        return horizon_radii(self.height)[0]
 
     @property
     def polar(self) -> float:
         """b + h, m."""
-        return R_EARTH * (1.0 - FLATTENING_EARTH) + self.height
+        return horizon_radii(self.height)[1]
 
 
 @dataclass(frozen=True, slots=True)
@@ -509,3 +514,114 @@ def simulate_earth_sensor(spin_axis, sun, r_sat, pole, eclipse, config: EarthSen
     has_dihedral = has_chord & ~np.asarray(eclipse, bool).reshape(-1)
     return EarthSensorData(np.where(has_chord, chord, 0.0), np.where(has_dihedral, dihedral, 0.0), has_chord,
                            has_dihedral, sun_flag, moon_flag, truth.chord, truth.dihedral)
+
+
+# ---- one geometry at a time: the filters' path ---------------------------------------------
+# The same arithmetic as ``_crossings(method="fast")`` on Python floats: a numpy call costs
+# ~1-5 us whatever its size, and a single sequential filter update needs ~200 of them
+# (4.7 ms measured), against ~0.05 ms here (scripts/bench_filter.py).  Rows where the
+# spherical start does not converge return None and go through the vectorised kernel.
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _lin(*terms):
+    """sum of c_i v_i for (c_i, v_i) pairs, as a 3-tuple."""
+    x = y = w = 0.0
+    for c, v in terms:
+        x += c * v[0]
+        y += c * v[1]
+        w += c * v[2]
+    return (x, y, w)
+
+
+def _cross3(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def crossing_one(z, s, r, pole, gamma: float, equatorial: float, polar: float):
+    """Crossings of one geometry (3-sequences z, s, r, pole; trusted): the fast kernel on floats.
+
+    ``equatorial``, ``polar``: the horizon ellipsoid's semi-axes, m (``HorizonEllipsoid``).
+
+    Returns
+    -------
+    tuple or None
+        (phi_in, phi_out, d_in_dz, d_out_dz, d_in_dgamma, d_out_dgamma) with 3-tuples for the
+        axis derivatives; None when the beam misses the Earth or the spherical start fails
+        (then call :func:`horizon_crossings`, which also decides validity by the quartic).
+    """
+    a, ratio = equatorial, equatorial / polar
+
+    def scaled(x):
+        c = (ratio - 1.0) * _dot(x, pole)
+        return (x[0] + c * pole[0], x[1] + c * pole[1], x[2] + c * pole[2])
+
+    sz = _dot(s, z)
+    m = _lin((1.0, s), (-sz, z))
+    norm_m = math.sqrt(_dot(m, m))
+    if norm_m == 0.0:
+        return None
+    e1 = (m[0] / norm_m, m[1] / norm_m, m[2] / norm_m)
+    e2 = _cross3(z, e1)
+    cg, sg = math.cos(gamma), math.sin(gamma)
+    cols = [scaled(_lin((cg, z))), scaled(_lin((sg, e1))), scaled(_lin((sg, e2)))]
+    rs = scaled(r)
+    kappa = _dot(rs, rs) - a * a
+    proj = [_dot(rs, c) for c in cols]
+    Q = [[kappa * _dot(cols[i], cols[j]) - proj[i] * proj[j] for j in range(3)] for i in range(3)]
+    a0 = Q[0][0] + 0.5 * (Q[1][1] + Q[2][2])
+    a1, b1, a2, b2 = 2.0 * Q[0][1], 2.0 * Q[0][2], 0.5 * (Q[1][1] - Q[2][2]), Q[1][2]
+    # spherical start psi -+ w/2
+    dist = math.sqrt(_dot(r, r))
+    nadir = (-r[0] / dist, -r[1] / dist, -r[2] / dist)
+    cos_eta = _dot(z, nadir)
+    denom = sg * math.sqrt(max(1.0 - cos_eta * cos_eta, 0.0))
+    if denom <= 0.0:
+        return None
+    c_half = (math.sqrt(max(1.0 - (a / dist) ** 2, 0.0)) - cg * cos_eta) / denom
+    if not -1.0 < c_half < 1.0:
+        return None
+    psi = math.atan2(_dot(nadir, e2), _dot(nadir, e1))
+    half = math.acos(c_half)
+    roots = []
+    for phi in (psi - half, psi + half):
+        step = math.inf
+        for _ in range(_FAST_STEPS):
+            c1, s1, c2, s2 = math.cos(phi), math.sin(phi), math.cos(2 * phi), math.sin(2 * phi)
+            f = a0 + a1 * c1 + b1 * s1 + a2 * c2 + b2 * s2
+            df = -a1 * s1 + b1 * c1 - 2 * a2 * s2 + 2 * b2 * c2
+            if df == 0.0:
+                return None
+            step = f / df
+            phi -= step
+        c1, s1 = math.cos(phi), math.sin(phi)
+        df = -a1 * s1 + b1 * c1 - 2 * a2 * math.sin(2 * phi) + 2 * b2 * math.cos(2 * phi)
+        front = proj[0] + proj[1] * c1 + proj[2] * s1 < 0.0
+        if abs(step) >= _FAST_CONVERGED or not front:
+            return None
+        roots.append((phi % (2.0 * math.pi), df))
+    (p_in, df_in), (p_out, df_out) = roots
+    if not (df_in < 0.0 < df_out) or abs(math.remainder(p_out - p_in, 2.0 * math.pi)) <= _FAST_CONVERGED:
+        return None
+
+    def derivatives(ph):
+        c, sn = math.cos(ph), math.sin(ph)
+        u_s = scaled(_lin((cg, z), (sg * c, e1), (sg * sn, e2)))
+        g = scaled(_lin((kappa, u_s), (-_dot(rs, u_s), rs)))
+        df_dphi = 2.0 * sg * _dot(g, _lin((-sn, e1), (c, e2)))
+        df_dgamma = 2.0 * _dot(g, _lin((-sg, z), (cg * c, e1), (cg * sn, e2)))
+
+        def d1(h):  # h^T De_1 = -[(h.z) s + (s.z)(h - (h.e_1) e_1)] / |m|
+            return _lin((-_dot(h, z) / norm_m, s), (-sz / norm_m, h), (sz * _dot(h, e1) / norm_m, e1))
+
+        # g^T Du = cg g + sg (c g^T De_1 + sn g^T De_2),  g^T De_2 = -(g x e_1) + (g x z)^T De_1
+        de2 = _lin((-1.0, _cross3(g, e1)), (1.0, d1(_cross3(g, z))))
+        df_dz = _lin((2.0 * cg, g), (2.0 * sg * c, d1(g)), (2.0 * sg * sn, de2))
+        return tuple(-x / df_dphi for x in df_dz), -df_dgamma / df_dphi
+
+    d_in, g_in = derivatives(p_in)
+    d_out, g_out = derivatives(p_out)
+    return p_in, p_out, d_in, d_out, g_in, g_out

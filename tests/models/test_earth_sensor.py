@@ -260,3 +260,23 @@ def test_fast_kernel_equals_quartic_reference():
     assert np.abs(_angle_diff(fast.phase_in, ref.phase_in)).max() < 1e-10
     assert np.abs(_angle_diff(fast.phase_out, ref.phase_out)).max() < 1e-10
     assert_allclose(fast.d_in_dz, ref.d_in_dz, rtol=1e-7, atol=1e-9)
+
+
+def test_scalar_path_equals_the_vectorised_kernel():
+    rng = np.random.default_rng(10)
+    z, s, r, pole, gamma = _geometries(300, rng)
+    ell = es.HorizonEllipsoid(40e3)
+    ref = es._crossings(z, s, r, pole, gamma, ell, "quartic")
+    for i in range(300):
+        one = es.crossing_one(tuple(z[i]), tuple(s[i]), tuple(r[i]), tuple(pole[i]), float(gamma[i]), ell.equatorial, ell.polar)
+        assert one is not None
+        assert abs(_angle_diff(one[0], ref.phase_in[i])) < 1e-10
+        assert abs(_angle_diff(one[1], ref.phase_out[i])) < 1e-10
+        assert_allclose(one[2], ref.d_in_dz[i], rtol=1e-7, atol=1e-9)
+        assert_allclose(one[3], ref.d_out_dz[i], rtol=1e-7, atol=1e-9)
+        assert one[4] == pytest.approx(ref.d_in_dgamma[i], rel=1e-7, abs=1e-9)
+        assert one[5] == pytest.approx(ref.d_out_dgamma[i], rel=1e-7, abs=1e-9)
+    # a miss gives None
+    z_miss = -r[0] / np.linalg.norm(r[0])
+    assert es.crossing_one(tuple(z_miss), tuple(s[0]), tuple(r[0]), tuple(pole[0]), 60 * DEG, ell.equatorial,
+                           ell.polar) is None
