@@ -198,3 +198,86 @@ def _guess(meas, kicks, layout, config, k) -> np.ndarray:
             z_before = np.cos(r) * z + np.sinc(r / np.pi) * w
         z = z_before
     return z
+
+
+def cone_directions(z, s) -> tuple[np.ndarray, np.ndarray]:
+    """Unit tangent directions at the axis z: along the Sun cone (z x s) and across it (towards s), (..., 3)."""
+    z, s = np.asarray(z, float), np.asarray(s, float)
+    along = np.cross(z, s)
+    along /= np.linalg.norm(along, axis=-1, keepdims=True)
+    return along, np.cross(along, z)
+
+
+def sigma_along_across(cov2, z, s) -> tuple[np.ndarray, np.ndarray]:
+    """1-sigma of an axis covariance (..., 2, 2) in the East/North basis at z, along and across the Sun cone, rad."""
+    from .tangent_plane import tangent_basis
+
+    B = tangent_basis(z)
+    along, across = cone_directions(z, s)
+    ua = np.einsum("...ji,...j->...i", B, along)
+    uc = np.einsum("...ji,...j->...i", B, across)
+    return (np.sqrt(np.einsum("...i,...ij,...j->...", ua, cov2, ua)),
+            np.sqrt(np.einsum("...i,...ij,...j->...", uc, cov2, uc)))
+
+
+@dataclass(frozen=True, slots=True)
+class SesRun:
+    """One Monte Carlo run of the batch on a Sun + Earth-sensor arc.
+
+    Attributes
+    ----------
+    nees : float
+        (truth - estimate)^T C^-1 (truth - estimate) of (axis before the first pass, k, estimated biases).
+    dof : int
+    bias_z : ndarray, shape (E,)
+        (truth - estimate)/sigma of each estimated bias.
+    sigma_along_first, sigma_across_first : float, rad
+        Axis 1-sigma along and across the Sun cone from the first ground contact alone.
+    n_measurements : int
+    status : int
+    """
+
+    nees: float
+    dof: int
+    bias_z: np.ndarray
+    sigma_along_first: float
+    sigma_across_first: float
+    n_measurements: int
+    status: int
+
+
+def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int | None, truth=None) -> list:
+    """Batch fits of ``n_runs`` seeded truths of ``scenario`` (see the module notes for the truth draws).
+
+    Returns a list of :class:`SesRun`.  The initial guess is the two-cone solution (no truth
+    information); the prior is the filter's on k and the biases (vague on the axis).
+    """
+    from .runner import run_generators, simulate_truth
+    from .tangent_plane import log_map, tangent_basis
+
+    truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed)
+    out = []
+    for run in range(n_runs):
+        rng = np.random.default_rng(run_generators(seed, n_runs)[run][1])
+        k_true = fsc.truth_scale_factor
+        if k_true is None:
+            k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if fsc.filter.estimate_scale_factor else 1.0
+        kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
+        meas, sensors = simulate_run(truth, fsc, setup, run, seed=seed)
+        res = run_batch(meas, kicks, fsc, setup)
+        names = setup.bias_names
+        e = [*log_map(res.spin_axis0, tangent_basis(res.spin_axis0), truth.spin_axis0)]
+        if "k" in res.names:
+            e.append(k_true - res.scale_factor)
+        e += [s.mounting_bias - res.biases[n] for s, n in zip(sensors, names)]
+        cols = [i for i, n in enumerate(res.names) if not n.startswith("df_")]
+        C = res.covariance[np.ix_(cols, cols)]
+        e = np.asarray(e)
+        bias_sig = np.array([res.sigma[res.names.index(n)] for n in names])
+        first = meas.subset(meas.times < truth.pass_times[1]) if truth.pass_times.size > 1 else meas
+        early = run_batch(first, kicks, fsc, setup)
+        mid = len(first) // 2
+        s_along, s_across = sigma_along_across(early.covariance_after[0][:2, :2], early.axes_after[0], first.sun[mid])
+        out.append(SesRun(float(e @ np.linalg.solve(C, e)), e.size, e[-len(names):] / bias_sig if names else e[:0],
+                          float(s_along), float(s_across), len(meas), res.status))
+    return out

@@ -135,3 +135,52 @@ def plot_filter_file(path, out_dir, *, overwrite: bool = False) -> list[Path]:
             ax.legend(fontsize=8, loc="upper right")
             _save(plt, fig, out / f"{method}-scale-factor.png", written, overwrite)
     return written
+
+
+def plot_cone_observability(epoch, times, sigma_along, sigma_across, out_path, *, error_along=None,
+                            error_across=None, pass_times=(), title: str = "", overwrite: bool = False) -> Path:
+    """Axis 1-sigma (and errors, when the truth is known) along and across the Sun cone, UTC axis.
+
+    Parameters
+    ----------
+    epoch : numpy.datetime64
+        UTC epoch of ``times``.
+    times : array_like, shape (K,), s from ``epoch``
+    sigma_along, sigma_across : array_like, shape (K,), rad
+        From ``estimation.mixed.sigma_along_across`` (along: z x s; across: towards the Sun).
+    out_path : str or Path
+        PNG file to write.
+    error_along, error_across : array_like, shape (K,), rad, optional
+        Truth minus estimate in the same directions.
+    pass_times : array_like, s
+        Perigee passes (vertical lines).
+
+    Returns
+    -------
+    Path
+    """
+    plt = _figure()
+    import matplotlib.dates as mdates
+
+    t = np.datetime64(epoch, "ns") + (np.asarray(times, float) * 1e9).astype("timedelta64[ns]")
+    t = t.astype("datetime64[ms]").astype(object)
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for ax, sig, err, name in ((axes[0], sigma_along, error_along, "along the Sun cone"),
+                               (axes[1], sigma_across, error_across, "across the Sun cone")):
+        sig_deg = np.degrees(np.asarray(sig, float))
+        ax.semilogy(t, sig_deg, color="C0", label="1 sigma")
+        if err is not None:
+            ax.semilogy(t, np.abs(np.degrees(np.asarray(err, float))), ".", ms=2, color="C3", label="|error|")
+        for tp in pass_times:
+            ax.axvline((np.datetime64(epoch, "ns") + np.timedelta64(int(tp * 1e9), "ns")).astype("datetime64[ms]")
+                       .astype(object), color="0.7", lw=0.8, zorder=0)
+        ax.set_ylabel(f"axis {name}, deg")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].xaxis.set_major_formatter(mdates.DateFormatter("%m-%d %H:%M"))
+    axes[1].set_xlabel("UTC")
+    if title:
+        axes[0].set_title(title)
+    written: list = []
+    _save(plt, fig, Path(out_path), written, overwrite)
+    return written[0]

@@ -1,0 +1,209 @@
+"""``gtoattitude batch SCENARIO``: batch least-squares attitude solution of a Sun + Earth-sensor arc.
+
+Simulates the scenario's truth and measurements (Sun aspect angles of ``[sensor]``, chord widths
+and dihedral angles of ``[earth_sensors]``), or reads measured telemetry (``--measurements``,
+the CSV of ``estimation/telemetry.py``: UTC, sensor, type, value_deg), and prints the batch
+solution (``estimation/batch.py``): the axis after each pass with its 1-sigma along and across
+the Sun cone, the FMF scale factor k, the sensor biases, the correlation matrix, the condition
+number and the edited rows.  ``--write-measurements`` saves the simulated data as telemetry,
+``--plot`` draws the observability figure (EKF on the same data: sigma and error along and across
+the Sun cone against UTC), ``--runs N`` prints a Monte Carlo consistency line, and
+``--calibrate OUT.toml`` writes the scenario with ``atmosphere.density_multiplier`` scaled by
+the fitted k (the kick is linear in the density), for ``propagate``, ``montecarlo`` and ``plan``
+on the remaining passes ("fly pass 1, calibrate, predict passes 2..n"); ``--passes N`` keeps
+only the data before the N-th pass (N flown passes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    """Add the ``batch`` command."""
+    p = subparsers.add_parser(
+        "batch", help="batch least-squares spin axis, FMF scale factor and sensor biases from a Sun + Earth-sensor arc",
+        description="Fit the spin axis before the first pass, the FMF scale factor and the Earth-sensor biases to "
+                    "simulated (or measured) Sun aspect, chord width and dihedral angles over the scenario's arc.")
+    p.add_argument("scenario", help="built-in scenario name (e.g. marecs-a-ses) or path to a .toml file")
+    p.add_argument("--measurements", help="telemetry CSV (utc,sensor,type,value_deg) instead of simulated data")
+    p.add_argument("--write-measurements", metavar="CSV", help="write the simulated measurements as telemetry")
+    p.add_argument("--seed", type=int, help="random seed (default: fresh entropy)")
+    p.add_argument("--runs", type=int, default=0, help="Monte Carlo runs for a consistency line (default 0)")
+    p.add_argument("--passes", type=int, help="use only the data before this pass (number of flown passes)")
+    p.add_argument("--plot", metavar="PNG", help="write the along/across-cone observability figure")
+    p.add_argument("--calibrate", metavar="TOML", help="write the scenario with the density scaled by the fitted k")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.set_defaults(func=run)
+
+
+def _check_outputs(args) -> None:
+    for name in ("write_measurements", "plot", "calibrate"):
+        value = getattr(args, name)
+        if value and Path(value).exists() and not args.overwrite:
+            raise FileExistsError(f"--{name.replace('_', '-')} {value!r} exists; use --overwrite to replace it")
+    if args.measurements and args.write_measurements:
+        raise ValueError("--write-measurements writes simulated data; it cannot be used with --measurements")
+    if args.runs < 0:
+        raise ValueError(f"--runs must be >= 0, got {args.runs}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, simulate or read, fit, report; returns the exit code."""
+    import numpy as np
+
+    from ..estimation import mixed
+    from ..estimation.config import load_filter_scenario
+    from ..estimation.runner import simulate_truth
+    from ..estimation.telemetry import read_telemetry, write_telemetry
+
+    _check_outputs(args)
+    scenario, fsc = load_filter_scenario(args.scenario)
+    setup = mixed.EarthSetup.from_scenario(scenario)
+    truth = simulate_truth(scenario, fsc, n_runs=max(args.runs, 1), seed=args.seed)
+    if args.passes is not None and not 1 <= args.passes <= truth.pass_times.size:
+        raise ValueError(f"--passes must be in [1, {truth.pass_times.size}], got {args.passes}")
+    if args.measurements:
+        rows = read_telemetry(args.measurements, epoch=truth.epoch, sensors=mixed.sensor_ids(setup))
+        meas = mixed.from_telemetry(truth, rows, fsc, setup)
+    else:
+        meas, _ = mixed.simulate_run(truth, fsc, setup, 0, seed=args.seed)
+    n_pass = truth.pass_times.size if args.passes is None else args.passes
+    if args.passes is not None:
+        end = truth.pass_times[args.passes] if args.passes < truth.pass_times.size else np.inf
+        meas = meas.subset(meas.times < end)
+    if len(meas) == 0:
+        raise ValueError("no measurements in the arc to fit")
+    kicks = _first_passes(truth.kicks, n_pass)
+    res = mixed.run_batch(meas, kicks, fsc, setup)
+    _report(res, meas, truth, np)
+    if args.write_measurements:
+        write_telemetry(args.write_measurements, meas, truth.epoch, overwrite=args.overwrite)
+        print(f"wrote {args.write_measurements} ({len(meas)} rows)")
+    if args.runs:
+        _monte_carlo(scenario, fsc, setup, truth, args, np)
+    if args.plot:
+        _plot(meas, kicks, fsc, setup, res, truth, args, np)
+    if args.calibrate:
+        _calibrate(scenario, res, args)
+    return 0 if res.status == 0 else 1
+
+
+def _first_passes(kicks, n):
+    from dataclasses import replace
+
+    fields = ("times", "a", "e", "perigee_frame", "rho_p", "H_p", "angular_momentum")
+    return replace(kicks, **{f: getattr(kicks, f)[:n] for f in fields})
+
+
+def _report(res, meas, truth, np):
+    from ..estimation.batch import STATUS
+    from ..estimation.mixed import sigma_along_across
+
+    deg = 180.0 / math.pi
+    print(f"batch: {STATUS[res.status]}{': ' + res.message if res.message else ''}")
+    print(f"  {len(meas)} measurements {meas.counts()}, {int(res.edited.sum())} edited, chi2/M "
+          f"{res.chi2 / max(len(meas) - int(res.edited.sum()), 1):.3f}, {res.n_iterations} iterations, "
+          f"condition number {res.condition_number:.3g}")
+    if res.status == 1:
+        return
+    for i, z in enumerate(res.axes_after):
+        ra, dec = math.degrees(math.atan2(z[1], z[0])) % 360.0, math.degrees(math.asin(z[2]))
+        t_mid = truth.pass_times[i]
+        sun = meas.sun[min(np.searchsorted(meas.times, t_mid), len(meas) - 1)]
+        along, across = sigma_along_across(res.covariance_after[i][:2, :2], z, sun)
+        print(f"  after pass {i + 1}: RA {ra:.4f} deg, Dec {dec:.4f} deg; 1-sigma along the Sun cone "
+              f"{along * deg:.4f} deg, across {across * deg:.4f} deg")
+    for j, name in enumerate(res.names):
+        if name in ("d_1", "d_2") or name.startswith("df_"):
+            continue
+        scale = 1.0 if name == "k" else deg
+        unit = "" if name == "k" else " deg"
+        value = res.scale_factor if name == "k" else res.biases[name]
+        print(f"  {name}: {value * scale:.5f} +- {res.sigma[j] * scale:.5f}{unit}")
+    keep = [j for j, n in enumerate(res.names) if not n.startswith("df_")]
+    names = [res.names[j] for j in keep]
+    print("  correlation (" + ", ".join(names) + "):")
+    for j, row in zip(names, res.correlation[np.ix_(keep, keep)]):
+        print(f"    {j:>14s} " + " ".join(f"{v:+.3f}" for v in row))
+
+
+def _monte_carlo(scenario, fsc, setup, truth, args, np):
+    from ..estimation.consistency import chi2_interval
+    from ..estimation.mixed import ses_monte_carlo
+
+    runs = ses_monte_carlo(scenario, fsc, setup, n_runs=args.runs, seed=args.seed, truth=truth)
+    nees = np.array([r.nees for r in runs])
+    lo, hi = chi2_interval(runs[0].dof, len(runs))
+    bias = np.concatenate([np.abs(r.bias_z) for r in runs]) if runs[0].bias_z.size else np.zeros(0)
+    along = np.degrees([r.sigma_along_first for r in runs])
+    print(f"monte carlo ({len(runs)} runs): ANEES {nees.mean():.3f} (95 % interval [{lo:.3f}, {hi:.3f}]), "
+          f"biases within 3 sigma {np.mean(bias < 3.0) if bias.size else 1.0:.3f}, along-cone 1-sigma after "
+          f"the first contact max {along.max():.4f} deg")
+
+
+def _plot(meas, kicks, fsc, setup, res, truth, args, np):
+    from dataclasses import replace
+
+    from ..estimation.config import InitialEstimate
+    from ..estimation.ekf import run_ekf
+    from ..estimation.engine import FilterProblem
+    from ..estimation.mixed import cone_directions, sigma_along_across
+    from ..estimation.tangent_plane import tangent_basis
+    from ..estimation.truth import axis_error
+    from ..outputs.filter_plots import plot_cone_observability
+
+    names = setup.bias_names if setup is not None else ()
+    config = replace(fsc.filter, extra_biases=names)
+    sig = [fsc.sigma_axis0] * 2 + ([fsc.sigma_scale_factor0] if config.estimate_scale_factor else [])
+    sig += [fsc.sigma_bias0] if config.estimate_bias else []
+    sig += [setup.sigma_mounting_bias0] * len(names) if names else []
+    initial = InitialEstimate(res.spin_axis0, np.diag(np.square(sig)), extra_biases=tuple([0.0] * len(names)))
+    filt = run_ekf(FilterProblem(meas, kicks, 0.0), config, initial)
+    post = filt.posterior
+    rows = np.flatnonzero(post.kind == 1)
+    z = post.spin_axis[rows]
+    sun = meas.sun[post.index[rows]]
+    along, across = sigma_along_across(post.covariance[rows][:, :2, :2], z, sun)
+    err_along = err_across = None
+    if not args.measurements:
+        e = axis_error(z, truth.axis_at(0, post.time[rows]))
+        u_along, u_across = cone_directions(z, sun)
+        B = tangent_basis(z)
+        err_along = np.einsum("ki,kji,kj->k", e, B, u_along)
+        err_across = np.einsum("ki,kji,kj->k", e, B, u_across)
+    path = plot_cone_observability(truth.epoch, post.time[rows], along, across, args.plot, error_along=err_along,
+                                   error_across=err_across, pass_times=kicks.times,
+                                   title=f"{args.scenario}: EKF, Sun + Earth sensors", overwrite=args.overwrite)
+    print(f"wrote {path}")
+
+
+def _calibrate(scenario, res, args):
+    import os
+    import re
+
+    k, sigma = res.scale_factor, res.sigma[res.names.index("k")] if "k" in res.names else 0.0
+    text = scenario.text
+    lines = text.splitlines()
+    try:
+        start = next(i for i, line in enumerate(lines) if line.strip() == "[atmosphere]")
+    except StopIteration:
+        raise ValueError(f"{scenario.source}: no [atmosphere] table to calibrate") from None
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].lstrip().startswith("[")), len(lines))
+    note = f"# calibrated by `gtoattitude batch --calibrate`: FMF scale factor k = {k:.5f} +- {sigma:.5f} (1 sigma)"
+    key = re.compile(r"^\s*density_multiplier\s*=\s*([^#]+)")
+    for i in range(start + 1, end):
+        m = key.match(lines[i])
+        if m:
+            lines[i] = f"density_multiplier = {float(m.group(1)) * k!r}"
+            lines.insert(i, note)
+            break
+    else:
+        lines[start + 1:start + 1] = [note, f"density_multiplier = {k!r}"]
+    out = Path(args.calibrate)
+    tmp = out.with_name(out.name + ".part")
+    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    os.replace(tmp, out)
+    print(f"wrote {out} (atmosphere.density_multiplier scaled by k = {k:.5f} +- {sigma:.5f})")
