@@ -7,6 +7,14 @@ same run: a bare filterpy ``ExtendedKalmanFilter.update`` loop of the same dimen
 linear measurement (the floor set by filterpy itself); the ratio shows our per-step overhead
 (tangent-plane charts, re-centering, gating, records).
 
+Second part (issue 12): the one-day ``marecs-a-ses`` arc (~1440 Sun aspect + ~1620 Earth-sensor
+chord/dihedral measurements, three passes), timed for the batch least squares
+(``mixed.run_batch``: two-cone start, Levenberg-Marquardt, editing, covariance) and for the EKF
+with the mounting biases as states on the same data; target <= 1 s each on one core.  Baselines
+in the same run: one vectorised evaluation of the measurement model over all rows (the floor of
+one batch iteration) and the bare filterpy loop above; and the Earth-sensor kernel's fast path
+against its quartic reference (``models/earth_sensor.py``).
+
 Run: ``python scripts/bench_filter.py`` (pin to one core with ``taskset -c 0`` if available).
 """
 
@@ -61,6 +69,49 @@ def main() -> None:
         start = time.perf_counter()
         smooth(res)
         print(f"{name} RTS smoother: {res.posterior.time.size / (time.perf_counter() - start):10.0f} nodes/s")
+    mixed_arc()
+
+
+def mixed_arc() -> None:
+    """Batch and EKF on the marecs-a-ses arc (issue 12)."""
+    from gtoattitude.estimation import measurements as M
+    from gtoattitude.estimation import mixed
+    from gtoattitude.estimation.config import InitialEstimate
+    from gtoattitude.models import earth_sensor as es
+
+    scenario, fsc = load_filter_scenario("marecs-a-ses")
+    setup = mixed.EarthSetup.from_scenario(scenario)
+    truth = simulate_truth(scenario, fsc, n_runs=1, seed=1)
+    meas, _ = mixed.simulate_run(truth, fsc, setup, 0, seed=1)
+    print(f"marecs-a-ses: {len(meas)} measurements {meas.counts()}, {truth.pass_times.size} passes")
+    layout = M.BiasLayout.for_sensors(meas.earth_sensors, estimated=setup.bias_names)
+    z = np.tile(truth.spin_axis0, (len(meas), 1))
+    start = time.perf_counter()
+    M.predict(meas, z, layout, np.zeros(len(setup.bias_names)))
+    floor = time.perf_counter() - start
+    start = time.perf_counter()
+    res = mixed.run_batch(meas, truth.kicks, fsc, setup)
+    batch = time.perf_counter() - start
+    print(f"batch: {batch:.3f} s (target <= 1 s; {res.n_iterations} iterations, {batch / floor:.0f}x one model "
+          f"evaluation of {floor * 1e3:.1f} ms), status {res.status}")
+    config = replace(fsc.filter, extra_biases=setup.bias_names)
+    P0 = np.diag(np.square([fsc.sigma_axis0] * 2 + [fsc.sigma_scale_factor0] + [setup.sigma_mounting_bias0] * 2))
+    initial = InitialEstimate(res.spin_axis0, P0, extra_biases=(0.0, 0.0))
+    base = baseline_rate(len(meas), config.dim)
+    start = time.perf_counter()
+    filt = run_ekf(FilterProblem(meas, truth.kicks, 0.0), config, initial)
+    ekf = time.perf_counter() - start
+    print(f"EKF (mixed, iterated updates): {ekf:.3f} s (target <= 1 s; {base * ekf / len(meas):.1f}x the bare "
+          f"filterpy loop), status {filt.status}")
+    rows = meas.kind != M.SUN_ASPECT
+    args = (z[rows], meas.sun[rows], meas.r_sat[rows], meas.pole[rows], np.full(int(rows.sum()), 80 * np.pi / 180))
+    timing = {}
+    for method in ("fast", "quartic"):
+        start = time.perf_counter()
+        es._crossings(*args, es.HorizonEllipsoid(), method)
+        timing[method] = time.perf_counter() - start
+    print(f"horizon crossings of {int(rows.sum())} rows: fast {timing['fast'] * 1e3:.1f} ms, quartic reference "
+          f"{timing['quartic'] * 1e3:.1f} ms ({timing['quartic'] / timing['fast']:.1f}x)")
 
 
 if __name__ == "__main__":

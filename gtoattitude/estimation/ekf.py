@@ -55,6 +55,13 @@ class EKFBackend:
 _IEKF_ITERATIONS = 4
 _IEKF_TOL = 1e-9
 """Iterated-EKF (Gauss-Newton on one measurement) steps and the step size (rad) that ends them."""
+_H2_MAX = 1e4
+"""Bound on |d^2 h / d x^2| of the mixed measurements: 9.5e3 for a 2-deg chord (the default
+minimum; gamma = 80 deg, rho = 9 deg, central differences of ``spherical_chord_width``), 76 for a
+10-deg chord; the aspect and dihedral angles bend far less."""
+_IEKF_NEGLIGIBLE = 1e-3
+"""An update whose linearisation error |h''| dx^2 / 2 is below this fraction of the measurement
+sigma is left at one linearisation (the plain EKF update)."""
 
 
 def _iterate(st: State, y: float, arg, r_var: float) -> np.ndarray:
@@ -65,12 +72,14 @@ def _iterate(st: State, y: float, arg, r_var: float) -> np.ndarray:
     smoother with them) by up to ~3 sigma (measured on marecs-a-ses, docs/design/filter.md).
     """
     x0, P = st.x, st.P
-    x = x0.copy()
+    x = x0
     for _ in range(_IEKF_ITERATIONS):
         H = st.H(x, arg)[0]
         S = float(H @ P @ H) + r_var
         K = (P @ H) / S
         x_new = x0 + K * (y - st.h(x, arg)[0] - float(H @ (x0 - x)))
+        if x is x0 and 0.5 * _H2_MAX * np.abs(x_new - x0).max() ** 2 < _IEKF_NEGLIGIBLE * np.sqrt(r_var):
+            return x0  # small step: the plain EKF update is exact enough
         done = np.abs(x_new - x).max() < _IEKF_TOL
         x = x_new
         if done:

@@ -125,20 +125,21 @@ class State:
             return float(meas.value[index]), int(index), float(meas.sigma[index]) ** 2
         return float(meas.aspect[index]), meas.sun[index], config.measurement_sigma**2
 
-    def _predict(self, x, index: int):
+    def _predict(self, x, index: int, jacobian: bool = True):
         """``measurements.predict_one`` at the state x, remembering the last call (h, H and
         :meth:`usable` ask for the same point in one update)."""
         key = (index, x.tobytes(), self.z.tobytes())
-        if self._last is None or self._last[0] != key:
+        if self._last is None or self._last[0] != key or (jacobian and not self._last[3]):
             z = exp_map(self.z, self.B, x[:2])
-            self._last = (key, z, predict_one(self.meas, index, z, self.layout, self._bias_values(x)))
+            self._last = (key, z, predict_one(self.meas, index, z, self.layout, self._bias_values(x),
+                                              jacobian=jacobian), jacobian)
         return self._last[1], self._last[2]
 
     def usable(self, arg) -> bool:
         """False when the model cannot predict the measurement at the current axis (beam misses the Earth)."""
         if not isinstance(self.meas, MeasurementSet):
             return True
-        return self._predict(self.x, arg)[1][3]
+        return self._predict(self.x, arg)[1][3]  # with the Jacobian: the update that follows needs it
 
     def copy_from(self, other: "State"):
         self.z, self.B, self.x, self.P = other.z.copy(), other.B.copy(), other.x.copy(), other.P.copy()
@@ -177,7 +178,7 @@ class State:
     def h(self, x, sun) -> np.ndarray:
         """theta = arccos(z(d) . s) + b, shape (1,); with a MeasurementSet ``sun`` is the row index."""
         if isinstance(self.meas, MeasurementSet):
-            return np.array([self._predict(np.asarray(x, float), sun)[1][0]])
+            return np.array([self._predict(np.asarray(x, float), sun, jacobian=False)[1][0]])
         z = exp_map(self.z, self.B, x[:2])
         return np.array([np.arccos(np.clip(z @ sun, -1.0, 1.0)) + self.b_of(x)])
 

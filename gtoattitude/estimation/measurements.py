@@ -241,7 +241,7 @@ def _earth_rows(meas, z, j, cfg: EarthSensorConfig, full, col, value, d_dz, d_db
         d_db[rows, col[f"{name}.azimuth"]] = np.where(chord, 0.0, 1.0)
 
 
-def predict_one(meas: MeasurementSet, i: int, z, biases: BiasLayout, bias_values=()):
+def predict_one(meas: MeasurementSet, i: int, z, biases: BiasLayout, bias_values=(), *, jacobian: bool = True):
     """:func:`predict` for row ``i`` at one axis z (3,), without building a subset (the filters' path).
 
     Returns
@@ -251,6 +251,7 @@ def predict_one(meas: MeasurementSet, i: int, z, biases: BiasLayout, bias_values
         difference is the wrapped residual, for the EKF and the UKF's sigma-point means).
     d_dz : ndarray, shape (3,)
     d_dbias : ndarray, shape (B,)
+        (zeros for Earth-sensor rows when ``jacobian`` is false: values only, half the cost)
     usable : bool
     """
     z = np.asarray(z, dtype=float)
@@ -271,7 +272,7 @@ def predict_one(meas: MeasurementSet, i: int, z, biases: BiasLayout, bias_values
     name = cfg.name
     gamma = cfg.mounting_angle + full[f"{name}.mounting"]
     one = crossing_one(tuple(z), tuple(meas.sun[i]), tuple(meas.r_sat[i]), tuple(meas.pole[i]), gamma,
-                       *horizon_radii(cfg.horizon_height))
+                       *horizon_radii(cfg.horizon_height), jacobian)
     if one is None:  # grazing or missing: the vectorised kernel decides (quartic fallback)
         hc = horizon_crossings(z, meas.sun[i], meas.r_sat[i], meas.pole[i], gamma, ellipsoid=cfg.ellipsoid)
         if not hc.valid[0]:

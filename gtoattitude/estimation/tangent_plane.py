@@ -81,6 +81,9 @@ def exp_map(z_ref, basis, d) -> np.ndarray:
     ndarray, shape (..., 3), unit vectors
         cos|d| z_ref + sin|d| (B d)/|d|; equals z_ref at d = 0.
     """
+    d = np.asarray(d, dtype=float)
+    if d.ndim == 1 and not d.any():
+        return np.array(z_ref, dtype=float)  # at d = 0: z_ref (the filters' usual point)
     v = np.einsum("...ij,...j->...i", basis, d)
     r = np.linalg.norm(v, axis=-1, keepdims=True)
     # sin(r)/r = sinc(r/pi), regular at r = 0
@@ -127,6 +130,9 @@ def exp_map_jacobian(z_ref, basis, d) -> np.ndarray:
     At d = 0 this is B.
     """
     z_ref = np.asarray(z_ref, dtype=float)
+    d = np.asarray(d, dtype=float)
+    if d.ndim == 1 and not d.any():
+        return np.array(basis, dtype=float)  # at d = 0: B (the filters' usual linearisation point)
     v = np.einsum("...ij,...j->...i", basis, d)
     r = np.linalg.norm(v, axis=-1)
     safe = np.where(r > 0.0, r, 1.0)

@@ -541,7 +541,7 @@ def _cross3(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-def crossing_one(z, s, r, pole, gamma: float, equatorial: float, polar: float):
+def crossing_one(z, s, r, pole, gamma: float, equatorial: float, polar: float, jacobian: bool = True):
     """Crossings of one geometry (3-sequences z, s, r, pole; trusted): the fast kernel on floats.
 
     ``equatorial``, ``polar``: the horizon ellipsoid's semi-axes, m (``HorizonEllipsoid``).
@@ -550,7 +550,7 @@ def crossing_one(z, s, r, pole, gamma: float, equatorial: float, polar: float):
     -------
     tuple or None
         (phi_in, phi_out, d_in_dz, d_out_dz, d_in_dgamma, d_out_dgamma) with 3-tuples for the
-        axis derivatives; None when the beam misses the Earth or the spherical start fails
+        axis derivatives (zeros when ``jacobian`` is false); None when the beam misses the Earth or the spherical start fails
         (then call :func:`horizon_crossings`, which also decides validity by the quartic).
     """
     a, ratio = equatorial, equatorial / polar
@@ -622,6 +622,8 @@ def crossing_one(z, s, r, pole, gamma: float, equatorial: float, polar: float):
         df_dz = _lin((2.0 * cg, g), (2.0 * sg * c, d1(g)), (2.0 * sg * sn, de2))
         return tuple(-x / df_dphi for x in df_dz), -df_dgamma / df_dphi
 
+    if not jacobian:
+        return p_in, p_out, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0
     d_in, g_in = derivatives(p_in)
     d_out, g_out = derivatives(p_out)
     return p_in, p_out, d_in, d_out, g_in, g_out
