@@ -89,20 +89,20 @@ def mixed_arc() -> None:
     start = time.perf_counter()
     M.predict(meas, z, layout, np.zeros(len(setup.bias_names)))
     floor = time.perf_counter() - start
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     res = mixed.run_batch(meas, truth.kicks, fsc, setup)
-    batch = time.perf_counter() - start
-    print(f"batch: {batch:.3f} s (target <= 1 s; {res.n_iterations} iterations, {batch / floor:.0f}x one model "
-          f"evaluation of {floor * 1e3:.1f} ms), status {res.status}")
+    batch, batch_cpu = time.perf_counter() - start, time.process_time() - cpu
+    print(f"batch: {batch:.3f} s wall, {batch_cpu:.3f} s CPU (target <= 1 s; {res.n_iterations} iterations, "
+          f"{batch / floor:.0f}x one model evaluation of {floor * 1e3:.1f} ms), status {res.status}")
     config = replace(fsc.filter, extra_biases=setup.bias_names)
     P0 = np.diag(np.square([fsc.sigma_axis0] * 2 + [fsc.sigma_scale_factor0] + [setup.sigma_mounting_bias0] * 2))
     initial = InitialEstimate(res.spin_axis0, P0, extra_biases=(0.0, 0.0))
     base = baseline_rate(len(meas), config.dim)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     filt = run_ekf(FilterProblem(meas, truth.kicks, 0.0), config, initial)
-    ekf = time.perf_counter() - start
-    print(f"EKF (mixed, iterated updates): {ekf:.3f} s (target <= 1 s; {base * ekf / len(meas):.1f}x the bare "
-          f"filterpy loop), status {filt.status}")
+    ekf, ekf_cpu = time.perf_counter() - start, time.process_time() - cpu
+    print(f"EKF (mixed, iterated updates): {ekf:.3f} s wall, {ekf_cpu:.3f} s CPU (target <= 1 s; "
+          f"{base * ekf / len(meas):.1f}x the bare filterpy loop), status {filt.status}")
     rows = meas.kind != M.SUN_ASPECT
     args = (z[rows], meas.sun[rows], meas.r_sat[rows], meas.pole[rows], np.full(int(rows.sum()), 80 * np.pi / 180))
     timing = {}
