@@ -7,7 +7,9 @@ solution (``estimation/batch.py``): the axis after each pass with its 1-sigma al
 the Sun cone, the FMF scale factor k, the sensor biases, the correlation matrix, the condition
 number and the edited rows.  ``--write-measurements`` saves the simulated data as telemetry,
 ``--plot`` draws the observability figure (EKF on the same data: sigma and error along and across
-the Sun cone against UTC), ``--runs N`` prints a Monte Carlo consistency line, and
+the Sun cone against UTC), ``--filter`` runs the EKF with the biases as states and the RTS smoother on the same rows and
+prints their difference from the batch in sigma, ``--runs N`` prints a Monte Carlo consistency
+line, and
 ``--calibrate OUT.toml`` writes the scenario with ``atmosphere.density_multiplier`` scaled by
 the fitted k (the kick is linear in the density), for ``propagate``, ``montecarlo`` and ``plan``
 on the remaining passes ("fly pass 1, calibrate, predict passes 2..n"); ``--passes N`` keeps
@@ -34,6 +36,8 @@ def register(subparsers) -> None:
     p.add_argument("--runs", type=int, default=0, help="Monte Carlo runs for a consistency line (default 0)")
     p.add_argument("--passes", type=int, help="use only the data before this pass (number of flown passes)")
     p.add_argument("--plot", metavar="PNG", help="write the along/across-cone observability figure")
+    p.add_argument("--filter", action="store_true",
+                   help="also run the EKF (biases as states) and the RTS smoother on the same data and compare")
     p.add_argument("--calibrate", metavar="TOML", help="write the scenario with the density scaled by the fitted k")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
     p.set_defaults(func=run)
@@ -84,8 +88,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.write_measurements} ({len(meas)} rows)")
     if args.runs:
         _monte_carlo(scenario, fsc, setup, truth, args, np)
+    filt = _run_ekf(meas, kicks, fsc, setup, res, np) if (args.plot or args.filter) else None
+    if args.filter:
+        _compare(filt, res, setup, np)
     if args.plot:
-        _plot(meas, kicks, fsc, setup, res, truth, args, np)
+        _plot(meas, kicks, filt, truth, args, np)
     if args.calibrate:
         _calibrate(scenario, res, args)
     return 0 if res.status == 0 else 1
@@ -144,16 +151,13 @@ def _monte_carlo(scenario, fsc, setup, truth, args, np):
           f"the first contact max {along.max():.4f} deg")
 
 
-def _plot(meas, kicks, fsc, setup, res, truth, args, np):
+def _run_ekf(meas, kicks, fsc, setup, res, np):
+    """EKF from the batch's axis with the filter's priors (axis, k, mounting biases) on the same data."""
     from dataclasses import replace
 
     from ..estimation.config import InitialEstimate
     from ..estimation.ekf import run_ekf
     from ..estimation.engine import FilterProblem
-    from ..estimation.mixed import cone_directions, sigma_along_across
-    from ..estimation.tangent_plane import tangent_basis
-    from ..estimation.truth import axis_error
-    from ..outputs.filter_plots import plot_cone_observability
 
     names = setup.bias_names if setup is not None else ()
     config = replace(fsc.filter, extra_biases=names)
@@ -161,7 +165,31 @@ def _plot(meas, kicks, fsc, setup, res, truth, args, np):
     sig += [fsc.sigma_bias0] if config.estimate_bias else []
     sig += [setup.sigma_mounting_bias0] * len(names) if names else []
     initial = InitialEstimate(res.spin_axis0, np.diag(np.square(sig)), extra_biases=tuple([0.0] * len(names)))
-    filt = run_ekf(FilterProblem(meas, kicks, 0.0), config, initial)
+    return run_ekf(FilterProblem(meas, kicks, 0.0), config, initial)
+
+
+def _compare(filt, res, setup, np):
+    from ..estimation.smoother import smooth
+    from ..estimation.truth import axis_error
+
+    sm = smooth(filt)
+    nodes = np.flatnonzero(sm.kind == 2)
+    worst = max(float(np.abs(axis_error(sm.spin_axis[j], res.axes_after[i])
+                              / np.sqrt(np.diag(sm.covariance[j])[:2])).max()) for i, j in enumerate(nodes))
+    print(f"EKF + RTS smoother: status {filt.status}, {filt.n_gated} gated, "
+          f"{int((filt.flag == 2).sum())} not processed; batch - smoothed axis after the passes: max {worst:.3f} sigma")
+    if setup is not None and setup.bias_names:
+        sig = np.sqrt(np.diag(sm.covariance[0]))[-len(setup.bias_names):]
+        diff = (np.array([res.biases[n] for n in setup.bias_names]) - sm.extra_bias[0]) / sig
+        print("  batch - smoothed biases: " + ", ".join(f"{n} {d:+.3f} sigma" for n, d in zip(setup.bias_names, diff)))
+
+
+def _plot(meas, kicks, filt, truth, args, np):
+    from ..estimation.mixed import cone_directions, sigma_along_across
+    from ..estimation.tangent_plane import tangent_basis
+    from ..estimation.truth import axis_error
+    from ..outputs.filter_plots import plot_cone_observability
+
     post = filt.posterior
     rows = np.flatnonzero(post.kind == 1)
     z = post.spin_axis[rows]

@@ -177,7 +177,9 @@ def plot_cone_observability(epoch, times, sigma_along, sigma_across, out_path, *
         ax.set_ylabel(f"axis {name}, deg")
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].xaxis.set_major_formatter(mdates.DateFormatter("%m-%d %H:%M"))
+    locator = mdates.AutoDateLocator(maxticks=8)
+    axes[1].xaxis.set_major_locator(locator)
+    axes[1].xaxis.set_major_formatter(mdates.ConciseDateFormatter(locator))
     axes[1].set_xlabel("UTC")
     if title:
         axes[0].set_title(title)

@@ -27,3 +27,11 @@ def test_bad_telemetry_exits_2_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "bad.csv, line 2: sensor must be one of es1, es2, sun, got 'es7'" in err
     assert not plot.exists()
+
+
+def test_batch_filter_comparison_and_observability_plot(tmp_path, capsys):
+    png = tmp_path / "obs.png"
+    assert main(["batch", "marecs-a-ses", "--seed", "5", "--passes", "1", "--filter", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "EKF + RTS smoother: status 0" in out and "batch - smoothed biases" in out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
