@@ -305,7 +305,7 @@ def residuals(meas: MeasurementSet, predicted: np.ndarray) -> np.ndarray:
 
 
 def simulate_set(times, spin_axis, sun, r_sat, pole, eclipse, sun_sensor, earth_sensors, *, rng: np.random.Generator,
-                 sun_sigma: float | None = None, dihedral: bool = True) -> MeasurementSet:
+                 sun_sigma: float | None = None, dihedral: bool = True, moon=None) -> MeasurementSet:
     """Simulated Sun-aspect, chord and dihedral data at the scheduled ``times`` (all shapes (M,) / (M, 3)).
 
     Parameters
@@ -322,6 +322,8 @@ def simulate_set(times, spin_axis, sun, r_sat, pole, eclipse, sun_sensor, earth_
         Sigma assumed for the Sun aspect rows (default: the sensor's sqrt(variance)).
     dihedral : bool
         Whether the Earth sensors report the dihedral angle (else chord widths only).
+    moon : array_like, shape (M, 3), optional
+        Moon direction from the satellite (blanks an Earth sensor when in its field of view).
     """
     from dataclasses import replace
 
@@ -343,7 +345,7 @@ def simulate_set(times, spin_axis, sun, r_sat, pole, eclipse, sun_sensor, earth_
              np.full(kept.sum(), sigma_sun), np.flatnonzero(kept))]
     nominal = []
     for j, cfg in enumerate(earth_sensors):
-        es = simulate_earth_sensor(z, sun, r_sat, pole, eclipse, cfg, rng=rng)
+        es = simulate_earth_sensor(z, sun, r_sat, pole, eclipse, cfg, rng=rng, moon=moon)
         nominal.append(replace(cfg, mounting_bias=0.0, trigger_bias=0.0, azimuth_bias=0.0))
         rows = np.flatnonzero(es.has_chord)
         cols.append((times[rows], np.full(rows.size, CHORD), np.full(rows.size, j), es.chord[rows],

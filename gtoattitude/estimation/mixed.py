@@ -98,6 +98,9 @@ def run_generator(seed: int | None, n_runs: int, run: int) -> np.random.Generato
 def simulate_run(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None) -> tuple[MeasurementSet, tuple]:
     """Run ``run``'s mixed data along ``truth`` and its true Earth sensors.
 
+    The Sun and the Moon (``models/moon.py``, seen from the satellite) blank a sensor when within
+    its field of view of the scan cone.
+
     Returns
     -------
     meas : MeasurementSet
@@ -105,11 +108,15 @@ def simulate_run(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None) -
     sensors : tuple of EarthSensorConfig
         The true sensors (with this run's biases).
     """
+    from ..models.moon import moon_direction_from_satellite
+
     rng = run_generator(seed, truth.n_runs, run)
     sensors = setup.true_sensors(rng)
     z = truth.axis_at(run, truth.times)
+    epochs = truth.epoch + (truth.times * 1e9).astype("timedelta64[ns]")
     meas = simulate_set(truth.times, z, truth.sun, truth.r_sat, truth.pole, truth.eclipse, fsc.sensor, sensors,
-                        rng=rng, sun_sigma=fsc.filter.measurement_sigma, dihedral=setup.dihedral)
+                        rng=rng, sun_sigma=fsc.filter.measurement_sigma, dihedral=setup.dihedral,
+                        moon=moon_direction_from_satellite(truth.r_sat, epochs))
     return meas, sensors
 
 
