@@ -59,7 +59,16 @@ def _hits(r, u, pole, a, b):
 def _ray_cast(z, s, r, pole, gamma, a, b, n_grid=4096):
     """Brute force: hit/miss on a phase grid, then bisection of each transition to 1e-13 rad."""
     phis = np.arange(n_grid) * (2 * math.pi / n_grid)
-    hit = np.array([_hits(r, _beam(z, s, gamma, p), pole, a, b) for p in phis])
+    # the grid at once: beams (n, 3) and the ray-ellipsoid quadratic A t^2 + 2 B t + C per beam
+    e1 = s - (s @ z) * z
+    e1 /= np.linalg.norm(e1)
+    u = (math.cos(gamma) * z + math.sin(gamma) * (np.cos(phis)[:, None] * e1
+                                                  + np.sin(phis)[:, None] * np.cross(z, e1)))
+    up, rp = u @ pole, r @ pole
+    A = (np.sum(u * u, -1) - up**2) / a**2 + up**2 / b**2
+    B = (u @ r - up * rp) / a**2 + up * rp / b**2
+    C = (r @ r - rp**2) / a**2 + rp**2 / b**2 - 1.0
+    hit = (B * B - A * C >= 0.0) & (-B > 0.0)
     crossings = {}
     for i in range(n_grid):
         j = (i + 1) % n_grid
