@@ -108,6 +108,7 @@ def _first_passes(kicks, n):
 def _report(res, meas, truth, np):
     from ..estimation.batch import STATUS
     from ..estimation.mixed import sigma_along_across
+    from ..models.vectors import radec_from_unit
 
     deg = 180.0 / math.pi
     print(f"batch: {STATUS[res.status]}{': ' + res.message if res.message else ''}")
@@ -117,7 +118,7 @@ def _report(res, meas, truth, np):
     if res.status == 1:
         return
     for i, z in enumerate(res.axes_after):
-        ra, dec = math.degrees(math.atan2(z[1], z[0])) % 360.0, math.degrees(math.asin(z[2]))
+        ra, dec = (math.degrees(float(a)) for a in radec_from_unit(z))
         t_mid = truth.pass_times[i]
         sun = meas.sun[min(np.searchsorted(meas.times, t_mid), len(meas) - 1)]
         along, across = sigma_along_across(res.covariance_after[i][:2, :2], z, sun)

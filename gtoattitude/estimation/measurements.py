@@ -329,6 +329,7 @@ def simulate_set(times, spin_axis, sun, r_sat, pole, eclipse, sun_sensor, earth_
 
     from ..models.earth_sensor import simulate_earth_sensor
     from ..models.sensor import simulate_measurements
+    from ..models.sun import sun_aspect_angle
 
     times = as_finite("times", times).reshape(-1)
     z = unit_vectors("spin_axis", np.asarray(spin_axis, float).reshape(-1, 3))
@@ -337,7 +338,7 @@ def simulate_set(times, spin_axis, sun, r_sat, pole, eclipse, sun_sensor, earth_
     pole = unit_vectors("pole", np.asarray(pole, float).reshape(-1, 3))
     eclipse = np.asarray(eclipse, bool).reshape(-1)
     data = simulate_measurements(times, z, sun, eclipse, sun_sensor, rng=rng)
-    theta = np.arccos(np.clip(np.sum(z * sun, -1), -1.0, 1.0))
+    theta = sun_aspect_angle(z, sun)
     # the rows simulate_measurements keeps, in order: in sunlight and inside the aspect range
     kept = ~eclipse & (theta >= sun_sensor.aspect_min) & (theta <= sun_sensor.aspect_max)
     sigma_sun = np.sqrt(sun_sensor.variance) if sun_sigma is None else sun_sigma

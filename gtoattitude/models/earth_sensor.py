@@ -46,6 +46,7 @@ import numpy as np
 
 from .._validation import as_finite, in_range, non_negative, unit_vectors
 from ..constants import FLATTENING_EARTH, R_EARTH
+from .vectors import angle_between
 
 CO2_LAYER_HEIGHT = 40e3
 """m, default height of the 14-16 micron CO2 horizon above the ellipsoid (Wertz 1978, Sec. 4.2: 30-50 km)."""
@@ -324,9 +325,7 @@ def _scaled_radius(r, pole, ellipsoid):
 
 def nadir_angle(spin_axis, r_sat) -> np.ndarray:
     """Nadir angle eta = angle(z, -r), rad in [0, pi], shape (...)."""
-    z = unit_vectors("spin_axis", spin_axis)
-    nadir = -unit_vectors("r_sat", r_sat)
-    return np.arccos(np.clip(np.sum(z * nadir, axis=-1), -1.0, 1.0))
+    return angle_between(unit_vectors("spin_axis", spin_axis), -unit_vectors("r_sat", r_sat))
 
 
 def spherical_chord_width(eta, gamma, rho) -> np.ndarray:
@@ -446,7 +445,7 @@ def body_in_fov(spin_axis, body, gamma, half_width) -> np.ndarray:
     spin_axis, body : array_like, shape (..., 3)
     gamma, half_width : float or array_like, rad
     """
-    angle = np.arccos(np.clip(np.sum(unit_vectors("spin_axis", spin_axis) * unit_vectors("body", body), -1), -1, 1))
+    angle = angle_between(unit_vectors("spin_axis", spin_axis), unit_vectors("body", body))
     return np.abs(angle - np.asarray(gamma, dtype=float)) <= np.asarray(half_width, dtype=float)
 
 
