@@ -114,7 +114,8 @@ class BatchResult:
     Attributes
     ----------
     status : int
-        ``STATUS`` code; for ``UNOBSERVABLE`` the estimate is the starting guess.
+        ``STATUS`` code; for ``UNOBSERVABLE`` the estimate is the starting guess, the
+        covariances have infinite diagonals and the correlation is the identity.
     message : str
     names : tuple of str
         Parameter names ("d_1", "d_2", ["k"], biases...).
@@ -308,7 +309,8 @@ def solve_batch(meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout,
         message = (f"the data do not determine all of {names}: condition number {cond:.3g} > "
                    f"{config.max_condition:.3g}; weakest combination "
                    + ", ".join(f"{v:+.3f} {nm}" for v, nm in zip(weak, names)))
-        return _result(model, p0, UNOBSERVABLE, message, np.full((n, n), np.nan), cond, sv, weak, res, ~use, 0)
+        undetermined = np.diag(np.full(n, np.inf))  # no solution attempted: nothing is determined
+        return _result(model, p0, UNOBSERVABLE, message, undetermined, cond, sv, weak, res, ~use, 0)
 
     def fun_jac(p, keep):
         # residuals (y - h)/sigma, -delta_f/sqrt(Var f), prior rows; d/dp of (y - h)/sigma is -(dh/dp)/sigma
@@ -387,8 +389,12 @@ def _result(model: _Model, p, status, message, cov, cond, sv, weak, res, edited,
         T = np.eye(n)
         T[:2] = tangent_basis(z[i + 1]).T @ G[i + 1]
         after[i] = T @ cov @ T.T
+    if not np.isfinite(cov).all():  # unobservable: infinite variances, no correlation
+        return BatchResult(status, message, model.names(), z[0], z[1:], model.k_of(p), model.biases.full(p[model.ib]),
+                           cov, np.repeat(cov[None], model.n_passes, axis=0), np.eye(n), cond, sv, weak, res,
+                           edited, float(np.sum(np.where(~edited, res / model.meas.sigma, 0.0) ** 2)), int(nfev))
     sig = np.sqrt(np.abs(np.diag(cov0)))
-    corr = cov0 / np.outer(sig, sig) if np.isfinite(cov0).all() else np.full((n, n), np.nan)
+    corr = cov0 / np.outer(sig, sig)
     w = np.where(~edited, res / model.meas.sigma, 0.0)
     return BatchResult(status, message, model.names(), z[0], z[1:], model.k_of(p), model.biases.full(p[model.ib]),
                        cov0, after, corr, cond, sv, weak, res, edited, float(w @ w), int(nfev))

@@ -25,12 +25,15 @@ Symbols: z spin axis (M, 3), s Sun direction, r satellite position (m), p Earth 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .._validation import as_finite, unit_vectors
-from ..models.earth_sensor import EarthSensorConfig, crossing_one, horizon_crossings, horizon_radii
+from ..models.earth_sensor import (EarthSensorConfig, crossing_one, horizon_crossings, horizon_radii,
+                                   simulate_earth_sensor)
+from ..models.sensor import simulate_measurements
+from ..models.sun import sun_aspect_angle
 
 SUN_ASPECT, CHORD, DIHEDRAL, NADIR = 0, 1, 2, 3
 KINDS = {"sun_aspect": SUN_ASPECT, "chord_width": CHORD, "dihedral": DIHEDRAL, "nadir_angle": NADIR}
@@ -325,12 +328,6 @@ def simulate_set(times, spin_axis, sun, r_sat, pole, eclipse, sun_sensor, earth_
     moon : array_like, shape (M, 3), optional
         Moon direction from the satellite (blanks an Earth sensor when in its field of view).
     """
-    from dataclasses import replace
-
-    from ..models.earth_sensor import simulate_earth_sensor
-    from ..models.sensor import simulate_measurements
-    from ..models.sun import sun_aspect_angle
-
     times = as_finite("times", times).reshape(-1)
     z = unit_vectors("spin_axis", np.asarray(spin_axis, float).reshape(-1, 3))
     sun = unit_vectors("sun", np.asarray(sun, float).reshape(-1, 3))

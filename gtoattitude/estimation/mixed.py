@@ -125,7 +125,6 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
 
     Rows outside the propagated arc are refused (``ValueError`` naming the first).
     """
-    from .runner import _positions
     from ..models.earth import pole_of_date
     from ..models.sun import sun_direction_from_satellite
 
@@ -136,7 +135,7 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
         raise ValueError(f"telemetry row {i + 1} is at {rows.times[i]:.1f} s from the scenario epoch, outside the "
                          f"propagated arc [0, {end:.1f}] s")
     sensors = () if setup is None else setup.sensors
-    r, epochs = _positions(truth.orbit_table, truth.pass_times, rows.times, truth.epoch, truth.use_j2)
+    r, epochs = truth.positions_at(rows.times)
     sigma = np.where(rows.kind == SUN_ASPECT, fsc.filter.measurement_sigma, 0.0)
     index = sensor_index(rows, [s.name for s in sensors])
     for j, s in enumerate(sensors):

@@ -97,6 +97,11 @@ class TruthArc:
         r, epochs = _positions(self.orbit_table, self.pass_times, times, self.epoch, self.use_j2)
         return sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs)
 
+    def positions_at(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """Satellite positions (M, 3), m, EME2000, and UTC epochs (M,) at ``times`` (s), on the known orbit."""
+        return _positions(self.orbit_table, self.pass_times, np.asarray(times, dtype=float).reshape(-1), self.epoch,
+                          self.use_j2)
+
     def axis_at(self, run: int, times) -> np.ndarray:
         """True axis of run ``run`` at ``times`` (piecewise constant)."""
         return axis_at(times, self.pass_times, self.spin_axis0, self.after[run])

@@ -35,6 +35,9 @@ def test_sun_only_with_a_fixed_sun_is_flagged_unobservable():
                         guess_axis=case.initial.spin_axis)
     assert res.status == B.UNOBSERVABLE
     assert "do not determine" in res.message and res.condition_number > 1e8
+    # not solved: infinite variances, no NaN anywhere in the record
+    assert np.isinf(np.diag(res.covariance)).all() and not np.isnan(res.covariance).any()
+    assert not np.isnan(res.correlation).any() and not np.isnan(res.covariance_after).any()
     # the weakest combination is the axis along the cone (and k, which no kick reveals)
     assert abs(res.weak_direction[2]) > 0.99 or np.linalg.norm(res.weak_direction[:2]) > 0.99
 
