@@ -379,6 +379,10 @@ def _levenberg_marquardt(fun_jac, p, max_iterations: int) -> tuple[np.ndarray, b
 def _result(model: _Model, p, status, message, cov, cond, sv, weak, res, edited, nfev) -> BatchResult:
     z, G = model.chain(p)
     n = model.n
+    if not np.isfinite(cov).all():  # unobservable: infinite variances, no correlation
+        return BatchResult(status, message, model.names(), z[0], z[1:], model.k_of(p), model.biases.full(p[model.ib]),
+                           cov, np.repeat(cov[None], model.n_passes, axis=0), np.eye(n), cond, sv, weak, res,
+                           edited, float(np.sum(np.where(~edited, res / model.meas.sigma, 0.0) ** 2)), int(nfev))
     # covariance after pass i: C_i = T_i C T_i^T, T_i = [B_i^T G_i ; identity on k and biases]
     B0 = tangent_basis(z[0])
     T0 = np.eye(n)
@@ -389,10 +393,6 @@ def _result(model: _Model, p, status, message, cov, cond, sv, weak, res, edited,
         T = np.eye(n)
         T[:2] = tangent_basis(z[i + 1]).T @ G[i + 1]
         after[i] = T @ cov @ T.T
-    if not np.isfinite(cov).all():  # unobservable: infinite variances, no correlation
-        return BatchResult(status, message, model.names(), z[0], z[1:], model.k_of(p), model.biases.full(p[model.ib]),
-                           cov, np.repeat(cov[None], model.n_passes, axis=0), np.eye(n), cond, sv, weak, res,
-                           edited, float(np.sum(np.where(~edited, res / model.meas.sigma, 0.0) ** 2)), int(nfev))
     sig = np.sqrt(np.abs(np.diag(cov0)))
     corr = cov0 / np.outer(sig, sig)
     w = np.where(~edited, res / model.meas.sigma, 0.0)
