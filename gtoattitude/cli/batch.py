@@ -11,7 +11,8 @@ the Sun cone against UTC), ``--filter`` runs the EKF with the biases as states a
 prints their difference from the batch in sigma, ``--runs N`` prints a Monte Carlo consistency
 line, and
 ``--calibrate OUT.toml`` writes the scenario with ``atmosphere.density_multiplier`` scaled by
-the fitted k (the kick is linear in the density), for ``propagate``, ``montecarlo`` and ``plan``
+the fitted k (the kick is linear in the density) and a ``[dispersions.density_multiplier]``
+log-normal of sigma_ln = sigma_k / k, for ``propagate``, ``montecarlo`` and ``plan``
 on the remaining passes ("fly pass 1, calibrate, predict passes 2..n"); ``--passes N`` keeps
 only the data before the N-th pass (N flown passes).
 """
@@ -213,7 +214,8 @@ def _calibrate(scenario, res, args):
     import os
     import re
 
-    k, sigma = res.scale_factor, res.sigma[res.names.index("k")] if "k" in res.names else 0.0
+    k = float(res.scale_factor)
+    sigma = float(res.sigma[res.names.index("k")]) if "k" in res.names else 0.0
     text = scenario.text
     lines = text.splitlines()
     try:
@@ -231,6 +233,14 @@ def _calibrate(scenario, res, args):
             break
     else:
         lines[start + 1:start + 1] = [note, f"density_multiplier = {k!r}"]
+    if any(line.strip() == "[dispersions.density_multiplier]" for line in lines):
+        raise ValueError(f"{scenario.source}: already has [dispersions.density_multiplier]; --calibrate writes "
+                         "its own (log-normal, sigma_ln = sigma_k / k), remove the table first")
+    # the uncertainty of k for montecarlo/plan: log-normal about the calibrated multiplier,
+    # sigma_ln = sigma_k / k to first order (the median is the nominal, i.e. the fitted value)
+    lines += ["", "[dispersions.density_multiplier]",
+              f"# calibrated by `gtoattitude batch --calibrate`: sigma_ln = sigma_k / k = {sigma:.5f} / {k:.5f}",
+              'distribution = "lognormal"', f"sigma_ln = {sigma / k!r}"]
     out = Path(args.calibrate)
     tmp = out.with_name(out.name + ".part")
     tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")

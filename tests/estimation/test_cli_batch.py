@@ -1,7 +1,8 @@
 """``gtoattitude batch``: report, telemetry out and back in, calibration scenario, bad input."""
 
 from gtoattitude.cli import main
-from gtoattitude.scenarios.loader import load_scenario
+from gtoattitude.montecarlo.dispersions import parse_dispersions
+from gtoattitude.scenarios.loader import load_scenario, read_toml
 
 
 def test_batch_writes_telemetry_and_calibrated_scenario(tmp_path, capsys):
@@ -13,7 +14,11 @@ def test_batch_writes_telemetry_and_calibrated_scenario(tmp_path, capsys):
     k = float(out.split("k: ")[1].split()[0])
     # the calibrated scenario loads, and its density multiplier is the fitted k (marecs-a-ses has 1.0)
     # (k is printed to 5 decimals)
-    assert abs(load_scenario(str(cal)).values["atmosphere"]["density_multiplier"] - k) < 1e-5
+    calibrated = load_scenario(str(cal))
+    assert abs(calibrated.values["atmosphere"]["density_multiplier"] - k) < 1e-5
+    # and the Monte Carlo layer reads its uncertainty: log-normal, sigma_ln = sigma_k / k
+    spec = parse_dispersions(read_toml(calibrated.text, str(cal))["dispersions"], {"density_multiplier": k})
+    assert dict(spec.scalars)["density_multiplier"].sigma_ln > 0.0
     # the same data read back from the telemetry file give the same solution
     assert main(["batch", "marecs-a-ses", "--seed", "3", "--passes", "2", "--measurements", str(tm)]) == 0
     assert f"k: {k:.5f}" in capsys.readouterr().out
