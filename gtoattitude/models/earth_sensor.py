@@ -428,7 +428,12 @@ class EarthSensorConfig:
 
     @property
     def chord_variance(self) -> float:
-        """Variance of the chord error: 2 (sigma^2 + q^2/12), rad^2 (two independent crossings)."""
+        """Variance of the chord error: 2 (sigma^2 + q^2/12), rad^2 (two independent crossings).
+
+        The rounding part is an average over where the crossings fall on the grid of q: for one
+        fixed chord w the two rounding errors are correlated and give q^2 f (1 - f),
+        f = frac(w/q) (tests/models/test_earth_sensor.py::test_quantised_crossings).
+        """
         return 2.0 * (self.noise_sigma**2 + self.quantization**2 / 12.0)
 
     @property

@@ -289,3 +289,31 @@ def test_scalar_path_equals_the_vectorised_kernel():
     z_miss = -r[0] / np.linalg.norm(r[0])
     assert es.crossing_one(tuple(z_miss), tuple(s[0]), tuple(r[0]), tuple(pole[0]), 60 * DEG, ell.equatorial,
                            ell.polar) is None
+
+
+def test_quantised_crossings():
+    # random geometries: the true crossings and chords fall anywhere on the grid of q (for one
+    # fixed chord w the two rounding errors are correlated: variance q^2 f (1 - f), f = frac(w/q),
+    # whose mean over f is the q^2/6 = 2 q^2/12 of independent crossings)
+    rng = np.random.default_rng(11)
+    m = 20000
+    z, s, r, pole, gamma = _geometries(m, rng)
+    q = 0.1 * DEG
+    cfg = es.EarthSensorConfig("es1", 1.0, noise_sigma=0.02 * DEG, quantization=q)
+    res = es.horizon_crossings(z, s, r, pole, gamma)
+    noise = np.random.default_rng(2).normal(0.0, cfg.noise_sigma, (2, m))
+    p_in = q * np.round((res.phase_in + noise[0]) / q)
+    p_out = q * np.round((res.phase_out + noise[1]) / q)
+    chord = np.mod(p_out - p_in, 2 * math.pi)
+    # both crossings on the grid of q: the chord is a multiple of q (to rounding)
+    steps = chord / q
+    assert np.abs(steps - np.round(steps)).max() < 1e-6
+    # chord error variance 2 (sigma^2 + q^2/12): 4 standard errors of a variance, sqrt(2/m) relative
+    err = chord - res.chord
+    assert err.var() == pytest.approx(cfg.chord_variance, rel=4 * math.sqrt(2 / m))
+    # and the simulation quantises the same way (one geometry: multiples of q)
+    one = es.simulate_earth_sensor(z[:50], s[:50], r[:50], pole[:50], np.zeros(50, bool),
+                                   es.EarthSensorConfig("es1", float(gamma[0]), noise_sigma=0.0, quantization=q),
+                                   rng=np.random.default_rng(3))
+    steps = one.chord[one.has_chord] / q
+    assert np.abs(steps - np.round(steps)).max() < 1e-6
