@@ -14,7 +14,13 @@ Printed, all measured in this one run:
   * 2 local processes: rate, ratio to the baseline, and the time of the full target run;
   * Dask LocalCluster (2 single-threaded workers) against 2 local processes on the same work.
 
-Usage: python scripts/bench_montecarlo.py [--samples 1000000] [--revolutions 20]
+With ``--plan`` (issue 13): ``plan`` of docs/examples/marecs-a-amf.toml with 10^5 samples, the
+manoeuvre (dispersed pulses), the AMF target orbit, a 2 x 2 attitude-determination covariance
+and every budget term (the one-at-a-time runs of 4096 samples, the three burn terms), in-process; target <= 10 s on
+2 cores.  Its baseline, measured in the same run, is the plain Monte Carlo of the same scenario
+(10^5 samples, no manoeuvre, no budget).
+
+Usage: python scripts/bench_montecarlo.py [--samples 1000000] [--revolutions 20] [--plan]
 """
 
 from __future__ import annotations
@@ -90,11 +96,59 @@ def timed(scenario: Path, folder: Path, engine, samples: int, revolutions: int, 
     return seconds
 
 
+#: a determined-attitude covariance (deg^2, East/North) standing in for a filter file in the plan benchmark
+DETERMINATION = """
+[dispersions.initial_attitude]
+distribution = "covariance"
+covariance_deg2 = [[0.0016, -0.0006], [-0.0006, 0.0009]]
+"""
+
+
+def bench_plan(samples: int) -> None:
+    """The issue-13 plan (manoeuvre, AMF, budget terms) against the plain Monte Carlo of the same scenario."""
+    import dataclasses
+
+    import numpy as np
+
+    from gtoattitude.montecarlo.operations import plan_operations
+
+    example = Path(__file__).resolve().parent.parent / "docs" / "examples" / "marecs-a-amf.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        scenario = folder / "plan.toml"
+        text = example.read_text()
+        head, found, rest = text.partition("[dispersions.initial_attitude]\nsigma_deg = 0.02\n")
+        if not found:
+            raise SystemExit(f"{example}: its [dispersions.initial_attitude] table changed; update DETERMINATION")
+        scenario.write_text(head + DETERMINATION + rest)
+        problem, _ = problem_from_scenario(scenario, n_samples=samples, seed=1, chunk_size=65536, block_size=4096)
+        problem = dataclasses.replace(problem, model=problem.model.with_revolutions(3))
+        warm = dataclasses.replace(problem, plan=dataclasses.replace(problem.plan, n_samples=4096))
+        plan_operations(warm, None, folder / "warm.h5", amf_target=(np.radians(1.0), None), sensitivity_samples=512)
+        start = time.perf_counter()
+        run_montecarlo(problem, folder / "base.h5", engine=InProcessEngine())
+        t_base = time.perf_counter() - start
+        start = time.perf_counter()
+        plan = plan_operations(problem, None, folder / "plan.h5", amf_target=(np.radians(1.0), None),
+                               sensitivity_samples=4096)
+        t_plan = time.perf_counter() - start
+    verdict = "meets" if t_plan <= 10.0 else "misses"
+    print(f"plain Monte Carlo : {samples} samples x 3 rev in {t_base:6.2f} s  (baseline)")
+    print(f"plan (issue 13)   : {samples} samples, manoeuvre of {plan.manoeuvre.sequence.n_pulses} dispersed pulses, "
+          f"AMF, {len(plan.sensitivity)} Monte Carlo + {0 if plan.burn is None else 3} burn budget terms in "
+          f"{t_plan:6.2f} s  ({t_plan / t_base:.2f} x baseline): "
+          f"{verdict} the 10 s target")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=1_000_000, help="samples of the target run")
     parser.add_argument("--revolutions", type=int, default=20)
+    parser.add_argument("--plan", action="store_true", help="only the issue-13 plan benchmark (10^5 samples)")
     args = parser.parse_args()
+    if args.plan:
+        bench_plan(100_000 if args.samples == 1_000_000 else args.samples)
+        return
     revs = args.revolutions
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

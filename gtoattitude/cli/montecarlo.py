@@ -72,18 +72,28 @@ def register(subparsers) -> None:
     )
     add_run_options(parser, default_output="mc.h5", default_samples=None)
     parser.add_argument("--revolutions", type=int, help="perigee passes (default: propagation.revolutions)")
+    parser.add_argument("--initial-from", metavar="FILTER_H5", help="start from a filter file's last estimate (axis, "
+                        "2x2 covariance, FMF scale factor), after the perigee passes made before it")
+    parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of --initial-from")
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
     """Run the Monte Carlo and print its summary."""
+    from ..montecarlo.operations import with_scenario_manoeuvre
     from ..montecarlo.propagation import problem_from_scenario
     from ..montecarlo.report import format_run_summary, write_run_plots
     from ..montecarlo.runner import run_montecarlo
 
-    problem, _ = problem_from_scenario(args.scenario, n_samples=args.samples, seed=args.seed,
-                                       chunk_size=args.chunk_size, block_size=args.block_size,
-                                       dispersions_file=args.dispersions, n_revolutions=args.revolutions)
+    problem, firing = problem_from_scenario(args.scenario, n_samples=args.samples, seed=args.seed,
+                                            chunk_size=args.chunk_size, block_size=args.block_size,
+                                            dispersions_file=args.dispersions, n_revolutions=args.revolutions)
+    if args.initial_from:
+        from ..montecarlo.handoff import estimate_from_filter_file, problem_from_estimate
+
+        problem, _ = problem_from_estimate(problem, estimate_from_filter_file(args.initial_from, args.filter_method))
+    else:
+        problem = with_scenario_manoeuvre(problem, firing)  # a [[manoeuvre]] event, if the scenario has one
     with open_engine(args) as engine, progress_bar(args.samples, args.quiet, "montecarlo") as bar:
         path = run_montecarlo(problem, args.output, engine=engine, resume=args.resume, overwrite=args.overwrite,
                               progress=bar.update)

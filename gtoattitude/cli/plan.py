@@ -26,7 +26,13 @@ def register(subparsers) -> None:
                         help="run the Monte Carlo from the scenario's initial attitude (the pre-bias is still reported)")
     parser.add_argument("--sensitivity-samples", type=int, default=4096,
                         help="samples of each one-at-a-time sensitivity run (0: none; default 4096)")
-    parser.add_argument("--report", metavar="FILE", help="also write the text summary to FILE")
+    parser.add_argument("--report", metavar="FILE", help="also write the summary to FILE (FILE.html: the one-page "
+                        "decision sheet, self-contained)")
+    parser.add_argument("--initial-from", metavar="FILTER_H5", help="initial attitude (axis, 2x2 covariance, FMF "
+                        "scale factor) from a filter file: its last estimate before the manoeuvre or firing")
+    parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of --initial-from (default "
+                        "ukf if present)")
+    parser.add_argument("--ccsds", metavar="FILE.xml", help="write the target attitude as a CCSDS APM (XML)")
     parser.set_defaults(func=run)
 
 
@@ -40,12 +46,14 @@ def _firing(args, table: dict) -> dict:
         "epoch": args.firing_epoch if args.firing_epoch or args.firing_apogee is not None else table.get("epoch"),
         "ra": args.target_ra_deg if args.target_ra_deg is not None else table.get("target_ra_deg"),
         "dec": args.target_dec_deg if args.target_dec_deg is not None else table.get("target_dec_deg"),
+        "inclination": table.get("target_inclination_deg"),
     }
     if out["apogee"] is None and out["epoch"] is None:
         raise ValueError("give --firing-apogee N or --firing-epoch UTC (or [firing] apogee in the scenario)")
-    if out["ra"] is None or out["dec"] is None:
-        raise ValueError("give --target-ra-deg and --target-dec-deg (or [firing] target_ra_deg/target_dec_deg)")
-    if not -90.0 <= out["dec"] <= 90.0:
+    if (out["ra"] is None or out["dec"] is None) and out["inclination"] is None:
+        raise ValueError("give --target-ra-deg and --target-dec-deg (or [firing] target_ra_deg/target_dec_deg, "
+                         "or a target orbit [firing] target_inclination_deg)")
+    if out["dec"] is not None and not -90.0 <= out["dec"] <= 90.0:
         raise ValueError(f"--target-dec-deg must be in [-90, 90] deg, got {out['dec']!r}")
     if out["apogee"] is not None and (isinstance(out["apogee"], bool) or not isinstance(out["apogee"], int)
                                       or out["apogee"] < 1):
@@ -60,7 +68,7 @@ def run(args) -> int:
     import numpy as np
 
     from ..models.vectors import unit_from_radec
-    from ..montecarlo.planning import plan_firing
+    from ..montecarlo.operations import firing_extras, plan_operations
     from ..montecarlo.propagation import problem_from_scenario
     from ..montecarlo.report import format_plan, write_plan_plots
 
@@ -83,15 +91,29 @@ def run(args) -> int:
         raise ValueError(f"firing apogee {apogee} is beyond the propagation: scenario {problem.model.label} "
                          f"propagates {problem.model.n_revolutions} revolutions (raise propagation.revolutions)")
     problem = dataclasses.replace(problem, model=problem.model.with_revolutions(apogee))
-    target = unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
+    target = None if firing["ra"] is None else unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
+    amf, limits = firing_extras(table)
+    html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
+    for path in (args.report if html else None, args.ccsds):
+        if path and Path(path).exists() and not args.overwrite:
+            raise FileExistsError(f"{path} exists (use --overwrite to replace it)")
     with open_engine(args) as engine, progress_bar(args.samples, args.quiet, "plan") as bar:
-        plan = plan_firing(problem, target, args.output, engine=engine, apply_prebias=not args.no_prebias,
-                           sensitivity_samples=args.sensitivity_samples, resume=args.resume,
-                           overwrite=args.overwrite, progress=bar.update)
+        plan = plan_operations(problem, target, args.output, estimate_file=args.initial_from,
+                               filter_method=args.filter_method, amf_target=amf, sun_aspect_limits=limits,
+                               engine=engine, apply_prebias=not args.no_prebias, sensitivity_samples=args.sensitivity_samples,
+                               resume=args.resume, overwrite=args.overwrite, progress=bar.update)
         description = engine.description
     plots = write_plan_plots(plan, args.plots) if args.plots else None
     text = format_plan(plan, engine=description, plots=plots)
-    if args.report:
+    if html:
+        from ..montecarlo.decision_sheet import write_decision_sheet
+
+        write_decision_sheet(plan, args.report)
+    elif args.report:
         Path(args.report).write_text(text, encoding="utf-8")
+    if args.ccsds:
+        from ..outputs.ccsds_apm import write_target_apm
+
+        write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, object_name=plan.scenario)
     print(text, end="")
     return 0

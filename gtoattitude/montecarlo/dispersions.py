@@ -13,7 +13,9 @@ Two entries are not scalar distributions:
 
 * ``initial_attitude`` -- a 2-D angular error of the initial spin axis about its nominal
   direction, in the tangent plane: ``distribution = "normal"`` with ``sigma_deg`` per axis
-  (circular Gaussian), or ``"uniform"`` over a disc of radius ``max_deg``;
+  (circular Gaussian), ``"uniform"`` over a disc of radius ``max_deg``, or ``"covariance"``
+  with ``covariance_deg2 = [[P_EE, P_EN], [P_NE, P_NN]]`` in the East/North basis at the
+  nominal axis (an attitude-determination covariance);
 * ``density_variability`` -- the pass-to-pass log-normal density variability of the
   perigee density (``sigma_ln``, and ``correlation`` between consecutive passes), drawn by
   the propagator at every perigee pass.
@@ -219,39 +221,86 @@ class AttitudeError:
 
     Parameters
     ----------
-    distribution : {"normal", "uniform"}
+    distribution : {"normal", "uniform", "covariance"}
         ``"normal"``: circular Gaussian with standard deviation ``sigma`` (rad) per axis, so
         the error angle is Rayleigh distributed.  ``"uniform"``: uniform over a disc of
-        radius ``max_angle`` (rad).
+        radius ``max_angle`` (rad).  ``"covariance"``: zero-mean Gaussian with the full 2 x 2
+        ``covariance`` (rad^2) in the (East, North) basis of ``estimation.tangent_plane`` at
+        the nominal axis (an attitude-determination result, ``montecarlo.handoff``).
     sigma : float, rad, >= 0
     max_angle : float, rad, in (0, pi/2]; only for ``"uniform"``.
+    covariance : tuple of two (float, float) rows, rad^2; only for ``"covariance"``:
+        symmetric positive semi-definite.
     """
 
     distribution: str
     sigma: float = 0.0
     max_angle: float = 0.0
+    covariance: tuple | None = None
 
     def __post_init__(self):
-        choice("initial_attitude.distribution", self.distribution, ("normal", "uniform"))
+        choice("initial_attitude.distribution", self.distribution, ATTITUDE_KINDS)
         non_negative("initial_attitude.sigma_deg", np.degrees(self.sigma))
         if self.distribution == "uniform":
             in_range("initial_attitude.max_deg", np.degrees(self.max_angle), 0.0, 90.0, low_inclusive=False)
+        if self.distribution == "covariance":
+            object.__setattr__(self, "covariance", _covariance_rows(self.covariance))
+
+    @property
+    def covariance_matrix(self) -> np.ndarray:
+        """The (East, North) covariance, rad^2, shape (2, 2), of every kind."""
+        if self.distribution == "covariance":
+            return np.array(self.covariance, dtype=float)
+        return np.eye(2) * self.std**2
 
     @property
     def std(self) -> float:
-        """Standard deviation per tangent-plane axis, rad."""
+        """Standard deviation per tangent-plane axis, rad (RMS of the two for ``"covariance"``)."""
         if self.distribution == "normal":
             return float(self.sigma)
+        if self.distribution == "covariance":
+            return float(np.sqrt(0.5 * np.trace(np.array(self.covariance))))
         return float(self.max_angle / 2.0)
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Offsets (east, north) in the tangent plane, shape (n, 2), rad."""
         if self.distribution == "normal":
             return self.sigma * rng.standard_normal((n, 2))
+        if self.distribution == "covariance":
+            # d = g S^T with S S^T = P from the eigen-decomposition (P may be singular)
+            vals, vecs = np.linalg.eigh(np.array(self.covariance))
+            root = vecs * np.sqrt(np.maximum(vals, 0.0))
+            return rng.standard_normal((n, 2)) @ root.T
         u = rng.random((n, 2))
         radius = self.max_angle * np.sqrt(u[:, 0])
         phase = 2.0 * np.pi * u[:, 1]
         return np.stack([radius * np.cos(phase), radius * np.sin(phase)], axis=-1)
+
+
+ATTITUDE_KINDS = ("normal", "uniform", "covariance")
+
+#: Relative asymmetry |P_12 - P_21| / max|P| and negative eigenvalue -lambda_min / max|P| of an
+#: attitude covariance accepted as round-off of a filter's output.
+COVARIANCE_ROUNDOFF = 1e-9
+
+
+def _covariance_rows(value) -> tuple:
+    """``value`` as ((P11, P12), (P21, P22)) floats after checking it is a symmetric PSD 2 x 2 matrix."""
+    where = "initial_attitude.covariance"
+    try:
+        p = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where} must be a 2 x 2 matrix of numbers, got {value!r}") from None
+    if p.shape != (2, 2) or not np.isfinite(p).all():
+        raise ValueError(f"{where} must be a finite 2 x 2 matrix, got {value!r}")
+    scale = max(float(np.abs(p).max()), 1e-300)
+    if abs(p[0, 1] - p[1, 0]) > COVARIANCE_ROUNDOFF * scale:
+        raise ValueError(f"{where} must be symmetric, got off-diagonal {p[0, 1]!r} and {p[1, 0]!r}")
+    p = 0.5 * (p + p.T)
+    low = float(np.linalg.eigvalsh(p)[0])
+    if low < -COVARIANCE_ROUNDOFF * scale:
+        raise ValueError(f"{where} must be positive semi-definite, got the eigenvalue {low!r}")
+    return tuple(tuple(float(x) for x in row) for row in p)
 
 
 @dataclass(frozen=True, slots=True)
@@ -361,8 +410,11 @@ def _or(value, default):
 
 
 def _attitude(table: Mapping) -> AttitudeError:
-    if table.get("distribution", "normal") == "normal":
+    kind = table.get("distribution", "normal")
+    if kind == "normal":
         return AttitudeError("normal", sigma=float(np.radians(table["sigma_deg"])))
+    if kind == "covariance":
+        return AttitudeError("covariance", covariance=np.radians(1.0) ** 2 * np.array(table["covariance_deg2"]))
     return AttitudeError("uniform", max_angle=float(np.radians(table["max_deg"])))
 
 
@@ -417,6 +469,9 @@ def parse_dispersions(table: Mapping | None, nominal: Mapping[str, float], where
             raise ValueError(f"{where(f'dispersions.{name}')}: {exc}") from None
         _check_support(name, dist, where)
         scalars.append((name, dist))
-    attitude = _attitude(table[ATTITUDE_INPUT]) if ATTITUDE_INPUT in table else None
+    try:
+        attitude = _attitude(table[ATTITUDE_INPUT]) if ATTITUDE_INPUT in table else None
+    except ValueError as exc:
+        raise ValueError(f"{where(f'dispersions.{ATTITUDE_INPUT}')}: {exc}") from None
     variability = _variability(table[VARIABILITY_INPUT]) if VARIABILITY_INPUT in table else None
     return DispersionSpec(scalars=tuple(scalars), attitude=attitude, variability=variability)

@@ -337,6 +337,18 @@ class FiringPlan:
     n_samples, seed : int
     output : str
         The Monte Carlo file.
+    manoeuvre : ManoeuvrePlan or None
+        The reorientation flown before the firing (``montecarlo.manoeuvre``), if any.
+    amf : AmfConsequence or None
+        The apogee-motor burn and its Delta v penalty (``montecarlo.operations``), if any.
+    firing_epoch : numpy.datetime64 or None
+        UTC epoch of the firing apogee (nominal orbit), filled in by ``montecarlo.operations``.
+    conditions : FiringConditions or None
+        Sun aspect and eclipse at ignition (``montecarlo.operations``).
+    estimate : AttitudeEstimate or None
+        The attitude determination the plan started from (``montecarlo.handoff``).
+    burn : BurnBudget or None
+        The Delta v pointing at ignition with the burn-phase terms (``montecarlo.operations``).
     """
 
     scenario: str
@@ -352,11 +364,17 @@ class FiringPlan:
     n_samples: int
     seed: int
     output: str
+    manoeuvre: object = None
+    amf: object = None
+    firing_epoch: object = None
+    conditions: object = None
+    estimate: object = None
+    burn: object = None
 
 
 def plan_firing(problem: MonteCarloProblem, target, output, *, engine=None, apply_prebias: bool = True,
                 sensitivity_samples: int = 4096, resume: bool = False, overwrite: bool = False,
-                progress=None) -> FiringPlan:
+                progress=None, prebias: PreBias | None = None) -> FiringPlan:
     """Pre-bias, Monte Carlo at the firing apogee, statistics and sensitivity.
 
     Parameters
@@ -376,10 +394,15 @@ def plan_firing(problem: MonteCarloProblem, target, output, *, engine=None, appl
         Samples per one-at-a-time run (0: no sensitivity table).
     resume, overwrite, progress
         As ``runner.run_montecarlo``.
+    prebias : PreBias, optional
+        A pre-bias solved elsewhere (the manoeuvre target of ``montecarlo.manoeuvre``): it
+        is reported, and the model is run as given.
     """
     model = problem.model
-    prebias = solve_prebias(lambda z0: deterministic_final_axes(model, z0), target, model.initial_axis)
-    if apply_prebias:
+    solved_elsewhere = prebias is not None
+    if not solved_elsewhere:
+        prebias = solve_prebias(lambda z0: deterministic_final_axes(model, z0), target, model.initial_axis)
+    if apply_prebias and not solved_elsewhere:
         problem = dataclasses.replace(problem, model=model.with_initial_axis(prebias.initial_axis))
     path = run_montecarlo(problem, output, engine=engine, resume=resume, overwrite=overwrite, progress=progress)
     arrays = read_datasets(path)
@@ -393,7 +416,7 @@ def plan_firing(problem: MonteCarloProblem, target, output, *, engine=None, appl
                            n_samples=int(sensitivity_samples), engine=engine)
     return FiringPlan(
         scenario=model.label, firing_apogee=int(model.n_revolutions), target=unit_vectors("target", target),
-        prebias=prebias, prebias_applied=apply_prebias, stats=stats, cone_99=quantiles[0.99],
+        prebias=prebias, prebias_applied=apply_prebias or solved_elsewhere, stats=stats, cone_99=quantiles[0.99],
         miss_quantiles=quantiles, attitude_change={"mean": float(change.mean()), "q99": float(np.quantile(change, 0.99))},
         sensitivity=rows, n_samples=problem.plan.n_samples, seed=int(problem.seed), output=str(path),
     )

@@ -46,9 +46,10 @@ from ..models.generic_torque import TorqueCoefficients
 from ..models.geometry import Box
 from ..models.variability import DensityVariability
 from ..models.vectors import angle_between
-from ..propagator.orbit import KeplerElements
+from ..propagator.j2 import mean_to_osculating, propagate_mean_elements, secular_rates
+from ..propagator.orbit import KeplerElements, mean_motion, propagate_kepler, state_vectors
 from ..propagator.revolutions import propagate_ensemble
-from ..propagator.state import EnsembleState
+from ..propagator.state import ACTIVE, EnsembleState
 from ..scenarios.build import ScenarioSetup, build_setup
 from ..scenarios.loader import Scenario, load_scenario, load_tables, locator
 from .sampling import ATTITUDE_OFFSET, apply_attitude_offset
@@ -222,6 +223,55 @@ class ScenarioEnsembleModel:
         change = angle_between(z0, z_final)
         return {"z_initial": z0, "z_final": z_final, "attitude_change": change, "path_length": path, "status": status}
 
+    def apogee_state(self, n_passes: int) -> tuple[np.datetime64, np.ndarray, np.ndarray, KeplerElements]:
+        """Nominal osculating state at the apogee after ``n_passes`` perigee passes (no variability).
+
+        Returns
+        -------
+        (epoch, r, v, mean_elements)
+            UTC epoch of the apogee, EME2000 position (3,) m and velocity (3,) m/s of the
+            osculating two-body reading of the J2 mean elements there, and the mean elements
+            (shape ()) at the perigee of pass ``n_passes`` (for 0: the setup's, and the apogee
+            is the next one after the setup's epoch).
+        """
+        if isinstance(n_passes, bool) or not isinstance(n_passes, (int, np.integer)) or n_passes < 0:
+            raise ValueError(f"apogee must be an integer >= 0 (the apogee after that many perigee passes), got {n_passes!r}")
+        model = dataclasses.replace(self.setup.model, variability=None)
+        perigee = self.setup.elements
+        if n_passes > 0:
+            history = propagate_ensemble(self.setup.initial_state(1), model, n_revolutions=int(n_passes),
+                                         rng=np.random.default_rng(0), end_epoch=self.setup.end_epoch,
+                                         record=("status",))
+            if history.final.status[0] != ACTIVE:
+                raise ValueError(f"the nominal orbit does not make {n_passes} perigee passes (status "
+                                 f"{int(history.final.status[0])})")
+            perigee = history.final.elements[0]
+        if model.j2:
+            m_rate = secular_rates(perigee.a, perigee.e, perigee.i, mu=model.mu)[2]
+            apogee = mean_to_osculating(propagate_mean_elements(perigee, np.mod(np.pi - perigee.mean_anomaly, 2 * np.pi) / m_rate,
+                                                                mu=model.mu))
+        else:
+            apogee = propagate_kepler(perigee, np.mod(np.pi - perigee.mean_anomaly, 2 * np.pi) / mean_motion(perigee.a, model.mu),
+                                      mu=model.mu)
+        r, v = state_vectors(apogee.with_(element_type="osculating"), mu=model.mu)
+        return np.datetime64(apogee.epoch, "ns"), r, v, perigee
+
+    def after_passes(self, n_passes: int) -> ScenarioEnsembleModel:
+        """This model restarted after ``n_passes`` nominal passes, propagating the remaining ones.
+
+        The setup's mean elements become the nominal ones at the perigee of pass ``n_passes``
+        (the next pass is pass ``n_passes + 1``); orbit dispersions then apply to these
+        elements, and the AR(1) density variability restarts from its stationary law.
+        """
+        if n_passes == 0:
+            return self
+        if n_passes > self.n_revolutions:
+            raise ValueError(f"cannot restart after {n_passes} passes: the model propagates {self.n_revolutions}")
+        _, _, _, perigee = self.apogee_state(n_passes)
+        setup = dataclasses.replace(self.setup, elements=perigee)
+        return dataclasses.replace(self, setup=setup, n_revolutions=self.n_revolutions - int(n_passes),
+                                   label=f"{self.label} after pass {n_passes}")
+
     def passes_before(self, epoch) -> int:
         """Perigee passes of the nominal orbit strictly before ``epoch`` (a firing epoch)."""
         epoch = np.datetime64(epoch, "ns")
@@ -234,6 +284,10 @@ class ScenarioEnsembleModel:
         history = propagate_ensemble(self.setup.initial_state(1), model, n_revolutions=bound,
                                      rng=np.random.default_rng(0), end_epoch=epoch, record=("status",))
         return int(history.final.passes[0])
+
+
+#: Line that separates a scenario's own text from an appended ``--dispersions`` file in the run's scenario text.
+DISPERSIONS_MARKER = "\n# --dispersions "
 
 
 def load_montecarlo_scenario(name_or_path, *, dispersions_file=None) -> tuple[Scenario, dict, dict, object]:
@@ -262,7 +316,7 @@ def load_montecarlo_scenario(name_or_path, *, dispersions_file=None) -> tuple[Sc
         dispersions = load_tables(path, ("dispersions",)).get("dispersions", {})
         extra = path.read_text(encoding="utf-8")
         where = locator(extra, str(path))
-        scenario = dataclasses.replace(scenario, text=scenario.text + "\n# --dispersions " + str(path) + "\n" + extra)
+        scenario = dataclasses.replace(scenario, text=scenario.text + DISPERSIONS_MARKER + str(path) + "\n" + extra)
     return scenario, dispersions, scenario.values["firing"], where
 
 

@@ -12,8 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..estimation.tangent_plane import log_map
 from ..outputs.montecarlo_hdf5 import read_attributes, read_datasets
 from ..outputs.montecarlo_plots import plot_attitude_change_histogram, plot_firing_scatter, plot_sensitivity
+from ..propagator.reorientation import endpoint_covariance, path_direction_at_end
 from ..propagator.state import ACTIVE, STATUS
 from ..models.vectors import angle_between, radec_from_unit
 from .planning import AttitudeStatistics, FiringPlan, attitude_statistics, dispersion_ellipse
@@ -76,6 +78,7 @@ def format_plan(plan: FiringPlan, *, engine: str = "in-process", plots: dict | N
         f"99 % {_deg(plan.attitude_change['q99'])}",
         f"  members used {stats.n_used}, excluded (re-entered or stopped early) {stats.n_failed}",
     ]
+    lines += _operations_lines(plan) + _budget_lines(plan)
     if plan.sensitivity:
         lines += ["", "Sensitivity (variance share with only that input dispersed; Spearman rho with the",
                   "major / minor axis of the full ensemble)",
@@ -88,6 +91,131 @@ def format_plan(plan: FiringPlan, *, engine: str = "in-process", plots: dict | N
     if plots:
         lines += ["", "Plots: " + ", ".join(f"{name} {path}" for name, path in plots.items())]
     return "\n".join(lines) + "\n"
+
+
+def utc_text(epoch) -> str:
+    """``epoch`` as "YYYY-MM-DDTHH:MM:SS UTC"."""
+    return f"{np.datetime_as_string(np.datetime64(epoch, 's'))} UTC"
+
+
+def radec_text(z) -> str:
+    """"RA 359.1388 deg, Dec -9.8255 deg" of a unit vector."""
+    ra, dec = radec_from_unit(z)
+    return f"RA {round(float(np.degrees(ra)), 4) % 360.0:.4f} deg, Dec {np.degrees(dec):+.4f} deg"
+
+
+def _manoeuvre_lines(m) -> list[str]:
+    """The pulse sequence and the checks along it of a ``ManoeuvrePlan``."""
+    seq, ch = m.sequence, m.checks
+    phases = f"{np.degrees(seq.phases[0]) % 360:.2f}" + (
+        "" if seq.path == "rhumb" else f"..{np.degrees(seq.phases[-1]) % 360:.2f}")
+    return [f"Reorientation manoeuvre at apogee {m.event.apogee} (start {utc_text(m.epoch)})",
+            f"  from predicted axis     {_radec(m.predicted_start)}",
+            f"  to target (pre-biased)  {_radec(m.target)}",
+            f"  path {seq.path}: length {_deg(seq.length)}, {seq.n_pulses} pulses of {seq.pulse_width * 1e3:.1f} ms "
+            f"({_deg(seq.delta)} each), firing phase {phases} deg from the Sun pulse",
+            f"  duration {seq.duration:.1f} s, propellant {seq.propellant * 1e3:.1f} g; planned end misses the "
+            f"target by {_deg(m.planned_miss)}",
+            f"  Sun aspect along the path {np.degrees(ch.sun_aspect.min()):.2f}..{np.degrees(ch.sun_aspect.max()):.2f} deg "
+            f"(allowed {np.degrees(m.event.sun_aspect_limits[0]):.0f}..{np.degrees(m.event.sun_aspect_limits[1]):.0f}), "
+            f"Earth aspect {np.degrees(ch.earth_aspect.min()):.2f}..{np.degrees(ch.earth_aspect.max()):.2f} deg",
+            f"  violations: Sun aspect {int(ch.sun_violation.sum())}, Earth sensor blind {int(ch.earth_violation.sum())}, "
+            f"eclipse {int(ch.eclipse.sum())} of {len(ch.eclipse)} points"]
+
+
+def format_manoeuvre(m, *, prebias=None, ends=None) -> str:
+    """Text summary of ``gtoattitude manoeuvre``: sequence, checks, execution-error dispersion of the end axis."""
+    lines = [f"gtoattitude manoeuvre: scenario {m.model.label}", "=" * 78] + _manoeuvre_lines(m)
+    if prebias is not None:
+        lines += [f"  the target is the pre-bias for the firing target: its nominal drift to firing misses by "
+                  f"{np.degrees(prebias.miss):.2e} deg"]
+    if ends is not None:
+        seq = m.sequence
+        along = path_direction_at_end(seq)
+        basis = np.stack([along, np.cross(seq.axes[-1], along)], axis=-1)
+        d = log_map(seq.axes[-1], basis, ends)
+        cov = endpoint_covariance(seq, m.event.thrusters, m.event.errors)
+        sd, sa = np.degrees(np.sqrt(np.var(d, axis=0))), np.degrees(np.sqrt(np.diag(cov)))
+        radius = np.degrees(np.quantile(np.hypot(d[:, 0], d[:, 1]), 0.99))
+        lines += ["", f"Execution errors ({len(ends)} dispersed sequences; linear analysis in brackets)",
+                  f"  1-sigma along the path {sd[0]:.4f} deg [{sa[0]:.4f}], across {sd[1]:.4f} deg [{sa[1]:.4f}]",
+                  f"  99 % of the end axes within {radius:.4f} deg of the planned end"]
+    return "\n".join(lines) + "\n"
+
+
+def budget_rows(plan: FiringPlan) -> tuple[tuple, float, float]:
+    """Pointing budget at ignition: ((term, 1-sigma RMS angle rad, share), ...), RSS rad, total RMS rad.
+
+    Monte Carlo terms: the one-at-a-time runs, sqrt(share x variance of the spin axes).  Burn
+    terms (``plan.burn``): 2 sigma^2 |gain|^2 of ``propagator/spinning_burn.py``.  Shares are of
+    the total variance at ignition (the spin axes plus the burn terms when present).
+    """
+    mc_total = plan.stats.total_variance
+    rows = [(r.name, float(np.sqrt(r.variance_fraction * mc_total)), r.variance_fraction * mc_total)
+            for r in plan.sensitivity]
+    total = mc_total
+    if plan.burn is not None:
+        rows += [(name, float(np.sqrt(2.0) * sigma), 2.0 * sigma**2) for name, sigma in plan.burn.terms.sigmas().items()]
+        total = plan.burn.stats.total_variance
+    rows = sorted(rows, key=lambda r: -r[2])
+    rss = float(np.sqrt(sum(r[2] for r in rows)))
+    return tuple((n, s, v / total if total > 0 else 0.0) for n, s, v in rows), rss, float(np.sqrt(total))
+
+
+def _budget_lines(plan: FiringPlan) -> list[str]:
+    """The pointing budget table: term, 1 sigma, share, RSS vs the Monte Carlo, and the Delta v consequence."""
+    if not plan.sensitivity and plan.burn is None:
+        return []
+    rows, rss, total = budget_rows(plan)
+    dv = None if plan.amf is None else plan.amf.burn.delta_v_norm
+    what = "spin axes of the Monte Carlo" + (" + burn terms" if plan.burn is not None else "")
+    lines = ["", f"Pointing budget at ignition ({what}; 1 sigma = RMS angle with only that term dispersed)",
+             f"  {'term':24s} {'1 sigma deg':>12s} {'share':>8s}" + ("" if dv is None else f" {'dv m/s':>8s}")]
+    # dv consequence of a pointing error theta with the motor's fixed |dv|: the chord 2 |dv| sin(theta / 2)
+    lines += [f"  {n:24s} {np.degrees(s):12.5f} {sh:8.1%}" + ("" if dv is None else f" {2 * dv * np.sin(s / 2):8.2f}")
+              for n, s, sh in rows]
+    lines += [f"  {'RSS of the terms':24s} {np.degrees(rss):12.5f}",
+              f"  {'Monte Carlo, all terms':24s} {np.degrees(total):12.5f} {1.0:8.1%}"
+              + ("" if dv is None else f" {2 * dv * np.sin(total / 2):8.2f}")]
+    b = plan.burn
+    if b is not None:
+        lines += [f"  99 % cone of the dv direction {_deg(b.cone_99)}; burn terms sampled / analytic: " + ", ".join(
+            f"{n} {b.sampled[n] / (np.sqrt(2.0) * s):.3f}" for n, s in b.terms.sigmas().items() if s > 0)]
+    return lines
+
+
+def _operations_lines(plan: FiringPlan) -> list[str]:
+    """Manoeuvre, AMF burn and firing conditions of a plan (empty when absent)."""
+    lines = []
+    e = plan.estimate
+    if e is not None:
+        major = np.sqrt(np.linalg.eigvalsh(e.covariance)[1])
+        k = "" if e.scale_factor is None else f"; FMF scale factor {e.scale_factor:.4f} +- {e.scale_factor_sigma:.4f}"
+        lines += ["", f"Initial attitude from    {e.source}",
+                  f"  determined axis {_radec(e.spin_axis)}, 1-sigma major {_deg(major)}{k}"]
+    if plan.firing_epoch is not None:
+        lines += ["", f"Firing apogee epoch      {utc_text(plan.firing_epoch)}"]
+    c = plan.conditions
+    if c is not None:
+        flags = ", ".join(c.violations) or "none"
+        lines.append(f"  at ignition: Sun aspect {np.degrees(c.sun_aspect):.2f} deg (allowed "
+                     f"{np.degrees(c.sun_aspect_limits[0]):.0f}..{np.degrees(c.sun_aspect_limits[1]):.0f}), "
+                     f"eclipse {'yes' if c.eclipse else 'no'}; violations: {flags}")
+    if plan.manoeuvre is not None:
+        lines += [""] + _manoeuvre_lines(plan.manoeuvre)
+    a = plan.amf
+    if a is not None:
+        b = a.burn
+        lines += ["", "Apogee-motor burn (impulsive, osculating state at the firing apogee)",
+                  f"  target orbit            circular r = {np.linalg.norm(a.position) / 1e3:.1f} km, inclination "
+                  f"{np.degrees(b.inclination):.4f} deg, node {np.degrees(b.raan):.4f} deg",
+                  f"  ideal thrust axis       {_radec(b.thrust_direction)}, |dv| {b.delta_v_norm:.2f} m/s",
+                  "  dv penalty of the predicted pointing: "
+                  + ", ".join(f"{q:.0%} {v:.2f} m/s" for q, v in a.penalty.items()),
+                  "  inclination error: " + ", ".join(f"{q:.0%} {np.degrees(v):.4f} deg" for q, v in a.inclination_error.items()),
+                  f"  drift rate after the burn {np.degrees(a.drift_rate_mean) * 86400:+.3f} "
+                  f"+- {np.degrees(a.drift_rate_std) * 86400:.3f} deg/day (1 sigma)"]
+    return lines
 
 
 def _ellipses_deg(stats: AttitudeStatistics) -> dict:

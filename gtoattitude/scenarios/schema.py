@@ -15,7 +15,7 @@ allowed.  The layers above read their tables from ``Scenario.values`` and never 
 Declaring a table or a key
 --------------------------
 * A key: ``Key(name, kind, doc, default, unit, low, high, ...)`` (``_f(...)`` for a float);
-  ``kind`` is "float", "int", "str", "bool", "datetime", "floats" or "windows";
+  ``kind`` is "float", "int", "str", "bool", "datetime", "floats", "windows" or "matrix2";
   ``default=REQUIRED`` makes it mandatory, ``None`` optional without a value.
 * A table: ``Section(name, doc, keys, optional=True, ...)`` appended to one of the tuples above.
   Keys that depend on a choice: ``selector="type", variants={"box": (...), ...}``.
@@ -52,7 +52,8 @@ class Key:
 
     ``kind`` is one of "float", "int", "str", "bool", "datetime", "floats" (a non-empty list
     of numbers), "windows" (a non-empty list of sorted, non-overlapping ``[start, end]``
-    pairs).  ``low``/``high`` bound numbers (and every element of "floats" and "windows").
+    pairs), "matrix2" (a 2 x 2 list of numbers, ``[[a, b], [c, d]]``).  ``low``/``high`` bound
+    numbers (and every element of "floats", "windows" and "matrix2").
     ``from_entry`` (keys of an ``entry`` shape only): "unit" takes the unit of the entry chosen;
     "bounds" also intersects the key's bounds with the entry's (a dispersion's ``low`` lies in
     its input's domain).
@@ -80,7 +81,7 @@ class Key:
         """
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
-        numeric = self.kind in ("float", "int", "floats", "windows")
+        numeric = self.kind in ("float", "int", "floats", "windows", "matrix2")
         own = "any" if math.isinf(self.low) and math.isinf(self.high) else interval_text(
             self.low, self.high, low_inclusive=self.low_inclusive, high_inclusive=self.high_inclusive)
         if self.from_entry == "bounds":
@@ -546,12 +547,16 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
             Section(
                 "initial_attitude",
                 "2-D angular error of the initial spin axis about its nominal direction, in the tangent plane.",
-                (Key("distribution", "str", "Circular Gaussian, or uniform over a disc.", "normal",
-                     choices=("normal", "uniform")),),
+                (Key("distribution", "str", "Circular Gaussian, uniform over a disc, or a Gaussian of full "
+                     "covariance (an attitude-determination result).", "normal",
+                     choices=("normal", "uniform", "covariance")),),
                 selector="distribution",
                 variants={
                     "normal": (_f("sigma_deg", "1-sigma error per tangent-plane axis.", REQUIRED, "deg", 0.0, 90.0),),
                     "uniform": (_f("max_deg", "Radius of the disc.", REQUIRED, "deg", **_POS, high=90.0),),
+                    "covariance": (Key("covariance_deg2", "matrix2", "Covariance [[P_EE, P_EN], [P_NE, P_NN]] in the "
+                                       "East/North basis at the nominal axis; symmetric, positive semi-definite.",
+                                       REQUIRED, "deg^2"),),
                 },
             ),
             Section(
@@ -574,9 +579,60 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
                 None),
             _f("target_ra_deg", "Target right ascension of the spin axis (EME2000).", None, "deg", 0.0, 360.0),
             _f("target_dec_deg", "Target declination of the spin axis (EME2000).", None, "deg", -90.0, 90.0),
+            _f("target_inclination_deg", "Target orbit of the apogee-motor burn: circular at the apogee radius with "
+               "this inclination (the target axis is then the ideal thrust direction unless RA/Dec are given; "
+               "propagator/amf_targeting.py).", None, "deg", 0.0, 180.0),
+            _f("target_raan_deg", "Node of the target orbit (default: the plane needing the smaller burn).", None,
+               "deg", -360.0, 360.0),
+            _f("sun_aspect_min_deg", "Lowest allowed Sun aspect of the axis at ignition.", None, "deg", 0.0, 180.0),
+            _f("sun_aspect_max_deg", "Highest allowed Sun aspect of the axis at ignition.", None, "deg", 0.0, 180.0),
         ),
         optional=True,
-        rules=(Exclusive(("apogee", "epoch")), Together(("target_ra_deg", "target_dec_deg"))),
+        rules=(Exclusive(("apogee", "epoch")), Together(("target_ra_deg", "target_dec_deg")),
+               Ordered("sun_aspect_min_deg", "sun_aspect_max_deg")),
+    ),
+    Section(
+        "manoeuvre",
+        "A reorientation of the spin axis by axial-thruster pulses at an apogee before the firing "
+        "(montecarlo/manoeuvre.py, docs/design/firing-chain.md); used by `plan`, `manoeuvre` and `montecarlo`. "
+        "At most one.",
+        (
+            Key("apogee", "int", "Apogee of the manoeuvre: after this many perigee passes.", REQUIRED, "-", 1,
+                1_000_000),
+            _f("thrust_N", "Axial thrust of the pulsed thruster.", REQUIRED, "N", **_POS),
+            _f("lever_arm_m", "Distance of the thrust line from the spin axis.", REQUIRED, "m", **_POS),
+            _f("isp_s", "Specific impulse.", REQUIRED, "s", **_POS),
+            Key("path", "str", "Rhumb line (constant firing phase from the Sun pulse) or great circle.", "rhumb",
+                choices=("rhumb", "great-circle")),
+            _f("max_pulse_deg", "Longest pulse, as a spin angle.", 60.0, "deg", 0.0, 180.0, lo_inc=False),
+            _f("thrust_bias_sigma", "1-sigma relative thrust error common to all pulses.", 0.0, "-", 0.0),
+            _f("thrust_sigma", "1-sigma relative thrust error of each pulse.", 0.0, "-", 0.0),
+            _f("phase_sigma_deg", "1-sigma firing-phase error of each pulse.", 0.0, "deg", 0.0),
+            _f("width_sigma", "1-sigma relative pulse-width error of each pulse.", 0.0, "-", 0.0),
+            _f("sun_aspect_min_deg", "Lowest allowed Sun aspect along the path.", 0.0, "deg", 0.0, 180.0),
+            _f("sun_aspect_max_deg", "Highest allowed Sun aspect along the path.", 180.0, "deg", 0.0, 180.0),
+            _f("earth_sensor_mount_deg", "Angle of the Earth sensor's line of sight from the spin axis "
+               "(none: no Earth-sensor check).", None, "deg", 0.0, 180.0, lo_inc=False, hi_inc=False),
+        ),
+        optional=True,
+        array=True,
+        rules=(Ordered("sun_aspect_min_deg", "sun_aspect_max_deg"),),
+    ),
+    Section(
+        "burn",
+        "The apogee motor's burn-phase pointing errors, terms of the pointing budget at ignition "
+        "(montecarlo/burn_budget.py, propagator/spinning_burn.py).",
+        (
+            _f("thrust_N", "Apogee-motor thrust.", REQUIRED, "N", **_POS),
+            _f("duration_s", "Burn duration.", REQUIRED, "s", **_POS),
+            _f("nozzle_arm_m", "Distance from the centre of mass to the nozzle throat along -z.", REQUIRED, "m",
+               **_POS),
+            _f("transverse_inertia_kg_m2", "Transverse moment of inertia.", REQUIRED, "kg m^2", **_POS),
+            _f("misalignment_sigma_deg", "1-sigma thrust misalignment per transverse axis.", 0.0, "deg", 0.0),
+            _f("com_offset_sigma_mm", "1-sigma lateral centre-of-mass offset per axis.", 0.0, "mm", 0.0),
+            _f("nutation_sigma_deg", "1-sigma residual nutation at ignition per axis.", 0.0, "deg", 0.0),
+        ),
+        optional=True,
     ),
 )
 
@@ -607,6 +663,11 @@ def _check_value(key: Key, value, where):
         return [_check_number(key, v, f"{where}[{n}]", float) for n, v in enumerate(value)]
     if kind == "windows":
         return _check_windows(key, value, where)
+    if kind == "matrix2":
+        if not (isinstance(value, list) and len(value) == 2 and all(isinstance(r, list) and len(r) == 2 for r in value)):
+            raise ScenarioError(f"{where}: must be a 2 x 2 matrix [[a, b], [c, d]], got {value!r}")
+        return [[_check_number(key, v, f"{where}[{i}][{j}]", float) for j, v in enumerate(row)]
+                for i, row in enumerate(value)]
     return _check_number(key, value, where, int if kind == "int" else float)
 
 

@@ -1,0 +1,119 @@
+"""The firing decision sheet of ``gtoattitude plan --report plan.html``: a plan's numbers as one page.
+
+Sections: UTC timeline, target and pre-bias, the attitude determination used, the manoeuvre,
+the pointing budget at ignition, the AMF burn and its Delta v consequence, constraint checks,
+and the scatter/ellipse plot.  Degrees and UTC here (an edge); the page itself is rendered by
+``outputs.decision_sheet``.
+
+The pointing budget (``report.budget_rows``) lists every dispersed term with its 1-sigma RMS
+angle, its share, their root sum square and the full Monte Carlo's RMS; the terms add in
+quadrature when the map is linear, and the sheet shows how far they do.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..outputs.decision_sheet import Section, Sheet, write_sheet
+from ..models.vectors import angle_between
+from .planning import FiringPlan
+from .report import budget_rows, radec_text, utc_text, write_plan_plots
+
+
+def _check(bad: bool) -> str:
+    return "violated" if bad else "ok"
+
+
+def build_sheet(plan: FiringPlan, images: tuple = ()) -> Sheet:
+    """The sheet of ``plan`` (plain data for ``outputs.decision_sheet.render``)."""
+    pb, stats = plan.prebias, plan.stats
+    timeline = []
+    if plan.estimate is not None:
+        timeline.append(("attitude determination", utc_text(plan.estimate.epoch)))
+    if plan.manoeuvre is not None:
+        m = plan.manoeuvre
+        timeline.append((f"reorientation (apogee {m.event.apogee})",
+                         f"{utc_text(m.epoch)}, {m.sequence.duration:.0f} s"))
+    if plan.firing_epoch is not None:
+        timeline.append((f"apogee-motor firing (apogee {plan.firing_apogee})", utc_text(plan.firing_epoch)))
+    sections = [Section("UTC timeline", tuple(timeline)),
+                Section("Target and pre-bias", (
+                    ("target attitude at ignition", radec_text(plan.target)),
+                    ("pre-biased attitude" + (" (manoeuvre target)" if plan.manoeuvre is not None else ""),
+                     radec_text(pb.initial_axis)),
+                    ("miss without pre-bias", f"{np.degrees(angle_between(pb.unbiased_final_axis, plan.target)):.4f} deg"),
+                    ("re-run miss with pre-bias", f"{np.degrees(pb.miss):.2e} deg", _check(pb.miss > np.radians(0.01))),
+                    ("predicted mean axis", radec_text(stats.mean_axis)),
+                    ("99 % pointing-error cone", f"{np.degrees(plan.cone_99):.4f} deg (spin axis)"
+                     + ("" if plan.burn is None else f", {np.degrees(plan.burn.cone_99):.4f} deg (dv with the burn terms)")),
+                    ("1-sigma ellipse", "{:.4f} x {:.4f} deg".format(*np.degrees(stats.principal_sigmas))),
+                    ("Monte Carlo", f"{plan.n_samples} samples, seed {plan.seed}"),
+                ))]
+    if plan.estimate is not None:
+        e = plan.estimate
+        k = "-" if e.scale_factor is None else f"{e.scale_factor:.4f} +- {e.scale_factor_sigma:.4f}"
+        sections.append(Section("Attitude determination used", (
+            ("source", e.source), ("determined axis", radec_text(e.spin_axis)),
+            ("1-sigma major axis", f"{np.degrees(np.sqrt(np.linalg.eigvalsh(e.covariance)[1])):.4f} deg"),
+            ("FMF scale factor", k))))
+    if plan.manoeuvre is not None:
+        m, s = plan.manoeuvre, plan.manoeuvre.sequence
+        ch = m.checks
+        sections.append(Section("Reorientation manoeuvre", (
+            ("from (predicted)", radec_text(m.predicted_start)), ("to (pre-biased target)", radec_text(m.target)),
+            ("path", f"{s.path}, {np.degrees(s.length):.4f} deg"),
+            ("pulses", f"{s.n_pulses} x {s.pulse_width * 1e3:.1f} ms, {np.degrees(s.delta):.4f} deg each"),
+            ("firing phase from the Sun pulse", f"{np.degrees(s.phases[0]) % 360:.2f} deg"
+             + ("" if s.path == "rhumb" else f" .. {np.degrees(s.phases[-1]) % 360:.2f} deg")),
+            ("duration, propellant", f"{s.duration:.1f} s, {s.propellant * 1e3:.1f} g"),
+            ("Sun aspect along the path", f"{np.degrees(ch.sun_aspect.min()):.2f} .. {np.degrees(ch.sun_aspect.max()):.2f} deg",
+             _check(bool(ch.sun_violation.any()))),
+            ("Earth sensor sees the Earth", f"{int((~ch.earth_violation).sum())} of {len(ch.earth_violation)} points",
+             _check(bool(ch.earth_violation.any()))),
+            ("eclipse during the manoeuvre", f"{int(ch.eclipse.sum())} of {len(ch.eclipse)} points",
+             _check(bool(ch.eclipse.any()))),
+        )))
+    if plan.sensitivity or plan.burn is not None:
+        rows, rss, total = budget_rows(plan)
+        table = tuple((name, f"{np.degrees(sigma):.4f}", f"{share:.1%}") for name, sigma, share in rows)
+        sections.append(Section("Pointing budget at ignition", table_header=("term", "1 sigma (deg)", "share"),
+                                table_rows=table + (("RSS of the terms", f"{np.degrees(rss):.4f}", ""),
+                                                    ("Monte Carlo (all terms)", f"{np.degrees(total):.4f}", "100.0%")),
+                                note="1 sigma: RMS pointing angle with only that term dispersed (burn terms: "
+                                     "spinning-burn theory); RSS vs the full Monte Carlo shows how additive the "
+                                     "terms are."))
+    if plan.amf is not None:
+        a, b = plan.amf, plan.amf.burn
+        sections.append(Section("Apogee-motor burn (impulsive)", (
+            ("target orbit", f"circular {np.linalg.norm(a.position) / 1e3:.1f} km, i {np.degrees(b.inclination):.4f} deg, "
+                             f"node {np.degrees(b.raan):.4f} deg"),
+            ("ideal thrust axis", radec_text(b.thrust_direction)), ("|dv|", f"{b.delta_v_norm:.2f} m/s"),
+            ("dv penalty 50/90/99 %", " / ".join(f"{v:.2f}" for v in a.penalty.values()) + " m/s"),
+            ("inclination error 50/90/99 %", " / ".join(f"{np.degrees(v):.4f}" for v in a.inclination_error.values())
+             + " deg"),
+            ("drift rate after the burn", f"{np.degrees(a.drift_rate_mean) * 86400:+.3f} +- "
+                                          f"{np.degrees(a.drift_rate_std) * 86400:.3f} deg/day"))))
+    if plan.conditions is not None:
+        c = plan.conditions
+        lo, hi = np.degrees(c.sun_aspect_limits)
+        sections.append(Section("Firing conditions", (
+            ("Sun aspect at ignition", f"{np.degrees(c.sun_aspect):.2f} deg (allowed {lo:.0f} .. {hi:.0f})",
+             _check("sun aspect" in c.violations)),
+            ("eclipse at ignition", "yes" if c.eclipse else "no", _check(c.eclipse)))))
+    return Sheet(title=f"Firing decision sheet: {plan.scenario}, apogee {plan.firing_apogee}",
+                 subtitle="EME2000 axes; osculating orbit at the firing apogee; all times UTC.",
+                 sections=tuple(sections), images=images)
+
+
+def write_decision_sheet(plan: FiringPlan, path) -> Path:
+    """Write the sheet of ``plan`` (with its scatter/ellipse plot inline) to ``path``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        plots = write_plan_plots(plan, Path(tmp) / "plan")
+        images = tuple((f"{name}", Path(p).read_bytes()) for name, p in plots.items())
+    captions = {"scatter": "spin axis at ignition with 1/2/3-sigma ellipses",
+                "histogram": "attitude change since the start", "sensitivity": "variance share by term"}
+    images = tuple((captions.get(name, name), png) for name, png in images)
+    return write_sheet(path, build_sheet(plan, images))

@@ -1,0 +1,130 @@
+"""Estimate -> plan handoff: the initial attitude distribution from an attitude-determination result.
+
+A filter file (``outputs/filter_hdf5.py``, written by ``gtoattitude filter``) holds, at every
+node, the estimated axis, the covariance of the state (d_1, d_2[, k][, b]) whose axis block is
+in the East/North tangent basis at that estimate (``estimation.tangent_plane``), and the FMF
+scale factor k.  :func:`estimate_from_filter_file` reads the last node of one method into an
+:class:`AttitudeEstimate`, which becomes
+
+* the nominal initial axis of the plan and an ``initial_attitude`` dispersion of kind
+  ``"covariance"`` with the 2 x 2 axis block (sampling reproduces it: tests check 3 % at
+  10^5 samples);
+* a ``density_multiplier`` dispersion of mean k and standard deviation sigma_k in place of the
+  scenario's, log-normal with those two moments (median k / sqrt(1 + c^2), sigma_ln =
+  sqrt(ln(1 + c^2)), c = sigma_k / k) so that it stays positive: the kick is linear in the
+  density, so the filter's scale factor of the modelled kick is a density multiplier (the other dispersed inputs are kept, which counts their share twice:
+  conservative);
+* the number of perigee passes already made, from the node's epoch (the plan restarts there).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..outputs.filter_hdf5 import read_filter_file
+from .dispersions import AttitudeError, DispersionSpec, LogNormal
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeEstimate:
+    """An attitude-determination result at one epoch.
+
+    Parameters
+    ----------
+    epoch : numpy.datetime64, UTC
+    spin_axis : ndarray (3,), EME2000
+    covariance : ndarray (2, 2), rad^2
+        Axis error covariance in the East/North basis at ``spin_axis``.
+    scale_factor : float or None
+        FMF scale factor estimate (None when the filter did not estimate it).
+    scale_factor_sigma : float or None
+    source : str
+        File and method.
+    """
+
+    epoch: np.datetime64
+    spin_axis: np.ndarray
+    covariance: np.ndarray
+    scale_factor: float | None
+    scale_factor_sigma: float | None
+    source: str
+
+    def attitude_error(self) -> AttitudeError:
+        """The ``initial_attitude`` dispersion of this estimate."""
+        return AttitudeError("covariance", covariance=self.covariance)
+
+    def apply_to(self, spec: DispersionSpec) -> DispersionSpec:
+        """``spec`` with this estimate's attitude error and, if estimated, scale factor as density multiplier."""
+        scalars = spec.scalars
+        if self.scale_factor is not None:
+            if self.scale_factor <= 0.0:
+                raise ValueError(f"the FMF scale factor estimate must be > 0 to act as a density multiplier, "
+                                 f"got {self.scale_factor!r} ({self.source})")
+            c2 = (self.scale_factor_sigma / self.scale_factor) ** 2
+            k = LogNormal(median=self.scale_factor / np.sqrt(1.0 + c2), sigma_ln=float(np.sqrt(np.log1p(c2))))
+            scalars = tuple((n, k if n == "density_multiplier" else d) for n, d in scalars)
+            if "density_multiplier" not in dict(scalars):
+                scalars = (("density_multiplier", k),) + scalars
+        return dataclasses.replace(spec, scalars=scalars, attitude=self.attitude_error())
+
+
+def estimate_from_filter_file(path, method: str | None = None, *, before=None) -> AttitudeEstimate:
+    """The last posterior node of ``method`` (default: "ukf" if present, else the first method) in a filter file.
+
+    ``before`` (numpy.datetime64, UTC): take the last node strictly before this epoch (the
+    attitude known at a manoeuvre or a firing).
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        No such file, not a filter file, unknown method, or a run that did not end with status ok.
+    """
+    f = read_filter_file(path)
+    methods = [m.strip() for m in str(f["attrs"]["methods"]).split(",")]
+    if method is None:
+        method = "ukf" if "ukf" in methods else methods[0]
+    if method not in methods:
+        raise ValueError(f"filter file {str(path)!r} has no method {method!r} (it has {', '.join(methods)})")
+    g = f[method]
+    if int(g["attrs"]["status"]) != 0:
+        raise ValueError(f"filter file {str(path)!r}: the {method} run ended with status "
+                         f"{g['attrs']['status_name']!r}; its estimate cannot be handed to the plan")
+    names = [n.strip() for n in str(f["attrs"]["state_names"]).split(",")]
+    start = np.datetime64(str(f["attrs"]["epoch"]).replace("Z", ""), "ns")
+    epochs = start + np.round(np.asarray(g["time"], dtype=float) * 1e9).astype("timedelta64[ns]")
+    node = len(epochs) - 1
+    if before is not None:
+        earlier = np.flatnonzero(epochs < np.datetime64(before, "ns"))
+        if earlier.size == 0:
+            raise ValueError(f"filter file {str(path)!r} has no estimate before {np.datetime64(before, 's')} "
+                             f"(its first node is {np.datetime64(epochs[0], 's')})")
+        node = int(earlier[-1])
+    cov = np.asarray(g["covariance"][node], dtype=float)
+    epoch = epochs[node]
+    k_index = names.index("k") if "k" in names else None
+    return AttitudeEstimate(
+        epoch=epoch, spin_axis=np.asarray(g["spin_axis"][node], dtype=float), covariance=cov[:2, :2],
+        scale_factor=None if k_index is None else float(g["scale_factor"][node]),
+        scale_factor_sigma=None if k_index is None else float(np.sqrt(cov[k_index, k_index])),
+        source=f"{path} ({method}, node {node} at {np.datetime64(epoch, 's')} UTC)")
+
+
+def problem_from_estimate(problem, estimate: AttitudeEstimate):
+    """``problem`` restarted at the estimate: after the passes made before its epoch, from its axis and covariance.
+
+    Returns
+    -------
+    (MonteCarloProblem, int)
+        The problem and the number of passes made before the estimate (subtract it from
+        apogee numbers of the original model).
+    """
+    model = problem.model
+    passes = model.passes_before(estimate.epoch)
+    if passes >= model.n_revolutions:
+        raise ValueError(f"the estimate ({estimate.source}) is after {passes} perigee passes: nothing is left to "
+                         f"propagate (the run ends after pass {model.n_revolutions}, the firing apogee for plan)")
+    restarted = model.after_passes(passes).with_initial_axis(estimate.spin_axis)
+    return dataclasses.replace(problem, model=restarted, spec=estimate.apply_to(problem.spec)), passes

@@ -1,0 +1,219 @@
+"""Manoeuvre events in the Monte Carlo: restarted stages, budget terms against their linear analysis."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from gtoattitude.constants import J2_EARTH, MU_EARTH, R_EARTH
+
+from gtoattitude.estimation.tangent_plane import exp_map, log_map, tangent_basis
+from gtoattitude.montecarlo.dispersions import AttitudeError, DispersionSpec, LogNormal
+from gtoattitude.montecarlo.manoeuvre import parse_manoeuvres, path_checks, prebiased_manoeuvre, transport_matrix
+from gtoattitude.montecarlo.operations import firing_conditions
+from gtoattitude.models.vectors import angle_between, unit_from_radec
+from gtoattitude.montecarlo.planning import attitude_statistics, deterministic_final_axes
+from gtoattitude.montecarlo.propagation import problem_from_scenario
+from gtoattitude.montecarlo.runner import run_in_memory
+from gtoattitude.montecarlo.sampling import ATTITUDE_OFFSET, BlockPlan
+from gtoattitude.propagator.orbit import KeplerElements, state_vectors
+from gtoattitude.scenarios.schema import SECTION_BY_NAME, validate
+from gtoattitude.propagator.reorientation import endpoint_covariance, path_direction_at_end
+
+RPM = 2 * np.pi / 60
+TABLE = dict(apogee=1, thrust_N=20.0, lever_arm_m=0.8, isp_s=220.0, thrust_bias_sigma=0.02, thrust_sigma=0.05,
+             phase_sigma_deg=1.0, width_sigma=0.03, sun_aspect_min_deg=30.0, sun_aspect_max_deg=150.0,
+             earth_sensor_mount_deg=90.0)
+TARGET = unit_from_radec(np.radians(359.1388), np.radians(-9.8255))  # the AMF axis of docs/examples/marecs-a-amf.toml
+BUDGET_RTOL = 0.03  # the issue's 3 %; 20000 samples give a 1-sigma sampling error of ~0.5 % on an RMS angle
+N = 20000
+
+
+@pytest.fixture(scope="module")
+def setup():
+    problem, _ = problem_from_scenario("marecs-a", n_samples=N, seed=4, chunk_size=65536, block_size=4096)
+    event = parse_manoeuvres(_manoeuvres(TABLE), angular_momentum=problem.model.setup.angular_momentum,
+                             spin_rate=65.3 * RPM)[0]
+    prebias, mplan = prebiased_manoeuvre(problem.model, event, TARGET)
+    return problem, event, prebias, mplan
+
+
+def _jacobian(final_axes, z_ref, z_out, h=1e-5):
+    """d log_{z_out}(final(exp_{z_ref}(u))) / du by central differences (East/North charts)."""
+    b_ref, b_out = tangent_basis(z_ref), tangent_basis(z_out)
+    probes = np.array([[h, 0.0], [-h, 0.0], [0.0, h], [0.0, -h]])
+    r = log_map(z_out, b_out, final_axes(exp_map(z_ref, b_ref, probes)))
+    return np.stack([(r[0] - r[1]) / (2 * h), (r[2] - r[3]) / (2 * h)], axis=-1)
+
+
+def test_restarted_stage_equals_the_full_propagation():
+    problem, _ = problem_from_scenario("marecs-a", n_samples=1, seed=0, chunk_size=1, block_size=1)
+    model = problem.model
+    z0 = model.initial_axis[None]
+    z1 = deterministic_final_axes(model.with_revolutions(1), z0)
+    rest = model.after_passes(1)
+    assert rest.n_revolutions == model.n_revolutions - 1
+    # same kicks on the same orbit: round-off only
+    assert angle_between(deterministic_final_axes(rest.with_initial_axis(z1[0]), z1), deterministic_final_axes(model, z0)) < 1e-14
+
+
+def _j2_cowell(t, y):
+    """Two-body + J2 acceleration (Vallado, 4th ed., Eq. 8-30), the test oracle for the state at apogee."""
+    r = y[:3]
+    rn = np.linalg.norm(r)
+    k = 1.5 * J2_EARTH * MU_EARTH * R_EARTH**2 / rn**5
+    w = 5.0 * r[2] ** 2 / rn**2
+    acc = -MU_EARTH * r / rn**3 + k * r * np.array([w - 1.0, w - 1.0, w - 3.0])
+    return np.concatenate([y[3:], acc])
+
+
+def test_apogee_state_against_a_cowell_integration():
+    problem, _ = problem_from_scenario("marecs-a", n_samples=1, seed=0, chunk_size=1, block_size=1)
+    epoch, r, v, _ = problem.model.apogee_state(0)
+    # the scenario's osculating elements at its epoch (Table 3, M = 0), integrated with J2 to the same epoch
+    el = KeplerElements(a=24363e3, e=0.73, i=np.radians(10.565), raan=np.radians(273.7), argp=np.radians(174.8),
+                        mean_anomaly=0.0, epoch=np.datetime64("1981-12-20"))
+    t = (epoch - np.datetime64("1981-12-20", "ns")) / np.timedelta64(1, "s")
+    sol = solve_ivp(_j2_cowell, (0.0, t), np.concatenate(state_vectors(el)), rtol=1e-12, atol=1e-6, method="DOP853")
+    # first-order J2 mean/osculating theory: 1.3 km and 0.13 m/s here (J2^2 terms and the mean-motion error)
+    assert np.linalg.norm(sol.y[:3, -1] - r) < 3e3
+    assert np.linalg.norm(sol.y[3:, -1] - v) < 0.3
+    # the J2 short-period terms move the osculating apogee radius 186 km below a (1 + e) of the perigee elements
+    assert np.linalg.norm(r) == pytest.approx(np.linalg.norm(sol.y[:3, -1]), abs=3e3)
+
+
+def test_apogee_is_half_a_period_after_the_perigee():
+    problem, _ = problem_from_scenario("marecs-a", n_samples=1, seed=0, chunk_size=1, block_size=1)
+    e1, _, _, p1 = problem.model.apogee_state(1)
+    _, _, _, p2 = problem.model.apogee_state(2)
+    period = (p2.epoch - p1.epoch) / np.timedelta64(1, "s")
+    # the J2 mean anomaly runs uniformly: apogee (M = pi) half an anomalistic period after the perigee (M = 0)
+    assert (e1 - np.datetime64(p1.epoch, "ns")) / np.timedelta64(1, "s") == pytest.approx(period / 2, rel=1e-9)
+    with pytest.raises(ValueError, match="apogee must be an integer >= 0"):
+        problem.model.apogee_state(-1)
+
+
+def test_prebias_of_the_manoeuvre_target(setup):
+    problem, event, prebias, mplan = setup
+    after = problem.model.after_passes(event.apogee)
+    assert angle_between(deterministic_final_axes(after, mplan.target[None])[0], TARGET) < 1e-9
+    assert mplan.planned_miss < np.radians(1e-4)
+    assert not mplan.checks.sun_violation.any()
+
+
+def test_execution_term_reproduces_its_linear_analysis(setup):
+    problem, event, prebias, mplan = setup
+    seq = mplan.sequence
+    run = dataclasses.replace(problem, model=mplan.model, spec=DispersionSpec())
+    out = run_in_memory(run)
+    stats = attitude_statistics(out["outputs/z_final"], out["outputs/status"])
+    # linear: endpoint ellipse (along, cross) -> East/North at the target -> drift Jacobian to firing
+    along = path_direction_at_end(seq)
+    b_path = np.stack([along, np.cross(seq.axes[-1], along)], axis=-1)
+    to_en = tangent_basis(mplan.target).T @ b_path
+    after = problem.model.after_passes(event.apogee)
+    jac = _jacobian(lambda z: deterministic_final_axes(after, z), mplan.target, TARGET)
+    cov = jac @ to_en @ endpoint_covariance(seq, event.thrusters, event.errors) @ to_en.T @ jac.T
+    assert np.sqrt(stats.total_variance) == pytest.approx(np.sqrt(np.trace(cov)), rel=BUDGET_RTOL)
+    assert stats.principal_sigmas[0] == pytest.approx(np.sqrt(np.linalg.eigvalsh(cov)[1]), rel=BUDGET_RTOL)
+
+
+def test_determination_term_is_carried_through_the_manoeuvre(setup):
+    problem, event, prebias, mplan = setup
+    p0 = np.radians(0.05) ** 2 * np.array([[1.0, -0.5], [-0.5, 0.6]])
+    spec = DispersionSpec(attitude=AttitudeError("covariance", covariance=p0))
+    out = run_in_memory(dataclasses.replace(problem, model=mplan.model.without_execution_errors(), spec=spec))
+    stats = attitude_statistics(out["outputs/z_final"], out["outputs/status"])
+    model = problem.model
+    before = model.with_revolutions(event.apogee)
+    after = model.after_passes(event.apogee)
+    j1 = _jacobian(lambda z: deterministic_final_axes(before, z), model.initial_axis, mplan.predicted_start)
+    j2 = _jacobian(lambda z: deterministic_final_axes(after, z), mplan.target, TARGET)
+    m = transport_matrix(mplan.predicted_start, mplan.target)
+    cov = j2 @ m @ j1 @ p0 @ j1.T @ m.T @ j2.T
+    assert np.sqrt(stats.total_variance) == pytest.approx(np.sqrt(np.trace(cov)), rel=BUDGET_RTOL)
+
+
+def test_results_do_not_depend_on_chunking(setup):
+    problem, event, prebias, mplan = setup
+    small = dataclasses.replace(problem, model=mplan.model, plan=BlockPlan(3000, 1000, 1))
+    large = dataclasses.replace(small, plan=BlockPlan(3000, 1000, 3))
+    np.testing.assert_array_equal(run_in_memory(small)["outputs/z_final"], run_in_memory(large)["outputs/z_final"])
+
+
+def _manoeuvres(*tables):
+    """``tables`` validated by the scenario schema (the [[manoeuvre]] array), as parse_manoeuvres receives them."""
+    return validate({"manoeuvre": list(tables)}, sections=(SECTION_BY_NAME["manoeuvre"],))["manoeuvre"]
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"apogee": 0}, r"key 'manoeuvre\[0\].apogee': must be in \[1, 1e\+06\], got 0"),
+    ({"path": "spiral"}, r"key 'manoeuvre\[0\].path': must be one of 'rhumb', 'great-circle', got 'spiral'"),
+    ({"thrust_N": -1.0}, r"key 'manoeuvre\[0\].thrust_N': must be in \(0, inf\) N, got -1.0"),
+    ({"colour": 1}, r"unknown key 'manoeuvre\[0\].colour'"),
+    ({"sun_aspect_min_deg": 160.0}, r"sun_aspect_max_deg': must be > 'manoeuvre\[0\].sun_aspect_min_deg' = 160.0"),
+    ({"earth_sensor_mount_deg": 180.0},
+     r"key 'manoeuvre\[0\].earth_sensor_mount_deg': must be in \(0, 180\) deg, got 180.0"),
+])
+def test_bad_manoeuvre_tables(change, message):
+    with pytest.raises(ValueError, match=message):
+        _manoeuvres({**TABLE, **change})
+
+
+def test_missing_keys_and_several_manoeuvres():
+    with pytest.raises(ValueError, match=r"missing required key 'manoeuvre\[0\].isp_s'"):
+        _manoeuvres({k: v for k, v in TABLE.items() if k != "isp_s"})
+    with pytest.raises(ValueError, match="one manoeuvre per scenario"):
+        parse_manoeuvres(_manoeuvres(TABLE, TABLE), angular_momentum=2412.0, spin_rate=6.8)
+
+
+def test_constraint_violations_are_flagged(setup):
+    problem, event, prebias, mplan = setup
+    # the example path runs at Sun aspect 86.9..87.6 deg and nadir angle 89.7..90.2 deg (Earth radius 8.7 deg)
+    tight = dataclasses.replace(event, sun_aspect_limits=(np.radians(30.0), np.radians(87.2)),
+                                earth_sensor_mount=np.radians(80.0))
+    epoch, r, v, _ = problem.model.apogee_state(event.apogee)
+    checks = path_checks(mplan.sequence, tight, epoch, r, v)
+    bad = checks.sun_aspect > np.radians(87.2)
+    assert bad.any() and not bad.all()
+    np.testing.assert_array_equal(checks.sun_violation, bad)
+    # |nadir angle - 80 deg| ~ 10 deg exceeds the Earth's 8.7-deg angular radius at 41 960 km everywhere
+    assert checks.earth_violation.all()
+    assert checks.earth_radius[0] == pytest.approx(np.arcsin(6378.137 / 41962.4), abs=1e-4)
+
+
+def test_sun_aspect_at_ignition_against_astropy():
+    coordinates = pytest.importorskip("astropy.coordinates")
+    time = pytest.importorskip("astropy.time")
+    problem, _ = problem_from_scenario("marecs-a", n_samples=1, seed=0, chunk_size=1, block_size=1)
+    model = problem.model
+    conditions = firing_conditions(model, 3, TARGET)
+    epoch, r, _, _ = model.apogee_state(3)
+    sun = coordinates.get_body_barycentric("sun", time.Time(str(epoch), scale="utc"))
+    earth = coordinates.get_body_barycentric("earth", time.Time(str(epoch), scale="utc"))
+    to_sun = (sun - earth).get_xyz().to_value("m") - r  # ICRS axes ~ EME2000 (< 0.02 arcsec frame bias)
+    expected = np.arccos(np.dot(to_sun / np.linalg.norm(to_sun), TARGET))
+    # models/sun.py's low-precision solar series is good to ~0.01 deg (its module docstring)
+    assert conditions.sun_aspect == pytest.approx(expected, abs=np.radians(0.01))
+    assert not conditions.eclipse and conditions.violations == ()
+
+
+def test_density_term_reproduces_its_linear_analysis(setup):
+    problem, event, prebias, mplan = setup
+    model = mplan.model.without_execution_errors()
+    spec = DispersionSpec(scalars=(("density_multiplier", LogNormal(median=1.0, sigma_ln=0.3)),))
+    out = run_in_memory(dataclasses.replace(problem, model=model, spec=spec))
+    stats = attitude_statistics(out["outputs/z_final"], out["outputs/status"])
+    # linear: the kick is proportional to the density, so e = g (m - 1) with g by central differences of the
+    # nominal propagation through the manoeuvre; var(m) of a log-normal of median 1: e^{s^2} (e^{s^2} - 1)
+    h = 1e-3
+    inputs = {name: np.full(2, value) for name, value in model.nominal_inputs().items()}
+    inputs["density_multiplier"] = np.array([1.0 - h, 1.0 + h])
+    inputs[ATTITUDE_OFFSET] = np.zeros((2, 2))
+    z = model.evaluate(inputs, variability=None, rngs=[np.random.default_rng(0)], block_sizes=[2])["z_final"]
+    d = log_map(TARGET, tangent_basis(TARGET), z)
+    g = (d[1] - d[0]) / (2 * h)
+    s2 = 0.3**2
+    expected = np.linalg.norm(g) * np.sqrt(np.exp(s2) * np.expm1(s2))
+    assert np.sqrt(stats.total_variance) == pytest.approx(expected, rel=BUDGET_RTOL)

@@ -1,0 +1,153 @@
+"""`gtoattitude manoeuvre` and `plan` with a manoeuvre, an AMF target orbit, the HTML sheet and the CCSDS APM."""
+
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gtoattitude.cli import main
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "marecs-a-amf.toml"
+BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    out = tmp_path_factory.mktemp("plan")
+    args = ["plan", str(EXAMPLE), "--samples", "2000", "--sensitivity-samples", "1024", "--quiet",
+            "-o", str(out / "plan.h5"), "--report", str(out / "plan.html"), "--ccsds", str(out / "target.xml")]
+    assert main(args) == 0
+    return out
+
+
+def test_manoeuvre_command(capsys):
+    assert main(["manoeuvre", str(EXAMPLE), "--samples", "2000"]) == 0
+    text = capsys.readouterr().out
+    for key in ("Reorientation manoeuvre at apogee 1", "path rhumb", "pulses of", "propellant",
+                "violations: Sun aspect 0", "linear analysis", "pre-bias for the firing target"):
+        assert key in text
+
+
+def test_manoeuvre_bad_input(capsys, tmp_path):
+    assert main(["manoeuvre", "marecs-a"]) == 2
+    assert "has no [[manoeuvre]] table" in capsys.readouterr().err
+    assert main(["manoeuvre", str(EXAMPLE), "--to-ra-deg", "1.0"]) == 2
+    assert "give both --to-ra-deg and --to-dec-deg" in capsys.readouterr().err
+
+
+def test_unreachable_target_orbit_writes_nothing(capsys, tmp_path):
+    text = EXAMPLE.read_text().replace("target_inclination_deg = 1.0", "target_inclination_deg = 0.2")
+    scenario = tmp_path / "low.toml"
+    scenario.write_text(text)
+    out = tmp_path / "p.h5"
+    assert main(["plan", str(scenario), "--samples", "100", "--quiet", "-o", str(out), "--report",
+                 str(tmp_path / "p.html")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be reached by one burn at the firing apogee (latitude -0.7919 deg" in err
+    assert "nearest reachable: inclination 0.7919 deg" in err
+    assert not out.exists() and not (tmp_path / "p.html").exists()
+
+
+def test_plan_text_has_the_chain(planned):
+    html = (planned / "plan.html").read_text()
+    for key in ("Firing decision sheet: marecs-a", "1981-12-21T02:08:02 UTC", "Reorientation manoeuvre",
+                "Pointing budget at ignition", "manoeuvre_execution", "Apogee-motor burn", "|dv|",
+                "data:image/png;base64,"):
+        assert key in html
+    # self-contained: nothing to fetch
+    for tag in ("<script", "<link", "http://", "https://", "@import", "url("):
+        assert tag not in html
+
+
+def test_ccsds_apm_read_back_by_an_independent_parser(planned):
+    root = ET.parse(planned / "target.xml").getroot()
+    assert root.tag == "apm" and root.get("version") == "1.0"
+    spin = root.find("body/segment/data/eulerElementsSpin")
+    ra, dec = float(spin.findtext("SPIN_ALPHA")), float(spin.findtext("SPIN_DELTA"))
+    q = root.find("body/segment/data/quaternionState/quaternion")
+    q1, q2, q3, qc = (float(q.findtext(k)) for k in ("Q1", "Q2", "Q3", "QC"))
+    # attitude matrix of a quaternion, v_B = A v_A (Shuster 1993, Eq. 161; CCSDS 504.0-B-1 Annex, A2B)
+    v = np.array([q1, q2, q3])
+    cross = np.array([[0, -q3, q2], [q3, 0, -q1], [-q2, q1, 0]])
+    a = (qc**2 - v @ v) * np.eye(3) + 2 * np.outer(v, v) - 2 * qc * cross
+    axis = a[2]  # body z in EME2000 (third row)
+    assert np.degrees(np.arctan2(axis[1], axis[0])) % 360 == pytest.approx(ra, abs=1e-9)
+    assert np.degrees(np.arcsin(axis[2])) == pytest.approx(dec, abs=1e-9)
+    # the target printed by the sheet (the AMF thrust axis) is the APM's spin axis
+    assert f"RA {round(ra, 4) % 360:.4f} deg, Dec {dec:+.4f} deg" in (planned / "plan.html").read_text()
+    epoch = root.findtext("body/segment/data/quaternionState/EPOCH")
+    assert epoch.startswith("1981-12-21T02:08:02")
+    # and ccsds-ndm's own reader (schema-bound) accepts the message
+    from ccsds_ndm.ndm_io import NdmIo
+
+    apm = NdmIo().from_path(planned / "target.xml")
+    assert apm.body.segment.data.euler_elements_spin.spin_alpha.value == pytest.approx(ra, abs=1e-12)
+
+
+@pytest.mark.slow
+def test_sheet_renders_offline_in_headless_chromium(planned):
+    playwright = pytest.importorskip("playwright.sync_api")
+    if not Path("/usr/bin/chromium").exists():
+        pytest.skip("Debian chromium is not installed (.ci/run installs it)")
+    requests = []
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=BROWSER_ARGS)
+        page = browser.new_page(viewport={"width": 1100, "height": 900})
+        page.on("request", lambda r: requests.append(r.url))
+        page.route("**/*", lambda route: route.continue_() if route.request.url.startswith(("file:", "data:"))
+                   else route.abort())
+        page.goto((planned / "plan.html").as_uri())
+        text = page.inner_text("body")
+        sizes = page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
+        browser.close()
+    for key in ("UTC timeline", "99 % pointing-error cone", "Pointing budget at ignition", "ideal thrust axis",
+                "Sun aspect at ignition"):
+        assert key in text
+    assert sizes and all(done and width > 100 for done, width in sizes)  # the inline PNGs decoded
+    assert all(url.startswith(("file:", "data:")) for url in requests), requests
+
+
+def test_montecarlo_flies_the_manoeuvre(tmp_path):
+    from gtoattitude.montecarlo.operations import firing_target
+    from gtoattitude.models.vectors import angle_between
+    from gtoattitude.montecarlo.planning import attitude_statistics
+    from gtoattitude.montecarlo.propagation import problem_from_scenario
+    from gtoattitude.outputs.montecarlo_hdf5 import read_datasets
+
+    out = tmp_path / "mc.h5"
+    assert main(["montecarlo", str(EXAMPLE), "--samples", "2000", "--quiet", "-o", str(out)]) == 0
+    problem, table = problem_from_scenario(EXAMPLE, n_samples=1, seed=0, chunk_size=1, block_size=1)
+    _, target = firing_target(problem.model, table)
+    arrays = read_datasets(out, ["outputs/z_final", "outputs/status"])
+    stats = attitude_statistics(arrays["outputs/z_final"], arrays["outputs/status"])
+    # without the manoeuvre the axis would arrive 3.1 deg away; with it, within the 0.07-deg 1-sigma spread
+    assert angle_between(stats.mean_axis, target) < np.radians(0.02)
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("target_raan_deg = 400.0", r"key 'firing.target_raan_deg': must be in \[-360, 360\] deg, got 400.0"),
+    ("sun_aspect_min_deg = 100.0\nsun_aspect_max_deg = 90.0",
+     r"key 'firing.sun_aspect_max_deg': must be > 'firing.sun_aspect_min_deg' = 100.0, got 90.0"),
+])
+def test_bad_firing_extras(extra, message, tmp_path, capsys):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(EXAMPLE.read_text().replace("target_inclination_deg = 1.0", "target_inclination_deg = 1.0\n" + extra))
+    assert main(["plan", str(scenario), "--samples", "100", "--quiet", "-o", str(tmp_path / "p.h5")]) == 2
+    assert re.search(message, capsys.readouterr().err)
+
+
+def test_sun_aspect_at_ignition_is_flagged(tmp_path, capsys):
+    scenario = tmp_path / "s.toml"
+    # the target axis sees the Sun at 85.9 deg at ignition (the sheet of the worked example)
+    scenario.write_text(EXAMPLE.read_text().replace("target_inclination_deg = 1.0",
+                                                    "target_inclination_deg = 1.0\nsun_aspect_max_deg = 80.0"))
+    assert main(["plan", str(scenario), "--samples", "500", "--sensitivity-samples", "0", "--quiet",
+                 "-o", str(tmp_path / "p.h5")]) == 0
+    text = capsys.readouterr().out
+    assert "(allowed 0..80), eclipse no; violations: sun aspect" in text
+    # the budget table: the burn terms alone here (no sensitivity runs), with their dv consequence
+    assert "Pointing budget at ignition" in text and "RSS of the terms" in text and "dv m/s" in text
+    assert "burn terms sampled / analytic: thrust_misalignment" in text
