@@ -2,21 +2,42 @@
 
 The paper's kick (Eqs. 44-62) takes the orbit as a fixed ellipse during a perigee pass;
 between passes the perigee frame A of Eq. (59b) turns because J2 rotates Omega and omega.
-This module supplies that motion, first order in J2.
+This module supplies that motion: first order in J2, plus the second-order pieces that set the
+phasing of a GTO over many revolutions (the energy-integral mean a, Brouwer's J2^2 secular
+rates of Omega and omega).
 
-Mean elements ("mean" in ``KeplerElements.element_type``) are first-order J2 mean elements
-in Kozai's convention: osculating = mean + short-period part, where the short-period part has
-zero average over one revolution of the mean anomaly.  Hence, to first order in J2, mean
-elements are the one-revolution averages of the osculating elements (tested against an
-integrated orbit), and they move with the secular rates of ``secular_rates``.  The long-period
-J2 terms (period: half a revolution of omega, ~225 days for MARECS-A) are not modelled; for
-the MARECS-A GTO they change the mean perigee height by up to ~80 m (i = 10.6 deg) and ~620 m
-(i = 30 deg) (measured on a 512- and 713-revolution J2 integration, revolution averages).
+Pole of date: J2 acts about the Earth's figure axis, which is the mean pole of date (IAU 1976
+precession, ``models/earth.py``), 0.1 deg from EME2000's Z in 1981 and 0.14 deg in 2025.  The
+elements stay EME2000; each function here turns (i, Omega, omega) into the mean equator of
+date, applies J2 there and turns back (``_to_equator_of_date``).  About the J2000 pole instead,
+the orbit normal of MARECS-A would precess about an axis 0.1 deg off and be ~0.04 deg wrong
+after 60 days (0.2 deg after 1000 revolutions), which the luni-solar check (i, Omega within
+0.005 deg) would see.  The pole is taken once per Julian year (``_pole_of_date``: within
+10 arcsec; a propagation over dt adds the pole's motion, 20 arcsec per year of dt).
 
-Short-period terms: Brouwer (1959) in Lyddane's (1963) arrangement, regular as e -> 0 and
-i -> 0, as printed in Schaub & Junkins, "Analytical Mechanics of Space Systems", Appendix F
-(Eqs. F.1-F.22), with three changes, each confirmed by numerical integration
-(tests/propagator/test_j2.py):
+Mean elements ("mean" in ``KeplerElements.element_type``) are J2 mean elements in Kozai's
+convention: osculating = mean + short-period part, where the short-period part has zero average
+over one revolution of the mean anomaly, except for the mean semi-major axis, which is defined
+by the energy integral (below).  Hence, to first order in J2, mean elements are the
+one-revolution averages of the osculating elements (tested against an integrated orbit), and
+they move with the secular rates of ``secular_rates``.  The long-period J2 terms (period: half
+a revolution of omega, ~225 days for MARECS-A) are not modelled; for the MARECS-A GTO they
+change the mean perigee height by up to ~80 m (i = 10.6 deg) and ~620 m (i = 30 deg) (measured
+on a 512- and 713-revolution J2 integration, revolution averages), and Omega by up to ~4e-5 rad.
+
+Mean a from the energy integral: v^2/2 - mu/r - R is constant under J2 (R = -mu J2 R_E^2 / r^3
+P2(sin phi) the disturbing function) and -mu/(2 a_osc) = v^2/2 - mu/r, so the mean a defined by
+1/a_mean = 1/a_osc + 2 (R - <R>)/mu, <R> the average over M on the mean ellipse, is exact in
+a_osc whatever the size of the short-period terms.  The first-order Brouwer delta a, at a GTO
+perigee 86 km, left a remainder of 450 m in mean a and 1.1 s per revolution in the anomalistic
+period (issue 10); with the energy mean a and the first-order dM/dt the period of an integrated
+MARECS-A or GTO orbit is matched to < 1 ms per revolution and the mean a lies 17.5 m below
+the revolution average of the integrated a_osc.
+
+Short-period terms (e, i, Omega, omega, M): Brouwer (1959) in Lyddane's (1963) arrangement,
+regular as e -> 0 and i -> 0, as printed in Schaub & Junkins, "Analytical Mechanics of Space
+Systems", Appendix F (Eqs. F.1-F.22), with three changes, each confirmed by numerical
+integration (tests/propagator/test_j2.py):
 1. only the short-period parts are kept (F.8's de1 and the sin 2 omega-only terms of
    F.10-F.13 are long-period and dropped);
 2. the term + gamma2p e eta^2 / (4 (1 + eta)) B of Brouwer's delta(l + g + h) (B the bracket
@@ -25,12 +46,15 @@ i -> 0, as printed in Schaub & Junkins, "Analytical Mechanics of Space Systems",
 3. each term's average over M is subtracted (Brouwer's choice leaves cos/sin 2 omega offsets
    in e, i, Omega, lambda), which turns Brouwer's mean elements into Kozai-style averages.
 
-Validity: first order in gamma2 = J2/2 (R/a)^2.  For the MARECS-A GTO the neglected second
-order gives ~16 m in mean a, ~1.5e-3 relative in the Omega and omega rates, ~90 m in the
-perigee radius (J2 (R/r_p)^2 times the 86 km first-order delta a at perigee) and ~1.2 km of
-position after 3 revolutions (versus ~900 km for two-body motion).  Regular for e -> 0 and
-i -> 0; tested for e in [0, 0.75] and i in [0, 60 deg], including i = 6 deg.  Retrograde orbits
-near i = pi are outside the tested range.
+Validity, measured against Cowell integrations (J2 about the pole of date) from osculating
+states, MARECS-A and a 250 x 35 786 km, 6 deg GTO: pass epochs within 0.05 s after 100
+revolutions, osculating perigee radius at every pass within 19 m (MARECS-A) and 7.7 m (GTO) from
+a perigee state; from an apogee state the perigee radius is 35 m off (the second-order
+short-period e at perigee, J2 (R/r_p)^2 ~ 1e-3 of the 1.1e-3 first-order delta e, which this
+first-order map lacks).  Omega and omega rates: 3e-4 and 1e-4 relative over 10 revolutions (the
+drift of the unmodelled long-period terms).  Regular for e -> 0 and i -> 0; tested for e in
+[0, 0.75] and i in [0, 60 deg], including i = 6 deg.  Retrograde orbits near i = pi are outside
+the tested range.
 
 Symbols: gamma2 = J2/2 (R/a)^2, gamma2p = gamma2/eta^4, eta = sqrt(1 - e^2), f true anomaly,
 a_r = a/r = (1 + e cos f)/eta^2, c = cos i, s = sin i.
@@ -42,9 +66,11 @@ import numpy as np
 
 from .._validation import as_finite
 from ..constants import J2_EARTH, MU_EARTH, R_EARTH
+from ..models.earth import days_since_j2000, precession_entries, rotate
 from .orbit import KeplerElements, eccentric_to_true, mean_motion, seconds_to_timedelta, solve_kepler
 
 _INVERSE_TOL = 1e-13  # relative/angle change below which the osc -> mean iteration stops
+_ENERGY_REFINEMENTS = 2  # a_osc from the energy integral: the second pass changes it by < 1 m at a GTO perigee
 _INVERSE_MAX_ITER = 30  # contraction ~1e-2 per step for a GTO (measured): 7 steps reach 1e-14
 
 
@@ -56,15 +82,29 @@ def _require(elements: KeplerElements, element_type: str, caller: str, hint: str
 
 
 def secular_rates(a, e, i, *, mu: float = MU_EARTH, j2: float = J2_EARTH, r_earth: float = R_EARTH):
-    """First-order secular J2 rates (dOmega/dt, domega/dt, dM/dt) of mean elements, rad/s.
+    """Secular J2 rates (dOmega/dt, domega/dt, dM/dt) of mean elements, rad/s.
+
+    First order (Vallado, Fundamentals of Astrodynamics and Applications, 4th ed., Sec. 9.6;
+    Curtis, Orbital Mechanics for Engineering Students, Sec. 4.7), with n = sqrt(mu/a^3),
+    p = a (1 - e^2):
 
     dOmega/dt = -3/2 n J2 (R/p)^2 cos i
     domega/dt =  3/4 n J2 (R/p)^2 (5 cos^2 i - 1)
     dM/dt     =  n [1 + 3/4 J2 (R/p)^2 sqrt(1 - e^2) (3 cos^2 i - 1)]
 
-    with n = sqrt(mu/a^3), p = a (1 - e^2): the textbook first-order rates (Vallado,
-    Fundamentals of Astrodynamics and Applications, 4th ed., Sec. 9.6; Curtis, Orbital
-    Mechanics for Engineering Students, Sec. 4.7, for Omega and omega).
+    plus, for Omega and omega, Brouwer's (1959) J2^2 secular terms, with gamma2' = J2/2 (R/p)^2,
+    eta = sqrt(1 - e^2), theta = cos i:
+
+    dOmega/dt += 3/8 n gamma2'^2 [(-5 + 12 eta + 9 eta^2) theta + (-35 - 36 eta - 5 eta^2) theta^3]
+    domega/dt += 3/32 n gamma2'^2 [-35 + 24 eta + 25 eta^2 + (90 - 192 eta - 126 eta^2) theta^2
+                                   + (385 + 360 eta + 45 eta^2) theta^4]
+
+    (they reduce to SGP4's J2^2 rate terms at eta = 1).  They change the MARECS-A Omega and
+    omega rates by 1.1e-3 and 1.4e-3 relative, i.e. 0.03 deg of Omega in 60 days; checked
+    against a Cowell integration at i = 0, where no long-period term enters Omega + omega
+    (agreement 1e-5 relative; tests/propagator/test_j2.py).  dM/dt stays first order: with the
+    energy-integral mean a (module notes) it gives the anomalistic period of an integrated
+    orbit within 1 ms (Brouwer's J2^2 term in dl/dt, 9 ms here, belongs with his own mean a).
 
     Parameters
     ----------
@@ -81,13 +121,31 @@ def secular_rates(a, e, i, *, mu: float = MU_EARTH, j2: float = J2_EARTH, r_eart
     a = np.asarray(a, dtype=float)
     e = np.asarray(e, dtype=float)
     cos_i = np.cos(i)
+    c2 = cos_i**2
     n = mean_motion(a, mu)
-    p = a * (1.0 - e * e)
+    eta2 = 1.0 - e * e
+    eta = np.sqrt(eta2)
+    p = a * eta2
     k = 0.75 * n * j2 * (r_earth / p) ** 2
-    raan_rate = -2.0 * k * cos_i
-    argp_rate = k * (5.0 * cos_i**2 - 1.0)
-    mean_anomaly_rate = n + k * np.sqrt(1.0 - e * e) * (3.0 * cos_i**2 - 1.0)
+    g2 = (0.5 * j2 * (r_earth / p) ** 2) ** 2 * n  # n gamma2'^2
+    raan_rate = -2.0 * k * cos_i + 0.375 * g2 * cos_i * (
+        (-5.0 + 12.0 * eta + 9.0 * eta2) + (-35.0 - 36.0 * eta - 5.0 * eta2) * c2)
+    argp_rate = k * (5.0 * c2 - 1.0) + 0.09375 * g2 * (
+        -35.0 + 24.0 * eta + 25.0 * eta2 + (90.0 - 192.0 * eta - 126.0 * eta2) * c2
+        + (385.0 + 360.0 * eta + 45.0 * eta2) * c2 * c2)
+    mean_anomaly_rate = n + k * eta * (3.0 * c2 - 1.0)
     return np.broadcast_arrays(raan_rate, argp_rate, mean_anomaly_rate)
+
+
+def mean_anomaly_rate(elements: KeplerElements, *, mu: float = MU_EARTH) -> np.ndarray:
+    """Secular dM/dt of mean elements (``secular_rates``) with i measured from the pole of date, rad/s.
+
+    The time from one mean perigee to the next is 2 pi / this.  Using the EME2000 inclination
+    instead would mis-time a 1981 MARECS-A revolution by 12 ms (i off by 0.1 deg).
+    """
+    _require(elements, "mean", "mean_anomaly_rate", "convert with j2.osculating_to_mean(elements) first")
+    i = _to_equator_of_date(elements.i, elements.raan, elements.argp, _pole_of_date(elements.epoch))[0]
+    return secular_rates(elements.a, elements.e, i, mu=mu)[2]
 
 
 def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH) -> KeplerElements:
@@ -107,13 +165,50 @@ def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EART
     """
     _require(elements, "mean", "propagate_mean_elements", "convert with j2.osculating_to_mean(elements) first")
     dt = as_finite("dt", dt)
-    raan_rate, argp_rate, m_rate = secular_rates(elements.a, elements.e, elements.i, mu=mu)
+    a, e, dt = np.broadcast_arrays(elements.a, elements.e, dt)
+    # the Earth's pole of date (within 10 arcsec, the year of the start): J2 turns the orbit about it
+    P = _pole_of_date(elements.epoch)
+    i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
+    raan_rate, argp_rate, m_rate = secular_rates(a, e, i, mu=mu)
+    i, raan, argp = _to_equator_of_date(i, raan + raan_rate * dt, argp + argp_rate * dt, P, back=True)
     return elements.with_(
-        raan=elements.raan + raan_rate * dt,
-        argp=elements.argp + argp_rate * dt,
+        i=i, raan=raan, argp=argp,
         mean_anomaly=elements.mean_anomaly + m_rate * dt,
         epoch=elements.epoch + seconds_to_timedelta(dt),
     )
+
+
+def _pole_of_date(epoch):
+    """Entries of the IAU 1976 precession matrix P (EME2000 -> mean equator of date) for J2.
+
+    Taken at the nearest whole number of Julian years (365.25 days) from J2000.0 (so P is the
+    identity within half a year of J2000.0): the pole moves 20 arcsec per year, so this is within 10 arcsec of the pole of
+    date, and it is one constant for every step that starts in the same year-long bin, so that
+    propagating in one step or in many gives the same bits (resumed and continued runs equal
+    one run, tests/propagator/test_revolutions.py).
+    """
+    days, _ = days_since_j2000(epoch)
+    return precession_entries(np.round(days / 365.25) * 365.25 / 36525.0)
+
+
+def _to_equator_of_date(i, raan, argp, P, *, back: bool = False):
+    """(i, Omega, omega) of the same orbit plane and perigee in the frame x' = P x (or x = P^T x' if back).
+
+    Rotates the perigee-frame axes xi_p, eta_p, zeta_p (rows of A, Eq. 59b) and reads the angles
+    off them: zeta = (sin Omega sin i, -cos Omega sin i, cos i), and omega is the angle from the
+    node (cos Omega, sin Omega, 0) to xi_p about zeta, which keeps Omega + omega right as i -> 0.
+    a, e and M do not change.  Exact to rounding (tests/propagator/test_j2.py).
+    """
+    ci, si, cO, sO, cw, sw = np.cos(i), np.sin(i), np.cos(raan), np.sin(raan), np.cos(argp), np.sin(argp)
+    xi = rotate(P, cw * cO - sw * sO * ci, cw * sO + sw * cO * ci, sw * si, transpose=back)
+    zeta = rotate(P, sO * si, -cO * si, ci, transpose=back)
+    i_new = np.arctan2(np.hypot(zeta[0], zeta[1]), zeta[2])
+    raan_new = np.arctan2(zeta[0], -zeta[1])
+    c_node, s_node = np.cos(raan_new), np.sin(raan_new)
+    # omega = atan2(xi . (zeta x node), xi . node), zeta x node = (-z2 s, z2 c, z0 s - z1 c)
+    along = xi[0] * c_node + xi[1] * s_node
+    across = -xi[0] * zeta[2] * s_node + xi[1] * zeta[2] * c_node + xi[2] * (zeta[0] * s_node - zeta[1] * c_node)
+    return i_new, raan_new, np.arctan2(across, along)
 
 
 def _revolution_averages(e, eta, c, s2, two_w, gamma2p):
@@ -210,7 +305,42 @@ def _short_period_map(a, e, i, raan, argp, M, j2: float, r_earth: float):
     raan_new = np.arctan2(d3, d4)
     i_new = 2.0 * np.arcsin(np.minimum(np.hypot(d3, d4), 1.0))
     argp_new = (M + argp + raan + d_lambda) - M_new - raan_new
-    return a + da, e_new, i_new, raan_new, argp_new, M_new
+    a_new = _energy_semi_major_axis(a, e, i, a + da, e_new, i_new, argp_new, M_new, j2, r_earth)
+    return a_new, e_new, i_new, raan_new, argp_new, M_new
+
+
+def _disturbing_function_ratio(r, sin_lat, j2: float, r_earth: float):
+    """J2 disturbing function over mu, R/mu = -J2 R^2 / r^3 P2(sin phi), m^-1 (phi geocentric latitude)."""
+    return -j2 * r_earth**2 / r**3 * (1.5 * sin_lat * sin_lat - 0.5)
+
+
+def _mean_disturbing_function_ratio(a, e, i, j2: float, r_earth: float):
+    """<R>/mu over one revolution of M on the mean ellipse: J2 R^2 / (2 a^3 eta^3) (1 - 3/2 sin^2 i), m^-1.
+
+    From <(a/r)^3> = eta^-3 and <(a/r)^3 sin^2(omega + f)> = eta^-3 / 2 (quadrature check in
+    tests/propagator/test_j2.py).
+    """
+    eta2 = 1.0 - e * e
+    return 0.5 * j2 * r_earth**2 / (a**3 * eta2 * np.sqrt(eta2)) * (1.0 - 1.5 * np.sin(i) ** 2)
+
+
+def _energy_semi_major_axis(a_mean, e_mean, i_mean, a_osc, e_osc, i_osc, argp_osc, M_osc, j2, r_earth):
+    """Osculating a from the energy integral, 1/a_osc = 1/a_mean + 2 (<R> - R)/mu.
+
+    The J2 energy v^2/2 - mu/r - R is constant, and -mu/(2 a_osc) = v^2/2 - mu/r; the mean a
+    is *defined* by the same constant with <R> in place of R (module notes).  R is evaluated at
+    the osculating position of the first-order map, r = a_osc (1 - e cos E), sin phi = sin i
+    sin(omega + f), with a_osc refined once (the first-order a_osc is ~470 m off at a GTO
+    perigee, which moves R by ~3e-5 relative there, i.e. ~3 m in a).
+    """
+    E = solve_kepler(M_osc, e_osc)
+    f = eccentric_to_true(E, e_osc)
+    sin_lat = np.sin(i_osc) * np.sin(argp_osc + f)
+    inv_mean = 1.0 / a_mean + 2.0 * _mean_disturbing_function_ratio(a_mean, e_mean, i_mean, j2, r_earth)
+    for _ in range(_ENERGY_REFINEMENTS):
+        r = a_osc * (1.0 - e_osc * np.cos(E))
+        a_osc = 1.0 / (inv_mean - 2.0 * _disturbing_function_ratio(r, sin_lat, j2, r_earth))
+    return a_osc
 
 
 def mean_to_osculating(elements: KeplerElements, *, j2: float = J2_EARTH, r_earth: float = R_EARTH) -> KeplerElements:
@@ -223,8 +353,12 @@ def mean_to_osculating(elements: KeplerElements, *, j2: float = J2_EARTH, r_eart
         (e >= 1, possible only for orbits that hit the Earth).
     """
     _require(elements, "mean", "mean_to_osculating", "these elements are already osculating")
-    fields = (elements.a, elements.e, elements.i, elements.raan, elements.argp, elements.mean_anomaly)
-    return KeplerElements(*_short_period_map(*fields, j2, r_earth), epoch=elements.epoch, element_type="osculating")
+    P = _pole_of_date(elements.epoch)
+    a, e, i, raan, argp, M = _short_period_map(
+        elements.a, elements.e, *_to_equator_of_date(elements.i, elements.raan, elements.argp, P),
+        elements.mean_anomaly, j2, r_earth)
+    i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
+    return KeplerElements(a, e, i, raan, argp, M, epoch=elements.epoch, element_type="osculating")
 
 
 def _nonsingular(a, e, i, raan, argp, M):
@@ -258,7 +392,9 @@ def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_eart
         If ``elements.element_type`` is not "osculating".
     """
     _require(elements, "osculating", "osculating_to_mean", "these elements are already mean")
-    fields = (elements.a, elements.e, elements.i, elements.raan, elements.argp, elements.mean_anomaly)
+    P = _pole_of_date(elements.epoch)
+    fields = (elements.a, elements.e, *_to_equator_of_date(elements.i, elements.raan, elements.argp, P),
+              elements.mean_anomaly)
     target = _nonsingular(*fields)
     mean = list(fields)
     for _ in range(_INVERSE_MAX_ITER):
@@ -272,4 +408,6 @@ def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_eart
         mean = list(_classical(*updated))
         if max(float(np.max(np.abs(r))) for r in residual) < _INVERSE_TOL:
             break
-    return KeplerElements(*mean, epoch=elements.epoch, element_type="mean")
+    a, e, i, raan, argp, M = mean
+    i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
+    return KeplerElements(a, e, i, raan, argp, M, epoch=elements.epoch, element_type="mean")

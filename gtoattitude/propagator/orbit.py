@@ -245,12 +245,15 @@ def solve_kepler(M, e) -> np.ndarray:
     m = np.abs(M_red)
     one_minus_e = 1.0 - e
     E = np.minimum(m + e, np.pi)
+    active = np.ones(E.shape, dtype=bool)
     for _ in range(_KEPLER_MAX_ITER):
         g = one_minus_e * E + e * _e_minus_sin_e(E) - m
         dg = one_minus_e + 2.0 * e * np.sin(0.5 * E) ** 2
         step = g / dg
-        E = E - step
-        if np.all(np.abs(step) <= _KEPLER_STEP_TOL * np.maximum(1.0, E)):
+        # each element stops at its own convergence, so its result does not depend on the batch
+        E = np.where(active, E - step, E)
+        active = active & (np.abs(step) > _KEPLER_STEP_TOL * np.maximum(1.0, E))
+        if not active.any():
             break
     return np.copysign(E, M_red) + (M - M_red)
 

@@ -69,9 +69,9 @@ class PassGeometry(NamedTuple):
 
 
 def mean_anomaly_rate(el: KeplerElements, model: PropagationModel) -> np.ndarray:
-    """dM/dt of the mean elements, rad/s: J2 secular rate (``j2.secular_rates``) or two-body n."""
+    """dM/dt of the mean elements, rad/s: J2 secular rate (``j2.mean_anomaly_rate``) or two-body n."""
     if model.j2:
-        return j2.secular_rates(el.a, el.e, el.i, mu=model.mu)[2]
+        return j2.mean_anomaly_rate(el, mu=model.mu)
     return np.sqrt(model.mu / el.a**3)
 
 

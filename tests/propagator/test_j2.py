@@ -8,6 +8,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import DEG, J2_EARTH, MU_EARTH, R_EARTH
+from gtoattitude.models.earth import precession_matrix
 from gtoattitude.propagator import j2
 from gtoattitude.propagator.orbit import (
     KeplerElements,
@@ -20,6 +21,7 @@ from gtoattitude.propagator.orbit import (
 )
 
 EPOCH = np.datetime64("1981-12-20T00:00:00", "ns")
+J2000 = np.datetime64("2000-01-01T12:00:00", "ns")  # J2000.0: the pole of j2._pole_of_date is Z
 
 # MARECS-A GTO: a, e from Table 3 of the paper, angles from the task brief; started at apogee.
 MARECS_MEAN = KeplerElements(
@@ -29,19 +31,26 @@ MARECS_MEAN = KeplerElements(
 
 # Tolerances.  gamma2' = J2/2 (R/a)^2 / (1-e^2)^2 = 1.7e-4 for MARECS-A; neglected second order
 # is O(gamma2'^2) relative to the elements and O(10 gamma2') relative to the first-order rates.
-SECOND_ORDER_RATE_RTOL = 2.5e-3  # measured 1.40e-3 (Omega), 1.52e-3 (omega): J2^2 secular terms
+# With Brouwer's J2^2 secular terms the 10-revolution slopes still differ from the secular rates
+# by the drift of the unmodelled long-period terms (period ~225 days), measured 2.8e-4 (Omega)
+# and 1.1e-4 (omega); without the J2^2 terms the difference was 1.40e-3 and 1.52e-3.
+SECOND_ORDER_RATE_RTOL = 5e-4
 ROUND_TRIP_TOL = 1e-11  # the osc -> mean iteration stops at 1e-13 per step
 
 
-def _j2_rhs(j2_value):
+POLE = precession_matrix(EPOCH)[2]  # Earth's mean pole of date in EME2000 (row 3 of P, r_date = P r)
+# (j2 takes the pole of the nearest whole Julian year, 1982.0 here: 0.7 arcsec from this one)
+
+
+def _j2_rhs(j2_value, pole=POLE):
     k = 1.5 * j2_value * MU_EARTH * R_EARTH**2
 
     def rhs(t, y):
         r = y[:3]
         rn = np.linalg.norm(r)
-        zz = 5.0 * r[2] ** 2 / rn**2
-        # a_J2 = 3/2 J2 mu R^2 / r^5 (x (5z^2/r^2 - 1), y (5z^2/r^2 - 1), z (5z^2/r^2 - 3))
-        a_j2 = k / rn**5 * np.array([r[0] * (zz - 1.0), r[1] * (zz - 1.0), r[2] * (zz - 3.0)])
+        s = r @ pole / rn
+        # a_J2 = 3/2 J2 mu R^2 / r^4 ((5 s^2 - 1) r_hat - 2 s k_hat), s = r_hat . k_hat (k_hat the pole)
+        a_j2 = k / rn**4 * ((5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
         return np.r_[y[3:], -MU_EARTH * r / rn**3 + a_j2]
 
     return rhs
@@ -84,11 +93,14 @@ def test_secular_rates_curtis_example_12_2():
 def test_secular_rates_special_inclinations():
     # Textbook properties of the formulas: polar orbit has no node drift; critical inclination
     # acos(1/sqrt 5) = 63.435 deg has no apsidal drift; at acos(1/sqrt 3) dM/dt = n.
+    # The J2^2 terms of domega/dt do not vanish at the critical inclination: they are
+    # gamma2' = J2/2 (R/p)^2 ~ 3e-4 times the first-order scale k = 3/4 n J2 (R/p)^2 there.
     a, e = 8e6, 0.1
     n = np.sqrt(MU_EARTH / a**3)
+    k = 0.75 * n * J2_EARTH * (R_EARTH / (a * (1 - e * e))) ** 2
     raan_rate, argp_rate, m_rate = j2.secular_rates(a, e, np.array([np.pi / 2, np.arccos(5**-0.5), np.arccos(3**-0.5)]))
     assert raan_rate[0] == pytest.approx(0.0, abs=1e-20)
-    assert argp_rate[1] == pytest.approx(0.0, abs=1e-20)
+    assert abs(argp_rate[1]) < 1e-3 * k
     assert m_rate[2] == pytest.approx(n, rel=1e-15)
     # retrograde (i > 90 deg) orbits regress the other way
     assert j2.secular_rates(a, e, 2.0)[0] > 0
@@ -98,7 +110,11 @@ def _drift_rates(mean0, n_rev, n_per_rev, j2_value=J2_EARTH):
     raan_rate, argp_rate, m_rate = j2.secular_rates(mean0.a, mean0.e, mean0.i, j2=j2_value)
     t = np.arange(n_rev * n_per_rev) * (2 * np.pi / m_rate) / n_per_rev
     r, v = integrate(j2.mean_to_osculating(mean0, j2=j2_value), t, j2_value)
-    osc = elements_from_state(r, v, EPOCH)
+    # Omega and omega are measured about the pole of date, where J2 acts (EPOCH's P, r_date = P r)
+    P = np.array(j2._pole_of_date(EPOCH))
+    osc = elements_from_state(r @ P.T, v @ P.T, EPOCH)
+    i_date = j2._to_equator_of_date(mean0.i, mean0.raan, mean0.argp, j2._pole_of_date(EPOCH))[0]
+    raan_rate, argp_rate, _ = j2.secular_rates(mean0.a, mean0.e, i_date, j2=j2_value)
     t_mid = per_revolution_average(t, n_per_rev)
     raan_avg = per_revolution_average(np.unwrap(osc.raan), n_per_rev)
     argp_avg = per_revolution_average(np.unwrap(osc.argp), n_per_rev)
@@ -108,18 +124,20 @@ def _drift_rates(mean0, n_rev, n_per_rev, j2_value=J2_EARTH):
 @pytest.mark.parametrize("i_deg", [10.565, 6.0])
 def test_secular_rates_against_integrated_orbit(i_deg):
     # Independent: 10 revolutions of Cowell integration, osculating elements averaged per
-    # revolution, slope of Omega and omega fitted and compared with the first-order rates.
+    # revolution, slope of Omega and omega fitted and compared with the secular rates.
     raan_err, argp_err = _drift_rates(MARECS_MEAN.with_(i=i_deg * DEG), 10, 200)
     assert abs(raan_err) < SECOND_ORDER_RATE_RTOL
     assert abs(argp_err) < SECOND_ORDER_RATE_RTOL
 
 
 def test_rate_residual_is_second_order():
-    # With J2 scaled by 0.1 the relative rate error must drop tenfold (it is O(J2)): this shows
-    # the residual above is the neglected J2^2 theory, not a first-order mistake.
+    # With J2 scaled by 0.1 the relative rate error must drop at least tenfold (it is O(J2) or
+    # smaller; a mistake in the first-order rates would leave it unchanged): the residual above is
+    # neglected higher-order theory.  Measured: 0.043 (Omega) and 0.039 (omega); before the J2^2
+    # secular terms it was 0.1, the signature of a missing O(J2) relative term.
     full = np.abs(_drift_rates(MARECS_MEAN, 4, 200))
     tenth = np.abs(_drift_rates(MARECS_MEAN, 4, 200, j2_value=0.1 * J2_EARTH))
-    assert_allclose(tenth / full, 0.1, rtol=0.1)
+    assert np.all(tenth / full < 0.11)
 
 
 # --- Mean <-> osculating --------------------------------------------------------------------
@@ -154,9 +172,13 @@ def test_short_period_terms_average_to_zero_over_a_revolution():
     n = 720
     M = np.arange(n) * 2 * np.pi / n
     for i_deg, argp_deg in [(10.565, 174.8), (30.0, 45.0), (6.0, 120.0), (0.0, 30.0)]:
-        mean = MARECS_MEAN.with_(i=i_deg * DEG, argp=argp_deg * DEG, mean_anomaly=M)
+        # at J2000.0 (pole of date = Z): i = 0 is equatorial, where averaging i is meaningful
+        mean = MARECS_MEAN.with_(i=i_deg * DEG, argp=argp_deg * DEG, mean_anomaly=M, epoch=J2000)
         osc = j2.mean_to_osculating(mean)
-        assert abs(np.mean(osc.a) - mean.a[0]) / mean.a[0] < 2e-7
+        # a: the energy-integral mean a lies below the M-average of a_osc by the second-order
+        # <(delta a)^2>/a-type term, 17 m for MARECS-A (measured; the integrated orbit of
+        # test_mean_a_and_period_from_perigee_state shows the same 17.5 m): bound 1e-6 relative
+        assert abs(np.mean(osc.a) - mean.a[0]) / mean.a[0] < 1e-6
         assert abs(np.mean(osc.e) - mean.e[0]) < 2e-7
         assert abs(np.mean(osc.i) - mean.i[0]) < 2e-7
         lam_osc = osc.raan + osc.argp + osc.mean_anomaly
@@ -233,8 +255,9 @@ def test_marecs_perigee_height_osculating_vs_mean():
 
 
 def test_near_equatorial_and_circular_are_regular():
+    # At J2000.0 the pole of date is the EME2000 Z axis (P = identity), so i = 0 is equatorial
     mean = KeplerElements(a=7e6, e=np.r_[0.0, 0.0, 1e-9, 0.73], i=np.r_[0.0, 0.1, 0.0, 6 * DEG],
-                          raan=1.0, argp=2.0, mean_anomaly=0.5, epoch=EPOCH, element_type="mean")
+                          raan=1.0, argp=2.0, mean_anomaly=0.5, epoch=J2000, element_type="mean")
     mean = mean.with_(a=np.r_[7e6, 7e6, 7e6, 24_363e3])
     osc = j2.mean_to_osculating(mean)
     assert np.all(np.isfinite(osc.a)) and np.all(np.isfinite(osc.argp))
@@ -255,11 +278,15 @@ def test_vectorized_equals_single():
 
 
 def test_propagate_mean_elements():
-    out = j2.propagate_mean_elements(MARECS_MEAN, np.r_[0.0, 86400.0])
+    # Within half a year of J2000.0 the pole used for J2 is EME2000's Z (j2._pole_of_date):
+    # Omega and omega then advance by exactly rate x dt.
+    start = np.datetime64("2000-01-01T00:00", "ns")
+    mean = MARECS_MEAN.with_(epoch=start)
+    out = j2.propagate_mean_elements(mean, np.r_[0.0, 86400.0])
     raan_rate, argp_rate, m_rate = j2.secular_rates(MARECS_MEAN.a, MARECS_MEAN.e, MARECS_MEAN.i)
     assert angle_diff(out.raan[1], MARECS_MEAN.raan + raan_rate * 86400) == pytest.approx(0.0, abs=1e-12)
     assert angle_diff(out.argp[1], MARECS_MEAN.argp + argp_rate * 86400) == pytest.approx(0.0, abs=1e-12)
-    assert out.epoch[1] == EPOCH + np.timedelta64(1, "D")
+    assert out.epoch[1] == start + np.timedelta64(1, "D")
     assert out.element_type == "mean"
     assert np.all(out.a == MARECS_MEAN.a) and np.all(out.e == MARECS_MEAN.e)
 
@@ -278,3 +305,120 @@ def test_propagate_mean_elements():
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+# --- Phasing over many revolutions (issue 10, section 1) ------------------------------------
+
+# Orbits given as osculating elements: MARECS-A (Table 3 of the paper, as marecs-a.toml) and a
+# modern 250 x 35 786 km, 6 deg GTO.
+MARECS_OSC = MARECS_MEAN.with_(element_type="osculating", mean_anomaly=0.0)
+GTO_OSC = KeplerElements.from_degrees_km(250.0, 35_786.0, 6.0, 90.0, 178.0, 0.0, np.datetime64("2024-06-01", "ns"),
+                                         element_type="osculating")
+MEAN_A_TOL = 50.0  # m, issue 10: mean a within 50 m of the revolution average of the integrated a_osc
+PERIOD_TOL = 0.1  # s per revolution (issue 10); measured 13 ms r-min to r-min (the short-period
+# delta M at perigee turns with omega), 0.5 ms/rev drift of the pass epochs themselves
+PASS_EPOCH_TOL = 2.0  # s after 100 revolutions (issue 10); measured 0.050 s (MARECS-A), 0.037 s (GTO)
+PERIGEE_RADIUS_TOL = 30.0  # m (issue 10); measured max 19 m (MARECS-A), 7.7 m (GTO) over 100 passes
+
+
+def _rdot(t, y):
+    return y[:3] @ y[3:]
+
+
+_rdot.direction = 1.0  # r.v crosses zero upwards at each perigee (minimum of r)
+
+
+def _integrated_passes(osc0, n_rev):
+    """Independent: Cowell (J2 about the pole of date) from osc0; perigee (r-min) times and a dense solution."""
+    r0, v0 = state_vectors(osc0)
+    t_end = (n_rev + 0.5) * 2 * np.pi / np.sqrt(MU_EARTH / osc0.a**3)
+    sol = solve_ivp(_j2_rhs(J2_EARTH, precession_matrix(osc0.epoch)[2]), (0.0, t_end), np.r_[r0, v0], rtol=1e-12,
+                    atol=1e-6, method="DOP853", events=_rdot, dense_output=True)
+    assert sol.success
+    t_min = sol.t_events[0]
+    return t_min[t_min > 1.0], sol  # the start (r.v = 0 at perigee) is not an event
+
+
+def _propagator_passes(osc0, n_rev):
+    """Epochs (s from osc0.epoch) of the propagator's mean-perigee passes and the osculating elements there."""
+    mean0 = j2.osculating_to_mean(osc0)
+    m_rate = j2.secular_rates(mean0.a, mean0.e, mean0.i)[2]
+    t_k = ((-mean0.mean_anomaly) % (2 * np.pi)) / m_rate + np.arange(n_rev + 1) * 2 * np.pi / m_rate
+    return mean0, 2 * np.pi / m_rate, t_k, j2.mean_to_osculating(j2.propagate_mean_elements(mean0, t_k))
+
+
+@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
+@pytest.mark.parametrize("start_deg", [0.0, 180.0], ids=["perigee", "apogee"])
+def test_mean_a_and_period_from_osculating_state(orbit, start_deg):
+    # Issue 10: from an osculating state at perigee the first-order conversion gave a mean a
+    # 450 m too large and an anomalistic period 1.1 s too long (MARECS-A: 37 633.16 s against
+    # 37 632.06 s).  Independent: the revolution average of a_osc and the r-min to r-min times
+    # of a Cowell integration of the same state.
+    osc0 = orbit.with_(mean_anomaly=start_deg * DEG)
+    t_min, sol = _integrated_passes(osc0, 3)
+    mean0, period, _, _ = _propagator_passes(osc0, 3)
+    assert np.max(np.abs(np.diff(t_min) - period)) < PERIOD_TOL
+    t = np.linspace(t_min[0], t_min[1], 4001)[:-1]
+    y = sol.sol(t)
+    a_avg = elements_from_state(y[:3].T, y[3:].T, osc0.epoch).a.mean()
+    assert abs(mean0.a - a_avg) < MEAN_A_TOL  # measured 17.5 m (the energy mean a is the lower)
+
+
+def _pass_errors(osc0, n_rev):
+    _, _, t_k, osc_k = _propagator_passes(osc0, n_rev)
+    _, sol = _integrated_passes(osc0, n_rev)
+    y = sol.sol(t_k)
+    ref = elements_from_state(y[:3].T, y[3:].T, osc0.epoch)
+    # timing: the along-track lag of the propagator's osculating M behind the integrated one
+    dt = -angle_diff(osc_k.mean_anomaly, ref.mean_anomaly) / np.sqrt(MU_EARTH / ref.a**3)
+    return dt, perigee_radius(osc_k) - perigee_radius(ref)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
+def test_pass_epochs_and_perigee_radius_over_100_revolutions(orbit):
+    # Issue 10: after 100 revolutions the pass epochs within 2 s (they were ~110 s late) and the
+    # osculating perigee radius at every pass within 30 m of a Cowell integration (J2 about the
+    # pole of date) started from the same osculating perigee state.
+    dt, d_rp = _pass_errors(orbit, 100)
+    assert np.max(np.abs(dt)) < PASS_EPOCH_TOL
+    assert np.max(np.abs(d_rp)) < PERIGEE_RADIUS_TOL
+
+
+@pytest.mark.slow
+def test_perigee_radius_from_an_apogee_state():
+    # The same from an osculating state at apogee: the mean elements now come from the other
+    # end of the orbit, so the perigee radius shows the second-order short-period e that the
+    # first-order map lacks at perigee (J2 (R/r_p)^2 ~ 1e-3 of its 1.1e-3 first-order delta e,
+    # i.e. 34.6 m in r_p, measured) -- the issue's 30 m is NOT met from apogee; bound 40 m.
+    dt, d_rp = _pass_errors(MARECS_OSC.with_(mean_anomaly=np.pi), 30)  # the offset does not grow
+    assert np.max(np.abs(dt)) < PASS_EPOCH_TOL
+    assert np.max(np.abs(d_rp)) < 40.0
+
+
+def test_equator_of_date_rotation_is_exact_and_invertible():
+    # Independent: rotate the state vectors with P and read the elements off them.
+    el = MARECS_MEAN.with_(element_type="osculating", i=np.r_[0.0, 1e-3, 10.565 * DEG, 60 * DEG], mean_anomaly=0.7)
+    P_entries = j2._pole_of_date(EPOCH)
+    i, raan, argp = j2._to_equator_of_date(el.i, el.raan, el.argp, P_entries)
+    r, v = state_vectors(el)
+    P = np.array(j2._pole_of_date(EPOCH))
+    ref = elements_from_state(r @ P.T, v @ P.T, EPOCH)
+    assert_allclose(i, ref.i, rtol=0, atol=1e-12)
+    assert_allclose(angle_diff(raan + argp, ref.raan + ref.argp), 0.0, atol=1e-11)  # i = 0: only the sum
+    back = j2._to_equator_of_date(i, raan, argp, P_entries, back=True)
+    assert_allclose(back[0], el.i, rtol=0, atol=1e-12)
+    assert_allclose(angle_diff(back[1] + back[2], el.raan + el.argp), 0.0, atol=1e-11)
+
+
+def test_mean_disturbing_function_is_the_average_over_M():
+    # Independent: <R>/mu by quadrature over M of the J2 disturbing function on the ellipse.
+    n = 20000
+    M = (np.arange(n) + 0.5) * 2 * np.pi / n
+    for i_deg, e in [(10.565, 0.73), (45.0, 0.3), (0.0, 0.0)]:
+        el = MARECS_MEAN.with_(element_type="osculating", i=i_deg * DEG, e=e, mean_anomaly=M)
+        r, _ = state_vectors(el)
+        rn = np.linalg.norm(r, axis=-1)
+        quad = np.mean(j2._disturbing_function_ratio(rn, r[:, 2] / rn, J2_EARTH, R_EARTH))
+        closed = j2._mean_disturbing_function_ratio(el.a[0], e, i_deg * DEG, J2_EARTH, R_EARTH)
+        assert closed == pytest.approx(quad, rel=1e-9)

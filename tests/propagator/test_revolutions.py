@@ -41,7 +41,7 @@ def test_history_equals_pass_by_pass_kicks(marecs):
     z = marecs.spin_axis
     atm = marecs.model.atmosphere
     for k in range(n_rev):
-        m_dot = j2.secular_rates(el.a, el.e, el.i)[2]
+        m_dot = j2.mean_anomaly_rate(el)
         dt = (2 * np.pi - el.mean_anomaly) / m_dot
         el = j2.propagate_mean_elements(el, dt).with_(mean_anomaly=0.0)
         osc = j2.mean_to_osculating(el)
@@ -75,12 +75,17 @@ def test_j2_node_drift_matches_secular_rates(marecs):
     n_rev = 20
     hist = propagate_ensemble(marecs.initial_state(1), marecs.model, n_revolutions=n_rev, rng=_rng())
     el0 = marecs.elements
-    raan_rate, argp_rate, _ = j2.secular_rates(el0.a, el0.e, el0.i)
     elapsed = (hist["epoch"][-1, 0] - el0.epoch) / np.timedelta64(1, "s")
-    drift = np.unwrap([el0.raan, hist["mean_elements"][-1, 0, 3]])
+    # J2 acts about the pole of date (j2._pole_of_date): compare Omega and omega in that frame
+    pole = j2._pole_of_date(el0.epoch)
+    i0, raan0, argp0 = j2._to_equator_of_date(el0.i, el0.raan, el0.argp, pole)
+    last = hist["mean_elements"][-1, 0]
+    _, raan1, argp1 = j2._to_equator_of_date(last[2], last[3], last[4], pole)
+    raan_rate, argp_rate, _ = j2.secular_rates(el0.a, el0.e, i0)
+    drift = np.unwrap([raan0, raan1])
     # the same rates times the elapsed time: only rounding (1e-12 rad) and ns epoch rounding
     assert drift[1] - drift[0] == pytest.approx(raan_rate * elapsed, rel=1e-9)
-    argp = np.unwrap([el0.argp, hist["mean_elements"][-1, 0, 4]])
+    argp = np.unwrap([argp0, argp1])
     assert argp[1] - argp[0] == pytest.approx(argp_rate * elapsed, rel=1e-9)
     assert raan_rate * elapsed < -0.05  # the drift is real: > 3 deg over 20 revolutions at i = 10.6 deg
 
@@ -193,8 +198,12 @@ def test_continuing_from_final_state_equals_one_run(marecs):
     rng = _rng(5)
     first = propagate_ensemble(marecs.initial_state(4), model, n_revolutions=2, rng=rng)
     second = propagate_ensemble(first.final, model, n_revolutions=3, rng=rng)
-    for name in ("spin_axis_after", "density_factor", "epoch"):
+    for name in ("spin_axis_after", "density_factor"):
         np.testing.assert_array_equal(full[name], np.concatenate([first[name], second[name]]))
+    # epochs: one run adds round(dt_0 + k T) to t_0, the continued one round(dt_0 + T) + round(T):
+    # the two roundings to the ns may differ by 1 ns
+    lag = np.abs(full["epoch"] - np.concatenate([first["epoch"], second["epoch"]]))
+    assert lag.max() <= np.timedelta64(1, "ns")
 
 
 def test_variability_factor_follows_the_ar1_model(marecs):
@@ -379,8 +388,13 @@ def test_member_k_gets_space_weather_k(marecs, path):
         single = propagate_ensemble(state if path == "reference" else state[k:k + 1], one, n_revolutions=3,
                                     rng=_rng(), record=("density", "scale_height", "delta_z"))
         col = k if path == "reference" else 0
-        for name in ("density", "scale_height", "delta_z"):
+        for name in ("density", "scale_height"):
             np.testing.assert_array_equal(hist[name][:, k], single[name][:, col], err_msg=f"{name} of member {k}")
+        # delta z to rounding: a single orbit takes each pass in one step from the start (the
+        # schedule), an ensemble pass by pass; J2 about the pole of date rotates the elements to
+        # the equator of date and back at every step, which rounds differently (3e-16 in A)
+        np.testing.assert_allclose(hist["delta_z"][:, k], single["delta_z"][:, col], rtol=1e-12, atol=0,
+                                   err_msg=f"delta_z of member {k}")
 
 
 def test_slicing_and_concatenating_states_keep_axes_bit_for_bit():
