@@ -11,6 +11,9 @@ J2_EARTH = 1.08262668e-3  # -, Earth's second zonal harmonic (EGM96 / Vallado, 4
 FLATTENING_EARTH = 1.0 / 298.257223563  # -, WGS 84 flattening
 OMEGA_EARTH = 7.2921150e-5  # rad s^-1, Earth's mean rotation rate (IERS Conventions 2010)
 
+MU_SUN = 1.32712440041e20  # m^3 s^-2, Sun's GM, TDB-compatible (IERS Conventions 2010, Table 1.1; DE421)
+MU_MOON = 4.902800066e12  # m^3 s^-2, Moon's GM = 0.0123000371 MU_EARTH (IERS Conventions 2010, Table 1.1)
+
 AU = 1.495978707e11  # m, astronomical unit (IAU 2012 Resolution B2)
 R_SUN = 6.957e8  # m, nominal solar radius (IAU 2015 Resolution B3)
 

@@ -1,57 +1,97 @@
-"""Moon position: the Astronomical Almanac's low-precision series (for field-of-view checks).
+"""Low-precision geocentric Moon position: the luni-solar perturbation of the orbit, the Earth sensors' Moon.
 
-Geocentric ecliptic longitude lambda, latitude beta and horizontal parallax pi of the Moon,
-mean ecliptic and equinox of date, from the Astronomical Almanac's low-precision formulas
-(section D, "Low-precision formulas for geocentric coordinates of the Moon"; stated accuracy
-0.3 deg in lambda, 0.2 deg in beta, 0.003 deg in pi, 1950-2050); rotated to the mean equator of
-date with the obliquity of ``models/sun.py``'s series and to EME2000 with the IAU 1976
-precession (``models/earth.py``).  Distance r = R_EARTH / sin(pi).
+Montenbruck & Gill, "Satellite Orbits" (Springer 2000), Sec. 3.3.2, Eqs. (3.47)-(3.49): the
+Moon's ecliptic longitude and latitude from the leading terms of Brown's lunar theory, and its
+distance, referred to the mean ecliptic and equinox of J2000 (the -1.3972 deg T term of the
+mean longitude removes the precession in longitude), then turned to EME2000 by the J2000
+obliquity.  Time argument: T Julian centuries of TT since J2000.0, here with TT = UTC (the
+Moon moves 0.5 arcsec per second, so TT - UTC < 70 s costs < 35 arcsec).
 
-Accuracy, measured against astropy ``get_body("moon")`` (GCRS, ERFA's built-in lunar series)
-in tests/models/test_moon.py: angular error <= 0.36 deg (RMS ~0.1 deg) over 1981 and
-2020-2030, as the stated 0.3 and 0.2 deg combine to; distance <= 0.33 %.  Use: Moon-in-field-of-view flags of the Earth sensors (fields of ~1-2 deg), not
-attitude determination.
+Accuracy, measured against JPL DE421 (jplephem, tests/models/test_moon.py) at 2000 random
+epochs over 1950-2050: direction within 0.1 deg (max 0.091 deg, mean 0.020 deg), distance within
+0.15 % (max 0.13 %).  For the third-body perturbation of a GTO this is a relative error < 0.5 %
+in the tidal acceleration mu_M / d^3 and < 0.2 deg in its direction.  Valid 1950-2050 (:data:`VALID_YEARS`); ``moon_position`` refuses other epochs.
 
-Time: T = Julian centuries from J2000.0 (TT - UTC, < 70 s, ignored: the Moon moves 0.01 deg).
+Uses: the Moon's tide on the mean elements (``propagator/luni_solar.py``) and the
+Moon-in-field-of-view flags of the Earth sensors (fields of ~1-2 deg, ``estimation/mixed.py``,
+through :func:`moon_direction_from_satellite`).  This series replaced the Astronomical Almanac's
+shorter one (section D: 0.36 deg, 0.33 % against astropy), which was 1 % off in the tide.
+
+Symbols: L0 mean longitude, l and l' mean anomalies of Moon and Sun, F argument of latitude,
+D mean elongation from the Sun (all rad); lambda, beta ecliptic longitude and latitude.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..constants import R_EARTH
-from .earth import precession_entries, rotate
-from .sun import _days_from_j2000, _satellite_positions
+from .._validation import as_epochs
+from ..constants import DEG, J2000_EPOCH, OBLIQUITY_J2000
+from .sun import _satellite_positions
+
+VALID_YEARS = (1950, 2050)
+"""Years (UTC, start of the first to end of the last) over which the series was checked against DE421."""
+
+_ARCSEC = DEG / 3600.0
+_J2000 = np.datetime64(J2000_EPOCH, "us")
+_US_PER_CENTURY = 36525.0 * 86400e6
+_VALID = (np.datetime64(f"{VALID_YEARS[0]}-01-01", "us"), np.datetime64(f"{VALID_YEARS[1] + 1}-01-01", "us"))
+
+
+def _centuries(epoch) -> np.ndarray:
+    t = as_epochs("epoch", epoch, "us")
+    outside = (t < _VALID[0]) | (t >= _VALID[1])
+    if np.any(outside):
+        first = np.asarray(t)[outside].flat[0] if np.ndim(t) else t
+        raise ValueError(f"epoch must be within {VALID_YEARS[0]}-{VALID_YEARS[1]} for the low-precision Moon "
+                         f"series (models/moon.py), got {first}; {int(np.sum(outside))} epoch(s) outside")
+    return (t - _J2000).astype(np.int64) / _US_PER_CENTURY
 
 
 def moon_position(epoch) -> np.ndarray:
-    """Geocentric Moon position (m), EME2000, shape epoch.shape + (3,)."""
-    n = _days_from_j2000(epoch)
-    T = n / 36525.0
-    d = np.radians
+    """Geocentric position of the Moon, EME2000, m, shape epoch.shape + (3,).
 
-    def s(a, b):
-        return np.sin(d(a + b * T))
+    Parameters
+    ----------
+    epoch : array_like of numpy.datetime64, UTC, within :data:`VALID_YEARS`
 
-    def c(a, b):
-        return np.cos(d(a + b * T))
+    Raises
+    ------
+    ValueError
+        For an epoch outside 1950-2050 (the range checked against DE421).
 
-    # Astronomical Almanac, low-precision Moon (section D), degrees
-    lam = d(218.32 + 481267.881 * T + 6.29 * s(135.0, 477198.87) - 1.27 * s(259.3, -413335.36)
-            + 0.66 * s(235.7, 890534.22) + 0.21 * s(269.9, 954397.74) - 0.19 * s(357.5, 35999.05)
-            - 0.11 * s(186.5, 966404.03))
-    beta = d(5.13 * s(93.3, 483202.02) + 0.28 * s(228.2, 960400.89) - 0.28 * s(318.3, 6003.15)
-             - 0.17 * s(217.6, -407332.21))
-    parallax = d(0.9508 + 0.0518 * c(135.0, 477198.87) + 0.0095 * c(259.3, -413335.36)
-                 + 0.0078 * c(235.7, 890534.22) + 0.0028 * c(269.9, 954397.74))
-    r = R_EARTH / np.sin(parallax)
-    eps = d(23.439 - 0.0000004 * n)  # obliquity of the ecliptic (as models/sun.py)
-    x = r * np.cos(beta) * np.cos(lam)
-    y = r * np.cos(beta) * np.sin(lam)
-    z = r * np.sin(beta)
-    # ecliptic -> equator of date, then mean of date -> J2000 (P^T)
-    return np.stack(rotate(precession_entries(T), x, np.cos(eps) * y - np.sin(eps) * z,
-                           np.sin(eps) * y + np.cos(eps) * z, transpose=True), axis=-1)
+    Examples
+    --------
+    >>> r = moon_position(np.array(["1981-12-20", "2024-06-01"], dtype="datetime64[D]"))
+    >>> r.shape, bool(np.all((3.5e8 < np.linalg.norm(r, axis=-1)) & (np.linalg.norm(r, axis=-1) < 4.1e8)))
+    ((2, 3), True)
+    """
+    T = _centuries(epoch)
+    # Eq. (3.47): fundamental arguments (deg; the -1.3972 T of L0 refers it to the J2000 equinox)
+    L0 = (218.31617 + (481267.88088 - 1.3972) * T) * DEG
+    l = (134.96292 + 477198.86753 * T) * DEG  # noqa: E741  (the theory's symbol)
+    lp = (357.52543 + 35999.04944 * T) * DEG
+    F = (93.27283 + 483202.01873 * T) * DEG
+    D = (297.85027 + 445267.11135 * T) * DEG
+    # Eq. (3.48): longitude, arcsec
+    dlam = (22640.0 * np.sin(l) + 769.0 * np.sin(2 * l) - 4586.0 * np.sin(l - 2 * D) + 2370.0 * np.sin(2 * D)
+            - 668.0 * np.sin(lp) - 412.0 * np.sin(2 * F) - 212.0 * np.sin(2 * l - 2 * D)
+            - 206.0 * np.sin(l + lp - 2 * D) + 192.0 * np.sin(l + 2 * D) - 165.0 * np.sin(lp - 2 * D)
+            + 148.0 * np.sin(l - lp) - 125.0 * np.sin(D) - 110.0 * np.sin(l + lp) - 55.0 * np.sin(2 * F - 2 * D))
+    lam = L0 + dlam * _ARCSEC
+    # Eq. (3.48): latitude, arcsec
+    beta = (18520.0 * np.sin(F + (dlam + 412.0 * np.sin(2 * F) + 541.0 * np.sin(lp)) * _ARCSEC)
+            - 526.0 * np.sin(F - 2 * D) + 44.0 * np.sin(l + F - 2 * D) - 31.0 * np.sin(-l + F - 2 * D)
+            - 25.0 * np.sin(-2 * l + F) - 23.0 * np.sin(lp + F - 2 * D) + 21.0 * np.sin(-l + F)
+            + 11.0 * np.sin(-lp + F - 2 * D)) * _ARCSEC
+    # Eq. (3.49): distance, km
+    r = (385000.0 - 20905.0 * np.cos(l) - 3699.0 * np.cos(2 * D - l) - 2956.0 * np.cos(2 * D)
+         - 570.0 * np.cos(2 * l) + 246.0 * np.cos(2 * l - 2 * D) - 205.0 * np.cos(lp - 2 * D)
+         - 171.0 * np.cos(l + 2 * D) - 152.0 * np.cos(l + lp - 2 * D)) * 1e3
+    x, y, z = r * np.cos(beta) * np.cos(lam), r * np.cos(beta) * np.sin(lam), r * np.sin(beta)
+    # ecliptic -> equator of J2000: rotation about x by -epsilon
+    ce, se = np.cos(OBLIQUITY_J2000), np.sin(OBLIQUITY_J2000)
+    return np.stack([x, ce * y - se * z, se * y + ce * z], axis=-1)
 
 
 def moon_direction_from_satellite(r_sat, epoch) -> np.ndarray:
