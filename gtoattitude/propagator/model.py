@@ -53,6 +53,9 @@ class PropagationModel:
         exp(-(h - h_ref)/H_ref) (for dispersed NRLMSIS ensembles; error grows with the
         spread of the perigees).
     mu : float, m^3 s^-2
+    luni_solar : bool
+        Also apply the Sun and Moon third-body perturbations of the mean elements between
+        passes (``luni_solar.next_perigee``; epochs 1950-2050).  Needs ``j2``.
     """
 
     coefficients: TorqueCoefficients
@@ -66,6 +69,7 @@ class PropagationModel:
     drag_method: str = "king-hele"
     density_sampling: str = "member"
     mu: float = MU_EARTH
+    luni_solar: bool = False
 
     def __post_init__(self):
         if not isinstance(self.coefficients, TorqueCoefficients):
@@ -79,6 +83,9 @@ class PropagationModel:
         choice("density_sampling", self.density_sampling, DENSITY_SAMPLING)
         in_range("reentry_altitude", self.reentry_altitude, 0.0, unit="m")
         positive("mu", self.mu, unit="m^3/s^2")
+        if not isinstance(self.luni_solar, bool) or (self.luni_solar and not self.j2):
+            raise ValueError(f"luni_solar must be true or false and needs j2 = True, got luni_solar={self.luni_solar!r}, "
+                             f"j2={self.j2!r}")
         if self.ballistic_coefficient is not None:
             object.__setattr__(self, "ballistic_coefficient",
                                positive("ballistic_coefficient", self.ballistic_coefficient, unit="m^2/kg"))

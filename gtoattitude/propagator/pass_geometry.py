@@ -4,7 +4,9 @@ For one orbit, for each member, or for all passes of one shared orbit, this modu
 mean-perigee passage that the revolution loop (``propagator/revolutions.py``) kicks at:
 
 1. the J2 *mean* elements moved to the next mean-perigee passage (M_mean = 0), secular drift of
-   Omega, omega and M (``propagator/j2.py``; two-body when ``model.j2`` is False);
+   Omega, omega and M (``propagator/j2.py``; two-body when ``model.j2`` is False), and with
+   ``model.luni_solar`` the Sun and Moon (``propagator/luni_solar.py``, :func:`luni_solar_passes`:
+   the passes of a shared orbit are then stepped one after the other);
 2. the *osculating* elements there (``j2.mean_to_osculating``) and their perigee frame A
    (Eq. 59b): the actual ellipse the satellite flies through the atmosphere;
 3. the actual perigee point r_p xi_p, its WGS 84 geodetic altitude, latitude, longitude and
@@ -26,7 +28,7 @@ from .._validation import positive
 from ..constants import R_EARTH
 from ..models.earth import geodetic_from_eci, local_solar_time
 from ..models.sun import in_eclipse, sun_position
-from . import j2
+from . import j2, luni_solar
 from .kick import MIN_PERIGEE_ALTITUDE
 from .model import PropagationModel
 from .orbit import KeplerElements, perigee_frame, perigee_position, propagate_kepler
@@ -81,6 +83,22 @@ def move_to_perigee(el: KeplerElements, dt, model: PropagationModel) -> KeplerEl
     return moved.with_(mean_anomaly=np.zeros(moved.shape))
 
 
+def luni_solar_passes(mean_now: KeplerElements, model: PropagationModel, n_passes: int | None) -> KeplerElements:
+    """Mean elements at the next mean perigee (n_passes None) or at the next n_passes of a 0-d orbit.
+
+    The Sun and Moon change the orbit from pass to pass, so the passes of a shared orbit are
+    stepped one after the other (``luni_solar.next_perigee``) instead of in one J2 step.
+    """
+    if n_passes is None:
+        return luni_solar.next_perigee(mean_now, mu=model.mu)[0]
+    passes = []
+    for _ in range(n_passes):
+        mean_now = luni_solar.next_perigee(mean_now, mu=model.mu)[0]
+        passes.append(mean_now)
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch")
+    return KeplerElements(*(np.stack([getattr(p, f) for p in passes]) for f in fields), element_type="mean")
+
+
 def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns=None, dt=None) -> PassGeometry:
     """Geometry of the next pass (or, with ``dt``, of the passes dt seconds ahead).
 
@@ -88,9 +106,12 @@ def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns
     (a full period at M = 0).  ``end_ns`` (datetime64[ns] or None): passes after it stop with
     END_EPOCH.  Returns arrays with the leading size of the input (or of dt).
     """
-    if dt is None:
-        dt = (2.0 * np.pi - mean_now.mean_anomaly) / mean_anomaly_rate(mean_now, model)
-    mean = move_to_perigee(mean_now, dt, model)
+    if model.luni_solar:
+        mean = luni_solar_passes(mean_now, model, None if dt is None else np.size(dt))
+    else:
+        if dt is None:
+            dt = (2.0 * np.pi - mean_now.mean_anomaly) / mean_anomaly_rate(mean_now, model)
+        mean = move_to_perigee(mean_now, dt, model)
     osc = j2.mean_to_osculating(mean) if model.j2 else mean.with_(element_type="osculating")
     r_p = perigee_position(osc)
     lat, lon, alt = geodetic_from_eci(r_p, mean.epoch)

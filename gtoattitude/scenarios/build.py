@@ -19,6 +19,7 @@ from ..constants import DEG, R_EARTH
 from ..models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere, PiecewiseExponentialAtmosphere
 from ..models.fmf import FlowConditions
 from ..models.geometry import Box, Cylinder
+from ..models.moon import VALID_YEARS as MOON_VALID_YEARS
 from ..models.space_weather import SpaceWeather, read_celestrak, read_cssi
 from ..models.variability import DensityVariability
 from ..models.vectors import unit_from_radec
@@ -157,6 +158,24 @@ def _atmosphere(scenario: Scenario, stack: ExitStack):
     return NRLMSISAtmosphere(atm["f107_sfu"], atm["f107a_sfu"], atm["ap"], version=atm["version"])
 
 
+def _luni_solar(scenario: Scenario) -> bool:
+    """propagation.luni_solar, checked against j2 and the Moon series' years (models/moon.py)."""
+    prop = scenario["propagation"]
+    if not prop["luni_solar"]:
+        return False
+    if not prop["j2"]:
+        raise ScenarioError(f"{scenario.source}: propagation.luni_solar = true needs propagation.j2 = true; "
+                            "set luni_solar = false for a two-body run")
+    first, last = MOON_VALID_YEARS
+    epoch = scenario["orbit"]["epoch"]
+    year = int(np.datetime_as_string(epoch, unit="Y"))
+    if not first <= year <= last:
+        raise ScenarioError(f"{scenario.source}: orbit.epoch = {np.datetime_as_string(epoch, unit='s')}Z is outside "
+                            f"{first}-{last}, where the Moon series of propagation.luni_solar is valid; "
+                            "set luni_solar = false")
+    return True
+
+
 def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> ScenarioSetup:
     """Physics objects for ``scenario``; ``n_revolutions`` overrides ``propagation.revolutions``."""
     prop = scenario["propagation"]
@@ -179,7 +198,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         coefficients, atmosphere, density_multiplier=scenario["atmosphere"]["density_multiplier"],
         variability=variability, kick_method=prop["kick_method"], reentry_altitude=prop["reentry_altitude_km"] * 1e3,
         j2=prop["j2"], ballistic_coefficient=None if drag is None else drag["drag_area_m2"] / drag["mass_kg"],
-        drag_method="king-hele" if drag is None else drag["method"],
+        drag_method="king-hele" if drag is None else drag["method"], luni_solar=_luni_solar(scenario),
     )
     end_epoch = prop["end_epoch"]
     span = getattr(atmosphere, "span", None)

@@ -384,6 +384,8 @@ SECTIONS: tuple[Section, ...] = (
             Key("kick_method", "str", "Per-pass kick: leading terms of Eq. (55) or quadrature of Eq. (52).",
                 "asymptotic", choices=("asymptotic", "quadrature")),
             Key("j2", "bool", "Apply the J2 secular drift of Omega, omega, M between passes.", True),
+            Key("luni_solar", "bool", "Apply the Sun and Moon perturbations of the mean elements between passes "
+                "(propagator/luni_solar.py; needs j2 = true and epochs in 1950-2050).", True),
         ),
         optional=True,
     ),

@@ -161,3 +161,46 @@ def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit, node_
     assert np.max(np.abs(np.degrees(osc.i - ref.i))) < ANGLE_TOL_DEG
     d_raan = np.degrees(np.angle(np.exp(1j * (osc.raan - ref.raan))))
     assert np.max(np.abs(d_raan)) < node_tol_deg
+
+
+# --- In the revolution loop ------------------------------------------------------------------
+
+
+def _marecs_model(**changes):
+    import dataclasses
+
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import load_scenario
+
+    setup = build_setup(load_scenario("marecs-a"))
+    return setup, dataclasses.replace(setup.model, **changes)
+
+
+def test_loop_passes_follow_next_perigee():
+    # The loop's perigee passes with luni_solar = True are those of luni_solar.next_perigee, both
+    # on the shared-orbit schedule (one member) and pass by pass (drag forces that path; with a
+    # negligible ballistic coefficient the orbit is the same to 1e-9 m)
+    from gtoattitude.propagator.revolutions import propagate_ensemble
+
+    setup, model = _marecs_model(luni_solar=True)
+    record = ("epoch", "mean_elements")
+    hist = propagate_ensemble(setup.initial_state(1), model, n_revolutions=5, rng=np.random.default_rng(1),
+                              record=record)
+    per_pass = propagate_ensemble(setup.initial_state(1), _marecs_model(luni_solar=True, ballistic_coefficient=1e-30)[1],
+                                  n_revolutions=5, rng=np.random.default_rng(1), record=record)
+    mean = setup.elements
+    for k in range(5):
+        mean, _ = luni_solar.next_perigee(mean)
+        assert hist["epoch"][k, 0] == mean.epoch
+        assert_allclose(hist["mean_elements"][k, 0, :5], [mean.a, mean.e, mean.i, mean.raan, mean.argp], rtol=1e-14)
+        assert abs(per_pass["epoch"][k, 0] - mean.epoch) <= np.timedelta64(1, "us")
+        assert_allclose(per_pass["mean_elements"][k, 0, 1:3], [mean.e, mean.i], rtol=1e-12)
+    # the Sun and Moon are really on: the mean perigee radius moves by > 1 km in 5 passes (J2 alone: 0)
+    r_p = hist["mean_elements"][:, 0, 0] * (1 - hist["mean_elements"][:, 0, 1])
+    assert abs(r_p[-1] - r_p[0]) > 1e3
+
+
+def test_luni_solar_needs_j2():
+    with pytest.raises(ValueError, match=r"^luni_solar must be true or false and needs j2 = True, got "
+                                         r"luni_solar=True, j2=False$"):
+        _marecs_model(luni_solar=True, j2=False)
