@@ -20,6 +20,10 @@ C. The same ensemble with NRLMSIS 2.1 (gto-ariane orbit and body): with one shar
    point per member and pass) against "reference" (one call per pass and exponential scaling).
    With the CelesTrak space-weather file (observed indices, 3-hourly ap in MSIS's storm-time
    mode) against constant indices: target <= 1.5x.
+D. The Sun and Moon perturbations (propagator/luni_solar.py, on by default in the scenarios):
+   ensemble B with luni_solar on against off (target: on within 2x of off, issue 10), the
+   single satellite of A, and dispersed orbits (every member its own Sun/Moon step per pass).
+A, B and C run the scenarios as built, i.e. with the Sun and Moon on.
 
 Only the fields an ensemble study needs are recorded (spin_axis_after, delta_z_norm, status,
 density_factor): recording all 24 fields of 1e5 x 100 would need ~3.5 GB.  Each timing is
@@ -91,7 +95,7 @@ def _plain_loop(setup, n_passes):
     """The reference: one pass at a time, one call per physics function."""
     el, z, model = setup.elements, setup.spin_axis, setup.model
     for _ in range(n_passes):
-        m_dot = j2.secular_rates(el.a, el.e, el.i)[2]
+        m_dot = j2.mean_anomaly_rate(el)
         el = j2.propagate_mean_elements(el, (2 * np.pi - el.mean_anomaly) / m_dot).with_(mean_anomaly=0.0)
         osc = j2.mean_to_osculating(el)
         r_p = perigee_position(osc)
@@ -194,6 +198,23 @@ def main() -> None:
     t_ref, _ = _timed(lambda: propagate_ensemble(disp, ref, n_revolutions=k, rng=rng, record=RECORD))
     print(f"   dispersed orbits (+-5 km perigee), {k} passes: density_sampling='member' {t_member:6.2f} s, "
           f"'reference' {t_ref:6.2f} s  ratio {t_member / t_ref:.1f}x")
+
+    print(f"\nD. Sun and Moon on vs off (ensemble B: {n} x {passes}, variability, lambda_p = 90 deg)")
+    on, off = (dataclasses.replace(model, luni_solar=flag) for flag in (True, False))
+    t_on, _ = _timed(lambda: propagate_ensemble(state, on, n_revolutions=passes, rng=rng, record=RECORD), rep)
+    t_off, _ = _timed(lambda: propagate_ensemble(state, off, n_revolutions=passes, rng=rng, record=RECORD), rep)
+    print(f"   luni_solar on {t_on:8.2f} s, off {t_off:8.2f} s  ratio {t_on / t_off:.2f}x  "
+          f"(target <= 2x: {'met' if t_on <= 2 * t_off else 'MISSED'})")
+    one_on, one_off = (dataclasses.replace(marecs.model, luni_solar=flag) for flag in (True, False))
+    t1_on, _ = _timed(lambda: propagate_ensemble(marecs.initial_state(1), one_on, n_revolutions=1000, rng=rng), rep)
+    t1_off, _ = _timed(lambda: propagate_ensemble(marecs.initial_state(1), one_off, n_revolutions=1000, rng=rng), rep)
+    print(f"   one satellite x 1000 revolutions: on {t1_on * 1e3:8.1f} ms, off {t1_off * 1e3:8.1f} ms  "
+          f"ratio {t1_on / t1_off:.1f}x (the passes of one orbit are stepped one after the other)")
+    d_on, d_off = (dataclasses.replace(gmodel, luni_solar=flag, density_sampling="reference") for flag in (True, False))
+    t_d_on, _ = _timed(lambda: propagate_ensemble(disp, d_on, n_revolutions=k, rng=rng, record=RECORD))
+    t_d_off, _ = _timed(lambda: propagate_ensemble(disp, d_off, n_revolutions=k, rng=rng, record=RECORD))
+    print(f"   dispersed orbits, {k} passes ('reference' density): on {t_d_on:6.2f} s, off {t_d_off:6.2f} s  "
+          f"ratio {t_d_on / t_d_off:.1f}x")
 
 
 if __name__ == "__main__":

@@ -84,7 +84,8 @@ def _state_elements(scenario: Scenario) -> KeplerElements:
     return osculating_elements(state, where=f"{scenario.source}: orbit.position_km/velocity_km_s")
 
 
-def _elements(scenario: Scenario, use_j2: bool) -> KeplerElements:
+def _given_elements(scenario: Scenario) -> KeplerElements:
+    """The orbit of [orbit] as given: elements (osculating or mean) or a state vector's osculating ones."""
     orbit = scenario["orbit"]
     if orbit["input"] != "elements":
         el = _state_elements(scenario)
@@ -100,9 +101,16 @@ def _elements(scenario: Scenario, use_j2: bool) -> KeplerElements:
             orbit["perigee_altitude_km"], orbit["apogee_altitude_km"], orbit["i_deg"], orbit["raan_deg"],
             orbit["argp_deg"], orbit["mean_anomaly_deg"], orbit["epoch"], element_type=orbit["element_type"],
         )
+    return el
+
+
+def _mean_elements(el: KeplerElements, use_j2: bool) -> KeplerElements:
+    """Mean elements for the propagator: osculating input without its J2 short-period part."""
     if not use_j2:  # two-body: mean and osculating elements coincide
         return el.with_(element_type="mean")
-    return j2.osculating_to_mean(el) if el.element_type == "osculating" else el
+    if el.element_type == "mean":
+        return el
+    return j2.osculating_to_mean(el)
 
 
 def _body(body: dict) -> Box | Cylinder:
@@ -158,7 +166,7 @@ def _atmosphere(scenario: Scenario, stack: ExitStack):
     return NRLMSISAtmosphere(atm["f107_sfu"], atm["f107a_sfu"], atm["ap"], version=atm["version"])
 
 
-def _luni_solar(scenario: Scenario) -> bool:
+def _luni_solar(scenario: Scenario, epoch) -> bool:
     """propagation.luni_solar, checked against j2 and the Moon series' years (models/moon.py)."""
     prop = scenario["propagation"]
     if not prop["luni_solar"]:
@@ -167,7 +175,6 @@ def _luni_solar(scenario: Scenario) -> bool:
         raise ScenarioError(f"{scenario.source}: propagation.luni_solar = true needs propagation.j2 = true; "
                             "set luni_solar = false for a two-body run")
     first, last = MOON_VALID_YEARS
-    epoch = scenario["orbit"]["epoch"]
     year = int(np.datetime_as_string(epoch, unit="Y"))
     if not first <= year <= last:
         raise ScenarioError(f"{scenario.source}: orbit.epoch = {np.datetime_as_string(epoch, unit='s')}Z is outside "
@@ -180,7 +187,9 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     """Physics objects for ``scenario``; ``n_revolutions`` overrides ``propagation.revolutions``."""
     prop = scenario["propagation"]
     att = scenario["attitude"]
-    elements = _elements(scenario, prop["j2"])
+    given = _given_elements(scenario)
+    use_luni_solar = _luni_solar(scenario, given.epoch)
+    elements = _mean_elements(given, prop["j2"])
     body = _body(scenario["body"])
     fl = scenario["flow"]
     flow = FlowConditions.from_speeds(fl["incident_speed_km_s"] * 1e3, fl["most_probable_speed_m_s"],
@@ -198,7 +207,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         coefficients, atmosphere, density_multiplier=scenario["atmosphere"]["density_multiplier"],
         variability=variability, kick_method=prop["kick_method"], reentry_altitude=prop["reentry_altitude_km"] * 1e3,
         j2=prop["j2"], ballistic_coefficient=None if drag is None else drag["drag_area_m2"] / drag["mass_kg"],
-        drag_method="king-hele" if drag is None else drag["method"], luni_solar=_luni_solar(scenario),
+        drag_method="king-hele" if drag is None else drag["method"], luni_solar=use_luni_solar,
     )
     end_epoch = prop["end_epoch"]
     span = getattr(atmosphere, "span", None)

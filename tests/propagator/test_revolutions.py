@@ -26,7 +26,9 @@ TIGHT = dict(rtol=1e-12, atol=1e-14)  # same operations in another order: roundi
 
 @pytest.fixture(scope="module")
 def marecs():
-    return build_setup(load_scenario("marecs-a"))
+    # the loop's mechanics with J2 alone; with the Sun and Moon: tests/propagator/test_luni_solar.py
+    setup = build_setup(load_scenario("marecs-a"))
+    return dataclasses.replace(setup, model=dataclasses.replace(setup.model, luni_solar=False))
 
 
 def _rng(seed=0):
