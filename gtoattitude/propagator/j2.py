@@ -10,9 +10,9 @@ Pole of date: J2 acts about the Earth's figure axis, which is the mean pole of d
 precession, ``models/earth.py``), 0.1 deg from EME2000's Z in 1981 and 0.14 deg in 2025.  The
 elements stay EME2000; each function here turns (i, Omega, omega) into the mean equator of
 date, applies J2 there and turns back (``_to_equator_of_date``).  About the J2000 pole instead,
-the orbit normal of MARECS-A would precess about an axis 0.1 deg off and be ~0.04 deg wrong
-after 60 days (0.2 deg after 1000 revolutions), which the luni-solar check (i, Omega within
-0.005 deg) would see.  The pole is taken once per Julian year (``_pole_of_date``: within
+the orbit normal of MARECS-A would precess about an axis 0.1 deg off: Omega 0.22 deg and i
+0.0065 deg wrong after 60 days, i 0.20 deg after 1000 revolutions, and 12 ms per revolution of
+timing (measured, docs/frames.md), far beyond the luni-solar check (i, Omega within 0.005 deg).  The pole is taken once per Julian year (``_pole_of_date``: within
 10 arcsec; a propagation over dt adds the pole's motion, 20 arcsec per year of dt).
 
 Mean elements ("mean" in ``KeplerElements.element_type``) are J2 mean elements in Kozai's
