@@ -24,7 +24,9 @@ acceleration (tests/propagator/test_luni_solar.py): what is left is the l = 5 te
 (a (1 + e)/d)^3 ~ 1.3e-3 relative for the Moon at a GTO (without l = 4 it was 1e-2, which
 moved the MARECS-A node by 0.003 deg in 60 days).  a is constant on average (R does not depend
 on M).  The third body's part of dM/dt follows from Lagrange's equation with the same <R>;
-without it the MARECS-A pass epochs drift by 60 s in 60 days.
+without it the MARECS-A pass epochs drift by 60 s in 60 days.  An osculating initial state is
+converted with ``osculating_to_mean``, which also removes the Sun's and Moon's short-period part
+of a (~30 m at a GTO perigee; without it the pass epochs drift by ~10 s in 60 days).
 
 Between two perigees the change is applied by the midpoint rule: the rates are evaluated on the
 J2-propagated mean elements half-way through, with the Sun (``models/sun.py``) and the Moon
@@ -38,10 +40,10 @@ in perigee density (H ~ 37 km).
 
 Accuracy against a Cowell integration (point mass, J2 about the pole of date, Sun and Moon from
 DE421) over 60 days, at every pass (tests/propagator/test_luni_solar.py): MARECS-A perigee
-altitude within 0.19 km, i within 0.0009 deg, Omega within 0.0027 deg; the 6-deg GTO 0.25 km,
-0.0006 deg and 0.0106 deg (of which 0.0052 deg is the unmodelled long-period J2 term, which
-counts 1/sin i = 9.6 times in Omega at 6 deg).  The pass epochs drift by ~10 s in 60 days (the
-third body's short-period part of the initial osculating a, ~30 m, is not removed).
+altitude within 0.19 km, i within 0.0008 deg, Omega within 0.0029 deg; the 6-deg GTO 0.25 km,
+0.0007 deg and 0.0099 deg (of which 0.0052 deg is the unmodelled long-period J2 term, which
+counts 1/sin i = 9.6 times in Omega at 6 deg); pass epochs within 1.0 s (MARECS-A) and 1.9 s
+(GTO) after 60 days.
 Not modelled: the luni-solar short-period terms within a revolution (~0.1-0.2 km in r_p at a
 pass), solar radiation pressure, Earth harmonics beyond J2.
 
@@ -147,6 +149,45 @@ def luni_solar_rates(elements: KeplerElements, *, mu: float = MU_EARTH):
     sun = third_body_rates(elements.a, e_vec, j_vec, sun_position(elements.epoch), MU_SUN, mu=mu)
     moon = third_body_rates(elements.a, e_vec, j_vec, moon_position(elements.epoch), MU_MOON, mu=mu)
     return tuple(s + m for s, m in zip(sun, moon))
+
+
+def _mean_disturbing_function(a, e_vec, j_vec, r_body, mu_body: float):
+    """<R_2> + <R_3> + <R_4> of one third body on the mean ellipse (module notes), m^2/s^2."""
+    a = np.asarray(a, dtype=float)
+    d = np.linalg.norm(r_body, axis=-1)
+    d_hat = r_body / d[..., None]
+    u, w = np.sum(e_vec * d_hat, axis=-1), np.sum(j_vec * d_hat, axis=-1)
+    e2 = np.sum(e_vec * e_vec, axis=-1)
+    u2, w2 = u * u, w * w
+    return (mu_body * a * a / d**3 * (0.25 - 1.5 * e2 + 3.75 * u2 - 0.75 * w2)
+            + 15.0 / 16.0 * mu_body * a**3 / d**4 * u * (-1.0 + 8.0 * e2 - 35.0 / 3.0 * u2 + 5.0 * w2)
+            + 3.0 / 64.0 * mu_body * a**4 / d**5 * (80.0 * e2 * e2 - 700.0 * e2 * u2 + 100.0 * e2 * w2 - 20.0 * e2
+                                                   + 735.0 * u2 * u2 - 490.0 * u2 * w2 + 70.0 * u2 + 35.0 * w2 * w2
+                                                   - 30.0 * w2 + 3.0))
+
+
+def osculating_to_mean(elements: KeplerElements, *, mu: float = MU_EARTH) -> KeplerElements:
+    """Mean elements of an osculating state under J2 and the Sun and Moon.
+
+    ``j2.osculating_to_mean``, then the Sun's and the Moon's short-period part of a removed:
+    with the third bodies fixed over one revolution, v^2/2 - mu/r - R_3 is constant along it,
+    so 1/a_mean = 1/a_J2 - 2 (<R_3> - R_3(r))/mu, R_3(r) = mu_3 (1/|d - r| - 1/d - r . d/d^3)
+    the disturbing function at the actual position and <R_3> its average (l = 2-4).  For
+    MARECS-A at perigee this moves the mean a by ~30 m, i.e. 0.07 s per revolution of timing
+    (tests/propagator/test_luni_solar.py).
+    """
+    from .orbit import state_vectors
+
+    mean = j2.osculating_to_mean(elements)
+    r, _ = state_vectors(elements, mu)
+    e_vec, j_vec = milankovitch_vectors(mean)
+    correction = 0.0
+    for body, mu_body in ((sun_position(elements.epoch), MU_SUN), (moon_position(elements.epoch), MU_MOON)):
+        rel = body - r
+        d = np.linalg.norm(body, axis=-1)
+        R_here = mu_body * (1.0 / np.linalg.norm(rel, axis=-1) - 1.0 / d - np.sum(r * body, axis=-1) / d**3)
+        correction = correction + 2.0 * (_mean_disturbing_function(mean.a, e_vec, j_vec, body, mu_body) - R_here) / mu
+    return mean.with_(a=1.0 / (1.0 / mean.a - correction))
 
 
 def _step(elements: KeplerElements, dt, rates, mu: float) -> KeplerElements:

@@ -1,8 +1,9 @@
 """From a validated :class:`~gtoattitude.scenarios.loader.Scenario` to physics objects, and runs.
 
 Units are converted here, once: km -> m, deg -> rad, rpm -> rad/s, dates -> datetime64[ns].
-Osculating initial elements are converted to J2 mean elements (``j2.osculating_to_mean``)
-because the propagator carries mean elements.
+Osculating initial elements are converted to mean elements (``j2.osculating_to_mean``, or
+``luni_solar.osculating_to_mean`` with the Sun and Moon on) because the propagator carries mean
+elements.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from ..models.moon import VALID_YEARS as MOON_VALID_YEARS
 from ..models.space_weather import SpaceWeather, read_celestrak, read_cssi
 from ..models.variability import DensityVariability
 from ..models.vectors import unit_from_radec
-from ..propagator import j2
+from ..propagator import j2, luni_solar
 from ..propagator.orbit import KeplerElements
 from ..propagator.revolutions import History, PropagationModel, propagate_ensemble
 from ..propagator.state import EnsembleState
@@ -104,13 +105,13 @@ def _given_elements(scenario: Scenario) -> KeplerElements:
     return el
 
 
-def _mean_elements(el: KeplerElements, use_j2: bool) -> KeplerElements:
-    """Mean elements for the propagator: osculating input without its J2 short-period part."""
+def _mean_elements(el: KeplerElements, use_j2: bool, use_luni_solar: bool) -> KeplerElements:
+    """Mean elements for the propagator: osculating input without its J2 (and Sun/Moon) short-period part."""
     if not use_j2:  # two-body: mean and osculating elements coincide
         return el.with_(element_type="mean")
     if el.element_type == "mean":
         return el
-    return j2.osculating_to_mean(el)
+    return luni_solar.osculating_to_mean(el) if use_luni_solar else j2.osculating_to_mean(el)
 
 
 def _body(body: dict) -> Box | Cylinder:
@@ -189,7 +190,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     att = scenario["attitude"]
     given = _given_elements(scenario)
     use_luni_solar = _luni_solar(scenario, given.epoch)
-    elements = _mean_elements(given, prop["j2"])
+    elements = _mean_elements(given, prop["j2"], use_luni_solar)
     body = _body(scenario["body"])
     fl = scenario["flow"]
     flow = FlowConditions.from_speeds(fl["incident_speed_km_s"] * 1e3, fl["most_probable_speed_m_s"],

@@ -65,6 +65,7 @@ def test_milankovitch_round_trip():
 
 PERIGEE_TOL = 0.5e3  # m, issue 10: perigee altitude at every pass within 0.5 km over 60 days
 ANGLE_TOL_DEG = 0.005  # issue 10: i and Omega within 0.005 deg
+PASS_LAG_TOL = 3.0  # s after 60 days (measured <= 1.9 s)
 HOUR = 3600.0
 
 
@@ -126,7 +127,7 @@ def _compare(osc0, days):
     sol = solve_ivp(rhs, (0.0, days * 86400.0), np.r_[r0, v0], rtol=1e-11, atol=1e-5, method="DOP853",
                     dense_output=True)
     assert sol.success
-    mean, passes = j2.osculating_to_mean(osc0), []
+    mean, passes = luni_solar.osculating_to_mean(osc0), []
     while True:
         mean, _ = luni_solar.next_perigee(mean)
         t = (mean.epoch - osc0.epoch) / np.timedelta64(1, "s")
@@ -141,7 +142,7 @@ def _compare(osc0, days):
     return osc, ref
 
 
-# The node of the 6-deg GTO: 0.0106 deg measured, NOT within the issue's 0.005 deg.  Half of it is
+# The node of the 6-deg GTO: 0.0099 deg measured, NOT within the issue's 0.005 deg.  Half of it is
 # the unmodelled long-period J2 term (the same comparison with J2 only, no Sun or Moon: 0.0052 deg
 # after 60 days; at i = 6 deg a normal-direction error counts 1/sin i = 9.6 times in Omega); the
 # rest is not the Moon series (DE421 positions in the propagator give the same 0.0107 deg).
@@ -152,8 +153,8 @@ GTO_NODE_TOL_DEG = 0.012
 @pytest.mark.parametrize(("orbit", "node_tol_deg"), [(MARECS_OSC, ANGLE_TOL_DEG), (GTO_OSC, GTO_NODE_TOL_DEG)],
                          ids=["marecs-a", "gto"])
 def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit, node_tol_deg):
-    # Measured: MARECS-A perigee 0.19 km, i 0.0009 deg, Omega 0.0027 deg (the integrated perigee
-    # moves between 189.7 and 212.9 km); GTO 0.25 km, 0.0006 deg, 0.0106 deg (238.2 to 259.0 km).
+    # Measured: MARECS-A perigee 0.19 km, i 0.0008 deg, Omega 0.0029 deg (the integrated perigee
+    # moves between 189.7 and 212.9 km); GTO 0.25 km, 0.0007 deg, 0.0099 deg (238.2 to 259.0 km).
     osc, ref = _compare(orbit, 60.0)
     h_ref = perigee_radius(ref) - R_EARTH
     assert np.ptp(h_ref) > 10e3  # the luni-solar drift is real
@@ -161,6 +162,11 @@ def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit, node_
     assert np.max(np.abs(np.degrees(osc.i - ref.i))) < ANGLE_TOL_DEG
     d_raan = np.degrees(np.angle(np.exp(1j * (osc.raan - ref.raan))))
     assert np.max(np.abs(d_raan)) < node_tol_deg
+    # pass epochs: the along-track lag of the propagator's osculating M behind the integrated one,
+    # measured 1.0 s (MARECS-A) and 1.9 s (GTO) after 60 days; 9-11 s without the Sun's and Moon's
+    # short-period part of the initial a (luni_solar.osculating_to_mean), 60 s without their dM/dt
+    lag = -np.angle(np.exp(1j * (osc.mean_anomaly - ref.mean_anomaly))) / np.sqrt(MU_EARTH / ref.a**3)
+    assert np.max(np.abs(lag)) < PASS_LAG_TOL
 
 
 # --- In the revolution loop ------------------------------------------------------------------
