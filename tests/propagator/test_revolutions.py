@@ -200,8 +200,14 @@ def test_continuing_from_final_state_equals_one_run(marecs):
     rng = _rng(5)
     first = propagate_ensemble(marecs.initial_state(4), model, n_revolutions=2, rng=rng)
     second = propagate_ensemble(first.final, model, n_revolutions=3, rng=rng)
-    for name in ("spin_axis_after", "density_factor"):
-        np.testing.assert_array_equal(full[name], np.concatenate([first[name], second[name]]))
+    np.testing.assert_array_equal(full["density_factor"], np.concatenate([first["density_factor"],
+                                                                          second["density_factor"]]))
+    # the axes to rounding: the continued run starts from mean elements that J2 about the pole of
+    # date has turned to the equator of date and back (j2._to_equator_of_date), which rounds at
+    # 1e-16; one run computes every pass from the start (measured 6e-16 relative)
+    np.testing.assert_allclose(full["spin_axis_after"], np.concatenate([first["spin_axis_after"],
+                                                                        second["spin_axis_after"]]),
+                               rtol=1e-13, atol=1e-15)
     # epochs: one run adds round(dt_0 + k T) to t_0, the continued one round(dt_0 + T) + round(T):
     # the two roundings to the ns may differ by 1 ns
     lag = np.abs(full["epoch"] - np.concatenate([first["epoch"], second["epoch"]]))
