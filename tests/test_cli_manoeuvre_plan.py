@@ -46,14 +46,17 @@ def test_unreachable_target_orbit_writes_nothing(capsys, tmp_path):
     assert main(["plan", str(scenario), "--samples", "100", "--quiet", "-o", str(out), "--report",
                  str(tmp_path / "p.html")]) == 2
     err = capsys.readouterr().err
-    assert "cannot be reached by one burn at the firing apogee (latitude -0.7919 deg" in err
-    assert "nearest reachable: inclination 0.7919 deg" in err
+    # latitude of the firing apogee: -0.7921 deg with J2 about the pole of date and the Sun and Moon
+    # (issue 10; -0.7919 deg before)
+    assert "cannot be reached by one burn at the firing apogee (latitude -0.7921 deg" in err
+    assert "nearest reachable: inclination 0.7921 deg" in err
     assert not out.exists() and not (tmp_path / "p.html").exists()
 
 
 def test_plan_text_has_the_chain(planned):
     html = (planned / "plan.html").read_text()
-    for key in ("Firing decision sheet: marecs-a", "1981-12-21T02:08:02 UTC", "Reorientation manoeuvre",
+    # firing apogee epoch: 1.3 s earlier than before issue 10 (energy mean a, Sun and Moon)
+    for key in ("Firing decision sheet: marecs-a", "1981-12-21T02:08:00 UTC", "Reorientation manoeuvre",
                 "Pointing budget at ignition", "manoeuvre_execution", "Apogee-motor burn", "|dv|",
                 "data:image/png;base64,"):
         assert key in html
@@ -79,7 +82,7 @@ def test_ccsds_apm_read_back_by_an_independent_parser(planned):
     # the target printed by the sheet (the AMF thrust axis) is the APM's spin axis
     assert f"RA {round(ra, 4) % 360:.4f} deg, Dec {dec:+.4f} deg" in (planned / "plan.html").read_text()
     epoch = root.findtext("body/segment/data/quaternionState/EPOCH")
-    assert epoch.startswith("1981-12-21T02:08:02")
+    assert epoch.startswith("1981-12-21T02:08:00")  # 02:08:02 before issue 10 (see above)
     # and ccsds-ndm's own reader (schema-bound) accepts the message
     from ccsds_ndm.ndm_io import NdmIo
 

@@ -46,7 +46,8 @@ from ..models.generic_torque import TorqueCoefficients
 from ..models.geometry import Box
 from ..models.variability import DensityVariability
 from ..models.vectors import angle_between
-from ..propagator.j2 import mean_to_osculating, propagate_mean_elements, secular_rates
+from ..propagator.j2 import mean_anomaly_rate, mean_to_osculating, propagate_mean_elements
+from ..propagator.luni_solar import advance_mean_elements, luni_solar_rates
 from ..propagator.orbit import KeplerElements, mean_motion, propagate_kepler, state_vectors
 from ..propagator.revolutions import propagate_ensemble
 from ..propagator.state import ACTIVE, EnsembleState
@@ -247,9 +248,15 @@ class ScenarioEnsembleModel:
                                  f"{int(history.final.status[0])})")
             perigee = history.final.elements[0]
         if model.j2:
-            m_rate = secular_rates(perigee.a, perigee.e, perigee.i, mu=model.mu)[2]
-            apogee = mean_to_osculating(propagate_mean_elements(perigee, np.mod(np.pi - perigee.mean_anomaly, 2 * np.pi) / m_rate,
-                                                                mu=model.mu))
+            # J2 about the pole of date (and the Sun's and Moon's dM/dt with luni_solar): the same
+            # anomalistic rate as the revolution loop's (propagator/luni_solar.py, issue 10)
+            m_rate = mean_anomaly_rate(perigee, mu=model.mu)
+            if model.luni_solar:
+                m_rate = m_rate + luni_solar_rates(perigee, mu=model.mu)[2]
+            dt = np.mod(np.pi - perigee.mean_anomaly, 2 * np.pi) / m_rate
+            moved = (advance_mean_elements(perigee, dt, mu=model.mu) if model.luni_solar
+                     else propagate_mean_elements(perigee, dt, mu=model.mu))
+            apogee = mean_to_osculating(moved)
         else:
             apogee = propagate_kepler(perigee, np.mod(np.pi - perigee.mean_anomaly, 2 * np.pi) / mean_motion(perigee.a, model.mu),
                                       mu=model.mu)

@@ -88,8 +88,11 @@ def test_apogee_is_half_a_period_after_the_perigee():
     e1, _, _, p1 = problem.model.apogee_state(1)
     _, _, _, p2 = problem.model.apogee_state(2)
     period = (p2.epoch - p1.epoch) / np.timedelta64(1, "s")
-    # the J2 mean anomaly runs uniformly: apogee (M = pi) half an anomalistic period after the perigee (M = 0)
-    assert (e1 - np.datetime64(p1.epoch, "ns")) / np.timedelta64(1, "s") == pytest.approx(period / 2, rel=1e-9)
+    # the mean anomaly runs nearly uniformly: apogee (M = pi) half an anomalistic period after the
+    # perigee (M = 0).  With the Sun and Moon (on in marecs-a, issue 10) their part of dM/dt (~2e-6
+    # of n) is taken at the perigee for the apogee and half-way for the next perigee: 9e-7 relative
+    # measured; bound 2e-6 (with J2 alone the two agree to 1e-9)
+    assert (e1 - np.datetime64(p1.epoch, "ns")) / np.timedelta64(1, "s") == pytest.approx(period / 2, rel=2e-6)
     with pytest.raises(ValueError, match="apogee must be an integer >= 0"):
         problem.model.apogee_state(-1)
 
