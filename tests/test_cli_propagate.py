@@ -145,7 +145,9 @@ def test_unknown_scenario(tmp_path, capsys):
 @pytest.mark.parametrize(("flag", "value", "message"), [
     ("--revolutions", -1, "--revolutions must be >= 0, got -1"),
     ("--samples", 0, "--samples must be >= 1, got 0"),
-    ("--seed", -4, "--seed must be >= 0, got -4"),
+    ("--seed", -4, "--seed must be an integer in [0, 2**63 - 1], got -4"),
+    # the files store the seed as int64
+    ("--seed", 10**27, "--seed must be an integer in [0, 2**63 - 1], got 1000000000000000000000000000"),
 ])
 def test_bad_numbers(tmp_path, capsys, flag, value, message):
     code, _, err = _run(["propagate", "marecs-a", "-o", tmp_path / "x.h5", flag, value], capsys)

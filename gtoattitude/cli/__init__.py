@@ -6,14 +6,16 @@ Each sub-command lives in its own module of this package and exposes
 adding a command means adding a module.  Heavy imports belong inside ``func``, keeping
 ``gtoattitude --help`` fast.
 
-Errors a user can fix (bad input, a missing file, an existing output) end the run with a
-one-line reason on stderr and exit code 2; nothing else is caught.
+Errors a user can fix (bad input, a missing file, an existing output, an unknown option) end
+the run with a one-line reason on stderr and exit code 2; nothing else is caught.  Output
+piped into a program that stops reading (``gtoattitude summary run.h5 | head``) ends quietly.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -22,9 +24,17 @@ from .. import __version__
 USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, IsADirectoryError)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (the usage is in ``--help``)."""
+
+    def error(self, message: str):
+        """Print ``<prog>: error: <message>`` and exit with code 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every discovered sub-command registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="gtoattitude",
         description="Spin-axis drift of spinning satellites in GTO under free-molecular-flow torques.",
     )
@@ -53,3 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"gtoattitude {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away: send what is still buffered nowhere (Python docs, "Note on SIGPIPE")
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141

@@ -4,7 +4,9 @@ With ``--runs N`` the filters also run over N Monte Carlo truths and a consisten
 printed per method (run 0 is the one written).  ``--tuning`` prints the tuning report of the
 scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured aspect
 angles (columns ``time_s,aspect_deg``, seconds from the scenario epoch) instead of simulated
-ones; unusable rows are dropped and counted.
+ones; a row that is not two numbers is an error (file:line), numeric rows that cannot be used
+(NaN, an angle outside [0, 180] deg) are dropped and counted, and a file with no usable row is
+refused.
 """
 
 from __future__ import annotations
@@ -33,19 +35,39 @@ def register(subparsers) -> None:
 
 
 def _read_csv(path: Path):
+    """Times (s) and aspect angles (rad) of a measurement CSV; an unreadable row is an error.
+
+    A value that is not a number ("abc", an empty field) stops the run with the file and line;
+    a row of numbers that cannot be used (NaN, an angle outside [0, 180] deg) is kept here and
+    dropped and counted by ``SunSensorData.from_rows``.
+    """
+    import csv
+
     import numpy as np
 
     if not path.is_file():
         raise FileNotFoundError(f"measurement file {str(path)!r} does not exist")
-    with path.open(encoding="utf-8") as fh:
-        header = [h.strip() for h in fh.readline().split(",")]
-    if header[:2] != ["time_s", "aspect_deg"]:
-        raise ValueError(f"measurement file {str(path)!r} must start with the header 'time_s,aspect_deg', "
-                         f"got {','.join(header)!r}")
-    rows = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float, ndmin=2, invalid_raise=False)
-    if rows.size == 0 or rows.shape[1] < 2:
+    times, aspect = [], []
+    with path.open(encoding="utf-8", newline="") as fh:
+        for line, row in enumerate(csv.reader(fh), start=1):
+            cells = [c.strip() for c in row]
+            if line == 1:
+                if cells[:2] != ["time_s", "aspect_deg"]:
+                    raise ValueError(f"{path}:1: the header must be 'time_s,aspect_deg', got {','.join(cells)!r}")
+                continue
+            if not any(cells):
+                continue
+            if len(cells) < 2:
+                raise ValueError(f"{path}:{line}: needs two values time_s,aspect_deg, got {','.join(cells)!r}")
+            try:
+                times.append(float(cells[0]))
+                aspect.append(float(cells[1]))
+            except ValueError:
+                raise ValueError(f"{path}:{line}: time_s and aspect_deg must be numbers, got "
+                                 f"{','.join(cells[:2])!r}") from None
+    if not times:
         raise ValueError(f"measurement file {str(path)!r} has no data rows")
-    return rows[:, 0], np.radians(rows[:, 1])
+    return np.asarray(times), np.radians(aspect)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,11 +79,16 @@ def run(args: argparse.Namespace) -> int:
     from ..estimation.config import load_filter_scenario
     from ..estimation.runner import monte_carlo, run_one, simulate_truth
     from ..models.sensor import SunSensorData
+    from ..estimation.result import STATUS
     from ..outputs.filter_hdf5 import write_filter_file
+    from ..outputs.filter_report import final_estimate_line
     from ..outputs.hdf5 import check_output_path
+
+    from ._options import check_seed
 
     if args.runs < 1:
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
+    check_seed(args.seed)
     scenario, fsc = load_filter_scenario(args.scenario)
     if args.method:
         fsc = replace(fsc, methods=("ekf", "ukf") if args.method == "both" else (args.method,))
@@ -79,10 +106,12 @@ def run(args: argparse.Namespace) -> int:
         if args.runs > 1:
             raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
         times, aspect = _read_csv(Path(args.measurements))
-        truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
-        order_ok = np.all(np.diff(times[np.isfinite(times)]) >= 0)
-        if not order_ok:
+        if not np.any(np.isfinite(times) & (aspect >= 0.0) & (aspect <= np.pi)):
+            raise ValueError(f"measurement file {args.measurements!r}: none of its {times.size} rows is usable "
+                             "(NaN, or aspect_deg outside [0, 180])")
+        if not np.all(np.diff(times[np.isfinite(times)]) >= 0):
             raise ValueError(f"measurement file {args.measurements!r}: times must be non-decreasing")
+        truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
         finite = np.isfinite(times)
         sun = np.full((times.size, 3), np.nan)
         sun[finite] = truth.geometry_at(times[finite])[0]
@@ -104,11 +133,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         for name, res in output_run.results.items():
             post = res.posterior
-            sig = np.degrees(post.sigma[-1, :2])
-            ra = np.degrees(np.arctan2(post.spin_axis[-1, 1], post.spin_axis[-1, 0])) % 360.0
-            dec = np.degrees(np.arcsin(np.clip(post.spin_axis[-1, 2], -1.0, 1.0)))
-            print(f"{name}: status {res.status} ({'ok' if res.ok else res.message}); {len(output_run.data)} "
-                  f"measurements, {res.n_gated} gated; final axis RA {ra:.3f} deg, Dec {dec:.3f} deg, "
-                  f"1-sigma East {sig[0]:.4f} / North {sig[1]:.4f} deg, k {post.scale_factor[-1]:.3f}")
+            print(final_estimate_line(name, status=int(res.status), status_name=STATUS[int(res.status)],
+                                      message=res.message, n_measurements=len(output_run.data),
+                                      n_gated=res.n_gated, spin_axis=post.spin_axis[-1],
+                                      covariance=post.covariance[-1], scale_factor=float(post.scale_factor[-1]),
+                                      state_names=res.state_names))
         print(f"wrote {output}")
     return 0

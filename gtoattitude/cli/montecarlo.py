@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def add_run_options(parser: argparse.ArgumentParser, *, default_output: str, default_samples: int | None) -> None:
@@ -30,14 +31,35 @@ def add_run_options(parser: argparse.ArgumentParser, *, default_output: str, def
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def check_run_options(args, n_revolutions: int) -> None:
+    """Everything that can be refused before any work: seed, output and plot paths, memory.
+
+    Raises
+    ------
+    ValueError, FileExistsError, FileNotFoundError, IsADirectoryError, PermissionError
+        With a one-line message naming the option.
+    """
+    from ..montecarlo.checkpoint import check_start
+    from ._options import check_memory, check_seed
+
+    check_seed(args.seed)
+    check_start(args.output, resume=args.resume, overwrite=args.overwrite)
+    if args.plots:
+        folder = Path(args.plots).parent
+        if not folder.is_dir():
+            raise FileNotFoundError(f"--plots {args.plots}: folder {str(folder)!r} does not exist")
+    workers = args.workers or args.dask_local or 1
+    check_memory(n_revolutions, min(args.chunk_size, args.samples) * workers)
+
+
 def open_engine(args):
-    """The engine the options ask for; a scheduler that does not answer becomes a ValueError."""
+    """The engine the options ask for; a scheduler that does not answer, or no Dask, becomes a ValueError."""
     from ..montecarlo.engines import EngineUnavailableError, make_engine
 
     try:
         return make_engine(workers=args.workers, dask_local=args.dask_local, scheduler=args.scheduler,
                            timeout_s=args.scheduler_timeout)
-    except EngineUnavailableError as exc:
+    except (EngineUnavailableError, ImportError) as exc:
         raise ValueError(str(exc)) from None
 
 
@@ -85,6 +107,9 @@ def run(args) -> int:
     from ..montecarlo.report import format_run_summary, write_run_plots
     from ..montecarlo.runner import run_montecarlo
 
+    from ._options import check_seed
+
+    check_seed(args.seed)
     problem, firing = problem_from_scenario(args.scenario, n_samples=args.samples, seed=args.seed,
                                             chunk_size=args.chunk_size, block_size=args.block_size,
                                             dispersions_file=args.dispersions, n_revolutions=args.revolutions)
@@ -94,10 +119,30 @@ def run(args) -> int:
         problem, _ = problem_from_estimate(problem, estimate_from_filter_file(args.initial_from, args.filter_method))
     else:
         problem = with_scenario_manoeuvre(problem, firing)  # a [[manoeuvre]] event, if the scenario has one
+    check_run_options(args, problem.model.n_revolutions)
     with open_engine(args) as engine, progress_bar(args.samples, args.quiet, "montecarlo") as bar:
         path = run_montecarlo(problem, args.output, engine=engine, resume=args.resume, overwrite=args.overwrite,
                               progress=bar.update)
         description = engine.description
-    plots = write_run_plots(path, args.plots) if args.plots else None
-    print(format_run_summary(path, engine=description, plots=plots), end="")
+    print_with_plots(lambda plots: format_run_summary(path, engine=description, plots=plots),
+                     lambda: write_run_plots(path, args.plots) if args.plots else None)
     return 0
+
+
+def print_with_plots(text, plots, *, report=None) -> None:
+    """Print ``text(plots())`` (and write it to ``report``); if the plots fail, ``text(None)`` first, then re-raise.
+
+    The summary of a finished run is never lost to a plotting error.
+    """
+    try:
+        written = plots()
+    except BaseException:
+        _emit(text(None), report)
+        raise
+    _emit(text(written), report)
+
+
+def _emit(text: str, report) -> None:
+    if report:
+        Path(report).write_text(text, encoding="utf-8")
+    print(text, end="", flush=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .montecarlo import add_run_options, open_engine, progress_bar
+from .montecarlo import add_run_options, check_run_options, open_engine, print_with_plots, progress_bar
 
 
 def register(subparsers) -> None:
@@ -69,11 +69,15 @@ def run(args) -> int:
 
     from ..models.vectors import unit_from_radec
     from ..montecarlo.operations import firing_extras, plan_operations
+    from ..montecarlo.plan_file import save_plan
     from ..montecarlo.propagation import problem_from_scenario
     from ..montecarlo.report import format_plan, write_plan_plots
 
+    from ._options import check_seed
+
     if args.sensitivity_samples < 0:
         raise ValueError(f"--sensitivity-samples must be >= 0, got {args.sensitivity_samples}")
+    check_seed(args.seed)
     common = dict(n_samples=args.samples, seed=args.seed, chunk_size=args.chunk_size, block_size=args.block_size,
                   dispersions_file=args.dispersions)
     problem, table = problem_from_scenario(args.scenario, **common)
@@ -91,29 +95,32 @@ def run(args) -> int:
         raise ValueError(f"firing apogee {apogee} is beyond the propagation: scenario {problem.model.label} "
                          f"propagates {problem.model.n_revolutions} revolutions (raise propagation.revolutions)")
     problem = dataclasses.replace(problem, model=problem.model.with_revolutions(apogee))
+    check_run_options(args, apogee)
     target = None if firing["ra"] is None else unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
     amf, limits = firing_extras(table)
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
     for path in (args.report if html else None, args.ccsds):
         if path and Path(path).exists() and not args.overwrite:
             raise FileExistsError(f"{path} exists (use --overwrite to replace it)")
+    for option, path in (("--report", args.report), ("--ccsds", args.ccsds)):
+        if path and not Path(path).resolve().parent.is_dir():
+            raise FileNotFoundError(f"{option} {path}: its folder does not exist")
     with open_engine(args) as engine, progress_bar(args.samples, args.quiet, "plan") as bar:
         plan = plan_operations(problem, target, args.output, estimate_file=args.initial_from,
                                filter_method=args.filter_method, amf_target=amf, sun_aspect_limits=limits,
                                engine=engine, apply_prebias=not args.no_prebias, sensitivity_samples=args.sensitivity_samples,
                                resume=args.resume, overwrite=args.overwrite, progress=bar.update)
         description = engine.description
-    plots = write_plan_plots(plan, args.plots) if args.plots else None
-    text = format_plan(plan, engine=description, plots=plots)
+    save_plan(plan)
     if html:
         from ..montecarlo.decision_sheet import write_decision_sheet
 
         write_decision_sheet(plan, args.report)
-    elif args.report:
-        Path(args.report).write_text(text, encoding="utf-8")
     if args.ccsds:
         from ..outputs.ccsds_apm import write_target_apm
 
         write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, object_name=plan.scenario)
-    print(text, end="")
+    print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),
+                     lambda: write_plan_plots(plan, args.plots) if args.plots else None,
+                     report=None if html else args.report)
     return 0

@@ -1,4 +1,4 @@
-"""``gtoattitude plot RUN.h5``: PNG figures of a run file."""
+"""``gtoattitude plot FILE.h5``: PNG figures of any result file (propagate, filter, montecarlo, plan)."""
 
 from __future__ import annotations
 
@@ -8,30 +8,57 @@ from pathlib import Path
 
 def register(subparsers) -> None:
     """Add the ``plot`` command."""
-    p = subparsers.add_parser("plot", help="write PNG plots of a run file",
-                              description="Write PNG plots of a run file: spin-axis RA/Dec track, |dz| per pass, "
-                                          "drift from the initial axis, perigee altitude, Sun aspect angle, density.")
-    p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate` or `gtoattitude filter`")
-    p.add_argument("-o", "--output", help="folder for the PNG files (default: <run file stem>-plots)")
+    p = subparsers.add_parser(
+        "plot", help="write PNG plots of a result file",
+        description="Write PNG plots of a result file into a folder (default <file stem>-plots). Run file "
+                    "(propagate): spin-axis RA/Dec track, |dz| per pass, drift from the initial axis, perigee "
+                    "altitude, Sun aspect angle, density. Filter file: axis error with 3-sigma bounds, innovations, "
+                    "NEES, FMF scale factor k, per filter. Monte Carlo file: the axes at the end with 1/2/3-sigma "
+                    "ellipses and the |dz| histogram; plan file: the same at the firing apogee, with the target, "
+                    "and the sensitivity bars.")
+    p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate`, `filter`, `montecarlo` or `plan`")
+    p.add_argument("-o", "--output", help="folder for the PNG files (default: <file stem>-plots)")
     p.add_argument("--overwrite", action="store_true", help="replace existing PNG files")
     p.add_argument("--quiet", action="store_true", help="do not list the files written")
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Read the run (or filter) file and write its figures."""
-    from ..outputs.filter_hdf5 import is_filter_file
-    from ..outputs.filter_plots import plot_filter_file
-    from ..outputs.hdf5 import read_run
-    from ..outputs.plots import plot_run
+def plot_file(source: Path, folder: Path, *, overwrite: bool) -> list[Path]:
+    """Write the figures of result file ``source`` into ``folder``; their paths.
 
+    Raises
+    ------
+    FileNotFoundError, FileExistsError, ValueError
+        No such file, a PNG exists (without ``overwrite``), or nothing can be drawn; all
+        before any figure is written.
+    """
+    from ..outputs.files import reading, result_kind
+
+    kind = result_kind(source)
+    with reading(source):
+        if kind == "run":
+            from ..outputs.hdf5 import read_run
+            from ..outputs.plots import plot_run
+
+            return plot_run(read_run(source), folder, overwrite=overwrite)
+        if kind == "filter":
+            from ..outputs.filter_plots import plot_filter_file
+
+            return plot_filter_file(source, folder, overwrite=overwrite)
+        from ..montecarlo.plan_file import load_plan
+        from ..montecarlo.report import write_plan_plots, write_run_plots
+
+        stem = folder / source.stem
+        if kind == "plan":
+            return list(write_plan_plots(load_plan(source), stem, overwrite=overwrite).values())
+        return list(write_run_plots(source, stem, overwrite=overwrite).values())
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read the result file and write its figures."""
     source = Path(args.run_file)
     folder = Path(args.output) if args.output else source.with_name(f"{source.stem}-plots")
-    if source.is_file() and is_filter_file(source):
-        written = plot_filter_file(source, folder, overwrite=args.overwrite)
-    else:
-        written = plot_run(read_run(source), folder, overwrite=args.overwrite)
-    for path in written:
+    for path in plot_file(source, folder, overwrite=args.overwrite):
         if not args.quiet:
             print(path)
     return 0

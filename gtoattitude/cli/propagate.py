@@ -88,13 +88,13 @@ def run(args: argparse.Namespace) -> int:
     from ..outputs.hdf5 import RunArrays, append_chunk, check_output_path, create_partial, write_run
     from ..scenarios.build import BLOCK_MEMBERS, build_setup, propagate_chunks
     from ..scenarios.loader import load_scenario
+    from ._options import check_memory, check_seed
 
     if args.revolutions is not None and args.revolutions < 0:
         raise ValueError(f"--revolutions must be >= 0, got {args.revolutions}")
     if args.samples < 1:
         raise ValueError(f"--samples must be >= 1, got {args.samples}")
-    if args.seed is not None and args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    check_seed(args.seed)
     scenario = load_scenario(args.scenario)
     output = check_output_path(args.output or f"{scenario.name}.h5", overwrite=args.overwrite)
     partial = partial_path(output)
@@ -109,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
     chunk = max(BLOCK_MEMBERS,
                 (_CHUNK_MEMBER_PASSES // max(setup.n_revolutions, 1)) // BLOCK_MEMBERS * BLOCK_MEMBERS)
     n_chunks = -(-args.samples // chunk)
+    check_memory(setup.n_revolutions, args.samples)  # the chunks are joined in memory before writing
     header = _run_header(scenario, seed, args.samples, setup.n_revolutions, chunk)
     if found is not None:
         _check_same_run(partial, found.header, header)

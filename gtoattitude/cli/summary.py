@@ -1,4 +1,4 @@
-"""``gtoattitude summary RUN.h5``: a text table of a run file."""
+"""``gtoattitude summary FILE.h5``: a text summary of any result file (propagate, filter, montecarlo, plan)."""
 
 from __future__ import annotations
 
@@ -7,22 +7,51 @@ import argparse
 
 def register(subparsers) -> None:
     """Add the ``summary`` command."""
-    p = subparsers.add_parser("summary", help="print a table of a run file",
-                              description="Print the run's header, a per-pass table (one satellite) or per-pass "
-                                          "percentiles (ensemble), and final statistics.")
-    p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate`")
+    p = subparsers.add_parser("summary", help="print a summary of a result file",
+                              description="Print a summary of a result file. A run file (propagate): the header, a "
+                                          "per-pass table (one satellite) or per-pass percentiles (ensemble), and "
+                                          "final statistics; a filter file: the final estimate of each filter; a "
+                                          "Monte Carlo file: the dispersion at the end; a plan file: the firing plan.")
+    p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate`, `filter`, `montecarlo` or `plan`")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--per-pass", dest="per_pass", action="store_true", default=None,
-                       help="per-pass table of member 0 even for an ensemble")
+                       help="run files: per-pass table of member 0 even for an ensemble")
     group.add_argument("--statistics", dest="per_pass", action="store_false",
-                       help="per-pass percentiles even for one satellite")
+                       help="run files: per-pass percentiles even for one satellite")
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Read the run file and print the summary."""
-    from ..outputs.hdf5 import read_run
-    from ..outputs.report import summary_text
+def summary_of(path, *, per_pass: bool | None = None) -> str:
+    """The summary text of result file ``path``, whichever command wrote it.
 
-    print(summary_text(read_run(args.run_file), per_pass=args.per_pass))
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        No such file; not a readable gtoattitude result file (one line, before any output).
+    """
+    from ..outputs.files import reading, result_kind
+
+    kind = result_kind(path)
+    with reading(path):
+        if kind == "run":
+            from ..outputs.hdf5 import read_run
+            from ..outputs.report import summary_text
+
+            return summary_text(read_run(path), per_pass=per_pass)
+        if kind == "filter":
+            from ..outputs.filter_hdf5 import read_filter_file
+            from ..outputs.filter_report import filter_summary_text
+
+            return filter_summary_text(read_filter_file(path))
+        from ..montecarlo.plan_file import load_plan
+        from ..montecarlo.report import format_plan, format_run_summary
+
+        if kind == "plan":
+            return format_plan(load_plan(path), engine=None).rstrip("\n")
+        return format_run_summary(path, engine=None).rstrip("\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read the result file and print its summary."""
+    print(summary_of(args.run_file, per_pass=args.per_pass))
     return 0

@@ -60,8 +60,36 @@ class Checkpoint:
         return [int(b) for b in np.flatnonzero(~self.blocks_done)]
 
 
+def check_start(output, *, resume: bool, overwrite: bool) -> None:
+    """Refuse to start (or resume) a run into ``output`` before any work is done.
+
+    Raises
+    ------
+    IsADirectoryError, FileNotFoundError, PermissionError
+        ``output`` is a folder, its folder does not exist or is not writable; with
+        ``resume``, there is no partial file to continue.
+    FileExistsError
+        ``output`` or its partial file exists and neither ``overwrite`` nor (for a partial
+        file) ``resume`` was given.
+    """
+    output = Path(output)
+    partial = partial_path(output)
+    montecarlo_hdf5.check_output_path(output, overwrite=True)
+    if resume:
+        if not partial.exists():
+            where = f"{output} is already complete" if output.exists() else f"there is no {partial}"
+            raise FileNotFoundError(f"nothing to resume: {where}")
+        return
+    if output.exists() and not overwrite:
+        raise FileExistsError(f"{output} exists; pass --overwrite to replace it")
+    if partial.exists() and not overwrite:
+        raise FileExistsError(
+            f"an interrupted run left {partial}; pass --resume to continue it or --overwrite to start again"
+        )
+
+
 def open_checkpoint(output, *, header: dict, columns: dict, n_samples: int, block_size: int,
-                    resume: bool, overwrite: bool) -> Checkpoint:
+                    resume: bool, overwrite: bool, units: dict | None = None) -> Checkpoint:
     """Create (or, with ``resume``, reopen) the partial file of a run.
 
     Parameters
@@ -73,6 +101,8 @@ def open_checkpoint(output, *, header: dict, columns: dict, n_samples: int, bloc
     columns : dict
         Dataset path -> (trailing shape, dtype), see ``montecarlo_hdf5.create_run_file``.
     n_samples, block_size : int
+    units : dict, optional
+        Dataset path -> ``units`` attribute.
     resume : bool
         Continue an interrupted run instead of starting a new one.
     overwrite : bool
@@ -90,22 +120,13 @@ def open_checkpoint(output, *, header: dict, columns: dict, n_samples: int, bloc
     """
     output = Path(output)
     partial = partial_path(output)
-    if not output.parent.is_dir():
-        raise FileNotFoundError(f"output directory {output.parent} does not exist")
+    check_start(output, resume=resume, overwrite=overwrite)
     if resume:
-        if not partial.exists():
-            where = f"{output} is already complete" if output.exists() else f"there is no {partial}"
-            raise FileNotFoundError(f"nothing to resume: {where}")
         attrs, done = montecarlo_hdf5.read_header(partial)
         _check_same_run(partial, attrs, header)
         return Checkpoint(partial, done)
-    if output.exists() and not overwrite:
-        raise FileExistsError(f"{output} exists; pass --overwrite to replace it")
-    if partial.exists() and not overwrite:
-        raise FileExistsError(
-            f"an interrupted run left {partial}; pass --resume to continue it or --overwrite to start again"
-        )
-    montecarlo_hdf5.create_run_file(partial, header=header, columns=columns, n_samples=n_samples, block_size=block_size)
+    montecarlo_hdf5.create_run_file(partial, header=header, columns=columns, n_samples=n_samples, block_size=block_size,
+                                    units=units)
     n_blocks = -(-n_samples // block_size)
     return Checkpoint(partial, np.zeros(n_blocks, dtype=bool))
 

@@ -24,6 +24,10 @@ K_SIGMAS = (1, 2, 3)
 GAUSS_CONTENT = {k: 1.0 - np.exp(-0.5 * k * k) for k in K_SIGMAS}  # 2-D Gaussian mass inside k sigma
 
 
+def _engine(engine: str | None) -> str:
+    return f", {engine}" if engine else ""
+
+
 def _radec(z) -> str:
     ra, dec = radec_from_unit(z)
     return f"RA {round(float(np.degrees(ra)), 4) % 360.0:9.4f} deg   Dec {np.degrees(dec):+9.4f} deg"
@@ -50,8 +54,8 @@ def _ellipse_lines(stats: AttitudeStatistics) -> list[str]:
     return lines
 
 
-def format_plan(plan: FiringPlan, *, engine: str = "in-process", plots: dict | None = None) -> str:
-    """One-page text summary of a firing plan."""
+def format_plan(plan: FiringPlan, *, engine: str | None = "in-process", plots: dict | None = None) -> str:
+    """One-page text summary of a firing plan (``engine`` None: read back from its file, not stated)."""
     pb, stats = plan.prebias, plan.stats
     ra, dec = radec_from_unit(plan.target)
     lines = [
@@ -59,7 +63,7 @@ def format_plan(plan: FiringPlan, *, engine: str = "in-process", plots: dict | N
         "=" * 78,
         f"Firing apogee            {plan.firing_apogee} (after {plan.firing_apogee} perigee passes)",
         f"Target attitude          RA {np.degrees(ra):9.4f} deg   Dec {np.degrees(dec):+9.4f} deg",
-        f"Monte Carlo              {plan.n_samples} samples, seed {plan.seed}, {engine}; file {plan.output}",
+        f"Monte Carlo              {plan.n_samples} samples, seed {plan.seed}{_engine(engine)}; file {plan.output}",
         "",
         "Pre-bias (deterministic, all inputs nominal)",
         f"  without pre-bias the axis arrives at {_radec(pb.unbiased_final_axis)}"
@@ -226,11 +230,25 @@ def _ellipses_deg(stats: AttitudeStatistics) -> dict:
     return out
 
 
-def _scatter_and_histogram(stem: Path, z, status, change, stats: AttitudeStatistics, target, title: str) -> dict:
+PLOT_SUFFIXES = {"scatter": "_scatter.png", "histogram": "_dz.png", "sensitivity": "_sensitivity.png"}
+
+
+def plot_paths(stem, names, *, overwrite: bool) -> dict[str, Path]:
+    """``<stem><suffix>`` of each plot in ``names``; refuses existing ones (without ``overwrite``) or a
+    missing folder before anything is drawn."""
+    stem = Path(stem)
+    paths = {name: stem.with_name(stem.name + PLOT_SUFFIXES[name]) for name in names}
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    existing = [p for p in paths.values() if p.exists()]
+    if existing and not overwrite:
+        raise FileExistsError(f"plot file {str(existing[0])!r} exists; use --overwrite to replace it")
+    return paths
+
+
+def _scatter_and_histogram(paths: dict, z, status, change, stats: AttitudeStatistics, target, title: str) -> dict:
     ok = status == ACTIVE
     ra, dec = radec_from_unit(z[ok])
     target_deg = None if target is None else tuple(float(np.degrees(x)) for x in radec_from_unit(target))
-    paths = {"scatter": stem.with_name(stem.name + "_scatter.png"), "histogram": stem.with_name(stem.name + "_dz.png")}
     plot_firing_scatter(paths["scatter"], ra_deg=np.degrees(ra), dec_deg=np.degrees(dec),
                         ellipses=_ellipses_deg(stats), mean_deg=stats.mean_ra_dec_deg, target_deg=target_deg,
                         title=title)
@@ -238,15 +256,15 @@ def _scatter_and_histogram(stem: Path, z, status, change, stats: AttitudeStatist
     return paths
 
 
-def write_plan_plots(plan: FiringPlan, stem) -> dict[str, Path]:
+def write_plan_plots(plan: FiringPlan, stem, *, overwrite: bool = True) -> dict[str, Path]:
     """Scatter, |Δz| histogram and sensitivity bars of ``plan`` as ``<stem>_*.png``."""
+    names = ("scatter", "histogram") + (("sensitivity",) if plan.sensitivity else ())
+    paths = plot_paths(stem, names, overwrite=overwrite)
     arrays = read_datasets(plan.output, ["outputs/z_final", "outputs/status", "outputs/attitude_change"])
     title = f"{plan.scenario}: spin axis at apogee {plan.firing_apogee}, {plan.n_samples} samples"
-    stem = Path(stem)
-    paths = _scatter_and_histogram(stem, arrays["outputs/z_final"], arrays["outputs/status"],
-                                   arrays["outputs/attitude_change"], plan.stats, plan.target, title)
+    _scatter_and_histogram(paths, arrays["outputs/z_final"], arrays["outputs/status"],
+                           arrays["outputs/attitude_change"], plan.stats, plan.target, title)
     if plan.sensitivity:
-        paths["sensitivity"] = stem.with_name(stem.name + "_sensitivity.png")
         plot_sensitivity(paths["sensitivity"], [r.name for r in plan.sensitivity],
                          [r.variance_fraction for r in plan.sensitivity],
                          title=f"{plan.scenario}: what drives the pointing error at apogee {plan.firing_apogee}")
@@ -266,12 +284,12 @@ def run_statistics(path) -> tuple[dict, AttitudeStatistics, dict]:
     return read_attributes(path), stats, summary
 
 
-def format_run_summary(path, *, engine: str = "in-process", plots: dict | None = None) -> str:
-    """Short text summary of a Monte Carlo file."""
+def format_run_summary(path, *, engine: str | None = "in-process", plots: dict | None = None) -> str:
+    """Short text summary of a Monte Carlo file (``engine`` None: read back, not stated)."""
     header, stats, summary = run_statistics(path)
     lines = [
         f"gtoattitude Monte Carlo: scenario {header['scenario']}, {header['n_samples']} samples, seed {header['seed']}, "
-        f"{header['n_revolutions']} revolutions ({engine})",
+        f"{header['n_revolutions']} revolutions" + (f" ({engine})" if engine else ""),
         f"  dispersed inputs        {header['dispersed_inputs'] or '(none)'}",
         f"  mean final axis         {_radec(stats.mean_axis)}",
         *_ellipse_lines(stats),
@@ -285,10 +303,11 @@ def format_run_summary(path, *, engine: str = "in-process", plots: dict | None =
     return "\n".join(lines) + "\n"
 
 
-def write_run_plots(path, stem) -> dict[str, Path]:
+def write_run_plots(path, stem, *, overwrite: bool = True) -> dict[str, Path]:
     """Scatter and |Δz| histogram of a Monte Carlo file as ``<stem>_*.png``."""
+    paths = plot_paths(stem, ("scatter", "histogram"), overwrite=overwrite)
     header, stats, _ = run_statistics(path)
     arrays = read_datasets(path, ["outputs/z_final", "outputs/status", "outputs/attitude_change"])
     title = f"{header['scenario']}: spin axis after {header['n_revolutions']} revolutions, {header['n_samples']} samples"
-    return _scatter_and_histogram(Path(stem), arrays["outputs/z_final"], arrays["outputs/status"],
+    return _scatter_and_histogram(paths, arrays["outputs/z_final"], arrays["outputs/status"],
                                   arrays["outputs/attitude_change"], stats, None, title)

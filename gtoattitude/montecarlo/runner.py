@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
+import json
+
 import numpy as np
 
 from .. import __version__
@@ -29,14 +31,27 @@ from .dispersions import DispersionSpec
 from .engines import InProcessEngine
 from .sampling import ATTITUDE_OFFSET, BlockPlan, block_generator, draw_inputs
 
-#: Per-sample outputs every ensemble model returns: name -> (trailing shape, dtype, meaning).
-OUTPUT_FIELDS: dict[str, tuple[tuple[int, ...], str, str]] = {
-    "z_initial": ((3,), "float64", "unit spin axis at the start, EME2000"),
-    "z_final": ((3,), "float64", "unit spin axis after the last pass (at the firing apogee), EME2000"),
-    "attitude_change": ((), "float64", "angle between z_initial and z_final, rad"),
-    "path_length": ((), "float64", "sum of the per-pass |delta z|, rad"),
-    "status": ((), "int8", "status code after the last pass (propagator/state.py)"),
+#: Per-sample outputs every ensemble model returns: name -> (trailing shape, dtype, unit, meaning).
+OUTPUT_FIELDS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
+    "z_initial": ((3,), "float64", "-", "unit spin axis at the start, EME2000"),
+    "z_final": ((3,), "float64", "-", "unit spin axis after the last pass (at the firing apogee), EME2000"),
+    "attitude_change": ((), "float64", "rad", "angle between z_initial and z_final"),
+    "path_length": ((), "float64", "rad", "sum of the per-pass |delta z|"),
+    "status": ((), "int8", "code", "status code after the last pass (propagator/state.py)"),
 }
+
+#: Unit of an input from the suffix of its name (the edge units of the scenario TOML).
+_INPUT_UNITS = {"_m": "m", "_km": "km", "_deg": "deg", "_s": "s", "_Nms": "N m s"}
+_INDEX_UNITS = {"f107": "sfu (1e-22 W m^-2 Hz^-1)", "f107a": "sfu (1e-22 W m^-2 Hz^-1)", "ap": "2 nT (ap index)"}
+
+
+def input_unit(name: str) -> str:
+    """The unit of the dispersed input ``name`` ("-" for a dimensionless factor)."""
+    if name == ATTITUDE_OFFSET:
+        return "rad (East, North tangent-plane offset)"
+    if name in _INDEX_UNITS:
+        return _INDEX_UNITS[name]
+    return next((unit for suffix, unit in _INPUT_UNITS.items() if name.endswith(suffix)), "-")
 
 
 class EnsembleModel(Protocol):
@@ -87,8 +102,8 @@ class MonteCarloProblem:
     plan: BlockPlan
 
     def __post_init__(self):
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2**63:
+            raise ValueError(f"seed must be an integer in [0, 2**63 - 1] (stored as int64), got {self.seed!r}")
 
     @property
     def header(self) -> dict:
@@ -108,6 +123,8 @@ class MonteCarloProblem:
             "n_revolutions": int(self.model.n_revolutions),
             "dispersed_inputs": ",".join(self.spec.names),
             "gtoattitude_version": __version__,
+            "scenario_toml": str(getattr(self.model, "scenario_text", "")),
+            "dispersions_json": json.dumps(self.spec.as_dict(), sort_keys=True, default=str),
         }
 
     @property
@@ -115,8 +132,15 @@ class MonteCarloProblem:
         """Dataset path -> (trailing shape, dtype) of every per-sample column of the file."""
         cols = {f"inputs/{name}": ((), "float64") for name in self.model.nominal_inputs()}
         cols[f"inputs/{ATTITUDE_OFFSET}"] = ((2,), "float64")
-        cols.update({f"outputs/{name}": (shape, dtype) for name, (shape, dtype, _) in OUTPUT_FIELDS.items()})
+        cols.update({f"outputs/{name}": (shape, dtype) for name, (shape, dtype, *_) in OUTPUT_FIELDS.items()})
         return cols
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Dataset path -> ``units`` attribute of every per-sample column."""
+        out = {name: input_unit(name.removeprefix("inputs/")) for name in self.columns if name.startswith("inputs/")}
+        out.update({f"outputs/{name}": unit for name, (_, _, unit, _) in OUTPUT_FIELDS.items()})
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -192,7 +216,7 @@ def run_montecarlo(problem: MonteCarloProblem, output, *, engine=None, resume: b
     engine = InProcessEngine() if engine is None else engine
     plan = problem.plan
     checkpoint = open_checkpoint(output, header=problem.header, columns=problem.columns, n_samples=plan.n_samples,
-                                 block_size=plan.block_size, resume=resume, overwrite=overwrite)
+                                 block_size=plan.block_size, resume=resume, overwrite=overwrite, units=problem.units)
     if progress is not None and resume:
         progress(int(sum(_block_len(plan, b) for b in np.flatnonzero(checkpoint.blocks_done))))
     with RunFileWriter(checkpoint.path) as writer:

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from .hdf5 import check_output_path
+from .hdf5 import check_output_path, default_file_mode
 
 FORMAT_NAME = "gtoattitude-filter"
 FORMAT_VERSION = 1
@@ -126,20 +126,20 @@ def write_filter_file(path, run, *, truth=None, run_index: int = 0, scenario_tex
             _put(m, "sun", data.sun, "-")
             if data.truth_aspect is not None:
                 _put(m, "truth_aspect", data.truth_aspect, "rad")
-            _put(m, "is_outlier", data.is_outlier)
+            _put(m, "is_outlier", data.is_outlier, "bool")
             for key in ("n_eclipse", "n_out_of_range", "n_invalid"):
                 m.attrs[key] = getattr(data, key)
             for method, res in run.results.items():
                 g = f.create_group(method)
                 post, prior = res.posterior, res.prior
                 _put(g, "time", post.time, "s")
-                _put(g, "kind", post.kind)
-                _put(g, "index", post.index)
+                _put(g, "kind", post.kind, "code (0 initial, 1 measurement, 2 perigee pass)")
+                _put(g, "index", post.index, "index into /measurements or the passes (-1: initial)")
                 _history(g, post)
                 _put(g, "spin_axis_prior", prior.spin_axis, "-")
                 _put(g, "covariance_prior", prior.covariance, "rad^2, -, rad")
                 for name, units in (("residual", "rad"), ("innovation_variance", "rad^2"), ("nis", "-"),
-                                    ("posterior_residual", "rad"), ("flag", "")):
+                                    ("posterior_residual", "rad"), ("flag", "code (0 accepted, 1 gated, 2 not processed)")):
                     _put(g, name, getattr(res, name), units)
                 g.attrs.update(status=res.status, status_name=_status_name(res.status), message=res.message,
                                gate=res.gate, n_gated=res.n_gated)
@@ -151,6 +151,7 @@ def write_filter_file(path, run, *, truth=None, run_index: int = 0, scenario_tex
                     _history(s, run.smoothed[method])
                     if truth is not None:
                         _scores(s, run.smoothed[method], names, run.truth_nodes, run.k_true, run.b_true)
+        os.chmod(tmp_name, default_file_mode())
         os.replace(tmp_name, path)
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)

@@ -8,7 +8,9 @@
 * ``<method>-nees.png``: NEES per node with the 95 % chi^2(n) interval of one run (truth only);
 * ``<method>-scale-factor.png``: k with +-3 sigma and the true value (when k is estimated).
 
-Time axes are in hours from the file's epoch; perigee passes are drawn as vertical lines.
+Time axes are in hours from the scenario epoch (UTC, stated in the axis label); perigee
+passes are drawn as vertical lines.  Figures are made with ``matplotlib.figure.Figure`` and
+the Agg canvas, never ``pyplot``, so the caller's backend and figures are untouched.
 """
 
 from __future__ import annotations
@@ -16,19 +18,24 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from .filter_hdf5 import read_filter_file
 
 HOUR = 3600.0
 
 
-def _figure():
-    import matplotlib
+def _subplots(nrows: int = 1, *, figsize=(8, 4), sharex: bool = False):
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, 1, sharex=sharex)
+    return fig, axes
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    return plt
+def _time_label(f) -> str:
+    epoch = f["attrs"].get("epoch")
+    return f"time since {str(epoch)[:16].replace('T', ' ')} UTC (h)" if epoch else "time since the scenario epoch (h)"
 
 
 def _passes(ax, f):
@@ -36,13 +43,10 @@ def _passes(ax, f):
         ax.axvline(t / HOUR, color="0.7", lw=0.8, zorder=0)
 
 
-def _save(plt, fig, path: Path, written: list, overwrite: bool):
+def _save(fig, path: Path, written: list, overwrite: bool):
     if path.exists() and not overwrite:
-        plt.close(fig)
         raise FileExistsError(f"plot file {str(path)!r} exists; use --overwrite to replace it")
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     written.append(path)
 
 
@@ -58,16 +62,23 @@ def plot_filter_file(path, out_dir, *, overwrite: bool = False) -> list[Path]:
 
     f = read_filter_file(path)
     out = Path(out_dir)
+    methods = [m.strip() for m in f["attrs"]["methods"].split(",")]
+    state_names = [n.strip() for n in f["attrs"]["state_names"].split(",")]
+    planned = [out / f"{m}-{kind}.png" for m in methods for kind, wanted in
+               (("axis-error", True), ("residuals", True), ("nees", "error" in f[m]), ("scale-factor", "k" in state_names))
+               if wanted]
+    existing = [p for p in planned if p.exists()]
+    if existing and not overwrite:
+        raise FileExistsError(f"plot file {str(existing[0])!r} exists; use --overwrite to replace it")
     out.mkdir(parents=True, exist_ok=True)
-    plt = _figure()
     names = [n.strip() for n in f["attrs"]["state_names"].split(",")]
     written: list[Path] = []
-    for method in [m.strip() for m in f["attrs"]["methods"].split(",")]:
+    for method in methods:
         g = f[method]
         t = g["time"] / HOUR
         sig = np.sqrt(np.einsum("kii->ki", g["covariance"]))
         has_truth = "error" in g
-        fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+        fig, axes = _subplots(2, sharex=True, figsize=(8, 6))
         for c, (ax, label) in enumerate(zip(axes, ("East", "North"))):
             bound = 3 * np.degrees(sig[:, c])
             ax.fill_between(t, -bound, bound, color="C0", alpha=0.2, label="filter +-3 sigma")
@@ -84,12 +95,12 @@ def plot_filter_file(path, out_dir, *, overwrite: bool = False) -> list[Path]:
             ax.set_ylabel(f"{label} error (deg)")
         axes[0].legend(fontsize=8, loc="upper right")
         axes[0].set_title(f"{method.upper()} spin-axis estimate error ({f['attrs']['scenario_name']})")
-        axes[1].set_xlabel("time (h)")
-        _save(plt, fig, out / f"{method}-axis-error.png", written, overwrite)
+        axes[1].set_xlabel(_time_label(f))
+        _save(fig, out / f"{method}-axis-error.png", written, overwrite)
 
         tm = f["measurements"]["time"] / HOUR
         flag = g["flag"]
-        fig, ax = plt.subplots(figsize=(8, 4))
+        fig, ax = _subplots()
         bound = 3 * np.degrees(np.sqrt(g["innovation_variance"]))
         used = flag == 0
         ax.plot(tm[used], np.degrees(g["residual"][used]), ".", ms=2, color="C0", label="innovation")
@@ -98,42 +109,42 @@ def plot_filter_file(path, out_dir, *, overwrite: bool = False) -> list[Path]:
         ax.plot(tm, -bound, "k-", lw=0.6)
         _passes(ax, f)
         ax.set_ylim(-2 * bound.max(), 2 * bound.max())
-        ax.set_xlabel("time (h)")
+        ax.set_xlabel(_time_label(f))
         ax.set_ylabel("residual (deg)")
         ax.set_title(f"{method.upper()} Sun aspect-angle innovations, {int(g['attrs']['n_gated'])} gated")
         ax.legend(fontsize=8, loc="upper right")
-        _save(plt, fig, out / f"{method}-residuals.png", written, overwrite)
+        _save(fig, out / f"{method}-residuals.png", written, overwrite)
 
         if has_truth:
             n = len(names)
             lo, hi = chi2.ppf(0.025, n), chi2.ppf(0.975, n)
-            fig, ax = plt.subplots(figsize=(8, 4))
+            fig, ax = _subplots()
             ax.semilogy(t, np.maximum(g["nees"], 1e-6), "C0", lw=0.8, label="filter NEES")
             if "smoothed" in g and "nees" in g["smoothed"]:
                 ax.semilogy(t, np.maximum(g["smoothed"]["nees"], 1e-6), "C1", lw=0.8, label="smoothed NEES")
             ax.axhline(lo, color="k", ls="--", lw=0.8, label=f"95 % chi^2({n}) interval")
             ax.axhline(hi, color="k", ls="--", lw=0.8)
             _passes(ax, f)
-            ax.set_xlabel("time (h)")
+            ax.set_xlabel(_time_label(f))
             ax.set_ylabel("NEES")
             ax.set_title(f"{method.upper()} normalised estimation error squared (one run)")
             ax.legend(fontsize=8, loc="upper right")
-            _save(plt, fig, out / f"{method}-nees.png", written, overwrite)
+            _save(fig, out / f"{method}-nees.png", written, overwrite)
 
         if "k" in names:
             ik = names.index("k")
-            fig, ax = plt.subplots(figsize=(8, 4))
+            fig, ax = _subplots()
             k = g["scale_factor"]
             ax.fill_between(t, k - 3 * sig[:, ik], k + 3 * sig[:, ik], color="C0", alpha=0.2, label="+-3 sigma")
             ax.plot(t, k, "C0", label="estimate")
             if "truth" in f:
                 ax.axhline(f["truth"]["attrs"]["scale_factor"], color="k", ls="--", label="truth")
             _passes(ax, f)
-            ax.set_xlabel("time (h)")
+            ax.set_xlabel(_time_label(f))
             ax.set_ylabel("FMF scale factor k")
             ax.set_title(f"{method.upper()} FMF scale factor")
             ax.legend(fontsize=8, loc="upper right")
-            _save(plt, fig, out / f"{method}-scale-factor.png", written, overwrite)
+            _save(fig, out / f"{method}-scale-factor.png", written, overwrite)
     return written
 
 

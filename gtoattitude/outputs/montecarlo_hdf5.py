@@ -17,11 +17,18 @@ and attributes as one that was not.  h5py is imported here and nowhere else
 
 from __future__ import annotations
 
+import os
+import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+from .hdf5 import check_output_path, default_file_mode
+
+__all__ = ["check_output_path", "create_run_file", "read_header", "RunFileWriter", "read_datasets",
+           "read_attributes"]
 
 FORMAT = "gtoattitude-montecarlo"
 FORMAT_VERSION = 1
@@ -35,8 +42,13 @@ def create_run_file(
     columns: Mapping[str, tuple[tuple[int, ...], str]],
     n_samples: int,
     block_size: int,
+    units: Mapping[str, str] | None = None,
 ) -> None:
-    """Create an empty run file with every dataset at full size.
+    """Create an empty run file with every dataset at full size, atomically.
+
+    The file is made under a temporary name in the same folder and moved onto ``path``
+    when complete, so a failure (an attribute HDF5 cannot store, a full disk, Ctrl-C)
+    leaves no file behind that would block the next run.
 
     Parameters
     ----------
@@ -47,17 +59,32 @@ def create_run_file(
     columns : mapping of str to (trailing shape, dtype)
         Dataset path (e.g. ``"outputs/z_final"``) to its per-sample shape and dtype.
     n_samples, block_size : int
+    units : mapping of str to str, optional
+        Dataset path to its ``units`` attribute.
     """
     n_blocks = -(-n_samples // block_size)
-    with h5py.File(path, "w", track_order=True) as f:
-        f.attrs["format"] = FORMAT
-        f.attrs["format_version"] = FORMAT_VERSION
-        for key, value in header.items():
-            f.attrs[key] = value
-        for name, (trailing, dtype) in columns.items():
-            shape = (n_samples, *trailing)
-            f.create_dataset(name, shape=shape, dtype=dtype, chunks=(min(block_size, n_samples), *trailing), fillvalue=0)
-        f.create_dataset(BLOCKS_DONE, shape=(n_blocks,), dtype=bool, fillvalue=False)
+    path = Path(path)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
+                                    suffix=".tmp")
+    os.close(fd)
+    try:
+        with h5py.File(tmp_name, "w", track_order=True) as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["format_version"] = FORMAT_VERSION
+            for key, value in header.items():
+                f.attrs[key] = value
+            for name, (trailing, dtype) in columns.items():
+                shape = (n_samples, *trailing)
+                ds = f.create_dataset(name, shape=shape, dtype=dtype, chunks=(min(block_size, n_samples), *trailing),
+                                      fillvalue=0)
+                if name in (units or {}):
+                    ds.attrs["units"] = units[name]
+            f.create_dataset(BLOCKS_DONE, shape=(n_blocks,), dtype=bool, fillvalue=False)
+        os.chmod(tmp_name, default_file_mode())
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
 
 
 def read_header(path) -> tuple[dict, np.ndarray]:
@@ -138,3 +165,63 @@ def read_datasets(path, names: Iterable[str] | None = None) -> dict[str, np.ndar
 def read_attributes(path) -> dict:
     """Root attributes of a run file."""
     return read_header(path)[0]
+
+
+PLAN_GROUP = "plan"
+
+
+def add_plan_group(path, *, attrs: Mapping[str, object], datasets: Mapping[str, tuple[np.ndarray, str]]) -> None:
+    """Store a firing plan in the finished Monte Carlo file ``path`` as group ``/plan``, atomically.
+
+    The file is copied to a temporary file in the same folder, the group is added there and
+    the copy replaces ``path`` (``os.replace``); the root attribute ``kind`` becomes "plan".
+    An interrupted call leaves the Monte Carlo file as it was.
+
+    Parameters
+    ----------
+    path : path-like
+    attrs : mapping of str to str, int or float
+        Attributes of ``/plan``.
+    datasets : mapping of str to (array, units)
+        Datasets of ``/plan`` with their ``units`` attribute.
+    """
+    import shutil
+
+    path = Path(path)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
+                                    suffix=".tmp")
+    os.close(fd)
+    try:
+        shutil.copyfile(path, tmp_name)
+        with h5py.File(tmp_name, "r+") as f:
+            if PLAN_GROUP in f:
+                del f[PLAN_GROUP]
+            group = f.create_group(PLAN_GROUP)
+            for key, value in attrs.items():
+                group.attrs[key] = value
+            for name, (data, units) in datasets.items():
+                data = np.asarray(data)
+                if data.dtype.kind == "U":
+                    ds = group.create_dataset(name, data=data.astype(object), dtype=h5py.string_dtype())
+                else:
+                    ds = group.create_dataset(name, data=data)
+                ds.attrs["units"] = units
+            f.attrs["kind"] = PLAN_GROUP
+        os.chmod(tmp_name, default_file_mode())
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+
+
+def read_plan_group(path) -> tuple[dict, dict[str, np.ndarray]] | None:
+    """Attributes and datasets of ``/plan`` (strings as ``str``), or None for a plain Monte Carlo file."""
+    with h5py.File(path, "r") as f:
+        if PLAN_GROUP not in f:
+            return None
+        group = f[PLAN_GROUP]
+        data = {}
+        for name, ds in group.items():
+            value = ds[()]
+            data[name] = ds.asstr()[()] if ds.dtype.kind in "OST" else value
+        return {k: _plain(v) for k, v in group.attrs.items()}, data

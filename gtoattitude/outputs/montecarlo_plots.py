@@ -2,8 +2,8 @@
 
 Figures are made with ``matplotlib.figure.Figure`` and the Agg canvas, never ``pyplot``, so
 no global figure state is touched and no display is needed.  Inputs are in degrees (the
-edge unit); right ascensions are unwrapped about a reference so that a cloud straddling
-RA = 0 stays in one piece (tick labels are shown modulo 360).
+edge unit); the sky plot follows ``outputs/sky.py`` (RA increasing to the left, unwrapped
+about the mean and labelled in [0, 360), equal angular scale).
 """
 
 from __future__ import annotations
@@ -13,16 +13,11 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter
+
+from .sky import sky_axes, unwrap_ra
 
 #: Most points drawn in a scatter (every k-th sample beyond it; the statistics use all).
 MAX_SCATTER_POINTS = 20000
-
-
-def unwrap_ra(ra_deg, reference_deg: float) -> np.ndarray:
-    """RA (deg) shifted by multiples of 360 to lie within 180 deg of ``reference_deg``."""
-    ra = np.asarray(ra_deg, dtype=float)
-    return reference_deg + (ra - reference_deg + 180.0) % 360.0 - 180.0
 
 
 def _save(fig: Figure, path) -> None:
@@ -52,7 +47,7 @@ def plot_firing_scatter(path, *, ra_deg, dec_deg, ellipses: Mapping[int, tuple[n
     ra_deg, dec_deg = np.asarray(ra_deg, dtype=float), np.asarray(dec_deg, dtype=float)
     step = max(1, -(-ra_deg.size // MAX_SCATTER_POINTS))
     ref = mean_deg[0]
-    fig = Figure(figsize=(6.4, 5.6))
+    fig = Figure(figsize=(6.4, 5.6), layout="constrained")
     ax = fig.add_subplot()
     ax.scatter(unwrap_ra(ra_deg[::step], ref), dec_deg[::step], s=2, alpha=0.3, color="tab:blue", linewidths=0,
                label=f"samples ({ra_deg[::step].size} of {ra_deg.size} shown)", rasterized=True)
@@ -62,23 +57,19 @@ def plot_firing_scatter(path, *, ra_deg, dec_deg, ellipses: Mapping[int, tuple[n
     ax.plot(*[unwrap_ra(mean_deg[0], ref), mean_deg[1]], "+", color="black", ms=12, mew=2, label="mean")
     if target_deg is not None:
         ax.plot(unwrap_ra(target_deg[0], ref), target_deg[1], "x", color="tab:red", ms=10, mew=2, label="target")
-    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x % 360.0:.6g}"))
-    ax.set_xlabel("right ascension of the spin axis (deg)")
-    ax.set_ylabel("declination of the spin axis (deg)")
-    # equal angular scale on the sky: 1 deg of RA spans cos(Dec) deg of arc
-    ax.set_aspect(1.0 / max(np.cos(np.radians(mean_deg[1])), 1e-3), adjustable="datalim")
-    ax.invert_xaxis()
+    shown_ra = np.concatenate([unwrap_ra(ra_deg[::step], ref)] + [unwrap_ra(e[0], ref) for e in ellipses.values()])
+    shown_dec = np.concatenate([dec_deg[::step]] + [e[1] for e in ellipses.values()])
+    sky_axes(ax, shown_ra, shown_dec, dec_reference_deg=mean_deg[1])
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title or "spin axis at firing", fontsize=10)
-    fig.tight_layout()
     _save(fig, path)
 
 
 def plot_attitude_change_histogram(path, change_deg, *, title: str = "") -> None:
     """Histogram of the total attitude change |Δz| (deg) from injection to firing."""
     change_deg = np.asarray(change_deg, dtype=float)
-    fig = Figure(figsize=(6.4, 4.2))
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
     ax = fig.add_subplot()
     ax.hist(change_deg, bins=80, color="tab:blue", alpha=0.8)
     for q, style in ((0.5, "--"), (0.99, ":")):
@@ -89,21 +80,19 @@ def plot_attitude_change_histogram(path, change_deg, *, title: str = "") -> None
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     ax.set_title(title or "total attitude change", fontsize=10)
-    fig.tight_layout()
     _save(fig, path)
 
 
 def plot_sensitivity(path, names: Sequence[str], fractions: Sequence[float], *, title: str = "") -> None:
     """Horizontal bars of the one-at-a-time variance fraction of each dispersed input (%)."""
     order = np.argsort(fractions)
-    fig = Figure(figsize=(6.4, 0.9 + 0.45 * max(len(names), 1)))
+    fig = Figure(figsize=(6.4, 1.4 + 0.45 * max(len(names), 1)), layout="constrained")
     ax = fig.add_subplot()
     values = 100.0 * np.asarray(fractions, dtype=float)[order]
     bars = ax.barh([names[i] for i in order], values, color="tab:orange")
     ax.bar_label(bars, labels=[f"{v:.3g} %" for v in values], fontsize=8, padding=3)
-    ax.set_xlabel("share of the pointing variance (one input dispersed at a time, %)")
+    ax.set_xlabel("share of the pointing variance (%),\none input dispersed at a time")
     ax.set_xlim(0.0, max(105.0, values.max() * 1.15 if values.size else 105.0))
     ax.grid(axis="x", alpha=0.3)
     ax.set_title(title or "what drives the pointing error", fontsize=10)
-    fig.tight_layout()
     _save(fig, path)

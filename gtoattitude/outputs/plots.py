@@ -3,8 +3,11 @@
 Figures: spin-axis RA/Dec track, |delta z| per pass, cumulative drift angle from the initial
 axis, perigee altitude, Sun aspect angle, perigee density.  A single satellite is drawn as a
 line with markers; an ensemble as its median with 5-95 % and 25-75 % percentile bands over
-the members that made each pass.  matplotlib runs with the non-interactive Agg backend; each
-PNG is written to a temporary file and moved into place, like the HDF5 file.
+the members that made each pass.  The axes follow ``outputs/sky.py`` (sky convention for
+RA/Dec, dated pass axes, plain y ranges of a minimum span).  Figures are made with
+``matplotlib.figure.Figure`` and the Agg canvas, never ``pyplot``, so the caller's backend and
+figures are untouched; each PNG is written to a temporary file and moved into place, like
+the HDF5 file.
 """
 
 from __future__ import annotations
@@ -14,13 +17,19 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
+from ..propagator.state import STATUS
 from .hdf5 import RunFile, default_file_mode
 from .report import active_mask, drift_angle
+from .sky import pass_axis, plain_y, sky_axes, unwrap_ra
 
 PLOT_NAMES = ("ra_dec", "delta_z", "drift", "perigee_altitude", "sun_aspect", "density")
 _BANDS = ((5.0, 95.0, 0.18), (25.0, 75.0, 0.35))
 _COLOR = "#1f5fa8"
+MIN_SPAN = {"perigee_altitude": 10.0, "sun_aspect": 10.0}
+"""Smallest y span of a plot, in its unit (km, deg): a 0.1-km change of a 200-km perigee is not a cliff."""
 
 
 def _series(ax, passes, values, mask, label):
@@ -41,12 +50,9 @@ def _series(ax, passes, values, mask, label):
 
 
 def _figure(run: RunFile, title: str):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 4.8), dpi=110, layout="constrained")
+    fig = Figure(figsize=(8, 4.8), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
     epochs = run.records["epoch"]
     span = f"{str(epochs.min())[:16]} .. {str(epochs.max())[:16]} UTC" if run.n_passes else ""
     ax.set_title(f"{run.attrs['scenario_name']}: {title}\n{span}", fontsize=11)
@@ -54,33 +60,39 @@ def _figure(run: RunFile, title: str):
     return fig, ax
 
 
-def _pass_axis(ax, run):
-    ax.set_xlabel("perigee pass")
-    if run.n_passes <= 20:
-        ax.set_xticks(np.arange(1, run.n_passes + 1))
+def pass_epochs(run: RunFile, mask: np.ndarray) -> np.ndarray:
+    """Epoch of each pass (P,): the median over the members that made it, NaT where none did."""
+    ns = run.records["epoch"].astype("datetime64[ns]").astype(np.int64).astype(float)
+    out = np.full(run.n_passes, np.datetime64("NaT"), dtype="datetime64[ns]")
+    made = mask.any(axis=1)
+    if made.any():
+        median = np.nanmedian(np.where(mask[made], ns[made], np.nan), axis=1)
+        out[made] = np.round(median).astype(np.int64).astype("datetime64[ns]")
+    return out
 
 
 def _ra_dec(run: RunFile, ax):
     z0 = run.initial["spin_axis"]
+    ra0 = np.degrees(np.arctan2(z0[:, 1], z0[:, 0]))
+    ra0 = unwrap_ra(ra0, np.mod(ra0[0], 360.0))  # the initial axes in one piece about member 0's
+    dec0 = np.degrees(np.arcsin(np.clip(z0[:, 2], -1, 1)))
+    # each member's track continuous, starting next to its initial RA
     ra = np.degrees(np.unwrap(run.records["ra"], axis=0))
-    ra0 = np.mod(np.degrees(np.arctan2(z0[:, 1], z0[:, 0])), 360.0)
-    # start the unwrapped track next to the initial RA
     ra += 360.0 * np.round((ra0[None] - ra[:1]) / 360.0)
     dec = np.degrees(run.records["dec"])
-    dec0 = np.degrees(np.arcsin(np.clip(z0[:, 2], -1, 1)))
     track_ra = np.concatenate([ra0[None], ra])
     track_dec = np.concatenate([dec0[None], dec])
     if run.n_members == 1:
         ax.plot(track_ra[:, 0], track_dec[:, 0], "o-", color=_COLOR, ms=4, lw=1.5, label="after each pass")
+        shown_ra, shown_dec = track_ra[:, 0], track_dec[:, 0]
     else:
-        ax.plot(np.median(track_ra, axis=1), np.median(track_dec, axis=1), "-", color=_COLOR, lw=2,
-                label="median track")
+        med_ra, med_dec = np.median(track_ra, axis=1), np.median(track_dec, axis=1)
+        ax.plot(med_ra, med_dec, "-", color=_COLOR, lw=2, label="median track")
         ax.scatter(ra[-1], dec[-1], s=4, color="0.4", alpha=0.4, label="final axes")
+        shown_ra, shown_dec = np.concatenate([med_ra, ra[-1]]), np.concatenate([med_dec, dec[-1]])
     ax.plot(track_ra[0, 0], track_dec[0, 0], "s", color="green", ms=8, label="initial axis")
     ax.plot(np.median(track_ra[-1]), np.median(track_dec[-1]), "*", color="red", ms=12, label="final axis")
-    ax.set_xlabel("right ascension of the spin axis (deg)")
-    ax.set_ylabel("declination of the spin axis (deg)")
-    ax.ticklabel_format(useOffset=False)
+    sky_axes(ax, shown_ra, shown_dec, dec_reference_deg=float(dec0[0]))
     ax.legend(fontsize=8)
 
 
@@ -98,6 +110,31 @@ def _quantity(name: str, run: RunFile):
     return table[name]
 
 
+def _check_plottable(run: RunFile) -> np.ndarray:
+    """The active mask of ``run``; refuses a run with no pass made by any member (nothing to draw)."""
+    if run.n_passes == 0:
+        raise ValueError("the run file has no passes to plot (it was written with --revolutions 0)")
+    mask = active_mask(run)
+    if not mask.any():
+        codes = np.unique(run.records["status"][0])
+        why = ", ".join(STATUS.get(int(c), str(c)) for c in codes)
+        raise ValueError(f"no member made a single pass (status at pass 1: {why}; e.g. a perigee below the "
+                         f"scenario's reentry_altitude_km): nothing to plot; `gtoattitude summary` shows the run")
+    return mask
+
+
+def _save(fig: Figure, target: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp)
+        os.chmod(tmp, default_file_mode())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
     """Write the PNG figures of ``run`` into ``folder`` (created if missing); return their paths.
 
@@ -106,20 +143,17 @@ def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
     FileExistsError
         A target PNG exists and ``overwrite`` is False (checked before any figure is drawn).
     ValueError
-        The run has no passes.
+        The run has no passes, or no member made any pass (checked before any figure is drawn).
     """
-    if run.n_passes == 0:
-        raise ValueError("the run file has no passes to plot (it was written with --revolutions 0)")
+    mask = _check_plottable(run)
     folder = Path(folder)
     targets = [folder / f"{name}.png" for name in PLOT_NAMES]
     existing = [t for t in targets if t.exists()]
     if existing and not overwrite:
         raise FileExistsError(f"plot file {str(existing[0])!r} exists; use --overwrite to replace it")
     folder.mkdir(parents=True, exist_ok=True)
-    import matplotlib.pyplot as plt
-
     passes = np.arange(1, run.n_passes + 1)
-    mask = active_mask(run)
+    epochs = pass_epochs(run, mask)
     for name, target in zip(PLOT_NAMES, targets):
         if name == "ra_dec":
             fig, ax = _figure(run, "spin-axis track (EME2000)")
@@ -128,21 +162,28 @@ def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
             title, ylabel, values = _quantity(name, run)
             fig, ax = _figure(run, title)
             _series(ax, passes, values, mask, ylabel)
-            _pass_axis(ax, run)
+            pass_axis(ax, epochs)
             ax.set_ylabel(ylabel)
+            shown = np.where(mask, values, np.nan)
             if name == "density":
-                ax.set_yscale("log")
+                _decade_at_least(ax, shown)
+            else:
+                plain_y(ax, shown, min_span=MIN_SPAN.get(name, 0.0), from_zero=name in ("delta_z", "drift"))
             if run.n_members > 1:
                 ax.legend(fontsize=8)
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".png")
-        os.close(fd)
-        try:
-            fig.savefig(tmp)
-            os.chmod(tmp, default_file_mode())
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        finally:
-            plt.close(fig)
+        _save(fig, target)
     return targets
+
+
+def _decade_at_least(ax, values) -> None:
+    """Log y axis spanning at least one decade about the positive values."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & (v > 0.0)]
+    if v.size == 0:  # every kick of zero density: a linear axis at 0
+        return
+    ax.set_yscale("log")
+    lo, hi = float(v.min()), float(v.max())
+    if hi / lo < 10.0:
+        middle = np.sqrt(lo * hi)
+        lo, hi = middle / np.sqrt(10.0), middle * np.sqrt(10.0)
+    ax.set_ylim(lo / 1.1, hi * 1.1)

@@ -1,0 +1,57 @@
+"""Checks of command-line values shared by several commands, made before any work starts.
+
+Each raises ``ValueError`` with a one-line message naming the option, its value and the
+allowed range (``cli.main`` prints it and exits with code 2).
+"""
+
+from __future__ import annotations
+
+import os
+
+SEED_MAX = 2**63 - 1
+"""Largest seed: seeds are stored as int64 attributes of the output files."""
+
+PASS_OVERHEAD_BYTES = 1024
+"""Memory per pass shared by all members (the precomputed pass geometry of the shared-orbit
+loop): 830 B per pass measured with ``tracemalloc`` for one MARECS-A member over 2e4 and
+4e4 revolutions (peak minus the records), rounded up."""
+
+MEMBER_PASS_BYTES = 800
+"""Memory per member and pass: the 322 B of the recorded fields (``RECORD_FIELDS``), 388 B
+peak measured with ``tracemalloc`` for 100 members over 2000 and 4000 revolutions, doubled
+for the copy the run file is written from."""
+
+
+def check_seed(seed: int | None, option: str = "--seed") -> None:
+    """Refuse a seed outside [0, 2**63 - 1] (the files store it as int64)."""
+    if seed is not None and not 0 <= seed <= SEED_MAX:
+        raise ValueError(f"{option} must be an integer in [0, 2**63 - 1], got {seed}")
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux ``MemAvailable``), None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(n_revolutions: int, members_in_memory: int, *, option: str = "--revolutions") -> None:
+    """Refuse a run whose per-pass records would not fit in the available memory.
+
+    The revolution loop keeps every pass of the members it propagates at once in memory
+    (:data:`PASS_OVERHEAD_BYTES` + :data:`MEMBER_PASS_BYTES` per member, per pass).
+    """
+    needed = n_revolutions * (PASS_OVERHEAD_BYTES + MEMBER_PASS_BYTES * members_in_memory)
+    free = available_memory()
+    if free is not None and needed > free:
+        raise ValueError(f"{option} {n_revolutions} with {members_in_memory} member(s) in memory needs about "
+                         f"{needed / 2**30:.3g} GiB for the per-pass records, more than the {free / 2**30:.3g} GiB "
+                         "available; use fewer revolutions or samples")

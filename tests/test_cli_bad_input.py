@@ -1,0 +1,137 @@
+"""Bad input that used to escape (issue 14): each is a one-line error before any work, leaves
+nothing behind, and does not block the next run."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from gtoattitude.cli import main
+
+
+def _one_line_error(argv, capsys, pattern):
+    code = main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err  # one line, no traceback
+    assert pattern in lines[0], lines[0]
+    return lines[0]
+
+
+def _refuse_work(monkeypatch):
+    """Make any propagation fail loudly: an error must come before it."""
+    def work(*args, **kwargs):
+        raise AssertionError("the run started before the input was refused")
+
+    monkeypatch.setattr("gtoattitude.montecarlo.runner.compute_chunk", work)
+    monkeypatch.setattr("gtoattitude.scenarios.build.propagate_chunks", work)
+
+
+def test_unparseable_measurement_row_names_file_and_line(tmp_path, capsys):
+    csv = tmp_path / "meas.csv"
+    csv.write_text("time_s,aspect_deg\n0,abc\n")
+    _one_line_error(["filter", "filter-tuning", "-o", tmp_path / "f.h5", "--measurements", csv], capsys,
+                    f"{csv}:2: time_s and aspect_deg must be numbers, got '0,abc'")
+    csv.write_text("time_s,aspect_deg\n0,nan\n")  # a number, but not a usable one: nothing left to filter
+    _one_line_error(["filter", "filter-tuning", "-o", tmp_path / "f.h5", "--measurements", csv], capsys,
+                    "none of its 1 rows is usable")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["meas.csv"]
+
+
+@pytest.mark.parametrize("command", [["propagate", "marecs-a"], ["montecarlo", "marecs-a", "--samples", 10]])
+def test_revolutions_beyond_memory(tmp_path, capsys, monkeypatch, command):
+    _refuse_work(monkeypatch)
+    # 1e9 passes need > 1e12 bytes of records (1024 B per pass alone, cli/_options.py), more than any machine here
+    _one_line_error(command + ["--revolutions", 1_000_000_000, "-o", tmp_path / "x.h5"], capsys,
+                    "--revolutions 1000000000 with")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_huge_seed_leaves_nothing_and_blocks_nothing(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    seed = 10**27  # beyond int64, which the files store
+    message = "--seed must be an integer in [0, 2**63 - 1], got 1000000000000000000000000000"
+    for extra in ([], ["--resume"]):
+        _one_line_error(["montecarlo", "marecs-a", "--samples", 10, "--seed", seed, "--quiet", *extra], capsys,
+                        message)
+    assert list(tmp_path.iterdir()) == []
+    assert main(["montecarlo", "marecs-a", "--samples", "10", "--seed", "1", "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mc.h5"]
+
+
+def test_unstorable_header_leaves_no_partial_file(tmp_path):
+    from gtoattitude.outputs.montecarlo_hdf5 import create_run_file
+
+    with pytest.raises(TypeError):
+        create_run_file(tmp_path / "mc.h5.partial", header={"seed": 10**27}, columns={}, n_samples=4, block_size=2)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["montecarlo", "plan"])
+def test_output_folder_is_refused_before_the_run(tmp_path, capsys, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("gtoattitude.montecarlo.planning.solve_prebias", lambda *a, **k: pytest.fail("ran"))
+    _refuse_work(monkeypatch)
+    (tmp_path / "out").mkdir()
+    _one_line_error([command, "marecs-a", "--samples", 100, "-o", "out", "--overwrite", "--quiet"], capsys,
+                    "output path 'out' is a folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_plot_and_summary_of_a_truncated_file(tmp_path, capsys):
+    run = tmp_path / "run.h5"
+    assert main(["propagate", "marecs-a", "-o", str(run), "--quiet", "--seed", "1"]) == 0
+    cut = tmp_path / "cut.h5"
+    cut.write_bytes(run.read_bytes()[: run.stat().st_size // 2])
+    for command in ("plot", "summary"):
+        _one_line_error([command, cut], capsys, "cut.h5' cannot be read: it is damaged or truncated")
+    assert not (tmp_path / "cut-plots").exists()
+
+
+def test_plot_of_a_run_that_reentered_at_the_first_pass(tmp_path, capsys):
+    from gtoattitude.scenarios.loader import builtin_text
+
+    toml = tmp_path / "low.toml"
+    # MARECS-A's perigee is at 200 km: a re-entry altitude of 250 km stops it at pass 1
+    toml.write_text(builtin_text("marecs-a").replace("reentry_altitude_km = 100.0", "reentry_altitude_km = 250.0"))
+    assert main(["propagate", str(toml), "-o", str(tmp_path / "low.h5"), "--quiet", "--seed", "1"]) == 0
+    _one_line_error(["plot", tmp_path / "low.h5"], capsys, "no member made a single pass (status at pass 1: reentered")
+    assert not (tmp_path / "low-plots").exists()
+
+
+def test_missing_dask(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    _refuse_work(monkeypatch)
+    _one_line_error(["montecarlo", "marecs-a", "--samples", 10, "--dask-local", 1, "-o", tmp_path / "mc.h5",
+                     "--quiet"], capsys, "the Dask engine needs Dask: pip install 'gtoattitude[dask]'")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_summary_into_a_closed_pipe(tmp_path, capsys):
+    run = tmp_path / "run.h5"
+    # 3000 rows of the per-pass table (~400 kB), more than a pipe buffers (64 kB on Linux)
+    assert main(["propagate", "marecs-a", "-o", str(run), "--quiet", "--seed", "1", "--revolutions", "3000"]) == 0
+    # a reader that leaves after the first line, as `| head -1` does
+    proc = subprocess.Popen([sys.executable, "-m", "gtoattitude", "summary", str(run)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.stderr.close()
+    assert proc.wait(timeout=60) in (0, 141)  # 141 = 128 + SIGPIPE, the shell's code for it
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+def test_summary_is_printed_when_the_plots_fail(tmp_path, capsys, monkeypatch):
+    def broken(*args, **kwargs):
+        raise ValueError("plotting failed")
+
+    monkeypatch.setattr("gtoattitude.montecarlo.report.write_run_plots", broken)
+    code = main(["montecarlo", "marecs-a", "--samples", "10", "-o", str(tmp_path / "mc.h5"), "--quiet",
+                 "--plots", str(tmp_path / "mc")])
+    out, err = capsys.readouterr()
+    assert code == 2 and err.strip() == "gtoattitude montecarlo: error: plotting failed"
+    assert "gtoattitude Monte Carlo: scenario marecs-a, 10 samples" in out
