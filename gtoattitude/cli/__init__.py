@@ -2,8 +2,9 @@
 
 Each sub-command lives in its own module of this package and exposes
 ``register(subparsers)``, which adds its parser and sets ``func`` (a callable taking the parsed
-``argparse.Namespace`` and returning an exit code).  Modules are discovered automatically, so
-adding a command means adding a module.  Heavy imports belong inside ``func``, keeping
+``argparse.Namespace`` and returning an exit code), and ``compiles=True`` if it runs numba
+kernels (then ``cli/_progress.compile_notice`` tells the user while they compile).  Modules
+are discovered automatically, so adding a command means adding a module.  Heavy imports belong inside ``func``, keeping
 ``gtoattitude --help`` fast.
 
 Errors a user can fix (bad input, a missing file, an existing output, an unknown option) end
@@ -56,6 +57,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        if getattr(args, "compiles", False):  # commands that run numba kernels
+            from ._progress import compile_notice
+
+            with compile_notice(quiet=getattr(args, "quiet", False)):
+                return int(args.func(args) or 0)
         return int(args.func(args) or 0)
     except USER_ERRORS as exc:
         print(f"gtoattitude {args.command}: error: {exc}", file=sys.stderr)

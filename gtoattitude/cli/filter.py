@@ -30,8 +30,8 @@ def register(subparsers) -> None:
     p.add_argument("--measurements", help="CSV of measured aspect angles (columns time_s, aspect_deg)")
     p.add_argument("--tuning", action="store_true", help="print the tuning report of the [tuning] grid; no file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
-    p.add_argument("--quiet", action="store_true", help="no summary lines")
-    p.set_defaults(func=run)
+    p.add_argument("--quiet", action="store_true", help="no progress, no summary lines")
+    p.set_defaults(func=run, compiles=True)
 
 
 def _read_csv(path: Path):
@@ -85,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
     from ..outputs.hdf5 import check_output_path
 
     from ._options import check_seed
+    from ._progress import bar, elapsed
 
     if args.runs < 1:
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
@@ -95,8 +96,12 @@ def run(args: argparse.Namespace) -> int:
     if args.tuning:
         from ..estimation.tuning import tuning_report
 
-        for method in fsc.methods:
-            print(tuning_report(scenario, fsc, seed=args.seed, method=method).to_text())
+        cells = len(fsc.tuning_measurement_factors) * len(fsc.tuning_sigma_ln_factors)
+        with bar(cells * fsc.tuning_runs * len(fsc.methods), "filter --tuning", unit="run", quiet=args.quiet) as b:
+            reports = [tuning_report(scenario, fsc, seed=args.seed, method=method, progress=b.update)
+                       for method in fsc.methods]
+        for report in reports:
+            print(report.to_text())
         return 0
     output = Path(args.output) if args.output else Path(f"{scenario.name}-filter.h5")
     check_output_path(output, overwrite=args.overwrite)
@@ -111,14 +116,21 @@ def run(args: argparse.Namespace) -> int:
                              "(NaN, or aspect_deg outside [0, 180])")
         if not np.all(np.diff(times[np.isfinite(times)]) >= 0):
             raise ValueError(f"measurement file {args.measurements!r}: times must be non-decreasing")
-        truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
-        finite = np.isfinite(times)
-        sun = np.full((times.size, 3), np.nan)
-        sun[finite] = truth.geometry_at(times[finite])[0]
-        measured = SunSensorData.from_rows(np.where(finite, times, 0.0), aspect, sun)
-        output_run = run_one(truth, fsc, 0, seed=seed, data=measured)
+        with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on {times.size} measurements", quiet=args.quiet):
+            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
+            finite = np.isfinite(times)
+            sun = np.full((times.size, 3), np.nan)
+            sun[finite] = truth.geometry_at(times[finite])[0]
+            measured = SunSensorData.from_rows(np.where(finite, times, 0.0), aspect, sun)
+            output_run = run_one(truth, fsc, 0, seed=seed, data=measured)
+    elif args.runs == 1:
+        with elapsed(f"filter: simulating the truth and the data, running the {' and '.join(fsc.methods).upper()}",
+                     quiet=args.quiet):
+            mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed)
+        truth, output_run = mc.truth, mc.runs[0]
     else:
-        mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed)
+        with bar(args.runs, "filter", unit="run", quiet=args.quiet) as b:
+            mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update)
         truth, output_run = mc.truth, mc.runs[0]
         if not args.quiet and args.runs > 1:
             for name, s in mc.summaries.items():

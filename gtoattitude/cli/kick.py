@@ -169,4 +169,4 @@ def register(subparsers) -> None:
                         help="kick method (default: the scenario's propagation.kick_method; asymptotic for the "
                              "paper case)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    parser.set_defaults(func=_run)
+    parser.set_defaults(func=_run, compiles=True)

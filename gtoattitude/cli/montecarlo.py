@@ -97,7 +97,7 @@ def register(subparsers) -> None:
     parser.add_argument("--initial-from", metavar="FILTER_H5", help="start from a filter file's last estimate (axis, "
                         "2x2 covariance, FMF scale factor), after the perigee passes made before it")
     parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of --initial-from")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, compiles=True)
 
 
 def run(args) -> int:

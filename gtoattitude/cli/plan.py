@@ -33,7 +33,7 @@ def register(subparsers) -> None:
     parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of --initial-from (default "
                         "ukf if present)")
     parser.add_argument("--ccsds", metavar="FILE.xml", help="write the target attitude as a CCSDS APM (XML)")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, compiles=True)
 
 
 def _firing(args, table: dict) -> dict:

@@ -28,7 +28,7 @@ def register(subparsers) -> None:
                    help="continue the interrupted run that left OUTPUT.partial (same scenario, seed, "
                         "--samples and --revolutions; the seed is taken from it when --seed is not given)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no final line")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, compiles=True)
 
 
 @contextlib.contextmanager

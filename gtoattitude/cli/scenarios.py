@@ -18,7 +18,7 @@ def register(subparsers) -> None:
     show.set_defaults(func=show_scenario)
     check = actions.add_parser("check", help="validate a scenario (every table, and the physics set-up)")
     check.add_argument("scenario", help="built-in scenario name or path to a .toml file")
-    check.set_defaults(func=check_scenario)
+    check.set_defaults(func=check_scenario, compiles=True)
 
 
 def list_scenarios(args: argparse.Namespace) -> int:

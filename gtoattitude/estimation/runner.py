@@ -267,10 +267,17 @@ class MonteCarloOutput:
 
 
 def monte_carlo(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None, config: FilterConfig | None = None,
-                methods=None, truth: TruthArc | None = None) -> MonteCarloOutput:
-    """Run the filters over ``n_runs`` truths and summarise their consistency (``consistency.py``)."""
+                methods=None, truth: TruthArc | None = None, progress=None) -> MonteCarloOutput:
+    """Run the filters over ``n_runs`` truths and summarise their consistency (``consistency.py``).
+
+    ``progress``, if given, is called with 1 after each run (``tqdm.update``).
+    """
     truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed)
-    runs = [run_one(truth, fsc, j, seed=seed, config=config, methods=methods) for j in range(n_runs)]
+    runs = []
+    for j in range(n_runs):
+        runs.append(run_one(truth, fsc, j, seed=seed, config=config, methods=methods))
+        if progress is not None:
+            progress(1)
     summaries: dict[str, ConsistencySummary] = {}
     names = runs[0].results[next(iter(runs[0].results))].state_names
     for method in runs[0].results:

@@ -58,7 +58,7 @@ class TuningReport:
 
 
 def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: str = "ekf",
-                  n_runs: int | None = None) -> TuningReport:
+                  n_runs: int | None = None, progress=None) -> TuningReport:
     """Run the ``[tuning]`` grid of ``fsc`` with filter ``method`` ("ekf" or "ukf").
 
     Parameters
@@ -68,6 +68,8 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
     method : {"ekf", "ukf"}
     n_runs : int, optional
         Overrides ``[tuning] runs``.
+    progress : callable, optional
+        Called with 1 after each filter run: grid cells x runs calls in all (``tqdm.update``).
     """
     if method not in ("ekf", "ukf"):
         raise ValueError(f"method must be one of 'ekf', 'ukf', got {method!r}")
@@ -83,7 +85,7 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
             config = replace(fsc.filter, measurement_sigma=fsc.filter.measurement_sigma * fa,
                              sigma_ln=fsc.filter.sigma_ln * fc)
             summary = monte_carlo(scenario, fsc, n_runs=runs, seed=seed, config=config, methods=(method,),
-                                  truth=truth).summaries[method]
+                                  truth=truth, progress=progress).summaries[method]
             anees[i, j], anis[i, j] = summary.anees_mean, summary.anis_mean
             within[i, j], rms[i, j] = summary.within_3sigma, np.degrees(summary.rms_axis_error)
             interval = summary.anees_interval

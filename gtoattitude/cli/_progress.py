@@ -1,0 +1,156 @@
+"""What a long command shows on stderr while it works: progress bars, an elapsed-time line, the compile notice.
+
+* :func:`bar`: a tqdm bar (shown once the work has taken a second);
+* :func:`elapsed`: for work without countable steps, a line ``<label> ... 12 s`` that appears
+  after a second and counts up (rewritten in place on a terminal, printed once otherwise);
+* :func:`compile_notice`: while numba compiles kernels (the first run after an install or an
+  edit of a kernel; the machine code is then cached in ``__pycache__``), an :func:`elapsed`
+  line says so, so that the first run does not look hung.  It listens to numba's
+  ``numba:compile`` event, which numba fires only when a signature is compiled, not when it
+  is loaded from the cache: a cached run shows nothing.
+
+``--quiet`` turns all of them off.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import threading
+import time
+
+SHOW_AFTER_S = 1.0
+"""Work shorter than this shows nothing."""
+
+_TICK_S = 0.5
+
+
+def bar(total: int, desc: str, *, unit: str, quiet: bool):
+    """A tqdm progress bar on stderr, shown once the work has taken :data:`SHOW_AFTER_S`."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, disable=quiet, delay=SHOW_AFTER_S, leave=False)
+
+
+class _Elapsed:
+    """A thread that writes ``label ... N s`` to ``stream`` from :data:`SHOW_AFTER_S` on, until stopped."""
+
+    def __init__(self, label: str, stream):
+        self.label, self.stream = label, stream
+        self.start = time.monotonic()
+        self.shown = False
+        self._stop = threading.Event()
+        self._tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        if self._stop.wait(SHOW_AFTER_S):
+            return
+        self.shown = True
+        if not self._tty:
+            self.stream.write(f"{self.label} ...\n")
+            self.stream.flush()
+            return
+        while True:
+            self.stream.write(f"\r{self.label} ... {time.monotonic() - self.start:.0f} s")
+            self.stream.flush()
+            if self._stop.wait(_TICK_S):
+                return
+
+    def stop(self) -> float:
+        """Stop, clear the line (terminal), return the elapsed seconds."""
+        self._stop.set()
+        self._thread.join()
+        if self.shown and self._tty:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+        return time.monotonic() - self.start
+
+
+@contextlib.contextmanager
+def elapsed(label: str, *, quiet: bool, stream=None):
+    """Show ``label ... N s`` on stderr while the block runs longer than :data:`SHOW_AFTER_S`."""
+    if quiet:
+        yield
+        return
+    line = _Elapsed(label, stream or sys.stderr)
+    try:
+        yield
+    finally:
+        line.stop()
+
+
+COMPILE_LABEL = "compiling numba kernels (once after install; cached for later runs)"
+
+COMPILE_IDLE_S = 0.5
+"""A compile that no other follows within this time ends the notice (kernels compile in a row)."""
+
+
+class _CompileWatch:
+    """Counts nested ``numba:compile`` events; shows the notice from the first, ends it once compiling stops."""
+
+    def __init__(self, stream):
+        self.stream = stream
+        self.depth = 0
+        self.last_end = 0.0
+        self.line: _Elapsed | None = None
+        self.watcher: threading.Thread | None = None
+        self.lock = threading.Lock()
+        self.exiting = threading.Event()
+
+    def start(self) -> None:
+        with self.lock:
+            self.depth += 1
+            if self.line is None:
+                self.line = _Elapsed(COMPILE_LABEL, self.stream)
+                self.watcher = threading.Thread(target=self._watch, args=(self.line,), daemon=True)
+                self.watcher.start()
+
+    def end(self) -> None:
+        with self.lock:
+            self.depth -= 1
+            self.last_end = time.monotonic()
+
+    def _watch(self, line: _Elapsed) -> None:
+        while not self.exiting.wait(0.1):
+            with self.lock:
+                if self.depth == 0 and time.monotonic() - self.last_end >= COMPILE_IDLE_S:
+                    break
+        with self.lock:
+            self.line = None
+            seconds = (self.last_end if self.depth == 0 else time.monotonic()) - line.start
+        line.stop()
+        if line.shown:
+            self.stream.write(f"compiled numba kernels in {seconds:.0f} s; later runs load them from the cache\n")
+            self.stream.flush()
+
+    def close(self) -> None:
+        """End the notice now (the command is over)."""
+        self.exiting.set()
+        if self.watcher is not None:
+            self.watcher.join()
+
+
+@contextlib.contextmanager
+def compile_notice(*, quiet: bool, stream=None):
+    """Tell the user while numba compiles, and how long it took; silent when the kernels are cached."""
+    if quiet:
+        yield
+        return
+    from numba.core import event
+
+    watch = _CompileWatch(stream or sys.stderr)
+
+    class Listener(event.Listener):
+        def on_start(self, ev):
+            watch.start()
+
+        def on_end(self, ev):
+            watch.end()
+
+    try:
+        with event.install_listener("numba:compile", Listener()):
+            yield
+    finally:
+        watch.close()

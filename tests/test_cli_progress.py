@@ -1,0 +1,82 @@
+"""What long commands show while they work: the numba compile notice, elapsed lines, the tuning bar."""
+
+from __future__ import annotations
+
+import io
+import re
+import time
+
+import numba
+import numpy as np
+import pytest
+
+from gtoattitude.cli import _progress, main
+
+
+@pytest.fixture
+def prompt(monkeypatch):
+    """Show at once (not after a second) and end a compile notice 50 ms after the last compile."""
+    monkeypatch.setattr(_progress, "SHOW_AFTER_S", 0.0)
+    monkeypatch.setattr(_progress, "COMPILE_IDLE_S", 0.05)
+
+
+def _fresh_kernel():
+    # a new function object each time: numba compiles it on its first call (no cache)
+    @numba.njit
+    def add(x):
+        return x + 1.0
+
+    return add
+
+
+def test_compile_notice_while_numba_compiles(prompt):
+    stream = io.StringIO()
+    with _progress.compile_notice(quiet=False, stream=stream):
+        assert _fresh_kernel()(np.float64(1.0)) == 2.0
+        time.sleep(0.3)  # the notice ends on its own once compiling has stopped
+        ended_before_exit = "compiled numba kernels in" in stream.getvalue()
+    text = stream.getvalue()
+    assert text.startswith(_progress.COMPILE_LABEL + " ...\n")  # not a terminal: one line, no \r updates
+    assert re.search(r"compiled numba kernels in \d+ s; later runs load them from the cache\n$", text)
+    assert ended_before_exit
+
+
+def test_no_notice_when_nothing_compiles_or_quiet(prompt):
+    kernel = _fresh_kernel()
+    kernel(np.float64(1.0))  # compiled before the block: a cached signature fires no compile event
+    stream = io.StringIO()
+    with _progress.compile_notice(quiet=False, stream=stream):
+        kernel(np.float64(2.0))
+    with _progress.compile_notice(quiet=True, stream=stream):
+        _fresh_kernel()(np.float64(1.0))
+    assert stream.getvalue() == ""
+
+
+def test_elapsed_line(prompt):
+    stream = io.StringIO()
+    with _progress.elapsed("filter: working", quiet=False, stream=stream):
+        time.sleep(0.2)
+    assert stream.getvalue() == "filter: working ...\n"
+    stream = io.StringIO()
+    with _progress.elapsed("filter: working", quiet=True, stream=stream):
+        time.sleep(0.2)
+    assert stream.getvalue() == ""
+
+
+def test_tuning_shows_a_bar_of_its_runs(tmp_path, capsys, monkeypatch):
+    from gtoattitude.scenarios.loader import builtin_text
+
+    monkeypatch.setattr(_progress, "SHOW_AFTER_S", 0.0)
+    text = builtin_text("filter-tuning")
+    # a 1 x 2 grid of 2 runs each, 2 passes, one sample every 20 min: 4 runs of the EKF
+    text = re.sub(r"(?m)^runs = .*$", "runs = 2", text)
+    text = re.sub(r"(?m)^measurement_sigma_factors = .*$", "measurement_sigma_factors = [1.0]", text)
+    text = re.sub(r"(?m)^sigma_ln_factors = .*$", "sigma_ln_factors = [0.0, 1.0]", text)
+    text = re.sub(r"(?m)^revolutions = .*$", "revolutions = 2", text)
+    text = re.sub(r"(?m)^sample_interval_s = .*$", "sample_interval_s = 1200.0", text)
+    path = tmp_path / "tuning.toml"
+    path.write_text(text)
+    assert main(["filter", str(path), "--tuning", "--method", "ekf", "--seed", "1"]) == 0
+    out, err = capsys.readouterr()
+    assert re.search(r"filter --tuning: .* [1-4]/4 \[", err), err  # a bar counting the 4 runs
+    assert "ANEES" in out or "anees" in out.lower()
