@@ -79,7 +79,7 @@ def create_run_file(
                                       fillvalue=0)
                 if name in (units or {}):
                     ds.attrs["units"] = units[name]
-            f.create_dataset(BLOCKS_DONE, shape=(n_blocks,), dtype=bool, fillvalue=False)
+            f.create_dataset(BLOCKS_DONE, shape=(n_blocks,), dtype=bool, fillvalue=False).attrs["units"] = "bool"
         os.chmod(tmp_name, default_file_mode())
         os.replace(tmp_name, path)
     except BaseException:
