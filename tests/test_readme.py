@@ -29,3 +29,11 @@ def test_every_command_named_in_the_table_exists():
     names = set(re.findall(r"^\| `gtoattitude ([a-z]+)", README, re.M))
     action = next(a for a in build_parser()._actions if a.__class__.__name__ == "_SubParsersAction")
     assert names and names <= set(action.choices)
+
+
+def test_the_plot_table_names_the_files_plot_writes():
+    from gtoattitude.outputs.plots import PLOT_NAMES
+
+    section = README.split("## Result files, summaries and plots", 1)[1].split("\n## ", 1)[0]
+    named = set(re.findall(r"`([a-z_]+)\.png`", section))
+    assert named == set(PLOT_NAMES)  # the propagate rows list exactly the six figures of a run file

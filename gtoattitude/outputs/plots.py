@@ -32,21 +32,24 @@ MIN_SPAN = {"perigee_altitude": 10.0, "sun_aspect": 10.0}
 """Smallest y span of a plot, in its unit (km, deg): a 0.1-km change of a 200-km perigee is not a cliff."""
 
 
-def _series(ax, passes, values, mask, label):
-    """Line for one member, median + percentile bands for an ensemble (masked rows excluded)."""
+def _series(ax, passes, values, mask, label) -> np.ndarray:
+    """Line for one member, median + percentile bands for an ensemble (masked rows excluded); the values drawn."""
     data = np.where(mask, values, np.nan)
     if data.shape[1] == 1:
         ax.plot(passes, data[:, 0], "o-", color=_COLOR, ms=4, lw=1.5, label=label)
-        return
+        return data[:, 0]
     ok = mask.any(axis=1)
+    drawn = []
     for lo, hi, alpha in _BANDS:
         band = np.full((len(passes), 2), np.nan)
         band[ok] = np.nanpercentile(data[ok], [lo, hi], axis=1).T
         ax.fill_between(passes, band[:, 0], band[:, 1], color=_COLOR, alpha=alpha, lw=0,
                         label=f"{lo:.0f}-{hi:.0f} %")
+        drawn.append(band)
     median = np.full(len(passes), np.nan)
     median[ok] = np.nanmedian(data[ok], axis=1)
     ax.plot(passes, median, "-", color=_COLOR, lw=2, label=f"median of {data.shape[1]}")
+    return np.concatenate([b.ravel() for b in drawn] + [median])
 
 
 def _figure(run: RunFile, title: str):
@@ -161,10 +164,9 @@ def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
         else:
             title, ylabel, values = _quantity(name, run)
             fig, ax = _figure(run, title)
-            _series(ax, passes, values, mask, ylabel)
+            shown = _series(ax, passes, values, mask, ylabel)
             pass_axis(ax, epochs)
             ax.set_ylabel(ylabel)
-            shown = np.where(mask, values, np.nan)
             if name == "density":
                 _decade_at_least(ax, shown)
             else:

@@ -62,7 +62,7 @@ def sky_axes(ax, ra_unwrapped_deg, dec_deg, *, dec_reference_deg: float) -> None
         ax.invert_xaxis()
 
 
-def pass_axis(ax, epochs, *, max_ticks: int = 8) -> None:
+def pass_axis(ax, epochs, *, max_ticks: int = 6) -> None:
     """Label the x axis (perigee pass 1..P) with pass numbers and their UTC dates.
 
     Parameters
