@@ -98,8 +98,11 @@ def read_header(path) -> tuple[dict, np.ndarray]:
     try:
         with h5py.File(path, "r") as f:
             attrs = {key: _plain(value) for key, value in f.attrs.items()}
-            if attrs.get("format") != FORMAT or BLOCKS_DONE not in f:
+            if attrs.get("format") != FORMAT:
                 raise ValueError(f"{path} is not a gtoattitude Monte Carlo file (format attribute {attrs.get('format')!r})")
+            if BLOCKS_DONE not in f:
+                raise ValueError(f"{path} is an incomplete Monte Carlo file (no {BLOCKS_DONE}, left by an older "
+                                 "version that failed while creating it); start again with --overwrite")
             return attrs, f[BLOCKS_DONE][...]
     except OSError as exc:
         raise ValueError(f"{path} cannot be read as HDF5 ({exc}); it may be damaged: start again with --overwrite") from None

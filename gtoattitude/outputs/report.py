@@ -97,14 +97,20 @@ def final_lines(run: RunFile) -> list[str]:
         return ["no passes recorded"]
     drift = np.degrees(drift_angle(run)[-1])
     total = np.degrees(run.records["delta_z_norm"].sum(axis=0))
+    from .sky import unwrap_ra
+
     ra = np.degrees(run.records["ra"][-1])
+    ra = unwrap_ra(ra, float(np.mod(ra[0], 360.0)))  # one piece across RA = 0; mean and percentiles wrapped below
     dec = np.degrees(run.records["dec"][-1])
     z0 = run.initial["spin_axis"][0]
     rows = []
     for name, values in (("drift from initial axis deg", drift), ("sum of |dz| deg", total),
                          ("final RA deg", ra), ("final Dec deg", dec)):
         p = np.percentile(values, PERCENTILES)
-        rows.append([name, f"{values.mean():.5f}", f"{values.std():.5f}"] + [f"{v:.5f}" for v in p])
+        mean = values.mean()
+        if name == "final RA deg":
+            mean, p = mean % 360.0, p % 360.0
+        rows.append([name, f"{mean:.5f}", f"{values.std():.5f}"] + [f"{v:.5f}" for v in p])
     ra0 = np.degrees(np.arctan2(z0[1], z0[0])) % 360.0
     dec0 = np.degrees(np.arcsin(np.clip(z0[2], -1.0, 1.0)))
     return [f"initial spin axis RA {ra0:.4f} deg, Dec {dec0:.4f} deg (member 0)",

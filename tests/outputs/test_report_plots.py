@@ -58,3 +58,20 @@ def test_plots_are_written(tmp_path, single_run, ensemble_run):
     with pytest.raises(FileExistsError, match="ra_dec.png' exists; use --overwrite"):
         plot_run(single_run, tmp_path / "one")
     plot_run(single_run, tmp_path / "one", overwrite=True)
+
+
+def test_final_ra_statistics_across_ra_zero(single_run):
+    import dataclasses
+
+    from gtoattitude.outputs.report import final_lines
+
+    # two members whose final axes sit at RA 359.9 and 0.1 deg: the mean is 0.0, not 180
+    ra = np.radians(np.array([[359.9, 0.1]]))
+    records = dict(single_run.records, ra=ra, dec=np.zeros((1, 2)), delta_z_norm=np.zeros((1, 2)),
+                   spin_axis_after=np.tile([1.0, 0.0, 0.0], (1, 2, 1)))
+    run = dataclasses.replace(single_run, records=records, initial=dict(spin_axis=np.tile([1.0, 0.0, 0.0], (2, 1))),
+                              attrs=dict(single_run.attrs, n_passes=1, n_members=2))
+    (row,) = [line for line in final_lines(run) if line.strip().startswith("final RA deg")]
+    mean, std, p5, p50, p95 = (float(x) for x in row.split()[3:])
+    assert mean == pytest.approx(0.0, abs=1e-9) and std == pytest.approx(0.1, abs=1e-9)  # deg, exact inputs
+    assert p50 == pytest.approx(0.0, abs=1e-9) and p5 == pytest.approx(359.91, abs=1e-9)
