@@ -19,7 +19,7 @@ def register(subparsers) -> None:
     p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate`, `filter`, `montecarlo` or `plan`")
     p.add_argument("-o", "--output", help="folder for the PNG files (default: <file stem>-plots)")
     p.add_argument("--overwrite", action="store_true", help="replace existing PNG files")
-    p.add_argument("--quiet", action="store_true", help="do not list the files written")
+    p.add_argument("--quiet", action="store_true", help="no progress line, do not list the files written")
     p.set_defaults(func=run)
 
 
@@ -56,9 +56,13 @@ def plot_file(source: Path, folder: Path, *, overwrite: bool) -> list[Path]:
 
 def run(args: argparse.Namespace) -> int:
     """Read the result file and write its figures."""
+    from ._progress import elapsed
+
     source = Path(args.run_file)
     folder = Path(args.output) if args.output else source.with_name(f"{source.stem}-plots")
-    for path in plot_file(source, folder, overwrite=args.overwrite):
+    with elapsed(f"plot: drawing the figures of {source} into {folder}", quiet=args.quiet):
+        written = plot_file(source, folder, overwrite=args.overwrite)
+    for path in written:
         if not args.quiet:
             print(path)
     return 0
