@@ -105,7 +105,8 @@ def run(args) -> int:
     for option, path in (("--report", args.report), ("--ccsds", args.ccsds)):
         if path and not Path(path).resolve().parent.is_dir():
             raise FileNotFoundError(f"{option} {path}: its folder does not exist")
-    with open_engine(args) as engine, progress_bar(args.samples, args.quiet, "plan") as bar:
+    total = args.samples + (args.sensitivity_samples * len(problem.spec.names) if args.sensitivity_samples else 0)
+    with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar:
         plan = plan_operations(problem, target, args.output, estimate_file=args.initial_from,
                                filter_method=args.filter_method, amf_target=amf, sun_aspect_limits=limits,
                                engine=engine, apply_prebias=not args.no_prebias, sensitivity_samples=args.sensitivity_samples,

@@ -273,7 +273,7 @@ def rank_correlations(inputs: dict[str, np.ndarray], z, stats: AttitudeStatistic
 
 
 def sensitivity(problem: MonteCarloProblem, full: AttitudeStatistics, inputs: dict[str, np.ndarray], z, status,
-                *, n_samples: int, engine=None) -> tuple[SensitivityRow, ...]:
+                *, n_samples: int, engine=None, progress=None) -> tuple[SensitivityRow, ...]:
     """Sensitivity table, rows sorted by decreasing variance fraction.
 
     Parameters
@@ -290,13 +290,15 @@ def sensitivity(problem: MonteCarloProblem, full: AttitudeStatistics, inputs: di
         Samples of each one-at-a-time run.
     engine : optional
         Engine for the one-at-a-time runs.
+    progress : callable, optional
+        Called with the number of samples finished after each chunk (``tqdm.update``).
     """
     rho = rank_correlations(inputs, z, full, status)
     rows = []
     for name in problem.spec.names:
         single = dataclasses.replace(problem, spec=problem.spec.only(name),
                                      plan=BlockPlan(n_samples, problem.plan.block_size, problem.plan.blocks_per_chunk))
-        arrays = run_in_memory(single, engine=engine)
+        arrays = run_in_memory(single, engine=engine, progress=progress)
         stats = attitude_statistics(arrays["outputs/z_final"], arrays["outputs/status"])
         share = stats.total_variance / full.total_variance if full.total_variance > 0.0 else 0.0
         rows.append(SensitivityRow(name, share, rho.get(name)))
@@ -393,7 +395,8 @@ def plan_firing(problem: MonteCarloProblem, target, output, *, engine=None, appl
     sensitivity_samples : int, >= 0
         Samples per one-at-a-time run (0: no sensitivity table).
     resume, overwrite, progress
-        As ``runner.run_montecarlo``.
+        As ``runner.run_montecarlo``; ``progress`` also counts the samples of the sensitivity runs
+        (``sensitivity_samples`` per dispersed input).
     prebias : PreBias, optional
         A pre-bias solved elsewhere (the manoeuvre target of ``montecarlo.manoeuvre``): it
         is reported, and the model is run as given.
@@ -413,7 +416,7 @@ def plan_firing(problem: MonteCarloProblem, target, output, *, engine=None, appl
     rows = ()
     if sensitivity_samples and problem.spec.names:
         rows = sensitivity(problem, stats, sampled_inputs(arrays, problem.spec), z, status,
-                           n_samples=int(sensitivity_samples), engine=engine)
+                           n_samples=int(sensitivity_samples), engine=engine, progress=progress)
     return FiringPlan(
         scenario=model.label, firing_apogee=int(model.n_revolutions), target=unit_vectors("target", target),
         prebias=prebias, prebias_applied=apply_prebias or solved_elsewhere, stats=stats, cone_99=quantiles[0.99],

@@ -232,8 +232,12 @@ def _block_len(plan: BlockPlan, block: int) -> int:
     return rows.stop - rows.start
 
 
-def run_in_memory(problem: MonteCarloProblem, *, engine=None) -> dict[str, np.ndarray]:
-    """Run ``problem`` without a file; the per-sample arrays (dataset path -> array) in sample order."""
+def run_in_memory(problem: MonteCarloProblem, *, engine=None, progress: Callable[[int], object] | None = None
+                  ) -> dict[str, np.ndarray]:
+    """Run ``problem`` without a file; the per-sample arrays (dataset path -> array) in sample order.
+
+    ``progress``, if given, is called with the number of samples finished after each chunk.
+    """
     engine = InProcessEngine() if engine is None else engine
     plan = problem.plan
     out = {name: np.empty((plan.n_samples, *shape), dtype=dtype) for name, (shape, dtype) in problem.columns.items()}
@@ -245,4 +249,6 @@ def run_in_memory(problem: MonteCarloProblem, *, engine=None) -> dict[str, np.nd
             for name, value in result.arrays.items():
                 out[name][rows] = value[offset : offset + n]
             offset += n
+        if progress is not None:
+            progress(sum(_block_len(plan, b) for b in result.blocks))
     return out
