@@ -25,11 +25,12 @@ SHOW_AFTER_S = 1.0
 _TICK_S = 0.5
 
 
-def bar(total: int, desc: str, *, unit: str, quiet: bool):
+def bar(total: int, desc: str, *, unit: str, quiet: bool, unit_scale: bool = False):
     """A tqdm progress bar on stderr, shown once the work has taken :data:`SHOW_AFTER_S`."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, disable=quiet, delay=SHOW_AFTER_S, leave=False)
+    return tqdm(total=total, desc=desc, unit=unit, unit_scale=unit_scale, file=sys.stderr, disable=quiet,
+                delay=SHOW_AFTER_S, leave=False)
 
 
 class _Elapsed:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 
@@ -63,26 +62,11 @@ def open_engine(args):
         raise ValueError(str(exc)) from None
 
 
-class _NoBar:
-    """Stands in for a tqdm bar when tqdm is not installed (it is not a dependency yet)."""
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def update(self, n: int) -> None:
-        """Ignore progress."""
-
-
 def progress_bar(total: int, quiet: bool, desc: str):
-    """A tqdm bar on stderr (disabled with ``quiet``; none if tqdm is not installed)."""
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return _NoBar()
-    return tqdm(total=total, unit="sample", unit_scale=True, file=sys.stderr, disable=quiet, desc=desc)
+    """A tqdm bar of samples on stderr (``cli/_progress.bar``), off with ``quiet``."""
+    from ._progress import bar
+
+    return bar(total, desc, unit="sample", quiet=quiet, unit_scale=True)
 
 
 def register(subparsers) -> None:

@@ -33,11 +33,11 @@ def register(subparsers) -> None:
 
 @contextlib.contextmanager
 def _progress_bar(total: int, name: str, *, quiet: bool):
-    """A tqdm bar on stderr, shown only for runs longer than a second; yields its update function."""
-    from tqdm import tqdm
+    """A bar of passes on stderr (``cli/_progress.bar``), shown for runs over a second; yields its update."""
+    from ._progress import bar
 
-    with tqdm(total=total, desc=name, unit="pass", file=sys.stderr, disable=quiet, delay=1.0, leave=False) as bar:
-        yield bar.update
+    with bar(total, name, unit="pass", quiet=quiet) as b:
+        yield b.update
 
 
 _CHUNK_MEMBER_PASSES = 200_000
