@@ -135,3 +135,32 @@ def test_summary_is_printed_when_the_plots_fail(tmp_path, capsys, monkeypatch):
     out, err = capsys.readouterr()
     assert code == 2 and err.strip() == "gtoattitude montecarlo: error: plotting failed"
     assert "gtoattitude Monte Carlo: scenario marecs-a, 10 samples" in out
+
+
+def test_summary_of_an_unfinished_monte_carlo_run(tmp_path, capsys, monkeypatch):
+    from gtoattitude.montecarlo import runner
+
+    real = runner.compute_chunk
+    calls = []
+
+    def stop_after_one(*args):
+        if calls:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(runner, "compute_chunk", stop_after_one)
+    out = tmp_path / "mc.h5"
+    assert main(["montecarlo", "marecs-a", "--samples", "64", "--block-size", "32", "--chunk-size", "32", "-o", str(out),
+                 "--quiet"]) == 130
+    capsys.readouterr()
+    for command in ("summary", "plot"):
+        _one_line_error([command, tmp_path / "mc.h5.partial"], capsys,
+                        "is an unfinished Monte Carlo run (1 of 2 blocks done); run the same command with --resume")
+
+
+def test_plot_folder_that_is_a_file(tmp_path, capsys):
+    run = tmp_path / "run.h5"
+    assert main(["propagate", "marecs-a", "-o", str(run), "--quiet", "--seed", "1"]) == 0
+    (tmp_path / "taken").write_text("")
+    _one_line_error(["plot", run, "-o", tmp_path / "taken"], capsys, "is a file; give a folder with -o")

@@ -35,6 +35,8 @@ def plot_file(source: Path, folder: Path, *, overwrite: bool) -> list[Path]:
     from ..outputs.files import reading, result_kind
 
     kind = result_kind(source)
+    if folder.exists() and not folder.is_dir():
+        raise FileExistsError(f"plot folder {str(folder)!r} is a file; give a folder with -o")
     with reading(source):
         if kind == "run":
             from ..outputs.hdf5 import read_run

@@ -14,8 +14,8 @@ import h5py
 
 from .filter_hdf5 import FORMAT_NAME as FILTER_FORMAT
 from .hdf5 import FORMAT_NAME as RUN_FORMAT
+from .montecarlo_hdf5 import BLOCKS_DONE, PLAN_GROUP
 from .montecarlo_hdf5 import FORMAT as MONTECARLO_FORMAT
-from .montecarlo_hdf5 import PLAN_GROUP
 
 KINDS = {RUN_FORMAT: "run", FILTER_FORMAT: "filter", MONTECARLO_FORMAT: "montecarlo"}
 """Root ``format`` attribute -> kind; a Monte Carlo file with a ``/plan`` group is a "plan"."""
@@ -32,7 +32,8 @@ def result_kind(path) -> str:
     FileNotFoundError
         No such file.
     ValueError
-        Not an HDF5 file, a damaged or truncated one, or not written by gtoattitude.
+        Not an HDF5 file, a damaged or truncated one, not written by gtoattitude, or the
+        ``.partial`` file of an unfinished Monte Carlo run.
     """
     path = Path(path)
     if not path.is_file():
@@ -44,12 +45,17 @@ def result_kind(path) -> str:
             fmt = f.attrs.get("format")
             fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
             has_plan = PLAN_GROUP in f
+            done = f[BLOCKS_DONE][()] if fmt == MONTECARLO_FORMAT and BLOCKS_DONE in f else None
     except OSError as exc:
         raise ValueError(f"{str(path)!r} cannot be read: it is damaged or truncated ({_first_line(exc)})") from None
     if fmt not in KINDS:
         raise ValueError(f"{str(path)!r} is not a gtoattitude result file (format attribute {fmt!r}; "
                          f"files of {', '.join(WRITERS.values())} are accepted)")
     kind = KINDS[fmt]
+    if kind == "montecarlo" and (done is None or not done.all()):
+        finished = "no" if done is None else f"{int(done.sum())} of {done.size}"
+        raise ValueError(f"{str(path)!r} is an unfinished Monte Carlo run ({finished} blocks done); run the same "
+                         "command with --resume to finish it")
     return "plan" if kind == "montecarlo" and has_plan else kind
 
 
