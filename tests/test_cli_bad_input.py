@@ -153,7 +153,8 @@ def test_summary_of_an_unfinished_monte_carlo_run(tmp_path, capsys, monkeypatch)
     out = tmp_path / "mc.h5"
     assert main(["montecarlo", "marecs-a", "--samples", "64", "--block-size", "32", "--chunk-size", "32", "-o", str(out),
                  "--quiet"]) == 130
-    capsys.readouterr()
+    assert capsys.readouterr().err == (f"gtoattitude montecarlo: interrupted; 1 of 2 blocks are saved in {out}.partial; "
+                                       "run the same command with --resume to continue\n")
     for command in ("summary", "plot"):
         _one_line_error([command, tmp_path / "mc.h5.partial"], capsys,
                         "is an unfinished Monte Carlo run (1 of 2 blocks done); run the same command with --resume")

@@ -66,8 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     except USER_ERRORS as exc:
         print(f"gtoattitude {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"gtoattitude {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:  # its text, if any, says how to continue
+        print(f"gtoattitude {args.command}: interrupted" + (f"; {exc}" if str(exc) else ""), file=sys.stderr)
         return 130
     except BrokenPipeError:
         # the reader went away: send what is still buffered nowhere (Python docs, "Note on SIGPIPE")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 from pathlib import Path
 
 
@@ -49,6 +50,23 @@ def check_run_options(args, n_revolutions: int) -> None:
             raise FileNotFoundError(f"--plots {args.plots}: folder {str(folder)!r} does not exist")
     workers = args.workers or args.dask_local or 1
     check_memory(n_revolutions, min(args.chunk_size, args.samples) * workers)
+
+
+@contextlib.contextmanager
+def resume_hint(output):
+    """On Ctrl-C, say what the partial file holds and how to continue (``cli.main`` prints it, exit code 130)."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        from ..montecarlo.checkpoint import partial_path
+        from ..outputs.montecarlo_hdf5 import read_header
+
+        partial = partial_path(output)
+        if not partial.exists():
+            raise
+        _, done = read_header(partial)
+        raise KeyboardInterrupt(f"{int(done.sum())} of {done.size} blocks are saved in {partial}; run the same "
+                                "command with --resume to continue") from None
 
 
 def open_engine(args):
@@ -104,7 +122,8 @@ def run(args) -> int:
     else:
         problem = with_scenario_manoeuvre(problem, firing)  # a [[manoeuvre]] event, if the scenario has one
     check_run_options(args, problem.model.n_revolutions)
-    with open_engine(args) as engine, progress_bar(args.samples, args.quiet, "montecarlo") as bar:
+    with open_engine(args) as engine, progress_bar(args.samples, args.quiet, "montecarlo") as bar, \
+            resume_hint(args.output):
         path = run_montecarlo(problem, args.output, engine=engine, resume=args.resume, overwrite=args.overwrite,
                               progress=bar.update)
         description = engine.description

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .montecarlo import add_run_options, check_run_options, open_engine, print_with_plots, progress_bar
+from .montecarlo import (
+    add_run_options,
+    check_run_options,
+    open_engine,
+    print_with_plots,
+    progress_bar,
+    resume_hint,
+)
 
 
 def register(subparsers) -> None:
@@ -106,7 +113,7 @@ def run(args) -> int:
         if path and not Path(path).resolve().parent.is_dir():
             raise FileNotFoundError(f"{option} {path}: its folder does not exist")
     total = args.samples + (args.sensitivity_samples * len(problem.spec.names) if args.sensitivity_samples else 0)
-    with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar:
+    with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar, resume_hint(args.output):
         plan = plan_operations(problem, target, args.output, estimate_file=args.initial_from,
                                filter_method=args.filter_method, amf_target=amf, sun_aspect_limits=limits,
                                engine=engine, apply_prebias=not args.no_prebias, sensitivity_samples=args.sensitivity_samples,
