@@ -57,6 +57,12 @@ def test_huge_seed_leaves_nothing_and_blocks_nothing(tmp_path, capsys, monkeypat
     for extra in ([], ["--resume"]):
         _one_line_error(["montecarlo", "marecs-a", "--samples", 10, "--seed", seed, "--quiet", *extra], capsys,
                         message)
+    # typed as a float: argparse's own error, on one line too (its usage is in --help)
+    with pytest.raises(SystemExit) as stop:
+        main(["montecarlo", "marecs-a", "--samples", "10", "--seed", "1e27"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err == ("gtoattitude montecarlo: error: argument --seed: invalid int value: '1e27' "
+                                            "(see gtoattitude montecarlo --help)\n")
     assert list(tmp_path.iterdir()) == []
     assert main(["montecarlo", "marecs-a", "--samples", "10", "--seed", "1", "--quiet"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mc.h5"]
