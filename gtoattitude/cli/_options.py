@@ -22,6 +22,12 @@ peak measured with ``tracemalloc`` for 100 members over 2000 and 4000 revolution
 for the copy the run file is written from."""
 
 
+MONTECARLO_MEMBER_PASS_BYTES = 16
+"""Memory per member and pass of a Monte Carlo chunk, which records only |delta z| (8 B): 9.5 to
+11 B peak measured with ``tracemalloc`` for 2048 MARECS-A members over 400 and 800 revolutions,
+rounded up."""
+
+
 def check_seed(seed: int | None, option: str = "--seed") -> None:
     """Refuse a seed outside [0, 2**63 - 1] (the files store it as int64)."""
     if seed is not None and not 0 <= seed <= SEED_MAX:
@@ -43,13 +49,14 @@ def available_memory() -> int | None:
         return None
 
 
-def check_memory(n_revolutions: int, members_in_memory: int, *, option: str = "--revolutions") -> None:
+def check_memory(n_revolutions: int, members_in_memory: int, *, member_pass_bytes: int = MEMBER_PASS_BYTES,
+                 option: str = "--revolutions") -> None:
     """Refuse a run whose per-pass records would not fit in the available memory.
 
     The revolution loop keeps every pass of the members it propagates at once in memory
-    (:data:`PASS_OVERHEAD_BYTES` + :data:`MEMBER_PASS_BYTES` per member, per pass).
+    (:data:`PASS_OVERHEAD_BYTES` + ``member_pass_bytes`` per member, per pass).
     """
-    needed = n_revolutions * (PASS_OVERHEAD_BYTES + MEMBER_PASS_BYTES * members_in_memory)
+    needed = n_revolutions * (PASS_OVERHEAD_BYTES + member_pass_bytes * members_in_memory)
     free = available_memory()
     if free is not None and needed > free:
         raise ValueError(f"{option} {n_revolutions} with {members_in_memory} member(s) in memory needs about "

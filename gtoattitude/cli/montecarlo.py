@@ -40,7 +40,7 @@ def check_run_options(args, n_revolutions: int) -> None:
         With a one-line message naming the option.
     """
     from ..montecarlo.checkpoint import check_start
-    from ._options import check_memory, check_seed
+    from ._options import MONTECARLO_MEMBER_PASS_BYTES, check_memory, check_seed
 
     check_seed(args.seed)
     check_start(args.output, resume=args.resume, overwrite=args.overwrite)
@@ -49,7 +49,8 @@ def check_run_options(args, n_revolutions: int) -> None:
         if not folder.is_dir():
             raise FileNotFoundError(f"--plots {args.plots}: folder {str(folder)!r} does not exist")
     workers = args.workers or args.dask_local or 1
-    check_memory(n_revolutions, min(args.chunk_size, args.samples) * workers)
+    check_memory(n_revolutions, min(args.chunk_size, args.samples) * workers,
+                 member_pass_bytes=MONTECARLO_MEMBER_PASS_BYTES)
 
 
 @contextlib.contextmanager
