@@ -13,8 +13,8 @@ SEED_MAX = 2**63 - 1
 
 PASS_OVERHEAD_BYTES = 1024
 """Memory per pass shared by all members (the precomputed pass geometry of the shared-orbit
-loop): 830 B per pass measured with ``tracemalloc`` for one MARECS-A member over 2e4 and
-4e4 revolutions (peak minus the records), rounded up."""
+loop): 890 B per pass peak measured with ``tracemalloc`` for one MARECS-A member over 2e4
+and 4e4 revolutions (of which 322 B are its records), rounded up."""
 
 MEMBER_PASS_BYTES = 800
 """Memory per member and pass: the 322 B of the recorded fields (``RECORD_FIELDS``), 388 B

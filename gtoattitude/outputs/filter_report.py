@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..models.vectors import radec_from_unit
+
 
 def final_estimate_line(method: str, *, status: int, status_name: str, message: str, n_measurements: int,
                         n_gated: int, spin_axis, covariance, scale_factor: float, state_names) -> str:
     """One line: status, counts, final axis RA/Dec and its 1-sigma East/North, k with its 1-sigma."""
-    z = np.asarray(spin_axis, dtype=float)
-    ra = np.degrees(np.arctan2(z[1], z[0])) % 360.0
-    dec = np.degrees(np.arcsin(np.clip(z[2], -1.0, 1.0)))
+    ra, dec = np.degrees(radec_from_unit(spin_axis))
     sigma = np.sqrt(np.diag(np.asarray(covariance, dtype=float)))
     names = list(state_names)
     k_text = f"k {scale_factor:.3f}"

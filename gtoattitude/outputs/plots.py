@@ -20,6 +20,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..models.vectors import radec_from_unit
 from ..propagator.state import STATUS
 from .hdf5 import RunFile, default_file_mode
 from .report import active_mask, drift_angle
@@ -75,10 +76,8 @@ def pass_epochs(run: RunFile, mask: np.ndarray) -> np.ndarray:
 
 
 def _ra_dec(run: RunFile, ax):
-    z0 = run.initial["spin_axis"]
-    ra0 = np.degrees(np.arctan2(z0[:, 1], z0[:, 0]))
-    ra0 = unwrap_ra(ra0, np.mod(ra0[0], 360.0))  # the initial axes in one piece about member 0's
-    dec0 = np.degrees(np.arcsin(np.clip(z0[:, 2], -1, 1)))
+    ra0, dec0 = np.degrees(radec_from_unit(run.initial["spin_axis"]))
+    ra0 = unwrap_ra(ra0, ra0[0])  # the initial axes in one piece about member 0's
     # each member's track continuous, starting next to its initial RA
     ra = np.degrees(np.unwrap(run.records["ra"], axis=0))
     ra += 360.0 * np.round((ra0[None] - ra[:1]) / 360.0)

@@ -46,7 +46,7 @@ def test_units_toml_and_version_in_every_file(files, kind):
 
 def test_plan_file_holds_target_prebias_ellipses_and_sensitivity(files):
     from gtoattitude.montecarlo.plan_file import load_plan
-    from gtoattitude.montecarlo.planning import angle_between, unit_from_radec
+    from gtoattitude.models.vectors import angle_between, unit_from_radec
     from gtoattitude.outputs.montecarlo_hdf5 import read_plan_group
 
     plan = load_plan(files["plan"])
