@@ -80,3 +80,25 @@ def test_tuning_shows_a_bar_of_its_runs(tmp_path, capsys, monkeypatch):
     out, err = capsys.readouterr()
     assert re.search(r"filter --tuning: .* [1-4]/4 \[", err), err  # a bar counting the 4 runs
     assert "ANEES" in out or "anees" in out.lower()
+
+
+@pytest.mark.parametrize(("argv", "notice"), [
+    (["propagate", "marecs-a", "--revolutions", "1"], True),
+    (["propagate", "marecs-a", "--revolutions", "1", "--quiet"], False),
+    (["kick", "marecs-a"], True),
+    (["scenarios"], None),
+])
+def test_commands_that_run_kernels_listen_for_compiles(tmp_path, capsys, monkeypatch, argv, notice):
+    import contextlib
+
+    seen = []
+
+    @contextlib.contextmanager
+    def record(*, quiet):
+        seen.append(not quiet)
+        yield
+
+    monkeypatch.setattr(_progress, "compile_notice", record)
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 0
+    assert seen == ([] if notice is None else [notice])  # None: the command runs no kernel, no listener
