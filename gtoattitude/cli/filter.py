@@ -83,7 +83,6 @@ def run(args: argparse.Namespace) -> int:
     from ..outputs.filter_hdf5 import write_filter_file
     from ..outputs.filter_report import final_estimate_line
     from ..outputs.hdf5 import check_output_path
-
     from ._options import check_seed
     from ._progress import bar, elapsed
 

@@ -109,10 +109,9 @@ def run(args) -> int:
     from ..montecarlo.propagation import problem_from_scenario
     from ..montecarlo.report import format_run_summary, write_run_plots
     from ..montecarlo.runner import run_montecarlo
-
     from ._options import check_seed
 
-    check_seed(args.seed)
+    check_seed(args.seed)  # before the problem is built, so that the message names the option
     problem, firing = problem_from_scenario(args.scenario, n_samples=args.samples, seed=args.seed,
                                             chunk_size=args.chunk_size, block_size=args.block_size,
                                             dispersions_file=args.dispersions, n_revolutions=args.revolutions)

@@ -79,7 +79,6 @@ def run(args) -> int:
     from ..montecarlo.plan_file import save_plan
     from ..montecarlo.propagation import problem_from_scenario
     from ..montecarlo.report import format_plan, write_plan_plots
-
     from ._options import check_seed
 
     if args.sensitivity_samples < 0:
