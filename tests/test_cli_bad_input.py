@@ -44,9 +44,11 @@ def test_unparseable_measurement_row_names_file_and_line(tmp_path, capsys):
 @pytest.mark.parametrize("command", [["propagate", "marecs-a"], ["montecarlo", "marecs-a", "--samples", 10]])
 def test_revolutions_beyond_memory(tmp_path, capsys, monkeypatch, command):
     _refuse_work(monkeypatch)
-    # 1e9 passes need > 1e12 bytes of records (1024 B per pass alone, cli/_options.py), more than any machine here
-    _one_line_error(command + ["--revolutions", 1_000_000_000, "-o", tmp_path / "x.h5"], capsys,
-                    "--revolutions 1000000000 with")
+    monkeypatch.setattr("gtoattitude.cli._options.available_memory", lambda: 16 * 2**30)  # a 16-GiB machine
+    # 1e9 passes need > 1e12 bytes (1024 B per pass alone, cli/_options.py)
+    line = _one_line_error(command + ["--revolutions", 1_000_000_000, "-o", tmp_path / "x.h5"], capsys,
+                           "--revolutions 1000000000 with")
+    assert "more than the 16 GiB available; use fewer revolutions or samples" in line
     assert list(tmp_path.iterdir()) == []
 
 
