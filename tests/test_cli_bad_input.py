@@ -173,3 +173,15 @@ def test_plot_folder_that_is_a_file(tmp_path, capsys):
     assert main(["propagate", "marecs-a", "-o", str(run), "--quiet", "--seed", "1"]) == 0
     (tmp_path / "taken").write_text("")
     _one_line_error(["plot", run, "-o", tmp_path / "taken"], capsys, "is a file; give a folder with -o")
+
+
+def test_the_memory_bound_lets_the_benchmarked_runs_through(monkeypatch):
+    from gtoattitude.cli import _options
+
+    monkeypatch.setattr(_options, "available_memory", lambda: 16 * 2**30)
+    # scripts/bench_propagate.py: 1e5 members x 100 revolutions (about 7.5 GiB here)
+    _options.check_memory(100, 100_000)
+    # scripts/bench_montecarlo.py: 20 revolutions, 2 workers of 65536-sample chunks
+    _options.check_memory(20, 2 * 65536, member_pass_bytes=_options.MONTECARLO_MEMBER_PASS_BYTES)
+    with pytest.raises(ValueError, match="--revolutions 1000 with 100000 member"):
+        _options.check_memory(1000, 100_000)  # 75 GiB
