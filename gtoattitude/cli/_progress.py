@@ -84,8 +84,10 @@ def elapsed(label: str, *, quiet: bool, stream=None):
 
 COMPILE_LABEL = "compiling numba kernels (once after install; cached for later runs)"
 
-COMPILE_IDLE_S = 0.5
-"""A compile that no other follows within this time ends the notice (kernels compile in a row)."""
+COMPILE_IDLE_S = 2.0
+"""A compile that no other follows within this time ends the notice: kernels compile in a row,
+some at import and some at their first call, a second or so of set-up apart, and one notice
+covers them all."""
 
 
 class _CompileWatch:
@@ -95,6 +97,8 @@ class _CompileWatch:
         self.stream = stream
         self.depth = 0
         self.last_end = 0.0
+        self.started = 0.0
+        self.compiling_s = 0.0
         self.line: _Elapsed | None = None
         self.watcher: threading.Thread | None = None
         self.lock = threading.Lock()
@@ -102,8 +106,11 @@ class _CompileWatch:
 
     def start(self) -> None:
         with self.lock:
+            if self.depth == 0:
+                self.started = time.monotonic()
             self.depth += 1
             if self.line is None:
+                self.compiling_s = 0.0
                 self.line = _Elapsed(COMPILE_LABEL, self.stream)
                 self.watcher = threading.Thread(target=self._watch, args=(self.line,), daemon=True)
                 self.watcher.start()
@@ -112,6 +119,8 @@ class _CompileWatch:
         with self.lock:
             self.depth -= 1
             self.last_end = time.monotonic()
+            if self.depth == 0:
+                self.compiling_s += self.last_end - self.started
 
     def _watch(self, line: _Elapsed) -> None:
         while not self.exiting.wait(0.1):
@@ -120,7 +129,7 @@ class _CompileWatch:
                     break
         with self.lock:
             self.line = None
-            seconds = (self.last_end if self.depth == 0 else time.monotonic()) - line.start
+            seconds = self.compiling_s + (time.monotonic() - self.started if self.depth else 0.0)
         line.stop()
         if line.shown:
             self.stream.write(f"compiled numba kernels in {seconds:.0f} s; later runs load them from the cache\n")
