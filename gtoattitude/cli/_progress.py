@@ -33,13 +33,35 @@ def bar(total: int, desc: str, *, unit: str, quiet: bool, unit_scale: bool = Fal
                 delay=SHOW_AFTER_S, leave=False)
 
 
+def _bars_shown() -> bool:
+    """Whether a tqdm bar is on screen (then a line of ours must not share its line)."""
+    from tqdm import tqdm
+
+    return any(not getattr(b, "disable", True) for b in list(getattr(tqdm, "_instances", ())))
+
+
+def write_line(stream, text: str) -> None:
+    """Write ``text`` and a newline to ``stream`` above any tqdm bar (which is redrawn below it)."""
+    from tqdm import tqdm
+
+    with tqdm.external_write_mode(file=stream):
+        stream.write(text + "\n")
+        stream.flush()
+
+
 class _Elapsed:
-    """A thread that writes ``label ... N s`` to ``stream`` from :data:`SHOW_AFTER_S` on, until stopped."""
+    """A thread that writes ``label ... N s`` to ``stream`` from :data:`SHOW_AFTER_S` on, until stopped.
+
+    On a terminal the count is rewritten in place every :data:`_TICK_S`; otherwise, or while a
+    tqdm bar is shown (the kernels a loop compiles at its first call), the label is written
+    once as a line of its own.
+    """
 
     def __init__(self, label: str, stream):
         self.label, self.stream = label, stream
         self.start = time.monotonic()
         self.shown = False
+        self._ticking = False
         self._stop = threading.Event()
         self._tty = bool(getattr(stream, "isatty", lambda: False)())
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -49,21 +71,26 @@ class _Elapsed:
         if self._stop.wait(SHOW_AFTER_S):
             return
         self.shown = True
-        if not self._tty:
-            self.stream.write(f"{self.label} ...\n")
-            self.stream.flush()
+        if not self._tty or _bars_shown():
+            write_line(self.stream, f"{self.label} ...")
             return
+        self._ticking = True
         while True:
             self.stream.write(f"\r{self.label} ... {time.monotonic() - self.start:.0f} s")
             self.stream.flush()
             if self._stop.wait(_TICK_S):
                 return
+            if _bars_shown():  # a bar took the line: leave it a line of our own above it
+                self.stream.write("\r\033[K")
+                self._ticking = False
+                write_line(self.stream, f"{self.label} ...")
+                return
 
     def stop(self) -> float:
-        """Stop, clear the line (terminal), return the elapsed seconds."""
+        """Stop, clear the counting line (terminal), return the elapsed seconds."""
         self._stop.set()
         self._thread.join()
-        if self.shown and self._tty:
+        if self._ticking:
             self.stream.write("\r\033[K")
             self.stream.flush()
         return time.monotonic() - self.start
@@ -132,8 +159,7 @@ class _CompileWatch:
             seconds = self.compiling_s + (time.monotonic() - self.started if self.depth else 0.0)
         line.stop()
         if line.shown:
-            self.stream.write(f"compiled numba kernels in {seconds:.0f} s; later runs load them from the cache\n")
-            self.stream.flush()
+            write_line(self.stream, f"compiled numba kernels in {seconds:.0f} s; later runs load them from the cache")
 
     def close(self) -> None:
         """End the notice now (the command is over)."""
