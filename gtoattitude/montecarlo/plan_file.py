@@ -4,7 +4,10 @@
 with :func:`save_plan`, what the plan found: the target, the pre-bias, the statistics at
 firing with the 1/2/3-sigma ellipses, the pointing-error quantiles and the sensitivity
 table.  :func:`load_plan` rebuilds the :class:`~.planning.FiringPlan`, so ``gtoattitude
-summary`` and ``gtoattitude plot`` print and draw a plan file as ``plan`` did.
+summary`` and ``gtoattitude plot`` print and draw a plan file as ``plan`` did.  The group is
+added once the Monte Carlo file is complete (a copy replaces the file atomically): a ``plan``
+interrupted between the two leaves a complete Monte Carlo file without ``/plan``, which
+``summary`` reports as a Monte Carlo file.
 
 Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
 
