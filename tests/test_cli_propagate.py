@@ -53,7 +53,10 @@ def test_progress_bar_goes_to_stderr(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(tqdm, "tqdm", lambda **kw: _FakeBar(kw))
     code, out, err = _run(["propagate", "marecs-a", "-o", tmp_path / "x.h5", "--revolutions", 2], capsys)
     assert code == 0 and _FakeBar.seen["file"] is sys.stderr and _FakeBar.seen["total"] == 2
-    assert _FakeBar.updates == 2 and _FakeBar.seen["delay"] == 1.0  # shown only after 1 s
+    from gtoattitude.cli import _progress
+
+    # shown only after SHOW_AFTER_S = 1 s of work (tests/conftest.py sets it out of reach)
+    assert _FakeBar.updates == 2 and _FakeBar.seen["delay"] == _progress.SHOW_AFTER_S
 
 
 class _FakeBar:

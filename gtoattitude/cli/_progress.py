@@ -68,7 +68,7 @@ class _Elapsed:
         self._thread.start()
 
     def _run(self) -> None:
-        if self._stop.wait(SHOW_AFTER_S):
+        if self._stop.wait(min(SHOW_AFTER_S, threading.TIMEOUT_MAX)):
             return
         self.shown = True
         if not self._tty or _bars_shown():

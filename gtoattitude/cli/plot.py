@@ -58,10 +58,12 @@ def plot_file(source: Path, folder: Path, *, overwrite: bool) -> list[Path]:
 
 def run(args: argparse.Namespace) -> int:
     """Read the result file and write its figures."""
+    from ..outputs.files import result_kind
     from ._progress import elapsed
 
     source = Path(args.run_file)
     folder = Path(args.output) if args.output else source.with_name(f"{source.stem}-plots")
+    result_kind(source)  # a file that cannot be plotted is refused before the progress line
     with elapsed(f"plot: drawing the figures of {source} into {folder}", quiet=args.quiet):
         written = plot_file(source, folder, overwrite=args.overwrite)
     for path in written:
