@@ -23,14 +23,16 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def plot_file(source: Path, folder: Path, *, overwrite: bool) -> list[Path]:
-    """Write the figures of result file ``source`` into ``folder``; their paths.
+def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
+    """Read and check result file ``source``; return the function that writes its figures into ``folder``.
+
+    Everything that can refuse the file (not a result file, damaged, nothing to draw) happens
+    here, before any figure; the returned function returns the paths of the PNGs it wrote.
 
     Raises
     ------
     FileNotFoundError, FileExistsError, ValueError
-        No such file, a PNG exists (without ``overwrite``), or nothing can be drawn; all
-        before any figure is written.
+        No such file, ``folder`` is a file, or nothing can be drawn.
     """
     from ..outputs.files import reading, result_kind
 
@@ -40,32 +42,35 @@ def plot_file(source: Path, folder: Path, *, overwrite: bool) -> list[Path]:
     with reading(source):
         if kind == "run":
             from ..outputs.hdf5 import read_run
-            from ..outputs.plots import plot_run
+            from ..outputs.plots import check_plottable, plot_run
 
-            return plot_run(read_run(source), folder, overwrite=overwrite)
+            run = read_run(source)
+            check_plottable(run)
+            return lambda: plot_run(run, folder, overwrite=overwrite)
         if kind == "filter":
             from ..outputs.filter_plots import plot_filter_file
 
-            return plot_filter_file(source, folder, overwrite=overwrite)
+            return lambda: plot_filter_file(source, folder, overwrite=overwrite)
         from ..montecarlo.plan_file import load_plan
         from ..montecarlo.report import write_plan_plots, write_run_plots
 
         stem = folder / source.stem
         if kind == "plan":
-            return list(write_plan_plots(load_plan(source), stem, overwrite=overwrite).values())
-        return list(write_run_plots(source, stem, overwrite=overwrite).values())
+            plan = load_plan(source)
+            return lambda: list(write_plan_plots(plan, stem, overwrite=overwrite).values())
+        return lambda: list(write_run_plots(source, stem, overwrite=overwrite).values())
 
 
 def run(args: argparse.Namespace) -> int:
     """Read the result file and write its figures."""
-    from ..outputs.files import result_kind
+    from ..outputs.files import reading
     from ._progress import elapsed
 
     source = Path(args.run_file)
     folder = Path(args.output) if args.output else source.with_name(f"{source.stem}-plots")
-    result_kind(source)  # a file that cannot be plotted is refused before the progress line
-    with elapsed(f"plot: drawing the figures of {source} into {folder}", quiet=args.quiet):
-        written = plot_file(source, folder, overwrite=args.overwrite)
+    draw = prepare_plots(source, folder, overwrite=args.overwrite)
+    with elapsed(f"plot: drawing the figures of {source} into {folder}", quiet=args.quiet), reading(source):
+        written = draw()
     for path in written:
         if not args.quiet:
             print(path)

@@ -112,7 +112,7 @@ def _quantity(name: str, run: RunFile):
     return table[name]
 
 
-def _check_plottable(run: RunFile) -> np.ndarray:
+def check_plottable(run: RunFile) -> np.ndarray:
     """The active mask of ``run``; refuses a run with no pass made by any member (nothing to draw)."""
     if run.n_passes == 0:
         raise ValueError("the run file has no passes to plot (it was written with --revolutions 0)")
@@ -147,7 +147,7 @@ def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
     ValueError
         The run has no passes, or no member made any pass (checked before any figure is drawn).
     """
-    mask = _check_plottable(run)
+    mask = check_plottable(run)
     folder = Path(folder)
     targets = [folder / f"{name}.png" for name in PLOT_NAMES]
     existing = [t for t in targets if t.exists()]
