@@ -78,7 +78,7 @@ def test_tuning_shows_a_bar_of_its_runs(tmp_path, capsys, monkeypatch):
     path.write_text(text)
     assert main(["filter", str(path), "--tuning", "--method", "ekf", "--seed", "1"]) == 0
     out, err = capsys.readouterr()
-    assert re.search(r"filter --tuning: .* [1-4]/4 \[", err), err  # a bar counting the 4 runs
+    assert re.search(r"filter --tuning: .* [0-4]/4 \[", err), err  # a bar of the 4 runs (tqdm may not redraw)
     assert "ANEES" in out or "anees" in out.lower()
 
 
