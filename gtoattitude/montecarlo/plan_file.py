@@ -4,16 +4,18 @@
 with :func:`save_plan`, what the plan found: the target, the pre-bias, the statistics at
 firing with the 1/2/3-sigma ellipses, the pointing-error quantiles and the sensitivity
 table.  :func:`load_plan` rebuilds the :class:`~.planning.FiringPlan`, so ``gtoattitude
-summary`` and ``gtoattitude plot`` print and draw a plan file as ``plan`` did.  The group is
+summary`` and ``gtoattitude plot`` print and draw a plan file as ``plan`` did (the parts that
+``montecarlo.operations`` adds -- manoeuvre, AMF burn, firing conditions, estimate -- are not
+stored yet; the summary of a file omits them).  The group is
 added once the Monte Carlo file is complete (a copy replaces the file atomically): a ``plan``
 interrupted between the two leaves a complete Monte Carlo file without ``/plan``, which
 ``summary`` reports as a Monte Carlo file.
 
 Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
 
-* attributes: ``scenario``, ``firing_apogee``, ``prebias_applied``, ``prebias_iterations``,
-  ``prebias_miss`` (rad), ``n_samples``, ``seed``, ``n_used``, ``n_failed``,
-  ``attitude_change_mean``, ``attitude_change_q99`` (rad);
+* attributes: ``scenario``, ``firing_apogee``, ``firing_epoch`` (ISO UTC, when known),
+  ``prebias_applied``, ``prebias_iterations``, ``prebias_miss`` (rad), ``n_samples``, ``seed``,
+  ``n_used``, ``n_failed``, ``attitude_change_mean``, ``attitude_change_q99`` (rad);
 * ``target``, ``prebias_initial_axis``, ``prebias_achieved_axis``, ``unbiased_final_axis``,
   ``mean_axis`` (3,); ``covariance`` (2, 2), rad^2, East/North at the mean axis;
 * ``miss_quantile`` (3,) and ``miss`` (3,), rad: pointing-error quantiles (0.5, 0.9, 0.99);
@@ -49,6 +51,8 @@ def save_plan(plan: FiringPlan) -> Path:
              "n_used": int(stats.n_used), "n_failed": int(stats.n_failed),
              "attitude_change_mean": float(plan.attitude_change["mean"]),
              "attitude_change_q99": float(plan.attitude_change["q99"])}
+    if plan.firing_epoch is not None:
+        attrs["firing_epoch"] = str(np.datetime_as_string(np.datetime64(plan.firing_epoch, "ms"))) + "Z"
     datasets = {
         "target": (plan.target, "-"), "prebias_initial_axis": (pb.initial_axis, "-"),
         "prebias_achieved_axis": (pb.achieved_axis, "-"), "unbiased_final_axis": (pb.unbiased_final_axis, "-"),
@@ -89,4 +93,5 @@ def load_plan(path) -> FiringPlan | None:
         prebias_applied=bool(a["prebias_applied"]), stats=stats, cone_99=miss[0.99], miss_quantiles=miss,
         attitude_change={"mean": float(a["attitude_change_mean"]), "q99": float(a["attitude_change_q99"])},
         sensitivity=rows, n_samples=int(a["n_samples"]), seed=int(a["seed"]), output=str(path),
+        firing_epoch=np.datetime64(str(a["firing_epoch"]).rstrip("Z"), "ns") if "firing_epoch" in a else None,
     )

@@ -86,3 +86,11 @@ def test_other_hdf5_files_are_named_as_such(tmp_path, capsys):
     assert main(["summary", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "is not a gtoattitude result file (format attribute 'someone-else'" in err
+
+
+def test_plan_file_keeps_the_firing_epoch(files):
+    from gtoattitude.montecarlo.plan_file import load_plan
+
+    epoch = load_plan(files["plan"]).firing_epoch
+    # marecs-a: epoch 1981-12-20T00:00Z, passes every ~10.5 h; the apogee after pass 2 is ~1.5 periods later
+    assert np.datetime64("1981-12-20T12:00") < epoch < np.datetime64("1981-12-21T00:00")
