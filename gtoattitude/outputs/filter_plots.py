@@ -170,12 +170,11 @@ def plot_cone_observability(epoch, times, sigma_along, sigma_across, out_path, *
     -------
     Path
     """
-    plt = _figure()
     import matplotlib.dates as mdates
 
     t = np.datetime64(epoch, "ns") + (np.asarray(times, float) * 1e9).astype("timedelta64[ns]")
     t = t.astype("datetime64[ms]").astype(object)
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    fig, axes = _subplots(2, sharex=True, figsize=(9, 6))
     for ax, sig, err, name in ((axes[0], sigma_along, error_along, "along the Sun cone"),
                                (axes[1], sigma_across, error_across, "across the Sun cone")):
         sig_deg = np.degrees(np.asarray(sig, float))
@@ -195,5 +194,5 @@ def plot_cone_observability(epoch, times, sigma_along, sigma_across, out_path, *
     if title:
         axes[0].set_title(title)
     written: list = []
-    _save(plt, fig, Path(out_path), written, overwrite)
+    _save(fig, Path(out_path), written, overwrite)
     return written[0]
