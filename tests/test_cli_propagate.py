@@ -348,7 +348,6 @@ def test_one_chunk_run_leaves_no_partial_on_ctrl_c(tmp_path, capsys, monkeypatch
 def test_sigkill_then_resume(tmp_path, capsys):
     """A real process killed with SIGKILL once it has checkpointed a chunk; --resume finishes the run."""
     import os
-    import shutil
     import signal
     import subprocess
     import time
@@ -359,7 +358,8 @@ def test_sigkill_then_resume(tmp_path, capsys):
     argv = ["propagate", "marecs-a", "--revolutions", 100, "--samples", 3072, "--seed", 8, "--quiet"]
     target = tmp_path / "run.h5"
     partial = tmp_path / "run.h5.partial"
-    proc = subprocess.Popen([shutil.which("gtoattitude"), *map(str, argv), "-o", str(target)])
+    # this interpreter's gtoattitude, not whichever one the PATH finds first
+    proc = subprocess.Popen([sys.executable, "-m", "gtoattitude", *map(str, argv), "-o", str(target)])
     deadline = time.monotonic() + 20
     try:
         while time.monotonic() < deadline and proc.poll() is None:
