@@ -56,6 +56,10 @@ class PropagationModel:
     luni_solar : bool
         Also apply the Sun and Moon third-body perturbations of the mean elements between
         passes (``luni_solar.next_perigee``; epochs 1950-2050).  Needs ``j2``.
+    co_rotation : bool
+        True (default): the atmosphere rotates with the Earth (``co_rotation.EARTH_ROTATION``);
+        the kick takes the flow relative to the air and the drag decay King-Hele's factor F
+        (``drag_decay.king_hele_rotation_factor``).  False: a non-rotating atmosphere (the paper).
     """
 
     coefficients: TorqueCoefficients
@@ -70,6 +74,7 @@ class PropagationModel:
     density_sampling: str = "member"
     mu: float = MU_EARTH
     luni_solar: bool = False
+    co_rotation: bool = True
 
     def __post_init__(self):
         if not isinstance(self.coefficients, TorqueCoefficients):
@@ -86,6 +91,8 @@ class PropagationModel:
         if not isinstance(self.luni_solar, bool) or (self.luni_solar and not self.j2):
             raise ValueError(f"luni_solar must be true or false and needs j2 = True, got luni_solar={self.luni_solar!r}, "
                              f"j2={self.j2!r}")
+        if not isinstance(self.co_rotation, (bool, np.bool_)):
+            raise ValueError(f"co_rotation must be True or False, got {self.co_rotation!r}")
         if self.ballistic_coefficient is not None:
             object.__setattr__(self, "ballistic_coefficient",
                                positive("ballistic_coefficient", self.ballistic_coefficient, unit="m^2/kg"))

@@ -12,7 +12,8 @@ for all passes of one shared orbit) the step
    scenario's multiplier and the factor (:meth:`PerigeeStep.air`);
 4. applies the at-perigee effects (:meth:`PerigeeStep.kick`, :meth:`PerigeeStep.advance`):
    the FMF kick of the spin axis (``kick.asymptotic_kick_arrays``, or the quadrature of
-   Eq. 52) and the drag decay of the mean a and e (``drag_decay.drag_decay_per_pass``); the
+   Eq. 52) and the drag decay of the mean a and e (``drag_decay.drag_decay_per_pass``), in an
+   atmosphere co-rotating with the Earth unless ``model.co_rotation`` is False (``co_rotation``); the
    member's mean elements and epoch become those of this perigee;
 5. returns a :class:`PassOutcome`, the typed per-member record that ``records.Recorder``
    writes.
@@ -37,7 +38,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..models.generic_torque import TorqueCoefficients
-from .drag_decay import drag_decay_per_pass
+from .co_rotation import EARTH_ROTATION, flow_pass, flow_pass_error
+from .drag_decay import drag_decay_per_pass, king_hele_rotation_factor
 from .kick import WARN_TOL, KickArrays, asymptotic_kick_arrays, kick_from_coefficients
 from .model import PropagationModel
 from .orbit import KeplerElements
@@ -230,7 +232,8 @@ class PerigeeStep:
         if model.kick_method == "quadrature":
             coeffs = self.coefficients if isinstance(sel, slice) else _take_coefficients(self.coefficients, self.n, sel)
             r = kick_from_coefficients(coeffs, a=a, e=e, perigee_frame=frame, rho_p=rho_p, H_p=H_p, spin_axis=z,
-                                       angular_momentum=H, mu=model.mu, method="quadrature")
+                                       angular_momentum=H, mu=model.mu, method="quadrature",
+                                       air_angular_velocity=EARTH_ROTATION if model.co_rotation else None)
             return KickArrays(r.delta_h, r.spin_axis_new, r.delta_z_norm, r.error_estimate, r.spin_axis,
                               r.perigee_frame, r.beta)
         upper, lower = self.C_upper, self.C_lower
@@ -240,7 +243,15 @@ class PerigeeStep:
         # then repeats the numbers of one long run bit for bit (|z| as numpy.linalg.norm computes it,
         # sqrt(add.reduce(z * z)), without its per-call overhead)
         z = z / np.sqrt(np.add.reduce(z * z, axis=-1))[:, None]
-        out = asymptotic_kick_arrays(z, frame, a, e, rho_p, H_p, H, upper, lower, model.mu)
+        if not model.co_rotation:
+            out = asymptotic_kick_arrays(z, frame, a, e, rho_p, H_p, H, upper, lower, model.mu)
+        else:  # the equivalent Keplerian pass of the flow relative to the air; the orbit's frame and beta recorded
+            passing = flow_pass(a, e, frame, H_p, EARTH_ROTATION, model.mu)
+            out = asymptotic_kick_arrays(z, passing.perigee_frame, passing.a, passing.e, rho_p, passing.H_p, H, upper,
+                                         lower, model.mu)
+            out = out._replace(error_estimate=out.error_estimate + flow_pass_error(passing.speed_ratio2,
+                                                                                   out.delta_z_norm),
+                               perigee_frame=frame, beta=np.broadcast_to(a * e / H_p, out.delta_z_norm.shape))
         self.track_error(out.error_estimate, out.delta_z_norm, out.beta)
         return out
 
@@ -264,7 +275,8 @@ class PerigeeStep:
             decay = drag_decay_per_pass(
                 a, e, rho_p=rho_eff[sel], H_p=H_p[sel],
                 ballistic_coefficient=_take(model.ballistic_coefficient, cur.n, sel), method=model.drag_method,
-                mu=model.mu,
+                mu=model.mu, rotation_factor=(king_hele_rotation_factor(a, e, cur.mean[sel, 2], mu=model.mu)
+                                              if model.co_rotation else 1.0),
             )
             cur.mean[sel, 0], cur.mean[sel, 1] = a + decay.delta_a, np.maximum(e + decay.delta_e, 0.0)
         cur.epoch[sel] = epoch if epoch.shape[0] == 1 else epoch[sel]

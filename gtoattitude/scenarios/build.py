@@ -209,6 +209,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         variability=variability, kick_method=prop["kick_method"], reentry_altitude=prop["reentry_altitude_km"] * 1e3,
         j2=prop["j2"], ballistic_coefficient=None if drag is None else drag["drag_area_m2"] / drag["mass_kg"],
         drag_method="king-hele" if drag is None else drag["method"], luni_solar=use_luni_solar,
+        co_rotation=scenario["atmosphere"]["co_rotation"],
     )
     end_epoch = prop["end_epoch"]
     span = getattr(atmosphere, "span", None)

@@ -23,6 +23,7 @@ import numpy as np
 
 from .._validation import positive
 from ..models.earth import geodetic_from_eci
+from ..propagator.co_rotation import EARTH_ROTATION
 from ..propagator.kick import KickResult, kick_from_coefficients, perigee_density
 from ..propagator.orbit import KeplerElements, next_perigee_epoch, perigee_frame, perigee_position
 from ..propagator.pass_geometry import atmosphere_at_perigee, next_pass_geometry
@@ -100,6 +101,7 @@ def scenario_kick(setup: ScenarioSetup, perigee: PerigeePass, *, spin_axis=None,
         setup.model.coefficients, a=el.a, e=el.e, perigee_frame=perigee_frame(el), rho_p=perigee.rho_p,
         H_p=perigee.H_p, spin_axis=setup.spin_axis if spin_axis is None else spin_axis,
         angular_momentum=setup.angular_momentum, mu=setup.model.mu, method=method or setup.model.kick_method,
+        air_angular_velocity=EARTH_ROTATION if setup.model.co_rotation else None,
     )
 
 

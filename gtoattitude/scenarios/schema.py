@@ -328,6 +328,9 @@ SECTIONS: tuple[Section, ...] = (
         (
             Key("model", "str", "Density model.", choices=("exponential", "table", "nrlmsis")),
             _f("density_multiplier", "Constant factor applied to every density.", 1.0, "-", **_POS, high=100.0),
+            Key("co_rotation", "bool", "The atmosphere rotates with the Earth (about the EME2000 z axis): the kick and "
+                "the drag decay take the velocity relative to the air, v - omega_E x r (~9 % less rho v^2 at a GTO "
+                "perigee). false: a non-rotating atmosphere, as the paper.", True),
         ),
         selector="model",
         variants={

@@ -14,6 +14,7 @@ from gtoattitude.models.atmosphere import ExponentialAtmosphere
 from gtoattitude.models.earth import geodetic_from_eci
 from gtoattitude.models.variability import DensityVariability
 from gtoattitude.propagator import j2
+from gtoattitude.propagator.co_rotation import EARTH_ROTATION
 from gtoattitude.propagator.kick import kick_from_coefficients
 from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, perigee_position
 from gtoattitude.propagator.revolutions import RECORD_FIELDS, propagate_ensemble
@@ -50,7 +51,8 @@ def test_history_equals_pass_by_pass_kicks(marecs):
         lat, lon, alt = geodetic_from_eci(perigee_position(osc), el.epoch)
         rho, H = atm.density_and_scale_height(alt, latitude=lat, longitude=lon, epoch=el.epoch)
         kick = kick_from_coefficients(marecs.model.coefficients, a=osc.a, e=osc.e, perigee_frame=perigee_frame(osc),
-                                      rho_p=rho, H_p=H, spin_axis=z, angular_momentum=marecs.angular_momentum)
+                                      rho_p=rho, H_p=H, spin_axis=z, angular_momentum=marecs.angular_momentum,
+                                      air_angular_velocity=EARTH_ROTATION if marecs.model.co_rotation else None)
         np.testing.assert_allclose(hist["spin_axis_before"][k, 0], z, **TIGHT)
         np.testing.assert_allclose(hist["delta_z"][k, 0], kick.delta_z, **TIGHT)
         z = kick.spin_axis_new
