@@ -1,6 +1,6 @@
 """Benchmark of the revolution loop (propagator/revolutions.py and its per-pass step); prints figures, targets and ratios.
 
-Run: python scripts/bench_propagate.py [--members N] [--quick]
+Run: python scripts/bench_propagate.py [--members N] [--quick] [--compile-time]
 
 Targets (issue): A. one satellite x 1000 revolutions <= 50 ms (exponential density);
 B. an ensemble of 1e5 x 100 revolutions <= 5 s on one core (exponential density with
@@ -13,7 +13,9 @@ A. MARECS-A; baseline: a plain pass-by-pass Python loop over the public, validat
 B. MARECS-A orbit and body with density variability (sigma_ln = 0.55, AR(1) 0.5), spin axis
    along the orbit normal (lambda_p = 90 deg), and with the MARECS-A axis itself
    (lambda_p = 162.6 deg: every member takes the kick's near-axial rule); baseline: the
-   loop run member by member on a subset, scaled to N.
+   loop run member by member on a subset, scaled to N.  With the atmosphere co-rotating (the
+   scenario's default: the kick through the equivalent flow pass, propagator/co_rotation.py)
+   against co_rotation = False (the paper's still air): target <= 2x.
 C. The same ensemble with NRLMSIS 2.1 (gto-ariane orbit and body): with one shared orbit the
    atmosphere is called once for all passes (fly-through over the passes); baseline: one MSIS
    evaluation per member and pass.  For dispersed orbits, density_sampling="member" (one MSIS
@@ -26,7 +28,12 @@ D. The Sun and Moon perturbations (propagator/luni_solar.py, on by default in th
 A, B and C run the scenarios as built, i.e. with the Sun and Moon on.
 
 Only the fields an ensemble study needs are recorded (spin_axis_after, delta_z_norm, status,
-density_factor): recording all 24 fields of 1e5 x 100 would need ~3.5 GB.  Each timing is
+density_factor): recording all 24 fields of 1e5 x 100 would need ~3.5 GB.
+
+With --compile-time: the first ``gtoattitude propagate marecs-a`` in a fresh process with an
+empty numba cache (what a user sees after installing; target <= 10 s wall on a quiet 2-core
+machine), then with the warm cache; wall and CPU seconds (the CPU figure is what a quiet
+machine's wall time would be: compilation is single-threaded).  Each timing is
 the best of --repeat runs after one warm-up call (numba's compiled kick is loaded once per
 process).
 """
@@ -35,6 +42,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -45,6 +58,7 @@ from gtoattitude.models.space_weather import read_celestrak
 from gtoattitude.models.sun import in_eclipse, sun_direction
 from gtoattitude.models.variability import DensityVariability
 from gtoattitude.propagator import j2
+from gtoattitude.propagator.co_rotation import EARTH_ROTATION
 from gtoattitude.propagator.kick import kick_from_coefficients
 from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, perigee_position
 from gtoattitude.propagator import perigee_step
@@ -102,7 +116,8 @@ def _plain_loop(setup, n_passes):
         lat, lon, alt = geodetic_from_eci(r_p, el.epoch)
         rho, H = model.atmosphere.density_and_scale_height(alt, latitude=lat, longitude=lon, epoch=el.epoch)
         z = kick_from_coefficients(model.coefficients, a=osc.a, e=osc.e, perigee_frame=perigee_frame(osc),
-                                   rho_p=rho, H_p=H, spin_axis=z, angular_momentum=setup.angular_momentum).spin_axis_new
+                                   rho_p=rho, H_p=H, spin_axis=z, angular_momentum=setup.angular_momentum,
+                                   air_angular_velocity=EARTH_ROTATION if model.co_rotation else None).spin_axis_new
         sun_direction(el.epoch), in_eclipse(r_p, el.epoch)
     return z
 
@@ -122,6 +137,23 @@ def _dispersed(setup, n, rng):
     return EnsembleState(members, np.broadcast_to(setup.spin_axis, (n, 3)), np.full(n, setup.angular_momentum))
 
 
+def _first_propagate_seconds():
+    """[(wall s, CPU s)] of ``gtoattitude propagate marecs-a`` in fresh processes: empty numba cache, then warm."""
+    cli = shutil.which("gtoattitude", path=os.path.dirname(sys.executable)) or shutil.which("gtoattitude")
+    out = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for _ in range(2):
+            cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run([cli, "propagate", "marecs-a", "-o", os.path.join(cache, "run.h5"), "--overwrite",
+                            "--quiet"], env=env, check=True, capture_output=True)
+            wall = time.perf_counter() - t0
+            cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            out.append((wall, cpu1.ru_utime - cpu0.ru_utime + cpu1.ru_stime - cpu0.ru_stime))
+    return out
+
+
 def _verdict(seconds: float, target: float) -> str:
     return f"target <= {target:g} s: {'met' if seconds <= target else 'MISSED'}"
 
@@ -131,7 +163,13 @@ def main() -> None:
     parser.add_argument("--members", type=int, default=100_000)
     parser.add_argument("--quick", action="store_true", help="10 passes instead of 100 for the ensembles (scaled)")
     parser.add_argument("--repeat", type=int, default=2, help="timed runs per figure (the best is printed)")
+    parser.add_argument("--compile-time", action="store_true",
+                        help="first `gtoattitude propagate marecs-a` with an empty numba cache, then warm (~15 s)")
     args = parser.parse_args()
+    if args.compile_time:
+        (wall0, cpu0), (wall1, cpu1) = _first_propagate_seconds()
+        print(f"first `gtoattitude propagate marecs-a`, empty numba cache: {wall0:.2f} s wall, {cpu0:.2f} s CPU "
+              f"({_verdict(cpu0, 10.0)} as CPU time); warm cache: {wall1:.2f} s wall, {cpu1:.2f} s CPU\n")
     n, passes, rep = args.members, (10 if args.quick else 100), args.repeat
     scale = 100 / passes * 1e5 / n  # to the target's 1e5 x 100
     rng = np.random.default_rng(1)
@@ -167,6 +205,10 @@ def main() -> None:
           f"first run {t_first:.2f} s (fresh memory)")
     print(f"   member-by-member loop   {t_sub / sub * n:8.2f} s   ({sub} members, scaled)  "
           f"ratio {t_sub / sub * n / t_ens:.0f}x")
+    still = dataclasses.replace(model, co_rotation=False)
+    t_still, _ = _timed(lambda: propagate_ensemble(state, still, n_revolutions=passes, rng=rng, record=RECORD), rep)
+    print(f"   co-rotating air (above) {t_ens:8.2f} s, still air (co_rotation = false) {t_still:8.2f} s  "
+          f"ratio {t_ens / t_still:.2f}x (target <= 2x)")
     axial = _with_axis(marecs, n, marecs.spin_axis)
     t_ax, _ = _timed(lambda: propagate_ensemble(axial, model, n_revolutions=passes, rng=rng, record=RECORD), rep)
     print(f"   marecs-a axis (lambda_p = 162.6 deg, near-axial rule) {t_ax:8.2f} s  "
