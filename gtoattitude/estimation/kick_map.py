@@ -184,6 +184,9 @@ class ModelKicks:
         height (m).
     angular_momentum : array_like, shape (P,), N m s
     method : {"asymptotic", "quadrature"}
+    co_rotation : bool
+        The atmosphere rotates with the Earth (``propagator.co_rotation``), as the propagator's
+        ``PropagationModel.co_rotation``; False: still air, as the paper.
     """
 
     times: np.ndarray
@@ -195,6 +198,7 @@ class ModelKicks:
     H_p: np.ndarray
     angular_momentum: np.ndarray
     method: str = "asymptotic"
+    co_rotation: bool = True
 
     def __post_init__(self):
         times = as_finite("times", self.times).reshape(-1)
@@ -218,6 +222,7 @@ class ModelKicks:
         (the torque of Eq. 43b is along z x v), and exp_z(t) equals the propagator's
         z+ = (H z + Delta H)/|H z + Delta H| to O(|t|^3).
         """
+        from ..propagator.co_rotation import EARTH_ROTATION
         from ..propagator.kick import kick_from_coefficients
 
         z = np.atleast_2d(np.asarray(z, dtype=float))
@@ -229,7 +234,7 @@ class ModelKicks:
         result = kick_from_coefficients(
             self.coeffs, a=rep(self.a), e=rep(self.e), perigee_frame=rep(self.perigee_frame),
             rho_p=rep(self.rho_p), H_p=rep(self.H_p), spin_axis=z, angular_momentum=rep(self.angular_momentum),
-            method=self.method)
+            method=self.method, air_angular_velocity=EARTH_ROTATION if self.co_rotation else None)
         dh = np.asarray(result.delta_h, dtype=float).reshape(n, 3) / self.angular_momentum[index]
         return dh - np.sum(dh * z, axis=-1, keepdims=True) * z
 

@@ -180,7 +180,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     nominal = history["density"][:, 0] / history["density_factor"][:, 0]
     kicks = ModelKicks(pass_times, setup.model.coefficients, osc[:, 0], osc[:, 1], perigee_frame(osc_el), nominal,
                        history["scale_height"][:, 0], np.full(pass_times.size, setup.angular_momentum),
-                       method=setup.model.kick_method)
+                       method=setup.model.kick_method, co_rotation=setup.model.co_rotation)
     return TruthArc(epoch0, pass_times, times, sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs),
                     setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
                     history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs))

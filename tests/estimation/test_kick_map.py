@@ -88,7 +88,8 @@ def _marecs_kicks():
     A = perigee_frame(setup.elements)
     a, e, H = float(setup.elements.a), float(setup.elements.e), setup.angular_momentum
     rho, H_p = 2.4e-10, 37.5e3  # Table 3 / Fig. 7, 200-km perigee
-    model = ModelKicks([0.0], setup.model.coefficients, [a], [e], A[None], [rho], [H_p], [H])
+    model = ModelKicks([0.0], setup.model.coefficients, [a], [e], A[None], [rho], [H_p], [H],
+                       co_rotation=False)  # the leading term below is the paper's still air
     leading = LeadingOrderKicks([0.0], A[None, 1], kappa_from_orbit(a, e, rho, H_p, H)[None], setup.model.coefficients)
     return model, leading, setup.spin_axis
 
