@@ -14,8 +14,9 @@ B. MARECS-A orbit and body with density variability (sigma_ln = 0.55, AR(1) 0.5)
    along the orbit normal (lambda_p = 90 deg), and with the MARECS-A axis itself
    (lambda_p = 162.6 deg: every member takes the kick's near-axial rule); baseline: the
    loop run member by member on a subset, scaled to N.  With the atmosphere co-rotating (the
-   scenario's default: the kick through the equivalent flow pass, propagator/co_rotation.py)
-   against co_rotation = False (the paper's still air): target <= 2x.
+   default of the other scenarios: the kick through the equivalent flow pass, the drag decay
+   with F; propagator/co_rotation.py) against co_rotation = False (marecs-a, the paper's still
+   air): target <= 2x.
 C. The same ensemble with NRLMSIS 2.1 (gto-ariane orbit and body): with one shared orbit the
    atmosphere is called once for all passes (fly-through over the passes); baseline: one MSIS
    evaluation per member and pass.  For dispersed orbits, density_sampling="member" (one MSIS
@@ -205,10 +206,11 @@ def main() -> None:
           f"first run {t_first:.2f} s (fresh memory)")
     print(f"   member-by-member loop   {t_sub / sub * n:8.2f} s   ({sub} members, scaled)  "
           f"ratio {t_sub / sub * n / t_ens:.0f}x")
-    still = dataclasses.replace(model, co_rotation=False)
+    rotating, still = (dataclasses.replace(model, co_rotation=flag) for flag in (True, False))
+    t_rot, _ = _timed(lambda: propagate_ensemble(state, rotating, n_revolutions=passes, rng=rng, record=RECORD), rep)
     t_still, _ = _timed(lambda: propagate_ensemble(state, still, n_revolutions=passes, rng=rng, record=RECORD), rep)
-    print(f"   co-rotating air (above) {t_ens:8.2f} s, still air (co_rotation = false) {t_still:8.2f} s  "
-          f"ratio {t_ens / t_still:.2f}x (target <= 2x)")
+    print(f"   co-rotating air {t_rot:8.2f} s, still air (marecs-a: co_rotation = false) {t_still:8.2f} s  "
+          f"(1e5 x 100: {t_rot * scale:.2f} s / {t_still * scale:.2f} s)  ratio {t_rot / t_still:.2f}x (target <= 2x)")
     axial = _with_axis(marecs, n, marecs.spin_axis)
     t_ax, _ = _timed(lambda: propagate_ensemble(axial, model, n_revolutions=passes, rng=rng, record=RECORD), rep)
     print(f"   marecs-a axis (lambda_p = 162.6 deg, near-axial rule) {t_ax:8.2f} s  "
