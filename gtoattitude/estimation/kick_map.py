@@ -239,7 +239,15 @@ class ModelKicks:
         return dh - np.sum(dh * z, axis=-1, keepdims=True) * z
 
     def log_derivative(self, index: int, z) -> tuple[np.ndarray, np.ndarray]:
-        """eta_p of the pass and the leading-order g = d ln(gamma)/dc at the axes z."""
+        """The flow direction at perigee and the leading-order g = d ln(gamma)/dc at the axes z.
+
+        The direction is eta_p, or with ``co_rotation`` that of the flow relative to the air
+        (``co_rotation.flow_pass``: tilted ~0.01 rad out of the orbit plane at a GTO perigee).
+        """
         z = np.atleast_2d(np.asarray(z, dtype=float))
         eta = self.perigee_frame[index, 1]
+        if self.co_rotation:
+            from ..propagator.co_rotation import flow_pass
+
+            eta = flow_pass(self.a[index], self.e[index], self.perigee_frame[index], self.H_p[index]).perigee_frame[1]
         return eta, gamma_and_log_derivative(z @ eta, self.coeffs)[1]
