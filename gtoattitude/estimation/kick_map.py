@@ -184,6 +184,9 @@ class ModelKicks:
         height (m).
     angular_momentum : array_like, shape (P,), N m s
     method : {"asymptotic", "quadrature"}
+    co_rotation : bool
+        The atmosphere rotates with the Earth (``propagator.co_rotation``), as the propagator's
+        ``PropagationModel.co_rotation``; False: still air, as the paper.
     """
 
     times: np.ndarray
@@ -195,6 +198,7 @@ class ModelKicks:
     H_p: np.ndarray
     angular_momentum: np.ndarray
     method: str = "asymptotic"
+    co_rotation: bool = True
 
     def __post_init__(self):
         times = as_finite("times", self.times).reshape(-1)
@@ -218,6 +222,7 @@ class ModelKicks:
         (the torque of Eq. 43b is along z x v), and exp_z(t) equals the propagator's
         z+ = (H z + Delta H)/|H z + Delta H| to O(|t|^3).
         """
+        from ..propagator.co_rotation import EARTH_ROTATION
         from ..propagator.kick import kick_from_coefficients
 
         z = np.atleast_2d(np.asarray(z, dtype=float))
@@ -229,12 +234,20 @@ class ModelKicks:
         result = kick_from_coefficients(
             self.coeffs, a=rep(self.a), e=rep(self.e), perigee_frame=rep(self.perigee_frame),
             rho_p=rep(self.rho_p), H_p=rep(self.H_p), spin_axis=z, angular_momentum=rep(self.angular_momentum),
-            method=self.method)
+            method=self.method, air_angular_velocity=EARTH_ROTATION if self.co_rotation else None)
         dh = np.asarray(result.delta_h, dtype=float).reshape(n, 3) / self.angular_momentum[index]
         return dh - np.sum(dh * z, axis=-1, keepdims=True) * z
 
     def log_derivative(self, index: int, z) -> tuple[np.ndarray, np.ndarray]:
-        """eta_p of the pass and the leading-order g = d ln(gamma)/dc at the axes z."""
+        """The flow direction at perigee and the leading-order g = d ln(gamma)/dc at the axes z.
+
+        The direction is eta_p, or with ``co_rotation`` that of the flow relative to the air
+        (``co_rotation.flow_pass``: tilted ~0.01 rad out of the orbit plane at a GTO perigee).
+        """
         z = np.atleast_2d(np.asarray(z, dtype=float))
         eta = self.perigee_frame[index, 1]
+        if self.co_rotation:
+            from ..propagator.co_rotation import flow_pass
+
+            eta = flow_pass(self.a[index], self.e[index], self.perigee_frame[index], self.H_p[index]).perigee_frame[1]
         return eta, gamma_and_log_derivative(z @ eta, self.coeffs)[1]
