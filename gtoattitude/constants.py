@@ -25,3 +25,6 @@ DEG = math.pi / 180.0  # rad per degree, for conversions at the edges only
 PAPER_MU_EARTH = 3.986e14  # m^3 s^-2, value printed after Eq. (44) of the paper (used only to reproduce its numbers)
 OBLIQUITY_J2000 = 84381.448 / 3600.0 * DEG  # rad, mean obliquity of the ecliptic at J2000.0 (IAU 1976; Lieske et al. 1977)
 G0 = 9.80665  # m s^-2, standard gravity (CGPM 1901), for specific impulse in s
+
+SPEED_OF_LIGHT = 299792458.0  # m s^-1, exact (SI definition of the metre)
+SOLAR_IRRADIANCE_1AU = 1361.0  # W m^-2, nominal total solar irradiance at 1 AU (IAU 2015 Resolution B3)

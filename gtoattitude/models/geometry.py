@@ -29,6 +29,7 @@ import numpy as np
 from .._validation import in_range, non_negative, positive
 from .fmf import FlowConditions
 from .generic_torque import TorqueCoefficients, generic_torque_magnitude
+from .optics import BLACK, OpticalProperties
 from .panels import PanelBody, dynamic_pressure
 
 EXACT_N_FACETS = 8  # shell strips for the "exact" spin average: each strip's average is azimuth-independent
@@ -36,6 +37,17 @@ EXACT_N_FACETS = 8  # shell strips for the "exact" spin average: each strip's av
 
 def _scalar(value):
     return float(value) if np.ndim(value) == 0 else value
+
+
+def _check_optics(body, names) -> None:
+    for name in names:
+        if not isinstance(getattr(body, name), OpticalProperties):
+            raise ValueError(f"{name} must be an OpticalProperties, got {type(getattr(body, name)).__name__}")
+
+
+def _optics_arrays(optics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(absorbed, specular, diffuse) arrays, one entry per panel, from OpticalProperties records."""
+    return tuple(np.array([getattr(o, f) for o in optics]) for f in ("absorbed", "specular", "diffuse"))
 
 
 def _spin_averaged_torque(lam, density, speed, flow: FlowConditions, coeffs, panels) -> np.ndarray:
@@ -91,6 +103,9 @@ class Cylinder:
         l2, from the centre of mass to the bottom end (the bottom disc is at -l2).
     top, bottom : bool
         Whether the end discs (area pi a^2) are present.
+    optics_shell, optics_top, optics_bottom : OpticalProperties
+        Optical fractions of the shell and of the end discs for solar radiation pressure
+        (``models/solar_pressure.py``); default black.
 
     Fields may be arrays (an ensemble) for `torque_coefficients` and the hyperthermal
     `spin_averaged_torque`; `to_panels` needs scalars.
@@ -101,8 +116,12 @@ class Cylinder:
     length_below: float
     top: bool = True
     bottom: bool = True
+    optics_shell: OpticalProperties = BLACK
+    optics_top: OpticalProperties = BLACK
+    optics_bottom: OpticalProperties = BLACK
 
     def __post_init__(self):
+        _check_optics(self, ("optics_shell", "optics_top", "optics_bottom"))
         object.__setattr__(self, "radius", _scalar(positive("radius", self.radius, unit="m")))
         l1 = non_negative("length_above", self.length_above, unit="m")
         l2 = non_negative("length_below", self.length_below, unit="m")
@@ -201,12 +220,15 @@ class Cylinder:
         areas = [np.full(psi.size, 2.0 * np.pi * a * (l1 + l2) / n_facets)]
         normals = [-ring]
         centres = [a * ring + [0.0, 0.0, 0.5 * (l1 - l2)]]
-        for present, height, sign in ((self.top, l1, -1.0), (self.bottom, -l2, 1.0)):
+        optics = [self.optics_shell] * psi.size
+        for present, height, sign, face in ((self.top, l1, -1.0, self.optics_top),
+                                            (self.bottom, -l2, 1.0, self.optics_bottom)):
             if present:
                 areas.append([np.pi * a**2])
                 normals.append([[0.0, 0.0, sign]])
                 centres.append([[0.0, 0.0, height]])
-        return PanelBody(np.concatenate(areas), np.concatenate(normals), np.concatenate(centres))
+                optics.append(face)
+        return PanelBody(np.concatenate(areas), np.concatenate(normals), np.concatenate(centres), *_optics_arrays(optics))
 
 
 @dataclass(frozen=True, slots=True)
@@ -227,6 +249,9 @@ class Box:
         Height of the top face above the centre of mass.
     R0_bottom : float or None, m, >= 0
         Depth of the bottom face below the centre of mass; None for an open bottom.
+    optics_sides, optics_top, optics_bottom : OpticalProperties
+        Optical fractions of the four side faces, the top and the bottom face for solar
+        radiation pressure (``models/solar_pressure.py``); default black.
 
     At least one area must be positive.  Fields may be arrays for `torque_coefficients`.
     """
@@ -239,8 +264,12 @@ class Box:
     R_z: float
     R0: float
     R0_bottom: float | None = None
+    optics_sides: OpticalProperties = BLACK
+    optics_top: OpticalProperties = BLACK
+    optics_bottom: OpticalProperties = BLACK
 
     def __post_init__(self):
+        _check_optics(self, ("optics_sides", "optics_top", "optics_bottom"))
         for name in ("A1", "A2", "A0"):
             object.__setattr__(self, name, _scalar(non_negative(name, getattr(self, name), unit="m^2")))
         for name in ("R_x", "R_y", "R0"):
@@ -286,8 +315,11 @@ class Box:
         areas = [self.A1, self.A1, self.A2, self.A2, self.A0]
         normals = [[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1]]
         centres = [[R_x, 0, R_z], [-R_x, 0, R_z], [0, R_y, R_z], [0, -R_y, R_z], [0, 0, self.R0]]
+        optics = [self.optics_sides] * 4 + [self.optics_top]
         if self.R0_bottom is not None:
             areas.append(self.A0)
             normals.append([0, 0, 1])
             centres.append([0, 0, -self.R0_bottom])
-        return PanelBody(np.array(areas, float), np.array(normals, float), np.array(centres, float))
+            optics.append(self.optics_bottom)
+        return PanelBody(np.array(areas, float), np.array(normals, float), np.array(centres, float),
+                         *_optics_arrays(optics))

@@ -28,6 +28,7 @@ import numpy as np
 from .._validation import as_finite, in_range, non_negative, positive, unit_vectors
 from .fmf import FlowConditions, coefficients_from_cosine
 from .generic_torque import TorqueCoefficients
+from .optics import check_fractions
 
 DEFAULT_N_PHASE = 128  # nodes per panel: exact model < 1e-15 relative at S = 10.7 (64: 8e-8); test_panels.py
 
@@ -67,11 +68,17 @@ class PanelBody:
         Inward normals in body coordinates; normalised here (zero length refused).
     centres : array_like, shape (n, 3), m
         Panel centres relative to the centre of mass, body coordinates.
+    absorbed, specular, diffuse : array_like, shape (n,) or scalar, optional
+        Optical fractions of each panel for solar radiation pressure (``models/optics.py``),
+        each in [0, 1], summing to 1 per panel; default black (1, 0, 0).
     """
 
     areas: np.ndarray
     normals: np.ndarray
     centres: np.ndarray
+    absorbed: np.ndarray | float = 1.0
+    specular: np.ndarray | float = 0.0
+    diffuse: np.ndarray | float = 0.0
     _r_cross_n: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -89,6 +96,14 @@ class PanelBody:
         object.__setattr__(self, "normals", normals)
         object.__setattr__(self, "centres", centres)
         object.__setattr__(self, "_r_cross_n", np.cross(centres, normals))
+        optics = check_fractions(self.absorbed, self.specular, self.diffuse)
+        for name, value in zip(("absorbed", "specular", "diffuse"), optics, strict=True):
+            try:
+                value = np.broadcast_to(value, areas.shape).copy()
+            except ValueError:
+                raise ValueError(f"{name} must be a scalar or have shape ({areas.size},) to match areas, "
+                                 f"got shape {np.shape(value)}") from None
+            object.__setattr__(self, name, value)
 
     def _force_and_torque(self, u, flow: FlowConditions):
         """Force and torque over q (m^2, m^3) for unit flow directions u, shape (..., 3)."""
