@@ -8,6 +8,7 @@ elements.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass
@@ -19,7 +20,11 @@ import numpy as np
 from ..constants import DEG, R_EARTH
 from ..models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere, PiecewiseExponentialAtmosphere
 from ..models.fmf import FlowConditions
-from ..models.geometry import Box, Cylinder
+from ..models.geometry import EXACT_N_FACETS, Box, Cylinder
+from ..models.gravity_gradient import check_inertia
+from ..models.optics import OpticalProperties, check_fractions
+from ..models.solar_pressure import SpinAveragedTable
+from ..models.spin_stability import flat_spin_warning
 from ..models.moon import VALID_YEARS as MOON_VALID_YEARS
 from ..models.space_weather import SpaceWeather, read_celestrak, read_cssi
 from ..models.variability import DensityVariability
@@ -28,7 +33,8 @@ from ..propagator import j2, luni_solar
 from ..propagator.orbit import KeplerElements
 from ..propagator.revolutions import History, PropagationModel, propagate_ensemble
 from ..propagator.state import EnsembleState
-from .loader import Scenario, builtin_data_path
+from ..propagator.torques import TorqueModel
+from .loader import Scenario, builtin_data_path, locate_keys
 from .orbit_state import StateVector, osculating_elements, read_opm
 from .schema import ScenarioError
 
@@ -52,6 +58,11 @@ class ScenarioSetup:
     model : PropagationModel
     n_revolutions : int
     end_epoch : numpy.datetime64 or None
+    torques : TorqueModel or None
+        Environmental torques between passes (``[torques]``); None when none is on.
+    warnings : tuple of str
+        Things the user should know before trusting the run (e.g. a flat-spin risk); the CLI
+        prints them.
     """
 
     elements: KeplerElements
@@ -62,6 +73,8 @@ class ScenarioSetup:
     model: PropagationModel
     n_revolutions: int
     end_epoch: np.datetime64 | None
+    torques: TorqueModel | None = None
+    warnings: tuple[str, ...] = ()
 
     def initial_state(self, n_members: int = 1) -> EnsembleState:
         """``n_members`` identical copies of the scenario's initial state."""
@@ -134,6 +147,64 @@ def _space_weather(scenario: Scenario, atm: dict) -> SpaceWeather:
         raise FileNotFoundError(f"{scenario.source}: atmosphere.space_weather file {str(path)!r} does not exist "
                                 "(use 'celestrak' for the file shipped with the package)")
     return read_cssi(path)
+
+
+def _where(scenario: Scenario, dotted: str) -> str:
+    line = locate_keys(scenario.text).get(dotted)
+    return f"{scenario.source}{f', line {line}' if line else ''}, key '{dotted}'"
+
+
+_OPTICS_FIELDS = {"box": ("optics_sides", "optics_top", "optics_bottom"),
+                  "cylinder": ("optics_shell", "optics_top", "optics_bottom")}
+
+
+def _with_optics(scenario: Scenario, body: Box | Cylinder) -> Box | Cylinder:
+    """``body`` with the [torques] *_optics fractions (faces not given stay black)."""
+    tq, changes = scenario["torques"], {}
+    for key, field in zip(("side_optics", "top_optics", "bottom_optics"), _OPTICS_FIELDS[scenario["body"]["type"]],
+                          strict=True):
+        value = tq[key]
+        if value is None:
+            continue
+        dotted = f"torques.{key}"
+        if len(value) != 3:
+            raise ScenarioError(f"{_where(scenario, dotted)}: must be [absorbed, specular, diffuse] (3 numbers), "
+                                f"got {len(value)}")
+        try:
+            check_fractions(*value, names=tuple(f"{dotted}[{n}] ({w})" for n, w in
+                                                enumerate(("absorbed", "specular", "diffuse"))))
+        except ValueError as exc:
+            raise ScenarioError(f"{_where(scenario, dotted)}: {exc}") from None
+        changes[field] = OpticalProperties(*value)
+    return dataclasses.replace(body, **changes)
+
+
+def _torque_model(scenario: Scenario, body: Box | Cylinder) -> TorqueModel | None:
+    """The [torques] switches and inputs as a TorqueModel (None when no torque is on)."""
+    tq, att = scenario["torques"], scenario["attitude"]
+    i_z, i_t = att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"]
+    if tq["gravity_gradient"] and i_t is None:
+        raise ScenarioError(f"{_where(scenario, 'torques.gravity_gradient')}: the gravity-gradient torque needs "
+                            "'attitude.transverse_inertia_kg_m2'")
+    if i_t is not None:
+        try:
+            check_inertia(i_z, i_t, name="attitude.transverse_inertia_kg_m2")
+        except ValueError as exc:
+            raise ScenarioError(f"{_where(scenario, 'attitude.transverse_inertia_kg_m2')}: {exc}") from None
+    optics_given = any(tq[k] is not None for k in ("side_optics", "top_optics", "bottom_optics"))
+    if tq["solar_pressure"] and not optics_given:
+        raise ScenarioError(f"{_where(scenario, 'torques.solar_pressure')}: solar pressure needs the optical fractions "
+                            "'torques.side_optics' (and/or top_optics, bottom_optics)")
+    gg = i_t is not None and tq["gravity_gradient"] is not False
+    srp = optics_given and tq["solar_pressure"] is not False
+    if not (gg or srp or tq["residual_dipole_A_m2"] or tq["eddy_coefficient"]):
+        return None
+    table = None
+    if srp:
+        optic = _with_optics(scenario, body)
+        table = SpinAveragedTable(optic.to_panels(EXACT_N_FACETS) if isinstance(optic, Cylinder) else optic.to_panels())
+    return TorqueModel(i_z, i_t if gg else None, table, tq["residual_dipole_A_m2"], tq["eddy_coefficient"],
+                       tq["field_model"], tq["shadow"])
 
 
 def _atmosphere(scenario: Scenario, stack: ExitStack):
@@ -224,7 +295,14 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         raise ValueError(f"revolutions must be an integer >= 0, got {revolutions!r}")
     angular_momentum = att["axial_inertia_kg_m2"] * att["spin_rate_rpm"] * RPM
     spin_axis = unit_from_radec(att["spin_axis_ra_deg"] * DEG, att["spin_axis_dec_deg"] * DEG)
-    return ScenarioSetup(elements, spin_axis, angular_momentum, body, flow, model, int(revolutions), end_epoch)
+    torques = _torque_model(scenario, body)
+    warn = ()
+    if att["transverse_inertia_kg_m2"] is not None:
+        message = flat_spin_warning(att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"],
+                                    att["nutation_time_constant_s"])
+        warn = () if message is None else (f"{scenario.name}: {message}",)
+    return ScenarioSetup(elements, spin_axis, angular_momentum, body, flow, model, int(revolutions), end_epoch,
+                         torques, warn)
 
 
 def block_generators(seed: int | None, n_members: int, block: int = BLOCK_MEMBERS) -> list[np.random.Generator]:

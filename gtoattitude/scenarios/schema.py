@@ -281,6 +281,11 @@ SECTIONS: tuple[Section, ...] = (
             _f("spin_axis_dec_deg", "Declination delta of the spin axis z (EME2000).", REQUIRED, "deg", -90.0, 90.0),
             _f("spin_rate_rpm", "Spin rate.", REQUIRED, "rpm", **_POS, high=1000.0),
             _f("axial_inertia_kg_m2", "Axial moment of inertia I_z.", REQUIRED, "kg m^2", **_POS),
+            _f("transverse_inertia_kg_m2", "Transverse moment of inertia I_t = (I_x + I_y) / 2, >= I_z / 2 "
+               "(triangle inequality); needed by the gravity-gradient torque.", None, "kg m^2", **_POS),
+            _f("nutation_time_constant_s", "Growth time constant of the nutation angle from energy dissipation "
+               "(a minor-axis spinner, I_z < I_t, goes to a flat spin); shown in the flat-spin warning.", None, "s",
+               **_POS),
         ),
     ),
     Section(
@@ -370,6 +375,29 @@ SECTIONS: tuple[Section, ...] = (
             _f("mass_kg", "Satellite mass m.", REQUIRED, "kg", **_POS),
             _f("drag_area_m2", "Drag area times drag coefficient, C_D A.", REQUIRED, "m^2", **_POS),
             Key("method", "str", "Per-pass decay formula.", "king-hele", choices=("king-hele", "quadrature")),
+        ),
+        optional=True,
+    ),
+    Section(
+        "torques",
+        "Environmental torques between perigee passes (propagator/torques.py, docs/design/torques.md). Each switch "
+        "left empty is on when the scenario gives what the torque needs; true demands those inputs.",
+        (
+            Key("gravity_gradient", "bool", "Gravity-gradient torque (needs attitude.transverse_inertia_kg_m2).", None),
+            Key("solar_pressure", "bool", "Solar radiation pressure (needs at least one *_optics list).", None),
+            Key("side_optics", "floats", "[absorbed, specular, diffuse] fractions of the side faces (box) or shell "
+                "(cylinder), summing to 1; faces not given are black [1, 0, 0].", None, "-", 0.0, 1.0),
+            Key("top_optics", "floats", "[absorbed, specular, diffuse] fractions of the top face or disc.", None, "-",
+                0.0, 1.0),
+            Key("bottom_optics", "floats", "[absorbed, specular, diffuse] fractions of the bottom face or disc.", None,
+                "-", 0.0, 1.0),
+            Key("shadow", "str", "Earth shadow model for solar pressure.", "conical", choices=("conical", "cylindrical")),
+            _f("residual_dipole_A_m2", "Residual magnetic dipole along the spin axis (signed); 0 = none.", 0.0,
+               "A m^2", -1.0e4, 1.0e4),
+            _f("eddy_coefficient", "Eddy-current coefficient k_e of T = k_e (omega x B) x B; 0 = none.", 0.0,
+               "N m s/T^2", 0.0, 1.0e9),
+            Key("field_model", "str", "Geomagnetic field: IGRF-14 (ppigrf) or its centred dipole.", "igrf",
+                choices=("igrf", "dipole")),
         ),
         optional=True,
     ),
