@@ -1,0 +1,95 @@
+"""Revolution integrals of the environmental torques and the per-pass torque step."""
+
+import numpy as np
+import pytest
+from scipy.integrate import simpson
+
+from gtoattitude.models import gravity_gradient as gg
+from gtoattitude.models import magnetic
+from gtoattitude.models.geometry import Box
+from gtoattitude.models.optics import OpticalProperties
+from gtoattitude.models.solar_pressure import SpinAveragedTable
+from gtoattitude.propagator import torques
+from gtoattitude.propagator.orbit import KeplerElements, mean_motion, seconds_to_timedelta, state_vectors
+
+EPOCH = np.datetime64("1981-12-22T00:00", "ns")
+# MARECS-A GTO at a perigee (marecs-a.toml), one pass
+OSC = KeplerElements(np.array([24363e3]), np.array([0.73]), np.radians([10.565]), np.radians([273.7]),
+                     np.radians([174.8]), np.zeros(1), np.array([EPOCH]))
+I_Z, I_T = 352.7, 257.0
+BODY = Box(1.770, 1.770, 2.618, 0.809, 0.809, 0.215, 0.762, 0.332, optics_sides=OpticalProperties(0.8, 0.1, 0.1))
+
+
+def _time_quadrature(field_model, n):
+    """Independent: Simpson's rule uniform in time from apogee to apogee, the field evaluated directly."""
+    n_mean = mean_motion(OSC.a[0])
+    t = np.linspace(-np.pi, np.pi, n) / n_mean
+    r, _ = state_vectors(KeplerElements(OSC.a[0], OSC.e[0], OSC.i[0], OSC.raan[0], OSC.argp[0], n_mean * t, EPOCH))
+    B = magnetic.geomagnetic_field(r, EPOCH + seconds_to_timedelta(t), field_model)
+    return simpson(B, x=t, axis=0), simpson(B[:, :, None] * B[:, None, :], x=t, axis=0)
+
+
+@pytest.mark.parametrize("field_model, n, tol", [("dipole", 4001, 2e-8), ("igrf", 3001, 2e-8)])
+def test_field_integrals_against_time_quadrature(field_model, n, tol):
+    # measured: Simpson on 3001 time nodes is converged to ~1e-14; the 48-node Gauss-Legendre rule in f
+    # leaves 5e-9 relative on int B B^T dt (1e-14 on int B dt)
+    B1, B2 = torques.field_integrals(OSC, field_model)
+    ref1, ref2 = _time_quadrature(field_model, n)
+    np.testing.assert_allclose(B1[0], ref1, rtol=0.0, atol=tol * np.abs(ref1).max())
+    np.testing.assert_allclose(B2[0], ref2, rtol=0.0, atol=tol * np.abs(ref2).max())
+
+
+def _model(**kw):
+    base = dict(axial_inertia=I_Z, transverse_inertia=I_T, solar_pressure=SpinAveragedTable(BODY.to_panels()),
+                residual_dipole=1.0, eddy_coefficient=50.0, field_model="dipole")
+    base.update(kw)
+    return torques.TorqueModel(**base)
+
+
+def test_step_matches_each_model_function():
+    model = _model()
+    integ = torques.revolution_integrals(model, OSC)
+    rng = np.random.default_rng(4)
+    z = rng.normal(size=(6, 3))
+    z /= np.linalg.norm(z, axis=-1, keepdims=True)
+    H = np.full(6, 2412.0)  # Table 3
+    step = torques.torque_step(model, integ, z, H)
+    n = integ.orbit_normal
+    p = OSC.a * (1 - OSC.e**2)
+    # gravity gradient: the closed form of models/gravity_gradient.py
+    np.testing.assert_allclose(step.delta_h["gravity_gradient"],
+                               gg.revolution_impulse(z, n, p, axial_inertia=I_Z, transverse_inertia=I_T), rtol=1e-14)
+    # solar pressure: precession about the Sun line (Delta z . s = 0 to rounding)
+    dz = step.delta_z("solar_pressure", z, H)
+    assert np.all(np.abs(np.sum(dz * integ.sun_direction, -1)) <= 1e-14 * np.linalg.norm(dz, axis=-1))
+    # eddy currents: despin -k_e omega int |z x B|^2 dt, from int B B^T dt
+    G = integ.field_gram[0]
+    despin = -50.0 * H / I_Z * (np.trace(G) - np.einsum("ni,ij,nj->n", z, G, z))
+    np.testing.assert_allclose(step.delta_h_axial("eddy_current", z), despin, rtol=1e-12)
+    for name in ("gravity_gradient", "solar_pressure", "residual_dipole"):  # no change of |H|
+        assert np.all(np.abs(step.delta_h_axial(name, z)) <= 1e-15 * np.linalg.norm(step.delta_h[name], axis=-1) + 1e-300)
+    np.testing.assert_allclose(np.linalg.norm(step.spin_axis_new, axis=-1), 1.0, rtol=1e-15)
+    total = H[:, None] * z + sum(step.delta_h.values())
+    np.testing.assert_allclose(step.angular_momentum_new, np.linalg.norm(total, axis=-1), rtol=1e-15)
+
+
+def test_marecs_budget_orders_of_magnitude():
+    # issue 11's estimates for MARECS-A per orbit: gravity gradient ~0.002 deg, SRP ~0.002 deg,
+    # a 1 A m^2 dipole ~0.001 deg; the axis of marecs-a.toml (RA 358.703, Dec -6.877)
+    model = _model(eddy_coefficient=0.0, field_model="igrf")
+    z = np.array([[np.cos(np.radians(-6.877)) * np.cos(np.radians(358.703)),
+                   np.cos(np.radians(-6.877)) * np.sin(np.radians(358.703)), np.sin(np.radians(-6.877))]])
+    step = torques.torque_step(model, torques.revolution_integrals(model, OSC), z, np.array([2412.0]))
+    deg = {k: np.degrees(np.linalg.norm(step.delta_z(k, z, 2412.0))) for k in model.enabled}
+    assert 1e-4 < deg["gravity_gradient"] < 1e-2
+    assert 1e-4 < deg["solar_pressure"] < 1e-2
+    assert 1e-5 < deg["residual_dipole"] < 1e-2
+
+
+def test_switches_and_bad_input():
+    assert torques.TorqueModel(I_Z).enabled == ()
+    assert _model(residual_dipole=0.0).enabled == ("gravity_gradient", "solar_pressure", "eddy_current")
+    with pytest.raises(ValueError, match="transverse_inertia must be >= axial_inertia / 2"):
+        torques.TorqueModel(I_Z, 100.0)
+    with pytest.raises(ValueError, match=r"eddy_coefficient must be in \[0, inf\)"):
+        torques.TorqueModel(I_Z, eddy_coefficient=-1.0)
