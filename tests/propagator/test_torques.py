@@ -93,3 +93,52 @@ def test_switches_and_bad_input():
         torques.TorqueModel(I_Z, 100.0)
     with pytest.raises(ValueError, match=r"eddy_coefficient must be in \[0, inf\)"):
         torques.TorqueModel(I_Z, eddy_coefficient=-1.0)
+
+
+@pytest.mark.slow  # ~15 s: 1800 right-hand sides through the validating public functions
+def test_all_torques_one_revolution_against_averaged_ode():
+    # independent: integrate dH/dt = <T>(z(t), r(t), t) with z = H/|H| free to move, from apogee to apogee
+    # (solve_ivp, DOP853), with the instantaneous spin-averaged torques: gravity gradient (GG1), SRP of the
+    # exact spin average times P(d) nu(r) with the Sun moving, dipole and eddy torques in the centred
+    # dipole field at each epoch.  The step under test holds z, the Sun and the orbit fixed.
+    from scipy.integrate import solve_ivp
+
+    from gtoattitude.models import solar_pressure as sp
+    from gtoattitude.models.sun import shadow_function, sun_position
+
+    model = _model(eddy_coefficient=2e4)
+    epoch = np.datetime64("1982-03-21T00:00", "ns")  # equinox: the apogee arc passes through the shadow
+    osc = OSC.with_(epoch=np.array([epoch]))
+    panels = BODY.to_panels()
+    H0, n_mean = 2412.0, mean_motion(OSC.a[0])
+    z0 = np.array([0.3, -0.5, 0.81])
+    z0 /= np.linalg.norm(z0)
+
+    def rhs(t, h):
+        H = np.linalg.norm(h)
+        z = h / H
+        el = KeplerElements(OSC.a[0], OSC.e[0], OSC.i[0], OSC.raan[0], OSC.argp[0], n_mean * t, epoch)
+        r = state_vectors(el)[0]
+        when = epoch + seconds_to_timedelta(t)
+        sun = sun_position(when)
+        s = sun / np.linalg.norm(sun)
+        T = gg.spin_averaged_torque(r, z, axial_inertia=I_Z, transverse_inertia=I_T)
+        x0, y0, cos_t = sp.spin_frame(z, s)
+        tau = sp.spin_averaged_torque(panels, np.arccos(cos_t))
+        T = T + sp.solar_pressure(np.linalg.norm(sun - r)) * shadow_function(r, None, sun=sun) * (
+            tau[0] * x0 + tau[1] * y0 + tau[2] * z)
+        B = magnetic.dipole_field(r, when)
+        T = T + magnetic.dipole_torque(z, B, dipole=1.0)
+        return T + magnetic.eddy_current_torque(z, B, spin_rate=H / I_Z, coefficient=2e4)
+
+    half = np.pi / n_mean
+    sol = solve_ivp(rhs, (-half, half), H0 * z0, method="DOP853", rtol=1e-11, atol=1e-9, max_step=300.0)
+    expected = sol.y[:, -1] - H0 * z0
+    step = torques.torque_step(model, torques.revolution_integrals(model, osc), z0[None], np.array([H0]))
+    got = sum(step.delta_h.values())[0]
+    integ = torques.revolution_integrals(model, osc)
+    assert 0.0 < integ.pressure_impulse[0] < 0.999 * sp.solar_pressure(1.49e11) * 2 * half  # an eclipse occurs
+    # tolerance: the 2048-node time grid puts each shadow edge within one 19-s step (5e-4 of the SRP part),
+    # the fixed axis, Sun and orbit leave ~1e-5 of the total (measured: 4.8e-5 N m s of |Delta H| = 0.36)
+    srp = np.linalg.norm(step.delta_h["solar_pressure"])
+    np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-3 * srp + 2e-5 * np.linalg.norm(expected))
