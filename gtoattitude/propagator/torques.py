@@ -24,9 +24,10 @@ the Earth's rotation (7.3e-5 rad/s) is followed through each node's epoch.  W us
 periodic trapezoidal rule in time (``solar_pressure.N_ORBIT_NODES`` nodes).
 
 The orbit is the osculating ellipse at the perigee (J2 drift of the node and perigee over the
-revolution, ~0.01 deg, neglected).  The new angular momentum is H z + sum Delta H_k: its
-length changes by the axial parts (eddy-current despin; the FMF, gravity-gradient and
-symmetric-body SRP torques are normal to z), its direction by the transverse parts.  The
+revolution, ~0.01 deg, neglected).  Of the summed impulse sum Delta H_k, the axial part
+changes |H| (eddy-current despin; the FMF, gravity-gradient, dipole and symmetric-body SRP
+torques are normal to z) and the transverse part turns the axis, z+ = (z + Delta H_perp / H)
+normalised, so that a torque normal to H leaves |H| exactly unchanged.  The
 budget records, per torque, Delta z_k = (Delta H_k - (z . Delta H_k) z) / H and
 Delta |H|_k = z . Delta H_k.
 
@@ -206,8 +207,9 @@ class TorqueStep:
     delta_h : dict[str, ndarray (N, 3)], N m s
         Angular impulse of each enabled torque (EME2000).
     spin_axis_new : ndarray (N, 3)
-        (H z + sum Delta H) / |...|.
+        z + sum (Delta H_perp) / H, normalised.
     angular_momentum_new : ndarray (N,), N m s
+        H + sum z . Delta H.
     """
 
     delta_h: dict
@@ -251,8 +253,10 @@ def torque_step(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, a
             omega = H / model.axial_inertia
             gz = np.einsum("...ij,...j->...i", G, z) - np.trace(G, axis1=-2, axis2=-1)[..., None] * z
             dh[name] = (model.eddy_coefficient * omega)[..., None] * gz
-    h_vec = H[..., None] * z
-    for value in dh.values():
-        h_vec = h_vec + value
-    h_new = np.linalg.norm(h_vec, axis=-1)
-    return TorqueStep(dh, h_vec / h_new[..., None], h_new)
+    # |H| changes by the axial parts only; the transverse parts turn the axis.  Adding the impulses
+    # to H z instead would lengthen H by |Delta H_perp|^2 / (2 H) per revolution, a spin-up that a
+    # torque normal to H does not make.
+    total = sum(dh.values()) if dh else np.zeros_like(z)
+    axial = np.sum(total * z, axis=-1)
+    turned = z + (total - axial[..., None] * z) / H[..., None]
+    return TorqueStep(dh, turned / np.linalg.norm(turned, axis=-1, keepdims=True), H + axial)

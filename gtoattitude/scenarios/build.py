@@ -59,7 +59,8 @@ class ScenarioSetup:
     n_revolutions : int
     end_epoch : numpy.datetime64 or None
     torques : TorqueModel or None
-        Environmental torques between passes (``[torques]``); None when none is on.
+        Environmental torques between passes (``[torques]``; ``enabled`` may be empty); also
+        ``model.torques``.
     warnings : tuple of str
         Things the user should know before trusting the run (e.g. a flat-spin risk); the CLI
         prints them.
@@ -179,8 +180,8 @@ def _with_optics(scenario: Scenario, body: Box | Cylinder) -> Box | Cylinder:
     return dataclasses.replace(body, **changes)
 
 
-def _torque_model(scenario: Scenario, body: Box | Cylinder) -> TorqueModel | None:
-    """The [torques] switches and inputs as a TorqueModel (None when no torque is on)."""
+def _torque_model(scenario: Scenario, body: Box | Cylinder) -> TorqueModel:
+    """The [torques] switches and inputs as a TorqueModel (``enabled`` empty when no torque is on)."""
     tq, att = scenario["torques"], scenario["attitude"]
     i_z, i_t = att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"]
     if tq["gravity_gradient"] and i_t is None:
@@ -197,8 +198,6 @@ def _torque_model(scenario: Scenario, body: Box | Cylinder) -> TorqueModel | Non
                             "'torques.side_optics' (and/or top_optics, bottom_optics)")
     gg = i_t is not None and tq["gravity_gradient"] is not False
     srp = optics_given and tq["solar_pressure"] is not False
-    if not (gg or srp or tq["residual_dipole_A_m2"] or tq["eddy_coefficient"]):
-        return None
     table = None
     if srp:
         optic = _with_optics(scenario, body)
@@ -272,6 +271,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         coefficients = body.to_panels().fit_torque_coefficients(flow)[0]
     with ExitStack() as stack:
         atmosphere = _atmosphere(scenario, stack)
+    torques = _torque_model(scenario, body)
     var = scenario.values.get("variability")
     variability = None if var is None else DensityVariability(var["sigma_ln"], var["correlation"], var["normalisation"])
     drag = scenario.values.get("drag")
@@ -280,6 +280,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         variability=variability, kick_method=prop["kick_method"], reentry_altitude=prop["reentry_altitude_km"] * 1e3,
         j2=prop["j2"], ballistic_coefficient=None if drag is None else drag["drag_area_m2"] / drag["mass_kg"],
         drag_method="king-hele" if drag is None else drag["method"], luni_solar=use_luni_solar,
+        torques=torques,
     )
     end_epoch = prop["end_epoch"]
     span = getattr(atmosphere, "span", None)
@@ -295,7 +296,6 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         raise ValueError(f"revolutions must be an integer >= 0, got {revolutions!r}")
     angular_momentum = att["axial_inertia_kg_m2"] * att["spin_rate_rpm"] * RPM
     spin_axis = unit_from_radec(att["spin_axis_ra_deg"] * DEG, att["spin_axis_dec_deg"] * DEG)
-    torques = _torque_model(scenario, body)
     warn = ()
     if att["transverse_inertia_kg_m2"] is not None:
         message = flat_spin_warning(att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"],

@@ -69,8 +69,11 @@ def test_step_matches_each_model_function():
     for name in ("gravity_gradient", "solar_pressure", "residual_dipole"):  # no change of |H|
         assert np.all(np.abs(step.delta_h_axial(name, z)) <= 1e-15 * np.linalg.norm(step.delta_h[name], axis=-1) + 1e-300)
     np.testing.assert_allclose(np.linalg.norm(step.spin_axis_new, axis=-1), 1.0, rtol=1e-15)
-    total = H[:, None] * z + sum(step.delta_h.values())
-    np.testing.assert_allclose(step.angular_momentum_new, np.linalg.norm(total, axis=-1), rtol=1e-15)
+    total = sum(step.delta_h.values())
+    # |H| changes by the axial parts only (a torque normal to H does not change its length)
+    np.testing.assert_allclose(step.angular_momentum_new, H + np.sum(total * z, -1), rtol=1e-15)
+    np.testing.assert_allclose(step.spin_axis_new - z, (total - np.sum(total * z, -1)[:, None] * z) / H[:, None],
+                               rtol=0.0, atol=np.max(np.linalg.norm(total, axis=-1) / H) ** 2)  # normalising: O(|dz|^2)
 
 
 def test_marecs_budget_orders_of_magnitude():
@@ -142,3 +145,26 @@ def test_all_torques_one_revolution_against_averaged_ode():
     # the fixed axis, Sun and orbit leave ~1e-5 of the total (measured: 4.8e-5 N m s of |Delta H| = 0.36)
     srp = np.linalg.norm(step.delta_h["solar_pressure"])
     np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-3 * srp + 2e-5 * np.linalg.norm(expected))
+
+
+def test_compiled_step_equals_reference():
+    from gtoattitude.propagator.torque_kernel import torque_step_arrays
+
+    model = _model()
+    integ = torques.revolution_integrals(model, OSC)
+    rng = np.random.default_rng(9)
+    z = rng.normal(size=(200, 3))
+    z /= np.linalg.norm(z, axis=-1, keepdims=True)
+    z[0] = integ.sun_direction[0]  # Sun along the axis: the fallback x0
+    H = rng.uniform(1000.0, 3000.0, 200)
+    ref = torques.torque_step(model, integ, z, H)
+    z_new, H_new, dz, dh = torque_step_arrays(model, integ, z, H)
+    np.testing.assert_allclose(z_new, ref.spin_axis_new, rtol=0.0, atol=1e-15)  # rounding
+    np.testing.assert_allclose(H_new, ref.angular_momentum_new, rtol=1e-15)
+    for j, name in enumerate(torques.TORQUES):
+        np.testing.assert_allclose(dz[:, j], ref.delta_z(name, z, H), rtol=0.0, atol=1e-14 * np.abs(dz[:, j]).max())
+        scale = np.abs(ref.delta_h[name]).max()  # the axial parts of three torques are rounding noise of it
+        np.testing.assert_allclose(dh[:, j], ref.delta_h_axial(name, z), rtol=0.0, atol=1e-14 * scale)
+    # one row of integrals per member (members on different orbits)
+    per_member = integ.take(np.zeros(200, dtype=int))
+    np.testing.assert_allclose(torque_step_arrays(model, per_member, z, H)[0], z_new, rtol=0.0, atol=1e-15)

@@ -25,7 +25,7 @@ def test_builtin_scenarios_switch_on_what_they_give():
     # without [torques] only the gravity gradient has its input (the transverse inertia)
     assert _setup(_drop_torques).torques.enabled == ("gravity_gradient",)
     no_inertia = _setup(lambda t: _drop_torques(t).replace("transverse_inertia_kg_m2 = 257.0\n", ""))
-    assert no_inertia.torques is None
+    assert no_inertia.torques.enabled == ()
     off = _setup(lambda t: t.replace("[torques]\n", "[torques]\ngravity_gradient = false\nsolar_pressure = false\n"))
     assert off.torques.enabled == ("residual_dipole",)
 
