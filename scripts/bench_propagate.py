@@ -14,6 +14,10 @@ B. MARECS-A orbit and body with density variability (sigma_ln = 0.55, AR(1) 0.5)
    along the orbit normal (lambda_p = 90 deg), and with the MARECS-A axis itself
    (lambda_p = 162.6 deg: every member takes the kick's near-axial rule); baseline: the
    loop run member by member on a subset, scaled to N.
+D. Environmental torques (issue 11): ensemble B (lambda_p = 90 deg) with all four torques on
+   -- gravity gradient, solar pressure, a residual dipole (marecs-a's inputs) and eddy currents
+   (k_e = 1e3 N m s/T^2), IGRF-14 field -- against the FMF-only run B of the same invocation;
+   target <= 3x.
 C. The same ensemble with NRLMSIS 2.1 (gto-ariane orbit and body): with one shared orbit the
    atmosphere is called once for all passes (fly-through over the passes); baseline: one MSIS
    evaluation per member and pass.  For dispersed orbits, density_sampling="member" (one MSIS
@@ -150,8 +154,8 @@ def main() -> None:
     print(f"   of which in the kick    {kick_one * 1e3:8.1f} ms  (kick.asymptotic_kick_arrays, mean of the runs)")
     print(f"   loop per pass           {(t_loop - kick_one) * 1e3:8.1f} us  (everything but the kick)")
 
-    print(f"\nB. ensemble {n} x {passes} revolutions, exponential density with variability")
-    model = dataclasses.replace(marecs.model, variability=var)
+    print(f"\nB. ensemble {n} x {passes} revolutions, exponential density with variability (FMF only)")
+    model = dataclasses.replace(marecs.model, variability=var, torques=None)
     normal = perigee_frame(marecs.elements)[2]  # lambda_p = 90 deg
     state = _with_axis(marecs, n, normal)
     with _KickClock() as clock:
@@ -171,6 +175,16 @@ def main() -> None:
     t_ax, _ = _timed(lambda: propagate_ensemble(axial, model, n_revolutions=passes, rng=rng, record=RECORD), rep)
     print(f"   marecs-a axis (lambda_p = 162.6 deg, near-axial rule) {t_ax:8.2f} s  "
           f"(1e5 x 100: {t_ax * scale:.2f} s, {_verdict(t_ax * scale, 5.0)})")
+
+    print(f"\nD. ensemble {n} x {passes} revolutions with all environmental torques (gravity gradient, SRP, dipole, "
+          "eddy currents; IGRF-14)")
+    every = dataclasses.replace(marecs.torques, eddy_coefficient=1e3)
+    torqued = dataclasses.replace(model, torques=every)
+    t_fmf, _ = _timed(lambda: propagate_ensemble(state, model, n_revolutions=passes, rng=rng, record=RECORD), rep)
+    t_all, _ = _timed(lambda: propagate_ensemble(state, torqued, n_revolutions=passes, rng=rng, record=RECORD), rep)
+    print(f"   FMF only                {t_fmf:8.2f} s   (as B, timed again here)")
+    print(f"   all torques             {t_all:8.2f} s   torques {', '.join(every.enabled)}")
+    print(f"   ratio                   {t_all / t_fmf:8.2f}x  (target <= 3x: {'met' if t_all <= 3 * t_fmf else 'MISSED'})")
 
     print(f"\nC. ensemble {n} x {passes} revolutions, NRLMSIS 2.1 with variability (gto-ariane)")
     gto = build_setup(load_scenario("gto-ariane"))

@@ -37,7 +37,7 @@ def test_each_builtin_end_to_end(tmp_path, capsys, name):
     code, out, _ = _run(["summary", out_file], capsys)
     assert code == 0 and f"scenario   {name}" in out and "final state:" in out
     code, out, _ = _run(["plot", out_file, "-o", tmp_path / "plots", "--quiet"], capsys)
-    assert code == 0 and len(list((tmp_path / "plots").glob("*.png"))) == 6
+    assert code == 0 and len(list((tmp_path / "plots").glob("*.png"))) == 7  # with torque_budget.png
 
 
 def test_default_output_name_and_quiet(tmp_path, capsys, monkeypatch):

@@ -100,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
     partial = partial_path(output)
     found = _open_partial(partial, args)
     setup = build_setup(scenario, n_revolutions=args.revolutions)
+    for message in setup.warnings:  # e.g. a minor-axis spinner's flat-spin risk
+        print(f"gtoattitude propagate: warning: {message}", file=sys.stderr)
     if args.seed is not None:
         seed = args.seed
     elif found is not None:

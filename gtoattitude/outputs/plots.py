@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from .hdf5 import RunFile, default_file_mode
-from .report import active_mask, drift_angle
+from .report import active_mask, drift_angle, torque_budget
 
-PLOT_NAMES = ("ra_dec", "delta_z", "drift", "perigee_altitude", "sun_aspect", "density")
+PLOT_NAMES = ("ra_dec", "delta_z", "drift", "perigee_altitude", "sun_aspect", "density", "torque_budget")
 _BANDS = ((5.0, 95.0, 0.18), (25.0, 75.0, 0.35))
 _COLOR = "#1f5fa8"
 
@@ -98,6 +98,19 @@ def _quantity(name: str, run: RunFile):
     return table[name]
 
 
+def _torque_budget(run: RunFile, ax, passes) -> None:
+    """Stacked bars of the per-pass |Δz| shares (deg); the FMF kick alone without torque records."""
+    budget = torque_budget(run) or {"fmf_kick": np.median(run.records["delta_z_norm"], axis=1)}
+    bottom = np.zeros(len(passes))
+    for name, values in budget.items():
+        deg = np.degrees(values)
+        ax.bar(passes, deg, bottom=bottom, label=name.replace("_", " "), width=0.8)
+        bottom += deg
+    _pass_axis(ax, run)
+    ax.set_ylabel("|Δz| per pass (deg), stacked")
+    ax.legend(fontsize=8)
+
+
 def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
     """Write the PNG figures of ``run`` into ``folder`` (created if missing); return their paths.
 
@@ -124,6 +137,9 @@ def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
         if name == "ra_dec":
             fig, ax = _figure(run, "spin-axis track (EME2000)")
             _ra_dec(run, ax)
+        elif name == "torque_budget":
+            fig, ax = _figure(run, "per-pass |Δz| of the FMF kick and of each torque (median over members)")
+            _torque_budget(run, ax, passes)
         else:
             title, ylabel, values = _quantity(name, run)
             fig, ax = _figure(run, title)

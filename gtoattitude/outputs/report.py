@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..propagator.state import ACTIVE, STATUS
+from ..propagator.torques import TORQUES
 from .hdf5 import RunFile
 
 PERCENTILES = (5.0, 50.0, 95.0)
@@ -111,6 +112,52 @@ def final_lines(run: RunFile) -> list[str]:
             "final state:"] + _table(["quantity", "mean", "std", "p5", "p50", "p95"], rows)
 
 
+def torque_budget(run: RunFile) -> dict[str, np.ndarray]:
+    """|Delta z| per pass (rad), median over the members that made it: the FMF kick and each torque.
+
+    Returns ``{"fmf_kick": (n_passes,), <torque name>: (n_passes,), ...}`` for the torques
+    with a non-zero entry (``propagator.torques.TORQUES``); empty without torque records.
+    """
+    r = run.records
+    if "torque_delta_z" not in r or run.n_passes == 0:
+        return {}
+    mask = active_mask(run)
+    ok = mask.any(axis=1)
+
+    def median(values):
+        out = np.zeros(run.n_passes)
+        out[ok] = np.nanmedian(np.where(mask, values, np.nan)[ok], axis=1)
+        return out
+
+    norms = np.linalg.norm(r["torque_delta_z"], axis=-1)  # (n_passes, N, n_torques)
+    budget = {"fmf_kick": median(r["delta_z_norm"])}
+    for j, name in enumerate(TORQUES):
+        if np.any(norms[..., j] > 0.0):
+            budget[name] = median(norms[..., j])
+    return budget
+
+
+def torque_budget_lines(run: RunFile) -> list[str]:
+    """The per-pass torque budget of ``gtoattitude summary`` (deg, spin rate in rpm)."""
+    budget = torque_budget(run)
+    if len(budget) < 2:
+        return []
+    names = list(budget)
+    header = ["pass"] + [n.replace("_", " ") for n in names] + ["others / FMF"]
+    has_rate = "spin_rate" in run.records
+    if has_rate:
+        header.append("spin rpm")
+        rate = np.median(run.records["spin_rate"], axis=1) * 60.0 / (2.0 * np.pi)
+    rows = []
+    for k in range(run.n_passes):
+        others = sum(budget[n][k] for n in names[1:])
+        share = f"{others / budget['fmf_kick'][k]:.3f}" if budget["fmf_kick"][k] > 0 else "-"
+        row = [k + 1] + [f"{np.degrees(budget[n][k]):.6f}" for n in names] + [share]
+        rows.append(row + ([f"{rate[k]:.5f}"] if has_rate else []))
+    return ["torque budget per pass, |dz| in deg (median over members; torques over the revolution centred on "
+            "the pass):"] + _table(header, rows)
+
+
 def summary_text(run: RunFile, *, per_pass: bool | None = None) -> str:
     """The report of ``gtoattitude summary``: header, per-pass table, final statistics.
 
@@ -121,5 +168,7 @@ def summary_text(run: RunFile, *, per_pass: bool | None = None) -> str:
     if run.n_passes:
         single = run.n_members == 1 if per_pass is None else per_pass
         lines += (per_pass_lines(run) if single else ensemble_lines(run)) + [""]
+        budget = torque_budget_lines(run)
+        lines += budget + ([""] if budget else [])
     lines += final_lines(run)
     return "\n".join(lines)

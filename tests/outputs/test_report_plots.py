@@ -33,7 +33,8 @@ def test_single_summary_has_a_row_per_pass(single_run):
     text = summary_text(single_run)
     assert "scenario   marecs-a  (builtin:marecs-a)" in text
     assert "members    1   passes 4" in text
-    rows = [line for line in text.splitlines() if line.strip().startswith(("1 ", "2 ", "3 ", "4 "))]
+    table = text.split("torque budget")[0]  # the per-pass table (the torque budget follows it)
+    rows = [line for line in table.splitlines() if line.strip().startswith(("1 ", "2 ", "3 ", "4 "))]
     assert len(rows) == 4
     dz = np.degrees(single_run.records["delta_z_norm"][0, 0])
     assert f"{dz:.5f}" in rows[0]

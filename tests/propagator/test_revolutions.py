@@ -26,9 +26,13 @@ TIGHT = dict(rtol=1e-12, atol=1e-14)  # same operations in another order: roundi
 
 @pytest.fixture(scope="module")
 def marecs():
-    # the loop's mechanics with J2 alone; with the Sun and Moon: tests/propagator/test_luni_solar.py
+    # the loop's mechanics with J2 alone; with the Sun and Moon: tests/propagator/test_luni_solar.py.  The FMF loop
+    # alone: the environmental torques between passes (on in marecs-a.toml) are tested in
+    # tests/propagator/test_torques.py and test_revolutions_torques.py
     setup = build_setup(load_scenario("marecs-a"))
-    return dataclasses.replace(setup, model=dataclasses.replace(setup.model, luni_solar=False))
+    none_on = dataclasses.replace(setup.torques, transverse_inertia=None, solar_pressure=None, residual_dipole=0.0)
+    return dataclasses.replace(setup, model=dataclasses.replace(setup.model, luni_solar=False, torques=none_on),
+                               torques=none_on)
 
 
 def _rng(seed=0):

@@ -1,0 +1,29 @@
+"""The torque budget of `gtoattitude summary` and `plot` (outputs/report.py, outputs/plots.py)."""
+
+import numpy as np
+import pytest
+
+from gtoattitude.outputs.hdf5 import read_run
+from gtoattitude.outputs.report import summary_text, torque_budget
+
+
+@pytest.fixture
+def single_run(tmp_path, single_history, marecs_scenario, writer):
+    # a run file written and read back: the torque records survive the HDF5 layer
+    return read_run(writer(tmp_path / "one.h5", single_history, marecs_scenario))
+
+
+def test_budget_rows_are_the_recorded_torques(single_run):
+    budget = torque_budget(single_run)
+    assert list(budget) == ["fmf_kick", "gravity_gradient", "solar_pressure", "residual_dipole"]  # marecs-a's inputs
+    r = single_run.records
+    np.testing.assert_array_equal(budget["solar_pressure"], np.linalg.norm(r["torque_delta_z"][:, 0, 1], axis=-1))
+    text = summary_text(single_run)
+    assert "torque budget per pass" in text
+    rows = [line.split() for line in text.split("torque budget")[1].splitlines()[3:7]]
+    first = rows[0]
+    assert first[0] == "1" and first[1] == f"{np.degrees(r['delta_z_norm'][0, 0]):.6f}"
+    assert first[3] == f"{np.degrees(budget['solar_pressure'][0]):.6f}"
+    share = sum(budget[n][0] for n in list(budget)[1:]) / budget["fmf_kick"][0]
+    assert first[5] == f"{share:.3f}" and 0.1 < share < 1.0  # the others are a fraction of the kick at 200 km
+    assert first[6] == f"{r['spin_rate'][0, 0] * 60 / (2 * np.pi):.5f}"
