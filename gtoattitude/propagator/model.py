@@ -16,6 +16,7 @@ from .._validation import choice, in_range, positive
 from ..constants import MU_EARTH
 from ..models.generic_torque import TorqueCoefficients
 from ..models.variability import DensityVariability
+from .torques import TorqueModel
 
 KICK_METHODS = ("asymptotic", "quadrature")
 DRAG_METHODS = ("king-hele", "quadrature")
@@ -56,6 +57,9 @@ class PropagationModel:
     luni_solar : bool
         Also apply the Sun and Moon third-body perturbations of the mean elements between
         passes (``luni_solar.next_perigee``; epochs 1950-2050).  Needs ``j2``.
+    torques : TorqueModel or None
+        Environmental torques over the arc before each pass (``propagator/torques.py``);
+        None for none (and no ``spin_rate`` record).
     """
 
     coefficients: TorqueCoefficients
@@ -70,6 +74,7 @@ class PropagationModel:
     density_sampling: str = "member"
     mu: float = MU_EARTH
     luni_solar: bool = False
+    torques: TorqueModel | None = None
 
     def __post_init__(self):
         if not isinstance(self.coefficients, TorqueCoefficients):
@@ -89,6 +94,8 @@ class PropagationModel:
         if self.ballistic_coefficient is not None:
             object.__setattr__(self, "ballistic_coefficient",
                                positive("ballistic_coefficient", self.ballistic_coefficient, unit="m^2/kg"))
+        if self.torques is not None and not isinstance(self.torques, TorqueModel):
+            raise ValueError(f"torques must be a TorqueModel or None, got {type(self.torques).__name__}")
 
 
 def check_member_arrays(model: PropagationModel, n: int) -> None:

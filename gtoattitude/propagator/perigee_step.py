@@ -43,6 +43,8 @@ from .model import PropagationModel
 from .orbit import KeplerElements
 from .pass_geometry import PassGeometry, atmosphere_at_perigee
 from .state import ACTIVE, EnsembleState
+from .torque_kernel import torque_step_arrays
+from .torques import TORQUES, RevolutionIntegrals, _osculating, arc_fraction, member_integrals, revolution_integrals
 
 
 class Members:
@@ -118,6 +120,14 @@ class PassOutcome(NamedTuple):
     mean_elements: np.ndarray
     """(1 or N, 6) mean elements after the pass: at this perigee, after its drag decay; for members
     that did not make it, those of the perigee they missed (possibly the loop's own array)."""
+    angular_momentum: np.ndarray
+    """(N,) N m s, |H| after the pass (the loop's own array)."""
+    spin_rate: np.ndarray | None
+    """(N,) rad/s, |H| / I_z (None without ``model.torques``)."""
+    torque_delta_z: np.ndarray
+    """(N, 4, 3) Delta z of each torque of ``torques.TORQUES`` over the arc before the pass (0: off, or no pass)."""
+    torque_delta_h: np.ndarray
+    """(N, 4) N m s, change of |H| by each torque over that arc."""
 
 
 class PerigeeStep:
@@ -142,6 +152,8 @@ class PerigeeStep:
         # (C0, C1, C2, C3) of both face sets as (1, 4) tables when shared, else (N, 4)
         self.C_upper, self.C_lower = (_coefficient_table(c, self.n) for c in (model.coefficients.upper,
                                                                               model.coefficients.lower))
+        self.torques_on = model.torques is not None and bool(model.torques.enabled)
+        self._whole = None  # (geometry, integrals of its rows over whole revolutions): the shared schedule
 
     def __call__(self, cur: Members, geo: PassGeometry, row=slice(None), air=None) -> PassOutcome:
         """Pass of the members ``cur`` at ``geo[row]`` (leading size 1: one shared orbit, or N).
@@ -155,8 +167,10 @@ class PerigeeStep:
         # the axes before the pass: the array itself when everyone passes (advance then replaces it)
         before = (cur.z if go is None else cur.z.copy()) if self.keep_before else None
         kick = None
+        dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
         if go is None or sel.size:
-            # (an effect on cur.z / cur.H of the members sel along the arc since their last perigee goes here)
+            if self.torques_on:  # along the arc since the members' last perigee (or their start)
+                self.torques(cur, geo, row, sel, dz, dh)
             rho, H_p = self.air(self.n, geo, row, sel, air)
             rho_eff = rho * self.model.density_multiplier * factor
             # at perigee: the kick, then the new state (axis, orbit after drag decay, epoch, AR(1) state)
@@ -165,7 +179,41 @@ class PerigeeStep:
         else:
             rho_eff, H_p = np.zeros(self.n), np.zeros(self.n)
         mean = cur.mean if go is None else np.where(go[:, None], cur.mean, geo.mean[row])
-        return PassOutcome(go, sel, rho_eff, H_p, factor, kick, before, cur.z, cur.status, mean)
+        rate = None if self.model.torques is None else cur.H / self.model.torques.axial_inertia
+        return PassOutcome(go, sel, rho_eff, H_p, factor, kick, before, cur.z, cur.status, mean, cur.H, rate, dz, dh)
+
+    def torques(self, cur: Members, geo: PassGeometry, row, sel, dz, dh) -> None:
+        """The environmental torques over the arc before this pass on ``cur.z``, ``cur.H`` of ``sel``.
+
+        The arc runs from each member's epoch (its last perigee, or its initial epoch) to this
+        perigee.  One shared orbit: the orbit integrals once (for every pass of a precomputed
+        schedule at once); members on their own orbits: ``torques.member_integrals``.
+        """
+        model = self.model.torques
+        osc, epoch = geo.osculating[row], geo.epoch[row]
+        arc = arc_fraction(osc, epoch, cur.epoch if cur.epoch.shape[0] == osc.shape[0] else cur.epoch[:1],
+                           mu=self.model.mu)
+        if osc.shape[0] == 1:
+            integrals = self._shared_integrals(geo, row, arc, model)
+        else:
+            members = np.arange(self.n)[sel]
+            integrals = member_integrals(model, osc, epoch, geo.altitude[row], arc, members, self.blocks)
+        z, H = (cur.z, cur.H) if isinstance(sel, slice) else (cur.z[sel], cur.H[sel])
+        z_new, H_new, dz[sel], dh[sel] = torque_step_arrays(model, integrals, z, H)
+        if isinstance(sel, slice):
+            cur.z, cur.H = z_new, H_new
+        else:
+            cur.z[sel], cur.H[sel] = z_new, H_new
+
+    def _shared_integrals(self, geo: PassGeometry, row, arc, model) -> RevolutionIntegrals:
+        """Integrals of one shared orbit's pass; whole revolutions of a schedule computed once for all rows."""
+        osc, epoch = geo.osculating[row], geo.epoch[row]
+        schedule = geo.epoch.shape[0] > 1 and isinstance(row, slice)
+        if not schedule or arc[0] < 1.0:
+            return revolution_integrals(model, _osculating(osc, epoch), arc)
+        if self._whole is None or self._whole[0] is not geo:
+            self._whole = (geo, revolution_integrals(model, _osculating(geo.osculating, geo.epoch), 1.0))
+        return self._whole[1].take(row)
 
     def who_passes(self, cur: Members, stop: np.ndarray):
         """(go, sel) of the members that make this pass; sets the status of those it stops.

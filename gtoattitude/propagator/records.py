@@ -34,6 +34,7 @@ from ..models.vectors import radec_from_unit
 from .kick import KickArrays, cone_clock_angles
 from .pass_geometry import PassGeometry
 from .perigee_step import PassOutcome
+from .torques import TORQUES
 
 
 class KickView:
@@ -113,6 +114,17 @@ RECORD_FIELDS: dict[str, RecordField] = {
     "eclipse": RecordField((), "bool", "-", "perigee in the Earth's shadow", "geometry", attrgetter("eclipse")),
     "status": RecordField((), "int8", "-", "status code after the pass (propagator/state.py)", "pass",
                           attrgetter("status"), repeat=False),
+    "angular_momentum": RecordField((), "float64", "N m s", "|H| after the pass (torques of the arc before it "
+                                    "included)", "pass", attrgetter("angular_momentum"), repeat=False),
+    "spin_rate": RecordField((), "float64", "rad/s", "spin rate |H| / I_z after the pass (needs model.torques)",
+                             "pass", attrgetter("spin_rate"), repeat=False),
+    "torque_delta_z": RecordField((len(TORQUES), 3), "float64", "-",
+                                  "Delta z of each environmental torque over the arc since the previous pass, "
+                                  "EME2000, in the order of propagator.torques.TORQUES (zero when off)", "pass",
+                                  attrgetter("torque_delta_z"), repeat=False),
+    "torque_delta_h": RecordField((len(TORQUES),), "float64", "N m s",
+                                  "change of |H| by each environmental torque over that arc (order of TORQUES)",
+                                  "pass", attrgetter("torque_delta_h"), repeat=False),
 }
 """Every per-pass quantity ``propagate_ensemble`` can record: arrays (n_passes, N, ...)."""
 

@@ -157,10 +157,12 @@ def propagate_ensemble(
     """
     if not isinstance(n_revolutions, (int, np.integer)) or isinstance(n_revolutions, bool) or n_revolutions < 0:
         raise ValueError(f"n_revolutions must be an integer >= 0, got {n_revolutions!r}")
-    names = list(RECORD_FIELDS) if record is None else list(record)
+    names = [f for f in RECORD_FIELDS if f != "spin_rate" or model.torques is not None] if record is None else list(record)
     unknown = [n for n in names if n not in RECORD_FIELDS]
     if unknown:
         raise ValueError(f"record: unknown field {unknown[0]!r}; allowed: {', '.join(RECORD_FIELDS)}")
+    if "spin_rate" in names and model.torques is None:
+        raise ValueError("record: 'spin_rate' needs model.torques (the axial inertia I_z)")
     n = initial.n_members
     if n < 1:
         raise ValueError("initial must hold at least one member, got 0")

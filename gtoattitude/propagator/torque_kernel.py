@@ -25,7 +25,7 @@ _GG, _SRP, _DIP, _EDDY = (TORQUES.index(n) for n in ("gravity_gradient", "solar_
 
 
 @njit(**JIT_OPTIONS)
-def _kernel(z, H, on, gg_k, normal, sun, W, theta_step, tau, dipole, B1, eddy_k, G, z_out, H_out, dz_out, dh_out):
+def _kernel(z, H, on, gg_k, gg, sun, W, theta_step, tau, dipole, B1, eddy_k, G, z_out, H_out, dz_out, dh_out):
     n_members = z.shape[0]
     n_table = tau.shape[0]
     dh = np.empty((4, 3))
@@ -36,13 +36,14 @@ def _kernel(z, H, on, gg_k, normal, sun, W, theta_step, tau, dipole, B1, eddy_k,
             dh[k, 0] = 0.0
             dh[k, 1] = 0.0
             dh[k, 2] = 0.0
-        if on[0]:  # gravity gradient: K (I_z - I_t)(z . n)(z x n)
-            g = i if gg_k.shape[0] > 1 else 0
-            nx, ny, nz = normal[g, 0], normal[g, 1], normal[g, 2]
-            c = gg_k[g] * (zx * nx + zy * ny + zz * nz)
-            dh[0, 0] = c * (zy * nz - zz * ny)
-            dh[0, 1] = c * (zz * nx - zx * nz)
-            dh[0, 2] = c * (zx * ny - zy * nx)
+        if on[0]:  # gravity gradient: (I_z - I_t) (M z) x z   (GG3)
+            g = i if gg.shape[0] > 1 else 0
+            mx = gg[g, 0, 0] * zx + gg[g, 0, 1] * zy + gg[g, 0, 2] * zz
+            my = gg[g, 1, 0] * zx + gg[g, 1, 1] * zy + gg[g, 1, 2] * zz
+            mz = gg[g, 2, 0] * zx + gg[g, 2, 1] * zy + gg[g, 2, 2] * zz
+            dh[0, 0] = gg_k * (my * zz - mz * zy)
+            dh[0, 1] = gg_k * (mz * zx - mx * zz)
+            dh[0, 2] = gg_k * (mx * zy - my * zx)
         if on[1]:  # solar pressure: tau(theta_s) in (x0, y0, z0) times W
             r = i if sun.shape[0] > 1 else 0
             sx, sy, sz = sun[r, 0], sun[r, 1], sun[r, 2]
@@ -112,12 +113,12 @@ def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_
     H = np.ascontiguousarray(angular_momentum, dtype=float)
     n = z.shape[0]
     i_t = model.transverse_inertia if model.transverse_inertia is not None else model.axial_inertia
-    gg_k = np.ascontiguousarray(np.atleast_1d(integrals.gg_factor) * (model.axial_inertia - i_t), dtype=float)
+    gg_k = float(model.axial_inertia - i_t)
     table = model.solar_pressure
     tau = np.zeros((2, 3)) if table is None else np.ascontiguousarray(table.tau)
     step = np.pi if table is None else float(table.theta[1] - table.theta[0])
     outs = np.empty((n, 3)), np.empty(n), np.empty((n, len(TORQUES), 3)), np.empty((n, len(TORQUES)))
-    _kernel(z, H, on, gg_k, np.ascontiguousarray(integrals.orbit_normal, dtype=float).reshape(-1, 3),
+    _kernel(z, H, on, gg_k, np.ascontiguousarray(integrals.gg_matrix, dtype=float).reshape(-1, 3, 3),
             np.ascontiguousarray(integrals.sun_direction, dtype=float).reshape(-1, 3),
             np.ascontiguousarray(integrals.pressure_impulse, dtype=float).reshape(-1), step, tau,
             float(model.residual_dipole), np.ascontiguousarray(integrals.field_impulse, dtype=float).reshape(-1, 3),

@@ -1,38 +1,41 @@
 """Torques between perigee passes: gravity gradient, solar pressure, residual dipole, eddy currents.
 
-Per revolution the loop applies, besides the FMF kick at perigee, the angular impulse of the
-spin-averaged environmental torques over the revolution *centred on that perigee* (apogee to
-apogee), with the spin axis z and |H| held at their values at the pass (error second order in
-the per-revolution Delta z, < 1e-9 rad here).  Each torque splits into an orbit part, computed
-once per pass and distinct orbit (:func:`revolution_integrals`), and an attitude part,
-vectorised over members (:func:`torque_step`):
+Before each FMF kick the loop (``perigee_step.PerigeeStep``) applies the angular impulse of
+the spin-averaged environmental torques over the arc *since the member's last perigee* (a whole
+revolution; for its first pass, the arc from its initial epoch), with the spin axis z and |H|
+held at their values at the start of the arc (error second order in the per-revolution
+Delta z, < 1e-8 rad here).  Each torque splits into an orbit part, computed once per pass and
+distinct orbit (:func:`revolution_integrals`), and an attitude part, vectorised over members
+(:func:`torque_step`; compiled twin ``torque_kernel.torque_step_arrays``):
 
 =================  ================================================  ===========================
-torque             angular impulse Delta H over the revolution       orbit part
+torque             angular impulse Delta H over the arc              orbit part
 =================  ================================================  ===========================
-gravity gradient   K (I_z - I_t)(z . n)(z x n)   (GG2, closed form)  K = 3 pi sqrt(mu) p^-3/2, n
+gravity gradient   (I_z - I_t) (M z) x z   (GG3, closed form)        M = 3 mu/(h p) int w r r^T df
 solar pressure     tau(theta_s) W  (tau in x0, y0, z0 of the Sun)    W = int P nu dt, s
 residual dipole    m z x int B dt                                    int B dt
 eddy currents      k_e omega [G z - tr(G) z],  G = int B B^T dt      G
 =================  ================================================  ===========================
 
-(``models/gravity_gradient.py``, ``models/solar_pressure.py``, ``models/magnetic.py``.)  The
-field integrals use ``N_FIELD_NODES`` Gauss-Legendre nodes in the true anomaly f on (-pi, pi)
-with dt = r^2 / h df, which turns the 1/r^3 and 1/r^6 peaks of B and B B^T at perigee into
-trigonometric polynomials of degree <= 4 times the slowly varying Earth-fixed field pattern;
-the Earth's rotation (7.3e-5 rad/s) is followed through each node's epoch.  W uses the
-periodic trapezoidal rule in time (``solar_pressure.N_ORBIT_NODES`` nodes).
+(``models/gravity_gradient.py``, ``models/solar_pressure.py``, ``models/magnetic.py``;
+w = 1 + e cos f.)  For a whole revolution M = 3 pi sqrt(mu) p^(-3/2) (1 - n n^T) and (GG3)
+is (GG2).  The field integrals use ``N_FIELD_NODES`` Gauss-Legendre nodes in the true anomaly
+f on (f_1, 0) with dt = r^2 / h df, which turns the 1/r^3 and 1/r^6 peaks of B and B B^T at
+perigee into trigonometric polynomials of degree <= 4 times the slowly varying Earth-fixed
+field pattern; the Earth's rotation (7.3e-5 rad/s) is followed through each node's epoch.  W
+uses the trapezoidal rule in time (``solar_pressure.N_ORBIT_NODES`` nodes).
 
-The orbit is the osculating ellipse at the perigee (J2 drift of the node and perigee over the
-revolution, ~0.01 deg, neglected).  Of the summed impulse sum Delta H_k, the axial part
-changes |H| (eddy-current despin; the FMF, gravity-gradient, dipole and symmetric-body SRP
-torques are normal to z) and the transverse part turns the axis, z+ = (z + Delta H_perp / H)
-normalised, so that a torque normal to H leaves |H| exactly unchanged.  The
-budget records, per torque, Delta z_k = (Delta H_k - (z . Delta H_k) z) / H and
-Delta |H|_k = z . Delta H_k.
+The orbit is the osculating ellipse at the perigee that ends the arc (J2 drift of the node and
+perigee over the revolution, ~0.01 deg, neglected).  Of the summed impulse sum Delta H_k, the
+axial part changes |H| (eddy-current despin; the FMF, gravity-gradient, dipole and
+symmetric-body SRP torques are normal to z) and the transverse part turns the axis,
+z+ = (z + Delta H_perp / H) normalised, so that a torque normal to H leaves |H| exactly
+unchanged.  The budget records, per torque, Delta z_k = (Delta H_k - (z . Delta H_k) z) / H
+and Delta |H|_k = z . Delta H_k.
 
 Symbols: z spin axis, H = |H| (N m s), I_z, I_t (kg m^2), omega = H / I_z (rad/s), n orbit
-normal, p semi-latus rectum (m), s Sun direction, W pressure impulse (Pa s), B (T).
+normal, p semi-latus rectum (m), h = sqrt(mu p), s Sun direction, W pressure impulse (Pa s),
+B (T).
 """
 
 from __future__ import annotations
@@ -43,11 +46,12 @@ import numpy as np
 
 from .._validation import choice, in_range, non_negative, positive
 from ..constants import MU_EARTH
-from ..models.gravity_gradient import check_inertia, revolution_impulse_factor
+from ..models.gravity_gradient import check_inertia
 from ..models.magnetic import FIELD_MODELS, geomagnetic_field
 from ..models.solar_pressure import N_ORBIT_NODES, SpinAveragedTable, pressure_impulse
 from ..models.sun import sun_position
-from .orbit import KeplerElements, eccentric_to_mean, mean_motion, perigee_frame, seconds_to_timedelta, state_vectors, true_to_eccentric
+from .orbit import (KeplerElements, eccentric_to_mean, eccentric_to_true, mean_motion, perigee_frame,
+                    seconds_to_timedelta, solve_kepler, state_vectors, true_to_eccentric)
 
 TORQUES = ("gravity_gradient", "solar_pressure", "residual_dipole", "eddy_current")
 """Names of the environmental torques, in the order of the budget."""
@@ -117,13 +121,14 @@ class TorqueModel:
 
 @dataclass(frozen=True, slots=True)
 class RevolutionIntegrals:
-    """Orbit parts of the revolution impulses, leading shape (P,) (one per pass or orbit); unused ones zero.
+    """Orbit parts of the impulses over the arcs ending at the perigees, leading shape (P,); unused ones zero.
 
     Attributes
     ----------
-    gg_factor : ndarray (P,), s^-1
-        K = 3 pi sqrt(mu) p^(-3/2) of (GG2).
-    orbit_normal, sun_direction : ndarray (P, 3)
+    gg_matrix : ndarray (P, 3, 3), s^-1
+        3 mu / (h p) int (1 + e cos f) r_hat r_hat^T df over the arc (GG3):
+        Delta H = (I_z - I_t) (gg_matrix z) x z.
+    sun_direction : ndarray (P, 3)
     pressure_impulse : ndarray (P,), Pa s
         W = int P nu dt.
     field_impulse : ndarray (P, 3), T s
@@ -132,8 +137,7 @@ class RevolutionIntegrals:
         int B B^T dt.
     """
 
-    gg_factor: np.ndarray
-    orbit_normal: np.ndarray
+    gg_matrix: np.ndarray
     sun_direction: np.ndarray
     pressure_impulse: np.ndarray
     field_impulse: np.ndarray
@@ -152,50 +156,92 @@ def _nodes(osc: KeplerElements, mean_anomaly: np.ndarray):
     return state_vectors(el)[0]
 
 
-def field_integrals(osc: KeplerElements, model: str = "igrf", n_nodes: int = N_FIELD_NODES, *, mu: float = MU_EARTH):
-    """(int B dt, int B B^T dt) over the revolution centred on the perigee of ``osc`` (shape (P,), at M = 0).
+def _arc_start(osc: KeplerElements, arc) -> tuple[np.ndarray, np.ndarray]:
+    """(M_1, f_1) in [-2 pi, 0] where the arc of ``arc`` revolutions ending at the perigee starts."""
+    arc = np.broadcast_to(np.asarray(arc, dtype=float), osc.shape)
+    M1 = -2.0 * np.pi * arc
+    f1 = eccentric_to_true(solve_kepler(M1 + 2.0 * np.pi, osc.e), osc.e) - 2.0 * np.pi
+    return M1, np.where(arc >= 1.0, -2.0 * np.pi, f1)
 
-    Gauss-Legendre in the true anomaly f on (-pi, pi), dt = r^2 / sqrt(mu p) df; each node's
-    epoch is the perigee epoch plus its time from perigee, for the Earth's rotation.
+
+def gravity_gradient_matrix(osc: KeplerElements, arc=1.0, *, mu: float = MU_EARTH) -> np.ndarray:
+    """3 mu / (h p) int_{f_1}^{0} (1 + e cos f) r_hat r_hat^T df, EME2000, (P, 3, 3), s^-1 (GG3).
+
+    With dt = r^2 / h df and 1/r = (1 + e cos f) / p, the spin-averaged torque (GG1) integrates
+    to Delta H = (I_z - I_t) (M z) x z, M this matrix; in the perigee frame its entries are
+    the elementary integrals of (1 + e cos f) (cos^2 f, sin f cos f, sin^2 f).  For a whole
+    revolution M = 3 pi sqrt(mu) p^(-3/2) (1 - n n^T), which is (GG2) of
+    ``models/gravity_gradient.py``.
+    """
+    e = osc.e
+    _, f1 = _arc_start(osc, arc)
+
+    def primitive(f):
+        s, c = np.sin(f), np.cos(f)
+        xx = f / 2 + np.sin(2 * f) / 4 + e * (s - s**3 / 3)
+        xy = s**2 / 2 - e * c**3 / 3
+        yy = f / 2 - np.sin(2 * f) / 4 + e * s**3 / 3
+        return xx, xy, yy
+
+    (xx0, xy0, yy0), (xx1, xy1, yy1) = primitive(np.zeros_like(f1)), primitive(f1)
+    Q = np.zeros(osc.shape + (3, 3))
+    Q[..., 0, 0], Q[..., 1, 1] = xx0 - xx1, yy0 - yy1
+    Q[..., 0, 1] = Q[..., 1, 0] = xy0 - xy1
+    p = osc.a * (1.0 - e**2)
+    A = perigee_frame(osc)
+    scale = 3.0 * mu / (np.sqrt(mu * p) * p)
+    return scale[..., None, None] * np.einsum("...ai,...ab,...bj->...ij", A, Q, A)
+
+
+def field_integrals(osc: KeplerElements, model: str = "igrf", n_nodes: int = N_FIELD_NODES, *, arc=1.0,
+                    mu: float = MU_EARTH):
+    """(int B dt, int B B^T dt) over the arc of ``arc`` revolutions ending at the perigee of ``osc`` (M = 0).
+
+    Gauss-Legendre in the true anomaly f on (f_1, 0), dt = r^2 / sqrt(mu p) df; each node's
+    epoch is the perigee epoch plus its (negative) time from perigee, for the Earth's rotation.
     """
     x, w = np.polynomial.legendre.leggauss(int(n_nodes))
-    f = np.pi * x
+    _, f1 = _arc_start(osc, arc)
+    half = -0.5 * f1[..., None]  # (P, 1), > 0
+    f = half * (x - 1.0)  # (P, K) in (f_1, 0)
     e = osc.e[..., None]
-    M = eccentric_to_mean(true_to_eccentric(f, e), e)  # (P, K), in (-pi, pi)
+    M = eccentric_to_mean(true_to_eccentric(f, e), e)
     r = _nodes(osc, M)
     p = osc.a * (1.0 - osc.e**2)
     dt_df = np.sum(r * r, axis=-1) / np.sqrt(mu * p)[..., None]
     epochs = osc.epoch[..., None] + seconds_to_timedelta(M / mean_motion(osc.a, mu)[..., None])
     B = geomagnetic_field(r, epochs, model)
-    weight = (np.pi * w) * dt_df  # (P, K), s
+    weight = (half * w) * dt_df  # (P, K), s
     return np.einsum("...k,...ki->...i", weight, B), np.einsum("...k,...ki,...kj->...ij", weight, B, B)
 
 
-def revolution_integrals(model: TorqueModel, osc: KeplerElements) -> RevolutionIntegrals:
-    """Orbit parts of every enabled torque for the revolutions centred on the perigees ``osc``.
+def revolution_integrals(model: TorqueModel, osc: KeplerElements, arc=1.0) -> RevolutionIntegrals:
+    """Orbit parts of every enabled torque over the arcs ending at the perigees ``osc``.
 
     Parameters
     ----------
     model : TorqueModel
     osc : KeplerElements, shape (P,)
         Osculating elements at each perigee (mean anomaly 0), epoch the perigee epoch (UTC).
+    arc : array_like, shape (P,) or scalar, in [0, 1]
+        Length of the arc in revolutions (1: from the previous perigee; less for a member's
+        first pass, from its initial epoch).
     """
     P = osc.shape
-    frame = perigee_frame(osc)
-    p = osc.a * (1.0 - osc.e**2)
-    zeros = np.zeros(P)
-    W, s = zeros, np.zeros(P + (3,))
+    arc = np.broadcast_to(np.asarray(arc, dtype=float), P)
+    W, s = np.zeros(P), np.zeros(P + (3,))
     if model.solar_pressure is not None:
         sun = sun_position(osc.epoch)
         s = sun / np.linalg.norm(sun, axis=-1, keepdims=True)
         K = int(model.n_shadow_nodes)
-        M = -np.pi + 2.0 * np.pi * (np.arange(K) + 0.5) / K  # uniform in time over one period
-        W = pressure_impulse(_nodes(osc, M), sun, period=2.0 * np.pi / mean_motion(osc.a, model.mu), shadow=model.shadow)
+        M = -2.0 * np.pi * arc[..., None] * (np.arange(K) + 0.5) / K  # uniform in time over the arc
+        T = 2.0 * np.pi / mean_motion(osc.a, model.mu)
+        W = pressure_impulse(_nodes(osc, M), sun, period=arc * T, shadow=model.shadow)
     if model.needs_field:
-        B1, B2 = field_integrals(osc, model.field_model, model.n_field_nodes, mu=model.mu)
+        B1, B2 = field_integrals(osc, model.field_model, model.n_field_nodes, arc=arc, mu=model.mu)
     else:
         B1, B2 = np.zeros(P + (3,)), np.zeros(P + (3, 3))
-    return RevolutionIntegrals(revolution_impulse_factor(p, mu=model.mu), frame[..., 2, :], s, W, B1, B2)
+    return RevolutionIntegrals(gravity_gradient_matrix(osc, arc, mu=model.mu), s, W, B1, B2)
 
 
 @dataclass(frozen=True, slots=True)
@@ -240,9 +286,9 @@ def torque_step(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, a
     z, H = spin_axis, angular_momentum
     dh = {}
     for name in model.enabled:
-        if name == "gravity_gradient":
-            k = integrals.gg_factor * (model.axial_inertia - model.transverse_inertia) * np.sum(z * integrals.orbit_normal, -1)
-            dh[name] = k[..., None] * np.cross(z, integrals.orbit_normal)
+        if name == "gravity_gradient":  # (I_z - I_t) (M z) x z   (GG3)
+            mz = np.einsum("...ij,...j->...i", integrals.gg_matrix, z)
+            dh[name] = (model.axial_inertia - model.transverse_inertia) * np.cross(mz, z)
         elif name == "solar_pressure":
             s = np.broadcast_to(integrals.sun_direction, z.shape)
             dh[name] = model.solar_pressure.torque(z, s) * integrals.pressure_impulse[..., None]
@@ -260,3 +306,39 @@ def torque_step(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, a
     axial = np.sum(total * z, axis=-1)
     turned = z + (total - axial[..., None] * z) / H[..., None]
     return TorqueStep(dh, turned / np.linalg.norm(turned, axis=-1, keepdims=True), H + axial)
+
+
+def _osculating(osc: np.ndarray, epoch) -> KeplerElements:
+    """Osculating elements (P,) from (P, 6) rows (a, e, i, raan, argp, M) at their perigee (M = 0)."""
+    return KeplerElements(osc[:, 0], osc[:, 1], osc[:, 2], osc[:, 3], osc[:, 4], np.zeros(osc.shape[0]),
+                          np.broadcast_to(epoch, osc.shape[:1]))
+
+
+def arc_fraction(osc: np.ndarray, perigee_epoch, start_epoch, *, mu: float = MU_EARTH) -> np.ndarray:
+    """Revolutions (in [0, 1]) from ``start_epoch`` to the perigee, on the osculating ellipses ``osc`` (L, 6)."""
+    dt = (np.asarray(perigee_epoch, "datetime64[ns]") - np.asarray(start_epoch, "datetime64[ns]")).astype(float) * 1e-9
+    return np.clip(dt * mean_motion(osc[:, 0], mu) / (2.0 * np.pi), 0.0, 1.0)
+
+
+def member_integrals(model: TorqueModel, osc: np.ndarray, epoch, altitude, arc, members: np.ndarray,
+                     blocks) -> RevolutionIntegrals:
+    """Orbit parts for ``members`` on their own orbits (rows ``members`` of ``osc``, ``epoch``, ...), (m, ...).
+
+    The gravity gradient's closed form per member; the shadow and field integrals (thousands of
+    orbit nodes) once per random-number block (``blocks``, slices of member indices), on the
+    orbit and arc of the block's member with the median perigee altitude.  Blocks do not depend
+    on how a run is chunked, so neither do the results; the error is of the order of the
+    orbits' spread within a block relative to the orbit (e.g. 1e-3 for perigees 5 km apart).
+    """
+    refs, rows = [], np.empty(members.size, dtype=np.int64)
+    for block in blocks:
+        inside = (members >= block.start) & (members < block.stop)
+        if inside.any():
+            mine = members[inside]
+            refs.append(mine[int(np.argsort(altitude[mine], kind="stable")[mine.size // 2])])
+            rows[inside] = len(refs) - 1
+    refs = np.array(refs)
+    at_ref = revolution_integrals(model, _osculating(osc[refs], epoch[refs]), arc[refs]).take(rows)
+    gg = gravity_gradient_matrix(_osculating(osc[members], epoch[members]), arc[members], mu=model.mu)
+    return RevolutionIntegrals(gg, at_ref.sun_direction, at_ref.pressure_impulse, at_ref.field_impulse,
+                               at_ref.field_gram)

@@ -10,7 +10,7 @@ from gtoattitude.models.geometry import Box
 from gtoattitude.models.optics import OpticalProperties
 from gtoattitude.models.solar_pressure import SpinAveragedTable
 from gtoattitude.propagator import torques
-from gtoattitude.propagator.orbit import KeplerElements, mean_motion, seconds_to_timedelta, state_vectors
+from gtoattitude.propagator.orbit import KeplerElements, mean_motion, perigee_frame, seconds_to_timedelta, state_vectors
 
 EPOCH = np.datetime64("1981-12-22T00:00", "ns")
 # MARECS-A GTO at a perigee (marecs-a.toml), one pass
@@ -20,21 +20,22 @@ I_Z, I_T = 352.7, 257.0
 BODY = Box(1.770, 1.770, 2.618, 0.809, 0.809, 0.215, 0.762, 0.332, optics_sides=OpticalProperties(0.8, 0.1, 0.1))
 
 
-def _time_quadrature(field_model, n):
-    """Independent: Simpson's rule uniform in time from apogee to apogee, the field evaluated directly."""
+def _time_quadrature(field_model, n, arc=1.0):
+    """Independent: Simpson's rule uniform in time over the arc ending at the perigee, the field evaluated directly."""
     n_mean = mean_motion(OSC.a[0])
-    t = np.linspace(-np.pi, np.pi, n) / n_mean
+    t = np.linspace(-2 * np.pi * arc, 0.0, n) / n_mean
     r, _ = state_vectors(KeplerElements(OSC.a[0], OSC.e[0], OSC.i[0], OSC.raan[0], OSC.argp[0], n_mean * t, EPOCH))
     B = magnetic.geomagnetic_field(r, EPOCH + seconds_to_timedelta(t), field_model)
     return simpson(B, x=t, axis=0), simpson(B[:, :, None] * B[:, None, :], x=t, axis=0)
 
 
-@pytest.mark.parametrize("field_model, n, tol", [("dipole", 4001, 2e-8), ("igrf", 3001, 2e-8)])
-def test_field_integrals_against_time_quadrature(field_model, n, tol):
+@pytest.mark.parametrize("field_model, n, arc, tol", [("dipole", 4001, 1.0, 2e-8), ("igrf", 3001, 1.0, 2e-8),
+                                                     ("dipole", 4001, 0.37, 2e-8)])
+def test_field_integrals_against_time_quadrature(field_model, n, arc, tol):
     # measured: Simpson on 3001 time nodes is converged to ~1e-14; the 48-node Gauss-Legendre rule in f
     # leaves 5e-9 relative on int B B^T dt (1e-14 on int B dt)
-    B1, B2 = torques.field_integrals(OSC, field_model)
-    ref1, ref2 = _time_quadrature(field_model, n)
+    B1, B2 = torques.field_integrals(OSC, field_model, arc=arc)
+    ref1, ref2 = _time_quadrature(field_model, n, arc)
     np.testing.assert_allclose(B1[0], ref1, rtol=0.0, atol=tol * np.abs(ref1).max())
     np.testing.assert_allclose(B2[0], ref2, rtol=0.0, atol=tol * np.abs(ref2).max())
 
@@ -54,11 +55,12 @@ def test_step_matches_each_model_function():
     z /= np.linalg.norm(z, axis=-1, keepdims=True)
     H = np.full(6, 2412.0)  # Table 3
     step = torques.torque_step(model, integ, z, H)
-    n = integ.orbit_normal
+    n = perigee_frame(OSC)[:, 2]
     p = OSC.a * (1 - OSC.e**2)
-    # gravity gradient: the closed form of models/gravity_gradient.py
+    # gravity gradient over a whole revolution: the closed form (GG2) of models/gravity_gradient.py
     np.testing.assert_allclose(step.delta_h["gravity_gradient"],
-                               gg.revolution_impulse(z, n, p, axial_inertia=I_Z, transverse_inertia=I_T), rtol=1e-14)
+                               gg.revolution_impulse(z, n, p, axial_inertia=I_Z, transverse_inertia=I_T),
+                               rtol=0.0, atol=1e-14 * np.abs(step.delta_h["gravity_gradient"]).max())  # rounding
     # solar pressure: precession about the Sun line (Delta z . s = 0 to rounding)
     dz = step.delta_z("solar_pressure", z, H)
     assert np.all(np.abs(np.sum(dz * integ.sun_direction, -1)) <= 1e-14 * np.linalg.norm(dz, axis=-1))
@@ -100,7 +102,8 @@ def test_switches_and_bad_input():
 
 @pytest.mark.slow  # ~15 s: 1800 right-hand sides through the validating public functions
 def test_all_torques_one_revolution_against_averaged_ode():
-    # independent: integrate dH/dt = <T>(z(t), r(t), t) with z = H/|H| free to move, from apogee to apogee
+    # independent: integrate dH/dt = <T>(z(t), r(t), t) with z = H/|H| free to move, over the revolution
+    # ending at the perigee
     # (solve_ivp, DOP853), with the instantaneous spin-averaged torques: gravity gradient (GG1), SRP of the
     # exact spin average times P(d) nu(r) with the Sun moving, dipole and eddy torques in the centred
     # dipole field at each epoch.  The step under test holds z, the Sun and the orbit fixed.
@@ -135,7 +138,7 @@ def test_all_torques_one_revolution_against_averaged_ode():
         return T + magnetic.eddy_current_torque(z, B, spin_rate=H / I_Z, coefficient=2e4)
 
     half = np.pi / n_mean
-    sol = solve_ivp(rhs, (-half, half), H0 * z0, method="DOP853", rtol=1e-11, atol=1e-9, max_step=300.0)
+    sol = solve_ivp(rhs, (-2 * half, 0.0), H0 * z0, method="DOP853", rtol=1e-11, atol=1e-9, max_step=300.0)
     expected = sol.y[:, -1] - H0 * z0
     step = torques.torque_step(model, torques.revolution_integrals(model, osc), z0[None], np.array([H0]))
     got = sum(step.delta_h.values())[0]
@@ -168,3 +171,24 @@ def test_compiled_step_equals_reference():
     # one row of integrals per member (members on different orbits)
     per_member = integ.take(np.zeros(200, dtype=int))
     np.testing.assert_allclose(torque_step_arrays(model, per_member, z, H)[0], z_new, rtol=0.0, atol=1e-15)
+
+
+@pytest.mark.parametrize("arc", [1.0, 0.5, 0.23])
+def test_gravity_gradient_arc_matrix_against_time_quadrature(arc):
+    # independent: scipy quad over time of the spin-averaged torque (GG1) along the Kepler orbit, on the arc of
+    # `arc` revolutions ending at the perigee (a member's first pass starts part-way round)
+    from scipy.integrate import quad
+
+    n_mean = mean_motion(OSC.a[0])
+    z = np.array([0.2, -0.6, 0.77])
+    z /= np.linalg.norm(z)
+
+    def torque(t, j):
+        el = KeplerElements(OSC.a[0], OSC.e[0], OSC.i[0], OSC.raan[0], OSC.argp[0], n_mean * t, EPOCH)
+        return gg.spin_averaged_torque(state_vectors(el)[0], z, axial_inertia=I_Z, transverse_inertia=I_T)[j]
+
+    t0 = -2 * np.pi * arc / n_mean
+    expected = np.array([quad(torque, t0, 0.0, args=(j,), epsabs=0.0, epsrel=1e-10, limit=400)[0] for j in range(3)])
+    M = torques.gravity_gradient_matrix(OSC, arc)[0]
+    got = (I_Z - I_T) * np.cross(M @ z, z)
+    np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-8 * np.linalg.norm(expected))  # quad's tolerance
