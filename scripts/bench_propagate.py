@@ -140,10 +140,13 @@ def main() -> None:
     scale = 100 / passes * 1e5 / n  # to the target's 1e5 x 100
     rng = np.random.default_rng(1)
     var = DensityVariability(0.55, 0.5)
-    marecs = build_setup(load_scenario("marecs-a"))
+    full = build_setup(load_scenario("marecs-a"))
+    # A, B, C time the FMF loop as before issue 11 (torques off); D adds the torques
+    marecs = dataclasses.replace(full, model=dataclasses.replace(full.model, torques=None))
     propagate_ensemble(marecs.initial_state(1), marecs.model, n_revolutions=2, rng=rng)  # warm-up
+    propagate_ensemble(full.initial_state(1), full.model, n_revolutions=2, rng=rng)  # compiles the torque kernel
 
-    print("A. one satellite x 1000 revolutions, marecs-a, exponential density")
+    print("A. one satellite x 1000 revolutions, marecs-a, exponential density (FMF only)")
     with _KickClock() as clock:
         t_loop, _ = _timed(lambda: propagate_ensemble(marecs.initial_state(1), marecs.model, n_revolutions=1000,
                                                       rng=rng), rep)
@@ -155,7 +158,7 @@ def main() -> None:
     print(f"   loop per pass           {(t_loop - kick_one) * 1e3:8.1f} us  (everything but the kick)")
 
     print(f"\nB. ensemble {n} x {passes} revolutions, exponential density with variability (FMF only)")
-    model = dataclasses.replace(marecs.model, variability=var, torques=None)
+    model = dataclasses.replace(marecs.model, variability=var)
     normal = perigee_frame(marecs.elements)[2]  # lambda_p = 90 deg
     state = _with_axis(marecs, n, normal)
     with _KickClock() as clock:
@@ -178,7 +181,7 @@ def main() -> None:
 
     print(f"\nD. ensemble {n} x {passes} revolutions with all environmental torques (gravity gradient, SRP, dipole, "
           "eddy currents; IGRF-14)")
-    every = dataclasses.replace(marecs.torques, eddy_coefficient=1e3)
+    every = dataclasses.replace(full.torques, eddy_coefficient=1e3)
     torqued = dataclasses.replace(model, torques=every)
     t_fmf, _ = _timed(lambda: propagate_ensemble(state, model, n_revolutions=passes, rng=rng, record=RECORD), rep)
     t_all, _ = _timed(lambda: propagate_ensemble(state, torqued, n_revolutions=passes, rng=rng, record=RECORD), rep)
@@ -188,7 +191,7 @@ def main() -> None:
 
     print(f"\nC. ensemble {n} x {passes} revolutions, NRLMSIS 2.1 with variability (gto-ariane)")
     gto = build_setup(load_scenario("gto-ariane"))
-    gmodel = dataclasses.replace(gto.model, variability=var)
+    gmodel = dataclasses.replace(gto.model, variability=var, torques=None)
     gstate = gto.initial_state(n)
     t_msis, _ = _timed(lambda: propagate_ensemble(gstate, gmodel, n_revolutions=passes, rng=rng, record=RECORD), rep)
     m = 10_000

@@ -39,7 +39,10 @@ def _propagator_first_pass(name):
     from gtoattitude.propagator.revolutions import propagate_ensemble
 
     setup = build_setup(load_scenario(name))
-    history = propagate_ensemble(setup.initial_state(1), replace(setup.model, variability=None), n_revolutions=1,
+    # no torques: `gtoattitude kick` is the FMF kick from the scenario's initial axis, while the propagator
+    # turns the axis by the environmental torques of the arc before its first pass
+    history = propagate_ensemble(setup.initial_state(1), replace(setup.model, variability=None, torques=None),
+                                 n_revolutions=1,
                                  rng=np.random.default_rng(0), end_epoch=setup.end_epoch,
                                  record=["delta_z", "spin_axis_before", "altitude", "density"])
     return {k: v[0, 0] for k, v in history.records.items()}

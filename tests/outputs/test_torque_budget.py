@@ -21,9 +21,10 @@ def test_budget_rows_are_the_recorded_torques(single_run):
     text = summary_text(single_run)
     assert "torque budget per pass" in text
     rows = [line.split() for line in text.split("torque budget")[1].splitlines()[3:7]]
-    first = rows[0]
-    assert first[0] == "1" and first[1] == f"{np.degrees(r['delta_z_norm'][0, 0]):.6f}"
-    assert first[3] == f"{np.degrees(budget['solar_pressure'][0]):.6f}"
-    share = sum(budget[n][0] for n in list(budget)[1:]) / budget["fmf_kick"][0]
-    assert first[5] == f"{share:.3f}" and 0.1 < share < 1.0  # the others are a fraction of the kick at 200 km
-    assert first[6] == f"{r['spin_rate'][0, 0] * 60 / (2 * np.pi):.5f}"
+    assert rows[0][2:5] == ["0.000000"] * 3  # pass 1: the run starts 4 ms before its first perigee
+    second = rows[1]  # pass 2: the torques of a whole revolution
+    assert second[0] == "2" and second[1] == f"{np.degrees(r['delta_z_norm'][1, 0]):.6f}"
+    assert second[3] == f"{np.degrees(budget['solar_pressure'][1]):.6f}"
+    share = sum(budget[n][1] for n in list(budget)[1:]) / budget["fmf_kick"][1]
+    assert second[5] == f"{share:.3f}" and 0.1 < share < 1.0  # the others are a fraction of the kick at 200 km
+    assert second[6] == f"{r['spin_rate'][1, 0] * 60 / (2 * np.pi):.5f}"

@@ -22,7 +22,9 @@ SAME = dict(rtol=1e-13, atol=0)  # the same functions on (1,)-shaped instead of 
 @pytest.mark.parametrize("name", builtin_names())
 def test_first_perigee_is_the_propagators_first_pass(name):
     setup = build_setup(load_scenario(name), n_revolutions=1)
-    model = dataclasses.replace(setup.model, variability=None)
+    # no torques: the first kick is from the scenario's axis (the propagator turns it by the torques of
+    # the arc before its first pass)
+    model = dataclasses.replace(setup.model, variability=None, torques=None)
     rec = propagate_ensemble(setup.initial_state(1), model, n_revolutions=1, rng=np.random.default_rng(0),
                              end_epoch=setup.end_epoch, record=FIELDS).records
     perigee = first_perigee(setup)
