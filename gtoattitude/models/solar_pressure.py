@@ -30,16 +30,16 @@ For a body whose spin average is axisymmetric and mirror-symmetric (Box, Cylinde
 "windmill" faces) only the y0 component survives: the torque is along z x s and the axis
 precesses about the Sun line without changing the Sun aspect angle (Delta z . s = 0).
 
-Revolution integral: the Sun direction s and distance are held at their perigee values over
-the revolution (the Sun moves 0.04 deg per hour; the satellite parallax is <= 0.016 deg), the
+Revolution integral: the Sun direction s and distance are held over the arc (the caller,
+``propagator/torques.py``, takes them at its middle: the Sun moves 0.04 deg per hour; the
+satellite parallax is <= 0.016 deg), the
 body torque is then constant while lit, and the angular impulse is tau(theta_s) times
 
     W = int P(d) nu(t) dt,
 
 nu the visible fraction of the solar disc (``models.sun.shadow_function``, conical with
-penumbra), integrated over the revolution centred on the perigee by the trapezoidal rule in
-time with ``N_ORBIT_NODES`` nodes (periodic; error set by the shadow edges: < one step,
-T / N_ORBIT_NODES, per edge).
+penumbra), integrated over the arc by the midpoint rule in time with ``N_ORBIT_NODES`` nodes
+per revolution (error set by the shadow edges: < one step, T / N_ORBIT_NODES, per edge).
 
 Symbols: P (Pa), A (m^2), theta_s Sun aspect angle (rad), tau torque per unit pressure (m^3),
 W pressure impulse (N s m^-2 = Pa s), nu shadow function (-).

@@ -154,8 +154,8 @@ def torque_budget_lines(run: RunFile) -> list[str]:
         share = f"{others / budget['fmf_kick'][k]:.3f}" if budget["fmf_kick"][k] > 0 else "-"
         row = [k + 1] + [f"{np.degrees(budget[n][k]):.6f}" for n in names] + [share]
         rows.append(row + ([f"{rate[k]:.5f}"] if has_rate else []))
-    return ["torque budget per pass, |dz| in deg (median over members; torques over the revolution centred on "
-            "the pass):"] + _table(header, rows)
+    return ["torque budget per pass, |dz| in deg (median over members; torques over the arc since the previous "
+            "pass):"] + _table(header, rows)
 
 
 def summary_text(run: RunFile, *, per_pass: bool | None = None) -> str:

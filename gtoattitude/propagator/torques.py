@@ -231,11 +231,12 @@ def revolution_integrals(model: TorqueModel, osc: KeplerElements, arc=1.0) -> Re
     arc = np.broadcast_to(np.asarray(arc, dtype=float), P)
     W, s = np.zeros(P), np.zeros(P + (3,))
     if model.solar_pressure is not None:
-        sun = sun_position(osc.epoch)
-        s = sun / np.linalg.norm(sun, axis=-1, keepdims=True)
         K = int(model.n_shadow_nodes)
         M = -2.0 * np.pi * arc[..., None] * (np.arange(K) + 0.5) / K  # uniform in time over the arc
         T = 2.0 * np.pi / mean_motion(osc.a, model.mu)
+        # the Sun at the middle of the arc: its motion (0.04 deg/h) then errs only to second order
+        sun = sun_position(osc.epoch - seconds_to_timedelta(0.5 * arc * T))
+        s = sun / np.linalg.norm(sun, axis=-1, keepdims=True)
         W = pressure_impulse(_nodes(osc, M), sun, period=arc * T, shadow=model.shadow)
     if model.needs_field:
         B1, B2 = field_integrals(osc, model.field_model, model.n_field_nodes, arc=arc, mu=model.mu)

@@ -145,7 +145,7 @@ def test_all_torques_one_revolution_against_averaged_ode():
     integ = torques.revolution_integrals(model, osc)
     assert 0.0 < integ.pressure_impulse[0] < 0.999 * sp.solar_pressure(1.49e11) * 2 * half  # an eclipse occurs
     # tolerance: the 2048-node time grid puts each shadow edge within one 19-s step (5e-4 of the SRP part),
-    # the fixed axis, Sun and orbit leave ~1e-5 of the total (measured: 4.8e-5 N m s of |Delta H| = 0.36)
+    # the fixed axis, Sun and orbit leave ~1e-5 of the total (measured: 4.0e-5 N m s of |Delta H| = 0.38)
     srp = np.linalg.norm(step.delta_h["solar_pressure"])
     np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-3 * srp + 2e-5 * np.linalg.norm(expected))
 
