@@ -167,10 +167,10 @@ class PerigeeStep:
         # the axes before the pass: the array itself when everyone passes (advance then replaces it)
         before = (cur.z if go is None else cur.z.copy()) if self.keep_before else None
         kick = None
-        dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
+        dz = dh = None
         if go is None or sel.size:
             if self.torques_on:  # along the arc since the members' last perigee (or their start)
-                self.torques(cur, geo, row, sel, dz, dh)
+                dz, dh = self.torques(cur, geo, row, sel)
             rho, H_p = self.air(self.n, geo, row, sel, air)
             rho_eff = rho * self.model.density_multiplier * factor
             # at perigee: the kick, then the new state (axis, orbit after drag decay, epoch, AR(1) state)
@@ -180,40 +180,51 @@ class PerigeeStep:
             rho_eff, H_p = np.zeros(self.n), np.zeros(self.n)
         mean = cur.mean if go is None else np.where(go[:, None], cur.mean, geo.mean[row])
         rate = None if self.model.torques is None else cur.H / self.model.torques.axial_inertia
+        if dz is None:
+            dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
         return PassOutcome(go, sel, rho_eff, H_p, factor, kick, before, cur.z, cur.status, mean, cur.H, rate, dz, dh)
 
-    def torques(self, cur: Members, geo: PassGeometry, row, sel, dz, dh) -> None:
+    def torques(self, cur: Members, geo: PassGeometry, row, sel) -> tuple[np.ndarray, np.ndarray]:
         """The environmental torques over the arc before this pass on ``cur.z``, ``cur.H`` of ``sel``.
 
-        The arc runs from each member's epoch (its last perigee, or its initial epoch) to this
-        perigee.  One shared orbit: the orbit integrals once (for every pass of a precomputed
-        schedule at once); members on their own orbits: ``torques.member_integrals``.
+        Returns the budget (Delta z (N, 4, 3), Delta |H| (N, 4)), zero for members not in ``sel``.
+
+        The arc runs from each member's last perigee (a whole revolution) or, for its first pass,
+        from its initial epoch to this perigee.  One shared orbit: the orbit integrals once per
+        distinct arc (whole revolutions of a precomputed schedule for every pass at once);
+        members on their own orbits: ``torques.member_integrals``.
         """
         model = self.model.torques
         osc, epoch = geo.osculating[row], geo.epoch[row]
-        arc = arc_fraction(osc, epoch, cur.epoch if cur.epoch.shape[0] == osc.shape[0] else cur.epoch[:1],
-                           mu=self.model.mu)
+        first = arc_fraction(osc, epoch, cur.epoch if cur.epoch.shape[0] == osc.shape[0] else cur.epoch[:1],
+                             mu=self.model.mu)
+        arc = np.where(cur.passes > 0, 1.0, first)  # (N,): perigee to perigee is one revolution
         if osc.shape[0] == 1:
-            integrals = self._shared_integrals(geo, row, arc, model)
+            integrals = self._shared_integrals(geo, row, arc if isinstance(sel, slice) else arc[sel], model)
         else:
             members = np.arange(self.n)[sel]
             integrals = member_integrals(model, osc, epoch, geo.altitude[row], arc, members, self.blocks)
-        z, H = (cur.z, cur.H) if isinstance(sel, slice) else (cur.z[sel], cur.H[sel])
-        z_new, H_new, dz[sel], dh[sel] = torque_step_arrays(model, integrals, z, H)
-        if isinstance(sel, slice):
-            cur.z, cur.H = z_new, H_new
-        else:
-            cur.z[sel], cur.H[sel] = z_new, H_new
+        if isinstance(sel, slice):  # everyone: the kernel's new arrays become the state and the budget
+            cur.z, cur.H, dz, dh = torque_step_arrays(model, integrals, cur.z, cur.H)
+            return dz, dh
+        z_new, H_new, dz_sel, dh_sel = torque_step_arrays(model, integrals, cur.z[sel], cur.H[sel])
+        cur.z[sel], cur.H[sel] = z_new, H_new
+        dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
+        dz[sel], dh[sel] = dz_sel, dh_sel
+        return dz, dh
 
     def _shared_integrals(self, geo: PassGeometry, row, arc, model) -> RevolutionIntegrals:
-        """Integrals of one shared orbit's pass; whole revolutions of a schedule computed once for all rows."""
+        """Integrals of one shared orbit's pass for the members' arcs ``arc`` (one row per distinct arc,
+        taken per member when they differ); whole revolutions of a schedule computed once for all rows."""
         osc, epoch = geo.osculating[row], geo.epoch[row]
-        schedule = geo.epoch.shape[0] > 1 and isinstance(row, slice)
-        if not schedule or arc[0] < 1.0:
-            return revolution_integrals(model, _osculating(osc, epoch), arc)
-        if self._whole is None or self._whole[0] is not geo:
-            self._whole = (geo, revolution_integrals(model, _osculating(geo.osculating, geo.epoch), 1.0))
-        return self._whole[1].take(row)
+        arcs, which = np.unique(arc, return_inverse=True)
+        if arcs.size == 1 and arcs[0] == 1.0 and geo.epoch.shape[0] > 1 and isinstance(row, slice):
+            if self._whole is None or self._whole[0] is not geo:
+                self._whole = (geo, revolution_integrals(model, _osculating(geo.osculating, geo.epoch), 1.0))
+            return self._whole[1].take(row)
+        rows = np.zeros(arcs.size, dtype=np.int64)
+        integrals = revolution_integrals(model, _osculating(osc[rows], epoch[rows]), arcs)
+        return integrals if arcs.size == 1 else integrals.take(which.ravel())
 
     def who_passes(self, cur: Members, stop: np.ndarray):
         """(go, sel) of the members that make this pass; sets the status of those it stops.

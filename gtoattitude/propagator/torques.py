@@ -327,7 +327,8 @@ def member_integrals(model: TorqueModel, osc: np.ndarray, epoch, altitude, arc, 
 
     The gravity gradient's closed form per member; the shadow and field integrals (thousands of
     orbit nodes) once per random-number block (``blocks``, slices of member indices), on the
-    orbit and arc of the block's member with the median perigee altitude.  Blocks do not depend
+    orbit of the block's member with the median perigee altitude (for each distinct arc of the
+    block's members).  Blocks do not depend
     on how a run is chunked, so neither do the results; the error is of the order of the
     orbits' spread within a block relative to the orbit (e.g. 1e-3 for perigees 5 km apart).
     """
@@ -338,8 +339,10 @@ def member_integrals(model: TorqueModel, osc: np.ndarray, epoch, altitude, arc, 
             mine = members[inside]
             refs.append(mine[int(np.argsort(altitude[mine], kind="stable")[mine.size // 2])])
             rows[inside] = len(refs) - 1
-    refs = np.array(refs)
-    at_ref = revolution_integrals(model, _osculating(osc[refs], epoch[refs]), arc[refs]).take(rows)
+    # one integral per (reference orbit, arc): members of a block on their first pass and later ones differ
+    pairs, which = np.unique(np.stack([np.array(refs)[rows], arc[members]], axis=-1), axis=0, return_inverse=True)
+    ref = pairs[:, 0].astype(np.int64)
+    at_ref = revolution_integrals(model, _osculating(osc[ref], epoch[ref]), pairs[:, 1]).take(which.ravel())
     gg = gravity_gradient_matrix(_osculating(osc[members], epoch[members]), arc[members], mu=model.mu)
     return RevolutionIntegrals(gg, at_ref.sun_direction, at_ref.pressure_impulse, at_ref.field_impulse,
                                at_ref.field_gram)

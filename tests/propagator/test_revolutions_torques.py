@@ -37,7 +37,7 @@ def test_loop_equals_torque_step_then_kick(marecs):
         el = j2.propagate_mean_elements(el, (2 * np.pi - el.mean_anomaly) / m_dot).with_(mean_anomaly=0.0)
         osc = j2.mean_to_osculating(el)
         rows = np.array([[osc.a, osc.e, osc.i, osc.raan, osc.argp, 0.0]], dtype=float)
-        arc = arc_fraction(rows, el.epoch, start)
+        arc = arc_fraction(rows, el.epoch, start) if k == 0 else 1.0  # perigee to perigee: one revolution
         osc1 = KeplerElements(*rows[:, :5].T, np.zeros(1), np.atleast_1d(el.epoch))
         step = torque_step(marecs.torques, revolution_integrals(marecs.torques, osc1, arc), z, H)
         for j, name in enumerate(TORQUES):
