@@ -51,7 +51,7 @@ from ..models.magnetic import FIELD_MODELS, geomagnetic_field
 from ..models.solar_pressure import N_ORBIT_NODES, SpinAveragedTable, pressure_impulse
 from ..models.sun import sun_position
 from .orbit import (KeplerElements, eccentric_to_mean, eccentric_to_true, mean_motion, perigee_frame,
-                    seconds_to_timedelta, solve_kepler, state_vectors, true_to_eccentric)
+                    seconds_to_timedelta, solve_kepler, true_to_eccentric)
 
 TORQUES = ("gravity_gradient", "solar_pressure", "residual_dipole", "eddy_current")
 """Names of the environmental torques, in the order of the budget."""
@@ -149,11 +149,17 @@ class RevolutionIntegrals:
 
 
 def _nodes(osc: KeplerElements, mean_anomaly: np.ndarray):
-    """Positions (P, K, 3) on the osculating ellipses at mean anomalies (P, K) or (K,)."""
-    shape = np.broadcast_shapes(osc.shape + (1,), np.shape(mean_anomaly))
-    el = KeplerElements(*(np.broadcast_to(getattr(osc, f)[..., None], shape) for f in ("a", "e", "i", "raan", "argp")),
-                        np.broadcast_to(mean_anomaly, shape), np.broadcast_to(osc.epoch[..., None], shape))
-    return state_vectors(el)[0]
+    """Positions (P, K, 3) on the osculating ellipses at mean anomalies (P, K) or (K,).
+
+    r = a (cos E - e) xi_p + a sqrt(1 - e^2) sin E eta_p with the perigee frame of each row
+    (the position of ``orbit.state_vectors``, without its per-node rotation matrices: a
+    tenth of the cost; tests/propagator/test_torques.py compares the two).
+    """
+    a, e = osc.a[..., None], osc.e[..., None]
+    E = solve_kepler(mean_anomaly, e)
+    x, y = a * (np.cos(E) - e), a * np.sqrt(1.0 - e * e) * np.sin(E)
+    A = perigee_frame(osc)
+    return x[..., None] * A[..., None, 0, :] + y[..., None] * A[..., None, 1, :]
 
 
 def _arc_start(osc: KeplerElements, arc) -> tuple[np.ndarray, np.ndarray]:

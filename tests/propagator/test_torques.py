@@ -192,3 +192,9 @@ def test_gravity_gradient_arc_matrix_against_time_quadrature(arc):
     M = torques.gravity_gradient_matrix(OSC, arc)[0]
     got = (I_Z - I_T) * np.cross(M @ z, z)
     np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-8 * np.linalg.norm(expected))  # quad's tolerance
+
+
+def test_orbit_nodes_are_the_state_vector_positions():
+    M = np.linspace(-2 * np.pi, 0.0, 37)
+    el = KeplerElements(OSC.a[0], OSC.e[0], OSC.i[0], OSC.raan[0], OSC.argp[0], M, EPOCH)
+    np.testing.assert_allclose(torques._nodes(OSC, M)[0], state_vectors(el)[0], rtol=0.0, atol=1e-7)  # 0.1 um
