@@ -8,7 +8,10 @@ for all passes of one shared orbit) the step
 2. draws the density-variability factor exp(x_k) of every member (AR(1) state x_k,
    ``models/variability.py``; drawn for every member so the random streams do not depend on
    the status);
-3. takes rho_p, H_p of the atmosphere at the perigee (or the precomputed ones) times the
+3. applies the environmental torques over the arc since each member's last perigee
+   (:meth:`PerigeeStep.torques`, ``propagator/torques.py``: gravity gradient, solar pressure,
+   residual dipole, eddy currents) to ``cur.z`` and ``cur.H``;
+   takes rho_p, H_p of the atmosphere at the perigee (or the precomputed ones) times the
    scenario's multiplier and the factor (:meth:`PerigeeStep.air`);
 4. applies the at-perigee effects (:meth:`PerigeeStep.kick`, :meth:`PerigeeStep.advance`):
    the FMF kick of the spin axis (``kick.asymptotic_kick_arrays``, or the quadrature of
@@ -24,9 +27,9 @@ one that changes the spin axis or |H| along the arc between perigees (a torque) 
 ``sel``; one at perigee in :meth:`PerigeeStep.advance`.  A quantity it produces that should
 be recorded becomes a field of :class:`PassOutcome` and an entry of ``records.RECORD_FIELDS``.
 
-|H| is kept constant today: the spin-averaged torque of Eq. (43b) is along z x v, normal to z,
-so it turns H without changing its length (spin-down effects are neglected, as in the
-paper's section on FMF).
+The FMF kick keeps |H|: the spin-averaged torque of Eq. (43b) is along z x v, normal to z, so
+it turns H without changing its length.  |H| changes by the axial parts of the environmental
+torques (the eddy-current despin; docs/design/torques.md).
 """
 
 from __future__ import annotations
