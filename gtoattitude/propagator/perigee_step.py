@@ -47,7 +47,7 @@ from .orbit import KeplerElements
 from .pass_geometry import PassGeometry, atmosphere_at_perigee
 from .state import ACTIVE, EnsembleState
 from .torque_kernel import torque_step_arrays
-from .torques import TORQUES, RevolutionIntegrals, _osculating, arc_fraction, member_integrals, revolution_integrals
+from .torques import TORQUES, RevolutionIntegrals, _osculating, member_integrals, revolution_integrals
 
 
 class Members:
@@ -192,16 +192,17 @@ class PerigeeStep:
 
         Returns the budget (Delta z (N, 4, 3), Delta |H| (N, 4)), zero for members not in ``sel``.
 
-        The arc runs from each member's last perigee (a whole revolution) or, for its first pass,
-        from its initial epoch to this perigee.  One shared orbit: the orbit integrals once per
+        The arc runs from each member's epoch to this perigee: (2 pi - M) / (2 pi) revolutions, M
+        its J2 mean anomaly there (a whole revolution from the last perigee, where M = 0; part of
+        one from an initial state elsewhere on the orbit).  One shared orbit: the orbit integrals once per
         distinct arc (whole revolutions of a precomputed schedule for every pass at once);
         members on their own orbits: ``torques.member_integrals``.
         """
         model = self.model.torques
         osc, epoch = geo.osculating[row], geo.epoch[row]
-        first = arc_fraction(osc, epoch, cur.epoch if cur.epoch.shape[0] == osc.shape[0] else cur.epoch[:1],
-                             mu=self.model.mu)
-        arc = np.where(cur.passes > 0, 1.0, first)  # (N,): perigee to perigee is one revolution
+        # in mean anomaly, not elapsed time x osculating mean motion: the J2 anomalistic period is not
+        # 2 pi / n, and ~1e-3 of the revolution at the previous perigee, where the torques peak, would be lost
+        arc = np.broadcast_to(1.0 - cur.mean[:, 5] / (2.0 * np.pi), (self.n,))
         if osc.shape[0] == 1:
             integrals = self._shared_integrals(geo, row, arc if isinstance(sel, slice) else arc[sel], model)
         else:

@@ -321,12 +321,6 @@ def _osculating(osc: np.ndarray, epoch) -> KeplerElements:
                           np.broadcast_to(epoch, osc.shape[:1]))
 
 
-def arc_fraction(osc: np.ndarray, perigee_epoch, start_epoch, *, mu: float = MU_EARTH) -> np.ndarray:
-    """Revolutions (in [0, 1]) from ``start_epoch`` to the perigee, on the osculating ellipses ``osc`` (L, 6)."""
-    dt = (np.asarray(perigee_epoch, "datetime64[ns]") - np.asarray(start_epoch, "datetime64[ns]")).astype(float) * 1e-9
-    return np.clip(dt * mean_motion(osc[:, 0], mu) / (2.0 * np.pi), 0.0, 1.0)
-
-
 def member_integrals(model: TorqueModel, osc: np.ndarray, epoch, altitude, arc, members: np.ndarray,
                      blocks) -> RevolutionIntegrals:
     """Orbit parts for ``members`` on their own orbits (rows ``members`` of ``osc``, ``epoch``, ...), (m, ...).

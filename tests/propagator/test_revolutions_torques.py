@@ -10,7 +10,7 @@ from gtoattitude.propagator.kick import kick_from_coefficients
 from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, perigee_position
 from gtoattitude.propagator.revolutions import propagate_ensemble
 from gtoattitude.propagator.state import ACTIVE, END_EPOCH, REENTERED, EnsembleState
-from gtoattitude.propagator.torques import TORQUES, arc_fraction, revolution_integrals, torque_step
+from gtoattitude.propagator.torques import TORQUES, revolution_integrals, torque_step
 from gtoattitude.models.earth import geodetic_from_eci
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario
@@ -31,13 +31,13 @@ def test_loop_equals_torque_step_then_kick(marecs):
     model, el = marecs.model, marecs.elements
     hist = propagate_ensemble(marecs.initial_state(1), model, n_revolutions=3, rng=np.random.default_rng(0))
     z, H = marecs.spin_axis[None], np.array([marecs.angular_momentum])
-    start = el.epoch
+    m0 = el.mean_anomaly
     for k in range(3):
         m_dot = j2.secular_rates(el.a, el.e, el.i)[2]
         el = j2.propagate_mean_elements(el, (2 * np.pi - el.mean_anomaly) / m_dot).with_(mean_anomaly=0.0)
         osc = j2.mean_to_osculating(el)
         rows = np.array([[osc.a, osc.e, osc.i, osc.raan, osc.argp, 0.0]], dtype=float)
-        arc = arc_fraction(rows, el.epoch, start) if k == 0 else 1.0  # perigee to perigee: one revolution
+        arc = (2 * np.pi - m0) / (2 * np.pi)  # from the mean anomaly m0 at the start of the arc
         osc1 = KeplerElements(*rows[:, :5].T, np.zeros(1), np.atleast_1d(el.epoch))
         step = torque_step(marecs.torques, revolution_integrals(marecs.torques, osc1, arc), z, H)
         for j, name in enumerate(TORQUES):
@@ -47,7 +47,7 @@ def test_loop_equals_torque_step_then_kick(marecs):
         rho, H_p = model.atmosphere.density_and_scale_height(alt, latitude=lat, longitude=lon, epoch=el.epoch)
         kick = kick_from_coefficients(model.coefficients, a=osc.a, e=osc.e, perigee_frame=perigee_frame(osc),
                                       rho_p=rho, H_p=H_p, spin_axis=z[0], angular_momentum=H[0])
-        z, start = kick.spin_axis_new[None], el.epoch
+        z, m0 = kick.spin_axis_new[None], 0.0
         np.testing.assert_allclose(hist["spin_axis_after"][k], z, rtol=0.0, atol=1e-13)  # kick rtol 1e-12 x |dz|
         np.testing.assert_allclose(hist["angular_momentum"][k], H, rtol=1e-13)
         np.testing.assert_allclose(hist["spin_rate"][k], H / 352.7, rtol=1e-13)  # Table 3: I_z = 352.7 kg m^2
