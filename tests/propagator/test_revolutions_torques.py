@@ -18,10 +18,12 @@ from gtoattitude.scenarios.loader import load_scenario
 
 @pytest.fixture(scope="module")
 def marecs():
-    # all four torques, the cheap dipole field (the IGRF path is tested in test_torques.py)
+    # all four torques, the cheap dipole field (the IGRF path is tested in test_torques.py); J2 alone for the
+    # orbit (the pass-by-pass reference below moves the mean elements with j2.propagate_mean_elements)
     setup = build_setup(load_scenario("marecs-a"))
     torques = dataclasses.replace(setup.torques, eddy_coefficient=2e3, field_model="dipole")
-    return dataclasses.replace(setup, model=dataclasses.replace(setup.model, torques=torques), torques=torques)
+    model = dataclasses.replace(setup.model, torques=torques, luni_solar=False)
+    return dataclasses.replace(setup, model=model, torques=torques)
 
 
 def test_loop_equals_torque_step_then_kick(marecs):
@@ -33,7 +35,7 @@ def test_loop_equals_torque_step_then_kick(marecs):
     z, H = marecs.spin_axis[None], np.array([marecs.angular_momentum])
     m0 = el.mean_anomaly
     for k in range(3):
-        m_dot = j2.secular_rates(el.a, el.e, el.i)[2]
+        m_dot = j2.mean_anomaly_rate(el)
         el = j2.propagate_mean_elements(el, (2 * np.pi - el.mean_anomaly) / m_dot).with_(mean_anomaly=0.0)
         osc = j2.mean_to_osculating(el)
         rows = np.array([[osc.a, osc.e, osc.i, osc.raan, osc.argp, 0.0]], dtype=float)
