@@ -16,6 +16,7 @@ from .._validation import choice, in_range, positive
 from ..constants import MU_EARTH
 from ..models.generic_torque import TorqueCoefficients
 from ..models.variability import DensityVariability
+from .torques import TorqueModel
 
 KICK_METHODS = ("asymptotic", "quadrature")
 DRAG_METHODS = ("king-hele", "quadrature")
@@ -60,6 +61,9 @@ class PropagationModel:
         True (default): the atmosphere rotates with the Earth (``co_rotation.EARTH_ROTATION``);
         the kick takes the flow relative to the air and the drag decay King-Hele's factor F
         (``drag_decay.king_hele_rotation_factor``).  False: a non-rotating atmosphere (the paper).
+    torques : TorqueModel or None
+        Environmental torques over the arc before each pass (``propagator/torques.py``);
+        None for none (and no ``spin_rate`` record).
     """
 
     coefficients: TorqueCoefficients
@@ -75,6 +79,7 @@ class PropagationModel:
     mu: float = MU_EARTH
     luni_solar: bool = False
     co_rotation: bool = True
+    torques: TorqueModel | None = None
 
     def __post_init__(self):
         if not isinstance(self.coefficients, TorqueCoefficients):
@@ -96,6 +101,8 @@ class PropagationModel:
         if self.ballistic_coefficient is not None:
             object.__setattr__(self, "ballistic_coefficient",
                                positive("ballistic_coefficient", self.ballistic_coefficient, unit="m^2/kg"))
+        if self.torques is not None and not isinstance(self.torques, TorqueModel):
+            raise ValueError(f"torques must be a TorqueModel or None, got {type(self.torques).__name__}")
 
 
 def check_member_arrays(model: PropagationModel, n: int) -> None:

@@ -8,7 +8,10 @@ for all passes of one shared orbit) the step
 2. draws the density-variability factor exp(x_k) of every member (AR(1) state x_k,
    ``models/variability.py``; drawn for every member so the random streams do not depend on
    the status);
-3. takes rho_p, H_p of the atmosphere at the perigee (or the precomputed ones) times the
+3. applies the environmental torques over the arc since each member's last perigee
+   (:meth:`PerigeeStep.torques`, ``propagator/torques.py``: gravity gradient, solar pressure,
+   residual dipole, eddy currents) to ``cur.z`` and ``cur.H``;
+   takes rho_p, H_p of the atmosphere at the perigee (or the precomputed ones) times the
    scenario's multiplier and the factor (:meth:`PerigeeStep.air`);
 4. applies the at-perigee effects (:meth:`PerigeeStep.kick`, :meth:`PerigeeStep.advance`):
    the FMF kick of the spin axis (``kick.asymptotic_kick_arrays``, or the quadrature of
@@ -25,9 +28,9 @@ one that changes the spin axis or |H| along the arc between perigees (a torque) 
 ``sel``; one at perigee in :meth:`PerigeeStep.advance`.  A quantity it produces that should
 be recorded becomes a field of :class:`PassOutcome` and an entry of ``records.RECORD_FIELDS``.
 
-|H| is kept constant today: the spin-averaged torque of Eq. (43b) is along z x v, normal to z,
-so it turns H without changing its length (spin-down effects are neglected, as in the
-paper's section on FMF).
+The FMF kick keeps |H|: the spin-averaged torque of Eq. (43b) is along z x v, normal to z, so
+it turns H without changing its length.  |H| changes by the axial parts of the environmental
+torques (the eddy-current despin; docs/design/torques.md).
 """
 
 from __future__ import annotations
@@ -45,6 +48,8 @@ from .model import PropagationModel
 from .orbit import KeplerElements
 from .pass_geometry import PassGeometry, atmosphere_at_perigee
 from .state import ACTIVE, EnsembleState
+from .torque_kernel import torque_step_arrays
+from .torques import TORQUES, RevolutionIntegrals, _osculating, member_integrals, revolution_integrals
 
 
 class Members:
@@ -120,6 +125,14 @@ class PassOutcome(NamedTuple):
     mean_elements: np.ndarray
     """(1 or N, 6) mean elements after the pass: at this perigee, after its drag decay; for members
     that did not make it, those of the perigee they missed (possibly the loop's own array)."""
+    angular_momentum: np.ndarray
+    """(N,) N m s, |H| after the pass (the loop's own array)."""
+    spin_rate: np.ndarray | None
+    """(N,) rad/s, |H| / I_z (None without ``model.torques``)."""
+    torque_delta_z: np.ndarray
+    """(N, 4, 3) Delta z of each torque of ``torques.TORQUES`` over the arc before the pass (0: off, or no pass)."""
+    torque_delta_h: np.ndarray
+    """(N, 4) N m s, change of |H| by each torque over that arc."""
 
 
 class PerigeeStep:
@@ -144,6 +157,8 @@ class PerigeeStep:
         # (C0, C1, C2, C3) of both face sets as (1, 4) tables when shared, else (N, 4)
         self.C_upper, self.C_lower = (_coefficient_table(c, self.n) for c in (model.coefficients.upper,
                                                                               model.coefficients.lower))
+        self.torques_on = model.torques is not None and bool(model.torques.enabled)
+        self._whole = None  # (geometry, integrals of its rows over whole revolutions): the shared schedule
 
     def __call__(self, cur: Members, geo: PassGeometry, row=slice(None), air=None) -> PassOutcome:
         """Pass of the members ``cur`` at ``geo[row]`` (leading size 1: one shared orbit, or N).
@@ -157,8 +172,10 @@ class PerigeeStep:
         # the axes before the pass: the array itself when everyone passes (advance then replaces it)
         before = (cur.z if go is None else cur.z.copy()) if self.keep_before else None
         kick = None
+        dz = dh = None
         if go is None or sel.size:
-            # (an effect on cur.z / cur.H of the members sel along the arc since their last perigee goes here)
+            if self.torques_on:  # along the arc since the members' last perigee (or their start)
+                dz, dh = self.torques(cur, geo, row, sel)
             rho, H_p = self.air(self.n, geo, row, sel, air)
             rho_eff = rho * self.model.density_multiplier * factor
             # at perigee: the kick, then the new state (axis, orbit after drag decay, epoch, AR(1) state)
@@ -167,7 +184,53 @@ class PerigeeStep:
         else:
             rho_eff, H_p = np.zeros(self.n), np.zeros(self.n)
         mean = cur.mean if go is None else np.where(go[:, None], cur.mean, geo.mean[row])
-        return PassOutcome(go, sel, rho_eff, H_p, factor, kick, before, cur.z, cur.status, mean)
+        rate = None if self.model.torques is None else cur.H / self.model.torques.axial_inertia
+        if dz is None:
+            dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
+        return PassOutcome(go, sel, rho_eff, H_p, factor, kick, before, cur.z, cur.status, mean, cur.H, rate, dz, dh)
+
+    def torques(self, cur: Members, geo: PassGeometry, row, sel) -> tuple[np.ndarray, np.ndarray]:
+        """The environmental torques over the arc before this pass on ``cur.z``, ``cur.H`` of ``sel``.
+
+        Returns the budget (Delta z (N, 4, 3), Delta |H| (N, 4)), zero for members not in ``sel``.
+
+        The arc runs from each member's epoch to this perigee: (2 pi - M) / (2 pi) revolutions, M
+        its J2 mean anomaly there (a whole revolution from the last perigee, where M = 0; part of
+        one from an initial state elsewhere on the orbit).  One shared orbit: the orbit integrals once per
+        distinct arc (whole revolutions of a precomputed schedule for every pass at once);
+        members on their own orbits: ``torques.member_integrals``.
+        """
+        model = self.model.torques
+        osc, epoch = geo.osculating[row], geo.epoch[row]
+        # in mean anomaly, not elapsed time x osculating mean motion: the J2 anomalistic period is not
+        # 2 pi / n, and ~1e-3 of the revolution at the previous perigee, where the torques peak, would be lost
+        arc = np.broadcast_to(1.0 - cur.mean[:, 5] / (2.0 * np.pi), (self.n,))
+        if osc.shape[0] == 1:
+            integrals = self._shared_integrals(geo, row, arc if isinstance(sel, slice) else arc[sel], model)
+        else:
+            members = np.arange(self.n)[sel]
+            integrals = member_integrals(model, osc, epoch, geo.altitude[row], arc, members, self.blocks)
+        if isinstance(sel, slice):  # everyone: the kernel's new arrays become the state and the budget
+            cur.z, cur.H, dz, dh = torque_step_arrays(model, integrals, cur.z, cur.H)
+            return dz, dh
+        z_new, H_new, dz_sel, dh_sel = torque_step_arrays(model, integrals, cur.z[sel], cur.H[sel])
+        cur.z[sel], cur.H[sel] = z_new, H_new
+        dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
+        dz[sel], dh[sel] = dz_sel, dh_sel
+        return dz, dh
+
+    def _shared_integrals(self, geo: PassGeometry, row, arc, model) -> RevolutionIntegrals:
+        """Integrals of one shared orbit's pass for the members' arcs ``arc`` (one row per distinct arc,
+        taken per member when they differ); whole revolutions of a schedule computed once for all rows."""
+        osc, epoch = geo.osculating[row], geo.epoch[row]
+        arcs, which = np.unique(arc, return_inverse=True)
+        if arcs.size == 1 and arcs[0] == 1.0 and geo.epoch.shape[0] > 1 and isinstance(row, slice):
+            if self._whole is None or self._whole[0] is not geo:
+                self._whole = (geo, revolution_integrals(model, _osculating(geo.osculating, geo.epoch), 1.0))
+            return self._whole[1].take(row)
+        rows = np.zeros(arcs.size, dtype=np.int64)
+        integrals = revolution_integrals(model, _osculating(osc[rows], epoch[rows]), arcs)
+        return integrals if arcs.size == 1 else integrals.take(which.ravel())
 
     def who_passes(self, cur: Members, stop: np.ndarray):
         """(go, sel) of the members that make this pass; sets the status of those it stops.
