@@ -30,7 +30,7 @@ sigma_deg = 0.02
 """
 
 EXPECTED_PLOTS = {
-    "run": {"ra_dec", "delta_z", "drift", "perigee_altitude", "sun_aspect", "density"},
+    "run": {"ra_dec", "delta_z", "drift", "perigee_altitude", "sun_aspect", "density", "torque_budget"},
     "filter": {f"{m}-{k}" for m in ("ekf", "ukf") for k in ("axis-error", "residuals", "nees", "scale-factor")},
     "montecarlo": {"mc_scatter", "mc_dz"},
     "plan": {"plan_scatter", "plan_dz", "plan_sensitivity"},
