@@ -80,6 +80,34 @@ def _open_partial(partial, args):
     return None
 
 
+def _scenario_manoeuvre(scenario, n_revolutions: int) -> tuple:
+    """``(manoeuvre, attrs)``: the scenario's ``[[manoeuvre]]`` for ``propagate_chunks`` and its root attributes.
+
+    ``(None, {})`` without one.  The sequence is the nominal one of ``plan``/``montecarlo``
+    (``montecarlo.operations.nominal_manoeuvre``).
+    """
+    import numpy as np
+
+    from ..montecarlo.operations import nominal_manoeuvre
+    from ..models.vectors import radec_from_unit
+
+    tables = scenario.values.get("manoeuvre")
+    if not tables:
+        return None, {}
+    apogee = tables[0]["apogee"]
+    if apogee >= n_revolutions:
+        raise ValueError(f"{scenario.where('manoeuvre.apogee')}: apogee {apogee} lies at or beyond the end of the "
+                         f"run (revolutions = {n_revolutions}); the manoeuvre needs revolutions >= {apogee + 1}")
+    mplan, move = nominal_manoeuvre(scenario)
+    seq = mplan.sequence
+    ra, dec = radec_from_unit(seq.axes[-1])
+    attrs = {"manoeuvre_apogee": int(apogee), "manoeuvre_path": seq.path, "manoeuvre_n_pulses": int(seq.n_pulses),
+             "manoeuvre_delta_z_deg": float(np.degrees(seq.length)),
+             "manoeuvre_end_ra_deg": float(np.degrees(ra)), "manoeuvre_end_dec_deg": float(np.degrees(dec)),
+             "manoeuvre_epoch": str(np.datetime_as_string(mplan.epoch, unit="ms"))}
+    return (int(apogee), move), attrs
+
+
 def run(args: argparse.Namespace) -> int:
     """Validate everything, propagate (checkpointing chunks), write atomically; returns the exit code."""
     import numpy as np
@@ -102,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     setup = build_setup(scenario, n_revolutions=args.revolutions)
     for message in setup.warnings:  # e.g. a minor-axis spinner's flat-spin risk
         print(f"gtoattitude propagate: warning: {message}", file=sys.stderr)
+    manoeuvre, manoeuvre_attrs = _scenario_manoeuvre(scenario, setup.n_revolutions)
     if args.seed is not None:
         seed = args.seed
     elif found is not None:
@@ -122,13 +151,13 @@ def run(args: argparse.Namespace) -> int:
         with _progress_bar(setup.n_revolutions * n_chunks, scenario.name, quiet=args.quiet) as update:
             update(setup.n_revolutions * len(parts))
             for history in propagate_chunks(setup, n_members=args.samples, seed=seed, chunk_members=chunk,
-                                            progress=update, first_chunk=len(parts)):
+                                            progress=update, first_chunk=len(parts), manoeuvre=manoeuvre):
                 parts.append(RunArrays.from_history(history))
                 if checkpoint:
                     checkpoint = append_chunk(checkpoint, parts[-1])
         run_arrays = RunArrays.concatenate(parts)
         write_run(output, run_arrays, scenario_text=scenario.text, scenario_name=scenario.name,
-                  scenario_source=scenario.source, seed=seed, overwrite=args.overwrite)
+                  scenario_source=scenario.source, seed=seed, overwrite=args.overwrite, extra_attrs=manoeuvre_attrs)
     except KeyboardInterrupt:
         if not checkpoint:
             raise
@@ -137,6 +166,9 @@ def run(args: argparse.Namespace) -> int:
         return 130
     partial.unlink(missing_ok=True)  # done (with --overwrite, also a stale one of a one-chunk run)
     if not args.quiet:
+        if manoeuvre:
+            print(f"applied the [[manoeuvre]] at apogee {manoeuvre[0]}: {manoeuvre_attrs['manoeuvre_n_pulses']} "
+                  f"pulses, {manoeuvre_attrs['manoeuvre_delta_z_deg']:.4f} deg planned")
         print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
               f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
               "for the numbers")

@@ -25,6 +25,7 @@ import numpy as np
 from ..outputs.montecarlo_hdf5 import read_datasets
 from ..models.sun import in_eclipse, sun_direction_from_satellite
 from ..propagator.amf_targeting import AmfBurn, amf_burn, burn_outcome
+from ..propagator.reorientation import pulse_ends
 from ..propagator.state import ACTIVE
 from ..scenarios.build import RPM
 from ..scenarios.loader import parse_scenario
@@ -33,7 +34,7 @@ from .handoff import estimate_from_filter_file, problem_from_estimate
 from .manoeuvre import ManoeuvrePlan, parse_manoeuvres, plan_firing_with_manoeuvre, plan_manoeuvre, prebiased_manoeuvre
 from ..models.vectors import unit_from_radec
 from .planning import FiringPlan, attitude_statistics, plan_firing, pointing_cone
-from .propagation import DISPERSIONS_MARKER
+from .propagation import DISPERSIONS_MARKER, ScenarioEnsembleModel
 
 QUANTILES = (0.5, 0.9, 0.99)
 
@@ -335,7 +336,39 @@ def with_scenario_manoeuvre(problem, firing_table: dict):
     if not firing_table:
         raise ValueError(f"scenario {model.label}: a [[manoeuvre]] needs the [firing] table its target is "
                          "pre-biased for")
-    apogee, firing_axis = firing_target(model, firing_table)
-    _, mplan = prebiased_manoeuvre(model.with_revolutions(apogee), events[0], firing_axis)
+    mplan = _prebiased_for_firing(model, events[0], firing_table)
     after = model.after_passes(events[0].apogee).with_initial_axis(mplan.target)
     return dataclasses.replace(problem, model=dataclasses.replace(mplan.model, after=after))
+
+
+def _prebiased_for_firing(model, event, firing_table: dict) -> ManoeuvrePlan:
+    """The manoeuvre of ``event`` planned to the pre-bias for the ``[firing]`` target (as in ``plan``)."""
+    apogee, firing_axis = firing_target(model, firing_table)
+    return prebiased_manoeuvre(model.with_revolutions(apogee), event, firing_axis)[1]
+
+
+def nominal_manoeuvre(scenario) -> tuple[ManoeuvrePlan, object] | None:
+    """The scenario's ``[[manoeuvre]]`` as ``gtoattitude propagate`` flies it, or None without one.
+
+    The sequence is the one ``plan`` and ``montecarlo`` fly (planned from the nominal axis at the
+    manoeuvre apogee to the pre-bias for the ``[firing]`` target), executed without errors.
+
+    Returns
+    -------
+    (ManoeuvrePlan, callable) or None
+        The plan and ``move(axes)``: the axes (N, 3) after the planned open-loop pulses (the
+        same firing phases from the Sun pulse and the same precession per pulse for every
+        member, ``reorientation.pulse_ends``).
+    """
+    model = ScenarioEnsembleModel.from_scenario(scenario)
+    events = scenario_manoeuvres(model)
+    if not events:
+        return None
+    mplan = _prebiased_for_firing(model, events[0], scenario.values["firing"])
+    seq, sun = mplan.sequence, mplan.model.sun
+
+    def move(axes: np.ndarray) -> np.ndarray:
+        phases = np.broadcast_to(seq.phases, (len(axes), seq.n_pulses))
+        return pulse_ends(axes, sun, phases, seq.delta)
+
+    return mplan, move

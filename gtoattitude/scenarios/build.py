@@ -32,7 +32,7 @@ from ..models.vectors import unit_from_radec
 from ..propagator import j2, luni_solar
 from ..propagator.orbit import KeplerElements
 from ..propagator.revolutions import History, PropagationModel, propagate_ensemble
-from ..propagator.state import EnsembleState
+from ..propagator.state import ACTIVE, EnsembleState
 from ..propagator.torques import TorqueModel
 from .loader import Scenario, builtin_data_path, locate_keys
 from .orbit_state import StateVector, osculating_elements, read_opm
@@ -321,6 +321,7 @@ def propagate_chunks(
     progress: Callable[[int], object] | None = None,
     record: Sequence[str] | None = None,
     first_chunk: int = 0,
+    manoeuvre: tuple[int, Callable[[np.ndarray], np.ndarray]] | None = None,
 ) -> Iterator[History]:
     """Propagate ``n_members`` identical copies of the scenario's satellite, one chunk at a time.
 
@@ -330,20 +331,43 @@ def propagate_chunks(
     so a run can skip its first ``first_chunk`` chunks (already computed) and resume.
     Yields the :class:`History` of each chunk in member order; ``progress(1)`` is called
     once per pass of every chunk.
+
+    ``manoeuvre = (apogee, move)`` reorients the axes at the apogee after ``apogee`` passes
+    (``0 < apogee < setup.n_revolutions``): each chunk is propagated to that apogee, its
+    axes (N, 3) become ``move(axes)`` (for the members still active), and the run continues from that state with the same
+    generators (the AR(1) state carries over, ``propagate_ensemble``), so the results still
+    do not depend on the chunking.
     """
     if isinstance(n_members, bool) or not isinstance(n_members, (int, np.integer)) or n_members < 1:
         raise ValueError(f"n_members (--samples) must be an integer >= 1, got {n_members!r}")
     chunk = n_members if chunk_members is None else int(chunk_members)
     if chunk < n_members and chunk % BLOCK_MEMBERS:
         raise ValueError(f"chunk_members must be a multiple of {BLOCK_MEMBERS}, got {chunk}")
+    stages = [setup.n_revolutions]
+    if manoeuvre is not None:
+        apogee, move = manoeuvre
+        if not 0 < apogee < setup.n_revolutions:
+            raise ValueError(f"[[manoeuvre]].apogee = {apogee} must lie within the run's revolutions "
+                             f"(1 to {setup.n_revolutions - 1} for {setup.n_revolutions} passes)")
+        stages = [apogee, setup.n_revolutions - apogee]
     generators = block_generators(seed, n_members)
     state = setup.initial_state(n_members)
     for start in range(first_chunk * chunk, n_members, chunk):
         stop = min(start + chunk, n_members)
         gens = generators[start // BLOCK_MEMBERS: -(-stop // BLOCK_MEMBERS)]
-        yield propagate_ensemble(state[start:stop], setup.model, n_revolutions=setup.n_revolutions, rng=gens,
-                                 end_epoch=setup.end_epoch, progress=progress, record=record,
-                                 rng_block=BLOCK_MEMBERS)
+        parts, current = [], state[start:stop]
+        for k, n_passes in enumerate(stages):
+            if k:  # the manoeuvre at the apogee between the stages, by the members still flying
+                flying = (current.status == ACTIVE)[:, None]
+                current = dataclasses.replace(current, spin_axis=np.where(flying, move(current.spin_axis),
+                                                                          current.spin_axis))
+            parts.append(propagate_ensemble(current, setup.model, n_revolutions=n_passes, rng=gens,
+                                            end_epoch=setup.end_epoch, progress=progress, record=record,
+                                            rng_block=BLOCK_MEMBERS))
+            current = parts[-1].final
+        yield parts[0] if len(parts) == 1 else History(
+            {k: np.concatenate([p.records[k] for p in parts]) for k in parts[0].records}, parts[0].initial,
+            parts[-1].final)
 
 
 def run_scenario(
@@ -354,10 +378,11 @@ def run_scenario(
     chunk_members: int | None = None,
     progress: Callable[[int], object] | None = None,
     record: Sequence[str] | None = None,
+    manoeuvre: tuple[int, Callable[[np.ndarray], np.ndarray]] | None = None,
 ) -> History:
     """All chunks of :func:`propagate_chunks` as one :class:`History` (same parameters)."""
     parts = list(propagate_chunks(setup, n_members=n_members, seed=seed, chunk_members=chunk_members,
-                                  progress=progress, record=record))
+                                  progress=progress, record=record, manoeuvre=manoeuvre))
     if len(parts) == 1:
         return parts[0]
     records = {k: np.concatenate([p.records[k] for p in parts], axis=1) for k in parts[0].records}

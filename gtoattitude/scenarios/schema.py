@@ -627,7 +627,7 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
     Section(
         "manoeuvre",
         "A reorientation of the spin axis by axial-thruster pulses at an apogee before the firing "
-        "(montecarlo/manoeuvre.py, docs/design/firing-chain.md); used by `plan`, `manoeuvre` and `montecarlo`. "
+        "(montecarlo/manoeuvre.py, docs/design/firing-chain.md); used by `plan`, `manoeuvre`, `montecarlo` and `propagate` (nominal pulses). "
         "At most one.",
         (
             Key("apogee", "int", "Apogee of the manoeuvre: after this many perigee passes.", REQUIRED, "-", 1,
