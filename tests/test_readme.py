@@ -36,4 +36,4 @@ def test_the_plot_table_names_the_files_plot_writes():
 
     section = README.split("## Result files, summaries and plots", 1)[1].split("\n## ", 1)[0]
     named = set(re.findall(r"`([a-z_]+)\.png`", section))
-    assert named == set(PLOT_NAMES)  # the propagate rows list exactly the six figures of a run file
+    assert named == set(PLOT_NAMES)  # the propagate rows list exactly the figures of a run file
