@@ -11,8 +11,6 @@ ccsds-ndm is imported only here.
 from __future__ import annotations
 
 import datetime as _dt
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from .. import __version__
 from ..estimation.tangent_plane import tangent_basis
 from ..models.vectors import radec_from_unit
-from .hdf5 import default_file_mode
+from .hdf5 import write_text_atomic
 
 
 def body_rotation(axis) -> np.ndarray:
@@ -77,14 +75,4 @@ def write_target_apm(path, axis, *, epoch, object_name: str, object_id: str = "U
             ))),
     )
     text = NdmXmlIo().to_string(message)
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, text)

@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import base64
 import html
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .hdf5 import default_file_mode
+from .hdf5 import write_text_atomic
 
 #: Check marks of a row: status -> (text, CSS class).
 CHECKS = {"ok": ("OK", "ok"), "violated": ("VIOLATED", "bad"), "": ("", "")}
@@ -88,14 +86,4 @@ def render(sheet: Sheet) -> str:
 
 def write_sheet(path, sheet: Sheet) -> Path:
     """Write the page to ``path`` atomically."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(render(sheet))
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text_atomic(path, render(sheet))

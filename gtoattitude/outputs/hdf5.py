@@ -106,6 +106,21 @@ def default_file_mode() -> int:
     return 0o666 & ~umask
 
 
+def write_text_atomic(path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` through a temporary file and a rename: never half-written."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(tmp, default_file_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
 def _chunks(shape: tuple[int, ...], per_pass: bool) -> tuple[int, ...]:
     """(passes, members, ...) chunked as (256, 4096, all); state arrays (members, ...) as (4096, all)."""
     if not per_pass:
