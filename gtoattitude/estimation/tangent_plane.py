@@ -23,6 +23,8 @@ Symbols: z unit vector (3,), B tangent basis (3, 2), d tangent coordinates (2,) 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 POLE_SWITCH = 0.98
@@ -60,11 +62,26 @@ def tangent_basis(z) -> np.ndarray:
      [0. 0. 1.]]
     """
     z = np.asarray(z, dtype=float)
+    if z.shape == (3,):
+        return _tangent_basis_one(z)
     helper = np.where((np.abs(z[..., 2]) < POLE_SWITCH)[..., None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
     e1 = _cross(helper, z)
     e1 /= np.sqrt(np.sum(e1 * e1, axis=-1, keepdims=True))
     e2 = _cross(z, e1)
     return np.stack([e1, e2], axis=-1)
+
+
+def _tangent_basis_one(z: np.ndarray) -> np.ndarray:
+    """:func:`tangent_basis` of one unit vector (3,) in scalar arithmetic (the filters' per-step path;
+    the stacked numpy version costs ~80 us per call on one vector)."""
+    z0, z1, z2 = float(z[0]), float(z[1]), float(z[2])
+    if abs(z2) < POLE_SWITCH:  # helper Z: e_1 = Z x z
+        a0, a1, a2 = -z1, z0, 0.0
+    else:  # helper X: e_1 = X x z
+        a0, a1, a2 = 0.0, -z2, z1
+    norm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    a0, a1, a2 = a0 / norm, a1 / norm, a2 / norm
+    return np.array([[a0, z1 * a2 - z2 * a1], [a1, z2 * a0 - z0 * a2], [a2, z0 * a1 - z1 * a0]])
 
 
 def exp_map(z_ref, basis, d) -> np.ndarray:
@@ -84,6 +101,12 @@ def exp_map(z_ref, basis, d) -> np.ndarray:
     d = np.asarray(d, dtype=float)
     if d.ndim == 1 and not d.any():
         return np.array(z_ref, dtype=float)  # at d = 0: z_ref (the filters' usual point)
+    if d.shape == (2,) and np.shape(z_ref) == (3,) and np.shape(basis) == (3, 2):  # one point (filters' path)
+        v = np.asarray(basis, dtype=float) @ d
+        r = math.sqrt(float(v @ v))
+        if r == 0.0:  # d underflows in B d
+            return np.array(z_ref, dtype=float)
+        return math.cos(r) * np.asarray(z_ref, dtype=float) + (math.sin(r) / r) * v
     v = np.einsum("...ij,...j->...i", basis, d)
     r = np.linalg.norm(v, axis=-1, keepdims=True)
     # sin(r)/r = sinc(r/pi), regular at r = 0
@@ -133,6 +156,8 @@ def exp_map_jacobian(z_ref, basis, d) -> np.ndarray:
     d = np.asarray(d, dtype=float)
     if d.ndim == 1 and not d.any():
         return np.array(basis, dtype=float)  # at d = 0: B (the filters' usual linearisation point)
+    if d.shape == (2,) and z_ref.shape == (3,) and np.shape(basis) == (3, 2):  # one point (filters' path)
+        return _exp_map_jacobian_one(z_ref, np.asarray(basis, dtype=float), d)
     v = np.einsum("...ij,...j->...i", basis, d)
     r = np.linalg.norm(v, axis=-1)
     safe = np.where(r > 0.0, r, 1.0)
@@ -143,6 +168,18 @@ def exp_map_jacobian(z_ref, basis, d) -> np.ndarray:
     dz_dv = (-np.sin(r)[..., None, None] * z_ref[..., :, None] * vh[..., None, :]
              + sinc * (eye - outer) + np.cos(r)[..., None, None] * outer)
     return dz_dv @ basis
+
+
+def _exp_map_jacobian_one(z_ref: np.ndarray, basis: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """:func:`exp_map_jacobian` at one nonzero d (2,), rearranged for a single point:
+    dz/dd = (sin r / r) B + [(cos r - sin r / r) v^ - sin r z_ref] (v^T B)."""
+    v = basis @ d
+    r = math.sqrt(float(v @ v))
+    if r == 0.0:
+        return basis.copy()
+    vh = v / r
+    sin_r, cos_r = math.sin(r), math.cos(r)
+    return (sin_r / r) * basis + np.outer((cos_r - sin_r / r) * vh - sin_r * z_ref, vh @ basis)
 
 
 def log_map_jacobian(z_ref, basis, w) -> np.ndarray:

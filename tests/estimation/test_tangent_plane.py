@@ -96,3 +96,17 @@ def test_recenter_moves_point_to_origin():
     np.testing.assert_allclose(J, J_cc, atol=1e-14)
     # for a small step the reset Jacobian is a rotation (bases nearly parallel) to O(|d|^2)
     np.testing.assert_allclose(J.T @ J, np.eye(2), atol=5 * np.dot(d, d))
+
+
+ROUNDING = 1e-15  # the single-point paths reorder the same floating-point operations
+
+
+@settings(max_examples=100, deadline=None)
+@given(unit, small)
+def test_single_point_paths_match_stacked(z, d):
+    # one vector takes scalar arithmetic (the filters' per-step path); a stack of one, the vectorised path
+    B = tangent_basis(z)
+    np.testing.assert_allclose(B, tangent_basis(z[None])[0], atol=ROUNDING)
+    np.testing.assert_allclose(exp_map(z, B, d), exp_map(z[None], B[None], d[None])[0], atol=ROUNDING)
+    np.testing.assert_allclose(exp_map_jacobian(z, B, d), exp_map_jacobian(z[None], B[None], d[None])[0],
+                               atol=4 * ROUNDING)
