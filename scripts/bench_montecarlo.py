@@ -134,7 +134,7 @@ def bench_plan(samples: int) -> None:
         t_plan = time.perf_counter() - start
     verdict = "meets" if t_plan <= 10.0 else "misses"
     print(f"plain Monte Carlo : {samples} samples x 3 rev in {t_base:6.2f} s  (baseline)")
-    print(f"plan (issue 13)   : {samples} samples, manoeuvre of {plan.manoeuvre.sequence.n_pulses} dispersed pulses, "
+    print(f"plan (issue 13)   : {samples} samples, manoeuvre of {plan.manoeuvres[-1].sequence.n_pulses} dispersed pulses, "
           f"AMF, {len(plan.sensitivity)} Monte Carlo + {0 if plan.burn is None else 3} burn budget terms in "
           f"{t_plan:6.2f} s  ({t_plan / t_base:.2f} x baseline): "
           f"{verdict} the 10 s target")

@@ -80,32 +80,36 @@ def _open_partial(partial, args):
     return None
 
 
-def _scenario_manoeuvre(scenario, n_revolutions: int) -> tuple:
-    """``(manoeuvre, attrs)``: the scenario's ``[[manoeuvre]]`` for ``propagate_chunks`` and its root attributes.
+def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
+    """``(manoeuvres, attrs)``: the scenario's ``[[manoeuvre]]`` chain for ``propagate_chunks`` and its root attributes.
 
-    ``(None, {})`` without one.  The sequence is the nominal one of ``plan``/``montecarlo``
-    (``montecarlo.operations.nominal_manoeuvre``).
+    ``((), {})`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
+    (``montecarlo.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.
     """
     import numpy as np
 
-    from ..montecarlo.operations import nominal_manoeuvre
+    from ..montecarlo.operations import nominal_manoeuvres
     from ..models.vectors import radec_from_unit
 
     tables = scenario.values.get("manoeuvre")
     if not tables:
-        return None, {}
-    apogee = tables[0]["apogee"]
-    if apogee >= n_revolutions:
-        raise ValueError(f"{scenario.where('manoeuvre.apogee')}: apogee {apogee} lies at or beyond the end of the "
-                         f"run (revolutions = {n_revolutions}); the manoeuvre needs revolutions >= {apogee + 1}")
-    mplan, move = nominal_manoeuvre(scenario)
-    seq = mplan.sequence
-    ra, dec = radec_from_unit(seq.axes[-1])
-    attrs = {"manoeuvre_apogee": int(apogee), "manoeuvre_path": seq.path, "manoeuvre_n_pulses": int(seq.n_pulses),
-             "manoeuvre_delta_z_deg": float(np.degrees(seq.length)),
-             "manoeuvre_end_ra_deg": float(np.degrees(ra)), "manoeuvre_end_dec_deg": float(np.degrees(dec)),
-             "manoeuvre_epoch": str(np.datetime_as_string(mplan.epoch, unit="ms"))}
-    return (int(apogee), move), attrs
+        return (), {}
+    for k, table in enumerate(tables):
+        apogee = table["apogee"]
+        if apogee >= n_revolutions:
+            raise ValueError(f"{scenario.where(f'manoeuvre[{k}].apogee')}: apogee {apogee} lies at or beyond the end "
+                             f"of the run (revolutions = {n_revolutions}); the manoeuvre needs revolutions >= "
+                             f"{apogee + 1}")
+    chain = nominal_manoeuvres(scenario)
+    ends = [radec_from_unit(m.sequence.axes[-1]) for m, _ in chain]
+    attrs = {"manoeuvre_apogee": np.array([m.event.apogee for m, _ in chain]),
+             "manoeuvre_path": [m.sequence.path for m, _ in chain],
+             "manoeuvre_n_pulses": np.array([m.sequence.n_pulses for m, _ in chain]),
+             "manoeuvre_delta_z_deg": np.degrees([m.sequence.length for m, _ in chain]),
+             "manoeuvre_end_ra_deg": np.degrees([ra for ra, _ in ends]),
+             "manoeuvre_end_dec_deg": np.degrees([dec for _, dec in ends]),
+             "manoeuvre_epoch": [str(np.datetime_as_string(m.epoch, unit="ms")) for m, _ in chain]}
+    return tuple((m.event.apogee, move) for m, move in chain), attrs
 
 
 def run(args: argparse.Namespace) -> int:
@@ -130,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     setup = build_setup(scenario, n_revolutions=args.revolutions)
     for message in setup.warnings:  # e.g. a minor-axis spinner's flat-spin risk
         print(f"gtoattitude propagate: warning: {message}", file=sys.stderr)
-    manoeuvre, manoeuvre_attrs = _scenario_manoeuvre(scenario, setup.n_revolutions)
+    manoeuvres, manoeuvre_attrs = _scenario_manoeuvres(scenario, setup.n_revolutions)
     if args.seed is not None:
         seed = args.seed
     elif found is not None:
@@ -151,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
         with _progress_bar(setup.n_revolutions * n_chunks, scenario.name, quiet=args.quiet) as update:
             update(setup.n_revolutions * len(parts))
             for history in propagate_chunks(setup, n_members=args.samples, seed=seed, chunk_members=chunk,
-                                            progress=update, first_chunk=len(parts), manoeuvre=manoeuvre):
+                                            progress=update, first_chunk=len(parts), manoeuvres=manoeuvres):
                 parts.append(RunArrays.from_history(history))
                 if checkpoint:
                     checkpoint = append_chunk(checkpoint, parts[-1])
@@ -166,9 +170,9 @@ def run(args: argparse.Namespace) -> int:
         return 130
     partial.unlink(missing_ok=True)  # done (with --overwrite, also a stale one of a one-chunk run)
     if not args.quiet:
-        if manoeuvre:
-            print(f"applied the [[manoeuvre]] at apogee {manoeuvre[0]}: {manoeuvre_attrs['manoeuvre_n_pulses']} "
-                  f"pulses, {manoeuvre_attrs['manoeuvre_delta_z_deg']:.4f} deg planned")
+        for apogee, n, dz in zip(*(manoeuvre_attrs.get(f"manoeuvre_{k}", ()) for k in ("apogee", "n_pulses",
+                                                                                     "delta_z_deg"))):
+            print(f"applied the [[manoeuvre]] at apogee {apogee}: {n} pulses, {dz:.4f} deg planned")
         print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
               f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
               "for the numbers")

@@ -27,14 +27,33 @@ def _check(bad: bool) -> str:
     return "violated" if bad else "ok"
 
 
+def _manoeuvre_section(m) -> Section:
+    """The sheet's section of one ``ManoeuvrePlan``: path, pulses, checks along it."""
+    s, ch = m.sequence, m.checks
+    to = "to (given target)" if m.event.target is not None else "to (pre-biased target)"
+    return Section(f"Reorientation manoeuvre at apogee {m.event.apogee}", (
+        ("from (predicted)", radec_text(m.predicted_start)), (to, radec_text(m.target)),
+        ("path", f"{s.path}, {np.degrees(s.length):.4f} deg"),
+        ("pulses", f"{s.n_pulses} x {s.pulse_width * 1e3:.1f} ms, {np.degrees(s.delta):.4f} deg each"),
+        ("firing phase from the Sun pulse", f"{np.degrees(s.phases[0]) % 360:.2f} deg"
+         + ("" if s.path == "rhumb" else f" .. {np.degrees(s.phases[-1]) % 360:.2f} deg")),
+        ("duration, propellant", f"{s.duration:.1f} s, {s.propellant * 1e3:.1f} g"),
+        ("Sun aspect along the path", f"{np.degrees(ch.sun_aspect.min()):.2f} .. {np.degrees(ch.sun_aspect.max()):.2f} deg",
+         _check(bool(ch.sun_violation.any()))),
+        ("Earth sensor sees the Earth", f"{int((~ch.earth_violation).sum())} of {len(ch.earth_violation)} points",
+         _check(bool(ch.earth_violation.any()))),
+        ("eclipse during the manoeuvre", f"{int(ch.eclipse.sum())} of {len(ch.eclipse)} points",
+         _check(bool(ch.eclipse.any()))),
+    ))
+
+
 def build_sheet(plan: FiringPlan, images: tuple = ()) -> Sheet:
     """The sheet of ``plan`` (plain data for ``outputs.decision_sheet.render``)."""
     pb, stats = plan.prebias, plan.stats
     timeline = []
     if plan.estimate is not None:
         timeline.append(("attitude determination", utc_text(plan.estimate.epoch)))
-    if plan.manoeuvre is not None:
-        m = plan.manoeuvre
+    for m in plan.manoeuvres:
         timeline.append((f"reorientation (apogee {m.event.apogee})",
                          f"{utc_text(m.epoch)}, {m.sequence.duration:.0f} s"))
     if plan.firing_epoch is not None:
@@ -42,7 +61,7 @@ def build_sheet(plan: FiringPlan, images: tuple = ()) -> Sheet:
     sections = [Section("UTC timeline", tuple(timeline)),
                 Section("Target and pre-bias", (
                     ("target attitude at ignition", radec_text(plan.target)),
-                    ("pre-biased attitude" + (" (manoeuvre target)" if plan.manoeuvre is not None else ""),
+                    ("pre-biased attitude" + (" (last manoeuvre's target)" if plan.manoeuvres else ""),
                      radec_text(pb.initial_axis)),
                     ("miss without pre-bias", f"{np.degrees(angle_between(pb.unbiased_final_axis, plan.target)):.4f} deg"),
                     ("re-run miss with pre-bias", f"{np.degrees(pb.miss):.2e} deg", _check(pb.miss > np.radians(0.01))),
@@ -59,23 +78,7 @@ def build_sheet(plan: FiringPlan, images: tuple = ()) -> Sheet:
             ("source", e.source), ("determined axis", radec_text(e.spin_axis)),
             ("1-sigma major axis", f"{np.degrees(np.sqrt(np.linalg.eigvalsh(e.covariance)[1])):.4f} deg"),
             ("FMF scale factor", k))))
-    if plan.manoeuvre is not None:
-        m, s = plan.manoeuvre, plan.manoeuvre.sequence
-        ch = m.checks
-        sections.append(Section("Reorientation manoeuvre", (
-            ("from (predicted)", radec_text(m.predicted_start)), ("to (pre-biased target)", radec_text(m.target)),
-            ("path", f"{s.path}, {np.degrees(s.length):.4f} deg"),
-            ("pulses", f"{s.n_pulses} x {s.pulse_width * 1e3:.1f} ms, {np.degrees(s.delta):.4f} deg each"),
-            ("firing phase from the Sun pulse", f"{np.degrees(s.phases[0]) % 360:.2f} deg"
-             + ("" if s.path == "rhumb" else f" .. {np.degrees(s.phases[-1]) % 360:.2f} deg")),
-            ("duration, propellant", f"{s.duration:.1f} s, {s.propellant * 1e3:.1f} g"),
-            ("Sun aspect along the path", f"{np.degrees(ch.sun_aspect.min()):.2f} .. {np.degrees(ch.sun_aspect.max()):.2f} deg",
-             _check(bool(ch.sun_violation.any()))),
-            ("Earth sensor sees the Earth", f"{int((~ch.earth_violation).sum())} of {len(ch.earth_violation)} points",
-             _check(bool(ch.earth_violation.any()))),
-            ("eclipse during the manoeuvre", f"{int(ch.eclipse.sum())} of {len(ch.eclipse)} points",
-             _check(bool(ch.eclipse.any()))),
-        )))
+    sections += [_manoeuvre_section(m) for m in plan.manoeuvres]
     if plan.sensitivity or plan.burn is not None:
         rows, rss, total = budget_rows(plan)
         table = tuple((name, f"{np.degrees(sigma):.4f}", f"{share:.1%}") for name, sigma, share in rows)

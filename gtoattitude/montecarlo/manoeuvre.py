@@ -1,9 +1,11 @@
 """Reorientation manoeuvres as scenario events: ``[[manoeuvre]]`` at an apogee, applied in the Monte Carlo.
 
-A scenario may carry one manoeuvre before the firing apogee::
+A scenario may carry any number of manoeuvres before the firing apogee, in apogee order::
 
     [[manoeuvre]]
     apogee = 1                 # after this many perigee passes
+    target_ra_deg = 0.5        # every manoeuvre but the last: the axis it turns to
+    target_dec_deg = -9.0
     thrust_N = 20.0
     lever_arm_m = 0.8
     isp_s = 220.0
@@ -19,13 +21,16 @@ A scenario may carry one manoeuvre before the firing apogee::
 
 The keys are declared in ``scenarios/schema.py`` (``MONTECARLO_SECTIONS``; docs/scenarios.md).
 
-The chain of ``plan`` with a manoeuvre: the axis at the manoeuvre apogee is predicted from
-the (determined) initial axis; the pre-bias is solved for the *manoeuvre target* (the axis
-whose drift over the passes still to come ends on the firing target); the planned pulse
-sequence takes the predicted axis there.  In the Monte Carlo (:class:`ManoeuvreEnsembleModel`)
-every member flies the passes up to the manoeuvre with its own inputs, then the open-loop
-sequence carries its axis error over to the target (parallel transport along the arc) and adds
-the sequence's dispersed execution errors, and the member flies the remaining passes.
+The chain of ``plan`` with manoeuvres (:func:`plan_chain`): the axis at each manoeuvre apogee
+is predicted by the nominal drift from the previous event (the initial, or determined, axis;
+then the previous manoeuvre's target); every manoeuvre but the last turns it to its own
+``target_ra_deg``/``target_dec_deg``; the pre-bias is solved for the *last* manoeuvre's target
+(the axis whose drift over the passes after it ends on the firing target).  Each planned pulse
+sequence starts from the predicted axis at its apogee.  In the Monte Carlo
+(:class:`ManoeuvreEnsembleModel`, one per manoeuvre, nested) every member flies the passes up to
+a manoeuvre with its own inputs, then the open-loop sequence carries its axis error over to the
+target (parallel transport along the arc) and adds the sequence's dispersed execution errors,
+and the member flies on to the next event.
 
 The propagation stages are ``ScenarioEnsembleModel`` objects (the second one restarted with
 ``after_passes``), so the revolution loop itself is not touched.
@@ -40,7 +45,7 @@ import numpy as np
 
 from ..constants import R_EARTH
 from ..estimation.tangent_plane import log_map, tangent_basis
-from ..models.vectors import angle_between
+from ..models.vectors import angle_between, unit_from_radec
 from ..models.sun import in_eclipse, sun_direction_from_satellite
 from ..outputs.montecarlo_hdf5 import read_datasets
 from ..propagator.orbit import elements_from_state, propagate_kepler, state_vectors
@@ -66,6 +71,9 @@ class ManoeuvreEvent:
     errors : ExecutionErrors
     sun_aspect_limits : (float, float), rad
     earth_sensor_mount : float or None, rad
+    target : ndarray (3,) or None
+        The axis this manoeuvre turns to (EME2000 unit vector); None for the last manoeuvre of a
+        chain, whose target is the pre-bias for the firing target.
     """
 
     apogee: int
@@ -74,41 +82,34 @@ class ManoeuvreEvent:
     errors: ExecutionErrors
     sun_aspect_limits: tuple[float, float] = (0.0, np.pi)
     earth_sensor_mount: float | None = None
+    target: np.ndarray | None = None
 
 
-def parse_manoeuvres(tables, *, angular_momentum: float, spin_rate: float, where=None) -> tuple[ManoeuvreEvent, ...]:
-    """The scenario's validated ``[[manoeuvre]]`` tables as events (at most one is supported).
+def parse_manoeuvres(tables, *, angular_momentum: float, spin_rate: float) -> tuple[ManoeuvreEvent, ...]:
+    """The scenario's validated ``[[manoeuvre]]`` tables as events, in apogee order.
 
     Parameters
     ----------
     tables : list of dict or None
-        ``Scenario.values["manoeuvre"]`` (keys, ranges, defaults and rules checked by
-        ``scenarios/schema.py``).
+        ``Scenario.values["manoeuvre"]`` (keys, ranges, defaults and rules -- increasing apogees,
+        a target for every manoeuvre but the last -- checked by ``scenarios/schema.py``).
     angular_momentum : float, N m s
     spin_rate : float, rad/s
-    where : callable, optional
-        ``where(dotted_key)`` -> location prefix of messages (``Scenario.where``).
-
-    Raises
-    ------
-    ValueError
-        For more than one manoeuvre.
     """
-    if not tables:
-        return ()
-    if len(tables) > 1:
-        at = where("manoeuvre") if where else "[[manoeuvre]]"
-        raise ValueError(f"{at}: one manoeuvre per scenario is supported, got {len(tables)}")
-    t = tables[0]
+    return tuple(_event(t, angular_momentum, spin_rate) for t in tables or ())
+
+
+def _event(t: dict, angular_momentum: float, spin_rate: float) -> ManoeuvreEvent:
     thrusters = Thrusters(thrust=t["thrust_N"], lever_arm=t["lever_arm_m"], isp=t["isp_s"],
                           angular_momentum=angular_momentum, spin_rate=spin_rate,
                           max_pulse_angle=np.radians(t["max_pulse_deg"]))
     errors = ExecutionErrors(thrust_bias=t["thrust_bias_sigma"], thrust_noise=t["thrust_sigma"],
                              phase_noise=np.radians(t["phase_sigma_deg"]), width_noise=t["width_sigma"])
-    mount = t["earth_sensor_mount_deg"]
-    return (ManoeuvreEvent(t["apogee"], thrusters, t["path"], errors,
-                           (np.radians(t["sun_aspect_min_deg"]), np.radians(t["sun_aspect_max_deg"])),
-                           None if mount is None else np.radians(mount)),)
+    mount, ra = t["earth_sensor_mount_deg"], t.get("target_ra_deg")
+    target = None if ra is None else unit_from_radec(np.radians(ra), np.radians(t["target_dec_deg"]))
+    return ManoeuvreEvent(t["apogee"], thrusters, t["path"], errors,
+                          (np.radians(t["sun_aspect_min_deg"]), np.radians(t["sun_aspect_max_deg"])),
+                          None if mount is None else np.radians(mount), target)
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,12 +187,16 @@ def transport_matrix(z_from, z_to) -> np.ndarray:
 class ManoeuvreEnsembleModel:
     """Two propagation stages joined by an open-loop reorientation (an ``EnsembleModel``).
 
+    A chain of manoeuvres nests: ``after`` is then the model of the next manoeuvre (its
+    ``before`` stage starts at this manoeuvre's target).
+
     Parameters
     ----------
     before : ScenarioEnsembleModel
-        From the initial state to the manoeuvre apogee.
-    after : ScenarioEnsembleModel
-        From the manoeuvre apogee to the firing apogee, its ``initial_axis`` the manoeuvre target.
+        From the initial state (or the previous manoeuvre) to the manoeuvre apogee.
+    after : ScenarioEnsembleModel or ManoeuvreEnsembleModel
+        From the manoeuvre apogee to the firing apogee (or through the next manoeuvres), its
+        ``initial_axis`` the manoeuvre target.
     sequence : PulseSequence
         Planned from the predicted axis at the manoeuvre (``before``, all inputs nominal).
     sun : ndarray (3,)
@@ -235,9 +240,27 @@ class ManoeuvreEnsembleModel:
                               "errors": [getattr(self.event.errors, f) for f in self.event.errors.__slots__],
                               "with_execution_errors": self.with_execution_errors}}
 
+    @property
+    def chain(self) -> tuple[ManoeuvreEnsembleModel, ...]:
+        """This manoeuvre's model and those of the manoeuvres after it, in apogee order."""
+        return (self,) + (self.after.chain if isinstance(self.after, ManoeuvreEnsembleModel) else ())
+
+    def with_execution_errors_of(self, flags) -> ManoeuvreEnsembleModel:
+        """The chain with the pulses of its k-th manoeuvre dispersed where ``flags[k]``."""
+        after = self.after
+        if isinstance(after, ManoeuvreEnsembleModel):
+            after = after.with_execution_errors_of(flags[1:])
+        return dataclasses.replace(self, after=after, with_execution_errors=bool(flags[0]))
+
     def without_execution_errors(self) -> ManoeuvreEnsembleModel:
-        """This model flying the planned pulses exactly."""
-        return dataclasses.replace(self, with_execution_errors=False)
+        """This chain flying the planned pulses exactly."""
+        return self.with_execution_errors_of((False,) * len(self.chain))
+
+    def ending_after(self, k: int, stage: ScenarioEnsembleModel) -> ManoeuvreEnsembleModel:
+        """The chain's first ``k + 1`` manoeuvres, then ``stage`` (from the k-th manoeuvre's target)."""
+        if k == 0:
+            return dataclasses.replace(self, after=stage)
+        return dataclasses.replace(self, after=self.after.ending_after(k - 1, stage))
 
     def evaluate(self, inputs, *, variability, rngs, block_sizes) -> dict[str, np.ndarray]:
         """First stage, manoeuvre, second stage; outputs of ``runner.OUTPUT_FIELDS``.
@@ -301,69 +324,102 @@ class ManoeuvrePlan:
         return float(angle_between(self.sequence.axes[-1], self.target))
 
 
-def plan_manoeuvre(model: ScenarioEnsembleModel, event: ManoeuvreEvent, target) -> ManoeuvrePlan:
-    """Plan the manoeuvre of ``event`` for a model that propagates to the firing apogee.
+def _check_chain(events, n_revolutions: int, explicit_last: bool) -> None:
+    """Apogees increasing and before the firing apogee; a target for every manoeuvre but the last."""
+    for k, event in enumerate(events):
+        at = f"[[manoeuvre]][{k}]"
+        if event.apogee >= n_revolutions:
+            raise ValueError(f"{at}.apogee = {event.apogee} must be before the firing apogee {n_revolutions}")
+        if k and event.apogee <= events[k - 1].apogee:
+            raise ValueError(f"{at}.apogee = {event.apogee} must be after the previous manoeuvre's "
+                             f"({events[k - 1].apogee})")
+        if k < len(events) - 1 and event.target is None:
+            raise ValueError(f"{at} needs target_ra_deg and target_dec_deg (only the last manoeuvre's target is "
+                             "the pre-bias for the firing target)")
+        if k == len(events) - 1 and event.target is not None and not explicit_last:
+            raise ValueError(f"{at}: the last manoeuvre's target is the pre-bias for the firing target; "
+                             "remove its target_ra_deg/target_dec_deg")
+
+
+def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last_target=None) -> tuple:
+    """(PreBias or None, ManoeuvrePlan per event): the manoeuvres of ``events`` planned in apogee order.
+
+    Each manoeuvre starts from the nominal axis at its apogee (the drift from the previous
+    event: the initial axis, then the previous manoeuvre's target) and turns it to its own
+    ``target``; the last one to ``last_target`` if given, else to the pre-bias for
+    ``firing_target`` (the axis whose nominal drift over the passes after it ends there).
 
     Parameters
     ----------
     model : ScenarioEnsembleModel
         Propagates ``n_revolutions`` passes to the firing apogee from its ``initial_axis``
-        (the determined axis).
-    event : ManoeuvreEvent
-    target : ndarray (3,)
-        Manoeuvre target (the pre-bias of the stage after the manoeuvre).
+        (the scenario's, or the determined, axis).
+    events : sequence of ManoeuvreEvent
+        Apogees counted from ``model``'s start, increasing and before the firing apogee.
+    firing_target, last_target : ndarray (3,), optional
+        One of them.
+
+    Returns
+    -------
+    (PreBias or None, tuple of ManoeuvrePlan)
+        The pre-bias (None with ``last_target``); plan k's ``model`` is the chain from
+        manoeuvre k on, so ``plans[0].model`` flies the whole run.
     """
-    if event.apogee >= model.n_revolutions:
-        raise ValueError(f"[[manoeuvre]].apogee = {event.apogee} must be before the firing apogee "
-                         f"{model.n_revolutions}")
-    before = model.with_revolutions(event.apogee)
-    after = model.after_passes(event.apogee).with_initial_axis(target)
-    start = deterministic_final_axes(before, model.initial_axis[None])[0]
-    epoch, r, v, _ = model.apogee_state(event.apogee)
-    sun = sun_direction_from_satellite(r, epoch)
-    seq = plan_sequence(start, target, sun, event.thrusters, event.path)
-    checks = path_checks(seq, event, epoch, r, v)
-    man = ManoeuvreEnsembleModel(before, after, seq, sun, event)
-    return ManoeuvrePlan(event, epoch, start, np.asarray(target, dtype=float), seq, checks, man)
+    _check_chain(events, model.n_revolutions, last_target is not None)
+    prebias, legs = None, []
+    previous, axis = 0, np.asarray(model.initial_axis, dtype=float)
+    for k, event in enumerate(events):
+        before = model.after_passes(previous).with_initial_axis(axis).with_revolutions(event.apogee - previous)
+        start = deterministic_final_axes(before, axis[None])[0]
+        if k < len(events) - 1 or last_target is not None:
+            target = event.target if k < len(events) - 1 else last_target
+        else:
+            after = model.after_passes(event.apogee)
+            prebias = solve_prebias(lambda z0: deterministic_final_axes(after, z0), firing_target, start)
+            target = prebias.initial_axis
+        legs.append((event, before, start))
+        previous, axis = event.apogee, np.asarray(target, dtype=float)
+    node, plans = model.after_passes(previous).with_initial_axis(axis), []
+    for event, before, start in reversed(legs):
+        target = node.initial_axis
+        epoch, r, v, _ = model.apogee_state(event.apogee)
+        sun = sun_direction_from_satellite(r, epoch)
+        seq = plan_sequence(start, target, sun, event.thrusters, event.path)
+        node = ManoeuvreEnsembleModel(before, node, seq, sun, event)
+        plans.append(ManoeuvrePlan(event, epoch, start, np.asarray(target, dtype=float), seq,
+                                   path_checks(seq, event, epoch, r, v), node))
+    return prebias, tuple(reversed(plans))
 
 
-#: Name of the manoeuvre-execution row of the sensitivity table.
+#: Name of the manoeuvre-execution row of the sensitivity table (one manoeuvre; with several,
+#: ``manoeuvre_execution_<k>``, k = 1, 2, ... in apogee order).
 EXECUTION_INPUT = "manoeuvre_execution"
 
 
-def prebiased_manoeuvre(model: ScenarioEnsembleModel, event: ManoeuvreEvent, firing_target) -> tuple:
-    """(PreBias, ManoeuvrePlan): the manoeuvre target whose nominal drift ends on ``firing_target``, and the sequence.
-
-    ``model`` propagates from the (determined) initial axis to the firing apogee.
-    """
-    if event.apogee >= model.n_revolutions:
-        raise ValueError(f"[[manoeuvre]].apogee = {event.apogee} must be before the firing apogee "
-                         f"{model.n_revolutions}")
-    after = model.after_passes(event.apogee)
-    start = deterministic_final_axes(model.with_revolutions(event.apogee), model.initial_axis[None])[0]
-    prebias = solve_prebias(lambda z0: deterministic_final_axes(after, z0), firing_target, start)
-    return prebias, plan_manoeuvre(model, event, prebias.initial_axis)
+def execution_input(k: int, count: int) -> str:
+    """Name of the sensitivity row of the k-th (0-based) of ``count`` manoeuvres."""
+    return EXECUTION_INPUT if count == 1 else f"{EXECUTION_INPUT}_{k + 1}"
 
 
-def plan_firing_with_manoeuvre(problem: MonteCarloProblem, event: ManoeuvreEvent, target, output, *, engine=None,
+def plan_firing_with_manoeuvre(problem: MonteCarloProblem, events, target, output, *, engine=None,
                                sensitivity_samples: int = 4096, resume: bool = False, overwrite: bool = False,
                                progress=None) -> FiringPlan:
-    """Pre-bias of the manoeuvre target, manoeuvre plan, Monte Carlo through the manoeuvre, sensitivity.
+    """Pre-bias of the last manoeuvre's target, the manoeuvre plans, Monte Carlo through them, sensitivity.
 
-    The pre-bias is solved on the stage after the manoeuvre (deterministic, from the
-    manoeuvre apogee to the firing apogee); the Monte Carlo starts from the scenario's (or
-    the determined) initial axis with its dispersions.  The sensitivity table gets one more
-    row, ``manoeuvre_execution`` (only the pulses dispersed); the other rows fly the planned
-    pulses exactly.
+    The pre-bias is solved on the stage after the last manoeuvre (deterministic, from its
+    apogee to the firing apogee); the Monte Carlo starts from the scenario's (or the
+    determined) initial axis with its dispersions.  The sensitivity table gets one more row
+    per manoeuvre (:func:`execution_input`: only that manoeuvre's pulses dispersed); the other
+    rows fly the planned pulses exactly.
     """
-    prebias, mplan = prebiased_manoeuvre(problem.model, event, target)
-    run = dataclasses.replace(problem, model=mplan.model)
+    prebias, plans = plan_chain(problem.model, events, target)
+    run = dataclasses.replace(problem, model=plans[0].model)
     plan = plan_firing(run, target, output, engine=engine, prebias=prebias, sensitivity_samples=0, resume=resume,
                        overwrite=overwrite, progress=progress)
     rows = ()
     if sensitivity_samples:
         rows = _sensitivity_with_execution(run, plan, int(sensitivity_samples), engine)
-    return dataclasses.replace(plan, sensitivity=rows, manoeuvre=mplan)
+    return dataclasses.replace(plan, sensitivity=rows, manoeuvres=plans)
 
 
 def _sensitivity_with_execution(run: MonteCarloProblem, plan: FiringPlan, n_samples: int, engine) -> tuple:
@@ -374,9 +430,13 @@ def _sensitivity_with_execution(run: MonteCarloProblem, plan: FiringPlan, n_samp
         exact = dataclasses.replace(run, model=run.model.without_execution_errors())
         rows = sensitivity(exact, plan.stats, sampled_inputs(arrays, run.spec), z, status, n_samples=n_samples,
                            engine=engine)
-    only = dataclasses.replace(run, spec=DispersionSpec(),
-                               plan=BlockPlan(n_samples, run.plan.block_size, run.plan.blocks_per_chunk))
-    single = run_in_memory(only, engine=engine)
-    stats = attitude_statistics(single["outputs/z_final"], single["outputs/status"])
-    share = stats.total_variance / plan.stats.total_variance if plan.stats.total_variance > 0.0 else 0.0
-    return tuple(sorted(rows + (SensitivityRow(EXECUTION_INPUT, share, None),), key=lambda r: -r.variance_fraction))
+    count = len(run.model.chain)
+    for k in range(count):
+        flags = tuple(j == k for j in range(count))
+        only = dataclasses.replace(run, model=run.model.with_execution_errors_of(flags), spec=DispersionSpec(),
+                                   plan=BlockPlan(n_samples, run.plan.block_size, run.plan.blocks_per_chunk))
+        single = run_in_memory(only, engine=engine)
+        stats = attitude_statistics(single["outputs/z_final"], single["outputs/status"])
+        share = stats.total_variance / plan.stats.total_variance if plan.stats.total_variance > 0.0 else 0.0
+        rows += (SensitivityRow(execution_input(k, count), share, None),)
+    return tuple(sorted(rows, key=lambda r: -r.variance_fraction))

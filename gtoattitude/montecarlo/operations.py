@@ -5,8 +5,9 @@
 * an attitude estimate (a filter file, ``montecarlo.handoff``): the plan restarts at the
   last estimate before the manoeuvre (or, without one, before the firing apogee), from the
   estimated axis with its covariance and scale factor;
-* a ``[[manoeuvre]]`` in the scenario (``montecarlo.manoeuvre``): the pre-bias is solved for
-  the manoeuvre target and the Monte Carlo flies through the dispersed pulses;
+* ``[[manoeuvre]]`` tables in the scenario (``montecarlo.manoeuvre``): the pre-bias is solved
+  for the last manoeuvre's target and the Monte Carlo flies through every manoeuvre's
+  dispersed pulses;
 * neither: ``planning.plan_firing`` (pre-bias of the initial attitude).
 
 With a target orbit (``[firing] target_inclination_deg``, optionally ``target_raan_deg``) the
@@ -31,7 +32,7 @@ from ..scenarios.build import RPM
 from ..scenarios.loader import parse_scenario
 from .burn_budget import BurnTerms, ignition_axes, parse_burn
 from .handoff import estimate_from_filter_file, problem_from_estimate
-from .manoeuvre import ManoeuvrePlan, parse_manoeuvres, plan_firing_with_manoeuvre, plan_manoeuvre, prebiased_manoeuvre
+from .manoeuvre import ManoeuvrePlan, parse_manoeuvres, plan_chain, plan_firing_with_manoeuvre
 from ..models.vectors import unit_from_radec
 from .planning import FiringPlan, attitude_statistics, plan_firing, pointing_cone
 from .propagation import DISPERSIONS_MARKER, ScenarioEnsembleModel
@@ -128,9 +129,21 @@ def amf_consequence(epoch, r, v, burn: AmfBurn, z, status, inclination: float, r
 
 def scenario_manoeuvres(model):
     """The ``[[manoeuvre]]`` events of a ``ScenarioEnsembleModel``'s scenario."""
-    values, where = scenario_values(model)
+    values, _ = scenario_values(model)
     return parse_manoeuvres(values.get("manoeuvre"), angular_momentum=model.setup.angular_momentum,
-                            spin_rate=values["attitude"]["spin_rate_rpm"] * RPM, where=where)
+                            spin_rate=values["attitude"]["spin_rate_rpm"] * RPM)
+
+
+def shifted_events(events, offset: int) -> tuple:
+    """``events`` with apogees counted from a restart after ``offset`` passes (the estimate's)."""
+    if events and events[0].apogee < offset:
+        raise ValueError(f"[[manoeuvre]].apogee = {events[0].apogee} is before the estimate (after pass {offset})")
+    return tuple(dataclasses.replace(e, apogee=e.apogee - offset) for e in events)
+
+
+def _restore_events(plans, events) -> tuple:
+    """The manoeuvre plans with their events' apogees counted from the scenario's start again."""
+    return tuple(dataclasses.replace(m, event=e) for m, e in zip(plans, events))
 
 
 def plan_operations(problem, target, output, *, estimate_file=None, filter_method=None, amf_target=None,
@@ -151,7 +164,7 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
     amf_target : (inclination, raan or None), rad, optional
         Target orbit of the burn at the firing apogee.
     sun_aspect_limits : (float, float), rad, optional
-        Allowed Sun aspect at ignition; default the manoeuvre's limits, else [0, pi].
+        Allowed Sun aspect at ignition; default the last manoeuvre's limits, else [0, pi].
     engine, apply_prebias, sensitivity_samples, resume, overwrite, progress
         As ``planning.plan_firing``.
 
@@ -177,20 +190,17 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
         estimate = estimate_from_filter_file(estimate_file, filter_method, before=before)
         problem, offset = problem_from_estimate(problem, estimate)
     if events:
-        event = events[0]
-        if event.apogee < offset:
-            raise ValueError(f"[[manoeuvre]].apogee = {event.apogee} is before the estimate (after pass {offset})")
-        plan = plan_firing_with_manoeuvre(problem, dataclasses.replace(event, apogee=event.apogee - offset), target,
-                                          output, engine=engine, sensitivity_samples=sensitivity_samples,
-                                          resume=resume, overwrite=overwrite, progress=progress)
-        plan = dataclasses.replace(plan, manoeuvre=dataclasses.replace(plan.manoeuvre, event=event))
+        plan = plan_firing_with_manoeuvre(problem, shifted_events(events, offset), target, output, engine=engine,
+                                          sensitivity_samples=sensitivity_samples, resume=resume,
+                                          overwrite=overwrite, progress=progress)
+        plan = dataclasses.replace(plan, manoeuvres=_restore_events(plan.manoeuvres, events))
     else:
         plan = plan_firing(problem, target, output, engine=engine,
                            apply_prebias=apply_prebias and estimate_file is None,
                            sensitivity_samples=sensitivity_samples, resume=resume, overwrite=overwrite,
                            progress=progress)
     limits = sun_aspect_limits if sun_aspect_limits is not None else (
-        events[0].sun_aspect_limits if events else (0.0, np.pi))
+        events[-1].sun_aspect_limits if events else (0.0, np.pi))
     plan = dataclasses.replace(plan, firing_apogee=firing_apogee, scenario=model.label, estimate=estimate,
                                firing_epoch=model.apogee_state(firing_apogee)[0],
                                conditions=firing_conditions(model, firing_apogee, plan.target, limits))
@@ -287,13 +297,17 @@ def firing_target(model, table: dict):
 
 
 def manoeuvre_from_scenario(scenario, *, path=None, estimate_file=None, filter_method=None,
-                            target=None) -> tuple[ManoeuvrePlan, object]:
-    """The scenario's ``[[manoeuvre]]`` planned to ``target`` or to the pre-bias of its ``[firing]`` target.
+                            target=None) -> tuple[tuple[ManoeuvrePlan, ...], object]:
+    """The scenario's ``[[manoeuvre]]`` chain planned as ``plan`` plans it (``manoeuvre.plan_chain``).
+
+    ``path`` overrides every manoeuvre's path; ``target`` the last manoeuvre's target (default:
+    the pre-bias for the ``[firing]`` target).  With ``estimate_file`` the chain starts from the
+    filter's last estimate before the first manoeuvre.
 
     Returns
     -------
-    (ManoeuvrePlan, PreBias or None)
-        The pre-bias when the target was derived from ``[firing]``.
+    (tuple of ManoeuvrePlan, PreBias or None)
+        The plans in apogee order; the pre-bias when the last target was derived from ``[firing]``.
     """
     from .propagation import problem_from_scenario
 
@@ -306,69 +320,70 @@ def manoeuvre_from_scenario(scenario, *, path=None, estimate_file=None, filter_m
     events = scenario_manoeuvres(problem.model)
     if not events:
         raise ValueError(f"scenario {model.label} has no [[manoeuvre]] table")
-    event = events[0] if path is None else dataclasses.replace(events[0], path=path)
+    if path is not None:
+        events = tuple(dataclasses.replace(e, path=path) for e in events)
     offset = 0
     if estimate_file is not None:
-        before = problem.model.apogee_state(event.apogee)[0]
+        before = problem.model.apogee_state(events[0].apogee)[0]
         estimate = estimate_from_filter_file(estimate_file, filter_method, before=before)
         problem, offset = problem_from_estimate(problem, estimate)
-    if event.apogee < offset:
-        raise ValueError(f"[[manoeuvre]].apogee = {event.apogee} is before the estimate (after pass {offset})")
-    shifted = dataclasses.replace(event, apogee=event.apogee - offset)
-    if target is None:
-        prebias, mplan = prebiased_manoeuvre(problem.model, shifted, firing_axis)
-    else:
-        prebias, mplan = None, plan_manoeuvre(problem.model, shifted, target)
-    return dataclasses.replace(mplan, event=event), prebias
+    prebias, plans = plan_chain(problem.model, shifted_events(events, offset), firing_axis, last_target=target)
+    return _restore_events(plans, events), prebias
 
 
 def with_scenario_manoeuvre(problem, firing_table: dict):
-    """``problem`` flying the scenario's ``[[manoeuvre]]`` (for ``gtoattitude montecarlo``), else unchanged.
+    """``problem`` flying the scenario's ``[[manoeuvre]]`` chain (for ``gtoattitude montecarlo``), else unchanged.
 
-    The manoeuvre target is the pre-bias for the ``[firing]`` target, as in ``plan``; the second
-    stage then propagates to the end of the run (``n_revolutions``).  A run that ends at or
-    before the manoeuvre apogee is returned unchanged.
+    The targets are those ``plan`` flies (the last one the pre-bias for the ``[firing]``
+    target); the stage after the last manoeuvre within the run then propagates to the end of
+    the run (``n_revolutions``).  Manoeuvres at or after the run's end are not flown; a run that
+    ends at or before the first manoeuvre apogee is returned unchanged.
     """
     model = problem.model
     events = scenario_manoeuvres(model)
-    if not events or model.n_revolutions <= events[0].apogee:
+    flown = [k for k, e in enumerate(events) if e.apogee < model.n_revolutions]
+    if not flown:
         return problem
     if not firing_table:
         raise ValueError(f"scenario {model.label}: a [[manoeuvre]] needs the [firing] table its target is "
                          "pre-biased for")
-    mplan = _prebiased_for_firing(model, events[0], firing_table)
-    after = model.after_passes(events[0].apogee).with_initial_axis(mplan.target)
-    return dataclasses.replace(problem, model=dataclasses.replace(mplan.model, after=after))
+    plans = _prebiased_for_firing(model, events, firing_table)
+    last = plans[flown[-1]]
+    stage = model.after_passes(last.event.apogee).with_initial_axis(last.target)
+    return dataclasses.replace(problem, model=plans[0].model.ending_after(flown[-1], stage))
 
 
-def _prebiased_for_firing(model, event, firing_table: dict) -> ManoeuvrePlan:
-    """The manoeuvre of ``event`` planned to the pre-bias for the ``[firing]`` target (as in ``plan``)."""
+def _prebiased_for_firing(model, events, firing_table: dict) -> tuple[ManoeuvrePlan, ...]:
+    """The manoeuvres of ``events`` planned to the pre-bias for the ``[firing]`` target (as in ``plan``)."""
     apogee, firing_axis = firing_target(model, firing_table)
-    return prebiased_manoeuvre(model.with_revolutions(apogee), event, firing_axis)[1]
+    return plan_chain(model.with_revolutions(apogee), events, firing_axis)[1]
 
 
-def nominal_manoeuvre(scenario) -> tuple[ManoeuvrePlan, object] | None:
-    """The scenario's ``[[manoeuvre]]`` as ``gtoattitude propagate`` flies it, or None without one.
+def nominal_manoeuvres(scenario) -> tuple:
+    """The scenario's ``[[manoeuvre]]`` chain as ``gtoattitude propagate`` flies it (empty without one).
 
-    The sequence is the one ``plan`` and ``montecarlo`` fly (planned from the nominal axis at the
-    manoeuvre apogee to the pre-bias for the ``[firing]`` target), executed without errors.
+    The sequences are the ones ``plan`` and ``montecarlo`` fly (``manoeuvre.plan_chain``: each
+    from the nominal axis at its apogee to its target, the last to the pre-bias for the
+    ``[firing]`` target), executed without errors.
 
     Returns
     -------
-    (ManoeuvrePlan, callable) or None
-        The plan and ``move(axes)``: the axes (N, 3) after the planned open-loop pulses (the
+    tuple of (ManoeuvrePlan, callable)
+        Each plan and its ``move(axes)``: the axes (N, 3) after the planned open-loop pulses (the
         same firing phases from the Sun pulse and the same precession per pulse for every
         member, ``reorientation.pulse_ends``).
     """
     model = ScenarioEnsembleModel.from_scenario(scenario)
     events = scenario_manoeuvres(model)
     if not events:
-        return None
-    mplan = _prebiased_for_firing(model, events[0], scenario.values["firing"])
-    seq, sun = mplan.sequence, mplan.model.sun
+        return ()
+    return tuple((m, _mover(m.sequence, m.model.sun))
+                 for m in _prebiased_for_firing(model, events, scenario.values["firing"]))
 
+
+def _mover(seq, sun):
     def move(axes: np.ndarray) -> np.ndarray:
         phases = np.broadcast_to(seq.phases, (len(axes), seq.n_pulses))
         return pulse_ends(axes, sun, phases, seq.delta)
 
-    return mplan, move
+    return move

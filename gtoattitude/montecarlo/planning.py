@@ -339,8 +339,8 @@ class FiringPlan:
     n_samples, seed : int
     output : str
         The Monte Carlo file.
-    manoeuvre : ManoeuvrePlan or None
-        The reorientation flown before the firing (``montecarlo.manoeuvre``), if any.
+    manoeuvres : tuple of ManoeuvrePlan
+        The reorientations flown before the firing, in apogee order (``montecarlo.manoeuvre``).
     amf : AmfConsequence or None
         The apogee-motor burn and its Delta v penalty (``montecarlo.operations``), if any.
     firing_epoch : numpy.datetime64 or None
@@ -366,7 +366,7 @@ class FiringPlan:
     n_samples: int
     seed: int
     output: str
-    manoeuvre: object = None
+    manoeuvres: tuple = ()
     amf: object = None
     firing_epoch: object = None
     conditions: object = None

@@ -115,7 +115,7 @@ def _manoeuvre_lines(m) -> list[str]:
         "" if seq.path == "rhumb" else f"..{np.degrees(seq.phases[-1]) % 360:.2f}")
     return [f"Reorientation manoeuvre at apogee {m.event.apogee} (start {utc_text(m.epoch)})",
             f"  from predicted axis     {_radec(m.predicted_start)}",
-            f"  to target (pre-biased)  {_radec(m.target)}",
+            f"  to target {'(given)     ' if m.event.target is not None else '(pre-biased)'}  {_radec(m.target)}",
             f"  path {seq.path}: length {_deg(seq.length)}, {seq.n_pulses} pulses of {seq.pulse_width * 1e3:.1f} ms "
             f"({_deg(seq.delta)} each), firing phase {phases} deg from the Sun pulse",
             f"  duration {seq.duration:.1f} s, propellant {seq.propellant * 1e3:.1f} g; planned end misses the "
@@ -127,24 +127,34 @@ def _manoeuvre_lines(m) -> list[str]:
             f"eclipse {int(ch.eclipse.sum())} of {len(ch.eclipse)} points"]
 
 
-def format_manoeuvre(m, *, prebias=None, ends=None) -> str:
-    """Text summary of ``gtoattitude manoeuvre``: sequence, checks, execution-error dispersion of the end axis."""
-    lines = [f"gtoattitude manoeuvre: scenario {m.model.label}", "=" * 78] + _manoeuvre_lines(m)
-    if prebias is not None:
-        lines += [f"  the target is the pre-bias for the firing target: its nominal drift to firing misses by "
-                  f"{np.degrees(prebias.miss):.2e} deg"]
-    if ends is not None:
-        seq = m.sequence
-        along = path_direction_at_end(seq)
-        basis = np.stack([along, np.cross(seq.axes[-1], along)], axis=-1)
-        d = log_map(seq.axes[-1], basis, ends)
-        cov = endpoint_covariance(seq, m.event.thrusters, m.event.errors)
-        sd, sa = np.degrees(np.sqrt(np.var(d, axis=0))), np.degrees(np.sqrt(np.diag(cov)))
-        radius = np.degrees(np.quantile(np.hypot(d[:, 0], d[:, 1]), 0.99))
-        lines += ["", f"Execution errors ({len(ends)} dispersed sequences; linear analysis in brackets)",
-                  f"  1-sigma along the path {sd[0]:.4f} deg [{sa[0]:.4f}], across {sd[1]:.4f} deg [{sa[1]:.4f}]",
-                  f"  99 % of the end axes within {radius:.4f} deg of the planned end"]
+def format_manoeuvre(plans, *, prebias=None, ends=None) -> str:
+    """Text summary of ``gtoattitude manoeuvre``: each sequence, its checks and its execution-error dispersion.
+
+    ``plans`` in apogee order; ``ends`` None or one (S, 3) array of dispersed end axes per plan.
+    """
+    lines = [f"gtoattitude manoeuvre: scenario {plans[0].model.label}", "=" * 78]
+    for k, m in enumerate(plans):
+        lines += ([""] if k else []) + _manoeuvre_lines(m)
+        if prebias is not None and k == len(plans) - 1:
+            lines += [f"  the target is the pre-bias for the firing target: its nominal drift to firing misses by "
+                      f"{np.degrees(prebias.miss):.2e} deg"]
+        if ends is not None:
+            lines += _execution_lines(m, ends[k])
     return "\n".join(lines) + "\n"
+
+
+def _execution_lines(m, ends) -> list[str]:
+    """Dispersion of the end axes ``ends`` of manoeuvre plan ``m``, against the linear analysis."""
+    seq = m.sequence
+    along = path_direction_at_end(seq)
+    basis = np.stack([along, np.cross(seq.axes[-1], along)], axis=-1)
+    d = log_map(seq.axes[-1], basis, ends)
+    cov = endpoint_covariance(seq, m.event.thrusters, m.event.errors)
+    sd, sa = np.degrees(np.sqrt(np.var(d, axis=0))), np.degrees(np.sqrt(np.diag(cov)))
+    radius = np.degrees(np.quantile(np.hypot(d[:, 0], d[:, 1]), 0.99))
+    return [f"  execution errors ({len(ends)} dispersed sequences; linear analysis in brackets):",
+            f"  1-sigma along the path {sd[0]:.4f} deg [{sa[0]:.4f}], across {sd[1]:.4f} deg [{sa[1]:.4f}]",
+            f"  99 % of the end axes within {radius:.4f} deg of the planned end"]
 
 
 def budget_rows(plan: FiringPlan) -> tuple[tuple, float, float]:
@@ -205,8 +215,8 @@ def _operations_lines(plan: FiringPlan) -> list[str]:
         lines.append(f"  at ignition: Sun aspect {np.degrees(c.sun_aspect):.2f} deg (allowed "
                      f"{np.degrees(c.sun_aspect_limits[0]):.0f}..{np.degrees(c.sun_aspect_limits[1]):.0f}), "
                      f"eclipse {'yes' if c.eclipse else 'no'}; violations: {flags}")
-    if plan.manoeuvre is not None:
-        lines += [""] + _manoeuvre_lines(plan.manoeuvre)
+    for m in plan.manoeuvres:
+        lines += [""] + _manoeuvre_lines(m)
     a = plan.amf
     if a is not None:
         b = a.burn

@@ -50,11 +50,11 @@ def header_lines(run: RunFile) -> list[str]:
     final = run.final["status"]
     counts = ", ".join(f"{STATUS[c]} {int((final == c).sum())}" for c in STATUS if (final == c).any())
     lines.append(f"final      {counts}")
-    if "manoeuvre_apogee" in a:  # written by `propagate` for a scenario's [[manoeuvre]]
-        lines.append(f"manoeuvre  applied at apogee {a['manoeuvre_apogee']} ({a['manoeuvre_epoch']} UTC): "
-                     f"{a['manoeuvre_path']}, {a['manoeuvre_n_pulses']} pulses (nominal), "
-                     f"{a['manoeuvre_delta_z_deg']:.4f} deg to RA {a['manoeuvre_end_ra_deg']:.4f} "
-                     f"Dec {a['manoeuvre_end_dec_deg']:.4f} deg")
+    if "manoeuvre_apogee" in a:  # written by `propagate` for a scenario's [[manoeuvre]] chain, one entry each
+        names = ("apogee", "epoch", "path", "n_pulses", "delta_z_deg", "end_ra_deg", "end_dec_deg")
+        for apogee, epoch, path, n, dz, ra, dec in zip(*(np.atleast_1d(a[f"manoeuvre_{k}"]) for k in names)):
+            lines.append(f"manoeuvre  applied at apogee {apogee} ({epoch} UTC): {path}, {n} pulses (nominal), "
+                         f"{dz:.4f} deg to RA {ra:.4f} Dec {dec:.4f} deg")
     return lines
 
 

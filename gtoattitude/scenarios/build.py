@@ -321,7 +321,7 @@ def propagate_chunks(
     progress: Callable[[int], object] | None = None,
     record: Sequence[str] | None = None,
     first_chunk: int = 0,
-    manoeuvre: tuple[int, Callable[[np.ndarray], np.ndarray]] | None = None,
+    manoeuvres: Sequence[tuple[int, Callable[[np.ndarray], np.ndarray]]] = (),
 ) -> Iterator[History]:
     """Propagate ``n_members`` identical copies of the scenario's satellite, one chunk at a time.
 
@@ -332,10 +332,10 @@ def propagate_chunks(
     Yields the :class:`History` of each chunk in member order; ``progress(1)`` is called
     once per pass of every chunk.
 
-    ``manoeuvre = (apogee, move)`` reorients the axes at the apogee after ``apogee`` passes
-    (``0 < apogee < setup.n_revolutions``): each chunk is propagated to that apogee, its
-    axes (N, 3) become ``move(axes)`` (for the members still active), and the run continues from that state with the same
-    generators (the AR(1) state carries over, ``propagate_ensemble``), so the results still
+    ``manoeuvres = ((apogee, move), ...)`` reorient the axes at the apogee after ``apogee``
+    passes (increasing, ``0 < apogee < setup.n_revolutions``): each chunk is propagated to that
+    apogee, its axes (N, 3) become ``move(axes)`` (for the members still active), and the run
+    continues from that state with the same generators (the AR(1) state carries over, ``propagate_ensemble``), so the results still
     do not depend on the chunking.
     """
     if isinstance(n_members, bool) or not isinstance(n_members, (int, np.integer)) or n_members < 1:
@@ -343,13 +343,13 @@ def propagate_chunks(
     chunk = n_members if chunk_members is None else int(chunk_members)
     if chunk < n_members and chunk % BLOCK_MEMBERS:
         raise ValueError(f"chunk_members must be a multiple of {BLOCK_MEMBERS}, got {chunk}")
-    stages = [setup.n_revolutions]
-    if manoeuvre is not None:
-        apogee, move = manoeuvre
-        if not 0 < apogee < setup.n_revolutions:
-            raise ValueError(f"[[manoeuvre]].apogee = {apogee} must lie within the run's revolutions "
-                             f"(1 to {setup.n_revolutions - 1} for {setup.n_revolutions} passes)")
-        stages = [apogee, setup.n_revolutions - apogee]
+    apogees = [0] + [apogee for apogee, _ in manoeuvres] + [setup.n_revolutions]
+    for k, apogee in enumerate(apogees[1:-1], start=1):
+        if not apogees[k - 1] < apogee < setup.n_revolutions:
+            raise ValueError(f"[[manoeuvre]][{k - 1}].apogee = {apogee} must lie within the run's revolutions "
+                             f"(1 to {setup.n_revolutions - 1} for {setup.n_revolutions} passes) and after the "
+                             "previous manoeuvre's")
+    stages = list(np.diff(apogees))
     generators = block_generators(seed, n_members)
     state = setup.initial_state(n_members)
     for start in range(first_chunk * chunk, n_members, chunk):
@@ -357,11 +357,12 @@ def propagate_chunks(
         gens = generators[start // BLOCK_MEMBERS: -(-stop // BLOCK_MEMBERS)]
         parts, current = [], state[start:stop]
         for k, n_passes in enumerate(stages):
-            if k:  # the manoeuvre at the apogee between the stages, by the members still flying
+            if k:  # manoeuvre k - 1 at the apogee between the stages, by the members still flying
                 flying = (current.status == ACTIVE)[:, None]
+                move = manoeuvres[k - 1][1]
                 current = dataclasses.replace(current, spin_axis=np.where(flying, move(current.spin_axis),
                                                                           current.spin_axis))
-            parts.append(propagate_ensemble(current, setup.model, n_revolutions=n_passes, rng=gens,
+            parts.append(propagate_ensemble(current, setup.model, n_revolutions=int(n_passes), rng=gens,
                                             end_epoch=setup.end_epoch, progress=progress, record=record,
                                             rng_block=BLOCK_MEMBERS))
             current = parts[-1].final
@@ -378,11 +379,11 @@ def run_scenario(
     chunk_members: int | None = None,
     progress: Callable[[int], object] | None = None,
     record: Sequence[str] | None = None,
-    manoeuvre: tuple[int, Callable[[np.ndarray], np.ndarray]] | None = None,
+    manoeuvres: Sequence[tuple[int, Callable[[np.ndarray], np.ndarray]]] = (),
 ) -> History:
     """All chunks of :func:`propagate_chunks` as one :class:`History` (same parameters)."""
     parts = list(propagate_chunks(setup, n_members=n_members, seed=seed, chunk_members=chunk_members,
-                                  progress=progress, record=record, manoeuvre=manoeuvre))
+                                  progress=progress, record=record, manoeuvres=manoeuvres))
     if len(parts) == 1:
         return parts[0]
     records = {k: np.concatenate([p.records[k] for p in parts], axis=1) for k in parts[0].records}

@@ -23,7 +23,8 @@ Declaring a table or a key
   Sub-tables ``[name.sub]``: ``subsections=(Section("sub", ...),)``; sub-tables named by the
   user from a list (``[dispersions.<input>]``): ``entries=(Key, ...)`` and one ``entry`` shape
   whose ``Key(..., from_entry="bounds")`` take the bounds and unit of the chosen entry.
-  An array of tables ``[[name]]``: ``array=True`` (the value is a list of validated dicts).
+  An array of tables ``[[name]]``: ``array=True`` (the value is a list of validated dicts);
+  rules across its tables and against other tables: ``array_rules=(Increasing("apogee"), ...)``.
 * The consumer reads ``scenario.values.get(name)``: an omitted optional table is absent unless
   all its keys have defaults (then it is there, defaults filled in); an omitted array is absent.
 * Then run ``scripts/make_scenario_docs.py``; ``tests/scenarios/test_loader.py`` checks the docs.
@@ -166,6 +167,72 @@ class Together:
 
 
 @dataclass(frozen=True, slots=True)
+class Increasing:
+    """Rule of an array of tables: key ``name`` increases strictly from one table to the next."""
+
+    name: str
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return f"`{self.name}` increases from one table to the next"
+
+    def check(self, items: list, path: str, where, document: dict) -> None:
+        """Raise ScenarioError at the first table whose key is not above the previous table's."""
+        for n in range(1, len(items)):
+            low, high = items[n - 1][self.name], items[n][self.name]
+            if not low < high:
+                raise ScenarioError(f"{where(f'{path}[{n}].{self.name}')}: must be > '{path}[{n - 1}].{self.name}' "
+                                    f"= {low!r} (tables in order), got {high!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class AllButLast:
+    """Rule of an array of tables: the keys ``names`` are given in every table but the last, and not in the last."""
+
+    names: tuple[str, ...]
+    why: str
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return ", ".join(f"`{n}`" for n in self.names) + f" in every table but the last ({self.why})"
+
+    def check(self, items: list, path: str, where, document: dict) -> None:
+        """Raise ScenarioError for a missing key before the last table, or one given in the last."""
+        for n, item in enumerate(items):
+            given = [k for k in self.names if item.get(k) is not None]
+            if n < len(items) - 1 and not given:
+                raise ScenarioError(f"{where(f'{path}[{n}]')}: missing required key '{path}[{n}].{self.names[0]}' "
+                                    f"(every table but the last; {self.why})")
+            if n == len(items) - 1 and given:
+                raise ScenarioError(f"{where(f'{path}[{n}].{given[0]}')}: not allowed in the last table "
+                                    f"[[{path}]] ({self.why})")
+
+
+@dataclass(frozen=True, slots=True)
+class Below:
+    """Rule of an array of tables: key ``name`` of every table < the key ``other`` ("table.key") when given."""
+
+    name: str
+    other: str
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return f"`{self.name}` < `{self.other}` when that is given"
+
+    def check(self, items: list, path: str, where, document: dict) -> None:
+        """Raise ScenarioError at the first table whose key is not below the other table's key."""
+        table, key = self.other.split(".")
+        bound = document.get(table, {}).get(key)
+        for n, item in enumerate(items):
+            if bound is not None and not item[self.name] < bound:
+                raise ScenarioError(f"{where(f'{path}[{n}].{self.name}')}: must be < '{self.other}' = {bound!r}, "
+                                    f"got {item[self.name]!r}")
+
+
+@dataclass(frozen=True, slots=True)
 class Section:
     """A TOML table: common keys, per-variant keys selected by the ``selector`` key, rules, sub-tables.
 
@@ -191,6 +258,8 @@ class Section:
     entry : Section or None
     array : bool
         ``[[name]]``: an array of tables, each validated against this section.
+    array_rules : tuple of Increasing, AllButLast or Below
+        Rules across the tables of an array (checked once every table is validated).
     """
 
     name: str
@@ -205,6 +274,7 @@ class Section:
     entries: tuple[Key, ...] = ()
     entry: Section | None = None
     array: bool = False
+    array_rules: tuple = ()
 
     def keys_for(self, variant: str | None) -> tuple[Key, ...]:
         """Common keys followed by those of ``variant`` (if the section has variants)."""
@@ -628,10 +698,14 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         "manoeuvre",
         "A reorientation of the spin axis by axial-thruster pulses at an apogee before the firing "
         "(montecarlo/manoeuvre.py, docs/design/firing-chain.md); used by `plan`, `manoeuvre`, `montecarlo` and `propagate` (nominal pulses). "
-        "At most one.",
+        "Any number, in apogee order: each turns the axis from where the drift since the previous event brought "
+        "it to its target; the last one's target is the pre-bias for the `[firing]` target.",
         (
             Key("apogee", "int", "Apogee of the manoeuvre: after this many perigee passes.", REQUIRED, "-", 1,
                 1_000_000),
+            _f("target_ra_deg", "Right ascension of this manoeuvre's target axis (EME2000).", None, "deg", 0.0,
+               360.0),
+            _f("target_dec_deg", "Declination of this manoeuvre's target axis (EME2000).", None, "deg", -90.0, 90.0),
             _f("thrust_N", "Axial thrust of the pulsed thruster.", REQUIRED, "N", **_POS),
             _f("lever_arm_m", "Distance of the thrust line from the spin axis.", REQUIRED, "m", **_POS),
             _f("isp_s", "Specific impulse.", REQUIRED, "s", **_POS),
@@ -649,7 +723,10 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         ),
         optional=True,
         array=True,
-        rules=(Ordered("sun_aspect_min_deg", "sun_aspect_max_deg"),),
+        rules=(Ordered("sun_aspect_min_deg", "sun_aspect_max_deg"), Together(("target_ra_deg", "target_dec_deg"))),
+        array_rules=(Increasing("apogee"), Below("apogee", "firing.apogee"),
+                     AllButLast(("target_ra_deg", "target_dec_deg"),
+                                "the last manoeuvre's target is the pre-bias for the [firing] target")),
     ),
     Section(
         "burn",
@@ -787,6 +864,9 @@ def validate(document: dict, where=_plain, sections: tuple[Section, ...] = TABLE
                 continue
         out[section.name] = _validate_any(section, document.get(section.name, [] if section.array else {}),
                                           section.name, where)
+    for section in sections:
+        for rule in section.array_rules if section.name in out else ():
+            rule.check(out[section.name], section.name, where, out)
     return out
 
 
@@ -877,8 +957,8 @@ def _section_markdown(section: Section, path: str, level: int, entries: tuple[Ke
             lines += [f"With `{title}`:", ""]
         if keys:
             lines += _key_table(keys)
-    if section.rules:
-        lines += ["Rules: " + "; ".join(rule.text for rule in section.rules) + ".", ""]
+    if section.rules or section.array_rules:
+        lines += ["Rules: " + "; ".join(rule.text for rule in section.rules + section.array_rules) + ".", ""]
     for sub in section.subsections:
         lines += _section_markdown(sub, f"{path}.{sub.name}", level + 1)
     if section.entry is not None:

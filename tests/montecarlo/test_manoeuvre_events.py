@@ -10,9 +10,9 @@ from gtoattitude.constants import J2_EARTH, MU_EARTH, R_EARTH
 
 from gtoattitude.estimation.tangent_plane import exp_map, log_map, tangent_basis
 from gtoattitude.montecarlo.dispersions import AttitudeError, DispersionSpec, LogNormal
-from gtoattitude.montecarlo.manoeuvre import parse_manoeuvres, path_checks, prebiased_manoeuvre, transport_matrix
+from gtoattitude.montecarlo.manoeuvre import parse_manoeuvres, path_checks, plan_chain, transport_matrix
 from gtoattitude.montecarlo.operations import firing_conditions
-from gtoattitude.models.vectors import angle_between, unit_from_radec
+from gtoattitude.models.vectors import angle_between, radec_from_unit, unit_from_radec
 from gtoattitude.montecarlo.planning import attitude_statistics, deterministic_final_axes
 from gtoattitude.montecarlo.propagation import problem_from_scenario
 from gtoattitude.montecarlo.runner import run_in_memory
@@ -21,6 +21,9 @@ from gtoattitude.propagator.orbit import KeplerElements, state_vectors
 from gtoattitude.scenarios.schema import SECTION_BY_NAME, validate
 from gtoattitude.propagator.reorientation import endpoint_covariance, path_direction_at_end
 
+from pathlib import Path
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "marecs-a-amf.toml"
 RPM = 2 * np.pi / 60
 TABLE = dict(apogee=1, thrust_N=20.0, lever_arm_m=0.8, isp_s=220.0, thrust_bias_sigma=0.02, thrust_sigma=0.05,
              phase_sigma_deg=1.0, width_sigma=0.03, sun_aspect_min_deg=30.0, sun_aspect_max_deg=150.0,
@@ -35,7 +38,7 @@ def setup():
     problem, _ = problem_from_scenario("marecs-a", n_samples=N, seed=4, chunk_size=65536, block_size=4096)
     event = parse_manoeuvres(_manoeuvres(TABLE), angular_momentum=problem.model.setup.angular_momentum,
                              spin_rate=65.3 * RPM)[0]
-    prebias, mplan = prebiased_manoeuvre(problem.model, event, TARGET)
+    prebias, (mplan,) = plan_chain(problem.model, (event,), TARGET)
     return problem, event, prebias, mplan
 
 
@@ -164,11 +167,124 @@ def test_bad_manoeuvre_tables(change, message):
         _manoeuvres({**TABLE, **change})
 
 
-def test_missing_keys_and_several_manoeuvres():
+def test_missing_keys():
     with pytest.raises(ValueError, match=r"missing required key 'manoeuvre\[0\].isp_s'"):
         _manoeuvres({k: v for k, v in TABLE.items() if k != "isp_s"})
-    with pytest.raises(ValueError, match="one manoeuvre per scenario"):
-        parse_manoeuvres(_manoeuvres(TABLE, TABLE), angular_momentum=2412.0, spin_rate=6.8)
+
+
+AIM = dict(target_ra_deg=2.0, target_dec_deg=-8.0)
+
+
+@pytest.mark.parametrize("tables, firing, message", [
+    ([{**TABLE, **AIM, "apogee": 2}, {**TABLE, "apogee": 2}], None,
+     r"key 'manoeuvre\[1\].apogee': must be > 'manoeuvre\[0\].apogee' = 2 \(tables in order\), got 2"),
+    ([TABLE, {**TABLE, "apogee": 2}], None, r"key 'manoeuvre\[0\]': missing required key 'manoeuvre\[0\].target_ra_deg'"),
+    ([{**TABLE, **AIM}], None, r"key 'manoeuvre\[0\].target_ra_deg': not allowed in the last table"),
+    ([{**TABLE, "target_ra_deg": 2.0}, TABLE], None, r"'manoeuvre\[0\].target_dec_deg' is needed"),
+    ([{**TABLE, **AIM}, {**TABLE, "apogee": 3}], {"apogee": 3, "target_ra_deg": 0.0, "target_dec_deg": 0.0},
+     r"key 'manoeuvre\[1\].apogee': must be < 'firing.apogee' = 3, got 3"),
+])
+def test_bad_manoeuvre_chains(tables, firing, message):
+    sections = (SECTION_BY_NAME["firing"], SECTION_BY_NAME["manoeuvre"])
+    document = {"manoeuvre": tables} | ({"firing": firing} if firing else {})
+    with pytest.raises(ValueError, match=message):
+        validate(document, sections=sections)
+
+
+def test_chain_error_names_the_file_line_and_key(tmp_path, capsys):
+    from gtoattitude.cli import main
+
+    text = EXAMPLE.read_text() + "\n[[manoeuvre]]\napogee = 1\nthrust_N = 20.0\nlever_arm_m = 0.8\nisp_s = 220.0\n"
+    path = tmp_path / "two.toml"
+    path.write_text(text)
+    line = text.splitlines().index("[[manoeuvre]]", len(EXAMPLE.read_text().splitlines())) + 2
+    assert main(["scenario", "check", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"two.toml, line {line}, key 'manoeuvre[1].apogee': must be > 'manoeuvre[0].apogee'" in err[0]
+
+
+@pytest.fixture(scope="module")
+def chain():
+    """Two manoeuvres on MARECS-A: apogee 1 to a given axis ~3 deg from the predicted one, apogee 2 (the last)
+    to the pre-bias for the firing target at apogee 3; execution errors only."""
+    problem, _ = problem_from_scenario("marecs-a", n_samples=N, seed=7, chunk_size=65536, block_size=4096)
+    model = problem.model
+    start = deterministic_final_axes(model.with_revolutions(1), model.initial_axis[None])[0]
+    ra, dec = radec_from_unit(start)
+    aim = unit_from_radec(ra + np.radians(3.0), dec - np.radians(2.0))
+    first = dataclasses.replace(_event(TABLE), target=aim)
+    second = dataclasses.replace(_event({**TABLE, "apogee": 2, "phase_sigma_deg": 2.0}))
+    prebias, plans = plan_chain(model, (first, second), TARGET)
+    return problem, (first, second), prebias, plans
+
+
+def _event(table):
+    return parse_manoeuvres(_manoeuvres(table), angular_momentum=2412.0, spin_rate=65.3 * RPM)[0]
+
+
+def test_chain_equals_the_single_manoeuvre_planner_called_twice(chain):
+    problem, (first, second), prebias, plans = chain
+    model = problem.model
+    # the first manoeuvre alone, to its given target (a one-manoeuvre chain with an explicit last target)
+    _, (one,) = plan_chain(model, (first,), last_target=first.target)
+    # the second one alone, planned on the model restarted at apogee 1 from the first one's target
+    rest = model.after_passes(1).with_initial_axis(first.target)
+    pb2, (two,) = plan_chain(rest, (dataclasses.replace(second, apogee=1),), TARGET)
+    for chained, alone in ((plans[0], one), (plans[1], two)):
+        assert angle_between(chained.predicted_start, alone.predicted_start) < 1e-14
+        assert angle_between(chained.target, alone.target) < 1e-14
+        assert chained.sequence.n_pulses == alone.sequence.n_pulses
+        np.testing.assert_allclose(chained.sequence.phases, alone.sequence.phases, atol=1e-12)
+    assert angle_between(prebias.initial_axis, pb2.initial_axis) < 1e-14
+    assert angle_between(plans[0].target, first.target) < 1e-15
+    assert plans[0].model.chain[1] is plans[1].model and len(plans[0].model.chain) == 2
+
+
+def test_chain_flown_nominally_ends_on_the_firing_target(chain):
+    problem, events, prebias, plans = chain
+    run = dataclasses.replace(problem, model=plans[0].model.without_execution_errors(), spec=DispersionSpec(),
+                              plan=BlockPlan(4, 4, 1))
+    z = run_in_memory(run)["outputs/z_final"]
+    # each sequence ends within its planned miss (chord steps of a rhumb line) of its target; the open-loop
+    # chain carries both misses to firing linearly: log_target(z) = J3 (M2 J2 e1 + e2), e_k = log_{T_k}(end_k)
+    model = problem.model
+    e = [log_map(m.target, tangent_basis(m.target), m.sequence.axes[-1][None])[0] for m in plans]
+    j2 = _jacobian(lambda x: deterministic_final_axes(model.after_passes(1).with_revolutions(1), x),
+                   plans[0].target, plans[1].predicted_start)
+    j3 = _jacobian(lambda x: deterministic_final_axes(model.after_passes(2), x), plans[1].target, TARGET)
+    expected = j3 @ (transport_matrix(plans[1].predicted_start, plans[1].target) @ j2 @ e[0] + e[1])
+    got = log_map(TARGET, tangent_basis(TARGET), z)
+    assert np.linalg.norm(expected) > np.radians(1e-5)  # a miss to be predicted
+    # second-order terms of misses of ~4e-5 deg and the pre-bias miss (Newton, < 1e-9 rad)
+    np.testing.assert_allclose(got, np.broadcast_to(expected, got.shape), atol=2e-9)
+    assert plans[0].sequence.length > np.radians(2.0) and plans[1].sequence.length > np.radians(2.0)  # real turns
+
+
+def test_dispersed_end_of_two_manoeuvres_is_the_sum_of_their_covariances(chain):
+    problem, (first, second), prebias, plans = chain
+    model = problem.model
+    out = run_in_memory(dataclasses.replace(problem, model=plans[0].model, spec=DispersionSpec()))
+    stats = attitude_statistics(out["outputs/z_final"], out["outputs/status"])
+
+    def endpoint_en(m):  # endpoint ellipse (along, across) -> East/North at the manoeuvre's target
+        seq = m.sequence
+        along = path_direction_at_end(seq)
+        to_en = tangent_basis(m.target).T @ np.stack([along, np.cross(seq.axes[-1], along)], axis=-1)
+        return to_en @ endpoint_covariance(seq, m.event.thrusters, m.event.errors) @ to_en.T
+
+    # linear: C1 drifted to apogee 2 (J2), carried open loop to the second target (M2), plus C2, drifted to firing (J3)
+    stage2 = model.after_passes(1).with_revolutions(1)
+    j2 = _jacobian(lambda z: deterministic_final_axes(stage2, z), first.target, plans[1].predicted_start)
+    m2 = transport_matrix(plans[1].predicted_start, plans[1].target)
+    j3 = _jacobian(lambda z: deterministic_final_axes(model.after_passes(2), z), plans[1].target, TARGET)
+    c = m2 @ j2 @ endpoint_en(plans[0]) @ j2.T @ m2.T + endpoint_en(plans[1])
+    cov = j3 @ c @ j3.T
+    assert np.sqrt(stats.total_variance) == pytest.approx(np.sqrt(np.trace(cov)), rel=0.05)
+    assert stats.principal_sigmas[0] == pytest.approx(np.sqrt(np.linalg.eigvalsh(cov)[1]), rel=0.05)
+    assert stats.principal_sigmas[1] == pytest.approx(np.sqrt(np.linalg.eigvalsh(cov)[0]), rel=0.05)
+    # both terms matter (neither is below 20 % of the total variance)
+    first_only = np.trace(j3 @ m2 @ j2 @ endpoint_en(plans[0]) @ j2.T @ m2.T @ j3.T) / np.trace(cov)
+    assert 0.2 < first_only < 0.8
 
 
 def test_constraint_violations_are_flagged(setup):
