@@ -1,5 +1,7 @@
 """`gtoattitude manoeuvre` and `plan` with a manoeuvre, an AMF target orbit, the HTML sheet and the CCSDS APM."""
 
+import contextlib
+import io
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -14,13 +16,60 @@ BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-backgr
                 "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
+_TABLE = EXAMPLE.read_text().split("[[manoeuvre]]\n")[1].split("\n\n")[0]
+TWO = EXAMPLE.read_text().replace("[[manoeuvre]]\napogee = 1\n", "[[manoeuvre]]\napogee = 1\ntarget_ra_deg = 2.0\n"
+                                  "target_dec_deg = -8.0\n") + "\n[[manoeuvre]]\n" + _TABLE.replace("apogee = 1", "apogee = 2")
+"""The example with two manoeuvres (same thrusters and errors): apogee 1 to RA 2, Dec -8 deg, apogee 2 (a trim,
+the last) to the pre-bias for the firing target."""
+
+
 @pytest.fixture(scope="module")
 def planned(tmp_path_factory):
     out = tmp_path_factory.mktemp("plan")
-    args = ["plan", str(EXAMPLE), "--samples", "2000", "--sensitivity-samples", "1024", "--quiet",
+    (out / "two.toml").write_text(TWO)
+    args = ["plan", str(out / "two.toml"), "--samples", "2000", "--sensitivity-samples", "1024", "--quiet",
             "-o", str(out / "plan.h5"), "--report", str(out / "plan.html"), "--ccsds", str(out / "target.xml")]
-    assert main(args) == 0
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(args) == 0
+    (out / "printed.txt").write_text(printed.getvalue())
     return out
+
+
+def test_summary_of_the_plan_file_is_what_plan_printed(planned, capsys):
+    printed = (planned / "printed.txt").read_text()
+    assert main(["summary", str(planned / "plan.h5")]) == 0
+    summary = capsys.readouterr().out
+    # every line but the Monte Carlo one (which names the engine used) is the same, to the printed digit
+    keep = [line for line in printed.splitlines() if not line.startswith("Monte Carlo ")]
+    assert [line for line in summary.splitlines() if not line.startswith("Monte Carlo ")] == keep
+    for key in ("Reorientation manoeuvre at apogee 1", "Reorientation manoeuvre at apogee 2", "to target (given)",
+                "Apogee-motor burn", "ideal thrust axis", "at ignition: Sun aspect", "Pointing budget at ignition",
+                "manoeuvre_execution_1", "manoeuvre_execution_2", "thrust_misalignment", "RSS of the terms"):
+        assert key in summary
+
+
+def test_plan_file_stores_the_chain_with_units(planned):
+    import h5py
+
+    from gtoattitude.montecarlo.plan_file import load_plan
+    from gtoattitude.montecarlo.report import budget_rows
+
+    with h5py.File(planned / "plan.h5") as f:
+        g = f["plan"]
+        assert list(g["manoeuvre_apogee"][()]) == [1, 2]
+        assert g["manoeuvre_propellant"].attrs["units"] == "kg" and g["amf_delta_v_norm"].attrs["units"] == "m/s"
+        assert g["manoeuvre_axes"].shape == (int(g["manoeuvre_n_pulses"][()].sum()) + 2, 3)
+        stored = [t.decode() if isinstance(t, bytes) else t for t in g["budget_term"][()]], g["budget_sigma"][()]
+        rss = g.attrs["budget_rss"]
+    plan = load_plan(planned / "plan.h5")
+    rows, rss_loaded, _ = budget_rows(plan)
+    assert stored[0] == [r[0] for r in rows] and np.allclose(stored[1], [r[1] for r in rows], rtol=1e-15)
+    assert rss == rss_loaded
+    # the first manoeuvre ends on its given target (to its planned miss), the second starts where it drifted
+    first, second = plan.manoeuvres
+    assert first.event.target is not None and second.event.target is None
+    assert np.degrees(np.arccos(min(1.0, float(first.sequence.axes[-1] @ first.target)))) < 1e-3
 
 
 def test_manoeuvre_command(capsys):
@@ -29,6 +78,14 @@ def test_manoeuvre_command(capsys):
     for key in ("Reorientation manoeuvre at apogee 1", "path rhumb", "pulses of", "propellant",
                 "violations: Sun aspect 0", "linear analysis", "pre-bias for the firing target"):
         assert key in text
+
+
+def test_manoeuvre_command_prints_every_manoeuvre(capsys, tmp_path):
+    (tmp_path / "two.toml").write_text(TWO)
+    assert main(["manoeuvre", str(tmp_path / "two.toml"), "--samples", "500"]) == 0
+    text = capsys.readouterr().out
+    assert "Reorientation manoeuvre at apogee 1" in text and "Reorientation manoeuvre at apogee 2" in text
+    assert text.count("linear analysis in brackets") == 2 and text.count("pre-bias for the firing target") == 1
 
 
 def test_manoeuvre_bad_input(capsys, tmp_path):
@@ -56,7 +113,8 @@ def test_unreachable_target_orbit_writes_nothing(capsys, tmp_path):
 def test_plan_text_has_the_chain(planned):
     html = (planned / "plan.html").read_text()
     # firing apogee epoch: 1.3 s earlier than before issue 10 (energy mean a, Sun and Moon)
-    for key in ("Firing decision sheet: marecs-a", "1981-12-21T02:08:00 UTC", "Reorientation manoeuvre",
+    for key in ("Firing decision sheet: marecs-a", "1981-12-21T02:08:00 UTC", "Reorientation manoeuvre at apogee 1",
+                "Reorientation manoeuvre at apogee 2", "reorientation (apogee 2)",
                 "Pointing budget at ignition", "manoeuvre_execution", "Apogee-motor burn", "|dv|",
                 "data:image/png;base64,"):
         assert key in html
@@ -107,7 +165,7 @@ def test_sheet_renders_offline_in_headless_chromium(planned):
         sizes = page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
         browser.close()
     for key in ("UTC timeline", "99 % pointing-error cone", "Pointing budget at ignition", "ideal thrust axis",
-                "Sun aspect at ignition"):
+                "Sun aspect at ignition", "Reorientation manoeuvre at apogee 1", "Reorientation manoeuvre at apogee 2"):
         assert key in text
     assert sizes and all(done and width > 100 for done, width in sizes)  # the inline PNGs decoded
     assert all(url.startswith(("file:", "data:")) for url in requests), requests

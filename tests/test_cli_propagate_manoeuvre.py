@@ -8,12 +8,16 @@ import pytest
 
 from gtoattitude.cli import main
 from gtoattitude.models.vectors import angle_between
-from gtoattitude.montecarlo.operations import nominal_manoeuvre
+from gtoattitude.montecarlo.operations import nominal_manoeuvres
 from gtoattitude.montecarlo.planning import deterministic_final_axes
 from gtoattitude.scenarios.build import BLOCK_MEMBERS, build_setup, run_scenario
 from gtoattitude.scenarios.loader import load_scenario
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "marecs-a-amf.toml"
+TWO = EXAMPLE.read_text().replace("[[manoeuvre]]\napogee = 1\n", "[[manoeuvre]]\napogee = 1\ntarget_ra_deg = 2.0\n"
+                                  "target_dec_deg = -8.0\n") + "\n".join(
+    ["", "[[manoeuvre]]", "apogee = 2", "thrust_N = 20.0", "lever_arm_m = 0.8", "isp_s = 220.0", ""])
+"""The example with two manoeuvres: apogee 1 to RA 2, Dec -8 deg (~3.5 deg), apogee 2 to the pre-bias."""
 ROUNDING = 1e-12  # rad: the same physics through two code paths, differing only by float rounding
 
 
@@ -28,7 +32,7 @@ def flown(tmp_path_factory):
 
 def test_axis_after_manoeuvre_is_the_plan_layers_nominal(flown):
     attrs, before, after_pass, final = flown
-    mplan, _ = nominal_manoeuvre(load_scenario(EXAMPLE))
+    ((mplan, _),) = nominal_manoeuvres(load_scenario(EXAMPLE))
     # independent path: the plan layer's nominal prediction at the manoeuvre apogee, its planned
     # sequence's end (reorientation.apply_pulses), and the second Monte Carlo stage's nominal
     # propagation from there (ScenarioEnsembleModel.after_passes, restarted from mean elements)
@@ -52,9 +56,9 @@ def test_summary_names_the_manoeuvre(tmp_path, capsys):
 def test_manoeuvre_results_do_not_depend_on_chunking():
     scenario = load_scenario(EXAMPLE)
     setup = build_setup(scenario)
-    _, move = nominal_manoeuvre(scenario)
+    ((_, move),) = nominal_manoeuvres(scenario)
     runs = [run_scenario(setup, n_members=BLOCK_MEMBERS + 3, seed=5, chunk_members=c, record=("spin_axis_after",),
-                         manoeuvre=(1, move)) for c in (None, BLOCK_MEMBERS)]
+                         manoeuvres=((1, move),)) for c in (None, BLOCK_MEMBERS)]
     assert np.array_equal(runs[0]["spin_axis_after"], runs[1]["spin_axis_after"])
 
 
@@ -62,5 +66,29 @@ def test_manoeuvre_beyond_the_run_is_a_one_line_error(tmp_path, capsys):
     out = tmp_path / "x.h5"
     assert main(["propagate", str(EXAMPLE), "-o", str(out), "--revolutions", "1", "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert "key 'manoeuvre.apogee'" in err and "revolutions = 1" in err and len(err.strip().splitlines()) == 1
+    assert "key 'manoeuvre[0].apogee'" in err and "revolutions = 1" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_two_manoeuvres_are_flown_each_at_its_apogee(tmp_path, capsys):
+    scenario = tmp_path / "two.toml"
+    scenario.write_text(TWO)
+    out = tmp_path / "two.h5"
+    assert main(["propagate", str(scenario), "-o", str(out), "--seed", "1", "--quiet"]) == 0
+    with h5py.File(out) as f:
+        attrs, before, after_pass = dict(f.attrs), f["perigee/spin_axis_before"][:, 0], f["perigee/spin_axis_after"][:, 0]
+        final = f["final/spin_axis"][0]
+    chain = [m for m, _ in nominal_manoeuvres(load_scenario(scenario))]
+    assert list(attrs["manoeuvre_apogee"]) == [1, 2] and list(attrs["manoeuvre_path"]) == ["rhumb", "rhumb"]
+    # pass k's axis after it is the nominal prediction at manoeuvre k; the next pass starts at the sequence's end
+    for k, m in enumerate(chain):
+        assert angle_between(after_pass[k], m.predicted_start) < ROUNDING
+        assert angle_between(before[k + 1], m.sequence.axes[-1]) < ROUNDING
+    last = chain[-1].model.after
+    assert angle_between(final, deterministic_final_axes(last, chain[-1].sequence.axes[-1][None])[0]) < ROUNDING
+    assert angle_between(chain[0].target, np.array([np.cos(np.radians(-8)) * np.cos(np.radians(2)),
+                                                    np.cos(np.radians(-8)) * np.sin(np.radians(2)),
+                                                    np.sin(np.radians(-8))])) < 1e-15
+    assert main(["summary", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "manoeuvre  applied at apogee 1 (" in text and "manoeuvre  applied at apogee 2 (" in text

@@ -345,7 +345,7 @@ def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last
     """(PreBias or None, ManoeuvrePlan per event): the manoeuvres of ``events`` planned in apogee order.
 
     Each manoeuvre starts from the nominal axis at its apogee (the drift from the previous
-    event: the initial axis, then the previous manoeuvre's target) and turns it to its own
+    event: the initial axis, then the previous sequence's planned end) and turns it to its own
     ``target``; the last one to ``last_target`` if given, else to the pre-bias for
     ``firing_target`` (the axis whose nominal drift over the passes after it ends there).
 
@@ -367,27 +367,27 @@ def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last
     """
     _check_chain(events, model.n_revolutions, last_target is not None)
     prebias, legs = None, []
-    previous, axis = 0, np.asarray(model.initial_axis, dtype=float)
+    previous, axis, flown = 0, np.asarray(model.initial_axis, dtype=float), np.asarray(model.initial_axis, dtype=float)
     for k, event in enumerate(events):
         before = model.after_passes(previous).with_initial_axis(axis).with_revolutions(event.apogee - previous)
-        start = deterministic_final_axes(before, axis[None])[0]
+        start = deterministic_final_axes(before, flown[None])[0]
         if k < len(events) - 1 or last_target is not None:
             target = event.target if k < len(events) - 1 else last_target
         else:
             after = model.after_passes(event.apogee)
             prebias = solve_prebias(lambda z0: deterministic_final_axes(after, z0), firing_target, start)
             target = prebias.initial_axis
-        legs.append((event, before, start))
-        previous, axis = event.apogee, np.asarray(target, dtype=float)
-    node, plans = model.after_passes(previous).with_initial_axis(axis), []
-    for event, before, start in reversed(legs):
-        target = node.initial_axis
         epoch, r, v, _ = model.apogee_state(event.apogee)
         sun = sun_direction_from_satellite(r, epoch)
         seq = plan_sequence(start, target, sun, event.thrusters, event.path)
+        legs.append((event, before, start, epoch, sun, seq, path_checks(seq, event, epoch, r, v)))
+        # the next stage starts nominally at the target; its predicted axis drifts from the sequence's planned end
+        previous, axis, flown = event.apogee, np.asarray(target, dtype=float), seq.axes[-1]
+    node, plans = model.after_passes(previous).with_initial_axis(axis), []
+    for event, before, start, epoch, sun, seq, checks in reversed(legs):
+        target = node.initial_axis
         node = ManoeuvreEnsembleModel(before, node, seq, sun, event)
-        plans.append(ManoeuvrePlan(event, epoch, start, np.asarray(target, dtype=float), seq,
-                                   path_checks(seq, event, epoch, r, v), node))
+        plans.append(ManoeuvrePlan(event, epoch, start, target, seq, checks, node))
     return prebias, tuple(reversed(plans))
 
 

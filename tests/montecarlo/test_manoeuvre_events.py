@@ -227,12 +227,12 @@ def test_chain_equals_the_single_manoeuvre_planner_called_twice(chain):
     model = problem.model
     # the first manoeuvre alone, to its given target (a one-manoeuvre chain with an explicit last target)
     _, (one,) = plan_chain(model, (first,), last_target=first.target)
-    # the second one alone, planned on the model restarted at apogee 1 from the first one's target
-    rest = model.after_passes(1).with_initial_axis(first.target)
+    # the second one alone, planned on the model restarted at apogee 1 from the first sequence's planned end
+    rest = model.after_passes(1).with_initial_axis(one.sequence.axes[-1])
     pb2, (two,) = plan_chain(rest, (dataclasses.replace(second, apogee=1),), TARGET)
     for chained, alone in ((plans[0], one), (plans[1], two)):
         assert angle_between(chained.predicted_start, alone.predicted_start) < 1e-14
-        assert angle_between(chained.target, alone.target) < 1e-14
+        assert angle_between(chained.target, alone.target) < 1e-13
         assert chained.sequence.n_pulses == alone.sequence.n_pulses
         np.testing.assert_allclose(chained.sequence.phases, alone.sequence.phases, atol=1e-12)
     assert angle_between(prebias.initial_axis, pb2.initial_axis) < 1e-14
@@ -245,18 +245,15 @@ def test_chain_flown_nominally_ends_on_the_firing_target(chain):
     run = dataclasses.replace(problem, model=plans[0].model.without_execution_errors(), spec=DispersionSpec(),
                               plan=BlockPlan(4, 4, 1))
     z = run_in_memory(run)["outputs/z_final"]
-    # each sequence ends within its planned miss (chord steps of a rhumb line) of its target; the open-loop
-    # chain carries both misses to firing linearly: log_target(z) = J3 (M2 J2 e1 + e2), e_k = log_{T_k}(end_k)
+    # each sequence ends within its planned miss (chord steps of a rhumb line) of its target; the second one
+    # starts from the drift of the first one's planned end, so only its own miss e2 = log_{T2}(end2) reaches
+    # firing: log_target(z) = J3 e2 (the pre-bias miss, Newton, is < 1e-9 rad)
     model = problem.model
-    e = [log_map(m.target, tangent_basis(m.target), m.sequence.axes[-1][None])[0] for m in plans]
-    j2 = _jacobian(lambda x: deterministic_final_axes(model.after_passes(1).with_revolutions(1), x),
-                   plans[0].target, plans[1].predicted_start)
+    e2 = log_map(plans[1].target, tangent_basis(plans[1].target), plans[1].sequence.axes[-1][None])[0]
     j3 = _jacobian(lambda x: deterministic_final_axes(model.after_passes(2), x), plans[1].target, TARGET)
-    expected = j3 @ (transport_matrix(plans[1].predicted_start, plans[1].target) @ j2 @ e[0] + e[1])
     got = log_map(TARGET, tangent_basis(TARGET), z)
-    assert np.linalg.norm(expected) > np.radians(1e-5)  # a miss to be predicted
-    # second-order terms of misses of ~4e-5 deg and the pre-bias miss (Newton, < 1e-9 rad)
-    np.testing.assert_allclose(got, np.broadcast_to(expected, got.shape), atol=2e-9)
+    assert np.linalg.norm(j3 @ e2) > np.radians(1e-6)  # a miss to be predicted
+    np.testing.assert_allclose(got, np.broadcast_to(j3 @ e2, got.shape), atol=2e-9)
     assert plans[0].sequence.length > np.radians(2.0) and plans[1].sequence.length > np.radians(2.0)  # real turns
 
 
