@@ -188,6 +188,24 @@ def test_montecarlo_flies_the_manoeuvre(tmp_path):
     assert angle_between(stats.mean_axis, target) < np.radians(0.02)
 
 
+def test_montecarlo_flies_both_manoeuvres(tmp_path):
+    from gtoattitude.montecarlo.operations import firing_target
+    from gtoattitude.models.vectors import angle_between
+    from gtoattitude.montecarlo.planning import attitude_statistics
+    from gtoattitude.montecarlo.propagation import problem_from_scenario
+    from gtoattitude.outputs.montecarlo_hdf5 import read_datasets
+
+    scenario, out = tmp_path / "two.toml", tmp_path / "mc.h5"
+    scenario.write_text(TWO)
+    assert main(["montecarlo", str(scenario), "--samples", "2000", "--quiet", "-o", str(out)]) == 0
+    problem, table = problem_from_scenario(scenario, n_samples=1, seed=0, chunk_size=1, block_size=1)
+    _, target = firing_target(problem.model, table)
+    arrays = read_datasets(out, ["outputs/z_final", "outputs/status"])
+    stats = attitude_statistics(arrays["outputs/z_final"], arrays["outputs/status"])
+    # the first manoeuvre turns the axis 3.6 deg away from the firing target's pre-bias, the second back onto it
+    assert angle_between(stats.mean_axis, target) < np.radians(0.02)
+
+
 @pytest.mark.parametrize("extra, message", [
     ("target_raan_deg = 400.0", r"key 'firing.target_raan_deg': must be in \[-360, 360\] deg, got 400.0"),
     ("sun_aspect_min_deg = 100.0\nsun_aspect_max_deg = 90.0",

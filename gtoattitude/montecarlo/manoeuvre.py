@@ -23,7 +23,7 @@ The keys are declared in ``scenarios/schema.py`` (``MONTECARLO_SECTIONS``; docs/
 
 The chain of ``plan`` with manoeuvres (:func:`plan_chain`): the axis at each manoeuvre apogee
 is predicted by the nominal drift from the previous event (the initial, or determined, axis;
-then the previous manoeuvre's target); every manoeuvre but the last turns it to its own
+then the previous sequence's planned end); every manoeuvre but the last turns it to its own
 ``target_ra_deg``/``target_dec_deg``; the pre-bias is solved for the *last* manoeuvre's target
 (the axis whose drift over the passes after it ends on the firing target).  Each planned pulse
 sequence starts from the predicted axis at its apogee.  In the Monte Carlo
