@@ -72,6 +72,30 @@ def test_plan_file_stores_the_chain_with_units(planned):
     assert np.degrees(np.arccos(min(1.0, float(first.sequence.axes[-1] @ first.target)))) < 1e-3
 
 
+def test_plan_file_round_trips_an_attitude_estimate(planned, tmp_path):
+    import dataclasses
+    import shutil
+
+    from gtoattitude.montecarlo.handoff import AttitudeEstimate
+    from gtoattitude.montecarlo.plan_file import load_plan, save_plan
+    from gtoattitude.montecarlo.report import format_plan
+
+    shutil.copyfile(planned / "plan.h5", tmp_path / "plan.h5")
+    plan = load_plan(tmp_path / "plan.h5")
+    for k, sigma in ((1.02, 0.03), (None, None)):
+        estimate = AttitudeEstimate(np.datetime64("1981-12-20T05:00:00.250", "ns"), plan.target,
+                                    np.radians(0.03) ** 2 * np.array([[1.0, 0.2], [0.2, 0.5]]), k, sigma,
+                                    "filt.h5 (ukf)")
+        with_estimate = dataclasses.replace(plan, estimate=estimate, output=str(tmp_path / "plan.h5"))
+        save_plan(with_estimate)
+        back = load_plan(tmp_path / "plan.h5")
+        assert back.estimate == dataclasses.replace(estimate, spin_axis=back.estimate.spin_axis,
+                                                    covariance=back.estimate.covariance)
+        np.testing.assert_array_equal(back.estimate.covariance, estimate.covariance)
+        text = format_plan(back, engine=None)
+        assert text == format_plan(with_estimate, engine=None) and "Initial attitude from    filt.h5 (ukf)" in text
+
+
 def test_manoeuvre_command(capsys):
     assert main(["manoeuvre", str(EXAMPLE), "--samples", "2000"]) == 0
     text = capsys.readouterr().out

@@ -46,6 +46,9 @@ Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
   ``amf_penalty`` (3,) m/s, ``amf_inclination_error`` (3,) rad;
 * with the firing conditions: attributes ``conditions_epoch`` (ISO UTC), ``conditions_sun_aspect``
   (rad), ``conditions_eclipse``; ``conditions_sun_aspect_limits`` (2,) rad;
+* with ``--initial-from``: attributes ``estimate_epoch`` (ISO UTC), ``estimate_source``,
+  ``estimate_scale_factor``, ``estimate_scale_factor_sigma`` (NaN: not estimated);
+  ``estimate_spin_axis`` (3,), ``estimate_covariance`` (2, 2) rad^2 (East/North at the axis);
 * with ``[burn]``: ``burn_parameters`` (9,: thrust N, duration s, nozzle arm m, axial and
   transverse inertia kg m^2, spin rate rad/s, misalignment sigma rad, centre-of-mass offset
   sigma m, nutation sigma rad), ``burn_mean_axis`` (3,), ``burn_covariance`` (2, 2) rad^2,
@@ -65,6 +68,7 @@ from ..propagator.amf_targeting import AmfBurn
 from ..propagator.reorientation import ExecutionErrors, PulseSequence, Thrusters
 from ..propagator.spinning_burn import SpinningBurn
 from .burn_budget import BurnTerms
+from .handoff import AttitudeEstimate
 from .manoeuvre import ManoeuvreEvent, ManoeuvrePlan, PathChecks
 from .operations import AmfConsequence, BurnBudget, FiringConditions
 from .planning import AttitudeStatistics, FiringPlan, PreBias, SensitivityRow, dispersion_ellipse
@@ -105,7 +109,7 @@ def save_plan(plan: FiringPlan) -> Path:
                                                         dtype=bool), "-"),
     }
     for part in (_budget(plan), _manoeuvres(plan.manoeuvres), _amf(plan.amf), _conditions(plan.conditions),
-                 _burn(plan.burn)):
+                 _burn(plan.burn), _estimate(plan.estimate)):
         attrs.update(part[0])
         datasets.update(part[1])
     add_plan_group(plan.output, attrs=attrs, datasets=datasets)
@@ -161,8 +165,7 @@ def _manoeuvres(plans) -> tuple[dict, dict]:
                                 "N, m, s, N m s, rad/s, rad"),
         "manoeuvre_errors": (np.asarray([[getattr(e.errors, f) for f in e_fields] for e in events]), "-, -, rad, -"),
         "manoeuvre_sun_aspect_limits": (np.asarray([e.sun_aspect_limits for e in events], dtype=float), "rad"),
-        "manoeuvre_earth_sensor_mount": each(lambda m: np.nan if m.event.earth_sensor_mount is None
-                                             else m.event.earth_sensor_mount, "rad"),
+        "manoeuvre_earth_sensor_mount": each(lambda m: _nan_if_none(m.event.earth_sensor_mount), "rad"),
         "manoeuvre_phases": (np.concatenate([q.phases for q in seqs]), "rad"),
         "manoeuvre_axes": (np.concatenate([q.axes for q in seqs]), "-"),
         "manoeuvre_point_epoch": (np.asarray([_utc(t) for c in checks for t in c.epochs], dtype=str), "UTC"),
@@ -190,12 +193,11 @@ def _load_manoeuvres(d: dict) -> tuple:
         checks = PathChecks(np.asarray([_epoch(t) for t in d["manoeuvre_point_epoch"][span]]),
                             *(d[f"manoeuvre_{name}"][span] for name in ("sun_aspect", "earth_aspect", "earth_radius",
                                                                          "eclipse", "sun_violation", "earth_violation")))
-        mount = float(d["manoeuvre_earth_sensor_mount"][k])
         target = d["manoeuvre_target"][k]
         event = ManoeuvreEvent(int(d["manoeuvre_apogee"][k]), Thrusters(*(float(x) for x in d["manoeuvre_thrusters"][k])),
                                seq.path, ExecutionErrors(*(float(x) for x in d["manoeuvre_errors"][k])),
                                tuple(float(x) for x in d["manoeuvre_sun_aspect_limits"][k]),
-                               None if np.isnan(mount) else mount,
+                               _none_if_nan(d["manoeuvre_earth_sensor_mount"][k]),
                                target if bool(d["manoeuvre_given_target"][k]) else None)
         plans.append(ManoeuvrePlan(event, _epoch(d["manoeuvre_epoch"][k]), d["manoeuvre_predicted_start"][k], target,
                                    seq, checks, None))
@@ -208,7 +210,7 @@ def _amf(a: AmfConsequence | None) -> tuple[dict, dict]:
         return {}, {}
     b, quantiles = a.burn, sorted(a.penalty)
     attrs = {"amf_epoch": _utc(a.epoch), "amf_requested_inclination": a.requested_inclination,
-             "amf_requested_raan": np.nan if a.requested_raan is None else a.requested_raan,
+             "amf_requested_raan": _nan_if_none(a.requested_raan),
              "amf_reachable": bool(b.reachable), "amf_drift_rate_mean": a.drift_rate_mean,
              "amf_drift_rate_std": a.drift_rate_std}
     data = {"amf_position": (a.position, "m"), "amf_velocity": (a.velocity, "m/s"), "amf_delta_v": (b.delta_v, "m/s"),
@@ -226,9 +228,8 @@ def _load_amf(a: dict, d: dict) -> AmfConsequence | None:
     burn = AmfBurn(d["amf_delta_v"], d["amf_delta_v_norm"], d["amf_target_velocity"], d["amf_inclination"],
                    d["amf_raan"], np.asarray(bool(a["amf_reachable"])), d["amf_latitude"])
     q = [float(x) for x in d["amf_quantile"]]
-    raan = float(a["amf_requested_raan"])
     return AmfConsequence(_epoch(a["amf_epoch"]), d["amf_position"], d["amf_velocity"], burn,
-                          float(a["amf_requested_inclination"]), None if np.isnan(raan) else raan,
+                          float(a["amf_requested_inclination"]), _none_if_nan(a["amf_requested_raan"]),
                           dict(zip(q, (float(x) for x in d["amf_penalty"]))),
                           dict(zip(q, (float(x) for x in d["amf_inclination_error"]))),
                           float(a["amf_drift_rate_mean"]), float(a["amf_drift_rate_std"]))
@@ -247,6 +248,31 @@ def _load_conditions(a: dict, d: dict) -> FiringConditions | None:
         return None
     return FiringConditions(_epoch(a["conditions_epoch"]), float(a["conditions_sun_aspect"]),
                             bool(a["conditions_eclipse"]), tuple(float(x) for x in d["conditions_sun_aspect_limits"]))
+
+
+def _nan_if_none(x) -> float:
+    return np.nan if x is None else float(x)
+
+
+def _none_if_nan(x) -> float | None:
+    return None if np.isnan(float(x)) else float(x)
+
+
+def _estimate(e: AttitudeEstimate | None) -> tuple[dict, dict]:
+    if e is None:
+        return {}, {}
+    return ({"estimate_epoch": _utc(e.epoch), "estimate_source": e.source,
+             "estimate_scale_factor": _nan_if_none(e.scale_factor),
+             "estimate_scale_factor_sigma": _nan_if_none(e.scale_factor_sigma)},
+            {"estimate_spin_axis": (e.spin_axis, "-"), "estimate_covariance": (e.covariance, "rad^2")})
+
+
+def _load_estimate(a: dict, d: dict) -> AttitudeEstimate | None:
+    if "estimate_epoch" not in a:
+        return None
+    return AttitudeEstimate(_epoch(a["estimate_epoch"]), d["estimate_spin_axis"], d["estimate_covariance"],
+                            _none_if_nan(a["estimate_scale_factor"]), _none_if_nan(a["estimate_scale_factor_sigma"]),
+                            str(a["estimate_source"]))
 
 
 BURN_FIELDS = ("thrust", "duration", "nozzle_arm", "axial_inertia", "transverse_inertia", "spin_rate")
@@ -297,4 +323,5 @@ def load_plan(path) -> FiringPlan | None:
         sensitivity=rows, n_samples=int(a["n_samples"]), seed=int(a["seed"]), output=str(path),
         firing_epoch=_epoch(a["firing_epoch"]) if "firing_epoch" in a else None,
         manoeuvres=_load_manoeuvres(d), amf=_load_amf(a, d), conditions=_load_conditions(a, d), burn=_load_burn(a, d),
+        estimate=_load_estimate(a, d),
     )
