@@ -170,9 +170,9 @@ def run(args: argparse.Namespace) -> int:
         return 130
     partial.unlink(missing_ok=True)  # done (with --overwrite, also a stale one of a one-chunk run)
     if not args.quiet:
-        for apogee, n, dz in zip(*(manoeuvre_attrs.get(f"manoeuvre_{k}", ()) for k in ("apogee", "n_pulses",
-                                                                                     "delta_z_deg"))):
-            print(f"applied the [[manoeuvre]] at apogee {apogee}: {n} pulses, {dz:.4f} deg planned")
+        for k, (apogee, _) in enumerate(manoeuvres):
+            print(f"applied the [[manoeuvre]] at apogee {apogee}: {manoeuvre_attrs['manoeuvre_n_pulses'][k]} "
+                  f"pulses, {manoeuvre_attrs['manoeuvre_delta_z_deg'][k]:.4f} deg planned")
         print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
               f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
               "for the numbers")

@@ -307,7 +307,8 @@ class ManoeuvrePlan:
         Manoeuvre target (pre-biased for the drift to firing).
     sequence : PulseSequence
     checks : PathChecks
-    model : ManoeuvreEnsembleModel
+    model : ManoeuvreEnsembleModel or None
+        The chain from this manoeuvre on (None when read back from a plan file, ``plan_file``).
     """
 
     event: ManoeuvreEvent
