@@ -1,5 +1,7 @@
 """`gtoattitude manoeuvre` and `plan` with a manoeuvre, an AMF target orbit, the HTML sheet and the CCSDS APM."""
 
+import contextlib
+import io
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -14,13 +16,84 @@ BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-backgr
                 "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
+_TABLE = EXAMPLE.read_text().split("[[manoeuvre]]\n")[1].split("\n\n")[0]
+TWO = EXAMPLE.read_text().replace("[[manoeuvre]]\napogee = 1\n", "[[manoeuvre]]\napogee = 1\ntarget_ra_deg = 2.0\n"
+                                  "target_dec_deg = -8.0\n") + "\n[[manoeuvre]]\n" + _TABLE.replace("apogee = 1", "apogee = 2")
+"""The example with two manoeuvres (same thrusters and errors): apogee 1 to RA 2, Dec -8 deg, apogee 2 (a trim,
+the last) to the pre-bias for the firing target."""
+
+
 @pytest.fixture(scope="module")
 def planned(tmp_path_factory):
     out = tmp_path_factory.mktemp("plan")
-    args = ["plan", str(EXAMPLE), "--samples", "2000", "--sensitivity-samples", "1024", "--quiet",
+    (out / "two.toml").write_text(TWO)
+    args = ["plan", str(out / "two.toml"), "--samples", "2000", "--sensitivity-samples", "1024", "--quiet",
             "-o", str(out / "plan.h5"), "--report", str(out / "plan.html"), "--ccsds", str(out / "target.xml")]
-    assert main(args) == 0
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(args) == 0
+    (out / "printed.txt").write_text(printed.getvalue())
     return out
+
+
+def test_summary_of_the_plan_file_is_what_plan_printed(planned, capsys):
+    printed = (planned / "printed.txt").read_text()
+    assert main(["summary", str(planned / "plan.h5")]) == 0
+    summary = capsys.readouterr().out
+    # every line but the Monte Carlo one (which names the engine used) is the same, to the printed digit
+    keep = [line for line in printed.splitlines() if not line.startswith("Monte Carlo ")]
+    assert [line for line in summary.splitlines() if not line.startswith("Monte Carlo ")] == keep
+    for key in ("Reorientation manoeuvre at apogee 1", "Reorientation manoeuvre at apogee 2", "to target (given)",
+                "Apogee-motor burn", "ideal thrust axis", "at ignition: Sun aspect", "Pointing budget at ignition",
+                "manoeuvre_execution_1", "manoeuvre_execution_2", "thrust_misalignment", "RSS of the terms"):
+        assert key in summary
+
+
+def test_plan_file_stores_the_chain_with_units(planned):
+    import h5py
+
+    from gtoattitude.montecarlo.plan_file import load_plan
+    from gtoattitude.montecarlo.report import budget_rows
+
+    with h5py.File(planned / "plan.h5") as f:
+        g = f["plan"]
+        assert list(g["manoeuvre_apogee"][()]) == [1, 2]
+        assert g["manoeuvre_propellant"].attrs["units"] == "kg" and g["amf_delta_v_norm"].attrs["units"] == "m/s"
+        assert g["manoeuvre_axes"].shape == (int(g["manoeuvre_n_pulses"][()].sum()) + 2, 3)
+        stored = [t.decode() if isinstance(t, bytes) else t for t in g["budget_term"][()]], g["budget_sigma"][()]
+        rss = g.attrs["budget_rss"]
+    plan = load_plan(planned / "plan.h5")
+    rows, rss_loaded, _ = budget_rows(plan)
+    assert stored[0] == [r[0] for r in rows] and np.allclose(stored[1], [r[1] for r in rows], rtol=1e-15)
+    assert rss == rss_loaded
+    # the first manoeuvre ends on its given target (to its planned miss), the second starts where it drifted
+    first, second = plan.manoeuvres
+    assert first.event.target is not None and second.event.target is None
+    assert np.degrees(np.arccos(min(1.0, float(first.sequence.axes[-1] @ first.target)))) < 1e-3
+
+
+def test_plan_file_round_trips_an_attitude_estimate(planned, tmp_path):
+    import dataclasses
+    import shutil
+
+    from gtoattitude.montecarlo.handoff import AttitudeEstimate
+    from gtoattitude.montecarlo.plan_file import load_plan, save_plan
+    from gtoattitude.montecarlo.report import format_plan
+
+    shutil.copyfile(planned / "plan.h5", tmp_path / "plan.h5")
+    plan = load_plan(tmp_path / "plan.h5")
+    for k, sigma in ((1.02, 0.03), (None, None)):
+        estimate = AttitudeEstimate(np.datetime64("1981-12-20T05:00:00.250", "ns"), plan.target,
+                                    np.radians(0.03) ** 2 * np.array([[1.0, 0.2], [0.2, 0.5]]), k, sigma,
+                                    "filt.h5 (ukf)")
+        with_estimate = dataclasses.replace(plan, estimate=estimate, output=str(tmp_path / "plan.h5"))
+        save_plan(with_estimate)
+        back = load_plan(tmp_path / "plan.h5")
+        assert back.estimate == dataclasses.replace(estimate, spin_axis=back.estimate.spin_axis,
+                                                    covariance=back.estimate.covariance)
+        np.testing.assert_array_equal(back.estimate.covariance, estimate.covariance)
+        text = format_plan(back, engine=None)
+        assert text == format_plan(with_estimate, engine=None) and "Initial attitude from    filt.h5 (ukf)" in text
 
 
 def test_manoeuvre_command(capsys):
@@ -29,6 +102,14 @@ def test_manoeuvre_command(capsys):
     for key in ("Reorientation manoeuvre at apogee 1", "path rhumb", "pulses of", "propellant",
                 "violations: Sun aspect 0", "linear analysis", "pre-bias for the firing target"):
         assert key in text
+
+
+def test_manoeuvre_command_prints_every_manoeuvre(capsys, tmp_path):
+    (tmp_path / "two.toml").write_text(TWO)
+    assert main(["manoeuvre", str(tmp_path / "two.toml"), "--samples", "500"]) == 0
+    text = capsys.readouterr().out
+    assert "Reorientation manoeuvre at apogee 1" in text and "Reorientation manoeuvre at apogee 2" in text
+    assert text.count("linear analysis in brackets") == 2 and text.count("pre-bias for the firing target") == 1
 
 
 def test_manoeuvre_bad_input(capsys, tmp_path):
@@ -56,7 +137,8 @@ def test_unreachable_target_orbit_writes_nothing(capsys, tmp_path):
 def test_plan_text_has_the_chain(planned):
     html = (planned / "plan.html").read_text()
     # firing apogee epoch: 1.3 s earlier than before issue 10 (energy mean a, Sun and Moon)
-    for key in ("Firing decision sheet: marecs-a", "1981-12-21T02:08:00 UTC", "Reorientation manoeuvre",
+    for key in ("Firing decision sheet: marecs-a", "1981-12-21T02:08:00 UTC", "Reorientation manoeuvre at apogee 1",
+                "Reorientation manoeuvre at apogee 2", "reorientation (apogee 2)",
                 "Pointing budget at ignition", "manoeuvre_execution", "Apogee-motor burn", "|dv|",
                 "data:image/png;base64,"):
         assert key in html
@@ -107,7 +189,7 @@ def test_sheet_renders_offline_in_headless_chromium(planned):
         sizes = page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
         browser.close()
     for key in ("UTC timeline", "99 % pointing-error cone", "Pointing budget at ignition", "ideal thrust axis",
-                "Sun aspect at ignition"):
+                "Sun aspect at ignition", "Reorientation manoeuvre at apogee 1", "Reorientation manoeuvre at apogee 2"):
         assert key in text
     assert sizes and all(done and width > 100 for done, width in sizes)  # the inline PNGs decoded
     assert all(url.startswith(("file:", "data:")) for url in requests), requests
@@ -127,6 +209,24 @@ def test_montecarlo_flies_the_manoeuvre(tmp_path):
     arrays = read_datasets(out, ["outputs/z_final", "outputs/status"])
     stats = attitude_statistics(arrays["outputs/z_final"], arrays["outputs/status"])
     # without the manoeuvre the axis would arrive 3.1 deg away; with it, within the 0.07-deg 1-sigma spread
+    assert angle_between(stats.mean_axis, target) < np.radians(0.02)
+
+
+def test_montecarlo_flies_both_manoeuvres(tmp_path):
+    from gtoattitude.montecarlo.operations import firing_target
+    from gtoattitude.models.vectors import angle_between
+    from gtoattitude.montecarlo.planning import attitude_statistics
+    from gtoattitude.montecarlo.propagation import problem_from_scenario
+    from gtoattitude.outputs.montecarlo_hdf5 import read_datasets
+
+    scenario, out = tmp_path / "two.toml", tmp_path / "mc.h5"
+    scenario.write_text(TWO)
+    assert main(["montecarlo", str(scenario), "--samples", "2000", "--quiet", "-o", str(out)]) == 0
+    problem, table = problem_from_scenario(scenario, n_samples=1, seed=0, chunk_size=1, block_size=1)
+    _, target = firing_target(problem.model, table)
+    arrays = read_datasets(out, ["outputs/z_final", "outputs/status"])
+    stats = attitude_statistics(arrays["outputs/z_final"], arrays["outputs/status"])
+    # the first manoeuvre turns the axis 3.6 deg away from the firing target's pre-bias, the second back onto it
     assert angle_between(stats.mean_axis, target) < np.radians(0.02)
 
 
