@@ -10,10 +10,12 @@ linear measurement (the floor set by filterpy itself); the ratio shows our per-s
 Second part (issue 12): the one-day ``marecs-a-ses`` arc (~1440 Sun aspect + ~1620 Earth-sensor
 chord/dihedral measurements, three passes), timed for the batch least squares
 (``mixed.run_batch``: two-cone start, Levenberg-Marquardt, editing, covariance) and for the EKF
-with the mounting biases as states on the same data; target <= 1 s each on one core.  Baselines
-in the same run: one vectorised evaluation of the measurement model over all rows (the floor of
-one batch iteration) and the bare filterpy loop above; and the Earth-sensor kernel's fast path
-against its quartic reference (``models/earth_sensor.py``).
+with the mounting biases as states on the same data; target <= 1 s each on one core (each
+figure is printed with its ratio to that target).  Baselines in the same run: one vectorised
+evaluation of the measurement model over all rows (the floor of one batch iteration) and the
+bare filterpy loop above; the Earth-sensor kernel's fast path against its quartic reference;
+and the filters' one-row horizon kernel (``crossing_one_jit``, numba) against its plain Python
+reference ``crossing_one`` over the same rows (``models/earth_sensor.py``).
 
 Run: ``python scripts/bench_filter.py`` (pin to one core with ``taskset -c 0`` if available).
 """
@@ -32,6 +34,9 @@ from gtoattitude.estimation.engine import FilterProblem
 from gtoattitude.estimation.runner import run_one, simulate_truth
 from gtoattitude.estimation.smoother import smooth
 from gtoattitude.estimation.ukf import run_ukf
+
+TARGET = 1.0
+"""s, the issue-12 target for the batch and for the EKF on the one-day mixed arc (one core)."""
 
 
 def baseline_rate(n: int, dim: int) -> float:
@@ -92,8 +97,9 @@ def mixed_arc() -> None:
     start, cpu = time.perf_counter(), time.process_time()
     res = mixed.run_batch(meas, truth.kicks, fsc, setup)
     batch, batch_cpu = time.perf_counter() - start, time.process_time() - cpu
-    print(f"batch: {batch:.3f} s wall, {batch_cpu:.3f} s CPU (target <= 1 s; {res.n_iterations} iterations, "
-          f"{batch / floor:.0f}x one model evaluation of {floor * 1e3:.1f} ms), status {res.status}")
+    print(f"batch: {batch:.3f} s wall, {batch_cpu:.3f} s CPU ({batch_cpu / TARGET:.2f}x the 1 s target; "
+          f"{res.n_iterations} iterations, {batch / floor:.0f}x one model evaluation of {floor * 1e3:.1f} ms), "
+          f"status {res.status}")
     config = replace(fsc.filter, extra_biases=setup.bias_names)
     P0 = np.diag(np.square([fsc.sigma_axis0] * 2 + [fsc.sigma_scale_factor0] + [setup.sigma_mounting_bias0] * 2))
     initial = InitialEstimate(res.spin_axis0, P0, extra_biases=(0.0, 0.0))
@@ -101,8 +107,9 @@ def mixed_arc() -> None:
     start, cpu = time.perf_counter(), time.process_time()
     filt = run_ekf(FilterProblem(meas, truth.kicks, 0.0), config, initial)
     ekf, ekf_cpu = time.perf_counter() - start, time.process_time() - cpu
-    print(f"EKF (mixed, iterated updates): {ekf:.3f} s wall, {ekf_cpu:.3f} s CPU (target <= 1 s; "
-          f"{base * ekf / len(meas):.1f}x the bare filterpy loop), status {filt.status}")
+    print(f"EKF (mixed, iterated updates): {ekf:.3f} s wall, {ekf_cpu:.3f} s CPU ({ekf_cpu / TARGET:.2f}x the "
+          f"1 s target; {base * ekf / len(meas):.1f}x the bare filterpy loop), status {filt.status}")
+    one_row_kernels(meas, res.spin_axis0)
     rows = meas.kind != M.SUN_ASPECT
     args = (z[rows], meas.sun[rows], meas.r_sat[rows], meas.pole[rows], np.full(int(rows.sum()), 80 * np.pi / 180))
     timing = {}
@@ -112,6 +119,31 @@ def mixed_arc() -> None:
         timing[method] = time.perf_counter() - start
     print(f"horizon crossings of {int(rows.sum())} rows: fast {timing['fast'] * 1e3:.1f} ms, quartic reference "
           f"{timing['quartic'] * 1e3:.1f} ms ({timing['quartic'] / timing['fast']:.1f}x)")
+
+
+def one_row_kernels(meas, z) -> None:
+    """The filters' horizon kernel per row: compiled (numba) against the plain Python reference."""
+    from gtoattitude.estimation import measurements as M
+    from gtoattitude.models import earth_sensor as es
+
+    rows = np.flatnonzero(meas.kind != M.SUN_ASPECT)
+    cfg = meas.earth_sensors[0]
+    radii = es.horizon_radii(cfg.horizon_height)
+    out = np.empty(11)
+    es.crossing_one_jit(z, meas.sun, meas.r_sat, meas.pole, int(rows[0]), cfg.mounting_angle, *radii, True, out)
+    timing = {}
+    start = time.perf_counter()
+    for i in rows:
+        es.crossing_one(tuple(z), tuple(meas.sun[i]), tuple(meas.r_sat[i]), tuple(meas.pole[i]), cfg.mounting_angle,
+                        *radii, True)
+    timing["python"] = time.perf_counter() - start
+    start = time.perf_counter()
+    for i in rows:
+        es.crossing_one_jit(z, meas.sun, meas.r_sat, meas.pole, int(i), cfg.mounting_angle, *radii, True, out)
+    timing["numba"] = time.perf_counter() - start
+    print(f"one-row horizon kernel over {rows.size} rows: numba {timing['numba'] * 1e6 / rows.size:.1f} us/row, "
+          f"Python reference {timing['python'] * 1e6 / rows.size:.1f} us/row "
+          f"({timing['python'] / timing['numba']:.0f}x)")
 
 
 if __name__ == "__main__":

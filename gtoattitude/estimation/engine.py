@@ -26,7 +26,7 @@ from ..models.sensor import SunSensorData
 from . import result as R
 from .config import FilterConfig, InitialEstimate
 from .kick_map import KickMap, apply_kick, kick_jacobian
-from .measurements import SUN_SENSOR, BiasLayout, MeasurementSet, predict_one
+from .measurements import SUN_SENSOR, BiasLayout, MeasurementSet, RowModel
 from .tangent_plane import exp_map, exp_map_jacobian, recenter, tangent_basis
 
 LOG = logging.getLogger(__name__)
@@ -100,8 +100,9 @@ class State:
             raise ValueError(f"initial extra_biases must have {len(extra)} values for {extra}, "
                              f"got {len(initial.extra_biases)}")
         self.x[self.i_extra] = initial.extra_biases
+        self.i_bias = np.array(([self.ib] if self.ib is not None else []) + self.i_extra, dtype=int)
         self.meas = None
-        self.layout = None
+        self.rows = None
         self._last = None
 
     def attach(self, meas):
@@ -110,13 +111,9 @@ class State:
         if isinstance(meas, MeasurementSet):
             estimated = ((SUN_SENSOR,) if self.ib is not None else ()) + tuple(self.config.extra_biases)
             held = {SUN_SENSOR: self.b_fixed} if self.ib is None else {}
-            self.layout = BiasLayout.for_sensors(meas.earth_sensors, estimated=estimated, values=held)
+            self.rows = RowModel(meas, BiasLayout.for_sensors(meas.earth_sensors, estimated=estimated, values=held))
         elif self.config.extra_biases:
             raise ValueError(f"extra_biases {self.config.extra_biases} need a MeasurementSet, got Sun-sensor data")
-
-    def _bias_values(self, x) -> np.ndarray:
-        idx = ([self.ib] if self.ib is not None else []) + self.i_extra
-        return x[idx]
 
     def measurement(self, index: int, config: FilterConfig) -> tuple[float, object, float]:
         """(value, argument of h and H, R) of measurement ``index``."""
@@ -126,13 +123,12 @@ class State:
         return float(meas.aspect[index]), meas.sun[index], config.measurement_sigma**2
 
     def _predict(self, x, index: int, jacobian: bool = True):
-        """``measurements.predict_one`` at the state x, remembering the last call (h, H and
+        """``measurements.RowModel.predict`` at the state x, remembering the last call (h, H and
         :meth:`usable` ask for the same point in one update)."""
         key = (index, x.tobytes(), self.z.tobytes())
         if self._last is None or self._last[0] != key or (jacobian and not self._last[3]):
             z = exp_map(self.z, self.B, x[:2])
-            self._last = (key, z, predict_one(self.meas, index, z, self.layout, self._bias_values(x),
-                                              jacobian=jacobian), jacobian)
+            self._last = (key, z, self.rows.predict(index, z, x[self.i_bias], jacobian=jacobian), jacobian)
         return self._last[1], self._last[2]
 
     def usable(self, arg) -> bool:
@@ -190,7 +186,7 @@ class State:
             dz = exp_map_jacobian(self.z, self.B, x[:2])
             # only the tangent part of dz moves the model: d_dz (I - z z^T) dz/dd
             row[0, :2] = (d_dz - (d_dz @ z) * z) @ dz
-            row[0, ([self.ib] if self.ib is not None else []) + self.i_extra] = d_db
+            row[0, self.i_bias] = d_db
             return row
         z = exp_map(self.z, self.B, x[:2])
         sin_theta = max(np.sqrt(max(1.0 - float(z @ sun) ** 2, 0.0)), _SIN_FLOOR)

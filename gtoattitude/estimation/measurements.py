@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .._validation import as_finite, unit_vectors
-from ..models.earth_sensor import (EarthSensorConfig, crossing_one, horizon_crossings, horizon_radii,
+from ..models.earth_sensor import (EarthSensorConfig, crossing_one_jit, horizon_crossings, horizon_radii,
                                    simulate_earth_sensor)
 from ..models.sensor import simulate_measurements
 from ..models.sun import sun_aspect_angle
@@ -244,59 +244,92 @@ def _earth_rows(meas, z, j, cfg: EarthSensorConfig, full, col, value, d_dz, d_db
         d_db[rows, col[f"{name}.azimuth"]] = np.where(chord, 0.0, 1.0)
 
 
-def predict_one(meas: MeasurementSet, i: int, z, biases: BiasLayout, bias_values=(), *, jacobian: bool = True):
-    """:func:`predict` for row ``i`` at one axis z (3,), without building a subset (the filters' path).
+class RowModel:
+    """:func:`predict` for one row at one axis, without building a subset (the filters' path).
 
-    Returns
-    -------
-    value : float, rad
-        Dihedral predictions are returned within pi of the measured value (so a plain
-        difference is the wrapped residual, for the EKF and the UKF's sigma-point means).
-    d_dz : ndarray, shape (3,)
-    d_dbias : ndarray, shape (B,)
-        (zeros for Earth-sensor rows when ``jacobian`` is false: values only, half the cost)
-    usable : bool
+    Built once per (set, bias layout): the bias name lookups, the horizon radii and the nadir
+    directions are resolved here, and the Earth-sensor rows go through the compiled kernel
+    ``models.earth_sensor.crossing_one_jit`` (its plain reference: ``crossing_one``).  Agrees
+    with :func:`predict` to rounding (tests/estimation/test_mixed_filters.py).
     """
-    z = np.asarray(z, dtype=float)
-    kind = int(meas.kind[i])
-    full = biases.full(bias_values)
-    d_db = np.zeros(len(biases.estimated))
-    col = {n: j for j, n in enumerate(biases.estimated)}
-    if kind in (SUN_ASPECT, NADIR):
-        target = meas.sun[i] if kind == SUN_ASPECT else -meas.r_sat[i] / np.linalg.norm(meas.r_sat[i])
-        c = min(max(float(z @ target), -1.0), 1.0)
-        value = math.acos(c)
-        if kind == SUN_ASPECT:
-            value += full[SUN_SENSOR]
-            if SUN_SENSOR in col:
-                d_db[col[SUN_SENSOR]] = 1.0
-        return value, -target / max(math.sqrt(1.0 - c * c), _SIN_FLOOR), d_db, True
-    cfg = meas.earth_sensors[int(meas.sensor[i])]
-    name = cfg.name
-    gamma = cfg.mounting_angle + full[f"{name}.mounting"]
-    one = crossing_one(tuple(z), tuple(meas.sun[i]), tuple(meas.r_sat[i]), tuple(meas.pole[i]), gamma,
-                       *horizon_radii(cfg.horizon_height), jacobian)
-    if one is None:  # grazing or missing: the vectorised kernel decides (quartic fallback)
-        hc = horizon_crossings(z, meas.sun[i], meas.r_sat[i], meas.pole[i], gamma, ellipsoid=cfg.ellipsoid)
-        if not hc.valid[0]:
-            return 0.0, np.zeros(3), d_db, False
-        one = (hc.phase_in[0], hc.phase_out[0], hc.d_in_dz[0], hc.d_out_dz[0], hc.d_in_dgamma[0], hc.d_out_dgamma[0])
-    p_in, p_out, d_in, d_out, g_in, g_out = one
-    chord = (p_out - p_in) % (2.0 * math.pi)
-    if kind == CHORD:
-        value = chord - 2.0 * full[f"{name}.trigger"]
-        d_dz, d_dg = np.subtract(d_out, d_in), float(g_out - g_in)
-        if f"{name}.trigger" in col:
-            d_db[col[f"{name}.trigger"]] = -2.0
-    else:
-        raw = p_in + 0.5 * chord + full[f"{name}.azimuth"]
-        value = float(meas.value[i]) + math.remainder(raw - float(meas.value[i]), 2.0 * math.pi)
-        d_dz, d_dg = 0.5 * np.add(d_in, d_out), float(0.5 * (g_in + g_out))
-        if f"{name}.azimuth" in col:
-            d_db[col[f"{name}.azimuth"]] = 1.0
-    if f"{name}.mounting" in col:
-        d_db[col[f"{name}.mounting"]] = d_dg
-    return value, d_dz, d_db, True
+
+    def __init__(self, meas: MeasurementSet, biases: BiasLayout):
+        self.meas = meas
+        self.biases = biases
+        self._values = np.array(biases.values, dtype=float)
+        self._estimated = np.array([biases.names.index(n) for n in biases.estimated], dtype=int)
+        col = {n: j for j, n in enumerate(biases.estimated)}
+        where = {n: i for i, n in enumerate(biases.names)}
+        self._sun = (where[SUN_SENSOR], col.get(SUN_SENSOR, -1))
+        # per Earth sensor: (value index, state column or -1) of the mounting, trigger and azimuth biases
+        self._earth = [tuple((where[f"{c.name}.{p}"], col.get(f"{c.name}.{p}", -1))
+                             for p in ("mounting", "trigger", "azimuth")) for c in meas.earth_sensors]
+        self._radii = [horizon_radii(c.horizon_height) for c in meas.earth_sensors]
+        self._nadir = -meas.r_sat / np.linalg.norm(meas.r_sat, axis=-1, keepdims=True)
+        self._kind = meas.kind.tolist()
+        self._sensor = meas.sensor.tolist()
+        self._out = np.empty(11)
+
+    def predict(self, i: int, z, bias_values=(), *, jacobian: bool = True):
+        """Model of row ``i`` at the axis z (3,) with the estimated biases ``bias_values``.
+
+        Returns
+        -------
+        value : float, rad
+            Dihedral predictions are returned within pi of the measured value (so a plain
+            difference is the wrapped residual, for the EKF and the UKF's sigma-point means).
+        d_dz : ndarray, shape (3,)
+        d_dbias : ndarray, shape (B,)
+            (zeros for Earth-sensor rows when ``jacobian`` is false: values only, half the cost)
+        usable : bool
+        """
+        meas = self.meas
+        z = np.asarray(z, dtype=float)
+        kind = self._kind[i]
+        full = self._values
+        if self._estimated.size:
+            full = full.copy()
+            full[self._estimated] = bias_values
+        d_db = np.zeros(self._estimated.size)
+        if kind == SUN_ASPECT or kind == NADIR:
+            target = meas.sun[i] if kind == SUN_ASPECT else self._nadir[i]
+            c = min(max(float(z @ target), -1.0), 1.0)
+            value = math.acos(c)
+            if kind == SUN_ASPECT:
+                value += full[self._sun[0]]
+                if self._sun[1] >= 0:
+                    d_db[self._sun[1]] = 1.0
+            return value, -target / max(math.sqrt(1.0 - c * c), _SIN_FLOOR), d_db, True
+        j = self._sensor[i]
+        cfg = meas.earth_sensors[j]
+        (i_m, c_m), (i_t, c_t), (i_a, c_a) = self._earth[j]
+        gamma = cfg.mounting_angle + full[i_m]
+        out = self._out
+        crossing_one_jit(z, meas.sun, meas.r_sat, meas.pole, i, gamma, *self._radii[j], jacobian, out)
+        if out[0] == 1.0:
+            p_in, p_out, g_in, g_out = out[1], out[2], out[9], out[10]
+            d_in, d_out = out[3:6], out[6:9]
+        else:  # grazing or missing: the vectorised kernel decides (quartic fallback)
+            hc = horizon_crossings(z, meas.sun[i], meas.r_sat[i], meas.pole[i], gamma, ellipsoid=cfg.ellipsoid)
+            if not hc.valid[0]:
+                return 0.0, np.zeros(3), d_db, False
+            p_in, p_out, d_in, d_out = hc.phase_in[0], hc.phase_out[0], hc.d_in_dz[0], hc.d_out_dz[0]
+            g_in, g_out = hc.d_in_dgamma[0], hc.d_out_dgamma[0]
+        chord = (p_out - p_in) % (2.0 * math.pi)
+        if kind == CHORD:
+            value = chord - 2.0 * full[i_t]
+            d_dz, d_dg = d_out - d_in, float(g_out - g_in)
+            if c_t >= 0:
+                d_db[c_t] = -2.0
+        else:
+            raw = p_in + 0.5 * chord + full[i_a]
+            value = float(meas.value[i]) + math.remainder(raw - float(meas.value[i]), 2.0 * math.pi)
+            d_dz, d_dg = 0.5 * (d_in + d_out), float(0.5 * (g_in + g_out))
+            if c_a >= 0:
+                d_db[c_a] = 1.0
+        if c_m >= 0:
+            d_db[c_m] = d_dg
+        return float(value), d_dz, d_db, True
 
 
 def residuals(meas: MeasurementSet, predicted: np.ndarray) -> np.ndarray:

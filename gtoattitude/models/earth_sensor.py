@@ -631,3 +631,126 @@ def crossing_one(z, s, r, pole, gamma: float, equatorial: float, polar: float, j
     d_in, g_in = derivatives(p_in)
     d_out, g_out = derivatives(p_out)
     return p_in, p_out, d_in, d_out, g_in, g_out
+
+
+# ---- the same single-geometry kernel compiled by numba (the filters call this one) ---------
+# A line-by-line transcription of :func:`crossing_one` on scalars (that function stays the
+# readable reference; tests/models/test_earth_sensor.py checks that they agree to rounding).
+# It reads row ``i`` of the measurement arrays in place (no row views or tuples) and writes
+# (phi_in, phi_out, d_in_dz (3), d_out_dz (3), d_in_dgamma, d_out_dgamma) into ``out``
+# (11,) after a leading 1.0 (0.0: None of the reference).  Compiled lazily on the first
+# call (tens of ms with ``cache=True`` after the first run), never on the propagate path.
+
+def _jit(fn):
+    from numba import njit
+
+    return njit(cache=True, fastmath=False, nogil=True, error_model="numpy")(fn)
+
+
+@_jit
+def crossing_one_jit(z, s, r, pole, i, gamma, equatorial, polar, jacobian, out):  # pragma: no cover (compiled)
+    out[:] = 0.0
+    a = equatorial
+    ratio = equatorial / polar
+    p0, p1, p2 = pole[i, 0], pole[i, 1], pole[i, 2]
+    z0, z1, z2 = z[0], z[1], z[2]
+    s0, s1, s2 = s[i, 0], s[i, 1], s[i, 2]
+    r0, r1, r2 = r[i, 0], r[i, 1], r[i, 2]
+    sz = s0 * z0 + s1 * z1 + s2 * z2
+    m0, m1, m2 = s0 - sz * z0, s1 - sz * z1, s2 - sz * z2
+    norm_m = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+    if norm_m == 0.0:
+        return
+    e10, e11, e12 = m0 / norm_m, m1 / norm_m, m2 / norm_m
+    e20, e21, e22 = z1 * e12 - z2 * e11, z2 * e10 - z0 * e12, z0 * e11 - z1 * e10
+    cg, sg = math.cos(gamma), math.sin(gamma)
+    cols = np.empty((3, 3))
+    rows_in = ((cg * z0, cg * z1, cg * z2), (sg * e10, sg * e11, sg * e12), (sg * e20, sg * e21, sg * e22))
+    for j in range(3):
+        x0, x1, x2 = rows_in[j]
+        c = (ratio - 1.0) * (x0 * p0 + x1 * p1 + x2 * p2)
+        cols[j, 0], cols[j, 1], cols[j, 2] = x0 + c * p0, x1 + c * p1, x2 + c * p2
+    c = (ratio - 1.0) * (r0 * p0 + r1 * p1 + r2 * p2)
+    rs0, rs1, rs2 = r0 + c * p0, r1 + c * p1, r2 + c * p2
+    kappa = rs0 * rs0 + rs1 * rs1 + rs2 * rs2 - a * a
+    proj = np.empty(3)
+    for j in range(3):
+        proj[j] = rs0 * cols[j, 0] + rs1 * cols[j, 1] + rs2 * cols[j, 2]
+    Q = np.empty((3, 3))
+    for j in range(3):
+        for k in range(3):
+            Q[j, k] = kappa * (cols[j, 0] * cols[k, 0] + cols[j, 1] * cols[k, 1] + cols[j, 2] * cols[k, 2]) \
+                - proj[j] * proj[k]
+    a0 = Q[0, 0] + 0.5 * (Q[1, 1] + Q[2, 2])
+    a1, b1, a2, b2 = 2.0 * Q[0, 1], 2.0 * Q[0, 2], 0.5 * (Q[1, 1] - Q[2, 2]), Q[1, 2]
+    dist = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    n0, n1, n2 = -r0 / dist, -r1 / dist, -r2 / dist
+    cos_eta = z0 * n0 + z1 * n1 + z2 * n2
+    denom = sg * math.sqrt(max(1.0 - cos_eta * cos_eta, 0.0))
+    if denom <= 0.0:
+        return
+    c_half = (math.sqrt(max(1.0 - (a / dist) ** 2, 0.0)) - cg * cos_eta) / denom
+    if not -1.0 < c_half < 1.0:
+        return
+    psi = math.atan2(n0 * e20 + n1 * e21 + n2 * e22, n0 * e10 + n1 * e11 + n2 * e12)
+    half = math.acos(c_half)
+    phases = np.empty(2)
+    slopes = np.empty(2)
+    for q in range(2):
+        phi = psi - half if q == 0 else psi + half
+        step = math.inf
+        for _ in range(_FAST_STEPS):
+            c1, s1_, c2, s2_ = math.cos(phi), math.sin(phi), math.cos(2 * phi), math.sin(2 * phi)
+            f = a0 + a1 * c1 + b1 * s1_ + a2 * c2 + b2 * s2_
+            df = -a1 * s1_ + b1 * c1 - 2 * a2 * s2_ + 2 * b2 * c2
+            if df == 0.0:
+                return
+            step = f / df
+            phi -= step
+        c1, s1_ = math.cos(phi), math.sin(phi)
+        df = -a1 * s1_ + b1 * c1 - 2 * a2 * math.sin(2 * phi) + 2 * b2 * math.cos(2 * phi)
+        front = proj[0] + proj[1] * c1 + proj[2] * s1_ < 0.0
+        if abs(step) >= _FAST_CONVERGED or not front:
+            return
+        phases[q] = phi % (2.0 * math.pi)
+        slopes[q] = df
+    if not (slopes[0] < 0.0 < slopes[1]):
+        return
+    # math.remainder(x, 2 pi): x - 2 pi round_half_even(x / 2 pi)
+    x = phases[1] - phases[0]
+    if abs(x - 2.0 * math.pi * np.round(x / (2.0 * math.pi))) <= _FAST_CONVERGED:
+        return
+    out[0], out[1], out[2] = 1.0, phases[0], phases[1]
+    if not jacobian:
+        return
+    for q in range(2):
+        c, sn = math.cos(phases[q]), math.sin(phases[q])
+        u0 = cg * z0 + sg * c * e10 + sg * sn * e20
+        u1 = cg * z1 + sg * c * e11 + sg * sn * e21
+        u2 = cg * z2 + sg * c * e12 + sg * sn * e22
+        cu = (ratio - 1.0) * (u0 * p0 + u1 * p1 + u2 * p2)
+        u0, u1, u2 = u0 + cu * p0, u1 + cu * p1, u2 + cu * p2
+        ru = rs0 * u0 + rs1 * u1 + rs2 * u2
+        g0, g1, g2 = kappa * u0 - ru * rs0, kappa * u1 - ru * rs1, kappa * u2 - ru * rs2
+        cgs = (ratio - 1.0) * (g0 * p0 + g1 * p1 + g2 * p2)
+        g0, g1, g2 = g0 + cgs * p0, g1 + cgs * p1, g2 + cgs * p2
+        df_dphi = 2.0 * sg * (g0 * (-sn * e10 + c * e20) + g1 * (-sn * e11 + c * e21) + g2 * (-sn * e12 + c * e22))
+        df_dgamma = 2.0 * (g0 * (-sg * z0 + cg * c * e10 + cg * sn * e20) + g1 * (-sg * z1 + cg * c * e11 + cg * sn * e21)
+                           + g2 * (-sg * z2 + cg * c * e12 + cg * sn * e22))
+        # d1(h) = h^T De_1 = -[(h.z) s + (s.z)(h - (h.e_1) e_1)] / |m|
+        hz, he = g0 * z0 + g1 * z1 + g2 * z2, g0 * e10 + g1 * e11 + g2 * e12
+        dg0 = -hz / norm_m * s0 - sz / norm_m * g0 + sz * he / norm_m * e10
+        dg1 = -hz / norm_m * s1 - sz / norm_m * g1 + sz * he / norm_m * e11
+        dg2 = -hz / norm_m * s2 - sz / norm_m * g2 + sz * he / norm_m * e12
+        # g^T De_2 = -(g x e_1) + d1(g x z)
+        x0, x1, x2 = g1 * e12 - g2 * e11, g2 * e10 - g0 * e12, g0 * e11 - g1 * e10
+        h0, h1, h2 = g1 * z2 - g2 * z1, g2 * z0 - g0 * z2, g0 * z1 - g1 * z0
+        hz, he = h0 * z0 + h1 * z1 + h2 * z2, h0 * e10 + h1 * e11 + h2 * e12
+        de0 = -x0 + (-hz / norm_m * s0 - sz / norm_m * h0 + sz * he / norm_m * e10)
+        de1 = -x1 + (-hz / norm_m * s1 - sz / norm_m * h1 + sz * he / norm_m * e11)
+        de2 = -x2 + (-hz / norm_m * s2 - sz / norm_m * h2 + sz * he / norm_m * e12)
+        base = 3 + 3 * q
+        out[base] = -(2.0 * cg * g0 + 2.0 * sg * c * dg0 + 2.0 * sg * sn * de0) / df_dphi
+        out[base + 1] = -(2.0 * cg * g1 + 2.0 * sg * c * dg1 + 2.0 * sg * sn * de1) / df_dphi
+        out[base + 2] = -(2.0 * cg * g2 + 2.0 * sg * c * dg2 + 2.0 * sg * sn * de2) / df_dphi
+        out[9 + q] = -df_dgamma / df_dphi

@@ -75,3 +75,31 @@ def test_extra_biases_need_a_measurement_set(first_contact):
     sun_only = SunSensorData(meas.times[:5], np.full(5, 1.5), meas.sun[:5])
     with pytest.raises(ValueError, match="extra_biases .* need a MeasurementSet"):
         run_ekf(FilterProblem(sun_only, truth.kicks, 0.0), config, initial)
+
+
+def test_row_model_equals_the_vectorised_model(first_contact):
+    """The filters' one-row path (compiled horizon kernel, resolved bias lookups) against
+    ``measurements.predict`` over the whole arc (quartic-checked vectorised kernel), at an axis
+    off the truth and with non-zero estimated, held and trigger/azimuth biases."""
+    from gtoattitude.estimation import measurements as M
+
+    truth, fsc, setup, meas, sensors, config, initial = first_contact
+    layout = M.BiasLayout.for_sensors(meas.earth_sensors, sun_bias=0.001, estimated=setup.bias_names + ("sun",),
+                                      values={"es1.trigger": 0.002, "es2.azimuth": -0.003})
+    b = np.array([0.004, -0.002, 0.0005])
+    z = truth.spin_axis0 + np.array([0.01, -0.02, 0.015])
+    z /= np.linalg.norm(z)
+    ref = M.predict(meas, np.tile(z, (len(meas), 1)), layout, b)
+    rows = M.RowModel(meas, layout)
+    for i in range(len(meas)):
+        value, d_dz, d_db, usable = rows.predict(i, z, b)
+        assert usable == ref.usable[i]
+        if not usable:
+            continue
+        # dihedral values are returned within pi of the measurement: compare modulo 2 pi
+        assert abs(np.remainder(value - ref.value[i] + np.pi, 2 * np.pi) - np.pi) < 1e-10
+        np.testing.assert_allclose(d_dz, ref.d_dz[i], rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(d_db, ref.d_dbias[i], rtol=1e-7, atol=1e-9)
+        value_only = rows.predict(i, z, b, jacobian=False)
+        assert value_only[0] == value
+    assert ref.usable.sum() > 500

@@ -291,6 +291,27 @@ def test_scalar_path_equals_the_vectorised_kernel():
                            ell.polar) is None
 
 
+def test_compiled_kernel_equals_the_scalar_reference():
+    # crossing_one_jit is a transcription of crossing_one (the readable reference) for numba
+    rng = np.random.default_rng(12)
+    z, s, r, pole, gamma = _geometries(300, rng)
+    z_miss = -r[0] / np.linalg.norm(r[0])
+    ell = es.HorizonEllipsoid(40e3)
+    out = np.empty(11)
+    for i in range(301):
+        zi, gi = (z[i], float(gamma[i])) if i < 300 else (z_miss, 60 * DEG)
+        for jacobian in (True, False):
+            ref = es.crossing_one(tuple(zi), tuple(s[i % 300]), tuple(r[i % 300]), tuple(pole[i % 300]), gi,
+                                  ell.equatorial, ell.polar, jacobian)
+            es.crossing_one_jit(zi, s, r, pole, i % 300, gi, ell.equatorial, ell.polar, jacobian, out)
+            if ref is None:
+                assert i == 300 and out[0] == 0.0
+                continue
+            flat = [ref[0], ref[1], *ref[2], *ref[3], ref[4], ref[5]]
+            assert out[0] == 1.0
+            assert_allclose(out[1:], flat, rtol=1e-12, atol=1e-14)
+
+
 def test_quantised_crossings():
     # random geometries: the true crossings and chords fall anywhere on the grid of q (for one
     # fixed chord w the two rounding errors are correlated: variance q^2 f (1 - f), f = frac(w/q),
