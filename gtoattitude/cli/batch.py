@@ -5,7 +5,9 @@ and dihedral angles of ``[earth_sensors]``), or reads measured telemetry (``--me
 the CSV of ``estimation/telemetry.py``: UTC, sensor, type, value_deg), and prints the batch
 solution (``estimation/batch.py``): the axis after each pass with its 1-sigma along and across
 the Sun cone, the FMF scale factor k, the sensor biases, the correlation matrix, the condition
-number and the edited rows.  ``--write-measurements`` saves the simulated data as telemetry,
+number and the edited rows; ``-o batch.h5`` writes the solution (``outputs/batch_hdf5.py``), which
+``summary`` prints and ``plan``/``montecarlo``/``manoeuvre --initial-from`` take as the initial
+attitude distribution.  ``--write-measurements`` saves the simulated data as telemetry,
 ``--plot`` draws the observability figure (EKF on the same data: sigma and error along and across
 the Sun cone against UTC), ``--filter`` runs the EKF with the biases as states and the RTS smoother on the same rows and
 prints their difference from the batch in sigma, ``--runs N`` prints a Monte Carlo consistency
@@ -31,6 +33,7 @@ def register(subparsers) -> None:
         description="Fit the spin axis before the first pass, the FMF scale factor and the Earth-sensor biases to "
                     "simulated (or measured) Sun aspect, chord width and dihedral angles over the scenario's arc.")
     p.add_argument("scenario", help="built-in scenario name (e.g. marecs-a-ses) or path to a .toml file")
+    p.add_argument("-o", "--output", metavar="H5", help="write the solution to this HDF5 batch file")
     p.add_argument("--measurements", help="telemetry CSV (utc,sensor,type,value_deg) instead of simulated data")
     p.add_argument("--write-measurements", metavar="CSV", help="write the simulated measurements as telemetry")
     p.add_argument("--seed", type=int, help="random seed (default: fresh entropy)")
@@ -45,6 +48,10 @@ def register(subparsers) -> None:
 
 
 def _check_outputs(args) -> None:
+    from ..outputs.hdf5 import check_output_path
+
+    if args.output:
+        check_output_path(args.output, overwrite=args.overwrite)
     for name in ("write_measurements", "plot", "calibrate"):
         value = getattr(args, name)
         if value and Path(value).exists() and not args.overwrite:
@@ -84,6 +91,14 @@ def run(args: argparse.Namespace) -> int:
     kicks = _first_passes(truth.kicks, n_pass)
     res = mixed.run_batch(meas, kicks, fsc, setup)
     _report(res, meas, truth, np)
+    if args.output:
+        from ..outputs.batch_hdf5 import write_batch_file
+
+        write_batch_file(args.output, res, meas, pass_times=kicks.times, epoch=truth.epoch,
+                         scenario_text=scenario.text, scenario_name=scenario.name, scenario_source=scenario.source,
+                         seed=args.seed, measurements_source=args.measurements or "simulated",
+                         overwrite=args.overwrite)
+        print(f"wrote {args.output}")
     if args.write_measurements:
         write_telemetry(args.write_measurements, meas, truth.epoch, overwrite=args.overwrite)
         print(f"wrote {args.write_measurements} ({len(meas)} rows)")

@@ -37,6 +37,10 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
     from ..outputs.files import reading, result_kind
 
     kind = result_kind(source)
+    if kind == "batch":
+        raise ValueError(f"{str(source)!r} is a batch file: it holds one solution, nothing to plot here; "
+                         "`gtoattitude summary` prints it and `gtoattitude batch --plot PNG` draws the observability "
+                         "figure")
     if folder.exists() and not folder.is_dir():
         raise FileExistsError(f"plot folder {str(folder)!r} is a file; give a folder with -o")
     with reading(source):

@@ -1,4 +1,4 @@
-"""``gtoattitude summary FILE.h5``: a text summary of any result file (propagate, filter, montecarlo, plan)."""
+"""``gtoattitude summary FILE.h5``: a text summary of any result file (propagate, filter, batch, montecarlo, plan)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,9 @@ def register(subparsers) -> None:
                               description="Print a summary of a result file. A run file (propagate): the header, a "
                                           "per-pass table (one satellite) or per-pass percentiles (ensemble), and "
                                           "final statistics; a filter file: the final estimate of each filter; a "
-                                          "Monte Carlo file: the dispersion at the end; a plan file: the firing plan.")
-    p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate`, `filter`, `montecarlo` or `plan`")
+                                          "batch file: the solution and its residuals; a Monte Carlo file: the dispersion at the end; a plan file: the firing plan.")
+    p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate`, `filter`, `batch`, `montecarlo` "
+                                    "or `plan`")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--per-pass", dest="per_pass", action="store_true", default=None,
                        help="run files: per-pass table of member 0 even for an ensemble")
@@ -43,6 +44,10 @@ def summary_of(path, *, per_pass: bool | None = None) -> str:
             from ..outputs.filter_report import filter_summary_text
 
             return filter_summary_text(read_filter_file(path))
+        if kind == "batch":
+            from ..outputs.batch_hdf5 import batch_summary_text, read_batch_file
+
+            return batch_summary_text(read_batch_file(path))
         from ..montecarlo.plan_file import load_plan
         from ..montecarlo.report import format_plan, format_run_summary
 

@@ -15,6 +15,14 @@ scale factor k.  :func:`estimate_from_filter_file` reads the last node of one me
   density, so the filter's scale factor of the modelled kick is a density multiplier (the other dispersed inputs are kept, which counts their share twice:
   conservative);
 * the number of perigee passes already made, from the node's epoch (the plan restarts there).
+
+A batch file (``outputs/batch_hdf5.py``, ``gtoattitude batch -o``) is read the same way
+(:func:`estimate_from_batch_file`; :func:`estimate_from_filter_file` hands batch files to it):
+its nodes are the axis before the first pass and after each pass, each with its covariance in
+its stored tangent basis, and the fitted k with its sigma.  The batch axis is constant between
+passes, so the node after pass i holds from that pass on; it is dated ``PASS_MARGIN`` after the
+pass (so that the plan counts the pass as made) and the one before the first pass
+``PASS_MARGIN`` before it (after the last measurement when the arc has no pass).
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..outputs.batch_hdf5 import read_batch_file
 from ..outputs.filter_hdf5 import read_filter_file
 from .dispersions import AttitudeError, DispersionSpec, LogNormal
 
@@ -71,17 +80,29 @@ class AttitudeEstimate:
         return dataclasses.replace(spec, scalars=scalars, attitude=self.attitude_error())
 
 
+PASS_MARGIN = np.timedelta64(60, "s")
+"""How far from a pass the batch file's nodes are dated (a perigee pass lasts minutes; apogee is hours away)."""
+
+
 def estimate_from_filter_file(path, method: str | None = None, *, before=None) -> AttitudeEstimate:
     """The last posterior node of ``method`` (default: "ukf" if present, else the first method) in a filter file.
 
     ``before`` (numpy.datetime64, UTC): take the last node strictly before this epoch (the
-    attitude known at a manoeuvre or a firing).
+    attitude known at a manoeuvre or a firing).  A batch file goes to :func:`estimate_from_batch_file`
+    (``method`` must then be None).
 
     Raises
     ------
     FileNotFoundError, ValueError
         No such file, not a filter file, unknown method, or a run that did not end with status ok.
     """
+    from ..outputs.files import result_kind
+
+    if result_kind(path) == "batch":
+        if method is not None:
+            raise ValueError(f"{str(path)!r} is a batch file: it has one solution, no filter method {method!r} "
+                             "(drop --filter-method)")
+        return estimate_from_batch_file(path, before=before)
     f = read_filter_file(path)
     methods = [m.strip() for m in str(f["attrs"]["methods"]).split(",")]
     if method is None:
@@ -110,6 +131,53 @@ def estimate_from_filter_file(path, method: str | None = None, *, before=None) -
         scale_factor=None if k_index is None else float(g["scale_factor"][node]),
         scale_factor_sigma=None if k_index is None else float(np.sqrt(cov[k_index, k_index])),
         source=f"{path} ({method}, node {node} at {np.datetime64(epoch, 's')} UTC)")
+
+
+def estimate_from_batch_file(path, *, before=None) -> AttitudeEstimate:
+    """The batch solution's last node (after the last pass of its arc), or the last one strictly before ``before``.
+
+    The 2 x 2 axis covariance is moved from the file's stored basis to the East/North basis at
+    the node's axis (``estimation.tangent_plane.tangent_basis``; the writer uses that basis, so
+    this is the identity for files of this version).
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        No such file, not a batch file, a fit that did not end with status ok, or no node before ``before``.
+    """
+    from ..estimation.tangent_plane import tangent_basis
+
+    f = read_batch_file(path)
+    a, s, after = f["attrs"], f["solution"], f["after_pass"]
+    if int(a["status"]) != 0:
+        raise ValueError(f"batch file {str(path)!r}: the fit ended with status {a['status_name']!r}; its estimate "
+                         "cannot be handed to the plan")
+    start = np.datetime64(str(a["epoch"]).replace("Z", ""), "ns")
+    pass_epochs = start + np.round(np.asarray(after["time"], dtype=float) * 1e9).astype("timedelta64[ns]")
+    if pass_epochs.size:
+        first = pass_epochs[0] - PASS_MARGIN
+    else:
+        first = start + np.round(float(np.max(f["residuals"]["time"])) * 1e9).astype("int64").astype("timedelta64[ns]")
+    epochs = np.concatenate([[first], pass_epochs + PASS_MARGIN])
+    axes = np.concatenate([np.asarray(s["spin_axis"], float)[None], np.asarray(after["spin_axis"], float).reshape(-1, 3)])
+    bases = np.concatenate([np.asarray(s["basis"], float)[None], np.asarray(after["basis"], float).reshape(-1, 3, 2)])
+    covs = np.concatenate([np.asarray(s["axis_covariance"], float)[None],
+                           np.asarray(after["covariance"], float).reshape(-1, *s["covariance"].shape)[:, :2, :2]])
+    node = len(epochs) - 1
+    if before is not None:
+        earlier = np.flatnonzero(epochs < np.datetime64(before, "ns"))
+        if earlier.size == 0:
+            raise ValueError(f"batch file {str(path)!r} has no estimate before {np.datetime64(before, 's')} "
+                             f"(its first node is {np.datetime64(epochs[0], 's')})")
+        node = int(earlier[-1])
+    R = tangent_basis(axes[node]).T @ bases[node]  # file basis -> East/North at the axis
+    names = [n.strip() for n in str(a["parameter_names"]).split(",")]
+    label = "before the first pass" if node == 0 else f"after pass {node}"
+    return AttitudeEstimate(
+        epoch=epochs[node], spin_axis=axes[node], covariance=R @ covs[node] @ R.T,
+        scale_factor=float(s["scale_factor"]) if "k" in names else None,
+        scale_factor_sigma=float(s["scale_factor_sigma"]) if "k" in names else None,
+        source=f"{path} (batch, {label}, dated {np.datetime64(epochs[node], 's')} UTC)")
 
 
 def problem_from_estimate(problem, estimate: AttitudeEstimate):

@@ -31,6 +31,7 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +44,8 @@ FORMAT_VERSION = 1
 _COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True)
 
 
-def _put(group, name: str, data, units: str = "") -> None:
+def put_dataset(group, name: str, data, units: str = "") -> None:
+    """Dataset ``name`` in ``group`` (gzip-compressed unless scalar or empty) with a ``units`` attribute."""
     data = np.asarray(data)
     if data.size == 0 or data.ndim == 0:
         ds = group.create_dataset(name, data=data)
@@ -54,22 +56,22 @@ def _put(group, name: str, data, units: str = "") -> None:
 
 
 def _history(group, history) -> None:
-    _put(group, "spin_axis", history.spin_axis, "-")
-    _put(group, "covariance", history.covariance, "rad^2 (axis block, East/North basis), -, rad")
-    _put(group, "scale_factor", history.scale_factor, "-")
-    _put(group, "bias", history.bias, "rad")
+    put_dataset(group, "spin_axis", history.spin_axis, "-")
+    put_dataset(group, "covariance", history.covariance, "rad^2 (axis block, East/North basis), -, rad")
+    put_dataset(group, "scale_factor", history.scale_factor, "-")
+    put_dataset(group, "bias", history.bias, "rad")
 
 
 def _scores(group, history, names, truth_nodes, k_true, b_true) -> None:
     from ..estimation.consistency import estimation_error, nees
 
-    _put(group, "error", estimation_error(history, names, truth_nodes, k_true, b_true), "rad, -, rad")
-    _put(group, "nees", nees(history, names, truth_nodes, k_true, b_true), "-")
+    put_dataset(group, "error", estimation_error(history, names, truth_nodes, k_true, b_true), "rad, -, rad")
+    put_dataset(group, "nees", nees(history, names, truth_nodes, k_true, b_true), "-")
 
 
 def write_filter_file(path, run, *, truth=None, run_index: int = 0, scenario_text: str, scenario_name: str,
                       scenario_source: str, seed: int | None, measurements_source: str = "simulated",
-                      overwrite: bool = False) -> Path:
+                      epoch=None, overwrite: bool = False) -> Path:
     """Write one filter run (``estimation.runner.RunOutput``) to ``path`` atomically.
 
     Parameters
@@ -83,11 +85,79 @@ def write_filter_file(path, run, *, truth=None, run_index: int = 0, scenario_tex
     scenario_text, scenario_name, scenario_source : str
     seed : int or None
     measurements_source : str
+    epoch : numpy.datetime64, optional
+        Scenario epoch (UTC) of the node times; default ``truth.epoch`` (needed without truth).
     overwrite : bool
 
     Returns
     -------
     Path
+    """
+    first = next(iter(run.results.values()))
+    names = first.state_names
+    with atomic_hdf5(path, overwrite=overwrite) as f:
+        root = {
+            "format": FORMAT_NAME, "kind": "filter", "format_version": FORMAT_VERSION,
+            "gtoattitude_version": __version__, "scenario_name": scenario_name,
+            "scenario_source": scenario_source, "scenario_toml": scenario_text,
+            "seed": -1 if seed is None else int(seed), "methods": ", ".join(run.results),
+            "state_names": ", ".join(names), "measurements_source": measurements_source,
+            "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+        }
+        epoch = truth.epoch if epoch is None and truth is not None else epoch
+        if epoch is not None:
+            root["epoch"] = str(np.datetime_as_string(np.datetime64(epoch, "ms"), unit="ms")) + "Z"
+        for key, value in root.items():
+            f.attrs[key] = value
+        if truth is not None:
+            g = f.create_group("truth")
+            put_dataset(g, "pass_times", truth.pass_times, "s")
+            put_dataset(g, "spin_axis0", truth.spin_axis0, "-")
+            put_dataset(g, "spin_axis_after", truth.after[run_index], "-")
+            put_dataset(g, "density_factor", truth.density_factor[run_index], "-")
+            g.attrs["scale_factor"] = run.k_true
+            g.attrs["bias"] = run.b_true
+        m = f.create_group("measurements")
+        data = run.data
+        put_dataset(m, "time", data.times, "s")
+        put_dataset(m, "aspect", data.aspect, "rad")
+        put_dataset(m, "sun", data.sun, "-")
+        if data.truth_aspect is not None:
+            put_dataset(m, "truth_aspect", data.truth_aspect, "rad")
+        put_dataset(m, "is_outlier", data.is_outlier, "bool")
+        for key in ("n_eclipse", "n_out_of_range", "n_invalid"):
+            m.attrs[key] = getattr(data, key)
+        for method, res in run.results.items():
+            g = f.create_group(method)
+            post, prior = res.posterior, res.prior
+            put_dataset(g, "time", post.time, "s")
+            put_dataset(g, "kind", post.kind, "code (0 initial, 1 measurement, 2 perigee pass)")
+            put_dataset(g, "index", post.index, "index into /measurements or the passes (-1: initial)")
+            _history(g, post)
+            put_dataset(g, "spin_axis_prior", prior.spin_axis, "-")
+            put_dataset(g, "covariance_prior", prior.covariance, "rad^2, -, rad")
+            for name, units in (("residual", "rad"), ("innovation_variance", "rad^2"), ("nis", "-"),
+                                ("posterior_residual", "rad"), ("flag", "code (0 accepted, 1 gated, 2 not processed)")):
+                put_dataset(g, name, getattr(res, name), units)
+            g.attrs.update(status=res.status, status_name=_status_name(res.status), message=res.message,
+                           gate=res.gate, n_gated=res.n_gated)
+            if truth is not None:
+                put_dataset(g, "truth_axis", run.truth_nodes, "-")
+                _scores(g, post, names, run.truth_nodes, run.k_true, run.b_true)
+            if method in run.smoothed:
+                s = g.create_group("smoothed")
+                _history(s, run.smoothed[method])
+                if truth is not None:
+                    _scores(s, run.smoothed[method], names, run.truth_nodes, run.k_true, run.b_true)
+    return Path(path)
+
+
+@contextmanager
+def atomic_hdf5(path, *, overwrite: bool):
+    """An h5py file open for writing at a temporary name beside ``path``, renamed to ``path`` on success.
+
+    The path is checked first (``hdf5.check_output_path``); on any error the temporary file is
+    removed, so ``path`` is never half-written.
     """
     import h5py
 
@@ -95,68 +165,37 @@ def write_filter_file(path, run, *, truth=None, run_index: int = 0, scenario_tex
     fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
                                     suffix=".tmp")
     os.close(fd)
-    first = next(iter(run.results.values()))
-    names = first.state_names
     try:
         with h5py.File(tmp_name, "w") as f:
-            root = {
-                "format": FORMAT_NAME, "kind": "filter", "format_version": FORMAT_VERSION,
-                "gtoattitude_version": __version__, "scenario_name": scenario_name,
-                "scenario_source": scenario_source, "scenario_toml": scenario_text,
-                "seed": -1 if seed is None else int(seed), "methods": ", ".join(run.results),
-                "state_names": ", ".join(names), "measurements_source": measurements_source,
-                "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
-            }
-            if truth is not None:
-                root["epoch"] = str(np.datetime_as_string(truth.epoch, unit="ms")) + "Z"
-            for key, value in root.items():
-                f.attrs[key] = value
-            if truth is not None:
-                g = f.create_group("truth")
-                _put(g, "pass_times", truth.pass_times, "s")
-                _put(g, "spin_axis0", truth.spin_axis0, "-")
-                _put(g, "spin_axis_after", truth.after[run_index], "-")
-                _put(g, "density_factor", truth.density_factor[run_index], "-")
-                g.attrs["scale_factor"] = run.k_true
-                g.attrs["bias"] = run.b_true
-            m = f.create_group("measurements")
-            data = run.data
-            _put(m, "time", data.times, "s")
-            _put(m, "aspect", data.aspect, "rad")
-            _put(m, "sun", data.sun, "-")
-            if data.truth_aspect is not None:
-                _put(m, "truth_aspect", data.truth_aspect, "rad")
-            _put(m, "is_outlier", data.is_outlier, "bool")
-            for key in ("n_eclipse", "n_out_of_range", "n_invalid"):
-                m.attrs[key] = getattr(data, key)
-            for method, res in run.results.items():
-                g = f.create_group(method)
-                post, prior = res.posterior, res.prior
-                _put(g, "time", post.time, "s")
-                _put(g, "kind", post.kind, "code (0 initial, 1 measurement, 2 perigee pass)")
-                _put(g, "index", post.index, "index into /measurements or the passes (-1: initial)")
-                _history(g, post)
-                _put(g, "spin_axis_prior", prior.spin_axis, "-")
-                _put(g, "covariance_prior", prior.covariance, "rad^2, -, rad")
-                for name, units in (("residual", "rad"), ("innovation_variance", "rad^2"), ("nis", "-"),
-                                    ("posterior_residual", "rad"), ("flag", "code (0 accepted, 1 gated, 2 not processed)")):
-                    _put(g, name, getattr(res, name), units)
-                g.attrs.update(status=res.status, status_name=_status_name(res.status), message=res.message,
-                               gate=res.gate, n_gated=res.n_gated)
-                if truth is not None:
-                    _put(g, "truth_axis", run.truth_nodes, "-")
-                    _scores(g, post, names, run.truth_nodes, run.k_true, run.b_true)
-                if method in run.smoothed:
-                    s = g.create_group("smoothed")
-                    _history(s, run.smoothed[method])
-                    if truth is not None:
-                        _scores(s, run.smoothed[method], names, run.truth_nodes, run.k_true, run.b_true)
+            yield f
         os.chmod(tmp_name, default_file_mode())
         os.replace(tmp_name, path)
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)
         raise
-    return path
+
+
+def read_tree(path, format_name: str, what: str) -> dict:
+    """A result file of root ``format == format_name`` as nested dicts of arrays (``"attrs"``: attributes).
+
+    Raises ``FileNotFoundError`` (no such file) or ``ValueError`` (another format), naming ``what``.
+    """
+    import h5py
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} {str(path)!r} does not exist")
+
+    def walk(group) -> dict:
+        out = {"attrs": dict(group.attrs)}
+        for name, item in group.items():
+            out[name] = walk(item) if isinstance(item, h5py.Group) else item[()]
+        return out
+
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("format") != format_name:
+            raise ValueError(f"{str(path)!r} is not a gtoattitude {what} (format = {f.attrs.get('format')!r})")
+        return walk(f)
 
 
 def _status_name(code: int) -> str:
@@ -185,19 +224,4 @@ def read_filter_file(path) -> dict:
     ValueError
         Not a filter file (wrong ``format``).
     """
-    import h5py
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"filter file {str(path)!r} does not exist")
-
-    def walk(group) -> dict:
-        out = {"attrs": dict(group.attrs)}
-        for name, item in group.items():
-            out[name] = walk(item) if isinstance(item, h5py.Group) else item[()]
-        return out
-
-    with h5py.File(path, "r") as f:
-        if f.attrs.get("format") != FORMAT_NAME:
-            raise ValueError(f"{str(path)!r} is not a gtoattitude filter file (format = {f.attrs.get('format')!r})")
-        return walk(f)
+    return read_tree(path, FORMAT_NAME, "filter file")

@@ -150,3 +150,61 @@ def test_montecarlo_from_a_filter_file(tmp_path):
     stats = attitude_statistics(z0)
     # the initial axes scatter with the estimate's covariance about its axis (3 %: 20 000 samples, 1 % sampling error)
     _assert_covariance_close(stats.covariance, P)
+
+
+@pytest.fixture(scope="module")
+def batch_file(tmp_path_factory):
+    """A batch file of the simulated marecs-a-ses arc (written by the command, seed 2)."""
+    from gtoattitude.cli import main
+
+    path = tmp_path_factory.mktemp("batch") / "b.h5"
+    assert main(["batch", "marecs-a-ses", "--seed", "2", "-o", str(path)]) == 0
+    return path
+
+
+def test_batch_handoff_reproduces_the_batch_covariance(batch_file):
+    # before the apogee after pass 2 (marecs-a-ses: perigees at 0, 37632 and 75265 s): the node after pass 2
+    estimate = estimate_from_filter_file(batch_file, before=np.datetime64("1981-12-20T16:00"))
+    assert "batch, after pass 2" in estimate.source
+    with h5py.File(batch_file) as f:  # the file's own arrays, read independently of handoff.py
+        expected = f["after_pass/covariance"][1][:2, :2]
+        axis = f["after_pass/spin_axis"][1]
+        k, k_sigma = f["solution/scale_factor"][()], f["solution/scale_factor_sigma"][()]
+    np.testing.assert_array_equal(estimate.spin_axis, axis)
+    assert estimate.scale_factor == k and estimate.scale_factor_sigma == k_sigma > 0.0
+    problem, _ = problem_from_scenario("marecs-a", n_samples=100_000, seed=5, chunk_size=65536, block_size=4096)
+    restarted, passes = problem_from_estimate(problem, estimate)
+    assert passes == 2
+    out = run_in_memory(dataclasses.replace(restarted, model=restarted.model.with_revolutions(0)))
+    stats = attitude_statistics(out["outputs/z_initial"])
+    # 3 % at 1e5 samples, as for the filter files (the sampling error of a variance is 0.45 %)
+    _assert_covariance_close(stats.covariance, expected)
+    assert np.degrees(np.arccos(min(1.0, stats.mean_axis @ axis))) < 1e-3
+    k_dist = dict(restarted.spec.scalars)["density_multiplier"]
+    assert k_dist.std == pytest.approx(k_sigma, rel=1e-12)
+
+
+def test_batch_handoff_refusals(batch_file, tmp_path):
+    with pytest.raises(ValueError, match="is a batch file: it has one solution, no filter method 'ekf'"):
+        estimate_from_filter_file(batch_file, "ekf")
+    with pytest.raises(ValueError, match="has no estimate before 1981-12-19"):
+        estimate_from_filter_file(batch_file, before=np.datetime64("1981-12-19"))
+    bad = tmp_path / "unobservable.h5"
+    bad.write_bytes(batch_file.read_bytes())
+    with h5py.File(bad, "r+") as f:
+        f.attrs.update(status=1, status_name="unobservable")
+    with pytest.raises(ValueError, match="the fit ended with status 'unobservable'"):
+        estimate_from_filter_file(bad)
+
+
+def test_plan_from_a_batch_file(batch_file, tmp_path, capsys):
+    from pathlib import Path
+
+    from gtoattitude.cli import main
+
+    example = Path(__file__).parents[2] / "docs" / "examples" / "marecs-a-amf.toml"
+    assert main(["plan", str(example), "--initial-from", str(batch_file), "--samples", "1000",
+                 "--sensitivity-samples", "0", "--quiet", "-o", str(tmp_path / "p.h5")]) == 0
+    text = capsys.readouterr().out
+    # the manoeuvre at apogee 1 (05:13) comes after the first pass (t = 0): the node after pass 1
+    assert "batch, after pass 1" in text and "Reorientation manoeuvre at apogee 1" in text
