@@ -41,6 +41,24 @@ def test_unparseable_measurement_row_names_file_and_line(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["meas.csv"]
 
 
+@pytest.mark.parametrize("row, message", [
+    ("1981-12-20T05:00:00Z,es1,chord_width,abc", "line 4: value_deg must be a number, got 'abc'"),
+    ("1981-12-20T05:00:00Z,es3,chord_width,20", "line 4: sensor must be one of es1, es2, sun, got 'es3'"),
+    ("1981-12-20T05:00:00Z,es1,dihedral,400", "line 4: value_deg of a dihedral must be in [0, 360] deg, got '400'"),
+    ("1981-12-20T04:00:00Z,sun,sun_aspect,80", "line 4: time 1981-12-20T04:00:00Z is before the previous row's"),
+    ("1981-12-29T05:00:00Z,sun,sun_aspect,80", "line 4: time 795600.0 s from the scenario epoch is outside the "
+                                               "propagated arc"),
+])
+def test_bad_telemetry_row_names_file_and_line(tmp_path, capsys, row, message):
+    # the telemetry input of `filter`: every bad row stops the run (none is dropped), one line, nothing written
+    csv = tmp_path / "tm.csv"
+    csv.write_text("# marecs-a-ses telemetry\nutc,sensor,type,value_deg\n1981-12-20T04:30:00Z,sun,sun_aspect,80\n"
+                   + row + "\n")
+    _one_line_error(["filter", "marecs-a-ses", "-o", tmp_path / "f.h5", "--measurements", csv], capsys,
+                    f"{csv}, {message}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tm.csv"]
+
+
 @pytest.mark.parametrize("command", [["propagate", "marecs-a"], ["montecarlo", "marecs-a", "--samples", 10]])
 def test_revolutions_beyond_memory(tmp_path, capsys, monkeypatch, command):
     _refuse_work(monkeypatch)

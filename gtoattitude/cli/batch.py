@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.write_measurements} ({len(meas)} rows)")
     if args.runs:
         _monte_carlo(scenario, fsc, setup, truth, args, np)
-    filt = _run_ekf(meas, kicks, fsc, setup, res, np) if (args.plot or args.filter) else None
+    filt = _run_ekf(meas, kicks, fsc, setup, res) if (args.plot or args.filter) else None
     if args.filter:
         _compare(filt, res, setup, np)
     if args.plot:
@@ -168,20 +168,15 @@ def _monte_carlo(scenario, fsc, setup, truth, args, np):
           f"the first contact max {along.max():.4f} deg")
 
 
-def _run_ekf(meas, kicks, fsc, setup, res, np):
+def _run_ekf(meas, kicks, fsc, setup, res):
     """EKF from the batch's axis with the filter's priors (axis, k, mounting biases) on the same data."""
-    from dataclasses import replace
-
     from ..estimation.config import InitialEstimate
     from ..estimation.ekf import run_ekf
     from ..estimation.engine import FilterProblem
+    from ..estimation.mixed import filter_prior
 
-    names = setup.bias_names if setup is not None else ()
-    config = replace(fsc.filter, extra_biases=names)
-    sig = [fsc.sigma_axis0] * 2 + ([fsc.sigma_scale_factor0] if config.estimate_scale_factor else [])
-    sig += [fsc.sigma_bias0] if config.estimate_bias else []
-    sig += [setup.sigma_mounting_bias0] * len(names) if names else []
-    initial = InitialEstimate(res.spin_axis0, np.diag(np.square(sig)), extra_biases=tuple([0.0] * len(names)))
+    config, P0 = filter_prior(fsc, setup)
+    initial = InitialEstimate(res.spin_axis0, P0, extra_biases=tuple([0.0] * len(config.extra_biases)))
     return run_ekf(FilterProblem(meas, kicks, 0.0), config, initial)
 
 

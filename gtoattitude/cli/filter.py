@@ -2,11 +2,17 @@
 
 With ``--runs N`` the filters also run over N Monte Carlo truths and a consistency line is
 printed per method (run 0 is the one written).  ``--tuning`` prints the tuning report of the
-scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured aspect
-angles (columns ``time_s,aspect_deg``, seconds from the scenario epoch) instead of simulated
-ones; a row that is not two numbers is an error (file:line), numeric rows that cannot be used
-(NaN, an angle outside [0, 180] deg) are dropped and counted, and a file with no usable row is
-refused.
+scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured data
+instead of simulated ones, in one of two formats told apart by the header line:
+
+* telemetry (``utc,sensor,type,value_deg``, ``estimation/telemetry.py``, the file that
+  ``gtoattitude batch`` reads and writes): Sun aspect angles and, with the scenario's
+  ``[earth_sensors]``, chord widths and dihedral angles; the filters then carry the estimated
+  mounting biases as states (``estimation/mixed.py``).  Any bad row stops the run with the
+  file and line;
+* the older Sun-aspect list (``time_s,aspect_deg``, seconds from the scenario epoch): a row that
+  is not two numbers is an error (file:line), numeric rows that cannot be used (NaN, an angle
+  outside [0, 180] deg) are dropped and counted, and a file with no usable row is refused.
 """
 
 from __future__ import annotations
@@ -27,11 +33,33 @@ def register(subparsers) -> None:
     p.add_argument("--method", choices=("ekf", "ukf", "both"), help="filter(s) to run (default: the scenario's)")
     p.add_argument("--seed", type=int, help="random seed (default: fresh entropy)")
     p.add_argument("--runs", type=int, default=1, help="Monte Carlo runs for the consistency summary (default 1)")
-    p.add_argument("--measurements", help="CSV of measured aspect angles (columns time_s, aspect_deg)")
+    p.add_argument("--measurements", help="measured data: a telemetry CSV (utc,sensor,type,value_deg) or a list of "
+                                          "Sun aspect angles (time_s,aspect_deg)")
     p.add_argument("--tuning", action="store_true", help="print the tuning report of the [tuning] grid; no file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     p.add_argument("--quiet", action="store_true", help="no progress, no summary lines")
     p.set_defaults(func=run, compiles=True)
+
+
+def _measurement_format(path: Path) -> str:
+    """"telemetry" or "aspect": the format of a measurement file, from its header (first line not blank or '#')."""
+    from ..estimation.telemetry import HEADER
+
+    if not path.is_file():
+        raise FileNotFoundError(f"measurement file {str(path)!r} does not exist")
+    with path.open(encoding="utf-8", errors="replace") as fh:
+        for n, line in enumerate(fh, start=1):
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            cells = [c.strip() for c in text.split(",")]
+            if ",".join(cells) == HEADER:
+                return "telemetry"
+            if n == 1 and cells[:2] == ["time_s", "aspect_deg"]:
+                return "aspect"
+            raise ValueError(f"{path}:{n}: the header must be '{HEADER}' (telemetry) or 'time_s,aspect_deg' "
+                             f"(on line 1), got {text!r}")
+    raise ValueError(f"measurement file {str(path)!r} has no header and no data rows")
 
 
 def _read_csv(path: Path):
@@ -106,7 +134,20 @@ def run(args: argparse.Namespace) -> int:
     check_output_path(output, overwrite=args.overwrite)
     seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**63)
     measured = None
-    if args.measurements:
+    if args.measurements and _measurement_format(Path(args.measurements)) == "telemetry":
+        if args.runs > 1:
+            raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
+        from ..estimation import mixed
+        from ..estimation.telemetry import read_telemetry
+
+        setup = mixed.EarthSetup.from_scenario(scenario)
+        truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
+        rows = read_telemetry(args.measurements, epoch=truth.epoch, sensors=mixed.sensor_ids(setup))
+        measured = mixed.from_telemetry(truth, rows, fsc, setup)
+        with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on {len(measured)} telemetry rows "
+                     f"{measured.counts()}", quiet=args.quiet):
+            output_run = mixed.filter_measured(measured, truth, fsc, setup)
+    elif args.measurements:
         if args.runs > 1:
             raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
         times, aspect = _read_csv(Path(args.measurements))
@@ -140,7 +181,8 @@ def run(args: argparse.Namespace) -> int:
                       f"RMS axis error {np.degrees(s.rms_axis_error):.4f} deg, diverged {s.n_diverged}")
     write_filter_file(output, output_run, truth=None if measured is not None else truth, scenario_text=scenario.text,
                       scenario_name=scenario.name, scenario_source=scenario.source, seed=seed,
-                      measurements_source=args.measurements or "simulated", overwrite=args.overwrite)
+                      measurements_source=args.measurements or "simulated", epoch=truth.epoch,
+                      overwrite=args.overwrite)
     if not args.quiet:
         for name, res in output_run.results.items():
             post = res.posterior

@@ -123,7 +123,7 @@ def simulate_run(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None) -
 def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) -> MeasurementSet:
     """A measurement set from telemetry rows, with the geometry of the (known) orbit of ``truth``.
 
-    Rows outside the propagated arc are refused (``ValueError`` naming the first).
+    Rows outside the propagated arc are refused (``ValueError`` naming the file and line of the first).
     """
     from ..models.earth import pole_of_date
     from ..models.sun import sun_direction_from_satellite
@@ -132,7 +132,7 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
     outside = (rows.times < 0.0) | (rows.times > end)
     if outside.any():
         i = int(np.flatnonzero(outside)[0])
-        raise ValueError(f"telemetry row {i + 1} is at {rows.times[i]:.1f} s from the scenario epoch, outside the "
+        raise ValueError(f"{rows.where(i)}: time {rows.times[i]:.1f} s from the scenario epoch is outside the "
                          f"propagated arc [0, {end:.1f}] s")
     sensors = () if setup is None else setup.sensors
     r, epochs = truth.positions_at(rows.times)
@@ -149,6 +149,50 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
 def sensor_ids(setup: EarthSetup | None) -> tuple:
     """Allowed telemetry sensor ids: "sun" and the Earth sensors' names."""
     return (SUN_SENSOR,) + (() if setup is None else tuple(s.name for s in setup.sensors))
+
+
+def filter_prior(fsc, setup: EarthSetup | None):
+    """The filter settings with the estimated mounting biases as extra states, and its diagonal prior.
+
+    Returns
+    -------
+    (FilterConfig, ndarray)
+        ``fsc.filter`` with ``extra_biases = setup.bias_names``; covariance diag(sigma_axis0^2 (x2)
+        [, sigma_scale_factor0^2][, sigma_bias0^2], sigma_mounting_bias0^2 per estimated bias).
+    """
+    names = () if setup is None else setup.bias_names
+    config = replace(fsc.filter, extra_biases=names)
+    sig = np.sqrt(np.diag(fsc.initial_covariance(config))).tolist() + [setup.sigma_mounting_bias0] * len(names)
+    return config, np.diag(np.square(sig))
+
+
+def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None, *, methods=None):
+    """The scenario's filters (and RTS smoother) on measured data (a set from :func:`from_telemetry`).
+
+    As ``runner.run_one`` with measured data: the filters start from the scenario's axis, k = 1
+    and the Sun sensor's bias with the prior of :func:`filter_prior` (mounting biases from 0),
+    with the nominal kick model of ``truth``.
+
+    Returns
+    -------
+    runner.RunOutput
+        ``data`` is ``meas``; no truth nodes.
+    """
+    from .config import InitialEstimate
+    from .engine import FilterProblem
+    from .runner import RUNNERS, RunOutput
+    from .smoother import smooth
+
+    config, P0 = filter_prior(fsc, setup)
+    initial = InitialEstimate(truth.spin_axis0, P0, scale_factor=1.0, bias=fsc.sensor.bias,
+                              extra_biases=tuple([0.0] * len(config.extra_biases)))
+    problem = FilterProblem(meas, truth.kicks, 0.0)
+    out = RunOutput(meas, 1.0, fsc.sensor.bias, initial, np.zeros((0, 3)))
+    for name in fsc.methods if methods is None else methods:
+        out.results[name] = RUNNERS[name](problem, config, initial)
+        if fsc.smoother:
+            out.smoothed[name] = smooth(out.results[name])
+    return out
 
 
 def batch_config(fsc) -> BatchConfig:

@@ -35,13 +35,20 @@ HEADER = "utc,sensor,type,value_deg"
 
 @dataclass(frozen=True, slots=True)
 class TelemetryRows:
-    """Parsed telemetry: times (s from ``epoch``), kind codes, sensor ids and values (rad), shape (M,)."""
+    """Parsed telemetry: times (s from ``epoch``), kind codes, sensor ids and values (rad), shape (M,);
+    ``path`` and ``line`` (1-based, per row) say where each row came from, for error messages."""
 
     epoch: np.datetime64
     times: np.ndarray
     kind: np.ndarray
     sensor: tuple
     value: np.ndarray
+    path: str = ""
+    line: tuple = ()
+
+    def where(self, i: int) -> str:
+        """"<file>, line <n>" of row ``i`` ("telemetry row <i + 1>" without a file)."""
+        return f"{self.path}, line {self.line[i]}" if self.line else f"telemetry row {i + 1}"
 
 
 def _parse_utc(text: str) -> np.datetime64:
@@ -75,7 +82,7 @@ def read_telemetry(path, *, epoch, sensors) -> TelemetryRows:
     path = Path(path)
     allowed = set(sensors)
     epoch = np.datetime64(epoch, "ns")
-    times, kinds, ids, values = [], [], [], []
+    times, kinds, ids, values, lines = [], [], [], [], []
     header_seen = False
     try:
         text = path.read_text(encoding="utf-8")
@@ -122,12 +129,14 @@ def read_telemetry(path, *, epoch, sensors) -> TelemetryRows:
         kinds.append(KINDS[kind])
         ids.append(sensor)
         values.append(math.radians(v))
+        lines.append(n)
     if not header_seen:
         raise ValueError(f"{path}: no header '{HEADER}' (empty telemetry file)")
     if not times:
         raise ValueError(f"{path}: no data rows after the header")
     seconds = (np.array(times, dtype="datetime64[ns]") - epoch) / np.timedelta64(1, "s")
-    return TelemetryRows(epoch, seconds.astype(float), np.array(kinds, np.int8), tuple(ids), np.array(values))
+    return TelemetryRows(epoch, seconds.astype(float), np.array(kinds, np.int8), tuple(ids), np.array(values),
+                         str(path), tuple(lines))
 
 
 def format_telemetry(meas: MeasurementSet, epoch) -> str:

@@ -13,10 +13,14 @@ Written atomically like the run files (temporary file in the destination folder,
   ``scale_factor`` and ``bias``;
 * ``/measurements``: ``time`` (M,), ``aspect`` (M,), ``sun`` (M, 3), and for simulated
   data ``truth_aspect`` and ``is_outlier``; attributes ``n_eclipse``, ``n_out_of_range``,
-  ``n_invalid``;
+  ``n_invalid``.  From a telemetry file (``estimation/telemetry.py``) instead of ``aspect``:
+  ``kind``, ``sensor``, ``value`` and ``sigma`` (M,) of ``estimation.measurements.MeasurementSet``
+  and the attribute ``earth_sensors`` (their names, in ``sensor`` order); the state then ends
+  with the estimated Earth-sensor biases (``state_names``);
 * ``/<method>`` for each of ``ekf``, ``ukf`` run: node arrays ``time``, ``kind``, ``index``,
   ``spin_axis`` (K, 3), ``covariance`` (K, n, n) (axis block in the East/North basis of the
-  estimate), ``scale_factor``, ``bias``, ``spin_axis_prior``, ``covariance_prior``;
+  estimate), ``scale_factor``, ``bias``, ``extra_bias`` (K, E) when the state has Earth-sensor
+  biases, ``spin_axis_prior``, ``covariance_prior``;
   measurement arrays ``residual``, ``innovation_variance``, ``nis``, ``posterior_residual``,
   ``flag``; with truth also ``truth_axis`` (K, 3), ``error`` (K, n), ``nees`` (K,);
   attributes ``status``, ``status_name``, ``message``, ``gate``, ``n_gated``.  The subgroup
@@ -60,6 +64,8 @@ def _history(group, history) -> None:
     put_dataset(group, "covariance", history.covariance, "rad^2 (axis block, East/North basis), -, rad")
     put_dataset(group, "scale_factor", history.scale_factor, "-")
     put_dataset(group, "bias", history.bias, "rad")
+    if history.extra_bias.shape[-1]:
+        put_dataset(group, "extra_bias", history.extra_bias, "rad (the Earth-sensor biases ending state_names)")
 
 
 def _scores(group, history, names, truth_nodes, k_true, b_true) -> None:
@@ -120,13 +126,21 @@ def write_filter_file(path, run, *, truth=None, run_index: int = 0, scenario_tex
         m = f.create_group("measurements")
         data = run.data
         put_dataset(m, "time", data.times, "s")
-        put_dataset(m, "aspect", data.aspect, "rad")
         put_dataset(m, "sun", data.sun, "-")
-        if data.truth_aspect is not None:
-            put_dataset(m, "truth_aspect", data.truth_aspect, "rad")
-        put_dataset(m, "is_outlier", data.is_outlier, "bool")
-        for key in ("n_eclipse", "n_out_of_range", "n_invalid"):
-            m.attrs[key] = getattr(data, key)
+        if hasattr(data, "kind"):  # a MeasurementSet (telemetry): every row is used, none dropped
+            put_dataset(m, "kind", data.kind, "code (0 sun_aspect, 1 chord_width, 2 dihedral, 3 nadir_angle)")
+            put_dataset(m, "sensor", data.sensor, "index into earth_sensors (-1: Sun sensor)")
+            put_dataset(m, "value", data.value, "rad")
+            put_dataset(m, "sigma", data.sigma, "rad")
+            m.attrs["earth_sensors"] = ", ".join(s.name for s in data.earth_sensors)
+            m.attrs.update(n_eclipse=0, n_out_of_range=0, n_invalid=0)
+        else:
+            put_dataset(m, "aspect", data.aspect, "rad")
+            if data.truth_aspect is not None:
+                put_dataset(m, "truth_aspect", data.truth_aspect, "rad")
+            put_dataset(m, "is_outlier", data.is_outlier, "bool")
+            for key in ("n_eclipse", "n_out_of_range", "n_invalid"):
+                m.attrs[key] = getattr(data, key)
         for method, res in run.results.items():
             g = f.create_group(method)
             post, prior = res.posterior, res.prior

@@ -100,3 +100,41 @@ def test_scenario_without_sections_gets_defaults():
     assert scenario.name == "marecs-a" and fsc.methods == ("ekf",)
     assert fsc.sensor.noise_sigma == pytest.approx(np.radians(0.05))
     assert fsc.filter.sigma_ln == 0.0  # marecs-a has no [variability]
+
+
+def test_filter_reads_the_batch_telemetry(tmp_path, capsys):
+    """The telemetry file written by ``batch`` drives ``filter``: the mixed EKF with the mounting
+    biases as states, whose final axis and biases agree with the batch fit of the same rows
+    (an independent estimator: batch least squares) within 3 sigma of the EKF."""
+    from gtoattitude.estimation.truth import axis_error
+    from gtoattitude.montecarlo.handoff import estimate_from_filter_file
+    from gtoattitude.outputs.batch_hdf5 import read_batch_file
+
+    tm, b, out = tmp_path / "tm.csv", tmp_path / "b.h5", tmp_path / "f.h5"
+    assert main(["batch", "marecs-a-ses", "--seed", "4", "--passes", "1", "--write-measurements", str(tm),
+                 "-o", str(b)]) == 0
+    assert main(["filter", "marecs-a-ses", "--measurements", str(tm), "--method", "ekf", "-o", str(out),
+                 "--quiet"]) == 0
+    f = read_filter_file(out)
+    assert f["attrs"]["state_names"].endswith("es1.mounting, es2.mounting")
+    m = f["measurements"]
+    assert set(np.unique(m["kind"]).tolist()) == {0, 1, 2} and m["attrs"]["earth_sensors"] == "es1, es2"
+    batch = read_batch_file(b)
+    g = f["ekf"]
+    sig = np.sqrt(np.diag(g["covariance"][-1]))
+    assert np.all(np.abs(axis_error(g["spin_axis"][-1], batch["after_pass"]["spin_axis"][0])) < 3 * sig[:2])
+    names = [n.decode() for n in batch["solution"]["bias_names"]]
+    bias = [batch["solution"]["bias_values"][names.index(n)] for n in ("es1.mounting", "es2.mounting")]
+    assert np.all(np.abs(g["extra_bias"][-1] - bias) < 3 * sig[-2:])
+    # the filter file of measured data is dated, so it hands off to the plan like a simulated one
+    estimate = estimate_from_filter_file(out, "ekf")
+    np.testing.assert_array_equal(estimate.covariance, g["covariance"][-1][:2, :2])
+
+
+def test_unknown_measurement_header(tmp_path, capsys):
+    csv = tmp_path / "m.csv"
+    csv.write_text("# a comment\ntime,sensor,kind,value\n")
+    assert main(["filter", "marecs-a-ses", "--measurements", str(csv), "-o", str(tmp_path / "f.h5")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"{csv}:2: the header must be 'utc,sensor,type,value_deg' (telemetry) or 'time_s,aspect_deg'" in err
+    assert len(err.splitlines()) == 1 and not (tmp_path / "f.h5").exists()
