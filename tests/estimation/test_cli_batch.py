@@ -77,6 +77,10 @@ def test_batch_result_file(tmp_path, capsys):
     with h5py.File(out) as h:
         assert h["solution/covariance"].attrs["units"].startswith("rad^2")
         assert h["after_pass/time"].attrs["units"] == "s"
+        without = []
+        h.visititems(lambda name, obj: without.append(name)
+                     if isinstance(obj, h5py.Dataset) and "units" not in obj.attrs else None)
+        assert without == [] and h.attrs["gtoattitude_version"]
     assert main(["summary", str(out)]) == 0
     summary = capsys.readouterr().out
     assert "axis before the first pass: RA" in summary and "residuals chord_width" in summary
