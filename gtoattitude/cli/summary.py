@@ -11,7 +11,8 @@ def register(subparsers) -> None:
                               description="Print a summary of a result file. A run file (propagate): the header, a "
                                           "per-pass table (one satellite) or per-pass percentiles (ensemble), and "
                                           "final statistics; a filter file: the final estimate of each filter; a "
-                                          "batch file: the solution and its residuals; a Monte Carlo file: the dispersion at the end; a plan file: the firing plan.")
+                                          "batch file: the solution and its residuals; a Monte Carlo file: the "
+                                          "dispersion at the end; a plan file: the firing plan.")
     p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate`, `filter`, `batch`, `montecarlo` "
                                     "or `plan`")
     group = p.add_mutually_exclusive_group()

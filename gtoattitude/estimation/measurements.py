@@ -4,7 +4,7 @@ One :class:`MeasurementSet` holds time-ordered measurements of any kind from any
 with the geometry each needs (Sun direction from the satellite, satellite position, Earth
 pole of date).  :func:`predict` evaluates the measurement model for a stack of spin axes and
 bias values and returns the predictions and their Jacobians; the batch least squares
-(``batch.py``) and the filters (``engine.py``) share it.
+(``batch.py``) uses it, the filters (``engine.py``) its one-row form :class:`RowModel`.
 
 ==========  =====  ============================================================  ==============
 kind        code   model h                                                      bias terms

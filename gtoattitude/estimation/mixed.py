@@ -166,7 +166,7 @@ def filter_prior(fsc, setup: EarthSetup | None):
     return config, np.diag(np.square(sig))
 
 
-def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None, *, methods=None):
+def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
     """The scenario's filters (and RTS smoother) on measured data (a set from :func:`from_telemetry`).
 
     As ``runner.run_one`` with measured data: the filters start from the scenario's axis, k = 1
@@ -188,7 +188,7 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None, 
                               extra_biases=tuple([0.0] * len(config.extra_biases)))
     problem = FilterProblem(meas, truth.kicks, 0.0)
     out = RunOutput(meas, 1.0, fsc.sensor.bias, initial, np.zeros((0, 3)))
-    for name in fsc.methods if methods is None else methods:
+    for name in fsc.methods:
         out.results[name] = RUNNERS[name](problem, config, initial)
         if fsc.smoother:
             out.smoothed[name] = smooth(out.results[name])

@@ -735,7 +735,8 @@ def crossing_one_jit(z, s, r, pole, i, gamma, equatorial, polar, jacobian, out):
         cgs = (ratio - 1.0) * (g0 * p0 + g1 * p1 + g2 * p2)
         g0, g1, g2 = g0 + cgs * p0, g1 + cgs * p1, g2 + cgs * p2
         df_dphi = 2.0 * sg * (g0 * (-sn * e10 + c * e20) + g1 * (-sn * e11 + c * e21) + g2 * (-sn * e12 + c * e22))
-        df_dgamma = 2.0 * (g0 * (-sg * z0 + cg * c * e10 + cg * sn * e20) + g1 * (-sg * z1 + cg * c * e11 + cg * sn * e21)
+        df_dgamma = 2.0 * (g0 * (-sg * z0 + cg * c * e10 + cg * sn * e20)
+                           + g1 * (-sg * z1 + cg * c * e11 + cg * sn * e21)
                            + g2 * (-sg * z2 + cg * c * e12 + cg * sn * e22))
         # d1(h) = h^T De_1 = -[(h.z) s + (s.z)(h - (h.e_1) e_1)] / |m|
         hz, he = g0 * z0 + g1 * z1 + g2 * z2, g0 * e10 + g1 * e11 + g2 * e12

@@ -159,7 +159,8 @@ def estimate_from_batch_file(path, *, before=None) -> AttitudeEstimate:
     else:
         first = start + np.round(float(np.max(f["residuals"]["time"])) * 1e9).astype("int64").astype("timedelta64[ns]")
     epochs = np.concatenate([[first], pass_epochs + PASS_MARGIN])
-    axes = np.concatenate([np.asarray(s["spin_axis"], float)[None], np.asarray(after["spin_axis"], float).reshape(-1, 3)])
+    axes = np.concatenate([np.asarray(s["spin_axis"], float)[None],
+                           np.asarray(after["spin_axis"], float).reshape(-1, 3)])
     bases = np.concatenate([np.asarray(s["basis"], float)[None], np.asarray(after["basis"], float).reshape(-1, 3, 2)])
     covs = np.concatenate([np.asarray(s["axis_covariance"], float)[None],
                            np.asarray(after["covariance"], float).reshape(-1, *s["covariance"].shape)[:, :2, :2]])
