@@ -5,7 +5,9 @@ and dihedral angles of ``[earth_sensors]``), or reads measured telemetry (``--me
 the CSV of ``estimation/telemetry.py``: UTC, sensor, type, value_deg), and prints the batch
 solution (``estimation/batch.py``): the axis after each pass with its 1-sigma along and across
 the Sun cone, the FMF scale factor k, the sensor biases, the correlation matrix, the condition
-number and the edited rows.  ``--write-measurements`` saves the simulated data as telemetry,
+number and the edited rows; ``-o batch.h5`` writes the solution (``outputs/batch_hdf5.py``), which
+``summary`` prints and ``plan``/``montecarlo``/``manoeuvre --initial-from`` take as the initial
+attitude distribution.  ``--write-measurements`` saves the simulated data as telemetry,
 ``--plot`` draws the observability figure (EKF on the same data: sigma and error along and across
 the Sun cone against UTC), ``--filter`` runs the EKF with the biases as states and the RTS smoother on the same rows and
 prints their difference from the batch in sigma, ``--runs N`` prints a Monte Carlo consistency
@@ -31,6 +33,7 @@ def register(subparsers) -> None:
         description="Fit the spin axis before the first pass, the FMF scale factor and the Earth-sensor biases to "
                     "simulated (or measured) Sun aspect, chord width and dihedral angles over the scenario's arc.")
     p.add_argument("scenario", help="built-in scenario name (e.g. marecs-a-ses) or path to a .toml file")
+    p.add_argument("-o", "--output", metavar="H5", help="write the solution to this HDF5 batch file")
     p.add_argument("--measurements", help="telemetry CSV (utc,sensor,type,value_deg) instead of simulated data")
     p.add_argument("--write-measurements", metavar="CSV", help="write the simulated measurements as telemetry")
     p.add_argument("--seed", type=int, help="random seed (default: fresh entropy)")
@@ -45,6 +48,10 @@ def register(subparsers) -> None:
 
 
 def _check_outputs(args) -> None:
+    from ..outputs.hdf5 import check_output_path
+
+    if args.output:
+        check_output_path(args.output, overwrite=args.overwrite)
     for name in ("write_measurements", "plot", "calibrate"):
         value = getattr(args, name)
         if value and Path(value).exists() and not args.overwrite:
@@ -84,12 +91,20 @@ def run(args: argparse.Namespace) -> int:
     kicks = _first_passes(truth.kicks, n_pass)
     res = mixed.run_batch(meas, kicks, fsc, setup)
     _report(res, meas, truth, np)
+    if args.output:
+        from ..outputs.batch_hdf5 import write_batch_file
+
+        write_batch_file(args.output, res, meas, pass_times=kicks.times, epoch=truth.epoch,
+                         scenario_text=scenario.text, scenario_name=scenario.name, scenario_source=scenario.source,
+                         seed=args.seed, measurements_source=args.measurements or "simulated",
+                         overwrite=args.overwrite)
+        print(f"wrote {args.output}")
     if args.write_measurements:
         write_telemetry(args.write_measurements, meas, truth.epoch, overwrite=args.overwrite)
         print(f"wrote {args.write_measurements} ({len(meas)} rows)")
     if args.runs:
         _monte_carlo(scenario, fsc, setup, truth, args, np)
-    filt = _run_ekf(meas, kicks, fsc, setup, res, np) if (args.plot or args.filter) else None
+    filt = _run_ekf(meas, kicks, fsc, setup, res) if (args.plot or args.filter) else None
     if args.filter:
         _compare(filt, res, setup, np)
     if args.plot:
@@ -153,20 +168,15 @@ def _monte_carlo(scenario, fsc, setup, truth, args, np):
           f"the first contact max {along.max():.4f} deg")
 
 
-def _run_ekf(meas, kicks, fsc, setup, res, np):
+def _run_ekf(meas, kicks, fsc, setup, res):
     """EKF from the batch's axis with the filter's priors (axis, k, mounting biases) on the same data."""
-    from dataclasses import replace
-
     from ..estimation.config import InitialEstimate
     from ..estimation.ekf import run_ekf
     from ..estimation.engine import FilterProblem
+    from ..estimation.mixed import filter_prior
 
-    names = setup.bias_names if setup is not None else ()
-    config = replace(fsc.filter, extra_biases=names)
-    sig = [fsc.sigma_axis0] * 2 + ([fsc.sigma_scale_factor0] if config.estimate_scale_factor else [])
-    sig += [fsc.sigma_bias0] if config.estimate_bias else []
-    sig += [setup.sigma_mounting_bias0] * len(names) if names else []
-    initial = InitialEstimate(res.spin_axis0, np.diag(np.square(sig)), extra_biases=tuple([0.0] * len(names)))
+    config, P0 = filter_prior(fsc, setup)
+    initial = InitialEstimate(res.spin_axis0, P0, extra_biases=tuple([0.0] * len(config.extra_biases)))
     return run_ekf(FilterProblem(meas, kicks, 0.0), config, initial)
 
 
