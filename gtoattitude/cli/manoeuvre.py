@@ -16,9 +16,9 @@ def register(subparsers) -> None:
     )
     parser.add_argument("scenario", help="built-in scenario name or path to a scenario .toml with a [[manoeuvre]]")
     parser.add_argument("--path", choices=("rhumb", "great-circle"), help="override [[manoeuvre]].path (of every manoeuvre)")
-    parser.add_argument("--initial-from", metavar="FILTER_H5",
-                        help="start from the filter file's last estimate before the manoeuvre")
-    parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of --initial-from")
+    parser.add_argument("--initial-from", metavar="RESULT_H5",
+                        help="start from a filter or batch file's last estimate before the manoeuvre")
+    parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of a filter file's --initial-from")
     parser.add_argument("--to-ra-deg", type=float, help="last manoeuvre's target RA, deg (default: the pre-bias for [firing])")
     parser.add_argument("--to-dec-deg", type=float, help="last manoeuvre's target Dec, deg")
     parser.add_argument("--samples", type=int, default=10000, help="Monte Carlo samples of the execution errors "

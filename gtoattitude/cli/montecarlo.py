@@ -97,9 +97,9 @@ def register(subparsers) -> None:
     )
     add_run_options(parser, default_output="mc.h5", default_samples=None)
     parser.add_argument("--revolutions", type=int, help="perigee passes (default: propagation.revolutions)")
-    parser.add_argument("--initial-from", metavar="FILTER_H5", help="start from a filter file's last estimate (axis, "
+    parser.add_argument("--initial-from", metavar="RESULT_H5", help="start from a filter or batch file's last estimate (axis, "
                         "2x2 covariance, FMF scale factor), after the perigee passes made before it")
-    parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of --initial-from")
+    parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of a filter file's --initial-from")
     parser.set_defaults(func=run, compiles=True)
 
 

@@ -35,9 +35,9 @@ def register(subparsers) -> None:
                         help="samples of each one-at-a-time sensitivity run (0: none; default 4096)")
     parser.add_argument("--report", metavar="FILE", help="also write the summary to FILE (FILE.html: the one-page "
                         "decision sheet, self-contained)")
-    parser.add_argument("--initial-from", metavar="FILTER_H5", help="initial attitude (axis, 2x2 covariance, FMF "
-                        "scale factor) from a filter file: its last estimate before the manoeuvre or firing")
-    parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of --initial-from (default "
+    parser.add_argument("--initial-from", metavar="RESULT_H5", help="initial attitude (axis, 2x2 covariance, FMF "
+                        "scale factor) from a filter or batch file: its last estimate before the manoeuvre or firing")
+    parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of a filter file's --initial-from (default "
                         "ukf if present)")
     parser.add_argument("--ccsds", metavar="FILE.xml", help="write the target attitude as a CCSDS APM (XML)")
     parser.set_defaults(func=run, compiles=True)
