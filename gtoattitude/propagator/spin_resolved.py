@@ -47,14 +47,24 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from .._validation import as_finite, choice, in_range, positive, unit_vectors
+from ..constants import AU
+from ..models import gravity_gradient as gg
+from ..models import magnetic
+from ..models import solar_pressure as sp
+from ..models.magnetic import geomagnetic_field
+from ..models.solar_pressure import PRESSURE_1AU
+from ..models.sun import shadow_function, sun_position
 from .co_rotation import EARTH_ROTATION
 from .kick import perigee_density
-from .orbit import mean_motion, perigee_frame, perigee_radius, state_vectors
+from .laplace import JIT_OPTIONS
+from .orbit import mean_motion, perigee_frame, perigee_radius, seconds_to_timedelta, solve_kepler, state_vectors
+from .torques import TORQUES, TorqueModel
 
 DENSITY_CUTOFF = 1e-9  # -, rho / rho_p at both ends of the integrated arc (ln(1e9) = 20.7 scale heights)
 METHODS = ("rk4", "DOP853")
@@ -205,7 +215,7 @@ def _orbit_spline(orbit, t_half, n_mean):
 
 
 def _integrate_rk4(rhs, y0, t0, t1, n_steps):
-    """Classical fixed-step RK4 from t0 to t1 in ``n_steps`` steps, renormalising the quaternion."""
+    """Classical fixed-step RK4 from t0 to t1 in ``n_steps`` steps, renormalising the quaternion y[3:7]."""
     h = (t1 - t0) / n_steps
     y = y0.copy()
     t = t0
@@ -215,7 +225,7 @@ def _integrate_rk4(rhs, y0, t0, t1, n_steps):
         k3 = rhs(t + 0.5 * h, y + 0.5 * h * k2)
         k4 = rhs(t + h, y + h * k3)
         y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        y[3:] /= math.sqrt(y[3:] @ y[3:])
+        y[3:7] /= math.sqrt(y[3:7] @ y[3:7])
         t += h
     return y
 
@@ -381,3 +391,392 @@ def spin_resolved_kick(
         n_torque_evaluations=calls[0],
         wall_time=wall_time,
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Spin-resolved revolution under the environmental torques (issue 11's truth model)
+# ---------------------------------------------------------------------------------------------
+
+N_TORQUE_NODES = 2**16  # orbit nodes of the torque arc, uniform in E (step 0.16 s at perigee, 1 s at apogee)
+TORQUE_STATE = 19  # H_N (3), q (4), int T_k dt of the four torques (4 x 3)
+
+
+@dataclass(frozen=True, slots=True)
+class SpinResolvedTorqueResult:
+    """Outcome of one spin-resolved arc under the environmental torques.
+
+    Attributes
+    ----------
+    delta_h : dict[str, ndarray (3,)], N m s
+        Angular impulse int T_k dt of each enabled torque along the integrated trajectory (EME2000).
+    delta_h_total : ndarray (3,), N m s
+        H+ - H- (the sum of ``delta_h`` to the integrator's rounding).
+    spin_axis_new : ndarray (3,)
+        H+ / |H+|.
+    delta_z : ndarray (3,)
+        ``spin_axis_new`` minus the initial axis.
+    angular_momentum_new : float, N m s
+        |H+|.
+    body_z_final : ndarray (3,)
+        Body z axis at the end of the arc (inertial unit vector).
+    nutation_angle : float, rad
+        Half-cone angle between ``body_z_final`` and ``spin_axis_new``.
+    t_span : ndarray (2,), s
+        Integrated arc, time from the perigee that ends it.
+    spin_count : float
+        Spin revolutions over the arc.
+    n_steps : int
+        RK4 steps.
+    wall_time : float, s
+        Wall-clock time of the integration (without the orbit nodes).
+    """
+
+    delta_h: dict
+    delta_h_total: np.ndarray
+    spin_axis_new: np.ndarray
+    delta_z: np.ndarray
+    angular_momentum_new: float
+    body_z_final: np.ndarray
+    nutation_angle: float
+    t_span: np.ndarray
+    spin_count: float
+    n_steps: int
+    wall_time: float
+
+
+@dataclass(frozen=True, slots=True)
+class _TorqueArc:
+    """Everything the right-hand side needs: the body, the torque switches and the orbit nodes."""
+
+    inertia: np.ndarray
+    inertia_inv: np.ndarray
+    on: np.ndarray  # (4,) bool, in TORQUES order
+    panels: object  # PanelBody or None
+    panel_arrays: tuple  # areas (n,), normals (n, 3), centres (n, 3), specular (n,), diffuse (n,)
+    dipole: float
+    eddy: float
+    mu: float
+    knots: np.ndarray  # (K,) s from the perigee
+    coefficients: np.ndarray  # (4, K - 1, 9) cubic-spline coefficients of (r, B, sun), m, T, m
+    spline: CubicSpline
+    nu: np.ndarray  # (K,) shadow function at the knots (linear between them)
+
+
+def _check_torque_inertia(model, inertia) -> np.ndarray:
+    """The full inertia tensor, checked against the model's I_z and I_t (spin average (I_x + I_y) / 2)."""
+    if inertia is None:
+        if model.transverse_inertia is None:
+            raise ValueError("inertia must be given (a (3, 3) tensor) when model.transverse_inertia is None")
+        i_t = float(model.transverse_inertia)
+        return np.diag([i_t, i_t, float(model.axial_inertia)])
+    inertia = _check_inertia(inertia)
+    if not math.isclose(inertia[2, 2], float(model.axial_inertia), rel_tol=1e-12):
+        raise ValueError(f"inertia: I_zz = {inertia[2, 2]!r} kg m^2 must equal model.axial_inertia = "
+                         f"{model.axial_inertia!r} kg m^2")
+    if model.transverse_inertia is not None:
+        i_t = 0.5 * (inertia[0, 0] + inertia[1, 1])
+        if not math.isclose(i_t, float(model.transverse_inertia), rel_tol=1e-12):
+            raise ValueError(f"inertia: (I_xx + I_yy) / 2 = {i_t!r} kg m^2 must equal model.transverse_inertia = "
+                             f"{model.transverse_inertia!r} kg m^2 (the spin average the propagator uses)")
+    return inertia
+
+
+def _torque_arc(model, orbit, inertia, arc, n_nodes) -> _TorqueArc:
+    """Orbit nodes of the arc of ``arc`` revolutions ending at the perigee of ``orbit`` (Keplerian, EME2000)."""
+    a, e = float(orbit.a), float(orbit.e)
+    n_mean = float(mean_motion(a, model.mu))
+    # uniform in E: dt = (1 - e cos E) / n dE puts the nodes densest at perigee, where the torques peak
+    E = np.linspace(float(solve_kepler(-2.0 * math.pi * arc, e)), 0.0, int(n_nodes))
+    M = E - e * np.sin(E)
+    t = M / n_mean
+    r = state_vectors(orbit.with_(mean_anomaly=M), model.mu)[0]
+    epochs = orbit.epoch + seconds_to_timedelta(t)
+    on = np.array([name in model.enabled for name in TORQUES])
+    B = geomagnetic_field(r, epochs, model.field_model) if model.needs_field else np.zeros_like(r)
+    if on[1]:
+        sun = sun_position(epochs)
+        nu = shadow_function(r, None, model.shadow, sun=sun)
+        body = model.solar_pressure.body
+        arrays = tuple(np.ascontiguousarray(x, dtype=float) for x in
+                       (body.areas, body.normals, body.centres, body.specular, body.diffuse))
+    else:
+        sun, nu, body = np.zeros_like(r), np.ones(t.size), None
+        arrays = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    spline = CubicSpline(t, np.concatenate([r, B, sun], axis=-1), axis=0)
+    return _TorqueArc(np.ascontiguousarray(inertia), np.ascontiguousarray(np.linalg.inv(inertia)), on, body, arrays, float(model.residual_dipole),
+                      float(model.eddy_coefficient), float(model.mu), t, np.ascontiguousarray(spline.c), spline, nu)
+
+
+def _reference_torque_rhs(arc: _TorqueArc):
+    """Plain right-hand side built from the models' instantaneous torque functions (the readable reference)."""
+    def rhs(t, y):
+        q = y[3:7] / math.sqrt(y[3:7] @ y[3:7])
+        rot = _quat_to_matrix(q)
+        state = arc.spline(t)
+        r_n, b_n, sun_n = state[:3], state[3:6], state[6:9]
+        omega_b = arc.inertia_inv @ (y[:3] @ rot)
+        torques = np.zeros((4, 3))
+        if arc.on[0]:  # 3 mu / r^5 r x (I r) in body axes
+            torques[0] = rot @ gg.gravity_gradient_torque(r_n @ rot, arc.inertia, mu=arc.mu)
+        if arc.on[1]:  # lit panels at the Sun direction seen from the satellite, P(d) times the shadow function
+            to_sun = sun_n - r_n
+            d = math.sqrt(to_sun @ to_sun)
+            nu = np.interp(t, arc.knots, arc.nu)
+            torques[1] = rot @ sp.instantaneous_force_and_torque(arc.panels, (to_sun / d) @ rot,
+                                                                 pressure=sp.solar_pressure(d) * nu)[1]
+        if arc.on[2]:  # body-fixed dipole along body z
+            torques[2] = magnetic.dipole_torque(rot[:, 2], b_n, dipole=arc.dipole)
+        if arc.on[3]:  # k_e (omega x B) x B with the body's whole angular velocity
+            omega_n = rot @ omega_b
+            w = math.sqrt(omega_n @ omega_n)
+            torques[3] = magnetic.eddy_current_torque(omega_n / w, b_n, spin_rate=w, coefficient=arc.eddy)
+        return np.concatenate([torques.sum(axis=0), _quat_rate(q, omega_b), torques.ravel()])
+
+    return rhs
+
+
+def spin_resolved_revolution(
+    model,
+    orbit,
+    spin_axis,
+    angular_momentum,
+    *,
+    inertia=None,
+    arc: float = 1.0,
+    steps_per_spin: int = 64,
+    initial_phase: float = 0.0,
+    n_nodes: int = N_TORQUE_NODES,
+    compiled: bool = True,
+) -> SpinResolvedTorqueResult:
+    """Integrate the spinning rigid body over the arc ending at a perigee under the environmental torques.
+
+    The truth model of the per-revolution torque step (``torques.torque_step``): no spin
+    average, no frozen axis, |H|, Sun or field.  Euler's equations with the inertial angular
+    momentum as state, as in :func:`spin_resolved_kick`,
+
+        dH_N/dt = sum_k T_k,   omega_B = I^-1 R^T H_N,   dq/dt = 1/2 q (x) (0, omega_B),
+
+    with the *instantaneous* torques on the rotating body (EME2000, SI):
+
+    - gravity gradient: R [3 mu / r^5 r_B x (I r_B)], r_B = R^T r, the full tensor I;
+    - solar pressure: the lit panels of ``model.solar_pressure.body`` with their optics, at the
+      Sun direction seen from the satellite, times P(|sun - r|) and the shadow function nu(r);
+    - residual dipole: m (R e_z) x B, a dipole fixed along body z;
+    - eddy currents: k_e (omega_N x B) x B, omega_N = R omega_B the whole body rate;
+
+    along the Keplerian ellipse of ``orbit``, B from ``model.field_model`` (IGRF-14 through
+    ppigrf, or the centred dipole) at each node's epoch, the Sun (``sun.sun_position``) moving.
+    Each torque's impulse int T_k dt is integrated with the state, so one run gives the budget.
+
+    Parameters
+    ----------
+    model : TorqueModel
+        The torques and body data (the same object the propagator uses).
+    orbit : KeplerElements, shape ()
+        Osculating elements at the perigee that ends the arc (mean_anomaly 0), epoch that
+        perigee's epoch (UTC).
+    spin_axis : array_like, shape (3,)
+        Initial spin axis z (EME2000; normalised here); the body starts spinning exactly about it.
+    angular_momentum : float, N m s, > 0
+        Initial |H| = I_z omega.
+    inertia : array_like (3, 3) or None, kg m^2
+        Full inertia tensor in body axes (z principal, the major or minor axis); its I_zz must be
+        ``model.axial_inertia`` and (I_xx + I_yy) / 2 ``model.transverse_inertia``.  None:
+        diag(I_t, I_t, I_z).
+    arc : float, revolutions, in (0, 1]
+        Length of the arc ending at the perigee.
+    steps_per_spin : int, >= 8
+        RK4 steps per spin period (convergence in ``docs/design/torques.md``).
+    initial_phase : float, rad
+        Spin phase at the start, from the projection of the perigee velocity direction.
+    n_nodes : int, >= 64
+        Orbit nodes (uniform in eccentric anomaly) behind the cubic spline of r, B and the Sun and
+        the linear interpolation of the shadow function.
+    compiled : bool
+        True: the numba kernel (``_rk4_torques``); False: the plain reference right-hand side
+        built from the models' functions (~1000x slower; a test checks the two agree).
+
+    Returns
+    -------
+    SpinResolvedTorqueResult
+
+    Raises
+    ------
+    ValueError
+        For a bad parameter: the message names it, its value and the allowed range.
+    """
+    if not isinstance(model, TorqueModel):
+        raise ValueError(f"model must be a TorqueModel, got {type(model).__name__}")
+    if not model.enabled:
+        raise ValueError("model must enable at least one torque, got none enabled")
+    inertia = _check_torque_inertia(model, inertia)
+    if orbit.shape != ():
+        raise ValueError(f"orbit must be a single orbit (shape ()), got shape {orbit.shape}")
+    if abs(float(orbit.mean_anomaly)) > 1e-12:
+        raise ValueError(f"orbit.mean_anomaly must be 0 (the arc ends at this perigee), got {float(orbit.mean_anomaly)!r}")
+    z0 = unit_vectors("spin_axis", spin_axis)
+    if z0.shape != (3,):
+        raise ValueError(f"spin_axis must have shape (3,), got shape {z0.shape}")
+    h0 = float(positive("angular_momentum", angular_momentum, unit="N m s"))
+    arc = float(in_range("arc", arc, 0.0, 1.0))
+    if arc == 0.0:
+        raise ValueError("arc must be in (0, 1] revolutions, got 0.0")
+    steps_per_spin = int(in_range("steps_per_spin", steps_per_spin, 8, np.inf))
+    n_nodes = int(in_range("n_nodes", n_nodes, 64, np.inf))
+    initial_phase = float(as_finite("initial_phase", initial_phase))
+
+    data = _torque_arc(model, orbit, inertia, arc, n_nodes)
+    t0 = float(data.knots[0])
+    omega_spin = h0 / inertia[2, 2]
+    spins = -t0 * omega_spin / (2.0 * math.pi)
+    n_steps = math.ceil(spins * steps_per_spin)
+    eta_p = np.asarray(perigee_frame(orbit), dtype=float)[1]
+    y0 = np.zeros(TORQUE_STATE)
+    y0[:3], y0[3:7] = h0 * z0, initial_attitude(z0, eta_p, initial_phase)
+
+    start = time.perf_counter()
+    if compiled:
+        areas, normals, centres, specular, diffuse = data.panel_arrays
+        y1 = _rk4_torques(y0, t0, 0.0, n_steps, data.inertia, data.inertia_inv, data.knots, data.coefficients,
+                          data.nu, areas, normals, centres, specular, diffuse, data.on, data.dipole, data.eddy,
+                          data.mu, PRESSURE_1AU, AU)
+    else:
+        y1 = _integrate_rk4(_reference_torque_rhs(data), y0, t0, 0.0, n_steps)
+    wall_time = time.perf_counter() - start
+
+    h_new = y1[:3]
+    h_norm = float(np.linalg.norm(h_new))
+    axis_new = h_new / h_norm
+    body_z = _quat_to_matrix(y1[3:7] / np.linalg.norm(y1[3:7]))[:, 2]
+    impulses = y1[7:].reshape(4, 3)
+    return SpinResolvedTorqueResult(
+        delta_h={TORQUES[k]: impulses[k].copy() for k in range(4) if data.on[k]},
+        delta_h_total=h_new - y0[:3],
+        spin_axis_new=axis_new,
+        delta_z=axis_new - z0,
+        angular_momentum_new=h_norm,
+        body_z_final=body_z,
+        nutation_angle=float(np.arctan2(np.linalg.norm(np.cross(body_z, axis_new)), body_z @ axis_new)),
+        t_span=np.array([t0, 0.0]),
+        spin_count=spins,
+        n_steps=n_steps,
+        wall_time=wall_time,
+    )
+
+
+@njit(**JIT_OPTIONS)
+def _torque_rhs(t, y, out, inertia, inertia_inv, knots, coef, nu, areas, normals, centres, specular, diffuse, on,
+                dipole, eddy, mu, p_1au, au):
+    """Compiled twin of ``_reference_torque_rhs`` (same arithmetic, scalar code): writes dy/dt into ``out``."""
+    qn = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+    w, x, yy, z = y[3] / qn, y[4] / qn, y[5] / qn, y[6] / qn
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - 2.0 * (yy * yy + z * z), 2.0 * (x * yy - w * z), 2.0 * (x * z + w * yy)
+    R[1, 0], R[1, 1], R[1, 2] = 2.0 * (x * yy + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (yy * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2.0 * (x * z - w * yy), 2.0 * (yy * z + w * x), 1.0 - 2.0 * (x * x + yy * yy)
+    # cubic spline of (r, B, sun) on the interval holding t (scipy's PPoly layout: c[0] the cubic term)
+    n_int = knots.size - 1
+    i = min(max(np.searchsorted(knots, t, side="right") - 1, 0), n_int - 1)
+    dx = t - knots[i]
+    s = np.empty(9)
+    for j in range(9):
+        s[j] = ((coef[0, i, j] * dx + coef[1, i, j]) * dx + coef[2, i, j]) * dx + coef[3, i, j]
+    # omega_B = I^-1 R^T H_N; R^T v for the inertial vectors
+    hb = np.empty(3)
+    rb = np.empty(3)
+    for k in range(3):
+        hb[k] = R[0, k] * y[0] + R[1, k] * y[1] + R[2, k] * y[2]
+        rb[k] = R[0, k] * s[0] + R[1, k] * s[1] + R[2, k] * s[2]
+    om = np.empty(3)
+    for k in range(3):
+        om[k] = inertia_inv[k, 0] * hb[0] + inertia_inv[k, 1] * hb[1] + inertia_inv[k, 2] * hb[2]
+    tb = np.zeros((4, 3))  # body-axes torques (gravity gradient, solar pressure); the magnetic ones inertial below
+    tn = np.zeros((4, 3))
+    if on[0]:
+        ir = np.empty(3)
+        for k in range(3):
+            ir[k] = inertia[k, 0] * rb[0] + inertia[k, 1] * rb[1] + inertia[k, 2] * rb[2]
+        r2 = rb[0] * rb[0] + rb[1] * rb[1] + rb[2] * rb[2]
+        k3 = 3.0 * mu / (r2 * r2 * math.sqrt(r2))
+        tb[0, 0] = k3 * (rb[1] * ir[2] - rb[2] * ir[1])
+        tb[0, 1] = k3 * (rb[2] * ir[0] - rb[0] * ir[2])
+        tb[0, 2] = k3 * (rb[0] * ir[1] - rb[1] * ir[0])
+    if on[1]:
+        d0, d1, d2 = s[6] - s[0], s[7] - s[1], s[8] - s[2]
+        d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        nu_t = nu[i] + (nu[i + 1] - nu[i]) * dx / (knots[i + 1] - knots[i])
+        pressure = p_1au * (au / d) ** 2 * nu_t
+        u = np.empty(3)  # photon direction -s in body axes
+        for k in range(3):
+            u[k] = -(R[0, k] * d0 + R[1, k] * d1 + R[2, k] * d2) / d
+        for p in range(areas.size):
+            g = u[0] * normals[p, 0] + u[1] * normals[p, 1] + u[2] * normals[p, 2]
+            if g > 0.0:
+                fu = areas[p] * g * (1.0 - specular[p])
+                fn = 2.0 * areas[p] * g * (specular[p] * g + diffuse[p] / 3.0)
+                f0 = fu * u[0] + fn * normals[p, 0]
+                f1 = fu * u[1] + fn * normals[p, 1]
+                f2 = fu * u[2] + fn * normals[p, 2]
+                c0, c1, c2 = centres[p, 0], centres[p, 1], centres[p, 2]
+                tb[1, 0] += pressure * (c1 * f2 - c2 * f1)
+                tb[1, 1] += pressure * (c2 * f0 - c0 * f2)
+                tb[1, 2] += pressure * (c0 * f1 - c1 * f0)
+    for m in range(2):
+        for k in range(3):
+            tn[m, k] = R[k, 0] * tb[m, 0] + R[k, 1] * tb[m, 1] + R[k, 2] * tb[m, 2]
+    b0, b1, b2 = s[3], s[4], s[5]
+    if on[2]:  # m (R e_z) x B
+        tn[2, 0] = dipole * (R[1, 2] * b2 - R[2, 2] * b1)
+        tn[2, 1] = dipole * (R[2, 2] * b0 - R[0, 2] * b2)
+        tn[2, 2] = dipole * (R[0, 2] * b1 - R[1, 2] * b0)
+    if on[3]:  # k_e [(omega_N . B) B - |B|^2 omega_N]
+        wn = np.empty(3)
+        for k in range(3):
+            wn[k] = R[k, 0] * om[0] + R[k, 1] * om[1] + R[k, 2] * om[2]
+        wb = wn[0] * b0 + wn[1] * b1 + wn[2] * b2
+        bb = b0 * b0 + b1 * b1 + b2 * b2
+        tn[3, 0] = eddy * (wb * b0 - bb * wn[0])
+        tn[3, 1] = eddy * (wb * b1 - bb * wn[1])
+        tn[3, 2] = eddy * (wb * b2 - bb * wn[2])
+    for k in range(3):
+        out[k] = tn[0, k] + tn[1, k] + tn[2, k] + tn[3, k]
+    p_, r_, s_ = om[0], om[1], om[2]
+    out[3] = -0.5 * (x * p_ + yy * r_ + z * s_)
+    out[4] = 0.5 * (w * p_ + yy * s_ - z * r_)
+    out[5] = 0.5 * (w * r_ + z * p_ - x * s_)
+    out[6] = 0.5 * (w * s_ + x * r_ - yy * p_)
+    for m in range(4):
+        for k in range(3):
+            out[7 + 3 * m + k] = tn[m, k]
+
+
+@njit(**JIT_OPTIONS)
+def _rk4_torques(y0, t0, t1, n_steps, inertia, inertia_inv, knots, coef, nu, areas, normals, centres, specular,
+                 diffuse, on, dipole, eddy, mu, p_1au, au):
+    """``_integrate_rk4`` with the compiled ``_torque_rhs``: classical RK4, quaternion renormalised each step."""
+    h = (t1 - t0) / n_steps
+    n = y0.size
+    y = y0.copy()
+    k1, k2, k3, k4, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for step in range(n_steps):
+        t = t0 + step * h
+        _torque_rhs(t, y, k1, inertia, inertia_inv, knots, coef, nu, areas, normals, centres, specular, diffuse, on,
+                    dipole, eddy, mu, p_1au, au)
+        for j in range(n):
+            tmp[j] = y[j] + 0.5 * h * k1[j]
+        _torque_rhs(t + 0.5 * h, tmp, k2, inertia, inertia_inv, knots, coef, nu, areas, normals, centres, specular,
+                    diffuse, on, dipole, eddy, mu, p_1au, au)
+        for j in range(n):
+            tmp[j] = y[j] + 0.5 * h * k2[j]
+        _torque_rhs(t + 0.5 * h, tmp, k3, inertia, inertia_inv, knots, coef, nu, areas, normals, centres, specular,
+                    diffuse, on, dipole, eddy, mu, p_1au, au)
+        for j in range(n):
+            tmp[j] = y[j] + h * k3[j]
+        _torque_rhs(t + h, tmp, k4, inertia, inertia_inv, knots, coef, nu, areas, normals, centres, specular, diffuse,
+                    on, dipole, eddy, mu, p_1au, au)
+        for j in range(n):
+            y[j] += (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        qn = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+        for j in range(3, 7):
+            y[j] /= qn
+    return y
