@@ -25,6 +25,25 @@ The script runs the pass three ways with the same body, law and initial state, a
 
     python scripts/validate_basilisk.py            # full MARECS-A pass (~1100 spins), ~3 min
     python scripts/validate_basilisk.py --short    # 60 s arc around perigee, ~15 s
+    python scripts/validate_basilisk.py --torques  # gravity gradient and facet SRP (issue 11), ~1 min
+
+Environmental torques (issue 11, ``--torques``): Basilisk's ``GravityGradientEffector``
+(T = 3 mu / r^3 r_hat x (I r_hat), body axes, about the centre of mass) and
+``facetSRPDynamicEffector.FacetSRPDynamicEffector`` (per facet of area A, OUTWARD normal n_out,
+Sun unit vector s_hat from the spacecraft, cos = n_out . s_hat; if cos > 0:
+F = -P A cos [(1 - rho_s) s_hat + 2 (rho_d / 3 + rho_s cos) n_out], M = r x F, with
+P = 1368 W m^-2 / c (1 AU / |r_sun - r|)^2; ``facetSRPDynamicEffector.cpp``, ``computeForceTorque``).
+With n_out = -n and s_hat = -u this is our (SRP1) of ``models/solar_pressure.py`` term by term; only
+the solar flux differs (ours 1361 W m^-2), so the facet areas given to Basilisk are scaled by
+1361/1368.  Two comparisons:
+
+1. instantaneous torques on a spinning body at points along the orbit: Basilisk's effectors
+   evaluated at the hub state (``computeForceTorque``) against ``gravity_gradient_torque`` and
+   ``solar_pressure.instantaneous_force_and_torque`` (rounding);
+2. the angular impulse over an arc ending at the perigee, Basilisk's hub (RK4 on omega_B and the
+   MRPs) against ``spin_resolved_revolution`` (RK4 on H_N and q), the Sun's position message
+   updated at the middle of each of ``SUN_CHUNKS`` pieces of the arc (Basilisk's message is
+   constant), the arc in full sunlight (Basilisk is given no eclipse message).
 """
 
 from __future__ import annotations
@@ -35,7 +54,7 @@ import time
 
 import numpy as np
 
-from gtoattitude.constants import DEG, MU_EARTH, R_EARTH
+from gtoattitude.constants import DEG, MU_EARTH, R_EARTH, SOLAR_IRRADIANCE_1AU
 from gtoattitude.models.atmosphere import ExponentialAtmosphere
 from gtoattitude.models.fmf import FlowConditions
 from gtoattitude.models.geometry import Box
@@ -182,16 +201,213 @@ def compare(lam_p_deg, *, half_width=None, steps_per_spin=64, basilisk_steps_per
     return figures
 
 
+BASILISK_SOLAR_FLUX = 1368.0  # W m^-2 at 1 AU, solarRadFlux of facetSRPDynamicEffector.cpp (ours: 1361)
+SUN_CHUNKS = 16  # pieces of the arc over which Basilisk's Sun message is held (at the piece's middle)
+
+
+def torque_case(name, *, days_later=150):
+    """(TorqueModel, osculating elements at the perigee, z0, H0) of a built-in scenario.
+
+    The epoch is moved by ``days_later`` so that the arcs before the perigee are in sunlight
+    (Basilisk's facet SRP is given no eclipse message).
+    """
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import load_scenario
+
+    setup = build_setup(load_scenario(name))
+    el = setup.elements
+    epoch = np.datetime64(el.epoch, "ns") + np.timedelta64(days_later, "D")
+    osc = KeplerElements(float(el.a), float(el.e), float(el.i), float(el.raan), float(el.argp), 0.0, epoch)
+    return setup.torques, osc, setup.spin_axis, setup.angular_momentum
+
+
+def _torque_sim(panels, inertia, r0, v0, sigma0, omega0, sun_n, *, dt_ns, gravity_gradient=True, srp=True):
+    """A Basilisk hub with point-mass Earth (mu = MU_EARTH) and the GG / facet-SRP effectors; returns handles."""
+    from Basilisk.architecture import messaging
+    from Basilisk.simulation import GravityGradientEffector, facetSRPDynamicEffector, spacecraft
+    from Basilisk.utilities import SimulationBaseClass, simIncludeGravBody
+
+    sim = SimulationBaseClass.SimBaseClass()
+    sim.CreateNewProcess("dynamics").addTask(sim.CreateNewTask("task", dt_ns))
+    hub = spacecraft.Spacecraft()
+    hub.ModelTag = "hub"
+    hub.hub.mHub = HUB_MASS
+    hub.hub.r_BcB_B = [[0.0], [0.0], [0.0]]
+    hub.hub.IHubPntBc_B = np.asarray(inertia, dtype=float).tolist()
+    hub.hub.r_CN_NInit = [[x] for x in r0]
+    hub.hub.v_CN_NInit = [[x] for x in v0]
+    hub.hub.sigma_BNInit = [[x] for x in sigma0]
+    hub.hub.omega_BN_BInit = [[x] for x in omega0]
+    gravity = simIncludeGravBody.gravBodyFactory()
+    earth = gravity.createEarth()
+    earth.isCentralBody = True
+    earth.mu = MU_EARTH
+    gravity.addBodiesTo(hub)
+    handles = {"sim": sim, "hub": hub, "gravity": gravity}
+    if gravity_gradient:
+        gg = GravityGradientEffector.GravityGradientEffector()
+        gg.ModelTag = "gravityGradient"
+        gg.addPlanetName(earth.planetName)
+        hub.addDynamicEffector(gg)
+        sim.AddModelToTask("task", gg, 2)
+        handles["gg"] = gg
+    if srp:
+        eff = facetSRPDynamicEffector.FacetSRPDynamicEffector()
+        eff.ModelTag = "facetSRP"
+        eff.setNumFacets(len(panels.areas))
+        eff.setNumArticulatedFacets(0)
+        scale = SOLAR_IRRADIANCE_1AU / BASILISK_SOLAR_FLUX  # Basilisk's P A equals ours
+        for area, normal, centre, rho_s, rho_d in zip(panels.areas, panels.normals, panels.centres, panels.specular,
+                                                      panels.diffuse):
+            # facet frame = body frame; Basilisk wants the outward normal (ours are inward)
+            eff.addFacet(float(area) * scale, np.eye(3).tolist(), (-normal).tolist(), [0.0, 0.0, 1.0], centre.tolist(),
+                         float(rho_d), float(rho_s))
+        sun = messaging.SpicePlanetStateMsgPayload()
+        sun.PositionVector = [float(x) for x in sun_n]
+        sun_msg = messaging.SpicePlanetStateMsg().write(sun)
+        eff.sunInMsg.subscribeTo(sun_msg)
+        hub.addDynamicEffector(eff)
+        sim.AddModelToTask("task", eff, 3)
+        handles.update(srp=eff, sun=sun, sun_msg=sun_msg)
+    sim.AddModelToTask("task", hub, 1)
+    return handles
+
+
+def basilisk_instantaneous_torques(panels, inertia, r_n, dcm_bn, sun_n):
+    """Basilisk's GG and facet-SRP torques (N m, body axes) at hub positions r_n (k, 3) and attitudes [BN] (k, 3, 3)."""
+    from Basilisk.utilities import RigidBodyKinematics
+
+    h = _torque_sim(panels, inertia, r_n[0], [0.0, 0.0, 0.0], RigidBodyKinematics.C2MRP(dcm_bn[0]), [0.0, 0.0, 0.0],
+                    sun_n, dt_ns=10**9)
+    h["sim"].InitializeSimulation()
+    sigma = h["hub"].dynManager.getStateObject(h["hub"].hub.nameOfHubSigma)
+    position = h["hub"].dynManager.getStateObject(h["hub"].hub.nameOfHubPosition)
+    gg, srp = np.empty(r_n.shape), np.empty(r_n.shape)
+    for k in range(r_n.shape[0]):
+        sigma.setState([[x] for x in RigidBodyKinematics.C2MRP(dcm_bn[k])])
+        position.setState([[x] for x in r_n[k]])
+        h["gg"].computeForceTorque(0.0, 0.0)
+        h["srp"].computeForceTorque(0.0, 0.0)
+        gg[k] = np.asarray(h["gg"].torqueExternalPntB_B).ravel()
+        srp[k] = np.asarray(h["srp"].torqueExternalPntB_B).ravel()
+    return gg, srp
+
+
+def compare_instantaneous(name, n_points=40, seed=1):
+    """Basilisk's and our GG and SRP torques on the spinning body at ``n_points`` random times of the revolution.
+
+    Returns (gg_bsk, gg_ours, srp_bsk, srp_ours), each (n_points, 3) N m in body axes.  The attitude
+    is the spin about z0 at its rate from ``initial_attitude`` at the arc start.
+    """
+    from gtoattitude.models.gravity_gradient import gravity_gradient_torque
+    from gtoattitude.models.solar_pressure import instantaneous_force_and_torque, solar_pressure
+    from gtoattitude.models.sun import sun_position
+    from gtoattitude.propagator.spin_resolved import _quat_to_matrix
+
+    model, osc, z0, h0 = torque_case(name)
+    panels = model.solar_pressure.body
+    i_t, i_z = model.transverse_inertia, model.axial_inertia
+    inertia = np.diag([0.9 * i_t, 1.1 * i_t, i_z])  # I_x != I_y: the full tensor matters
+    n_mean = float(mean_motion(osc.a))
+    t = -np.sort(np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi / n_mean, n_points))
+    r_n = state_vectors(osc.with_(mean_anomaly=n_mean * t))[0]
+    sun_n = sun_position(osc.epoch)
+    omega = h0 / i_z
+    rot = np.array([_quat_to_matrix(initial_attitude(z0, perigee_frame(osc)[1], omega * tk)) for tk in t])  # B -> N
+    dcm_bn = np.transpose(rot, (0, 2, 1))
+    gg_bsk, srp_bsk = basilisk_instantaneous_torques(panels, inertia, r_n, dcm_bn, sun_n)
+    r_b = np.einsum("kij,kj->ki", dcm_bn, r_n)
+    gg_ours = gravity_gradient_torque(r_b, inertia)
+    to_sun = sun_n - r_n
+    d = np.linalg.norm(to_sun, axis=-1)
+    s_b = np.einsum("kij,kj->ki", dcm_bn, to_sun / d[:, None])
+    srp_ours = instantaneous_force_and_torque(panels, s_b, pressure=solar_pressure(d))[1]
+    return gg_bsk, gg_ours, srp_bsk, srp_ours
+
+
+def basilisk_torque_arc(name, arc, *, torque, steps_per_spin=512):
+    """Angular impulse (N m s, EME2000) of one torque over ``arc`` revolutions ending at the perigee, Basilisk and ours.
+
+    ``torque`` is "gravity_gradient" or "solar_pressure".  Returns (delta_h_bsk, delta_h_ours, nu_min, wall_bsk)
+    with nu_min the least shadow function on the arc (must be 1: Basilisk has no eclipse here).
+    """
+    import dataclasses
+
+    from Basilisk.utilities import RigidBodyKinematics
+
+    from gtoattitude.models.sun import sun_position
+    from gtoattitude.propagator.orbit import seconds_to_timedelta
+    from gtoattitude.propagator.spin_resolved import _torque_arc, spin_resolved_revolution
+
+    full, osc, z0, h0 = torque_case(name)
+    inertia = np.diag([full.transverse_inertia, full.transverse_inertia, full.axial_inertia])
+    off = {"solar_pressure": None} if torque == "gravity_gradient" else {"transverse_inertia": None}
+    model = dataclasses.replace(full, residual_dipole=0.0, eddy_coefficient=0.0, **off)
+    ours = spin_resolved_revolution(model, osc, z0, h0, inertia=inertia, arc=arc, steps_per_spin=64)
+    nu_min = 1.0 if torque == "gravity_gradient" else float(_torque_arc(model, osc, inertia, arc, 4096).nu.min())
+
+    n_mean = float(mean_motion(osc.a))
+    t0 = float(ours.t_span[0])
+    omega_z = h0 / model.axial_inertia
+    n_steps = math.ceil(-t0 * omega_z / (2.0 * math.pi) * steps_per_spin / SUN_CHUNKS) * SUN_CHUNKS
+    dt_ns = int(round(-t0 / n_steps * 1e9))
+    r0, v0 = state_vectors(osc.with_(mean_anomaly=n_mean * t0))
+    q = initial_attitude(z0, perigee_frame(osc)[1], 0.0)
+    h = _torque_sim(model.solar_pressure.body if model.solar_pressure is not None else None, inertia, r0, v0,
+                    RigidBodyKinematics.C2MRP(_quat_to_dcm_bn(q)), [0.0, 0.0, omega_z], sun_position(osc.epoch),
+                    dt_ns=dt_ns, gravity_gradient=torque == "gravity_gradient", srp=torque == "solar_pressure")
+    sim = h["sim"]
+    sim.InitializeSimulation()
+    chunk = n_steps // SUN_CHUNKS
+    start = time.perf_counter()
+    for j in range(SUN_CHUNKS):
+        if "sun" in h:  # the Sun at the middle of the piece
+            mid = t0 + (j + 0.5) * chunk * dt_ns * 1e-9
+            h["sun"].PositionVector = [float(x) for x in sun_position(osc.epoch + seconds_to_timedelta(mid))]
+            h["sun_msg"].write(h["sun"])
+        sim.ConfigureStopTime((j + 1) * chunk * dt_ns)
+        sim.ExecuteSimulation()
+    wall = time.perf_counter() - start
+    state = h["hub"].scStateOutMsg.read()
+    dcm_final = RigidBodyKinematics.MRP2C(np.asarray(state.sigma_BN))
+    h_final = dcm_final.T @ (inertia @ np.asarray(state.omega_BN_B))
+    return h_final - h0 * np.asarray(z0), ours.delta_h[torque], nu_min, wall
+
+
+def report_torques():
+    """Print the instantaneous and the integrated comparisons for marecs-a and gto-ariane."""
+    print("Environmental torques against Basilisk (GravityGradientEffector, FacetSRPDynamicEffector)")
+    for name in ("marecs-a", "gto-ariane"):
+        gg_b, gg_o, srp_b, srp_o = compare_instantaneous(name)
+        print(f"{name}: instantaneous, 40 points on the spinning body: max |dT| / max |T| = "
+              f"GG {np.abs(gg_b - gg_o).max() / np.abs(gg_o).max():.1e}, "
+              f"SRP {np.abs(srp_b - srp_o).max() / np.abs(srp_o).max():.1e}")
+    print(f"{'case':>11} {'torque':>17} {'arc rev':>7} {'steps/spin':>10} {'|dH| ours N m s':>15} "
+          f"{'rel. diff':>9} {'bsk s':>6}")
+    for name, arc in (("gto-ariane", 0.1), ("marecs-a", 0.02)):
+        for torque in ("gravity_gradient", "solar_pressure"):
+            for n in (128, 512):
+                bsk, ours, nu_min, wall = basilisk_torque_arc(name, arc, torque=torque, steps_per_spin=n)
+                rel = np.linalg.norm(bsk - ours) / np.linalg.norm(ours)
+                print(f"{name:>11} {torque:>17} {arc:7.3f} {n:10d} {np.linalg.norm(ours):15.6e} {rel:9.1e} "
+                      f"{wall:6.1f}" + ("" if nu_min == 1.0 else f"  (shadow on the arc: nu_min {nu_min:.3f})"))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--short", action="store_true", help="60 s arc around perigee instead of the full pass")
     parser.add_argument("--lam-p-deg", type=float, nargs="+", default=[45.0, 75.0, 162.6])
+    parser.add_argument("--torques", action="store_true",
+                        help="gravity gradient and facet SRP (issue 11) instead of the FMF pass")
     args = parser.parse_args(argv)
     try:
         import Basilisk  # noqa: F401  (PyPI 'bsk')
     except ImportError as exc:
         print(f"validate_basilisk: Basilisk cannot be imported ({exc}); install it with pip install '.[validation]'")
         return 2
+    if args.torques:
+        report_torques()
+        return 0
     print("MARECS-A box, Table 3 orbit and spin, rho_p = 2.4e-9 kg/m^3 (x10), Basilisk facet law (C_D = 2)")
     print("rel. diff = |Delta H - Delta H_spin-resolved| / |Delta H_spin-resolved|")
     print(f"{'lam_p':>6} {'model':>22} {'|dH| N m s':>12} {'|dz| deg':>10} {'rel. diff':>10} {'time s':>7}")

@@ -49,7 +49,8 @@ def _moving_axis_impulses(model, osc, z0, h0):
     inertia = np.diag([model.transverse_inertia] * 2 + [model.axial_inertia])
     arc = srm._torque_arc(model, osc, inertia, 1.0, srm.N_TORQUE_NODES)
 
-    def averaged(t, h):
+    def averaged(t, y):
+        h = y[:3]
         H = np.linalg.norm(h)
         z = h / H
         s = arc.spline(t)
@@ -135,7 +136,7 @@ CASES = {
 }
 
 
-@pytest.mark.slow  # ~1 min: marecs-a 2.6e6 RK4 steps (~20 s) plus the two DOP853 averaged ODEs (~20 s each)
+@pytest.mark.slow  # 40 s idle, 2.5 min loaded: marecs-a 2.6e6 RK4 steps (~20 s idle) plus the DOP853 averaged ODEs
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_whole_revolution_against_averaged_ode_and_propagator(name):
     steps, tol_avg, tol_prop = CASES[name]
