@@ -25,7 +25,7 @@ The script runs the pass three ways with the same body, law and initial state, a
 
     python scripts/validate_basilisk.py            # full MARECS-A pass (~1100 spins), ~3 min
     python scripts/validate_basilisk.py --short    # 60 s arc around perigee, ~15 s
-    python scripts/validate_basilisk.py --torques  # gravity gradient and facet SRP (issue 11), ~1 min
+    python scripts/validate_basilisk.py --torques  # gravity gradient and facet SRP (issue 11), ~3 min
 
 Environmental torques (issue 11, ``--torques``): Basilisk's ``GravityGradientEffector``
 (T = 3 mu / r^3 r_hat x (I r_hat), body axes, about the centre of mass) and
@@ -384,9 +384,9 @@ def report_torques():
               f"SRP {np.abs(srp_b - srp_o).max() / np.abs(srp_o).max():.1e}")
     print(f"{'case':>11} {'torque':>17} {'arc rev':>7} {'steps/spin':>10} {'|dH| ours N m s':>15} "
           f"{'rel. diff':>9} {'bsk s':>6}")
-    for name, arc in (("gto-ariane", 0.1), ("marecs-a", 0.02)):
+    for name, arc, steps in (("gto-ariane", 0.02, (128, 512, 2048)), ("marecs-a", 0.005, (512, 2048))):
         for torque in ("gravity_gradient", "solar_pressure"):
-            for n in (128, 512):
+            for n in steps:
                 bsk, ours, nu_min, wall = basilisk_torque_arc(name, arc, torque=torque, steps_per_spin=n)
                 rel = np.linalg.norm(bsk - ours) / np.linalg.norm(ours)
                 print(f"{name:>11} {torque:>17} {arc:7.3f} {n:10d} {np.linalg.norm(ours):15.6e} {rel:9.1e} "

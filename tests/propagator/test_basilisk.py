@@ -1,6 +1,7 @@
 """Cross-validation of the spin-resolved pass against Basilisk (optional extra ``validation``).
 
-Runs scripts/validate_basilisk.py on a 30 s arc around the MARECS-A perigee (33 spins).
+Runs scripts/validate_basilisk.py on a 30 s arc around the MARECS-A perigee (33 spins), and its
+gravity-gradient and facet-SRP comparisons (issue 11) on the gto-ariane body.
 Basilisk integrates body rates and MRPs with RK4; its error in H is of order
 (omega dt)^4 H, ~1e-4 of H at 32 steps per spin, which is 4-11 % of Delta H on a 60 s arc;
 at 512 steps per spin it agrees with ours to < 4e-5 (docs/design/spin-resolved.md).
@@ -55,3 +56,30 @@ def test_facet_law_matches_panel_torque():
     force = 0.5 * 1e-9 * 1e4**2 * vb.BASILISK_CD * (panels.areas * cos)[..., None] * u[:, None, :]
     expected = np.cross(panels.centres, force).sum(axis=1)
     np.testing.assert_allclose(ours, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+# Environmental torques (issue 11): Basilisk's GravityGradientEffector and FacetSRPDynamicEffector.
+
+@pytest.mark.parametrize("name", ["marecs-a", "gto-ariane"])
+def test_instantaneous_torques_match_basilisk(name):
+    # independent implementations (Basilisk's C++ effectors at the hub state against models/gravity_gradient.py and
+    # models/solar_pressure.py) of the same laws, the facet areas scaled to our solar flux: rounding (measured 1.7e-15)
+    vb = _script()
+    gg_bsk, gg_ours, srp_bsk, srp_ours = vb.compare_instantaneous(name)
+    assert np.all(np.abs(srp_ours).sum(axis=1) > 0.0)  # lit: the comparison covers the SRP law
+    np.testing.assert_allclose(gg_bsk, gg_ours, rtol=0.0, atol=1e-13 * np.abs(gg_ours).max())
+    np.testing.assert_allclose(srp_bsk, srp_ours, rtol=0.0, atol=1e-13 * np.abs(srp_ours).max())
+
+
+@pytest.mark.parametrize("torque", ["gravity_gradient", "solar_pressure"])
+def test_torque_impulse_over_arc_matches_basilisk(torque):
+    # gto-ariane, the 0.02 revolution (760 s, 38 spins at 3 rpm) before a perigee in sunlight: Basilisk's RK4 on
+    # (omega_B, MRPs) at 512 steps per spin against ours (RK4 on (H_N, q), 64 steps per spin).  Basilisk's error is
+    # in H itself and converges like h^4 (128 -> 512 steps per spin: 3e-3 -> 1.7e-6 of the gravity-gradient impulse,
+    # 3e-2 -> 1.2e-4 of the 17x smaller SRP one); measured 7e-6 N m s = 1.1e-9 H for both torques at 512.
+    vb = _script()
+    bsk, ours, nu_min, _ = vb.basilisk_torque_arc("gto-ariane", 0.02, torque=torque, steps_per_spin=512)
+    assert nu_min == 1.0  # no shadow on the arc (Basilisk is given no eclipse message)
+    h0 = vb.torque_case("gto-ariane")[3]
+    assert np.linalg.norm(ours) > 3e-6 * h0  # impulses (0.059 and 4.2 N m s) well above Basilisk's error
+    assert np.linalg.norm(bsk - ours) < 3e-9 * h0
