@@ -10,6 +10,13 @@ atmosphere of Eq. (46), which by default rotates with the Earth (the flow is the
 velocity relative to the air, v - Omega x r, at every step).  Its results are the reference against which the spin-averaged
 quadrature kick and the asymptotic kick of Eq. (55) are checked.
 
+:func:`spin_resolved_revolution` is the same rigid body over the arc between two perigees
+under the environmental torques of ``propagator/torques.py`` (gravity gradient, solar
+pressure, residual dipole, eddy currents), each instantaneous on the rotating body; it is the
+reference of the propagator's spin-averaged, frozen-axis torque step (issue 11).  A whole
+MARECS-A revolution is ~41 000 spins, so its RK4 loop is compiled (``_rk4_torques``) beside a
+plain right-hand side built from the models' torque functions (``_reference_torque_rhs``).
+
 Symbols and frames (SI, rad)
 ----------------------------
 N            inertial frame of the orbit elements (the frame of Eq. 59b).
@@ -57,8 +64,6 @@ from ..constants import AU
 from ..models import gravity_gradient as gg
 from ..models import magnetic
 from ..models import solar_pressure as sp
-from ..models.magnetic import geomagnetic_field
-from ..models.solar_pressure import PRESSURE_1AU
 from ..models.sun import shadow_function, sun_position
 from .co_rotation import EARTH_ROTATION
 from .kick import perigee_density
@@ -492,7 +497,7 @@ def _torque_arc(model, orbit, inertia, arc, n_nodes) -> _TorqueArc:
     r = state_vectors(orbit.with_(mean_anomaly=M), model.mu)[0]
     epochs = orbit.epoch + seconds_to_timedelta(t)
     on = np.array([name in model.enabled for name in TORQUES])
-    B = geomagnetic_field(r, epochs, model.field_model) if model.needs_field else np.zeros_like(r)
+    B = magnetic.geomagnetic_field(r, epochs, model.field_model) if model.needs_field else np.zeros_like(r)
     if on[1]:
         sun = sun_position(epochs)
         nu = shadow_function(r, None, model.shadow, sun=sun)
@@ -503,12 +508,14 @@ def _torque_arc(model, orbit, inertia, arc, n_nodes) -> _TorqueArc:
         sun, nu, body = np.zeros_like(r), np.ones(t.size), None
         arrays = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
     spline = CubicSpline(t, np.concatenate([r, B, sun], axis=-1), axis=0)
-    return _TorqueArc(np.ascontiguousarray(inertia), np.ascontiguousarray(np.linalg.inv(inertia)), on, body, arrays, float(model.residual_dipole),
+    return _TorqueArc(np.ascontiguousarray(inertia), np.ascontiguousarray(np.linalg.inv(inertia)), on, body, arrays,
+                      float(model.residual_dipole),
                       float(model.eddy_coefficient), float(model.mu), t, np.ascontiguousarray(spline.c), spline, nu)
 
 
 def _reference_torque_rhs(arc: _TorqueArc):
     """Plain right-hand side built from the models' instantaneous torque functions (the readable reference)."""
+
     def rhs(t, y):
         q = y[3:7] / math.sqrt(y[3:7] @ y[3:7])
         rot = _quat_to_matrix(q)
@@ -594,7 +601,7 @@ def spin_resolved_revolution(
         the linear interpolation of the shadow function.
     compiled : bool
         True: the numba kernel (``_rk4_torques``); False: the plain reference right-hand side
-        built from the models' functions (~1000x slower; a test checks the two agree).
+        built from the models' functions (~600x slower; a test checks the two agree).
 
     Returns
     -------
@@ -613,7 +620,8 @@ def spin_resolved_revolution(
     if orbit.shape != ():
         raise ValueError(f"orbit must be a single orbit (shape ()), got shape {orbit.shape}")
     if abs(float(orbit.mean_anomaly)) > 1e-12:
-        raise ValueError(f"orbit.mean_anomaly must be 0 (the arc ends at this perigee), got {float(orbit.mean_anomaly)!r}")
+        raise ValueError(f"orbit.mean_anomaly must be 0 (the arc ends at this perigee), "
+                         f"got {float(orbit.mean_anomaly)!r}")
     z0 = unit_vectors("spin_axis", spin_axis)
     if z0.shape != (3,):
         raise ValueError(f"spin_axis must have shape (3,), got shape {z0.shape}")
@@ -639,7 +647,7 @@ def spin_resolved_revolution(
         areas, normals, centres, specular, diffuse = data.panel_arrays
         y1 = _rk4_torques(y0, t0, 0.0, n_steps, data.inertia, data.inertia_inv, data.knots, data.coefficients,
                           data.nu, areas, normals, centres, specular, diffuse, data.on, data.dipole, data.eddy,
-                          data.mu, PRESSURE_1AU, AU)
+                          data.mu, sp.PRESSURE_1AU, AU)
     else:
         y1 = _integrate_rk4(_reference_torque_rhs(data), y0, t0, 0.0, n_steps)
     wall_time = time.perf_counter() - start

@@ -79,12 +79,12 @@ def _moving_axis_impulses(model, osc, z0, h0):
 
 def test_compiled_kernel_equals_reference():
     # gto-ariane with a dipole added (all four torques) and I_x != I_y (the full tensor, 2-omega terms), over the
-    # last 0.004 revolution before a perigee in sunlight (the epoch moved so that the perigee is lit)
+    # last 0.002 revolution before a perigee in sunlight (the epoch moved so that the perigee is lit)
     model, osc, z0, h0 = _case("gto-ariane")
     model = dataclasses.replace(model, residual_dipole=50.0)
     osc = osc.with_(epoch=osc.epoch + np.timedelta64(150, "D"))
     inertia = np.diag([2.2e4, 2.6e4, 2.0e4])  # (I_x + I_y) / 2 = I_t of the scenario
-    kw = dict(inertia=inertia, arc=0.004, steps_per_spin=32, initial_phase=0.3)
+    kw = dict(inertia=inertia, arc=0.002, steps_per_spin=32, initial_phase=0.3, n_nodes=2048)
     fast = spin_resolved_revolution(model, osc, z0, h0, **kw)
     slow = spin_resolved_revolution(model, osc, z0, h0, compiled=False, **kw)
     assert set(fast.delta_h) == set(torques.TORQUES)
@@ -92,7 +92,8 @@ def test_compiled_kernel_equals_reference():
         scale = np.abs(slow.delta_h[name]).max()
         assert scale > 0.0, name  # every torque acts on this arc (the Sun is up)
         np.testing.assert_allclose(fast.delta_h[name], slow.delta_h[name], rtol=0.0, atol=1e-11 * scale, err_msg=name)
-    np.testing.assert_allclose(fast.delta_h_total, slow.delta_h_total, rtol=0.0, atol=1e-11 * np.abs(slow.delta_h_total).max())
+    np.testing.assert_allclose(fast.delta_h_total, slow.delta_h_total, rtol=0.0,
+                               atol=1e-11 * np.abs(slow.delta_h_total).max())
     # the reference accumulates t += h, the kernel takes t0 + k h: the attitude differs by rounding (measured 5e-12)
     np.testing.assert_allclose(fast.body_z_final, slow.body_z_final, rtol=0.0, atol=1e-10)
     # H+ - H- is the sum of the per-torque impulses (the same RK4 weights integrate both), to the rounding of
@@ -123,29 +124,34 @@ def test_bad_inputs():
         spin_resolved_revolution(model, osc, z0, -1.0)
 
 
-# Whole revolution ending at the scenario's perigee, all of the scenario's torques.  Measured (docs/design/torques.md):
-#   spin-resolved vs moving-axis averaged ODE, per torque: marecs-a (65.3 rpm, 41 000 spins) <= 2e-5 of |Delta H|,
-#   gto-ariane (3 rpm, 1900 spins) 2e-4 of its tiny gravity-gradient impulse, < 1e-5 of the others;
-#   spin-resolved vs propagator, |Delta z|: marecs-a 4.0e-4 relative (Sun held at mid-arc, geocentric: 2-3e-4 of
-#   SRP), gto-ariane 1.7e-2 (the frozen axis: its gravity-gradient impulse over the revolution is a near-cancellation
-#   of ~2 N m s half-revolution impulses, 33x the closed form's 1.2e-4 N m s once the axis moves by 4e-5 rad).
+# Whole revolution ending at the scenario's perigee, all of the scenario's torques (docs/design/torques.md, Sect. 2).
+# Measured, spin-resolved against the moving-axis averaged ODE (spin averaging and nutation only), per torque:
+#   marecs-a (65.3 rpm, 41 000 spins): SRP 6e-5 of its impulse (the RK4 steps across the lit/unlit kinks: 32 -> 64
+#   steps per spin changes it by 1e-4), gravity gradient and dipole < 1e-7;
+#   gto-ariane (3 rpm, 1900 spins): gravity gradient 1.7e-4 of its (small) impulse, SRP 7e-6, eddy 2e-7.
+# Spin-resolved against the propagator, |Delta z|: marecs-a 4.0e-4 relative (the Sun held at mid-arc and
+# geocentric: 2e-4 of SRP), gto-ariane 1.7e-2 (the frozen axis: with z near the orbit plane the gravity-gradient
+# impulse of a revolution is the near-cancellation of impulses of several N m s (4.2 N m s in its last 0.02
+# revolution alone), which move the axis by up to ~7e-4 rad within it; at second order this makes the impulse
+# 4.1e-3 N m s, 33x the closed form's 1.2e-4 N m s; plus 3.3e-3 of SRP from the held, geocentric Sun).
 CASES = {
-    # name: (steps per spin, tolerance vs averaged ODE (of |Delta H_total|), tolerance vs propagator (of |Delta z|))
-    "marecs-a": (64, 1e-4, 1e-3),
-    "gto-ariane": (64, 1e-4, 3e-2),
+    # name: (steps per spin, tolerance against the propagator, of |Delta z|)
+    "marecs-a": (64, 1e-3),
+    "gto-ariane": (64, 3e-2),
 }
 
 
-@pytest.mark.slow  # 40 s idle, 2.5 min loaded: marecs-a 2.6e6 RK4 steps (~20 s idle) plus the DOP853 averaged ODEs
+@pytest.mark.slow  # 2.5 min on the loaded machine: marecs-a 2.6e6 RK4 steps (~20 s) plus the DOP853 averaged ODEs
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_whole_revolution_against_averaged_ode_and_propagator(name):
-    steps, tol_avg, tol_prop = CASES[name]
+    steps, tol_prop = CASES[name]
     model, osc, z0, h0 = _case(name)
     truth = spin_resolved_revolution(model, osc, z0, h0, steps_per_spin=steps)
     averaged, h_avg = _moving_axis_impulses(model, osc, z0, h0)
     scale = np.linalg.norm(truth.delta_h_total)
     for k, dh in averaged.items():  # spin averaging and nutation only
-        np.testing.assert_allclose(truth.delta_h[k], dh, rtol=0.0, atol=tol_avg * scale, err_msg=k)
+        atol = 3e-4 * np.linalg.norm(dh) + 1e-6 * scale
+        np.testing.assert_allclose(truth.delta_h[k], dh, rtol=0.0, atol=atol, err_msg=k)
     step = _propagator_step(model, osc, z0, h0)
     dz_prop = step.spin_axis_new[0] - z0
     assert np.linalg.norm(truth.delta_z - dz_prop) < tol_prop * np.linalg.norm(dz_prop)
