@@ -12,12 +12,13 @@ import math
 import warnings
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
 from .._validation import as_finite, choice, in_range, positive, unit_vectors
 from ..constants import R_EARTH
 from ..models.generic_torque import TorqueCoefficients
 from . import laplace
+from .on_demand import OnDemand
 from .kick_result import METHODS
 
 WARN_TOL = 1e-2  # -, error estimate / |Delta z| above which a warning is issued
@@ -25,9 +26,8 @@ MIN_PERIGEE_ALTITUDE = 100e3  # m, below it the pass is not free-molecular (and 
 ROTATION_TOL = 1e-9  # -, max |A A^T - I| accepted for perigee_frame
 
 
-@njit(types.UniTuple(types.float64, 2)(types.Array(types.float64, 3, "A", readonly=True)), **laplace.JIT_OPTIONS)
-def frame_defects(frames):
-    """(max |A A^T - I|, min det A) over frames of shape (m, 3, 3) (compiled: one pass, no temporaries)."""
+def _frame_defects(frames):
+    """(max |A A^T - I|, min det A) over frames of shape (m, 3, 3): one pass, no temporaries (`frame_defects`)."""
     worst, det_min = 0.0, np.inf
     for k in range(frames.shape[0]):
         A = frames[k]
@@ -42,12 +42,8 @@ def frame_defects(frames):
     return worst, det_min
 
 
-@njit(types.Tuple((types.Array(types.float64, 2, "C"), types.boolean))(
-    types.Array(types.float64, 2, "A", readonly=True)), **laplace.JIT_OPTIONS)
-
-
-def unit_axes(z):
-    """(z / |z| of shape (m, 3), True when every |z|^2 is finite and > 1e-24): one compiled pass."""
+def _unit_axes(z):
+    """(z / |z| of shape (m, 3), True when every |z|^2 is finite and > 1e-24): one pass (`unit_axes`)."""
     out = np.empty(z.shape)
     ok = True
     for i in range(z.shape[0]):
@@ -56,6 +52,26 @@ def unit_axes(z):
         inv = 1.0 / math.sqrt(norm2)
         out[i, 0], out[i, 1], out[i, 2] = z[i, 0] * inv, z[i, 1] * inv, z[i, 2] * inv
     return out, ok
+
+
+PLAIN_BUDGET = 50_000  # frames or axes (summed over calls) checked by the plain twins per process before the
+# checks are compiled: ~10 us each there (~0.5 s) against ~0.5 s of compilation for each (on_demand.OnDemand)
+_FRAMES = OnDemand(_frame_defects, options=laplace.JIT_OPTIONS, budget=PLAIN_BUDGET, signature=lambda key: types.UniTuple(
+    types.float64, 2)(types.Array(types.float64, 3, "A", readonly=True)))
+_AXES = OnDemand(_unit_axes, options=laplace.JIT_OPTIONS, budget=PLAIN_BUDGET, signature=lambda key: types.Tuple(
+    (types.Array(types.float64, 2, "C"), types.boolean))(types.Array(types.float64, 2, "A", readonly=True)))
+
+
+def frame_defects(frames):
+    """(max |A A^T - I|, min det A) over frames of shape (m, 3, 3), float64 (compiled or its plain twin)."""
+    worst, det_min = _FRAMES(frames.shape[0], frames)
+    return float(worst), float(det_min)
+
+
+def unit_axes(z):
+    """(z / |z| of shape (m, 3), True when every |z|^2 is finite and > 1e-24) for z (m, 3) float64."""
+    out, ok = _AXES(z.shape[0], z)
+    return out, bool(ok)
 
 
 def within(arr: np.ndarray, low: float, high: float = np.inf, *, low_inclusive: bool = False) -> bool:

@@ -39,11 +39,12 @@ Implementation: every function here works on ONE member (float64 scalars, coeffi
 as 4-tuples (C0, C1, C2, C3)) and is compiled by numba (``@njit``, cached on disk next to
 this file); `kick_kernel` (behind ``kick.asymptotic_kick_arrays``) loops over the members in
 blocks (scratch rows named by `Row`), with the branch-free steps inlined (``_inline``) into
-loops that LLVM vectorises; it is compiled on its first call, for the kind of orbit sharing
-the call has (`_compiled_kernel`).  They do not validate their inputs
+loops that LLVM vectorises; it is compiled when first needed, for the kind of orbit sharing
+the call has, and small calls run its plain twin instead, the same source in CPython
+(`KICK_KERNEL`, ``on_demand``).  They do not validate their inputs
 (``kick.kick_from_coefficients`` does).  Arithmetic is IEEE (no fast-math,
-``error_model="numpy"``: x/0 = inf), so a member's numbers do not depend on the loop that
-computed them.  ``laplace_reference`` is the same method in plain numpy, one member at a
+``error_model="numpy"``: x/0 = inf; integer powers written as products), so a member's
+numbers do not depend on the loop that computed them, nor on which of the two ran it.  ``laplace_reference`` is the same method in plain numpy, one member at a
 time, for reading and for the test of the kernel.  Cost: scripts/bench_kick.py and
 docs/design/asymptotic-kick.md, section 7.
 
@@ -55,11 +56,12 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
-from functools import cache
 
 import numpy as np
 from numba import njit, types
 from numba.extending import overload
+
+from .on_demand import OnDemand
 
 SERIES_SAFETY = 2.0  # estimate = 2 x (first omitted term + its progression guess); calibrated by
 # tests/propagator/test_kick.py::test_error_estimate_bounds_error_on_random_grid (never below the error)
@@ -345,7 +347,8 @@ def integrand(c, s, z_xi, z_eta, z_zeta, e, s_e, C_upper, C_lower, weight):
     The set of C0..C3 is chosen by the sign of g(E) (face switch: C_upper where g >= 0);
     where z is parallel to v (f = 0) the torque is zero by symmetry, as in `generic_torque`.
     """
-    p = 1.0 - (e * c) ** 2
+    ec = e * c
+    p = 1.0 - ec * ec
     g = z_eta * s_e * c - z_xi * s
     w0, w1, w2 = -z_zeta * s_e * c, -z_zeta * s, z_xi * s_e * c + z_eta * s
     f = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
@@ -421,7 +424,8 @@ def axial_distance2(z_xi, z_eta, z_zeta, e, beta):
     c = 1.0 / math.sqrt(1.0 + t * t)
     h_prime = c * (z_eta - s_e * z_xi * t)  # -z_xi s_e sin E0 + z_eta cos E0, sin E0 = t cos E0
     h2 = h_prime * h_prime  # h^2 + h'^2 = z_xi^2 s_e^2 + z_eta^2: h2 = 0 only for z = +-zeta_p (far from v)
-    p = 1.0 - (e * c) ** 2
+    ec = e * c
+    p = 1.0 - ec * ec
     # z_eta = 0 (E0 = +-pi/2, far from perigee) gives c = 0 and h2 = 0: inf (or 0/0 = NaN for z_zeta = 0)
     return 0.5 * beta * (2.0 * (1.0 - c) + z_zeta * z_zeta * p / h2)
 
@@ -433,7 +437,7 @@ def near_axial(z_xi, z_eta, z_zeta, e, beta):
     Within reach, the Taylor series in s is either slowly convergent or (z_zeta = 0: f = |h|
     has a kink) blind to the singularity, so its error estimate cannot be trusted.
     """
-    return axial_distance2(z_xi, z_eta, z_zeta, e, beta) < AXIAL_REACH**2
+    return axial_distance2(z_xi, z_eta, z_zeta, e, beta) < AXIAL_REACH * AXIAL_REACH
 
 
 @_jit
@@ -475,7 +479,8 @@ def split_rule(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower, work):
                                                    beta, C_upper, C_lower, work)
             W0, W1, W2 = W0 + f0, W1 + f1, W2 + f2
             V0, V1, V2 = V0 + c0, V1 + c1, V2 + c2
-    return W0, W1, W2, math.sqrt((W0 - V0) ** 2 + (W1 - V1) ** 2 + (W2 - V2) ** 2)
+    d0, d1, d2 = W0 - V0, W1 - V1, W2 - V2
+    return W0, W1, W2, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
 @_inline
@@ -501,7 +506,8 @@ def series_part(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower):
               | (C_upper[3] != C_lower[3]))
     sigma = math.sqrt(max(1.0 - z_eta * z_eta, 1e-300))
     K1, K2, dK1, dK2 = whole_line(side, z_xi, z_eta, sigma, e, beta)
-    bound = math.sqrt((z_zeta * dK1) ** 2 + (z_zeta * dK2) ** 2 + (abs(z_xi) * dK1 + abs(z_eta) * dK2) ** 2)
+    b0, b1, b2 = z_zeta * dK1, z_zeta * dK2, abs(z_xi) * dK1 + abs(z_eta) * dK2
+    bound = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
     return K1, K2, bound, differ & switch_in_reach(z_xi, z_eta, e, beta)
 
 
@@ -537,7 +543,7 @@ def finish_W(z_xi, z_eta, z_zeta, e, beta, K1, K2, bound):
     norm_W = math.sqrt(W0 * W0 + W1 * W1 + W2 * W2)
     r2 = axial_distance2(z_xi, z_eta, z_zeta, e, beta)
     err = SERIES_SAFETY * bound + BRANCH_POINT_SHARE * branch_point_weight(r2) * norm_W
-    refine = (beta >= 0.5 * WINDOW_EXPONENT) & ((err > REFINE_TOL * norm_W) | (r2 < AXIAL_REACH**2))
+    refine = (beta >= 0.5 * WINDOW_EXPONENT) & ((err > REFINE_TOL * norm_W) | (r2 < AXIAL_REACH * AXIAL_REACH))
     return W0, W1, W2, err, refine
 
 
@@ -559,7 +565,8 @@ def new_axis(z0, z1, z2, dh0, dh1, dh2, H):
     h0, h1, h2 = H * z0 + dh0, H * z1 + dh1, H * z2 + dh2
     inv = 1.0 / math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
     n0, n1, n2 = h0 * inv, h1 * inv, h2 * inv
-    return n0, n1, n2, math.sqrt((n0 - z0) ** 2 + (n1 - z1) ** 2 + (n2 - z2) ** 2)
+    c0, c1, c2 = n0 - z0, n1 - z1, n2 - z2
+    return n0, n1, n2, math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
 
 
 @_inline
@@ -596,7 +603,7 @@ def _update(W0, W1, W2, err, z0, z1, z2, A, scale, H):
 
 
 # Compiled member loops, compiled on their first call (not at import).  `_kick_kernel` has explicit
-# signatures: one compilation per kind of shared orbit accepts float64 arrays of any layout,
+# signatures (`_kernel_signature`): one compilation per kind of shared orbit accepts float64 arrays of any layout,
 # read-only views included.  They live in this file with everything they call because numba's
 # cache does not see edits to other files.
 _IN1, _IN2, _IN3 = (types.Array(types.float64, ndim, "A", readonly=True) for ndim in (1, 2, 3))
@@ -715,16 +722,19 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
 
     Notes
     -----
-    Calls the compiled `_kick_kernel` specialised for what the members share: e and
-    beta = a e / H_p (Eq. 47) both shared, e only, or neither (`_shared_orbit`).  Each
-    specialisation is compiled (or loaded from numba's cache) on its first call, so a run
-    compiles only the one it needs (`_compiled_kernel`; compile cost in
-    docs/design/asymptotic-kick.md, section 7).
+    Runs `_kick_kernel` specialised for what the members share: e and beta = a e / H_p
+    (Eq. 47) both shared, e only, or neither (`_shared_orbit`), compiled by numba -- or its
+    plain twin, the same source run by CPython with the same results bit for bit, until the
+    members it has served in this process (one unit of work per member and call) would
+    exceed KICK_PLAIN_BUDGET (`KICK_KERNEL`, ``on_demand.OnDemand``).  Each specialisation is
+    compiled (~15 s) or loaded from numba's cache only when needed, so a small run compiles
+    nothing (compile cost in docs/design/asymptotic-kick.md, section 7).
     """
     shared = _shared_orbit(a, e, H_p)
-    return _compiled_kernel(_SHARED_KINDS[type(shared)])(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper,
-                                                         C_lower, float(mu), float(warn_tol), delta_h, z_new, dz_norm,
-                                                         err_out, shared)
+    inaccurate, non_finite = KICK_KERNEL(spin_axis.shape[0], spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper,
+                                         C_lower, float(mu), float(warn_tol), delta_h, z_new, dz_norm, err_out, shared,
+                                         key=type(shared))
+    return int(inaccurate), int(non_finite)
 
 
 def _shared_orbit(a, e, H_p):
@@ -741,12 +751,10 @@ def _shared_orbit(a, e, H_p):
 _SHARED_KINDS = {tuple: types.UniTuple(types.float64, 2), float: types.float64, type(None): types.none}
 
 
-@cache
-def _compiled_kernel(shared_type):
-    """`_kick_kernel` compiled for one type of its ``shared`` argument (explicit signature: any array layout)."""
-    signature = types.UniTuple(types.int64, 2)(_IN2, _IN3, _IN1, _IN1, _IN1, _IN1, _IN1, _IN2, _IN2, types.float64,
-                                               types.float64, _OUT2, _OUT2, _OUT1, _OUT1, shared_type)
-    return njit(signature, **JIT_OPTIONS)(_kick_kernel)
+def _kernel_signature(kind):
+    """`_kick_kernel`'s signature for one kind (Python type) of its ``shared`` argument: any array layout."""
+    return types.UniTuple(types.int64, 2)(_IN2, _IN3, _IN1, _IN1, _IN1, _IN1, _IN1, _IN2, _IN2, types.float64,
+                                          types.float64, _OUT2, _OUT2, _OUT1, _OUT1, _SHARED_KINDS[kind])
 
 
 def _loop_e(shared, row):
@@ -779,7 +787,7 @@ def _loop_beta_overload(shared, row):
 
 def _kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, warn_tol,
                  delta_h, z_new, dz_norm, err_out, shared):
-    """`kick_kernel`, compiled by `_compiled_kernel`; ``shared`` is `_shared_orbit`'s value.
+    """`kick_kernel`, compiled or as its plain twin by `KICK_KERNEL`; ``shared`` is `_shared_orbit`'s value.
 
     Per block of BLOCK members, in scratch rows (`Row`, structure of arrays): `_gather`; a loop
     that LLVM vectorises (everything it calls is inlined and branch-free) of `series_part`,
@@ -892,6 +900,13 @@ def _kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower
             total = buf[Row.DH0, j] + buf[Row.DH1, j] + buf[Row.DH2, j] + buf[Row.N0, j] + buf[Row.N1, j] + buf[Row.N2, j] + angle + err
             non_finite += not abs(total) < np.inf
     return inaccurate, non_finite
+
+
+KICK_PLAIN_BUDGET = 20_000  # members (summed over calls) that the plain twin of `_kick_kernel` serves per process
+# before it is compiled: ~0.4 ms each there (~8 s) against ~15 s of compilation on a quiet 2-core machine
+# (scripts/bench_kick.py --plain prints both)
+#: `_kick_kernel`, compiled per kind of ``shared`` (key: its Python type) or run as its plain twin (`kick_kernel`)
+KICK_KERNEL = OnDemand(_kick_kernel, options=JIT_OPTIONS, signature=_kernel_signature, budget=KICK_PLAIN_BUDGET)
 
 
 @_jit

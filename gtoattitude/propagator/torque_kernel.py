@@ -15,16 +15,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import types
 
 from .laplace import JIT_OPTIONS
+from .on_demand import OnDemand
 from .torques import TORQUES, RevolutionIntegrals, TorqueModel
 
 _GG, _SRP, _DIP, _EDDY = (TORQUES.index(n) for n in ("gravity_gradient", "solar_pressure", "residual_dipole",
                                                      "eddy_current"))
 
 
-@njit(**JIT_OPTIONS)
 def _kernel(z, H, on, gg_k, gg, sun, W, theta_step, tau, dipole, B1, eddy_k, G, z_out, H_out, dz_out, dh_out):
     n_members = z.shape[0]
     n_table = tau.shape[0]
@@ -101,6 +101,19 @@ def _kernel(z, H, on, gg_k, gg, sun, W, theta_step, tau, dipole, B1, eddy_k, G, 
         H_out[i] = h + a
 
 
+def _array(ndim, dtype=types.float64, readonly=True):
+    return types.Array(dtype, ndim, "C", readonly=readonly)
+
+
+_SIGNATURE = types.void(_array(2), _array(1), _array(1, types.boolean), types.float64, _array(3), _array(2), _array(1),
+                        types.float64, _array(2), types.float64, _array(2), types.float64, _array(3),
+                        _array(2, readonly=False), _array(1, readonly=False), _array(3, readonly=False),
+                        _array(2, readonly=False))
+PLAIN_BUDGET = 20_000  # members (summed over passes) the plain twin of `_kernel` serves per process before it is
+# compiled: ~0.1 ms each there (~2 s) against ~2 s of compilation (on_demand.OnDemand)
+_KERNEL = OnDemand(_kernel, options=JIT_OPTIONS, signature=lambda key: _SIGNATURE, budget=PLAIN_BUDGET)
+
+
 def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, angular_momentum):
     """(z+, |H|+, Delta z (N, 4, 3), Delta |H| (N, 4)) of ``torques.torque_step``, compiled.
 
@@ -118,7 +131,7 @@ def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_
     tau = np.zeros((2, 3)) if table is None else np.ascontiguousarray(table.tau)
     step = np.pi if table is None else float(table.theta[1] - table.theta[0])
     outs = np.empty((n, 3)), np.empty(n), np.empty((n, len(TORQUES), 3)), np.empty((n, len(TORQUES)))
-    _kernel(z, H, on, gg_k, np.ascontiguousarray(integrals.gg_matrix, dtype=float).reshape(-1, 3, 3),
+    _KERNEL(n, z, H, on, gg_k, np.ascontiguousarray(integrals.gg_matrix, dtype=float).reshape(-1, 3, 3),
             np.ascontiguousarray(integrals.sun_direction, dtype=float).reshape(-1, 3),
             np.ascontiguousarray(integrals.pressure_impulse, dtype=float).reshape(-1), step, tau,
             float(model.residual_dipole), np.ascontiguousarray(integrals.field_impulse, dtype=float).reshape(-1, 3),
