@@ -52,6 +52,9 @@ _TWIN_MATH.sqrt = np.sqrt
 
 _twin_namespaces: dict[int, dict] = {}
 
+#: every `OnDemand` kernel, in the order made (scripts/bench_*.py compile them; tests run them both ways)
+KERNELS: list[OnDemand] = []
+
 
 def _is_dispatcher(value) -> bool:
     from numba.core.dispatcher import Dispatcher
@@ -117,6 +120,7 @@ class OnDemand:
         self._not_on_disk: set[Hashable] = set()
         self._plain: Callable | None = None
         self._lock = threading.Lock()
+        KERNELS.append(self)
 
     def __call__(self, work: float, *args, key: Hashable = None):
         """Run the kernel on ``args`` (``work`` units of work, specialisation ``key``) by the rule above."""
@@ -124,16 +128,15 @@ class OnDemand:
         if kernel is None:
             kernel = self._choose(work, key)
             if kernel is None:
-                with np.errstate(all="ignore"):
-                    return self.plain(*_float64_arguments(args))
+                return self.run_plain(*args)
         return kernel(*args)
 
-    @property
-    def plain(self) -> Callable:
-        """The plain twin (`plain_twin` of ``func``)."""
+    def run_plain(self, *args):
+        """The plain twin (`plain_twin` of ``func``) on ``args``, floats as numpy float64, floating-point warnings off."""
         if self._plain is None:
             self._plain = plain_twin(self.func)
-        return self._plain
+        with np.errstate(all="ignore"):
+            return self._plain(*_float64_arguments(args))
 
     def _choose(self, work: float, key: Hashable):
         """The compiled kernel when it is cached or the budget is spent (then compiled), else None (the twin)."""

@@ -1,0 +1,185 @@
+"""Kernels compiled on demand (propagator/on_demand.py): each plain twin gives its compiled kernel's numbers bit
+for bit, so which of the two serves a call cannot change a result; and the rule that picks one."""
+
+import contextlib
+
+import numpy as np
+import pytest
+from numba.core import event
+
+from gtoattitude.models.generic_torque import TorqueCoefficients
+from gtoattitude.propagator import kick_checks, laplace, on_demand, torque_kernel, torques
+from gtoattitude.propagator.kick import asymptotic_kick_arrays, coefficient_arrays
+from gtoattitude.propagator.laplace_reference import branch_point_distance2, face_switch_correction
+from gtoattitude.propagator.orbit import KeplerElements
+from gtoattitude.scenarios.paper import marecs_a_box, marecs_a_flow
+
+BOX = marecs_a_box().torque_coefficients(marecs_a_flow())
+JUMP = TorqueCoefficients(C0=0.01, C1=0.05, C2=1.0, C3=0.5, C0_below=0.03, C1_below=-0.1, C2_below=0.6,
+                          C3_below=-0.4)  # synthetic: every coefficient jumps at the face switch
+
+
+@contextlib.contextmanager
+def only(path):
+    """Every on-demand kernel on one path: "plain" (the twins) or "compiled" (compiled, or loaded from the cache)."""
+    with pytest.MonkeyPatch.context() as mp:
+        for kernel in on_demand.KERNELS:
+            if path == "plain":
+                mp.setattr(kernel, "_compiled", {})
+                mp.setattr(kernel, "_choose", lambda work, key: None)
+            else:
+                mp.setattr(kernel, "_choose", lambda work, key, kernel=kernel: kernel.compile(key))
+        yield
+
+
+def both_paths(fn):
+    """(fn() with the plain twins, fn() compiled)."""
+    with only("plain"):
+        plain = fn()
+    with only("compiled"):
+        compiled = fn()
+    return plain, compiled
+
+
+class CompileEvents(event.Listener):
+    def __init__(self):
+        self.count = 0
+
+    def on_start(self, ev):
+        self.count += 1
+
+    def on_end(self, ev):
+        pass
+
+
+def _members(rng, n, sharing):
+    """Random members: lam_p in [0.5, 179.5] deg and a few within 3 deg of the velocity (near-axial), mu_p
+    uniform, beta from 20 (below the split rule's 22.5) to 3000; e and beta shared as ``sharing`` says."""
+    lam = np.radians(np.concatenate([rng.uniform(0.5, 179.5, n - 6), rng.uniform(0.5, 3.0, 3),
+                                     rng.uniform(177.0, 179.5, 3)]))
+    mu = rng.uniform(-np.pi, np.pi, n)
+    z_perigee = np.stack([np.sin(lam) * np.cos(mu), np.cos(lam), np.sin(lam) * np.sin(mu)], axis=-1)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    frame = q * np.sign(np.linalg.det(q))
+    e = np.array([0.73]) if sharing != "neither" else rng.uniform(0.3, 0.9, n)
+    beta = np.exp(rng.uniform(np.log(20.0), np.log(3000.0), n)) if sharing != "both" else np.array([474.0])
+    a = np.array([2.4363e7]) if sharing != "neither" else 6.578e6 / (1.0 - e)
+    H_p = a * e / beta
+    rho_p = 2.4e-10 * rng.lognormal(0.0, 0.3, n)
+    return z_perigee @ frame, frame[None], a, e, rho_p, H_p
+
+
+@pytest.mark.parametrize("sharing", ["both", "e", "neither"])  # the three specialisations (keys) of the kernel
+@pytest.mark.parametrize("coeffs", [BOX, JUMP], ids=["box", "jump"])
+def test_kick_kernel_twin_gives_the_compiled_bits(sharing, coeffs):
+    rng = np.random.default_rng({"both": 11, "e": 12, "neither": 13}[sharing])
+    n = 150  # three blocks of the kernel, the last one partial
+    z, frame, a, e, rho_p, H_p = _members(rng, n, sharing)
+    up, lo = coefficient_arrays(coeffs)
+    plain, compiled = both_paths(lambda: asymptotic_kick_arrays(z, frame, a, e, rho_p, H_p, np.array([2412.0]),
+                                                                up, lo))
+    for name in ("delta_h", "spin_axis_new", "delta_z_norm", "error_estimate"):
+        np.testing.assert_array_equal(getattr(plain, name), getattr(compiled, name), err_msg=name)
+    # coverage: the members took every step of the kernel (the reference's criteria for them)
+    at = lambda x, i: x[i if x.shape[0] > 1 else 0]  # noqa: E731
+    refined = switched = 0
+    for i in range(n):
+        z_xi, z_eta, z_zeta = frame[0] @ z[i]
+        beta = at(a, i) * at(e, i) / at(H_p, i)
+        refined += beta >= 22.5 and branch_point_distance2(z_xi, z_eta, z_zeta, at(e, i), beta) < 2.75**2
+        switched += face_switch_correction(z_xi, z_eta, z_zeta, at(e, i), beta, tuple(up[0]), tuple(lo[0])) is not None
+    assert refined >= 3 and switched >= (10 if coeffs is JUMP else 0), (refined, switched)
+
+
+def _torque_model():
+    from gtoattitude.models.geometry import Box
+    from gtoattitude.models.optics import OpticalProperties
+    from gtoattitude.models.solar_pressure import SpinAveragedTable
+
+    body = Box(1.770, 1.770, 2.618, 0.809, 0.809, 0.215, 0.762, 0.332, optics_sides=OpticalProperties(0.8, 0.1, 0.1))
+    return torques.TorqueModel(axial_inertia=352.7, transverse_inertia=257.0,
+                               solar_pressure=SpinAveragedTable(body.to_panels()), residual_dipole=1.0,
+                               eddy_coefficient=50.0, field_model="dipole")
+
+
+def test_torque_kernel_twin_gives_the_compiled_bits():
+    model = _torque_model()
+    osc = KeplerElements(np.array([24363e3]), np.array([0.73]), np.radians([10.565]), np.radians([273.7]),
+                         np.radians([174.8]), np.zeros(1), np.array([np.datetime64("1981-12-22T00:00", "ns")]))
+    integ = torques.revolution_integrals(model, osc)
+    rng = np.random.default_rng(5)
+    z = rng.normal(size=(40, 3))
+    z /= np.linalg.norm(z, axis=-1, keepdims=True)
+    z[0] = integ.sun_direction[0]  # Sun along the axis: the fallback x0
+    H = rng.uniform(1000.0, 3000.0, 40)
+    for integrals in (integ, integ.take(np.zeros(40, dtype=int))):  # shared, and one row per member
+        plain, compiled = both_paths(lambda: torque_kernel.torque_step_arrays(model, integrals, z, H))
+        for k, (p, c) in enumerate(zip(plain, compiled)):
+            np.testing.assert_array_equal(p, c, err_msg=str(k))
+
+
+def test_kick_checks_twins_give_the_compiled_bits():
+    rng = np.random.default_rng(6)
+    q, _ = np.linalg.qr(rng.normal(size=(20, 3, 3)))
+    frames = q * np.sign(np.linalg.det(q))[:, None, None]
+    frames[3] *= 1.0 + 1e-6  # not orthonormal
+    frames[7, 0] *= -1.0  # a reflection
+    axes = rng.normal(size=(20, 3))
+    plain, compiled = both_paths(lambda: (kick_checks.frame_defects(frames), kick_checks.unit_axes(axes)))
+    assert plain[0] == compiled[0] and plain[0][0] > 1e-6 and plain[0][1] < 0.0
+    np.testing.assert_array_equal(plain[1][0], compiled[1][0])
+    assert plain[1][1] is compiled[1][1] is True
+    axes[4] = 0.0  # rejected: |z|^2 <= 1e-24, and NaN
+    for bad in (axes, np.where(np.arange(20)[:, None] == 9, np.nan, axes)):
+        plain, compiled = both_paths(lambda: kick_checks.unit_axes(bad))
+        assert plain[1] is compiled[1] is False
+
+
+def test_propagate_marecs_a_gives_the_same_bits_on_both_paths():
+    # the whole first run of `gtoattitude propagate marecs-a` (FMF kick, torques, checks) twin against compiled
+    from gtoattitude.propagator.revolutions import propagate_ensemble
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import load_scenario
+
+    setup = build_setup(load_scenario("marecs-a"))
+    plain, compiled = both_paths(lambda: propagate_ensemble(setup.initial_state(1), setup.model, n_revolutions=3,
+                                                            rng=np.random.default_rng(0)))
+    assert setup.model.torques is not None and len(plain.records) > 20  # the torque kernel ran; every field recorded
+    assert plain.records.keys() == compiled.records.keys()
+    for name in plain.records:
+        np.testing.assert_array_equal(plain.records[name], compiled.records[name], err_msg=name)
+
+
+def _scaled_sum(x, out):
+    for i in range(x.shape[0]):
+        out[0] += 2.0 * x[i]
+
+
+def test_twin_serves_until_the_budget_then_the_kernel_compiles():
+    from numba import types
+
+    toy = on_demand.OnDemand(_scaled_sum, options=dict(laplace.JIT_OPTIONS, cache=False), budget=10.0,
+                             signature=lambda key: types.void(types.float64[::1], types.float64[::1]))
+    on_demand.KERNELS.remove(toy)
+    events = CompileEvents()
+    out = np.zeros(1)
+    with event.install_listener("numba:compile", events):
+        toy(4, np.ones(4), out)
+        toy(6, np.ones(6), out)  # 10: the budget, still plain
+        assert (events.count, toy.plain_work, out[0]) == (0, 10.0, 20.0)
+        toy(1, np.ones(1), out)  # beyond it: compiled
+        assert events.count >= 1 and None in toy._compiled and out[0] == 22.0
+        count = events.count
+        toy(100, np.ones(3), out)
+        assert events.count == count and toy.plain_work == 10.0 and out[0] == 28.0
+
+
+def test_a_kernel_in_numbas_disk_cache_is_loaded_not_replaced_by_the_twin():
+    kick_checks._FRAMES.compile()  # compiled and saved in the cache, or loaded from it
+    fresh = on_demand.OnDemand(kick_checks._frame_defects, options=laplace.JIT_OPTIONS, budget=1e9,
+                               signature=kick_checks._FRAMES.signature)
+    on_demand.KERNELS.remove(fresh)
+    events = CompileEvents()
+    with event.install_listener("numba:compile", events):
+        fresh(1, np.eye(3)[None])
+    assert events.count == 0 and None in fresh._compiled and fresh.plain_work == 0.0
