@@ -36,11 +36,13 @@ Only the fields an ensemble study needs are recorded (spin_axis_after, delta_z_n
 density_factor): recording all 24 fields of 1e5 x 100 would need ~3.5 GB.
 
 With --compile-time: the first ``gtoattitude propagate marecs-a`` in a fresh process with an
-empty numba cache (what a user sees after installing; target <= 10 s wall on a quiet 2-core
-machine), then with the warm cache; wall and CPU seconds (the CPU figure is what a quiet
-machine's wall time would be: compilation is single-threaded).  Each timing is
-the best of --repeat runs after one warm-up call (numba's compiled kick is loaded once per
-process).
+empty numba cache (a fresh NUMBA_CACHE_DIR in a temporary folder: what a user sees after
+installing; target <= 10 s wall on a quiet 2-core machine), then with that cache as the first
+run left it; wall and CPU seconds and their ratios to the target (the CPU figure is what a
+quiet machine's wall time would be: the run is single-threaded), and the numba functions each
+run compiled (small runs compile none: the kernels' plain twins serve them,
+propagator/on_demand.py).  Each other timing is the best of --repeat runs after warm-up calls,
+with every on-demand kernel compiled (or loaded from the cache) first.
 """
 
 from __future__ import annotations
@@ -49,7 +51,6 @@ import argparse
 import dataclasses
 import os
 import resource
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -66,7 +67,7 @@ from gtoattitude.propagator import j2
 from gtoattitude.propagator.co_rotation import EARTH_ROTATION
 from gtoattitude.propagator.kick import kick_from_coefficients
 from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, perigee_position
-from gtoattitude.propagator import perigee_step
+from gtoattitude.propagator import on_demand, perigee_step
 from gtoattitude.propagator.revolutions import propagate_ensemble
 from gtoattitude.propagator.state import EnsembleState
 from gtoattitude.scenarios.build import build_setup
@@ -142,20 +143,40 @@ def _dispersed(setup, n, rng):
     return EnsembleState(members, np.broadcast_to(setup.spin_axis, (n, 3)), np.full(n, setup.angular_momentum))
 
 
+#: run in the child: the CLI's main with a listener counting the numba functions it compiles
+_CLI_COUNTING_COMPILES = """
+import sys
+from numba.core import event
+compiled = []
+class Listener(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+event.register("numba:compile", Listener())
+from gtoattitude.cli import main
+code = main(sys.argv[1:])
+sys.stderr.write("compiled: " + ",".join(compiled) + "\\n")
+raise SystemExit(code)
+"""
+
+
 def _first_propagate_seconds():
-    """[(wall s, CPU s)] of ``gtoattitude propagate marecs-a`` in fresh processes: empty numba cache, then warm."""
-    cli = shutil.which("gtoattitude", path=os.path.dirname(sys.executable)) or shutil.which("gtoattitude")
+    """[(wall s, CPU s, numba functions compiled)] of ``gtoattitude propagate marecs-a`` in fresh processes:
+    empty numba cache, then as the first run left it."""
     out = []
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for _ in range(2):
             cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
-            subprocess.run([cli, "propagate", "marecs-a", "-o", os.path.join(cache, "run.h5"), "--overwrite",
-                            "--quiet"], env=env, check=True, capture_output=True)
+            run = subprocess.run([sys.executable, "-c", _CLI_COUNTING_COMPILES, "propagate", "marecs-a", "-o",
+                                  os.path.join(cache, "run.h5"), "--overwrite", "--quiet"], env=env, check=True,
+                                 capture_output=True, text=True)
             wall = time.perf_counter() - t0
             cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            out.append((wall, cpu1.ru_utime - cpu0.ru_utime + cpu1.ru_stime - cpu0.ru_stime))
+            compiled = [line for line in run.stderr.splitlines() if line.startswith("compiled: ")][-1][10:]
+            out.append((wall, cpu1.ru_utime - cpu0.ru_utime + cpu1.ru_stime - cpu0.ru_stime, compiled))
     return out
 
 
@@ -172,9 +193,11 @@ def main() -> None:
                         help="first `gtoattitude propagate marecs-a` with an empty numba cache, then warm (~15 s)")
     args = parser.parse_args()
     if args.compile_time:
-        (wall0, cpu0), (wall1, cpu1) = _first_propagate_seconds()
-        print(f"first `gtoattitude propagate marecs-a`, empty numba cache: {wall0:.2f} s wall, {cpu0:.2f} s CPU "
-              f"({_verdict(cpu0, 10.0)} as CPU time); warm cache: {wall1:.2f} s wall, {cpu1:.2f} s CPU\n")
+        (wall0, cpu0, comp0), (wall1, cpu1, comp1) = _first_propagate_seconds()
+        print(f"first `gtoattitude propagate marecs-a`, empty numba cache: {wall0:.2f} s wall ({wall0 / 10.0:.2f} x "
+              f"the 10 s target), {cpu0:.2f} s CPU ({cpu0 / 10.0:.2f} x; {_verdict(cpu0, 10.0)} as CPU time); "
+              f"numba compiled: {comp0 or 'nothing'}")
+        print(f"second run: {wall1:.2f} s wall, {cpu1:.2f} s CPU; numba compiled: {comp1 or 'nothing'}\n")
     n, passes, rep = args.members, (10 if args.quick else 100), args.repeat
     scale = 100 / passes * 1e5 / n  # to the target's 1e5 x 100
     rng = np.random.default_rng(1)
@@ -182,6 +205,8 @@ def main() -> None:
     full = build_setup(load_scenario("marecs-a"))
     # A, B, C time the FMF loop as before issue 11 (torques off); D adds the torques
     marecs = dataclasses.replace(full, model=dataclasses.replace(full.model, torques=None))
+    for kernel in on_demand.KERNELS:  # the timings are of the compiled kernels (a small first run uses the twins)
+        kernel.compile_all()
     propagate_ensemble(marecs.initial_state(1), marecs.model, n_revolutions=2, rng=rng)  # warm-up
     propagate_ensemble(full.initial_state(1), full.model, n_revolutions=2, rng=rng)  # compiles the torque kernel
 

@@ -54,23 +54,29 @@ def _unit_axes(z):
     return out, ok
 
 
-PLAIN_BUDGET = 50_000  # frames or axes (summed over calls) checked by the plain twins per process before the
-# checks are compiled: ~10 us each there (~0.5 s) against ~0.5 s of compilation for each (on_demand.OnDemand)
-_FRAMES = OnDemand(_frame_defects, options=laplace.JIT_OPTIONS, budget=PLAIN_BUDGET, signature=lambda key: types.UniTuple(
-    types.float64, 2)(types.Array(types.float64, 3, "A", readonly=True)))
-_AXES = OnDemand(_unit_axes, options=laplace.JIT_OPTIONS, budget=PLAIN_BUDGET, signature=lambda key: types.Tuple(
-    (types.Array(types.float64, 2, "C"), types.boolean))(types.Array(types.float64, 2, "A", readonly=True)))
+PLAIN_BUDGET = 20_000  # frames or axes (summed over calls) checked by the plain twins per process before the
+# checks are compiled: ~40 us a frame, ~3 us an axis there (~0.8 s) against ~0.6 s of compilation for each
+# (on_demand.OnDemand; measured with an empty numba cache); LOAD_BUDGET the same before they are loaded from the
+# cache (~0.5 s in a fresh process)
+LOAD_BUDGET = 10_000
+_FRAMES = OnDemand(_frame_defects, options=laplace.JIT_OPTIONS, budget=PLAIN_BUDGET, load_budget=LOAD_BUDGET,
+                   signatures={
+    None: types.UniTuple(types.float64, 2)(types.Array(types.float64, 3, "A", readonly=True))})
+_AXES = OnDemand(_unit_axes, options=laplace.JIT_OPTIONS, budget=PLAIN_BUDGET, load_budget=LOAD_BUDGET,
+                 signatures={
+    None: types.Tuple((types.Array(types.float64, 2, "C"), types.boolean))(types.Array(types.float64, 2, "A",
+                                                                                       readonly=True))})
 
 
 def frame_defects(frames):
     """(max |A A^T - I|, min det A) over frames of shape (m, 3, 3), float64 (compiled or its plain twin)."""
-    worst, det_min = _FRAMES(frames.shape[0], frames)
+    worst, det_min = _FRAMES.pick(frames.shape[0])(frames)
     return float(worst), float(det_min)
 
 
 def unit_axes(z):
     """(z / |z| of shape (m, 3), True when every |z|^2 is finite and > 1e-24) for z (m, 3) float64."""
-    out, ok = _AXES(z.shape[0], z)
+    out, ok = _AXES.pick(z.shape[0])(z)
     return out, bool(ok)
 
 

@@ -726,14 +726,14 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
     (Eq. 47) both shared, e only, or neither (`_shared_orbit`), compiled by numba -- or its
     plain twin, the same source run by CPython with the same results bit for bit, until the
     members it has served in this process (one unit of work per member and call) would
-    exceed KICK_PLAIN_BUDGET (`KICK_KERNEL`, ``on_demand.OnDemand``).  Each specialisation is
-    compiled (~15 s) or loaded from numba's cache only when needed, so a small run compiles
-    nothing (compile cost in docs/design/asymptotic-kick.md, section 7).
+    exceed KICK_LOAD_BUDGET (then loaded from numba's cache if there) or KICK_PLAIN_BUDGET
+    (then compiled, ~15 s) (`KICK_KERNEL`, ``on_demand.OnDemand``), so a small run compiles
+    and loads nothing (compile cost in docs/design/asymptotic-kick.md, section 7).
     """
     shared = _shared_orbit(a, e, H_p)
-    inaccurate, non_finite = KICK_KERNEL(spin_axis.shape[0], spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper,
-                                         C_lower, float(mu), float(warn_tol), delta_h, z_new, dz_norm, err_out, shared,
-                                         key=type(shared))
+    inaccurate, non_finite = KICK_KERNEL.pick(spin_axis.shape[0], type(shared))(
+        spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, float(mu), float(warn_tol), delta_h, z_new,
+        dz_norm, err_out, shared)
     return int(inaccurate), int(non_finite)
 
 
@@ -903,10 +903,12 @@ def _kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower
 
 
 KICK_PLAIN_BUDGET = 20_000  # members (summed over calls) that the plain twin of `_kick_kernel` serves per process
-# before it is compiled: ~0.4 ms each there (~8 s) against ~15 s of compilation on a quiet 2-core machine
-# (scripts/bench_kick.py --plain prints both)
+# before it is compiled: ~0.5 ms each there (~10 s) against ~15 s of compilation on a quiet 2-core machine
+KICK_LOAD_BUDGET = 1_000  # the same before it is loaded from numba's cache (~0.5 s in a fresh process)
+# (both from scripts/bench_kick.py --compile-time)
 #: `_kick_kernel`, compiled per kind of ``shared`` (key: its Python type) or run as its plain twin (`kick_kernel`)
-KICK_KERNEL = OnDemand(_kick_kernel, options=JIT_OPTIONS, signature=_kernel_signature, budget=KICK_PLAIN_BUDGET)
+KICK_KERNEL = OnDemand(_kick_kernel, options=JIT_OPTIONS, budget=KICK_PLAIN_BUDGET, load_budget=KICK_LOAD_BUDGET,
+                       signatures={kind: _kernel_signature(kind) for kind in _SHARED_KINDS})
 
 
 @_jit

@@ -1,21 +1,23 @@
 """Numba kernels compiled only when compiling pays: otherwise their own source runs in CPython.
 
 Compiling the kick kernel costs ~15 s of CPU once after an install (numba caches the machine
-code in ``__pycache__``), while one member of one perigee pass costs ~0.4 ms when the same
-source runs in plain CPython.  A call of an `OnDemand` kernel therefore runs
+code in ``__pycache__``), loading it from that cache ~0.5 s in a fresh process (most of it
+numba's set-up of its code generator), while one member of one perigee pass costs ~0.5 ms when
+the same source runs in plain CPython.  A call of an `OnDemand` kernel therefore runs
 
-1. the compiled kernel when numba has it: compiled in this process, or in its on-disk cache
-   (loaded, ~0.1 s, as numba's own first call would);
+1. the compiled kernel when this process has it;
 2. otherwise the kernel's *plain twin* -- the same Python function, with every numba function
-   it calls replaced by its own twin -- as long as the work done that way in this process
-   (``work`` of the calls: members, or member-passes) stays within ``budget``;
-3. otherwise compiles the kernel (and numba caches it), and runs it.
+   it calls replaced by its own twin -- while the work done that way in this process (``work``
+   of the calls: members) stays within ``load_budget``;
+3. beyond that, the compiled kernel from numba's on-disk cache when it is there (loaded);
+4. otherwise the plain twin while the work stays within ``budget``;
+5. beyond that, compiles the kernel (numba caches it) and runs it.
 
 This is the rent-or-buy rule: the plain twin serves until what it has cost reaches about a
-compilation (``budget`` = compile seconds / plain seconds per unit of work, measured by
-scripts/bench_propagate.py --compile-time), so a small job -- ``gtoattitude propagate marecs-a``
-(one satellite, three passes), one ``gtoattitude kick`` -- compiles nothing and a long or large
-one pays at most about twice the compilation.
+load or a compilation (budgets = load or compile seconds / plain seconds per unit of work,
+measured by scripts/bench_kick.py --compile-time), so a small job -- ``gtoattitude propagate
+marecs-a`` (one satellite, three passes), one ``gtoattitude kick`` -- neither compiles nor
+loads anything, and a long or large one pays at most about twice the compilation.
 
 The twin gives the kernel's numbers bit for bit: the kernels use IEEE arithmetic without
 fast-math (no reassociation, no fused multiply-add), integer powers are written as products,
@@ -31,7 +33,7 @@ from __future__ import annotations
 import math
 import threading
 import types as pytypes
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Mapping
 
 import numpy as np
 
@@ -105,16 +107,20 @@ class OnDemand:
     options : dict
         ``numba.njit`` options (``cache=True`` among them: the on-disk cache is what step 1 of
         the module docstring looks in).
-    signature : callable
+    signatures : dict
         key -> numba signature of the specialisation for ``key`` (one compiled function per key;
         no other argument types are compiled).
     budget : float
         Work (in the units of the calls' ``work``) that the plain twin may do in this process
         before the kernel is compiled.
+    load_budget : float
+        The same before the kernel is loaded from numba's cache (at most ``budget``).
     """
 
-    def __init__(self, func: Callable, *, options: dict, signature: Callable[[Hashable], object], budget: float):
-        self.func, self.options, self.signature, self.budget = func, options, signature, budget
+    def __init__(self, func: Callable, *, options: dict, signatures: Mapping[Hashable, object], budget: float,
+                 load_budget: float = 0.0):
+        self.func, self.options, self.signatures = func, options, dict(signatures)
+        self.budget, self.load_budget = budget, min(load_budget, budget)
         self.plain_work = 0.0
         self._compiled: dict[Hashable, Callable] = {}
         self._not_on_disk: set[Hashable] = set()
@@ -124,12 +130,16 @@ class OnDemand:
 
     def __call__(self, work: float, *args, key: Hashable = None):
         """Run the kernel on ``args`` (``work`` units of work, specialisation ``key``) by the rule above."""
+        return self.pick(work, key)(*args)
+
+    def pick(self, work: float, key: Hashable = None) -> Callable:
+        """What runs a call of ``work`` units of work for ``key``: the compiled kernel, or `run_plain` (rule above)."""
         kernel = self._compiled.get(key)
         if kernel is None:
             kernel = self._choose(work, key)
             if kernel is None:
-                return self.run_plain(*args)
-        return kernel(*args)
+                return self.run_plain
+        return kernel
 
     def run_plain(self, *args):
         """The plain twin (`plain_twin` of ``func``) on ``args``, floats as numpy float64, floating-point warnings off."""
@@ -139,10 +149,13 @@ class OnDemand:
             return self._plain(*_float64_arguments(args))
 
     def _choose(self, work: float, key: Hashable):
-        """The compiled kernel when it is cached or the budget is spent (then compiled), else None (the twin)."""
+        """The compiled kernel (loaded or compiled) once a budget is spent, else None (the twin): steps 2-5."""
         with self._lock:
             if key in self._compiled:
                 return self._compiled[key]
+            if self.plain_work + work <= self.load_budget:
+                self.plain_work += work
+                return None
             if key not in self._not_on_disk:
                 kernel = self._load(key)
                 if kernel is not None:
@@ -163,7 +176,7 @@ class OnDemand:
         from numba.core.compiler_lock import global_compiler_lock
 
         dispatcher = self._dispatcher()
-        signature = self.signature(key)
+        signature = self.signatures[key]
         with global_compiler_lock:  # as numba's Dispatcher.compile does before compiling
             cres = dispatcher._cache.load_overload(signature, dispatcher.targetctx)
             if cres is None:
@@ -176,9 +189,14 @@ class OnDemand:
         """The compiled specialisation for ``key``: compiled now (or loaded from the cache) if not yet in memory."""
         if key not in self._compiled:
             dispatcher = self._dispatcher()
-            dispatcher.compile(self.signature(key))
+            dispatcher.compile(self.signatures[key])
             self._keep(key, dispatcher)
         return self._compiled[key]
+
+    def compile_all(self) -> None:
+        """Every specialisation compiled (or loaded from the cache): for benchmarks that time the compiled kernel."""
+        for key in self.signatures:
+            self.compile(key)
 
     def _keep(self, key: Hashable, dispatcher):
         dispatcher.disable_compile()  # only the signature given: other argument types raise TypeError

@@ -7,7 +7,9 @@ memory instead of ~40 array temporaries: the reference takes ~0.2 s per pass for
 which would make the torques cost several times the FMF kick (scripts/bench_propagate.py, D).
 
 The SRP table is interpolated linearly on its uniform theta_s grid (``np.interp``'s result to
-rounding).
+rounding).  The loop is compiled on demand (``on_demand.OnDemand``): until PLAIN_BUDGET members
+its own source runs in CPython instead, with the same numbers bit for bit, unless numba has it
+cached.
 """
 
 from __future__ import annotations
@@ -110,8 +112,10 @@ _SIGNATURE = types.void(_array(2), _array(1), _array(1, types.boolean), types.fl
                         _array(2, readonly=False), _array(1, readonly=False), _array(3, readonly=False),
                         _array(2, readonly=False))
 PLAIN_BUDGET = 20_000  # members (summed over passes) the plain twin of `_kernel` serves per process before it is
-# compiled: ~0.1 ms each there (~2 s) against ~2 s of compilation (on_demand.OnDemand)
-_KERNEL = OnDemand(_kernel, options=JIT_OPTIONS, signature=lambda key: _SIGNATURE, budget=PLAIN_BUDGET)
+# compiled: ~0.08 ms each there (~1.5 s) against ~2-4 s of compilation (on_demand.OnDemand; empty numba cache)
+LOAD_BUDGET = 5_000  # the same before it is loaded from numba's cache (~0.5 s in a fresh process)
+_KERNEL = OnDemand(_kernel, options=JIT_OPTIONS, signatures={None: _SIGNATURE}, budget=PLAIN_BUDGET,
+                   load_budget=LOAD_BUDGET)
 
 
 def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, angular_momentum):
@@ -131,10 +135,11 @@ def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_
     tau = np.zeros((2, 3)) if table is None else np.ascontiguousarray(table.tau)
     step = np.pi if table is None else float(table.theta[1] - table.theta[0])
     outs = np.empty((n, 3)), np.empty(n), np.empty((n, len(TORQUES), 3)), np.empty((n, len(TORQUES)))
-    _KERNEL(n, z, H, on, gg_k, np.ascontiguousarray(integrals.gg_matrix, dtype=float).reshape(-1, 3, 3),
-            np.ascontiguousarray(integrals.sun_direction, dtype=float).reshape(-1, 3),
-            np.ascontiguousarray(integrals.pressure_impulse, dtype=float).reshape(-1), step, tau,
-            float(model.residual_dipole), np.ascontiguousarray(integrals.field_impulse, dtype=float).reshape(-1, 3),
-            float(model.eddy_coefficient) / model.axial_inertia,
-            np.ascontiguousarray(integrals.field_gram, dtype=float).reshape(-1, 3, 3), *outs)
+    _KERNEL.pick(n)(
+        z, H, on, gg_k, np.ascontiguousarray(integrals.gg_matrix, dtype=float).reshape(-1, 3, 3),
+        np.ascontiguousarray(integrals.sun_direction, dtype=float).reshape(-1, 3),
+        np.ascontiguousarray(integrals.pressure_impulse, dtype=float).reshape(-1), step, tau,
+        float(model.residual_dipole), np.ascontiguousarray(integrals.field_impulse, dtype=float).reshape(-1, 3),
+        float(model.eddy_coefficient) / model.axial_inertia,
+        np.ascontiguousarray(integrals.field_gram, dtype=float).reshape(-1, 3, 3), *outs)
     return outs

@@ -159,7 +159,7 @@ def test_twin_serves_until_the_budget_then_the_kernel_compiles():
     from numba import types
 
     toy = on_demand.OnDemand(_scaled_sum, options=dict(laplace.JIT_OPTIONS, cache=False), budget=10.0,
-                             signature=lambda key: types.void(types.float64[::1], types.float64[::1]))
+                             signatures={None: types.void(types.float64[::1], types.float64[::1])})
     on_demand.KERNELS.remove(toy)
     events = CompileEvents()
     out = np.zeros(1)
@@ -176,10 +176,13 @@ def test_twin_serves_until_the_budget_then_the_kernel_compiles():
 
 def test_a_kernel_in_numbas_disk_cache_is_loaded_not_replaced_by_the_twin():
     kick_checks._FRAMES.compile()  # compiled and saved in the cache, or loaded from it
-    fresh = on_demand.OnDemand(kick_checks._frame_defects, options=laplace.JIT_OPTIONS, budget=1e9,
-                               signature=kick_checks._FRAMES.signature)
+    fresh = on_demand.OnDemand(kick_checks._frame_defects, options=laplace.JIT_OPTIONS, budget=1e9, load_budget=2,
+                               signatures=kick_checks._FRAMES.signatures)
     on_demand.KERNELS.remove(fresh)
     events = CompileEvents()
+    frames = np.broadcast_to(np.eye(3), (2, 3, 3))
     with event.install_listener("numba:compile", events):
-        fresh(1, np.eye(3)[None])
-    assert events.count == 0 and None in fresh._compiled and fresh.plain_work == 0.0
+        fresh(2, frames)  # within the load budget: the twin
+        assert not fresh._compiled and fresh.plain_work == 2.0
+        fresh(1, frames[:1])  # beyond it: loaded, though the compile budget is far from spent
+    assert events.count == 0 and None in fresh._compiled and fresh.plain_work == 2.0
