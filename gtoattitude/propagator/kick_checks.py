@@ -18,8 +18,8 @@ from .._validation import as_finite, choice, in_range, positive, unit_vectors
 from ..constants import R_EARTH
 from ..models.generic_torque import TorqueCoefficients
 from . import laplace
-from .on_demand import OnDemand
 from .kick_result import METHODS
+from .on_demand import OnDemand
 
 WARN_TOL = 1e-2  # -, error estimate / |Delta z| above which a warning is issued
 MIN_PERIGEE_ALTITUDE = 100e3  # m, below it the pass is not free-molecular (and the orbit decays)
@@ -59,13 +59,13 @@ PLAIN_BUDGET = 20_000  # frames or axes (summed over calls) checked by the plain
 # (on_demand.OnDemand; measured with an empty numba cache); LOAD_BUDGET the same before they are loaded from the
 # cache (~0.5 s in a fresh process)
 LOAD_BUDGET = 10_000
-_FRAMES = OnDemand(_frame_defects, options=laplace.JIT_OPTIONS, budget=PLAIN_BUDGET, load_budget=LOAD_BUDGET,
-                   signatures={
-    None: types.UniTuple(types.float64, 2)(types.Array(types.float64, 3, "A", readonly=True))})
-_AXES = OnDemand(_unit_axes, options=laplace.JIT_OPTIONS, budget=PLAIN_BUDGET, load_budget=LOAD_BUDGET,
-                 signatures={
-    None: types.Tuple((types.Array(types.float64, 2, "C"), types.boolean))(types.Array(types.float64, 2, "A",
-                                                                                       readonly=True))})
+_FRAMES_SIGNATURE = types.UniTuple(types.float64, 2)(types.Array(types.float64, 3, "A", readonly=True))
+_AXES_SIGNATURE = types.Tuple((types.Array(types.float64, 2, "C"), types.boolean))(
+    types.Array(types.float64, 2, "A", readonly=True))
+_FRAMES = OnDemand(_frame_defects, options=laplace.JIT_OPTIONS, signatures={None: _FRAMES_SIGNATURE},
+                   budget=PLAIN_BUDGET, load_budget=LOAD_BUDGET)
+_AXES = OnDemand(_unit_axes, options=laplace.JIT_OPTIONS, signatures={None: _AXES_SIGNATURE}, budget=PLAIN_BUDGET,
+                 load_budget=LOAD_BUDGET)
 
 
 def frame_defects(frames):
