@@ -44,8 +44,9 @@ the call has, and small calls run its plain twin instead, the same source in CPy
 (`KICK_KERNEL`, ``on_demand``).  They do not validate their inputs
 (``kick.kick_from_coefficients`` does).  Arithmetic is IEEE (no fast-math,
 ``error_model="numpy"``: x/0 = inf; integer powers written as products), so a member's
-numbers do not depend on the loop that computed them, nor on which of the two ran it.  ``laplace_reference`` is the same method in plain numpy, one member at a
-time, for reading and for the test of the kernel.  Cost: scripts/bench_kick.py and
+numbers do not depend on the loop that computed them, nor on which of the two ran it.
+``laplace_reference`` is the same method in plain numpy, one member at a time, for reading
+and for the test of the kernel.  Cost: scripts/bench_kick.py and
 docs/design/asymptotic-kick.md, section 7.
 
 Symbols: lam_p, mu_p cone and clock angles (Eq. 48), sigma = sin(lam_p), X = z_xi^2,
@@ -603,8 +604,8 @@ def _update(W0, W1, W2, err, z0, z1, z2, A, scale, H):
 
 
 # Compiled member loops, compiled on their first call (not at import).  `_kick_kernel` has explicit
-# signatures (`_kernel_signature`): one compilation per kind of shared orbit accepts float64 arrays of any layout,
-# read-only views included.  They live in this file with everything they call because numba's
+# signatures (`_kernel_signature`): one compilation per kind of shared orbit accepts float64 arrays of any
+# layout, read-only views included.  They live in this file with everything they call because numba's
 # cache does not see edits to other files.
 _IN1, _IN2, _IN3 = (types.Array(types.float64, ndim, "A", readonly=True) for ndim in (1, 2, 3))
 _OUT1, _OUT2 = types.Array(types.float64, 1, "C"), types.Array(types.float64, 2, "C")
