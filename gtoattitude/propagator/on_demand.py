@@ -105,7 +105,7 @@ class OnDemand:
     func : function
         The kernel's Python source (not decorated).
     options : dict
-        ``numba.njit`` options (``cache=True`` among them: the on-disk cache is what step 1 of
+        ``numba.njit`` options (``cache=True`` among them: the on-disk cache is what step 3 of
         the module docstring looks in).
     signatures : dict
         key -> numba signature of the specialisation for ``key`` (one compiled function per key;
