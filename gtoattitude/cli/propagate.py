@@ -86,14 +86,14 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
     ``((), {})`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
     (``montecarlo.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.
     """
-    import numpy as np
-
-    from ..montecarlo.operations import nominal_manoeuvres
-    from ..models.vectors import radec_from_unit
-
     tables = scenario.values.get("manoeuvre")
     if not tables:
         return (), {}
+    import numpy as np
+
+    from ..models.vectors import radec_from_unit
+    from ..montecarlo.operations import nominal_manoeuvres  # scipy.stats with it: only when there is one
+
     for k, table in enumerate(tables):
         apogee = table["apogee"]
         if apogee >= n_revolutions:

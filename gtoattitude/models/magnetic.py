@@ -6,7 +6,8 @@ Field models (``FIELD_MODELS``):
     The International Geomagnetic Reference Field, 14th generation (Alken et al. 2025,
     Earth Planets Space), evaluated by the maintained ``ppigrf`` package (its geocentric
     ``igrf_gc``, all degrees to 13); valid 1900-2030.  This module is the only place that
-    imports ppigrf.
+    imports ppigrf, and only when a field is evaluated (ppigrf brings pandas: ~0.4 s of a CLI
+    start that needs no field).
 ``"dipole"``
     The centred dipole of IGRF's degree-1 Gauss coefficients g10, g11, h11 at the epoch:
     B = (a/r)^3 [3 (g . r_hat) r_hat - g], g = (g11, h11, g10) in Earth-fixed axes,
@@ -38,8 +39,6 @@ from __future__ import annotations
 import datetime as _dt
 
 import numpy as np
-import ppigrf
-from ppigrf.ppigrf import read_shc, shc_fn
 
 from .._validation import as_epochs, as_finite, choice
 from .earth import eci_to_ecef_matrix
@@ -88,6 +87,8 @@ def igrf_field(r_eci, epoch) -> np.ndarray:
     rn = np.linalg.norm(x, axis=-1)
     colat = np.degrees(np.arccos(np.clip(x[..., 2] / rn, -1.0, 1.0)))
     lon = np.degrees(np.arctan2(x[..., 1], x[..., 0]))
+    import ppigrf
+
     b_sph = np.empty(r.shape)
     for date in np.unique(dates):  # one ppigrf call per coefficient date
         sel = dates == date
@@ -104,6 +105,8 @@ def igrf_field(r_eci, epoch) -> np.ndarray:
 
 def dipole_coefficients(epoch) -> np.ndarray:
     """(g11, h11, g10) of IGRF-14 at ``epoch`` (T), shape epoch.shape + (3,): the Earth-fixed vector g."""
+    from ppigrf.ppigrf import read_shc, shc_fn
+
     dates = _coefficient_dates(epoch)
     g, h = read_shc(shc_fn)
     known = g.index.values.astype("datetime64[ns]").astype(np.int64).astype(float)

@@ -55,7 +55,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import integrate, special
+from scipy import special
 
 from .._validation import in_range, non_negative, positive
 from ..constants import MU_EARTH, OMEGA_EARTH
@@ -159,6 +159,7 @@ def _king_hele(a, e, c, k):
 
 def _quadrature(a, e, c, k):
     """Delta a and Delta e by scipy.integrate.quad, member by member (reference)."""
+    from scipy import integrate  # ~0.1 s to import: only when this method is chosen
 
     def one(a_i, e_i, c_i, k_i):
         if k_i == 0.0:
