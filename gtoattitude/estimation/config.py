@@ -16,6 +16,11 @@ Q_i = k^2 Var(f) (B+^T t_i)(B+^T t_i)^T along the kick direction, with E[f], Var
 log-normal factor (sigma_ln and its normalisation).  Passes are taken as independent (the AR(1)
 correlation of the truth is not modelled; k absorbs its slow part).  Optional random walks on
 the axis (rad/sqrt(s), unmodelled torques) and on k (per pass) are tuning knobs.
+
+Environmental torques (``torques``; ``torque_drift.py``, when the scenario has them): "model"
+moves the estimate along the arc by the torques' Delta z (the propagator's impulses, on the
+filter's axis), "noise" adds instead an axis random walk whose rate gives per revolution the
+mean square of that Delta z, "ignore" does neither.
 """
 
 from __future__ import annotations
@@ -26,6 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import as_finite, choice, in_range, non_negative, positive, unit_vectors
+
+TORQUE_MODES = ("model", "noise", "ignore")
+"""Values of ``FilterConfig.torques`` (and ``[filter] torques``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +64,9 @@ class FilterConfig:
     extra_biases : tuple of str
         Earth-sensor biases estimated as further states ("es1.mounting", ...; see
         ``measurements.BiasLayout``), after k and b; only with a ``MeasurementSet``.
+    torques : {"model", "noise", "ignore"}
+        How the filter treats the environmental torques between passes (module docstring);
+        no effect when the problem has none (``FilterProblem.torques`` None).
     """
 
     measurement_sigma: float
@@ -71,6 +82,7 @@ class FilterConfig:
     ukf_beta: float = 2.0
     ukf_kappa: float = 0.0
     extra_biases: tuple = ()
+    torques: str = "model"
 
     def __post_init__(self):
         positive("measurement_sigma", self.measurement_sigma, unit="rad")
@@ -84,6 +96,7 @@ class FilterConfig:
         in_range("ukf_alpha", self.ukf_alpha, 0.0, 1.0, low_inclusive=False)
         non_negative("ukf_beta", self.ukf_beta)
         as_finite("ukf_kappa", self.ukf_kappa)
+        choice("torques", self.torques, TORQUE_MODES)
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -141,6 +154,7 @@ class InitialEstimate:
     scale_factor: float = 1.0
     bias: float = 0.0
     extra_biases: tuple = ()
+    torques: str = "model"
 
     def __post_init__(self):
         object.__setattr__(self, "spin_axis", unit_vectors("spin_axis", np.asarray(self.spin_axis, float).reshape(3)))
@@ -243,7 +257,7 @@ def build_filter_scenario(scenario) -> FilterScenario:
         normalisation="mean" if var is None else var["normalisation"],
         axis_random_walk=f["axis_random_walk_deg_per_sqrt_h"] * deg / math.sqrt(3600.0),
         scale_factor_random_walk=f["scale_factor_random_walk"],
-        gate_probability=f["gate_probability"], divergence_count=f["divergence_count"])
+        gate_probability=f["gate_probability"], divergence_count=f["divergence_count"], torques=f["torques"])
     windows = np.asarray(s["contact_windows_h"], dtype=float) * 3600.0
     methods = ("ekf", "ukf") if f["method"] == "both" else (f["method"],)
     return FilterScenario(sensor, windows, config, methods, f["sigma_axis0_deg"] * deg, f["sigma_scale_factor0"],

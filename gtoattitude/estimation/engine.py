@@ -3,7 +3,9 @@
 Events are the measurements and the perigee passes, merged in time order (a pass at time t_p
 comes before a measurement at the same time).  Between events the axis is constant, so
 the time update is the identity plus optional random-walk noise; at a pass it is the kick
-map of ``kick_map.py``.  After every time and measurement update the chart is re-centred on
+map of ``kick_map.py``; with ``FilterConfig.torques = "model"`` the estimate also moves by the
+environmental torques' drift to the event (``torque_drift.py``, :func:`_torque_drift`), with
+"noise" the random walk grows by their rate.  After every time and measurement update the chart is re-centred on
 the new estimate (``tangent_plane.recenter``), so the tangent error state is 0 at every
 node and the covariance is expressed in the East/North basis of the estimate.
 
@@ -28,6 +30,7 @@ from .config import FilterConfig, InitialEstimate
 from .kick_map import KickMap, apply_kick, kick_jacobian
 from .measurements import SUN_SENSOR, BiasLayout, MeasurementSet, predict_one
 from .tangent_plane import exp_map, exp_map_jacobian, recenter, tangent_basis
+from .torque_drift import EventDrift, TorqueDrift
 
 LOG = logging.getLogger(__name__)
 
@@ -48,11 +51,14 @@ class FilterProblem:
         Perigee-pass kick model (None: no passes).
     start_time : float, s
         Epoch of the initial estimate; no event may precede it.
+    torques : TorqueDrift or None
+        Environmental torques along the arcs (``torque_drift.py``); None: none act.
     """
 
     measurements: SunSensorData | MeasurementSet
     kicks: KickMap | None
     start_time: float
+    torques: TorqueDrift | None = None
 
     def __post_init__(self):
         first = [self.measurements.times[:1]]
@@ -222,6 +228,27 @@ class State:
         return z_new, B_new, F, Q
 
 
+def _torque_plan(problem: FilterProblem, config: FilterConfig, time, kind) -> tuple[EventDrift | None, float]:
+    """(drift to apply at each node, extra axis random-walk rate q^2 in rad^2/s) for ``config.torques``."""
+    if problem.torques is None or config.torques == "ignore":
+        return None, 0.0
+    if config.torques == "noise":
+        return None, problem.torques.noise_rate
+    return problem.torques.along(time, kind == R.PERIGEE, problem.start_time), 0.0
+
+
+def _torque_drift(st: State, drift: EventDrift | None, j: int) -> np.ndarray:
+    """Move the estimate by the modelled torque drift from node j - 1 to node j (TD1); the reset Jacobian.
+
+    The drift is a deterministic tangent step B^T Delta z; its own dependence on z (relative
+    size |Delta z| ~ 1e-4 per revolution) is left out of the transition.  Identity without a drift.
+    """
+    if drift is None:
+        return np.eye(st.n)
+    st.x[:2] = st.x[:2] + st.B.T @ drift.increment(j, st.z)
+    return st.recenter()
+
+
 def _is_pd(P: np.ndarray) -> bool:
     if not np.isfinite(P).all():
         return False
@@ -281,6 +308,7 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
     status, message, run_of_gated = R.OK, "", 0
     t_last = problem.start_time
     node_time = np.concatenate([[problem.start_time], time])
+    drift, q_torque = _torque_plan(problem, config, time, kind)
     for j in range(1, n_nodes):
         ev_kind, ev_index = kind[j - 1], index[j - 1]
         good = st.snapshot()
@@ -288,13 +316,15 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
             dt = time[j - 1] - t_last
             t_last = time[j - 1]
             walk = np.zeros((st.n, st.n))
-            walk[:2, :2] = np.eye(2) * config.axis_random_walk**2 * dt
+            walk[:2, :2] = np.eye(2) * (config.axis_random_walk**2 + q_torque) * dt
+            J = _torque_drift(st, drift, j)
             if ev_kind == R.PERIGEE:
                 F, Q = backend.predict_kick(st, problem.kicks, ev_index)
+                F = F @ J
                 st.P = st.P + walk
                 Q = Q + walk
             else:
-                F, Q = np.eye(st.n), walk
+                F, Q = J, walk
                 st.P = st.P + walk
             rec.F[j], rec.Q[j] = F, Q
             rec.prior(j, st)

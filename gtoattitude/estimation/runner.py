@@ -4,12 +4,15 @@ Truth: the scenario's multi-revolution propagation (``propagator.revolutions``) 
 identical satellites that differ only through their density-variability draws (one
 generator per run, so run j does not depend on R).  Between passes the orbit is the pass's
 J2 mean ellipse (the satellite position sets the eclipse and the Sun parallax); the axis is
-constant.  Measurements: one every ``sample_interval`` in each contact window (hours after
+constant, or, when the scenario's ``[torques]`` act, drifts along the arc by their impulse up
+to the propagator's pre-kick axis at the next pass (``torque_drift.py``, (TD1)).  Measurements: one every ``sample_interval`` in each contact window (hours after
 every perigee, and in the revolution before the first pass, clipped to the run).
 
 The filter's model: the orbit is known (orbit determination is outside this layer), the
 density is the nominal model (the scenario's atmosphere times its multiplier, without the
-random factor), and the kick is scaled by k.  The true kick is k_true times that model: the
+random factor), the kick is scaled by k, |H| at each pass is the truth's (the Sun sensor
+measures the spin rate; the eddy-current torque despins), and the torques are treated as
+``FilterConfig.torques`` says (modelled on the truth's orbit and nominal |H|).  The true kick is k_true times that model: the
 filter's nominal density is the truth's divided by k_true, with k_true drawn from the filter's
 prior N(1, sigma_k0^2) in each run unless ``[truth] scale_factor`` fixes it.  The initial
 estimate is the truth minus a draw from the initial covariance, so the runs test consistency.
@@ -35,12 +38,13 @@ from .engine import FilterProblem
 from .kick_map import ModelKicks
 from .smoother import smooth
 from .tangent_plane import exp_map, tangent_basis
+from .torque_drift import TorqueDrift
 from .truth import axis_at
 from .ukf import run_ukf
 
 RUNNERS = {"ekf": run_ekf, "ukf": run_ukf}
 _RECORD = ("epoch", "mean_elements", "osculating_elements", "density", "scale_height", "density_factor",
-           "spin_axis_after", "status")
+           "spin_axis_after", "status", "angular_momentum")
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,6 +75,10 @@ class TruthArc:
         Satellite position (EME2000) at ``times`` (Earth-sensor geometry).
     pole : ndarray, shape (M, 3)
         Earth's pole of date at ``times``.
+    torques : TorqueDrift or None
+        The environmental torques along the arcs (None: none act; the axis is piecewise constant).
+    angular_momentum : ndarray, shape (R, P + 1), N m s, or None
+        |H| at the start of each arc, per run (with ``torques``).
     """
 
     epoch: np.datetime64
@@ -86,6 +94,8 @@ class TruthArc:
     use_j2: bool
     r_sat: np.ndarray | None = None
     pole: np.ndarray | None = None
+    torques: TorqueDrift | None = None
+    angular_momentum: np.ndarray | None = None
 
     @property
     def n_runs(self) -> int:
@@ -103,8 +113,10 @@ class TruthArc:
                           self.use_j2)
 
     def axis_at(self, run: int, times) -> np.ndarray:
-        """True axis of run ``run`` at ``times`` (piecewise constant)."""
-        return axis_at(times, self.pass_times, self.spin_axis0, self.after[run])
+        """True axis of run ``run`` at ``times``: after the last pass, moved by the torques since (if any)."""
+        if self.torques is None:
+            return axis_at(times, self.pass_times, self.spin_axis0, self.after[run])
+        return self.torques.axes(times, self.spin_axis0, self.after[run], self.angular_momentum[run])
 
 
 def _schedule(fsc: FilterScenario, pass_times, rev_period) -> np.ndarray:
@@ -178,12 +190,20 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     osc = history["osculating_elements"][:, 0]
     osc_el = KeplerElements(*osc.T, epoch=history["epoch"][:, 0])
     nominal = history["density"][:, 0] / history["density_factor"][:, 0]
+    H_pass = history["angular_momentum"]  # (P, R): |H| at each kick (after the arc's torques)
     kicks = ModelKicks(pass_times, setup.model.coefficients, osc[:, 0], osc[:, 1], perigee_frame(osc_el), nominal,
-                       history["scale_height"][:, 0], np.full(pass_times.size, setup.angular_momentum),
+                       history["scale_height"][:, 0], H_pass[:, 0].copy(),
                        method=setup.model.kick_method, co_rotation=setup.model.co_rotation)
+    H_arc = np.vstack([np.full((1, n_runs), setup.angular_momentum), H_pass]).T.copy()  # (R, P + 1)
+    torques = None
+    if setup.model.torques is not None and setup.model.torques.enabled:
+        m0 = float(setup.initial_state(1).elements.mean_anomaly[0]) % (2.0 * np.pi)
+        torques = TorqueDrift.from_passes(setup.model.torques, pass_times, osc, history["epoch"][:, 0],
+                                          1.0 - m0 / (2.0 * np.pi), H_arc[0], setup.spin_axis)
     return TruthArc(epoch0, pass_times, times, sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs),
                     setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
-                    history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs))
+                    history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs),
+                    torques, H_arc if torques is not None else None)
 
 
 def run_generators(seed: int | None, n_runs: int) -> list[list[np.random.SeedSequence]]:
@@ -245,7 +265,7 @@ def run_one(truth: TruthArc, fsc: FilterScenario, run: int, *, seed: int | None,
     b_hat = b_true - e0[-1] if config.estimate_bias else b_true
     initial = InitialEstimate(z_hat, P0, scale_factor=k_hat, bias=b_hat)
     kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
-    problem = FilterProblem(data, kicks, 0.0)
+    problem = FilterProblem(data, kicks, 0.0, torques=truth.torques)
     out = RunOutput(data, k_true, b_true, initial, np.zeros((0, 3)))
     for name in methods:
         res = RUNNERS[name](problem, config, initial)

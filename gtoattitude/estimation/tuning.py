@@ -6,15 +6,19 @@ For every pair (measurement-noise factor a, density-variability factor c) of the
 (a = c = 1) has time-averaged ANEES inside its 95 % chi^2 interval and mean NIS near 1; a
 too-small assumed noise gives ANEES (and NIS) above the interval, a too-large one below it,
 usually with a larger RMS error.
+
+When the scenario's environmental torques act (``[torques]``), the report also runs the
+filter at its own settings (a = c = 1) once per ``[filter] torques`` mode ("model", "noise",
+"ignore") on the same truths: what ignoring the torques costs in ANEES and RMS error.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .config import FilterScenario
+from .config import TORQUE_MODES, FilterScenario
 from .runner import monte_carlo, simulate_truth
 
 
@@ -30,6 +34,12 @@ class TuningReport:
     anees, anis, within_3sigma, rms_axis_error_deg : ndarray
     anees_interval : tuple of float
         95 % interval of the time-averaged ANEES (the same at every grid point).
+    torque_modes : tuple of str
+        The ``FilterConfig.torques`` modes compared at a = c = 1 (empty: no torque acts).
+    torque_anees, torque_anis, torque_within_3sigma, torque_rms_axis_error_deg : ndarray
+        Their statistics, one per mode.
+    torque_delta_z_deg : float
+        RMS over the revolutions of the torques' per-revolution Delta z at the scenario axis, deg.
     """
 
     method: str
@@ -41,6 +51,12 @@ class TuningReport:
     within_3sigma: np.ndarray
     rms_axis_error_deg: np.ndarray
     anees_interval: tuple
+    torque_modes: tuple = ()
+    torque_anees: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    torque_anis: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    torque_within_3sigma: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    torque_rms_axis_error_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    torque_delta_z_deg: float = 0.0
 
     def to_text(self) -> str:
         """A plain-text table, one line per grid point; '*' marks ANEES inside its interval."""
@@ -54,6 +70,15 @@ class TuningReport:
                 ok = "*" if lo <= self.anees[i, j] <= hi else " "
                 lines.append(f"{a:12.3g} {c:10.3g} {self.anees[i, j]:8.3f} {ok} {self.anis[i, j]:8.3f} "
                              f"{self.within_3sigma[i, j]:10.4f} {self.rms_axis_error_deg[i, j]:11.4f}")
+        if self.torque_modes:
+            lines += ["", f"environmental torques (RMS Delta z per revolution {self.torque_delta_z_deg:.4f} deg), "
+                      "filter at sigma_meas x 1, sigma_ln x 1:",
+                      f"{'torques':>12} {'':>10} {'ANEES':>8} {'':1} {'mean NIS':>8} {'in 3 sigma':>10} "
+                      f"{'RMS err deg':>11}"]
+            for m, mode in enumerate(self.torque_modes):
+                ok = "*" if lo <= self.torque_anees[m] <= hi else " "
+                lines.append(f"{mode:>12} {'':>10} {self.torque_anees[m]:8.3f} {ok} {self.torque_anis[m]:8.3f} "
+                             f"{self.torque_within_3sigma[m]:10.4f} {self.torque_rms_axis_error_deg[m]:11.4f}")
         return "\n".join(lines)
 
 
@@ -69,7 +94,8 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
     n_runs : int, optional
         Overrides ``[tuning] runs``.
     progress : callable, optional
-        Called with 1 after each filter run: grid cells x runs calls in all (``tqdm.update``).
+        Called with 1 after each filter run of the grid: grid cells x runs calls in all
+        (``tqdm.update``; the torque comparison's runs are not counted).
     """
     if method not in ("ekf", "ukf"):
         raise ValueError(f"method must be one of 'ekf', 'ukf', got {method!r}")
@@ -89,4 +115,19 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
             anees[i, j], anis[i, j] = summary.anees_mean, summary.anis_mean
             within[i, j], rms[i, j] = summary.within_3sigma, np.degrees(summary.rms_axis_error)
             interval = summary.anees_interval
-    return TuningReport(method, runs, a, c, anees, anis, within, rms, interval)
+    report = TuningReport(method, runs, a, c, anees, anis, within, rms, interval)
+    return report if truth.torques is None else _with_torque_modes(report, scenario, fsc, truth, seed, method)
+
+
+def _with_torque_modes(report: TuningReport, scenario, fsc: FilterScenario, truth, seed, method) -> TuningReport:
+    """``report`` with the statistics of every ``[filter] torques`` mode at the filter's own settings."""
+    stats = []
+    for mode in TORQUE_MODES:
+        s = monte_carlo(scenario, fsc, n_runs=report.n_runs, seed=seed, config=replace(fsc.filter, torques=mode),
+                        methods=(method,), truth=truth).summaries[method]
+        stats.append((s.anees_mean, s.anis_mean, s.within_3sigma, np.degrees(s.rms_axis_error)))
+    anees, anis, within, rms = (np.array(column) for column in zip(*stats))
+    per_rev = np.sqrt(np.mean(truth.torques.revolution_delta_z() ** 2))
+    return replace(report, torque_modes=TORQUE_MODES, torque_anees=anees, torque_anis=anis,
+                   torque_within_3sigma=within, torque_rms_axis_error_deg=rms,
+                   torque_delta_z_deg=float(np.degrees(per_rev)))

@@ -491,6 +491,9 @@ FILTER_SECTIONS: tuple[Section, ...] = (
             Key("divergence_count", "int", "Consecutive gated measurements that mean divergence.", 50, "-",
                 1, 10**9),
             Key("smoother", "bool", "Run the RTS smoother.", True),
+            Key("torques", "str", "Environmental torques between passes ([torques]): move the estimate by them, "
+                "or an axis random walk sized from them, or neither (estimation/torque_drift.py).", "model",
+                choices=("model", "noise", "ignore")),
         ),
         optional=True,
     ),
