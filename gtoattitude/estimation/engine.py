@@ -5,8 +5,8 @@ comes before a measurement at the same time).  Between events the axis is consta
 the time update is the identity plus optional random-walk noise; at a pass it is the kick
 map of ``kick_map.py``; with ``FilterConfig.torques = "model"`` the estimate also moves by the
 environmental torques' drift to the event (``torque_drift.py``, :func:`_torque_drift`), with
-"noise" the random walk grows by their rate.  After every time and measurement update the chart is re-centred on
-the new estimate (``tangent_plane.recenter``), so the tangent error state is 0 at every
+"noise" the random walk grows by their rate.  After every time and measurement update the
+chart is re-centred on the new estimate (``tangent_plane.recenter``), so the tangent error state is 0 at every
 node and the covariance is expressed in the East/North basis of the estimate.
 
 Gating: the update is computed, and if its NIS = y^2/S exceeds the chi^2(1) quantile of

@@ -5,16 +5,18 @@ identical satellites that differ only through their density-variability draws (o
 generator per run, so run j does not depend on R).  Between passes the orbit is the pass's
 J2 mean ellipse (the satellite position sets the eclipse and the Sun parallax); the axis is
 constant, or, when the scenario's ``[torques]`` act, drifts along the arc by their impulse up
-to the propagator's pre-kick axis at the next pass (``torque_drift.py``, (TD1)).  Measurements: one every ``sample_interval`` in each contact window (hours after
-every perigee, and in the revolution before the first pass, clipped to the run).
+to the propagator's pre-kick axis at the next pass (``torque_drift.py``, (TD1)).
+Measurements: one every ``sample_interval`` in each contact window (hours after every
+perigee, and in the revolution before the first pass, clipped to the run).
 
 The filter's model: the orbit is known (orbit determination is outside this layer), the
 density is the nominal model (the scenario's atmosphere times its multiplier, without the
 random factor), the kick is scaled by k, |H| at each pass is the truth's (the Sun sensor
 measures the spin rate; the eddy-current torque despins), and the torques are treated as
-``FilterConfig.torques`` says (modelled on the truth's orbit and nominal |H|).  The true kick is k_true times that model: the
-filter's nominal density is the truth's divided by k_true, with k_true drawn from the filter's
-prior N(1, sigma_k0^2) in each run unless ``[truth] scale_factor`` fixes it.  The initial
+``FilterConfig.torques`` says (modelled on the truth's orbit and nominal |H|).  The true
+kick is k_true times that model: the filter's nominal density is the truth's divided by
+k_true, with k_true drawn from the filter's prior N(1, sigma_k0^2) in each run unless
+``[truth] scale_factor`` fixes it.  The initial
 estimate is the truth minus a draw from the initial covariance, so the runs test consistency.
 """
 

@@ -39,8 +39,8 @@ from ..propagator.orbit import KeplerElements, eccentric_to_mean, true_to_eccent
 from ..propagator.torques import RevolutionIntegrals, TorqueModel, _arc_start, _osculating, revolution_integrals, \
     torque_step
 
-N_TIME_NODES = 33
-N_ANOMALY_NODES = 33
+N_TIME_NODES = 17
+N_ANOMALY_NODES = 49
 _LINEAR = ("gg_matrix", "pressure_impulse", "field_impulse", "field_gram")
 
 
@@ -226,7 +226,8 @@ def _arc_nodes(orbits, starts, ends, lengths) -> np.ndarray:
     e = orbits.e[:, None]
     M = eccentric_to_mean(true_to_eccentric(f, e), e)  # in [-2 pi lengths, 0]
     with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.where(lengths[:, None] > 0, M / (-2.0 * np.pi * lengths[:, None]), 0.0)  # 1 at the start, 0 at the end
+        # fraction of the arc still to go: 1 at its start, 0 at its end
+        frac = np.where(lengths[:, None] > 0, M / (-2.0 * np.pi * lengths[:, None]), 0.0)
     in_anomaly = ends[:, None] - frac * (ends - starts)[:, None]
     nodes = np.sort(np.concatenate([in_time, in_anomaly], axis=1), axis=1)
     nodes[:, 0], nodes[:, -1] = starts, ends
