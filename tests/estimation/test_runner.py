@@ -84,3 +84,17 @@ def test_geometry_matches_schedule(marecs):
     dt = truth.times[:, None] - truth.pass_times[None, :]
     since = np.where(dt >= 0, dt, np.inf).min(axis=1)
     assert since.min() >= 3600.0 - 1e-6 and since.max() <= 9 * 3600.0 + 1e-6
+
+
+def test_torque_mode_is_inert_without_torques(marecs):
+    # filter-tuning has no [torques]: the truth carries no drift and every [filter] torques mode runs the same filter
+    from dataclasses import replace
+
+    from gtoattitude.estimation.runner import run_one
+
+    scenario, fsc = marecs
+    truth = simulate_truth(scenario, replace(fsc, smoother=False), n_runs=1, seed=0)
+    assert truth.torques is None and truth.angular_momentum is None
+    runs = [run_one(truth, fsc, 0, seed=0, config=replace(fsc.filter, torques=mode), methods=("ekf",))
+            for mode in ("model", "ignore")]
+    np.testing.assert_array_equal(runs[0].results["ekf"].posterior.spin_axis, runs[1].results["ekf"].posterior.spin_axis)
