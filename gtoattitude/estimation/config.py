@@ -154,7 +154,6 @@ class InitialEstimate:
     scale_factor: float = 1.0
     bias: float = 0.0
     extra_biases: tuple = ()
-    torques: str = "model"
 
     def __post_init__(self):
         object.__setattr__(self, "spin_axis", unit_vectors("spin_axis", np.asarray(self.spin_axis, float).reshape(3)))

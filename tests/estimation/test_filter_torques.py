@@ -14,7 +14,7 @@ from scipy.integrate import quad_vec
 
 from gtoattitude.estimation.config import TORQUE_MODES, FilterConfig, build_filter_scenario
 from gtoattitude.estimation.runner import monte_carlo, simulate_truth
-from gtoattitude.estimation.tuning import TuningReport
+from gtoattitude.estimation.tuning import TuningReport, tuning_report
 from gtoattitude.models.gravity_gradient import spin_averaged_torque
 from gtoattitude.propagator.orbit import propagate_kepler, state_vectors
 from gtoattitude.propagator.revolutions import propagate_ensemble
@@ -164,3 +164,17 @@ def test_ignoring_the_torques_is_inconsistent():
         assert lo <= stats[mode][0] <= hi, (mode, stats)
     # measured: ANEES ignore 8.38, model 3.31, noise 2.67 in [1.55, 4.92]; the RMS errors (0.041, 0.041,
     # 0.037 deg) are those of the poorly observed direction and barely differ over 8 revolutions
+
+
+@pytest.mark.slow
+def test_tuning_report_compares_the_torque_modes():
+    # marecs-a (3 passes; gravity gradient, solar pressure and a 1 A m^2 dipole on), a 1 x 1 grid, 2 runs
+    text = builtin_text("marecs-a") + ("\n[tuning]\nruns = 2\nmeasurement_sigma_factors = [1.0]\n"
+                                       "sigma_ln_factors = [1.0]\n")
+    scenario = parse_scenario(text, "marecs-a-tuning")
+    report = tuning_report(scenario, build_filter_scenario(scenario), seed=5, method="ekf")
+    assert report.torque_modes == TORQUE_MODES
+    # the grid point runs the default mode, "model", on the same truths
+    assert report.torque_anees[TORQUE_MODES.index("model")] == pytest.approx(report.anees[0, 0], rel=1e-12)
+    assert np.all(np.isfinite(report.torque_anees)) and 1e-4 < report.torque_delta_z_deg < 1e-2
+    assert "environmental torques" in report.to_text()

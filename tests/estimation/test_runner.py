@@ -97,4 +97,5 @@ def test_torque_mode_is_inert_without_torques(marecs):
     assert truth.torques is None and truth.angular_momentum is None
     runs = [run_one(truth, fsc, 0, seed=0, config=replace(fsc.filter, torques=mode), methods=("ekf",))
             for mode in ("model", "ignore")]
-    np.testing.assert_array_equal(runs[0].results["ekf"].posterior.spin_axis, runs[1].results["ekf"].posterior.spin_axis)
+    axes = [run.results["ekf"].posterior.spin_axis for run in runs]
+    np.testing.assert_array_equal(axes[0], axes[1])
