@@ -78,7 +78,9 @@ class TruthArc:
     pole : ndarray, shape (M, 3)
         Earth's pole of date at ``times``.
     torques : TorqueDrift or None
-        The environmental torques along the arcs (None: none act; the axis is piecewise constant).
+        The environmental torques along the arcs (None: none act; the axis is piecewise constant),
+        on run 0's orbit for every run, like the schedule and the kick model (the runs' orbits
+        differ only by their drag decay).
     angular_momentum : ndarray, shape (R, P + 1), N m s, or None
         |H| at the start of each arc, per run (with ``torques``).
     """
