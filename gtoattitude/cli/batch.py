@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 
@@ -75,6 +76,10 @@ def run(args: argparse.Namespace) -> int:
     scenario, fsc = load_filter_scenario(args.scenario)
     setup = mixed.EarthSetup.from_scenario(scenario)
     truth = simulate_truth(scenario, fsc, n_runs=max(args.runs, 1), seed=args.seed)
+    if truth.torques is not None:
+        print("batch: warning: the batch models the kicks only; the scenario's environmental torques "
+              f"(up to {np.degrees(truth.torques.revolution_delta_z().max()):.4f} deg per revolution) move the "
+              "simulated axis but not the fit's (gtoattitude filter models them)", file=sys.stderr)
     if args.passes is not None and not 1 <= args.passes <= truth.pass_times.size:
         raise ValueError(f"--passes must be in [1, {truth.pass_times.size}], got {args.passes}")
     if args.measurements:

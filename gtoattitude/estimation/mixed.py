@@ -171,7 +171,7 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
 
     As ``runner.run_one`` with measured data: the filters start from the scenario's axis, k = 1
     and the Sun sensor's bias with the prior of :func:`filter_prior` (mounting biases from 0),
-    with the nominal kick model of ``truth``.
+    with the nominal kick model of ``truth`` and its environmental torques (``[filter] torques``).
 
     Returns
     -------
@@ -186,7 +186,7 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
     config, P0 = filter_prior(fsc, setup)
     initial = InitialEstimate(truth.spin_axis0, P0, scale_factor=1.0, bias=fsc.sensor.bias,
                               extra_biases=tuple([0.0] * len(config.extra_biases)))
-    problem = FilterProblem(meas, truth.kicks, 0.0)
+    problem = FilterProblem(meas, truth.kicks, 0.0, torques=truth.torques)
     out = RunOutput(meas, 1.0, fsc.sensor.bias, initial, np.zeros((0, 3)))
     for name in fsc.methods:
         out.results[name] = RUNNERS[name](problem, config, initial)
