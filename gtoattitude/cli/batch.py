@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 
 
@@ -76,10 +75,6 @@ def run(args: argparse.Namespace) -> int:
     scenario, fsc = load_filter_scenario(args.scenario)
     setup = mixed.EarthSetup.from_scenario(scenario)
     truth = simulate_truth(scenario, fsc, n_runs=max(args.runs, 1), seed=args.seed)
-    if truth.torques is not None:
-        print("batch: warning: the batch models the kicks only; the scenario's environmental torques "
-              f"(up to {np.degrees(truth.torques.revolution_delta_z().max()):.4f} deg per revolution) move the "
-              "simulated axis but not the fit's (gtoattitude filter models them)", file=sys.stderr)
     if args.passes is not None and not 1 <= args.passes <= truth.pass_times.size:
         raise ValueError(f"--passes must be in [1, {truth.pass_times.size}], got {args.passes}")
     if args.measurements:
@@ -94,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     if len(meas) == 0:
         raise ValueError("no measurements in the arc to fit")
     kicks = _first_passes(truth.kicks, n_pass)
-    res = mixed.run_batch(meas, kicks, fsc, setup)
+    res = mixed.run_batch(meas, kicks, fsc, setup, torques=truth.torques)
     _report(res, meas, truth, np)
     if args.output:
         from ..outputs.batch_hdf5 import write_batch_file
@@ -109,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.write_measurements} ({len(meas)} rows)")
     if args.runs:
         _monte_carlo(scenario, fsc, setup, truth, args, np)
-    filt = _run_ekf(meas, kicks, fsc, setup, res) if (args.plot or args.filter) else None
+    filt = _run_ekf(meas, kicks, truth.torques, fsc, setup, res) if (args.plot or args.filter) else None
     if args.filter:
         _compare(filt, res, setup, np)
     if args.plot:
@@ -173,7 +168,7 @@ def _monte_carlo(scenario, fsc, setup, truth, args, np):
           f"the first contact max {along.max():.4f} deg")
 
 
-def _run_ekf(meas, kicks, fsc, setup, res):
+def _run_ekf(meas, kicks, torques, fsc, setup, res):
     """EKF from the batch's axis with the filter's priors (axis, k, mounting biases) on the same data."""
     from ..estimation.config import InitialEstimate
     from ..estimation.ekf import run_ekf
@@ -182,7 +177,7 @@ def _run_ekf(meas, kicks, fsc, setup, res):
 
     config, P0 = filter_prior(fsc, setup)
     initial = InitialEstimate(res.spin_axis0, P0, extra_biases=tuple([0.0] * len(config.extra_biases)))
-    return run_ekf(FilterProblem(meas, kicks, 0.0), config, initial)
+    return run_ekf(FilterProblem(meas, kicks, 0.0, torques=torques), config, initial)
 
 
 def _compare(filt, res, setup, np):

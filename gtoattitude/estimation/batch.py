@@ -8,6 +8,9 @@ measurements of an arc are fitted at once.  Parameters p = (d_1, d_2[, k], biase
   (``tangent_plane.py``), z_0 = exp_{z_ref}(d);
 * k: the FMF scale factor; at pass i the axis jumps by the modelled kick,
   z_{i+1} = exp_{z_i}(k E[f] t_i(z_i)) (``kick_map.py``; E[f] the mean density factor);
+  with the scenario's environmental torques (``torque_drift.py``) the axis also turns along
+  each arc by their impulse, (TD1) from the arc-start axis, and the kick acts on the turned
+  axis (their dependence on z, ~1e-4 of the turn, is left out of the Jacobian, as in the filters);
 * the estimated biases of ``measurements.BiasLayout``.
 
 Cost: sum over measurements of ((y - h(p))/sigma)^2, plus optionally a Gaussian prior
@@ -43,6 +46,7 @@ from ..models.earth_sensor import nadir_from_chord
 from .kick_map import KickMap, apply_kick, kick_jacobian
 from .measurements import CHORD, SUN_ASPECT, BiasLayout, MeasurementSet, predict, residuals
 from .tangent_plane import exp_map, exp_map_jacobian, log_map, tangent_basis
+from .torque_drift import TorqueDrift
 
 OK, UNOBSERVABLE, NOT_CONVERGED = 0, 1, 2
 STATUS = {OK: "ok", UNOBSERVABLE: "unobservable", NOT_CONVERGED: "not_converged"}
@@ -175,7 +179,7 @@ class _Model:
     """Axis chain through the passes and the weighted residuals of one arc."""
 
     def __init__(self, meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout, config: BatchConfig,
-                 z_ref: np.ndarray, k_fixed: float):
+                 z_ref: np.ndarray, k_fixed: float, torques: TorqueDrift | None = None):
         self.meas, self.kicks, self.biases, self.config = meas, kicks, biases, config
         self.z_ref, self.B_ref = z_ref, tangent_basis(z_ref)
         self.k_fixed = k_fixed
@@ -183,6 +187,13 @@ class _Model:
         pass_times = np.empty(0) if kicks is None else np.asarray(kicks.times, float)
         self.n_passes = pass_times.size
         self.segment = np.searchsorted(pass_times, meas.times, side="right")
+        self.torques = torques
+        if torques is not None:
+            if not np.array_equal(pass_times, torques.pass_times[:pass_times.size]):
+                raise ValueError("torques: the torque arcs' pass times differ from the kicks' pass times")
+            ends = np.arange(self.n_passes)
+            self._pass_head = torques.head_at(pass_times, ends)  # arc i up to its pass
+            self._meas_head = torques.head_at(meas.times, self.segment)
         first_f = 2 + (1 if self.ik is not None else 0)
         self.n_f = self.n_passes if config.factor_variance > 0.0 else 0
         self.i_f = slice(first_f, first_f + self.n_f)
@@ -212,10 +223,11 @@ class _Model:
         k = self.k_of(p)
         for i in range(self.n_passes):
             f_i = self.config.factor_mean + (p[self.i_f][i] if self.n_f else 0.0)
-            # z_{i+1} = exp_{z_i}(k f_i t_i(z_i))
-            z[i + 1] = apply_kick(self.kicks, i, z[i], k * f_i)[0]
-            A, t = kick_jacobian(self.kicks, i, z[i], k * f_i)
-            proj = np.eye(3) - np.outer(z[i], z[i])
+            z_p = z[i] if self.torques is None else self._turned(self._pass_head.take([i]), z[i:i + 1], [i])[0]
+            # z_{i+1} = exp_{z_p}(k f_i t_i(z_p)), z_p the axis at the pass
+            z[i + 1] = apply_kick(self.kicks, i, z_p, k * f_i)[0]
+            A, t = kick_jacobian(self.kicks, i, z_p, k * f_i)
+            proj = np.eye(3) - np.outer(z_p, z_p)
             G[i + 1] = A @ proj @ G[i]
             if self.ik is not None:
                 G[i + 1, :, self.ik] += f_i * t
@@ -223,10 +235,16 @@ class _Model:
                 G[i + 1, :, self.i_f.start + i] += k * t
         return z, G
 
+    def _turned(self, head, z_start, arcs) -> np.ndarray:
+        """Arc-start axes turned by the torques' impulse ``head`` (TD1), |H| of each arc."""
+        return self.torques.turned(head, z_start, self.torques.angular_momentum[np.asarray(arcs)])
+
     def evaluate(self, p, keep) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Residuals y - h (M,), weighted Jacobian rows (M, n), usable mask, axes (P+1, 3)."""
         z, G = self.chain(p)
         zm = z[self.segment]
+        if self.torques is not None:
+            zm = self._turned(self._meas_head, zm, self.segment)
         pred = predict(self.meas, zm, self.biases, p[self.ib])
         res = residuals(self.meas, pred.value)
         # dh/dz (I - z z^T) G: only the tangent part of dz moves the model
@@ -253,7 +271,8 @@ def _scaled_svd(J) -> tuple[float, np.ndarray, np.ndarray]:
 
 
 def solve_batch(meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout, config: BatchConfig, *,
-                guess_axis, guess_scale_factor: float = 1.0, prior: BatchPrior | None = None) -> BatchResult:
+                guess_axis, guess_scale_factor: float = 1.0, prior: BatchPrior | None = None,
+                torques: TorqueDrift | None = None) -> BatchResult:
     """Weighted least-squares fit of the arc ``meas`` (see the module notes).
 
     Parameters
@@ -269,6 +288,9 @@ def solve_batch(meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout,
     guess_scale_factor : float
         Starting (or, if not estimated, fixed) k.
     prior : BatchPrior, optional
+    torques : TorqueDrift, optional
+        Environmental torques along the arcs (``torque_drift.py``); None: the axis is constant
+        between passes.
 
     Returns
     -------
@@ -276,7 +298,7 @@ def solve_batch(meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout,
     """
     z_ref = np.asarray(prior.spin_axis if prior is not None else guess_axis, dtype=float)
     z_ref = z_ref / np.linalg.norm(z_ref)
-    model = _Model(meas, kicks, biases, config, z_ref, guess_scale_factor)
+    model = _Model(meas, kicks, biases, config, z_ref, guess_scale_factor, torques)
     n = model.n
     p0 = np.zeros(n)
     g = np.asarray(guess_axis, float)

@@ -203,14 +203,15 @@ def batch_config(fsc) -> BatchConfig:
 
 
 def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, guess_axis=None,
-              prior_axis=None, scale_factor: float = 1.0, prior_biases=None) -> BatchResult:
+              prior_axis=None, scale_factor: float = 1.0, prior_biases=None, torques=None) -> BatchResult:
     """Batch fit of a mixed arc with the filter's priors on k and the mounting biases.
 
     The starting axis is ``guess_axis`` or, with Earth-sensor data, the two-cone solution of
     the first arc that has data (mapped to before the first pass by the inverse kick).  The
     prior: k ~ N(scale_factor, sigma_k0^2), mounting biases ~ N(0, sigma_b0^2), and the axis
     ~ N(prior_axis, sigma_axis0^2 I) when ``prior_axis`` is given (else a vague 10-deg one);
-    ``prior_biases`` (rad, one per estimated bias) centres the bias prior (default 0).
+    ``prior_biases`` (rad, one per estimated bias) centres the bias prior (default 0);
+    ``torques`` (a ``TorqueDrift``, e.g. the truth's) turns the axis along the arcs.
     """
     names = () if setup is None else setup.bias_names
     layout = BiasLayout.for_sensors(meas.earth_sensors, estimated=names)
@@ -227,7 +228,7 @@ def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, gue
                            np.diag(np.square(sig)), scale_factor,
                            tuple(prior_biases) if prior_biases is not None else tuple([0.0] * len(names)))
     return solve_batch(meas, kicks, layout, config, guess_axis=guess_axis, guess_scale_factor=scale_factor,
-                       prior=prior)
+                       prior=prior, torques=torques)
 
 
 def _guess(meas, kicks, layout, config, k) -> np.ndarray:
@@ -314,7 +315,7 @@ def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int 
             k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if fsc.filter.estimate_scale_factor else 1.0
         kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
         meas, sensors = simulate_run(truth, fsc, setup, run, seed=seed)
-        res = run_batch(meas, kicks, fsc, setup)
+        res = run_batch(meas, kicks, fsc, setup, torques=truth.torques)
         names = setup.bias_names
         e = [*log_map(res.spin_axis0, tangent_basis(res.spin_axis0), truth.spin_axis0)]
         if "k" in res.names:
@@ -325,7 +326,7 @@ def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int 
         e = np.asarray(e)
         bias_sig = np.array([res.sigma[res.names.index(n)] for n in names])
         first = meas.subset(meas.times < truth.pass_times[1]) if truth.pass_times.size > 1 else meas
-        early = run_batch(first, kicks, fsc, setup)
+        early = run_batch(first, kicks, fsc, setup, torques=truth.torques)
         mid = len(first) // 2
         s_along, s_across = sigma_along_across(early.covariance_after[0][:2, :2], early.axes_after[0], first.sun[mid])
         out.append(SesRun(float(e @ np.linalg.solve(C, e)), e.size, e[-len(names):] / bias_sig if names else e[:0],

@@ -161,8 +161,13 @@ class TorqueDrift:
         times = np.asarray(times, dtype=float).reshape(-1)
         arcs = self.arc_of(times)
         start = np.vstack([np.asarray(spin_axis0, dtype=float).reshape(1, 3), np.asarray(after).reshape(-1, 3)])
-        z, H = start[arcs], np.asarray(angular_momentum, dtype=float)[arcs]
-        dh = self.delta_h(self.head_at(times, arcs), z, H)
+        return self.turned(self.head_at(times, arcs), start[arcs], np.asarray(angular_momentum, dtype=float)[arcs])
+
+    def turned(self, integrals: RevolutionIntegrals, spin_axis, angular_momentum) -> np.ndarray:
+        """(TD1): the arc-start axes (M, 3) turned by the impulse of ``integrals``, |H| (M,) held."""
+        z = np.asarray(spin_axis, dtype=float).reshape(-1, 3)
+        H = np.broadcast_to(np.asarray(angular_momentum, dtype=float), z.shape[:1])
+        dh = self.delta_h(integrals, z, H)
         turned = z + (dh - np.sum(dh * z, -1, keepdims=True) * z) / H[:, None]
         return turned / np.linalg.norm(turned, axis=-1, keepdims=True)
 

@@ -124,6 +124,35 @@ def test_filter_drift_steps_add_up_to_the_truth(case):
     assert p == truth.pass_times.size and worst < 1e-6
 
 
+def test_batch_arc_model_follows_the_truth_with_the_torques(case):
+    """The batch's axis at every sample (estimation/batch.py, TD1 along the arcs, kicks on the turned axis)
+    at the true parameters equals the simulated truth's; without the torques it misses by their drift."""
+    from gtoattitude.estimation import batch as B
+    from gtoattitude.estimation import measurements as M
+
+    _, fsc, truth = case
+    z = truth.axis_at(0, truth.times)
+    meas = M.simulate_set(truth.times, z, truth.sun, truth.r_sat, truth.pole, truth.eclipse, fsc.sensor, (),
+                          rng=np.random.default_rng(1))
+    config = B.BatchConfig(factor_mean=1.0, factor_variance=0.04)
+    p = np.zeros(2 + truth.pass_times.size)  # d = 0 (z_ref = the true axis), df_i = f_i - 1; k held at 1
+    p[2:] = truth.density_factor[0] - 1.0
+    layout = M.BiasLayout.for_sensors(())
+    truth_z = truth.axis_at(0, meas.times)
+    miss = {}
+    for name, torques in (("with", truth.torques), ("without", None)):
+        model = B._Model(meas, truth.kicks, layout, replace(config, estimate_scale_factor=False), truth.spin_axis0,
+                         1.0, torques)
+        chain, _ = model.chain(p)
+        axes = chain[model.segment] if torques is None else model._turned(model._meas_head, chain[model.segment],
+                                                                          model.segment)
+        miss[name] = np.abs(axes - truth_z).max()
+    # measured: 4.4e-9 rad more after each pass (the same after-pass offset as the chain's axes against the
+    # propagator's, kick model against the propagator's kick on the turned axis), 3.5e-8 rad after 8 passes
+    assert miss["with"] < 1e-7
+    assert miss["without"] > 1e-5  # the torques' drift over the arcs (> 2 mdeg per revolution)
+
+
 def test_torque_mode_bad_input():
     with pytest.raises(ValueError, match="torques must be one of 'model', 'noise', 'ignore', got 'off'"):
         FilterConfig(measurement_sigma=1e-3, torques="off")
