@@ -24,8 +24,9 @@ class EKFBackend:
 
     name = "ekf"
 
-    def __init__(self, dim: int):
+    def __init__(self, dim: int, reference: bool = False):
         self.kf = ExtendedKalmanFilter(dim_x=dim, dim_z=1)
+        self.reference = reference
 
     def predict_kick(self, st: State, kicks, index: int) -> tuple[np.ndarray, np.ndarray]:
         z_new, B_new, F, Q = st.kick_transition(kicks, index)
@@ -37,12 +38,27 @@ class EKFBackend:
         st.x, st.P = st.x.copy(), 0.5 * (kf.P + kf.P.T)
         return F, Q
 
-    def update(self, st: State, theta: float, sun: np.ndarray, r_var: float) -> tuple[float, float]:
+    def update(self, st: State, theta: float, sun, r_var: float) -> tuple[float, float]:
+        if self.reference:
+            return self._update_filterpy(st, theta, sun, r_var)
+        if isinstance(st.meas, MeasurementSet):
+            x_i, H_i, h_i = _iterate(st, theta, sun, r_var)
+            # model linearised at x_i: h(x) ~ h(x_i) + H_i (x - x_i), innovation at the prior x_0
+            y = theta - (h_i + float(H_i @ (st.x - x_i)))
+        else:
+            H_i, y = st.H(st.x, sun)[0], theta - st.h(st.x, sun)[0]
+        st.x, P, S = joseph_update(st.x, st.P, H_i, y, r_var)
+        st.P = 0.5 * (P + P.T)
+        return y, S
+
+    def _update_filterpy(self, st: State, theta: float, sun, r_var: float) -> tuple[float, float]:
+        """The same update through filterpy's ``ExtendedKalmanFilter.update`` (the reference of
+        :func:`joseph_update`, kept for the tests and ``scripts/bench_filter.py``)."""
         kf = self.kf
         kf.x, kf.P = st.x.copy(), st.P.copy()
         if isinstance(st.meas, MeasurementSet):
-            x_i = _iterate(st, theta, sun, r_var)
-            H_i, h_i = st.H(x_i, sun), st.h(x_i, sun)
+            x_i, H_i, h_i = _iterate(st, theta, sun, r_var)
+            H_i, h_i = H_i[None, :], np.array([h_i])
             # filterpy's update with the model linearised at x_i: h(x) ~ h(x_i) + H_i (x - x_i)
             # (kf.y is then the linearised innovation y - h(x_i) - H_i (x_0 - x_i), S = H_i P H_i^T + R)
             kf.update(np.array([theta]), lambda x: H_i, lambda x: h_i + H_i @ (x - x_i), R=np.array([[r_var]]))
@@ -50,6 +66,22 @@ class EKFBackend:
             kf.update(np.array([theta]), st.H, st.h, R=np.array([[r_var]]), args=(sun,), hx_args=(sun,))
         st.x, st.P = np.asarray(kf.x, dtype=float).reshape(-1), 0.5 * (kf.P + kf.P.T)
         return float(np.asarray(kf.y).reshape(-1)[0]), float(np.asarray(kf.S).reshape(-1)[0])
+
+
+def joseph_update(x: np.ndarray, P: np.ndarray, H: np.ndarray, y: float, r_var: float):
+    """Kalman update with one scalar measurement, Joseph form: (x + K y, A P A^T + r K K^T, S).
+
+    H is the measurement row (n,), y the innovation, r_var its noise variance; S = H P H^T + r,
+    K = P H^T / S, A = I - K H.  The operations are filterpy's ``ExtendedKalmanFilter.update``
+    (Joseph form, Bucy & Joseph 1968) in the same order, on 1-D arrays without filterpy's
+    per-call allocations and 1x1 inverse; ``tests/estimation/test_ekf_update.py`` checks both
+    agree to rounding.
+    """
+    PHT = P @ H
+    S = float(H @ PHT) + r_var
+    K = PHT * (1.0 / S)
+    A = np.eye(x.size) - np.outer(K, H)
+    return x + K * y, (A @ P) @ A.T + np.outer(K * r_var, K), S
 
 
 _IEKF_ITERATIONS = 4
@@ -64,27 +96,28 @@ _IEKF_NEGLIGIBLE = 1e-3
 sigma is left at one linearisation (the plain EKF update)."""
 
 
-def _iterate(st: State, y: float, arg, r_var: float) -> np.ndarray:
+def _iterate(st: State, y: float, arg, r_var: float) -> tuple[np.ndarray, np.ndarray, float]:
     """Iterated EKF linearisation point (Bell & Cathey 1993): x_{i+1} = x_0 + K_i (y - h(x_i) - H_i (x_0 - x_i)).
 
-    Used for mixed measurements: the chord width and dihedral angle bend on the scale of a
-    0.5-deg prior, so a single linearisation at the prior biases the first updates (and the
-    smoother with them) by up to ~3 sigma (measured on marecs-a-ses, docs/design/filter.md).
+    Returns x_i with the row H(x_i) (n,) and h(x_i) there.  Used for mixed measurements: the chord
+    width and dihedral angle bend on the scale of a 0.5-deg prior, so a single linearisation at
+    the prior biases the first updates (and the smoother with them) by up to ~3 sigma (measured
+    on marecs-a-ses, docs/design/filter.md).
     """
     x0, P = st.x, st.P
     x = x0
     for _ in range(_IEKF_ITERATIONS):
-        H = st.H(x, arg)[0]
+        H, h = st.H(x, arg)[0], st.h(x, arg)[0]
         S = float(H @ P @ H) + r_var
         K = (P @ H) / S
-        x_new = x0 + K * (y - st.h(x, arg)[0] - float(H @ (x0 - x)))
+        x_new = x0 + K * (y - h - float(H @ (x0 - x)))
         if x is x0 and 0.5 * _H2_MAX * np.abs(x_new - x0).max() ** 2 < _IEKF_NEGLIGIBLE * np.sqrt(r_var):
-            return x0  # small step: the plain EKF update is exact enough
+            return x0, H, h  # small step: the plain EKF update is exact enough
         done = np.abs(x_new - x).max() < _IEKF_TOL
         x = x_new
         if done:
             break
-    return x
+    return x, st.H(x, arg)[0], st.h(x, arg)[0]
 
 
 def run_ekf(problem: FilterProblem, config: FilterConfig, initial: InitialEstimate) -> FilterResult:
