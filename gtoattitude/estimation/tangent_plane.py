@@ -99,18 +99,29 @@ def exp_map(z_ref, basis, d) -> np.ndarray:
         cos|d| z_ref + sin|d| (B d)/|d|; equals z_ref at d = 0.
     """
     d = np.asarray(d, dtype=float)
-    if d.ndim == 1 and not d.any():
-        return np.array(z_ref, dtype=float)  # at d = 0: z_ref (the filters' usual point)
     if d.shape == (2,) and np.shape(z_ref) == (3,) and np.shape(basis) == (3, 2):  # one point (filters' path)
-        v = np.asarray(basis, dtype=float) @ d
-        r = math.sqrt(float(v @ v))
-        if r == 0.0:  # d underflows in B d
-            return np.array(z_ref, dtype=float)
-        return math.cos(r) * np.asarray(z_ref, dtype=float) + (math.sin(r) / r) * v
+        return _exp_map_one(z_ref, basis, d)
+    if d.ndim == 1 and not d.any():
+        return np.array(z_ref, dtype=float)  # at d = 0: z_ref
     v = np.einsum("...ij,...j->...i", basis, d)
     r = np.linalg.norm(v, axis=-1, keepdims=True)
     # sin(r)/r = sinc(r/pi), regular at r = 0
     return np.cos(r) * np.asarray(z_ref, dtype=float) + np.sinc(r / np.pi) * v
+
+
+def _exp_map_one(z_ref, basis, d: np.ndarray) -> np.ndarray:
+    """:func:`exp_map` of one point d (2,) in scalar arithmetic: cos r z_ref + (sin r / r) B d, r = |B d|."""
+    d0, d1 = d.tolist()
+    if d0 == 0.0 and d1 == 0.0:
+        return np.array(z_ref, dtype=float)  # at d = 0: z_ref (the filters' usual point)
+    (b00, b01), (b10, b11), (b20, b21) = np.asarray(basis, dtype=float).tolist()
+    v0, v1, v2 = b00 * d0 + b01 * d1, b10 * d0 + b11 * d1, b20 * d0 + b21 * d1
+    r = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    if r == 0.0:  # d underflows in B d
+        return np.array(z_ref, dtype=float)
+    z0, z1, z2 = np.asarray(z_ref, dtype=float).tolist()
+    c, s = math.cos(r), math.sin(r) / r
+    return np.array([c * z0 + s * v0, c * z1 + s * v1, c * z2 + s * v2])
 
 
 def log_map(z_ref, basis, w) -> np.ndarray:
@@ -154,10 +165,10 @@ def exp_map_jacobian(z_ref, basis, d) -> np.ndarray:
     """
     z_ref = np.asarray(z_ref, dtype=float)
     d = np.asarray(d, dtype=float)
-    if d.ndim == 1 and not d.any():
-        return np.array(basis, dtype=float)  # at d = 0: B (the filters' usual linearisation point)
     if d.shape == (2,) and z_ref.shape == (3,) and np.shape(basis) == (3, 2):  # one point (filters' path)
         return _exp_map_jacobian_one(z_ref, np.asarray(basis, dtype=float), d)
+    if d.ndim == 1 and not d.any():
+        return np.array(basis, dtype=float)  # at d = 0: B
     v = np.einsum("...ij,...j->...i", basis, d)
     r = np.linalg.norm(v, axis=-1)
     safe = np.where(r > 0.0, r, 1.0)
@@ -171,15 +182,26 @@ def exp_map_jacobian(z_ref, basis, d) -> np.ndarray:
 
 
 def _exp_map_jacobian_one(z_ref: np.ndarray, basis: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """:func:`exp_map_jacobian` at one nonzero d (2,), rearranged for a single point:
-    dz/dd = (sin r / r) B + [(cos r - sin r / r) v^ - sin r z_ref] (v^T B)."""
-    v = basis @ d
-    r = math.sqrt(float(v @ v))
+    """:func:`exp_map_jacobian` at one d (2,), rearranged for a single point:
+    dz/dd = (sin r / r) B + [(cos r - sin r / r) v^ - sin r z_ref] (v^T B) / r, in scalar arithmetic
+    (numpy costs ~1 us per operation on these 3-vectors; the vectorised form above is the reference)."""
+    d0, d1 = d.tolist()
+    if d0 == 0.0 and d1 == 0.0:
+        return np.array(basis, dtype=float)  # at d = 0: B (the filters' usual linearisation point)
+    (b00, b01), (b10, b11), (b20, b21) = basis.tolist()
+    v0, v1, v2 = b00 * d0 + b01 * d1, b10 * d0 + b11 * d1, b20 * d0 + b21 * d1
+    r = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     if r == 0.0:
         return basis.copy()
-    vh = v / r
+    v0, v1, v2 = v0 / r, v1 / r, v2 / r
     sin_r, cos_r = math.sin(r), math.cos(r)
-    return (sin_r / r) * basis + np.outer((cos_r - sin_r / r) * vh - sin_r * z_ref, vh @ basis)
+    sinc, c = sin_r / r, cos_r - sin_r / r
+    z0, z1, z2 = z_ref.tolist()
+    w0, w1, w2 = c * v0 - sin_r * z0, c * v1 - sin_r * z1, c * v2 - sin_r * z2
+    p0, p1 = v0 * b00 + v1 * b10 + v2 * b20, v0 * b01 + v1 * b11 + v2 * b21  # v^T B
+    return np.array([[sinc * b00 + w0 * p0, sinc * b01 + w0 * p1],
+                     [sinc * b10 + w1 * p0, sinc * b11 + w1 * p1],
+                     [sinc * b20 + w2 * p0, sinc * b21 + w2 * p1]])
 
 
 def log_map_jacobian(z_ref, basis, w) -> np.ndarray:

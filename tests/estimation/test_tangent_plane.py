@@ -110,3 +110,7 @@ def test_single_point_paths_match_stacked(z, d):
     np.testing.assert_allclose(exp_map(z, B, d), exp_map(z[None], B[None], d[None])[0], atol=ROUNDING)
     np.testing.assert_allclose(exp_map_jacobian(z, B, d), exp_map_jacobian(z[None], B[None], d[None])[0],
                                atol=4 * ROUNDING)
+    # d = 0 (the filters' usual point) returns the chart itself on both paths
+    zero = np.zeros(2)
+    np.testing.assert_array_equal(exp_map(z, B, zero), exp_map(z[None], B[None], zero[None])[0])
+    np.testing.assert_array_equal(exp_map_jacobian(z, B, zero), B)
