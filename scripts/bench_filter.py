@@ -14,13 +14,20 @@ with the mounting biases as states on the same data; target <= 1 s each on one c
 figure is printed with its ratio to that target).  Baselines in the same run: one vectorised
 evaluation of the measurement model over all rows (the floor of one batch iteration) and the
 bare filterpy loop above; the Earth-sensor kernel's fast path against its quartic reference;
-and the filters' one-row horizon kernel (``crossing_one_jit``, numba) against its plain Python
+the EKF's closed-form scalar update (``ekf.joseph_update``) against the same run through
+filterpy's ``ExtendedKalmanFilter.update`` (the reference path, CPU time, with the relative
+difference of the covariances); and the filters' one-row horizon kernel (``crossing_one_jit``, numba) against its plain Python
 reference ``crossing_one`` over the same rows (``models/earth_sensor.py``).
 
-Run: ``python scripts/bench_filter.py`` (pin to one core with ``taskset -c 0`` if available).
+Run: ``python scripts/bench_filter.py`` (OPENBLAS_NUM_THREADS=1 is set unless given; pin to one core
+with ``taskset -c 0`` if available).  The targets are for a quiet machine: compare CPU times.
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core: the targets are CPU times on one core
 
 import time
 from dataclasses import replace
@@ -29,8 +36,8 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from gtoattitude.estimation.config import load_filter_scenario
-from gtoattitude.estimation.ekf import run_ekf
-from gtoattitude.estimation.engine import FilterProblem
+from gtoattitude.estimation.ekf import EKFBackend, run_ekf
+from gtoattitude.estimation.engine import FilterProblem, run_filter
 from gtoattitude.estimation.runner import run_one, simulate_truth
 from gtoattitude.estimation.smoother import smooth
 from gtoattitude.estimation.ukf import run_ukf
@@ -104,11 +111,18 @@ def mixed_arc() -> None:
     P0 = np.diag(np.square([fsc.sigma_axis0] * 2 + [fsc.sigma_scale_factor0] + [setup.sigma_mounting_bias0] * 2))
     initial = InitialEstimate(res.spin_axis0, P0, extra_biases=(0.0, 0.0))
     base = baseline_rate(len(meas), config.dim)
+    problem = FilterProblem(meas, truth.kicks, 0.0)
+    cpu = time.process_time()
+    ref = run_filter(problem, config, initial, EKFBackend(config.dim, reference=True))
+    ref_cpu = time.process_time() - cpu
     start, cpu = time.perf_counter(), time.process_time()
-    filt = run_ekf(FilterProblem(meas, truth.kicks, 0.0), config, initial)
+    filt = run_ekf(problem, config, initial)
     ekf, ekf_cpu = time.perf_counter() - start, time.process_time() - cpu
+    diff = np.abs(filt.posterior.covariance - ref.posterior.covariance).max() / np.abs(ref.posterior.covariance).max()
     print(f"EKF (mixed, iterated updates): {ekf:.3f} s wall, {ekf_cpu:.3f} s CPU ({ekf_cpu / TARGET:.2f}x the "
           f"1 s target; {base * ekf / len(meas):.1f}x the bare filterpy loop), status {filt.status}")
+    print(f"  against the same EKF through filterpy's update (the reference path): {ref_cpu:.3f} s CPU, "
+          f"{ref_cpu / ekf_cpu:.2f}x faster now; max relative covariance difference {diff:.1e}")
     one_row_kernels(meas, res.spin_axis0)
     rows = meas.kind != M.SUN_ASPECT
     args = (z[rows], meas.sun[rows], meas.r_sat[rows], meas.pole[rows], np.full(int(rows.sum()), 80 * np.pi / 180))
