@@ -80,8 +80,8 @@ def joseph_update(x: np.ndarray, P: np.ndarray, H: np.ndarray, y: float, r_var: 
     PHT = P @ H
     S = float(H @ PHT) + r_var
     K = PHT * (1.0 / S)
-    A = np.eye(x.size) - np.outer(K, H)
-    return x + K * y, (A @ P) @ A.T + np.outer(K * r_var, K), S
+    A = np.eye(x.size) - K[:, None] * H  # outer products by broadcasting (np.outer's checks cost more)
+    return x + K * y, (A @ P) @ A.T + (K * r_var)[:, None] * K, S
 
 
 _IEKF_ITERATIONS = 4
@@ -108,8 +108,9 @@ def _iterate(st: State, y: float, arg, r_var: float) -> tuple[np.ndarray, np.nda
     x = x0
     for _ in range(_IEKF_ITERATIONS):
         H, h = st.H(x, arg)[0], st.h(x, arg)[0]
-        S = float(H @ P @ H) + r_var
-        K = (P @ H) / S
+        PH = P @ H
+        S = float(H @ PH) + r_var  # H P H^T (P symmetric: H @ P equals (P @ H)^T)
+        K = PH / S
         x_new = x0 + K * (y - h - float(H @ (x0 - x)))
         if x is x0 and 0.5 * _H2_MAX * np.abs(x_new - x0).max() ** 2 < _IEKF_NEGLIGIBLE * np.sqrt(r_var):
             return x0, H, h  # small step: the plain EKF update is exact enough
