@@ -3,9 +3,11 @@
 The filterpy object holds x and P of the current chart; the engine (``engine.py``) moves the
 chart.  Time update at a pass: x = 0 stays 0 in the new chart (whose reference is the kicked
 mean axis), P = F P F^T + Q with the analytic F of ``kick_map.kick_jacobian``.  Measurement
-update: filterpy's Joseph-form ``update`` with h(x) = arccos(z(d) . s) + b and its analytic
-Jacobian (``engine.State.H``), the innovation formed by plain subtraction (theta in [0, pi]
-does not wrap).
+update: the Joseph form of filterpy's ``update`` for one scalar row (:func:`joseph_update`,
+the same operations without filterpy's per-call overhead; filterpy's ``update`` is kept as its
+reference, ``EKFBackend(dim, reference=True)``) with h(x) = arccos(z(d) . s) + b and its
+analytic Jacobian (``engine.State.H``), the innovation formed by plain subtraction (theta in
+[0, pi] does not wrap).
 """
 
 from __future__ import annotations
@@ -20,7 +22,11 @@ from .result import FilterResult
 
 
 class EKFBackend:
-    """Adapter between the engine's :class:`State` and a filterpy ``ExtendedKalmanFilter``."""
+    """Adapter between the engine's :class:`State` and a filterpy ``ExtendedKalmanFilter``.
+
+    ``reference=True`` runs the measurement updates through filterpy's ``update`` instead of
+    :func:`joseph_update` (for the tests and the benchmark; the results agree to rounding).
+    """
 
     name = "ekf"
 
