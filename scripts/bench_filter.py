@@ -112,6 +112,8 @@ def mixed_arc() -> None:
     initial = InitialEstimate(res.spin_axis0, P0, extra_biases=(0.0, 0.0))
     base = baseline_rate(len(meas), config.dim)
     problem = FilterProblem(meas, truth.kicks, 0.0)
+    warm = meas.subset(np.arange(len(meas)) < 200)  # load the numba kernels before either timing
+    run_ekf(FilterProblem(warm, truth.kicks, 0.0), config, initial)
     cpu = time.process_time()
     ref = run_filter(problem, config, initial, EKFBackend(config.dim, reference=True))
     ref_cpu = time.process_time() - cpu
