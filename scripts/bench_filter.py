@@ -16,8 +16,9 @@ evaluation of the measurement model over all rows (the floor of one batch iterat
 bare filterpy loop above; the Earth-sensor kernel's fast path against its quartic reference;
 the EKF's closed-form scalar update (``ekf.joseph_update``) against the same run through
 filterpy's ``ExtendedKalmanFilter.update`` (the reference path, CPU time, with the relative
-difference of the covariances); and the filters' one-row horizon kernel (``crossing_one_jit``, numba) against its plain Python
-reference ``crossing_one`` over the same rows (``models/earth_sensor.py``).
+difference of the covariances); and the filters' one-row horizon kernel (``crossing_one_jit``,
+numba) against its plain Python reference ``crossing_one`` over the same rows
+(``models/earth_sensor.py``).
 
 Run: ``python scripts/bench_filter.py`` (OPENBLAS_NUM_THREADS=1 is set unless given; pin to one core
 with ``taskset -c 0`` if available).  The targets are for a quiet machine: compare CPU times.

@@ -183,7 +183,7 @@ def exp_map_jacobian(z_ref, basis, d) -> np.ndarray:
 
 def _exp_map_jacobian_one(z_ref: np.ndarray, basis: np.ndarray, d: np.ndarray) -> np.ndarray:
     """:func:`exp_map_jacobian` at one d (2,), rearranged for a single point:
-    dz/dd = (sin r / r) B + [(cos r - sin r / r) v^ - sin r z_ref] (v^T B) / r, in scalar arithmetic
+    dz/dd = (sin r / r) B + [(cos r - sin r / r) v^ - sin r z_ref] (v^^T B), v^ = v / r, in scalar arithmetic
     (numpy costs ~1 us per operation on these 3-vectors; the vectorised form above is the reference)."""
     d0, d1 = d.tolist()
     if d0 == 0.0 and d1 == 0.0:
