@@ -137,24 +137,32 @@ def secular_rates(a, e, i, *, mu: float = MU_EARTH, j2: float = J2_EARTH, r_eart
     return np.broadcast_arrays(raan_rate, argp_rate, mean_anomaly_rate)
 
 
-def mean_anomaly_rate(elements: KeplerElements, *, mu: float = MU_EARTH) -> np.ndarray:
+def mean_anomaly_rate(elements: KeplerElements, *, mu: float = MU_EARTH, exact_pole: bool = False) -> np.ndarray:
     """Secular dM/dt of mean elements (``secular_rates``) with i measured from the pole of date, rad/s.
 
     The time from one mean perigee to the next is 2 pi / this.  Using the EME2000 inclination
     instead would mis-time a 1981 MARECS-A revolution by 12 ms (i off by 0.1 deg).
+    ``exact_pole``: the pole at ``elements.epoch`` instead of the year-binned one (``_pole_of_date``).
     """
     _require(elements, "mean", "mean_anomaly_rate", "convert with j2.osculating_to_mean(elements) first")
-    i = _to_equator_of_date(elements.i, elements.raan, elements.argp, _pole_of_date(elements.epoch))[0]
+    i = _to_equator_of_date(elements.i, elements.raan, elements.argp, _pole_of_date(elements.epoch, exact=exact_pole))[0]
     return secular_rates(elements.a, elements.e, i, mu=mu)[2]
 
 
-def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH) -> KeplerElements:
+def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH,
+                            exact_pole: bool = False) -> KeplerElements:
     """Advance mean elements by dt seconds with the secular J2 rates (a, e, i constant).
 
     Parameters
     ----------
     elements : KeplerElements, element_type "mean"
     dt : array_like, s (broadcasts against elements.shape)
+    exact_pole : bool
+        False: J2 about the pole of the start's year bin (``_pole_of_date``; one step or many
+        give the same bits).  True: about the pole of date half-way through the step (for short
+        steps taken one after the other, as ``luni_solar`` does: the orbit then follows the
+        moving pole; the year bin is up to 10 arcsec off, which moves Omega of a 6-deg GTO by
+        0.004 deg in 60 days).
 
     Raises
     ------
@@ -166,8 +174,8 @@ def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EART
     _require(elements, "mean", "propagate_mean_elements", "convert with j2.osculating_to_mean(elements) first")
     dt = as_finite("dt", dt)
     a, e, dt = np.broadcast_arrays(elements.a, elements.e, dt)
-    # the Earth's pole of date (within 10 arcsec, the year of the start): J2 turns the orbit about it
-    P = _pole_of_date(elements.epoch)
+    # the Earth's pole of date (within 10 arcsec, the year of the start; or exact half-way): J2 turns the orbit about it
+    P = _pole_of_date(elements.epoch + seconds_to_timedelta(0.5 * dt), exact=True) if exact_pole else _pole_of_date(elements.epoch)
     i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
     raan_rate, argp_rate, m_rate = secular_rates(a, e, i, mu=mu)
     i, raan, argp = _to_equator_of_date(i, raan + raan_rate * dt, argp + argp_rate * dt, P, back=True)
@@ -178,8 +186,10 @@ def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EART
     )
 
 
-def _pole_of_date(epoch):
+def _pole_of_date(epoch, *, exact: bool = False):
     """Entries of the IAU 1976 precession matrix P (EME2000 -> mean equator of date) for J2.
+
+    ``exact``: at ``epoch`` itself.  Otherwise:
 
     Taken at the nearest whole number of Julian years (365.25 days) from J2000.0 (so P is the
     identity within half a year of J2000.0): the pole moves 20 arcsec per year, so this is within 10 arcsec of the pole of
@@ -187,7 +197,9 @@ def _pole_of_date(epoch):
     propagating in one step or in many gives the same bits (resumed and continued runs equal
     one run, tests/propagator/test_revolutions.py).
     """
-    days, _ = days_since_j2000(epoch)
+    days, fraction = days_since_j2000(epoch)
+    if exact:
+        return precession_entries((days + fraction) / 36525.0)
     return precession_entries(np.round(days / 365.25) * 365.25 / 36525.0)
 
 
@@ -294,7 +306,16 @@ def _short_period_map(a, e, i, raan, argp, M, j2: float, r_earth: float):
     averages = _revolution_averages(e, eta, c, s2, two_w, gamma2p)
     de, di, d_raan, d_lambda, e_dM = (x - x_avg for x, x_avg in zip((de, di, d_raan, d_lambda, e_dM), averages))
 
-    # Lyddane's combinations (F.14-F.22): regular as e -> 0 and i -> 0
+    e_new, i_new, raan_new, argp_new, M_new = _lyddane(e, i, raan, argp, M, de, e_dM, di, d_raan, d_lambda)
+    a_new = _energy_semi_major_axis(a, e, i, a + da, e_new, i_new, argp_new, M_new, j2, r_earth)
+    return a_new, e_new, i_new, raan_new, argp_new, M_new
+
+
+def _lyddane(e, i, raan, argp, M, de, e_dM, di, d_raan, d_lambda):
+    """(e, i, Omega, omega, M) plus the changes de, e dM, di, dOmega, d(M + omega + Omega).
+
+    Lyddane's combinations (Schaub & Junkins F.14-F.22): regular as e -> 0 and i -> 0.
+    """
     d1 = (e + de) * np.sin(M) + e_dM * np.cos(M)
     d2 = (e + de) * np.cos(M) - e_dM * np.sin(M)
     M_new = np.arctan2(d1, d2)
@@ -305,8 +326,66 @@ def _short_period_map(a, e, i, raan, argp, M, j2: float, r_earth: float):
     raan_new = np.arctan2(d3, d4)
     i_new = 2.0 * np.arcsin(np.minimum(np.hypot(d3, d4), 1.0))
     argp_new = (M + argp + raan + d_lambda) - M_new - raan_new
-    a_new = _energy_semi_major_axis(a, e, i, a + da, e_new, i_new, argp_new, M_new, j2, r_earth)
-    return a_new, e_new, i_new, raan_new, argp_new, M_new
+    return e_new, i_new, raan_new, argp_new, M_new
+
+
+def _long_period_terms(a, e, i, argp, j2: float, r_earth: float):
+    """Kozai mean minus Brouwer mean elements: (de, e dM, di, dOmega, dlambda), functions of omega.
+
+    Brouwer's (1959) first-order long-period terms (the parts of Schaub & Junkins F.8-F.13 that
+    ``_short_period_map`` drops), with q = 1 - 5 cos^2 i and Q = 1 - 11 c^2 - 40 c^4 / q
+    = s^2 (1 - 15 c^2) / q:
+        de     = gamma2p / 8 e eta^2 Q cos 2w            (F.8)
+        di     = -e de / (eta^2 tan i) = -gamma2p / 8 e^2 s c (1 - 15 c^2) / q cos 2w   (F.10)
+        e dM   = gamma2p / 8 e eta^3 Q sin 2w            (F.12)
+        dOmega = -gamma2p / 8 e^2 c (11 + 80 c^2 / q + 200 c^4 / q^2) sin 2w   (F.13)
+        dlambda = gamma2p / 8 eta^3 Q sin 2w - gamma2p / 16 (2 + e^2 - 11 (2 + 3 e^2) c^2
+                  - 40 (2 + 5 e^2) c^4 / q - 400 e^2 c^6 / q^2) sin 2w + dOmega   (F.11)
+    plus the revolution averages of Brouwer's short-period terms (``_revolution_averages``),
+    which Kozai's mean elements keep.  Singular at the critical inclination (q = 0, 63.4 deg).
+    """
+    c = np.cos(i)
+    c2 = c * c
+    s2 = 1.0 - c2
+    eta2 = 1.0 - e * e
+    eta = np.sqrt(eta2)
+    gamma2p = 0.5 * j2 * (r_earth / a) ** 2 / (eta2 * eta2)
+    q = 1.0 - 5.0 * c2
+    Q = s2 * (1.0 - 15.0 * c2) / q
+    cos_2w, sin_2w = np.cos(2.0 * argp), np.sin(2.0 * argp)
+    g8 = 0.125 * gamma2p
+    de = g8 * e * eta2 * Q * cos_2w
+    di = -g8 * e * e * np.sqrt(s2) * c * (1.0 - 15.0 * c2) / q * cos_2w
+    e_dM = g8 * e * eta2 * eta * Q * sin_2w
+    d_raan = -g8 * e * e * c * (11.0 + 80.0 * c2 / q + 200.0 * c2 * c2 / (q * q)) * sin_2w
+    d_lambda = (g8 * eta2 * eta * Q - 0.5 * g8 * (2.0 + e * e - 11.0 * (2.0 + 3.0 * e * e) * c2
+                                                  - 40.0 * (2.0 + 5.0 * e * e) * c2 * c2 / q
+                                                  - 400.0 * e * e * c2 * c2 * c2 / (q * q))) * sin_2w + d_raan
+    avg_de, avg_di, avg_draan, avg_dlambda, avg_e_dM = _revolution_averages(e, eta, c, s2, 2.0 * argp, gamma2p)
+    return de + avg_de, e_dM + avg_e_dM, di + avg_di, d_raan + avg_draan, d_lambda + avg_dlambda
+
+
+def add_long_period_change(start: KeplerElements, end: KeplerElements, *, j2: float = J2_EARTH,
+                           r_earth: float = R_EARTH, exact_pole: bool = False) -> KeplerElements:
+    """``end`` plus the change of the long-period J2 terms from ``start`` to ``end`` (mean elements).
+
+    ``propagate_mean_elements`` moves the mean elements with the secular rates only; Kozai's
+    (revolution-average) mean elements also carry Brouwer's long-period terms, which depend on
+    omega (``_long_period_terms``, period pi / (domega/dt), ~225 days for MARECS-A).  With
+    ``end = propagate_mean_elements(start, dt)`` this returns the mean elements dt later with
+    them: end + L(end) - L(start), the terms taken in the equator of date and the change applied
+    in Lyddane's regular form.  For the 6-deg GTO they move Omega by 0.005 deg in 60 days.
+    """
+    _require(start, "mean", "add_long_period_change", "convert with j2.osculating_to_mean(elements) first")
+    P = _pole_of_date(start.epoch + 0.5 * (end.epoch - start.epoch), exact=True) if exact_pole else _pole_of_date(start.epoch)
+    i0, _, argp0 = _to_equator_of_date(start.i, start.raan, start.argp, P)
+    i1, raan1, argp1 = _to_equator_of_date(end.i, end.raan, end.argp, P)
+    changes = [x1 - x0 for x1, x0 in zip(_long_period_terms(end.a, end.e, i1, argp1, j2, r_earth),
+                                         _long_period_terms(start.a, start.e, i0, argp0, j2, r_earth))]
+    e, i, raan, argp, M = _lyddane(end.e, i1, raan1, argp1, end.mean_anomaly, *changes)
+    i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
+    M = end.mean_anomaly + np.angle(np.exp(1j * (M - end.mean_anomaly)))  # keep the revolution count
+    return end.with_(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M)
 
 
 def _disturbing_function_ratio(r, sin_lat, j2: float, r_earth: float):

@@ -191,7 +191,8 @@ def osculating_to_mean(elements: KeplerElements, *, mu: float = MU_EARTH) -> Kep
 
 
 def _step(elements: KeplerElements, dt, rates, mu: float) -> KeplerElements:
-    end = j2.propagate_mean_elements(elements, dt, mu=mu)
+    end = j2.add_long_period_change(elements, j2.propagate_mean_elements(elements, dt, mu=mu, exact_pole=True),
+                                    exact_pole=True)
     de_dt, dj_dt, dM_dt = rates
     e_vec, j_vec = milankovitch_vectors(end)
     step = np.asarray(dt, dtype=float)
@@ -213,7 +214,7 @@ def advance_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH)
         For osculating elements, non-finite dt, or an epoch outside 1950-2050
         (``models.moon.moon_position``).
     """
-    mid = j2.propagate_mean_elements(elements, 0.5 * np.asarray(dt, dtype=float), mu=mu)
+    mid = j2.propagate_mean_elements(elements, 0.5 * np.asarray(dt, dtype=float), mu=mu, exact_pole=True)
     return _step(elements, dt, luni_solar_rates(mid, mu=mu), mu)
 
 
@@ -228,8 +229,8 @@ def next_perigee(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[Kep
     (KeplerElements with mean_anomaly 0, dt in s)
     """
     remaining = 2.0 * np.pi - elements.mean_anomaly
-    m_rate = j2.mean_anomaly_rate(elements, mu=mu)
-    mid = j2.propagate_mean_elements(elements, 0.5 * remaining / m_rate, mu=mu)
+    m_rate = j2.mean_anomaly_rate(elements, mu=mu, exact_pole=True)
+    mid = j2.propagate_mean_elements(elements, 0.5 * remaining / m_rate, mu=mu, exact_pole=True)
     rates = luni_solar_rates(mid, mu=mu)
     dt = remaining / (m_rate + rates[2])
     return _step(elements, dt, rates, mu).with_(mean_anomaly=np.zeros(elements.shape)), dt

@@ -422,3 +422,33 @@ def test_mean_disturbing_function_is_the_average_over_M():
         quad = np.mean(j2._disturbing_function_ratio(rn, r[:, 2] / rn, J2_EARTH, R_EARTH))
         closed = j2._mean_disturbing_function_ratio(el.a[0], e, i_deg * DEG, J2_EARTH, R_EARTH)
         assert closed == pytest.approx(quad, rel=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
+def test_long_period_terms_follow_a_cowell_integration_for_60_days(orbit):
+    # Independent: a Cowell integration (J2 about the same pole as the propagator's, so that only
+    # the long-period terms are tested) from the osculating perigee state, osculating elements at
+    # every mean perigee for 60 days.  Secular rates alone (measured): Omega 0.0043 deg / 0.0043 deg
+    # (MARECS-A / GTO), i 0.0007 / 0.0005 deg, r_p 36 / 13 m; with add_long_period_change
+    # 0.00046 / 0.00027 deg, 4e-6 / 3e-6 deg and 0.2 / 0.1 m.
+    pole = np.array(j2._pole_of_date(orbit.epoch))[2]
+    mean0 = j2.osculating_to_mean(orbit)
+    m_rate = j2.mean_anomaly_rate(mean0)
+    t_k = np.arange(1, int(60 * 86400 * m_rate / (2 * np.pi))) * 2 * np.pi / m_rate
+    r0, v0 = state_vectors(orbit)
+    sol = solve_ivp(_j2_rhs(J2_EARTH, pole), (0.0, t_k[-1]), np.r_[r0, v0], t_eval=t_k, rtol=1e-12, atol=1e-6,
+                    method="DOP853")
+    assert sol.success
+    ref = elements_from_state(sol.y[:3].T, sol.y[3:].T, orbit.epoch)
+    secular = j2.propagate_mean_elements(mean0, t_k)
+    for mean, raan_tol, i_tol, rp_tol in ((secular, 3e-3, 2e-4, 5.0), (j2.add_long_period_change(mean0, secular),
+                                                                       1e-3, 2e-5, 1.0)):
+        osc = j2.mean_to_osculating(mean)
+        d_raan = np.max(np.abs(angle_diff(osc.raan, ref.raan)))
+        d_i = np.max(np.abs(osc.i - ref.i))
+        d_rp = np.max(np.abs(perigee_radius(osc) - perigee_radius(ref)))
+        if mean is secular:  # without the long-period terms the test fails: it can tell them apart
+            assert d_raan > raan_tol * DEG and d_i > i_tol * DEG and d_rp > rp_tol
+        else:
+            assert d_raan < raan_tol * DEG and d_i < i_tol * DEG and d_rp < rp_tol

@@ -89,8 +89,9 @@ def _ephemeris_table(epoch, days):
     return nodes, table
 
 
-def _cowell_rhs(pole, nodes, table):
-    """Point mass + J2 about the pole of date + Moon and Sun (cubic Hermite between the hourly nodes)."""
+def _cowell_rhs(poles, nodes, table):
+    """Point mass + J2 about the moving pole of date (``poles`` at the hourly nodes, linear between them;
+    IAU 1976, 20 arcsec per year) + Moon and Sun (cubic Hermite between the hourly nodes)."""
     numba = pytest.importorskip("numba")
     k_j2 = 1.5 * J2_EARTH * MU_EARTH * R_EARTH**2
     mus = np.array([MU_MOON, MU_SUN])
@@ -100,10 +101,11 @@ def _cowell_rhs(pole, nodes, table):
     def rhs(t, y):
         r = y[:3]
         rn = np.sqrt(r @ r)
-        s = (r @ pole) / rn
-        acc = -MU_EARTH * r / rn**3 + k_j2 / rn**4 * ((5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
         k = int((t - t0) // HOUR)
         x = (t - t0) / HOUR - k
+        pole = (1.0 - x) * poles[k] + x * poles[k + 1]
+        s = (r @ pole) / rn
+        acc = -MU_EARTH * r / rn**3 + k_j2 / rn**4 * ((5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
         h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
         h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
         for b in range(2):
@@ -122,7 +124,8 @@ def _cowell_rhs(pole, nodes, table):
 def _compare(osc0, days):
     """Propagator passes (J2 + Sun + Moon mean elements) against the Cowell orbit at the same epochs."""
     nodes, table = _ephemeris_table(osc0.epoch, days)
-    rhs = _cowell_rhs(precession_matrix(osc0.epoch)[2], nodes, table)
+    poles = np.array([precession_matrix(osc0.epoch + np.timedelta64(int(t), "s"))[2] for t in nodes])
+    rhs = _cowell_rhs(poles, nodes, table)
     r0, v0 = state_vectors(osc0)
     sol = solve_ivp(rhs, (0.0, days * 86400.0), np.r_[r0, v0], rtol=1e-11, atol=1e-5, method="DOP853",
                     dense_output=True)
