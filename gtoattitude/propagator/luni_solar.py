@@ -190,14 +190,26 @@ def osculating_to_mean(elements: KeplerElements, *, mu: float = MU_EARTH) -> Kep
     return mean.with_(a=1.0 / (1.0 / mean.a - correction))
 
 
+def _j2_motion(elements: KeplerElements, dt, mu: float) -> KeplerElements:
+    """J2 mean elements dt later: secular rates and the long-period terms, about the pole of date half-way."""
+    moved = j2.propagate_mean_elements(elements, dt, mu=mu, exact_pole=True)
+    return j2.add_long_period_change(elements, moved, exact_pole=True)
+
+
 def _step(elements: KeplerElements, dt, rates, mu: float) -> KeplerElements:
-    end = j2.add_long_period_change(elements, j2.propagate_mean_elements(elements, dt, mu=mu, exact_pole=True),
-                                    exact_pole=True)
-    de_dt, dj_dt, dM_dt = rates
-    e_vec, j_vec = milankovitch_vectors(end)
+    """Strang splitting: J2 for dt/2, the Sun's and Moon's change (``rates`` x dt) there, J2 for dt/2.
+
+    Adding the change, computed half-way, to the J2-propagated end state instead leaves it
+    unturned by the J2 precession of the second half-step (~0.1 deg per GTO revolution), a
+    first-order splitting error that drifts the same way every step: it moved Omega of
+    MARECS-A and of the 6-deg GTO by 0.004 deg in 60 days (tests/propagator/test_luni_solar.py).
+    """
     step = np.asarray(dt, dtype=float)
-    moved = with_milankovitch_vectors(end, e_vec + de_dt * step[..., None], j_vec + dj_dt * step[..., None])
-    return moved.with_(mean_anomaly=end.mean_anomaly + dM_dt * step)
+    mid = _j2_motion(elements, 0.5 * step, mu)
+    de_dt, dj_dt, dM_dt = rates
+    e_vec, j_vec = milankovitch_vectors(mid)
+    kicked = with_milankovitch_vectors(mid, e_vec + de_dt * step[..., None], j_vec + dj_dt * step[..., None])
+    return _j2_motion(kicked.with_(mean_anomaly=mid.mean_anomaly + dM_dt * step), 0.5 * step, mu)
 
 
 def advance_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH) -> KeplerElements:
@@ -214,7 +226,7 @@ def advance_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH)
         For osculating elements, non-finite dt, or an epoch outside 1950-2050
         (``models.moon.moon_position``).
     """
-    mid = j2.propagate_mean_elements(elements, 0.5 * np.asarray(dt, dtype=float), mu=mu, exact_pole=True)
+    mid = _j2_motion(elements, 0.5 * np.asarray(dt, dtype=float), mu)
     return _step(elements, dt, luni_solar_rates(mid, mu=mu), mu)
 
 

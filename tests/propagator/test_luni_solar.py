@@ -145,26 +145,23 @@ def _compare(osc0, days):
     return osc, ref
 
 
-# The node of the 6-deg GTO: 0.0099 deg measured, NOT within the 0.005 deg.  Half of it is
-# the unmodelled long-period J2 term (the same comparison with J2 only, no Sun or Moon: 0.0052 deg
-# after 60 days; at i = 6 deg a normal-direction error counts 1/sin i = 9.6 times in Omega); the
-# rest is not the Moon series (DE421 positions in the propagator give the same 0.0107 deg).
-GTO_NODE_TOL_DEG = 0.012
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize(("orbit", "node_tol_deg"), [(MARECS_OSC, ANGLE_TOL_DEG), (GTO_OSC, GTO_NODE_TOL_DEG)],
-                         ids=["marecs-a", "gto"])
-def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit, node_tol_deg):
-    # Measured: MARECS-A perigee 0.19 km, i 0.0008 deg, Omega 0.0029 deg (the integrated perigee
-    # moves between 189.7 and 212.9 km); GTO 0.25 km, 0.0007 deg, 0.0099 deg (238.2 to 259.0 km).
+@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
+def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit):
+    # Measured: MARECS-A perigee 0.21 km, i 0.0003 deg, Omega 0.0012 deg (the integrated perigee
+    # moves between 189.7 and 212.9 km); GTO 0.25 km, 0.0002 deg, 0.0024 deg (238.2 to 259.0 km).
+    # What is left is mostly the Sun's and Moon's short-period part at the pass (not modelled;
+    # the same comparison without J2 on either side: Omega 0.0013 and 0.0024 deg).  Before the
+    # long-period J2 terms, the exact pole of date and the Strang splitting of luni_solar._step
+    # the GTO's Omega was 0.0099 deg off (J2 alone: 0.0048 deg, of which the year-binned pole
+    # 8 arcsec off in mid-2024 and the long-period terms; the splitting error 0.004 deg in both).
     osc, ref = _compare(orbit, 60.0)
     h_ref = perigee_radius(ref) - R_EARTH
     assert np.ptp(h_ref) > 10e3  # the luni-solar drift is real
     assert np.max(np.abs(perigee_radius(osc) - perigee_radius(ref))) < PERIGEE_TOL
     assert np.max(np.abs(np.degrees(osc.i - ref.i))) < ANGLE_TOL_DEG
     d_raan = np.degrees(np.angle(np.exp(1j * (osc.raan - ref.raan))))
-    assert np.max(np.abs(d_raan)) < node_tol_deg
+    assert np.max(np.abs(d_raan)) < ANGLE_TOL_DEG
     # pass epochs: the along-track lag of the propagator's osculating M behind the integrated one,
     # measured 1.0 s (MARECS-A) and 1.9 s (GTO) after 60 days; 9-11 s without the Sun's and Moon's
     # short-period part of the initial a (luni_solar.osculating_to_mean), 60 s without their dM/dt
