@@ -21,9 +21,12 @@ over one revolution of the mean anomaly, except for the mean semi-major axis, wh
 by the energy integral (below).  Hence, to first order in J2, mean elements are the
 one-revolution averages of the osculating elements (tested against an integrated orbit), and
 they move with the secular rates of ``secular_rates``.  The long-period J2 terms (period: half
-a revolution of omega, ~225 days for MARECS-A) are not modelled; for the MARECS-A GTO they
-change the mean perigee height by up to ~80 m (i = 10.6 deg) and ~620 m (i = 30 deg) (measured
-on a 512- and 713-revolution J2 integration, revolution averages), and Omega by up to ~4e-5 rad.
+a revolution of omega, ~225 days for MARECS-A) are in ``add_long_period_change``, which the
+Sun-and-Moon steps apply (``luni_solar``); ``propagate_mean_elements`` alone leaves them out.
+For the MARECS-A GTO they change the mean perigee height by up to ~80 m (i = 10.6 deg) and
+~620 m (i = 30 deg) (measured on a 512- and 713-revolution J2 integration, revolution
+averages), and Omega by up to ~4e-5 rad; over 60 days of J2 alone they take the osculating Omega
+at the passes from 0.0043 deg to 0.0005 deg of a Cowell integration, r_p from 36 m to 0.2 m.
 
 Mean a from the energy integral: v^2/2 - mu/r - R is constant under J2 (R = -mu J2 R_E^2 / r^3
 P2(sin phi) the disturbing function) and -mu/(2 a_osc) = v^2/2 - mu/r, so the mean a defined by
@@ -48,10 +51,12 @@ integration (tests/propagator/test_j2.py):
 
 Validity, measured against Cowell integrations (J2 about the pole of date) from osculating
 states, MARECS-A and a 250 x 35 786 km, 6 deg GTO: pass epochs within 0.05 s after 100
-revolutions, osculating perigee radius at every pass within 19 m (MARECS-A) and 7.7 m (GTO) from
-a perigee state; from an apogee state the perigee radius is 35 m off (the second-order
-short-period e at perigee, J2 (R/r_p)^2 ~ 1e-3 of the 1.1e-3 first-order delta e, which this
-first-order map lacks).  Omega and omega rates: 3e-4 and 1e-4 relative over 10 revolutions (the
+revolutions, osculating perigee radius at every pass within 19.5 m (MARECS-A) and 7.9 m (GTO)
+from a state at perigee, apogee or M = 100 deg.  Converted where it is, an apogee state gave
+35 m (the second-order short-period e at perigee, J2 (R/r_p)^2 ~ 1e-3 of the 1.1e-3
+first-order delta e, which this first-order map lacks); ``osculating_to_mean`` therefore
+carries a state to its perigee first and converts there, where the map's error is the same
+at every pass and is absorbed.  Omega and omega rates: 3e-4 and 1e-4 relative over 10 revolutions (the
 drift of the unmodelled long-period terms).  Regular for e -> 0 and i -> 0; tested for e in
 [0, 0.75] and i in [0, 60 deg], including i = 6 deg.  Retrograde orbits near i = pi are outside
 the tested range.
@@ -67,10 +72,13 @@ import numpy as np
 from .._validation import as_finite
 from ..constants import J2_EARTH, MU_EARTH, R_EARTH
 from ..models.earth import days_since_j2000, precession_entries, rotate
-from .orbit import KeplerElements, eccentric_to_true, mean_motion, seconds_to_timedelta, solve_kepler
+from .orbit import (KeplerElements, eccentric_to_true, elements_from_state, mean_motion, seconds_to_timedelta,
+                    solve_kepler, state_vectors)
 
 _INVERSE_TOL = 1e-13  # relative/angle change below which the osc -> mean iteration stops
 _ENERGY_REFINEMENTS = 2  # a_osc from the energy integral: the second pass changes it by < 1 m at a GTO perigee
+_CARRY_STEPS = 200  # RK4 steps from the start to the perigee (E from E0 to 0): 4 cm from apogee (measured)
+_PERIGEE_TOL = 1e-3  # rad of E: a state this close to perigee is converted where it is
 _INVERSE_MAX_ITER = 30  # contraction ~1e-2 per step for a GTO (measured): 7 steps reach 1e-14
 
 
@@ -453,8 +461,64 @@ def _classical(a, k, h, q1, q2, lam):
     return a, np.hypot(k, h), 2.0 * np.arcsin(np.minimum(np.hypot(q1, q2), 1.0)), raan, varpi - raan, lam - varpi
 
 
-def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_earth: float = R_EARTH) -> KeplerElements:
-    """First-order J2 mean elements from osculating ones (inverse of ``mean_to_osculating``).
+def _carry_to_perigee(elements: KeplerElements, mu: float, j2: float, r_earth: float):
+    """The osculating state carried to its nearest perigee (E = 0) by a Cowell integration, and the time.
+
+    Point mass + J2 about the pole of ``_pole_of_date``, all members at once: classical RK4 in
+    the Sundman variable s (dt = r / (n a) ds, s = E on the two-body ellipse), _CARRY_STEPS
+    equal steps from E0 in (-pi, pi] to 0 (half a revolution at most).  Returns (osculating
+    elements, EME2000, at epoch + dt; dt in s, rounded to the ns of the epoch).  Against
+    scipy's DOP853 at rtol 1e-12 the end state of an apogee start agrees to 4 cm (MARECS-A and GTO, measured).
+    """
+    r, v = state_vectors(elements, mu)
+    a = elements.a[..., None]
+    n = mean_motion(a, mu)
+    E0 = solve_kepler(elements.mean_anomaly, elements.e)
+    h = (-np.angle(np.exp(1j * E0)) / _CARRY_STEPS)[..., None]
+    pole = np.stack(_pole_of_date(elements.epoch)[2], axis=-1)
+    k = 1.5 * j2 * mu * r_earth**2
+
+    def rhs(r, v):
+        rn = np.linalg.norm(r, axis=-1, keepdims=True)
+        sl = np.sum(r * pole, axis=-1, keepdims=True) / rn
+        acc = -mu * r / rn**3 + k / rn**4 * ((5.0 * sl * sl - 1.0) * r / rn - 2.0 * sl * pole)
+        w = rn / (n * a)
+        return w * v, w * acc, w
+
+    def energy(r, v):  # v^2/2 - mu/r - R, constant under J2 about a fixed pole
+        rn = np.linalg.norm(r, axis=-1, keepdims=True)
+        sl = np.sum(r * pole, axis=-1, keepdims=True) / rn
+        return 0.5 * np.sum(v * v, axis=-1, keepdims=True) - mu / rn - mu * _disturbing_function_ratio(rn, sl, j2, r_earth)
+
+    energy0 = energy(r, v)
+    t = np.zeros_like(a)
+    for _ in range(_CARRY_STEPS):
+        k1 = rhs(r, v)
+        k2 = rhs(r + 0.5 * h * k1[0], v + 0.5 * h * k1[1])
+        k3 = rhs(r + 0.5 * h * k2[0], v + 0.5 * h * k2[1])
+        k4 = rhs(r + h * k3[0], v + h * k3[1])
+        r, v, t = (x + h / 6.0 * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+                   for x, d1, d2, d3, d4 in zip((r, v, t), k1, k2, k3, k4))
+    # RK4's energy error (0.3 mm/s at a GTO perigee) would move a by ~9 m, i.e. 18 ms per revolution:
+    # restore the energy integral by the speed
+    v = v * np.sqrt(1.0 + (energy0 - energy(r, v)) / (0.5 * np.sum(v * v, axis=-1, keepdims=True)))
+    step = seconds_to_timedelta(t[..., 0])
+    return elements_from_state(r, v, elements.epoch + step, mu), step / np.timedelta64(1, "s")
+
+
+def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_earth: float = R_EARTH,
+                       at_perigee: bool = True, mu: float = MU_EARTH) -> KeplerElements:
+    """First-order J2 mean elements (at ``elements.epoch``, EME2000) from osculating ones.
+
+    at_perigee (default): a state away from perigee is first carried to its nearest perigee by
+    a one-off Cowell integration (point mass + J2 about the pole of date, ``_carry_to_perigee``,
+    ~20 ms), converted there, and the mean elements are propagated back to ``elements.epoch``
+    with the secular rates.  The conversion then uses the short-period terms where the mean ->
+    osculating map is used again, at every perigee, so the first-order map's missing second-order
+    e at perigee (35 m in r_p from an apogee start) cancels: from any start anomaly the
+    osculating perigee radius follows an integration within the perigee start's 19 m (MARECS-A)
+    and 7.7 m (GTO) over 100 revolutions (tests/propagator/test_j2.py).  at_perigee=False: the
+    plain inverse of ``mean_to_osculating`` at ``elements.epoch``.
 
     Notes
     -----
@@ -471,6 +535,16 @@ def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_eart
         If ``elements.element_type`` is not "osculating".
     """
     _require(elements, "osculating", "osculating_to_mean", "these elements are already mean")
+    if at_perigee:
+        E0 = solve_kepler(elements.mean_anomaly, elements.e)
+        away = np.abs(np.angle(np.exp(1j * E0))) > _PERIGEE_TOL
+        if np.any(away):
+            carried, dt = _carry_to_perigee(elements, mu, j2, r_earth)
+            mean = propagate_mean_elements(osculating_to_mean(carried, j2=j2, r_earth=r_earth, at_perigee=False),
+                                           -dt, mu=mu)
+            here = osculating_to_mean(elements, j2=j2, r_earth=r_earth, at_perigee=False)
+            fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+            return here.with_(**{f: np.where(away, getattr(mean, f), getattr(here, f)) for f in fields})
     P = _pole_of_date(elements.epoch)
     fields = (elements.a, elements.e, *_to_equator_of_date(elements.i, elements.raan, elements.argp, P),
               elements.mean_anomaly)

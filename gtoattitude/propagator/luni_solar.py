@@ -28,22 +28,28 @@ without it the MARECS-A pass epochs drift by 60 s in 60 days.  An osculating ini
 converted with ``osculating_to_mean``, which also removes the Sun's and Moon's short-period part
 of a (~30 m at a GTO perigee; without it the pass epochs drift by ~10 s in 60 days).
 
-Between two perigees the change is applied by the midpoint rule: the rates are evaluated on the
-J2-propagated mean elements half-way through, with the Sun (``models/sun.py``) and the Moon
-(``models/moon.py``) at that epoch, and added to the J2-propagated end state.  Over one
-revolution of a GTO (10.5 h, the Moon moves 5.7 deg) the rule's error is < 1e-3 of the
-change.
+Between two perigees the step is a Strang splitting (``_step``): J2 for half the step (secular
+rates and Brouwer's long-period terms, ``j2.add_long_period_change``, about the pole of date
+half-way, ``exact_pole``), the Sun's and Moon's change there (rates on those mean elements, with
+the Sun, ``models/sun.py``, and the Moon, ``models/moon.py``, at that epoch, times the step),
+then J2 for the other half.  Over one revolution of a GTO (10.5 h, the Moon moves 5.7 deg) the
+midpoint rule's error is < 1e-3 of the change (averaging with the Moon moving along the
+revolution instead changes the 60-day Omega by < 0.0005 deg, measured).
 
 Size for MARECS-A (December 1981): the perigee altitude moves between 189.7 and 212.9 km within
 60 days, i by -0.33 deg and Omega by -0.74 deg (beyond J2); neglecting it is a coherent +-30 %
 in perigee density (H ~ 37 km).
 
-Accuracy against a Cowell integration (point mass, J2 about the pole of date, Sun and Moon from
-DE421) over 60 days, at every pass (tests/propagator/test_luni_solar.py): MARECS-A perigee
-altitude within 0.19 km, i within 0.0008 deg, Omega within 0.0029 deg; the 6-deg GTO 0.25 km,
-0.0007 deg and 0.0099 deg (of which 0.0052 deg is the unmodelled long-period J2 term, which
-counts 1/sin i = 9.6 times in Omega at 6 deg); pass epochs within 1.0 s (MARECS-A) and 1.9 s
-(GTO) after 60 days.
+Accuracy against a Cowell integration (point mass, J2 about the moving pole of date, Sun and
+Moon from DE421) over 60 days, at every pass (tests/propagator/test_luni_solar.py): MARECS-A
+perigee altitude within 0.21 km, i within 0.0003 deg, Omega within 0.0012 deg; the 6-deg GTO
+0.25 km, 0.0002 deg and 0.0024 deg (mostly the third-body short-period part at the pass, which
+counts 1/sin i = 9.6 times in Omega at 6 deg: without J2 on either side the same comparison
+gives 0.0013 and 0.0024 deg); pass epochs within 1.0 s (MARECS-A) and 1.9 s (GTO) after 60
+days.  Before the long-period J2 terms, the exact pole and the splitting, the GTO's Omega was
+0.0099 deg off: the year-binned pole (8 arcsec off in mid-2024) and the long-period terms
+0.0048 deg, and adding the mid-step change to the J2-propagated end state (unturned by half a
+step of J2 precession) 0.004 deg, the same way every step.
 Not modelled: the luni-solar short-period terms within a revolution (~0.1-0.2 km in r_p at a
 pass), solar radiation pressure, Earth harmonics beyond J2.
 
@@ -196,8 +202,9 @@ def _j2_motion(elements: KeplerElements, dt, mu: float) -> KeplerElements:
     return j2.add_long_period_change(elements, moved, exact_pole=True)
 
 
-def _step(elements: KeplerElements, dt, rates, mu: float) -> KeplerElements:
-    """Strang splitting: J2 for dt/2, the Sun's and Moon's change (``rates`` x dt) there, J2 for dt/2.
+def _step(mid: KeplerElements, first_half, dt, rates, mu: float) -> KeplerElements:
+    """Strang splitting: ``mid`` (J2 for ``first_half`` ~ dt/2), the Sun's and Moon's change (``rates`` x dt)
+    there, J2 for the rest of dt.
 
     Adding the change, computed half-way, to the J2-propagated end state instead leaves it
     unturned by the J2 precession of the second half-step (~0.1 deg per GTO revolution), a
@@ -205,11 +212,10 @@ def _step(elements: KeplerElements, dt, rates, mu: float) -> KeplerElements:
     MARECS-A and of the 6-deg GTO by 0.004 deg in 60 days (tests/propagator/test_luni_solar.py).
     """
     step = np.asarray(dt, dtype=float)
-    mid = _j2_motion(elements, 0.5 * step, mu)
     de_dt, dj_dt, dM_dt = rates
     e_vec, j_vec = milankovitch_vectors(mid)
     kicked = with_milankovitch_vectors(mid, e_vec + de_dt * step[..., None], j_vec + dj_dt * step[..., None])
-    return _j2_motion(kicked.with_(mean_anomaly=mid.mean_anomaly + dM_dt * step), 0.5 * step, mu)
+    return _j2_motion(kicked.with_(mean_anomaly=mid.mean_anomaly + dM_dt * step), step - first_half, mu)
 
 
 def advance_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH) -> KeplerElements:
@@ -226,15 +232,17 @@ def advance_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH)
         For osculating elements, non-finite dt, or an epoch outside 1950-2050
         (``models.moon.moon_position``).
     """
-    mid = _j2_motion(elements, 0.5 * np.asarray(dt, dtype=float), mu)
-    return _step(elements, dt, luni_solar_rates(mid, mu=mu), mu)
+    half = 0.5 * np.asarray(dt, dtype=float)
+    mid = _j2_motion(elements, half, mu)
+    return _step(mid, half, dt, luni_solar_rates(mid, mu=mu), mu)
 
 
 def next_perigee(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[KeplerElements, np.ndarray]:
     """Mean elements at the next mean-perigee passage (M = 0) under J2 + Sun + Moon, and the time to it.
 
     The time is (2 pi - M) / (dM/dt of J2 + that of the Sun and Moon), the rates taken half-way
-    (the midpoint found with the J2 rate alone, 0.1 s from the true one).
+    (the midpoint found with the J2 rate alone, 0.1 s from the true one; the splitting of
+    ``_step`` takes its J2 half-steps on either side of that point).
 
     Returns
     -------
@@ -242,7 +250,8 @@ def next_perigee(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[Kep
     """
     remaining = 2.0 * np.pi - elements.mean_anomaly
     m_rate = j2.mean_anomaly_rate(elements, mu=mu, exact_pole=True)
-    mid = j2.propagate_mean_elements(elements, 0.5 * remaining / m_rate, mu=mu, exact_pole=True)
+    half = 0.5 * remaining / m_rate
+    mid = _j2_motion(elements, half, mu)
     rates = luni_solar_rates(mid, mu=mu)
     dt = remaining / (m_rate + rates[2])
-    return _step(elements, dt, rates, mu).with_(mean_anomaly=np.zeros(elements.shape)), dt
+    return _step(mid, half, dt, rates, mu).with_(mean_anomaly=np.zeros(elements.shape)), dt

@@ -157,7 +157,7 @@ def test_mean_osc_mean_round_trip(e, i, raan, argp, M, a_km):
     if a * (1 - e) < 6.6e6:  # keep the perigee above the Earth
         a = 6.6e6 / (1 - e)
     mean = KeplerElements(a=a, e=e, i=i, raan=raan, argp=argp, mean_anomaly=M, epoch=EPOCH, element_type="mean")
-    back = j2.osculating_to_mean(j2.mean_to_osculating(mean))
+    back = j2.osculating_to_mean(j2.mean_to_osculating(mean), at_perigee=False)  # the map's own inverse
     assert back.element_type == "mean"
     # compare in the non-singular set (omega, Omega undefined as e, i -> 0)
     for x, y in zip(j2._nonsingular(back.a / a, back.e, back.i, back.raan, back.argp, back.mean_anomaly),
@@ -262,7 +262,7 @@ def test_near_equatorial_and_circular_are_regular():
     osc = j2.mean_to_osculating(mean)
     assert np.all(np.isfinite(osc.a)) and np.all(np.isfinite(osc.argp))
     assert osc.i[0] == pytest.approx(0.0, abs=1e-15)  # an equatorial orbit stays equatorial
-    back = j2.osculating_to_mean(osc)
+    back = j2.osculating_to_mean(osc, at_perigee=False)
     r_m, v_m = state_vectors(j2.mean_to_osculating(back))
     r_o, v_o = state_vectors(osc)
     assert_allclose(r_m, r_o, rtol=0, atol=1e-4)
@@ -331,7 +331,7 @@ _rdot.direction = 1.0  # r.v crosses zero upwards at each perigee (minimum of r)
 def _integrated_passes(osc0, n_rev):
     """Independent: Cowell (J2 about the pole of date) from osc0; perigee (r-min) times and a dense solution."""
     r0, v0 = state_vectors(osc0)
-    t_end = (n_rev + 0.5) * 2 * np.pi / np.sqrt(MU_EARTH / osc0.a**3)
+    t_end = (n_rev + 1.5) * 2 * np.pi / np.sqrt(MU_EARTH / osc0.a**3)  # the last pass may lie a revolution on
     sol = solve_ivp(_j2_rhs(J2_EARTH, precession_matrix(osc0.epoch)[2]), (0.0, t_end), np.r_[r0, v0], rtol=1e-12,
                     atol=1e-6, method="DOP853", events=_rdot, dense_output=True)
     assert sol.success
@@ -386,14 +386,33 @@ def test_pass_epochs_and_perigee_radius_over_100_revolutions(orbit):
 
 
 @pytest.mark.slow
-def test_perigee_radius_from_an_apogee_state():
-    # The same from an osculating state at apogee: the mean elements now come from the other
-    # end of the orbit, so the perigee radius shows the second-order short-period e that the
-    # first-order map lacks at perigee (J2 (R/r_p)^2 ~ 1e-3 of its 1.1e-3 first-order delta e,
-    # i.e. 34.6 m in r_p, measured) -- the issue's 30 m is NOT met from apogee; bound 40 m.
-    dt, d_rp = _pass_errors(MARECS_OSC.with_(mean_anomaly=np.pi), 30)  # the offset does not grow
+@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
+@pytest.mark.parametrize("start_deg", [180.0, 100.0], ids=["apogee", "intermediate"])
+def test_perigee_radius_from_a_state_away_from_perigee(orbit, start_deg):
+    # The same from an osculating state at apogee and at M = 100 deg.  Converted where it is,
+    # the mean elements come from the other end of the orbit, and the perigee radius shows the
+    # second-order short-period e that the first-order map lacks at perigee (34.6 m, measured,
+    # both orbits from apogee).  osculating_to_mean carries the state to its perigee first
+    # (at_perigee=True): measured max 19.5 m (MARECS-A) and 7.9 m (GTO), pass epochs 0.046 s
+    # and 0.041 s after 100 revolutions, as from a perigee state.
+    dt, d_rp = _pass_errors(orbit.with_(mean_anomaly=start_deg * DEG), 100)
     assert np.max(np.abs(dt)) < PASS_EPOCH_TOL
-    assert np.max(np.abs(d_rp)) < 40.0
+    assert np.max(np.abs(d_rp)) < PERIGEE_RADIUS_TOL
+
+
+def test_carry_to_perigee_against_scipy():
+    # Independent: scipy's DOP853 (rtol 1e-13) over the same time with J2 about the same pole; the
+    # energy integral v^2/2 - mu/r - R holds exactly after the carry (its speed correction).
+    el = MARECS_OSC.with_(mean_anomaly=np.r_[np.pi, 2.0])
+    carried, dt = j2._carry_to_perigee(el, MU_EARTH, J2_EARTH, R_EARTH)
+    pole = np.array(j2._pole_of_date(EPOCH))[2]
+    r_c, v_c = state_vectors(carried)
+    for k in range(2):
+        r0, v0 = state_vectors(el[k])
+        sol = solve_ivp(_j2_rhs(J2_EARTH, pole), (0.0, dt[k]), np.r_[r0, v0], rtol=1e-13, atol=1e-7, method="DOP853")
+        assert np.linalg.norm(sol.y[:3, -1] - r_c[k]) < 0.1  # m; measured 0.037 m from apogee
+        assert np.linalg.norm(sol.y[3:, -1] - v_c[k]) < 1e-3  # m/s; measured 1.5e-4 m/s
+    assert_allclose(solve_kepler(carried.mean_anomaly, carried.e), 0.0, atol=1e-3)  # at the perigee (E = 0)
 
 
 def test_equator_of_date_rotation_is_exact_and_invertible():
