@@ -21,12 +21,12 @@ over one revolution of the mean anomaly, except for the mean semi-major axis, wh
 by the energy integral (below).  Hence, to first order in J2, mean elements are the
 one-revolution averages of the osculating elements (tested against an integrated orbit), and
 they move with the secular rates of ``secular_rates``.  The long-period J2 terms (period: half
-a revolution of omega, ~225 days for MARECS-A) are in ``add_long_period_change``, which the
+a revolution of omega, ~225 days for MARECS-A) are in ``propagate_with_long_period``, which the
 Sun-and-Moon steps apply (``luni_solar``); ``propagate_mean_elements`` alone leaves them out.
 For the MARECS-A GTO they change the mean perigee height by up to ~80 m (i = 10.6 deg) and
 ~620 m (i = 30 deg) (measured on a 512- and 713-revolution J2 integration, revolution
 averages), and Omega by up to ~4e-5 rad; over 60 days of J2 alone they take the osculating Omega
-at the passes from 0.0043 deg to 0.0005 deg of a Cowell integration, r_p from 36 m to 0.2 m.
+at the passes from 0.0043 deg to 0.0002 deg of a Cowell integration, r_p from 36 m to 0.2 m.
 
 Mean a from the energy integral: v^2/2 - mu/r - R is constant under J2 (R = -mu J2 R_E^2 / r^3
 P2(sin phi) the disturbing function) and -mu/(2 a_osc) = v^2/2 - mu/r, so the mean a defined by
@@ -373,27 +373,40 @@ def _long_period_terms(a, e, i, argp, j2: float, r_earth: float):
     return de + avg_de, e_dM + avg_e_dM, di + avg_di, d_raan + avg_draan, d_lambda + avg_dlambda
 
 
-def add_long_period_change(start: KeplerElements, end: KeplerElements, *, j2: float = J2_EARTH,
-                           r_earth: float = R_EARTH, exact_pole: bool = False) -> KeplerElements:
-    """``end`` plus the change of the long-period J2 terms from ``start`` to ``end`` (mean elements).
-
-    ``propagate_mean_elements`` moves the mean elements with the secular rates only; Kozai's
-    (revolution-average) mean elements also carry Brouwer's long-period terms, which depend on
-    omega (``_long_period_terms``, period pi / (domega/dt), ~225 days for MARECS-A).  With
-    ``end = propagate_mean_elements(start, dt)`` this returns the mean elements dt later with
-    them: end + L(end) - L(start), the terms taken in the equator of date and the change applied
-    in Lyddane's regular form.  For the 6-deg GTO they move Omega by 0.005 deg in 60 days.
-    """
-    _require(start, "mean", "add_long_period_change", "convert with j2.osculating_to_mean(elements) first")
-    P = _pole_of_date(start.epoch + 0.5 * (end.epoch - start.epoch), exact=True) if exact_pole else _pole_of_date(start.epoch)
-    i0, _, argp0 = _to_equator_of_date(start.i, start.raan, start.argp, P)
-    i1, raan1, argp1 = _to_equator_of_date(end.i, end.raan, end.argp, P)
-    changes = [x1 - x0 for x1, x0 in zip(_long_period_terms(end.a, end.e, i1, argp1, j2, r_earth),
-                                         _long_period_terms(start.a, start.e, i0, argp0, j2, r_earth))]
-    e, i, raan, argp, M = _lyddane(end.e, i1, raan1, argp1, end.mean_anomaly, *changes)
+def _shift_long_period(elements: KeplerElements, sign: float, P, j2: float, r_earth: float) -> KeplerElements:
+    """Mean elements plus ``sign`` x the long-period terms (``_long_period_terms``), in the frame x' = P x."""
+    i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
+    changes = [sign * x for x in _long_period_terms(elements.a, elements.e, i, argp, j2, r_earth)]
+    e, i, raan, argp, M = _lyddane(elements.e, i, raan, argp, elements.mean_anomaly, *changes)
     i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
-    M = end.mean_anomaly + np.angle(np.exp(1j * (M - end.mean_anomaly)))  # keep the revolution count
-    return end.with_(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M)
+    M = elements.mean_anomaly + np.angle(np.exp(1j * (M - elements.mean_anomaly)))  # keep the revolution count
+    return elements.with_(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M)
+
+
+def propagate_with_long_period(elements: KeplerElements, dt, *, mu: float = MU_EARTH, exact_pole: bool = False,
+                               j2: float = J2_EARTH, r_earth: float = R_EARTH) -> KeplerElements:
+    """Mean elements dt seconds later with the secular rates and Brouwer's long-period J2 terms.
+
+    Kozai's (revolution-average) mean elements carry Brouwer's long-period terms, which depend on
+    omega (``_long_period_terms``, period pi / (domega/dt), ~225 days for MARECS-A):
+    Kozai = Brouwer + L(Brouwer).  So: Brouwer = elements - L(elements) (to first order), moved
+    with the secular rates (``propagate_mean_elements``, whose J2^2 rates are Brouwer's, for his
+    mean elements), plus L at the end; the changes applied in Lyddane's regular form.
+    Against a Cowell integration over 60 days of J2 alone (osculating elements at every mean
+    perigee, tests/propagator/test_j2.py): Omega within 0.0002 deg for MARECS-A, the 6-deg GTO
+    and both at i = 30 deg (secular rates alone: 0.0043, 0.0043, 0.0020, 0.0018 deg; the
+    long-period terms added to secular rates taken on the Kozai e and i: 0.0005, 0.0003,
+    0.0022, 0.0022 deg), i within 1e-5 deg, r_p within 2 m (36, 13, 141, 171 m).
+
+    Parameters and ``exact_pole`` as ``propagate_mean_elements``; elements "mean", EME2000, UTC.
+    """
+    _require(elements, "mean", "propagate_with_long_period", "convert with j2.osculating_to_mean(elements) first")
+    dt = as_finite("dt", dt)
+    P = _pole_of_date(elements.epoch + seconds_to_timedelta(0.5 * dt), exact=True) if exact_pole \
+        else _pole_of_date(elements.epoch)
+    brouwer = propagate_mean_elements(_shift_long_period(elements, -1.0, P, j2, r_earth), dt, mu=mu,
+                                      exact_pole=exact_pole)
+    return _shift_long_period(brouwer, 1.0, P, j2, r_earth)
 
 
 def _disturbing_function_ratio(r, sin_lat, j2: float, r_earth: float):

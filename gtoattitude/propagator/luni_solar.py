@@ -29,7 +29,7 @@ converted with ``osculating_to_mean``, which also removes the Sun's and Moon's s
 of a (~30 m at a GTO perigee; without it the pass epochs drift by ~10 s in 60 days).
 
 Between two perigees the step is a Strang splitting (``_step``): J2 for half the step (secular
-rates and Brouwer's long-period terms, ``j2.add_long_period_change``, about the pole of date
+rates and Brouwer's long-period terms, ``j2.propagate_with_long_period``, about the pole of date
 half-way, ``exact_pole``), the Sun's and Moon's change there (rates on those mean elements, with
 the Sun, ``models/sun.py``, and the Moon, ``models/moon.py``, at that epoch, times the step),
 then J2 for the other half.  Over one revolution of a GTO (10.5 h, the Moon moves 5.7 deg) the
@@ -42,7 +42,7 @@ in perigee density (H ~ 37 km).
 
 Accuracy against a Cowell integration (point mass, J2 about the moving pole of date, Sun and
 Moon from DE421) over 60 days, at every pass (tests/propagator/test_luni_solar.py): MARECS-A
-perigee altitude within 0.21 km, i within 0.0003 deg, Omega within 0.0012 deg; the 6-deg GTO
+perigee altitude within 0.21 km, i within 0.0003 deg, Omega within 0.0013 deg; the 6-deg GTO
 0.25 km, 0.0002 deg and 0.0024 deg (mostly the third-body short-period part at the pass, which
 counts 1/sin i = 9.6 times in Omega at 6 deg: without J2 on either side the same comparison
 gives 0.0013 and 0.0024 deg); pass epochs within 1.0 s (MARECS-A) and 1.9 s (GTO) after 60
@@ -198,8 +198,7 @@ def osculating_to_mean(elements: KeplerElements, *, mu: float = MU_EARTH) -> Kep
 
 def _j2_motion(elements: KeplerElements, dt, mu: float) -> KeplerElements:
     """J2 mean elements dt later: secular rates and the long-period terms, about the pole of date half-way."""
-    moved = j2.propagate_mean_elements(elements, dt, mu=mu, exact_pole=True)
-    return j2.add_long_period_change(elements, moved, exact_pole=True)
+    return j2.propagate_with_long_period(elements, dt, mu=mu, exact_pole=True)
 
 
 def _step(mid: KeplerElements, first_half, dt, rates, mu: float) -> KeplerElements:

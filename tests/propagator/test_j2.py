@@ -444,13 +444,14 @@ def test_mean_disturbing_function_is_the_average_over_M():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
+@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC, MARECS_OSC.with_(i=30 * DEG)], ids=["marecs-a", "gto", "i30"])
 def test_long_period_terms_follow_a_cowell_integration_for_60_days(orbit):
     # Independent: a Cowell integration (J2 about the same pole as the propagator's, so that only
     # the long-period terms are tested) from the osculating perigee state, osculating elements at
-    # every mean perigee for 60 days.  Secular rates alone (measured): Omega 0.0043 deg / 0.0043 deg
-    # (MARECS-A / GTO), i 0.0007 / 0.0005 deg, r_p 36 / 13 m; with add_long_period_change
-    # 0.00046 / 0.00027 deg, 4e-6 / 3e-6 deg and 0.2 / 0.1 m.
+    # every mean perigee for 60 days.  Secular rates alone (measured, MARECS-A / GTO / i = 30 deg):
+    # Omega 0.0043 / 0.0043 / 0.0020 deg, i 0.0007 / 0.0005 / 0.0009 deg, r_p 36 / 13 / 141 m;
+    # with propagate_with_long_period 0.00015 / 0.00017 / 0.00009 deg, < 1e-5 deg, 0.2 / 0.1 / 1.6 m.
+    # (Secular rates on the Kozai e and i instead of Brouwer's left 0.0022 deg in Omega at 30 deg.)
     pole = np.array(j2._pole_of_date(orbit.epoch))[2]
     mean0 = j2.osculating_to_mean(orbit)
     m_rate = j2.mean_anomaly_rate(mean0)
@@ -460,14 +461,13 @@ def test_long_period_terms_follow_a_cowell_integration_for_60_days(orbit):
                     method="DOP853")
     assert sol.success
     ref = elements_from_state(sol.y[:3].T, sol.y[3:].T, orbit.epoch)
-    secular = j2.propagate_mean_elements(mean0, t_k)
-    for mean, raan_tol, i_tol, rp_tol in ((secular, 3e-3, 2e-4, 5.0), (j2.add_long_period_change(mean0, secular),
-                                                                       1e-3, 2e-5, 1.0)):
+
+    def errors(mean):
         osc = j2.mean_to_osculating(mean)
-        d_raan = np.max(np.abs(angle_diff(osc.raan, ref.raan)))
-        d_i = np.max(np.abs(osc.i - ref.i))
-        d_rp = np.max(np.abs(perigee_radius(osc) - perigee_radius(ref)))
-        if mean is secular:  # without the long-period terms the test fails: it can tell them apart
-            assert d_raan > raan_tol * DEG and d_i > i_tol * DEG and d_rp > rp_tol
-        else:
-            assert d_raan < raan_tol * DEG and d_i < i_tol * DEG and d_rp < rp_tol
+        return (np.max(np.abs(angle_diff(osc.raan, ref.raan))) / DEG, np.max(np.abs(osc.i - ref.i)) / DEG,
+                np.max(np.abs(perigee_radius(osc) - perigee_radius(ref))))
+
+    d_raan, d_i, d_rp = errors(j2.propagate_mean_elements(mean0, t_k))
+    assert d_raan > 1.5e-3 and d_i > 4e-4 and d_rp > 10.0  # the test tells the long-period terms apart
+    d_raan, d_i, d_rp = errors(j2.propagate_with_long_period(mean0, t_k))
+    assert d_raan < 5e-4 and d_i < 2e-5 and d_rp < 3.0

@@ -148,7 +148,7 @@ def _compare(osc0, days):
 @pytest.mark.slow
 @pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
 def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit):
-    # Measured: MARECS-A perigee 0.21 km, i 0.0003 deg, Omega 0.0012 deg (the integrated perigee
+    # Measured: MARECS-A perigee 0.21 km, i 0.0003 deg, Omega 0.0013 deg (the integrated perigee
     # moves between 189.7 and 212.9 km); GTO 0.25 km, 0.0002 deg, 0.0024 deg (238.2 to 259.0 km).
     # What is left is mostly the Sun's and Moon's short-period part at the pass (not modelled;
     # the same comparison without J2 on either side: Omega 0.0013 and 0.0024 deg).  Before the
