@@ -481,7 +481,7 @@ def _carry_to_perigee(elements: KeplerElements, mu: float, j2: float, r_earth: f
     the Sundman variable s (dt = r / (n a) ds, s = E on the two-body ellipse), _CARRY_STEPS
     equal steps from E0 in (-pi, pi] to 0 (half a revolution at most).  Returns (osculating
     elements, EME2000, at epoch + dt; dt in s, rounded to the ns of the epoch).  Against
-    scipy's DOP853 at rtol 1e-12 the end state of an apogee start agrees to 4 cm (MARECS-A and GTO, measured).
+    scipy's DOP853 at rtol 1e-13 the end state of an apogee start agrees to 4 cm (MARECS-A and GTO, measured).
     """
     r, v = state_vectors(elements, mu)
     a = elements.a[..., None]
@@ -525,12 +525,12 @@ def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_eart
 
     at_perigee (default): a state away from perigee is first carried to its nearest perigee by
     a one-off Cowell integration (point mass + J2 about the pole of date, ``_carry_to_perigee``,
-    ~20 ms), converted there, and the mean elements are propagated back to ``elements.epoch``
+    200 vectorised RK4 steps), converted there, and the mean elements are propagated back to ``elements.epoch``
     with the secular rates.  The conversion then uses the short-period terms where the mean ->
     osculating map is used again, at every perigee, so the first-order map's missing second-order
     e at perigee (35 m in r_p from an apogee start) cancels: from any start anomaly the
-    osculating perigee radius follows an integration within the perigee start's 19 m (MARECS-A)
-    and 7.7 m (GTO) over 100 revolutions (tests/propagator/test_j2.py).  at_perigee=False: the
+    osculating perigee radius follows an integration within 19.5 m (MARECS-A) and 7.9 m (GTO)
+    over 100 revolutions, as from a perigee state (tests/propagator/test_j2.py).  at_perigee=False: the
     plain inverse of ``mean_to_osculating`` at ``elements.epoch``.
 
     Notes

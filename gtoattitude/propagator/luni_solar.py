@@ -206,7 +206,7 @@ def _step(mid: KeplerElements, first_half, dt, rates, mu: float) -> KeplerElemen
     there, J2 for the rest of dt.
 
     Adding the change, computed half-way, to the J2-propagated end state instead leaves it
-    unturned by the J2 precession of the second half-step (~0.1 deg per GTO revolution), a
+    unturned by the J2 precession of the second half-step (~0.1 deg for a GTO), a
     first-order splitting error that drifts the same way every step: it moved Omega of
     MARECS-A and of the 6-deg GTO by 0.004 deg in 60 days (tests/propagator/test_luni_solar.py).
     """

@@ -471,3 +471,22 @@ def test_long_period_terms_follow_a_cowell_integration_for_60_days(orbit):
     assert d_raan > 1.5e-3 and d_i > 4e-4 and d_rp > 10.0  # the test tells the long-period terms apart
     d_raan, d_i, d_rp = errors(j2.propagate_with_long_period(mean0, t_k))
     assert d_raan < 5e-4 and d_i < 2e-5 and d_rp < 3.0
+
+
+def test_osculating_to_mean_carries_only_the_members_away_from_perigee():
+    # A member at perigee is converted where it is (the plain inverse, same bits); a member away
+    # from it gets the same mean elements in an ensemble as alone, at the input epoch.
+    osc = MARECS_OSC.with_(mean_anomaly=np.r_[0.0, np.pi, 2.0])
+    mean = j2.osculating_to_mean(osc)
+    plain = j2.osculating_to_mean(osc[0], at_perigee=False)
+    for name in ("a", "e", "i", "raan", "argp", "mean_anomaly"):
+        assert getattr(mean, name)[0] == getattr(plain, name)
+        for k in (1, 2):
+            assert getattr(mean, name)[k] == pytest.approx(getattr(j2.osculating_to_mean(osc[k]), name), rel=1e-12)
+    assert np.all(mean.epoch == osc.epoch)
+    # the carried conversion differs from the plain one by the second-order short-period e at
+    # perigee: mean r_p 33.9 m lower (measured; the 34.6 m of the apogee start), mean a by 0.1 m
+    plain_all = j2.osculating_to_mean(osc, at_perigee=False)
+    d_rp = perigee_radius(mean)[1:] - perigee_radius(plain_all)[1:]
+    assert np.all((d_rp < -25.0) & (d_rp > -45.0))
+    assert np.max(np.abs(mean.a - plain_all.a)) < 1.0
