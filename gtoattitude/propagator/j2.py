@@ -169,8 +169,8 @@ def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EART
         False: J2 about the pole of the start's year bin (``_pole_of_date``; one step or many
         give the same bits).  True: about the pole of date half-way through the step (for short
         steps taken one after the other, as ``luni_solar`` does: the orbit then follows the
-        moving pole; the year bin is up to 10 arcsec off, which moves Omega of a 6-deg GTO by
-        0.004 deg in 60 days).
+        moving pole; the year bin is up to 10 arcsec off: 8 arcsec in mid-2024 moved Omega of
+        the 6-deg GTO by 0.009 deg in 60 days, measured against a Cowell integration).
 
     Raises
     ------
