@@ -21,9 +21,12 @@ over one revolution of the mean anomaly, except for the mean semi-major axis, wh
 by the energy integral (below).  Hence, to first order in J2, mean elements are the
 one-revolution averages of the osculating elements (tested against an integrated orbit), and
 they move with the secular rates of ``secular_rates``.  The long-period J2 terms (period: half
-a revolution of omega, ~225 days for MARECS-A) are not modelled; for the MARECS-A GTO they
-change the mean perigee height by up to ~80 m (i = 10.6 deg) and ~620 m (i = 30 deg) (measured
-on a 512- and 713-revolution J2 integration, revolution averages), and Omega by up to ~4e-5 rad.
+a revolution of omega, ~225 days for MARECS-A) are in ``propagate_with_long_period``, which the
+Sun-and-Moon steps apply (``luni_solar``); ``propagate_mean_elements`` alone leaves them out.
+For the MARECS-A GTO they change the mean perigee height by up to ~80 m (i = 10.6 deg) and
+~620 m (i = 30 deg) (measured on a 512- and 713-revolution J2 integration, revolution
+averages), and Omega by up to ~4e-5 rad; over 60 days of J2 alone they take the osculating Omega
+at the passes from 0.0043 deg to 0.0002 deg of a Cowell integration, r_p from 36 m to 0.2 m.
 
 Mean a from the energy integral: v^2/2 - mu/r - R is constant under J2 (R = -mu J2 R_E^2 / r^3
 P2(sin phi) the disturbing function) and -mu/(2 a_osc) = v^2/2 - mu/r, so the mean a defined by
@@ -48,10 +51,12 @@ integration (tests/propagator/test_j2.py):
 
 Validity, measured against Cowell integrations (J2 about the pole of date) from osculating
 states, MARECS-A and a 250 x 35 786 km, 6 deg GTO: pass epochs within 0.05 s after 100
-revolutions, osculating perigee radius at every pass within 19 m (MARECS-A) and 7.7 m (GTO) from
-a perigee state; from an apogee state the perigee radius is 35 m off (the second-order
-short-period e at perigee, J2 (R/r_p)^2 ~ 1e-3 of the 1.1e-3 first-order delta e, which this
-first-order map lacks).  Omega and omega rates: 3e-4 and 1e-4 relative over 10 revolutions (the
+revolutions, osculating perigee radius at every pass within 19.5 m (MARECS-A) and 7.9 m (GTO)
+from a state at perigee, apogee or M = 100 deg.  Converted where it is, an apogee state gave
+35 m (the second-order short-period e at perigee, J2 (R/r_p)^2 ~ 1e-3 of the 1.1e-3
+first-order delta e, which this first-order map lacks); ``osculating_to_mean`` therefore
+carries a state to its perigee first and converts there, where the map's error is the same
+at every pass and is absorbed.  Omega and omega rates: 3e-4 and 1e-4 relative over 10 revolutions (the
 drift of the unmodelled long-period terms).  Regular for e -> 0 and i -> 0; tested for e in
 [0, 0.75] and i in [0, 60 deg], including i = 6 deg.  Retrograde orbits near i = pi are outside
 the tested range.
@@ -67,10 +72,13 @@ import numpy as np
 from .._validation import as_finite
 from ..constants import J2_EARTH, MU_EARTH, R_EARTH
 from ..models.earth import days_since_j2000, precession_entries, rotate
-from .orbit import KeplerElements, eccentric_to_true, mean_motion, seconds_to_timedelta, solve_kepler
+from .orbit import (KeplerElements, eccentric_to_true, elements_from_state, mean_motion, seconds_to_timedelta,
+                    solve_kepler, state_vectors)
 
 _INVERSE_TOL = 1e-13  # relative/angle change below which the osc -> mean iteration stops
 _ENERGY_REFINEMENTS = 2  # a_osc from the energy integral: the second pass changes it by < 1 m at a GTO perigee
+_CARRY_STEPS = 200  # RK4 steps from the start to the perigee (E from E0 to 0): 4 cm from apogee (measured)
+_PERIGEE_TOL = 1e-3  # rad of E: a state this close to perigee is converted where it is
 _INVERSE_MAX_ITER = 30  # contraction ~1e-2 per step for a GTO (measured): 7 steps reach 1e-14
 
 
@@ -137,24 +145,32 @@ def secular_rates(a, e, i, *, mu: float = MU_EARTH, j2: float = J2_EARTH, r_eart
     return np.broadcast_arrays(raan_rate, argp_rate, mean_anomaly_rate)
 
 
-def mean_anomaly_rate(elements: KeplerElements, *, mu: float = MU_EARTH) -> np.ndarray:
+def mean_anomaly_rate(elements: KeplerElements, *, mu: float = MU_EARTH, exact_pole: bool = False) -> np.ndarray:
     """Secular dM/dt of mean elements (``secular_rates``) with i measured from the pole of date, rad/s.
 
     The time from one mean perigee to the next is 2 pi / this.  Using the EME2000 inclination
     instead would mis-time a 1981 MARECS-A revolution by 12 ms (i off by 0.1 deg).
+    ``exact_pole``: the pole at ``elements.epoch`` instead of the year-binned one (``_pole_of_date``).
     """
     _require(elements, "mean", "mean_anomaly_rate", "convert with j2.osculating_to_mean(elements) first")
-    i = _to_equator_of_date(elements.i, elements.raan, elements.argp, _pole_of_date(elements.epoch))[0]
+    i = _to_equator_of_date(elements.i, elements.raan, elements.argp, _pole_of_date(elements.epoch, exact=exact_pole))[0]
     return secular_rates(elements.a, elements.e, i, mu=mu)[2]
 
 
-def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH) -> KeplerElements:
+def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH,
+                            exact_pole: bool = False) -> KeplerElements:
     """Advance mean elements by dt seconds with the secular J2 rates (a, e, i constant).
 
     Parameters
     ----------
     elements : KeplerElements, element_type "mean"
     dt : array_like, s (broadcasts against elements.shape)
+    exact_pole : bool
+        False: J2 about the pole of the start's year bin (``_pole_of_date``; one step or many
+        give the same bits).  True: about the pole of date half-way through the step (for short
+        steps taken one after the other, as ``luni_solar`` does: the orbit then follows the
+        moving pole; the year bin is up to 10 arcsec off: 8 arcsec in mid-2024 moved Omega of
+        the 6-deg GTO by 0.009 deg in 60 days, measured against a Cowell integration).
 
     Raises
     ------
@@ -166,8 +182,8 @@ def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EART
     _require(elements, "mean", "propagate_mean_elements", "convert with j2.osculating_to_mean(elements) first")
     dt = as_finite("dt", dt)
     a, e, dt = np.broadcast_arrays(elements.a, elements.e, dt)
-    # the Earth's pole of date (within 10 arcsec, the year of the start): J2 turns the orbit about it
-    P = _pole_of_date(elements.epoch)
+    # the Earth's pole of date (within 10 arcsec, the year of the start; or exact half-way): J2 turns the orbit about it
+    P = _pole_of_date(elements.epoch + seconds_to_timedelta(0.5 * dt), exact=True) if exact_pole else _pole_of_date(elements.epoch)
     i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
     raan_rate, argp_rate, m_rate = secular_rates(a, e, i, mu=mu)
     i, raan, argp = _to_equator_of_date(i, raan + raan_rate * dt, argp + argp_rate * dt, P, back=True)
@@ -178,8 +194,10 @@ def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EART
     )
 
 
-def _pole_of_date(epoch):
+def _pole_of_date(epoch, *, exact: bool = False):
     """Entries of the IAU 1976 precession matrix P (EME2000 -> mean equator of date) for J2.
+
+    ``exact``: at ``epoch`` itself.  Otherwise:
 
     Taken at the nearest whole number of Julian years (365.25 days) from J2000.0 (so P is the
     identity within half a year of J2000.0): the pole moves 20 arcsec per year, so this is within 10 arcsec of the pole of
@@ -187,7 +205,9 @@ def _pole_of_date(epoch):
     propagating in one step or in many gives the same bits (resumed and continued runs equal
     one run, tests/propagator/test_revolutions.py).
     """
-    days, _ = days_since_j2000(epoch)
+    days, fraction = days_since_j2000(epoch)
+    if exact:
+        return precession_entries((days + fraction) / 36525.0)
     return precession_entries(np.round(days / 365.25) * 365.25 / 36525.0)
 
 
@@ -294,7 +314,16 @@ def _short_period_map(a, e, i, raan, argp, M, j2: float, r_earth: float):
     averages = _revolution_averages(e, eta, c, s2, two_w, gamma2p)
     de, di, d_raan, d_lambda, e_dM = (x - x_avg for x, x_avg in zip((de, di, d_raan, d_lambda, e_dM), averages))
 
-    # Lyddane's combinations (F.14-F.22): regular as e -> 0 and i -> 0
+    e_new, i_new, raan_new, argp_new, M_new = _lyddane(e, i, raan, argp, M, de, e_dM, di, d_raan, d_lambda)
+    a_new = _energy_semi_major_axis(a, e, i, a + da, e_new, i_new, argp_new, M_new, j2, r_earth)
+    return a_new, e_new, i_new, raan_new, argp_new, M_new
+
+
+def _lyddane(e, i, raan, argp, M, de, e_dM, di, d_raan, d_lambda):
+    """(e, i, Omega, omega, M) plus the changes de, e dM, di, dOmega, d(M + omega + Omega).
+
+    Lyddane's combinations (Schaub & Junkins F.14-F.22): regular as e -> 0 and i -> 0.
+    """
     d1 = (e + de) * np.sin(M) + e_dM * np.cos(M)
     d2 = (e + de) * np.cos(M) - e_dM * np.sin(M)
     M_new = np.arctan2(d1, d2)
@@ -305,8 +334,79 @@ def _short_period_map(a, e, i, raan, argp, M, j2: float, r_earth: float):
     raan_new = np.arctan2(d3, d4)
     i_new = 2.0 * np.arcsin(np.minimum(np.hypot(d3, d4), 1.0))
     argp_new = (M + argp + raan + d_lambda) - M_new - raan_new
-    a_new = _energy_semi_major_axis(a, e, i, a + da, e_new, i_new, argp_new, M_new, j2, r_earth)
-    return a_new, e_new, i_new, raan_new, argp_new, M_new
+    return e_new, i_new, raan_new, argp_new, M_new
+
+
+def _long_period_terms(a, e, i, argp, j2: float, r_earth: float):
+    """Kozai mean minus Brouwer mean elements: (de, e dM, di, dOmega, dlambda), functions of omega.
+
+    Brouwer's (1959) first-order long-period terms (the parts of Schaub & Junkins F.8-F.13 that
+    ``_short_period_map`` drops), with q = 1 - 5 cos^2 i and Q = 1 - 11 c^2 - 40 c^4 / q
+    = s^2 (1 - 15 c^2) / q:
+        de     = gamma2p / 8 e eta^2 Q cos 2w            (F.8)
+        di     = -e de / (eta^2 tan i) = -gamma2p / 8 e^2 s c (1 - 15 c^2) / q cos 2w   (F.10)
+        e dM   = gamma2p / 8 e eta^3 Q sin 2w            (F.12)
+        dOmega = -gamma2p / 8 e^2 c (11 + 80 c^2 / q + 200 c^4 / q^2) sin 2w   (F.13)
+        dlambda = gamma2p / 8 eta^3 Q sin 2w - gamma2p / 16 (2 + e^2 - 11 (2 + 3 e^2) c^2
+                  - 40 (2 + 5 e^2) c^4 / q - 400 e^2 c^6 / q^2) sin 2w + dOmega   (F.11)
+    plus the revolution averages of Brouwer's short-period terms (``_revolution_averages``),
+    which Kozai's mean elements keep.  Singular at the critical inclination (q = 0, 63.4 deg).
+    """
+    c = np.cos(i)
+    c2 = c * c
+    s2 = 1.0 - c2
+    eta2 = 1.0 - e * e
+    eta = np.sqrt(eta2)
+    gamma2p = 0.5 * j2 * (r_earth / a) ** 2 / (eta2 * eta2)
+    q = 1.0 - 5.0 * c2
+    Q = s2 * (1.0 - 15.0 * c2) / q
+    cos_2w, sin_2w = np.cos(2.0 * argp), np.sin(2.0 * argp)
+    g8 = 0.125 * gamma2p
+    de = g8 * e * eta2 * Q * cos_2w
+    di = -g8 * e * e * np.sqrt(s2) * c * (1.0 - 15.0 * c2) / q * cos_2w
+    e_dM = g8 * e * eta2 * eta * Q * sin_2w
+    d_raan = -g8 * e * e * c * (11.0 + 80.0 * c2 / q + 200.0 * c2 * c2 / (q * q)) * sin_2w
+    d_lambda = (g8 * eta2 * eta * Q - 0.5 * g8 * (2.0 + e * e - 11.0 * (2.0 + 3.0 * e * e) * c2
+                                                  - 40.0 * (2.0 + 5.0 * e * e) * c2 * c2 / q
+                                                  - 400.0 * e * e * c2 * c2 * c2 / (q * q))) * sin_2w + d_raan
+    avg_de, avg_di, avg_draan, avg_dlambda, avg_e_dM = _revolution_averages(e, eta, c, s2, 2.0 * argp, gamma2p)
+    return de + avg_de, e_dM + avg_e_dM, di + avg_di, d_raan + avg_draan, d_lambda + avg_dlambda
+
+
+def _shift_long_period(elements: KeplerElements, sign: float, P, j2: float, r_earth: float) -> KeplerElements:
+    """Mean elements plus ``sign`` x the long-period terms (``_long_period_terms``), in the frame x' = P x."""
+    i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
+    changes = [sign * x for x in _long_period_terms(elements.a, elements.e, i, argp, j2, r_earth)]
+    e, i, raan, argp, M = _lyddane(elements.e, i, raan, argp, elements.mean_anomaly, *changes)
+    i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
+    M = elements.mean_anomaly + np.angle(np.exp(1j * (M - elements.mean_anomaly)))  # keep the revolution count
+    return elements.with_(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M)
+
+
+def propagate_with_long_period(elements: KeplerElements, dt, *, mu: float = MU_EARTH, exact_pole: bool = False,
+                               j2: float = J2_EARTH, r_earth: float = R_EARTH) -> KeplerElements:
+    """Mean elements dt seconds later with the secular rates and Brouwer's long-period J2 terms.
+
+    Kozai's (revolution-average) mean elements carry Brouwer's long-period terms, which depend on
+    omega (``_long_period_terms``, period pi / (domega/dt), ~225 days for MARECS-A):
+    Kozai = Brouwer + L(Brouwer).  So: Brouwer = elements - L(elements) (to first order), moved
+    with the secular rates (``propagate_mean_elements``, whose J2^2 rates are Brouwer's, for his
+    mean elements), plus L at the end; the changes applied in Lyddane's regular form.
+    Against a Cowell integration over 60 days of J2 alone (osculating elements at every mean
+    perigee, tests/propagator/test_j2.py): Omega within 0.0002 deg for MARECS-A, the 6-deg GTO
+    and both at i = 30 deg (secular rates alone: 0.0043, 0.0043, 0.0020, 0.0018 deg; the
+    long-period terms added to secular rates taken on the Kozai e and i: 0.0005, 0.0003,
+    0.0022, 0.0022 deg), i within 1e-5 deg, r_p within 2 m (36, 13, 141, 171 m).
+
+    Parameters and ``exact_pole`` as ``propagate_mean_elements``; elements "mean", EME2000, UTC.
+    """
+    _require(elements, "mean", "propagate_with_long_period", "convert with j2.osculating_to_mean(elements) first")
+    dt = as_finite("dt", dt)
+    P = _pole_of_date(elements.epoch + seconds_to_timedelta(0.5 * dt), exact=True) if exact_pole \
+        else _pole_of_date(elements.epoch)
+    brouwer = propagate_mean_elements(_shift_long_period(elements, -1.0, P, j2, r_earth), dt, mu=mu,
+                                      exact_pole=exact_pole)
+    return _shift_long_period(brouwer, 1.0, P, j2, r_earth)
 
 
 def _disturbing_function_ratio(r, sin_lat, j2: float, r_earth: float):
@@ -374,8 +474,64 @@ def _classical(a, k, h, q1, q2, lam):
     return a, np.hypot(k, h), 2.0 * np.arcsin(np.minimum(np.hypot(q1, q2), 1.0)), raan, varpi - raan, lam - varpi
 
 
-def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_earth: float = R_EARTH) -> KeplerElements:
-    """First-order J2 mean elements from osculating ones (inverse of ``mean_to_osculating``).
+def _carry_to_perigee(elements: KeplerElements, mu: float, j2: float, r_earth: float):
+    """The osculating state carried to its nearest perigee (E = 0) by a Cowell integration, and the time.
+
+    Point mass + J2 about the pole of ``_pole_of_date``, all members at once: classical RK4 in
+    the Sundman variable s (dt = r / (n a) ds, s = E on the two-body ellipse), _CARRY_STEPS
+    equal steps from E0 in (-pi, pi] to 0 (half a revolution at most).  Returns (osculating
+    elements, EME2000, at epoch + dt; dt in s, rounded to the ns of the epoch).  Against
+    scipy's DOP853 at rtol 1e-13 the end state of an apogee start agrees to 4 cm (MARECS-A and GTO, measured).
+    """
+    r, v = state_vectors(elements, mu)
+    a = elements.a[..., None]
+    n = mean_motion(a, mu)
+    E0 = solve_kepler(elements.mean_anomaly, elements.e)
+    h = (-np.angle(np.exp(1j * E0)) / _CARRY_STEPS)[..., None]
+    pole = np.stack(_pole_of_date(elements.epoch)[2], axis=-1)
+    k = 1.5 * j2 * mu * r_earth**2
+
+    def rhs(r, v):
+        rn = np.linalg.norm(r, axis=-1, keepdims=True)
+        sl = np.sum(r * pole, axis=-1, keepdims=True) / rn
+        acc = -mu * r / rn**3 + k / rn**4 * ((5.0 * sl * sl - 1.0) * r / rn - 2.0 * sl * pole)
+        w = rn / (n * a)
+        return w * v, w * acc, w
+
+    def energy(r, v):  # v^2/2 - mu/r - R, constant under J2 about a fixed pole
+        rn = np.linalg.norm(r, axis=-1, keepdims=True)
+        sl = np.sum(r * pole, axis=-1, keepdims=True) / rn
+        return 0.5 * np.sum(v * v, axis=-1, keepdims=True) - mu / rn - mu * _disturbing_function_ratio(rn, sl, j2, r_earth)
+
+    energy0 = energy(r, v)
+    t = np.zeros_like(a)
+    for _ in range(_CARRY_STEPS):
+        k1 = rhs(r, v)
+        k2 = rhs(r + 0.5 * h * k1[0], v + 0.5 * h * k1[1])
+        k3 = rhs(r + 0.5 * h * k2[0], v + 0.5 * h * k2[1])
+        k4 = rhs(r + h * k3[0], v + h * k3[1])
+        r, v, t = (x + h / 6.0 * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+                   for x, d1, d2, d3, d4 in zip((r, v, t), k1, k2, k3, k4))
+    # RK4's energy error (0.3 mm/s at a GTO perigee) would move a by ~9 m, i.e. 18 ms per revolution:
+    # restore the energy integral by the speed
+    v = v * np.sqrt(1.0 + (energy0 - energy(r, v)) / (0.5 * np.sum(v * v, axis=-1, keepdims=True)))
+    step = seconds_to_timedelta(t[..., 0])
+    return elements_from_state(r, v, elements.epoch + step, mu), step / np.timedelta64(1, "s")
+
+
+def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_earth: float = R_EARTH,
+                       at_perigee: bool = True, mu: float = MU_EARTH) -> KeplerElements:
+    """First-order J2 mean elements (at ``elements.epoch``, EME2000) from osculating ones.
+
+    at_perigee (default): a state away from perigee is first carried to its nearest perigee by
+    a one-off Cowell integration (point mass + J2 about the pole of date, ``_carry_to_perigee``,
+    200 vectorised RK4 steps), converted there, and the mean elements are propagated back to ``elements.epoch``
+    with the secular rates.  The conversion then uses the short-period terms where the mean ->
+    osculating map is used again, at every perigee, so the first-order map's missing second-order
+    e at perigee (35 m in r_p from an apogee start) cancels: from any start anomaly the
+    osculating perigee radius follows an integration within 19.5 m (MARECS-A) and 7.9 m (GTO)
+    over 100 revolutions, as from a perigee state (tests/propagator/test_j2.py).  at_perigee=False: the
+    plain inverse of ``mean_to_osculating`` at ``elements.epoch``.
 
     Notes
     -----
@@ -392,6 +548,16 @@ def osculating_to_mean(elements: KeplerElements, *, j2: float = J2_EARTH, r_eart
         If ``elements.element_type`` is not "osculating".
     """
     _require(elements, "osculating", "osculating_to_mean", "these elements are already mean")
+    if at_perigee:
+        E0 = solve_kepler(elements.mean_anomaly, elements.e)
+        away = np.abs(np.angle(np.exp(1j * E0))) > _PERIGEE_TOL
+        if np.any(away):
+            carried, dt = _carry_to_perigee(elements, mu, j2, r_earth)
+            mean = propagate_mean_elements(osculating_to_mean(carried, j2=j2, r_earth=r_earth, at_perigee=False),
+                                           -dt, mu=mu)
+            here = osculating_to_mean(elements, j2=j2, r_earth=r_earth, at_perigee=False)
+            fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+            return here.with_(**{f: np.where(away, getattr(mean, f), getattr(here, f)) for f in fields})
     P = _pole_of_date(elements.epoch)
     fields = (elements.a, elements.e, *_to_equator_of_date(elements.i, elements.raan, elements.argp, P),
               elements.mean_anomaly)

@@ -89,8 +89,9 @@ def _ephemeris_table(epoch, days):
     return nodes, table
 
 
-def _cowell_rhs(pole, nodes, table):
-    """Point mass + J2 about the pole of date + Moon and Sun (cubic Hermite between the hourly nodes)."""
+def _cowell_rhs(poles, nodes, table):
+    """Point mass + J2 about the moving pole of date (``poles`` at the hourly nodes, linear between them;
+    IAU 1976, 20 arcsec per year) + Moon and Sun (cubic Hermite between the hourly nodes)."""
     numba = pytest.importorskip("numba")
     k_j2 = 1.5 * J2_EARTH * MU_EARTH * R_EARTH**2
     mus = np.array([MU_MOON, MU_SUN])
@@ -100,10 +101,11 @@ def _cowell_rhs(pole, nodes, table):
     def rhs(t, y):
         r = y[:3]
         rn = np.sqrt(r @ r)
-        s = (r @ pole) / rn
-        acc = -MU_EARTH * r / rn**3 + k_j2 / rn**4 * ((5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
         k = int((t - t0) // HOUR)
         x = (t - t0) / HOUR - k
+        pole = (1.0 - x) * poles[k] + x * poles[k + 1]
+        s = (r @ pole) / rn
+        acc = -MU_EARTH * r / rn**3 + k_j2 / rn**4 * ((5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
         h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
         h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
         for b in range(2):
@@ -122,7 +124,8 @@ def _cowell_rhs(pole, nodes, table):
 def _compare(osc0, days):
     """Propagator passes (J2 + Sun + Moon mean elements) against the Cowell orbit at the same epochs."""
     nodes, table = _ephemeris_table(osc0.epoch, days)
-    rhs = _cowell_rhs(precession_matrix(osc0.epoch)[2], nodes, table)
+    poles = np.array([precession_matrix(osc0.epoch + np.timedelta64(int(t), "s"))[2] for t in nodes])
+    rhs = _cowell_rhs(poles, nodes, table)
     r0, v0 = state_vectors(osc0)
     sol = solve_ivp(rhs, (0.0, days * 86400.0), np.r_[r0, v0], rtol=1e-11, atol=1e-5, method="DOP853",
                     dense_output=True)
@@ -142,26 +145,23 @@ def _compare(osc0, days):
     return osc, ref
 
 
-# The node of the 6-deg GTO: 0.0099 deg measured, NOT within the issue's 0.005 deg.  Half of it is
-# the unmodelled long-period J2 term (the same comparison with J2 only, no Sun or Moon: 0.0052 deg
-# after 60 days; at i = 6 deg a normal-direction error counts 1/sin i = 9.6 times in Omega); the
-# rest is not the Moon series (DE421 positions in the propagator give the same 0.0107 deg).
-GTO_NODE_TOL_DEG = 0.012
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize(("orbit", "node_tol_deg"), [(MARECS_OSC, ANGLE_TOL_DEG), (GTO_OSC, GTO_NODE_TOL_DEG)],
-                         ids=["marecs-a", "gto"])
-def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit, node_tol_deg):
-    # Measured: MARECS-A perigee 0.19 km, i 0.0008 deg, Omega 0.0029 deg (the integrated perigee
-    # moves between 189.7 and 212.9 km); GTO 0.25 km, 0.0007 deg, 0.0099 deg (238.2 to 259.0 km).
+@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
+def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit):
+    # Measured: MARECS-A perigee 0.21 km, i 0.0003 deg, Omega 0.0013 deg (the integrated perigee
+    # moves between 189.7 and 212.9 km); GTO 0.25 km, 0.0002 deg, 0.0024 deg (238.2 to 259.0 km).
+    # What is left is mostly the Sun's and Moon's short-period part at the pass (not modelled;
+    # the same comparison without J2 on either side: Omega 0.0013 and 0.0024 deg).  Before the
+    # long-period J2 terms, the exact pole of date and the Strang splitting of luni_solar._step
+    # the GTO's Omega was 0.0099 deg off (J2 alone: 0.0048 deg, of which the year-binned pole
+    # 8 arcsec off in mid-2024 and the long-period terms; the splitting error 0.004 deg in both).
     osc, ref = _compare(orbit, 60.0)
     h_ref = perigee_radius(ref) - R_EARTH
     assert np.ptp(h_ref) > 10e3  # the luni-solar drift is real
     assert np.max(np.abs(perigee_radius(osc) - perigee_radius(ref))) < PERIGEE_TOL
     assert np.max(np.abs(np.degrees(osc.i - ref.i))) < ANGLE_TOL_DEG
     d_raan = np.degrees(np.angle(np.exp(1j * (osc.raan - ref.raan))))
-    assert np.max(np.abs(d_raan)) < node_tol_deg
+    assert np.max(np.abs(d_raan)) < ANGLE_TOL_DEG
     # pass epochs: the along-track lag of the propagator's osculating M behind the integrated one,
     # measured 1.0 s (MARECS-A) and 1.9 s (GTO) after 60 days; 9-11 s without the Sun's and Moon's
     # short-period part of the initial a (luni_solar.osculating_to_mean), 60 s without their dM/dt
