@@ -1,11 +1,12 @@
 """Render a decision sheet (``gtoattitude plan --report plan.html``) to PNG in headless Debian chromium.
 
-Makes docs/images/marecs-a-decision-sheet.png of the README's worked example:
+Makes docs/images/marecs-a-ses-decision-sheet.png of the README's worked example:
 
-    gtoattitude filter marecs-a -o filt.h5 --seed 7 --quiet
-    gtoattitude plan docs/examples/marecs-a-amf.toml --initial-from filt.h5 --samples 20000 \\
+    gtoattitude batch marecs-a-ses --seed 7 --write-measurements tm.csv -o batch.h5
+    gtoattitude filter docs/examples/marecs-a-ses-amf.toml --measurements tm.csv -o filt.h5
+    gtoattitude plan docs/examples/marecs-a-ses-amf.toml --initial-from filt.h5 --samples 20000 \\
         -o plan.h5 --report plan.html --ccsds target.xml
-    python scripts/render_decision_sheet.py plan.html docs/images/marecs-a-decision-sheet.png
+    python scripts/render_decision_sheet.py plan.html docs/images/marecs-a-ses-decision-sheet.png
 
 The page is loaded from disk with every request other than file: and data: aborted (the sheet
 needs none), cut below the first plot.

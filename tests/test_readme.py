@@ -37,3 +37,15 @@ def test_the_plot_table_names_the_files_plot_writes():
     section = README.split("## Result files, summaries and plots", 1)[1].split("\n## ", 1)[0]
     named = set(re.findall(r"`([a-z_]+)\.png`", section))
     assert named == set(PLOT_NAMES)  # the propagate rows list exactly the figures of a run file
+
+
+def test_the_worked_examples_scenarios_pass_scenario_check(capsys):
+    # the README's firing chain runs on docs/examples/*.toml: each must pass every table's check
+    from gtoattitude.cli import main
+
+    examples = sorted((Path(__file__).parents[1] / "docs" / "examples").glob("*.toml"))
+    assert {p.name for p in examples} >= {"marecs-a-ses-amf.toml", "marecs-a-amf.toml"}
+    for path in examples:
+        assert path.name in README
+        assert main(["scenario", "check", str(path)]) == 0
+        assert ": ok (" in capsys.readouterr().out
