@@ -107,6 +107,7 @@ class State:
                              f"got {len(initial.extra_biases)}")
         self.x[self.i_extra] = initial.extra_biases
         self.i_bias = np.array(([self.ib] if self.ib is not None else []) + self.i_extra, dtype=int)
+        self.bias_columns = self.i_bias.tolist()
         self.meas = None
         self.rows = None
         self._last = None
@@ -143,14 +144,14 @@ class State:
             return True
         return self._predict(self.x, arg)[1][3]  # with the Jacobian: the update that follows needs it
 
-    def copy_from(self, other: "State"):
-        self.z, self.B, self.x, self.P = other.z.copy(), other.B.copy(), other.x.copy(), other.P.copy()
+    def save(self) -> tuple:
+        """(z, B, x, P) to :meth:`restore` later: a copy of x (updated in place), references to the
+        others (the engine and the backends replace z, B and P, never modify them in place)."""
+        return self.z, self.B, self.x.copy(), self.P
 
-    def snapshot(self) -> "State":
-        twin = object.__new__(State)
-        twin.__dict__.update(self.__dict__)
-        twin.copy_from(self)
-        return twin
+    def restore(self, saved: tuple):
+        z, B, x, P = saved
+        self.z, self.B, self.x, self.P = z, B, x.copy(), P
 
     def k_of(self, x) -> float:
         return x[self.ik] if self.ik is not None else self.k_fixed
@@ -166,14 +167,24 @@ class State:
     def b(self) -> float:
         return self.b_of(self.x)
 
-    def recenter(self) -> np.ndarray:
-        """Move the reference to exp(x[:2]); zero x[:2]; return the full reset Jacobian."""
+    def recenter(self, full_jacobian: bool = True) -> np.ndarray:
+        """Move the reference to exp(x[:2]); zero x[:2]; return the reset Jacobian (full n x n, or its 2 x 2 block).
+
+        The reset is J = diag(jac2, I), so J P J^T only changes the first two rows and columns:
+        they are transformed in place of the full product (equal to it to rounding,
+        tests/estimation/test_ekf_update.py).  P is replaced, never modified in place
+        (:meth:`save` keeps references to it).
+        """
         self.z, self.B, jac2 = recenter(self.z, self.B, self.x[:2])
+        P = self.P.copy()
+        P[:2] = jac2 @ P[:2]
+        P[:, :2] = P[:, :2] @ jac2.T
+        self.P = 0.5 * (P + P.T)
+        self.x[:2] = 0.0
+        if not full_jacobian:
+            return jac2
         J = np.eye(self.n)
         J[:2, :2] = jac2
-        self.P = J @ self.P @ J.T
-        self.P = 0.5 * (self.P + self.P.T)
-        self.x[:2] = 0.0
         return J
 
     # ---- models shared by both filters -------------------------------------------------
@@ -188,12 +199,18 @@ class State:
         """Jacobian of :meth:`h`, shape (1, n): -(s^T dz/dd)/sin(theta), 0 for k, 1 for b."""
         if isinstance(self.meas, MeasurementSet):
             z, (_, d_dz, d_db, _) = self._predict(np.asarray(x, float), sun)
-            row = np.zeros((1, self.n))
-            dz = exp_map_jacobian(self.z, self.B, x[:2])
-            # only the tangent part of dz moves the model: d_dz (I - z z^T) dz/dd
-            row[0, :2] = (d_dz - (d_dz @ z) * z) @ dz
-            row[0, self.i_bias] = d_db
-            return row
+            dz = self.B if x[0] == 0.0 and x[1] == 0.0 else exp_map_jacobian(self.z, self.B, x[:2])
+            # only the tangent part of dz moves the model: g = d_dz (I - z z^T), row = g dz/dd
+            # (in scalar arithmetic: numpy costs ~1 us per operation on these 3-vectors)
+            g0, g1, g2 = d_dz.tolist()
+            z0, z1, z2 = z.tolist()
+            c = g0 * z0 + g1 * z1 + g2 * z2
+            g0, g1, g2 = g0 - c * z0, g1 - c * z1, g2 - c * z2
+            (a00, a01), (a10, a11), (a20, a21) = dz.tolist()
+            row = [g0 * a00 + g1 * a10 + g2 * a20, g0 * a01 + g1 * a11 + g2 * a21] + [0.0] * (self.n - 2)
+            for col, value in zip(self.bias_columns, d_db.tolist()):
+                row[col] = value
+            return np.array([row])
         z = exp_map(self.z, self.B, x[:2])
         sin_theta = max(np.sqrt(max(1.0 - float(z @ sun) ** 2, 0.0)), _SIN_FLOOR)
         row = np.zeros((1, self.n))
@@ -305,14 +322,15 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
     t_last = problem.start_time
     node_time = np.concatenate([[problem.start_time], time])
     drift, q_torque = _torque_plan(problem, config, time, kind)
+    walk_rate = np.zeros((st.n, st.n))  # the random walk's covariance per second
+    walk_rate[:2, :2] = np.eye(2) * (config.axis_random_walk**2 + q_torque)
     for j in range(1, n_nodes):
         ev_kind, ev_index = kind[j - 1], index[j - 1]
-        good = st.snapshot()
+        good = st.save()
         try:
             dt = time[j - 1] - t_last
             t_last = time[j - 1]
-            walk = np.zeros((st.n, st.n))
-            walk[:2, :2] = np.eye(2) * (config.axis_random_walk**2 + q_torque) * dt
+            walk = walk_rate * dt
             J = _torque_drift(st, drift, j)
             if ev_kind == R.PERIGEE:
                 F, Q = backend.predict_kick(st, problem.kicks, ev_index)
@@ -328,16 +346,16 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
                 # the model cannot predict it here (Earth-sensor beam misses the Earth at this axis)
                 rec.flag[ev_index] = R.NOT_PROCESSED
             elif ev_kind == R.MEASUREMENT:
-                before = st.snapshot()
+                before = st.save()
                 theta, sun, r_var = st.measurement(ev_index, config)
                 y, S = backend.update(st, theta, sun, r_var)
                 rec.residual[ev_index], rec.S[ev_index] = y, S
                 if y * y / S > gate:
-                    st.copy_from(before)
+                    st.restore(before)
                     rec.flag[ev_index] = R.GATED
                     run_of_gated += 1
                 else:
-                    st.recenter()
+                    st.recenter(full_jacobian=False)
                     rec.flag[ev_index] = R.ACCEPTED
                     run_of_gated = 0
                 rec.post_residual[ev_index] = theta - st.h(st.x, sun)[0]
@@ -353,7 +371,7 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
                        f"(NIS > {gate:.3g}) up to t = {node_time[j]:.1f} s; estimate frozen")
         if status != R.OK:
             LOG.warning(message)
-            st.copy_from(good)
+            st.restore(good)
             if ev_kind == R.MEASUREMENT and status == R.COVARIANCE_NOT_PD:
                 rec.flag[ev_index] = R.NOT_PROCESSED
                 rec.residual[ev_index], rec.S[ev_index], rec.post_residual[ev_index] = 0.0, 1.0, 0.0
