@@ -12,6 +12,8 @@ analytic Jacobian (``engine.State.H``), the innovation formed by plain subtracti
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
@@ -113,18 +115,22 @@ def _iterate(st: State, y: float, arg, r_var: float) -> tuple[np.ndarray, np.nda
     x0, P = st.x, st.P
     x = x0
     for _ in range(_IEKF_ITERATIONS):
-        H, h = st.H(x, arg)[0], st.h(x, arg)[0]
+        h, H = st.h_and_H(x, arg)
         PH = P @ H
         S = float(H @ PH) + r_var  # H P H^T (P symmetric: H @ P equals (P @ H)^T)
         K = PH / S
-        x_new = x0 + K * (y - h - float(H @ (x0 - x)))
-        if x is x0 and 0.5 * _H2_MAX * np.abs(x_new - x0).max() ** 2 < _IEKF_NEGLIGIBLE * np.sqrt(r_var):
-            return x0, H, h  # small step: the plain EKF update is exact enough
+        if x is x0:  # H (x0 - x) = 0
+            x_new = x0 + K * (y - h)
+            if 0.5 * _H2_MAX * np.abs(x_new - x0).max() ** 2 < _IEKF_NEGLIGIBLE * math.sqrt(r_var):
+                return x0, H, h  # small step: the plain EKF update is exact enough
+        else:
+            x_new = x0 + K * (y - h - float(H @ (x0 - x)))
         done = np.abs(x_new - x).max() < _IEKF_TOL
         x = x_new
         if done:
             break
-    return x, st.H(x, arg)[0], st.h(x, arg)[0]
+    h, H = st.h_and_H(x, arg)
+    return x, H, h
 
 
 def run_ekf(problem: FilterProblem, config: FilterConfig, initial: InitialEstimate) -> FilterResult:

@@ -22,6 +22,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.stats import chi2
 
 from ..models.sensor import SunSensorData
@@ -198,19 +199,7 @@ class State:
     def H(self, x, sun) -> np.ndarray:
         """Jacobian of :meth:`h`, shape (1, n): -(s^T dz/dd)/sin(theta), 0 for k, 1 for b."""
         if isinstance(self.meas, MeasurementSet):
-            z, (_, d_dz, d_db, _) = self._predict(np.asarray(x, float), sun)
-            dz = self.B if x[0] == 0.0 and x[1] == 0.0 else exp_map_jacobian(self.z, self.B, x[:2])
-            # only the tangent part of dz moves the model: g = d_dz (I - z z^T), row = g dz/dd
-            # (in scalar arithmetic: numpy costs ~1 us per operation on these 3-vectors)
-            g0, g1, g2 = d_dz.tolist()
-            z0, z1, z2 = z.tolist()
-            c = g0 * z0 + g1 * z1 + g2 * z2
-            g0, g1, g2 = g0 - c * z0, g1 - c * z1, g2 - c * z2
-            (a00, a01), (a10, a11), (a20, a21) = dz.tolist()
-            row = [g0 * a00 + g1 * a10 + g2 * a20, g0 * a01 + g1 * a11 + g2 * a21] + [0.0] * (self.n - 2)
-            for col, value in zip(self.bias_columns, d_db.tolist()):
-                row[col] = value
-            return np.array([row])
+            return self.h_and_H(x, sun)[1][None, :]
         z = exp_map(self.z, self.B, x[:2])
         sin_theta = max(np.sqrt(max(1.0 - float(z @ sun) ** 2, 0.0)), _SIN_FLOOR)
         row = np.zeros((1, self.n))
@@ -218,6 +207,24 @@ class State:
         if self.ib is not None:
             row[0, self.ib] = 1.0
         return row
+
+    def h_and_H(self, x, index: int) -> tuple[float, np.ndarray]:
+        """h(x) and the row H(x), shape (n,), of MeasurementSet row ``index`` from one model evaluation
+        (the iterated update's step; the same numbers as :meth:`h` and :meth:`H`)."""
+        x = np.asarray(x, float)
+        z, (value, d_dz, d_db, _) = self._predict(x, index)
+        dz = self.B if x[0] == 0.0 and x[1] == 0.0 else exp_map_jacobian(self.z, self.B, x[:2])
+        # only the tangent part of dz moves the model: g = d_dz (I - z z^T), row = g dz/dd
+        # (in scalar arithmetic: numpy costs ~1 us per operation on these 3-vectors)
+        g0, g1, g2 = d_dz.tolist()
+        z0, z1, z2 = z.tolist()
+        c = g0 * z0 + g1 * z1 + g2 * z2
+        g0, g1, g2 = g0 - c * z0, g1 - c * z1, g2 - c * z2
+        (a00, a01), (a10, a11), (a20, a21) = dz.tolist()
+        row = [g0 * a00 + g1 * a10 + g2 * a20, g0 * a01 + g1 * a11 + g2 * a21] + [0.0] * (self.n - 2)
+        for col, v in zip(self.bias_columns, d_db.tolist()):
+            row[col] = v
+        return value, np.array(row)
 
     def kick_transition(self, kicks: KickMap, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """New reference axis and basis after pass ``index``, with F and Q (see config.py)."""
@@ -263,13 +270,9 @@ def _torque_drift(st: State, drift: EventDrift | None, j: int) -> np.ndarray:
 
 
 def _is_pd(P: np.ndarray) -> bool:
-    if not np.isfinite(P).all():
-        return False
-    try:
-        np.linalg.cholesky(P)
-    except np.linalg.LinAlgError:
-        return False
-    return True
+    """P finite and positive definite: its Cholesky factorisation (LAPACK dpotrf, without
+    ``np.linalg.cholesky``'s ~7 us of per-call checks) succeeds."""
+    return bool(np.isfinite(P).all()) and lapack.dpotrf(P)[1] == 0
 
 
 class _Recorder:
