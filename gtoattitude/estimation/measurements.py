@@ -256,8 +256,8 @@ class RowModel:
     def __init__(self, meas: MeasurementSet, biases: BiasLayout):
         self.meas = meas
         self.biases = biases
-        self._values = np.array(biases.values, dtype=float)
-        self._estimated = np.array([biases.names.index(n) for n in biases.estimated], dtype=int)
+        self._values = [float(v) for v in biases.values]
+        self._estimated = [biases.names.index(n) for n in biases.estimated]
         col = {n: j for j, n in enumerate(biases.estimated)}
         where = {n: i for i, n in enumerate(biases.names)}
         self._sun = (where[SUN_SENSOR], col.get(SUN_SENSOR, -1))
@@ -286,11 +286,12 @@ class RowModel:
         meas = self.meas
         z = np.asarray(z, dtype=float)
         kind = self._kind[i]
-        full = self._values
-        if self._estimated.size:
+        full = self._values  # Python floats: numpy's per-element indexing costs ~0.1 us each
+        if self._estimated:
             full = full.copy()
-            full[self._estimated] = bias_values
-        d_db = np.zeros(self._estimated.size)
+            for k, v in zip(self._estimated, np.asarray(bias_values, dtype=float).reshape(-1).tolist()):
+                full[k] = v
+        d_db = np.zeros(len(self._estimated))
         if kind == SUN_ASPECT or kind == NADIR:
             target = meas.sun[i] if kind == SUN_ASPECT else self._nadir[i]
             c = min(max(float(z @ target), -1.0), 1.0)
@@ -307,7 +308,7 @@ class RowModel:
         out = self._out
         crossing_one_jit(z, meas.sun, meas.r_sat, meas.pole, i, gamma, *self._radii[j], jacobian, out)
         if out[0] == 1.0:
-            p_in, p_out, g_in, g_out = out[1], out[2], out[9], out[10]
+            _, p_in, p_out, *_, g_in, g_out = out.tolist()
             d_in, d_out = out[3:6], out[6:9]
         else:  # grazing or missing: the vectorised kernel decides (quartic fallback)
             hc = horizon_crossings(z, meas.sun[i], meas.r_sat[i], meas.pole[i], gamma, ellipsoid=cfg.ellipsoid)
