@@ -172,7 +172,7 @@ class State:
         """Move the reference to exp(x[:2]); zero x[:2]; return the reset Jacobian (full n x n, or its 2 x 2 block).
 
         The reset is J = diag(jac2, I), so J P J^T only changes the first two rows and columns:
-        they are transformed in place of the full product (equal to it to rounding,
+        only those are transformed, instead of the full product (equal to it to rounding,
         tests/estimation/test_ekf_update.py).  P is replaced, never modified in place
         (:meth:`save` keeps references to it).
         """
