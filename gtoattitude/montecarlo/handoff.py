@@ -116,13 +116,7 @@ def estimate_from_filter_file(path, method: str | None = None, *, before=None) -
     names = [n.strip() for n in str(f["attrs"]["state_names"]).split(",")]
     start = np.datetime64(str(f["attrs"]["epoch"]).replace("Z", ""), "ns")
     epochs = start + np.round(np.asarray(g["time"], dtype=float) * 1e9).astype("timedelta64[ns]")
-    node = len(epochs) - 1
-    if before is not None:
-        earlier = np.flatnonzero(epochs < np.datetime64(before, "ns"))
-        if earlier.size == 0:
-            raise ValueError(f"filter file {str(path)!r} has no estimate before {np.datetime64(before, 's')} "
-                             f"(its first node is {np.datetime64(epochs[0], 's')})")
-        node = int(earlier[-1])
+    node = _last_node_before(epochs, before, f"filter file {str(path)!r}")
     cov = np.asarray(g["covariance"][node], dtype=float)
     epoch = epochs[node]
     k_index = names.index("k") if "k" in names else None
@@ -164,13 +158,7 @@ def estimate_from_batch_file(path, *, before=None) -> AttitudeEstimate:
     bases = np.concatenate([np.asarray(s["basis"], float)[None], np.asarray(after["basis"], float).reshape(-1, 3, 2)])
     covs = np.concatenate([np.asarray(s["axis_covariance"], float)[None],
                            np.asarray(after["covariance"], float).reshape(-1, *s["covariance"].shape)[:, :2, :2]])
-    node = len(epochs) - 1
-    if before is not None:
-        earlier = np.flatnonzero(epochs < np.datetime64(before, "ns"))
-        if earlier.size == 0:
-            raise ValueError(f"batch file {str(path)!r} has no estimate before {np.datetime64(before, 's')} "
-                             f"(its first node is {np.datetime64(epochs[0], 's')})")
-        node = int(earlier[-1])
+    node = _last_node_before(epochs, before, f"batch file {str(path)!r}")
     R = tangent_basis(axes[node]).T @ bases[node]  # file basis -> East/North at the axis
     names = [n.strip() for n in str(a["parameter_names"]).split(",")]
     label = "before the first pass" if node == 0 else f"after pass {node}"
@@ -179,6 +167,17 @@ def estimate_from_batch_file(path, *, before=None) -> AttitudeEstimate:
         scale_factor=float(s["scale_factor"]) if "k" in names else None,
         scale_factor_sigma=float(s["scale_factor_sigma"]) if "k" in names else None,
         source=f"{path} (batch, {label}, dated {np.datetime64(epochs[node], 's')} UTC)")
+
+
+def _last_node_before(epochs, before, what: str) -> int:
+    """Index of the last of ``epochs`` (datetime64[ns]) before ``before`` (all of them: the last one if None)."""
+    if before is None:
+        return len(epochs) - 1
+    earlier = np.flatnonzero(epochs < np.datetime64(before, "ns"))
+    if earlier.size == 0:
+        raise ValueError(f"{what} has no estimate before {np.datetime64(before, 's')} "
+                         f"(its first node is {np.datetime64(epochs[0], 's')})")
+    return int(earlier[-1])
 
 
 def problem_from_estimate(problem, estimate: AttitudeEstimate):
