@@ -181,13 +181,28 @@ def propagate_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EART
     """
     _require(elements, "mean", "propagate_mean_elements", "convert with j2.osculating_to_mean(elements) first")
     dt = as_finite("dt", dt)
+    return _secular_step(elements, dt, _step_pole(elements.epoch, dt, exact_pole), mu)
+
+
+def _step_pole(epoch, dt, exact: bool):
+    """The Earth's pole of date for a step of dt from ``epoch``: J2 turns the orbit about it.
+
+    Within 10 arcsec: that of the start's year bin; ``exact``: that half-way (``_pole_of_date``).
+    """
+    return _pole_of_date(epoch + seconds_to_timedelta(0.5 * dt), exact=True) if exact else _pole_of_date(epoch)
+
+
+def _secular_step(elements: KeplerElements, dt, P, mu: float) -> KeplerElements:
+    """``propagate_mean_elements`` about the pole P (``_step_pole``), for checked mean elements and dt.
+
+    Its output is in range by construction (i from atan2 of a non-negative sine, angles
+    wrapped), so it is built without the checks (``KeplerElements._derived``).
+    """
     a, e, dt = np.broadcast_arrays(elements.a, elements.e, dt)
-    # the Earth's pole of date (within 10 arcsec, the year of the start; or exact half-way): J2 turns the orbit about it
-    P = _pole_of_date(elements.epoch + seconds_to_timedelta(0.5 * dt), exact=True) if exact_pole else _pole_of_date(elements.epoch)
     i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
     raan_rate, argp_rate, m_rate = secular_rates(a, e, i, mu=mu)
     i, raan, argp = _to_equator_of_date(i, raan + raan_rate * dt, argp + argp_rate * dt, P, back=True)
-    return elements.with_(
+    return elements._derived(
         i=i, raan=raan, argp=argp,
         mean_anomaly=elements.mean_anomaly + m_rate * dt,
         epoch=elements.epoch + seconds_to_timedelta(dt),
@@ -380,7 +395,7 @@ def _shift_long_period(elements: KeplerElements, sign: float, P, j2: float, r_ea
     e, i, raan, argp, M = _lyddane(elements.e, i, raan, argp, elements.mean_anomaly, *changes)
     i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
     M = elements.mean_anomaly + np.angle(np.exp(1j * (M - elements.mean_anomaly)))  # keep the revolution count
-    return elements.with_(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M)
+    return elements._derived(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M)  # checked by the caller
 
 
 def propagate_with_long_period(elements: KeplerElements, dt, *, mu: float = MU_EARTH, exact_pole: bool = False,
@@ -401,11 +416,20 @@ def propagate_with_long_period(elements: KeplerElements, dt, *, mu: float = MU_E
     Parameters and ``exact_pole`` as ``propagate_mean_elements``; elements "mean", EME2000, UTC.
     """
     _require(elements, "mean", "propagate_with_long_period", "convert with j2.osculating_to_mean(elements) first")
-    dt = as_finite("dt", dt)
-    P = _pole_of_date(elements.epoch + seconds_to_timedelta(0.5 * dt), exact=True) if exact_pole \
-        else _pole_of_date(elements.epoch)
-    brouwer = propagate_mean_elements(_shift_long_period(elements, -1.0, P, j2, r_earth), dt, mu=mu,
-                                      exact_pole=exact_pole)
+    return long_period_step(elements, as_finite("dt", dt), mu=mu, exact_pole=exact_pole, j2=j2,
+                            r_earth=r_earth).with_()  # the checks, once (NaN at the critical inclination)
+
+
+def long_period_step(elements: KeplerElements, dt: np.ndarray, *, mu: float = MU_EARTH, exact_pole: bool = False,
+                     j2: float = J2_EARTH, r_earth: float = R_EARTH) -> KeplerElements:
+    """``propagate_with_long_period`` without its checks, for a chain of steps that checks its result.
+
+    ``elements`` mean and valid, dt a finite float array; the output is unchecked (its i or e
+    is NaN at the critical inclination, where the long-period terms are singular).  One pole
+    serves the long-period shifts and the secular step (the Brouwer elements keep the epoch).
+    """
+    P = _step_pole(elements.epoch, dt, exact_pole)
+    brouwer = _secular_step(_shift_long_period(elements, -1.0, P, j2, r_earth), dt, P, mu)
     return _shift_long_period(brouwer, 1.0, P, j2, r_earth)
 
 

@@ -64,6 +64,7 @@ import numpy as np
 from ..constants import MU_EARTH, MU_MOON, MU_SUN
 from ..models.moon import moon_position
 from ..models.sun import sun_position
+from .._validation import as_finite
 from . import j2
 from .orbit import KeplerElements, perigee_frame
 
@@ -81,6 +82,11 @@ def with_milankovitch_vectors(elements: KeplerElements, e_vec, j_vec) -> KeplerE
     Only the direction of j is used (the orbit normal); e is projected onto the plane normal to
     it, so that rounding or a finite step cannot tilt the perigee out of the orbit plane.
     """
+    return elements.with_(**_angles_from_milankovitch(e_vec, j_vec))
+
+
+def _angles_from_milankovitch(e_vec, j_vec) -> dict[str, np.ndarray]:
+    """e, i, Omega, omega of ``with_milankovitch_vectors`` (unchecked, a dict for ``with_``)."""
     zeta = j_vec / np.linalg.norm(j_vec, axis=-1, keepdims=True)
     e_vec = e_vec - np.sum(e_vec * zeta, axis=-1, keepdims=True) * zeta
     e = np.linalg.norm(e_vec, axis=-1)
@@ -89,7 +95,7 @@ def with_milankovitch_vectors(elements: KeplerElements, e_vec, j_vec) -> KeplerE
     node = np.stack([np.cos(raan), np.sin(raan), np.zeros_like(raan)], axis=-1)
     # omega: angle from the node to e about zeta
     argp = np.arctan2(np.sum(np.cross(node, e_vec) * zeta, axis=-1), np.sum(node * e_vec, axis=-1))
-    return elements.with_(e=e, i=i, raan=raan, argp=argp)
+    return {"e": e, "i": i, "raan": raan, "argp": argp}
 
 
 def third_body_rates(a, e_vec, j_vec, r_body, mu_body: float, *, mu: float = MU_EARTH):
@@ -151,7 +157,11 @@ def third_body_rates(a, e_vec, j_vec, r_body, mu_body: float, *, mu: float = MU_
 
 def luni_solar_rates(elements: KeplerElements, *, mu: float = MU_EARTH):
     """Sum of the Sun's and the Moon's ``third_body_rates`` at ``elements.epoch`` (mean elements)."""
-    e_vec, j_vec = milankovitch_vectors(elements)
+    return _rates(elements, *milankovitch_vectors(elements), mu)
+
+
+def _rates(elements: KeplerElements, e_vec, j_vec, mu: float):
+    """``luni_solar_rates`` with the Milankovitch vectors of ``elements`` given."""
     sun = third_body_rates(elements.a, e_vec, j_vec, sun_position(elements.epoch), MU_SUN, mu=mu)
     moon = third_body_rates(elements.a, e_vec, j_vec, moon_position(elements.epoch), MU_MOON, mu=mu)
     return tuple(s + m for s, m in zip(sun, moon))
@@ -197,11 +207,14 @@ def osculating_to_mean(elements: KeplerElements, *, mu: float = MU_EARTH) -> Kep
 
 
 def _j2_motion(elements: KeplerElements, dt, mu: float) -> KeplerElements:
-    """J2 mean elements dt later: secular rates and the long-period terms, about the pole of date half-way."""
-    return j2.propagate_with_long_period(elements, dt, mu=mu, exact_pole=True)
+    """J2 mean elements dt later: secular rates and the long-period terms, about the pole of date half-way.
+
+    Unchecked (``j2.long_period_step``): the callers check the end of their chain of steps once.
+    """
+    return j2.long_period_step(elements, np.asarray(dt, dtype=float), mu=mu, exact_pole=True)
 
 
-def _step(mid: KeplerElements, first_half, dt, rates, mu: float) -> KeplerElements:
+def _step(mid: KeplerElements, first_half, dt, rates, mu: float, vectors=None) -> KeplerElements:
     """Strang splitting: ``mid`` (J2 for ``first_half`` ~ dt/2), the Sun's and Moon's change (``rates`` x dt)
     there, J2 for the rest of dt.
 
@@ -209,12 +222,14 @@ def _step(mid: KeplerElements, first_half, dt, rates, mu: float) -> KeplerElemen
     unturned by the J2 precession of the second half-step (~0.1 deg for a GTO), a
     first-order splitting error that drifts the same way every step: it moved Omega of
     MARECS-A and of the 6-deg GTO by 0.004 deg in 60 days (tests/propagator/test_luni_solar.py).
+    ``vectors``: ``milankovitch_vectors(mid)`` if the caller has them.  Unchecked (``_j2_motion``).
     """
     step = np.asarray(dt, dtype=float)
     de_dt, dj_dt, dM_dt = rates
-    e_vec, j_vec = milankovitch_vectors(mid)
-    kicked = with_milankovitch_vectors(mid, e_vec + de_dt * step[..., None], j_vec + dj_dt * step[..., None])
-    return _j2_motion(kicked.with_(mean_anomaly=mid.mean_anomaly + dM_dt * step), step - first_half, mu)
+    e_vec, j_vec = milankovitch_vectors(mid) if vectors is None else vectors
+    kicked = mid._derived(**_angles_from_milankovitch(e_vec + de_dt * step[..., None], j_vec + dj_dt * step[..., None]),
+                          mean_anomaly=mid.mean_anomaly + dM_dt * step)
+    return _j2_motion(kicked, step - first_half, mu)
 
 
 def advance_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH) -> KeplerElements:
@@ -231,9 +246,11 @@ def advance_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH)
         For osculating elements, non-finite dt, or an epoch outside 1950-2050
         (``models.moon.moon_position``).
     """
-    half = 0.5 * np.asarray(dt, dtype=float)
+    j2._require(elements, "mean", "advance_mean_elements", "convert with luni_solar.osculating_to_mean(elements) first")
+    half = 0.5 * as_finite("dt", dt)
     mid = _j2_motion(elements, half, mu)
-    return _step(mid, half, dt, luni_solar_rates(mid, mu=mu), mu)
+    vectors = milankovitch_vectors(mid)
+    return _step(mid, half, dt, _rates(mid, *vectors, mu), mu, vectors).with_()  # checked once
 
 
 def next_perigee(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[KeplerElements, np.ndarray]:
@@ -248,9 +265,11 @@ def next_perigee(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[Kep
     (KeplerElements with mean_anomaly 0, dt in s)
     """
     remaining = 2.0 * np.pi - elements.mean_anomaly
-    m_rate = j2.mean_anomaly_rate(elements, mu=mu, exact_pole=True)
+    m_rate = j2.mean_anomaly_rate(elements, mu=mu, exact_pole=True)  # also checks that the elements are mean
     half = 0.5 * remaining / m_rate
     mid = _j2_motion(elements, half, mu)
-    rates = luni_solar_rates(mid, mu=mu)
+    vectors = milankovitch_vectors(mid)
+    rates = _rates(mid, *vectors, mu)
     dt = remaining / (m_rate + rates[2])
-    return _step(mid, half, dt, rates, mu).with_(mean_anomaly=np.zeros(elements.shape)), dt
+    # the one check of the chain of unchecked steps (``_j2_motion``)
+    return _step(mid, half, dt, rates, mu, vectors).with_(mean_anomaly=np.zeros(elements.shape)), dt

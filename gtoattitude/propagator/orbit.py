@@ -60,6 +60,10 @@ def _as_epoch(epoch) -> np.ndarray:
     return arr
 
 
+_ANGLE_FIELDS = ("raan", "argp", "mean_anomaly")
+_FIELDS = ("a", "e", "i", *_ANGLE_FIELDS, "epoch")  # all but element_type
+
+
 @dataclass(frozen=True, slots=True)
 class KeplerElements:
     """Classical orbital elements of one orbit or of an ensemble (one record, array fields).
@@ -171,6 +175,29 @@ class KeplerElements:
     def with_(self, **changes) -> KeplerElements:
         """Copy with some fields replaced (``dataclasses.replace``; validation runs again)."""
         return dataclasses.replace(self, **changes)
+
+    def _derived(self, **changes) -> KeplerElements:
+        """``with_`` for values the propagator computed itself from checked ones: no range checks.
+
+        Does what ``__post_init__`` does to valid input, so the bits are those of ``with_``: float64
+        (datetime64[ns] for the epoch), the angles wrapped into [0, 2 pi), one broadcast shape.
+        For the inner steps of a chain whose result is checked once (``luni_solar.next_perigee``):
+        the checks cost ~0.2 ms per copy, a third of a one-satellite pass.
+        """
+        values = {name: getattr(self, name) for name in _FIELDS}
+        for name, value in changes.items():
+            if name == "epoch":
+                values[name] = np.asarray(value, dtype="datetime64[ns]")
+            elif name in _ANGLE_FIELDS:
+                values[name] = _wrap(np.asarray(value, dtype=float))
+            else:
+                values[name] = np.asarray(value, dtype=float)
+        shape = np.broadcast_shapes(*(v.shape for v in values.values()))
+        new = object.__new__(KeplerElements)
+        for name, value in values.items():
+            object.__setattr__(new, name, np.broadcast_to(value, shape))
+        object.__setattr__(new, "element_type", self.element_type)
+        return new
 
     @property
     def shape(self) -> tuple[int, ...]:
