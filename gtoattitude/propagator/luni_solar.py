@@ -108,7 +108,7 @@ def third_body_rates(a, e_vec, j_vec, r_body, mu_body: float, *, mu: float = MU_
         Milankovitch vectors (``milankovitch_vectors``), EME2000.
     r_body : ndarray, shape (..., 3), m
         Geocentric position of the third body, EME2000.
-    mu_body : float, m^3 s^-2
+    mu_body : float, m^3 s^-2 (or an array of shape r_body.shape[:-1] + (1,), for several bodies at once)
     mu : float, m^3 s^-2 (the Earth's)
 
     Returns
@@ -145,8 +145,8 @@ def third_body_rates(a, e_vec, j_vec, r_body, mu_body: float, *, mu: float = MU_
     grad_e = 2.0 * dR_de2 * e_vec + dR_du * d_hat
     grad_j = dR_dw * d_hat
     scale = 1.0 / (np.sqrt(mu / a**3) * a * a)  # 1 / (n a^2)
-    de_dt = scale * (np.cross(j_vec, grad_e) + np.cross(e_vec, grad_j))
-    dj_dt = scale * (np.cross(j_vec, grad_j) + np.cross(e_vec, grad_e))
+    de_dt = scale * (_cross(j_vec, grad_e) + _cross(e_vec, grad_j))
+    dj_dt = scale * (_cross(j_vec, grad_j) + _cross(e_vec, grad_e))
     # Lagrange: dM/dt - n = -2/(n a) dR/da - eta^2/(n a^2 e) dR/de (angles fixed), with
     # eta^2/e dR/de = eta^2/e^2 (e . grad_e R) - j . grad_j R
     inv_e2 = np.divide(1.0, e2, out=np.zeros_like(e2), where=e2 > 0.0)  # M is undefined for e = 0
@@ -155,16 +155,23 @@ def third_body_rates(a, e_vec, j_vec, r_body, mu_body: float, *, mu: float = MU_
     return de_dt, dj_dt, dM_dt[..., 0]
 
 
+def _cross(x, y):
+    """np.cross of (..., 3) arrays, the same products and differences without its axis handling (10x faster for one orbit)."""
+    x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
+    y0, y1, y2 = y[..., 0], y[..., 1], y[..., 2]
+    return np.stack([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0], axis=-1)
+
+
 def luni_solar_rates(elements: KeplerElements, *, mu: float = MU_EARTH):
     """Sum of the Sun's and the Moon's ``third_body_rates`` at ``elements.epoch`` (mean elements)."""
     return _rates(elements, *milankovitch_vectors(elements), mu)
 
 
 def _rates(elements: KeplerElements, e_vec, j_vec, mu: float):
-    """``luni_solar_rates`` with the Milankovitch vectors of ``elements`` given."""
-    sun = third_body_rates(elements.a, e_vec, j_vec, sun_position(elements.epoch), MU_SUN, mu=mu)
-    moon = third_body_rates(elements.a, e_vec, j_vec, moon_position(elements.epoch), MU_MOON, mu=mu)
-    return tuple(s + m for s, m in zip(sun, moon))
+    """``luni_solar_rates`` with the Milankovitch vectors of ``elements`` given (the two bodies in one call)."""
+    bodies = np.stack([sun_position(elements.epoch), moon_position(elements.epoch)])
+    mu_bodies = np.array([MU_SUN, MU_MOON]).reshape((2,) + (1,) * (bodies.ndim - 1))
+    return tuple(x[0] + x[1] for x in third_body_rates(elements.a, e_vec, j_vec, bodies, mu_bodies, mu=mu))
 
 
 def _mean_disturbing_function(a, e_vec, j_vec, r_body, mu_body: float):

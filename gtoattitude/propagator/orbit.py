@@ -184,7 +184,7 @@ class KeplerElements:
         For the inner steps of a chain whose result is checked once (``luni_solar.next_perigee``):
         the checks cost ~0.2 ms per copy, a third of a one-satellite pass.
         """
-        values = {name: getattr(self, name) for name in _FIELDS}
+        values = {name: getattr(self, name) for name in _FIELDS}  # already broadcast views
         for name, value in changes.items():
             if name == "epoch":
                 values[name] = np.asarray(value, dtype="datetime64[ns]")
@@ -195,7 +195,8 @@ class KeplerElements:
         shape = np.broadcast_shapes(*(v.shape for v in values.values()))
         new = object.__new__(KeplerElements)
         for name, value in values.items():
-            object.__setattr__(new, name, np.broadcast_to(value, shape))
+            object.__setattr__(new, name, np.broadcast_to(value, shape) if name in changes or shape != self.shape
+                               else value)
         object.__setattr__(new, "element_type", self.element_type)
         return new
 
