@@ -195,8 +195,12 @@ class KeplerElements:
         shape = np.broadcast_shapes(*(v.shape for v in values.values()))
         new = object.__new__(KeplerElements)
         for name, value in values.items():
-            object.__setattr__(new, name, np.broadcast_to(value, shape) if name in changes or shape != self.shape
-                               else value)
+            if value.shape == shape:  # a read-only view of itself, as np.broadcast_to would give
+                value = value.view()
+                value.flags.writeable = False
+            else:
+                value = np.broadcast_to(value, shape)
+            object.__setattr__(new, name, value)
         object.__setattr__(new, "element_type", self.element_type)
         return new
 
