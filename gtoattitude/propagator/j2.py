@@ -417,16 +417,16 @@ def propagate_with_long_period(elements: KeplerElements, dt, *, mu: float = MU_E
     """
     _require(elements, "mean", "propagate_with_long_period", "convert with j2.osculating_to_mean(elements) first")
     return long_period_step(elements, as_finite("dt", dt), mu=mu, exact_pole=exact_pole, j2=j2,
-                            r_earth=r_earth).with_()  # the checks, once (NaN at the critical inclination)
+                            r_earth=r_earth).with_()  # the output checks, once
 
 
 def long_period_step(elements: KeplerElements, dt: np.ndarray, *, mu: float = MU_EARTH, exact_pole: bool = False,
                      j2: float = J2_EARTH, r_earth: float = R_EARTH) -> KeplerElements:
     """``propagate_with_long_period`` without its checks, for a chain of steps that checks its result.
 
-    ``elements`` mean and valid, dt a finite float array; the output is unchecked (its i or e
-    is NaN at the critical inclination, where the long-period terms are singular).  One pole
-    serves the long-period shifts and the secular step (the Brouwer elements keep the epoch).
+    ``elements`` mean and valid, dt a finite float array; the output is not checked (the
+    long-period terms are singular at the critical inclination).  One pole serves the
+    long-period shifts and the secular step (the Brouwer elements keep the epoch).
     """
     P = _step_pole(elements.epoch, dt, exact_pole)
     brouwer = _secular_step(_shift_long_period(elements, -1.0, P, j2, r_earth), dt, P, mu)

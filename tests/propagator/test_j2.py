@@ -400,6 +400,35 @@ def test_perigee_radius_from_a_state_away_from_perigee(orbit, start_deg):
     assert np.max(np.abs(d_rp)) < PERIGEE_RADIUS_TOL
 
 
+def test_unchecked_copy_has_the_bits_and_flags_of_the_checked_one():
+    # KeplerElements._derived (the propagator's inner steps) against with_ (the checks and
+    # __post_init__): angles beyond [0, 2 pi), -0.0 and -1e-18 (np.mod gives 2 pi), a broadcast
+    # to an ensemble, a new epoch; the fields stay read-only views
+    base = MARECS_MEAN.with_(raan=np.r_[0.1, 7.0])
+    changes = {"i": np.r_[0.2, 0.3], "raan": np.r_[-0.0, 13.0], "argp": -1e-18,
+               "mean_anomaly": np.r_[-7.5, 2 * np.pi], "epoch": EPOCH + np.timedelta64(5, "s")}
+    for subset in ({}, {"e": 0.5}, changes, {"a": [3e7, 4e7]}):
+        fast, slow = base._derived(**subset), base.with_(**subset)
+        assert fast.element_type == slow.element_type and fast.shape == slow.shape
+        for name in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+            assert getattr(fast, name).dtype == getattr(slow, name).dtype
+            assert not getattr(fast, name).flags.writeable
+    values = np.r_[-7.5, 1.0]
+    MARECS_MEAN._derived(mean_anomaly=values)
+    assert values.flags.writeable and values[0] == -7.5  # the caller's array is left alone
+
+
+def test_long_period_step_is_propagate_with_long_period_unchecked():
+    el = MARECS_MEAN.with_(i=np.r_[0.5, 10.565, 28.5] * DEG)
+    for exact in (False, True):
+        dt = np.r_[100.0, 2e4, 4e4]
+        fast = j2.long_period_step(el, dt, exact_pole=exact)
+        slow = j2.propagate_with_long_period(el, dt, exact_pole=exact)
+        for name in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+
+
 def test_carry_to_perigee_against_scipy():
     # Independent: scipy's DOP853 (rtol 1e-13) over the same time with J2 about the same pole; the
     # energy integral v^2/2 - mu/r - R holds exactly after the carry (its speed correction).
