@@ -192,7 +192,8 @@ class KeplerElements:
                 values[name] = _wrap(np.asarray(value, dtype=float))
             else:
                 values[name] = np.asarray(value, dtype=float)
-        shape = np.broadcast_shapes(*(v.shape for v in values.values()))
+        shapes = {v.shape for v in values.values()}
+        shape = next(iter(shapes)) if len(shapes) == 1 else np.broadcast_shapes(*shapes)
         new = object.__new__(KeplerElements)
         for name, value in values.items():
             if value.shape == shape:  # a read-only view of itself, as np.broadcast_to would give
