@@ -30,7 +30,9 @@ C. The same ensemble with NRLMSIS 2.1 (gto-ariane orbit and body): with one shar
 D. The Sun and Moon perturbations (propagator/luni_solar.py, on by default in the scenarios):
    ensemble B with luni_solar on against off (target: on within 2x of off, issue 10), the
    single satellite of A, and dispersed orbits (every member its own Sun/Moon step per pass).
-A, B and C run the scenarios as built, i.e. with the Sun and Moon on.
+B and C run the scenarios as built, i.e. with the Sun and Moon on; A with J2 alone
+(luni_solar off), as its target and its plain-loop baseline (a J2 step) are defined; D gives the
+Sun and Moon's cost for the same satellite.
 
 Only the fields an ensemble study needs are recorded (spin_axis_after, delta_z_norm, status,
 density_factor): recording all 24 fields of 1e5 x 100 would need ~3.5 GB.
@@ -241,9 +243,10 @@ def main() -> None:
     propagate_ensemble(marecs.initial_state(1), marecs.model, n_revolutions=2, rng=rng)  # warm-up
     propagate_ensemble(full.initial_state(1), full.model, n_revolutions=2, rng=rng)  # compiles the torque kernel
 
-    print("A. one satellite x 1000 revolutions, marecs-a, exponential density (FMF only)")
+    print("A. one satellite x 1000 revolutions, marecs-a, exponential density (FMF only, J2 alone)")
+    j2_only = dataclasses.replace(marecs.model, luni_solar=False)
     with _KickClock() as clock:
-        t_loop, _ = _timed(lambda: propagate_ensemble(marecs.initial_state(1), marecs.model, n_revolutions=1000,
+        t_loop, _ = _timed(lambda: propagate_ensemble(marecs.initial_state(1), j2_only, n_revolutions=1000,
                                                       rng=rng), rep)
     kick_one = clock.seconds / rep
     t_plain, _ = _timed(lambda: _plain_loop(marecs, 100))
