@@ -360,7 +360,9 @@ def test_sigkill_then_resume(tmp_path, capsys):
     partial = tmp_path / "run.h5.partial"
     # this interpreter's gtoattitude, not whichever one the PATH finds first
     proc = subprocess.Popen([sys.executable, "-m", "gtoattitude", *map(str, argv), "-o", str(target)])
-    deadline = time.monotonic() + 20
+    # the wait ends at the first checkpoint; the deadline only bounds a hung child (with an empty
+    # numba cache its first chunk compiles the kick kernel: 15 s quiet, over 40 s on a loaded machine)
+    deadline = time.monotonic() + 180
     try:
         while time.monotonic() < deadline and proc.poll() is None:
             if partial.exists() and len(read_partial(partial).chunks) >= 1:
