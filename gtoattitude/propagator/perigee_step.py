@@ -213,7 +213,7 @@ class PerigeeStep:
         if isinstance(sel, slice):  # everyone: the kernel's new arrays become the state and the budget
             cur.z, cur.H, dz, dh = torque_step_arrays(model, integrals, cur.z, cur.H)
             return dz, dh
-        z_new, H_new, dz_sel, dh_sel = torque_step_arrays(model, integrals, cur.z[sel], cur.H[sel])
+        z_new, H_new, dz_sel, dh_sel = torque_step_arrays(model, integrals, cur.z[sel], cur.H[sel], sel)
         cur.z[sel], cur.H[sel] = z_new, H_new
         dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
         dz[sel], dh[sel] = dz_sel, dh_sel

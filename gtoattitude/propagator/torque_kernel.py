@@ -27,7 +27,7 @@ _GG, _SRP, _DIP, _EDDY = (TORQUES.index(n) for n in ("gravity_gradient", "solar_
                                                      "eddy_current"))
 
 
-def _kernel(z, H, on, gg_k, gg, sun, W, theta_step, tau, dipole, B1, eddy_k, G, z_out, H_out, dz_out, dh_out):
+def _kernel(z, H, on, gg_k, gg, sun, W, theta_step, tau, dipole, B1, eddy_k, G, scale, z_out, H_out, dz_out, dh_out):
     n_members = z.shape[0]
     n_table = tau.shape[0]
     dh = np.empty((4, 3))
@@ -87,7 +87,11 @@ def _kernel(z, H, on, gg_k, gg, sun, W, theta_step, tau, dipole, B1, eddy_k, G, 
             dh[3, 1] = c * (G[r, 1, 0] * zx + G[r, 1, 1] * zy + G[r, 1, 2] * zz - tr * zy)
             dh[3, 2] = c * (G[r, 2, 0] * zx + G[r, 2, 1] * zy + G[r, 2, 2] * zz - tr * zz)
         ax, tx, ty, tz = 0.0, 0.0, 0.0, 0.0
-        for k in range(4):
+        s_row = i if scale.shape[0] > 1 else 0
+        for k in range(4):  # each torque's impulse times its factor (TorqueModel.scale)
+            dh[k, 0] *= scale[s_row, k]
+            dh[k, 1] *= scale[s_row, k]
+            dh[k, 2] *= scale[s_row, k]
             a = dh[k, 0] * zx + dh[k, 1] * zy + dh[k, 2] * zz
             qx, qy, qz = (dh[k, 0] - a * zx) / h, (dh[k, 1] - a * zy) / h, (dh[k, 2] - a * zz) / h
             dz_out[i, k, 0], dz_out[i, k, 1], dz_out[i, k, 2] = qx, qy, qz
@@ -108,7 +112,7 @@ def _array(ndim, dtype=types.float64, readonly=True):
 
 
 _SIGNATURE = types.void(_array(2), _array(1), _array(1, types.boolean), types.float64, _array(3), _array(2), _array(1),
-                        types.float64, _array(2), types.float64, _array(2), types.float64, _array(3),
+                        types.float64, _array(2), types.float64, _array(2), types.float64, _array(3), _array(2),
                         _array(2, readonly=False), _array(1, readonly=False), _array(3, readonly=False),
                         _array(2, readonly=False))
 PLAIN_BUDGET = 20_000  # members (summed over passes) the plain twin of `_kernel` serves per process before it is
@@ -118,11 +122,13 @@ _KERNEL = OnDemand(_kernel, options=JIT_OPTIONS, signatures={None: _SIGNATURE}, 
                    load_budget=LOAD_BUDGET)
 
 
-def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, angular_momentum):
+def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, angular_momentum,
+                       rows=slice(None)):
     """(z+, |H|+, Delta z (N, 4, 3), Delta |H| (N, 4)) of ``torques.torque_step``, compiled.
 
     Each field of ``integrals`` has leading size 1 (shared by the members) or N (one row per
-    member).  Inputs are trusted.
+    member); ``rows`` picks the members' rows of ``model.scale``.  Inputs are trusted but for
+    the size of those rows (checked: the loop does not check its indices).
     """
     enabled = model.enabled
     on = np.array([name in enabled for name in TORQUES])
@@ -134,6 +140,9 @@ def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_
     table = model.solar_pressure
     tau = np.zeros((2, 3)) if table is None else np.ascontiguousarray(table.tau)
     step = np.pi if table is None else float(table.theta[1] - table.theta[0])
+    scale = np.ascontiguousarray(model.scale_rows(rows), dtype=float)
+    if scale.shape[0] not in (1, n):
+        raise ValueError(f"model.scale must have 1 or {n} rows (one per member), got {scale.shape[0]}")
     outs = np.empty((n, 3)), np.empty(n), np.empty((n, len(TORQUES), 3)), np.empty((n, len(TORQUES)))
     _KERNEL.pick(n)(
         z, H, on, gg_k, np.ascontiguousarray(integrals.gg_matrix, dtype=float).reshape(-1, 3, 3),
@@ -141,5 +150,5 @@ def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_
         np.ascontiguousarray(integrals.pressure_impulse, dtype=float).reshape(-1), step, tau,
         float(model.residual_dipole), np.ascontiguousarray(integrals.field_impulse, dtype=float).reshape(-1, 3),
         float(model.eddy_coefficient) / model.axial_inertia,
-        np.ascontiguousarray(integrals.field_gram, dtype=float).reshape(-1, 3, 3), *outs)
+        np.ascontiguousarray(integrals.field_gram, dtype=float).reshape(-1, 3, 3), scale, *outs)
     return outs

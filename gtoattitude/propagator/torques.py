@@ -79,6 +79,10 @@ class TorqueModel:
     shadow : {"conical", "cylindrical"}
     n_field_nodes, n_shadow_nodes : int
     mu : float, m^3 s^-2
+    scale : ndarray (4,) or (N, 4), optional
+        Factor on each torque's angular impulse, in the order of ``TORQUES`` (one row shared by
+        the members, or one per member: the Monte Carlo's ``torque_scale_<name>`` dispersions,
+        ``montecarlo/propagation.py``); None for 1.  Finite; a negative factor reverses the torque.
     """
 
     axial_inertia: float
@@ -91,6 +95,7 @@ class TorqueModel:
     n_field_nodes: int = N_FIELD_NODES
     n_shadow_nodes: int = N_ORBIT_NODES
     mu: float = MU_EARTH
+    scale: np.ndarray | None = None
 
     def __post_init__(self):
         positive("axial_inertia", self.axial_inertia, unit="kg m^2")
@@ -106,6 +111,18 @@ class TorqueModel:
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 4:
                 raise ValueError(f"{name} must be an integer >= 4, got {value!r}")
+        if self.scale is not None:
+            scale = np.asarray(self.scale, dtype=float)
+            if scale.shape[-1:] != (len(TORQUES),) or scale.ndim > 2 or not np.isfinite(scale).all():
+                raise ValueError(f"scale must be finite with shape (4,) or (N, 4) (one factor per torque of "
+                                 f"{TORQUES}), got shape {scale.shape}")
+            object.__setattr__(self, "scale", scale.reshape(-1, len(TORQUES)))
+
+    def scale_rows(self, rows=slice(None)) -> np.ndarray:
+        """The factors on the torques' impulses for the members ``rows``, (1 or m, 4) (ones without ``scale``)."""
+        if self.scale is None:
+            return np.ones((1, len(TORQUES)))
+        return self.scale if self.scale.shape[0] == 1 else self.scale[rows]
 
     @property
     def enabled(self) -> tuple[str, ...]:
@@ -279,8 +296,12 @@ class TorqueStep:
         return np.sum(self.delta_h[name] * spin_axis, axis=-1)
 
 
-def torque_step(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, angular_momentum) -> TorqueStep:
+def torque_step(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, angular_momentum,
+                rows=slice(None)) -> TorqueStep:
     """Apply the enabled torques' revolution impulses to members (inner kernel: inputs trusted).
+
+    Each torque's impulse is multiplied by its factor of ``model.scale`` (rows ``rows``: the
+    members' rows when ``spin_axis`` holds only some of them).
 
     Parameters
     ----------
@@ -306,6 +327,9 @@ def torque_step(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, a
             omega = H / model.axial_inertia
             gz = np.einsum("...ij,...j->...i", G, z) - np.trace(G, axis1=-2, axis2=-1)[..., None] * z
             dh[name] = (model.eddy_coefficient * omega)[..., None] * gz
+    if model.scale is not None:
+        factors = model.scale_rows(rows)
+        dh = {name: factors[:, TORQUES.index(name), None] * value for name, value in dh.items()}
     # |H| changes by the axial parts only; the transverse parts turn the axis.  Adding the impulses
     # to H z instead would lengthen H by |Delta H_perp|^2 / (2 H) per revolution, a spin-up that a
     # torque normal to H does not make.

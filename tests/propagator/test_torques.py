@@ -173,6 +173,42 @@ def test_compiled_step_equals_reference():
     np.testing.assert_allclose(torque_step_arrays(model, per_member, z, H)[0], z_new, rtol=0.0, atol=1e-15)
 
 
+def test_scaled_step_compiled_equals_reference_and_scales_each_impulse():
+    # per-member factors on each torque (TorqueModel.scale): the reference and the compiled step agree, and each
+    # torque's impulse is its unscaled impulse (independent: the step without scale) times its own factor
+    import dataclasses
+
+    from gtoattitude.propagator.torque_kernel import torque_step_arrays
+
+    model = _model()
+    integ = torques.revolution_integrals(model, OSC)
+    rng = np.random.default_rng(11)
+    z = rng.normal(size=(50, 3))
+    z /= np.linalg.norm(z, axis=-1, keepdims=True)
+    H = rng.uniform(1000.0, 3000.0, 50)
+    factors = rng.normal(1.0, 0.5, (50, 4))
+    scaled = dataclasses.replace(model, scale=factors)
+    plain, ref = torques.torque_step(model, integ, z, H), torques.torque_step(scaled, integ, z, H)
+    z_new, H_new, dz, dh = torque_step_arrays(scaled, integ, z, H)
+    for j, name in enumerate(torques.TORQUES):
+        np.testing.assert_allclose(ref.delta_h[name], factors[:, j, None] * plain.delta_h[name], rtol=1e-15)
+        np.testing.assert_allclose(dz[:, j], ref.delta_z(name, z, H), rtol=0.0, atol=1e-14 * np.abs(dz[:, j]).max())
+    np.testing.assert_allclose(z_new, ref.spin_axis_new, rtol=0.0, atol=1e-15)  # rounding
+    np.testing.assert_allclose(H_new, ref.angular_momentum_new, rtol=1e-15)
+    # a subset of the members picks its rows of the scale; a shared (4,) row applies to all
+    sub = np.array([3, 17, 40])
+    np.testing.assert_allclose(torque_step_arrays(scaled, integ, z[sub], H[sub], sub)[0], z_new[sub], rtol=0.0,
+                               atol=1e-15)
+    shared = torque_step_arrays(dataclasses.replace(model, scale=np.ones(4)), integ, z, H)[0]
+    np.testing.assert_array_equal(shared, torque_step_arrays(model, integ, z, H)[0])
+    with pytest.raises(ValueError, match="scale"):
+        dataclasses.replace(model, scale=np.ones(3))
+    with pytest.raises(ValueError, match="scale"):
+        dataclasses.replace(model, scale=[1.0, np.nan, 1.0, 1.0])
+    with pytest.raises(ValueError, match="model.scale must have 1 or 3 rows"):
+        torque_step_arrays(scaled, integ, z[:3], H[:3])
+
+
 @pytest.mark.parametrize("arc", [1.0, 0.5, 0.23])
 def test_gravity_gradient_arc_matrix_against_time_quadrature(arc):
     # independent: scipy quad over time of the spin-averaged torque (GG1) along the Kepler orbit, on the arc of
