@@ -55,6 +55,7 @@ from scipy.special import ndtr, ndtri
 
 from .._validation import choice, in_range, non_negative, positive
 from ..models.variability import DensityVariability
+from ..propagator.torques import TORQUES
 from ..scenarios.schema import DISPERSION_INPUTS, Key
 
 #: Standard deviations beyond which an unbounded distribution is taken never to reach: a
@@ -68,6 +69,8 @@ UNBOUNDED_REACH_SIGMA = 8.0
 #: the model's ``nominal_inputs()``.
 SCALAR_INPUTS: dict[str, Key] = {key.name: key for key in DISPERSION_INPUTS}
 
+#: Prefix of the factor on one environmental torque's impulse (``torque_scale_<name>``, ``torques.TORQUES``).
+TORQUE_SCALE = "torque_scale_"
 _CONSTANT_MSIS = 'atmosphere.model = "nrlmsis" with constant indices (f107_sfu, f107a_sfu, ap; no space_weather_csv)'
 _HYPERTHERMAL = 'flow.model = "hyperthermal" (the exact model\'s panel fit is not vectorized)'
 #: What a scenario needs for the inputs that only some models list in ``nominal_inputs()``.
@@ -75,6 +78,7 @@ INPUT_REQUIREMENTS: dict[str, str] = {
     "f107": _CONSTANT_MSIS, "f107a": _CONSTANT_MSIS, "ap": _CONSTANT_MSIS,
     **{name: _HYPERTHERMAL for name in ("sigma_d", "speed_ratio", "temperature_ratio", "cm_offset_z_m",
                                         "area_factor_top", "area_factor_side")},
+    **{f"{TORQUE_SCALE}{name}": f"[torques] with the {name} torque on" for name in TORQUES},
 }
 
 ATTITUDE_INPUT = "initial_attitude"

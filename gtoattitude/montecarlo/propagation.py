@@ -23,6 +23,8 @@ epoch_offset_s         shifts the injection epoch (orbit, Sun and atmosphere tim
 f107, f107a, ap        member's NRLMSIS indices (``NRLMSISAtmosphere.with_member_indices``;
                        constant-index NRLMSIS atmospheres only); F10.7 and F10.7a are
                        drawn independently: disperse both for a change of solar activity
+torque_scale_<name>    factor on that environmental torque's impulse, per member
+                       (``TorqueModel.scale``; torques the scenario's ``[torques]`` turns on)
 =====================  ==================================================================
 
 A chunk goes to ``propagate_ensemble`` in one call, each block drawing its pass-to-pass
@@ -51,8 +53,10 @@ from ..propagator.luni_solar import advance_mean_elements, luni_solar_rates
 from ..propagator.orbit import KeplerElements, mean_motion, propagate_kepler, state_vectors
 from ..propagator.revolutions import propagate_ensemble
 from ..propagator.state import ACTIVE, EnsembleState
+from ..propagator.torques import TORQUES
 from ..scenarios.build import ScenarioSetup, build_setup
 from ..scenarios.loader import Scenario, load_scenario, load_tables, locator
+from .dispersions import TORQUE_SCALE
 from .sampling import ATTITUDE_OFFSET, apply_attitude_offset
 
 _COEFF_FIELDS = ("C0", "C1", "C2", "C3", "C0_below", "C1_below", "C2_below", "C3_below")
@@ -130,7 +134,19 @@ class ScenarioEnsembleModel:
         if self._constant_msis:
             atm = s.model.atmosphere
             out.update(f107=float(atm.f107), f107a=float(atm.f107a), ap=float(atm.ap))
+        if s.model.torques is not None:
+            out.update({f"{TORQUE_SCALE}{name}": 1.0 for name in s.model.torques.enabled})
         return out
+
+    def _torques(self, inputs, rows: slice):
+        """The scenario's torque model with the members' factors on each torque (``torque_scale_<name>``)."""
+        torques = self.setup.model.torques
+        names = [f"{TORQUE_SCALE}{name}" for name in TORQUES]
+        if torques is None or not any(name in inputs and np.any(inputs[name] != 1.0) for name in names):
+            return torques  # nominal factors: the unscaled model, bit for bit
+        ones = np.ones(rows.stop - rows.start)
+        scale = np.stack([inputs[name][rows] if name in inputs else ones for name in names], axis=-1)
+        return dataclasses.replace(torques, scale=scale)
 
     def _atmosphere(self, inputs, rows: slice):
         """The scenario's atmosphere, with the members' own indices for a constant-index NRLMSIS."""
@@ -213,7 +229,7 @@ class ScenarioEnsembleModel:
             model = dataclasses.replace(
                 self.setup.model, variability=variability, density_multiplier=inputs["density_multiplier"][rows],
                 coefficients=TorqueCoefficients(**{f: c[rows] for f, c in coefficients.items()}),
-                atmosphere=self._atmosphere(inputs, rows),
+                atmosphere=self._atmosphere(inputs, rows), torques=self._torques(inputs, rows),
             )
             state = EnsembleState(elements[rows], z0[rows], inputs["angular_momentum_Nms"][rows])
             history = propagate_ensemble(state, model, n_revolutions=self.n_revolutions, rng=generators,

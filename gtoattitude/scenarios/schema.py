@@ -608,6 +608,9 @@ DISPERSION_INPUTS: tuple[Key, ...] = (
     _f("arg_perigee_deg", "Argument of perigee (J2 mean elements).", None, "deg"),
     _f("raan_deg", "Right ascension of the ascending node (J2 mean elements).", None, "deg"),
     _f("epoch_offset_s", "Shift of the injection epoch.", None, "s"),
+    *(_f(f"torque_scale_{name}", f"Factor on the {text} torque's impulse ([torques]; negative reverses it).", None,
+         "-") for name, text in (("gravity_gradient", "gravity-gradient"), ("solar_pressure", "solar-pressure"),
+                                 ("residual_dipole", "residual-dipole"), ("eddy_current", "eddy-current"))),
 )
 """Every scalar input a ``[dispersions.<input>]`` table may name, with its physical domain
 (the unit is the one in the name).  Which of them a scenario supports is decided by its
