@@ -86,12 +86,12 @@ def format_plan(plan: FiringPlan, *, engine: str | None = "in-process", plots: d
     if plan.sensitivity:
         lines += ["", "Sensitivity (variance share with only that input dispersed; Spearman rho with the",
                   "major / minor axis of the full ensemble)",
-                  f"  {'input':24s} {'share':>9s} {'rho_major':>10s} {'rho_minor':>10s}"]
+                  f"  {'input':28s} {'share':>9s} {'rho_major':>10s} {'rho_minor':>10s}"]
         for row in plan.sensitivity:
             rho = ("-", "-") if row.rank_correlation is None else tuple(f"{r:+.3f}" for r in row.rank_correlation)
-            lines.append(f"  {row.name:24s} {row.variance_fraction:9.1%} {rho[0]:>10s} {rho[1]:>10s}")
+            lines.append(f"  {row.name:28s} {row.variance_fraction:9.1%} {rho[0]:>10s} {rho[1]:>10s}")
         total = sum(r.variance_fraction for r in plan.sensitivity)
-        lines.append(f"  {'sum (1 = additive)':24s} {total:9.1%}")
+        lines.append(f"  {'sum (1 = additive)':28s} {total:9.1%}")
     if plots:
         lines += ["", "Plots: " + ", ".join(f"{name} {path}" for name, path in plots.items())]
     return "\n".join(lines) + "\n"
@@ -184,12 +184,12 @@ def _budget_lines(plan: FiringPlan) -> list[str]:
     dv = None if plan.amf is None else plan.amf.burn.delta_v_norm
     what = "spin axes of the Monte Carlo" + (" + burn terms" if plan.burn is not None else "")
     lines = ["", f"Pointing budget at ignition ({what}; 1 sigma = RMS angle with only that term dispersed)",
-             f"  {'term':24s} {'1 sigma deg':>12s} {'share':>8s}" + ("" if dv is None else f" {'dv m/s':>8s}")]
+             f"  {'term':28s} {'1 sigma deg':>12s} {'share':>8s}" + ("" if dv is None else f" {'dv m/s':>8s}")]
     # dv consequence of a pointing error theta with the motor's fixed |dv|: the chord 2 |dv| sin(theta / 2)
-    lines += [f"  {n:24s} {np.degrees(s):12.5f} {sh:8.1%}" + ("" if dv is None else f" {2 * dv * np.sin(s / 2):8.2f}")
+    lines += [f"  {n:28s} {np.degrees(s):12.5f} {sh:8.1%}" + ("" if dv is None else f" {2 * dv * np.sin(s / 2):8.2f}")
               for n, s, sh in rows]
-    lines += [f"  {'RSS of the terms':24s} {np.degrees(rss):12.5f}",
-              f"  {'Monte Carlo, all terms':24s} {np.degrees(total):12.5f} {1.0:8.1%}"
+    lines += [f"  {'RSS of the terms':28s} {np.degrees(rss):12.5f}",
+              f"  {'Monte Carlo, all terms':28s} {np.degrees(total):12.5f} {1.0:8.1%}"
               + ("" if dv is None else f" {2 * dv * np.sin(total / 2):8.2f}")]
     b = plan.burn
     if b is not None:
