@@ -109,7 +109,8 @@ def cone_clock_angles(spin_axis_perigee) -> tuple[np.ndarray, np.ndarray]:
     mu_p = atan2(z_zeta, z_xi) in (-pi, pi].  For ``KickArrays.spin_axis_perigee`` (no validation).
     """
     z = np.asarray(spin_axis_perigee, dtype=float)
-    return np.arccos(np.clip(z[..., 1], -1.0, 1.0)), np.arctan2(z[..., 2], z[..., 0])
+    # z_eta clipped to [-1, 1] as numpy.clip does (NaN kept), without its per-call overhead
+    return np.arccos(np.minimum(np.maximum(z[..., 1], -1.0), 1.0)), np.arctan2(z[..., 2], z[..., 0])
 
 
 def spin_axis_from_cone_clock(lam_p, mu_p, perigee_frame) -> np.ndarray:

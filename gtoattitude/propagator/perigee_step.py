@@ -43,7 +43,7 @@ import numpy as np
 from ..models.generic_torque import TorqueCoefficients
 from .co_rotation import EARTH_ROTATION, flow_pass, flow_pass_error
 from .drag_decay import drag_decay_per_pass, king_hele_rotation_factor
-from .kick import WARN_TOL, KickArrays, asymptotic_kick_arrays, kick_from_coefficients
+from .kick import WARN_TOL, KickArrays, asymptotic_kick_arrays, kick_arrays_and_flags, kick_from_coefficients
 from .model import PropagationModel
 from .orbit import KeplerElements
 from .pass_geometry import PassGeometry, atmosphere_at_perigee
@@ -307,14 +307,16 @@ class PerigeeStep:
         # sqrt(add.reduce(z * z)), without its per-call overhead)
         z = z / np.sqrt(np.add.reduce(z * z, axis=-1))[:, None]
         if not model.co_rotation:
-            out = asymptotic_kick_arrays(z, frame, a, e, rho_p, H_p, H, upper, lower, model.mu)
-        else:  # the equivalent Keplerian pass of the flow relative to the air; the orbit's frame and beta recorded
-            passing = flow_pass(a, e, frame, H_p, EARTH_ROTATION, model.mu)
-            out = asymptotic_kick_arrays(z, passing.perigee_frame, passing.a, passing.e, rho_p, passing.H_p, H, upper,
-                                         lower, model.mu)
-            out = out._replace(error_estimate=out.error_estimate + flow_pass_error(passing.speed_ratio2,
-                                                                                   out.delta_z_norm),
-                               perigee_frame=frame, beta=np.broadcast_to(a * e / H_p, out.delta_z_norm.shape))
+            out, inaccurate, _ = kick_arrays_and_flags(z, frame, a, e, rho_p, H_p, H, upper, lower, model.mu, None)
+            if inaccurate:  # the kernel's count of error > WARN_TOL |Delta z|: the ratios only then
+                self.track_error(out.error_estimate, out.delta_z_norm, out.beta)
+            return out
+        # the equivalent Keplerian pass of the flow relative to the air; the orbit's frame and beta recorded
+        passing = flow_pass(a, e, frame, H_p, EARTH_ROTATION, model.mu)
+        out = asymptotic_kick_arrays(z, passing.perigee_frame, passing.a, passing.e, rho_p, passing.H_p, H, upper,
+                                     lower, model.mu)
+        out = out._replace(error_estimate=out.error_estimate + flow_pass_error(passing.speed_ratio2, out.delta_z_norm),
+                           perigee_frame=frame, beta=np.broadcast_to(a * e / H_p, out.delta_z_norm.shape))
         self.track_error(out.error_estimate, out.delta_z_norm, out.beta)
         return out
 
