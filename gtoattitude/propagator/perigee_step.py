@@ -130,7 +130,8 @@ class PassOutcome(NamedTuple):
     spin_rate: np.ndarray | None
     """(N,) rad/s, |H| / I_z (None without ``model.torques``)."""
     torque_delta_z: np.ndarray
-    """(N, 4, 3) Delta z of each torque of ``torques.TORQUES`` over the arc before the pass (0: off, or no pass)."""
+    """(N, 4, 3) Delta z of each torque of ``torques.TORQUES`` over the arc before the pass (0: off, or no pass;
+    then a read-only array shared by such passes)."""
     torque_delta_h: np.ndarray
     """(N, 4) N m s, change of |H| by each torque over that arc."""
 
@@ -159,6 +160,10 @@ class PerigeeStep:
                                                                               model.coefficients.lower))
         self.torques_on = model.torques is not None and bool(model.torques.enabled)
         self._whole = None  # (geometry, integrals of its rows over whole revolutions): the shared schedule
+        # the torque budget of a pass without torques: zero, one read-only pair for all such passes
+        self._no_torque = (np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES))))
+        for budget in self._no_torque:
+            budget.flags.writeable = False
 
     def __call__(self, cur: Members, geo: PassGeometry, row=slice(None), air=None) -> PassOutcome:
         """Pass of the members ``cur`` at ``geo[row]`` (leading size 1: one shared orbit, or N).
@@ -186,7 +191,7 @@ class PerigeeStep:
         mean = cur.mean if go is None else np.where(go[:, None], cur.mean, geo.mean[row])
         rate = None if self.model.torques is None else cur.H / self.model.torques.axial_inertia
         if dz is None:
-            dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
+            dz, dh = self._no_torque
         return PassOutcome(go, sel, rho_eff, H_p, factor, kick, before, cur.z, cur.status, mean, cur.H, rate, dz, dh)
 
     def torques(self, cur: Members, geo: PassGeometry, row, sel) -> tuple[np.ndarray, np.ndarray]:
