@@ -95,11 +95,11 @@ def _timed(fn, repeat=1):
 
 
 class _KickClock:
-    """Times the kick calls made inside propagate_ensemble (wraps perigee_step.asymptotic_kick_arrays)."""
+    """Times the kick calls made inside propagate_ensemble (wraps perigee_step.kick_arrays_and_flags)."""
 
     def __enter__(self):
         self.seconds = 0.0
-        self._original = perigee_step.asymptotic_kick_arrays
+        self._original = perigee_step.kick_arrays_and_flags
 
         def timed(*args, **kwargs):
             t0 = time.perf_counter()
@@ -108,11 +108,11 @@ class _KickClock:
             finally:
                 self.seconds += time.perf_counter() - t0
 
-        perigee_step.asymptotic_kick_arrays = timed
+        perigee_step.kick_arrays_and_flags = timed
         return self
 
     def __exit__(self, *exc):
-        perigee_step.asymptotic_kick_arrays = self._original
+        perigee_step.kick_arrays_and_flags = self._original
 
 
 def _plain_loop(setup, n_passes):
@@ -252,8 +252,9 @@ def main() -> None:
     t_plain, _ = _timed(lambda: _plain_loop(marecs, 100))
     print(f"   propagate_ensemble      {t_loop * 1e3:8.1f} ms  ({_verdict(t_loop, 0.05)})")
     print(f"   plain pass-by-pass loop {t_plain * 10 * 1e3:8.1f} ms  (100 passes x 10)  ratio {t_plain * 10 / t_loop:.1f}x")
-    print(f"   of which in the kick    {kick_one * 1e3:8.1f} ms  (kick.asymptotic_kick_arrays, mean of the runs)")
-    print(f"   loop per pass           {(t_loop - kick_one) * 1e3:8.1f} us  (everything but the kick)")
+    print(f"   of which in the kick    {kick_one * 1e3:8.1f} ms  (kick.kick_arrays_and_flags, mean of the runs)")
+    print(f"   loop per pass           {(t_loop - kick_one) * 1e3:8.1f} us  (everything but the kick; the plain loop "
+          f"{t_plain * 1e4:.0f} us a pass, ratio {t_plain * 1e4 / ((t_loop - kick_one) * 1e3):.0f}x)")
 
     print(f"\nB. ensemble {n} x {passes} revolutions, exponential density with variability (FMF only)")
     model = dataclasses.replace(marecs.model, variability=var)

@@ -43,7 +43,7 @@ import numpy as np
 from ..models.generic_torque import TorqueCoefficients
 from .co_rotation import EARTH_ROTATION, flow_pass, flow_pass_error
 from .drag_decay import drag_decay_per_pass, king_hele_rotation_factor
-from .kick import WARN_TOL, KickArrays, asymptotic_kick_arrays, kick_arrays_and_flags, kick_from_coefficients
+from .kick import WARN_TOL, KickArrays, kick_arrays_and_flags, kick_from_coefficients
 from .model import PropagationModel
 from .orbit import KeplerElements
 from .pass_geometry import PassGeometry, atmosphere_at_perigee
@@ -292,9 +292,10 @@ class PerigeeStep:
     def kick_members(self, sel, a, e, frame, rho_p, H_p, z, H) -> KickArrays:
         """The kick of the members ``sel`` (their inputs given): ``kick.KickArrays``.
 
-        The asymptotic kick goes through the non-validating ``kick.asymptotic_kick_arrays``
-        (inputs were checked once by ``propagate_ensemble``); the quadrature through
-        ``kick_from_coefficients``.
+        The asymptotic kick goes through the non-validating ``kick.kick_arrays_and_flags``
+        (``asymptotic_kick_arrays`` with the kernel's count of inaccurate members, so that the
+        error ratios are computed only when it is not zero; inputs were checked once by
+        ``propagate_ensemble``); the quadrature through ``kick_from_coefficients``.
         """
         model = self.model
         if model.kick_method == "quadrature":
@@ -318,8 +319,8 @@ class PerigeeStep:
             return out
         # the equivalent Keplerian pass of the flow relative to the air; the orbit's frame and beta recorded
         passing = flow_pass(a, e, frame, H_p, EARTH_ROTATION, model.mu)
-        out = asymptotic_kick_arrays(z, passing.perigee_frame, passing.a, passing.e, rho_p, passing.H_p, H, upper,
-                                     lower, model.mu)
+        out = kick_arrays_and_flags(z, passing.perigee_frame, passing.a, passing.e, rho_p, passing.H_p, H, upper,
+                                    lower, model.mu, None)[0]
         out = out._replace(error_estimate=out.error_estimate + flow_pass_error(passing.speed_ratio2, out.delta_z_norm),
                            perigee_frame=frame, beta=np.broadcast_to(a * e / H_p, out.delta_z_norm.shape))
         self.track_error(out.error_estimate, out.delta_z_norm, out.beta)
