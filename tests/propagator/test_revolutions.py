@@ -356,6 +356,28 @@ def test_inaccurate_kicks_warn_once_per_run(marecs):
     assert len(caught) == 1
 
 
+def test_warning_counts_the_inaccurate_member_passes_of_the_records(marecs):
+    # dispersed orbits of one perigee radius, a x (0.9, 1, 1.1), H_p = 760 km: beta = a e / H_p straddles the
+    # series' reach, so only some member-passes are inaccurate; the loop tests the ratios only when the kernel
+    # counts some, and the warning must name the count, worst ratio and its beta recomputed from the records
+    from gtoattitude.propagator.kick import WARN_TOL
+
+    model = dataclasses.replace(marecs.model, atmosphere=ExponentialAtmosphere(2.4e-10, 760e3, 200e3), torques=None)
+    state = marecs.initial_state(3)
+    el = state.elements
+    a, r_p = el.a * np.array([0.9, 1.0, 1.1]), el.a * (1.0 - el.e)
+    state = dataclasses.replace(state, elements=dataclasses.replace(el, a=a, e=1.0 - r_p / a))
+    with pytest.warns(UserWarning, match="is too small") as caught:
+        history = propagate_ensemble(state, model, n_revolutions=3, rng=_rng())
+    ratio = history["kick_error_estimate"] / history["delta_z_norm"]
+    count = np.count_nonzero(ratio > WARN_TOL)
+    assert 0 < count < ratio.size
+    worst = np.unravel_index(np.argmax(ratio), ratio.shape)
+    assert len(caught) == 1
+    assert (f"beta = {history['beta'][worst]:.4g} is too small" in str(caught[0].message)
+            and f"reaches {100.0 * ratio[worst]:.3g} % of |Delta z| in {count} member-pass(es)" in str(caught[0].message))
+
+
 class _BadAtmosphere:
     def density_and_scale_height(self, altitude, *, latitude, longitude, epoch):
         return np.full(np.shape(altitude), -1e-10), np.full(np.shape(altitude), 37.5e3)
