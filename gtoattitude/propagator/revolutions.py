@@ -46,6 +46,11 @@ in the kick; 2.9 s for the first large run of a process, which also touches fres
 and 1.0 s with the MARECS-A axis (target 5 s; were 18.7 s and ~166 s); the same with
 NRLMSIS 2.1 (one fly-through call) 1.4 s.  The remaining loop cost is ~25 us per pass plus
 ~55 ns per member-pass (mostly the per-block density draws and first-touch writes of the records).
+One satellite x 1000 revolutions with J2 alone and every field recorded, best of 7 in one session
+(2026-12-21): 70 ms with session 2's loop (commit 124a185), 82 ms after issue 14 split it into
+these modules, 67 ms since (the kick's error ratios only when its kernel counts an inaccurate
+member, lam_p's clip without ``numpy.clip``'s wrapper, one zero torque budget for passes without
+torques); the 1e5-member ensemble is unchanged by both.
 """
 
 from __future__ import annotations
