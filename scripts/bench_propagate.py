@@ -253,8 +253,8 @@ def main() -> None:
     print(f"   propagate_ensemble      {t_loop * 1e3:8.1f} ms  ({_verdict(t_loop, 0.05)})")
     print(f"   plain pass-by-pass loop {t_plain * 10 * 1e3:8.1f} ms  (100 passes x 10)  ratio {t_plain * 10 / t_loop:.1f}x")
     print(f"   of which in the kick    {kick_one * 1e3:8.1f} ms  (kick.kick_arrays_and_flags, mean of the runs)")
-    print(f"   loop per pass           {(t_loop - kick_one) * 1e3:8.1f} us  (everything but the kick; the plain loop "
-          f"{t_plain * 1e4:.0f} us a pass, ratio {t_plain * 1e4 / ((t_loop - kick_one) * 1e3):.0f}x)")
+    print(f"   loop per pass           {t_loop * 1e3:8.1f} us  ({(t_loop - kick_one) * 1e3:.1f} us without the kick; the plain "
+          f"loop {t_plain * 1e4:.0f} us a pass, ratio {t_plain * 10 / t_loop:.1f}x)")
 
     print(f"\nB. ensemble {n} x {passes} revolutions, exponential density with variability (FMF only)")
     model = dataclasses.replace(marecs.model, variability=var)
