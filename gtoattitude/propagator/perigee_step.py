@@ -43,7 +43,7 @@ import numpy as np
 from ..models.generic_torque import TorqueCoefficients
 from .co_rotation import EARTH_ROTATION, flow_pass, flow_pass_error
 from .drag_decay import drag_decay_per_pass, king_hele_rotation_factor
-from .kick import WARN_TOL, KickArrays, asymptotic_kick_arrays, kick_from_coefficients
+from .kick import WARN_TOL, KickArrays, kick_arrays_and_flags, kick_from_coefficients
 from .model import PropagationModel
 from .orbit import KeplerElements
 from .pass_geometry import PassGeometry, atmosphere_at_perigee
@@ -130,7 +130,8 @@ class PassOutcome(NamedTuple):
     spin_rate: np.ndarray | None
     """(N,) rad/s, |H| / I_z (None without ``model.torques``)."""
     torque_delta_z: np.ndarray
-    """(N, 4, 3) Delta z of each torque of ``torques.TORQUES`` over the arc before the pass (0: off, or no pass)."""
+    """(N, 4, 3) Delta z of each torque of ``torques.TORQUES`` over the arc before the pass (0: off, or no pass;
+    then a read-only array shared by such passes)."""
     torque_delta_h: np.ndarray
     """(N, 4) N m s, change of |H| by each torque over that arc."""
 
@@ -159,6 +160,10 @@ class PerigeeStep:
                                                                               model.coefficients.lower))
         self.torques_on = model.torques is not None and bool(model.torques.enabled)
         self._whole = None  # (geometry, integrals of its rows over whole revolutions): the shared schedule
+        # the torque budget of a pass without torques: zero, one read-only pair for all such passes
+        self._no_torque = (np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES))))
+        for budget in self._no_torque:
+            budget.flags.writeable = False
 
     def __call__(self, cur: Members, geo: PassGeometry, row=slice(None), air=None) -> PassOutcome:
         """Pass of the members ``cur`` at ``geo[row]`` (leading size 1: one shared orbit, or N).
@@ -186,7 +191,7 @@ class PerigeeStep:
         mean = cur.mean if go is None else np.where(go[:, None], cur.mean, geo.mean[row])
         rate = None if self.model.torques is None else cur.H / self.model.torques.axial_inertia
         if dz is None:
-            dz, dh = np.zeros((self.n, len(TORQUES), 3)), np.zeros((self.n, len(TORQUES)))
+            dz, dh = self._no_torque
         return PassOutcome(go, sel, rho_eff, H_p, factor, kick, before, cur.z, cur.status, mean, cur.H, rate, dz, dh)
 
     def torques(self, cur: Members, geo: PassGeometry, row, sel) -> tuple[np.ndarray, np.ndarray]:
@@ -287,9 +292,10 @@ class PerigeeStep:
     def kick_members(self, sel, a, e, frame, rho_p, H_p, z, H) -> KickArrays:
         """The kick of the members ``sel`` (their inputs given): ``kick.KickArrays``.
 
-        The asymptotic kick goes through the non-validating ``kick.asymptotic_kick_arrays``
-        (inputs were checked once by ``propagate_ensemble``); the quadrature through
-        ``kick_from_coefficients``.
+        The asymptotic kick goes through the non-validating ``kick.kick_arrays_and_flags``
+        (``asymptotic_kick_arrays`` with the kernel's count of inaccurate members, so that the
+        error ratios are computed only when it is not zero; inputs were checked once by
+        ``propagate_ensemble``); the quadrature through ``kick_from_coefficients``.
         """
         model = self.model
         if model.kick_method == "quadrature":
@@ -307,14 +313,16 @@ class PerigeeStep:
         # sqrt(add.reduce(z * z)), without its per-call overhead)
         z = z / np.sqrt(np.add.reduce(z * z, axis=-1))[:, None]
         if not model.co_rotation:
-            out = asymptotic_kick_arrays(z, frame, a, e, rho_p, H_p, H, upper, lower, model.mu)
-        else:  # the equivalent Keplerian pass of the flow relative to the air; the orbit's frame and beta recorded
-            passing = flow_pass(a, e, frame, H_p, EARTH_ROTATION, model.mu)
-            out = asymptotic_kick_arrays(z, passing.perigee_frame, passing.a, passing.e, rho_p, passing.H_p, H, upper,
-                                         lower, model.mu)
-            out = out._replace(error_estimate=out.error_estimate + flow_pass_error(passing.speed_ratio2,
-                                                                                   out.delta_z_norm),
-                               perigee_frame=frame, beta=np.broadcast_to(a * e / H_p, out.delta_z_norm.shape))
+            out, inaccurate, _ = kick_arrays_and_flags(z, frame, a, e, rho_p, H_p, H, upper, lower, model.mu, None)
+            if inaccurate:  # the kernel's count of error > WARN_TOL |Delta z|: the ratios only then
+                self.track_error(out.error_estimate, out.delta_z_norm, out.beta)
+            return out
+        # the equivalent Keplerian pass of the flow relative to the air; the orbit's frame and beta recorded
+        passing = flow_pass(a, e, frame, H_p, EARTH_ROTATION, model.mu)
+        out = kick_arrays_and_flags(z, passing.perigee_frame, passing.a, passing.e, rho_p, passing.H_p, H, upper,
+                                    lower, model.mu, None)[0]
+        out = out._replace(error_estimate=out.error_estimate + flow_pass_error(passing.speed_ratio2, out.delta_z_norm),
+                           perigee_frame=frame, beta=np.broadcast_to(a * e / H_p, out.delta_z_norm.shape))
         self.track_error(out.error_estimate, out.delta_z_norm, out.beta)
         return out
 
