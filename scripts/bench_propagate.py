@@ -60,12 +60,10 @@ import time
 
 import numpy as np
 
-from gtoattitude.constants import MU_MOON, MU_SUN
 from gtoattitude.models.atmosphere import NRLMSISAtmosphere
 from gtoattitude.models.earth import geodetic_from_eci
-from gtoattitude.models.moon import moon_position
 from gtoattitude.models.space_weather import read_celestrak
-from gtoattitude.models.sun import in_eclipse, sun_direction, sun_position
+from gtoattitude.models.sun import in_eclipse, sun_direction
 from gtoattitude.models.variability import DensityVariability
 from gtoattitude.propagator import j2, luni_solar
 from gtoattitude.propagator.co_rotation import EARTH_ROTATION
@@ -130,29 +128,6 @@ def _plain_loop(setup, n_passes):
                                    air_angular_velocity=EARTH_ROTATION if model.co_rotation else None).spin_axis_new
         sun_direction(el.epoch), in_eclipse(r_p, el.epoch)
     return z
-
-
-def _checked_next_perigee(el):
-    """Section D's baseline: ``luni_solar.next_perigee`` as the public, checking functions write it
-    (every copy of the elements validated, the Sun and the Moon in two calls, the pole twice per J2 step)."""
-    def rates(x):
-        e_vec, j_vec = luni_solar.milankovitch_vectors(x)
-        bodies = ((sun_position(x.epoch), MU_SUN), (moon_position(x.epoch), MU_MOON))
-        return [sum(parts) for parts in zip(*(luni_solar.third_body_rates(x.a, e_vec, j_vec, r, mu_b)
-                                              for r, mu_b in bodies))]
-
-    remaining = 2.0 * np.pi - el.mean_anomaly
-    m_rate = j2.mean_anomaly_rate(el, exact_pole=True)
-    half = 0.5 * remaining / m_rate
-    mid = j2.propagate_with_long_period(el, half, exact_pole=True)
-    de_dt, dj_dt, dM_dt = rates(mid)
-    dt = remaining / (m_rate + dM_dt)
-    e_vec, j_vec = luni_solar.milankovitch_vectors(mid)
-    step = np.asarray(dt)[..., None]
-    kicked = luni_solar.with_milankovitch_vectors(mid, e_vec + de_dt * step, j_vec + dj_dt * step)
-    end = j2.propagate_with_long_period(kicked.with_(mean_anomaly=mid.mean_anomaly + dM_dt * dt), dt - half,
-                                        exact_pole=True)
-    return end.with_(mean_anomaly=0.0), dt
 
 
 def _passes(step, el, n):
@@ -332,7 +307,7 @@ def main() -> None:
     print(f"   one satellite x 1000 revolutions: on {t1_on * 1e3:8.1f} ms, off {t1_off * 1e3:8.1f} ms  "
           f"ratio {t1_on / t1_off:.1f}x (the passes of one orbit are stepped one after the other)")
     t_step, _ = _timed(lambda: _passes(luni_solar.next_perigee, marecs.elements, 300), rep)
-    t_checked, _ = _timed(lambda: _passes(_checked_next_perigee, marecs.elements, 300), rep)
+    t_checked, _ = _timed(lambda: _passes(luni_solar.next_perigee_reference, marecs.elements, 300), rep)
     print(f"   luni_solar.next_perigee {t_step / 300 * 1e3:6.2f} ms per pass; written with the public, checking "
           f"functions (before: every copy checked) {t_checked / 300 * 1e3:6.2f} ms  ratio {t_checked / t_step:.1f}x")
     d_on, d_off = (dataclasses.replace(gmodel, luni_solar=flag, density_sampling="reference") for flag in (True, False))

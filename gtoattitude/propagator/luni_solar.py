@@ -280,3 +280,31 @@ def next_perigee(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[Kep
     dt = remaining / (m_rate + rates[2])
     # the one check of the chain of unchecked steps (``_j2_motion``)
     return _step(mid, half, dt, rates, mu, vectors).with_(mean_anomaly=np.zeros(elements.shape)), dt
+
+
+def next_perigee_reference(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[KeplerElements, np.ndarray]:
+    """:func:`next_perigee` written plainly: the readable reference of its fast path.
+
+    Every copy of the elements goes through the checks of the public functions
+    (``j2.propagate_with_long_period``, :func:`with_milankovitch_vectors`, ``with_``), the Sun
+    and the Moon in two calls of :func:`third_body_rates`.  Same bits as :func:`next_perigee`
+    when ``_cross`` is ``np.cross`` (tests/propagator/test_luni_solar.py); scripts/bench_propagate.py
+    times one against the other.
+    """
+    def rates(x):
+        e_vec, j_vec = milankovitch_vectors(x)
+        sun = third_body_rates(x.a, e_vec, j_vec, sun_position(x.epoch), MU_SUN, mu=mu)
+        moon = third_body_rates(x.a, e_vec, j_vec, moon_position(x.epoch), MU_MOON, mu=mu)
+        return [s_part + m_part for s_part, m_part in zip(sun, moon)]
+
+    remaining = 2.0 * np.pi - elements.mean_anomaly
+    m_rate = j2.mean_anomaly_rate(elements, mu=mu, exact_pole=True)
+    half = 0.5 * remaining / m_rate
+    mid = j2.propagate_with_long_period(elements, half, mu=mu, exact_pole=True)
+    de_dt, dj_dt, dM_dt = rates(mid)
+    dt = remaining / (m_rate + dM_dt)
+    e_vec, j_vec = milankovitch_vectors(mid)
+    kicked = with_milankovitch_vectors(mid, e_vec + de_dt * dt[..., None], j_vec + dj_dt * dt[..., None])
+    end = j2.propagate_with_long_period(kicked.with_(mean_anomaly=mid.mean_anomaly + dM_dt * dt), dt - half,
+                                        mu=mu, exact_pole=True)
+    return end.with_(mean_anomaly=np.zeros(elements.shape)), dt

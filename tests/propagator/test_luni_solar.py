@@ -61,32 +61,6 @@ def test_milankovitch_round_trip():
                         else getattr(back, name) - getattr(el, name), 0.0, atol=1e-12 * (el.a[0] if name == "a" else 1))
 
 
-def _checked_next_perigee(el):
-    """Independent of the speed-ups: ``next_perigee`` as first written, every copy through the checks of
-    ``with_`` (public ``j2.propagate_with_long_period``, ``with_milankovitch_vectors``), the Sun and the
-    Moon in two calls and the cross products by np.cross (the test monkeypatches ``_cross``)."""
-    from gtoattitude.models.moon import moon_position
-    from gtoattitude.models.sun import sun_position
-
-    def rates(x):
-        e_vec, j_vec = luni_solar.milankovitch_vectors(x)
-        sun = luni_solar.third_body_rates(x.a, e_vec, j_vec, sun_position(x.epoch), MU_SUN)
-        moon = luni_solar.third_body_rates(x.a, e_vec, j_vec, moon_position(x.epoch), MU_MOON)
-        return [s + m for s, m in zip(sun, moon)]
-
-    remaining = 2.0 * np.pi - el.mean_anomaly
-    m_rate = j2.mean_anomaly_rate(el, exact_pole=True)
-    half = 0.5 * remaining / m_rate
-    mid = j2.propagate_with_long_period(el, half, exact_pole=True)
-    de_dt, dj_dt, dM_dt = rates(mid)
-    dt = remaining / (m_rate + dM_dt)
-    e_vec, j_vec = luni_solar.milankovitch_vectors(mid)
-    kicked = luni_solar.with_milankovitch_vectors(mid, e_vec + de_dt * dt[..., None], j_vec + dj_dt * dt[..., None])
-    end = j2.propagate_with_long_period(kicked.with_(mean_anomaly=mid.mean_anomaly + dM_dt * dt), dt - half,
-                                        exact_pole=True)
-    return end.with_(mean_anomaly=np.zeros(el.shape)), dt
-
-
 @pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC, "ensemble"], ids=["marecs-a", "gto", "ensemble"])
 def test_next_perigee_has_the_bits_of_the_checked_step_chain(orbit, monkeypatch):
     # next_perigee skips the checks on its inner copies (KeplerElements._derived), shares the pole and
@@ -101,7 +75,7 @@ def test_next_perigee_has_the_bits_of_the_checked_step_chain(orbit, monkeypatch)
     with monkeypatch.context() as patch:
         patch.setattr(luni_solar, "_cross", np.cross)
         for _ in range(30):
-            slow, dt = _checked_next_perigee(slow)
+            slow, dt = luni_solar.next_perigee_reference(slow)
             slow_dt.append(dt)
     np.testing.assert_array_equal(fast_dt, slow_dt)
     for name in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"):
