@@ -27,7 +27,7 @@ Monte Carlo, plan  ``problem_from_scenario``, ``run_montecarlo``, ``plan_firing`
                    ``attitude_statistics``
 =================  ======================================================================
 
-``run_filters`` is ``estimation.runner.monte_carlo`` (truth, measurements and EKF/UKF runs).
+``run_filters`` is ``estimation.filter_runs.monte_carlo`` (truth, measurements and EKF/UKF runs).
 """
 
 from __future__ import annotations
@@ -43,18 +43,18 @@ _HOMES = {
     "NRLMSISAtmosphere": "models.atmosphere", "DensityVariability": "models.variability",
     "sun_direction": "models.sun",
     "unit_from_radec": "models.vectors", "radec_from_unit": "models.vectors", "angle_between": "models.vectors",
-    "KeplerElements": "propagator.orbit", "perigee_frame": "propagator.orbit", "state_vectors": "propagator.orbit",
-    "elements_from_state": "propagator.orbit",
-    "perigee_kick": "propagator.kick", "KickResult": "propagator.kick",
-    "spin_axis_from_cone_clock": "propagator.kick", "cone_clock_angles": "propagator.kick",
-    "EnsembleState": "propagator.state", "PropagationModel": "propagator.model",
-    "propagate_ensemble": "propagator.revolutions", "History": "propagator.revolutions",
+    "KeplerElements": "propagator.orbit.kepler", "perigee_frame": "propagator.orbit.kepler", "state_vectors": "propagator.orbit.kepler",
+    "elements_from_state": "propagator.orbit.kepler",
+    "perigee_kick": "propagator.kick.perigee_kick", "KickResult": "propagator.kick.perigee_kick",
+    "spin_axis_from_cone_clock": "propagator.kick.perigee_kick", "cone_clock_angles": "propagator.kick.perigee_kick",
+    "EnsembleState": "propagator.loop.state", "PropagationModel": "propagator.loop.model",
+    "propagate_ensemble": "propagator.loop.revolutions", "History": "propagator.loop.revolutions",
     "load_scenario": "scenarios.loader", "builtin_names": "scenarios.loader",
     "build_setup": "scenarios.build", "run_scenario": "scenarios.build",
     "load_filter_scenario": "estimation.config", "FilterConfig": "estimation.config",
-    "run_filters": "estimation.runner:monte_carlo",
+    "run_filters": "estimation.filter_runs:monte_carlo",
     "problem_from_scenario": "montecarlo.propagation", "run_montecarlo": "montecarlo.runner",
-    "plan_firing": "montecarlo.planning", "attitude_statistics": "montecarlo.planning",
+    "plan_firing": "firing.planning", "attitude_statistics": "firing.planning",
 }
 """Public name -> home module (``module:attribute`` where the name differs)."""
 

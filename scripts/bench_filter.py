@@ -39,7 +39,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from gtoattitude.estimation.config import load_filter_scenario
 from gtoattitude.estimation.ekf import EKFBackend, run_ekf
 from gtoattitude.estimation.engine import FilterProblem, run_filter
-from gtoattitude.estimation.runner import run_one, simulate_truth
+from gtoattitude.estimation.filter_runs import run_one, simulate_truth
 from gtoattitude.estimation.smoother import smooth
 from gtoattitude.estimation.ukf import run_ukf
 
@@ -88,7 +88,7 @@ def main() -> None:
 def mixed_arc() -> None:
     """Batch and EKF on the marecs-a-ses arc (issue 12)."""
     from gtoattitude.estimation import measurements as M
-    from gtoattitude.estimation import mixed
+    from gtoattitude.estimation import sensor_arcs as mixed
     from gtoattitude.estimation.config import InitialEstimate
     from gtoattitude.models import earth_sensor as es
 

@@ -48,15 +48,16 @@ import numpy as np  # noqa: E402
 
 from gtoattitude.constants import MU_EARTH  # noqa: E402
 from gtoattitude.models.fmf import FlowConditions  # noqa: E402
-from gtoattitude.propagator.kick import (  # noqa: E402
+from gtoattitude.propagator.kick.perigee_kick import (  # noqa: E402
     KickBuffers,
     asymptotic_kick_arrays,
     coefficient_arrays,
     empty_kick_buffers,
     kick_from_coefficients,
 )
-from gtoattitude.propagator import laplace, on_demand  # noqa: E402
-from gtoattitude.propagator.orbit import perigee_frame  # noqa: E402
+from gtoattitude.propagator.kick import laplace
+from gtoattitude.propagator import on_demand  # noqa: E402
+from gtoattitude.propagator.orbit.kepler import perigee_frame  # noqa: E402
 
 A, E, H, RHO_P, H_P = 2.4363e7, 0.73, 2412.0, 2.4e-10, 37.5e3  # Table 3 (200 km perigee, low density)
 TARGET = 2e7  # kicks/s, issue
@@ -67,8 +68,8 @@ import time
 t0 = time.perf_counter()
 import numpy as np
 from gtoattitude.models.generic_torque import TorqueCoefficients
-from gtoattitude.propagator import laplace
-from gtoattitude.propagator.kick import kick_from_coefficients
+from gtoattitude.propagator.kick import laplace
+from gtoattitude.propagator.kick.perigee_kick import kick_from_coefficients
 t1 = time.perf_counter()
 kick_from_coefficients(TorqueCoefficients(C0=0.0, C1=0.0, C2=1.0, C3=0.0), a=2.4363e7, e=0.73, perigee_frame=np.eye(3),
                        rho_p=2.4e-10, H_p=37.5e3, spin_axis=[0.0, 0.6, 0.8], angular_momentum=2412.0)

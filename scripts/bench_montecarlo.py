@@ -110,7 +110,7 @@ def bench_plan(samples: int) -> None:
 
     import numpy as np
 
-    from gtoattitude.montecarlo.operations import plan_operations
+    from gtoattitude.firing.operations import plan_operations
 
     example = Path(__file__).resolve().parent.parent / "docs" / "examples" / "marecs-a-amf.toml"
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,4 +1,4 @@
-"""Benchmark of the revolution loop (propagator/revolutions.py and its per-pass step); prints figures, targets and ratios.
+"""Benchmark of the revolution loop (propagator/loop/revolutions.py and its per-pass step); prints figures, targets and ratios.
 
 Run: python scripts/bench_propagate.py [--members N] [--quick] [--compile-time]
 
@@ -15,7 +15,7 @@ B. MARECS-A orbit and body with density variability (sigma_ln = 0.55, AR(1) 0.5)
    (lambda_p = 162.6 deg: every member takes the kick's near-axial rule); baseline: the
    loop run member by member on a subset, scaled to N.  With the atmosphere co-rotating (the
    default of the other scenarios: the kick through the equivalent flow pass, the drag decay
-   with F; propagator/co_rotation.py) against co_rotation = False (marecs-a, the paper's still
+   with F; propagator/kick/co_rotation.py) against co_rotation = False (marecs-a, the paper's still
    air): target <= 2x.
 D. Environmental torques (issue 11): ensemble B (lambda_p = 90 deg) with all four torques on
    -- gravity gradient, solar pressure, a residual dipole (marecs-a's inputs) and eddy currents
@@ -27,7 +27,7 @@ C. The same ensemble with NRLMSIS 2.1 (gto-ariane orbit and body): with one shar
    point per member and pass) against "reference" (one call per pass and exponential scaling).
    With the CelesTrak space-weather file (observed indices, 3-hourly ap in MSIS's storm-time
    mode) against constant indices: target <= 1.5x.
-D. The Sun and Moon perturbations (propagator/luni_solar.py, on by default in the scenarios):
+D. The Sun and Moon perturbations (propagator/orbit/luni_solar.py, on by default in the scenarios):
    ensemble B with luni_solar on against off (target: on within 2x of off, issue 10), the
    single satellite of A, and dispersed orbits (every member its own Sun/Moon step per pass).
 B and C run the scenarios as built, i.e. with the Sun and Moon on; A with J2 alone
@@ -65,13 +65,14 @@ from gtoattitude.models.earth import geodetic_from_eci
 from gtoattitude.models.space_weather import read_celestrak
 from gtoattitude.models.sun import in_eclipse, sun_direction
 from gtoattitude.models.variability import DensityVariability
-from gtoattitude.propagator import j2, luni_solar
-from gtoattitude.propagator.co_rotation import EARTH_ROTATION
-from gtoattitude.propagator.kick import kick_from_coefficients
-from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, perigee_position
-from gtoattitude.propagator import on_demand, perigee_step
-from gtoattitude.propagator.revolutions import propagate_ensemble
-from gtoattitude.propagator.state import EnsembleState
+from gtoattitude.propagator.orbit import j2, luni_solar
+from gtoattitude.propagator.kick.co_rotation import EARTH_ROTATION
+from gtoattitude.propagator.kick.perigee_kick import kick_from_coefficients
+from gtoattitude.propagator.orbit.kepler import KeplerElements, perigee_frame, perigee_position
+from gtoattitude.propagator import on_demand
+from gtoattitude.propagator.loop import perigee_step
+from gtoattitude.propagator.loop.revolutions import propagate_ensemble
+from gtoattitude.propagator.loop.state import EnsembleState
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario
 

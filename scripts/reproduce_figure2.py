@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from gtoattitude.models.fmf import surface_coefficients
-from gtoattitude.outputs.tables import write_columns_csv
+from gtoattitude.store.tables import write_columns_csv
 
 SIGMAS = (0.9, 0.95, 1.0)
 SPEED_RATIO = 10.0  # v_i / v_m, paper text after Eq. (15)

@@ -16,7 +16,7 @@ import numpy as np
 
 from gtoattitude.models.fmf import FlowConditions
 from gtoattitude.models.geometry import Cylinder
-from gtoattitude.outputs.tables import write_columns_csv
+from gtoattitude.store.tables import write_columns_csv
 
 # Table 2 of the paper
 RADIUS = 0.913  # m

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gtoattitude.outputs.tables import write_columns_csv
+from gtoattitude.store.tables import write_columns_csv
 
 
 def curves(lam_deg, mu_deg=0.0):
@@ -27,8 +27,8 @@ def curves(lam_deg, mu_deg=0.0):
         marecs_a_flow,
         marecs_a_orbit,
     )
-    from gtoattitude.propagator.kick import perigee_kick, spin_axis_from_cone_clock
-    from gtoattitude.propagator.orbit import perigee_frame
+    from gtoattitude.propagator.kick.perigee_kick import perigee_kick, spin_axis_from_cone_clock
+    from gtoattitude.propagator.orbit.kepler import perigee_frame
 
     lam, mu = np.radians(lam_deg), math.radians(mu_deg)
     out = {}

@@ -58,7 +58,7 @@ from gtoattitude.constants import DEG, MU_EARTH, R_EARTH, SOLAR_IRRADIANCE_1AU
 from gtoattitude.models.atmosphere import ExponentialAtmosphere
 from gtoattitude.models.fmf import FlowConditions
 from gtoattitude.models.geometry import Box
-from gtoattitude.propagator.orbit import KeplerElements, mean_motion, perigee_frame, perigee_radius, state_vectors
+from gtoattitude.propagator.orbit.kepler import KeplerElements, mean_motion, perigee_frame, perigee_radius, state_vectors
 from gtoattitude.propagator.spin_resolved import initial_attitude, perigee_density, spin_resolved_kick
 
 BASILISK_FLOW = FlowConditions(speed_ratio=1e8, temperature_ratio=1e-30, sigma_d=1.0, model="hyperthermal")
@@ -192,7 +192,7 @@ def compare(lam_p_deg, *, half_width=None, steps_per_spin=64, basilisk_steps_per
         figures["bsk"][n] = basilisk_pass(panels, MARECS_INERTIA, MARECS_ORBIT, z0, MARECS_H, rho_p, h_p,
                                           ours.t_span, steps_per_spin=n)
     if half_width is None:
-        from gtoattitude.propagator.kick import perigee_kick
+        from gtoattitude.propagator.kick.perigee_kick import perigee_kick
 
         start = time.perf_counter()
         figures["quad"] = perigee_kick(MARECS_BOX, MARECS_ORBIT, z0, MARECS_H, atmosphere, BASILISK_FLOW,
@@ -336,7 +336,7 @@ def basilisk_torque_arc(name, arc, *, torque, steps_per_spin=512):
     from Basilisk.utilities import RigidBodyKinematics
 
     from gtoattitude.models.sun import sun_position
-    from gtoattitude.propagator.orbit import seconds_to_timedelta
+    from gtoattitude.propagator.orbit.kepler import seconds_to_timedelta
     from gtoattitude.propagator.spin_resolved import _torque_arc, spin_resolved_revolution
 
     full, osc, z0, h0 = torque_case(name)

@@ -89,7 +89,7 @@ def test_huge_seed_leaves_nothing_and_blocks_nothing(tmp_path, capsys, monkeypat
 
 
 def test_unstorable_header_leaves_no_partial_file(tmp_path):
-    from gtoattitude.outputs.montecarlo_hdf5 import create_run_file
+    from gtoattitude.store.montecarlo_file import create_run_file
 
     with pytest.raises(TypeError):
         create_run_file(tmp_path / "mc.h5.partial", header={"seed": 10**27}, columns={}, n_samples=4, block_size=2)
@@ -99,7 +99,7 @@ def test_unstorable_header_leaves_no_partial_file(tmp_path):
 @pytest.mark.parametrize("command", ["montecarlo", "plan"])
 def test_output_folder_is_refused_before_the_run(tmp_path, capsys, monkeypatch, command):
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr("gtoattitude.montecarlo.planning.solve_prebias", lambda *a, **k: pytest.fail("ran"))
+    monkeypatch.setattr("gtoattitude.firing.planning.solve_prebias", lambda *a, **k: pytest.fail("ran"))
     _refuse_work(monkeypatch)
     (tmp_path / "out").mkdir()
     _one_line_error([command, "marecs-a", "--samples", 100, "-o", "out", "--overwrite", "--quiet"], capsys,
@@ -155,7 +155,7 @@ def test_summary_is_printed_when_the_plots_fail(tmp_path, capsys, monkeypatch):
     def broken(*args, **kwargs):
         raise ValueError("plotting failed")
 
-    monkeypatch.setattr("gtoattitude.montecarlo.report.write_run_plots", broken)
+    monkeypatch.setattr("gtoattitude.outputs.plan_report.write_run_plots", broken)
     code = main(["montecarlo", "marecs-a", "--samples", "10", "-o", str(tmp_path / "mc.h5"), "--quiet",
                  "--plots", str(tmp_path / "mc")])
     out, err = capsys.readouterr()

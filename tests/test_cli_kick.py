@@ -11,7 +11,7 @@ from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import builtin_names, builtin_text, load_scenario
 from gtoattitude.scenarios.paper import MARECS_A
 
-ACCURACY_INNER = 1e-3  # asymptotic vs quadrature: 0.1 % of |dz| for lam_p in [15, 165] deg (propagator/kick.py)
+ACCURACY_INNER = 1e-3  # asymptotic vs quadrature: 0.1 % of |dz| for lam_p in [15, 165] deg (propagator/kick/perigee_kick.py)
 SAME_KICK = 1e-12  # relative: the CLI and the propagator compute the same kick from the same inputs
 ANGLE_TOL_DEG = 1e-9  # deg: Eq. (48) and its inverse (cone_clock_angles) in float64
 ROUTE_TOL = 5e-4  # relative, scenario vs paper route after the rho_p ratio: e = 0.73 vs 0.729995 and the J2 round trip
@@ -36,7 +36,7 @@ def _error(capsys, *args) -> str:
 
 def _propagator_first_pass(name):
     """delta_z and axis of the first pass of ``propagate_ensemble`` itself (no variability)."""
-    from gtoattitude.propagator.revolutions import propagate_ensemble
+    from gtoattitude.propagator.loop.revolutions import propagate_ensemble
 
     setup = build_setup(load_scenario(name))
     # no torques: `gtoattitude kick` is the FMF kick from the scenario's initial axis, while the propagator

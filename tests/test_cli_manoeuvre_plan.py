@@ -52,8 +52,8 @@ def test_summary_of_the_plan_file_is_what_plan_printed(planned, capsys):
 def test_plan_file_stores_the_chain_with_units(planned):
     import h5py
 
-    from gtoattitude.montecarlo.plan_file import load_plan
-    from gtoattitude.montecarlo.report import budget_rows
+    from gtoattitude.firing.plan_file import load_plan
+    from gtoattitude.firing.planning import budget_rows
 
     with h5py.File(planned / "plan.h5") as f:
         g = f["plan"]
@@ -76,9 +76,9 @@ def test_plan_file_round_trips_an_attitude_estimate(planned, tmp_path):
     import dataclasses
     import shutil
 
-    from gtoattitude.montecarlo.handoff import AttitudeEstimate
-    from gtoattitude.montecarlo.plan_file import load_plan, save_plan
-    from gtoattitude.montecarlo.report import format_plan
+    from gtoattitude.firing.handoff import AttitudeEstimate
+    from gtoattitude.firing.plan_file import load_plan, save_plan
+    from gtoattitude.outputs.plan_report import format_plan
 
     shutil.copyfile(planned / "plan.h5", tmp_path / "plan.h5")
     plan = load_plan(tmp_path / "plan.h5")
@@ -196,11 +196,11 @@ def test_sheet_renders_offline_in_headless_chromium(planned):
 
 
 def test_montecarlo_flies_the_manoeuvre(tmp_path):
-    from gtoattitude.montecarlo.operations import firing_target
+    from gtoattitude.firing.operations import firing_target
     from gtoattitude.models.vectors import angle_between
-    from gtoattitude.montecarlo.planning import attitude_statistics
+    from gtoattitude.firing.planning import attitude_statistics
     from gtoattitude.montecarlo.propagation import problem_from_scenario
-    from gtoattitude.outputs.montecarlo_hdf5 import read_datasets
+    from gtoattitude.store.montecarlo_file import read_datasets
 
     out = tmp_path / "mc.h5"
     assert main(["montecarlo", str(EXAMPLE), "--samples", "2000", "--quiet", "-o", str(out)]) == 0
@@ -213,11 +213,11 @@ def test_montecarlo_flies_the_manoeuvre(tmp_path):
 
 
 def test_montecarlo_flies_both_manoeuvres(tmp_path):
-    from gtoattitude.montecarlo.operations import firing_target
+    from gtoattitude.firing.operations import firing_target
     from gtoattitude.models.vectors import angle_between
-    from gtoattitude.montecarlo.planning import attitude_statistics
+    from gtoattitude.firing.planning import attitude_statistics
     from gtoattitude.montecarlo.propagation import problem_from_scenario
-    from gtoattitude.outputs.montecarlo_hdf5 import read_datasets
+    from gtoattitude.store.montecarlo_file import read_datasets
 
     scenario, out = tmp_path / "two.toml", tmp_path / "mc.h5"
     scenario.write_text(TWO)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.cli import main
-from gtoattitude.outputs.hdf5 import read_run
+from gtoattitude.store.run_file import read_run
 from gtoattitude.scenarios.loader import builtin_names, builtin_text
 
 
@@ -183,7 +183,7 @@ def test_ctrl_c_leaves_no_file(tmp_path, capsys, monkeypatch, where):
     if where == "propagation":
         monkeypatch.setattr("gtoattitude.scenarios.build.propagate_ensemble", interrupt)
     else:
-        monkeypatch.setattr("gtoattitude.outputs.hdf5._write_state", interrupt)
+        monkeypatch.setattr("gtoattitude.store.run_file._write_state", interrupt)
     code, _, err = _run(["propagate", "marecs-a", "-o", tmp_path / "x.h5", "--quiet"], capsys)
     assert code == 130 and "interrupted" in err
     assert list(tmp_path.iterdir()) == []
@@ -220,7 +220,7 @@ _RESUMABLE = ["propagate", "density-storm", "--revolutions", 2, "--samples", 250
 
 def _interrupt_after(monkeypatch, k):
     """Ctrl-C once k chunks are checkpointed (as the next one is about to be)."""
-    from gtoattitude.outputs import hdf5
+    from gtoattitude.store import run_file as hdf5
 
     real, calls = hdf5.append_chunk, []
 
@@ -280,7 +280,7 @@ def test_torn_last_checkpoint_is_ignored(tmp_path, capsys, monkeypatch, small_ch
     partial = tmp_path / "run.h5.partial"
     data = partial.read_bytes()
     partial.write_bytes(data[: len(data) - 100])  # as if killed while appending chunk 2
-    from gtoattitude.outputs.hdf5 import read_partial
+    from gtoattitude.store.run_file import read_partial
 
     assert len(read_partial(partial).chunks) == 1
     assert _run([*_RESUMABLE, "-o", target, "--resume"], capsys)[0] == 0
@@ -352,7 +352,7 @@ def test_sigkill_then_resume(tmp_path, capsys):
     import subprocess
     import time
 
-    from gtoattitude.outputs.hdf5 import read_partial
+    from gtoattitude.store.run_file import read_partial
 
     # 100 passes -> chunks of 1024 members; 3 chunks
     argv = ["propagate", "marecs-a", "--revolutions", 100, "--samples", 3072, "--seed", 8, "--quiet"]

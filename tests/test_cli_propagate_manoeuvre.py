@@ -8,8 +8,8 @@ import pytest
 
 from gtoattitude.cli import main
 from gtoattitude.models.vectors import angle_between
-from gtoattitude.montecarlo.operations import nominal_manoeuvres
-from gtoattitude.montecarlo.planning import deterministic_final_axes
+from gtoattitude.firing.operations import nominal_manoeuvres
+from gtoattitude.firing.planning import deterministic_final_axes
 from gtoattitude.scenarios.build import BLOCK_MEMBERS, build_setup, run_scenario
 from gtoattitude.scenarios.loader import load_scenario
 

@@ -17,7 +17,7 @@ import pytest
 from matplotlib.image import imread
 
 from gtoattitude.cli import main
-from gtoattitude.outputs.files import result_kind
+from gtoattitude.store.kinds import result_kind
 from gtoattitude.scenarios.loader import builtin_names, builtin_text
 
 # a [dispersions] table for the scenarios that carry none (values as in marecs-a.toml)
@@ -95,6 +95,6 @@ def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name):
 
 
 def _state_names(path) -> list[str]:
-    from gtoattitude.outputs.filter_hdf5 import read_filter_file
+    from gtoattitude.store.filter_file import read_filter_file
 
     return [s.strip() for s in read_filter_file(path)["attrs"]["state_names"].split(",")]

@@ -32,7 +32,7 @@ def test_every_command_named_in_the_table_exists():
 
 
 def test_the_plot_table_names_the_files_plot_writes():
-    from gtoattitude.outputs.plots import PLOT_NAMES
+    from gtoattitude.outputs.run_plots import PLOT_NAMES
 
     section = README.split("## Result files, summaries and plots", 1)[1].split("\n## ", 1)[0]
     named = set(re.findall(r"`([a-z_]+)\.png`", section))

@@ -5,7 +5,7 @@ and dihedral angles of ``[earth_sensors]``), or reads measured telemetry (``--me
 the CSV of ``estimation/telemetry.py``: UTC, sensor, type, value_deg), and prints the batch
 solution (``estimation/batch.py``): the axis after each pass with its 1-sigma along and across
 the Sun cone, the FMF scale factor k, the sensor biases, the correlation matrix, the condition
-number and the edited rows; ``-o batch.h5`` writes the solution (``outputs/batch_hdf5.py``), which
+number and the edited rows; ``-o batch.h5`` writes the solution (``store/batch_file.py``), which
 ``summary`` prints and ``plan``/``montecarlo``/``manoeuvre --initial-from`` take as the initial
 attitude distribution.  ``--write-measurements`` saves the simulated data as telemetry,
 ``--plot`` draws the observability figure (EKF on the same data: sigma and error along and across
@@ -48,7 +48,7 @@ def register(subparsers) -> None:
 
 
 def _check_outputs(args) -> None:
-    from ..outputs.hdf5 import check_output_path
+    from ..store.run_file import check_output_path
 
     if args.output:
         check_output_path(args.output, overwrite=args.overwrite)
@@ -66,9 +66,9 @@ def run(args: argparse.Namespace) -> int:
     """Validate, simulate or read, fit, report; returns the exit code."""
     import numpy as np
 
-    from ..estimation import mixed
+    from ..estimation import sensor_arcs as mixed
     from ..estimation.config import load_filter_scenario
-    from ..estimation.runner import simulate_truth
+    from ..estimation.filter_runs import simulate_truth
     from ..estimation.telemetry import read_telemetry, write_telemetry
 
     _check_outputs(args)
@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     res = mixed.run_batch(meas, kicks, fsc, setup, torques=truth.torques)
     _report(res, meas, truth, np)
     if args.output:
-        from ..outputs.batch_hdf5 import write_batch_file
+        from ..store.batch_file import write_batch_file
 
         write_batch_file(args.output, res, meas, pass_times=kicks.times, epoch=truth.epoch,
                          scenario_text=scenario.text, scenario_name=scenario.name, scenario_source=scenario.source,
@@ -123,7 +123,7 @@ def _first_passes(kicks, n):
 
 def _report(res, meas, truth, np):
     from ..estimation.batch import STATUS
-    from ..estimation.mixed import sigma_along_across
+    from ..estimation.sensor_arcs import sigma_along_across
     from ..models.vectors import radec_from_unit
 
     deg = 180.0 / math.pi
@@ -156,7 +156,7 @@ def _report(res, meas, truth, np):
 
 def _monte_carlo(scenario, fsc, setup, truth, args, np):
     from ..estimation.consistency import chi2_interval
-    from ..estimation.mixed import ses_monte_carlo
+    from ..estimation.sensor_arcs import ses_monte_carlo
 
     runs = ses_monte_carlo(scenario, fsc, setup, n_runs=args.runs, seed=args.seed, truth=truth)
     nees = np.array([r.nees for r in runs])
@@ -173,7 +173,7 @@ def _run_ekf(meas, kicks, torques, fsc, setup, res):
     from ..estimation.config import InitialEstimate
     from ..estimation.ekf import run_ekf
     from ..estimation.engine import FilterProblem
-    from ..estimation.mixed import filter_prior
+    from ..estimation.sensor_arcs import filter_prior
 
     config, P0 = filter_prior(fsc, setup)
     initial = InitialEstimate(res.spin_axis0, P0, extra_biases=tuple([0.0] * len(config.extra_biases)))
@@ -197,8 +197,8 @@ def _compare(filt, res, setup, np):
 
 
 def _plot(meas, kicks, filt, truth, args, np):
-    from ..estimation.mixed import cone_directions, sigma_along_across
-    from ..estimation.tangent_plane import tangent_basis
+    from ..estimation.sensor_arcs import cone_directions, sigma_along_across
+    from ..models.tangent_plane import tangent_basis
     from ..estimation.truth import axis_error
     from ..outputs.filter_plots import plot_cone_observability
 

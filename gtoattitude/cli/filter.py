@@ -8,7 +8,7 @@ instead of simulated ones, in one of two formats told apart by the header line:
 * telemetry (``utc,sensor,type,value_deg``, ``estimation/telemetry.py``, the file that
   ``gtoattitude batch`` reads and writes): Sun aspect angles and, with the scenario's
   ``[earth_sensors]``, chord widths and dihedral angles; the filters then carry the estimated
-  mounting biases as states (``estimation/mixed.py``).  Any bad row stops the run with the
+  mounting biases as states (``estimation/sensor_arcs.py``).  Any bad row stops the run with the
   file and line;
 * the older Sun-aspect list (``time_s,aspect_deg``, seconds from the scenario epoch): a row that
   is not two numbers is an error (file:line), numeric rows that cannot be used (NaN, an angle
@@ -27,7 +27,7 @@ def register(subparsers) -> None:
         "filter", help="estimate the spin axis from simulated (or measured) Sun-sensor data with an EKF/UKF",
         description="Simulate the scenario's truth and Sun aspect-angle measurements, run the EKF and/or UKF "
                     "(and the RTS smoother) and write truth, measurements, estimates, covariances and "
-                    "residuals to an HDF5 file (layout: gtoattitude/outputs/filter_hdf5.py).")
+                    "residuals to an HDF5 file (layout: gtoattitude/store/filter_file.py).")
     p.add_argument("scenario", help="built-in scenario name (e.g. filter-tuning, marecs-a) or path to a .toml file")
     p.add_argument("-o", "--output", help="output HDF5 file (default: <scenario name>-filter.h5)")
     p.add_argument("--method", choices=("ekf", "ukf", "both"), help="filter(s) to run (default: the scenario's)")
@@ -105,12 +105,12 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..estimation.config import load_filter_scenario
-    from ..estimation.runner import monte_carlo, run_one, simulate_truth
-    from ..models.sensor import SunSensorData
+    from ..estimation.filter_runs import monte_carlo, run_one, simulate_truth
+    from ..models.sun_sensor import SunSensorData
     from ..estimation.result import STATUS
-    from ..outputs.filter_hdf5 import write_filter_file
+    from ..store.filter_file import write_filter_file
     from ..outputs.filter_report import final_estimate_line
-    from ..outputs.hdf5 import check_output_path
+    from ..store.run_file import check_output_path
     from ._options import check_seed
     from ._progress import bar, elapsed
 
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     if args.measurements and _measurement_format(Path(args.measurements)) == "telemetry":
         if args.runs > 1:
             raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
-        from ..estimation import mixed
+        from ..estimation import sensor_arcs as mixed
         from ..estimation.telemetry import read_telemetry
 
         setup = mixed.EarthSetup.from_scenario(scenario)

@@ -45,8 +45,8 @@ def axis_from_angles(lambda_deg: float, mu_deg: float, elements) -> np.ndarray:
     [-360, 360].
     """
     from .._validation import in_range
-    from ..propagator.kick import spin_axis_from_cone_clock
-    from ..propagator.orbit import perigee_frame
+    from ..propagator.kick.perigee_kick import spin_axis_from_cone_clock
+    from ..propagator.orbit.kepler import perigee_frame
 
     lam = math.radians(float(in_range("lambda_deg", lambda_deg, 0.0, 180.0, unit="deg")))
     mu = math.radians(float(in_range("mu_deg", mu_deg, -360.0, 360.0, unit="deg")))

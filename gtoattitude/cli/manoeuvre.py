@@ -31,9 +31,9 @@ def run(args) -> int:
     """Plan the manoeuvre and print its summary."""
     import numpy as np
 
-    from ..montecarlo.operations import manoeuvre_from_scenario
+    from ..firing.operations import manoeuvre_from_scenario
     from ..models.vectors import unit_from_radec
-    from ..montecarlo.report import format_manoeuvre
+    from ..outputs.plan_report import format_manoeuvre
 
     if args.samples < 0:
         raise ValueError(f"--samples must be >= 0, got {args.samples}")
@@ -46,7 +46,7 @@ def run(args) -> int:
                                              filter_method=args.filter_method, target=to)
     ends = None
     if args.samples:
-        from ..propagator.reorientation import dispersed_endpoints
+        from ..firing.reorientation import dispersed_endpoints
 
         # one generator per manoeuvre, spawned from the seed: each sequence's draws do not depend on the others
         rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(len(plans))]

@@ -39,7 +39,7 @@ def check_run_options(args, n_revolutions: int) -> None:
     ValueError, FileExistsError, FileNotFoundError, IsADirectoryError, PermissionError
         With a one-line message naming the option.
     """
-    from ..montecarlo.checkpoint import check_start
+    from ..store.checkpoint import check_start
     from ._options import MONTECARLO_MEMBER_PASS_BYTES, check_memory, check_seed
 
     check_seed(args.seed)
@@ -59,8 +59,8 @@ def resume_hint(output):
     try:
         yield
     except KeyboardInterrupt:
-        from ..montecarlo.checkpoint import partial_path
-        from ..outputs.montecarlo_hdf5 import read_header
+        from ..store.checkpoint import partial_path
+        from ..store.montecarlo_file import read_header
 
         partial = partial_path(output)
         if not partial.exists():
@@ -105,9 +105,9 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Run the Monte Carlo and print its summary."""
-    from ..montecarlo.operations import with_scenario_manoeuvre
+    from ..firing.operations import with_scenario_manoeuvre
     from ..montecarlo.propagation import problem_from_scenario
-    from ..montecarlo.report import format_run_summary, write_run_plots
+    from ..outputs.plan_report import format_run_summary, write_run_plots
     from ..montecarlo.runner import run_montecarlo
     from ._options import check_seed
 
@@ -116,7 +116,7 @@ def run(args) -> int:
                                             chunk_size=args.chunk_size, block_size=args.block_size,
                                             dispersions_file=args.dispersions, n_revolutions=args.revolutions)
     if args.initial_from:
-        from ..montecarlo.handoff import estimate_from_filter_file, problem_from_estimate
+        from ..firing.handoff import estimate_from_filter_file, problem_from_estimate
 
         problem, _ = problem_from_estimate(problem, estimate_from_filter_file(args.initial_from, args.filter_method))
     else:

@@ -75,10 +75,10 @@ def run(args) -> int:
     import numpy as np
 
     from ..models.vectors import unit_from_radec
-    from ..montecarlo.operations import firing_extras, plan_operations
-    from ..montecarlo.plan_file import save_plan
+    from ..firing.operations import firing_extras, plan_operations
+    from ..firing.plan_file import save_plan
     from ..montecarlo.propagation import problem_from_scenario
-    from ..montecarlo.report import format_plan, write_plan_plots
+    from ..outputs.plan_report import format_plan, write_plan_plots
     from ._options import check_seed
 
     if args.sensitivity_samples < 0:
@@ -120,11 +120,11 @@ def run(args) -> int:
         description = engine.description
     save_plan(plan)
     if html:
-        from ..montecarlo.decision_sheet import write_decision_sheet
+        from ..outputs.decision_sheet import write_decision_sheet
 
         write_decision_sheet(plan, args.report)
     if args.ccsds:
-        from ..outputs.ccsds_apm import write_target_apm
+        from ..store.ccsds_apm import write_target_apm
 
         write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, object_name=plan.scenario)
     print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),

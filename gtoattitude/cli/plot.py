@@ -34,7 +34,7 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
     FileNotFoundError, FileExistsError, ValueError
         No such file, ``folder`` is a file, or nothing can be drawn.
     """
-    from ..outputs.files import reading, result_kind
+    from ..store.kinds import reading, result_kind
 
     kind = result_kind(source)
     if kind == "batch":
@@ -45,8 +45,8 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
         raise FileExistsError(f"plot folder {str(folder)!r} is a file; give a folder with -o")
     with reading(source):
         if kind == "run":
-            from ..outputs.hdf5 import read_run
-            from ..outputs.plots import check_plottable, plot_run
+            from ..store.run_file import read_run
+            from ..outputs.run_plots import check_plottable, plot_run
 
             run = read_run(source)
             check_plottable(run)
@@ -55,8 +55,8 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
             from ..outputs.filter_plots import plot_filter_file
 
             return lambda: plot_filter_file(source, folder, overwrite=overwrite)
-        from ..montecarlo.plan_file import load_plan
-        from ..montecarlo.report import write_plan_plots, write_run_plots
+        from ..firing.plan_file import load_plan
+        from ..outputs.plan_report import write_plan_plots, write_run_plots
 
         stem = folder / source.stem
         if kind == "plan":
@@ -67,7 +67,7 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
 
 def run(args: argparse.Namespace) -> int:
     """Read the result file and write its figures."""
-    from ..outputs.files import reading
+    from ..store.kinds import reading
     from ._progress import elapsed
 
     source = Path(args.run_file)

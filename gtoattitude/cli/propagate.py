@@ -68,7 +68,7 @@ def _check_same_run(partial, found: dict, wanted: dict) -> None:
 
 def _open_partial(partial, args):
     """The partial file to continue (``--resume``), or None; refuses a stale one without --overwrite."""
-    from ..outputs.hdf5 import read_partial
+    from ..store.run_file import read_partial
 
     if args.resume:
         if not partial.exists():
@@ -84,7 +84,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
     """``(manoeuvres, attrs)``: the scenario's ``[[manoeuvre]]`` chain for ``propagate_chunks`` and its root attributes.
 
     ``((), {})`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
-    (``montecarlo.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.
+    (``firing.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.
     """
     tables = scenario.values.get("manoeuvre")
     if not tables:
@@ -92,7 +92,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
     import numpy as np
 
     from ..models.vectors import radec_from_unit
-    from ..montecarlo.operations import nominal_manoeuvres  # scipy.stats with it: only when there is one
+    from ..firing.operations import nominal_manoeuvres  # scipy.stats with it: only when there is one
 
     for k, table in enumerate(tables):
         apogee = table["apogee"]
@@ -116,8 +116,8 @@ def run(args: argparse.Namespace) -> int:
     """Validate everything, propagate (checkpointing chunks), write atomically; returns the exit code."""
     import numpy as np
 
-    from ..montecarlo.checkpoint import partial_path
-    from ..outputs.hdf5 import RunArrays, append_chunk, check_output_path, create_partial, write_run
+    from ..store.checkpoint import partial_path
+    from ..store.run_file import RunArrays, append_chunk, check_output_path, create_partial, write_run
     from ..scenarios.build import BLOCK_MEMBERS, build_setup, propagate_chunks
     from ..scenarios.loader import load_scenario
     from ._options import check_memory, check_seed

@@ -31,26 +31,26 @@ def summary_of(path, *, per_pass: bool | None = None) -> str:
     FileNotFoundError, ValueError
         No such file; not a readable gtoattitude result file (one line, before any output).
     """
-    from ..outputs.files import reading, result_kind
+    from ..store.kinds import reading, result_kind
 
     kind = result_kind(path)
     with reading(path):
         if kind == "run":
-            from ..outputs.hdf5 import read_run
-            from ..outputs.report import summary_text
+            from ..store.run_file import read_run
+            from ..outputs.run_report import summary_text
 
             return summary_text(read_run(path), per_pass=per_pass)
         if kind == "filter":
-            from ..outputs.filter_hdf5 import read_filter_file
+            from ..store.filter_file import read_filter_file
             from ..outputs.filter_report import filter_summary_text
 
             return filter_summary_text(read_filter_file(path))
         if kind == "batch":
-            from ..outputs.batch_hdf5 import batch_summary_text, read_batch_file
+            from ..store.batch_file import batch_summary_text, read_batch_file
 
             return batch_summary_text(read_batch_file(path))
-        from ..montecarlo.plan_file import load_plan
-        from ..montecarlo.report import format_plan, format_run_summary
+        from ..firing.plan_file import load_plan
+        from ..outputs.plan_report import format_plan, format_run_summary
 
         if kind == "plan":
             return format_plan(load_plan(path), engine=None).rstrip("\n")

@@ -1,1 +1,1 @@
-"""Attitude estimation from Sun-sensor data (filters built on filterpy)."""
+"""Attitude estimation from Sun- and Earth-sensor data: batch, filters and smoother (filters built on filterpy)."""

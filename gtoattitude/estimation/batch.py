@@ -45,7 +45,7 @@ import numpy as np
 from ..models.earth_sensor import nadir_from_chord
 from .kick_map import KickMap, apply_kick, kick_jacobian
 from .measurements import CHORD, SUN_ASPECT, BiasLayout, MeasurementSet, predict, residuals
-from .tangent_plane import exp_map, exp_map_jacobian, log_map, tangent_basis
+from ..models.tangent_plane import exp_map, exp_map_jacobian, log_map, tangent_basis
 from .torque_drift import TorqueDrift
 
 OK, UNOBSERVABLE, NOT_CONVERGED = 0, 1, 2

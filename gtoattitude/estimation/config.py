@@ -235,7 +235,7 @@ def build_filter_scenario(scenario) -> FilterScenario:
         If the filter's measurement sigma would be 0 (``filter.measurement_sigma_deg`` omitted
         and a sensor without noise).
     """
-    from ..models.sensor import SunSensorConfig
+    from ..models.sun_sensor import SunSensorConfig
 
     s, f, t, g = (scenario[name] for name in ("sensor", "filter", "truth", "tuning"))
     var = scenario.values.get("variability")

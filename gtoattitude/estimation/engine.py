@@ -25,12 +25,12 @@ import numpy as np
 from scipy.linalg import lapack
 from scipy.stats import chi2
 
-from ..models.sensor import SunSensorData
+from ..models.sun_sensor import SunSensorData
 from . import result as R
 from .config import FilterConfig, InitialEstimate
 from .kick_map import KickMap, apply_kick, kick_jacobian
 from .measurements import SUN_SENSOR, BiasLayout, MeasurementSet, RowModel
-from .tangent_plane import exp_map, exp_map_jacobian, recenter, tangent_basis
+from ..models.tangent_plane import exp_map, exp_map_jacobian, recenter, tangent_basis
 from .torque_drift import EventDrift, TorqueDrift
 
 LOG = logging.getLogger(__name__)

@@ -24,7 +24,7 @@ tests/estimation/test_kick_map.py pins the Jacobian against central differences.
 
 Two implementations share this interface (:class:`KickMap`): :class:`LeadingOrderKicks`,
 self-contained (synthetic tests, bench), and :class:`ModelKicks`, which takes t_i from
-``gtoattitude.propagator.kick.kick_from_coefficients`` (the project's kick, including what it
+``gtoattitude.propagator.kick.perigee_kick.kick_from_coefficients`` (the project's kick, including what it
 keeps beyond leading order) and uses the leading-order log-derivative g for the Jacobian.
 """
 
@@ -169,7 +169,7 @@ def kappa_from_orbit(a, e, rho_p, H_p, angular_momentum, mu: float = MU_EARTH) -
 
 @dataclass(frozen=True, slots=True)
 class ModelKicks:
-    """Kicks from ``propagator.kick.kick_from_coefficients`` with the filter's nominal inputs.
+    """Kicks from ``propagator.kick.perigee_kick.kick_from_coefficients`` with the filter's nominal inputs.
 
     Parameters
     ----------
@@ -185,7 +185,7 @@ class ModelKicks:
     angular_momentum : array_like, shape (P,), N m s
     method : {"asymptotic", "quadrature"}
     co_rotation : bool
-        The atmosphere rotates with the Earth (``propagator.co_rotation``), as the propagator's
+        The atmosphere rotates with the Earth (``propagator.kick.co_rotation``), as the propagator's
         ``PropagationModel.co_rotation``; False: still air, as the paper.
     """
 
@@ -222,8 +222,8 @@ class ModelKicks:
         (the torque of Eq. 43b is along z x v), and exp_z(t) equals the propagator's
         z+ = (H z + Delta H)/|H z + Delta H| to O(|t|^3).
         """
-        from ..propagator.co_rotation import EARTH_ROTATION
-        from ..propagator.kick import kick_from_coefficients
+        from ..propagator.kick.co_rotation import EARTH_ROTATION
+        from ..propagator.kick.perigee_kick import kick_from_coefficients
 
         z = np.atleast_2d(np.asarray(z, dtype=float))
         n = z.shape[0]
@@ -247,7 +247,7 @@ class ModelKicks:
         z = np.atleast_2d(np.asarray(z, dtype=float))
         eta = self.perigee_frame[index, 1]
         if self.co_rotation:
-            from ..propagator.co_rotation import flow_pass
+            from ..propagator.kick.co_rotation import flow_pass
 
             eta = flow_pass(self.a[index], self.e[index], self.perigee_frame[index], self.H_p[index]).perigee_frame[1]
         return eta, gamma_and_log_derivative(z @ eta, self.coeffs)[1]

@@ -32,7 +32,7 @@ import numpy as np
 from .._validation import as_finite, unit_vectors
 from ..models.earth_sensor import (EarthSensorConfig, crossing_one_jit, horizon_crossings, horizon_radii,
                                    simulate_earth_sensor)
-from ..models.sensor import simulate_measurements
+from ..models.sun_sensor import simulate_measurements
 from ..models.sun import sun_aspect_angle
 
 SUN_ASPECT, CHORD, DIHEDRAL, NADIR = 0, 1, 2, 3
@@ -111,7 +111,7 @@ class MeasurementSet:
 
     @classmethod
     def from_sun_data(cls, data, *, sigma: float, r_sat, pole, earth_sensors=()) -> MeasurementSet:
-        """Sun-aspect rows only, from ``models.sensor.SunSensorData`` (r_sat, pole: (M, 3) or (3,))."""
+        """Sun-aspect rows only, from ``models.sun_sensor.SunSensorData`` (r_sat, pole: (M, 3) or (3,))."""
         m = len(data)
         r_sat = np.broadcast_to(np.asarray(r_sat, float), (m, 3))
         pole = np.broadcast_to(np.asarray(pole, float), (m, 3))

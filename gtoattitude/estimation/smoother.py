@@ -23,7 +23,7 @@ import numpy as np
 from filterpy.kalman import rts_smoother
 
 from .result import FilterResult, StateHistory
-from .tangent_plane import chart_change, recenter, tangent_basis
+from ..models.tangent_plane import chart_change, recenter, tangent_basis
 
 
 def smooth(result: FilterResult) -> StateHistory:

@@ -2,7 +2,7 @@
 
 The propagator applies the spin-averaged impulse of the gravity-gradient, solar-pressure,
 dipole and eddy-current torques over the whole arc since the last perigee just before each
-FMF kick (``propagator/torques.py``, docs/design/torques.md).  The filter's truth and its
+FMF kick (``propagator/torques/between_passes.py``, docs/design/torques.md).  The filter's truth and its
 torque model follow the same impulse *along* the arc: at a time t of the arc [t_a, t_i] that
 ends at perigee i,
 
@@ -35,8 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..propagator.orbit import KeplerElements, eccentric_to_mean, true_to_eccentric
-from ..propagator.torques import RevolutionIntegrals, TorqueModel, _arc_start, _osculating, revolution_integrals, \
+from ..propagator.orbit.kepler import KeplerElements, eccentric_to_mean, true_to_eccentric
+from ..propagator.torques.between_passes import RevolutionIntegrals, TorqueModel, _arc_start, _osculating, revolution_integrals, \
     torque_step
 
 N_TIME_NODES = 17

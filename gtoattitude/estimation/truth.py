@@ -1,6 +1,6 @@
 """Piecewise-constant true spin axis between perigee passes, and its error against an estimate.
 
-Between passes the axis is inertially fixed (``models/sensor.py`` states the assumption);
+Between passes the axis is inertially fixed (``models/sun_sensor.py`` states the assumption);
 at pass i it jumps by the kick with the true multiplier k_true f_i (FMF scale factor times
 the density factor of that pass).
 """
@@ -11,7 +11,7 @@ import numpy as np
 
 from .._validation import as_finite, unit_vectors
 from .kick_map import KickMap, apply_kick
-from .tangent_plane import log_map, tangent_basis
+from ..models.tangent_plane import log_map, tangent_basis
 
 
 def kicked_axes(kicks: KickMap, spin_axis0, multipliers) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .config import TORQUE_MODES, FilterScenario
-from .runner import monte_carlo, simulate_truth
+from .filter_runs import monte_carlo, simulate_truth
 
 
 @dataclass(frozen=True, slots=True)

@@ -22,7 +22,7 @@ from .config import FilterConfig, InitialEstimate
 from .engine import FilterProblem, State, run_filter
 from .kick_map import apply_kick
 from .result import FilterResult
-from .tangent_plane import exp_map, log_map
+from ..models.tangent_plane import exp_map, log_map
 
 
 def _unused_fx(x, dt):

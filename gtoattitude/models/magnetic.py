@@ -29,7 +29,7 @@ and Control, 1978, Sect. 17.2):
 k_e (N m s T^-2) the eddy-current coefficient of the body's conducting shell.  The eddy
 torque's axial part -k_e omega |B x z|^2 despins the body, its transverse part
 k_e omega (z . B) B_perp moves the axis.  Revolution integrals are in
-``propagator/torques.py``.
+``propagator/torques/between_passes.py``.
 
 Symbols: B (T), r (m), m residual dipole (A m^2), k_e (N m s T^-2), omega (rad/s).
 """

@@ -12,8 +12,8 @@ epochs over 1950-2050: direction within 0.1 deg (max 0.091 deg, mean 0.020 deg),
 0.15 % (max 0.13 %).  For the third-body perturbation of a GTO this is a relative error < 0.5 %
 in the tidal acceleration mu_M / d^3 and < 0.2 deg in its direction.  Valid 1950-2050 (:data:`VALID_YEARS`); ``moon_position`` refuses other epochs.
 
-Uses: the Moon's tide on the mean elements (``propagator/luni_solar.py``) and the
-Moon-in-field-of-view flags of the Earth sensors (fields of ~1-2 deg, ``estimation/mixed.py``,
+Uses: the Moon's tide on the mean elements (``propagator/orbit/luni_solar.py``) and the
+Moon-in-field-of-view flags of the Earth sensors (fields of ~1-2 deg, ``estimation/sensor_arcs.py``,
 through :func:`moon_direction_from_satellite`).  This series replaced the Astronomical Almanac's
 shorter one (section D: 0.36 deg, 0.33 % against astropy), which was 1 % off in the tide.
 

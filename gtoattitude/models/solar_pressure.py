@@ -31,7 +31,7 @@ For a body whose spin average is axisymmetric and mirror-symmetric (Box, Cylinde
 precesses about the Sun line without changing the Sun aspect angle (Delta z . s = 0).
 
 Revolution integral: the Sun direction s and distance are held over the arc (the caller,
-``propagator/torques.py``, takes them at its middle: the Sun moves 0.04 deg per hour; the
+``propagator/torques/between_passes.py``, takes them at its middle: the Sun moves 0.04 deg per hour; the
 satellite parallax is <= 0.016 deg), the
 body torque is then constant while lit, and the angular impulse is tau(theta_s) times
 

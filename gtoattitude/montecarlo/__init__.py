@@ -1,1 +1,1 @@
-"""Monte Carlo dispersion runs and apogee-motor-firing attitude planning (docs/montecarlo.md)."""
+"""The Monte Carlo dispersion engine: dispersions, sampling, chunked runs over the ensemble (docs/montecarlo.md)."""

@@ -55,7 +55,7 @@ from scipy.special import ndtr, ndtri
 
 from .._validation import choice, in_range, non_negative, positive
 from ..models.variability import DensityVariability
-from ..propagator.torques import TORQUES
+from ..propagator.torques.between_passes import TORQUES
 from ..scenarios.schema import DISPERSION_INPUTS, Key
 
 #: Standard deviations beyond which an unbounded distribution is taken never to reach: a
@@ -229,8 +229,8 @@ class AttitudeError:
         ``"normal"``: circular Gaussian with standard deviation ``sigma`` (rad) per axis, so
         the error angle is Rayleigh distributed.  ``"uniform"``: uniform over a disc of
         radius ``max_angle`` (rad).  ``"covariance"``: zero-mean Gaussian with the full 2 x 2
-        ``covariance`` (rad^2) in the (East, North) basis of ``estimation.tangent_plane`` at
-        the nominal axis (an attitude-determination result, ``montecarlo.handoff``).
+        ``covariance`` (rad^2) in the (East, North) basis of ``models.tangent_plane`` at
+        the nominal axis (an attitude-determination result, ``firing.handoff``).
     sigma : float, rad, >= 0
     max_angle : float, rad, in (0, pi/2]; only for ``"uniform"``.
     covariance : tuple of two (float, float) rows, rad^2; only for ``"covariance"``:

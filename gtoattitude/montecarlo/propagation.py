@@ -2,7 +2,7 @@
 
 :class:`ScenarioEnsembleModel` implements the ``EnsembleModel`` protocol of
 :mod:`.runner` on top of ``scenarios.build.build_setup`` and
-``propagator.revolutions.propagate_ensemble``.  The dispersible inputs (names and units of
+``propagator.loop.revolutions.propagate_ensemble``.  The dispersible inputs (names and units of
 ``dispersions.SCALAR_INPUTS``) map onto the physics as follows:
 
 =====================  ==================================================================
@@ -48,12 +48,12 @@ from ..models.generic_torque import TorqueCoefficients
 from ..models.geometry import Box
 from ..models.variability import DensityVariability
 from ..models.vectors import angle_between
-from ..propagator.j2 import mean_anomaly_rate, mean_to_osculating, propagate_mean_elements
-from ..propagator.luni_solar import advance_mean_elements, luni_solar_rates
-from ..propagator.orbit import KeplerElements, mean_motion, propagate_kepler, state_vectors
-from ..propagator.revolutions import propagate_ensemble
-from ..propagator.state import ACTIVE, EnsembleState
-from ..propagator.torques import TORQUES
+from ..propagator.orbit.j2 import mean_anomaly_rate, mean_to_osculating, propagate_mean_elements
+from ..propagator.orbit.luni_solar import advance_mean_elements, luni_solar_rates
+from ..propagator.orbit.kepler import KeplerElements, mean_motion, propagate_kepler, state_vectors
+from ..propagator.loop.revolutions import propagate_ensemble
+from ..propagator.loop.state import ACTIVE, EnsembleState
+from ..propagator.torques.between_passes import TORQUES
 from ..scenarios.build import ScenarioSetup, build_setup
 from ..scenarios.loader import Scenario, load_scenario, load_tables, locator
 from .dispersions import TORQUE_SCALE
@@ -265,7 +265,7 @@ class ScenarioEnsembleModel:
             perigee = history.final.elements[0]
         if model.j2:
             # J2 about the pole of date (and the Sun's and Moon's dM/dt with luni_solar): the same
-            # anomalistic rate as the revolution loop's (propagator/luni_solar.py, issue 10)
+            # anomalistic rate as the revolution loop's (propagator/orbit/luni_solar.py, issue 10)
             m_rate = mean_anomaly_rate(perigee, mu=model.mu)
             if model.luni_solar:
                 m_rate = m_rate + luni_solar_rates(perigee, mu=model.mu)[2]

@@ -25,8 +25,8 @@ import numpy as np
 
 from .. import __version__
 from ..models.variability import DensityVariability
-from ..outputs.montecarlo_hdf5 import RunFileWriter
-from .checkpoint import finish, fingerprint, open_checkpoint
+from ..store.montecarlo_file import RunFileWriter
+from ..store.checkpoint import finish, fingerprint, open_checkpoint
 from .dispersions import DispersionSpec
 from .engines import InProcessEngine
 from .sampling import ATTITUDE_OFFSET, BlockPlan, block_generator, draw_inputs
@@ -37,7 +37,7 @@ OUTPUT_FIELDS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
     "z_final": ((3,), "float64", "-", "unit spin axis after the last pass (at the firing apogee), EME2000"),
     "attitude_change": ((), "float64", "rad", "angle between z_initial and z_final"),
     "path_length": ((), "float64", "rad", "sum of the per-pass |delta z|"),
-    "status": ((), "int8", "code", "status code after the last pass (propagator/state.py)"),
+    "status": ((), "int8", "code", "status code after the last pass (propagator/loop/state.py)"),
 }
 
 #: Unit of an input from the suffix of its name (the edge units of the scenario TOML).

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import in_range
-from ..estimation.tangent_plane import exp_map, log_map, tangent_basis
+from ..models.tangent_plane import exp_map, log_map, tangent_basis
 from .dispersions import DispersionSpec
 
 #: Default number of samples per block (members sharing one spawned generator).
@@ -118,7 +118,7 @@ def apply_attitude_offset(axis, offsets) -> np.ndarray:
     axis : array_like, shape (3,), unit vector
         Nominal initial spin axis.
     offsets : array_like, shape (n, 2), rad
-        (East, North) offsets in the tangent plane at ``axis`` (``estimation.tangent_plane``
+        (East, North) offsets in the tangent plane at ``axis`` (``models.tangent_plane``
         basis), mapped to the sphere by the exponential map.
 
     Returns

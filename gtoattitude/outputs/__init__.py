@@ -1,1 +1,1 @@
-"""Outputs: HDF5 files, plots and text reports."""
+"""Presentation: plots, text reports and the firing decision sheet (the files they read are in ``store/``)."""

@@ -1,89 +1,123 @@
-"""One self-contained HTML page: the firing decision sheet (no scripts, no links, no fonts to fetch).
+"""The firing decision sheet of ``gtoattitude plan --report plan.html``: a plan's numbers as one page.
 
-The page is built from plain data (section titles, rows of label / value / check, tables and
-PNG images), so it knows nothing of the planner.  Images are embedded as base64 ``data:`` URIs
-and the style sheet is inline: opened from disk with the network off it renders completely
-(``tests/outputs/test_decision_sheet.py`` loads it in headless chromium and records every
-request).  Written atomically (temporary file, then ``os.replace``).
+Sections: UTC timeline, target and pre-bias, the attitude determination used, the manoeuvre,
+the pointing budget at ignition, the AMF burn and its Delta v consequence, constraint checks,
+and the scatter/ellipse plot.  Degrees and UTC here (an edge); the page itself is rendered by
+``outputs.sheet_html``.
+
+The pointing budget (``firing/planning.py: budget_rows``) lists every dispersed term with its 1-sigma RMS
+angle, its share, their root sum square and the full Monte Carlo's RMS; the terms add in
+quadrature when the map is linear, and the sheet shows how far they do.
 """
 
 from __future__ import annotations
 
-import base64
-import html
-from dataclasses import dataclass, field
+import tempfile
 from pathlib import Path
 
-from .hdf5 import write_text_atomic
+import numpy as np
 
-#: Check marks of a row: status -> (text, CSS class).
-CHECKS = {"ok": ("OK", "ok"), "violated": ("VIOLATED", "bad"), "": ("", "")}
-
-_STYLE = """
-body { font-family: sans-serif; margin: 1.2em; color: #111; max-width: 1100px; }
-h1 { font-size: 1.3em; margin-bottom: 0.2em; } h2 { font-size: 1.05em; margin: 0.9em 0 0.3em; }
-table { border-collapse: collapse; margin-bottom: 0.4em; font-size: 0.9em; }
-td, th { border: 1px solid #bbb; padding: 2px 6px; text-align: left; }
-th { background: #eee; } td.num { text-align: right; font-family: monospace; }
-.ok { color: #060; font-weight: bold; } .bad { color: #b00; font-weight: bold; }
-.grid { display: flex; flex-wrap: wrap; gap: 1em; } img { max-width: 520px; border: 1px solid #ccc; }
-"""
+from .sheet_html import Section, Sheet, write_sheet
+from ..models.vectors import angle_between
+from ..firing.planning import FiringPlan
+from ..firing.planning import budget_rows
+from .plan_report import radec_text, utc_text, write_plan_plots
 
 
-@dataclass(frozen=True, slots=True)
-class Section:
-    """One block of the sheet: key/value rows (value, optional check status) and/or a table."""
-
-    title: str
-    rows: tuple = ()
-    table_header: tuple = ()
-    table_rows: tuple = ()
-    note: str = ""
+def _check(bad: bool) -> str:
+    return "violated" if bad else "ok"
 
 
-@dataclass(frozen=True, slots=True)
-class Sheet:
-    """The whole page."""
-
-    title: str
-    subtitle: str
-    sections: tuple
-    images: tuple = field(default=())  # (caption, PNG bytes)
-
-
-def _row(label: str, value: str, check: str = "") -> str:
-    text, css = CHECKS[check]
-    mark = f'<td class="{css}">{text}</td>' if text else "<td></td>"
-    return f"<tr><th>{html.escape(label)}</th><td>{html.escape(value)}</td>{mark}</tr>"
-
-
-def render(sheet: Sheet) -> str:
-    """The page as an HTML string."""
-    parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-             f"<title>{html.escape(sheet.title)}</title><style>{_STYLE}</style></head><body>",
-             f"<h1>{html.escape(sheet.title)}</h1><p>{html.escape(sheet.subtitle)}</p>"]
-    for s in sheet.sections:
-        parts.append(f"<h2>{html.escape(s.title)}</h2>")
-        if s.rows:
-            parts.append("<table>" + "".join(_row(*r) for r in s.rows) + "</table>")
-        if s.table_header:
-            head = "".join(f"<th>{html.escape(h)}</th>" for h in s.table_header)
-            body = "".join("<tr>" + "".join(f'<td class="num">{html.escape(str(c))}</td>' for c in r) + "</tr>"
-                           for r in s.table_rows)
-            parts.append(f"<table><tr>{head}</tr>{body}</table>")
-        if s.note:
-            parts.append(f"<p>{html.escape(s.note)}</p>")
-    if sheet.images:
-        parts.append('<h2>Plots</h2><div class="grid">')
-        for caption, png in sheet.images:
-            data = base64.b64encode(png).decode("ascii")
-            parts.append(f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
-                         f"<figcaption>{html.escape(caption)}</figcaption></figure>")
-        parts.append("</div>")
-    parts.append("</body></html>")
-    return "\n".join(parts)
+def _manoeuvre_section(m) -> Section:
+    """The sheet's section of one ``ManoeuvrePlan``: path, pulses, checks along it."""
+    s, ch = m.sequence, m.checks
+    to = "to (given target)" if m.event.target is not None else "to (pre-biased target)"
+    return Section(f"Reorientation manoeuvre at apogee {m.event.apogee}", (
+        ("from (predicted)", radec_text(m.predicted_start)), (to, radec_text(m.target)),
+        ("path", f"{s.path}, {np.degrees(s.length):.4f} deg"),
+        ("pulses", f"{s.n_pulses} x {s.pulse_width * 1e3:.1f} ms, {np.degrees(s.delta):.4f} deg each"),
+        ("firing phase from the Sun pulse", f"{np.degrees(s.phases[0]) % 360:.2f} deg"
+         + ("" if s.path == "rhumb" else f" .. {np.degrees(s.phases[-1]) % 360:.2f} deg")),
+        ("duration, propellant", f"{s.duration:.1f} s, {s.propellant * 1e3:.1f} g"),
+        ("Sun aspect along the path", f"{np.degrees(ch.sun_aspect.min()):.2f} .. {np.degrees(ch.sun_aspect.max()):.2f} deg",
+         _check(bool(ch.sun_violation.any()))),
+        ("Earth sensor sees the Earth", f"{int((~ch.earth_violation).sum())} of {len(ch.earth_violation)} points",
+         _check(bool(ch.earth_violation.any()))),
+        ("eclipse during the manoeuvre", f"{int(ch.eclipse.sum())} of {len(ch.eclipse)} points",
+         _check(bool(ch.eclipse.any()))),
+    ))
 
 
-def write_sheet(path, sheet: Sheet) -> Path:
-    """Write the page to ``path`` atomically."""
-    return write_text_atomic(path, render(sheet))
+def build_sheet(plan: FiringPlan, images: tuple = ()) -> Sheet:
+    """The sheet of ``plan`` (plain data for ``outputs.sheet_html.render``)."""
+    pb, stats = plan.prebias, plan.stats
+    timeline = []
+    if plan.estimate is not None:
+        timeline.append(("attitude determination", utc_text(plan.estimate.epoch)))
+    for m in plan.manoeuvres:
+        timeline.append((f"reorientation (apogee {m.event.apogee})",
+                         f"{utc_text(m.epoch)}, {m.sequence.duration:.0f} s"))
+    if plan.firing_epoch is not None:
+        timeline.append((f"apogee-motor firing (apogee {plan.firing_apogee})", utc_text(plan.firing_epoch)))
+    sections = [Section("UTC timeline", tuple(timeline)),
+                Section("Target and pre-bias", (
+                    ("target attitude at ignition", radec_text(plan.target)),
+                    ("pre-biased attitude" + (" (last manoeuvre's target)" if plan.manoeuvres else ""),
+                     radec_text(pb.initial_axis)),
+                    ("miss without pre-bias", f"{np.degrees(angle_between(pb.unbiased_final_axis, plan.target)):.4f} deg"),
+                    ("re-run miss with pre-bias", f"{np.degrees(pb.miss):.2e} deg", _check(pb.miss > np.radians(0.01))),
+                    ("predicted mean axis", radec_text(stats.mean_axis)),
+                    ("99 % pointing-error cone", f"{np.degrees(plan.cone_99):.4f} deg (spin axis)"
+                     + ("" if plan.burn is None else f", {np.degrees(plan.burn.cone_99):.4f} deg (dv with the burn terms)")),
+                    ("1-sigma ellipse", "{:.4f} x {:.4f} deg".format(*np.degrees(stats.principal_sigmas))),
+                    ("Monte Carlo", f"{plan.n_samples} samples, seed {plan.seed}"),
+                ))]
+    if plan.estimate is not None:
+        e = plan.estimate
+        k = "-" if e.scale_factor is None else f"{e.scale_factor:.4f} +- {e.scale_factor_sigma:.4f}"
+        sections.append(Section("Attitude determination used", (
+            ("source", e.source), ("determined axis", radec_text(e.spin_axis)),
+            ("1-sigma major axis", f"{np.degrees(np.sqrt(np.linalg.eigvalsh(e.covariance)[1])):.4f} deg"),
+            ("FMF scale factor", k))))
+    sections += [_manoeuvre_section(m) for m in plan.manoeuvres]
+    if plan.sensitivity or plan.burn is not None:
+        rows, rss, total = budget_rows(plan)
+        table = tuple((name, f"{np.degrees(sigma):.4f}", f"{share:.1%}") for name, sigma, share in rows)
+        sections.append(Section("Pointing budget at ignition", table_header=("term", "1 sigma (deg)", "share"),
+                                table_rows=table + (("RSS of the terms", f"{np.degrees(rss):.4f}", ""),
+                                                    ("Monte Carlo (all terms)", f"{np.degrees(total):.4f}", "100.0%")),
+                                note="1 sigma: RMS pointing angle with only that term dispersed (burn terms: "
+                                     "spinning-burn theory); RSS vs the full Monte Carlo shows how additive the "
+                                     "terms are."))
+    if plan.amf is not None:
+        a, b = plan.amf, plan.amf.burn
+        sections.append(Section("Apogee-motor burn (impulsive)", (
+            ("target orbit", f"circular {np.linalg.norm(a.position) / 1e3:.1f} km, i {np.degrees(b.inclination):.4f} deg, "
+                             f"node {np.degrees(b.raan):.4f} deg"),
+            ("ideal thrust axis", radec_text(b.thrust_direction)), ("|dv|", f"{b.delta_v_norm:.2f} m/s"),
+            ("dv penalty 50/90/99 %", " / ".join(f"{v:.2f}" for v in a.penalty.values()) + " m/s"),
+            ("inclination error 50/90/99 %", " / ".join(f"{np.degrees(v):.4f}" for v in a.inclination_error.values())
+             + " deg"),
+            ("drift rate after the burn", f"{np.degrees(a.drift_rate_mean) * 86400:+.3f} +- "
+                                          f"{np.degrees(a.drift_rate_std) * 86400:.3f} deg/day"))))
+    if plan.conditions is not None:
+        c = plan.conditions
+        lo, hi = np.degrees(c.sun_aspect_limits)
+        sections.append(Section("Firing conditions", (
+            ("Sun aspect at ignition", f"{np.degrees(c.sun_aspect):.2f} deg (allowed {lo:.0f} .. {hi:.0f})",
+             _check("sun aspect" in c.violations)),
+            ("eclipse at ignition", "yes" if c.eclipse else "no", _check(c.eclipse)))))
+    return Sheet(title=f"Firing decision sheet: {plan.scenario}, apogee {plan.firing_apogee}",
+                 subtitle="EME2000 axes; osculating orbit at the firing apogee; all times UTC.",
+                 sections=tuple(sections), images=images)
+
+
+def write_decision_sheet(plan: FiringPlan, path) -> Path:
+    """Write the sheet of ``plan`` (with its scatter/ellipse plot inline) to ``path``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        plots = write_plan_plots(plan, Path(tmp) / "plan")
+        images = tuple((f"{name}", Path(p).read_bytes()) for name, p in plots.items())
+    captions = {"scatter": "spin axis at ignition with 1/2/3-sigma ellipses",
+                "histogram": "attitude change since the start", "sensitivity": "variance share by term"}
+    images = tuple((captions.get(name, name), png) for name, png in images)
+    return write_sheet(path, build_sheet(plan, images))

@@ -1,4 +1,4 @@
-"""PNG figures of a filter file (``outputs/filter_hdf5.py``).
+"""PNG figures of a filter file (``store/filter_file.py``).
 
 ``plot_filter_file(path, out_dir)`` writes, per filter method in the file:
 
@@ -21,7 +21,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .filter_hdf5 import read_filter_file
+from ..store.filter_file import read_filter_file
 
 HOUR = 3600.0
 
@@ -158,7 +158,7 @@ def plot_cone_observability(epoch, times, sigma_along, sigma_across, out_path, *
         UTC epoch of ``times``.
     times : array_like, shape (K,), s from ``epoch``
     sigma_along, sigma_across : array_like, shape (K,), rad
-        From ``estimation.mixed.sigma_along_across`` (along: z x s; across: towards the Sun).
+        From ``estimation.sensor_arcs.sigma_along_across`` (along: z x s; across: towards the Sun).
     out_path : str or Path
         PNG file to write.
     error_along, error_across : array_like, shape (K,), rad, optional

@@ -11,7 +11,7 @@ velocity relative to the air, v - Omega x r, at every step).  Its results are th
 quadrature kick and the asymptotic kick of Eq. (55) are checked.
 
 :func:`spin_resolved_revolution` is the same rigid body over the arc between two perigees
-under the environmental torques of ``propagator/torques.py`` (gravity gradient, solar
+under the environmental torques of ``propagator/torques/between_passes.py`` (gravity gradient, solar
 pressure, residual dipole, eddy currents), each instantaneous on the rotating body; it is the
 reference of the propagator's spin-averaged, frozen-axis torque step (issue 11).  A whole
 MARECS-A revolution is ~41 000 spins, so its RK4 loop is compiled (``_rk4_torques``) beside a
@@ -65,11 +65,11 @@ from ..models import gravity_gradient as gg
 from ..models import magnetic
 from ..models import solar_pressure as sp
 from ..models.sun import shadow_function, sun_position
-from .co_rotation import EARTH_ROTATION
-from .kick import perigee_density
-from .laplace import JIT_OPTIONS
-from .orbit import mean_motion, perigee_frame, perigee_radius, seconds_to_timedelta, solve_kepler, state_vectors
-from .torques import TORQUES, TorqueModel
+from .kick.co_rotation import EARTH_ROTATION
+from .kick.perigee_kick import perigee_density
+from .kick.laplace import JIT_OPTIONS
+from .orbit.kepler import mean_motion, perigee_frame, perigee_radius, seconds_to_timedelta, solve_kepler, state_vectors
+from .torques.between_passes import TORQUES, TorqueModel
 
 DENSITY_CUTOFF = 1e-9  # -, rho / rho_p at both ends of the integrated arc (ln(1e9) = 20.7 scale heights)
 METHODS = ("rk4", "DOP853")

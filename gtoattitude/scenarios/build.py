@@ -29,11 +29,11 @@ from ..models.moon import VALID_YEARS as MOON_VALID_YEARS
 from ..models.space_weather import SpaceWeather, read_celestrak, read_cssi
 from ..models.variability import DensityVariability
 from ..models.vectors import unit_from_radec
-from ..propagator import j2, luni_solar
-from ..propagator.orbit import KeplerElements
-from ..propagator.revolutions import History, PropagationModel, propagate_ensemble
-from ..propagator.state import ACTIVE, EnsembleState
-from ..propagator.torques import TorqueModel
+from ..propagator.orbit import j2, luni_solar
+from ..propagator.orbit.kepler import KeplerElements
+from ..propagator.loop.revolutions import History, PropagationModel, propagate_ensemble
+from ..propagator.loop.state import ACTIVE, EnsembleState
+from ..propagator.torques.between_passes import TorqueModel
 from .loader import Scenario, builtin_data_path, locate_keys
 from .orbit_state import StateVector, osculating_elements, read_opm
 from .schema import ScenarioError

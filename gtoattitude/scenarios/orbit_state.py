@@ -1,7 +1,7 @@
 """An initial orbit given as a state vector: TOML position/velocity, or a CCSDS OPM file.
 
 Both give the inertial position and velocity in EME2000 at a UTC epoch; they are converted
-to *osculating* Keplerian elements (``propagator.orbit.elements_from_state``), which the
+to *osculating* Keplerian elements (``propagator.orbit.kepler.elements_from_state``), which the
 builder then turns into J2 mean elements like any osculating input.
 
 The Orbit Parameter Message (CCSDS 502.0-B-3, KVN or XML) is read with the ``ccsds-ndm``
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import MU_EARTH, R_EARTH
-from ..propagator.orbit import KeplerElements, elements_from_state
+from ..propagator.orbit.kepler import KeplerElements, elements_from_state
 from .schema import ScenarioError
 
 _KM = 1e3

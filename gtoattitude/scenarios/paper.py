@@ -70,7 +70,7 @@ def marecs_a_orbit(perigee_altitude_km: float = 200.0):
     import numpy as np
 
     from ..constants import R_EARTH
-    from ..propagator.orbit import KeplerElements
+    from ..propagator.orbit.kepler import KeplerElements
 
     c = MARECS_A
     e = 1.0 - (R_EARTH + perigee_altitude_km * 1e3) / c["a"]
@@ -81,7 +81,7 @@ def marecs_a_orbit(perigee_altitude_km: float = 200.0):
 def marecs_a_atmosphere(perigee_altitude_km: float = 200.0, density: str = "mean"):
     """Exponential atmosphere (Eq. 46) through (rho_p, H_p) of DENSITY_TABLE at the perigee point."""
     from ..models.atmosphere import ExponentialAtmosphere
-    from ..propagator.orbit import perigee_altitude
+    from ..propagator.orbit.kepler import perigee_altitude
 
     table = DENSITY_TABLE.get(float(perigee_altitude_km))
     if table is None or density not in table:
@@ -97,8 +97,8 @@ def run_marecs_a(lambda_deg: float, mu_deg: float, perigee_altitude_km: float = 
                  method: str = "asymptotic"):
     """KickResult of the MARECS-A case with the spin axis at cone/clock angles (lam_p, mu_p) (Eq. 48)."""
     from .._validation import in_range
-    from ..propagator.kick import perigee_kick, spin_axis_from_cone_clock
-    from ..propagator.orbit import perigee_frame
+    from ..propagator.kick.perigee_kick import perigee_kick, spin_axis_from_cone_clock
+    from ..propagator.orbit.kepler import perigee_frame
 
     lam = math.radians(float(in_range("lambda_deg", lambda_deg, 0.0, 180.0, unit="deg")))
     mu = math.radians(float(in_range("mu_deg", mu_deg, -360.0, 360.0, unit="deg")))

@@ -1,6 +1,6 @@
 """A scenario's first perigee pass and its kick, as the propagator flies them (Eqs. 52-62).
 
-The pass is obtained from the propagator's own building blocks (``propagator.pass_geometry``),
+The pass is obtained from the propagator's own building blocks (``propagator.loop.pass_geometry``),
 not re-derived:
 
 * the first J2 *mean*-perigee passage strictly after the scenario epoch (for elements given
@@ -23,11 +23,11 @@ import numpy as np
 
 from .._validation import positive
 from ..models.earth import geodetic_from_eci
-from ..propagator.co_rotation import EARTH_ROTATION
-from ..propagator.kick import KickResult, kick_from_coefficients, perigee_density
-from ..propagator.orbit import KeplerElements, next_perigee_epoch, perigee_frame, perigee_position
-from ..propagator.pass_geometry import atmosphere_at_perigee, next_pass_geometry
-from ..propagator.state import ACTIVE, END_EPOCH
+from ..propagator.kick.co_rotation import EARTH_ROTATION
+from ..propagator.kick.perigee_kick import KickResult, kick_from_coefficients, perigee_density
+from ..propagator.orbit.kepler import KeplerElements, next_perigee_epoch, perigee_frame, perigee_position
+from ..propagator.loop.pass_geometry import atmosphere_at_perigee, next_pass_geometry
+from ..propagator.loop.state import ACTIVE, END_EPOCH
 from .build import ScenarioSetup
 from .paper import marecs_a_atmosphere, marecs_a_orbit
 

@@ -443,7 +443,7 @@ SECTIONS: tuple[Section, ...] = (
     ),
     Section(
         "drag",
-        "Orbit decay by drag at each pass (propagator/drag_decay.py). Omit the section for none.",
+        "Orbit decay by drag at each pass (propagator/orbit/drag_decay.py). Omit the section for none.",
         (
             _f("mass_kg", "Satellite mass m.", REQUIRED, "kg", **_POS),
             _f("drag_area_m2", "Drag area times drag coefficient, C_D A.", REQUIRED, "m^2", **_POS),
@@ -453,7 +453,7 @@ SECTIONS: tuple[Section, ...] = (
     ),
     Section(
         "torques",
-        "Environmental torques between perigee passes (propagator/torques.py, docs/design/torques.md). Each switch "
+        "Environmental torques between perigee passes (propagator/torques/between_passes.py, docs/design/torques.md). Each switch "
         "left empty is on when the scenario gives what the torque needs; true demands those inputs.",
         (
             Key("gravity_gradient", "bool", "Gravity-gradient torque (needs attitude.transverse_inertia_kg_m2).", None),
@@ -486,7 +486,7 @@ SECTIONS: tuple[Section, ...] = (
                 "asymptotic", choices=("asymptotic", "quadrature")),
             Key("j2", "bool", "Apply the J2 secular drift of Omega, omega, M between passes.", True),
             Key("luni_solar", "bool", "Apply the Sun and Moon perturbations of the mean elements between passes "
-                "(propagator/luni_solar.py; needs j2 = true and epochs in 1950-2050).", True),
+                "(propagator/orbit/luni_solar.py; needs j2 = true and epochs in 1950-2050).", True),
         ),
         optional=True,
     ),
@@ -524,7 +524,7 @@ SECTIONS: tuple[Section, ...] = (
 FILTER_SECTIONS: tuple[Section, ...] = (
     Section(
         "sensor",
-        "The Sun sensor (`gtoattitude filter`; models/sensor.py): aspect angle between the spin axis "
+        "The Sun sensor (`gtoattitude filter`; models/sun_sensor.py): aspect angle between the spin axis "
         "and the Sun, sampled in ground-contact windows repeated every revolution.",
         (
             _f("noise_sigma_deg", "1-sigma Gaussian measurement noise.", 0.05, "deg", 0.0, 90.0),
@@ -680,7 +680,7 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
     ),
     Section(
         "firing",
-        "The apogee-motor firing of `gtoattitude plan` (montecarlo/planning.py); the command-line options "
+        "The apogee-motor firing of `gtoattitude plan` (firing/planning.py); the command-line options "
         "override each key.",
         (
             Key("apogee", "int", "Fire at the apogee after this many perigee passes.", None, "-", 1, 1_000_000),
@@ -690,7 +690,7 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
             _f("target_dec_deg", "Target declination of the spin axis (EME2000).", None, "deg", -90.0, 90.0),
             _f("target_inclination_deg", "Target orbit of the apogee-motor burn: circular at the apogee radius with "
                "this inclination (the target axis is then the ideal thrust direction unless RA/Dec are given; "
-               "propagator/amf_targeting.py).", None, "deg", 0.0, 180.0),
+               "firing/amf_targeting.py).", None, "deg", 0.0, 180.0),
             _f("target_raan_deg", "Node of the target orbit (default: the plane needing the smaller burn).", None,
                "deg", -360.0, 360.0),
             _f("sun_aspect_min_deg", "Lowest allowed Sun aspect of the axis at ignition.", None, "deg", 0.0, 180.0),
@@ -703,7 +703,7 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
     Section(
         "manoeuvre",
         "A reorientation of the spin axis by axial-thruster pulses at an apogee before the firing "
-        "(montecarlo/manoeuvre.py, docs/design/firing-chain.md); used by `plan`, `manoeuvre`, `montecarlo` and `propagate` (nominal pulses). "
+        "(firing/manoeuvre.py, docs/design/firing-chain.md); used by `plan`, `manoeuvre`, `montecarlo` and `propagate` (nominal pulses). "
         "Any number, in apogee order: each turns the axis from where the drift since the previous event brought "
         "it to its target; the last one's target is the pre-bias for the `[firing]` target.",
         (
@@ -737,7 +737,7 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
     Section(
         "burn",
         "The apogee motor's burn-phase pointing errors, terms of the pointing budget at ignition "
-        "(montecarlo/burn_budget.py, propagator/spinning_burn.py).",
+        "(firing/burn_budget.py, firing/spinning_burn.py).",
         (
             _f("thrust_N", "Apogee-motor thrust.", REQUIRED, "N", **_POS),
             _f("duration_s", "Burn duration.", REQUIRED, "s", **_POS),

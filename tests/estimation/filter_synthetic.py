@@ -15,10 +15,10 @@ import numpy as np
 from gtoattitude.estimation.config import FilterConfig, InitialEstimate
 from gtoattitude.estimation.engine import FilterProblem
 from gtoattitude.estimation.kick_map import LeadingOrderKicks
-from gtoattitude.estimation.tangent_plane import exp_map, tangent_basis
+from gtoattitude.models.tangent_plane import exp_map, tangent_basis
 from gtoattitude.estimation.truth import axis_at, kicked_axes
 from gtoattitude.models.generic_torque import TorqueCoefficients
-from gtoattitude.models.sensor import SunSensorConfig, sample_times, simulate_measurements
+from gtoattitude.models.sun_sensor import SunSensorConfig, sample_times, simulate_measurements
 
 DEG = np.pi / 180.0
 PERIOD = 37800.0  # s, a GTO-like revolution (10.5 h)

@@ -11,7 +11,7 @@ from gtoattitude.estimation import batch as B
 from gtoattitude.estimation import measurements as M
 from gtoattitude.estimation.config import FilterConfig, load_filter_scenario
 from gtoattitude.estimation.ekf import run_ekf
-from gtoattitude.estimation.runner import simulate_truth
+from gtoattitude.estimation.filter_runs import simulate_truth
 from gtoattitude.estimation.smoother import smooth
 from gtoattitude.estimation.truth import axis_error
 from gtoattitude.models.earth_sensor import EarthSensorConfig

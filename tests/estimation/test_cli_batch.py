@@ -48,9 +48,9 @@ def test_batch_result_file(tmp_path, capsys):
     import numpy as np
     import pytest
 
-    from gtoattitude.estimation.tangent_plane import tangent_basis
-    from gtoattitude.outputs.batch_hdf5 import read_batch_file
-    from gtoattitude.outputs.files import result_kind
+    from gtoattitude.models.tangent_plane import tangent_basis
+    from gtoattitude.store.batch_file import read_batch_file
+    from gtoattitude.store.kinds import result_kind
 
     out = tmp_path / "b.h5"
     assert main(["batch", "marecs-a-ses", "--seed", "3", "--passes", "2", "-o", str(out)]) == 0
@@ -92,6 +92,6 @@ def test_batch_result_file(tmp_path, capsys):
     assert "exists; use --overwrite" in capsys.readouterr().err and out.read_bytes() == before
     assert not list(tmp_path.glob(".*.tmp"))
     with pytest.raises(ValueError, match="is not a gtoattitude batch file"):
-        from gtoattitude.outputs.filter_hdf5 import read_tree
+        from gtoattitude.store.filter_file import read_tree
 
         read_tree(out, "gtoattitude-filter", "batch file")

@@ -6,7 +6,7 @@ import pytest
 from gtoattitude.cli import main
 from gtoattitude.estimation.config import load_filter_scenario
 from gtoattitude.scenarios.loader import builtin_text
-from gtoattitude.outputs.filter_hdf5 import is_filter_file, read_filter_file
+from gtoattitude.store.filter_file import is_filter_file, read_filter_file
 from gtoattitude.outputs.filter_plots import plot_filter_file
 
 
@@ -107,8 +107,8 @@ def test_filter_reads_the_batch_telemetry(tmp_path, capsys):
     biases as states, whose final axis and biases agree with the batch fit of the same rows
     (an independent estimator: batch least squares) within 3 sigma of the EKF."""
     from gtoattitude.estimation.truth import axis_error
-    from gtoattitude.montecarlo.handoff import estimate_from_filter_file
-    from gtoattitude.outputs.batch_hdf5 import read_batch_file
+    from gtoattitude.firing.handoff import estimate_from_filter_file
+    from gtoattitude.store.batch_file import read_batch_file
 
     tm, b, out = tmp_path / "tm.csv", tmp_path / "b.h5", tmp_path / "f.h5"
     assert main(["batch", "marecs-a-ses", "--seed", "4", "--passes", "1", "--write-measurements", str(tm),

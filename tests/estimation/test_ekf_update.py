@@ -7,12 +7,12 @@ import pytest
 from filterpy.kalman import ExtendedKalmanFilter
 
 from gtoattitude.estimation import measurements as M
-from gtoattitude.estimation import mixed
+from gtoattitude.estimation import sensor_arcs as mixed
 from gtoattitude.estimation.config import InitialEstimate, load_filter_scenario
 from gtoattitude.estimation.ekf import EKFBackend, joseph_update, run_ekf
 from gtoattitude.estimation.engine import FilterProblem, State, _is_pd, run_filter
-from gtoattitude.estimation.runner import simulate_truth
-from gtoattitude.estimation.tangent_plane import recenter
+from gtoattitude.estimation.filter_runs import simulate_truth
+from gtoattitude.models.tangent_plane import recenter
 
 from filter_synthetic import make_case
 

@@ -13,12 +13,12 @@ import pytest
 from scipy.integrate import quad_vec
 
 from gtoattitude.estimation.config import TORQUE_MODES, FilterConfig, build_filter_scenario
-from gtoattitude.estimation.runner import monte_carlo, simulate_truth
+from gtoattitude.estimation.filter_runs import monte_carlo, simulate_truth
 from gtoattitude.estimation.tuning import TuningReport, tuning_report
 from gtoattitude.models.gravity_gradient import spin_averaged_torque
-from gtoattitude.propagator.orbit import propagate_kepler, state_vectors
-from gtoattitude.propagator.revolutions import propagate_ensemble
-from gtoattitude.propagator.torques import TorqueModel, revolution_integrals, torque_step
+from gtoattitude.propagator.orbit.kepler import propagate_kepler, state_vectors
+from gtoattitude.propagator.loop.revolutions import propagate_ensemble
+from gtoattitude.propagator.torques.between_passes import TorqueModel, revolution_integrals, torque_step
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import builtin_text, parse_scenario
 

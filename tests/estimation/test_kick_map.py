@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from gtoattitude.estimation.kick_map import (LeadingOrderKicks, apply_kick, gamma_and_log_derivative,
                                              kick_jacobian)
-from gtoattitude.estimation.tangent_plane import exp_map, tangent_basis
+from gtoattitude.models.tangent_plane import exp_map, tangent_basis
 from gtoattitude.models.generic_torque import TorqueCoefficients
 
 COEFFS = TorqueCoefficients(0.01, 0.05, 0.3, -0.1, C3_below=0.2)
@@ -80,7 +80,7 @@ def test_kicks_validate_inputs():
 
 def _marecs_kicks():
     from gtoattitude.estimation.kick_map import ModelKicks, kappa_from_orbit
-    from gtoattitude.propagator.orbit import perigee_frame
+    from gtoattitude.propagator.orbit.kepler import perigee_frame
     from gtoattitude.scenarios.build import build_setup
     from gtoattitude.scenarios.loader import load_scenario
 

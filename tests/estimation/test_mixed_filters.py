@@ -5,11 +5,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gtoattitude.estimation import mixed
+from gtoattitude.estimation import sensor_arcs as mixed
 from gtoattitude.estimation.config import InitialEstimate, load_filter_scenario
 from gtoattitude.estimation.ekf import run_ekf
 from gtoattitude.estimation.engine import FilterProblem
-from gtoattitude.estimation.runner import simulate_truth
+from gtoattitude.estimation.filter_runs import simulate_truth
 from gtoattitude.estimation.truth import axis_error
 from gtoattitude.estimation.ukf import run_ukf
 
@@ -70,7 +70,7 @@ def test_ukf_agrees_with_the_ekf_on_a_short_arc(first_contact):
 
 def test_extra_biases_need_a_measurement_set(first_contact):
     truth, fsc, setup, meas, sensors, config, initial = first_contact
-    from gtoattitude.models.sensor import SunSensorData
+    from gtoattitude.models.sun_sensor import SunSensorData
 
     sun_only = SunSensorData(meas.times[:5], np.full(5, 1.5), meas.sun[:5])
     with pytest.raises(ValueError, match="extra_biases .* need a MeasurementSet"):

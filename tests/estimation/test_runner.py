@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.estimation.config import load_filter_scenario
-from gtoattitude.estimation.runner import monte_carlo, simulate_truth
+from gtoattitude.estimation.filter_runs import monte_carlo, simulate_truth
 from gtoattitude.estimation.truth import axis_error
 
 
@@ -90,7 +90,7 @@ def test_torque_mode_is_inert_without_torques(marecs):
     # filter-tuning has no [torques]: the truth carries no drift and every [filter] torques mode runs the same filter
     from dataclasses import replace
 
-    from gtoattitude.estimation.runner import run_one
+    from gtoattitude.estimation.filter_runs import run_one
 
     scenario, fsc = marecs
     truth = simulate_truth(scenario, replace(fsc, smoother=False), n_runs=1, seed=0)

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from gtoattitude.estimation import batch as B
-from gtoattitude.estimation import mixed
+from gtoattitude.estimation import sensor_arcs as mixed
 from gtoattitude.estimation.config import InitialEstimate, load_filter_scenario
 from gtoattitude.estimation.consistency import chi2_interval
 from gtoattitude.estimation.ekf import run_ekf
 from gtoattitude.estimation.engine import FilterProblem
-from gtoattitude.estimation.runner import simulate_truth
+from gtoattitude.estimation.filter_runs import simulate_truth
 from gtoattitude.estimation.smoother import smooth
-from gtoattitude.estimation.tangent_plane import exp_map, tangent_basis
+from gtoattitude.models.tangent_plane import exp_map, tangent_basis
 from gtoattitude.estimation.truth import axis_error
 
 DEG = np.pi / 180.0

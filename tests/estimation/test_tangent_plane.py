@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gtoattitude.estimation.tangent_plane import (chart_change, exp_map, exp_map_jacobian, log_map,
+from gtoattitude.models.tangent_plane import (chart_change, exp_map, exp_map_jacobian, log_map,
                                                   log_map_jacobian, recenter, tangent_basis)
 
 STEP = 1e-6  # rad, central-difference step: truncation ~STEP^2, rounding ~1e-16/STEP = 1e-10

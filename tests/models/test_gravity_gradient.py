@@ -6,7 +6,7 @@ from scipy.integrate import quad
 
 from gtoattitude.constants import MU_EARTH
 from gtoattitude.models import gravity_gradient as gg
-from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, period, state_vectors
+from gtoattitude.propagator.orbit.kepler import KeplerElements, perigee_frame, period, state_vectors
 
 # MARECS-A (Table 3): I_z = 352.7 kg m^2; the transverse inertia ~300 kg m^2 is issue 11's estimate
 I_Z, I_T = 352.7, 300.0

@@ -6,7 +6,7 @@ import pytest
 
 from gtoattitude.models import magnetic
 from gtoattitude.models.earth import ecef_to_geodetic, eci_to_ecef
-from gtoattitude.propagator.orbit import KeplerElements, state_vectors
+from gtoattitude.propagator.orbit.kepler import KeplerElements, state_vectors
 
 EPOCH = np.datetime64("1981-12-22T00:00", "ns")  # on the 10-day coefficient grid counted from 1900-01-01
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gtoattitude.models.sensor import SunSensorConfig, SunSensorData, sample_times, simulate_measurements
+from gtoattitude.models.sun_sensor import SunSensorConfig, SunSensorData, sample_times, simulate_measurements
 
 DEG = math.pi / 180.0
 M = 20000  # samples: the 4-sigma sampling error of a mean is 4/sqrt(M) = 2.8 % of sigma

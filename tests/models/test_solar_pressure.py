@@ -9,7 +9,7 @@ from gtoattitude.models.geometry import Box, Cylinder
 from gtoattitude.models.optics import OpticalProperties
 from gtoattitude.models.panels import PanelBody
 from gtoattitude.models.sun import sun_position
-from gtoattitude.propagator.orbit import KeplerElements, period, state_vectors
+from gtoattitude.propagator.orbit.kepler import KeplerElements, period, state_vectors
 
 # MARECS-A box (marecs-a.toml) and the gto-ariane stage, with assumed finishes (solar cells on the sides)
 MARECS = Box(1.770, 1.770, 2.618, 0.809, 0.809, 0.215, 0.762, 0.332, optics_sides=OpticalProperties(0.75, 0.2, 0.05),

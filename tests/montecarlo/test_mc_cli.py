@@ -9,7 +9,7 @@ import gtoattitude.cli.montecarlo as cli_mc
 
 from gtoattitude.cli import main
 from gtoattitude.models.vectors import angle_between, unit_from_radec
-from gtoattitude.outputs.montecarlo_hdf5 import read_attributes, read_datasets
+from gtoattitude.store.montecarlo_file import read_attributes, read_datasets
 
 DISPERSIONS = """
 [dispersions.density_multiplier]

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from mc_standin import StandInModel
 
-from gtoattitude.estimation.tangent_plane import exp_map, log_map, tangent_basis
+from gtoattitude.models.tangent_plane import exp_map, log_map, tangent_basis
 from gtoattitude.montecarlo.dispersions import parse_dispersions
 from gtoattitude.models.vectors import angle_between, unit_from_radec
-from gtoattitude.montecarlo.planning import (
+from gtoattitude.firing.planning import (
     PREBIAS_TOLERANCE,
     attitude_statistics,
     deterministic_final_axes,

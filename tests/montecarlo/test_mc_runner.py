@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 from mc_standin import StandInModel
 
-from gtoattitude.montecarlo.checkpoint import partial_path
+from gtoattitude.store.checkpoint import partial_path
 from gtoattitude.montecarlo.dispersions import parse_dispersions
 from gtoattitude.montecarlo.engines import DaskEngine, EngineUnavailableError, ProcessEngine, make_engine
-from gtoattitude.montecarlo.planning import attitude_statistics, deterministic_final_axes
+from gtoattitude.firing.planning import attitude_statistics, deterministic_final_axes
 from gtoattitude.montecarlo.runner import MonteCarloProblem, run_in_memory, run_montecarlo
 from gtoattitude.montecarlo.sampling import BlockPlan, block_generator
-from gtoattitude.outputs.montecarlo_hdf5 import read_datasets
+from gtoattitude.store.montecarlo_file import read_datasets
 
 DISPERSIONS = {
     "density_multiplier": {"distribution": "lognormal", "sigma_ln": 0.3},

@@ -11,7 +11,7 @@ import pytest
 
 from gtoattitude.models.vectors import angle_between
 from gtoattitude.montecarlo.dispersions import parse_dispersions
-from gtoattitude.montecarlo.planning import attitude_statistics, sensitivity
+from gtoattitude.firing.planning import attitude_statistics, sensitivity
 from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
 from gtoattitude.montecarlo.runner import MonteCarloProblem, run_in_memory
 from gtoattitude.montecarlo.sampling import ATTITUDE_OFFSET, BlockPlan
@@ -46,7 +46,7 @@ def test_each_torque_term_reproduces_its_first_order_sigma(model):
     for row in rows:
         d = angle_between(_final_axis(model, {row.name: 0.0}), _final_axis(model, {row.name: 1.0}))
         assert d > 1e-5  # the torque moves the firing axis (measured: 0.0045 deg SRP, 0.0029 deg dipole)
-        one_sigma = np.sqrt(row.variance_fraction * full.total_variance)  # report.budget_rows' 1 sigma (measured: 1.0015 s d)
+        one_sigma = np.sqrt(row.variance_fraction * full.total_variance)  # planning.budget_rows' 1 sigma (measured: 1.0015 s d)
         assert one_sigma == pytest.approx(SIGMAS[row.name] * d, rel=0.03), row.name
     # independent inputs acting linearly add in variance: the RSS of the terms is the full run's 1 sigma
     assert sum(row.variance_fraction for row in rows) == pytest.approx(1.0, abs=0.05)

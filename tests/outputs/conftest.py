@@ -30,7 +30,7 @@ def ensemble_history(marecs_scenario):
 
 
 def write(path, history, scenario, **kw):
-    from gtoattitude.outputs.hdf5 import write_run
+    from gtoattitude.store.run_file import write_run
 
     return write_run(path, history, scenario_text=scenario.text, scenario_name=scenario.name,
                      scenario_source=scenario.source, seed=kw.pop("seed", 1), **kw)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import gtoattitude
-from gtoattitude.outputs import hdf5
-from gtoattitude.outputs.hdf5 import EPOCH_UNITS, check_output_path, read_run
-from gtoattitude.propagator.revolutions import RECORD_FIELDS
+from gtoattitude.store import run_file as hdf5
+from gtoattitude.store.run_file import EPOCH_UNITS, check_output_path, read_run
+from gtoattitude.propagator.loop.revolutions import RECORD_FIELDS
 
 
 def test_round_trip(tmp_path, single_history, marecs_scenario, writer):

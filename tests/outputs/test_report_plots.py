@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gtoattitude.outputs.hdf5 import read_run
-from gtoattitude.outputs.plots import PLOT_NAMES, plot_run
-from gtoattitude.outputs.report import drift_angle, summary_text
+from gtoattitude.store.run_file import read_run
+from gtoattitude.outputs.run_plots import PLOT_NAMES, plot_run
+from gtoattitude.outputs.run_report import drift_angle, summary_text
 
 
 @pytest.fixture
@@ -64,7 +64,7 @@ def test_plots_are_written(tmp_path, single_run, ensemble_run):
 def test_final_ra_statistics_across_ra_zero(single_run):
     import dataclasses
 
-    from gtoattitude.outputs.report import final_lines
+    from gtoattitude.outputs.run_report import final_lines
 
     # two members whose final axes sit at RA 359.9 and 0.1 deg: the mean is 0.0, not 180
     ra = np.radians(np.array([[359.9, 0.1]]))

@@ -45,9 +45,9 @@ def test_units_toml_and_version_in_every_file(files, kind):
 
 
 def test_plan_file_holds_target_prebias_ellipses_and_sensitivity(files):
-    from gtoattitude.montecarlo.plan_file import load_plan
+    from gtoattitude.firing.plan_file import load_plan
     from gtoattitude.models.vectors import angle_between, unit_from_radec
-    from gtoattitude.outputs.montecarlo_hdf5 import read_plan_group
+    from gtoattitude.store.montecarlo_file import read_plan_group
 
     plan = load_plan(files["plan"])
     # marecs-a.toml [firing]: target RA 0.5 deg, Dec -7.5 deg
@@ -62,8 +62,8 @@ def test_plan_file_holds_target_prebias_ellipses_and_sensitivity(files):
 
 
 def test_summary_of_a_plan_file_is_the_plan_report(files, capsys):
-    from gtoattitude.montecarlo.plan_file import load_plan
-    from gtoattitude.montecarlo.report import format_plan
+    from gtoattitude.firing.plan_file import load_plan
+    from gtoattitude.outputs.plan_report import format_plan
 
     assert main(["summary", str(files["plan"])]) == 0
     assert capsys.readouterr().out == format_plan(load_plan(files["plan"]), engine=None)
@@ -89,7 +89,7 @@ def test_other_hdf5_files_are_named_as_such(tmp_path, capsys):
 
 
 def test_plan_file_keeps_the_firing_epoch(files):
-    from gtoattitude.montecarlo.plan_file import load_plan
+    from gtoattitude.firing.plan_file import load_plan
 
     epoch = load_plan(files["plan"]).firing_epoch
     # marecs-a: epoch 1981-12-20T00:00Z, passes every ~10.5 h; the apogee after pass 2 is ~1.5 periods later

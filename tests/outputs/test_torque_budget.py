@@ -1,10 +1,10 @@
-"""The torque budget of `gtoattitude summary` and `plot` (outputs/report.py, outputs/plots.py)."""
+"""The torque budget of `gtoattitude summary` and `plot` (outputs/run_report.py, outputs/run_plots.py)."""
 
 import numpy as np
 import pytest
 
-from gtoattitude.outputs.hdf5 import read_run
-from gtoattitude.outputs.report import summary_text, torque_budget
+from gtoattitude.store.run_file import read_run
+from gtoattitude.outputs.run_report import summary_text, torque_budget
 
 
 @pytest.fixture

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from gtoattitude.constants import MU_EARTH, OMEGA_EARTH
-from gtoattitude.propagator.co_rotation import EARTH_ROTATION, FLOW_PASS_SHARE, flow_pass
-from gtoattitude.propagator.kick import kick_from_coefficients, spin_axis_from_cone_clock
-from gtoattitude.propagator.orbit import perigee_frame
+from gtoattitude.propagator.kick.co_rotation import EARTH_ROTATION, FLOW_PASS_SHARE, flow_pass
+from gtoattitude.propagator.kick.perigee_kick import kick_from_coefficients, spin_axis_from_cone_clock
+from gtoattitude.propagator.orbit.kepler import perigee_frame
 from gtoattitude.scenarios.paper import marecs_a_box, marecs_a_flow, marecs_a_orbit
 
 ACCURACY_INNER = 1e-3  # the kick's criterion: 0.1 % of |Delta z| for lam_p in [15, 165] deg

@@ -1,4 +1,4 @@
-"""Tests of gtoattitude.propagator.drag_decay: King-Hele forms vs quadrature vs solve_ivp."""
+"""Tests of gtoattitude.propagator.orbit.drag_decay: King-Hele forms vs quadrature vs solve_ivp."""
 
 import warnings
 
@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import MU_EARTH, OMEGA_EARTH
-from gtoattitude.propagator.drag_decay import C_SWITCH, drag_decay_per_pass, king_hele_rotation_factor
+from gtoattitude.propagator.orbit.drag_decay import C_SWITCH, drag_decay_per_pass, king_hele_rotation_factor
 
 # Paper Table 3 (MARECS-A GTO, 200 km perigee case): a, e, rho_p, H_p
 A_GTO, E_GTO, RHO_GTO, H_GTO = 24363e3, 0.73, 2.4e-10, 37.5e3
@@ -59,7 +59,7 @@ def test_watson_coefficients_reduce_to_bessel_asymptotics_at_e0():
     is 2 pi e^-c I0(c) and the Delta e integral 2 pi e^-c I1(c)."""
     from math import factorial
 
-    from gtoattitude.propagator.drag_decay import _watson_coefficients
+    from gtoattitude.propagator.orbit.drag_decay import _watson_coefficients
 
     def hankel(nu, k):
         prod = np.prod([4 * nu**2 - (2 * j - 1) ** 2 for j in range(1, k + 1)])

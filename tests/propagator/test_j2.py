@@ -1,4 +1,4 @@
-"""Tests of J2 secular rates and the mean <-> osculating conversion (gtoattitude.propagator.j2)."""
+"""Tests of J2 secular rates and the mean <-> osculating conversion (gtoattitude.propagator.orbit.j2)."""
 
 import numpy as np
 import pytest
@@ -9,8 +9,8 @@ from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import DEG, J2_EARTH, MU_EARTH, R_EARTH
 from gtoattitude.models.earth import precession_matrix
-from gtoattitude.propagator import j2
-from gtoattitude.propagator.orbit import (
+from gtoattitude.propagator.orbit import j2
+from gtoattitude.propagator.orbit.kepler import (
     KeplerElements,
     eccentric_to_true,
     elements_from_state,

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from gtoattitude.scenarios.paper import MARECS_A, marecs_a_box, marecs_a_flow
 from gtoattitude.models.generic_torque import TorqueCoefficients
 from gtoattitude.models.sun import sun_aspect_change, sun_aspect_change_exact
-from gtoattitude.propagator.kick import (
+from gtoattitude.propagator.kick.perigee_kick import (
     KickResult,
     asymptotic_kick_arrays,
     coefficient_arrays,
@@ -146,7 +146,7 @@ def test_eq62_and_finite_differences_of_the_axis():
 
 def test_eq60_inertial_components():
     # Eq. (60) with the corrected sign: dz ~ eps (eta_p x z), A of Eq. (59b)
-    from gtoattitude.propagator.orbit import KeplerElements, perigee_frame
+    from gtoattitude.propagator.orbit.kepler import KeplerElements, perigee_frame
 
     orbit = KeplerElements(a=A, e=E, i=math.radians(10.565), raan=math.radians(273.7), argp=math.radians(174.8),
                            mean_anomaly=0.0, epoch=np.datetime64("1981-12-01"))
@@ -232,8 +232,8 @@ def test_kick_result_rejects_non_finite_fields():
 def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them():
     # the kernel vouches for finiteness (KickResult then skips its scan): a NaN axis must be counted, and the
     # result then built with the scan, which refuses it
-    from gtoattitude.propagator.kick_arrays import kick_arrays_and_flags
-    from gtoattitude.propagator.kick_result import result_from_flat
+    from gtoattitude.propagator.kick.arrays import kick_arrays_and_flags
+    from gtoattitude.propagator.kick.result import result_from_flat
 
     z = _axis(np.radians([30.0, 60.0, 100.0]), 0.2)
     z[1] = np.nan
@@ -290,7 +290,7 @@ def test_members_near_the_axial_reach_keep_an_honest_estimate(coeffs):
     # their estimate exceeds 0.1 %. Against quadrature the estimate must bound the error and the kept members
     # must meet 0.1 %. Half the members sit at mu_p ~ +-90 deg, where the branch points straddle perigee and the
     # bare series estimate fell to 0.24x the error (found by a survey; the branch-point term now covers it).
-    from gtoattitude.propagator import laplace
+    from gtoattitude.propagator.kick import laplace
 
     rng = np.random.default_rng(5)
     cases = [(0.73, 300.0), (0.73, 3000.0), (0.5, 700.0), (0.5, 1000.0), (0.9, 150.0), (0.9, 3000.0)]
@@ -380,7 +380,7 @@ def test_small_beta_warns():
 def test_perigee_kick_exact_flow_quadrature_close_to_hyperthermal():
     from gtoattitude.scenarios.paper import run_marecs_a
     from gtoattitude.models.fmf import FlowConditions
-    from gtoattitude.propagator.kick import perigee_kick
+    from gtoattitude.propagator.kick.perigee_kick import perigee_kick
     from gtoattitude.scenarios.paper import marecs_a_atmosphere, marecs_a_orbit
 
     hyper = run_marecs_a(75.0, 0.0)
@@ -394,7 +394,7 @@ def test_perigee_kick_exact_flow_quadrature_close_to_hyperthermal():
 
 def test_cone_clock_round_trip_through_an_inertial_frame():
     # Eq. (48) and its inverse; the frame is A of Eq. (59b) for the Table 3 angles
-    from gtoattitude.propagator.orbit import KeplerElements, perigee_frame
+    from gtoattitude.propagator.orbit.kepler import KeplerElements, perigee_frame
 
     orbit = KeplerElements(a=A, e=E, i=math.radians(10.565), raan=math.radians(273.7), argp=math.radians(174.8),
                            mean_anomaly=0.0, epoch=np.datetime64("1981-12-20"))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gtoattitude.propagator import laplace
+from gtoattitude.propagator.kick import laplace
 
 E_TABLE3 = 0.73  # Table 3
 C = (0.0047, 0.039, 1.095, -3.236)  # m^3, MARECS-A-like magnitudes (Table 1 box, C3 of the bottom face)

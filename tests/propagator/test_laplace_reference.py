@@ -1,13 +1,13 @@
-"""The compiled kick kernel against its plain per-member reference (propagator/laplace_reference.py)."""
+"""The compiled kick kernel against its plain per-member reference (propagator/kick/laplace_reference.py)."""
 
 import numpy as np
 import pytest
 
 from gtoattitude.constants import MU_EARTH
 from gtoattitude.models.generic_torque import TorqueCoefficients
-from gtoattitude.propagator import laplace
-from gtoattitude.propagator.kick import asymptotic_kick_arrays, coefficient_arrays
-from gtoattitude.propagator.laplace_reference import branch_point_distance2, face_switch_correction, kick_member
+from gtoattitude.propagator.kick import laplace
+from gtoattitude.propagator.kick.perigee_kick import asymptotic_kick_arrays, coefficient_arrays
+from gtoattitude.propagator.kick.laplace_reference import branch_point_distance2, face_switch_correction, kick_member
 from gtoattitude.scenarios.paper import marecs_a_box, marecs_a_flow
 
 # The reference takes trigonometric forms (atan2 switch point, cos/sin of E) and numpy sums where the kernel

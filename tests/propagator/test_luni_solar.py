@@ -1,4 +1,4 @@
-"""Tests of the Sun and Moon perturbations of the mean elements (gtoattitude.propagator.luni_solar)."""
+"""Tests of the Sun and Moon perturbations of the mean elements (gtoattitude.propagator.orbit.luni_solar)."""
 
 import numpy as np
 import pytest
@@ -7,8 +7,8 @@ from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import DEG, J2_EARTH, MU_EARTH, MU_MOON, MU_SUN, R_EARTH
 from gtoattitude.models.earth import precession_matrix
-from gtoattitude.propagator import j2, luni_solar
-from gtoattitude.propagator.orbit import KeplerElements, elements_from_state, perigee_radius, state_vectors
+from gtoattitude.propagator.orbit import j2, luni_solar
+from gtoattitude.propagator.orbit.kepler import KeplerElements, elements_from_state, perigee_radius, state_vectors
 
 EPOCH = np.datetime64("1981-12-20T00:00:00", "ns")
 MARECS_OSC = KeplerElements(24_363e3, 0.73, 10.565 * DEG, 273.7 * DEG, 174.8 * DEG, 0.0, EPOCH,
@@ -220,7 +220,7 @@ def test_loop_passes_follow_next_perigee():
     # The loop's perigee passes with luni_solar = True are those of luni_solar.next_perigee, both
     # on the shared-orbit schedule (one member) and pass by pass (drag forces that path; with a
     # negligible ballistic coefficient the orbit is the same to 1e-9 m)
-    from gtoattitude.propagator.revolutions import propagate_ensemble
+    from gtoattitude.propagator.loop.revolutions import propagate_ensemble
 
     setup, model = _marecs_model(luni_solar=True)
     record = ("epoch", "mean_elements")

@@ -8,10 +8,12 @@ import pytest
 from numba.core import event
 
 from gtoattitude.models.generic_torque import TorqueCoefficients
-from gtoattitude.propagator import kick_checks, laplace, on_demand, torque_kernel, torques
-from gtoattitude.propagator.kick import asymptotic_kick_arrays, coefficient_arrays
-from gtoattitude.propagator.laplace_reference import branch_point_distance2, face_switch_correction
-from gtoattitude.propagator.orbit import KeplerElements
+from gtoattitude.propagator.kick import checks as kick_checks, laplace
+from gtoattitude.propagator import on_demand
+from gtoattitude.propagator.torques import kernel as torque_kernel, between_passes as torques
+from gtoattitude.propagator.kick.perigee_kick import asymptotic_kick_arrays, coefficient_arrays
+from gtoattitude.propagator.kick.laplace_reference import branch_point_distance2, face_switch_correction
+from gtoattitude.propagator.orbit.kepler import KeplerElements
 from gtoattitude.scenarios.paper import marecs_a_box, marecs_a_flow
 
 BOX = marecs_a_box().torque_coefficients(marecs_a_flow())
@@ -137,7 +139,7 @@ def test_kick_checks_twins_give_the_compiled_bits():
 
 def test_propagate_marecs_a_gives_the_same_bits_on_both_paths():
     # the whole first run of `gtoattitude propagate marecs-a` (FMF kick, torques, checks) twin against compiled
-    from gtoattitude.propagator.revolutions import propagate_ensemble
+    from gtoattitude.propagator.loop.revolutions import propagate_ensemble
     from gtoattitude.scenarios.build import build_setup
     from gtoattitude.scenarios.loader import load_scenario
 

@@ -1,4 +1,4 @@
-"""Tests of the two-body orbit layer (gtoattitude.propagator.orbit)."""
+"""Tests of the two-body orbit layer (gtoattitude.propagator.orbit.kepler)."""
 
 import numpy as np
 import pytest
@@ -8,8 +8,8 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import DEG, MU_EARTH, R_EARTH
-from gtoattitude.propagator import orbit
-from gtoattitude.propagator.orbit import (
+from gtoattitude.propagator.orbit import kepler as orbit
+from gtoattitude.propagator.orbit.kepler import (
     KeplerElements,
     elements_from_state,
     perigee_frame,

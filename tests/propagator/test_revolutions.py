@@ -13,12 +13,12 @@ from gtoattitude.constants import R_EARTH
 from gtoattitude.models.atmosphere import ExponentialAtmosphere
 from gtoattitude.models.earth import geodetic_from_eci
 from gtoattitude.models.variability import DensityVariability
-from gtoattitude.propagator import j2
-from gtoattitude.propagator.co_rotation import EARTH_ROTATION
-from gtoattitude.propagator.kick import kick_from_coefficients
-from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, perigee_position
-from gtoattitude.propagator.revolutions import RECORD_FIELDS, propagate_ensemble
-from gtoattitude.propagator.state import ACTIVE, END_EPOCH, REENTERED, EnsembleState
+from gtoattitude.propagator.orbit import j2
+from gtoattitude.propagator.kick.co_rotation import EARTH_ROTATION
+from gtoattitude.propagator.kick.perigee_kick import kick_from_coefficients
+from gtoattitude.propagator.orbit.kepler import KeplerElements, perigee_frame, perigee_position
+from gtoattitude.propagator.loop.revolutions import RECORD_FIELDS, propagate_ensemble
+from gtoattitude.propagator.loop.state import ACTIVE, END_EPOCH, REENTERED, EnsembleState
 from gtoattitude.scenarios.build import BLOCK_MEMBERS, build_setup, run_scenario
 from gtoattitude.scenarios.loader import load_scenario
 
@@ -360,7 +360,7 @@ def test_warning_counts_the_inaccurate_member_passes_of_the_records(marecs):
     # dispersed orbits of one perigee radius, a x (0.9, 1, 1.1), H_p = 760 km: beta = a e / H_p straddles the
     # series' reach, so only some member-passes are inaccurate; the loop tests the ratios only when the kernel
     # counts some, and the warning must name the count, worst ratio and its beta recomputed from the records
-    from gtoattitude.propagator.kick import WARN_TOL
+    from gtoattitude.propagator.kick.perigee_kick import WARN_TOL
 
     model = dataclasses.replace(marecs.model, atmosphere=ExponentialAtmosphere(2.4e-10, 760e3, 200e3), torques=None)
     state = marecs.initial_state(3)

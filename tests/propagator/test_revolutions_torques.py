@@ -1,16 +1,16 @@
-"""The revolution loop with the environmental torques on (propagator/torques.py wired into revolutions.py)."""
+"""The revolution loop with the environmental torques on (propagator/torques/between_passes.py wired into revolutions.py)."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from gtoattitude.propagator import j2
-from gtoattitude.propagator.kick import kick_from_coefficients
-from gtoattitude.propagator.orbit import KeplerElements, perigee_frame, perigee_position
-from gtoattitude.propagator.revolutions import propagate_ensemble
-from gtoattitude.propagator.state import ACTIVE, END_EPOCH, REENTERED, EnsembleState
-from gtoattitude.propagator.torques import TORQUES, revolution_integrals, torque_step
+from gtoattitude.propagator.orbit import j2
+from gtoattitude.propagator.kick.perigee_kick import kick_from_coefficients
+from gtoattitude.propagator.orbit.kepler import KeplerElements, perigee_frame, perigee_position
+from gtoattitude.propagator.loop.revolutions import propagate_ensemble
+from gtoattitude.propagator.loop.state import ACTIVE, END_EPOCH, REENTERED, EnsembleState
+from gtoattitude.propagator.torques.between_passes import TORQUES, revolution_integrals, torque_step
 from gtoattitude.models.earth import geodetic_from_eci
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario

@@ -26,8 +26,8 @@ from gtoattitude.constants import DEG, OMEGA_EARTH, R_EARTH
 from gtoattitude.models.atmosphere import ExponentialAtmosphere
 from gtoattitude.models.fmf import FlowConditions
 from gtoattitude.models.geometry import Box
-from gtoattitude.propagator.orbit import KeplerElements, mean_motion, perigee_frame, perigee_radius, state_vectors
-from gtoattitude.propagator.kick import perigee_kick
+from gtoattitude.propagator.orbit.kepler import KeplerElements, mean_motion, perigee_frame, perigee_radius, state_vectors
+from gtoattitude.propagator.kick.perigee_kick import perigee_kick
 from gtoattitude.propagator.spin_resolved import arc_half_width, perigee_density, spin_resolved_kick
 
 ORBIT = KeplerElements(  # Table 3, MARECS-A GTO

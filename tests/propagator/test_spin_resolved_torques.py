@@ -22,8 +22,8 @@ from gtoattitude.models import gravity_gradient as gg
 from gtoattitude.models import magnetic
 from gtoattitude.models import solar_pressure as sp
 from gtoattitude.propagator import spin_resolved as srm
-from gtoattitude.propagator import torques
-from gtoattitude.propagator.orbit import KeplerElements
+from gtoattitude.propagator.torques import between_passes as torques
+from gtoattitude.propagator.orbit.kepler import KeplerElements
 from gtoattitude.propagator.spin_resolved import spin_resolved_revolution
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario

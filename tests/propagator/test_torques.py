@@ -9,8 +9,8 @@ from gtoattitude.models import magnetic
 from gtoattitude.models.geometry import Box
 from gtoattitude.models.optics import OpticalProperties
 from gtoattitude.models.solar_pressure import SpinAveragedTable
-from gtoattitude.propagator import torques
-from gtoattitude.propagator.orbit import KeplerElements, mean_motion, perigee_frame, seconds_to_timedelta, state_vectors
+from gtoattitude.propagator.torques import between_passes as torques
+from gtoattitude.propagator.orbit.kepler import KeplerElements, mean_motion, perigee_frame, seconds_to_timedelta, state_vectors
 
 EPOCH = np.datetime64("1981-12-22T00:00", "ns")
 # MARECS-A GTO at a perigee (marecs-a.toml), one pass
@@ -151,7 +151,7 @@ def test_all_torques_one_revolution_against_averaged_ode():
 
 
 def test_compiled_step_equals_reference():
-    from gtoattitude.propagator.torque_kernel import torque_step_arrays
+    from gtoattitude.propagator.torques.kernel import torque_step_arrays
 
     model = _model()
     integ = torques.revolution_integrals(model, OSC)
@@ -178,7 +178,7 @@ def test_scaled_step_compiled_equals_reference_and_scales_each_impulse():
     # torque's impulse is its unscaled impulse (independent: the step without scale) times its own factor
     import dataclasses
 
-    from gtoattitude.propagator.torque_kernel import torque_step_arrays
+    from gtoattitude.propagator.torques.kernel import torque_step_arrays
 
     model = _model()
     integ = torques.revolution_integrals(model, OSC)

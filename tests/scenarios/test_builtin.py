@@ -10,8 +10,8 @@ import pytest
 from gtoattitude.constants import DEG
 from gtoattitude.models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere
 from gtoattitude.models.geometry import Box, Cylinder
-from gtoattitude.propagator.orbit import KeplerElements, perigee_frame
-from gtoattitude.propagator.state import ACTIVE, END_EPOCH
+from gtoattitude.propagator.orbit.kepler import KeplerElements, perigee_frame
+from gtoattitude.propagator.loop.state import ACTIVE, END_EPOCH
 from gtoattitude.models.vectors import unit_from_radec
 from gtoattitude.scenarios.build import build_setup, run_scenario
 from gtoattitude.scenarios.loader import load_scenario

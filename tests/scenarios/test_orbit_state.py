@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.constants import DEG, R_EARTH
-from gtoattitude.propagator.orbit import KeplerElements, state_vectors
+from gtoattitude.propagator.orbit.kepler import KeplerElements, state_vectors
 from gtoattitude.scenarios.orbit_state import StateVector, osculating_elements, read_opm
 from gtoattitude.scenarios.schema import ScenarioError
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.models.atmosphere import ExponentialAtmosphere
-from gtoattitude.propagator.revolutions import propagate_ensemble
+from gtoattitude.propagator.loop.revolutions import propagate_ensemble
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import builtin_names, load_scenario
 from gtoattitude.scenarios.perigee import first_perigee, scenario_kick

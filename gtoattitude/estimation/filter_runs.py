@@ -1,0 +1,314 @@
+"""Scenario -> truth -> Sun-sensor data -> EKF/UKF (+ smoother), for one run or a Monte Carlo set.
+
+Truth: the scenario's multi-revolution propagation (``propagator.loop.revolutions``) of R
+identical satellites that differ only through their density-variability draws (one
+generator per run, so run j does not depend on R).  Between passes the orbit is the pass's
+J2 mean ellipse (the satellite position sets the eclipse and the Sun parallax); the axis is
+constant, or, when the scenario's ``[torques]`` act, drifts along the arc by their impulse up
+to the propagator's pre-kick axis at the next pass (``torque_drift.py``, (TD1)).
+Measurements: one every ``sample_interval`` in each contact window (hours after every
+perigee, and in the revolution before the first pass, clipped to the run).
+
+The filter's model: the orbit is known (orbit determination is outside this layer), the
+density is the nominal model (the scenario's atmosphere times its multiplier, without the
+random factor), the kick is scaled by k, |H| at each pass is the truth's (the Sun sensor
+measures the spin rate; the eddy-current torque despins), and the torques are treated as
+``FilterConfig.torques`` says (modelled on the truth's orbit and nominal |H|).  The true
+kick is k_true times that model: the filter's nominal density is the truth's divided by
+k_true, with k_true drawn from the filter's prior N(1, sigma_k0^2) in each run unless
+``[truth] scale_factor`` fixes it.  The initial
+estimate is the truth minus a draw from the initial covariance, so the runs test consistency.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..models.earth import pole_of_date
+from ..models.sun_sensor import SunSensorData, sample_times, simulate_measurements
+from ..models.sun import in_eclipse, sun_direction_from_satellite
+from ..propagator.orbit import j2
+from ..propagator.orbit.kepler import KeplerElements, perigee_frame, period, propagate_kepler, state_vectors
+from ..propagator.loop.revolutions import propagate_ensemble
+from ..propagator.loop.state import ACTIVE
+from .config import FilterConfig, FilterScenario, InitialEstimate
+from .consistency import ConsistencySummary, summarize
+from .ekf import run_ekf
+from .engine import FilterProblem
+from .kick_map import ModelKicks
+from .smoother import smooth
+from ..models.tangent_plane import exp_map, tangent_basis
+from .torque_drift import TorqueDrift
+from .truth import axis_at
+from .ukf import run_ukf
+
+RUNNERS = {"ekf": run_ekf, "ukf": run_ukf}
+_RECORD = ("epoch", "mean_elements", "osculating_elements", "density", "scale_height", "density_factor",
+           "spin_axis_after", "status", "angular_momentum")
+
+
+@dataclass(frozen=True, slots=True)
+class TruthArc:
+    """Truth of R runs of one scenario (orbit, Sun and schedule common; axes per run).
+
+    Attributes
+    ----------
+    epoch : numpy.datetime64
+        Scenario epoch: times are seconds from it.
+    pass_times : ndarray, shape (P,), s
+    times : ndarray, shape (M,), s
+        Scheduled sample times (before the eclipse and range cuts).
+    sun : ndarray, shape (M, 3)
+        Sun direction seen from the satellite at ``times``.
+    eclipse : ndarray of bool, shape (M,)
+    spin_axis0 : ndarray, shape (3,)
+        True axis before the first pass.
+    after : ndarray, shape (R, P, 3)
+        True axis after each pass, per run.
+    density_factor : ndarray, shape (R, P)
+    kicks : ModelKicks
+        The kick model with the nominal density (k = 1 reproduces the truth's nominal kick).
+    orbit_table : ndarray, shape (P + 1, 6)
+        Mean elements at the start and at each pass (for :meth:`geometry_at`).
+    use_j2 : bool
+    r_sat : ndarray, shape (M, 3), m
+        Satellite position (EME2000) at ``times`` (Earth-sensor geometry).
+    pole : ndarray, shape (M, 3)
+        Earth's pole of date at ``times``.
+    torques : TorqueDrift or None
+        The environmental torques along the arcs (None: none act; the axis is piecewise constant),
+        on run 0's orbit for every run, like the schedule and the kick model (the runs' orbits
+        differ only by their drag decay).
+    angular_momentum : ndarray, shape (R, P + 1), N m s, or None
+        |H| at the start of each arc, per run (with ``torques``).
+    """
+
+    epoch: np.datetime64
+    pass_times: np.ndarray
+    times: np.ndarray
+    sun: np.ndarray
+    eclipse: np.ndarray
+    spin_axis0: np.ndarray
+    after: np.ndarray
+    density_factor: np.ndarray
+    kicks: ModelKicks
+    orbit_table: np.ndarray
+    use_j2: bool
+    r_sat: np.ndarray | None = None
+    pole: np.ndarray | None = None
+    torques: TorqueDrift | None = None
+    angular_momentum: np.ndarray | None = None
+
+    @property
+    def n_runs(self) -> int:
+        return self.after.shape[0]
+
+    def geometry_at(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """Sun direction from the satellite (M, 3) and eclipse flags (M,) at ``times`` (s)."""
+        times = np.asarray(times, dtype=float).reshape(-1)
+        r, epochs = _positions(self.orbit_table, self.pass_times, times, self.epoch, self.use_j2)
+        return sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs)
+
+    def positions_at(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """Satellite positions (M, 3), m, EME2000, and UTC epochs (M,) at ``times`` (s), on the known orbit."""
+        return _positions(self.orbit_table, self.pass_times, np.asarray(times, dtype=float).reshape(-1), self.epoch,
+                          self.use_j2)
+
+    def axis_at(self, run: int, times) -> np.ndarray:
+        """True axis of run ``run`` at ``times``: after the last pass, moved by the torques since (if any)."""
+        if self.torques is None:
+            return axis_at(times, self.pass_times, self.spin_axis0, self.after[run])
+        return self.torques.axes(times, self.spin_axis0, self.after[run], self.angular_momentum[run])
+
+
+def _schedule(fsc: FilterScenario, pass_times, rev_period) -> np.ndarray:
+    w = fsc.contact_windows
+    if w[:, 1].max() > rev_period:
+        raise ValueError(f"sensor.contact_windows_h must end within one revolution ({rev_period / 3600:.2f} h), "
+                         f"got an end at {w[:, 1].max() / 3600:.2f} h")
+    starts = np.concatenate([[pass_times[0] - rev_period], pass_times])
+    windows = (starts[:, None, None] + w[None]).reshape(-1, 2)
+    windows = np.clip(windows, 0.0, None)
+    windows = windows[windows[:, 1] > windows[:, 0]]
+    return sample_times(windows, interval=fsc.sensor.sample_interval)
+
+
+def _orbit_table(setup, history) -> np.ndarray:
+    """Mean elements (a, e, i, raan, argp, M) at the start (row 0) and at every pass (rows 1..P)."""
+    el0 = setup.elements
+    first = np.array([[float(getattr(el0, n)) for n in ("a", "e", "i", "raan", "argp", "mean_anomaly")]])
+    mean = history["mean_elements"][:, 0].copy()
+    mean[:, 5] = 0.0
+    return np.vstack([first, mean])
+
+
+def _positions(table, pass_times, times, epoch0, use_j2: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Satellite positions (M, 3) and epochs (M,) at ``times`` on the mean ellipse of the last pass."""
+    ref_time = np.concatenate([[0.0], pass_times])
+    j = np.searchsorted(pass_times, times, side="right")
+    ref_epoch = epoch0 + (ref_time[j] * 1e9).astype("timedelta64[ns]")
+    el = KeplerElements(*table[j].T, epoch=ref_epoch, element_type="mean")
+    dt = times - ref_time[j]
+    moved = j2.propagate_mean_elements(el, dt) if use_j2 else propagate_kepler(el, dt)
+    r, _ = state_vectors(moved)
+    return r, epoch0 + (times * 1e9).astype("timedelta64[ns]")
+
+
+def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None) -> TruthArc:
+    """Propagate ``n_runs`` truths of ``scenario`` and lay out the measurement schedule.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From ``config.load_filter_scenario``.
+    fsc : FilterScenario
+    n_runs : int, >= 1
+    seed : int or None
+        Run j's density factors come from its own generator (:func:`run_generators`), so
+        run j is the same whatever ``n_runs``.
+
+    Raises
+    ------
+    ValueError
+        If the truth propagation stops early (re-entry, end epoch) or has no pass.
+    """
+    from ..scenarios.build import build_setup
+
+    setup = build_setup(scenario)
+    if setup.n_revolutions < 1:
+        raise ValueError(f"the filter needs at least one perigee pass; propagation.revolutions is {setup.n_revolutions}")
+    gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
+    history = propagate_ensemble(setup.initial_state(n_runs), setup.model, n_revolutions=setup.n_revolutions,
+                                 rng=gens, end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
+    if (history["status"] != ACTIVE).any():
+        raise ValueError("the truth propagation stopped early (status "
+                         f"{int(history['status'].max())} of propagator/loop/state.py); shorten propagation.revolutions")
+    epoch0 = np.datetime64(setup.elements.epoch, "ns")
+    pass_times = (history["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
+    rev_period = float(period(setup.elements.a))
+    times = _schedule(fsc, pass_times, rev_period)
+    table = _orbit_table(setup, history)
+    r, epochs = _positions(table, pass_times, times, epoch0, setup.model.j2)
+    osc = history["osculating_elements"][:, 0]
+    osc_el = KeplerElements(*osc.T, epoch=history["epoch"][:, 0])
+    nominal = history["density"][:, 0] / history["density_factor"][:, 0]
+    H_pass = history["angular_momentum"]  # (P, R): |H| at each kick (after the arc's torques)
+    kicks = ModelKicks(pass_times, setup.model.coefficients, osc[:, 0], osc[:, 1], perigee_frame(osc_el), nominal,
+                       history["scale_height"][:, 0], H_pass[:, 0].copy(),
+                       method=setup.model.kick_method, co_rotation=setup.model.co_rotation)
+    H_arc = np.vstack([np.full((1, n_runs), setup.angular_momentum), H_pass]).T.copy()  # (R, P + 1)
+    torques = None
+    if setup.model.torques is not None and setup.model.torques.enabled:
+        m0 = float(setup.initial_state(1).elements.mean_anomaly[0]) % (2.0 * np.pi)
+        torques = TorqueDrift.from_passes(setup.model.torques, pass_times, osc, history["epoch"][:, 0],
+                                          1.0 - m0 / (2.0 * np.pi), H_arc[0], setup.spin_axis)
+    return TruthArc(epoch0, pass_times, times, sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs),
+                    setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
+                    history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs),
+                    torques, H_arc if torques is not None else None)
+
+
+def run_generators(seed: int | None, n_runs: int) -> list[list[np.random.SeedSequence]]:
+    """Per run j: two child seeds, [0] for the truth's density draws, [1] for sensor and initial errors."""
+    if isinstance(n_runs, bool) or not isinstance(n_runs, (int, np.integer)) or n_runs < 1:
+        raise ValueError(f"n_runs must be an integer >= 1, got {n_runs!r}")
+    return [s.spawn(2) for s in np.random.SeedSequence(seed).spawn(n_runs)]
+
+
+@dataclass(frozen=True, slots=True)
+class RunOutput:
+    """One run: its data, truth and filter outputs.
+
+    Attributes
+    ----------
+    data : SunSensorData
+    k_true, b_true : float
+    initial : InitialEstimate
+    truth_nodes : ndarray, shape (K, 3)
+        True axis at the filter's nodes.
+    results : dict[str, FilterResult]
+    smoothed : dict[str, StateHistory]
+        Empty when smoothing is off.
+    """
+
+    data: SunSensorData
+    k_true: float
+    b_true: float
+    initial: InitialEstimate
+    truth_nodes: np.ndarray
+    results: dict = field(default_factory=dict)
+    smoothed: dict = field(default_factory=dict)
+
+
+def run_one(truth: TruthArc, fsc: FilterScenario, run: int, *, seed: int | None,
+            config: FilterConfig | None = None, methods=None, data: SunSensorData | None = None) -> RunOutput:
+    """Simulate run ``run``'s measurements and run the filters on them.
+
+    With measured ``data`` the filter starts from the scenario's axis, k = 1 and the sensor's
+    bias (no random initial error) and uses the nominal kick model.
+    """
+    config = config or fsc.filter
+    methods = fsc.methods if methods is None else tuple(methods)
+    rng = np.random.default_rng(run_generators(seed, truth.n_runs)[run][1])
+    k_true = 1.0 if data is not None else fsc.truth_scale_factor
+    if k_true is None:
+        k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if config.estimate_scale_factor else 1.0
+    if k_true <= 0.0:
+        raise ValueError(f"the drawn true scale factor {k_true:.3g} is not positive; reduce filter.sigma_scale_factor0")
+    b_true = fsc.sensor.bias
+    z_true = truth.axis_at(run, truth.times)
+    data_given = data is not None
+    if data is None:
+        data = simulate_measurements(truth.times, z_true, truth.sun, truth.eclipse, fsc.sensor, rng=rng)
+    P0 = fsc.initial_covariance(config)
+    e0 = rng.multivariate_normal(np.zeros(P0.shape[0]), P0) if data_given is False else np.zeros(P0.shape[0])
+    z_hat = exp_map(truth.spin_axis0, tangent_basis(truth.spin_axis0), -e0[:2])
+    k_hat = k_true - e0[2] if config.estimate_scale_factor else k_true
+    b_hat = b_true - e0[-1] if config.estimate_bias else b_true
+    initial = InitialEstimate(z_hat, P0, scale_factor=k_hat, bias=b_hat)
+    kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
+    problem = FilterProblem(data, kicks, 0.0, torques=truth.torques)
+    out = RunOutput(data, k_true, b_true, initial, np.zeros((0, 3)))
+    for name in methods:
+        res = RUNNERS[name](problem, config, initial)
+        out.results[name] = res
+        if fsc.smoother:
+            out.smoothed[name] = smooth(res)
+    nodes = next(iter(out.results.values())).posterior.time
+    object.__setattr__(out, "truth_nodes", truth.axis_at(run, nodes))
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class MonteCarloOutput:
+    """R runs of one configuration and their consistency per method ("ekf", "ukf", "ekf-smoothed" ...)."""
+
+    truth: TruthArc
+    runs: list
+    summaries: dict
+
+
+def monte_carlo(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None, config: FilterConfig | None = None,
+                methods=None, truth: TruthArc | None = None, progress=None) -> MonteCarloOutput:
+    """Run the filters over ``n_runs`` truths and summarise their consistency (``consistency.py``).
+
+    ``progress``, if given, is called with 1 after each run (``tqdm.update``).
+    """
+    truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed)
+    runs = []
+    for j in range(n_runs):
+        runs.append(run_one(truth, fsc, j, seed=seed, config=config, methods=methods))
+        if progress is not None:
+            progress(1)
+    summaries: dict[str, ConsistencySummary] = {}
+    names = runs[0].results[next(iter(runs[0].results))].state_names
+    for method in runs[0].results:
+        res = [r.results[method] for r in runs]
+        truths = [(r.truth_nodes, r.k_true, r.b_true) for r in runs]
+        summaries[method] = summarize([x.posterior for x in res], res, names, truths)
+        if fsc.smoother:
+            summaries[method + "-smoothed"] = summarize([r.smoothed[method] for r in runs], res, names, truths)
+    return MonteCarloOutput(truth, runs, summaries)
+

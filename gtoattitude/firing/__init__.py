@@ -1,0 +1,1 @@
+"""The firing chain: from an attitude estimate to the manoeuvres, burns and firing decision."""

@@ -1,0 +1,1 @@
+"""The revolution loop: ensemble state, one perigee step per pass, the records."""

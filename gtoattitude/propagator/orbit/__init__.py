@@ -1,0 +1,1 @@
+"""Orbit between passes: Kepler elements, J2, the Sun and Moon, drag decay."""

@@ -1,0 +1,1 @@
+"""Environmental torques between perigee passes, per revolution."""

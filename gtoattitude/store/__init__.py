@@ -1,0 +1,1 @@
+"""Result files and operational products: HDF5 result files, checkpoints, CCSDS messages, CSV tables."""

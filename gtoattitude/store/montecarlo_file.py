@@ -1,0 +1,230 @@
+"""The Monte Carlo result file (HDF5): layout, writing by sample ranges, reading.
+
+Layout (one file per run)::
+
+    /                       attrs: format, format_version, and the run header (scenario,
+                            fingerprint, seed, n_samples, block_size, ... as given)
+    /inputs/<name>          (N,) or (N, 2) float64   dispersed inputs, unit in the name
+    /outputs/<name>         (N, ...)                 per-sample results (SI, rad)
+    /run/blocks_done        (n_blocks,) bool         checkpoint: which blocks are written
+
+Every dataset is created at full size when the run starts and chunked by block, so writing
+a block touches only its own rows; nothing in the file depends on the order in which blocks
+were written, and an interrupted run that is resumed ends up with the same datasets, values
+and attributes as one that was not.  h5py is imported here and nowhere else
+(STYLE.md section 1).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .run_file import check_output_path, default_file_mode
+
+__all__ = ["check_output_path", "create_run_file", "read_header", "RunFileWriter", "read_datasets",
+           "read_attributes"]
+
+FORMAT = "gtoattitude-montecarlo"
+FORMAT_VERSION = 1
+BLOCKS_DONE = "run/blocks_done"
+
+
+def create_run_file(
+    path,
+    *,
+    header: Mapping[str, object],
+    columns: Mapping[str, tuple[tuple[int, ...], str]],
+    n_samples: int,
+    block_size: int,
+    units: Mapping[str, str] | None = None,
+) -> None:
+    """Create an empty run file with every dataset at full size, atomically.
+
+    The file is made under a temporary name in the same folder and moved onto ``path``
+    when complete, so a failure (an attribute HDF5 cannot store, a full disk, Ctrl-C)
+    leaves no file behind that would block the next run.
+
+    Parameters
+    ----------
+    path : path-like
+        File to create (replaced if it exists).
+    header : mapping of str to str, int or float
+        Run attributes stored on the root group.
+    columns : mapping of str to (trailing shape, dtype)
+        Dataset path (e.g. ``"outputs/z_final"``) to its per-sample shape and dtype.
+    n_samples, block_size : int
+    units : mapping of str to str, optional
+        Dataset path to its ``units`` attribute.
+    """
+    n_blocks = -(-n_samples // block_size)
+    path = Path(path)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
+                                    suffix=".tmp")
+    os.close(fd)
+    try:
+        with h5py.File(tmp_name, "w", track_order=True) as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["format_version"] = FORMAT_VERSION
+            for key, value in header.items():
+                f.attrs[key] = value
+            for name, (trailing, dtype) in columns.items():
+                shape = (n_samples, *trailing)
+                ds = f.create_dataset(name, shape=shape, dtype=dtype, chunks=(min(block_size, n_samples), *trailing),
+                                      fillvalue=0)
+                if name in (units or {}):
+                    ds.attrs["units"] = units[name]
+            f.create_dataset(BLOCKS_DONE, shape=(n_blocks,), dtype=bool, fillvalue=False).attrs["units"] = "bool"
+        os.chmod(tmp_name, default_file_mode())
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+
+
+def read_header(path) -> tuple[dict, np.ndarray]:
+    """Root attributes and the ``blocks_done`` mask of a run file.
+
+    Raises
+    ------
+    ValueError
+        If the file is not a readable gtoattitude Monte Carlo file.
+    """
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = {key: _plain(value) for key, value in f.attrs.items()}
+            if attrs.get("format") != FORMAT:
+                raise ValueError(f"{path} is not a gtoattitude Monte Carlo file (format attribute {attrs.get('format')!r})")
+            if BLOCKS_DONE not in f:
+                raise ValueError(f"{path} is an incomplete Monte Carlo file (no {BLOCKS_DONE}, left by an older "
+                                 "version that failed while creating it); start again with --overwrite")
+            return attrs, f[BLOCKS_DONE][...]
+    except OSError as exc:
+        raise ValueError(f"{path} cannot be read as HDF5 ({exc}); it may be damaged: start again with --overwrite") from None
+
+
+def _plain(value):
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+class RunFileWriter:
+    """Writes sample ranges into an existing run file and records finished blocks.
+
+    Use as a context manager; ``flush`` after each chunk makes the checkpoint durable.
+    """
+
+    def __init__(self, path):
+        self._file = h5py.File(path, "r+")
+
+    def write(self, start: int, arrays: Mapping[str, np.ndarray]) -> None:
+        """Write ``arrays`` (dataset path -> (n, ...) array) at rows ``start:start+n``."""
+        for name, values in arrays.items():
+            self._file[name][start : start + len(values)] = values
+
+    def mark_done(self, blocks: Iterable[int]) -> None:
+        """Record ``blocks`` as written."""
+        done = self._file[BLOCKS_DONE]
+        for block in blocks:
+            done[block] = True
+
+    def flush(self) -> None:
+        """Push everything written so far to disk."""
+        self._file.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self._file.close()
+
+    def __enter__(self) -> RunFileWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_datasets(path, names: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+    """Datasets of a run file as arrays (all ``inputs/`` and ``outputs/`` when ``names`` is None)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no Monte Carlo file at {path}")
+    with h5py.File(path, "r") as f:
+        if names is None:
+            names = [f"{group}/{key}" for group in ("inputs", "outputs") if group in f for key in f[group]]
+        missing = [name for name in names if name not in f]
+        if missing:
+            raise ValueError(f"{path} has no dataset(s) {', '.join(missing)}")
+        return {name: f[name][...] for name in names}
+
+
+def read_attributes(path) -> dict:
+    """Root attributes of a run file."""
+    return read_header(path)[0]
+
+
+PLAN_GROUP = "plan"
+
+
+def add_plan_group(path, *, attrs: Mapping[str, object], datasets: Mapping[str, tuple[np.ndarray, str]]) -> None:
+    """Store a firing plan in the finished Monte Carlo file ``path`` as group ``/plan``, atomically.
+
+    The file is copied to a temporary file in the same folder, the group is added there and
+    the copy replaces ``path`` (``os.replace``); the root attribute ``kind`` becomes "plan".
+    An interrupted call leaves the Monte Carlo file as it was.
+
+    Parameters
+    ----------
+    path : path-like
+    attrs : mapping of str to str, int or float
+        Attributes of ``/plan``.
+    datasets : mapping of str to (array, units)
+        Datasets of ``/plan`` with their ``units`` attribute.
+    """
+    import shutil
+
+    path = Path(path)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
+                                    suffix=".tmp")
+    os.close(fd)
+    try:
+        shutil.copyfile(path, tmp_name)
+        with h5py.File(tmp_name, "r+") as f:
+            if PLAN_GROUP in f:
+                del f[PLAN_GROUP]
+            group = f.create_group(PLAN_GROUP)
+            for key, value in attrs.items():
+                group.attrs[key] = value
+            for name, (data, units) in datasets.items():
+                data = np.asarray(data)
+                if data.dtype.kind == "U":
+                    ds = group.create_dataset(name, data=data.astype(object), dtype=h5py.string_dtype())
+                else:
+                    ds = group.create_dataset(name, data=data)
+                ds.attrs["units"] = units
+            f.attrs["kind"] = PLAN_GROUP
+        os.chmod(tmp_name, default_file_mode())
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+
+
+def read_plan_group(path) -> tuple[dict, dict[str, np.ndarray]] | None:
+    """Attributes and datasets of ``/plan`` (strings as ``str``), or None for a plain Monte Carlo file."""
+    with h5py.File(path, "r") as f:
+        if PLAN_GROUP not in f:
+            return None
+        group = f[PLAN_GROUP]
+        data = {}
+        for name, ds in group.items():
+            value = ds[()]
+            data[name] = ds.asstr()[()] if ds.dtype.kind in "OST" else value
+        return {k: _plain(v) for k, v in group.attrs.items()}, data
