@@ -103,7 +103,7 @@ def test_output_folder_is_refused_before_the_run(tmp_path, capsys, monkeypatch, 
     _refuse_work(monkeypatch)
     (tmp_path / "out").mkdir()
     _one_line_error([command, "marecs-a", "--samples", 100, "-o", "out", "--overwrite", "--quiet"], capsys,
-                    "output path 'out' is a folder")
+                    "-o 'out' is a folder")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
@@ -190,7 +190,7 @@ def test_plot_folder_that_is_a_file(tmp_path, capsys):
     run = tmp_path / "run.h5"
     assert main(["propagate", "marecs-a", "-o", str(run), "--quiet", "--seed", "1"]) == 0
     (tmp_path / "taken").write_text("")
-    _one_line_error(["plot", run, "-o", tmp_path / "taken"], capsys, "is a file; give a folder with -o")
+    _one_line_error(["plot", run, "-o", tmp_path / "taken"], capsys, "is a file, not a folder")
 
 
 def test_the_memory_bound_lets_the_benchmarked_runs_through(monkeypatch):

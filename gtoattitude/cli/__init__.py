@@ -7,14 +7,16 @@ kernels (then ``cli/_progress.compile_notice`` tells the user while they compile
 are discovered automatically, so adding a command means adding a module.  Heavy imports belong inside ``func``, keeping
 ``gtoattitude --help`` fast.
 
-Errors a user can fix (bad input, a missing file, an existing output, an unknown option) end
-the run with a one-line reason on stderr and exit code 2; nothing else is caught.  Output
+Errors a user can fix (bad input, a missing file, an existing output, an unknown option, a full
+or read-only disk) end the run with a one-line reason on stderr and exit code 2; nothing else
+is caught.  Output
 piped into a program that stops reading (``gtoattitude summary run.h5 | head``) ends quietly.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import pkgutil
@@ -22,7 +24,9 @@ import sys
 
 from .. import __version__
 
-USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, IsADirectoryError)
+USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, IsADirectoryError, NotADirectoryError)
+DISK_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
+"""errno of a write the disk refused (full, over quota, read-only): one line, as a user error."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -73,3 +77,9 @@ def main(argv: list[str] | None = None) -> int:
         # the reader went away: send what is still buffered nowhere (Python docs, "Note on SIGPIPE")
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:
+        if exc.errno not in DISK_ERRORS:
+            raise
+        print(f"gtoattitude {args.command}: error: {exc.filename or 'output'}: {exc.strerror} (free some space or "
+              "write elsewhere)", file=sys.stderr)
+        return 2

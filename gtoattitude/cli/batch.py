@@ -48,14 +48,15 @@ def register(subparsers) -> None:
 
 
 def _check_outputs(args) -> None:
-    from ..store.run_file import check_output_path
+    from ..store.paths import check_output
+    from ._options import check_seed
 
-    if args.output:
-        check_output_path(args.output, overwrite=args.overwrite)
-    for name in ("write_measurements", "plot", "calibrate"):
-        value = getattr(args, name)
-        if value and Path(value).exists() and not args.overwrite:
-            raise FileExistsError(f"--{name.replace('_', '-')} {value!r} exists; use --overwrite to replace it")
+    check_seed(args.seed)
+    for option, value, suffixes in (("-o", args.output, (".h5",)), ("--write-measurements", args.write_measurements,
+                                    (".csv",)), ("--plot", args.plot, (".png",)), ("--calibrate", args.calibrate,
+                                                                                   (".toml",))):
+        if value:
+            check_output(value, overwrite=args.overwrite, option=option, suffixes=suffixes)
     if args.measurements and args.write_measurements:
         raise ValueError("--write-measurements writes simulated data; it cannot be used with --measurements")
     if args.runs < 0:
@@ -69,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     from ..estimation import sensor_arcs as mixed
     from ..estimation.config import load_filter_scenario
     from ..estimation.filter_runs import simulate_truth
-    from ..estimation.telemetry import read_telemetry, write_telemetry
+    from ..estimation.telemetry import format_telemetry, read_telemetry
+    from ..store.paths import write_text_atomic
 
     _check_outputs(args)
     scenario, fsc = load_filter_scenario(args.scenario)
@@ -100,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
                          overwrite=args.overwrite)
         print(f"wrote {args.output}")
     if args.write_measurements:
-        write_telemetry(args.write_measurements, meas, truth.epoch, overwrite=args.overwrite)
+        write_text_atomic(args.write_measurements, format_telemetry(meas, truth.epoch))
         print(f"wrote {args.write_measurements} ({len(meas)} rows)")
     if args.runs:
         _monte_carlo(scenario, fsc, setup, truth, args, np)
@@ -221,8 +223,9 @@ def _plot(meas, kicks, filt, truth, args, np):
 
 
 def _calibrate(scenario, res, args):
-    import os
     import re
+
+    from ..store.paths import write_text_atomic
 
     k = float(res.scale_factor)
     sigma = float(res.sigma[res.names.index("k")]) if "k" in res.names else 0.0
@@ -252,7 +255,5 @@ def _calibrate(scenario, res, args):
               f"# calibrated by `gtoattitude batch --calibrate`: sigma_ln = sigma_k / k = {sigma:.5f} / {k:.5f}",
               'distribution = "lognormal"', f"sigma_ln = {sigma / k!r}"]
     out = Path(args.calibrate)
-    tmp = out.with_name(out.name + ".part")
-    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    os.replace(tmp, out)
+    write_text_atomic(out, "\n".join(lines) + "\n")
     print(f"wrote {out} (atmosphere.density_multiplier scaled by k = {k:.5f} +- {sigma:.5f})")

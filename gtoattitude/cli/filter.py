@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     from ..estimation.result import STATUS
     from ..store.filter_file import write_filter_file
     from ..outputs.filter_report import final_estimate_line
-    from ..store.run_file import check_output_path
+    from ..store.paths import check_output, file_stem
     from ._options import check_seed
     from ._progress import bar, elapsed
 
@@ -130,8 +130,8 @@ def run(args: argparse.Namespace) -> int:
         for report in reports:
             print(report.to_text())
         return 0
-    output = Path(args.output) if args.output else Path(f"{scenario.name}-filter.h5")
-    check_output_path(output, overwrite=args.overwrite)
+    output = check_output(args.output or f"{file_stem(scenario.name)}-filter.h5", overwrite=args.overwrite,
+                          option="-o", suffixes=(".h5",))
     seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**63)
     measured = None
     if args.measurements and _measurement_format(Path(args.measurements)) == "telemetry":

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-from pathlib import Path
 
 
 def add_run_options(parser: argparse.ArgumentParser, *, default_output: str, default_samples: int | None) -> None:
@@ -31,23 +30,38 @@ def add_run_options(parser: argparse.ArgumentParser, *, default_output: str, def
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def check_run_options(args, n_revolutions: int) -> None:
-    """Everything that can be refused before any work: seed, output and plot paths, memory.
+def check_run_outputs(args, outputs=()) -> None:
+    """What can be refused before the scenario is read: seed, sizes, the output, the plots and ``outputs``.
+
+    ``outputs``: more ``(option, path, suffixes)`` the command writes (``path`` None: not asked for).
 
     Raises
     ------
-    ValueError, FileExistsError, FileNotFoundError, IsADirectoryError, PermissionError
+    ValueError, FileExistsError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError
         With a one-line message naming the option.
     """
     from ..store.checkpoint import check_start
-    from ._options import MONTECARLO_MEMBER_PASS_BYTES, check_memory, check_seed
+    from ..store.paths import check_output, check_plot_stem
+    from ._options import check_seed
 
     check_seed(args.seed)
+    for option, value in (("--samples", args.samples), ("--chunk-size", args.chunk_size),
+                          ("--block-size", args.block_size)):
+        if value < 1:
+            raise ValueError(f"{option} must be an integer >= 1, got {value}")
+    check_output(args.output, overwrite=True, option="-o", suffixes=(".h5",))  # an existing one: check_start
     check_start(args.output, resume=args.resume, overwrite=args.overwrite)
     if args.plots:
-        folder = Path(args.plots).parent
-        if not folder.is_dir():
-            raise FileNotFoundError(f"--plots {args.plots}: folder {str(folder)!r} does not exist")
+        check_plot_stem(args.plots)
+    for option, path, suffixes in outputs:
+        if path:
+            check_output(path, overwrite=args.overwrite, option=option, suffixes=suffixes)
+
+
+def check_run_memory(args, n_revolutions: int) -> None:
+    """Refuse a run whose chunks' per-pass records would not fit in memory (``_options.check_memory``)."""
+    from ._options import MONTECARLO_MEMBER_PASS_BYTES, check_memory
+
     workers = args.workers or args.dask_local or 1
     check_memory(n_revolutions, min(args.chunk_size, args.samples) * workers,
                  member_pass_bytes=MONTECARLO_MEMBER_PASS_BYTES)
@@ -109,9 +123,7 @@ def run(args) -> int:
     from ..montecarlo.propagation import problem_from_scenario
     from ..outputs.plan_report import format_run_summary, write_run_plots
     from ..montecarlo.runner import run_montecarlo
-    from ._options import check_seed
-
-    check_seed(args.seed)  # before the problem is built, so that the message names the option
+    check_run_outputs(args)
     problem, firing = problem_from_scenario(args.scenario, n_samples=args.samples, seed=args.seed,
                                             chunk_size=args.chunk_size, block_size=args.block_size,
                                             dispersions_file=args.dispersions, n_revolutions=args.revolutions)
@@ -121,7 +133,7 @@ def run(args) -> int:
         problem, _ = problem_from_estimate(problem, estimate_from_filter_file(args.initial_from, args.filter_method))
     else:
         problem = with_scenario_manoeuvre(problem, firing)  # a [[manoeuvre]] event, if the scenario has one
-    check_run_options(args, problem.model.n_revolutions)
+    check_run_memory(args, problem.model.n_revolutions)
     with open_engine(args) as engine, progress_bar(args.samples, args.quiet, "montecarlo") as bar, \
             resume_hint(args.output):
         path = run_montecarlo(problem, args.output, engine=engine, resume=args.resume, overwrite=args.overwrite,
@@ -147,5 +159,7 @@ def print_with_plots(text, plots, *, report=None) -> None:
 
 def _emit(text: str, report) -> None:
     if report:
-        Path(report).write_text(text, encoding="utf-8")
+        from ..store.paths import write_text_atomic
+
+        write_text_atomic(report, text)
     print(text, end="", flush=True)

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 from .montecarlo import (
     add_run_options,
-    check_run_options,
+    check_run_memory,
+    check_run_outputs,
     open_engine,
     print_with_plots,
     progress_bar,
@@ -79,11 +79,10 @@ def run(args) -> int:
     from ..firing.plan_file import save_plan
     from ..montecarlo.propagation import problem_from_scenario
     from ..outputs.plan_report import format_plan, write_plan_plots
-    from ._options import check_seed
 
     if args.sensitivity_samples < 0:
         raise ValueError(f"--sensitivity-samples must be >= 0, got {args.sensitivity_samples}")
-    check_seed(args.seed)
+    check_run_outputs(args, (("--report", args.report, (".txt", ".html", ".htm")), ("--ccsds", args.ccsds, (".xml",))))
     common = dict(n_samples=args.samples, seed=args.seed, chunk_size=args.chunk_size, block_size=args.block_size,
                   dispersions_file=args.dispersions)
     problem, table = problem_from_scenario(args.scenario, **common)
@@ -101,16 +100,10 @@ def run(args) -> int:
         raise ValueError(f"firing apogee {apogee} is beyond the propagation: scenario {problem.model.label} "
                          f"propagates {problem.model.n_revolutions} revolutions (raise propagation.revolutions)")
     problem = dataclasses.replace(problem, model=problem.model.with_revolutions(apogee))
-    check_run_options(args, apogee)
+    check_run_memory(args, apogee)
     target = None if firing["ra"] is None else unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
     amf, limits = firing_extras(table)
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
-    for path in (args.report if html else None, args.ccsds):
-        if path and Path(path).exists() and not args.overwrite:
-            raise FileExistsError(f"{path} exists (use --overwrite to replace it)")
-    for option, path in (("--report", args.report), ("--ccsds", args.ccsds)):
-        if path and not Path(path).resolve().parent.is_dir():
-            raise FileNotFoundError(f"{option} {path}: its folder does not exist")
     total = args.samples + (args.sensitivity_samples * len(problem.spec.names) if args.sensitivity_samples else 0)
     with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar, resume_hint(args.output):
         plan = plan_operations(problem, target, args.output, estimate_file=args.initial_from,

@@ -35,6 +35,7 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
         No such file, ``folder`` is a file, or nothing can be drawn.
     """
     from ..store.kinds import reading, result_kind
+    from ..store.paths import check_output_folder
 
     kind = result_kind(source)
     if kind == "batch":
@@ -42,7 +43,8 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
                          "`gtoattitude summary` prints it and `gtoattitude batch --plot PNG` draws the observability "
                          "figure")
     if folder.exists() and not folder.is_dir():
-        raise FileExistsError(f"plot folder {str(folder)!r} is a file; give a folder with -o")
+        raise NotADirectoryError(f"-o {str(folder)!r} is a file, not a folder")
+    check_output_folder(folder if folder.is_dir() else folder.parent, option="-o", path=folder)  # made if missing
     with reading(source):
         if kind == "run":
             from ..store.run_file import read_run

@@ -117,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..store.checkpoint import partial_path
-    from ..store.run_file import RunArrays, append_chunk, check_output_path, create_partial, write_run
+    from ..store.paths import check_output, file_stem
+    from ..store.run_file import RunArrays, append_chunk, create_partial, write_run
     from ..scenarios.build import BLOCK_MEMBERS, build_setup, propagate_chunks
     from ..scenarios.loader import load_scenario
     from ._options import check_memory, check_seed
@@ -128,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--samples must be >= 1, got {args.samples}")
     check_seed(args.seed)
     scenario = load_scenario(args.scenario)
-    output = check_output_path(args.output or f"{scenario.name}.h5", overwrite=args.overwrite)
+    output = check_output(args.output or f"{file_stem(scenario.name)}.h5", overwrite=args.overwrite, option="-o",
+                          suffixes=(".h5",))
     partial = partial_path(output)
     found = _open_partial(partial, args)
     setup = build_setup(scenario, n_revolutions=args.revolutions)

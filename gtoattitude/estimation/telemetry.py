@@ -15,14 +15,13 @@ Format (``gtoattitude-telemetry``, comma-separated, UTF-8)::
 
 Rows must be in time order.  :func:`read_telemetry` raises ``ValueError`` naming the file and
 line of the first bad row (unknown sensor or type, unparsable time or value, non-finite
-value, time going backwards); :func:`write_telemetry` writes through a temporary file renamed
-into place, so a failed write never leaves a half-written file.
+value, time going backwards); :func:`format_telemetry` gives the text of a file
+(``store.paths.write_text_atomic`` writes it).
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -149,16 +148,6 @@ def format_telemetry(meas: MeasurementSet, epoch) -> str:
         sid = names[int(sensor)] if kind in (CHORD, DIHEDRAL) else SUN_SENSOR
         lines.append(f"{tag}Z,{sid},{KIND_NAMES[int(kind)]},{math.degrees(float(value)):.9f}")
     return "\n".join(lines) + "\n"
-
-
-def write_telemetry(path, meas: MeasurementSet, epoch, *, overwrite: bool = False) -> None:
-    """Write ``meas`` as telemetry CSV, atomically (temporary file, then rename)."""
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise ValueError(f"{path}: exists; pass overwrite=True (CLI: --overwrite) to replace it")
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(format_telemetry(meas, epoch), encoding="utf-8")
-    os.replace(tmp, path)
 
 
 def sensor_index(rows: TelemetryRows, earth_names) -> np.ndarray:

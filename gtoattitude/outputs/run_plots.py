@@ -12,8 +12,6 @@ the HDF5 file.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +20,8 @@ from matplotlib.figure import Figure
 
 from ..models.vectors import radec_from_unit
 from ..propagator.loop.state import STATUS
-from ..store.run_file import RunFile, default_file_mode
+from ..store.paths import atomic_file
+from ..store.run_file import RunFile
 from .run_report import active_mask, drift_angle, torque_budget
 from .sky import pass_axis, plain_y, sky_axes, unwrap_ra
 
@@ -126,15 +125,8 @@ def check_plottable(run: RunFile) -> np.ndarray:
 
 
 def _save(fig: Figure, target: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp)
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_file(target) as tmp:
+        fig.savefig(tmp, format="png")
 
 
 def _torque_budget(run: RunFile, ax, passes, epochs) -> None:

@@ -14,7 +14,7 @@ import html
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..store.run_file import write_text_atomic
+from ..store.paths import write_text_atomic
 
 #: Check marks of a row: status -> (text, CSS class).
 CHECKS = {"ok": ("OK", "ok"), "violated": ("VIOLATED", "bad"), "": ("", "")}

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from .. import __version__
 from ..models.tangent_plane import tangent_basis
 from ..models.vectors import radec_from_unit
-from .run_file import write_text_atomic
+from .paths import write_text_atomic
 
 
 def body_rotation(axis) -> np.ndarray:

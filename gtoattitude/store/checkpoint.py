@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import montecarlo_file as montecarlo_hdf5
+from .paths import check_output
 
 
 def fingerprint(description: dict) -> str:
@@ -74,7 +75,7 @@ def check_start(output, *, resume: bool, overwrite: bool) -> None:
     """
     output = Path(output)
     partial = partial_path(output)
-    montecarlo_hdf5.check_output_path(output, overwrite=True)
+    check_output(output, overwrite=True)
     if resume:
         if not partial.exists():
             where = f"{output} is already complete" if output.exists() else f"there is no {partial}"

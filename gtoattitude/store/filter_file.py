@@ -33,15 +33,12 @@ h5py is imported inside the functions (outputs/ is the only place that uses it).
 from __future__ import annotations
 
 import datetime as _dt
-import os
-import tempfile
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from .run_file import check_output_path, default_file_mode
+from .paths import atomic_hdf5
 
 FORMAT_NAME = "gtoattitude-filter"
 FORMAT_VERSION = 1
@@ -164,29 +161,6 @@ def write_filter_file(path, run, *, truth=None, run_index: int = 0, scenario_tex
                 if truth is not None:
                     _scores(s, run.smoothed[method], names, run.truth_nodes, run.k_true, run.b_true)
     return Path(path)
-
-
-@contextmanager
-def atomic_hdf5(path, *, overwrite: bool):
-    """An h5py file open for writing at a temporary name beside ``path``, renamed to ``path`` on success.
-
-    The path is checked first (``hdf5.check_output_path``); on any error the temporary file is
-    removed, so ``path`` is never half-written.
-    """
-    import h5py
-
-    path = check_output_path(path, overwrite=overwrite)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
-                                    suffix=".tmp")
-    os.close(fd)
-    try:
-        with h5py.File(tmp_name, "w") as f:
-            yield f
-        os.chmod(tmp_name, default_file_mode())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
 
 
 def read_tree(path, format_name: str, what: str) -> dict:

@@ -17,17 +17,15 @@ and attributes as one that was not.  h5py is imported here and nowhere else
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from .run_file import check_output_path, default_file_mode
+from .paths import atomic_file, check_output
 
-__all__ = ["check_output_path", "create_run_file", "read_header", "RunFileWriter", "read_datasets",
+__all__ = ["check_output", "create_run_file", "read_header", "RunFileWriter", "read_datasets",
            "read_attributes"]
 
 FORMAT = "gtoattitude-montecarlo"
@@ -64,10 +62,7 @@ def create_run_file(
     """
     n_blocks = -(-n_samples // block_size)
     path = Path(path)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
-                                    suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_file(path) as tmp_name:
         with h5py.File(tmp_name, "w", track_order=True) as f:
             f.attrs["format"] = FORMAT
             f.attrs["format_version"] = FORMAT_VERSION
@@ -80,11 +75,6 @@ def create_run_file(
                 if name in (units or {}):
                     ds.attrs["units"] = units[name]
             f.create_dataset(BLOCKS_DONE, shape=(n_blocks,), dtype=bool, fillvalue=False).attrs["units"] = "bool"
-        os.chmod(tmp_name, default_file_mode())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
 
 
 def read_header(path) -> tuple[dict, np.ndarray]:
@@ -191,10 +181,7 @@ def add_plan_group(path, *, attrs: Mapping[str, object], datasets: Mapping[str, 
     import shutil
 
     path = Path(path)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
-                                    suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_file(path) as tmp_name:
         shutil.copyfile(path, tmp_name)
         with h5py.File(tmp_name, "r+") as f:
             if PLAN_GROUP in f:
@@ -210,11 +197,6 @@ def add_plan_group(path, *, attrs: Mapping[str, object], datasets: Mapping[str, 
                     ds = group.create_dataset(name, data=data)
                 ds.attrs["units"] = units
             f.attrs["kind"] = PLAN_GROUP
-        os.chmod(tmp_name, default_file_mode())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
 
 
 def read_plan_group(path) -> tuple[dict, dict[str, np.ndarray]] | None:

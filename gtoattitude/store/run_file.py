@@ -19,7 +19,6 @@ import io
 import json
 import os
 import struct
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -29,6 +28,7 @@ import numpy as np
 from .. import __version__
 from ..propagator.loop.revolutions import RECORD_FIELDS, History
 from ..propagator.loop.state import STATUS, EnsembleState
+from .paths import atomic_file, check_output
 
 FORMAT_NAME = "gtoattitude-run"
 FORMAT_VERSION = 1
@@ -74,51 +74,6 @@ class RunFile:
     def n_members(self) -> int:
         """Number of ensemble members."""
         return int(self.attrs["n_members"])
-
-
-def check_output_path(path, *, overwrite: bool) -> Path:
-    """Refuse an output path before any work is done (existing file, missing or read-only folder).
-
-    Raises
-    ------
-    FileExistsError
-        ``path`` exists and ``overwrite`` is False.
-    IsADirectoryError, FileNotFoundError, PermissionError
-        ``path`` is a folder, its folder does not exist, or the folder is not writable.
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise IsADirectoryError(f"output path {str(path)!r} is a folder; give a file name such as run.h5")
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"output file {str(path)!r} exists; use --overwrite to replace it")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(f"output folder {str(folder)!r} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise PermissionError(f"output folder {str(folder)!r} is not writable")
-    return path
-
-
-def default_file_mode() -> int:
-    """0o666 minus the process umask: the mode ``open()`` would give a new file (mkstemp gives 0o600)."""
-    umask = os.umask(0o022)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
-def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` through a temporary file and a rename: never half-written."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _chunks(shape: tuple[int, ...], per_pass: bool) -> tuple[int, ...]:
@@ -234,11 +189,8 @@ def write_run(path, history: History | RunArrays, *, scenario_text: str, scenari
     import h5py
 
     arrays = history if isinstance(history, RunArrays) else RunArrays.from_history(history)
-    path = check_output_path(path, overwrite=overwrite)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
-                                    suffix=".tmp")
-    os.close(fd)
-    try:
+    path = check_output(path, overwrite=overwrite)
+    with atomic_file(path) as tmp_name:
         with h5py.File(tmp_name, "w") as f:
             root = {
                 "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "gtoattitude_version": __version__,
@@ -262,11 +214,6 @@ def write_run(path, history: History | RunArrays, *, scenario_text: str, scenari
                 _dataset(perigee, name, np.asarray(data), **attrs)
             _write_state(f.create_group("initial"), arrays.initial)
             _write_state(f.create_group("final"), arrays.final)
-        os.chmod(tmp_name, default_file_mode())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
     return path
 
 
@@ -303,18 +250,10 @@ def create_partial(path, header: dict) -> PartialRun:
     """Start the partial file ``path`` with ``header`` (JSON-serialisable), replacing any old one atomically."""
     path = Path(path)
     data = _entry(_HEADER, json.dumps({"format": PARTIAL_FORMAT, **header}, sort_keys=True).encode())
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.",
-                                    suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp_name, default_file_mode())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+    with atomic_file(path) as tmp_name, open(tmp_name, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
     return PartialRun(path, json.loads(data[_ENTRY.size:]), (), len(data))
 
 

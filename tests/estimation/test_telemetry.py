@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.estimation import measurements as M
-from gtoattitude.estimation.telemetry import HEADER, format_telemetry, read_telemetry, write_telemetry
+from gtoattitude.estimation.telemetry import HEADER, format_telemetry, read_telemetry
 from gtoattitude.models.earth_sensor import EarthSensorConfig
 
 DEG = math.pi / 180.0
@@ -28,15 +28,12 @@ def _set():
 def test_round_trip(tmp_path):
     meas = _set()
     path = tmp_path / "tm.csv"
-    write_telemetry(path, meas, EPOCH)
+    path.write_text(format_telemetry(meas, EPOCH), encoding="utf-8")
     rows = read_telemetry(path, epoch=EPOCH, sensors=("sun", "es1"))
     # times to the microsecond of the tags, values to the 9 printed decimals of a degree
     np.testing.assert_allclose(rows.times, meas.times, rtol=0, atol=1e-6)
     np.testing.assert_allclose(rows.value, meas.value, rtol=0, atol=1e-9 * DEG)
     assert rows.kind.tolist() == meas.kind.tolist() and rows.sensor == ("sun", "es1", "es1", "sun")
-    assert not (tmp_path / "tm.csv.part").exists()
-    with pytest.raises(ValueError, match="exists; pass overwrite=True"):
-        write_telemetry(path, meas, EPOCH)
 
 
 @pytest.mark.parametrize("row, match", [

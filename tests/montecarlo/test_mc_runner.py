@@ -177,7 +177,7 @@ def test_output_policy_errors(tmp_path, reference):
         run_montecarlo(problem(), tmp_path / "new.h5", resume=True)
     with pytest.raises(FileExistsError, match="exists; pass --overwrite"):
         run_montecarlo(problem(), reference)
-    with pytest.raises(FileNotFoundError, match="output folder .* does not exist"):
+    with pytest.raises(FileNotFoundError, match="folder .* does not exist"):
         run_montecarlo(problem(), tmp_path / "missing" / "mc.h5")
 
 

@@ -8,7 +8,8 @@ import pytest
 
 import gtoattitude
 from gtoattitude.store import run_file as hdf5
-from gtoattitude.store.run_file import EPOCH_UNITS, check_output_path, read_run
+from gtoattitude.store.paths import check_output
+from gtoattitude.store.run_file import EPOCH_UNITS, read_run
 from gtoattitude.propagator.loop.revolutions import RECORD_FIELDS
 
 
@@ -92,11 +93,11 @@ def test_output_path_refusals(tmp_path):
     existing = tmp_path / "run.h5"
     existing.write_bytes(b"x")
     with pytest.raises(FileExistsError, match="run.h5' exists; use --overwrite to replace it"):
-        check_output_path(existing, overwrite=False)
-    with pytest.raises(FileNotFoundError, match="output folder .*missing' does not exist"):
-        check_output_path(tmp_path / "missing" / "run.h5", overwrite=False)
+        check_output(existing, overwrite=False)
+    with pytest.raises(FileNotFoundError, match="folder .*missing' does not exist"):
+        check_output(tmp_path / "missing" / "run.h5", overwrite=False)
     with pytest.raises(IsADirectoryError, match="is a folder; give a file name"):
-        check_output_path(tmp_path, overwrite=True)
+        check_output(tmp_path, overwrite=True)
 
 
 def test_read_refuses_other_files(tmp_path):
