@@ -333,7 +333,7 @@ def test_resume_without_partial_and_garbage_partial(tmp_path, capsys):
     _one_line_error(code, err, f"nothing to resume: there is no {tmp_path / 'x.h5'}.partial")
     (tmp_path / "x.h5.partial").write_bytes(b"not a checkpoint")
     code, _, err = _run([*_RESUMABLE, "-o", tmp_path / "x.h5", "--resume"], capsys)
-    _one_line_error(code, err, "is not a gtoattitude partial run file; delete it or use --overwrite")
+    _one_line_error(code, err, "or not a gtoattitude partial run file; delete it or use --overwrite")
 
 
 def test_one_chunk_run_leaves_no_partial_on_ctrl_c(tmp_path, capsys, monkeypatch):

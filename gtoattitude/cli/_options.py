@@ -28,6 +28,24 @@ MONTECARLO_MEMBER_PASS_BYTES = 16
 rounded up."""
 
 
+MONTECARLO_SAMPLE_BYTES = 512
+"""Disk per sample of a Monte Carlo file: 235 B measured for ``montecarlo marecs-a`` (4096 samples,
+gzip), rounded up for scenarios with more dispersed inputs (8 B per input and sample)."""
+
+
+def check_disk(output, n_samples: int, *, sample_bytes: int = MONTECARLO_SAMPLE_BYTES,
+               option: str = "--samples") -> None:
+    """Refuse a run whose output file would not fit on the disk of its folder."""
+    import shutil
+    from pathlib import Path
+
+    folder = Path(output).parent if str(Path(output).parent) else Path(".")
+    needed, free = n_samples * sample_bytes, shutil.disk_usage(folder).free
+    if needed > free:
+        raise ValueError(f"{option} {n_samples} needs about {needed / 2**30:.3g} GiB of disk for {output}, more than "
+                         f"the {free / 2**30:.3g} GiB free in {str(folder)!r}; use fewer samples or another folder")
+
+
 def check_seed(seed: int | None, option: str = "--seed") -> None:
     """Refuse a seed outside [0, 2**63 - 1] (the files store it as int64)."""
     if seed is not None and not 0 <= seed <= SEED_MAX:

@@ -76,6 +76,9 @@ def run(args: argparse.Namespace) -> int:
     _check_outputs(args)
     scenario, fsc = load_filter_scenario(args.scenario)
     setup = mixed.EarthSetup.from_scenario(scenario)
+    if setup is None:
+        raise ValueError(f"{scenario.source} has no [earth_sensors] table: batch fits Sun- and Earth-sensor data "
+                         "(`gtoattitude filter` takes Sun-sensor data alone)")
     truth = simulate_truth(scenario, fsc, n_runs=max(args.runs, 1), seed=args.seed)
     if args.passes is not None and not 1 <= args.passes <= truth.pass_times.size:
         raise ValueError(f"--passes must be in [1, {truth.pass_times.size}], got {args.passes}")

@@ -35,8 +35,11 @@ def run(args) -> int:
     from ..models.vectors import unit_from_radec
     from ..outputs.plan_report import format_manoeuvre
 
+    from ._options import check_seed
+
     if args.samples < 0:
         raise ValueError(f"--samples must be >= 0, got {args.samples}")
+    check_seed(args.seed)
     if (args.to_ra_deg is None) != (args.to_dec_deg is None):
         raise ValueError("give both --to-ra-deg and --to-dec-deg, or neither")
     if args.to_dec_deg is not None and not -90.0 <= args.to_dec_deg <= 90.0:

@@ -59,9 +59,10 @@ def check_run_outputs(args, outputs=()) -> None:
 
 
 def check_run_memory(args, n_revolutions: int) -> None:
-    """Refuse a run whose chunks' per-pass records would not fit in memory (``_options.check_memory``)."""
-    from ._options import MONTECARLO_MEMBER_PASS_BYTES, check_memory
+    """Refuse a run whose output would not fit on the disk, or its chunks' records in memory (``_options``)."""
+    from ._options import MONTECARLO_MEMBER_PASS_BYTES, check_disk, check_memory
 
+    check_disk(args.output, args.samples)
     workers = args.workers or args.dask_local or 1
     check_memory(n_revolutions, min(args.chunk_size, args.samples) * workers,
                  member_pass_bytes=MONTECARLO_MEMBER_PASS_BYTES)
@@ -130,7 +131,9 @@ def run(args) -> int:
     if args.initial_from:
         from ..firing.handoff import estimate_from_filter_file, problem_from_estimate
 
-        problem, _ = problem_from_estimate(problem, estimate_from_filter_file(args.initial_from, args.filter_method))
+        estimate = estimate_from_filter_file(args.initial_from, args.filter_method,
+                                             scenario_epoch=problem.model.setup.elements.epoch)
+        problem, _ = problem_from_estimate(problem, estimate)
     else:
         problem = with_scenario_manoeuvre(problem, firing)  # a [[manoeuvre]] event, if the scenario has one
     check_run_memory(args, problem.model.n_revolutions)

@@ -76,7 +76,8 @@ def read_telemetry(path, *, epoch, sensors) -> TelemetryRows:
     Raises
     ------
     ValueError
-        ``"<file>, line <n>: <what>"`` for the first bad row; also for a missing header or no data.
+        ``"<file>, line <n>: <what>"`` for the first bad row (a row repeating the time, sensor and
+        type of an earlier one included, with the count of such rows); also for a missing header or no data.
     """
     path = Path(path)
     allowed = set(sensors)
@@ -84,10 +85,12 @@ def read_telemetry(path, *, epoch, sensors) -> TelemetryRows:
     times, kinds, ids, values, lines = [], [], [], [], []
     header_seen = False
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark (a spreadsheet's CSV) is dropped
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (byte {exc.start}); a telemetry file is a CSV") from None
     except OSError as exc:
         raise ValueError(f"{path}: cannot read telemetry file ({exc.strerror})") from None
-    last = None
+    last, first_line, duplicates = None, {}, []
     for n, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):
@@ -124,11 +127,20 @@ def read_telemetry(path, *, epoch, sensors) -> TelemetryRows:
         if last is not None and t < last:
             raise ValueError(f"{where}: time {utc} is before the previous row's (rows must be in time order)")
         last = t
+        key = (t, sensor, kind)
+        if key in first_line:
+            duplicates.append((n, first_line[key]))
+            continue
+        first_line[key] = n
         times.append(t)
         kinds.append(KINDS[kind])
         ids.append(sensor)
         values.append(math.radians(v))
         lines.append(n)
+    if duplicates:
+        (n, first), count = duplicates[0], len(duplicates)
+        raise ValueError(f"{path}, line {n}: the same row as line {first} (time, sensor and type); {count} "
+                         f"duplicated row{'s' if count > 1 else ''} in all")
     if not header_seen:
         raise ValueError(f"{path}: no header '{HEADER}' (empty telemetry file)")
     if not times:

@@ -84,17 +84,19 @@ PASS_MARGIN = np.timedelta64(60, "s")
 """How far from a pass the batch file's nodes are dated (a perigee pass lasts minutes; apogee is hours away)."""
 
 
-def estimate_from_filter_file(path, method: str | None = None, *, before=None) -> AttitudeEstimate:
+def estimate_from_filter_file(path, method: str | None = None, *, before=None, scenario_epoch=None) -> AttitudeEstimate:
     """The last posterior node of ``method`` (default: "ukf" if present, else the first method) in a filter file.
 
     ``before`` (numpy.datetime64, UTC): take the last node strictly before this epoch (the
     attitude known at a manoeuvre or a firing).  A batch file goes to :func:`estimate_from_batch_file`
-    (``method`` must then be None).
+    (``method`` must then be None).  ``scenario_epoch`` (numpy.datetime64, UTC): the epoch of the
+    scenario the estimate is for; a file whose arc starts elsewhere is another scenario's.
 
     Raises
     ------
     FileNotFoundError, ValueError
-        No such file, not a filter file, unknown method, or a run that did not end with status ok.
+        No such file, not a filter file, another scenario's, unknown method, or a run that did not
+        end with status ok.
     """
     from ..store.kinds import result_kind
 
@@ -102,7 +104,7 @@ def estimate_from_filter_file(path, method: str | None = None, *, before=None) -
         if method is not None:
             raise ValueError(f"{str(path)!r} is a batch file: it has one solution, no filter method {method!r} "
                              "(drop --filter-method)")
-        return estimate_from_batch_file(path, before=before)
+        return estimate_from_batch_file(path, before=before, scenario_epoch=scenario_epoch)
     f = read_filter_file(path)
     methods = [m.strip() for m in str(f["attrs"]["methods"]).split(",")]
     if method is None:
@@ -115,6 +117,7 @@ def estimate_from_filter_file(path, method: str | None = None, *, before=None) -
                          f"{g['attrs']['status_name']!r}; its estimate cannot be handed to the plan")
     names = [n.strip() for n in str(f["attrs"]["state_names"]).split(",")]
     start = np.datetime64(str(f["attrs"]["epoch"]).replace("Z", ""), "ns")
+    _check_arc_start(path, start, scenario_epoch)
     epochs = start + np.round(np.asarray(g["time"], dtype=float) * 1e9).astype("timedelta64[ns]")
     node = _last_node_before(epochs, before, f"filter file {str(path)!r}")
     cov = np.asarray(g["covariance"][node], dtype=float)
@@ -127,7 +130,7 @@ def estimate_from_filter_file(path, method: str | None = None, *, before=None) -
         source=f"{path} ({method}, node {node} at {np.datetime64(epoch, 's')} UTC)")
 
 
-def estimate_from_batch_file(path, *, before=None) -> AttitudeEstimate:
+def estimate_from_batch_file(path, *, before=None, scenario_epoch=None) -> AttitudeEstimate:
     """The batch solution's last node (after the last pass of its arc), or the last one strictly before ``before``.
 
     The 2 x 2 axis covariance is moved from the file's stored basis to the East/North basis at
@@ -147,6 +150,7 @@ def estimate_from_batch_file(path, *, before=None) -> AttitudeEstimate:
         raise ValueError(f"batch file {str(path)!r}: the fit ended with status {a['status_name']!r}; its estimate "
                          "cannot be handed to the plan")
     start = np.datetime64(str(a["epoch"]).replace("Z", ""), "ns")
+    _check_arc_start(path, start, scenario_epoch)
     pass_epochs = start + np.round(np.asarray(after["time"], dtype=float) * 1e9).astype("timedelta64[ns]")
     if pass_epochs.size:
         first = pass_epochs[0] - PASS_MARGIN
@@ -167,6 +171,14 @@ def estimate_from_batch_file(path, *, before=None) -> AttitudeEstimate:
         scale_factor=float(s["scale_factor"]) if "k" in names else None,
         scale_factor_sigma=float(s["scale_factor_sigma"]) if "k" in names else None,
         source=f"{path} (batch, {label}, dated {np.datetime64(epochs[node], 's')} UTC)")
+
+
+def _check_arc_start(path, start, scenario_epoch) -> None:
+    """Refuse the file of an arc that does not start at ``scenario_epoch`` (None: no check)."""
+    if scenario_epoch is not None and start != np.datetime64(scenario_epoch, "ns"):
+        raise ValueError(f"{str(path)!r} belongs to another scenario (its arc starts at "
+                         f"{np.datetime_as_string(start, unit='s')}, the scenario's at "
+                         f"{np.datetime_as_string(np.datetime64(scenario_epoch, 'ns'), unit='s')})")
 
 
 def _last_node_before(epochs, before, what: str) -> int:

@@ -187,7 +187,8 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
     offset, estimate = 0, None
     if estimate_file is not None:
         before = model.apogee_state(events[0].apogee if events else firing_apogee)[0]
-        estimate = estimate_from_filter_file(estimate_file, filter_method, before=before)
+        estimate = estimate_from_filter_file(estimate_file, filter_method, before=before,
+                                             scenario_epoch=model.setup.elements.epoch)
         problem, offset = problem_from_estimate(problem, estimate)
     if events:
         plan = plan_firing_with_manoeuvre(problem, shifted_events(events, offset), target, output, engine=engine,
@@ -325,7 +326,8 @@ def manoeuvre_from_scenario(scenario, *, path=None, estimate_file=None, filter_m
     offset = 0
     if estimate_file is not None:
         before = problem.model.apogee_state(events[0].apogee)[0]
-        estimate = estimate_from_filter_file(estimate_file, filter_method, before=before)
+        estimate = estimate_from_filter_file(estimate_file, filter_method, before=before,
+                                             scenario_epoch=problem.model.setup.elements.epoch)
         problem, offset = problem_from_estimate(problem, estimate)
     prebias, plans = plan_chain(problem.model, shifted_events(events, offset), firing_axis, last_target=target)
     return _restore_events(plans, events), prebias

@@ -261,6 +261,11 @@ class PulseSequence:
     propellant: float
 
 
+MAX_PULSES = 100_000
+"""Most pulses of one reorientation: ~17 h of pulsing at 100 rpm, 15 times a 20 deg slew of a 2 t
+spinner with 20 N thrusters (~7000 pulses); more means mistyped thrusters, refused before planning."""
+
+
 def plan_sequence(start, target, sun, thrusters: Thrusters, path: str = "rhumb") -> PulseSequence:
     """Pulse sequence taking the axis from ``start`` to ``target``.
 
@@ -271,7 +276,7 @@ def plan_sequence(start, target, sun, thrusters: Thrusters, path: str = "rhumb")
     ------
     ValueError
         For an unknown path, a start or target within 1e-6 rad of the Sun line (Sun-relative
-        phase undefined), or start = target.
+        phase undefined), start = target, or more than `MAX_PULSES` pulses.
     """
     choice("path", path, PATHS)
     z1, z2, s = unit_vectors("start", start), unit_vectors("target", target), unit_vectors("sun", sun)
@@ -283,14 +288,13 @@ def plan_sequence(start, target, sun, thrusters: Thrusters, path: str = "rhumb")
     t = thrusters
     delta_max = float(precession_per_pulse(t.thrust, t.lever_arm, t.max_pulse_angle / t.spin_rate, t.spin_rate,
                                            t.angular_momentum))
-    if path == "rhumb":
-        psi, length = rhumb_line(z1, z2, s)
-        n = max(1, int(np.ceil(length / delta_max - 1e-12)))
-        phases = np.full(n, psi)
-    else:
-        length = float(angle_between(z1, z2))
-        n = max(1, int(np.ceil(length / delta_max - 1e-12)))
-        phases = great_circle_phases(z1, z2, s, n)
+    psi, length = rhumb_line(z1, z2, s) if path == "rhumb" else (None, float(angle_between(z1, z2)))
+    n = max(1, int(np.ceil(length / delta_max - 1e-12)))
+    if n > MAX_PULSES:
+        raise ValueError(f"the reorientation of {np.degrees(length):.3f} deg needs {n} pulses, more than the "
+                         f"{MAX_PULSES} allowed ({np.degrees(delta_max):.3g} deg per pulse at thrust {t.thrust:g} N): "
+                         "check the thrusters' thrust_N, lever arm and max pulse angle")
+    phases = np.full(n, psi) if path == "rhumb" else great_circle_phases(z1, z2, s, n)
     delta = length / n
     width = float(t.pulse_width_for(delta))
     axes = apply_pulses(z1, s, phases, np.full(n, delta))

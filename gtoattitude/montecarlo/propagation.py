@@ -302,7 +302,12 @@ class ScenarioEnsembleModel:
         span = (epoch - np.datetime64(el.epoch, "ns")) / np.timedelta64(1, "s")
         if span <= 0:
             raise ValueError(f"firing epoch {epoch} is not after the scenario epoch {np.datetime64(el.epoch, 's')}")
-        bound = int(np.ceil(span / (2.0 * np.pi * np.sqrt(el.a**3 / self.setup.model.mu)) * 1.01)) + 2
+        period = 2.0 * np.pi * np.sqrt(el.a**3 / self.setup.model.mu)  # the first; drag only shortens it
+        if span / period - 1.0 > self.n_revolutions:  # more passes than the run makes: refused without stepping
+            raise ValueError(f"firing epoch {np.datetime_as_string(epoch, unit='s')} is beyond the propagation: "
+                             f"{self.label} propagates {self.n_revolutions} revolutions, about "
+                             f"{self.n_revolutions * period / 86400.0:.1f} days (raise propagation.revolutions)")
+        bound = int(np.ceil(span / period * 1.01)) + 2
         model = dataclasses.replace(self.setup.model, variability=None)
         history = propagate_ensemble(self.setup.initial_state(1), model, n_revolutions=bound,
                                      rng=np.random.default_rng(0), end_epoch=epoch, record=("status",))

@@ -262,17 +262,22 @@ def write_plan_plots(plan: FiringPlan, stem, *, overwrite: bool = True) -> dict[
     return paths
 
 
-def run_statistics(path) -> tuple[dict, AttitudeStatistics, dict]:
-    """Header, statistics of the final axes and of the attitude change of a Monte Carlo file."""
+def run_statistics(path) -> tuple[dict, AttitudeStatistics | None, dict]:
+    """Header, statistics of the final axes and of the attitude change of a Monte Carlo file.
+
+    The statistics are None when fewer than two members completed every pass (e.g. all re-entered).
+    """
     arrays = read_datasets(path, ["outputs/z_final", "outputs/status", "outputs/attitude_change"])
-    stats = attitude_statistics(arrays["outputs/z_final"], arrays["outputs/status"])
     ok = arrays["outputs/status"] == ACTIVE
-    change = arrays["outputs/attitude_change"][ok]
     codes, counts = np.unique(arrays["outputs/status"], return_counts=True)
-    summary = {"change_mean": float(change.mean()), "change_q50": float(np.quantile(change, 0.5)),
-               "change_q99": float(np.quantile(change, 0.99)),
+    summary = {"completed": int(ok.sum()),
                "status_counts": {STATUS.get(int(c), str(c)): int(n) for c, n in zip(codes, counts)}}
-    return read_attributes(path), stats, summary
+    if ok.sum() < 2:
+        return read_attributes(path), None, summary
+    change = arrays["outputs/attitude_change"][ok]
+    summary.update(change_mean=float(change.mean()), change_q50=float(np.quantile(change, 0.5)),
+                   change_q99=float(np.quantile(change, 0.99)))
+    return read_attributes(path), attitude_statistics(arrays["outputs/z_final"], arrays["outputs/status"]), summary
 
 
 def format_run_summary(path, *, engine: str | None = "in-process", plots: dict | None = None) -> str:
@@ -282,10 +287,9 @@ def format_run_summary(path, *, engine: str | None = "in-process", plots: dict |
         f"gtoattitude Monte Carlo: scenario {header['scenario']}, {header['n_samples']} samples, seed {header['seed']}, "
         f"{header['n_revolutions']} revolutions" + (f" ({engine})" if engine else ""),
         f"  dispersed inputs        {header['dispersed_inputs'] or '(none)'}",
-        f"  mean final axis         {_radec(stats.mean_axis)}",
-        *_ellipse_lines(stats),
-        f"  total attitude change   mean {_deg(summary['change_mean'])}, median {_deg(summary['change_q50'])}, "
-        f"99 % {_deg(summary['change_q99'])}",
+        *(_statistics_lines(stats, summary) if stats is not None else [
+            f"  statistics              none: {summary['completed']} of {header['n_samples']} members completed "
+            "every pass (fewer than 2)"]),
         "  status                  " + ", ".join(f"{k} {v}" for k, v in summary["status_counts"].items()),
         f"  file                    {path}",
     ]
@@ -294,10 +298,19 @@ def format_run_summary(path, *, engine: str | None = "in-process", plots: dict |
     return "\n".join(lines) + "\n"
 
 
+def _statistics_lines(stats: AttitudeStatistics, summary: dict) -> list[str]:
+    return [f"  mean final axis         {_radec(stats.mean_axis)}", *_ellipse_lines(stats),
+            f"  total attitude change   mean {_deg(summary['change_mean'])}, median {_deg(summary['change_q50'])}, "
+            f"99 % {_deg(summary['change_q99'])}"]
+
+
 def write_run_plots(path, stem, *, overwrite: bool = True) -> dict[str, Path]:
     """Scatter and |Δz| histogram of a Monte Carlo file as ``<stem>_*.png``."""
+    header, stats, summary = run_statistics(path)
+    if stats is None:
+        raise ValueError(f"{str(path)!r}: nothing to plot, {summary['completed']} of {header['n_samples']} members "
+                         "completed every pass (`gtoattitude summary` shows their status)")
     paths = plot_paths(stem, ("scatter", "histogram"), overwrite=overwrite)
-    header, stats, _ = run_statistics(path)
     arrays = read_datasets(path, ["outputs/z_final", "outputs/status", "outputs/attitude_change"])
     title = f"{header['scenario']}: spin axis after {header['n_revolutions']} revolutions, {header['n_samples']} samples"
     return _scatter_and_histogram(paths, arrays["outputs/z_final"], arrays["outputs/status"],

@@ -134,6 +134,14 @@ def builtin_data_path(file_name: str):
     return folder.joinpath(file_name) if file_name else folder
 
 
+def read_toml_text(path: Path) -> str:
+    """The text of a TOML file (UTF-8, a leading byte-order mark dropped); ScenarioError if it is not UTF-8."""
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start]:#04x})") from None
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A built-in scenario by name, or a scenario TOML file by path.
 
@@ -152,7 +160,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = Path(name_or_path)
         if not path.is_file():
             raise FileNotFoundError(f"scenario file {str(path)!r} does not exist")
-        return parse_scenario(path.read_text(encoding="utf-8"), str(path), path.resolve().parent)
+        return parse_scenario(read_toml_text(path), str(path), path.resolve().parent)
     return parse_scenario(builtin_text(text_name), f"builtin:{text_name}")
 
 
@@ -164,5 +172,5 @@ def load_tables(path: str | Path, names: tuple[str, ...]) -> dict:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"file {str(path)!r} does not exist")
-    text = path.read_text(encoding="utf-8")
+    text = read_toml_text(path)
     return validate(read_toml(text, str(path)), locator(text, str(path)), tuple(SECTION_BY_NAME[n] for n in names))

@@ -69,6 +69,11 @@ def _unit_factor(quantity, unit_km: str, unit_m: str, where: str) -> float:
     raise ScenarioError(f"{where}: unit {text!r} is not {unit_km!r} or {unit_m!r}")
 
 
+_OPM_FIELDS = (("EPOCH", "epoch"), ("X", "x"), ("Y", "y"), ("Z", "z"), ("X_DOT", "x_dot"), ("Y_DOT", "y_dot"),
+               ("Z_DOT", "z_dot"))
+"""The state-vector keywords an OPM must have, with their ccsds-ndm attribute names."""
+
+
 def read_opm(path) -> StateVector:
     """The state vector of a CCSDS OPM file (KVN or XML), in SI units.
 
@@ -77,19 +82,27 @@ def read_opm(path) -> StateVector:
     FileNotFoundError
         The file does not exist.
     ScenarioError
-        Not an OPM, or not Earth-centred EME2000 in UTC; the message names the file.
+        Not an OPM, an incomplete one, XML with a DTD or entities, or not Earth-centred EME2000
+        in UTC; the message names the file.
     """
     from ccsds_ndm.ndm_io import NdmIo
 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"OPM file {str(path)!r} does not exist")
+    head = path.read_bytes()[:65536].upper()
+    if b"<!DOCTYPE" in head or b"<!ENTITY" in head:  # entity expansion ("billion laughs"), external entities
+        raise ScenarioError(f"{path}: XML with a document type declaration (DTD) or entities is refused")
     try:
         message = NdmIo().from_path(path)
         metadata, sv = message.body.segment.metadata, message.body.segment.data.state_vector
     except Exception as exc:  # the reader raises many kinds; any is "not a readable OPM"
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ScenarioError(f"{path}: not a readable CCSDS OPM ({first})") from None
+    for key, value in (("metadata", metadata), ("state vector", sv), *(
+            (name, getattr(sv, attr, None)) for name, attr in _OPM_FIELDS)):
+        if value is None:
+            raise ScenarioError(f"{path}: incomplete OPM (no {key})")
     for key, value, allowed in (("CENTER_NAME", metadata.center_name, "EARTH"),
                                 ("REF_FRAME", metadata.ref_frame, "EME2000"),
                                 ("TIME_SYSTEM", metadata.time_system, "UTC")):

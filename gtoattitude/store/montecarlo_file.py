@@ -95,7 +95,7 @@ def read_header(path) -> tuple[dict, np.ndarray]:
                                  "version that failed while creating it); start again with --overwrite")
             return attrs, f[BLOCKS_DONE][...]
     except OSError as exc:
-        raise ValueError(f"{path} cannot be read as HDF5 ({exc}); it may be damaged: start again with --overwrite") from None
+        raise ValueError(f"{str(path)!r} cannot be read: it is damaged ({exc}); start again with --overwrite") from None
 
 
 def _plain(value):

@@ -300,12 +300,15 @@ def read_partial(path) -> PartialRun:
     if not path.is_file():
         raise FileNotFoundError(f"partial file {str(path)!r} does not exist")
     header, chunks, end = None, [], 0
+    file_size = path.stat().st_size
     with open(path, "rb") as f:
         while True:
             head = f.read(_ENTRY.size)
             if len(head) < _ENTRY.size:
                 break
             kind, size, digest = _ENTRY.unpack(head)
+            if size > file_size - f.tell():  # a torn entry, or not a partial file: never read past the end
+                break
             payload = f.read(size)
             if len(payload) < size or hashlib.sha256(payload).digest() != digest or kind != (
                     _HEADER if header is None else _CHUNK):
@@ -316,7 +319,8 @@ def read_partial(path) -> PartialRun:
                 chunks.append(_chunk_from_npz(payload))
             end += _ENTRY.size + size
     if header is None or header.get("format") != PARTIAL_FORMAT:
-        raise ValueError(f"{str(path)!r} is not a gtoattitude partial run file; delete it or use --overwrite")
+        raise ValueError(f"{str(path)!r} cannot be read: it is damaged or not a gtoattitude partial run file; "
+                         "delete it or use --overwrite")
     return PartialRun(path, header, tuple(chunks), end)
 
 

@@ -91,7 +91,7 @@ def test_plan_command_reports_prebias_cone_and_sensitivity(tmp_path, disp, capsy
         (["plan", "marecs-a", "--firing-epoch", "next week", "--target-ra-deg", "0", "--target-dec-deg", "-7"],
          "--firing-epoch must be an ISO UTC date-time, got 'next week'"),
         (["plan", "marecs-a", "--firing-epoch", "1982-01-20T00:00:00", "--target-ra-deg", "0",
-          "--target-dec-deg", "-7"], "firing apogee .* is beyond the propagation"),
+          "--target-dec-deg", "-7"], "firing epoch 1982-01-20T00:00:00 is beyond the propagation"),
         (["montecarlo", "no-such-scenario", "--samples", "10"], "unknown scenario 'no-such-scenario'"),
     ],
 )

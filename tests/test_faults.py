@@ -1,0 +1,300 @@
+"""Every command against one table of bad inputs and faults.
+
+Each row is a command line (built in a fresh working folder) and the one-line error it must
+end with.  For every row: exit code 2 (130 for an interruption), exactly one line on stderr,
+no traceback, nothing written outside the working folder, and nothing left in it but the
+inputs the row set up (or, where a row says so, a resumable ``.partial``).  Rows marked
+``before_work`` also make every propagation, simulation and Monte Carlo chunk fail loudly:
+their error must come before any of them starts.
+
+The families (one ``family`` value each): ``outputs`` (every output, primary or secondary,
+checked before the work: folder, extension, nothing in the way), ``disk`` (a write that fails
+mid-run), ``limits`` (size and span checks before the work, mismatched inputs), ``interrupt``
+(interrupted or failed runs leave nothing unusable), ``damaged`` (every reader turns damage
+into one line naming the file), ``name`` (a scenario name is never a path), ``telemetry``
+(duplicate rows, Sun rows in eclipse, a byte-order mark) and ``defaults``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import pkgutil
+import shutil
+from pathlib import Path
+from typing import Callable
+
+import h5py
+import numpy as np
+import pytest
+
+from gtoattitude.cli import main
+from gtoattitude.scenarios.loader import builtin_text
+
+ROOT = Path(__file__).parents[1]
+AMF = ROOT / "docs" / "examples" / "marecs-a-amf.toml"
+PLAN = ["plan", "marecs-a", "--firing-apogee", "2", "--target-ra-deg", "10", "--target-dec-deg", "-20",
+        "--samples", "64", "--sensitivity-samples", "0", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    """Result files the rows read (written once, by the commands): a run, a batch and its telemetry."""
+    d = tmp_path_factory.mktemp("made")
+    assert main(["propagate", "marecs-a", "-o", str(d / "run.h5"), "--quiet", "--seed", "1"]) == 0
+    assert main(["batch", "marecs-a-ses", "--seed", "2", "-o", str(d / "b.h5"), "--write-measurements",
+                 str(d / "tm.csv")]) == 0
+    # the same batch file dated in another scenario's year: another scenario's estimate
+    shutil.copy(d / "b.h5", d / "other.h5")
+    with h5py.File(d / "other.h5", "r+") as f:
+        f.attrs["epoch"] = "2024-06-15T00:00:00.000Z"
+    return d
+
+
+@dataclasses.dataclass(frozen=True)
+class Row:
+    """One bad input: ``argv(folder, made)`` -> the command line; ``message``: a part of the one error line."""
+
+    id: str
+    family: str
+    argv: Callable
+    message: str
+    before_work: bool = True
+    code: int = 2
+    leaves: tuple = ()
+
+
+def _write(folder: Path, name: str, text: str | bytes) -> Path:
+    path = folder / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    (path.write_bytes if isinstance(text, bytes) else path.write_text)(text)
+    return path
+
+
+def _scenario(folder: Path, name: str, old: str, new: str, base: str = "marecs-a") -> Path:
+    text = builtin_text(base)
+    assert old in text, old
+    return _write(folder, name, text.replace(old, new))
+
+
+def _truncated_opm(folder: Path) -> Path:
+    _write(folder, "cut.opm", "CCSDS_OPM_VERS = 2.0\nCREATION_DATE = 2026-12-16T00:00:00\nORIGINATOR = TEST\n"
+                              "OBJECT_NAME = MARECS-A\nOBJECT_ID = 1981-122A\nCENTER_NAME = EARTH\n"
+                              "REF_FRAME = EME2000\nTIME_SYSTEM = UTC\nEPOCH = 1981-12-20T00:00:00.000\nX = 6578.1\n")
+    return _opm_scenario(folder)
+
+
+def _hostile_opm(folder: Path) -> Path:
+    laughs = "".join(f'<!ENTITY l{k} "{"&l%d;" % (k - 1) * 10 if k else "lol"}">' for k in range(9))
+    _write(folder, "cut.opm", f'<?xml version="1.0"?>\n<!DOCTYPE opm [{laughs}]>\n<opm><header>&l8;</header></opm>\n')
+    return _opm_scenario(folder)
+
+
+def _opm_scenario(folder: Path) -> Path:
+    text = builtin_text("marecs-a")
+    start, end = text.index("[orbit]"), text.index("[attitude]")
+    return _write(folder, "opm.toml", text[:start] + '[orbit]\ninput = "opm"\nopm_file = "cut.opm"\n\n' + text[end:])
+
+
+def _garbage_partial(folder: Path, output: str) -> None:
+    _write(folder, output + ".partial", b"\x89HDF\r\n\x1a\n" + bytes(range(256)) * 4)
+
+
+def _damaged_run(folder: Path, made: Path) -> Path:
+    """The run file with a compressed block of one record overwritten, and another record no longer numbers."""
+    path = folder / "bad.h5"
+    shutil.copy(made / "run.h5", path)
+    with h5py.File(path, "r") as f:
+        offset = f["perigee/altitude"].id.get_chunk_info(0).byte_offset  # a gzip chunk
+    with open(path, "r+b") as fh:
+        fh.seek(offset)
+        fh.write(b"\xff" * 64)
+    with h5py.File(path, "r+") as f:  # and a record whose type is no longer a number
+        del f["perigee/delta_z"]
+        f["perigee/delta_z"] = np.array([b"garbage"] * 4)
+    return path
+
+
+def _telemetry(made: Path, folder: Path, edit) -> Path:
+    lines = (made / "tm.csv").read_text().splitlines()
+    return _write(folder, "tm.csv", edit(lines))
+
+
+def _duplicate(lines):
+    return "\n".join(lines[:5] + [lines[4]] + lines[5:]) + "\n"
+
+
+ROWS = [
+    # --- outputs: every output checked before the work ---
+    Row("plan-report-pdf", "outputs", lambda d, m: PLAN + ["--report", "x.pdf"], "--report 'x.pdf': must end in .txt"),
+    Row("plan-report-no-folder", "outputs", lambda d, m: PLAN + ["--report", "none/x.txt"],
+        "--report 'none/x.txt': folder 'none' does not exist"),
+    Row("plan-report-folder-is-file", "outputs", lambda d, m: (_write(d, "f", ""), PLAN + ["--report", "f/x.txt"])[1],
+        "--report 'f/x.txt': 'f' is a file, not a folder", leaves=("f",)),
+    Row("plan-report-is-folder", "outputs", lambda d, m: ((d / "r.txt").mkdir(), PLAN + ["--report", "r.txt"])[1],
+        "--report 'r.txt' is a folder", leaves=("r.txt",)),
+    Row("plan-ccsds-txt", "outputs", lambda d, m: PLAN + ["--ccsds", "apm.txt"], "--ccsds 'apm.txt': must end in .xml"),
+    Row("plan-ccsds-exists", "outputs", lambda d, m: (_write(d, "a.xml", "x"), PLAN + ["--ccsds", "a.xml"])[1],
+        "--ccsds 'a.xml' exists; use --overwrite", leaves=("a.xml",)),
+    Row("plan-plots-no-folder", "outputs", lambda d, m: PLAN + ["--plots", "none/p"],
+        "--plots 'none/p': folder 'none' does not exist"),
+    Row("plan-output-txt", "outputs", lambda d, m: PLAN + ["-o", "plan.txt"], "-o 'plan.txt': must end in .h5"),
+    Row("montecarlo-plots-folder-is-file", "outputs",
+        lambda d, m: (_write(d, "f", ""), ["montecarlo", "marecs-a", "--samples", "8", "--plots", "f/p"])[1],
+        "--plots 'f/p': 'f' is a file, not a folder", leaves=("f",)),
+    Row("propagate-output-csv", "outputs", lambda d, m: ["propagate", "marecs-a", "-o", "run.csv"],
+        "-o 'run.csv': must end in .h5"),
+    Row("filter-output-no-folder", "outputs", lambda d, m: ["filter", "marecs-a-ses", "-o", "none/f.h5"],
+        "-o 'none/f.h5': folder 'none' does not exist"),
+    Row("batch-output-no-folder", "outputs", lambda d, m: ["batch", "marecs-a-ses", "-o", "none/b.h5"],
+        "-o 'none/b.h5': folder 'none' does not exist"),
+    Row("batch-write-measurements-no-folder", "outputs",
+        lambda d, m: ["batch", "marecs-a-ses", "--write-measurements", "none/tm.csv"],
+        "--write-measurements 'none/tm.csv': folder 'none' does not exist"),
+    Row("batch-write-measurements-extension", "outputs",
+        lambda d, m: ["batch", "marecs-a-ses", "--write-measurements", "tm.txt"],
+        "--write-measurements 'tm.txt': must end in .csv"),
+    Row("batch-write-measurements-folder", "outputs",
+        lambda d, m: ((d / "dir.csv").mkdir(), ["batch", "marecs-a-ses", "--write-measurements", "dir.csv",
+                                                "--overwrite"])[1],
+        "--write-measurements 'dir.csv' is a folder", leaves=("dir.csv",)),
+    Row("batch-plot-pdf", "outputs", lambda d, m: ["batch", "marecs-a-ses", "--plot", "obs.pdf"],
+        "--plot 'obs.pdf': must end in .png"),
+    Row("batch-plot-no-folder", "outputs", lambda d, m: ["batch", "marecs-a-ses", "--plot", "none/obs.png"],
+        "--plot 'none/obs.png': folder 'none' does not exist"),
+    Row("batch-calibrate-extension", "outputs", lambda d, m: ["batch", "marecs-a-ses", "--calibrate", "cal.txt"],
+        "--calibrate 'cal.txt': must end in .toml"),
+    Row("batch-calibrate-no-folder", "outputs", lambda d, m: ["batch", "marecs-a-ses", "--calibrate", "none/c.toml"],
+        "--calibrate 'none/c.toml': folder 'none' does not exist"),
+    Row("plot-folder-under-a-file", "outputs",
+        lambda d, m: (_write(d, "f", ""), ["plot", str(m / "run.h5"), "-o", "f/plots"])[1],
+        "-o 'f/plots': 'f' is a file, not a folder", leaves=("f",)),
+    # --- limits: sizes and spans refused before the work; mismatched inputs ---
+    Row("montecarlo-1e12-samples", "limits", lambda d, m: ["montecarlo", "marecs-a", "--samples", str(10**12)],
+        "--samples 1000000000000 needs about"),
+    Row("plan-1e12-samples", "limits", lambda d, m: PLAN + ["--samples", str(10**12)], "--samples 1000000000000 needs about"),
+    Row("plan-firing-epoch-beyond", "limits", lambda d, m: PLAN[:2] + ["--firing-epoch", "2049-01-01"] + PLAN[4:],
+        "firing epoch 2049-01-01T00:00:00 is beyond the propagation"),
+    Row("montecarlo-block-size-0", "limits", lambda d, m: ["montecarlo", "marecs-a", "--samples", "8", "--block-size", "0"],
+        "--block-size must be an integer >= 1, got 0"),
+    Row("montecarlo-chunk-size-0", "limits", lambda d, m: ["montecarlo", "marecs-a", "--samples", "8", "--chunk-size", "0"],
+        "--chunk-size must be an integer >= 1, got 0"),
+    Row("montecarlo-samples-0", "limits", lambda d, m: ["montecarlo", "marecs-a", "--samples", "0"],
+        "--samples must be an integer >= 1, got 0"),
+    Row("batch-huge-seed", "limits", lambda d, m: ["batch", "marecs-a-ses", "--seed", str(10**27)],
+        "--seed must be an integer in [0, 2**63 - 1]"),
+    Row("manoeuvre-huge-seed", "limits", lambda d, m: ["manoeuvre", str(AMF), "--seed", "-1"],
+        "--seed must be an integer in [0, 2**63 - 1]"),
+    Row("propagate-1e12-samples", "limits", lambda d, m: ["propagate", "marecs-a", "--samples", str(10**12)],
+        "--revolutions 3 with 1000000000000 member(s) in memory needs about"),
+    Row("manoeuvre-weak-thrusters", "limits",
+        lambda d, m: ["manoeuvre", str(_write(d, "weak.toml", AMF.read_text().replace("thrust_N = 20.0",
+                                                                                      "thrust_N = 0.0001")))],
+        "pulses, more than the 100000 allowed", leaves=("weak.toml",), before_work=False),  # after the nominal
+    # apogee state (one member, a few passes): the slew's length needs it
+    Row("montecarlo-initial-from-other-scenario", "limits",
+        lambda d, m: ["montecarlo", "marecs-a", "--samples", "8", "--initial-from", str(m / "other.h5")],
+        "belongs to another scenario (its arc starts at 2024-06-15T00:00:00, the scenario's at 1981-12-20T00:00:00)"),
+    Row("plan-initial-from-other-scenario", "limits",
+        lambda d, m: PLAN + ["--initial-from", str(m / "other.h5")],
+        "belongs to another scenario (its arc starts at 2024-06-15T00:00:00", before_work=False),
+    Row("manoeuvre-initial-from-other-scenario", "limits",
+        lambda d, m: ["manoeuvre", str(AMF), "--initial-from", str(m / "other.h5")],
+        "belongs to another scenario (its arc starts at 2024-06-15T00:00:00", before_work=False),  # these two read
+    # the file at the nominal manoeuvre or firing epoch (one member stepped to it, a few passes)
+    # --- damaged inputs: one line naming the file ---
+    Row("check-truncated-opm", "damaged", lambda d, m: ["scenario", "check", str(_truncated_opm(d))],
+        "cut.opm: incomplete OPM", leaves=("cut.opm", "opm.toml")),
+    Row("propagate-truncated-opm", "damaged", lambda d, m: ["propagate", str(_truncated_opm(d))],
+        "cut.opm: incomplete OPM", leaves=("cut.opm", "opm.toml")),
+    Row("check-hostile-xml", "damaged", lambda d, m: ["scenario", "check", str(_hostile_opm(d))],
+        "cut.opm: XML with a document type declaration (DTD) or entities is refused", leaves=("cut.opm", "opm.toml")),
+    Row("summary-corrupted-block", "damaged", lambda d, m: ["summary", str(_damaged_run(d, m))],
+        "bad.h5' cannot be read: it is damaged or incomplete", leaves=("bad.h5",)),
+    Row("plot-corrupted-block", "damaged", lambda d, m: ["plot", str(_damaged_run(d, m))],
+        "bad.h5' cannot be read: it is damaged or incomplete", leaves=("bad.h5",)),
+    Row("summary-empty-file", "damaged", lambda d, m: ["summary", str(_write(d, "e.h5", b""))],
+        "e.h5' is not an HDF5 file", leaves=("e.h5",)),
+    Row("batch-without-earth-sensors", "damaged", lambda d, m: ["batch", "marecs-a"],
+        "has no [earth_sensors] table", before_work=False),
+    Row("propagate-garbage-partial", "damaged",
+        lambda d, m: (_garbage_partial(d, "run.h5"), ["propagate", "marecs-a", "-o", "run.h5", "--resume"])[1],
+        "run.h5.partial' cannot be read: it is damaged", leaves=("run.h5.partial",)),
+    Row("montecarlo-garbage-partial", "damaged",
+        lambda d, m: (_garbage_partial(d, "mc.h5"), ["montecarlo", "marecs-a", "--samples", "8", "--resume"])[1],
+        "mc.h5.partial' cannot be read: it is damaged", leaves=("mc.h5.partial",)),
+    Row("scenario-not-utf8", "damaged", lambda d, m: ["scenario", "check", str(_write(d, "s.toml", b"name = \xff\n"))],
+        "s.toml: not UTF-8 text", leaves=("s.toml",)),
+    Row("filter-binary-telemetry", "damaged",
+        lambda d, m: ["filter", "marecs-a-ses", "--measurements", str(_write(d, "tm.csv", bytes(range(256))))],
+        "tm.csv", leaves=("tm.csv",), before_work=False),
+    # --- interrupted or failed runs ---
+    Row("montecarlo-reentering", "interrupt",
+        lambda d, m: ["montecarlo", str(_scenario(d, "low.toml", "reentry_altitude_km = 100.0",
+                                                  "reentry_altitude_km = 250.0")), "--samples", "1"],
+        "", before_work=False, code=0, leaves=("low.toml", "mc.h5")),
+    # --- a scenario name is never a path ---
+    Row("propagate-name-with-separators", "name",
+        lambda d, m: ["propagate", str(_scenario(d, "evil.toml", 'name = "marecs-a"', 'name = "../../etc/evil"'))],
+        "", code=0, leaves=("evil.toml", "____etc_evil.h5"), before_work=False),
+    Row("propagate-empty-name", "name",
+        lambda d, m: ["propagate", str(_scenario(d, "empty.toml", 'name = "marecs-a"', 'name = ""'))],
+        "", code=0, leaves=("empty.toml", "scenario.h5"), before_work=False),
+    # --- telemetry screening ---
+    Row("batch-duplicated-row", "telemetry",
+        lambda d, m: ["batch", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _duplicate))],
+        "tm.csv, line 6: the same row as line 5 (time, sensor and type); 1 duplicated row in all",
+        before_work=False, leaves=("tm.csv",)),
+    Row("filter-duplicated-row", "telemetry",
+        lambda d, m: ["filter", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _duplicate))],
+        "tm.csv, line 6: the same row as line 5", before_work=False, leaves=("tm.csv",)),
+]
+
+
+def _import_everything():
+    """Import every module once, so that names bound by ``from x import f`` are the real ``f``, not a patch."""
+    import gtoattitude
+
+    for info in pkgutil.walk_packages(gtoattitude.__path__, "gtoattitude."):
+        if not info.name.endswith("__main__"):  # that one runs the command line
+            importlib.import_module(info.name)
+
+
+def _refuse_work(monkeypatch):
+    """Make every propagation, simulation and Monte Carlo chunk fail loudly: an error must come before it."""
+    _import_everything()
+    def work(*args, **kwargs):
+        raise AssertionError("the work started before the input was refused")
+
+    for target in ("gtoattitude.montecarlo.runner.compute_chunk", "gtoattitude.scenarios.build.propagate_chunks",
+                   "gtoattitude.estimation.filter_runs.simulate_truth", "gtoattitude.firing.planning.solve_prebias",
+                   "gtoattitude.montecarlo.propagation.propagate_ensemble"):
+        monkeypatch.setattr(target, work)
+
+
+def _files(folder: Path) -> set:
+    return {str(p.relative_to(folder)) for p in folder.rglob("*")}
+
+
+@pytest.mark.parametrize("row", ROWS, ids=[f"{r.family}:{r.id}" for r in ROWS])
+def test_bad_input(row, made, tmp_path, capsys, monkeypatch):
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    argv = [str(a) for a in row.argv(work, made)]
+    before = _files(work)
+    if row.before_work:
+        _refuse_work(monkeypatch)
+    code = main(argv + (["--quiet"] if argv[0] in ("propagate", "filter", "montecarlo") else []))
+    err = capsys.readouterr().err
+    assert code == row.code, err
+    lines = err.strip().splitlines()
+    if row.code:
+        assert len(lines) == 1 and row.message in lines[0], err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["work"]  # nothing outside the folder
+    left = _files(work) - before
+    assert left <= set(row.leaves), left  # nothing but what the row allows
+    for name in left:  # and that readable
+        if name.endswith(".h5"):
+            assert main(["summary", name]) == 0, capsys.readouterr().err
