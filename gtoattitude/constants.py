@@ -16,6 +16,7 @@ MU_MOON = 4.902800066e12  # m^3 s^-2, Moon's GM = 0.0123000371 MU_EARTH (IERS Co
 
 AU = 1.495978707e11  # m, astronomical unit (IAU 2012 Resolution B2)
 R_SUN = 6.957e8  # m, nominal solar radius (IAU 2015 Resolution B3)
+R_MOON = 1737.4e3  # m, Moon's mean radius (IAU WG on Cartographic Coordinates and Rotational Elements 2015)
 
 SECONDS_PER_DAY = 86400.0  # s
 J2000_EPOCH = "2000-01-01T12:00:00"  # UTC label of the J2000.0 epoch used for angle series (TT-UTC ignored, < 70 s)

@@ -259,6 +259,34 @@ def geodetic_to_ecef(lat, lon, alt) -> np.ndarray:
     return np.stack(np.broadcast_arrays(xy * np.cos(lon), xy * np.sin(lon), (N * (1.0 - _E2) + alt) * np.sin(lat)), -1)
 
 
+def elevation(r_ecef, lat, lon, alt) -> np.ndarray:
+    """Elevation of Earth-fixed points above the local horizon of WGS 84 sites, rad in [-pi/2, pi/2].
+
+    Parameters
+    ----------
+    r_ecef : array_like, shape (..., 3), m
+        Earth-fixed position of the target (e.g. ``eci_to_ecef(r_sat, epoch)``).
+    lat, lon : array_like, rad
+        Geodetic latitude and east longitude of the site (broadcast with r_ecef[..., 0]).
+    alt : array_like, m
+        Height of the site above the ellipsoid.
+
+    Notes
+    -----
+    The horizon is the plane normal to the ellipsoid's normal at the site, whose unit vector is
+    u = (cos lat cos lon, cos lat sin lon, sin lat); with rho = r_ecef - r_site,
+    elevation = arcsin(u . rho / |rho|).  Geometric: no refraction, no light time, no
+    aberration.  A target at the site itself has no elevation and is refused.
+    """
+    site = geodetic_to_ecef(lat, lon, alt)
+    rho = as_finite("r_ecef", r_ecef) - site
+    up = np.stack(np.broadcast_arrays(np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)), -1)
+    distance = np.linalg.norm(rho, axis=-1)
+    if np.any(distance == 0.0):
+        raise ValueError("r_ecef: a target at the site itself has no elevation")
+    return np.arcsin(np.clip(np.einsum("...i,...i->...", up, rho) / distance, -1.0, 1.0))
+
+
 def geodetic_from_eci(r, epoch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """WGS 84 (lat, lon, alt) of EME2000 positions r (m) at UTC ``epoch``; see ``ecef_to_geodetic``."""
     return ecef_to_geodetic(eci_to_ecef(r, epoch))

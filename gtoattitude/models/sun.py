@@ -27,7 +27,9 @@ angular separation (umbra 0, penumbra in (0, 1), full Sun 1, annular 1 - (b/a)^2
 "cylindrical" is 0 inside the cylinder of radius R_EARTH behind the Earth and 1 elsewhere.
 The Earth is a sphere of radius R_EARTH (equatorial; the 21 km flattening shifts shadow
 entry by well under a second of GTO flight near perigee and is neglected) without an
-atmosphere.
+atmosphere.  ``occultation_angles`` gives the three angles of the conical model for the Earth
+or any other occulting sphere (the Moon: ``constants.R_MOON``), whose differences are smooth
+functions of time for a root finder (``propagator/timeline.py``).
 
 Symbols: s (Sun unit vector), r_sat (satellite position, m, geocentric EME2000),
 z (spin axis), theta (Sun aspect angle, rad, Eq. for theta = arccos(z . s)).
@@ -123,6 +125,47 @@ def _sun_positions(sun) -> np.ndarray:
     return s
 
 
+def _disc_angles(r, sun, body, body_radius) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Apparent radii of the Sun (a) and of an occulting sphere (b) and their centres' separation (c), rad."""
+    to_sun, to_body = sun - r, body - r
+    d_sun, d_body = np.linalg.norm(to_sun, axis=-1), np.linalg.norm(to_body, axis=-1)
+    a = np.arcsin(R_SUN / d_sun)  # apparent radius of the Sun
+    b = np.arcsin(np.minimum(body_radius / d_body, 1.0))  # apparent radius of the occulting body
+    cos_c = np.einsum("...i,...i->...", to_body, to_sun) / (d_body * d_sun)
+    return a, b, np.arccos(np.clip(cos_c, -1.0, 1.0))  # c: separation of the two centres
+
+
+def occultation_angles(r_sat, epoch=None, *, body=None, body_radius: float = R_EARTH, sun=None):
+    """Apparent radii a (Sun), b (occulting body) and separation c of their centres, seen from the satellite.
+
+    The conical shadow of ``shadow_function`` in its three angles (Montenbruck & Gill 2000,
+    Sect. 3.4.2): the satellite is in the body's penumbra or umbra where c < a + b, in its umbra
+    where c < b - a, and sees an annular eclipse where c < a - b.  The differences c - (a + b),
+    c - (b - a) and c - (a - b) are smooth functions of time, whose roots are the contact times.
+
+    Parameters
+    ----------
+    r_sat : array_like, shape (..., 3), m
+        Geocentric satellite position, EME2000.
+    epoch : array_like of numpy.datetime64, UTC, optional when ``sun`` is given
+    body : array_like, shape (..., 3), m, optional
+        Geocentric position of the occulting sphere (e.g. ``moon.moon_position(epoch)``);
+        default the Earth's centre (then |r_sat| must exceed R_EARTH).
+    body_radius : float, m
+        Its radius (R_EARTH by default; ``constants.R_MOON`` for the Moon).
+    sun : array_like, shape (..., 3), m, optional
+        ``sun_position(epoch)`` when the caller has it.
+
+    Returns
+    -------
+    a, b, c : ndarray, rad, shape of the broadcast inputs without the last axis
+    """
+    r = _satellite_positions(r_sat) if body is None else as_finite("r_sat", r_sat)
+    sun = sun_position(epoch) if sun is None else _sun_positions(sun)
+    body = np.zeros(3) if body is None else as_finite("body", body)
+    return _disc_angles(*np.broadcast_arrays(r, sun, body), body_radius)
+
+
 def shadow_function(r_sat, epoch, model: str = "conical", *, sun=None) -> np.ndarray:
     """Fraction of the solar disc visible from the satellite, in [0, 1].
 
@@ -152,13 +195,7 @@ def shadow_function(r_sat, epoch, model: str = "conical", *, sun=None) -> np.nda
         along = np.einsum("...i,...i->...", r, s)
         perp = np.linalg.norm(r - along[..., None] * s, axis=-1)
         return np.where((along < 0.0) & (perp < R_EARTH), 0.0, 1.0)
-    to_sun = sun - r
-    d_sun = np.linalg.norm(to_sun, axis=-1)
-    d_earth = np.linalg.norm(r, axis=-1)
-    a = np.arcsin(R_SUN / d_sun)  # apparent radius of the Sun
-    b = np.arcsin(R_EARTH / d_earth)  # apparent radius of the Earth
-    cos_c = -np.einsum("...i,...i->...", r, to_sun) / (d_earth * d_sun)
-    c = np.arccos(np.clip(cos_c, -1.0, 1.0))  # separation of the two centres
+    a, b, c = _disc_angles(r, sun, np.zeros(3), R_EARTH)
     # partial overlap of two discs (radii a, b, centre distance c): area A; elsewhere the
     # formula is evaluated at the harmless c = a + b and overwritten below
     partial = (c > np.abs(a - b)) & (c < a + b)

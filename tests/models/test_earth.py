@@ -197,3 +197,26 @@ def test_geodetic_without_trigonometric_iterations_matches_the_angle_form():
     assert_allclose(alt_new, alt, rtol=0, atol=1e-7)  # m, rounding of ~1e7-m terms
     # the centre, where both forms take arctan2(0, 0) = 0, stays finite
     assert np.all(np.isfinite(earth.ecef_to_geodetic([0.0, 0.0, 0.0])))
+
+
+def test_elevation_matches_astropy_altaz_without_refraction():
+    # astropy's topocentric ITRS -> AltAz (pressure 0: no refraction) at WGS 84 sites of its own
+    # EarthLocation, for targets from LEO to beyond GEO in every direction
+    from astropy.coordinates import AltAz
+
+    rng = np.random.default_rng(20)
+    t = Time("2024-06-15T00:00:00", scale="utc")
+    for lat_deg, lon_deg, height in ((5.2515, -52.8047, 0.0), (-31.0482, 116.1914, 250.0), (78.0, 15.0, 3000.0)):
+        loc = EarthLocation.from_geodetic(lon_deg * u.deg, lat_deg * u.deg, height * u.m)
+        site = np.array([loc.x.to_value(u.m), loc.y.to_value(u.m), loc.z.to_value(u.m)])
+        targets = site + rng.normal(size=(200, 3)) * rng.uniform(5e5, 5e7, size=(200, 1))
+        topo = ITRS(CartesianRepresentation((targets - site).T * u.m), obstime=t, location=loc)
+        expected = topo.transform_to(AltAz(obstime=t, location=loc, pressure=0 * u.hPa)).alt.to_value(u.rad)
+        got = earth.elevation(targets, np.radians(lat_deg), np.radians(lon_deg), height)
+        assert_allclose(got, expected, rtol=0, atol=1e-9)
+
+
+def test_elevation_refuses_a_target_at_the_site():
+    site = earth.geodetic_to_ecef(0.1, 0.2, 0.0)
+    with pytest.raises(ValueError, match="r_ecef: a target at the site"):
+        earth.elevation(site, 0.1, 0.2, 0.0)
