@@ -93,7 +93,7 @@ def _refine_extrema(g: Callable, t: np.ndarray, values: np.ndarray) -> tuple[np.
     for k, sign in ((low, 1.0), (high, -1.0)):
         if k.size:
             x, f = golden_minimum(lambda s, sign=sign: sign * g(s), t[k - 1], t[k + 1])
-            crossed = sign * f < 0.0  # sign * (sign * g) = g has the other sign there
+            crossed = f < 0.0  # f = sign * g: g has the other sign there
             extra_t.append(x[crossed])
             extra_v.append(sign * f[crossed])
     if not extra_t or not sum(len(x) for x in extra_t):
