@@ -518,6 +518,22 @@ SECTIONS: tuple[Section, ...] = (
         ),
         optional=True,
     ),
+    Section(
+        "station",
+        "A ground station of `gtoattitude timeline` (models/stations.py, scenarios/stations.py): its AOS/LOS and maximum "
+        "elevation are listed. Any number; without one, the timeline uses the built-in ESTRACK examples (Kourou, "
+        "New Norcia, Malargue, Villafranca; height 0, 5 deg mask).",
+        (
+            Key("name", "str", "Station name (the timeline's `station` column)."),
+            _f("latitude_deg", "WGS 84 geodetic latitude (north positive).", REQUIRED, "deg", -90.0, 90.0),
+            _f("longitude_deg", "East longitude (west negative).", REQUIRED, "deg", -180.0, 360.0),
+            _f("height_m", "Height above the WGS 84 ellipsoid.", 0.0, "m", -500.0, 10000.0),
+            _f("elevation_mask_deg", "Lowest elevation at which the station sees the satellite.", 5.0, "deg",
+               -5.0, 90.0, hi_inc=False),
+        ),
+        optional=True,
+        array=True,
+    ),
 )
 
 
