@@ -25,6 +25,8 @@ scenarios          ``load_scenario``, ``builtin_names``, ``build_setup``, ``run_
 Sun-sensor filter  ``load_filter_scenario``, ``FilterConfig``, ``run_filters``
 Monte Carlo, plan  ``problem_from_scenario``, ``run_montecarlo``, ``plan_firing``,
                    ``attitude_statistics``
+timeline           ``scenario_timeline`` (perigees, shadow, station passes, manoeuvres),
+                   ``Station``
 =================  ======================================================================
 
 ``run_filters`` is ``estimation.filter_runs.monte_carlo`` (truth, measurements and EKF/UKF runs).
@@ -55,6 +57,7 @@ _HOMES = {
     "run_filters": "estimation.filter_runs:monte_carlo",
     "problem_from_scenario": "montecarlo.propagation", "run_montecarlo": "montecarlo.runner",
     "plan_firing": "firing.planning", "attitude_statistics": "firing.planning",
+    "scenario_timeline": "firing.timeline", "Station": "models.stations",
 }
 """Public name -> home module (``module:attribute`` where the name differs)."""
 

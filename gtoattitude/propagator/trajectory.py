@@ -120,5 +120,6 @@ def fly(initial: EnsembleState, model: PropagationModel, until, *, end_epoch=Non
     values = [np.concatenate([[getattr(initial.elements, f)[0]], mean[:, k]]) for k, f in enumerate(_ELEMENTS)]
     trajectory = Trajectory(KeplerElements(*values, epoch=epochs, element_type="mean"), model)
     if trajectory.end < until:
-        raise ValueError(f"the orbit stops at {trajectory.end} (re-entry or the scenario's end epoch), before {until}")
+        raise ValueError(f"the orbit stops at {trajectory.end} (re-entry or the scenario's end epoch), before {until}: "
+                         "shorten the span")
     return trajectory

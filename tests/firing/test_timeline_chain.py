@@ -1,0 +1,66 @@
+"""The chain's manoeuvres and burn on the timeline (firing/timeline.py)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gtoattitude.firing.operations import nominal_manoeuvres
+from gtoattitude.firing.timeline import chain_windows, scenario_timeline
+from gtoattitude.models.stations import STATIONS_BY_NAME
+from gtoattitude.scenarios.loader import builtin_text, load_scenario, parse_scenario
+
+EXAMPLE = Path(__file__).parents[2] / "docs" / "examples" / "marecs-a-amf.toml"  # a manoeuvre at apogee 1, fire at 3
+
+
+def _s(t, start):
+    return float((np.datetime64(t, "ns") - start).astype("int64")) / 1e9
+
+
+@pytest.fixture(scope="module")
+def example():
+    scenario = load_scenario(EXAMPLE)
+    return scenario, scenario_timeline(scenario, 1.5, stations=[STATIONS_BY_NAME["kourou"]])
+
+
+def test_manoeuvre_is_its_pulse_train_from_the_apogee(example):
+    scenario, found = example
+    (plan, _), = nominal_manoeuvres(scenario)
+    (row,) = [e for e in found.events if e.event == "manoeuvre"]
+    # independent of the window's source (PathChecks.epochs): n_pulses spin periods from the apogee
+    assert row.duration == pytest.approx(plan.sequence.n_pulses * plan.event.thrusters.spin_period, abs=1e-6)
+    apogees = [e for e in found.events if e.event == "apogee"]
+    # the manoeuvre apogee (mean elements, ScenarioEnsembleModel.apogee_state) is the timeline's
+    # first apogee (osculating r . v = 0) to within a second
+    assert abs(_s(row.start, found.start) - _s(apogees[0].start, found.start)) < 1.0
+
+
+def test_burn_is_centred_on_the_firing_apogee_for_its_duration(example):
+    scenario, found = example
+    (burn,) = [e for e in found.events if e.event == "burn"]
+    assert burn.duration == pytest.approx(scenario.values["burn"]["duration_s"])  # 40 s
+    middle = burn.start + (burn.end - burn.start) / 2
+    apogees = [e for e in found.events if e.event == "apogee"]
+    assert abs(_s(middle, found.start) - _s(apogees[2].start, found.start)) < 1.0  # the apogee after 3 passes
+
+
+def test_an_impulsive_burn_without_a_burn_table_and_no_windows_without_a_firing():
+    (burn,) = chain_windows(load_scenario("marecs-a"))  # [firing] apogee = 3, no [burn]
+    assert (burn.event, burn.end) == ("burn", None)
+    assert chain_windows(load_scenario("gto-ariane")) == ()
+
+
+def test_bad_spans_are_refused_with_the_allowed_range():
+    scenario = load_scenario("gto-ariane")
+    with pytest.raises(ValueError, match=r"days must be in \(0, 3660\], got 0"):
+        scenario_timeline(scenario, 0)
+    with pytest.raises(ValueError, match=r"step must be in \[1, 600\] s, got 0.5"):
+        scenario_timeline(scenario, 1.0, step=0.5)
+
+
+def test_an_orbit_that_ends_before_the_span_is_refused():
+    # the scenario's end epoch (two days after its start) stops the orbit before a 3-day span ends
+    text = builtin_text("marecs-a").replace("j2 = true", "j2 = true\nend_epoch = 1981-12-22T00:00:00Z")
+    scenario = parse_scenario(text, "short.toml")
+    with pytest.raises(ValueError, match="the orbit stops at 1981-12-2"):
+        scenario_timeline(scenario, 3.0, stations=[], moon=False)
