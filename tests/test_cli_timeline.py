@@ -71,7 +71,7 @@ def test_station_option_limits_the_passes(tmp_path, capsys):
 
 @pytest.mark.parametrize("extra, message", [
     (["--days", "0"], r"days must be in \(0, 3660\], got 0"),
-    (["--days", "1", "--station", "goldstone"], "--station 'goldstone' is not a built-in station; choose from kourou"),
+    (["--days", "1", "--station", "goldstone"], "station 'goldstone' is not a built-in station; choose from kourou"),
     (["--days", "1", "--step", "0.1"], r"step must be in \[1, 600\] s"),
 ])
 def test_bad_options_are_one_line_errors(tmp_path, capsys, extra, message):

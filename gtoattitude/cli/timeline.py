@@ -12,23 +12,9 @@ from __future__ import annotations
 import argparse
 
 
-def _stations(names):
-    """The built-in stations named on the command line (None: the scenario's own, else all built-in)."""
-    if not names:
-        return None
-    from ..models.stations import STATIONS_BY_NAME
-
-    out = []
-    for name in names:
-        key = name.lower().replace(" ", "-")
-        if key not in STATIONS_BY_NAME:
-            raise ValueError(f"--station {name!r} is not a built-in station; choose from {', '.join(STATIONS_BY_NAME)}")
-        out.append(STATIONS_BY_NAME[key])
-    return out
-
-
 def _run(args: argparse.Namespace) -> int:
     from ..firing.timeline import scenario_timeline
+    from ..models.stations import builtin_station
     from ..outputs.timeline_plots import plot_timeline
     from ..scenarios.loader import load_scenario
     from ..store.run_file import check_output_path
@@ -39,7 +25,8 @@ def _run(args: argparse.Namespace) -> int:
     if plot is not None and plot.resolve() == output.resolve():
         raise ValueError(f"--plot {str(plot)!r} must differ from -o {str(output)!r}")
     scenario = load_scenario(args.scenario)
-    found = scenario_timeline(scenario, args.days, stations=_stations(args.station), step=args.step)
+    stations = None if not args.station else [builtin_station(name) for name in args.station]
+    found = scenario_timeline(scenario, args.days, stations=stations, step=args.step)
     write_timeline_csv(found.events, output)
     if plot is not None:
         plot_timeline(found, plot, title=f"{scenario.name}: timeline")
@@ -48,16 +35,17 @@ def _run(args: argparse.Namespace) -> int:
         key = f"{e.body} {e.event}" if e.body else e.event
         counts[key] = counts.get(key, 0) + 1
     listed = ", ".join(f"{n} {name}" for name, n in counts.items())
-    stations = sorted({e.station for e in found.events if e.station})
+    seen = sorted({e.station for e in found.events if e.station})
     print(f"{output}: {len(found.events)} events over {args.days:g} days ({listed}); stations with passes: "
-          f"{', '.join(stations) or 'none'}" + (f"; plot {plot}" if plot is not None else ""))
+          f"{', '.join(seen) or 'none'}" + (f"; plot {plot}" if plot is not None else ""))
     return 0
 
 
 def register(subparsers) -> None:
     """Add the ``timeline`` sub-command."""
     parser = subparsers.add_parser(
-        "timeline", help="perigees, apogees, Earth/Moon shadow, station passes, manoeuvres and burn over a span (CSV, plot)",
+        "timeline",
+        help="perigees, apogees, Earth/Moon shadow, station passes, manoeuvres and burn over a span (CSV, plot)",
         description="List every perigee and apogee, umbra and penumbra of the Earth and the Moon (conical shadow), "
                     "station pass (AOS, LOS, maximum elevation), manoeuvre and apogee-motor burn of a scenario over "
                     "--days from its orbit epoch, as a CSV with columns event,body,station,start_utc,end_utc,"

@@ -68,3 +68,17 @@ BUILTIN_STATIONS: tuple[Station, ...] = (
 
 STATIONS_BY_NAME = {s.name.lower().replace(" ", "-"): s for s in BUILTIN_STATIONS}
 """The built-in stations by lower-case name, spaces as hyphens ("kourou", "new-norcia", ...)."""
+
+
+def builtin_station(name: str) -> Station:
+    """The built-in station called ``name`` (case and spaces ignored: "Kourou", "new norcia", "new-norcia").
+
+    Raises
+    ------
+    ValueError
+        No built-in station has that name; the message lists the names.
+    """
+    key = str(name).strip().lower().replace(" ", "-")
+    if key not in STATIONS_BY_NAME:
+        raise ValueError(f"station {name!r} is not a built-in station; choose from {', '.join(STATIONS_BY_NAME)}")
+    return STATIONS_BY_NAME[key]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.constants import DEG
-from gtoattitude.models.stations import BUILTIN_STATIONS, STATIONS_BY_NAME, Station
+from gtoattitude.models.stations import BUILTIN_STATIONS, STATIONS_BY_NAME, Station, builtin_station
 
 
 def test_builtin_stations_are_the_four_estrack_examples():
@@ -29,3 +29,10 @@ def test_a_station_refuses_fields_out_of_range(kwargs, message):
     fields = dict(name="X", latitude=0.0, longitude=0.0) | kwargs
     with pytest.raises(ValueError, match=message):
         Station(**fields)
+
+
+def test_builtin_stations_by_name_ignore_case_and_spaces():
+    assert builtin_station("New Norcia") is builtin_station("new-norcia") is STATIONS_BY_NAME["new-norcia"]
+    with pytest.raises(ValueError, match="station 'Goldstone' is not a built-in station; choose from kourou, "
+                                         "new-norcia, malargue, villafranca"):
+        builtin_station("Goldstone")

@@ -231,7 +231,7 @@ def test_moon_shadow_against_a_ray_traced_scan():
 
 
 def _cowell(setup, seconds):
-    """Independent: DOP853 integration of J2 (pole of date) + Sun + Moon point masses from the initial osculating state."""
+    """Independent: DOP853 integration of J2 (pole of date) + Sun + Moon point masses from the initial state."""
     from gtoattitude.propagator.orbit.j2 import mean_to_osculating
     from gtoattitude.propagator.orbit.kepler import state_vectors
 
@@ -274,8 +274,8 @@ def test_the_trajectory_follows_an_integrated_orbit_to_well_under_10_s_of_event_
             return y[:3].T, y[3:].T
 
     seconds = np.arange(0.0, days * 86400, 60.0)
-    gap = np.linalg.norm(trajectory.states(_epochs(epoch0, seconds))[0] - Integrated().states(_epochs(epoch0, seconds))[0],
-                         axis=-1)
+    epochs = _epochs(epoch0, seconds)
+    gap = np.linalg.norm(trajectory.states(epochs)[0] - Integrated().states(epochs)[0], axis=-1)
     assert gap.max() < 10e3  # m (measured 5.0 km)
     ours = timeline(trajectory, epoch0, end, stations=BUILTIN_STATIONS, moon=False).events
     theirs = timeline(Integrated(), epoch0, end, stations=BUILTIN_STATIONS, moon=False).events
