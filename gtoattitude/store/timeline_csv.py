@@ -4,7 +4,9 @@ Columns :data:`COLUMNS`, one row per event in order of start: ``event`` (perigee
 penumbra, umbra, annular, pass, manoeuvre, burn), ``body`` (earth or moon for a shadow),
 ``station`` (of a pass), ``start_utc`` and ``end_utc`` (ISO 8601 UTC to the millisecond, no
 zone suffix), ``duration_s`` (s, 3 decimals) and ``max_elevation_deg`` (deg, 3 decimals, of a
-pass).  A cell that does not apply is empty (an instant has no end nor duration).
+pass).  A cell that does not apply is empty (an instant has no end nor duration).  A penumbra
+row spans the whole passage through a body's shadow (first to last contact); its umbra row lies
+inside it.
 """
 
 from __future__ import annotations
