@@ -6,12 +6,12 @@ mean-perigee passage to the next, with the drag decay (``[drag]``) applied at ea
 pass, its *anchors* -- and evaluates the orbit at a time t by the same motion the loop uses
 from the last anchor before t:
 
-* J2 only: the secular J2 rates (``j2.propagate_mean_elements``, as ``loop.pass_geometry.move_to_perigee``);
-* J2 + Sun + Moon: ``luni_solar.advance_mean_elements`` (the split step of ``luni_solar.next_perigee``);
+* J2 only: the secular J2 rates (``orbit.j2.propagate_mean_elements``, as ``loop.pass_geometry.move_to_perigee``);
+* J2 + Sun + Moon: ``orbit.luni_solar.advance_mean_elements`` (the split step of ``luni_solar.next_perigee``);
 * two-body (``j2 = false``): Kepler's equation;
 
-then adds the J2 short-period terms (``j2.mean_to_osculating``; none in the two-body case) and
-reads the osculating state (``orbit.state_vectors``).  Between anchors the state is smooth;
+then adds the J2 short-period terms (``orbit.j2.mean_to_osculating``; none in the two-body case) and
+reads the osculating state (``orbit.kepler.state_vectors``).  Between anchors the state is smooth;
 at a pass the drag decay moves it by the pass's Delta a (metres), nothing else.
 
 Frame and time: EME2000, UTC (numpy.datetime64[ns]); positions m, velocities m/s.
