@@ -169,6 +169,11 @@ ROWS = [
     Row("plot-folder-under-a-file", "outputs",
         lambda d, m: (_write(d, "f", ""), ["plot", str(m / "run.h5"), "-o", "f/plots"])[1],
         "-o 'f/plots': 'f' is a file, not a folder", leaves=("f",)),
+    Row("timeline-output-txt", "outputs", lambda d, m: ["timeline", "marecs-a", "--days", "1", "-o", "t.txt"],
+        "-o 't.txt': must end in .csv"),
+    Row("timeline-plot-no-folder", "outputs",
+        lambda d, m: ["timeline", "marecs-a", "--days", "1", "-o", "t.csv", "--plot", "none/t.png"],
+        "--plot 'none/t.png': folder 'none' does not exist"),
     # --- limits: sizes and spans refused before the work; mismatched inputs ---
     Row("montecarlo-1e12-samples", "limits", lambda d, m: ["montecarlo", "marecs-a", "--samples", str(10**12)],
         "--samples 1000000000000 needs about"),
@@ -267,6 +272,7 @@ def _refuse_work(monkeypatch):
         raise AssertionError("the work started before the input was refused")
 
     for target in ("gtoattitude.montecarlo.runner.compute_chunk", "gtoattitude.scenarios.build.propagate_chunks",
+                   "gtoattitude.firing.timeline.scenario_timeline",
                    "gtoattitude.estimation.filter_runs.simulate_truth", "gtoattitude.firing.planning.solve_prebias",
                    "gtoattitude.montecarlo.propagation.propagate_ensemble"):
         monkeypatch.setattr(target, work)

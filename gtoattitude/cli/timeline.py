@@ -17,11 +17,12 @@ def _run(args: argparse.Namespace) -> int:
     from ..models.stations import builtin_station
     from ..outputs.timeline_plots import plot_timeline
     from ..scenarios.loader import load_scenario
-    from ..store.run_file import check_output_path
+    from ..store.paths import check_output
     from ..store.timeline_csv import write_timeline_csv
 
-    output = check_output_path(args.output, overwrite=args.overwrite)
-    plot = None if args.plot is None else check_output_path(args.plot, overwrite=args.overwrite)
+    output = check_output(args.output, overwrite=args.overwrite, option="-o", suffixes=(".csv",))
+    plot = None if args.plot is None else check_output(args.plot, overwrite=args.overwrite, option="--plot",
+                                                        suffixes=(".png",))
     if plot is not None and plot.resolve() == output.resolve():
         raise ValueError(f"--plot {str(plot)!r} must differ from -o {str(output)!r}")
     scenario = load_scenario(args.scenario)

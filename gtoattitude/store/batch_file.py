@@ -1,6 +1,6 @@
 """HDF5 batch files (``gtoattitude batch -o batch.h5``): the batch least-squares solution of an arc.
 
-Written atomically (``filter_hdf5.atomic_hdf5``).  Layout (angles in rad, times in s from the
+Written atomically (``store.paths.atomic_hdf5``).  Layout (angles in rad, times in s from the
 root attribute ``epoch``; every dataset carries a ``units`` attribute):
 
 * root attributes: ``format = "gtoattitude-batch"``, ``kind = "batch"``, ``format_version``,
@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from .filter_file import put_dataset, atomic_hdf5, read_tree
+from .filter_file import put_dataset, read_tree
+from .paths import atomic_hdf5
 
 FORMAT_NAME = "gtoattitude-batch"
 FORMAT_VERSION = 1

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .run_file import write_text_atomic
+from .paths import write_text_atomic
 
 COLUMNS = ("event", "body", "station", "start_utc", "end_utc", "duration_s", "max_elevation_deg")
 
