@@ -265,7 +265,7 @@ class ScenarioEnsembleModel:
             perigee = history.final.elements[0]
         if model.j2:
             # J2 about the pole of date (and the Sun's and Moon's dM/dt with luni_solar): the same
-            # anomalistic rate as the revolution loop's (propagator/orbit/luni_solar.py, issue 10)
+            # anomalistic rate as the revolution loop's (propagator/orbit/luni_solar.py)
             m_rate = mean_anomaly_rate(perigee, mu=model.mu)
             if model.luni_solar:
                 m_rate = m_rate + luni_solar_rates(perigee, mu=model.mu)[2]

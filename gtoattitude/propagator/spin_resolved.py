@@ -13,7 +13,7 @@ quadrature kick and the asymptotic kick of Eq. (55) are checked.
 :func:`spin_resolved_revolution` is the same rigid body over the arc between two perigees
 under the environmental torques of ``propagator/torques/between_passes.py`` (gravity gradient, solar
 pressure, residual dipole, eddy currents), each instantaneous on the rotating body; it is the
-reference of the propagator's spin-averaged, frozen-axis torque step (issue 11).  A whole
+reference of the propagator's spin-averaged, frozen-axis torque step.  A whole
 MARECS-A revolution is ~41 000 spins, so its RK4 loop is compiled (``_rk4_torques``) beside a
 plain right-hand side built from the models' torque functions (``_reference_torque_rhs``).
 
@@ -399,7 +399,7 @@ def spin_resolved_kick(
 
 
 # ---------------------------------------------------------------------------------------------
-# Spin-resolved revolution under the environmental torques (issue 11's truth model)
+# Spin-resolved revolution under the environmental torques (the truth model of the torque step)
 # ---------------------------------------------------------------------------------------------
 
 N_TORQUE_NODES = 2**16  # orbit nodes of the torque arc, uniform in E (step 0.16 s at perigee, 1 s at apogee)

@@ -33,7 +33,7 @@ P2(sin phi) the disturbing function) and -mu/(2 a_osc) = v^2/2 - mu/r, so the me
 1/a_mean = 1/a_osc + 2 (R - <R>)/mu, <R> the average over M on the mean ellipse, is exact in
 a_osc whatever the size of the short-period terms.  The first-order Brouwer delta a, at a GTO
 perigee 86 km, left a remainder of 450 m in mean a and 1.1 s per revolution in the anomalistic
-period (issue 10); with the energy mean a and the first-order dM/dt the period of an integrated
+period; with the energy mean a and the first-order dM/dt the period of an integrated
 MARECS-A or GTO orbit is matched to < 1 ms per revolution and the mean a lies 17.5 m below
 the revolution average of the integrated a_osc.
 
