@@ -18,7 +18,6 @@ instead of simulated ones, in one of two formats told apart by the header line:
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 
 def register(subparsers) -> None:
@@ -41,63 +40,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=run, compiles=True)
 
 
-def _measurement_format(path: Path) -> str:
-    """"telemetry" or "aspect": the format of a measurement file, from its header (first line not blank or '#')."""
-    from ..estimation.telemetry import HEADER
-
-    if not path.is_file():
-        raise FileNotFoundError(f"measurement file {str(path)!r} does not exist")
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for n, line in enumerate(fh, start=1):
-            text = line.strip()
-            if not text or text.startswith("#"):
-                continue
-            cells = [c.strip() for c in text.split(",")]
-            if ",".join(cells) == HEADER:
-                return "telemetry"
-            if n == 1 and cells[:2] == ["time_s", "aspect_deg"]:
-                return "aspect"
-            raise ValueError(f"{path}:{n}: the header must be '{HEADER}' (telemetry) or 'time_s,aspect_deg' "
-                             f"(on line 1), got {text!r}")
-    raise ValueError(f"measurement file {str(path)!r} has no header and no data rows")
-
-
-def _read_csv(path: Path):
-    """Times (s) and aspect angles (rad) of a measurement CSV; an unreadable row is an error.
-
-    A value that is not a number ("abc", an empty field) stops the run with the file and line;
-    a row of numbers that cannot be used (NaN, an angle outside [0, 180] deg) is kept here and
-    dropped and counted by ``SunSensorData.from_rows``.
-    """
-    import csv
-
-    import numpy as np
-
-    if not path.is_file():
-        raise FileNotFoundError(f"measurement file {str(path)!r} does not exist")
-    times, aspect = [], []
-    with path.open(encoding="utf-8", newline="") as fh:
-        for line, row in enumerate(csv.reader(fh), start=1):
-            cells = [c.strip() for c in row]
-            if line == 1:
-                if cells[:2] != ["time_s", "aspect_deg"]:
-                    raise ValueError(f"{path}:1: the header must be 'time_s,aspect_deg', got {','.join(cells)!r}")
-                continue
-            if not any(cells):
-                continue
-            if len(cells) < 2:
-                raise ValueError(f"{path}:{line}: needs two values time_s,aspect_deg, got {','.join(cells)!r}")
-            try:
-                times.append(float(cells[0]))
-                aspect.append(float(cells[1]))
-            except ValueError:
-                raise ValueError(f"{path}:{line}: time_s and aspect_deg must be numbers, got "
-                                 f"{','.join(cells[:2])!r}") from None
-    if not times:
-        raise ValueError(f"measurement file {str(path)!r} has no data rows")
-    return np.asarray(times), np.radians(aspect)
-
-
 def run(args: argparse.Namespace) -> int:
     """Validate, simulate, filter, write; returns the exit code."""
     from dataclasses import replace
@@ -105,8 +47,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..estimation.config import load_filter_scenario
-    from ..estimation.filter_runs import monte_carlo, run_one, simulate_truth
-    from ..models.sun_sensor import SunSensorData
+    from ..estimation.filter_runs import monte_carlo
     from ..estimation.result import STATUS
     from ..store.filter_file import write_filter_file
     from ..outputs.filter_report import final_estimate_line
@@ -134,35 +75,14 @@ def run(args: argparse.Namespace) -> int:
                           option="-o", suffixes=(".h5",))
     seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**63)
     measured = None
-    if args.measurements and _measurement_format(Path(args.measurements)) == "telemetry":
+    if args.measurements:
         if args.runs > 1:
             raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
-        from ..estimation import sensor_arcs as mixed
-        from ..estimation.telemetry import read_telemetry
+        from ..estimation.measured import filter_measured_file
 
-        setup = mixed.EarthSetup.from_scenario(scenario)
-        truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
-        rows = read_telemetry(args.measurements, epoch=truth.epoch, sensors=mixed.sensor_ids(setup))
-        measured = mixed.from_telemetry(truth, rows, fsc, setup)
-        with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on {len(measured)} telemetry rows "
-                     f"{measured.counts()}", quiet=args.quiet):
-            output_run = mixed.filter_measured(measured, truth, fsc, setup)
-    elif args.measurements:
-        if args.runs > 1:
-            raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
-        times, aspect = _read_csv(Path(args.measurements))
-        if not np.any(np.isfinite(times) & (aspect >= 0.0) & (aspect <= np.pi)):
-            raise ValueError(f"measurement file {args.measurements!r}: none of its {times.size} rows is usable "
-                             "(NaN, or aspect_deg outside [0, 180])")
-        if not np.all(np.diff(times[np.isfinite(times)]) >= 0):
-            raise ValueError(f"measurement file {args.measurements!r}: times must be non-decreasing")
-        with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on {times.size} measurements", quiet=args.quiet):
-            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
-            finite = np.isfinite(times)
-            sun = np.full((times.size, 3), np.nan)
-            sun[finite] = truth.geometry_at(times[finite])[0]
-            measured = SunSensorData.from_rows(np.where(finite, times, 0.0), aspect, sun)
-            output_run = run_one(truth, fsc, 0, seed=seed, data=measured)
+        with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on the measurements of {args.measurements}",
+                     quiet=args.quiet):
+            truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed)
     elif args.runs == 1:
         with elapsed(f"filter: simulating the truth and the data, running the {' and '.join(fsc.methods).upper()}",
                      quiet=args.quiet):

@@ -1,0 +1,114 @@
+"""Filtering measured data: a measurement file read, screened and run through the scenario's filters.
+
+Two formats, told apart by the header (first line that is not blank or a '#' comment):
+
+* telemetry CSV ``utc,sensor,type,value_deg`` (``estimation/telemetry.py``): Sun-aspect and
+  Earth-sensor rows, UTC time tags; filtered with the Sun and Earth sensors
+  (``estimation/sensor_arcs.py``);
+* Sun-aspect CSV ``time_s,aspect_deg`` on line 1: seconds from the scenario epoch (UTC) and the
+  measured Sun aspect angle, deg; filtered with the Sun sensor alone.  A value that is not a
+  number stops the read with the file and line; a row of numbers that cannot be used (NaN, an
+  angle outside [0, 180] deg) is dropped and counted by ``SunSensorData.from_rows``.
+
+The truth arc (``filter_runs.simulate_truth``) supplies the geometry at the measurement times
+(Sun direction, satellite position) and the filters' kick and torque models; the measurements
+replace its simulated data.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from ..models.sun_sensor import SunSensorData
+from .filter_runs import run_one, simulate_truth
+from .telemetry import HEADER, read_telemetry
+
+ASPECT_HEADER = "time_s,aspect_deg"
+
+
+def measurement_format(path) -> str:
+    """"telemetry" or "aspect": the format of a measurement file, from its header."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"measurement file {str(path)!r} does not exist")
+    with path.open(encoding="utf-8-sig", errors="replace") as fh:
+        for n, line in enumerate(fh, start=1):
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            cells = [c.strip() for c in text.split(",")]
+            if ",".join(cells) == HEADER:
+                return "telemetry"
+            if n == 1 and ",".join(cells[:2]) == ASPECT_HEADER:
+                return "aspect"
+            raise ValueError(f"{path}:{n}: the header must be '{HEADER}' (telemetry) or '{ASPECT_HEADER}' "
+                             f"(on line 1), got {text!r}")
+    raise ValueError(f"measurement file {str(path)!r} has no header and no data rows")
+
+
+def read_aspect_csv(path) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s from the scenario epoch) and Sun aspect angles (rad) of a ``time_s,aspect_deg`` file.
+
+    Raises ``ValueError`` naming the file and line of a row that is not two numbers, or when no
+    row is usable or the times decrease.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"measurement file {str(path)!r} does not exist")
+    times, aspect = [], []
+    with path.open(encoding="utf-8-sig", newline="") as fh:
+        for line, row in enumerate(csv.reader(fh), start=1):
+            cells = [c.strip() for c in row]
+            if line == 1:
+                if ",".join(cells[:2]) != ASPECT_HEADER:
+                    raise ValueError(f"{path}:1: the header must be '{ASPECT_HEADER}', got {','.join(cells)!r}")
+                continue
+            if not any(cells):
+                continue
+            if len(cells) < 2:
+                raise ValueError(f"{path}:{line}: needs two values time_s,aspect_deg, got {','.join(cells)!r}")
+            try:
+                times.append(float(cells[0]))
+                aspect.append(float(cells[1]))
+            except ValueError:
+                raise ValueError(f"{path}:{line}: time_s and aspect_deg must be numbers, got "
+                                 f"{','.join(cells[:2])!r}") from None
+    if not times:
+        raise ValueError(f"measurement file {str(path)!r} has no data rows")
+    times, aspect = np.asarray(times), np.radians(aspect)
+    if not np.any(np.isfinite(times) & (aspect >= 0.0) & (aspect <= np.pi)):
+        raise ValueError(f"measurement file {str(path)!r}: none of its {times.size} rows is usable "
+                         "(NaN, or aspect_deg outside [0, 180])")
+    if not np.all(np.diff(times[np.isfinite(times)]) >= 0):
+        raise ValueError(f"measurement file {str(path)!r}: times must be non-decreasing")
+    return times, aspect
+
+
+def filter_measured_file(scenario, fsc, path, *, seed: int):
+    """The scenario's filters on the measurements of ``path`` (either format).
+
+    Returns
+    -------
+    (TruthArc, RunOutput, data)
+        The truth arc that gave the geometry, the filter run, and the measurements as filtered
+        (``MeasurementSet`` for telemetry, ``SunSensorData`` for Sun-aspect files).
+    """
+    telemetry = measurement_format(path) == "telemetry"
+    if not telemetry:  # read before the truth arc is simulated: a bad file fails at once
+        times, aspect = read_aspect_csv(path)
+    truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
+    if telemetry:
+        from . import sensor_arcs
+
+        setup = sensor_arcs.EarthSetup.from_scenario(scenario)
+        rows = read_telemetry(path, epoch=truth.epoch, sensors=sensor_arcs.sensor_ids(setup))
+        measured = sensor_arcs.from_telemetry(truth, rows, fsc, setup)
+        return truth, sensor_arcs.filter_measured(measured, truth, fsc, setup), measured
+    finite = np.isfinite(times)
+    sun = np.full((times.size, 3), np.nan)
+    sun[finite] = truth.geometry_at(times[finite])[0]
+    measured = SunSensorData.from_rows(np.where(finite, times, 0.0), aspect, sun)
+    return truth, run_one(truth, fsc, 0, seed=seed, data=measured), measured
