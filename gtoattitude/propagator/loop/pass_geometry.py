@@ -12,7 +12,9 @@ mean-perigee passage that the revolution loop (``propagator/loop/revolutions.py`
 3. the actual perigee point r_p xi_p, its WGS 84 geodetic altitude, latitude, longitude and
    local solar time, the Sun direction and the Earth's shadow;
 4. whether the pass can be made (:attr:`PassGeometry.stop`);
-5. rho_p and H_p of the model's atmosphere at that point (:func:`atmosphere_at_perigee`).
+5. rho_p and H_p of the model's atmosphere at that point (:func:`atmosphere_at_perigee`); above
+   :data:`AIRLESS_ALTITUDE` (the top of NRLMSIS's range) the air is taken as absent (rho_p = 0:
+   no kick, no drag decay), whatever the model, so that an orbit raised by a burn flies on.
 
 An effect that changes the mean elements *between* perigees (and does not depend on the
 attitude) belongs in :func:`move_to_perigee`: both loop paths then see it.
@@ -33,6 +35,15 @@ from ..kick.perigee_kick import MIN_PERIGEE_ALTITUDE
 from .model import PropagationModel
 from ..orbit.kepler import KeplerElements, perigee_frame, perigee_position, propagate_kepler
 from .state import ACTIVE, END_EPOCH, REENTERED
+
+
+AIRLESS_ALTITUDE = 1000e3
+"""m, perigee altitude above which rho_p = 0 (:func:`atmosphere_at_perigee`).
+
+The top of NRLMSIS's range (``models.atmosphere.MSIS_ALTITUDE_RANGE``).  There the density is
+~1e-15..1e-13 kg/m^3 against ~1e-11..1e-10 at a GTO's 200-300 km perigee: the kick and the
+decay it leaves out are below 1e-4 of a GTO pass's, and an exponential model extrapolated higher
+would only underflow or give a kick whose error estimate dwarfs it."""
 
 
 class PassGeometry(NamedTuple):
@@ -178,12 +189,18 @@ def atmosphere_at_perigee(model: PropagationModel, alt, lat, lon, epoch, *, memb
     broadcast against the points (one point of shape (1,) serves every member).  In
     "reference" sampling each member's own indices are used at the reference perigee.
     The model's output is checked here (> 0, finite), once per call: the kick downstream
-    does not validate its inputs.
+    does not validate its inputs.  Perigees above :data:`AIRLESS_ALTITUDE` get rho_p = 0 and
+    the H_p of the ceiling.
     """
     atmosphere = model.atmosphere
     if getattr(atmosphere, "n_members", None) is not None and not (isinstance(members, slice)
                                                                     and members == slice(None)):
         atmosphere = atmosphere.take(members)
+    airless = alt > AIRLESS_ALTITUDE
+    if airless.any():  # evaluated at the ceiling (a finite H_p for beta), then no air
+        rho, H = atmosphere_at_perigee(model, np.minimum(alt, AIRLESS_ALTITUDE), lat, lon, epoch, members=members,
+                                       sampling=sampling)
+        return np.where(airless, 0.0, rho), H
     if (sampling or model.density_sampling) == "member" or alt.shape[0] == 1:
         rho, H = atmosphere.density_and_scale_height(alt, latitude=lat, longitude=lon, epoch=epoch)
     else:

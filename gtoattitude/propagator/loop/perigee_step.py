@@ -281,7 +281,32 @@ class PerigeeStep:
         return rho, H_p
 
     def kick(self, cur: Members, geo: PassGeometry, row, sel, rho_eff, H_p) -> KickArrays:
-        """``kick.KickArrays`` of the members ``sel`` at the perigee ``geo[row]``."""
+        """``kick.KickArrays`` of the members ``sel`` at the perigee ``geo[row]``.
+
+        Members without air (rho_p = 0: perigee above ``pass_geometry.AIRLESS_ALTITUDE``) get
+        no kick: Delta h = 0, the axis unchanged, error 0.  The kick is not evaluated for them
+        (the co-rotating pass of a nearly circular orbit is not defined, ``kick/co_rotation.py``).
+        """
+        if np.minimum.reduce(rho_eff if isinstance(sel, slice) else rho_eff[sel], axis=None) > 0.0:
+            return self._kick(cur, geo, row, sel, rho_eff, H_p)
+        members = np.arange(self.n)[sel]
+        air = rho_eff[members] > 0.0
+        osc, frame = geo.osculating[row], geo.frame[row]
+        if osc.shape[0] > 1:
+            osc, frame = osc[members], frame[members]
+        z = cur.z[members]
+        z = z / np.sqrt(np.add.reduce(z * z, axis=-1))[:, None]
+        n = members.size
+        out = KickArrays(np.zeros((n, 3)), z.copy(), np.zeros(n), np.zeros(n), z,
+                         np.array(np.broadcast_to(frame, (n, 3, 3))), np.array(osc[:, 0] * osc[:, 1] / H_p[members]))
+        if air.any():
+            some = self._kick(cur, geo, row, members[air], rho_eff, H_p)
+            for mine, theirs in zip(out, some, strict=True):
+                mine[air] = theirs
+        return out
+
+    def _kick(self, cur: Members, geo: PassGeometry, row, sel, rho_eff, H_p) -> KickArrays:
+        """The kick of the members ``sel``, all with air."""
         osc, frame = geo.osculating[row], geo.frame[row]
         if isinstance(sel, slice):  # everyone: the arrays as they are (a shared orbit's (1,) broadcasts)
             return self.kick_members(sel, osc[:, 0], osc[:, 1], frame, rho_eff, H_p, cur.z, cur.H)
