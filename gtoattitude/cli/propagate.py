@@ -112,6 +112,36 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
     return tuple((m.event.apogee, move) for m, move in chain), attrs
 
 
+def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
+    """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run, print the burns."""
+    from ..firing.campaign import burn_attributes, fly_campaign
+    from ..outputs.campaign_report import campaign_lines
+    from ..store.run_file import RunArrays, write_run
+    from ._options import check_memory
+
+    check_memory(setup.n_revolutions, args.samples)
+    with _progress_bar(setup.n_revolutions, scenario.name, quiet=args.quiet) as update:
+        flown = fly_campaign(campaign, setup, n_members=args.samples, seed=seed, progress=update)
+    run_arrays = RunArrays.from_history(flown.history)
+    write_run(output, run_arrays, scenario_text=scenario.text, scenario_name=scenario.name,
+              scenario_source=scenario.source, seed=seed, overwrite=args.overwrite,
+              extra_attrs=burn_attributes(flown.plan, flown.n_flown))
+    if not args.quiet:
+        print(f"{len(flown.plan.records)} apogee-engine burns (nominal plan, flown by every member; post-burn orbit "
+              "osculating at cut-off, EME2000):")
+        for line in campaign_lines([r.as_row() for r in flown.plan.records]):
+            print(line)
+        if flown.n_flown < len(flown.plan.records):
+            later = flown.plan.records[flown.n_flown]
+            print(f"burns {flown.n_flown + 1} to {len(flown.plan.records)} lie beyond the run's {setup.n_revolutions} "
+                  f"passes and were not flown (burn {later.index + 1} follows pass {later.passes_before}; "
+                  f"--revolutions {flown.plan.records[-1].passes_before + 1} flies them all)")
+        print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
+              f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
+              "for the numbers")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Validate everything, propagate (checkpointing chunks), write atomically; returns the exit code."""
     import numpy as np
@@ -134,6 +164,12 @@ def run(args: argparse.Namespace) -> int:
     setup = build_setup(scenario, n_revolutions=args.revolutions)
     for message in setup.warnings:  # e.g. a minor-axis spinner's flat-spin risk
         print(f"gtoattitude propagate: warning: {message}", file=sys.stderr)
+    from ..firing.campaign import parse_campaign
+
+    campaign = parse_campaign(scenario)
+    if campaign is not None and args.resume:
+        raise ValueError(f"--resume: a scenario with [[apogee_burn]] ({scenario.name}) runs in one piece and leaves "
+                         "no partial file to resume; run it again")
     manoeuvres, manoeuvre_attrs = _scenario_manoeuvres(scenario, setup.n_revolutions)
     if args.seed is not None:
         seed = args.seed
@@ -141,6 +177,8 @@ def run(args: argparse.Namespace) -> int:
         seed = found.header.get("seed")
     else:
         seed = int(np.random.SeedSequence().entropy % (2**63))
+    if campaign is not None:
+        return _run_campaign(args, scenario, setup, campaign, output, seed)
     chunk = max(BLOCK_MEMBERS,
                 (_CHUNK_MEMBER_PASSES // max(setup.n_revolutions, 1)) // BLOCK_MEMBERS * BLOCK_MEMBERS)
     n_chunks = -(-args.samples // chunk)

@@ -43,6 +43,7 @@ def show_scenario(args: argparse.Namespace) -> int:
 def check_scenario(args: argparse.Namespace) -> int:
     """Validate every table of the scenario and build what each command would build; print one line."""
     from ..estimation.config import build_filter_scenario
+    from ..firing.campaign import parse_campaign, plan_campaign
     from ..montecarlo.dispersions import parse_dispersions
     from ..montecarlo.propagation import ScenarioEnsembleModel
     from ..scenarios.loader import load_scenario, read_toml
@@ -51,8 +52,13 @@ def check_scenario(args: argparse.Namespace) -> int:
     model = ScenarioEnsembleModel.from_scenario(scenario)  # the physics set-up
     build_filter_scenario(scenario)
     spec = parse_dispersions(scenario.values.get("dispersions"), model.nominal_inputs(), scenario.where)
+    campaign = parse_campaign(scenario)
+    burns = ""
+    if campaign is not None:  # every target solved and its propellant counted: an unreachable one is named
+        plan = plan_campaign(campaign, model.setup)
+        burns = f"; {len(plan.records)} burns solved, {sum(r.propellant for r in plan.records):.1f} kg of propellant"
     tables = ", ".join(f"[{name}]" for name in read_toml(scenario.text, scenario.source))
     dispersed = f"; {len(spec.names)} dispersed inputs" if spec.names else ""
-    print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions{dispersed}; "
+    print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions{dispersed}{burns}; "
           f"tables {tables})")
     return 0

@@ -233,6 +233,87 @@ class Below:
 
 
 @dataclass(frozen=True, slots=True)
+class BurnSequence:
+    """Rule of ``[[apogee_burn]]``: the campaign is complete, in time order, and its propellant suffices.
+
+    * ``[engine]`` and ``[spacecraft]`` are given, and no impulsive ``[firing]`` target nor
+      ``[[manoeuvre]]`` beside the burns;
+    * the dry inertias of ``[spacecraft]`` do not exceed the wet ones of ``[attitude]``;
+    * each burn has an ``apogee`` or an ``ignition_epoch``, increasing from one burn to the next;
+    * the propellant: a "fixed" burn spends F T / (Isp g0), a "delta_v" burn m0 (1 - exp(-Delta v /
+      (Isp g0))) from the mass m0 the burns before it leave; their sum must not exceed
+      ``spacecraft.propellant_kg``.  An "orbit" burn's propellant is only known once it is solved
+      (``firing/campaign.py`` checks it there); here it counts as zero, so this check is necessary,
+      not sufficient.
+    """
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return ("[engine] and [spacecraft] given, no [firing] target or [[manoeuvre]] beside the burns; `apogee` or "
+                "`ignition_epoch` "
+                "in every table, increasing; the propellant of the 'fixed' and 'delta_v' burns within "
+                "`spacecraft.propellant_kg`")
+
+    def check(self, items: list, path: str, where, document: dict) -> None:
+        """Raise ScenarioError at the first table (or key) that breaks the rule."""
+        import numpy as np
+
+        from ..constants import G0
+
+        if not items:
+            return
+        for name in ("engine", "spacecraft"):
+            if name not in document:
+                raise ScenarioError(f"{where(f'{path}[0]')}: [[{path}]] needs an [{name}] table")
+        if document.get("manoeuvre"):
+            raise ScenarioError(f"{where('manoeuvre[0]')}: [[manoeuvre]] tables reorient the axis for the one "
+                                f"impulsive [firing]; they are not coupled to [[{path}]] (each burn's attitude is "
+                                "taken as reached)")
+        firing = document.get("firing") or {}
+        given = [k for k in ("apogee", "epoch", "target_ra_deg", "target_inclination_deg") if firing.get(k) is not None]
+        if given:
+            raise ScenarioError(f"{where(f'firing.{given[0]}')}: give either [firing] (one impulsive firing) or "
+                                f"[[{path}]] tables (finite burns), not both")
+        engine, craft, attitude = document["engine"], document["spacecraft"], document.get("attitude", {})
+        for axis in ("axial", "transverse"):
+            dry, wet = craft[f"dry_{axis}_inertia_kg_m2"], attitude.get(f"{axis}_inertia_kg_m2")
+            if wet is not None and dry > wet:
+                raise ScenarioError(f"{where(f'spacecraft.dry_{axis}_inertia_kg_m2')}: must be <= "
+                                    f"'attitude.{axis}_inertia_kg_m2' = {wet!r} (the wet value), got {dry!r}")
+        exhaust = engine["isp_s"] * G0  # m/s
+        mass_flow = engine["thrust_N"] / exhaust  # kg/s
+        mass, left = craft["wet_mass_kg"], craft["propellant_kg"]
+        for n, item in enumerate(items):
+            here = f"{path}[{n}]"
+            if item["apogee"] is None and item["ignition_epoch"] is None:
+                raise ScenarioError(f"{where(here)}: give '{here}.apogee' or '{here}.ignition_epoch'")
+            if n:
+                before = items[n - 1]
+                for key in ("apogee", "ignition_epoch"):
+                    if item[key] is not None and before[key] is not None and not item[key] > before[key]:
+                        raise ScenarioError(f"{where(f'{here}.{key}')}: must be after '{path}[{n - 1}].{key}' = "
+                                            f"{before[key]!s} (burns in time order), got {item[key]!s}")
+            if item["target"] == "orbit":
+                continue
+            if item["target"] == "fixed":
+                duration = item["duration_s"]
+                spent = mass_flow * duration
+                what, key = f"the {duration:.1f}-s burn", "duration_s"
+            else:
+                spent = mass * -np.expm1(-item["delta_v_m_s"] / exhaust)
+                duration = spent / mass_flow
+                what, key = f"the {item['delta_v_m_s']:g}-m/s burn (a {duration:.1f}-s burn at {engine['thrust_N']:g} N)", \
+                    "delta_v_m_s"
+            if spent > left:
+                most = exhaust * np.log(mass / (mass - left))
+                raise ScenarioError(f"{where(f'{here}.{key}')}: {what} needs {spent:.1f} kg of propellant; "
+                                    f"{left:.1f} kg are left of 'spacecraft.propellant_kg' after the burns before it, "
+                                    f"enough for {left / mass_flow:.1f} s or {most:.1f} m/s from {mass:.1f} kg")
+            mass, left = mass - spent, left - spent
+
+
+@dataclass(frozen=True, slots=True)
 class Section:
     """A TOML table: common keys, per-variant keys selected by the ``selector`` key, rules, sub-tables.
 
@@ -258,7 +339,7 @@ class Section:
     entry : Section or None
     array : bool
         ``[[name]]``: an array of tables, each validated against this section.
-    array_rules : tuple of Increasing, AllButLast or Below
+    array_rules : tuple of Increasing, AllButLast, Below or BurnSequence
         Rules across the tables of an array (checked once every table is validated).
     """
 
@@ -749,6 +830,75 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
             _f("nutation_sigma_deg", "1-sigma residual nutation at ignition per axis.", 0.0, "deg", 0.0),
         ),
         optional=True,
+    ),
+    Section(
+        "engine",
+        "The apogee engine of the `[[apogee_burn]]` campaign (firing/finite_burn.py): constant thrust along the "
+        "spin axis, mass flow F / (Isp g0).",
+        (
+            _f("thrust_N", "Engine thrust F.", REQUIRED, "N", **_POS),
+            _f("isp_s", "Specific impulse Isp.", REQUIRED, "s", **_POS, high=1.0e4),
+        ),
+        optional=True,
+    ),
+    Section(
+        "spacecraft",
+        "Mass and inertia of the `[[apogee_burn]]` campaign (firing/campaign.py). The inertia moves linearly in the "
+        "propellant mass from the dry values to the wet ones of [attitude] (axial_inertia_kg_m2, "
+        "transverse_inertia_kg_m2); H is kept through a burn, so the spin rate becomes H / I_z.",
+        (
+            _f("wet_mass_kg", "Mass at the scenario epoch.", REQUIRED, "kg", **_POS),
+            _f("propellant_kg", "Propellant on board at the epoch (usable by the engine).", REQUIRED, "kg", **_POS),
+            _f("dry_axial_inertia_kg_m2", "Axial moment of inertia with no propellant left.", REQUIRED, "kg m^2",
+               **_POS),
+            _f("dry_transverse_inertia_kg_m2", "Transverse moment of inertia with no propellant left.", REQUIRED,
+               "kg m^2", **_POS),
+        ),
+        optional=True,
+        rules=(Ordered("propellant_kg", "wet_mass_kg"),),
+    ),
+    Section(
+        "apogee_burn",
+        "A finite burn of the apogee engine ([engine], [spacecraft]; firing/campaign.py): "
+        "constant thrust along the spin axis, the orbit integrated through it, the state, mass and spin carried to "
+        "the next arc (docs/campaign.md); flown by `propagate`, solved by `scenario check`. Any number, in time "
+        "order. Each is centred on an apogee (`apogee`) or starts at `ignition_epoch`, and has a `target`: an "
+        "osculating orbit after the burn (its attitude and duration are solved), a Delta v along a given attitude, "
+        "or a fixed duration and attitude. (Not the "
+        "`[burn]` table, which holds the pointing-budget terms of the one impulsive `[firing]`.)",
+        (
+            Key("target", "str", "What the burn must do.", REQUIRED, choices=("orbit", "delta_v", "fixed")),
+            Key("apogee", "int", "Centre the burn on this apogee: the N-th after the epoch (a scenario starting at "
+                "perigee counts that perigee as pass 1; one starting at apogee does not count that apogee).", None,
+                "-", 1, 1_000_000),
+            Key("ignition_epoch", "datetime", "Ignition epoch (UTC) instead of an apogee.", None),
+        ),
+        optional=True,
+        array=True,
+        selector="target",
+        variants={
+            "orbit": (
+                _f("target_perigee_altitude_km", "Osculating perigee altitude above R_EARTH after the burn.", REQUIRED,
+                   "km", 80.0, 1.0e6),
+                _f("target_inclination_deg", "Osculating inclination (EME2000) after the burn.", REQUIRED, "deg", 0.0,
+                   180.0),
+                _f("target_apogee_altitude_km", "Osculating apogee altitude after the burn (default: free; the thrust "
+                   "then has no radial component at the burn's centre).", None, "km", 80.0, 1.0e6),
+            ),
+            "delta_v": (
+                _f("delta_v_m_s", "Delta v g0 Isp ln(m0 / m1) of the burn (its duration follows).", REQUIRED, "m/s",
+                   **_POS),
+                _f("thrust_ra_deg", "Right ascension of the thrust (spin) axis, EME2000.", REQUIRED, "deg", 0.0, 360.0),
+                _f("thrust_dec_deg", "Declination of the thrust (spin) axis, EME2000.", REQUIRED, "deg", -90.0, 90.0),
+            ),
+            "fixed": (
+                _f("duration_s", "Burn duration.", REQUIRED, "s", **_POS),
+                _f("thrust_ra_deg", "Right ascension of the thrust (spin) axis, EME2000.", REQUIRED, "deg", 0.0, 360.0),
+                _f("thrust_dec_deg", "Declination of the thrust (spin) axis, EME2000.", REQUIRED, "deg", -90.0, 90.0),
+            ),
+        },
+        rules=(Exclusive(("apogee", "ignition_epoch")),),
+        array_rules=(BurnSequence(),),
     ),
 )
 

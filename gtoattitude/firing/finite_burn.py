@@ -1,0 +1,234 @@
+"""A finite apogee-engine burn: constant thrust along the inertially fixed spin axis, with mass flow.
+
+During the burn the orbit is integrated in osculating Cartesian EME2000 coordinates (Cowell),
+time in UTC seconds from ignition:
+
+    r'' = -mu r / r^3 + a_J2(r) + a_Sun(r, t) + a_Moon(r, t) + F / m(t) u,   m(t) = m0 - F t / (Isp g0),
+
+* a_J2 about the Earth's pole of date p at ignition (``models.earth.pole_of_date``, the pole the
+  J2 mean elements turn about, ``propagator/orbit/j2.py``): 3/2 J2 mu R^2 / r^4 ((5 s^2 - 1) r/r - 2 s p),
+  s = r.p / r;
+* the Sun and the Moon as third bodies (direct minus indirect term), mu_b ((d - r)/|d - r|^3
+  - d/|d|^3), d from ``models/sun.py`` and ``models/moon.py``, each coordinate fitted over the
+  burn by a Chebyshev series of degree :data:`BODY_DEGREE` in time (the Moon moves ~1 deg of its
+  orbit in a 2-hour burn: the fit's error is ~1e-15 of |d|);
+* u the thrust direction, fixed in EME2000 (the spin-averaged thrust of a spinner is along
+  its axis, which no torque turns during the burn in this model); the mass decreases linearly
+  (constant thrust and Isp), so m(t) is exact and is not integrated.
+
+The integration is scipy's DOP853 (:data:`RTOL`, :data:`ATOL_R`, :data:`ATOL_V`) from ignition
+to cut-off: the thrust switches exactly at both ends.  k burns (trial burns of a targeting
+solver, or ensemble members) are one system of 6 k equations in the normalised time
+tau = t / T_j in [0, 1], so that every burn ends at tau = 1 and one call integrates all of them.
+``tests/firing/test_finite_burn.py`` checks it against an independent Cowell integration in
+physical time with the mass as a state variable.
+
+The impulsive reference of the same burn (:func:`arc_loss`) adds Delta v = g0 Isp ln(m0 / m1)
+(Tsiolkovsky) along u at the burn's centre to the coasting orbit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import as_finite, positive, unit_vectors
+from ..constants import G0, J2_EARTH, MU_EARTH, MU_MOON, MU_SUN, R_EARTH
+from ..models.earth import pole_of_date
+from ..models.moon import moon_position
+from ..models.sun import sun_position
+from ..propagator.orbit.kepler import KeplerElements, elements_from_state, seconds_to_timedelta
+
+RTOL = 1e-11
+"""Relative tolerance of the DOP853 burn integration."""
+ATOL_R = 1e-4
+"""m, absolute tolerance on the position."""
+ATOL_V = 1e-7
+"""m/s, absolute tolerance on the velocity."""
+BODY_DEGREE = 10
+"""Degree of the Chebyshev fit of the Sun's and the Moon's positions over a burn."""
+
+
+@dataclass(frozen=True, slots=True)
+class BurnArc:
+    """The state at cut-off of a finite burn (osculating, EME2000), shapes (..., 3) and (...).
+
+    Attributes
+    ----------
+    r, v : ndarray, m and m/s
+    mass : ndarray, kg
+    cutoff : numpy.datetime64 array, UTC
+    delta_v : ndarray, m/s, g0 Isp ln(m0 / m1)
+    propellant : ndarray, kg
+    """
+
+    r: np.ndarray
+    v: np.ndarray
+    mass: np.ndarray
+    cutoff: np.ndarray
+    delta_v: np.ndarray
+    propellant: np.ndarray
+
+    def __getitem__(self, index) -> BurnArc:
+        return BurnArc(*(np.asarray(getattr(self, f))[index] for f in self.__slots__))
+
+    def elements(self) -> KeplerElements:
+        """Osculating elements at cut-off."""
+        return elements_from_state(self.r, self.v, self.cutoff)
+
+
+def mass_flow(thrust, isp) -> np.ndarray:
+    """Propellant mass flow F / (Isp g0), kg/s."""
+    return positive("thrust", thrust, unit="N") / (positive("isp", isp, unit="s") * G0)
+
+
+def _norm(x):
+    return np.sqrt(np.sum(x * x, axis=-1, keepdims=True))
+
+
+def _central(r, pole):
+    """Point mass and J2 about ``pole``: -mu r / r^3 + 3/2 J2 mu R^2 / r^4 ((5 s^2 - 1) r/r - 2 s p)."""
+    rn = _norm(r)
+    s = np.sum(r * pole, axis=-1, keepdims=True) / rn
+    return -MU_EARTH * r / rn**3 + 1.5 * J2_EARTH * MU_EARTH * R_EARTH**2 / rn**4 * (
+        (5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
+
+
+def _third_bodies(r, sun, moon):
+    """mu_b ((d - r) / |d - r|^3 - d / |d|^3) summed over the Sun and the Moon."""
+    total = 0.0
+    for body, mu_body in ((sun, MU_SUN), (moon, MU_MOON)):
+        d = body - r
+        total = total + mu_body * (d / _norm(d) ** 3 - body / _norm(body) ** 3)
+    return total
+
+
+def _body_series(ignition, duration):
+    """Chebyshev coefficients (k, 2, 3, BODY_DEGREE + 1) of the Sun's and Moon's positions in tau in [0, 1]."""
+    nodes = 0.5 * (1.0 - np.cos(np.pi * (np.arange(BODY_DEGREE + 1) + 0.5) / (BODY_DEGREE + 1)))  # in [0, 1]
+    epochs = ignition[:, None] + seconds_to_timedelta(duration[:, None] * nodes)  # (k, n)
+    bodies = np.stack([sun_position(epochs), moon_position(epochs)], axis=1)  # (k, 2, n, 3)
+    fit = np.polynomial.chebyshev.chebfit(2.0 * nodes - 1.0, np.moveaxis(bodies, 2, 0).reshape(nodes.size, -1),
+                                          BODY_DEGREE)
+    return fit.T.reshape(bodies.shape[0], 2, 3, BODY_DEGREE + 1)
+
+
+def fly_burn(r0, v0, ignition, mass0, thrust, isp, direction, duration) -> BurnArc:
+    """Integrate constant-thrust burns from ignition to cut-off (module docstring).
+
+    Parameters
+    ----------
+    r0, v0 : array_like (k, 3) or (3,), m and m/s, osculating EME2000 state at ignition
+    ignition : numpy.datetime64 or array (k,), UTC
+    mass0 : array_like (k,) or scalar, kg, mass at ignition
+    thrust : float, N; isp : float, s
+    direction : array_like (k, 3) or (3,), unit thrust direction (EME2000), fixed during the burn
+    duration : array_like (k,) or scalar, s, > 0
+
+    Returns
+    -------
+    BurnArc
+        Shapes (k, 3) and (k,), or (3,) and () when every input is one burn.
+
+    Raises
+    ------
+    ValueError
+        A burn that would spend the whole mass, or a non-positive duration, thrust or Isp.
+    """
+    from scipy.integrate import solve_ivp
+
+    r, v = as_finite("r0", r0), as_finite("v0", v0)
+    u = unit_vectors("direction", direction)
+    duration = positive("duration", duration, unit="s")
+    mass0 = positive("mass0", mass0, unit="kg")
+    ignition = np.asarray(ignition, dtype="datetime64[ns]")
+    single = r.ndim == 1 and v.ndim == 1 and u.ndim == 1 and all(np.ndim(x) == 0 for x in (duration, mass0, ignition))
+    shape = np.broadcast_shapes(r.shape[:-1], v.shape[:-1], u.shape[:-1], np.shape(duration), np.shape(mass0),
+                                ignition.shape)
+    k = int(np.prod(shape)) if shape else 1
+    r, v, u = (np.broadcast_to(x, shape + (3,)).reshape(k, 3) for x in (r, v, u))
+    duration, mass0 = (np.broadcast_to(x, shape).reshape(k).astype(float) for x in (duration, mass0))
+    ignition = np.broadcast_to(ignition, shape).reshape(k)
+    mdot = float(mass_flow(thrust, isp))
+    burnt = mdot * duration
+    if np.any(burnt >= mass0):
+        j = int(np.argmax(burnt - mass0))
+        raise ValueError(f"duration: a {duration[j]:.1f}-s burn at {float(thrust):g} N spends {burnt[j]:.1f} kg, "
+                         f"more than the mass at ignition ({mass0[j]:.1f} kg)")
+    pole = pole_of_date(ignition)  # (k, 3)
+    series = _body_series(ignition, duration)
+    thrust = float(thrust)
+    T = duration[:, None]
+
+    coefficients = series.T  # (n, 3, 2, k): chebval sums over the first axis
+
+    def rhs(tau, y):
+        # d/dtau = T d/dt; t = tau T, m(t) = m0 - mdot t
+        y = y.reshape(2, k, 3)
+        sun, moon = np.transpose(np.polynomial.chebyshev.chebval(2.0 * tau - 1.0, coefficients), (1, 2, 0))
+        accel = thrust / (mass0 - mdot * duration * tau)
+        acc = _central(y[0], pole) + _third_bodies(y[0], sun, moon) + accel[:, None] * u
+        return np.concatenate([T * y[1], T * acc]).ravel()
+
+    atol = np.concatenate([np.full((k, 3), ATOL_R), np.full((k, 3), ATOL_V)]).ravel()
+    sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([r, v]).ravel(), method="DOP853", rtol=RTOL, atol=atol,
+                    t_eval=[1.0])
+    if not sol.success:
+        raise RuntimeError(f"the burn integration failed: {sol.message}")
+    r1, v1 = sol.y[:, -1].reshape(2, k, 3)
+    mass1 = mass0 - burnt
+    out = BurnArc(r1.reshape(shape + (3,)), v1.reshape(shape + (3,)), mass1.reshape(shape),
+                  (ignition + seconds_to_timedelta(duration)).reshape(shape),
+                  (float(isp) * G0 * np.log(mass0 / mass1)).reshape(shape), burnt.reshape(shape))
+    return out[()] if single else out
+
+
+def apsides_and_inclination(r, v, epoch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Osculating (r_p, r_a, i) of a state (m, m, rad)."""
+    el = elements_from_state(r, v, epoch)
+    return el.a * (1.0 - el.e), el.a * (1.0 + el.e), el.i
+
+
+@dataclass(frozen=True, slots=True)
+class ArcLoss:
+    """The finite burn against the impulsive one of the same Delta v along u at the burn's centre.
+
+    Attributes
+    ----------
+    equivalent_delta_v : float, m/s
+        The impulsive Delta v along u that gives the finite burn's perigee radius.
+    delta_v_loss : float, m/s
+        Finite Delta v minus ``equivalent_delta_v`` (what the arc costs).
+    perigee, apogee, inclination : float, m, m, rad
+        Finite minus impulsive (same Delta v) osculating r_p, r_a and i after the burn.
+    """
+
+    equivalent_delta_v: float
+    delta_v_loss: float
+    perigee: float
+    apogee: float
+    inclination: float
+
+
+def arc_loss(arc: BurnArc, r_centre, v_centre, centre, direction) -> ArcLoss:
+    """:class:`ArcLoss` of one burn (scalar members): ``r_centre, v_centre`` the coasting state at ``centre``.
+
+    The equivalent impulse is found by bracketing the perigee radius, monotonic in Delta v along
+    an apogee thrust direction over [0, 2 Delta v] (scipy ``brentq`` to 1 mm/s).
+    """
+    from scipy.optimize import brentq
+
+    u = unit_vectors("direction", direction)
+    rp, ra, i = apsides_and_inclination(arc.r, arc.v, arc.cutoff)
+    dv = float(arc.delta_v)
+
+    def after(x):
+        return apsides_and_inclination(r_centre, v_centre + x * u, centre)
+
+    rp_imp, ra_imp, i_imp = after(dv)
+    try:
+        equivalent = brentq(lambda x: float(after(x)[0] - rp), 0.0, 2.0 * dv, xtol=1e-3)
+    except ValueError:  # the perigee is not bracketed (e.g. a burn that lowers it): report the Delta v itself
+        equivalent = dv
+    return ArcLoss(equivalent, dv - equivalent, float(rp - rp_imp), float(ra - ra_imp), float(i - i_imp))
