@@ -47,11 +47,12 @@ import numpy as np
 
 from ..constants import DEG, G0, R_EARTH
 from ..models.vectors import radec_from_unit, unit_from_radec
-from ..propagator.orbit import j2, luni_solar
 from ..propagator.loop.model import PropagationModel
-from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
+from ..propagator.loop.perigee_step import single_orbit
 from ..propagator.loop.revolutions import History, propagate_ensemble
 from ..propagator.loop.state import EnsembleState
+from ..propagator.orbit import j2, luni_solar
+from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
 from ..scenarios.schema import ScenarioError
 from .finite_burn import ArcLoss, BurnArc, apsides_and_inclination, arc_loss, fly_burn, mass_flow
@@ -414,16 +415,19 @@ def fly_on_members(state: EnsembleState, record: BurnRecord, mass_before: float,
 
     Members between passes before ignition; their mean elements are moved to the ignition epoch,
     integrated through the burn and converted back; the axis becomes the burn attitude, H is kept.
+    Members still sharing one orbit fly one burn.
     """
     active = state.active
     if not active.any():
         return state
     el = state.elements
-    dt = (record.ignition - el.epoch) / np.timedelta64(1, "s")
-    mean = advance(el, dt, model)
+    # members on one orbit (no drag decay, no dispersed orbit): one burn for all
+    flown = el[:1] if single_orbit(el) else el
+    dt = (record.ignition - flown.epoch) / np.timedelta64(1, "s")
+    mean = advance(flown, dt, model)
     r0, v0 = osculating_state(mean, model)
-    arc = fly_burn(r0, v0, record.ignition, np.full(state.n_members, mass_before), record.thrust, record.isp,
-                   record.direction, record.duration)
+    arc = fly_burn(r0, v0, np.full(flown.shape, record.ignition), np.full(flown.shape, mass_before), record.thrust,
+                   record.isp, record.direction, record.duration)
     after = mean_elements(arc.elements(), model)
     fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
     elements = el.with_(**{f: np.where(active, getattr(after, f), getattr(el, f)) for f in fields},

@@ -15,7 +15,10 @@ from gtoattitude.constants import G0, J2_EARTH, MU_EARTH, MU_MOON, MU_SUN, R_EAR
 from gtoattitude.models.earth import pole_of_date
 from gtoattitude.models.moon import moon_position
 from gtoattitude.models.sun import sun_position
-from gtoattitude.propagator.orbit.kepler import elements_from_state, seconds_to_timedelta
+from gtoattitude.propagator.orbit.kepler import (
+    elements_from_state,
+    seconds_to_timedelta,
+)
 
 
 def cowell_burn(r0, v0, m0, u, duration, ignition, *, thrust, isp):

@@ -11,8 +11,17 @@ from cowell_reference import apsides_and_inclination, cowell_burn
 
 from gtoattitude.cli import main
 from gtoattitude.constants import DEG, G0, R_EARTH
-from gtoattitude.firing.campaign import (INCLINATION_TOL, PERIGEE_TOL, advance, fly_campaign, fly_on_members,
-                                         osculating_state, parse_campaign, passes_before_apogee, plan_campaign)
+from gtoattitude.firing.campaign import (
+    INCLINATION_TOL,
+    PERIGEE_TOL,
+    advance,
+    fly_campaign,
+    fly_on_members,
+    osculating_state,
+    parse_campaign,
+    passes_before_apogee,
+    plan_campaign,
+)
 from gtoattitude.propagator.loop.revolutions import propagate_ensemble
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import builtin_text, load_scenario, parse_scenario
@@ -75,7 +84,7 @@ def test_each_burn_matches_an_independent_cowell_integration(leop):
 
 def test_mass_inertia_and_spin_are_carried(leop):
     """Mass flow F / (Isp g0), Tsiolkovsky, inertia linear in the propellant, H kept: spin = H / I_z."""
-    _, setup, _, plan = leop
+    plan = leop[3]
     mass = WET
     for rec in plan.records:
         assert rec.mass_before == pytest.approx(mass, rel=1e-12)

@@ -13,7 +13,11 @@ from cowell_reference import apsides_and_inclination, cowell_burn
 
 from gtoattitude.constants import DEG, G0, MU_EARTH
 from gtoattitude.firing.finite_burn import ATOL_R, fly_burn
-from gtoattitude.propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
+from gtoattitude.propagator.orbit.kepler import (
+    KeplerElements,
+    seconds_to_timedelta,
+    state_vectors,
+)
 
 THRUST, ISP = 400.0, 318.0
 EPOCH = np.datetime64("2026-09-22T03:00:00", "ns")
