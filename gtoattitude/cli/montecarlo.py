@@ -109,9 +109,10 @@ def run(args) -> int:
     from ..montecarlo.propagation import problem_from_scenario
     from ..outputs.plan_report import format_run_summary, write_run_plots
     from ..montecarlo.runner import run_montecarlo
-    from ._options import check_seed
+    from ._options import check_seed, warn_burns_not_flown
 
     check_seed(args.seed)  # before the problem is built, so that the message names the option
+    warn_burns_not_flown(args.scenario, "montecarlo")
     problem, firing = problem_from_scenario(args.scenario, n_samples=args.samples, seed=args.seed,
                                             chunk_size=args.chunk_size, block_size=args.block_size,
                                             dispersions_file=args.dispersions, n_revolutions=args.revolutions)

@@ -79,7 +79,7 @@ def run(args) -> int:
     from ..firing.plan_file import save_plan
     from ..montecarlo.propagation import problem_from_scenario
     from ..outputs.plan_report import format_plan, write_plan_plots
-    from ._options import check_seed
+    from ._options import check_seed, warn_burns_not_flown
 
     if args.sensitivity_samples < 0:
         raise ValueError(f"--sensitivity-samples must be >= 0, got {args.sensitivity_samples}")
@@ -87,6 +87,7 @@ def run(args) -> int:
     common = dict(n_samples=args.samples, seed=args.seed, chunk_size=args.chunk_size, block_size=args.block_size,
                   dispersions_file=args.dispersions)
     problem, table = problem_from_scenario(args.scenario, **common)
+    warn_burns_not_flown(args.scenario, "plan")
     firing = _firing(args, table)
     apogee = firing["apogee"]
     if apogee is None:

@@ -55,7 +55,21 @@ def header_lines(run: RunFile) -> list[str]:
         for apogee, epoch, path, n, dz, ra, dec in zip(*(np.atleast_1d(a[f"manoeuvre_{k}"]) for k in names)):
             lines.append(f"manoeuvre  applied at apogee {apogee} ({epoch} UTC): {path}, {n} pulses (nominal), "
                          f"{dz:.4f} deg to RA {ra:.4f} Dec {dec:.4f} deg")
+    if "burn_burn" in a:  # written by `propagate` for a scenario's [[apogee_burn]] campaign, one entry each
+        from .campaign_report import COLUMNS, campaign_lines
+
+        n = len(np.atleast_1d(a["burn_burn"]))
+        rows = [{key: _scalar(np.atleast_1d(a[f"burn_{key}"])[k]) for _, key, _ in COLUMNS} for k in range(n)]
+        lines += ["apogee-engine burns flown (nominal plan; post-burn orbit osculating at cut-off, EME2000):",
+                  *campaign_lines(rows)]
     return lines
+
+
+def _scalar(value):
+    """A run-file attribute entry as a Python int, float or str."""
+    if isinstance(value, bytes):
+        return value.decode()
+    return value.item() if hasattr(value, "item") else value
 
 
 def per_pass_lines(run: RunFile, member: int = 0) -> list[str]:

@@ -239,3 +239,13 @@ def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
         assert list(f.attrs["burn_burn"]) == [1, 2, 3]
         np.testing.assert_allclose(f.attrs["burn_inclination_deg"], [t[1] for t in TARGETS], atol=1e-3)
         assert len(f.attrs["burn_ignition_utc"]) == 3
+    assert main(["summary", str(out)]) == 0  # the same table, read back from the run file
+    summary = capsys.readouterr().out.splitlines()
+    assert lines[header + 2] in summary and lines[header + 4] in summary
+
+
+def test_montecarlo_says_it_does_not_fly_the_burns(tmp_path, capsys):
+    assert main(["montecarlo", "spinner-leop", "--samples", "64", "--block-size", "32", "--revolutions", "2",
+                 "-o", str(tmp_path / "mc.h5"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: the scenario's [[apogee_burn]] campaign is not flown by montecarlo" in err
