@@ -79,7 +79,7 @@ class Engine:
 
     def duration(self, mass: float, delta_v: float) -> float:
         """s, the burn giving ``delta_v`` (Tsiolkovsky) from ``mass``."""
-        return mass * (1.0 - np.exp(-delta_v / (self.isp * G0))) / self.mass_flow
+        return float(mass * -np.expm1(-delta_v / (self.isp * G0)) / self.mass_flow)
 
 
 @dataclass(frozen=True, slots=True)

@@ -125,6 +125,26 @@ def test_fixed_burns_fly_to_the_same_orbits(leop):
         assert rec.passes_before == ref.passes_before
 
 
+def test_an_apogee_target_and_a_delta_v_burn():
+    """Burn 1 also holds the apogee (35 700 km: the thrust pitched towards the radius); burn 2 is 500 m/s along an axis."""
+    text = builtin_text("spinner-leop").replace("target_inclination_deg = 3.6",
+                                                "target_inclination_deg = 3.6\ntarget_apogee_altitude_km = 35700.0")
+    text = text.replace('apogee = 6\ntarget = "orbit"\ntarget_perigee_altitude_km = 19000.0\ntarget_inclination_deg = 1.2',
+                        'apogee = 6\ntarget = "delta_v"\ndelta_v_m_s = 500.0\nthrust_ra_deg = 248.0\nthrust_dec_deg = -7.4')
+    text = text[:text.rindex("[[apogee_burn]]")]  # two burns
+    scenario = parse_scenario(text, "x.toml")
+    first, second = plan_campaign(parse_campaign(scenario), build_setup(scenario)).records
+    el = first.osculating
+    assert abs(float(el.a * (1 + el.e)) - (R_EARTH + 35700e3)) <= PERIGEE_TOL
+    assert abs(float(el.a * (1 - el.e)) - (R_EARTH + 6260e3)) <= PERIGEE_TOL
+    assert abs(float(el.i) - 3.6 * DEG) <= INCLINATION_TOL
+    # Tsiolkovsky: T = m0 (1 - exp(-dv / (Isp g0))) / mdot along the given axis
+    assert second.delta_v == pytest.approx(500.0, rel=1e-12)
+    assert second.duration == pytest.approx(second.mass_before * -np.expm1(-500.0 / (ISP * G0)) * ISP * G0 / THRUST,
+                                            rel=1e-12)
+    assert np.degrees([second.ra, second.dec]) == pytest.approx([248.0, -7.4], abs=1e-12)
+
+
 @pytest.mark.parametrize(("apogee", "m0_deg", "passes"), [
     (4, 359.9999, 4),  # epoch at perigee, mean M just below 360 deg: that perigee is pass 1
     (4, 0.0001, 3),  # just after it: apogee 4 follows the loop's third pass
