@@ -308,7 +308,8 @@ class _Geometry:
         mean = self._at(self.ignition(np.asarray(duration, dtype=float)))
         r0, v0 = osculating_state(mean, self.model)
         return fly_burn(r0, v0, mean.epoch, np.full(mean.shape, mass), engine.thrust, engine.isp,
-                        np.reshape(direction, (-1, 3)), np.atleast_1d(duration))
+                        np.reshape(direction, (-1, 3)), np.atleast_1d(duration), j2=self.model.j2,
+                        luni_solar=self.model.luni_solar)
 
     def coasting(self, duration):
         """Osculating (r, v, epoch) at the burn's centre without the burn, (k, 3), (k, 3), (k,)."""
@@ -427,7 +428,7 @@ def fly_on_members(state: EnsembleState, record: BurnRecord, mass_before: float,
     mean = advance(flown, dt, model)
     r0, v0 = osculating_state(mean, model)
     arc = fly_burn(r0, v0, np.full(flown.shape, record.ignition), np.full(flown.shape, mass_before), record.thrust,
-                   record.isp, record.direction, record.duration)
+                   record.isp, record.direction, record.duration, j2=model.j2, luni_solar=model.luni_solar)
     after = mean_elements(arc.elements(), model)
     fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
     elements = el.with_(**{f: np.where(active, getattr(after, f), getattr(el, f)) for f in fields},

@@ -16,6 +16,9 @@ time in UTC seconds from ignition:
   its axis, which no torque turns during the burn in this model); the mass decreases linearly
   (constant thrust and Isp), so m(t) is exact and is not integrated.
 
+J2 and the Sun and Moon follow the switches of the revolution loop's model (``j2``,
+``luni_solar`` of :func:`fly_burn`), so that a burn and the arcs around it see the same forces.
+
 The integration is scipy's DOP853 (:data:`RTOL`, :data:`ATOL_R`, :data:`ATOL_V`) from ignition
 to cut-off: the thrust switches exactly at both ends.  k burns (trial burns of a targeting
 solver, or ensemble members) are one system of 6 k equations in the normalised time
@@ -88,8 +91,10 @@ def _norm(x):
 
 
 def _central(r, pole):
-    """Point mass and J2 about ``pole``: -mu r / r^3 + 3/2 J2 mu R^2 / r^4 ((5 s^2 - 1) r/r - 2 s p)."""
+    """Point mass and J2 about ``pole``: -mu r / r^3 + 3/2 J2 mu R^2 / r^4 ((5 s^2 - 1) r/r - 2 s p); no J2 if None."""
     rn = _norm(r)
+    if pole is None:
+        return -MU_EARTH * r / rn**3
     s = np.sum(r * pole, axis=-1, keepdims=True) / rn
     return -MU_EARTH * r / rn**3 + 1.5 * J2_EARTH * MU_EARTH * R_EARTH**2 / rn**4 * (
         (5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
@@ -114,7 +119,8 @@ def _body_series(ignition, duration):
     return fit.T.reshape(bodies.shape[0], 2, 3, BODY_DEGREE + 1)
 
 
-def fly_burn(r0, v0, ignition, mass0, thrust, isp, direction, duration) -> BurnArc:
+def fly_burn(r0, v0, ignition, mass0, thrust, isp, direction, duration, *, j2: bool = True,
+             luni_solar: bool = True) -> BurnArc:
     """Integrate constant-thrust burns from ignition to cut-off (module docstring).
 
     Parameters
@@ -125,6 +131,9 @@ def fly_burn(r0, v0, ignition, mass0, thrust, isp, direction, duration) -> BurnA
     thrust : float, N; isp : float, s
     direction : array_like (k, 3) or (3,), unit thrust direction (EME2000), fixed during the burn
     duration : array_like (k,) or scalar, s, > 0
+    j2, luni_solar : bool
+        Include J2, and the Sun and Moon (the switches of the revolution loop's model;
+        ``luni_solar`` without ``j2`` is allowed here).
 
     Returns
     -------
@@ -156,19 +165,19 @@ def fly_burn(r0, v0, ignition, mass0, thrust, isp, direction, duration) -> BurnA
         j = int(np.argmax(burnt - mass0))
         raise ValueError(f"duration: a {duration[j]:.1f}-s burn at {float(thrust):g} N spends {burnt[j]:.1f} kg, "
                          f"more than the mass at ignition ({mass0[j]:.1f} kg)")
-    pole = pole_of_date(ignition)  # (k, 3)
-    series = _body_series(ignition, duration)
+    pole = pole_of_date(ignition) if j2 else None  # (k, 3)
+    coefficients = _body_series(ignition, duration).T if luni_solar else None  # (n, 3, 2, k): chebval sums axis 0
     thrust = float(thrust)
     T = duration[:, None]
-
-    coefficients = series.T  # (n, 3, 2, k): chebval sums over the first axis
 
     def rhs(tau, y):
         # d/dtau = T d/dt; t = tau T, m(t) = m0 - mdot t
         y = y.reshape(2, k, 3)
-        sun, moon = np.transpose(np.polynomial.chebyshev.chebval(2.0 * tau - 1.0, coefficients), (1, 2, 0))
         accel = thrust / (mass0 - mdot * duration * tau)
-        acc = _central(y[0], pole) + _third_bodies(y[0], sun, moon) + accel[:, None] * u
+        acc = _central(y[0], pole) + accel[:, None] * u
+        if coefficients is not None:
+            sun, moon = np.transpose(np.polynomial.chebyshev.chebval(2.0 * tau - 1.0, coefficients), (1, 2, 0))
+            acc = acc + _third_bodies(y[0], sun, moon)
         return np.concatenate([T * y[1], T * acc]).ravel()
 
     atol = np.concatenate([np.full((k, 3), ATOL_R), np.full((k, 3), ATOL_V)]).ravel()

@@ -21,8 +21,11 @@ from gtoattitude.propagator.orbit.kepler import (
 )
 
 
-def cowell_burn(r0, v0, m0, u, duration, ignition, *, thrust, isp):
-    """(r, v, m) at cut-off of a burn of ``duration`` s along the fixed unit vector ``u`` (EME2000)."""
+def cowell_burn(r0, v0, m0, u, duration, ignition, *, thrust, isp, j2=True, bodies=True):
+    """(r, v, m) at cut-off of a burn of ``duration`` s along the fixed unit vector ``u`` (EME2000).
+
+    ``j2``, ``bodies``: include J2, the Sun and the Moon.
+    """
     pole = pole_of_date(np.datetime64(ignition, "ns"))
     mdot = thrust / (isp * G0)
 
@@ -33,8 +36,9 @@ def cowell_burn(r0, v0, m0, u, duration, ignition, *, thrust, isp):
         z = r @ pole / rn
         acc = -MU_EARTH * r / rn**3
         # J2 (Vallado Eq. 8-30 about the pole): -3/2 J2 mu R^2 / r^4 [(1 - 5 z^2) r/r + 2 z p]
-        acc += -1.5 * J2_EARTH * MU_EARTH * R_EARTH**2 / rn**4 * ((1.0 - 5.0 * z * z) * r / rn + 2.0 * z * pole)
-        for body, mu_body in ((sun_position(epoch), MU_SUN), (moon_position(epoch), MU_MOON)):
+        if j2:
+            acc += -1.5 * J2_EARTH * MU_EARTH * R_EARTH**2 / rn**4 * ((1.0 - 5.0 * z * z) * r / rn + 2.0 * z * pole)
+        for body, mu_body in ((sun_position(epoch), MU_SUN), (moon_position(epoch), MU_MOON)) if bodies else ():
             d = body - r
             acc += mu_body * (d / np.linalg.norm(d) ** 3 - body / np.linalg.norm(body) ** 3)
         return np.concatenate([v, acc + thrust / m * u, [-mdot]])

@@ -82,6 +82,19 @@ def test_impulsive_limit_as_the_burn_shortens():
     assert all(a > 8.0 * b for a, b in zip(gaps, gaps[1:])) and gaps[-1] < 50.0, gaps
 
 
+@pytest.mark.parametrize(("j2", "luni_solar"), [(True, False), (False, False)])
+def test_the_force_switches_match_the_reference_with_the_same_forces(j2, luni_solar):
+    """A campaign whose loop runs without the Sun and Moon (or two-body) flies its burns with the same forces."""
+    el = KeplerElements.from_degrees_km(250.0, 35786.0, 7.0, 159.3, 178.0, 175.0, EPOCH, element_type="osculating")
+    r0, v0 = state_vectors(el)
+    u = v0 / np.linalg.norm(v0)
+    arc = fly_burn(r0, v0, EPOCH, 2000.0, THRUST, ISP, u, 2300.0, j2=j2, luni_solar=luni_solar)
+    r, v, m = cowell_burn(r0, v0, 2000.0, u, 2300.0, EPOCH, thrust=THRUST, isp=ISP, j2=j2, bodies=luni_solar)
+    full, _, _ = cowell_burn(r0, v0, 2000.0, u, 2300.0, EPOCH, thrust=THRUST, isp=ISP)
+    np.testing.assert_allclose(arc.r, r, rtol=0, atol=1e-2)  # m: the integrators' tolerances
+    assert np.linalg.norm(full - r) > 1.0  # the switched-off forces do move the state (the test can fail)
+
+
 def test_k_burns_in_one_call_equal_k_calls():
     """The solver's batch (k trial burns, one system of 6 k equations) against one call per burn.
 
