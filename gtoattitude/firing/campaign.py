@@ -45,7 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import DEG, G0, R_EARTH
+from ..constants import DEG, R_EARTH
+from ..models.engine import EngineModel
 from ..models.vectors import radec_from_unit, unit_from_radec
 from ..propagator.loop.model import PropagationModel
 from ..propagator.loop.perigee_step import single_orbit
@@ -55,7 +56,7 @@ from ..propagator.orbit import j2, luni_solar
 from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
 from ..scenarios.schema import ScenarioError
-from .finite_burn import ArcLoss, BurnArc, apsides_and_inclination, arc_loss, fly_burn, mass_flow
+from .finite_burn import ArcLoss, BurnArc, apsides_and_inclination, arc_loss, fly_burn
 
 PERIGEE_TOL = 1e3
 """m, largest miss of a target perigee (or apogee) radius that counts as reached."""
@@ -63,23 +64,6 @@ INCLINATION_TOL = 1e-3 * DEG
 """rad, largest miss of a target inclination that counts as reached."""
 APOGEE_AT_EPOCH = 1e-3
 """rad of mean anomaly: an apogee this close to the epoch is not counted (:func:`passes_before_apogee`)."""
-
-
-@dataclass(frozen=True, slots=True)
-class Engine:
-    """The apogee engine: thrust F (N) and specific impulse Isp (s)."""
-
-    thrust: float
-    isp: float
-
-    @property
-    def mass_flow(self) -> float:
-        """kg/s, F / (Isp g0)."""
-        return float(mass_flow(self.thrust, self.isp))
-
-    def duration(self, mass: float, delta_v: float) -> float:
-        """s, the burn giving ``delta_v`` (Tsiolkovsky) from ``mass``."""
-        return float(mass * -np.expm1(-delta_v / (self.isp * G0)) / self.mass_flow)
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,7 +160,7 @@ class BurnRecord:
 class Campaign:
     """A scenario's burns, parsed (``engine``, ``mass``, ``events``)."""
 
-    engine: Engine
+    engine: EngineModel
     mass: MassModel
     events: tuple[BurnEvent, ...]
 
@@ -207,8 +191,9 @@ def parse_campaign(scenario) -> Campaign | None:
     dry = (sc["dry_axial_inertia_kg_m2"], sc["dry_transverse_inertia_kg_m2"])
     wet = (att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"])
     events = tuple(_event(n, t, scenario) for n, t in enumerate(tables))
-    return Campaign(Engine(eng["thrust_N"], eng["isp_s"]), MassModel(sc["wet_mass_kg"], sc["propellant_kg"], wet, dry),
-                    events)
+    engine = EngineModel(eng["thrust_N"], eng["isp_s"], *(tuple(eng[k] or ()) for k in
+                                                          ("profile_time_s", "profile_thrust_factor", "profile_isp_factor")))
+    return Campaign(engine, MassModel(sc["wet_mass_kg"], sc["propellant_kg"], wet, dry), events)
 
 
 def _event(n: int, t: dict, scenario) -> BurnEvent:
@@ -304,11 +289,11 @@ class _Geometry:
         dt = np.atleast_1d(np.asarray(dt, dtype=float))
         return advance(self.elements[np.zeros(dt.shape[0], dtype=int)], dt, self.model)
 
-    def fly(self, direction, duration, mass: float, engine: Engine) -> BurnArc:
+    def fly(self, direction, duration, mass: float, engine: EngineModel) -> BurnArc:
         mean = self._at(self.ignition(np.asarray(duration, dtype=float)))
         r0, v0 = osculating_state(mean, self.model)
-        return fly_burn(r0, v0, mean.epoch, np.full(mean.shape, mass), engine.thrust, engine.isp,
-                        np.reshape(direction, (-1, 3)), np.atleast_1d(duration), j2=self.model.j2,
+        return fly_burn(r0, v0, mean.epoch, np.full(mean.shape, mass), engine, np.reshape(direction, (-1, 3)),
+                        np.atleast_1d(duration), j2=self.model.j2,
                         luni_solar=self.model.luni_solar)
 
     def coasting(self, duration):
@@ -352,7 +337,7 @@ def _jacobian(fun, step):
     return jac
 
 
-def solve_burn(event: BurnEvent, geometry: _Geometry, mass: float, engine: Engine, propellant: float):
+def solve_burn(event: BurnEvent, geometry: _Geometry, mass: float, engine: EngineModel, propellant: float):
     """(direction, duration) meeting an "orbit" target, or ScenarioError naming the nearest reachable orbit.
 
     First the impulsive problem at the centre (cheap) for a start, then the finite one; both by
@@ -362,7 +347,7 @@ def solve_burn(event: BurnEvent, geometry: _Geometry, mass: float, engine: Engin
 
     p = 2 + (event.apogee_radius is not None)  # yaw, [pitch], Delta v or duration
     r_c, v_c, t_c = geometry.coasting(0.0)
-    max_duration = propellant / engine.mass_flow
+    max_duration = engine.duration_for_propellant(propellant)
 
     def attitude(X, r, v):
         return _local_direction(r, v, X[:, 0], X[:, 1] if p == 3 else 0.0)
@@ -379,7 +364,7 @@ def solve_burn(event: BurnEvent, geometry: _Geometry, mass: float, engine: Engin
     step = np.array([1e-6] * (p - 1) + [1e-6])
     start = least_squares(lambda x: impulsive(x[None])[0], [0.0] * (p - 1) + [0.5], jac=_jacobian(impulsive, step),
                           bounds=(angles[0] + [0.0], angles[1] + [5.0]))
-    t0 = min(max(engine.duration(mass, start.x[-1] * 1e3), 1.0), 0.999 * max_duration)
+    t0 = min(max(engine.duration_for_delta_v(start.x[-1] * 1e3, mass), 1.0), 0.999 * max_duration)
     fit = least_squares(lambda x: finite(x[None])[0], list(start.x[:-1]) + [t0 / 1e3], jac=_jacobian(finite, step),
                         bounds=(angles[0] + [1e-3], angles[1] + [max_duration / 1e3]), xtol=1e-10, ftol=1e-10,
                         gtol=1e-10, max_nfev=40)
@@ -400,17 +385,19 @@ def solve_burn(event: BurnEvent, geometry: _Geometry, mass: float, engine: Engin
     return u, duration
 
 
-def _direction_and_duration(event: BurnEvent, geometry: _Geometry, mass: float, engine: Engine, propellant: float):
+def _direction_and_duration(event: BurnEvent, geometry: _Geometry, mass: float, engine: EngineModel,
+                            propellant: float):
     if event.target == "orbit":
         return solve_burn(event, geometry, mass, engine, propellant)
-    duration = event.duration if event.target == "fixed" else engine.duration(mass, event.delta_v)
-    if engine.mass_flow * duration > propellant:
-        raise ScenarioError(f"{event.where('target')}: the {duration:.1f}-s burn needs "
-                            f"{engine.mass_flow * duration:.1f} kg of propellant, {propellant:.1f} kg are left")
+    duration = event.duration if event.target == "fixed" else engine.duration_for_delta_v(event.delta_v, mass)
+    needed = float(engine.propellant(duration))
+    if needed > propellant:
+        raise ScenarioError(f"{event.where('target')}: the {duration:.1f}-s burn needs {needed:.1f} kg of propellant, "
+                            f"{propellant:.1f} kg are left")
     return event.direction, duration
 
 
-def fly_on_members(state: EnsembleState, record: BurnRecord, mass_before: float, model: PropagationModel
+def fly_on_members(state: EnsembleState, record: BurnRecord, engine: EngineModel, model: PropagationModel
                    ) -> EnsembleState:
     """Every active member flies the commanded burn of ``record`` (its ignition, duration and attitude).
 
@@ -427,8 +414,8 @@ def fly_on_members(state: EnsembleState, record: BurnRecord, mass_before: float,
     dt = (record.ignition - flown.epoch) / np.timedelta64(1, "s")
     mean = advance(flown, dt, model)
     r0, v0 = osculating_state(mean, model)
-    arc = fly_burn(r0, v0, np.full(flown.shape, record.ignition), np.full(flown.shape, mass_before), record.thrust,
-                   record.isp, record.direction, record.duration, j2=model.j2, luni_solar=model.luni_solar)
+    arc = fly_burn(r0, v0, np.full(flown.shape, record.ignition), np.full(flown.shape, record.mass_before), engine,
+                   record.direction, record.duration, j2=model.j2, luni_solar=model.luni_solar)
     after = mean_elements(arc.elements(), model)
     fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
     elements = el.with_(**{f: np.where(active, getattr(after, f), getattr(el, f)) for f in fields},
@@ -514,7 +501,7 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
                                  campaign.engine.thrust, campaign.engine.isp, float(arc.delta_v),
                                  float(arc.propellant), mass, mass_after, arc.elements(), el, loss, axial, transverse,
                                  float(state.angular_momentum[0] / axial), done + todo)
-        state = fly_on_members(state, provisional, mass, model)
+        state = fly_on_members(state, provisional, campaign.engine, model)
         model = model_after(model, axial, transverse)
         records.append(dataclasses.replace(provisional, mean=state.elements[0]))
         mass, propellant = mass_after, propellant - float(arc.propellant)
@@ -564,7 +551,7 @@ def fly_campaign(campaign: Campaign, setup, *, n_members: int, seed: int | None,
     kwargs = dict(rng=generators, end_epoch=setup.end_epoch, progress=progress, record=record, rng_block=BLOCK_MEMBERS)
     for rec in flown:
         parts.append(propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, **kwargs))
-        state, done = fly_on_members(parts[-1].final, rec, rec.mass_before, model), rec.passes_before
+        state, done = fly_on_members(parts[-1].final, rec, campaign.engine, model), rec.passes_before
         model = model_after(model, rec.axial_inertia, rec.transverse_inertia)
     parts.append(propagate_ensemble(state, model, n_revolutions=setup.n_revolutions - done, **kwargs))
     records = {k: np.concatenate([p.records[k] for p in parts]) for k in parts[0].records}

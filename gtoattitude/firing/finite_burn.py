@@ -13,8 +13,10 @@ time in UTC seconds from ignition:
   burn by a Chebyshev series of degree :data:`BODY_DEGREE` in time (the Moon moves ~1 deg of its
   orbit in a 2-hour burn: the fit's error is ~1e-15 of |d|);
 * u the thrust direction, fixed in EME2000 (the spin-averaged thrust of a spinner is along
-  its axis, which no torque turns during the burn in this model); the mass decreases linearly
-  (constant thrust and Isp), so m(t) is exact and is not integrated.
+  its axis, which no torque turns during the burn in this model); F(t), Isp(t) those of
+  ``models/engine.py``: at constant thrust and Isp the mass decreases linearly, m(t) is exact
+  and not integrated, and Delta v = g0 Isp ln(m0 / m1); with a start-up profile the mass
+  (m' = -F / (Isp g0)) and the ideal Delta v (int F / m dt) are integrated with the orbit.
 
 J2 and the Sun and Moon follow the switches of the revolution loop's model (``j2``,
 ``luni_solar`` of :func:`fly_burn`), so that a burn and the arcs around it see the same forces.
@@ -39,6 +41,7 @@ import numpy as np
 from .._validation import as_finite, positive, unit_vectors
 from ..constants import G0, J2_EARTH, MU_EARTH, MU_MOON, MU_SUN, R_EARTH
 from ..models.earth import pole_of_date
+from ..models.engine import EngineModel
 from ..models.moon import moon_position
 from ..models.sun import sun_position
 from ..propagator.orbit.kepler import KeplerElements, elements_from_state, seconds_to_timedelta
@@ -48,7 +51,9 @@ RTOL = 1e-11
 ATOL_R = 1e-4
 """m, absolute tolerance on the position."""
 ATOL_V = 1e-7
-"""m/s, absolute tolerance on the velocity."""
+"""m/s, absolute tolerance on the velocity (and on the Delta v, integrated with a thrust profile)."""
+ATOL_M = 1e-7
+"""kg, absolute tolerance on the mass (integrated with a thrust profile)."""
 BODY_DEGREE = 10
 """Degree of the Chebyshev fit of the Sun's and the Moon's positions over a burn."""
 
@@ -79,11 +84,6 @@ class BurnArc:
     def elements(self) -> KeplerElements:
         """Osculating elements at cut-off."""
         return elements_from_state(self.r, self.v, self.cutoff)
-
-
-def mass_flow(thrust, isp) -> np.ndarray:
-    """Propellant mass flow F / (Isp g0), kg/s."""
-    return positive("thrust", thrust, unit="N") / (positive("isp", isp, unit="s") * G0)
 
 
 def _norm(x):
@@ -119,16 +119,18 @@ def _body_series(ignition, duration):
     return fit.T.reshape(bodies.shape[0], 2, 3, BODY_DEGREE + 1)
 
 
-def fly_burn(r0, v0, ignition, mass0, thrust, isp, direction, duration, *, j2: bool = True,
+def fly_burn(r0, v0, ignition, mass0, engine: EngineModel, direction, duration, *, j2: bool = True,
              luni_solar: bool = True) -> BurnArc:
-    """Integrate constant-thrust burns from ignition to cut-off (module docstring).
+    """Integrate constant-attitude burns from ignition to cut-off (module docstring).
 
     Parameters
     ----------
     r0, v0 : array_like (k, 3) or (3,), m and m/s, osculating EME2000 state at ignition
     ignition : numpy.datetime64 or array (k,), UTC
     mass0 : array_like (k,) or scalar, kg, mass at ignition
-    thrust : float, N; isp : float, s
+    engine : EngineModel
+        Thrust and Isp (``models/engine.py``); with a profile, the mass and the Delta v are
+        integrated with the orbit.
     direction : array_like (k, 3) or (3,), unit thrust direction (EME2000), fixed during the burn
     duration : array_like (k,) or scalar, s, > 0
     j2, luni_solar : bool
@@ -143,7 +145,7 @@ def fly_burn(r0, v0, ignition, mass0, thrust, isp, direction, duration, *, j2: b
     Raises
     ------
     ValueError
-        A burn that would spend the whole mass, or a non-positive duration, thrust or Isp.
+        A burn that would spend the whole mass, or a non-positive duration.
     """
     from scipy.integrate import solve_ivp
 
@@ -159,37 +161,52 @@ def fly_burn(r0, v0, ignition, mass0, thrust, isp, direction, duration, *, j2: b
     r, v, u = (np.broadcast_to(x, shape + (3,)).reshape(k, 3) for x in (r, v, u))
     duration, mass0 = (np.broadcast_to(x, shape).reshape(k).astype(float) for x in (duration, mass0))
     ignition = np.broadcast_to(ignition, shape).reshape(k)
-    mdot = float(mass_flow(thrust, isp))
-    burnt = mdot * duration
+    burnt = engine.propellant(duration)
     if np.any(burnt >= mass0):
         j = int(np.argmax(burnt - mass0))
-        raise ValueError(f"duration: a {duration[j]:.1f}-s burn at {float(thrust):g} N spends {burnt[j]:.1f} kg, "
+        raise ValueError(f"duration: a {duration[j]:.1f}-s burn at {engine.thrust:g} N spends {burnt[j]:.1f} kg, "
                          f"more than the mass at ignition ({mass0[j]:.1f} kg)")
     pole = pole_of_date(ignition) if j2 else None  # (k, 3)
     coefficients = _body_series(ignition, duration).T if luni_solar else None  # (n, 3, 2, k): chebval sums axis 0
-    thrust = float(thrust)
+    profile = engine.has_profile
+    mdot, thrust = engine.steady_mass_flow, engine.thrust
     T = duration[:, None]
 
     def rhs(tau, y):
-        # d/dtau = T d/dt; t = tau T, m(t) = m0 - mdot t
-        y = y.reshape(2, k, 3)
-        accel = thrust / (mass0 - mdot * duration * tau)
+        # d/dtau = T d/dt; t = tau T; m(t) = m0 - mdot t (steady) or a state (profile: m' = -mdot(t), dv' = F / m)
+        if profile:
+            t = tau * duration
+            force, mass = engine.thrust_at(t), y[6 * k:7 * k]
+        else:
+            force, mass = thrust, mass0 - mdot * duration * tau
+        accel = force / mass
+        y = y[:6 * k].reshape(2, k, 3)
         acc = _central(y[0], pole) + accel[:, None] * u
         if coefficients is not None:
             sun, moon = np.transpose(np.polynomial.chebyshev.chebval(2.0 * tau - 1.0, coefficients), (1, 2, 0))
             acc = acc + _third_bodies(y[0], sun, moon)
-        return np.concatenate([T * y[1], T * acc]).ravel()
+        out = [(T * y[1]).ravel(), (T * acc).ravel()]
+        if profile:
+            out += [-duration * engine.mass_flow_at(t), duration * accel]
+        return np.concatenate(out)
 
-    atol = np.concatenate([np.full((k, 3), ATOL_R), np.full((k, 3), ATOL_V)]).ravel()
-    sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([r, v]).ravel(), method="DOP853", rtol=RTOL, atol=atol,
+    y0 = [r.ravel(), v.ravel()] + ([mass0, np.zeros(k)] if profile else [])
+    atol = [np.full(3 * k, ATOL_R), np.full(3 * k, ATOL_V)] + ([np.full(k, ATOL_M), np.full(k, ATOL_V)] if profile
+                                                               else [])
+    sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate(y0), method="DOP853", rtol=RTOL, atol=np.concatenate(atol),
                     t_eval=[1.0])
     if not sol.success:
         raise RuntimeError(f"the burn integration failed: {sol.message}")
-    r1, v1 = sol.y[:, -1].reshape(2, k, 3)
-    mass1 = mass0 - burnt
+    y1 = sol.y[:, -1]
+    r1, v1 = y1[:6 * k].reshape(2, k, 3)
+    if profile:
+        mass1, delta_v = y1[6 * k:7 * k], y1[7 * k:]
+    else:
+        mass1 = mass0 - burnt
+        delta_v = engine.isp * G0 * np.log(mass0 / mass1)
     out = BurnArc(r1.reshape(shape + (3,)), v1.reshape(shape + (3,)), mass1.reshape(shape),
-                  (ignition + seconds_to_timedelta(duration)).reshape(shape),
-                  (float(isp) * G0 * np.log(mass0 / mass1)).reshape(shape), burnt.reshape(shape))
+                  (ignition + seconds_to_timedelta(duration)).reshape(shape), delta_v.reshape(shape),
+                  (mass0 - mass1).reshape(shape))
     return out[()] if single else out
 
 

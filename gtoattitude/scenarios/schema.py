@@ -240,8 +240,10 @@ class BurnSequence:
       ``[[manoeuvre]]`` beside the burns;
     * the dry inertias of ``[spacecraft]`` do not exceed the wet ones of ``[attitude]``;
     * each burn has an ``apogee`` or an ``ignition_epoch``, increasing from one burn to the next;
-    * the propellant: a "fixed" burn spends F T / (Isp g0), a "delta_v" burn m0 (1 - exp(-Delta v /
-      (Isp g0))) from the mass m0 the burns before it leave; their sum must not exceed
+    * the propellant (``models.engine.EngineModel``, with the start-up profile if any): a "fixed"
+      burn spends P(T) (F T / (Isp g0) at constant thrust), a "delta_v" burn the propellant of
+      the duration giving that Delta v (m0 (1 - exp(-Delta v / (Isp g0))) at constant thrust)
+      from the mass m0 the burns before it leave; their sum must not exceed
       ``spacecraft.propellant_kg``.  An "orbit" burn's propellant is only known once it is solved
       (``firing/campaign.py`` checks it there); here it counts as zero, so this check is necessary,
       not sufficient.
@@ -257,9 +259,7 @@ class BurnSequence:
 
     def check(self, items: list, path: str, where, document: dict) -> None:
         """Raise ScenarioError at the first table (or key) that breaks the rule."""
-        import numpy as np
-
-        from ..constants import G0
+        from ..models.engine import EngineModel
 
         if not items:
             return
@@ -281,8 +281,11 @@ class BurnSequence:
             if wet is not None and dry > wet:
                 raise ScenarioError(f"{where(f'spacecraft.dry_{axis}_inertia_kg_m2')}: must be <= "
                                     f"'attitude.{axis}_inertia_kg_m2' = {wet!r} (the wet value), got {dry!r}")
-        exhaust = engine["isp_s"] * G0  # m/s
-        mass_flow = engine["thrust_N"] / exhaust  # kg/s
+        try:
+            model = EngineModel(engine["thrust_N"], engine["isp_s"], *(tuple(engine[k] or ()) for k in
+                                ("profile_time_s", "profile_thrust_factor", "profile_isp_factor")))
+        except ValueError as exc:
+            raise ScenarioError(f"{where('engine.profile_time_s')}: {exc}") from None
         mass, left = craft["wet_mass_kg"], craft["propellant_kg"]
         for n, item in enumerate(items):
             here = f"{path}[{n}]"
@@ -298,18 +301,18 @@ class BurnSequence:
                 continue
             if item["target"] == "fixed":
                 duration = item["duration_s"]
-                spent = mass_flow * duration
                 what, key = f"the {duration:.1f}-s burn", "duration_s"
             else:
-                spent = mass * -np.expm1(-item["delta_v_m_s"] / exhaust)
-                duration = spent / mass_flow
+                duration = model.duration_for_delta_v(item["delta_v_m_s"], mass)
                 what, key = f"the {item['delta_v_m_s']:g}-m/s burn (a {duration:.1f}-s burn at {engine['thrust_N']:g} N)", \
                     "delta_v_m_s"
+            spent = float(model.propellant(duration))
             if spent > left:
-                most = exhaust * np.log(mass / (mass - left))
+                longest = model.duration_for_propellant(left)
+                most = float(model.delta_v(longest, mass))
                 raise ScenarioError(f"{where(f'{here}.{key}')}: {what} needs {spent:.1f} kg of propellant; "
                                     f"{left:.1f} kg are left of 'spacecraft.propellant_kg' after the burns before it, "
-                                    f"enough for {left / mass_flow:.1f} s or {most:.1f} m/s from {mass:.1f} kg")
+                                    f"enough for {longest:.1f} s or {most:.1f} m/s from {mass:.1f} kg")
             mass, left = mass - spent, left - spent
 
 
@@ -833,13 +836,19 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
     ),
     Section(
         "engine",
-        "The apogee engine of the `[[apogee_burn]]` campaign (firing/finite_burn.py): constant thrust along the "
-        "spin axis, mass flow F / (Isp g0).",
+        "The apogee engine of the `[[apogee_burn]]` campaign (models/engine.py, firing/finite_burn.py): thrust "
+        "along the spin axis, mass flow F / (Isp g0); constant, or with a start-up profile.",
         (
-            _f("thrust_N", "Engine thrust F.", REQUIRED, "N", **_POS),
-            _f("isp_s", "Specific impulse Isp.", REQUIRED, "s", **_POS, high=1.0e4),
+            _f("thrust_N", "Steady engine thrust F.", REQUIRED, "N", **_POS),
+            _f("isp_s", "Steady specific impulse Isp.", REQUIRED, "s", **_POS, high=1.0e4),
+            Key("profile_time_s", "floats", "Times from ignition of a start-up profile (0 first, increasing); "
+                "thrust and Isp are linear between its points and hold their last values after it.", None, "s", 0.0),
+            Key("profile_thrust_factor", "floats", "Thrust / thrust_N at those times.", None, "-", 0.0,
+                low_inclusive=False),
+            Key("profile_isp_factor", "floats", "Isp / isp_s at those times.", None, "-", 0.0, low_inclusive=False),
         ),
         optional=True,
+        rules=(Together(("profile_time_s", "profile_thrust_factor", "profile_isp_factor")),),
     ),
     Section(
         "spacecraft",

@@ -24,10 +24,12 @@ from gtoattitude.propagator.orbit.kepler import (
 def cowell_burn(r0, v0, m0, u, duration, ignition, *, thrust, isp, j2=True, bodies=True):
     """(r, v, m) at cut-off of a burn of ``duration`` s along the fixed unit vector ``u`` (EME2000).
 
+    ``thrust`` (N) and ``isp`` (s): numbers, or functions of the time from ignition (s);
     ``j2``, ``bodies``: include J2, the Sun and the Moon.
     """
     pole = pole_of_date(np.datetime64(ignition, "ns"))
-    mdot = thrust / (isp * G0)
+    thrust_of = thrust if callable(thrust) else (lambda t: thrust)
+    isp_of = isp if callable(isp) else (lambda t: isp)
 
     def rhs(t, y):
         r, v, m = y[:3], y[3:6], y[6]
@@ -41,7 +43,8 @@ def cowell_burn(r0, v0, m0, u, duration, ignition, *, thrust, isp, j2=True, bodi
         for body, mu_body in ((sun_position(epoch), MU_SUN), (moon_position(epoch), MU_MOON)) if bodies else ():
             d = body - r
             acc += mu_body * (d / np.linalg.norm(d) ** 3 - body / np.linalg.norm(body) ** 3)
-        return np.concatenate([v, acc + thrust / m * u, [-mdot]])
+        force = thrust_of(t)
+        return np.concatenate([v, acc + force / m * u, [-force / (isp_of(t) * G0)]])
 
     sol = solve_ivp(rhs, (0.0, float(duration)), np.concatenate([r0, v0, [m0]]), method="DOP853", rtol=1e-12,
                     atol=1e-6)

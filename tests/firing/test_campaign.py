@@ -79,7 +79,7 @@ def test_each_burn_matches_an_independent_cowell_integration(leop):
         assert abs(float(el.i) - i) < 0.005 * DEG and abs(rec.mass_after - m) < 0.1
         # measured: millimetres, 1e-11 deg, 1e-13 kg (the same physics; the integrators' tolerances)
         assert abs(float(el.a * (1 - el.e)) - rp) < 1.0 and abs(float(el.i) - i) < 1e-7 * DEG
-        state = fly_on_members(state, rec, rec.mass_before, model)
+        state = fly_on_members(state, rec, leop[2].engine, model)
 
 
 def test_mass_inertia_and_spin_are_carried(leop):
@@ -269,3 +269,34 @@ def test_montecarlo_says_it_does_not_fly_the_burns(tmp_path, capsys):
                  "-o", str(tmp_path / "mc.h5"), "--quiet"]) == 0
     err = capsys.readouterr().err
     assert "warning: the scenario's [[apogee_burn]] campaign is not flown by montecarlo" in err
+
+
+PROFILE = "profile_time_s = [0.0, 10.0, 60.0]\nprofile_thrust_factor = [0.3, 0.8, 1.0]\nprofile_isp_factor = [0.85, 0.95, 1.0]\n"
+
+
+def test_a_start_up_profile_is_flown_and_costs_time():
+    """30 % thrust at ignition, full after 60 s: the same targets, each burn a little longer than the steady one."""
+    scenario = parse_scenario(builtin_text("spinner-leop").replace("isp_s = 318.0\n", "isp_s = 318.0\n" + PROFILE),
+                              "x.toml")
+    campaign = parse_campaign(scenario)
+    assert campaign.engine.has_profile
+    plan = plan_campaign(campaign, build_setup(scenario))
+    for rec, (hp_km, i_deg) in zip(plan.records, TARGETS, strict=True):
+        el = rec.osculating
+        assert abs(float(el.a * (1 - el.e)) - (R_EARTH + hp_km * 1e3)) <= PERIGEE_TOL
+        assert abs(float(el.i) - i_deg * DEG) <= INCLINATION_TOL
+        # the ODE's mass against the engine model's quadrature of F / (Isp g0)
+        assert rec.propellant == pytest.approx(float(campaign.engine.propellant(rec.duration)), abs=1e-4)
+    first = plan.records[0]
+    assert first.duration > 2307.05  # the steady engine's first burn (test_each_burn_meets_its_target's plan)
+
+
+@pytest.mark.parametrize(("profile", "pattern"), [
+    ("profile_time_s = [0.0, 60.0]\n", r"'engine.profile_thrust_factor' is needed with 'engine.profile_time_s'"),
+    (PROFILE.replace("[0.0, 10.0, 60.0]", "[5.0, 10.0, 60.0]"),
+     r"key 'engine.profile_time_s': profile_time must start at 0 and increase strictly"),
+])
+def test_bad_profiles_in_the_scenario_are_refused(profile, pattern):
+    text = builtin_text("spinner-leop").replace("isp_s = 318.0\n", "isp_s = 318.0\n" + profile)
+    with pytest.raises(ScenarioError, match=pattern):
+        parse_scenario(text, "x.toml")

@@ -13,6 +13,7 @@ from cowell_reference import apsides_and_inclination, cowell_burn
 
 from gtoattitude.constants import DEG, G0, MU_EARTH
 from gtoattitude.firing.finite_burn import ATOL_R, fly_burn
+from gtoattitude.models.engine import EngineModel
 from gtoattitude.propagator.orbit.kepler import (
     KeplerElements,
     seconds_to_timedelta,
@@ -20,6 +21,7 @@ from gtoattitude.propagator.orbit.kepler import (
 )
 
 THRUST, ISP = 400.0, 318.0
+ENGINE = EngineModel(THRUST, ISP)
 EPOCH = np.datetime64("2026-09-22T03:00:00", "ns")
 
 
@@ -45,7 +47,7 @@ def test_burn_matches_dop853_cowell(hp, ha, i_deg, m0, duration, yaw):
     # thrust mostly along-track, tilted out of plane by (180 - yaw) deg towards -h
     h = np.cross(r0, v0)
     u = np.cos((180 - yaw) * DEG) * v0 / np.linalg.norm(v0) - np.sin((180 - yaw) * DEG) * h / np.linalg.norm(h)
-    arc = fly_burn(r0, v0, EPOCH, m0, THRUST, ISP, u, duration)
+    arc = fly_burn(r0, v0, EPOCH, m0, ENGINE, u, duration)
     r_ref, v_ref, m_ref = _reference(r0, v0, m0, u, duration, EPOCH)
     rp, ra, i = _apsides_i(arc.r, arc.v, arc.cutoff)
     rp_ref, ra_ref, i_ref = _apsides_i(r_ref, v_ref, arc.cutoff)
@@ -75,7 +77,7 @@ def test_impulsive_limit_as_the_burn_shortens():
         start = el.with_(mean_anomaly=np.pi - 0.5 * duration * np.sqrt(MU_EARTH / el.a**3))
         r0, v0 = state_vectors(start)
         ignition = EPOCH - seconds_to_timedelta(0.5 * duration)
-        arc = fly_burn(r0, v0, ignition, m0, thrust, ISP, u, duration)
+        arc = fly_burn(r0, v0, ignition, m0, EngineModel(thrust, ISP), u, duration)
         assert arc.delta_v == pytest.approx(dv, rel=1e-12)
         loss = arc_loss(arc, r_c, v_c, EPOCH, u)
         gaps.append(abs(loss.perigee))
@@ -88,11 +90,37 @@ def test_the_force_switches_match_the_reference_with_the_same_forces(j2, luni_so
     el = KeplerElements.from_degrees_km(250.0, 35786.0, 7.0, 159.3, 178.0, 175.0, EPOCH, element_type="osculating")
     r0, v0 = state_vectors(el)
     u = v0 / np.linalg.norm(v0)
-    arc = fly_burn(r0, v0, EPOCH, 2000.0, THRUST, ISP, u, 2300.0, j2=j2, luni_solar=luni_solar)
+    arc = fly_burn(r0, v0, EPOCH, 2000.0, ENGINE, u, 2300.0, j2=j2, luni_solar=luni_solar)
     r, v, m = cowell_burn(r0, v0, 2000.0, u, 2300.0, EPOCH, thrust=THRUST, isp=ISP, j2=j2, bodies=luni_solar)
     full, _, _ = cowell_burn(r0, v0, 2000.0, u, 2300.0, EPOCH, thrust=THRUST, isp=ISP)
     np.testing.assert_allclose(arc.r, r, rtol=0, atol=1e-2)  # m: the integrators' tolerances
     assert np.linalg.norm(full - r) > 1.0  # the switched-off forces do move the state (the test can fail)
+
+
+def test_a_start_up_profile_matches_the_reference_with_the_same_profile():
+    """30 % thrust at ignition to 100 % at 60 s, Isp 85 -> 100 %: the library integrates m and dv with the orbit."""
+    engine = EngineModel(THRUST, ISP, (0.0, 10.0, 60.0), (0.3, 0.8, 1.0), (0.85, 0.95, 1.0))
+    el = KeplerElements.from_degrees_km(250.0, 35786.0, 7.0, 159.3, 178.0, 175.0, EPOCH, element_type="osculating")
+    r0, v0 = state_vectors(el)
+    u = v0 / np.linalg.norm(v0)
+    arc = fly_burn(r0, v0, EPOCH, 2000.0, engine, u, 2300.0)
+
+    def thrust(t):
+        return THRUST * np.interp(t, engine.profile_time, engine.thrust_factor)
+
+    def isp(t):
+        return ISP * np.interp(t, engine.profile_time, engine.isp_factor)
+
+    r, v, m = cowell_burn(r0, v0, 2000.0, u, 2300.0, EPOCH, thrust=thrust, isp=isp)
+    rp, ra, i = apsides_and_inclination(arc.r, arc.v, arc.cutoff)
+    rp_ref, ra_ref, i_ref = apsides_and_inclination(r, v, arc.cutoff)
+    # the done-when bounds; the kinks of the profile cost DOP853 a little accuracy (both sides)
+    assert abs(rp - rp_ref) < 1e3 and abs(ra - ra_ref) < 1e3 and abs(i - i_ref) < 0.005 * DEG
+    assert abs(rp - rp_ref) < 10.0 and abs(arc.mass - m) < 1e-3
+    assert arc.propellant == pytest.approx(float(engine.propellant(2300.0)), abs=1e-6)  # the quadrature
+    assert arc.delta_v == pytest.approx(float(engine.delta_v(2300.0, 2000.0)), abs=1e-6)
+    steady = fly_burn(r0, v0, EPOCH, 2000.0, ENGINE, u, 2300.0)
+    assert steady.propellant - arc.propellant > 1.0  # the transient spends less: the test sees the profile
 
 
 def test_k_burns_in_one_call_equal_k_calls():
@@ -107,10 +135,10 @@ def test_k_burns_in_one_call_equal_k_calls():
     yaw = np.radians([10.0, 25.0, 40.0])
     u = np.cos(yaw)[:, None] * t + np.sin(yaw)[:, None] * h
     durations = np.array([600.0, 1800.0, 3000.0])
-    batch = fly_burn(r0, v0, EPOCH, 2000.0, THRUST, ISP, u, durations)
+    batch = fly_burn(r0, v0, EPOCH, 2000.0, ENGINE, u, durations)
     assert batch.r.shape == (3, 3) and batch.mass.shape == (3,)
     for k in range(3):
-        one = fly_burn(r0, v0, EPOCH, 2000.0, THRUST, ISP, u[k], durations[k])
+        one = fly_burn(r0, v0, EPOCH, 2000.0, ENGINE, u[k], durations[k])
         assert one.r.shape == (3,) and one.mass.shape == ()
         np.testing.assert_allclose(batch.r[k], one.r, rtol=0, atol=10 * ATOL_R)
         np.testing.assert_allclose(batch.v[k], one.v, rtol=0, atol=1e-6)
@@ -122,4 +150,4 @@ def test_a_burn_longer_than_the_mass_allows_is_refused():
     r0, v0 = state_vectors(el)
     # 400 N at Isp 318 s: 0.1283 kg/s, so 2000 kg last 15 590 s
     with pytest.raises(ValueError, match=r"duration: a 20000.0-s burn at 400 N spends 2565.\d kg, more than the mass"):
-        fly_burn(r0, v0, EPOCH, 2000.0, THRUST, ISP, v0 / np.linalg.norm(v0), 20000.0)
+        fly_burn(r0, v0, EPOCH, 2000.0, ENGINE, v0 / np.linalg.norm(v0), 20000.0)
