@@ -27,7 +27,7 @@ the same ignition epoch, duration and attitude): ``gtoattitude propagate`` of a 
 burns.
 
 Targets (``target``): "fixed" flies the given duration and RA/Dec; "delta_v" the duration of that
-Tsiolkovsky Delta v; "orbit" solves the attitude and duration so that the osculating perigee
+ideal Delta v (``models.engine.EngineModel.duration_for_delta_v``; Tsiolkovsky at constant thrust); "orbit" solves the attitude and duration so that the osculating perigee
 height and inclination (and optionally the apogee height) after the burn meet the target
 (:func:`solve_burn`): least squares (scipy) on (yaw, [pitch], duration) with the finite-burn
 integration, the attitude measured in the local frame of the coasting orbit at the burn's

@@ -1,9 +1,9 @@
-"""A finite apogee-engine burn: constant thrust along the inertially fixed spin axis, with mass flow.
+"""A finite apogee-engine burn: thrust along the inertially fixed spin axis, with mass flow.
 
 During the burn the orbit is integrated in osculating Cartesian EME2000 coordinates (Cowell),
 time in UTC seconds from ignition:
 
-    r'' = -mu r / r^3 + a_J2(r) + a_Sun(r, t) + a_Moon(r, t) + F / m(t) u,   m(t) = m0 - F t / (Isp g0),
+    r'' = -mu r / r^3 + a_J2(r) + a_Sun(r, t) + a_Moon(r, t) + F(t) / m(t) u,   m' = -F / (Isp g0),
 
 * a_J2 about the Earth's pole of date p at ignition (``models.earth.pole_of_date``, the pole the
   J2 mean elements turn about, ``propagator/orbit/j2.py``): 3/2 J2 mu R^2 / r^4 ((5 s^2 - 1) r/r - 2 s p),
@@ -28,8 +28,9 @@ tau = t / T_j in [0, 1], so that every burn ends at tau = 1 and one call integra
 ``tests/firing/test_finite_burn.py`` checks it against an independent Cowell integration in
 physical time with the mass as a state variable.
 
-The impulsive reference of the same burn (:func:`arc_loss`) adds Delta v = g0 Isp ln(m0 / m1)
-(Tsiolkovsky) along u at the burn's centre to the coasting orbit.
+The impulsive reference of the same burn (:func:`arc_loss`) adds the burn's ideal Delta v
+(int F / m dt; g0 Isp ln(m0 / m1) at constant Isp, Tsiolkovsky) along u at the burn's centre to
+the coasting orbit.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ class BurnArc:
     r, v : ndarray, m and m/s
     mass : ndarray, kg
     cutoff : numpy.datetime64 array, UTC
-    delta_v : ndarray, m/s, g0 Isp ln(m0 / m1)
+    delta_v : ndarray, m/s, ideal Delta v int F / m dt (g0 Isp ln(m0 / m1) at constant Isp)
     propellant : ndarray, kg
     """
 
