@@ -27,6 +27,10 @@ def register(subparsers) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the interrupted run that left OUTPUT.partial (same scenario, seed, "
                         "--samples and --revolutions; the seed is taken from it when --seed is not given)")
+    p.add_argument("--burns-csv", metavar="FILE",
+                   help="for a scenario with [[apogee_burn]] tables: also write the burns flown to this CSV (one row "
+                        "a burn: ignition and cut-off UTC, duration, thrust RA/Dec EME2000, Delta v, propellant, "
+                        "post-burn orbit; the columns of the run file's burn_* attributes)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no final line")
     p.set_defaults(func=run, compiles=True)
 
@@ -117,6 +121,7 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
     from ..firing.campaign import burn_attributes, fly_campaign
     from ..outputs.campaign_report import campaign_lines
     from ..store.run_file import RunArrays, write_run
+    from ..store.tables import write_rows_csv
     from ._options import check_memory
 
     check_memory(setup.n_revolutions, args.samples)
@@ -126,6 +131,8 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
     write_run(output, run_arrays, scenario_text=scenario.text, scenario_name=scenario.name,
               scenario_source=scenario.source, seed=seed, overwrite=args.overwrite,
               extra_attrs=burn_attributes(flown.plan, flown.n_flown))
+    if args.burns_csv and flown.n_flown:
+        write_rows_csv([r.as_row() for r in flown.plan.records[:flown.n_flown]], args.burns_csv)
     if not args.quiet:
         print(f"{len(flown.plan.records)} apogee-engine burns (nominal plan, flown by every member; post-burn orbit "
               "osculating at cut-off, EME2000):")
@@ -167,6 +174,8 @@ def run(args: argparse.Namespace) -> int:
     from ..firing.campaign import parse_campaign
 
     campaign = parse_campaign(scenario)
+    if campaign is None and args.burns_csv:
+        raise ValueError(f"--burns-csv: scenario {scenario.name!r} has no [[apogee_burn]] tables")
     if campaign is not None and args.resume:
         raise ValueError(f"--resume: a scenario with [[apogee_burn]] ({scenario.name}) runs in one piece and leaves "
                          "no partial file to resume; run it again")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 
 import h5py
@@ -10,6 +11,7 @@ import pytest
 from cowell_reference import apsides_and_inclination, cowell_burn
 
 from gtoattitude.cli import main
+from gtoattitude.models.vectors import unit_from_radec
 from gtoattitude.constants import DEG, G0, R_EARTH
 from gtoattitude.firing.campaign import (
     INCLINATION_TOL,
@@ -246,8 +248,8 @@ def test_scenario_check_names_an_unreachable_target(tmp_path, capsys):
 
 
 def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
-    out = tmp_path / "leop.h5"
-    assert main(["propagate", "spinner-leop", "-o", str(out), "--seed", "1"]) == 0
+    out, table = tmp_path / "leop.h5", tmp_path / "burns.csv"
+    assert main(["propagate", "spinner-leop", "-o", str(out), "--seed", "1", "--burns-csv", str(table)]) == 0
     text = capsys.readouterr().out
     lines = text.splitlines()
     header = next(n for n, row in enumerate(lines) if row.startswith("burn "))
@@ -259,6 +261,16 @@ def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
         assert list(f.attrs["burn_burn"]) == [1, 2, 3]
         np.testing.assert_allclose(f.attrs["burn_inclination_deg"], [t[1] for t in TARGETS], atol=1e-3)
         assert len(f.attrs["burn_ignition_utc"]) == 3
+    # the CSV: what an operator commands, as spinner-leop-fixed holds it (its digits: 1 ms, 1e-6 deg)
+    with table.open() as handle:
+        burns = list(csv.DictReader(handle))
+    fixed = parse_campaign(load_scenario("spinner-leop-fixed")).events
+    assert len(burns) == 3
+    for row, event in zip(burns, fixed, strict=True):
+        assert abs(np.datetime64(row["ignition_utc"], "ns") - event.ignition) <= np.timedelta64(1, "ms")
+        assert float(row["duration_s"]) == pytest.approx(event.duration, abs=1e-3)
+        np.testing.assert_allclose(unit_from_radec(np.radians(float(row["ra_deg"])), np.radians(float(row["dec_deg"]))),
+                                   event.direction, atol=2e-8)
     assert main(["summary", str(out)]) == 0  # the same table, read back from the run file
     summary = capsys.readouterr().out.splitlines()
     assert lines[header + 2] in summary and lines[header + 4] in summary
@@ -300,3 +312,8 @@ def test_bad_profiles_in_the_scenario_are_refused(profile, pattern):
     text = builtin_text("spinner-leop").replace("isp_s = 318.0\n", "isp_s = 318.0\n" + profile)
     with pytest.raises(ScenarioError, match=pattern):
         parse_scenario(text, "x.toml")
+
+
+def test_burns_csv_needs_burns(tmp_path, capsys):
+    assert main(["propagate", "marecs-a", "-o", str(tmp_path / "m.h5"), "--burns-csv", str(tmp_path / "b.csv")]) == 2
+    assert "--burns-csv: scenario 'marecs-a' has no [[apogee_burn]] tables" in capsys.readouterr().err
