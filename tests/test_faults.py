@@ -174,6 +174,8 @@ ROWS = [
     Row("timeline-plot-no-folder", "outputs",
         lambda d, m: ["timeline", "marecs-a", "--days", "1", "-o", "t.csv", "--plot", "none/t.png"],
         "--plot 'none/t.png': folder 'none' does not exist"),
+    Row("propagate-burns-csv-extension", "outputs",
+        lambda d, m: ["propagate", "spinner-leop", "--burns-csv", "burns.txt"], "--burns-csv 'burns.txt': must end in .csv"),
     # --- limits: sizes and spans refused before the work; mismatched inputs ---
     Row("montecarlo-1e12-samples", "limits", lambda d, m: ["montecarlo", "marecs-a", "--samples", str(10**12)],
         "--samples 1000000000000 needs about"),
@@ -272,7 +274,7 @@ def _refuse_work(monkeypatch):
         raise AssertionError("the work started before the input was refused")
 
     for target in ("gtoattitude.montecarlo.runner.compute_chunk", "gtoattitude.scenarios.build.propagate_chunks",
-                   "gtoattitude.firing.timeline.scenario_timeline",
+                   "gtoattitude.firing.timeline.scenario_timeline", "gtoattitude.firing.campaign.fly_campaign",
                    "gtoattitude.estimation.filter_runs.simulate_truth", "gtoattitude.firing.planning.solve_prebias",
                    "gtoattitude.montecarlo.propagation.propagate_ensemble"):
         monkeypatch.setattr(target, work)
