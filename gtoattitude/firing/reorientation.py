@@ -368,3 +368,15 @@ def path_direction_at_end(seq: PulseSequence) -> np.ndarray:
     # great circle through the last step, tangent at its end
     n = _unit(np.cross(z_prev, z_end))
     return _unit(np.cross(n, z_end))
+
+
+def pulse_start_times(seq: PulseSequence, spin_rate: float) -> np.ndarray:
+    """Start of every pulse, s after the Sun pulse that opens the sequence (the manoeuvre epoch).
+
+    One pulse per spin revolution: pulse k is centred at its phase psi_k (in [0, 2 pi)) after
+    the k-th Sun pulse, k T + psi_k / omega with T = 2 pi / omega, and starts half a width
+    earlier (the pulse is centred on its phase, Eq. 1).
+    """
+    positive("spin_rate", spin_rate, unit="rad/s")
+    k = np.arange(seq.n_pulses)
+    return (2.0 * np.pi * k + np.mod(seq.phases, 2.0 * np.pi)) / spin_rate - 0.5 * seq.pulse_width

@@ -301,6 +301,9 @@ SECTIONS: tuple[Section, ...] = (
         (
             Key("name", "str", "Short name (shown by `gtoattitude scenarios`)."),
             Key("description", "str", "One-line description."),
+            Key("object_name", "str", "Satellite name of the CCSDS messages' OBJECT_NAME (default: `name`).", None),
+            Key("object_id", "str", "International designator (COSPAR, YYYY-NNNP, e.g. \"1981-122A\") of the CCSDS "
+                "messages' OBJECT_ID (default: UNKNOWN).", None),
         ),
     ),
     Section(
@@ -356,6 +359,8 @@ SECTIONS: tuple[Section, ...] = (
             _f("nutation_time_constant_s", "Growth time constant of the nutation angle from energy dissipation "
                "(a minor-axis spinner, I_z < I_t, goes to a flat spin); shown in the flat-spin warning.", None, "s",
                **_POS),
+            _f("mass_kg", "Satellite mass; gives the Delta v of the reorientation pulses in the CCSDS OPM "
+               "(`plan --ccsds-dir`; default: [drag] mass_kg).", None, "kg", **_POS),
         ),
     ),
     Section(

@@ -1,0 +1,63 @@
+"""Osculating EME2000 states between perigee passes, from the revolution loop's mean elements.
+
+The loop keeps the orbit as mean elements at each mean-perigee passage (``PassGeometry.mean``,
+the run file's ``mean_elements``, after the pass's drag decay).  A state at an epoch t is the
+last pass's mean elements moved by t - t_pass with the loop's own mean-element motion (J2
+secular rates about the pole of year, or J2 with its long-period terms plus the Sun and Moon,
+``luni_solar.advance_mean_elements``; two-body without J2), turned into osculating elements by
+the J2 short-period terms (``j2.mean_to_osculating``) and into a position and velocity
+(``orbit.state_vectors``).  Frame EME2000, time scale UTC; the Sun's and Moon's short-period
+terms are not added (``luni_solar`` module notes), nor any manoeuvre's Delta v.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .orbit import j2, luni_solar
+from .loop.model import PropagationModel
+from .orbit.kepler import KeplerElements, propagate_kepler, state_vectors
+
+
+def advance(mean: KeplerElements, dt, model: PropagationModel) -> KeplerElements:
+    """Mean elements ``dt`` seconds (at most about one revolution) later, as the loop moves them."""
+    if model.luni_solar:
+        return luni_solar.advance_mean_elements(mean, dt, mu=model.mu)
+    if model.j2:
+        return j2.propagate_mean_elements(mean, dt, mu=model.mu)
+    return propagate_kepler(mean, dt, mu=model.mu)
+
+
+def osculating_states(starts: KeplerElements, times, model: PropagationModel) -> tuple[np.ndarray, np.ndarray]:
+    """Position (m) and velocity (m/s), EME2000, at UTC ``times`` from the mean elements ``starts``.
+
+    Parameters
+    ----------
+    starts : KeplerElements, shape (n,), element_type "mean", epochs increasing
+        The initial mean elements followed by those of every pass (each is used from its epoch
+        to the next one's).
+    times : array of numpy.datetime64, shape (m,), UTC
+    model : PropagationModel
+        Its ``j2``, ``luni_solar`` and ``mu``.
+
+    Returns
+    -------
+    r, v : ndarray (m, 3)
+
+    Raises
+    ------
+    ValueError
+        For a time before the first epoch of ``starts``.
+    """
+    times = np.asarray(times, dtype="datetime64[ns]")
+    epochs = np.asarray(starts.epoch, dtype="datetime64[ns]")
+    if times.size and times.min() < epochs[0]:
+        raise ValueError(f"ephemeris epoch {times.min()} is before the first mean elements' epoch {epochs[0]}")
+    index = np.searchsorted(epochs, times, side="right") - 1
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+    start = KeplerElements(*(np.asarray(getattr(starts, f))[index] for f in fields), epochs[index],
+                           element_type="mean")
+    dt = (times - epochs[index]) / np.timedelta64(1, "s")
+    moved = advance(start, dt, model)
+    osculating = j2.mean_to_osculating(moved) if model.j2 else moved.with_(element_type="osculating")
+    return state_vectors(osculating, mu=model.mu)
