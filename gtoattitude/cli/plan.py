@@ -39,7 +39,11 @@ def register(subparsers) -> None:
                         "scale factor) from a filter or batch file: its last estimate before the manoeuvre or firing")
     parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of a filter file's --initial-from (default "
                         "ukf if present)")
-    parser.add_argument("--ccsds", metavar="FILE.xml", help="write the target attitude as a CCSDS APM (XML)")
+    parser.add_argument("--ccsds", metavar="FILE.xml", help="write the target attitude as a CCSDS APM (FILE.xml: "
+                        "XML, else KVN)")
+    parser.add_argument("--ccsds-dir", metavar="DIR", help="write the CCSDS products into the existing folder DIR: "
+                        "target.apm, firing.opm (maneuver blocks), before-firing.oem, after-firing.oem, pulses.csv, "
+                        "burns.csv (docs/products.md)")
     parser.set_defaults(func=run, compiles=True)
 
 
@@ -77,6 +81,9 @@ def run(args) -> int:
     from ..models.vectors import unit_from_radec
     from ..firing.operations import firing_extras, plan_operations
     from ..firing.plan_file import save_plan
+    from ..firing.commands import scenario_mass
+    from ..firing.products import plan_product_paths, write_plan_products
+    from ..scenarios.loader import load_scenario
     from ..montecarlo.propagation import problem_from_scenario
     from ..outputs.plan_report import format_plan, write_plan_plots
     from ._options import check_seed
@@ -111,6 +118,12 @@ def run(args) -> int:
     for option, path in (("--report", args.report), ("--ccsds", args.ccsds)):
         if path and not Path(path).resolve().parent.is_dir():
             raise FileNotFoundError(f"{option} {path}: its folder does not exist")
+    values = load_scenario(args.scenario).values
+    products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(values.get("manoeuvre")),
+                                  amf=firing["inclination"] is not None, overwrite=args.overwrite) \
+        if args.ccsds_dir else {}
+    if products and values.get("manoeuvre") and scenario_mass(values) is None:
+        raise ValueError("--ccsds-dir with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
     total = args.samples + (args.sensitivity_samples * len(problem.spec.names) if args.sensitivity_samples else 0)
     with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar, resume_hint(args.output):
         plan = plan_operations(problem, target, args.output, estimate_file=args.initial_from,
@@ -124,9 +137,14 @@ def run(args) -> int:
 
         write_decision_sheet(plan, args.report)
     if args.ccsds:
+        from ..store.ccsds import SpaceObject
         from ..store.ccsds_apm import write_target_apm
 
-        write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, object_name=plan.scenario)
+        write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, space_object=SpaceObject.from_scenario(values),
+                         spin_rate=values["attitude"]["spin_rate_rpm"] * 2.0 * np.pi / 60.0,
+                         covariance=plan.stats.covariance)
+    if products:
+        write_plan_products(products, plan, problem.model, values)
     print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),
                      lambda: write_plan_plots(plan, args.plots) if args.plots else None,
                      report=None if html else args.report)

@@ -6,6 +6,8 @@ import argparse
 import contextlib
 import sys
 
+from ._products import add_product_options
+
 
 def register(subparsers) -> None:
     """Add the ``propagate`` command."""
@@ -28,6 +30,7 @@ def register(subparsers) -> None:
                    help="continue the interrupted run that left OUTPUT.partial (same scenario, seed, "
                         "--samples and --revolutions; the seed is taken from it when --seed is not given)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no final line")
+    add_product_options(p)
     p.set_defaults(func=run, compiles=True)
 
 
@@ -81,14 +84,15 @@ def _open_partial(partial, args):
 
 
 def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
-    """``(manoeuvres, attrs)``: the scenario's ``[[manoeuvre]]`` chain for ``propagate_chunks`` and its root attributes.
+    """``(manoeuvres, attrs, plans)``: the scenario's ``[[manoeuvre]]`` chain for ``propagate_chunks``, its root
+    attributes and its ``ManoeuvrePlan`` records.
 
-    ``((), {})`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
+    ``((), {}, ())`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
     (``firing.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.
     """
     tables = scenario.values.get("manoeuvre")
     if not tables:
-        return (), {}
+        return (), {}, ()
     import numpy as np
 
     from ..models.vectors import radec_from_unit
@@ -109,7 +113,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
              "manoeuvre_end_ra_deg": np.degrees([ra for ra, _ in ends]),
              "manoeuvre_end_dec_deg": np.degrees([dec for _, dec in ends]),
              "manoeuvre_epoch": [str(np.datetime_as_string(m.epoch, unit="ms")) for m, _ in chain]}
-    return tuple((m.event.apogee, move) for m, move in chain), attrs
+    return tuple((m.event.apogee, move) for m, move in chain), attrs, tuple(m for m, _ in chain)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -121,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
     from ..scenarios.build import BLOCK_MEMBERS, build_setup, propagate_chunks
     from ..scenarios.loader import load_scenario
     from ._options import check_memory, check_seed
+    from ._products import check_product_options, write_products
 
     if args.revolutions is not None and args.revolutions < 0:
         raise ValueError(f"--revolutions must be >= 0, got {args.revolutions}")
@@ -132,9 +137,10 @@ def run(args: argparse.Namespace) -> int:
     partial = partial_path(output)
     found = _open_partial(partial, args)
     setup = build_setup(scenario, n_revolutions=args.revolutions)
+    products = check_product_options(args, scenario, np.datetime64(setup.elements.epoch, "ns"))
     for message in setup.warnings:  # e.g. a minor-axis spinner's flat-spin risk
         print(f"gtoattitude propagate: warning: {message}", file=sys.stderr)
-    manoeuvres, manoeuvre_attrs = _scenario_manoeuvres(scenario, setup.n_revolutions)
+    manoeuvres, manoeuvre_attrs, plans = _scenario_manoeuvres(scenario, setup.n_revolutions)
     if args.seed is not None:
         seed = args.seed
     elif found is not None:
@@ -169,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
               f"{partial}; run the same command with --resume to continue", file=sys.stderr)
         return 130
     partial.unlink(missing_ok=True)  # done (with --overwrite, also a stale one of a one-chunk run)
+    written = write_products(products, scenario, setup, run_arrays, plans)
     if not args.quiet:
         for k, (apogee, _) in enumerate(manoeuvres):
             print(f"applied the [[manoeuvre]] at apogee {apogee}: {manoeuvre_attrs['manoeuvre_n_pulses'][k]} "
@@ -176,4 +183,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
               f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
               "for the numbers")
+        for path in written:
+            print(f"wrote {path}")
     return 0

@@ -6,8 +6,10 @@ last pass's mean elements moved by t - t_pass with the loop's own mean-element m
 secular rates about the pole of year, or J2 with its long-period terms plus the Sun and Moon,
 ``luni_solar.advance_mean_elements``; two-body without J2), turned into osculating elements by
 the J2 short-period terms (``j2.mean_to_osculating``) and into a position and velocity
-(``orbit.state_vectors``).  Frame EME2000, time scale UTC; the Sun's and Moon's short-period
-terms are not added (``luni_solar`` module notes), nor any manoeuvre's Delta v.
+(``orbit.state_vectors``).  With the Sun and Moon the mean a is the one
+``luni_solar.osculating_to_mean`` leaves (their short-period part of a removed): it is put
+back by inverting that function (:func:`luni_solar_osculating`), the other elements' Sun and
+Moon short-period terms are not added.  Frame EME2000, time scale UTC; no manoeuvre's Delta v.
 """
 
 from __future__ import annotations
@@ -26,6 +28,20 @@ def advance(mean: KeplerElements, dt, model: PropagationModel) -> KeplerElements
     if model.j2:
         return j2.propagate_mean_elements(mean, dt, mu=model.mu)
     return propagate_kepler(mean, dt, mu=model.mu)
+
+
+def luni_solar_osculating(mean: KeplerElements, *, mu: float, iterations: int = 3) -> KeplerElements:
+    """Osculating elements whose ``luni_solar.osculating_to_mean`` is ``mean`` in a (J2 short-period terms added).
+
+    Fixed point on the J2 mean a: a_J2 <- a_J2 + (a_mean - a_mean(a_J2)); the Sun's and Moon's
+    part of a hardly depends on a, so each step gains some five orders of magnitude (three
+    steps leave < 1 mm for MARECS-A, tests/propagator/test_ephemeris.py).
+    """
+    a_j2 = np.asarray(mean.a, dtype=float)
+    for _ in range(iterations):
+        back = luni_solar.osculating_to_mean(j2.mean_to_osculating(mean.with_(a=a_j2)), mu=mu)
+        a_j2 = a_j2 + (mean.a - back.a)
+    return j2.mean_to_osculating(mean.with_(a=a_j2))
 
 
 def osculating_states(starts: KeplerElements, times, model: PropagationModel) -> tuple[np.ndarray, np.ndarray]:
@@ -59,5 +75,10 @@ def osculating_states(starts: KeplerElements, times, model: PropagationModel) ->
                            element_type="mean")
     dt = (times - epochs[index]) / np.timedelta64(1, "s")
     moved = advance(start, dt, model)
-    osculating = j2.mean_to_osculating(moved) if model.j2 else moved.with_(element_type="osculating")
+    if model.luni_solar:
+        osculating = luni_solar_osculating(moved, mu=model.mu)
+    elif model.j2:
+        osculating = j2.mean_to_osculating(moved)
+    else:
+        osculating = moved.with_(element_type="osculating")
     return state_vectors(osculating, mu=model.mu)

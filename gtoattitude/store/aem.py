@@ -3,7 +3,7 @@
 ``ATTITUDE_TYPE = SPIN`` (CCSDS 504.0-B-1, Sect. 4.2.5): right ascension ``SPIN_ALPHA`` and
 declination ``SPIN_DELTA`` of the spin axis in EME2000 (frame A) for the body frame SC_BODY_1
 (frame B, z = the spin axis), the spin phase ``SPIN_ANGLE`` and rate ``SPIN_ANGLE_VEL``, UTC.
-The package does not follow the spin phase: ``SPIN_ANGLE`` is the rate integrated from the
+The package does not follow the spin phase: ``SPIN_ANGLE`` is the rate times the time since the
 first epoch of the message (0 there), a convention the message's comments state.  Each
 segment is one stretch over which the axis moves smoothly (``INTERPOLATION_METHOD`` LINEAR
 between its states); a jump of the axis (the perigee kick as the loop applies it, a
@@ -69,7 +69,7 @@ def write_aem(path, space_object: SpaceObject, segments, *, comment=()) -> Path:
             center_name=CENTER, ref_frame_a=FRAME, ref_frame_b=BODY_FRAME, attitude_dir=common.RotDirectionType.A2_B,
             time_system=common.TimeSystemType.UTC, start_time=utc(epochs[0]), stop_time=utc(epochs[-1]),
             attitude_type=aem.AttitudeTypeType.SPIN_1, interpolation_method="LINEAR", interpolation_degree=1)
-        data_comment = list(comment) + [f"SPIN_ANGLE: spin rate integrated from {utc(t0)} (0 there); the spin "
+        data_comment = list(comment) + [f"SPIN_ANGLE: spin rate times the time since {utc(t0)} (0 there); the spin "
                                         "phase itself is not modelled"] if k == 0 else []
         body.append(aem.AemSegment(metadata=metadata, data=aem.AemData(comment=data_comment, attitude_state=states)))
     message = Aem(header=header(), body=aem.AemBody(segment=body))

@@ -1,0 +1,85 @@
+"""The operational-product options of ``propagate`` (CCSDS OEM, AEM, OPM; CSV pulse list), checked before any work."""
+
+from __future__ import annotations
+
+
+def add_product_options(p) -> None:
+    """Add ``--oem``, ``--oem-start``, ``--oem-stop``, ``--oem-step``, ``--aem``, ``--opm`` and ``--pulses-csv``."""
+    p.add_argument("--oem", metavar="FILE", help="write member 0's orbit as a CCSDS OEM (FILE.xml: XML, else KVN)")
+    p.add_argument("--oem-start", metavar="UTC", help="first epoch of the OEM (ISO, UTC; default: the run's start)")
+    p.add_argument("--oem-stop", metavar="UTC", help="last epoch of the OEM (ISO, UTC; default: the last pass)")
+    p.add_argument("--oem-step", type=float, default=60.0, metavar="S", help="OEM state spacing, s (default 60)")
+    p.add_argument("--aem", metavar="FILE", help="write member 0's spin axis as a CCSDS AEM, one segment a revolution")
+    p.add_argument("--opm", metavar="FILE", help="write the initial orbit as a CCSDS OPM with one maneuver block per "
+                                                 "[[manoeuvre]]")
+    p.add_argument("--pulses-csv", metavar="FILE", help="write the command list of every reorientation pulse (CSV)")
+
+
+def _utc(option: str, text):
+    import numpy as np
+
+    if text is None:
+        return None
+    try:
+        return np.datetime64(str(text).replace("Z", ""), "ns")
+    except ValueError:
+        raise ValueError(f"{option} must be an ISO UTC date-time, got {text!r}") from None
+
+
+def check_product_options(args, scenario, t0) -> dict:
+    """The checked product paths and span; raises before any work (existing file, bad folder, bad value)."""
+    import numpy as np
+
+    from ..firing.commands import scenario_mass
+    from ..store.run_file import check_output_path
+
+    paths = {name: check_output_path(getattr(args, name), overwrite=args.overwrite)
+             for name in ("oem", "aem", "opm", "pulses_csv") if getattr(args, name)}
+    start, stop = _utc("--oem-start", args.oem_start), _utc("--oem-stop", args.oem_stop)
+    if not np.isfinite(args.oem_step) or args.oem_step <= 0.0:
+        raise ValueError(f"--oem-step must be > 0 s, got {args.oem_step!r}")
+    if start is not None and start < t0:
+        raise ValueError(f"--oem-start {args.oem_start} is before the scenario's epoch {np.datetime_as_string(t0)}")
+    if start is not None and stop is not None and stop <= start:
+        raise ValueError(f"--oem-stop {args.oem_stop} must be after --oem-start {args.oem_start}")
+    if (start is not None or stop is not None) and "oem" not in paths:
+        raise ValueError("--oem-start/--oem-stop need --oem FILE")
+    if "opm" in paths and scenario.values.get("manoeuvre") and scenario_mass(scenario.values) is None:
+        raise ValueError("--opm with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
+    if "pulses_csv" in paths and not scenario.values.get("manoeuvre"):
+        raise ValueError("--pulses-csv needs a [[manoeuvre]] in the scenario: it has no reorientation pulses")
+    return dict(paths=paths, start=start, stop=stop, step=float(args.oem_step))
+
+
+def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
+    """Write the requested products of a finished run (``plans``: its ``ManoeuvrePlan`` chain); returns the paths."""
+    from ..store.ccsds import SpaceObject
+
+    paths, written = checked["paths"], []
+    space_object = SpaceObject.from_scenario(scenario.values)
+    if "oem" in paths:
+        from ..store.run_products import write_run_oem
+
+        written.append(write_run_oem(paths["oem"], space_object, run_arrays.initial, run_arrays.records, setup.model,
+                                     start=checked["start"], stop=checked["stop"], step=checked["step"]))
+    if "aem" in paths:
+        from ..store.run_products import write_run_aem
+
+        written.append(write_run_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records,
+                                     scenario.values["attitude"]["axial_inertia_kg_m2"]))
+    if "opm" in paths:
+        from ..firing.commands import manoeuvre_maneuvers, scenario_mass
+        from ..store.opm import write_opm
+        from ..store.run_products import member_mean_elements, osculating_states
+
+        mean = member_mean_elements(run_arrays.initial, run_arrays.records)
+        r, v = osculating_states(mean, mean.epoch[:1], setup.model)
+        maneuvers = manoeuvre_maneuvers(plans, scenario_mass(scenario.values)) if plans else []
+        written.append(write_opm(paths["opm"], space_object, mean.epoch[0], r[0], v[0], maneuvers, mu=setup.model.mu,
+                                 comment=["initial osculating state of the run (the first state of its OEM)"]))
+    if "pulses_csv" in paths:
+        from ..firing.commands import pulse_records
+        from ..store.csv_tables import write_pulses_csv
+
+        written.append(write_pulses_csv(paths["pulses_csv"], pulse_records(plans)))
+    return written

@@ -1,0 +1,122 @@
+"""Operational products of one member of a run file: the CCSDS OEM of its orbit, the AEM of its spin axis.
+
+The orbit: ``propagator.ephemeris.osculating_states`` from the member's mean elements at the
+start and at every pass (osculating EME2000 position and velocity, UTC).  The spin axis: the
+recorded axis after each pass (and the initial one) to the axis before the next pass, one AEM
+segment per revolution (the kick is a jump at the pass epoch; between passes the axis moves
+only by the environmental torques, which the two end states of a segment hold, linearly
+interpolated).  The spin rate is |H| / I_z of the recorded angular momentum.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..propagator.ephemeris import osculating_states
+from ..propagator.orbit.kepler import KeplerElements
+from .aem import AxisSegment, write_aem
+from .ccsds import SpaceObject, utc
+from .oem import write_oem
+
+
+def member_mean_elements(initial: dict, records: dict, member: int = 0) -> KeplerElements:
+    """The member's mean elements at the start and after every pass it made, epochs strictly increasing.
+
+    ``initial`` and ``records`` are a run file's ``/initial`` and ``/perigee`` datasets
+    (``store.run_file.read_run`` or ``RunArrays``); the passes after the member stopped (their
+    rows repeat its last pass) and a first pass at the initial epoch are left out.
+    """
+    epochs = np.concatenate([np.asarray(initial["epoch"], dtype="datetime64[ns]")[member:member + 1],
+                             np.asarray(records["epoch"], dtype="datetime64[ns]")[:, member]])
+    elements = np.concatenate([np.asarray(initial["mean_elements"])[member:member + 1],
+                               np.asarray(records["mean_elements"])[:, member]])
+    keep = np.concatenate([[True], np.diff(epochs) > np.timedelta64(0, "ns")])
+    keep[1:] &= epochs[1:] > epochs[0]
+    e = elements[keep]
+    return KeplerElements(e[:, 0], e[:, 1], e[:, 2], e[:, 3], e[:, 4], e[:, 5], epochs[keep], element_type="mean")
+
+
+def ephemeris_epochs(start, stop, step: float) -> np.ndarray:
+    """UTC epochs every ``step`` seconds from ``start`` to ``stop`` (both included), on whole microseconds.
+
+    The messages' epochs have microseconds; ``start`` is rounded up and ``stop`` down to one, so
+    the span stays inside the given one (datetime64[us]).
+    """
+    one = np.timedelta64(1, "us")
+    start, stop = np.datetime64(start, "ns"), np.datetime64(stop, "ns")
+    first = np.datetime64(start, "us") + (one if np.datetime64(start, "us") < start else np.timedelta64(0, "us"))
+    last = np.datetime64(stop, "us") - (one if np.datetime64(stop, "us") > stop else np.timedelta64(0, "us"))
+    if not np.isfinite(step) or step <= 0.0:
+        raise ValueError(f"OEM step must be > 0 s, got {step!r}")
+    if last <= first:
+        raise ValueError(f"OEM span must end after it starts, got {utc(start)} to {utc(stop)}")
+    offsets = np.arange(0, (last - first) / one, round(step * 1e6)).astype("timedelta64[us]")
+    return np.append(first + offsets, last) if first + offsets[-1] < last else first + offsets
+
+
+def write_run_oem(path, space_object: SpaceObject, initial: dict, records: dict, model, *, start=None, stop=None,
+                  step: float = 60.0, member: int = 0) -> Path:
+    """The OEM of the member's orbit from ``start`` to ``stop`` (UTC; default: its first epoch to its last pass).
+
+    ``model`` is the run's ``PropagationModel`` (its ``j2``, ``luni_solar``, ``mu``).
+
+    Raises
+    ------
+    ValueError
+        A span outside the member's first epoch and last pass, or a step <= 0.
+    """
+    mean = member_mean_elements(initial, records, member)
+    first, last = mean.epoch[0], mean.epoch[-1]
+    start = first if start is None else np.datetime64(start, "ns")
+    stop = last if stop is None else np.datetime64(stop, "ns")
+    if start < first or stop > last:
+        raise ValueError(f"OEM span {utc(start)} to {utc(stop)} is outside the run, which holds the orbit from "
+                         f"{utc(first)} to its last pass {utc(last)}")
+    epochs = ephemeris_epochs(start, stop, step)
+    r, v = osculating_states(mean, epochs, model)
+    elements = ("J2 mean elements plus the J2 short-period terms" if model.j2 else "two-body elements")
+    if model.luni_solar:
+        elements += " (Sun and Moon in the mean motion, not their short-period terms)"
+    return write_oem(path, space_object, epochs, r, v, comment=[
+        f"osculating states of gtoattitude's revolution loop: {elements}, member {member}"])
+
+
+def member_axis_segments(initial: dict, records: dict, axial_inertia: float, member: int = 0) -> list[AxisSegment]:
+    """The member's spin axis as one :class:`AxisSegment` a revolution (module notes).
+
+    Segment k runs from the axis after pass k - 1 (the initial axis for k = 0) to the axis
+    before pass k; the last one from the axis after the last pass to the run's end is left out
+    (the run holds no later epoch).  A segment of zero length (a start at perigee) is left out.
+    """
+    if not np.isfinite(axial_inertia) or axial_inertia <= 0.0:
+        raise ValueError(f"axial_inertia must be > 0 kg m^2, got {axial_inertia!r}")
+    epochs = np.asarray(records["epoch"], dtype="datetime64[ns]")[:, member]
+    before = np.asarray(records["spin_axis_before"])[:, member]
+    after = np.asarray(records["spin_axis_after"])[:, member]
+    h = np.asarray(records["angular_momentum"])[:, member]
+    t0 = np.asarray(initial["epoch"], dtype="datetime64[ns]")[member]
+    z0, h0 = np.asarray(initial["spin_axis"])[member], float(np.asarray(initial["angular_momentum"])[member])
+    starts = np.concatenate([[t0], epochs[:-1]])
+    start_axes = np.concatenate([z0[None], after[:-1]])
+    start_h = np.concatenate([[h0], h[:-1]])
+    segments = []
+    for k in range(len(epochs)):
+        if epochs[k] <= starts[k]:
+            continue
+        segments.append(AxisSegment(np.array([starts[k], epochs[k]]), np.stack([start_axes[k], before[k]]),
+                                    np.array([start_h[k], start_h[k]]) / axial_inertia,
+                                    label=f"revolution {k}: after pass {k - 1} to before pass {k}" if k
+                                    else "start to before pass 0"))
+    if not segments:
+        raise ValueError("the run holds no revolution between two passes to write as an AEM segment")
+    return segments
+
+
+def write_run_aem(path, space_object: SpaceObject, initial: dict, records: dict, axial_inertia: float, *,
+                  member: int = 0) -> Path:
+    """The AEM of the member's spin axis (:func:`member_axis_segments`), I_z ``axial_inertia`` in kg m^2."""
+    return write_aem(path, space_object, member_axis_segments(initial, records, axial_inertia, member), comment=[
+        f"spin axis of gtoattitude's revolution loop, member {member}: one segment a revolution, the perigee "
+        "kick a jump between segments; the rate is |H| / I_z after the previous pass"])
