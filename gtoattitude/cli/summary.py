@@ -20,6 +20,9 @@ def register(subparsers) -> None:
                        help="run files: per-pass table of member 0 even for an ensemble")
     group.add_argument("--statistics", dest="per_pass", action="store_false",
                        help="run files: per-pass percentiles even for one satellite")
+    p.add_argument("--csv", metavar="FILE", help="also write the file's table as CSV (units in the header; one row "
+                   "per pass and member, filter node, batch pass, Monte Carlo sample or budget term)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --csv file")
     p.set_defaults(func=run)
 
 
@@ -58,6 +61,14 @@ def summary_of(path, *, per_pass: bool | None = None) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Read the result file and print its summary."""
+    """Read the result file and print its summary (and write its CSV table with ``--csv``)."""
+    from ..store.run_file import check_output_path
+
+    csv_path = check_output_path(args.csv, overwrite=args.overwrite) if args.csv else None
     print(summary_of(args.run_file, per_pass=args.per_pass))
+    if csv_path:
+        from ..store.result_csv import write_result_csv
+
+        write_result_csv(csv_path, args.run_file)
+        print(f"wrote {csv_path}")
     return 0
