@@ -61,7 +61,7 @@ def write_target_apm(path, axis, *, epoch, space_object: SpaceObject, spin_rate:
     if covariance is not None:
         c = np.degrees(np.degrees(np.asarray(covariance, dtype=float)))
         notes = ["spin-axis covariance, tangent plane East/North at the predicted mean axis, deg**2 (APM 1.0 "
-                 "has no covariance block):", f"C_EE = {c[0, 0]:.6e}  C_EN = {c[0, 1]:.6e}  C_NN = {c[1, 1]:.6e}"]
+                 "has no covariance block):", f"C_EE = {c[0, 0]:.9e}  C_EN = {c[0, 1]:.9e}  C_NN = {c[1, 1]:.9e}"]
     message = Apm(
         header=header([comment] if comment else []),
         body=apm.ApmBody(segment=apm.ApmSegment(
