@@ -27,8 +27,10 @@ the last) to the pre-bias for the firing target."""
 def planned(tmp_path_factory):
     out = tmp_path_factory.mktemp("plan")
     (out / "two.toml").write_text(TWO)
+    (out / "ccsds").mkdir()
     args = ["plan", str(out / "two.toml"), "--samples", "2000", "--sensitivity-samples", "1024", "--quiet",
-            "-o", str(out / "plan.h5"), "--report", str(out / "plan.html"), "--ccsds", str(out / "target.xml")]
+            "-o", str(out / "plan.h5"), "--report", str(out / "plan.html"), "--ccsds", str(out / "target.xml"),
+            "--ccsds-dir", str(out / "ccsds")]
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
         assert main(args) == 0
@@ -170,6 +172,64 @@ def test_ccsds_apm_read_back_by_an_independent_parser(planned):
 
     apm = NdmIo().from_path(planned / "target.xml")
     assert apm.body.segment.data.euler_elements_spin.spin_alpha.value == pytest.approx(ra, abs=1e-12)
+
+
+def test_ccsds_dir_products_read_back(planned):
+    """plan --ccsds-dir: APM, OPM with maneuver blocks, the OEMs before and after the burn, the command lists."""
+    import csv
+
+    from ccsds_ndm.ndm_io import NdmIo
+
+    from gtoattitude.firing.plan_file import load_plan
+
+    plan = load_plan(planned / "plan.h5")
+    folder = planned / "ccsds"
+    apm = NdmIo().from_path(folder / "target.apm")
+    assert (apm.body.segment.metadata.object_name, apm.body.segment.metadata.object_id) == ("marecs-a", "1981-122A")
+    spin = apm.body.segment.data.euler_elements_spin
+    assert spin.spin_angle_vel.value == pytest.approx(65.3 * 6.0, rel=1e-12)  # 65.3 rpm in deg/s
+    numbers = dict(part.split(" = ") for part in apm.body.segment.data.comment[1].split("  "))
+    c = np.degrees(np.degrees(plan.stats.covariance))
+    assert [float(numbers[k]) for k in ("C_EE", "C_EN", "C_NN")] == pytest.approx([c[0, 0], c[0, 1], c[1, 1]], rel=1e-9)
+    opm = NdmIo().from_path(folder / "firing.opm")
+    blocks = opm.body.segment.data.maneuver_parameters
+    assert [b.man_delta_mass.value for b in blocks] == pytest.approx([-m.sequence.propellant for m in plan.manoeuvres],
+                                                                     rel=1e-12)
+    assert any("apogee-motor firing" in line for line in opm.body.segment.data.state_vector.comment)
+    state = opm.body.segment.data.state_vector
+    r = np.array([state.x.value, state.y.value, state.z.value]) * 1e3
+    # the plan's nominal state leaves out the Sun and Moon part of a (firing/products.py): 73 m
+    assert 1.0 < np.linalg.norm(r - plan.amf.position) < 100.0
+    before = NdmIo().from_path(folder / "before-firing.oem").body.segment[0].data.state_vector
+    after = NdmIo().from_path(folder / "after-firing.oem").body.segment[0].data.state_vector
+    last, first = before[-1], after[0]
+    assert np.linalg.norm(np.array([last.x.value, last.y.value, last.z.value]) * 1e3 - r) < 1e-6
+    r1 = np.array([first.x.value, first.y.value, first.z.value]) * 1e3
+    v1 = np.array([first.x_dot.value, first.y_dot.value, first.z_dot.value]) * 1e3
+    v = np.array([state.x_dot.value, state.y_dot.value, state.z_dot.value]) * 1e3
+    assert np.linalg.norm(r1 - r) < 1e-3 and np.linalg.norm(v1 - (v + plan.amf.burn.delta_v)) < 1e-4
+    # the reached orbit: the [firing] target inclination of 1 deg, from the post-burn state's r x v
+    # (the burn computed at the plan's state, 73 m away: 2.7e-6 deg measured)
+    h = np.cross(r1, v1)
+    assert np.degrees(np.arccos(h[2] / np.linalg.norm(h))) == pytest.approx(1.0, abs=1e-4)
+    with open(folder / "burns.csv", newline="") as handle:
+        (burn,) = list(csv.DictReader(handle))
+    centre = np.datetime64(plan.amf.epoch, "us")
+    assert np.datetime64(burn["ignition [UTC]"]) == centre - np.timedelta64(20, "s")  # [burn] duration_s = 40
+    assert float(burn["thrust_ra_eme2000 [deg]"]) == pytest.approx(spin.spin_alpha.value, abs=1e-9)
+    assert float(burn["thrust_dec_eme2000 [deg]"]) == pytest.approx(spin.spin_delta.value, abs=1e-9)
+    with open(folder / "pulses.csv", newline="") as handle:
+        pulses = list(csv.DictReader(handle))
+    assert len(pulses) == sum(m.sequence.n_pulses for m in plan.manoeuvres)
+    assert {p["thruster [-]"] for p in pulses} == {"axial-1", "axial-2"}
+
+
+def test_ccsds_dir_checked_before_the_plan(planned, capsys):
+    args = ["plan", str(planned / "two.toml"), "--samples", "100", "--quiet", "-o", str(planned / "never.h5")]
+    assert main(args + ["--ccsds-dir", str(planned / "missing")]) == 2
+    assert "--ccsds-dir" in capsys.readouterr().err
+    assert main(args + ["--ccsds-dir", str(planned / "ccsds")]) == 2  # its files exist, no --overwrite
+    assert "exists" in capsys.readouterr().err and not (planned / "never.h5").exists()
 
 
 @pytest.mark.slow

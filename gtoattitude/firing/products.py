@@ -5,9 +5,9 @@ In ``DIR``:
 =====================  ==========================================================================
 ``target.apm``         CCSDS APM of the target spin axis at the firing epoch: the scenario's spin
                        rate, object name and ID, the predicted axis's 2 x 2 covariance as comments
-``firing.opm``         CCSDS OPM of the nominal osculating state at the firing apogee
-                       (``ScenarioEnsembleModel.apogee_state``) with one maneuver block per
-                       reorientation and the apogee-motor burn (``firing.commands``)
+``firing.opm``         CCSDS OPM of the nominal osculating state at the firing apogee (the
+                       ephemeris below at that epoch) with one maneuver block per reorientation
+                       and the apogee-motor burn (``firing.commands``)
 ``before-firing.oem``  CCSDS OEM of the nominal orbit from the last perigee pass before the
                        firing to the firing apogee (``propagator.ephemeris``, the plan's model)
 ``after-firing.oem``   CCSDS OEM of one revolution of the orbit the burn reaches (its post-burn
@@ -16,7 +16,11 @@ In ``DIR``:
 ``burns.csv``          command list of the burns (the apogee-motor firing), with an AMF target
 =====================  ==========================================================================
 
-Frame EME2000, time scale UTC in every file; KVN messages.
+Frame EME2000, time scale UTC in every file; KVN messages.  The states are those of
+``propagator.ephemeris`` (with the Sun's and Moon's part of a that ``luni_solar`` takes out
+of the mean a): at MARECS-A's firing apogee they lie 73 m from the plan's own nominal state
+(``apogee_state``, without that part), which moves the burn's Delta v by ~1e-6 of itself;
+the burn's Delta v is the plan's.
 """
 
 from __future__ import annotations
@@ -82,16 +86,18 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
                                 spin_rate=spin_rate, covariance=plan.stats.covariance,
                                 comment=f"target spin axis of the firing plan of {plan.scenario}, apogee "
                                         f"{plan.firing_apogee}")]
-    epoch, r, v, perigee = model.apogee_state(plan.firing_apogee)
+    epoch, _, _, perigee = model.apogee_state(plan.firing_apogee)
+    propagation = dataclasses.replace(model.setup.model, variability=None)
+    epoch = np.datetime64(epoch, "us")  # the messages' resolution
+    (r,), (v,) = osculating_states(_one(perigee), np.atleast_1d(epoch), propagation)
     maneuvers = []
     if plan.manoeuvres:
         maneuvers += manoeuvre_maneuvers(plan.manoeuvres, scenario_mass(values))
     if plan.amf is not None:
         maneuvers.append(amf_maneuver(plan, burn_duration))
     written.append(write_opm(paths["firing.opm"], space_object, epoch, r, v, maneuvers, mu=model.setup.model.mu,
-                             comment=[f"nominal osculating state at the firing apogee {plan.firing_apogee} (J2 mean "
-                                      "elements plus their short-period terms)"]))
-    propagation = dataclasses.replace(model.setup.model, variability=None)
+                             comment=[f"nominal osculating state at the firing apogee {plan.firing_apogee}: the "
+                                      "last state of before-firing.oem"]))
     epochs = ephemeris_epochs(perigee.epoch, epoch, step)
     rs, vs = osculating_states(_one(perigee), epochs, propagation)
     written.append(write_oem(paths["before-firing.oem"], space_object, epochs, rs, vs, comment=[
