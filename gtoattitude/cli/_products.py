@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from ..store.run_products import OEM_STEP
+
 
 def add_product_options(p) -> None:
     """Add ``--oem``, ``--oem-start``, ``--oem-stop``, ``--oem-step``, ``--aem``, ``--opm`` and ``--pulses-csv``."""
     p.add_argument("--oem", metavar="FILE", help="write member 0's orbit as a CCSDS OEM (FILE.xml: XML, else KVN)")
     p.add_argument("--oem-start", metavar="UTC", help="first epoch of the OEM (ISO, UTC; default: the run's start)")
     p.add_argument("--oem-stop", metavar="UTC", help="last epoch of the OEM (ISO, UTC; default: the last pass)")
-    p.add_argument("--oem-step", type=float, default=60.0, metavar="S", help="OEM state spacing, s (default 60)")
+    p.add_argument("--oem-step", type=float, default=OEM_STEP, metavar="S",
+                   help=f"OEM state spacing, s (default {OEM_STEP:g}: Lagrange interpolation of degree 7 within 1e-6 "
+                        "of the states at a GTO perigee)")
     p.add_argument("--aem", metavar="FILE", help="write member 0's spin axis as a CCSDS AEM, one segment a revolution")
     p.add_argument("--opm", metavar="FILE", help="write the initial orbit as a CCSDS OPM with one maneuver block per "
                                                  "[[manoeuvre]]")

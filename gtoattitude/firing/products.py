@@ -38,7 +38,7 @@ from ..store.ccsds_apm import write_target_apm
 from ..store.csv_tables import write_burns_csv, write_pulses_csv
 from ..store.oem import write_oem
 from ..store.opm import write_opm
-from ..store.run_products import ephemeris_epochs
+from ..store.run_products import OEM_STEP, ephemeris_epochs
 from .commands import amf_burn_record, amf_maneuver, manoeuvre_maneuvers, pulse_records, scenario_mass
 
 RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
@@ -73,7 +73,7 @@ def _one(elements: KeplerElements) -> KeplerElements:
                           element_type=elements.element_type)
 
 
-def write_plan_products(paths: dict, plan, model, values: dict, *, step: float = 60.0) -> list[Path]:
+def write_plan_products(paths: dict, plan, model, values: dict, *, step: float = OEM_STEP) -> list[Path]:
     """Write the products of ``plan`` (a ``FiringPlan``) to ``paths`` (:func:`plan_product_paths`).
 
     ``model`` is the plan's ``ScenarioEnsembleModel`` (propagating to the firing apogee),

@@ -75,6 +75,8 @@ def osculating_states(starts: KeplerElements, times, model: PropagationModel) ->
                            element_type="mean")
     dt = (times - epochs[index]) / np.timedelta64(1, "s")
     moved = advance(start, dt, model)
+    if model.luni_solar and epochs.size > 1:
+        moved = _joined(moved, starts, index, dt, model)
     if model.luni_solar:
         osculating = luni_solar_osculating(moved, mu=model.mu)
     elif model.j2:
@@ -82,3 +84,26 @@ def osculating_states(starts: KeplerElements, times, model: PropagationModel) ->
     else:
         osculating = moved.with_(element_type="osculating")
     return state_vectors(osculating, mu=model.mu)
+
+
+def _joined(moved: KeplerElements, starts: KeplerElements, index, dt, model: PropagationModel) -> KeplerElements:
+    """``moved`` with the difference between the loop's step to the next pass and ``advance`` spread over the revolution.
+
+    The loop reaches the next perigee with ``luni_solar.next_perigee``, whose Strang splitting
+    takes its half-step at another point than ``advance`` over the same time: the two ends
+    differ by ~1e-7 rad in M (7 m at MARECS-A's perigee).  The difference at the next pass's
+    epoch (each element; M within (-pi, pi]) is added in proportion to the time elapsed, so
+    the states meet the next pass's elements there, up to the pass's drag decay.
+    """
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+    n = np.asarray(starts.a).size
+    first = KeplerElements(*(np.asarray(getattr(starts, f))[:-1] for f in fields),
+                           np.asarray(starts.epoch, dtype="datetime64[ns]")[:-1], element_type="mean")
+    arrival, _ = luni_solar.next_perigee(first, mu=model.mu)
+    span = (np.asarray(starts.epoch, dtype="datetime64[ns]")[1:] - first.epoch) / np.timedelta64(1, "s")
+    ours = luni_solar.advance_mean_elements(first, span, mu=model.mu)
+    delta = np.stack([np.asarray(getattr(arrival, f)) - np.asarray(getattr(ours, f)) for f in fields], axis=-1)
+    delta[:, 2:] = np.mod(delta[:, 2:] + np.pi, 2.0 * np.pi) - np.pi
+    delta = np.concatenate([delta, np.zeros((1, 6))])  # no step after the last pass
+    weight = np.where(index < n - 1, dt / np.concatenate([span, [1.0]])[index], 0.0)[:, None] * delta[index]
+    return moved._derived(**{f: np.asarray(getattr(moved, f)) + weight[:, k] for k, f in enumerate(fields)})

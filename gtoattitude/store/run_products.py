@@ -20,6 +20,12 @@ from .aem import AxisSegment, write_aem
 from .ccsds import SpaceObject, utc
 from .oem import write_oem
 
+OEM_STEP = 10.0
+"""Default spacing of the OEM states, s.  At a GTO perigee (MARECS-A: 10 km/s, 6580 km) the
+degree-7 Lagrange interpolation the OEM names (Orekit's reader, tests/store/test_orekit_reader.py)
+misses the states half-way by 40 m at a 60-s spacing at the start of the message; the error
+goes as the spacing to the 8th power, ~1e-4 m at 10 s."""
+
 
 def member_mean_elements(initial: dict, records: dict, member: int = 0) -> KeplerElements:
     """The member's mean elements at the start and after every pass it made, epochs strictly increasing.
@@ -57,7 +63,7 @@ def ephemeris_epochs(start, stop, step: float) -> np.ndarray:
 
 
 def write_run_oem(path, space_object: SpaceObject, initial: dict, records: dict, model, *, start=None, stop=None,
-                  step: float = 60.0, member: int = 0) -> Path:
+                  step: float = OEM_STEP, member: int = 0) -> Path:
     """The OEM of the member's orbit from ``start`` to ``stop`` (UTC; default: its first epoch to its last pass).
 
     ``model`` is the run's ``PropagationModel`` (its ``j2``, ``luni_solar``, ``mu``).
