@@ -74,3 +74,23 @@ def test_before_the_first_epoch_is_refused(setup):
     with pytest.raises(ValueError, match="before the first mean elements' epoch"):
         osculating_states(_one(setup.elements), np.atleast_1d(setup.elements.epoch) - np.timedelta64(1, "s"),
                           setup.model)
+
+
+def test_states_meet_each_pass_of_the_loop(tmp_path):
+    # the loop steps to the next perigee with luni_solar.next_perigee, the ephemeris moves mean
+    # elements with advance_mean_elements: without the join their ends differ by 7.3 m at
+    # MARECS-A's perigee; with it, by the 1.1 cm of the mean/osculating round trip at every pass
+    from pathlib import Path
+
+    from gtoattitude.cli import main
+    from gtoattitude.store.run_file import read_run
+    from gtoattitude.store.run_products import member_mean_elements
+
+    example = Path(__file__).resolve().parents[2] / "docs" / "examples" / "marecs-a-amf.toml"  # no [drag]
+    assert main(["propagate", str(example), "-o", str(tmp_path / "run.h5"), "--seed", "1", "--quiet"]) == 0
+    run = read_run(tmp_path / "run.h5")
+    mean = member_mean_elements(run.initial, run.records)
+    model = build_setup(load_scenario(example)).model
+    for t in mean.epoch[1:]:
+        r, _ = osculating_states(mean, np.array([t - np.timedelta64(1, "ns"), t]), model)
+        assert np.linalg.norm(r[1] - r[0]) < 0.05
