@@ -216,6 +216,7 @@ def test_ccsds_dir_products_read_back(planned):
         (burn,) = list(csv.DictReader(handle))
     centre = np.datetime64(plan.amf.epoch, "us")
     assert np.datetime64(burn["ignition [UTC]"]) == centre - np.timedelta64(20, "s")  # [burn] duration_s = 40
+    assert float(burn["thrust [N]"]) == 400.0 and burn["propellant [kg]"] == ""  # no apogee-motor Isp given
     assert float(burn["thrust_ra_eme2000 [deg]"]) == pytest.approx(spin.spin_alpha.value, abs=1e-9)
     assert float(burn["thrust_dec_eme2000 [deg]"]) == pytest.approx(spin.spin_delta.value, abs=1e-9)
     with open(folder / "pulses.csv", newline="") as handle:

@@ -69,15 +69,18 @@ def manoeuvre_maneuvers(manoeuvres, mass: float) -> list[Maneuver]:
     return out
 
 
-def amf_burn_record(plan, duration: float = 0.0) -> BurnRecord:
-    """The apogee-motor firing of ``plan`` (a ``FiringPlan`` with ``amf``), centred on the firing apogee."""
+def amf_burn_record(plan, duration: float = 0.0, thrust: float | None = None) -> BurnRecord:
+    """The apogee-motor firing of ``plan`` (a ``FiringPlan`` with ``amf``), centred on the firing apogee.
+
+    ``duration`` (s) and ``thrust`` (N, None: not known) are the scenario's ``[burn]`` values.
+    """
     if plan.amf is None:
         raise ValueError("the plan has no apogee-motor burn (the scenario gives no [firing] target orbit)")
     burn = plan.amf.burn
     half = _seconds(0.5 * duration)
     epoch = np.datetime64(plan.amf.epoch, "ns")
     return BurnRecord("apogee motor", epoch - half, epoch + half, np.asarray(burn.thrust_direction, dtype=float),
-                      float(burn.delta_v_norm))
+                      float(burn.delta_v_norm), thrust=thrust)
 
 
 def amf_maneuver(plan, duration: float = 0.0) -> Maneuver:

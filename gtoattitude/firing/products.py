@@ -120,5 +120,6 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
         written.append(write_oem(paths["after-firing.oem"], space_object, epochs, rs, vs, comment=[
             "one revolution of the orbit reached by the impulsive apogee-motor burn (post-burn osculating state "
             "made mean, moved as the revolution loop moves mean elements, plus the J2 short-period terms)"]))
-        written.append(write_burns_csv(paths["burns.csv"], [amf_burn_record(plan, burn_duration)]))
+        thrust = (values.get("burn") or {}).get("thrust_N")
+        written.append(write_burns_csv(paths["burns.csv"], [amf_burn_record(plan, burn_duration, thrust)]))
     return written

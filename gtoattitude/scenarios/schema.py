@@ -360,7 +360,7 @@ SECTIONS: tuple[Section, ...] = (
                "(a minor-axis spinner, I_z < I_t, goes to a flat spin); shown in the flat-spin warning.", None, "s",
                **_POS),
             _f("mass_kg", "Satellite mass; gives the Delta v of the reorientation pulses in the CCSDS OPM "
-               "(`plan --ccsds-dir`; default: [drag] mass_kg).", None, "kg", **_POS),
+               "(`propagate --opm`, `plan --ccsds-dir`; default: [drag] mass_kg).", None, "kg", **_POS),
         ),
     ),
     Section(

@@ -84,7 +84,8 @@ def write_run_oem(path, space_object: SpaceObject, initial: dict, records: dict,
     r, v = osculating_states(mean, epochs, model)
     elements = ("J2 mean elements plus the J2 short-period terms" if model.j2 else "two-body elements")
     if model.luni_solar:
-        elements += " (Sun and Moon in the mean motion, not their short-period terms)"
+        elements += (" (the Sun and Moon in the mean motion, and their short-period part of a; not that of the "
+                     "other elements)")
     return write_oem(path, space_object, epochs, r, v, comment=[
         f"osculating states of gtoattitude's revolution loop: {elements}, member {member}"])
 
