@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-from ..store.run_products import OEM_STEP
-
 
 def add_product_options(p) -> None:
     """Add ``--oem``, ``--oem-start``, ``--oem-stop``, ``--oem-step``, ``--aem``, ``--opm`` and ``--pulses-csv``."""
     p.add_argument("--oem", metavar="FILE", help="write member 0's orbit as a CCSDS OEM (FILE.xml: XML, else KVN)")
     p.add_argument("--oem-start", metavar="UTC", help="first epoch of the OEM (ISO, UTC; default: the run's start)")
     p.add_argument("--oem-stop", metavar="UTC", help="last epoch of the OEM (ISO, UTC; default: the last pass)")
-    p.add_argument("--oem-step", type=float, default=OEM_STEP, metavar="S",
-                   help=f"OEM state spacing, s (default {OEM_STEP:g}: Lagrange interpolation of degree 7 within 1e-6 "
-                        "of the states at a GTO perigee)")
+    p.add_argument("--oem-step", type=float, metavar="S",
+                   help="OEM state spacing, s (default: store.run_products.OEM_STEP, 10 s, for a degree-7 Lagrange "
+                        "interpolation within 1e-6 of the states at a GTO perigee)")
     p.add_argument("--aem", metavar="FILE", help="write member 0's spin axis as a CCSDS AEM, one segment a revolution")
     p.add_argument("--opm", metavar="FILE", help="write the initial orbit as a CCSDS OPM with one maneuver block per "
                                                  "[[manoeuvre]]")
@@ -39,20 +37,23 @@ def check_product_options(args, scenario, t0) -> dict:
 
     paths = {name: check_output_path(getattr(args, name), overwrite=args.overwrite)
              for name in ("oem", "aem", "opm", "pulses_csv") if getattr(args, name)}
+    from ..store.run_products import OEM_STEP
+
     start, stop = _utc("--oem-start", args.oem_start), _utc("--oem-stop", args.oem_stop)
-    if not np.isfinite(args.oem_step) or args.oem_step <= 0.0:
-        raise ValueError(f"--oem-step must be > 0 s, got {args.oem_step!r}")
+    step = OEM_STEP if args.oem_step is None else args.oem_step
+    if not np.isfinite(step) or step <= 0.0:
+        raise ValueError(f"--oem-step must be > 0 s, got {step!r}")
     if start is not None and start < t0:
         raise ValueError(f"--oem-start {args.oem_start} is before the scenario's epoch {np.datetime_as_string(t0)}")
     if start is not None and stop is not None and stop <= start:
         raise ValueError(f"--oem-stop {args.oem_stop} must be after --oem-start {args.oem_start}")
-    if (start is not None or stop is not None) and "oem" not in paths:
-        raise ValueError("--oem-start/--oem-stop need --oem FILE")
+    if (start is not None or stop is not None or args.oem_step is not None) and "oem" not in paths:
+        raise ValueError("--oem-start, --oem-stop and --oem-step need --oem FILE")
     if "opm" in paths and scenario.values.get("manoeuvre") and scenario_mass(scenario.values) is None:
         raise ValueError("--opm with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
     if "pulses_csv" in paths and not scenario.values.get("manoeuvre"):
         raise ValueError("--pulses-csv needs a [[manoeuvre]] in the scenario: it has no reorientation pulses")
-    return dict(paths=paths, start=start, stop=stop, step=float(args.oem_step))
+    return dict(paths=paths, start=start, stop=stop, step=float(step))
 
 
 def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
