@@ -11,7 +11,8 @@ def add_product_options(p) -> None:
     p.add_argument("--oem-step", type=float, metavar="S",
                    help="OEM state spacing, s (default: store.run_products.OEM_STEP, 10 s, for a degree-7 Lagrange "
                         "interpolation within 1e-6 of the states at a GTO perigee)")
-    p.add_argument("--aem", metavar="FILE", help="write member 0's spin axis as a CCSDS AEM, one segment a revolution")
+    p.add_argument("--aem", metavar="FILE", help="write the spin axis as a CCSDS AEM, one segment a revolution: member 0's, "
+                                                 "or with --samples > 1 the ensemble's mean and FILE.covariance.csv")
     p.add_argument("--opm", metavar="FILE", help="write the initial orbit as a CCSDS OPM with one maneuver block per "
                                                  "[[manoeuvre]]")
     p.add_argument("--pulses-csv", metavar="FILE", help="write the command list of every reorientation pulse (CSV)")
@@ -39,6 +40,8 @@ def check_product_options(args, scenario, t0) -> dict:
              for name in ("oem", "aem", "opm", "pulses_csv") if getattr(args, name)}
     from ..store.run_products import OEM_STEP
 
+    if "aem" in paths and args.samples > 1:  # the ensemble's AEM has its covariance beside it
+        check_output_path(f"{paths['aem']}.covariance.csv", overwrite=args.overwrite)
     start, stop = _utc("--oem-start", args.oem_start), _utc("--oem-stop", args.oem_stop)
     step = OEM_STEP if args.oem_step is None else args.oem_step
     if not np.isfinite(step) or step <= 0.0:
@@ -70,8 +73,13 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
     if "aem" in paths:
         from ..store.run_products import write_run_aem
 
-        written.append(write_run_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records,
-                                     scenario.values["attitude"]["axial_inertia_kg_m2"]))
+        inertia = scenario.values["attitude"]["axial_inertia_kg_m2"]
+        if run_arrays.n_members > 1:
+            from ..store.run_products import write_ensemble_aem
+
+            written += write_ensemble_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records, inertia)
+        else:
+            written.append(write_run_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records, inertia))
     if "opm" in paths:
         from ..firing.commands import manoeuvre_maneuvers, scenario_mass
         from ..store.opm import write_opm

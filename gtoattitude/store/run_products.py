@@ -14,10 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..models.tangent_plane import log_map, tangent_basis
 from ..propagator.ephemeris import osculating_states
 from ..propagator.orbit.kepler import KeplerElements
 from .aem import AxisSegment, write_aem
 from .ccsds import SpaceObject, utc
+from .csv_tables import write_axis_covariance_csv
 from .oem import write_oem
 
 OEM_STEP = 10.0
@@ -127,3 +129,60 @@ def write_run_aem(path, space_object: SpaceObject, initial: dict, records: dict,
     return write_aem(path, space_object, member_axis_segments(initial, records, axial_inertia, member), comment=[
         f"spin axis of gtoattitude's revolution loop, member {member}: one segment a revolution, the perigee "
         "kick a jump between segments; the rate is |H| / I_z after the previous pass"])
+
+
+def axis_statistics(axes, active) -> tuple[np.ndarray, np.ndarray]:
+    """Mean unit axis (..., 3) and tangent-plane covariance (..., 2, 2), rad^2, East/North at the mean.
+
+    ``axes`` (..., N, 3) unit vectors, ``active`` (..., N) bool: the members counted (at least 2
+    for a covariance; NaN otherwise).  The covariance is that of ``models.tangent_plane.log_map``
+    coordinates, with the N - 1 normalisation.
+    """
+    axes, active = np.asarray(axes, dtype=float), np.asarray(active, dtype=bool)
+    w = active[..., None].astype(float)
+    mean = np.sum(axes * w, axis=-2)
+    mean = mean / np.linalg.norm(mean, axis=-1, keepdims=True)
+    basis = tangent_basis(mean)
+    d = log_map(mean[..., None, :], basis[..., None, :, :], axes)
+    count = active.sum(axis=-1)
+    centred = (d - np.sum(d * w, axis=-2, keepdims=True) / np.maximum(count, 1)[..., None, None]) * w
+    with np.errstate(invalid="ignore", divide="ignore"):
+        covariance = np.einsum("...ni,...nj->...ij", centred, centred) / (count - 1)[..., None, None]
+    return mean, np.where((count >= 2)[..., None, None], covariance, np.nan)
+
+
+def write_ensemble_aem(path, space_object: SpaceObject, initial: dict, records: dict, axial_inertia: float) -> list:
+    """The AEM of the ensemble's mean spin axis and the CSV of its covariance beside it (``path`` + ``.covariance.csv``).
+
+    The members still active (status 0) after each pass are counted; the segments are those of
+    :func:`member_axis_segments`, with the mean axes before and after each pass and the mean
+    |H|.  AEM 1.0 has no place for the uncertainty: the companion CSV lists, at every segment's
+    two epochs, the mean axis and its East/North covariance (deg^2).  Returns both paths.
+    """
+    status = np.asarray(records["status"])
+    active_after = status == 0
+    # before pass k the members counted are those active after pass k - 1 (all of them before pass 0)
+    active_before = np.concatenate([np.ones_like(active_after[:1]), active_after[:-1]])
+    mean_before, cov_before = axis_statistics(records["spin_axis_before"], active_before)
+    mean_after, cov_after = axis_statistics(records["spin_axis_after"], active_after)
+    z0, cov0 = axis_statistics(np.asarray(initial["spin_axis"])[None], np.ones((1, len(initial["spin_axis"])), bool))
+    h = np.where(active_after, np.asarray(records["angular_momentum"]), 0.0).sum(axis=1) / np.maximum(
+        active_after.sum(axis=1), 1)
+    mean_records = {"epoch": np.asarray(records["epoch"])[:, :1], "spin_axis_before": mean_before[:, None],
+                    "spin_axis_after": mean_after[:, None], "angular_momentum": h[:, None]}
+    mean_initial = {"epoch": np.asarray(initial["epoch"])[:1], "spin_axis": z0,
+                    "angular_momentum": np.array([np.mean(initial["angular_momentum"])])}
+    segments = member_axis_segments(mean_initial, mean_records, axial_inertia)
+    aem = write_aem(path, space_object, segments, comment=[
+        f"mean spin axis of the {status.shape[1]} members of gtoattitude's revolution loop still active after each "
+        f"pass; its covariance: {Path(path).name}.covariance.csv"])
+    starts = np.concatenate([cov0, cov_after[:-1]])
+    epochs, axes, covariances = [], [], []
+    start_axes = np.concatenate([z0, mean_after[:-1]])
+    for k, seg in enumerate(segments):
+        j = k + (len(mean_before) - len(segments))  # a zero-length first segment is left out
+        epochs += list(seg.epochs)
+        axes += [start_axes[j], mean_before[j]]
+        covariances += [starts[j], cov_before[j]]
+    csv_path = write_axis_covariance_csv(Path(f"{path}.covariance.csv"), epochs, np.array(axes), np.array(covariances))
+    return [aem, csv_path]

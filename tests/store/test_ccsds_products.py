@@ -125,3 +125,31 @@ def test_product_paths_are_checked_before_the_run(flown, tmp_path, capsys):
     assert "--oem-step must be > 0 s, got 0.0" in capsys.readouterr().err
     assert main(["propagate", "marecs-a", "-o", str(out), "--quiet", "--pulses-csv", str(tmp_path / "p.csv")]) == 2
     assert "[[manoeuvre]]" in capsys.readouterr().err and not out.exists()
+
+
+def test_ensemble_aem_and_its_covariance_file(tmp_path):
+    out = tmp_path / "storm.h5"
+    assert main(["propagate", "density-storm", "--revolutions", "3", "--samples", "40", "--seed", "2", "-o", str(out),
+                 "--quiet", "--aem", str(tmp_path / "storm.aem")]) == 0
+    aem = _read(tmp_path / "storm.aem")
+    with open(tmp_path / "storm.aem.covariance.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    run = read_run(out)
+    assert len(aem.body.segment) == run.n_passes and len(rows) == 2 * run.n_passes
+    for k in range(run.n_passes):
+        # the end of segment k: the members' axes before pass k; independent statistics: the
+        # normalised mean, and the covariance of the axes projected on East/North at it (the
+        # small-angle reading of the tangent-plane coordinates: 1e-5 of it at a 0.3-deg spread)
+        z = run.records["spin_axis_before"][k]
+        mean = z.mean(axis=0) / np.linalg.norm(z.mean(axis=0))
+        east = np.cross([0.0, 0.0, 1.0], mean) / np.linalg.norm(np.cross([0.0, 0.0, 1.0], mean))
+        north = np.cross(mean, east)
+        c = np.degrees(np.degrees(np.cov(np.stack([z @ east, z @ north]))))
+        row = rows[2 * k + 1]
+        ra, dec = np.degrees(radec_from_unit(mean))
+        assert float(row["ra_eme2000 [deg]"]) == pytest.approx(ra, abs=1e-12)
+        assert aem.body.segment[k].data.attitude_state[-1].spin.spin_delta.value == pytest.approx(dec, abs=1e-12)
+        if k:  # pass 0 starts them all from the same axis
+            assert [float(row[f"cov_{n} [deg^2]"]) for n in ("east_east", "east_north", "north_north")] == \
+                pytest.approx([c[0, 0], c[0, 1], c[1, 1]], rel=1e-4)
+    assert float(rows[-1]["cov_north_north [deg^2]"]) > 1e-3  # the storm's factor-3 density spreads the axes
