@@ -1,6 +1,6 @@
 """The spin axis over time as a CCSDS Attitude Ephemeris Message (AEM 1.0, KVN or XML), through ``ccsds-ndm``.
 
-``ATTITUDE_TYPE = SPIN`` (CCSDS 504.0-B-1, Sect. 4.2.5): right ascension ``SPIN_ALPHA`` and
+``ATTITUDE_TYPE = SPIN`` (CCSDS 504.0-B-1, the AEM data lines): right ascension ``SPIN_ALPHA`` and
 declination ``SPIN_DELTA`` of the spin axis in EME2000 (frame A) for the body frame SC_BODY_1
 (frame B, z = the spin axis), the spin phase ``SPIN_ANGLE`` and rate ``SPIN_ANGLE_VEL``, UTC.
 The package does not follow the spin phase: ``SPIN_ANGLE`` is the rate times the time since the

@@ -26,7 +26,7 @@ class SpaceObject:
     """OBJECT_NAME and OBJECT_ID of a message: the satellite's name and its international designator.
 
     ``object_id`` is the COSPAR international designator (``YYYY-NNNP``, e.g. "1981-122A")
-    recommended by CCSDS 502.0-B-3, Sect. 3.2.3; "UNKNOWN" when the scenario gives none.
+    recommended by CCSDS 502.0-B-3 for OBJECT_ID; "UNKNOWN" when the scenario gives none.
     """
 
     name: str
@@ -56,7 +56,8 @@ def write_message(path, message) -> Path:
     """Serialise a ``ccsds-ndm`` message and write it atomically (temporary file, then rename).
 
     XML (NDM/XML 2.0.0) when ``path`` ends in ``.xml``, else KVN (keyword = value), which
-    ccsds-ndm writes some 15 times faster (an OEM of 2000 states: 0.2 s against 3.6 s).
+    ccsds-ndm writes some 9 times faster (an OEM of 2000 states: 0.14 s against 1.2 s, after
+    the 3 s its first message of a process spends in imports).
     """
     from .run_file import write_text_atomic
 

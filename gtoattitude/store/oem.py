@@ -2,9 +2,10 @@
 
 One segment of EME2000 position and velocity (km, km/s) at the given UTC epochs, with
 ``INTERPOLATION = LAGRANGE`` of degree 7 as the interpolation the states are spaced for
-(CCSDS 502.0-B-3, Sect. 5.2.3).  The states are what the caller gives: the package's are the
+(CCSDS 502.0-B-3, the OEM metadata).  The states are what the caller gives: the package's are the
 osculating states of ``propagator.ephemeris.osculating_states`` (the revolution loop's mean
-elements plus the J2 short-period terms), and the message's comments say so.
+elements plus the J2 short-period terms and the Sun's and Moon's part of a), and the
+message's comments say so.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The state vector (EME2000, UTC, km and km/s), its osculating Keplerian elements with the GM
 they are read with, and one maneuver block per
-:class:`Maneuver` (CCSDS 502.0-B-3, Sect. 3.2.4.8: ignition epoch, duration, mass change < 0,
+:class:`Maneuver` (CCSDS 502.0-B-3, the OPM maneuver parameters: ignition epoch, duration, mass change < 0,
 Delta v in ``MAN_REF_FRAME`` EME2000).  The maneuver records are plain values, so any burn the
 package models (the axial pulses of a reorientation, an impulsive or finite apogee-motor burn)
 is written the same way.  (The spacecraft-parameters block is left out: OPM 2.0 makes its
