@@ -32,7 +32,7 @@ def scenario_mass(values: dict) -> float | None:
 
 
 def _seconds(x) -> np.timedelta64:
-    return np.timedelta64(int(round(float(x) * 1e9)), "ns")
+    return np.timedelta64(round(float(x) * 1e9), "ns")
 
 
 def pulse_records(manoeuvres) -> list[PulseRecord]:
