@@ -30,7 +30,7 @@ from ..models.space_weather import SpaceWeather, read_celestrak, read_cssi
 from ..models.variability import DensityVariability
 from ..models.vectors import unit_from_radec
 from ..propagator.orbit import j2, luni_solar
-from ..propagator.orbit.kepler import KeplerElements
+from ..propagator.orbit.kepler import KeplerElements, propagate_kepler
 from ..propagator.loop.revolutions import History, PropagationModel, propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.torques.between_passes import TorqueModel
@@ -51,6 +51,8 @@ class ScenarioSetup:
     Attributes
     ----------
     elements : KeplerElements, shape (), element_type "mean"
+        At the scenario's epoch, or for a start at (or within 1 s after) a mean perigee just
+        before that perigee, its first pass (``_before_first_pass``).
     spin_axis : ndarray (3,), unit, EME2000
     angular_momentum : float, N m s
     body : Box or Cylinder
@@ -126,6 +128,33 @@ def _mean_elements(el: KeplerElements, use_j2: bool, use_luni_solar: bool) -> Ke
     if el.element_type == "mean":
         return el
     return luni_solar.osculating_to_mean(el) if use_luni_solar else j2.osculating_to_mean(el)
+
+
+START_WINDOW = 1.0
+"""s: a start at most this long after a mean perigee makes that perigee its first pass (the J2 mean
+M of an osculating perigee state lies up to ~0.04 s of motion either side of 0; without J2, or
+for mean elements at M = 0, a start at perigee is exactly at one)."""
+START_LEAD = 1e-3
+"""s before that perigee where :func:`_before_first_pass` puts the initial mean elements."""
+
+
+def _before_first_pass(el: KeplerElements, model: PropagationModel) -> KeplerElements:
+    """The mean elements START_LEAD before the mean perigee of a start at, or just after, one.
+
+    The revolution loop's next pass is the first mean perigee strictly after the state's epoch
+    (``EnsembleState``; a state after a pass sits at M = 0), so a scenario starting at perigee
+    would make its first pass a revolution late.  A start within :data:`START_WINDOW` after a
+    mean perigee is therefore moved back to just before it (J2 secular, or with the Sun and
+    Moon, motion of the mean elements): that perigee, at the epoch for M = 0, is pass 0.
+    """
+    rate = j2.mean_anomaly_rate(el, mu=model.mu) if model.j2 else np.sqrt(model.mu / el.a**3)
+    since = el.mean_anomaly / rate  # s since the mean perigee
+    if since > START_WINDOW:
+        return el
+    back = -(since + START_LEAD)
+    if model.luni_solar:
+        return luni_solar.advance_mean_elements(el, back, mu=model.mu)
+    return j2.propagate_mean_elements(el, back, mu=model.mu) if model.j2 else propagate_kepler(el, back, mu=model.mu)
 
 
 def _body(body: dict) -> Box | Cylinder:
@@ -283,6 +312,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         co_rotation=scenario["atmosphere"]["co_rotation"],
         torques=torques,
     )
+    elements = _before_first_pass(elements, model)
     end_epoch = prop["end_epoch"]
     span = getattr(atmosphere, "span", None)
     if span is not None:  # stop cleanly (status end_epoch) where the space-weather table ends

@@ -5,8 +5,9 @@ not re-derived:
 
 * the first J2 *mean*-perigee passage strictly after the scenario epoch (for elements given
   at a perigee, M = 0, this is that same passage, a few ms later, not one period later);
-* the *osculating* a, e and perigee frame A (Eq. 59b) at that epoch (``j2.mean_to_osculating``;
-  two-body elements with ``propagation.j2 = false``);
+* the *osculating* a, e and perigee frame A (Eq. 59b) at that epoch (``j2.mean_to_osculating``,
+  ``luni_solar.mean_to_osculating`` with the Sun and Moon; two-body elements with
+  ``propagation.j2 = false``);
 * rho_p and H_p of the scenario's atmosphere at the WGS 84 geodetic perigee point and epoch,
   times ``atmosphere.density_multiplier``; the pass-to-pass variability is left out (factor 1).
 

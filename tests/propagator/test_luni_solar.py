@@ -240,6 +240,27 @@ def test_loop_passes_follow_next_perigee():
     assert abs(r_p[-1] - r_p[0]) > 1e3
 
 
+@pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
+def test_first_pass_gives_back_the_users_osculating_a_and_perigee_radius(orbit):
+    # The loop's osculating elements at pass 0 (a few ms after the epoch) against the user's own
+    # input: within 1 m (measured < 0.1 mm).  luni_solar.osculating_to_mean removed the Sun's and
+    # Moon's short-period part of a; j2.mean_to_osculating alone leaves it out (+31.9 m in a
+    # and +8.7 m in r_p for MARECS-A, -28.6 m and -7.8 m for this GTO: the check that the term is real).
+    from gtoattitude.propagator.loop.revolutions import propagate_ensemble
+    from gtoattitude.propagator.loop.state import EnsembleState
+
+    setup, model = _marecs_model(luni_solar=True, variability=None)
+    mean = luni_solar.osculating_to_mean(orbit)
+    state = EnsembleState.identical(mean, setup.spin_axis, setup.angular_momentum, 1)
+    rec = propagate_ensemble(state, model, n_revolutions=1, rng=np.random.default_rng(0),
+                             record=("epoch", "osculating_elements"))
+    assert abs(rec["epoch"][0, 0] - orbit.epoch) < np.timedelta64(10, "ms")
+    a, e = rec["osculating_elements"][0, 0, :2]
+    assert abs(a - orbit.a) < 1.0
+    assert abs(a * (1.0 - e) - perigee_radius(orbit)) < 1.0
+    assert abs(j2.mean_to_osculating(mean).a - orbit.a) > 20.0
+
+
 def test_luni_solar_needs_j2():
     with pytest.raises(ValueError, match=r"^luni_solar must be true or false and needs j2 = True, got "
                                          r"luni_solar=True, j2=False$"):

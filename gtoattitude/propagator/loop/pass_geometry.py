@@ -7,8 +7,9 @@ mean-perigee passage that the revolution loop (``propagator/loop/revolutions.py`
    Omega, omega and M (``propagator/orbit/j2.py``; two-body when ``model.j2`` is False), and with
    ``model.luni_solar`` the Sun and Moon (``propagator/orbit/luni_solar.py``, :func:`luni_solar_passes`:
    the passes of a shared orbit are then stepped one after the other);
-2. the *osculating* elements there (``j2.mean_to_osculating``) and their perigee frame A
-   (Eq. 59b): the actual ellipse the satellite flies through the atmosphere;
+2. the *osculating* elements there (``j2.mean_to_osculating``; with the Sun and Moon
+   ``luni_solar.mean_to_osculating``, which adds their short-period part of a) and their
+   perigee frame A (Eq. 59b): the actual ellipse the satellite flies through the atmosphere;
 3. the actual perigee point r_p xi_p, its WGS 84 geodetic altitude, latitude, longitude and
    local solar time, the Sun direction and the Earth's shadow;
 4. whether the pass can be made (:attr:`PassGeometry.stop`);
@@ -112,7 +113,10 @@ def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns
         if dt is None:
             dt = (2.0 * np.pi - mean_now.mean_anomaly) / mean_anomaly_rate(mean_now, model)
         mean = move_to_perigee(mean_now, dt, model)
-    osc = j2.mean_to_osculating(mean) if model.j2 else mean.with_(element_type="osculating")
+    if model.luni_solar:
+        osc = luni_solar.mean_to_osculating(mean, mu=model.mu)
+    else:
+        osc = j2.mean_to_osculating(mean) if model.j2 else mean.with_(element_type="osculating")
     r_p = perigee_position(osc)
     lat, lon, alt = geodetic_from_eci(r_p, mean.epoch)
     sun_m = sun_position(mean.epoch)  # once, for the direction and the shadow

@@ -203,14 +203,41 @@ def osculating_to_mean(elements: KeplerElements, *, mu: float = MU_EARTH) -> Kep
 
     mean = j2.osculating_to_mean(elements)
     r, _ = state_vectors(elements, mu)
+    return mean.with_(a=1.0 / (1.0 / mean.a - _short_period_inverse_a(mean, r, mu)))
+
+
+def mean_to_osculating(mean: KeplerElements, *, mu: float = MU_EARTH) -> KeplerElements:
+    """Osculating elements of J2 + Sun + Moon mean ones: the inverse of :func:`osculating_to_mean`.
+
+    The J2 mean a that :func:`osculating_to_mean` started from, 1/a_J2 = 1/a + 2 (<R_3> -
+    R_3(r))/mu, with r the J2 osculating position of ``mean`` (this a moves it by ~10 m, which
+    changes R_3(r) by ~1e-5 m^2/s^2: 1e-5 m in a), then ``j2.mean_to_osculating`` of it (adding
+    the Sun's and Moon's part to the J2 osculating a instead leaves the J2 short-period part of
+    that change out: 0.3 m at a GTO perigee).  At a scenario's first pass the user's own
+    osculating a and perigee radius come back to < 1 mm (without it: +31.9 m in a for MARECS-A;
+    tests/propagator/test_luni_solar.py).
+    """
+    from .kepler import state_vectors
+
+    r, _ = state_vectors(j2.mean_to_osculating(mean), mu)
+    return j2.mean_to_osculating(mean.with_(a=1.0 / (1.0 / mean.a + _short_period_inverse_a(mean, r, mu))))
+
+
+def _short_period_inverse_a(mean: KeplerElements, r, mu: float):
+    """2 (<R_3> - R_3(r))/mu of the Sun and the Moon, 1/m: the short-period part of 1/a at position r.
+
+    R_3(r) = mu_3 (1/|d - r| - 1/d - r . d/d^3) is the disturbing function at r and <R_3> its
+    average (l = 2-4) on the mean ellipse; with the third bodies fixed over one revolution,
+    v^2/2 - mu/r - R_3 is constant along it (:func:`osculating_to_mean`).
+    """
     e_vec, j_vec = milankovitch_vectors(mean)
     correction = 0.0
-    for body, mu_body in ((sun_position(elements.epoch), MU_SUN), (moon_position(elements.epoch), MU_MOON)):
+    for body, mu_body in ((sun_position(mean.epoch), MU_SUN), (moon_position(mean.epoch), MU_MOON)):
         rel = body - r
         d = np.linalg.norm(body, axis=-1)
         R_here = mu_body * (1.0 / np.linalg.norm(rel, axis=-1) - 1.0 / d - np.sum(r * body, axis=-1) / d**3)
         correction = correction + 2.0 * (_mean_disturbing_function(mean.a, e_vec, j_vec, body, mu_body) - R_here) / mu
-    return mean.with_(a=1.0 / (1.0 / mean.a - correction))
+    return correction
 
 
 def _j2_motion(elements: KeplerElements, dt, mu: float) -> KeplerElements:
