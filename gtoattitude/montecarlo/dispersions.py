@@ -72,7 +72,8 @@ SCALAR_INPUTS: dict[str, Key] = {key.name: key for key in DISPERSION_INPUTS}
 #: Prefix of the factor on one environmental torque's impulse (``torque_scale_<name>``, ``torques.TORQUES``).
 TORQUE_SCALE = "torque_scale_"
 _CONSTANT_MSIS = 'atmosphere.model = "nrlmsis" with constant indices (f107_sfu, f107a_sfu, ap; no space_weather_csv)'
-_HYPERTHERMAL = 'flow.model = "hyperthermal" (the exact model\'s panel fit is not vectorized)'
+_HYPERTHERMAL = ('flow.model = "hyperthermal" and body.type "box" or "cylinder" (Table 1; the panel fit of the '
+                 'exact model or of a panel or mesh body is not vectorized)')
 #: What a scenario needs for the inputs that only some models list in ``nominal_inputs()``.
 INPUT_REQUIREMENTS: dict[str, str] = {
     "f107": _CONSTANT_MSIS, "f107a": _CONSTANT_MSIS, "ap": _CONSTANT_MSIS,

@@ -10,11 +10,11 @@ input                  effect
 =====================  ==================================================================
 density_multiplier     ``PropagationModel.density_multiplier`` (per member)
 sigma_d, speed_ratio,  ``FlowConditions`` per member -> C0..C3 of Table 1 (hyperthermal
-temperature_ratio      flow model only: the exact model's panel fit is not vectorized)
+temperature_ratio      flow model and box or cylinder only: a panel fit is not vectorized)
 cm_offset_z_m          centre of mass moved by +dz along the body z axis: box R_z, R0 -dz,
-                       R0_bottom +dz; cylinder l_1 -dz, l_2 +dz (hyperthermal only)
+                       R0_bottom +dz; cylinder l_1 -dz, l_2 +dz (as sigma_d)
 area_factor_top/side   C0..C3 are linear in each face's area: C = f_side C(sides) +
-                       f_top (C(all) - C(sides)) (hyperthermal only)
+                       f_top (C(all) - C(sides)) (as sigma_d)
 angular_momentum_Nms   H of every member
 perigee/apogee alt.,   the J2 *mean* elements of the setup (after the osculating-to-mean
 inclination, argp,     conversion of the scenario's elements)
@@ -45,7 +45,7 @@ from ..constants import DEG, R_EARTH
 from ..models.atmosphere import NRLMSISAtmosphere
 from ..models.fmf import FlowConditions
 from ..models.generic_torque import TorqueCoefficients
-from ..models.geometry import Box
+from ..models.geometry import Box, Cylinder
 from ..models.variability import DensityVariability
 from ..models.vectors import angle_between
 from ..propagator.orbit.j2 import mean_anomaly_rate, mean_to_osculating, propagate_mean_elements
@@ -108,7 +108,8 @@ class ScenarioEnsembleModel:
 
     @property
     def _vectorized_body(self) -> bool:
-        return self.setup.flow.model == "hyperthermal"
+        # Table 1 bodies only: a panel or mesh body's C0..C3 come from a fit, not vectorized
+        return self.setup.flow.model == "hyperthermal" and isinstance(self.setup.body, (Box, Cylinder))
 
     @property
     def _constant_msis(self) -> bool:

@@ -22,7 +22,8 @@ from ..models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere, Piecew
 from ..models.fmf import FlowConditions
 from ..models.geometry import EXACT_N_FACETS, Box, Cylinder
 from ..models.gravity_gradient import check_inertia
-from ..models.optics import OpticalProperties, check_fractions
+from ..models.optics import OpticalProperties
+from ..models.panels import PanelBody
 from ..models.solar_pressure import SpinAveragedTable
 from ..models.spin_stability import flat_spin_warning
 from ..models.moon import VALID_YEARS as MOON_VALID_YEARS
@@ -36,9 +37,12 @@ from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.torques.between_passes import TorqueModel
 from .loader import Scenario, builtin_data_path, locate_keys
 from .orbit_state import StateVector, osculating_elements, read_opm
+from .panel_body import PANEL_TYPES, checked_optics, optics_given, panel_body
 from .schema import ScenarioError
 
 RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
+HYPERTHERMAL_PANEL_NODES = 16  # Gauss-Legendre nodes per lit arc: exact to rounding (models/panels.py)
+PANEL_FIT_WARN = 1e-3  # relative misfit / off-axis torque of a panel body above which the build warns
 BLOCK_MEMBERS = 1024
 """Members per random-number block: block b of a run draws from SeedSequence(seed).spawn()[b],
 so results do not depend on how the ensemble is split into chunks of whole blocks."""
@@ -55,7 +59,8 @@ class ScenarioSetup:
         before that perigee, its first pass (``_before_first_pass``).
     spin_axis : ndarray (3,), unit, EME2000
     angular_momentum : float, N m s
-    body : Box or Cylinder
+    body : Box, Cylinder or PanelBody
+        PanelBody for ``body.type = "panels"`` or ``"mesh"`` (``scenarios/panel_body.py``).
     flow : FlowConditions
     model : PropagationModel
     n_revolutions : int
@@ -71,7 +76,7 @@ class ScenarioSetup:
     elements: KeplerElements
     spin_axis: np.ndarray
     angular_momentum: float
-    body: Box | Cylinder
+    body: Box | Cylinder | PanelBody
     flow: FlowConditions
     model: PropagationModel
     n_revolutions: int
@@ -157,11 +162,40 @@ def _before_first_pass(el: KeplerElements, model: PropagationModel) -> KeplerEle
     return j2.propagate_mean_elements(el, back, mu=model.mu) if model.j2 else propagate_kepler(el, back, mu=model.mu)
 
 
-def _body(body: dict) -> Box | Cylinder:
+def _body(scenario: Scenario) -> Box | Cylinder | PanelBody:
+    body = scenario["body"]
+    if body["type"] in PANEL_TYPES:
+        return panel_body(scenario, lambda dotted: _where(scenario, dotted))
+    if "panel" in body:
+        raise ScenarioError(f"{_where(scenario, 'body.panel')}: [[body.panel]] tables need body.type = 'panels', "
+                            f"got {body['type']!r}")
     if body["type"] == "box":
         return Box(body["A1_m2"], body["A2_m2"], body["A0_m2"], body["R_x_m"], body["R_y_m"], body["R_z_m"],
                    body["R0_m"], body["R0_bottom_m"])
     return Cylinder(body["radius_m"], body["length_above_m"], body["length_below_m"], body["top"], body["bottom"])
+
+
+def _panel_coefficients(scenario: Scenario, body: PanelBody, flow: FlowConditions):
+    """C0..C3 of Eq. (43a) fitted to the panels' spin-averaged FMF torque, and warnings on the fit.
+
+    The hyperthermal spin average integrates each panel's lit arc with Gauss-Legendre nodes,
+    exact to rounding from 16 (``PanelBody.spin_averaged_torque``); the exact model takes the
+    default uniform phases.  Eq. (43a) holds exactly for faces parallel or normal to the spin
+    axis (Table 1); a warning names a misfit above PANEL_FIT_WARN of the largest torque, and a
+    spin-averaged torque off -y0 (a "windmill" body: spin-rate change, or a turn about the
+    flow), which Eq. (43) leaves out.
+    """
+    n_phase = {"n_phase": HYPERTHERMAL_PANEL_NODES} if flow.model == "hyperthermal" else {}
+    coefficients, fit = body.fit_torque_coefficients(flow, **n_phase)
+    name, warn = f"{scenario.name}: body.type = {scenario['body']['type']!r}", []
+    misfit = max(fit.rms_above, fit.rms_below)
+    if misfit > PANEL_FIT_WARN:
+        warn.append(f"{name}: the spin-averaged FMF torque departs from the C0..C3 form of Eq. (43a) by "
+                    f"{misfit:.1e} (RMS, of the largest torque); the propagator uses the fitted C0..C3")
+    if fit.max_off_axis > PANEL_FIT_WARN:
+        warn.append(f"{name}: the spin-averaged FMF torque has components off -y0 up to {fit.max_off_axis:.1e} of the "
+                    "largest torque (an asymmetric body), which the generic torque of Eq. (43) leaves out")
+    return coefficients, tuple(warn)
 
 
 def _space_weather(scenario: Scenario, atm: dict) -> SpaceWeather:
@@ -196,20 +230,12 @@ def _with_optics(scenario: Scenario, body: Box | Cylinder) -> Box | Cylinder:
         value = tq[key]
         if value is None:
             continue
-        dotted = f"torques.{key}"
-        if len(value) != 3:
-            raise ScenarioError(f"{_where(scenario, dotted)}: must be [absorbed, specular, diffuse] (3 numbers), "
-                                f"got {len(value)}")
-        try:
-            check_fractions(*value, names=tuple(f"{dotted}[{n}] ({w})" for n, w in
-                                                enumerate(("absorbed", "specular", "diffuse"))))
-        except ValueError as exc:
-            raise ScenarioError(f"{_where(scenario, dotted)}: {exc}") from None
+        checked_optics(lambda dotted: _where(scenario, dotted), f"torques.{key}", value)
         changes[field] = OpticalProperties(*value)
     return dataclasses.replace(body, **changes)
 
 
-def _torque_model(scenario: Scenario, body: Box | Cylinder) -> TorqueModel:
+def _torque_model(scenario: Scenario, body: Box | Cylinder | PanelBody) -> TorqueModel:
     """The [torques] switches and inputs as a TorqueModel (``enabled`` empty when no torque is on)."""
     tq, att = scenario["torques"], scenario["attitude"]
     i_z, i_t = att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"]
@@ -221,14 +247,24 @@ def _torque_model(scenario: Scenario, body: Box | Cylinder) -> TorqueModel:
             check_inertia(i_z, i_t, name="attitude.transverse_inertia_kg_m2")
         except ValueError as exc:
             raise ScenarioError(f"{_where(scenario, 'attitude.transverse_inertia_kg_m2')}: {exc}") from None
-    optics_given = any(tq[k] is not None for k in ("side_optics", "top_optics", "bottom_optics"))
-    if tq["solar_pressure"] and not optics_given:
+    face_optics = [k for k in ("side_optics", "top_optics", "bottom_optics") if tq[k] is not None]
+    panels = isinstance(body, PanelBody)
+    if panels and face_optics:
+        raise ScenarioError(f"{_where(scenario, f'torques.{face_optics[0]}')}: applies to a box or cylinder; a "
+                            f"{scenario['body']['type']} body takes its optics from body.optics "
+                            "(or [[body.panel]].optics)")
+    given = optics_given(scenario) if panels else bool(face_optics)
+    if tq["solar_pressure"] and not given:
+        need = ("'body.optics' (or [[body.panel]].optics)" if panels else
+                "'torques.side_optics' (and/or top_optics, bottom_optics)")
         raise ScenarioError(f"{_where(scenario, 'torques.solar_pressure')}: solar pressure needs the optical fractions "
-                            "'torques.side_optics' (and/or top_optics, bottom_optics)")
+                            + need)
     gg = i_t is not None and tq["gravity_gradient"] is not False
-    srp = optics_given and tq["solar_pressure"] is not False
+    srp = given and tq["solar_pressure"] is not False
     table = None
-    if srp:
+    if srp and panels:
+        table = SpinAveragedTable(body)
+    elif srp:
         optic = _with_optics(scenario, body)
         table = SpinAveragedTable(optic.to_panels(EXACT_N_FACETS) if isinstance(optic, Cylinder) else optic.to_panels())
     return TorqueModel(i_z, i_t if gg else None, table, tq["residual_dipole_A_m2"], tq["eddy_coefficient"],
@@ -290,11 +326,14 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     given = _given_elements(scenario)
     use_luni_solar = _luni_solar(scenario, given.epoch)
     elements = _mean_elements(given, prop["j2"], use_luni_solar)
-    body = _body(scenario["body"])
+    body = _body(scenario)
     fl = scenario["flow"]
     flow = FlowConditions.from_speeds(fl["incident_speed_km_s"] * 1e3, fl["most_probable_speed_m_s"],
                                       fl["temperature_ratio"], fl["sigma_d"], model=fl["model"])
-    if fl["model"] == "hyperthermal":
+    warn = ()
+    if isinstance(body, PanelBody):
+        coefficients, warn = _panel_coefficients(scenario, body, flow)
+    elif fl["model"] == "hyperthermal":
         coefficients = body.torque_coefficients(flow)
     else:  # Table 1 is the hyperthermal closed form; the exact model needs the panel fit
         coefficients = body.to_panels().fit_torque_coefficients(flow)[0]
@@ -327,11 +366,10 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         raise ValueError(f"revolutions must be an integer >= 0, got {revolutions!r}")
     angular_momentum = att["axial_inertia_kg_m2"] * att["spin_rate_rpm"] * RPM
     spin_axis = unit_from_radec(att["spin_axis_ra_deg"] * DEG, att["spin_axis_dec_deg"] * DEG)
-    warn = ()
     if att["transverse_inertia_kg_m2"] is not None:
         message = flat_spin_warning(att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"],
                                     att["nutation_time_constant_s"])
-        warn = () if message is None else (f"{scenario.name}: {message}",)
+        warn += () if message is None else (f"{scenario.name}: {message}",)
     return ScenarioSetup(elements, spin_axis, angular_momentum, body, flow, model, int(revolutions), end_epoch,
                          torques, warn)
 

@@ -360,8 +360,13 @@ SECTIONS: tuple[Section, ...] = (
     ),
     Section(
         "body",
-        "Body geometry (Table 1, Figs. 3-4). Lever arms are measured from the centre of mass.",
-        (Key("type", "str", "Body shape.", choices=("box", "cylinder")),),
+        "Body geometry (Table 1, Figs. 3-4). Lever arms are measured from the centre of mass; the body z axis "
+        "is the spin axis. A box or cylinder has the closed forms of Table 1; `panels` (flat panels, one "
+        "`[[body.panel]]` table each) and `mesh` (an STL or OBJ file, one panel per triangle) go through the same "
+        "spin-averaged FMF torque, with C0..C3 of Eq. (43) fitted to the panels' spin average "
+        "(models/panels.py), and the same solar-pressure torque (models/solar_pressure.py). Panels do not shadow "
+        "each other: exact for a convex body.",
+        (Key("type", "str", "Body shape.", choices=("box", "cylinder", "panels", "mesh")),),
         selector="type",
         variants={
             "box": (
@@ -382,7 +387,37 @@ SECTIONS: tuple[Section, ...] = (
                 Key("top", "bool", "Closed top disc.", True),
                 Key("bottom", "bool", "Closed bottom disc.", True),
             ),
+            "panels": (
+                Key("optics", "floats", "[absorbed, specular, diffuse] fractions of every panel without its own "
+                    "`optics` (for solar pressure), summing to 1; omitted: black [1, 0, 0].", None, "-", 0.0, 1.0),
+            ),
+            "mesh": (
+                Key("file", "str", "Triangle mesh, STL or OBJ (read with trimesh), a path relative to the scenario "
+                    "file; each triangle is a panel (area, outward normal from the vertex order, centroid). "
+                    "Coordinates in the body frame, z the spin axis.", REQUIRED),
+                _f("scale_m", "Metres per file unit (0.001 for a file in mm).", 1.0, "m", **_POS),
+                Key("centre_of_mass", "floats", "Centre of mass [x, y, z] in the file's coordinates and units.",
+                    [0.0, 0.0, 0.0]),
+                Key("optics", "floats", "[absorbed, specular, diffuse] fractions of the whole mesh (for solar "
+                    "pressure), summing to 1; omitted: black [1, 0, 0].", None, "-", 0.0, 1.0),
+            ),
         },
+        subsections=(
+            Section(
+                "panel",
+                "One flat panel of a `type = \"panels\"` body (one table per panel, only with that type).",
+                (
+                    _f("area_m2", "Panel area.", REQUIRED, "m^2", **_POS),
+                    Key("normal", "floats", "Outward normal [x, y, z] in the body frame (normalised on input).",
+                        REQUIRED, "-"),
+                    Key("centroid_m", "floats", "Panel centroid [x, y, z] from the centre of mass, body frame "
+                        "(the force acts there).", REQUIRED, "m"),
+                    Key("optics", "floats", "[absorbed, specular, diffuse] fractions of this panel; default "
+                        "`body.optics`.", None, "-", 0.0, 1.0),
+                ),
+                array=True,
+            ),
+        ),
     ),
     Section(
         "flow",

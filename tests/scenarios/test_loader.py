@@ -67,7 +67,7 @@ def test_missing_section(marecs):
         ("i_deg = 10.565", "i_deg = 190.0", "orbit.i_deg", r"must be in \[0, 180\] deg, got 190.0"),
         ("spin_rate_rpm = 65.3", "spin_rate_rpm = -1.0", "attitude.spin_rate_rpm", r"must be in \(0, 1000\] rpm"),
         ("sigma_d = 1.0", "sigma_d = 1.5", "flow.sigma_d", r"must be in \[0, 1\], got 1.5"),
-        ("type = \"box\"", "type = \"sphere\"", "body.type", r"must be one of 'box', 'cylinder', got 'sphere'"),
+        ("type = \"box\"", "type = \"sphere\"", "body.type", r"must be one of 'box', 'cylinder', 'panels', 'mesh', got 'sphere'"),
         ("revolutions = 3", "revolutions = 3.5", "propagation.revolutions", r"must be an integer, got 3.5"),
         ("revolutions = 3", "revolutions = -2", "propagation.revolutions", r"must be in \[0, 1e\+06\], got -2"),
         ("j2 = true", "j2 = 1", "propagation.j2", r"must be true or false, got 1"),
