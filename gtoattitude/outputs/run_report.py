@@ -148,6 +148,18 @@ def torque_budget(run: RunFile) -> dict[str, np.ndarray]:
     return budget
 
 
+SHARE_MAX = 1000.0
+"""others / FMF above it prints as "> 1000": the FMF kick is then negligible (a high or post-burn
+perigee: |dz| ~ 1e-15 deg against 1e-3 deg of the torques, a ratio of 4e10 says nothing more)."""
+
+
+def _share(others: float, fmf: float) -> str:
+    """others / FMF with 3 decimals, "> 1000" past SHARE_MAX, "-" when both are zero."""
+    if others > SHARE_MAX * fmf:
+        return f"> {SHARE_MAX:.0f}"
+    return f"{others / fmf:.3f}" if fmf > 0 else "-"
+
+
 def torque_budget_lines(run: RunFile) -> list[str]:
     """The per-pass torque budget of ``gtoattitude summary`` (deg, spin rate in rpm)."""
     budget = torque_budget(run)
@@ -162,7 +174,7 @@ def torque_budget_lines(run: RunFile) -> list[str]:
     rows = []
     for k in range(run.n_passes):
         others = sum(budget[n][k] for n in names[1:])
-        share = f"{others / budget['fmf_kick'][k]:.3f}" if budget["fmf_kick"][k] > 0 else "-"
+        share = _share(others, budget["fmf_kick"][k])
         row = [k + 1] + [f"{np.degrees(budget[n][k]):.6f}" for n in names] + [share]
         rows.append(row + ([f"{rate[k]:.5f}"] if has_rate else []))
     return ["torque budget per pass, |dz| in deg (median over members; torques over the arc since the previous "

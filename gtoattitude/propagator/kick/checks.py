@@ -22,6 +22,9 @@ from .result import METHODS
 from ..on_demand import OnDemand
 
 WARN_TOL = 1e-2  # -, error estimate / |Delta z| above which a warning is issued
+ERROR_FLOOR = 1e-12
+"""rad: an error estimate below it is negligible whatever |Delta z| (a pass far above the
+atmosphere, after a burn, has |Delta z| ~ 1e-300 and a ratio error / |Delta z| of 1e+200)."""
 MIN_PERIGEE_ALTITUDE = 100e3  # m, below it the pass is not free-molecular (and the orbit decays)
 ROTATION_TOL = 1e-9  # -, max |A A^T - I| accepted for perigee_frame
 
@@ -135,15 +138,25 @@ def reject(a, e, frame, rho_p, H_p, spin_axis, angular_momentum, mu):
     return a, e, frame, rho_p, H_p, z, H, mu
 
 
+def inaccurate(err, dz_norm):
+    """Members whose error estimate (rad) exceeds both WARN_TOL |Delta z| and ERROR_FLOOR."""
+    return (err > WARN_TOL * dz_norm) & (err > ERROR_FLOOR)
+
+
+def share_text(ratio: float) -> str:
+    """error / |Delta z| as a percentage, bounded: "more than 100 %" past 1 (not 9.76e+224 %)."""
+    return f"{100.0 * ratio:.3g} %" if ratio <= 1.0 else "more than 100 %"
+
+
 def warn_if_inaccurate(err, dz_norm, beta, stacklevel):
-    """UserWarning when some member's error estimate exceeds WARN_TOL |Delta z|."""
-    big = err > WARN_TOL * dz_norm
+    """UserWarning when some member's error estimate exceeds WARN_TOL |Delta z| (and ERROR_FLOOR)."""
+    big = inaccurate(err, dz_norm)
     if big.any():
         k = int(np.flatnonzero(big)[0])
-        worst = np.max(err / np.maximum(dz_norm, 1e-300))
+        worst = np.max(err[big] / np.maximum(dz_norm[big], 1e-300))
         warnings.warn(
             f"beta = {beta[k]:.4g} is too small for method='asymptotic': the estimated error of "
-            f"Delta z reaches {100.0 * worst:.3g} % of |Delta z| for {int(big.sum())} member(s) (> "
+            f"Delta z reaches {share_text(worst)} of |Delta z| for {int(big.sum())} member(s) (> "
             f"{100.0 * WARN_TOL:g} %); use method='quadrature'",
             stacklevel=stacklevel,
         )

@@ -186,7 +186,7 @@ def _kick(coeffs, a, e, perigee_frame, rho_p, H_p, spin_axis, angular_momentum, 
     error = out.error_estimate
     if omega is not None:
         error += flow_pass_error(per_member(passing.speed_ratio2, shape), out.delta_z_norm)
-        inaccurate = bool(np.any(error > WARN_TOL * out.delta_z_norm))
+        inaccurate = bool(np.any(error > WARN_TOL * out.delta_z_norm))  # the floor: warn_if_inaccurate
     if inaccurate:
         warn_if_inaccurate(error, out.delta_z_norm, beta, stacklevel=4)
     frame = frame.reshape(1, 3, 3) if frame.size == 9 else flat_members(frame, shape, (3, 3))

@@ -43,6 +43,7 @@ import numpy as np
 from ...models.generic_torque import TorqueCoefficients
 from ..kick.co_rotation import EARTH_ROTATION, flow_pass, flow_pass_error
 from ..orbit.drag_decay import drag_decay_per_pass, king_hele_rotation_factor
+from ..kick.checks import inaccurate, share_text
 from ..kick.perigee_kick import WARN_TOL, KickArrays, kick_arrays_and_flags, kick_from_coefficients
 from .model import PropagationModel
 from ..orbit.kepler import KeplerElements
@@ -360,12 +361,11 @@ class PerigeeStep:
         cur.passes[sel] += 1
 
     def track_error(self, error, delta_z_norm, beta) -> None:
-        """Keep the largest error estimate / |Delta z| above WARN_TOL, its beta and the count."""
-        ratio = error / np.maximum(delta_z_norm, 1e-300)
-        if not np.maximum.reduce(ratio, axis=None) > WARN_TOL:
-            return
-        big = int(np.count_nonzero(ratio > WARN_TOL))
+        """Keep the largest error / |Delta z| above WARN_TOL (error > ERROR_FLOOR), its beta and the count."""
+        mask = inaccurate(error, delta_z_norm)
+        big = int(np.count_nonzero(mask))
         if big:
+            ratio = np.where(mask, error / np.maximum(delta_z_norm, 1e-300), 0.0)
             j = int(np.argmax(ratio))
             if ratio[j] > self.worst[0]:
                 self.worst = (float(ratio[j]), float(np.broadcast_to(beta, ratio.shape)[j]), self.worst[2])
@@ -377,7 +377,7 @@ class PerigeeStep:
         if count:
             warnings.warn(
                 f"beta = {beta:.4g} is too small for method='asymptotic': the estimated error of Delta z reaches "
-                f"{100.0 * worst:.3g} % of |Delta z| in {count} member-pass(es) (> {100.0 * WARN_TOL:g} %); "
+                f"{share_text(worst)} of |Delta z| in {count} member-pass(es) (> {100.0 * WARN_TOL:g} %); "
                 "use kick_method='quadrature'", stacklevel=stacklevel,
             )
 
