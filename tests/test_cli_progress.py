@@ -78,7 +78,9 @@ def test_tuning_shows_a_bar_of_its_runs(tmp_path, capsys, monkeypatch):
     path.write_text(text)
     assert main(["filter", str(path), "--tuning", "--method", "ekf", "--seed", "1"]) == 0
     out, err = capsys.readouterr()
-    assert re.search(r"filter --tuning: .* [0-4]/4 \[", err), err  # a bar of the 4 runs (tqdm may not redraw)
+    # capsys is not a terminal: plain lines of the 4 runs (the first update's, the last), no \r
+    assert re.search(r"(?m)^filter --tuning: 1/4 run \(25 %\), \d+ s$", err), err
+    assert re.search(r"(?m)^filter --tuning: 4/4 run \(100 %\), \d+ s$", err) and "\r" not in err, err
     assert "ANEES" in out or "anees" in out.lower()
 
 
@@ -102,3 +104,41 @@ def test_commands_that_run_kernels_listen_for_compiles(tmp_path, capsys, monkeyp
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 0
     assert seen == ([] if notice is None else [notice])  # None: the command runs no kernel, no listener
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_bar_in_a_log_is_occasional_plain_lines(monkeypatch):
+    clock = [100.0]
+    monkeypatch.setattr(_progress.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(_progress, "SHOW_AFTER_S", 1.0)
+    stream = io.StringIO()
+    with _progress.bar(800, "montecarlo", unit="sample", quiet=False, stream=stream) as b:
+        for _ in range(400):  # 400 updates 0.125 s apart (exact in binary): 50 s of work
+            clock[0] += 0.125
+            b.update(2)
+    lines = stream.getvalue().splitlines()
+    # the first update past 1 s, one LINE_EVERY_S = 30 s later, and the end
+    assert lines == ["montecarlo: 16/800 sample (2 %), 1 s", "montecarlo: 496/800 sample (62 %), 31 s",
+                     "montecarlo: 800/800 sample (100 %), 50 s"], lines
+    assert "\r" not in stream.getvalue()
+    # work shorter than SHOW_AFTER_S, or quiet: nothing
+    quick = io.StringIO()
+    with _progress.bar(10, "plan", unit="sample", quiet=False, stream=quick) as b:
+        b.update(10)
+    with _progress.bar(10, "plan", unit="sample", quiet=True, stream=quick) as b:
+        clock[0] += 5.0
+        b.update(10)
+    assert quick.getvalue() == ""
+
+
+def test_bar_on_a_terminal_is_tqdm(monkeypatch):
+    monkeypatch.setattr(_progress, "SHOW_AFTER_S", 0.0)
+    stream = _Terminal()
+    with _progress.bar(3, "propagate", unit="pass", quiet=False, stream=stream) as b:
+        for _ in range(3):
+            b.update(1)
+    assert stream.getvalue().startswith("\rpropagate: ")  # tqdm redraws in place (at its own pace)

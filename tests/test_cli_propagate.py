@@ -50,10 +50,12 @@ def test_default_output_name_and_quiet(tmp_path, capsys, monkeypatch):
 def test_progress_bar_goes_to_stderr(tmp_path, capsys, monkeypatch):
     import tqdm
 
+    from gtoattitude.cli import _progress
+
     monkeypatch.setattr(tqdm, "tqdm", lambda **kw: _FakeBar(kw))
+    monkeypatch.setattr(_progress, "_is_terminal", lambda stream: True)  # a bar on a terminal only
     code, out, err = _run(["propagate", "marecs-a", "-o", tmp_path / "x.h5", "--revolutions", 2], capsys)
     assert code == 0 and _FakeBar.seen["file"] is sys.stderr and _FakeBar.seen["total"] == 2
-    from gtoattitude.cli import _progress
 
     # shown only after SHOW_AFTER_S = 1 s of work (tests/conftest.py sets it out of reach)
     assert _FakeBar.updates == 2 and _FakeBar.seen["delay"] == _progress.SHOW_AFTER_S

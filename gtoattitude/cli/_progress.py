@@ -1,6 +1,8 @@
 """What a long command shows on stderr while it works: progress bars, an elapsed-time line, the compile notice.
 
-* :func:`bar`: a tqdm bar (shown once the work has taken a second);
+* :func:`bar`: a tqdm bar on a terminal (shown once the work has taken a second); in a log
+  or a pipe, occasional plain lines instead (``<desc>: 300/1000 sample (30 %), 12 s``, at most
+  one every :data:`LINE_EVERY_S`, and one at the end), never carriage-return updates;
 * :func:`elapsed`: for work without countable steps, a line ``<label> ... 12 s`` that appears
   after a second and counts up (rewritten in place on a terminal, printed once otherwise);
 * :func:`compile_notice`: while numba compiles kernels (the first run after an install or an
@@ -24,13 +26,65 @@ SHOW_AFTER_S = 1.0
 
 _TICK_S = 0.5
 
+LINE_EVERY_S = 30.0
+"""Outside a terminal, at most one progress line per this many seconds."""
 
-def bar(total: int, desc: str, *, unit: str, quiet: bool, unit_scale: bool = False):
-    """A tqdm progress bar on stderr, shown once the work has taken :data:`SHOW_AFTER_S`."""
+
+def _is_terminal(stream) -> bool:
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
+def bar(total: int, desc: str, *, unit: str, quiet: bool, unit_scale: bool = False, stream=None):
+    """Progress on stderr (or ``stream``), shown once the work has taken :data:`SHOW_AFTER_S`.
+
+    A tqdm bar on a terminal; elsewhere (a log file, a pipe) a :class:`_Lines` that writes
+    plain lines.  Both have ``update(n)`` and are context managers.
+    """
+    stream = sys.stderr if stream is None else stream
+    if not quiet and not _is_terminal(stream):
+        return _Lines(total, desc, unit, stream)
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit=unit, unit_scale=unit_scale, file=sys.stderr, disable=quiet,
+    return tqdm(total=total, desc=desc, unit=unit, unit_scale=unit_scale, file=stream, disable=quiet,
                 delay=SHOW_AFTER_S, leave=False)
+
+
+class _Lines:
+    """Progress for a stream that is not a terminal: a plain line now and then, no ``\\r``.
+
+    The first line comes with the first update after :data:`SHOW_AFTER_S`, the next ones at
+    least :data:`LINE_EVERY_S` apart, and a last one when the work took over SHOW_AFTER_S.
+    """
+
+    def __init__(self, total: int, desc: str, unit: str, stream):
+        self.total, self.desc, self.unit, self.stream = int(total), desc, unit, stream
+        self.n = 0
+        self.start = time.monotonic()
+        self.last: float | None = None
+        self.n_written = -1
+
+    def _line(self, now: float) -> None:
+        share = f" ({100.0 * self.n / self.total:.0f} %)" if self.total > 0 else ""
+        write_line(self.stream, f"{self.desc}: {self.n}/{self.total} {self.unit}{share}, {now - self.start:.0f} s")
+        self.last, self.n_written = now, self.n
+
+    def update(self, n: int = 1) -> None:
+        self.n += int(n)
+        now = time.monotonic()
+        if now - self.start >= SHOW_AFTER_S and (self.last is None or now - self.last >= LINE_EVERY_S):
+            self._line(now)
+
+    def close(self) -> None:
+        now = time.monotonic()
+        if now - self.start >= SHOW_AFTER_S and self.n_written != self.n:
+            self._line(now)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        self.close()
+        return False
 
 
 def _bars_shown() -> bool:
