@@ -63,6 +63,10 @@ from ..scenarios.schema import DISPERSION_INPUTS, Key
 #: without truncation (P(|x| > 8 sigma) = 1.2e-15 per sample).
 UNBOUNDED_REACH_SIGMA = 8.0
 
+#: Largest probability mass a log-normal may lose when it is cut at its input's domain; a
+#: wider one is refused (its shape would no longer be the log-normal that was asked for).
+LOGNORMAL_CUT_MAX = 1e-3
+
 
 #: Every scalar input a dispersion may name, with its domain (``scenarios/schema.py``, where the
 #: ``[dispersions]`` table is declared and checked).  Which of them a given model supports is
@@ -191,30 +195,79 @@ class Uniform:
 
 @dataclass(frozen=True, slots=True)
 class LogNormal:
-    """Log-normal distribution: x = median exp(sigma_ln g), g ~ N(0, 1)."""
+    """Log-normal distribution: x = median exp(sigma_ln g), g ~ N(0, 1), optionally cut to [low, high].
+
+    With the default bounds (0, inf) it is the plain log-normal.  :func:`parse_dispersions`
+    cuts one whose +- UNBOUNDED_REACH_SIGMA reach leaves its input's domain at the domain's
+    bounds, when the probability mass it loses there is at most LOGNORMAL_CUT_MAX (Ap: median
+    15, sigma_ln 0.5 reaches 15 e^4 = 819 > 400, a mass of 2.5e-11 above 400): g is then
+    normal truncated to [ln(low / median), ln(high / median)] / sigma_ln.
+    """
 
     median: float
     sigma_ln: float
+    low: float = 0.0
+    high: float = float("inf")
 
     def __post_init__(self):
         positive("median", self.median)
         non_negative("sigma_ln", self.sigma_ln)
+        in_range("low", self.low, 0.0)
+        if not self.low < self.median < self.high and not (self.sigma_ln == 0.0 and self.low <= self.median <= self.high):
+            raise ValueError(f"lognormal needs low < median < high, got low = {self.low!r}, median = "
+                             f"{self.median!r}, high = {self.high!r}")
+
+    @property
+    def truncated(self) -> bool:
+        """Whether the bounds cut the distribution (not the plain (0, inf))."""
+        return self.low > 0.0 or self.high < np.inf
+
+    def _bounds_g(self) -> tuple[float, float]:
+        """The bounds as standard-normal values of g (+-inf for 0 and inf)."""
+        with np.errstate(divide="ignore"):
+            a = -np.inf if self.low == 0.0 else np.log(self.low / self.median) / self.sigma_ln
+            b = np.inf if self.high == np.inf else np.log(self.high / self.median) / self.sigma_ln
+        return float(a), float(b)
 
     @property
     def support(self) -> tuple[float, float]:
         """Interval that samples can reach (open at zero)."""
         reach = UNBOUNDED_REACH_SIGMA * self.sigma_ln
-        return float(self.median * np.exp(-reach)), float(self.median * np.exp(reach))
+        return (float(max(self.median * np.exp(-reach), self.low)), float(min(self.median * np.exp(reach), self.high)))
 
     @property
     def std(self) -> float:
-        """Standard deviation median sqrt(exp(s^2) (exp(s^2) - 1))."""
-        s2 = self.sigma_ln**2
-        return float(self.median * np.sqrt(np.exp(s2) * np.expm1(s2)))
+        """Standard deviation: median sqrt(exp(s^2) (exp(s^2) - 1)) untruncated.
+
+        Cut to g in [a, b]: E[x^k] = median^k exp(k^2 s^2 / 2) (Phi(b - k s) - Phi(a - k s)) / Z,
+        Z = Phi(b) - Phi(a).
+        """
+        s = self.sigma_ln
+        if not self.truncated or s == 0.0:
+            s2 = s**2
+            return float(self.median * np.sqrt(np.exp(s2) * np.expm1(s2)))
+        a, b = self._bounds_g()
+        z = ndtr(b) - ndtr(a)
+        m1 = np.exp(0.5 * s * s) * (ndtr(b - s) - ndtr(a - s)) / z
+        m2 = np.exp(2.0 * s * s) * (ndtr(b - 2.0 * s) - ndtr(a - 2.0 * s)) / z
+        return float(self.median * np.sqrt(max(m2 - m1 * m1, 0.0)))
+
+    def cut_mass(self) -> float:
+        """Probability mass of the plain log-normal outside [low, high]."""
+        if self.sigma_ln == 0.0:
+            return 0.0
+        a, b = self._bounds_g()
+        return float(ndtr(a) + ndtr(-b))
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """``n`` samples, shape (n,); consumes ``n`` standard normals of ``rng``."""
-        return self.median * np.exp(self.sigma_ln * rng.standard_normal(n))
+        """``n`` samples, shape (n,); consumes ``n`` standard normals of ``rng`` (``n`` uniforms when cut)."""
+        if not self.truncated or self.sigma_ln == 0.0:
+            return self.median * np.exp(self.sigma_ln * rng.standard_normal(n))
+        a, b = self._bounds_g()
+        u = rng.random(n)
+        # upper tail by symmetry (Phi^-1 near 1 loses the digits that 1 - Phi keeps)
+        g = -ndtri(ndtr(-a) - u * (ndtr(-a) - ndtr(-b)))
+        return np.clip(self.median * np.exp(self.sigma_ln * g), self.low, self.high)
 
 
 Distribution = Normal | TruncatedNormal | Uniform | LogNormal
@@ -368,7 +421,11 @@ class DispersionSpec:
 
 
 def _fields(obj) -> dict:
-    return {name: getattr(obj, name) for name in obj.__slots__}
+    """The dataclass's fields; a log-normal's bounds only when they cut it (plain ones as before)."""
+    out = {name: getattr(obj, name) for name in obj.__slots__}
+    if isinstance(obj, LogNormal) and not obj.truncated:
+        del out["low"], out["high"]
+    return out
 
 
 def _kind(dist: Distribution) -> str:
@@ -407,7 +464,30 @@ def _scalar(name: str, table: Mapping, nominal: float) -> Distribution:
                                high=table["high"])
     if kind == "uniform":
         return Uniform(low=table["low"], high=table["high"])
-    return LogNormal(median=_or(table.get("median"), nominal), sigma_ln=table["sigma_ln"])
+    return _cut_to_domain(name, LogNormal(median=_or(table.get("median"), nominal), sigma_ln=table["sigma_ln"]))
+
+
+def _cut_to_domain(name: str, dist: LogNormal) -> LogNormal:
+    """``dist`` cut at the domain bounds of input ``name`` that its reach crosses (none: itself)."""
+    domain = SCALAR_INPUTS[name]
+    low, high = dist.support
+    if domain.contains(low) and domain.contains(high):
+        return dist
+    def inside(bound: float, inclusive: bool, toward: float) -> float:
+        return bound if inclusive else float(np.nextafter(bound, toward))
+
+    cut_low = dist.low if domain.contains(low) else max(inside(domain.low, domain.low_inclusive, np.inf), 0.0)
+    cut_high = dist.high if domain.contains(high) else inside(domain.high, domain.high_inclusive, -np.inf)
+    if not cut_low < dist.median < cut_high:
+        return dist  # the median itself is outside: _check_support refuses it
+    cut = LogNormal(dist.median, dist.sigma_ln, cut_low, cut_high)
+    mass = cut.cut_mass()
+    if mass > LOGNORMAL_CUT_MAX:
+        raise ValueError(f"a lognormal distribution of median {dist.median:g} and sigma_ln {dist.sigma_ln:g} puts "
+                         f"{mass:.2g} of its probability outside the allowed range {domain.range_text()} of {name} "
+                         f"(at most {LOGNORMAL_CUT_MAX:g} is cut off at the bounds); use a smaller sigma_ln or "
+                         "distribution = 'truncated_normal'")
+    return cut
 
 
 def _or(value, default):

@@ -104,3 +104,43 @@ def test_space_weather_needs_a_constant_index_nrlmsis_atmosphere(tmp_path, scena
     with pytest.raises(ValueError, match=r"disp.toml, line 1, key 'dispersions.ap': needs atmosphere.model = "
                                          r".nrlmsis. with constant indices"):
         _problem(tmp_path, {"ap": {"distribution": "uniform", "low": 5.0, "high": 30.0}}, 10, scenario=scenario)
+
+
+def test_lognormal_ap_of_sigma_ln_half_is_cut_at_400(ariane):
+    """Ap median 15, sigma_ln 0.5 reaches 15 e^4 = 819 > 400: accepted, cut at NRLMSIS's 400.
+
+    References: the mass above 400 is scipy.stats.lognorm's survival function; the cut
+    distribution's std is scipy.integrate.quad of x^2 times its density; the samples pass a
+    Kolmogorov-Smirnov test against the cut CDF built from scipy.stats.lognorm.
+    """
+    from scipy import integrate, stats
+
+    spec = parse_dispersions({"ap": {"distribution": "lognormal", "sigma_ln": 0.5}}, ariane.nominal_inputs())
+    (name, ap), = spec.scalars
+    assert name == "ap" and (ap.low, ap.high) == (0.0, 400.0)
+    plain = stats.lognorm(s=0.5, scale=15.0)
+    assert ap.cut_mass() == pytest.approx(plain.sf(400.0), rel=1e-9) and ap.cut_mass() < 3e-11
+    z = plain.cdf(400.0)
+    m1 = integrate.quad(lambda x: x * plain.pdf(x) / z, 0.0, 400.0, points=[15.0], limit=200)[0]
+    m2 = integrate.quad(lambda x: x * x * plain.pdf(x) / z, 0.0, 400.0, points=[15.0], limit=200)[0]
+    assert ap.std == pytest.approx(np.sqrt(m2 - m1 * m1), rel=1e-9)
+    x = ap.sample(20000, np.random.default_rng(3))
+    assert x.max() <= 400.0 and x.min() > 0.0
+    assert stats.kstest(x, lambda v: np.minimum(plain.cdf(v) / z, 1.0)).pvalue > 1e-3
+    # a plain log-normal (inside the domain) is drawn from normals as before, bit for bit
+    (_, small), = parse_dispersions({"ap": {"distribution": "lognormal", "sigma_ln": 0.3}},
+                                    ariane.nominal_inputs()).scalars
+    assert not small.truncated and "high" not in parse_dispersions(
+        {"ap": {"distribution": "lognormal", "sigma_ln": 0.3}}, ariane.nominal_inputs()).as_dict()["ap"]
+    np.testing.assert_array_equal(small.sample(5, np.random.default_rng(1)),
+                                  15.0 * np.exp(0.3 * np.random.default_rng(1).standard_normal(5)))
+
+
+def test_lognormal_ap_run_and_a_wide_one_refused(tmp_path, ariane):
+    out = run_in_memory(_problem(tmp_path, {"ap": {"distribution": "lognormal", "sigma_ln": 0.5}}, 40))
+    assert np.isfinite(out["outputs/z_final"]).all()
+    assert out["inputs/ap"].max() <= 400.0 and np.unique(out["inputs/ap"]).size == 40
+    # sigma_ln 2: 5 % of the mass above 400, more than LOGNORMAL_CUT_MAX = 1e-3
+    with pytest.raises(ValueError, match=r"^dispersions.ap: a lognormal distribution of median 15 and sigma_ln 2 "
+                                         r"puts 0.05 of its probability outside the allowed range \[0, 400\] of ap"):
+        parse_dispersions({"ap": {"distribution": "lognormal", "sigma_ln": 2.0}}, ariane.nominal_inputs())
