@@ -16,7 +16,7 @@ def register(subparsers) -> None:
     show = actions.add_parser("show", help="print the TOML of a scenario")
     show.add_argument("scenario", help="built-in scenario name or path to a .toml file")
     show.set_defaults(func=show_scenario)
-    check = actions.add_parser("check", help="validate a scenario (every table, and the physics set-up)")
+    check = actions.add_parser("check", help="validate a scenario (every table, the physics set-up, a reachable [firing] target)")
     check.add_argument("scenario", help="built-in scenario name or path to a .toml file")
     check.set_defaults(func=check_scenario, compiles=True)
 
@@ -40,6 +40,26 @@ def show_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_firing_target(scenario, model) -> None:
+    """The ``[firing]`` AMF target can be reached by one burn at the firing apogee (else ValueError).
+
+    ``plan``, ``montecarlo`` and ``propagate`` with a ``[[manoeuvre]]`` chain all need it
+    (``firing.operations.amf_at_apogee`` at the nominal apogee state).
+    """
+    firing = scenario.values.get("firing")
+    if not firing or firing.get("apogee") is None:
+        return
+    from ..firing.operations import amf_at_apogee, firing_extras
+
+    amf, _ = firing_extras(firing)
+    if amf is None:
+        return
+    try:
+        amf_at_apogee(model, firing["apogee"], *amf)
+    except ValueError as exc:
+        raise ValueError(f"{scenario.where('firing.target_inclination_deg')}: {exc}") from None
+
+
 def check_scenario(args: argparse.Namespace) -> int:
     """Validate every table of the scenario and build what each command would build; print one line."""
     from ..estimation.config import build_filter_scenario
@@ -51,6 +71,7 @@ def check_scenario(args: argparse.Namespace) -> int:
     model = ScenarioEnsembleModel.from_scenario(scenario)  # the physics set-up
     build_filter_scenario(scenario)
     spec = parse_dispersions(scenario.values.get("dispersions"), model.nominal_inputs(), scenario.where)
+    _check_firing_target(scenario, model)
     tables = ", ".join(f"[{name}]" for name in read_toml(scenario.text, scenario.source))
     dispersed = f"; {len(spec.names)} dispersed inputs" if spec.names else ""
     print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions{dispersed}; "

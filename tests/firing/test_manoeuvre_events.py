@@ -1,6 +1,7 @@
 """Manoeuvre events in the Monte Carlo: restarted stages, budget terms against their linear analysis."""
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -333,3 +334,30 @@ def test_density_term_reproduces_its_linear_analysis(setup):
     s2 = 0.3**2
     expected = np.linalg.norm(g) * np.sqrt(np.exp(s2) * np.expm1(s2))
     assert np.sqrt(stats.total_variance) == pytest.approx(expected, rel=BUDGET_RTOL)
+
+
+def test_scenario_check_refuses_an_unreachable_firing_target(tmp_path, capsys):
+    """Inclination 0.5 deg at an apogee at -0.79 deg latitude (the example's comment; for an orbit
+    of inclination i and argument of latitude u, sin(lat) = sin i sin u): no single burn gets there.
+    `scenario check` says so in one line naming the key, as `propagate` (which plans the manoeuvre
+    to the pre-bias for that target) would only find out when it runs."""
+    from gtoattitude.cli import main
+
+    text = EXAMPLE.read_text()
+    assert "target_inclination_deg = 1.0\n" in text
+    bad = tmp_path / "unreachable.toml"
+    bad.write_text(text.replace("target_inclination_deg = 1.0\n", "target_inclination_deg = 0.5\n"))
+    line = bad.read_text().splitlines().index("target_inclination_deg = 0.5") + 1
+    assert main(["scenario", "check", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"unreachable.toml, line {line}, key 'firing.target_inclination_deg': target orbit " \
+        "(inclination 0.5000 deg) cannot be reached" in err[0], err
+    lat = float(re.search(r"latitude ([-+]\d+\.\d+) deg", err[0]).group(1))
+    assert lat == pytest.approx(-0.79, abs=0.01)
+    nearest = float(re.search(r"nearest reachable: inclination (\d+\.\d+) deg", err[0]).group(1))
+    assert nearest == pytest.approx(abs(lat), abs=1e-4)
+    assert main(["propagate", str(bad), "-o", str(tmp_path / "x.h5"), "--quiet"]) == 2  # where it used to surface
+    assert "cannot be reached" in capsys.readouterr().err
+    good = tmp_path / "reachable.toml"
+    good.write_text(text)
+    assert main(["scenario", "check", str(good)]) == 0
