@@ -139,6 +139,55 @@ def precession_entries(T) -> tuple[tuple[np.ndarray, ...], ...]:
     )
 
 
+_NUTATION_TERMS = (
+    # IAU 1980 nutation, its two largest terms (Seidelmann 1992, Table 3.222.1): argument as
+    # (l, l', F, D, Omega) multipliers; dpsi = (A + A' T) sin(arg), deps = (B + B' T) cos(arg), arcsec
+    ((0, 0, 0, 0, 1), -17.1996, -0.01742, 9.2025, 0.00089),  # 18.6 years: the Moon's node
+    ((0, 0, 2, -2, 2), -1.3187, -0.00016, 0.5736, -0.00031),  # half a year: the Sun
+)
+"""The nutation kept for the Earth's true pole: the rest of the series moves the pole by < 0.5
+arcsec (its next term, 13.7 days, by 0.23 arcsec in longitude), checked against ERFA's full IAU
+1980 series in tests/models/test_earth.py."""
+
+
+def nutation_angles(T) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(dpsi, deps, eps_A), rad: nutation in longitude and obliquity (:data:`_NUTATION_TERMS`) and
+    the mean obliquity of date (IAU 1980, Lieske et al. 1977), T in Julian centuries of TT."""
+    T = np.asarray(T, dtype=float)
+    # Delaunay arguments F, D and Omega (IAU 1980, degrees; l and l' are not used by these terms)
+    F = np.radians(93.27191 + 483202.017538 * T)
+    D = np.radians(297.85036 + 445267.111480 * T)
+    node = np.radians(125.04452 - 1934.136261 * T)
+    dpsi = np.zeros_like(T)
+    deps = np.zeros_like(T)
+    for (_, _, kF, kD, kN), a, a1, b, b1 in _NUTATION_TERMS:
+        arg = kF * F + kD * D + kN * node
+        dpsi = dpsi + (a + a1 * T) * np.sin(arg)
+        deps = deps + (b + b1 * T) * np.cos(arg)
+    eps = (84381.448 + (-46.8150 + (-0.00059 + 0.001813 * T) * T) * T) * ARCSEC
+    return dpsi * ARCSEC, deps * ARCSEC, eps
+
+
+def true_equator_entries(T) -> tuple[tuple[np.ndarray, ...], ...]:
+    """Entries of N P (J2000 -> true equator and equinox of date): precession and nutation.
+
+    N = R1(-eps_A - deps) R3(-dpsi) R1(eps_A) (Seidelmann 1992, Eq. 3.222-3) with the nutation
+    of :func:`nutation_angles`; its third row is the Earth's true (celestial) pole of date in
+    EME2000, within 0.5 arcsec (polar motion, < 0.6 arcsec, aside).  T: Julian centuries.
+    """
+    dpsi, deps, eps = nutation_angles(T)
+    ce, se = np.cos(eps), np.sin(eps)
+    ct, st = np.cos(eps + deps), np.sin(eps + deps)
+    cp, sp = np.cos(dpsi), np.sin(dpsi)
+    N = (
+        (cp, -sp * ce, -sp * se),
+        (sp * ct, cp * ct * ce + st * se, cp * ct * se - st * ce),
+        (sp * st, cp * st * ce - ct * se, cp * st * se + ct * ce),
+    )
+    P = precession_entries(T)
+    return tuple(tuple(sum(N[i][k] * P[k][j] for k in range(3)) for j in range(3)) for i in range(3))
+
+
 def rotate(M, x, y, z, *, transpose: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Components of M v (or M^T v) for v = (x, y, z), M given by its entries M[i][j].
 

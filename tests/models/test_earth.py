@@ -197,3 +197,24 @@ def test_geodetic_without_trigonometric_iterations_matches_the_angle_form():
     assert_allclose(alt_new, alt, rtol=0, atol=1e-7)  # m, rounding of ~1e7-m terms
     # the centre, where both forms take arctan2(0, 0) = 0, stays finite
     assert np.all(np.isfinite(earth.ecef_to_geodetic([0.0, 0.0, 0.0])))
+
+
+def test_true_pole_against_erfa():
+    """The J2 pole (precession + the 18.6-year and half-year nutation terms) against ERFA's IAU
+    1976/1980 true pole (erfa.pnm80, all 106 nutation terms): < 0.5 arcsec from 1980 to 2040,
+    where the mean pole alone is up to 9.9 arcsec off."""
+    import erfa
+
+    days = np.linspace(-7305.0, 14610.0, 2000)  # 1980 .. 2040, days from J2000.0
+    T = days / 36525.0
+    ref = erfa.pnm80(2451545.0, days)[:, 2, :]
+    true = np.stack(earth.true_equator_entries(T)[2], axis=-1)
+    mean = np.stack(earth.precession_entries(T)[2], axis=-1)
+
+    def arcsec(a, b):
+        return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0))) * 3600.0
+
+    assert arcsec(true, ref).max() < 0.5  # measured 0.28
+    assert 9.0 < arcsec(mean, ref).max() < 10.5  # measured 9.9: what J2 about the mean pole had
+    M = np.array([[earth.true_equator_entries(0.1)[i][j] for j in range(3)] for i in range(3)])
+    assert_allclose(M @ M.T, np.eye(3), rtol=0, atol=1e-15)  # a rotation

@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
+from true_pole import true_pole
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import DEG, J2_EARTH, MU_EARTH, R_EARTH
-from gtoattitude.models.earth import precession_matrix
 from gtoattitude.propagator.orbit import j2
 from gtoattitude.propagator.orbit.kepler import (
     KeplerElements,
@@ -21,7 +21,7 @@ from gtoattitude.propagator.orbit.kepler import (
 )
 
 EPOCH = np.datetime64("1981-12-20T00:00:00", "ns")
-J2000 = np.datetime64("2000-01-01T12:00:00", "ns")  # J2000.0: the pole of j2._pole_of_date is Z
+J2000 = np.datetime64("2000-01-01T12:00:00", "ns")  # J2000.0
 
 # MARECS-A GTO: a, e from Table 3 of the paper, angles from the task brief; started at apogee.
 MARECS_MEAN = KeplerElements(
@@ -38,8 +38,8 @@ SECOND_ORDER_RATE_RTOL = 5e-4
 ROUND_TRIP_TOL = 1e-11  # the osc -> mean iteration stops at 1e-13 per step
 
 
-POLE = precession_matrix(EPOCH)[2]  # Earth's mean pole of date in EME2000 (row 3 of P, r_date = P r)
-# (j2 takes the pole of the nearest whole Julian year, 1982.0 here: 0.7 arcsec from this one)
+POLE = true_pole(EPOCH)  # Earth's true pole of date in EME2000 (ERFA: precession and nutation)
+# (j2 takes the pole of the nearest whole Julian year, 1982.0 here: 0.8 arcsec from this one)
 
 
 def _j2_rhs(j2_value, pole=POLE):
@@ -255,13 +255,17 @@ def test_marecs_perigee_height_osculating_vs_mean():
 
 
 def test_near_equatorial_and_circular_are_regular():
-    # At J2000.0 the pole of date is the EME2000 Z axis (P = identity), so i = 0 is equatorial
-    mean = KeplerElements(a=7e6, e=np.r_[0.0, 0.0, 1e-9, 0.73], i=np.r_[0.0, 0.1, 0.0, 6 * DEG],
-                          raan=1.0, argp=2.0, mean_anomaly=0.5, epoch=J2000, element_type="mean")
+    # i = 0 about the pole J2 turns the orbit about (the true pole of date, j2._pole_of_date:
+    # 7.8 arcsec from EME2000's Z at J2000.0 by nutation), given in EME2000
+    P = j2._pole_of_date(J2000)
+    i, raan, argp = j2._to_equator_of_date(np.r_[0.0, 0.1, 0.0, 6 * DEG], 1.0, 2.0, P, back=True)
+    mean = KeplerElements(a=7e6, e=np.r_[0.0, 0.0, 1e-9, 0.73], i=i, raan=raan, argp=argp, mean_anomaly=0.5,
+                          epoch=J2000, element_type="mean")
     mean = mean.with_(a=np.r_[7e6, 7e6, 7e6, 24_363e3])
     osc = j2.mean_to_osculating(mean)
     assert np.all(np.isfinite(osc.a)) and np.all(np.isfinite(osc.argp))
-    assert osc.i[0] == pytest.approx(0.0, abs=1e-15)  # an equatorial orbit stays equatorial
+    # an equatorial orbit stays equatorial (rounding of the two frame rotations: 1e-16 rad each)
+    assert j2._to_equator_of_date(osc.i, osc.raan, osc.argp, P)[0][0] == pytest.approx(0.0, abs=1e-15)
     back = j2.osculating_to_mean(osc, at_perigee=False)
     r_m, v_m = state_vectors(j2.mean_to_osculating(back))
     r_o, v_o = state_vectors(osc)
@@ -278,14 +282,17 @@ def test_vectorized_equals_single():
 
 
 def test_propagate_mean_elements():
-    # Within half a year of J2000.0 the pole used for J2 is EME2000's Z (j2._pole_of_date):
-    # Omega and omega then advance by exactly rate x dt.
+    # About the pole J2 uses (j2._pole_of_date, one per year bin), Omega and omega advance by
+    # exactly rate x dt
     start = np.datetime64("2000-01-01T00:00", "ns")
     mean = MARECS_MEAN.with_(epoch=start)
     out = j2.propagate_mean_elements(mean, np.r_[0.0, 86400.0])
-    raan_rate, argp_rate, m_rate = j2.secular_rates(MARECS_MEAN.a, MARECS_MEAN.e, MARECS_MEAN.i)
-    assert angle_diff(out.raan[1], MARECS_MEAN.raan + raan_rate * 86400) == pytest.approx(0.0, abs=1e-12)
-    assert angle_diff(out.argp[1], MARECS_MEAN.argp + argp_rate * 86400) == pytest.approx(0.0, abs=1e-12)
+    P = j2._pole_of_date(start)
+    i0, raan0, argp0 = j2._to_equator_of_date(mean.i, mean.raan, mean.argp, P)
+    _, raan1, argp1 = j2._to_equator_of_date(out.i, out.raan, out.argp, P)
+    raan_rate, argp_rate, m_rate = j2.secular_rates(MARECS_MEAN.a, MARECS_MEAN.e, i0)
+    assert angle_diff(raan1[1], raan0 + raan_rate * 86400) == pytest.approx(0.0, abs=1e-12)
+    assert angle_diff(argp1[1], argp0 + argp_rate * 86400) == pytest.approx(0.0, abs=1e-12)
     assert out.epoch[1] == start + np.timedelta64(1, "D")
     assert out.element_type == "mean"
     assert np.all(out.a == MARECS_MEAN.a) and np.all(out.e == MARECS_MEAN.e)
@@ -332,7 +339,7 @@ def _integrated_passes(osc0, n_rev):
     """Independent: Cowell (J2 about the pole of date) from osc0; perigee (r-min) times and a dense solution."""
     r0, v0 = state_vectors(osc0)
     t_end = (n_rev + 1.5) * 2 * np.pi / np.sqrt(MU_EARTH / osc0.a**3)  # the last pass may lie a revolution on
-    sol = solve_ivp(_j2_rhs(J2_EARTH, precession_matrix(osc0.epoch)[2]), (0.0, t_end), np.r_[r0, v0], rtol=1e-12,
+    sol = solve_ivp(_j2_rhs(J2_EARTH, true_pole(osc0.epoch)), (0.0, t_end), np.r_[r0, v0], rtol=1e-12,
                     atol=1e-6, method="DOP853", events=_rdot, dense_output=True)
     assert sol.success
     t_min = sol.t_events[0]
@@ -519,3 +526,23 @@ def test_osculating_to_mean_carries_only_the_members_away_from_perigee():
     d_rp = perigee_radius(mean)[1:] - perigee_radius(plain_all)[1:]
     assert np.all((d_rp < -25.0) & (d_rp > -45.0))
     assert np.max(np.abs(mean.a - plain_all.a)) < 1.0
+
+
+def test_nutation_of_the_pole_moves_the_node_by_its_stated_size(monkeypatch):
+    """J2 about the true pole (j2._pole_of_date) against J2 about the mean pole, 60 days of MARECS-A
+    in 6-h steps: Omega 0.0033 deg and i 5.5e-4 deg apart, the size README gives for the nutation
+    (the Cowell comparison with ERFA's pole in tests/propagator/test_luni_solar.py shows which is
+    right: Omega 0.0013 deg off with it, 0.0038 deg without)."""
+    from gtoattitude.models import earth
+
+    def sixty_days():
+        mean = j2.osculating_to_mean(MARECS_MEAN.with_(mean_anomaly=0.0, element_type="osculating"))
+        for _ in range(240):
+            mean = j2.propagate_mean_elements(mean, 21600.0, exact_pole=True)
+        return mean
+
+    true = sixty_days()
+    monkeypatch.setattr(j2, "true_equator_entries", earth.precession_entries)  # the mean pole
+    mean_pole = sixty_days()
+    assert np.degrees(abs(angle_diff(true.raan, mean_pole.raan))) == pytest.approx(0.0033, rel=0.05)
+    assert np.degrees(abs(true.i - mean_pole.i)) == pytest.approx(5.5e-4, rel=0.05)

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from true_pole import true_pole
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import DEG, J2_EARTH, MU_EARTH, MU_MOON, MU_SUN, R_EARTH
-from gtoattitude.models.earth import precession_matrix
 from gtoattitude.propagator.orbit import j2, luni_solar
 from gtoattitude.propagator.orbit.kepler import KeplerElements, elements_from_state, perigee_radius, state_vectors
 
@@ -158,7 +158,7 @@ def _cowell_rhs(poles, nodes, table):
 def _compare(osc0, days):
     """Propagator passes (J2 + Sun + Moon mean elements) against the Cowell orbit at the same epochs."""
     nodes, table = _ephemeris_table(osc0.epoch, days)
-    poles = np.array([precession_matrix(osc0.epoch + np.timedelta64(int(t), "s"))[2] for t in nodes])
+    poles = np.array([true_pole(osc0.epoch + np.timedelta64(int(t), "s")) for t in nodes])  # ERFA
     rhs = _cowell_rhs(poles, nodes, table)
     r0, v0 = state_vectors(osc0)
     sol = solve_ivp(rhs, (0.0, days * 86400.0), np.r_[r0, v0], rtol=1e-11, atol=1e-5, method="DOP853",
@@ -170,7 +170,7 @@ def _compare(osc0, days):
         t = (mean.epoch - osc0.epoch) / np.timedelta64(1, "s")
         if t > days * 86400.0:
             break
-        passes.append((t, j2.mean_to_osculating(mean)))
+        passes.append((t, luni_solar.mean_to_osculating(mean)))  # what the loop reports at a pass
     t = np.array([p[0] for p in passes])
     osc = KeplerElements(*(np.array([getattr(p[1], f) for p in passes]) for f in
                            ("a", "e", "i", "raan", "argp", "mean_anomaly")), epoch=osc0.epoch)
@@ -182,17 +182,21 @@ def _compare(osc0, days):
 @pytest.mark.slow
 @pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC], ids=["marecs-a", "gto"])
 def test_perigee_i_and_node_follow_a_cowell_integration_for_60_days(orbit):
-    # Measured: MARECS-A perigee 0.21 km, i 0.0003 deg, Omega 0.0013 deg (the integrated perigee
-    # moves between 189.7 and 212.9 km); GTO 0.25 km, 0.0002 deg, 0.0024 deg (238.2 to 259.0 km).
-    # What is left is mostly the Sun's and Moon's short-period part at the pass (not modelled;
-    # the same comparison without J2 on either side: Omega 0.0013 and 0.0024 deg).  Before the
-    # long-period J2 terms, the exact pole of date and the Strang splitting of luni_solar._step
-    # the GTO's Omega was 0.0099 deg off (J2 alone: 0.0048 deg, of which the year-binned pole
-    # 8 arcsec off in mid-2024 and the long-period terms; the splitting error 0.004 deg in both).
+    # Measured: MARECS-A perigee 0.14 km, a 17 m, i 0.0003 deg, Omega 0.0013 deg (the integrated
+    # perigee moves between 189.7 and 212.9 km); GTO 0.20 km, 14 m, 0.0002 deg, 0.0024 deg (238.2
+    # to 259.0 km).  The Cowell orbit turns J2 about ERFA's true pole of date (full IAU 1980
+    # nutation).  With j2.mean_to_osculating at the passes (no Sun/Moon short-period a): r_p 0.21
+    # and 0.25 km, a 242 and 244 m.  With J2 about the mean pole (no nutation) in the model:
+    # Omega 0.0038 deg both, i 0.0004 and 0.0012 deg.  What is left is mostly the Sun's and
+    # Moon's short-period part of e, i and Omega at the pass (not modelled; the same comparison
+    # without J2 on either side: Omega 0.0013 and 0.0024 deg).  Before the long-period J2 terms,
+    # the exact pole of date and the Strang splitting of luni_solar._step the GTO's Omega was
+    # 0.0099 deg off.
     osc, ref = _compare(orbit, 60.0)
     h_ref = perigee_radius(ref) - R_EARTH
     assert np.ptp(h_ref) > 10e3  # the luni-solar drift is real
     assert np.max(np.abs(perigee_radius(osc) - perigee_radius(ref))) < PERIGEE_TOL
+    assert np.max(np.abs(osc.a - ref.a)) < 30.0  # m: the Sun's and Moon's short-period a is there
     assert np.max(np.abs(np.degrees(osc.i - ref.i))) < ANGLE_TOL_DEG
     d_raan = np.degrees(np.angle(np.exp(1j * (osc.raan - ref.raan))))
     assert np.max(np.abs(d_raan)) < ANGLE_TOL_DEG

@@ -6,10 +6,10 @@ This module supplies that motion: first order in J2, plus the second-order piece
 phasing of a GTO over many revolutions (the energy-integral mean a, Brouwer's J2^2 secular
 rates of Omega and omega).
 
-Pole of date: J2 acts about the Earth's figure axis, which is the mean pole of date (IAU 1976
-precession, ``models/earth.py``), 0.1 deg from EME2000's Z in 1981 and 0.14 deg in 2025.  The
-elements stay EME2000; each function here turns (i, Omega, omega) into the mean equator of
-date, applies J2 there and turns back (``_to_equator_of_date``).  About the J2000 pole instead,
+Pole of date: J2 acts about the Earth's figure axis, which is the true pole of date (IAU 1976
+precession and the two largest IAU 1980 nutation terms, ``models/earth.py``), 0.1 deg from
+EME2000's Z in 1981 and 0.14 deg in 2025.  The elements stay EME2000; each function here turns
+(i, Omega, omega) into the true equator of date, applies J2 there and turns back (``_to_equator_of_date``).  About the J2000 pole instead,
 the orbit normal of MARECS-A would precess about an axis 0.1 deg off: Omega 0.22 deg and i
 0.0065 deg wrong after 60 days, i 0.20 deg after 1000 revolutions, and 12 ms per revolution of
 timing (measured, docs/frames.md), far beyond the luni-solar check (i, Omega within 0.005 deg).  The pole is taken once per Julian year (``_pole_of_date``: within
@@ -71,7 +71,7 @@ import numpy as np
 
 from ..._validation import as_finite
 from ...constants import J2_EARTH, MU_EARTH, R_EARTH
-from ...models.earth import days_since_j2000, precession_entries, rotate
+from ...models.earth import days_since_j2000, rotate, true_equator_entries
 from .kepler import (KeplerElements, eccentric_to_true, elements_from_state, mean_motion, seconds_to_timedelta,
                     solve_kepler, state_vectors)
 
@@ -210,20 +210,24 @@ def _secular_step(elements: KeplerElements, dt, P, mu: float) -> KeplerElements:
 
 
 def _pole_of_date(epoch, *, exact: bool = False):
-    """Entries of the IAU 1976 precession matrix P (EME2000 -> mean equator of date) for J2.
+    """Entries of N P (EME2000 -> true equator of date, ``models.earth.true_equator_entries``) for J2.
+
+    The true pole: IAU 1976 precession and the 18.6-year and half-year nutation terms (within
+    0.3 arcsec of ERFA's IAU 1976/1980 pole; the mean pole alone is up to 9.9 arcsec off, which
+    moved Omega of MARECS-A by 0.0034 deg and i by 5.5e-4 deg in 60 days, tests/propagator/test_j2.py).
 
     ``exact``: at ``epoch`` itself.  Otherwise:
 
-    Taken at the nearest whole number of Julian years (365.25 days) from J2000.0 (so P is the
-    identity within half a year of J2000.0): the pole moves 20 arcsec per year, so this is within 10 arcsec of the pole of
-    date, and it is one constant for every step that starts in the same year-long bin, so that
+    Taken at the nearest whole number of Julian years (365.25 days) from J2000.0: the pole
+    moves 20 arcsec per year by precession and up to 7 arcsec in half a year by nutation, so
+    this is within 13 arcsec of the pole of date, and it is one constant for every step that starts in the same year-long bin, so that
     propagating in one step or in many gives the same bits (resumed and continued runs equal
     one run, tests/propagator/test_revolutions.py).
     """
     days, fraction = days_since_j2000(epoch)
     if exact:
-        return precession_entries((days + fraction) / 36525.0)
-    return precession_entries(np.round(days / 365.25) * 365.25 / 36525.0)
+        return true_equator_entries((days + fraction) / 36525.0)
+    return true_equator_entries(np.round(days / 365.25) * 365.25 / 36525.0)
 
 
 def _to_equator_of_date(i, raan, argp, P, *, back: bool = False):
