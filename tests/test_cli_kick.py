@@ -20,6 +20,7 @@ KEYS = {"scenario", "pass_epoch", "a_km", "e", "i_deg", "raan_deg", "argp_deg", 
         "perigee_latitude_deg", "perigee_longitude_deg", "rho_p_kg_m3", "H_p_km", "method", "beta", "lam_p_deg",
         "mu_p_deg", "delta_z_norm_deg", "delta_ra_deg", "delta_dec_deg", "error_estimate_deg", "spin_axis",
         "delta_z", "spin_axis_new", "delta_h_Nms"}
+SPEEDS = {"incident_speed_km_s", "most_probable_speed_m_s"}  # the flow of a scenario (not the paper route)
 
 
 def _json(capsys, *args):
@@ -51,7 +52,7 @@ def _propagator_first_pass(name):
 @pytest.mark.parametrize("name", builtin_names())
 def test_each_builtin_scenario_gives_the_propagators_first_kick(capsys, name):
     data = _json(capsys, name)
-    assert set(data) == KEYS
+    assert set(data) == KEYS | SPEEDS
     assert data["scenario"] == f"builtin:{name}" and data["method"] == "asymptotic"  # every built-in's kick_method
     ref = _propagator_first_pass(name)
     np.testing.assert_allclose(data["spin_axis"], ref["spin_axis_before"], rtol=SAME_KICK, atol=SAME_KICK)

@@ -82,7 +82,7 @@ def compute(args):
         from ..scenarios.perigee import paper_pass
 
         result = run_marecs_a(lam, mu, h, density, args.method or "asymptotic")
-        return f"paper:{PAPER_CASE} (Table 3, Figure 7: {h:g} km, {density})", paper_pass(h, density), result
+        return f"paper:{PAPER_CASE} (Table 3, Figure 7: {h:g} km, {density})", paper_pass(h, density), result, None
     from ..scenarios.build import build_setup
     from ..scenarios.loader import load_scenario
     from ..scenarios.perigee import first_perigee, scenario_kick
@@ -91,10 +91,29 @@ def compute(args):
     setup = build_setup(scenario, n_revolutions=1)
     perigee = first_perigee(setup)
     axis = None if angles is None else axis_from_angles(*angles, perigee.elements)
-    return scenario.source, perigee, scenario_kick(setup, perigee, spin_axis=axis, method=args.method)
+    speeds = (setup.speeds, setup.model.co_rotation)
+    return scenario.source, perigee, scenario_kick(setup, perigee, spin_axis=axis, method=args.method), speeds
 
 
-def _rows(source: str, perigee, result) -> list[tuple[str, object, str]]:
+def _speed_rows(speeds) -> list[tuple[str, object, str]]:
+    """v_i and v_m of the flow, each "derived" at this perigee or "given" (overriding the derived value)."""
+    if speeds is None:
+        return []
+    s, co_rotation = speeds
+    air = "air-relative" if co_rotation else "inertial"
+
+    def note(source, derived, scale, unit):
+        if source == "derived":
+            return "derived at this perigee"
+        return "given: overrides" + ("" if derived is None else f" the derived {derived * scale:.6g} {unit}")
+
+    return [("incident_speed_km_s", s.incident_speed / 1e3,
+             f"km/s, {air}, " + note(s.incident_source, s.derived_incident_speed, 1e-3, "km/s")),
+            ("most_probable_speed_m_s", s.most_probable_speed,
+             "m/s, " + note(s.most_probable_source, s.derived_most_probable_speed, 1.0, "m/s"))]
+
+
+def _rows(source: str, perigee, result, speeds=None) -> list[tuple[str, object, str]]:
     deg = math.degrees
     el = perigee.elements
     return [
@@ -110,6 +129,7 @@ def _rows(source: str, perigee, result) -> list[tuple[str, object, str]]:
         ("perigee_longitude_deg", deg(perigee.longitude), "deg, east"),
         ("rho_p_kg_m3", perigee.rho_p, "kg/m^3"),
         ("H_p_km", perigee.H_p / 1e3, "km"),
+        *_speed_rows(speeds),
         ("method", result.method, ""),
         ("beta", float(result.beta), ""),
         ("lam_p_deg", deg(float(result.lam_p)), "deg"),
@@ -137,7 +157,7 @@ def _run(args) -> int:
             text = "[" + ", ".join(f"{v:+.6e}" for v in value) + "]"
         else:
             text = str(value)
-        print(f"{name:<22} {text:<48} {unit}")
+        print(f"{name:<23} {text:<48} {unit}")
     return 0
 
 

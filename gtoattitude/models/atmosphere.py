@@ -480,6 +480,24 @@ class NRLMSISAtmosphere:
                                version=_MSIS_VERSIONS[float(self.version)], geomagnetic_activity=storm)
         return out[:, pymsis.Variable.MASS_DENSITY].astype(float)
 
+    def temperature_and_mean_mass(self, altitude, *, latitude, longitude, epoch) -> tuple[np.ndarray, np.ndarray]:
+        """Neutral temperature T (K) and mean molecular mass m = rho / n (kg) at the points.
+
+        n is the sum of MSIS's species number densities (N2, O2, O, He, H, Ar, N, anomalous O,
+        NO; m^-3, NaN entries of absent species taken as 0).
+        """
+        import pymsis
+
+        shape, h, lat, lon, t, offsets = self._points(altitude, latitude, longitude, epoch)
+        f107s, f107as, aps = self._indices(t, offsets)
+        storm = -1 if self.three_hourly_ap is not None else 1
+        out = pymsis.calculate(t, lon, lat, h / 1e3, f107s, f107as, aps, version=_MSIS_VERSIONS[float(self.version)],
+                               geomagnetic_activity=storm).astype(float)
+        V = pymsis.Variable
+        species = [V.N2, V.O2, V.O, V.HE, V.H, V.AR, V.N, V.ANOMALOUS_O, V.NO]
+        n = np.nansum(out[:, species], axis=1)
+        return out[:, V.TEMPERATURE].reshape(shape), (out[:, V.MASS_DENSITY] / n).reshape(shape)
+
     def density(self, altitude, *, latitude, longitude, epoch) -> np.ndarray:
         """Total mass density (kg/m^3) only, one MSIS evaluation per point."""
         shape, h, lat, lon, t, offsets = self._points(altitude, latitude, longitude, epoch)
@@ -502,3 +520,22 @@ class NRLMSISAtmosphere:
         # d ln(rho)/dh = -1/H, central difference
         H = -2.0 * delta / np.log(rho_plus / rho_minus)
         return rho_0.reshape(shape), H.reshape(shape)
+
+
+BOLTZMANN = 1.380649e-23  # J/K (exact, SI 2019)
+
+
+def most_probable_speed(atmosphere, altitude, *, latitude, longitude, epoch, gravity) -> np.ndarray:
+    """Most probable molecular speed v_m = sqrt(2 k T / m) (Eq. 2) of the model at the points, m/s.
+
+    NRLMSIS: its neutral temperature and mean molecular mass
+    (:meth:`NRLMSISAtmosphere.temperature_and_mean_mass`).  A model of density and scale
+    height only (exponential, table): the isothermal atmosphere of that scale height,
+    k T / m = g H (hydrostatic equilibrium), so v_m = sqrt(2 g H), with ``gravity`` g (m/s^2)
+    at the points (MARECS-A's 37.5 km at 200 km: 831 m/s, the paper's Table 3 takes 950 m/s).
+    """
+    if hasattr(atmosphere, "temperature_and_mean_mass"):
+        T, m = atmosphere.temperature_and_mean_mass(altitude, latitude=latitude, longitude=longitude, epoch=epoch)
+        return np.sqrt(2.0 * BOLTZMANN * T / m)
+    _, H = atmosphere.density_and_scale_height(altitude, latitude=latitude, longitude=longitude, epoch=epoch)
+    return np.sqrt(2.0 * gravity * H)

@@ -18,8 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import DEG, R_EARTH
-from ..models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere, PiecewiseExponentialAtmosphere
+from ..models.atmosphere import (ExponentialAtmosphere, NRLMSISAtmosphere, PiecewiseExponentialAtmosphere,
+                                 most_probable_speed)
 from ..models.fmf import FlowConditions
+from ..models.generic_torque import TorqueCoefficients
 from ..models.geometry import EXACT_N_FACETS, Box, Cylinder
 from ..models.gravity_gradient import check_inertia
 from ..models.optics import OpticalProperties
@@ -32,6 +34,8 @@ from ..models.variability import DensityVariability
 from ..models.vectors import unit_from_radec
 from ..propagator.orbit import j2, luni_solar
 from ..propagator.orbit.kepler import KeplerElements, propagate_kepler
+from ..propagator.kick.co_rotation import EARTH_ROTATION
+from ..propagator.loop.pass_geometry import next_pass_geometry
 from ..propagator.loop.revolutions import History, PropagationModel, propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.torques.between_passes import TorqueModel
@@ -71,6 +75,8 @@ class ScenarioSetup:
     warnings : tuple of str
         Things the user should know before trusting the run (e.g. a flat-spin risk); the CLI
         prints them.
+    speeds : FlowSpeeds or None
+        v_i and v_m of ``flow``: given in ``[flow]`` (overriding) or derived at the first pass.
     """
 
     elements: KeplerElements
@@ -83,6 +89,7 @@ class ScenarioSetup:
     end_epoch: np.datetime64 | None
     torques: TorqueModel | None = None
     warnings: tuple[str, ...] = ()
+    speeds: FlowSpeeds | None = None
 
     def initial_state(self, n_members: int = 1) -> EnsembleState:
         """``n_members`` identical copies of the scenario's initial state."""
@@ -160,6 +167,54 @@ def _before_first_pass(el: KeplerElements, model: PropagationModel) -> KeplerEle
     if model.luni_solar:
         return luni_solar.advance_mean_elements(el, back, mu=model.mu)
     return j2.propagate_mean_elements(el, back, mu=model.mu) if model.j2 else propagate_kepler(el, back, mu=model.mu)
+
+
+@dataclass(frozen=True)
+class FlowSpeeds:
+    """v_i and v_m (m/s) the flow uses, where each comes from, and the values derived at pass 0.
+
+    ``*_source`` is "given" (typed in ``[flow]``: it overrides the derived value) or
+    "derived"; ``derived_*`` is the value from the first perigee pass (None when that pass
+    cannot be made and both speeds are given).
+    """
+
+    incident_speed: float
+    most_probable_speed: float
+    incident_source: str
+    most_probable_source: str
+    derived_incident_speed: float | None
+    derived_most_probable_speed: float | None
+
+
+def _derived_speeds(scenario: Scenario, elements: KeplerElements, model: PropagationModel, fl: dict) -> FlowSpeeds:
+    """v_i and v_m at the first perigee pass (``[flow]`` keys omitted) or as given (they override).
+
+    The pass is the loop's (``pass_geometry.next_pass_geometry``: the osculating elements and
+    the WGS 84 perigee point).  v_i = |v_p - omega_E x r_p| with co-rotation (v_p the perigee
+    velocity along eta_p, |v_p| = sqrt(mu (1 + e) / (a (1 - e)))), else |v_p|; v_m from
+    ``models.atmosphere.most_probable_speed`` there, g = mu / r_p^2.
+    """
+    given_i = None if fl["incident_speed_km_s"] is None else fl["incident_speed_km_s"] * 1e3
+    given_m = fl["most_probable_speed_m_s"]
+    v_i = v_m = None
+    try:
+        one = EnsembleState.identical(elements, np.array([0.0, 0.0, 1.0]), 1.0, 1).elements  # shape (1,)
+        geo = next_pass_geometry(one, model, None)
+        a, e = geo.osculating[0, 0], geo.osculating[0, 1]
+        r_p = a * (1.0 - e)
+        velocity = np.sqrt(model.mu * (1.0 + e) / r_p) * geo.frame[0, 1]
+        if model.co_rotation:
+            velocity = velocity - np.cross(EARTH_ROTATION, r_p * geo.frame[0, 0])
+        v_i = float(np.linalg.norm(velocity))
+        v_m = float(most_probable_speed(model.atmosphere, geo.altitude, latitude=geo.latitude,
+                                        longitude=geo.longitude, epoch=geo.epoch, gravity=model.mu / r_p**2)[0])
+    except ValueError as exc:  # the first perigee is out of the atmosphere model's range
+        if given_i is None or given_m is None:
+            missing = "incident_speed_km_s" if given_i is None else "most_probable_speed_m_s"
+            raise ScenarioError(f"{_where(scenario, 'flow')}: flow.{missing} is not given and cannot be derived at "
+                                f"the first perigee: {exc}") from None
+    return FlowSpeeds(v_i if given_i is None else given_i, v_m if given_m is None else given_m,
+                      "derived" if given_i is None else "given", "derived" if given_m is None else "given", v_i, v_m)
 
 
 def _body(scenario: Scenario) -> Box | Cylinder | PanelBody:
@@ -328,15 +383,6 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     elements = _mean_elements(given, prop["j2"], use_luni_solar)
     body = _body(scenario)
     fl = scenario["flow"]
-    flow = FlowConditions.from_speeds(fl["incident_speed_km_s"] * 1e3, fl["most_probable_speed_m_s"],
-                                      fl["temperature_ratio"], fl["sigma_d"], model=fl["model"])
-    warn = ()
-    if isinstance(body, PanelBody):
-        coefficients, warn = _panel_coefficients(scenario, body, flow)
-    elif fl["model"] == "hyperthermal":
-        coefficients = body.torque_coefficients(flow)
-    else:  # Table 1 is the hyperthermal closed form; the exact model needs the panel fit
-        coefficients = body.to_panels().fit_torque_coefficients(flow)[0]
     with ExitStack() as stack:
         atmosphere = _atmosphere(scenario, stack)
     torques = _torque_model(scenario, body)
@@ -344,7 +390,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     variability = None if var is None else DensityVariability(var["sigma_ln"], var["correlation"], var["normalisation"])
     drag = scenario.values.get("drag")
     model = PropagationModel(
-        coefficients, atmosphere, density_multiplier=scenario["atmosphere"]["density_multiplier"],
+        TorqueCoefficients(0.0, 0.0, 0.0, 0.0), atmosphere,  # C0..C3 below, once the flow is known density_multiplier=scenario["atmosphere"]["density_multiplier"],
         variability=variability, kick_method=prop["kick_method"], reentry_altitude=prop["reentry_altitude_km"] * 1e3,
         j2=prop["j2"], ballistic_coefficient=None if drag is None else drag["drag_area_m2"] / drag["mass_kg"],
         drag_method="king-hele" if drag is None else drag["method"], luni_solar=use_luni_solar,
@@ -352,6 +398,17 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         torques=torques,
     )
     elements = _before_first_pass(elements, model)
+    derived = _derived_speeds(scenario, elements, model, fl)
+    flow = FlowConditions.from_speeds(derived.incident_speed, derived.most_probable_speed, fl["temperature_ratio"],
+                                      fl["sigma_d"], model=fl["model"])
+    warn = ()
+    if isinstance(body, PanelBody):
+        coefficients, warn = _panel_coefficients(scenario, body, flow)
+    elif fl["model"] == "hyperthermal":
+        coefficients = body.torque_coefficients(flow)
+    else:  # Table 1 is the hyperthermal closed form; the exact model needs the panel fit
+        coefficients = body.to_panels().fit_torque_coefficients(flow)[0]
+    model = dataclasses.replace(model, coefficients=coefficients)
     end_epoch = prop["end_epoch"]
     span = getattr(atmosphere, "span", None)
     if span is not None:  # stop cleanly (status end_epoch) where the space-weather table ends
@@ -371,7 +428,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
                                     att["nutation_time_constant_s"])
         warn += () if message is None else (f"{scenario.name}: {message}",)
     return ScenarioSetup(elements, spin_axis, angular_momentum, body, flow, model, int(revolutions), end_epoch,
-                         torques, warn)
+                         torques, warn, derived)
 
 
 def block_generators(seed: int | None, n_members: int, block: int = BLOCK_MEMBERS) -> list[np.random.Generator]:

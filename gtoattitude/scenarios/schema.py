@@ -425,9 +425,13 @@ SECTIONS: tuple[Section, ...] = (
         (
             Key("model", "str", "Surface coefficients: Eqs. (9-10) exact, or the hyperthermal "
                 "limit of Eqs. (12-15) used by Table 1.", "hyperthermal", choices=("hyperthermal", "exact")),
-            _f("incident_speed_km_s", "Incident speed v_i.", REQUIRED, "km/s", **_POS, high=20.0),
-            _f("most_probable_speed_m_s", "Most probable molecular speed v_m (Eq. 2).", REQUIRED, "m/s",
-               **_POS, high=5000.0),
+            _f("incident_speed_km_s", "Incident speed v_i. Omitted: derived, the osculating speed at the first "
+               "perigee pass, relative to the air v - omega_E x r_p when atmosphere.co_rotation (else inertial). "
+               "A given value overrides it.", None, "km/s", **_POS, high=20.0),
+            _f("most_probable_speed_m_s", "Most probable molecular speed v_m = sqrt(2 k T / m) (Eq. 2). Omitted: "
+               "derived at the first perigee point, from NRLMSIS's temperature and mean molecular mass, or for an "
+               "exponential or table atmosphere sqrt(2 g H_p) (the isothermal air of its scale height). A given "
+               "value overrides it.", None, "m/s", **_POS, high=5000.0),
             _f("temperature_ratio", "T_w / T_m (Eq. 10e).", REQUIRED, "-", **_POS, high=10.0),
             _f("sigma_d", "Diffusely re-emitted fraction sigma_d (Eq. 8).", REQUIRED, "-", 0.0, 1.0),
         ),
