@@ -18,6 +18,7 @@ AU = 1.495978707e11  # m, astronomical unit (IAU 2012 Resolution B2)
 R_SUN = 6.957e8  # m, nominal solar radius (IAU 2015 Resolution B3)
 
 SECONDS_PER_DAY = 86400.0  # s
+BOLTZMANN = 1.380649e-23  # J K^-1, Boltzmann constant (exact, SI 2019 redefinition)
 J2000_EPOCH = "2000-01-01T12:00:00"  # UTC label of the J2000.0 epoch used for angle series (TT-UTC ignored, < 70 s)
 
 DEG = math.pi / 180.0  # rad per degree, for conversions at the edges only

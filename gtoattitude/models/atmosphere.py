@@ -23,6 +23,9 @@ Models
     (``with_member_indices``, for dispersed space weather).  pymsis is imported here only,
     lazily (STYLE.md section 1).
 
+``most_probable_speed`` gives the flow's v_m = sqrt(2 k T / m) of a model at given points
+(NRLMSIS's temperature and mean molecular mass, or the isothermal air of a model's scale height).
+
 Comparison with the paper's Fig. 7 / Table 3 (SMAD-based, Wertz et al.):
 rho_p = 2.4e-10 kg/m^3, H_p = 37.5 km at 200 km and rho_p = 17.3e-10 kg/m^3, H_p = 25.5 km
 at 150 km.  Vallado's table gives 2.789e-10 kg/m^3, 37.1 km at 200 km (+16 %, -1 %) and
@@ -40,6 +43,7 @@ from typing import Protocol
 import numpy as np
 
 from .._validation import as_epochs, as_finite, in_range, positive
+from ..constants import BOLTZMANN
 from .space_weather import SpaceWeather, ThreeHourlyAp
 
 #: Half-step (m) of the central difference that gives the NRLMSIS scale height.
@@ -521,8 +525,6 @@ class NRLMSISAtmosphere:
         H = -2.0 * delta / np.log(rho_plus / rho_minus)
         return rho_0.reshape(shape), H.reshape(shape)
 
-
-BOLTZMANN = 1.380649e-23  # J/K (exact, SI 2019)
 
 
 def most_probable_speed(atmosphere, altitude, *, latitude, longitude, epoch, gravity) -> np.ndarray:
