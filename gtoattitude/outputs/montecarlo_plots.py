@@ -77,7 +77,7 @@ def plot_attitude_change_histogram(path, change_deg, *, title: str = "") -> None
         ax.axvline(value, color="black", ls=style, lw=1.2, label=f"{q:.0%} quantile {value:.4g} deg")
     ax.set_xlabel("total attitude change |Δz| from injection to firing (deg)")
     ax.set_ylabel("samples")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper right")  # "best" searches the patches: > 1 s (a warning) on a busy machine
     ax.grid(alpha=0.3)
     ax.set_title(title or "total attitude change", fontsize=10)
     _save(fig, path)
