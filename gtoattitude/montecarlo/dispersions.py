@@ -76,13 +76,14 @@ SCALAR_INPUTS: dict[str, Key] = {key.name: key for key in DISPERSION_INPUTS}
 #: Prefix of the factor on one environmental torque's impulse (``torque_scale_<name>``, ``torques.TORQUES``).
 TORQUE_SCALE = "torque_scale_"
 _CONSTANT_MSIS = 'atmosphere.model = "nrlmsis" with constant indices (f107_sfu, f107a_sfu, ap; no space_weather_csv)'
-_HYPERTHERMAL = ('flow.model = "hyperthermal" and body.type "box" or "cylinder" (Table 1; the panel fit of the '
-                 'exact model or of a panel or mesh body is not vectorized)')
+_HYPERTHERMAL = 'flow.model = "hyperthermal" (the exact model\'s panel fit is not vectorized)'
+_FACES = ('flow.model = "hyperthermal" and body.type "box" or "cylinder" (the top and side faces of Table 1; a '
+          'panel or mesh body has none)')
 #: What a scenario needs for the inputs that only some models list in ``nominal_inputs()``.
 INPUT_REQUIREMENTS: dict[str, str] = {
     "f107": _CONSTANT_MSIS, "f107a": _CONSTANT_MSIS, "ap": _CONSTANT_MSIS,
-    **{name: _HYPERTHERMAL for name in ("sigma_d", "speed_ratio", "temperature_ratio", "cm_offset_z_m",
-                                        "area_factor_top", "area_factor_side")},
+    **{name: _HYPERTHERMAL for name in ("sigma_d", "speed_ratio", "temperature_ratio", "cm_offset_z_m")},
+    **{name: _FACES for name in ("area_factor_top", "area_factor_side")},
     **{f"{TORQUE_SCALE}{name}": f"[torques] with the {name} torque on" for name in TORQUES},
 }
 

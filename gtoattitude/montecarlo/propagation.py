@@ -10,11 +10,13 @@ input                  effect
 =====================  ==================================================================
 density_multiplier     ``PropagationModel.density_multiplier`` (per member)
 sigma_d, speed_ratio,  ``FlowConditions`` per member -> C0..C3 of Table 1 (hyperthermal
-temperature_ratio      flow model and box or cylinder only: a panel fit is not vectorized)
+temperature_ratio      flow model only: the exact model's fit is not vectorized); a panel
+                       or mesh body combines 8 fits (``PanelFlowBasis``)
 cm_offset_z_m          centre of mass moved by +dz along the body z axis: box R_z, R0 -dz,
-                       R0_bottom +dz; cylinder l_1 -dz, l_2 +dz (as sigma_d)
+                       R0_bottom +dz; cylinder l_1 -dz, l_2 +dz; panels' centres -dz
+                       (as sigma_d)
 area_factor_top/side   C0..C3 are linear in each face's area: C = f_side C(sides) +
-                       f_top (C(all) - C(sides)) (as sigma_d)
+                       f_top (C(all) - C(sides)) (as sigma_d; box and cylinder only)
 angular_momentum_Nms   H of every member
 perigee/apogee alt.,   the J2 *mean* elements of the setup (after the osculating-to-mean
 inclination, argp,     conversion of the scenario's elements)
@@ -46,6 +48,7 @@ from ..models.atmosphere import NRLMSISAtmosphere
 from ..models.fmf import FlowConditions
 from ..models.generic_torque import TorqueCoefficients
 from ..models.geometry import Box, Cylinder
+from ..models.panels import PanelBody
 from ..models.variability import DensityVariability
 from ..models.vectors import angle_between
 from ..propagator.orbit.j2 import mean_anomaly_rate, mean_to_osculating, propagate_mean_elements
@@ -54,12 +57,59 @@ from ..propagator.orbit.kepler import KeplerElements, mean_motion, propagate_kep
 from ..propagator.loop.revolutions import propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.torques.between_passes import TORQUES
-from ..scenarios.build import ScenarioSetup, build_setup
+from ..scenarios.build import HYPERTHERMAL_PANEL_NODES, ScenarioSetup, build_setup
 from ..scenarios.loader import Scenario, load_scenario, load_tables, locator
 from .dispersions import TORQUE_SCALE
 from .sampling import ATTITUDE_OFFSET, apply_attitude_offset
 
 _COEFF_FIELDS = ("C0", "C1", "C2", "C3", "C0_below", "C1_below", "C2_below", "C3_below")
+
+#: Four hyperthermal flows (speed ratio, T_w/T_m, sigma_d) whose (c0, c1, c2, c_t) span R^4: a panel
+#: body's C0..C3 are linear in them (below), so those of any hyperthermal flow combine these four fits.
+_BASIS_FLOWS = ((10.0, 1.0, 0.0), (5.0, 1.0, 0.0), (10.0, 0.25, 1.0), (10.0, 1.0, 1.0))
+_BASIS_DZ = 1.0  # m: the centre-of-mass shift of the second set of fits
+
+
+def _flow_vector(speed_ratio, temperature_ratio, sigma_d) -> np.ndarray:
+    """(c0, c1, c2, c_t) of hyperthermal flows, shape (..., 4): C_n = c0 + c1 cos + c2 cos^2, C_t = c_t cos
+    (Eqs. 14-15: c0 = (2 - sigma_d)/S^2, c1 = sigma_d sqrt(pi) sqrt(T_w/T_m)/S, c2 = 2 (2 - sigma_d),
+    c_t = 2 sigma_d)."""
+    S, tau, sigma = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (speed_ratio, temperature_ratio, sigma_d)))
+    return np.stack([(2.0 - sigma) / S**2, sigma * np.sqrt(np.pi * tau) / S, 2.0 * (2.0 - sigma), 2.0 * sigma], axis=-1)
+
+
+@dataclass(frozen=True, slots=True)
+class PanelFlowBasis:
+    """C0..C3 of a panel body for any hyperthermal flow and centre-of-mass shift along z, from 8 fits.
+
+    The spin-averaged hyperthermal torque of flat panels is linear in (c0, c1, c2, c_t) (the lit
+    arcs depend on the geometry alone) and in the panel centres, and the least-squares fit of
+    Eq. (43a) is linear in the torque: C(flow, dz) = sum_k w_k [C_k + dz (C_k(dz = 1 m) - C_k)],
+    w = c(flow) M^-1 with M the rows c(F_k) of the basis flows ``_BASIS_FLOWS``.
+    """
+
+    inverse: np.ndarray  # (4, 4): M^-1
+    at_zero: np.ndarray  # (4, 8): C0..C3, C*_below of the basis flows
+    per_metre: np.ndarray  # (4, 8): their change per metre of +z centre-of-mass shift
+
+    @classmethod
+    def of(cls, body, fit) -> PanelFlowBasis:
+        """The basis of ``body`` (a PanelBody) with ``fit(body, flow)`` -> TorqueCoefficients."""
+        flows = [FlowConditions(S, tau, sigma, "hyperthermal") for S, tau, sigma in _BASIS_FLOWS]
+        moved = dataclasses.replace(body, centres=np.asarray(body.centres) - [0.0, 0.0, _BASIS_DZ])
+
+        def table(b):
+            return np.array([[float(getattr(fit(b, f), name)) for name in _COEFF_FIELDS] for f in flows])
+
+        zero = table(body)
+        return cls(np.linalg.inv(_flow_vector(*np.array(_BASIS_FLOWS).T)), zero, (table(moved) - zero) / _BASIS_DZ)
+
+    def coefficients(self, speed_ratio, temperature_ratio, sigma_d, cm_offset_z) -> TorqueCoefficients:
+        """C0..C3 (arrays shaped like the broadcast inputs) of hyperthermal flows, centre of mass moved +dz."""
+        w = _flow_vector(speed_ratio, temperature_ratio, sigma_d) @ self.inverse  # (..., 4)
+        dz = np.asarray(cm_offset_z, dtype=float)[..., None]
+        table = w @ self.at_zero + dz * (w @ self.per_metre)  # (..., 8)
+        return TorqueCoefficients(*np.moveaxis(table, -1, 0))
 _RECORD = ("delta_z_norm",)
 
 
@@ -86,10 +136,15 @@ class ScenarioEnsembleModel:
     scenario_text: str
     n_revolutions: int
     initial_axis: np.ndarray | None = None
+    panel_basis: PanelFlowBasis | None = None
 
     def __post_init__(self):
         if self.initial_axis is None:
             object.__setattr__(self, "initial_axis", np.asarray(self.setup.spin_axis, dtype=float))
+        if self.panel_basis is None and self._vectorized_body and isinstance(self.setup.body, PanelBody):
+            basis = PanelFlowBasis.of(self.setup.body, lambda body, flow: body.fit_torque_coefficients(
+                flow, n_phase=HYPERTHERMAL_PANEL_NODES)[0])
+            object.__setattr__(self, "panel_basis", basis)
 
     @classmethod
     def from_scenario(cls, scenario, *, n_revolutions: int | None = None) -> ScenarioEnsembleModel:
@@ -108,8 +163,8 @@ class ScenarioEnsembleModel:
 
     @property
     def _vectorized_body(self) -> bool:
-        # Table 1 bodies only: a panel or mesh body's C0..C3 come from a fit, not vectorized
-        return self.setup.flow.model == "hyperthermal" and isinstance(self.setup.body, (Box, Cylinder))
+        # the hyperthermal flow: Table 1 for a box or cylinder, PanelFlowBasis for panels and meshes
+        return self.setup.flow.model == "hyperthermal"
 
     @property
     def _constant_msis(self) -> bool:
@@ -123,8 +178,9 @@ class ScenarioEnsembleModel:
         out = {"density_multiplier": float(np.asarray(s.model.density_multiplier))}
         if self._vectorized_body:
             out.update(sigma_d=float(s.flow.sigma_d), speed_ratio=float(s.flow.speed_ratio),
-                       temperature_ratio=float(s.flow.temperature_ratio), cm_offset_z_m=0.0,
-                       area_factor_top=1.0, area_factor_side=1.0)
+                       temperature_ratio=float(s.flow.temperature_ratio), cm_offset_z_m=0.0)
+            if isinstance(s.body, (Box, Cylinder)):  # top and side faces
+                out.update(area_factor_top=1.0, area_factor_side=1.0)
         out.update(
             angular_momentum_Nms=float(s.angular_momentum),
             perigee_altitude_km=float((el.a * (1.0 - el.e) - R_EARTH) / 1e3),
@@ -187,6 +243,12 @@ class ScenarioEnsembleModel:
         s = self.setup
         if not self._vectorized_body:
             return s.model.coefficients
+        if self.panel_basis is not None:
+            names = ("speed_ratio", "temperature_ratio", "sigma_d", "cm_offset_z_m")
+            nominal = (s.flow.speed_ratio, s.flow.temperature_ratio, s.flow.sigma_d, 0.0)
+            if all(np.all(inputs[n] == v) for n, v in zip(names, nominal)):
+                return s.model.coefficients  # the fit of build_setup itself, bit for bit
+            return self.panel_basis.coefficients(*(inputs[n] for n in names))
         flow = FlowConditions(inputs["speed_ratio"], inputs["temperature_ratio"], inputs["sigma_d"], "hyperthermal")
         dz = inputs["cm_offset_z_m"]
         body = s.body

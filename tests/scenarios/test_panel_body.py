@@ -287,15 +287,14 @@ def test_flow_exact_model_on_panels_matches_the_box_fit():
 
 
 def _cli_scenario(tmp_path, kind: str):
-    """marecs-a with a panel or mesh body, 2 revolutions, firing at apogee 2, Table 1 dispersions removed."""
+    """marecs-a with a panel or mesh body, 2 revolutions, firing at apogee 2."""
     if kind == "mesh":
         _box_stl(tmp_path / "body.stl")
         body = _mesh_toml("body.stl")
     else:
         body = _panels_toml(_box_faces())
+    # keeps marecs-a's [dispersions], sigma_d and cm_offset_z_m among them (PanelFlowBasis)
     text = _with_body(body).replace("revolutions = 3", "revolutions = 2").replace("apogee = 3", "apogee = 2")
-    # sigma_d and cm_offset_z_m change Table 1's C0..C3 per member: a box or cylinder only
-    text = re.sub(r"\[dispersions\.(sigma_d|cm_offset_z_m)\]\n(?:[a-z_]+ = .*\n)+", "", text)
     path = tmp_path / f"{kind}.toml"
     path.write_text(text)
     return path
@@ -326,11 +325,39 @@ def test_panel_and_mesh_bodies_run_through_propagate_plan_and_montecarlo(tmp_pat
     assert (tmp_path / "mc.h5").is_file() and (tmp_path / "plan.h5").is_file()
 
 
-def test_table_1_dispersions_refused_for_a_panel_body(tmp_path, capsys):
+def test_dispersed_flow_and_centre_of_mass_of_a_panel_body_match_table_1():
+    """PanelFlowBasis (8 fits combined per member) against the Table 1 box of the same flow and
+    centre-of-mass shift, member by member: sigma_d, speed ratio, T_w/T_m and dz all dispersed."""
+    import dataclasses
+
+    from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
+
+    model = ScenarioEnsembleModel.from_scenario(parse_scenario(_with_body(_panels_toml(_box_faces())), "p.toml"))
+    assert {"sigma_d", "speed_ratio", "temperature_ratio", "cm_offset_z_m"} <= set(model.nominal_inputs())
+    assert "area_factor_top" not in model.nominal_inputs()  # a panel body has no top and side faces
+    rng = np.random.default_rng(4)
+    S, tau, sigma, dz = (rng.uniform(8.0, 13.0, 50), rng.uniform(0.1, 1.0, 50), rng.uniform(0.7, 1.0, 50),
+                         rng.uniform(-0.1, 0.1, 50))
+    got = model.panel_basis.coefficients(S, tau, sigma, dz)
+    box = _marecs_box()
+    for k in range(50):
+        moved = dataclasses.replace(box, R_z=box.R_z - dz[k], R0=box.R0 - dz[k], R0_bottom=box.R0_bottom + dz[k])
+        want = moved.torque_coefficients(FlowConditions(S[k], tau[k], sigma[k], "hyperthermal"))
+        _assert_same_coefficients(_member(got, k), want)  # measured 4e-15
+
+
+def _member(coefficients, k):
+    from gtoattitude.models.generic_torque import TorqueCoefficients
+
+    return TorqueCoefficients(*(float(getattr(coefficients, f)[k]) for f in FIELDS))
+
+
+def test_face_area_dispersions_refused_for_a_panel_body(tmp_path, capsys):
     from gtoattitude.cli import main
 
     path = tmp_path / "p.toml"
-    path.write_text(_with_body(_panels_toml(_box_faces())))  # keeps [dispersions.sigma_d]
+    path.write_text(_with_body(_panels_toml(_box_faces())) + "\n[dispersions.area_factor_top]\n"
+                    'distribution = "normal"\nsigma = 0.05\n')
     assert main(["montecarlo", str(path), "--samples", "20", "--quiet", "-o", str(tmp_path / "mc.h5")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "dispersions.sigma_d" in err[0] and "body.type \"box\" or \"cylinder\"" in err[0], err
+    assert len(err) == 1 and "dispersions.area_factor_top" in err[0] and "body.type \"box\" or \"cylinder\"" in err[0], err
