@@ -16,7 +16,8 @@ def register(subparsers) -> None:
     show = actions.add_parser("show", help="print the TOML of a scenario")
     show.add_argument("scenario", help="built-in scenario name or path to a .toml file")
     show.set_defaults(func=show_scenario)
-    check = actions.add_parser("check", help="validate a scenario (every table, the physics set-up, a reachable [firing] target)")
+    check = actions.add_parser("check", help="validate a scenario (every table, the physics set-up, a reachable "
+                                             "[firing] target)")
     check.add_argument("scenario", help="built-in scenario name or path to a .toml file")
     check.set_defaults(func=check_scenario, compiles=True)
 

@@ -214,7 +214,8 @@ class LogNormal:
         positive("median", self.median)
         non_negative("sigma_ln", self.sigma_ln)
         in_range("low", self.low, 0.0)
-        if not self.low < self.median < self.high and not (self.sigma_ln == 0.0 and self.low <= self.median <= self.high):
+        inside = self.low < self.median < self.high
+        if not inside and not (self.sigma_ln == 0.0 and self.low <= self.median <= self.high):
             raise ValueError(f"lognormal needs low < median < high, got low = {self.low!r}, median = "
                              f"{self.median!r}, high = {self.high!r}")
 

@@ -74,7 +74,8 @@ def _flow_vector(speed_ratio, temperature_ratio, sigma_d) -> np.ndarray:
     """(c0, c1, c2, c_t) of hyperthermal flows, shape (..., 4): C_n = c0 + c1 cos + c2 cos^2, C_t = c_t cos
     (Eqs. 14-15: c0 = (2 - sigma_d)/S^2, c1 = sigma_d sqrt(pi) sqrt(T_w/T_m)/S, c2 = 2 (2 - sigma_d),
     c_t = 2 sigma_d)."""
-    S, tau, sigma = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (speed_ratio, temperature_ratio, sigma_d)))
+    S, tau, sigma = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                          for x in (speed_ratio, temperature_ratio, sigma_d)))
     return np.stack([(2.0 - sigma) / S**2, sigma * np.sqrt(np.pi * tau) / S, 2.0 * (2.0 - sigma), 2.0 * sigma], axis=-1)
 
 
