@@ -19,6 +19,7 @@ R_SUN = 6.957e8  # m, nominal solar radius (IAU 2015 Resolution B3)
 R_MOON = 1737.4e3  # m, Moon's mean radius (IAU WG on Cartographic Coordinates and Rotational Elements 2015)
 
 SECONDS_PER_DAY = 86400.0  # s
+BOLTZMANN = 1.380649e-23  # J K^-1, Boltzmann constant (exact, SI 2019 redefinition)
 J2000_EPOCH = "2000-01-01T12:00:00"  # UTC label of the J2000.0 epoch used for angle series (TT-UTC ignored, < 70 s)
 
 DEG = math.pi / 180.0  # rad per degree, for conversions at the edges only

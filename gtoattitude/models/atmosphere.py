@@ -23,6 +23,9 @@ Models
     (``with_member_indices``, for dispersed space weather).  pymsis is imported here only,
     lazily (STYLE.md section 1).
 
+``most_probable_speed`` gives the flow's v_m = sqrt(2 k T / m) of a model at given points
+(NRLMSIS's temperature and mean molecular mass, or the isothermal air of a model's scale height).
+
 Comparison with the paper's Fig. 7 / Table 3 (SMAD-based, Wertz et al.):
 rho_p = 2.4e-10 kg/m^3, H_p = 37.5 km at 200 km and rho_p = 17.3e-10 kg/m^3, H_p = 25.5 km
 at 150 km.  Vallado's table gives 2.789e-10 kg/m^3, 37.1 km at 200 km (+16 %, -1 %) and
@@ -40,6 +43,7 @@ from typing import Protocol
 import numpy as np
 
 from .._validation import as_epochs, as_finite, in_range, positive
+from ..constants import BOLTZMANN
 from .space_weather import SpaceWeather, ThreeHourlyAp
 
 #: Half-step (m) of the central difference that gives the NRLMSIS scale height.
@@ -480,6 +484,24 @@ class NRLMSISAtmosphere:
                                version=_MSIS_VERSIONS[float(self.version)], geomagnetic_activity=storm)
         return out[:, pymsis.Variable.MASS_DENSITY].astype(float)
 
+    def temperature_and_mean_mass(self, altitude, *, latitude, longitude, epoch) -> tuple[np.ndarray, np.ndarray]:
+        """Neutral temperature T (K) and mean molecular mass m = rho / n (kg) at the points.
+
+        n is the sum of MSIS's species number densities (N2, O2, O, He, H, Ar, N, anomalous O,
+        NO; m^-3, NaN entries of absent species taken as 0).
+        """
+        import pymsis
+
+        shape, h, lat, lon, t, offsets = self._points(altitude, latitude, longitude, epoch)
+        f107s, f107as, aps = self._indices(t, offsets)
+        storm = -1 if self.three_hourly_ap is not None else 1
+        out = pymsis.calculate(t, lon, lat, h / 1e3, f107s, f107as, aps, version=_MSIS_VERSIONS[float(self.version)],
+                               geomagnetic_activity=storm).astype(float)
+        V = pymsis.Variable
+        species = [V.N2, V.O2, V.O, V.HE, V.H, V.AR, V.N, V.ANOMALOUS_O, V.NO]
+        n = np.nansum(out[:, species], axis=1)
+        return out[:, V.TEMPERATURE].reshape(shape), (out[:, V.MASS_DENSITY] / n).reshape(shape)
+
     def density(self, altitude, *, latitude, longitude, epoch) -> np.ndarray:
         """Total mass density (kg/m^3) only, one MSIS evaluation per point."""
         shape, h, lat, lon, t, offsets = self._points(altitude, latitude, longitude, epoch)
@@ -502,3 +524,20 @@ class NRLMSISAtmosphere:
         # d ln(rho)/dh = -1/H, central difference
         H = -2.0 * delta / np.log(rho_plus / rho_minus)
         return rho_0.reshape(shape), H.reshape(shape)
+
+
+
+def most_probable_speed(atmosphere, altitude, *, latitude, longitude, epoch, gravity) -> np.ndarray:
+    """Most probable molecular speed v_m = sqrt(2 k T / m) (Eq. 2) of the model at the points, m/s.
+
+    NRLMSIS: its neutral temperature and mean molecular mass
+    (:meth:`NRLMSISAtmosphere.temperature_and_mean_mass`).  A model of density and scale
+    height only (exponential, table): the isothermal atmosphere of that scale height,
+    k T / m = g H (hydrostatic equilibrium), so v_m = sqrt(2 g H), with ``gravity`` g (m/s^2)
+    at the points (MARECS-A's 37.5 km at 200 km: 831 m/s, the paper's Table 3 takes 950 m/s).
+    """
+    if hasattr(atmosphere, "temperature_and_mean_mass"):
+        T, m = atmosphere.temperature_and_mean_mass(altitude, latitude=latitude, longitude=longitude, epoch=epoch)
+        return np.sqrt(2.0 * BOLTZMANN * T / m)
+    _, H = atmosphere.density_and_scale_height(altitude, latitude=latitude, longitude=longitude, epoch=epoch)
+    return np.sqrt(2.0 * gravity * H)

@@ -18,11 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from ..constants import DEG, R_EARTH
-from ..models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere, PiecewiseExponentialAtmosphere
+from ..models.atmosphere import (ExponentialAtmosphere, NRLMSISAtmosphere, PiecewiseExponentialAtmosphere,
+                                 most_probable_speed)
 from ..models.fmf import FlowConditions
+from ..models.generic_torque import TorqueCoefficients
 from ..models.geometry import EXACT_N_FACETS, Box, Cylinder
 from ..models.gravity_gradient import check_inertia
-from ..models.optics import OpticalProperties, check_fractions
+from ..models.optics import OpticalProperties
+from ..models.panels import PanelBody
 from ..models.solar_pressure import SpinAveragedTable
 from ..models.spin_stability import flat_spin_warning
 from ..models.moon import VALID_YEARS as MOON_VALID_YEARS
@@ -30,15 +33,20 @@ from ..models.space_weather import SpaceWeather, read_celestrak, read_cssi
 from ..models.variability import DensityVariability
 from ..models.vectors import unit_from_radec
 from ..propagator.orbit import j2, luni_solar
-from ..propagator.orbit.kepler import KeplerElements
+from ..propagator.orbit.kepler import KeplerElements, propagate_kepler
+from ..propagator.kick.co_rotation import EARTH_ROTATION
+from ..propagator.loop.pass_geometry import next_pass_geometry
 from ..propagator.loop.revolutions import History, PropagationModel, propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.torques.between_passes import TorqueModel
 from .loader import Scenario, builtin_data_path, locate_keys
 from .orbit_state import StateVector, osculating_elements, read_opm
+from .panel_body import PANEL_TYPES, checked_optics, optics_given, panel_body
 from .schema import ScenarioError
 
 RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
+HYPERTHERMAL_PANEL_NODES = 16  # Gauss-Legendre nodes per lit arc: exact to rounding (models/panels.py)
+PANEL_FIT_WARN = 1e-3  # relative misfit / off-axis torque of a panel body above which the build warns
 BLOCK_MEMBERS = 1024
 """Members per random-number block: block b of a run draws from SeedSequence(seed).spawn()[b],
 so results do not depend on how the ensemble is split into chunks of whole blocks."""
@@ -51,9 +59,12 @@ class ScenarioSetup:
     Attributes
     ----------
     elements : KeplerElements, shape (), element_type "mean"
+        At the scenario's epoch, or for a start at (or within 1 s after) a mean perigee just
+        before that perigee, its first pass (``_before_first_pass``).
     spin_axis : ndarray (3,), unit, EME2000
     angular_momentum : float, N m s
-    body : Box or Cylinder
+    body : Box, Cylinder or PanelBody
+        PanelBody for ``body.type = "panels"`` or ``"mesh"`` (``scenarios/panel_body.py``).
     flow : FlowConditions
     model : PropagationModel
     n_revolutions : int
@@ -64,18 +75,21 @@ class ScenarioSetup:
     warnings : tuple of str
         Things the user should know before trusting the run (e.g. a flat-spin risk); the CLI
         prints them.
+    speeds : FlowSpeeds or None
+        v_i and v_m of ``flow``: given in ``[flow]`` (overriding) or derived at the first pass.
     """
 
     elements: KeplerElements
     spin_axis: np.ndarray
     angular_momentum: float
-    body: Box | Cylinder
+    body: Box | Cylinder | PanelBody
     flow: FlowConditions
     model: PropagationModel
     n_revolutions: int
     end_epoch: np.datetime64 | None
     torques: TorqueModel | None = None
     warnings: tuple[str, ...] = ()
+    speeds: FlowSpeeds | None = None
 
     def initial_state(self, n_members: int = 1) -> EnsembleState:
         """``n_members`` identical copies of the scenario's initial state."""
@@ -128,11 +142,115 @@ def _mean_elements(el: KeplerElements, use_j2: bool, use_luni_solar: bool) -> Ke
     return luni_solar.osculating_to_mean(el) if use_luni_solar else j2.osculating_to_mean(el)
 
 
-def _body(body: dict) -> Box | Cylinder:
+START_WINDOW = 1.0
+"""s: a start at most this long after a mean perigee makes that perigee its first pass (the J2 mean
+M of an osculating perigee state lies up to ~0.04 s of motion either side of 0; without J2, or
+for mean elements at M = 0, a start at perigee is exactly at one)."""
+START_LEAD = 1e-3
+"""s before that perigee where :func:`_before_first_pass` puts the initial mean elements."""
+
+
+def _before_first_pass(el: KeplerElements, model: PropagationModel) -> KeplerElements:
+    """The mean elements START_LEAD before the mean perigee of a start at, or just after, one.
+
+    The revolution loop's next pass is the first mean perigee strictly after the state's epoch
+    (``EnsembleState``; a state after a pass sits at M = 0), so a scenario starting at perigee
+    would make its first pass a revolution late.  A start within :data:`START_WINDOW` after a
+    mean perigee is therefore moved back to just before it (J2 secular, or with the Sun and
+    Moon, motion of the mean elements): that perigee, at the epoch for M = 0, is pass 0.
+    """
+    rate = j2.mean_anomaly_rate(el, mu=model.mu) if model.j2 else np.sqrt(model.mu / el.a**3)
+    since = el.mean_anomaly / rate  # s since the mean perigee
+    if since > START_WINDOW:
+        return el
+    back = -(since + START_LEAD)
+    if model.luni_solar:
+        return luni_solar.advance_mean_elements(el, back, mu=model.mu)
+    return j2.propagate_mean_elements(el, back, mu=model.mu) if model.j2 else propagate_kepler(el, back, mu=model.mu)
+
+
+@dataclass(frozen=True)
+class FlowSpeeds:
+    """v_i and v_m (m/s) the flow uses, where each comes from, and the values derived at pass 0.
+
+    ``*_source`` is "given" (typed in ``[flow]``: it overrides the derived value) or
+    "derived"; ``derived_*`` is the value from the first perigee pass (None when that pass
+    cannot be made and both speeds are given).
+    """
+
+    incident_speed: float
+    most_probable_speed: float
+    incident_source: str
+    most_probable_source: str
+    derived_incident_speed: float | None
+    derived_most_probable_speed: float | None
+
+
+def _derived_speeds(scenario: Scenario, elements: KeplerElements, model: PropagationModel, fl: dict) -> FlowSpeeds:
+    """v_i and v_m at the first perigee pass (``[flow]`` keys omitted) or as given (they override).
+
+    The pass is the loop's (``pass_geometry.next_pass_geometry``: the osculating elements and
+    the WGS 84 perigee point).  v_i = |v_p - omega_E x r_p| with co-rotation (v_p the perigee
+    velocity along eta_p, |v_p| = sqrt(mu (1 + e) / (a (1 - e)))), else |v_p|; v_m from
+    ``models.atmosphere.most_probable_speed`` there, g = mu / r_p^2.
+    """
+    given_i = None if fl["incident_speed_km_s"] is None else fl["incident_speed_km_s"] * 1e3
+    given_m = fl["most_probable_speed_m_s"]
+    v_i = v_m = None
+    try:
+        one = EnsembleState.identical(elements, np.array([0.0, 0.0, 1.0]), 1.0, 1).elements  # shape (1,)
+        geo = next_pass_geometry(one, model, None)
+        a, e = geo.osculating[0, 0], geo.osculating[0, 1]
+        r_p = a * (1.0 - e)
+        velocity = np.sqrt(model.mu * (1.0 + e) / r_p) * geo.frame[0, 1]
+        if model.co_rotation:
+            velocity = velocity - np.cross(EARTH_ROTATION, r_p * geo.frame[0, 0])
+        v_i = float(np.linalg.norm(velocity))
+        v_m = float(most_probable_speed(model.atmosphere, geo.altitude, latitude=geo.latitude,
+                                        longitude=geo.longitude, epoch=geo.epoch, gravity=model.mu / r_p**2)[0])
+    except ValueError as exc:  # the first perigee is out of the atmosphere model's range
+        if given_i is None or given_m is None:
+            missing = "incident_speed_km_s" if given_i is None else "most_probable_speed_m_s"
+            raise ScenarioError(f"{_where(scenario, 'flow')}: flow.{missing} is not given and cannot be derived at "
+                                f"the first perigee: {exc}") from None
+    return FlowSpeeds(v_i if given_i is None else given_i, v_m if given_m is None else given_m,
+                      "derived" if given_i is None else "given", "derived" if given_m is None else "given", v_i, v_m)
+
+
+def _body(scenario: Scenario) -> Box | Cylinder | PanelBody:
+    body = scenario["body"]
+    if body["type"] in PANEL_TYPES:
+        return panel_body(scenario, lambda dotted: _where(scenario, dotted))
+    if "panel" in body:
+        raise ScenarioError(f"{_where(scenario, 'body.panel')}: [[body.panel]] tables need body.type = 'panels', "
+                            f"got {body['type']!r}")
     if body["type"] == "box":
         return Box(body["A1_m2"], body["A2_m2"], body["A0_m2"], body["R_x_m"], body["R_y_m"], body["R_z_m"],
                    body["R0_m"], body["R0_bottom_m"])
     return Cylinder(body["radius_m"], body["length_above_m"], body["length_below_m"], body["top"], body["bottom"])
+
+
+def _panel_coefficients(scenario: Scenario, body: PanelBody, flow: FlowConditions):
+    """C0..C3 of Eq. (43a) fitted to the panels' spin-averaged FMF torque, and warnings on the fit.
+
+    The hyperthermal spin average integrates each panel's lit arc with Gauss-Legendre nodes,
+    exact to rounding from 16 (``PanelBody.spin_averaged_torque``); the exact model takes the
+    default uniform phases.  Eq. (43a) holds exactly for faces parallel or normal to the spin
+    axis (Table 1); a warning names a misfit above PANEL_FIT_WARN of the largest torque, and a
+    spin-averaged torque off -y0 (a "windmill" body: spin-rate change, or a turn about the
+    flow), which Eq. (43) leaves out.
+    """
+    n_phase = {"n_phase": HYPERTHERMAL_PANEL_NODES} if flow.model == "hyperthermal" else {}
+    coefficients, fit = body.fit_torque_coefficients(flow, **n_phase)
+    name, warn = f"{scenario.name}: body.type = {scenario['body']['type']!r}", []
+    misfit = max(fit.rms_above, fit.rms_below)
+    if misfit > PANEL_FIT_WARN:
+        warn.append(f"{name}: the spin-averaged FMF torque departs from the C0..C3 form of Eq. (43a) by "
+                    f"{misfit:.1e} (RMS, of the largest torque); the propagator uses the fitted C0..C3")
+    if fit.max_off_axis > PANEL_FIT_WARN:
+        warn.append(f"{name}: the spin-averaged FMF torque has components off -y0 up to {fit.max_off_axis:.1e} of the "
+                    "largest torque (an asymmetric body), which the generic torque of Eq. (43) leaves out")
+    return coefficients, tuple(warn)
 
 
 def _space_weather(scenario: Scenario, atm: dict) -> SpaceWeather:
@@ -167,20 +285,12 @@ def _with_optics(scenario: Scenario, body: Box | Cylinder) -> Box | Cylinder:
         value = tq[key]
         if value is None:
             continue
-        dotted = f"torques.{key}"
-        if len(value) != 3:
-            raise ScenarioError(f"{_where(scenario, dotted)}: must be [absorbed, specular, diffuse] (3 numbers), "
-                                f"got {len(value)}")
-        try:
-            check_fractions(*value, names=tuple(f"{dotted}[{n}] ({w})" for n, w in
-                                                enumerate(("absorbed", "specular", "diffuse"))))
-        except ValueError as exc:
-            raise ScenarioError(f"{_where(scenario, dotted)}: {exc}") from None
+        checked_optics(lambda dotted: _where(scenario, dotted), f"torques.{key}", value)
         changes[field] = OpticalProperties(*value)
     return dataclasses.replace(body, **changes)
 
 
-def _torque_model(scenario: Scenario, body: Box | Cylinder) -> TorqueModel:
+def _torque_model(scenario: Scenario, body: Box | Cylinder | PanelBody) -> TorqueModel:
     """The [torques] switches and inputs as a TorqueModel (``enabled`` empty when no torque is on)."""
     tq, att = scenario["torques"], scenario["attitude"]
     i_z, i_t = att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"]
@@ -192,14 +302,24 @@ def _torque_model(scenario: Scenario, body: Box | Cylinder) -> TorqueModel:
             check_inertia(i_z, i_t, name="attitude.transverse_inertia_kg_m2")
         except ValueError as exc:
             raise ScenarioError(f"{_where(scenario, 'attitude.transverse_inertia_kg_m2')}: {exc}") from None
-    optics_given = any(tq[k] is not None for k in ("side_optics", "top_optics", "bottom_optics"))
-    if tq["solar_pressure"] and not optics_given:
+    face_optics = [k for k in ("side_optics", "top_optics", "bottom_optics") if tq[k] is not None]
+    panels = isinstance(body, PanelBody)
+    if panels and face_optics:
+        raise ScenarioError(f"{_where(scenario, f'torques.{face_optics[0]}')}: applies to a box or cylinder; a "
+                            f"{scenario['body']['type']} body takes its optics from body.optics "
+                            "(or [[body.panel]].optics)")
+    given = optics_given(scenario) if panels else bool(face_optics)
+    if tq["solar_pressure"] and not given:
+        need = ("'body.optics' (or [[body.panel]].optics)" if panels else
+                "'torques.side_optics' (and/or top_optics, bottom_optics)")
         raise ScenarioError(f"{_where(scenario, 'torques.solar_pressure')}: solar pressure needs the optical fractions "
-                            "'torques.side_optics' (and/or top_optics, bottom_optics)")
+                            + need)
     gg = i_t is not None and tq["gravity_gradient"] is not False
-    srp = optics_given and tq["solar_pressure"] is not False
+    srp = given and tq["solar_pressure"] is not False
     table = None
-    if srp:
+    if srp and panels:
+        table = SpinAveragedTable(body)
+    elif srp:
         optic = _with_optics(scenario, body)
         table = SpinAveragedTable(optic.to_panels(EXACT_N_FACETS) if isinstance(optic, Cylinder) else optic.to_panels())
     return TorqueModel(i_z, i_t if gg else None, table, tq["residual_dipole_A_m2"], tq["eddy_coefficient"],
@@ -261,14 +381,8 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     given = _given_elements(scenario)
     use_luni_solar = _luni_solar(scenario, given.epoch)
     elements = _mean_elements(given, prop["j2"], use_luni_solar)
-    body = _body(scenario["body"])
+    body = _body(scenario)
     fl = scenario["flow"]
-    flow = FlowConditions.from_speeds(fl["incident_speed_km_s"] * 1e3, fl["most_probable_speed_m_s"],
-                                      fl["temperature_ratio"], fl["sigma_d"], model=fl["model"])
-    if fl["model"] == "hyperthermal":
-        coefficients = body.torque_coefficients(flow)
-    else:  # Table 1 is the hyperthermal closed form; the exact model needs the panel fit
-        coefficients = body.to_panels().fit_torque_coefficients(flow)[0]
     with ExitStack() as stack:
         atmosphere = _atmosphere(scenario, stack)
     torques = _torque_model(scenario, body)
@@ -276,13 +390,25 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
     variability = None if var is None else DensityVariability(var["sigma_ln"], var["correlation"], var["normalisation"])
     drag = scenario.values.get("drag")
     model = PropagationModel(
-        coefficients, atmosphere, density_multiplier=scenario["atmosphere"]["density_multiplier"],
+        TorqueCoefficients(0.0, 0.0, 0.0, 0.0), atmosphere,  # C0..C3 below, once the flow is known density_multiplier=scenario["atmosphere"]["density_multiplier"],
         variability=variability, kick_method=prop["kick_method"], reentry_altitude=prop["reentry_altitude_km"] * 1e3,
         j2=prop["j2"], ballistic_coefficient=None if drag is None else drag["drag_area_m2"] / drag["mass_kg"],
         drag_method="king-hele" if drag is None else drag["method"], luni_solar=use_luni_solar,
         co_rotation=scenario["atmosphere"]["co_rotation"],
         torques=torques,
     )
+    elements = _before_first_pass(elements, model)
+    derived = _derived_speeds(scenario, elements, model, fl)
+    flow = FlowConditions.from_speeds(derived.incident_speed, derived.most_probable_speed, fl["temperature_ratio"],
+                                      fl["sigma_d"], model=fl["model"])
+    warn = ()
+    if isinstance(body, PanelBody):
+        coefficients, warn = _panel_coefficients(scenario, body, flow)
+    elif fl["model"] == "hyperthermal":
+        coefficients = body.torque_coefficients(flow)
+    else:  # Table 1 is the hyperthermal closed form; the exact model needs the panel fit
+        coefficients = body.to_panels().fit_torque_coefficients(flow)[0]
+    model = dataclasses.replace(model, coefficients=coefficients)
     end_epoch = prop["end_epoch"]
     span = getattr(atmosphere, "span", None)
     if span is not None:  # stop cleanly (status end_epoch) where the space-weather table ends
@@ -297,13 +423,12 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
         raise ValueError(f"revolutions must be an integer >= 0, got {revolutions!r}")
     angular_momentum = att["axial_inertia_kg_m2"] * att["spin_rate_rpm"] * RPM
     spin_axis = unit_from_radec(att["spin_axis_ra_deg"] * DEG, att["spin_axis_dec_deg"] * DEG)
-    warn = ()
     if att["transverse_inertia_kg_m2"] is not None:
         message = flat_spin_warning(att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"],
                                     att["nutation_time_constant_s"])
-        warn = () if message is None else (f"{scenario.name}: {message}",)
+        warn += () if message is None else (f"{scenario.name}: {message}",)
     return ScenarioSetup(elements, spin_axis, angular_momentum, body, flow, model, int(revolutions), end_epoch,
-                         torques, warn)
+                         torques, warn, derived)
 
 
 def block_generators(seed: int | None, n_members: int, block: int = BLOCK_MEMBERS) -> list[np.random.Generator]:

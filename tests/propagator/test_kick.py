@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gtoattitude.scenarios.paper import MARECS_A, marecs_a_box, marecs_a_flow
+from gtoattitude.scenarios.paper import marecs_a_box, marecs_a_flow
 from gtoattitude.models.generic_torque import TorqueCoefficients
 from gtoattitude.models.sun import sun_aspect_change, sun_aspect_change_exact
 from gtoattitude.propagator.kick.perigee_kick import (
