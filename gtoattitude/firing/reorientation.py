@@ -35,12 +35,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._validation import choice, in_range, non_negative, positive, unit_vectors
 from ..constants import G0
 from ..models.vectors import angle_between
-from ..propagator.kick.laplace import JIT_OPTIONS
 
 PATHS = ("rhumb", "great-circle")
 
@@ -142,7 +141,7 @@ def apply_pulses(z0, sun, phases, deltas) -> np.ndarray:
     return out
 
 
-@njit(**JIT_OPTIONS)
+@jit
 def _pulse_end_kernel(z0, sun, phases, deltas, out):
     """Compiled :func:`apply_pulses` returning only the end axes (``out`` (n, 3)).
 

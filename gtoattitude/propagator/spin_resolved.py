@@ -54,11 +54,11 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
+from .._jit import jit
 from .._validation import as_finite, choice, in_range, positive, unit_vectors
 from ..constants import AU
 from ..models import gravity_gradient as gg
@@ -67,8 +67,14 @@ from ..models import solar_pressure as sp
 from ..models.sun import shadow_function, sun_position
 from .kick.co_rotation import EARTH_ROTATION
 from .kick.perigee_kick import perigee_density
-from .kick.laplace import JIT_OPTIONS
-from .orbit.kepler import mean_motion, perigee_frame, perigee_radius, seconds_to_timedelta, solve_kepler, state_vectors
+from .orbit.kepler import (
+    mean_motion,
+    perigee_frame,
+    perigee_radius,
+    seconds_to_timedelta,
+    solve_kepler,
+    state_vectors,
+)
 from .torques.between_passes import TORQUES, TorqueModel
 
 DENSITY_CUTOFF = 1e-9  # -, rho / rho_p at both ends of the integrated arc (ln(1e9) = 20.7 scale heights)
@@ -672,7 +678,7 @@ def spin_resolved_revolution(
     )
 
 
-@njit(**JIT_OPTIONS)
+@jit
 def _torque_rhs(t, y, out, inertia, inertia_inv, knots, coef, nu, areas, normals, centres, specular, diffuse, on,
                 dipole, eddy, mu, p_1au, au):
     """Compiled twin of ``_reference_torque_rhs`` (same arithmetic, scalar code): writes dy/dt into ``out``."""
@@ -758,7 +764,7 @@ def _torque_rhs(t, y, out, inertia, inertia_inv, knots, coef, nu, areas, normals
             out[7 + 3 * m + k] = tn[m, k]
 
 
-@njit(**JIT_OPTIONS)
+@jit
 def _rk4_torques(y0, t0, t1, n_steps, inertia, inertia_inv, knots, coef, nu, areas, normals, centres, specular,
                  diffuse, on, dipole, eddy, mu, p_1au, au):
     """``_integrate_rk4`` with the compiled ``_torque_rhs``: classical RK4, quaternion renormalised each step."""

@@ -8,18 +8,19 @@ method).
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import numpy as np
 from numba import types
 
+from ..._jit import Kernel
+from ..._jit import (
+    kernel_math as math,  # math with float64 results on the plain path (_jit)
+)
 from ..._validation import as_finite, choice, in_range, positive, unit_vectors
 from ...constants import R_EARTH
 from ...models.generic_torque import TorqueCoefficients
-from . import laplace
 from .result import METHODS
-from ..on_demand import OnDemand
 
 WARN_TOL = 1e-2  # -, error estimate / |Delta z| above which a warning is issued
 MIN_PERIGEE_ALTITUDE = 100e3  # m, below it the pass is not free-molecular (and the orbit decays)
@@ -54,22 +55,18 @@ def _unit_axes(z):
     return out, ok
 
 
-PLAIN_BUDGET = 20_000  # frames or axes (summed over calls) checked by the plain twins per process before the
-# checks are compiled: ~40 us a frame, ~3 us an axis there (~0.8 s) against ~0.6 s of compilation for each
-# (on_demand.OnDemand; measured with an empty numba cache); LOAD_BUDGET the same before they are loaded from the
-# cache (~0.5 s in a fresh process)
-LOAD_BUDGET = 10_000
+THRESHOLD = 10_000  # frames or axes (of the call, or of the job: members x passes) from which "auto" compiles the
+# checks: ~40 us a frame, ~3 us an axis as plain Python (~0.4 s) against ~0.5 s of loading from numba's cache,
+# ~0.6 s of compiling each
 _FRAMES_SIGNATURE = types.UniTuple(types.float64, 2)(types.Array(types.float64, 3, "A", readonly=True))
 _AXES_SIGNATURE = types.Tuple((types.Array(types.float64, 2, "C"), types.boolean))(
     types.Array(types.float64, 2, "A", readonly=True))
-_FRAMES = OnDemand(_frame_defects, options=laplace.JIT_OPTIONS, signatures={None: _FRAMES_SIGNATURE},
-                   budget=PLAIN_BUDGET, load_budget=LOAD_BUDGET)
-_AXES = OnDemand(_unit_axes, options=laplace.JIT_OPTIONS, signatures={None: _AXES_SIGNATURE}, budget=PLAIN_BUDGET,
-                 load_budget=LOAD_BUDGET)
+_FRAMES = Kernel(_frame_defects, threshold=THRESHOLD, signatures={None: _FRAMES_SIGNATURE})
+_AXES = Kernel(_unit_axes, threshold=THRESHOLD, signatures={None: _AXES_SIGNATURE})
 
 
 def frame_defects(frames):
-    """(max |A A^T - I|, min det A) over frames of shape (m, 3, 3), float64 (compiled or its plain twin)."""
+    """(max |A A^T - I|, min det A) over frames of shape (m, 3, 3), float64 (compiled or plain: `_FRAMES`)."""
     worst, det_min = _FRAMES.pick(frames.shape[0])(frames)
     return float(worst), float(det_min)
 

@@ -36,15 +36,14 @@ u = tan(E/2) split at the face switch and at the point of closest approach of v 
 `series_part`, `switch_terms` and `finish_W` are the three steps of one member.
 
 Implementation: every function here works on ONE member (float64 scalars, coefficient sets
-as 4-tuples (C0, C1, C2, C3)) and is compiled by numba (``@njit``, cached on disk next to
-this file); `kick_kernel` (behind ``kick.asymptotic_kick_arrays``) loops over the members in
+as 4-tuples (C0, C1, C2, C3)), plain Python compiled by numba into the kernel that calls it
+(``_jit.helper``; cached on disk next to this file); `kick_kernel` (behind ``kick.asymptotic_kick_arrays``) loops over the members in
 blocks (scratch rows named by `Row`), with the branch-free steps inlined (``_inline``) into
-loops that LLVM vectorises; it is compiled when first needed, for the kind of orbit sharing
-the call has, and small calls run its plain twin instead, the same source in CPython
-(`KICK_KERNEL`, ``on_demand``).  They do not validate their inputs
-(``kick.kick_from_coefficients`` does).  Arithmetic is IEEE (no fast-math,
-``error_model="numpy"``: x/0 = inf; integer powers written as products), so a member's
-numbers do not depend on the loop that computed them, nor on which of the two ran it.
+loops that LLVM vectorises; it is compiled for the kind of orbit sharing the call has, or
+runs as plain Python, as the switch of ``gtoattitude._jit`` says (`KICK_KERNEL`).  They do
+not validate their inputs (``kick.kick_from_coefficients`` does).  Arithmetic is IEEE (no
+fast-math, ``error_model="numpy"``: x/0 = inf; integer powers written as products), so a
+member's numbers do not depend on the loop that computed them, nor on which path ran it.
 ``laplace_reference`` is the same method in plain numpy, one member at a time, for reading
 and for the test of the kernel.  Cost: scripts/bench_kick.py and
 docs/design/asymptotic-kick.md, section 7.
@@ -55,14 +54,17 @@ s_e = sqrt(1 - e^2), beta = a e / H_p (Eq. 47), C0..C3 (m^3).
 
 from __future__ import annotations
 
-import math
 from enum import IntEnum
 
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.extending import overload
 
-from ..on_demand import OnDemand
+from ... import _jit
+from ..._jit import Kernel
+from ..._jit import (
+    kernel_math as math,  # math with float64 results on the plain path (_jit)
+)
 
 SERIES_SAFETY = 2.0  # estimate = 2 x (first omitted term + its progression guess); calibrated by
 # tests/propagator/test_kick.py::test_error_estimate_bounds_error_on_random_grid (never below the error)
@@ -85,14 +87,10 @@ BRANCH_POINT_SHARE = 2e-3  # -, estimate term BRANCH_POINT_SHARE |W| exp(-r^2/2)
 ASIN_SERIES_MAX = 0.01  # `chord_angle` uses the arcsin series below it (kicks < 0.02 rad)
 SWITCH_REACH = 5.0  # face switches with |s*| sqrt(beta/2) > SWITCH_REACH are ignored (erfc(5) = 1.5e-12)
 
-#: numba options of every kernel: on-disk cache, no fast-math (IEEE results as numpy, no reassociation or
-#: contraction: the vectorised and the one-by-one loops give the same bits), GIL released, IEEE division
-#: (x/0 = inf, 0/0 = nan, as numpy) instead of Python's ZeroDivisionError checks
-JIT_OPTIONS = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
-_jit = njit(**JIT_OPTIONS)
-#: the same, inlined into the compiled caller (numba IR inlining): what the vectorised member loop of
-#: `kick_kernel` calls must be inlined, or LLVM cannot vectorise it
-_inline = njit(inline="always", **JIT_OPTIONS)
+#: the one-member steps: plain Python, compiled into `_kick_kernel` (``_jit.helper``); what its vectorised
+#: member loop calls must be inlined (``_jit.inline``), or LLVM cannot vectorise it
+_helper = _jit.helper
+_inline = _jit.inline
 
 
 def _kronrod_rule():
@@ -239,7 +237,7 @@ def whole_line(C, z_xi, z_eta, sigma, e, beta):
     return K1, K2, dK1, dK2
 
 
-@_jit
+@_helper
 def incomplete_moments(x, beta):
     """(M_0, ..., M_4), M_k = int_x^inf s^k exp(-beta s^2/2) ds.
 
@@ -255,7 +253,7 @@ def incomplete_moments(x, beta):
     return M0, M1, M2, M3, M4
 
 
-@_jit
+@_helper
 def face_switch_point(z_xi, z_eta, e):
     """Eccentric anomaly E* of the face switch g(E*) = 0 nearest perigee, rad, in (-pi/2, pi/2].
 
@@ -325,7 +323,7 @@ def face_switch_correction(delta_C, z_xi, z_eta, sigma, e, d, M):
     return dK1, dK2, abs(A4 * M4), abs(Q3 * M4)
 
 
-@_jit
+@_helper
 def pass_window(beta):
     """Half-width E1 (rad) of the pass window beta (1 - cos E) <= WINDOW_EXPONENT, at most WINDOW_MAX.
 
@@ -366,7 +364,7 @@ def integrand(c, s, z_xi, z_eta, z_zeta, e, s_e, C_upper, C_lower, weight):
     return factor * w0, factor * w1, factor * w2
 
 
-@_jit
+@_helper
 def _segment_rule(ua, ub, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper, C_lower, work):
     """Gauss-Kronrod (10, 21) rule over u = tan(E/2) in [ua, ub] after the smoothstep map (`_mapped_rule`).
 
@@ -398,7 +396,7 @@ def _segment_rule(ua, ub, z_xi, z_eta, z_zeta, e, s_e, beta, C_upper, C_lower, w
     return W0, W1, W2, V0, V1, V2
 
 
-@_jit
+@_helper
 def closest_approach(z_xi, z_eta, e):
     """E0 (rad, in [-pi/2, pi/2]) where v(E) comes closest to the line of z: tan E0 = -s_e z_xi / z_eta.
 
@@ -441,7 +439,7 @@ def near_axial(z_xi, z_eta, z_zeta, e, beta):
     return axial_distance2(z_xi, z_eta, z_zeta, e, beta) < AXIAL_REACH * AXIAL_REACH
 
 
-@_jit
+@_helper
 def split_rule(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower, work):
     """W (perigee frame, m^3) by a split Gauss-Kronrod rule, and its error estimate.
 
@@ -642,7 +640,7 @@ ROWS = len(Row)  # rows of one scratch block
 _RESULT_ROWS = (Row.DH0, Row.DH1, Row.DH2, Row.N0, Row.N1, Row.N2, Row.CHORD, Row.ERR)
 
 
-@_jit
+@_helper
 def _gather(buf, start, count, spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, shared_only):
     """Copy members start .. start+count-1 into the scratch rows (structure of arrays), or with
     ``shared_only`` fill the rows of the inputs that all members share (once per call)."""
@@ -688,7 +686,7 @@ def _at_overload(x, j):
     return lambda x, j: x[j]
 
 
-@_jit
+@_helper
 def _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower):
     """Scratch rows that differ from member to member (`_gather`'s groups), and those of `series_part`."""
     frame = perigee_frame.shape[0] > 1
@@ -706,7 +704,7 @@ def _per_member_rows(perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower):
 
 
 def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, warn_tol,
-                delta_h, z_new, dz_norm, err_out):
+                delta_h, z_new, dz_norm, err_out, path=None):
     """Asymptotic kick of n members (the loop behind ``kick.asymptotic_kick_arrays``), into given arrays.
 
     Inputs are trusted: spin_axis (n, 3) unit vectors; perigee_frame (m, 3, 3) rotations;
@@ -724,15 +722,13 @@ def kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower,
     Notes
     -----
     Runs `_kick_kernel` specialised for what the members share: e and beta = a e / H_p
-    (Eq. 47) both shared, e only, or neither (`_shared_orbit`), compiled by numba -- or its
-    plain twin, the same source run by CPython with the same results bit for bit, until the
-    members it has served in this process (one unit of work per member and call) would
-    exceed KICK_LOAD_BUDGET (then loaded from numba's cache if there) or KICK_PLAIN_BUDGET
-    (then compiled, ~15 s) (`KICK_KERNEL`, ``on_demand.OnDemand``), so a small run compiles
-    and loads nothing (compile cost in docs/design/asymptotic-kick.md, section 7).
+    (Eq. 47) both shared, e only, or neither (`_shared_orbit`), compiled by numba or as plain
+    Python with the same results bit for bit (`KICK_KERNEL`; ``path`` or the switch of
+    ``gtoattitude._jit``; ``"auto"`` compiles from KICK_THRESHOLD members, so a small run
+    compiles and loads nothing; compile cost in docs/design/asymptotic-kick.md, section 7).
     """
     shared = _shared_orbit(a, e, H_p)
-    inaccurate, non_finite = KICK_KERNEL.pick(spin_axis.shape[0], type(shared))(
+    inaccurate, non_finite = KICK_KERNEL.pick(spin_axis.shape[0], type(shared), path)(
         spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, float(mu), float(warn_tol), delta_h, z_new,
         dz_norm, err_out, shared)
     return int(inaccurate), int(non_finite)
@@ -788,7 +784,7 @@ def _loop_beta_overload(shared, row):
 
 def _kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower, mu, warn_tol,
                  delta_h, z_new, dz_norm, err_out, shared):
-    """`kick_kernel`, compiled or as its plain twin by `KICK_KERNEL`; ``shared`` is `_shared_orbit`'s value.
+    """`kick_kernel`, compiled or plain by `KICK_KERNEL`; ``shared`` is `_shared_orbit`'s value.
 
     Per block of BLOCK members, in scratch rows (`Row`, structure of arrays): `_gather`; a loop
     that LLVM vectorises (everything it calls is inlined and branch-free) of `series_part`,
@@ -903,18 +899,19 @@ def _kick_kernel(spin_axis, perigee_frame, a, e, rho_p, H_p, H, C_upper, C_lower
     return inaccurate, non_finite
 
 
-KICK_PLAIN_BUDGET = 20_000  # members (summed over calls) that the plain twin of `_kick_kernel` serves per process
-# before it is compiled: ~0.5 ms each there (~10 s) against ~15 s of compilation on a quiet 2-core machine
-KICK_LOAD_BUDGET = 1_000  # the same before it is loaded from numba's cache (~0.5 s in a fresh process)
-# (both from scripts/bench_kick.py --compile-time)
-#: `_kick_kernel`, compiled per kind of ``shared`` (key: its Python type) or run as its plain twin (`kick_kernel`)
-KICK_KERNEL = OnDemand(_kick_kernel, options=JIT_OPTIONS, budget=KICK_PLAIN_BUDGET, load_budget=KICK_LOAD_BUDGET,
-                       signatures={kind: _kernel_signature(kind) for kind in _SHARED_KINDS})
+KICK_THRESHOLD = 1_000  # members (of the call, or of the job: members x passes) from which "auto" compiles
+# `_kick_kernel`: ~0.5 ms each as plain Python (~0.5 s) against ~0.5 s of loading from numba's cache in a fresh
+# process, ~15 s of compiling once after an install (scripts/bench_kick.py --compile-time)
+#: `_kick_kernel`, compiled per kind of ``shared`` (key: its Python type) or run as plain Python (`kick_kernel`)
+KICK_KERNEL = Kernel(_kick_kernel, threshold=KICK_THRESHOLD,
+                     signatures={kind: _kernel_signature(kind) for kind in _SHARED_KINDS})
 
 
-@_jit
 def axis_update_kernel(spin_axis, delta_h, H):
-    """(spin_axis_new, delta_z_norm) of n members from Delta H (`new_axis`, `chord_angle`); H has n or 1 entries."""
+    """(spin_axis_new, delta_z_norm) of n members from Delta H (`new_axis`, `chord_angle`); H has n or 1 entries.
+
+    Plain Python (the quadrature path's update: its cost is the quadrature's).
+    """
     n = spin_axis.shape[0]
     z_new, dz_norm = np.empty((n, 3)), np.empty(n)
     for i in range(n):

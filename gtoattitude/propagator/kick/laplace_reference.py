@@ -85,7 +85,7 @@ def whole_line_series(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower):
     """
     side, _ = _side_sets(z_eta, C_upper, C_lower)
     sigma = math.sqrt(max(1.0 - z_eta**2, 1e-300))  # sin(lam_p)
-    A0, A2, A4, Q1, Q3 = laplace._series_even.py_func(side, z_xi, z_eta, sigma, e)
+    A0, A2, A4, Q1, Q3 = laplace._series_even(side, z_xi, z_eta, sigma, e)
     root = math.sqrt(2.0 * math.pi / beta)
     # whole-line moments: int s^2k exp(-beta s^2/2) ds = sqrt(2 pi/beta) (2k-1)!! / beta^k
     K1 = root * (A0 + A2 / beta)
@@ -115,8 +115,8 @@ def face_switch_correction(z_xi, z_eta, z_zeta, e, beta, C_upper, C_lower):
     M = incomplete_moments(x, beta)
     delta_C = tuple(o - s for o, s in zip(other, side))
     sigma = math.sqrt(max(1.0 - z_eta**2, 1e-300))
-    A0, A2, A4, Q1, Q3 = laplace._series_even.py_func(delta_C, z_xi, z_eta, sigma, e)
-    A1, A3, Q0, Q2 = laplace._series_odd.py_func(delta_C, z_xi, z_eta, sigma, e)
+    A0, A2, A4, Q1, Q3 = laplace._series_even(delta_C, z_xi, z_eta, sigma, e)
+    A1, A3, Q0, Q2 = laplace._series_odd(delta_C, z_xi, z_eta, sigma, e)
     dK1 = A0 * M[0] + d * A1 * M[1] + A2 * M[2] + d * A3 * M[3]
     dK2 = d * Q0 * M[1] + Q1 * M[2] + d * Q2 * M[3]
     # the k = 4 terms, the first omitted ones, times |z x eta_p| and |z x xi_p|

@@ -60,6 +60,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ... import _jit
 from .model import PropagationModel, check_member_arrays
 from .pass_geometry import next_pass_geometry, pass_schedule
 from .perigee_step import Members, PerigeeStep
@@ -184,22 +185,23 @@ def propagate_ensemble(
     recorder = Recorder(names, n_revolutions, n)
     cur = Members(initial)
     step = PerigeeStep(model, generators, blocks, keep_before=recorder.keeps_before)
-    if model.ballistic_coefficient is None and n_revolutions > 0 and cur.shared:
-        # one shared orbit without drag: the orbit does not depend on the attitude, so the
-        # geometry, stops and atmosphere of all passes are computed before the loop
-        schedule = pass_schedule(initial.elements[:1], model, n_revolutions, end_ns)
-        geo, H_p = schedule.geometry, np.broadcast_to(schedule.H_p, (n_revolutions, n))
-        recorder.geometry(slice(None), geo.per_pass())
-        for k in range(n_revolutions):
-            recorder.step(k, step(cur, geo, slice(k, k + 1), (schedule.rho[k], H_p[k])))
-            if progress is not None:
-                progress(1)
-    else:
-        for k in range(n_revolutions):
-            geo = next_pass_geometry(cur.elements(), model, end_ns)
-            recorder.geometry(slice(k, k + 1), geo)
-            recorder.step(k, step(cur, geo))
-            if progress is not None:
-                progress(1)
+    with _jit.job(n * n_revolutions):  # the kernels' "auto" decides by the job's member-passes
+        if model.ballistic_coefficient is None and n_revolutions > 0 and cur.shared:
+            # one shared orbit without drag: the orbit does not depend on the attitude, so the
+            # geometry, stops and atmosphere of all passes are computed before the loop
+            schedule = pass_schedule(initial.elements[:1], model, n_revolutions, end_ns)
+            geo, H_p = schedule.geometry, np.broadcast_to(schedule.H_p, (n_revolutions, n))
+            recorder.geometry(slice(None), geo.per_pass())
+            for k in range(n_revolutions):
+                recorder.step(k, step(cur, geo, slice(k, k + 1), (schedule.rho[k], H_p[k])))
+                if progress is not None:
+                    progress(1)
+        else:
+            for k in range(n_revolutions):
+                geo = next_pass_geometry(cur.elements(), model, end_ns)
+                recorder.geometry(slice(k, k + 1), geo)
+                recorder.step(k, step(cur, geo))
+                if progress is not None:
+                    progress(1)
     step.warn_if_inaccurate()
     return History(recorder.finish(), initial, cur.state())

@@ -1,4 +1,4 @@
-"""Compiled per-pass torque step for ensembles: the numba twin of ``torques.torque_step``.
+"""Compiled per-pass torque step for ensembles: ``torques.torque_step`` as one loop over the members.
 
 Same arithmetic as the readable numpy reference :func:`gtoattitude.propagator.torques.between_passes.torque_step`
 (tests/propagator/test_torques.py compares the two to rounding), fused into one loop over the
@@ -7,20 +7,20 @@ memory instead of ~40 array temporaries: the reference takes ~0.2 s per pass for
 which would make the torques cost several times the FMF kick (scripts/bench_propagate.py, D).
 
 The SRP table is interpolated linearly on its uniform theta_s grid (``np.interp``'s result to
-rounding).  The loop is compiled on demand (``on_demand.OnDemand``): until PLAIN_BUDGET members
-its own source runs in CPython instead, with the same numbers bit for bit, unless numba has it
-cached.
+rounding).  The loop is a ``gtoattitude._jit.Kernel``: compiled, or its own source run in
+CPython with the same numbers bit for bit, as the switch says (``"auto"``: compiled from
+THRESHOLD members).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import types
 
-from ..kick.laplace import JIT_OPTIONS
-from ..on_demand import OnDemand
+from ..._jit import Kernel
+from ..._jit import (
+    kernel_math as math,  # math with float64 results on the plain path (_jit)
+)
 from .between_passes import TORQUES, RevolutionIntegrals, TorqueModel
 
 _GG, _SRP, _DIP, _EDDY = (TORQUES.index(n) for n in ("gravity_gradient", "solar_pressure", "residual_dipole",
@@ -115,20 +115,19 @@ _SIGNATURE = types.void(_array(2), _array(1), _array(1, types.boolean), types.fl
                         types.float64, _array(2), types.float64, _array(2), types.float64, _array(3), _array(2),
                         _array(2, readonly=False), _array(1, readonly=False), _array(3, readonly=False),
                         _array(2, readonly=False))
-PLAIN_BUDGET = 20_000  # members (summed over passes) the plain twin of `_kernel` serves per process before it is
-# compiled: ~0.08 ms each there (~1.5 s) against ~2-4 s of compilation (on_demand.OnDemand; empty numba cache)
-LOAD_BUDGET = 5_000  # the same before it is loaded from numba's cache (~0.5 s in a fresh process)
-_KERNEL = OnDemand(_kernel, options=JIT_OPTIONS, signatures={None: _SIGNATURE}, budget=PLAIN_BUDGET,
-                   load_budget=LOAD_BUDGET)
+THRESHOLD = 5_000  # members (of the call, or of the job: members x passes) from which "auto" compiles `_kernel`:
+# ~0.08 ms each as plain Python (~0.4 s) against ~0.5 s of loading from numba's cache, ~2-4 s of compiling
+_KERNEL = Kernel(_kernel, threshold=THRESHOLD, signatures={None: _SIGNATURE})
 
 
 def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, angular_momentum,
-                       rows=slice(None)):
+                       rows=slice(None), path=None):
     """(z+, |H|+, Delta z (N, 4, 3), Delta |H| (N, 4)) of ``torques.torque_step``, compiled.
 
     Each field of ``integrals`` has leading size 1 (shared by the members) or N (one row per
     member); ``rows`` picks the members' rows of ``model.scale``.  Inputs are trusted but for
-    the size of those rows (checked: the loop does not check its indices).
+    the size of those rows (checked: the loop does not check its indices).  ``path``:
+    ``"plain"``, ``"compiled"`` or ``"auto"`` (default: the switch of ``gtoattitude._jit``).
     """
     enabled = model.enabled
     on = np.array([name in enabled for name in TORQUES])
@@ -144,7 +143,7 @@ def torque_step_arrays(model: TorqueModel, integrals: RevolutionIntegrals, spin_
     if scale.shape[0] not in (1, n):
         raise ValueError(f"model.scale must have 1 or {n} rows (one per member), got {scale.shape[0]}")
     outs = np.empty((n, 3)), np.empty(n), np.empty((n, len(TORQUES), 3)), np.empty((n, len(TORQUES)))
-    _KERNEL.pick(n)(
+    _KERNEL.pick(n, path=path)(
         z, H, on, gg_k, np.ascontiguousarray(integrals.gg_matrix, dtype=float).reshape(-1, 3, 3),
         np.ascontiguousarray(integrals.sun_direction, dtype=float).reshape(-1, 3),
         np.ascontiguousarray(integrals.pressure_impulse, dtype=float).reshape(-1), step, tau,

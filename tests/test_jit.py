@@ -1,19 +1,23 @@
-"""Kernels compiled on demand (propagator/on_demand.py): each plain twin gives its compiled kernel's numbers bit
-for bit, so which of the two serves a call cannot change a result; and the rule that picks one."""
-
-import contextlib
+"""The compile home (gtoattitude/_jit.py): each kernel gives the same bits as plain Python and compiled, so
+the path that serves a call cannot change a result; the switch that picks the path, and nothing else does."""
 
 import numpy as np
 import pytest
-from numba.core import event
 
+from gtoattitude import _jit
 from gtoattitude.models.generic_torque import TorqueCoefficients
-from gtoattitude.propagator.kick import checks as kick_checks, laplace
-from gtoattitude.propagator import on_demand
-from gtoattitude.propagator.torques import kernel as torque_kernel, between_passes as torques
-from gtoattitude.propagator.kick.perigee_kick import asymptotic_kick_arrays, coefficient_arrays
-from gtoattitude.propagator.kick.laplace_reference import branch_point_distance2, face_switch_correction
+from gtoattitude.propagator.kick import checks as kick_checks
+from gtoattitude.propagator.kick.laplace_reference import (
+    branch_point_distance2,
+    face_switch_correction,
+)
+from gtoattitude.propagator.kick.perigee_kick import (
+    asymptotic_kick_arrays,
+    coefficient_arrays,
+)
 from gtoattitude.propagator.orbit.kepler import KeplerElements
+from gtoattitude.propagator.torques import between_passes as torques
+from gtoattitude.propagator.torques import kernel as torque_kernel
 from gtoattitude.scenarios.paper import marecs_a_box, marecs_a_flow
 
 BOX = marecs_a_box().torque_coefficients(marecs_a_flow())
@@ -21,37 +25,13 @@ JUMP = TorqueCoefficients(C0=0.01, C1=0.05, C2=1.0, C3=0.5, C0_below=0.03, C1_be
                           C3_below=-0.4)  # synthetic: every coefficient jumps at the face switch
 
 
-@contextlib.contextmanager
-def only(path):
-    """Every on-demand kernel on one path: "plain" (the twins) or "compiled" (compiled, or loaded from the cache)."""
-    with pytest.MonkeyPatch.context() as mp:
-        for kernel in on_demand.KERNELS:
-            if path == "plain":
-                mp.setattr(kernel, "_compiled", {})
-                mp.setattr(kernel, "_choose", lambda work, key: None)
-            else:
-                mp.setattr(kernel, "_choose", lambda work, key, kernel=kernel: kernel.compile(key))
-        yield
-
-
 def both_paths(fn):
-    """(fn() with the plain twins, fn() compiled)."""
-    with only("plain"):
+    """(fn() with every kernel plain, fn() with every kernel compiled)."""
+    with _jit.use("plain"):
         plain = fn()
-    with only("compiled"):
+    with _jit.use("compiled"):
         compiled = fn()
     return plain, compiled
-
-
-class CompileEvents(event.Listener):
-    def __init__(self):
-        self.count = 0
-
-    def on_start(self, ev):
-        self.count += 1
-
-    def on_end(self, ev):
-        pass
 
 
 def _members(rng, n, sharing):
@@ -73,7 +53,7 @@ def _members(rng, n, sharing):
 
 @pytest.mark.parametrize("sharing", ["both", "e", "neither"])  # the three specialisations (keys) of the kernel
 @pytest.mark.parametrize("coeffs", [BOX, JUMP], ids=["box", "jump"])
-def test_kick_kernel_twin_gives_the_compiled_bits(sharing, coeffs):
+def test_kick_kernel_gives_the_same_bits_on_both_paths(sharing, coeffs):
     rng = np.random.default_rng({"both": 11, "e": 12, "neither": 13}[sharing])
     n = 150  # three blocks of the kernel, the last one partial
     z, frame, a, e, rho_p, H_p = _members(rng, n, sharing)
@@ -104,7 +84,7 @@ def _torque_model():
                                eddy_coefficient=50.0, field_model="dipole")
 
 
-def test_torque_kernel_twin_gives_the_compiled_bits():
+def test_torque_kernel_gives_the_same_bits_on_both_paths():
     model = _torque_model()
     osc = KeplerElements(np.array([24363e3]), np.array([0.73]), np.radians([10.565]), np.radians([273.7]),
                          np.radians([174.8]), np.zeros(1), np.array([np.datetime64("1981-12-22T00:00", "ns")]))
@@ -120,7 +100,7 @@ def test_torque_kernel_twin_gives_the_compiled_bits():
             np.testing.assert_array_equal(p, c, err_msg=str(k))
 
 
-def test_kick_checks_twins_give_the_compiled_bits():
+def test_kick_checks_give_the_same_bits_on_both_paths():
     rng = np.random.default_rng(6)
     q, _ = np.linalg.qr(rng.normal(size=(20, 3, 3)))
     frames = q * np.sign(np.linalg.det(q))[:, None, None]
@@ -138,7 +118,7 @@ def test_kick_checks_twins_give_the_compiled_bits():
 
 
 def test_propagate_marecs_a_gives_the_same_bits_on_both_paths():
-    # the whole first run of `gtoattitude propagate marecs-a` (FMF kick, torques, checks) twin against compiled
+    # the whole first run of `gtoattitude propagate marecs-a` (FMF kick, torques, checks) plain against compiled
     from gtoattitude.propagator.loop.revolutions import propagate_ensemble
     from gtoattitude.scenarios.build import build_setup
     from gtoattitude.scenarios.loader import load_scenario
@@ -157,34 +137,42 @@ def _scaled_sum(x, out):
         out[0] += 2.0 * x[i]
 
 
-def test_twin_serves_until_the_budget_then_the_kernel_compiles():
+def test_the_switch_alone_picks_the_path():
     from numba import types
 
-    toy = on_demand.OnDemand(_scaled_sum, options=dict(laplace.JIT_OPTIONS, cache=False), budget=10.0,
-                             signatures={None: types.void(types.float64[::1], types.float64[::1])})
-    on_demand.KERNELS.remove(toy)
-    events = CompileEvents()
+    toy = _jit.Kernel(_scaled_sum, threshold=10.0, signatures={None: types.void(types.float64[::1],
+                                                                                  types.float64[::1])})
+    _jit.KERNELS.remove(toy)
+    assert _jit.current_path() == "auto"
+    assert toy.compiled().py_func is _scaled_sum  # numba's dispatcher of the source
+    for _ in range(3):  # auto: below the threshold plain, whatever ran before
+        assert toy.pick(9) == toy.plain and toy.pick(10) is toy.compiled()
+    assert toy.pick(10 ** 6, path="plain") == toy.plain and toy.pick(1, path="compiled") is toy.compiled()
+    with _jit.job(10):  # the work the enclosing job declares counts
+        assert toy.pick(1) is toy.compiled()
+        with _jit.use("plain"):
+            assert toy.pick(10 ** 6) == toy.plain
+            assert toy.pick(1, path="compiled") is toy.compiled()  # the argument wins
+    assert toy.pick(9) == toy.plain
     out = np.zeros(1)
-    with event.install_listener("numba:compile", events):
-        toy(4, np.ones(4), out)
-        toy(6, np.ones(6), out)  # 10: the budget, still plain
-        assert (events.count, toy.plain_work, out[0]) == (0, 10.0, 20.0)
-        toy(1, np.ones(1), out)  # beyond it: compiled
-        assert events.count >= 1 and None in toy._compiled and out[0] == 22.0
-        count = events.count
-        toy(100, np.ones(3), out)
-        assert events.count == count and toy.plain_work == 10.0 and out[0] == 28.0
+    for path in ("plain", "compiled"):
+        with _jit.use(path):
+            toy(1, np.ones(3), out)
+    assert out[0] == 12.0
+    previous = _jit.current_path()
+    try:
+        _jit.set_path("plain")
+        assert toy.pick(10 ** 6) == toy.plain
+    finally:
+        _jit.set_path(previous)
+    with pytest.raises(ValueError, match="jit path must be one of plain, compiled, auto, got 'fast'"):
+        _jit.use("fast").__enter__()
 
 
-def test_a_kernel_in_numbas_disk_cache_is_loaded_not_replaced_by_the_twin():
-    kick_checks._FRAMES.compile()  # compiled and saved in the cache, or loaded from it
-    fresh = on_demand.OnDemand(kick_checks._frame_defects, options=laplace.JIT_OPTIONS, budget=1e9, load_budget=2,
-                               signatures=kick_checks._FRAMES.signatures)
-    on_demand.KERNELS.remove(fresh)
-    events = CompileEvents()
-    frames = np.broadcast_to(np.eye(3), (2, 3, 3))
-    with event.install_listener("numba:compile", events):
-        fresh(2, frames)  # within the load budget: the twin
-        assert not fresh._compiled and fresh.plain_work == 2.0
-        fresh(1, frames[:1])  # beyond it: loaded, though the compile budget is far from spent
-    assert events.count == 0 and None in fresh._compiled and fresh.plain_work == 2.0
+def test_plain_math_divides_by_zero_as_compiled():
+    # kernel_math: numpy float64 results in CPython, so that x / 0 gives inf as numba's error_model="numpy"
+    km = _jit.kernel_math
+    with np.errstate(all="ignore"):
+        assert 1.0 / km.sqrt(0.0) == np.inf and np.isnan(km.sqrt(-1.0))
+        assert 1.0 / km.sin(0.0) == np.inf and km.atan2(1.0, 0.0) == np.pi / 2
+    assert km.erfc(0.5) == __import__("math").erfc(0.5) and km.pi == np.pi
