@@ -16,9 +16,9 @@ evaluation of the measurement model over all rows (the floor of one batch iterat
 bare filterpy loop above; the Earth-sensor kernel's fast path against its quartic reference;
 the EKF's closed-form scalar update (``ekf.joseph_update``) against the same run through
 filterpy's ``ExtendedKalmanFilter.update`` (the reference path, CPU time, with the relative
-difference of the covariances); and the filters' one-row horizon kernel (``crossing_one_jit``,
-numba) against its plain Python reference ``crossing_one`` over the same rows
-(``models/earth_sensor.py``).
+difference of the covariances); and the filters' one-row horizon kernel (``crossing_row``,
+``models/earth_sensor.py``) compiled against the same source run as plain Python over the same
+rows.
 
 Run: ``python scripts/bench_filter.py`` (OPENBLAS_NUM_THREADS=1 is set unless given; pin to one core
 with ``taskset -c 0`` if available).  The targets are for a quiet machine: compare CPU times.
@@ -139,28 +139,25 @@ def mixed_arc() -> None:
 
 
 def one_row_kernels(meas, z) -> None:
-    """The filters' horizon kernel per row: compiled (numba) against the plain Python reference."""
+    """The filters' horizon kernel per row: compiled (numba) against its source run as plain Python."""
     from gtoattitude.estimation import measurements as M
     from gtoattitude.models import earth_sensor as es
 
     rows = np.flatnonzero(meas.kind != M.SUN_ASPECT)
     cfg = meas.earth_sensors[0]
     radii = es.horizon_radii(cfg.horizon_height)
-    out = np.empty(11)
-    es.crossing_one_jit(z, meas.sun, meas.r_sat, meas.pole, int(rows[0]), cfg.mounting_angle, *radii, True, out)
+    out = np.empty(es.SLOTS)
     timing = {}
-    start = time.perf_counter()
-    for i in rows:
-        es.crossing_one(tuple(z), tuple(meas.sun[i]), tuple(meas.r_sat[i]), tuple(meas.pole[i]), cfg.mounting_angle,
-                        *radii, True)
-    timing["python"] = time.perf_counter() - start
-    start = time.perf_counter()
-    for i in rows:
-        es.crossing_one_jit(z, meas.sun, meas.r_sat, meas.pole, int(i), cfg.mounting_angle, *radii, True, out)
-    timing["numba"] = time.perf_counter() - start
-    print(f"one-row horizon kernel over {rows.size} rows: numba {timing['numba'] * 1e6 / rows.size:.1f} us/row, "
-          f"Python reference {timing['python'] * 1e6 / rows.size:.1f} us/row "
-          f"({timing['python'] / timing['numba']:.0f}x)")
+    for path in ("plain", "compiled"):
+        kernel = es.CROSSING_KERNEL.pick(rows.size, path=path)
+        kernel(z, meas.sun, meas.r_sat, meas.pole, int(rows[0]), cfg.mounting_angle, *radii, True, out)  # warm-up
+        start = time.perf_counter()
+        for i in rows:
+            kernel(z, meas.sun, meas.r_sat, meas.pole, int(i), cfg.mounting_angle, *radii, True, out)
+        timing[path] = time.perf_counter() - start
+    print(f"one-row horizon kernel over {rows.size} rows: compiled {timing['compiled'] * 1e6 / rows.size:.1f} us/row, "
+          f"plain Python {timing['plain'] * 1e6 / rows.size:.1f} us/row "
+          f"({timing['plain'] / timing['compiled']:.0f}x)")
 
 
 if __name__ == "__main__":

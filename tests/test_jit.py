@@ -176,3 +176,30 @@ def test_plain_math_divides_by_zero_as_compiled():
         assert 1.0 / km.sqrt(0.0) == np.inf and np.isnan(km.sqrt(-1.0))
         assert 1.0 / km.sin(0.0) == np.inf and km.atan2(1.0, 0.0) == np.pi / 2
     assert km.erfc(0.5) == __import__("math").erfc(0.5) and km.pi == np.pi
+
+
+def test_earth_sensor_crossing_row_gives_the_same_bits_on_both_paths():
+    from gtoattitude.models import earth_sensor as es
+    from gtoattitude.models.earth import pole_of_date
+
+    rng = np.random.default_rng(14)
+    n = 200  # random geometries: about a third of the cones cross the Earth, some grazing
+    r = rng.normal(size=(n, 3))
+    r *= rng.uniform(12e6, 42e6, (n, 1)) / np.linalg.norm(r, axis=-1, keepdims=True)
+    z = -r / np.linalg.norm(r, axis=-1, keepdims=True) + rng.normal(0.0, 0.8, (n, 3))
+    z /= np.linalg.norm(z, axis=-1, keepdims=True)
+    s = rng.normal(size=(n, 3))
+    s /= np.linalg.norm(s, axis=-1, keepdims=True)
+    pole = np.broadcast_to(pole_of_date(np.datetime64("1981-06-20")), (n, 3))
+    gamma = rng.uniform(30.0, 150.0, n) * np.pi / 180.0
+    ell = es.HorizonEllipsoid()
+
+    def rows():
+        out = np.empty((n, es.SLOTS))
+        for i in range(n):
+            es.CROSSING_KERNEL(1, z[i], s, r, pole, i, float(gamma[i]), ell.equatorial, ell.polar, True, out[i])
+        return out
+
+    plain, compiled = both_paths(rows)
+    assert 30 < np.sum(plain[:, es.Slot.CONVERGED]) < n - 30
+    np.testing.assert_array_equal(plain, compiled)

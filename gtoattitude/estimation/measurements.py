@@ -30,10 +30,19 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .._validation import as_finite, unit_vectors
-from ..models.earth_sensor import (EarthSensorConfig, crossing_one_jit, horizon_crossings, horizon_radii,
-                                   simulate_earth_sensor)
-from ..models.sun_sensor import simulate_measurements
+from ..models.earth_sensor import (
+    CROSSING_KERNEL,
+    D_IN_DZ,
+    D_OUT_DZ,
+    SLOTS,
+    EarthSensorConfig,
+    Slot,
+    horizon_crossings,
+    horizon_radii,
+    simulate_earth_sensor,
+)
 from ..models.sun import sun_aspect_angle
+from ..models.sun_sensor import simulate_measurements
 
 SUN_ASPECT, CHORD, DIHEDRAL, NADIR = 0, 1, 2, 3
 KINDS = {"sun_aspect": SUN_ASPECT, "chord_width": CHORD, "dihedral": DIHEDRAL, "nadir_angle": NADIR}
@@ -248,9 +257,10 @@ class RowModel:
     """:func:`predict` for one row at one axis, without building a subset (the filters' path).
 
     Built once per (set, bias layout): the bias name lookups, the horizon radii and the nadir
-    directions are resolved here, and the Earth-sensor rows go through the compiled kernel
-    ``models.earth_sensor.crossing_one_jit`` (its plain reference: ``crossing_one``).  Agrees
-    with :func:`predict` to rounding (tests/estimation/test_mixed_filters.py).
+    directions are resolved here, and the Earth-sensor rows go through the one-row kernel
+    ``models.earth_sensor.crossing_row``, compiled or plain as the switch of ``gtoattitude._jit``
+    stands when the model is built (``"auto"``: compiled for sets of CROSSING_THRESHOLD rows or
+    more).  Agrees with :func:`predict` to rounding (tests/estimation/test_mixed_filters.py).
     """
 
     def __init__(self, meas: MeasurementSet, biases: BiasLayout):
@@ -268,7 +278,8 @@ class RowModel:
         self._nadir = -meas.r_sat / np.linalg.norm(meas.r_sat, axis=-1, keepdims=True)
         self._kind = meas.kind.tolist()
         self._sensor = meas.sensor.tolist()
-        self._out = np.empty(11)
+        self._out = np.empty(SLOTS)
+        self._crossing = CROSSING_KERNEL.pick(len(meas))
 
     def predict(self, i: int, z, bias_values=(), *, jacobian: bool = True):
         """Model of row ``i`` at the axis z (3,) with the estimated biases ``bias_values``.
@@ -306,10 +317,12 @@ class RowModel:
         (i_m, c_m), (i_t, c_t), (i_a, c_a) = self._earth[j]
         gamma = cfg.mounting_angle + full[i_m]
         out = self._out
-        crossing_one_jit(z, meas.sun, meas.r_sat, meas.pole, i, gamma, *self._radii[j], jacobian, out)
-        if out[0] == 1.0:
-            _, p_in, p_out, *_, g_in, g_out = out.tolist()
-            d_in, d_out = out[3:6], out[6:9]
+        self._crossing(z, meas.sun, meas.r_sat, meas.pole, i, gamma, *self._radii[j], jacobian, out)
+        if out[Slot.CONVERGED] == 1.0:
+            values = out.tolist()
+            p_in, p_out = values[Slot.PHASE_IN], values[Slot.PHASE_OUT]
+            g_in, g_out = values[Slot.D_IN_DGAMMA], values[Slot.D_OUT_DGAMMA]
+            d_in, d_out = out[D_IN_DZ], out[D_OUT_DZ]
         else:  # grazing or missing: the vectorised kernel decides (quartic fallback)
             hc = horizon_crossings(z, meas.sun[i], meas.r_sat[i], meas.pole[i], gamma, ellipsoid=cfg.ellipsoid)
             if not hc.valid[0]:

@@ -39,11 +39,15 @@ dihedral angle (rad, [0, 2 pi)), eta nadir angle (rad), rho Earth angular radius
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
+from .._jit import Kernel
+from .._jit import (
+    kernel_math as math,  # math with float64 results on the plain path (_jit)
+)
 from .._validation import as_finite, in_range, non_negative, unit_vectors
 from ..constants import FLATTENING_EARTH, R_EARTH
 from .vectors import angle_between
@@ -520,142 +524,49 @@ def simulate_earth_sensor(spin_axis, sun, r_sat, pole, eclipse, config: EarthSen
                            has_dihedral, sun_flag, moon_flag, truth.chord, truth.dihedral)
 
 
-# ---- one geometry at a time: the filters' path ---------------------------------------------
-# The same arithmetic as ``_crossings(method="fast")`` on Python floats: a numpy call costs
-# ~1-5 us whatever its size, and a single sequential filter update needs ~200 of them
-# (4.7 ms measured), against ~0.05 ms here (scripts/bench_filter.py).  Rows where the
-# spherical start does not converge return None and go through the vectorised kernel.
+# ---- one geometry at a time: the filters' kernel ------------------------------------------
+# A numpy call costs ~1-5 us whatever its size, and a sequential filter update of one row would
+# need ~200 of them; this kernel reads row ``i`` of the measurement arrays in place and writes
+# its results into the named slots of ``out`` (`Slot`), in one loop of scalar code (compiled,
+# or as plain Python: ``gtoattitude._jit``).  Its reference is ``_crossings(method="fast")``,
+# the same method vectorised (tests/models/test_earth_sensor.py: agreement to rounding).
 
 
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+class Slot(IntEnum):
+    """Slots of `crossing_row`'s ``out`` (SLOTS entries, rad and rad per unit of z or gamma)."""
+
+    CONVERGED = 0  # 1.0: the spherical start converged to one Earth-in and one Earth-out; 0.0: ask the quartic
+    PHASE_IN, PHASE_OUT = 1, 2  # phi_in, phi_out, rad, [0, 2 pi)
+    D_IN_DZ_X, D_IN_DZ_Y, D_IN_DZ_Z = 3, 4, 5  # d phi_in / d z (dz orthogonal to z); 0 without jacobian
+    D_OUT_DZ_X, D_OUT_DZ_Y, D_OUT_DZ_Z = 6, 7, 8  # d phi_out / d z
+    D_IN_DGAMMA, D_OUT_DGAMMA = 9, 10  # d phi / d gamma
 
 
-def _lin(*terms):
-    """sum of c_i v_i for (c_i, v_i) pairs, as a 3-tuple."""
-    x = y = w = 0.0
-    for c, v in terms:
-        x += c * v[0]
-        y += c * v[1]
-        w += c * v[2]
-    return (x, y, w)
+SLOTS = len(Slot)
+#: the slices of ``out`` holding d phi_in / dz and d phi_out / dz
+D_IN_DZ = slice(Slot.D_IN_DZ_X, Slot.D_IN_DZ_Z + 1)
+D_OUT_DZ = slice(Slot.D_OUT_DZ_X, Slot.D_OUT_DZ_Z + 1)
 
 
-def _cross3(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+def crossing_row(z, s, r, pole, i, gamma, equatorial, polar, jacobian, out):
+    """Crossings of row ``i`` at the axis z: the fast method of `_crossings` on scalars, into ``out`` (`Slot`).
 
-
-def crossing_one(z, s, r, pole, gamma: float, equatorial: float, polar: float, jacobian: bool = True):
-    """Crossings of one geometry (3-sequences z, s, r, pole; trusted): the fast kernel on floats.
-
-    ``equatorial``, ``polar``: the horizon ellipsoid's semi-axes, m (``HorizonEllipsoid``).
-
-    Returns
-    -------
-    tuple or None
-        (phi_in, phi_out, d_in_dz, d_out_dz, d_in_dgamma, d_out_dgamma) with 3-tuples for the
-        axis derivatives (zeros when ``jacobian`` is false); None when the beam misses the Earth or the spherical start fails
-        (then call :func:`horizon_crossings`, which also decides validity by the quartic).
+    z (3,) unit spin axis; s, r, pole (M, 3) Sun direction, position (m), pole of date (EME2000;
+    trusted: unit s, pole, r outside the ellipsoid); gamma (rad); ``equatorial``, ``polar``:
+    the horizon ellipsoid's semi-axes (m, `horizon_radii`); ``jacobian`` False leaves the
+    derivative slots 0.  ``out[Slot.CONVERGED]`` is 0.0 where the beam misses the Earth or the
+    spherical start fails: `horizon_crossings` (the quartic) then decides.  Plain Python source
+    of `CROSSING_KERNEL` (floats as float64, ``math`` from ``gtoattitude._jit``).
     """
-    a, ratio = equatorial, equatorial / polar
-
-    def scaled(x):
-        c = (ratio - 1.0) * _dot(x, pole)
-        return (x[0] + c * pole[0], x[1] + c * pole[1], x[2] + c * pole[2])
-
-    sz = _dot(s, z)
-    m = _lin((1.0, s), (-sz, z))
-    norm_m = math.sqrt(_dot(m, m))
-    if norm_m == 0.0:
-        return None
-    e1 = (m[0] / norm_m, m[1] / norm_m, m[2] / norm_m)
-    e2 = _cross3(z, e1)
-    cg, sg = math.cos(gamma), math.sin(gamma)
-    cols = [scaled(_lin((cg, z))), scaled(_lin((sg, e1))), scaled(_lin((sg, e2)))]
-    rs = scaled(r)
-    kappa = _dot(rs, rs) - a * a
-    proj = [_dot(rs, c) for c in cols]
-    Q = [[kappa * _dot(cols[i], cols[j]) - proj[i] * proj[j] for j in range(3)] for i in range(3)]
-    a0 = Q[0][0] + 0.5 * (Q[1][1] + Q[2][2])
-    a1, b1, a2, b2 = 2.0 * Q[0][1], 2.0 * Q[0][2], 0.5 * (Q[1][1] - Q[2][2]), Q[1][2]
-    # spherical start psi -+ w/2
-    dist = math.sqrt(_dot(r, r))
-    nadir = (-r[0] / dist, -r[1] / dist, -r[2] / dist)
-    cos_eta = _dot(z, nadir)
-    denom = sg * math.sqrt(max(1.0 - cos_eta * cos_eta, 0.0))
-    if denom <= 0.0:
-        return None
-    c_half = (math.sqrt(max(1.0 - (a / dist) ** 2, 0.0)) - cg * cos_eta) / denom
-    if not -1.0 < c_half < 1.0:
-        return None
-    psi = math.atan2(_dot(nadir, e2), _dot(nadir, e1))
-    half = math.acos(c_half)
-    roots = []
-    for phi in (psi - half, psi + half):
-        step = math.inf
-        for _ in range(_FAST_STEPS):
-            c1, s1, c2, s2 = math.cos(phi), math.sin(phi), math.cos(2 * phi), math.sin(2 * phi)
-            f = a0 + a1 * c1 + b1 * s1 + a2 * c2 + b2 * s2
-            df = -a1 * s1 + b1 * c1 - 2 * a2 * s2 + 2 * b2 * c2
-            if df == 0.0:
-                return None
-            step = f / df
-            phi -= step
-        c1, s1 = math.cos(phi), math.sin(phi)
-        df = -a1 * s1 + b1 * c1 - 2 * a2 * math.sin(2 * phi) + 2 * b2 * math.cos(2 * phi)
-        front = proj[0] + proj[1] * c1 + proj[2] * s1 < 0.0
-        if abs(step) >= _FAST_CONVERGED or not front:
-            return None
-        roots.append((phi % (2.0 * math.pi), df))
-    (p_in, df_in), (p_out, df_out) = roots
-    if not (df_in < 0.0 < df_out) or abs(math.remainder(p_out - p_in, 2.0 * math.pi)) <= _FAST_CONVERGED:
-        return None
-
-    def derivatives(ph):
-        c, sn = math.cos(ph), math.sin(ph)
-        u_s = scaled(_lin((cg, z), (sg * c, e1), (sg * sn, e2)))
-        g = scaled(_lin((kappa, u_s), (-_dot(rs, u_s), rs)))
-        df_dphi = 2.0 * sg * _dot(g, _lin((-sn, e1), (c, e2)))
-        df_dgamma = 2.0 * _dot(g, _lin((-sg, z), (cg * c, e1), (cg * sn, e2)))
-
-        def d1(h):  # h^T De_1 = -[(h.z) s + (s.z)(h - (h.e_1) e_1)] / |m|
-            return _lin((-_dot(h, z) / norm_m, s), (-sz / norm_m, h), (sz * _dot(h, e1) / norm_m, e1))
-
-        # g^T Du = cg g + sg (c g^T De_1 + sn g^T De_2),  g^T De_2 = -(g x e_1) + (g x z)^T De_1
-        de2 = _lin((-1.0, _cross3(g, e1)), (1.0, d1(_cross3(g, z))))
-        df_dz = _lin((2.0 * cg, g), (2.0 * sg * c, d1(g)), (2.0 * sg * sn, de2))
-        return tuple(-x / df_dphi for x in df_dz), -df_dgamma / df_dphi
-
-    if not jacobian:
-        return p_in, p_out, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, 0.0
-    d_in, g_in = derivatives(p_in)
-    d_out, g_out = derivatives(p_out)
-    return p_in, p_out, d_in, d_out, g_in, g_out
-
-
-# ---- the same single-geometry kernel compiled by numba (the filters call this one) ---------
-# A line-by-line transcription of :func:`crossing_one` on scalars (that function stays the
-# readable reference; tests/models/test_earth_sensor.py checks that they agree to rounding).
-# It reads row ``i`` of the measurement arrays in place (no row views or tuples) and writes
-# (phi_in, phi_out, d_in_dz (3), d_out_dz (3), d_in_dgamma, d_out_dgamma) into ``out``
-# (11,) after a leading 1.0 (0.0: None of the reference).  Compiled lazily on the first
-# call (tens of ms with ``cache=True`` after the first run), never on the propagate path.
-
-def _jit(fn):
-    from numba import njit
-
-    return njit(cache=True, fastmath=False, nogil=True, error_model="numpy")(fn)
-
-
-@_jit
-def crossing_one_jit(z, s, r, pole, i, gamma, equatorial, polar, jacobian, out):  # pragma: no cover (compiled)
-    out[:] = 0.0
+    for k in range(SLOTS):
+        out[k] = 0.0
     a = equatorial
     ratio = equatorial / polar
     p0, p1, p2 = pole[i, 0], pole[i, 1], pole[i, 2]
     z0, z1, z2 = z[0], z[1], z[2]
     s0, s1, s2 = s[i, 0], s[i, 1], s[i, 2]
     r0, r1, r2 = r[i, 0], r[i, 1], r[i, 2]
+    # scan frame e_1 = unit(s - (s.z) z) (phase 0 towards the Sun), e_2 = z x e_1
     sz = s0 * z0 + s1 * z1 + s2 * z2
     m0, m1, m2 = s0 - sz * z0, s1 - sz * z1, s2 - sz * z2
     norm_m = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
@@ -664,14 +575,16 @@ def crossing_one_jit(z, s, r, pole, i, gamma, equatorial, polar, jacobian, out):
     e10, e11, e12 = m0 / norm_m, m1 / norm_m, m2 / norm_m
     e20, e21, e22 = z1 * e12 - z2 * e11, z2 * e10 - z0 * e12, z0 * e11 - z1 * e10
     cg, sg = math.cos(gamma), math.sin(gamma)
+    # columns of u(phi) = U (1, cos phi, sin phi), scaled along the pole by a'/b' (`_scaled`)
     cols = np.empty((3, 3))
-    rows_in = ((cg * z0, cg * z1, cg * z2), (sg * e10, sg * e11, sg * e12), (sg * e20, sg * e21, sg * e22))
+    columns = ((cg * z0, cg * z1, cg * z2), (sg * e10, sg * e11, sg * e12), (sg * e20, sg * e21, sg * e22))
     for j in range(3):
-        x0, x1, x2 = rows_in[j]
+        x0, x1, x2 = columns[j]
         c = (ratio - 1.0) * (x0 * p0 + x1 * p1 + x2 * p2)
         cols[j, 0], cols[j, 1], cols[j, 2] = x0 + c * p0, x1 + c * p1, x2 + c * p2
     c = (ratio - 1.0) * (r0 * p0 + r1 * p1 + r2 * p2)
     rs0, rs1, rs2 = r0 + c * p0, r1 + c * p1, r2 + c * p2
+    # Q = U'^T K U', K = (|r'|^2 - a'^2) I - r' r'^T; f(phi) = a0 + a1 c + b1 s + a2 c2 + b2 s2
     kappa = rs0 * rs0 + rs1 * rs1 + rs2 * rs2 - a * a
     proj = np.empty(3)
     for j in range(3):
@@ -683,13 +596,15 @@ def crossing_one_jit(z, s, r, pole, i, gamma, equatorial, polar, jacobian, out):
                 - proj[j] * proj[k]
     a0 = Q[0, 0] + 0.5 * (Q[1, 1] + Q[2, 2])
     a1, b1, a2, b2 = 2.0 * Q[0, 1], 2.0 * Q[0, 2], 0.5 * (Q[1, 1] - Q[2, 2]), Q[1, 2]
+    # spherical start psi -+ w/2 (`_spherical_start`)
     dist = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
     n0, n1, n2 = -r0 / dist, -r1 / dist, -r2 / dist
     cos_eta = z0 * n0 + z1 * n1 + z2 * n2
     denom = sg * math.sqrt(max(1.0 - cos_eta * cos_eta, 0.0))
     if denom <= 0.0:
         return
-    c_half = (math.sqrt(max(1.0 - (a / dist) ** 2, 0.0)) - cg * cos_eta) / denom
+    ad = a / dist
+    c_half = (math.sqrt(max(1.0 - ad * ad, 0.0)) - cg * cos_eta) / denom
     if not -1.0 < c_half < 1.0:
         return
     psi = math.atan2(n0 * e20 + n1 * e21 + n2 * e22, n0 * e10 + n1 * e11 + n2 * e12)
@@ -699,31 +614,30 @@ def crossing_one_jit(z, s, r, pole, i, gamma, equatorial, polar, jacobian, out):
     for q in range(2):
         phi = psi - half if q == 0 else psi + half
         step = math.inf
-        for _ in range(_FAST_STEPS):
-            c1, s1_, c2, s2_ = math.cos(phi), math.sin(phi), math.cos(2 * phi), math.sin(2 * phi)
+        for _ in range(_FAST_STEPS):  # Newton on f (`_polish`)
+            c1, s1_, c2, s2_ = math.cos(phi), math.sin(phi), math.cos(2.0 * phi), math.sin(2.0 * phi)
             f = a0 + a1 * c1 + b1 * s1_ + a2 * c2 + b2 * s2_
-            df = -a1 * s1_ + b1 * c1 - 2 * a2 * s2_ + 2 * b2 * c2
+            df = -a1 * s1_ + b1 * c1 - 2.0 * a2 * s2_ + 2.0 * b2 * c2
             if df == 0.0:
                 return
             step = f / df
             phi -= step
         c1, s1_ = math.cos(phi), math.sin(phi)
-        df = -a1 * s1_ + b1 * c1 - 2 * a2 * math.sin(2 * phi) + 2 * b2 * math.cos(2 * phi)
+        df = -a1 * s1_ + b1 * c1 - 2.0 * a2 * math.sin(2.0 * phi) + 2.0 * b2 * math.cos(2.0 * phi)
         front = proj[0] + proj[1] * c1 + proj[2] * s1_ < 0.0
         if abs(step) >= _FAST_CONVERGED or not front:
             return
         phases[q] = phi % (2.0 * math.pi)
         slopes[q] = df
-    if not (slopes[0] < 0.0 < slopes[1]):
+    if not (slopes[0] < 0.0 < slopes[1]):  # Earth-in: f falls through 0; Earth-out: f rises
         return
-    # math.remainder(x, 2 pi): x - 2 pi round_half_even(x / 2 pi)
-    x = phases[1] - phases[0]
+    x = phases[1] - phases[0]  # x - 2 pi round_half_even(x / 2 pi): the chord wrapped to [-pi, pi]
     if abs(x - 2.0 * math.pi * np.round(x / (2.0 * math.pi))) <= _FAST_CONVERGED:
         return
-    out[0], out[1], out[2] = 1.0, phases[0], phases[1]
+    out[Slot.CONVERGED], out[Slot.PHASE_IN], out[Slot.PHASE_OUT] = 1.0, phases[0], phases[1]
     if not jacobian:
         return
-    for q in range(2):
+    for q in range(2):  # d phi / dx = -(df/dx) / (df/dphi), df/dx = 2 g . du/dx with g = S K u'
         c, sn = math.cos(phases[q]), math.sin(phases[q])
         u0 = cg * z0 + sg * c * e10 + sg * sn * e20
         u1 = cg * z1 + sg * c * e11 + sg * sn * e21
@@ -738,20 +652,27 @@ def crossing_one_jit(z, s, r, pole, i, gamma, equatorial, polar, jacobian, out):
         df_dgamma = 2.0 * (g0 * (-sg * z0 + cg * c * e10 + cg * sn * e20)
                            + g1 * (-sg * z1 + cg * c * e11 + cg * sn * e21)
                            + g2 * (-sg * z2 + cg * c * e12 + cg * sn * e22))
-        # d1(h) = h^T De_1 = -[(h.z) s + (s.z)(h - (h.e_1) e_1)] / |m|
+        # g^T De_1 = -[(g.z) s + (s.z)(g - (g.e_1) e_1)] / |m|   (dz orthogonal to z)
         hz, he = g0 * z0 + g1 * z1 + g2 * z2, g0 * e10 + g1 * e11 + g2 * e12
         dg0 = -hz / norm_m * s0 - sz / norm_m * g0 + sz * he / norm_m * e10
         dg1 = -hz / norm_m * s1 - sz / norm_m * g1 + sz * he / norm_m * e11
         dg2 = -hz / norm_m * s2 - sz / norm_m * g2 + sz * he / norm_m * e12
-        # g^T De_2 = -(g x e_1) + d1(g x z)
+        # g^T De_2 = -(g x e_1) + (g x z)^T De_1
         x0, x1, x2 = g1 * e12 - g2 * e11, g2 * e10 - g0 * e12, g0 * e11 - g1 * e10
         h0, h1, h2 = g1 * z2 - g2 * z1, g2 * z0 - g0 * z2, g0 * z1 - g1 * z0
         hz, he = h0 * z0 + h1 * z1 + h2 * z2, h0 * e10 + h1 * e11 + h2 * e12
         de0 = -x0 + (-hz / norm_m * s0 - sz / norm_m * h0 + sz * he / norm_m * e10)
         de1 = -x1 + (-hz / norm_m * s1 - sz / norm_m * h1 + sz * he / norm_m * e11)
         de2 = -x2 + (-hz / norm_m * s2 - sz / norm_m * h2 + sz * he / norm_m * e12)
-        base = 3 + 3 * q
+        base = Slot.D_IN_DZ_X if q == 0 else Slot.D_OUT_DZ_X
         out[base] = -(2.0 * cg * g0 + 2.0 * sg * c * dg0 + 2.0 * sg * sn * de0) / df_dphi
         out[base + 1] = -(2.0 * cg * g1 + 2.0 * sg * c * dg1 + 2.0 * sg * sn * de1) / df_dphi
         out[base + 2] = -(2.0 * cg * g2 + 2.0 * sg * c * dg2 + 2.0 * sg * sn * de2) / df_dphi
-        out[9 + q] = -df_dgamma / df_dphi
+        out[Slot.D_IN_DGAMMA if q == 0 else Slot.D_OUT_DGAMMA] = -df_dgamma / df_dphi
+
+
+CROSSING_THRESHOLD = 500  # rows (of the measurement set a filter is built for) from which "auto" compiles
+# `crossing_row`: ~160 us a call as plain Python (~3 us compiled), a filter calls it ~7 times a row (the UKF's
+# sigma points), against ~0.5 s of loading from numba's cache (scripts/bench_filter.py)
+#: `crossing_row`, compiled (for the argument types of the call) or run as plain Python
+CROSSING_KERNEL = Kernel(crossing_row, threshold=CROSSING_THRESHOLD)

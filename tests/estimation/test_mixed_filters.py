@@ -77,8 +77,8 @@ def test_extra_biases_need_a_measurement_set(first_contact):
         run_ekf(FilterProblem(sun_only, truth.kicks, 0.0), config, initial)
 
 
-def test_row_model_equals_the_vectorised_model(first_contact):
-    """The filters' one-row path (compiled horizon kernel, resolved bias lookups) against
+def test_row_model_equals_the_vectorised_model(first_contact, jit_path):
+    """The filters' one-row path (the horizon kernel on both paths, resolved bias lookups) against
     ``measurements.predict`` over the whole arc (quartic-checked vectorised kernel), at an axis
     off the truth and with non-zero estimated, held and trigger/azimuth biases."""
     from gtoattitude.estimation import measurements as M

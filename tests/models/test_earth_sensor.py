@@ -271,45 +271,52 @@ def test_fast_kernel_equals_quartic_reference():
     assert_allclose(fast.d_in_dz, ref.d_in_dz, rtol=1e-7, atol=1e-9)
 
 
-def test_scalar_path_equals_the_vectorised_kernel():
+def _crossing_rows(z, s, r, pole, gamma, ell, jacobian=True):
+    """`crossing_row` on every row (on the path the switch gives), shape (N, SLOTS)."""
+    out = np.empty((z.shape[0], es.SLOTS))
+    kernel = es.CROSSING_KERNEL.pick(1)
+    for i in range(z.shape[0]):
+        kernel(z[i], s, r, pole, i, float(gamma[i]), ell.equatorial, ell.polar, jacobian, out[i])
+    return out
+
+
+def test_crossing_row_equals_the_vectorised_reference(jit_path):
+    # the filters' one-row kernel against its reference, the same method vectorised (_crossings "fast"), and the
+    # quartic's validity; rows of misses and grazing scans (random axes) included
     rng = np.random.default_rng(10)
     z, s, r, pole, gamma = _geometries(300, rng)
+    z2 = rng.normal(size=(300, 3))
+    z2 /= np.linalg.norm(z2, axis=-1, keepdims=True)
+    z, s, r, pole, gamma = (np.concatenate([x, x]) for x in (z, s, r, pole, gamma))
+    z[300:] = z2
     ell = es.HorizonEllipsoid(40e3)
-    ref = es._crossings(z, s, r, pole, gamma, ell, "quartic")
-    for i in range(300):
-        one = es.crossing_one(tuple(z[i]), tuple(s[i]), tuple(r[i]), tuple(pole[i]), float(gamma[i]), ell.equatorial, ell.polar)
-        assert one is not None
-        assert abs(_angle_diff(one[0], ref.phase_in[i])) < 1e-10
-        assert abs(_angle_diff(one[1], ref.phase_out[i])) < 1e-10
-        assert_allclose(one[2], ref.d_in_dz[i], rtol=1e-7, atol=1e-9)
-        assert_allclose(one[3], ref.d_out_dz[i], rtol=1e-7, atol=1e-9)
-        assert one[4] == pytest.approx(ref.d_in_dgamma[i], rel=1e-7, abs=1e-9)
-        assert one[5] == pytest.approx(ref.d_out_dgamma[i], rel=1e-7, abs=1e-9)
-    # a miss gives None
-    z_miss = -r[0] / np.linalg.norm(r[0])
-    assert es.crossing_one(tuple(z_miss), tuple(s[0]), tuple(r[0]), tuple(pole[0]), 60 * DEG, ell.equatorial,
-                           ell.polar) is None
+    ref = es._crossings(z, s, r, pole, gamma, ell, "fast")
+    out = _crossing_rows(z, s, r, pole, gamma, ell)
+    ok = out[:, es.Slot.CONVERGED] == 1.0
+    assert ok[:300].all() and 50 < ok[300:].sum() < 300 and np.all(ref.valid[ok])
+    assert np.all(out[~ok] == 0.0)
+    # the same roots polished by Newton in the same order: agreement to rounding (~1e-15 rad)
+    assert np.abs(_angle_diff(out[ok, es.Slot.PHASE_IN], ref.phase_in[ok])).max() < 1e-12
+    assert np.abs(_angle_diff(out[ok, es.Slot.PHASE_OUT], ref.phase_out[ok])).max() < 1e-12
+    assert_allclose(out[ok][:, es.D_IN_DZ], ref.d_in_dz[ok], rtol=1e-9, atol=1e-12)
+    assert_allclose(out[ok][:, es.D_OUT_DZ], ref.d_out_dz[ok], rtol=1e-9, atol=1e-12)
+    assert_allclose(out[ok, es.Slot.D_IN_DGAMMA], ref.d_in_dgamma[ok], rtol=1e-9, atol=1e-12)
+    assert_allclose(out[ok, es.Slot.D_OUT_DGAMMA], ref.d_out_dgamma[ok], rtol=1e-9, atol=1e-12)
+    # without the Jacobian: the same phases, derivative slots 0
+    values = _crossing_rows(z, s, r, pole, gamma, ell, jacobian=False)
+    np.testing.assert_array_equal(values[:, :es.Slot.D_IN_DZ_X], out[:, :es.Slot.D_IN_DZ_X])
+    assert np.all(values[:, es.Slot.D_IN_DZ_X:] == 0.0)
+    # a beam that misses the Earth (the axis at nadir, gamma 60 deg): not converged
+    z_miss = -r[:1] / np.linalg.norm(r[0])
+    miss = _crossing_rows(z_miss, s[:1], r[:1], pole[:1], [60 * DEG], ell)
+    assert np.all(miss == 0.0)
 
 
-def test_compiled_kernel_equals_the_scalar_reference():
-    # crossing_one_jit is a transcription of crossing_one (the readable reference) for numba
-    rng = np.random.default_rng(12)
-    z, s, r, pole, gamma = _geometries(300, rng)
-    z_miss = -r[0] / np.linalg.norm(r[0])
-    ell = es.HorizonEllipsoid(40e3)
-    out = np.empty(11)
-    for i in range(301):
-        zi, gi = (z[i], float(gamma[i])) if i < 300 else (z_miss, 60 * DEG)
-        for jacobian in (True, False):
-            ref = es.crossing_one(tuple(zi), tuple(s[i % 300]), tuple(r[i % 300]), tuple(pole[i % 300]), gi,
-                                  ell.equatorial, ell.polar, jacobian)
-            es.crossing_one_jit(zi, s, r, pole, i % 300, gi, ell.equatorial, ell.polar, jacobian, out)
-            if ref is None:
-                assert i == 300 and out[0] == 0.0
-                continue
-            flat = [ref[0], ref[1], *ref[2], *ref[3], ref[4], ref[5]]
-            assert out[0] == 1.0
-            assert_allclose(out[1:], flat, rtol=1e-12, atol=1e-14)
+def test_crossing_row_slots_are_distinct_and_complete():
+    # consumers read the slots by name (Slot, D_IN_DZ, D_OUT_DZ): distinct, no gap, the axis derivatives contiguous
+    assert sorted(slot.value for slot in es.Slot) == list(range(es.SLOTS)) and es.SLOTS == 11
+    assert list(range(es.SLOTS))[es.D_IN_DZ] == [es.Slot.D_IN_DZ_X, es.Slot.D_IN_DZ_Y, es.Slot.D_IN_DZ_Z]
+    assert list(range(es.SLOTS))[es.D_OUT_DZ] == [es.Slot.D_OUT_DZ_X, es.Slot.D_OUT_DZ_Y, es.Slot.D_OUT_DZ_Z]
 
 
 def test_quantised_crossings():
