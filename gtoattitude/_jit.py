@@ -56,13 +56,13 @@ PATHS = ("plain", "compiled", "auto")
 ENVIRONMENT = "GTOATTITUDE_JIT"
 
 
-def _checked(path: str) -> str:
+def _checked(path: str, name: str = "path") -> str:
     if path not in PATHS:
-        raise ValueError(f"jit path must be one of {', '.join(PATHS)}, got {path!r}")
+        raise ValueError(f"{name} must be one of {', '.join(PATHS)}, got {path!r}")
     return path
 
 
-_default = _checked(os.environ.get(ENVIRONMENT, "auto"))
+_default = _checked(os.environ.get(ENVIRONMENT, "auto"), ENVIRONMENT)
 _path: contextvars.ContextVar[str | None] = contextvars.ContextVar("gtoattitude_jit_path", default=None)
 _job_work: contextvars.ContextVar[float] = contextvars.ContextVar("gtoattitude_jit_job_work", default=0.0)
 
@@ -121,7 +121,12 @@ def inline(func: Callable) -> Callable:
 
 
 def jit(func: Callable) -> Callable:
-    """``func`` compiled with `OPTIONS` on its first call (kernels that have no plain path)."""
+    """``func`` compiled with `OPTIONS` on its first call, whatever the switch.
+
+    For loops whose plain counterpart is a separately written reference that their caller
+    chooses by its own argument (``spin_resolved``'s RK4 kernel: ``compiled=False`` runs the
+    numpy right-hand side built from the models' functions), not the loop's own source.
+    """
     from numba import njit
 
     return njit(**OPTIONS)(func)

@@ -63,7 +63,7 @@ def test_kick_kernel_gives_the_same_bits_on_both_paths(sharing, coeffs):
     for name in ("delta_h", "spin_axis_new", "delta_z_norm", "error_estimate"):
         np.testing.assert_array_equal(getattr(plain, name), getattr(compiled, name), err_msg=name)
     # coverage: the members took every step of the kernel (the reference's criteria for them)
-    at = lambda x, i: x[i if x.shape[0] > 1 else 0]  # noqa: E731
+    at = lambda x, i: x[i if x.shape[0] > 1 else 0]
     refined = switched = 0
     for i in range(n):
         z_xi, z_eta, z_zeta = frame[0] @ z[i]
@@ -95,7 +95,7 @@ def test_torque_kernel_gives_the_same_bits_on_both_paths():
     z[0] = integ.sun_direction[0]  # Sun along the axis: the fallback x0
     H = rng.uniform(1000.0, 3000.0, 40)
     for integrals in (integ, integ.take(np.zeros(40, dtype=int))):  # shared, and one row per member
-        plain, compiled = both_paths(lambda: torque_kernel.torque_step_arrays(model, integrals, z, H))
+        plain, compiled = both_paths(lambda integrals=integrals: torque_kernel.torque_step_arrays(model, integrals, z, H))
         for k, (p, c) in enumerate(zip(plain, compiled)):
             np.testing.assert_array_equal(p, c, err_msg=str(k))
 
@@ -113,7 +113,7 @@ def test_kick_checks_give_the_same_bits_on_both_paths():
     assert plain[1][1] is compiled[1][1] is True
     axes[4] = 0.0  # rejected: |z|^2 <= 1e-24, and NaN
     for bad in (axes, np.where(np.arange(20)[:, None] == 9, np.nan, axes)):
-        plain, compiled = both_paths(lambda: kick_checks.unit_axes(bad))
+        plain, compiled = both_paths(lambda bad=bad: kick_checks.unit_axes(bad))
         assert plain[1] is compiled[1] is False
 
 
@@ -165,7 +165,7 @@ def test_the_switch_alone_picks_the_path():
         assert toy.pick(10 ** 6) == toy.plain
     finally:
         _jit.set_path(previous)
-    with pytest.raises(ValueError, match="jit path must be one of plain, compiled, auto, got 'fast'"):
+    with pytest.raises(ValueError, match="path must be one of plain, compiled, auto, got 'fast'"):
         _jit.use("fast").__enter__()
 
 
@@ -203,3 +203,37 @@ def test_earth_sensor_crossing_row_gives_the_same_bits_on_both_paths():
     plain, compiled = both_paths(rows)
     assert 30 < np.sum(plain[:, es.Slot.CONVERGED]) < n - 30
     np.testing.assert_array_equal(plain, compiled)
+
+
+def test_pulse_end_kernel_gives_the_same_bits_on_both_paths():
+    from gtoattitude.firing.reorientation import pulse_ends
+
+    rng = np.random.default_rng(15)
+    z0 = rng.normal(size=(50, 3))
+    z0 /= np.linalg.norm(z0, axis=-1, keepdims=True)
+    sun = np.array([0.6, 0.0, 0.8])
+    phases, deltas = rng.uniform(-np.pi, np.pi, (50, 30)), rng.uniform(0.0, 1e-2, (50, 30))
+    plain, compiled = both_paths(lambda: pulse_ends(z0, sun, phases, deltas))
+    np.testing.assert_array_equal(plain, compiled)
+    assert np.abs(plain - z0).max() > 1e-2  # the pulses turned the axes
+
+
+def test_the_environment_sets_the_default_and_a_bad_value_is_named():
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = "from gtoattitude import _jit; print(_jit.current_path())"
+    root = Path(__file__).resolve().parents[1]  # this checkout's gtoattitude
+    for value, expected in (("plain", "plain"), ("compiled", "compiled"), (None, "auto")):
+        env = {k: v for k, v in os.environ.items() if k != _jit.ENVIRONMENT}
+        if value is not None:
+            env[_jit.ENVIRONMENT] = value
+        run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+                             cwd=root)
+        assert run.stdout.strip() == expected
+    env[_jit.ENVIRONMENT] = "fast"
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=root, check=False)
+    assert run.returncode != 0
+    assert "GTOATTITUDE_JIT must be one of plain, compiled, auto, got 'fast'" in run.stderr

@@ -36,7 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import Kernel
+from .._jit import kernel_math as math  # math with float64 results on the plain path (_jit)
 from .._validation import choice, in_range, non_negative, positive, unit_vectors
 from ..constants import G0
 from ..models.vectors import angle_between
@@ -141,12 +142,11 @@ def apply_pulses(z0, sun, phases, deltas) -> np.ndarray:
     return out
 
 
-@jit
 def _pulse_end_kernel(z0, sun, phases, deltas, out):
-    """Compiled :func:`apply_pulses` returning only the end axes (``out`` (n, 3)).
+    """:func:`apply_pulses` returning only the end axes (``out`` (n, 3)), one loop (`PULSE_END_KERNEL`).
 
     Uses cos(theta) = z . s, sin(theta) = |z - (z . s) s| and e_lambda = s x rho, which equal
-    ``sun_polar``'s for unit z (tests/propagator/test_reorientation.py compares the two).
+    ``sun_polar``'s for unit z (tests/firing/test_reorientation.py compares the two).
     """
     s0, s1, s2 = sun[0], sun[1], sun[2]
     n, k = phases.shape
@@ -155,29 +155,36 @@ def _pulse_end_kernel(z0, sun, phases, deltas, out):
         for j in range(k):
             c = x * s0 + y * s1 + z * s2
             p0, p1, p2 = x - c * s0, y - c * s1, z - c * s2
-            pn = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+            pn = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
             r0, r1, r2 = p0 / pn, p1 / pn, p2 / pn
             # e_theta = cos(theta) rho - sin(theta) s;  e_lambda = s x rho
             t0, t1, t2 = c * r0 - pn * s0, c * r1 - pn * s1, c * r2 - pn * s2
             l0, l1, l2 = s1 * r2 - s2 * r1, s2 * r0 - s0 * r2, s0 * r1 - s1 * r0
-            cp, sp = np.cos(phases[m, j]), np.sin(phases[m, j])
-            cd, sd = np.cos(deltas[m, j]), np.sin(deltas[m, j])
+            cp, sp = math.cos(phases[m, j]), math.sin(phases[m, j])
+            cd, sd = math.cos(deltas[m, j]), math.sin(deltas[m, j])
             # z <- cos(delta) z + sin(delta) (-cos(psi) e_theta - sin(psi) e_lambda)
             x = cd * x - sd * (cp * t0 + sp * l0)
             y = cd * y - sd * (cp * t1 + sp * l1)
             z = cd * z - sd * (cp * t2 + sp * l2)
-            norm = np.sqrt(x * x + y * y + z * z)
+            norm = math.sqrt(x * x + y * y + z * z)
             x, y, z = x / norm, y / norm, z / norm
         out[m, 0], out[m, 1], out[m, 2] = x, y, z
     return out
 
 
+PULSE_END_THRESHOLD = 50_000  # pulses (members x pulses of the call) from which "auto" compiles the loop: ~10 us a
+# pulse as plain Python (~0.5 s) against ~0.5 s of loading from numba's cache
+#: `_pulse_end_kernel`, compiled (for the argument types of the call) or run as plain Python
+PULSE_END_KERNEL = Kernel(_pulse_end_kernel, threshold=PULSE_END_THRESHOLD)
+
+
 def pulse_ends(z0, sun, phases, deltas) -> np.ndarray:
-    """End axes (n, 3) of :func:`apply_pulses` for n members (compiled; ``phases``, ``deltas`` (n, k))."""
+    """End axes (n, 3) of :func:`apply_pulses` for n members (``phases``, ``deltas`` (n, k); `PULSE_END_KERNEL`)."""
     phases = np.ascontiguousarray(phases, dtype=float)
     deltas = np.ascontiguousarray(np.broadcast_to(deltas, phases.shape), dtype=float)
     z0 = np.ascontiguousarray(np.broadcast_to(z0, (phases.shape[0], 3)), dtype=float)
-    return _pulse_end_kernel(z0, np.ascontiguousarray(sun, dtype=float), phases, deltas, np.empty_like(z0))
+    return PULSE_END_KERNEL(phases.size, z0, np.ascontiguousarray(sun, dtype=float), phases, deltas,
+                            np.empty_like(z0))
 
 
 @dataclass(frozen=True, slots=True)

@@ -139,7 +139,7 @@ def test_dispersed_endpoints_match_the_analytic_ellipse():
     assert abs(np.mean(d[:, 0] * d[:, 1])) < 0.05 * np.sqrt(cov[0, 0] * cov[1, 1])
 
 
-def test_compiled_pulses_agree_with_the_reference():
+def test_pulse_kernel_agrees_with_the_reference(jit_path):
     rng = np.random.default_rng(2)
     z0 = rng.normal(size=(300, 3))
     z0 /= np.linalg.norm(z0, axis=-1, keepdims=True)
