@@ -13,3 +13,17 @@ def no_timing_dependent_output(monkeypatch):
     from gtoattitude.cli import _progress
 
     monkeypatch.setattr(_progress, "SHOW_AFTER_S", float("inf"))
+
+
+@pytest.fixture(params=["plain", "compiled"])
+def jit_path(request):
+    """Run the test once with every kernel of ``gtoattitude._jit`` as plain Python, once compiled.
+
+    What a compiled kernel's tests check must hold on both paths (the switch of
+    ``gtoattitude._jit``; ``GTOATTITUDE_JIT`` outside the tests), as sgp4's suite runs once per
+    implementation.
+    """
+    from gtoattitude import _jit
+
+    with _jit.use(request.param):
+        yield request.param

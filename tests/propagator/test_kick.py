@@ -167,7 +167,7 @@ def test_invariants(lam, mu, beta):
     np.testing.assert_allclose(r.lam_p, lam, atol=1e-12)
 
 
-def test_vectorization_matches_single_calls():
+def test_vectorization_matches_single_calls(jit_path):
     z = _axis(np.radians([20.0, 89.0, 150.0]), np.radians([0.0, 45.0, 300.0]))
     batch = _kick(z, H_p=np.array([37.5e3, 30e3, 25.5e3]))
     for k, H_p in enumerate([37.5e3, 30e3, 25.5e3]):
@@ -177,7 +177,7 @@ def test_vectorization_matches_single_calls():
     assert batch.delta_z.shape == (3, 3) and batch.beta.shape == (3,)
 
 
-def test_kick_arrays_shared_and_per_member_inputs_agree():
+def test_kick_arrays_shared_and_per_member_inputs_agree(jit_path):
     # the kernel's "length n or 1" broadcasting against the validated public call on full arrays
     rng = np.random.default_rng(8)
     n = 40
@@ -198,7 +198,7 @@ def test_kick_arrays_shared_and_per_member_inputs_agree():
     np.testing.assert_allclose(_axis(lam, mu), z, atol=1e-14)  # Eq. (48) round trip (rounding)
 
 
-def test_out_buffers_give_the_same_results_and_are_reused():
+def test_out_buffers_give_the_same_results_and_are_reused(jit_path):
     z = _axis(np.radians([20.0, 89.0, 150.0, 163.0]), np.radians([0.0, 45.0, 300.0, 10.0])).reshape(2, 2, 3)
     fresh = _kick(z)
     buffers = empty_kick_buffers(4)
@@ -229,7 +229,7 @@ def test_kick_result_rejects_non_finite_fields():
         KickResult(**fields)
 
 
-def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them():
+def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them(jit_path):
     # the kernel vouches for finiteness (KickResult then skips its scan): a NaN axis must be counted, and the
     # result then built with the scan, which refuses it
     from gtoattitude.propagator.kick.arrays import kick_arrays_and_flags
@@ -246,7 +246,7 @@ def test_kernel_counts_non_finite_outputs_and_the_result_check_catches_them():
                 np.eye(3)[None], "asymptotic", checked=finite)
 
 
-def test_a_member_does_not_depend_on_its_block_or_neighbours():
+def test_a_member_does_not_depend_on_its_block_or_neighbours(jit_path):
     # the kernel works in blocks with compacted face-switch and refined members: each member's numbers
     # must be those it gets alone (bit for bit), whatever its position
     rng = np.random.default_rng(21)
@@ -365,7 +365,8 @@ def test_sun_aspect_change_linear_and_exact():
         (dict(frame=2 * np.eye(3)), "perigee_frame must be a rotation"),
     ],
 )
-def test_invalid_input(kwargs, match):
+def test_invalid_input(kwargs, match, jit_path):
+    kwargs = dict(kwargs)  # the parameter's dict is shared by both paths' runs
     z = kwargs.pop("z", [0.0, 0.6, 0.8])
     with pytest.raises(ValueError, match=match):
         _kick(z, **kwargs)

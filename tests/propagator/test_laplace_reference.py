@@ -38,7 +38,7 @@ def _members(rng, n, sharing):
 
 @pytest.mark.parametrize("sharing", ["both", "e", "neither"])  # the three compiled specialisations
 @pytest.mark.parametrize("coeffs", [BOX, JUMP], ids=["box", "jump"])
-def test_kernel_agrees_with_plain_reference_on_random_members(sharing, coeffs):
+def test_kernel_agrees_with_plain_reference_on_random_members(sharing, coeffs, jit_path):
     rng = np.random.default_rng({"both": 1, "e": 2, "neither": 3}[sharing])
     n = 150
     z, frame, a, e, rho_p, H_p = _members(rng, n, sharing)

@@ -150,7 +150,7 @@ def test_all_torques_one_revolution_against_averaged_ode():
     np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-3 * srp + 2e-5 * np.linalg.norm(expected))
 
 
-def test_compiled_step_equals_reference():
+def test_compiled_step_equals_reference(jit_path):
     from gtoattitude.propagator.torques.kernel import torque_step_arrays
 
     model = _model()
@@ -173,7 +173,7 @@ def test_compiled_step_equals_reference():
     np.testing.assert_allclose(torque_step_arrays(model, per_member, z, H)[0], z_new, rtol=0.0, atol=1e-15)
 
 
-def test_scaled_step_compiled_equals_reference_and_scales_each_impulse():
+def test_scaled_step_compiled_equals_reference_and_scales_each_impulse(jit_path):
     # per-member factors on each torque (TorqueModel.scale): the reference and the compiled step agree, and each
     # torque's impulse is its unscaled impulse (independent: the step without scale) times its own factor
     import dataclasses
