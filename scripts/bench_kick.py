@@ -18,14 +18,16 @@ Prints the measured figures and the ratios, all measured in this run on one core
 * single-member latency of ``kick_from_coefficients`` (validated) and ``asymptotic_kick_arrays``
   (the propagator's entry point, no validation);
 * quadrature and spin-resolved (RK4, ~30 s; --skip-spin-resolved) seconds per kick;
-* the plain twin of the kick kernel (its own source run by CPython, which serves small calls until
-  KICK_PLAIN_BUDGET members; propagator/on_demand.py): microseconds per member against the compiled
-  kernel, and the cost of the on-demand dispatch on a one-member call (ratio to calling the compiled
-  kernel directly);
+* the kick kernel as plain Python (its own source run by CPython, which serves jobs below
+  KICK_THRESHOLD members under the switch's "auto"; gtoattitude/_jit.py): microseconds per member
+  against the compiled kernel, and the cost of the switch on a one-member call (ratio to calling
+  the compiled kernel directly);
 * with --compile-time, in fresh processes with an empty and a warm numba cache: import, a first
-  one-member call (the plain twin) and the compilation (empty cache) or loading (warm) of the kernel
-  for one shared orbit, whose ratios to the twin's cost per member are the break-evens behind
-  KICK_PLAIN_BUDGET and KICK_LOAD_BUDGET.
+  one-member call (plain) and the compilation (empty cache) or loading (warm) of the kernel for
+  one shared orbit, whose ratios to the plain cost per member are the break-evens behind
+  KICK_THRESHOLD.
+
+The other timings are of the compiled kernels (the switch set to "compiled").
 
 Target (issue): >= 2e7 asymptotic kicks/s over an ensemble of 1e6.  Run:
     python scripts/bench_kick.py [--members 1000000] [--skip-spin-resolved] [--compile-time]
@@ -55,8 +57,8 @@ from gtoattitude.propagator.kick.perigee_kick import (  # noqa: E402
     empty_kick_buffers,
     kick_from_coefficients,
 )
-from gtoattitude.propagator.kick import laplace
-from gtoattitude.propagator import on_demand  # noqa: E402
+from gtoattitude import _jit  # noqa: E402
+from gtoattitude.propagator.kick import laplace  # noqa: E402
 from gtoattitude.propagator.orbit.kepler import perigee_frame  # noqa: E402
 
 A, E, H, RHO_P, H_P = 2.4363e7, 0.73, 2412.0, 2.4e-10, 37.5e3  # Table 3 (200 km perigee, low density)
@@ -74,7 +76,7 @@ t1 = time.perf_counter()
 kick_from_coefficients(TorqueCoefficients(C0=0.0, C1=0.0, C2=1.0, C3=0.0), a=2.4363e7, e=0.73, perigee_frame=np.eye(3),
                        rho_p=2.4e-10, H_p=37.5e3, spin_axis=[0.0, 0.6, 0.8], angular_momentum=2412.0)
 t2 = time.perf_counter()
-laplace.KICK_KERNEL.compile(tuple)  # e and beta shared
+laplace.KICK_KERNEL.compiled(tuple)  # e and beta shared
 print(t1 - t0, t2 - t1, time.perf_counter() - t2)
 """
 
@@ -146,15 +148,15 @@ def per_member_kicks(rng, n, coeffs, buffers):
               f"({rate / TARGET:.2f} x target)")
 
 
-def plain_twin(rng, coeffs, shared, up, lo, n=200):
-    """Print the plain twin's and the compiled kernel's cost per member and the dispatch overhead; return twin us/member."""
+def plain_kernel(rng, coeffs, shared, up, lo, n=200):
+    """Print the plain and the compiled kernel's cost per member and the switch's overhead; return plain us/member."""
     z, frame = _ensemble(rng, n, (5.0, 175.0))
     args = [z, frame[None], *shared, up, lo, MU_EARTH, 1e-2]
     outs = [np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n)]
-    kernel, shared_orbit = laplace.KICK_KERNEL.compile(tuple), (E, A * E / H_P)
-    plain = _time(lambda: laplace.KICK_KERNEL.run_plain(*args, *outs, shared_orbit), 3) / n
+    kernel, shared_orbit = laplace.KICK_KERNEL.compiled(tuple), (E, A * E / H_P)
+    plain = _time(lambda: laplace.KICK_KERNEL.plain(*args, *outs, shared_orbit), 3) / n
     compiled = _time(lambda: kernel(*args, *outs, shared_orbit)) / n
-    print(f"plain twin of the kick kernel, {n} members, lam_p in [5, 175] deg: {plain * 1e6:.0f} us per member "
+    print(f"the kick kernel as plain Python, {n} members, lam_p in [5, 175] deg: {plain * 1e6:.0f} us per member "
           f"(compiled {compiled * 1e6:.3f} us: ratio {plain / compiled:.0f}x)")
     one = [z[:1], *args[1:]]
     outs1 = [np.empty((1, 3)), np.empty((1, 3)), np.empty(1), np.empty(1)]
@@ -162,7 +164,7 @@ def plain_twin(rng, coeffs, shared, up, lo, n=200):
     direct = _time(lambda: [kernel(*one, *outs1, shared_orbit) for _ in range(calls)]) / calls
     dispatched = _time(lambda: [laplace.KICK_KERNEL.pick(1, tuple)(*one, *outs1, shared_orbit)
                                 for _ in range(calls)]) / calls
-    print(f"one-member call of the compiled kick kernel: through the on-demand dispatch {dispatched * 1e6:.2f} us, "
+    print(f"one-member call of the compiled kick kernel: through the switch (KICK_KERNEL.pick) {dispatched * 1e6:.2f} us, "
           f"directly {direct * 1e6:.2f} us (ratio {dispatched / direct:.2f})")
     return plain * 1e6
 
@@ -191,7 +193,8 @@ def main(argv=None):
     flow = FlowConditions.from_speeds(10.2e3, 950.0, 0.3, 1.0, model="hyperthermal")
     coeffs = _box().torque_coefficients(flow)
     kw = dict(a=A, e=E, rho_p=RHO_P, H_p=H_P, angular_momentum=H)
-    for kernel in on_demand.KERNELS:  # the kick kernel and the input checks compiled (or loaded from the cache)
+    _jit.set_path("compiled")  # the timings are of the compiled kernels (plain_kernel times the plain path)
+    for kernel in _jit.KERNELS:  # the kick kernel and the input checks compiled (or loaded from the cache)
         kernel.compile_all()
 
     z, frame = _ensemble(rng, n, (15.0, 165.0))
@@ -224,7 +227,7 @@ def main(argv=None):
                             for _ in range(calls)]) / calls
     low = _time(lambda: [asymptotic_kick_arrays(z1, frame1[None], *shared, up, lo) for _ in range(calls)]) / calls
     print(f"single member: kick_from_coefficients {public * 1e6:.1f} us, asymptotic_kick_arrays {low * 1e6:.1f} us")
-    plain_us = plain_twin(rng, coeffs, shared, up, lo)
+    plain_us = plain_kernel(rng, coeffs, shared, up, lo)
 
 
     z, frame = _ensemble(rng, args.quadrature_kicks, (5.0, 175.0))
@@ -235,12 +238,12 @@ def main(argv=None):
     if args.compile_time:
         (imp0, call0, comp0), (imp1, call1, comp1) = _first_call_seconds()
         print(f"first call in a fresh process: empty numba cache {imp0:.2f} s import + {call0:.3f} s one-member call "
-              f"(plain twin) + {comp0:.2f} s compiling the kernel (one shared orbit); warm cache {imp1:.2f} s import + "
+              f"(plain) + {comp0:.2f} s compiling the kernel (one shared orbit); warm cache {imp1:.2f} s import + "
               f"{call1:.3f} s call + {comp1:.3f} s loading the kernel")
-        for what, seconds, budget in (("compiling", comp0, "KICK_PLAIN_BUDGET"), ("loading", comp1, "KICK_LOAD_BUDGET")):
+        for what, seconds in (("compiling", comp0), ("loading", comp1)):
             members = seconds / (plain_us * 1e-6)
-            print(f"break-even of {what}: {members:.3g} members through the plain twin ({budget} = "
-                  f"{getattr(laplace, budget)}: ratio {getattr(laplace, budget) / members:.2f})")
+            print(f"break-even of {what}: {members:.3g} members as plain Python (KICK_THRESHOLD = "
+                  f"{laplace.KICK_THRESHOLD}: ratio {laplace.KICK_THRESHOLD / members:.2f})")
     if args.skip_spin_resolved:
         return 0
     from gtoattitude.propagator.spin_resolved import spin_resolved_kick

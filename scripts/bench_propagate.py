@@ -42,9 +42,9 @@ empty numba cache (a fresh NUMBA_CACHE_DIR in a temporary folder: what a user se
 installing; target <= 10 s wall on a quiet 2-core machine), then with that cache as the first
 run left it; wall and CPU seconds and their ratios to the target (the CPU figure is what a
 quiet machine's wall time would be: the run is single-threaded), and the numba functions each
-run compiled (small runs compile none: the kernels' plain twins serve them,
-propagator/on_demand.py).  Each other timing is the best of --repeat runs after warm-up calls,
-with every on-demand kernel compiled (or loaded from the cache) first.
+run compiled (small runs compile none: the switch's "auto" runs the kernels as plain Python for
+them, gtoattitude/_jit.py).  Each other timing is the best of --repeat runs after warm-up calls,
+with the switch set to "compiled" and every kernel compiled (or loaded from the cache) first.
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ from gtoattitude.propagator.orbit import j2, luni_solar
 from gtoattitude.propagator.kick.co_rotation import EARTH_ROTATION
 from gtoattitude.propagator.kick.perigee_kick import kick_from_coefficients
 from gtoattitude.propagator.orbit.kepler import KeplerElements, perigee_frame, perigee_position
-from gtoattitude.propagator import on_demand
+from gtoattitude import _jit
 from gtoattitude.propagator.loop import perigee_step
 from gtoattitude.propagator.loop.revolutions import propagate_ensemble
 from gtoattitude.propagator.loop.state import EnsembleState
@@ -214,7 +214,8 @@ def main() -> None:
     full = build_setup(load_scenario("marecs-a"))
     # A, B, C time the FMF loop as before issue 11 (torques off); D adds the torques
     marecs = dataclasses.replace(full, model=dataclasses.replace(full.model, torques=None))
-    for kernel in on_demand.KERNELS:  # the timings are of the compiled kernels (a small first run uses the twins)
+    _jit.set_path("compiled")  # the timings are of the compiled kernels (a small first run runs them plain)
+    for kernel in _jit.KERNELS:
         kernel.compile_all()
     propagate_ensemble(marecs.initial_state(1), marecs.model, n_revolutions=2, rng=rng)  # warm-up
     propagate_ensemble(full.initial_state(1), full.model, n_revolutions=2, rng=rng)  # compiles the torque kernel
