@@ -209,8 +209,13 @@ class Kernel:
 
     def pick(self, work: float, key: Hashable = None, path: str | None = None) -> Callable:
         """What runs ``work`` units of work: the compiled specialisation for ``key``, or `plain` (`chosen_path`)."""
-        if chosen_path(work, self.threshold, path) == "compiled":
-            return self.compiled(key)
+        # `chosen_path` written out: this runs once per kernel call (a few per perigee pass)
+        path = (_path.get() or _default) if path is None else _checked(path)
+        if path == "auto":
+            path = "compiled" if work >= self.threshold or _job_work.get() >= self.threshold else "plain"
+        if path == "compiled":
+            kernel = self._compiled.get(key)
+            return kernel if kernel is not None else self.compiled(key)
         return self.plain
 
     def plain(self, *args):
