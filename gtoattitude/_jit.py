@@ -120,6 +120,31 @@ def inline(func: Callable) -> Callable:
     return register_jitable(inline="always", **HELPER_OPTIONS)(func)
 
 
+_standalone: dict[Callable, Callable] = {}  # compiled code of `standalone` made in this process (not a path choice)
+
+
+def standalone(func: Callable, path: str | None = None) -> Callable:
+    """A `helper` or `inline` function callable by itself on ``path`` (else the switch; ``"auto"``: compiled).
+
+    For the tests of the one-step functions a kernel calls: compiled alone (``njit``, options
+    as `HELPER_OPTIONS`), or plain as `Kernel.plain` runs code (float arguments as float64,
+    floating-point warnings off).
+    """
+    path = _checked(path) if path is not None else current_path()
+    if path == "plain":
+        def plain(*args):
+            with np.errstate(all="ignore"):
+                return func(*_float64_arguments(args))
+
+        return plain
+    compiled = _standalone.get(func)
+    if compiled is None:
+        from numba import njit
+
+        compiled = _standalone.setdefault(func, njit(**HELPER_OPTIONS)(func))
+    return compiled
+
+
 def jit(func: Callable) -> Callable:
     """``func`` compiled with `OPTIONS` on its first call, whatever the switch.
 
