@@ -12,7 +12,8 @@ The functions a kernel calls are declared with `helper` or `inline` (numba's pub
 Kernels take ``math`` from `kernel_math` (``from .._jit import kernel_math as math``): the
 ``math`` functions with numpy float64 results in CPython, the ``math`` functions themselves
 when compiled, so that both paths divide by zero alike (inf, as numba's
-``error_model="numpy"``).
+``error_model="numpy"``).  `standalone` runs one such function by itself on either path (for
+its tests); `jit` compiles a loop whose plain counterpart is a separately written reference.
 
 Which path runs is chosen by the switch, and nothing else: a ``path`` argument of the call,
 else the innermost ``with use(path)``, else the process default (`set_path`; initially the
