@@ -33,13 +33,15 @@ shipped: their numbers could not be sourced reliably here.
 from __future__ import annotations
 
 import csv
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from .._validation import as_epochs, as_finite, in_range, positive
+from .._validation import as_epochs, as_finite, choice, in_range, positive
+from . import index_grid
 from .space_weather import SpaceWeather, ThreeHourlyAp
 
 #: Half-step (m) of the central difference that gives the NRLMSIS scale height.
@@ -59,6 +61,8 @@ MSIS_AP_RANGE = (0.0, 400.0)  # -, the ap/Ap scale ends at 400
 
 _DAY = np.timedelta64(1, "D")
 _MSIS_VERSIONS = {2.1: "2.1", 2.0: "2.0", 0.0: "0"}  # our version number -> pymsis's name
+#: How ``NRLMSISAtmosphere`` evaluates per-member indices at a point all members share.
+MEMBER_INDEX_MODES = ("table", "direct")
 
 
 class DensityModel(Protocol):
@@ -230,6 +234,13 @@ class NRLMSISAtmosphere:
         The 3-hourly ap series behind a daily table (``from_space_weather``): MSIS then runs
         in storm-time mode (``geomagnetic_activity = -1``) with ap[1:7] from this series
         (:meth:`ThreeHourlyAp.msis_history`); ``None`` (default): daily-Ap mode.
+    member_indices : {"table", "direct"}
+        With per-member indices, at points every member shares (point arrays whose last axis
+        has size 1, or scalars): "table" (default) evaluates MSIS at the nodes of a fixed
+        grid over (F10.7, F10.7a, Ap) around the members' indices and interpolates ln rho
+        and ln H tricubically per member (``models/index_grid.py``); "direct" makes the
+        three MSIS evaluations per member.  Points that differ per member, storm-time mode
+        and ``density`` are always direct.
 
     Notes
     -----
@@ -260,6 +271,18 @@ class NRLMSISAtmosphere:
     ranges above (checked once, at construction).  Points with other indices cost a full
     MSIS evaluation each: MSIS's cache holds only while the indices stay the same too.
 
+    *Index table* (``member_indices = "table"``).  At a shared point, MSIS runs at the grid
+    nodes that the members' 4 x 4 x 4 interpolation stencils need (three altitudes each,
+    for H as in the direct path), in one fly-through call for all the call's points; a
+    member's values depend only on its own indices and the point, not on the other members
+    of the call.  Interpolation error against direct calls, measured at 150-600 km over
+    F10.7 and F10.7a 60-350 sfu (|F10.7 - F10.7a| <= 100 sfu) and Ap 0-100 at two
+    geometries (tests/models/test_index_grid.py): <= 0.17 % in rho and <= 0.1 % in H (the
+    bound asked for: 0.5 %), largest at 600 km.  Where MSIS overflows (F10.7 near 60 sfu
+    with F10.7a near 400 sfu) a member whose stencil reaches such a node is evaluated
+    directly.  Cost: MSIS at (nodes needed) x 3 per point instead of N x 3, plus ~64
+    multiply-adds per member and point (measured: scripts/bench_montecarlo_realistic.py).
+
     *Inputs are float32 inside pymsis* (altitude resolution ~1 cm at 200 km).  All calls
     use pymsis's fly-through mode on the broadcast, flattened points, and always pass
     ``f107s``, ``f107as``, ``aps`` so pymsis never downloads space weather.
@@ -272,6 +295,7 @@ class NRLMSISAtmosphere:
     epochs: np.ndarray | None = None
     member_offsets: np.ndarray | None = None
     three_hourly_ap: ThreeHourlyAp | None = None
+    member_indices: str = "table"
 
     def __post_init__(self):
         f107 = in_range("f107", self.f107, *MSIS_F107_RANGE, unit="sfu")
@@ -279,6 +303,7 @@ class NRLMSISAtmosphere:
         ap = in_range("ap", self.ap, *MSIS_AP_RANGE)
         if not isinstance(self.version, (int, float)) or float(self.version) not in _MSIS_VERSIONS:
             raise ValueError(f"version must be one of 2.1, 2.0, 0, got {self.version!r}")
+        choice("member_indices", self.member_indices, MEMBER_INDEX_MODES)
         if self.epochs is None:
             if f107.ndim or f107a.ndim or ap.ndim:
                 raise ValueError(
@@ -361,8 +386,7 @@ class NRLMSISAtmosphere:
         except ValueError:
             raise ValueError("with_member_indices: f107, f107a and ap must have one member count, got shapes "
                              f"{', '.join(str(c.shape) for c in cols)}") from None
-        return NRLMSISAtmosphere(self.f107, self.f107a, self.ap, version=self.version, epochs=self.epochs,
-                                 member_offsets=np.stack(cols, axis=-1), three_hourly_ap=self.three_hourly_ap)
+        return dataclasses.replace(self, member_offsets=np.stack(cols, axis=-1))
 
     @property
     def n_members(self) -> int | None:
@@ -377,8 +401,7 @@ class NRLMSISAtmosphere:
         if offsets.ndim != 2 or offsets.shape[0] == 0:
             raise ValueError(f"take: members must select at least one of {self.n_members} members as a 1-D "
                              f"index or slice, got {members!r}")
-        return NRLMSISAtmosphere(self.f107, self.f107a, self.ap, version=self.version, epochs=self.epochs,
-                                 member_offsets=offsets, three_hourly_ap=self.three_hourly_ap)
+        return dataclasses.replace(self, member_offsets=offsets)
 
     @classmethod
     def from_csv(cls, path, *, version: float = 2.1) -> NRLMSISAtmosphere:
@@ -448,15 +471,18 @@ class NRLMSISAtmosphere:
         history = self.three_hourly_ap.msis_history(epoch, None if offsets is None else offsets[:, 2])
         return f107, f107a, np.concatenate((ap[:, None], history), axis=1)
 
-    def _points(self, altitude, latitude, longitude, epoch):
-        """Validated, broadcast inputs: (shape, h m, lat deg, lon deg, epoch, offsets (n, 3) or None) flat."""
+    def _points(self, altitude, latitude, longitude, epoch, *, members=True):
+        """Validated, broadcast inputs: (shape, h m, lat deg, lon deg, epoch, offsets (n, 3) or None) flat.
+
+        ``members=False``: the points alone, not broadcast against the per-member indices.
+        """
         if latitude is None or longitude is None or epoch is None:
             raise ValueError("NRLMSISAtmosphere needs latitude, longitude and epoch (got None)")
         h = in_range("altitude", altitude, *MSIS_ALTITUDE_RANGE, unit="m")
         lat = in_range("latitude", latitude, -np.pi / 2, np.pi / 2, unit="rad")
         lon = as_finite("longitude", longitude)
         t = as_epochs("epoch", epoch, "us")
-        member = () if self.member_offsets is None else (np.arange(self.member_offsets.shape[0]),)
+        member = () if self.member_offsets is None or not members else (np.arange(self.member_offsets.shape[0]),)
         try:
             h, lat, lon, t, *member = np.broadcast_arrays(h, lat, lon, t, *member)
         except ValueError:
@@ -469,36 +495,101 @@ class NRLMSISAtmosphere:
         return (h.shape, h.ravel(), np.degrees(lat).ravel(), np.mod(np.degrees(lon), 360.0).ravel(), t.ravel(),
                 offsets)
 
-    def _mass_density(self, h, lat_deg, lon_deg, t, offsets) -> np.ndarray:
-        """pymsis total mass density (kg/m^3, float64) at flat points, altitude in m."""
+    def _msis(self, h, lat_deg, lon_deg, t, f107s, f107as, aps) -> np.ndarray:
+        """pymsis total mass density (kg/m^3, float64) at flat points with their indices, altitude in m."""
         import pymsis
 
-        f107s, f107as, aps = self._indices(t, offsets)
         # geomagnetic_activity: -1 is MSIS's storm-time mode (ap[1:7] used), 1 its daily-Ap mode
         storm = -1 if self.three_hourly_ap is not None else 1
         out = pymsis.calculate(t, lon_deg, lat_deg, h / 1e3, f107s, f107as, aps,
                                version=_MSIS_VERSIONS[float(self.version)], geomagnetic_activity=storm)
         return out[:, pymsis.Variable.MASS_DENSITY].astype(float)
 
+    def _mass_density(self, h, lat_deg, lon_deg, t, offsets) -> np.ndarray:
+        """pymsis total mass density (kg/m^3, float64) at flat points, altitude in m."""
+        return self._msis(h, lat_deg, lon_deg, t, *self._indices(t, offsets))
+
     def density(self, altitude, *, latitude, longitude, epoch) -> np.ndarray:
         """Total mass density (kg/m^3) only, one MSIS evaluation per point."""
         shape, h, lat, lon, t, offsets = self._points(altitude, latitude, longitude, epoch)
         return self._mass_density(h, lat, lon, t, offsets).reshape(shape)
 
+    def _shared_by_members(self, altitude, latitude, longitude, epoch) -> bool:
+        """True when the index table applies: per-member daily-Ap indices at points every member shares."""
+        if self.member_offsets is None or self.member_indices != "table" or self.three_hourly_ap is not None:
+            return False
+        try:
+            shape = np.broadcast_shapes(*(np.shape(x) for x in (altitude, latitude, longitude, epoch)))
+        except ValueError:
+            return False  # refused with its message by _points
+        return len(shape) == 0 or shape[-1] == 1
+
     def density_and_scale_height(self, altitude, *, latitude, longitude, epoch):
         """Density (kg/m^3) and local scale height (m), shapes of the broadcast inputs.
 
-        H = -2 delta / (ln rho(h + delta) - ln rho(h - delta)), delta = 1 km (class Notes).
+        H = -2 delta / (ln rho(h + delta) - ln rho(h - delta)), delta = 1 km (class Notes);
+        with per-member indices at shared points and ``member_indices = "table"``, both
+        interpolated on the index grid (class Notes).
         """
+        if self._shared_by_members(altitude, latitude, longitude, epoch):
+            return self._from_index_table(altitude, latitude, longitude, epoch)
         shape, h, lat, lon, t, offsets = self._points(altitude, latitude, longitude, epoch)
+        f107s, f107as, aps = self._indices(t, offsets)
+        rho, H = self._stencil(h, lat, lon, t, f107s, f107as, aps)
+        return rho.reshape(shape), H.reshape(shape)
+
+    def _stencil(self, h, lat, lon, t, f107s, f107as, aps) -> tuple[np.ndarray, np.ndarray]:
+        """rho and H at flat points with their indices: three MSIS evaluations each."""
         delta = MSIS_SCALE_HEIGHT_STEP
         # The three altitudes of a point are consecutive so MSIS reuses its horizontal and
         # time terms, which it caches while latitude, longitude and time are unchanged:
         # this makes the three evaluations cost ~1.25 of one (measured, class Notes).
         stencil = (h[:, None] + np.array([0.0, -delta, delta])).ravel()
-        offsets = None if offsets is None else np.repeat(offsets, 3, axis=0)
-        rho = self._mass_density(stencil, np.repeat(lat, 3), np.repeat(lon, 3), np.repeat(t, 3), offsets).reshape(-1, 3)
+        rho = self._msis(stencil, np.repeat(lat, 3), np.repeat(lon, 3), np.repeat(t, 3), np.repeat(f107s, 3),
+                         np.repeat(f107as, 3), np.repeat(aps, 3, axis=0)).reshape(-1, 3)
         rho_0, rho_minus, rho_plus = rho[:, 0], rho[:, 1], rho[:, 2]
         # d ln(rho)/dh = -1/H, central difference
-        H = -2.0 * delta / np.log(rho_plus / rho_minus)
-        return rho_0.reshape(shape), H.reshape(shape)
+        return rho_0, -2.0 * delta / np.log(rho_plus / rho_minus)
+
+    def _from_index_table(self, altitude, latitude, longitude, epoch) -> tuple[np.ndarray, np.ndarray]:
+        """rho, H (points' shape with its last axis N) interpolated on the index grid per member.
+
+        Points sharing their table row (all of them for constant indices) share the members'
+        grid coordinates; MSIS runs once, fly-through, at every (point, needed node).
+        """
+        shape, h, lat, lon, t, _ = self._points(altitude, latitude, longitude, epoch, members=False)
+        n = self.n_members
+        out_shape = (*shape[:-1], n) if shape else (n,)
+        f107s, f107as, aps = self._indices(t, None)
+        base = np.stack((f107s, f107as, aps[:, 0]), axis=-1)  # (P, 3): each point's row of the table
+        rows, which = np.unique(base, axis=0, return_inverse=True)
+        which = which.ravel()
+        rho, H = np.empty((h.size, n)), np.empty((h.size, n))
+        grid_size = int(np.prod(index_grid.GRID_SHAPE))
+        for r, row in enumerate(rows):
+            points = np.flatnonzero(which == r)
+            starts, weights = index_grid.grid_coordinates(*(row[c] + self.member_offsets[:, c] for c in range(3)))
+            nodes = index_grid.stencil_nodes(starts)
+            f, fa, a = (np.tile(v, points.size) for v in index_grid.node_values(nodes))
+            at = np.repeat(points, nodes.size)  # point-major, the nodes of one point consecutive
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                rho_n, H_n = self._stencil(h[at], lat[at], lon[at], t[at], f, fa, np.repeat(a[:, None], 7, axis=1))
+            ln_rho, ln_H = np.full(grid_size, np.nan), np.full(grid_size, np.nan)
+            for i, p in enumerate(points):
+                part = slice(i * nodes.size, (i + 1) * nodes.size)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    ln_rho[nodes], ln_H[nodes] = np.log(rho_n[part]), np.log(H_n[part])
+                with np.errstate(invalid="ignore", over="ignore"):
+                    rho[p] = np.exp(index_grid.interpolate(ln_rho, starts, weights))
+                    H[p] = np.exp(index_grid.interpolate(ln_H, starts, weights))
+            # MSIS overflows at a corner of the index box (F10.7 near 60 sfu with F10.7a near 400):
+            # members whose stencil reaches such a node are evaluated directly
+            lost = ~(np.isfinite(rho[points]) & np.isfinite(H[points]))
+            if lost.any():
+                p, k = np.nonzero(lost)
+                p = points[p]
+                d = self.member_offsets[k]
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # checked by the caller
+                    rho[p, k], H[p, k] = self._stencil(h[p], lat[p], lon[p], t[p], row[0] + d[:, 0], row[1] + d[:, 1],
+                                                        np.repeat((row[2] + d[:, 2])[:, None], 7, axis=1))
+        return rho.reshape(out_shape), H.reshape(out_shape)

@@ -22,7 +22,9 @@ raan
 epoch_offset_s         shifts the injection epoch (orbit, Sun and atmosphere timeline)
 f107, f107a, ap        member's NRLMSIS indices (``NRLMSISAtmosphere.with_member_indices``;
                        constant-index NRLMSIS atmospheres only); F10.7 and F10.7a are
-                       drawn independently: disperse both for a change of solar activity
+                       drawn independently: disperse both for a change of solar activity;
+                       interpolated on the index grid when the orbit is shared
+                       (``atmosphere.member_indices``, ``_atmosphere``)
 torque_scale_<name>    factor on that environmental torque's impulse, per member
                        (``TorqueModel.scale``; torques the scenario's ``[torques]`` turns on)
 =====================  ==================================================================
@@ -61,6 +63,9 @@ from .sampling import ATTITUDE_OFFSET, apply_attitude_offset
 
 _COEFF_FIELDS = ("C0", "C1", "C2", "C3", "C0_below", "C1_below", "C2_below", "C3_below")
 _RECORD = ("delta_z_norm",)
+#: Inputs that move a member's orbit or epoch away from the nominal one.
+_ORBIT_INPUTS = ("perigee_altitude_km", "apogee_altitude_km", "inclination_deg", "arg_perigee_deg", "raan_deg",
+                 "epoch_offset_s")
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,7 +154,15 @@ class ScenarioEnsembleModel:
         return dataclasses.replace(torques, scale=scale)
 
     def _atmosphere(self, inputs, rows: slice):
-        """The scenario's atmosphere, with the members' own indices for a constant-index NRLMSIS."""
+        """The scenario's atmosphere, with the members' own indices for a constant-index NRLMSIS.
+
+        The index table (``atmosphere.member_indices = "table"``) serves perigees the members
+        share; it is kept only when every member of the call has the nominal orbit and epoch
+        and there is no drag decay (then every chunk, whatever its size, flies one shared
+        orbit), or with ``density_sampling = "reference"`` (one reference perigee per block).
+        Otherwise direct calls: a member alone in a chunk would share its orbit with nobody
+        else and take the table, the same member among dispersed orbits not.
+        """
         atm = self.setup.model.atmosphere
         if not self._constant_msis:
             return atm
@@ -158,6 +171,13 @@ class ScenarioEnsembleModel:
             # nominal indices: the shared atmosphere (one MSIS point per pass, not one per member)
             # gives the same numbers bit for bit (tests/models/test_atmosphere.py)
             return atm
+        model = self.setup.model
+        if atm.member_indices == "table" and model.density_sampling != "reference":
+            nominal = self.nominal_inputs()
+            shared = model.ballistic_coefficient is None and all(
+                np.all(inputs[name][rows] == nominal[name]) for name in _ORBIT_INPUTS)
+            if not shared:
+                atm = dataclasses.replace(atm, member_indices="direct")
         return atm.with_member_indices(**offsets)
 
     def identity(self) -> dict:

@@ -234,7 +234,8 @@ def _atmosphere(scenario: Scenario, stack: ExitStack):
         if not path.is_file():
             raise FileNotFoundError(f"{scenario.source}: atmosphere.space_weather_csv file {str(path)!r} does not exist")
         return NRLMSISAtmosphere.from_csv(path, version=atm["version"])
-    return NRLMSISAtmosphere(atm["f107_sfu"], atm["f107a_sfu"], atm["ap"], version=atm["version"])
+    return NRLMSISAtmosphere(atm["f107_sfu"], atm["f107a_sfu"], atm["ap"], version=atm["version"],
+                             member_indices=atm["member_indices"])
 
 
 def _luni_solar(scenario: Scenario, epoch) -> bool:

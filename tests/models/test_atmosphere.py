@@ -287,7 +287,7 @@ def test_paper_statements_after_eq47_and_table3_beta():
 # --------------------------------------------------------------------------- per-member indices
 def test_msis_member_k_gets_indices_k_and_broadcasts_against_points():
     """Member offsets = per-member constants: equal to one single-index model per member."""
-    base = NRLMSISAtmosphere(150.0, 150.0, 15.0)
+    base = NRLMSISAtmosphere(150.0, 150.0, 15.0, member_indices="direct")  # the index table: test_index_grid.py
     # F10.7 70/150/250, F10.7a 120/150/180, Ap 4/15/80: integer offsets, exact in float64
     f107, f107a, ap = np.array([70.0, 150.0, 250.0]), np.array([120.0, 150.0, 180.0]), np.array([4.0, 15.0, 80.0])
     members = base.with_member_indices(f107=f107 - 150.0, f107a=f107a - 150.0, ap=ap - 15.0)

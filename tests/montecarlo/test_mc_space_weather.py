@@ -1,5 +1,7 @@
 """Dispersed F10.7, F10.7a and Ap: mapping onto NRLMSIS per member, chunk identity, refusals."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -71,9 +73,11 @@ def test_zero_space_weather_dispersion_is_the_deterministic_run(tmp_path):
     assert np.unique(a["outputs/z_final"][:, 0]).size == 1  # every member the nominal one
 
 
-def test_space_weather_file_does_not_depend_on_chunking(tmp_path):
-    table = dict(SPACE_WEATHER, perigee_altitude_km={"distribution": "normal", "sigma": 1.0},
-                 initial_attitude={"sigma_deg": 0.05})
+@pytest.mark.parametrize("orbit", [True, False])  # per-member perigees (direct MSIS); one shared orbit (the table)
+def test_space_weather_file_does_not_depend_on_chunking(tmp_path, orbit):
+    table = dict(SPACE_WEATHER, initial_attitude={"sigma_deg": 0.05})
+    if orbit:
+        table["perigee_altitude_km"] = {"distribution": "normal", "sigma": 1.0}
     a = run_in_memory(_problem(tmp_path, table, 150, block_size=32, chunk=32))
     b = run_in_memory(_problem(tmp_path, table, 150, block_size=32, chunk=96))
     for key in a:
@@ -104,3 +108,29 @@ def test_space_weather_needs_a_constant_index_nrlmsis_atmosphere(tmp_path, scena
     with pytest.raises(ValueError, match=r"disp.toml, line 1, key 'dispersions.ap': needs atmosphere.model = "
                                          r".nrlmsis. with constant indices"):
         _problem(tmp_path, {"ap": {"distribution": "uniform", "low": 5.0, "high": 30.0}}, 10, scenario=scenario)
+
+
+def test_the_index_table_serves_shared_orbits_only(ariane):
+    inputs = _inputs(ariane, 3, f107=[70.0, 150.0, 250.0])
+    assert ariane._atmosphere(inputs, slice(0, 3)).member_indices == "table"
+    inputs["raan_deg"] = inputs["raan_deg"] + np.array([0.0, 0.0, 0.1])
+    # one member off the nominal orbit: every member of the call direct (a lone member would share its orbit)
+    assert ariane._atmosphere(inputs, slice(0, 3)).member_indices == "direct"
+    assert ariane._atmosphere(inputs, slice(0, 2)).member_indices == "table"
+
+
+def test_index_table_run_is_the_direct_run_within_its_error(ariane):
+    """Attitude change with the table within 0.5 % of the direct calls' (the density's error, <= 0.17 %)."""
+    rng = np.random.default_rng(11)
+    n = 24
+    inputs = _inputs(ariane, n, f107=rng.uniform(80.0, 250.0, n), f107a=rng.uniform(100.0, 200.0, n),
+                     ap=rng.uniform(2.0, 60.0, n))
+    setup = ariane.setup
+    direct_atm = dataclasses.replace(setup.model.atmosphere, member_indices="direct")
+    direct = dataclasses.replace(ariane, setup=dataclasses.replace(
+        setup, model=dataclasses.replace(setup.model, atmosphere=direct_atm)))
+    runs = [m.evaluate(inputs, variability=None, rngs=[np.random.default_rng(0)], block_sizes=[n])
+            for m in (ariane, direct)]
+    change_t, change_d = (r["attitude_change"] for r in runs)
+    assert np.max(np.abs(change_t / change_d - 1.0)) <= 5e-3
+    assert not np.array_equal(change_t, change_d)  # the table really served the first run

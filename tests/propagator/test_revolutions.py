@@ -404,7 +404,8 @@ def _msis(f107=150.0):
 def test_member_k_gets_space_weather_k(marecs, path):
     """N members with per-member F10.7 equal N single-member runs with that F10.7, on every loop path."""
     n = len(F107_MEMBERS)
-    atm = _msis().with_member_indices(f107=F107_MEMBERS - 150.0)
+    # direct MSIS calls, compared bit for bit; the index table's error: tests/models/test_index_grid.py
+    atm = dataclasses.replace(_msis(), member_indices="direct").with_member_indices(f107=F107_MEMBERS - 150.0)
     perigees = [200.0, 200.0, 200.0] if path in ("shared_orbit", "per_pass_shared_geometry") else [195.0, 200.0, 210.0]
     elements = KeplerElements(*(np.array([getattr(_orbit(p), f) for p in perigees]) for f in
                                 ("a", "e", "i", "raan", "argp", "mean_anomaly")),
