@@ -574,14 +574,14 @@ class NRLMSISAtmosphere:
             at = np.repeat(points, nodes.size)  # point-major, the nodes of one point consecutive
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 rho_n, H_n = self._stencil(h[at], lat[at], lon[at], t[at], f, fa, np.repeat(a[:, None], 7, axis=1))
-            ln_rho, ln_H = np.full(grid_size, np.nan), np.full(grid_size, np.nan)
+            logs = np.full((2, grid_size), np.nan)  # ln rho, ln H at the grid's nodes (NaN where not needed)
             for i, p in enumerate(points):
                 part = slice(i * nodes.size, (i + 1) * nodes.size)
                 with np.errstate(divide="ignore", invalid="ignore"):
-                    ln_rho[nodes], ln_H[nodes] = np.log(rho_n[part]), np.log(H_n[part])
+                    logs[0, nodes], logs[1, nodes] = np.log(rho_n[part]), np.log(H_n[part])
                 with np.errstate(invalid="ignore", over="ignore"):
-                    rho[p] = np.exp(index_grid.interpolate(ln_rho, starts, weights))
-                    H[p] = np.exp(index_grid.interpolate(ln_H, starts, weights))
+                    rho[p] = np.exp(index_grid.interpolate(logs[0], starts, weights))
+                    H[p] = np.exp(index_grid.interpolate(logs[1], starts, weights))
             # MSIS overflows at a corner of the index box (F10.7 near 60 sfu with F10.7a near 400):
             # members whose stencil reaches such a node are evaluated directly
             lost = ~(np.isfinite(rho[points]) & np.isfinite(H[points]))

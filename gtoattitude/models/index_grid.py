@@ -86,13 +86,13 @@ def interpolate(table: np.ndarray, starts, weights) -> np.ndarray:
     (i0, j0, k0), (wi, wj, wk) = starts, weights
     n_j, n_k = GRID_SHAPE[1], GRID_SHAPE[2]
     base = (i0 * n_j + j0) * n_k + k0
+    wi, wj, wk = (np.moveaxis(w, -1, 0).copy() for w in (wi, wj, wk))  # (4, *S), each row contiguous
     out = 0.0
     for a in range(4):
         row = 0.0
         for b in range(4):
             at = base + (a * n_j + b) * n_k
-            line = (wk[..., 0] * table[at] + wk[..., 1] * table[at + 1] + wk[..., 2] * table[at + 2]
-                    + wk[..., 3] * table[at + 3])
-            row = row + wj[..., b] * line
-        out = out + wi[..., a] * row
+            line = wk[0] * table[at] + wk[1] * table[at + 1] + wk[2] * table[at + 2] + wk[3] * table[at + 3]
+            row = row + wj[b] * line
+        out = out + wi[a] * row
     return out
