@@ -32,6 +32,7 @@ the manoeuvre epoch (it moves 0.04 deg per hour).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -329,19 +330,51 @@ class ExecutionErrors:
             non_negative(name, getattr(self, name))
 
 
+#: Samples flown at a time by :func:`dispersed_endpoints` (its memory: ~5 arrays of this x pulses).
+ENDPOINT_ROWS = 4096
+
+
 def dispersed_endpoints(seq: PulseSequence, sun, thrusters: Thrusters, errors: ExecutionErrors, n_samples: int,
-                        rng: np.random.Generator) -> np.ndarray:
+                        rng: np.random.Generator, *, rows: int = ENDPOINT_ROWS) -> np.ndarray:
     """End axes (n_samples, 3) of the sequence flown with dispersed execution errors.
 
     Every pulse of every sample draws its own thrust, width and phase errors (in that order,
     one (n_samples, n_pulses) array each, after one (n_samples,) array of thrust bias).
+
+    The samples are flown ``rows`` at a time, so memory is bounded by ``rows`` x pulses
+    whatever ``n_samples``: the three error arrays come one after the other from ``rng``, so
+    the start of each in the stream is found by drawing it once in pieces of ``rows`` and
+    discarding them (a copy of the generator marks each start), then the pieces are drawn
+    again from the copies, flown and kept as end axes.  Drawing an (n, k) array in row
+    pieces consumes the stream exactly as one draw, so the results and ``rng``'s final state
+    equal those of one unchunked draw (tests/firing/test_reorientation.py); the price is
+    drawing the normals twice when ``n_samples > rows``.
     """
+    if isinstance(rows, bool) or not isinstance(rows, (int, np.integer)) or rows < 1:
+        raise ValueError(f"rows must be an integer >= 1, got {rows!r}")
+    n, k = int(n_samples), seq.n_pulses
+    bias = errors.thrust_bias * rng.standard_normal(n)
+    pieces = [slice(start, min(start + rows, n)) for start in range(0, n, rows)]
+    if len(pieces) <= 1:
+        return _fly(seq, sun, thrusters, errors, bias, *(rng.standard_normal((n, k)) for _ in range(3)))
+    starts = []
+    for _ in range(3):  # thrust, width, phase: where each array begins in the stream
+        starts.append(copy.deepcopy(rng))
+        for piece in pieces:
+            rng.standard_normal((piece.stop - piece.start, k))
+    ends = np.empty((n, 3))
+    for piece in pieces:
+        draws = [g.standard_normal((piece.stop - piece.start, k)) for g in starts]
+        ends[piece] = _fly(seq, sun, thrusters, errors, bias[piece], *draws)
+    return ends
+
+
+def _fly(seq: PulseSequence, sun, thrusters: Thrusters, errors: ExecutionErrors, bias, e_thrust, e_width, e_phase):
+    """End axes (m, 3) of m samples with their thrust bias (m,) and standard-normal pulse errors (m, k) each."""
     t = thrusters
-    shape = (int(n_samples), seq.n_pulses)
-    bias = errors.thrust_bias * rng.standard_normal(shape[0])
-    thrust = t.thrust * (1.0 + bias[:, None] + errors.thrust_noise * rng.standard_normal(shape))
-    width = seq.pulse_width * (1.0 + errors.width_noise * rng.standard_normal(shape))
-    phases = seq.phases + errors.phase_noise * rng.standard_normal(shape)
+    thrust = t.thrust * (1.0 + bias[:, None] + errors.thrust_noise * e_thrust)
+    width = seq.pulse_width * (1.0 + errors.width_noise * e_width)
+    phases = seq.phases + errors.phase_noise * e_phase
     deltas = precession_per_pulse(thrust, t.lever_arm, width, t.spin_rate, t.angular_momentum)
     return pulse_ends(seq.start, sun, phases, deltas)
 

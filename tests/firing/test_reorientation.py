@@ -124,6 +124,59 @@ def test_precession_per_pulse_matches_rigid_body(angle_deg):
         assert THR.thrust * THR.lever_arm * width / H == pytest.approx(measured, rel=0.01)
 
 
+def _endpoints_in_one_draw(seq, errors, n, rng):
+    """The unchunked reference: the three (n, k) error arrays drawn whole, the pulses flown by apply_pulses."""
+    bias = errors.thrust_bias * rng.standard_normal(n)
+    shape = (n, seq.n_pulses)
+    thrust = THR.thrust * (1.0 + bias[:, None] + errors.thrust_noise * rng.standard_normal(shape))
+    width = seq.pulse_width * (1.0 + errors.width_noise * rng.standard_normal(shape))
+    phases = seq.phases + errors.phase_noise * rng.standard_normal(shape)
+    deltas = precession_per_pulse(thrust, THR.lever_arm, width, THR.spin_rate, THR.angular_momentum)
+    return pulse_ends(seq.start, SUN, phases, deltas)
+
+
+ERRORS = ExecutionErrors(thrust_bias=0.02, thrust_noise=0.05, phase_noise=np.radians(3.0), width_noise=0.03)
+
+
+@pytest.mark.parametrize("rows", [1, 700, 2500, 10_000])  # one sample at a time, pieces with a short last, one piece
+def test_dispersed_endpoints_flown_in_pieces_equal_one_draw(rows):
+    seq = plan_sequence(_radec(358.703, -6.877), _radec(3.0, -9.0), SUN, THR, path="rhumb")
+    reference_rng, rng = np.random.default_rng(5), np.random.default_rng(5)
+    n = 2500 if rows > 1 else 40
+    want = _endpoints_in_one_draw(seq, ERRORS, n, reference_rng)
+    got = dispersed_endpoints(seq, SUN, THR, ERRORS, n, rng, rows=rows)
+    np.testing.assert_array_equal(got, want)
+    # the generator ends where one draw leaves it (the next stage's draws are unchanged)
+    assert rng.bit_generator.state == reference_rng.bit_generator.state
+    # the pieces really differ (not one sample repeated)
+    assert np.unique(got[:, 0]).size == n
+
+
+def test_dispersed_endpoints_memory_is_bounded_by_the_piece():
+    import tracemalloc
+
+    seq = plan_sequence(_radec(358.703, -6.877), _radec(3.0, -9.0), SUN, THR, path="rhumb")
+    n, rows = 40_000, 1000
+    dispersed_endpoints(seq, SUN, THR, ERRORS, 2 * rows, np.random.default_rng(1), rows=rows)  # kernel ready
+    peaks = []
+    for piece in (rows, n):  # in pieces; in one piece (the unchunked draw)
+        tracemalloc.start()
+        dispersed_endpoints(seq, SUN, THR, ERRORS, n, np.random.default_rng(1), rows=piece)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    one_array = n * seq.n_pulses * 8  # bytes of one (n, k) error array
+    assert seq.n_pulses >= 50
+    # the ends and the bias (n x 4 floats) plus ~16 arrays of rows x k: below one whole array
+    assert peaks[0] < 4 * 8 * n + 16 * 8 * rows * seq.n_pulses < one_array
+    assert peaks[1] > 3 * one_array > 8 * peaks[0]  # one draw holds the three error arrays at once
+
+
+def test_dispersed_endpoints_rows_is_checked():
+    seq = plan_sequence(_radec(358.703, -6.877), _radec(3.0, -9.0), SUN, THR, path="rhumb")
+    with pytest.raises(ValueError, match="rows must be an integer >= 1, got 0"):
+        dispersed_endpoints(seq, SUN, THR, ERRORS, 10, np.random.default_rng(1), rows=0)
+
+
 def test_dispersed_endpoints_match_the_analytic_ellipse():
     z1, z2 = _radec(358.703, -6.877), _radec(3.0, -9.0)
     seq = plan_sequence(z1, z2, SUN, THR, path="rhumb")
