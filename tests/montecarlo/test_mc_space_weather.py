@@ -134,3 +134,17 @@ def test_index_table_run_is_the_direct_run_within_its_error(ariane):
     change_t, change_d = (r["attitude_change"] for r in runs)
     assert np.max(np.abs(change_t / change_d - 1.0)) <= 5e-3
     assert not np.array_equal(change_t, change_d)  # the table really served the first run
+
+
+def test_member_indices_key_is_checked_with_its_line():
+    from importlib import resources
+
+    from gtoattitude.scenarios.loader import parse_scenario
+    from gtoattitude.scenarios.schema import ScenarioError
+
+    text = resources.files("gtoattitude.scenarios.builtin").joinpath("gto-ariane.toml").read_text()
+    text = text.replace("version = 2.1\n", 'version = 2.1\nmember_indices = "grid"\n')
+    line = text.splitlines().index('member_indices = "grid"') + 1
+    with pytest.raises(ScenarioError, match=rf"x.toml, line {line}, key 'atmosphere.member_indices': must be one of "
+                                            r"'table', 'direct', got 'grid'"):
+        parse_scenario(text, "x.toml")
