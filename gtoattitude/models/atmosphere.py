@@ -54,6 +54,9 @@ from .space_weather import SpaceWeather, ThreeHourlyAp
 #: tests/models/test_atmosphere.py repeats the check.
 MSIS_SCALE_HEIGHT_STEP = 1000.0
 
+#: Points per pymsis call of the direct path (its memory: ~30 float64 per point).
+MSIS_POINTS_PER_CALL = 1 << 16
+
 #: NRLMSIS validity limits enforced by ``NRLMSISAtmosphere`` (see its Notes).
 MSIS_ALTITUDE_RANGE = (90e3, 1000e3)  # m
 MSIS_F107_RANGE = (60.0, 400.0)  # sfu (1e-22 W m^-2 Hz^-1)
@@ -284,8 +287,10 @@ class NRLMSISAtmosphere:
     multiply-adds per member and point (measured: scripts/bench_montecarlo_realistic.py).
 
     *Inputs are float32 inside pymsis* (altitude resolution ~1 cm at 200 km).  All calls
-    use pymsis's fly-through mode on the broadcast, flattened points, and always pass
-    ``f107s``, ``f107as``, ``aps`` so pymsis never downloads space weather.
+    use pymsis's fly-through mode on the broadcast, flattened points (direct calls in pieces
+    of ``MSIS_POINTS_PER_CALL`` points, so that points x members do not all sit in memory at
+    once; the same numbers as one call), and always pass ``f107s``, ``f107as``, ``aps`` so
+    pymsis never downloads space weather.
     """
 
     f107: np.ndarray
@@ -448,20 +453,26 @@ class NRLMSISAtmosphere:
         first = self.epochs[0] if self.three_hourly_ap is None else max(self.epochs[0], self.three_hourly_ap.first_epoch)
         return first, self.epochs[-1] + _DAY
 
+    def _check_span(self, epoch: np.ndarray) -> None:
+        """Refuse epochs outside the table's span (naming how many and the first)."""
+        if self.epochs is None:
+            return
+        first, end = self.span
+        outside = (epoch < first) | (epoch >= end)
+        if outside.any():
+            bad = epoch.ravel()[np.flatnonzero(outside)[0]]
+            raise ValueError(
+                f"epoch must lie in the space-weather table's span [{first}, {end}); "
+                f"{int(outside.sum())} of {epoch.size} do not (first: {bad})"
+            )
+
     def _indices(self, epoch: np.ndarray, offsets) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """f107s (n,), f107as (n,), aps (n, 7) for flat epochs (n,), by the step rule, plus ``offsets`` (n, 3)."""
         n = epoch.size
         if self.epochs is None:
             f107, f107a, ap = (np.full(n, float(x)) for x in (self.f107, self.f107a, self.ap))
         else:
-            first, end = self.span
-            outside = (epoch < first) | (epoch >= end)
-            if outside.any():
-                bad = epoch[np.flatnonzero(outside)[0]]
-                raise ValueError(
-                    f"epoch must lie in the space-weather table's span [{first}, {end}); "
-                    f"{int(outside.sum())} of {n} do not (first: {bad})"
-                )
+            self._check_span(epoch)
             row = np.searchsorted(self.epochs, epoch, side="right") - 1
             f107, f107a, ap = self.f107[row], self.f107a[row], self.ap[row]
         if offsets is not None:
@@ -476,12 +487,18 @@ class NRLMSISAtmosphere:
 
         ``members=False``: the points alone, not broadcast against the per-member indices.
         """
+        shape, arrays = self._broadcast(altitude, latitude, longitude, epoch, members=members)
+        return (shape, *self._flat(arrays, slice(None)))
+
+    def _broadcast(self, altitude, latitude, longitude, epoch, *, members=True):
+        """Validated inputs broadcast (views, no copies): (shape, (h m, lat rad, lon rad, epoch, member or None))."""
         if latitude is None or longitude is None or epoch is None:
             raise ValueError("NRLMSISAtmosphere needs latitude, longitude and epoch (got None)")
         h = in_range("altitude", altitude, *MSIS_ALTITUDE_RANGE, unit="m")
         lat = in_range("latitude", latitude, -np.pi / 2, np.pi / 2, unit="rad")
         lon = as_finite("longitude", longitude)
         t = as_epochs("epoch", epoch, "us")
+        self._check_span(t)  # once, on the epochs given (the pieces of a direct call check theirs again)
         member = () if self.member_offsets is None or not members else (np.arange(self.member_offsets.shape[0]),)
         try:
             h, lat, lon, t, *member = np.broadcast_arrays(h, lat, lon, t, *member)
@@ -490,10 +507,27 @@ class NRLMSISAtmosphere:
                 f"altitude, latitude, longitude, epoch (shapes {h.shape}, {lat.shape}, {lon.shape}, {t.shape}) and "
                 f"the per-member indices (N = {self.n_members}, broadcast as shape ({self.n_members},)) do not broadcast"
             ) from None
-        offsets = self.member_offsets[member[0].ravel()] if member else None
+        return h.shape, (h, lat, lon, t, member[0] if member else None)
+
+    def _flat(self, arrays, piece: slice):
+        """Flat points ``piece`` of broadcast ``arrays``: (h m, lat deg, lon deg, epoch, offsets (n, 3) or None)."""
+        h, lat, lon, t, member = arrays
+        if piece == slice(None):
+            at = Ellipsis
+            take = (lambda x: x.ravel())
+        else:
+            at = np.unravel_index(np.arange(piece.start, piece.stop), h.shape)
+            take = (lambda x: x[at])
+        offsets = None if member is None else self.member_offsets[take(member)]
         # km and degrees at the pymsis edge only
-        return (h.shape, h.ravel(), np.degrees(lat).ravel(), np.mod(np.degrees(lon), 360.0).ravel(), t.ravel(),
-                offsets)
+        return (take(h), np.degrees(take(lat)), np.mod(np.degrees(take(lon)), 360.0), take(t), offsets)
+
+    def _pieces(self, shape):
+        """Flat slices of at most ``MSIS_POINTS_PER_CALL`` points covering ``shape``."""
+        n = int(np.prod(shape, dtype=np.int64))
+        if n <= MSIS_POINTS_PER_CALL:
+            return [slice(None)]
+        return [slice(a, min(a + MSIS_POINTS_PER_CALL, n)) for a in range(0, n, MSIS_POINTS_PER_CALL)]
 
     def _msis(self, h, lat_deg, lon_deg, t, f107s, f107as, aps) -> np.ndarray:
         """pymsis total mass density (kg/m^3, float64) at flat points with their indices, altitude in m."""
@@ -511,8 +545,11 @@ class NRLMSISAtmosphere:
 
     def density(self, altitude, *, latitude, longitude, epoch) -> np.ndarray:
         """Total mass density (kg/m^3) only, one MSIS evaluation per point."""
-        shape, h, lat, lon, t, offsets = self._points(altitude, latitude, longitude, epoch)
-        return self._mass_density(h, lat, lon, t, offsets).reshape(shape)
+        shape, arrays = self._broadcast(altitude, latitude, longitude, epoch)
+        rho = np.empty(shape)
+        for piece in self._pieces(shape):
+            rho.reshape(-1)[piece] = self._mass_density(*self._flat(arrays, piece))
+        return rho
 
     def _shared_by_members(self, altitude, latitude, longitude, epoch) -> bool:
         """True when the index table applies: per-member daily-Ap indices at points every member shares."""
@@ -533,10 +570,12 @@ class NRLMSISAtmosphere:
         """
         if self._shared_by_members(altitude, latitude, longitude, epoch):
             return self._from_index_table(altitude, latitude, longitude, epoch)
-        shape, h, lat, lon, t, offsets = self._points(altitude, latitude, longitude, epoch)
-        f107s, f107as, aps = self._indices(t, offsets)
-        rho, H = self._stencil(h, lat, lon, t, f107s, f107as, aps)
-        return rho.reshape(shape), H.reshape(shape)
+        shape, arrays = self._broadcast(altitude, latitude, longitude, epoch)
+        rho, H = np.empty(shape), np.empty(shape)
+        for piece in self._pieces(shape):  # memory bounded by the piece, whatever the points x members
+            h, lat, lon, t, offsets = self._flat(arrays, piece)
+            rho.reshape(-1)[piece], H.reshape(-1)[piece] = self._stencil(h, lat, lon, t, *self._indices(t, offsets))
+        return rho, H
 
     def _stencil(self, h, lat, lon, t, f107s, f107as, aps) -> tuple[np.ndarray, np.ndarray]:
         """rho and H at flat points with their indices: three MSIS evaluations each."""

@@ -359,3 +359,24 @@ def test_msis_member_points_that_do_not_broadcast_are_refused():
         members.density(np.full(2, 200 * KM), latitude=0.0, longitude=0.0, epoch=EPOCH)
     with pytest.raises(ValueError, match="take needs per-member indices"):
         NRLMSISAtmosphere(150.0, 150.0, 15.0).take([0])
+
+
+@pytest.mark.parametrize("storm", [False, True])
+def test_msis_direct_calls_in_pieces_equal_one_call(monkeypatch, storm):
+    """The direct path calls pymsis at most MSIS_POINTS_PER_CALL points at a time: bit for bit one call."""
+    from gtoattitude.models import atmosphere
+    from gtoattitude.models.space_weather import read_celestrak
+
+    window = read_celestrak().between("1981-12-20", "1981-12-22") if storm else None
+    base = (NRLMSISAtmosphere.from_space_weather(window) if storm
+            else NRLMSISAtmosphere(150.0, 150.0, 15.0, member_indices="direct"))
+    members = base.with_member_indices(f107=np.array([-20.0, 0.0, 30.0, 45.0]), ap=np.array([0.0, 3.0, 5.0, 1.0]))
+    h = np.array([[180.0], [250.0], [320.0]]) * KM  # (3, 1) points x 4 members: 12 points
+    t = np.datetime64("1981-12-20T05:00") if storm else EPOCH
+    one = members.density_and_scale_height(h, latitude=0.3, longitude=-1.0, epoch=t)
+    one_rho = members.density(h, latitude=0.3, longitude=-1.0, epoch=t)
+    monkeypatch.setattr(atmosphere, "MSIS_POINTS_PER_CALL", 5)  # pieces 5, 5, 2 cutting through the points
+    pieces = members.density_and_scale_height(h, latitude=0.3, longitude=-1.0, epoch=t)
+    np.testing.assert_array_equal(pieces, one)
+    np.testing.assert_array_equal(members.density(h, latitude=0.3, longitude=-1.0, epoch=t), one_rho)
+    assert one[0].shape == (3, 4) and np.unique(one[0]).size == 12
