@@ -513,11 +513,13 @@ class NRLMSISAtmosphere:
         """Flat points ``piece`` of broadcast ``arrays``: (h m, lat deg, lon deg, epoch, offsets (n, 3) or None)."""
         h, lat, lon, t, member = arrays
         if piece == slice(None):
-            at = Ellipsis
-            take = (lambda x: x.ravel())
+            def take(x):
+                return x.ravel()
         else:
             at = np.unravel_index(np.arange(piece.start, piece.stop), h.shape)
-            take = (lambda x: x[at])
+
+            def take(x):
+                return x[at]
         offsets = None if member is None else self.member_offsets[take(member)]
         # km and degrees at the pymsis edge only
         return (take(h), np.degrees(take(lat)), np.mod(np.degrees(take(lon)), 360.0), take(t), offsets)
@@ -604,31 +606,38 @@ class NRLMSISAtmosphere:
         rows, which = np.unique(base, axis=0, return_inverse=True)
         which = which.ravel()
         rho, H = np.empty((h.size, n)), np.empty((h.size, n))
-        grid_size = int(np.prod(index_grid.GRID_SHAPE))
         for r, row in enumerate(rows):
-            points = np.flatnonzero(which == r)
             starts, weights = index_grid.grid_coordinates(*(row[c] + self.member_offsets[:, c] for c in range(3)))
             nodes = index_grid.stencil_nodes(starts)
-            f, fa, a = (np.tile(v, points.size) for v in index_grid.node_values(nodes))
-            at = np.repeat(points, nodes.size)  # point-major, the nodes of one point consecutive
-            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                rho_n, H_n = self._stencil(h[at], lat[at], lon[at], t[at], f, fa, np.repeat(a[:, None], 7, axis=1))
-            logs = np.full((2, grid_size), np.nan)  # ln rho, ln H at the grid's nodes (NaN where not needed)
-            for i, p in enumerate(points):
-                part = slice(i * nodes.size, (i + 1) * nodes.size)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    logs[0, nodes], logs[1, nodes] = np.log(rho_n[part]), np.log(H_n[part])
-                with np.errstate(invalid="ignore", over="ignore"):
-                    rho[p] = np.exp(index_grid.interpolate(logs[0], starts, weights))
-                    H[p] = np.exp(index_grid.interpolate(logs[1], starts, weights))
-            # MSIS overflows at a corner of the index box (F10.7 near 60 sfu with F10.7a near 400):
-            # members whose stencil reaches such a node are evaluated directly
-            lost = ~(np.isfinite(rho[points]) & np.isfinite(H[points]))
-            if lost.any():
-                p, k = np.nonzero(lost)
-                p = points[p]
-                d = self.member_offsets[k]
-                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # checked by the caller
-                    rho[p, k], H[p, k] = self._stencil(h[p], lat[p], lon[p], t[p], row[0] + d[:, 0], row[1] + d[:, 1],
-                                                        np.repeat((row[2] + d[:, 2])[:, None], 7, axis=1))
+            # points in groups of at most MSIS_POINTS_PER_CALL / 3 MSIS evaluations
+            group = max(1, MSIS_POINTS_PER_CALL // (3 * nodes.size))
+            of_row = np.flatnonzero(which == r)
+            for points in (of_row[g:g + group] for g in range(0, of_row.size, group)):
+                self._table_points(h, lat, lon, t, points, row, starts, weights, nodes, rho, H)
         return rho.reshape(out_shape), H.reshape(out_shape)
+
+    def _table_points(self, h, lat, lon, t, points, row, starts, weights, nodes, rho, H) -> None:
+        """rho[points], H[points] (members on the last axis) from MSIS at ``nodes`` around indices ``row``."""
+        grid_size = int(np.prod(index_grid.GRID_SHAPE))
+        f, fa, a = (np.tile(v, points.size) for v in index_grid.node_values(nodes))
+        at = np.repeat(points, nodes.size)  # point-major, the nodes of one point consecutive
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            rho_n, H_n = self._stencil(h[at], lat[at], lon[at], t[at], f, fa, np.repeat(a[:, None], 7, axis=1))
+        logs = np.full((2, grid_size), np.nan)  # ln rho, ln H at the grid's nodes (NaN where not needed)
+        for i, p in enumerate(points):
+            part = slice(i * nodes.size, (i + 1) * nodes.size)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                logs[0, nodes], logs[1, nodes] = np.log(rho_n[part]), np.log(H_n[part])
+            with np.errstate(invalid="ignore", over="ignore"):
+                rho[p] = np.exp(index_grid.interpolate(logs[0], starts, weights))
+                H[p] = np.exp(index_grid.interpolate(logs[1], starts, weights))
+        # MSIS overflows at a corner of the index box (F10.7 near 60 sfu with F10.7a near 400):
+        # members whose stencil reaches such a node are evaluated directly
+        lost = ~(np.isfinite(rho[points]) & np.isfinite(H[points]))
+        if lost.any():
+            p, k = np.nonzero(lost)
+            p = points[p]
+            d = self.member_offsets[k]
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # checked by the caller
+                rho[p, k], H[p, k] = self._stencil(h[p], lat[p], lon[p], t[p], row[0] + d[:, 0], row[1] + d[:, 1],
+                                                    np.repeat((row[2] + d[:, 2])[:, None], 7, axis=1))

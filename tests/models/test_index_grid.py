@@ -67,7 +67,7 @@ def test_table_error_against_direct_msis_calls(altitude_km):
 def test_members_at_grid_nodes_get_the_direct_values():
     f107, f107a, ap = np.array([140.0, 60.0, 400.0]), np.array([160.0, 100.0, 380.0]), np.array([16.0, 0.0, 400.0])
     table, direct = _pair(f107, f107a, ap)
-    args = dict(latitude=0.2, longitude=1.0, epoch=EPOCH)
+    args = {"latitude": 0.2, "longitude": 1.0, "epoch": EPOCH}
     for got, want in zip(table.density_and_scale_height(250 * KM, **args),
                          direct.density_and_scale_height(250 * KM, **args)):
         np.testing.assert_allclose(got, want, rtol=1e-13)
@@ -79,7 +79,7 @@ def test_a_members_values_do_not_depend_on_its_call_mates():
     table, _ = _pair(f107, f107a, ap)
     h = np.array([[200.0], [310.0]]) * KM  # (2, 1) points x 60 members -> (2, 60)
     lat = np.array([[0.1], [-0.4]])
-    args = dict(longitude=0.7, epoch=EPOCH)
+    args = {"longitude": 0.7, "epoch": EPOCH}
     rho, H = table.density_and_scale_height(h, latitude=lat, **args)
     assert rho.shape == H.shape == (2, 60)
     for members in (np.array([5]), np.array([59, 3, 17]), slice(20, 40)):
@@ -92,7 +92,7 @@ def test_points_that_differ_per_member_are_direct():
     f107, f107a, ap = _members(3)
     table, direct = _pair(f107, f107a, ap)
     h = np.array([200.0, 250.0, 300.0]) * KM
-    args = dict(latitude=0.1, longitude=0.0, epoch=EPOCH)
+    args = {"latitude": 0.1, "longitude": 0.0, "epoch": EPOCH}
     np.testing.assert_array_equal(table.density_and_scale_height(h, **args), direct.density_and_scale_height(h, **args))
 
 
@@ -113,3 +113,14 @@ def test_members_near_msis_overflow_are_evaluated_directly():
 def test_member_indices_option_is_checked():
     with pytest.raises(ValueError, match="member_indices must be one of"):
         NRLMSISAtmosphere(150.0, 150.0, 15.0, member_indices="grid")
+
+
+def test_points_in_groups_equal_one_call(monkeypatch):
+    """MSIS at the nodes is called for a group of points at a time (memory); the same numbers."""
+    from gtoattitude.models import atmosphere
+
+    table, _ = _pair(*_members(30, seed=2))
+    h = np.array([[180.0], [240.0], [300.0]]) * KM
+    one = table.density_and_scale_height(h, latitude=0.2, longitude=1.0, epoch=EPOCH)
+    monkeypatch.setattr(atmosphere, "MSIS_POINTS_PER_CALL", 1)  # one point per group
+    np.testing.assert_array_equal(table.density_and_scale_height(h, latitude=0.2, longitude=1.0, epoch=EPOCH), one)
