@@ -148,3 +148,15 @@ def test_member_indices_key_is_checked_with_its_line():
     with pytest.raises(ScenarioError, match=rf"x.toml, line {line}, key 'atmosphere.member_indices': must be one of "
                                             r"'table', 'direct', got 'grid'"):
         parse_scenario(text, "x.toml")
+
+
+def test_index_table_run_is_the_same_in_local_processes(tmp_path):
+    """The index table holds no state between calls: two worker processes give the in-process numbers."""
+    from gtoattitude.montecarlo.engines import ProcessEngine
+
+    table = dict(SPACE_WEATHER, initial_attitude={"sigma_deg": 0.05})
+    here = run_in_memory(_problem(tmp_path, table, 96, block_size=32, chunk=32))
+    with ProcessEngine(2) as engine:
+        there = run_in_memory(_problem(tmp_path, table, 96, block_size=32, chunk=64), engine=engine)
+    for key in here:
+        np.testing.assert_array_equal(here[key], there[key], err_msg=key)
