@@ -124,3 +124,18 @@ def test_points_in_groups_equal_one_call(monkeypatch):
     one = table.density_and_scale_height(h, latitude=0.2, longitude=1.0, epoch=EPOCH)
     monkeypatch.setattr(atmosphere, "MSIS_POINTS_PER_CALL", 1)  # one point per group
     np.testing.assert_array_equal(table.density_and_scale_height(h, latitude=0.2, longitude=1.0, epoch=EPOCH), one)
+
+
+def test_table_on_a_daily_table_takes_each_points_row(tmp_path):
+    csv_path = tmp_path / "sw.csv"
+    csv_path.write_text("date,f107,f107a,ap\n2020-03-19,100,110,5\n2020-03-20,200,120,30\n")
+    table = NRLMSISAtmosphere.from_csv(csv_path).with_member_indices(f107=np.array([-20.0, 35.0, 50.0]),
+                                                                      ap=np.array([0.0, 7.0, 2.0]))
+    direct = dataclasses.replace(table, member_indices="direct")
+    t = np.array(["2020-03-19T06:00", "2020-03-20T18:00"], dtype="datetime64[s]")[:, None]
+    args = {"latitude": 0.0, "longitude": 0.0, "epoch": t}
+    rho_t, H_t = table.density_and_scale_height(np.full((2, 1), 250 * KM), **args)
+    rho_d, H_d = direct.density_and_scale_height(np.full((2, 1), 250 * KM), **args)
+    assert rho_t.shape == (2, 3) and np.max(np.abs(rho_t / rho_d - 1.0)) <= 2e-3
+    assert np.max(np.abs(H_t / H_d - 1.0)) <= 1e-3
+    assert rho_d[1, 0] / rho_d[0, 0] > 1.2  # the second row's indices really are other ones
