@@ -1,8 +1,11 @@
 """The multi-revolution propagator: one perigee kick per revolution, for a whole ensemble.
 
-Between passes the orbit moves on J2 *mean* elements (secular drift of Omega, omega and M,
-``propagator/orbit/j2.py``); the spin axis is inertially fixed there (the FMF torque acts only
-near perigee, Eq. 46 and the text after Eq. 47).  Each revolution is one perigee pass:
+Between passes the orbit moves on mean elements (J2 secular drift of Omega, omega and M,
+``propagator/orbit/j2.py``, with the Sun and Moon when ``model.luni_solar``:
+``propagator/orbit/luni_solar.py``); the FMF torque acts only near perigee (Eq. 46 and the
+text after Eq. 47), so the kick is applied once per pass, and the environmental torques of
+the arc between passes (gravity gradient, solar pressure, magnetic) turn the axis by their
+per-revolution impulse when ``model.torques`` is set (``propagator/torques/``).  Each revolution is one perigee pass:
 
 * ``pass_geometry.py``: where the pass is (``PassGeometry``: the next mean-perigee passage,
   the osculating a, e and perigee frame A of Eq. 59b there, the WGS 84 perigee point, Sun,
@@ -39,18 +42,10 @@ Inputs are validated once, at the entry of :func:`propagate_ensemble` (and the a
 output once per call to it); inside the loop the kick is called through its non-validating
 entry point and the records are preallocated and written row by row.
 
-Performance (``scripts/bench_propagate.py``, 2-core machine shared with other jobs):
-one satellite x 1000 revolutions (MARECS-A) 29 ms, of which 5 ms in the kick (target 50 ms;
-was 1.2 s); 1e5 members x 100 revolutions with variability 1.4 s at lambda_p = 90 deg (0.9 s
-in the kick; 2.9 s for the first large run of a process, which also touches fresh memory)
-and 1.0 s with the MARECS-A axis (target 5 s; were 18.7 s and ~166 s); the same with
-NRLMSIS 2.1 (one fly-through call) 1.4 s.  The remaining loop cost is ~25 us per pass plus
-~55 ns per member-pass (mostly the per-block density draws and first-touch writes of the records).
-One satellite x 1000 revolutions with J2 alone and every field recorded, best of 7 in one session
-(2026-12-21): 70 ms with session 2's loop (commit 124a185), 82 ms after issue 14 split it into
-these modules, 67 ms since (the kick's error ratios only when its kernel counts an inaccurate
-member, lam_p's clip without ``numpy.clip``'s wrapper, one zero torque budget for passes without
-torques); the 1e5-member ensemble is unchanged by both.
+Performance: ``scripts/bench_propagate.py`` prints the one-satellite and ensemble figures, each
+beside a baseline of the same run.  The loop's own cost is a few tens of microseconds per pass
+plus a few tens of nanoseconds per member-pass (the per-block density draws and the first-touch
+writes of the records); the kick takes the rest.
 """
 
 from __future__ import annotations
