@@ -31,6 +31,7 @@ from ..propagator.loop.state import ACTIVE
 from ..scenarios.build import RPM
 from ..scenarios.loader import parse_scenario
 from .burn_budget import BurnTerms, ignition_axes, parse_burn
+from .constraints import plan_constraints
 from .handoff import estimate_from_filter_file, problem_from_estimate
 from .manoeuvre import ManoeuvrePlan, parse_manoeuvres, plan_chain, plan_firing_with_manoeuvre
 from ..models.vectors import unit_from_radec
@@ -214,7 +215,26 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
         z, status = budget.axes, status[status == ACTIVE]
     if amf is not None:
         plan = dataclasses.replace(plan, amf=amf_consequence(*amf, z, status, *amf_target))
-    return plan
+    sensors, stations = scenario_sensors_and_stations(model)
+    constraints = plan_constraints(model, plan, sensors=sensors, stations=stations,
+                                   burn_duration=None if terms is None else terms.burn.duration)
+    return dataclasses.replace(plan, constraints=constraints)
+
+
+def scenario_sensors_and_stations(model) -> tuple[tuple, tuple]:
+    """(Earth sensors, stations) of a model's scenario for ``firing.constraints``.
+
+    The ``[earth_sensors]`` at their nominal mounting angles (``estimation.sensor_arcs.EarthSetup``;
+    none without the table) and the ``[[station]]`` tables (none without any: the station check
+    applies only when stations are given).
+    """
+    from ..estimation.sensor_arcs import EarthSetup
+    from ..scenarios.stations import scenario_stations
+
+    scenario = parse_scenario(model.scenario_text.split(DISPERSIONS_MARKER)[0], model.label)
+    setup = EarthSetup.from_scenario(scenario)
+    stations = scenario_stations(scenario) if scenario.values.get("station") else ()
+    return (() if setup is None else setup.sensors), stations
 
 
 def scenario_values(model):

@@ -351,6 +351,8 @@ class FiringPlan:
         The attitude determination the plan started from (``firing.handoff``).
     burn : BurnBudget or None
         The Delta v pointing at ignition with the burn-phase terms (``firing.operations``).
+    constraints : PlanConstraints or None
+        The checks over every event's window and the GO/NO-GO (``firing.constraints``).
     """
 
     scenario: str
@@ -372,6 +374,7 @@ class FiringPlan:
     conditions: object = None
     estimate: object = None
     burn: object = None
+    constraints: object = None
 
 
 def plan_firing(problem: MonteCarloProblem, target, output, *, engine=None, apply_prebias: bool = True,

@@ -82,7 +82,7 @@ def format_plan(plan: FiringPlan, *, engine: str | None = "in-process", plots: d
         f"99 % {_deg(plan.attitude_change['q99'])}",
         f"  members used {stats.n_used}, excluded (re-entered or stopped early) {stats.n_failed}",
     ]
-    lines += _operations_lines(plan) + _budget_lines(plan)
+    lines += _operations_lines(plan) + _budget_lines(plan) + _constraint_lines(plan.constraints)
     if plan.sensitivity:
         lines += ["", "Sensitivity (variance share with only that input dispersed; Spearman rho with the",
                   "major / minor axis of the full ensemble)",
@@ -211,6 +211,47 @@ def _operations_lines(plan: FiringPlan) -> list[str]:
                   f"  drift rate after the burn {np.degrees(a.drift_rate_mean) * 86400:+.3f} "
                   f"+- {np.degrees(a.drift_rate_std) * 86400:.3f} deg/day (1 sigma)"]
     return lines
+
+
+def _value_text(unit: str, x: float) -> str:
+    return f"{x:.4f}" if unit == "-" else f"{np.degrees(x):.2f} deg"
+
+
+def allowed_text(c) -> str:
+    """The band of a ``constraints.Check`` in words (degrees)."""
+    name = c.name
+    if name == "sun aspect":
+        return f"{np.degrees(c.low):.0f}..{np.degrees(c.high):.0f} deg"
+    if name.startswith("earth sensor"):
+        return f"chord >= {np.degrees(c.low):.1f} deg"
+    if name.startswith("moon in field"):
+        return f"> {np.degrees(c.low):.1f} deg off the scan cone"
+    if name == "eclipse":
+        return "Sun fully visible (1)"
+    return "elevation above the mask >= 0 deg"
+
+
+def constraint_rows(constraints) -> list[tuple[str, ...]]:
+    """(event, check, worst value, when UTC, allowed, "ok"/"violated") per check of a ``PlanConstraints``."""
+    return [(e.label, c.name, _value_text(c.unit, c.worst), utc_text(c.at), allowed_text(c),
+             "ok" if c.ok else "violated") for e in constraints.events for c in e.checks]
+
+
+def _constraint_lines(constraints) -> list[str]:
+    """The checks over every event's window and the GO/NO-GO (``firing.constraints``)."""
+    if constraints is None:
+        return []
+    lines = ["", "Constraints over every phase (worst sample of each window)"]
+    rows = iter(constraint_rows(constraints))
+    for e in constraints.events:
+        sampling = "one instant" if e.samples == 1 else f"{e.samples} samples every {e.step:.3g} s"
+        lines.append(f"  {e.label}: {utc_text(e.start)} .. {utc_text(e.end)} ({sampling}): "
+                     f"{'GO' if e.go else 'NO-GO'}")
+        for _ in e.checks:
+            _, name, worst, when, allowed, result = next(rows)
+            lines.append(f"    {name:24s} worst {worst:>11s} at {when}, allowed {allowed}: {result}")
+    verdict = "GO" if constraints.go else "NO-GO (" + "; ".join(constraints.failed) + ")"
+    return lines + [f"  plan: {verdict}"]
 
 
 def _ellipses_deg(stats: AttitudeStatistics) -> dict:
