@@ -1,4 +1,8 @@
-"""``gtoattitude plan``: apogee-motor-firing attitude plan (pre-bias, dispersion, sensitivity)."""
+"""``gtoattitude plan``: apogee-motor-firing attitude plan (pre-bias, dispersion, sensitivity), GO/NO-GO.
+
+Exit codes: 0 GO (or ``--report-only``), 3 NO-GO (a constraint of ``firing/constraints.py``
+violated somewhere in a manoeuvre's or the burn's window), 2 bad input.
+"""
 
 from __future__ import annotations
 
@@ -40,6 +44,8 @@ def register(subparsers) -> None:
     parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of a filter file's --initial-from (default "
                         "ukf if present)")
     parser.add_argument("--ccsds", metavar="FILE.xml", help="write the target attitude as a CCSDS APM (XML)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="exit 0 on NO-GO too (default: exit code 3 when a constraint is violated)")
     parser.set_defaults(func=run, compiles=True)
 
 
@@ -113,9 +119,12 @@ def run(args) -> int:
         description = engine.description
     save_plan(plan)
     if html:
+        from ..firing.timeline import plan_timeline
         from ..outputs.decision_sheet import write_decision_sheet
+        from ..scenarios.loader import load_scenario
 
-        write_decision_sheet(plan, args.report)
+        last = plan.constraints.events[-1].end
+        write_decision_sheet(plan, args.report, timeline=plan_timeline(load_scenario(args.scenario), last))
     if args.ccsds:
         from ..store.ccsds_apm import write_target_apm
 
@@ -123,4 +132,17 @@ def run(args) -> int:
     print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),
                      lambda: write_plan_plots(plan, args.plots) if args.plots else None,
                      report=None if html else args.report)
-    return 0
+    return no_go_exit(plan.constraints, args.report_only)
+
+
+def no_go_exit(constraints, report_only: bool) -> int:
+    """0 when GO or ``report_only``; else one line on stderr and ``EXIT_NO_GO``."""
+    import sys
+
+    from ..firing.constraints import EXIT_NO_GO
+
+    if constraints.go or report_only:
+        return 0
+    print(f"gtoattitude plan: NO-GO ({'; '.join(constraints.failed)}); exit code {EXIT_NO_GO} "
+          "(--report-only: exit 0)", file=sys.stderr)
+    return EXIT_NO_GO

@@ -53,7 +53,13 @@ Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
   transverse inertia kg m^2, spin rate rad/s, misalignment sigma rad, centre-of-mass offset
   sigma m, nutation sigma rad), ``burn_mean_axis`` (3,), ``burn_covariance`` (2, 2) rad^2,
   ``burn_sampled_name`` / ``burn_sampled_rms`` (3,) rad; attributes ``burn_cone_99`` (rad),
-  ``burn_n_used``, ``burn_n_failed``.  The Delta v directions themselves are not stored.
+  ``burn_n_used``, ``burn_n_failed``.  The Delta v directions themselves are not stored;
+* the constraints over every phase (``firing.constraints``; E events, C checks in all):
+  attribute ``constraints_go`` (bool); per event ``constraint_event`` (manoeuvre or burn),
+  ``constraint_apogee``, ``constraint_start`` / ``constraint_end`` (ISO UTC),
+  ``constraint_step`` (s), ``constraint_samples``, ``constraint_n_checks`` (E,); per check
+  ``check_name``, ``check_ok`` (bool), ``check_worst``, ``check_at`` (ISO UTC), ``check_low``,
+  ``check_high`` and ``check_unit`` (rad or -) (C,).
 """
 
 from __future__ import annotations
@@ -68,6 +74,7 @@ from .amf_targeting import AmfBurn
 from .reorientation import ExecutionErrors, PulseSequence, Thrusters
 from .spinning_burn import SpinningBurn
 from .burn_budget import BurnTerms
+from .constraints import Check, EventChecks, PlanConstraints
 from .handoff import AttitudeEstimate
 from .manoeuvre import ManoeuvreEvent, ManoeuvrePlan, PathChecks
 from .operations import AmfConsequence, BurnBudget, FiringConditions
@@ -109,7 +116,7 @@ def save_plan(plan: FiringPlan) -> Path:
                                                         dtype=bool), "-"),
     }
     for part in (_budget(plan), _manoeuvres(plan.manoeuvres), _amf(plan.amf), _conditions(plan.conditions),
-                 _burn(plan.burn), _estimate(plan.estimate)):
+                 _burn(plan.burn), _estimate(plan.estimate), _constraints(plan.constraints)):
         attrs.update(part[0])
         datasets.update(part[1])
     add_plan_group(plan.output, attrs=attrs, datasets=datasets)
@@ -275,6 +282,44 @@ def _load_estimate(a: dict, d: dict) -> AttitudeEstimate | None:
                             str(a["estimate_source"]))
 
 
+def _constraints(p: PlanConstraints | None) -> tuple[dict, dict]:
+    if p is None:
+        return {}, {}
+    events, checks = p.events, [c for e in p.events for c in e.checks]
+
+    def each(get, units, dtype=float, rows=events):
+        return np.asarray([get(x) for x in rows], dtype=dtype), units
+
+    return {"constraints_go": bool(p.go)}, {
+        "constraint_event": each(lambda e: e.event, "-", str), "constraint_apogee": each(lambda e: e.apogee, "-", int),
+        "constraint_start": each(lambda e: _utc(e.start), "UTC", str),
+        "constraint_end": each(lambda e: _utc(e.end), "UTC", str), "constraint_step": each(lambda e: e.step, "s"),
+        "constraint_samples": each(lambda e: e.samples, "-", int),
+        "constraint_n_checks": each(lambda e: len(e.checks), "-", int),
+        "check_name": each(lambda c: c.name, "-", str, checks), "check_ok": each(lambda c: c.ok, "-", bool, checks),
+        "check_worst": each(lambda c: c.worst, "rad or - (check_unit)", float, checks),
+        "check_at": each(lambda c: _utc(c.at), "UTC", str, checks),
+        "check_low": each(lambda c: c.low, "rad or - (check_unit)", float, checks),
+        "check_high": each(lambda c: c.high, "rad or - (check_unit)", float, checks),
+        "check_unit": each(lambda c: c.unit, "-", str, checks)}
+
+
+def _load_constraints(a: dict, d: dict) -> PlanConstraints | None:
+    if "constraints_go" not in a:
+        return None
+    checks = [Check(str(n), bool(ok), float(w), _epoch(at), float(lo), float(hi), str(u))
+              for n, ok, w, at, lo, hi, u in zip(d["check_name"], d["check_ok"], d["check_worst"], d["check_at"],
+                                                 d["check_low"], d["check_high"], d["check_unit"])]
+    events, first = [], 0
+    for k, count in enumerate(int(x) for x in d["constraint_n_checks"]):
+        events.append(EventChecks(str(d["constraint_event"][k]), int(d["constraint_apogee"][k]),
+                                  _epoch(d["constraint_start"][k]), _epoch(d["constraint_end"][k]),
+                                  float(d["constraint_step"][k]), int(d["constraint_samples"][k]),
+                                  tuple(checks[first:first + count])))
+        first += count
+    return PlanConstraints(tuple(events))
+
+
 BURN_FIELDS = ("thrust", "duration", "nozzle_arm", "axial_inertia", "transverse_inertia", "spin_rate")
 
 
@@ -323,5 +368,5 @@ def load_plan(path) -> FiringPlan | None:
         sensitivity=rows, n_samples=int(a["n_samples"]), seed=int(a["seed"]), output=str(path),
         firing_epoch=_epoch(a["firing_epoch"]) if "firing_epoch" in a else None,
         manoeuvres=_load_manoeuvres(d), amf=_load_amf(a, d), conditions=_load_conditions(a, d), burn=_load_burn(a, d),
-        estimate=_load_estimate(a, d),
+        estimate=_load_estimate(a, d), constraints=_load_constraints(a, d),
     )

@@ -101,3 +101,17 @@ def scenario_timeline(scenario, days: float, *, stations=None, step: float = STE
     trajectory = fly(setup.initial_state(1), setup.model, end, end_epoch=setup.end_epoch)
     stations = scenario_stations(scenario) if stations is None else tuple(stations)
     return timeline(trajectory, start, end, stations=stations, windows=chain_windows(scenario), step=step, moon=moon)
+
+
+TIMELINE_MARGIN = 3600.0
+"""Time the plan's timeline runs on after the end of its last event, s."""
+
+
+def plan_timeline(scenario, until, *, step: float = STEP) -> Timeline:
+    """:func:`scenario_timeline` from the orbit epoch to ``until`` (UTC) plus :data:`TIMELINE_MARGIN`.
+
+    The decision sheet's table: ``until`` is the end of the plan's last event (the burn).
+    """
+    start = np.datetime64(ScenarioEnsembleModel.from_scenario(scenario).setup.elements.epoch, "ns")
+    seconds = float((np.datetime64(until, "ns") - start).astype("int64")) / 1e9 + TIMELINE_MARGIN
+    return scenario_timeline(scenario, seconds / SECONDS_PER_DAY, step=step)

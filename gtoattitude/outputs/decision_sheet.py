@@ -2,7 +2,9 @@
 
 Sections: UTC timeline, target and pre-bias, the attitude determination used, the manoeuvre,
 the pointing budget at ignition, the AMF burn and its Delta v consequence, constraint checks,
-and the scatter/ellipse plot.  Degrees and UTC here (an edge); the page itself is rendered by
+the constraints over every phase with the GO/NO-GO (``firing/constraints.py``), the timeline's
+events table when one is given (``firing.timeline.plan_timeline``: the columns of
+``store/timeline_csv.py``), and the scatter/ellipse plot.  Degrees and UTC here (an edge); the page itself is rendered by
 ``outputs.sheet_html``.
 
 The pointing budget (``firing/planning.py: budget_rows``) lists every dispersed term with its 1-sigma RMS
@@ -21,7 +23,8 @@ from .sheet_html import Section, Sheet, write_sheet
 from ..models.vectors import angle_between
 from ..firing.planning import FiringPlan
 from ..firing.planning import budget_rows
-from .plan_report import radec_text, utc_text, write_plan_plots
+from ..store.timeline_csv import COLUMNS, event_row
+from .plan_report import constraint_rows, radec_text, utc_text, write_plan_plots
 
 
 def _check(bad: bool) -> str:
@@ -48,18 +51,38 @@ def _manoeuvre_section(m) -> Section:
     ))
 
 
-def build_sheet(plan: FiringPlan, images: tuple = ()) -> Sheet:
-    """The sheet of ``plan`` (plain data for ``outputs.sheet_html.render``)."""
+def _constraints_section(constraints) -> Section:
+    """The checks over every event's window, one row each, and the verdict."""
+    sampling = "; ".join(f"{e.label}: {e.samples} samples" + ("" if e.samples == 1 else f" every {e.step:.3g} s")
+                         for e in constraints.events)
+    verdict = "GO" if constraints.go else "NO-GO: " + "; ".join(constraints.failed)
+    return Section(f"Constraints over every phase: {'GO' if constraints.go else 'NO-GO'}",
+                   table_header=("event", "check", "worst", "at", "allowed", "result"),
+                   table_rows=tuple(tuple(r[:5]) + (r[5].upper(),) for r in constraint_rows(constraints)),
+                   note=f"Plan {verdict}. Worst sample of each event's whole window ({sampling}).")
+
+
+def _timeline_section(timeline) -> Section:
+    """The timeline's events, in the columns of the timeline CSV."""
+    return Section("Timeline of events (UTC)", table_header=COLUMNS,
+                   table_rows=tuple(event_row(e) for e in timeline.events),
+                   note=f"From {utc_text(timeline.start)} to {utc_text(timeline.end)}: perigees, apogees, Earth and "
+                        "Moon shadow (conical), station passes (geometric elevation above the mask), manoeuvres "
+                        "and the burn (propagator/timeline.py).")
+
+
+def build_sheet(plan: FiringPlan, images: tuple = (), timeline=None) -> Sheet:
+    """The sheet of ``plan`` (plain data for ``outputs.sheet_html.render``); ``timeline`` adds its events table."""
     pb, stats = plan.prebias, plan.stats
-    timeline = []
+    schedule = []
     if plan.estimate is not None:
-        timeline.append(("attitude determination", utc_text(plan.estimate.epoch)))
+        schedule.append(("attitude determination", utc_text(plan.estimate.epoch)))
     for m in plan.manoeuvres:
-        timeline.append((f"reorientation (apogee {m.event.apogee})",
+        schedule.append((f"reorientation (apogee {m.event.apogee})",
                          f"{utc_text(m.epoch)}, {m.sequence.duration:.0f} s"))
     if plan.firing_epoch is not None:
-        timeline.append((f"apogee-motor firing (apogee {plan.firing_apogee})", utc_text(plan.firing_epoch)))
-    sections = [Section("UTC timeline", tuple(timeline)),
+        schedule.append((f"apogee-motor firing (apogee {plan.firing_apogee})", utc_text(plan.firing_epoch)))
+    sections = [Section("UTC timeline", tuple(schedule)),
                 Section("Target and pre-bias", (
                     ("target attitude at ignition", radec_text(plan.target)),
                     ("pre-biased attitude" + (" (last manoeuvre's target)" if plan.manoeuvres else ""),
@@ -107,17 +130,21 @@ def build_sheet(plan: FiringPlan, images: tuple = ()) -> Sheet:
             ("Sun aspect at ignition", f"{np.degrees(c.sun_aspect):.2f} deg (allowed {lo:.0f} .. {hi:.0f})",
              _check("sun aspect" in c.violations)),
             ("eclipse at ignition", "yes" if c.eclipse else "no", _check(c.eclipse)))))
+    if plan.constraints is not None:
+        sections.append(_constraints_section(plan.constraints))
+    if timeline is not None:
+        sections.append(_timeline_section(timeline))
     return Sheet(title=f"Firing decision sheet: {plan.scenario}, apogee {plan.firing_apogee}",
                  subtitle="EME2000 axes; osculating orbit at the firing apogee; all times UTC.",
                  sections=tuple(sections), images=images)
 
 
-def write_decision_sheet(plan: FiringPlan, path) -> Path:
-    """Write the sheet of ``plan`` (with its scatter/ellipse plot inline) to ``path``."""
+def write_decision_sheet(plan: FiringPlan, path, timeline=None) -> Path:
+    """Write the sheet of ``plan`` (with its scatter/ellipse plot inline, and ``timeline``'s table) to ``path``."""
     with tempfile.TemporaryDirectory() as tmp:
         plots = write_plan_plots(plan, Path(tmp) / "plan")
         images = tuple((f"{name}", Path(p).read_bytes()) for name, p in plots.items())
     captions = {"scatter": "spin axis at ignition with 1/2/3-sigma ellipses",
                 "histogram": "attitude change since the start", "sensitivity": "variance share by term"}
     images = tuple((captions.get(name, name), png) for name, png in images)
-    return write_sheet(path, build_sheet(plan, images))
+    return write_sheet(path, build_sheet(plan, images, timeline))
