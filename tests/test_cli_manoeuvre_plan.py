@@ -6,6 +6,7 @@ import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -142,6 +143,12 @@ def test_plan_text_has_the_chain(planned):
                 "Pointing budget at ignition", "manoeuvre_execution", "Apogee-motor burn", "|dv|",
                 "data:image/png;base64,"):
         assert key in html
+    # the constraints over both manoeuvres and the burn, and the timeline (firing.timeline.plan_timeline)
+    # to an hour after the burn: the three apogees, the last the firing apogee, the burn 20 s before it
+    assert "Constraints over every phase: GO" in html and "Plan GO. Worst sample" in html
+    assert "manoeuvre at apogee 2" in html and "burn at apogee 3" in html
+    assert "Timeline of events (UTC)" in html and html.count('<td class="num">apogee</td>') == 3
+    assert '<td class="num">burn</td><td class="num"></td><td class="num"></td><td class="num">1981-12-21T02:07:40' in html
     # self-contained: nothing to fetch
     for tag in ("<script", "<link", "http://", "https://", "@import", "url("):
         assert tag not in html
@@ -247,10 +254,21 @@ def test_sun_aspect_at_ignition_is_flagged(tmp_path, capsys):
     # the target axis sees the Sun at 85.9 deg at ignition (the sheet of the worked example)
     scenario.write_text(EXAMPLE.read_text().replace("target_inclination_deg = 1.0",
                                                     "target_inclination_deg = 1.0\nsun_aspect_max_deg = 80.0"))
-    assert main(["plan", str(scenario), "--samples", "500", "--sensitivity-samples", "0", "--quiet",
-                 "-o", str(tmp_path / "p.h5")]) == 0
-    text = capsys.readouterr().out
+    args = ["plan", str(scenario), "--samples", "500", "--sensitivity-samples", "0", "--quiet", "-o", str(tmp_path / "p.h5")]
+    assert main(args) == 3  # NO-GO (cli/plan.py)
+    captured = capsys.readouterr()
+    assert captured.err == ("gtoattitude plan: NO-GO (burn at apogee 3: sun aspect); exit code 3 "
+                            "(--report-only: exit 0)\n")
+    text = captured.out
     assert "(allowed 0..80), eclipse no; violations: sun aspect" in text
+    # the burn's whole window (40 s every 10 s) against the band; the manoeuvre passes its own
+    assert "burn at apogee 3: 1981-12-21T02:07:40 UTC .. 1981-12-21T02:08:20 UTC (5 samples every 10 s): NO-GO" in text
+    assert "allowed 0..80 deg: violated" in text and "manoeuvre at apogee 1" in text
+    assert "  plan: NO-GO (burn at apogee 3: sun aspect)" in text
+    with h5py.File(tmp_path / "p.h5", "r") as f:
+        assert not f["plan"].attrs["constraints_go"]
+    assert main(args + ["--report-only", "--overwrite"]) == 0
+    assert capsys.readouterr().err == ""
     # the budget table: the burn terms alone here (no sensitivity runs), with their dv consequence
     assert "Pointing budget at ignition" in text and "RSS of the terms" in text and "dv m/s" in text
     assert "burn terms sampled / analytic: thrust_misalignment" in text
