@@ -12,7 +12,9 @@ checked before the work: folder, extension, nothing in the way), ``disk`` (a wri
 mid-run), ``limits`` (size and span checks before the work, mismatched inputs), ``interrupt``
 (interrupted or failed runs leave nothing unusable), ``damaged`` (every reader turns damage
 into one line naming the file), ``name`` (a scenario name is never a path), ``telemetry``
-(duplicate rows, Sun rows in eclipse, a byte-order mark) and ``defaults``.
+(duplicate rows, Sun rows in eclipse, a byte-order mark), ``no-go`` (a plan that violates a
+constraint exits 3 with one line and keeps its plan file; 0 with ``--report-only``) and
+``defaults``.
 """
 
 from __future__ import annotations
@@ -71,8 +73,9 @@ def _write(folder: Path, name: str, text: str | bytes) -> Path:
     return path
 
 
-def _scenario(folder: Path, name: str, old: str, new: str, base: str = "marecs-a") -> Path:
-    text = builtin_text(base)
+def _scenario(folder: Path, name: str, old: str, new: str, base: str | None = "marecs-a") -> Path:
+    """A built-in scenario (None: the worked example ``AMF``) with ``old`` replaced by ``new``."""
+    text = AMF.read_text() if base is None else builtin_text(base)
     assert old in text, old
     return _write(folder, name, text.replace(old, new))
 
@@ -238,6 +241,18 @@ ROWS = [
         lambda d, m: ["montecarlo", str(_scenario(d, "low.toml", "reentry_altitude_km = 100.0",
                                                   "reentry_altitude_km = 250.0")), "--samples", "1"],
         "", before_work=False, code=0, leaves=("low.toml", "mc.h5")),
+    # --- a NO-GO plan: exit code 3, one line, the plan file kept (cli/plan.py) ---
+    Row("plan-no-go", "no-go",
+        lambda d, m: ["plan", str(_scenario(d, "hot.toml", "target_inclination_deg = 1.0",
+                                            "target_inclination_deg = 1.0\nsun_aspect_max_deg = 80.0", base=None)),
+                      "--samples", "64", "--sensitivity-samples", "0", "--quiet", "-o", "p.h5"],
+        "gtoattitude plan: NO-GO (burn at apogee 3: sun aspect); exit code 3 (--report-only: exit 0)",
+        before_work=False, code=3, leaves=("hot.toml", "p.h5")),
+    Row("plan-no-go-report-only", "no-go",
+        lambda d, m: ["plan", str(_scenario(d, "hot.toml", "target_inclination_deg = 1.0",
+                                            "target_inclination_deg = 1.0\nsun_aspect_max_deg = 80.0", base=None)),
+                      "--samples", "64", "--sensitivity-samples", "0", "--quiet", "-o", "p.h5", "--report-only"],
+        "", before_work=False, code=0, leaves=("hot.toml", "p.h5")),
     # --- a scenario name is never a path ---
     Row("propagate-name-with-separators", "name",
         lambda d, m: ["propagate", str(_scenario(d, "evil.toml", 'name = "marecs-a"', 'name = "../../etc/evil"'))],
