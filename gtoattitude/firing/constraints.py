@@ -13,6 +13,9 @@ earth sensor <name>    chord width w of the sensor's scan cone across the horizo
                        cone crosses the Earth in front and w >= min_chord)
 moon in field <name>   |angle(z, m) - gamma|, m the Moon from the satellite        rad
                        (> the sensor's fov_half_width)
+earth sensing          the longest chord of the sensors usable there (both         rad
+                       checks above pass for it; 0 where none is)
+                       (some ``[earth_sensors]`` sensor usable)
 eclipse                nu, the visible fraction of the solar disc                  -
                        (``models.sun.shadow_function``, conical; nu = 1)
 station visibility     max over stations of (elevation - mask)                     rad
@@ -21,8 +24,11 @@ station visibility     max over stations of (elevation - mask)                  
 =====================  =========================================================  ==============
 
 A check passes when every sample passes; its worst value is the sample of least margin
-(``Check.worst`` and ``Check.at``, UTC).  An event is GO when every check passes; the plan is
-GO when every event is.
+(``Check.worst`` and ``Check.at``, UTC).  An event is GO when every deciding check passes; the
+plan is GO when every event is.  The per-sensor checks of ``[earth_sensors]`` are reported but
+do not decide (``Check.decides`` False): a spinner carries sensors for different geometries,
+and what the operations need is one usable sensor at every sample, the ``earth sensing``
+check.  A manoeuvre's own ``earth_sensor_mount_deg`` sensor decides.
 
 Windows and sampling (:attr:`EventChecks.step`):
 
@@ -81,6 +87,8 @@ class Check:
         The allowed band of the value (``unit``); a sample passes inside it (and, for an Earth
         sensor, where the cone crosses the Earth at all).
     unit : {"rad", "-"}
+    decides : bool
+        Counts for the GO/NO-GO (False: reported only; module notes).
     """
 
     name: str
@@ -90,6 +98,7 @@ class Check:
     low: float
     high: float
     unit: str
+    decides: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,8 +128,8 @@ class EventChecks:
 
     @property
     def go(self) -> bool:
-        """Every check passes."""
-        return all(c.ok for c in self.checks)
+        """Every deciding check passes."""
+        return all(c.ok for c in self.checks if c.decides)
 
     @property
     def label(self) -> str:
@@ -141,8 +150,8 @@ class PlanConstraints:
 
     @property
     def failed(self) -> tuple[str, ...]:
-        """"<event label>: <check name>" of each violated check."""
-        return tuple(f"{e.label}: {c.name}" for e in self.events for c in e.checks if not c.ok)
+        """"<event label>: <check name>" of each violated deciding check."""
+        return tuple(f"{e.label}: {c.name}" for e in self.events for c in e.checks if c.decides and not c.ok)
 
 
 def coast_positions(epoch, r, v, dt) -> tuple[np.ndarray, np.ndarray]:
@@ -152,9 +161,10 @@ def coast_positions(epoch, r, v, dt) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(el.epoch), state_vectors(el)[0]
 
 
-def _worst(value, ok, margin, epochs, name, low, high, unit) -> Check:
+def _worst(value, ok, margin, epochs, name, low, high, unit, decides: bool = True) -> Check:
     k = int(np.argmin(margin))
-    return Check(name, bool(np.all(ok)), float(value[k]), np.datetime64(epochs[k], "ns"), float(low), float(high), unit)
+    return Check(name, bool(np.all(ok)), float(value[k]), np.datetime64(epochs[k], "ns"), float(low), float(high), unit,
+                 decides)
 
 
 def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=(), stations=()) -> tuple:
@@ -190,20 +200,28 @@ def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=
     checks = [_worst(theta, (theta >= lo) & (theta <= hi), np.minimum(theta - lo, hi - theta), epochs,
                      "sun aspect", lo, hi, "rad")]
     pole = pole_of_date(epochs)
-    coverage = [(s.name, s.mounting_angle, s.min_chord, s.ellipsoid) for s in sensors]
-    coverage += [(name, gamma, 0.0, HorizonEllipsoid()) for name, gamma in mounts]
-    for name, gamma, min_chord, ellipsoid in coverage:
+
+    def coverage(name, gamma, min_chord, ellipsoid, decides):
         hc = horizon_crossings(z, sun, r, pole, np.full(n, gamma), ellipsoid=ellipsoid)
         w = hc.chord
-        checks.append(_worst(w, hc.valid & (w >= min_chord), np.where(hc.valid, w, -1.0), epochs,
-                             f"earth sensor {name}", min_chord, 2.0 * np.pi, "rad"))
+        sees = hc.valid & (w >= min_chord)
+        checks.append(_worst(w, sees, np.where(hc.valid, w, -1.0), epochs, f"earth sensor {name}", min_chord,
+                             2.0 * np.pi, "rad", decides))
+        return w, sees
+
+    for name, gamma in mounts:
+        coverage(name, gamma, 0.0, HorizonEllipsoid(), True)
     if sensors:
-        moon = moon_direction_from_satellite(r, epochs)
-        off_cone = angle_between(z, moon)
+        off_cone = angle_between(z, moon_direction_from_satellite(r, epochs))
+        best = np.zeros(n)
         for s in sensors:
+            w, sees = coverage(s.name, s.mounting_angle, s.min_chord, s.ellipsoid, False)
             d = np.abs(off_cone - s.mounting_angle)
-            checks.append(_worst(d, d > s.fov_half_width, d, epochs, f"moon in field {s.name}", s.fov_half_width,
-                                 np.pi, "rad"))
+            clear = d > s.fov_half_width
+            checks.append(_worst(d, clear, d, epochs, f"moon in field {s.name}", s.fov_half_width, np.pi, "rad", False))
+            best = np.where(sees & clear, np.maximum(best, w), best)
+        low = min(s.min_chord for s in sensors)
+        checks.append(_worst(best, best > 0.0, best, epochs, "earth sensing", low, 2.0 * np.pi, "rad"))
     nu = shadow_function(r, epochs)
     checks.append(_worst(nu, nu >= 1.0, nu, epochs, "eclipse", 1.0, 1.0, "-"))
     if stations:

@@ -59,7 +59,7 @@ Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
   ``constraint_apogee``, ``constraint_start`` / ``constraint_end`` (ISO UTC),
   ``constraint_step`` (s), ``constraint_samples``, ``constraint_n_checks`` (E,); per check
   ``check_name``, ``check_ok`` (bool), ``check_worst``, ``check_at`` (ISO UTC), ``check_low``,
-  ``check_high`` and ``check_unit`` (rad or -) (C,).
+  ``check_high``, ``check_unit`` (rad or -) and ``check_decides`` (bool) (C,).
 """
 
 from __future__ import annotations
@@ -301,15 +301,17 @@ def _constraints(p: PlanConstraints | None) -> tuple[dict, dict]:
         "check_at": each(lambda c: _utc(c.at), "UTC", str, checks),
         "check_low": each(lambda c: c.low, "rad or - (check_unit)", float, checks),
         "check_high": each(lambda c: c.high, "rad or - (check_unit)", float, checks),
-        "check_unit": each(lambda c: c.unit, "-", str, checks)}
+        "check_unit": each(lambda c: c.unit, "-", str, checks),
+        "check_decides": each(lambda c: c.decides, "-", bool, checks)}
 
 
 def _load_constraints(a: dict, d: dict) -> PlanConstraints | None:
     if "constraints_go" not in a:
         return None
-    checks = [Check(str(n), bool(ok), float(w), _epoch(at), float(lo), float(hi), str(u))
-              for n, ok, w, at, lo, hi, u in zip(d["check_name"], d["check_ok"], d["check_worst"], d["check_at"],
-                                                 d["check_low"], d["check_high"], d["check_unit"])]
+    checks = [Check(str(n), bool(ok), float(w), _epoch(at), float(lo), float(hi), str(u), bool(by))
+              for n, ok, w, at, lo, hi, u, by in zip(d["check_name"], d["check_ok"], d["check_worst"], d["check_at"],
+                                                     d["check_low"], d["check_high"], d["check_unit"],
+                                                     d["check_decides"])]
     events, first = [], 0
     for k, count in enumerate(int(x) for x in d["constraint_n_checks"]):
         events.append(EventChecks(str(d["constraint_event"][k]), int(d["constraint_apogee"][k]),

@@ -222,7 +222,7 @@ def allowed_text(c) -> str:
     name = c.name
     if name == "sun aspect":
         return f"{np.degrees(c.low):.0f}..{np.degrees(c.high):.0f} deg"
-    if name.startswith("earth sensor"):
+    if name.startswith("earth sensor") or name == "earth sensing":
         return f"chord >= {np.degrees(c.low):.1f} deg"
     if name.startswith("moon in field"):
         return f"> {np.degrees(c.low):.1f} deg off the scan cone"
@@ -232,9 +232,13 @@ def allowed_text(c) -> str:
 
 
 def constraint_rows(constraints) -> list[tuple[str, ...]]:
-    """(event, check, worst value, when UTC, allowed, "ok"/"violated") per check of a ``PlanConstraints``."""
+    """(event, check, worst value, when UTC, allowed, result) per check of a ``PlanConstraints``.
+
+    The result is "ok", "violated", or "not met (does not decide)" for a check reported only.
+    """
     return [(e.label, c.name, _value_text(c.unit, c.worst), utc_text(c.at), allowed_text(c),
-             "ok" if c.ok else "violated") for e in constraints.events for c in e.checks]
+             "ok" if c.ok else "violated" if c.decides else "not met (does not decide)")
+            for e in constraints.events for c in e.checks]
 
 
 def _constraint_lines(constraints) -> list[str]:

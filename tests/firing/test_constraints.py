@@ -148,7 +148,12 @@ def test_earth_sensor_coverage_against_a_ray_cast(chain):
     assert c.ok and chords.min() > 2.0 * DEG
     assert np.all(_ray_cast_chords(m.sequence.axes, sun, pos, pole, blind.mounting_angle, blind.horizon_height) == 0)
     c = _by_name(checks, "earth sensor es2")
-    assert not c.ok and c.worst == 0.0
+    assert not c.ok and c.worst == 0.0 and not c.decides
+    # one usable sensor is what decides: es1 throughout, so GO; es2 alone is NO-GO
+    c = _by_name(checks, "earth sensing")
+    assert c.ok and c.decides and c.worst == pytest.approx(chords.min(), abs=cast)
+    alone = window_checks(epochs, pos, m.sequence.axes, sun_aspect_limits=(0, np.pi), sensors=(blind,))
+    assert not _by_name(alone, "earth sensing").ok
     # a minimum chord above the shortest one fails at the shortest
     picky = EarthSensorConfig("es3", 90.0 * DEG, 0.0, min_chord=chords.min() + 0.5 * DEG)
     c = _by_name(window_checks(epochs, pos, m.sequence.axes, sun_aspect_limits=(0, np.pi), sensors=(picky,)),
