@@ -15,7 +15,7 @@ moon in field <name>   |angle(z, m) - gamma|, m the Moon from the satellite     
                        (> the sensor's fov_half_width)
 earth sensing          the longest chord of the sensors usable there (both         rad
                        checks above pass for it; 0 where none is)
-                       (some ``[earth_sensors]`` sensor usable)
+                       (some sensor usable)
 eclipse                nu, the visible fraction of the solar disc                  -
                        (``models.sun.shadow_function``, conical; nu = 1)
 station visibility     max over stations of (elevation - mask)                     rad
@@ -25,10 +25,9 @@ station visibility     max over stations of (elevation - mask)                  
 
 A check passes when every sample passes; its worst value is the sample of least margin
 (``Check.worst`` and ``Check.at``, UTC).  An event is GO when every deciding check passes; the
-plan is GO when every event is.  The per-sensor checks of ``[earth_sensors]`` are reported but
-do not decide (``Check.decides`` False): a spinner carries sensors for different geometries,
-and what the operations need is one usable sensor at every sample, the ``earth sensing``
-check.  A manoeuvre's own ``earth_sensor_mount_deg`` sensor decides.
+plan is GO when every event is.  The per-sensor checks are reported but do not decide
+(``Check.decides`` False): a spinner carries sensors for different geometries, and what the
+operations need is one usable sensor at every sample, the ``earth sensing`` check.
 
 Windows and sampling (:attr:`EventChecks.step`):
 
@@ -43,7 +42,8 @@ event's apogee (``ScenarioEnsembleModel.apogee_state``), EME2000, epochs UTC; th
 thrust is not flown (its Delta v displaces the satellite by a few hundred km by the end of a
 1-h burn, < 1 deg of the Sun, Moon and Earth directions seen from the apogee).  Earth sensors
 are the scenario's ``[earth_sensors]`` at their nominal mounting angles, plus the manoeuvre's
-``earth_sensor_mount_deg`` (minimum chord 0, no field-of-view check) when it gives one.
+``earth_sensor_mount_deg`` (minimum chord 0, no field-of-view check) when it gives one; the burn
+takes the last manoeuvre's (as its Sun-aspect band defaults to that manoeuvre's).
 Stations: geometric elevation (``models.earth.elevation``), Earth rotation of
 ``models.earth.eci_to_ecef``.  The Sun- and Moon-angle bands are the only power/thermal limits
 modelled (a power or thermal band is a Sun-aspect band of the spin axis).
@@ -181,8 +181,8 @@ def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=
     sensors : sequence of models.earth_sensor.EarthSensorConfig
         Coverage (chord >= min_chord) and Moon-in-field checks at ``mounting_angle``.
     mounts : sequence of (str, float)
-        Further sensors by (name, mounting angle rad): coverage only, minimum chord 0, default
-        horizon height.
+        Further sensors by (name, mounting angle rad): coverage only (no Moon check), minimum
+        chord 0, default horizon height.
     stations : sequence of models.stations.Station
         With any, the station-visibility check.
 
@@ -209,18 +209,20 @@ def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=
                              2.0 * np.pi, "rad", decides))
         return w, sees
 
+    best = np.zeros(n)
     for name, gamma in mounts:
-        coverage(name, gamma, 0.0, HorizonEllipsoid(), True)
+        w, sees = coverage(name, gamma, 0.0, HorizonEllipsoid(), False)
+        best = np.where(sees, np.maximum(best, w), best)
     if sensors:
         off_cone = angle_between(z, moon_direction_from_satellite(r, epochs))
-        best = np.zeros(n)
-        for s in sensors:
-            w, sees = coverage(s.name, s.mounting_angle, s.min_chord, s.ellipsoid, False)
-            d = np.abs(off_cone - s.mounting_angle)
-            clear = d > s.fov_half_width
-            checks.append(_worst(d, clear, d, epochs, f"moon in field {s.name}", s.fov_half_width, np.pi, "rad", False))
-            best = np.where(sees & clear, np.maximum(best, w), best)
-        low = min(s.min_chord for s in sensors)
+    for s in sensors:
+        w, sees = coverage(s.name, s.mounting_angle, s.min_chord, s.ellipsoid, False)
+        d = np.abs(off_cone - s.mounting_angle)
+        clear = d > s.fov_half_width
+        checks.append(_worst(d, clear, d, epochs, f"moon in field {s.name}", s.fov_half_width, np.pi, "rad", False))
+        best = np.where(sees & clear, np.maximum(best, w), best)
+    if sensors or mounts:
+        low = min([s.min_chord for s in sensors] + [0.0] * len(mounts))
         checks.append(_worst(best, best > 0.0, best, epochs, "earth sensing", low, 2.0 * np.pi, "rad"))
     nu = shadow_function(r, epochs)
     checks.append(_worst(nu, nu >= 1.0, nu, epochs, "eclipse", 1.0, 1.0, "-"))
@@ -235,15 +237,18 @@ def manoeuvre_checks(m, r, v, *, sensors=(), stations=()) -> EventChecks:
     """The checks of a ``manoeuvre.ManoeuvrePlan`` at every pulse, from the state (r, v) at its apogee ``m.epoch``."""
     seq, period = m.sequence, m.event.thrusters.spin_period
     epochs, pos = coast_positions(m.epoch, r, v, np.arange(seq.n_pulses + 1) * period)
-    mount = m.event.earth_sensor_mount
     checks = window_checks(epochs, pos, seq.axes, sun_aspect_limits=m.event.sun_aspect_limits, sensors=sensors,
-                           mounts=() if mount is None else ((f"at {np.degrees(mount):g} deg", mount),),
-                           stations=stations)
+                           mounts=_mounts(m), stations=stations)
     return EventChecks("manoeuvre", int(m.event.apogee), epochs[0], epochs[-1], float(period), len(epochs), checks)
 
 
+def _mounts(m) -> tuple:
+    mount = None if m is None else m.event.earth_sensor_mount
+    return () if mount is None else ((f"at {np.degrees(mount):g} deg", mount),)
+
+
 def burn_checks(apogee: int, epoch, r, v, axis, duration: float | None, *, sun_aspect_limits, sensors=(),
-                stations=(), step: float = STEP) -> EventChecks:
+                mounts=(), stations=(), step: float = STEP) -> EventChecks:
     """The checks of the burn centred on the apogee ``epoch`` (state r, v) for ``duration`` s (None: impulsive)."""
     if not (np.isfinite(step) and step > 0.0):
         raise ValueError(f"step must be > 0 s, got {step!r}")
@@ -252,7 +257,8 @@ def burn_checks(apogee: int, epoch, r, v, axis, duration: float | None, *, sun_a
     else:
         dt = np.linspace(-0.5 * duration, 0.5 * duration, int(np.ceil(duration / step)) + 1)
     epochs, pos = coast_positions(epoch, r, v, dt)
-    checks = window_checks(epochs, pos, axis, sun_aspect_limits=sun_aspect_limits, sensors=sensors, stations=stations)
+    checks = window_checks(epochs, pos, axis, sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts,
+                           stations=stations)
     spacing = float(dt[1] - dt[0]) if len(dt) > 1 else 0.0
     return EventChecks("burn", int(apogee), epochs[0], epochs[-1], spacing, len(epochs), checks)
 
@@ -280,6 +286,7 @@ def plan_constraints(model, plan, *, sensors=(), stations=(), burn_duration=None
         events.append(manoeuvre_checks(m, r, v, sensors=sensors, stations=stations))
     epoch, r, v, _ = model.apogee_state(int(plan.firing_apogee))
     limits = plan.conditions.sun_aspect_limits if plan.conditions is not None else (0.0, np.pi)
+    last = plan.manoeuvres[-1] if plan.manoeuvres else None
     events.append(burn_checks(plan.firing_apogee, epoch, r, v, plan.target, burn_duration, sun_aspect_limits=limits,
-                              sensors=sensors, stations=stations, step=step))
+                              sensors=sensors, mounts=_mounts(last), stations=stations, step=step))
     return PlanConstraints(tuple(events))

@@ -154,6 +154,10 @@ def test_earth_sensor_coverage_against_a_ray_cast(chain):
     assert c.ok and c.decides and c.worst == pytest.approx(chords.min(), abs=cast)
     alone = window_checks(epochs, pos, m.sequence.axes, sun_aspect_limits=(0, np.pi), sensors=(blind,))
     assert not _by_name(alone, "earth sensing").ok
+    # a manoeuvre's earth_sensor_mount_deg sensor (minimum chord 0) counts the same way
+    for gamma, ok in ((90.0 * DEG, True), (30.0 * DEG, False)):
+        mounted = window_checks(epochs, pos, m.sequence.axes, sun_aspect_limits=(0, np.pi), mounts=(("m", gamma),))
+        assert _by_name(mounted, "earth sensing").ok == ok == _by_name(mounted, "earth sensor m").ok
     # a minimum chord above the shortest one fails at the shortest
     picky = EarthSensorConfig("es3", 90.0 * DEG, 0.0, min_chord=chords.min() + 0.5 * DEG)
     c = _by_name(window_checks(epochs, pos, m.sequence.axes, sun_aspect_limits=(0, np.pi), sensors=(picky,)),
