@@ -110,8 +110,13 @@ TIMELINE_MARGIN = 3600.0
 def plan_timeline(scenario, until, *, step: float = STEP) -> Timeline:
     """:func:`scenario_timeline` from the orbit epoch to ``until`` (UTC) plus :data:`TIMELINE_MARGIN`.
 
-    The decision sheet's table: ``until`` is the end of the plan's last event (the burn).
+    The decision sheet's table: ``until`` is the end of the plan's last event (the burn).  The
+    margin stops at the scenario's ``propagation.end_epoch`` if that comes first.
     """
-    start = np.datetime64(ScenarioEnsembleModel.from_scenario(scenario).setup.elements.epoch, "ns")
-    seconds = float((np.datetime64(until, "ns") - start).astype("int64")) / 1e9 + TIMELINE_MARGIN
+    setup = ScenarioEnsembleModel.from_scenario(scenario).setup
+    start = np.datetime64(setup.elements.epoch, "ns")
+    end = np.datetime64(until, "ns") + _ns(TIMELINE_MARGIN)
+    if setup.end_epoch is not None:
+        end = max(min(end, np.datetime64(setup.end_epoch, "ns")), np.datetime64(until, "ns"))
+    seconds = float((end - start).astype("int64")) / 1e9
     return scenario_timeline(scenario, seconds / SECONDS_PER_DAY, step=step)
