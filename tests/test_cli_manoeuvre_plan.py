@@ -265,6 +265,9 @@ def test_sun_aspect_at_ignition_is_flagged(tmp_path, capsys):
     assert "burn at apogee 3: 1981-12-21T02:07:40 UTC .. 1981-12-21T02:08:20 UTC (5 samples every 10 s): NO-GO" in text
     assert "allowed 0..80 deg: violated" in text and "manoeuvre at apogee 1" in text
     assert "  plan: NO-GO (burn at apogee 3: sun aspect)" in text
+    # the nearest axis inside the band: 85.94 - 80 = 5.94 deg away, on the search's 6-deg ring, at the
+    # chord 2 |dv| sin(3 deg) = 159.7 m/s of the 1526-m/s burn
+    assert "6.00 deg from the target (search every 0.5 deg out to 30 deg); dv penalty 159.7" in text
     with h5py.File(tmp_path / "p.h5", "r") as f:
         assert not f["plan"].attrs["constraints_go"]
     assert main(args + ["--report-only", "--overwrite"]) == 0

@@ -47,6 +47,12 @@ takes the last manoeuvre's (as its Sun-aspect band defaults to that manoeuvre's)
 Stations: geometric elevation (``models.earth.elevation``), Earth rotation of
 ``models.earth.eci_to_ecef``.  The Sun- and Moon-angle bands are the only power/thermal limits
 modelled (a power or thermal band is a Sun-aspect band of the spin axis).
+
+A burn that is NO-GO on the checks the axis can mend (:data:`AXIS_CHECKS`: Sun aspect, Earth
+sensing) gets the nearest admissible axis (:func:`admissible_axis`: rings about the target every
+:data:`OFFSET_STEP` out to :data:`MAX_OFFSET`), with its Delta v penalty and inclination error
+when the plan has a target orbit (``amf_targeting.burn_outcome``).  Eclipse and station
+visibility do not depend on the axis: only another epoch mends them.
 """
 
 from __future__ import annotations
@@ -59,8 +65,10 @@ from ..models.earth import eci_to_ecef, elevation, pole_of_date
 from ..models.earth_sensor import HorizonEllipsoid, horizon_crossings
 from ..models.moon import moon_direction_from_satellite
 from ..models.sun import shadow_function, sun_direction_from_satellite
+from ..models.tangent_plane import tangent_basis
 from ..models.vectors import angle_between
 from ..propagator.orbit.kepler import elements_from_state, propagate_kepler, state_vectors
+from .amf_targeting import burn_outcome
 
 STEP = 10.0
 """Sampling step of a burn window, s (a GTO apogee moves the Sun and Moon directions by < 1e-4 rad per step)."""
@@ -139,9 +147,14 @@ class EventChecks:
 
 @dataclass(frozen=True, slots=True)
 class PlanConstraints:
-    """The checks of every event, in time order; GO when every event is GO."""
+    """The checks of every event, in time order; GO when every event is GO.
+
+    ``admissible``: for a burn NO-GO, the nearest admissible axis (:func:`admissible_axis`) or why
+    there is none; None otherwise.
+    """
 
     events: tuple
+    admissible: object = None
 
     @property
     def go(self) -> bool:
@@ -165,6 +178,48 @@ def _worst(value, ok, margin, epochs, name, low, high, unit, decides: bool = Tru
     k = int(np.argmin(margin))
     return Check(name, bool(np.all(ok)), float(value[k]), np.datetime64(epochs[k], "ns"), float(low), float(high), unit,
                  decides)
+
+
+def _sampled(epochs, r, z, *, sun_aspect_limits, sensors=(), mounts=(), stations=()) -> list[tuple]:
+    """(name, value, ok, margin, low, high, unit, decides) per check, arrays over the samples (module table)."""
+    n = len(r)
+    sun = sun_direction_from_satellite(r, epochs)
+    theta = angle_between(z, sun)
+    lo, hi = sun_aspect_limits
+    rows = [("sun aspect", theta, (theta >= lo) & (theta <= hi), np.minimum(theta - lo, hi - theta), lo, hi, "rad",
+             True)]
+    pole = pole_of_date(epochs)
+
+    def coverage(name, gamma, min_chord, ellipsoid):
+        hc = horizon_crossings(z, sun, r, pole, np.full(n, gamma), ellipsoid=ellipsoid)
+        w = hc.chord
+        sees = hc.valid & (w >= min_chord)
+        rows.append((f"earth sensor {name}", w, sees, np.where(hc.valid, w, -1.0), min_chord, 2.0 * np.pi, "rad",
+                     False))
+        return w, sees
+
+    best = np.zeros(n)
+    for name, gamma in mounts:
+        w, sees = coverage(name, gamma, 0.0, HorizonEllipsoid())
+        best = np.where(sees, np.maximum(best, w), best)
+    if sensors:
+        off_cone = angle_between(z, moon_direction_from_satellite(r, epochs))
+    for s in sensors:
+        w, sees = coverage(s.name, s.mounting_angle, s.min_chord, s.ellipsoid)
+        d = np.abs(off_cone - s.mounting_angle)
+        clear = d > s.fov_half_width
+        rows.append((f"moon in field {s.name}", d, clear, d, s.fov_half_width, np.pi, "rad", False))
+        best = np.where(sees & clear, np.maximum(best, w), best)
+    if sensors or mounts:
+        low = min([s.min_chord for s in sensors] + [0.0] * len(mounts))
+        rows.append(("earth sensing", best, best > 0.0, best, low, 2.0 * np.pi, "rad", True))
+    nu = shadow_function(r, epochs)
+    rows.append(("eclipse", nu, nu >= 1.0, nu, 1.0, 1.0, "-", True))
+    if stations:
+        ecef = eci_to_ecef(r, epochs)
+        margin = np.max([elevation(ecef, s.latitude, s.longitude, s.height) - s.mask for s in stations], axis=0)
+        rows.append(("station visibility", margin, margin >= 0.0, margin, 0.0, np.pi, "rad", True))
+    return rows
 
 
 def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=(), stations=()) -> tuple:
@@ -192,45 +247,101 @@ def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=
     """
     epochs = np.asarray(epochs, dtype="datetime64[ns]")
     r = np.asarray(r_sat, dtype=float).reshape(-1, 3)
+    z = np.broadcast_to(np.asarray(axes, dtype=float), r.shape)
+    rows = _sampled(epochs, r, z, sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts,
+                    stations=stations)
+    return tuple(_worst(value, ok, margin, epochs, name, low, high, unit, decides)
+                 for name, value, ok, margin, low, high, unit, decides in rows)
+
+
+AXIS_CHECKS = ("sun aspect", "earth sensing")
+"""The deciding checks a change of the burn axis can mend (eclipse and station visibility do not depend on it)."""
+
+MAX_OFFSET = np.radians(30.0)
+"""Widest search of :func:`admissible_axis` about the target, rad."""
+
+OFFSET_STEP = np.radians(0.5)
+"""Ring spacing (and clock spacing on each ring) of :func:`admissible_axis`, rad."""
+
+
+@dataclass(frozen=True, slots=True)
+class AdmissibleAxis:
+    """The burn axis nearest the target that passes every axis-dependent check over the burn window.
+
+    Parameters
+    ----------
+    axis : ndarray (3,) or None
+        EME2000 unit vector; None when none was found.
+    offset : float or None, rad
+        Its angle from the target (a ring of the search: exact to within ``step``).
+    step, max_offset : float, rad
+        The search grid: rings every ``step`` out to ``max_offset``, clock angles ``step`` apart.
+    delta_v_penalty : float or None, m/s
+        |Delta v| missing the target orbit when firing along ``axis`` (with a target orbit).
+    inclination_error : float or None, rad
+        i_after - i_target along ``axis`` (with a target orbit).
+    reason : str
+        Why there is no axis ("" when there is one).
+    """
+
+    axis: np.ndarray | None
+    offset: float | None
+    step: float
+    max_offset: float
+    delta_v_penalty: float | None = None
+    inclination_error: float | None = None
+    reason: str = ""
+
+
+def _ring(target, offset: float, step: float) -> np.ndarray:
+    """Unit axes (k, 3) at ``offset`` from ``target``, clock angles about ``step`` apart."""
+    basis = tangent_basis(target)
+    k = max(6, int(np.ceil(2.0 * np.pi * np.sin(offset) / step)))
+    clock = 2.0 * np.pi * np.arange(k) / k
+    across = np.cos(clock)[:, None] * basis[:, 0] + np.sin(clock)[:, None] * basis[:, 1]
+    return np.cos(offset) * np.asarray(target, float) + np.sin(offset) * across
+
+
+def admissible_axis(epochs, r_sat, target, *, sun_aspect_limits, sensors=(), mounts=(), amf=None,
+                    max_offset: float = MAX_OFFSET, step: float = OFFSET_STEP) -> AdmissibleAxis:
+    """The nearest axis to ``target`` passing :data:`AXIS_CHECKS` at every sample of a burn window.
+
+    Rings about the target, ``step`` apart out to ``max_offset``, each searched at clock angles
+    ``step`` apart; the first ring holding an admissible axis gives it (with a target orbit, the
+    one of least Delta v penalty on that ring).
+
+    Parameters
+    ----------
+    epochs, r_sat, sun_aspect_limits, sensors, mounts
+        As :func:`window_checks` (the burn's samples).
+    target : ndarray (3,)
+    amf : (epoch, r, v, AmfBurn), optional
+        The burn at the firing apogee (``operations.amf_at_apogee``): the costs of the axis.
+    """
+    if not (0.0 < step <= max_offset <= np.pi / 2):
+        raise ValueError(f"need 0 < step <= max_offset <= 90 deg, got step {np.degrees(step):g} deg, "
+                         f"max_offset {np.degrees(max_offset):g} deg")
+    epochs = np.asarray(epochs, dtype="datetime64[ns]")
+    r = np.asarray(r_sat, dtype=float).reshape(-1, 3)
     n = len(r)
-    z = np.broadcast_to(np.asarray(axes, dtype=float), (n, 3))
-    sun = sun_direction_from_satellite(r, epochs)
-    theta = angle_between(z, sun)
-    lo, hi = sun_aspect_limits
-    checks = [_worst(theta, (theta >= lo) & (theta <= hi), np.minimum(theta - lo, hi - theta), epochs,
-                     "sun aspect", lo, hi, "rad")]
-    pole = pole_of_date(epochs)
-
-    def coverage(name, gamma, min_chord, ellipsoid, decides):
-        hc = horizon_crossings(z, sun, r, pole, np.full(n, gamma), ellipsoid=ellipsoid)
-        w = hc.chord
-        sees = hc.valid & (w >= min_chord)
-        checks.append(_worst(w, sees, np.where(hc.valid, w, -1.0), epochs, f"earth sensor {name}", min_chord,
-                             2.0 * np.pi, "rad", decides))
-        return w, sees
-
-    best = np.zeros(n)
-    for name, gamma in mounts:
-        w, sees = coverage(name, gamma, 0.0, HorizonEllipsoid(), False)
-        best = np.where(sees, np.maximum(best, w), best)
-    if sensors:
-        off_cone = angle_between(z, moon_direction_from_satellite(r, epochs))
-    for s in sensors:
-        w, sees = coverage(s.name, s.mounting_angle, s.min_chord, s.ellipsoid, False)
-        d = np.abs(off_cone - s.mounting_angle)
-        clear = d > s.fov_half_width
-        checks.append(_worst(d, clear, d, epochs, f"moon in field {s.name}", s.fov_half_width, np.pi, "rad", False))
-        best = np.where(sees & clear, np.maximum(best, w), best)
-    if sensors or mounts:
-        low = min([s.min_chord for s in sensors] + [0.0] * len(mounts))
-        checks.append(_worst(best, best > 0.0, best, epochs, "earth sensing", low, 2.0 * np.pi, "rad"))
-    nu = shadow_function(r, epochs)
-    checks.append(_worst(nu, nu >= 1.0, nu, epochs, "eclipse", 1.0, 1.0, "-"))
-    if stations:
-        ecef = eci_to_ecef(r, epochs)
-        margin = np.max([elevation(ecef, s.latitude, s.longitude, s.height) - s.mask for s in stations], axis=0)
-        checks.append(_worst(margin, margin >= 0.0, margin, epochs, "station visibility", 0.0, np.pi, "rad"))
-    return tuple(checks)
+    for offset in np.arange(1, int(np.floor(max_offset / step + 1e-9)) + 1) * step:
+        axes = _ring(target, offset, step)
+        rows = _sampled(np.tile(epochs, len(axes)), np.tile(r, (len(axes), 1)), np.repeat(axes, n, axis=0),
+                        sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts)
+        ok = np.all([row[2].reshape(len(axes), n).all(axis=1) for row in rows if row[0] in AXIS_CHECKS], axis=0)
+        if not ok.any():
+            continue
+        good = axes[ok]
+        if amf is None:
+            return AdmissibleAxis(good[0], float(offset), float(step), float(max_offset))
+        epoch, r0, v0, burn = amf
+        out = burn_outcome(burn, r0, v0, good, epoch)
+        k = int(np.argmin(out.delta_v_penalty))
+        return AdmissibleAxis(good[k], float(offset), float(step), float(max_offset), float(out.delta_v_penalty[k]),
+                              float(out.inclination_error[k]))
+    return AdmissibleAxis(None, None, float(step), float(max_offset),
+                          reason=f"no axis within {np.degrees(max_offset):g} deg of the target passes "
+                                 + " and ".join(AXIS_CHECKS))
 
 
 def manoeuvre_checks(m, r, v, *, sensors=(), stations=()) -> EventChecks:
@@ -247,9 +358,8 @@ def _mounts(m) -> tuple:
     return () if mount is None else ((f"at {np.degrees(mount):g} deg", mount),)
 
 
-def burn_checks(apogee: int, epoch, r, v, axis, duration: float | None, *, sun_aspect_limits, sensors=(),
-                mounts=(), stations=(), step: float = STEP) -> EventChecks:
-    """The checks of the burn centred on the apogee ``epoch`` (state r, v) for ``duration`` s (None: impulsive)."""
+def _burn_samples(epoch, r, v, duration: float | None, step: float):
+    """(UTC epochs, positions, spacing s) of a burn window centred on ``epoch`` (module notes)."""
     if not (np.isfinite(step) and step > 0.0):
         raise ValueError(f"step must be > 0 s, got {step!r}")
     if duration is None or duration <= 0.0:
@@ -257,14 +367,24 @@ def burn_checks(apogee: int, epoch, r, v, axis, duration: float | None, *, sun_a
     else:
         dt = np.linspace(-0.5 * duration, 0.5 * duration, int(np.ceil(duration / step)) + 1)
     epochs, pos = coast_positions(epoch, r, v, dt)
+    return epochs, pos, float(dt[1] - dt[0]) if len(dt) > 1 else 0.0
+
+
+def burn_checks(apogee: int, epoch, r, v, axis, duration: float | None, *, sun_aspect_limits, sensors=(),
+                mounts=(), stations=(), step: float = STEP) -> EventChecks:
+    """The checks of the burn centred on the apogee ``epoch`` (state r, v) for ``duration`` s (None: impulsive)."""
+    epochs, pos, spacing = _burn_samples(epoch, r, v, duration, step)
     checks = window_checks(epochs, pos, axis, sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts,
                            stations=stations)
-    spacing = float(dt[1] - dt[0]) if len(dt) > 1 else 0.0
     return EventChecks("burn", int(apogee), epochs[0], epochs[-1], spacing, len(epochs), checks)
 
 
-def plan_constraints(model, plan, *, sensors=(), stations=(), burn_duration=None, step: float = STEP) -> PlanConstraints:
+def plan_constraints(model, plan, *, sensors=(), stations=(), burn_duration=None, amf=None,
+                     step: float = STEP) -> PlanConstraints:
     """Every event of a ``planning.FiringPlan`` checked over its window: its manoeuvres, then the burn.
+
+    When the burn is NO-GO on :data:`AXIS_CHECKS` alone, :func:`admissible_axis` searches the
+    nearest axis that passes them (``PlanConstraints.admissible``).
 
     Parameters
     ----------
@@ -274,9 +394,11 @@ def plan_constraints(model, plan, *, sensors=(), stations=(), burn_duration=None
         With ``firing_apogee``, ``target``, ``manoeuvres`` and ``conditions`` (its Sun-aspect
         limits are the burn's band).
     sensors, stations
-        As :func:`window_checks`.
+        As :func:`window_checks`; the burn also takes the last manoeuvre's Earth-sensor mount.
     burn_duration : float or None, s
         ``[burn] duration_s``; None: an impulsive burn.
+    amf : (epoch, r, v, AmfBurn), optional
+        The burn onto the target orbit: the Delta v and inclination cost of the admissible axis.
     step : float, s
         Burn sampling step.
     """
@@ -286,7 +408,20 @@ def plan_constraints(model, plan, *, sensors=(), stations=(), burn_duration=None
         events.append(manoeuvre_checks(m, r, v, sensors=sensors, stations=stations))
     epoch, r, v, _ = model.apogee_state(int(plan.firing_apogee))
     limits = plan.conditions.sun_aspect_limits if plan.conditions is not None else (0.0, np.pi)
-    last = plan.manoeuvres[-1] if plan.manoeuvres else None
-    events.append(burn_checks(plan.firing_apogee, epoch, r, v, plan.target, burn_duration, sun_aspect_limits=limits,
-                              sensors=sensors, mounts=_mounts(last), stations=stations, step=step))
-    return PlanConstraints(tuple(events))
+    mounts = _mounts(plan.manoeuvres[-1] if plan.manoeuvres else None)
+    burn = burn_checks(plan.firing_apogee, epoch, r, v, plan.target, burn_duration, sun_aspect_limits=limits,
+                       sensors=sensors, mounts=mounts, stations=stations, step=step)
+    events.append(burn)
+    admissible = None
+    failed = [c.name for c in burn.checks if c.decides and not c.ok]
+    if failed:
+        fixed = [name for name in failed if name not in AXIS_CHECKS]
+        if fixed:
+            admissible = AdmissibleAxis(None, None, OFFSET_STEP, MAX_OFFSET,
+                                        reason=f"{' and '.join(fixed)} {'does' if len(fixed) == 1 else 'do'} not "
+                                               "depend on the axis: move the burn")
+        else:
+            epochs, pos, _ = _burn_samples(epoch, r, v, burn_duration, step)
+            admissible = admissible_axis(epochs, pos, plan.target, sun_aspect_limits=limits, sensors=sensors,
+                                         mounts=mounts, amf=amf)
+    return PlanConstraints(tuple(events), admissible)

@@ -217,7 +217,7 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
         plan = dataclasses.replace(plan, amf=amf_consequence(*amf, z, status, *amf_target))
     sensors, stations = scenario_sensors_and_stations(model)
     constraints = plan_constraints(model, plan, sensors=sensors, stations=stations,
-                                   burn_duration=None if terms is None else terms.burn.duration)
+                                   burn_duration=None if terms is None else terms.burn.duration, amf=amf)
     return dataclasses.replace(plan, constraints=constraints)
 
 

@@ -59,7 +59,11 @@ Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
   ``constraint_apogee``, ``constraint_start`` / ``constraint_end`` (ISO UTC),
   ``constraint_step`` (s), ``constraint_samples``, ``constraint_n_checks`` (E,); per check
   ``check_name``, ``check_ok`` (bool), ``check_worst``, ``check_at`` (ISO UTC), ``check_low``,
-  ``check_high``, ``check_unit`` (rad or -) and ``check_decides`` (bool) (C,).
+  ``check_high``, ``check_unit`` (rad or -) and ``check_decides`` (bool) (C,); for a burn
+  NO-GO, attributes ``admissible_found``, ``admissible_offset``, ``admissible_step``,
+  ``admissible_max_offset`` (rad), ``admissible_delta_v_penalty`` (m/s),
+  ``admissible_inclination_error`` (rad) (NaN: none), ``admissible_reason`` and
+  ``admissible_axis`` (3,) (NaN without one).
 """
 
 from __future__ import annotations
@@ -74,7 +78,7 @@ from .amf_targeting import AmfBurn
 from .reorientation import ExecutionErrors, PulseSequence, Thrusters
 from .spinning_burn import SpinningBurn
 from .burn_budget import BurnTerms
-from .constraints import Check, EventChecks, PlanConstraints
+from .constraints import AdmissibleAxis, Check, EventChecks, PlanConstraints
 from .handoff import AttitudeEstimate
 from .manoeuvre import ManoeuvreEvent, ManoeuvrePlan, PathChecks
 from .operations import AmfConsequence, BurnBudget, FiringConditions
@@ -290,7 +294,15 @@ def _constraints(p: PlanConstraints | None) -> tuple[dict, dict]:
     def each(get, units, dtype=float, rows=events):
         return np.asarray([get(x) for x in rows], dtype=dtype), units
 
-    return {"constraints_go": bool(p.go)}, {
+    attrs = {"constraints_go": bool(p.go)}
+    a, extra = p.admissible, {}
+    if a is not None:
+        attrs.update(admissible_found=a.axis is not None, admissible_offset=_nan_if_none(a.offset),
+                     admissible_step=a.step, admissible_max_offset=a.max_offset,
+                     admissible_delta_v_penalty=_nan_if_none(a.delta_v_penalty),
+                     admissible_inclination_error=_nan_if_none(a.inclination_error), admissible_reason=a.reason)
+        extra = {"admissible_axis": (np.full(3, np.nan) if a.axis is None else np.asarray(a.axis, float), "-")}
+    return attrs, extra | {
         "constraint_event": each(lambda e: e.event, "-", str), "constraint_apogee": each(lambda e: e.apogee, "-", int),
         "constraint_start": each(lambda e: _utc(e.start), "UTC", str),
         "constraint_end": each(lambda e: _utc(e.end), "UTC", str), "constraint_step": each(lambda e: e.step, "s"),
@@ -319,7 +331,13 @@ def _load_constraints(a: dict, d: dict) -> PlanConstraints | None:
                                   float(d["constraint_step"][k]), int(d["constraint_samples"][k]),
                                   tuple(checks[first:first + count])))
         first += count
-    return PlanConstraints(tuple(events))
+    admissible = None
+    if "admissible_found" in a:
+        admissible = AdmissibleAxis(d["admissible_axis"] if bool(a["admissible_found"]) else None,
+                                    _none_if_nan(a["admissible_offset"]), float(a["admissible_step"]),
+                                    float(a["admissible_max_offset"]), _none_if_nan(a["admissible_delta_v_penalty"]),
+                                    _none_if_nan(a["admissible_inclination_error"]), str(a["admissible_reason"]))
+    return PlanConstraints(tuple(events), admissible)
 
 
 BURN_FIELDS = ("thrust", "duration", "nozzle_arm", "axial_inertia", "transverse_inertia", "spin_rate")

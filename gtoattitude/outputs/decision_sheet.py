@@ -24,7 +24,7 @@ from ..models.vectors import angle_between
 from ..firing.planning import FiringPlan
 from ..firing.planning import budget_rows
 from ..store.timeline_csv import COLUMNS, event_row
-from .plan_report import constraint_rows, radec_text, utc_text, write_plan_plots
+from .plan_report import admissible_text, constraint_rows, radec_text, utc_text, write_plan_plots
 
 
 def _check(bad: bool) -> str:
@@ -59,7 +59,8 @@ def _constraints_section(constraints) -> Section:
     return Section(f"Constraints over every phase: {'GO' if constraints.go else 'NO-GO'}",
                    table_header=("event", "check", "worst", "at", "allowed", "result"),
                    table_rows=tuple(tuple(r[:5]) + (r[5].upper(),) for r in constraint_rows(constraints)),
-                   note=f"Plan {verdict}. Worst sample of each event's whole window ({sampling}).")
+                   note=f"Plan {verdict}. Worst sample of each event's whole window ({sampling})."
+                        + ("" if constraints.admissible is None else f" {admissible_text(constraints.admissible)}."))
 
 
 def _timeline_section(timeline) -> Section:

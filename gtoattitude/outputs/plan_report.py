@@ -255,7 +255,20 @@ def _constraint_lines(constraints) -> list[str]:
             _, name, worst, when, allowed, result = next(rows)
             lines.append(f"    {name:24s} worst {worst:>11s} at {when}, allowed {allowed}: {result}")
     verdict = "GO" if constraints.go else "NO-GO (" + "; ".join(constraints.failed) + ")"
-    return lines + [f"  plan: {verdict}"]
+    lines.append(f"  plan: {verdict}")
+    if constraints.admissible is not None:
+        lines.append(f"  {admissible_text(constraints.admissible)}")
+    return lines
+
+
+def admissible_text(a) -> str:
+    """One line on the nearest admissible burn axis of a ``constraints.AdmissibleAxis``."""
+    if a.axis is None:
+        return f"no admissible burn axis: {a.reason}"
+    cost = "" if a.delta_v_penalty is None else (f"; dv penalty {a.delta_v_penalty:.2f} m/s, inclination error "
+                                                 f"{np.degrees(a.inclination_error):+.4f} deg")
+    return (f"nearest admissible burn axis {radec_text(a.axis)}, {np.degrees(a.offset):.2f} deg from the target "
+            f"(search every {np.degrees(a.step):g} deg out to {np.degrees(a.max_offset):g} deg){cost}")
 
 
 def _ellipses_deg(stats: AttitudeStatistics) -> dict:

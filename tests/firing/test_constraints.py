@@ -14,8 +14,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import FLATTENING_EARTH, MU_EARTH, R_EARTH, R_SUN
-from gtoattitude.firing.constraints import (STEP, PlanConstraints, burn_checks, coast_positions, manoeuvre_checks,
-                                            window_checks)
+from gtoattitude.firing.constraints import (STEP, PlanConstraints, admissible_axis, burn_checks, coast_positions,
+                                            manoeuvre_checks, plan_constraints, window_checks)
+from gtoattitude.firing.operations import amf_at_apogee
 from gtoattitude.firing.operations import nominal_manoeuvres
 from gtoattitude.models.earth import eci_to_ecef, pole_of_date
 from gtoattitude.models.earth_sensor import EarthSensorConfig
@@ -282,3 +283,43 @@ def test_bad_step():
     with pytest.raises(ValueError, match=r"step must be > 0 s, got 0"):
         burn_checks(3, np.datetime64("2026-03-20T12:00:00"), np.array([42164e3, 0, 0]), np.array([0, 3074.7, 0]),
                     np.array([0.0, 0.0, 1.0]), 600.0, sun_aspect_limits=(0, np.pi), step=0)
+
+
+def test_nearest_admissible_burn_axis_against_the_sun_band(chain):
+    model, _, _, _ = chain
+    epoch, r, v, burn = amf_at_apogee(model, 3, 1.0 * DEG)  # the worked example's burn: target orbit i = 1 deg
+    target = burn.thrust_direction
+    t = np.linspace(-1800.0, 1800.0, 361)  # a 1-h burn every 10 s
+    epochs, pos = _epochs(epoch, t), _orbit(r, v, t)
+    theta = _angle(target, sun_position(epochs) - pos)
+    high = theta.max() - 5.0 * DEG  # the target misses the band by 5 deg at worst
+    found = admissible_axis(epochs, pos, target, sun_aspect_limits=(0.0, high), amf=(epoch, r, v, burn))
+    # no axis nearer than theta_max - high can bring every sample inside (triangle inequality on the
+    # sphere); the search finds one on the first ring beyond it
+    offset = _angle(found.axis, target)
+    assert offset == pytest.approx(found.offset, abs=1e-9)
+    assert theta.max() - high <= offset <= theta.max() - high + found.step + 1e-9
+    fine = np.arange(-1800.0, 1800.1, 1.0)
+    assert _angle(found.axis, sun_position(_epochs(epoch, fine)) - _orbit(r, v, fine)).max() <= high + 1e-6
+    # the costs: the fixed |dv| along the axis misses the ideal by the chord 2 |dv| sin(offset / 2);
+    # the inclination from the angular momentum after the burn
+    assert found.delta_v_penalty == pytest.approx(2 * burn.delta_v_norm * np.sin(offset / 2), rel=1e-9)
+    h = np.cross(r, v + burn.delta_v_norm * found.axis)
+    assert found.inclination_error == pytest.approx(np.arccos(h[2] / np.linalg.norm(h)) - burn.inclination, abs=1e-9)
+    none = admissible_axis(epochs, pos, target, sun_aspect_limits=(0.0, 1.0 * DEG), max_offset=5.0 * DEG)
+    assert none.axis is None and none.reason == "no axis within 5 deg of the target passes sun aspect and earth sensing"
+
+
+def test_plan_constraints_search_only_what_the_axis_can_mend():
+    epoch = np.datetime64("2026-03-20T12:00:00", "ns")
+    r, v = _geo_through_the_shadow(epoch)
+
+    class Model:  # the apogee state of a GEO pass through the shadow
+        def apogee_state(self, n):
+            return epoch, r, v, None
+
+    plan = type("Plan", (), {"manoeuvres": (), "firing_apogee": 3, "target": np.array([0.0, 0.0, 1.0]),
+                             "conditions": None})()
+    found = plan_constraints(Model(), plan, burn_duration=600.0)
+    assert not found.go and found.admissible.axis is None
+    assert found.admissible.reason == "eclipse does not depend on the axis: move the burn"
