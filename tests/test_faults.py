@@ -177,6 +177,16 @@ ROWS = [
     Row("timeline-plot-no-folder", "outputs",
         lambda d, m: ["timeline", "marecs-a", "--days", "1", "-o", "t.csv", "--plot", "none/t.png"],
         "--plot 'none/t.png': folder 'none' does not exist"),
+    Row("propagate-burns-csv-extension", "outputs",
+        lambda d, m: ["propagate", "spinner-leop", "--burns-csv", "burns.txt"], "--burns-csv 'burns.txt': must end in .csv"),
+    Row("propagate-pulses-csv-extension", "outputs",
+        lambda d, m: ["propagate", str(AMF), "--pulses-csv", "pulses.txt"], "--pulses-csv 'pulses.txt': must end in .csv"),
+    Row("propagate-oem-no-folder", "outputs", lambda d, m: ["propagate", "marecs-a", "--oem", "none/o.oem"],
+        "--oem 'none/o.oem': folder 'none' does not exist"),
+    Row("plan-ccsds-dir-missing", "outputs", lambda d, m: PLAN + ["--ccsds-dir", "none"],
+        "--ccsds-dir none: not an existing folder"),
+    Row("summary-csv-extension", "outputs", lambda d, m: ["summary", str(m / "run.h5"), "--csv", "s.txt"],
+        "--csv 's.txt': must end in .csv", before_work=False),
     # --- limits: sizes and spans refused before the work; mismatched inputs ---
     Row("montecarlo-1e12-samples", "limits", lambda d, m: ["montecarlo", "marecs-a", "--samples", str(10**12)],
         "--samples 1000000000000 needs about"),
@@ -287,7 +297,7 @@ def _refuse_work(monkeypatch):
         raise AssertionError("the work started before the input was refused")
 
     for target in ("gtoattitude.montecarlo.runner.compute_chunk", "gtoattitude.scenarios.build.propagate_chunks",
-                   "gtoattitude.firing.timeline.scenario_timeline",
+                   "gtoattitude.firing.timeline.scenario_timeline", "gtoattitude.firing.campaign.fly_campaign",
                    "gtoattitude.estimation.filter_runs.simulate_truth", "gtoattitude.firing.planning.solve_prebias",
                    "gtoattitude.montecarlo.propagation.propagate_ensemble"):
         monkeypatch.setattr(target, work)

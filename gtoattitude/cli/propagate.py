@@ -6,6 +6,8 @@ import argparse
 import contextlib
 import sys
 
+from ._products import add_product_options
+
 
 def register(subparsers) -> None:
     """Add the ``propagate`` command."""
@@ -27,7 +29,12 @@ def register(subparsers) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the interrupted run that left OUTPUT.partial (same scenario, seed, "
                         "--samples and --revolutions; the seed is taken from it when --seed is not given)")
+    p.add_argument("--burns-csv", metavar="FILE",
+                   help="for a scenario with [[apogee_burn]] tables: also write the burns flown to this CSV (one row "
+                        "a burn: ignition and cut-off UTC, duration, thrust RA/Dec EME2000, Delta v, propellant, "
+                        "post-burn orbit; the columns of the run file's burn_* attributes)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no final line")
+    add_product_options(p)
     p.set_defaults(func=run, compiles=True)
 
 
@@ -81,14 +88,15 @@ def _open_partial(partial, args):
 
 
 def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
-    """``(manoeuvres, attrs)``: the scenario's ``[[manoeuvre]]`` chain for ``propagate_chunks`` and its root attributes.
+    """``(manoeuvres, attrs, plans)``: the scenario's ``[[manoeuvre]]`` chain for ``propagate_chunks``, its root
+    attributes and its ``ManoeuvrePlan`` records.
 
-    ``((), {})`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
+    ``((), {}, ())`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
     (``firing.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.
     """
     tables = scenario.values.get("manoeuvre")
     if not tables:
-        return (), {}
+        return (), {}, ()
     import numpy as np
 
     from ..models.vectors import radec_from_unit
@@ -109,7 +117,40 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
              "manoeuvre_end_ra_deg": np.degrees([ra for ra, _ in ends]),
              "manoeuvre_end_dec_deg": np.degrees([dec for _, dec in ends]),
              "manoeuvre_epoch": [str(np.datetime_as_string(m.epoch, unit="ms")) for m, _ in chain]}
-    return tuple((m.event.apogee, move) for m, move in chain), attrs
+    return tuple((m.event.apogee, move) for m, move in chain), attrs, tuple(m for m, _ in chain)
+
+
+def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
+    """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run, print the burns."""
+    from ..firing.campaign import burn_attributes, fly_campaign
+    from ..outputs.campaign_report import campaign_lines
+    from ..store.run_file import RunArrays, write_run
+    from ..store.tables import write_rows_csv
+    from ._options import check_memory
+
+    check_memory(setup.n_revolutions, args.samples)
+    with _progress_bar(setup.n_revolutions, scenario.name, quiet=args.quiet) as update:
+        flown = fly_campaign(campaign, setup, n_members=args.samples, seed=seed, progress=update)
+    run_arrays = RunArrays.from_history(flown.history)
+    write_run(output, run_arrays, scenario_text=scenario.text, scenario_name=scenario.name,
+              scenario_source=scenario.source, seed=seed, overwrite=args.overwrite,
+              extra_attrs=burn_attributes(flown.plan, flown.n_flown))
+    if args.burns_csv and flown.n_flown:
+        write_rows_csv([r.as_row() for r in flown.plan.records[:flown.n_flown]], args.burns_csv)
+    if not args.quiet:
+        print(f"{len(flown.plan.records)} apogee-engine burns (nominal plan, flown by every member; post-burn orbit "
+              "osculating at cut-off, EME2000):")
+        for line in campaign_lines([r.as_row() for r in flown.plan.records]):
+            print(line)
+        if flown.n_flown < len(flown.plan.records):
+            later = flown.plan.records[flown.n_flown]
+            print(f"burns {flown.n_flown + 1} to {len(flown.plan.records)} lie beyond the run's {setup.n_revolutions} "
+                  f"passes and were not flown (burn {later.index + 1} follows pass {later.passes_before}; "
+                  f"--revolutions {flown.plan.records[-1].passes_before + 1} flies them all)")
+        print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
+              f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
+              "for the numbers")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -122,6 +163,7 @@ def run(args: argparse.Namespace) -> int:
     from ..scenarios.build import BLOCK_MEMBERS, build_setup, propagate_chunks
     from ..scenarios.loader import load_scenario
     from ._options import check_memory, check_seed
+    from ._products import check_product_options, write_products
 
     if args.revolutions is not None and args.revolutions < 0:
         raise ValueError(f"--revolutions must be >= 0, got {args.revolutions}")
@@ -131,18 +173,35 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     output = check_output(args.output or f"{file_stem(scenario.name)}.h5", overwrite=args.overwrite, option="-o",
                           suffixes=(".h5",))
+    if args.burns_csv:
+        check_output(args.burns_csv, overwrite=args.overwrite, option="--burns-csv", suffixes=(".csv",))
     partial = partial_path(output)
     found = _open_partial(partial, args)
     setup = build_setup(scenario, n_revolutions=args.revolutions)
+    products = check_product_options(args, scenario, np.datetime64(setup.elements.epoch, "ns"))
     for message in setup.warnings:  # e.g. a minor-axis spinner's flat-spin risk
         print(f"gtoattitude propagate: warning: {message}", file=sys.stderr)
-    manoeuvres, manoeuvre_attrs = _scenario_manoeuvres(scenario, setup.n_revolutions)
+    from ..firing.campaign import parse_campaign
+
+    campaign = parse_campaign(scenario)
+    if campaign is None and args.burns_csv:
+        raise ValueError(f"--burns-csv: scenario {scenario.name!r} has no [[apogee_burn]] tables")
+    if campaign is not None and args.resume:
+        raise ValueError(f"--resume: a scenario with [[apogee_burn]] ({scenario.name}) runs in one piece and leaves "
+                         "no partial file to resume; run it again")
+    if campaign is not None and products["paths"]:
+        raise ValueError(f"--{next(iter(products['paths'])).replace('_', '-')}: the CCSDS and pulse products are not "
+                         f"written for a scenario with [[apogee_burn]] tables ({scenario.name}); --burns-csv lists "
+                         "the burns")
+    manoeuvres, manoeuvre_attrs, plans = _scenario_manoeuvres(scenario, setup.n_revolutions)
     if args.seed is not None:
         seed = args.seed
     elif found is not None:
         seed = found.header.get("seed")
     else:
         seed = int(np.random.SeedSequence().entropy % (2**63))
+    if campaign is not None:
+        return _run_campaign(args, scenario, setup, campaign, output, seed)
     chunk = max(BLOCK_MEMBERS,
                 (_CHUNK_MEMBER_PASSES // max(setup.n_revolutions, 1)) // BLOCK_MEMBERS * BLOCK_MEMBERS)
     n_chunks = -(-args.samples // chunk)
@@ -171,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
               f"{partial}; run the same command with --resume to continue", file=sys.stderr)
         return 130
     partial.unlink(missing_ok=True)  # done (with --overwrite, also a stale one of a one-chunk run)
+    written = write_products(products, scenario, setup, run_arrays, plans)
     if not args.quiet:
         for k, (apogee, _) in enumerate(manoeuvres):
             print(f"applied the [[manoeuvre]] at apogee {apogee}: {manoeuvre_attrs['manoeuvre_n_pulses'][k]} "
@@ -178,4 +238,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
               f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
               "for the numbers")
+        for path in written:
+            print(f"wrote {path}")
     return 0

@@ -1,0 +1,109 @@
+"""Osculating EME2000 states between perigee passes, from the revolution loop's mean elements.
+
+The loop keeps the orbit as mean elements at each mean-perigee passage (``PassGeometry.mean``,
+the run file's ``mean_elements``, after the pass's drag decay).  A state at an epoch t is the
+last pass's mean elements moved by t - t_pass with the loop's own mean-element motion (J2
+secular rates about the pole of year, or J2 with its long-period terms plus the Sun and Moon,
+``luni_solar.advance_mean_elements``; two-body without J2), turned into osculating elements by
+the J2 short-period terms (``j2.mean_to_osculating``) and into a position and velocity
+(``orbit.state_vectors``).  With the Sun and Moon the mean a is the one
+``luni_solar.osculating_to_mean`` leaves (their short-period part of a removed): it is put
+back by inverting that function (:func:`luni_solar_osculating`), the other elements' Sun and
+Moon short-period terms are not added.  Frame EME2000, time scale UTC; no manoeuvre's Delta v.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .orbit import j2, luni_solar
+from .loop.model import PropagationModel
+from .orbit.kepler import KeplerElements, propagate_kepler, state_vectors
+
+
+def advance(mean: KeplerElements, dt, model: PropagationModel) -> KeplerElements:
+    """Mean elements ``dt`` seconds (at most about one revolution) later, as the loop moves them."""
+    if model.luni_solar:
+        return luni_solar.advance_mean_elements(mean, dt, mu=model.mu)
+    if model.j2:
+        return j2.propagate_mean_elements(mean, dt, mu=model.mu)
+    return propagate_kepler(mean, dt, mu=model.mu)
+
+
+def luni_solar_osculating(mean: KeplerElements, *, mu: float, iterations: int = 3) -> KeplerElements:
+    """Osculating elements whose ``luni_solar.osculating_to_mean`` is ``mean`` in a (J2 short-period terms added).
+
+    Fixed point on the J2 mean a: a_J2 <- a_J2 + (a_mean - a_mean(a_J2)); the Sun's and Moon's
+    part of a hardly depends on a, so each step gains some five orders of magnitude (three
+    steps leave < 1 mm for MARECS-A, tests/propagator/test_ephemeris.py).
+    """
+    a_j2 = np.asarray(mean.a, dtype=float)
+    for _ in range(iterations):
+        back = luni_solar.osculating_to_mean(j2.mean_to_osculating(mean.with_(a=a_j2)), mu=mu)
+        a_j2 = a_j2 + (mean.a - back.a)
+    return j2.mean_to_osculating(mean.with_(a=a_j2))
+
+
+def osculating_states(starts: KeplerElements, times, model: PropagationModel) -> tuple[np.ndarray, np.ndarray]:
+    """Position (m) and velocity (m/s), EME2000, at UTC ``times`` from the mean elements ``starts``.
+
+    Parameters
+    ----------
+    starts : KeplerElements, shape (n,), element_type "mean", epochs increasing
+        The initial mean elements followed by those of every pass (each is used from its epoch
+        to the next one's).
+    times : array of numpy.datetime64, shape (m,), UTC
+    model : PropagationModel
+        Its ``j2``, ``luni_solar`` and ``mu``.
+
+    Returns
+    -------
+    r, v : ndarray (m, 3)
+
+    Raises
+    ------
+    ValueError
+        For a time before the first epoch of ``starts``.
+    """
+    times = np.asarray(times, dtype="datetime64[ns]")
+    epochs = np.asarray(starts.epoch, dtype="datetime64[ns]")
+    if times.size and times.min() < epochs[0]:
+        raise ValueError(f"ephemeris epoch {times.min()} is before the first mean elements' epoch {epochs[0]}")
+    index = np.searchsorted(epochs, times, side="right") - 1
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+    start = KeplerElements(*(np.asarray(getattr(starts, f))[index] for f in fields), epochs[index],
+                           element_type="mean")
+    dt = (times - epochs[index]) / np.timedelta64(1, "s")
+    moved = advance(start, dt, model)
+    if model.luni_solar and epochs.size > 1:
+        moved = _joined(moved, starts, index, dt, model)
+    if model.luni_solar:
+        osculating = luni_solar_osculating(moved, mu=model.mu)
+    elif model.j2:
+        osculating = j2.mean_to_osculating(moved)
+    else:
+        osculating = moved.with_(element_type="osculating")
+    return state_vectors(osculating, mu=model.mu)
+
+
+def _joined(moved: KeplerElements, starts: KeplerElements, index, dt, model: PropagationModel) -> KeplerElements:
+    """``moved`` with the difference between the loop's step to the next pass and ``advance`` spread over the revolution.
+
+    The loop reaches the next perigee with ``luni_solar.next_perigee``, whose Strang splitting
+    takes its half-step at another point than ``advance`` over the same time: the two ends
+    differ by ~1e-7 rad in M (7 m at MARECS-A's perigee).  The difference at the next pass's
+    epoch (each element; M within (-pi, pi]) is added in proportion to the time elapsed, so
+    the states meet the next pass's elements there, up to the pass's drag decay.
+    """
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+    n = np.asarray(starts.a).size
+    first = KeplerElements(*(np.asarray(getattr(starts, f))[:-1] for f in fields),
+                           np.asarray(starts.epoch, dtype="datetime64[ns]")[:-1], element_type="mean")
+    arrival, _ = luni_solar.next_perigee(first, mu=model.mu)
+    span = (np.asarray(starts.epoch, dtype="datetime64[ns]")[1:] - first.epoch) / np.timedelta64(1, "s")
+    ours = luni_solar.advance_mean_elements(first, span, mu=model.mu)
+    delta = np.stack([np.asarray(getattr(arrival, f)) - np.asarray(getattr(ours, f)) for f in fields], axis=-1)
+    delta[:, 2:] = np.mod(delta[:, 2:] + np.pi, 2.0 * np.pi) - np.pi
+    delta = np.concatenate([delta, np.zeros((1, 6))])  # no step after the last pass
+    weight = np.where(index < n - 1, dt / np.concatenate([span, [1.0]])[index], 0.0)[:, None] * delta[index]
+    return moved._derived(**{f: np.asarray(getattr(moved, f)) + weight[:, k] for k, f in enumerate(fields)})
