@@ -119,7 +119,8 @@ def run(args) -> int:
     target = None if firing["ra"] is None else unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
     amf, limits = firing_extras(table)
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
-    values = load_scenario(args.scenario).values
+    scenario = load_scenario(args.scenario)
+    values = scenario.values
     products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(values.get("manoeuvre")),
                                   amf=firing["inclination"] is not None, overwrite=args.overwrite) \
         if args.ccsds_dir else {}
@@ -136,10 +137,8 @@ def run(args) -> int:
     if html:
         from ..firing.timeline import plan_timeline
         from ..outputs.decision_sheet import write_decision_sheet
-        from ..scenarios.loader import load_scenario
 
-        last = plan.constraints.events[-1].end
-        write_decision_sheet(plan, args.report, timeline=plan_timeline(load_scenario(args.scenario), last))
+        write_decision_sheet(plan, args.report, timeline=plan_timeline(scenario, plan.constraints.events[-1].end))
     if args.ccsds:
         from ..store.ccsds import SpaceObject
         from ..store.ccsds_apm import write_target_apm
