@@ -38,15 +38,16 @@ Windows and sampling (:attr:`EventChecks.step`):
   without a ``[burn]`` table the burn is impulsive and its window is the apogee instant.
 
 The orbit over a window is the two-body osculating ellipse through the nominal state at the
-event's apogee (``ScenarioEnsembleModel.apogee_state``), EME2000, epochs UTC; the burn's own
-thrust is not flown (its Delta v displaces the satellite by a few hundred km by the end of a
-1-h burn, < 1 deg of the Sun, Moon and Earth directions seen from the apogee).  Earth sensors
-are the scenario's ``[earth_sensors]`` at their nominal mounting angles, plus the manoeuvre's
+event's apogee (``ScenarioEnsembleModel.apogee_state``), EME2000, epochs UTC.  The burn's own
+thrust is not flown: it moves the satellite off that arc by up to 0.5 (|Delta v| / T) T^2 =
+|Delta v| T / 2 at the window's end (T the duration: ~2700 km for 1.5 km/s over 1 h, ~4 deg of
+the Earth's direction from a GTO apogee, ~0.4 deg of the Moon's).  Earth sensors are the
+scenario's ``[earth_sensors]`` at their nominal mounting angles, plus the manoeuvre's
 ``earth_sensor_mount_deg`` (minimum chord 0, no field-of-view check) when it gives one; the burn
 takes the last manoeuvre's (as its Sun-aspect band defaults to that manoeuvre's).
 Stations: geometric elevation (``models.earth.elevation``), Earth rotation of
-``models.earth.eci_to_ecef``.  The Sun- and Moon-angle bands are the only power/thermal limits
-modelled (a power or thermal band is a Sun-aspect band of the spin axis).
+``models.earth.eci_to_ecef``.  The Sun-aspect band is the only power/thermal limit modelled (a
+power or thermal band of a spinner is a band of the Sun aspect of its axis).
 
 A burn that is NO-GO on the checks the axis can mend (:data:`AXIS_CHECKS`: Sun aspect, Earth
 sensing) gets the nearest admissible axis (:func:`admissible_axis`: rings about the target every
@@ -71,7 +72,8 @@ from ..propagator.orbit.kepler import elements_from_state, propagate_kepler, sta
 from .amf_targeting import burn_outcome
 
 STEP = 10.0
-"""Sampling step of a burn window, s (a GTO apogee moves the Sun and Moon directions by < 1e-4 rad per step)."""
+"""Sampling step of a burn window, s (near a GTO apogee the Earth's direction turns by < 4e-4 rad per step, the
+Moon's by < 1e-4 rad)."""
 
 EXIT_NO_GO = 3
 """Exit code of ``gtoattitude plan`` when the plan is NO-GO (without ``--report-only``)."""
