@@ -265,6 +265,9 @@ MAX_OFFSET = np.radians(30.0)
 OFFSET_STEP = np.radians(0.5)
 """Ring spacing (and clock spacing on each ring) of :func:`admissible_axis`, rad."""
 
+SCREEN_SAMPLES = 13
+"""Samples of the burn window (both ends and evenly between) on which :func:`admissible_axis` screens each ring."""
+
 
 @dataclass(frozen=True, slots=True)
 class AdmissibleAxis:
@@ -325,15 +328,24 @@ def admissible_axis(epochs, r_sat, target, *, sun_aspect_limits, sensors=(), mou
                          f"max_offset {np.degrees(max_offset):g} deg")
     epochs = np.asarray(epochs, dtype="datetime64[ns]")
     r = np.asarray(r_sat, dtype=float).reshape(-1, 3)
-    n = len(r)
+    # a screen on SCREEN_SAMPLES of the window first (a sample failing there fails the window),
+    # then every sample for the axes that pass it
+    screen = np.unique(np.round(np.linspace(0, len(r) - 1, min(len(r), SCREEN_SAMPLES))).astype(int))
+
+    def passing(axes, at):
+        n = len(at)
+        rows = _sampled(np.tile(epochs[at], len(axes)), np.tile(r[at], (len(axes), 1)), np.repeat(axes, n, axis=0),
+                        sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts)
+        return np.all([row[2].reshape(len(axes), n).all(axis=1) for row in rows if row[0] in AXIS_CHECKS], axis=0)
+
     for offset in np.arange(1, int(np.floor(max_offset / step + 1e-9)) + 1) * step:
         axes = _ring(target, offset, step)
-        rows = _sampled(np.tile(epochs, len(axes)), np.tile(r, (len(axes), 1)), np.repeat(axes, n, axis=0),
-                        sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts)
-        ok = np.all([row[2].reshape(len(axes), n).all(axis=1) for row in rows if row[0] in AXIS_CHECKS], axis=0)
-        if not ok.any():
+        axes = axes[passing(axes, screen)]
+        if len(axes):
+            axes = axes[passing(axes, np.arange(len(r)))]
+        if not len(axes):
             continue
-        good = axes[ok]
+        good = axes
         if amf is None:
             return AdmissibleAxis(good[0], float(offset), float(step), float(max_offset))
         epoch, r0, v0, burn = amf
