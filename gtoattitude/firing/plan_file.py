@@ -4,9 +4,9 @@
 with :func:`save_plan`, what the plan found: the target, the pre-bias, the statistics at
 firing with the 1/2/3-sigma ellipses, the pointing-error quantiles and the sensitivity
 table.  :func:`load_plan` rebuilds the :class:`~.planning.FiringPlan`, so ``gtoattitude
-summary`` and ``gtoattitude plot`` print and draw a plan file as ``plan`` did (the parts that
-``firing.operations`` adds -- manoeuvre, AMF burn, firing conditions, estimate -- are not
-stored yet; the summary of a file omits them).  The group is
+summary`` and ``gtoattitude plot`` print and draw a plan file as ``plan`` did, with the parts
+that ``firing.operations`` adds (manoeuvres, AMF burn, firing conditions, estimate, burn terms,
+the constraints over every phase).  The group is
 added once the Monte Carlo file is complete (a copy replaces the file atomically): a ``plan``
 interrupted between the two leaves a complete Monte Carlo file without ``/plan``, which
 ``summary`` reports as a Monte Carlo file.
