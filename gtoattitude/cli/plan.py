@@ -1,4 +1,8 @@
-"""``gtoattitude plan``: apogee-motor-firing attitude plan (pre-bias, dispersion, sensitivity)."""
+"""``gtoattitude plan``: apogee-motor-firing attitude plan (pre-bias, dispersion, sensitivity), GO/NO-GO.
+
+Exit codes: 0 GO (or ``--report-only``), 3 NO-GO (a constraint of ``firing/constraints.py``
+violated somewhere in a manoeuvre's or the burn's window), 2 bad input.
+"""
 
 from __future__ import annotations
 
@@ -44,6 +48,8 @@ def register(subparsers) -> None:
     parser.add_argument("--ccsds-dir", metavar="DIR", help="write the CCSDS products into the existing folder DIR: "
                         "target.apm, firing.opm (maneuver blocks), before-firing.oem, after-firing.oem, pulses.csv, "
                         "burns.csv (docs/products.md)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="exit 0 on NO-GO too (default: exit code 3 when a constraint is violated)")
     parser.set_defaults(func=run, compiles=True)
 
 
@@ -113,7 +119,8 @@ def run(args) -> int:
     target = None if firing["ra"] is None else unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
     amf, limits = firing_extras(table)
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
-    values = load_scenario(args.scenario).values
+    scenario = load_scenario(args.scenario)
+    values = scenario.values
     products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(values.get("manoeuvre")),
                                   amf=firing["inclination"] is not None, overwrite=args.overwrite) \
         if args.ccsds_dir else {}
@@ -128,9 +135,10 @@ def run(args) -> int:
         description = engine.description
     save_plan(plan)
     if html:
+        from ..firing.timeline import plan_timeline
         from ..outputs.decision_sheet import write_decision_sheet
 
-        write_decision_sheet(plan, args.report)
+        write_decision_sheet(plan, args.report, timeline=plan_timeline(scenario, plan.constraints.events[-1].end))
     if args.ccsds:
         from ..store.ccsds import SpaceObject
         from ..store.ccsds_apm import write_target_apm
@@ -143,4 +151,17 @@ def run(args) -> int:
     print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),
                      lambda: write_plan_plots(plan, args.plots) if args.plots else None,
                      report=None if html else args.report)
-    return 0
+    return no_go_exit(plan.constraints, args.report_only)
+
+
+def no_go_exit(constraints, report_only: bool) -> int:
+    """0 when GO or ``report_only``; else one line on stderr and ``EXIT_NO_GO``."""
+    import sys
+
+    from ..firing.constraints import EXIT_NO_GO
+
+    if constraints.go or report_only:
+        return 0
+    print(f"gtoattitude plan: NO-GO ({'; '.join(constraints.failed)}); exit code {EXIT_NO_GO} "
+          "(--report-only: exit 0)", file=sys.stderr)
+    return EXIT_NO_GO
