@@ -9,8 +9,13 @@ osculating EME2000 states) from its orbit epoch over ``days`` and lists, in orde
 * penumbra and umbra of the Earth and of the Moon (conical shadow; annular for the Moon);
 * station passes, AOS to LOS with the maximum elevation (the scenario's ``[[station]]`` tables,
   else the built-in ESTRACK examples of ``models/stations.py``);
-* the windows of the chain (:func:`chain_windows`): each ``[[manoeuvre]]``'s pulse train and
-  the apogee-motor burn of ``[firing]``.
+* the windows of the chain (:func:`chain_windows`): each ``[[manoeuvre]]``'s pulse train, the
+  apogee-motor burn of ``[firing]`` and each ``[[apogee_burn]]`` of a transfer campaign.
+
+A transfer campaign's orbit is flown through its burns (:func:`campaign_trajectory`): the nominal
+plan's burns (``firing/campaign.py``), the loop's arcs joined at each cut-off by the post-burn
+mean elements.  During a burn (ignition to cut-off, 20-40 min) the events are those of the
+coasting pre-burn orbit: the thrust arc itself is not resolved (the burn is listed as a window).
 
 The span starts at the scenario's orbit epoch (UTC); the orbit must last the whole span (no
 re-entry, nor the scenario's end epoch, before it).
@@ -22,9 +27,13 @@ import numpy as np
 
 from ..constants import SECONDS_PER_DAY
 from ..montecarlo.propagation import ScenarioEnsembleModel
-from ..propagator.timeline import STEP, Timeline, Window, timeline
 from ..propagator.trajectory import fly
+from ..propagator.loop.state import EnsembleState
+from ..propagator.orbit.kepler import KeplerElements
+from ..propagator.timeline import STEP, Timeline, Window, timeline
+from ..propagator.trajectory import Trajectory
 from ..scenarios.stations import scenario_stations
+from .campaign import parse_campaign, plan_campaign
 from .operations import nominal_manoeuvres
 
 MAX_DAYS = 3660.0
@@ -57,7 +66,7 @@ def chain_windows(scenario) -> tuple[Window, ...]:
       ``[burn] duration_s``, or an instant without a ``[burn]`` table (the impulsive burn of
       ``firing/amf_targeting.py``).
     """
-    windows = []
+    windows = [Window("burn", rec.ignition, rec.cutoff) for rec in _campaign_burns(scenario)]
     for plan, _ in nominal_manoeuvres(scenario):
         epochs = plan.checks.epochs
         windows.append(Window("manoeuvre", np.datetime64(epochs[0], "ns"), np.datetime64(epochs[-1], "ns")))
@@ -98,9 +107,42 @@ def scenario_timeline(scenario, days: float, *, stations=None, step: float = STE
     setup = model.setup
     start = np.datetime64(setup.elements.epoch, "ns")
     end = start + _ns(days * SECONDS_PER_DAY)
-    trajectory = fly(setup.initial_state(1), setup.model, end, end_epoch=setup.end_epoch)
+    campaign = parse_campaign(scenario)
+    trajectory = (fly(setup.initial_state(1), setup.model, end, end_epoch=setup.end_epoch) if campaign is None
+                  else campaign_trajectory(campaign, setup, end))
     stations = scenario_stations(scenario) if stations is None else tuple(stations)
     return timeline(trajectory, start, end, stations=stations, windows=chain_windows(scenario), step=step, moon=moon)
+
+
+def _campaign_burns(scenario) -> tuple:
+    """The nominal burn records of a transfer campaign (empty without ``[[apogee_burn]]`` tables)."""
+    campaign = parse_campaign(scenario)
+    if campaign is None:
+        return ()
+    return plan_campaign(campaign, ScenarioEnsembleModel.from_scenario(scenario).setup).records
+
+
+def campaign_trajectory(campaign, setup, until) -> Trajectory:
+    """The nominal orbit of a transfer campaign up to UTC ``until``: the loop's arcs joined at each burn.
+
+    Each arc is ``propagator.trajectory.fly`` from the state after the previous burn (its mean
+    elements at cut-off, ``BurnRecord.mean``); its anchors are kept up to the next burn's
+    ignition, and the burn's post-burn mean elements at cut-off become the next anchor.  Burns
+    after ``until`` are not flown.
+    """
+    until = np.datetime64(until, "ns")
+    state, parts = setup.initial_state(1), []
+    for rec in plan_campaign(campaign, setup).records:
+        if rec.ignition >= until:
+            break
+        arc = fly(state, setup.model, rec.ignition, end_epoch=setup.end_epoch).anchors
+        parts.append(arc[np.flatnonzero(arc.epoch < rec.ignition)])
+        state = EnsembleState.identical(rec.mean, rec.direction, float(setup.angular_momentum), 1)
+    parts.append(fly(state, setup.model, until, end_epoch=setup.end_epoch).anchors)
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+    anchors = KeplerElements(*(np.concatenate([getattr(p, f) for p in parts]) for f in fields),
+                             epoch=np.concatenate([p.epoch for p in parts]), element_type="mean")
+    return Trajectory(anchors, setup.model)
 
 
 TIMELINE_MARGIN = 3600.0

@@ -10,8 +10,8 @@ from the last anchor before t:
 * J2 + Sun + Moon: ``orbit.luni_solar.advance_mean_elements`` (the split step of ``luni_solar.next_perigee``);
 * two-body (``j2 = false``): Kepler's equation;
 
-then adds the J2 short-period terms (``orbit.j2.mean_to_osculating``; none in the two-body case) and
-reads the osculating state (``orbit.kepler.state_vectors``).  Between anchors the state is smooth;
+then adds the short-period terms (``orbit.j2.mean_to_osculating``, with the Sun's and Moon's part of a
+``orbit.luni_solar.mean_to_osculating``; none in the two-body case) and reads the osculating state (``orbit.kepler.state_vectors``).  Between anchors the state is smooth;
 at a pass the drag decay moves it by the pass's Delta a (metres), nothing else.
 
 Frame and time: EME2000, UTC (numpy.datetime64[ns]); positions m, velocities m/s.
@@ -88,7 +88,10 @@ class Trajectory:
     def states(self, epochs) -> tuple[np.ndarray, np.ndarray]:
         """Osculating position (..., 3) m and velocity (..., 3) m/s, EME2000, at UTC ``epochs`` (shape (...))."""
         mean = self.mean_elements(epochs)
-        osc = j2.mean_to_osculating(mean) if self.model.j2 else mean.with_(element_type="osculating")
+        if self.model.luni_solar:  # the Sun's and Moon's short-period part of a too, as at the loop's passes
+            osc = luni_solar.mean_to_osculating(mean, mu=self.model.mu)
+        else:
+            osc = j2.mean_to_osculating(mean) if self.model.j2 else mean.with_(element_type="osculating")
         return state_vectors(osc, mu=self.model.mu)
 
 

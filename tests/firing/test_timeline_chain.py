@@ -64,3 +64,32 @@ def test_an_orbit_that_ends_before_the_span_is_refused():
     scenario = parse_scenario(text, "short.toml")
     with pytest.raises(ValueError, match="the orbit stops at 1981-12-2"):
         scenario_timeline(scenario, 3.0, stations=[], moon=False)
+
+
+def test_campaign_timeline_flies_through_the_burns():
+    """spinner-leop: the burns are windows at their planned ignition and cut-off, and the orbit after
+    each is the post-burn one -- its perigees one post-burn period apart, its state at cut-off the
+    burn's own finite-burn end state (BurnRecord.osculating, from the DOP853 burn integration)."""
+    from gtoattitude.firing.campaign import parse_campaign, plan_campaign
+    from gtoattitude.firing.timeline import campaign_trajectory
+    from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
+    from gtoattitude.propagator.orbit.kepler import period, state_vectors
+
+    scenario = load_scenario("spinner-leop")
+    found = scenario_timeline(scenario, 8.0, stations=[], moon=False)
+    setup = ScenarioEnsembleModel.from_scenario(scenario).setup
+    records = plan_campaign(parse_campaign(scenario), setup).records
+    burns = [e for e in found.events if e.event == "burn"]
+    assert [(b.start, b.end) for b in burns] == [(r.ignition, r.cutoff) for r in records]
+    trajectory = campaign_trajectory(parse_campaign(scenario), setup, found.end)
+    for rec in records:
+        r_t, v_t = trajectory.states(rec.cutoff + np.timedelta64(1, "ms"))
+        r_b, v_b = state_vectors(rec.osculating)
+        # the loop's mean -> osculating (J2 and the Sun/Moon part of a) of the burn's own end state,
+        # 1 ms later: measured 2.8-4.5 m and 0.5 mm/s (1.6 m of it the 1 ms)
+        assert np.linalg.norm(r_t - r_b) < 20.0 and np.linalg.norm(v_t - v_b) < 0.01
+    perigees = np.array([_s(e.start, found.start) for e in found.events if e.event == "perigee"])
+    after_last = perigees[perigees > _s(records[-1].cutoff, found.start)]
+    assert after_last.size >= 3
+    expected = float(period(records[-1].osculating.a))  # the post-burn (osculating) period, s
+    np.testing.assert_allclose(np.diff(after_last), expected, rtol=0, atol=120.0)  # mean vs osculating period
