@@ -195,7 +195,8 @@ def test_ccsds_dir_products_read_back(planned):
     blocks = opm.body.segment.data.maneuver_parameters
     assert [b.man_delta_mass.value for b in blocks] == pytest.approx([-m.sequence.propellant for m in plan.manoeuvres],
                                                                      rel=1e-12)
-    assert any("apogee-motor firing" in line for line in opm.body.segment.data.state_vector.comment)
+    (amf_line,) = [line for line in opm.body.segment.data.state_vector.comment if "apogee-motor firing" in line]
+    assert "mass change not known: the scenario has no [engine] (thrust_N, isp_s)" in amf_line  # no Isp
     state = opm.body.segment.data.state_vector
     r = np.array([state.x.value, state.y.value, state.z.value]) * 1e3
     # the plan's nominal state leaves out the Sun and Moon part of a (firing/products.py): 73 m
@@ -223,6 +224,51 @@ def test_ccsds_dir_products_read_back(planned):
         pulses = list(csv.DictReader(handle))
     assert len(pulses) == sum(m.sequence.n_pulses for m in plan.manoeuvres)
     assert {p["thruster [-]"] for p in pulses} == {"axial-1", "axial-2"}
+
+
+ENGINE = "\n[engine]\nthrust_N = 400.0\nisp_s = 285.0\n\n[spacecraft]\nwet_mass_kg = 1000.0\npropellant_kg = 600.0\n" \
+         "dry_axial_inertia_kg_m2 = 200.0\ndry_transverse_inertia_kg_m2 = 150.0\n"
+"""An assumed solid apogee motor for the example: 400 N, Isp 285 s; 1000 kg wet (its [attitude] mass_kg)."""
+
+
+def test_ccsds_dir_amf_maneuver_block_with_an_engine(tmp_path):
+    """With [engine] and [spacecraft] the firing is an OPM maneuver block: rocket-equation mass change and duration."""
+    import csv
+
+    from ccsds_ndm.ndm_io import NdmIo
+    from scipy.integrate import quad
+
+    from gtoattitude.firing.plan_file import load_plan
+
+    (tmp_path / "engine.toml").write_text(EXAMPLE.read_text() + ENGINE)
+    (tmp_path / "ccsds").mkdir()
+    assert main(["plan", str(tmp_path / "engine.toml"), "--samples", "200", "--sensitivity-samples", "0", "--quiet",
+                 "-o", str(tmp_path / "plan.h5"), "--ccsds-dir", str(tmp_path / "ccsds")]) == 0
+    plan = load_plan(tmp_path / "plan.h5")
+    opm = NdmIo().from_path(tmp_path / "ccsds" / "firing.opm")
+    *reorientations, amf = opm.body.segment.data.maneuver_parameters
+    assert len(reorientations) == len(plan.manoeuvres) == 1
+    # independent: the mass at the firing is 1000 kg less the reorientation's propellant; the rocket
+    # equation gives m0 (1 - exp(-dv / (Isp g0))) of propellant and a burn of Dm Isp g0 / F seconds
+    m0 = 1000.0 - plan.manoeuvres[0].sequence.propellant
+    dv = np.linalg.norm(plan.amf.burn.delta_v)
+    spent = m0 * (1.0 - np.exp(-dv / (285.0 * 9.80665)))
+    duration = spent * 285.0 * 9.80665 / 400.0
+    assert amf.man_delta_mass.value == pytest.approx(-spent, rel=1e-12)
+    assert amf.man_duration.value == pytest.approx(duration, rel=1e-12)
+    # and the Delta v int F / m dt of that burn by quadrature is the plan's (1.5 km/s)
+    mdot = 400.0 / (285.0 * 9.80665)
+    assert quad(lambda t: 400.0 / (m0 - mdot * t), 0.0, duration, epsabs=0, epsrel=1e-13)[0] == pytest.approx(dv, rel=1e-9)
+    assert np.array([amf.man_dv_1.value, amf.man_dv_2.value, amf.man_dv_3.value]) * 1e3 == pytest.approx(
+        plan.amf.burn.delta_v, rel=1e-12)
+    centre = np.datetime64(plan.amf.epoch, "ns")
+    ignition = (np.datetime64(amf.man_epoch_ignition, "ns") - centre) / np.timedelta64(1, "s")
+    assert ignition == pytest.approx(-duration / 2, abs=1e-6)  # centred on the firing apogee
+    assert amf.man_ref_frame == "EME2000" and "[burn] duration_s = 40 s" in amf.comment[0]
+    with open(tmp_path / "ccsds" / "burns.csv", newline="") as handle:
+        (burn,) = list(csv.DictReader(handle))
+    assert float(burn["propellant [kg]"]) == pytest.approx(spent, rel=1e-9)
+    assert float(burn["duration [s]"]) == pytest.approx(duration, abs=1e-5)
 
 
 def test_ccsds_dir_checked_before_the_plan(planned, capsys):

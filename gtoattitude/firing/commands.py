@@ -12,15 +12,23 @@ plain records the writers of ``store/`` take:
   sum_k F Dt_k / m z_k (the thrust along +z, z_k the planned axis half-way through pulse k,
   EME2000) and the propellant n F Dt / (Isp g0) as the (negative) mass change;
 * one :class:`store.csv_tables.BurnRecord` (and :class:`store.opm.Maneuver`) for the
-  apogee-motor firing: centred on the firing apogee, ``[burn] duration_s`` long (impulsive
-  when the scenario has no ``[burn]``), Delta v of ``firing.amf_targeting.amf_burn`` along its
-  ideal thrust axis; its mass change is not known (the scenario holds no apogee-motor Isp).
+  apogee-motor firing: centred on the firing apogee, Delta v of ``firing.amf_targeting.amf_burn``
+  along its ideal thrust axis (:func:`amf_engine_burn`).  With an ``[engine]`` (thrust, Isp)
+  and a mass at the firing (``[spacecraft] wet_mass_kg``, else ``[attitude] mass_kg`` or
+  ``[drag] mass_kg``, less the propellant of the reorientations before it) the burn's
+  duration and propellant are those of the rocket equation, m1 = m0 exp(-Delta v / (Isp g0))
+  at constant thrust (``models.engine.EngineModel``, with its start-up profile if any); without
+  them the duration is ``[burn] duration_s`` (impulsive without a ``[burn]``) and the mass
+  change is not known (``[burn]`` holds no Isp): the OPM lists the burn in a COMMENT that says why.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from ..constants import G0
 from ..store.csv_tables import BurnRecord, PulseRecord
 from ..store.opm import Maneuver
 from .reorientation import pulse_start_times
@@ -69,10 +77,66 @@ def manoeuvre_maneuvers(manoeuvres, mass: float) -> list[Maneuver]:
     return out
 
 
-def amf_burn_record(plan, duration: float = 0.0, thrust: float | None = None) -> BurnRecord:
+@dataclass(frozen=True, slots=True)
+class EngineBurn:
+    """What the scenario says of the apogee-motor burn that gives the plan's Delta v.
+
+    ``duration`` s (0: impulsive); ``thrust`` N, ``propellant`` kg (> 0) and ``mass`` kg at
+    ignition, each None when not known; ``note``: how they were found, or why the mass change
+    is not known (the OPM's comment).
+    """
+
+    duration: float
+    thrust: float | None
+    propellant: float | None
+    mass: float | None
+    note: str
+
+
+def firing_mass(values: dict, manoeuvres=()) -> float | None:
+    """kg at the firing: ``[spacecraft] wet_mass_kg`` (else :func:`scenario_mass`) less the reorientations' propellant."""
+    mass = (values.get("spacecraft") or {}).get("wet_mass_kg") or scenario_mass(values)
+    if mass is None:
+        return None
+    return float(mass) - float(sum(m.sequence.propellant for m in manoeuvres))
+
+
+def amf_engine_burn(plan, values: dict) -> EngineBurn:
+    """The duration, thrust and propellant of the plan's apogee-motor firing (module notes)."""
+    from ..models.engine import EngineModel
+
+    if plan.amf is None:
+        raise ValueError("the plan has no apogee-motor burn (the scenario gives no [firing] target orbit)")
+    dv = float(plan.amf.burn.delta_v_norm)
+    burn, eng = values.get("burn") or {}, values.get("engine")
+    mass = firing_mass(values, plan.manoeuvres)
+    if eng is not None and mass is not None:
+        engine = EngineModel(eng["thrust_N"], eng["isp_s"], *(tuple(eng.get(k) or ()) for k in
+                                                              ("profile_time_s", "profile_thrust_factor",
+                                                               "profile_isp_factor")))
+        if dv >= engine.isp * G0 * 50.0 or mass <= 0.0:  # exp(-50): no mass would be left
+            return EngineBurn(float(burn.get("duration_s", 0.0)), eng["thrust_N"], None, mass,
+                              f"mass change not known: {dv:.3f} m/s at Isp {eng['isp_s']:g} s leaves no mass")
+        duration = engine.duration_for_delta_v(dv, mass)
+        propellant = float(engine.propellant(duration))
+        note = (f"[engine] {eng['thrust_N']:g} N, Isp {eng['isp_s']:g} s from {mass:.3f} kg: {duration:.3f} s, "
+                f"{propellant:.3f} kg of propellant (rocket equation)")
+        if "duration_s" in burn and abs(burn["duration_s"] - duration) > 1e-3 * duration:
+            note += f"; [burn] duration_s = {burn['duration_s']:g} s (its pointing budget) is not this burn"
+        return EngineBurn(duration, float(eng["thrust_N"]), propellant, mass, note)
+    missing = " and ".join(x for x, ok in (("[engine] (thrust_N, isp_s)", eng is not None),
+                                           ("a mass ([spacecraft] wet_mass_kg or [attitude] mass_kg)",
+                                            mass is not None)) if not ok)
+    return EngineBurn(float(burn.get("duration_s", 0.0)), burn.get("thrust_N"), None, mass,
+                      f"mass change not known: the scenario has no {missing}")
+
+
+def amf_burn_record(plan, duration: float = 0.0, thrust: float | None = None,
+                    propellant: float | None = None) -> BurnRecord:
     """The apogee-motor firing of ``plan`` (a ``FiringPlan`` with ``amf``), centred on the firing apogee.
 
-    ``duration`` (s) and ``thrust`` (N, None: not known) are the scenario's ``[burn]`` values.
+    ``duration`` (s), ``thrust`` (N) and ``propellant`` (kg) as :func:`amf_engine_burn` finds
+    them (None: not known).
     """
     if plan.amf is None:
         raise ValueError("the plan has no apogee-motor burn (the scenario gives no [firing] target orbit)")
@@ -80,11 +144,13 @@ def amf_burn_record(plan, duration: float = 0.0, thrust: float | None = None) ->
     half = _seconds(0.5 * duration)
     epoch = np.datetime64(plan.amf.epoch, "ns")
     return BurnRecord("apogee motor", epoch - half, epoch + half, np.asarray(burn.thrust_direction, dtype=float),
-                      float(burn.delta_v_norm), thrust=thrust)
+                      float(burn.delta_v_norm), thrust=thrust, propellant=propellant)
 
 
-def amf_maneuver(plan, duration: float = 0.0) -> Maneuver:
-    """:func:`amf_burn_record` as an OPM maneuver record (mass change unknown: a COMMENT of the OPM)."""
-    b = amf_burn_record(plan, duration)
-    return Maneuver(b.ignition, float(duration), np.asarray(plan.amf.burn.delta_v, dtype=float), None,
-                    "apogee-motor firing (impulsive Delta v of the firing plan, centred on the apogee)")
+def amf_maneuver(plan, engine_burn: EngineBurn) -> Maneuver:
+    """:func:`amf_burn_record` as an OPM maneuver record: mass change -propellant (None: a COMMENT of the OPM)."""
+    b = amf_burn_record(plan, engine_burn.duration)
+    delta_mass = None if engine_burn.propellant is None else -engine_burn.propellant
+    return Maneuver(b.ignition, float(engine_burn.duration), np.asarray(plan.amf.burn.delta_v, dtype=float),
+                    delta_mass, "apogee-motor firing (Delta v of the firing plan, centred on the apogee; "
+                    f"{engine_burn.note})")

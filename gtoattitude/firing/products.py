@@ -7,7 +7,9 @@ In ``DIR``:
                        rate, object name and ID, the predicted axis's 2 x 2 covariance as comments
 ``firing.opm``         CCSDS OPM of the nominal osculating state at the firing apogee (the
                        ephemeris below at that epoch) with one maneuver block per reorientation
-                       and the apogee-motor burn (``firing.commands``)
+                       and the apogee-motor burn (``firing.commands``: a maneuver block with its
+                       mass change when the scenario has an ``[engine]`` and a mass, else a
+                       COMMENT saying what is missing)
 ``before-firing.oem``  CCSDS OEM of the nominal orbit from the last perigee pass before the
                        firing to the firing apogee (``propagator.ephemeris``, the plan's model)
 ``after-firing.oem``   CCSDS OEM of one revolution of the orbit the burn reaches (its post-burn
@@ -39,7 +41,7 @@ from ..store.csv_tables import write_burns_csv, write_pulses_csv
 from ..store.oem import write_oem
 from ..store.opm import write_opm
 from ..store.run_products import OEM_STEP, ephemeris_epochs
-from .commands import amf_burn_record, amf_maneuver, manoeuvre_maneuvers, pulse_records, scenario_mass
+from .commands import amf_burn_record, amf_engine_burn, amf_maneuver, manoeuvre_maneuvers, pulse_records, scenario_mass
 
 RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
 
@@ -81,7 +83,7 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
     """
     space_object = SpaceObject.from_scenario(values)
     spin_rate = values["attitude"]["spin_rate_rpm"] * RPM
-    burn_duration = float((values.get("burn") or {}).get("duration_s", 0.0))
+    engine_burn = amf_engine_burn(plan, values) if plan.amf is not None else None
     written = [write_target_apm(paths["target.apm"], plan.target, epoch=plan.firing_epoch, space_object=space_object,
                                 spin_rate=spin_rate, covariance=plan.stats.covariance,
                                 comment=f"target spin axis of the firing plan of {plan.scenario}, apogee "
@@ -94,7 +96,7 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
     if plan.manoeuvres:
         maneuvers += manoeuvre_maneuvers(plan.manoeuvres, scenario_mass(values))
     if plan.amf is not None:
-        maneuvers.append(amf_maneuver(plan, burn_duration))
+        maneuvers.append(amf_maneuver(plan, engine_burn))
     written.append(write_opm(paths["firing.opm"], space_object, epoch, r, v, maneuvers, mu=model.setup.model.mu,
                              comment=[f"nominal osculating state at the firing apogee {plan.firing_apogee}: the "
                                       "last state of before-firing.oem"]))
@@ -120,6 +122,6 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
         written.append(write_oem(paths["after-firing.oem"], space_object, epochs, rs, vs, comment=[
             "one revolution of the orbit reached by the impulsive apogee-motor burn (post-burn osculating state "
             "made mean, moved as the revolution loop moves mean elements, plus the J2 short-period terms)"]))
-        thrust = (values.get("burn") or {}).get("thrust_N")
-        written.append(write_burns_csv(paths["burns.csv"], [amf_burn_record(plan, burn_duration, thrust)]))
+        written.append(write_burns_csv(paths["burns.csv"], [amf_burn_record(
+            plan, engine_burn.duration, engine_burn.thrust, engine_burn.propellant)]))
     return written
