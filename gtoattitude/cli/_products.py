@@ -5,7 +5,8 @@ from __future__ import annotations
 
 def add_product_options(p) -> None:
     """Add ``--oem``, ``--oem-start``, ``--oem-stop``, ``--oem-step``, ``--aem``, ``--opm`` and ``--pulses-csv``."""
-    p.add_argument("--oem", metavar="FILE", help="write member 0's orbit as a CCSDS OEM (FILE.xml: XML, else KVN)")
+    p.add_argument("--oem", metavar="FILE", help="write member 0's orbit as a CCSDS OEM (FILE.xml: XML, else KVN; "
+                                                 "through [[apogee_burn]] burns, one segment per coasting arc and burn)")
     p.add_argument("--oem-start", metavar="UTC", help="first epoch of the OEM (ISO, UTC; default: the run's start)")
     p.add_argument("--oem-stop", metavar="UTC", help="last epoch of the OEM (ISO, UTC; default: the last pass)")
     p.add_argument("--oem-step", type=float, metavar="S",
@@ -14,7 +15,7 @@ def add_product_options(p) -> None:
     p.add_argument("--aem", metavar="FILE", help="write the spin axis as a CCSDS AEM, one segment a revolution: member 0's, "
                                                  "or with --samples > 1 the ensemble's mean and FILE.covariance.csv")
     p.add_argument("--opm", metavar="FILE", help="write the initial orbit as a CCSDS OPM with one maneuver block per "
-                                                 "[[manoeuvre]]")
+                                                 "[[manoeuvre]] or [[apogee_burn]] flown")
     p.add_argument("--pulses-csv", metavar="FILE", help="write the command list of every reorientation pulse (CSV)")
 
 
@@ -60,6 +61,43 @@ def check_product_options(args, scenario, t0) -> dict:
     return dict(paths=paths, start=start, stop=stop, step=float(step))
 
 
+def check_campaign_products(checked: dict, args, scenario) -> None:
+    """What a run through ``[[apogee_burn]]`` burns cannot write; raises before any work."""
+    if "aem" in checked["paths"] and args.samples > 1:
+        raise ValueError(f"--aem with --samples {args.samples}: a scenario with [[apogee_burn]] tables "
+                         f"({scenario.name}) writes member 0's spin axis only; use --samples 1")
+
+
+def write_campaign_products(checked: dict, scenario, setup, run_arrays, flown, engine) -> list:
+    """Write the requested products of a run through a campaign (``flown``: ``firing.campaign.CampaignRun``)."""
+    from ..firing import campaign_products as cp
+    from ..store.ccsds import SpaceObject
+
+    paths, written = checked["paths"], []
+    space_object = SpaceObject.from_scenario(scenario.values)
+    burns = flown.plan.records[:flown.n_flown]
+    if "oem" in paths:
+        written.append(cp.write_campaign_oem(paths["oem"], space_object, run_arrays.initial, run_arrays.records, burns,
+                                             engine, setup.model, start=checked["start"], stop=checked["stop"],
+                                             step=checked["step"]))
+    if "aem" in paths:
+        written.append(cp.write_campaign_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records, burns,
+                                             scenario.values["attitude"]["axial_inertia_kg_m2"]))
+    if "opm" in paths:
+        written.append(_initial_opm(paths["opm"], space_object, run_arrays, setup, cp.campaign_maneuvers(burns)))
+    return written
+
+
+def _initial_opm(path, space_object, run_arrays, setup, maneuvers):
+    from ..store.opm import write_opm
+    from ..store.run_products import member_mean_elements, osculating_states
+
+    mean = member_mean_elements(run_arrays.initial, run_arrays.records)
+    r, v = osculating_states(mean, mean.epoch[:1], setup.model)
+    return write_opm(path, space_object, mean.epoch[0], r[0], v[0], maneuvers, mu=setup.model.mu,
+                     comment=["initial osculating state of the run (the first state of its OEM)"])
+
+
 def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
     """Write the requested products of a finished run (``plans``: its ``ManoeuvrePlan`` chain); returns the paths."""
     from ..store.ccsds import SpaceObject
@@ -83,14 +121,9 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
             written.append(write_run_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records, inertia))
     if "opm" in paths:
         from ..firing.commands import manoeuvre_maneuvers, scenario_mass
-        from ..store.opm import write_opm
-        from ..store.run_products import member_mean_elements, osculating_states
 
-        mean = member_mean_elements(run_arrays.initial, run_arrays.records)
-        r, v = osculating_states(mean, mean.epoch[:1], setup.model)
         maneuvers = manoeuvre_maneuvers(plans, scenario_mass(scenario.values)) if plans else []
-        written.append(write_opm(paths["opm"], space_object, mean.epoch[0], r[0], v[0], maneuvers, mu=setup.model.mu,
-                                 comment=["initial osculating state of the run (the first state of its OEM)"]))
+        written.append(_initial_opm(paths["opm"], space_object, run_arrays, setup, maneuvers))
     if "pulses_csv" in paths:
         from ..firing.commands import pulse_records
         from ..store.csv_tables import write_pulses_csv

@@ -120,13 +120,14 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
     return tuple((m.event.apogee, move) for m, move in chain), attrs, tuple(m for m, _ in chain)
 
 
-def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
-    """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run, print the burns."""
+def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: dict) -> int:
+    """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run and products, print the burns."""
     from ..firing.campaign import burn_attributes, fly_campaign
     from ..outputs.campaign_report import campaign_lines
     from ..store.run_file import RunArrays, write_run
     from ..store.tables import write_rows_csv
     from ._options import check_memory
+    from ._products import write_campaign_products
 
     check_memory(setup.n_revolutions, args.samples)
     with _progress_bar(setup.n_revolutions, scenario.name, quiet=args.quiet) as update:
@@ -137,6 +138,7 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
               extra_attrs=burn_attributes(flown.plan, flown.n_flown))
     if args.burns_csv and flown.n_flown:
         write_rows_csv([r.as_row() for r in flown.plan.records[:flown.n_flown]], args.burns_csv)
+    written = write_campaign_products(products, scenario, setup, run_arrays, flown, campaign.engine)
     if not args.quiet:
         print(f"{len(flown.plan.records)} apogee-engine burns (nominal plan, flown by every member; post-burn orbit "
               "osculating at cut-off, EME2000):")
@@ -150,6 +152,8 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
         print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
               f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
               "for the numbers")
+        for path in written:
+            print(f"wrote {path}")
     return 0
 
 
@@ -163,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
     from ..scenarios.build import BLOCK_MEMBERS, build_setup, propagate_chunks
     from ..scenarios.loader import load_scenario
     from ._options import check_memory, check_seed
-    from ._products import check_product_options, write_products
+    from ._products import check_campaign_products, check_product_options, write_products
 
     if args.revolutions is not None and args.revolutions < 0:
         raise ValueError(f"--revolutions must be >= 0, got {args.revolutions}")
@@ -189,10 +193,8 @@ def run(args: argparse.Namespace) -> int:
     if campaign is not None and args.resume:
         raise ValueError(f"--resume: a scenario with [[apogee_burn]] ({scenario.name}) runs in one piece and leaves "
                          "no partial file to resume; run it again")
-    if campaign is not None and products["paths"]:
-        raise ValueError(f"--{next(iter(products['paths'])).replace('_', '-')}: the CCSDS and pulse products are not "
-                         f"written for a scenario with [[apogee_burn]] tables ({scenario.name}); --burns-csv lists "
-                         "the burns")
+    if campaign is not None:
+        check_campaign_products(products, args, scenario)
     manoeuvres, manoeuvre_attrs, plans = _scenario_manoeuvres(scenario, setup.n_revolutions)
     if args.seed is not None:
         seed = args.seed
@@ -201,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         seed = int(np.random.SeedSequence().entropy % (2**63))
     if campaign is not None:
-        return _run_campaign(args, scenario, setup, campaign, output, seed)
+        return _run_campaign(args, scenario, setup, campaign, output, seed, products)
     chunk = max(BLOCK_MEMBERS,
                 (_CHUNK_MEMBER_PASSES // max(setup.n_revolutions, 1)) // BLOCK_MEMBERS * BLOCK_MEMBERS)
     n_chunks = -(-args.samples // chunk)
