@@ -14,10 +14,12 @@ attitude).  For member ``member``:
   ``firing.finite_burn.fly_burn`` (DOP853, J2 + Sun + Moon as the loop's switches, thrust along
   the fixed attitude, mass flow); its states at the segment's epochs are the cut-off states of
   the same burn stopped at each of them (one vectorised integration); its cut-off state made
-  mean starts the next coasting arc.  Where the segments meet, the two states differ by the
-  Sun's and Moon's part of a (added to the coasting arcs, ``propagator.ephemeris``, not to the
-  burn's initial state, as the campaign flies it) and by the first-order J2 inversion: some
-  tens of metres for spinner-leop-fixed (the test measures it).
+  mean starts the next coasting arc.  Where the segments meet, the states differ: at ignition
+  by the Sun's and Moon's short-period part of a, which the coasting arc carries
+  (``propagator.ephemeris``) and the burn's initial state does not (``firing.campaign.osculating_state``,
+  the state the campaign flies): 340 m at spinner-leop-fixed's first ignition; at cut-off by
+  the round trip of the cut-off state through the mean elements (the J2 inversion to first
+  order, the Sun's and Moon's short-period terms of the elements other than a): 4 m there.
 * **OPM** (:func:`campaign_maneuvers`): the run's initial osculating state with one maneuver
   block per burn flown: ignition (UTC), duration, mass change -propellant, and the ideal
   Delta v vector int F / m dt u (EME2000), u the burn's fixed thrust direction.
@@ -159,7 +161,9 @@ def campaign_orbit_segments(initial: dict, records: dict, burns, engine, model, 
         if len(epochs):
             segments.append(OrbitSegment(epochs, r, v, (
                 f"burn {k + 1}: finite-burn integration (DOP853; J2, Sun and Moon as the loop's model; "
-                f"{rec.thrust:g} N along the fixed attitude, Isp {rec.isp:g} s), member {member}",)))
+                f"{rec.thrust:g} N along the fixed attitude, Isp {rec.isp:g} s), member {member}; its initial "
+                "state leaves out the Sun's and Moon's part of a that the arc before it carries, as the campaign "
+                "flies it",)))
     inside = passes.epoch > arc_start.epoch[0]
     coast(_join(arc_start, _pick(passes, np.flatnonzero(inside))), last,
           f"coasting arc after burn {len(burns)}" if len(burns) else "coasting arc")
@@ -206,19 +210,20 @@ def campaign_axis_segments(initial: dict, records: dict, burns, axial_inertia: f
         if epochs[k] <= starts[k]:
             continue
         t, axis = _ns(starts[k]), start_axes[k]
-        name = f"revolution {k}" if k else "start to before pass 0"
+        name = f"revolution {k}: from pass {k - 1}" if k else "revolution 0: from the start"
         for rec in [b for b in burns if starts[k] <= _ns(b.ignition) < epochs[k]]:
             ignition, cutoff, u = _ns(rec.ignition), _ns(rec.cutoff), rec.direction
             if ignition > t:
                 segments.append(AxisSegment(np.array([t, ignition]), np.stack([axis, axis]), start_h[k] / inertia,
-                                            label=f"{name}: to the ignition of burn {rec.index + 1}"))
+                                            label=f"{name} to the ignition of burn {rec.index + 1}"))
             segments.append(AxisSegment(np.array([ignition, cutoff]), np.stack([u, u]),
                                         np.array([start_h[k] / inertia, start_h[k] / rec.axial_inertia]),
                                         label=f"burn {rec.index + 1}: the burn attitude"))
             t, axis, inertia = cutoff, u, rec.axial_inertia
+            name = f"revolution {k}: from the cut-off of burn {rec.index + 1}"
         segments.append(AxisSegment(np.array([t, epochs[k]]), np.stack([axis, before[k]]),
                                     np.array([start_h[k], start_h[k]]) / inertia,
-                                    label=f"{name}: to before pass {k}"))
+                                    label=f"{name} to before pass {k}"))
     if not segments:
         raise ValueError("the run holds no revolution between two passes to write as an AEM segment")
     return segments

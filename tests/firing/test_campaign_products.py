@@ -67,9 +67,8 @@ def test_oem_segments_through_the_burns(flown):
         r1, v1 = state_vectors(rec.osculating)
         late = (np.datetime64(rec.cutoff, "ns") - np.datetime64(epochs[-1], "ns")) / np.timedelta64(1, "s")
         assert 0.0 <= late < 1e-6
-        print('cutoff', np.linalg.norm(r[-1] + late * v[-1] - r1), np.linalg.norm(v[-1] - v1))
-        assert np.linalg.norm(r[-1] + late * v[-1] - r1) < 1e-3  # m (printed to 1 mm)
-        assert np.linalg.norm(v[-1] - v1) < 1e-5  # m/s
+        assert np.linalg.norm(r[-1] + late * v[-1] - r1) < 1e-3  # m (printed to 1 mm; 1.4e-6 m measured)
+        assert np.linalg.norm(v[-1] - v1) < 1e-5  # m/s (3e-7 measured)
         # independent: scipy DOP853 in physical time with the mass as a state (tests/firing/cowell_reference.py)
         # from the segment's first state, at a third, two thirds and the end of the burn
         u = unit_from_radec(np.radians(ra), np.radians(dec))
@@ -77,19 +76,32 @@ def test_oem_segments_through_the_burns(flown):
             t = (epochs[j] - epochs[0]) / np.timedelta64(1, "s")
             rc, vc, _ = cowell_burn(r[0], v[0], rec.mass_before, u, t, np.datetime64(epochs[0], "ns"), thrust=THRUST,
                                     isp=ISP)
-            print('cowell', t, np.linalg.norm(r[j] - rc), np.linalg.norm(v[j] - vc))
-            assert np.linalg.norm(r[j] - rc) < 0.01 and np.linalg.norm(v[j] - vc) < 1e-5
-    # where the segments meet: the coasting arcs carry the Sun's and Moon's part of a, the burns'
-    # initial states do not (as the campaign flies them), and J2's mean elements are inverted to first order
+            assert np.linalg.norm(r[j] - rc) < 1e-3 and np.linalg.norm(v[j] - vc) < 1e-6  # 1.1e-5 m, 1e-9 m/s at most
+    # where the segments meet.  At ignition the coasting arc carries the Sun's and Moon's part of a
+    # (propagator.ephemeris) and the burn's initial state does not (firing.campaign.osculating_state,
+    # as the campaign flies it): that part alone, added to the burn's initial state, closes the gap
+    # (340 m measured at burn 1).  At cut-off the coasting arc starts from the cut-off state made
+    # mean and back (4.1 m measured at burn 1: J2's and the Sun's and Moon's other short-period terms)
+    from gtoattitude.firing.campaign import advance
+    from gtoattitude.propagator.ephemeris import luni_solar_osculating
+    from gtoattitude.store.run_products import member_mean_elements
+
+    run = read_run(out / "run.h5")
+    passes = member_mean_elements(run.initial, run.records)
+    model = build_setup(load_scenario("spinner-leop-fixed")).model
     for k in range(3):
         _, r_end, _ = _states(segments[2 * k])
-        _, r_burn, _ = _states(segments[2 * k + 1])
+        epochs, r_burn, _ = _states(segments[2 * k + 1])
         _, r_next, _ = _states(segments[2 * k + 2])
-        print('joins', np.linalg.norm(r_end[-1] - r_burn[0]), np.linalg.norm(r_burn[-1] - r_next[0]))
-        assert np.linalg.norm(r_end[-1] - r_burn[0]) < 100.0
-        assert np.linalg.norm(r_burn[-1] - r_next[0]) < 100.0
+        gap = np.linalg.norm(r_end[-1] - r_burn[0])
+        assert 10.0 < gap < 1000.0
+        if k == 0:  # the first arc's passes are the run's (later ones start from our own cut-off state)
+            last = np.flatnonzero(passes.epoch < np.datetime64(epochs[0], "ns"))[-1]
+            pre = passes[last:last + 1]
+            mean = advance(pre, (np.datetime64(epochs[0], "ns") - pre.epoch[0]) / np.timedelta64(1, "s"), model)
+            assert np.linalg.norm(state_vectors(luni_solar_osculating(mean, mu=model.mu))[0][0] - r_end[-1]) < 1e-3
+        assert np.linalg.norm(r_burn[-1] - r_next[0]) < 20.0
     # the last coasting arc ends at the run's last pass
-    run = read_run(out / "run.h5")
     assert _states(segments[-1])[0][-1] == np.datetime64(run.records["epoch"][-1, 0], "us")
 
 
@@ -123,7 +135,8 @@ def test_aem_holds_the_burn_attitudes_and_the_spin_rate(flown):
     out, _ = flown
     segments = _read(out / "run.aem").body.segment
     run = read_run(out / "run.h5")
-    burn_segments = [s for s in segments if s.data.comment and s.data.comment[0].endswith("the burn attitude")]
+    burn_segments = [s for s in segments if s.metadata.comment[0].endswith("the burn attitude")]
+    assert [s.metadata.comment[0] for s in burn_segments] == [f"burn {k}: the burn attitude" for k in (1, 2, 3)]
     assert len(segments) == run.n_passes + 2 * 3 and len(burn_segments) == 3
     mass, axial = WET, IZ_WET
     for seg, (ignition, duration, ra, dec) in zip(burn_segments, BURNS, strict=True):
