@@ -1,4 +1,4 @@
-"""Orekit (PyPI ``orekit-jpype``, Java 17) reads the OEM, OPM and AEM of ``propagate``; its interpolation matches ours.
+"""Orekit (PyPI ``orekit-jpype``, Java 17) reads the OEM, OPM and AEM of ``propagate`` (of a campaign too); its interpolation matches ours.
 
 A second, independent reader of the messages beside ccsds-ndm, run in its own process
 (``orekit_read.py``).  The Orekit data folder the test writes holds only the leap-second table
@@ -96,3 +96,58 @@ def test_orekit_reads_the_opm_maneuver_and_the_aem_axes(read):
         ra, dec = np.degrees(radec_from_unit(axis))
         assert np.degrees(np.arctan2(z[1], z[0])) % 360.0 == pytest.approx(ra, abs=1e-7)
         assert np.degrees(np.arcsin(z[2])) == pytest.approx(dec, abs=1e-7)
+
+
+LATER_LEAP_SECONDS = (
+    (1983, "JUL", 2445516.5, 22.0), (1985, "JUL", 2446247.5, 23.0), (1988, "JAN", 2447161.5, 24.0),
+    (1990, "JAN", 2447892.5, 25.0), (1991, "JAN", 2448257.5, 26.0), (1992, "JUL", 2448804.5, 27.0),
+    (1993, "JUL", 2449169.5, 28.0), (1994, "JUL", 2449534.5, 29.0), (1996, "JAN", 2450083.5, 30.0),
+    (1997, "JUL", 2450630.5, 31.0), (1999, "JAN", 2451179.5, 32.0), (2006, "JAN", 2453736.5, 33.0),
+    (2009, "JAN", 2454832.5, 34.0), (2012, "JUL", 2456109.5, 35.0), (2015, "JUL", 2457204.5, 36.0),
+    (2017, "JAN", 2457754.5, 37.0))
+"""TAI - UTC from 1983 to now (USNO tai-utc.dat; 37 s over spinner-leop's September 2026)."""
+
+
+def test_orekit_reads_the_campaign_products_and_interpolates_the_burns(tmp_path):
+    """spinner-leop-fixed through its burns: Orekit reads the 7-segment OEM, the OPM's 3 maneuvers and the AEM;
+    its interpolation half-way between the 10-s states of burn 1 is our finite-burn integration there."""
+    if shutil.which("java") is None:
+        pytest.skip("no Java runtime (.ci/run installs Debian's default-jre-headless)")
+    if importlib.util.find_spec("orekit_jpype") is None:
+        pytest.skip("orekit-jpype is not installed (.ci/run installs it)")
+    from gtoattitude.firing.campaign import parse_campaign, plan_campaign
+    from gtoattitude.firing.campaign_products import fly_member_burn
+
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "tai-utc.dat").write_text("".join(
+        f" {y} {m}  1 =JD {jd}  TAI-UTC= {dt:5.1f}       S + (MJD - 41317.) X 0.0      S\n"
+        for y, m, jd, dt in LEAP_SECONDS + LATER_LEAP_SECONDS))
+    assert main(["propagate", "spinner-leop-fixed", "-o", str(tmp_path / "run.h5"), "--seed", "1", "--quiet",
+                 "--oem", str(tmp_path / "run.oem"), "--aem", str(tmp_path / "run.aem"),
+                 "--opm", str(tmp_path / "run.opm")]) == 0
+    scenario = load_scenario("spinner-leop-fixed")
+    setup = build_setup(scenario)
+    campaign = parse_campaign(scenario)
+    rec = plan_campaign(campaign, setup).records[0]
+    ignition = np.datetime64(rec.ignition, "us")
+    epochs = ignition + (5 + 10 * np.arange(0, int(rec.duration) // 10 - 1, 7)) * 1_000_000
+    (tmp_path / "epochs.json").write_text(json.dumps([str(t) for t in epochs]))
+    script = Path(__file__).with_name("orekit_read.py")
+    done = subprocess.run([sys.executable, str(script), str(tmp_path / "data"), str(tmp_path / "run.oem"),
+                           str(tmp_path / "run.opm"), str(tmp_path / "run.aem"), str(tmp_path / "epochs.json")],
+                          capture_output=True, text=True, timeout=300)
+    if done.returncode != 0 and "JVM" in done.stderr and "orekit" not in done.stderr.lower():
+        pytest.skip(f"the Java VM does not start for orekit-jpype: {done.stderr.strip().splitlines()[-1]}")
+    assert done.returncode == 0, done.stderr
+    found = json.loads(done.stdout.strip().splitlines()[-1])
+    run = read_run(tmp_path / "run.h5")
+    assert found["maneuvers"] == 3 and len(found["aem"]) == run.n_passes + 2 * 3
+    passes = member_mean_elements(run.initial, run.records)
+    last = int(np.flatnonzero(passes.epoch < np.datetime64(rec.ignition, "ns"))[-1])
+    ours_r, ours_v = fly_member_burn(passes[last:last + 1], rec, campaign.engine, setup.model, epochs)[:2]
+    theirs = np.array(found["interpolated"])
+    error_r = np.linalg.norm(theirs[:, 0] - ours_r, axis=1) / np.linalg.norm(ours_r, axis=1)
+    error_v = np.linalg.norm(theirs[:, 1] - ours_v, axis=1) / np.linalg.norm(ours_v, axis=1)
+    # 5.4e-16 of r and 5.4e-12 of v measured: near apogee 10 s is a tiny part of the orbit, and
+    # the burn's own velocities are the time derivatives of its positions (an integration)
+    assert np.max(error_r) < 1e-12 and np.max(error_v) < 1e-10
