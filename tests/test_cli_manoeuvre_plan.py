@@ -258,7 +258,8 @@ def test_ccsds_dir_amf_maneuver_block_with_an_engine(tmp_path):
     assert amf.man_duration.value == pytest.approx(duration, rel=1e-12)
     # and the Delta v int F / m dt of that burn by quadrature is the plan's (1.5 km/s)
     mdot = 400.0 / (285.0 * 9.80665)
-    assert quad(lambda t: 400.0 / (m0 - mdot * t), 0.0, duration, epsabs=0, epsrel=1e-13)[0] == pytest.approx(dv, rel=1e-9)
+    assert quad(lambda t: 400.0 / (m0 - mdot * t), 0.0, duration, epsabs=0, epsrel=1e-13)[0] == \
+        pytest.approx(dv, rel=1e-9)
     assert np.array([amf.man_dv_1.value, amf.man_dv_2.value, amf.man_dv_3.value]) * 1e3 == pytest.approx(
         plan.amf.burn.delta_v, rel=1e-12)
     centre = np.datetime64(plan.amf.epoch, "ns")

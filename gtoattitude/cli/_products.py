@@ -6,7 +6,7 @@ from __future__ import annotations
 def add_product_options(p) -> None:
     """Add ``--oem``, ``--oem-start``, ``--oem-stop``, ``--oem-step``, ``--aem``, ``--opm`` and ``--pulses-csv``."""
     p.add_argument("--oem", metavar="FILE", help="write member 0's orbit as a CCSDS OEM (FILE.xml: XML, else KVN; "
-                                                 "through [[apogee_burn]] burns, one segment per coasting arc and burn)")
+                                                 "through [[apogee_burn]] burns, a segment per coasting arc and burn)")
     p.add_argument("--oem-start", metavar="UTC", help="first epoch of the OEM (ISO, UTC; default: the run's start)")
     p.add_argument("--oem-stop", metavar="UTC", help="last epoch of the OEM (ISO, UTC; default: the last pass)")
     p.add_argument("--oem-step", type=float, metavar="S",

@@ -121,7 +121,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
 
 
 def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: dict) -> int:
-    """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run and products, print the burns."""
+    """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run and products, print them."""
     from ..firing.campaign import burn_attributes, fly_campaign
     from ..outputs.campaign_report import campaign_lines
     from ..store.run_file import RunArrays, write_run

@@ -153,7 +153,8 @@ def campaign_orbit_segments(initial: dict, records: dict, burns, engine, model, 
         ignition, cutoff = _ns(rec.ignition), _ns(rec.cutoff)
         inside = (passes.epoch > arc_start.epoch[0]) & (passes.epoch < ignition)
         starts = _join(arc_start, _pick(passes, np.flatnonzero(inside)))
-        coast(starts, ignition, "coasting arc before burn 1" if k == 0 else f"coasting arc from burn {k} to burn {k + 1}")
+        coast(starts, ignition,
+              "coasting arc before burn 1" if k == 0 else f"coasting arc from burn {k} to burn {k + 1}")
         pre = _pick(starts, -1)
         a, b = max(ignition, start), min(cutoff, stop)
         epochs = segment_epochs(a, b, step) if b - a >= SHORTEST_SEGMENT else ()

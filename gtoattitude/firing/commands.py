@@ -94,7 +94,8 @@ class EngineBurn:
 
 
 def firing_mass(values: dict, manoeuvres=()) -> float | None:
-    """kg at the firing: ``[spacecraft] wet_mass_kg`` (else :func:`scenario_mass`) less the reorientations' propellant."""
+    """kg at the firing: ``[spacecraft] wet_mass_kg`` (else :func:`scenario_mass`) less the reorientations'
+    propellant."""
     mass = (values.get("spacecraft") or {}).get("wet_mass_kg") or scenario_mass(values)
     if mass is None:
         return None

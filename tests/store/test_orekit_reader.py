@@ -1,4 +1,4 @@
-"""Orekit (PyPI ``orekit-jpype``, Java 17) reads the OEM, OPM and AEM of ``propagate`` (of a campaign too); its interpolation matches ours.
+"""Orekit (PyPI ``orekit-jpype``, Java 17) reads the OEM, OPM and AEM of ``propagate``; its interpolation matches ours.
 
 A second, independent reader of the messages beside ccsds-ndm, run in its own process
 (``orekit_read.py``).  The Orekit data folder the test writes holds only the leap-second table
