@@ -196,7 +196,7 @@ def test_ccsds_dir_products_read_back(planned):
     assert [b.man_delta_mass.value for b in blocks] == pytest.approx([-m.sequence.propellant for m in plan.manoeuvres],
                                                                      rel=1e-12)
     (amf_line,) = [line for line in opm.body.segment.data.state_vector.comment if "apogee-motor firing" in line]
-    assert "mass change not known: the scenario has no [engine] (thrust_N, isp_s)" in amf_line  # no Isp
+    assert "mass change not known: the scenario gives no [engine] (thrust_N, isp_s)" in amf_line  # no Isp
     state = opm.body.segment.data.state_vector
     r = np.array([state.x.value, state.y.value, state.z.value]) * 1e3
     # the plan's nominal state leaves out the Sun and Moon part of a (firing/products.py): 73 m
@@ -270,6 +270,23 @@ def test_ccsds_dir_amf_maneuver_block_with_an_engine(tmp_path):
         (burn,) = list(csv.DictReader(handle))
     assert float(burn["propellant [kg]"]) == pytest.approx(spent, rel=1e-9)
     assert float(burn["duration [s]"]) == pytest.approx(duration, abs=1e-5)
+
+
+def test_amf_engine_burn_says_what_is_missing(planned):
+    from gtoattitude.firing.commands import amf_engine_burn
+    from gtoattitude.firing.plan_file import load_plan
+
+    plan = load_plan(planned / "plan.h5")
+    engine = {"thrust_N": 400.0, "isp_s": 285.0}
+    burn = amf_engine_burn(plan, {"attitude": {}, "burn": {"duration_s": 40.0, "thrust_N": 400.0}})
+    assert (burn.duration, burn.propellant) == (40.0, None)  # the [burn]'s duration, no mass change
+    assert burn.note == "mass change not known: the scenario gives no [engine] (thrust_N, isp_s) and no mass " \
+                        "([spacecraft] wet_mass_kg or [attitude] mass_kg)"
+    assert amf_engine_burn(plan, {"attitude": {}, "engine": engine}).note == \
+        "mass change not known: the scenario gives no mass ([spacecraft] wet_mass_kg or [attitude] mass_kg)"
+    # [spacecraft] wet_mass_kg before [attitude] mass_kg, less the reorientations' propellant
+    both = amf_engine_burn(plan, {"attitude": {"mass_kg": 1.0}, "spacecraft": {"wet_mass_kg": 900.0}, "engine": engine})
+    assert both.mass == pytest.approx(900.0 - sum(m.sequence.propellant for m in plan.manoeuvres), rel=1e-15)
 
 
 def test_ccsds_dir_checked_before_the_plan(planned, capsys):

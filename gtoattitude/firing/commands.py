@@ -125,11 +125,11 @@ def amf_engine_burn(plan, values: dict) -> EngineBurn:
         if "duration_s" in burn and abs(burn["duration_s"] - duration) > 1e-3 * duration:
             note += f"; [burn] duration_s = {burn['duration_s']:g} s (its pointing budget) is not this burn"
         return EngineBurn(duration, float(eng["thrust_N"]), propellant, mass, note)
-    missing = " and ".join(x for x, ok in (("[engine] (thrust_N, isp_s)", eng is not None),
-                                           ("a mass ([spacecraft] wet_mass_kg or [attitude] mass_kg)",
-                                            mass is not None)) if not ok)
+    missing = " and no ".join(x for x, ok in (("[engine] (thrust_N, isp_s)", eng is not None),
+                                              ("mass ([spacecraft] wet_mass_kg or [attitude] mass_kg)",
+                                               mass is not None)) if not ok)
     return EngineBurn(float(burn.get("duration_s", 0.0)), burn.get("thrust_N"), None, mass,
-                      f"mass change not known: the scenario has no {missing}")
+                      f"mass change not known: the scenario gives no {missing}")
 
 
 def amf_burn_record(plan, duration: float = 0.0, thrust: float | None = None,
