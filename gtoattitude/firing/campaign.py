@@ -51,6 +51,7 @@ from ..models.vectors import radec_from_unit, unit_from_radec
 from ..propagator.loop.model import PropagationModel
 from ..propagator.loop.perigee_step import single_orbit
 from ..propagator.loop.revolutions import History, propagate_ensemble
+from ..propagator.ephemeris import advance, osculating_elements
 from ..propagator.loop.state import EnsembleState
 from ..propagator.orbit import j2, luni_solar
 from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
@@ -218,20 +219,9 @@ def _event(n: int, t: dict, scenario) -> BurnEvent:
 # ----------------------------------------------------------------------------------------------
 
 
-def advance(elements: KeplerElements, dt, model: PropagationModel) -> KeplerElements:
-    """Mean elements dt seconds later under the loop's orbit model (J2 [+ Sun and Moon], or two-body)."""
-    if model.luni_solar:
-        return luni_solar.advance_mean_elements(elements, dt, mu=model.mu)
-    if model.j2:
-        return j2.propagate_mean_elements(elements, dt, mu=model.mu)
-    return elements.with_(mean_anomaly=elements.mean_anomaly + np.sqrt(model.mu / elements.a**3) * dt,
-                          epoch=elements.epoch + seconds_to_timedelta(dt))
-
-
 def osculating_state(mean: KeplerElements, model: PropagationModel) -> tuple[np.ndarray, np.ndarray]:
-    """Osculating EME2000 position and velocity of the loop's mean elements (J2 short-period terms added)."""
-    osc = j2.mean_to_osculating(mean) if model.j2 else mean.with_(element_type="osculating")
-    return state_vectors(osc, model.mu)
+    """Osculating EME2000 position and velocity of the loop's mean elements: the inverse of :func:`mean_elements`."""
+    return state_vectors(osculating_elements(mean, model), model.mu)
 
 
 def mean_elements(osculating: KeplerElements, model: PropagationModel) -> KeplerElements:

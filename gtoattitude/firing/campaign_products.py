@@ -10,16 +10,15 @@ attitude).  For member ``member``:
   arc is ``propagator.ephemeris.osculating_states`` from its first mean elements (the run's
   start, or the burn's cut-off) and the passes within it.  A burn is flown again as the run
   flew it (``firing.campaign.fly_on_members``): the last pass's mean elements moved to
-  ignition, made osculating (J2 short-period terms), then integrated by
+  ignition, made osculating as the loop reads its passes (``propagator.ephemeris.osculating_elements``:
+  J2 short-period terms and the Sun's and Moon's part of a), then integrated by
   ``firing.finite_burn.fly_burn`` (DOP853, J2 + Sun + Moon as the loop's switches, thrust along
   the fixed attitude, mass flow); its states at the segment's epochs are the cut-off states of
   the same burn stopped at each of them (one vectorised integration); its cut-off state made
-  mean starts the next coasting arc.  Where the segments meet, the states differ: at ignition
-  by the Sun's and Moon's short-period part of a, which the coasting arc carries
-  (``propagator.ephemeris``) and the burn's initial state does not (``firing.campaign.osculating_state``,
-  the state the campaign flies): 340 m at spinner-leop-fixed's first ignition; at cut-off by
-  the round trip of the cut-off state through the mean elements (the J2 inversion to first
-  order, the Sun's and Moon's short-period terms of the elements other than a): 4 m there.
+  mean starts the next coasting arc.  At ignition the segments meet exactly (the coasting arc and
+  the burn read the same state); at cut-off they differ by the round trip of the cut-off state
+  through the mean elements (the J2 inversion to first order, the Sun's and Moon's short-period
+  terms of the elements other than a): 4 m at spinner-leop-fixed's first burn.
 * **OPM** (:func:`campaign_maneuvers`): the run's initial osculating state with one maneuver
   block per burn flown: ignition (UTC), duration, mass change -propellant, and the ideal
   Delta v vector int F / m dt u (EME2000), u the burn's fixed thrust direction.

@@ -8,8 +8,8 @@ secular rates about the pole of year, or J2 with its long-period terms plus the 
 the J2 short-period terms (``j2.mean_to_osculating``) and into a position and velocity
 (``orbit.state_vectors``).  With the Sun and Moon the mean a is the one
 ``luni_solar.osculating_to_mean`` leaves (their short-period part of a removed): it is put
-back by inverting that function (:func:`luni_solar_osculating`), the other elements' Sun and
-Moon short-period terms are not added.  Frame EME2000, time scale UTC; no manoeuvre's Delta v.
+back by ``luni_solar.mean_to_osculating`` (:func:`osculating_elements`), the other elements'
+Sun and Moon short-period terms are not added.  Frame EME2000, time scale UTC; no manoeuvre's Delta v.
 """
 
 from __future__ import annotations
@@ -30,18 +30,18 @@ def advance(mean: KeplerElements, dt, model: PropagationModel) -> KeplerElements
     return propagate_kepler(mean, dt, mu=model.mu)
 
 
-def luni_solar_osculating(mean: KeplerElements, *, mu: float, iterations: int = 3) -> KeplerElements:
-    """Osculating elements whose ``luni_solar.osculating_to_mean`` is ``mean`` in a (J2 short-period terms added).
+def osculating_elements(mean: KeplerElements, model: PropagationModel) -> KeplerElements:
+    """Osculating elements of the loop's mean elements, as the loop reads its passes.
 
-    Fixed point on the J2 mean a: a_J2 <- a_J2 + (a_mean - a_mean(a_J2)); the Sun's and Moon's
-    part of a hardly depends on a, so each step gains some five orders of magnitude (three
-    steps leave < 1 mm for MARECS-A, tests/propagator/test_ephemeris.py).
+    The J2 short-period terms (``j2.mean_to_osculating``), with the Sun and Moon also their
+    short-period part of a (``luni_solar.mean_to_osculating``, the inverse of
+    ``luni_solar.osculating_to_mean``); two-body: the same elements.
     """
-    a_j2 = np.asarray(mean.a, dtype=float)
-    for _ in range(iterations):
-        back = luni_solar.osculating_to_mean(j2.mean_to_osculating(mean.with_(a=a_j2)), mu=mu)
-        a_j2 = a_j2 + (mean.a - back.a)
-    return j2.mean_to_osculating(mean.with_(a=a_j2))
+    if model.luni_solar:
+        return luni_solar.mean_to_osculating(mean, mu=model.mu)
+    if model.j2:
+        return j2.mean_to_osculating(mean)
+    return mean.with_(element_type="osculating")
 
 
 def osculating_states(starts: KeplerElements, times, model: PropagationModel) -> tuple[np.ndarray, np.ndarray]:
@@ -77,13 +77,7 @@ def osculating_states(starts: KeplerElements, times, model: PropagationModel) ->
     moved = advance(start, dt, model)
     if model.luni_solar and epochs.size > 1:
         moved = _joined(moved, starts, index, dt, model)
-    if model.luni_solar:
-        osculating = luni_solar_osculating(moved, mu=model.mu)
-    elif model.j2:
-        osculating = j2.mean_to_osculating(moved)
-    else:
-        osculating = moved.with_(element_type="osculating")
-    return state_vectors(osculating, mu=model.mu)
+    return state_vectors(osculating_elements(moved, model), mu=model.mu)
 
 
 def _joined(moved: KeplerElements, starts: KeplerElements, index, dt, model: PropagationModel) -> KeplerElements:

@@ -4,15 +4,11 @@ The revolution loop (``propagator/loop/revolutions.py``) carries J2 *mean* eleme
 mean-perigee passage to the next, with the drag decay (``[drag]``) applied at each pass.  A
 :class:`Trajectory` keeps those mean elements -- the initial ones and the ones after every
 pass, its *anchors* -- and evaluates the orbit at a time t by the same motion the loop uses
-from the last anchor before t:
-
-* J2 only: the secular J2 rates (``orbit.j2.propagate_mean_elements``, as ``loop.pass_geometry.move_to_perigee``);
-* J2 + Sun + Moon: ``orbit.luni_solar.advance_mean_elements`` (the split step of ``luni_solar.next_perigee``);
-* two-body (``j2 = false``): Kepler's equation;
-
-then adds the short-period terms (``orbit.j2.mean_to_osculating``, with the Sun's and Moon's part of a
-``orbit.luni_solar.mean_to_osculating``; none in the two-body case) and reads the osculating state (``orbit.kepler.state_vectors``).  Between anchors the state is smooth;
-at a pass the drag decay moves it by the pass's Delta a (metres), nothing else.
+from the last anchor before t (``propagator.ephemeris.advance``: the J2 secular rates, with the
+Sun and Moon ``orbit.luni_solar.advance_mean_elements``, two-body Kepler's equation), then reads
+the osculating state as the loop reads its passes (``propagator.ephemeris.osculating_elements``:
+the J2 short-period terms and the Sun's and Moon's part of a).  Between anchors the state is
+smooth; at a pass the drag decay moves it by the pass's Delta a (metres), nothing else.
 
 Frame and time: EME2000, UTC (numpy.datetime64[ns]); positions m, velocities m/s.
 """
@@ -25,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import as_epochs
-from .orbit import j2, luni_solar
+from .ephemeris import advance, osculating_elements
 from .loop.model import PropagationModel
-from .orbit.kepler import KeplerElements, period, propagate_kepler, state_vectors
+from .orbit.kepler import KeplerElements, period, state_vectors
 from .loop.revolutions import propagate_ensemble
 from .loop.state import ACTIVE, EnsembleState
 
@@ -78,21 +74,11 @@ class Trajectory:
         ref = self.anchors.epoch[j]
         el = KeplerElements(*(getattr(self.anchors, f)[j] for f in _ELEMENTS), epoch=ref, element_type="mean")
         dt = (t - ref).astype("int64") / 1e9
-        mu = self.model.mu
-        if not self.model.j2:
-            return propagate_kepler(el, dt, mu=mu)
-        if self.model.luni_solar:
-            return luni_solar.advance_mean_elements(el, dt, mu=mu)
-        return j2.propagate_mean_elements(el, dt, mu=mu)
+        return advance(el, dt, self.model)
 
     def states(self, epochs) -> tuple[np.ndarray, np.ndarray]:
         """Osculating position (..., 3) m and velocity (..., 3) m/s, EME2000, at UTC ``epochs`` (shape (...))."""
-        mean = self.mean_elements(epochs)
-        if self.model.luni_solar:  # the Sun's and Moon's short-period part of a too, as at the loop's passes
-            osc = luni_solar.mean_to_osculating(mean, mu=self.model.mu)
-        else:
-            osc = j2.mean_to_osculating(mean) if self.model.j2 else mean.with_(element_type="osculating")
-        return state_vectors(osc, mu=self.model.mu)
+        return state_vectors(osculating_elements(self.mean_elements(epochs), self.model), mu=self.model.mu)
 
 
 def fly(initial: EnsembleState, model: PropagationModel, until, *, end_epoch=None) -> Trajectory:

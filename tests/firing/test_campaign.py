@@ -185,7 +185,7 @@ def _replace_nth(text: str, old: str, new: str, n: int) -> str:
 
 def test_a_fixed_burn_beyond_the_propellant_is_refused_with_its_line():
     # 7000 s x 400 N / (318 s x g0) = 897.9 kg > 800 kg on board
-    text = builtin_text("spinner-leop-fixed").replace("duration_s = 2307.052", "duration_s = 7000.0")
+    text = builtin_text("spinner-leop-fixed").replace("duration_s = 2307.016", "duration_s = 7000.0")
     with pytest.raises(ScenarioError, match=r"the 7000.0-s burn needs 897.9 kg of propellant; 800.0 kg are left"):
         parse_scenario(text, "x.toml")
     line = text.splitlines().index("duration_s = 7000.0") + 1
@@ -196,13 +196,13 @@ def test_a_fixed_burn_beyond_the_propellant_is_refused_with_its_line():
 def test_a_delta_v_burn_beyond_what_is_left_is_refused():
     """A 1496-m/s third burn (a full GEO insertion) after the two fixed ones: 211 kg are left, it needs 538."""
     text = builtin_text("spinner-leop-fixed")
-    third = text.index("duration_s = 1350.601")
-    text = text[:third] + text[third:].replace("duration_s = 1350.601", "delta_v_m_s = 1496.0", 1)
+    third = text.index("duration_s = 1350.537")
+    text = text[:third] + text[third:].replace("duration_s = 1350.537", "delta_v_m_s = 1496.0", 1)
     text = _replace_nth(text, 'target = "fixed"', 'target = "delta_v"', 2)
-    # left: 800 - 0.128271 (2307.052 + 2282.287) = 211.3 kg from 1411.3 kg; needed 1411.3 (1 - exp(-1496 / 3118.5))
-    # = 537.8 kg, in 537.8 / 0.128271 = 4192.7 s
+    # left: 800 - 0.128266 (2307.016 + 2282.232) = 211.4 kg from 1411.4 kg; needed 1411.4 (1 - exp(-1496 / 3118.5))
+    # = 537.8 kg, in 537.8 / 0.128266 = 4192.7 s
     with pytest.raises(ScenarioError, match=r"apogee_burn\[2\].delta_v_m_s': the 1496-m/s burn \(a 4192.7-s burn at "
-                                            r"400 N\) needs 537.8 kg of propellant; 211.3 kg are left"):
+                                            r"400 N\) needs 537.8 kg of propellant; 211.4 kg are left"):
         parse_scenario(text, "x.toml")
 
 

@@ -18,9 +18,9 @@ from gtoattitude.store.run_file import read_run
 # spinner-leop-fixed.toml: 2000 kg wet, 800 kg of propellant, I_z 2600 wet and 1900 dry kg m^2, 100 rpm,
 # 400 N at Isp 318 s; its three burns (ignition UTC, duration s, RA and Dec deg)
 WET, PROPELLANT, IZ_WET, IZ_DRY, THRUST, ISP = 2000.0, 800.0, 2600.0, 1900.0, 400.0, 318.0
-BURNS = [("2026-09-22T10:30:45.379", 2307.052, 247.941318, -7.453036),
-         ("2026-09-23T11:28:01.563", 2282.287, 248.036109, -7.415632),
-         ("2026-09-24T21:45:50.244", 1350.601, 247.997213, -7.322815)]
+BURNS = [("2026-09-22T10:30:45.397", 2307.016, 247.941318, -7.453180),
+         ("2026-09-23T11:28:02.450", 2282.232, 248.036129, -7.415772),
+         ("2026-09-24T21:45:53.634", 1350.537, 247.997323, -7.323075)]
 STEP = 60.0
 
 
@@ -77,13 +77,12 @@ def test_oem_segments_through_the_burns(flown):
             rc, vc, _ = cowell_burn(r[0], v[0], rec.mass_before, u, t, np.datetime64(epochs[0], "ns"), thrust=THRUST,
                                     isp=ISP)
             assert np.linalg.norm(r[j] - rc) < 1e-3 and np.linalg.norm(v[j] - vc) < 1e-6  # 1.1e-5 m, 1e-9 m/s at most
-    # where the segments meet.  At ignition the coasting arc carries the Sun's and Moon's part of a
-    # (propagator.ephemeris) and the burn's initial state does not (firing.campaign.osculating_state,
-    # as the campaign flies it): that part alone, added to the burn's initial state, closes the gap
-    # (340 m measured at burn 1).  At cut-off the coasting arc starts from the cut-off state made
-    # mean and back (4.1 m measured at burn 1: J2's and the Sun's and Moon's other short-period terms)
-    from gtoattitude.firing.campaign import advance
-    from gtoattitude.propagator.ephemeris import luni_solar_osculating
+    # where the segments meet.  At ignition the coasting arc and the burn start from the same state
+    # (both read the loop's mean elements with ephemeris.osculating_elements: J2 and the Sun's and
+    # Moon's part of a; before they did not, and the OEM jumped by 340 m there).  At cut-off the
+    # coasting arc starts from the cut-off state made mean and back (4.1 m measured at burn 1: J2's
+    # and the Sun's and Moon's other short-period terms)
+    from gtoattitude.propagator.ephemeris import advance, osculating_elements
     from gtoattitude.store.run_products import member_mean_elements
 
     run = read_run(out / "run.h5")
@@ -93,13 +92,12 @@ def test_oem_segments_through_the_burns(flown):
         _, r_end, _ = _states(segments[2 * k])
         epochs, r_burn, _ = _states(segments[2 * k + 1])
         _, r_next, _ = _states(segments[2 * k + 2])
-        gap = np.linalg.norm(r_end[-1] - r_burn[0])
-        assert 10.0 < gap < 1000.0
+        assert np.linalg.norm(r_end[-1] - r_burn[0]) < 1e-3
         if k == 0:  # the first arc's passes are the run's (later ones start from our own cut-off state)
             last = np.flatnonzero(passes.epoch < np.datetime64(epochs[0], "ns"))[-1]
             pre = passes[last:last + 1]
             mean = advance(pre, (np.datetime64(epochs[0], "ns") - pre.epoch[0]) / np.timedelta64(1, "s"), model)
-            assert np.linalg.norm(state_vectors(luni_solar_osculating(mean, mu=model.mu))[0][0] - r_end[-1]) < 1e-3
+            assert np.linalg.norm(state_vectors(osculating_elements(mean, model))[0][0] - r_end[-1]) < 1e-3
         assert np.linalg.norm(r_burn[-1] - r_next[0]) < 20.0
     # the last coasting arc ends at the run's last pass
     assert _states(segments[-1])[0][-1] == np.datetime64(run.records["epoch"][-1, 0], "us")

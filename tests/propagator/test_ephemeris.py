@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gtoattitude.constants import J2_EARTH, MU_EARTH, R_EARTH
-from gtoattitude.propagator.ephemeris import luni_solar_osculating, osculating_states
+from gtoattitude.propagator.ephemeris import osculating_states
 from gtoattitude.propagator.orbit import luni_solar
 from gtoattitude.propagator.orbit.kepler import KeplerElements, state_vectors
 from gtoattitude.scenarios.build import build_setup
@@ -55,8 +55,8 @@ def test_one_revolution_against_a_numerical_integration(setup, j2, bound):
 
 
 def test_sun_and_moon_part_of_a_put_back(setup):
-    # luni_solar_osculating inverts luni_solar.osculating_to_mean in a: 3 steps to < 1 mm
-    osculating = luni_solar_osculating(setup.elements, mu=MU_EARTH)
+    # luni_solar.mean_to_osculating inverts luni_solar.osculating_to_mean in a (< 1 mm)
+    osculating = luni_solar.mean_to_osculating(setup.elements, mu=MU_EARTH)
     assert abs(float(luni_solar.osculating_to_mean(osculating).a - setup.elements.a)) < 1e-3
     # and the scenario's own osculating input state comes back at its epoch (TOML of marecs-a:
     # a 24363 km, e 0.73, i 10.565, Omega 273.7, omega 174.8 deg, M 0): 1.1 cm measured, the
