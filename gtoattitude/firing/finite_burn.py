@@ -121,7 +121,7 @@ def _body_series(ignition, duration):
 
 
 def fly_burn(r0, v0, ignition, mass0, engine: EngineModel, direction, duration, *, j2: bool = True,
-             luni_solar: bool = True) -> BurnArc:
+             luni_solar: bool = True, thrust_scale=1.0, isp_scale=1.0) -> BurnArc:
     """Integrate constant-attitude burns from ignition to cut-off (module docstring).
 
     Parameters
@@ -137,6 +137,10 @@ def fly_burn(r0, v0, ignition, mass0, engine: EngineModel, direction, duration, 
     j2, luni_solar : bool
         Include J2, and the Sun and Moon (the switches of the revolution loop's model;
         ``luni_solar`` without ``j2`` is allowed here).
+    thrust_scale, isp_scale : array_like (k,) or scalar, > 0
+        Factors on the engine's thrust and Isp for each burn (execution errors of a Monte Carlo
+        member, ``firing/campaign_plan.py``): F -> s_F F(t), Isp -> s_I Isp(t), so the mass flow
+        is s_F / s_I times the engine's; default 1.
 
     Returns
     -------
@@ -158,11 +162,17 @@ def fly_burn(r0, v0, ignition, mass0, engine: EngineModel, direction, duration, 
     single = r.ndim == 1 and v.ndim == 1 and u.ndim == 1 and all(np.ndim(x) == 0 for x in (duration, mass0, ignition))
     shape = np.broadcast_shapes(r.shape[:-1], v.shape[:-1], u.shape[:-1], np.shape(duration), np.shape(mass0),
                                 ignition.shape)
+    thrust_scale = positive("thrust_scale", thrust_scale)
+    isp_scale = positive("isp_scale", isp_scale)
+    shape = np.broadcast_shapes(shape, np.shape(thrust_scale), np.shape(isp_scale))
+    single = single and np.ndim(thrust_scale) == 0 and np.ndim(isp_scale) == 0
     k = int(np.prod(shape)) if shape else 1
     r, v, u = (np.broadcast_to(x, shape + (3,)).reshape(k, 3) for x in (r, v, u))
-    duration, mass0 = (np.broadcast_to(x, shape).reshape(k).astype(float) for x in (duration, mass0))
+    duration, mass0, fs, fi = (np.broadcast_to(x, shape).reshape(k).astype(float)
+                               for x in (duration, mass0, thrust_scale, isp_scale))
     ignition = np.broadcast_to(ignition, shape).reshape(k)
-    burnt = engine.propellant(duration)
+    flow_scale = fs / fi
+    burnt = engine.propellant(duration) * flow_scale
     if np.any(burnt >= mass0):
         j = int(np.argmax(burnt - mass0))
         raise ValueError(f"duration: a {duration[j]:.1f}-s burn at {engine.thrust:g} N spends {burnt[j]:.1f} kg, "
@@ -170,14 +180,14 @@ def fly_burn(r0, v0, ignition, mass0, engine: EngineModel, direction, duration, 
     pole = pole_of_date(ignition) if j2 else None  # (k, 3)
     coefficients = _body_series(ignition, duration).T if luni_solar else None  # (n, 3, 2, k): chebval sums axis 0
     profile = engine.has_profile
-    mdot, thrust = engine.steady_mass_flow, engine.thrust
+    mdot, thrust = engine.steady_mass_flow * flow_scale, engine.thrust * fs
     T = duration[:, None]
 
     def rhs(tau, y):
         # d/dtau = T d/dt; t = tau T; m(t) = m0 - mdot t (steady) or a state (profile: m' = -mdot(t), dv' = F / m)
         if profile:
             t = tau * duration
-            force, mass = engine.thrust_at(t), y[6 * k:7 * k]
+            force, mass = engine.thrust_at(t) * fs, y[6 * k:7 * k]
         else:
             force, mass = thrust, mass0 - mdot * duration * tau
         accel = force / mass
@@ -188,7 +198,7 @@ def fly_burn(r0, v0, ignition, mass0, engine: EngineModel, direction, duration, 
             acc = acc + _third_bodies(y[0], sun, moon)
         out = [(T * y[1]).ravel(), (T * acc).ravel()]
         if profile:
-            out += [-duration * engine.mass_flow_at(t), duration * accel]
+            out += [-duration * engine.mass_flow_at(t) * flow_scale, duration * accel]
         return np.concatenate(out)
 
     y0 = [r.ravel(), v.ravel()] + ([mass0, np.zeros(k)] if profile else [])
@@ -204,7 +214,7 @@ def fly_burn(r0, v0, ignition, mass0, engine: EngineModel, direction, duration, 
         mass1, delta_v = y1[6 * k:7 * k], y1[7 * k:]
     else:
         mass1 = mass0 - burnt
-        delta_v = engine.isp * G0 * np.log(mass0 / mass1)
+        delta_v = engine.isp * fi * G0 * np.log(mass0 / mass1)
     out = BurnArc(r1.reshape(shape + (3,)), v1.reshape(shape + (3,)), mass1.reshape(shape),
                   (ignition + seconds_to_timedelta(duration)).reshape(shape), delta_v.reshape(shape),
                   (mass0 - mass1).reshape(shape))
