@@ -911,6 +911,11 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
             Key("profile_thrust_factor", "floats", "Thrust / thrust_N at those times.", None, "-", 0.0,
                 low_inclusive=False),
             Key("profile_isp_factor", "floats", "Isp / isp_s at those times.", None, "-", 0.0, low_inclusive=False),
+            _f("thrust_sigma_percent", "1-sigma thrust error of each burn, in percent of the thrust (the campaign "
+               "Monte Carlo of `plan`, firing/campaign_plan.py).", 0.0, "%", 0.0, 20.0),
+            _f("isp_sigma_percent", "1-sigma Isp error of each burn, in percent of the Isp.", 0.0, "%", 0.0, 20.0),
+            _f("pointing_sigma_deg", "1-sigma thrust-pointing error of each burn per transverse axis (circular "
+               "normal about the commanded direction).", 0.0, "deg", 0.0, 10.0),
         ),
         optional=True,
         rules=(Together(("profile_time_s", "profile_thrust_factor", "profile_isp_factor")),),

@@ -1,0 +1,364 @@
+"""The campaign plan: the nominal transfer campaign and its Monte Carlo, burn by burn.
+
+:func:`plan_campaign_montecarlo` solves the nominal campaign (``firing/campaign.py``,
+:func:`~gtoattitude.firing.campaign.plan_campaign`: each burn's attitude and duration) and flies
+N members through the commanded burns, each member with
+
+* the scenario's dispersions that the campaign loop carries (``[dispersions]``,
+  ``montecarlo/dispersions.py``): ``initial_attitude`` (the axis at the epoch),
+  ``angular_momentum_Nms`` (H) and ``density_variability`` (drawn by the revolution loop at
+  every pass, member streams of ``scenarios.build.block_generators``); the other dispersed
+  inputs are not applied and are named in ``CampaignMonteCarlo.not_dispersed``;
+* per-burn execution errors drawn independently for every burn (``[engine]``
+  ``thrust_sigma_percent``, ``isp_sigma_percent``, ``pointing_sigma_deg``): the thrust F and
+  the Isp are scaled by 1 + sigma x N(0, 1) (so the mass flow by their ratio), and the thrust
+  direction is turned by a circular normal tangent-plane error of ``pointing_sigma_deg`` per
+  axis.
+
+The burns are commanded as an operator would command them from the nominal plan: each member
+ignites at the planned epoch and burns the planned duration.  Its thrust direction is the
+commanded one moved by the member's carried axis offset, then by its pointing error (offsets
+are (East, North) tangent-plane vectors, applied about the commanded direction by
+``montecarlo.sampling.apply_attitude_offset``).  The carried offset is the part of the axis
+error at ignition that the plan does not know of:
+
+* first burn: the member's axis offset at ignition from the nominal axis there (the initial
+  attitude error and the dispersed drift since the epoch: the first burn is flown on the
+  attitude of the epoch, as a pre-bias);
+* later burns: the reorientation before the burn is planned from the attitude determined after
+  the previous burn (taken as exact), so only the member's drift since the previous cut-off
+  beyond the nominal drift is carried: its offset from the nominal axis at ignition minus its
+  offset from the nominal thrust direction at the previous cut-off.  The previous burn's
+  pointing error is not carried; ``pointing_sigma_deg`` stands for the whole execution error
+  of one burn (reorientation, determination, thrust misalignment).  Each
+member's burn is integrated (``firing/finite_burn.fly_burn``: J2 + Sun + Moon, all members in
+one vectorised DOP853 system; no linearisation), from its own orbit and mass; after the burn
+its axis is its thrust direction, H is kept, its mass drops by its own propellant.  The loop's
+torque model takes the nominal inertia after each burn for every member (a 1 % propellant
+dispersion moves I_z by ~0.1 %).
+
+Statistics (:func:`burn_statistics`, :func:`orbit_dispersion`): per burn the axis dispersion
+at ignition (about the nominal axis, before the pointing error) and the thrust-direction
+dispersion about the commanded direction (99 % cone, ``firing.planning.pointing_cone``; 1-sigma
+ellipse, ``attitude_statistics``), the Delta v magnitude (ideal, int F / m dt), and the orbit
+after the burn: osculating perigee and apogee heights, inclination and node (EME2000) at
+cut-off, and the drift rate of the mean longitude, dOmega/dt + domega/dt + dM/dt - omega_E
+(first-order secular J2 rates of the loop's mean elements right after the burn,
+``propagator.orbit.j2.secular_rates``; the Sun's and Moon's secular rates, ~1e-4 deg/day near
+GEO, are left out), deg/day, positive eastward.  The orbit after the last burn is the final
+orbit of the campaign.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..constants import DEG, OMEGA_EARTH, R_EARTH
+from ..models.vectors import angle_between
+from ..montecarlo.sampling import apply_attitude_offset, attitude_offset_of
+from ..propagator.loop.revolutions import propagate_ensemble
+from ..propagator.loop.state import ACTIVE, EnsembleState
+from ..propagator.orbit import j2
+from ..propagator.orbit.kepler import KeplerElements
+from ..scenarios.build import BLOCK_MEMBERS, block_generators
+from .campaign import Campaign, FlownCampaign, advance, mean_elements, model_after, osculating_state, plan_campaign
+from .finite_burn import fly_burn
+from .planning import attitude_statistics, pointing_cone
+
+CAMPAIGN_INPUTS = ("initial_attitude", "angular_momentum_Nms", "density_variability")
+"""The scenario dispersions the campaign Monte Carlo applies (module docstring)."""
+INPUT_STREAM = 2**31 - 1
+"""Spawn key of the random stream of the inputs and burn errors (the loop's member blocks use 0, 1, ...)."""
+QUANTILE = 0.99
+"""The quantile of the cones and of the orbit half-widths."""
+
+
+@dataclass(frozen=True, slots=True)
+class BurnErrors:
+    """1-sigma execution errors of every burn: relative thrust and Isp, pointing per transverse axis (rad)."""
+
+    thrust: float = 0.0
+    isp: float = 0.0
+    pointing: float = 0.0
+
+    @classmethod
+    def from_scenario(cls, scenario) -> BurnErrors:
+        """The ``[engine]`` keys ``thrust_sigma_percent``, ``isp_sigma_percent``, ``pointing_sigma_deg``."""
+        eng = scenario["engine"]
+        return cls(eng["thrust_sigma_percent"] / 100.0, eng["isp_sigma_percent"] / 100.0,
+                   eng["pointing_sigma_deg"] * DEG)
+
+
+@dataclass(frozen=True, slots=True)
+class MemberDraws:
+    """What makes the members differ: initial axis offsets (n, 2) rad, H (n,), per-burn factors and errors.
+
+    ``thrust_scale`` and ``isp_scale`` have shape (n_burns, n); ``pointing`` (n_burns, n, 2), rad,
+    (East, North) about the commanded direction.
+    """
+
+    axis_offset: np.ndarray
+    angular_momentum: np.ndarray
+    thrust_scale: np.ndarray
+    isp_scale: np.ndarray
+    pointing: np.ndarray
+
+    @classmethod
+    def nominal(cls, n: int, n_burns: int, angular_momentum: float) -> MemberDraws:
+        """n members with every input nominal."""
+        return cls(np.zeros((n, 2)), np.full(n, float(angular_momentum)), np.ones((n_burns, n)),
+                   np.ones((n_burns, n)), np.zeros((n_burns, n, 2)))
+
+
+@dataclass(frozen=True, slots=True)
+class MemberBurn:
+    """One burn as every member flew it (shapes (n, 3), (n,), (n, 2); SI, EME2000).
+
+    ``axis`` is the member's axis at ignition, ``nominal_axis`` (3,) the nominal one there,
+    ``carried`` the carried axis offset (module docstring), ``direction`` the thrust direction flown; ``osculating`` the orbit at cut-off, ``mean`` the
+    loop's mean elements after it.
+    """
+
+    axis: np.ndarray
+    nominal_axis: np.ndarray
+    carried: np.ndarray
+    direction: np.ndarray
+    delta_v: np.ndarray
+    propellant: np.ndarray
+    mass_after: np.ndarray
+    osculating: KeplerElements
+    mean: KeplerElements
+
+
+@dataclass(frozen=True, slots=True)
+class CampaignMonteCarlo:
+    """The nominal campaign and N members flown through its commanded burns."""
+
+    nominal: FlownCampaign
+    burns: tuple[MemberBurn, ...]
+    status: np.ndarray
+    errors: BurnErrors
+    dispersed: tuple[str, ...]
+    not_dispersed: tuple[str, ...]
+    seed: int | None
+
+    @property
+    def n_members(self) -> int:
+        """Members flown."""
+        return int(self.status.size)
+
+
+def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, rng: np.random.Generator,
+                    dispersions=None):
+    """(MemberDraws, spec, dispersed, not dispersed) from ``[dispersions]`` (or ``dispersions``) and the burn errors."""
+    from ..montecarlo.dispersions import parse_dispersions
+
+    table = scenario.values.get("dispersions", {}) if dispersions is None else dispersions
+    nominal = {"angular_momentum_Nms": float(setup.angular_momentum)}
+    scalars = {k: v for k, v in table.items() if k in nominal}
+    spec = parse_dispersions({**scalars, **{k: table[k] for k in ("initial_attitude", "density_variability")
+                                            if k in table}}, nominal, scenario.where)
+    draws = MemberDraws.nominal(n, n_burns, setup.angular_momentum)
+    if spec.attitude is not None:
+        draws = dataclasses.replace(draws, axis_offset=spec.attitude.sample(n, rng))
+    for name, dist in spec.scalars:
+        draws = dataclasses.replace(draws, angular_momentum=dist.sample(n, rng))
+    thrust = 1.0 + errors.thrust * rng.standard_normal((n_burns, n))
+    isp = 1.0 + errors.isp * rng.standard_normal((n_burns, n))
+    pointing = errors.pointing * rng.standard_normal((n_burns, n, 2))
+    if np.any(thrust <= 0.0) or np.any(isp <= 0.0):
+        raise ValueError("[engine] thrust_sigma_percent or isp_sigma_percent: a drawn thrust or Isp is not positive")
+    draws = dataclasses.replace(draws, thrust_scale=thrust, isp_scale=isp, pointing=pointing)
+    dispersed = tuple(x for x in spec.names) + tuple(name for name, s in (("thrust", errors.thrust),
+                                                                           ("isp", errors.isp),
+                                                                           ("pointing", errors.pointing)) if s > 0)
+    ignored = tuple(k for k in table if k not in CAMPAIGN_INPUTS)
+    return draws, spec, dispersed, ignored
+
+
+def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: MemberDraws, *, model=None,
+                generators=None, nominal_axes=None) -> tuple[tuple[MemberBurn, ...], np.ndarray, list]:
+    """Fly the members of ``draws`` through the commanded burns of ``nominal`` (module docstring).
+
+    ``nominal_axes`` (one (3,) per burn) are the nominal axes at ignition the members' offsets are
+    taken about (default: each member's own axis, i.e. no offset carried).  Returns the per-burn
+    records, the final status and the members' axes at each ignition.
+    """
+    n = draws.angular_momentum.size
+    model = setup.model if model is None else model
+    generators = block_generators(0, n) if generators is None else generators
+    state = setup.initial_state(n)
+    state = EnsembleState(state.elements, apply_attitude_offset(setup.spin_axis, draws.axis_offset),
+                          draws.angular_momentum, state.log_factor, state.passes, state.status)
+    mass, done, out, axes = np.full(n, campaign.mass.wet_mass), 0, [], []
+    for j, rec in enumerate(nominal.records):
+        if rec.passes_before > done:
+            state = propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, rng=generators,
+                                       end_epoch=setup.end_epoch, record=("status",), rng_block=BLOCK_MEMBERS).final
+        done = rec.passes_before
+        axis = np.array(state.spin_axis, dtype=float)
+        axes.append(axis)
+        ref = axis[0] if nominal_axes is None else np.asarray(nominal_axes[j], dtype=float)
+        carried = np.zeros((n, 2)) if nominal_axes is None else attitude_offset_of(ref, axis)
+        if j and nominal_axes is not None:
+            carried = carried - attitude_offset_of(nominal.records[j - 1].direction, out[-1].direction)
+        direction = apply_attitude_offset(rec.direction, carried + draws.pointing[j])
+        el = state.elements
+        mean0 = advance(el, (rec.ignition - el.epoch) / np.timedelta64(1, "s"), model)
+        r0, v0 = osculating_state(mean0, model)
+        arc = fly_burn(r0, v0, np.full(n, rec.ignition), mass, campaign.engine, direction, np.full(n, rec.duration),
+                       j2=model.j2, luni_solar=model.luni_solar, thrust_scale=draws.thrust_scale[j],
+                       isp_scale=draws.isp_scale[j])
+        active = state.active
+        osc = arc.elements()
+        after = mean_elements(osc, model)
+        fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+        elements = el.with_(**{f: np.where(active, getattr(after, f), getattr(el, f)) for f in fields},
+                            epoch=np.where(active, after.epoch, el.epoch))
+        spin_axis = np.where(active[:, None], direction, state.spin_axis)
+        state = EnsembleState(elements, spin_axis, state.angular_momentum, state.log_factor, state.passes,
+                              state.status)
+        mass = np.where(active, arc.mass, mass)
+        out.append(MemberBurn(axis, ref, carried, direction, arc.delta_v, arc.propellant, mass.copy(),
+                              osc, after))
+        model = model_after(model, rec.axial_inertia, rec.transverse_inertia)
+    return tuple(out), np.asarray(state.status), axes
+
+
+def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: int, seed: int | None,
+                             errors: BurnErrors | None = None, dispersions=None,
+                             nominal: FlownCampaign | None = None) -> CampaignMonteCarlo:
+    """The nominal campaign and its Monte Carlo of ``n_members`` (module docstring).
+
+    ``errors`` default to the scenario's ``[engine]`` sigmas; ``dispersions`` replaces the
+    scenario's ``[dispersions]`` table.  The random streams: ``SeedSequence(seed, spawn_key=
+    (INPUT_STREAM,))`` draws the inputs and burn errors, the loop's density variability draws
+    from ``scenarios.build.block_generators(seed, n_members)``, one block of
+    ``BLOCK_MEMBERS`` members at a time (memory stays bounded); a seed of None is drawn from
+    fresh entropy and kept in the result.
+
+    Raises
+    ------
+    ScenarioError
+        Those of ``plan_campaign``.
+    ValueError
+        ``n_members`` < 2; a drawn thrust or Isp factor that is not positive.
+    """
+    if isinstance(n_members, bool) or not isinstance(n_members, (int, np.integer)) or n_members < 2:
+        raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {n_members!r}")
+    nominal = plan_campaign(campaign, setup) if nominal is None else nominal
+    errors = BurnErrors.from_scenario(scenario) if errors is None else errors
+    seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
+    stream = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(INPUT_STREAM,)))
+    draws, spec, dispersed, ignored = _scenario_draws(scenario, setup, n_members, len(nominal.records), errors,
+                                                      stream, dispersions)
+    nominal_model = dataclasses.replace(setup.model, variability=None)
+    one = MemberDraws.nominal(1, len(nominal.records), setup.angular_momentum)
+    _, _, nominal_axes = fly_members(campaign, setup, nominal, one, model=nominal_model)
+    model = dataclasses.replace(setup.model, variability=spec.variability or setup.model.variability)
+    generators = block_generators(seed, n_members)
+    parts = []
+    for b, start in enumerate(range(0, n_members, BLOCK_MEMBERS)):
+        block = slice(start, min(start + BLOCK_MEMBERS, n_members))
+        chunk = MemberDraws(draws.axis_offset[block], draws.angular_momentum[block], draws.thrust_scale[:, block],
+                            draws.isp_scale[:, block], draws.pointing[:, block])
+        parts.append(fly_members(campaign, setup, nominal, chunk, model=model, generators=generators[b:b + 1],
+                                 nominal_axes=[a[0] for a in nominal_axes])[:2])
+    burns = tuple(_join([p[0][j] for p in parts]) for j in range(len(nominal.records)))
+    return CampaignMonteCarlo(nominal, burns, np.concatenate([p[1] for p in parts]), errors, dispersed, ignored, seed)
+
+
+def _join(parts: list[MemberBurn]) -> MemberBurn:
+    """One MemberBurn of the members of ``parts`` (blocks of members, in order)."""
+    if len(parts) == 1:
+        return parts[0]
+    cat = {f: np.concatenate([getattr(p, f) for p in parts]) for f in ("axis", "carried", "direction", "delta_v",
+                                                                        "propellant", "mass_after")}
+    elements = {}
+    for name in ("osculating", "mean"):
+        first = getattr(parts[0], name)
+        elements[name] = first.with_(**{f: np.concatenate([getattr(getattr(p, name), f) for p in parts])
+                                        for f in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch")})
+    return MemberBurn(nominal_axis=parts[0].nominal_axis, **cat, **elements)
+
+
+# ----------------------------------------------------------------------------------------------
+# Statistics
+# ----------------------------------------------------------------------------------------------
+
+
+def drift_rate(mean: KeplerElements) -> np.ndarray:
+    """Mean-longitude drift rate dOmega/dt + domega/dt + dM/dt - omega_E of mean elements, rad/s (eastward > 0)."""
+    d_raan, d_argp, d_m = j2.secular_rates(mean.a, mean.e, mean.i)
+    return d_raan + d_argp + d_m - OMEGA_EARTH
+
+
+ORBIT_QUANTITIES = (("perigee_altitude_km", "hp km"), ("apogee_altitude_km", "ha km"),
+                    ("inclination_deg", "i deg"), ("raan_deg", "node deg"), ("drift_deg_per_day", "drift deg/day"))
+"""(key, label) of the orbit quantities whose dispersion is reported."""
+
+
+def orbit_quantities(osculating: KeplerElements, mean: KeplerElements) -> dict[str, np.ndarray]:
+    """hp, ha (km), i, node (deg) of the osculating orbit, drift rate (deg/day) of the mean one."""
+    return {"perigee_altitude_km": (osculating.a * (1.0 - osculating.e) - R_EARTH) / 1e3,
+            "apogee_altitude_km": (osculating.a * (1.0 + osculating.e) - R_EARTH) / 1e3,
+            "inclination_deg": np.degrees(osculating.i), "raan_deg": np.degrees(osculating.raan),
+            "drift_deg_per_day": np.degrees(drift_rate(mean)) * 86400.0}
+
+
+def orbit_dispersion(burn: MemberBurn, nominal: dict[str, float], ok) -> dict[str, dict]:
+    """Per quantity: nominal, mean, 1-sigma and the 99 % half-width |x - nominal| of the members ``ok``.
+
+    The node is taken modulo 360 deg about the nominal one.
+    """
+    out = {}
+    for key, values in orbit_quantities(burn.osculating, burn.mean).items():
+        x = np.asarray(values, dtype=float)[ok]
+        if key == "raan_deg":
+            x = nominal[key] + np.mod(x - nominal[key] + 180.0, 360.0) - 180.0
+        out[key] = {"nominal": float(nominal[key]), "mean": float(np.mean(x)), "sigma": float(np.std(x, ddof=1)),
+                    "p99": float(np.quantile(np.abs(x - nominal[key]), QUANTILE))}
+    return out
+
+
+def _principal_sigmas(offsets) -> tuple[float, float]:
+    """(major, minor) 1-sigma of tangent-plane offsets (n, 2), rad."""
+    eig = np.linalg.eigvalsh(np.cov(offsets, rowvar=False))
+    return float(np.sqrt(max(eig[1], 0.0))), float(np.sqrt(max(eig[0], 0.0)))
+
+
+def burn_statistics(mc: CampaignMonteCarlo) -> list[dict]:
+    """One dict a burn: the pointing budget, the Delta v dispersion and the orbit dispersion after it.
+
+    Keys (edge units): ``axis_cone_deg`` (99 % of the carried axis offset at ignition, module
+    docstring), ``axis_sigma_deg`` (its major, minor 1-sigma), ``pointing_cone_deg`` and
+    ``pointing_sigma_deg`` (the thrust direction flown about the commanded one),
+    ``delta_v`` {nominal, mean, sigma, p99} m/s, ``propellant`` the same in kg, ``orbit`` of
+    :func:`orbit_dispersion`.
+    """
+    ok = mc.status == ACTIVE
+    rows = []
+    for rec, burn in zip(mc.nominal.records, mc.burns, strict=True):
+        nominal_orbit = orbit_quantities(rec.osculating, rec.mean)
+        thrust_stats = attitude_statistics(burn.direction, mc.status)
+
+        def scalar(x, nominal):
+            x = np.asarray(x, dtype=float)[ok]
+            return {"nominal": float(nominal), "mean": float(np.mean(x)), "sigma": float(np.std(x, ddof=1)),
+                    "p99": float(np.quantile(np.abs(x - nominal), QUANTILE))}
+
+        rows.append({
+            "burn": rec.index + 1,
+            "axis_cone_deg": float(np.degrees(np.quantile(np.hypot(*burn.carried[ok].T), QUANTILE))),
+            "axis_sigma_deg": tuple(float(np.degrees(s)) for s in _principal_sigmas(burn.carried[ok])),
+            "pointing_cone_deg": float(np.degrees(pointing_cone(burn.direction, rec.direction, QUANTILE, mc.status))),
+            "pointing_sigma_deg": tuple(float(np.degrees(s)) for s in thrust_stats.principal_sigmas),
+            "pointing_mean_offset_deg": float(np.degrees(angle_between(thrust_stats.mean_axis, rec.direction))),
+            "delta_v": scalar(burn.delta_v, rec.delta_v),
+            "propellant": scalar(burn.propellant, rec.propellant),
+            "orbit": orbit_dispersion(burn, {k: float(v) for k, v in nominal_orbit.items()}, ok),
+        })
+    return rows

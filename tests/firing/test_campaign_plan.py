@@ -1,0 +1,109 @@
+"""The campaign plan's Monte Carlo (firing/campaign_plan.py) on spinner-leop, against independent checks."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gtoattitude.constants import DEG, MU_EARTH
+from gtoattitude.firing.campaign import fly_on_members, parse_campaign, plan_campaign
+from gtoattitude.firing import campaign_plan
+from gtoattitude.firing.campaign_plan import BurnErrors, burn_statistics, plan_campaign_montecarlo
+from gtoattitude.models.engine import EngineModel
+from gtoattitude.propagator.loop.revolutions import propagate_ensemble
+from gtoattitude.scenarios.build import build_setup
+from gtoattitude.scenarios.loader import load_scenario
+
+
+@pytest.fixture(scope="module")
+def leop():
+    scenario = load_scenario("spinner-leop")
+    setup = build_setup(scenario)
+    campaign = parse_campaign(scenario)
+    return scenario, setup, campaign, plan_campaign(campaign, setup)
+
+
+def test_with_every_error_zero_each_member_is_the_nominal(leop):
+    scenario, setup, campaign, nominal = leop
+    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=3, seed=5, errors=BurnErrors(),
+                                  nominal=nominal)
+    for rec, burn in zip(nominal.records, mc.burns, strict=True):
+        assert np.max(np.abs(burn.osculating.a - rec.osculating.a)) < 1e-3  # m
+        assert np.max(np.abs(burn.osculating.e - rec.osculating.e)) < 1e-12
+        assert np.max(np.abs(burn.osculating.i - rec.osculating.i)) < 1e-12
+        assert np.max(np.abs(burn.mean.a - rec.mean.a)) < 1e-3
+        assert np.allclose(burn.direction, rec.direction, atol=1e-15, rtol=0)
+        assert np.allclose(burn.mass_after, rec.mass_after, atol=1e-9, rtol=0)
+        assert np.allclose(burn.delta_v, rec.delta_v, atol=1e-9, rtol=0)
+    stats = burn_statistics(mc)
+    assert stats[-1]["orbit"]["perigee_altitude_km"]["sigma"] < 1e-6
+    assert stats[0]["pointing_cone_deg"] < 1e-6
+
+
+def _chain(setup, campaign, nominal, scales) -> np.ndarray:
+    """Mean semi-major axis after each burn (m), the burns flown by fly_on_members with thrust x scales[j].
+
+    An independent chain: the revolution loop and the campaign's own one-member burn
+    (``fly_on_members`` with an engine of that thrust and the nominal Isp), the mass carried here.
+    """
+    state, done, mass, out = setup.initial_state(1), 0, campaign.mass.wet_mass, []
+    model = dataclasses.replace(setup.model, variability=None)
+    for rec, s in zip(nominal.records, scales, strict=True):
+        state = propagate_ensemble(state, model, n_revolutions=rec.passes_before - done,
+                                   rng=np.random.default_rng(0)).final
+        done = rec.passes_before
+        engine = EngineModel(campaign.engine.thrust * s, campaign.engine.isp)
+        state = fly_on_members(state, dataclasses.replace(rec, mass_before=mass), engine, model)
+        mass -= float(engine.propellant(rec.duration))
+        out.append(float(state.elements.a[0]))
+    return np.array(out)
+
+
+def test_thrust_error_alone_gives_the_linear_dispersion(leop):
+    """Each member's semi-major axis after each burn against sum_j (da/ds_j) (s_j - 1) (finite differences).
+
+    The derivatives come from the chain of ``_chain`` (thrust of burn j times 1 + 1e-3).  With
+    0.3 % thrust errors the second-order terms are 0.2 %, 0.3 % and 3.5 % of the deviations after
+    burns 1, 2, 3 (measured; 0.7, 1.0 and 13 % at 1 %: they scale with sigma, as second-order
+    terms do; the last burn's ignition lies off the member's apogee by the period change the
+    earlier errors made).  (The final perigee height
+    of the near-circular orbit is not linear in the errors: a(1 - |e|) has a corner at e = 0.)
+    The reported drift-rate sigma is checked against d(drift)/da = -3/2 n / a times sigma_a.
+    """
+    scenario, setup, campaign, nominal = leop
+    sigma, h, n = 0.003, 1e-3, 48
+    base = _chain(setup, campaign, nominal, [1.0, 1.0, 1.0])
+    assert np.allclose(base, [float(r.mean.a) for r in nominal.records], atol=1.0, rtol=0)  # the chain is the nominal
+    slopes = np.array([(_chain(setup, campaign, nominal, [1.0 + h * (k == j) for k in range(3)]) - base) / h
+                       for j in range(3)])  # slopes[j, b]: d a_after_burn_b / d s_j
+    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=n, seed=11,
+                                  errors=BurnErrors(thrust=sigma), nominal=nominal)
+    # the thrust factors the members flew: the first draws of the input stream (no scenario dispersions)
+    stream = np.random.default_rng(np.random.SeedSequence(11, spawn_key=(campaign_plan.INPUT_STREAM,)))
+    scales = 1.0 + sigma * stream.standard_normal((3, n))
+    for b in range(3):
+        dev = np.asarray(mc.burns[b].mean.a) - base[b]
+        predicted = slopes[:, b] @ (scales - 1.0)
+        rms = np.sqrt(np.mean(dev**2))
+        assert rms > 1e4  # m: 0.3 % of thrust moves a by tens of km
+        assert np.sqrt(np.mean((dev - predicted) ** 2)) < (0.005, 0.006, 0.05)[b] * rms
+    final = burn_statistics(mc)[-1]["orbit"]["drift_deg_per_day"]
+    a = base[-1]
+    rate = 1.5 * np.sqrt(MU_EARTH / a**3) / a * np.degrees(1.0) * 86400.0  # deg/day per m
+    assert final["sigma"] == pytest.approx(rate * np.std(np.asarray(mc.burns[-1].mean.a), ddof=1), rel=0.02)
+
+
+def test_pointing_error_alone_gives_the_rayleigh_cone(leop):
+    """99 % cone of a circular normal error of sigma per axis: sigma sqrt(-2 ln 0.01) = 3.035 sigma."""
+    scenario, setup, campaign, nominal = leop
+    sigma = 0.2 * DEG
+    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=400, seed=3,
+                                  errors=BurnErrors(pointing=sigma), nominal=nominal)
+    for row in burn_statistics(mc):
+        assert row["pointing_cone_deg"] == pytest.approx(0.2 * np.sqrt(-2.0 * np.log(0.01)), rel=0.12)
+        assert row["pointing_sigma_deg"][0] == pytest.approx(0.2, rel=0.15)
+        # the previous burn's pointing error is not carried; nothing else disperses the axis here
+        assert row["axis_cone_deg"] < 1e-3
+        assert row["delta_v"]["sigma"] < 1e-6  # m/s: pointing does not change |Delta v|
