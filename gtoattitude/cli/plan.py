@@ -1,5 +1,9 @@
 """``gtoattitude plan``: apogee-motor-firing attitude plan (pre-bias, dispersion, sensitivity), GO/NO-GO.
 
+A scenario with ``[[apogee_burn]]`` tables is planned as a transfer campaign instead
+(``firing/campaign_plan.py``: the nominal burns and their Monte Carlo; the plan file of
+``store/campaign_file.py``); it has no GO/NO-GO constraints and exits 0.
+
 Exit codes: 0 GO (or ``--report-only``), 3 NO-GO (a constraint of ``firing/constraints.py``
 violated somewhere in a manoeuvre's or the burn's window), 2 bad input.
 """
@@ -48,6 +52,9 @@ def register(subparsers) -> None:
     parser.add_argument("--ccsds-dir", metavar="DIR", help="write the CCSDS products into the existing folder DIR: "
                         "target.apm, firing.opm (maneuver blocks), before-firing.oem, after-firing.oem, pulses.csv, "
                         "burns.csv (docs/products.md)")
+    parser.add_argument("--burns-csv", metavar="FILE", help="for a scenario with [[apogee_burn]] tables: also write "
+                        "the nominal burns to this CSV (one row a burn: ignition and cut-off UTC, duration, thrust "
+                        "RA/Dec EME2000, Delta v, propellant, post-burn orbit)")
     parser.add_argument("--report-only", action="store_true",
                         help="exit 0 on NO-GO too (default: exit code 3 when a constraint is violated)")
     parser.set_defaults(func=run, compiles=True)
@@ -92,15 +99,20 @@ def run(args) -> int:
     from ..scenarios.loader import load_scenario
     from ..montecarlo.propagation import problem_from_scenario
     from ..outputs.plan_report import format_plan, write_plan_plots
-    from ._options import warn_burns_not_flown
 
     if args.sensitivity_samples < 0:
         raise ValueError(f"--sensitivity-samples must be >= 0, got {args.sensitivity_samples}")
-    check_run_outputs(args, (("--report", args.report, (".txt", ".html", ".htm")), ("--ccsds", args.ccsds, (".xml",))))
+    check_run_outputs(args, (("--report", args.report, (".txt", ".html", ".htm")), ("--ccsds", args.ccsds, (".xml",)),
+                             ("--burns-csv", args.burns_csv, (".csv",))))
+    scenario = load_scenario(args.scenario)
+    if scenario.values.get("apogee_burn"):
+        return _run_campaign(args, scenario)
+    if args.burns_csv:
+        raise ValueError(f"--burns-csv: scenario {scenario.name!r} has no [[apogee_burn]] tables (--ccsds-dir writes "
+                         "the [firing] burn's burns.csv)")
     common = dict(n_samples=args.samples, seed=args.seed, chunk_size=args.chunk_size, block_size=args.block_size,
                   dispersions_file=args.dispersions)
     problem, table = problem_from_scenario(args.scenario, **common)
-    warn_burns_not_flown(args.scenario, "plan")
     firing = _firing(args, table)
     apogee = firing["apogee"]
     if apogee is None:
@@ -119,7 +131,6 @@ def run(args) -> int:
     target = None if firing["ra"] is None else unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
     amf, limits = firing_extras(table)
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
-    scenario = load_scenario(args.scenario)
     values = scenario.values
     products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(values.get("manoeuvre")),
                                   amf=firing["inclination"] is not None, overwrite=args.overwrite) \
@@ -152,6 +163,55 @@ def run(args) -> int:
                      lambda: write_plan_plots(plan, args.plots) if args.plots else None,
                      report=None if html else args.report)
     return no_go_exit(plan.constraints, args.report_only)
+
+
+_NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_dec_deg", "initial_from",
+                      "filter_method", "ccsds", "ccsds_dir", "workers", "dask_local", "scheduler")
+"""Options of the single-firing plan a campaign plan refuses (its burns and targets are the scenario's)."""
+
+
+def _run_campaign(args, scenario) -> int:
+    """Plan the scenario's transfer campaign (``firing.campaign_plan``), store it, print it; exit code 0."""
+    from ..firing.campaign import parse_campaign
+    from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo
+    from ..montecarlo.propagation import load_montecarlo_scenario
+    from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
+    from ..scenarios.build import build_setup
+    from ..store.campaign_file import write_campaign_plan
+    from ..store.tables import write_rows_csv
+
+    for name in _NOT_FOR_CAMPAIGNS + ("no_prebias", "resume"):
+        if getattr(args, name, None):
+            raise ValueError(f"--{name.replace('_', '-')}: scenario {scenario.name!r} has [[apogee_burn]] tables; its "
+                             "campaign plan takes the burns and targets from them and runs in one process")
+    if args.report and not str(args.report).lower().endswith(".txt"):
+        raise ValueError(f"--report {args.report!r}: the campaign plan writes a text report (FILE.txt)")
+    if args.samples < 2:
+        raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {args.samples}")
+    dispersions = None
+    if args.dispersions:
+        scenario, dispersions, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
+    setup = build_setup(scenario)
+    campaign = parse_campaign(scenario)
+    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=args.seed,
+                                  dispersions=dispersions)
+    tables = campaign_tables(mc, scenario)
+    write_campaign_plan(args.output, tables, overwrite=args.overwrite)
+    if args.burns_csv:
+        write_rows_csv(tables.burns, args.burns_csv)
+    if mc.not_dispersed:
+        import sys
+
+        print(f"gtoattitude plan: warning: the campaign Monte Carlo does not apply [dispersions] "
+              f"{', '.join(mc.not_dispersed)}", file=sys.stderr)
+    print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
+                                                                             for p in (plots or {}).values()),
+                     lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},
+                     report=args.report)
+    if not args.quiet:
+        print(f"wrote {args.output}" + (f" and {args.burns_csv}" if args.burns_csv else "")
+              + f"; `gtoattitude summary {args.output}` reprints the plan")
+    return 0
 
 
 def no_go_exit(constraints, report_only: bool) -> int:

@@ -57,10 +57,16 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
             from ..outputs.filter_plots import plot_filter_file
 
             return lambda: plot_filter_file(source, folder, overwrite=overwrite)
+        stem = folder / source.stem
+        if kind == "campaign":
+            from ..store.campaign_file import read_campaign_plan
+            from ..outputs.campaign_report import write_campaign_plots
+
+            tables = read_campaign_plan(source)
+            return lambda: list(write_campaign_plots(tables, stem, overwrite=overwrite).values())
         from ..firing.plan_file import load_plan
         from ..outputs.plan_report import write_plan_plots, write_run_plots
 
-        stem = folder / source.stem
         if kind == "plan":
             plan = load_plan(source)
             return lambda: list(write_plan_plots(plan, stem, overwrite=overwrite).values())

@@ -12,7 +12,7 @@ def register(subparsers) -> None:
                                           "per-pass table (one satellite) or per-pass percentiles (ensemble), and "
                                           "final statistics; a filter file: the final estimate of each filter; a "
                                           "batch file: the solution and its residuals; a Monte Carlo file: the "
-                                          "dispersion at the end; a plan file: the firing plan.")
+                                          "dispersion at the end; a plan file: the firing plan (or the campaign plan, burn by burn).")
     p.add_argument("run_file", help="HDF5 file written by `gtoattitude propagate`, `filter`, `batch`, `montecarlo` "
                                     "or `plan`")
     group = p.add_mutually_exclusive_group()
@@ -52,6 +52,11 @@ def summary_of(path, *, per_pass: bool | None = None) -> str:
             from ..store.batch_file import batch_summary_text, read_batch_file
 
             return batch_summary_text(read_batch_file(path))
+        if kind == "campaign":
+            from ..store.campaign_file import read_campaign_plan
+            from ..outputs.campaign_report import campaign_plan_text
+
+            return campaign_plan_text(read_campaign_plan(path))
         from ..firing.plan_file import load_plan
         from ..outputs.plan_report import format_plan, format_run_summary
 

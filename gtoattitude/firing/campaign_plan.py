@@ -362,3 +362,62 @@ def burn_statistics(mc: CampaignMonteCarlo) -> list[dict]:
             "orbit": orbit_dispersion(burn, {k: float(v) for k, v in nominal_orbit.items()}, ok),
         })
     return rows
+
+
+# ----------------------------------------------------------------------------------------------
+# As tables (edge units), for the plan file and the report
+# ----------------------------------------------------------------------------------------------
+
+SIGMA_KEYS = ("nominal", "mean", "sigma", "p99")
+"""The statistics of a dispersed scalar: nominal, mean, 1-sigma, 99 % half-width |x - nominal|."""
+
+
+def budget_rows(stats: list[dict]) -> list[dict]:
+    """:func:`burn_statistics` flattened to one row of numbers a burn (key names carry the unit)."""
+    rows = []
+    for row in stats:
+        flat = {"burn": row["burn"], "axis_cone_deg": row["axis_cone_deg"],
+                "axis_sigma_major_deg": row["axis_sigma_deg"][0], "axis_sigma_minor_deg": row["axis_sigma_deg"][1],
+                "pointing_cone_deg": row["pointing_cone_deg"],
+                "pointing_sigma_major_deg": row["pointing_sigma_deg"][0],
+                "pointing_sigma_minor_deg": row["pointing_sigma_deg"][1],
+                "pointing_mean_offset_deg": row["pointing_mean_offset_deg"]}
+        for name, unit in (("delta_v", "m_s"), ("propellant", "kg")):
+            flat.update({f"{name}_{s}_{unit}": row[name][s] for s in SIGMA_KEYS})
+        for key, _ in ORBIT_QUANTITIES:
+            flat.update({f"{key}_{s}": row["orbit"][key][s] for s in SIGMA_KEYS})
+        rows.append(flat)
+    return rows
+
+
+def member_columns(mc: CampaignMonteCarlo) -> list[dict[str, np.ndarray]]:
+    """Per burn, the members' thrust direction (RA/Dec deg, error from the commanded one), Delta v, propellant, orbit."""
+    from ..models.vectors import radec_from_unit
+
+    out = []
+    for rec, burn in zip(mc.nominal.records, mc.burns, strict=True):
+        ra, dec = radec_from_unit(burn.direction)
+        cols = {"thrust_ra_deg": np.degrees(ra), "thrust_dec_deg": np.degrees(dec),
+                "pointing_error_deg": np.degrees(angle_between(burn.direction, rec.direction)),
+                "delta_v_m_s": burn.delta_v, "propellant_kg": burn.propellant, "mass_after_kg": burn.mass_after,
+                "status": mc.status.astype(float)}
+        cols.update(orbit_quantities(burn.osculating, burn.mean))
+        out.append(cols)
+    return out
+
+
+def plan_header(mc: CampaignMonteCarlo, scenario) -> dict:
+    """The plan file's header: scenario, sample, seed, burn errors (edge units), dispersed inputs."""
+    return {"scenario_name": scenario.name, "scenario_text": scenario.text, "seed": int(mc.seed),
+            "n_members": mc.n_members, "n_completed": int((mc.status == ACTIVE).sum()),
+            "thrust_sigma_percent": mc.errors.thrust * 100.0, "isp_sigma_percent": mc.errors.isp * 100.0,
+            "pointing_sigma_deg": float(np.degrees(mc.errors.pointing)),
+            "dispersed": ", ".join(mc.dispersed), "not_dispersed": ", ".join(mc.not_dispersed)}
+
+
+def campaign_tables(mc: CampaignMonteCarlo, scenario):
+    """The plan as ``store.campaign_file.CampaignPlanTables`` (what the plan file holds and the report prints)."""
+    from ..store.campaign_file import CampaignPlanTables
+
+    return CampaignPlanTables(plan_header(mc, scenario), [r.as_row() for r in mc.nominal.records],
+                              budget_rows(burn_statistics(mc)), member_columns(mc))

@@ -38,3 +38,85 @@ def campaign_lines(rows: list[dict]) -> list[str]:
         return "  ".join(str(x).rjust(w) for x, w in zip(items, widths, strict=True))
 
     return [line(headers), line("-" * w for w in widths)] + [line(c) for c in cells]
+
+
+ORBIT_ROWS = (("perigee_altitude_km", "hp km", "{:.1f}"), ("apogee_altitude_km", "ha km", "{:.1f}"),
+              ("inclination_deg", "i deg", "{:.4f}"), ("raan_deg", "node deg", "{:.3f}"),
+              ("drift_deg_per_day", "drift deg/day", "{:.3f}"))
+"""(budget key, label, format) of the orbit quantities of the campaign plan (``firing/campaign_plan.py``)."""
+
+
+def _table(headers, cells) -> list[str]:
+    widths = [max(len(h), *(len(c[k]) for c in cells)) for k, h in enumerate(headers)]
+
+    def line(items):
+        return "  ".join(str(x).rjust(w) for x, w in zip(items, widths, strict=True))
+
+    return [line(headers), line("-" * w for w in widths)] + [line(c) for c in cells]
+
+
+def campaign_plan_text(tables) -> str:
+    """The campaign plan (``store.campaign_file.CampaignPlanTables``) as ``gtoattitude plan`` prints it.
+
+    The burns (nominal), then per burn the pointing budget (the carried axis offset at ignition
+    and the thrust direction flown, 99 % cones and 1-sigma), the Delta v and propellant
+    dispersion, and the orbit after the burn (osculating at cut-off, EME2000; drift rate of the
+    mean elements); the orbit after the last burn is the campaign's final orbit.
+    """
+    h, burns, budget = tables.header, tables.burns, tables.budget
+    out = [f"campaign plan: scenario {h['scenario_name']}, {len(burns)} apogee-engine burns, Monte Carlo of "
+           f"{h['n_members']} members ({h['n_completed']} completed), seed {h['seed']}",
+           f"execution errors per burn (1 sigma): thrust {h['thrust_sigma_percent']:g} %, Isp "
+           f"{h['isp_sigma_percent']:g} %, pointing {h['pointing_sigma_deg']:g} deg per axis; dispersed: "
+           f"{h['dispersed'] or 'nothing'}" + (f"; not applied by the campaign: {h['not_dispersed']}"
+                                               if h["not_dispersed"] else ""),
+           "", "nominal burns (post-burn orbit osculating at cut-off, EME2000):"]
+    out += campaign_lines(burns)
+    out += ["", "pointing budget at ignition (deg; axis: the drift offset carried into the burn, thrust: the "
+            "direction flown about the commanded one):"]
+    cells = [[str(b["burn"]), f"{b['axis_cone_deg']:.4f}", f"{b['axis_sigma_major_deg']:.4f}",
+              f"{b['axis_sigma_minor_deg']:.4f}", f"{b['pointing_cone_deg']:.4f}",
+              f"{b['pointing_sigma_major_deg']:.4f}", f"{b['pointing_sigma_minor_deg']:.4f}",
+              f"{b['pointing_mean_offset_deg']:.4f}"] for b in budget]
+    out += _table(["burn", "axis 99%", "axis 1s maj", "axis 1s min", "thrust 99%", "thrust 1s maj",
+                   "thrust 1s min", "mean offset"], cells)
+    out += ["", "Delta v and propellant (nominal, mean, 1 sigma, 99 % |x - nominal|):"]
+    cells = [[str(b["burn"])] + [f"{b[f'delta_v_{s}_m_s']:.2f}" for s in ("nominal", "mean", "sigma", "p99")]
+             + [f"{b[f'propellant_{s}_kg']:.2f}" for s in ("nominal", "mean", "sigma", "p99")] for b in budget]
+    out += _table(["burn", "dv m/s", "mean", "1 sigma", "99%", "prop kg", "mean", "1 sigma", "99%"], cells)
+    for b in budget:
+        last = b is budget[-1]
+        out += ["", f"orbit after burn {b['burn']}" + (" (the final orbit of the campaign)" if last else "") + ":"]
+        cells = [[label] + [fmt.format(b[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
+                 for key, label, fmt in ORBIT_ROWS]
+        out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
+    return "\n".join(out)
+
+
+def write_campaign_plots(tables, stem, *, overwrite: bool = False) -> dict:
+    """``<stem>_campaign_orbit.png``: each burn's members, perigee height against inclination after the burn.
+
+    Returns {name: path}; an existing file is refused without ``overwrite``, before drawing.
+    """
+    from pathlib import Path
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    stem = Path(stem)
+    path = stem.with_name(stem.name + "_campaign_orbit.png")
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"plot file {str(path)!r} exists; use --overwrite to replace it")
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=(4.0 * len(tables.burns), 3.6), layout="constrained")
+    axes = fig.subplots(1, len(tables.burns), squeeze=False)[0]
+    for ax, row, members in zip(axes, tables.burns, tables.members, strict=True):
+        ax.plot(members["inclination_deg"], members["perigee_altitude_km"], ".", ms=2, alpha=0.5, label="members")
+        ax.plot([row["inclination_deg"]], [row["perigee_altitude_km"]], "r+", ms=10, label="nominal")
+        ax.set_xlabel("inclination after the burn, deg")
+        ax.set_ylabel("perigee altitude, km")
+        ax.set_title(f"burn {row['burn']} (osculating at cut-off)", fontsize=9)
+        ax.legend(fontsize=7)
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=110)
+    return {"campaign_orbit": path}

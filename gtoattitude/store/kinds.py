@@ -1,4 +1,4 @@
-"""Which command wrote a result file: the one place that tells run, filter, batch, Monte Carlo and plan files apart.
+"""Which command wrote a result file: the one place that tells run, filter, batch, Monte Carlo, plan and campaign-plan files apart.
 
 ``gtoattitude summary`` and ``gtoattitude plot`` dispatch on :func:`result_kind`.  A file
 that is not HDF5, is truncated or damaged, or is HDF5 from another program gets a one-line
@@ -13,20 +13,23 @@ from pathlib import Path
 import h5py
 
 from .batch_file import FORMAT_NAME as BATCH_FORMAT
+from .campaign_file import FORMAT as CAMPAIGN_FORMAT
 from .filter_file import FORMAT_NAME as FILTER_FORMAT
 from .run_file import FORMAT_NAME as RUN_FORMAT
 from .montecarlo_file import BLOCKS_DONE, PLAN_GROUP
 from .montecarlo_file import FORMAT as MONTECARLO_FORMAT
 
-KINDS = {RUN_FORMAT: "run", FILTER_FORMAT: "filter", BATCH_FORMAT: "batch", MONTECARLO_FORMAT: "montecarlo"}
+KINDS = {RUN_FORMAT: "run", FILTER_FORMAT: "filter", BATCH_FORMAT: "batch", MONTECARLO_FORMAT: "montecarlo",
+         CAMPAIGN_FORMAT: "campaign"}
 """Root ``format`` attribute -> kind; a Monte Carlo file with a ``/plan`` group is a "plan"."""
 
 WRITERS = {"run": "gtoattitude propagate", "filter": "gtoattitude filter", "batch": "gtoattitude batch",
-           "montecarlo": "gtoattitude montecarlo", "plan": "gtoattitude plan"}
+           "montecarlo": "gtoattitude montecarlo", "plan": "gtoattitude plan",
+           "campaign": "gtoattitude plan (campaign)"}
 
 
 def result_kind(path) -> str:
-    """"run", "filter", "batch", "montecarlo" or "plan": the kind of result file ``path``.
+    """"run", "filter", "batch", "montecarlo", "plan" or "campaign": the kind of result file ``path``.
 
     Raises
     ------

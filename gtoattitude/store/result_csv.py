@@ -12,6 +12,8 @@ batch       the solved axis before the first pass, then one row per pass: time, 
 montecarlo  one row per sample: every dispersed input (angles in deg, tangent offsets East/North),
             the initial and final axes, the attitude change, the path length, the status
 plan        one row per term of the pointing budget at ignition: 1 sigma, share of the variance
+campaign    one row per burn of a campaign plan: pointing budget, Delta v, propellant and orbit
+            dispersion (unit in each column name)
 ==========  =========================================================================================
 
 Angles go out in degrees (the files hold radians), axes as right ascension and declination
@@ -148,6 +150,11 @@ def write_result_csv(path, source) -> Path:
             table = batch_table(read_batch_file(source))
         elif kind == "montecarlo":
             table = montecarlo_table(source)
+        elif kind == "campaign":
+            from .campaign_file import read_campaign_plan
+
+            budget = read_campaign_plan(source).budget
+            table = [(key, "-") for key in budget[0]], [list(row.values()) for row in budget]
         else:
             from .montecarlo_file import read_plan_group
 

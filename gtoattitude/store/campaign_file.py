@@ -1,0 +1,87 @@
+"""The campaign plan file (HDF5) of ``gtoattitude plan`` on a scenario with ``[[apogee_burn]]`` tables.
+
+Layout::
+
+    /                       attrs: format, format_version, and the header (scenario_name,
+                            scenario_text, seed, n_members, the burn errors, the dispersed and
+                            the not-dispersed inputs), as given
+    /burns/<key>            (n_burns,)   the nominal burns, one dataset a column of
+                                         ``firing.campaign.BurnRecord.as_row`` (edge units in the name)
+    /budget/<key>           (n_burns,)   the per-burn dispersion rows (``firing.campaign_plan.budget_rows``)
+    /members/<k>/<key>      (n_members,) burn k's member values (edge units in the name)
+
+Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the tables print it:
+``gtoattitude summary`` reprints the plan from the file alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import h5py
+import numpy as np
+
+from .paths import atomic_hdf5
+
+FORMAT = "gtoattitude-campaign-plan"
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True, slots=True)
+class CampaignPlanTables:
+    """A campaign plan as stored: header attributes, burn rows, budget rows and member columns."""
+
+    header: dict
+    burns: list[dict]
+    budget: list[dict]
+    members: list[dict[str, np.ndarray]]
+
+
+def _columns(group, rows: list[dict]) -> None:
+    for key in rows[0]:
+        values = [row[key] for row in rows]
+        if isinstance(values[0], str):
+            group.create_dataset(key, data=np.array(values, dtype=h5py.string_dtype()))
+        else:
+            group.create_dataset(key, data=np.asarray(values))
+
+
+def _rows(group) -> list[dict]:
+    keys = list(group.attrs["order"])
+    data = {k: group[k][()] for k in keys}
+    n = len(data[keys[0]])
+
+    def value(x):
+        if isinstance(x, bytes):
+            return x.decode()
+        return x.item() if isinstance(x, np.generic) else x
+
+    return [{k: value(data[k][j]) for k in keys} for j in range(n)]
+
+
+def write_campaign_plan(path, tables: CampaignPlanTables, *, overwrite: bool) -> None:
+    """Write ``tables`` to ``path`` atomically (``store.paths.atomic_hdf5``)."""
+    with atomic_hdf5(path, overwrite=overwrite) as f:
+        f.attrs["format"], f.attrs["format_version"] = FORMAT, FORMAT_VERSION
+        for key, value in tables.header.items():
+            f.attrs[key] = value
+        for name, rows in (("burns", tables.burns), ("budget", tables.budget)):
+            g = f.create_group(name)
+            _columns(g, rows)
+            g.attrs["order"] = list(rows[0])
+        for k, columns in enumerate(tables.members):
+            g = f.create_group(f"members/{k}")
+            for key, values in columns.items():
+                g.create_dataset(key, data=np.asarray(values, dtype=float), compression="gzip")
+
+
+def read_campaign_plan(path) -> CampaignPlanTables:
+    """The tables of a campaign plan file."""
+    with h5py.File(path, "r") as f:
+        header = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()
+                  if k not in ("format", "format_version")}
+        header = {k: (list(v) if isinstance(v, np.ndarray) and v.dtype.kind in "OSU" else v)
+                  for k, v in header.items()}
+        burns, budget = _rows(f["burns"]), _rows(f["budget"])
+        members = [{key: g[key][()] for key in g} for g in (f["members"][str(k)] for k in range(len(burns)))]
+    return CampaignPlanTables(header, burns, budget, members)
