@@ -1,8 +1,8 @@
 """Every plot of every command on each built-in scenario: written, not blank, readable back.
 
 Each scenario is run small (2 revolutions, a few members, a sparse Sun sensor) through
-``propagate``, ``filter``, ``montecarlo`` and ``plan``, and ``gtoattitude plot`` draws each
-result file; ``summary`` prints each.  The caller's matplotlib backend must survive.
+``propagate``, ``filter``, ``montecarlo`` and ``plan`` (the campaign plan for a scenario with
+``[[apogee_burn]]`` tables), and ``gtoattitude plot`` draws each result file; ``summary`` prints each.  The caller's matplotlib backend must survive.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ EXPECTED_PLOTS = {
     "filter": {f"{m}-{k}" for m in ("ekf", "ukf") for k in ("axis-error", "residuals", "nees", "scale-factor")},
     "montecarlo": {"mc_scatter", "mc_dz"},
     "plan": {"plan_scatter", "plan_dz", "plan_sensitivity"},
+    "campaign": {"plan_campaign_orbit"},
 }
 
 
@@ -72,9 +73,10 @@ def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name):
               if name == "marecs-a" else []),  # one satellite: lines instead of bands, once
             (["filter", scenario, "-o", "filt.h5", "--seed", "1", "--method", "both", "--quiet"], "filt.h5"),
             (["montecarlo", scenario, "--samples", "64", "--block-size", "32", "-o", "mc.h5", "--quiet"], "mc.h5"),
-            (["plan", scenario, "--samples", "64", "--block-size", "32", "--sensitivity-samples", "32",
-              "--firing-apogee", "2", "--target-ra-deg", "0.5", "--target-dec-deg", "-7.5", "-o", "plan.h5",
-              "--quiet"], "plan.h5"),
+            (["plan", scenario, "--samples", "64", "--block-size", "32", "--sensitivity-samples", "32", "-o", "plan.h5",
+              "--quiet"] + ([] if "[[apogee_burn]]" in builtin_text(name) else  # a campaign plans its own burns
+                            ["--firing-apogee", "2", "--target-ra-deg", "0.5", "--target-dec-deg", "-7.5"]),
+             "plan.h5"),
         ]
         for argv, output in runs:
             assert main(argv) == 0, (argv, capsys.readouterr().err)

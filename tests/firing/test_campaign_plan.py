@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 
 import numpy as np
 import pytest
 
+from gtoattitude.cli import main
 from gtoattitude.constants import DEG, MU_EARTH
 from gtoattitude.firing.campaign import fly_on_members, parse_campaign, plan_campaign
 from gtoattitude.firing import campaign_plan
@@ -15,6 +17,8 @@ from gtoattitude.models.engine import EngineModel
 from gtoattitude.propagator.loop.revolutions import propagate_ensemble
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario
+from gtoattitude.store.campaign_file import read_campaign_plan
+from gtoattitude.store.kinds import result_kind
 
 
 @pytest.fixture(scope="module")
@@ -107,3 +111,39 @@ def test_pointing_error_alone_gives_the_rayleigh_cone(leop):
         # the previous burn's pointing error is not carried; nothing else disperses the axis here
         assert row["axis_cone_deg"] < 1e-3
         assert row["delta_v"]["sigma"] < 1e-6  # m/s: pointing does not change |Delta v|
+
+
+def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
+    nominal = leop[3]
+    out, table, report = tmp_path / "p.h5", tmp_path / "b.csv", tmp_path / "r.txt"
+    assert main(["plan", "spinner-leop", "--samples", "24", "--seed", "2", "-o", str(out), "--burns-csv", str(table),
+                 "--report", str(report), "--plots", str(tmp_path / "pl")]) == 0
+    text = capsys.readouterr().out
+    for needle in ("3 apogee-engine burns, Monte Carlo of 24 members", "thrust 1 %, Isp 0.3 %, pointing 0.2 deg",
+                   "pointing budget at ignition", "orbit after burn 3 (the final orbit of the campaign)",
+                   "drift deg/day", nominal.records[0].as_row()["ignition_utc"]):
+        assert needle in text
+    assert (tmp_path / "pl_campaign_orbit.png").stat().st_size > 0
+    with open(table, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["ignition_utc"] for r in rows] == [rec.as_row()["ignition_utc"] for rec in nominal.records]
+    assert [float(r["duration_s"]) for r in rows] == pytest.approx([rec.duration for rec in nominal.records],
+                                                                    abs=1e-9)
+    assert result_kind(out) == "campaign"
+    stored = read_campaign_plan(out)
+    assert [len(m["perigee_altitude_km"]) for m in stored.members] == [24, 24, 24]
+    assert main(["summary", str(out)]) == 0
+    summary = capsys.readouterr().out
+    assert summary.strip() == report.read_text().split("\nwrote ")[0].strip()  # the same plan, from the file alone
+    assert main(["plot", str(out), "-o", str(tmp_path / "plots"), "--quiet"]) == 0
+    assert (tmp_path / "plots" / "p_campaign_orbit.png").exists()
+
+
+def test_without_engine_sigmas_the_campaign_has_no_dispersion(tmp_path, capsys):
+    """spinner-leop-fixed gives no [engine] sigmas (schema defaults 0) and no [dispersions]: every sigma is 0."""
+    assert main(["plan", "spinner-leop-fixed", "--samples", "4", "-o", str(tmp_path / "p.h5"), "--quiet"]) == 0
+    stored = read_campaign_plan(tmp_path / "p.h5")
+    assert stored.header["dispersed"] == ""
+    for row in stored.budget:
+        assert row["pointing_cone_deg"] < 1e-6 and row["delta_v_sigma_m_s"] < 1e-9
+        assert row["perigee_altitude_km_sigma"] < 1e-6
