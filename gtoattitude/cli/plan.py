@@ -28,7 +28,11 @@ def register(subparsers) -> None:
         "plan", help="firing attitude plan: pre-bias, dispersion ellipses, 99 %% cone, sensitivity",
         description="Find the initial attitude whose nominal propagation reaches the target at the firing apogee, "
                     "run the Monte Carlo from it, and report the predicted attitude, its dispersion ellipses, the "
-                    "99 % pointing-error cone and which dispersed input drives it.",
+                    "99 % pointing-error cone and which dispersed input drives it. A scenario with [[apogee_burn]] "
+                    "tables is planned as a campaign: its nominal burns and a Monte Carlo through them (per-burn "
+                    "pointing budget, Delta v and orbit dispersion, the final orbit's); --samples members (default "
+                    "20000: about 5 min for spinner-leop), --seed, --dispersions, -o, --plots, --report FILE.txt "
+                    "and --burns-csv apply, --sensitivity-samples, --chunk-size and --block-size do not.",
     )
     add_run_options(parser, default_output="plan.h5", default_samples=20000)
     when = parser.add_mutually_exclusive_group()

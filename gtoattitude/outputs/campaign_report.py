@@ -73,7 +73,7 @@ def campaign_plan_text(tables) -> str:
            "", "nominal burns (post-burn orbit osculating at cut-off, EME2000):"]
     out += campaign_lines(burns)
     out += ["", "pointing budget at ignition (deg; axis: the drift offset carried into the burn, thrust: the "
-            "direction flown about the commanded one):"]
+            "direction flown about the commanded one, mean offset: the angle of its mean from the commanded one):"]
     cells = [[str(b["burn"]), f"{b['axis_cone_deg']:.4f}", f"{b['axis_sigma_major_deg']:.4f}",
               f"{b['axis_sigma_minor_deg']:.4f}", f"{b['pointing_cone_deg']:.4f}",
               f"{b['pointing_sigma_major_deg']:.4f}", f"{b['pointing_sigma_minor_deg']:.4f}",

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.cli import main
-from gtoattitude.constants import DEG, MU_EARTH
+from gtoattitude.constants import DEG, G0, MU_EARTH
 from gtoattitude.firing.campaign import fly_on_members, parse_campaign, plan_campaign
 from gtoattitude.firing import campaign_plan
 from gtoattitude.firing.campaign_plan import BurnErrors, burn_statistics, plan_campaign_montecarlo
@@ -93,6 +93,10 @@ def test_thrust_error_alone_gives_the_linear_dispersion(leop):
         rms = np.sqrt(np.mean(dev**2))
         assert rms > 1e4  # m: 0.3 % of thrust moves a by tens of km
         assert np.sqrt(np.mean((dev - predicted) ** 2)) < (0.005, 0.006, 0.05)[b] * rms
+    # burn 1 flies from the wet mass for everyone: Delta v = g0 Isp ln(m0 / (m0 - s mdot T)), member by member
+    rec, m0 = nominal.records[0], campaign.mass.wet_mass
+    exact = G0 * campaign.engine.isp * np.log(m0 / (m0 - scales[0] * campaign.engine.steady_mass_flow * rec.duration))
+    assert np.allclose(mc.burns[0].delta_v, exact, rtol=1e-12, atol=0)
     final = burn_statistics(mc)[-1]["orbit"]["drift_deg_per_day"]
     a = base[-1]
     rate = 1.5 * np.sqrt(MU_EARTH / a**3) / a * np.degrees(1.0) * 86400.0  # deg/day per m
