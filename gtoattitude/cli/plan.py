@@ -31,7 +31,7 @@ def register(subparsers) -> None:
                     "99 % pointing-error cone and which dispersed input drives it. A scenario with [[apogee_burn]] "
                     "tables is planned as a campaign: its nominal burns and a Monte Carlo through them (per-burn "
                     "pointing budget, Delta v and orbit dispersion, the final orbit's); --samples members (default "
-                    "20000: about 5 min for spinner-leop), --seed, --dispersions, -o, --plots, --report FILE.txt "
+                    "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, --report FILE.txt "
                     "and --burns-csv apply, --sensitivity-samples, --chunk-size and --block-size do not.",
     )
     add_run_options(parser, default_output="plan.h5", default_samples=20000)

@@ -14,6 +14,7 @@ from gtoattitude.firing.campaign import fly_on_members, parse_campaign, plan_cam
 from gtoattitude.firing import campaign_plan
 from gtoattitude.firing.campaign_plan import BurnErrors, burn_statistics, plan_campaign_montecarlo
 from gtoattitude.models.engine import EngineModel
+from gtoattitude.montecarlo.sampling import attitude_offset_of
 from gtoattitude.propagator.loop.revolutions import propagate_ensemble
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario
@@ -151,3 +152,21 @@ def test_without_engine_sigmas_the_campaign_has_no_dispersion(tmp_path, capsys):
     for row in stored.budget:
         assert row["pointing_cone_deg"] < 1e-6 and row["delta_v_sigma_m_s"] < 1e-9
         assert row["perigee_altitude_km_sigma"] < 1e-6
+
+
+def test_an_initial_attitude_error_is_carried_into_the_first_burn_only(leop):
+    """0.1 deg per axis at the epoch: the first burn flies it (the epoch's axis is its attitude); the later ones
+    are planned from the attitude determined after the previous burn, and nothing disperses the drift between
+    (no air above 1000 km), so they carry ~0."""
+    scenario, setup, campaign, nominal = leop
+    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=300, seed=4, nominal=nominal,
+                                  errors=BurnErrors(),
+                                  dispersions={"initial_attitude": {"distribution": "normal", "sigma_deg": 0.1}})
+    assert mc.dispersed == ("initial_attitude",)
+    first = mc.burns[0]
+    flown = attitude_offset_of(nominal.records[0].direction, first.direction)
+    assert np.max(np.abs(flown - first.carried)) < 1e-12  # rad: the thrust direction is the carried offset
+    stats = burn_statistics(mc)
+    # three passes of FMF kicks and torques map a 0.1-deg offset nearly unchanged (sampling error of 300: ~6 %)
+    assert np.sqrt(np.mean(np.square(stats[0]["axis_sigma_deg"]))) == pytest.approx(0.1, rel=0.12)
+    assert stats[1]["axis_cone_deg"] < 1e-4 and stats[2]["axis_cone_deg"] < 1e-4
