@@ -192,6 +192,13 @@ ROWS = [
         lambda d, m: ["plan", "spinner-leop", "--samples", "8", "--firing-apogee", "2"],
         "--firing-apogee: scenario 'spinner-leop' has [[apogee_burn]] tables; its campaign plan takes the burns and "
         "targets from them and runs in one process"),
+    Row("plan-campaign-ccsds-dir-missing", "outputs",
+        lambda d, m: ["plan", "spinner-leop", "--samples", "8", "--ccsds-dir", "none"],
+        "--ccsds-dir none: not an existing folder"),
+    Row("plan-campaign-opm-exists", "outputs",
+        lambda d, m: ((d / "c").mkdir(), _write(d, "c/campaign.opm", "x"),
+                      ["plan", "spinner-leop", "--samples", "8", "--ccsds-dir", "c"])[2],
+        "--ccsds-dir 'c/campaign.opm' exists; use --overwrite", leaves=("c", "c/campaign.opm")),
     Row("plan-campaign-html-report", "outputs",
         lambda d, m: ["plan", "spinner-leop", "--samples", "8", "--report", "r.html"],
         "--report 'r.html': the campaign plan writes a text report (FILE.txt)"),

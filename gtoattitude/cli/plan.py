@@ -31,8 +31,9 @@ def register(subparsers) -> None:
                     "99 % pointing-error cone and which dispersed input drives it. A scenario with [[apogee_burn]] "
                     "tables is planned as a campaign: its nominal burns and a Monte Carlo through them (per-burn "
                     "pointing budget, Delta v and orbit dispersion, the final orbit's); --samples members (default "
-                    "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, --report FILE.txt "
-                    "and --burns-csv apply, --sensitivity-samples, --chunk-size and --block-size do not.",
+                    "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, --report FILE.txt, "
+                    "--burns-csv and --ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; "
+                    "burns.csv) apply, --sensitivity-samples, --chunk-size and --block-size do not.",
     )
     add_run_options(parser, default_output="plan.h5", default_samples=20000)
     when = parser.add_mutually_exclusive_group()
@@ -55,7 +56,7 @@ def register(subparsers) -> None:
                         "XML, else KVN)")
     parser.add_argument("--ccsds-dir", metavar="DIR", help="write the CCSDS products into the existing folder DIR: "
                         "target.apm, firing.opm (maneuver blocks), before-firing.oem, after-firing.oem, pulses.csv, "
-                        "burns.csv (docs/products.md)")
+                        "burns.csv (docs/products.md); for a campaign: campaign.opm and burns.csv")
     parser.add_argument("--burns-csv", metavar="FILE", help="for a scenario with [[apogee_burn]] tables: also write "
                         "the nominal burns to this CSV (one row a burn: ignition and cut-off UTC, duration, thrust "
                         "RA/Dec EME2000, Delta v, propellant, post-burn orbit)")
@@ -170,14 +171,14 @@ def run(args) -> int:
 
 
 _NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_dec_deg", "initial_from",
-                      "filter_method", "ccsds", "ccsds_dir", "workers", "dask_local", "scheduler")
+                      "filter_method", "ccsds", "workers", "dask_local", "scheduler")
 """Options of the single-firing plan a campaign plan refuses (its burns and targets are the scenario's)."""
 
 
 def _run_campaign(args, scenario) -> int:
     """Plan the scenario's transfer campaign (``firing.campaign_plan``), store it, print it; exit code 0."""
     from ..firing.campaign import parse_campaign
-    from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo
+    from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
     from ..montecarlo.propagation import load_montecarlo_scenario
     from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
     from ..scenarios.build import build_setup
@@ -192,6 +193,16 @@ def _run_campaign(args, scenario) -> int:
         raise ValueError(f"--report {args.report!r}: the campaign plan writes a text report (FILE.txt)")
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {args.samples}")
+    products = {}
+    if args.ccsds_dir:
+        from pathlib import Path
+
+        from ..store.paths import check_output
+
+        if not Path(args.ccsds_dir).is_dir():
+            raise FileNotFoundError(f"--ccsds-dir {args.ccsds_dir}: not an existing folder")
+        products = {name: check_output(Path(args.ccsds_dir) / name, overwrite=args.overwrite, option="--ccsds-dir")
+                    for name in ("campaign.opm", "burns.csv")}
     dispersions = None
     if args.dispersions:
         scenario, dispersions, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
@@ -203,6 +214,9 @@ def _run_campaign(args, scenario) -> int:
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     if args.burns_csv:
         write_rows_csv(tables.burns, args.burns_csv)
+    if products:
+        write_plan_opm(products["campaign.opm"], scenario, setup, mc.nominal)
+        write_rows_csv(tables.burns, products["burns.csv"])
     if mc.not_dispersed:
         import sys
 
@@ -213,8 +227,9 @@ def _run_campaign(args, scenario) -> int:
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},
                      report=args.report)
     if not args.quiet:
-        print(f"wrote {args.output}" + (f" and {args.burns_csv}" if args.burns_csv else "")
-              + f"; `gtoattitude summary {args.output}` reprints the plan")
+        for path in [args.burns_csv] * bool(args.burns_csv) + list(products.values()):
+            print(f"wrote {path}")
+        print(f"wrote {args.output}; `gtoattitude summary {args.output}` reprints the plan")
     return 0
 
 

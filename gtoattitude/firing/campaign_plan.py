@@ -421,3 +421,26 @@ def campaign_tables(mc: CampaignMonteCarlo, scenario):
 
     return CampaignPlanTables(plan_header(mc, scenario), [r.as_row() for r in mc.nominal.records],
                               budget_rows(burn_statistics(mc)), member_columns(mc))
+
+
+def write_plan_opm(path, scenario, setup, nominal: FlownCampaign):
+    """The OPM of the campaign plan: the scenario's initial osculating state and one maneuver block a nominal burn.
+
+    The state is that of ``gtoattitude propagate --opm`` (``propagator.ephemeris.osculating_states``
+    of the initial mean elements: EME2000, UTC); the maneuvers those of
+    ``firing.campaign_products.campaign_maneuvers`` (ignition, duration, -propellant, the ideal
+    Delta v along the fixed thrust direction).  Returns the path.
+    """
+    from ..propagator.ephemeris import osculating_states
+    from ..store.ccsds import SpaceObject
+    from ..store.opm import write_opm
+    from .campaign_products import campaign_maneuvers
+
+    el = setup.elements
+    start = KeplerElements(*(np.atleast_1d(getattr(el, f)) for f in ("a", "e", "i", "raan", "argp", "mean_anomaly")),
+                           np.atleast_1d(np.asarray(el.epoch, dtype="datetime64[ns]")), element_type=el.element_type)
+    r, v = osculating_states(start, start.epoch, setup.model)
+    return write_opm(path, SpaceObject.from_scenario(scenario.values), start.epoch[0], r[0], v[0],
+                     campaign_maneuvers(nominal.records), mu=setup.model.mu,
+                     comment=["initial osculating state of the scenario; one maneuver block a burn of the nominal "
+                              "campaign plan"])

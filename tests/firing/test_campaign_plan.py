@@ -121,8 +121,10 @@ def test_pointing_error_alone_gives_the_rayleigh_cone(leop):
 def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
     nominal = leop[3]
     out, table, report = tmp_path / "p.h5", tmp_path / "b.csv", tmp_path / "r.txt"
+    products = tmp_path / "ccsds"
+    products.mkdir()
     assert main(["plan", "spinner-leop", "--samples", "24", "--seed", "2", "-o", str(out), "--burns-csv", str(table),
-                 "--report", str(report), "--plots", str(tmp_path / "pl")]) == 0
+                 "--report", str(report), "--plots", str(tmp_path / "pl"), "--ccsds-dir", str(products)]) == 0
     text = capsys.readouterr().out
     for needle in ("3 apogee-engine burns, Monte Carlo of 24 members", "thrust 1 %, Isp 0.3 %, pointing 0.2 deg",
                    "pointing budget at ignition", "orbit after burn 3 (the final orbit of the campaign)",
@@ -134,6 +136,12 @@ def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
     assert [r["ignition_utc"] for r in rows] == [rec.as_row()["ignition_utc"] for rec in nominal.records]
     assert [float(r["duration_s"]) for r in rows] == pytest.approx([rec.duration for rec in nominal.records],
                                                                     abs=1e-9)
+    assert (products / "burns.csv").read_text() == table.read_text()
+    opm = (products / "campaign.opm").read_text()
+    ignitions = [line.split("=")[1].strip() for line in opm.splitlines() if line.startswith("MAN_EPOCH_IGNITION")]
+    assert [t[:23] for t in ignitions] == [rec.as_row()["ignition_utc"] for rec in nominal.records]
+    durations = [float(line.split("=")[1].split()[0]) for line in opm.splitlines() if line.startswith("MAN_DURATION")]
+    assert durations == pytest.approx([rec.duration for rec in nominal.records], abs=1e-9)
     assert result_kind(out) == "campaign"
     stored = read_campaign_plan(out)
     assert [len(m["perigee_altitude_km"]) for m in stored.members] == [24, 24, 24]
