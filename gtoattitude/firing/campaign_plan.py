@@ -143,7 +143,7 @@ class CampaignMonteCarlo:
     errors: BurnErrors
     dispersed: tuple[str, ...]
     not_dispersed: tuple[str, ...]
-    seed: int | None
+    seed: int
 
     @property
     def n_members(self) -> int:
@@ -164,7 +164,7 @@ def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, r
     draws = MemberDraws.nominal(n, n_burns, setup.angular_momentum)
     if spec.attitude is not None:
         draws = dataclasses.replace(draws, axis_offset=spec.attitude.sample(n, rng))
-    for name, dist in spec.scalars:
+    for _, dist in spec.scalars:  # angular_momentum_Nms, the one scalar the campaign loop carries
         draws = dataclasses.replace(draws, angular_momentum=dist.sample(n, rng))
     thrust = 1.0 + errors.thrust * rng.standard_normal((n_burns, n))
     isp = 1.0 + errors.isp * rng.standard_normal((n_burns, n))
