@@ -208,8 +208,9 @@ def _run_campaign(args, scenario) -> int:
         scenario, dispersions, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     campaign = parse_campaign(scenario)
-    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=args.seed,
-                                  dispersions=dispersions)
+    with progress_bar(args.samples, args.quiet, "plan") as bar:
+        mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=args.seed,
+                                      dispersions=dispersions, progress=bar.update)
     tables = campaign_tables(mc, scenario)
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     if args.burns_csv:

@@ -230,7 +230,7 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
 
 def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: int, seed: int | None,
                              errors: BurnErrors | None = None, dispersions=None,
-                             nominal: FlownCampaign | None = None) -> CampaignMonteCarlo:
+                             nominal: FlownCampaign | None = None, progress=None) -> CampaignMonteCarlo:
     """The nominal campaign and its Monte Carlo of ``n_members`` (module docstring).
 
     ``errors`` default to the scenario's ``[engine]`` sigmas; ``dispersions`` replaces the
@@ -238,7 +238,7 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
     (INPUT_STREAM,))`` draws the inputs and burn errors, the loop's density variability draws
     from ``scenarios.build.block_generators(seed, n_members)``, one block of
     ``BLOCK_MEMBERS`` members at a time (memory stays bounded); a seed of None is drawn from
-    fresh entropy and kept in the result.
+    fresh entropy and kept in the result.  ``progress(k)`` is called after each block of k members.
 
     Raises
     ------
@@ -267,6 +267,8 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
                             draws.isp_scale[:, block], draws.pointing[:, block])
         parts.append(fly_members(campaign, setup, nominal, chunk, model=model, generators=generators[b:b + 1],
                                  nominal_axes=[a[0] for a in nominal_axes])[:2])
+        if progress is not None:
+            progress(block.stop - block.start)
     burns = tuple(_join([p[0][j] for p in parts]) for j in range(len(nominal.records)))
     return CampaignMonteCarlo(nominal, burns, np.concatenate([p[1] for p in parts]), errors, dispersed, ignored, seed)
 
