@@ -1,6 +1,6 @@
 """Benchmark of the revolution loop (propagator/loop/revolutions.py and its per-pass step); prints figures, targets and ratios.
 
-Run: python scripts/bench_propagate.py [--members N] [--quick] [--compile-time]
+Run: python scripts/bench_propagate.py [--members N] [--quick] [--compile-time] [--write-time]
 
 Targets (issue): A. one satellite x 1000 revolutions <= 50 ms (exponential density);
 B. an ensemble of 1e5 x 100 revolutions <= 5 s on one core (exponential density with
@@ -36,6 +36,13 @@ Sun and Moon's cost for the same satellite.
 
 Only the fields an ensemble study needs are recorded (spin_axis_after, delta_z_norm, status,
 density_factor): recording all 24 fields of 1e5 x 100 would need ~3.5 GB.
+
+With --write-time (alone: the other figures are skipped): ``propagate density-storm --samples
+10000 --revolutions 20`` as the command runs it (chunks of whole blocks, the partial file of a
+two-chunk run, the run file), its physics and its writing timed apart: before -- every field
+recorded and gzip level 4 -- and after -- the ensemble's default fields (``records.ENSEMBLE_RECORD``)
+and ``store.run_file.RUN_COMPRESSION`` -- with gzip level 1, LZF and no compression beside;
+target: writing <= 20 % of the run time.
 
 With --compile-time: the first ``gtoattitude propagate marecs-a`` in a fresh process with an
 empty numba cache (a fresh NUMBA_CACHE_DIR in a temporary folder: what a user sees after
@@ -76,6 +83,7 @@ from gtoattitude.propagator.loop.state import EnsembleState
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario
 
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RECORD = ("spin_axis_after", "delta_z_norm", "status", "density_factor")
 
 
@@ -189,6 +197,85 @@ def _first_propagate_seconds():
     return out
 
 
+def _npz_compressed(chunk) -> bytes:
+    """A partial-file chunk as written before: ``np.savez_compressed`` (zlib level 6)."""
+    import io
+
+    buffer = io.BytesIO()
+    groups = {"perigee": chunk.records, "initial": chunk.initial, "final": chunk.final}
+    np.savez_compressed(buffer, **{f"{g}/{name}": np.asarray(v) for g, arrays in groups.items()
+                                   for name, v in arrays.items()})
+    return buffer.getvalue()
+
+
+def _write_time(samples: int = 10_000, revolutions: int = 20) -> None:
+    """Physics and writing of ``propagate density-storm`` timed apart, before and after (module docstring)."""
+    from gtoattitude.cli.propagate import _CHUNK_MEMBER_PASSES
+    from gtoattitude.propagator.loop.records import record_fields
+    from gtoattitude.scenarios.build import BLOCK_MEMBERS, propagate_chunks
+    from gtoattitude.store import run_file
+
+    scenario = load_scenario("density-storm")
+    setup = build_setup(scenario, n_revolutions=revolutions)
+    chunk = max(BLOCK_MEMBERS, (_CHUNK_MEMBER_PASSES // revolutions) // BLOCK_MEMBERS * BLOCK_MEMBERS)
+    every = record_fields(["all"], n_members=samples, torques=setup.model.torques is not None)
+    default = record_fields(None, n_members=samples, torques=setup.model.torques is not None)
+    gzip4 = dict(compression="gzip", compression_opts=4, shuffle=True)
+    cases = [("before: every field, gzip 4, zlib partial", every, gzip4, _npz_compressed),
+             ("every field, RUN_COMPRESSION", every, run_file.RUN_COMPRESSION, run_file._npz_bytes),
+             ("default fields, gzip 1", default, dict(compression="gzip", compression_opts=1, shuffle=True),
+              run_file._npz_bytes),
+             ("default fields, no compression", default, {}, run_file._npz_bytes),
+             ("after: default fields, RUN_COMPRESSION", default, run_file.RUN_COMPRESSION, run_file._npz_bytes)]
+    print(f"W. propagate density-storm --samples {samples} --revolutions {revolutions} ({chunk}-member chunks, "
+          f"a partial file; RUN_COMPRESSION = {run_file.RUN_COMPRESSION})")
+    list(propagate_chunks(setup, n_members=BLOCK_MEMBERS, seed=1, record=default))  # warm-up
+    before, npz_bytes = None, run_file._npz_bytes
+    with tempfile.TemporaryDirectory() as folder:
+        for label, names, compression, chunk_bytes in cases:
+            physics = writing = 0.0
+            partial_path = os.path.join(folder, "run.h5.partial")
+            run_file._npz_bytes = chunk_bytes
+            try:
+                start = time.perf_counter()
+                partial = run_file.create_partial(partial_path, {"seed": 1})
+                writing += time.perf_counter() - start
+                parts = []
+                start = time.perf_counter()
+                for history in propagate_chunks(setup, n_members=samples, seed=1, chunk_members=chunk, record=names):
+                    parts.append(run_file.RunArrays.from_history(history))
+                    mid = time.perf_counter()
+                    physics += mid - start
+                    partial = run_file.append_chunk(partial, parts[-1])
+                    start = time.perf_counter()
+                    writing += start - mid
+            finally:
+                run_file._npz_bytes = npz_bytes
+            start = time.perf_counter()
+            arrays = run_file.RunArrays.concatenate(parts)
+            path = run_file.write_run(os.path.join(folder, "run.h5"), arrays, scenario_text=scenario.text,
+                                      scenario_name=scenario.name, scenario_source=scenario.source, seed=1,
+                                      overwrite=True, compression=compression)
+            writing += time.perf_counter() - start
+            os.unlink(partial_path)
+            before = before or (physics, writing)
+            print(f"   {label:42s} physics {physics:5.2f} s, writing {writing:5.2f} s ({writing / before[1]:.2f}x "
+                  f"the before-baseline, {writing / physics:.2f}x the physics); {len(names)} fields, "
+                  f"{os.path.getsize(path) / 1e6:5.1f} MB")
+        walls = {}
+        for label, extra in (("every field", ["--record", "all"]), ("default fields", [])):
+            out = os.path.join(folder, "cli.h5")
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "gtoattitude", "propagate", "density-storm", "--samples",
+                            str(samples), "--revolutions", str(revolutions), "--seed", "1", "-o", out, "--quiet",
+                            "--overwrite", *extra], check=True, env=dict(os.environ, PYTHONPATH=_ROOT))
+            walls[label] = time.perf_counter() - start
+    share = writing / walls["default fields"]
+    print(f"   the command (a fresh process, imports included): every field {walls['every field']:.2f} s, default "
+          f"{walls['default fields']:.2f} s; writing (after) = {share:.1%} of its run time "
+          f"(target <= 20 %: {'met' if share <= 0.2 else 'MISSED'})")
+
+
 def _verdict(seconds: float, target: float) -> str:
     return f"target <= {target:g} s: {'met' if seconds <= target else 'MISSED'}"
 
@@ -200,7 +287,13 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=2, help="timed runs per figure (the best is printed)")
     parser.add_argument("--compile-time", action="store_true",
                         help="first `gtoattitude propagate marecs-a` with an empty numba cache, then warm (~15 s)")
+    parser.add_argument("--write-time", action="store_true",
+                        help="only the writing of `propagate density-storm --samples 10000 --revolutions 20`, before "
+                             "and after (~20 s)")
     args = parser.parse_args()
+    if args.write_time:
+        _write_time()
+        return
     if args.compile_time:
         (wall0, cpu0, comp0), (wall1, cpu1, comp1) = _first_propagate_seconds()
         print(f"first `gtoattitude propagate marecs-a`, empty numba cache: {wall0:.2f} s wall ({wall0 / 10.0:.2f} x "

@@ -83,7 +83,7 @@ def test_same_seed_same_file_contents(tmp_path, capsys):
     for tag in ("a", "b"):
         path = tmp_path / f"{tag}.h5"
         _run(["propagate", "density-storm", "-o", path, "--revolutions", 2, "--samples", 4, "--seed", 9,
-              "--quiet"], capsys)
+              "--quiet", "--record", "default,density_factor"], capsys)
         paths.append(path)
     a, b = (read_run(p) for p in paths)
     for name in a.records:
@@ -378,3 +378,113 @@ def test_sigkill_then_resume(tmp_path, capsys):
     assert _run([*argv, "-o", target, "--resume"], capsys)[0] == 0
     assert _run([*argv, "-o", tmp_path / "ref.h5"], capsys)[0] == 0
     _assert_same_run(tmp_path / "ref.h5", target)
+
+
+# ------------------------------------------------------------------ --record and [propagation] record
+
+
+def test_record_defaults_one_satellite_every_field_ensemble_the_report_fields(tmp_path, capsys):
+    from gtoattitude.propagator.loop.records import ENSEMBLE_RECORD, RECORD_FIELDS
+
+    one, many = tmp_path / "one.h5", tmp_path / "many.h5"
+    for path, samples in ((one, 1), (many, 3)):
+        assert _run(["propagate", "marecs-a", "-o", path, "--revolutions", 2, "--samples", samples, "--seed", 4,
+                     "--quiet"], capsys)[0] == 0
+    single, ensemble = read_run(one), read_run(many)
+    assert set(single.records) == set(RECORD_FIELDS)  # marecs-a has torques: spin_rate too
+    assert set(ensemble.records) == set(ENSEMBLE_RECORD)
+    assert ensemble.attrs["recorded_fields"] == ", ".join(f for f in RECORD_FIELDS if f in ENSEMBLE_RECORD)
+    # recording fewer fields changes no value: member 0 of the ensemble is the single satellite
+    # (no variability in marecs-a: every member flies the same passes)
+    for name in ENSEMBLE_RECORD:
+        np.testing.assert_array_equal(ensemble.records[name][:, :1], single.records[name])
+
+
+def test_record_option_overrides_the_scenario_key(tmp_path, capsys):
+    text = builtin_text("marecs-a").replace("[propagation]", '[propagation]\nrecord = ["altitude", "beta"]', 1)
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    out = tmp_path / "run.h5"
+    assert _run(["propagate", path, "-o", out, "--revolutions", 2, "--samples", 2, "--seed", 1, "--quiet"],
+                capsys)[0] == 0
+    assert read_run(out).attrs["recorded_fields"] == "epoch, altitude, beta, status"
+    assert _run(["propagate", path, "-o", out, "--revolutions", 2, "--samples", 2, "--seed", 1, "--quiet",
+                 "--overwrite", "--record", "delta_z_norm, sun_aspect"], capsys)[0] == 0
+    assert read_run(out).attrs["recorded_fields"] == "epoch, delta_z_norm, sun_aspect, status"
+
+
+def test_record_unknown_field_in_the_scenario_names_the_file_and_line(tmp_path, capsys):
+    text = builtin_text("marecs-a").replace("[propagation]", '[propagation]\nrecord = ["altitude", "rho"]', 1)
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    code, _, err = _run(["propagate", path, "-o", tmp_path / "run.h5", "--quiet"], capsys)
+    _one_line_error(code, err, "mine.toml")
+    assert "propagation.record" in err and "unknown field 'rho'" in err and not (tmp_path / "run.h5").exists()
+
+
+def test_record_fields_names_sets_and_refusals():
+    from gtoattitude.propagator.loop.records import ENSEMBLE_RECORD, RECORD_FIELDS, record_fields
+
+    every = [f for f in RECORD_FIELDS if f != "spin_rate"]
+    assert record_fields(None, n_members=1, torques=False) == every
+    assert record_fields(None, n_members=1, torques=True) == list(RECORD_FIELDS)
+    assert record_fields(["all"], n_members=5, torques=False) == every
+    assert record_fields(None, n_members=5, torques=True) == [f for f in RECORD_FIELDS if f in ENSEMBLE_RECORD]
+    assert record_fields([" beta", "default"], n_members=5, torques=False) == [
+        f for f in RECORD_FIELDS if f in ENSEMBLE_RECORD + ("beta",)]
+    with pytest.raises(ValueError, match=r"^x.toml:3: propagation.record: unknown field 'rho'; allowed: default, all, "
+                                         r"epoch, "):
+        record_fields(["rho"], n_members=1, torques=True, option="x.toml:3: propagation.record")
+    with pytest.raises(ValueError, match=r"^--record: 'spin_rate' needs the torques"):
+        record_fields(["spin_rate"], n_members=1, torques=False)
+
+
+def test_products_add_the_fields_they_are_made_from(tmp_path, capsys):
+    out = tmp_path / "run.h5"
+    assert _run(["propagate", "marecs-a", "-o", out, "--revolutions", 2, "--samples", 2, "--seed", 1, "--quiet",
+                 "--record", "delta_z_norm", "--aem", tmp_path / "run.aem", "--oem", tmp_path / "run.oem"],
+                capsys)[0] == 0
+    assert set(read_run(out).records) == {"epoch", "status", "delta_z_norm", "mean_elements", "spin_axis_before",
+                                          "spin_axis_after", "angular_momentum"}
+    assert (tmp_path / "run.aem").is_file() and (tmp_path / "run.oem").is_file()
+
+
+def test_summary_and_plot_of_a_file_without_optional_fields(tmp_path, capsys):
+    out = tmp_path / "run.h5"
+    assert _run(["propagate", "marecs-a", "-o", out, "--revolutions", 2, "--samples", 2, "--seed", 1, "--quiet",
+                 "--record", "delta_z_norm"], capsys)[0] == 0
+    code, text, _ = _run(["summary", out], capsys)
+    assert code == 0 and "|dz| p50" in text and "drift p50" not in text and "sum of |dz| deg" in text
+    assert "not recorded in this file (propagate --record): spin_axis_after" in text
+    code, text, _ = _run(["summary", out, "--per-pass"], capsys)
+    assert code == 0 and "|dz| deg" in text and "h_p km" not in text
+    assert "not recorded in this file (propagate --record): altitude, density, scale_height" in text
+    code, _, err = _run(["plot", out, "-o", tmp_path / "plots", "--quiet"], capsys)
+    assert code == 0
+    assert {p.stem for p in (tmp_path / "plots").glob("*.png")} == {"delta_z", "torque_budget"}
+    lines = err.strip().splitlines()
+    assert len(lines) == 5 and ("gtoattitude plot: sun_aspect.png not drawn: the run file has no 'sun_aspect' field "
+                                "(propagate --record sun_aspect)") in lines
+    code, _, err = _run(["summary", out, "--csv", tmp_path / "run.csv"], capsys)
+    assert code == 0
+    assert (tmp_path / "run.csv").read_text().splitlines()[0] == ("pass [-],member [-],epoch [UTC],"
+                                                                   "delta_z_norm [deg],status [-]")
+
+
+def test_plot_refuses_a_file_with_none_of_the_figures_fields(tmp_path, capsys):
+    out = tmp_path / "run.h5"
+    assert _run(["propagate", "marecs-a", "-o", out, "--revolutions", 2, "--samples", 2, "--seed", 1, "--quiet",
+                 "--record", "beta"], capsys)[0] == 0
+    code, _, err = _run(["plot", out, "-o", tmp_path / "plots"], capsys)
+    _one_line_error(code, err, "holds none of the fields the figures are drawn from")
+
+
+def test_resume_refuses_another_record_list(tmp_path, capsys):
+    from gtoattitude.cli.propagate import _check_same_run, _run_header
+    from gtoattitude.scenarios.loader import load_scenario
+
+    scenario = load_scenario("marecs-a")
+    found = _run_header(scenario, 1, 4, 2, 1024, ["epoch", "status"])
+    wanted = _run_header(scenario, 1, 4, 2, 1024, ["epoch", "delta_z_norm", "status"])
+    with pytest.raises(ValueError, match=r"--record \['epoch', 'status'\], not \['epoch', 'delta_z_norm', 'status'\]"):
+        _check_same_run("run.h5.partial", found, wanted)

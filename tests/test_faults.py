@@ -200,6 +200,8 @@ ROWS = [
         "--seed must be an integer in [0, 2**63 - 1]"),
     Row("manoeuvre-huge-seed", "limits", lambda d, m: ["manoeuvre", str(AMF), "--seed", "-1"],
         "--seed must be an integer in [0, 2**63 - 1]"),
+    Row("propagate-record-unknown-field", "limits", lambda d, m: ["propagate", "marecs-a", "--record", "delta_z,rho"],
+        "--record: unknown field 'rho'; allowed: default, all, epoch, mean_elements"),
     Row("propagate-1e12-samples", "limits", lambda d, m: ["propagate", "marecs-a", "--samples", str(10**12)],
         "--revolutions 3 with 1000000000000 member(s) in memory needs about"),
     Row("manoeuvre-weak-thrusters", "limits",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 
@@ -50,8 +51,13 @@ def prepare_plots(source: Path, folder: Path, *, overwrite: bool):
             from ..store.run_file import read_run
             from ..outputs.run_plots import check_plottable, plot_run
 
+            from ..outputs.run_plots import missing_plots
+
             run = read_run(source)
             check_plottable(run)
+            for name, field in missing_plots(run).items():
+                print(f"gtoattitude plot: {name}.png not drawn: the run file has no {field!r} field "
+                      f"(propagate --record {field})", file=sys.stderr)
             return lambda: plot_run(run, folder, overwrite=overwrite)
         if kind == "filter":
             from ..outputs.filter_plots import plot_filter_file

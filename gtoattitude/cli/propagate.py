@@ -33,6 +33,11 @@ def register(subparsers) -> None:
                    help="for a scenario with [[apogee_burn]] tables: also write the burns flown to this CSV (one row "
                         "a burn: ignition and cut-off UTC, duration, thrust RA/Dec EME2000, Delta v, propellant, "
                         "post-burn orbit; the columns of the run file's burn_* attributes)")
+    p.add_argument("--record", metavar="FIELD,...",
+                   help="per-pass fields to write (propagator/loop/records.py RECORD_FIELDS; 'default' and 'all' "
+                        "stand for those sets; epoch and status always). Default: every field for one satellite; "
+                        "for an ensemble what summary and plot need: altitude, density, delta_z_norm, "
+                        "spin_axis_after, sun_aspect, angular_momentum (overrides [propagation] record)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no final line")
     add_product_options(p)
     p.set_defaults(func=run, compiles=True)
@@ -51,7 +56,43 @@ _CHUNK_MEMBER_PASSES = 200_000
 """Member-passes per chunk: bounds the per-pass temporaries, paces the progress bar and the checkpoints."""
 
 
-def _run_header(scenario, seed: int, n_members: int, n_revolutions: int, chunk: int) -> dict:
+PRODUCT_FIELDS = {"oem": ("mean_elements",), "opm": ("mean_elements",),
+                  "aem": ("spin_axis_before", "spin_axis_after", "angular_momentum")}
+"""The recorded fields each operational product is made from (added to ``--record``)."""
+
+
+def _record(args, scenario, setup, products) -> list[str]:
+    """The fields to record: ``--record``, else ``[propagation] record``, else the default; plus the products' needs."""
+    from ..propagator.loop.records import record_fields
+
+    if args.record is not None:
+        requested, option = [n for n in args.record.split(",") if n.strip()], "--record"
+    else:
+        requested, option = scenario.values["propagation"].get("record"), scenario.where("propagation.record")
+    names = record_fields(requested, n_members=args.samples, torques=setup.model.torques is not None, option=option)
+    extra = [f for product in products["paths"] for f in PRODUCT_FIELDS.get(product, ()) if f not in names]
+    return record_fields(names + extra, n_members=args.samples, torques=setup.model.torques is not None,
+                         option=option) if extra else names
+
+
+def _record_bytes(names) -> int:
+    """Bytes per member and pass of the fields ``names``."""
+    import numpy as np
+
+    from ..propagator.loop.records import RECORD_FIELDS
+
+    return sum(np.dtype(RECORD_FIELDS[n].dtype).itemsize * int(np.prod(RECORD_FIELDS[n].shape)) for n in names)
+
+
+def _member_pass_bytes(names) -> int:
+    """``_options.MEMBER_PASS_BYTES`` (measured with every field) scaled with the bytes recorded."""
+    from ..propagator.loop.records import RECORD_FIELDS
+    from ._options import MEMBER_PASS_BYTES
+
+    return -(-MEMBER_PASS_BYTES * _record_bytes(names) // _record_bytes(RECORD_FIELDS))
+
+
+def _run_header(scenario, seed: int, n_members: int, n_revolutions: int, chunk: int, record=()) -> dict:
     """What must match for ``--resume`` to continue a partial file."""
     import hashlib
 
@@ -59,12 +100,12 @@ def _run_header(scenario, seed: int, n_members: int, n_revolutions: int, chunk: 
 
     return {"scenario_sha256": hashlib.sha256(scenario.text.encode()).hexdigest(), "scenario_name": scenario.name,
             "seed": seed, "n_members": n_members, "n_revolutions": n_revolutions, "chunk_members": chunk,
-            "gtoattitude_version": __version__}
+            "record": list(record), "gtoattitude_version": __version__}
 
 
 def _check_same_run(partial, found: dict, wanted: dict) -> None:
     for key, what in (("scenario_sha256", "scenario text"), ("seed", "--seed"), ("n_members", "--samples"),
-                      ("n_revolutions", "--revolutions"), ("chunk_members", "chunk size"),
+                      ("n_revolutions", "--revolutions"), ("chunk_members", "chunk size"), ("record", "--record"),
                       ("gtoattitude_version", "gtoattitude version")):
         if found.get(key) != wanted[key]:
             detail = (f"scenario {found.get('scenario_name')!r} with another TOML text" if key == "scenario_sha256"
@@ -120,7 +161,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
     return tuple((m.event.apogee, move) for m, move in chain), attrs, tuple(m for m, _ in chain)
 
 
-def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
+def _run_campaign(args, scenario, setup, campaign, output, seed: int, record) -> int:
     """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run, print the burns."""
     from ..firing.campaign import burn_attributes, fly_campaign
     from ..outputs.campaign_report import campaign_lines
@@ -128,9 +169,9 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int) -> int:
     from ..store.tables import write_rows_csv
     from ._options import check_memory
 
-    check_memory(setup.n_revolutions, args.samples)
+    check_memory(setup.n_revolutions, args.samples, member_pass_bytes=_member_pass_bytes(record))
     with _progress_bar(setup.n_revolutions, scenario.name, quiet=args.quiet) as update:
-        flown = fly_campaign(campaign, setup, n_members=args.samples, seed=seed, progress=update)
+        flown = fly_campaign(campaign, setup, n_members=args.samples, seed=seed, progress=update, record=record)
     run_arrays = RunArrays.from_history(flown.history)
     write_run(output, run_arrays, scenario_text=scenario.text, scenario_name=scenario.name,
               scenario_source=scenario.source, seed=seed, overwrite=args.overwrite,
@@ -193,6 +234,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--{next(iter(products['paths'])).replace('_', '-')}: the CCSDS and pulse products are not "
                          f"written for a scenario with [[apogee_burn]] tables ({scenario.name}); --burns-csv lists "
                          "the burns")
+    record = _record(args, scenario, setup, products)
     manoeuvres, manoeuvre_attrs, plans = _scenario_manoeuvres(scenario, setup.n_revolutions)
     if args.seed is not None:
         seed = args.seed
@@ -201,12 +243,13 @@ def run(args: argparse.Namespace) -> int:
     else:
         seed = int(np.random.SeedSequence().entropy % (2**63))
     if campaign is not None:
-        return _run_campaign(args, scenario, setup, campaign, output, seed)
+        return _run_campaign(args, scenario, setup, campaign, output, seed, record)
     chunk = max(BLOCK_MEMBERS,
                 (_CHUNK_MEMBER_PASSES // max(setup.n_revolutions, 1)) // BLOCK_MEMBERS * BLOCK_MEMBERS)
     n_chunks = -(-args.samples // chunk)
-    check_memory(setup.n_revolutions, args.samples)  # the chunks are joined in memory before writing
-    header = _run_header(scenario, seed, args.samples, setup.n_revolutions, chunk)
+    # the chunks are joined in memory before writing
+    check_memory(setup.n_revolutions, args.samples, member_pass_bytes=_member_pass_bytes(record))
+    header = _run_header(scenario, seed, args.samples, setup.n_revolutions, chunk, record)
     if found is not None:
         _check_same_run(partial, found.header, header)
     # one-chunk runs have nothing to checkpoint: no partial file
@@ -216,7 +259,8 @@ def run(args: argparse.Namespace) -> int:
         with _progress_bar(setup.n_revolutions * n_chunks, scenario.name, quiet=args.quiet) as update:
             update(setup.n_revolutions * len(parts))
             for history in propagate_chunks(setup, n_members=args.samples, seed=seed, chunk_members=chunk,
-                                            progress=update, first_chunk=len(parts), manoeuvres=manoeuvres):
+                                            progress=update, first_chunk=len(parts), manoeuvres=manoeuvres,
+                                            record=record):
                 parts.append(RunArrays.from_history(history))
                 if checkpoint:
                     checkpoint = append_chunk(checkpoint, parts[-1])

@@ -22,10 +22,14 @@ from ..models.vectors import radec_from_unit
 from ..propagator.loop.state import STATUS
 from ..store.paths import atomic_file
 from ..store.run_file import RunFile
-from .run_report import active_mask, drift_angle, torque_budget
+from .run_report import active_mask, recorded, torque_budget
 from .sky import pass_axis, plain_y, sky_axes, unwrap_ra
 
 PLOT_NAMES = ("ra_dec", "delta_z", "drift", "perigee_altitude", "sun_aspect", "density", "torque_budget")
+PLOT_FIELDS = {"ra_dec": "spin_axis_after", "delta_z": "delta_z_norm", "drift": "spin_axis_after",
+               "perigee_altitude": "altitude", "sun_aspect": "sun_aspect", "density": "density",
+               "torque_budget": "delta_z_norm"}
+"""The recorded field each figure is drawn from (``torque_budget`` also uses ``torque_delta_z`` when recorded)."""
 _BANDS = ((5.0, 95.0, 0.18), (25.0, 75.0, 0.35))
 _COLOR = "#1f5fa8"
 MIN_SPAN = {"perigee_altitude": 10.0, "sun_aspect": 10.0}
@@ -78,9 +82,9 @@ def _ra_dec(run: RunFile, ax):
     ra0, dec0 = np.degrees(radec_from_unit(run.initial["spin_axis"]))
     ra0 = unwrap_ra(ra0, ra0[0])  # the initial axes in one piece about member 0's
     # each member's track continuous, starting next to its initial RA
-    ra = np.degrees(np.unwrap(run.records["ra"], axis=0))
+    ra = np.degrees(np.unwrap(recorded(run, "ra"), axis=0))
     ra += 360.0 * np.round((ra0[None] - ra[:1]) / 360.0)
-    dec = np.degrees(run.records["dec"])
+    dec = np.degrees(recorded(run, "dec"))
     track_ra = np.concatenate([ra0[None], ra])
     track_dec = np.concatenate([dec0[None], dec])
     if run.n_members == 1:
@@ -97,24 +101,35 @@ def _ra_dec(run: RunFile, ax):
     ax.legend(fontsize=8)
 
 
+_QUANTITIES = {
+    "delta_z": ("attitude change per pass |Δz|", "|Δz| (deg)", "delta_z_norm", np.degrees),
+    "drift": ("cumulative drift of the spin axis from its initial direction", "angle from initial axis (deg)",
+              "drift", np.degrees),
+    "perigee_altitude": ("geodetic altitude of the actual perigee", "perigee altitude (km)", "altitude",
+                         lambda v: v / 1e3),
+    "sun_aspect": ("Sun aspect angle at perigee, arccos(z·s)", "Sun aspect angle (deg)", "sun_aspect", np.degrees),
+    "density": ("density at perigee used by the kick", "ρ_p (kg/m³)", "density", lambda v: v),
+}
+
+
 def _quantity(name: str, run: RunFile):
-    r = run.records
-    table = {
-        "delta_z": ("attitude change per pass |Δz|", "|Δz| (deg)", np.degrees(r["delta_z_norm"])),
-        "drift": ("cumulative drift of the spin axis from its initial direction", "angle from initial axis (deg)",
-                  np.degrees(drift_angle(run))),
-        "perigee_altitude": ("geodetic altitude of the actual perigee", "perigee altitude (km)", r["altitude"] / 1e3),
-        "sun_aspect": ("Sun aspect angle at perigee, arccos(z·s)", "Sun aspect angle (deg)",
-                       np.degrees(r["sun_aspect"])),
-        "density": ("density at perigee used by the kick", "ρ_p (kg/m³)", r["density"]),
-    }
-    return table[name]
+    title, ylabel, field, convert = _QUANTITIES[name]
+    return title, ylabel, convert(recorded(run, field))
+
+
+def missing_plots(run: RunFile) -> dict[str, str]:
+    """``{figure: field}`` of the figures of :data:`PLOT_NAMES` that ``run`` lacks the field of."""
+    return {name: field for name, field in PLOT_FIELDS.items() if field not in run.records}
 
 
 def check_plottable(run: RunFile) -> np.ndarray:
     """The active mask of ``run``; refuses a run with no pass made by any member (nothing to draw)."""
     if run.n_passes == 0:
         raise ValueError("the run file has no passes to plot (it was written with --revolutions 0)")
+    missing = missing_plots(run)
+    if len(missing) == len(PLOT_NAMES):
+        raise ValueError(f"the run file holds none of the fields the figures are drawn from (e.g. "
+                         f"{next(iter(missing.values()))!r}): nothing to plot; propagate with --record default")
     mask = active_mask(run)
     if not mask.any():
         codes = np.unique(run.records["status"][0])
@@ -145,6 +160,8 @@ def _torque_budget(run: RunFile, ax, passes, epochs) -> None:
 def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
     """Write the PNG figures of ``run`` into ``folder`` (created if missing); return their paths.
 
+    A figure whose field the file lacks (:func:`missing_plots`) is not drawn.
+
     Raises
     ------
     FileExistsError
@@ -154,14 +171,16 @@ def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
     """
     mask = check_plottable(run)
     folder = Path(folder)
-    targets = [folder / f"{name}.png" for name in PLOT_NAMES]
+    missing = missing_plots(run)
+    names = [name for name in PLOT_NAMES if name not in missing]
+    targets = [folder / f"{name}.png" for name in names]
     existing = [t for t in targets if t.exists()]
     if existing and not overwrite:
         raise FileExistsError(f"plot file {str(existing[0])!r} exists; use --overwrite to replace it")
     folder.mkdir(parents=True, exist_ok=True)
     passes = np.arange(1, run.n_passes + 1)
     epochs = pass_epochs(run, mask)
-    for name, target in zip(PLOT_NAMES, targets):
+    for name, target in zip(names, targets):
         if name == "ra_dec":
             fig, ax = _figure(run, "spin-axis track (EME2000)")
             _ra_dec(run, ax)

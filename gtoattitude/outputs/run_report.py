@@ -7,11 +7,36 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..models.vectors import radec_from_unit
 from ..propagator.loop.state import ACTIVE, STATUS
 from ..propagator.torques.between_passes import TORQUES
 from ..store.run_file import RunFile
 
 PERCENTILES = (5.0, 50.0, 95.0)
+
+
+def recorded(run: RunFile, name: str):
+    """The per-pass record ``name`` of ``run``, or None when the file lacks it (``propagate --record``).
+
+    ``ra`` and ``dec`` not recorded are computed from ``spin_axis_after`` (the same function as
+    the recorder's, ``models.vectors.radec_from_unit``); ``drift`` is :func:`drift_angle`.
+    """
+    r = run.records
+    if name in r:
+        return r[name]
+    if name in ("ra", "dec", "drift") and "spin_axis_after" in r:
+        if name == "drift":
+            return drift_angle(run)
+        return radec_from_unit(r["spin_axis_after"])[0 if name == "ra" else 1]
+    return None
+
+
+def not_recorded_line(names) -> list[str]:
+    """One line naming the fields a report left out because the file lacks them (none: no line)."""
+    names = list(dict.fromkeys(names))
+    if not names:
+        return []
+    return [f"not recorded in this file (propagate --record): {', '.join(names)}"]
 
 
 def drift_angle(run: RunFile) -> np.ndarray:
@@ -72,60 +97,79 @@ def _scalar(value):
     return value.item() if hasattr(value, "item") else value
 
 
+_PER_PASS_COLUMNS = (
+    ("epoch (UTC)", "epoch", lambda v: str(v)[:19]),
+    ("h_p km", "altitude", lambda v: f"{v / 1e3:.2f}"),
+    ("rho_p kg/m3", "density", lambda v: f"{v:.3e}"),
+    ("H_p km", "scale_height", lambda v: f"{v / 1e3:.2f}"),
+    ("factor", "density_factor", lambda v: f"{v:.3f}"),
+    ("beta", "beta", lambda v: f"{v:.1f}"),
+    ("lam_p deg", "lam_p", lambda v: f"{np.degrees(v):.3f}"),
+    ("mu_p deg", "mu_p", lambda v: f"{np.degrees(v) % 360.0:.3f}"),
+    ("|dz| deg", "delta_z_norm", lambda v: f"{np.degrees(v):.5f}"),
+    ("drift deg", "drift", lambda v: f"{np.degrees(v):.5f}"),
+    ("RA deg", "ra", lambda v: f"{np.degrees(v):.4f}"),
+    ("Dec deg", "dec", lambda v: f"{np.degrees(v):.4f}"),
+    ("sun asp deg", "sun_aspect", lambda v: f"{np.degrees(v):.3f}"),
+    ("eclipse", "eclipse", lambda v: "yes" if v else "no"),
+    ("status", "status", lambda v: STATUS[int(v)]),
+)
+"""The per-pass table: header, field (or derived quantity of :func:`recorded`), cell format."""
+
+
 def per_pass_lines(run: RunFile, member: int = 0) -> list[str]:
-    """One row per pass for one member."""
-    r = run.records
-    drift = np.degrees(drift_angle(run)[:, member])
-    rows = []
-    for k in range(run.n_passes):
-        rows.append([
-            k + 1, str(r["epoch"][k, member])[:19], f"{r['altitude'][k, member] / 1e3:.2f}",
-            f"{r['density'][k, member]:.3e}", f"{r['scale_height'][k, member] / 1e3:.2f}",
-            f"{r['density_factor'][k, member]:.3f}", f"{r['beta'][k, member]:.1f}",
-            f"{np.degrees(r['lam_p'][k, member]):.3f}", f"{np.degrees(r['mu_p'][k, member]) % 360.0:.3f}",
-            f"{np.degrees(r['delta_z_norm'][k, member]):.5f}", f"{drift[k]:.5f}",
-            f"{np.degrees(r['ra'][k, member]):.4f}", f"{np.degrees(r['dec'][k, member]):.4f}",
-            f"{np.degrees(r['sun_aspect'][k, member]):.3f}", "yes" if r["eclipse"][k, member] else "no",
-            STATUS[int(r["status"][k, member])],
-        ])
-    header = ["pass", "epoch (UTC)", "h_p km", "rho_p kg/m3", "H_p km", "factor", "beta", "lam_p deg",
-              "mu_p deg", "|dz| deg", "drift deg", "RA deg", "Dec deg", "sun asp deg", "eclipse", "status"]
-    return [f"per pass, member {member}:"] + _table(header, rows)
+    """One row per pass for one member (the columns of the fields the file holds)."""
+    columns, missing = [], []
+    for header, name, cell in _PER_PASS_COLUMNS:
+        values = recorded(run, name)
+        if values is None:
+            missing.append(name)
+        else:
+            columns.append((header, values[:, member], cell))
+    rows = [[k + 1] + [cell(values[k]) for _, values, cell in columns] for k in range(run.n_passes)]
+    return ([f"per pass, member {member}:"] + _table(["pass"] + [h for h, _, _ in columns], rows)
+            + not_recorded_line(missing))
 
 
 def ensemble_lines(run: RunFile) -> list[str]:
     """Per-pass percentiles of |dz| and of the drift angle over the members that made the pass."""
     mask = active_mask(run)
-    dz = np.degrees(run.records["delta_z_norm"])
-    drift = np.degrees(drift_angle(run))
+    series = [(label, np.degrees(values)) for label, values in
+              (("|dz|", recorded(run, "delta_z_norm")), ("drift", recorded(run, "drift"))) if values is not None]
+    missing = [name for name in ("delta_z_norm", "spin_axis_after") if name not in run.records]
     rows = []
     for k in range(run.n_passes):
         m = mask[k]
         if not m.any():
-            rows.append([k + 1, 0] + ["-"] * 6)
+            rows.append([k + 1, 0] + ["-"] * (3 * len(series)))
             continue
-        p_dz = np.percentile(dz[k, m], PERCENTILES)
-        p_dr = np.percentile(drift[k, m], PERCENTILES)
-        rows.append([k + 1, int(m.sum())] + [f"{v:.5f}" for v in p_dz] + [f"{v:.5f}" for v in p_dr])
-    header = ["pass", "members", "|dz| p5", "|dz| p50", "|dz| p95", "drift p5", "drift p50", "drift p95"]
-    return ["per pass, over the members that made it (deg):"] + _table(header, rows)
+        rows.append([k + 1, int(m.sum())] + [f"{v:.5f}" for _, values in series
+                                             for v in np.percentile(values[k, m], PERCENTILES)])
+    header = ["pass", "members"] + [f"{label} p{p:.0f}" for label, _ in series for p in PERCENTILES]
+    return (["per pass, over the members that made it (deg):"] + _table(header, rows)
+            + not_recorded_line(missing))
 
 
 def final_lines(run: RunFile) -> list[str]:
-    """Statistics of the final state over all members."""
+    """Statistics of the final state over all members (the quantities the file holds)."""
     if run.n_passes == 0:
         return ["no passes recorded"]
-    drift = np.degrees(drift_angle(run)[-1])
-    total = np.degrees(run.records["delta_z_norm"].sum(axis=0))
     from .sky import unwrap_ra
 
-    ra = np.degrees(run.records["ra"][-1])
-    ra = unwrap_ra(ra, float(np.mod(ra[0], 360.0)))  # one piece across RA = 0; mean and percentiles wrapped below
-    dec = np.degrees(run.records["dec"][-1])
+    quantities, missing = [], []
+    for label, name in (("drift from initial axis deg", "drift"), ("sum of |dz| deg", "delta_z_norm"),
+                        ("final RA deg", "ra"), ("final Dec deg", "dec")):
+        values = recorded(run, name)
+        if values is None:
+            missing.append("spin_axis_after" if name in ("drift", "ra", "dec") else name)
+            continue
+        values = np.degrees(values.sum(axis=0) if name == "delta_z_norm" else values[-1])
+        if name == "ra":  # one piece across RA = 0; mean and percentiles wrapped below
+            values = unwrap_ra(values, float(np.mod(values[0], 360.0)))
+        quantities.append((label, values))
     z0 = run.initial["spin_axis"][0]
     rows = []
-    for name, values in (("drift from initial axis deg", drift), ("sum of |dz| deg", total),
-                         ("final RA deg", ra), ("final Dec deg", dec)):
+    for name, values in quantities:
         p = np.percentile(values, PERCENTILES)
         mean = values.mean()
         if name == "final RA deg":
@@ -133,8 +177,9 @@ def final_lines(run: RunFile) -> list[str]:
         rows.append([name, f"{mean:.5f}", f"{values.std():.5f}"] + [f"{v:.5f}" for v in p])
     ra0 = np.degrees(np.arctan2(z0[1], z0[0])) % 360.0
     dec0 = np.degrees(np.arcsin(np.clip(z0[2], -1.0, 1.0)))
-    return [f"initial spin axis RA {ra0:.4f} deg, Dec {dec0:.4f} deg (member 0)",
-            "final state:"] + _table(["quantity", "mean", "std", "p5", "p50", "p95"], rows)
+    return ([f"initial spin axis RA {ra0:.4f} deg, Dec {dec0:.4f} deg (member 0)",
+             "final state:"] + _table(["quantity", "mean", "std", "p5", "p50", "p95"], rows)
+            + not_recorded_line(missing))
 
 
 def torque_budget(run: RunFile) -> dict[str, np.ndarray]:
@@ -144,7 +189,7 @@ def torque_budget(run: RunFile) -> dict[str, np.ndarray]:
     with a non-zero entry (``propagator.torques.between_passes.TORQUES``); empty without torque records.
     """
     r = run.records
-    if "torque_delta_z" not in r or run.n_passes == 0:
+    if "torque_delta_z" not in r or "delta_z_norm" not in r or run.n_passes == 0:
         return {}
     mask = active_mask(run)
     ok = mask.any(axis=1)

@@ -52,7 +52,7 @@ class Key:
     """One TOML key: its kind, unit, allowed range or choices, default and meaning.
 
     ``kind`` is one of "float", "int", "str", "bool", "datetime", "floats" (a non-empty list
-    of numbers), "windows" (a non-empty list of sorted, non-overlapping ``[start, end]``
+    of numbers), "strs" (a non-empty list of strings, checked by their user), "windows" (a non-empty list of sorted, non-overlapping ``[start, end]``
     pairs), "matrix2" (a 2 x 2 list of numbers, ``[[a, b], [c, d]]``).  ``low``/``high`` bound
     numbers (and every element of "floats", "windows" and "matrix2").
     ``from_entry`` (keys of an ``entry`` shape only): "unit" takes the unit of the entry chosen;
@@ -620,6 +620,9 @@ SECTIONS: tuple[Section, ...] = (
             Key("j2", "bool", "Apply the J2 secular drift of Omega, omega, M between passes.", True),
             Key("luni_solar", "bool", "Apply the Sun and Moon perturbations of the mean elements between passes "
                 "(propagator/orbit/luni_solar.py; needs j2 = true and epochs in 1950-2050).", True),
+            Key("record", "strs", "Per-pass fields `propagate` writes (names of RECORD_FIELDS in "
+                "propagator/loop/records.py; \"default\", \"all\"; epoch and status always); `--record` overrides; "
+                "empty = every field for one satellite, the fields of `summary` and `plot` for an ensemble.", None),
         ),
         optional=True,
     ),
@@ -997,6 +1000,10 @@ def _check_value(key: Key, value, where):
         return value
     if kind == "datetime":
         return _check_datetime(value, where)
+    if kind == "strs":
+        if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+            raise ScenarioError(f"{where}: must be a non-empty list of strings, got {value!r}")
+        return list(value)
     if kind == "floats":
         if not isinstance(value, list) or not value:
             raise ScenarioError(f"{where}: must be a non-empty list of numbers, got {value!r}")

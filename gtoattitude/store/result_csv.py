@@ -35,21 +35,29 @@ def _radec(z):
     return np.degrees(ra), np.degrees(dec)
 
 
+_RUN_COLUMNS = (("delta_z_norm", "delta_z_norm", "deg", lambda v: v * DEG),
+                ("sun_aspect", "sun_aspect", "deg", lambda v: v * DEG),
+                ("perigee_altitude", "altitude", "km", lambda v: v / 1e3), ("density", "density", "kg/m^3", None),
+                ("angular_momentum", "angular_momentum", "N m s", None))
+"""Run-table columns after RA/Dec: column, record, unit, conversion from the record's SI unit."""
+
+
 def run_table(run) -> tuple[list, list]:
-    """(columns, rows) of a ``store.run_file.RunFile``."""
+    """(columns, rows) of a ``store.run_file.RunFile``; the columns of records the file lacks are left out."""
     rec = run.records
     epochs = np.asarray(rec["epoch"], dtype="datetime64[us]")
-    ra, dec = _radec(rec["spin_axis_after"])
-    columns = [("pass", "-"), ("member", "-"), ("epoch", "UTC"), ("ra_after", "deg"), ("dec_after", "deg"),
-               ("delta_z_norm", "deg"), ("sun_aspect", "deg"), ("perigee_altitude", "km"), ("density", "kg/m^3"),
-               ("angular_momentum", "N m s"), ("status", "-")]
+    series = []
+    if "spin_axis_after" in rec:
+        ra, dec = _radec(rec["spin_axis_after"])
+        series += [("ra_after", "deg", ra), ("dec_after", "deg", dec)]
+    series += [(column, unit, np.asarray(rec[name]) if convert is None else convert(np.asarray(rec[name])))
+               for column, name, unit, convert in _RUN_COLUMNS if name in rec]
+    columns = [("pass", "-"), ("member", "-"), ("epoch", "UTC")] + [(c, u) for c, u, _ in series] + [("status", "-")]
     rows = []
     for k in range(epochs.shape[0]):
         for n in range(epochs.shape[1]):
-            rows.append([k, n, str(epochs[k, n]), float(ra[k, n]), float(dec[k, n]),
-                         float(rec["delta_z_norm"][k, n] * DEG), float(rec["sun_aspect"][k, n] * DEG),
-                         float(rec["altitude"][k, n] / 1e3), float(rec["density"][k, n]),
-                         float(rec["angular_momentum"][k, n]), int(rec["status"][k, n])])
+            rows.append([k, n, str(epochs[k, n])] + [float(values[k, n]) for _, _, values in series]
+                        + [int(rec["status"][k, n])])
     return columns, rows
 
 

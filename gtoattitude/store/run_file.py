@@ -6,7 +6,7 @@ error or Ctrl-C mid-write never leaves a partial or corrupt file (the temporary 
 
 A long run checkpoints its finished member chunks into a *partial file* (``run.h5.partial``):
 an append-only sequence of checksummed entries, a JSON header then one ``.npz`` image per
-chunk holding the arrays the run file will store.  An entry counts only once it is complete
+chunk (uncompressed) holding the arrays the run file will store.  An entry counts only once it is complete
 and its SHA-256 matches, so a kill at any moment leaves the chunks of the previous entry or of
 the new one; a torn last entry is ignored and cut off at the next append.
 """
@@ -35,7 +35,10 @@ FORMAT_VERSION = 1
 EPOCH_UNITS = "ns since 1970-01-01T00:00:00 UTC (int64)"
 ELEMENT_COLUMNS = "a, e, i, raan, argp, mean_anomaly"
 ELEMENT_UNITS = "m, -, rad, rad, rad, rad"
-_COMPRESSION = dict(compression="gzip", compression_opts=4, shuffle=True)
+RUN_COMPRESSION = dict(compression="lzf", shuffle=True)
+"""h5py's LZF filter behind the shuffle filter: for 1e4 members x 20 passes of a run with density
+variability (scripts/bench_propagate.py --write-time) it writes ~3x faster than gzip level 4 for
+a file ~15 % larger; h5py reads it everywhere, other HDF5 tools need the LZF filter plugin."""
 _CHUNK_PASSES = 256
 _CHUNK_MEMBERS = 4096
 PARTIAL_FORMAT = "gtoattitude-run-partial"
@@ -84,7 +87,7 @@ def _chunks(shape: tuple[int, ...], per_pass: bool) -> tuple[int, ...]:
     return (min(shape[0], _CHUNK_PASSES),) + second + tuple(shape[2:])
 
 
-def _dataset(group, name: str, data: np.ndarray, **attrs):
+def _dataset(group, name: str, data: np.ndarray, compression=None, **attrs):
     if np.issubdtype(data.dtype, np.datetime64):
         data = data.astype("datetime64[ns]").astype(np.int64)
         attrs["units"] = EPOCH_UNITS
@@ -92,7 +95,7 @@ def _dataset(group, name: str, data: np.ndarray, **attrs):
         ds = group.create_dataset(name, data=data)
     else:
         ds = group.create_dataset(name, data=data, chunks=_chunks(data.shape, group.name == "/perigee"),
-                                  **_COMPRESSION)
+                                  **(RUN_COMPRESSION if compression is None else compression))
     for key, value in attrs.items():
         ds.attrs[key] = value
     return ds
@@ -113,9 +116,10 @@ _STATE_ATTRS = {"mean_elements": dict(units=ELEMENT_UNITS, columns=ELEMENT_COLUM
                 "spin_axis": dict(units="-", frame="EME2000"), "angular_momentum": dict(units="N m s")}
 
 
-def _write_state(group, arrays: dict[str, np.ndarray]) -> None:
+def _write_state(group, arrays: dict[str, np.ndarray], compression=None) -> None:
     for name, data in arrays.items():
-        _dataset(group, name, np.asarray(data), **_STATE_ATTRS.get(name, {} if name == "epoch" else {"units": "-"}))
+        _dataset(group, name, np.asarray(data), compression,
+                 **_STATE_ATTRS.get(name, {} if name == "epoch" else {"units": "-"}))
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,7 +166,8 @@ class RunArrays:
 
 
 def write_run(path, history: History | RunArrays, *, scenario_text: str, scenario_name: str, scenario_source: str,
-              seed: int | None, overwrite: bool = False, extra_attrs: dict | None = None) -> Path:
+              seed: int | None, overwrite: bool = False, extra_attrs: dict | None = None,
+              compression: dict | None = None) -> Path:
     """Write ``history`` to ``path`` atomically (temporary file + ``os.replace``).
 
     Parameters
@@ -180,6 +185,8 @@ def write_run(path, history: History | RunArrays, *, scenario_text: str, scenari
         Replace an existing file.
     extra_attrs : dict, optional
         More root attributes (str or numbers).
+    compression : dict, optional
+        ``h5py.Group.create_dataset`` filter keywords (default :data:`RUN_COMPRESSION`; ``{}``: none).
 
     Returns
     -------
@@ -211,9 +218,9 @@ def write_run(path, history: History | RunArrays, *, scenario_text: str, scenari
                 attrs = {"units": spec.unit, "description": spec.meaning}
                 if name.endswith("elements"):
                     attrs["columns"] = ELEMENT_COLUMNS
-                _dataset(perigee, name, np.asarray(data), **attrs)
-            _write_state(f.create_group("initial"), arrays.initial)
-            _write_state(f.create_group("final"), arrays.final)
+                _dataset(perigee, name, np.asarray(data), compression, **attrs)
+            _write_state(f.create_group("initial"), arrays.initial, compression)
+            _write_state(f.create_group("final"), arrays.final, compression)
     return path
 
 
@@ -260,8 +267,8 @@ def create_partial(path, header: dict) -> PartialRun:
 def _npz_bytes(chunk: RunArrays) -> bytes:
     buffer = io.BytesIO()
     groups = {"perigee": chunk.records, "initial": chunk.initial, "final": chunk.final}
-    np.savez_compressed(buffer, **{f"{g}/{name}": np.asarray(v) for g, arrays in groups.items()
-                                   for name, v in arrays.items()})
+    # uncompressed: zlib costs ~3 s per 2e5 member-passes of varied values, more than their physics
+    np.savez(buffer, **{f"{g}/{name}": np.asarray(v) for g, arrays in groups.items() for name, v in arrays.items()})
     return buffer.getvalue()
 
 

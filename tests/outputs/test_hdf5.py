@@ -34,7 +34,7 @@ def test_datasets_are_chunked_and_compressed(tmp_path, ensemble_history, marecs_
     with h5py.File(path) as f:
         ds = f["perigee/spin_axis_after"]
         assert ds.shape == (5, 64, 3) and ds.chunks == (5, 64, 3)
-        assert ds.compression == "gzip" and ds.compression_opts == 4 and ds.shuffle
+        assert ds.compression == "lzf" and ds.shuffle  # store.run_file.RUN_COMPRESSION
         assert f["perigee/delta_z_norm"].attrs["units"] == "rad"
         assert f["perigee/mean_elements"].attrs["columns"] == "a, e, i, raan, argp, mean_anomaly"
         assert dict(f["status_codes"].attrs) == {"0": "active", "1": "reentered", "2": "end_epoch"}
@@ -59,7 +59,7 @@ def test_zero_passes_round_trip(tmp_path, marecs_scenario, writer):
 
 
 def test_error_mid_write_leaves_no_file(tmp_path, single_history, marecs_scenario, writer, monkeypatch):
-    def boom(group, state):
+    def boom(group, state, *compression):
         raise RuntimeError("disk full")
 
     monkeypatch.setattr(hdf5, "_write_state", boom)
@@ -72,7 +72,7 @@ def test_interrupt_mid_write_keeps_the_old_file(tmp_path, single_history, marecs
     target = tmp_path / "run.h5"
     target.write_bytes(b"old contents")
 
-    def interrupt(group, state):
+    def interrupt(group, state, *compression):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(hdf5, "_write_state", interrupt)

@@ -128,6 +128,47 @@ RECORD_FIELDS: dict[str, RecordField] = {
 }
 """Every per-pass quantity ``propagate_ensemble`` can record: arrays (n_passes, N, ...)."""
 
+ALWAYS_RECORDED = ("epoch", "status")
+"""Recorded whatever is asked for: the pass epochs and which members made each pass."""
+
+ENSEMBLE_RECORD = ALWAYS_RECORDED + ("altitude", "density", "delta_z_norm", "spin_axis_after", "sun_aspect",
+                                     "angular_momentum")
+"""What ``propagate`` records for an ensemble by default (73 B per member-pass, against 322 B and
+more for every field): the fields of ``summary``'s per-pass percentiles, final statistics and
+CSV table, and of ``plot``'s figures (RA and Dec follow from ``spin_axis_after``).  One satellite
+records every field (the per-pass table of ``summary`` shows them)."""
+
+
+def record_fields(requested, *, n_members: int, torques: bool, option: str = "--record") -> list[str]:
+    """The fields to record, in :data:`RECORD_FIELDS` order, from the names asked for.
+
+    ``requested`` is None (the default: every field for one member, :data:`ENSEMBLE_RECORD` for
+    an ensemble) or names of :data:`RECORD_FIELDS`, where ``"default"`` stands for that default
+    and ``"all"`` for every field; :data:`ALWAYS_RECORDED` is added.  ``spin_rate`` needs the
+    torques (the axial inertia); ``"all"`` leaves it out without them.
+
+    Raises
+    ------
+    ValueError
+        One line naming ``option`` and the first unknown field (or ``spin_rate`` without torques).
+    """
+    every = [f for f in RECORD_FIELDS if f != "spin_rate" or torques]
+    default = every if n_members == 1 else list(ENSEMBLE_RECORD)
+    wanted = set(ALWAYS_RECORDED)
+    for name in ["default"] if requested is None else requested:
+        name = str(name).strip()
+        if name == "default":
+            wanted.update(default)
+        elif name == "all":
+            wanted.update(every)
+        elif name not in RECORD_FIELDS:
+            raise ValueError(f"{option}: unknown field {name!r}; allowed: default, all, {', '.join(RECORD_FIELDS)}")
+        elif name == "spin_rate" and not torques:
+            raise ValueError(f"{option}: 'spin_rate' needs the torques (a [torques] section with the axial inertia)")
+        else:
+            wanted.add(name)
+    return [f for f in RECORD_FIELDS if f in wanted]
+
 
 class Recorder:
     """Writes the requested fields of :data:`RECORD_FIELDS` for both loop paths.
