@@ -105,7 +105,7 @@ def _damaged_run(folder: Path, made: Path) -> Path:
     path = folder / "bad.h5"
     shutil.copy(made / "run.h5", path)
     with h5py.File(path, "r") as f:
-        offset = f["perigee/altitude"].id.get_chunk_info(0).byte_offset  # a gzip chunk
+        offset = f["perigee/altitude"].id.get_chunk_info(0).byte_offset  # a compressed, checksummed chunk
     with open(path, "r+b") as fh:
         fh.seek(offset)
         fh.write(b"\xff" * 64)

@@ -35,10 +35,12 @@ FORMAT_VERSION = 1
 EPOCH_UNITS = "ns since 1970-01-01T00:00:00 UTC (int64)"
 ELEMENT_COLUMNS = "a, e, i, raan, argp, mean_anomaly"
 ELEMENT_UNITS = "m, -, rad, rad, rad, rad"
-RUN_COMPRESSION = dict(compression="lzf", shuffle=True)
-"""h5py's LZF filter behind the shuffle filter: for 1e4 members x 20 passes of a run with density
-variability (scripts/bench_propagate.py --write-time) it writes ~3x faster than gzip level 4 for
-a file ~15 % larger; h5py reads it everywhere, other HDF5 tools need the LZF filter plugin."""
+RUN_COMPRESSION = dict(compression="lzf", shuffle=True, fletcher32=True)
+"""h5py's LZF filter behind the shuffle filter, with HDF5's Fletcher-32 checksum of every chunk
+(LZF has none: without it a damaged chunk could read back as wrong numbers).  For 1e4 members x
+20 passes of a run with density variability (scripts/bench_propagate.py --write-time) it writes
+several times faster than gzip level 4 for a file ~15 % larger; h5py reads it everywhere, other
+HDF5 tools need the LZF filter plugin."""
 _CHUNK_PASSES = 256
 _CHUNK_MEMBERS = 4096
 PARTIAL_FORMAT = "gtoattitude-run-partial"

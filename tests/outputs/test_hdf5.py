@@ -34,7 +34,7 @@ def test_datasets_are_chunked_and_compressed(tmp_path, ensemble_history, marecs_
     with h5py.File(path) as f:
         ds = f["perigee/spin_axis_after"]
         assert ds.shape == (5, 64, 3) and ds.chunks == (5, 64, 3)
-        assert ds.compression == "lzf" and ds.shuffle  # store.run_file.RUN_COMPRESSION
+        assert ds.compression == "lzf" and ds.shuffle and ds.fletcher32  # store.run_file.RUN_COMPRESSION
         assert f["perigee/delta_z_norm"].attrs["units"] == "rad"
         assert f["perigee/mean_elements"].attrs["columns"] == "a, e, i, raan, argp, mean_anomaly"
         assert dict(f["status_codes"].attrs) == {"0": "active", "1": "reentered", "2": "end_epoch"}
