@@ -4,8 +4,9 @@ Field models (``FIELD_MODELS``):
 
 ``"igrf"``
     The International Geomagnetic Reference Field, 14th generation (Alken et al. 2025,
-    Earth Planets Space), evaluated by the maintained ``ppigrf`` package (its geocentric
-    ``igrf_gc``, all degrees to 13); valid 1900-2030.  This module is the only place that
+    Earth Planets Space), evaluated as the maintained ``ppigrf`` package's geocentric
+    ``igrf_gc`` does (all degrees to 13; its coefficient file, Legendre functions and
+    operations, the file read once rather than at every call); valid 1900-2030.  This module is the only place that
     imports ppigrf, and only when a field is evaluated (ppigrf brings pandas: ~0.4 s of a CLI
     start that needs no field).
 ``"dipole"``
@@ -37,6 +38,7 @@ Symbols: B (T), r (m), m residual dipole (A m^2), k_e (N m s T^-2), omega (rad/s
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 
 import numpy as np
 
@@ -70,6 +72,60 @@ def _ecef_to_eci(b_ecef, epoch) -> np.ndarray:
     return np.einsum("...ji,...j->...i", eci_to_ecef_matrix(epoch), b_ecef)
 
 
+@functools.lru_cache(maxsize=1)
+def _igrf_table():
+    """ppigrf's IGRF-14 coefficient table, read once: (n, m) row vectors, the table's epochs as
+    int64 in its index unit, that unit, and [g | h] per epoch, shape (n_epochs, 2 K)."""
+    from ppigrf.ppigrf import read_shc, shc_fn
+
+    g, h = read_shc(shc_fn)
+    n, m = np.array(list(g.columns)).T
+    return (n.reshape((1, -1)), m.reshape((1, -1)), list(g.columns), g.index.asi8, g.index.unit,
+            np.hstack((g.to_numpy(dtype=float), h.to_numpy(dtype=float))))
+
+
+@functools.lru_cache(maxsize=256)
+def _igrf_coefficients(date_i8: int) -> np.ndarray:
+    """[g | h] at ``date_i8`` (the table's index unit), shape (1, 2 K): ppigrf's time interpolation.
+
+    ppigrf interpolates with pandas' ``method="time"``, i.e. ``np.interp`` over the int64 epochs
+    of the index, column by column; the same call here gives the same numbers.
+    """
+    _, _, _, known, _, gh = _igrf_table()
+    x = np.array([date_i8], dtype=np.int64)
+    return np.array([[np.interp(x, known, gh[:, j])[0] for j in range(gh.shape[1])]])
+
+
+def _igrf_gc(r_km, theta, phi, date: _dt.datetime):
+    """``ppigrf.igrf_gc`` for one date and 1-D coordinates (km, colatitude deg, longitude deg), with
+    the coefficient table read once: the same operations on the same arrays, so the same (B_r,
+    B_theta, B_phi) in nT, each shape (N,), bit for bit (tests/models/test_magnetic.py)."""
+    import pandas as pd
+    from ppigrf.ppigrf import RE, get_legendre
+
+    n, m, keys, _, unit, _ = _igrf_table()
+    coefficients = _igrf_coefficients(int(pd.DatetimeIndex([date]).as_unit(unit).asi8[0]))
+    r, theta, phi = (np.asarray(x, dtype=float).reshape((-1, 1)) for x in (r_km, theta, phi))
+    P, dP = get_legendre(theta, keys)
+    phi_rad = np.radians(phi)
+    cosmphi, sinmphi = np.cos(phi_rad * m), np.sin(phi_rad * m)
+    nn, mm = np.tile(n, 2), np.tile(m, 2)
+    N_map = ((nn >= 1) & (nn <= 13)).astype(int)
+    G = N_map * (RE / r) ** (nn + 2) * (nn + 1) * np.hstack((P * cosmphi, P * sinmphi))
+    Br = G.dot(coefficients.T).T
+    G = - N_map * (RE / r) ** (nn + 1) * np.hstack((dP * cosmphi, dP * sinmphi)) * RE / r
+    Btheta = G.dot(coefficients.T).T
+    sinth, costh = np.sin(np.radians(theta)), np.cos(np.radians(theta))
+    where_poles = (sinth == 0).flatten()
+    P_over_sinth = np.empty_like(P)
+    P_over_sinth[~where_poles] = P[~where_poles] / sinth[~where_poles]
+    P_over_sinth[where_poles] = dP[where_poles] * costh[where_poles]
+    numerator = np.hstack((-P_over_sinth * sinmphi, P_over_sinth * cosmphi))
+    G = - N_map * (RE / r) ** (nn + 1) * mm * numerator * RE / r
+    Bphi = G.dot(coefficients.T).T
+    return Br[0], Btheta[0], Bphi[0]
+
+
 def igrf_field(r_eci, epoch) -> np.ndarray:
     """IGRF-14 field vector (T) at EME2000 positions, EME2000 axes, shape (..., 3).
 
@@ -87,13 +143,10 @@ def igrf_field(r_eci, epoch) -> np.ndarray:
     rn = np.linalg.norm(x, axis=-1)
     colat = np.degrees(np.arccos(np.clip(x[..., 2] / rn, -1.0, 1.0)))
     lon = np.degrees(np.arctan2(x[..., 1], x[..., 0]))
-    import ppigrf
-
     b_sph = np.empty(r.shape)
-    for date in np.unique(dates):  # one ppigrf call per coefficient date
+    for date in np.unique(dates):  # one evaluation per coefficient date
         sel = dates == date
-        b_sph[sel] = np.stack([c[0] for c in ppigrf.igrf_gc(rn[sel] / 1e3, colat[sel], lon[sel], _to_datetime(date))],
-                              axis=-1)
+        b_sph[sel] = np.stack(_igrf_gc(rn[sel] / 1e3, colat[sel], lon[sel], _to_datetime(date)), axis=-1)
     # (B_r, B_theta, B_phi) -> Earth-fixed xyz: r_hat, theta_hat (south), phi_hat (east)
     th, ph = np.radians(colat), np.radians(lon)
     ct, st, cp, sp = np.cos(th), np.sin(th), np.cos(ph), np.sin(ph)

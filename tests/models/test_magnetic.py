@@ -80,3 +80,30 @@ def test_epoch_outside_igrf_is_refused():
         magnetic.igrf_field([7e6, 0, 0], np.datetime64("2031-01-01", "ns"))
     with pytest.raises(ValueError, match="field_model must be one of 'igrf', 'dipole'"):
         magnetic.geomagnetic_field([7e6, 0, 0], EPOCH, "chaos")
+
+
+@pytest.mark.parametrize("date", ["1900-01-01", "1965-03-07T12:00", "1981-12-22", "2024-06-15", "2025-01-01",
+                                  "2029-12-22", "2030-01-01"])
+def test_igrf_synthesis_is_ppigrf_bit_for_bit(date):
+    """``_igrf_gc`` (the coefficient file read once) against ``ppigrf.igrf_gc`` (read at every call):
+    the same numbers, at IGRF epochs, between them, at the ends of the range and at the poles."""
+    rng = np.random.default_rng(7)
+    r, theta, phi = rng.uniform(6500.0, 50000.0, 150), rng.uniform(0.0, 180.0, 150), rng.uniform(-180.0, 180.0, 150)
+    theta[:2] = 0.0, 180.0
+    when = np.datetime64(date, "us").item()
+    for ours, theirs in zip(magnetic._igrf_gc(r, theta, phi, when), ppigrf.igrf_gc(r, theta, phi, when)):
+        np.testing.assert_array_equal(ours, theirs[0])
+
+
+def test_igrf_coefficient_file_is_read_once(monkeypatch):
+    import ppigrf.ppigrf as pp
+
+    magnetic._igrf_table.cache_clear()
+    calls = []
+    read = pp.read_shc
+    monkeypatch.setattr(pp, "read_shc", lambda *args: (calls.append(args), read(*args))[1])
+    r, epochs = _orbit_points()
+    for days in (0, 20, 40):  # three coefficient dates, three field evaluations
+        magnetic.igrf_field(r, epochs + np.timedelta64(days, "D"))
+    assert len(calls) == 1
+    magnetic._igrf_table.cache_clear()

@@ -74,3 +74,33 @@ def test_bad_air_angular_velocity_is_refused():
         _kick([0.0, 0.6, 0.8], 37.5e3, "asymptotic", omega=[0.0, OMEGA_EARTH])
     with pytest.raises(ValueError, match="air_angular_velocity must be finite"):
         _kick([0.0, 0.6, 0.8], 37.5e3, "asymptotic", omega=[0.0, 0.0, np.nan])
+
+
+def test_one_member_flow_pass_is_the_array_path_bit_for_bit():
+    """The scalar path of one member (``_flow_pass_one``) against the array path, over random GTOs
+    and air angular velocities, for member shapes (), (1,) and (1, 1)."""
+    from gtoattitude.propagator.kick import co_rotation
+    from gtoattitude.propagator.orbit.kepler import KeplerElements
+
+    rng = np.random.default_rng(5)
+    compared = 0
+    for shape in [(), (1,), (1, 1)]:
+        for trial in range(300):
+            a, e = rng.uniform(2.0e7, 3.0e7, shape), rng.uniform(0.6, 0.8, shape)
+            angles = [rng.uniform(0.0, hi, shape) for hi in (np.pi, 2 * np.pi, 2 * np.pi)]
+            frame = perigee_frame(KeplerElements(a, e, *angles, np.zeros(shape), np.datetime64("2020-01-01")))
+            H_p = rng.uniform(3e4, 7e4, shape)
+            omega = EARTH_ROTATION * rng.uniform(0.5, 2.0) if trial % 2 else rng.normal(size=3) * 7e-5
+            try:
+                reference = co_rotation._flow_pass_arrays(a, e, frame, H_p, omega, MU_EARTH)
+            except ValueError as exc:  # the same refusal, the same message
+                with pytest.raises(ValueError) as caught:
+                    flow_pass(a, e, frame, H_p, omega)
+                assert str(caught.value) == str(exc)
+                continue
+            one = flow_pass(a, e, frame, H_p, omega)
+            compared += 1
+            for ours, theirs in zip(one, reference):
+                assert ours.shape == theirs.shape
+                np.testing.assert_array_equal(ours, theirs)
+    assert compared > 800

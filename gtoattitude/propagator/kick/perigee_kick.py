@@ -161,12 +161,16 @@ def _kick(coeffs, a, e, perigee_frame, rho_p, H_p, spin_axis, angular_momentum, 
     omega = None if air_angular_velocity is None else as_finite("air_angular_velocity", air_angular_velocity)
     if omega is not None and omega.shape[-1:] != (3,):
         raise ValueError(f"air_angular_velocity must have shape (..., 3), got shape {omega.shape}")
-    coeff_shapes = [getattr(coeffs, n).shape for n in TorqueCoefficients.__slots__]
-    try:
-        shape = np.broadcast_shapes(a.shape, e.shape, rho_p.shape, H_p.shape, H.shape, z.shape[:-1], frame.shape[:-2],
-                                    *coeff_shapes, *(() if omega is None else (omega.shape[:-1],)))
-    except ValueError as exc:
-        raise ValueError(f"kick inputs must broadcast to one member shape: {exc}") from exc
+    shapes = (a.shape, e.shape, rho_p.shape, H_p.shape, H.shape, z.shape[:-1], frame.shape[:-2],
+              *(getattr(coeffs, n).shape for n in TorqueCoefficients.__slots__),
+              *(() if omega is None else (omega.shape[:-1],)))
+    if all(s == shapes[0] for s in shapes):  # e.g. one member: np.broadcast_shapes costs ~15 us
+        shape = shapes[0]
+    else:
+        try:
+            shape = np.broadcast_shapes(*shapes)
+        except ValueError as exc:
+            raise ValueError(f"kick inputs must broadcast to one member shape: {exc}") from exc
     if method == "quadrature":
         if out is not None:
             raise ValueError("out is only supported by method='asymptotic', got method='quadrature'")
