@@ -1,6 +1,6 @@
 """Benchmark of the revolution loop (propagator/loop/revolutions.py and its per-pass step); prints figures, targets and ratios.
 
-Run: python scripts/bench_propagate.py [--members N] [--quick] [--compile-time] [--write-time]
+Run: python scripts/bench_propagate.py [--members N] [--quick] [--compile-time] [--write-time] [--one-satellite]
 
 Targets (issue): A. one satellite x 1000 revolutions <= 50 ms (exponential density);
 B. an ensemble of 1e5 x 100 revolutions <= 5 s on one core (exponential density with
@@ -43,6 +43,13 @@ two-chunk run, the run file), its physics and its writing timed apart: before --
 recorded and gzip level 4 -- and after -- the ensemble's default fields (``records.ENSEMBLE_RECORD``)
 and ``store.run_file.RUN_COMPRESSION`` -- with gzip level 1, LZF and no compression beside;
 target: writing <= 20 % of the run time.
+
+With --one-satellite (alone): E. one MARECS-A satellite x 1000 revolutions with all four torques
+(as D) against the same run computed as before (the field by ``ppigrf.igrf_gc``, which reads and
+interpolates its coefficient file at every call; the pressure impulses of all passes at once) and
+against the FMF alone (target: <= 1 s);
+and ``kick_from_coefficients`` for one member, co-rotating air and still air, against the flow
+pass of the array path (``co_rotation._flow_pass_arrays``, the path every call took before).
 
 With --compile-time: the first ``gtoattitude propagate marecs-a`` in a fresh process with an
 empty numba cache (a fresh NUMBA_CACHE_DIR in a temporary folder: what a user sees after
@@ -276,6 +283,78 @@ def _write_time(samples: int = 10_000, revolutions: int = 20) -> None:
           f"(target <= 20 %: {'met' if share <= 0.2 else 'MISSED'})")
 
 
+def _one_satellite(repeat: int) -> None:
+    """E: one satellite with all torques, and one member's kick, before and after (module docstring)."""
+    import ppigrf
+
+    from gtoattitude.models import magnetic
+    from gtoattitude.models.generic_torque import TorqueCoefficients
+    from gtoattitude.propagator.kick import co_rotation
+    from gtoattitude.propagator.torques import between_passes
+
+    full = build_setup(load_scenario("marecs-a"))
+    torqued = dataclasses.replace(full.model, torques=dataclasses.replace(full.torques, eddy_coefficient=1e3))
+    fmf = dataclasses.replace(full.model, torques=None)
+    _jit.set_path("compiled")
+    for kernel in _jit.KERNELS:
+        kernel.compile_all()
+    rng = np.random.default_rng(1)
+    for model in (torqued, fmf):
+        propagate_ensemble(full.initial_state(1), model, n_revolutions=3, rng=rng)  # warm-up
+
+    def run(model):
+        return propagate_ensemble(full.initial_state(1), model, n_revolutions=1000, rng=np.random.default_rng(1))
+
+    def ppigrf_gc(r_km, theta, phi, date):  # the field as evaluated before: the file read at every call
+        return tuple(c[0] for c in ppigrf.igrf_gc(r_km, theta, phi, date))
+
+    ours, chunk = magnetic._igrf_gc, between_passes.PRESSURE_CHUNK_PASSES
+    magnetic._igrf_gc, between_passes.PRESSURE_CHUNK_PASSES = ppigrf_gc, 10**9  # all passes' pressure at once
+    try:
+        t_before, _ = _timed(lambda: run(torqued), repeat)
+        before = run(torqued)
+    finally:
+        magnetic._igrf_gc, between_passes.PRESSURE_CHUNK_PASSES = ours, chunk
+    t_after, _ = _timed(lambda: run(torqued), repeat)
+    after = run(torqued)
+    t_fmf, _ = _timed(lambda: run(fmf), repeat)
+    same = all(np.array_equal(before.records[k], after.records[k]) for k in after.records)
+    print("E. one satellite x 1000 revolutions, marecs-a, all four torques (IGRF-14), Sun and Moon on")
+    print(f"   before (ppigrf.igrf_gc per date, all passes' pressure at once) {t_before:6.2f} s")
+    print(f"   after (coefficients read once, pressure in 64-pass chunks)   {t_after:6.2f} s  ratio {t_before / t_after:.2f}x faster; "
+          f"records {'bit-identical' if same else 'DIFFERENT'}; target <= 1 s: {'met' if t_after <= 1.0 else 'MISSED'}")
+    print(f"   FMF alone (torques off)                                      {t_fmf:6.2f} s  torques add {t_after - t_fmf:.2f} s "
+          f"(before: {t_before - t_fmf:.2f} s, ratio {(t_before - t_fmf) / (t_after - t_fmf):.2f}x)")
+
+    coeffs = TorqueCoefficients(C0=0.1, C1=0.2, C2=1.0, C3=0.05)
+    kw = dict(a=2.4363e7, e=0.73, perigee_frame=perigee_frame(full.elements), rho_p=2.4e-10, H_p=37.5e3,
+              spin_axis=[0.0, np.sin(1.0), np.cos(1.0)], angular_momentum=2412.0)
+    n = 3000
+
+    def per_call(omega):
+        for _ in range(100):
+            kick_from_coefficients(coeffs, air_angular_velocity=omega, **kw)
+        best = np.inf
+        for _ in range(5):
+            start = time.perf_counter()
+            for _ in range(n):
+                kick_from_coefficients(coeffs, air_angular_velocity=omega, **kw)
+            best = min(best, (time.perf_counter() - start) / n)
+        return best
+
+    one = co_rotation._flow_pass_one
+    co_rotation._flow_pass_one = lambda a, e, frame, H_p, omega, mu: co_rotation._flow_pass_arrays(a, e, frame, H_p,
+                                                                                                    omega, mu)
+    try:
+        k_before = per_call(EARTH_ROTATION)
+    finally:
+        co_rotation._flow_pass_one = one
+    k_after, k_still = per_call(EARTH_ROTATION), per_call(None)
+    print(f"   kick_from_coefficients, one member, co-rotating air: before (array flow pass) {k_before * 1e6:6.1f} us, "
+          f"after {k_after * 1e6:6.1f} us  ratio {k_before / k_after:.2f}x; still air {k_still * 1e6:6.1f} us "
+          f"(best of 5 x {n} calls, validation included)")
+
+
 def _verdict(seconds: float, target: float) -> str:
     return f"target <= {target:g} s: {'met' if seconds <= target else 'MISSED'}"
 
@@ -290,7 +369,13 @@ def main() -> None:
     parser.add_argument("--write-time", action="store_true",
                         help="only the writing of `propagate density-storm --samples 10000 --revolutions 20`, before "
                              "and after (~20 s)")
+    parser.add_argument("--one-satellite", action="store_true",
+                        help="only E: one satellite with all torques x 1000 revolutions and one member's kick, "
+                             "before and after (~30 s)")
     args = parser.parse_args()
+    if args.one_satellite:
+        _one_satellite(args.repeat)
+        return
     if args.write_time:
         _write_time()
         return

@@ -234,3 +234,18 @@ def test_orbit_nodes_are_the_state_vector_positions():
     M = np.linspace(-2 * np.pi, 0.0, 37)
     el = KeplerElements(OSC.a[0], OSC.e[0], OSC.i[0], OSC.raan[0], OSC.argp[0], M, EPOCH)
     np.testing.assert_allclose(torques._nodes(OSC, M)[0], state_vectors(el)[0], rtol=0.0, atol=1e-7)  # 0.1 um
+
+
+def test_pressure_impulse_in_chunks_of_passes_is_the_same(monkeypatch):
+    """One schedule of 150 passes: W in chunks of PRESSURE_CHUNK_PASSES against all passes at once, bit for bit."""
+    k = np.arange(150)
+    osc = KeplerElements(np.full(150, 24363e3), 0.73 - 1e-5 * k, np.full(150, np.radians(10.565)),
+                         np.radians(273.7 - 0.05 * k), np.radians(174.8 + 0.1 * k), np.zeros(150),
+                         EPOCH + (k * 37800).astype("timedelta64[s]"))
+    model = _model()
+    assert torques.PRESSURE_CHUNK_PASSES < 150  # three chunks, the last a short one
+    chunked = torques.revolution_integrals(model, osc)
+    monkeypatch.setattr(torques, "PRESSURE_CHUNK_PASSES", 10**9)
+    whole = torques.revolution_integrals(model, osc)
+    np.testing.assert_array_equal(chunked.pressure_impulse, whole.pressure_impulse)
+    assert np.all(whole.pressure_impulse > 0.0)

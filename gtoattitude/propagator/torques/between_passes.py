@@ -57,6 +57,10 @@ TORQUES = ("gravity_gradient", "solar_pressure", "residual_dipole", "eddy_curren
 """Names of the environmental torques, in the order of the budget."""
 N_FIELD_NODES = 48  # Gauss-Legendre nodes in f for int B dt and int B B^T dt (tests/propagator/test_torques.py)
 SHADOW_MODELS = ("conical", "cylindrical")
+PRESSURE_CHUNK_PASSES = 64
+"""Passes whose pressure impulses are computed together: n_shadow_nodes (2048) nodes a pass make
+(passes, 2048, 3) temporaries; 1000 passes at once (one satellite's schedule) ran slower than in
+chunks that stay in cache.  Each pass's W is computed on its own: the same numbers either way."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -260,7 +264,14 @@ def revolution_integrals(model: TorqueModel, osc: KeplerElements, arc=1.0) -> Re
         # the Sun at the middle of the arc: its motion (0.04 deg/h) then errs only to second order
         sun = sun_position(osc.epoch - seconds_to_timedelta(0.5 * arc * T))
         s = sun / np.linalg.norm(sun, axis=-1, keepdims=True)
-        W = pressure_impulse(_nodes(osc, M), sun, period=arc * T, shadow=model.shadow)
+        period = arc * T
+        if len(P) == 1 and P[0] > PRESSURE_CHUNK_PASSES:  # (passes, K, 3) temporaries kept in cache
+            W = np.concatenate([pressure_impulse(_nodes(osc[k:k + PRESSURE_CHUNK_PASSES], M[k:k + PRESSURE_CHUNK_PASSES]),
+                                                 sun[k:k + PRESSURE_CHUNK_PASSES],
+                                                 period=period[k:k + PRESSURE_CHUNK_PASSES], shadow=model.shadow)
+                                for k in range(0, P[0], PRESSURE_CHUNK_PASSES)])
+        else:
+            W = pressure_impulse(_nodes(osc, M), sun, period=period, shadow=model.shadow)
     if model.needs_field:
         B1, B2 = field_integrals(osc, model.field_model, model.n_field_nodes, arc=arc, mu=model.mu)
     else:
