@@ -108,7 +108,7 @@ def _damaged_run(folder: Path, made: Path) -> Path:
     path = folder / "bad.h5"
     shutil.copy(made / "run.h5", path)
     with h5py.File(path, "r") as f:
-        offset = f["perigee/altitude"].id.get_chunk_info(0).byte_offset  # a gzip chunk
+        offset = f["perigee/altitude"].id.get_chunk_info(0).byte_offset  # a compressed, checksummed chunk
     with open(path, "r+b") as fh:
         fh.seek(offset)
         fh.write(b"\xff" * 64)
@@ -232,6 +232,8 @@ ROWS = [
         "--seed must be an integer in [0, 2**63 - 1]"),
     Row("manoeuvre-huge-seed", "limits", lambda d, m: ["manoeuvre", str(AMF), "--seed", "-1"],
         "--seed must be an integer in [0, 2**63 - 1]"),
+    Row("propagate-record-unknown-field", "limits", lambda d, m: ["propagate", "marecs-a", "--record", "delta_z,rho"],
+        "--record: unknown field 'rho'; allowed: default, all, epoch, mean_elements"),
     Row("propagate-1e12-samples", "limits", lambda d, m: ["propagate", "marecs-a", "--samples", str(10**12)],
         "--revolutions 3 with 1000000000000 member(s) in memory needs about"),
     Row("manoeuvre-weak-thrusters", "limits",
