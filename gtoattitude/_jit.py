@@ -53,6 +53,32 @@ OPTIONS = {"cache": True, "fastmath": False, "nogil": True, "error_model": "nump
 #: the same for the functions compiled into a kernel (cached with the kernel that calls them)
 HELPER_OPTIONS = {k: v for k, v in OPTIONS.items() if k != "cache"}
 
+
+
+def _cached_njit(func: Callable, signature=None):
+    """``njit(**OPTIONS)(func)`` (compiled now for ``signature`` if given, as ``njit([signature])``),
+    whose machine code is not kept when numba's cache cannot be written (a full disk: the
+    kernel runs, and compiles again in the next process) instead of failing the run."""
+    from numba import njit
+
+    kernel = njit(**OPTIONS)(func)
+    cache = getattr(kernel, "_cache", None)  # numba's FunctionCache (enable_caching)
+    if cache is not None and hasattr(cache, "save_overload"):
+        save = cache.save_overload
+
+        def save_overload(sig, data):
+            try:
+                save(sig, data)
+            except OSError:  # ENOSPC, EDQUOT, EFBIG, EROFS ...: the cache is an optimisation only
+                pass
+
+        cache.save_overload = save_overload
+    if signature is not None:
+        kernel.compile(signature)
+        kernel.disable_compile()
+    return kernel
+
+
 PATHS = ("plain", "compiled", "auto")
 ENVIRONMENT = "GTOATTITUDE_JIT"
 
@@ -153,9 +179,7 @@ def jit(func: Callable) -> Callable:
     chooses by its own argument (``spin_resolved``'s RK4 kernel: ``compiled=False`` runs the
     numpy right-hand side built from the models' functions), not the loop's own source.
     """
-    from numba import njit
-
-    return njit(**OPTIONS)(func)
+    return _cached_njit(func)
 
 
 def _math_namespace():
@@ -253,15 +277,10 @@ class Kernel:
         """The compiled specialisation for ``key`` (loaded from numba's cache, or compiled, on first use)."""
         kernel = self._compiled.get(key)
         if kernel is None:
-            from numba import njit
-
             with self._lock:
                 kernel = self._compiled.get(key)
-                if kernel is None:
-                    if self.signatures is None:
-                        kernel = njit(**OPTIONS)(self.func)
-                    else:  # compiled (or loaded) now, for this signature only
-                        kernel = njit([self.signatures[key]], **OPTIONS)(self.func)
+                if kernel is None:  # with signatures: compiled (or loaded) now, for this signature only
+                    kernel = _cached_njit(self.func, None if self.signatures is None else self.signatures[key])
                     self._compiled[key] = kernel
         return kernel
 

@@ -25,8 +25,8 @@ import sys
 from .. import __version__
 
 USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, IsADirectoryError, NotADirectoryError)
-DISK_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
-"""errno of a write the disk refused (full, over quota, read-only): one line, as a user error."""
+DISK_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG)
+"""errno of a write the disk refused (full, over quota, read-only, over the file-size limit): one line."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -80,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if exc.errno not in DISK_ERRORS:
             raise
-        print(f"gtoattitude {args.command}: error: {exc.filename or 'output'}: {exc.strerror} (free some space or "
-              "write elsewhere)", file=sys.stderr)
+        name = str(exc.filename or "output")
+        kept = name.endswith(".partial") and os.path.isfile(name)  # the checkpoints so far
+        then = ("free some space and continue with --resume" if kept
+                else "free some space or write elsewhere")
+        print(f"gtoattitude {args.command}: error: {name}: {exc.strerror} ({then})", file=sys.stderr)
         return 2

@@ -23,7 +23,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .paths import atomic_file, check_output
+from .paths import atomic_hdf5, check_output, edit_hdf5, reserve
 
 __all__ = ["check_output", "create_run_file", "read_header", "RunFileWriter", "read_datasets",
            "read_attributes"]
@@ -44,9 +44,10 @@ def create_run_file(
 ) -> None:
     """Create an empty run file with every dataset at full size, atomically.
 
-    The file is made under a temporary name in the same folder and moved onto ``path``
-    when complete, so a failure (an attribute HDF5 cannot store, a full disk, Ctrl-C)
-    leaves no file behind that would block the next run.
+    The file is made in memory (no block is allocated yet: it holds the layout only) and
+    written under a temporary name moved onto ``path`` when complete, so a failure (an
+    attribute HDF5 cannot store, a full disk, Ctrl-C) leaves no file behind that would
+    block the next run.
 
     Parameters
     ----------
@@ -61,20 +62,18 @@ def create_run_file(
         Dataset path to its ``units`` attribute.
     """
     n_blocks = -(-n_samples // block_size)
-    path = Path(path)
-    with atomic_file(path) as tmp_name:
-        with h5py.File(tmp_name, "w", track_order=True) as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = FORMAT_VERSION
-            for key, value in header.items():
-                f.attrs[key] = value
-            for name, (trailing, dtype) in columns.items():
-                shape = (n_samples, *trailing)
-                ds = f.create_dataset(name, shape=shape, dtype=dtype, chunks=(min(block_size, n_samples), *trailing),
-                                      fillvalue=0)
-                if name in (units or {}):
-                    ds.attrs["units"] = units[name]
-            f.create_dataset(BLOCKS_DONE, shape=(n_blocks,), dtype=bool, fillvalue=False).attrs["units"] = "bool"
+    with atomic_hdf5(path, overwrite=True, check=False, track_order=True) as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["format_version"] = FORMAT_VERSION
+        for key, value in header.items():
+            f.attrs[key] = value
+        for name, (trailing, dtype) in columns.items():
+            shape = (n_samples, *trailing)
+            ds = f.create_dataset(name, shape=shape, dtype=dtype, chunks=(min(block_size, n_samples), *trailing),
+                                  fillvalue=0)
+            if name in (units or {}):
+                ds.attrs["units"] = units[name]
+        f.create_dataset(BLOCKS_DONE, shape=(n_blocks,), dtype=bool, fillvalue=False).attrs["units"] = "bool"
 
 
 def read_header(path) -> tuple[dict, np.ndarray]:
@@ -109,14 +108,27 @@ def _plain(value):
 class RunFileWriter:
     """Writes sample ranges into an existing run file and records finished blocks.
 
-    Use as a context manager; ``flush`` after each chunk makes the checkpoint durable.
+    Use as a context manager; ``flush`` after each chunk makes the checkpoint durable.  The
+    disk space of each write is reserved first (`paths.reserve`), so a full disk stops the
+    run with an ``OSError`` before HDF5 writes anything: the file stays as it was after the
+    last ``flush``, and resumable.
     """
 
     def __init__(self, path):
+        self.path = Path(path)
         self._file = h5py.File(path, "r+")
+        self._reserved = self.path.stat().st_size
 
     def write(self, start: int, arrays: Mapping[str, np.ndarray]) -> None:
         """Write ``arrays`` (dataset path -> (n, ...) array) at rows ``start:start+n``."""
+        need = 64 * 1024  # for the metadata the writes and the next flush add
+        for name, values in arrays.items():
+            ds = self._file[name]
+            rows = ds.chunks[0]
+            n_chunks = -(-(start + len(values)) // rows) - start // rows
+            need += n_chunks * rows * ds.dtype.itemsize * int(np.prod(ds.shape[1:], dtype=np.int64))
+        if reserve(self.path, self._reserved + need):
+            self._reserved += need
         for name, values in arrays.items():
             self._file[name][start : start + len(values)] = values
 
@@ -166,8 +178,8 @@ PLAN_GROUP = "plan"
 def add_plan_group(path, *, attrs: Mapping[str, object], datasets: Mapping[str, tuple[np.ndarray, str]]) -> None:
     """Store a firing plan in the finished Monte Carlo file ``path`` as group ``/plan``, atomically.
 
-    The file is copied to a temporary file in the same folder, the group is added there and
-    the copy replaces ``path`` (``os.replace``); the root attribute ``kind`` becomes "plan".
+    The file is edited in memory and its bytes replace ``path`` through a temporary file
+    (`paths.edit_hdf5`); the root attribute ``kind`` becomes "plan".
     An interrupted call leaves the Monte Carlo file as it was.
 
     Parameters
@@ -178,25 +190,20 @@ def add_plan_group(path, *, attrs: Mapping[str, object], datasets: Mapping[str, 
     datasets : mapping of str to (array, units)
         Datasets of ``/plan`` with their ``units`` attribute.
     """
-    import shutil
-
-    path = Path(path)
-    with atomic_file(path) as tmp_name:
-        shutil.copyfile(path, tmp_name)
-        with h5py.File(tmp_name, "r+") as f:
-            if PLAN_GROUP in f:
-                del f[PLAN_GROUP]
-            group = f.create_group(PLAN_GROUP)
-            for key, value in attrs.items():
-                group.attrs[key] = value
-            for name, (data, units) in datasets.items():
-                data = np.asarray(data)
-                if data.dtype.kind == "U":
-                    ds = group.create_dataset(name, data=data.astype(object), dtype=h5py.string_dtype())
-                else:
-                    ds = group.create_dataset(name, data=data)
-                ds.attrs["units"] = units
-            f.attrs["kind"] = PLAN_GROUP
+    with edit_hdf5(path) as f:
+        if PLAN_GROUP in f:
+            del f[PLAN_GROUP]
+        group = f.create_group(PLAN_GROUP)
+        for key, value in attrs.items():
+            group.attrs[key] = value
+        for name, (data, units) in datasets.items():
+            data = np.asarray(data)
+            if data.dtype.kind == "U":
+                ds = group.create_dataset(name, data=data.astype(object), dtype=h5py.string_dtype())
+            else:
+                ds = group.create_dataset(name, data=data)
+            ds.attrs["units"] = units
+        f.attrs["kind"] = PLAN_GROUP
 
 
 def read_plan_group(path) -> tuple[dict, dict[str, np.ndarray]] | None:

@@ -8,11 +8,20 @@ are one line naming the option and the path (``cli.main`` prints them and exits 
 `write_text_atomic` and `atomic_hdf5` write through a temporary file in the destination folder
 and ``os.replace`` it into place only once complete, so an error, a full disk or Ctrl-C never
 leaves a half-written file (the temporary is removed).
+
+HDF5 never writes to the disk itself here: `atomic_hdf5` and `edit_hdf5` build the file in
+memory and write its bytes with Python, and `reserve` claims the space of a block before
+HDF5 writes it into a partial file.  A write HDF5 cannot complete leaves its library in a
+state that crashes the process at exit (a segmentation fault), and the file unreadable; a
+write Python cannot complete is an ``OSError`` (full disk: ``ENOSPC``, over quota,
+``EFBIG`` over a file-size limit) that ``cli.main`` prints as one line.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import io
 import os
 import tempfile
 from collections.abc import Sequence
@@ -98,6 +107,11 @@ def atomic_file(path):
         yield tmp
         os.chmod(tmp, default_file_mode())
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        if exc.errno is None or exc.filename is not None:
+            raise
+        raise OSError(exc.errno, exc.strerror, str(path)) from None  # a write names no file: name the output
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -111,17 +125,68 @@ def write_text_atomic(path, text: str) -> Path:
 
 
 @contextlib.contextmanager
-def atomic_hdf5(path, *, overwrite: bool):
-    """An h5py file open for writing at a temporary name beside ``path``, renamed to ``path`` on success.
+def atomic_hdf5(path, *, overwrite: bool, check: bool = True, **file_options):
+    """An h5py file open for writing, in memory, whose bytes go to ``path`` atomically on success.
 
-    The path is checked first (`check_output`); on any error the temporary file is removed, so
-    ``path`` is never half-written.
+    The path is checked first (`check_output`; ``check=False``: the caller did).  The file is
+    built in memory (a ``BytesIO``: HDF5 never writes to the disk) and written with
+    `atomic_file`, so a full disk is a plain ``OSError`` and ``path`` is never half-written.
+    ``file_options``: more ``h5py.File`` arguments (``track_order=True``).
     """
     import h5py
 
-    path = check_output(path, overwrite=overwrite)
-    with atomic_file(path) as tmp, h5py.File(tmp, "w") as f:
+    path = check_output(path, overwrite=overwrite) if check else Path(path)
+    image = io.BytesIO()
+    with h5py.File(image, "w", **file_options) as f:
         yield f
+    with atomic_file(path) as tmp:
+        Path(tmp).write_bytes(image.getbuffer())
+
+
+@contextlib.contextmanager
+def edit_hdf5(path):
+    """An existing HDF5 file open for editing in memory; the edited bytes replace ``path`` atomically.
+
+    An error (or Ctrl-C) inside the block leaves ``path`` as it was.
+    """
+    import h5py
+
+    path = Path(path)
+    image = io.BytesIO(path.read_bytes())
+    with h5py.File(image, "r+") as f:
+        yield f
+    with atomic_file(path) as tmp:
+        Path(tmp).write_bytes(image.getbuffer())
+
+
+#: errno of a file system that cannot reserve space (the write then goes ahead unreserved)
+_NO_RESERVE = (errno.EINVAL, errno.EOPNOTSUPP, errno.ENOSYS, errno.ENODEV)
+
+
+def reserve(path, size: int) -> bool:
+    """Claim disk space so that ``path`` can grow to ``size`` bytes without a write failing.
+
+    ``os.posix_fallocate``: blocks are allocated (the file may grow to ``size``; HDF5 truncates
+    it to what it uses when it closes the file).  Returns False where the system or file
+    system cannot reserve space.
+
+    Raises
+    ------
+    OSError
+        The disk is full (``ENOSPC``), over quota (``EDQUOT``) or ``size`` is over the
+        process's file-size limit (``EFBIG``); ``filename`` is ``path``.
+    """
+    fallocate = getattr(os, "posix_fallocate", None)
+    if fallocate is None:
+        return False
+    with open(path, "r+b") as fh:
+        try:
+            fallocate(fh.fileno(), 0, int(size))
+        except OSError as exc:
+            if exc.errno in _NO_RESERVE:
+                return False
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
+    return True
 
 
 def file_stem(name: str) -> str:

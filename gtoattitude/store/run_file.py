@@ -28,7 +28,7 @@ import numpy as np
 from .. import __version__
 from ..propagator.loop.revolutions import RECORD_FIELDS, History
 from ..propagator.loop.state import STATUS, EnsembleState
-from .paths import atomic_file, check_output
+from .paths import atomic_file, atomic_hdf5, check_output
 
 FORMAT_NAME = "gtoattitude-run"
 FORMAT_VERSION = 1
@@ -186,34 +186,30 @@ def write_run(path, history: History | RunArrays, *, scenario_text: str, scenari
     Path
         ``path``.
     """
-    import h5py
-
     arrays = history if isinstance(history, RunArrays) else RunArrays.from_history(history)
-    path = check_output(path, overwrite=overwrite)
-    with atomic_file(path) as tmp_name:
-        with h5py.File(tmp_name, "w") as f:
-            root = {
-                "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "gtoattitude_version": __version__,
-                "scenario_name": scenario_name, "scenario_source": scenario_source, "scenario_toml": scenario_text,
-                "seed": -1 if seed is None else int(seed), "n_members": arrays.n_members,
-                "n_passes": arrays.n_passes, "recorded_fields": ", ".join(arrays.records),
-                "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
-            }
-            root.update(extra_attrs or {})
-            for key, value in root.items():
-                f.attrs[key] = value
-            codes = f.create_group("status_codes")
-            for code, name in STATUS.items():
-                codes.attrs[str(code)] = name
-            perigee = f.create_group("perigee")
-            for name, data in arrays.records.items():
-                spec = RECORD_FIELDS[name]
-                attrs = {"units": spec.unit, "description": spec.meaning}
-                if name.endswith("elements"):
-                    attrs["columns"] = ELEMENT_COLUMNS
-                _dataset(perigee, name, np.asarray(data), **attrs)
-            _write_state(f.create_group("initial"), arrays.initial)
-            _write_state(f.create_group("final"), arrays.final)
+    with atomic_hdf5(path, overwrite=overwrite) as f:
+        root = {
+            "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "gtoattitude_version": __version__,
+            "scenario_name": scenario_name, "scenario_source": scenario_source, "scenario_toml": scenario_text,
+            "seed": -1 if seed is None else int(seed), "n_members": arrays.n_members,
+            "n_passes": arrays.n_passes, "recorded_fields": ", ".join(arrays.records),
+            "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+        }
+        root.update(extra_attrs or {})
+        for key, value in root.items():
+            f.attrs[key] = value
+        codes = f.create_group("status_codes")
+        for code, name in STATUS.items():
+            codes.attrs[str(code)] = name
+        perigee = f.create_group("perigee")
+        for name, data in arrays.records.items():
+            spec = RECORD_FIELDS[name]
+            attrs = {"units": spec.unit, "description": spec.meaning}
+            if name.endswith("elements"):
+                attrs["columns"] = ELEMENT_COLUMNS
+            _dataset(perigee, name, np.asarray(data), **attrs)
+        _write_state(f.create_group("initial"), arrays.initial)
+        _write_state(f.create_group("final"), arrays.final)
     return path
 
 
