@@ -314,3 +314,61 @@ def test_bad_input(row, made, tmp_path, capsys, monkeypatch):
     for name in left:  # and that readable
         if name.endswith(".h5"):
             assert main(["summary", name]) == 0, capsys.readouterr().err
+
+
+# --- interrupted runs, by a Ctrl-C injected in a phase (KeyboardInterrupt, as the terminal raises it)
+
+def _interrupt(*args, **kwargs):
+    raise KeyboardInterrupt
+
+
+def test_plan_interrupted_in_its_sensitivity_phase_resumes(tmp_path, monkeypatch, capsys):
+    """Ctrl-C after the Monte Carlo: no plan.h5 without its plan; --resume skips the Monte Carlo and finishes."""
+    import gtoattitude.firing.planning as planning
+    from gtoattitude.firing.plan_file import load_plan
+
+    monkeypatch.chdir(tmp_path)
+    argv = PLAN[:-3] + ["--sensitivity-samples", "16", "--quiet"]
+    assert main(argv + ["-o", "whole.h5"]) == 0  # the same plan, not interrupted
+    real = planning.sensitivity
+    monkeypatch.setattr(planning, "sensitivity", _interrupt)
+    capsys.readouterr()
+    assert main(argv) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "1 of 1 blocks are saved in plan.h5.partial; run the same command with --resume" \
+        in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.h5.partial", "whole.h5"]
+    calls = []
+    monkeypatch.setattr(planning, "sensitivity", lambda *a, **k: calls.append(1) or real(*a, **k))
+    monkeypatch.setattr("gtoattitude.montecarlo.runner.RunFileWriter.write", _refuse_chunk)  # its Monte Carlo is done
+    assert main(argv + ["--resume"]) == 0 and calls == [1]
+    resumed, whole = load_plan("plan.h5"), load_plan("whole.h5")
+    np.testing.assert_array_equal(resumed.stats.covariance, whole.stats.covariance)
+    assert [(r.name, r.variance_fraction) for r in resumed.sensitivity] == \
+        [(r.name, r.variance_fraction) for r in whole.sensitivity]
+
+
+def _refuse_chunk(*args, **kwargs):
+    raise AssertionError("a Monte Carlo block was written again")
+
+
+def test_plan_interrupted_in_its_monte_carlo_keeps_the_plan_it_overwrites(tmp_path, monkeypatch, capsys):
+    """Ctrl-C before the Monte Carlo finishes leaves the plan.h5 that --overwrite would replace as it was."""
+    monkeypatch.chdir(tmp_path)
+    assert main(PLAN) == 0
+    before = Path("plan.h5").read_bytes()
+    monkeypatch.setattr("gtoattitude.montecarlo.runner.compute_chunk", _interrupt)
+    assert main(PLAN + ["--overwrite", "--seed", "5"]) == 130
+    assert Path("plan.h5").read_bytes() == before
+    assert main(["summary", "plan.h5"]) == 0
+
+
+def test_write_measurements_interrupted_leaves_nothing(tmp_path, monkeypatch, capsys):
+    """Ctrl-C between writing the telemetry and moving it into place: no tm.csv, no temporary, no dir.part."""
+    import gtoattitude.store.paths as paths
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(paths, "default_file_mode", _interrupt)  # called after the write, before os.replace
+    assert main(["batch", "marecs-a-ses", "--seed", "2", "--write-measurements", "tm.csv", "--overwrite"]) == 130
+    assert "Traceback" not in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

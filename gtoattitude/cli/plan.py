@@ -80,7 +80,7 @@ def run(args) -> int:
 
     from ..models.vectors import unit_from_radec
     from ..firing.operations import firing_extras, plan_operations
-    from ..firing.plan_file import save_plan
+    from ..firing.plan_file import plan_or_partial, save_plan
     from ..firing.commands import scenario_mass
     from ..firing.products import plan_product_paths, write_plan_products
     from ..scenarios.loader import load_scenario
@@ -120,13 +120,14 @@ def run(args) -> int:
     if products and values.get("manoeuvre") and scenario_mass(values) is None:
         raise ValueError("--ccsds-dir with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
     total = args.samples + (args.sensitivity_samples * len(problem.spec.names) if args.sensitivity_samples else 0)
-    with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar, resume_hint(args.output):
+    with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar, resume_hint(args.output), \
+            plan_or_partial(args.output):
         plan = plan_operations(problem, target, args.output, estimate_file=args.initial_from,
                                filter_method=args.filter_method, amf_target=amf, sun_aspect_limits=limits,
                                engine=engine, apply_prebias=not args.no_prebias, sensitivity_samples=args.sensitivity_samples,
                                resume=args.resume, overwrite=args.overwrite, progress=bar.update)
         description = engine.description
-    save_plan(plan)
+        save_plan(plan)
     if html:
         from ..outputs.decision_sheet import write_decision_sheet
 

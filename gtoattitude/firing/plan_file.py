@@ -58,6 +58,8 @@ Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
 
 from __future__ import annotations
 
+import contextlib
+import os
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +78,38 @@ from .planning import budget_rows
 
 K_SIGMAS = (1, 2, 3)
 """The ellipses stored (Mahalanobis distance k)."""
+
+
+def _identity(path: Path):
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return None
+    return st.st_ino, st.st_mtime_ns, st.st_size
+
+
+@contextlib.contextmanager
+def plan_or_partial(output):
+    """Keep ``output`` a complete plan or nothing: the Monte Carlo it ends with goes back to ``.partial`` on failure.
+
+    The phases after the Monte Carlo (sensitivity runs, burn budget, `save_plan`) run with
+    the Monte Carlo file already at ``output``.  If they fail or are interrupted (Ctrl-C),
+    a file this run put there without its ``/plan`` group is moved back to
+    ``<output>.partial``, complete (every block done): ``--resume`` then skips the Monte
+    Carlo and runs the later phases again.  A file that was at ``output`` before the run
+    (a plan being overwritten) is left alone.
+    """
+    from ..store.checkpoint import partial_path
+
+    output = Path(output)
+    before = _identity(output)
+    try:
+        yield
+    except BaseException:
+        now = _identity(output)
+        if now is not None and now != before and read_plan_group(output) is None:
+            os.replace(output, partial_path(output))
+        raise
 
 
 def save_plan(plan: FiringPlan) -> Path:
