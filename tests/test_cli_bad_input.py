@@ -85,7 +85,7 @@ def test_huge_seed_leaves_nothing_and_blocks_nothing(tmp_path, capsys, monkeypat
                                             "(see gtoattitude montecarlo --help)\n")
     assert list(tmp_path.iterdir()) == []
     assert main(["montecarlo", "marecs-a", "--samples", "10", "--seed", "1", "--quiet"]) == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["mc.h5"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["marecs-a-montecarlo.h5"]
 
 
 def test_unstorable_header_leaves_no_partial_file(tmp_path):

@@ -44,7 +44,7 @@ def test_default_output_name_and_quiet(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     code, out, err = _run(["propagate", "marecs-a", "--quiet", "--seed", 1], capsys)
     assert code == 0 and out == "" and err == ""
-    assert read_run(tmp_path / "marecs-a.h5").n_passes == 3  # the scenario's own revolutions
+    assert read_run(tmp_path / "marecs-a-propagate.h5").n_passes == 3  # the scenario's own revolutions
 
 
 def test_progress_bar_goes_to_stderr(tmp_path, capsys, monkeypatch):

@@ -47,12 +47,12 @@ def one_line(result: subprocess.CompletedProcess, text: str) -> str:
 
 
 CASES = [  # the command, the file it names; 20 kB: the final file (or the Monte Carlo layout) does not fit
-    (["propagate", "marecs-a", "--seed", "1", "--quiet"], "marecs-a.h5"),
-    (["propagate", "marecs-a", "--seed", "1", "--quiet", "--samples", "4", "--revolutions", "40"], "marecs-a.h5"),
+    (["propagate", "marecs-a", "--seed", "1", "--quiet"], "marecs-a-propagate.h5"),
+    (["propagate", "marecs-a", "--seed", "1", "--quiet", "--samples", "4", "--revolutions", "40"], "marecs-a-propagate.h5"),
     (["batch", "marecs-a-ses", "--seed", "2", "-o", "b.h5"], "b.h5"),
     (["filter", "marecs-a-ses", "--seed", "2", "-o", "f.h5", "--quiet"], "f.h5"),
-    (MC, "mc.h5.partial"),
-    (PLAN, "plan.h5.partial"),
+    (MC, "marecs-a-montecarlo.h5.partial"),
+    (PLAN, "marecs-a-plan.h5.partial"),
     (["timeline", "marecs-a", "--days", "20", "-o", "t.csv"], "t.csv"),  # 7 kB: refused at 1 kB
 ]
 LIMIT = {"timeline": 1_000}
@@ -69,15 +69,15 @@ def test_write_refused_is_one_line(argv, named, tmp_path):
 def test_montecarlo_stopped_by_a_full_disk_resumes_to_the_same_file(tmp_path, monkeypatch):
     """The blocks written before the disk filled are kept; ``--resume`` finishes the run bit for bit."""
     result = run_limited(MC, tmp_path, 300_000)  # the whole file is 561 kB: some blocks fit
-    one_line(result, "mc.h5.partial: File too large (free some space and continue with --resume)")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["mc.h5.partial"]
-    with h5py.File(tmp_path / "mc.h5.partial", "r") as f:
+    one_line(result, "marecs-a-montecarlo.h5.partial: File too large (free some space and continue with --resume)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["marecs-a-montecarlo.h5.partial"]
+    with h5py.File(tmp_path / "marecs-a-montecarlo.h5.partial", "r") as f:
         done = f["run/blocks_done"][...]
     assert 0 < done.sum() < done.size, done  # stopped mid-run, with checkpoints
     monkeypatch.chdir(tmp_path)
     assert main(MC + ["--resume"]) == 0
     assert main(MC + ["-o", "whole.h5"]) == 0
-    with h5py.File("mc.h5", "r") as resumed, h5py.File("whole.h5", "r") as whole:
+    with h5py.File("marecs-a-montecarlo.h5", "r") as resumed, h5py.File("whole.h5", "r") as whole:
         for group in ("inputs", "outputs"):
             for name in whole[group]:
                 np.testing.assert_array_equal(resumed[group][name][...], whole[group][name][...], err_msg=name)

@@ -236,8 +236,8 @@ ROWS = [
         lambda d, m: (_garbage_partial(d, "run.h5"), ["propagate", "marecs-a", "-o", "run.h5", "--resume"])[1],
         "run.h5.partial' cannot be read: it is damaged", leaves=("run.h5.partial",)),
     Row("montecarlo-garbage-partial", "damaged",
-        lambda d, m: (_garbage_partial(d, "mc.h5"), ["montecarlo", "marecs-a", "--samples", "8", "--resume"])[1],
-        "mc.h5.partial' cannot be read: it is damaged", leaves=("mc.h5.partial",)),
+        lambda d, m: (_garbage_partial(d, "marecs-a-montecarlo.h5"), ["montecarlo", "marecs-a", "--samples", "8", "--resume"])[1],
+        "marecs-a-montecarlo.h5.partial' cannot be read: it is damaged", leaves=("marecs-a-montecarlo.h5.partial",)),
     Row("scenario-not-utf8", "damaged", lambda d, m: ["scenario", "check", str(_write(d, "s.toml", b"name = \xff\n"))],
         "s.toml: not UTF-8 text", leaves=("s.toml",)),
     Row("filter-binary-telemetry", "damaged",
@@ -247,14 +247,14 @@ ROWS = [
     Row("montecarlo-reentering", "interrupt",
         lambda d, m: ["montecarlo", str(_scenario(d, "low.toml", "reentry_altitude_km = 100.0",
                                                   "reentry_altitude_km = 250.0")), "--samples", "1"],
-        "", before_work=False, code=0, leaves=("low.toml", "mc.h5")),
+        "", before_work=False, code=0, leaves=("low.toml", "marecs-a-montecarlo.h5")),
     # --- a scenario name is never a path ---
     Row("propagate-name-with-separators", "name",
         lambda d, m: ["propagate", str(_scenario(d, "evil.toml", 'name = "marecs-a"', 'name = "../../etc/evil"'))],
-        "", code=0, leaves=("evil.toml", "____etc_evil.h5"), before_work=False),
+        "", code=0, leaves=("evil.toml", "____etc_evil-propagate.h5"), before_work=False),
     Row("propagate-empty-name", "name",
         lambda d, m: ["propagate", str(_scenario(d, "empty.toml", 'name = "marecs-a"', 'name = ""'))],
-        "", code=0, leaves=("empty.toml", "scenario.h5"), before_work=False),
+        "", code=0, leaves=("empty.toml", "scenario-propagate.h5"), before_work=False),
     # --- telemetry screening ---
     Row("batch-duplicated-row", "telemetry",
         lambda d, m: ["batch", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _duplicate))],
@@ -335,14 +335,14 @@ def test_plan_interrupted_in_its_sensitivity_phase_resumes(tmp_path, monkeypatch
     capsys.readouterr()
     assert main(argv) == 130
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "1 of 1 blocks are saved in plan.h5.partial; run the same command with --resume" \
+    assert len(err) == 1 and "1 of 1 blocks are saved in marecs-a-plan.h5.partial; run the same command with --resume" \
         in err[0], err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.h5.partial", "whole.h5"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["marecs-a-plan.h5.partial", "whole.h5"]
     calls = []
     monkeypatch.setattr(planning, "sensitivity", lambda *a, **k: calls.append(1) or real(*a, **k))
     monkeypatch.setattr("gtoattitude.montecarlo.runner.RunFileWriter.write", _refuse_chunk)  # its Monte Carlo is done
     assert main(argv + ["--resume"]) == 0 and calls == [1]
-    resumed, whole = load_plan("plan.h5"), load_plan("whole.h5")
+    resumed, whole = load_plan("marecs-a-plan.h5"), load_plan("whole.h5")
     np.testing.assert_array_equal(resumed.stats.covariance, whole.stats.covariance)
     assert [(r.name, r.variance_fraction) for r in resumed.sensitivity] == \
         [(r.name, r.variance_fraction) for r in whole.sensitivity]
@@ -356,11 +356,11 @@ def test_plan_interrupted_in_its_monte_carlo_keeps_the_plan_it_overwrites(tmp_pa
     """Ctrl-C before the Monte Carlo finishes leaves the plan.h5 that --overwrite would replace as it was."""
     monkeypatch.chdir(tmp_path)
     assert main(PLAN) == 0
-    before = Path("plan.h5").read_bytes()
+    before = Path("marecs-a-plan.h5").read_bytes()
     monkeypatch.setattr("gtoattitude.montecarlo.runner.compute_chunk", _interrupt)
     assert main(PLAN + ["--overwrite", "--seed", "5"]) == 130
-    assert Path("plan.h5").read_bytes() == before
-    assert main(["summary", "plan.h5"]) == 0
+    assert Path("marecs-a-plan.h5").read_bytes() == before
+    assert main(["summary", "marecs-a-plan.h5"]) == 0
 
 
 def test_write_measurements_interrupted_leaves_nothing(tmp_path, monkeypatch, capsys):

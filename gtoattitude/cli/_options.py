@@ -11,6 +11,31 @@ import os
 SEED_MAX = 2**63 - 1
 """Largest seed: seeds are stored as int64 attributes of the output files."""
 
+DEFAULT_SEED = 0
+"""The seed of every command that draws random numbers when ``--seed`` is not given (on
+``--resume``, the interrupted run's seed instead): a command repeated gives the same file."""
+
+SEED_HELP = "random seed (default 0; with --resume, the interrupted run's)"
+SEED_HELP_NO_RESUME = "random seed (default 0)"
+
+
+def default_output(scenario_name: str, command: str) -> str:
+    """The result file of ``command`` when ``-o`` is not given: ``<scenario stem>-<command>.h5``.
+
+    The stem is `store.paths.file_stem` of the scenario's name (never a path, never empty).
+    """
+    from ..store.paths import file_stem
+
+    return f"{file_stem(scenario_name)}-{command}.h5"
+
+
+def run_seed(seed: int | None, resumed: int | None = None) -> int:
+    """The seed a run uses: ``--seed`` if given, else the resumed run's (``resumed``), else `DEFAULT_SEED`."""
+    check_seed(seed)
+    if seed is not None:
+        return int(seed)
+    return DEFAULT_SEED if resumed is None else int(resumed)
+
 PASS_OVERHEAD_BYTES = 1024
 """Memory per pass shared by all members (the precomputed pass geometry of the shared-orbit
 loop): 890 B per pass peak measured with ``tracemalloc`` for one MARECS-A member over 2e4

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._options import SEED_HELP_NO_RESUME
+
 
 def register(subparsers) -> None:
     """Add the ``batch`` command."""
@@ -31,10 +33,10 @@ def register(subparsers) -> None:
         description="Fit the spin axis before the first pass, the FMF scale factor and the Earth-sensor biases to "
                     "simulated (or measured) Sun aspect, chord width and dihedral angles over the scenario's arc.")
     p.add_argument("scenario", help="built-in scenario name (e.g. marecs-a-ses) or path to a .toml file")
-    p.add_argument("-o", "--output", metavar="H5", help="write the solution to this HDF5 batch file")
+    p.add_argument("-o", "--output", metavar="H5", help="HDF5 batch file to write (default <scenario name>-batch.h5)")
     p.add_argument("--measurements", help="telemetry CSV (utc,sensor,type,value_deg) instead of simulated data")
     p.add_argument("--write-measurements", metavar="CSV", help="write the simulated measurements as telemetry")
-    p.add_argument("--seed", type=int, help="random seed (default: fresh entropy)")
+    p.add_argument("--seed", type=int, help=SEED_HELP_NO_RESUME)
     p.add_argument("--runs", type=int, default=0, help="Monte Carlo runs for a consistency line (default 0)")
     p.add_argument("--passes", type=int, help="use only the data before this pass (number of flown passes)")
     p.add_argument("--plot", metavar="PNG", help="write the along/across-cone observability figure")
@@ -46,10 +48,13 @@ def register(subparsers) -> None:
 
 
 def _check_outputs(args) -> None:
+    from ..scenarios.loader import load_scenario
     from ..store.paths import check_output
-    from ._options import check_seed
+    from ._options import default_output, run_seed
 
-    check_seed(args.seed)
+    args.seed = run_seed(args.seed)
+    if args.output is None:
+        args.output = default_output(load_scenario(args.scenario).name, "batch")
     for option, value, suffixes in (("-o", args.output, (".h5",)), ("--write-measurements", args.write_measurements,
                                     (".csv",)), ("--plot", args.plot, (".png",)), ("--calibrate", args.calibrate,
                                                                                    (".toml",))):
@@ -70,14 +75,13 @@ def run(args: argparse.Namespace) -> int:
     job = run_batch_job(args.scenario, measurements=args.measurements, passes=args.passes, seed=args.seed,
                         n_truth_runs=args.runs)
     print(format_batch(job), end="")
-    if args.output:
-        from ..store.batch_file import write_batch_file
+    from ..store.batch_file import write_batch_file
 
-        write_batch_file(args.output, job.result, job.measurements, pass_times=job.kicks.times, epoch=job.truth.epoch,
-                         scenario_text=job.scenario.text, scenario_name=job.scenario.name,
-                         scenario_source=job.scenario.source, seed=args.seed,
-                         measurements_source=args.measurements or "simulated", overwrite=args.overwrite)
-        print(f"wrote {args.output}")
+    write_batch_file(args.output, job.result, job.measurements, pass_times=job.kicks.times, epoch=job.truth.epoch,
+                     scenario_text=job.scenario.text, scenario_name=job.scenario.name,
+                     scenario_source=job.scenario.source, seed=args.seed,
+                     measurements_source=args.measurements or "simulated", overwrite=args.overwrite)
+    print(f"wrote {args.output}")
     if args.write_measurements:
         from ..estimation.telemetry import format_telemetry
         from ..store.paths import write_text_atomic

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._options import SEED_HELP_NO_RESUME
+
 
 def register(subparsers) -> None:
     """Add the ``filter`` command."""
@@ -28,9 +30,9 @@ def register(subparsers) -> None:
                     "(and the RTS smoother) and write truth, measurements, estimates, covariances and "
                     "residuals to an HDF5 file (layout: gtoattitude/store/filter_file.py).")
     p.add_argument("scenario", help="built-in scenario name (e.g. filter-tuning, marecs-a) or path to a .toml file")
-    p.add_argument("-o", "--output", help="output HDF5 file (default: <scenario name>-filter.h5)")
+    p.add_argument("-o", "--output", help="output HDF5 file (default <scenario name>-filter.h5)")
     p.add_argument("--method", choices=("ekf", "ukf", "both"), help="filter(s) to run (default: the scenario's)")
-    p.add_argument("--seed", type=int, help="random seed (default: fresh entropy)")
+    p.add_argument("--seed", type=int, help=SEED_HELP_NO_RESUME)
     p.add_argument("--runs", type=int, default=1, help="Monte Carlo runs for the consistency summary (default 1)")
     p.add_argument("--measurements", help="measured data: a telemetry CSV (utc,sensor,type,value_deg) or a list of "
                                           "Sun aspect angles (time_s,aspect_deg)")
@@ -51,13 +53,13 @@ def run(args: argparse.Namespace) -> int:
     from ..estimation.result import STATUS
     from ..store.filter_file import write_filter_file
     from ..outputs.filter_report import final_estimate_line
-    from ..store.paths import check_output, file_stem
-    from ._options import check_seed
+    from ..store.paths import check_output
+    from ._options import default_output, run_seed
     from ._progress import bar, elapsed
 
     if args.runs < 1:
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
-    check_seed(args.seed)
+    seed = run_seed(args.seed)
     scenario, fsc = load_filter_scenario(args.scenario)
     if args.method:
         fsc = replace(fsc, methods=("ekf", "ukf") if args.method == "both" else (args.method,))
@@ -66,14 +68,13 @@ def run(args: argparse.Namespace) -> int:
 
         cells = len(fsc.tuning_measurement_factors) * len(fsc.tuning_sigma_ln_factors)
         with bar(cells * fsc.tuning_runs * len(fsc.methods), "filter --tuning", unit="run", quiet=args.quiet) as b:
-            reports = [tuning_report(scenario, fsc, seed=args.seed, method=method, progress=b.update)
+            reports = [tuning_report(scenario, fsc, seed=seed, method=method, progress=b.update)
                        for method in fsc.methods]
         for report in reports:
             print(report.to_text())
         return 0
-    output = check_output(args.output or f"{file_stem(scenario.name)}-filter.h5", overwrite=args.overwrite,
+    output = check_output(args.output or default_output(scenario.name, "filter"), overwrite=args.overwrite,
                           option="-o", suffixes=(".h5",))
-    seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**63)
     measured = None
     if args.measurements:
         if args.runs > 1:

@@ -6,13 +6,15 @@ import argparse
 import contextlib
 
 
-def add_run_options(parser: argparse.ArgumentParser, *, default_output: str, default_samples: int | None) -> None:
+def add_run_options(parser: argparse.ArgumentParser, *, command: str, default_samples: int | None) -> None:
     """Options shared by ``montecarlo`` and ``plan``: sampling, engine, checkpointing."""
+    from ._options import SEED_HELP
+
     parser.add_argument("scenario", help="built-in scenario name or path to a scenario .toml")
     parser.add_argument("--samples", type=int, required=default_samples is None, default=default_samples,
                         help="number of Monte Carlo samples (>= 1)" + (f"; default {default_samples}" if default_samples else ""))
-    parser.add_argument("-o", "--output", default=default_output, help=f"HDF5 file to write (default {default_output})")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the SeedSequence (default 0)")
+    parser.add_argument("-o", "--output", help=f"HDF5 file to write (default <scenario name>-{command}.h5)")
+    parser.add_argument("--seed", type=int, help=SEED_HELP)
     parser.add_argument("--dispersions", metavar="TOML", help="take the [dispersions] table from this file")
     parser.add_argument("--chunk-size", type=int, default=65536,
                         help="samples per chunk sent to a worker, rounded up to whole blocks (default 65536)")
@@ -31,7 +33,10 @@ def add_run_options(parser: argparse.ArgumentParser, *, default_output: str, def
 
 
 def check_run_outputs(args, outputs=()) -> None:
-    """What can be refused before the scenario is read: seed, sizes, the output, the plots and ``outputs``.
+    """What can be refused before the work: seed, sizes, the output, the plots and ``outputs``.
+
+    Fills in the defaults (`_options`): ``args.output`` (``<scenario>-<command>.h5``) and
+    ``args.seed`` (``--seed``, else the interrupted run's on ``--resume``, else 0).
 
     ``outputs``: more ``(option, path, suffixes)`` the command writes (``path`` None: not asked for).
 
@@ -40,17 +45,23 @@ def check_run_outputs(args, outputs=()) -> None:
     ValueError, FileExistsError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError
         With a one-line message naming the option.
     """
-    from ..store.checkpoint import check_start
+    from ..scenarios.loader import load_scenario
+    from ..store.checkpoint import check_start, partial_path
+    from ..store.montecarlo_file import read_header
+    from ._options import check_seed, default_output, run_seed
     from ..store.paths import check_output, check_plot_stem
-    from ._options import check_seed
 
     check_seed(args.seed)
+    if args.output is None:
+        args.output = default_output(load_scenario(args.scenario).name, args.command)
     for option, value in (("--samples", args.samples), ("--chunk-size", args.chunk_size),
                           ("--block-size", args.block_size)):
         if value < 1:
             raise ValueError(f"{option} must be an integer >= 1, got {value}")
     check_output(args.output, overwrite=True, option="-o", suffixes=(".h5",))  # an existing one: check_start
     check_start(args.output, resume=args.resume, overwrite=args.overwrite)
+    resumed = read_header(partial_path(args.output))[0].get("seed") if args.resume else None
+    args.seed = run_seed(args.seed, resumed)  # the interrupted run's, unless --seed says otherwise
     if args.plots:
         check_plot_stem(args.plots)
     for option, path, suffixes in outputs:
@@ -110,7 +121,7 @@ def register(subparsers) -> None:
         description="Propagate a dispersed ensemble of a scenario (its [dispersions] table, or --dispersions) "
                     "and write every sample into one HDF5 file; results do not depend on --chunk-size or the engine.",
     )
-    add_run_options(parser, default_output="mc.h5", default_samples=None)
+    add_run_options(parser, command="montecarlo", default_samples=None)
     parser.add_argument("--revolutions", type=int, help="perigee passes (default: propagation.revolutions)")
     parser.add_argument("--initial-from", metavar="RESULT_H5", help="start from a filter or batch file's last estimate (axis, "
                         "2x2 covariance, FMF scale factor), after the perigee passes made before it")

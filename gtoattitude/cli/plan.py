@@ -22,7 +22,7 @@ def register(subparsers) -> None:
                     "run the Monte Carlo from it, and report the predicted attitude, its dispersion ellipses, the "
                     "99 % pointing-error cone and which dispersed input drives it.",
     )
-    add_run_options(parser, default_output="plan.h5", default_samples=20000)
+    add_run_options(parser, command="plan", default_samples=20000)
     when = parser.add_mutually_exclusive_group()
     when.add_argument("--firing-apogee", type=int, metavar="N", help="fire at the apogee after N perigee passes")
     when.add_argument("--firing-epoch", metavar="UTC", help="fire at this epoch (ISO, UTC): the apogee after the "

@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import sys
 
+from ._options import SEED_HELP
 from ._products import add_product_options
 
 
@@ -18,17 +19,17 @@ def register(subparsers) -> None:
                     "perigee) and write the history to an HDF5 file (layout: docs/hdf5-layout.md).",
     )
     p.add_argument("scenario", help="built-in scenario name (see `gtoattitude scenarios`) or path to a .toml file")
-    p.add_argument("-o", "--output", help="output HDF5 file (default: <scenario name>.h5)")
+    p.add_argument("-o", "--output", help="output HDF5 file (default <scenario name>-propagate.h5)")
     p.add_argument("--revolutions", type=int, help="number of perigee passes (default: the scenario's)")
     p.add_argument("--samples", type=int, default=1,
                    help="ensemble size: identical initial states, differing by the scenario's density "
                         "variability (default 1)")
-    p.add_argument("--seed", type=int, help="random seed for the density variability (default: fresh entropy)")
+    p.add_argument("--seed", type=int, help=f"{SEED_HELP} (the density variability's draws)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing output file (and start again over an interrupted run's partial file)")
     p.add_argument("--resume", action="store_true",
                    help="continue the interrupted run that left OUTPUT.partial (same scenario, seed, "
-                        "--samples and --revolutions; the seed is taken from it when --seed is not given)")
+                        "--samples and --revolutions)")
     p.add_argument("--burns-csv", metavar="FILE",
                    help="for a scenario with [[apogee_burn]] tables: also write the burns flown to this CSV (one row "
                         "a burn: ignition and cut-off UTC, duration, thrust RA/Dec EME2000, Delta v, propellant, "
@@ -158,11 +159,11 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..store.checkpoint import partial_path
-    from ..store.paths import check_output, file_stem
+    from ..store.paths import check_output
     from ..store.run_file import RunArrays, append_chunk, create_partial, write_run
     from ..scenarios.build import BLOCK_MEMBERS, build_setup, propagate_chunks
     from ..scenarios.loader import load_scenario
-    from ._options import check_memory, check_seed
+    from ._options import check_memory, check_seed, default_output, run_seed
     from ._products import check_product_options, write_products
 
     if args.revolutions is not None and args.revolutions < 0:
@@ -171,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--samples must be >= 1, got {args.samples}")
     check_seed(args.seed)
     scenario = load_scenario(args.scenario)
-    output = check_output(args.output or f"{file_stem(scenario.name)}.h5", overwrite=args.overwrite, option="-o",
+    output = check_output(args.output or default_output(scenario.name, "propagate"), overwrite=args.overwrite, option="-o",
                           suffixes=(".h5",))
     if args.burns_csv:
         check_output(args.burns_csv, overwrite=args.overwrite, option="--burns-csv", suffixes=(".csv",))
@@ -194,12 +195,7 @@ def run(args: argparse.Namespace) -> int:
                          f"written for a scenario with [[apogee_burn]] tables ({scenario.name}); --burns-csv lists "
                          "the burns")
     manoeuvres, manoeuvre_attrs, plans = _scenario_manoeuvres(scenario, setup.n_revolutions)
-    if args.seed is not None:
-        seed = args.seed
-    elif found is not None:
-        seed = found.header.get("seed")
-    else:
-        seed = int(np.random.SeedSequence().entropy % (2**63))
+    seed = run_seed(args.seed, None if found is None else found.header.get("seed"))
     if campaign is not None:
         return _run_campaign(args, scenario, setup, campaign, output, seed)
     chunk = max(BLOCK_MEMBERS,

@@ -1,8 +1,16 @@
 """``gtoattitude batch``: report, telemetry out and back in, calibration scenario, bad input."""
 
+import pytest
+
 from gtoattitude.cli import main
 from gtoattitude.montecarlo.dispersions import parse_dispersions
 from gtoattitude.scenarios.loader import load_scenario, read_toml
+
+
+@pytest.fixture(autouse=True)
+def in_tmp(tmp_path, monkeypatch):
+    """batch writes <scenario>-batch.h5 when -o is not given: into the test's folder."""
+    monkeypatch.chdir(tmp_path)
 
 
 def test_batch_writes_telemetry_and_calibrated_scenario(tmp_path, capsys):
@@ -20,7 +28,7 @@ def test_batch_writes_telemetry_and_calibrated_scenario(tmp_path, capsys):
     spec = parse_dispersions(read_toml(calibrated.text, str(cal))["dispersions"], {"density_multiplier": k})
     assert dict(spec.scalars)["density_multiplier"].sigma_ln > 0.0
     # the same data read back from the telemetry file give the same solution
-    assert main(["batch", "marecs-a-ses", "--seed", "3", "--passes", "2", "--measurements", str(tm)]) == 0
+    assert main(["batch", "marecs-a-ses", "--seed", "3", "--passes", "2", "--measurements", str(tm), "-o", "b2.h5"]) == 0
     assert f"k: {k:.5f}" in capsys.readouterr().out
 
 
