@@ -3,6 +3,8 @@
 import re
 from pathlib import Path
 
+import numpy as np
+
 from gtoattitude.cli import build_parser
 
 README = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
@@ -49,3 +51,93 @@ def test_the_worked_examples_scenarios_pass_scenario_check(capsys):
         assert path.name in README
         assert main(["scenario", "check", str(path)]) == 0
         assert ": ok (" in capsys.readouterr().out
+
+
+# --- the README's figures that a command prints, checked against a run (or they would go stale)
+
+def _section(title: str) -> str:
+    return README.split(f"## {title}", 1)[1].split("\n## ", 1)[0]
+
+
+def test_the_kick_example_is_what_kick_prints(capsys):
+    from gtoattitude.cli import main
+
+    block = re.search(r"```\n\$ (gtoattitude kick [^\n]*)\n(.*?)```", _section("One perigee pass"), re.S)
+    argv, shown = block.group(1).split()[1:], block.group(2).splitlines()
+    assert main(argv) == 0
+    printed = [line.rstrip() for line in capsys.readouterr().out.splitlines()]
+    lines = [line.rstrip() for line in shown if line != "..."]
+    assert len(lines) >= 6 and all(line in printed for line in lines), [x for x in lines if x not in printed]
+
+
+WORDS = {"four": 4, "five": 5, "six": 6, "seven": 7, "eight": 8, "nine": 9, "ten": 10}
+
+
+def test_the_first_command_draws_the_pngs_it_says(tmp_path, monkeypatch, capsys):
+    from gtoattitude.cli import main
+
+    (count,) = re.findall(r"and draws (\w+) PNGs", README.split("## What it does", 1)[0])
+    monkeypatch.chdir(tmp_path)
+    assert main(["propagate", "marecs-a", "-o", "run.h5", "--quiet"]) == 0 and main(["plot", "run.h5"]) == 0
+    assert WORDS[count] == len(list((tmp_path / "run-plots").glob("*.png")))
+
+
+def test_the_revolutions_named_are_the_scenarios(capsys):
+    from gtoattitude.scenarios.loader import load_scenario
+
+    named = re.findall(r"(\d+) for `([a-z0-9-]+)`", README.split("`[propagation] revolutions` (", 1)[1][:200])
+    assert len(named) == 3
+    for count, name in named:
+        assert load_scenario(name).values["propagation"]["revolutions"] == int(count), name
+
+
+def test_the_builtin_scenario_list_names_every_builtin():
+    from gtoattitude.scenarios.loader import builtin_names
+
+    paragraph = README.split("Built-in scenarios:", 1)[1].split("\n\n", 1)[0]
+    assert set(re.findall(r"`([a-z0-9-]+)`", paragraph)) >= set(builtin_names())
+
+
+# the scenario of each row of the torque table: a built-in, or marecs-a with its perigee raised by 50 km
+# (a (1 - e) + 50 km at the same e = 0.73, so that the exponential density is that of 250 km)
+TORQUE_ROWS = {"`marecs-a`, 200-km perigee": ("marecs-a", None),
+               "`marecs-a` at a 250-km perigee": ("marecs-a", ("a_km = 24363.0", f"a_km = {24363.0 + 50 / 0.27:.1f}")),
+               "`gto-ariane` (passes 2-20)": ("gto-ariane", None)}
+TORQUE_COLUMNS = {"FMF kick": "fmf_kick", "gravity gradient": "gravity_gradient", "solar pressure": "solar_pressure",
+                  "dipole 1 A m²": "residual_dipole", "eddy currents": "eddy_current"}
+
+
+def _span(values, like: str) -> str:
+    """``values``' range printed as the README does: the decimals of ``like``, "lo-hi" or one value."""
+    decimals = len(like.split("-")[0].split(".")[1])
+    lo, hi = (f"{v:.{decimals}f}" for v in (np.min(values), np.max(values)))
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
+def test_the_torque_table_is_what_a_run_gives(tmp_path, capsys):
+    """Every cell of the README's torque table from the run of its scenario (passes 2 on: pass 1
+    carries no arc before it in marecs-a): |Δz| per pass in deg, `outputs.run_report.torque_budget`."""
+    from gtoattitude.cli import main
+    from gtoattitude.outputs.run_report import torque_budget
+    from gtoattitude.scenarios.loader import builtin_text
+    from gtoattitude.store.run_file import read_run
+
+    table = [line for line in _section("Torques between perigees").splitlines() if line.startswith(("| ", "|-"))]
+    header = [c.strip() for c in table[0].strip("|").split("|")]
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in table[2:]]
+    assert header[1:] == [*TORQUE_COLUMNS, "others / FMF"] and [r[0] for r in rows] == list(TORQUE_ROWS)
+    for k, row in enumerate(rows):
+        name, edit = TORQUE_ROWS[row[0]]
+        source = name
+        if edit:
+            source = tmp_path / f"row{k}.toml"
+            source.write_text(builtin_text(name).replace(*edit))
+        assert main(["propagate", str(source), "-o", str(tmp_path / f"row{k}.h5"), "--quiet"]) == 0
+        budget = {key: np.degrees(v[1:]) for key, v in torque_budget(read_run(tmp_path / f"row{k}.h5")).items()}
+        for column, cell in zip(header[1:-1], row[1:-1]):
+            key = TORQUE_COLUMNS[column]
+            assert (cell == "–") == (key not in budget), (row[0], column)
+            if key in budget:
+                assert cell == _span(budget[key], cell), (row[0], column, _span(budget[key], cell))
+        others = sum(v for key, v in budget.items() if key != "fmf_kick")
+        assert row[-1] == _span(others / budget["fmf_kick"], row[-1]), (row[0], _span(others / budget["fmf_kick"], row[-1]))
