@@ -99,3 +99,18 @@ def test_a_full_numba_cache_does_not_stop_the_run(tmp_path):
     assert result.returncode == 0 and result.stdout.split() == ["3.0", "5.0"], result.stderr
     cached = [p for p in (tmp_path / "cache").rglob("*") if p.is_file()]
     assert all(p.stat().st_size <= 100 for p in cached), cached  # it did try, and failed, to write the cache
+
+
+def test_propagate_stopped_by_a_full_disk_resumes_to_the_same_file(tmp_path, monkeypatch):
+    """The chunks checkpointed before the disk filled are kept; --resume (its seed from them) finishes bit for bit."""
+    argv = ["propagate", "marecs-a", "--revolutions", "100", "--samples", "3072", "--quiet"]  # 3 chunks of 1024
+    result = run_limited(argv + ["--seed", "8", "-o", "p.h5"], tmp_path, 200_000)  # the run file is 375 kB
+    one_line(result, "p.h5.partial: File too large (free some space and continue with --resume)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.h5.partial"]
+    monkeypatch.chdir(tmp_path)
+    assert main(argv + ["-o", "p.h5", "--resume"]) == 0
+    assert main(argv + ["--seed", "8", "-o", "whole.h5"]) == 0
+    with h5py.File("p.h5", "r") as resumed, h5py.File("whole.h5", "r") as whole:
+        assert resumed.attrs["seed"] == 8
+        for name in whole["perigee"]:
+            np.testing.assert_array_equal(resumed["perigee"][name][...], whole["perigee"][name][...], err_msg=name)

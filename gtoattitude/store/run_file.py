@@ -13,6 +13,7 @@ the new one; a torn last entry is ignored and cut off at the next append.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import hashlib
 import io
@@ -271,14 +272,23 @@ def _chunk_from_npz(payload: bytes) -> RunArrays:
 
 
 def append_chunk(partial: PartialRun, chunk: RunArrays) -> PartialRun:
-    """Append one finished chunk to the partial file (after its last complete entry) and fsync it."""
+    """Append one finished chunk to the partial file (after its last complete entry) and fsync it.
+
+    A write the disk refuses (full, over quota, over a file-size limit) raises ``OSError``
+    naming the partial file, which is cut back to its complete entries: still resumable.
+    """
     data = _entry(_CHUNK, _npz_bytes(chunk))
     with open(partial.path, "r+b") as f:
         f.truncate(partial.end)  # drop a torn entry left by a kill
         f.seek(partial.end)
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
+        try:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                f.truncate(partial.end)
+            raise OSError(exc.errno, exc.strerror, str(partial.path)) from None
     return replace(partial, chunks=partial.chunks + (chunk,), end=partial.end + len(data))
 
 
