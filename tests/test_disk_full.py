@@ -3,8 +3,9 @@
 A full disk is made without root by a file-size limit: the command runs in a child process
 with ``RLIMIT_FSIZE`` set (a write past it fails with ``EFBIG``, as one on a full disk fails
 with ``ENOSPC``; ``SIGXFSZ`` is ignored so that the write returns the error instead of
-killing the process).  Before the fix HDF5 itself met the failed write: a cascade of h5py
-tracebacks and a segmentation fault at exit (exit code -11).
+killing the process).  Were HDF5 to meet the failed write itself, the result would be a
+cascade of h5py tracebacks and a segmentation fault at exit (exit code -11): the store writes
+HDF5 in memory, or reserves the space first (store/paths.py).
 """
 
 from __future__ import annotations
