@@ -115,3 +115,13 @@ def test_propagate_stopped_by_a_full_disk_resumes_to_the_same_file(tmp_path, mon
         assert resumed.attrs["seed"] == 8
         for name in whole["perigee"]:
             np.testing.assert_array_equal(resumed["perigee"][name][...], whole["perigee"][name][...], err_msg=name)
+
+
+def test_plot_onto_a_full_disk_names_the_plot_not_the_input(tmp_path, monkeypatch):
+    """A refused PNG is a disk error on that PNG, not a "damaged" run file; no half-written PNG is left."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["propagate", "marecs-a", "-o", "run.h5", "--quiet"]) == 0
+    result = run_limited(["plot", "run.h5"], tmp_path, 20_000)  # each PNG is larger
+    one_line(result, "run-plots/ra_dec.png: File too large (free some space or write elsewhere)")
+    assert list((tmp_path / "run-plots").iterdir()) == []
+    assert main(["summary", "run.h5"]) == 0

@@ -7,6 +7,7 @@ that is not HDF5, is truncated or damaged, or is HDF5 from another program gets 
 
 from __future__ import annotations
 
+import errno
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -60,6 +61,10 @@ def result_kind(path) -> str:
     return "plan" if kind == "montecarlo" and has_plan else kind
 
 
+_DISK_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS)
+"""A write the disk refused: not a damaged input (``cli.main`` prints it as a disk error)."""
+
+
 def _first_line(exc: Exception) -> str:
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
@@ -67,10 +72,15 @@ def _first_line(exc: Exception) -> str:
 @contextmanager
 def reading(path):
     """Turn h5py's errors on a damaged result file (a dataset that cannot be read, a missing one) into a
-    one-line ``ValueError``; the errors a user fixes otherwise (an existing PNG, a missing folder) pass."""
+    one-line ``ValueError``; the errors a user fixes otherwise (an existing PNG, a missing folder, a
+    full disk while writing a plot: an error naming another file, or a disk errno) pass."""
     try:
         yield
     except (FileNotFoundError, FileExistsError, PermissionError, IsADirectoryError):
         raise
-    except (OSError, KeyError) as exc:
+    except OSError as exc:
+        if exc.errno in _DISK_ERRNOS or (exc.filename is not None and Path(exc.filename) != Path(path)):
+            raise
+        raise ValueError(f"{str(path)!r} cannot be read: it is damaged or incomplete ({_first_line(exc)})") from None
+    except KeyError as exc:
         raise ValueError(f"{str(path)!r} cannot be read: it is damaged or incomplete ({_first_line(exc)})") from None
