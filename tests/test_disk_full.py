@@ -117,11 +117,21 @@ def test_propagate_stopped_by_a_full_disk_resumes_to_the_same_file(tmp_path, mon
             np.testing.assert_array_equal(resumed["perigee"][name][...], whole["perigee"][name][...], err_msg=name)
 
 
-def test_plot_onto_a_full_disk_names_the_plot_not_the_input(tmp_path, monkeypatch):
-    """A refused PNG is a disk error on that PNG, not a "damaged" run file; no half-written PNG is left."""
+PLOTTED = [  # a result file of each kind, the first PNG its plot writes
+    (["propagate", "marecs-a", "-o", "x.h5", "--quiet"], "x-plots/ra_dec.png"),
+    (["filter", "marecs-a-ses", "-o", "x.h5", "--quiet"], "x-plots/ekf-axis-error.png"),
+    (["montecarlo", "marecs-a", "--samples", "16", "-o", "x.h5", "--quiet"], "x-plots/x_scatter.png"),
+]
+
+
+@pytest.mark.parametrize("argv, first", PLOTTED, ids=[c[0][0] for c in PLOTTED])
+def test_plot_onto_a_full_disk_names_the_plot_not_the_input(argv, first, tmp_path, monkeypatch, capsys):
+    """A refused PNG is a disk error on that PNG, not a "damaged" result file; no truncated PNG is left."""
     monkeypatch.chdir(tmp_path)
-    assert main(["propagate", "marecs-a", "-o", "run.h5", "--quiet"]) == 0
-    result = run_limited(["plot", "run.h5"], tmp_path, 20_000)  # each PNG is larger
-    one_line(result, "run-plots/ra_dec.png: File too large (free some space or write elsewhere)")
-    assert list((tmp_path / "run-plots").iterdir()) == []
-    assert main(["summary", "run.h5"]) == 0
+    assert main(argv) == 0
+    result = run_limited(["plot", "x.h5"], tmp_path, 20_000)  # each PNG is larger
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    errors = [line for line in result.stderr.splitlines() if "error" in line]  # beside a progress line
+    assert errors == [f"gtoattitude plot: error: {first}: File too large (free some space or write elsewhere)"]
+    assert [p.name for p in (tmp_path / "x-plots").iterdir()] == []
+    assert main(["summary", "x.h5"]) == 0

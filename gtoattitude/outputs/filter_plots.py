@@ -22,6 +22,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..store.filter_file import read_filter_file
+from ..store.paths import atomic_file
 
 HOUR = 3600.0
 
@@ -46,7 +47,8 @@ def _passes(ax, f):
 def _save(fig, path: Path, written: list, overwrite: bool):
     if path.exists() and not overwrite:
         raise FileExistsError(f"plot file {str(path)!r} exists; use --overwrite to replace it")
-    fig.savefig(path, dpi=110)
+    with atomic_file(path) as tmp:  # a full disk leaves no truncated PNG
+        fig.savefig(tmp, dpi=110, format="png")
     written.append(path)
 
 

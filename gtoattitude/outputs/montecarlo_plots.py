@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..store.paths import atomic_file
 from .sky import sky_axes, unwrap_ra
 
 #: Most points drawn in a scatter (every k-th sample beyond it; the statistics use all).
@@ -22,7 +23,8 @@ MAX_SCATTER_POINTS = 20000
 
 def _save(fig: Figure, path) -> None:
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=120)
+    with atomic_file(path) as tmp:  # a full disk leaves no truncated PNG
+        fig.savefig(tmp, dpi=120, format="png")
 
 
 def plot_firing_scatter(path, *, ra_deg, dec_deg, ellipses: Mapping[int, tuple[np.ndarray, np.ndarray]],
