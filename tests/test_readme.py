@@ -141,3 +141,26 @@ def test_the_torque_table_is_what_a_run_gives(tmp_path, capsys):
                 assert cell == _span(budget[key], cell), (row[0], column, _span(budget[key], cell))
         others = sum(v for key, v in budget.items() if key != "fmf_kick")
         assert row[-1] == _span(others / budget["fmf_kick"], row[-1]), (row[0], _span(others / budget["fmf_kick"], row[-1]))
+
+
+def test_the_hindcast_kick_is_what_its_run_gives(tmp_path):
+    from gtoattitude.cli import main
+    from gtoattitude.outputs.run_report import torque_budget
+    from gtoattitude.store.run_file import read_run
+
+    text = " ".join(_section("Real space weather").split())
+    kick, others = re.search(r"gives an FMF kick of ([0-9.-]+)° per pass \(.*?~([0-9.]+)° per revolution", text).groups()
+    assert main(["propagate", "marecs-a-1981", "-o", str(tmp_path / "hind.h5"), "--quiet"]) == 0
+    budget = {key: np.degrees(v) for key, v in torque_budget(read_run(tmp_path / "hind.h5")).items()}
+    assert kick == _span(budget["fmf_kick"], kick)
+    torques = sum(v for key, v in budget.items() if key != "fmf_kick")[1:]  # pass 1 has no arc before it
+    assert others == _span(torques, others)
+
+
+def test_the_timeline_event_count_is_what_timeline_prints(tmp_path, capsys):
+    from gtoattitude.cli import main
+
+    text = " ".join(_section("Timeline: shadow, station passes, manoeuvres").split())
+    days, name, count = re.search(r"(\d+) days of `([a-z0-9-]+)` with four stations: (\d+) events", text).groups()
+    assert main(["timeline", name, "--days", days, "-o", str(tmp_path / "t.csv")]) == 0
+    assert f": {count} events over {days} days" in capsys.readouterr().out
