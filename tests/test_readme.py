@@ -1,4 +1,5 @@
-"""The README's examples stay true: its Python block runs and its commands exist."""
+"""The README's examples stay true: its Python block runs, its commands exist, and the figures it
+quotes from a command (the kick example, the torque table, the plan, the timeline ...) are what a run prints."""
 
 import re
 from pathlib import Path
@@ -164,3 +165,31 @@ def test_the_timeline_event_count_is_what_timeline_prints(tmp_path, capsys):
     days, name, count = re.search(r"(\d+) days of `([a-z0-9-]+)` with four stations: (\d+) events", text).groups()
     assert main(["timeline", name, "--days", days, "-o", str(tmp_path / "t.csv")]) == 0
     assert f": {count} events over {days} days" in capsys.readouterr().out
+
+
+def test_the_plan_figures_are_what_plan_prints(tmp_path, capsys):
+    """The miss, the 99 % cone and the budget shares of the README's plan command, from its run."""
+    import math
+
+    from gtoattitude.cli import main
+
+    section = _section("Monte Carlo and the apogee-motor firing")
+    argv = re.search(r"```\n(gtoattitude plan [^\n]*)\n```", section).group(1).split()[1:]
+    text = " ".join(section.split())
+    miss = re.search(r"re-run miss (1e-\d+)°", text).group(1)
+    cone = re.search(r"99 % pointing-error cone ([0-9.]+)°", text).group(1)
+    shares = re.findall(r"(initial attitude|density|variability) (\d+) %", text)
+    assert len(shares) == 3
+    k = argv.index("--plots")
+    argv = argv[:k] + argv[k + 2:] + ["--quiet"]  # the figures are not checked here
+    argv[argv.index("-o") + 1] = str(tmp_path / "plan.h5")
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    printed_miss = float(re.search(r"re-run with pre-bias: miss ([0-9.e+-]+) deg", out).group(1))
+    assert math.floor(math.log10(printed_miss)) == int(miss.split("e")[1])
+    assert cone == f"{float(re.search(r'99 % pointing-error cone half-angle: ([0-9.]+) deg', out).group(1)):.3f}"
+    names = {"initial attitude": "initial_attitude", "density": "density_multiplier",
+             "variability": "density_variability"}
+    for label, share in shares:
+        printed = float(re.search(rf"^  {names[label]}\s+[0-9.]+\s+([0-9.]+)%", out, re.M).group(1))
+        assert share == f"{printed:.0f}", (label, printed)
