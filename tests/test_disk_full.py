@@ -49,7 +49,8 @@ def one_line(result: subprocess.CompletedProcess, text: str) -> str:
 
 CASES = [  # the command, the file it names; 20 kB: the final file (or the Monte Carlo layout) does not fit
     (["propagate", "marecs-a", "--seed", "1", "--quiet"], "marecs-a-propagate.h5"),
-    (["propagate", "marecs-a", "--seed", "1", "--quiet", "--samples", "4", "--revolutions", "40"], "marecs-a-propagate.h5"),
+    (["propagate", "marecs-a", "--seed", "1", "--quiet", "--samples", "4", "--revolutions", "40"],
+     "marecs-a-propagate.h5"),
     (["batch", "marecs-a-ses", "--seed", "2", "-o", "b.h5"], "b.h5"),
     (["filter", "marecs-a-ses", "--seed", "2", "-o", "f.h5", "--quiet"], "f.h5"),
     (MC, "marecs-a-montecarlo.h5.partial"),

@@ -141,7 +141,8 @@ def test_the_torque_table_is_what_a_run_gives(tmp_path, capsys):
             if key in budget:
                 assert cell == _span(budget[key], cell), (row[0], column, _span(budget[key], cell))
         others = sum(v for key, v in budget.items() if key != "fmf_kick")
-        assert row[-1] == _span(others / budget["fmf_kick"], row[-1]), (row[0], _span(others / budget["fmf_kick"], row[-1]))
+        share = _span(others / budget["fmf_kick"], row[-1])
+        assert row[-1] == share, (row[0], share)
 
 
 def test_the_hindcast_kick_is_what_its_run_gives(tmp_path):
@@ -150,7 +151,8 @@ def test_the_hindcast_kick_is_what_its_run_gives(tmp_path):
     from gtoattitude.store.run_file import read_run
 
     text = " ".join(_section("Real space weather").split())
-    kick, others = re.search(r"gives an FMF kick of ([0-9.-]+)° per pass \(.*?~([0-9.]+)° per revolution", text).groups()
+    kick, others = re.search(r"gives an FMF kick of ([0-9.-]+)° per pass \(.*?~([0-9.]+)° per revolution",
+                             text).groups()
     assert main(["propagate", "marecs-a-1981", "-o", str(tmp_path / "hind.h5"), "--quiet"]) == 0
     budget = {key: np.degrees(v) for key, v in torque_budget(read_run(tmp_path / "hind.h5")).items()}
     assert kick == _span(budget["fmf_kick"], kick)

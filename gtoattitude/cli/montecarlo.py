@@ -48,8 +48,8 @@ def check_run_outputs(args, outputs=()) -> None:
     from ..scenarios.loader import load_scenario
     from ..store.checkpoint import check_start, partial_path
     from ..store.montecarlo_file import read_header
-    from ._options import check_seed, default_output, run_seed
     from ..store.paths import check_output, check_plot_stem
+    from ._options import check_seed, default_output, run_seed
 
     check_seed(args.seed)
     if args.output is None:

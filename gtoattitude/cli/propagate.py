@@ -172,8 +172,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--samples must be >= 1, got {args.samples}")
     check_seed(args.seed)
     scenario = load_scenario(args.scenario)
-    output = check_output(args.output or default_output(scenario.name, "propagate"), overwrite=args.overwrite, option="-o",
-                          suffixes=(".h5",))
+    output = check_output(args.output or default_output(scenario.name, "propagate"), overwrite=args.overwrite,
+                          option="-o", suffixes=(".h5",))
     if args.burns_csv:
         check_output(args.burns_csv, overwrite=args.overwrite, option="--burns-csv", suffixes=(".csv",))
     partial = partial_path(output)

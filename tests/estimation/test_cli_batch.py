@@ -28,7 +28,8 @@ def test_batch_writes_telemetry_and_calibrated_scenario(tmp_path, capsys):
     spec = parse_dispersions(read_toml(calibrated.text, str(cal))["dispersions"], {"density_multiplier": k})
     assert dict(spec.scalars)["density_multiplier"].sigma_ln > 0.0
     # the same data read back from the telemetry file give the same solution
-    assert main(["batch", "marecs-a-ses", "--seed", "3", "--passes", "2", "--measurements", str(tm), "-o", "b2.h5"]) == 0
+    assert main(["batch", "marecs-a-ses", "--seed", "3", "--passes", "2", "--measurements", str(tm),
+                 "-o", "b2.h5"]) == 0
     assert f"k: {k:.5f}" in capsys.readouterr().out
 
 
