@@ -7,10 +7,11 @@ kernels (then ``cli/_progress.compile_notice`` tells the user while they compile
 are discovered automatically, so adding a command means adding a module.  Heavy imports belong inside ``func``, keeping
 ``gtoattitude --help`` fast.
 
-Errors a user can fix (bad input, a missing file, an existing output, an unknown option, a full
-or read-only disk) end the run with a one-line reason on stderr and exit code 2; nothing else
-is caught.  Output
-piped into a program that stops reading (``gtoattitude summary run.h5 | head``) ends quietly.
+Errors a user can fix (bad input, a missing file, an existing output, an unknown option, a full,
+read-only or over-quota disk, a file-size limit) end the run with a one-line reason on stderr and
+exit code 2 (naming the file, and ``--resume`` when a ``.partial`` holds the run so far); nothing
+else is caught.  Output piped into a program that stops reading (``gtoattitude summary run.h5 |
+head``) ends quietly.
 """
 
 from __future__ import annotations
