@@ -270,8 +270,9 @@ ROWS = [
         lambda d, m: (_garbage_partial(d, "run.h5"), ["propagate", "marecs-a", "-o", "run.h5", "--resume"])[1],
         "run.h5.partial' cannot be read: it is damaged", leaves=("run.h5.partial",)),
     Row("montecarlo-garbage-partial", "damaged",
-        lambda d, m: (_garbage_partial(d, "mc.h5"), ["montecarlo", "marecs-a", "--samples", "8", "--resume"])[1],
-        "mc.h5.partial' cannot be read: it is damaged", leaves=("mc.h5.partial",)),
+        lambda d, m: (_garbage_partial(d, "marecs-a-montecarlo.h5"),
+                      ["montecarlo", "marecs-a", "--samples", "8", "--resume"])[1],
+        "marecs-a-montecarlo.h5.partial' cannot be read: it is damaged", leaves=("marecs-a-montecarlo.h5.partial",)),
     Row("scenario-not-utf8", "damaged", lambda d, m: ["scenario", "check", str(_write(d, "s.toml", b"name = \xff\n"))],
         "s.toml: not UTF-8 text", leaves=("s.toml",)),
     Row("filter-binary-telemetry", "damaged",
@@ -281,7 +282,7 @@ ROWS = [
     Row("montecarlo-reentering", "interrupt",
         lambda d, m: ["montecarlo", str(_scenario(d, "low.toml", "reentry_altitude_km = 100.0",
                                                   "reentry_altitude_km = 250.0")), "--samples", "1"],
-        "", before_work=False, code=0, leaves=("low.toml", "mc.h5")),
+        "", before_work=False, code=0, leaves=("low.toml", "marecs-a-montecarlo.h5")),
     # --- a NO-GO plan: exit code 3, one line, the plan file kept (cli/plan.py) ---
     Row("plan-no-go", "no-go",
         lambda d, m: ["plan", str(_scenario(d, "hot.toml", "target_inclination_deg = 1.0",
@@ -297,10 +298,10 @@ ROWS = [
     # --- a scenario name is never a path ---
     Row("propagate-name-with-separators", "name",
         lambda d, m: ["propagate", str(_scenario(d, "evil.toml", 'name = "marecs-a"', 'name = "../../etc/evil"'))],
-        "", code=0, leaves=("evil.toml", "____etc_evil.h5"), before_work=False),
+        "", code=0, leaves=("evil.toml", "____etc_evil-propagate.h5"), before_work=False),
     Row("propagate-empty-name", "name",
         lambda d, m: ["propagate", str(_scenario(d, "empty.toml", 'name = "marecs-a"', 'name = ""'))],
-        "", code=0, leaves=("empty.toml", "scenario.h5"), before_work=False),
+        "", code=0, leaves=("empty.toml", "scenario-propagate.h5"), before_work=False),
     # --- telemetry screening ---
     Row("batch-duplicated-row", "telemetry",
         lambda d, m: ["batch", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _duplicate))],
@@ -360,3 +361,61 @@ def test_bad_input(row, made, tmp_path, capsys, monkeypatch):
     for name in left:  # and that readable
         if name.endswith(".h5"):
             assert main(["summary", name]) == 0, capsys.readouterr().err
+
+
+# --- interrupted runs, by a Ctrl-C injected in a phase (KeyboardInterrupt, as the terminal raises it)
+
+def _interrupt(*args, **kwargs):
+    raise KeyboardInterrupt
+
+
+def test_plan_interrupted_in_its_sensitivity_phase_resumes(tmp_path, monkeypatch, capsys):
+    """Ctrl-C after the Monte Carlo: no plan.h5 without its plan; --resume skips the Monte Carlo and finishes."""
+    import gtoattitude.firing.planning as planning
+    from gtoattitude.firing.plan_file import load_plan
+
+    monkeypatch.chdir(tmp_path)
+    argv = PLAN[:-3] + ["--sensitivity-samples", "16", "--quiet"]
+    assert main(argv + ["-o", "whole.h5"]) == 0  # the same plan, not interrupted
+    real = planning.sensitivity
+    monkeypatch.setattr(planning, "sensitivity", _interrupt)
+    capsys.readouterr()
+    assert main(argv) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "1 of 1 blocks are saved in marecs-a-plan.h5.partial; run the same command with --resume" \
+        in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["marecs-a-plan.h5.partial", "whole.h5"]
+    calls = []
+    monkeypatch.setattr(planning, "sensitivity", lambda *a, **k: calls.append(1) or real(*a, **k))
+    monkeypatch.setattr("gtoattitude.montecarlo.runner.RunFileWriter.write", _refuse_chunk)  # its Monte Carlo is done
+    assert main(argv + ["--resume"]) == 0 and calls == [1]
+    resumed, whole = load_plan("marecs-a-plan.h5"), load_plan("whole.h5")
+    np.testing.assert_array_equal(resumed.stats.covariance, whole.stats.covariance)
+    assert [(r.name, r.variance_fraction) for r in resumed.sensitivity] == \
+        [(r.name, r.variance_fraction) for r in whole.sensitivity]
+
+
+def _refuse_chunk(*args, **kwargs):
+    raise AssertionError("a Monte Carlo block was written again")
+
+
+def test_plan_interrupted_in_its_monte_carlo_keeps_the_plan_it_overwrites(tmp_path, monkeypatch, capsys):
+    """Ctrl-C before the Monte Carlo finishes leaves the plan.h5 that --overwrite would replace as it was."""
+    monkeypatch.chdir(tmp_path)
+    assert main(PLAN) == 0
+    before = Path("marecs-a-plan.h5").read_bytes()
+    monkeypatch.setattr("gtoattitude.montecarlo.runner.compute_chunk", _interrupt)
+    assert main(PLAN + ["--overwrite", "--seed", "5"]) == 130
+    assert Path("marecs-a-plan.h5").read_bytes() == before
+    assert main(["summary", "marecs-a-plan.h5"]) == 0
+
+
+def test_write_measurements_interrupted_leaves_nothing(tmp_path, monkeypatch, capsys):
+    """Ctrl-C between writing the telemetry and moving it into place: no tm.csv, no temporary, no dir.part."""
+    import gtoattitude.store.paths as paths
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(paths, "default_file_mode", _interrupt)  # called after the write, before os.replace
+    assert main(["batch", "marecs-a-ses", "--seed", "2", "--write-measurements", "tm.csv", "--overwrite"]) == 130
+    assert "Traceback" not in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

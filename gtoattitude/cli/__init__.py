@@ -7,10 +7,11 @@ kernels (then ``cli/_progress.compile_notice`` tells the user while they compile
 are discovered automatically, so adding a command means adding a module.  Heavy imports belong inside ``func``, keeping
 ``gtoattitude --help`` fast.
 
-Errors a user can fix (bad input, a missing file, an existing output, an unknown option, a full
-or read-only disk) end the run with a one-line reason on stderr and exit code 2; nothing else
-is caught.  Output
-piped into a program that stops reading (``gtoattitude summary run.h5 | head``) ends quietly.
+Errors a user can fix (bad input, a missing file, an existing output, an unknown option, a full,
+read-only or over-quota disk, a file-size limit) end the run with a one-line reason on stderr and
+exit code 2 (naming the file, and ``--resume`` when a ``.partial`` holds the run so far); nothing
+else is caught.  Output piped into a program that stops reading (``gtoattitude summary run.h5 |
+head``) ends quietly.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ import sys
 from .. import __version__
 
 USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, PermissionError, IsADirectoryError, NotADirectoryError)
-DISK_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
-"""errno of a write the disk refused (full, over quota, read-only): one line, as a user error."""
+DISK_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG)
+"""errno of a write the disk refused (full, over quota, read-only, over the file-size limit): one line."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -80,6 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if exc.errno not in DISK_ERRORS:
             raise
-        print(f"gtoattitude {args.command}: error: {exc.filename or 'output'}: {exc.strerror} (free some space or "
-              "write elsewhere)", file=sys.stderr)
+        name = str(exc.filename or "output")
+        kept = name.endswith(".partial") and os.path.isfile(name)  # the checkpoints so far
+        then = ("free some space and continue with --resume" if kept
+                else "free some space or write elsewhere")
+        print(f"gtoattitude {args.command}: error: {name}: {exc.strerror} ({then})", file=sys.stderr)
         return 2

@@ -13,6 +13,7 @@ the new one; a torn last entry is ignored and cut off at the next append.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import hashlib
 import io
@@ -28,7 +29,7 @@ import numpy as np
 from .. import __version__
 from ..propagator.loop.revolutions import RECORD_FIELDS, History
 from ..propagator.loop.state import STATUS, EnsembleState
-from .paths import atomic_file, check_output
+from .paths import atomic_file, atomic_hdf5
 
 FORMAT_NAME = "gtoattitude-run"
 FORMAT_VERSION = 1
@@ -195,34 +196,30 @@ def write_run(path, history: History | RunArrays, *, scenario_text: str, scenari
     Path
         ``path``.
     """
-    import h5py
-
     arrays = history if isinstance(history, RunArrays) else RunArrays.from_history(history)
-    path = check_output(path, overwrite=overwrite)
-    with atomic_file(path) as tmp_name:
-        with h5py.File(tmp_name, "w") as f:
-            root = {
-                "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "gtoattitude_version": __version__,
-                "scenario_name": scenario_name, "scenario_source": scenario_source, "scenario_toml": scenario_text,
-                "seed": -1 if seed is None else int(seed), "n_members": arrays.n_members,
-                "n_passes": arrays.n_passes, "recorded_fields": ", ".join(arrays.records),
-                "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
-            }
-            root.update(extra_attrs or {})
-            for key, value in root.items():
-                f.attrs[key] = value
-            codes = f.create_group("status_codes")
-            for code, name in STATUS.items():
-                codes.attrs[str(code)] = name
-            perigee = f.create_group("perigee")
-            for name, data in arrays.records.items():
-                spec = RECORD_FIELDS[name]
-                attrs = {"units": spec.unit, "description": spec.meaning}
-                if name.endswith("elements"):
-                    attrs["columns"] = ELEMENT_COLUMNS
-                _dataset(perigee, name, np.asarray(data), compression, **attrs)
-            _write_state(f.create_group("initial"), arrays.initial, compression)
-            _write_state(f.create_group("final"), arrays.final, compression)
+    with atomic_hdf5(path, overwrite=overwrite) as f:
+        root = {
+            "format": FORMAT_NAME, "format_version": FORMAT_VERSION, "gtoattitude_version": __version__,
+            "scenario_name": scenario_name, "scenario_source": scenario_source, "scenario_toml": scenario_text,
+            "seed": -1 if seed is None else int(seed), "n_members": arrays.n_members,
+            "n_passes": arrays.n_passes, "recorded_fields": ", ".join(arrays.records),
+            "created_utc": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+        }
+        root.update(extra_attrs or {})
+        for key, value in root.items():
+            f.attrs[key] = value
+        codes = f.create_group("status_codes")
+        for code, name in STATUS.items():
+            codes.attrs[str(code)] = name
+        perigee = f.create_group("perigee")
+        for name, data in arrays.records.items():
+            spec = RECORD_FIELDS[name]
+            attrs = {"units": spec.unit, "description": spec.meaning}
+            if name.endswith("elements"):
+                attrs["columns"] = ELEMENT_COLUMNS
+            _dataset(perigee, name, np.asarray(data), compression, **attrs)
+        _write_state(f.create_group("initial"), arrays.initial, compression)
+        _write_state(f.create_group("final"), arrays.final, compression)
     return path
 
 
@@ -284,14 +281,23 @@ def _chunk_from_npz(payload: bytes) -> RunArrays:
 
 
 def append_chunk(partial: PartialRun, chunk: RunArrays) -> PartialRun:
-    """Append one finished chunk to the partial file (after its last complete entry) and fsync it."""
+    """Append one finished chunk to the partial file (after its last complete entry) and fsync it.
+
+    A write the disk refuses (full, over quota, over a file-size limit) raises ``OSError``
+    naming the partial file, which is cut back to its complete entries: still resumable.
+    """
     data = _entry(_CHUNK, _npz_bytes(chunk))
     with open(partial.path, "r+b") as f:
         f.truncate(partial.end)  # drop a torn entry left by a kill
         f.seek(partial.end)
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
+        try:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                f.truncate(partial.end)
+            raise OSError(exc.errno, exc.strerror, str(partial.path)) from None
     return replace(partial, chunks=partial.chunks + (chunk,), end=partial.end + len(data))
 
 
@@ -336,6 +342,8 @@ def read_partial(path) -> PartialRun:
 def _read_group(group) -> tuple[dict, dict]:
     data, units = {}, {}
     for name, ds in group.items():
+        if ds is None:  # a link whose object cannot be opened: a damaged file (store.kinds.reading says so)
+            raise KeyError(f"{group.name}/{name}: the object cannot be opened")
         value = ds[()]
         if ds.attrs.get("units") == EPOCH_UNITS:
             value = np.asarray(value).astype("datetime64[ns]")
