@@ -1,5 +1,8 @@
 """``gtoattitude filter SCENARIO -o filt.h5``: simulate truth and Sun-sensor data, run the EKF/UKF.
 
+A scenario with ``[earth_sensors]`` is simulated with every sensor (Sun aspect, chord widths,
+dihedral angles; the mounting biases as filter states, ``estimation/sensor_arcs.py``), except
+with ``--runs N > 1``, whose consistency summary uses the Sun sensor alone (it says so).
 With ``--runs N`` the filters also run over N Monte Carlo truths and a consistency line is
 printed per method (run 0 is the one written).  ``--tuning`` prints the tuning report of the
 scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured data
@@ -48,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..estimation.config import load_filter_scenario
     from ..estimation.filter_runs import monte_carlo
+    from ..estimation.sensor_arcs import EarthSetup
     from ..estimation.result import STATUS
     from ..store.filter_file import write_filter_file
     from ..outputs.filter_report import final_estimate_line
@@ -75,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
                           option="-o", suffixes=(".h5",))
     seed = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % 2**63)
     measured = None
+    earth = EarthSetup.from_scenario(scenario)
     if args.measurements:
         if args.runs > 1:
             raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
@@ -83,12 +88,23 @@ def run(args: argparse.Namespace) -> int:
         with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on the measurements of {args.measurements}",
                      quiet=args.quiet):
             truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed)
+    elif args.runs == 1 and earth is not None:
+        from ..estimation.filter_runs import simulate_truth
+        from ..estimation.sensor_arcs import filter_simulated
+
+        with elapsed(f"filter: simulating the truth, Sun and {len(earth.sensors)} Earth sensors, running the "
+                     f"{' and '.join(fsc.methods).upper()}", quiet=args.quiet):
+            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
+            output_run = filter_simulated(truth, fsc, earth, 0, seed=seed)
     elif args.runs == 1:
         with elapsed(f"filter: simulating the truth and the data, running the {' and '.join(fsc.methods).upper()}",
                      quiet=args.quiet):
             mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed)
         truth, output_run = mc.truth, mc.runs[0]
     else:
+        if earth is not None and not args.quiet:
+            print("filter: --runs > 1 simulates the Sun sensor only: [earth_sensors] left out (the consistency "
+                  "summary scores the axis, k and b, not the mounting biases)")
         with bar(args.runs, "filter", unit="run", quiet=args.quiet) as b:
             mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update)
         truth, output_run = mc.truth, mc.runs[0]

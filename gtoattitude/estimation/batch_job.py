@@ -4,6 +4,8 @@
 scenario (``filter_runs.simulate_truth``: orbit, passes, kicks and torques), the measurements
 (simulated with the scenario's sensors, or a telemetry CSV), cut to the first ``passes`` passes
 if asked, and the batch solution (``estimation/batch.py`` through ``sensor_arcs.run_batch``).
+The truth is propagated over the data's arc only (the first ``passes`` passes and the next, or
+up to the last telemetry row), so the cost follows the data, not the scenario's length.
 The other functions take a :class:`BatchJob`:
 
 * :func:`batch_consistency`: the Monte Carlo consistency of the batch over ``n_runs`` arcs;
@@ -92,19 +94,29 @@ def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | Non
     if setup is None:
         raise ValueError(f"{scenario.source} has no [earth_sensors] table: batch fits Sun- and Earth-sensor data "
                          "(`gtoattitude filter` takes Sun-sensor data alone)")
-    truth = simulate_truth(scenario, fsc, n_runs=max(n_truth_runs, 1), seed=seed)
-    n_pass = truth.pass_times.size
+    from ..scenarios.build import build_setup
+
+    built = build_setup(scenario)
+    n_pass = built.n_revolutions
     if passes is not None and not 1 <= passes <= n_pass:
         raise ValueError(f"--passes must be in [1, {n_pass}], got {passes}")
+    # the truth covers the data's arc only: the first passes + 1 passes (the next one ends the data)
+    # or up to the last telemetry row, not the scenario's whole length
+    cap = None if passes is None else passes + 1
+    rows = end = None
     if measurements is not None:
-        rows = read_telemetry(measurements, epoch=truth.epoch, sensors=sensor_ids(setup))
+        rows = read_telemetry(measurements, epoch=np.datetime64(built.elements.epoch, "ns"), sensors=sensor_ids(setup))
+        end = float(rows.times.max()) if rows.times.size else 0.0
+    truth = simulate_truth(scenario, fsc, n_runs=max(n_truth_runs, 1), seed=seed, end_time=end, revolutions=cap)
+    if rows is not None:
         meas = from_telemetry(truth, rows, fsc, setup)
     else:
         meas, _ = simulate_run(truth, fsc, setup, 0, seed=seed)
+    n_pass = truth.pass_times.size
     if passes is not None:
         end = truth.pass_times[passes] if passes < n_pass else np.inf
         meas = meas.subset(meas.times < end)
-        n_pass = passes
+        n_pass = min(passes, n_pass)
     if len(meas) == 0:
         raise ValueError("no measurements in the arc to fit")
     kicks = replace(truth.kicks, **{f: getattr(truth.kicks, f)[:n_pass] for f in _KICK_FIELDS})

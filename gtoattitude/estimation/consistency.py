@@ -37,9 +37,15 @@ def estimation_error(history: StateHistory, state_names, truth_axis, truth_k=1.0
 
 
 def nees(history: StateHistory, state_names, truth_axis, truth_k=1.0, truth_b=0.0) -> np.ndarray:
-    """Normalised estimation error squared e^T P^-1 e per node, shape (K,)."""
+    """Normalised estimation error squared e^T P^-1 e per node, shape (K,).
+
+    Over (axis, k, b): with Earth-sensor mounting biases among the states, P is their marginal
+    block (the leading rows and columns), so the NEES is chi^2 of that many degrees of freedom.
+    """
     e = estimation_error(history, state_names, truth_axis, truth_k, truth_b)
-    return np.einsum("ki,ki->k", e, np.linalg.solve(history.covariance, e[..., None])[..., 0])
+    n = e.shape[-1]
+    P = history.covariance[..., :n, :n]
+    return np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
 
 
 def chi2_interval(dof: int, n_runs: int, probability: float = 0.95) -> tuple[float, float]:

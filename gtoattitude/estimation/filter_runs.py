@@ -22,6 +22,7 @@ estimate is the truth minus a draw from the initial covariance, so the runs test
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -156,7 +157,40 @@ def _positions(table, pass_times, times, epoch0, use_j2: bool) -> tuple[np.ndarr
     return r, epoch0 + (times * 1e9).astype("timedelta64[ns]")
 
 
-def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None) -> TruthArc:
+def _revolutions_to(setup, end_time: float) -> int:
+    """Passes to propagate so that the last one is after ``end_time`` (s), at most the scenario's."""
+    T = float(period(setup.elements.a))
+    m0 = float(setup.initial_state(1).elements.mean_anomaly[0]) % (2.0 * np.pi)
+    first = (1.0 - m0 / (2.0 * np.pi)) * T if m0 > 0.0 else 0.0
+    return int(min(setup.n_revolutions, max(1, math.floor((end_time - first) / T) + 3)))
+
+
+def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: int | None = None) -> dict:
+    """Per-pass records of the truth, passes at or before ``end_time`` only (all of the scenario's if None).
+
+    Each revolution's density draws come from the run's own generator in pass order, so the
+    first passes of a shorter propagation are those of a longer one, bit for bit.
+    """
+    if revolutions is not None:
+        setup = replace(setup, n_revolutions=min(setup.n_revolutions, revolutions))
+    n_rev = setup.n_revolutions if end_time is None else _revolutions_to(setup, end_time)
+    while True:
+        gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
+        history = propagate_ensemble(setup.initial_state(n_runs), setup.model, n_revolutions=n_rev,
+                                     rng=gens, end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
+        rec = {name: np.asarray(history[name]) for name in _RECORD}
+        if end_time is None:
+            return rec
+        epoch0 = np.datetime64(setup.elements.epoch, "ns")
+        t = (rec["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
+        keep = int(np.searchsorted(t, end_time, side="right"))
+        if keep < n_rev or n_rev >= setup.n_revolutions:
+            return {name: v[:max(keep, 1)] for name, v in rec.items()}
+        n_rev = min(setup.n_revolutions, 2 * n_rev)  # the estimate fell short (drag decay): propagate further
+
+
+def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None,
+                   end_time: float | None = None, revolutions: int | None = None) -> TruthArc:
     """Propagate ``n_runs`` truths of ``scenario`` and lay out the measurement schedule.
 
     Parameters
@@ -168,6 +202,12 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     seed : int or None
         Run j's density factors come from its own generator (:func:`run_generators`), so
         run j is the same whatever ``n_runs``.
+    end_time : float, s from the scenario epoch (UTC), optional
+        End of the data arc: only the passes up to it are propagated (at least the first) and
+        the schedule stops there, so the work follows the arc, not the scenario's length.
+        None: the scenario's revolutions and the schedule after each.
+    revolutions : int, >= 1, optional
+        At most this many passes (fewer than the scenario's: the arc of its first passes).
 
     Raises
     ------
@@ -179,9 +219,12 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     setup = build_setup(scenario)
     if setup.n_revolutions < 1:
         raise ValueError(f"the filter needs at least one perigee pass; propagation.revolutions is {setup.n_revolutions}")
-    gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
-    history = propagate_ensemble(setup.initial_state(n_runs), setup.model, n_revolutions=setup.n_revolutions,
-                                 rng=gens, end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
+    if end_time is not None and not (math.isfinite(end_time) and end_time >= 0.0):
+        raise ValueError(f"end_time must be a finite time >= 0 s from the scenario epoch, got {end_time!r}")
+    if revolutions is not None and (isinstance(revolutions, bool) or not isinstance(revolutions, (int, np.integer))
+                                    or revolutions < 1):
+        raise ValueError(f"revolutions must be an integer >= 1, got {revolutions!r}")
+    history = _propagate(setup, n_runs, seed, end_time, revolutions)
     if (history["status"] != ACTIVE).any():
         raise ValueError("the truth propagation stopped early (status "
                          f"{int(history['status'].max())} of propagator/loop/state.py); shorten propagation.revolutions")
@@ -189,6 +232,8 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     pass_times = (history["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
     rev_period = float(period(setup.elements.a))
     times = _schedule(fsc, pass_times, rev_period)
+    if end_time is not None:
+        times = times[times <= end_time]
     table = _orbit_table(setup, history)
     r, epochs = _positions(table, pass_times, times, epoch0, setup.model.j2)
     osc = history["osculating_elements"][:, 0]

@@ -87,8 +87,14 @@ def read_aspect_csv(path) -> tuple[np.ndarray, np.ndarray]:
     return times, aspect
 
 
-def filter_measured_file(scenario, fsc, path, *, seed: int):
+def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float | None = None):
     """The scenario's filters on the measurements of ``path`` (either format).
+
+    The truth (orbit, passes, kick and torque models) is propagated only over the data's arc:
+    from the scenario epoch (where the prior is) to the last measurement, with the passes
+    inside it, so the last filter node is the last measurement; ``report_time`` (s from the
+    scenario epoch, UTC) extends the arc to that time, whose passes the filter then crosses
+    (its last node is then the last pass before ``report_time``, or the last measurement).
 
     Returns
     -------
@@ -96,15 +102,23 @@ def filter_measured_file(scenario, fsc, path, *, seed: int):
         The truth arc that gave the geometry, the filter run, and the measurements as filtered
         (``MeasurementSet`` for telemetry, ``SunSensorData`` for Sun-aspect files).
     """
-    telemetry = measurement_format(path) == "telemetry"
-    if not telemetry:  # read before the truth arc is simulated: a bad file fails at once
-        times, aspect = read_aspect_csv(path)
-    truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
-    if telemetry:
-        from . import sensor_arcs
+    from ..scenarios.build import build_setup
+    from . import sensor_arcs
 
-        setup = sensor_arcs.EarthSetup.from_scenario(scenario)
-        rows = read_telemetry(path, epoch=truth.epoch, sensors=sensor_arcs.sensor_ids(setup))
+    telemetry = measurement_format(path) == "telemetry"
+    epoch = np.datetime64(build_setup(scenario).elements.epoch, "ns")
+    setup = sensor_arcs.EarthSetup.from_scenario(scenario) if telemetry else None
+    if telemetry:  # read before the truth arc is simulated: a bad file fails at once
+        rows = read_telemetry(path, epoch=epoch, sensors=sensor_arcs.sensor_ids(setup))
+        times = rows.times
+    else:
+        times, aspect = read_aspect_csv(path)
+    finite = np.isfinite(times)
+    end = float(times[finite].max()) if finite.any() else 0.0
+    if report_time is not None:
+        end = max(end, float(report_time))
+    truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, end_time=max(end, 0.0))
+    if telemetry:
         measured = sensor_arcs.from_telemetry(truth, rows, fsc, setup)
         return truth, sensor_arcs.filter_measured(measured, truth, fsc, setup), measured
     finite = np.isfinite(times)

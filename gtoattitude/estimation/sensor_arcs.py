@@ -195,6 +195,54 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
     return out
 
 
+def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None):
+    """The scenario's filters (and RTS smoother) on run ``run``'s simulated Sun + Earth-sensor data.
+
+    As ``filter_runs.run_one`` on simulated data, with every sensor: the true k is drawn from the
+    run's generator (or fixed by ``[truth] scale_factor``), the data are :func:`simulate_run`'s, the
+    filters carry the estimated mounting biases as states (:func:`filter_prior`), and the initial
+    estimate is the truth (axis before the first pass, k, Sun-sensor bias, mounting biases) minus
+    one draw from that prior.
+
+    Returns
+    -------
+    filter_runs.RunOutput
+        ``data`` is the mixed :class:`MeasurementSet`; ``truth_nodes`` the true axis at the nodes.
+    """
+    from .config import InitialEstimate
+    from .engine import FilterProblem
+    from .filter_runs import RUNNERS, RunOutput, run_generators
+    from .smoother import smooth
+    from ..models.tangent_plane import exp_map, tangent_basis
+
+    rng = np.random.default_rng(run_generators(seed, truth.n_runs)[run][1])
+    config, P0 = filter_prior(fsc, setup)
+    k_true = fsc.truth_scale_factor
+    if k_true is None:
+        k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if config.estimate_scale_factor else 1.0
+    if k_true <= 0.0:
+        raise ValueError(f"the drawn true scale factor {k_true:.3g} is not positive; reduce filter.sigma_scale_factor0")
+    meas, sensors = simulate_run(truth, fsc, setup, run, seed=seed)
+    e0 = rng.multivariate_normal(np.zeros(P0.shape[0]), P0)
+    n_extra = len(config.extra_biases)
+    true_extra = [s.mounting_bias for s in sensors][:n_extra]
+    initial = InitialEstimate(
+        exp_map(truth.spin_axis0, tangent_basis(truth.spin_axis0), -e0[:2]), P0,
+        scale_factor=k_true - e0[2] if config.estimate_scale_factor else k_true,
+        bias=fsc.sensor.bias - e0[2 + int(config.estimate_scale_factor)] if config.estimate_bias else fsc.sensor.bias,
+        extra_biases=tuple(float(b - e) for b, e in zip(true_extra, e0[P0.shape[0] - n_extra:])))
+    kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
+    problem = FilterProblem(meas, kicks, 0.0, torques=truth.torques)
+    out = RunOutput(meas, k_true, fsc.sensor.bias, initial, np.zeros((0, 3)))
+    for name in fsc.methods:
+        out.results[name] = RUNNERS[name](problem, config, initial)
+        if fsc.smoother:
+            out.smoothed[name] = smooth(out.results[name])
+    nodes = next(iter(out.results.values())).posterior.time
+    object.__setattr__(out, "truth_nodes", truth.axis_at(run, nodes))
+    return out
+
+
 def batch_config(fsc) -> BatchConfig:
     """Batch settings matching the filter's kick model (mean and variance of the density factor)."""
     mean_f, var_f = fsc.filter.factor_mean_variance
