@@ -128,7 +128,9 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
     from ..models.earth import pole_of_date
     from ..models.sun import sun_direction_from_satellite
 
-    end = truth.pass_times[-1] + (truth.pass_times[-1] - truth.pass_times[0]) / max(truth.pass_times.size - 1, 1)
+    from ..propagator.orbit.kepler import period
+
+    end = truth.pass_times[-1] + float(period(truth.orbit_table[-1, 0]))  # one revolution after the last pass
     outside = (rows.times < 0.0) | (rows.times > end)
     if outside.any():
         i = int(np.flatnonzero(outside)[0])
