@@ -307,6 +307,13 @@ ROWS = [
     Row("filter-duplicated-row", "telemetry",
         lambda d, m: ["filter", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _duplicate))],
         "tm.csv, line 6: the same row as line 5", before_work=False, leaves=("tm.csv",)),
+    Row("filter-report-epoch-not-utc", "telemetry",
+        lambda d, m: ["filter", "marecs-a-ses", "--measurements", str(_telemetry(m, d, lambda t: "\n".join(t) + "\n")),
+                      "--report-epoch", "tomorrow"],
+        "--report-epoch must be an ISO UTC time (e.g. 1981-12-21T00:00:00Z), got 'tomorrow'", leaves=("tm.csv",)),
+    Row("filter-report-epoch-without-measurements", "range",
+        lambda d, m: ["filter", "marecs-a-ses", "--report-epoch", "1981-12-21T00:00:00Z"],
+        "--report-epoch needs --measurements"),
 ]
 
 

@@ -37,6 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("--runs", type=int, default=1, help="Monte Carlo runs for the consistency summary (default 1)")
     p.add_argument("--measurements", help="measured data: a telemetry CSV (utc,sensor,type,value_deg) or a list of "
                                           "Sun aspect angles (time_s,aspect_deg)")
+    p.add_argument("--report-epoch", metavar="UTC",
+                   help="with --measurements: carry the estimate from the last measurement across the passes up "
+                        "to this UTC epoch (default: reported at the last measurement)")
     p.add_argument("--tuning", action="store_true", help="print the tuning report of the [tuning] grid; no file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     p.add_argument("--quiet", action="store_true", help="no progress, no summary lines")
@@ -61,6 +64,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.runs < 1:
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
+    if args.report_epoch is not None and not args.measurements:
+        raise ValueError(f"--report-epoch needs --measurements (simulated data end with the scenario's schedule), "
+                         f"got --report-epoch {args.report_epoch!r} alone")
     check_seed(args.seed)
     scenario, fsc = load_filter_scenario(args.scenario)
     if args.method:
@@ -83,11 +89,13 @@ def run(args: argparse.Namespace) -> int:
     if args.measurements:
         if args.runs > 1:
             raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
-        from ..estimation.measured import filter_measured_file
+        from ..estimation.measured import filter_measured_file, report_epoch_seconds
 
+        report = None if args.report_epoch is None else report_epoch_seconds(scenario, fsc, args.report_epoch)
         with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on the measurements of {args.measurements}",
                      quiet=args.quiet):
-            truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed)
+            truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed,
+                                                               report_time=report)
     elif args.runs == 1 and earth is not None:
         from ..estimation.filter_runs import simulate_truth
         from ..estimation.sensor_arcs import filter_simulated
@@ -127,5 +135,8 @@ def run(args: argparse.Namespace) -> int:
                                       n_gated=res.n_gated, spin_axis=post.spin_axis[-1],
                                       covariance=post.covariance[-1], scale_factor=float(post.scale_factor[-1]),
                                       state_names=res.state_names))
+            dated = truth.epoch + np.timedelta64(int(round(float(post.time[-1]) * 1e9)), "ns")
+            what = "the last measurement" if post.kind[-1] == 1 else "the last pass"
+            print(f"{name}: estimate dated {np.datetime_as_string(dated, unit='s')}Z ({what})")
         print(f"wrote {output}")
     return 0

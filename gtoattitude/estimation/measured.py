@@ -87,6 +87,34 @@ def read_aspect_csv(path) -> tuple[np.ndarray, np.ndarray]:
     return times, aspect
 
 
+def report_epoch_seconds(scenario, fsc, utc: str) -> float:
+    """Seconds from the scenario epoch of a report epoch (ISO UTC text), checked for the filter.
+
+    The estimate can be carried to it only when nothing moves the axis or grows its covariance
+    between events (no modelled torque drift or torque noise, no random walks): then the node
+    of the last pass before it holds at that epoch exactly.
+    """
+    from ..scenarios.build import build_setup
+    from .telemetry import _parse_utc
+
+    try:
+        value = _parse_utc(utc)
+    except ValueError as err:
+        raise ValueError(f"--report-epoch must be an ISO UTC time (e.g. 1981-12-21T00:00:00Z), got {utc!r}: {err}") \
+            from None
+    setup = build_setup(scenario)
+    torques = setup.model.torques is not None and setup.model.torques.enabled and fsc.filter.torques != "ignore"
+    if torques or fsc.filter.axis_random_walk > 0.0 or fsc.filter.scale_factor_random_walk > 0.0:
+        raise ValueError(f"--report-epoch {utc!r}: this scenario's filter moves the axis between events (torques or "
+                         "random walk), which is not carried past the last pass; drop the option (the estimate is "
+                         "reported at the last measurement)")
+    t = (value - np.datetime64(setup.elements.epoch, "ns")) / np.timedelta64(1, "s")
+    if t < 0.0:
+        raise ValueError(f"--report-epoch must not precede the scenario epoch "
+                         f"{np.datetime_as_string(np.datetime64(setup.elements.epoch, 's'))}Z, got {utc!r}")
+    return float(t)
+
+
 def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float | None = None):
     """The scenario's filters on the measurements of ``path`` (either format).
 
@@ -116,8 +144,18 @@ def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float |
     finite = np.isfinite(times)
     end = float(times[finite].max()) if finite.any() else 0.0
     if report_time is not None:
-        end = max(end, float(report_time))
+        if report_time < end:
+            raise ValueError(f"--report-epoch must not precede the last measurement ({end:.1f} s from the scenario "
+                             f"epoch), got {report_time:.1f} s")
+        end = float(report_time)
     truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, end_time=max(end, 0.0))
+    if report_time is not None:
+        from ..propagator.orbit.kepler import period
+
+        last = truth.pass_times[-1] + float(period(truth.orbit_table[-1, 0]))
+        if report_time > last:
+            raise ValueError(f"--report-epoch is {report_time:.1f} s from the scenario epoch, after its last "
+                             f"revolution (ends near {last:.1f} s); raise propagation.revolutions")
     if telemetry:
         measured = sensor_arcs.from_telemetry(truth, rows, fsc, setup)
         return truth, sensor_arcs.filter_measured(measured, truth, fsc, setup), measured

@@ -122,3 +122,28 @@ def test_filter_simulates_every_sensor_of_the_scenario(tmp_path, capsys):
 def test_filter_runs_says_it_keeps_the_sun_sensor(tmp_path, capsys):
     assert main(["filter", "marecs-a-ses", "--seed", "4", "--runs", "2", "-o", str(tmp_path / "f.h5")]) == 0
     assert "simulates the Sun sensor only: [earth_sensors] left out" in capsys.readouterr().out
+
+
+def test_report_epoch_carries_the_estimate_across_the_passes_on_request(copies, tmp_path, capsys):
+    """Reported at the last measurement by default; --report-epoch crosses the passes up to that epoch.
+
+    Independent check: the filter run on the arc up to 40 h (passes at 0, 37 632, 75 265, 112 897 s)
+    ends at the node of the pass at 112 897 s; the same filter with the data arc only ends at the
+    last measurement (< 86 400 s) and has one kick node fewer.
+    """
+    short, _, csv, meas = copies
+    scenario, fsc = load_filter_scenario(short)
+    _, plain, _ = filter_measured_file(scenario, fsc, csv, seed=1)
+    _, later, _ = filter_measured_file(scenario, fsc, csv, seed=1, report_time=40 * 3600.0)
+    p0, p1 = plain.results["ekf"].posterior, later.results["ekf"].posterior
+    assert p0.time[-1] == pytest.approx(meas.times[-1], abs=1e-6) and p0.kind[-1] == 1
+    assert p1.kind[-1] == 2 and p1.time[-1] == pytest.approx(112897.0, abs=1.0)
+    assert p1.time.size == p0.time.size + 1
+    out = tmp_path / "r.h5"
+    assert main(["filter", str(short), "--measurements", str(csv), "--report-epoch", "1981-12-21T16:00:00Z",
+                 "-o", str(out)]) == 0
+    assert "ekf: estimate dated 1981-12-21T07:21:36Z (the last pass)" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="--report-epoch must not precede the last measurement"):
+        filter_measured_file(scenario, fsc, csv, seed=1, report_time=3600.0)
+    assert main(["filter", str(short), "--report-epoch", "1981-12-21T16:00:00Z", "-o", str(tmp_path / "x.h5")]) == 2
+    assert "--report-epoch needs --measurements" in capsys.readouterr().err
