@@ -16,6 +16,10 @@ instead of simulated ones, in one of two formats told apart by the header line:
 * the older Sun-aspect list (``time_s,aspect_deg``, seconds from the scenario epoch): a row that
   is not two numbers is an error (file:line), numeric rows that cannot be used (NaN, an angle
   outside [0, 180] deg) are dropped and counted, and a file with no usable row is refused.
+
+Measured data are filtered over their own arc (the truth propagated from the scenario epoch to
+the last measurement); the estimate is dated at the last measurement, or carried across the
+passes up to ``--report-epoch UTC`` when asked.
 """
 
 from __future__ import annotations
