@@ -16,7 +16,7 @@ The other functions take a :class:`BatchJob`:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,14 +25,13 @@ from .consistency import chi2_interval
 from .ekf import run_ekf
 from .engine import FilterProblem
 from .filter_runs import simulate_truth
-from .sensor_arcs import (EarthSetup, cone_directions, filter_prior, from_telemetry, run_batch, ses_monte_carlo,
-                          sigma_along_across, simulate_run, sensor_ids)
+from .sensor_arcs import (EarthSetup, cone_directions, filter_prior, first_passes, from_telemetry, run_batch,
+                          ses_monte_carlo, sigma_along_across, simulate_run, sensor_ids)
 from .smoother import smooth
 from .telemetry import read_telemetry
 from .truth import axis_error
 from ..models.tangent_plane import tangent_basis
 
-_KICK_FIELDS = ("times", "a", "e", "perigee_frame", "rho_p", "H_p", "angular_momentum")
 
 
 @dataclass(frozen=True)
@@ -119,7 +118,7 @@ def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | Non
         n_pass = min(passes, n_pass)
     if len(meas) == 0:
         raise ValueError("no measurements in the arc to fit")
-    kicks = replace(truth.kicks, **{f: getattr(truth.kicks, f)[:n_pass] for f in _KICK_FIELDS})
+    kicks = first_passes(truth.kicks, n_pass)
     result = run_batch(meas, kicks, fsc, setup, torques=truth.torques)
     return BatchJob(scenario, fsc, setup, truth, meas, kicks, result, simulated=measurements is None)
 
@@ -137,7 +136,8 @@ class BatchConsistency:
 
 def batch_consistency(job: BatchJob, n_runs: int, *, seed: int | None) -> BatchConsistency:
     """The batch on ``n_runs`` simulated arcs of the job's truth (``sensor_arcs.ses_monte_carlo``)."""
-    runs = ses_monte_carlo(job.scenario, job.fsc, job.setup, n_runs=n_runs, seed=seed, truth=job.truth)
+    runs = ses_monte_carlo(job.scenario, job.fsc, job.setup, n_runs=n_runs, seed=seed, truth=job.truth,
+                           n_passes=len(job.kicks.times))
     nees = np.array([r.nees for r in runs])
     bias = np.concatenate([np.abs(r.bias_z) for r in runs]) if runs[0].bias_z.size else np.zeros(0)
     return BatchConsistency(len(runs), float(nees.mean()), chi2_interval(runs[0].dof, len(runs)),

@@ -347,11 +347,22 @@ class SesRun:
     status: int
 
 
-def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int | None, truth=None) -> list:
+_KICK_FIELDS = ("times", "a", "e", "perigee_frame", "rho_p", "H_p", "angular_momentum")
+
+
+def first_passes(kicks, n_passes: int):
+    """The kick model of the first ``n_passes`` passes only."""
+    return replace(kicks, **{f: getattr(kicks, f)[:n_passes] for f in _KICK_FIELDS})
+
+
+def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int | None, truth=None,
+                    n_passes: int | None = None) -> list:
     """Batch fits of ``n_runs`` seeded truths of ``scenario`` (see the module notes for the truth draws).
 
     Returns a list of :class:`SesRun`.  The initial guess is the two-cone solution (no truth
     information); the prior is the filter's on k and the biases (vague on the axis).
+    ``n_passes``: fit only the data before pass ``n_passes`` + 1 with the first ``n_passes``
+    kicks (``batch --passes``); None: the whole arc of ``truth``.
     """
     from .filter_runs import run_generators, simulate_truth
     from ..models.tangent_plane import log_map, tangent_basis
@@ -365,6 +376,9 @@ def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int 
             k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if fsc.filter.estimate_scale_factor else 1.0
         kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
         meas, sensors = simulate_run(truth, fsc, setup, run, seed=seed)
+        if n_passes is not None and n_passes < truth.pass_times.size:
+            meas = meas.subset(meas.times < truth.pass_times[n_passes])
+            kicks = first_passes(kicks, n_passes)
         res = run_batch(meas, kicks, fsc, setup, torques=truth.torques)
         names = setup.bias_names
         e = [*log_map(res.spin_axis0, tangent_basis(res.spin_axis0), truth.spin_axis0)]

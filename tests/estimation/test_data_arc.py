@@ -20,7 +20,7 @@ from gtoattitude.estimation.config import load_filter_scenario
 from gtoattitude.estimation.filter_runs import simulate_truth
 from gtoattitude.estimation.measured import filter_measured_file
 from gtoattitude.estimation.measurements import CHORD, DIHEDRAL, SUN_ASPECT
-from gtoattitude.estimation.sensor_arcs import EarthSetup, simulate_run
+from gtoattitude.estimation.sensor_arcs import EarthSetup, ses_monte_carlo, simulate_run
 from gtoattitude.estimation.telemetry import format_telemetry
 from gtoattitude.scenarios.loader import load_scenario
 
@@ -97,9 +97,12 @@ def test_the_truth_of_an_arc_is_the_first_passes_of_the_whole_one():
 
 def test_batch_passes_caps_the_propagation(copies):
     _, long, _, _ = copies
-    job = run_batch_job(long, passes=1, seed=3)
+    job = run_batch_job(long, passes=1, seed=3, n_truth_runs=2)
     assert job.truth.pass_times.size == 2  # the first pass and the next, which ends its data
     assert job.measurements.times.max() < job.truth.pass_times[1]
+    # the consistency runs fit the same arc: run 0 has the job's own rows
+    runs = ses_monte_carlo(job.scenario, job.fsc, job.setup, n_runs=2, seed=3, truth=job.truth, n_passes=1)
+    assert runs[0].n_measurements == len(job.measurements)
     with pytest.raises(ValueError, match=r"--passes must be in \[1, 300\], got 301"):
         run_batch_job(long, passes=301, seed=3)
 
