@@ -2,7 +2,7 @@
 
 A scenario with ``[earth_sensors]`` is simulated with every sensor (Sun aspect, chord widths,
 dihedral angles; the mounting biases as filter states, ``estimation/sensor_arcs.py``), except
-with ``--runs N > 1``, whose consistency summary uses the Sun sensor alone (it says so).
+with ``--runs N > 1`` and ``--tuning``, which use the Sun sensor alone (and say so).
 With ``--runs N`` the filters also run over N Monte Carlo truths and a consistency line is
 printed per method (run 0 is the one written).  ``--tuning`` prints the tuning report of the
 scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured data
@@ -78,6 +78,9 @@ def run(args: argparse.Namespace) -> int:
     if args.tuning:
         from ..estimation.tuning import tuning_report
 
+        if EarthSetup.from_scenario(scenario) is not None and not args.quiet:
+            print("filter --tuning: the Sun sensor alone; [earth_sensors] left out (the grid scales the Sun "
+                  "sensor's measurement sigma)")
         cells = len(fsc.tuning_measurement_factors) * len(fsc.tuning_sigma_ln_factors)
         with bar(cells * fsc.tuning_runs * len(fsc.methods), "filter --tuning", unit="run", quiet=args.quiet) as b:
             reports = [tuning_report(scenario, fsc, seed=args.seed, method=method, progress=b.update)
@@ -116,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         if earth is not None and not args.quiet:
             print("filter: --runs > 1 simulates the Sun sensor only: [earth_sensors] left out (the consistency "
-                  "summary scores the axis, k and b, not the mounting biases)")
+                  "summary needs the same nodes in every run; Earth-sensor rows differ per run)")
         with bar(args.runs, "filter", unit="run", quiet=args.quiet) as b:
             mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update)
         truth, output_run = mc.truth, mc.runs[0]

@@ -133,7 +133,7 @@ def summarize(histories, results, state_names, truths) -> ConsistencySummary:
     errors = [estimation_error(h, state_names, *t) for h, t in zip(histories, truths)]
     all_nees = np.stack([nees(h, state_names, *t) for h, t in zip(histories, truths)])
     anees = all_nees.mean(axis=0)
-    dim = len(state_names)
+    dim = errors[0].shape[-1]  # (axis, k, b) scored; Earth-sensor biases marginalised (see nees)
     interval = chi2_interval(dim, n_runs)
     sig = np.stack([h.sigma for h in histories])
     err = np.stack(errors)

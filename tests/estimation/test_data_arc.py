@@ -127,6 +127,14 @@ def test_filter_runs_says_it_keeps_the_sun_sensor(tmp_path, capsys):
     assert "simulates the Sun sensor only: [earth_sensors] left out" in capsys.readouterr().out
 
 
+def test_filter_tuning_says_it_leaves_the_earth_sensors_out(tmp_path, capsys):
+    text = load_scenario("marecs-a-ses").text + "\n[tuning]\nruns = 2\nmeasurement_sigma_factors = [1.0]\nsigma_ln_factors = [1.0]\n"
+    path = tmp_path / "t.toml"
+    path.write_text(text, encoding="utf-8")
+    assert main(["filter", str(path), "--tuning", "--seed", "1"]) == 0
+    assert "the Sun sensor alone; [earth_sensors] left out" in capsys.readouterr().out
+
+
 def test_report_epoch_carries_the_estimate_across_the_passes_on_request(copies, tmp_path, capsys):
     """Reported at the last measurement by default; --report-epoch crosses the passes up to that epoch.
 
