@@ -1,5 +1,8 @@
 """``gtoattitude filter SCENARIO -o filt.h5``: simulate truth and Sun-sensor data, run the EKF/UKF.
 
+A scenario with ``[earth_sensors]`` is simulated with every sensor (Sun aspect, chord widths,
+dihedral angles; the mounting biases as filter states, ``estimation/sensor_arcs.py``), except
+with ``--runs N > 1`` and ``--tuning``, which use the Sun sensor alone (and say so).
 With ``--runs N`` the filters also run over N Monte Carlo truths and a consistency line is
 printed per method (run 0 is the one written).  ``--tuning`` prints the tuning report of the
 scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured data
@@ -13,6 +16,10 @@ instead of simulated ones, in one of two formats told apart by the header line:
 * the older Sun-aspect list (``time_s,aspect_deg``, seconds from the scenario epoch): a row that
   is not two numbers is an error (file:line), numeric rows that cannot be used (NaN, an angle
   outside [0, 180] deg) are dropped and counted, and a file with no usable row is refused.
+
+Measured data are filtered over their own arc (the truth propagated from the scenario epoch to
+the last measurement); the estimate is dated at the last measurement, or carried across the
+passes up to ``--report-epoch UTC`` when asked.
 """
 
 from __future__ import annotations
@@ -36,6 +43,9 @@ def register(subparsers) -> None:
     p.add_argument("--runs", type=int, default=1, help="Monte Carlo runs for the consistency summary (default 1)")
     p.add_argument("--measurements", help="measured data: a telemetry CSV (utc,sensor,type,value_deg) or a list of "
                                           "Sun aspect angles (time_s,aspect_deg)")
+    p.add_argument("--report-epoch", metavar="UTC",
+                   help="with --measurements: carry the estimate from the last measurement across the passes up "
+                        "to this UTC epoch (default: reported at the last measurement)")
     p.add_argument("--tuning", action="store_true", help="print the tuning report of the [tuning] grid; no file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     p.add_argument("--quiet", action="store_true", help="no progress, no summary lines")
@@ -50,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..estimation.config import load_filter_scenario
     from ..estimation.filter_runs import monte_carlo
+    from ..estimation.sensor_arcs import EarthSetup
     from ..estimation.result import STATUS
     from ..store.filter_file import write_filter_file
     from ..outputs.filter_report import final_estimate_line
@@ -59,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.runs < 1:
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
+    if args.report_epoch is not None and not args.measurements:
+        raise ValueError(f"--report-epoch needs --measurements (simulated data end with the scenario's schedule), "
+                         f"got --report-epoch {args.report_epoch!r} alone")
     seed = run_seed(args.seed)
     scenario, fsc = load_filter_scenario(args.scenario)
     if args.method:
@@ -66,6 +80,9 @@ def run(args: argparse.Namespace) -> int:
     if args.tuning:
         from ..estimation.tuning import tuning_report
 
+        if EarthSetup.from_scenario(scenario) is not None and not args.quiet:
+            print("filter --tuning: the Sun sensor alone; [earth_sensors] left out (the grid scales the Sun "
+                  "sensor's measurement sigma)")
         cells = len(fsc.tuning_measurement_factors) * len(fsc.tuning_sigma_ln_factors)
         with bar(cells * fsc.tuning_runs * len(fsc.methods), "filter --tuning", unit="run", quiet=args.quiet) as b:
             reports = [tuning_report(scenario, fsc, seed=seed, method=method, progress=b.update)
@@ -76,20 +93,34 @@ def run(args: argparse.Namespace) -> int:
     output = check_output(args.output or default_output(scenario.name, "filter"), overwrite=args.overwrite,
                           option="-o", suffixes=(".h5",))
     measured = None
+    earth = EarthSetup.from_scenario(scenario)
     if args.measurements:
         if args.runs > 1:
             raise ValueError("--runs needs simulated data; it cannot be used with --measurements")
-        from ..estimation.measured import filter_measured_file
+        from ..estimation.measured import filter_measured_file, report_epoch_seconds
 
+        report = None if args.report_epoch is None else report_epoch_seconds(scenario, fsc, args.report_epoch)
         with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on the measurements of {args.measurements}",
                      quiet=args.quiet):
-            truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed)
+            truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed,
+                                                               report_time=report)
+    elif args.runs == 1 and earth is not None:
+        from ..estimation.filter_runs import simulate_truth
+        from ..estimation.sensor_arcs import filter_simulated
+
+        with elapsed(f"filter: simulating the truth, Sun and {len(earth.sensors)} Earth sensors, running the "
+                     f"{' and '.join(fsc.methods).upper()}", quiet=args.quiet):
+            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
+            output_run = filter_simulated(truth, fsc, earth, 0, seed=seed)
     elif args.runs == 1:
         with elapsed(f"filter: simulating the truth and the data, running the {' and '.join(fsc.methods).upper()}",
                      quiet=args.quiet):
             mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed)
         truth, output_run = mc.truth, mc.runs[0]
     else:
+        if earth is not None and not args.quiet:
+            print("filter: --runs > 1 simulates the Sun sensor only: [earth_sensors] left out (the consistency "
+                  "summary needs the same nodes in every run; Earth-sensor rows differ per run)")
         with bar(args.runs, "filter", unit="run", quiet=args.quiet) as b:
             mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update)
         truth, output_run = mc.truth, mc.runs[0]
@@ -112,5 +143,8 @@ def run(args: argparse.Namespace) -> int:
                                       n_gated=res.n_gated, spin_axis=post.spin_axis[-1],
                                       covariance=post.covariance[-1], scale_factor=float(post.scale_factor[-1]),
                                       state_names=res.state_names))
+            dated = truth.epoch + np.timedelta64(int(round(float(post.time[-1]) * 1e9)), "ns")
+            what = "the last measurement" if post.kind[-1] == 1 else "the last pass"
+            print(f"{name}: estimate dated {np.datetime_as_string(dated, unit='s')}Z ({what})")
         print(f"wrote {output}")
     return 0

@@ -4,6 +4,8 @@
 scenario (``filter_runs.simulate_truth``: orbit, passes, kicks and torques), the measurements
 (simulated with the scenario's sensors, or a telemetry CSV), cut to the first ``passes`` passes
 if asked, and the batch solution (``estimation/batch.py`` through ``sensor_arcs.run_batch``).
+The truth is propagated over the data's arc only (the first ``passes`` passes and the next, or
+up to the last telemetry row), so the cost follows the data, not the scenario's length.
 The other functions take a :class:`BatchJob`:
 
 * :func:`batch_consistency`: the Monte Carlo consistency of the batch over ``n_runs`` arcs;
@@ -14,7 +16,7 @@ The other functions take a :class:`BatchJob`:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,14 +25,13 @@ from .consistency import chi2_interval
 from .ekf import run_ekf
 from .engine import FilterProblem
 from .filter_runs import simulate_truth
-from .sensor_arcs import (EarthSetup, cone_directions, filter_prior, from_telemetry, run_batch, ses_monte_carlo,
-                          sigma_along_across, simulate_run, sensor_ids)
+from .sensor_arcs import (EarthSetup, cone_directions, filter_prior, first_passes, from_telemetry, run_batch,
+                          ses_monte_carlo, sigma_along_across, simulate_run, sensor_ids)
 from .smoother import smooth
 from .telemetry import read_telemetry
 from .truth import axis_error
 from ..models.tangent_plane import tangent_basis
 
-_KICK_FIELDS = ("times", "a", "e", "perigee_frame", "rho_p", "H_p", "angular_momentum")
 
 
 @dataclass(frozen=True)
@@ -92,22 +93,32 @@ def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | Non
     if setup is None:
         raise ValueError(f"{scenario.source} has no [earth_sensors] table: batch fits Sun- and Earth-sensor data "
                          "(`gtoattitude filter` takes Sun-sensor data alone)")
-    truth = simulate_truth(scenario, fsc, n_runs=max(n_truth_runs, 1), seed=seed)
-    n_pass = truth.pass_times.size
+    from ..scenarios.build import build_setup
+
+    built = build_setup(scenario)
+    n_pass = built.n_revolutions
     if passes is not None and not 1 <= passes <= n_pass:
         raise ValueError(f"--passes must be in [1, {n_pass}], got {passes}")
+    # the truth covers the data's arc only: the first passes + 1 passes (the next one ends the data)
+    # or up to the last telemetry row, not the scenario's whole length
+    cap = None if passes is None else passes + 1
+    rows = end = None
     if measurements is not None:
-        rows = read_telemetry(measurements, epoch=truth.epoch, sensors=sensor_ids(setup))
+        rows = read_telemetry(measurements, epoch=np.datetime64(built.elements.epoch, "ns"), sensors=sensor_ids(setup))
+        end = float(rows.times.max()) if rows.times.size else 0.0
+    truth = simulate_truth(scenario, fsc, n_runs=max(n_truth_runs, 1), seed=seed, end_time=end, revolutions=cap)
+    if rows is not None:
         meas = from_telemetry(truth, rows, fsc, setup)
     else:
         meas, _ = simulate_run(truth, fsc, setup, 0, seed=seed)
+    n_pass = truth.pass_times.size
     if passes is not None:
         end = truth.pass_times[passes] if passes < n_pass else np.inf
         meas = meas.subset(meas.times < end)
-        n_pass = passes
+        n_pass = min(passes, n_pass)
     if len(meas) == 0:
         raise ValueError("no measurements in the arc to fit")
-    kicks = replace(truth.kicks, **{f: getattr(truth.kicks, f)[:n_pass] for f in _KICK_FIELDS})
+    kicks = first_passes(truth.kicks, n_pass)
     result = run_batch(meas, kicks, fsc, setup, torques=truth.torques)
     return BatchJob(scenario, fsc, setup, truth, meas, kicks, result, simulated=measurements is None)
 
@@ -125,7 +136,8 @@ class BatchConsistency:
 
 def batch_consistency(job: BatchJob, n_runs: int, *, seed: int | None) -> BatchConsistency:
     """The batch on ``n_runs`` simulated arcs of the job's truth (``sensor_arcs.ses_monte_carlo``)."""
-    runs = ses_monte_carlo(job.scenario, job.fsc, job.setup, n_runs=n_runs, seed=seed, truth=job.truth)
+    runs = ses_monte_carlo(job.scenario, job.fsc, job.setup, n_runs=n_runs, seed=seed, truth=job.truth,
+                           n_passes=len(job.kicks.times))
     nees = np.array([r.nees for r in runs])
     bias = np.concatenate([np.abs(r.bias_z) for r in runs]) if runs[0].bias_z.size else np.zeros(0)
     return BatchConsistency(len(runs), float(nees.mean()), chi2_interval(runs[0].dof, len(runs)),

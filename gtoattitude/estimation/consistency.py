@@ -37,9 +37,15 @@ def estimation_error(history: StateHistory, state_names, truth_axis, truth_k=1.0
 
 
 def nees(history: StateHistory, state_names, truth_axis, truth_k=1.0, truth_b=0.0) -> np.ndarray:
-    """Normalised estimation error squared e^T P^-1 e per node, shape (K,)."""
+    """Normalised estimation error squared e^T P^-1 e per node, shape (K,).
+
+    Over (axis, k, b): with Earth-sensor mounting biases among the states, P is their marginal
+    block (the leading rows and columns), so the NEES is chi^2 of that many degrees of freedom.
+    """
     e = estimation_error(history, state_names, truth_axis, truth_k, truth_b)
-    return np.einsum("ki,ki->k", e, np.linalg.solve(history.covariance, e[..., None])[..., 0])
+    n = e.shape[-1]
+    P = history.covariance[..., :n, :n]
+    return np.einsum("ki,ki->k", e, np.linalg.solve(P, e[..., None])[..., 0])
 
 
 def chi2_interval(dof: int, n_runs: int, probability: float = 0.95) -> tuple[float, float]:
@@ -127,7 +133,7 @@ def summarize(histories, results, state_names, truths) -> ConsistencySummary:
     errors = [estimation_error(h, state_names, *t) for h, t in zip(histories, truths)]
     all_nees = np.stack([nees(h, state_names, *t) for h, t in zip(histories, truths)])
     anees = all_nees.mean(axis=0)
-    dim = len(state_names)
+    dim = errors[0].shape[-1]  # (axis, k, b) scored; Earth-sensor biases marginalised (see nees)
     interval = chi2_interval(dim, n_runs)
     sig = np.stack([h.sigma for h in histories])
     err = np.stack(errors)

@@ -128,7 +128,9 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
     from ..models.earth import pole_of_date
     from ..models.sun import sun_direction_from_satellite
 
-    end = truth.pass_times[-1] + (truth.pass_times[-1] - truth.pass_times[0]) / max(truth.pass_times.size - 1, 1)
+    from ..propagator.orbit.kepler import period
+
+    end = truth.pass_times[-1] + float(period(truth.orbit_table[-1, 0]))  # one revolution after the last pass
     outside = (rows.times < 0.0) | (rows.times > end)
     if outside.any():
         i = int(np.flatnonzero(outside)[0])
@@ -192,6 +194,54 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
         out.results[name] = RUNNERS[name](problem, config, initial)
         if fsc.smoother:
             out.smoothed[name] = smooth(out.results[name])
+    return out
+
+
+def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None):
+    """The scenario's filters (and RTS smoother) on run ``run``'s simulated Sun + Earth-sensor data.
+
+    As ``filter_runs.run_one`` on simulated data, with every sensor: the true k is drawn from the
+    run's generator (or fixed by ``[truth] scale_factor``), the data are :func:`simulate_run`'s, the
+    filters carry the estimated mounting biases as states (:func:`filter_prior`), and the initial
+    estimate is the truth (axis before the first pass, k, Sun-sensor bias, mounting biases) minus
+    one draw from that prior.
+
+    Returns
+    -------
+    filter_runs.RunOutput
+        ``data`` is the mixed :class:`MeasurementSet`; ``truth_nodes`` the true axis at the nodes.
+    """
+    from .config import InitialEstimate
+    from .engine import FilterProblem
+    from .filter_runs import RUNNERS, RunOutput, run_generators
+    from .smoother import smooth
+    from ..models.tangent_plane import exp_map, tangent_basis
+
+    rng = np.random.default_rng(run_generators(seed, truth.n_runs)[run][1])
+    config, P0 = filter_prior(fsc, setup)
+    k_true = fsc.truth_scale_factor
+    if k_true is None:
+        k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if config.estimate_scale_factor else 1.0
+    if k_true <= 0.0:
+        raise ValueError(f"the drawn true scale factor {k_true:.3g} is not positive; reduce filter.sigma_scale_factor0")
+    meas, sensors = simulate_run(truth, fsc, setup, run, seed=seed)
+    e0 = rng.multivariate_normal(np.zeros(P0.shape[0]), P0)
+    n_extra = len(config.extra_biases)
+    true_extra = [s.mounting_bias for s in sensors][:n_extra]
+    initial = InitialEstimate(
+        exp_map(truth.spin_axis0, tangent_basis(truth.spin_axis0), -e0[:2]), P0,
+        scale_factor=k_true - e0[2] if config.estimate_scale_factor else k_true,
+        bias=fsc.sensor.bias - e0[2 + int(config.estimate_scale_factor)] if config.estimate_bias else fsc.sensor.bias,
+        extra_biases=tuple(float(b - e) for b, e in zip(true_extra, e0[P0.shape[0] - n_extra:])))
+    kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
+    problem = FilterProblem(meas, kicks, 0.0, torques=truth.torques)
+    out = RunOutput(meas, k_true, fsc.sensor.bias, initial, np.zeros((0, 3)))
+    for name in fsc.methods:
+        out.results[name] = RUNNERS[name](problem, config, initial)
+        if fsc.smoother:
+            out.smoothed[name] = smooth(out.results[name])
+    nodes = next(iter(out.results.values())).posterior.time
+    object.__setattr__(out, "truth_nodes", truth.axis_at(run, nodes))
     return out
 
 
@@ -297,11 +347,22 @@ class SesRun:
     status: int
 
 
-def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int | None, truth=None) -> list:
+_KICK_FIELDS = ("times", "a", "e", "perigee_frame", "rho_p", "H_p", "angular_momentum")
+
+
+def first_passes(kicks, n_passes: int):
+    """The kick model of the first ``n_passes`` passes only."""
+    return replace(kicks, **{f: getattr(kicks, f)[:n_passes] for f in _KICK_FIELDS})
+
+
+def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int | None, truth=None,
+                    n_passes: int | None = None) -> list:
     """Batch fits of ``n_runs`` seeded truths of ``scenario`` (see the module notes for the truth draws).
 
     Returns a list of :class:`SesRun`.  The initial guess is the two-cone solution (no truth
     information); the prior is the filter's on k and the biases (vague on the axis).
+    ``n_passes``: fit only the data before pass ``n_passes`` + 1 with the first ``n_passes``
+    kicks (``batch --passes``); None: the whole arc of ``truth``.
     """
     from .filter_runs import run_generators, simulate_truth
     from ..models.tangent_plane import log_map, tangent_basis
@@ -315,6 +376,9 @@ def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int 
             k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if fsc.filter.estimate_scale_factor else 1.0
         kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
         meas, sensors = simulate_run(truth, fsc, setup, run, seed=seed)
+        if n_passes is not None and n_passes < truth.pass_times.size:
+            meas = meas.subset(meas.times < truth.pass_times[n_passes])
+            kicks = first_passes(kicks, n_passes)
         res = run_batch(meas, kicks, fsc, setup, torques=truth.torques)
         names = setup.bias_names
         e = [*log_map(res.spin_axis0, tangent_basis(res.spin_axis0), truth.spin_axis0)]
