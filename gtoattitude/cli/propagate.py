@@ -92,7 +92,8 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
     attributes and its ``ManoeuvrePlan`` records.
 
     ``((), {}, ())`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
-    (``firing.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.
+    (``firing.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.  With a
+    mass (``firing.propellant.manoeuvre_mass``) each entry carries the impulse of its pulses for the orbit.
     """
     tables = scenario.values.get("manoeuvre")
     if not tables:
@@ -101,6 +102,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
 
     from ..models.vectors import radec_from_unit
     from ..firing.operations import nominal_manoeuvres  # scipy.stats with it: only when there is one
+    from ..firing.propellant import manoeuvre_impulses, manoeuvre_mass
 
     for k, table in enumerate(tables):
         apogee = table["apogee"]
@@ -109,6 +111,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
                              f"of the run (revolutions = {n_revolutions}); the manoeuvre needs revolutions >= "
                              f"{apogee + 1}")
     chain = nominal_manoeuvres(scenario)
+    impulses = manoeuvre_impulses([m for m, _ in chain], manoeuvre_mass(scenario.values)) or (None,) * len(chain)
     ends = [radec_from_unit(m.sequence.axes[-1]) for m, _ in chain]
     attrs = {"manoeuvre_apogee": np.array([m.event.apogee for m, _ in chain]),
              "manoeuvre_path": [m.sequence.path for m, _ in chain],
@@ -116,8 +119,13 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
              "manoeuvre_delta_z_deg": np.degrees([m.sequence.length for m, _ in chain]),
              "manoeuvre_end_ra_deg": np.degrees([ra for ra, _ in ends]),
              "manoeuvre_end_dec_deg": np.degrees([dec for _, dec in ends]),
-             "manoeuvre_epoch": [str(np.datetime_as_string(m.epoch, unit="ms")) for m, _ in chain]}
-    return tuple((m.event.apogee, move) for m, move in chain), attrs, tuple(m for m, _ in chain)
+             "manoeuvre_epoch": [str(np.datetime_as_string(m.epoch, unit="ms")) for m, _ in chain],
+             "manoeuvre_propellant_kg": np.array([m.sequence.propellant for m, _ in chain])}
+    if impulses[0] is not None:  # a mass is known: the pulses' Delta v is applied to the orbit
+        attrs["manoeuvre_delta_v_m_s"] = np.array([dv for _, dv in impulses])
+        attrs["manoeuvre_impulse_epoch"] = [str(np.datetime_as_string(t, unit="ms")) for t, _ in impulses]
+    return (tuple((m.event.apogee, move, impulse) for (m, move), impulse in zip(chain, impulses)), attrs,
+            tuple(m for m, _ in chain))
 
 
 def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: dict) -> int:
@@ -161,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
     """Validate everything, propagate (checkpointing chunks), write atomically; returns the exit code."""
     import numpy as np
 
+    from ..firing.propellant import propellant_budget
     from ..store.checkpoint import partial_path
     from ..store.paths import check_output, file_stem
     from ..store.run_file import RunArrays, append_chunk, create_partial, write_run
@@ -234,9 +243,15 @@ def run(args: argparse.Namespace) -> int:
     partial.unlink(missing_ok=True)  # done (with --overwrite, also a stale one of a one-chunk run)
     written = write_products(products, scenario, setup, run_arrays, plans)
     if not args.quiet:
-        for k, (apogee, _) in enumerate(manoeuvres):
+        for k, (apogee, _, impulse) in enumerate(manoeuvres):
+            pushed = ("its pulses' Delta v not applied to the orbit (no mass: [spacecraft] wet_mass_kg or "
+                      "[attitude] mass_kg)") if impulse is None else \
+                f"Delta v {np.linalg.norm(impulse[1]):.4f} m/s applied to the orbit at {str(impulse[0])[:23]} UTC"
             print(f"applied the [[manoeuvre]] at apogee {apogee}: {manoeuvre_attrs['manoeuvre_n_pulses'][k]} "
-                  f"pulses, {manoeuvre_attrs['manoeuvre_delta_z_deg'][k]:.4f} deg planned")
+                  f"pulses, {manoeuvre_attrs['manoeuvre_delta_z_deg'][k]:.4f} deg planned, "
+                  f"{manoeuvre_attrs['manoeuvre_propellant_kg'][k]:.3f} kg; {pushed}")
+        if manoeuvres:
+            print(propellant_budget(plans, (), scenario.values).line())
         print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
               f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
               "for the numbers")

@@ -52,6 +52,7 @@ from ..propagator.loop.model import PropagationModel
 from ..propagator.loop.perigee_step import single_orbit
 from ..propagator.loop.revolutions import History, propagate_ensemble
 from ..propagator.ephemeris import advance, osculating_elements
+from ..propagator.ephemeris import mean_elements as ephemeris_mean_elements
 from ..propagator.loop.state import EnsembleState
 from ..propagator.orbit import j2, luni_solar
 from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
@@ -225,11 +226,8 @@ def osculating_state(mean: KeplerElements, model: PropagationModel) -> tuple[np.
 
 
 def mean_elements(osculating: KeplerElements, model: PropagationModel) -> KeplerElements:
-    """The loop's mean elements of an osculating orbit (as ``scenarios.build`` converts the initial one)."""
-    if not model.j2:
-        return osculating.with_(element_type="mean")
-    return luni_solar.osculating_to_mean(osculating, mu=model.mu) if model.luni_solar else \
-        j2.osculating_to_mean(osculating, mu=model.mu)
+    """The loop's mean elements of an osculating orbit (``propagator.ephemeris.mean_elements``)."""
+    return ephemeris_mean_elements(osculating, model)
 
 
 def time_to_apogee(elements: KeplerElements, model: PropagationModel) -> np.ndarray:

@@ -31,7 +31,7 @@ import numpy as np
 from ..constants import G0
 from ..store.csv_tables import BurnRecord, PulseRecord
 from ..store.opm import Maneuver
-from .reorientation import pulse_start_times
+from .reorientation import net_delta_v, pulse_start_times
 
 
 def scenario_mass(values: dict) -> float | None:
@@ -67,9 +67,7 @@ def manoeuvre_maneuvers(manoeuvres, mass: float) -> list[Maneuver]:
     for k, m in enumerate(manoeuvres):
         seq = m.sequence
         starts = pulse_start_times(seq, m.event.thrusters.spin_rate)
-        mid = seq.axes[:-1] + seq.axes[1:]
-        mid /= np.linalg.norm(mid, axis=1, keepdims=True)
-        delta_v = m.event.thrusters.thrust * seq.pulse_width / mass * mid.sum(axis=0)
+        delta_v = net_delta_v(seq, m.event.thrusters, mass)
         duration = float(starts[-1] - starts[0] + seq.pulse_width)
         out.append(Maneuver(np.datetime64(m.epoch, "ns") + _seconds(starts[0]), duration, delta_v,
                             -float(seq.propellant), f"reorientation {k + 1} (apogee {m.event.apogee}): "

@@ -203,6 +203,11 @@ class Thrusters:
     spin_rate : float, rad/s, > 0
     max_pulse_angle : float, rad, in (0, pi]
         Longest pulse as a spin angle (the sinc loss of Eq. 1 grows with it).
+    thrust_axis : {+1.0, -1.0}
+        Direction of the thrust along the body spin axis: +1 pushes the satellite along +z
+        (the side the apogee motor pushes), -1 along -z.  The thruster sits at the lever arm
+        from the axis, fires parallel to it (so its torque is F l normal to z, Eq. 1) and the
+        translation it gives is along +-z (:func:`pulse_impulses`).
     """
 
     thrust: float
@@ -211,6 +216,7 @@ class Thrusters:
     angular_momentum: float
     spin_rate: float
     max_pulse_angle: float = np.radians(60.0)
+    thrust_axis: float = 1.0
 
     def __post_init__(self):
         positive("thrust", self.thrust, unit="N")
@@ -219,6 +225,8 @@ class Thrusters:
         positive("angular_momentum", self.angular_momentum, unit="N m s")
         positive("spin_rate", self.spin_rate, unit="rad/s")
         in_range("max_pulse_angle", self.max_pulse_angle, 0.0, np.pi, low_inclusive=False, unit="rad")
+        if self.thrust_axis not in (1.0, -1.0):
+            raise ValueError(f"thrust_axis must be +1 or -1 (thrust along +z or -z), got {self.thrust_axis!r}")
 
     @property
     def spin_period(self) -> float:
@@ -308,6 +316,44 @@ def plan_sequence(start, target, sun, thrusters: Thrusters, path: str = "rhumb")
     return PulseSequence(path=path, start=z1, target=z2, phases=phases, delta=delta, pulse_width=width, length=length,
                          axes=axes, n_pulses=n, duration=(n - 1) * t.spin_period + width,
                          propellant=n * t.thrust * width / (t.isp * G0))
+
+
+def pulse_impulses(seq: PulseSequence, thrusters: Thrusters) -> np.ndarray:
+    """Linear impulse of every pulse of ``seq``, N s, EME2000, shape (n, 3).
+
+    An axial thruster pushes along +-z of the body (``Thrusters.thrust_axis``), which is the
+    spin axis (no nutation): its thrust does not turn with the spin, so averaging it over the
+    pulse's spin arc leaves it along the axis as the axis moves during the pulse.  The axis
+    turns from ``axes[k]`` to ``axes[k + 1]`` symmetrically about the pulse centre (the torque
+    of Eq. (1) is even in time about it), so the mean axis over the pulse is along their
+    bisector, shorter by the mean of cos(angle from it) <= 1 - O(delta^2 / 24) (3e-5 for a
+    2-deg step, neglected):
+
+        J_k = sigma F Dt (axes[k] + axes[k + 1]) / |axes[k] + axes[k + 1]|,   sigma = thrust_axis.
+
+    tests/firing/test_reorientation.py integrates thrust and torque over each pulse's arc.
+    """
+    mid = seq.axes[:-1] + seq.axes[1:]
+    mid = mid / np.linalg.norm(mid, axis=1, keepdims=True)
+    return thrusters.thrust_axis * thrusters.thrust * seq.pulse_width * mid
+
+
+def net_delta_v(seq: PulseSequence, thrusters: Thrusters, mass: float) -> np.ndarray:
+    """Velocity change (3,) of the satellite from all pulses of ``seq``, m/s, EME2000: sum_k J_k / m.
+
+    ``mass`` kg > 0, held constant (the propellant ``seq.propellant`` is a small fraction of it).
+    """
+    positive("mass", mass, unit="kg")
+    return pulse_impulses(seq, thrusters).sum(axis=0) / mass
+
+
+def impulse_centre(seq: PulseSequence, spin_rate: float) -> float:
+    """Mean of the pulse centres, s after the manoeuvre epoch: where the summed impulse is applied.
+
+    Equal pulses, so the impulse-weighted mean time is the plain mean of the centres
+    (:func:`pulse_start_times` plus half a width).
+    """
+    return float(np.mean(pulse_start_times(seq, spin_rate)) + 0.5 * seq.pulse_width)
 
 
 @dataclass(frozen=True, slots=True)

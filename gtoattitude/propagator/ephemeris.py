@@ -9,7 +9,8 @@ the J2 short-period terms (``j2.mean_to_osculating``) and into a position and ve
 (``orbit.state_vectors``).  With the Sun and Moon the mean a is the one
 ``luni_solar.osculating_to_mean`` leaves (their short-period part of a removed): it is put
 back by ``luni_solar.mean_to_osculating`` (:func:`osculating_elements`), the other elements'
-Sun and Moon short-period terms are not added.  Frame EME2000, time scale UTC; no manoeuvre's Delta v.
+Sun and Moon short-period terms are not added.  Frame EME2000, time scale UTC.  An impulsive Delta v between passes (a reorientation's pulses)
+goes the same way and back (:func:`with_impulse`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 
 from .orbit import j2, luni_solar
 from .loop.model import PropagationModel
-from .orbit.kepler import KeplerElements, propagate_kepler, state_vectors
+from .orbit.kepler import KeplerElements, elements_from_state, propagate_kepler, state_vectors
 
 
 def advance(mean: KeplerElements, dt, model: PropagationModel) -> KeplerElements:
@@ -42,6 +43,36 @@ def osculating_elements(mean: KeplerElements, model: PropagationModel) -> Kepler
     if model.j2:
         return j2.mean_to_osculating(mean)
     return mean.with_(element_type="osculating")
+
+
+def mean_elements(osculating: KeplerElements, model: PropagationModel) -> KeplerElements:
+    """The loop's mean elements of osculating ones: the inverse of :func:`osculating_elements`.
+
+    ``luni_solar.osculating_to_mean`` with the Sun and Moon, ``j2.osculating_to_mean`` with J2
+    alone (as ``scenarios.build`` converts the initial orbit); two-body: the same elements.
+    """
+    if not model.j2:
+        return osculating.with_(element_type="mean")
+    return luni_solar.osculating_to_mean(osculating, mu=model.mu) if model.luni_solar else \
+        j2.osculating_to_mean(osculating, mu=model.mu)
+
+
+def with_impulse(mean: KeplerElements, epoch, delta_v, model: PropagationModel) -> KeplerElements:
+    """Mean elements at ``epoch`` (UTC) after an impulsive velocity change ``delta_v`` (m/s, EME2000).
+
+    ``mean`` (the loop's, at or before ``epoch``, at most about a revolution) is moved to
+    ``epoch`` (:func:`advance`), turned into the osculating state (:func:`osculating_elements`),
+    ``delta_v`` is added to the velocity and the state goes back to mean elements
+    (:func:`mean_elements`), whose epoch is ``epoch``.  ``delta_v`` (3,) or (n, 3).
+    """
+    epoch = np.asarray(epoch, dtype="datetime64[ns]")
+    dt = (epoch - np.asarray(mean.epoch, dtype="datetime64[ns]")) / np.timedelta64(1, "s")
+    if np.any(dt < 0.0):
+        raise ValueError(f"impulse epoch {epoch} is before the mean elements' epoch {np.min(mean.epoch)}")
+    r, v = state_vectors(osculating_elements(advance(mean, dt, model), model), mu=model.mu)
+    v = v + np.asarray(delta_v, dtype=float)
+    osc = elements_from_state(r, v, np.broadcast_to(epoch, np.shape(mean.a)), mu=model.mu)
+    return mean_elements(osc, model)
 
 
 def osculating_states(starts: KeplerElements, times, model: PropagationModel) -> tuple[np.ndarray, np.ndarray]:

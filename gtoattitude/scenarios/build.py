@@ -37,6 +37,8 @@ from ..propagator.orbit.kepler import KeplerElements, propagate_kepler
 from ..propagator.kick.co_rotation import EARTH_ROTATION
 from ..propagator.loop.pass_geometry import next_pass_geometry
 from ..propagator.loop.revolutions import History, PropagationModel, propagate_ensemble
+from ..propagator.ephemeris import with_impulse
+from ..propagator.loop.perigee_step import single_orbit
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.torques.between_passes import TorqueModel
 from .loader import Scenario, builtin_data_path, locate_keys
@@ -447,7 +449,7 @@ def propagate_chunks(
     progress: Callable[[int], object] | None = None,
     record: Sequence[str] | None = None,
     first_chunk: int = 0,
-    manoeuvres: Sequence[tuple[int, Callable[[np.ndarray], np.ndarray]]] = (),
+    manoeuvres: Sequence[tuple] = (),
 ) -> Iterator[History]:
     """Propagate ``n_members`` identical copies of the scenario's satellite, one chunk at a time.
 
@@ -462,14 +464,18 @@ def propagate_chunks(
     passes (increasing, ``0 < apogee < setup.n_revolutions``): each chunk is propagated to that
     apogee, its axes (N, 3) become ``move(axes)`` (for the members still active), and the run
     continues from that state with the same generators (the AR(1) state carries over, ``propagate_ensemble``), so the results still
-    do not depend on the chunking.
+    do not depend on the chunking.  An entry ``(apogee, move, (epoch, delta_v))`` also changes
+    the orbit of those members by the impulse ``delta_v`` (3,) m/s EME2000 at ``epoch`` (UTC,
+    between the pass after ``apogee`` passes and the next one): their mean elements become
+    those at ``epoch`` after it (``propagator.ephemeris.with_impulse``); members sharing one
+    orbit are moved once.
     """
     if isinstance(n_members, bool) or not isinstance(n_members, (int, np.integer)) or n_members < 1:
         raise ValueError(f"n_members (--samples) must be an integer >= 1, got {n_members!r}")
     chunk = n_members if chunk_members is None else int(chunk_members)
     if chunk < n_members and chunk % BLOCK_MEMBERS:
         raise ValueError(f"chunk_members must be a multiple of {BLOCK_MEMBERS}, got {chunk}")
-    apogees = [0] + [apogee for apogee, _ in manoeuvres] + [setup.n_revolutions]
+    apogees = [0] + [m[0] for m in manoeuvres] + [setup.n_revolutions]
     for k, apogee in enumerate(apogees[1:-1], start=1):
         if not apogees[k - 1] < apogee < setup.n_revolutions:
             raise ValueError(f"[[manoeuvre]][{k - 1}].apogee = {apogee} must lie within the run's revolutions "
@@ -488,6 +494,8 @@ def propagate_chunks(
                 move = manoeuvres[k - 1][1]
                 current = dataclasses.replace(current, spin_axis=np.where(flying, move(current.spin_axis),
                                                                           current.spin_axis))
+                if len(manoeuvres[k - 1]) > 2 and manoeuvres[k - 1][2] is not None:
+                    current = _impulse_on_members(current, *manoeuvres[k - 1][2], setup.model)
             parts.append(propagate_ensemble(current, setup.model, n_revolutions=int(n_passes), rng=gens,
                                             end_epoch=setup.end_epoch, progress=progress, record=record,
                                             rng_block=BLOCK_MEMBERS))
@@ -495,6 +503,19 @@ def propagate_chunks(
         yield parts[0] if len(parts) == 1 else History(
             {k: np.concatenate([p.records[k] for p in parts]) for k in parts[0].records}, parts[0].initial,
             parts[-1].final)
+
+
+def _impulse_on_members(state: EnsembleState, epoch, delta_v, model: PropagationModel) -> EnsembleState:
+    """``state`` with the active members' mean elements after the impulse ``delta_v`` at ``epoch``."""
+    active = state.status == ACTIVE
+    if not active.any():
+        return state
+    el = state.elements
+    moved = with_impulse(el[:1] if single_orbit(el) else el, epoch, delta_v, model)
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+    elements = el.with_(**{f: np.where(active, getattr(moved, f), getattr(el, f)) for f in fields},
+                        epoch=np.where(active, np.asarray(moved.epoch, dtype=el.epoch.dtype), el.epoch))
+    return dataclasses.replace(state, elements=elements)
 
 
 def run_scenario(
@@ -505,7 +526,7 @@ def run_scenario(
     chunk_members: int | None = None,
     progress: Callable[[int], object] | None = None,
     record: Sequence[str] | None = None,
-    manoeuvres: Sequence[tuple[int, Callable[[np.ndarray], np.ndarray]]] = (),
+    manoeuvres: Sequence[tuple] = (),
 ) -> History:
     """All chunks of :func:`propagate_chunks` as one :class:`History` (same parameters)."""
     parts = list(propagate_chunks(setup, n_members=n_members, seed=seed, chunk_members=chunk_members,
