@@ -1,5 +1,6 @@
 """`gtoattitude propagate` flies the scenario's [[manoeuvre]] (issue 13 §3)."""
 
+import dataclasses
 from pathlib import Path
 
 import h5py
@@ -10,6 +11,8 @@ from gtoattitude.cli import main
 from gtoattitude.models.vectors import angle_between
 from gtoattitude.firing.operations import nominal_manoeuvres
 from gtoattitude.firing.planning import deterministic_final_axes
+from gtoattitude.firing.propellant import manoeuvre_impulses
+from gtoattitude.propagator.ephemeris import with_impulse
 from gtoattitude.scenarios.build import BLOCK_MEMBERS, build_setup, run_scenario
 from gtoattitude.scenarios.loader import load_scenario
 
@@ -40,8 +43,16 @@ def test_axis_after_manoeuvre_is_the_plan_layers_nominal(flown):
     assert angle_between(after_pass[0], mplan.predicted_start) < ROUNDING  # no variability: nominal
     assert angle_between(before[1], mplan.sequence.axes[-1]) < ROUNDING
     after = mplan.model.after.with_revolutions(2)
-    expected = deterministic_final_axes(after, mplan.sequence.axes[-1][None])[0]
+    # the pulses' impulse (1000 kg, [attitude] mass_kg) moves the second stage's orbit: its mean
+    # elements at the impulse epoch (propagator.ephemeris.with_impulse)
+    ((epoch, dv),) = manoeuvre_impulses([mplan], 1000.0)
+    np.testing.assert_allclose(attrs["manoeuvre_delta_v_m_s"][0], dv, rtol=1e-12)
+    kicked = with_impulse(after.setup.elements, epoch, dv, after.setup.model)
+    pushed = dataclasses.replace(after, setup=dataclasses.replace(after.setup, elements=kicked))
+    expected = deterministic_final_axes(pushed, mplan.sequence.axes[-1][None])[0]
     assert angle_between(final, expected) < ROUNDING
+    unpushed = deterministic_final_axes(after, mplan.sequence.axes[-1][None])[0]
+    assert angle_between(final, unpushed) > 1e-5  # 0.16 m/s moves the axis's drift by 3.6e-5 rad over 2 passes
     assert attrs["manoeuvre_delta_z_deg"] == pytest.approx(np.degrees(mplan.sequence.length), rel=1e-12)
     assert angle_between(before[1], after_pass[0]) > np.radians(2.0)  # the manoeuvre moved the axis (~3 deg)
 
@@ -78,14 +89,28 @@ def test_two_manoeuvres_are_flown_each_at_its_apogee(tmp_path, capsys):
     with h5py.File(out) as f:
         attrs, before, after_pass = dict(f.attrs), f["perigee/spin_axis_before"][:, 0], f["perigee/spin_axis_after"][:, 0]
         final = f["final/spin_axis"][0]
-    chain = [m for m, _ in nominal_manoeuvres(load_scenario(scenario))]
+    pairs = nominal_manoeuvres(load_scenario(scenario))
+    chain = [m for m, _ in pairs]
     assert list(attrs["manoeuvre_apogee"]) == [1, 2] and list(attrs["manoeuvre_path"]) == ["rhumb", "rhumb"]
-    # pass k's axis after it is the nominal prediction at manoeuvre k; the next pass starts at the sequence's end
-    for k, m in enumerate(chain):
-        assert angle_between(after_pass[k], m.predicted_start) < ROUNDING
-        assert angle_between(before[k + 1], m.sequence.axes[-1]) < ROUNDING
-    last = chain[-1].model.after
-    assert angle_between(final, deterministic_final_axes(last, chain[-1].sequence.axes[-1][None])[0]) < ROUNDING
+    # manoeuvre 1 at the nominal prediction; the next pass starts at the sequence's end
+    assert angle_between(after_pass[0], chain[0].predicted_start) < ROUNDING
+    assert angle_between(before[1], chain[0].sequence.axes[-1]) < ROUNDING
+    # then each stage flies the orbit its pulses pushed ([attitude] mass_kg = 1000 kg, the second
+    # impulse on the mass the first left): the plan layer's stages restarted from the pushed mean elements
+    impulses = manoeuvre_impulses(chain, 1000.0)
+
+    def pushed(stage, impulse):
+        return dataclasses.replace(stage, setup=dataclasses.replace(
+            stage.setup, elements=with_impulse(stage.setup.elements, *impulse, stage.setup.model)))
+
+    second = pushed(chain[1].model.before, impulses[0])
+    start2 = deterministic_final_axes(second, before[1][None])[0]
+    assert angle_between(after_pass[1], start2) < ROUNDING
+    assert angle_between(after_pass[1], chain[1].predicted_start) > 1e-6  # the plan's chain does not carry the push
+    end2 = pairs[1][1](start2[None])[0]  # the open-loop pulses flown from the axis reached
+    assert angle_between(before[2], end2) < ROUNDING
+    last = pushed(second.after_passes(1), impulses[1]).with_revolutions(chain[-1].model.after.n_revolutions)
+    assert angle_between(final, deterministic_final_axes(last, end2[None])[0]) < ROUNDING
     assert angle_between(chain[0].target, np.array([np.cos(np.radians(-8)) * np.cos(np.radians(2)),
                                                     np.cos(np.radians(-8)) * np.sin(np.radians(2)),
                                                     np.sin(np.radians(-8))])) < 1e-15
