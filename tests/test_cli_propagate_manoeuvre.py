@@ -117,3 +117,22 @@ def test_two_manoeuvres_are_flown_each_at_its_apogee(tmp_path, capsys):
     assert main(["summary", str(out)]) == 0
     text = capsys.readouterr().out
     assert "manoeuvre  applied at apogee 1 (" in text and "manoeuvre  applied at apogee 2 (" in text
+
+
+def test_propagate_prints_the_push_and_the_propellant(tmp_path, capsys):
+    out = tmp_path / "amf.h5"
+    assert main(["propagate", str(EXAMPLE), "-o", str(out), "--seed", "1"]) == 0
+    text = capsys.readouterr().out
+    ((mplan, _),) = nominal_manoeuvres(load_scenario(EXAMPLE))
+    ((epoch, dv),) = manoeuvre_impulses([mplan], 1000.0)
+    assert f"Delta v {np.linalg.norm(dv):.4f} m/s applied to the orbit" in text
+    assert f"propellant: 1 reorientation(s) {mplan.sequence.propellant:.3f} kg" in text
+    with h5py.File(out) as f:
+        assert f.attrs["manoeuvre_propellant_kg"][0] == pytest.approx(mplan.sequence.propellant, rel=1e-12)
+        assert str(f.attrs["manoeuvre_impulse_epoch"][0]) == str(np.datetime_as_string(epoch, unit="ms"))
+
+
+def test_scenario_check_counts_the_reorientation_propellant(capsys):
+    assert main(["scenario", "check", str(EXAMPLE)]) == 0
+    ((mplan, _),) = nominal_manoeuvres(load_scenario(EXAMPLE))
+    assert f"propellant: 1 reorientation(s) {mplan.sequence.propellant:.3f} kg" in capsys.readouterr().out

@@ -249,6 +249,13 @@ ROWS = [
         lambda d, m: ["manoeuvre", str(AMF), "--initial-from", str(m / "other.h5")],
         "belongs to another scenario (its arc starts at 2024-06-15T00:00:00", before_work=False),  # these two read
     # the file at the nominal manoeuvre or firing epoch (one member stepped to it, a few passes)
+    Row("check-propellant-over-budget", "limits",  # 0.076 kg of reorientation pulses against 0.05 kg
+        lambda d, m: ["scenario", "check", str(_write(d, "budget.toml", AMF.read_text() + "\n[spacecraft]\n"
+                                                      "wet_mass_kg = 1000.0\npropellant_kg = 0.05\n"
+                                                      "dry_axial_inertia_kg_m2 = 300.0\n"
+                                                      "dry_transverse_inertia_kg_m2 = 250.0\n"))],
+        "key 'spacecraft.propellant_kg': the manoeuvres and burns need 0.076 kg", before_work=False,
+        leaves=("budget.toml",)),  # the nominal chain is planned (propagated) to count its propellant
     # --- damaged inputs: one line naming the file ---
     Row("check-truncated-opm", "damaged", lambda d, m: ["scenario", "check", str(_truncated_opm(d))],
         "cut.opm: incomplete OPM", leaves=("cut.opm", "opm.toml")),

@@ -61,6 +61,24 @@ def _check_firing_target(scenario, model) -> None:
         raise ValueError(f"{scenario.where('firing.target_inclination_deg')}: {exc}") from None
 
 
+def _check_propellant(scenario, burn_records) -> str:
+    """The reorientations' and burns' propellant within ``[spacecraft] propellant_kg`` (else ValueError).
+
+    The reorientations are the nominal ``[[manoeuvre]]`` chain ``propagate`` flies (it needs the
+    ``[firing]`` target); returns the budget for the printed line ("" without reorientations).
+    """
+    from ..firing.propellant import check_budget, propellant_budget
+
+    plans = ()
+    if scenario.values.get("manoeuvre") and scenario.values.get("firing"):
+        from ..firing.operations import nominal_manoeuvres
+
+        plans = tuple(m for m, _ in nominal_manoeuvres(scenario))
+    budget = propellant_budget(plans, burn_records, scenario.values)
+    check_budget(budget, scenario.where("spacecraft.propellant_kg"))
+    return f"; {budget.line()}" if plans else ""
+
+
 def check_scenario(args: argparse.Namespace) -> int:
     """Validate every table of the scenario and build what each command would build; print one line."""
     from ..estimation.config import build_filter_scenario
@@ -75,10 +93,11 @@ def check_scenario(args: argparse.Namespace) -> int:
     spec = parse_dispersions(scenario.values.get("dispersions"), model.nominal_inputs(), scenario.where)
     _check_firing_target(scenario, model)
     campaign = parse_campaign(scenario)
-    burns = ""
+    burns, records = "", ()
     if campaign is not None:  # every target solved and its propellant counted: an unreachable one is named
-        plan = plan_campaign(campaign, model.setup)
-        burns = f"; {len(plan.records)} burns solved, {sum(r.propellant for r in plan.records):.1f} kg of propellant"
+        records = plan_campaign(campaign, model.setup).records
+        burns = f"; {len(records)} burns solved, {sum(r.propellant for r in records):.1f} kg of propellant"
+    burns += _check_propellant(scenario, records)
     tables = ", ".join(f"[{name}]" for name in read_toml(scenario.text, scenario.source))
     dispersed = f"; {len(spec.names)} dispersed inputs" if spec.names else ""
     print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions{dispersed}{burns}; "

@@ -443,8 +443,9 @@ SECTIONS: tuple[Section, ...] = (
             _f("nutation_time_constant_s", "Growth time constant of the nutation angle from energy dissipation "
                "(a minor-axis spinner, I_z < I_t, goes to a flat spin); shown in the flat-spin warning.", None, "s",
                **_POS),
-            _f("mass_kg", "Satellite mass; gives the Delta v of the reorientation pulses in the CCSDS OPM "
-               "(`propagate --opm`, `plan --ccsds-dir`; default: [drag] mass_kg).", None, "kg", **_POS),
+            _f("mass_kg", "Satellite mass; gives the Delta v of the reorientation pulses, applied to the orbit by "
+               "`propagate` and listed in the CCSDS OPM (`propagate --opm`, `plan --ccsds-dir`; default: "
+               "[drag] mass_kg; [spacecraft] wet_mass_kg, when given, is the mass the pulses push).", None, "kg", **_POS),
         ),
     ),
     Section(
@@ -924,7 +925,9 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         "spacecraft",
         "Mass and inertia of the `[[apogee_burn]]` campaign (firing/campaign.py). The inertia moves linearly in the "
         "propellant mass from the dry values to the wet ones of [attitude] (axial_inertia_kg_m2, "
-        "transverse_inertia_kg_m2); H is kept through a burn, so the spin rate becomes H / I_z.",
+        "transverse_inertia_kg_m2); H is kept through a burn, so the spin rate becomes H / I_z. With "
+        "[[manoeuvre]] tables, wet_mass_kg is the mass the reorientation pulses push (their Delta v on the orbit) "
+        "and propellant_kg bounds their propellant (`scenario check`, firing/propellant.py).",
         (
             _f("wet_mass_kg", "Mass at the scenario epoch.", REQUIRED, "kg", **_POS),
             _f("propellant_kg", "Propellant on board at the epoch (usable by the engine).", REQUIRED, "kg", **_POS),
