@@ -100,6 +100,7 @@ def run(args) -> int:
     from ..firing.operations import firing_extras, plan_operations
     from ..firing.plan_file import save_plan
     from ..firing.commands import scenario_mass
+    from ..firing.propellant import propellant_budget
     from ..firing.products import plan_product_paths, write_plan_products
     from ..scenarios.loader import load_scenario
     from ..montecarlo.propagation import problem_from_scenario
@@ -167,6 +168,8 @@ def run(args) -> int:
     print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),
                      lambda: write_plan_plots(plan, args.plots) if args.plots else None,
                      report=None if html else args.report)
+    if plan.manoeuvres and not args.quiet:
+        print(propellant_budget(plan.manoeuvres, (), values).line())
     return no_go_exit(plan.constraints, args.report_only)
 
 
@@ -178,6 +181,7 @@ _NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_
 def _run_campaign(args, scenario) -> int:
     """Plan the scenario's transfer campaign (``firing.campaign_plan``), store it, print it; exit code 0."""
     from ..firing.campaign import parse_campaign
+    from ..firing.propellant import propellant_budget
     from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
     from ..montecarlo.propagation import load_montecarlo_scenario
     from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
@@ -227,6 +231,7 @@ def _run_campaign(args, scenario) -> int:
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},
                      report=args.report)
     if not args.quiet:
+        print(propellant_budget((), mc.nominal.records, scenario.values).line())
         for path in [args.burns_csv] * bool(args.burns_csv) + list(products.values()):
             print(f"wrote {path}")
         print(f"wrote {args.output}; `gtoattitude summary {args.output}` reprints the plan")

@@ -63,16 +63,26 @@ def with_impulse(mean: KeplerElements, epoch, delta_v, model: PropagationModel) 
     ``mean`` (the loop's, at or before ``epoch``, at most about a revolution) is moved to
     ``epoch`` (:func:`advance`), turned into the osculating state (:func:`osculating_elements`),
     ``delta_v`` is added to the velocity and the state goes back to mean elements
-    (:func:`mean_elements`), whose epoch is ``epoch``.  ``delta_v`` (3,) or (n, 3).
+    (:func:`mean_elements`), whose epoch is ``epoch``.  The change of the mean elements is
+    taken as the difference between the conversions of the state with and without ``delta_v``
+    added to the moved elements, so a zero ``delta_v`` leaves them exactly (the conversions are
+    not exact inverses: their round trip alone moves a GTO apogee by ~30 m with the Sun and
+    Moon).  ``delta_v`` (3,) or (n, 3).
     """
     epoch = np.asarray(epoch, dtype="datetime64[ns]")
     dt = (epoch - np.asarray(mean.epoch, dtype="datetime64[ns]")) / np.timedelta64(1, "s")
     if np.any(dt < 0.0):
         raise ValueError(f"impulse epoch {epoch} is before the mean elements' epoch {np.min(mean.epoch)}")
-    r, v = state_vectors(osculating_elements(advance(mean, dt, model), model), mu=model.mu)
-    v = v + np.asarray(delta_v, dtype=float)
-    osc = elements_from_state(r, v, np.broadcast_to(epoch, np.shape(mean.a)), mu=model.mu)
-    return mean_elements(osc, model)
+    moved = advance(mean, dt, model)
+    r, v = state_vectors(osculating_elements(moved, model), mu=model.mu)
+    epochs = np.broadcast_to(epoch, np.shape(mean.a))
+    before = mean_elements(elements_from_state(r, v, epochs, mu=model.mu), model)
+    after = mean_elements(elements_from_state(r, v + np.asarray(delta_v, dtype=float), epochs, mu=model.mu), model)
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+    change = {f: np.asarray(getattr(after, f)) - np.asarray(getattr(before, f)) for f in fields}
+    for f in fields[3:]:
+        change[f] = np.mod(change[f] + np.pi, 2.0 * np.pi) - np.pi
+    return moved._derived(**{f: np.asarray(getattr(moved, f)) + change[f] for f in fields})
 
 
 def osculating_states(starts: KeplerElements, times, model: PropagationModel) -> tuple[np.ndarray, np.ndarray]:
@@ -111,6 +121,10 @@ def osculating_states(starts: KeplerElements, times, model: PropagationModel) ->
     return state_vectors(osculating_elements(moved, model), mu=model.mu)
 
 
+JOIN_EPOCH_TOL = 1.0
+"""s: a start further than this from the previous start's next perigee (``luni_solar.next_perigee``) is not a pass."""
+
+
 def _joined(moved: KeplerElements, starts: KeplerElements, index, dt, model: PropagationModel) -> KeplerElements:
     """``moved`` with the difference between the loop's step to the next pass and ``advance`` spread over the revolution.
 
@@ -118,7 +132,8 @@ def _joined(moved: KeplerElements, starts: KeplerElements, index, dt, model: Pro
     takes its half-step at another point than ``advance`` over the same time: the two ends
     differ by ~1e-7 rad in M (7 m at MARECS-A's perigee).  The difference at the next pass's
     epoch (each element; M within (-pi, pi]) is added in proportion to the time elapsed, so
-    the states meet the next pass's elements there, up to the pass's drag decay.
+    the states meet the next pass's elements there, up to the pass's drag decay.  A start that
+    is no pass (the orbit after an impulse, between passes) is reached without a join.
     """
     fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
     n = np.asarray(starts.a).size
@@ -129,6 +144,10 @@ def _joined(moved: KeplerElements, starts: KeplerElements, index, dt, model: Pro
     ours = luni_solar.advance_mean_elements(first, span, mu=model.mu)
     delta = np.stack([np.asarray(getattr(arrival, f)) - np.asarray(getattr(ours, f)) for f in fields], axis=-1)
     delta[:, 2:] = np.mod(delta[:, 2:] + np.pi, 2.0 * np.pi) - np.pi
+    # a start that is not the loop's next perigee (the orbit after an impulse, with_impulse) is not joined
+    late = np.abs((np.asarray(arrival.epoch, dtype="datetime64[ns]") - np.asarray(starts.epoch, dtype="datetime64[ns]")[1:])
+                  / np.timedelta64(1, "s")) > JOIN_EPOCH_TOL
+    delta[late] = 0.0
     delta = np.concatenate([delta, np.zeros((1, 6))])  # no step after the last pass
     weight = np.where(index < n - 1, dt / np.concatenate([span, [1.0]])[index], 0.0)[:, None] * delta[index]
     return moved._derived(**{f: np.asarray(getattr(moved, f)) + weight[:, k] for k, f in enumerate(fields)})

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.tangent_plane import log_map, tangent_basis
-from ..propagator.ephemeris import osculating_states
+from ..propagator.ephemeris import osculating_states, with_impulse
 from ..propagator.orbit.kepler import KeplerElements
 from .aem import AxisSegment, write_aem
 from .ccsds import SpaceObject, utc
@@ -29,12 +29,27 @@ misses the states half-way by 40 m at a 60-s spacing at the start of the message
 goes as the spacing to the 8th power, ~1e-4 m at 10 s."""
 
 
-def member_mean_elements(initial: dict, records: dict, member: int = 0) -> KeplerElements:
+def run_impulses(attrs: dict) -> tuple:
+    """``(epoch, delta_v)`` of the reorientation pushes a run file's root attributes hold (``propagate``).
+
+    ``manoeuvre_impulse_epoch`` (UTC ISO strings) and ``manoeuvre_delta_v_m_s`` ((n, 3) m/s
+    EME2000); empty when the run has none (no manoeuvre, or no mass to push).
+    """
+    if "manoeuvre_delta_v_m_s" not in attrs:
+        return ()
+    epochs = [np.datetime64(str(t).replace("Z", ""), "ns") for t in np.atleast_1d(attrs["manoeuvre_impulse_epoch"])]
+    return tuple(zip(epochs, np.atleast_2d(np.asarray(attrs["manoeuvre_delta_v_m_s"], dtype=float))))
+
+
+def member_mean_elements(initial: dict, records: dict, member: int = 0, *, impulses=(), model=None) -> KeplerElements:
     """The member's mean elements at the start and after every pass it made, epochs strictly increasing.
 
     ``initial`` and ``records`` are a run file's ``/initial`` and ``/perigee`` datasets
     (``store.run_file.read_run`` or ``RunArrays``); the passes after the member stopped (their
-    rows repeat its last pass) and a first pass at the initial epoch are left out.
+    rows repeat its last pass) and a first pass at the initial epoch are left out.  Each
+    ``(epoch, delta_v)`` of ``impulses`` (:func:`run_impulses`) within the member's orbit adds
+    the mean elements after it at its epoch (``propagator.ephemeris.with_impulse`` from the
+    pass before, with ``model``, the run's ``PropagationModel``), as the run flew them.
     """
     epochs = np.concatenate([np.asarray(initial["epoch"], dtype="datetime64[ns]")[member:member + 1],
                              np.asarray(records["epoch"], dtype="datetime64[ns]")[:, member]])
@@ -43,7 +58,22 @@ def member_mean_elements(initial: dict, records: dict, member: int = 0) -> Keple
     keep = np.concatenate([[True], np.diff(epochs) > np.timedelta64(0, "ns")])
     keep[1:] &= epochs[1:] > epochs[0]
     e = elements[keep]
-    return KeplerElements(e[:, 0], e[:, 1], e[:, 2], e[:, 3], e[:, 4], e[:, 5], epochs[keep], element_type="mean")
+    out = KeplerElements(e[:, 0], e[:, 1], e[:, 2], e[:, 3], e[:, 4], e[:, 5], epochs[keep], element_type="mean")
+    for epoch, delta_v in impulses:
+        epoch = np.datetime64(epoch, "ns")
+        k = int(np.searchsorted(out.epoch, epoch, side="right")) - 1
+        if k < 0 or k == len(out.epoch) - 1:  # before the start or after the member's last pass
+            continue
+        pushed = with_impulse(_row(out, k), epoch, delta_v, model)
+        rows = [np.insert(np.asarray(getattr(out, f), dtype=float), k + 1, float(getattr(pushed, f)))
+                for f in ("a", "e", "i", "raan", "argp", "mean_anomaly")]
+        out = KeplerElements(*rows, np.insert(out.epoch, k + 1, epoch), element_type="mean")
+    return out
+
+
+def _row(el: KeplerElements, k: int) -> KeplerElements:
+    return KeplerElements(*(np.asarray(getattr(el, f))[k] for f in ("a", "e", "i", "raan", "argp", "mean_anomaly")),
+                          np.asarray(el.epoch)[k], element_type="mean")
 
 
 def ephemeris_epochs(start, stop, step: float) -> np.ndarray:

@@ -126,11 +126,12 @@ def test_impulse_round_trip_through_the_osculating_state(j2, luni_solar):
     before = with_impulse(EL, at, np.zeros(3), model)
     r0, v0 = state_vectors(osculating_elements(before, model), mu=MU_EARTH)
     r1, v1 = state_vectors(osculating_elements(with_impulse(EL, at, dv, model), model), mu=MU_EARTH)
-    # m/s: the round trip of the mean/osculating conversions themselves (first-order J2 short-period terms,
-    # 3.5e-5 m/s here; the luni-solar mean a is iterative)
-    tol = 1e-4 if not luni_solar else 2e-3
-    np.testing.assert_allclose(v1 - v0, dv, atol=tol)
-    np.testing.assert_allclose(r1, r0, atol=1e3 * tol)
+    # the conversions are not exact inverses: the change of the mean elements they give for a 2.4 m/s
+    # kick is off by 3.3e-5 m/s and 0.22 m here (first-order J2 short-period terms); without the
+    # differencing in with_impulse the round trip alone would move the state by tens of metres
+    np.testing.assert_allclose(v1 - v0, dv, atol=1e-4)
+    np.testing.assert_allclose(r1, r0, atol=1.0)
+    np.testing.assert_array_equal(np.asarray(before.a), np.asarray(with_impulse(EL, at, np.zeros(3), model).a))
 
 
 def test_impulse_before_the_elements_is_refused():

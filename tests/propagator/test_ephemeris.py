@@ -84,13 +84,21 @@ def test_states_meet_each_pass_of_the_loop(tmp_path):
 
     from gtoattitude.cli import main
     from gtoattitude.store.run_file import read_run
-    from gtoattitude.store.run_products import member_mean_elements
+    from gtoattitude.store.run_products import member_mean_elements, run_impulses
 
     example = Path(__file__).resolve().parents[2] / "docs" / "examples" / "marecs-a-amf.toml"  # no [drag]
     assert main(["propagate", str(example), "-o", str(tmp_path / "run.h5"), "--seed", "1", "--quiet"]) == 0
     run = read_run(tmp_path / "run.h5")
-    mean = member_mean_elements(run.initial, run.records)
     model = build_setup(load_scenario(example)).model
+    # with the push of the example's reorientation pulses (0.16 m/s between passes 1 and 2)
+    impulses = run_impulses(run.attrs)
+    assert len(impulses) == 1
+    mean = member_mean_elements(run.initial, run.records, impulses=impulses, model=model)
+    assert mean.epoch.size == run.records["epoch"].shape[0] + 2  # the start, each pass and the push
+    (epoch, dv), = impulses
+    r, v = osculating_states(mean, np.array([epoch - np.timedelta64(1, "ns"), epoch]), model)
+    assert np.linalg.norm(r[1] - r[0]) < 0.05  # the push changes the velocity only: 1.6 cm at apogee
+    np.testing.assert_allclose(v[1] - v[0], dv, atol=1e-5)  # 0.16 m/s, to 3e-6 m/s
     for t in mean.epoch[1:]:
         r, _ = osculating_states(mean, np.array([t - np.timedelta64(1, "ns"), t]), model)
         assert np.linalg.norm(r[1] - r[0]) < 0.05
