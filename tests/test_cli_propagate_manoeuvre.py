@@ -129,7 +129,7 @@ def test_propagate_prints_the_push_and_the_propellant(tmp_path, capsys):
     assert f"propellant: 1 reorientation(s) {mplan.sequence.propellant:.3f} kg" in text
     with h5py.File(out) as f:
         assert f.attrs["manoeuvre_propellant_kg"][0] == pytest.approx(mplan.sequence.propellant, rel=1e-12)
-        assert str(f.attrs["manoeuvre_impulse_epoch"][0]) == str(np.datetime_as_string(epoch, unit="ms"))
+        assert str(f.attrs["manoeuvre_impulse_epoch"][0]) == str(np.datetime_as_string(epoch, unit="ns"))
 
 
 def test_scenario_check_counts_the_reorientation_propellant(capsys):

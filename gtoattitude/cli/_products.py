@@ -107,8 +107,11 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
     if "oem" in paths:
         from ..store.run_products import write_run_oem
 
+        from ..firing.propellant import manoeuvre_impulses, manoeuvre_mass
+
         written.append(write_run_oem(paths["oem"], space_object, run_arrays.initial, run_arrays.records, setup.model,
-                                     start=checked["start"], stop=checked["stop"], step=checked["step"]))
+                                     start=checked["start"], stop=checked["stop"], step=checked["step"],
+                                     impulses=manoeuvre_impulses(plans, manoeuvre_mass(scenario.values))))
     if "aem" in paths:
         from ..store.run_products import write_run_aem
 

@@ -123,7 +123,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
              "manoeuvre_propellant_kg": np.array([m.sequence.propellant for m, _ in chain])}
     if impulses[0] is not None:  # a mass is known: the pulses' Delta v is applied to the orbit
         attrs["manoeuvre_delta_v_m_s"] = np.array([dv for _, dv in impulses])
-        attrs["manoeuvre_impulse_epoch"] = [str(np.datetime_as_string(t, unit="ms")) for t, _ in impulses]
+        attrs["manoeuvre_impulse_epoch"] = [str(np.datetime_as_string(t, unit="ns")) for t, _ in impulses]
     return (tuple((m.event.apogee, move, impulse) for (m, move), impulse in zip(chain, impulses)), attrs,
             tuple(m for m, _ in chain))
 

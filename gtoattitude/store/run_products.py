@@ -95,17 +95,18 @@ def ephemeris_epochs(start, stop, step: float) -> np.ndarray:
 
 
 def write_run_oem(path, space_object: SpaceObject, initial: dict, records: dict, model, *, start=None, stop=None,
-                  step: float = OEM_STEP, member: int = 0) -> Path:
+                  step: float = OEM_STEP, member: int = 0, impulses=()) -> Path:
     """The OEM of the member's orbit from ``start`` to ``stop`` (UTC; default: its first epoch to its last pass).
 
-    ``model`` is the run's ``PropagationModel`` (its ``j2``, ``luni_solar``, ``mu``).
+    ``model`` is the run's ``PropagationModel`` (its ``j2``, ``luni_solar``, ``mu``); ``impulses``
+    the reorientations' pushes the run flew (:func:`member_mean_elements`).
 
     Raises
     ------
     ValueError
         A span outside the member's first epoch and last pass, or a step <= 0.
     """
-    mean = member_mean_elements(initial, records, member)
+    mean = member_mean_elements(initial, records, member, impulses=impulses, model=model)
     first, last = mean.epoch[0], mean.epoch[-1]
     start = first if start is None else np.datetime64(start, "ns")
     stop = last if stop is None else np.datetime64(stop, "ns")

@@ -13,7 +13,7 @@ from gtoattitude.propagator.ephemeris import osculating_states
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario
 from gtoattitude.store.run_file import read_run
-from gtoattitude.store.run_products import member_mean_elements
+from gtoattitude.store.run_products import member_mean_elements, run_impulses
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "marecs-a-amf.toml"
 MASS, THRUST, RPM = 1000.0, 20.0, 65.3  # the example's [attitude] mass_kg, [[manoeuvre]] thrust_N, spin_rate_rpm
@@ -49,7 +49,10 @@ def test_oem_states_are_the_runs_ephemeris(flown):
     assert epochs[-1] == np.datetime64(run.records["epoch"][-1, 0], "us")
     assert np.all(np.diff(epochs)[:-1] == np.timedelta64(120, "s"))
     setup = build_setup(load_scenario(EXAMPLE))
-    ref_r, ref_v = osculating_states(member_mean_elements(run.initial, run.records), epochs, setup.model)
+    # with the push of the reorientation pulses the run flew (0.16 m/s at the apogee after pass 1)
+    mean = member_mean_elements(run.initial, run.records, impulses=run_impulses(run.attrs), model=setup.model)
+    assert mean.epoch.size == run.records["epoch"].shape[0] + 2
+    ref_r, ref_v = osculating_states(mean, epochs, setup.model)
     assert np.max(np.abs(r - ref_r)) < 1e-6 and np.max(np.abs(v - ref_v)) < 1e-9  # the printed digits
     # the first state's energy gives back the scenario's osculating a = 24363 km (0.5 mm measured;
     # 31.9 m off without the Sun and Moon part of a)
