@@ -54,7 +54,7 @@ from ..propagator.loop.revolutions import History, propagate_ensemble
 from ..propagator.ephemeris import advance, osculating_elements
 from ..propagator.ephemeris import mean_elements as ephemeris_mean_elements
 from ..propagator.loop.state import EnsembleState
-from ..propagator.orbit import j2, luni_solar
+from ..propagator.orbit import j2
 from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
 from ..scenarios.schema import ScenarioError
