@@ -136,3 +136,18 @@ def test_scenario_check_counts_the_reorientation_propellant(capsys):
     assert main(["scenario", "check", str(EXAMPLE)]) == 0
     ((mplan, _),) = nominal_manoeuvres(load_scenario(EXAMPLE))
     assert f"propellant: 1 reorientation(s) {mplan.sequence.propellant:.3f} kg" in capsys.readouterr().out
+
+
+def test_thrust_direction_minus_z_reverses_the_push(tmp_path):
+    minus = tmp_path / "minus.toml"
+    minus.write_text(EXAMPLE.read_text().replace("[[manoeuvre]]\napogee = 1\n",
+                                                 '[[manoeuvre]]\napogee = 1\nthrust_direction = "-z"\n'))
+    runs = []
+    for name, path in (("plus", EXAMPLE), ("minus", minus)):
+        out = tmp_path / f"{name}.h5"
+        assert main(["propagate", str(path), "-o", str(out), "--seed", "1", "--quiet"]) == 0
+        with h5py.File(out) as f:
+            runs.append(f.attrs["manoeuvre_delta_v_m_s"][0])
+    ((mplan, _),) = nominal_manoeuvres(load_scenario(minus))
+    assert mplan.event.thrusters.thrust_axis == -1.0
+    np.testing.assert_allclose(runs[1], -runs[0], rtol=1e-12)  # the same pulses (the push is not in the plan)

@@ -249,6 +249,11 @@ ROWS = [
         lambda d, m: ["manoeuvre", str(AMF), "--initial-from", str(m / "other.h5")],
         "belongs to another scenario (its arc starts at 2024-06-15T00:00:00", before_work=False),  # these two read
     # the file at the nominal manoeuvre or firing epoch (one member stepped to it, a few passes)
+    Row("check-bad-thrust-direction", "limits",
+        lambda d, m: ["scenario", "check", str(_scenario(d, "dir.toml", "[[manoeuvre]]\napogee = 1\n",
+                                                         '[[manoeuvre]]\napogee = 1\nthrust_direction = "x"\n',
+                                                         base=None))],
+        "key 'manoeuvre[0].thrust_direction'", leaves=("dir.toml",)),
     Row("check-propellant-over-budget", "limits",  # 0.076 kg of reorientation pulses against 0.05 kg
         lambda d, m: ["scenario", "check", str(_write(d, "budget.toml", AMF.read_text() + "\n[spacecraft]\n"
                                                       "wet_mass_kg = 1000.0\npropellant_kg = 0.05\n"

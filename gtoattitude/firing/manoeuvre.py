@@ -10,6 +10,7 @@ A scenario may carry any number of manoeuvres before the firing apogee, in apoge
     lever_arm_m = 0.8
     isp_s = 220.0
     path = "rhumb"             # or "great-circle"
+    thrust_direction = "+z"    # the body axis the pulses push the satellite along (or "-z")
     max_pulse_deg = 60.0       # longest pulse, spin angle
     thrust_bias_sigma = 0.02   # relative, common to all pulses
     thrust_sigma = 0.05        # relative, pulse to pulse
@@ -102,7 +103,8 @@ def parse_manoeuvres(tables, *, angular_momentum: float, spin_rate: float) -> tu
 def _event(t: dict, angular_momentum: float, spin_rate: float) -> ManoeuvreEvent:
     thrusters = Thrusters(thrust=t["thrust_N"], lever_arm=t["lever_arm_m"], isp=t["isp_s"],
                           angular_momentum=angular_momentum, spin_rate=spin_rate,
-                          max_pulse_angle=np.radians(t["max_pulse_deg"]))
+                          max_pulse_angle=np.radians(t["max_pulse_deg"]),
+                          thrust_axis=-1.0 if t.get("thrust_direction") == "-z" else 1.0)
     errors = ExecutionErrors(thrust_bias=t["thrust_bias_sigma"], thrust_noise=t["thrust_sigma"],
                              phase_noise=np.radians(t["phase_sigma_deg"]), width_noise=t["width_sigma"])
     mount, ra = t["earth_sensor_mount_deg"], t.get("target_ra_deg")

@@ -31,8 +31,8 @@ Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
   ``manoeuvre_n_pulses``, ``manoeuvre_delta`` (rad), ``manoeuvre_pulse_width`` (s),
   ``manoeuvre_length`` (rad), ``manoeuvre_duration`` (s), ``manoeuvre_propellant`` (kg) (M,);
   ``manoeuvre_predicted_start``, ``manoeuvre_target``, ``manoeuvre_sequence_target`` (M, 3);
-  ``manoeuvre_thrusters`` (M, 6: thrust N, lever arm m, Isp s, H N m s, spin rate rad/s, longest
-  pulse rad), ``manoeuvre_errors`` (M, 4: thrust bias, thrust noise, phase noise rad, width
+  ``manoeuvre_thrusters`` (M, 7: thrust N, lever arm m, Isp s, H N m s, spin rate rad/s, longest
+  pulse rad, thrust axis +-1; a file with 6 columns is read with +1), ``manoeuvre_errors`` (M, 4: thrust bias, thrust noise, phase noise rad, width
   noise), ``manoeuvre_sun_aspect_limits`` (M, 2) rad, ``manoeuvre_earth_sensor_mount`` (M,) rad
   (NaN: none); per pulse ``manoeuvre_phases`` (P,) rad; per point (before the first pulse and
   after each, P + M) ``manoeuvre_axes`` (P + M, 3), ``manoeuvre_point_epoch`` (ISO UTC),
@@ -156,7 +156,7 @@ def _manoeuvres(plans) -> tuple[dict, dict]:
     def points(name, units, dtype=float):
         return np.concatenate([np.asarray(getattr(c, name), dtype=dtype) for c in checks]), units
 
-    t_fields = ("thrust", "lever_arm", "isp", "angular_momentum", "spin_rate", "max_pulse_angle")
+    t_fields = ("thrust", "lever_arm", "isp", "angular_momentum", "spin_rate", "max_pulse_angle", "thrust_axis")
     e_fields = ("thrust_bias", "thrust_noise", "phase_noise", "width_noise")
     return {}, {
         "manoeuvre_apogee": each(lambda m: m.event.apogee, "-", int),
@@ -173,7 +173,7 @@ def _manoeuvres(plans) -> tuple[dict, dict]:
         "manoeuvre_target": (np.stack([m.target for m in plans]), "-"),
         "manoeuvre_sequence_target": (np.stack([q.target for q in seqs]), "-"),
         "manoeuvre_thrusters": (np.asarray([[getattr(e.thrusters, f) for f in t_fields] for e in events]),
-                                "N, m, s, N m s, rad/s, rad"),
+                                "N, m, s, N m s, rad/s, rad, -"),
         "manoeuvre_errors": (np.asarray([[getattr(e.errors, f) for f in e_fields] for e in events]), "-, -, rad, -"),
         "manoeuvre_sun_aspect_limits": (np.asarray([e.sun_aspect_limits for e in events], dtype=float), "rad"),
         "manoeuvre_earth_sensor_mount": each(lambda m: _nan_if_none(m.event.earth_sensor_mount), "rad"),

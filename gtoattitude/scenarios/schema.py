@@ -855,7 +855,10 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         "A reorientation of the spin axis by axial-thruster pulses at an apogee before the firing "
         "(firing/manoeuvre.py, docs/design/firing-chain.md); used by `plan`, `manoeuvre`, `montecarlo` and `propagate` (nominal pulses). "
         "Any number, in apogee order: each turns the axis from where the drift since the previous event brought "
-        "it to its target; the last one's target is the pre-bias for the `[firing]` target.",
+        "it to its target; the last one's target is the pre-bias for the `[firing]` target. With a mass (`[spacecraft] wet_mass_kg`, `[attitude]` or `[drag] mass_kg`) `propagate` applies "
+        "the pulses' summed Delta v to the orbit at the mean pulse centre (the `plan` and `montecarlo` stages do "
+        "not); `scenario check` counts their propellant against `[spacecraft] propellant_kg` "
+        "(firing/propellant.py).",
         (
             Key("apogee", "int", "Apogee of the manoeuvre: after this many perigee passes.", REQUIRED, "-", 1,
                 1_000_000),
@@ -867,6 +870,9 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
             _f("isp_s", "Specific impulse.", REQUIRED, "s", **_POS),
             Key("path", "str", "Rhumb line (constant firing phase from the Sun pulse) or great circle.", "rhumb",
                 choices=("rhumb", "great-circle")),
+            Key("thrust_direction", "str", "Body axis the thrusters push the satellite along (they fire parallel to "
+                "the spin axis at lever_arm_m from it): +z (the side the apogee motor pushes) or -z; the sign of the "
+                "pulses' Delta v on the orbit.", "+z", choices=("+z", "-z")),
             _f("max_pulse_deg", "Longest pulse, as a spin angle.", 60.0, "deg", 0.0, 180.0, lo_inc=False),
             _f("thrust_bias_sigma", "1-sigma relative thrust error common to all pulses.", 0.0, "-", 0.0),
             _f("thrust_sigma", "1-sigma relative thrust error of each pulse.", 0.0, "-", 0.0),
