@@ -129,6 +129,8 @@ def test_propagate_prints_the_push_and_the_propellant(tmp_path, capsys):
     assert f"propellant: 1 reorientation(s) {mplan.sequence.propellant:.3f} kg" in text
     with h5py.File(out) as f:
         assert f.attrs["manoeuvre_propellant_kg"][0] == pytest.approx(mplan.sequence.propellant, rel=1e-12)
+        assert f.attrs["propellant_total_kg"] == pytest.approx(mplan.sequence.propellant, rel=1e-12)
+        assert "propellant_margin_kg" not in f.attrs  # no [spacecraft] propellant_kg
         assert str(f.attrs["manoeuvre_impulse_epoch"][0]) == str(np.datetime_as_string(epoch, unit="ns"))
 
 

@@ -102,7 +102,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
 
     from ..models.vectors import radec_from_unit
     from ..firing.operations import nominal_manoeuvres  # scipy.stats with it: only when there is one
-    from ..firing.propellant import manoeuvre_impulses, manoeuvre_mass
+    from ..firing.propellant import manoeuvre_impulses, manoeuvre_mass, propellant_budget
 
     for k, table in enumerate(tables):
         apogee = table["apogee"]
@@ -121,6 +121,10 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
              "manoeuvre_end_dec_deg": np.degrees([dec for _, dec in ends]),
              "manoeuvre_epoch": [str(np.datetime_as_string(m.epoch, unit="ms")) for m, _ in chain],
              "manoeuvre_propellant_kg": np.array([m.sequence.propellant for m, _ in chain])}
+    budget = propellant_budget([m for m, _ in chain], (), scenario.values)
+    attrs["propellant_total_kg"] = budget.total
+    if budget.margin is not None:
+        attrs["propellant_margin_kg"] = budget.margin
     if impulses[0] is not None:  # a mass is known: the pulses' Delta v is applied to the orbit
         attrs["manoeuvre_delta_v_m_s"] = np.array([dv for _, dv in impulses])
         attrs["manoeuvre_impulse_epoch"] = [str(np.datetime_as_string(t, unit="ns")) for t, _ in impulses]
@@ -131,6 +135,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
 def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: dict) -> int:
     """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run and products, print them."""
     from ..firing.campaign import burn_attributes, fly_campaign
+    from ..firing.propellant import propellant_budget
     from ..outputs.campaign_report import campaign_lines
     from ..store.run_file import RunArrays, write_run
     from ..store.tables import write_rows_csv
@@ -152,6 +157,7 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
               "osculating at cut-off, EME2000):")
         for line in campaign_lines([r.as_row() for r in flown.plan.records]):
             print(line)
+        print(propellant_budget((), flown.plan.records, scenario.values).line())
         if flown.n_flown < len(flown.plan.records):
             later = flown.plan.records[flown.n_flown]
             print(f"burns {flown.n_flown + 1} to {len(flown.plan.records)} lie beyond the run's {setup.n_revolutions} "
