@@ -67,10 +67,13 @@ def test_summary_names_the_manoeuvre(tmp_path, capsys):
 def test_manoeuvre_results_do_not_depend_on_chunking():
     scenario = load_scenario(EXAMPLE)
     setup = build_setup(scenario)
-    ((_, move),) = nominal_manoeuvres(scenario)
-    runs = [run_scenario(setup, n_members=BLOCK_MEMBERS + 3, seed=5, chunk_members=c, record=("spin_axis_after",),
-                         manoeuvres=((1, move),)) for c in (None, BLOCK_MEMBERS)]
+    ((mplan, move),) = nominal_manoeuvres(scenario)
+    (impulse,) = manoeuvre_impulses([mplan], 1000.0)
+    runs = [run_scenario(setup, n_members=BLOCK_MEMBERS + 3, seed=5, chunk_members=c,
+                         record=("spin_axis_after", "mean_elements"), manoeuvres=((1, move, impulse),))
+            for c in (None, BLOCK_MEMBERS)]
     assert np.array_equal(runs[0]["spin_axis_after"], runs[1]["spin_axis_after"])
+    assert np.array_equal(runs[0]["mean_elements"], runs[1]["mean_elements"])
 
 
 def test_manoeuvre_beyond_the_run_is_a_one_line_error(tmp_path, capsys):

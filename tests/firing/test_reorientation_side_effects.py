@@ -169,3 +169,17 @@ def test_budget_sums_reorientations_and_burns():
     with pytest.raises(ValueError, match=r"spacecraft.propellant_kg: the manoeuvres and burns need"):
         check_budget(tight, "spacecraft.propellant_kg")
     assert propellant_budget([], burns, {}).margin is None
+
+
+@pytest.mark.parametrize("j2, luni_solar", [(False, False), (True, True)])
+def test_impulse_on_several_members_is_each_members(j2, luni_solar):
+    """Members on different orbits (an (n,) KeplerElements) each get the result of their own scalar call."""
+    model = types.SimpleNamespace(mu=MU_EARTH, j2=j2, luni_solar=luni_solar)
+    many = EL.with_(a=EL.a + np.array([0.0, 5e3, -2e4]), mean_anomaly=np.array([0.0, 0.01, 6.27]),
+                    epoch=np.full(3, EL.epoch))
+    at, dv = EL.epoch + np.timedelta64(6 * 3600, "s"), np.array([0.5, 1.0, -3.0])
+    out = with_impulse(many, at, dv, model)
+    for k in range(3):
+        one = with_impulse(many[k], at, dv, model)
+        for f in ("a", "e", "i", "raan", "argp", "mean_anomaly"):
+            assert np.asarray(getattr(out, f))[k] == pytest.approx(float(getattr(one, f)), rel=1e-12, abs=1e-12)
