@@ -20,7 +20,7 @@ from ..propagator.orbit.kepler import KeplerElements
 from .aem import AxisSegment, write_aem
 from .ccsds import SpaceObject, utc
 from .csv_tables import write_axis_covariance_csv
-from .oem import write_oem
+from .oem import OrbitSegment, write_oem_segments
 
 OEM_STEP = 10.0
 """Default spacing of the OEM states, s.  At a GTO perigee (MARECS-A: 10 km/s, 6580 km) the
@@ -113,14 +113,22 @@ def write_run_oem(path, space_object: SpaceObject, initial: dict, records: dict,
     if start < first or stop > last:
         raise ValueError(f"OEM span {utc(start)} to {utc(stop)} is outside the run, which holds the orbit from "
                          f"{utc(first)} to its last pass {utc(last)}")
-    epochs = ephemeris_epochs(start, stop, step)
-    r, v = osculating_states(mean, epochs, model)
     elements = ("J2 mean elements plus the J2 short-period terms" if model.j2 else "two-body elements")
     if model.luni_solar:
         elements += (" (the Sun and Moon in the mean motion, and their short-period part of a; not that of the "
                      "other elements)")
-    return write_oem(path, space_object, epochs, r, v, comment=[
-        f"osculating states of gtoattitude's revolution loop: {elements}, member {member}"])
+    comment = (f"osculating states of gtoattitude's revolution loop: {elements}, member {member}",)
+    # one segment per arc between the pushes: the interpolation must not cross a velocity jump
+    # (CCSDS 502.0-B-3, 5.2.4); each arc starts at its push
+    cuts = [np.datetime64(t, "ns") for t, _ in impulses if start < np.datetime64(t, "ns") < stop]
+    segments = []
+    for a, b in zip([start] + cuts, cuts + [stop]):
+        epochs = ephemeris_epochs(a, b, step)
+        if b != stop:
+            epochs = epochs[epochs < b]
+        r, v = osculating_states(mean, epochs, model)
+        segments.append(OrbitSegment(epochs, r, v, comment))
+    return write_oem_segments(path, space_object, segments)
 
 
 def member_axis_segments(initial: dict, records: dict, axial_inertia: float, member: int = 0) -> list[AxisSegment]:

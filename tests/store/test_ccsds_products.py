@@ -37,17 +37,26 @@ def flown(tmp_path_factory):
 
 def test_oem_states_are_the_runs_ephemeris(flown):
     oem = _read(flown / "run.oem")
-    seg = oem.body.segment[0]
-    assert (seg.metadata.object_name, seg.metadata.object_id) == ("marecs-a", "1981-122A")
-    assert (seg.metadata.ref_frame, seg.metadata.time_system, seg.metadata.center_name) == ("EME2000", "UTC", "EARTH")
-    epochs = np.array([np.datetime64(s.epoch) for s in seg.data.state_vector], dtype="datetime64[us]")
-    r = np.array([[s.x.value, s.y.value, s.z.value] for s in seg.data.state_vector]) * 1e3
-    v = np.array([[s.x_dot.value, s.y_dot.value, s.z_dot.value] for s in seg.data.state_vector]) * 1e3
     run = read_run(flown / "run.h5")
+    (push, _), = run_impulses(run.attrs)
+    # two segments, the second from the reorientation's push: the interpolation must not cross it
+    assert len(oem.body.segment) == 2
+    for seg in oem.body.segment:
+        assert (seg.metadata.object_name, seg.metadata.object_id) == ("marecs-a", "1981-122A")
+        assert (seg.metadata.ref_frame, seg.metadata.time_system, seg.metadata.center_name) == ("EME2000", "UTC",
+                                                                                                "EARTH")
+    states = [s for seg in oem.body.segment for s in seg.data.state_vector]
+    epochs = np.array([np.datetime64(s.epoch) for s in states], dtype="datetime64[us]")
+    start = np.datetime64(oem.body.segment[1].data.state_vector[0].epoch) - np.datetime64(push, "ns")
+    assert np.timedelta64(0, "ns") <= start < np.timedelta64(1, "us")  # the push, on the next microsecond
+    r = np.array([[s.x.value, s.y.value, s.z.value] for s in states]) * 1e3
+    v = np.array([[s.x_dot.value, s.y_dot.value, s.z_dot.value] for s in states]) * 1e3
     # the run's span: from the scenario's epoch to its last pass, every 120 s
     assert epochs[0] == np.datetime64("1981-12-20T00:00:00")
     assert epochs[-1] == np.datetime64(run.records["epoch"][-1, 0], "us")
-    assert np.all(np.diff(epochs)[:-1] == np.timedelta64(120, "s"))
+    steps = np.diff(epochs)
+    assert np.all((steps <= np.timedelta64(120, "s")) & (steps > np.timedelta64(0, "s")))
+    assert np.sum(steps != np.timedelta64(120, "s")) <= 3  # the push's cut and the last state
     setup = build_setup(load_scenario(EXAMPLE))
     # with the push of the reorientation pulses the run flew (0.16 m/s at the apogee after pass 1)
     mean = member_mean_elements(run.initial, run.records, impulses=run_impulses(run.attrs), model=setup.model)

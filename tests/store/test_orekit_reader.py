@@ -22,7 +22,7 @@ from gtoattitude.propagator.ephemeris import osculating_states
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario
 from gtoattitude.store.run_file import read_run
-from gtoattitude.store.run_products import member_mean_elements
+from gtoattitude.store.run_products import member_mean_elements, run_impulses
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "marecs-a-amf.toml"
 LEAP_SECONDS = (
@@ -66,19 +66,25 @@ def read(tmp_path_factory):
 def test_orekit_interpolates_the_oem_as_our_ephemeris(read):
     run, epochs, found = read
     assert found["object_id"] == "1981-122A"
-    mean, model = member_mean_elements(run.initial, run.records), build_setup(load_scenario(EXAMPLE)).model
+    model = build_setup(load_scenario(EXAMPLE)).model
+    # with the reorientation's push the run flew (its OEM has a segment on each side of it)
+    mean = member_mean_elements(run.initial, run.records, impulses=run_impulses(run.attrs), model=model)
     ours_r, ours_v = osculating_states(mean, epochs, model)
     theirs = np.array(found["interpolated"])
     errors = np.stack([np.linalg.norm(theirs[:, 0] - ours_r, axis=1) / np.linalg.norm(ours_r, axis=1),
                        np.linalg.norm(theirs[:, 1] - ours_v, axis=1) / np.linalg.norm(ours_v, axis=1)], axis=1)
+    # the first interval of each segment (the message's start, the push): Orekit's one-sided stencil
+    (push, _), = run_impulses(run.attrs)
+    edge = np.abs(epochs - np.datetime64(push, "us")) < np.timedelta64(60, "s")
+    edge[0] = True
     # positions: 1.3e-8 at most past the first interval, 9.0e-7 in it (Orekit's one-sided
     # Hermite stencil at the start of the message, fed the velocities below)
-    assert errors[0, 0] < 1e-6 and np.max(errors[1:, 0]) < 1e-7
+    assert np.max(errors[edge, 0]) < 1e-6 and np.max(errors[~edge, 0]) < 1e-7
     # velocities: the J2 short-period theory's osculating velocity is not the time derivative of
     # its positions (they differ by 4e-6 to 8e-6 of v, measured by a central difference), and
     # Orekit's Hermite interpolation (positions and velocities) splits that: 3.7e-5 at most past
     # the first interval, 1.9e-4 in it
-    assert errors[0, 1] < 5e-4 and np.max(errors[1:, 1]) < 5e-5
+    assert np.max(errors[edge, 1]) < 5e-4 and np.max(errors[~edge, 1]) < 5e-5
     # at the message's own states Orekit gives back what it read
     for date, r, v in found["nodes"]:
         (ref_r,), (ref_v,) = osculating_states(mean, np.atleast_1d(np.datetime64(date.replace("Z", ""), "us")), model)
