@@ -123,6 +123,12 @@ def _telemetry(made: Path, folder: Path, edit) -> Path:
     return _write(folder, "tm.csv", edit(lines))
 
 
+def _in_shadow(lines):
+    """A Sun-aspect row 30 s after the epoch: marecs-a-ses is in the Earth's shadow then (a 30-s scan of
+    the truth arc's own shadow function finds 87 shadowed samples, the first at 0 s)."""
+    return "\n".join(lines[:1] + ["1981-12-20T00:00:30Z,sun,sun_aspect,87.0"] + lines[1:]) + "\n"
+
+
 def _duplicate(lines):
     return "\n".join(lines[:5] + [lines[4]] + lines[5:]) + "\n"
 
@@ -319,6 +325,13 @@ ROWS = [
         lambda d, m: ["batch", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _duplicate))],
         "tm.csv, line 6: the same row as line 5 (time, sensor and type); 1 duplicated row in all",
         before_work=False, leaves=("tm.csv",)),
+    Row("batch-sun-row-in-shadow", "telemetry",
+        lambda d, m: ["batch", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _in_shadow))],
+        "tm.csv, line 2: a Sun-aspect row at 30.0 s from the scenario epoch lies in the Earth's shadow (conical), "
+        "where the Sun sensor sees no Sun; 1 such row in all", before_work=False, leaves=("tm.csv",)),
+    Row("filter-sun-row-in-shadow", "telemetry",
+        lambda d, m: ["filter", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _in_shadow))],
+        "lies in the Earth's shadow (conical)", before_work=False, leaves=("tm.csv",)),
     Row("filter-duplicated-row", "telemetry",
         lambda d, m: ["filter", "marecs-a-ses", "--measurements", str(_telemetry(m, d, _duplicate))],
         "tm.csv, line 6: the same row as line 5", before_work=False, leaves=("tm.csv",)),

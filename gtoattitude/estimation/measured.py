@@ -10,6 +10,9 @@ Two formats, told apart by the header (first line that is not blank or a '#' com
   number stops the read with the file and line; a row of numbers that cannot be used (NaN, an
   angle outside [0, 180] deg) is dropped and counted by ``SunSensorData.from_rows``.
 
+In both formats a Sun-aspect row in the Earth's shadow is refused, with the count (the Sun
+sensor has no Sun there: ``models.sun.in_eclipse``, conical, the simulator's own criterion).
+
 The truth arc (``filter_runs.simulate_truth``) supplies the geometry at the measurement times
 (Sun direction, satellite position) and the filters' kick and torque models; the measurements
 replace its simulated data.
@@ -161,6 +164,10 @@ def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float |
         return truth, sensor_arcs.filter_measured(measured, truth, fsc, setup), measured
     finite = np.isfinite(times)
     sun = np.full((times.size, 3), np.nan)
-    sun[finite] = truth.geometry_at(times[finite])[0]
+    sun[finite], shadow = truth.geometry_at(times[finite])
+    if shadow.any():  # the Sun sensor sees no Sun there (models.sun.in_eclipse, the simulator's criterion)
+        first = float(times[finite][shadow][0])
+        raise ValueError(f"{path}: {int(shadow.sum())} Sun-aspect row(s) lie in the Earth's shadow (conical), where "
+                         f"the Sun sensor sees no Sun; the first at {first:.1f} s from the scenario epoch")
     measured = SunSensorData.from_rows(np.where(finite, times, 0.0), aspect, sun)
     return truth, run_one(truth, fsc, 0, seed=seed, data=measured), measured

@@ -123,10 +123,12 @@ def simulate_run(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None) -
 def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) -> MeasurementSet:
     """A measurement set from telemetry rows, with the geometry of the (known) orbit of ``truth``.
 
-    Rows outside the propagated arc are refused (``ValueError`` naming the file and line of the first).
+    Rows outside the propagated arc, and Sun-aspect rows in the Earth's shadow (where the Sun
+    sensor has no Sun: ``models.sun.in_eclipse``, the simulator's own criterion), are refused
+    (``ValueError`` naming the file and line of the first, and the count).
     """
     from ..models.earth import pole_of_date
-    from ..models.sun import sun_direction_from_satellite
+    from ..models.sun import in_eclipse, sun_direction_from_satellite
 
     from ..propagator.orbit.kepler import period
 
@@ -138,6 +140,12 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
                          f"propagated arc [0, {end:.1f}] s")
     sensors = () if setup is None else setup.sensors
     r, epochs = truth.positions_at(rows.times)
+    shadow = (rows.kind == SUN_ASPECT) & in_eclipse(r, epochs)
+    if shadow.any():
+        i, n = int(np.flatnonzero(shadow)[0]), int(shadow.sum())
+        raise ValueError(f"{rows.where(i)}: a Sun-aspect row at {rows.times[i]:.1f} s from the scenario epoch lies in "
+                         f"the Earth's shadow (conical), where the Sun sensor sees no Sun; {n} such "
+                         f"row{'s' if n > 1 else ''} in all")
     sigma = np.where(rows.kind == SUN_ASPECT, fsc.filter.measurement_sigma, 0.0)
     index = sensor_index(rows, [s.name for s in sensors])
     for j, s in enumerate(sensors):

@@ -47,3 +47,20 @@ def test_aspect_file_errors(tmp_path, body, match):
     path.write_text("time_s,aspect_deg\n" + body, encoding="utf-8")
     with pytest.raises(ValueError, match=match):
         read_aspect_csv(path)
+
+
+def test_sun_aspect_rows_in_the_shadow_are_refused(tmp_path):
+    """marecs-a-ses starts in the Earth's shadow (its truth arc's own conical shadow function, the one
+    the simulator drops rows by): a Sun-aspect row at 30 s has no Sun to measure."""
+    from gtoattitude.estimation.config import load_filter_scenario
+    from gtoattitude.estimation.filter_runs import simulate_truth
+    from gtoattitude.estimation.measured import filter_measured_file
+
+    scenario, fsc = load_filter_scenario("marecs-a-ses")
+    truth = simulate_truth(scenario, fsc, n_runs=1, seed=1, end_time=7200.0)
+    assert truth.geometry_at(np.array([30.0]))[1][0] and not truth.geometry_at(np.array([3600.0]))[1][0]
+    path = tmp_path / "m.csv"
+    path.write_text("time_s,aspect_deg\n30,87.0\n3600,87.7\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"m.csv: 1 Sun-aspect row\(s\) lie in the Earth's shadow \(conical\), where "
+                                         r"the Sun sensor sees no Sun; the first at 30.0 s"):
+        filter_measured_file(scenario, fsc, path, seed=1)
