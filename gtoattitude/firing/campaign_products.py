@@ -46,7 +46,7 @@ from ..store.aem import AxisSegment, write_aem
 from ..store.ccsds import SpaceObject, utc
 from ..store.oem import INTERPOLATION_DEGREE, OrbitSegment, write_oem_segments
 from ..store.opm import Maneuver
-from ..store.run_products import OEM_STEP, member_mean_elements
+from ..store.run_products import OEM_STEP, member_mean_elements, member_revolutions
 from .campaign import advance, mean_elements, osculating_state
 from .finite_burn import fly_burn
 
@@ -194,16 +194,7 @@ def campaign_axis_segments(initial: dict, records: dict, burns, axial_inertia: f
 
     ``axial_inertia``: I_z before the first burn, kg m^2.
     """
-    if not np.isfinite(axial_inertia) or axial_inertia <= 0.0:
-        raise ValueError(f"axial_inertia must be > 0 kg m^2, got {axial_inertia!r}")
-    epochs = np.asarray(records["epoch"], dtype="datetime64[ns]")[:, member]
-    before = np.asarray(records["spin_axis_before"])[:, member]
-    after = np.asarray(records["spin_axis_after"])[:, member]
-    h = np.asarray(records["angular_momentum"])[:, member]
-    t0 = np.asarray(initial["epoch"], dtype="datetime64[ns]")[member]
-    starts = np.concatenate([[t0], epochs[:-1]])
-    start_axes = np.concatenate([np.asarray(initial["spin_axis"])[member][None], after[:-1]])
-    start_h = np.concatenate([[float(np.asarray(initial["angular_momentum"])[member])], h[:-1]])
+    starts, epochs, start_axes, before, start_h = member_revolutions(initial, records, axial_inertia, member)
     burns = sorted(burns, key=lambda rec: _ns(rec.ignition))
     segments, inertia = [], float(axial_inertia)
     for k in range(len(epochs)):

@@ -131,12 +131,11 @@ def write_run_oem(path, space_object: SpaceObject, initial: dict, records: dict,
     return write_oem_segments(path, space_object, segments)
 
 
-def member_axis_segments(initial: dict, records: dict, axial_inertia: float, member: int = 0) -> list[AxisSegment]:
-    """The member's spin axis as one :class:`AxisSegment` a revolution (module notes).
+def member_revolutions(initial: dict, records: dict, axial_inertia: float, member: int = 0):
+    """The member's revolutions as arrays over k: (start epoch, end epoch = pass k, axis at the start,
+    axis before pass k, H at the start), the start being pass k - 1 (the run's start for k = 0).
 
-    Segment k runs from the axis after pass k - 1 (the initial axis for k = 0) to the axis
-    before pass k; the last one from the axis after the last pass to the run's end is left out
-    (the run holds no later epoch).  A segment of zero length (a start at perigee) is left out.
+    Raises ``ValueError`` for an ``axial_inertia`` (kg m^2) that is not positive and finite.
     """
     if not np.isfinite(axial_inertia) or axial_inertia <= 0.0:
         raise ValueError(f"axial_inertia must be > 0 kg m^2, got {axial_inertia!r}")
@@ -146,9 +145,18 @@ def member_axis_segments(initial: dict, records: dict, axial_inertia: float, mem
     h = np.asarray(records["angular_momentum"])[:, member]
     t0 = np.asarray(initial["epoch"], dtype="datetime64[ns]")[member]
     z0, h0 = np.asarray(initial["spin_axis"])[member], float(np.asarray(initial["angular_momentum"])[member])
-    starts = np.concatenate([[t0], epochs[:-1]])
-    start_axes = np.concatenate([z0[None], after[:-1]])
-    start_h = np.concatenate([[h0], h[:-1]])
+    return (np.concatenate([[t0], epochs[:-1]]), epochs, np.concatenate([z0[None], after[:-1]]), before,
+            np.concatenate([[h0], h[:-1]]))
+
+
+def member_axis_segments(initial: dict, records: dict, axial_inertia: float, member: int = 0) -> list[AxisSegment]:
+    """The member's spin axis as one :class:`AxisSegment` a revolution (module notes).
+
+    Segment k runs from the axis after pass k - 1 (the initial axis for k = 0) to the axis
+    before pass k; the last one from the axis after the last pass to the run's end is left out
+    (the run holds no later epoch).  A segment of zero length (a start at perigee) is left out.
+    """
+    starts, epochs, start_axes, before, start_h = member_revolutions(initial, records, axial_inertia, member)
     segments = []
     for k in range(len(epochs)):
         if epochs[k] <= starts[k]:
