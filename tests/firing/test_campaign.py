@@ -36,14 +36,6 @@ THRUST, ISP = 400.0, 318.0
 TARGETS = [(6260.0, 3.6), (19000.0, 1.2), (35480.0, 0.1)]  # its [[apogee_burn]] targets: perigee km, i deg
 
 
-@pytest.fixture(scope="module")
-def leop():
-    scenario = load_scenario("spinner-leop")
-    setup = build_setup(scenario)
-    campaign = parse_campaign(scenario)
-    return scenario, setup, campaign, plan_campaign(campaign, setup)
-
-
 def test_each_burn_meets_its_target(leop):
     """Osculating perigee height and inclination at cut-off within the solver's tolerances (1 km, 0.001 deg)."""
     plan = leop[3]

@@ -10,24 +10,14 @@ import pytest
 
 from gtoattitude.cli import main
 from gtoattitude.constants import DEG, G0, MU_EARTH
-from gtoattitude.firing.campaign import fly_on_members, parse_campaign, plan_campaign
+from gtoattitude.firing.campaign import fly_on_members
 from gtoattitude.firing import campaign_plan
 from gtoattitude.firing.campaign_plan import BurnErrors, burn_statistics, plan_campaign_montecarlo
 from gtoattitude.models.engine import EngineModel
 from gtoattitude.montecarlo.sampling import attitude_offset_of
 from gtoattitude.propagator.loop.revolutions import propagate_ensemble
-from gtoattitude.scenarios.build import build_setup
-from gtoattitude.scenarios.loader import load_scenario
 from gtoattitude.store.campaign_file import read_campaign_plan
 from gtoattitude.store.kinds import result_kind
-
-
-@pytest.fixture(scope="module")
-def leop():
-    scenario = load_scenario("spinner-leop")
-    setup = build_setup(scenario)
-    campaign = parse_campaign(scenario)
-    return scenario, setup, campaign, plan_campaign(campaign, setup)
 
 
 def test_with_every_error_zero_each_member_is_the_nominal(leop):
