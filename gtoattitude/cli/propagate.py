@@ -174,6 +174,15 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
             tuple(m for m, _ in chain))
 
 
+def _print_written(output, run_arrays, written) -> None:
+    """The closing lines: the run file with its size and members still active, then each product."""
+    print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
+          f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
+          "for the numbers")
+    for path in written:
+        print(f"wrote {path}")
+
+
 def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: dict, record) -> int:
     """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run and products, print them."""
     from ..firing.campaign import burn_attributes, fly_campaign
@@ -205,11 +214,7 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
             print(f"burns {flown.n_flown + 1} to {len(flown.plan.records)} lie beyond the run's {setup.n_revolutions} "
                   f"passes and were not flown (burn {later.index + 1} follows pass {later.passes_before}; "
                   f"--revolutions {flown.plan.records[-1].passes_before + 1} flies them all)")
-        print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
-              f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
-              "for the numbers")
-        for path in written:
-            print(f"wrote {path}")
+        _print_written(output, run_arrays, written)
     return 0
 
 
@@ -298,9 +303,5 @@ def run(args: argparse.Namespace) -> int:
                   f"{manoeuvre_attrs['manoeuvre_propellant_kg'][k]:.3f} kg; {pushed}")
         if manoeuvres:
             print(propellant_budget(plans, (), scenario.values).line())
-        print(f"wrote {output}: {run_arrays.n_passes} passes x {run_arrays.n_members} member(s), "
-              f"{int((run_arrays.final['status'] == 0).sum())} still active; `gtoattitude summary {output}` "
-              "for the numbers")
-        for path in written:
-            print(f"wrote {path}")
+        _print_written(output, run_arrays, written)
     return 0
