@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constants import R_EARTH
-from ..models.tangent_plane import log_map, tangent_basis
+from ..models.tangent_plane import exp_map, log_map, tangent_basis
 from ..models.vectors import angle_between, unit_from_radec
 from ..models.sun import in_eclipse, sun_direction_from_satellite
 from ..store.montecarlo_file import read_datasets
@@ -59,6 +59,7 @@ from .planning import (FiringPlan, SensitivityRow, attitude_statistics, determin
 from ..montecarlo.propagation import ScenarioEnsembleModel
 from ..montecarlo.runner import MonteCarloProblem, run_in_memory
 from ..montecarlo.sampling import ATTITUDE_OFFSET, BlockPlan
+from .trims import fly_trims, plan_trims
 
 @dataclass(frozen=True, slots=True)
 class ManoeuvreEvent:
@@ -206,6 +207,11 @@ class ManoeuvreEnsembleModel:
     event : ManoeuvreEvent
     with_execution_errors : bool
         Disperse the pulses (False: the planned sequence exactly).
+    determination : ndarray (2, 2) or None
+        Closed loop (``firing/closed_loop.py``): covariance (rad^2, tangent basis at
+        ``sequence.start``) of the axis determined before the manoeuvre.  Each member's estimate
+        is its own axis at the manoeuvre plus an error drawn from it, and its pulses are planned
+        from that estimate to the target (``firing/trims.py``).  None: the open-loop sequence.
     """
 
     before: ScenarioEnsembleModel
@@ -214,6 +220,7 @@ class ManoeuvreEnsembleModel:
     sun: np.ndarray
     event: ManoeuvreEvent
     with_execution_errors: bool = True
+    determination: np.ndarray | None = None
 
     @property
     def label(self) -> str:
@@ -240,7 +247,9 @@ class ManoeuvreEnsembleModel:
                 "manoeuvre": {"apogee": self.event.apogee, "path": self.sequence.path,
                               "phases": [float(x) for x in self.sequence.phases], "delta": self.sequence.delta,
                               "errors": [getattr(self.event.errors, f) for f in self.event.errors.__slots__],
-                              "with_execution_errors": self.with_execution_errors}}
+                              "with_execution_errors": self.with_execution_errors,
+                              "determination": None if self.determination is None
+                              else [float(x) for x in np.ravel(self.determination)]}}
 
     @property
     def chain(self) -> tuple[ManoeuvreEnsembleModel, ...]:
@@ -264,6 +273,26 @@ class ManoeuvreEnsembleModel:
             return dataclasses.replace(self, after=stage)
         return dataclasses.replace(self, after=self.after.ending_after(k - 1, stage))
 
+    def _closed_loop_ends(self, axes, rngs, block_sizes) -> np.ndarray:
+        """End axes (n, 3) of the members' own trims, each planned from its estimate (``determination``).
+
+        Each block draws from its own generator, after the first stage: the estimation errors
+        (size, 2) (the Cholesky factor of ``determination`` times standard normals), then the
+        execution errors of ``trims.fly_trims`` (none without ``with_execution_errors``).
+        """
+        seq, target = self.sequence, self.after.initial_axis
+        root = np.linalg.cholesky(np.asarray(self.determination, dtype=float) + 1e-30 * np.eye(2))
+        ends, start = [], 0
+        for size, rng in zip(block_sizes, rngs):
+            z = axes[start:start + size]
+            start += size
+            error = rng.standard_normal((size, 2)) @ root.T
+            estimate = exp_map(z, tangent_basis(z), error)
+            plans = plan_trims(estimate, target, self.sun, self.event.thrusters, self.event.path)
+            ends.append(fly_trims(z, plans, self.sun, self.event.thrusters, self.event.errors,
+                                  rng if self.with_execution_errors else None))
+        return np.concatenate(ends)
+
     def evaluate(self, inputs, *, variability, rngs, block_sizes) -> dict[str, np.ndarray]:
         """First stage, manoeuvre, second stage; outputs of ``runner.OUTPUT_FIELDS``.
 
@@ -274,14 +303,17 @@ class ManoeuvreEnsembleModel:
         first = self.before.evaluate(inputs, variability=variability, rngs=rngs, block_sizes=block_sizes)
         seq, target = self.sequence, self.after.initial_axis
         b_start, b_target = tangent_basis(seq.start), tangent_basis(target)
-        # the open-loop sequence carries each member's error at the start over to the target
-        carried = log_map(seq.start, b_start, first["z_final"]) @ transport_matrix(seq.start, target).T
-        if self.with_execution_errors:
-            ends = np.concatenate([dispersed_endpoints(seq, self.sun, self.event.thrusters, self.event.errors, size, rng)
-                                   for size, rng in zip(block_sizes, rngs)])
+        if self.determination is not None:
+            offsets = log_map(target, b_target, self._closed_loop_ends(first["z_final"], rngs, block_sizes))
         else:
-            ends = seq.axes[-1][None]
-        offsets = carried + log_map(target, b_target, ends)
+            # the open-loop sequence carries each member's error at the start over to the target
+            carried = log_map(seq.start, b_start, first["z_final"]) @ transport_matrix(seq.start, target).T
+            if self.with_execution_errors:
+                ends = np.concatenate([dispersed_endpoints(seq, self.sun, self.event.thrusters, self.event.errors,
+                                                           size, rng) for size, rng in zip(block_sizes, rngs)])
+            else:
+                ends = seq.axes[-1][None]
+            offsets = carried + log_map(target, b_target, ends)
         nominal_before, nominal_after = self.before.nominal_inputs(), self.after.nominal_inputs()
         second_inputs = {name: np.asarray(value) + (nominal_after[name] - nominal_before[name])
                          if name in nominal_after else value for name, value in inputs.items()}
@@ -344,7 +376,7 @@ def _check_chain(events, n_revolutions: int, explicit_last: bool) -> None:
                              "remove its target_ra_deg/target_dec_deg")
 
 
-def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last_target=None) -> tuple:
+def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last_target=None, determine=None) -> tuple:
     """(PreBias or None, ManoeuvrePlan per event): the manoeuvres of ``events`` planned in apogee order.
 
     Each manoeuvre starts from the nominal axis at its apogee (the drift from the previous
@@ -361,6 +393,10 @@ def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last
         Apogees counted from ``model``'s start, increasing and before the firing apogee.
     firing_target, last_target : ndarray (3,), optional
         One of them.
+    determine : callable, optional
+        ``determine(k, start)``: the covariance (2, 2) of the axis determined before manoeuvre k
+        (tangent basis at its predicted start axis ``start``), or None (open loop); the
+        manoeuvre is then planned member by member (``ManoeuvreEnsembleModel.determination``).
 
     Returns
     -------
@@ -383,13 +419,14 @@ def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last
         epoch, r, v, _ = model.apogee_state(event.apogee)
         sun = sun_direction_from_satellite(r, epoch)
         seq = plan_sequence(start, target, sun, event.thrusters, event.path)
-        legs.append((event, before, start, epoch, sun, seq, path_checks(seq, event, epoch, r, v)))
+        cov = None if determine is None else determine(k, start)
+        legs.append((event, before, start, epoch, sun, seq, path_checks(seq, event, epoch, r, v), cov))
         # the next stage starts nominally at the target; its predicted axis drifts from the sequence's planned end
         previous, axis, flown = event.apogee, np.asarray(target, dtype=float), seq.axes[-1]
     node, plans = model.after_passes(previous).with_initial_axis(axis), []
-    for event, before, start, epoch, sun, seq, checks in reversed(legs):
+    for event, before, start, epoch, sun, seq, checks, cov in reversed(legs):
         target = node.initial_axis
-        node = ManoeuvreEnsembleModel(before, node, seq, sun, event)
+        node = ManoeuvreEnsembleModel(before, node, seq, sun, event, determination=cov)
         plans.append(ManoeuvrePlan(event, epoch, start, target, seq, checks, node))
     return prebias, tuple(reversed(plans))
 

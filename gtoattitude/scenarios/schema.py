@@ -236,8 +236,9 @@ class Below:
 class BurnSequence:
     """Rule of ``[[apogee_burn]]``: the campaign is complete, in time order, and its propellant suffices.
 
-    * ``[engine]`` and ``[spacecraft]`` are given, and no impulsive ``[firing]`` target nor
-      ``[[manoeuvre]]`` beside the burns;
+    * ``[engine]`` and ``[spacecraft]`` are given, and no impulsive ``[firing]`` target beside the
+      burns; ``[[manoeuvre]]`` tables only before the first burn, given by its ``apogee`` (they
+      bring the axis to the first burn's attitude, ``firing/closed_loop.py``);
     * the dry inertias of ``[spacecraft]`` do not exceed the wet ones of ``[attitude]``;
     * each burn has an ``apogee`` or an ``ignition_epoch``, increasing from one burn to the next;
     * the propellant (``models.engine.EngineModel``, with the start-up profile if any): a "fixed"
@@ -252,7 +253,8 @@ class BurnSequence:
     @property
     def text(self) -> str:
         """The rule in words (for the docs)."""
-        return ("[engine] and [spacecraft] given, no [firing] target or [[manoeuvre]] beside the burns; `apogee` or "
+        return ("[engine] and [spacecraft] given, no [firing] target beside the burns, any [[manoeuvre]] before the "
+                "first burn's `apogee`; `apogee` or "
                 "`ignition_epoch` "
                 "in every table, increasing; the propellant of the 'fixed' and 'delta_v' burns within "
                 "`spacecraft.propellant_kg`")
@@ -266,10 +268,13 @@ class BurnSequence:
         for name in ("engine", "spacecraft"):
             if name not in document:
                 raise ScenarioError(f"{where(f'{path}[0]')}: [[{path}]] needs an [{name}] table")
-        if document.get("manoeuvre"):
-            raise ScenarioError(f"{where('manoeuvre[0]')}: [[manoeuvre]] tables reorient the axis for the one "
-                                f"impulsive [firing]; they are not coupled to [[{path}]] (each burn's attitude is "
-                                "taken as reached)")
+        first = items[0]["apogee"]
+        for n, item in enumerate(document.get("manoeuvre") or ()):
+            if first is None or not item["apogee"] < first:
+                raise ScenarioError(f"{where(f'manoeuvre[{n}].apogee')}: [[manoeuvre]] tables beside [[{path}]] "
+                                    f"reorient the axis before the first burn (its apogee {first!r}; the last "
+                                    "manoeuvre's target is the pre-bias for its attitude, the later burns' attitudes "
+                                    f"are taken as reached), got {item['apogee']!r}")
         firing = document.get("firing") or {}
         given = [k for k in ("apogee", "epoch", "target_ra_deg", "target_inclination_deg") if firing.get(k) is not None]
         if given:
@@ -314,6 +319,36 @@ class BurnSequence:
                                     f"{left:.1f} kg are left of 'spacecraft.propellant_kg' after the burns before it, "
                                     f"enough for {longest:.1f} s or {most:.1f} m/s from {mass:.1f} kg")
             mass, left = mass - spent, left - spent
+
+
+@dataclass(frozen=True, slots=True)
+class DeterminationSequence:
+    """Rule of ``[[determination]]``: each serves a ``[[manoeuvre]]`` after the first, at most one each, in order.
+
+    A determination's ``apogee`` is that of the manoeuvre planned from it; its arc lies after the
+    previous manoeuvre (``start_hours`` >= 0 after that manoeuvre's apogee).  That the arc ends
+    before the manoeuvre and after the last perigee before it needs the orbit
+    (``firing/closed_loop.check_determinations``, run by ``scenario check`` and ``plan``).
+    """
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return ("`apogee` is that of a [[manoeuvre]] after the first (the manoeuvre planned from the determined "
+                "axis), increasing from one table to the next")
+
+    def check(self, items: list, path: str, where, document: dict) -> None:
+        """Raise ScenarioError at the first table that breaks the rule."""
+        apogees = [m["apogee"] for m in document.get("manoeuvre") or ()]
+        for n, item in enumerate(items):
+            here = f"{path}[{n}].apogee"
+            if item["apogee"] not in apogees[1:]:
+                raise ScenarioError(f"{where(here)}: must be the apogee of a [[manoeuvre]] after the first (the "
+                                    f"manoeuvre planned from the determined axis; manoeuvre apogees {apogees}), got "
+                                    f"{item['apogee']!r}")
+            if n and not item["apogee"] > items[n - 1]["apogee"]:
+                raise ScenarioError(f"{where(here)}: must be > '{path}[{n - 1}].apogee' = {items[n - 1]['apogee']!r} "
+                                    f"(one determination a manoeuvre, in order), got {item['apogee']!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -892,6 +927,31 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         array_rules=(Increasing("apogee"), Below("apogee", "firing.apogee"),
                      AllButLast(("target_ra_deg", "target_dec_deg"),
                                 "the last manoeuvre's target is the pre-bias for the [firing] target")),
+    ),
+    Section(
+        "determination",
+        "An attitude determination from an arc of data between two manoeuvres (firing/closed_loop.py, "
+        "docs/design/firing-chain.md): the manoeuvre at `apogee` is planned from the determined axis, so it "
+        "corrects the earlier manoeuvres' execution errors (the closed loop). The determination error is a 2-D "
+        "Gaussian: the given `sigma_deg` per axis, or the inverse of the information matrix of the arc's "
+        "measurements (the scenario's Sun sensor [sensor] and Earth sensors [earth_sensors], noise-free "
+        "geometry on the nominal orbit and axis). `plan` draws each member's estimate from it.",
+        (
+            Key("apogee", "int", "Apogee of the [[manoeuvre]] planned from this determination.", REQUIRED, "-", 1,
+                1_000_000),
+            _f("start_hours", "Start of the data arc, hours after the previous manoeuvre's apogee.", REQUIRED, "h",
+               0.0, 1.0e4),
+            _f("end_hours", "End of the data arc, hours after the previous manoeuvre's apogee (before this "
+               "manoeuvre's apogee and after the last perigee before it).", REQUIRED, "h", 0.0, 1.0e4),
+            _f("sigma_deg", "Given 1-sigma determination error per axis (none: from the arc's information "
+               "matrix).", None, "deg", 0.0, 10.0, lo_inc=False),
+            Key("sensors", "strs", "Sensors whose data the arc uses: 'sun', 'earth' (default: those the scenario "
+                "has).", None),
+        ),
+        optional=True,
+        array=True,
+        rules=(Ordered("start_hours", "end_hours"),),
+        array_rules=(DeterminationSequence(),),
     ),
     Section(
         "burn",
