@@ -213,9 +213,22 @@ def _run_campaign(args, scenario) -> int:
         scenario, dispersions, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     campaign = parse_campaign(scenario)
+    chain, nominal, seed = None, None, args.seed
+    if scenario.values.get("manoeuvre"):  # the chain to the first burn, closed loop where determined
+        from ..firing.campaign import plan_campaign
+        from ..firing.closed_loop import campaign_chain
+        from ..outputs.closed_loop_report import closed_loop_text
+
+        import numpy as np
+
+        seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
+        nominal = plan_campaign(campaign, setup)
+        with progress_bar(2 * args.samples, args.quiet, "chain") as bar:
+            chain = campaign_chain(scenario, setup, nominal, n_members=args.samples, seed=seed, progress=bar.update)
     with progress_bar(args.samples, args.quiet, "plan") as bar:
-        mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=args.seed,
-                                      dispersions=dispersions, progress=bar.update)
+        mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=seed,
+                                      dispersions=dispersions, progress=bar.update, nominal=nominal,
+                                      first_axes=None if chain is None else chain.axes)
     tables = campaign_tables(mc, scenario)
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     if args.burns_csv:
@@ -228,12 +241,13 @@ def _run_campaign(args, scenario) -> int:
 
         print(f"gtoattitude plan: warning: the campaign Monte Carlo does not apply [dispersions] "
               f"{', '.join(mc.not_dispersed)}", file=sys.stderr)
-    print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
+    chain_text = "" if chain is None else closed_loop_text(chain) + "\n"
+    print_with_plots(lambda plots: chain_text + campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
                                                                              for p in (plots or {}).values()),
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},
                      report=args.report)
     if not args.quiet:
-        print(propellant_budget((), mc.nominal.records, scenario.values).line())
+        print(propellant_budget(() if chain is None else chain.plans, mc.nominal.records, scenario.values).line())
         for path in [args.burns_csv] * bool(args.burns_csv) + list(products.values()):
             print(f"wrote {path}")
         print(f"wrote {args.output}; `gtoattitude summary {args.output}` reprints the plan")

@@ -93,11 +93,16 @@ def check_scenario(args: argparse.Namespace) -> int:
     spec = parse_dispersions(scenario.values.get("dispersions"), model.nominal_inputs(), scenario.where)
     _check_firing_target(scenario, model)
     campaign = parse_campaign(scenario)
-    burns, records = "", ()
+    burns, records, flown = "", (), None
     if campaign is not None:  # every target solved and its propellant counted: an unreachable one is named
-        records = plan_campaign(campaign, model.setup).records
+        flown = plan_campaign(campaign, model.setup)
+        records = flown.records
         burns = f"; {len(records)} burns solved, {sum(r.propellant for r in records):.1f} kg of propellant"
     burns += _check_propellant(scenario, records)
+    if scenario.values.get("determination"):
+        from ..firing.closed_loop import check_chain
+
+        burns += check_chain(scenario, model, model.setup, flown)
     tables = ", ".join(f"[{name}]" for name in read_toml(scenario.text, scenario.source))
     dispersed = f"; {len(spec.names)} dispersed inputs" if spec.names else ""
     print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions{dispersed}{burns}; "

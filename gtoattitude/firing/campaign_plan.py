@@ -180,12 +180,14 @@ def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, r
 
 
 def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: MemberDraws, *, model=None,
-                generators=None, nominal_axes=None) -> tuple[tuple[MemberBurn, ...], np.ndarray, list]:
+                generators=None, nominal_axes=None, first_axes=None) -> tuple[tuple[MemberBurn, ...], np.ndarray, list]:
     """Fly the members of ``draws`` through the commanded burns of ``nominal`` (module docstring).
 
     ``nominal_axes`` (one (3,) per burn) are the nominal axes at ignition the members' offsets are
-    taken about (default: each member's own axis, i.e. no offset carried).  Returns the per-burn
-    records, the final status and the members' axes at each ignition.
+    taken about (default: each member's own axis, i.e. no offset carried).  ``first_axes`` (n, 3),
+    if given, are the members' axes at the first ignition (the ``[[manoeuvre]]`` chain's,
+    ``firing/closed_loop.py``), carried about the first burn's commanded direction.  Returns the
+    per-burn records, the final status and the members' axes at each ignition.
     """
     n = draws.angular_momentum.size
     model = setup.model if model is None else model
@@ -199,9 +201,11 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
             state = propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, rng=generators,
                                        end_epoch=setup.end_epoch, record=("status",), rng_block=BLOCK_MEMBERS).final
         done = rec.passes_before
-        axis = np.array(state.spin_axis, dtype=float)
+        axis = np.array(state.spin_axis if j or first_axes is None else first_axes, dtype=float)
         axes.append(axis)
         ref = axis[0] if nominal_axes is None else np.asarray(nominal_axes[j], dtype=float)
+        if j == 0 and first_axes is not None:
+            ref = rec.direction
         carried = np.zeros((n, 2)) if nominal_axes is None else attitude_offset_of(ref, axis)
         if j and nominal_axes is not None:
             carried = carried - attitude_offset_of(nominal.records[j - 1].direction, out[-1].direction)
@@ -230,7 +234,8 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
 
 def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: int, seed: int | None,
                              errors: BurnErrors | None = None, dispersions=None,
-                             nominal: FlownCampaign | None = None, progress=None) -> CampaignMonteCarlo:
+                             nominal: FlownCampaign | None = None, progress=None,
+                             first_axes=None) -> CampaignMonteCarlo:
     """The nominal campaign and its Monte Carlo of ``n_members`` (module docstring).
 
     ``errors`` default to the scenario's ``[engine]`` sigmas; ``dispersions`` replaces the
@@ -239,6 +244,7 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
     from ``scenarios.build.block_generators(seed, n_members)``, one block of
     ``BLOCK_MEMBERS`` members at a time (memory stays bounded); a seed of None is drawn from
     fresh entropy and kept in the result.  ``progress(k)`` is called after each block of k members.
+    ``first_axes`` (n_members, 3): the members' axes at the first ignition (``fly_members``).
 
     Raises
     ------
@@ -257,7 +263,8 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
                                                       stream, dispersions)
     nominal_model = dataclasses.replace(setup.model, variability=None)
     one = MemberDraws.nominal(1, len(nominal.records), setup.angular_momentum)
-    _, _, nominal_axes = fly_members(campaign, setup, nominal, one, model=nominal_model)
+    _, _, nominal_axes = fly_members(campaign, setup, nominal, one, model=nominal_model,
+                                     first_axes=None if first_axes is None else nominal.records[0].direction[None])
     model = dataclasses.replace(setup.model, variability=spec.variability or setup.model.variability)
     generators = block_generators(seed, n_members)
     parts = []
@@ -266,7 +273,8 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
         chunk = MemberDraws(draws.axis_offset[block], draws.angular_momentum[block], draws.thrust_scale[:, block],
                             draws.isp_scale[:, block], draws.pointing[:, block])
         parts.append(fly_members(campaign, setup, nominal, chunk, model=model, generators=generators[b:b + 1],
-                                 nominal_axes=[a[0] for a in nominal_axes])[:2])
+                                 nominal_axes=[a[0] for a in nominal_axes],
+                                 first_axes=None if first_axes is None else first_axes[block])[:2])
         if progress is not None:
             progress(block.stop - block.start)
     burns = tuple(_join([p[0][j] for p in parts]) for j in range(len(nominal.records)))

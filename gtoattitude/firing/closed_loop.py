@@ -478,3 +478,60 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
                                  delta_v=first.delta_v)
     return ClosedLoopChain(closed, opened, linear, steps, z, status, first.direction, float(first.delta_v),
                            closed_plans, dets)
+
+
+def first_burn_target(scenario, setup=None, nominal=None) -> tuple[int, np.ndarray, float]:
+    """(loop passes before the first ``[[apogee_burn]]``, its commanded attitude (3,), its ideal Delta v m/s)."""
+    from ..scenarios.build import build_setup
+    from .campaign import parse_campaign, passes_before_apogee, plan_campaign
+
+    setup = build_setup(scenario) if setup is None else setup
+    nominal = plan_campaign(parse_campaign(scenario), setup) if nominal is None else nominal
+    passes = passes_before_apogee(scenario.values["apogee_burn"][0]["apogee"], float(setup.elements.mean_anomaly))
+    return passes, nominal.records[0].direction, float(nominal.records[0].delta_v)
+
+
+def scenario_determiner(model, events, offset: int = 0):
+    """``plan_chain``'s ``determine`` for the scenario of ``model`` (a ``ScenarioEnsembleModel`` from its epoch).
+
+    ``events`` may be counted from a restart ``offset`` passes after the epoch (an estimate's);
+    the determinations' apogees are the scenario's.  None when the scenario has no determination.
+    """
+    from ..montecarlo.propagation import DISPERSIONS_MARKER
+    from ..scenarios.loader import parse_scenario
+
+    scenario = parse_scenario(model.scenario_text.split(DISPERSIONS_MARKER)[0], model.label)
+    dets = parse_determinations(scenario.values)
+    if not dets:
+        return None
+    absolute = tuple(dataclasses.replace(e, apogee=e.apogee + offset) for e in events)
+    return determiner(scenario, model, absolute, dets)
+
+
+def check_chain(scenario, model, setup=None, nominal=None) -> str:
+    """Plan the scenario's manoeuvre chain with its determinations (their arcs and accuracies); a summary phrase.
+
+    Raises the ``ScenarioError`` of a determination whose arc does not fit the orbit or the
+    chain (:func:`arc_geometry`, :func:`check_arcs_after_manoeuvres`) or leaves the axis
+    unobservable; "" without determinations.
+    """
+    from .manoeuvre import parse_manoeuvres, plan_chain
+    from .operations import firing_target
+
+    dets = parse_determinations(scenario.values)
+    if not dets:
+        return ""
+    values = scenario.values
+    events = parse_manoeuvres(values["manoeuvre"], angular_momentum=model.setup.angular_momentum,
+                              spin_rate=values["attitude"]["spin_rate_rpm"] * np.pi / 30.0)
+    if values.get("apogee_burn"):
+        passes, direction, _ = first_burn_target(scenario, setup, nominal)
+    else:
+        passes, direction = firing_target(model, values["firing"])
+    chain_model = model.with_revolutions(passes)
+    _, plans = plan_chain(chain_model, events, direction, determine=determiner(scenario, chain_model, events, dets))
+    check_arcs_after_manoeuvres(plans, dets, scenario.where)
+    sigmas = [np.degrees(np.sqrt(np.linalg.eigvalsh(p.model.determination)))[::-1] for p in plans
+              if p.model.determination is not None]
+    return "; " + ", ".join(f"determination at apogee {d.apogee}: {s[0]:.4f}/{s[1]:.4f} deg" for d, s in
+                            zip(dets, sigmas))

@@ -443,16 +443,16 @@ def execution_input(k: int, count: int) -> str:
 
 def plan_firing_with_manoeuvre(problem: MonteCarloProblem, events, target, output, *, engine=None,
                                sensitivity_samples: int = 4096, resume: bool = False, overwrite: bool = False,
-                               progress=None) -> FiringPlan:
+                               progress=None, determine=None) -> FiringPlan:
     """Pre-bias of the last manoeuvre's target, the manoeuvre plans, Monte Carlo through them, sensitivity.
 
     The pre-bias is solved on the stage after the last manoeuvre (deterministic, from its
     apogee to the firing apogee); the Monte Carlo starts from the scenario's (or the
     determined) initial axis with its dispersions.  The sensitivity table gets one more row
     per manoeuvre (:func:`execution_input`: only that manoeuvre's pulses dispersed); the other
-    rows fly the planned pulses exactly.
+    rows fly the planned pulses exactly.  ``determine``: as ``plan_chain``'s (the closed loop).
     """
-    prebias, plans = plan_chain(problem.model, events, target)
+    prebias, plans = plan_chain(problem.model, events, target, determine=determine)
     run = dataclasses.replace(problem, model=plans[0].model)
     plan = plan_firing(run, target, output, engine=engine, prebias=prebias, sensitivity_samples=0, resume=resume,
                        overwrite=overwrite, progress=progress)

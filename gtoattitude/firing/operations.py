@@ -192,9 +192,13 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
                                              scenario_epoch=model.setup.elements.epoch)
         problem, offset = problem_from_estimate(problem, estimate)
     if events:
-        plan = plan_firing_with_manoeuvre(problem, shifted_events(events, offset), target, output, engine=engine,
+        from .closed_loop import scenario_determiner
+
+        shifted = shifted_events(events, offset)
+        plan = plan_firing_with_manoeuvre(problem, shifted, target, output, engine=engine,
                                           sensitivity_samples=sensitivity_samples, resume=resume,
-                                          overwrite=overwrite, progress=progress)
+                                          overwrite=overwrite, progress=progress,
+                                          determine=scenario_determiner(model, shifted, offset))
         plan = dataclasses.replace(plan, manoeuvres=_restore_events(plan.manoeuvres, events))
     else:
         plan = plan_firing(problem, target, output, engine=engine,
@@ -399,8 +403,14 @@ def nominal_manoeuvres(scenario) -> tuple:
     events = scenario_manoeuvres(model)
     if not events:
         return ()
-    return tuple((m, _mover(m.sequence, m.model.sun))
-                 for m in _prebiased_for_firing(model, events, scenario.values["firing"]))
+    if scenario.values.get("apogee_burn"):  # the chain to the first burn's attitude (firing/closed_loop.py)
+        from .closed_loop import first_burn_target
+
+        passes, direction, _ = first_burn_target(scenario)
+        plans = plan_chain(model.with_revolutions(passes), events, direction)[1]
+    else:
+        plans = _prebiased_for_firing(model, events, scenario.values["firing"])
+    return tuple((m, _mover(m.sequence, m.model.sun)) for m in plans)
 
 
 def _mover(seq, sun):
