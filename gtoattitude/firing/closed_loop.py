@@ -80,6 +80,9 @@ that scale: the trims' pulse counts change by one over ~delta_max / 2, and their
 QUANTILES = (0.5, 0.99)
 """Quantiles of the budget: the median and the 99 % cone."""
 SENSORS = ("sun", "earth")
+UNOBSERVABLE = 1e-6
+"""Smallest ratio of the information's eigenvalues (a sigma ratio of 1000) of an observable arc: the Sun sensor
+alone over hours sees one cone (the Sun moves 0.04 deg/h), ratio ~5e-8 on spinner-leop-loop's arc."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,7 +173,7 @@ def determination_covariance(scenario, model, det: DeterminationEvent, previous_
     ------
     ScenarioError
         A sensor the scenario does not have, or an arc that leaves the axis unobservable
-        (smallest information eigenvalue below 1e-12 of the largest, or no data).
+        (smallest information eigenvalue below :data:`UNOBSERVABLE` of the largest, or no data).
     """
     from ..estimation.config import build_filter_scenario
     from ..estimation.sensor_arcs import EarthSetup
@@ -191,7 +194,7 @@ def determination_covariance(scenario, model, det: DeterminationEvent, previous_
     info, counts = arc_information(arc, axis, fsc.sensor, () if setup is None else setup.sensors, sensors=sensors,
                                    dihedral=True if setup is None else setup.dihedral)
     eig = np.linalg.eigvalsh(info)
-    if eig[-1] <= 0.0 or eig[0] < 1e-12 * eig[-1]:
+    if eig[-1] <= 0.0 or eig[0] < UNOBSERVABLE * eig[-1]:
         raise ScenarioError(f"{where(here)}: the arc's data ({counts or 'none'}) leave the axis unobservable; "
                             "use more sensors or a longer arc, or give sigma_deg")
     return np.linalg.inv(info)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..models.vectors import angle_between
 from .reorientation import (PATHS, ExecutionErrors, Thrusters, precession_per_pulse, pulse_ends, sun_polar)
 
 
@@ -82,7 +83,7 @@ def plan_trims(starts, target, sun, thrusters: Thrusters, path: str = "rhumb") -
     if path == "rhumb":
         psi, length = _rhumb(z1, z2, s)
     else:
-        length = np.arccos(np.clip(z1 @ z2, -1.0, 1.0))
+        length = angle_between(z1, z2)
     counts = np.maximum(1, np.ceil(length / delta_max - 1e-12)).astype(int)
     k = int(counts.max())
     j = np.arange(k)
