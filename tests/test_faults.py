@@ -269,6 +269,15 @@ ROWS = [
                                                       "dry_transverse_inertia_kg_m2 = 250.0\n"))],
         "key 'spacecraft.propellant_kg': the manoeuvres and burns need 0.076 kg", before_work=False,
         leaves=("budget.toml",)),  # the nominal chain is planned (propagated) to count its propellant
+    Row("check-determination-arc-after-its-manoeuvre", "limits",  # the arc is placed on the planned chain
+        lambda d, m: ["scenario", "check", str(_scenario(d, "arc.toml", "end_hours = 10.0", "end_hours = 11.0",
+                                                         base="spinner-leop-loop"))],
+        "key 'determination[0].end_hours': must be <= 10.476 h", before_work=False, leaves=("arc.toml",)),
+    Row("check-determination-not-after-a-manoeuvre", "limits",
+        lambda d, m: ["scenario", "check", str(_scenario(d, "det.toml", "[[determination]]\napogee = 3",
+                                                         "[[determination]]\napogee = 2", base="spinner-leop-loop"))],
+        "key 'determination[0].apogee': must be the apogee of a [[manoeuvre]] after the first",
+        leaves=("det.toml",)),
     # --- damaged inputs: one line naming the file ---
     Row("check-truncated-opm", "damaged", lambda d, m: ["scenario", "check", str(_truncated_opm(d))],
         "cut.opm: incomplete OPM", leaves=("cut.opm", "opm.toml")),

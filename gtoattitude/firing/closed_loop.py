@@ -463,6 +463,8 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
     _, closed_plans = plan_chain(model, events, first.direction, determine=determiner(scenario, model, events, dets))
     check_arcs_after_manoeuvres(closed_plans, dets, scenario.where)
     spec = parse_dispersions(values.get("dispersions"), model.nominal_inputs(), scenario.where)
+    if spec.variability is None and model.setup.model.variability is not None:  # as problem_from_scenario
+        spec = dataclasses.replace(spec, variability=model.setup.model.variability)
     plan = BlockPlan(int(n_members))
 
     def fly(chain_model):
