@@ -415,7 +415,7 @@ class ClosedLoopChain:
     """The manoeuvre chain to the first burn, closed loop and open loop, with its linear covariance.
 
     ``closed``/``open`` the Monte Carlo budgets (``open`` None when not flown), ``linear`` the
-    linear analysis of the closed chain and its ``steps``; ``axes`` (n, 3) the closed-loop
+    linear analysis of the closed chain and its ``steps``, ``open_linear`` that of the open chain; ``axes`` (n, 3) the closed-loop
     members' axes at the first burn's apogee (EME2000), ``status`` theirs; ``target`` the first
     burn's attitude; ``delta_v`` its ideal Delta v (m/s); ``plans`` the manoeuvre plans.
     """
@@ -430,6 +430,7 @@ class ClosedLoopChain:
     delta_v: float
     plans: tuple
     determinations: tuple
+    open_linear: Budget
 
 
 def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_loop: bool = True,
@@ -473,16 +474,17 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
 
     z, status = fly(closed_plans[0].model)
     closed = sample_budget(z, first.direction, first.delta_v, status)
+    _, open_plans = plan_chain(model, events, first.direction)
     opened = None
     if open_loop:
-        _, open_plans = plan_chain(model, events, first.direction)
         z_open, status_open = fly(open_plans[0].model)
         opened = sample_budget(z_open, first.direction, first.delta_v, status_open)
     initial = None if spec.attitude is None else spec.attitude.covariance_matrix
     linear, steps = linear_chain(closed_plans[0].model.chain, initial, target=first.direction,
                                  delta_v=first.delta_v)
+    open_linear, _ = linear_chain(open_plans[0].model.chain, initial, target=first.direction, delta_v=first.delta_v)
     return ClosedLoopChain(closed, opened, linear, steps, z, status, first.direction, float(first.delta_v),
-                           closed_plans, dets)
+                           closed_plans, dets, open_linear)
 
 
 def first_burn_target(scenario, setup=None, nominal=None) -> tuple[int, np.ndarray, float]:

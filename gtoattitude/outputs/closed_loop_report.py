@@ -23,7 +23,8 @@ def closed_loop_text(chain) -> str:
              _row(f"closed loop, MC n={chain.closed.n_samples}", chain.closed),
              _row("closed loop, linear", chain.linear)]
     if chain.open is not None:
-        lines.append(_row("open loop, MC", chain.open))
+        lines.append(_row(f"open loop, MC n={chain.open.n_samples}", chain.open))
+    lines.append(_row("open loop, linear", chain.open_linear))
     ratio = chain.closed.cone[0.99] / chain.linear.cone[0.99] if chain.linear.cone[0.99] > 0 else float("nan")
     lines.append(f"  99 % cone MC / linear: {ratio:.3f} (MC standard error +- shown, rank interval)")
     for det, plan in zip(chain.determinations, [p for p in chain.plans if p.model.determination is not None]):

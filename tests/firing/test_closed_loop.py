@@ -248,7 +248,7 @@ def test_closed_loop_monte_carlo_agrees_with_the_linear_covariance_analysis(loop
     scenario, _ = loop
     setup = build_setup(scenario)
     nominal = plan_campaign(parse_campaign(scenario), setup)
-    chain = campaign_chain(scenario, setup, nominal, n_members=N_MEMBERS, seed=20, open_loop=False)
+    chain = campaign_chain(scenario, setup, nominal, n_members=N_MEMBERS, seed=20)
     mc, linear = chain.closed, chain.linear
     for p in (0.5, 0.99):
         # the Monte Carlo's standard error is well under the 10 % allowed (measured 1.4 % at 50 % and 99 %);
@@ -260,4 +260,22 @@ def test_closed_loop_monte_carlo_agrees_with_the_linear_covariance_analysis(loop
     np.testing.assert_allclose(np.sqrt(np.linalg.eigvalsh(mc.covariance)), np.sqrt(np.linalg.eigvalsh(linear.covariance)),
                                rtol=0.05)
     # and the closed loop does what it is for: the trim after the determination removes the slew's error
-    assert np.degrees(mc.cone[0.99]) < 0.25
+    assert np.degrees(mc.cone[0.99]) < 0.25 < np.degrees(chain.open.cone[0.99])
+    # the open chain (the slew's errors carried to the burn: Gaussian, the bias times a fixed length) too
+    for p in (0.5, 0.99):
+        assert chain.open.cone_error[p] < 0.04 * chain.open.cone[p]
+        assert chain.open.cone[p] == pytest.approx(chain.open_linear.cone[p], rel=0.05)
+
+
+def test_plan_prints_the_closed_loop_budget(tmp_path, capsys):
+    from gtoattitude.cli import main
+
+    assert main(["plan", "spinner-leop-loop", "--samples", "64", "--seed", "4", "-o", str(tmp_path / "p.h5")]) == 0
+    out = capsys.readouterr().out
+    assert "Manoeuvre chain to the first burn" in out
+    for row in ("closed loop, MC n=64", "closed loop, linear", "open loop, MC n=64", "open loop, linear",
+                "99 % cone MC / linear", "determination for apogee 3: data 6.0-10.0 h"):
+        assert row in out, row
+    linear = next(line for line in out.splitlines() if "closed loop, linear" in line).split()
+    assert float(linear[4]) == pytest.approx(0.157, abs=0.001)  # the 99 % cone, deg (docs/design/firing-chain.md)
+    assert "propellant: 2 reorientation(s)" in out
