@@ -309,8 +309,16 @@ def firing_extras(table: dict) -> tuple:
 
 
 def firing_target(model, table: dict):
-    """(firing apogee, target axis) from a scenario's ``[firing]`` table: RA/Dec, else the AMF thrust direction."""
+    """(firing apogee, target axis) from a scenario's ``[firing]`` table: RA/Dec, else the AMF thrust direction.
+
+    A scenario with ``[[apogee_burn]]`` tables (and no ``[firing]`` apogee): the loop passes before
+    the first burn and its commanded attitude (``closed_loop.first_burn_target``).
+    """
     apogee = table.get("apogee")
+    if apogee is None and scenario_values(model)[0].get("apogee_burn"):  # the chain ends on the first burn
+        from .closed_loop import first_burn_target
+
+        return first_burn_target(parse_scenario(model.scenario_text.split(DISPERSIONS_MARKER)[0], model.label))[:2]
     if apogee is None:
         raise ValueError("[firing] needs apogee (the manoeuvre target is pre-biased for the firing apogee)")
     if table.get("target_ra_deg") is not None:
