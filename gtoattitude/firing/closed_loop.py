@@ -434,7 +434,7 @@ class ClosedLoopChain:
 
 
 def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_loop: bool = True,
-                   progress=None) -> ClosedLoopChain:
+                   push: bool = True, progress=None) -> ClosedLoopChain:
     """Fly the scenario's ``[[manoeuvre]]`` chain to its first ``[[apogee_burn]]`` (closed loop where determined).
 
     The chain (``manoeuvre.plan_chain``) ends on the first burn's commanded attitude at the
@@ -442,6 +442,9 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
     pre-bias.  The Monte Carlo (``montecarlo.runner.run_in_memory``, ``n_members`` members,
     ``seed``) flies the scenario's ``[dispersions]`` and the manoeuvres' execution errors, with the
     determinations' errors; ``open_loop`` also flies the same chain without determinations.
+    ``push``: the stages after each manoeuvre fly the orbit pushed by its pulses
+    (``plan_chain(push_mass=)``, the scenario's ``manoeuvre_mass``; none without a mass).
+    The campaign's own orbit to the first burn (``campaign_plan.fly_members``) is not pushed.
     """
     from ..montecarlo.propagation import ScenarioEnsembleModel
     from ..montecarlo.runner import MonteCarloProblem, run_in_memory
@@ -449,6 +452,7 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
     from ..montecarlo.sampling import BlockPlan
     from .campaign import passes_before_apogee
     from .manoeuvre import parse_manoeuvres, plan_chain
+    from .propellant import manoeuvre_mass
 
     values = scenario.values
     first = nominal.records[0]
@@ -461,7 +465,9 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
         raise ScenarioError(f"{scenario.where(f'manoeuvre[{len(events) - 1}].apogee')}: must be before the first "
                             f"burn (after {passes} loop passes), got {events[-1].apogee}")
     dets = parse_determinations(values)
-    _, closed_plans = plan_chain(model, events, first.direction, determine=determiner(scenario, model, events, dets))
+    mass = manoeuvre_mass(values) if push else None
+    _, closed_plans = plan_chain(model, events, first.direction, determine=determiner(scenario, model, events, dets),
+                                 push_mass=mass)
     check_arcs_after_manoeuvres(closed_plans, dets, scenario.where)
     spec = parse_dispersions(values.get("dispersions"), model.nominal_inputs(), scenario.where)
     if spec.variability is None and model.setup.model.variability is not None:  # as problem_from_scenario
@@ -474,7 +480,7 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
 
     z, status = fly(closed_plans[0].model)
     closed = sample_budget(z, first.direction, first.delta_v, status)
-    _, open_plans = plan_chain(model, events, first.direction)
+    _, open_plans = plan_chain(model, events, first.direction, push_mass=mass)
     opened = None
     if open_loop:
         z_open, status_open = fly(open_plans[0].model)

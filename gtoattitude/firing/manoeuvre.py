@@ -376,7 +376,8 @@ def _check_chain(events, n_revolutions: int, explicit_last: bool) -> None:
                              "remove its target_ra_deg/target_dec_deg")
 
 
-def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last_target=None, determine=None) -> tuple:
+def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last_target=None, determine=None,
+               push_mass: float | None = None) -> tuple:
     """(PreBias or None, ManoeuvrePlan per event): the manoeuvres of ``events`` planned in apogee order.
 
     Each manoeuvre starts from the nominal axis at its apogee (the drift from the previous
@@ -397,6 +398,13 @@ def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last
         ``determine(k, start)``: the covariance (2, 2) of the axis determined before manoeuvre k
         (tangent basis at its predicted start axis ``start``), or None (open loop); the
         manoeuvre is then planned member by member (``ManoeuvreEnsembleModel.determination``).
+    push_mass : float, kg, optional
+        Apply each planned sequence's net Delta v (``reorientation.net_delta_v`` on this mass
+        less the propellant of the sequences before) to the orbit of the stages after it, at the
+        mean pulse centre (``propagator.ephemeris.with_impulse``, as ``propagate`` does); the
+        last manoeuvre's pre-bias is then solved again on the pushed stage and its sequence
+        re-planned (one fixed-point step: the push of the re-planned sequence is the one applied).
+        None: the stages fly the unpushed orbit.
 
     Returns
     -------
@@ -407,28 +415,51 @@ def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last
     _check_chain(events, model.n_revolutions, last_target is not None)
     prebias, legs = None, []
     previous, axis, flown = 0, np.asarray(model.initial_axis, dtype=float), np.asarray(model.initial_axis, dtype=float)
+    root, base, left = model, 0, None if push_mass is None else float(push_mass)  # root: the orbit after `base` passes
     for k, event in enumerate(events):
-        before = model.after_passes(previous).with_initial_axis(axis).with_revolutions(event.apogee - previous)
+        before = root.after_passes(previous - base).with_initial_axis(axis).with_revolutions(event.apogee - previous)
         start = deterministic_final_axes(before, flown[None])[0]
-        if k < len(events) - 1 or last_target is not None:
-            target = event.target if k < len(events) - 1 else last_target
-        else:
-            after = model.after_passes(event.apogee)
-            prebias = solve_prebias(lambda z0: deterministic_final_axes(after, z0), firing_target, start)
-            target = prebias.initial_axis
-        epoch, r, v, _ = model.apogee_state(event.apogee)
+        epoch, r, v, _ = root.apogee_state(event.apogee - base)
         sun = sun_direction_from_satellite(r, epoch)
-        seq = plan_sequence(start, target, sun, event.thrusters, event.path)
+        after = unpushed = root.after_passes(event.apogee - base)
+        solved = k == len(events) - 1 and last_target is None
+        for _ in range(2 if solved and left is not None else 1):  # a pre-bias with a push: again, on the pushed stage
+            if not solved:
+                target = event.target if k < len(events) - 1 else last_target
+            else:
+                prebias = solve_prebias(lambda z0: deterministic_final_axes(after, z0), firing_target, start)
+                target = prebias.initial_axis
+            seq = plan_sequence(start, target, sun, event.thrusters, event.path)
+            if left is not None:
+                after = pushed_stage(unpushed, seq, event.thrusters, epoch, left)
         cov = None if determine is None else determine(k, start)
         legs.append((event, before, start, epoch, sun, seq, path_checks(seq, event, epoch, r, v), cov))
+        if left is not None:
+            root, base, left = after, event.apogee, left - float(seq.propellant)
         # the next stage starts nominally at the target; its predicted axis drifts from the sequence's planned end
         previous, axis, flown = event.apogee, np.asarray(target, dtype=float), seq.axes[-1]
-    node, plans = model.after_passes(previous).with_initial_axis(axis), []
+    node, plans = root.after_passes(previous - base).with_initial_axis(axis), []
     for event, before, start, epoch, sun, seq, checks, cov in reversed(legs):
         target = node.initial_axis
         node = ManoeuvreEnsembleModel(before, node, seq, sun, event, determination=cov)
         plans.append(ManoeuvrePlan(event, epoch, start, target, seq, checks, node))
     return prebias, tuple(reversed(plans))
+
+
+def pushed_stage(stage: ScenarioEnsembleModel, seq: PulseSequence, thrusters: Thrusters, epoch, mass: float
+                 ) -> ScenarioEnsembleModel:
+    """``stage`` (restarted at the perigee before the manoeuvre) starting from its orbit pushed by ``seq``'s pulses.
+
+    The summed impulse on ``mass`` (kg) is applied at the mean pulse centre after ``epoch`` (the
+    manoeuvre start, UTC) by ``propagator.ephemeris.with_impulse``: the stage's mean elements then
+    have that epoch, and its next pass is the next perigee.
+    """
+    from ..propagator.ephemeris import with_impulse
+    from .reorientation import impulse_centre, net_delta_v
+
+    centre = np.datetime64(epoch, "ns") + np.timedelta64(round(impulse_centre(seq, thrusters.spin_rate) * 1e9), "ns")
+    elements = with_impulse(stage.setup.elements, centre, net_delta_v(seq, thrusters, mass), stage.setup.model)
+    return dataclasses.replace(stage, setup=dataclasses.replace(stage.setup, elements=elements))
 
 
 #: Name of the manoeuvre-execution row of the sensitivity table (one manoeuvre; with several,

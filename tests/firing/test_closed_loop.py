@@ -279,3 +279,43 @@ def test_plan_prints_the_closed_loop_budget(tmp_path, capsys):
     linear = next(line for line in out.splitlines() if "closed loop, linear" in line).split()
     assert float(linear[4]) == pytest.approx(0.157, abs=0.001)  # the 99 % cone, deg (docs/design/firing-chain.md)
     assert "propellant: 2 reorientation(s)" in out
+
+
+# ----------------------------------------------------------------------------------------------
+# The pulses' push on the chain's orbit
+# ----------------------------------------------------------------------------------------------
+
+
+def test_the_pushed_chain_raises_the_perigee_by_the_two_body_amount_and_still_hits_the_target(loop):
+    from gtoattitude.firing.closed_loop import first_burn_target
+    from gtoattitude.firing.manoeuvre import parse_manoeuvres, plan_chain
+    from gtoattitude.firing.planning import deterministic_final_axes
+    from gtoattitude.firing.reorientation import impulse_centre, net_delta_v
+    from gtoattitude.models.vectors import angle_between
+    from gtoattitude.propagator.orbit.kepler import elements_from_state, propagate_kepler, state_vectors
+
+    scenario, model = loop
+    passes, direction, _ = first_burn_target(scenario)
+    chain_model = model.with_revolutions(passes)
+    events = parse_manoeuvres(scenario.values["manoeuvre"], angular_momentum=model.setup.angular_momentum,
+                              spin_rate=100.0 * RPM)
+    _, plain = plan_chain(chain_model, events, direction)
+    prebias, pushed = plan_chain(chain_model, events, direction, push_mass=2000.0)
+    slew = pushed[0]
+    # two-body: the osculating apogee state moved to the mean pulse centre, with and without the slew's Delta v
+    epoch, r, v, _ = chain_model.apogee_state(2)
+    centre = impulse_centre(slew.sequence, slew.event.thrusters.spin_rate)
+    moved = propagate_kepler(elements_from_state(r, v, epoch), np.array([centre]))
+    r1, v1 = (x[0] for x in state_vectors(moved))
+    dv = net_delta_v(slew.sequence, slew.event.thrusters, 2000.0)
+    assert np.linalg.norm(dv) == pytest.approx(4.50, abs=0.01)
+    rp = [el.a * (1 - el.e) for el in (elements_from_state(r1, v1 + d, moved.epoch[0]) for d in (0.0 * dv, dv))]
+    expected = float(rp[1] - rp[0])  # ~ +41 km: the slew pushes along the apogee velocity
+    after = [p[0].model.after.before.setup.elements for p in (plain, pushed)]
+    raised = float(after[1].a * (1 - after[1].e) - after[0].a * (1 - after[0].e))
+    assert raised == pytest.approx(expected, rel=0.02)
+    # the pre-bias, solved again on the pushed stage, still takes the nominal axis to the first burn's attitude
+    last = pushed[-1].model.after
+    end = deterministic_final_axes(last, last.initial_axis[None])[0]
+    assert float(angle_between(end, direction)) < 1e-8
+    assert prebias.miss < 1e-8
