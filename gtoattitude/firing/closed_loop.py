@@ -107,7 +107,7 @@ def parse_determinations(values: dict) -> tuple[DeterminationEvent, ...]:
 
 @dataclass(frozen=True, slots=True)
 class Arc:
-    """The data arc of a determination: times (s from the arc's reference epoch), epochs, positions (m)."""
+    """The data arc of a determination: epochs (UTC, datetime64[ns]) and positions (EME2000, m), (m,) and (m, 3)."""
 
     epochs: np.ndarray
     r: np.ndarray
