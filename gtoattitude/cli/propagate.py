@@ -259,11 +259,11 @@ def run(args: argparse.Namespace) -> int:
         check_campaign_products(products, args, scenario)
     record = _record(args, scenario, setup, products)
     if campaign is not None and scenario.values.get("manoeuvre"):
-        import sys
+        from sys import stderr
 
         print("gtoattitude propagate: warning: the [[manoeuvre]] chain before the first burn is flown by `plan` "
               "(closed loop, docs/campaign.md); propagate flies the burns on their commanded attitudes",
-              file=sys.stderr)
+              file=stderr)
     manoeuvres, manoeuvre_attrs, plans = ((), {}, ()) if campaign is not None else \
         _scenario_manoeuvres(scenario, setup.n_revolutions)
     seed = run_seed(args.seed, None if found is None else found.header.get("seed"))
