@@ -277,11 +277,12 @@ class ManoeuvreEnsembleModel:
         """End axes (n, 3) of the members' own trims, each planned from its estimate (``determination``).
 
         Each block draws from its own generator, after the first stage: the estimation errors
-        (size, 2) (the Cholesky factor of ``determination`` times standard normals), then the
+        (size, 2) (standard normals times the transposed square root of ``determination``), then the
         execution errors of ``trims.fly_trims`` (none without ``with_execution_errors``).
         """
-        seq, target = self.sequence, self.after.initial_axis
-        root = np.linalg.cholesky(np.asarray(self.determination, dtype=float) + 1e-30 * np.eye(2))
+        target = self.after.initial_axis
+        eig, vec = np.linalg.eigh(np.asarray(self.determination, dtype=float))
+        root = vec * np.sqrt(np.maximum(eig, 0.0))  # root @ root.T = the covariance (semi-definite allowed)
         ends, start = [], 0
         for size, rng in zip(block_sizes, rngs):
             z = axes[start:start + size]

@@ -251,8 +251,8 @@ def test_closed_loop_monte_carlo_agrees_with_the_linear_covariance_analysis(loop
     chain = campaign_chain(scenario, setup, nominal, n_members=N_MEMBERS, seed=20)
     mc, linear = chain.closed, chain.linear
     for p in (0.5, 0.99):
-        # the Monte Carlo's standard error is well under the 10 % allowed (measured 1.4 % at 50 % and 99 %);
-        # measured MC / linear: 0.984 (50 %), 1.022 (99 %), docs/design/firing-chain.md
+        # the Monte Carlo's standard error is well under the 10 % allowed (measured 1.1 % at 50 %, 1.8 % at 99 %);
+        # measured MC / linear: 0.983 (50 %), 1.020 (99 %), docs/design/firing-chain.md
         assert mc.cone_error[p] < 0.04 * mc.cone[p]
         assert mc.cone[p] == pytest.approx(linear.cone[p], rel=0.10)
         assert mc.penalty[p] == pytest.approx(linear.penalty[p], rel=0.10)
