@@ -277,6 +277,10 @@ def test_ccsds_dir_amf_maneuver_block_with_an_engine(tmp_path):
         (burn,) = list(csv.DictReader(handle))
     assert float(burn["propellant [kg]"]) == pytest.approx(spent, rel=1e-9)
     assert float(burn["duration [s]"]) == pytest.approx(duration, abs=1e-5)
+    # the one burn-list layout (the campaign's too): mass and osculating orbit after the (impulsive) burn
+    assert float(burn["mass_after [kg]"]) == pytest.approx(m0 - spent, rel=1e-9)
+    assert float(burn["inclination_after [deg]"]) == pytest.approx(1.0, abs=1e-4)  # the [firing] target
+    assert burn["arc_loss_delta_v [m/s]"] == ""  # an impulsive firing has no arc loss
 
 
 def test_amf_engine_burn_says_what_is_missing(planned):

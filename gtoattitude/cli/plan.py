@@ -187,8 +187,9 @@ def _run_campaign(args, scenario) -> int:
     from ..montecarlo.propagation import load_montecarlo_scenario
     from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
     from ..scenarios.build import build_setup
+    from ..firing.commands import campaign_burn_records
     from ..store.campaign_file import write_campaign_plan
-    from ..store.tables import write_rows_csv
+    from ..store.csv_tables import write_burns_csv
 
     for name in _NOT_FOR_CAMPAIGNS + ("no_prebias", "resume"):
         if getattr(args, name, None):
@@ -218,11 +219,12 @@ def _run_campaign(args, scenario) -> int:
                                       dispersions=dispersions, progress=bar.update)
     tables = campaign_tables(mc, scenario)
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
+    burn_rows = campaign_burn_records(mc.nominal.records)
     if args.burns_csv:
-        write_rows_csv(tables.burns, args.burns_csv)
+        write_burns_csv(args.burns_csv, burn_rows)
     if products:
         write_plan_opm(products["campaign.opm"], scenario, setup, mc.nominal)
-        write_rows_csv(tables.burns, products["burns.csv"])
+        write_burns_csv(products["burns.csv"], burn_rows)
     if mc.not_dispersed:
         import sys
 

@@ -189,7 +189,8 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
     from ..firing.propellant import propellant_budget
     from ..outputs.campaign_report import campaign_lines
     from ..store.run_file import RunArrays, write_run
-    from ..store.tables import write_rows_csv
+    from ..firing.commands import campaign_burn_records
+    from ..store.csv_tables import write_burns_csv
     from ._options import check_memory
     from ._products import write_campaign_products
 
@@ -201,7 +202,7 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
               scenario_source=scenario.source, seed=seed, overwrite=args.overwrite,
               extra_attrs=burn_attributes(flown.plan, flown.n_flown))
     if args.burns_csv and flown.n_flown:
-        write_rows_csv([r.as_row() for r in flown.plan.records[:flown.n_flown]], args.burns_csv)
+        write_burns_csv(args.burns_csv, campaign_burn_records(flown.plan.records[:flown.n_flown]))
     written = write_campaign_products(products, scenario, setup, run_arrays, flown, campaign.engine)
     if not args.quiet:
         print(f"{len(flown.plan.records)} apogee-engine burns (nominal plan, flown by every member; post-burn orbit "

@@ -131,19 +131,23 @@ def amf_engine_burn(plan, values: dict) -> EngineBurn:
 
 
 def amf_burn_record(plan, duration: float = 0.0, thrust: float | None = None,
-                    propellant: float | None = None) -> BurnRecord:
+                    propellant: float | None = None, *, mass: float | None = None,
+                    orbit_after: tuple | None = None) -> BurnRecord:
     """The apogee-motor firing of ``plan`` (a ``FiringPlan`` with ``amf``), centred on the firing apogee.
 
-    ``duration`` (s), ``thrust`` (N) and ``propellant`` (kg) as :func:`amf_engine_burn` finds
-    them (None: not known).
+    ``duration`` (s), ``thrust`` (N), ``propellant`` and ``mass`` at ignition (kg) as
+    :func:`amf_engine_burn` finds them (None: not known); ``orbit_after`` as
+    ``store.csv_tables.BurnRecord`` has it (the impulsive burn's post-burn osculating orbit).
     """
     if plan.amf is None:
         raise ValueError("the plan has no apogee-motor burn (the scenario gives no [firing] target orbit)")
     burn = plan.amf.burn
     half = _seconds(0.5 * duration)
     epoch = np.datetime64(plan.amf.epoch, "ns")
+    mass_after = None if mass is None or propellant is None else float(mass) - float(propellant)
     return BurnRecord("apogee motor", epoch - half, epoch + half, np.asarray(burn.thrust_direction, dtype=float),
-                      float(burn.delta_v_norm), thrust=thrust, propellant=propellant)
+                      float(burn.delta_v_norm), thrust=thrust, propellant=propellant, mass_after=mass_after,
+                      orbit_after=orbit_after)
 
 
 def amf_maneuver(plan, engine_burn: EngineBurn) -> Maneuver:
@@ -153,3 +157,25 @@ def amf_maneuver(plan, engine_burn: EngineBurn) -> Maneuver:
     return Maneuver(b.ignition, float(engine_burn.duration), np.asarray(plan.amf.burn.delta_v, dtype=float),
                     delta_mass, "apogee-motor firing (Delta v of the firing plan, centred on the apogee; "
                     f"{engine_burn.note})")
+
+
+def campaign_burn_records(records) -> list[BurnRecord]:
+    """The campaign's burns (``firing.campaign.BurnRecord`` sequence) as burn-list rows (``store.csv_tables``).
+
+    The orbit after each burn is its osculating orbit at cut-off (EME2000); the arc loss is the
+    finite burn minus the impulsive one of the same Delta v at its centre (``finite_burn.arc_loss``).
+    """
+    from ..constants import R_EARTH
+
+    out = []
+    for rec in records:
+        el = rec.osculating
+        a, e = float(np.squeeze(el.a)), float(np.squeeze(el.e))
+        out.append(BurnRecord(str(rec.index + 1), rec.ignition, rec.cutoff, rec.direction, float(rec.delta_v),
+                              thrust=float(rec.thrust), propellant=float(rec.propellant),
+                              mass_after=float(rec.mass_after),
+                              orbit_after=(a * (1.0 - e) - R_EARTH, a * (1.0 + e) - R_EARTH,
+                                           float(np.squeeze(el.i)), float(np.squeeze(el.raan))),
+                              arc_loss=(float(rec.loss.delta_v_loss), float(rec.loss.perigee),
+                                        float(rec.loss.inclination))))
+    return out

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..constants import R_EARTH
 from ..propagator.ephemeris import osculating_states
 from ..propagator.orbit import j2, luni_solar
 from ..propagator.orbit.kepler import KeplerElements, elements_from_state
@@ -122,6 +123,9 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
         written.append(write_oem(paths["after-firing.oem"], space_object, epochs, rs, vs, comment=[
             "one revolution of the orbit reached by the impulsive apogee-motor burn (post-burn osculating state "
             "made mean, moved as the revolution loop moves mean elements, plus the J2 short-period terms)"]))
+        orbit_after = (float(after.a * (1.0 - after.e)) - R_EARTH, float(after.a * (1.0 + after.e)) - R_EARTH,
+                       float(after.i), float(after.raan))
         written.append(write_burns_csv(paths["burns.csv"], [amf_burn_record(
-            plan, engine_burn.duration, engine_burn.thrust, engine_burn.propellant)]))
+            plan, engine_burn.duration, engine_burn.thrust, engine_burn.propellant, mass=engine_burn.mass,
+            orbit_after=orbit_after)]))
     return written

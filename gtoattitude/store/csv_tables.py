@@ -62,8 +62,14 @@ def write_pulses_csv(path, pulses) -> Path:
 
 @dataclass(frozen=True, slots=True)
 class BurnRecord:
-    """One burn: ignition and cut-off (UTC), thrust direction (unit, EME2000), thrust (N), Delta v (m/s),
-    propellant (kg); thrust and propellant None when not known."""
+    """One burn: what is commanded and, when known, what it gives (SI; EME2000, UTC).
+
+    ``label`` names the burn ("apogee motor", "1", ...); ignition and cut-off (UTC), the unit thrust
+    direction, thrust (N), Delta v (m/s), propellant and mass after the burn (kg); ``orbit_after``
+    (perigee and apogee altitude above R_EARTH m, inclination and node rad: the osculating orbit
+    right after the burn) and ``arc_loss`` (Delta v m/s, perigee m, inclination rad: finite minus
+    impulsive).  Every optional field is None when not known (an empty cell).
+    """
 
     label: str
     ignition: np.datetime64
@@ -72,22 +78,37 @@ class BurnRecord:
     delta_v: float
     thrust: float | None = None
     propellant: float | None = None
+    mass_after: float | None = None
+    orbit_after: tuple[float, float, float, float] | None = None
+    arc_loss: tuple[float, float, float] | None = None
 
 
 BURN_COLUMNS = (("burn", "-"), ("ignition", "UTC"), ("cutoff", "UTC"), ("duration", "s"),
                 ("thrust_ra_eme2000", "deg"), ("thrust_dec_eme2000", "deg"), ("thrust", "N"), ("delta_v", "m/s"),
-                ("propellant", "kg"))
+                ("propellant", "kg"), ("mass_after", "kg"), ("perigee_altitude_after", "km"),
+                ("apogee_altitude_after", "km"), ("inclination_after", "deg"), ("raan_after", "deg"),
+                ("arc_loss_delta_v", "m/s"), ("arc_loss_perigee", "km"), ("arc_loss_inclination", "deg"))
+"""The one burn-list layout: the single firing of ``plan --ccsds-dir`` and the campaign's burns alike."""
+
+
+def _optional(x, scale: float = 1.0):
+    return None if x is None else float(x) * scale
 
 
 def write_burns_csv(path, burns) -> Path:
-    """The command list of burns (sequence of :class:`BurnRecord`), one row per burn."""
+    """The command list of burns (sequence of :class:`BurnRecord`), one row per burn (:data:`BURN_COLUMNS`)."""
     rows = []
     for b in burns:
         ra, dec = (float(np.degrees(x)) for x in radec_from_unit(np.asarray(b.direction, dtype=float)))
         duration = (np.datetime64(b.cutoff, "ns") - np.datetime64(b.ignition, "ns")) / np.timedelta64(1, "s")
-        rows.append([b.label, utc(b.ignition), utc(b.cutoff), float(duration), ra, dec,
-                     None if b.thrust is None else float(b.thrust), float(b.delta_v),
-                     None if b.propellant is None else float(b.propellant)])
+        orbit = (None,) * 4 if b.orbit_after is None else (
+            b.orbit_after[0] / 1e3, b.orbit_after[1] / 1e3, float(np.degrees(b.orbit_after[2])),
+            float(np.degrees(np.mod(b.orbit_after[3], 2.0 * np.pi))))
+        loss = (None,) * 3 if b.arc_loss is None else (b.arc_loss[0], b.arc_loss[1] / 1e3,
+                                                        float(np.degrees(b.arc_loss[2])))
+        rows.append([b.label, utc(b.ignition), utc(b.cutoff), float(duration), ra, dec, _optional(b.thrust),
+                     float(b.delta_v), _optional(b.propellant), _optional(b.mass_after),
+                     *(_optional(x) for x in orbit), *(_optional(x) for x in loss)])
     return write_csv(path, BURN_COLUMNS, rows)
 
 

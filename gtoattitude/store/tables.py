@@ -1,4 +1,4 @@
-"""CSV tables of named columns (the figure scripts' data beside their PNGs) and of rows (the burns of a campaign)."""
+"""CSV tables of named columns (the figure scripts' data beside their PNGs); burn lists: ``store/csv_tables``."""
 
 from __future__ import annotations
 
@@ -17,16 +17,3 @@ def write_columns_csv(columns: dict[str, np.ndarray], path: Path, *, decimals: i
         writer.writerow(columns)
         writer.writerows(zip(*(np.round(np.asarray(v, dtype=float), decimals).tolist() for v in columns.values())))
 
-
-def write_rows_csv(rows: list[dict], path: Path) -> None:
-    """Write ``rows`` (dicts with the same keys: numbers or strings) to CSV ``path``: a header of the keys, one line each.
-
-    Numbers are written by ``repr`` (every digit of a float64).
-    """
-    if not rows:
-        raise ValueError("rows must hold at least one row (its keys make the header)")
-    keys = list(rows[0])
-    with atomic_file(path) as tmp, open(tmp, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(keys)
-        writer.writerows([row[k] for k in keys] for row in rows)

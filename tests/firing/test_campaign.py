@@ -259,9 +259,10 @@ def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
     fixed = parse_campaign(load_scenario("spinner-leop-fixed")).events
     assert len(burns) == 3
     for row, event in zip(burns, fixed, strict=True):
-        assert abs(np.datetime64(row["ignition_utc"], "ns") - event.ignition) <= np.timedelta64(1, "ms")
-        assert float(row["duration_s"]) == pytest.approx(event.duration, abs=1e-3)
-        np.testing.assert_allclose(unit_from_radec(np.radians(float(row["ra_deg"])), np.radians(float(row["dec_deg"]))),
+        assert abs(np.datetime64(row["ignition [UTC]"], "ns") - event.ignition) <= np.timedelta64(1, "ms")
+        assert float(row["duration [s]"]) == pytest.approx(event.duration, abs=1e-3)
+        np.testing.assert_allclose(unit_from_radec(np.radians(float(row["thrust_ra_eme2000 [deg]"])),
+                                                   np.radians(float(row["thrust_dec_eme2000 [deg]"]))),
                                    event.direction, atol=2e-8)
     assert main(["summary", str(out)]) == 0  # the same table, read back from the run file
     summary = capsys.readouterr().out.splitlines()

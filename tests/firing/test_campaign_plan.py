@@ -123,9 +123,17 @@ def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
     assert (tmp_path / "pl_campaign_orbit.png").stat().st_size > 0
     with open(table, newline="") as fh:
         rows = list(csv.DictReader(fh))
-    assert [r["ignition_utc"] for r in rows] == [rec.as_row()["ignition_utc"] for rec in nominal.records]
-    assert [float(r["duration_s"]) for r in rows] == pytest.approx([rec.duration for rec in nominal.records],
-                                                                    abs=1e-9)
+    # the one burn-list layout of store/csv_tables (as the single firing's): "name [unit]" headers
+    assert list(rows[0])[:4] == ["burn [-]", "ignition [UTC]", "cutoff [UTC]", "duration [s]"]
+    assert [r["ignition [UTC]"][:23] for r in rows] == [rec.as_row()["ignition_utc"] for rec in nominal.records]
+    assert [float(r["duration [s]"]) for r in rows] == pytest.approx([rec.duration for rec in nominal.records],
+                                                                      abs=1e-6)
+    for r, rec in zip(rows, nominal.records, strict=True):
+        row = rec.as_row()
+        for column, key in (("perigee_altitude_after [km]", "perigee_altitude_km"),
+                            ("inclination_after [deg]", "inclination_deg"), ("mass_after [kg]", "mass_after_kg"),
+                            ("arc_loss_delta_v [m/s]", "arc_loss_delta_v_m_s"), ("propellant [kg]", "propellant_kg")):
+            assert float(r[column]) == pytest.approx(row[key], abs=1e-9)
     assert (products / "burns.csv").read_text() == table.read_text()
     opm = (products / "campaign.opm").read_text()
     ignitions = [line.split("=")[1].strip() for line in opm.splitlines() if line.startswith("MAN_EPOCH_IGNITION")]
