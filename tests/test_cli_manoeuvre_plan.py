@@ -292,9 +292,10 @@ def test_amf_engine_burn_says_what_is_missing(planned):
     burn = amf_engine_burn(plan, {"attitude": {}, "burn": {"duration_s": 40.0, "thrust_N": 400.0}})
     assert (burn.duration, burn.propellant) == (40.0, None)  # the [burn]'s duration, no mass change
     assert burn.note == "mass change not known: the scenario gives no [engine] (thrust_N, isp_s) and no mass " \
-                        "([spacecraft] wet_mass_kg or [attitude] mass_kg)"
+                        "([spacecraft] wet_mass_kg, [attitude] mass_kg or [drag] mass_kg)"
     assert amf_engine_burn(plan, {"attitude": {}, "engine": engine}).note == \
-        "mass change not known: the scenario gives no mass ([spacecraft] wet_mass_kg or [attitude] mass_kg)"
+        "mass change not known: the scenario gives no mass ([spacecraft] wet_mass_kg, [attitude] mass_kg or [drag] " \
+        "mass_kg)"
     # [spacecraft] wet_mass_kg before [attitude] mass_kg, less the reorientations' propellant
     both = amf_engine_burn(plan, {"attitude": {"mass_kg": 1.0}, "spacecraft": {"wet_mass_kg": 900.0}, "engine": engine})
     assert both.mass == pytest.approx(900.0 - sum(m.sequence.propellant for m in plan.manoeuvres), rel=1e-15)

@@ -34,7 +34,7 @@ def check_product_options(args, scenario, t0) -> dict:
     """The checked product paths and span; raises before any work (existing file, bad folder, bad value)."""
     import numpy as np
 
-    from ..firing.commands import scenario_mass
+    from ..firing.commands import manoeuvre_mass
     from ..store.paths import check_output
 
     paths = {name: check_output(getattr(args, name), overwrite=args.overwrite, option=f"--{name.replace('_', '-')}",
@@ -54,8 +54,9 @@ def check_product_options(args, scenario, t0) -> dict:
         raise ValueError(f"--oem-stop {args.oem_stop} must be after --oem-start {args.oem_start}")
     if (start is not None or stop is not None or args.oem_step is not None) and "oem" not in paths:
         raise ValueError("--oem-start, --oem-stop and --oem-step need --oem FILE")
-    if "opm" in paths and scenario.values.get("manoeuvre") and scenario_mass(scenario.values) is None:
-        raise ValueError("--opm with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
+    if "opm" in paths and scenario.values.get("manoeuvre") and manoeuvre_mass(scenario.values) is None:
+        raise ValueError("--opm with [[manoeuvre]] needs the satellite mass: [spacecraft] wet_mass_kg, "
+                         "[attitude] mass_kg or [drag] mass_kg")
     if "pulses_csv" in paths and not scenario.values.get("manoeuvre"):
         raise ValueError("--pulses-csv needs a [[manoeuvre]] in the scenario: it has no reorientation pulses")
     return dict(paths=paths, start=start, stop=stop, step=float(step))
@@ -107,7 +108,8 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
     if "oem" in paths:
         from ..store.run_products import write_run_oem
 
-        from ..firing.propellant import manoeuvre_impulses, manoeuvre_mass
+        from ..firing.commands import manoeuvre_mass
+        from ..firing.propellant import manoeuvre_impulses
 
         written.append(write_run_oem(paths["oem"], space_object, run_arrays.initial, run_arrays.records, setup.model,
                                      start=checked["start"], stop=checked["stop"], step=checked["step"],
@@ -123,9 +125,9 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
         else:
             written.append(write_run_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records, inertia))
     if "opm" in paths:
-        from ..firing.commands import manoeuvre_maneuvers, scenario_mass
+        from ..firing.commands import manoeuvre_maneuvers, manoeuvre_mass
 
-        maneuvers = manoeuvre_maneuvers(plans, scenario_mass(scenario.values)) if plans else []
+        maneuvers = manoeuvre_maneuvers(plans, manoeuvre_mass(scenario.values)) if plans else []
         written.append(_initial_opm(paths["opm"], space_object, run_arrays, setup, maneuvers))
     if "pulses_csv" in paths:
         from ..firing.commands import pulse_records

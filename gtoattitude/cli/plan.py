@@ -99,7 +99,7 @@ def run(args) -> int:
     from ..models.vectors import unit_from_radec
     from ..firing.operations import firing_extras, plan_operations
     from ..firing.plan_file import plan_or_partial, save_plan
-    from ..firing.commands import scenario_mass
+    from ..firing.commands import manoeuvre_mass
     from ..firing.propellant import propellant_budget
     from ..firing.products import plan_product_paths, write_plan_products
     from ..scenarios.loader import load_scenario
@@ -141,8 +141,9 @@ def run(args) -> int:
     products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(values.get("manoeuvre")),
                                   amf=firing["inclination"] is not None, overwrite=args.overwrite) \
         if args.ccsds_dir else {}
-    if products and values.get("manoeuvre") and scenario_mass(values) is None:
-        raise ValueError("--ccsds-dir with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
+    if products and values.get("manoeuvre") and manoeuvre_mass(values) is None:
+        raise ValueError("--ccsds-dir with [[manoeuvre]] needs the satellite mass: [spacecraft] wet_mass_kg, "
+                         "[attitude] mass_kg or [drag] mass_kg")
     total = args.samples + (args.sensitivity_samples * len(problem.spec.names) if args.sensitivity_samples else 0)
     with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar, resume_hint(args.output), \
             plan_or_partial(args.output):

@@ -135,7 +135,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
 
     ``((), {}, ())`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
     (``firing.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.  With a
-    mass (``firing.propellant.manoeuvre_mass``) each entry carries the impulse of its pulses for the orbit.
+    mass (``firing.commands.manoeuvre_mass``) each entry carries the impulse of its pulses for the orbit.
     """
     tables = scenario.values.get("manoeuvre")
     if not tables:
@@ -144,7 +144,8 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
 
     from ..models.vectors import radec_from_unit
     from ..firing.operations import nominal_manoeuvres  # scipy.stats with it: only when there is one
-    from ..firing.propellant import manoeuvre_impulses, manoeuvre_mass, propellant_budget
+    from ..firing.commands import manoeuvre_mass
+    from ..firing.propellant import manoeuvre_impulses, propellant_budget
 
     for k, table in enumerate(tables):
         apogee = table["apogee"]

@@ -10,12 +10,13 @@ plain records the writers of ``store/`` take:
 * one :class:`store.opm.Maneuver` per reorientation: ignition at its first pulse's start,
   duration from there to the last pulse's end, the Delta v of the axial pulses
   sum_k F Dt_k / m z_k (the thrust along +z, z_k the planned axis half-way through pulse k,
-  EME2000) and the propellant n F Dt / (Isp g0) as the (negative) mass change;
+  EME2000; m the mass the reorientations before it left, as the orbit is pushed) and the
+  propellant n F Dt / (Isp g0) as the (negative) mass change;
 * one :class:`store.csv_tables.BurnRecord` (and :class:`store.opm.Maneuver`) for the
   apogee-motor firing: centred on the firing apogee, Delta v of ``firing.amf_targeting.amf_burn``
   along its ideal thrust axis (:func:`amf_engine_burn`).  With an ``[engine]`` (thrust, Isp)
-  and a mass at the firing (``[spacecraft] wet_mass_kg``, else ``[attitude] mass_kg`` or
-  ``[drag] mass_kg``, less the propellant of the reorientations before it) the burn's
+  and a mass at the firing (:func:`manoeuvre_mass`: ``[spacecraft] wet_mass_kg``, else ``[attitude]
+  mass_kg`` or ``[drag] mass_kg``, less the propellant of the reorientations before it) the burn's
   duration and propellant are those of the rocket equation, m1 = m0 exp(-Delta v / (Isp g0))
   at constant thrust (``models.engine.EngineModel``, with its start-up profile if any); without
   them the duration is ``[burn] duration_s`` (impulsive without a ``[burn]``) and the mass
@@ -34,9 +35,28 @@ from ..store.opm import Maneuver
 from .reorientation import net_delta_v, pulse_start_times
 
 
-def scenario_mass(values: dict) -> float | None:
-    """The satellite mass of validated scenario tables, kg: ``[attitude] mass_kg``, else ``[drag] mass_kg``, else None."""
-    return values["attitude"].get("mass_kg") or (values.get("drag") or {}).get("mass_kg")
+def manoeuvre_mass(values: dict) -> float | None:
+    """kg at the scenario epoch, before the first reorientation, of validated scenario tables.
+
+    ``[spacecraft] wet_mass_kg``, else ``[attitude] mass_kg``, else ``[drag] mass_kg``, else None:
+    the one mass of the chain (the orbit's pushes of ``propagate``, the OPM maneuver blocks of
+    ``propagate --opm`` and ``plan --ccsds-dir``, the firing's rocket equation).
+    """
+    return ((values.get("spacecraft") or {}).get("wet_mass_kg") or values["attitude"].get("mass_kg")
+            or (values.get("drag") or {}).get("mass_kg"))
+
+
+MASS_SOURCES = "[spacecraft] wet_mass_kg, [attitude] mass_kg or [drag] mass_kg"
+"""Where :func:`manoeuvre_mass` looks, for the messages that ask for a mass."""
+
+
+def masses_before(plans, mass: float) -> tuple[float, ...]:
+    """kg before each ``ManoeuvrePlan`` of ``plans``: ``mass`` less the propellant of the reorientations before it."""
+    out, left = [], float(mass)
+    for m in plans:
+        out.append(left)
+        left -= float(m.sequence.propellant)
+    return tuple(out)
 
 
 def _seconds(x) -> np.timedelta64:
@@ -60,14 +80,19 @@ def pulse_records(manoeuvres) -> list[PulseRecord]:
 
 
 def manoeuvre_maneuvers(manoeuvres, mass: float) -> list[Maneuver]:
-    """One OPM maneuver record per reorientation (module notes); ``mass`` in kg, > 0."""
-    if not np.isfinite(mass) or mass <= 0.0:
+    """One OPM maneuver record per reorientation (module notes).
+
+    ``mass`` (kg, > 0) is :func:`manoeuvre_mass`, before the first reorientation; each maneuver's
+    Delta v is taken on the mass the reorientations before it left (:func:`masses_before`), as
+    ``firing.propellant.manoeuvre_impulses`` pushes the orbit.
+    """
+    if mass is None or not np.isfinite(mass) or mass <= 0.0:
         raise ValueError(f"mass must be > 0 kg, got {mass!r}")
     out = []
-    for k, m in enumerate(manoeuvres):
+    for k, (m, left) in enumerate(zip(manoeuvres, masses_before(manoeuvres, mass), strict=True)):
         seq = m.sequence
         starts = pulse_start_times(seq, m.event.thrusters.spin_rate)
-        delta_v = net_delta_v(seq, m.event.thrusters, mass)
+        delta_v = net_delta_v(seq, m.event.thrusters, left)
         duration = float(starts[-1] - starts[0] + seq.pulse_width)
         out.append(Maneuver(np.datetime64(m.epoch, "ns") + _seconds(starts[0]), duration, delta_v,
                             -float(seq.propellant), f"reorientation {k + 1} (apogee {m.event.apogee}): "
@@ -92,9 +117,8 @@ class EngineBurn:
 
 
 def firing_mass(values: dict, manoeuvres=()) -> float | None:
-    """kg at the firing: ``[spacecraft] wet_mass_kg`` (else :func:`scenario_mass`) less the reorientations'
-    propellant."""
-    mass = (values.get("spacecraft") or {}).get("wet_mass_kg") or scenario_mass(values)
+    """kg at the firing: :func:`manoeuvre_mass` less the reorientations' propellant."""
+    mass = manoeuvre_mass(values)
     if mass is None:
         return None
     return float(mass) - float(sum(m.sequence.propellant for m in manoeuvres))
@@ -124,7 +148,7 @@ def amf_engine_burn(plan, values: dict) -> EngineBurn:
             note += f"; [burn] duration_s = {burn['duration_s']:g} s (its pointing budget) is not this burn"
         return EngineBurn(duration, float(eng["thrust_N"]), propellant, mass, note)
     missing = " and no ".join(x for x, ok in (("[engine] (thrust_N, isp_s)", eng is not None),
-                                              ("mass ([spacecraft] wet_mass_kg or [attitude] mass_kg)",
+                                              (f"mass ({MASS_SOURCES})",
                                                mass is not None)) if not ok)
     return EngineBurn(float(burn.get("duration_s", 0.0)), burn.get("thrust_N"), None, mass,
                       f"mass change not known: the scenario gives no {missing}")

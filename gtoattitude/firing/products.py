@@ -42,7 +42,7 @@ from ..store.csv_tables import write_burns_csv, write_pulses_csv
 from ..store.oem import write_oem
 from ..store.opm import write_opm
 from ..store.run_products import OEM_STEP, ephemeris_epochs
-from .commands import amf_burn_record, amf_engine_burn, amf_maneuver, manoeuvre_maneuvers, pulse_records, scenario_mass
+from .commands import amf_burn_record, amf_engine_burn, amf_maneuver, manoeuvre_maneuvers, pulse_records, manoeuvre_mass
 
 RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
 
@@ -95,7 +95,7 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
     (r,), (v,) = osculating_states(_one(perigee), np.atleast_1d(epoch), propagation)
     maneuvers = []
     if plan.manoeuvres:
-        maneuvers += manoeuvre_maneuvers(plan.manoeuvres, scenario_mass(values))
+        maneuvers += manoeuvre_maneuvers(plan.manoeuvres, manoeuvre_mass(values))
     if plan.amf is not None:
         maneuvers.append(amf_maneuver(plan, engine_burn))
     written.append(write_opm(paths["firing.opm"], space_object, epoch, r, v, maneuvers, mu=model.setup.model.mu,

@@ -18,13 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .commands import scenario_mass
+from .commands import masses_before
 from .reorientation import impulse_centre, net_delta_v
-
-
-def manoeuvre_mass(values: dict) -> float | None:
-    """kg before the first reorientation: ``[spacecraft] wet_mass_kg``, else ``[attitude]``/``[drag] mass_kg``, else None."""
-    return (values.get("spacecraft") or {}).get("wet_mass_kg") or scenario_mass(values)
 
 
 def manoeuvre_impulses(plans, mass: float | None) -> tuple:
@@ -32,16 +27,16 @@ def manoeuvre_impulses(plans, mass: float | None) -> tuple:
 
     ``epoch`` (numpy.datetime64 ns, UTC) is the plan's epoch plus the mean pulse centre;
     ``delta_v`` (3,) m/s EME2000 the pulses' summed impulse on ``mass`` (kg) less the
-    propellant of the reorientations before it.
+    propellant of the reorientations before it (``commands.masses_before``: the OPM's maneuver
+    blocks take the same masses).  ``mass`` is ``commands.manoeuvre_mass``.
     """
     if mass is None:
         return ()
-    out, left = [], float(mass)
-    for m in plans:
+    out = []
+    for m, left in zip(plans, masses_before(plans, mass), strict=True):
         seq, thrusters = m.sequence, m.event.thrusters
         centre = np.timedelta64(round(impulse_centre(seq, thrusters.spin_rate) * 1e9), "ns")
         out.append((np.datetime64(m.epoch, "ns") + centre, net_delta_v(seq, thrusters, left)))
-        left -= float(seq.propellant)
     return tuple(out)
 
 

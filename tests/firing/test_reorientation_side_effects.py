@@ -154,6 +154,39 @@ def test_manoeuvre_impulses_use_the_mass_left_by_the_previous_ones():
     assert manoeuvre_impulses(plans, None) == ()
 
 
+
+def test_opm_maneuvers_and_orbit_pushes_take_one_mass():
+    """The OPM's maneuver blocks and the orbit's pushes: [spacecraft] wet mass first, less the earlier propellant.
+
+    Independent: the impulse of the pulses by brute-force integration over each pulse's spin arc,
+    divided by the mass by hand (2000 kg wet, then less the first slew's n F Dt / (Isp g0)).
+    """
+    from gtoattitude.firing.commands import manoeuvre_maneuvers, manoeuvre_mass
+
+    thr = _thrusters()
+    seq = plan_sequence(START, TARGET, SUN, thr, "great-circle")
+    epoch = np.datetime64("2026-09-21T03:00:00", "ns")
+    plans = [types.SimpleNamespace(sequence=seq, event=types.SimpleNamespace(thrusters=thr, apogee=2 + k),
+                                   epoch=epoch + np.timedelta64(k, "D")) for k in range(2)]
+    # [attitude] mass_kg (1500) is the older key: [spacecraft] wet_mass_kg decides
+    values = {"spacecraft": {"wet_mass_kg": MASS}, "attitude": {"mass_kg": 1500.0}, "drag": {"mass_kg": 1200.0}}
+    mass = manoeuvre_mass(values)
+    assert mass == MASS
+    assert manoeuvre_mass({"attitude": {"mass_kg": 1500.0}, "drag": {"mass_kg": 1200.0}}) == 1500.0
+    assert manoeuvre_mass({"attitude": {}, "drag": {"mass_kg": 1200.0}}) == 1200.0
+    maneuvers = manoeuvre_maneuvers(plans, mass)
+    pushes = manoeuvre_impulses(plans, mass)
+    impulse, _ = _brute_force_impulses(seq, thr)
+    spent = seq.n_pulses * thr.thrust * seq.pulse_width / (thr.isp * G0)
+    for k, (man, (_, dv)) in enumerate(zip(maneuvers, pushes, strict=True)):
+        np.testing.assert_array_equal(man.delta_v, dv)  # one function: the same numbers to the bit
+        by_hand = impulse / (MASS - k * spent)
+        assert np.linalg.norm(man.delta_v - by_hand) < 5e-4 * np.linalg.norm(by_hand)
+        assert man.delta_mass == pytest.approx(-spent, rel=1e-12)
+    # the second slew's push is larger by the first's propellant (~1e-3 of the mass here): resolved
+    assert np.linalg.norm(maneuvers[1].delta_v) / np.linalg.norm(maneuvers[0].delta_v) == pytest.approx(
+        MASS / (MASS - spent), rel=1e-12)
+
 def test_budget_sums_reorientations_and_burns():
     thr = _thrusters()
     seq = plan_sequence(START, TARGET, SUN, thr, "great-circle")
