@@ -2,10 +2,11 @@
 
 A scenario with ``[[apogee_burn]]`` tables is planned as a transfer campaign instead
 (``firing/campaign_plan.py``: the nominal burns and their Monte Carlo; the plan file of
-``store/campaign_file.py``); it has no GO/NO-GO constraints and exits 0.
+``store/campaign_file.py``; the checks over each burn's window flown with the thrust,
+``firing/campaign_constraints.py``).
 
 Exit codes: 0 GO (or ``--report-only``), 3 NO-GO (a constraint of ``firing/constraints.py``
-violated somewhere in a manoeuvre's or the burn's window), 2 bad input.
+violated somewhere in a manoeuvre's, the burn's or a campaign burn's window), 2 bad input.
 """
 
 from __future__ import annotations
@@ -32,8 +33,10 @@ def register(subparsers) -> None:
                     "tables is planned as a campaign: its nominal burns and a Monte Carlo through them (per-burn "
                     "pointing budget, Delta v and orbit dispersion, the final orbit's); --samples members (default "
                     "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, --report FILE.txt, "
-                    "--burns-csv and --ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; "
-                    "burns.csv) apply, --sensitivity-samples, --chunk-size and --block-size do not.",
+                    "--burns-csv, --report (FILE.txt, or FILE.html: the campaign's decision sheet), --report-only and "
+                    "--ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; burns.csv) apply, "
+                    "--sensitivity-samples, --chunk-size and --block-size do not; each burn's window is checked on "
+                    "the trajectory flown with the thrust (GO/NO-GO, exit code 3 on NO-GO).",
     )
     add_run_options(parser, command="plan", default_samples=20000)
     when = parser.add_mutually_exclusive_group()
@@ -181,8 +184,12 @@ _NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_
 
 
 def _run_campaign(args, scenario) -> int:
-    """Plan the scenario's transfer campaign (``firing.campaign_plan``), store it, print it; exit code 0."""
+    """Plan the scenario's transfer campaign (``firing.campaign_plan``), check each burn's window
+    (``firing.campaign_constraints``), store it, print it; exit code 3 on NO-GO (``--report-only``: 0)."""
+    import dataclasses
+
     from ..firing.campaign import parse_campaign
+    from ..firing.campaign_constraints import campaign_constraints, constraint_rows
     from ..firing.propellant import propellant_budget
     from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
     from ..montecarlo.propagation import load_montecarlo_scenario
@@ -196,8 +203,7 @@ def _run_campaign(args, scenario) -> int:
         if getattr(args, name, None):
             raise ValueError(f"--{name.replace('_', '-')}: scenario {scenario.name!r} has [[apogee_burn]] tables; its "
                              "campaign plan takes the burns and targets from them and runs in one process")
-    if args.report and not str(args.report).lower().endswith(".txt"):
-        raise ValueError(f"--report {args.report!r}: the campaign plan writes a text report (FILE.txt)")
+    html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {args.samples}")
     products = {}
@@ -218,7 +224,8 @@ def _run_campaign(args, scenario) -> int:
     with progress_bar(args.samples, args.quiet, "plan") as bar:
         mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=args.seed,
                                       dispersions=dispersions, progress=bar.update)
-    tables = campaign_tables(mc, scenario)
+    constraints = campaign_constraints(campaign, setup, mc.nominal, scenario)
+    tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints))
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     burn_rows = campaign_burn_records(mc.nominal.records)
     if args.burns_csv:
@@ -231,16 +238,20 @@ def _run_campaign(args, scenario) -> int:
 
         print(f"gtoattitude plan: warning: the campaign Monte Carlo does not apply [dispersions] "
               f"{', '.join(mc.not_dispersed)}", file=sys.stderr)
+    if html:
+        from ..outputs.decision_sheet import write_campaign_sheet
+
+        write_campaign_sheet(tables, args.report)
     print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
                                                                              for p in (plots or {}).values()),
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},
-                     report=args.report)
+                     report=None if html else args.report)
     if not args.quiet:
         print(propellant_budget((), mc.nominal.records, scenario.values).line())
         for path in [args.burns_csv] * bool(args.burns_csv) + list(products.values()):
             print(f"wrote {path}")
         print(f"wrote {args.output}; `gtoattitude summary {args.output}` reprints the plan")
-    return 0
+    return no_go_exit(constraints, args.report_only)
 
 
 def no_go_exit(constraints, report_only: bool) -> int:

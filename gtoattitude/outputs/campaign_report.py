@@ -55,6 +55,39 @@ def _table(headers, cells) -> list[str]:
     return [line(headers), line("-" * w for w in widths)] + [line(c) for c in cells]
 
 
+def _allowed(row) -> str:
+    unit = " deg" if row["unit"] == "deg" else ""
+    if row["check"] == "eclipse":
+        return "no shadow (visible Sun fraction 1)"
+    if row["check"] == "station visibility":
+        return "some station above its mask"
+    if row["check"].startswith("moon in field"):
+        return f"> {row['low']:.2f}{unit} from the sensor's cone"
+    return f"{row['low']:.2f} .. {row['high']:.2f}{unit}"
+
+
+def constraint_lines(rows: list[dict]) -> list[str]:
+    """The checks over each burn's window and the GO/NO-GO, from the plan file's constraint rows."""
+    if not rows:
+        return []
+    out = ["", "constraints over each burn (worst sample of the window, on the trajectory flown with the thrust; "
+           "firing/campaign_constraints.py):"]
+    event = None
+    for r in rows:
+        if r["event"] != event:
+            event = r["event"]
+            mine = [x for x in rows if x["event"] == event]
+            go = all(x["ok"] for x in mine if x["decides"])
+            out.append(f"  {event}: {r['start_utc'][:19]} .. {r['end_utc'][:19]} ({r['samples']} samples every "
+                       f"{r['step_s']:g} s): {'GO' if go else 'NO-GO'}")
+        worst = f"{r['worst']:.3f}" + (" deg" if r["unit"] == "deg" else "")
+        result = "ok" if r["ok"] else "violated" if r["decides"] else "not met (does not decide)"
+        out.append(f"    {r['check']:24s} worst {worst:>11s} at {r['at_utc'][:19]}, allowed {_allowed(r)}: {result}")
+    failed = [f"{r['event']}: {r['check']}" for r in rows if r["decides"] and not r["ok"]]
+    out.append("  plan: " + ("GO" if not failed else "NO-GO (" + "; ".join(failed) + ")"))
+    return out
+
+
 def campaign_plan_text(tables) -> str:
     """The campaign plan (``store.campaign_file.CampaignPlanTables``) as ``gtoattitude plan`` prints it.
 
@@ -90,6 +123,7 @@ def campaign_plan_text(tables) -> str:
         cells = [[label] + [fmt.format(b[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
                  for key, label, fmt in ORBIT_ROWS]
         out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
+    out += constraint_lines(tables.constraints)
     return "\n".join(out)
 
 

@@ -4,8 +4,10 @@ Sections: UTC timeline, target and pre-bias, the attitude determination used, th
 the pointing budget at ignition, the AMF burn and its Delta v consequence, constraint checks,
 the constraints over every phase with the GO/NO-GO (``firing/constraints.py``), the timeline's
 events table when one is given (``firing.timeline.plan_timeline``: the columns of
-``store/timeline_csv.py``), and the scatter/ellipse plot.  Degrees and UTC here (an edge); the page itself is rendered by
-``outputs.sheet_html``.
+``store/timeline_csv.py``), and the scatter/ellipse plot.  A transfer campaign's sheet (:func:`build_campaign_sheet`, from the
+campaign plan file's tables) has the burns burn by burn, their pointing, Delta v and orbit
+dispersion, the final orbit's and the constraints over each burn.  Degrees and UTC here (an
+edge); the page itself is rendered by ``outputs.sheet_html``.
 
 The pointing budget (``firing/planning.py: budget_rows``) lists every dispersed term with its 1-sigma RMS
 angle, its share, their root sum square and the full Monte Carlo's RMS; the terms add in
@@ -149,3 +151,103 @@ def write_decision_sheet(plan: FiringPlan, path, timeline=None) -> Path:
                 "histogram": "attitude change since the start", "sensitivity": "variance share by term"}
     images = tuple((captions.get(name, name), png) for name, png in images)
     return write_sheet(path, build_sheet(plan, images, timeline))
+
+
+# ----------------------------------------------------------------------------------------------
+# The transfer campaign (``plan`` on a scenario with [[apogee_burn]] tables)
+# ----------------------------------------------------------------------------------------------
+
+_SIGMAS = ("nominal", "mean", "sigma", "p99")
+
+
+def _campaign_constraints_section(rows) -> Section:
+    """The checks over each burn's window (the plan file's constraint rows) and the verdict."""
+    from .campaign_report import _allowed
+
+    failed = [f"{r['event']}: {r['check']}" for r in rows if r["decides"] and not r["ok"]]
+    table = tuple((r["event"], r["check"], f"{r['worst']:.3f}" + (" deg" if r["unit"] == "deg" else ""),
+                   r["at_utc"][:19], _allowed(r),
+                   "OK" if r["ok"] else "VIOLATED" if r["decides"] else "NOT MET (does not decide)") for r in rows)
+    windows = []
+    for r in rows:
+        text = f"{r['event']}: {r['start_utc'][:19]} .. {r['end_utc'][:19]}, {r['samples']} samples every {r['step_s']:g} s"
+        if text not in windows:
+            windows.append(text)
+    verdict = "GO" if not failed else "NO-GO"
+    return Section(f"Constraints over each burn: {verdict}", table_header=("event", "check", "worst", "at", "allowed",
+                                                                           "result"),
+                   table_rows=table, note=f"Plan {verdict}" + (": " + "; ".join(failed) if failed else "")
+                   + ". Worst sample of each burn's window, on the trajectory flown with the thrust, the axis held "
+                     "along the thrust (" + "; ".join(windows) + ").")
+
+
+def build_campaign_sheet(tables, images: tuple = ()) -> Sheet:
+    """The sheet of a campaign plan (``store.campaign_file.CampaignPlanTables``, edge units), burn by burn.
+
+    Sections: the campaign (sample, errors), the nominal burns (ignition and cut-off UTC,
+    duration, attitude RA/Dec EME2000, Delta v, propellant, arc loss, post-burn orbit osculating
+    at cut-off), the pointing budget per burn, the Delta v and propellant dispersion, the orbit
+    dispersion after each burn (the last: the final orbit), the constraints over each burn's window
+    when evaluated.
+    """
+    from .campaign_report import ORBIT_ROWS
+
+    h, burns, budget = tables.header, tables.burns, tables.budget
+    sections = [Section("Campaign", (
+        ("scenario", str(h["scenario_name"])), ("burns", f"{len(burns)} apogee-engine burns"),
+        ("Monte Carlo", f"{h['n_members']} members ({h['n_completed']} completed), seed {h['seed']}"),
+        ("execution errors per burn (1 sigma)", f"thrust {h['thrust_sigma_percent']:g} %, Isp "
+                                                f"{h['isp_sigma_percent']:g} %, pointing {h['pointing_sigma_deg']:g} "
+                                                "deg per axis"),
+        ("dispersed", str(h["dispersed"]) or "nothing"),
+    ) + ((("not applied by the campaign", str(h["not_dispersed"])),) if h["not_dispersed"] else ()))]
+    sections.append(Section("Burns (nominal)", table_header=(
+        "burn", "ignition UTC", "cut-off UTC", "duration s", "RA deg", "Dec deg", "dv m/s", "propellant kg",
+        "loss m/s", "loss hp km", "loss i deg", "hp km", "ha km", "i deg", "node deg", "mass after kg"),
+        table_rows=tuple((str(b["burn"]), b["ignition_utc"], b["cutoff_utc"], f"{b['duration_s']:.1f}",
+                          f"{b['ra_deg']:.3f}", f"{b['dec_deg']:.3f}", f"{b['delta_v_m_s']:.2f}",
+                          f"{b['propellant_kg']:.1f}", f"{b['arc_loss_delta_v_m_s']:.3f}",
+                          f"{b['arc_loss_perigee_km']:.2f}", f"{b['arc_loss_inclination_deg']:.4f}",
+                          f"{b['perigee_altitude_km']:.1f}", f"{b['apogee_altitude_km']:.1f}",
+                          f"{b['inclination_deg']:.4f}", f"{b['raan_deg']:.3f}", f"{b['mass_after_kg']:.1f}")
+                         for b in burns),
+        note="Attitude: the thrust (spin) axis, EME2000. Post-burn orbit osculating at cut-off (altitudes above "
+             "R_EARTH); arc loss: the finite burn minus the impulsive one of the same Delta v at its centre."))
+    sections.append(Section("Pointing budget at ignition (deg)", table_header=(
+        "burn", "axis 99 %", "axis 1s major", "axis 1s minor", "thrust 99 %", "thrust 1s major", "thrust 1s minor",
+        "mean offset"), table_rows=tuple(
+        (str(b["burn"]),) + tuple(f"{b[k]:.4f}" for k in ("axis_cone_deg", "axis_sigma_major_deg",
+                                                         "axis_sigma_minor_deg", "pointing_cone_deg",
+                                                         "pointing_sigma_major_deg", "pointing_sigma_minor_deg",
+                                                         "pointing_mean_offset_deg")) for b in budget),
+        note="Axis: the drift offset carried into the burn; thrust: the direction flown about the commanded one; "
+             "mean offset: the angle of its mean from the commanded one."))
+    sections.append(Section("Delta v and propellant per burn", table_header=(
+        "burn", "dv m/s", "mean", "1 sigma", "99 %", "propellant kg", "mean", "1 sigma", "99 %"), table_rows=tuple(
+        (str(b["burn"]),) + tuple(f"{b[f'delta_v_{s}_m_s']:.2f}" for s in _SIGMAS)
+        + tuple(f"{b[f'propellant_{s}_kg']:.2f}" for s in _SIGMAS) for b in budget),
+        note="Nominal, mean, 1 sigma and 99 % of |x - nominal| of the members."))
+    for b in budget:
+        last = b is budget[-1]
+        title = f"Final orbit dispersion (after burn {b['burn']})" if last else f"Orbit after burn {b['burn']}"
+        sections.append(Section(title, table_header=("", "nominal", "mean", "1 sigma", "99 % |x - nom|"),
+                                table_rows=tuple((label,) + tuple(fmt.format(b[f"{key}_{s}"]) for s in _SIGMAS)
+                                                 for key, label, fmt in ORBIT_ROWS),
+                                note="Osculating at cut-off, EME2000; drift rate of the mean elements, deg/day "
+                                     "eastward." if last else ""))
+    if tables.constraints:
+        sections.append(_campaign_constraints_section(tables.constraints))
+    return Sheet(title=f"Campaign decision sheet: {h['scenario_name']}, {len(burns)} burns",
+                 subtitle="EME2000 axes; orbits osculating at each cut-off; all times UTC.",
+                 sections=tuple(sections), images=images)
+
+
+def write_campaign_sheet(tables, path) -> Path:
+    """Write the campaign's sheet (with its per-burn orbit plot inline) to ``path``."""
+    from .campaign_report import write_campaign_plots
+
+    with tempfile.TemporaryDirectory() as tmp:
+        plots = write_campaign_plots(tables, Path(tmp) / "plan")
+        images = tuple(("each burn's members: perigee altitude against inclination after the burn",
+                        Path(p).read_bytes()) for p in plots.values())
+    return write_sheet(path, build_campaign_sheet(tables, images))

@@ -963,6 +963,10 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
                 "perigee counts that perigee as pass 1; one starting at apogee does not count that apogee).", None,
                 "-", 1, 1_000_000),
             Key("ignition_epoch", "datetime", "Ignition epoch (UTC) instead of an apogee.", None),
+            _f("sun_aspect_min_deg", "Lowest allowed Sun aspect of the axis over the whole burn (the power/thermal "
+               "band checked by `plan`, firing/campaign_constraints.py).", 0.0, "deg", 0.0, 180.0),
+            _f("sun_aspect_max_deg", "Highest allowed Sun aspect of the axis over the whole burn.", 180.0, "deg", 0.0,
+               180.0),
         ),
         optional=True,
         array=True,
@@ -988,7 +992,7 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
                 _f("thrust_dec_deg", "Declination of the thrust (spin) axis, EME2000.", REQUIRED, "deg", -90.0, 90.0),
             ),
         },
-        rules=(Exclusive(("apogee", "ignition_epoch")),),
+        rules=(Exclusive(("apogee", "ignition_epoch")), Ordered("sun_aspect_min_deg", "sun_aspect_max_deg")),
         array_rules=(BurnSequence(),),
     ),
 )

@@ -9,6 +9,9 @@ Layout::
                                          ``firing.campaign.BurnRecord.as_row`` (edge units in the name)
     /budget/<key>           (n_burns,)   the per-burn dispersion rows (``firing.campaign_plan.budget_rows``)
     /members/<k>/<key>      (n_members,) burn k's member values (edge units in the name)
+    /constraints/<key>      (n_checks,)  one row a check of a burn's window (``firing.campaign_constraints.
+                                         constraint_rows``: event, window, check, worst value and when, the
+                                         allowed band, decides, ok); absent when not evaluated
 
 Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the tables print it:
 ``gtoattitude summary`` reprints the plan from the file alone.
@@ -16,7 +19,7 @@ Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the table
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import h5py
 import numpy as np
@@ -29,12 +32,13 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True, slots=True)
 class CampaignPlanTables:
-    """A campaign plan as stored: header attributes, burn rows, budget rows and member columns."""
+    """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, constraint rows."""
 
     header: dict
     burns: list[dict]
     budget: list[dict]
     members: list[dict[str, np.ndarray]]
+    constraints: list[dict] = field(default_factory=list)
 
 
 def _columns(group, rows: list[dict]) -> None:
@@ -65,7 +69,9 @@ def write_campaign_plan(path, tables: CampaignPlanTables, *, overwrite: bool) ->
         f.attrs["format"], f.attrs["format_version"] = FORMAT, FORMAT_VERSION
         for key, value in tables.header.items():
             f.attrs[key] = value
-        for name, rows in (("burns", tables.burns), ("budget", tables.budget)):
+        for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("constraints", tables.constraints)):
+            if not rows:
+                continue
             g = f.create_group(name)
             _columns(g, rows)
             g.attrs["order"] = list(rows[0])
@@ -84,4 +90,5 @@ def read_campaign_plan(path) -> CampaignPlanTables:
                   for k, v in header.items()}
         burns, budget = _rows(f["burns"]), _rows(f["budget"])
         members = [{key: g[key][()] for key in g} for g in (f["members"][str(k)] for k in range(len(burns)))]
-    return CampaignPlanTables(header, burns, budget, members)
+        constraints = _rows(f["constraints"]) if "constraints" in f else []
+    return CampaignPlanTables(header, burns, budget, members, constraints)
