@@ -328,6 +328,16 @@ ROWS = [
                                                          "100.0\nsun_aspect_max_deg = 90.0\n", base="spinner-leop"))],
         "key 'apogee_burn[1].sun_aspect_max_deg': must be > 'apogee_burn[1].sun_aspect_min_deg' = 100.0, got 90.0",
         leaves=("band.toml",)),
+    Row("montecarlo-campaign-revolutions", "limits",
+        lambda d, m: ["montecarlo", "spinner-leop", "--samples", "8", "--revolutions", "4"],
+        "--revolutions: scenario 'spinner-leop' has [[apogee_burn]] tables; its Monte Carlo flies every member from "
+        "the epoch through the burns, in one process"),
+    Row("montecarlo-campaign-initial-from", "limits",
+        lambda d, m: ["montecarlo", "spinner-leop", "--samples", "8", "--initial-from", str(m / "b.h5")],
+        "--initial-from: scenario 'spinner-leop' has [[apogee_burn]] tables; its Monte Carlo flies every member"),
+    Row("montecarlo-campaign-one-sample", "limits",
+        lambda d, m: ["montecarlo", "spinner-leop", "--samples", "1"],
+        "--samples must be an integer >= 2 for the campaign Monte Carlo, got 1"),
     # --- a scenario name is never a path ---
     Row("propagate-name-with-separators", "name",
         lambda d, m: ["propagate", str(_scenario(d, "evil.toml", 'name = "marecs-a"', 'name = "../../etc/evil"'))],

@@ -105,14 +105,3 @@ def check_memory(n_revolutions: int, members_in_memory: int, *, member_pass_byte
         raise ValueError(f"{option} {n_revolutions} with {members_in_memory} member(s) in memory needs about "
                          f"{needed / 2**30:.3g} GiB for the per-pass records, more than the {free / 2**30:.3g} GiB "
                          "available; use fewer revolutions or samples")
-
-
-def warn_burns_not_flown(scenario_arg: str, command: str) -> None:
-    """One stderr line when the scenario has ``[[apogee_burn]]`` tables, which ``command`` does not fly."""
-    import sys
-
-    from ..scenarios.loader import load_scenario
-
-    if load_scenario(scenario_arg).values.get("apogee_burn"):
-        print(f"gtoattitude {command}: warning: the scenario's [[apogee_burn]] campaign is not flown by {command} "
-              "(it propagates the initial orbit throughout); `gtoattitude propagate` flies it", file=sys.stderr)

@@ -1,4 +1,8 @@
-"""``gtoattitude montecarlo``: a dispersed ensemble of a scenario into one HDF5 file."""
+"""``gtoattitude montecarlo``: a dispersed ensemble of a scenario into one HDF5 file.
+
+A scenario with ``[[apogee_burn]]`` tables: the members flown through the burns (``firing/campaign_plan.py``),
+into the campaign plan file (``store/campaign_file.py``).
+"""
 
 from __future__ import annotations
 
@@ -119,7 +123,10 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "montecarlo", help="Monte Carlo dispersion of a scenario (HDF5 output)",
         description="Propagate a dispersed ensemble of a scenario (its [dispersions] table, or --dispersions) "
-                    "and write every sample into one HDF5 file; results do not depend on --chunk-size or the engine.",
+                    "and write every sample into one HDF5 file; results do not depend on --chunk-size or the engine. "
+                    "A scenario with [[apogee_burn]] tables: every member flies the commanded burns with its "
+                    "execution errors ([engine] thrust/Isp/pointing sigmas) into the campaign plan file of `plan` "
+                    "(no constraints; --revolutions, --initial-from and the engines do not apply).",
     )
     add_run_options(parser, command="montecarlo", default_samples=None)
     parser.add_argument("--revolutions", type=int, help="perigee passes (default: propagation.revolutions)")
@@ -135,10 +142,12 @@ def run(args) -> int:
     from ..montecarlo.propagation import problem_from_scenario
     from ..outputs.plan_report import format_run_summary, write_run_plots
     from ..montecarlo.runner import run_montecarlo
-    from ._options import warn_burns_not_flown
+    from ..scenarios.loader import load_scenario
 
     check_run_outputs(args)
-    warn_burns_not_flown(args.scenario, "montecarlo")
+    scenario = load_scenario(args.scenario)
+    if scenario.values.get("apogee_burn"):
+        return _run_campaign(args, scenario)
     problem, firing = problem_from_scenario(args.scenario, n_samples=args.samples, seed=args.seed,
                                             chunk_size=args.chunk_size, block_size=args.block_size,
                                             dispersions_file=args.dispersions, n_revolutions=args.revolutions)
@@ -158,6 +167,54 @@ def run(args) -> int:
         description = engine.description
     print_with_plots(lambda plots: format_run_summary(path, engine=description, plots=plots),
                      lambda: write_run_plots(path, args.plots) if args.plots else None)
+    return 0
+
+
+_NOT_FOR_CAMPAIGNS = ("revolutions", "initial_from", "filter_method", "workers", "dask_local", "scheduler", "resume")
+"""Options of ``montecarlo`` a campaign scenario refuses (its members fly to the last burn, in one process)."""
+
+
+def _run_campaign(args, scenario) -> int:
+    """Fly the members through the scenario's burns (``firing.campaign_plan.plan_campaign_montecarlo``), store them.
+
+    The file is the campaign plan file (``store/campaign_file.py``, header ``command`` =
+    "montecarlo"): the nominal burns, the per-burn dispersion and every member's values after
+    each burn; ``summary`` reprints it, ``plot`` draws it.
+    """
+    import dataclasses
+    import sys
+
+    from ..firing.campaign import parse_campaign
+    from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo
+    from ..montecarlo.propagation import load_montecarlo_scenario
+    from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
+    from ..scenarios.build import build_setup
+    from ..store.campaign_file import write_campaign_plan
+
+    for name in _NOT_FOR_CAMPAIGNS:
+        if getattr(args, name, None):
+            raise ValueError(f"--{name.replace('_', '-')}: scenario {scenario.name!r} has [[apogee_burn]] tables; "
+                             "its Monte Carlo flies every member from the epoch through the burns, in one process")
+    if args.samples < 2:
+        raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {args.samples}")
+    dispersions = None
+    if args.dispersions:
+        scenario, dispersions, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
+    setup = build_setup(scenario)
+    with progress_bar(args.samples, args.quiet, "montecarlo") as bar:
+        mc = plan_campaign_montecarlo(parse_campaign(scenario), setup, scenario, n_members=args.samples,
+                                      seed=args.seed, dispersions=dispersions, progress=bar.update)
+    tables = campaign_tables(mc, scenario)
+    tables = dataclasses.replace(tables, header={**tables.header, "command": "montecarlo"})
+    write_campaign_plan(args.output, tables, overwrite=args.overwrite)
+    if mc.not_dispersed:
+        print(f"gtoattitude montecarlo: warning: the campaign Monte Carlo does not apply [dispersions] "
+              f"{', '.join(mc.not_dispersed)}", file=sys.stderr)
+    print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
+                                                                             for p in (plots or {}).values()),
+                     lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {})
+    if not args.quiet:
+        print(f"wrote {args.output}; `gtoattitude summary {args.output}` reprints it")
     return 0
 
 

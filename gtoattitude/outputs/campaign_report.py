@@ -97,7 +97,8 @@ def campaign_plan_text(tables) -> str:
     mean elements); the orbit after the last burn is the campaign's final orbit.
     """
     h, burns, budget = tables.header, tables.burns, tables.budget
-    out = [f"campaign plan: scenario {h['scenario_name']}, {len(burns)} apogee-engine burns, Monte Carlo of "
+    what = "campaign Monte Carlo" if h.get("command") == "montecarlo" else "campaign plan"
+    out = [f"{what}: scenario {h['scenario_name']}, {len(burns)} apogee-engine burns, Monte Carlo of "
            f"{h['n_members']} members ({h['n_completed']} completed), seed {h['seed']}",
            f"execution errors per burn (1 sigma): thrust {h['thrust_sigma_percent']:g} %, Isp "
            f"{h['isp_sigma_percent']:g} %, pointing {h['pointing_sigma_deg']:g} deg per axis; dispersed: "

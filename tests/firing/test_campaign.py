@@ -269,13 +269,6 @@ def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
     assert lines[header + 2] in summary and lines[header + 4] in summary
 
 
-def test_montecarlo_says_it_does_not_fly_the_burns(tmp_path, capsys):
-    assert main(["montecarlo", "spinner-leop", "--samples", "64", "--block-size", "32", "--revolutions", "2",
-                 "-o", str(tmp_path / "mc.h5"), "--quiet"]) == 0
-    err = capsys.readouterr().err
-    assert "warning: the scenario's [[apogee_burn]] campaign is not flown by montecarlo" in err
-
-
 PROFILE = "profile_time_s = [0.0, 10.0, 60.0]\nprofile_thrust_factor = [0.3, 0.8, 1.0]\nprofile_isp_factor = [0.85, 0.95, 1.0]\n"
 
 
