@@ -239,9 +239,10 @@ def _run_campaign(args, scenario) -> int:
         print(f"gtoattitude plan: warning: the campaign Monte Carlo does not apply [dispersions] "
               f"{', '.join(mc.not_dispersed)}", file=sys.stderr)
     if html:
+        from ..firing.timeline import plan_timeline
         from ..outputs.decision_sheet import write_campaign_sheet
 
-        write_campaign_sheet(tables, args.report)
+        write_campaign_sheet(tables, args.report, timeline=plan_timeline(scenario, mc.nominal.records[-1].cutoff))
     print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
                                                                              for p in (plots or {}).values()),
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},

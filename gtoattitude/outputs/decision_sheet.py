@@ -181,14 +181,14 @@ def _campaign_constraints_section(rows) -> Section:
                      "along the thrust (" + "; ".join(windows) + ").")
 
 
-def build_campaign_sheet(tables, images: tuple = ()) -> Sheet:
+def build_campaign_sheet(tables, images: tuple = (), timeline=None) -> Sheet:
     """The sheet of a campaign plan (``store.campaign_file.CampaignPlanTables``, edge units), burn by burn.
 
     Sections: the campaign (sample, errors), the nominal burns (ignition and cut-off UTC,
     duration, attitude RA/Dec EME2000, Delta v, propellant, arc loss, post-burn orbit osculating
     at cut-off), the pointing budget per burn, the Delta v and propellant dispersion, the orbit
     dispersion after each burn (the last: the final orbit), the constraints over each burn's window
-    when evaluated.
+    when evaluated, and ``timeline``'s events table when one is given.
     """
     from .campaign_report import ORBIT_ROWS
 
@@ -237,17 +237,19 @@ def build_campaign_sheet(tables, images: tuple = ()) -> Sheet:
                                      "eastward." if last else ""))
     if tables.constraints:
         sections.append(_campaign_constraints_section(tables.constraints))
+    if timeline is not None:
+        sections.append(_timeline_section(timeline))
     return Sheet(title=f"Campaign decision sheet: {h['scenario_name']}, {len(burns)} burns",
                  subtitle="EME2000 axes; orbits osculating at each cut-off; all times UTC.",
                  sections=tuple(sections), images=images)
 
 
-def write_campaign_sheet(tables, path) -> Path:
-    """Write the campaign's sheet (with its per-burn orbit plot inline) to ``path``."""
+def write_campaign_sheet(tables, path, timeline=None) -> Path:
+    """Write the campaign's sheet (with its per-burn orbit plot inline, and ``timeline``'s table) to ``path``."""
     from .campaign_report import write_campaign_plots
 
     with tempfile.TemporaryDirectory() as tmp:
         plots = write_campaign_plots(tables, Path(tmp) / "plan")
         images = tuple(("each burn's members: perigee altitude against inclination after the burn",
                         Path(p).read_bytes()) for p in plots.values())
-    return write_sheet(path, build_campaign_sheet(tables, images))
+    return write_sheet(path, build_campaign_sheet(tables, images, timeline))

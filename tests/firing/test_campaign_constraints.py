@@ -133,12 +133,13 @@ def test_campaign_decision_sheet(tmp_path):
     stored = read_campaign_plan(tmp_path / "p.h5")
     for key in ("Campaign decision sheet: spinner-leop, 3 burns", "Burns (nominal)", "Pointing budget at ignition",
                 "Delta v and propellant per burn", "Orbit after burn 1", "Final orbit dispersion (after burn 3)",
-                "Constraints over each burn: GO", "data:image/png;base64,"):
+                "Constraints over each burn: GO", "Timeline of events (UTC)", "data:image/png;base64,"):
         assert key in text
     for row in stored.burns:  # each burn's ignition and cut-off UTC, attitude, Delta v as the plan file holds them
         for cell in (row["ignition_utc"], row["cutoff_utc"], f"{row['ra_deg']:.3f}", f"{row['delta_v_m_s']:.2f}",
                      f"{row['arc_loss_delta_v_m_s']:.3f}", f"{row['perigee_altitude_km']:.1f}"):
             assert f">{cell}<" in text
+    assert text.count('<td class="num">burn</td>') == 3  # the timeline lists each burn's window
     final = stored.budget[-1]
     assert f">{final['perigee_altitude_km_p99']:.1f}<" in text
 
