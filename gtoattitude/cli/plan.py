@@ -32,7 +32,7 @@ def register(subparsers) -> None:
                     "99 % pointing-error cone and which dispersed input drives it. A scenario with [[apogee_burn]] "
                     "tables is planned as a campaign: its nominal burns and a Monte Carlo through them (per-burn "
                     "pointing budget, Delta v and orbit dispersion, the final orbit's); --samples members (default "
-                    "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, --report FILE.txt, "
+                    "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, "
                     "--burns-csv, --report (FILE.txt, or FILE.html: the campaign's decision sheet), --report-only and "
                     "--ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; burns.csv) apply, "
                     "--sensitivity-samples, --chunk-size and --block-size do not; each burn's window is checked on "
@@ -190,12 +190,12 @@ def _run_campaign(args, scenario) -> int:
 
     from ..firing.campaign import parse_campaign
     from ..firing.campaign_constraints import campaign_constraints, constraint_rows
-    from ..firing.propellant import propellant_budget
     from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
+    from ..firing.commands import campaign_burn_records
+    from ..firing.propellant import propellant_budget
     from ..montecarlo.propagation import load_montecarlo_scenario
     from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
     from ..scenarios.build import build_setup
-    from ..firing.commands import campaign_burn_records
     from ..store.campaign_file import write_campaign_plan
     from ..store.csv_tables import write_burns_csv
 
