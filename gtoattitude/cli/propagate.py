@@ -135,7 +135,7 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
 
     ``((), {}, ())`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
     (``firing.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.  With a
-    mass (``firing.propellant.manoeuvre_mass``) each entry carries the impulse of its pulses for the orbit.
+    mass (``firing.commands.manoeuvre_mass``) each entry carries the impulse of its pulses for the orbit.
     """
     tables = scenario.values.get("manoeuvre")
     if not tables:
@@ -144,7 +144,8 @@ def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
 
     from ..models.vectors import radec_from_unit
     from ..firing.operations import nominal_manoeuvres  # scipy.stats with it: only when there is one
-    from ..firing.propellant import manoeuvre_impulses, manoeuvre_mass, propellant_budget
+    from ..firing.commands import manoeuvre_mass
+    from ..firing.propellant import manoeuvre_impulses, propellant_budget
 
     for k, table in enumerate(tables):
         apogee = table["apogee"]
@@ -189,7 +190,8 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
     from ..firing.propellant import propellant_budget
     from ..outputs.campaign_report import campaign_lines
     from ..store.run_file import RunArrays, write_run
-    from ..store.tables import write_rows_csv
+    from ..firing.commands import campaign_burn_records
+    from ..store.csv_tables import write_burns_csv
     from ._options import check_memory
     from ._products import write_campaign_products
 
@@ -201,7 +203,7 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
               scenario_source=scenario.source, seed=seed, overwrite=args.overwrite,
               extra_attrs=burn_attributes(flown.plan, flown.n_flown))
     if args.burns_csv and flown.n_flown:
-        write_rows_csv([r.as_row() for r in flown.plan.records[:flown.n_flown]], args.burns_csv)
+        write_burns_csv(args.burns_csv, campaign_burn_records(flown.plan.records[:flown.n_flown]))
     written = write_campaign_products(products, scenario, setup, run_arrays, flown, campaign.engine)
     if not args.quiet:
         print(f"{len(flown.plan.records)} apogee-engine burns (nominal plan, flown by every member; post-burn orbit "

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..constants import R_EARTH
 from ..propagator.ephemeris import osculating_states
 from ..propagator.orbit import j2, luni_solar
 from ..propagator.orbit.kepler import KeplerElements, elements_from_state
@@ -41,7 +42,7 @@ from ..store.csv_tables import write_burns_csv, write_pulses_csv
 from ..store.oem import write_oem
 from ..store.opm import write_opm
 from ..store.run_products import OEM_STEP, ephemeris_epochs
-from .commands import amf_burn_record, amf_engine_burn, amf_maneuver, manoeuvre_maneuvers, pulse_records, scenario_mass
+from .commands import amf_burn_record, amf_engine_burn, amf_maneuver, manoeuvre_maneuvers, pulse_records, manoeuvre_mass
 
 RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
 
@@ -94,7 +95,7 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
     (r,), (v,) = osculating_states(_one(perigee), np.atleast_1d(epoch), propagation)
     maneuvers = []
     if plan.manoeuvres:
-        maneuvers += manoeuvre_maneuvers(plan.manoeuvres, scenario_mass(values))
+        maneuvers += manoeuvre_maneuvers(plan.manoeuvres, manoeuvre_mass(values))
     if plan.amf is not None:
         maneuvers.append(amf_maneuver(plan, engine_burn))
     written.append(write_opm(paths["firing.opm"], space_object, epoch, r, v, maneuvers, mu=model.setup.model.mu,
@@ -122,6 +123,9 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
         written.append(write_oem(paths["after-firing.oem"], space_object, epochs, rs, vs, comment=[
             "one revolution of the orbit reached by the impulsive apogee-motor burn (post-burn osculating state "
             "made mean, moved as the revolution loop moves mean elements, plus the J2 short-period terms)"]))
+        orbit_after = (float(after.a * (1.0 - after.e)) - R_EARTH, float(after.a * (1.0 + after.e)) - R_EARTH,
+                       float(after.i), float(after.raan))
         written.append(write_burns_csv(paths["burns.csv"], [amf_burn_record(
-            plan, engine_burn.duration, engine_burn.thrust, engine_burn.propellant)]))
+            plan, engine_burn.duration, engine_burn.thrust, engine_burn.propellant, mass=engine_burn.mass,
+            orbit_after=orbit_after)]))
     return written
