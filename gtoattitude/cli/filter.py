@@ -1,8 +1,9 @@
 """``gtoattitude filter SCENARIO -o filt.h5``: simulate truth and Sun-sensor data, run the EKF/UKF.
 
 A scenario with ``[earth_sensors]`` is simulated with every sensor (Sun aspect, chord widths,
-dihedral angles; the mounting biases as filter states, ``estimation/sensor_arcs.py``), except
-with ``--runs N > 1`` and ``--tuning``, which use the Sun sensor alone (and say so).
+dihedral angles; the mounting biases as filter states, ``estimation/sensor_arcs.py``), in every
+run of ``--runs N`` and ``--tuning`` too (scored on the common measurement schedule,
+``filter_runs.monte_carlo``).
 With ``--runs N`` the filters also run over N Monte Carlo truths and a consistency line is
 printed per method (run 0 is the one written).  ``--tuning`` prints the tuning report of the
 scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured data
@@ -80,12 +81,13 @@ def run(args: argparse.Namespace) -> int:
     if args.tuning:
         from ..estimation.tuning import tuning_report
 
-        if EarthSetup.from_scenario(scenario) is not None and not args.quiet:
-            print("filter --tuning: the Sun sensor alone; [earth_sensors] left out (the grid scales the Sun "
-                  "sensor's measurement sigma)")
+        earth = EarthSetup.from_scenario(scenario)
+        if earth is not None and not args.quiet:
+            print(f"filter --tuning: Sun and {len(earth.sensors)} Earth sensors, mounting biases as states (the "
+                  "grid scales every row's assumed sigma)")
         cells = len(fsc.tuning_measurement_factors) * len(fsc.tuning_sigma_ln_factors)
         with bar(cells * fsc.tuning_runs * len(fsc.methods), "filter --tuning", unit="run", quiet=args.quiet) as b:
-            reports = [tuning_report(scenario, fsc, seed=seed, method=method, progress=b.update)
+            reports = [tuning_report(scenario, fsc, seed=seed, method=method, progress=b.update, earth=earth)
                        for method in fsc.methods]
         for report in reports:
             print(report.to_text())
@@ -119,10 +121,10 @@ def run(args: argparse.Namespace) -> int:
         truth, output_run = mc.truth, mc.runs[0]
     else:
         if earth is not None and not args.quiet:
-            print("filter: --runs > 1 simulates the Sun sensor only: [earth_sensors] left out (the consistency "
-                  "summary needs the same nodes in every run; Earth-sensor rows differ per run)")
+            print(f"filter: Sun and {len(earth.sensors)} Earth sensors in every run; consistency scored on the "
+                  "measurement schedule and the passes (each run's estimate in force at each time)")
         with bar(args.runs, "filter", unit="run", quiet=args.quiet) as b:
-            mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update)
+            mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update, earth=earth)
         truth, output_run = mc.truth, mc.runs[0]
         if not args.quiet and args.runs > 1:
             for name, s in mc.summaries.items():

@@ -117,6 +117,18 @@ class ConsistencySummary:
         return lo <= self.anees_mean <= hi and self.within_3sigma >= 0.99
 
 
+def nodes_at(history: StateHistory, times) -> np.ndarray:
+    """Index of the node whose estimate is in force at each of ``times`` (s): the last node at or
+    before it (node 0 for times before the first), shape (T,)."""
+    return np.maximum(np.searchsorted(history.time, np.asarray(times, float), side="right") - 1, 0)
+
+
+def take_nodes(history: StateHistory, index) -> StateHistory:
+    """The nodes ``index`` (T,) of ``history`` (repeats allowed), in that order."""
+    index = np.asarray(index, dtype=int)
+    return StateHistory(*(getattr(history, name)[index] for name in StateHistory.__slots__))
+
+
 def summarize(histories, results, state_names, truths) -> ConsistencySummary:
     """Consistency statistics of R runs.
 

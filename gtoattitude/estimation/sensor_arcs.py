@@ -205,7 +205,8 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
     return out
 
 
-def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None):
+def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None, config=None, methods=None,
+                     measurement_factor: float = 1.0):
     """The scenario's filters (and RTS smoother) on run ``run``'s simulated Sun + Earth-sensor data.
 
     As ``filter_runs.run_one`` on simulated data, with every sensor: the true k is drawn from the
@@ -213,6 +214,10 @@ def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | Non
     filters carry the estimated mounting biases as states (:func:`filter_prior`), and the initial
     estimate is the truth (axis before the first pass, k, Sun-sensor bias, mounting biases) minus
     one draw from that prior.
+
+    ``config`` (default ``fsc.filter``) and ``methods`` (default ``fsc.methods``) set the filters
+    run; ``measurement_factor`` (> 0) scales the sigma every row assumes (Sun and Earth sensors,
+    the tuning grid's a), not the simulated noise.
 
     Returns
     -------
@@ -225,14 +230,19 @@ def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | Non
     from .smoother import smooth
     from ..models.tangent_plane import exp_map, tangent_basis
 
+    if not (math.isfinite(measurement_factor) and measurement_factor > 0.0):
+        raise ValueError(f"measurement_factor must be a finite number > 0, got {measurement_factor!r}")
     rng = np.random.default_rng(run_generators(seed, truth.n_runs)[run][1])
-    config, P0 = filter_prior(fsc, setup)
+    config, P0 = filter_prior(fsc if config is None else replace(fsc, filter=config), setup)
+    methods = fsc.methods if methods is None else tuple(methods)
     k_true = fsc.truth_scale_factor
     if k_true is None:
         k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if config.estimate_scale_factor else 1.0
     if k_true <= 0.0:
         raise ValueError(f"the drawn true scale factor {k_true:.3g} is not positive; reduce filter.sigma_scale_factor0")
     meas, sensors = simulate_run(truth, fsc, setup, run, seed=seed)
+    if measurement_factor != 1.0:
+        meas = replace(meas, sigma=meas.sigma * measurement_factor)
     e0 = rng.multivariate_normal(np.zeros(P0.shape[0]), P0)
     n_extra = len(config.extra_biases)
     true_extra = [s.mounting_bias for s in sensors][:n_extra]
@@ -244,7 +254,7 @@ def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | Non
     kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
     problem = FilterProblem(meas, kicks, 0.0, torques=truth.torques)
     out = RunOutput(meas, k_true, fsc.sensor.bias, initial, np.zeros((0, 3)))
-    for name in fsc.methods:
+    for name in methods:
         out.results[name] = RUNNERS[name](problem, config, initial)
         if fsc.smoother:
             out.smoothed[name] = smooth(out.results[name])

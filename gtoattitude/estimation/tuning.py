@@ -83,7 +83,7 @@ class TuningReport:
 
 
 def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: str = "ekf",
-                  n_runs: int | None = None, progress=None) -> TuningReport:
+                  n_runs: int | None = None, progress=None, earth=None) -> TuningReport:
     """Run the ``[tuning]`` grid of ``fsc`` with filter ``method`` ("ekf" or "ukf").
 
     Parameters
@@ -96,6 +96,10 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
     progress : callable, optional
         Called with 1 after each filter run of the grid: grid cells x runs calls in all
         (``tqdm.update``; the torque comparison's runs are not counted).
+    earth : sensor_arcs.EarthSetup, optional
+        The scenario's Earth sensors: every run has Sun and Earth-sensor data with the mounting
+        biases as states (``filter_runs.monte_carlo``), and a scales the sigma each row assumes,
+        Sun and Earth sensors alike.
     """
     if method not in ("ekf", "ukf"):
         raise ValueError(f"method must be one of 'ekf', 'ukf', got {method!r}")
@@ -111,20 +115,22 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
             config = replace(fsc.filter, measurement_sigma=fsc.filter.measurement_sigma * fa,
                              sigma_ln=fsc.filter.sigma_ln * fc)
             summary = monte_carlo(scenario, fsc, n_runs=runs, seed=seed, config=config, methods=(method,),
-                                  truth=truth, progress=progress).summaries[method]
+                                  truth=truth, progress=progress, earth=earth,
+                                  measurement_factor=float(fa)).summaries[method]
             anees[i, j], anis[i, j] = summary.anees_mean, summary.anis_mean
             within[i, j], rms[i, j] = summary.within_3sigma, np.degrees(summary.rms_axis_error)
             interval = summary.anees_interval
     report = TuningReport(method, runs, a, c, anees, anis, within, rms, interval)
-    return report if truth.torques is None else _with_torque_modes(report, scenario, fsc, truth, seed, method)
+    return report if truth.torques is None else _with_torque_modes(report, scenario, fsc, truth, seed, method, earth)
 
 
-def _with_torque_modes(report: TuningReport, scenario, fsc: FilterScenario, truth, seed, method) -> TuningReport:
+def _with_torque_modes(report: TuningReport, scenario, fsc: FilterScenario, truth, seed, method,
+                       earth=None) -> TuningReport:
     """``report`` with the statistics of every ``[filter] torques`` mode at the filter's own settings."""
     stats = []
     for mode in TORQUE_MODES:
         s = monte_carlo(scenario, fsc, n_runs=report.n_runs, seed=seed, config=replace(fsc.filter, torques=mode),
-                        methods=(method,), truth=truth).summaries[method]
+                        methods=(method,), truth=truth, earth=earth).summaries[method]
         stats.append((s.anees_mean, s.anis_mean, s.within_3sigma, np.degrees(s.rms_axis_error)))
     anees, anis, within, rms = (np.array(column) for column in zip(*stats))
     per_rev = np.sqrt(np.mean(truth.torques.revolution_delta_z() ** 2))

@@ -122,17 +122,20 @@ def test_filter_simulates_every_sensor_of_the_scenario(tmp_path, capsys):
     assert names[-2:] == ["es1.mounting", "es2.mounting"]
 
 
-def test_filter_runs_says_it_keeps_the_sun_sensor(tmp_path, capsys):
-    assert main(["filter", "marecs-a-ses", "--seed", "4", "--runs", "2", "-o", str(tmp_path / "f.h5")]) == 0
-    assert "simulates the Sun sensor only: [earth_sensors] left out" in capsys.readouterr().out
+def test_filter_runs_use_the_earth_sensors(tmp_path, capsys):
+    out = tmp_path / "f.h5"
+    assert main(["filter", "marecs-a-ses", "--seed", "4", "--runs", "2", "-o", str(out)]) == 0
+    assert "Sun and 2 Earth sensors in every run" in capsys.readouterr().out
+    with h5py.File(out, "r") as f:  # run 0 written, with the mounting biases among its states
+        assert str(f.attrs["state_names"]).split(", ")[-2:] == ["es1.mounting", "es2.mounting"]
 
 
-def test_filter_tuning_says_it_leaves_the_earth_sensors_out(tmp_path, capsys):
+def test_filter_tuning_uses_the_earth_sensors(tmp_path, capsys):
     text = load_scenario("marecs-a-ses").text + "\n[tuning]\nruns = 2\nmeasurement_sigma_factors = [1.0]\nsigma_ln_factors = [1.0]\n"
     path = tmp_path / "t.toml"
     path.write_text(text, encoding="utf-8")
     assert main(["filter", str(path), "--tuning", "--seed", "1"]) == 0
-    assert "the Sun sensor alone; [earth_sensors] left out" in capsys.readouterr().out
+    assert "Sun and 2 Earth sensors, mounting biases as states" in capsys.readouterr().out
 
 
 def test_report_epoch_carries_the_estimate_across_the_passes_on_request(copies, tmp_path, capsys):
