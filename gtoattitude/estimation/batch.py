@@ -11,7 +11,12 @@ measurements of an arc are fitted at once.  Parameters p = (d_1, d_2[, k], biase
   with the scenario's environmental torques (``torque_drift.py``) the axis also turns along
   each arc by their impulse, (TD1) from the arc-start axis, and the kick acts on the turned
   axis (their dependence on z, ~1e-4 of the turn, is left out of the Jacobian, as in the filters);
-* the estimated biases of ``measurements.BiasLayout``.
+* the estimated biases of ``measurements.BiasLayout``;
+* with planned manoeuvres inside the arc (``manoeuvres.py``): at manoeuvre k's start the axis
+  becomes z+ = exp_{g(z)}(e_k), g the planned pulses flown from z and e_k (two tangent
+  components, East/North at g(z)) the execution error with the prior N(0, C_k) of the
+  manoeuvre's execution covariance, so the data on both sides fit one chain.  The dependence
+  of exp on its base point (first order in |e_k| ~ 0.3 deg) is left out of the Jacobian.
 
 Cost: sum over measurements of ((y - h(p))/sigma)^2, plus optionally a Gaussian prior
 (p - p_0)^T P_0^-1 (p - p_0) (needed to compare with a filter started from that prior).
@@ -38,7 +43,7 @@ measurements (the dihedral angle separates the mirror images).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -149,6 +154,10 @@ class BatchResult:
         Sum of squared normalised residuals of the kept rows.
     n_iterations : int
         Levenberg-Marquardt iterations over all editing rounds.
+    axes_after_manoeuvre : ndarray, shape (K, 3)
+        Axis right after each manoeuvre (its execution error included).
+    covariance_after_manoeuvre : ndarray, shape (K, n, n)
+        Covariance there (axis block in the East/North basis at ``axes_after_manoeuvre[k]``).
     """
 
     status: int
@@ -168,6 +177,8 @@ class BatchResult:
     edited: np.ndarray
     chi2: float
     n_iterations: int
+    axes_after_manoeuvre: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    covariance_after_manoeuvre: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
     @property
     def sigma(self) -> np.ndarray:
@@ -179,60 +190,96 @@ class _Model:
     """Axis chain through the passes and the weighted residuals of one arc."""
 
     def __init__(self, meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout, config: BatchConfig,
-                 z_ref: np.ndarray, k_fixed: float, torques: TorqueDrift | None = None):
+                 z_ref: np.ndarray, k_fixed: float, torques: TorqueDrift | None = None, manoeuvres=()):
         self.meas, self.kicks, self.biases, self.config = meas, kicks, biases, config
         self.z_ref, self.B_ref = z_ref, tangent_basis(z_ref)
         self.k_fixed = k_fixed
         self.ik = 2 if config.estimate_scale_factor else None
         pass_times = np.empty(0) if kicks is None else np.asarray(kicks.times, float)
         self.n_passes = pass_times.size
-        self.segment = np.searchsorted(pass_times, meas.times, side="right")
+        self.manoeuvres = tuple(manoeuvres)
+        # the chain's events in time order (a pass before a manoeuvre at the same time): (is_pass, index)
+        times = np.concatenate([pass_times, [m.start for m in self.manoeuvres]])
+        is_pass = np.arange(times.size) < self.n_passes
+        order = np.lexsort((~is_pass, times))
+        self.events = [(bool(is_pass[e]), int(e if is_pass[e] else e - self.n_passes)) for e in order]
+        self.pass_row = 1 + np.array([j for j, (ip, _) in enumerate(self.events) if ip], dtype=int)
+        self.manoeuvre_row = 1 + np.array([j for j, (ip, _) in enumerate(self.events) if not ip], dtype=int)
+        self.segment = np.searchsorted(times[order], meas.times, side="right")  # chain row of each measurement
+        self.arc = np.searchsorted(pass_times, meas.times, side="right")  # torque arc of each measurement
         self.torques = torques
         if torques is not None:
             if not np.array_equal(pass_times, torques.pass_times[:pass_times.size]):
                 raise ValueError("torques: the torque arcs' pass times differ from the kicks' pass times")
             ends = np.arange(self.n_passes)
             self._pass_head = torques.head_at(pass_times, ends)  # arc i up to its pass
-            self._meas_head = torques.head_at(meas.times, self.segment)
+            self._meas_head = torques.head_at(meas.times, self.arc)
         first_f = 2 + (1 if self.ik is not None else 0)
         self.n_f = self.n_passes if config.factor_variance > 0.0 else 0
         self.i_f = slice(first_f, first_f + self.n_f)
-        self.n = first_f + self.n_f + len(biases.estimated)
+        self.i_m = slice(self.i_f.stop, self.i_f.stop + 2 * len(self.manoeuvres))
+        self.n = self.i_m.stop + len(biases.estimated)
         self.ib = slice(self.n - len(biases.estimated), self.n)
+        # whitening of the execution errors' prior: W_k with W_k^T W_k = C_k^-1 (East/North at the planned
+        # end; eigenvalues floored at (1e-9 rad)^2 so an error-free manoeuvre stays invertible)
+        self._whiten = []
+        for m in self.manoeuvres:
+            C = m.tangent_covariance(tangent_basis(m.end_axis))
+            w, V = np.linalg.eigh(0.5 * (C + C.T))
+            self._whiten.append((V / np.sqrt(np.maximum(w, 1e-18))).T)
 
     def names(self) -> tuple:
         return (("d_1", "d_2") + (("k",) if self.ik is not None else ())
-                + tuple(f"df_{i}" for i in range(self.n_f)) + tuple(self.biases.estimated))
+                + tuple(f"df_{i}" for i in range(self.n_f))
+                + tuple(f"dm_{k}_{c}" for k in range(len(self.manoeuvres)) for c in (1, 2))
+                + tuple(self.biases.estimated))
 
     def factor_rows(self, p) -> tuple[np.ndarray, np.ndarray]:
-        """Prior rows delta_f_i / sqrt(Var f) (always part of the model) and their Jacobian."""
+        """Prior rows delta_f_i / sqrt(Var f) and W_k e_k (always part of the model) and their Jacobian."""
         scale = 1.0 / np.sqrt(self.config.factor_variance) if self.n_f else 0.0
-        J = np.zeros((self.n_f, self.n))
-        J[:, self.i_f] = scale * np.eye(self.n_f)
-        return scale * p[self.i_f], J
+        n_m = self.i_m.stop - self.i_m.start
+        J = np.zeros((self.n_f + n_m, self.n))
+        J[:self.n_f, self.i_f] = scale * np.eye(self.n_f)
+        rows = [scale * p[self.i_f]]
+        for k, W in enumerate(self._whiten):
+            c = self.i_m.start + 2 * k
+            J[self.n_f + 2 * k:self.n_f + 2 * k + 2, c:c + 2] = W
+            rows.append(W @ p[c:c + 2])
+        return np.concatenate(rows), J
 
     def k_of(self, p) -> float:
         return float(p[self.ik]) if self.ik is not None else self.k_fixed
 
     def chain(self, p) -> tuple[np.ndarray, np.ndarray]:
-        """Axes z_j (P+1, 3) and their derivatives G_j = dz_j/dp (P+1, 3, n)."""
-        z = np.empty((self.n_passes + 1, 3))
-        G = np.zeros((self.n_passes + 1, 3, self.n))
+        """Axes z_j (E+1, 3) after each chain event (passes and manoeuvres in time order; row 0 the
+        start) and their derivatives G_j = dz_j/dp (E+1, 3, n)."""
+        n_rows = len(self.events) + 1
+        z = np.empty((n_rows, 3))
+        G = np.zeros((n_rows, 3, self.n))
         z[0] = exp_map(self.z_ref, self.B_ref, p[:2])
         G[0, :, :2] = exp_map_jacobian(self.z_ref, self.B_ref, p[:2])
         k = self.k_of(p)
-        for i in range(self.n_passes):
+        for j, (is_pass, i) in enumerate(self.events):
+            if not is_pass:
+                # z_{j+1} = exp_{g(z_j)}(e_i), g the planned pulses; dg = D B_j^T dz
+                zm, D = self.manoeuvres[i].transition(z[j])
+                Bm = tangent_basis(zm)
+                c = self.i_m.start + 2 * i
+                z[j + 1] = exp_map(zm, Bm, p[c:c + 2])
+                G[j + 1] = D @ tangent_basis(z[j]).T @ G[j]
+                G[j + 1, :, c:c + 2] += exp_map_jacobian(zm, Bm, p[c:c + 2])
+                continue
             f_i = self.config.factor_mean + (p[self.i_f][i] if self.n_f else 0.0)
-            z_p = z[i] if self.torques is None else self._turned(self._pass_head.take([i]), z[i:i + 1], [i])[0]
-            # z_{i+1} = exp_{z_p}(k f_i t_i(z_p)), z_p the axis at the pass
-            z[i + 1] = apply_kick(self.kicks, i, z_p, k * f_i)[0]
+            z_p = z[j] if self.torques is None else self._turned(self._pass_head.take([i]), z[j:j + 1], [i])[0]
+            # z_{j+1} = exp_{z_p}(k f_i t_i(z_p)), z_p the axis at pass i
+            z[j + 1] = apply_kick(self.kicks, i, z_p, k * f_i)[0]
             A, t = kick_jacobian(self.kicks, i, z_p, k * f_i)
             proj = np.eye(3) - np.outer(z_p, z_p)
-            G[i + 1] = A @ proj @ G[i]
+            G[j + 1] = A @ proj @ G[j]
             if self.ik is not None:
-                G[i + 1, :, self.ik] += f_i * t
+                G[j + 1, :, self.ik] += f_i * t
             if self.n_f:
-                G[i + 1, :, self.i_f.start + i] += k * t
+                G[j + 1, :, self.i_f.start + i] += k * t
         return z, G
 
     def _turned(self, head, z_start, arcs) -> np.ndarray:
@@ -244,7 +291,7 @@ class _Model:
         z, G = self.chain(p)
         zm = z[self.segment]
         if self.torques is not None:
-            zm = self._turned(self._meas_head, zm, self.segment)
+            zm = self._turned(self._meas_head, zm, self.arc)
         pred = predict(self.meas, zm, self.biases, p[self.ib])
         res = residuals(self.meas, pred.value)
         # dh/dz (I - z z^T) G: only the tangent part of dz moves the model
@@ -272,7 +319,7 @@ def _scaled_svd(J) -> tuple[float, np.ndarray, np.ndarray]:
 
 def solve_batch(meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout, config: BatchConfig, *,
                 guess_axis, guess_scale_factor: float = 1.0, prior: BatchPrior | None = None,
-                torques: TorqueDrift | None = None) -> BatchResult:
+                torques: TorqueDrift | None = None, manoeuvres=()) -> BatchResult:
     """Weighted least-squares fit of the arc ``meas`` (see the module notes).
 
     Parameters
@@ -291,6 +338,9 @@ def solve_batch(meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout,
     torques : TorqueDrift, optional
         Environmental torques along the arcs (``torque_drift.py``); None: the axis is constant
         between passes.
+    manoeuvres : sequence of KnownManoeuvre, optional
+        Planned reorientations inside the arc (``manoeuvres.py``), each with its two execution-error
+        parameters ``dm_k_1``, ``dm_k_2`` (prior N(0, C_k), like the ``df_i``: not in ``prior``).
 
     Returns
     -------
@@ -298,7 +348,7 @@ def solve_batch(meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout,
     """
     z_ref = np.asarray(prior.spin_axis if prior is not None else guess_axis, dtype=float)
     z_ref = z_ref / np.linalg.norm(z_ref)
-    model = _Model(meas, kicks, biases, config, z_ref, guess_scale_factor, torques)
+    model = _Model(meas, kicks, biases, config, z_ref, guess_scale_factor, torques, manoeuvres)
     n = model.n
     p0 = np.zeros(n)
     g = np.asarray(guess_axis, float)
@@ -307,10 +357,10 @@ def solve_batch(meas: MeasurementSet, kicks: KickMap | None, biases: BiasLayout,
         p0[model.ik] = guess_scale_factor
     full = biases.full(())
     p0[model.ib] = [full[name] for name in biases.estimated]
-    data_cols = np.setdiff1d(np.arange(n), np.arange(n)[model.i_f])
+    data_cols = np.setdiff1d(np.arange(n), np.concatenate([np.arange(n)[model.i_f], np.arange(n)[model.i_m]]))
     prior_rows = None
     if prior is not None:
-        # prior on (d, k, biases): rows L^T (p - p_0) with L L^T = P_0^-1 (no rows for delta_f)
+        # prior on (d, k, biases): rows L^T (p - p_0) with L L^T = P_0^-1 (no rows for delta_f, e_k)
         cov0 = np.asarray(prior.covariance, float)
         if cov0.shape != (data_cols.size, data_cols.size):
             raise ValueError(f"prior covariance must be {data_cols.size}x{data_cols.size} for "
@@ -401,25 +451,28 @@ def _levenberg_marquardt(fun_jac, p, max_iterations: int) -> tuple[np.ndarray, b
 def _result(model: _Model, p, status, message, cov, cond, sv, weak, res, edited, nfev) -> BatchResult:
     z, G = model.chain(p)
     n = model.n
+    rows, m_rows = model.pass_row, model.manoeuvre_row
     if not np.isfinite(cov).all():  # unobservable: infinite variances, no correlation
-        return BatchResult(status, message, model.names(), z[0], z[1:], model.k_of(p), model.biases.full(p[model.ib]),
-                           cov, np.repeat(cov[None], model.n_passes, axis=0), np.eye(n), cond, sv, weak, res,
-                           edited, float(np.sum(np.where(~edited, res / model.meas.sigma, 0.0) ** 2)), int(nfev))
-    # covariance after pass i: C_i = T_i C T_i^T, T_i = [B_i^T G_i ; identity on k and biases]
-    B0 = tangent_basis(z[0])
-    T0 = np.eye(n)
-    T0[:2] = B0.T @ G[0]
-    cov0 = T0 @ cov @ T0.T
-    after = np.empty((model.n_passes, n, n))
-    for i in range(model.n_passes):
+        return BatchResult(status, message, model.names(), z[0], z[rows], model.k_of(p),
+                           model.biases.full(p[model.ib]), cov, np.repeat(cov[None], model.n_passes, axis=0),
+                           np.eye(n), cond, sv, weak, res, edited,
+                           float(np.sum(np.where(~edited, res / model.meas.sigma, 0.0) ** 2)), int(nfev),
+                           z[m_rows], np.repeat(cov[None], m_rows.size, axis=0))
+
+    def at(row):
+        # covariance at chain row j: C_j = T_j C T_j^T, T_j = [B_j^T G_j ; identity on k and biases]
         T = np.eye(n)
-        T[:2] = tangent_basis(z[i + 1]).T @ G[i + 1]
-        after[i] = T @ cov @ T.T
+        T[:2] = tangent_basis(z[row]).T @ G[row]
+        return T @ cov @ T.T
+
+    cov0 = at(0)
+    after = np.array([at(j) for j in rows]).reshape(-1, n, n)
+    after_m = np.array([at(j) for j in m_rows]).reshape(-1, n, n)
     sig = np.sqrt(np.abs(np.diag(cov0)))
     corr = cov0 / np.outer(sig, sig)
     w = np.where(~edited, res / model.meas.sigma, 0.0)
-    return BatchResult(status, message, model.names(), z[0], z[1:], model.k_of(p), model.biases.full(p[model.ib]),
-                       cov0, after, corr, cond, sv, weak, res, edited, float(w @ w), int(nfev))
+    return BatchResult(status, message, model.names(), z[0], z[rows], model.k_of(p), model.biases.full(p[model.ib]),
+                       cov0, after, corr, cond, sv, weak, res, edited, float(w @ w), int(nfev), z[m_rows], after_m)
 
 
 def cone_intersections(s, cos_theta, n, cos_eta) -> np.ndarray:

@@ -119,7 +119,7 @@ def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | Non
     if len(meas) == 0:
         raise ValueError("no measurements in the arc to fit")
     kicks = first_passes(truth.kicks, n_pass)
-    result = run_batch(meas, kicks, fsc, setup, torques=truth.torques)
+    result = run_batch(meas, kicks, fsc, setup, torques=truth.torques, manoeuvres=truth.manoeuvres)
     return BatchJob(scenario, fsc, setup, truth, meas, kicks, result, simulated=measurements is None)
 
 

@@ -1,9 +1,11 @@
 """The event loop shared by the EKF and the UKF: time updates, gating, re-centering, records.
 
-Events are the measurements and the perigee passes, merged in time order (a pass at time t_p
-comes before a measurement at the same time).  Between events the axis is constant, so
-the time update is the identity plus optional random-walk noise; at a pass it is the kick
-map of ``kick_map.py``; with ``FilterConfig.torques = "model"`` the estimate also moves by the
+Events are the measurements, the perigee passes and the planned manoeuvres, merged in time
+order (at one time: a pass, then a manoeuvre, then a measurement).  Between events the axis is
+constant, so the time update is the identity plus optional random-walk noise; at a pass it is
+the kick map of ``kick_map.py``; at a manoeuvre's start it is the planned rotation z -> g(z)
+with F = dg/dz and the execution covariance as Q (``manoeuvres.py``; linearised in both
+filters: g is close to a rigid rotation over the axis's uncertainty); with ``FilterConfig.torques = "model"`` the estimate also moves by the
 environmental torques' drift to the event (``torque_drift.py``, :func:`_torque_drift`), with
 "noise" the random walk grows by their rate.  After every time and measurement update the
 chart is re-centred on the new estimate (``tangent_plane.recenter``), so the tangent error state is 0 at every
@@ -54,17 +56,22 @@ class FilterProblem:
         Epoch of the initial estimate; no event may precede it.
     torques : TorqueDrift or None
         Environmental torques along the arcs (``torque_drift.py``); None: none act.
+    manoeuvres : tuple of KnownManoeuvre
+        Planned reorientations (``manoeuvres.py``), applied at their start.
     """
 
     measurements: SunSensorData | MeasurementSet
     kicks: KickMap | None
     start_time: float
     torques: TorqueDrift | None = None
+    manoeuvres: tuple = ()
 
     def __post_init__(self):
         first = [self.measurements.times[:1]]
         if self.kicks is not None:
             first.append(np.asarray(self.kicks.times)[:1])
+        if self.manoeuvres:
+            first.append(np.array([min(m.start for m in self.manoeuvres)]))
         earliest = np.concatenate(first)
         if earliest.size and earliest.min() < self.start_time:
             raise ValueError(f"start_time must not be after the first event at {earliest.min()!r} s, "
@@ -74,10 +81,13 @@ class FilterProblem:
         """(time, kind, index) of all events in processing order."""
         tm = self.measurements.times
         tk = np.empty(0) if self.kicks is None else np.asarray(self.kicks.times, dtype=float)
-        time = np.concatenate([tk, tm])
-        kind = np.concatenate([np.full(tk.size, R.PERIGEE), np.full(tm.size, R.MEASUREMENT)]).astype(np.int8)
-        index = np.concatenate([np.arange(tk.size), np.arange(tm.size)])
-        order = np.lexsort((kind != R.PERIGEE, time))
+        tv = np.array([m.start for m in self.manoeuvres], dtype=float)
+        time = np.concatenate([tk, tv, tm])
+        kind = np.concatenate([np.full(tk.size, R.PERIGEE), np.full(tv.size, R.MANOEUVRE),
+                               np.full(tm.size, R.MEASUREMENT)]).astype(np.int8)
+        index = np.concatenate([np.arange(tk.size), np.arange(tv.size), np.arange(tm.size)])
+        rank = np.select([kind == R.PERIGEE, kind == R.MANOEUVRE], [0, 1], 2)
+        order = np.lexsort((rank, time))
         return time[order], kind[order], index[order]
 
 
@@ -248,6 +258,29 @@ class State:
         return z_new, B_new, F, Q
 
 
+def manoeuvre_transition(st: State, manoeuvre) -> tuple[np.ndarray, np.ndarray]:
+    """Move the estimate through a planned manoeuvre; (F, Q) from the chart before to the chart after.
+
+    z+ = g(z), F_axis = B+^T dg/dd (``KnownManoeuvre.transition``, d the tangent coordinates at z),
+    Q_axis = B+^T C B+ (the execution covariance); the other states pass unchanged.
+    P is replaced by F P F^T + Q.
+    """
+    if st.x[0] != 0.0 or st.x[1] != 0.0:
+        st.recenter()
+    z_new, D = manoeuvre.transition(st.z)
+    B_new = tangent_basis(z_new)
+    F = np.eye(st.n)
+    F[:2, :2] = B_new.T @ D
+    Q = np.zeros((st.n, st.n))
+    Q[:2, :2] = manoeuvre.tangent_covariance(B_new)
+    if not (np.isfinite(z_new).all() and np.isfinite(F).all()):
+        raise np.linalg.LinAlgError("the planned manoeuvre returned non-finite values")
+    st.z, st.B = z_new / np.linalg.norm(z_new), B_new
+    P = F @ st.P @ F.T + Q
+    st.P = 0.5 * (P + P.T)
+    return F, Q
+
+
 def _torque_plan(problem: FilterProblem, config: FilterConfig, time, kind) -> tuple[EventDrift | None, float]:
     """(drift to apply at each node, extra axis random-walk rate q^2 in rad^2/s) for ``config.torques``."""
     if problem.torques is None or config.torques == "ignore":
@@ -337,6 +370,11 @@ def run_filter(problem: FilterProblem, config: FilterConfig, initial: InitialEst
             J = _torque_drift(st, drift, j)
             if ev_kind == R.PERIGEE:
                 F, Q = backend.predict_kick(st, problem.kicks, ev_index)
+                F = F @ J
+                st.P = st.P + walk
+                Q = Q + walk
+            elif ev_kind == R.MANOEUVRE:
+                F, Q = manoeuvre_transition(st, problem.manoeuvres[ev_index])
                 F = F @ J
                 st.P = st.P + walk
                 Q = Q + walk

@@ -39,6 +39,7 @@ from .consistency import ConsistencySummary, nodes_at, summarize, take_nodes
 from .ekf import run_ekf
 from .engine import FilterProblem
 from .kick_map import ModelKicks
+from .manoeuvres import check_chain, during_pulses
 from .smoother import smooth
 from ..models.tangent_plane import exp_map, tangent_basis
 from .torque_drift import TorqueDrift
@@ -84,6 +85,10 @@ class TruthArc:
         differ only by their drag decay).
     angular_momentum : ndarray, shape (R, P + 1), N m s, or None
         |H| at the start of each arc, per run (with ``torques``).
+    manoeuvres : tuple of KnownManoeuvre
+        The reorientations flown (``manoeuvres.py``), in time order; no sample lies in their pulse trains.
+    moved : ndarray, shape (R, K, 3), or None
+        True axis of each run right after each manoeuvre (its execution errors included).
     """
 
     epoch: np.datetime64
@@ -101,6 +106,8 @@ class TruthArc:
     pole: np.ndarray | None = None
     torques: TorqueDrift | None = None
     angular_momentum: np.ndarray | None = None
+    manoeuvres: tuple = ()
+    moved: np.ndarray | None = None
 
     @property
     def n_runs(self) -> int:
@@ -118,10 +125,29 @@ class TruthArc:
                           self.use_j2)
 
     def axis_at(self, run: int, times) -> np.ndarray:
-        """True axis of run ``run`` at ``times``: after the last pass, moved by the torques since (if any)."""
+        """True axis of run ``run`` at ``times``: after the last pass, moved by the torques since (if any).
+
+        From a manoeuvre's start to the next pass the arc starts from the moved axis instead (the
+        propagator applies the move to the state after the pass, and the arc's torques to the moved
+        axis); inside the pulse train, where no data are simulated, it is already the moved axis.
+        """
+        times = np.asarray(times, dtype=float).reshape(-1)
         if self.torques is None:
-            return axis_at(times, self.pass_times, self.spin_axis0, self.after[run])
-        return self.torques.axes(times, self.spin_axis0, self.after[run], self.angular_momentum[run])
+            axes = axis_at(times, self.pass_times, self.spin_axis0, self.after[run])
+        else:
+            axes = self.torques.axes(times, self.spin_axis0, self.after[run], self.angular_momentum[run])
+        for k, m in enumerate(self.manoeuvres):
+            arc_end = self.pass_times[m.apogee] if m.apogee < self.pass_times.size else np.inf
+            sel = (times >= m.start) & (times < arc_end)
+            if not sel.any():
+                continue
+            if self.torques is None:
+                axes[sel] = self.moved[run, k]
+            else:
+                after = self.after[run].copy()
+                after[m.apogee - 1] = self.moved[run, k]
+                axes[sel] = self.torques.axes(times[sel], self.spin_axis0, after, self.angular_momentum[run])
+        return axes
 
 
 def _schedule(fsc: FilterScenario, pass_times, rev_period) -> np.ndarray:
@@ -165,8 +191,41 @@ def _revolutions_to(setup, end_time: float) -> int:
     return int(min(setup.n_revolutions, max(1, math.floor((end_time - first) / T) + 3)))
 
 
-def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: int | None = None) -> dict:
-    """Per-pass records of the truth, passes at or before ``end_time`` only (all of the scenario's if None).
+def manoeuvre_generators(seed: int | None, n_runs: int) -> list[np.random.Generator]:
+    """Per run j: the generator of its manoeuvres' execution errors (a third child of run j's seed,
+    so the density, sensor and initial draws of :func:`run_generators` are unchanged)."""
+    return [np.random.default_rng(s.spawn(3)[2]) for s in np.random.SeedSequence(seed).spawn(n_runs)]
+
+
+def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres) -> tuple[dict, np.ndarray]:
+    """Records of ``n_rev`` passes with the manoeuvres whose apogee is at most ``n_rev`` flown, and the
+    moved axes (R, K, 3) of those (as ``scenarios.build.propagate_chunks``: propagate to the
+    apogee, turn the axes, continue with the same generators)."""
+    gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
+    flown = [m for m in manoeuvres if m.apogee <= n_rev]
+    stages = np.diff([0] + [m.apogee for m in flown] + [n_rev])
+    movers = manoeuvre_generators(seed, n_runs) if flown else []
+    state, parts, moved = setup.initial_state(n_runs), [], []
+    for k, n_passes in enumerate(stages):
+        if k:
+            fly = flown[k - 1].fly
+            axes = np.stack([fly(state.spin_axis[j:j + 1], movers[j])[0] for j in range(n_runs)])
+            moved.append(axes)
+            state = replace(state, spin_axis=axes)
+        if n_passes == 0:  # a manoeuvre after the last pass: its arc has data, no pass follows
+            continue
+        history = propagate_ensemble(state, setup.model, n_revolutions=int(n_passes), rng=gens,
+                                     end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
+        parts.append({name: np.asarray(history[name]) for name in _RECORD})
+        state = history.final
+    rec = {name: np.concatenate([p[name] for p in parts]) for name in _RECORD}
+    return rec, (np.stack(moved, axis=1) if moved else np.zeros((n_runs, 0, 3)))
+
+
+def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: int | None = None,
+               manoeuvres=()) -> tuple[dict, np.ndarray]:
+    """Per-pass records of the truth, passes at or before ``end_time`` only (all of the scenario's if None),
+    and the axes right after the manoeuvres flown before the last pass kept (R, K, 3).
 
     Each revolution's density draws come from the run's own generator in pass order, so the
     first passes of a shorter propagation are those of a longer one, bit for bit.
@@ -175,22 +234,20 @@ def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: in
         setup = replace(setup, n_revolutions=min(setup.n_revolutions, revolutions))
     n_rev = setup.n_revolutions if end_time is None else _revolutions_to(setup, end_time)
     while True:
-        gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
-        history = propagate_ensemble(setup.initial_state(n_runs), setup.model, n_revolutions=n_rev,
-                                     rng=gens, end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
-        rec = {name: np.asarray(history[name]) for name in _RECORD}
+        rec, moved = _flown_stages(setup, n_runs, seed, n_rev, manoeuvres)
         if end_time is None:
-            return rec
+            return rec, moved
         epoch0 = np.datetime64(setup.elements.epoch, "ns")
         t = (rec["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
         keep = int(np.searchsorted(t, end_time, side="right"))
         if keep < n_rev or n_rev >= setup.n_revolutions:
-            return {name: v[:max(keep, 1)] for name, v in rec.items()}
+            keep = max(keep, 1)
+            return {name: v[:keep] for name, v in rec.items()}, moved
         n_rev = min(setup.n_revolutions, 2 * n_rev)  # the estimate fell short (drag decay): propagate further
 
 
 def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None,
-                   end_time: float | None = None, revolutions: int | None = None) -> TruthArc:
+                   end_time: float | None = None, revolutions: int | None = None, manoeuvres=()) -> TruthArc:
     """Propagate ``n_runs`` truths of ``scenario`` and lay out the measurement schedule.
 
     Parameters
@@ -208,6 +265,12 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
         None: the scenario's revolutions and the schedule after each.
     revolutions : int, >= 1, optional
         At most this many passes (fewer than the scenario's: the arc of its first passes).
+    manoeuvres : sequence of KnownManoeuvre, optional
+        Reorientations to fly (``firing.known_manoeuvres.known_manoeuvres(scenario)`` gives the
+        scenario's): each run flies each with its own execution errors (``KnownManoeuvre.fly``,
+        generator :func:`manoeuvre_generators`) at the apogee after ``apogee`` passes, the later
+        kicks and torques act on the moved axis, and no sample is scheduled during the pulses.
+        Those after the arc that follows the last pass propagated are left out.
 
     Raises
     ------
@@ -224,16 +287,21 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     if revolutions is not None and (isinstance(revolutions, bool) or not isinstance(revolutions, (int, np.integer))
                                     or revolutions < 1):
         raise ValueError(f"revolutions must be an integer >= 1, got {revolutions!r}")
-    history = _propagate(setup, n_runs, seed, end_time, revolutions)
+    chain = check_chain(manoeuvres, [])  # time order and no overlap; the arcs are checked below
+    history, moved = _propagate(setup, n_runs, seed, end_time, revolutions, chain)
     if (history["status"] != ACTIVE).any():
         raise ValueError("the truth propagation stopped early (status "
                          f"{int(history['status'].max())} of propagator/loop/state.py); shorten propagation.revolutions")
     epoch0 = np.datetime64(setup.elements.epoch, "ns")
     pass_times = (history["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
     rev_period = float(period(setup.elements.a))
+    chain = tuple(m for m in chain if m.apogee <= pass_times.size)
+    moved = moved[:, :len(chain)]
+    check_chain(chain, pass_times)
     times = _schedule(fsc, pass_times, rev_period)
     if end_time is not None:
         times = times[times <= end_time]
+    times = times[~during_pulses(times, chain)]
     table = _orbit_table(setup, history)
     r, epochs = _positions(table, pass_times, times, epoch0, setup.model.j2)
     osc = history["osculating_elements"][:, 0]
@@ -252,7 +320,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     return TruthArc(epoch0, pass_times, times, sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs),
                     setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
                     history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs),
-                    torques, H_arc if torques is not None else None)
+                    torques, H_arc if torques is not None else None, chain, moved)
 
 
 def run_generators(seed: int | None, n_runs: int) -> list[list[np.random.SeedSequence]]:
@@ -314,7 +382,7 @@ def run_one(truth: TruthArc, fsc: FilterScenario, run: int, *, seed: int | None,
     b_hat = b_true - e0[-1] if config.estimate_bias else b_true
     initial = InitialEstimate(z_hat, P0, scale_factor=k_hat, bias=b_hat)
     kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
-    problem = FilterProblem(data, kicks, 0.0, torques=truth.torques)
+    problem = FilterProblem(data, kicks, 0.0, torques=truth.torques, manoeuvres=truth.manoeuvres)
     out = RunOutput(data, k_true, b_true, initial, np.zeros((0, 3)))
     for name in methods:
         res = RUNNERS[name](problem, config, initial)

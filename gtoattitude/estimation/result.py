@@ -15,7 +15,8 @@ code  name                   meaning
 Measurement flags (``MEASUREMENT_FLAGS``): 0 accepted, 1 rejected by the chi^2 gate,
 2 not processed (the run had stopped).
 
-Node kinds (``NODE_KINDS``): 0 initial estimate, 1 measurement, 2 perigee pass.
+Node kinds (``NODE_KINDS``): 0 initial estimate, 1 measurement, 2 perigee pass, 3 manoeuvre
+(a planned reorientation's start, ``manoeuvres.py``).
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ MEASUREMENT_FLAGS = {ACCEPTED: "accepted", GATED: "gated", NOT_PROCESSED: "not_p
 INITIAL = 0
 MEASUREMENT = 1
 PERIGEE = 2
-NODE_KINDS = {INITIAL: "initial", MEASUREMENT: "measurement", PERIGEE: "perigee"}
+MANOEUVRE = 3
+NODE_KINDS = {INITIAL: "initial", MEASUREMENT: "measurement", PERIGEE: "perigee", MANOEUVRE: "manoeuvre"}
 
 
 def _frozen_arrays(record, names):
@@ -57,7 +59,8 @@ class StateHistory:
     kind : ndarray of int8, shape (K,)
         ``NODE_KINDS`` code of each node.
     index : ndarray of int, shape (K,)
-        Index into the measurements (kind 1) or the passes (kind 2); -1 for the initial node.
+        Index into the measurements (kind 1), the passes (kind 2) or the manoeuvres (kind 3); -1 for
+        the initial node.
     spin_axis : ndarray, shape (K, 3)
         Estimated unit axis.
     covariance : ndarray, shape (K, n, n)

@@ -196,7 +196,7 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
     config, P0 = filter_prior(fsc, setup)
     initial = InitialEstimate(truth.spin_axis0, P0, scale_factor=1.0, bias=fsc.sensor.bias,
                               extra_biases=tuple([0.0] * len(config.extra_biases)))
-    problem = FilterProblem(meas, truth.kicks, 0.0, torques=truth.torques)
+    problem = FilterProblem(meas, truth.kicks, 0.0, torques=truth.torques, manoeuvres=truth.manoeuvres)
     out = RunOutput(meas, 1.0, fsc.sensor.bias, initial, np.zeros((0, 3)))
     for name in fsc.methods:
         out.results[name] = RUNNERS[name](problem, config, initial)
@@ -252,7 +252,7 @@ def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | Non
         bias=fsc.sensor.bias - e0[2 + int(config.estimate_scale_factor)] if config.estimate_bias else fsc.sensor.bias,
         extra_biases=tuple(float(b - e) for b, e in zip(true_extra, e0[P0.shape[0] - n_extra:])))
     kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
-    problem = FilterProblem(meas, kicks, 0.0, torques=truth.torques)
+    problem = FilterProblem(meas, kicks, 0.0, torques=truth.torques, manoeuvres=truth.manoeuvres)
     out = RunOutput(meas, k_true, fsc.sensor.bias, initial, np.zeros((0, 3)))
     for name in methods:
         out.results[name] = RUNNERS[name](problem, config, initial)
@@ -271,7 +271,8 @@ def batch_config(fsc) -> BatchConfig:
 
 
 def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, guess_axis=None,
-              prior_axis=None, scale_factor: float = 1.0, prior_biases=None, torques=None) -> BatchResult:
+              prior_axis=None, scale_factor: float = 1.0, prior_biases=None, torques=None,
+              manoeuvres=()) -> BatchResult:
     """Batch fit of a mixed arc with the filter's priors on k and the mounting biases.
 
     The starting axis is ``guess_axis`` or, with Earth-sensor data, the two-cone solution of
@@ -279,13 +280,16 @@ def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, gue
     prior: k ~ N(scale_factor, sigma_k0^2), mounting biases ~ N(0, sigma_b0^2), and the axis
     ~ N(prior_axis, sigma_axis0^2 I) when ``prior_axis`` is given (else a vague 10-deg one);
     ``prior_biases`` (rad, one per estimated bias) centres the bias prior (default 0);
-    ``torques`` (a ``TorqueDrift``, e.g. the truth's) turns the axis along the arcs.
+    ``torques`` (a ``TorqueDrift``, e.g. the truth's) turns the axis along the arcs;
+    ``manoeuvres`` (``KnownManoeuvre``, e.g. the truth's) inside the arc are fitted as known
+    rotations with their execution errors (``batch.py``; those after the last row are left out).
     """
+    manoeuvres = tuple(m for m in manoeuvres if m.start <= meas.times[-1])
     names = () if setup is None else setup.bias_names
     layout = BiasLayout.for_sensors(meas.earth_sensors, estimated=names)
     config = batch_config(fsc)
     if guess_axis is None:
-        guess_axis = _guess(meas, kicks, layout, config, scale_factor)
+        guess_axis = _guess(meas, kicks, layout, config, scale_factor, manoeuvres)
     prior = None
     if prior_axis is not None or setup is not None:
         # a prior is needed on k and the biases (the filter's); a vague axis prior when none is given
@@ -296,17 +300,25 @@ def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, gue
                            np.diag(np.square(sig)), scale_factor,
                            tuple(prior_biases) if prior_biases is not None else tuple([0.0] * len(names)))
     return solve_batch(meas, kicks, layout, config, guess_axis=guess_axis, guess_scale_factor=scale_factor,
-                       prior=prior, torques=torques)
+                       prior=prior, torques=torques, manoeuvres=manoeuvres)
 
 
-def _guess(meas, kicks, layout, config, k) -> np.ndarray:
-    """Two-cone axis of the first arc with data, moved back through the passes before it."""
+def _guess(meas, kicks, layout, config, k, manoeuvres=()) -> np.ndarray:
+    """Two-cone axis of the first stretch with data (no pass or manoeuvre inside), moved back through
+    the passes and manoeuvres before it."""
     pass_times = np.asarray(kicks.times, float)
-    j = int(np.searchsorted(pass_times, meas.times[0], side="right"))
-    end = pass_times[j] if j < pass_times.size else np.inf
+    starts = np.array([m.start for m in manoeuvres], float)
+    t0 = meas.times[0]
+    later = np.concatenate([pass_times[pass_times > t0], starts[starts > t0], [np.inf]])
+    end = float(later.min())
     z = two_cone_guess(meas.subset(meas.times < end), layout, first_pass_time=end)
     mult = k * config.factor_mean
-    for i in range(j - 1, -1, -1):
+    earlier = sorted([(t, 0, i) for i, t in enumerate(pass_times) if t <= t0]
+                     + [(t, 1, i) for i, t in enumerate(starts) if t <= t0], reverse=True)
+    for _, is_manoeuvre, i in earlier:
+        if is_manoeuvre:
+            z = _before_manoeuvre(manoeuvres[i], z)
+            continue
         # inverse kick by fixed point: z_before = exp_{z_after}(-mult t(z_before)), three iterations
         # (|t| ~ 1e-3 rad: each iteration gains a factor ~1e-3)
         z_before = z
@@ -316,6 +328,18 @@ def _guess(meas, kicks, layout, config, k) -> np.ndarray:
             r = np.linalg.norm(w)
             z_before = np.cos(r) * z + np.sinc(r / np.pi) * w
         z = z_before
+    return z
+
+
+def _before_manoeuvre(manoeuvre, z_after, iterations: int = 6) -> np.ndarray:
+    """The axis z with g(z) = ``z_after`` (g the planned pulses): Gauss-Newton in the tangent plane of z,
+    from z = z_after (g is close to a rotation, so each step gains several digits)."""
+    from ..models.tangent_plane import exp_map, tangent_basis
+
+    z = np.asarray(z_after, float)
+    for _ in range(iterations):
+        g, D = manoeuvre.transition(z)
+        z = exp_map(z, tangent_basis(z), np.linalg.lstsq(D, z_after - g, rcond=None)[0])
     return z
 
 
