@@ -72,8 +72,12 @@ def run(args: argparse.Namespace) -> int:
     from ..outputs.batch_report import format_batch
 
     _check_outputs(args)
+    from ..estimation.config import load_filter_scenario
+    from ..firing.known_manoeuvres import known_manoeuvres
+
+    manoeuvres = known_manoeuvres(load_filter_scenario(args.scenario)[0])
     job = run_batch_job(args.scenario, measurements=args.measurements, passes=args.passes, seed=args.seed,
-                        n_truth_runs=args.runs)
+                        n_truth_runs=args.runs, manoeuvres=manoeuvres)
     print(format_batch(job), end="")
     from ..store.batch_file import write_batch_file
 

@@ -76,6 +76,13 @@ def run(args: argparse.Namespace) -> int:
                          f"got --report-epoch {args.report_epoch!r} alone")
     seed = run_seed(args.seed)
     scenario, fsc = load_filter_scenario(args.scenario)
+    from ..firing.known_manoeuvres import known_manoeuvres
+
+    manoeuvres = known_manoeuvres(scenario)
+    if manoeuvres and not args.quiet:
+        print(f"filter: the truth flies {len(manoeuvres)} [[manoeuvre]] (apogee "
+              f"{', '.join(str(m.apogee) for m in manoeuvres)}) with its execution errors; the filters know the "
+              "planned rotation and its execution covariance")
     if args.method:
         fsc = replace(fsc, methods=("ekf", "ukf") if args.method == "both" else (args.method,))
     if args.tuning:
@@ -87,8 +94,8 @@ def run(args: argparse.Namespace) -> int:
                   "grid scales every row's assumed sigma)")
         cells = len(fsc.tuning_measurement_factors) * len(fsc.tuning_sigma_ln_factors)
         with bar(cells * fsc.tuning_runs * len(fsc.methods), "filter --tuning", unit="run", quiet=args.quiet) as b:
-            reports = [tuning_report(scenario, fsc, seed=seed, method=method, progress=b.update, earth=earth)
-                       for method in fsc.methods]
+            reports = [tuning_report(scenario, fsc, seed=seed, method=method, progress=b.update, earth=earth,
+                                     manoeuvres=manoeuvres) for method in fsc.methods]
         for report in reports:
             print(report.to_text())
         return 0
@@ -105,26 +112,27 @@ def run(args: argparse.Namespace) -> int:
         with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on the measurements of {args.measurements}",
                      quiet=args.quiet):
             truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed,
-                                                               report_time=report)
+                                                               report_time=report, manoeuvres=manoeuvres)
     elif args.runs == 1 and earth is not None:
         from ..estimation.filter_runs import simulate_truth
         from ..estimation.sensor_arcs import filter_simulated
 
         with elapsed(f"filter: simulating the truth, Sun and {len(earth.sensors)} Earth sensors, running the "
                      f"{' and '.join(fsc.methods).upper()}", quiet=args.quiet):
-            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed)
+            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres)
             output_run = filter_simulated(truth, fsc, earth, 0, seed=seed)
     elif args.runs == 1:
         with elapsed(f"filter: simulating the truth and the data, running the {' and '.join(fsc.methods).upper()}",
                      quiet=args.quiet):
-            mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed)
+            mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres)
         truth, output_run = mc.truth, mc.runs[0]
     else:
         if earth is not None and not args.quiet:
             print(f"filter: Sun and {len(earth.sensors)} Earth sensors in every run; consistency scored on the "
                   "measurement schedule and the passes (each run's estimate in force at each time)")
         with bar(args.runs, "filter", unit="run", quiet=args.quiet) as b:
-            mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update, earth=earth)
+            mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update, earth=earth,
+                             manoeuvres=manoeuvres)
         truth, output_run = mc.truth, mc.runs[0]
         if not args.quiet and args.runs > 1:
             for name, s in mc.summaries.items():

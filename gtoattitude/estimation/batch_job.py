@@ -67,7 +67,7 @@ class BatchJob:
 
 
 def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | None = None, seed: int | None = None,
-                  n_truth_runs: int = 1) -> BatchJob:
+                  n_truth_runs: int = 1, manoeuvres=()) -> BatchJob:
     """Simulate (or read) the arc of a scenario and fit it.
 
     Parameters
@@ -82,6 +82,9 @@ def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | Non
         Seed of the simulated truth and data (None: fresh entropy).
     n_truth_runs : int
         Runs the truth arc is drawn for (``batch_consistency`` reuses it).
+    manoeuvres : sequence of KnownManoeuvre, optional
+        The scenario's reorientations (``firing.known_manoeuvres``): flown by the truth, fitted as
+        known rotations with their execution errors.
 
     Raises
     ------
@@ -106,7 +109,8 @@ def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | Non
     if measurements is not None:
         rows = read_telemetry(measurements, epoch=np.datetime64(built.elements.epoch, "ns"), sensors=sensor_ids(setup))
         end = float(rows.times.max()) if rows.times.size else 0.0
-    truth = simulate_truth(scenario, fsc, n_runs=max(n_truth_runs, 1), seed=seed, end_time=end, revolutions=cap)
+    truth = simulate_truth(scenario, fsc, n_runs=max(n_truth_runs, 1), seed=seed, end_time=end, revolutions=cap,
+                           manoeuvres=manoeuvres)
     if rows is not None:
         meas = from_telemetry(truth, rows, fsc, setup)
     else:
@@ -149,7 +153,9 @@ def ekf_on_batch_data(job: BatchJob):
     """The EKF from the batch's initial axis with the filter's priors (axis, k, mounting biases), same rows."""
     config, P0 = filter_prior(job.fsc, job.setup)
     initial = InitialEstimate(job.result.spin_axis0, P0, extra_biases=tuple([0.0] * len(config.extra_biases)))
-    return run_ekf(FilterProblem(job.measurements, job.kicks, 0.0, torques=job.truth.torques), config, initial)
+    arc = tuple(m for m in job.truth.manoeuvres if m.start <= job.measurements.times[-1])
+    return run_ekf(FilterProblem(job.measurements, job.kicks, 0.0, torques=job.truth.torques, manoeuvres=arc),
+                   config, initial)
 
 
 @dataclass(frozen=True)

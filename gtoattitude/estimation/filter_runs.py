@@ -405,7 +405,7 @@ class MonteCarloOutput:
 
 def monte_carlo(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None, config: FilterConfig | None = None,
                 methods=None, truth: TruthArc | None = None, progress=None, earth=None,
-                measurement_factor: float = 1.0) -> MonteCarloOutput:
+                measurement_factor: float = 1.0, manoeuvres=()) -> MonteCarloOutput:
     """Run the filters over ``n_runs`` truths and summarise their consistency (``consistency.py``).
 
     ``progress``, if given, is called with 1 after each run (``tqdm.update``).
@@ -417,8 +417,10 @@ def monte_carlo(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None,
     the passes: at each grid time, each run's estimate in force then (its last node at or before
     it) against the truth at that node (``consistency.nodes_at``).  The NEES is over (axis, k, b),
     the mounting biases marginalised.
+
+    ``manoeuvres`` (``KnownManoeuvre``) are flown by the truth simulated here (not by a given ``truth``).
     """
-    truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed)
+    truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed, manoeuvres=manoeuvres)
     runs = []
     for j in range(n_runs):
         if earth is None:

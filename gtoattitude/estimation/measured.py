@@ -27,6 +27,7 @@ import numpy as np
 
 from ..models.sun_sensor import SunSensorData
 from .filter_runs import run_one, simulate_truth
+from .manoeuvres import during_pulses
 from .telemetry import HEADER, read_telemetry
 
 ASPECT_HEADER = "time_s,aspect_deg"
@@ -118,7 +119,7 @@ def report_epoch_seconds(scenario, fsc, utc: str) -> float:
     return float(t)
 
 
-def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float | None = None):
+def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float | None = None, manoeuvres=()):
     """The scenario's filters on the measurements of ``path`` (either format).
 
     The truth (orbit, passes, kick and torque models) is propagated only over the data's arc:
@@ -126,6 +127,8 @@ def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float |
     inside it, so the last filter node is the last measurement; ``report_time`` (s from the
     scenario epoch, UTC) extends the arc to that time, whose passes the filter then crosses
     (its last node is then the last pass before ``report_time``, or the last measurement).
+    ``manoeuvres`` (``KnownManoeuvre``) inside the arc are known events of the filters; rows
+    during their pulses are refused.
 
     Returns
     -------
@@ -151,7 +154,7 @@ def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float |
             raise ValueError(f"--report-epoch must not precede the last measurement ({end:.1f} s from the scenario "
                              f"epoch), got {report_time:.1f} s")
         end = float(report_time)
-    truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, end_time=max(end, 0.0))
+    truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, end_time=max(end, 0.0), manoeuvres=manoeuvres)
     if report_time is not None:
         from ..propagator.orbit.kepler import period
 
@@ -163,6 +166,10 @@ def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float |
         measured = sensor_arcs.from_telemetry(truth, rows, fsc, setup)
         return truth, sensor_arcs.filter_measured(measured, truth, fsc, setup), measured
     finite = np.isfinite(times)
+    moving = finite & during_pulses(np.where(finite, times, -np.inf), truth.manoeuvres)
+    if moving.any():
+        raise ValueError(f"{path}: {int(moving.sum())} Sun-aspect row(s) lie inside a manoeuvre's pulses, where the "
+                         f"axis is moving; the first at {float(times[moving][0]):.1f} s from the scenario epoch")
     sun = np.full((times.size, 3), np.nan)
     sun[finite], shadow = truth.geometry_at(times[finite])
     if shadow.any():  # the Sun sensor sees no Sun there (models.sun.in_eclipse, the simulator's criterion)

@@ -123,10 +123,13 @@ def simulate_run(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None) -
 def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) -> MeasurementSet:
     """A measurement set from telemetry rows, with the geometry of the (known) orbit of ``truth``.
 
-    Rows outside the propagated arc, and Sun-aspect rows in the Earth's shadow (where the Sun
-    sensor has no Sun: ``models.sun.in_eclipse``, the simulator's own criterion), are refused
-    (``ValueError`` naming the file and line of the first, and the count).
+    Rows outside the propagated arc, rows during a manoeuvre's pulses (the axis is moving: the
+    estimators know it only before and after), and Sun-aspect rows in the Earth's shadow (where
+    the Sun sensor has no Sun: ``models.sun.in_eclipse``, the simulator's own criterion), are
+    refused (``ValueError`` naming the file and line of the first, and the count).
     """
+    from .manoeuvres import during_pulses
+
     from ..models.earth import pole_of_date
     from ..models.sun import in_eclipse, sun_direction_from_satellite
 
@@ -138,6 +141,12 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
         i = int(np.flatnonzero(outside)[0])
         raise ValueError(f"{rows.where(i)}: time {rows.times[i]:.1f} s from the scenario epoch is outside the "
                          f"propagated arc [0, {end:.1f}] s")
+    moving = during_pulses(rows.times, truth.manoeuvres)
+    if moving.any():
+        i, n = int(np.flatnonzero(moving)[0]), int(moving.sum())
+        raise ValueError(f"{rows.where(i)}: the row at {rows.times[i]:.1f} s from the scenario epoch lies inside a "
+                         f"manoeuvre's pulses, where the axis is moving; {n} such row{'s' if n > 1 else ''} in all "
+                         "(drop them)")
     sensors = () if setup is None else setup.sensors
     r, epochs = truth.positions_at(rows.times)
     shadow = (rows.kind == SUN_ASPECT) & in_eclipse(r, epochs)
@@ -421,7 +430,7 @@ def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int 
         if n_passes is not None and n_passes < truth.pass_times.size:
             meas = meas.subset(meas.times < truth.pass_times[n_passes])
             kicks = first_passes(kicks, n_passes)
-        res = run_batch(meas, kicks, fsc, setup, torques=truth.torques)
+        res = run_batch(meas, kicks, fsc, setup, torques=truth.torques, manoeuvres=truth.manoeuvres)
         names = setup.bias_names
         e = [*log_map(res.spin_axis0, tangent_basis(res.spin_axis0), truth.spin_axis0)]
         if "k" in res.names:
@@ -432,7 +441,7 @@ def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int 
         e = np.asarray(e)
         bias_sig = np.array([res.sigma[res.names.index(n)] for n in names])
         first = meas.subset(meas.times < truth.pass_times[1]) if truth.pass_times.size > 1 else meas
-        early = run_batch(first, kicks, fsc, setup, torques=truth.torques)
+        early = run_batch(first, kicks, fsc, setup, torques=truth.torques, manoeuvres=truth.manoeuvres)
         mid = len(first) // 2
         s_along, s_across = sigma_along_across(early.covariance_after[0][:2, :2], early.axes_after[0], first.sun[mid])
         out.append(SesRun(float(e @ np.linalg.solve(C, e)), e.size, e[-len(names):] / bias_sig if names else e[:0],

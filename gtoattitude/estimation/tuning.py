@@ -83,7 +83,7 @@ class TuningReport:
 
 
 def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: str = "ekf",
-                  n_runs: int | None = None, progress=None, earth=None) -> TuningReport:
+                  n_runs: int | None = None, progress=None, earth=None, manoeuvres=()) -> TuningReport:
     """Run the ``[tuning]`` grid of ``fsc`` with filter ``method`` ("ekf" or "ukf").
 
     Parameters
@@ -100,12 +100,14 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
         The scenario's Earth sensors: every run has Sun and Earth-sensor data with the mounting
         biases as states (``filter_runs.monte_carlo``), and a scales the sigma each row assumes,
         Sun and Earth sensors alike.
+    manoeuvres : sequence of KnownManoeuvre, optional
+        Flown by the truth and known to the filter (``filter_runs.simulate_truth``).
     """
     if method not in ("ekf", "ukf"):
         raise ValueError(f"method must be one of 'ekf', 'ukf', got {method!r}")
     runs = fsc.tuning_runs if n_runs is None else n_runs
     fsc = replace(fsc, smoother=False)
-    truth = simulate_truth(scenario, fsc, n_runs=runs, seed=seed)
+    truth = simulate_truth(scenario, fsc, n_runs=runs, seed=seed, manoeuvres=manoeuvres)
     a, c = np.array(fsc.tuning_measurement_factors), np.array(fsc.tuning_sigma_ln_factors)
     shape = (a.size, c.size)
     anees, anis, within, rms = (np.zeros(shape) for _ in range(4))

@@ -29,13 +29,18 @@ def format_batch(job) -> str:
         along, across = sigma_along_across(res.covariance_after[i][:2, :2], z, sun)
         lines.append(f"  after pass {i + 1}: RA {ra:.4f} deg, Dec {dec:.4f} deg; 1-sigma along the Sun cone "
                      f"{along * _DEG:.4f} deg, across {across * _DEG:.4f} deg")
+    for k, z in enumerate(res.axes_after_manoeuvre):
+        ra, dec = (math.degrees(float(a)) for a in radec_from_unit(z))
+        sigma = np.sqrt(np.diag(res.covariance_after_manoeuvre[k])[:2]) * _DEG
+        lines.append(f"  after manoeuvre {k + 1}: RA {ra:.4f} deg, Dec {dec:.4f} deg; 1-sigma East {sigma[0]:.4f} deg, "
+                     f"North {sigma[1]:.4f} deg")
     for j, name in enumerate(res.names):
-        if name in ("d_1", "d_2") or name.startswith("df_"):
+        if name in ("d_1", "d_2") or name.startswith(("df_", "dm_")):
             continue
         scale, unit = (1.0, "") if name == "k" else (_DEG, " deg")
         value = res.scale_factor if name == "k" else res.biases[name]
         lines.append(f"  {name}: {value * scale:.5f} +- {res.sigma[j] * scale:.5f}{unit}")
-    keep = [j for j, n in enumerate(res.names) if not n.startswith("df_")]
+    keep = [j for j, n in enumerate(res.names) if not n.startswith(("df_", "dm_"))]
     names = [res.names[j] for j in keep]
     lines.append("  correlation (" + ", ".join(names) + "):")
     for name, row in zip(names, res.correlation[np.ix_(keep, keep)]):
