@@ -7,7 +7,11 @@ J2 mean ellipse (the satellite position sets the eclipse and the Sun parallax); 
 constant, or, when the scenario's ``[torques]`` act, drifts along the arc by their impulse up
 to the propagator's pre-kick axis at the next pass (``torque_drift.py``, (TD1)).
 Measurements: one every ``sample_interval`` in each contact window (hours after every
-perigee, and in the revolution before the first pass, clipped to the run).
+perigee, and in the revolution before the first pass, clipped to the run), or, when the
+scenario has ``[[station]]`` tables, whenever one of those stations sees the satellite
+(elevation above its mask; the contact windows are then not used); none during a manoeuvre's
+pulses.  The simulators keep only what the sensors see (Sun aspect range, sunlight, Earth
+chords: ``models/sun_sensor.py``, ``models/earth_sensor.py``).
 
 The filter's model: the orbit is known (orbit determination is outside this layer), the
 density is the nominal model (the scenario's atmosphere times its multiplier, without the
@@ -162,6 +166,23 @@ def _schedule(fsc: FilterScenario, pass_times, rev_period) -> np.ndarray:
     return sample_times(windows, interval=fsc.sensor.sample_interval)
 
 
+def _station_schedule(fsc: FilterScenario, pass_times, rev_period, stations, table, epoch0, use_j2) -> np.ndarray:
+    """Sample times (one every ``sample_interval``, from the revolution before the first pass to the
+    revolution after the last, clipped at 0) at which at least one of ``stations`` sees the satellite
+    (geometric elevation above its mask: ``models.earth.elevation`` on the known orbit, the
+    timeline's criterion, ``propagator/timeline.py``)."""
+    from ..models.earth import eci_to_ecef, elevation
+
+    grid = sample_times([[max(0.0, pass_times[0] - rev_period), pass_times[-1] + rev_period]],
+                        interval=fsc.sensor.sample_interval)
+    r, epochs = _positions(table, pass_times, grid, epoch0, use_j2)
+    r_ecef = eci_to_ecef(r, epochs)
+    seen = np.zeros(grid.size, bool)
+    for st in stations:
+        seen |= elevation(r_ecef, st.latitude, st.longitude, st.height) >= st.mask
+    return grid[seen]
+
+
 def _orbit_table(setup, history) -> np.ndarray:
     """Mean elements (a, e, i, raan, argp, M) at the start (row 0) and at every pass (rows 1..P)."""
     el0 = setup.elements
@@ -262,6 +283,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     end_time : float, s from the scenario epoch (UTC), optional
         End of the data arc: only the passes up to it are propagated (at least the first) and
         the schedule stops there, so the work follows the arc, not the scenario's length.
+        With ``[[station]]`` tables the schedule is the stations' passes (module notes).
         None: the scenario's revolutions and the schedule after each.
     revolutions : int, >= 1, optional
         At most this many passes (fewer than the scenario's: the arc of its first passes).
@@ -298,11 +320,15 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     chain = tuple(m for m in chain if m.apogee <= pass_times.size)
     moved = moved[:, :len(chain)]
     check_chain(chain, pass_times)
-    times = _schedule(fsc, pass_times, rev_period)
+    table = _orbit_table(setup, history)
+    stations = _stations(scenario)
+    if stations:
+        times = _station_schedule(fsc, pass_times, rev_period, stations, table, epoch0, setup.model.j2)
+    else:
+        times = _schedule(fsc, pass_times, rev_period)
     if end_time is not None:
         times = times[times <= end_time]
     times = times[~during_pulses(times, chain)]
-    table = _orbit_table(setup, history)
     r, epochs = _positions(table, pass_times, times, epoch0, setup.model.j2)
     osc = history["osculating_elements"][:, 0]
     osc_el = KeplerElements(*osc.T, epoch=history["epoch"][:, 0])
@@ -321,6 +347,16 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
                     setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
                     history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs),
                     torques, H_arc if torques is not None else None, chain, moved)
+
+
+def _stations(scenario) -> tuple:
+    """The scenario's ``[[station]]`` tables as ``Station`` records; () without one (the built-in
+    examples of the timeline are not ground contacts of the telemetry)."""
+    if not getattr(scenario, "values", {}).get("station"):
+        return ()
+    from ..scenarios.stations import scenario_stations
+
+    return scenario_stations(scenario)
 
 
 def run_generators(seed: int | None, n_runs: int) -> list[list[np.random.SeedSequence]]:
