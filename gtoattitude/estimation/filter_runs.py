@@ -93,7 +93,15 @@ class TruthArc:
         The reorientations flown (``manoeuvres.py``), in time order; no sample lies in their pulse trains.
     moved : ndarray, shape (R, K, 3), or None
         True axis of each run right after each manoeuvre (its execution errors included).
+    orbit_times : ndarray, shape (len(orbit_table),), s, or None
+        Epoch of each row of ``orbit_table`` when it has more rows than the start and the passes:
+        the mean elements right after a manoeuvre's push on the orbit (``KnownManoeuvre.impulse``).
+        None: 0 and ``pass_times``.
     """
+
+    @property
+    def _table_times(self) -> np.ndarray:
+        return np.concatenate([[0.0], self.pass_times]) if self.orbit_times is None else self.orbit_times
 
     epoch: np.datetime64
     pass_times: np.ndarray
@@ -112,6 +120,7 @@ class TruthArc:
     angular_momentum: np.ndarray | None = None
     manoeuvres: tuple = ()
     moved: np.ndarray | None = None
+    orbit_times: np.ndarray | None = None
 
     @property
     def n_runs(self) -> int:
@@ -120,12 +129,12 @@ class TruthArc:
     def geometry_at(self, times) -> tuple[np.ndarray, np.ndarray]:
         """Sun direction from the satellite (M, 3) and eclipse flags (M,) at ``times`` (s)."""
         times = np.asarray(times, dtype=float).reshape(-1)
-        r, epochs = _positions(self.orbit_table, self.pass_times, times, self.epoch, self.use_j2)
+        r, epochs = _positions(self.orbit_table, self._table_times, times, self.epoch, self.use_j2)
         return sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs)
 
     def positions_at(self, times) -> tuple[np.ndarray, np.ndarray]:
         """Satellite positions (M, 3), m, EME2000, and UTC epochs (M,) at ``times`` (s), on the known orbit."""
-        return _positions(self.orbit_table, self.pass_times, np.asarray(times, dtype=float).reshape(-1), self.epoch,
+        return _positions(self.orbit_table, self._table_times, np.asarray(times, dtype=float).reshape(-1), self.epoch,
                           self.use_j2)
 
     def axis_at(self, run: int, times) -> np.ndarray:
@@ -166,7 +175,8 @@ def _schedule(fsc: FilterScenario, pass_times, rev_period) -> np.ndarray:
     return sample_times(windows, interval=fsc.sensor.sample_interval)
 
 
-def _station_schedule(fsc: FilterScenario, pass_times, rev_period, stations, table, epoch0, use_j2) -> np.ndarray:
+def _station_schedule(fsc: FilterScenario, pass_times, rev_period, stations, table, table_times, epoch0,
+                      use_j2) -> np.ndarray:
     """Sample times (one every ``sample_interval``, from the revolution before the first pass to the
     revolution after the last, clipped at 0) at which at least one of ``stations`` sees the satellite
     (geometric elevation above its mask: ``models.earth.elevation`` on the known orbit, the
@@ -175,7 +185,7 @@ def _station_schedule(fsc: FilterScenario, pass_times, rev_period, stations, tab
 
     grid = sample_times([[max(0.0, pass_times[0] - rev_period), pass_times[-1] + rev_period]],
                         interval=fsc.sensor.sample_interval)
-    r, epochs = _positions(table, pass_times, grid, epoch0, use_j2)
+    r, epochs = _positions(table, table_times, grid, epoch0, use_j2)
     r_ecef = eci_to_ecef(r, epochs)
     seen = np.zeros(grid.size, bool)
     for st in stations:
@@ -192,10 +202,11 @@ def _orbit_table(setup, history) -> np.ndarray:
     return np.vstack([first, mean])
 
 
-def _positions(table, pass_times, times, epoch0, use_j2: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Satellite positions (M, 3) and epochs (M,) at ``times`` on the mean ellipse of the last pass."""
-    ref_time = np.concatenate([[0.0], pass_times])
-    j = np.searchsorted(pass_times, times, side="right")
+def _positions(table, table_times, times, epoch0, use_j2: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Satellite positions (M, 3) and epochs (M,) at ``times`` on the mean ellipse of the last table row
+    at or before each (rows: the start, the passes, the pushes of manoeuvres; epochs ``table_times``)."""
+    ref_time = np.asarray(table_times, dtype=float)
+    j = np.searchsorted(ref_time[1:], times, side="right")
     ref_epoch = epoch0 + (ref_time[j] * 1e9).astype("timedelta64[ns]")
     el = KeplerElements(*table[j].T, epoch=ref_epoch, element_type="mean")
     dt = times - ref_time[j]
@@ -221,18 +232,27 @@ def manoeuvre_generators(seed: int | None, n_runs: int) -> list[np.random.Genera
 def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres) -> tuple[dict, np.ndarray]:
     """Records of ``n_rev`` passes with the manoeuvres whose apogee is at most ``n_rev`` flown, and the
     moved axes (R, K, 3) of those (as ``scenarios.build.propagate_chunks``: propagate to the
-    apogee, turn the axes, continue with the same generators)."""
+    apogee, turn the axes, push the orbit by the pulses' impulse when the manoeuvre has one,
+    continue with the same generators), and run 0's (time, mean elements) after each push."""
+    from ..scenarios.build import _impulse_on_members  # the push exactly as propagate applies it
+
     gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
     flown = [m for m in manoeuvres if m.apogee <= n_rev]
     stages = np.diff([0] + [m.apogee for m in flown] + [n_rev])
     movers = manoeuvre_generators(seed, n_runs) if flown else []
-    state, parts, moved = setup.initial_state(n_runs), [], []
+    state, parts, moved, pushed = setup.initial_state(n_runs), [], [], []
     for k, n_passes in enumerate(stages):
         if k:
             fly = flown[k - 1].fly
             axes = np.stack([fly(state.spin_axis[j:j + 1], movers[j])[0] for j in range(n_runs)])
             moved.append(axes)
             state = replace(state, spin_axis=axes)
+            if flown[k - 1].impulse is not None:
+                state = _impulse_on_members(state, *flown[k - 1].impulse, setup.model)
+                el = state.elements
+                pushed.append((float((np.datetime64(el.epoch[0], "ns") - np.datetime64(setup.elements.epoch, "ns"))
+                                     / np.timedelta64(1, "s")),
+                               [float(getattr(el, f)[0]) for f in ("a", "e", "i", "raan", "argp", "mean_anomaly")]))
         if n_passes == 0:  # a manoeuvre after the last pass: its arc has data, no pass follows
             continue
         history = propagate_ensemble(state, setup.model, n_revolutions=int(n_passes), rng=gens,
@@ -240,13 +260,13 @@ def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres) -> tuple[dic
         parts.append({name: np.asarray(history[name]) for name in _RECORD})
         state = history.final
     rec = {name: np.concatenate([p[name] for p in parts]) for name in _RECORD}
-    return rec, (np.stack(moved, axis=1) if moved else np.zeros((n_runs, 0, 3)))
+    return rec, (np.stack(moved, axis=1) if moved else np.zeros((n_runs, 0, 3))), pushed
 
 
 def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: int | None = None,
-               manoeuvres=()) -> tuple[dict, np.ndarray]:
+               manoeuvres=()) -> tuple[dict, np.ndarray, list]:
     """Per-pass records of the truth, passes at or before ``end_time`` only (all of the scenario's if None),
-    and the axes right after the manoeuvres flown before the last pass kept (R, K, 3).
+    the axes right after the manoeuvres flown (R, K, 3) and the pushes of the orbit (``_flown_stages``).
 
     Each revolution's density draws come from the run's own generator in pass order, so the
     first passes of a shorter propagation are those of a longer one, bit for bit.
@@ -255,15 +275,15 @@ def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: in
         setup = replace(setup, n_revolutions=min(setup.n_revolutions, revolutions))
     n_rev = setup.n_revolutions if end_time is None else _revolutions_to(setup, end_time)
     while True:
-        rec, moved = _flown_stages(setup, n_runs, seed, n_rev, manoeuvres)
+        rec, moved, pushed = _flown_stages(setup, n_runs, seed, n_rev, manoeuvres)
         if end_time is None:
-            return rec, moved
+            return rec, moved, pushed
         epoch0 = np.datetime64(setup.elements.epoch, "ns")
         t = (rec["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
         keep = int(np.searchsorted(t, end_time, side="right"))
         if keep < n_rev or n_rev >= setup.n_revolutions:
             keep = max(keep, 1)
-            return {name: v[:keep] for name, v in rec.items()}, moved
+            return {name: v[:keep] for name, v in rec.items()}, moved, pushed
         n_rev = min(setup.n_revolutions, 2 * n_rev)  # the estimate fell short (drag decay): propagate further
 
 
@@ -310,7 +330,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
                                     or revolutions < 1):
         raise ValueError(f"revolutions must be an integer >= 1, got {revolutions!r}")
     chain = check_chain(manoeuvres, [])  # time order and no overlap; the arcs are checked below
-    history, moved = _propagate(setup, n_runs, seed, end_time, revolutions, chain)
+    history, moved, pushed = _propagate(setup, n_runs, seed, end_time, revolutions, chain)
     if (history["status"] != ACTIVE).any():
         raise ValueError("the truth propagation stopped early (status "
                          f"{int(history['status'].max())} of propagator/loop/state.py); shorten propagation.revolutions")
@@ -321,15 +341,24 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     moved = moved[:, :len(chain)]
     check_chain(chain, pass_times)
     table = _orbit_table(setup, history)
+    table_times = np.concatenate([[0.0], pass_times])
+    orbit_times = None
+    if pushed:  # the mean elements right after each push of the orbit (the runs share run 0's orbit)
+        rows = [(t, el) for t, el in pushed if t <= pass_times[-1] + rev_period]
+        table_times = np.concatenate([table_times, [t for t, _ in rows]])
+        table = np.vstack([table, [el for _, el in rows]])
+        order = np.argsort(table_times, kind="stable")
+        table_times, table, orbit_times = table_times[order], table[order], table_times[order]
     stations = _stations(scenario)
     if stations:
-        times = _station_schedule(fsc, pass_times, rev_period, stations, table, epoch0, setup.model.j2)
+        times = _station_schedule(fsc, pass_times, rev_period, stations, table, table_times, epoch0,
+                                  setup.model.j2)
     else:
         times = _schedule(fsc, pass_times, rev_period)
     if end_time is not None:
         times = times[times <= end_time]
     times = times[~during_pulses(times, chain)]
-    r, epochs = _positions(table, pass_times, times, epoch0, setup.model.j2)
+    r, epochs = _positions(table, table_times, times, epoch0, setup.model.j2)
     osc = history["osculating_elements"][:, 0]
     osc_el = KeplerElements(*osc.T, epoch=history["epoch"][:, 0])
     nominal = history["density"][:, 0] / history["density_factor"][:, 0]
@@ -346,7 +375,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     return TruthArc(epoch0, pass_times, times, sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs),
                     setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
                     history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs),
-                    torques, H_arc if torques is not None else None, chain, moved)
+                    torques, H_arc if torques is not None else None, chain, moved, orbit_times)
 
 
 def _stations(scenario) -> tuple:

@@ -55,6 +55,9 @@ class KnownManoeuvre:
         Execution error of the end axis (rank 2, tangent at ``end_axis``).
     end_axis : ndarray, shape (3,)
         The planned end axis (from the nominal start).
+    impulse : (numpy.datetime64, ndarray (3,)) or None
+        UTC epoch and Delta v (m/s, EME2000) of the pulses' push on the orbit, as ``propagate``
+        applies it when the scenario gives a mass (``firing.propellant.manoeuvre_impulses``); None: no push.
     """
 
     apogee: int
@@ -64,6 +67,7 @@ class KnownManoeuvre:
     fly: Callable
     covariance: np.ndarray
     end_axis: np.ndarray
+    impulse: tuple | None = None
 
     def __post_init__(self):
         if isinstance(self.apogee, bool) or not isinstance(self.apogee, (int, np.integer)) or self.apogee < 1:

@@ -10,7 +10,9 @@ target).  The record carries:
   ``reorientation.dispersed_endpoints`` (thrust bias, then per-pulse thrust, width and phase
   normals), the telemetry simulator's truth;
 * the linearised end-axis covariance of those errors (``reorientation.endpoint_covariance``,
-  along and across the path at its planned end), in EME2000.
+  along and across the path at its planned end), in EME2000;
+* with a mass (``propellant.manoeuvre_mass``) the pulses' push on the orbit, the impulse
+  ``propagate`` applies (``propellant.manoeuvre_impulses``).
 
 Times: s from the scenario epoch (UTC); the pulse train starts at the plan's epoch and lasts
 the sequence's duration.
@@ -22,6 +24,7 @@ import numpy as np
 
 from ..estimation.manoeuvres import KnownManoeuvre
 from .operations import nominal_manoeuvres
+from .propellant import manoeuvre_impulses, manoeuvre_mass
 from .reorientation import endpoint_covariance, path_direction_at_end, precession_per_pulse, pulse_ends
 
 
@@ -48,8 +51,9 @@ def known_manoeuvres(scenario) -> tuple[KnownManoeuvre, ...]:
     from ..scenarios.build import build_setup
 
     epoch0 = np.datetime64(build_setup(scenario).elements.epoch, "ns")
+    impulses = manoeuvre_impulses([plan for plan, _ in chain], manoeuvre_mass(scenario.values)) or (None,) * len(chain)
     out = []
-    for plan, move in chain:
+    for (plan, move), impulse in zip(chain, impulses):
         seq, event = plan.sequence, plan.event
         along = path_direction_at_end(seq)
         cross = np.cross(seq.axes[-1], along)
@@ -57,5 +61,6 @@ def known_manoeuvres(scenario) -> tuple[KnownManoeuvre, ...]:
         C3 = U @ endpoint_covariance(seq, event.thrusters, event.errors) @ U.T
         start = float((np.datetime64(plan.epoch, "ns") - epoch0) / np.timedelta64(1, "s"))
         out.append(KnownManoeuvre(int(event.apogee), start, float(seq.duration), move,
-                                  _flier(seq, plan.model.sun, event.thrusters, event.errors), C3, seq.axes[-1]))
+                                  _flier(seq, plan.model.sun, event.thrusters, event.errors), C3, seq.axes[-1],
+                                  impulse))
     return tuple(out)

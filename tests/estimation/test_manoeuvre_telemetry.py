@@ -33,6 +33,7 @@ from gtoattitude.firing.known_manoeuvres import known_manoeuvres
 from gtoattitude.firing.operations import nominal_manoeuvres
 from gtoattitude.firing.reorientation import apply_pulses, dispersed_endpoints
 from gtoattitude.models.tangent_plane import log_map, tangent_basis
+from gtoattitude.scenarios.build import build_setup, run_scenario
 from gtoattitude.scenarios.loader import load_scenario
 
 SLEW = """
@@ -113,6 +114,34 @@ def test_no_sample_during_the_pulses_and_later_kicks_act_on_the_moved_axis(exact
         assert np.degrees(np.arccos(min(1.0, kicked @ truth.after[run, 1]))) < 1e-6
         t_mid = 0.5 * (m.end + truth.pass_times[1])
         np.testing.assert_array_equal(truth.axis_at(run, [t_mid])[0], truth.moved[run, 0])
+
+
+def test_truth_flies_what_propagate_flies_orbit_push_included(tmp_path_factory):
+    """No density variability, no execution error, a 1000-kg spacecraft: the truth's axes after every
+    pass are those of ``propagate``'s path (``scenarios.build.run_scenario`` with the manoeuvre and its
+    push), and the known orbit follows the push (no jump at the next pass)."""
+    base = load_scenario("marecs-a-ses").text
+    text = base.replace("sigma_ln = 0.3\n", "sigma_ln = 0.0\n").replace(
+        "axial_inertia_kg_m2 = 352.7\n", "axial_inertia_kg_m2 = 352.7\nmass_kg = 1000.0\n") + SLEW
+    assert text.count("mass_kg = 1000.0") == 1 and "sigma_ln = 0.0\n" in text
+    path = tmp_path_factory.mktemp("push") / "push.toml"
+    path.write_text(text, encoding="utf-8")
+    scenario, fsc = load_filter_scenario(path)
+    (m,) = known_manoeuvres(scenario)
+    assert m.impulse is not None and 0.5 < np.linalg.norm(m.impulse[1]) < 1.0  # 0.82 m/s on 1000 kg
+    truth = simulate_truth(scenario, fsc, n_runs=1, seed=1, manoeuvres=(m,))
+    ((_, move),) = nominal_manoeuvres(scenario)
+    setup = build_setup(scenario)
+    flown = run_scenario(setup, n_members=1, seed=1, record=("spin_axis_after",), manoeuvres=((1, move, m.impulse),))
+    np.testing.assert_allclose(truth.after[0], flown["spin_axis_after"][:, 0], rtol=0, atol=1e-14)
+    unpushed = run_scenario(setup, n_members=1, seed=1, record=("spin_axis_after",), manoeuvres=((1, move, None),))
+    assert np.abs(truth.after[0] - unpushed["spin_axis_after"][:, 0]).max() > 1e-4  # the push turns the drift
+    tp = truth.pass_times[1]
+    r = truth.positions_at([tp - 1e-3, tp + 1e-3])[0]
+    # the pushed ellipse meets the next pass's (mean elements, no short-period terms: ~0.7 km;
+    # the unpushed one misses it by 39 km)
+    assert np.linalg.norm(r[1] - r[0]) < 2e3
+    assert truth.orbit_times.size == truth.pass_times.size + 2
 
 
 def test_fly_draws_as_dispersed_endpoints_and_matches_the_covariance(dispersed):
