@@ -28,7 +28,9 @@ from gtoattitude.estimation.filter_runs import monte_carlo, run_generators, simu
 from gtoattitude.estimation.kick_map import apply_kick
 from gtoattitude.estimation.manoeuvres import KnownManoeuvre, check_chain, during_pulses
 from gtoattitude.estimation.measurements import SUN_ASPECT
-from gtoattitude.estimation.sensor_arcs import EarthSetup, filter_prior, first_passes, run_batch, simulate_run
+from gtoattitude.estimation.sensor_arcs import EarthSetup, filter_prior, first_passes, from_telemetry, run_batch, \
+    simulate_run
+from gtoattitude.estimation.telemetry import TelemetryRows
 from gtoattitude.firing.known_manoeuvres import known_manoeuvres
 from gtoattitude.firing.operations import nominal_manoeuvres
 from gtoattitude.firing.reorientation import apply_pulses, dispersed_endpoints
@@ -198,6 +200,15 @@ def test_a_manoeuvre_outside_its_arc_is_refused(exact):
         check_chain((late,), truth.pass_times)
     with pytest.raises(ValueError, match="apogee must be an integer >= 1, got 0"):
         replace(m, apogee=0)
+
+
+def test_telemetry_rows_inside_the_pulses_are_refused(exact):
+    scenario, fsc, (m,), truth = exact
+    rows = TelemetryRows(truth.epoch, np.array([m.start - 60.0, m.start + 10.0, m.end + 5.0]), np.zeros(3, np.int8),
+                         ("sun",) * 3, np.radians([87.0, 90.0, 96.0]), "tm.csv", (2, 3, 4))
+    with pytest.raises(ValueError, match=r"tm.csv, line 3: the row at [0-9.]+ s from the scenario epoch lies inside a "
+                                         r"manoeuvre's pulses, where the axis is moving; 1 such row in all"):
+        from_telemetry(truth, rows, fsc, EarthSetup.from_scenario(scenario))
 
 
 @pytest.fixture(scope="module")
