@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
+from gtoattitude.cli import main
 from gtoattitude.estimation import result as R
 from gtoattitude.estimation.config import FilterConfig, InitialEstimate, load_filter_scenario
 from gtoattitude.estimation.ekf import run_ekf
@@ -70,9 +71,10 @@ def _write(tmp_path_factory, name, text):
 @pytest.fixture(scope="module")
 def exact(tmp_path_factory):
     """The slew flown without execution errors."""
-    scenario, fsc = load_filter_scenario(_write(tmp_path_factory, "exact", SLEW))
+    path = _write(tmp_path_factory, "exact", SLEW)
+    scenario, fsc = load_filter_scenario(path)
     chain = known_manoeuvres(scenario)
-    return scenario, fsc, chain, simulate_truth(scenario, fsc, n_runs=2, seed=SEED, manoeuvres=chain)
+    return scenario, fsc, chain, simulate_truth(scenario, fsc, n_runs=2, seed=SEED, manoeuvres=chain), path
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +84,7 @@ def dispersed(tmp_path_factory):
 
 
 def test_sun_aspect_after_the_slew_is_the_slewed_axis_geometry(exact):
-    scenario, fsc, (m,), truth = exact
+    scenario, fsc, (m,), truth, _ = exact
     ((plan, _),) = nominal_manoeuvres(scenario)
     seq = plan.sequence
     assert 10.0 < np.degrees(seq.length) < 20.0  # a 15-deg slew
@@ -104,7 +106,7 @@ def test_sun_aspect_after_the_slew_is_the_slewed_axis_geometry(exact):
 
 
 def test_no_sample_during_the_pulses_and_later_kicks_act_on_the_moved_axis(exact):
-    _, _, (m,), truth = exact
+    _, _, (m,), truth, _ = exact
     assert m.duration > 200.0  # 269 pulses at 65.3 rpm: 4.1 min
     assert not during_pulses(truth.times, (m,)).any()
     assert (truth.times < m.start).any() and ((truth.times > m.end) & (truth.times < truth.pass_times[1])).any()
@@ -184,7 +186,7 @@ def test_transition_of_a_rigid_rotation_is_its_closed_form():
 
 
 def test_events_at_one_time_are_pass_then_manoeuvre_then_measurement(exact):
-    _, fsc, (m,), truth = exact
+    _, fsc, (m,), truth, _ = exact
     data = type("D", (), {"times": np.array([m.start, m.start + 1.0])})()
     kicks = replace(first_passes(truth.kicks, 1), times=np.array([m.start]))
     time, kind, index = FilterProblem(data, kicks, 0.0, manoeuvres=(m,)).events()
@@ -193,7 +195,7 @@ def test_events_at_one_time_are_pass_then_manoeuvre_then_measurement(exact):
 
 
 def test_a_manoeuvre_outside_its_arc_is_refused(exact):
-    _, _, (m,), truth = exact
+    _, _, (m,), truth, _ = exact
     late = replace(m, start=truth.pass_times[1] + 10.0)
     with pytest.raises(ValueError, match=r"manoeuvre 0 \(apogee 1\): its pulses \[.*\] s must lie between pass 1 "
                                          r"and pass 2"):
@@ -203,7 +205,7 @@ def test_a_manoeuvre_outside_its_arc_is_refused(exact):
 
 
 def test_telemetry_rows_inside_the_pulses_are_refused(exact):
-    scenario, fsc, (m,), truth = exact
+    scenario, fsc, (m,), truth, _ = exact
     rows = TelemetryRows(truth.epoch, np.array([m.start - 60.0, m.start + 10.0, m.end + 5.0]), np.zeros(3, np.int8),
                          ("sun",) * 3, np.radians([87.0, 90.0, 96.0]), "tm.csv", (2, 3, 4))
     with pytest.raises(ValueError, match=r"tm.csv, line 3: the row at [0-9.]+ s from the scenario epoch lies inside a "
@@ -273,3 +275,14 @@ def test_batch_across_the_slew_recovers_the_post_slew_axis(dispersed, filtered):
         assert np.degrees(np.linalg.norm(e)) < 0.05
     lo, hi = chi2.ppf([0.005, 0.995], 2 * len(nees)) / len(nees)
     assert lo <= np.mean(nees) <= hi  # 30 runs on this case gave 1.58 (chi^2(2) mean 2)
+
+
+def test_batch_and_filter_commands_fly_the_manoeuvre(exact, tmp_path, capsys):
+    _, _, (m,), truth, path = exact
+    assert main(["batch", str(path), "--seed", "2", "-o", str(tmp_path / "b.h5")]) == 0
+    printed = capsys.readouterr().out
+    line = next(x for x in printed.splitlines() if x.strip().startswith("after manoeuvre 1:"))
+    ra = float(line.split("RA ")[1].split(" deg")[0])
+    assert abs(ra - 12.07) < 0.3  # the slewed axis (planned end RA 12.07 deg), not the pre-slew 358.7
+    assert main(["filter", str(path), "--seed", "2", "-o", str(tmp_path / "f.h5")]) == 0
+    assert "the truth flies 1 [[manoeuvre]] (apogee 1)" in capsys.readouterr().out
