@@ -4,8 +4,9 @@
 text for table headers and ``key = value`` lines to name the line of every dotted key in
 validation messages ("gto.toml, line 14, key 'orbit.e': must be in [0, 0.99), got 1.2").
 Every table of the file -- the filter's and the Monte Carlo's too -- is validated here against
-``schema.TABLES``; the layers above read ``Scenario.values`` (and :meth:`Scenario.where` to
-name a line in their own messages).
+``schema.TABLES`` and becomes a frozen SI record (``scenarios/records.py``); the layers above
+read the records (``scenario.attitude.spin_rate``, ``scenario.manoeuvres``) and
+:meth:`Scenario.where` to name a line in their own messages.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from .records import ATTRIBUTES, Records, build_records
 from .schema import SECTION_BY_NAME, ScenarioError, validate
 
 _PACKAGE = "gtoattitude.scenarios"
@@ -46,6 +48,11 @@ class Scenario:
     base_dir : Path or None
         Folder against which relative file names (``space_weather_csv``) are resolved;
         ``None`` for built-in scenarios (resolved among the shipped files).
+    records : Records
+        Every table as a frozen record in SI units and radians (``scenarios/records.py``), also
+        reachable as an attribute named after the table: ``scenario.attitude.spin_rate`` (rad/s),
+        ``scenario.firing`` (None when absent), ``scenario.manoeuvres`` (a tuple for
+        ``[[manoeuvre]]``; ``stations``, ``apogee_burns`` likewise).
     """
 
     name: str
@@ -54,9 +61,19 @@ class Scenario:
     text: str
     values: dict
     base_dir: Path | None
+    records: Records | None = None
+
+    def __post_init__(self):
+        if self.records is None:
+            object.__setattr__(self, "records", build_records(self.values))
 
     def __getitem__(self, section: str) -> dict:
         return self.values[section]
+
+    def __getattr__(self, name: str):
+        if name not in ATTRIBUTES:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return self.records.get(ATTRIBUTES[name])
 
     def where(self, dotted: str) -> str:
         """Location prefix of a dotted key for messages: ``"<source>, line N, key '<dotted>'"``."""

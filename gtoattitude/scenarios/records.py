@@ -1,0 +1,229 @@
+"""One frozen SI record per TOML table, built once from the schema.
+
+The schema (``scenarios/schema.py``) gives every key a unit in its name (``spin_rate_rpm``,
+``i_deg``, ``a_km``); :func:`build_records` turns each validated table into a frozen dataclass
+whose fields carry the key's name without its unit and the value in SI units and radians:
+
+==================  ===========================  =====================================
+unit in the schema  field                        value
+==================  ===========================  =====================================
+deg                 ``spin_axis_ra_deg`` -> ``spin_axis_ra``   rad
+deg^2               ``covariance_deg2`` -> ``covariance``      rad^2
+rpm                 ``spin_rate_rpm`` -> ``spin_rate``         rad/s
+km, km/s            ``a_km`` -> ``a``                          m, m/s
+mm                  ``com_offset_sigma_mm`` -> ``com_offset_sigma``  m
+h, deg/sqrt(h)      ``contact_windows_h`` -> ``contact_windows``     s, rad/sqrt(s)
+%                   ``thrust_sigma_percent`` -> ``thrust_sigma``     fraction
+SI units            ``thrust_N`` -> ``thrust``, ``mass_kg`` -> ``mass``  unchanged
+==================  ===========================  =====================================
+
+Numbers lists become tuples (windows and 2 x 2 matrices tuples of tuples), date-times stay
+``numpy.datetime64[ns]`` UTC, strings and booleans are unchanged.  Every key of every variant
+of a table is a field (a key of a variant not chosen is None).  Sub-tables are nested records,
+arrays of tables tuples of records; the ``[dispersions.<input>]`` tables are
+:class:`ScalarDispersion` records (in SI, their TOML input name kept) in ``scalars``.
+
+The record types are made from the schema (:data:`RECORD_TYPES`, one per table, named after it:
+``AttitudeRecord``, ``ManoeuvreRecord``, ...); :class:`Records` holds a scenario's records and
+the loader hangs them on ``Scenario`` (``scenario.attitude.spin_rate``, ``scenario.manoeuvres``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from .schema import DISPERSION_INPUTS, MONTECARLO_SECTIONS, TABLES, Key, Section
+
+DEG = math.pi / 180.0
+
+UNITS: dict[str, tuple[str, float, str]] = {
+    "deg": ("_deg", DEG, "rad"),
+    "deg^2": ("_deg2", DEG * DEG, "rad^2"),
+    "rpm": ("_rpm", 2.0 * math.pi / 60.0, "rad/s"),
+    "km": ("_km", 1e3, "m"),
+    "km/s": ("_km_s", 1e3, "m/s"),
+    "mm": ("_mm", 1e-3, "m"),
+    "h": ("_h", 3600.0, "s"),
+    "deg/sqrt(h)": ("_deg_per_sqrt_h", DEG / 60.0, "rad/sqrt(s)"),
+    "%": ("_percent", 0.01, "fraction"),
+    "s": ("_s", 1.0, "s"),
+    "m": ("_m", 1.0, "m"),
+    "m/s": ("_m_s", 1.0, "m/s"),
+    "m^2": ("_m2", 1.0, "m^2"),
+    "kg": ("_kg", 1.0, "kg"),
+    "kg m^2": ("_kg_m2", 1.0, "kg m^2"),
+    "kg/m^3": ("_kg_m3", 1.0, "kg/m^3"),
+    "N": ("_N", 1.0, "N"),
+    "N m s": ("_Nms", 1.0, "N m s"),
+    "A m^2": ("_A_m2", 1.0, "A m^2"),
+    "sfu": ("_sfu", 1.0, "sfu"),
+}
+"""Schema unit -> (the suffix of the key names in it, the factor to SI / radians, the SI unit)."""
+
+PLURAL = {"manoeuvre": "manoeuvres", "station": "stations", "apogee_burn": "apogee_burns", "panel": "panels"}
+"""Arrays of tables: the record field (tuple of records) of ``[[name]]``."""
+
+
+def si_name(key: Key) -> str:
+    """The record field of ``key``: its name without the unit suffix (``spin_rate_rpm`` -> ``spin_rate``)."""
+    suffix = UNITS[key.unit][0] if key.unit in UNITS else ""
+    return key.name[: -len(suffix)] if suffix and key.name.endswith(suffix) else key.name
+
+
+def si_factor(unit: str) -> float:
+    """The factor from the schema unit ``unit`` to SI / radians (1 for SI units and no unit)."""
+    return UNITS[unit][1] if unit in UNITS else 1.0
+
+
+def si_value(kind: str, value, factor: float):
+    """A validated value of a key of ``kind`` in SI: numbers times ``factor``, lists as tuples."""
+    if value is None:
+        return None
+    if kind in ("float", "int"):
+        return value * factor if factor != 1.0 else value
+    if kind == "floats":
+        return tuple(float(v) * factor for v in value)
+    if kind in ("windows", "matrix2"):
+        return tuple(tuple(float(v) * factor for v in row) for row in value)
+    if kind == "strs":
+        return tuple(value)
+    return value
+
+
+def _record_name(table: str) -> str:
+    return "".join(part.capitalize() for part in table.strip("<>").split("_")) + "Record"
+
+
+def _all_keys(section: Section) -> dict[str, Key]:
+    keys: dict[str, Key] = {}
+    for key in section.keys + tuple(k for ks in section.variants.values() for k in ks):
+        keys.setdefault(key.name, key)
+    return keys
+
+
+@dataclass(frozen=True, slots=True)
+class ScalarDispersion:
+    """One ``[dispersions.<input>]`` table in SI units (``low``, ``high``, ``mean``, ``sigma``, ``median``).
+
+    ``input`` is the TOML name (``perigee_altitude_km``), ``name`` the SI one (``perigee_altitude``,
+    metres); ``factor`` is SI per TOML unit (1e3 for km, pi / 180 for deg).  Keys the
+    distribution does not take are None; ``sigma_ln`` is dimensionless.
+    """
+
+    input: str
+    name: str
+    factor: float
+    distribution: str
+    mean: float | None = None
+    sigma: float | None = None
+    low: float | None = None
+    high: float | None = None
+    median: float | None = None
+    sigma_ln: float | None = None
+
+
+_INPUT_KEYS = {k.name: k for k in DISPERSION_INPUTS}
+
+
+def _scalar_dispersion(name: str, table: dict) -> ScalarDispersion:
+    key = _INPUT_KEYS[name]
+    factor = si_factor(key.unit)
+    values = {k: (None if table.get(k) is None else table[k] * factor) for k in ("mean", "sigma", "low", "high",
+                                                                                  "median")}
+    return ScalarDispersion(name, si_name(key), factor, table["distribution"], sigma_ln=table.get("sigma_ln"),
+                            **values)
+
+
+def _make_type(section: Section, path: str) -> type:
+    """The frozen record type of ``section`` (nested types for its sub-tables, :data:`RECORD_TYPES`)."""
+    fields, doc = [], []
+    for key in _all_keys(section).values():
+        unit = UNITS[key.unit][2] if key.unit in UNITS else key.unit
+        fields.append((si_name(key), object, dataclasses.field(default=None)))
+        doc.append(f"{si_name(key)} : {key.kind}{'' if unit in ('', '-') else ', ' + unit}\n    {key.doc}")
+    for sub in section.subsections:
+        _make_type(sub, f"{path}.{sub.name}")
+        fields.append((PLURAL.get(sub.name, sub.name) if sub.array else sub.name, object,
+                       dataclasses.field(default=() if sub.array else None)))
+    if section.entry is not None:
+        fields.append(("scalars", tuple, dataclasses.field(default=())))
+    cls = dataclasses.make_dataclass(_record_name(path.split(".")[-1]), fields, frozen=True, slots=True)
+    cls.__module__ = __name__
+    cls.__doc__ = (f"The ``[{path}]`` table in SI units and radians (``scenarios.records``).\n\nAttributes\n"
+                   "----------\n" + "\n".join(doc))
+    RECORD_TYPES[path] = globals()[cls.__name__] = cls  # a module attribute: records pickle
+    return cls
+
+
+RECORD_TYPES: dict[str, type] = {}
+"""The record type of each table and sub-table by dotted path (``"attitude"``, ``"body.panel"``)."""
+for _section in TABLES:
+    _make_type(_section, _section.name)
+
+
+def build_record(section: Section, values: dict, path: str | None = None):
+    """The frozen SI record of the validated table ``values`` of ``section``."""
+    path = path or section.name
+    keys = _all_keys(section)
+    out = {}
+    for name, value in values.items():
+        if name in keys:
+            key = keys[name]
+            out[si_name(key)] = si_value(key.kind, value, si_factor(key.unit))
+    for sub in section.subsections:
+        if sub.name not in values:
+            continue
+        given = values[sub.name]
+        field = PLURAL.get(sub.name, sub.name) if sub.array else sub.name
+        out[field] = (tuple(build_record(sub, v, f"{path}.{sub.name}") for v in given) if sub.array
+                      else build_record(sub, given, f"{path}.{sub.name}"))
+    if section.entry is not None:
+        names = [e.name for e in section.entries]
+        out["scalars"] = tuple(_scalar_dispersion(n, values[n]) for n in names if n in values)
+    return RECORD_TYPES[path](**out)
+
+
+@dataclass(frozen=True, slots=True)
+class Records:
+    """A scenario's tables as records: ``tables[name]`` the record (a tuple for an array of tables).
+
+    An omitted optional table is None (an omitted array the empty tuple), as ``Scenario.values``
+    leaves it out; a table whose keys all have defaults is there with them.
+    """
+
+    tables: dict
+
+    def __getitem__(self, name: str):
+        return self.tables[name]
+
+    def get(self, name: str):
+        """The record of table ``name`` (None, or () for an array, when absent)."""
+        if name in self.tables:
+            return self.tables[name]
+        section = _BY_NAME[name]
+        return () if section.array else None
+
+
+_BY_NAME = {s.name: s for s in TABLES}
+ATTRIBUTES = {PLURAL.get(s.name, s.name) if s.array else s.name: s.name for s in TABLES}
+"""``Scenario`` attribute -> table (``scenario.manoeuvres`` is ``[[manoeuvre]]``)."""
+
+
+def build_records(values: dict, sections: tuple[Section, ...] = TABLES) -> Records:
+    """The records of every table of the validated document ``values`` (``schema.validate``)."""
+    tables = {}
+    for section in sections:
+        if section.name not in values:
+            continue
+        given = values[section.name]
+        tables[section.name] = (tuple(build_record(section, v) for v in given) if section.array
+                                else build_record(section, given))
+    return Records(tables)
+
+
+def dispersions_record(values: dict):
+    """The ``[dispersions]`` record of a validated document holding only that table (None if absent)."""
+    section = next(s for s in MONTECARLO_SECTIONS if s.name == "dispersions")
+    return build_record(section, values["dispersions"]) if "dispersions" in values else None

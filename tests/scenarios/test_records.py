@@ -1,0 +1,95 @@
+"""The SI records of the scenario tables (scenarios/records.py) against the validated TOML values."""
+
+import dataclasses
+import pickle
+
+import numpy as np
+import pytest
+
+from gtoattitude.scenarios.loader import builtin_names, load_scenario, parse_scenario
+from gtoattitude.scenarios.records import RECORD_TYPES, ScalarDispersion
+
+# The conversions written out independently of records.UNITS: numpy's own degree and the SI prefixes.
+TO_SI = {"deg": np.radians(1.0), "deg^2": np.radians(1.0) ** 2, "rpm": 2.0 * np.pi / 60.0, "km": 1000.0,
+         "km/s": 1000.0, "mm": 0.001, "h": 3600.0, "deg/sqrt(h)": np.radians(1.0) / np.sqrt(3600.0), "%": 0.01}
+SUFFIX = {"deg": "_deg", "deg^2": "_deg2", "rpm": "_rpm", "km": "_km", "km/s": "_km_s", "mm": "_mm", "h": "_h",
+          "deg/sqrt(h)": "_deg_per_sqrt_h", "%": "_percent", "s": "_s", "m": "_m", "m/s": "_m_s", "m^2": "_m2",
+          "kg": "_kg", "kg m^2": "_kg_m2", "kg/m^3": "_kg_m3", "N": "_N", "N m s": "_Nms", "A m^2": "_A_m2",
+          "sfu": "_sfu"}
+
+
+def _flat(value):
+    return np.asarray(value, dtype=float).ravel() if isinstance(value, (list, tuple)) else value
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_key_of_every_builtin_in_si(name):
+    from gtoattitude.scenarios.schema import TABLES
+
+    scenario = load_scenario(name)
+    checked = 0
+    for section in TABLES:
+        given = scenario.values.get(section.name)
+        if given is None:
+            assert scenario.records.get(section.name) in (None, ())
+            continue
+        tables = given if section.array else [given]
+        records = scenario.records[section.name] if section.array else [scenario.records[section.name]]
+        keys = {k.name: k for k in section.keys + tuple(k for ks in section.variants.values() for k in ks)}
+        for table, record in zip(tables, records, strict=True):
+            for key_name, value in table.items():
+                if key_name not in keys:
+                    continue
+                key = keys[key_name]
+                field = key_name.removesuffix(SUFFIX.get(key.unit, "\0"))
+                got = getattr(record, field)
+                if value is None or isinstance(value, (str, bool, np.datetime64)):
+                    assert got == value
+                else:
+                    np.testing.assert_allclose(_flat(got), _flat(value) * TO_SI.get(key.unit, 1.0), rtol=1e-15)
+                checked += 1
+    assert checked > 20
+
+
+def test_records_are_frozen_and_pickle():
+    scenario = load_scenario("spinner-leop")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scenario.attitude.spin_rate = 1.0
+    again = pickle.loads(pickle.dumps(scenario))
+    assert again.attitude == scenario.attitude and again.apogee_burns == scenario.apogee_burns
+
+
+def test_attribute_names_and_absent_tables():
+    scenario = load_scenario("marecs-a")
+    # spin rate 2 pi rad per revolution, rpm / 60 revolutions per second
+    assert scenario.attitude.spin_rate == pytest.approx(scenario["attitude"]["spin_rate_rpm"] * 2 * np.pi / 60)
+    assert scenario.manoeuvres == () and scenario.apogee_burns == () and scenario.stations == ()
+    assert scenario.engine is None
+    with pytest.raises(AttributeError, match="no_such_table"):
+        scenario.no_such_table  # noqa: B018
+    assert set(RECORD_TYPES) >= {"attitude", "manoeuvre", "body.panel", "dispersions.initial_attitude"}
+
+
+def test_dispersion_entries_in_si():
+    text = load_scenario("marecs-a").text
+    text = text[:text.index("[dispersions.")] + text[text.index("[firing]"):] + """
+[dispersions.perigee_altitude_km]
+distribution = "truncated_normal"
+sigma = 2.0
+low = 190.0
+high = 210.0
+[dispersions.inclination_deg]
+distribution = "uniform"
+low = 9.0
+high = 11.0
+[dispersions.initial_attitude]
+distribution = "covariance"
+covariance_deg2 = [[0.04, 0.0], [0.0, 0.09]]
+"""
+    scenario = parse_scenario(text, "t.toml")
+    perigee, incl = scenario.dispersions.scalars
+    assert perigee == ScalarDispersion("perigee_altitude_km", "perigee_altitude", 1000.0, "truncated_normal",
+                                       sigma=2000.0, low=190e3, high=210e3)
+    assert incl.name == "inclination" and incl.low == pytest.approx(np.radians(9.0), rel=1e-15)
+    # 0.3 deg = 0.3 pi / 180 rad; its square
+    assert scenario.dispersions.initial_attitude.covariance[1][1] == pytest.approx((0.3 * np.pi / 180) ** 2, 1e-14)
