@@ -107,9 +107,6 @@ def _state_elements(scenario: Scenario) -> KeplerElements:
         if not path.is_file():
             raise FileNotFoundError(f"{scenario.source}: orbit.opm_file {str(path)!r} does not exist")
         return osculating_elements(read_opm(path), where=f"{scenario.source}: orbit.opm_file {path.name}")
-    for key in ("position_km", "velocity_km_s"):
-        if len(orbit[key]) != 3:
-            raise ScenarioError(f"{scenario.source}: orbit.{key} must have 3 components, got {orbit[key]}")
     state = StateVector(np.array(orbit["position_km"]) * 1e3, np.array(orbit["velocity_km_s"]) * 1e3,
                         np.datetime64(orbit["epoch"], "ns"))
     return osculating_elements(state, where=f"{scenario.source}: orbit.position_km/velocity_km_s")
@@ -223,9 +220,6 @@ def _body(scenario: Scenario) -> Box | Cylinder | PanelBody:
     body = scenario["body"]
     if body["type"] in PANEL_TYPES:
         return panel_body(scenario, lambda dotted: _where(scenario, dotted))
-    if "panel" in body:
-        raise ScenarioError(f"{_where(scenario, 'body.panel')}: [[body.panel]] tables need body.type = 'panels', "
-                            f"got {body['type']!r}")
     if body["type"] == "box":
         return Box(body["A1_m2"], body["A2_m2"], body["A0_m2"], body["R_x_m"], body["R_y_m"], body["R_z_m"],
                    body["R0_m"], body["R0_bottom_m"])
@@ -258,9 +252,6 @@ def _panel_coefficients(scenario: Scenario, body: PanelBody, flow: FlowCondition
 def _space_weather(scenario: Scenario, atm: dict) -> SpaceWeather:
     """The CSSI table named by ``atmosphere.space_weather`` ('celestrak' or a file path)."""
     name = atm["space_weather"]
-    if atm["space_weather_csv"]:
-        raise ScenarioError(f"{scenario.source}: atmosphere.space_weather and atmosphere.space_weather_csv are "
-                            "alternatives; give one")
     if name == "celestrak":
         return read_celestrak()
     path = Path(name) if scenario.base_dir is None else scenario.base_dir / name
@@ -296,9 +287,6 @@ def _torque_model(scenario: Scenario, body: Box | Cylinder | PanelBody) -> Torqu
     """The [torques] switches and inputs as a TorqueModel (``enabled`` empty when no torque is on)."""
     tq, att = scenario["torques"], scenario["attitude"]
     i_z, i_t = att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"]
-    if tq["gravity_gradient"] and i_t is None:
-        raise ScenarioError(f"{_where(scenario, 'torques.gravity_gradient')}: the gravity-gradient torque needs "
-                            "'attitude.transverse_inertia_kg_m2'")
     if i_t is not None:
         try:
             check_inertia(i_z, i_t, name="attitude.transverse_inertia_kg_m2")
@@ -334,16 +322,10 @@ def _atmosphere(scenario: Scenario, stack: ExitStack):
         return ExponentialAtmosphere(atm["density_kg_m3"], atm["scale_height_km"] * 1e3,
                                      atm["reference_altitude_km"] * 1e3)
     if atm["model"] == "table":
+        # lengths and order checked by the schema; band scale heights from consecutive table points, the last
+        # band keeping the one below it
         h, rho = np.asarray(atm["altitudes_km"]) * 1e3, np.asarray(atm["densities_kg_m3"])
-        if h.shape != rho.shape or h.size < 2:
-            raise ScenarioError(f"{scenario.source}: atmosphere.altitudes_km and atmosphere.densities_kg_m3 must "
-                                f"have one equal length >= 2, got {h.size} and {rho.size}")
-        if (np.diff(h) <= 0).any():
-            raise ScenarioError(f"{scenario.source}: atmosphere.altitudes_km must be strictly increasing")
-        # band scale heights from consecutive table points; the last band keeps the one below it
         H = -np.diff(h) / np.diff(np.log(rho))
-        if (H <= 0).any():
-            raise ScenarioError(f"{scenario.source}: atmosphere.densities_kg_m3 must decrease with altitude")
         return PiecewiseExponentialAtmosphere(tuple(h), tuple(rho), tuple(np.append(H, H[-1])))
     if atm["space_weather"]:
         return NRLMSISAtmosphere.from_space_weather(_space_weather(scenario, atm), version=atm["version"])
@@ -365,9 +347,6 @@ def _luni_solar(scenario: Scenario, epoch) -> bool:
     prop = scenario["propagation"]
     if not prop["luni_solar"]:
         return False
-    if not prop["j2"]:
-        raise ScenarioError(f"{scenario.source}: propagation.luni_solar = true needs propagation.j2 = true; "
-                            "set luni_solar = false for a two-body run")
     first, last = MOON_VALID_YEARS
     year = int(np.datetime_as_string(epoch, unit="Y"))
     if not first <= year <= last:

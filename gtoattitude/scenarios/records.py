@@ -46,8 +46,8 @@ UNITS: dict[str, tuple[str, float, str]] = {
     "km/s": ("_km_s", 1e3, "m/s"),
     "mm": ("_mm", 1e-3, "m"),
     "h": ("_h", 3600.0, "s"),
-    "deg/sqrt(h)": ("_deg_per_sqrt_h", DEG / 60.0, "rad/sqrt(s)"),
-    "%": ("_percent", 0.01, "fraction"),
+    "deg/sqrt(h)": ("_deg_per_sqrt_h", DEG, "rad/sqrt(s)"),  # then / 60 (DIVISORS)
+    "%": ("_percent", 1.0, "fraction"),  # then / 100
     "s": ("_s", 1.0, "s"),
     "m": ("_m", 1.0, "m"),
     "m/s": ("_m_s", 1.0, "m/s"),
@@ -61,6 +61,9 @@ UNITS: dict[str, tuple[str, float, str]] = {
     "sfu": ("_sfu", 1.0, "sfu"),
 }
 """Schema unit -> (the suffix of the key names in it, the factor to SI / radians, the SI unit)."""
+
+DIVISORS = {"deg/sqrt(h)": 60.0, "%": 100.0}
+"""Units whose SI value is (value x factor) / divisor: sqrt(3600 s) per sqrt(h), 100 per percent."""
 
 PLURAL = {"manoeuvre": "manoeuvres", "station": "stations", "apogee_burn": "apogee_burns", "panel": "panels"}
 """Arrays of tables: the record field (tuple of records) of ``[[name]]``."""
@@ -77,16 +80,21 @@ def si_factor(unit: str) -> float:
     return UNITS[unit][1] if unit in UNITS else 1.0
 
 
-def si_value(kind: str, value, factor: float):
-    """A validated value of a key of ``kind`` in SI: numbers times ``factor``, lists as tuples."""
+def si_value(kind: str, value, factor: float, divisor: float = 1.0):
+    """A validated value of a key of ``kind`` in SI: numbers times ``factor`` (then / ``divisor``), lists as tuples."""
     if value is None:
         return None
+
+    def si(v):
+        v = v * factor if factor != 1.0 else v
+        return v / divisor if divisor != 1.0 else v
+
     if kind in ("float", "int"):
-        return value * factor if factor != 1.0 else value
+        return si(value)
     if kind == "floats":
-        return tuple(float(v) * factor for v in value)
+        return tuple(si(float(v)) for v in value)
     if kind in ("windows", "matrix2"):
-        return tuple(tuple(float(v) * factor for v in row) for row in value)
+        return tuple(tuple(si(float(v)) for v in row) for row in value)
     if kind == "strs":
         return tuple(value)
     return value
@@ -171,7 +179,7 @@ def build_record(section: Section, values: dict, path: str | None = None):
     for name, value in values.items():
         if name in keys:
             key = keys[name]
-            out[si_name(key)] = si_value(key.kind, value, si_factor(key.unit))
+            out[si_name(key)] = si_value(key.kind, value, si_factor(key.unit), DIVISORS.get(key.unit, 1.0))
     for sub in section.subsections:
         if sub.name not in values:
             continue
@@ -190,13 +198,19 @@ class Records:
     """A scenario's tables as records: ``tables[name]`` the record (a tuple for an array of tables).
 
     An omitted optional table is None (an omitted array the empty tuple), as ``Scenario.values``
-    leaves it out; a table whose keys all have defaults is there with them.
+    leaves it out; a table whose keys all have defaults is there with them.  Each table is also
+    an attribute (:data:`ATTRIBUTES`): ``records.attitude``, ``records.manoeuvres``.
     """
 
     tables: dict
 
     def __getitem__(self, name: str):
         return self.tables[name]
+
+    def __getattr__(self, name: str):
+        if name not in ATTRIBUTES:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return self.get(ATTRIBUTES[name])
 
     def get(self, name: str):
         """The record of table ``name`` (None, or () for an array, when absent)."""

@@ -10,7 +10,8 @@ of them and ``docs/scenarios.md`` is generated from them (:func:`schema_markdown
 
 Validation (:func:`validate`) returns a new nested dict with defaults filled in, and raises
 :class:`ScenarioError` naming the file, the TOML line, the dotted key, its value and what is
-allowed.  The layers above read their tables from ``Scenario.values`` and never see raw TOML.
+allowed.  The layers above read their tables as SI records (``scenarios/records.py``) and never
+see raw TOML.
 
 Declaring a table or a key
 --------------------------
@@ -19,14 +20,16 @@ Declaring a table or a key
   ``default=REQUIRED`` makes it mandatory, ``None`` optional without a value.
 * A table: ``Section(name, doc, keys, optional=True, ...)`` appended to one of the tuples above.
   Keys that depend on a choice: ``selector="type", variants={"box": (...), ...}``.
-  Rules across keys: ``rules=(Ordered("low", "high"), Exclusive(("a", "b")), Together(...))``.
+  Rules across keys: ``rules=(Ordered("low", "high"), Exclusive(("a", "b")), Together(...), Sized(...),
+  Monotonic(...), OnlyWith(...))``.
   Sub-tables ``[name.sub]``: ``subsections=(Section("sub", ...),)``; sub-tables named by the
   user from a list (``[dispersions.<input>]``): ``entries=(Key, ...)`` and one ``entry`` shape
   whose ``Key(..., from_entry="bounds")`` take the bounds and unit of the chosen entry.
   An array of tables ``[[name]]``: ``array=True`` (the value is a list of validated dicts);
   rules across its tables and against other tables: ``array_rules=(Increasing("apogee"), ...)``.
-* The consumer reads ``scenario.values.get(name)``: an omitted optional table is absent unless
-  all its keys have defaults (then it is there, defaults filled in); an omitted array is absent.
+* The consumer reads the table's record (``scenarios/records.py``: ``scenario.attitude``, in SI):
+  an omitted optional table is None unless all its keys have defaults (then it is there,
+  defaults filled in); an omitted array is the empty tuple.
 * Then run ``scripts/make_scenario_docs.py``; ``tests/scenarios/test_loader.py`` checks the docs.
 """
 
@@ -129,9 +132,10 @@ class Ordered:
 
 @dataclass(frozen=True, slots=True)
 class Exclusive:
-    """Rule: at most one of the keys ``names`` is given."""
+    """Rule: at most one of the keys ``names`` is given (``blank``: an empty string counts as not given)."""
 
     names: tuple[str, ...]
+    blank: bool = False
 
     @property
     def text(self) -> str:
@@ -140,7 +144,7 @@ class Exclusive:
 
     def check(self, values: dict, path: str, where) -> None:
         """Raise ScenarioError if more than one of the keys is given."""
-        given = [n for n in self.names if values.get(n) is not None]
+        given = [n for n in self.names if values.get(n) is not None and not (self.blank and values.get(n) == "")]
         if len(given) > 1:
             raise ScenarioError(f"{where(f'{path}.{given[1]}')}: give at most one of "
                                 + ", ".join(f"'{path}.{n}'" for n in self.names) + f", got {', '.join(given)}")
@@ -164,6 +168,156 @@ class Together:
             missing = next(n for n in self.names if n not in given)
             raise ScenarioError(f"{where(f'{path}.{given[0]}')}: '{path}.{missing}' is needed with "
                                 f"'{path}.{given[0]}'")
+
+
+@dataclass(frozen=True, slots=True)
+class Sized:
+    """Rule: each list key of ``names`` has ``length`` entries, or (``length`` 0) as many as the key ``like``."""
+
+    names: tuple[str, ...]
+    length: int = 0
+    like: str = ""
+    at_least: int = 0
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        keys = ", ".join(f"`{n}`" for n in self.names)
+        if self.length:
+            return f"{keys} with {self.length} entries"
+        return f"{keys} with as many entries as `{self.like}`" + (f" (at least {self.at_least})" if self.at_least
+                                                                  else "")
+
+    def check(self, values: dict, path: str, where) -> None:
+        """Raise ScenarioError at the first list key of the wrong length."""
+        want = self.length or (len(values[self.like]) if values.get(self.like) is not None else None)
+        if want is None:
+            return
+        if self.at_least and want < self.at_least:
+            raise ScenarioError(f"{where(f'{path}.{self.like}')}: must have at least {self.at_least} entries, "
+                                f"got {want}")
+        for name in self.names:
+            value = values.get(name)
+            if value is not None and len(value) != want:
+                what = f"{want} entries" + (f" (one per entry of '{path}.{self.like}')" if self.like else "")
+                raise ScenarioError(f"{where(f'{path}.{name}')}: must have {what}, got {len(value)}: {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Monotonic:
+    """Rule: the list key ``name`` increases (``sign`` +1) or decreases (-1) strictly from entry to entry."""
+
+    name: str
+    sign: int = 1
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return f"`{self.name}` strictly {'increasing' if self.sign > 0 else 'decreasing'}"
+
+    def check(self, values: dict, path: str, where) -> None:
+        """Raise ScenarioError at the first entry out of order."""
+        value = values.get(self.name) or ()
+        for n in range(1, len(value)):
+            if not self.sign * (value[n] - value[n - 1]) > 0:
+                word = "above" if self.sign > 0 else "below"
+                raise ScenarioError(f"{where(f'{path}.{self.name}')}: entry {n} = {value[n]!r} must be {word} "
+                                    f"entry {n - 1} = {value[n - 1]!r} (strictly "
+                                    f"{'increasing' if self.sign > 0 else 'decreasing'})")
+
+
+@dataclass(frozen=True, slots=True)
+class Unique:
+    """Rule of an array of tables: key ``name`` differs from one table to every other."""
+
+    name: str
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return f"`{self.name}` differs from table to table"
+
+    def check(self, items: list, path: str, where, document: dict) -> None:
+        """Raise ScenarioError at the first table repeating an earlier table's key."""
+        seen: dict = {}
+        for n, item in enumerate(items):
+            value = item[self.name]
+            if value in seen:
+                raise ScenarioError(f"{where(f'{path}[{n}].{self.name}')}: {value!r} is also {path} [{seen[value]}]; "
+                                    f"'{self.name}' must differ from table to table")
+            seen[value] = n
+
+
+@dataclass(frozen=True, slots=True)
+class Requires:
+    """Rule: when the key ``name`` is true, the key ``other`` ("key" of the same table or "table.key") is given
+    (and true, for a switch)."""
+
+    name: str
+    other: str
+    why: str
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return f"`{self.name}` = true needs `{self.other}` ({self.why})"
+
+    def check(self, values: dict, path: str, where, document: dict | None = None) -> None:
+        """Raise ScenarioError if ``name`` is true and ``other`` is missing or false."""
+        if values.get(self.name) is not True:
+            return
+        table, _, key = self.other.rpartition(".")
+        other = (document.get(table) or {}).get(key) if table else values.get(key)
+        if other is None or other is False:
+            dotted = self.other if table else f"{path}.{self.other}"
+            raise ScenarioError(f"{where(f'{path}.{self.name}')}: needs '{dotted}' ({self.why}); got "
+                                f"{other!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class OnlyWith:
+    """Rule: the sub-table ``name`` is given only when the selector ``selector`` is ``value``."""
+
+    name: str
+    selector: str
+    value: str
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return f"`{self.name}` only with `{self.selector} = \"{self.value}\"`"
+
+    def check(self, values: dict, path: str, where) -> None:
+        """Raise ScenarioError for the sub-table under another choice of the selector."""
+        if self.name in values and values.get(self.selector) != self.value:
+            raise ScenarioError(f"{where(f'{path}.{self.name}')}: [[{path}.{self.name}]] tables need "
+                                f"{path}.{self.selector} = {self.value!r}, got {values.get(self.selector)!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class WithinRun:
+    """Rule of ``[[manoeuvre]]``: key ``name`` < ``propagation.revolutions`` (the run's passes) unless
+    ``[firing]`` gives the firing's apogee or epoch (then :class:`Below` bounds it)."""
+
+    name: str
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return (f"`{self.name}` < `propagation.revolutions` (the manoeuvre lies within the run) when [firing] gives "
+                "no `apogee` or `epoch`")
+
+    def check(self, items: list, path: str, where, document: dict) -> None:
+        """Raise ScenarioError at the first table at or beyond the run's last pass."""
+        firing = document.get("firing") or {}
+        if firing.get("apogee") is not None or firing.get("epoch") is not None:
+            return
+        revolutions = (document.get("propagation") or {}).get("revolutions")
+        for n, item in enumerate(items):
+            if revolutions is not None and not item[self.name] < revolutions:
+                raise ScenarioError(f"{where(f'{path}[{n}].{self.name}')}: apogee {item[self.name]} lies at or beyond "
+                                    f"the end of the run ('propagation.revolutions' = {revolutions}); the manoeuvre "
+                                    f"needs revolutions >= {item[self.name] + 1}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -342,8 +496,9 @@ class Section:
     entry : Section or None
     array : bool
         ``[[name]]``: an array of tables, each validated against this section.
-    array_rules : tuple of Increasing, AllButLast, Below or BurnSequence
-        Rules across the tables of an array (checked once every table is validated).
+    array_rules : tuple of Increasing, AllButLast, Below, Unique, WithinRun, BurnSequence or Requires
+        Rules across the tables of an array, or of a table against other tables (checked once
+        every table is validated).
     """
 
     name: str
@@ -428,7 +583,8 @@ SECTIONS: tuple[Section, ...] = (
             ),
         },
         one_of=(("a_km", "e"), ("perigee_altitude_km", "apogee_altitude_km")),
-        rules=(Ordered("perigee_altitude_km", "apogee_altitude_km", strict=False),),
+        rules=(Ordered("perigee_altitude_km", "apogee_altitude_km", strict=False),
+               Sized(("position_km", "velocity_km_s"), 3)),
     ),
     Section(
         "attitude",
@@ -508,6 +664,7 @@ SECTIONS: tuple[Section, ...] = (
                 array=True,
             ),
         ),
+        rules=(OnlyWith("panel", "type", "panels"),),
     ),
     Section(
         "flow",
@@ -567,6 +724,8 @@ SECTIONS: tuple[Section, ...] = (
                     choices=("table", "direct")),
             ),
         },
+        rules=(Sized(("densities_kg_m3",), like="altitudes_km", at_least=2), Monotonic("altitudes_km"),
+               Monotonic("densities_kg_m3", -1), Exclusive(("space_weather", "space_weather_csv"), blank=True)),
     ),
     Section(
         "variability",
@@ -607,6 +766,8 @@ SECTIONS: tuple[Section, ...] = (
                 choices=("igrf", "dipole")),
         ),
         optional=True,
+        array_rules=(Requires("gravity_gradient", "attitude.transverse_inertia_kg_m2", "the gravity-gradient "
+                              "torque"),),
     ),
     Section(
         "propagation",
@@ -626,6 +787,8 @@ SECTIONS: tuple[Section, ...] = (
                 "empty = every field for one satellite, the fields of `summary` and `plot` for an ensemble.", None),
         ),
         optional=True,
+        rules=(Requires("luni_solar", "j2", "the Sun and Moon perturb the J2 mean elements; set luni_solar = "
+                        "false for a two-body run"),),
     ),
     Section(
         "earth_sensors",
@@ -654,6 +817,7 @@ SECTIONS: tuple[Section, ...] = (
                "Monte Carlo run when `mounting_biases_deg` is omitted).", 0.1, "deg", **_POS, high=5.0),
         ),
         optional=True,
+        rules=(Sized(("mounting_biases_deg", "azimuth_biases_deg"), like="mounting_angles_deg"),),
     ),
     Section(
         "station",
@@ -670,6 +834,7 @@ SECTIONS: tuple[Section, ...] = (
         ),
         optional=True,
         array=True,
+        array_rules=(Unique("name"),),
     ),
 )
 
@@ -889,7 +1054,7 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         optional=True,
         array=True,
         rules=(Ordered("sun_aspect_min_deg", "sun_aspect_max_deg"), Together(("target_ra_deg", "target_dec_deg"))),
-        array_rules=(Increasing("apogee"), Below("apogee", "firing.apogee"),
+        array_rules=(Increasing("apogee"), Below("apogee", "firing.apogee"), WithinRun("apogee"),
                      AllButLast(("target_ra_deg", "target_dec_deg"),
                                 "the last manoeuvre's target is the pre-bias for the [firing] target")),
     ),

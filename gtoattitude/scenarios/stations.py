@@ -2,27 +2,12 @@
 
 from __future__ import annotations
 
-from ..constants import DEG
 from ..models.stations import BUILTIN_STATIONS, Station
-from .schema import ScenarioError
 
 
-def scenario_stations(scenario) -> tuple[Station, ...]:
-    """The scenario's ``[[station]]`` tables as stations, or ``BUILTIN_STATIONS`` without any.
-
-    Raises
-    ------
-    ScenarioError
-        Two stations of the same name (the timeline's rows would not tell them apart).
-    """
-    tables = scenario.values.get("station")
-    if not tables:
+def scenario_stations(tables) -> tuple[Station, ...]:
+    """The ``[[station]]`` records of ``tables`` (a ``Scenario`` or its ``records``) as stations, or
+    ``BUILTIN_STATIONS`` without any (the schema makes their names differ)."""
+    if not tables.stations:
         return BUILTIN_STATIONS
-    seen = {}
-    for k, t in enumerate(tables):
-        if t["name"] in seen:
-            raise ScenarioError(f"{scenario.where(f'station[{k}].name')}: {t['name']!r} is also station "
-                                f"[{seen[t['name']]}]; station names must differ")
-        seen[t["name"]] = k
-    return tuple(Station(t["name"], t["latitude_deg"] * DEG, t["longitude_deg"] * DEG, t["height_m"],
-                         t["elevation_mask_deg"] * DEG) for t in tables)
+    return tuple(Station(t.name, t.latitude, t.longitude, t.height, t.elevation_mask) for t in tables.stations)

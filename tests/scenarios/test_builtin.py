@@ -84,5 +84,6 @@ def test_space_weather_file_errors_name_key_and_range(tmp_path):
         build_setup(load_scenario(missing))
     both = tmp_path / "both.toml"
     both.write_text(text.replace('space_weather = "celestrak"', 'space_weather = "celestrak"\nspace_weather_csv = "x.csv"'))
-    with pytest.raises(ScenarioError, match="alternatives; give one"):
-        build_setup(load_scenario(both))
+    # the schema's rule: `scenario check` names the file and line
+    with pytest.raises(ScenarioError, match=r"both.toml, line \d+, key 'atmosphere.space_weather_csv': give at most one"):
+        load_scenario(both)

@@ -29,6 +29,6 @@ def test_luni_solar_outside_the_moon_series_years():
 
 def test_luni_solar_needs_j2():
     text = MARECS.replace("j2 = true\n", "j2 = false\n", 1)
-    with pytest.raises(ScenarioError, match=r"^x.toml: propagation.luni_solar = true needs propagation.j2 = true; "
-                                            r"set luni_solar = false for a two-body run$"):
-        build_setup(parse_scenario(text, "x.toml"))
+    with pytest.raises(ScenarioError, match=r"^x.toml, line \d+, key 'propagation.luni_solar': needs 'propagation.j2' "
+                                            r"\(.*set luni_solar = false for a two-body run\); got False$"):
+        parse_scenario(text, "x.toml")  # a schema rule: `scenario check` catches it

@@ -135,8 +135,8 @@ def test_scenario_state_vector_refusals_name_the_key(tmp_path):
 
     short = _marecs_with_orbit(tmp_path, '[orbit]\ninput = "state"\nepoch = 1981-12-20T00:00:00Z\n'
                                          "position_km = [7000.0, 0.0]\nvelocity_km_s = [0.0, 7.0, 1.0]\n")
-    with pytest.raises(ScenarioError, match=r"orbit.position_km must have 3 components"):
-        build_setup(load_scenario(short))
+    with pytest.raises(ScenarioError, match=r"line \d+, key 'orbit.position_km': must have 3 entries, got 2"):
+        load_scenario(short)
     inside = _marecs_with_orbit(tmp_path, '[orbit]\ninput = "state"\nepoch = 1981-12-20T00:00:00Z\n'
                                           "position_km = [6000.0, 0.0, 0.0]\nvelocity_km_s = [0.0, 7.0, 1.0]\n")
     with pytest.raises(ScenarioError, match=r"orbit.position_km/velocity_km_s: \|r\| = 6000.000 km is below"):

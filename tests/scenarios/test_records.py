@@ -12,6 +12,7 @@ from gtoattitude.scenarios.records import RECORD_TYPES, ScalarDispersion
 # The conversions written out independently of records.UNITS: numpy's own degree and the SI prefixes.
 TO_SI = {"deg": np.radians(1.0), "deg^2": np.radians(1.0) ** 2, "rpm": 2.0 * np.pi / 60.0, "km": 1000.0,
          "km/s": 1000.0, "mm": 0.001, "h": 3600.0, "deg/sqrt(h)": np.radians(1.0) / np.sqrt(3600.0), "%": 0.01}
+# (rtol 1e-15: a product of two roundings against the records' one or two)
 SUFFIX = {"deg": "_deg", "deg^2": "_deg2", "rpm": "_rpm", "km": "_km", "km/s": "_km_s", "mm": "_mm", "h": "_h",
           "deg/sqrt(h)": "_deg_per_sqrt_h", "%": "_percent", "s": "_s", "m": "_m", "m/s": "_m_s", "m^2": "_m2",
           "kg": "_kg", "kg m^2": "_kg_m2", "kg/m^3": "_kg_m3", "N": "_N", "N m s": "_Nms", "A m^2": "_A_m2",
@@ -93,3 +94,34 @@ covariance_deg2 = [[0.04, 0.0], [0.0, 0.09]]
     assert incl.name == "inclination" and incl.low == pytest.approx(np.radians(9.0), rel=1e-15)
     # 0.3 deg = 0.3 pi / 180 rad; its square
     assert scenario.dispersions.initial_attitude.covariance[1][1] == pytest.approx((0.3 * np.pi / 180) ** 2, 1e-14)
+
+
+def _table_atmosphere(text, keys):
+    start, end = text.index("[atmosphere]"), text.index("[propagation]")
+    return text[:start] + '[atmosphere]\nmodel = "table"\n' + keys + "\n" + text[end:]
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t + "\n[[station]]\nname = \"A\"\nlatitude_deg = 1.0\n"
+     "longitude_deg = 2.0\n\n[[station]]\nname = \"A\"\nlatitude_deg = 3.0\nlongitude_deg = 4.0\n",
+     r"line \d+, key 'station\[1\].name': 'A' is also station \[0\]"),
+    (lambda t: _table_atmosphere(t, 'altitudes_km = [200.0, 300.0, 250.0]\ndensities_kg_m3 = [1e-10, 1e-11, 1e-12]'),
+     r"line \d+, key 'atmosphere.altitudes_km': entry 2 = 250.0 must be above entry 1 = 300.0"),
+    (lambda t: _table_atmosphere(t, 'altitudes_km = [200.0, 300.0]\ndensities_kg_m3 = [1e-10, 1e-9]'),
+     r"key 'atmosphere.densities_kg_m3': entry 1 = 1e-09 must be below entry 0 = 1e-10"),
+    (lambda t: _table_atmosphere(t, 'altitudes_km = [200.0, 300.0]\ndensities_kg_m3 = [1e-10]'),
+     r"key 'atmosphere.densities_kg_m3': must have 2 entries \(one per entry of 'atmosphere.altitudes_km'\), got 1"),
+    (lambda t: t + "\n[earth_sensors]\nmounting_angles_deg = [45.0, 135.0]\nmounting_biases_deg = [0.1]\n",
+     r"key 'earth_sensors.mounting_biases_deg': must have 2 entries"),
+    (lambda t: t.replace("\napogee = 3\n", "\n") + "\n[[manoeuvre]]\napogee = 3\nthrust_N = 10.0\nlever_arm_m = 1.0\nisp_s = 200.0\n",
+     r"line \d+, key 'manoeuvre\[0\].apogee': apogee 3 lies at or beyond the end of the run "
+     r"\('propagation.revolutions' = 3\); the manoeuvre needs revolutions >= 4"),
+])
+def test_rules_of_the_schema_name_file_and_line(edit, message):
+    """Rules that the builders checked after loading; the schema now catches them (``scenario check``)."""
+    from gtoattitude.scenarios.schema import ScenarioError
+
+    text = load_scenario("marecs-a").text
+    with pytest.raises(ScenarioError, match=message) as info:
+        parse_scenario(edit(text), "x.toml")
+    assert str(info.value).startswith("x.toml, line ") and "\n" not in str(info.value)

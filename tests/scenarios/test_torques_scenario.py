@@ -37,7 +37,7 @@ def test_builtin_scenarios_switch_on_what_they_give():
      r"key 'attitude.transverse_inertia_kg_m2': attitude.transverse_inertia_kg_m2 must be >= axial_inertia / 2 "
      r"\(triangle inequality"),
     (lambda t: t.replace("transverse_inertia_kg_m2 = 257.0\n", "").replace("[torques]\n", "[torques]\ngravity_gradient = true\n"),
-     r"key 'torques.gravity_gradient': the gravity-gradient torque needs 'attitude.transverse_inertia_kg_m2'"),
+     r"line \d+, key 'torques.gravity_gradient': needs 'attitude.transverse_inertia_kg_m2' \(the gravity-gradient"),
     (lambda t: _drop_torques(t).replace("[atmosphere]\n# Fig", "[torques]\nsolar_pressure = true\n\n[atmosphere]\n# Fig"),
      r"key 'torques.solar_pressure': solar pressure needs the optical fractions 'torques.side_optics'"),
     (lambda t: t.replace("side_optics = [0.8, 0.1, 0.1]", "side_optics = [0.8, 0.1, 0.2]"),
