@@ -56,6 +56,7 @@ from scipy.special import ndtr, ndtri
 from .._validation import choice, in_range, non_negative, positive
 from ..models.variability import DensityVariability
 from ..propagator.torques.between_passes import TORQUES
+from ..scenarios.records import dispersions_from_table
 from ..scenarios.schema import DISPERSION_INPUTS, Key
 
 #: Standard deviations beyond which an unbounded distribution is taken never to reach: a
@@ -457,16 +458,15 @@ def _plain(dotted: str) -> str:
     return dotted
 
 
-def _scalar(name: str, table: Mapping, nominal: float) -> Distribution:
-    kind = table["distribution"]
+def _scalar(name: str, entry, nominal: float) -> Distribution:
+    kind = entry.distribution
     if kind == "normal":
-        return Normal(mean=_or(table.get("mean"), nominal), sigma=table["sigma"])
+        return Normal(mean=_or(entry.mean, nominal), sigma=entry.sigma)
     if kind == "truncated_normal":
-        return TruncatedNormal(mean=_or(table.get("mean"), nominal), sigma=table["sigma"], low=table["low"],
-                               high=table["high"])
+        return TruncatedNormal(mean=_or(entry.mean, nominal), sigma=entry.sigma, low=entry.low, high=entry.high)
     if kind == "uniform":
-        return Uniform(low=table["low"], high=table["high"])
-    return _cut_to_domain(name, LogNormal(median=_or(table.get("median"), nominal), sigma_ln=table["sigma_ln"]))
+        return Uniform(low=entry.low, high=entry.high)
+    return _cut_to_domain(name, LogNormal(median=_or(entry.median, nominal), sigma_ln=entry.sigma_ln))
 
 
 def _cut_to_domain(name: str, dist: LogNormal) -> LogNormal:
@@ -496,22 +496,22 @@ def _or(value, default):
     return default if value is None else value
 
 
-def _attitude(table: Mapping) -> AttitudeError:
-    kind = table.get("distribution", "normal")
-    if kind == "normal":
-        return AttitudeError("normal", sigma=float(np.radians(table["sigma_deg"])))
-    if kind == "covariance":
-        return AttitudeError("covariance", covariance=np.radians(1.0) ** 2 * np.array(table["covariance_deg2"]))
-    return AttitudeError("uniform", max_angle=float(np.radians(table["max_deg"])))
+def _attitude(record) -> AttitudeError:
+    """The ``[dispersions.initial_attitude]`` record (SI: rad, rad^2) as an AttitudeError."""
+    if record.distribution == "normal":
+        return AttitudeError("normal", sigma=float(record.sigma))
+    if record.distribution == "covariance":
+        return AttitudeError("covariance", covariance=np.array(record.covariance))
+    return AttitudeError("uniform", max_angle=float(record.max))
 
 
-def _variability(table: Mapping) -> DensityVariability:
-    return DensityVariability(sigma_ln=table["sigma_ln"], correlation=table.get("correlation", 0.0),
-                              normalisation=table.get("normalisation", "median"))
+def _variability(record) -> DensityVariability:
+    return DensityVariability(sigma_ln=record.sigma_ln, correlation=record.correlation,
+                              normalisation=record.normalisation)
 
 
-def parse_dispersions(table: Mapping | None, nominal: Mapping[str, float], where=None) -> DispersionSpec:
-    """Build a ``DispersionSpec`` from a scenario's validated ``[dispersions]`` table.
+def parse_dispersions(record, nominal: Mapping[str, float], where=None) -> DispersionSpec:
+    """Build a ``DispersionSpec`` from a scenario's ``[dispersions]`` record (``scenarios/records.py``).
 
     The table's keys, types, ranges and rules (low < high, ...) are checked by the scenario
     schema (``scenarios/schema.py``, ``MONTECARLO_SECTIONS``); what needs the scenario's
@@ -519,8 +519,10 @@ def parse_dispersions(table: Mapping | None, nominal: Mapping[str, float], where
 
     Parameters
     ----------
-    table : mapping or None
-        ``Scenario.values["dispersions"]`` (``None`` or empty: no dispersion).
+    record : DispersionsRecord, mapping or None
+        ``Scenario.dispersions`` (``None`` or empty: no dispersion); its scalar entries in the
+        unit of their input's name, the initial attitude in radians.  A mapping is the table as
+        TOML holds it (``{"sigma_d": {"distribution": "normal", ...}}``), checked by the schema.
     nominal : mapping of str to float
         Nominal value of every scalar input the model supports (in the unit of the name);
         it supplies omitted means/medians and defines which inputs may be dispersed.
@@ -539,8 +541,10 @@ def parse_dispersions(table: Mapping | None, nominal: Mapping[str, float], where
         distribution that reaches outside the input's physical domain.
     """
     where = where or _plain
-    table = {} if table is None else table
-    allowed = tuple(n for n in SCALAR_INPUTS if n in nominal) + (ATTITUDE_INPUT, VARIABILITY_INPUT)
+    if isinstance(record, Mapping):  # the table as TOML holds it: through the schema first
+        record = dispersions_from_table(record)
+    table = {} if record is None else {entry.input: entry for entry in record.scalars}
+    allowed = tuple(n for n in SCALAR_INPUTS if n in nominal)
     for name in table:
         if name not in allowed and name in INPUT_REQUIREMENTS:
             raise ValueError(f"{where(f'dispersions.{name}')}: needs {INPUT_REQUIREMENTS[name]}; this scenario does "
@@ -556,9 +560,11 @@ def parse_dispersions(table: Mapping | None, nominal: Mapping[str, float], where
             raise ValueError(f"{where(f'dispersions.{name}')}: {exc}") from None
         _check_support(name, dist, where)
         scalars.append((name, dist))
+    given = None if record is None else record.initial_attitude
     try:
-        attitude = _attitude(table[ATTITUDE_INPUT]) if ATTITUDE_INPUT in table else None
+        attitude = None if given is None else _attitude(given)
     except ValueError as exc:
         raise ValueError(f"{where(f'dispersions.{ATTITUDE_INPUT}')}: {exc}") from None
-    variability = _variability(table[VARIABILITY_INPUT]) if VARIABILITY_INPUT in table else None
+    given = None if record is None else record.density_variability
+    variability = None if given is None else _variability(given)
     return DispersionSpec(scalars=tuple(scalars), attitude=attitude, variability=variability)

@@ -60,7 +60,8 @@ from ..propagator.loop.revolutions import propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.torques.between_passes import TORQUES
 from ..scenarios.build import HYPERTHERMAL_PANEL_NODES, ScenarioSetup, build_setup
-from ..scenarios.loader import Scenario, load_scenario, load_tables, locator
+from ..scenarios.loader import load_scenario, load_tables, locator, read_toml_text
+from ..scenarios.records import Records, dispersions_record
 from .dispersions import TORQUE_SCALE
 from .sampling import ATTITUDE_OFFSET, apply_attitude_offset
 
@@ -130,11 +131,18 @@ class ScenarioEnsembleModel:
     label : str
         Scenario name (stored in the output file, checked on resume).
     scenario_text : str
-        The scenario TOML (part of the run fingerprint).
+        The scenario TOML as read, never parsed here: part of the run fingerprint and stored in
+        the result file (``scenario_toml``).
     n_revolutions : int, >= 0
         Perigee passes before the firing apogee.
     initial_axis : ndarray (3,), optional
         Nominal initial spin axis; default the scenario's (a pre-bias replaces it).
+    tables : Records, optional
+        The scenario's tables as SI records (``Scenario.records``, ``scenarios/records.py``): what
+        the firing chain reads (``[[manoeuvre]]``, ``[burn]``, ``[earth_sensors]``, ...).
+    dispersions_source, dispersions_text : str
+        A ``--dispersions`` file replacing the scenario's ``[dispersions]``: its path and text
+        (fingerprint and result file, ``dispersions_toml``); empty without one.
     """
 
     setup: ScenarioSetup
@@ -143,6 +151,9 @@ class ScenarioEnsembleModel:
     n_revolutions: int
     initial_axis: np.ndarray | None = None
     panel_basis: PanelFlowBasis | None = None
+    tables: Records | None = None
+    dispersions_source: str = ""
+    dispersions_text: str = ""
 
     def __post_init__(self):
         if self.initial_axis is None:
@@ -153,11 +164,16 @@ class ScenarioEnsembleModel:
             object.__setattr__(self, "panel_basis", basis)
 
     @classmethod
-    def from_scenario(cls, scenario, *, n_revolutions: int | None = None) -> ScenarioEnsembleModel:
-        """Model of a loaded ``Scenario`` (``n_revolutions`` default: ``propagation.revolutions``)."""
-        setup = build_setup(scenario)
+    def from_scenario(cls, scenario, *, n_revolutions: int | None = None, setup=None) -> ScenarioEnsembleModel:
+        """Model of a loaded ``Scenario`` (``n_revolutions`` default: ``propagation.revolutions``; ``setup``: its
+        ``ScenarioSetup`` when already built)."""
+        setup = build_setup(scenario) if setup is None else setup
         n = setup.n_revolutions if n_revolutions is None else n_revolutions
-        return cls(setup, scenario.name, scenario.text, int(n))
+        return cls(setup, scenario.name, scenario.text, int(n), tables=scenario.records)
+
+    def with_dispersions_file(self, source: str, text: str) -> ScenarioEnsembleModel:
+        """This model with a ``--dispersions`` file's path and text (its identity and result file)."""
+        return dataclasses.replace(self, dispersions_source=str(source), dispersions_text=text)
 
     def with_initial_axis(self, axis) -> ScenarioEnsembleModel:
         """This model with another nominal initial spin axis (a pre-bias)."""
@@ -239,9 +255,12 @@ class ScenarioEnsembleModel:
         return atm.with_member_indices(**offsets)
 
     def identity(self) -> dict:
-        """What determines the results: scenario text, revolutions, nominal initial axis."""
-        return {"scenario_text": self.scenario_text, "n_revolutions": self.n_revolutions,
-                "initial_axis": [float(x) for x in self.initial_axis]}
+        """What determines the results: scenario text (and a dispersions file's), revolutions, nominal initial axis."""
+        out = {"scenario_text": self.scenario_text, "n_revolutions": self.n_revolutions,
+               "initial_axis": [float(x) for x in self.initial_axis]}
+        if self.dispersions_text:
+            out["dispersions_text"] = self.dispersions_text
+        return out
 
     def _elements(self, inputs) -> KeplerElements:
         el = self.setup.elements
@@ -398,12 +417,8 @@ class ScenarioEnsembleModel:
         return int(history.final.passes[0])
 
 
-#: Line that separates a scenario's own text from an appended ``--dispersions`` file in the run's scenario text.
-DISPERSIONS_MARKER = "\n# --dispersions "
-
-
-def load_montecarlo_scenario(name_or_path, *, dispersions_file=None) -> tuple[Scenario, dict, dict, object]:
-    """A scenario with its validated ``[dispersions]`` and ``[firing]`` tables.
+def load_montecarlo_scenario(name_or_path, *, dispersions_file=None):
+    """A scenario with its ``[dispersions]`` and ``[firing]`` records (SI, ``scenarios/records.py``).
 
     Both tables are declared and checked by the scenario schema (``scenarios/schema.py``).
 
@@ -417,19 +432,19 @@ def load_montecarlo_scenario(name_or_path, *, dispersions_file=None) -> tuple[Sc
 
     Returns
     -------
-    (Scenario, dict, dict, callable)
-        The scenario, its dispersions table (empty if absent), its firing table (keys ``None``
-        if absent) and ``where(dotted_key)`` naming the line of a dispersions key.
+    (Scenario, DispersionsRecord or None, FiringRecord, callable, (str, str) or None)
+        The scenario, its dispersions record (the file's when given; None without any), its
+        firing record (fields None if the table is absent), ``where(dotted_key)`` naming the line
+        of a dispersions key, and the dispersions file's (path, text) when given.
     """
     scenario = load_scenario(name_or_path)
-    dispersions, where = scenario.values.get("dispersions", {}), scenario.where
+    dispersions, where, extra = scenario.dispersions, scenario.where, None
     if dispersions_file is not None:
         path = Path(dispersions_file)
-        dispersions = load_tables(path, ("dispersions",)).get("dispersions", {})
-        extra = path.read_text(encoding="utf-8")
-        where = locator(extra, str(path))
-        scenario = dataclasses.replace(scenario, text=scenario.text + DISPERSIONS_MARKER + str(path) + "\n" + extra)
-    return scenario, dispersions, scenario.values["firing"], where
+        dispersions = dispersions_record(load_tables(path, ("dispersions",)))
+        text = read_toml_text(path)
+        where, extra = locator(text, str(path)), (str(path), text)
+    return scenario, dispersions, scenario.firing, where, extra
 
 
 def problem_from_scenario(name_or_path, *, n_samples: int, seed: int, chunk_size: int, block_size: int,
@@ -451,8 +466,11 @@ def problem_from_scenario(name_or_path, *, n_samples: int, seed: int, chunk_size
 
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
         raise ValueError(f"--samples must be an integer >= 1, got {n_samples!r}")
-    scenario, dispersions, firing, where = load_montecarlo_scenario(name_or_path, dispersions_file=dispersions_file)
+    scenario, dispersions, firing, where, extra = load_montecarlo_scenario(name_or_path,
+                                                                           dispersions_file=dispersions_file)
     model = ScenarioEnsembleModel.from_scenario(scenario)
+    if extra is not None:
+        model = model.with_dispersions_file(*extra)
     if n_revolutions is not None:
         if isinstance(n_revolutions, bool) or not isinstance(n_revolutions, (int, np.integer)) or n_revolutions < 0:
             raise ValueError(f"--revolutions must be an integer >= 0, got {n_revolutions!r}")

@@ -93,9 +93,11 @@ def test_space_weather_file_does_not_depend_on_chunking(tmp_path, orbit):
         ({"f107": {"distribution": "normal", "sigma": 20.0}},
          r"dispersions.f107: a normal distribution reaching \[-10, 310\] leaves the allowed range \[60, 400\] of "
          r"f107.*truncated_normal"),
-        ({"f107a": {"distribution": "uniform", "low": 50.0, "high": 200.0}}, r"leaves the allowed range \[60, 400\]"),
+        # bounds outside the domain: the schema's range of the input (a dict goes through it)
+        ({"f107a": {"distribution": "uniform", "low": 50.0, "high": 200.0}},
+         r"key 'dispersions.f107a.low': must be in \[60, 400\] sfu, got 50.0"),
         ({"ap": {"distribution": "truncated_normal", "sigma": 10.0, "low": 0.0, "high": 450.0}},
-         r"leaves the allowed range \[0, 400\] of ap"),
+         r"key 'dispersions.ap.high': must be in \[0, 400\], got 450.0"),
     ],
 )
 def test_space_weather_outside_the_msis_ranges_is_refused(ariane, table, message):
