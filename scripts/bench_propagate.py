@@ -217,14 +217,14 @@ def _npz_compressed(chunk) -> bytes:
 
 def _write_time(samples: int = 10_000, revolutions: int = 20) -> None:
     """Physics and writing of ``propagate density-storm`` timed apart, before and after (module docstring)."""
-    from gtoattitude.cli.propagate import _CHUNK_MEMBER_PASSES
     from gtoattitude.propagator.loop.records import record_fields
     from gtoattitude.scenarios.build import BLOCK_MEMBERS, propagate_chunks
     from gtoattitude.store import run_file
+    from gtoattitude.store.run_resume import chunk_members
 
     scenario = load_scenario("density-storm")
     setup = build_setup(scenario, n_revolutions=revolutions)
-    chunk = max(BLOCK_MEMBERS, (_CHUNK_MEMBER_PASSES // revolutions) // BLOCK_MEMBERS * BLOCK_MEMBERS)
+    chunk = chunk_members(revolutions, BLOCK_MEMBERS)
     every = record_fields(["all"], n_members=samples, torques=setup.model.torques is not None)
     default = record_fields(None, n_members=samples, torques=setup.model.torques is not None)
     gzip4 = dict(compression="gzip", compression_opts=4, shuffle=True)

@@ -214,7 +214,7 @@ def test_summary_and_plot_refusals(tmp_path, capsys):
 @pytest.fixture
 def small_chunks(monkeypatch):
     """Chunks of one block (1024 members) so a 2500-member run has 3 chunks and takes well under a second."""
-    monkeypatch.setattr("gtoattitude.cli.propagate._CHUNK_MEMBER_PASSES", 1)
+    monkeypatch.setattr("gtoattitude.store.run_resume.CHUNK_MEMBER_PASSES", 1)
 
 
 _RESUMABLE = ["propagate", "density-storm", "--revolutions", 2, "--samples", 2500, "--seed", 3, "--quiet"]
@@ -268,7 +268,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, capsys, monkeyp
 def test_multi_chunk_file_equals_one_chunk_file(tmp_path, capsys, monkeypatch):
     # the chunks' arrays are written unchanged, so chunking does not change a single bit
     _run([*_RESUMABLE, "-o", tmp_path / "one.h5"], capsys)
-    monkeypatch.setattr("gtoattitude.cli.propagate._CHUNK_MEMBER_PASSES", 1)
+    monkeypatch.setattr("gtoattitude.store.run_resume.CHUNK_MEMBER_PASSES", 1)
     _run([*_RESUMABLE, "-o", tmp_path / "three.h5"], capsys)
     _assert_same_run(tmp_path / "one.h5", tmp_path / "three.h5")
 
@@ -480,11 +480,11 @@ def test_plot_refuses_a_file_with_none_of_the_figures_fields(tmp_path, capsys):
 
 
 def test_resume_refuses_another_record_list(tmp_path, capsys):
-    from gtoattitude.cli.propagate import _check_same_run, _run_header
     from gtoattitude.scenarios.loader import load_scenario
+    from gtoattitude.store.run_resume import check_same_run, run_header
 
     scenario = load_scenario("marecs-a")
-    found = _run_header(scenario, 1, 4, 2, 1024, ["epoch", "status"])
-    wanted = _run_header(scenario, 1, 4, 2, 1024, ["epoch", "delta_z_norm", "status"])
+    found = run_header(scenario.text, scenario.name, 1, 4, 2, 1024, ["epoch", "status"])
+    wanted = run_header(scenario.text, scenario.name, 1, 4, 2, 1024, ["epoch", "delta_z_norm", "status"])
     with pytest.raises(ValueError, match=r"--record \['epoch', 'status'\], not \['epoch', 'delta_z_norm', 'status'\]"):
-        _check_same_run("run.h5.partial", found, wanted)
+        check_same_run("run.h5.partial", found, wanted)

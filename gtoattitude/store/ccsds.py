@@ -33,10 +33,11 @@ class SpaceObject:
     object_id: str = "UNKNOWN"
 
     @classmethod
-    def from_scenario(cls, values: dict) -> SpaceObject:
-        """From a validated scenario's ``[scenario]`` table: ``object_name`` (else ``name``) and ``object_id``."""
-        table = values["scenario"]
-        return cls(table.get("object_name") or table["name"], table.get("object_id") or "UNKNOWN")
+    def from_scenario(cls, tables) -> SpaceObject:
+        """From a scenario's ``[scenario]`` record (``tables``: ``Scenario.records``): ``object_name`` (else
+        ``name``) and ``object_id``."""
+        table = tables.scenario
+        return cls(table.object_name or table.name, table.object_id or "UNKNOWN")
 
 
 def utc(epoch) -> str:
