@@ -64,15 +64,14 @@ class BurnTerms:
         return out
 
 
-def parse_burn(table, *, axial_inertia: float, spin_rate: float) -> BurnTerms | None:
-    """The validated ``[burn]`` table (``Scenario.values["burn"]``) as ``BurnTerms``; None when absent."""
-    if table is None:
+def parse_burn(record, *, axial_inertia: float, spin_rate: float) -> BurnTerms | None:
+    """The ``[burn]`` record (``Scenario.burn``, SI) as ``BurnTerms``; None when absent."""
+    if record is None:
         return None
-    burn = SpinningBurn(thrust=table["thrust_N"], duration=table["duration_s"], nozzle_arm=table["nozzle_arm_m"],
-                        axial_inertia=axial_inertia, transverse_inertia=table["transverse_inertia_kg_m2"],
+    burn = SpinningBurn(thrust=record.thrust, duration=record.duration, nozzle_arm=record.nozzle_arm,
+                        axial_inertia=axial_inertia, transverse_inertia=record.transverse_inertia,
                         spin_rate=spin_rate)
-    return BurnTerms(burn, np.radians(table["misalignment_sigma_deg"]), 1e-3 * table["com_offset_sigma_mm"],
-                     np.radians(table["nutation_sigma_deg"]))
+    return BurnTerms(burn, record.misalignment_sigma, record.com_offset_sigma, record.nutation_sigma)
 
 
 def ignition_axes(z, terms: BurnTerms, seed: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:

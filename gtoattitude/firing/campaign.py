@@ -186,33 +186,33 @@ def parse_campaign(scenario) -> Campaign | None:
     The schema's rule ``scenarios.schema.BurnSequence`` has checked the tables against each
     other (order, propellant of the "fixed" and "delta_v" burns, dry against wet inertia).
     """
-    tables = scenario.values.get("apogee_burn")
+    tables = scenario.apogee_burns
     if not tables:
         return None
-    eng, sc, att = scenario["engine"], scenario["spacecraft"], scenario["attitude"]
-    dry = (sc["dry_axial_inertia_kg_m2"], sc["dry_transverse_inertia_kg_m2"])
-    wet = (att["axial_inertia_kg_m2"], att["transverse_inertia_kg_m2"])
+    eng, sc, att = scenario.engine, scenario.spacecraft, scenario.attitude
+    dry = (sc.dry_axial_inertia, sc.dry_transverse_inertia)
+    wet = (att.axial_inertia, att.transverse_inertia)
     events = tuple(_event(n, t, scenario) for n, t in enumerate(tables))
-    engine = EngineModel(eng["thrust_N"], eng["isp_s"], *(tuple(eng[k] or ()) for k in
-                                                          ("profile_time_s", "profile_thrust_factor", "profile_isp_factor")))
-    return Campaign(engine, MassModel(sc["wet_mass_kg"], sc["propellant_kg"], wet, dry), events)
+    engine = EngineModel(eng.thrust, eng.isp, *(tuple(getattr(eng, k) or ()) for k in
+                                                ("profile_time", "profile_thrust_factor", "profile_isp_factor")))
+    return Campaign(engine, MassModel(sc.wet_mass, sc.propellant, wet, dry), events)
 
 
-def _event(n: int, t: dict, scenario) -> BurnEvent:
+def _event(n: int, t, scenario) -> BurnEvent:
+    """Burn ``n`` of the ``[[apogee_burn]]`` records (SI; ``scenario.where`` names its lines in messages)."""
     def where(key):
         return scenario.where(f"apogee_burn[{n}].{key}")
 
-    ignition = None if t["ignition_epoch"] is None else np.datetime64(t["ignition_epoch"], "ns")
-    common = dict(index=n, target=t["target"], apogee=t["apogee"], ignition=ignition, where=where)
-    if t["target"] == "orbit":
-        ha = t["target_apogee_altitude_km"]
-        return BurnEvent(**common, perigee_radius=R_EARTH + t["target_perigee_altitude_km"] * 1e3,
-                         apogee_radius=None if ha is None else R_EARTH + ha * 1e3,
-                         inclination=t["target_inclination_deg"] * DEG)
-    direction = unit_from_radec(t["thrust_ra_deg"] * DEG, t["thrust_dec_deg"] * DEG)
-    if t["target"] == "delta_v":
-        return BurnEvent(**common, delta_v=t["delta_v_m_s"], direction=direction)
-    return BurnEvent(**common, duration=t["duration_s"], direction=direction)
+    ignition = None if t.ignition_epoch is None else np.datetime64(t.ignition_epoch, "ns")
+    common = dict(index=n, target=t.target, apogee=t.apogee, ignition=ignition, where=where)
+    if t.target == "orbit":
+        ha = t.target_apogee_altitude
+        return BurnEvent(**common, perigee_radius=R_EARTH + t.target_perigee_altitude,
+                         apogee_radius=None if ha is None else R_EARTH + ha, inclination=t.target_inclination)
+    direction = unit_from_radec(t.thrust_ra, t.thrust_dec)
+    if t.target == "delta_v":
+        return BurnEvent(**common, delta_v=t.delta_v, direction=direction)
+    return BurnEvent(**common, duration=t.duration, direction=direction)
 
 
 # ----------------------------------------------------------------------------------------------

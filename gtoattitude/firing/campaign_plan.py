@@ -56,7 +56,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import DEG, OMEGA_EARTH, R_EARTH
+from ..constants import OMEGA_EARTH, R_EARTH
 from ..models.vectors import angle_between
 from ..montecarlo.sampling import apply_attitude_offset, attitude_offset_of
 from ..propagator.loop.revolutions import propagate_ensemble
@@ -87,9 +87,8 @@ class BurnErrors:
     @classmethod
     def from_scenario(cls, scenario) -> BurnErrors:
         """The ``[engine]`` keys ``thrust_sigma_percent``, ``isp_sigma_percent``, ``pointing_sigma_deg``."""
-        eng = scenario["engine"]
-        return cls(eng["thrust_sigma_percent"] / 100.0, eng["isp_sigma_percent"] / 100.0,
-                   eng["pointing_sigma_deg"] * DEG)
+        eng = scenario.engine
+        return cls(eng.thrust_sigma, eng.isp_sigma, eng.pointing_sigma)
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,11 +155,15 @@ def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, r
     """(MemberDraws, spec, dispersed, not dispersed) from ``[dispersions]`` (or ``dispersions``) and the burn errors."""
     from ..montecarlo.dispersions import parse_dispersions
 
-    table = scenario.values.get("dispersions", {}) if dispersions is None else dispersions
+    from ..scenarios.records import dispersions_from_table
+
+    given = scenario.dispersions if dispersions is None else dispersions
+    if isinstance(given, dict):  # the table as TOML holds it: through the schema
+        given = dispersions_from_table(given, scenario.where)
     nominal = {"angular_momentum_Nms": float(setup.angular_momentum)}
-    scalars = {k: v for k, v in table.items() if k in nominal}
-    spec = parse_dispersions({**scalars, **{k: table[k] for k in ("initial_attitude", "density_variability")
-                                            if k in table}}, nominal, scenario.where)
+    record = None if given is None else dataclasses.replace(  # the scalars the campaign loop carries
+        given, scalars=tuple(e for e in given.scalars if e.input in nominal))
+    spec = parse_dispersions(record, nominal, scenario.where)
     draws = MemberDraws.nominal(n, n_burns, setup.angular_momentum)
     if spec.attitude is not None:
         draws = dataclasses.replace(draws, axis_offset=spec.attitude.sample(n, rng))
@@ -175,7 +178,7 @@ def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, r
     dispersed = tuple(x for x in spec.names) + tuple(name for name, s in (("thrust", errors.thrust),
                                                                            ("isp", errors.isp),
                                                                            ("pointing", errors.pointing)) if s > 0)
-    ignored = tuple(k for k in table if k not in CAMPAIGN_INPUTS)
+    ignored = () if given is None else tuple(e.input for e in given.scalars if e.input not in CAMPAIGN_INPUTS)
     return draws, spec, dispersed, ignored
 
 
@@ -233,8 +236,8 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
                              nominal: FlownCampaign | None = None, progress=None) -> CampaignMonteCarlo:
     """The nominal campaign and its Monte Carlo of ``n_members`` (module docstring).
 
-    ``errors`` default to the scenario's ``[engine]`` sigmas; ``dispersions`` replaces the
-    scenario's ``[dispersions]`` table.  The random streams: ``SeedSequence(seed, spawn_key=
+    ``errors`` default to the scenario's ``[engine]`` sigmas; ``dispersions`` (a ``[dispersions]`` record, or the
+    table as TOML holds it) replaces the scenario's ``[dispersions]``.  The random streams: ``SeedSequence(seed, spawn_key=
     (INPUT_STREAM,))`` draws the inputs and burn errors, the loop's density variability draws
     from ``scenarios.build.block_generators(seed, n_members)``, one block of
     ``BLOCK_MEMBERS`` members at a time (memory stays bounded); a seed of None is drawn from
@@ -442,7 +445,7 @@ def write_plan_opm(path, scenario, setup, nominal: FlownCampaign):
     start = KeplerElements(*(np.atleast_1d(getattr(el, f)) for f in ("a", "e", "i", "raan", "argp", "mean_anomaly")),
                            np.atleast_1d(np.asarray(el.epoch, dtype="datetime64[ns]")), element_type=el.element_type)
     r, v = osculating_states(start, start.epoch, setup.model)
-    return write_opm(path, SpaceObject.from_scenario(scenario.values), start.epoch[0], r[0], v[0],
+    return write_opm(path, SpaceObject.from_scenario(scenario), start.epoch[0], r[0], v[0],
                      campaign_maneuvers(nominal.records), mu=setup.model.mu,
                      comment=["initial osculating state of the scenario; one maneuver block a burn of the nominal "
                               "campaign plan"])

@@ -34,9 +34,10 @@ from ..store.opm import Maneuver
 from .reorientation import net_delta_v, pulse_start_times
 
 
-def scenario_mass(values: dict) -> float | None:
-    """The satellite mass of validated scenario tables, kg: ``[attitude] mass_kg``, else ``[drag] mass_kg``, else None."""
-    return values["attitude"].get("mass_kg") or (values.get("drag") or {}).get("mass_kg")
+def scenario_mass(tables) -> float | None:
+    """The satellite mass of a scenario's records (``Scenario.records``), kg: ``[attitude] mass_kg``, else
+    ``[drag] mass_kg``, else None."""
+    return tables.attitude.mass or (tables.drag.mass if tables.drag is not None else None)
 
 
 def _seconds(x) -> np.timedelta64:
@@ -91,42 +92,42 @@ class EngineBurn:
     note: str
 
 
-def firing_mass(values: dict, manoeuvres=()) -> float | None:
+def firing_mass(tables, manoeuvres=()) -> float | None:
     """kg at the firing: ``[spacecraft] wet_mass_kg`` (else :func:`scenario_mass`) less the reorientations'
-    propellant."""
-    mass = (values.get("spacecraft") or {}).get("wet_mass_kg") or scenario_mass(values)
+    propellant (``tables``: the scenario's records)."""
+    mass = (tables.spacecraft.wet_mass if tables.spacecraft is not None else None) or scenario_mass(tables)
     if mass is None:
         return None
     return float(mass) - float(sum(m.sequence.propellant for m in manoeuvres))
 
 
-def amf_engine_burn(plan, values: dict) -> EngineBurn:
+def amf_engine_burn(plan, tables) -> EngineBurn:
     """The duration, thrust and propellant of the plan's apogee-motor firing (module notes)."""
     from ..models.engine import EngineModel
 
     if plan.amf is None:
         raise ValueError("the plan has no apogee-motor burn (the scenario gives no [firing] target orbit)")
     dv = float(plan.amf.burn.delta_v_norm)
-    burn, eng = values.get("burn") or {}, values.get("engine")
-    mass = firing_mass(values, plan.manoeuvres)
+    burn, eng = tables.burn, tables.engine
+    mass = firing_mass(tables, plan.manoeuvres)
     if eng is not None and mass is not None:
-        engine = EngineModel(eng["thrust_N"], eng["isp_s"], *(tuple(eng.get(k) or ()) for k in
-                                                              ("profile_time_s", "profile_thrust_factor",
-                                                               "profile_isp_factor")))
+        engine = EngineModel(eng.thrust, eng.isp, *(tuple(getattr(eng, k) or ()) for k in
+                                                    ("profile_time", "profile_thrust_factor", "profile_isp_factor")))
         if dv >= engine.isp * G0 * 50.0 or mass <= 0.0:  # exp(-50): no mass would be left
-            return EngineBurn(float(burn.get("duration_s", 0.0)), eng["thrust_N"], None, mass,
-                              f"mass change not known: {dv:.3f} m/s at Isp {eng['isp_s']:g} s leaves no mass")
+            return EngineBurn(float(burn.duration if burn is not None else 0.0), eng.thrust, None, mass,
+                              f"mass change not known: {dv:.3f} m/s at Isp {eng.isp:g} s leaves no mass")
         duration = engine.duration_for_delta_v(dv, mass)
         propellant = float(engine.propellant(duration))
-        note = (f"[engine] {eng['thrust_N']:g} N, Isp {eng['isp_s']:g} s from {mass:.3f} kg: {duration:.3f} s, "
+        note = (f"[engine] {eng.thrust:g} N, Isp {eng.isp:g} s from {mass:.3f} kg: {duration:.3f} s, "
                 f"{propellant:.3f} kg of propellant (rocket equation)")
-        if "duration_s" in burn and abs(burn["duration_s"] - duration) > 1e-3 * duration:
-            note += f"; [burn] duration_s = {burn['duration_s']:g} s (its pointing budget) is not this burn"
-        return EngineBurn(duration, float(eng["thrust_N"]), propellant, mass, note)
+        if burn is not None and abs(burn.duration - duration) > 1e-3 * duration:
+            note += f"; [burn] duration_s = {burn.duration:g} s (its pointing budget) is not this burn"
+        return EngineBurn(duration, float(eng.thrust), propellant, mass, note)
     missing = " and no ".join(x for x, ok in (("[engine] (thrust_N, isp_s)", eng is not None),
                                               ("mass ([spacecraft] wet_mass_kg or [attitude] mass_kg)",
                                                mass is not None)) if not ok)
-    return EngineBurn(float(burn.get("duration_s", 0.0)), burn.get("thrust_N"), None, mass,
+    return EngineBurn(float(burn.duration if burn is not None else 0.0), None if burn is None else burn.thrust, None,
+                      mass,
                       f"mass change not known: the scenario gives no {missing}")
 
 

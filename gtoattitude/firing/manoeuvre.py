@@ -91,8 +91,8 @@ def parse_manoeuvres(tables, *, angular_momentum: float, spin_rate: float) -> tu
 
     Parameters
     ----------
-    tables : list of dict or None
-        ``Scenario.values["manoeuvre"]`` (keys, ranges, defaults and rules -- increasing apogees,
+    tables : tuple of ManoeuvreRecord
+        ``Scenario.manoeuvres`` (SI records; keys, ranges, defaults and rules -- increasing apogees,
         a target for every manoeuvre but the last -- checked by ``scenarios/schema.py``).
     angular_momentum : float, N m s
     spin_rate : float, rad/s
@@ -100,18 +100,15 @@ def parse_manoeuvres(tables, *, angular_momentum: float, spin_rate: float) -> tu
     return tuple(_event(t, angular_momentum, spin_rate) for t in tables or ())
 
 
-def _event(t: dict, angular_momentum: float, spin_rate: float) -> ManoeuvreEvent:
-    thrusters = Thrusters(thrust=t["thrust_N"], lever_arm=t["lever_arm_m"], isp=t["isp_s"],
-                          angular_momentum=angular_momentum, spin_rate=spin_rate,
-                          max_pulse_angle=np.radians(t["max_pulse_deg"]),
-                          thrust_axis=-1.0 if t.get("thrust_direction") == "-z" else 1.0)
-    errors = ExecutionErrors(thrust_bias=t["thrust_bias_sigma"], thrust_noise=t["thrust_sigma"],
-                             phase_noise=np.radians(t["phase_sigma_deg"]), width_noise=t["width_sigma"])
-    mount, ra = t["earth_sensor_mount_deg"], t.get("target_ra_deg")
-    target = None if ra is None else unit_from_radec(np.radians(ra), np.radians(t["target_dec_deg"]))
-    return ManoeuvreEvent(t["apogee"], thrusters, t["path"], errors,
-                          (np.radians(t["sun_aspect_min_deg"]), np.radians(t["sun_aspect_max_deg"])),
-                          None if mount is None else np.radians(mount), target)
+def _event(t, angular_momentum: float, spin_rate: float) -> ManoeuvreEvent:
+    thrusters = Thrusters(thrust=t.thrust, lever_arm=t.lever_arm, isp=t.isp,
+                          angular_momentum=angular_momentum, spin_rate=spin_rate, max_pulse_angle=t.max_pulse,
+                          thrust_axis=-1.0 if t.thrust_direction == "-z" else 1.0)
+    errors = ExecutionErrors(thrust_bias=t.thrust_bias_sigma, thrust_noise=t.thrust_sigma,
+                             phase_noise=t.phase_sigma, width_noise=t.width_sigma)
+    target = None if t.target_ra is None else unit_from_radec(t.target_ra, t.target_dec)
+    return ManoeuvreEvent(t.apogee, thrusters, t.path, errors, (t.sun_aspect_min, t.sun_aspect_max),
+                          t.earth_sensor_mount, target)
 
 
 @dataclass(frozen=True, slots=True)

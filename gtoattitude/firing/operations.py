@@ -28,15 +28,13 @@ from ..models.sun import in_eclipse, sun_direction_from_satellite
 from .amf_targeting import AmfBurn, amf_burn, burn_outcome
 from .reorientation import pulse_ends
 from ..propagator.loop.state import ACTIVE
-from ..scenarios.build import RPM
-from ..scenarios.loader import parse_scenario
 from .burn_budget import BurnTerms, ignition_axes, parse_burn
 from .constraints import plan_constraints
 from .handoff import estimate_from_filter_file, problem_from_estimate
 from .manoeuvre import ManoeuvrePlan, parse_manoeuvres, plan_chain, plan_firing_with_manoeuvre
 from ..models.vectors import unit_from_radec
 from .planning import FiringPlan, attitude_statistics, plan_firing, pointing_cone
-from ..montecarlo.propagation import DISPERSIONS_MARKER, ScenarioEnsembleModel
+from ..montecarlo.propagation import ScenarioEnsembleModel
 
 QUANTILES = (0.5, 0.9, 0.99)
 
@@ -129,10 +127,9 @@ def amf_consequence(epoch, r, v, burn: AmfBurn, z, status, inclination: float, r
 
 
 def scenario_manoeuvres(model):
-    """The ``[[manoeuvre]]`` events of a ``ScenarioEnsembleModel``'s scenario."""
-    values, _ = scenario_values(model)
-    return parse_manoeuvres(values.get("manoeuvre"), angular_momentum=model.setup.angular_momentum,
-                            spin_rate=values["attitude"]["spin_rate_rpm"] * RPM)
+    """The ``[[manoeuvre]]`` events of a ``ScenarioEnsembleModel``'s scenario (its records, ``model.tables``)."""
+    return parse_manoeuvres(model.tables.manoeuvres, angular_momentum=model.setup.angular_momentum,
+                            spin_rate=model.tables.attitude.spin_rate)
 
 
 def shifted_events(events, offset: int) -> tuple:
@@ -231,23 +228,15 @@ def scenario_sensors_and_stations(model) -> tuple[tuple, tuple]:
     from ..estimation.sensor_arcs import EarthSetup
     from ..scenarios.stations import scenario_stations
 
-    scenario = parse_scenario(model.scenario_text.split(DISPERSIONS_MARKER)[0], model.label)
-    setup = EarthSetup.from_scenario(scenario)
-    stations = scenario_stations(scenario) if scenario.values.get("station") else ()
+    setup = EarthSetup.from_scenario(model.tables)
+    stations = scenario_stations(model.tables) if model.tables.stations else ()
     return (() if setup is None else setup.sensors), stations
-
-
-def scenario_values(model):
-    """The validated tables of the scenario's own text (without an appended ``--dispersions`` file) and ``where``."""
-    scenario = parse_scenario(model.scenario_text.split(DISPERSIONS_MARKER)[0], model.label)
-    return scenario.values, scenario.where
 
 
 def scenario_burn(model) -> BurnTerms | None:
     """The ``[burn]`` terms of a ``ScenarioEnsembleModel``'s scenario (None without the table)."""
-    values, _ = scenario_values(model)
-    return parse_burn(values.get("burn"), axial_inertia=values["attitude"]["axial_inertia_kg_m2"],
-                      spin_rate=values["attitude"]["spin_rate_rpm"] * RPM)
+    attitude = model.tables.attitude
+    return parse_burn(model.tables.burn, axial_inertia=attitude.axial_inertia, spin_rate=attitude.spin_rate)
 
 
 @dataclass(frozen=True, slots=True)
@@ -282,21 +271,21 @@ def burn_budget(plan: FiringPlan, terms: BurnTerms, z, status) -> BurnBudget:
     return BurnBudget(terms, axes, attitude_statistics(axes), pointing_cone(axes, plan.target, 0.99), rms)
 
 
-def _radians(table: dict, key: str) -> float | None:
-    value = table.get(key)
-    return None if value is None else float(np.radians(value))
+def _float(value) -> float | None:
+    return None if value is None else float(value)
 
 
-def firing_extras(table: dict) -> tuple:
+def firing_extras(table) -> tuple:
     """(AMF target (inclination, raan or None) or None, Sun-aspect limits or None), rad, from ``[firing]``.
 
-    The keys (``target_inclination_deg``, ``target_raan_deg``, ``sun_aspect_min_deg``,
+    ``table`` is the ``[firing]`` record (``Scenario.firing``, SI); its keys
+    (``target_inclination_deg``, ``target_raan_deg``, ``sun_aspect_min_deg``,
     ``sun_aspect_max_deg``) are declared and checked by ``scenarios/schema.py``.
     """
-    inclination, raan = _radians(table, "target_inclination_deg"), _radians(table, "target_raan_deg")
+    inclination, raan = _float(table.target_inclination), _float(table.target_raan)
     if raan is not None and inclination is None:
         raise ValueError("[firing] target_raan_deg needs target_inclination_deg")
-    low, high = _radians(table, "sun_aspect_min_deg"), _radians(table, "sun_aspect_max_deg")
+    low, high = _float(table.sun_aspect_min), _float(table.sun_aspect_max)
     limits = None if low is None and high is None else (0.0 if low is None else low, np.pi if high is None else high)
     if limits is not None and not limits[0] < limits[1]:
         raise ValueError(f"[firing] needs sun_aspect_min_deg < sun_aspect_max_deg, got "
@@ -304,13 +293,13 @@ def firing_extras(table: dict) -> tuple:
     return (None if inclination is None else (inclination, raan)), limits
 
 
-def firing_target(model, table: dict):
-    """(firing apogee, target axis) from a scenario's ``[firing]`` table: RA/Dec, else the AMF thrust direction."""
-    apogee = table.get("apogee")
+def firing_target(model, table):
+    """(firing apogee, target axis) from a scenario's ``[firing]`` record: RA/Dec, else the AMF thrust direction."""
+    apogee = None if table is None else table.apogee
     if apogee is None:
         raise ValueError("[firing] needs apogee (the manoeuvre target is pre-biased for the firing apogee)")
-    if table.get("target_ra_deg") is not None:
-        return apogee, unit_from_radec(np.radians(table["target_ra_deg"]), np.radians(table["target_dec_deg"]))
+    if table.target_ra is not None:
+        return apogee, unit_from_radec(table.target_ra, table.target_dec)
     amf, _ = firing_extras(table)
     if amf is not None:
         return apogee, amf_at_apogee(model, apogee, *amf)[3].thrust_direction
@@ -353,7 +342,7 @@ def manoeuvre_from_scenario(scenario, *, path=None, estimate_file=None, filter_m
     return _restore_events(plans, events), prebias
 
 
-def with_scenario_manoeuvre(problem, firing_table: dict):
+def with_scenario_manoeuvre(problem, firing_table):
     """``problem`` flying the scenario's ``[[manoeuvre]]`` chain (for ``gtoattitude montecarlo``), else unchanged.
 
     The targets are those ``plan`` flies (the last one the pre-bias for the ``[firing]``
@@ -366,7 +355,7 @@ def with_scenario_manoeuvre(problem, firing_table: dict):
     flown = [k for k, e in enumerate(events) if e.apogee < model.n_revolutions]
     if not flown:
         return problem
-    if not firing_table:
+    if firing_table is None:
         raise ValueError(f"scenario {model.label}: a [[manoeuvre]] needs the [firing] table its target is "
                          "pre-biased for")
     plans = _prebiased_for_firing(model, events, firing_table)
@@ -375,13 +364,13 @@ def with_scenario_manoeuvre(problem, firing_table: dict):
     return dataclasses.replace(problem, model=plans[0].model.ending_after(flown[-1], stage))
 
 
-def _prebiased_for_firing(model, events, firing_table: dict) -> tuple[ManoeuvrePlan, ...]:
+def _prebiased_for_firing(model, events, firing_table) -> tuple[ManoeuvrePlan, ...]:
     """The manoeuvres of ``events`` planned to the pre-bias for the ``[firing]`` target (as in ``plan``)."""
     apogee, firing_axis = firing_target(model, firing_table)
     return plan_chain(model.with_revolutions(apogee), events, firing_axis)[1]
 
 
-def nominal_manoeuvres(scenario) -> tuple:
+def nominal_manoeuvres(scenario, setup=None) -> tuple:
     """The scenario's ``[[manoeuvre]]`` chain as ``gtoattitude propagate`` flies it (empty without one).
 
     The sequences are the ones ``plan`` and ``montecarlo`` fly (``manoeuvre.plan_chain``: each
@@ -393,14 +382,15 @@ def nominal_manoeuvres(scenario) -> tuple:
     tuple of (ManoeuvrePlan, callable)
         Each plan and its ``move(axes)``: the axes (N, 3) after the planned open-loop pulses (the
         same firing phases from the Sun pulse and the same precession per pulse for every
-        member, ``reorientation.pulse_ends``).
+        member, ``reorientation.pulse_ends``).  ``setup``: the scenario's ``ScenarioSetup`` when already
+    built (it is not built again).
     """
-    model = ScenarioEnsembleModel.from_scenario(scenario)
-    events = scenario_manoeuvres(model)
-    if not events:
+    if not scenario.manoeuvres:
         return ()
+    model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
+    events = scenario_manoeuvres(model)
     return tuple((m, _mover(m.sequence, m.model.sun))
-                 for m in _prebiased_for_firing(model, events, scenario.values["firing"]))
+                 for m in _prebiased_for_firing(model, events, scenario.firing))
 
 
 def _mover(seq, sun):

@@ -43,8 +43,6 @@ from ..store.opm import write_opm
 from ..store.run_products import OEM_STEP, ephemeris_epochs
 from .commands import amf_burn_record, amf_engine_burn, amf_maneuver, manoeuvre_maneuvers, pulse_records, scenario_mass
 
-RPM = 2.0 * np.pi / 60.0  # rad/s per rpm
-
 
 def plan_product_paths(directory, *, manoeuvres: bool, amf: bool, overwrite: bool) -> dict[str, Path]:
     """The files ``plan --ccsds-dir`` will write (module table); raises before any work if one is in the way.
@@ -75,15 +73,15 @@ def _one(elements: KeplerElements) -> KeplerElements:
                           element_type=elements.element_type)
 
 
-def write_plan_products(paths: dict, plan, model, values: dict, *, step: float = OEM_STEP) -> list[Path]:
+def write_plan_products(paths: dict, plan, model, tables, *, step: float = OEM_STEP) -> list[Path]:
     """Write the products of ``plan`` (a ``FiringPlan``) to ``paths`` (:func:`plan_product_paths`).
 
     ``model`` is the plan's ``ScenarioEnsembleModel`` (propagating to the firing apogee),
-    ``values`` the validated scenario tables (object, spin rate, masses, ``[burn]``).
+    ``tables`` the scenario's records (``Scenario.records``: object, spin rate, masses, ``[burn]``).
     """
-    space_object = SpaceObject.from_scenario(values)
-    spin_rate = values["attitude"]["spin_rate_rpm"] * RPM
-    engine_burn = amf_engine_burn(plan, values) if plan.amf is not None else None
+    space_object = SpaceObject.from_scenario(tables)
+    spin_rate = tables.attitude.spin_rate
+    engine_burn = amf_engine_burn(plan, tables) if plan.amf is not None else None
     written = [write_target_apm(paths["target.apm"], plan.target, epoch=plan.firing_epoch, space_object=space_object,
                                 spin_rate=spin_rate, covariance=plan.stats.covariance,
                                 comment=f"target spin axis of the firing plan of {plan.scenario}, apogee "
@@ -94,7 +92,7 @@ def write_plan_products(paths: dict, plan, model, values: dict, *, step: float =
     (r,), (v,) = osculating_states(_one(perigee), np.atleast_1d(epoch), propagation)
     maneuvers = []
     if plan.manoeuvres:
-        maneuvers += manoeuvre_maneuvers(plan.manoeuvres, scenario_mass(values))
+        maneuvers += manoeuvre_maneuvers(plan.manoeuvres, scenario_mass(tables))
     if plan.amf is not None:
         maneuvers.append(amf_maneuver(plan, engine_burn))
     written.append(write_opm(paths["firing.opm"], space_object, epoch, r, v, maneuvers, mu=model.setup.model.mu,

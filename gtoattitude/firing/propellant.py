@@ -22,9 +22,11 @@ from .commands import scenario_mass
 from .reorientation import impulse_centre, net_delta_v
 
 
-def manoeuvre_mass(values: dict) -> float | None:
-    """kg before the first reorientation: ``[spacecraft] wet_mass_kg``, else ``[attitude]``/``[drag] mass_kg``, else None."""
-    return (values.get("spacecraft") or {}).get("wet_mass_kg") or scenario_mass(values)
+def manoeuvre_mass(tables) -> float | None:
+    """kg before the first reorientation: ``[spacecraft] wet_mass_kg``, else ``[attitude]``/``[drag] mass_kg``, else None.
+
+    ``tables``: the scenario's records (``Scenario.records``)."""
+    return (tables.spacecraft.wet_mass if tables.spacecraft is not None else None) or scenario_mass(tables)
 
 
 def manoeuvre_impulses(plans, mass: float | None) -> tuple:
@@ -77,12 +79,13 @@ class PropellantBudget:
         return text
 
 
-def propellant_budget(manoeuvre_plans=(), burn_records=(), values: dict | None = None) -> PropellantBudget:
+def propellant_budget(manoeuvre_plans=(), burn_records=(), tables=None) -> PropellantBudget:
     """The budget of the ``ManoeuvrePlan`` sequences and the campaign ``BurnRecord`` burns.
 
-    ``values``: the validated scenario tables, for ``[spacecraft] propellant_kg``.
+    ``tables``: the scenario's records (``Scenario.records``), for ``[spacecraft] propellant_kg``.
     """
-    available = ((values or {}).get("spacecraft") or {}).get("propellant_kg")
+    craft = None if tables is None else tables.spacecraft
+    available = None if craft is None else craft.propellant
     return PropellantBudget(tuple(float(m.sequence.propellant) for m in manoeuvre_plans),
                             tuple(float(r.propellant) for r in burn_records),
                             None if available is None else float(available))

@@ -44,18 +44,18 @@ def _ns(seconds: float) -> np.timedelta64:
     return np.timedelta64(int(round(seconds * 1e9)), "ns")
 
 
-def firing_apogee(model: ScenarioEnsembleModel, table: dict | None) -> int | None:
-    """The firing apogee of a ``[firing]`` table (its ``apogee``, or the passes before its ``epoch``); None without."""
-    if not table:
+def firing_apogee(model: ScenarioEnsembleModel, table) -> int | None:
+    """The firing apogee of a ``[firing]`` record (its ``apogee``, or the passes before its ``epoch``); None without."""
+    if table is None:
         return None
-    if table.get("apogee") is not None:
-        return int(table["apogee"])
-    if table.get("epoch") is not None:
-        return model.passes_before(np.datetime64(str(table["epoch"]).replace("Z", ""), "ns"))
+    if table.apogee is not None:
+        return int(table.apogee)
+    if table.epoch is not None:
+        return model.passes_before(np.datetime64(table.epoch, "ns"))
     return None
 
 
-def chain_windows(scenario) -> tuple[Window, ...]:
+def chain_windows(scenario, model: ScenarioEnsembleModel | None = None) -> tuple[Window, ...]:
     """The manoeuvres and the burn of ``scenario`` as timeline windows (UTC), in apogee order.
 
     * ``manoeuvre``: each ``[[manoeuvre]]``'s planned pulse train as ``plan`` and ``propagate``
@@ -65,19 +65,20 @@ def chain_windows(scenario) -> tuple[Window, ...]:
       after that many passes, ``ScenarioEnsembleModel.apogee_state``), centred on it for
       ``[burn] duration_s``, or an instant without a ``[burn]`` table (the impulsive burn of
       ``firing/amf_targeting.py``).
+
+    ``model``: the scenario's ``ScenarioEnsembleModel`` when already built.
     """
-    windows = [Window("burn", rec.ignition, rec.cutoff) for rec in _campaign_burns(scenario)]
-    for plan, _ in nominal_manoeuvres(scenario):
+    model = ScenarioEnsembleModel.from_scenario(scenario) if model is None else model
+    windows = [Window("burn", rec.ignition, rec.cutoff) for rec in _campaign_burns(scenario, model.setup)]
+    for plan, _ in nominal_manoeuvres(scenario, model.setup):
         epochs = plan.checks.epochs
         windows.append(Window("manoeuvre", np.datetime64(epochs[0], "ns"), np.datetime64(epochs[-1], "ns")))
-    values = scenario.values
-    model = ScenarioEnsembleModel.from_scenario(scenario)
-    apogee = firing_apogee(model, values.get("firing"))
+    apogee = firing_apogee(model, scenario.firing)
     if apogee is not None:
         epoch = np.datetime64(model.apogee_state(apogee)[0], "ns")
-        burn = values.get("burn")
-        if burn:
-            half = _ns(0.5 * burn["duration_s"])
+        burn = scenario.burn
+        if burn is not None:
+            half = _ns(0.5 * burn.duration)
             windows.append(Window("burn", epoch - half, epoch + half))
         else:
             windows.append(Window("burn", epoch))
@@ -111,15 +112,16 @@ def scenario_timeline(scenario, days: float, *, stations=None, step: float = STE
     trajectory = (fly(setup.initial_state(1), setup.model, end, end_epoch=setup.end_epoch) if campaign is None
                   else campaign_trajectory(campaign, setup, end))
     stations = scenario_stations(scenario) if stations is None else tuple(stations)
-    return timeline(trajectory, start, end, stations=stations, windows=chain_windows(scenario), step=step, moon=moon)
+    return timeline(trajectory, start, end, stations=stations, windows=chain_windows(scenario, model), step=step,
+                    moon=moon)
 
 
-def _campaign_burns(scenario) -> tuple:
+def _campaign_burns(scenario, setup) -> tuple:
     """The nominal burn records of a transfer campaign (empty without ``[[apogee_burn]]`` tables)."""
     campaign = parse_campaign(scenario)
     if campaign is None:
         return ()
-    return plan_campaign(campaign, ScenarioEnsembleModel.from_scenario(scenario).setup).records
+    return plan_campaign(campaign, setup).records
 
 
 def campaign_trajectory(campaign, setup, until) -> Trajectory:

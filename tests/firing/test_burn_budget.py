@@ -39,8 +39,10 @@ def test_same_seed_same_draws():
 
 
 def _burn(table):
-    """``table`` validated by the scenario schema, as parse_burn receives it."""
-    return validate({"burn": table}, sections=(SECTION_BY_NAME["burn"],))["burn"]
+    """``table`` validated by the scenario schema, as its SI record (what parse_burn receives)."""
+    from gtoattitude.scenarios.records import build_records
+
+    return build_records(validate({"burn": table}, sections=(SECTION_BY_NAME["burn"],))).burn
 
 
 @pytest.mark.parametrize("change, message", [

@@ -150,8 +150,11 @@ def test_results_do_not_depend_on_chunking(setup):
 
 
 def _manoeuvres(*tables):
-    """``tables`` validated by the scenario schema (the [[manoeuvre]] array), as parse_manoeuvres receives them."""
-    return validate({"manoeuvre": list(tables)}, sections=(SECTION_BY_NAME["manoeuvre"],))["manoeuvre"]
+    """``tables`` validated by the scenario schema (the [[manoeuvre]] array), as the SI records parse_manoeuvres
+    receives."""
+    from gtoattitude.scenarios.records import build_records
+
+    return build_records(validate({"manoeuvre": list(tables)}, sections=(SECTION_BY_NAME["manoeuvre"],))).manoeuvres
 
 
 @pytest.mark.parametrize("change, message", [

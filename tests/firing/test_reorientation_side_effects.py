@@ -7,6 +7,7 @@ import pytest
 
 from gtoattitude.constants import G0, MU_EARTH
 from gtoattitude.firing.propellant import check_budget, manoeuvre_impulses, propellant_budget
+from gtoattitude.scenarios.records import RECORD_TYPES, Records
 from gtoattitude.firing.reorientation import (Thrusters, impulse_centre, net_delta_v, plan_sequence, pulse_impulses,
                                              pulse_start_times, torque_direction)
 from gtoattitude.models.vectors import angle_between
@@ -158,17 +159,17 @@ def test_budget_sums_reorientations_and_burns():
     thr = _thrusters()
     seq = plan_sequence(START, TARGET, SUN, thr, "great-circle")
     burns = [types.SimpleNamespace(propellant=250.0), types.SimpleNamespace(propellant=180.5)]
-    budget = propellant_budget([_plan(seq, thr, None)], burns, {"spacecraft": {"propellant_kg": 500.0}})
+    budget = propellant_budget([_plan(seq, thr, None)], burns, _tanks(500.0))
     # the propellant from the pulses' own numbers: n F Dt / (Isp g0)
     by_hand = seq.n_pulses * thr.thrust * seq.pulse_width / (thr.isp * G0) + 430.5
     assert budget.total == pytest.approx(by_hand, rel=1e-12)
     assert budget.margin == pytest.approx(500.0 - by_hand, rel=1e-12)
     assert f"margin {500.0 - by_hand:.3f} kg" in budget.line()
     check_budget(budget, "spacecraft.propellant_kg")
-    tight = propellant_budget([_plan(seq, thr, None)], burns, {"spacecraft": {"propellant_kg": 430.0}})
+    tight = propellant_budget([_plan(seq, thr, None)], burns, _tanks(430.0))
     with pytest.raises(ValueError, match=r"spacecraft.propellant_kg: the manoeuvres and burns need"):
         check_budget(tight, "spacecraft.propellant_kg")
-    assert propellant_budget([], burns, {}).margin is None
+    assert propellant_budget([], burns, Records({})).margin is None
 
 
 @pytest.mark.parametrize("j2, luni_solar", [(False, False), (True, True)])
@@ -183,3 +184,8 @@ def test_impulse_on_several_members_is_each_members(j2, luni_solar):
         one = with_impulse(many[k], at, dv, model)
         for f in ("a", "e", "i", "raan", "argp", "mean_anomaly"):
             assert np.asarray(getattr(out, f))[k] == pytest.approx(float(getattr(one, f)), rel=1e-12, abs=1e-12)
+
+
+def _tanks(propellant: float):
+    """Scenario records whose ``[spacecraft]`` holds ``propellant`` kg (the one key the budget reads)."""
+    return Records({"spacecraft": RECORD_TYPES["spacecraft"](propellant=propellant)})
