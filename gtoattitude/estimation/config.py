@@ -226,7 +226,7 @@ def build_filter_scenario(scenario) -> FilterScenario:
     """The :class:`FilterScenario` of a loaded scenario, from its validated tables.
 
     The tables ``[sensor]``, ``[filter]``, ``[truth]`` and ``[tuning]`` are declared and checked
-    in ``scenarios/schema.py`` (defaults filled in); this converts them to SI and radians.
+    in ``scenarios/schema.py`` (defaults filled in) and read as their SI records.
     Omitted ``filter.sigma_ln`` takes the scenario's ``[variability]`` (0 without one).
 
     Raises
@@ -237,31 +237,26 @@ def build_filter_scenario(scenario) -> FilterScenario:
     """
     from ..models.sun_sensor import SunSensorConfig
 
-    s, f, t, g = (scenario[name] for name in ("sensor", "filter", "truth", "tuning"))
-    var = scenario.values.get("variability")
-    deg = math.pi / 180.0
+    s, f, t, g, var = scenario.sensor, scenario.filter, scenario.truth, scenario.tuning, scenario.variability
     sensor = SunSensorConfig(
-        noise_sigma=s["noise_sigma_deg"] * deg, sample_interval=s["sample_interval_s"], bias=s["bias_deg"] * deg,
-        quantization=s["quantization_deg"] * deg, outlier_probability=s["outlier_probability"],
-        outlier_sigma=s["outlier_sigma_deg"] * deg, aspect_min=s["aspect_min_deg"] * deg,
-        aspect_max=s["aspect_max_deg"] * deg)
-    if f["measurement_sigma_deg"] is None and sensor.variance == 0.0:
+        noise_sigma=s.noise_sigma, sample_interval=s.sample_interval, bias=s.bias, quantization=s.quantization,
+        outlier_probability=s.outlier_probability, outlier_sigma=s.outlier_sigma, aspect_min=s.aspect_min,
+        aspect_max=s.aspect_max)
+    if f.measurement_sigma is None and sensor.variance == 0.0:
         raise ValueError(f"{scenario.where('sensor.noise_sigma_deg')}: the filter needs a noise > 0 deg; give "
-                         f"filter.measurement_sigma_deg or a sensor noise, got {s['noise_sigma_deg']!r}")
-    sigma_meas = sensor.variance**0.5 if f["measurement_sigma_deg"] is None else f["measurement_sigma_deg"] * deg
+                         f"filter.measurement_sigma_deg or a sensor noise, got {math.degrees(s.noise_sigma)!r}")
+    sigma_meas = sensor.variance**0.5 if f.measurement_sigma is None else f.measurement_sigma
     config = FilterConfig(
-        measurement_sigma=sigma_meas, estimate_scale_factor=f["estimate_scale_factor"],
-        estimate_bias=f["estimate_bias"],
-        sigma_ln=(0.0 if var is None else var["sigma_ln"]) if f["sigma_ln"] is None else f["sigma_ln"],
-        normalisation="mean" if var is None else var["normalisation"],
-        axis_random_walk=f["axis_random_walk_deg_per_sqrt_h"] * deg / math.sqrt(3600.0),
-        scale_factor_random_walk=f["scale_factor_random_walk"],
-        gate_probability=f["gate_probability"], divergence_count=f["divergence_count"], torques=f["torques"])
-    windows = np.asarray(s["contact_windows_h"], dtype=float) * 3600.0
-    methods = ("ekf", "ukf") if f["method"] == "both" else (f["method"],)
-    return FilterScenario(sensor, windows, config, methods, f["sigma_axis0_deg"] * deg, f["sigma_scale_factor0"],
-                          f["sigma_bias0_deg"] * deg, f["smoother"], t["scale_factor"], g["runs"],
-                          tuple(g["measurement_sigma_factors"]), tuple(g["sigma_ln_factors"]))
+        measurement_sigma=sigma_meas, estimate_scale_factor=f.estimate_scale_factor, estimate_bias=f.estimate_bias,
+        sigma_ln=(0.0 if var is None else var.sigma_ln) if f.sigma_ln is None else f.sigma_ln,
+        normalisation="mean" if var is None else var.normalisation, axis_random_walk=f.axis_random_walk,
+        scale_factor_random_walk=f.scale_factor_random_walk, gate_probability=f.gate_probability,
+        divergence_count=f.divergence_count, torques=f.torques)
+    windows = np.asarray(s.contact_windows, dtype=float)
+    methods = ("ekf", "ukf") if f.method == "both" else (f.method,)
+    return FilterScenario(sensor, windows, config, methods, f.sigma_axis0, f.sigma_scale_factor0, f.sigma_bias0,
+                          f.smoother, t.scale_factor, g.runs, tuple(g.measurement_sigma_factors),
+                          tuple(g.sigma_ln_factors))
 
 
 def load_filter_scenario(name_or_path):

@@ -54,25 +54,21 @@ class EarthSetup:
 
     @classmethod
     def from_scenario(cls, scenario) -> EarthSetup | None:
-        """From the validated ``[earth_sensors]`` values of a ``Scenario``; None without that table."""
-        v = scenario.values.get("earth_sensors")
+        """From the ``[earth_sensors]`` record (SI) of a ``Scenario`` or its ``records``; None without that table.
+
+        The schema gives the bias lists one entry per mounting angle."""
+        v = scenario.earth_sensors
         if v is None:
             return None
-        angles = v["mounting_angles_deg"]
+        angles = v.mounting_angles
         n = len(angles)
-        for key in ("mounting_biases_deg", "azimuth_biases_deg"):
-            if v[key] is not None and len(v[key]) != n:
-                raise ValueError(f"{scenario.source}, key 'earth_sensors.{key}': must have {n} entries (one per "
-                                 f"mounting angle), got {len(v[key])}")
         sensors = tuple(EarthSensorConfig(
-            f"es{i + 1}", angles[i] * DEG, noise_sigma=v["noise_sigma_deg"] * DEG,
-            trigger_bias=v["trigger_bias_deg"] * DEG, quantization=v["quantization_deg"] * DEG,
-            min_chord=v["min_chord_deg"] * DEG, fov_half_width=v["fov_half_width_deg"] * DEG,
-            horizon_height=v["horizon_height_km"] * 1e3) for i in range(n))
-        mounting = None if v["mounting_biases_deg"] is None else tuple(b * DEG for b in v["mounting_biases_deg"])
-        azimuth = tuple(b * DEG for b in (v["azimuth_biases_deg"] or [0.0] * n))
-        return cls(sensors, mounting, azimuth, v["dihedral"], v["estimate_mounting_bias"],
-                   v["sigma_mounting_bias0_deg"] * DEG)
+            f"es{i + 1}", angles[i], noise_sigma=v.noise_sigma, trigger_bias=v.trigger_bias,
+            quantization=v.quantization, min_chord=v.min_chord, fov_half_width=v.fov_half_width,
+            horizon_height=v.horizon_height) for i in range(n))
+        azimuth = v.azimuth_biases or (0.0,) * n
+        return cls(sensors, v.mounting_biases, tuple(azimuth), v.dihedral, v.estimate_mounting_bias,
+                   v.sigma_mounting_bias0)
 
     @property
     def bias_names(self) -> tuple:
