@@ -284,15 +284,20 @@ def test_amf_engine_burn_says_what_is_missing(planned):
     from gtoattitude.firing.plan_file import load_plan
 
     plan = load_plan(planned / "plan.h5")
-    engine = {"thrust_N": 400.0, "isp_s": 285.0}
-    burn = amf_engine_burn(plan, {"attitude": {}, "burn": {"duration_s": 40.0, "thrust_N": 400.0}})
+    from gtoattitude.scenarios.records import RECORD_TYPES, Records
+
+    def tables(**given):  # scenario records holding only the tables given (SI field names)
+        return Records({name: RECORD_TYPES[name](**fields) for name, fields in {"attitude": {}, **given}.items()})
+
+    engine = {"thrust": 400.0, "isp": 285.0}
+    burn = amf_engine_burn(plan, tables(burn={"duration": 40.0, "thrust": 400.0}))
     assert (burn.duration, burn.propellant) == (40.0, None)  # the [burn]'s duration, no mass change
     assert burn.note == "mass change not known: the scenario gives no [engine] (thrust_N, isp_s) and no mass " \
                         "([spacecraft] wet_mass_kg or [attitude] mass_kg)"
-    assert amf_engine_burn(plan, {"attitude": {}, "engine": engine}).note == \
+    assert amf_engine_burn(plan, tables(engine=engine)).note == \
         "mass change not known: the scenario gives no mass ([spacecraft] wet_mass_kg or [attitude] mass_kg)"
     # [spacecraft] wet_mass_kg before [attitude] mass_kg, less the reorientations' propellant
-    both = amf_engine_burn(plan, {"attitude": {"mass_kg": 1.0}, "spacecraft": {"wet_mass_kg": 900.0}, "engine": engine})
+    both = amf_engine_burn(plan, tables(attitude={"mass": 1.0}, spacecraft={"wet_mass": 900.0}, engine=engine))
     assert both.mass == pytest.approx(900.0 - sum(m.sequence.propellant for m in plan.manoeuvres), rel=1e-15)
 
 

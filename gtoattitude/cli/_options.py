@@ -11,10 +11,6 @@ import os
 SEED_MAX = 2**63 - 1
 """Largest seed: seeds are stored as int64 attributes of the output files."""
 
-DEFAULT_SEED = 0
-"""The seed of every command that draws random numbers when ``--seed`` is not given (on
-``--resume``, the interrupted run's seed instead): a command repeated gives the same file."""
-
 SEED_HELP = "random seed (default 0; with --resume, the interrupted run's)"
 SEED_HELP_NO_RESUME = "random seed (default 0)"
 
@@ -30,7 +26,10 @@ def default_output(scenario_name: str, command: str) -> str:
 
 
 def run_seed(seed: int | None, resumed: int | None = None) -> int:
-    """The seed a run uses: ``--seed`` if given, else the resumed run's (``resumed``), else `DEFAULT_SEED`."""
+    """The seed a run uses: ``--seed`` if given, else the resumed run's (``resumed``), else
+    ``store.run_resume.DEFAULT_SEED``."""
+    from ..store.run_resume import DEFAULT_SEED
+
     check_seed(seed)
     if seed is not None:
         return int(seed)
@@ -113,6 +112,6 @@ def warn_burns_not_flown(scenario_arg: str, command: str) -> None:
 
     from ..scenarios.loader import load_scenario
 
-    if load_scenario(scenario_arg).values.get("apogee_burn"):
+    if load_scenario(scenario_arg).apogee_burns:
         print(f"gtoattitude {command}: warning: the scenario's [[apogee_burn]] campaign is not flown by {command} "
               "(it propagates the initial orbit throughout); `gtoattitude propagate` flies it", file=sys.stderr)

@@ -54,9 +54,9 @@ def check_product_options(args, scenario, t0) -> dict:
         raise ValueError(f"--oem-stop {args.oem_stop} must be after --oem-start {args.oem_start}")
     if (start is not None or stop is not None or args.oem_step is not None) and "oem" not in paths:
         raise ValueError("--oem-start, --oem-stop and --oem-step need --oem FILE")
-    if "opm" in paths and scenario.values.get("manoeuvre") and scenario_mass(scenario.values) is None:
+    if "opm" in paths and scenario.manoeuvres and scenario_mass(scenario.records) is None:
         raise ValueError("--opm with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
-    if "pulses_csv" in paths and not scenario.values.get("manoeuvre"):
+    if "pulses_csv" in paths and not scenario.manoeuvres:
         raise ValueError("--pulses-csv needs a [[manoeuvre]] in the scenario: it has no reorientation pulses")
     return dict(paths=paths, start=start, stop=stop, step=float(step))
 
@@ -74,7 +74,7 @@ def write_campaign_products(checked: dict, scenario, setup, run_arrays, flown, e
     from ..store.ccsds import SpaceObject
 
     paths, written = checked["paths"], []
-    space_object = SpaceObject.from_scenario(scenario.values)
+    space_object = SpaceObject.from_scenario(scenario.records)
     burns = flown.plan.records[:flown.n_flown]
     if "oem" in paths:
         written.append(cp.write_campaign_oem(paths["oem"], space_object, run_arrays.initial, run_arrays.records, burns,
@@ -82,7 +82,7 @@ def write_campaign_products(checked: dict, scenario, setup, run_arrays, flown, e
                                              step=checked["step"]))
     if "aem" in paths:
         written.append(cp.write_campaign_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records, burns,
-                                             scenario.values["attitude"]["axial_inertia_kg_m2"]))
+                                             scenario.attitude.axial_inertia))
     if "opm" in paths:
         written.append(_initial_opm(paths["opm"], space_object, run_arrays, setup, cp.campaign_maneuvers(burns)))
     return written
@@ -103,7 +103,7 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
     from ..store.ccsds import SpaceObject
 
     paths, written = checked["paths"], []
-    space_object = SpaceObject.from_scenario(scenario.values)
+    space_object = SpaceObject.from_scenario(scenario.records)
     if "oem" in paths:
         from ..store.run_products import write_run_oem
 
@@ -111,11 +111,11 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
 
         written.append(write_run_oem(paths["oem"], space_object, run_arrays.initial, run_arrays.records, setup.model,
                                      start=checked["start"], stop=checked["stop"], step=checked["step"],
-                                     impulses=manoeuvre_impulses(plans, manoeuvre_mass(scenario.values))))
+                                     impulses=manoeuvre_impulses(plans, manoeuvre_mass(scenario.records))))
     if "aem" in paths:
         from ..store.run_products import write_run_aem
 
-        inertia = scenario.values["attitude"]["axial_inertia_kg_m2"]
+        inertia = scenario.attitude.axial_inertia
         if run_arrays.n_members > 1:
             from ..store.run_products import write_ensemble_aem
 
@@ -125,7 +125,7 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
     if "opm" in paths:
         from ..firing.commands import manoeuvre_maneuvers, scenario_mass
 
-        maneuvers = manoeuvre_maneuvers(plans, scenario_mass(scenario.values)) if plans else []
+        maneuvers = manoeuvre_maneuvers(plans, scenario_mass(scenario.records)) if plans else []
         written.append(_initial_opm(paths["opm"], space_object, run_arrays, setup, maneuvers))
     if "pulses_csv" in paths:
         from ..firing.commands import pulse_records

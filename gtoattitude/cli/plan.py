@@ -65,25 +65,28 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run, compiles=True)
 
 
-def _firing(args, table: dict) -> dict:
-    """Firing apogee / epoch and target from the options, falling back on the scenario's [firing] table.
+def _firing(args, table) -> dict:
+    """Firing apogee / epoch and target (rad) from the options, falling back on the scenario's [firing] record.
 
-    ``table`` is validated by the scenario schema (``scenarios/schema.py``); the options are checked here.
+    ``table`` is the ``[firing]`` record (SI, checked by the scenario schema); the options are checked here and
+    their degrees converted.
     """
+    import numpy as np
+
+    if args.target_dec_deg is not None and not -90.0 <= args.target_dec_deg <= 90.0:
+        raise ValueError(f"--target-dec-deg must be in [-90, 90] deg, got {args.target_dec_deg!r}")
     out = {
-        "apogee": args.firing_apogee if args.firing_apogee is not None or args.firing_epoch else table.get("apogee"),
-        "epoch": args.firing_epoch if args.firing_epoch or args.firing_apogee is not None else table.get("epoch"),
-        "ra": args.target_ra_deg if args.target_ra_deg is not None else table.get("target_ra_deg"),
-        "dec": args.target_dec_deg if args.target_dec_deg is not None else table.get("target_dec_deg"),
-        "inclination": table.get("target_inclination_deg"),
+        "apogee": args.firing_apogee if args.firing_apogee is not None or args.firing_epoch else table.apogee,
+        "epoch": args.firing_epoch if args.firing_epoch or args.firing_apogee is not None else table.epoch,
+        "ra": float(np.radians(args.target_ra_deg)) if args.target_ra_deg is not None else table.target_ra,
+        "dec": float(np.radians(args.target_dec_deg)) if args.target_dec_deg is not None else table.target_dec,
+        "inclination": table.target_inclination,
     }
     if out["apogee"] is None and out["epoch"] is None:
         raise ValueError("give --firing-apogee N or --firing-epoch UTC (or [firing] apogee in the scenario)")
     if (out["ra"] is None or out["dec"] is None) and out["inclination"] is None:
         raise ValueError("give --target-ra-deg and --target-dec-deg (or [firing] target_ra_deg/target_dec_deg, "
                          "or a target orbit [firing] target_inclination_deg)")
-    if out["dec"] is not None and not -90.0 <= out["dec"] <= 90.0:
-        raise ValueError(f"--target-dec-deg must be in [-90, 90] deg, got {out['dec']!r}")
     if out["apogee"] is not None and (isinstance(out["apogee"], bool) or not isinstance(out["apogee"], int)
                                       or out["apogee"] < 1):
         raise ValueError(f"--firing-apogee must be an integer >= 1, got {out['apogee']!r}")
@@ -111,7 +114,7 @@ def run(args) -> int:
     check_run_outputs(args, (("--report", args.report, (".txt", ".html", ".htm")), ("--ccsds", args.ccsds, (".xml",)),
                              ("--burns-csv", args.burns_csv, (".csv",))))
     scenario = load_scenario(args.scenario)
-    if scenario.values.get("apogee_burn"):
+    if scenario.apogee_burns:
         return _run_campaign(args, scenario)
     if args.burns_csv:
         raise ValueError(f"--burns-csv: scenario {scenario.name!r} has no [[apogee_burn]] tables (--ccsds-dir writes "
@@ -134,14 +137,14 @@ def run(args) -> int:
                          f"propagates {problem.model.n_revolutions} revolutions (raise propagation.revolutions)")
     problem = dataclasses.replace(problem, model=problem.model.with_revolutions(apogee))
     check_run_memory(args, apogee)
-    target = None if firing["ra"] is None else unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
+    target = None if firing["ra"] is None else unit_from_radec(firing["ra"], firing["dec"])
     amf, limits = firing_extras(table)
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
-    values = scenario.values
-    products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(values.get("manoeuvre")),
+    tables = scenario.records
+    products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(tables.manoeuvres),
                                   amf=firing["inclination"] is not None, overwrite=args.overwrite) \
         if args.ccsds_dir else {}
-    if products and values.get("manoeuvre") and scenario_mass(values) is None:
+    if products and tables.manoeuvres and scenario_mass(tables) is None:
         raise ValueError("--ccsds-dir with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
     total = args.samples + (args.sensitivity_samples * len(problem.spec.names) if args.sensitivity_samples else 0)
     with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar, resume_hint(args.output), \
@@ -161,16 +164,15 @@ def run(args) -> int:
         from ..store.ccsds import SpaceObject
         from ..store.ccsds_apm import write_target_apm
 
-        write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, space_object=SpaceObject.from_scenario(values),
-                         spin_rate=values["attitude"]["spin_rate_rpm"] * 2.0 * np.pi / 60.0,
-                         covariance=plan.stats.covariance)
+        write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, space_object=SpaceObject.from_scenario(tables),
+                         spin_rate=tables.attitude.spin_rate, covariance=plan.stats.covariance)
     if products:
-        write_plan_products(products, plan, problem.model, values)
+        write_plan_products(products, plan, problem.model, tables)
     print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),
                      lambda: write_plan_plots(plan, args.plots) if args.plots else None,
                      report=None if html else args.report)
     if plan.manoeuvres and not args.quiet:
-        print(propellant_budget(plan.manoeuvres, (), values).line())
+        print(propellant_budget(plan.manoeuvres, (), tables).line())
     return no_go_exit(plan.constraints, args.report_only)
 
 
@@ -210,7 +212,7 @@ def _run_campaign(args, scenario) -> int:
                     for name in ("campaign.opm", "burns.csv")}
     dispersions = None
     if args.dispersions:
-        scenario, dispersions, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
+        scenario, dispersions, _, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     campaign = parse_campaign(scenario)
     with progress_bar(args.samples, args.quiet, "plan") as bar:
@@ -233,7 +235,7 @@ def _run_campaign(args, scenario) -> int:
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},
                      report=args.report)
     if not args.quiet:
-        print(propellant_budget((), mc.nominal.records, scenario.values).line())
+        print(propellant_budget((), mc.nominal.records, scenario.records).line())
         for path in [args.burns_csv] * bool(args.burns_csv) + list(products.values()):
             print(f"wrote {path}")
         print(f"wrote {args.output}; `gtoattitude summary {args.output}` reprints the plan")

@@ -53,10 +53,6 @@ def _progress_bar(total: int, name: str, *, quiet: bool):
         yield b.update
 
 
-_CHUNK_MEMBER_PASSES = 200_000
-"""Member-passes per chunk: bounds the per-pass temporaries, paces the progress bar and the checkpoints."""
-
-
 PRODUCT_FIELDS = {"oem": ("mean_elements",), "opm": ("mean_elements",),
                   "aem": ("spin_axis_before", "spin_axis_after", "angular_momentum")}
 """The recorded fields each operational product is made from (added to ``--record``)."""
@@ -69,7 +65,8 @@ def _record(args, scenario, setup, products) -> list[str]:
     if args.record is not None:
         requested, option = [n for n in args.record.split(",") if n.strip()], "--record"
     else:
-        requested, option = scenario.values["propagation"].get("record"), scenario.where("propagation.record")
+        requested = None if scenario.propagation is None else scenario.propagation.record
+        requested, option = (None if requested is None else list(requested)), scenario.where("propagation.record")
     names = record_fields(requested, n_members=args.samples, torques=setup.model.torques is not None, option=option)
     extra = [f for product in products["paths"] for f in PRODUCT_FIELDS.get(product, ()) if f not in names]
     return record_fields(names + extra, n_members=args.samples, torques=setup.model.torques is not None,
@@ -91,87 +88,6 @@ def _member_pass_bytes(names) -> int:
     from ._options import MEMBER_PASS_BYTES
 
     return -(-MEMBER_PASS_BYTES * _record_bytes(names) // _record_bytes(RECORD_FIELDS))
-
-
-def _run_header(scenario, seed: int, n_members: int, n_revolutions: int, chunk: int, record=()) -> dict:
-    """What must match for ``--resume`` to continue a partial file."""
-    import hashlib
-
-    from .. import __version__
-
-    return {"scenario_sha256": hashlib.sha256(scenario.text.encode()).hexdigest(), "scenario_name": scenario.name,
-            "seed": seed, "n_members": n_members, "n_revolutions": n_revolutions, "chunk_members": chunk,
-            "record": list(record), "gtoattitude_version": __version__}
-
-
-def _check_same_run(partial, found: dict, wanted: dict) -> None:
-    for key, what in (("scenario_sha256", "scenario text"), ("seed", "--seed"), ("n_members", "--samples"),
-                      ("n_revolutions", "--revolutions"), ("chunk_members", "chunk size"), ("record", "--record"),
-                      ("gtoattitude_version", "gtoattitude version")):
-        if found.get(key) != wanted[key]:
-            detail = (f"scenario {found.get('scenario_name')!r} with another TOML text" if key == "scenario_sha256"
-                      else f"{what} {found.get(key)!r}, not {wanted[key]!r}")
-            raise ValueError(f"cannot resume {partial}: it belongs to another run ({detail}); use the original "
-                             "settings, or --overwrite to start again")
-
-
-def _open_partial(partial, args):
-    """The partial file to continue (``--resume``), or None; refuses a stale one without --overwrite."""
-    from ..store.run_file import read_partial
-
-    if args.resume:
-        if not partial.exists():
-            raise FileNotFoundError(f"nothing to resume: there is no {partial}")
-        return read_partial(partial)
-    if partial.exists() and not args.overwrite:
-        raise FileExistsError(f"an interrupted run left {partial}; pass --resume to continue it or --overwrite "
-                              "to start again")
-    return None
-
-
-def _scenario_manoeuvres(scenario, n_revolutions: int) -> tuple:
-    """``(manoeuvres, attrs, plans)``: the scenario's ``[[manoeuvre]]`` chain for ``propagate_chunks``, its root
-    attributes and its ``ManoeuvrePlan`` records.
-
-    ``((), {}, ())`` without one.  The sequences are the nominal ones of ``plan``/``montecarlo``
-    (``firing.operations.nominal_manoeuvres``); each attribute holds one entry per manoeuvre.  With a
-    mass (``firing.propellant.manoeuvre_mass``) each entry carries the impulse of its pulses for the orbit.
-    """
-    tables = scenario.values.get("manoeuvre")
-    if not tables:
-        return (), {}, ()
-    import numpy as np
-
-    from ..models.vectors import radec_from_unit
-    from ..firing.operations import nominal_manoeuvres  # scipy.stats with it: only when there is one
-    from ..firing.propellant import manoeuvre_impulses, manoeuvre_mass, propellant_budget
-
-    for k, table in enumerate(tables):
-        apogee = table["apogee"]
-        if apogee >= n_revolutions:
-            raise ValueError(f"{scenario.where(f'manoeuvre[{k}].apogee')}: apogee {apogee} lies at or beyond the end "
-                             f"of the run (revolutions = {n_revolutions}); the manoeuvre needs revolutions >= "
-                             f"{apogee + 1}")
-    chain = nominal_manoeuvres(scenario)
-    impulses = manoeuvre_impulses([m for m, _ in chain], manoeuvre_mass(scenario.values)) or (None,) * len(chain)
-    ends = [radec_from_unit(m.sequence.axes[-1]) for m, _ in chain]
-    attrs = {"manoeuvre_apogee": np.array([m.event.apogee for m, _ in chain]),
-             "manoeuvre_path": [m.sequence.path for m, _ in chain],
-             "manoeuvre_n_pulses": np.array([m.sequence.n_pulses for m, _ in chain]),
-             "manoeuvre_delta_z_deg": np.degrees([m.sequence.length for m, _ in chain]),
-             "manoeuvre_end_ra_deg": np.degrees([ra for ra, _ in ends]),
-             "manoeuvre_end_dec_deg": np.degrees([dec for _, dec in ends]),
-             "manoeuvre_epoch": [str(np.datetime_as_string(m.epoch, unit="ms")) for m, _ in chain],
-             "manoeuvre_propellant_kg": np.array([m.sequence.propellant for m, _ in chain])}
-    budget = propellant_budget([m for m, _ in chain], (), scenario.values)
-    attrs["propellant_total_kg"] = budget.total
-    if budget.margin is not None:
-        attrs["propellant_margin_kg"] = budget.margin
-    if impulses[0] is not None:  # a mass is known: the pulses' Delta v is applied to the orbit
-        attrs["manoeuvre_delta_v_m_s"] = np.array([dv for _, dv in impulses])
-        attrs["manoeuvre_impulse_epoch"] = [str(np.datetime_as_string(t, unit="ns")) for t, _ in impulses]
-    return (tuple((m.event.apogee, move, impulse) for (m, move), impulse in zip(chain, impulses)), attrs,
-            tuple(m for m, _ in chain))
 
 
 def _print_written(output, run_arrays, written) -> None:
@@ -208,7 +124,7 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
               "osculating at cut-off, EME2000):")
         for line in campaign_lines([r.as_row() for r in flown.plan.records]):
             print(line)
-        print(propellant_budget((), flown.plan.records, scenario.values).line())
+        print(propellant_budget((), flown.plan.records, scenario.records).line())
         if flown.n_flown < len(flown.plan.records):
             later = flown.plan.records[flown.n_flown]
             print(f"burns {flown.n_flown + 1} to {len(flown.plan.records)} lie beyond the run's {setup.n_revolutions} "
@@ -219,16 +135,16 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
 
 
 def run(args: argparse.Namespace) -> int:
-    """Validate everything, propagate (checkpointing chunks), write atomically; returns the exit code."""
+    """Validate everything, propagate (checkpointing chunks, ``store.run_resume``), write; returns the exit code."""
     import numpy as np
 
-    from ..firing.propellant import propellant_budget
-    from ..store.checkpoint import partial_path
-    from ..store.paths import check_output
-    from ..store.run_file import RunArrays, append_chunk, create_partial, write_run
-    from ..scenarios.build import BLOCK_MEMBERS, build_setup, propagate_chunks
+    from ..firing.campaign import parse_campaign
+    from ..firing.run_chain import run_chain
+    from ..scenarios.build import build_setup
     from ..scenarios.loader import load_scenario
-    from ._options import check_memory, check_seed, default_output, run_seed
+    from ..store.paths import check_output
+    from ..store.run_resume import RunInterrupted, open_partial, plan_run, propagate_run, run_seed
+    from ._options import check_memory, check_seed, default_output
     from ._products import check_campaign_products, check_product_options, write_products
 
     if args.revolutions is not None and args.revolutions < 0:
@@ -241,14 +157,11 @@ def run(args: argparse.Namespace) -> int:
                           option="-o", suffixes=(".h5",))
     if args.burns_csv:
         check_output(args.burns_csv, overwrite=args.overwrite, option="--burns-csv", suffixes=(".csv",))
-    partial = partial_path(output)
-    found = _open_partial(partial, args)
+    found = open_partial(output, resume=args.resume, overwrite=args.overwrite)  # before the work: a stale one
     setup = build_setup(scenario, n_revolutions=args.revolutions)
     products = check_product_options(args, scenario, np.datetime64(setup.elements.epoch, "ns"))
     for message in setup.warnings:  # e.g. a minor-axis spinner's flat-spin risk
         print(f"gtoattitude propagate: warning: {message}", file=sys.stderr)
-    from ..firing.campaign import parse_campaign
-
     campaign = parse_campaign(scenario)
     if campaign is None and args.burns_csv:
         raise ValueError(f"--burns-csv: scenario {scenario.name!r} has no [[apogee_burn]] tables")
@@ -258,50 +171,33 @@ def run(args: argparse.Namespace) -> int:
     if campaign is not None:
         check_campaign_products(products, args, scenario)
     record = _record(args, scenario, setup, products)
-    manoeuvres, manoeuvre_attrs, plans = _scenario_manoeuvres(scenario, setup.n_revolutions)
-    seed = run_seed(args.seed, None if found is None else found.header.get("seed"))
+    chain = run_chain(scenario, setup)
     if campaign is not None:
-        return _run_campaign(args, scenario, setup, campaign, output, seed, products, record)
-    chunk = max(BLOCK_MEMBERS,
-                (_CHUNK_MEMBER_PASSES // max(setup.n_revolutions, 1)) // BLOCK_MEMBERS * BLOCK_MEMBERS)
-    n_chunks = -(-args.samples // chunk)
+        return _run_campaign(args, scenario, setup, campaign, output, run_seed(args.seed, found), products, record)
     # the chunks are joined in memory before writing
     check_memory(setup.n_revolutions, args.samples, member_pass_bytes=_member_pass_bytes(record))
-    header = _run_header(scenario, seed, args.samples, setup.n_revolutions, chunk, record)
-    if found is not None:
-        _check_same_run(partial, found.header, header)
-    # one-chunk runs have nothing to checkpoint: no partial file
-    checkpoint = found or (create_partial(partial, header) if n_chunks > 1 else None)
-    parts = list(checkpoint.chunks) if checkpoint else []
+    plan = plan_run(output, scenario_text=scenario.text, scenario_name=scenario.name, n_members=args.samples,
+                    n_revolutions=setup.n_revolutions, seed=args.seed, record=record, resume=args.resume,
+                    overwrite=args.overwrite, found=found)
     try:
-        with _progress_bar(setup.n_revolutions * n_chunks, scenario.name, quiet=args.quiet) as update:
-            update(setup.n_revolutions * len(parts))
-            for history in propagate_chunks(setup, n_members=args.samples, seed=seed, chunk_members=chunk,
-                                            progress=update, first_chunk=len(parts), manoeuvres=manoeuvres,
-                                            record=record):
-                parts.append(RunArrays.from_history(history))
-                if checkpoint:
-                    checkpoint = append_chunk(checkpoint, parts[-1])
-        run_arrays = RunArrays.concatenate(parts)
-        write_run(output, run_arrays, scenario_text=scenario.text, scenario_name=scenario.name,
-                  scenario_source=scenario.source, seed=seed, overwrite=args.overwrite, extra_attrs=manoeuvre_attrs)
-    except KeyboardInterrupt:
-        if not checkpoint:
-            raise
-        print(f"gtoattitude propagate: interrupted; {len(checkpoint.chunks)} of {n_chunks} chunks are saved in "
-              f"{partial}; run the same command with --resume to continue", file=sys.stderr)
+        with _progress_bar(setup.n_revolutions * plan.n_chunks, scenario.name, quiet=args.quiet) as update:
+            run_arrays = propagate_run(setup, output, plan, scenario_text=scenario.text, scenario_name=scenario.name,
+                                       scenario_source=scenario.source, n_members=args.samples, record=record,
+                                       manoeuvres=chain.stages, extra_attrs=chain.attrs, overwrite=args.overwrite,
+                                       progress=update)
+    except RunInterrupted as stop:
+        print(f"gtoattitude propagate: {stop}", file=sys.stderr)
         return 130
-    partial.unlink(missing_ok=True)  # done (with --overwrite, also a stale one of a one-chunk run)
-    written = write_products(products, scenario, setup, run_arrays, plans)
+    written = write_products(products, scenario, setup, run_arrays, chain.plans)
     if not args.quiet:
-        for k, (apogee, _, impulse) in enumerate(manoeuvres):
+        for k, (apogee, _, impulse) in enumerate(chain.stages):
             pushed = ("its pulses' Delta v not applied to the orbit (no mass: [spacecraft] wet_mass_kg or "
                       "[attitude] mass_kg)") if impulse is None else \
                 f"Delta v {np.linalg.norm(impulse[1]):.4f} m/s applied to the orbit at {str(impulse[0])[:23]} UTC"
-            print(f"applied the [[manoeuvre]] at apogee {apogee}: {manoeuvre_attrs['manoeuvre_n_pulses'][k]} "
-                  f"pulses, {manoeuvre_attrs['manoeuvre_delta_z_deg'][k]:.4f} deg planned, "
-                  f"{manoeuvre_attrs['manoeuvre_propellant_kg'][k]:.3f} kg; {pushed}")
-        if manoeuvres:
-            print(propellant_budget(plans, (), scenario.values).line())
+            print(f"applied the [[manoeuvre]] at apogee {apogee}: {chain.attrs['manoeuvre_n_pulses'][k]} "
+                  f"pulses, {chain.attrs['manoeuvre_delta_z_deg'][k]:.4f} deg planned, "
+                  f"{chain.attrs['manoeuvre_propellant_kg'][k]:.3f} kg; {pushed}")
+        if chain.stages:
+            print(chain.budget.line())
         _print_written(output, run_arrays, written)
     return 0

@@ -47,8 +47,8 @@ def _check_firing_target(scenario, model) -> None:
     ``plan``, ``montecarlo`` and ``propagate`` with a ``[[manoeuvre]]`` chain all need it
     (``firing.operations.amf_at_apogee`` at the nominal apogee state).
     """
-    firing = scenario.values.get("firing")
-    if not firing or firing.get("apogee") is None:
+    firing = scenario.firing
+    if firing is None or firing.apogee is None:
         return
     from ..firing.operations import amf_at_apogee, firing_extras
 
@@ -56,12 +56,12 @@ def _check_firing_target(scenario, model) -> None:
     if amf is None:
         return
     try:
-        amf_at_apogee(model, firing["apogee"], *amf)
+        amf_at_apogee(model, firing.apogee, *amf)
     except ValueError as exc:
         raise ValueError(f"{scenario.where('firing.target_inclination_deg')}: {exc}") from None
 
 
-def _check_propellant(scenario, burn_records) -> str:
+def _check_propellant(scenario, setup, burn_records) -> str:
     """The reorientations' and burns' propellant within ``[spacecraft] propellant_kg`` (else ValueError).
 
     The reorientations are the nominal ``[[manoeuvre]]`` chain ``propagate`` flies (it needs the
@@ -70,11 +70,11 @@ def _check_propellant(scenario, burn_records) -> str:
     from ..firing.propellant import check_budget, propellant_budget
 
     plans = ()
-    if scenario.values.get("manoeuvre") and scenario.values.get("firing"):
+    if scenario.manoeuvres and scenario.firing is not None:
         from ..firing.operations import nominal_manoeuvres
 
-        plans = tuple(m for m, _ in nominal_manoeuvres(scenario))
-    budget = propellant_budget(plans, burn_records, scenario.values)
+        plans = tuple(m for m, _ in nominal_manoeuvres(scenario, setup))
+    budget = propellant_budget(plans, burn_records, scenario.records)
     check_budget(budget, scenario.where("spacecraft.propellant_kg"))
     return f"; {budget.line()}" if plans else ""
 
@@ -90,14 +90,14 @@ def check_scenario(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)  # the schema: every table, key, range and rule
     model = ScenarioEnsembleModel.from_scenario(scenario)  # the physics set-up
     build_filter_scenario(scenario)
-    spec = parse_dispersions(scenario.values.get("dispersions"), model.nominal_inputs(), scenario.where)
+    spec = parse_dispersions(scenario.dispersions, model.nominal_inputs(), scenario.where)
     _check_firing_target(scenario, model)
     campaign = parse_campaign(scenario)
     burns, records = "", ()
     if campaign is not None:  # every target solved and its propellant counted: an unreachable one is named
         records = plan_campaign(campaign, model.setup).records
         burns = f"; {len(records)} burns solved, {sum(r.propellant for r in records):.1f} kg of propellant"
-    burns += _check_propellant(scenario, records)
+    burns += _check_propellant(scenario, model.setup, records)
     tables = ", ".join(f"[{name}]" for name in read_toml(scenario.text, scenario.source))
     dispersed = f"; {len(spec.names)} dispersed inputs" if spec.names else ""
     print(f"{scenario.source}: ok ({scenario.name}, {model.setup.n_revolutions} revolutions{dispersed}{burns}; "

@@ -21,7 +21,10 @@ Numbers lists become tuples (windows and 2 x 2 matrices tuples of tuples), date-
 ``numpy.datetime64[ns]`` UTC, strings and booleans are unchanged.  Every key of every variant
 of a table is a field (a key of a variant not chosen is None).  Sub-tables are nested records,
 arrays of tables tuples of records; the ``[dispersions.<input>]`` tables are
-:class:`ScalarDispersion` records (in SI, their TOML input name kept) in ``scalars``.
+:class:`ScalarDispersion` records in ``scalars``, the one exception to SI: a dispersed input is
+named with its unit (``perigee_altitude_km``) as the Monte Carlo's input columns are
+(``inputs/<name>`` of the result file, docs/montecarlo.md), so its numbers stay in that unit and
+:attr:`ScalarDispersion.factor` gives SI per unit.
 
 The record types are made from the schema (:data:`RECORD_TYPES`, one per table, named after it:
 ``AttitudeRecord``, ``ManoeuvreRecord``, ...); :class:`Records` holds a scenario's records and
@@ -113,10 +116,11 @@ def _all_keys(section: Section) -> dict[str, Key]:
 
 @dataclass(frozen=True, slots=True)
 class ScalarDispersion:
-    """One ``[dispersions.<input>]`` table in SI units (``low``, ``high``, ``mean``, ``sigma``, ``median``).
+    """One ``[dispersions.<input>]`` table: ``low``, ``high``, ``mean``, ``sigma``, ``median`` in the unit of
+    the input's name (module notes).
 
-    ``input`` is the TOML name (``perigee_altitude_km``), ``name`` the SI one (``perigee_altitude``,
-    metres); ``factor`` is SI per TOML unit (1e3 for km, pi / 180 for deg).  Keys the
+    ``input`` is that name (``perigee_altitude_km``), ``name`` the SI one (``perigee_altitude``);
+    ``factor`` is SI per unit of the name (1e3 for km, pi / 180 for deg).  Keys the
     distribution does not take are None; ``sigma_ln`` is dimensionless.
     """
 
@@ -137,11 +141,8 @@ _INPUT_KEYS = {k.name: k for k in DISPERSION_INPUTS}
 
 def _scalar_dispersion(name: str, table: dict) -> ScalarDispersion:
     key = _INPUT_KEYS[name]
-    factor = si_factor(key.unit)
-    values = {k: (None if table.get(k) is None else table[k] * factor) for k in ("mean", "sigma", "low", "high",
-                                                                                  "median")}
-    return ScalarDispersion(name, si_name(key), factor, table["distribution"], sigma_ln=table.get("sigma_ln"),
-                            **values)
+    values = {k: table.get(k) for k in ("mean", "sigma", "low", "high", "median", "sigma_ln")}
+    return ScalarDispersion(name, si_name(key), si_factor(key.unit), table["distribution"], **values)
 
 
 def _make_type(section: Section, path: str) -> type:
@@ -188,8 +189,8 @@ def build_record(section: Section, values: dict, path: str | None = None):
         out[field] = (tuple(build_record(sub, v, f"{path}.{sub.name}") for v in given) if sub.array
                       else build_record(sub, given, f"{path}.{sub.name}"))
     if section.entry is not None:
-        names = [e.name for e in section.entries]
-        out["scalars"] = tuple(_scalar_dispersion(n, values[n]) for n in names if n in values)
+        names = {e.name for e in section.entries}  # in the order of the file
+        out["scalars"] = tuple(_scalar_dispersion(n, v) for n, v in values.items() if n in names)
     return RECORD_TYPES[path](**out)
 
 
@@ -241,3 +242,11 @@ def dispersions_record(values: dict):
     """The ``[dispersions]`` record of a validated document holding only that table (None if absent)."""
     section = next(s for s in MONTECARLO_SECTIONS if s.name == "dispersions")
     return build_record(section, values["dispersions"]) if "dispersions" in values else None
+
+
+def dispersions_from_table(table: dict, where=None):
+    """The record of a ``[dispersions]`` table given as a dict, as TOML would hold it (checked by the schema)."""
+    from .schema import _plain, validate
+
+    section = next(s for s in MONTECARLO_SECTIONS if s.name == "dispersions")
+    return dispersions_record(validate({"dispersions": table}, where or _plain, (section,)))

@@ -71,7 +71,7 @@ def test_attribute_names_and_absent_tables():
     assert set(RECORD_TYPES) >= {"attitude", "manoeuvre", "body.panel", "dispersions.initial_attitude"}
 
 
-def test_dispersion_entries_in_si():
+def test_dispersion_entries_in_the_unit_of_their_name():
     text = load_scenario("marecs-a").text
     text = text[:text.index("[dispersions.")] + text[text.index("[firing]"):] + """
 [dispersions.perigee_altitude_km]
@@ -90,8 +90,8 @@ covariance_deg2 = [[0.04, 0.0], [0.0, 0.09]]
     scenario = parse_scenario(text, "t.toml")
     perigee, incl = scenario.dispersions.scalars
     assert perigee == ScalarDispersion("perigee_altitude_km", "perigee_altitude", 1000.0, "truncated_normal",
-                                       sigma=2000.0, low=190e3, high=210e3)
-    assert incl.name == "inclination" and incl.low == pytest.approx(np.radians(9.0), rel=1e-15)
+                                       sigma=2.0, low=190.0, high=210.0)
+    assert incl.name == "inclination" and incl.low == 9.0 and incl.factor == np.radians(1.0)
     # 0.3 deg = 0.3 pi / 180 rad; its square
     assert scenario.dispersions.initial_attitude.covariance[1][1] == pytest.approx((0.3 * np.pi / 180) ** 2, 1e-14)
 
