@@ -114,6 +114,9 @@ class MonteCarloProblem:
             "n_samples": self.plan.n_samples,
             "block_size": self.plan.block_size,
         }
+        extra = getattr(self.model, "dispersions_text", "")
+        dispersions_file = {"dispersions_toml": extra,
+                            "dispersions_source": str(getattr(self.model, "dispersions_source", ""))} if extra else {}
         return {
             "scenario": self.model.label,
             "fingerprint": fingerprint(description),
@@ -125,6 +128,7 @@ class MonteCarloProblem:
             "gtoattitude_version": __version__,
             "scenario_toml": str(getattr(self.model, "scenario_text", "")),
             "dispersions_json": json.dumps(self.spec.as_dict(), sort_keys=True, default=str),
+            **dispersions_file,
         }
 
     @property

@@ -9,6 +9,7 @@ import gtoattitude.cli.montecarlo as cli_mc
 
 from gtoattitude.cli import main
 from gtoattitude.models.vectors import angle_between, unit_from_radec
+from gtoattitude.scenarios.loader import load_scenario
 from gtoattitude.store.montecarlo_file import read_attributes, read_datasets
 
 DISPERSIONS = """
@@ -50,7 +51,11 @@ def test_montecarlo_command_writes_the_file_and_a_summary(tmp_path, disp, capsys
     text = capsys.readouterr().out
     assert "scenario marecs-a, 600 samples, seed 0, 3 revolutions" in text
     assert "density_multiplier,sigma_d,angular_momentum_Nms,initial_attitude,density_variability" in text
-    assert read_attributes(out)["n_samples"] == 600
+    attrs = read_attributes(out)
+    assert attrs["n_samples"] == 600
+    # the scenario's own text, and the dispersions file's beside it (not appended to it)
+    assert attrs["scenario_toml"] == load_scenario("marecs-a").text
+    assert attrs["dispersions_toml"] == DISPERSIONS and attrs["dispersions_source"] == str(disp)
     assert read_datasets(out, ["outputs/z_final"])["outputs/z_final"].shape == (600, 3)
     assert (tmp_path / "mc_scatter.png").stat().st_size > 10_000
 
