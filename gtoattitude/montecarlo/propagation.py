@@ -263,7 +263,14 @@ class ScenarioEnsembleModel:
         return out
 
     def _elements(self, inputs) -> KeplerElements:
+        """The members' J2 mean elements: the setup's own (bit for bit) where an orbit input is nominal.
+
+        The inputs are in the unit of their names (km, deg); converting a nominal value back to SI
+        would not give the setup's element to the last bit, so a member at the nominal value of an
+        input takes the setup's element itself (a and e both nominal: the setup's a and e).
+        """
         el = self.setup.elements
+        nominal = self.nominal_inputs()
         r_p = R_EARTH + 1e3 * inputs["perigee_altitude_km"]
         r_a = R_EARTH + 1e3 * inputs["apogee_altitude_km"]
         if np.any(r_a < r_p):
@@ -273,9 +280,15 @@ class ScenarioEnsembleModel:
                              f"{inputs['perigee_altitude_km'][bad]:g}); narrow the orbit dispersions")
         offset = np.round(inputs["epoch_offset_s"] * 1e9).astype("timedelta64[ns]")
         n = len(r_p)
+
+        def angle(name, value):
+            return np.where(inputs[name] == nominal[name], float(value), inputs[name] * DEG)
+
+        shape = (inputs["perigee_altitude_km"] == nominal["perigee_altitude_km"]) & (
+            inputs["apogee_altitude_km"] == nominal["apogee_altitude_km"])
         return KeplerElements(
-            a=0.5 * (r_p + r_a), e=(r_a - r_p) / (r_a + r_p), i=inputs["inclination_deg"] * DEG,
-            raan=inputs["raan_deg"] * DEG, argp=inputs["arg_perigee_deg"] * DEG,
+            a=np.where(shape, float(el.a), 0.5 * (r_p + r_a)), e=np.where(shape, float(el.e), (r_a - r_p) / (r_a + r_p)),
+            i=angle("inclination_deg", el.i), raan=angle("raan_deg", el.raan), argp=angle("arg_perigee_deg", el.argp),
             mean_anomaly=np.full(n, float(el.mean_anomaly)), epoch=np.full(n, el.epoch) + offset, element_type="mean",
         )
 
