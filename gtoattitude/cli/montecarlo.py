@@ -146,7 +146,7 @@ def run(args) -> int:
 
     check_run_outputs(args)
     scenario = load_scenario(args.scenario)
-    if scenario.values.get("apogee_burn"):
+    if scenario.apogee_burns:
         return _run_campaign(args, scenario)
     problem, firing = problem_from_scenario(args.scenario, n_samples=args.samples, seed=args.seed,
                                             chunk_size=args.chunk_size, block_size=args.block_size,

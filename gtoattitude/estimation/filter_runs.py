@@ -234,7 +234,7 @@ def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres) -> tuple[dic
     moved axes (R, K, 3) of those (as ``scenarios.build.propagate_chunks``: propagate to the
     apogee, turn the axes, push the orbit by the pulses' impulse when the manoeuvre has one,
     continue with the same generators), and run 0's (time, mean elements) after each push."""
-    from ..scenarios.build import _impulse_on_members  # the push exactly as propagate applies it
+    from ..scenarios.build import impulse_on_members  # the push exactly as propagate applies it
 
     gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
     flown = [m for m in manoeuvres if m.apogee <= n_rev]
@@ -248,7 +248,7 @@ def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres) -> tuple[dic
             moved.append(axes)
             state = replace(state, spin_axis=axes)
             if flown[k - 1].impulse is not None:
-                state = _impulse_on_members(state, *flown[k - 1].impulse, setup.model)
+                state = impulse_on_members(state, *flown[k - 1].impulse, setup.model)
                 el = state.elements
                 pushed.append((float((np.datetime64(el.epoch[0], "ns") - np.datetime64(setup.elements.epoch, "ns"))
                                      / np.timedelta64(1, "s")),
@@ -381,7 +381,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
 def _stations(scenario) -> tuple:
     """The scenario's ``[[station]]`` tables as ``Station`` records; () without one (the built-in
     examples of the timeline are not ground contacts of the telemetry)."""
-    if not getattr(scenario, "values", {}).get("station"):
+    if not getattr(scenario, "stations", ()):
         return ()
     from ..scenarios.stations import scenario_stations
 

@@ -18,7 +18,7 @@ direction.
 The Sun-aspect band of a burn is its ``[[apogee_burn]]`` ``sun_aspect_min_deg`` /
 ``sun_aspect_max_deg`` (default 0 .. 180 deg: no band); the Earth sensors are the scenario's
 ``[earth_sensors]`` at their nominal mounting angles, the stations its ``[[station]]`` tables
-(``firing.operations.scenario_sensors_and_stations`` reads the same).  A burn is GO when every
+(``firing.operations.scenario_sensors_and_stations``).  A burn is GO when every
 deciding check passes; the campaign when every burn is.  Epochs UTC.
 """
 
@@ -33,6 +33,7 @@ from ..propagator.loop.revolutions import propagate_ensemble
 from .campaign import Campaign, FlownCampaign, fly_on_members, model_after
 from .campaign_products import fly_member_burn
 from .constraints import STEP, EventChecks, PlanConstraints, window_checks
+from .operations import scenario_sensors_and_stations
 
 
 def burn_window(record, step: float = STEP) -> np.ndarray:
@@ -43,21 +44,6 @@ def burn_window(record, step: float = STEP) -> np.ndarray:
     dt = np.arange(0.0, float(record.duration), step)
     epochs = ignition + np.round(dt * 1e9).astype("timedelta64[ns]")
     return np.append(epochs, np.datetime64(record.cutoff, "ns"))
-
-
-def scenario_sensors(scenario) -> tuple[tuple, tuple]:
-    """(Earth sensors, stations) of a scenario for the checks (none of either without its tables)."""
-    from ..estimation.sensor_arcs import EarthSetup
-    from ..scenarios.stations import scenario_stations
-
-    setup = EarthSetup.from_scenario(scenario)
-    stations = scenario_stations(scenario) if scenario.values.get("station") else ()
-    return (() if setup is None else setup.sensors), stations
-
-
-def sun_aspect_band(table: dict) -> tuple[float, float]:
-    """(low, high) rad of one validated ``[[apogee_burn]]`` table."""
-    return float(table.get("sun_aspect_min_deg", 0.0)) * DEG, float(table.get("sun_aspect_max_deg", 180.0)) * DEG
 
 
 def flown_burn_positions(campaign: Campaign, setup, nominal: FlownCampaign, step: float = STEP):
@@ -87,13 +73,12 @@ def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scen
     Each event is labelled "burn at apogee N" (N the ``[[apogee_burn]]`` apogee; for a burn
     given by its ignition epoch, the loop's passes before it).
     """
-    sensors, stations = scenario_sensors(scenario)
-    tables = scenario.values["apogee_burn"]
+    sensors, stations = scenario_sensors_and_stations(scenario.records)
     events = []
-    for rec, event, table, (epochs, r, _) in zip(nominal.records, campaign.events, tables,
-                                             flown_burn_positions(campaign, setup, nominal, step), strict=True):
-        checks = window_checks(epochs, r, rec.direction, sun_aspect_limits=sun_aspect_band(table), sensors=sensors,
-                               stations=stations)
+    for rec, event, table, (epochs, r, _) in zip(nominal.records, campaign.events, scenario.apogee_burns,
+                                                 flown_burn_positions(campaign, setup, nominal, step), strict=True):
+        band = (table.sun_aspect_min, table.sun_aspect_max)
+        checks = window_checks(epochs, r, rec.direction, sun_aspect_limits=band, sensors=sensors, stations=stations)
         apogee = event.apogee if event.apogee is not None else rec.passes_before
         events.append(EventChecks("burn", int(apogee), epochs[0], epochs[-1], float(step), len(epochs), checks))
     return PlanConstraints(tuple(events))

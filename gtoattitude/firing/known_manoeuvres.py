@@ -11,7 +11,7 @@ target).  The record carries:
   normals), the telemetry simulator's truth;
 * the linearised end-axis covariance of those errors (``reorientation.endpoint_covariance``,
   along and across the path at its planned end), in EME2000;
-* with a mass (``propellant.manoeuvre_mass``) the pulses' push on the orbit, the impulse
+* with a mass (``commands.manoeuvre_mass``) the pulses' push on the orbit, the impulse
   ``propagate`` applies (``propellant.manoeuvre_impulses``).
 
 Times: s from the scenario epoch (UTC); the pulse train starts at the plan's epoch and lasts
@@ -23,8 +23,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..estimation.manoeuvres import KnownManoeuvre
+from .commands import manoeuvre_mass
 from .operations import nominal_manoeuvres
-from .propellant import manoeuvre_impulses, manoeuvre_mass
+from .propellant import manoeuvre_impulses
 from .reorientation import endpoint_covariance, path_direction_at_end, precession_per_pulse, pulse_ends
 
 
@@ -51,7 +52,8 @@ def known_manoeuvres(scenario) -> tuple[KnownManoeuvre, ...]:
     from ..scenarios.build import build_setup
 
     epoch0 = np.datetime64(build_setup(scenario).elements.epoch, "ns")
-    impulses = manoeuvre_impulses([plan for plan, _ in chain], manoeuvre_mass(scenario.values)) or (None,) * len(chain)
+    plans = [plan for plan, _ in chain]
+    impulses = manoeuvre_impulses(plans, manoeuvre_mass(scenario.records)) or (None,) * len(chain)
     out = []
     for (plan, move), impulse in zip(chain, impulses):
         seq, event = plan.sequence, plan.event
