@@ -170,11 +170,15 @@ def test_opm_maneuvers_and_orbit_pushes_take_one_mass():
     plans = [types.SimpleNamespace(sequence=seq, event=types.SimpleNamespace(thrusters=thr, apogee=2 + k),
                                    epoch=epoch + np.timedelta64(k, "D")) for k in range(2)]
     # [attitude] mass_kg (1500) is the older key: [spacecraft] wet_mass_kg decides
-    values = {"spacecraft": {"wet_mass_kg": MASS}, "attitude": {"mass_kg": 1500.0}, "drag": {"mass_kg": 1200.0}}
-    mass = manoeuvre_mass(values)
+    from gtoattitude.scenarios.records import RECORD_TYPES, Records
+
+    def tables(**given):  # scenario records holding only the tables given (SI field names)
+        return Records({name: RECORD_TYPES[name](**fields) for name, fields in given.items()})
+
+    mass = manoeuvre_mass(tables(spacecraft={"wet_mass": MASS}, attitude={"mass": 1500.0}, drag={"mass": 1200.0}))
     assert mass == MASS
-    assert manoeuvre_mass({"attitude": {"mass_kg": 1500.0}, "drag": {"mass_kg": 1200.0}}) == 1500.0
-    assert manoeuvre_mass({"attitude": {}, "drag": {"mass_kg": 1200.0}}) == 1200.0
+    assert manoeuvre_mass(tables(attitude={"mass": 1500.0}, drag={"mass": 1200.0})) == 1500.0
+    assert manoeuvre_mass(tables(attitude={}, drag={"mass": 1200.0})) == 1200.0
     maneuvers = manoeuvre_maneuvers(plans, mass)
     pushes = manoeuvre_impulses(plans, mass)
     impulse, _ = _brute_force_impulses(seq, thr)
