@@ -2,10 +2,11 @@
 
 A scenario with ``[[apogee_burn]]`` tables is planned as a transfer campaign instead
 (``firing/campaign_plan.py``: the nominal burns and their Monte Carlo; the plan file of
-``store/campaign_file.py``); it has no GO/NO-GO constraints and exits 0.
+``store/campaign_file.py``; the checks over each burn's window flown with the thrust,
+``firing/campaign_constraints.py``).
 
 Exit codes: 0 GO (or ``--report-only``), 3 NO-GO (a constraint of ``firing/constraints.py``
-violated somewhere in a manoeuvre's or the burn's window), 2 bad input.
+violated somewhere in a manoeuvre's, the burn's or a campaign burn's window), 2 bad input.
 """
 
 from __future__ import annotations
@@ -31,9 +32,11 @@ def register(subparsers) -> None:
                     "99 % pointing-error cone and which dispersed input drives it. A scenario with [[apogee_burn]] "
                     "tables is planned as a campaign: its nominal burns and a Monte Carlo through them (per-burn "
                     "pointing budget, Delta v and orbit dispersion, the final orbit's); --samples members (default "
-                    "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, --report FILE.txt, "
-                    "--burns-csv and --ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; "
-                    "burns.csv) apply, --sensitivity-samples, --chunk-size and --block-size do not.",
+                    "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, "
+                    "--burns-csv, --report (FILE.txt, or FILE.html: the campaign's decision sheet), --report-only and "
+                    "--ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; burns.csv) apply, "
+                    "--sensitivity-samples, --chunk-size and --block-size do not; each burn's window is checked on "
+                    "the trajectory flown with the thrust (GO/NO-GO, exit code 3 on NO-GO).",
     )
     add_run_options(parser, command="plan", default_samples=20000)
     when = parser.add_mutually_exclusive_group()
@@ -65,25 +68,28 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run, compiles=True)
 
 
-def _firing(args, table: dict) -> dict:
-    """Firing apogee / epoch and target from the options, falling back on the scenario's [firing] table.
+def _firing(args, table) -> dict:
+    """Firing apogee / epoch and target (rad) from the options, falling back on the scenario's [firing] record.
 
-    ``table`` is validated by the scenario schema (``scenarios/schema.py``); the options are checked here.
+    ``table`` is the ``[firing]`` record (SI, checked by the scenario schema); the options are checked here and
+    their degrees converted.
     """
+    import numpy as np
+
+    if args.target_dec_deg is not None and not -90.0 <= args.target_dec_deg <= 90.0:
+        raise ValueError(f"--target-dec-deg must be in [-90, 90] deg, got {args.target_dec_deg!r}")
     out = {
-        "apogee": args.firing_apogee if args.firing_apogee is not None or args.firing_epoch else table.get("apogee"),
-        "epoch": args.firing_epoch if args.firing_epoch or args.firing_apogee is not None else table.get("epoch"),
-        "ra": args.target_ra_deg if args.target_ra_deg is not None else table.get("target_ra_deg"),
-        "dec": args.target_dec_deg if args.target_dec_deg is not None else table.get("target_dec_deg"),
-        "inclination": table.get("target_inclination_deg"),
+        "apogee": args.firing_apogee if args.firing_apogee is not None or args.firing_epoch else table.apogee,
+        "epoch": args.firing_epoch if args.firing_epoch or args.firing_apogee is not None else table.epoch,
+        "ra": float(np.radians(args.target_ra_deg)) if args.target_ra_deg is not None else table.target_ra,
+        "dec": float(np.radians(args.target_dec_deg)) if args.target_dec_deg is not None else table.target_dec,
+        "inclination": table.target_inclination,
     }
     if out["apogee"] is None and out["epoch"] is None:
         raise ValueError("give --firing-apogee N or --firing-epoch UTC (or [firing] apogee in the scenario)")
     if (out["ra"] is None or out["dec"] is None) and out["inclination"] is None:
         raise ValueError("give --target-ra-deg and --target-dec-deg (or [firing] target_ra_deg/target_dec_deg, "
                          "or a target orbit [firing] target_inclination_deg)")
-    if out["dec"] is not None and not -90.0 <= out["dec"] <= 90.0:
-        raise ValueError(f"--target-dec-deg must be in [-90, 90] deg, got {out['dec']!r}")
     if out["apogee"] is not None and (isinstance(out["apogee"], bool) or not isinstance(out["apogee"], int)
                                       or out["apogee"] < 1):
         raise ValueError(f"--firing-apogee must be an integer >= 1, got {out['apogee']!r}")
@@ -99,7 +105,7 @@ def run(args) -> int:
     from ..models.vectors import unit_from_radec
     from ..firing.operations import firing_extras, plan_operations
     from ..firing.plan_file import plan_or_partial, save_plan
-    from ..firing.commands import scenario_mass
+    from ..firing.commands import manoeuvre_mass
     from ..firing.propellant import propellant_budget
     from ..firing.products import plan_product_paths, write_plan_products
     from ..scenarios.loader import load_scenario
@@ -111,7 +117,7 @@ def run(args) -> int:
     check_run_outputs(args, (("--report", args.report, (".txt", ".html", ".htm")), ("--ccsds", args.ccsds, (".xml",)),
                              ("--burns-csv", args.burns_csv, (".csv",))))
     scenario = load_scenario(args.scenario)
-    if scenario.values.get("apogee_burn"):
+    if scenario.apogee_burns:
         return _run_campaign(args, scenario)
     if args.burns_csv:
         raise ValueError(f"--burns-csv: scenario {scenario.name!r} has no [[apogee_burn]] tables (--ccsds-dir writes "
@@ -134,15 +140,15 @@ def run(args) -> int:
                          f"propagates {problem.model.n_revolutions} revolutions (raise propagation.revolutions)")
     problem = dataclasses.replace(problem, model=problem.model.with_revolutions(apogee))
     check_run_memory(args, apogee)
-    target = None if firing["ra"] is None else unit_from_radec(np.radians(firing["ra"]), np.radians(firing["dec"]))
+    target = None if firing["ra"] is None else unit_from_radec(firing["ra"], firing["dec"])
     amf, limits = firing_extras(table)
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
-    values = scenario.values
-    products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(values.get("manoeuvre")),
+    tables = scenario.records
+    products = plan_product_paths(args.ccsds_dir, manoeuvres=bool(tables.manoeuvres),
                                   amf=firing["inclination"] is not None, overwrite=args.overwrite) \
         if args.ccsds_dir else {}
-    if products and values.get("manoeuvre") and scenario_mass(values) is None:
-        raise ValueError("--ccsds-dir with [[manoeuvre]] needs the satellite mass: [attitude] mass_kg or [drag] mass_kg")
+    if products and tables.manoeuvres and manoeuvre_mass(tables) is None:
+        raise ValueError(f"--ccsds-dir with [[manoeuvre]] needs the satellite mass: {MASS_SOURCES}")
     total = args.samples + (args.sensitivity_samples * len(problem.spec.names) if args.sensitivity_samples else 0)
     with open_engine(args) as engine, progress_bar(total, args.quiet, "plan") as bar, resume_hint(args.output), \
             plan_or_partial(args.output):
@@ -161,16 +167,15 @@ def run(args) -> int:
         from ..store.ccsds import SpaceObject
         from ..store.ccsds_apm import write_target_apm
 
-        write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, space_object=SpaceObject.from_scenario(values),
-                         spin_rate=values["attitude"]["spin_rate_rpm"] * 2.0 * np.pi / 60.0,
-                         covariance=plan.stats.covariance)
+        write_target_apm(args.ccsds, plan.target, epoch=plan.firing_epoch, space_object=SpaceObject.from_scenario(tables),
+                         spin_rate=tables.attitude.spin_rate, covariance=plan.stats.covariance)
     if products:
-        write_plan_products(products, plan, problem.model, values)
+        write_plan_products(products, plan, problem.model, tables)
     print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),
                      lambda: write_plan_plots(plan, args.plots) if args.plots else None,
                      report=None if html else args.report)
     if plan.manoeuvres and not args.quiet:
-        print(propellant_budget(plan.manoeuvres, (), values).line())
+        print(propellant_budget(plan.manoeuvres, (), tables).line())
     return no_go_exit(plan.constraints, args.report_only)
 
 
@@ -180,22 +185,26 @@ _NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_
 
 
 def _run_campaign(args, scenario) -> int:
-    """Plan the scenario's transfer campaign (``firing.campaign_plan``), store it, print it; exit code 0."""
+    """Plan the scenario's transfer campaign (``firing.campaign_plan``), check each burn's window
+    (``firing.campaign_constraints``), store it, print it; exit code 3 on NO-GO (``--report-only``: 0)."""
+    import dataclasses
+
     from ..firing.campaign import parse_campaign
-    from ..firing.propellant import propellant_budget
+    from ..firing.campaign_constraints import campaign_constraints, constraint_rows
     from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
+    from ..firing.commands import campaign_burn_records
+    from ..firing.propellant import propellant_budget
     from ..montecarlo.propagation import load_montecarlo_scenario
     from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
     from ..scenarios.build import build_setup
     from ..store.campaign_file import write_campaign_plan
-    from ..store.tables import write_rows_csv
+    from ..store.csv_tables import write_burns_csv
 
     for name in _NOT_FOR_CAMPAIGNS + ("no_prebias", "resume"):
         if getattr(args, name, None):
             raise ValueError(f"--{name.replace('_', '-')}: scenario {scenario.name!r} has [[apogee_burn]] tables; its "
                              "campaign plan takes the burns and targets from them and runs in one process")
-    if args.report and not str(args.report).lower().endswith(".txt"):
-        raise ValueError(f"--report {args.report!r}: the campaign plan writes a text report (FILE.txt)")
+    html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {args.samples}")
     products = {}
@@ -210,11 +219,11 @@ def _run_campaign(args, scenario) -> int:
                     for name in ("campaign.opm", "burns.csv")}
     dispersions = None
     if args.dispersions:
-        scenario, dispersions, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
+        scenario, dispersions, _, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     campaign = parse_campaign(scenario)
     chain, nominal, seed = None, None, args.seed
-    if scenario.values.get("manoeuvre"):  # the chain to the first burn, closed loop where determined
+    if scenario.manoeuvres:  # the chain to the first burn, closed loop where determined
         from ..firing.campaign import plan_campaign
         from ..firing.closed_loop import campaign_chain
         from ..outputs.closed_loop_report import closed_loop_text
@@ -224,34 +233,42 @@ def _run_campaign(args, scenario) -> int:
         seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
         nominal = plan_campaign(campaign, setup)
         with progress_bar(2 * args.samples, args.quiet, "chain") as bar:
-            chain = campaign_chain(scenario, setup, nominal, n_members=args.samples, seed=seed, progress=bar.update)
+            chain = campaign_chain(scenario, setup, nominal, n_members=args.samples, seed=seed, dispersions=dispersions,
+                                   progress=bar.update)
     with progress_bar(args.samples, args.quiet, "plan") as bar:
         mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=seed,
                                       dispersions=dispersions, progress=bar.update, nominal=nominal,
                                       first_axes=None if chain is None else chain.axes)
-    tables = campaign_tables(mc, scenario)
+    constraints = campaign_constraints(campaign, setup, mc.nominal, scenario)
+    tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints))
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
+    burn_rows = campaign_burn_records(mc.nominal.records)
     if args.burns_csv:
-        write_rows_csv(tables.burns, args.burns_csv)
+        write_burns_csv(args.burns_csv, burn_rows)
     if products:
         write_plan_opm(products["campaign.opm"], scenario, setup, mc.nominal)
-        write_rows_csv(tables.burns, products["burns.csv"])
+        write_burns_csv(products["burns.csv"], burn_rows)
     if mc.not_dispersed:
         import sys
 
         print(f"gtoattitude plan: warning: the campaign Monte Carlo does not apply [dispersions] "
               f"{', '.join(mc.not_dispersed)}", file=sys.stderr)
+    if html:
+        from ..firing.timeline import plan_timeline
+        from ..outputs.decision_sheet import write_campaign_sheet
+
+        write_campaign_sheet(tables, args.report, timeline=plan_timeline(scenario, mc.nominal.records[-1].cutoff))
     chain_text = "" if chain is None else closed_loop_text(chain) + "\n"
     print_with_plots(lambda plots: chain_text + campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
                                                                              for p in (plots or {}).values()),
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},
-                     report=args.report)
+                     report=None if html else args.report)
     if not args.quiet:
-        print(propellant_budget(() if chain is None else chain.plans, mc.nominal.records, scenario.values).line())
+        print(propellant_budget(() if chain is None else chain.plans, mc.nominal.records, scenario.records).line())
         for path in [args.burns_csv] * bool(args.burns_csv) + list(products.values()):
             print(f"wrote {path}")
         print(f"wrote {args.output}; `gtoattitude summary {args.output}` reprints the plan")
-    return 0
+    return no_go_exit(constraints, args.report_only)
 
 
 def no_go_exit(constraints, report_only: bool) -> int:

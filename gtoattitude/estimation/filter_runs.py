@@ -7,7 +7,11 @@ J2 mean ellipse (the satellite position sets the eclipse and the Sun parallax); 
 constant, or, when the scenario's ``[torques]`` act, drifts along the arc by their impulse up
 to the propagator's pre-kick axis at the next pass (``torque_drift.py``, (TD1)).
 Measurements: one every ``sample_interval`` in each contact window (hours after every
-perigee, and in the revolution before the first pass, clipped to the run).
+perigee, and in the revolution before the first pass, clipped to the run), or, when the
+scenario has ``[[station]]`` tables, whenever one of those stations sees the satellite
+(elevation above its mask; the contact windows are then not used); none during a manoeuvre's
+pulses.  The simulators keep only what the sensors see (Sun aspect range, sunlight, Earth
+chords: ``models/sun_sensor.py``, ``models/earth_sensor.py``).
 
 The filter's model: the orbit is known (orbit determination is outside this layer), the
 density is the nominal model (the scenario's atmosphere times its multiplier, without the
@@ -35,10 +39,11 @@ from ..propagator.orbit.kepler import KeplerElements, perigee_frame, period, pro
 from ..propagator.loop.revolutions import propagate_ensemble
 from ..propagator.loop.state import ACTIVE
 from .config import FilterConfig, FilterScenario, InitialEstimate
-from .consistency import ConsistencySummary, summarize
+from .consistency import ConsistencySummary, nodes_at, summarize, take_nodes
 from .ekf import run_ekf
 from .engine import FilterProblem
 from .kick_map import ModelKicks
+from .manoeuvres import check_chain, during_pulses
 from .smoother import smooth
 from ..models.tangent_plane import exp_map, tangent_basis
 from .torque_drift import TorqueDrift
@@ -84,7 +89,19 @@ class TruthArc:
         differ only by their drag decay).
     angular_momentum : ndarray, shape (R, P + 1), N m s, or None
         |H| at the start of each arc, per run (with ``torques``).
+    manoeuvres : tuple of KnownManoeuvre
+        The reorientations flown (``manoeuvres.py``), in time order; no sample lies in their pulse trains.
+    moved : ndarray, shape (R, K, 3), or None
+        True axis of each run right after each manoeuvre (its execution errors included).
+    orbit_times : ndarray, shape (len(orbit_table),), s, or None
+        Epoch of each row of ``orbit_table`` when it has more rows than the start and the passes:
+        the mean elements right after a manoeuvre's push on the orbit (``KnownManoeuvre.impulse``).
+        None: 0 and ``pass_times``.
     """
+
+    @property
+    def _table_times(self) -> np.ndarray:
+        return np.concatenate([[0.0], self.pass_times]) if self.orbit_times is None else self.orbit_times
 
     epoch: np.datetime64
     pass_times: np.ndarray
@@ -101,6 +118,9 @@ class TruthArc:
     pole: np.ndarray | None = None
     torques: TorqueDrift | None = None
     angular_momentum: np.ndarray | None = None
+    manoeuvres: tuple = ()
+    moved: np.ndarray | None = None
+    orbit_times: np.ndarray | None = None
 
     @property
     def n_runs(self) -> int:
@@ -109,19 +129,38 @@ class TruthArc:
     def geometry_at(self, times) -> tuple[np.ndarray, np.ndarray]:
         """Sun direction from the satellite (M, 3) and eclipse flags (M,) at ``times`` (s)."""
         times = np.asarray(times, dtype=float).reshape(-1)
-        r, epochs = _positions(self.orbit_table, self.pass_times, times, self.epoch, self.use_j2)
+        r, epochs = _positions(self.orbit_table, self._table_times, times, self.epoch, self.use_j2)
         return sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs)
 
     def positions_at(self, times) -> tuple[np.ndarray, np.ndarray]:
         """Satellite positions (M, 3), m, EME2000, and UTC epochs (M,) at ``times`` (s), on the known orbit."""
-        return _positions(self.orbit_table, self.pass_times, np.asarray(times, dtype=float).reshape(-1), self.epoch,
+        return _positions(self.orbit_table, self._table_times, np.asarray(times, dtype=float).reshape(-1), self.epoch,
                           self.use_j2)
 
     def axis_at(self, run: int, times) -> np.ndarray:
-        """True axis of run ``run`` at ``times``: after the last pass, moved by the torques since (if any)."""
+        """True axis of run ``run`` at ``times``: after the last pass, moved by the torques since (if any).
+
+        From a manoeuvre's start to the next pass the arc starts from the moved axis instead (the
+        propagator applies the move to the state after the pass, and the arc's torques to the moved
+        axis); inside the pulse train, where no data are simulated, it is already the moved axis.
+        """
+        times = np.asarray(times, dtype=float).reshape(-1)
         if self.torques is None:
-            return axis_at(times, self.pass_times, self.spin_axis0, self.after[run])
-        return self.torques.axes(times, self.spin_axis0, self.after[run], self.angular_momentum[run])
+            axes = axis_at(times, self.pass_times, self.spin_axis0, self.after[run])
+        else:
+            axes = self.torques.axes(times, self.spin_axis0, self.after[run], self.angular_momentum[run])
+        for k, m in enumerate(self.manoeuvres):
+            arc_end = self.pass_times[m.apogee] if m.apogee < self.pass_times.size else np.inf
+            sel = (times >= m.start) & (times < arc_end)
+            if not sel.any():
+                continue
+            if self.torques is None:
+                axes[sel] = self.moved[run, k]
+            else:
+                after = self.after[run].copy()
+                after[m.apogee - 1] = self.moved[run, k]
+                axes[sel] = self.torques.axes(times[sel], self.spin_axis0, after, self.angular_momentum[run])
+        return axes
 
 
 def _schedule(fsc: FilterScenario, pass_times, rev_period) -> np.ndarray:
@@ -136,6 +175,24 @@ def _schedule(fsc: FilterScenario, pass_times, rev_period) -> np.ndarray:
     return sample_times(windows, interval=fsc.sensor.sample_interval)
 
 
+def _station_schedule(fsc: FilterScenario, pass_times, rev_period, stations, table, table_times, epoch0,
+                      use_j2) -> np.ndarray:
+    """Sample times (one every ``sample_interval``, from the revolution before the first pass to the
+    revolution after the last, clipped at 0) at which at least one of ``stations`` sees the satellite
+    (geometric elevation above its mask: ``models.earth.elevation`` on the known orbit, the
+    timeline's criterion, ``propagator/timeline.py``)."""
+    from ..models.earth import eci_to_ecef, elevation
+
+    grid = sample_times([[max(0.0, pass_times[0] - rev_period), pass_times[-1] + rev_period]],
+                        interval=fsc.sensor.sample_interval)
+    r, epochs = _positions(table, table_times, grid, epoch0, use_j2)
+    r_ecef = eci_to_ecef(r, epochs)
+    seen = np.zeros(grid.size, bool)
+    for st in stations:
+        seen |= elevation(r_ecef, st.latitude, st.longitude, st.height) >= st.mask
+    return grid[seen]
+
+
 def _orbit_table(setup, history) -> np.ndarray:
     """Mean elements (a, e, i, raan, argp, M) at the start (row 0) and at every pass (rows 1..P)."""
     el0 = setup.elements
@@ -145,10 +202,11 @@ def _orbit_table(setup, history) -> np.ndarray:
     return np.vstack([first, mean])
 
 
-def _positions(table, pass_times, times, epoch0, use_j2: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Satellite positions (M, 3) and epochs (M,) at ``times`` on the mean ellipse of the last pass."""
-    ref_time = np.concatenate([[0.0], pass_times])
-    j = np.searchsorted(pass_times, times, side="right")
+def _positions(table, table_times, times, epoch0, use_j2: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Satellite positions (M, 3) and epochs (M,) at ``times`` on the mean ellipse of the last table row
+    at or before each (rows: the start, the passes, the pushes of manoeuvres; epochs ``table_times``)."""
+    ref_time = np.asarray(table_times, dtype=float)
+    j = np.searchsorted(ref_time[1:], times, side="right")
     ref_epoch = epoch0 + (ref_time[j] * 1e9).astype("timedelta64[ns]")
     el = KeplerElements(*table[j].T, epoch=ref_epoch, element_type="mean")
     dt = times - ref_time[j]
@@ -165,8 +223,50 @@ def _revolutions_to(setup, end_time: float) -> int:
     return int(min(setup.n_revolutions, max(1, math.floor((end_time - first) / T) + 3)))
 
 
-def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: int | None = None) -> dict:
-    """Per-pass records of the truth, passes at or before ``end_time`` only (all of the scenario's if None).
+def manoeuvre_generators(seed: int | None, n_runs: int) -> list[np.random.Generator]:
+    """Per run j: the generator of its manoeuvres' execution errors (a third child of run j's seed,
+    so the density, sensor and initial draws of :func:`run_generators` are unchanged)."""
+    return [np.random.default_rng(s.spawn(3)[2]) for s in np.random.SeedSequence(seed).spawn(n_runs)]
+
+
+def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres) -> tuple[dict, np.ndarray]:
+    """Records of ``n_rev`` passes with the manoeuvres whose apogee is at most ``n_rev`` flown, and the
+    moved axes (R, K, 3) of those (as ``scenarios.build.propagate_chunks``: propagate to the
+    apogee, turn the axes, push the orbit by the pulses' impulse when the manoeuvre has one,
+    continue with the same generators), and run 0's (time, mean elements) after each push."""
+    from ..scenarios.build import impulse_on_members  # the push exactly as propagate applies it
+
+    gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
+    flown = [m for m in manoeuvres if m.apogee <= n_rev]
+    stages = np.diff([0] + [m.apogee for m in flown] + [n_rev])
+    movers = manoeuvre_generators(seed, n_runs) if flown else []
+    state, parts, moved, pushed = setup.initial_state(n_runs), [], [], []
+    for k, n_passes in enumerate(stages):
+        if k:
+            fly = flown[k - 1].fly
+            axes = np.stack([fly(state.spin_axis[j:j + 1], movers[j])[0] for j in range(n_runs)])
+            moved.append(axes)
+            state = replace(state, spin_axis=axes)
+            if flown[k - 1].impulse is not None:
+                state = impulse_on_members(state, *flown[k - 1].impulse, setup.model)
+                el = state.elements
+                pushed.append((float((np.datetime64(el.epoch[0], "ns") - np.datetime64(setup.elements.epoch, "ns"))
+                                     / np.timedelta64(1, "s")),
+                               [float(getattr(el, f)[0]) for f in ("a", "e", "i", "raan", "argp", "mean_anomaly")]))
+        if n_passes == 0:  # a manoeuvre after the last pass: its arc has data, no pass follows
+            continue
+        history = propagate_ensemble(state, setup.model, n_revolutions=int(n_passes), rng=gens,
+                                     end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
+        parts.append({name: np.asarray(history[name]) for name in _RECORD})
+        state = history.final
+    rec = {name: np.concatenate([p[name] for p in parts]) for name in _RECORD}
+    return rec, (np.stack(moved, axis=1) if moved else np.zeros((n_runs, 0, 3))), pushed
+
+
+def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: int | None = None,
+               manoeuvres=()) -> tuple[dict, np.ndarray, list]:
+    """Per-pass records of the truth, passes at or before ``end_time`` only (all of the scenario's if None),
+    the axes right after the manoeuvres flown (R, K, 3) and the pushes of the orbit (``_flown_stages``).
 
     Each revolution's density draws come from the run's own generator in pass order, so the
     first passes of a shorter propagation are those of a longer one, bit for bit.
@@ -175,22 +275,20 @@ def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: in
         setup = replace(setup, n_revolutions=min(setup.n_revolutions, revolutions))
     n_rev = setup.n_revolutions if end_time is None else _revolutions_to(setup, end_time)
     while True:
-        gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
-        history = propagate_ensemble(setup.initial_state(n_runs), setup.model, n_revolutions=n_rev,
-                                     rng=gens, end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
-        rec = {name: np.asarray(history[name]) for name in _RECORD}
+        rec, moved, pushed = _flown_stages(setup, n_runs, seed, n_rev, manoeuvres)
         if end_time is None:
-            return rec
+            return rec, moved, pushed
         epoch0 = np.datetime64(setup.elements.epoch, "ns")
         t = (rec["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
         keep = int(np.searchsorted(t, end_time, side="right"))
         if keep < n_rev or n_rev >= setup.n_revolutions:
-            return {name: v[:max(keep, 1)] for name, v in rec.items()}
+            keep = max(keep, 1)
+            return {name: v[:keep] for name, v in rec.items()}, moved, pushed
         n_rev = min(setup.n_revolutions, 2 * n_rev)  # the estimate fell short (drag decay): propagate further
 
 
 def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None,
-                   end_time: float | None = None, revolutions: int | None = None) -> TruthArc:
+                   end_time: float | None = None, revolutions: int | None = None, manoeuvres=()) -> TruthArc:
     """Propagate ``n_runs`` truths of ``scenario`` and lay out the measurement schedule.
 
     Parameters
@@ -205,9 +303,16 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     end_time : float, s from the scenario epoch (UTC), optional
         End of the data arc: only the passes up to it are propagated (at least the first) and
         the schedule stops there, so the work follows the arc, not the scenario's length.
+        With ``[[station]]`` tables the schedule is the stations' passes (module notes).
         None: the scenario's revolutions and the schedule after each.
     revolutions : int, >= 1, optional
         At most this many passes (fewer than the scenario's: the arc of its first passes).
+    manoeuvres : sequence of KnownManoeuvre, optional
+        Reorientations to fly (``firing.known_manoeuvres.known_manoeuvres(scenario)`` gives the
+        scenario's): each run flies each with its own execution errors (``KnownManoeuvre.fly``,
+        generator :func:`manoeuvre_generators`) at the apogee after ``apogee`` passes, the later
+        kicks and torques act on the moved axis, and no sample is scheduled during the pulses.
+        Those after the arc that follows the last pass propagated are left out.
 
     Raises
     ------
@@ -224,18 +329,36 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     if revolutions is not None and (isinstance(revolutions, bool) or not isinstance(revolutions, (int, np.integer))
                                     or revolutions < 1):
         raise ValueError(f"revolutions must be an integer >= 1, got {revolutions!r}")
-    history = _propagate(setup, n_runs, seed, end_time, revolutions)
+    chain = check_chain(manoeuvres, [])  # time order and no overlap; the arcs are checked below
+    history, moved, pushed = _propagate(setup, n_runs, seed, end_time, revolutions, chain)
     if (history["status"] != ACTIVE).any():
         raise ValueError("the truth propagation stopped early (status "
                          f"{int(history['status'].max())} of propagator/loop/state.py); shorten propagation.revolutions")
     epoch0 = np.datetime64(setup.elements.epoch, "ns")
     pass_times = (history["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
     rev_period = float(period(setup.elements.a))
-    times = _schedule(fsc, pass_times, rev_period)
+    chain = tuple(m for m in chain if m.apogee <= pass_times.size)
+    moved = moved[:, :len(chain)]
+    check_chain(chain, pass_times)
+    table = _orbit_table(setup, history)
+    table_times = np.concatenate([[0.0], pass_times])
+    orbit_times = None
+    if pushed:  # the mean elements right after each push of the orbit (the runs share run 0's orbit)
+        rows = [(t, el) for t, el in pushed if t <= pass_times[-1] + rev_period]
+        table_times = np.concatenate([table_times, [t for t, _ in rows]])
+        table = np.vstack([table, [el for _, el in rows]])
+        order = np.argsort(table_times, kind="stable")
+        table_times, table, orbit_times = table_times[order], table[order], table_times[order]
+    stations = _stations(scenario)
+    if stations:
+        times = _station_schedule(fsc, pass_times, rev_period, stations, table, table_times, epoch0,
+                                  setup.model.j2)
+    else:
+        times = _schedule(fsc, pass_times, rev_period)
     if end_time is not None:
         times = times[times <= end_time]
-    table = _orbit_table(setup, history)
-    r, epochs = _positions(table, pass_times, times, epoch0, setup.model.j2)
+    times = times[~during_pulses(times, chain)]
+    r, epochs = _positions(table, table_times, times, epoch0, setup.model.j2)
     osc = history["osculating_elements"][:, 0]
     osc_el = KeplerElements(*osc.T, epoch=history["epoch"][:, 0])
     nominal = history["density"][:, 0] / history["density_factor"][:, 0]
@@ -252,7 +375,17 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     return TruthArc(epoch0, pass_times, times, sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs),
                     setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
                     history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs),
-                    torques, H_arc if torques is not None else None)
+                    torques, H_arc if torques is not None else None, chain, moved, orbit_times)
+
+
+def _stations(scenario) -> tuple:
+    """The scenario's ``[[station]]`` tables as ``Station`` records; () without one (the built-in
+    examples of the timeline are not ground contacts of the telemetry)."""
+    if not getattr(scenario, "stations", ()):
+        return ()
+    from ..scenarios.stations import scenario_stations
+
+    return scenario_stations(scenario)
 
 
 def run_generators(seed: int | None, n_runs: int) -> list[list[np.random.SeedSequence]]:
@@ -314,7 +447,7 @@ def run_one(truth: TruthArc, fsc: FilterScenario, run: int, *, seed: int | None,
     b_hat = b_true - e0[-1] if config.estimate_bias else b_true
     initial = InitialEstimate(z_hat, P0, scale_factor=k_hat, bias=b_hat)
     kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
-    problem = FilterProblem(data, kicks, 0.0, torques=truth.torques)
+    problem = FilterProblem(data, kicks, 0.0, torques=truth.torques, manoeuvres=truth.manoeuvres)
     out = RunOutput(data, k_true, b_true, initial, np.zeros((0, 3)))
     for name in methods:
         res = RUNNERS[name](problem, config, initial)
@@ -336,24 +469,48 @@ class MonteCarloOutput:
 
 
 def monte_carlo(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None, config: FilterConfig | None = None,
-                methods=None, truth: TruthArc | None = None, progress=None) -> MonteCarloOutput:
+                methods=None, truth: TruthArc | None = None, progress=None, earth=None,
+                measurement_factor: float = 1.0, manoeuvres=()) -> MonteCarloOutput:
     """Run the filters over ``n_runs`` truths and summarise their consistency (``consistency.py``).
 
     ``progress``, if given, is called with 1 after each run (``tqdm.update``).
+
+    With ``earth`` (a ``sensor_arcs.EarthSetup``) every run is ``sensor_arcs.filter_simulated``'s:
+    Sun and Earth-sensor data, the mounting biases as states, each row's assumed sigma times
+    ``measurement_factor``.  Those runs have their own nodes (the Earth sensors' rows depend on the
+    run's axis and biases), so they are scored on one common grid, the measurement schedule and
+    the passes: at each grid time, each run's estimate in force then (its last node at or before
+    it) against the truth at that node (``consistency.nodes_at``).  The NEES is over (axis, k, b),
+    the mounting biases marginalised.
+
+    ``manoeuvres`` (``KnownManoeuvre``) are flown by the truth simulated here (not by a given ``truth``).
     """
-    truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed)
+    truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed, manoeuvres=manoeuvres)
     runs = []
     for j in range(n_runs):
-        runs.append(run_one(truth, fsc, j, seed=seed, config=config, methods=methods))
+        if earth is None:
+            runs.append(run_one(truth, fsc, j, seed=seed, config=config, methods=methods))
+        else:
+            from .sensor_arcs import filter_simulated
+
+            runs.append(filter_simulated(truth, fsc, earth, j, seed=seed, config=config, methods=methods,
+                                         measurement_factor=measurement_factor))
         if progress is not None:
             progress(1)
     summaries: dict[str, ConsistencySummary] = {}
     names = runs[0].results[next(iter(runs[0].results))].state_names
+    grid = None if earth is None else np.union1d(truth.times, truth.pass_times)
     for method in runs[0].results:
         res = [r.results[method] for r in runs]
-        truths = [(r.truth_nodes, r.k_true, r.b_true) for r in runs]
-        summaries[method] = summarize([x.posterior for x in res], res, names, truths)
-        if fsc.smoother:
-            summaries[method + "-smoothed"] = summarize([r.smoothed[method] for r in runs], res, names, truths)
+        for label, histories in ((method, [x.posterior for x in res]),
+                                 (method + "-smoothed", [r.smoothed.get(method) for r in runs])):
+            if histories[0] is None:
+                continue
+            truths = [(r.truth_nodes, r.k_true, r.b_true) for r in runs]
+            if grid is not None:
+                picks = [nodes_at(h, grid) for h in histories]
+                histories = [take_nodes(h, i) for h, i in zip(histories, picks)]
+                truths = [(r.truth_nodes[i], r.k_true, r.b_true) for r, i in zip(runs, picks)]
+            summaries[label] = summarize(histories, res, names, truths)
     return MonteCarloOutput(truth, runs, summaries)
 

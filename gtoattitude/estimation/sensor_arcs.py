@@ -54,25 +54,21 @@ class EarthSetup:
 
     @classmethod
     def from_scenario(cls, scenario) -> EarthSetup | None:
-        """From the validated ``[earth_sensors]`` values of a ``Scenario``; None without that table."""
-        v = scenario.values.get("earth_sensors")
+        """From the ``[earth_sensors]`` record (SI) of a ``Scenario`` or its ``records``; None without that table.
+
+        The schema gives the bias lists one entry per mounting angle."""
+        v = scenario.earth_sensors
         if v is None:
             return None
-        angles = v["mounting_angles_deg"]
+        angles = v.mounting_angles
         n = len(angles)
-        for key in ("mounting_biases_deg", "azimuth_biases_deg"):
-            if v[key] is not None and len(v[key]) != n:
-                raise ValueError(f"{scenario.source}, key 'earth_sensors.{key}': must have {n} entries (one per "
-                                 f"mounting angle), got {len(v[key])}")
         sensors = tuple(EarthSensorConfig(
-            f"es{i + 1}", angles[i] * DEG, noise_sigma=v["noise_sigma_deg"] * DEG,
-            trigger_bias=v["trigger_bias_deg"] * DEG, quantization=v["quantization_deg"] * DEG,
-            min_chord=v["min_chord_deg"] * DEG, fov_half_width=v["fov_half_width_deg"] * DEG,
-            horizon_height=v["horizon_height_km"] * 1e3) for i in range(n))
-        mounting = None if v["mounting_biases_deg"] is None else tuple(b * DEG for b in v["mounting_biases_deg"])
-        azimuth = tuple(b * DEG for b in (v["azimuth_biases_deg"] or [0.0] * n))
-        return cls(sensors, mounting, azimuth, v["dihedral"], v["estimate_mounting_bias"],
-                   v["sigma_mounting_bias0_deg"] * DEG)
+            f"es{i + 1}", angles[i], noise_sigma=v.noise_sigma, trigger_bias=v.trigger_bias,
+            quantization=v.quantization, min_chord=v.min_chord, fov_half_width=v.fov_half_width,
+            horizon_height=v.horizon_height) for i in range(n))
+        azimuth = v.azimuth_biases or (0.0,) * n
+        return cls(sensors, v.mounting_biases, tuple(azimuth), v.dihedral, v.estimate_mounting_bias,
+                   v.sigma_mounting_bias0)
 
     @property
     def bias_names(self) -> tuple:
@@ -123,10 +119,13 @@ def simulate_run(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None) -
 def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) -> MeasurementSet:
     """A measurement set from telemetry rows, with the geometry of the (known) orbit of ``truth``.
 
-    Rows outside the propagated arc, and Sun-aspect rows in the Earth's shadow (where the Sun
-    sensor has no Sun: ``models.sun.in_eclipse``, the simulator's own criterion), are refused
-    (``ValueError`` naming the file and line of the first, and the count).
+    Rows outside the propagated arc, rows during a manoeuvre's pulses (the axis is moving: the
+    estimators know it only before and after), and Sun-aspect rows in the Earth's shadow (where
+    the Sun sensor has no Sun: ``models.sun.in_eclipse``, the simulator's own criterion), are
+    refused (``ValueError`` naming the file and line of the first, and the count).
     """
+    from .manoeuvres import during_pulses
+
     from ..models.earth import pole_of_date
     from ..models.sun import in_eclipse, sun_direction_from_satellite
 
@@ -138,6 +137,12 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
         i = int(np.flatnonzero(outside)[0])
         raise ValueError(f"{rows.where(i)}: time {rows.times[i]:.1f} s from the scenario epoch is outside the "
                          f"propagated arc [0, {end:.1f}] s")
+    moving = during_pulses(rows.times, truth.manoeuvres)
+    if moving.any():
+        i, n = int(np.flatnonzero(moving)[0]), int(moving.sum())
+        raise ValueError(f"{rows.where(i)}: the row at {rows.times[i]:.1f} s from the scenario epoch lies inside a "
+                         f"manoeuvre's pulses, where the axis is moving; {n} such row{'s' if n > 1 else ''} in all "
+                         "(drop them)")
     sensors = () if setup is None else setup.sensors
     r, epochs = truth.positions_at(rows.times)
     shadow = (rows.kind == SUN_ASPECT) & in_eclipse(r, epochs)
@@ -196,7 +201,7 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
     config, P0 = filter_prior(fsc, setup)
     initial = InitialEstimate(truth.spin_axis0, P0, scale_factor=1.0, bias=fsc.sensor.bias,
                               extra_biases=tuple([0.0] * len(config.extra_biases)))
-    problem = FilterProblem(meas, truth.kicks, 0.0, torques=truth.torques)
+    problem = FilterProblem(meas, truth.kicks, 0.0, torques=truth.torques, manoeuvres=truth.manoeuvres)
     out = RunOutput(meas, 1.0, fsc.sensor.bias, initial, np.zeros((0, 3)))
     for name in fsc.methods:
         out.results[name] = RUNNERS[name](problem, config, initial)
@@ -205,7 +210,8 @@ def filter_measured(meas: MeasurementSet, truth, fsc, setup: EarthSetup | None):
     return out
 
 
-def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None):
+def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | None, config=None, methods=None,
+                     measurement_factor: float = 1.0):
     """The scenario's filters (and RTS smoother) on run ``run``'s simulated Sun + Earth-sensor data.
 
     As ``filter_runs.run_one`` on simulated data, with every sensor: the true k is drawn from the
@@ -213,6 +219,10 @@ def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | Non
     filters carry the estimated mounting biases as states (:func:`filter_prior`), and the initial
     estimate is the truth (axis before the first pass, k, Sun-sensor bias, mounting biases) minus
     one draw from that prior.
+
+    ``config`` (default ``fsc.filter``) and ``methods`` (default ``fsc.methods``) set the filters
+    run; ``measurement_factor`` (> 0) scales the sigma every row assumes (Sun and Earth sensors,
+    the tuning grid's a), not the simulated noise.
 
     Returns
     -------
@@ -225,14 +235,19 @@ def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | Non
     from .smoother import smooth
     from ..models.tangent_plane import exp_map, tangent_basis
 
+    if not (math.isfinite(measurement_factor) and measurement_factor > 0.0):
+        raise ValueError(f"measurement_factor must be a finite number > 0, got {measurement_factor!r}")
     rng = np.random.default_rng(run_generators(seed, truth.n_runs)[run][1])
-    config, P0 = filter_prior(fsc, setup)
+    config, P0 = filter_prior(fsc if config is None else replace(fsc, filter=config), setup)
+    methods = fsc.methods if methods is None else tuple(methods)
     k_true = fsc.truth_scale_factor
     if k_true is None:
         k_true = 1.0 + fsc.sigma_scale_factor0 * rng.standard_normal() if config.estimate_scale_factor else 1.0
     if k_true <= 0.0:
         raise ValueError(f"the drawn true scale factor {k_true:.3g} is not positive; reduce filter.sigma_scale_factor0")
     meas, sensors = simulate_run(truth, fsc, setup, run, seed=seed)
+    if measurement_factor != 1.0:
+        meas = replace(meas, sigma=meas.sigma * measurement_factor)
     e0 = rng.multivariate_normal(np.zeros(P0.shape[0]), P0)
     n_extra = len(config.extra_biases)
     true_extra = [s.mounting_bias for s in sensors][:n_extra]
@@ -242,9 +257,9 @@ def filter_simulated(truth, fsc, setup: EarthSetup, run: int, *, seed: int | Non
         bias=fsc.sensor.bias - e0[2 + int(config.estimate_scale_factor)] if config.estimate_bias else fsc.sensor.bias,
         extra_biases=tuple(float(b - e) for b, e in zip(true_extra, e0[P0.shape[0] - n_extra:])))
     kicks = replace(truth.kicks, rho_p=truth.kicks.rho_p / k_true)
-    problem = FilterProblem(meas, kicks, 0.0, torques=truth.torques)
+    problem = FilterProblem(meas, kicks, 0.0, torques=truth.torques, manoeuvres=truth.manoeuvres)
     out = RunOutput(meas, k_true, fsc.sensor.bias, initial, np.zeros((0, 3)))
-    for name in fsc.methods:
+    for name in methods:
         out.results[name] = RUNNERS[name](problem, config, initial)
         if fsc.smoother:
             out.smoothed[name] = smooth(out.results[name])
@@ -261,7 +276,8 @@ def batch_config(fsc) -> BatchConfig:
 
 
 def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, guess_axis=None,
-              prior_axis=None, scale_factor: float = 1.0, prior_biases=None, torques=None) -> BatchResult:
+              prior_axis=None, scale_factor: float = 1.0, prior_biases=None, torques=None,
+              manoeuvres=()) -> BatchResult:
     """Batch fit of a mixed arc with the filter's priors on k and the mounting biases.
 
     The starting axis is ``guess_axis`` or, with Earth-sensor data, the two-cone solution of
@@ -269,13 +285,16 @@ def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, gue
     prior: k ~ N(scale_factor, sigma_k0^2), mounting biases ~ N(0, sigma_b0^2), and the axis
     ~ N(prior_axis, sigma_axis0^2 I) when ``prior_axis`` is given (else a vague 10-deg one);
     ``prior_biases`` (rad, one per estimated bias) centres the bias prior (default 0);
-    ``torques`` (a ``TorqueDrift``, e.g. the truth's) turns the axis along the arcs.
+    ``torques`` (a ``TorqueDrift``, e.g. the truth's) turns the axis along the arcs;
+    ``manoeuvres`` (``KnownManoeuvre``, e.g. the truth's) inside the arc are fitted as known
+    rotations with their execution errors (``batch.py``; those after the last row are left out).
     """
+    manoeuvres = tuple(m for m in manoeuvres if m.start <= meas.times[-1])
     names = () if setup is None else setup.bias_names
     layout = BiasLayout.for_sensors(meas.earth_sensors, estimated=names)
     config = batch_config(fsc)
     if guess_axis is None:
-        guess_axis = _guess(meas, kicks, layout, config, scale_factor)
+        guess_axis = _guess(meas, kicks, layout, config, scale_factor, manoeuvres)
     prior = None
     if prior_axis is not None or setup is not None:
         # a prior is needed on k and the biases (the filter's); a vague axis prior when none is given
@@ -286,17 +305,25 @@ def run_batch(meas: MeasurementSet, kicks, fsc, setup: EarthSetup | None, *, gue
                            np.diag(np.square(sig)), scale_factor,
                            tuple(prior_biases) if prior_biases is not None else tuple([0.0] * len(names)))
     return solve_batch(meas, kicks, layout, config, guess_axis=guess_axis, guess_scale_factor=scale_factor,
-                       prior=prior, torques=torques)
+                       prior=prior, torques=torques, manoeuvres=manoeuvres)
 
 
-def _guess(meas, kicks, layout, config, k) -> np.ndarray:
-    """Two-cone axis of the first arc with data, moved back through the passes before it."""
+def _guess(meas, kicks, layout, config, k, manoeuvres=()) -> np.ndarray:
+    """Two-cone axis of the first stretch with data (no pass or manoeuvre inside), moved back through
+    the passes and manoeuvres before it."""
     pass_times = np.asarray(kicks.times, float)
-    j = int(np.searchsorted(pass_times, meas.times[0], side="right"))
-    end = pass_times[j] if j < pass_times.size else np.inf
+    starts = np.array([m.start for m in manoeuvres], float)
+    t0 = meas.times[0]
+    later = np.concatenate([pass_times[pass_times > t0], starts[starts > t0], [np.inf]])
+    end = float(later.min())
     z = two_cone_guess(meas.subset(meas.times < end), layout, first_pass_time=end)
     mult = k * config.factor_mean
-    for i in range(j - 1, -1, -1):
+    earlier = sorted([(t, 0, i) for i, t in enumerate(pass_times) if t <= t0]
+                     + [(t, 1, i) for i, t in enumerate(starts) if t <= t0], reverse=True)
+    for _, is_manoeuvre, i in earlier:
+        if is_manoeuvre:
+            z = _before_manoeuvre(manoeuvres[i], z)
+            continue
         # inverse kick by fixed point: z_before = exp_{z_after}(-mult t(z_before)), three iterations
         # (|t| ~ 1e-3 rad: each iteration gains a factor ~1e-3)
         z_before = z
@@ -306,6 +333,18 @@ def _guess(meas, kicks, layout, config, k) -> np.ndarray:
             r = np.linalg.norm(w)
             z_before = np.cos(r) * z + np.sinc(r / np.pi) * w
         z = z_before
+    return z
+
+
+def _before_manoeuvre(manoeuvre, z_after, iterations: int = 6) -> np.ndarray:
+    """The axis z with g(z) = ``z_after`` (g the planned pulses): Gauss-Newton in the tangent plane of z,
+    from z = z_after (g is close to a rotation, so each step gains several digits)."""
+    from ..models.tangent_plane import exp_map, tangent_basis
+
+    z = np.asarray(z_after, float)
+    for _ in range(iterations):
+        g, D = manoeuvre.transition(z)
+        z = exp_map(z, tangent_basis(z), np.linalg.lstsq(D, z_after - g, rcond=None)[0])
     return z
 
 
@@ -387,7 +426,7 @@ def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int 
         if n_passes is not None and n_passes < truth.pass_times.size:
             meas = meas.subset(meas.times < truth.pass_times[n_passes])
             kicks = first_passes(kicks, n_passes)
-        res = run_batch(meas, kicks, fsc, setup, torques=truth.torques)
+        res = run_batch(meas, kicks, fsc, setup, torques=truth.torques, manoeuvres=truth.manoeuvres)
         names = setup.bias_names
         e = [*log_map(res.spin_axis0, tangent_basis(res.spin_axis0), truth.spin_axis0)]
         if "k" in res.names:
@@ -398,7 +437,7 @@ def ses_monte_carlo(scenario, fsc, setup: EarthSetup, *, n_runs: int, seed: int 
         e = np.asarray(e)
         bias_sig = np.array([res.sigma[res.names.index(n)] for n in names])
         first = meas.subset(meas.times < truth.pass_times[1]) if truth.pass_times.size > 1 else meas
-        early = run_batch(first, kicks, fsc, setup, torques=truth.torques)
+        early = run_batch(first, kicks, fsc, setup, torques=truth.torques, manoeuvres=truth.manoeuvres)
         mid = len(first) // 2
         s_along, s_across = sigma_along_across(early.covariance_after[0][:2, :2], early.axes_after[0], first.sun[mid])
         out.append(SesRun(float(e @ np.linalg.solve(C, e)), e.size, e[-len(names):] / bias_sig if names else e[:0],

@@ -1,7 +1,7 @@
 """The closed loop: attitude determinations between manoeuvres, the closed-loop budget and its linear covariance.
 
 A ``[[determination]]`` table (``scenarios/schema.py``) is an arc of data between two
-manoeuvres: from ``start_hours`` to ``end_hours`` after the previous manoeuvre's apogee, ending
+manoeuvres: from ``start_h`` to ``end_h`` after the previous manoeuvre's apogee, ending
 before the apogee of the manoeuvre it serves and after the last perigee before it (so the
 axis does not jump across a kick between the arc and the manoeuvre, and the estimate of the axis
 at the arc's end is the axis at the manoeuvre).  Its accuracy is a 2-D Gaussian in the tangent
@@ -97,12 +97,9 @@ class DeterminationEvent:
     sensors: tuple[str, ...] | None
 
 
-def parse_determinations(values: dict) -> tuple[DeterminationEvent, ...]:
-    """The validated ``[[determination]]`` tables of a scenario's values, in order."""
-    return tuple(DeterminationEvent(k, t["apogee"], t["start_hours"] * 3600.0, t["end_hours"] * 3600.0,
-                                    None if t["sigma_deg"] is None else np.radians(t["sigma_deg"]),
-                                    None if t["sensors"] is None else tuple(t["sensors"]))
-                 for k, t in enumerate(values.get("determination") or ()))
+def parse_determinations(records) -> tuple[DeterminationEvent, ...]:
+    """The ``[[determination]]`` records (SI, ``Scenario.determinations``) as events, in order."""
+    return tuple(DeterminationEvent(k, t.apogee, t.start, t.end, t.sigma, t.sensors) for k, t in enumerate(records))
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,10 +127,10 @@ def arc_geometry(model, det: DeterminationEvent, previous_apogee: int, interval:
     el = elements_from_state(r, v, epoch)
     half = np.pi * np.sqrt(float(el.a) ** 3 / model.setup.model.mu)
     if det.end > span:
-        raise ScenarioError(f"{where(f'{here}.end_hours')}: must be <= {span / 3600.0:.3f} h (the manoeuvre's apogee "
+        raise ScenarioError(f"{where(f'{here}.end_h')}: must be <= {span / 3600.0:.3f} h (the manoeuvre's apogee "
                             f"{det.apogee}, after the previous manoeuvre's), got {det.end / 3600.0:g}")
     if det.start < span - half:
-        raise ScenarioError(f"{where(f'{here}.start_hours')}: must be >= {(span - half) / 3600.0:.3f} h (the last "
+        raise ScenarioError(f"{where(f'{here}.start_h')}: must be >= {(span - half) / 3600.0:.3f} h (the last "
                             f"perigee before the manoeuvre's apogee {det.apogee}: no kick inside the arc), got "
                             f"{det.start / 3600.0:g}")
     offsets = np.arange(det.start, det.end + 1e-9, interval) - span  # s from the manoeuvre apogee
@@ -166,8 +163,11 @@ def arc_information(arc: Arc, axis, sun_sensor, earth_sensors, *, sensors=SENSOR
     return h.T @ h, meas.subset(pred.usable).counts()
 
 
-def determination_covariance(scenario, model, det: DeterminationEvent, previous_apogee: int, axis) -> np.ndarray:
+def determination_covariance(model, det: DeterminationEvent, previous_apogee: int, axis, where) -> np.ndarray:
     """Covariance (2, 2), rad^2, of the determined axis about ``axis`` (module docstring).
+
+    The sensors are the ``[sensor]`` and ``[earth_sensors]`` records of ``model.tables``;
+    ``where(dotted_key)`` names the scenario's line in messages (``Scenario.where``).
 
     Raises
     ------
@@ -175,14 +175,14 @@ def determination_covariance(scenario, model, det: DeterminationEvent, previous_
         A sensor the scenario does not have, or an arc that leaves the axis unobservable
         (smallest information eigenvalue below :data:`UNOBSERVABLE` of the largest, or no data).
     """
-    from ..estimation.config import build_filter_scenario
+    from ..estimation.config import sun_sensor_config
     from ..estimation.sensor_arcs import EarthSetup
 
-    where, here = scenario.where, f"determination[{det.index}]"
+    here = f"determination[{det.index}]"
     if det.sigma is not None:
         return det.sigma**2 * np.eye(2)
-    fsc = build_filter_scenario(scenario)
-    setup = EarthSetup.from_scenario(scenario)
+    sun_sensor = sun_sensor_config(model.tables.sensor)
+    setup = EarthSetup.from_scenario(model.tables)
     sensors = det.sensors or (("sun",) + (("earth",) if setup is not None else ()))
     for name in sensors:
         if name not in SENSORS:
@@ -190,8 +190,8 @@ def determination_covariance(scenario, model, det: DeterminationEvent, previous_
                                 f"got {name!r}")
         if name == "earth" and setup is None:
             raise ScenarioError(f"{where(f'{here}.sensors')}: 'earth' needs an [earth_sensors] table")
-    arc = arc_geometry(model, det, previous_apogee, fsc.sensor.sample_interval, where)
-    info, counts = arc_information(arc, axis, fsc.sensor, () if setup is None else setup.sensors, sensors=sensors,
+    arc = arc_geometry(model, det, previous_apogee, sun_sensor.sample_interval, where)
+    info, counts = arc_information(arc, axis, sun_sensor, () if setup is None else setup.sensors, sensors=sensors,
                                    dihedral=True if setup is None else setup.dihedral)
     eig = np.linalg.eigvalsh(info)
     if eig[-1] <= 0.0 or eig[0] < UNOBSERVABLE * eig[-1]:
@@ -200,7 +200,7 @@ def determination_covariance(scenario, model, det: DeterminationEvent, previous_
     return np.linalg.inv(info)
 
 
-def determiner(scenario, model, events, determinations):
+def determiner(model, events, determinations, where):
     """``plan_chain``'s ``determine(k, start)`` for the scenario's determinations (None for the other manoeuvres)."""
     by_apogee = {d.apogee: d for d in determinations}
 
@@ -208,7 +208,7 @@ def determiner(scenario, model, events, determinations):
         det = by_apogee.get(events[k].apogee)
         if det is None:
             return None
-        return determination_covariance(scenario, model, det, events[k - 1].apogee, start)
+        return determination_covariance(model, det, events[k - 1].apogee, start, where)
 
     return determine
 
@@ -220,7 +220,7 @@ def check_arcs_after_manoeuvres(plans, determinations, where) -> None:
         k = apogees.index(det.apogee)
         duration = plans[k - 1].sequence.duration
         if det.start < duration:
-            raise ScenarioError(f"{where(f'determination[{det.index}].start_hours')}: must be >= "
+            raise ScenarioError(f"{where(f'determination[{det.index}].start_h')}: must be >= "
                                 f"{duration / 3600.0:.3f} h (the end of the manoeuvre at apogee {apogees[k - 1]}), "
                                 f"got {det.start / 3600.0:g}")
 
@@ -434,14 +434,15 @@ class ClosedLoopChain:
 
 
 def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_loop: bool = True,
-                   push: bool = True, progress=None) -> ClosedLoopChain:
+                   push: bool = True, dispersions=None, progress=None) -> ClosedLoopChain:
     """Fly the scenario's ``[[manoeuvre]]`` chain to its first ``[[apogee_burn]]`` (closed loop where determined).
 
     The chain (``manoeuvre.plan_chain``) ends on the first burn's commanded attitude at the
     loop passes before it (``campaign.passes_before_apogee``); the last manoeuvre's target is its
     pre-bias.  The Monte Carlo (``montecarlo.runner.run_in_memory``, ``n_members`` members,
-    ``seed``) flies the scenario's ``[dispersions]`` and the manoeuvres' execution errors, with the
-    determinations' errors; ``open_loop`` also flies the same chain without determinations.
+    ``seed``) flies the scenario's ``[dispersions]`` (or the record ``dispersions``, a
+    ``--dispersions`` file's) and the manoeuvres' execution errors, with the determinations'
+    errors; ``open_loop`` also flies the same chain without determinations.
     ``push``: the stages after each manoeuvre fly the orbit pushed by its pulses
     (``plan_chain(push_mass=)``, the scenario's ``manoeuvre_mass``; none without a mass).
     The campaign's own orbit to the first burn (``campaign_plan.fly_members``) is not pushed.
@@ -451,25 +452,25 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
     from ..montecarlo.dispersions import parse_dispersions
     from ..montecarlo.sampling import BlockPlan
     from .campaign import passes_before_apogee
+    from .commands import manoeuvre_mass
     from .manoeuvre import parse_manoeuvres, plan_chain
-    from .propellant import manoeuvre_mass
 
-    values = scenario.values
     first = nominal.records[0]
-    model = ScenarioEnsembleModel.from_scenario(scenario)
-    passes = passes_before_apogee(values["apogee_burn"][0]["apogee"], float(setup.elements.mean_anomaly))
+    model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
+    passes = passes_before_apogee(scenario.apogee_burns[0].apogee, float(setup.elements.mean_anomaly))
     model = model.with_revolutions(passes)
-    events = parse_manoeuvres(values["manoeuvre"], angular_momentum=setup.angular_momentum,
-                              spin_rate=values["attitude"]["spin_rate_rpm"] * np.pi / 30.0)
+    events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=setup.angular_momentum,
+                              spin_rate=scenario.attitude.spin_rate)
     if events[-1].apogee >= passes:
         raise ScenarioError(f"{scenario.where(f'manoeuvre[{len(events) - 1}].apogee')}: must be before the first "
                             f"burn (after {passes} loop passes), got {events[-1].apogee}")
-    dets = parse_determinations(values)
-    mass = manoeuvre_mass(values) if push else None
-    _, closed_plans = plan_chain(model, events, first.direction, determine=determiner(scenario, model, events, dets),
-                                 push_mass=mass)
+    dets = parse_determinations(scenario.determinations)
+    mass = manoeuvre_mass(scenario.records) if push else None
+    determine = determiner(model, events, dets, scenario.where)
+    _, closed_plans = plan_chain(model, events, first.direction, determine=determine, push_mass=mass)
     check_arcs_after_manoeuvres(closed_plans, dets, scenario.where)
-    spec = parse_dispersions(values.get("dispersions"), model.nominal_inputs(), scenario.where)
+    spec = parse_dispersions(scenario.dispersions if dispersions is None else dispersions, model.nominal_inputs(),
+                             scenario.where)
     if spec.variability is None and model.setup.model.variability is not None:  # as problem_from_scenario
         spec = dataclasses.replace(spec, variability=model.setup.model.variability)
     plan = BlockPlan(int(n_members))
@@ -500,7 +501,7 @@ def first_burn_target(scenario, setup=None, nominal=None) -> tuple[int, np.ndarr
 
     setup = build_setup(scenario) if setup is None else setup
     nominal = plan_campaign(parse_campaign(scenario), setup) if nominal is None else nominal
-    passes = passes_before_apogee(scenario.values["apogee_burn"][0]["apogee"], float(setup.elements.mean_anomaly))
+    passes = passes_before_apogee(scenario.apogee_burns[0].apogee, float(setup.elements.mean_anomaly))
     return passes, nominal.records[0].direction, float(nominal.records[0].delta_v)
 
 
@@ -510,15 +511,13 @@ def scenario_determiner(model, events, offset: int = 0):
     ``events`` may be counted from a restart ``offset`` passes after the epoch (an estimate's);
     the determinations' apogees are the scenario's.  None when the scenario has no determination.
     """
-    from ..montecarlo.propagation import DISPERSIONS_MARKER
-    from ..scenarios.loader import parse_scenario
+    from ..scenarios.loader import locator
 
-    scenario = parse_scenario(model.scenario_text.split(DISPERSIONS_MARKER)[0], model.label)
-    dets = parse_determinations(scenario.values)
+    dets = parse_determinations(model.tables.determinations)
     if not dets:
         return None
     absolute = tuple(dataclasses.replace(e, apogee=e.apogee + offset) for e in events)
-    return determiner(scenario, model, absolute, dets)
+    return determiner(model, absolute, dets, locator(model.scenario_text, model.label))
 
 
 def check_chain(scenario, model, setup=None, nominal=None) -> str:
@@ -531,18 +530,18 @@ def check_chain(scenario, model, setup=None, nominal=None) -> str:
     from .manoeuvre import parse_manoeuvres, plan_chain
     from .operations import firing_target
 
-    dets = parse_determinations(scenario.values)
+    dets = parse_determinations(scenario.determinations)
     if not dets:
         return ""
-    values = scenario.values
-    events = parse_manoeuvres(values["manoeuvre"], angular_momentum=model.setup.angular_momentum,
-                              spin_rate=values["attitude"]["spin_rate_rpm"] * np.pi / 30.0)
-    if values.get("apogee_burn"):
+    events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=model.setup.angular_momentum,
+                              spin_rate=scenario.attitude.spin_rate)
+    if scenario.apogee_burns:
         passes, direction, _ = first_burn_target(scenario, setup, nominal)
     else:
-        passes, direction = firing_target(model, values["firing"])
+        passes, direction = firing_target(model, scenario.firing)
     chain_model = model.with_revolutions(passes)
-    _, plans = plan_chain(chain_model, events, direction, determine=determiner(scenario, chain_model, events, dets))
+    _, plans = plan_chain(chain_model, events, direction,
+                          determine=determiner(chain_model, events, dets, scenario.where))
     check_arcs_after_manoeuvres(plans, dets, scenario.where)
     sigmas = [np.degrees(np.sqrt(np.linalg.eigvalsh(p.model.determination)))[::-1] for p in plans
               if p.model.determination is not None]

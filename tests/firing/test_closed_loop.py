@@ -141,7 +141,7 @@ def test_the_information_matrix_is_that_of_finite_differences_of_the_measurement
     from gtoattitude.models.sun import in_eclipse, sun_direction_from_satellite
 
     scenario, model = loop
-    det = parse_determinations(scenario.values)[0]
+    det = parse_determinations(scenario.determinations)[0]
     sensor = build_filter_scenario(scenario).sensor
     earth = EarthSetup.from_scenario(scenario).sensors
     arc = arc_geometry(model, det, 2, sensor.sample_interval, scenario.where)
@@ -179,15 +179,15 @@ def test_a_determination_must_serve_a_manoeuvre_after_the_first(loop):
     scenario, _ = loop
     with pytest.raises(ScenarioError, match=r"loop.toml, line \d+.*determination\[0\].apogee.*after the first"):
         _with(scenario, "[[determination]]\napogee = 3", "[[determination]]\napogee = 2")
-    with pytest.raises(ScenarioError, match=r"determination\[0\].end_hours.*must be > .*start_hours"):
-        _with(scenario, "end_hours = 10.0", "end_hours = 5.0")
+    with pytest.raises(ScenarioError, match=r"determination\[0\].end_h.*must be > .*start_h"):
+        _with(scenario, "end_h = 10.0", "end_h = 5.0")
 
 
 @pytest.mark.parametrize("old, new, message", [
-    ("end_hours = 10.0", "end_hours = 11.0", r"end_hours.*must be <= 10\.476 h"),
-    ("start_hours = 6.0", "start_hours = 4.0", r"start_hours.*must be >= 5\.2\d* h .*last perigee"),
-    ("end_hours = 10.0", "end_hours = 10.0\nsensors = [\"sun\"]", r"determination\[0\].*unobservable"),
-    ("end_hours = 10.0", "end_hours = 10.0\nsensors = [\"moon\"]", r"sensors.*one of sun, earth, got 'moon'"),
+    ("end_h = 10.0", "end_h = 11.0", r"end_h.*must be <= 10\.476 h"),
+    ("start_h = 6.0", "start_h = 4.0", r"start_h.*must be >= 5\.2\d* h .*last perigee"),
+    ("end_h = 10.0", "end_h = 10.0\nsensors = [\"sun\"]", r"determination\[0\].*unobservable"),
+    ("end_h = 10.0", "end_h = 10.0\nsensors = [\"moon\"]", r"sensors.*one of sun, earth, got 'moon'"),
 ])
 def test_scenario_check_refuses_an_arc_that_does_not_fit(loop, old, new, message):
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
@@ -200,7 +200,7 @@ def test_scenario_check_refuses_an_arc_that_does_not_fit(loop, old, new, message
 def test_a_given_sigma_is_the_determination_and_the_check_prints_it(loop):
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
 
-    scenario = _with(loop[0], "end_hours = 10.0", "end_hours = 10.0\nsigma_deg = 0.02")
+    scenario = _with(loop[0], "end_h = 10.0", "end_h = 10.0\nsigma_deg = 0.02")
     text = check_chain(scenario, ScenarioEnsembleModel.from_scenario(scenario))
     assert text == "; determination at apogee 3: 0.0200/0.0200 deg"
 
@@ -297,7 +297,7 @@ def test_the_pushed_chain_raises_the_perigee_by_the_two_body_amount_and_still_hi
     scenario, model = loop
     passes, direction, _ = first_burn_target(scenario)
     chain_model = model.with_revolutions(passes)
-    events = parse_manoeuvres(scenario.values["manoeuvre"], angular_momentum=model.setup.angular_momentum,
+    events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=model.setup.angular_momentum,
                               spin_rate=100.0 * RPM)
     _, plain = plan_chain(chain_model, events, direction)
     prebias, pushed = plan_chain(chain_model, events, direction, push_mass=2000.0)
