@@ -136,6 +136,20 @@ def test_missing_dask(tmp_path, capsys, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_summary_into_a_pipe_closed_before_it_writes(tmp_path, capsys):
+    """The reader is gone before the summary's first write (the child is still importing): no traceback."""
+    run = tmp_path / "run.h5"
+    assert main(["propagate", "marecs-a", "-o", str(run), "--quiet", "--seed", "1", "--revolutions", "3"]) == 0
+    proc = subprocess.Popen([sys.executable, "-m", "gtoattitude", "summary", str(run)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.stderr.close()
+    assert proc.wait(timeout=60) in (0, 141)  # 141 = 128 + SIGPIPE, the shell's code for it
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+@pytest.mark.slow  # 3000 revolutions to outgrow the pipe's buffer; the case above keeps the fast loop's check
 def test_summary_into_a_closed_pipe(tmp_path, capsys):
     run = tmp_path / "run.h5"
     # 3000 rows of the per-pass table (~400 kB), more than a pipe buffers (64 kB on Linux)

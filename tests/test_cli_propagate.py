@@ -347,6 +347,7 @@ def test_one_chunk_run_leaves_no_partial_on_ctrl_c(tmp_path, capsys, monkeypatch
     assert code == 130 and err.strip() == "gtoattitude propagate: interrupted" and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow  # test_interrupted_then_resumed_equals_uninterrupted keeps resume in the fast loop
 def test_sigkill_then_resume(tmp_path, capsys):
     """A real process killed with SIGKILL once it has checkpointed a chunk; --resume finishes the run."""
     import os

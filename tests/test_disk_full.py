@@ -103,6 +103,7 @@ def test_a_full_numba_cache_does_not_stop_the_run(tmp_path):
     assert all(p.stat().st_size <= 100 for p in cached), cached  # it did try, and failed, to write the cache
 
 
+@pytest.mark.slow  # the Monte Carlo case above keeps a resume after a full disk in the fast loop
 def test_propagate_stopped_by_a_full_disk_resumes_to_the_same_file(tmp_path, monkeypatch):
     """The chunks checkpointed before the disk filled are kept; --resume (its seed from them) finishes bit for bit."""
     argv = ["propagate", "marecs-a", "--revolutions", "100", "--samples", "3072", "--quiet"]  # 3 chunks of 1024
@@ -125,7 +126,8 @@ PLOTTED = [  # a result file of each kind, the first PNG its plot writes
 ]
 
 
-@pytest.mark.parametrize("argv, first", PLOTTED, ids=[c[0][0] for c in PLOTTED])
+@pytest.mark.parametrize("argv, first", [PLOTTED[0]] + [pytest.param(*c, marks=pytest.mark.slow) for c in PLOTTED[1:]],
+                         ids=[c[0][0] for c in PLOTTED])
 def test_plot_onto_a_full_disk_names_the_plot_not_the_input(argv, first, tmp_path, monkeypatch, capsys):
     """A refused PNG is a disk error on that PNG, not a "damaged" result file; no truncated PNG is left."""
     monkeypatch.chdir(tmp_path)

@@ -60,7 +60,13 @@ def _not_blank(png) -> bool:
     return image.ndim == 3 and float(np.std(image[..., :3])) > 0.01
 
 
-@pytest.mark.parametrize("name", builtin_names())
+FAST = {"density-storm", "spinner-leop-fixed"}
+"""The scenarios of the fast loop (``-m "not slow"``): one plain run and one campaign; every other built-in
+runs in the full suite."""
+
+
+@pytest.mark.parametrize("name", [n if n in FAST else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in builtin_names()])
 def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name):
     monkeypatch.chdir(tmp_path)
     scenario = _small_scenario(name, tmp_path)

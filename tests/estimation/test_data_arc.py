@@ -60,6 +60,7 @@ def _measure(path, csv):
     return truth, run, data, cpu, peak
 
 
+@pytest.mark.slow  # a cost comparison (three filter runs); the arc's bits are checked below in the fast loop
 def test_a_long_scenario_filters_one_day_at_the_cost_of_a_short_one(copies):
     short, long, csv, meas = copies
     _measure(short, csv)  # warm-up: numba kernels and imports out of the figures

@@ -94,6 +94,7 @@ def test_thrust_error_alone_gives_the_linear_dispersion(leop):
     assert final["sigma"] == pytest.approx(rate * np.std(np.asarray(mc.burns[-1].mean.a), ddof=1), rel=0.02)
 
 
+@pytest.mark.slow  # 400 members through three burns
 def test_pointing_error_alone_gives_the_rayleigh_cone(leop):
     """99 % cone of a circular normal error of sigma per axis: sigma sqrt(-2 ln 0.01) = 3.035 sigma."""
     scenario, setup, campaign, nominal = leop

@@ -188,8 +188,8 @@ def test_real_model_file_does_not_depend_on_chunking(tmp_path):
                  cm_offset_z_m={"distribution": "normal", "sigma": 0.01},
                  area_factor_top={"distribution": "lognormal", "sigma_ln": 0.05},
                  density_variability={"sigma_ln": 0.3, "correlation": 0.5})
-    a = run_in_memory(marecs(tmp_path, table, 700, block_size=128, chunk=128))
-    b = run_in_memory(marecs(tmp_path, table, 700, block_size=128, chunk=384))
+    a = run_in_memory(marecs(tmp_path, table, 400, block_size=128, chunk=128))  # 3 full chunks + 16
+    b = run_in_memory(marecs(tmp_path, table, 400, block_size=128, chunk=384))  # 1 full chunk + 16
     for key in a:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-    assert np.unique(a["outputs/z_final"][:, 0]).size == 700  # every member differs
+    assert np.unique(a["outputs/z_final"][:, 0]).size == 400  # every member differs

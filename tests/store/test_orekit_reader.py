@@ -114,6 +114,7 @@ LATER_LEAP_SECONDS = (
 """TAI - UTC from 1983 to now (USNO tai-utc.dat; 37 s over spinner-leop's September 2026)."""
 
 
+@pytest.mark.slow  # a campaign propagation and a Java process; the OEM test above keeps Orekit in the fast loop
 def test_orekit_reads_the_campaign_products_and_interpolates_the_burns(tmp_path):
     """spinner-leop-fixed through its burns: Orekit reads the 7-segment OEM, the OPM's 3 maneuvers and the AEM;
     its interpolation half-way between the 10-s states of burn 1 is our finite-burn integration there."""
