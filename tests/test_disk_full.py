@@ -60,7 +60,13 @@ CASES = [  # the command, the file it names; 20 kB: the final file (or the Monte
 LIMIT = {"timeline": 1_000}
 
 
-@pytest.mark.parametrize("argv, named", CASES, ids=[" ".join(c[0][:2]) for c in CASES])
+SLOW = {"filter", "plan", "timeline"}
+"""Commands whose disk-full case runs in the full suite only (each spawns a Python that runs the command)."""
+
+
+@pytest.mark.parametrize("argv, named",
+                         [pytest.param(*c, marks=pytest.mark.slow) if c[0][0] in SLOW else c for c in CASES],
+                         ids=[" ".join(c[0][:2]) for c in CASES])
 def test_write_refused_is_one_line(argv, named, tmp_path):
     result = run_limited(argv, tmp_path, LIMIT.get(argv[0], 20_000))
     line = one_line(result, f"{named}: File too large (free some space or write elsewhere)")

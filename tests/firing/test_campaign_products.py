@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from cowell_reference import cowell_burn
@@ -24,6 +26,7 @@ BURNS = [("2026-09-22T10:30:45.397", 2307.016, 247.941318, -7.453180),
 STEP = 60.0
 
 
+@functools.cache  # the module's files are written once (the `flown` fixture); parsing the OEM takes seconds
 def _read(path):
     from ccsds_ndm.ndm_io import NdmIo
 

@@ -152,6 +152,7 @@ def test_dispersed_endpoints_flown_in_pieces_equal_one_draw(rows):
     assert np.unique(got[:, 0]).size == n
 
 
+@pytest.mark.slow  # 40 000 samples traced; the piece-by-piece draws' identity stays in the fast loop
 def test_dispersed_endpoints_memory_is_bounded_by_the_piece():
     import tracemalloc
 

@@ -214,6 +214,7 @@ KILL_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # a killed child process; the interrupted-and-resumed case above is the fast loop's
 def test_resume_after_sigkill_equals_an_uninterrupted_run(tmp_path, reference):
     out = tmp_path / "mc.h5"
     script = KILL_SCRIPT.format(here=os.path.dirname(__file__), out=str(out))

@@ -190,6 +190,7 @@ def test_member_indices_key_is_checked_with_its_line():
         parse_scenario(text, "x.toml")
 
 
+@pytest.mark.slow  # worker processes; the chunk-size and member-subset identities stay in the fast loop
 def test_index_table_run_is_the_same_in_local_processes(tmp_path):
     """The index table holds no state between calls: two worker processes give the in-process numbers."""
     from gtoattitude.montecarlo.engines import ProcessEngine

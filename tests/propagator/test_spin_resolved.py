@@ -101,7 +101,7 @@ def _pass_10rpm(lam_p_deg):
     return z0, spin_resolved_kick(PANELS, INERTIA, ORBIT, z0, H_10RPM, ATMOSPHERE, HYPER, steps_per_spin=FAST_STEPS)
 
 
-@pytest.mark.parametrize("lam_p_deg", [75.0, 162.6])
+@pytest.mark.parametrize("lam_p_deg", [75.0, pytest.param(162.6, marks=pytest.mark.slow)])
 def test_matches_spin_averaged_moving_axis(lam_p_deg):
     z0, result = _pass_10rpm(lam_p_deg)
     reference = _moving_axis_kick(z0, H_10RPM, HYPER)
@@ -127,6 +127,7 @@ def test_quadrature_kick_differs_by_the_frozen_axis(lam_p_deg):
     assert abs(np.linalg.norm(quad.delta_h) / np.linalg.norm(result.delta_h) - 1.0) < 0.2 * residual
 
 
+@pytest.mark.slow  # a step-halving study; test_rk4_and_dop853_agree_on_smooth_exact_model keeps RK4 in the fast loop
 def test_rk4_converged_by_halving_step():
     """64 -> 128 steps per spin (default -> half step) changes Delta H by < 1e-4 of |Delta H|.
 

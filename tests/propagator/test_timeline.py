@@ -111,7 +111,7 @@ def _compare(found, brute, tolerance=TOLERANCE):
     return worst
 
 
-@pytest.fixture(scope="module", params=["gto-ariane", "marecs-a"])
+@pytest.fixture(scope="module", params=["gto-ariane", pytest.param("marecs-a", marks=pytest.mark.slow)])
 def flown(request):
     setup = build_setup(load_scenario(request.param))
     start = np.datetime64(setup.elements.epoch, "ns")
