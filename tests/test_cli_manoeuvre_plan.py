@@ -405,3 +405,26 @@ def test_sun_aspect_at_ignition_is_flagged(tmp_path, capsys):
     # the budget table: the burn terms alone here (no sensitivity runs), with their dv consequence
     assert "Pointing budget at ignition" in text and "RSS of the terms" in text and "dv m/s" in text
     assert "burn terms sampled / analytic: thrust_misalignment" in text
+
+
+def test_power_sun_band_decides_with_its_violated_intervals(tmp_path, capsys):
+    """[constraints] power_sun_angle_max_deg = 80: the slew (87.6 deg at worst) and the burn (85.9 deg) both fail.
+
+    Every sample of both windows is above 80 deg: the violated interval is the whole window (55 of
+    55 pulses, 5 of 5 burn samples); ``summary`` reprints it from the plan file.
+    """
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(EXAMPLE.read_text() + "\n[constraints]\npower_sun_angle_max_deg = 80.0\n")
+    out = tmp_path / "p.h5"
+    assert main(["plan", str(scenario), "--samples", "100", "--sensitivity-samples", "0", "--quiet", "-o",
+                 str(out)]) == 3
+    captured = capsys.readouterr()
+    assert captured.err == ("gtoattitude plan: NO-GO (manoeuvre at apogee 1: power sun angle; burn at apogee 3: "
+                            "power sun angle); exit code 3 (--report-only: exit 0)\n")
+    burn = ("power sun angle          worst   85.94 deg at 1981-12-21T02:07:40 UTC, allowed 0..80 deg: violated from "
+            "1981-12-21T02:07:40 UTC .. 1981-12-21T02:08:20 UTC (5 of 5 samples)")
+    assert burn in captured.out and "(55 of 55 samples)" in captured.out
+    # the search honours the power band as the sensor band: 85.94 - 80 deg, on the 6-deg ring
+    assert "6.00 deg from the target (search every 0.5 deg out to 30 deg); dv penalty 159.7" in captured.out
+    assert main(["summary", str(out)]) == 0
+    assert burn in capsys.readouterr().out

@@ -328,6 +328,22 @@ ROWS = [
                                                          "100.0\nsun_aspect_max_deg = 90.0\n", base="spinner-leop"))],
         "key 'apogee_burn[1].sun_aspect_max_deg': must be > 'apogee_burn[1].sun_aspect_min_deg' = 100.0, got 90.0",
         leaves=("band.toml",)),
+    Row("constraints-power-band-order", "limits",
+        lambda d, m: ["scenario", "check", str(_write(d, "power.toml", builtin_text("spinner-leop")
+                                                      + "\n[constraints]\npower_sun_angle_min_deg = 100.0\n"
+                                                        "power_sun_angle_max_deg = 90.0\n"))],
+        "key 'constraints.power_sun_angle_max_deg': must be > 'constraints.power_sun_angle_min_deg' = 100.0, got 90.0",
+        leaves=("power.toml",)),
+    Row("constraints-power-band-range", "limits",
+        lambda d, m: ["plan", str(_write(d, "power.toml", AMF.read_text()
+                                         + "\n[constraints]\npower_sun_angle_min_deg = 190.0\n")), "--samples", "8"],
+        "key 'constraints.power_sun_angle_min_deg'", leaves=("power.toml",)),
+    Row("plan-campaign-power-no-go", "no-go",
+        lambda d, m: ["plan", str(_write(d, "power.toml", builtin_text("spinner-leop")
+                                         + "\n[constraints]\npower_sun_angle_max_deg = 68.0\n")),
+                      "--samples", "8", "--quiet", "-o", "p.h5"],
+        "gtoattitude plan: NO-GO (burn at apogee 4: power sun angle; burn at apogee 6: power sun angle); exit code 3 "
+        "(--report-only: exit 0)", before_work=False, code=3, leaves=("power.toml", "p.h5")),
     Row("montecarlo-campaign-revolutions", "limits",
         lambda d, m: ["montecarlo", "spinner-leop", "--samples", "8", "--revolutions", "4"],
         "--revolutions: scenario 'spinner-leop' has [[apogee_burn]] tables; its Monte Carlo flies every member from "

@@ -7,7 +7,13 @@ sampled over its whole window and every check is evaluated at every sample:
 check                  value at a sample (pass where)                             unit
 =====================  =========================================================  ==============
 sun aspect             theta = angle(z, s), s the Sun from the satellite           rad
-                       (lo <= theta <= hi: the event's Sun-aspect band)
+                       (lo <= theta <= hi: the event's Sun-aspect band, the
+                       Sun sensor's)
+power sun angle        the same theta against the spacecraft's power/thermal       rad
+                       band (``[constraints] power_sun_angle_min_deg`` ..
+                       ``_max_deg``: solar-array illumination of the drum,
+                       thermal limits of its top and bottom; only with the
+                       ``[constraints]`` table)
 earth sensor <name>    chord width w of the sensor's scan cone across the horizon  rad
                        ellipsoid (``models.earth_sensor.horizon_crossings``; the
                        cone crosses the Earth in front and w >= min_chord)
@@ -24,7 +30,11 @@ station visibility     max over stations of (elevation - mask)                  
 =====================  =========================================================  ==============
 
 A check passes when every sample passes; its worst value is the sample of least margin
-(``Check.worst`` and ``Check.at``, UTC).  An event is GO when every deciding check passes; the
+(``Check.worst`` and ``Check.at``, UTC).  A violated check gives its violated interval: the
+epochs of its first and last failing samples (``Check.violated_from``, ``Check.violated_to``,
+UTC; along a slew, the pulses at which the axis leaves and last stands outside the band) and
+how many samples fail (``Check.violated_samples``: fewer than the samples between them when
+the violation comes and goes).  An event is GO when every deciding check passes; the
 plan is GO when every event is.  The per-sensor checks are reported but do not decide
 (``Check.decides`` False): a spinner carries sensors for different geometries, and what the
 operations need is one usable sensor at every sample, the ``earth sensing`` check.
@@ -46,11 +56,13 @@ scenario's ``[earth_sensors]`` at their nominal mounting angles, plus the manoeu
 ``earth_sensor_mount_deg`` (minimum chord 0, no field-of-view check) when it gives one; the burn
 takes the last manoeuvre's (as its Sun-aspect band defaults to that manoeuvre's).
 Stations: geometric elevation (``models.earth.elevation``), Earth rotation of
-``models.earth.eci_to_ecef``.  The Sun-aspect band is the only power/thermal limit modelled (a
-power or thermal band of a spinner is a band of the Sun aspect of its axis).
+``models.earth.eci_to_ecef``.  The power/thermal band is a band of the same angle as the Sun
+aspect (for a spinner both are the angle between its axis and the Sun) but a limit of its own:
+the sensor's band says where the Sun sensor sees the Sun, the power/thermal band where the
+drum's solar cells give enough power and the top and bottom stay within their thermal limits.
 
-A burn that is NO-GO on the checks the axis can mend (:data:`AXIS_CHECKS`: Sun aspect, Earth
-sensing) gets the nearest admissible axis (:func:`admissible_axis`: rings about the target every
+A burn that is NO-GO on the checks the axis can mend (:data:`AXIS_CHECKS`: Sun aspect, power
+Sun angle, Earth sensing) gets the nearest admissible axis (:func:`admissible_axis`: rings about the target every
 :data:`OFFSET_STEP` out to :data:`MAX_OFFSET`), with its Delta v penalty and inclination error
 when the plan has a target orbit (``amf_targeting.burn_outcome``).  Eclipse and station
 visibility do not depend on the axis: only another epoch mends them.
@@ -75,6 +87,9 @@ STEP = 10.0
 """Sampling step of a burn window, s (near a GTO apogee the Earth's direction turns by < 4e-4 rad per step, the
 Moon's by < 1e-4 rad)."""
 
+NAT = np.datetime64("NaT", "ns")
+"""Not-a-time: the violated interval of a check that passes."""
+
 EXIT_NO_GO = 3
 """Exit code of ``gtoattitude plan`` when the plan is NO-GO (without ``--report-only``)."""
 
@@ -86,7 +101,8 @@ class Check:
     Parameters
     ----------
     name : str
-        "sun aspect", "earth sensor <name>", "moon in field <name>", "eclipse", "station visibility".
+        "sun aspect", "power sun angle", "earth sensor <name>", "moon in field <name>", "eclipse",
+        "station visibility".
     ok : bool
         Every sample passes.
     worst : float
@@ -99,6 +115,10 @@ class Check:
     unit : {"rad", "-"}
     decides : bool
         Counts for the GO/NO-GO (False: reported only; module notes).
+    violated_from, violated_to : numpy.datetime64[ns], UTC
+        Epochs of the first and the last failing sample (NaT when the check passes).
+    violated_samples : int
+        Failing samples (0 when it passes).
     """
 
     name: str
@@ -109,6 +129,9 @@ class Check:
     high: float
     unit: str
     decides: bool = True
+    violated_from: np.datetime64 = NAT
+    violated_to: np.datetime64 = NAT
+    violated_samples: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -169,6 +192,19 @@ class PlanConstraints:
         return tuple(f"{e.label}: {c.name}" for e in self.events for c in e.checks if c.decides and not c.ok)
 
 
+def power_sun_band(values: dict) -> tuple[float, float] | None:
+    """The power/thermal band (low, high) rad of a scenario's validated values.
+
+    None (no such check) without a ``[constraints]`` table giving ``power_sun_angle_min_deg`` or
+    ``power_sun_angle_max_deg``; the one not given is 0 or 180 deg.
+    """
+    table = values.get("constraints") or {}
+    low, high = table.get("power_sun_angle_min_deg"), table.get("power_sun_angle_max_deg")
+    if low is None and high is None:
+        return None
+    return (0.0 if low is None else float(low) * np.pi / 180.0, np.pi if high is None else float(high) * np.pi / 180.0)
+
+
 def coast_positions(epoch, r, v, dt) -> tuple[np.ndarray, np.ndarray]:
     """(UTC epochs (n,), positions (n, 3) m) on the two-body ellipse through (r, v) at ``epoch``, ``dt`` s later."""
     el = propagate_kepler(elements_from_state(np.asarray(r, float), np.asarray(v, float), np.datetime64(epoch, "ns")),
@@ -178,18 +214,27 @@ def coast_positions(epoch, r, v, dt) -> tuple[np.ndarray, np.ndarray]:
 
 def _worst(value, ok, margin, epochs, name, low, high, unit, decides: bool = True) -> Check:
     k = int(np.argmin(margin))
-    return Check(name, bool(np.all(ok)), float(value[k]), np.datetime64(epochs[k], "ns"), float(low), float(high), unit,
-                 decides)
+    failing = np.flatnonzero(~np.asarray(ok, dtype=bool))
+    first, last = (NAT, NAT) if not len(failing) else (np.datetime64(epochs[failing[0]], "ns"),
+                                                       np.datetime64(epochs[failing[-1]], "ns"))
+    return Check(name, not len(failing), float(value[k]), np.datetime64(epochs[k], "ns"), float(low), float(high), unit,
+                 decides, first, last, len(failing))
 
 
-def _sampled(epochs, r, z, *, sun_aspect_limits, sensors=(), mounts=(), stations=()) -> list[tuple]:
+def _band(name, theta, limits) -> tuple:
+    lo, hi = limits
+    return name, theta, (theta >= lo) & (theta <= hi), np.minimum(theta - lo, hi - theta), lo, hi, "rad", True
+
+
+def _sampled(epochs, r, z, *, sun_aspect_limits, sensors=(), mounts=(), stations=(),
+             power_sun_limits=None) -> list[tuple]:
     """(name, value, ok, margin, low, high, unit, decides) per check, arrays over the samples (module table)."""
     n = len(r)
     sun = sun_direction_from_satellite(r, epochs)
     theta = angle_between(z, sun)
-    lo, hi = sun_aspect_limits
-    rows = [("sun aspect", theta, (theta >= lo) & (theta <= hi), np.minimum(theta - lo, hi - theta), lo, hi, "rad",
-             True)]
+    rows = [_band("sun aspect", theta, sun_aspect_limits)]
+    if power_sun_limits is not None:
+        rows.append(_band("power sun angle", theta, power_sun_limits))
     pole = pole_of_date(epochs)
 
     def coverage(name, gamma, min_chord, ellipsoid):
@@ -224,7 +269,8 @@ def _sampled(epochs, r, z, *, sun_aspect_limits, sensors=(), mounts=(), stations
     return rows
 
 
-def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=(), stations=()) -> tuple:
+def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=(), stations=(),
+                  power_sun_limits=None) -> tuple:
     """Every check of one window, sampled at ``epochs`` (module table).
 
     Parameters
@@ -242,6 +288,8 @@ def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=
         chord 0, default horizon height.
     stations : sequence of models.stations.Station
         With any, the station-visibility check.
+    power_sun_limits : (float, float) or None, rad
+        The power/thermal band of the angle between the axis and the Sun (None: no such check).
 
     Returns
     -------
@@ -251,12 +299,12 @@ def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=
     r = np.asarray(r_sat, dtype=float).reshape(-1, 3)
     z = np.broadcast_to(np.asarray(axes, dtype=float), r.shape)
     rows = _sampled(epochs, r, z, sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts,
-                    stations=stations)
+                    stations=stations, power_sun_limits=power_sun_limits)
     return tuple(_worst(value, ok, margin, epochs, name, low, high, unit, decides)
                  for name, value, ok, margin, low, high, unit, decides in rows)
 
 
-AXIS_CHECKS = ("sun aspect", "earth sensing")
+AXIS_CHECKS = ("sun aspect", "power sun angle", "earth sensing")
 """The deciding checks a change of the burn axis can mend (eclipse and station visibility do not depend on it)."""
 
 MAX_OFFSET = np.radians(30.0)
@@ -308,7 +356,8 @@ def _ring(target, offset: float, step: float) -> np.ndarray:
 
 
 def admissible_axis(epochs, r_sat, target, *, sun_aspect_limits, sensors=(), mounts=(), amf=None,
-                    max_offset: float = MAX_OFFSET, step: float = OFFSET_STEP) -> AdmissibleAxis:
+                    max_offset: float = MAX_OFFSET, step: float = OFFSET_STEP, power_sun_limits=None,
+                    cost=None) -> AdmissibleAxis:
     """The nearest axis to ``target`` passing :data:`AXIS_CHECKS` at every sample of a burn window.
 
     Rings about the target, ``step`` apart out to ``max_offset``, each searched at clock angles
@@ -317,11 +366,15 @@ def admissible_axis(epochs, r_sat, target, *, sun_aspect_limits, sensors=(), mou
 
     Parameters
     ----------
-    epochs, r_sat, sun_aspect_limits, sensors, mounts
+    epochs, r_sat, sun_aspect_limits, sensors, mounts, power_sun_limits
         As :func:`window_checks` (the burn's samples).
     target : ndarray (3,)
     amf : (epoch, r, v, AmfBurn), optional
         The burn at the firing apogee (``operations.amf_at_apogee``): the costs of the axis.
+    cost : callable, optional
+        Instead of ``amf``: ``cost(axes (k, 3)) -> (delta_v_penalty (k,) m/s, inclination_error
+        (k,) rad, score (k,))`` of firing along each axis (a campaign burn re-solved from it,
+        ``firing.campaign_constraints``); the ring's axis of least score is kept.
     """
     if not (0.0 < step <= max_offset <= np.pi / 2):
         raise ValueError(f"need 0 < step <= max_offset <= 90 deg, got step {np.degrees(step):g} deg, "
@@ -335,7 +388,8 @@ def admissible_axis(epochs, r_sat, target, *, sun_aspect_limits, sensors=(), mou
     def passing(axes, at):
         n = len(at)
         rows = _sampled(np.tile(epochs[at], len(axes)), np.tile(r[at], (len(axes), 1)), np.repeat(axes, n, axis=0),
-                        sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts)
+                        sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts,
+                        power_sun_limits=power_sun_limits)
         return np.all([row[2].reshape(len(axes), n).all(axis=1) for row in rows if row[0] in AXIS_CHECKS], axis=0)
 
     for offset in np.arange(1, int(np.floor(max_offset / step + 1e-9)) + 1) * step:
@@ -346,24 +400,30 @@ def admissible_axis(epochs, r_sat, target, *, sun_aspect_limits, sensors=(), mou
         if not len(axes):
             continue
         good = axes
-        if amf is None:
+        if amf is None and cost is None:
             return AdmissibleAxis(good[0], float(offset), float(step), float(max_offset))
-        epoch, r0, v0, burn = amf
-        out = burn_outcome(burn, r0, v0, good, epoch)
-        k = int(np.argmin(out.delta_v_penalty))
-        return AdmissibleAxis(good[k], float(offset), float(step), float(max_offset), float(out.delta_v_penalty[k]),
-                              float(out.inclination_error[k]))
+        if cost is None:
+            epoch, r0, v0, burn = amf
+            out = burn_outcome(burn, r0, v0, good, epoch)
+            penalty, inclination = out.delta_v_penalty, out.inclination_error
+            score = penalty
+        else:
+            penalty, inclination, score = (np.asarray(x, dtype=float) for x in cost(good))
+        k = int(np.argmin(score))
+        return AdmissibleAxis(good[k], float(offset), float(step), float(max_offset), float(penalty[k]),
+                              float(inclination[k]))
     return AdmissibleAxis(None, None, float(step), float(max_offset),
                           reason=f"no axis within {np.degrees(max_offset):g} deg of the target passes "
-                                 + " and ".join(AXIS_CHECKS))
+                                 + " and ".join(n for n in AXIS_CHECKS
+                                                if n != "power sun angle" or power_sun_limits is not None))
 
 
-def manoeuvre_checks(m, r, v, *, sensors=(), stations=()) -> EventChecks:
+def manoeuvre_checks(m, r, v, *, sensors=(), stations=(), power_sun_limits=None) -> EventChecks:
     """The checks of a ``manoeuvre.ManoeuvrePlan`` at every pulse, from the state (r, v) at its apogee ``m.epoch``."""
     seq, period = m.sequence, m.event.thrusters.spin_period
     epochs, pos = coast_positions(m.epoch, r, v, np.arange(seq.n_pulses + 1) * period)
     checks = window_checks(epochs, pos, seq.axes, sun_aspect_limits=m.event.sun_aspect_limits, sensors=sensors,
-                           mounts=_mounts(m), stations=stations)
+                           mounts=_mounts(m), stations=stations, power_sun_limits=power_sun_limits)
     return EventChecks("manoeuvre", int(m.event.apogee), epochs[0], epochs[-1], float(period), len(epochs), checks)
 
 
@@ -385,16 +445,16 @@ def _burn_samples(epoch, r, v, duration: float | None, step: float):
 
 
 def burn_checks(apogee: int, epoch, r, v, axis, duration: float | None, *, sun_aspect_limits, sensors=(),
-                mounts=(), stations=(), step: float = STEP) -> EventChecks:
+                mounts=(), stations=(), step: float = STEP, power_sun_limits=None) -> EventChecks:
     """The checks of the burn centred on the apogee ``epoch`` (state r, v) for ``duration`` s (None: impulsive)."""
     epochs, pos, spacing = _burn_samples(epoch, r, v, duration, step)
     checks = window_checks(epochs, pos, axis, sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts,
-                           stations=stations)
+                           stations=stations, power_sun_limits=power_sun_limits)
     return EventChecks("burn", int(apogee), epochs[0], epochs[-1], spacing, len(epochs), checks)
 
 
 def plan_constraints(model, plan, *, sensors=(), stations=(), burn_duration=None, amf=None,
-                     step: float = STEP) -> PlanConstraints:
+                     step: float = STEP, power_sun_limits=None) -> PlanConstraints:
     """Every event of a ``planning.FiringPlan`` checked over its window: its manoeuvres, then the burn.
 
     When the burn is NO-GO on :data:`AXIS_CHECKS` alone, :func:`admissible_axis` searches the
@@ -415,16 +475,20 @@ def plan_constraints(model, plan, *, sensors=(), stations=(), burn_duration=None
         The burn onto the target orbit: the Delta v and inclination cost of the admissible axis.
     step : float, s
         Burn sampling step.
+    power_sun_limits : (float, float) or None, rad
+        The power/thermal band (:func:`power_sun_band`), checked over every manoeuvre and the burn.
     """
     events = []
     for m in plan.manoeuvres:
         _, r, v, _ = model.apogee_state(int(m.event.apogee))
-        events.append(manoeuvre_checks(m, r, v, sensors=sensors, stations=stations))
+        events.append(manoeuvre_checks(m, r, v, sensors=sensors, stations=stations,
+                                       power_sun_limits=power_sun_limits))
     epoch, r, v, _ = model.apogee_state(int(plan.firing_apogee))
     limits = plan.conditions.sun_aspect_limits if plan.conditions is not None else (0.0, np.pi)
     mounts = _mounts(plan.manoeuvres[-1] if plan.manoeuvres else None)
     burn = burn_checks(plan.firing_apogee, epoch, r, v, plan.target, burn_duration, sun_aspect_limits=limits,
-                       sensors=sensors, mounts=mounts, stations=stations, step=step)
+                       sensors=sensors, mounts=mounts, stations=stations, step=step,
+                       power_sun_limits=power_sun_limits)
     events.append(burn)
     admissible = None
     failed = [c.name for c in burn.checks if c.decides and not c.ok]
@@ -437,5 +501,5 @@ def plan_constraints(model, plan, *, sensors=(), stations=(), burn_duration=None
         else:
             epochs, pos, _ = _burn_samples(epoch, r, v, burn_duration, step)
             admissible = admissible_axis(epochs, pos, plan.target, sun_aspect_limits=limits, sensors=sensors,
-                                         mounts=mounts, amf=amf)
+                                         mounts=mounts, amf=amf, power_sun_limits=power_sun_limits)
     return PlanConstraints(tuple(events), admissible)

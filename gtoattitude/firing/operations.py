@@ -31,7 +31,7 @@ from ..propagator.loop.state import ACTIVE
 from ..scenarios.build import RPM
 from ..scenarios.loader import parse_scenario
 from .burn_budget import BurnTerms, ignition_axes, parse_burn
-from .constraints import plan_constraints
+from .constraints import plan_constraints, power_sun_band
 from .handoff import estimate_from_filter_file, problem_from_estimate
 from .manoeuvre import ManoeuvrePlan, parse_manoeuvres, plan_chain, plan_firing_with_manoeuvre
 from ..models.vectors import unit_from_radec
@@ -217,7 +217,8 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
         plan = dataclasses.replace(plan, amf=amf_consequence(*amf, z, status, *amf_target))
     sensors, stations = scenario_sensors_and_stations(model)
     constraints = plan_constraints(model, plan, sensors=sensors, stations=stations,
-                                   burn_duration=None if terms is None else terms.burn.duration, amf=amf)
+                                   burn_duration=None if terms is None else terms.burn.duration, amf=amf,
+                                   power_sun_limits=power_sun_band(scenario_values(model)[0]))
     return dataclasses.replace(plan, constraints=constraints)
 
 

@@ -59,7 +59,9 @@ Layout of ``/plan`` (angles in rad, axes unit vectors in EME2000):
   ``constraint_apogee``, ``constraint_start`` / ``constraint_end`` (ISO UTC),
   ``constraint_step`` (s), ``constraint_samples``, ``constraint_n_checks`` (E,); per check
   ``check_name``, ``check_ok`` (bool), ``check_worst``, ``check_at`` (ISO UTC), ``check_low``,
-  ``check_high``, ``check_unit`` (rad or -) and ``check_decides`` (bool) (C,); for a burn
+  ``check_high``, ``check_unit`` (rad or -), ``check_decides`` (bool), the violated interval
+  ``check_violated_from`` / ``check_violated_to`` (ISO UTC of the first and last failing sample,
+  "" when ok) and ``check_violated_samples`` (C,) (a file without them reads as no interval); for a burn
   NO-GO, attributes ``admissible_found``, ``admissible_offset``, ``admissible_step``,
   ``admissible_max_offset`` (rad), ``admissible_delta_v_penalty`` (m/s),
   ``admissible_inclination_error`` (rad) (NaN: none), ``admissible_reason`` and
@@ -348,16 +350,25 @@ def _constraints(p: PlanConstraints | None) -> tuple[dict, dict]:
         "check_low": each(lambda c: c.low, "rad or - (check_unit)", float, checks),
         "check_high": each(lambda c: c.high, "rad or - (check_unit)", float, checks),
         "check_unit": each(lambda c: c.unit, "-", str, checks),
-        "check_decides": each(lambda c: c.decides, "-", bool, checks)}
+        "check_decides": each(lambda c: c.decides, "-", bool, checks),
+        "check_violated_from": each(lambda c: "" if c.ok else _utc(c.violated_from), "UTC", str, checks),
+        "check_violated_to": each(lambda c: "" if c.ok else _utc(c.violated_to), "UTC", str, checks),
+        "check_violated_samples": each(lambda c: c.violated_samples, "-", int, checks)}
 
 
 def _load_constraints(a: dict, d: dict) -> PlanConstraints | None:
     if "constraints_go" not in a:
         return None
-    checks = [Check(str(n), bool(ok), float(w), _epoch(at), float(lo), float(hi), str(u), bool(by))
-              for n, ok, w, at, lo, hi, u, by in zip(d["check_name"], d["check_ok"], d["check_worst"], d["check_at"],
-                                                     d["check_low"], d["check_high"], d["check_unit"],
-                                                     d["check_decides"])]
+    nat, n_checks = np.datetime64("NaT", "ns"), len(d["check_name"])
+    froms = d.get("check_violated_from", [""] * n_checks)
+    tos = d.get("check_violated_to", [""] * n_checks)
+    counts = d.get("check_violated_samples", [0] * n_checks)
+    checks = [Check(str(n), bool(ok), float(w), _epoch(at), float(lo), float(hi), str(u), bool(by),
+                    _epoch(f) if str(f) else nat, _epoch(t) if str(t) else nat, int(k))
+              for n, ok, w, at, lo, hi, u, by, f, t, k in zip(d["check_name"], d["check_ok"], d["check_worst"],
+                                                              d["check_at"], d["check_low"], d["check_high"],
+                                                              d["check_unit"], d["check_decides"], froms, tos,
+                                                              counts)]
     events, first = [], 0
     for k, count in enumerate(int(x) for x in d["constraint_n_checks"]):
         events.append(EventChecks(str(d["constraint_event"][k]), int(d["constraint_apogee"][k]),

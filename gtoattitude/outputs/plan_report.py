@@ -220,7 +220,7 @@ def _value_text(unit: str, x: float) -> str:
 def allowed_text(c) -> str:
     """The band of a ``constraints.Check`` in words (degrees)."""
     name = c.name
-    if name == "sun aspect":
+    if name in ("sun aspect", "power sun angle"):
         return f"{np.degrees(c.low):.0f}..{np.degrees(c.high):.0f} deg"
     if name.startswith("earth sensor") or name == "earth sensing":
         return f"chord >= {np.degrees(c.low):.1f} deg"
@@ -231,13 +231,26 @@ def allowed_text(c) -> str:
     return "elevation above the mask >= 0 deg"
 
 
-def constraint_rows(constraints) -> list[tuple[str, ...]]:
-    """(event, check, worst value, when UTC, allowed, result) per check of a ``PlanConstraints``.
+def violated_interval_text(c, samples: int) -> str:
+    """" from <first> .. <last> failing sample UTC (<n> of <samples> samples)" of a failed ``constraints.Check``.
 
-    The result is "ok", "violated", or "not met (does not decide)" for a check reported only.
+    "" when it passes.
+    """
+    if c.ok or np.isnat(c.violated_from):
+        return ""
+    return (f" from {utc_text(c.violated_from)} .. {utc_text(c.violated_to)} ({c.violated_samples} of "
+            f"{samples} samples)")
+
+
+def constraint_rows(constraints) -> list[tuple[str, ...]]:
+    """(event, check, worst value, when UTC, allowed, result, violated interval) per check of a ``PlanConstraints``.
+
+    The result is "ok", "violated", or "not met (does not decide)" for a check reported only; the
+    violated interval :func:`violated_interval_text` ("" when ok).
     """
     return [(e.label, c.name, _value_text(c.unit, c.worst), utc_text(c.at), allowed_text(c),
-             "ok" if c.ok else "violated" if c.decides else "not met (does not decide)")
+             "ok" if c.ok else "violated" if c.decides else "not met (does not decide)",
+             violated_interval_text(c, e.samples))
             for e in constraints.events for c in e.checks]
 
 
@@ -252,8 +265,8 @@ def _constraint_lines(constraints) -> list[str]:
         lines.append(f"  {e.label}: {utc_text(e.start)} .. {utc_text(e.end)} ({sampling}): "
                      f"{'GO' if e.go else 'NO-GO'}")
         for _ in e.checks:
-            _, name, worst, when, allowed, result = next(rows)
-            lines.append(f"    {name:24s} worst {worst:>11s} at {when}, allowed {allowed}: {result}")
+            _, name, worst, when, allowed, result, interval = next(rows)
+            lines.append(f"    {name:24s} worst {worst:>11s} at {when}, allowed {allowed}: {result}{interval}")
     verdict = "GO" if constraints.go else "NO-GO (" + "; ".join(constraints.failed) + ")"
     lines.append(f"  plan: {verdict}")
     if constraints.admissible is not None:

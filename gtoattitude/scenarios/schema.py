@@ -995,6 +995,21 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         rules=(Exclusive(("apogee", "ignition_epoch")), Ordered("sun_aspect_min_deg", "sun_aspect_max_deg")),
         array_rules=(BurnSequence(),),
     ),
+    Section(
+        "constraints",
+        "Spacecraft limits checked by `plan` over every manoeuvre, the burn and every [[apogee_burn]] "
+        "(firing/constraints.py, firing/campaign_constraints.py): the power/thermal band of the angle between "
+        "the spin axis and the Sun (solar-array illumination of the drum, thermal limits of its top and bottom), "
+        "a check of its own beside the Sun-sensor band of each event (sun_aspect_min_deg / sun_aspect_max_deg).",
+        (
+            _f("power_sun_angle_min_deg", "Lowest allowed angle between the spin axis and the Sun (default 0 when "
+               "only the highest is given; neither: no power/thermal check).", None, "deg", 0.0, 180.0),
+            _f("power_sun_angle_max_deg", "Highest allowed angle between the spin axis and the Sun (default 180 "
+               "when only the lowest is given).", None, "deg", 0.0, 180.0),
+        ),
+        optional=True,
+        rules=(Ordered("power_sun_angle_min_deg", "power_sun_angle_max_deg"),),
+    ),
 )
 
 TABLES: tuple[Section, ...] = SECTIONS + FILTER_SECTIONS + MONTECARLO_SECTIONS

@@ -323,3 +323,72 @@ def test_plan_constraints_search_only_what_the_axis_can_mend():
     found = plan_constraints(Model(), plan, burn_duration=600.0)
     assert not found.go and found.admissible.axis is None
     assert found.admissible.reason == "eclipse does not depend on the axis: move the burn"
+
+
+def test_violated_interval_along_the_slew_against_the_scan(chain):
+    """A band cut through the path's Sun-aspect range: the first and last failing pulses of the scan, and their count."""
+    _, m, r, v = chain
+    t = _pulse_times(m)
+    theta = _angle(m.sequence.axes, sun_position(_epochs(m.epoch, t)) - _orbit(r, v, t))
+    lo = 0.5 * (theta.min() + theta.max())
+    m_cut = dataclasses.replace(m, event=dataclasses.replace(m.event, sun_aspect_limits=(lo, np.pi)))
+    c = _by_name(manoeuvre_checks(m_cut, r, v).checks, "sun aspect")
+    bad = np.flatnonzero(theta < lo)
+    assert 0 < len(bad) < len(t)
+    assert c.violated_from == _epochs(m.epoch, t[bad[0]]) and c.violated_to == _epochs(m.epoch, t[bad[-1]])
+    assert c.violated_samples == len(bad)
+    ok = _by_name(manoeuvre_checks(m, r, v).checks, "sun aspect")
+    assert ok.ok and np.isnat(ok.violated_from) and np.isnat(ok.violated_to) and ok.violated_samples == 0
+
+
+def test_power_sun_angle_band_is_its_own_check(chain):
+    """The power/thermal band over the slew against the scanned axis-Sun angle, beside an unviolated Sun-aspect band."""
+    model, m, r, v = chain
+    t = _pulse_times(m)
+    epochs = _epochs(m.epoch, t)
+    theta = _angle(m.sequence.axes, sun_position(epochs) - _orbit(r, v, t))
+    high = 0.5 * (theta.min() + theta.max())
+    checks = manoeuvre_checks(m, r, v, power_sun_limits=(0.0, high)).checks
+    power, sensor = _by_name(checks, "power sun angle"), _by_name(checks, "sun aspect")
+    assert sensor.ok and not power.ok and power.decides  # the sensor's 30..150 deg band holds, the power band not
+    k = int(np.argmin(high - theta))
+    assert power.worst == pytest.approx(theta[k], abs=1e-6) and power.at == epochs[k]
+    bad = np.flatnonzero(theta > high)
+    assert (power.violated_from, power.violated_to, power.violated_samples) == (epochs[bad[0]], epochs[bad[-1]],
+                                                                               len(bad))
+    assert "power sun angle" not in [c.name for c in manoeuvre_checks(m, r, v).checks]  # none without a band
+    # the burn: the same band decides, and the admissible-axis search honours it
+    epoch, rb, vb, burn = amf_at_apogee(model, 3, 1.0 * DEG)
+    tb = np.linspace(-1800.0, 1800.0, 361)
+    eb, pb = _epochs(epoch, tb), _orbit(rb, vb, tb)
+    target = burn.thrust_direction
+    theta_b = _angle(target, sun_position(eb) - pb)
+    band = (0.0, theta_b.max() - 3.0 * DEG)
+    c = _by_name(burn_checks(3, epoch, rb, vb, target, 3600.0, sun_aspect_limits=(0, np.pi),
+                             power_sun_limits=band).checks, "power sun angle")
+    assert not c.ok and c.worst == pytest.approx(theta_b.max(), abs=1e-5)
+    found = admissible_axis(eb, pb, target, sun_aspect_limits=(0.0, np.pi), power_sun_limits=band,
+                            amf=(epoch, rb, vb, burn))
+    offset = _angle(found.axis, target)
+    assert 3.0 * DEG <= offset <= 3.0 * DEG + found.step + 1e-9  # the triangle inequality, as for the sensor band
+    assert _angle(found.axis, sun_position(eb) - pb).max() <= band[1] + 1e-9
+    none = admissible_axis(eb, pb, target, sun_aspect_limits=(0.0, np.pi), power_sun_limits=(0.0, 1.0 * DEG),
+                           max_offset=5.0 * DEG)
+    assert none.reason == "no axis within 5 deg of the target passes sun aspect and power sun angle and earth sensing"
+
+
+def test_power_sun_band_from_the_scenario(tmp_path):
+    from gtoattitude.firing.constraints import power_sun_band
+    from gtoattitude.scenarios.schema import ScenarioError
+
+    text = EXAMPLE.read_text()
+    assert power_sun_band(load_scenario(EXAMPLE).values) is None
+    for extra, band in (("power_sun_angle_min_deg = 40.0\n", (40.0, 180.0)),
+                        ("power_sun_angle_max_deg = 120.0\n", (0.0, 120.0)),
+                        ("power_sun_angle_min_deg = 40.0\npower_sun_angle_max_deg = 120.0\n", (40.0, 120.0))):
+        path = tmp_path / "c.toml"
+        path.write_text(text + "\n[constraints]\n" + extra)
+        assert np.degrees(power_sun_band(load_scenario(path).values)) == pytest.approx(band)
+    path.write_text(text + "\n[constraints]\npower_sun_angle_min_deg = 190.0\n")
+    with pytest.raises(ScenarioError, match=r"constraints.power_sun_angle_min_deg"):
+        load_scenario(path)
