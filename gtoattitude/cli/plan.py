@@ -189,7 +189,7 @@ def _run_campaign(args, scenario) -> int:
     import dataclasses
 
     from ..firing.campaign import parse_campaign
-    from ..firing.campaign_constraints import campaign_constraints, constraint_rows
+    from ..firing.campaign_constraints import admissible_rows, campaign_constraints, constraint_rows
     from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
     from ..firing.commands import campaign_burn_records
     from ..firing.propellant import propellant_budget
@@ -225,7 +225,8 @@ def _run_campaign(args, scenario) -> int:
         mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=args.seed,
                                       dispersions=dispersions, progress=bar.update)
     constraints = campaign_constraints(campaign, setup, mc.nominal, scenario)
-    tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints))
+    tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints),
+                                 admissible=admissible_rows(constraints))
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     burn_rows = campaign_burn_records(mc.nominal.records)
     if args.burns_csv:

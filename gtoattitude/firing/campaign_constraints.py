@@ -16,10 +16,27 @@ the coasting ellipse by 559 km at cut-off (|Delta v| T / 2 = 576 km), ~0.8 deg o
 direction.
 
 The Sun-aspect band of a burn is its ``[[apogee_burn]]`` ``sun_aspect_min_deg`` /
-``sun_aspect_max_deg`` (default 0 .. 180 deg: no band); the Earth sensors are the scenario's
+``sun_aspect_max_deg`` (default 0 .. 180 deg: no band), the power/thermal band the scenario's
+``[constraints]`` (``firing.constraints.power_sun_band``; no such check without it); the Earth sensors are the scenario's
 ``[earth_sensors]`` at their nominal mounting angles, the stations its ``[[station]]`` tables
 (``firing.operations.scenario_sensors_and_stations`` reads the same).  A burn is GO when every
 deciding check passes; the campaign when every burn is.  Epochs UTC.
+
+A burn NO-GO on the checks its axis can mend (``constraints.AXIS_CHECKS``) gets the nearest
+admissible axis (``constraints.admissible_axis``: rings about the thrust direction every 0.5
+deg to 30 deg, screened on the nominal flown samples; on the first ring holding admissible axes,
+the one of least equivalent Delta v: the extra Delta v plus 2 v sin(|Delta i| / 2), the plane
+change at the cut-off speed v that would remove the inclination left) and what firing along it costs, the burn
+re-solved from the admissible attitude (:func:`resolved_burns`): the same mean elements before
+the burn (the nominal member as flown up to it), the same centre (apogee) or ignition, the
+finite burn integrated as the plan flies it (``finite_burn.fly_burn``, J2 + Sun + Moon, mass
+flow); for an "orbit" target the duration is solved (secant iteration, to 1 km) so that the
+osculating perigee radius after the burn meets the target, and the cost is the Delta v beyond
+the nominal burn's and the inclination left from the target (the attitude being fixed, only one
+of the targets can be met); for a "delta_v" or "fixed" target the duration stays and the cost
+is the inclination from the nominal burn's (Delta v cost 0).  Later burns are not re-solved.
+A burn NO-GO on a check the axis cannot mend (eclipse, station visibility) gets none, with the
+reason.
 """
 
 from __future__ import annotations
@@ -29,10 +46,34 @@ import dataclasses
 import numpy as np
 
 from ..constants import DEG
+from ..propagator.ephemeris import advance
 from ..propagator.loop.revolutions import propagate_ensemble
-from .campaign import Campaign, FlownCampaign, fly_on_members, model_after
+from .campaign import (
+    PERIGEE_TOL,
+    Campaign,
+    FlownCampaign,
+    fly_on_members,
+    model_after,
+    osculating_state,
+    time_to_apogee,
+)
 from .campaign_products import fly_member_burn
-from .constraints import STEP, EventChecks, PlanConstraints, window_checks
+from .constraints import (
+    AXIS_CHECKS,
+    MAX_OFFSET,
+    OFFSET_STEP,
+    STEP,
+    AdmissibleAxis,
+    EventChecks,
+    PlanConstraints,
+    admissible_axis,
+    power_sun_band,
+    window_checks,
+)
+from .finite_burn import apsides_and_inclination, fly_burn
+
+SECANT_ITERATIONS = 12
+"""Most secant steps of :func:`resolved_burns` on the duration (each one finite-burn integration of every axis)."""
 
 
 def burn_window(record, step: float = STEP) -> np.ndarray:
@@ -60,13 +101,10 @@ def sun_aspect_band(table: dict) -> tuple[float, float]:
     return float(table.get("sun_aspect_min_deg", 0.0)) * DEG, float(table.get("sun_aspect_max_deg", 180.0)) * DEG
 
 
-def flown_burn_positions(campaign: Campaign, setup, nominal: FlownCampaign, step: float = STEP):
-    """Per nominal burn: (UTC epochs, EME2000 positions (n, 3) m, velocities m/s) of the burn flown with its thrust.
-
-    The samples of :func:`burn_window`; the states osculating (module notes).
-    """
+def _flown(campaign: Campaign, setup, nominal: FlownCampaign, step: float):
+    """Per nominal burn: (mean elements before it (1,), loop model, UTC epochs, positions, velocities)."""
     model = dataclasses.replace(setup.model, variability=None)
-    state, rng, done, out = setup.initial_state(1), np.random.default_rng(0), 0, []
+    state, rng, done = setup.initial_state(1), np.random.default_rng(0), 0
     for rec in nominal.records:
         if rec.passes_before > done:
             state = propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, rng=rng,
@@ -74,10 +112,61 @@ def flown_burn_positions(campaign: Campaign, setup, nominal: FlownCampaign, step
         done = rec.passes_before
         epochs = burn_window(rec, step)
         r, v, _ = fly_member_burn(state.elements, rec, campaign.engine, model, epochs)
-        out.append((epochs, r, v))
+        yield state.elements, model, epochs, r, v
         state = fly_on_members(state, rec, campaign.engine, model)
         model = model_after(model, rec.axial_inertia, rec.transverse_inertia)
-    return out
+
+
+def flown_burn_positions(campaign: Campaign, setup, nominal: FlownCampaign, step: float = STEP):
+    """Per nominal burn: (UTC epochs, EME2000 positions (n, 3) m, velocities m/s) of the burn flown with its thrust.
+
+    The samples of :func:`burn_window`; the states osculating (module notes).
+    """
+    return [(epochs, r, v) for _, _, epochs, r, v in _flown(campaign, setup, nominal, step)]
+
+
+def resolved_burns(elements, model, engine, rec, event, axes) -> tuple[np.ndarray, ...]:
+    """The burn of ``rec`` re-solved along each of ``axes`` (k, 3), each (k,).
+
+    Returns (durations s, Delta v m/s, inclinations rad, speeds at cut-off m/s).
+
+    ``elements``: the loop's mean elements before the burn (shape (1,)), ``model`` its loop
+    model, ``event`` the ``campaign.BurnEvent``.  Module notes: the centre (or the ignition)
+    kept; for an "orbit" target the duration meeting the target perigee radius (secant steps
+    from the nominal duration, at most :data:`SECANT_ITERATIONS`, to ``campaign.PERIGEE_TOL``),
+    else the nominal duration.  Inclinations osculating, EME2000, at cut-off.
+    """
+    axes = np.atleast_2d(np.asarray(axes, dtype=float))
+    k = len(axes)
+    el = elements[np.zeros(k, dtype=int)]
+    centre = None if event.apogee is None else float(time_to_apogee(elements, model)[0])
+    start = float((rec.ignition - elements.epoch[0]) / np.timedelta64(1, "s"))
+
+    def fly(duration):
+        mean = advance(el, start + 0.0 * duration if centre is None else centre - 0.5 * duration, model)
+        r0, v0 = osculating_state(mean, model)
+        arc = fly_burn(r0, v0, mean.epoch, np.full(k, rec.mass_before), engine, axes, duration, j2=model.j2,
+                       luni_solar=model.luni_solar)
+        rp, _, i = apsides_and_inclination(arc.r, arc.v, arc.cutoff)
+        return rp, arc.delta_v, i, np.linalg.norm(arc.v, axis=-1)
+
+    d0 = np.full(k, float(rec.duration))
+    rp0, dv, i, speed = fly(d0)
+    if event.target != "orbit":
+        return d0, dv, i, speed
+    f0 = rp0 - event.perigee_radius
+    d1 = d0 * (1.0 + np.where(f0 < 0.0, 0.02, -0.02))
+    rp1, dv, i, speed = fly(d1)
+    f1 = rp1 - event.perigee_radius
+    for _ in range(SECANT_ITERATIONS):
+        if np.all(np.abs(f1) <= PERIGEE_TOL):
+            break
+        slope = np.where(f1 != f0, (f1 - f0) / (d1 - d0), np.inf)
+        d2 = np.clip(d1 - f1 / slope, 0.5 * d0, 2.0 * d0)
+        d0, f0 = d1, f1
+        rp1, dv, i, speed = fly(d2)
+        d1, f1 = d2, rp1 - event.perigee_radius
+    return d1, dv, i, speed
 
 
 def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scenario, *,
@@ -85,18 +174,44 @@ def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scen
     """The checks of every nominal burn over its window (module notes); GO when every burn is GO.
 
     Each event is labelled "burn at apogee N" (N the ``[[apogee_burn]]`` apogee; for a burn
-    given by its ignition epoch, the loop's passes before it).
+    given by its ignition epoch, the loop's passes before it).  ``PlanConstraints.admissible``
+    is a tuple, one entry a burn: None for a GO burn, else its ``constraints.AdmissibleAxis``
+    (``delta_v_penalty``: the Delta v beyond the nominal burn's, m/s; ``inclination_error``:
+    the inclination after the re-solved burn minus the target's, or minus the nominal burn's
+    for a "delta_v" or "fixed" target, rad).
     """
     sensors, stations = scenario_sensors(scenario)
+    power = power_sun_band(scenario.values)
     tables = scenario.values["apogee_burn"]
-    events = []
-    for rec, event, table, (epochs, r, _) in zip(nominal.records, campaign.events, tables,
-                                             flown_burn_positions(campaign, setup, nominal, step), strict=True):
-        checks = window_checks(epochs, r, rec.direction, sun_aspect_limits=sun_aspect_band(table), sensors=sensors,
-                               stations=stations)
+    events, admissible = [], []
+    for rec, event, table, (elements, model, epochs, r, _) in zip(
+            nominal.records, campaign.events, tables, _flown(campaign, setup, nominal, step), strict=True):
+        band = sun_aspect_band(table)
+        checks = window_checks(epochs, r, rec.direction, sun_aspect_limits=band, sensors=sensors,
+                               stations=stations, power_sun_limits=power)
         apogee = event.apogee if event.apogee is not None else rec.passes_before
         events.append(EventChecks("burn", int(apogee), epochs[0], epochs[-1], float(step), len(epochs), checks))
-    return PlanConstraints(tuple(events))
+        failed = [c.name for c in checks if c.decides and not c.ok]
+        fixed = [name for name in failed if name not in AXIS_CHECKS]
+        if not failed:
+            admissible.append(None)
+        elif fixed:
+            admissible.append(AdmissibleAxis(None, None, OFFSET_STEP, MAX_OFFSET,
+                                             reason=f"{' and '.join(fixed)} {'does' if len(fixed) == 1 else 'do'} "
+                                                    "not depend on the axis: move the burn"))
+        else:
+            reference = event.inclination if event.target == "orbit" else float(rec.osculating.i)
+
+            def cost(axes, rec=rec, event=event, elements=elements, model=model, reference=reference):
+                _, dv, i, speed = resolved_burns(elements, model, campaign.engine, rec, event, axes)
+                extra, miss = dv - rec.delta_v, i - reference
+                # ranked by the equivalent Delta v: the extra Delta v plus the plane change
+                # 2 v sin(|di| / 2) at the cut-off speed that would remove the inclination left
+                return extra, miss, extra + 2.0 * speed * np.sin(0.5 * np.abs(miss))
+
+            admissible.append(admissible_axis(epochs, r, rec.direction, sun_aspect_limits=band, sensors=sensors,
+                                              power_sun_limits=power, cost=cost))
+    return PlanConstraints(tuple(events), tuple(admissible))
 
 
 def constraint_rows(constraints: PlanConstraints) -> list[dict]:
@@ -104,7 +219,9 @@ def constraint_rows(constraints: PlanConstraints) -> list[dict]:
 
     Keys: ``event`` ("burn at apogee N"), ``start_utc``, ``end_utc``, ``samples``, ``step_s``,
     ``check``, ``worst`` and ``low``, ``high`` (deg, or the visible Sun fraction for the eclipse:
-    ``unit`` "deg" or "-"), ``at_utc``, ``decides`` and ``ok`` (0 or 1).
+    ``unit`` "deg" or "-"), ``at_utc``, ``decides`` and ``ok`` (0 or 1), and the violated interval
+    ``violated_from_utc`` / ``violated_to_utc`` (first and last failing sample; "" when ok) with
+    ``violated_samples``.
     """
     from ..store.ccsds import utc
 
@@ -116,7 +233,34 @@ def constraint_rows(constraints: PlanConstraints) -> list[dict]:
                          "step_s": float(e.step), "check": c.name, "worst": float(c.worst) * scale,
                          "unit": "deg" if c.unit == "rad" else c.unit, "at_utc": utc(c.at),
                          "low": float(c.low) * scale, "high": float(c.high) * scale, "decides": int(c.decides),
-                         "ok": int(c.ok)})
+                         "ok": int(c.ok), "violated_from_utc": "" if c.ok else utc(c.violated_from),
+                         "violated_to_utc": "" if c.ok else utc(c.violated_to),
+                         "violated_samples": int(c.violated_samples)})
+    return rows
+
+
+def admissible_rows(constraints: PlanConstraints) -> list[dict]:
+    """One row a NO-GO burn: its nearest admissible axis and cost (edge units; the plan file's ``/admissible``).
+
+    Keys: ``event``, ``found`` (0 or 1), ``offset_deg``, ``ra_deg``, ``dec_deg`` (EME2000),
+    ``delta_v_cost_m_s``, ``inclination_error_deg`` (NaN without an axis), ``step_deg``,
+    ``max_offset_deg`` and ``reason`` ("" with an axis).  Empty when every burn is GO.
+    """
+    from ..models.vectors import radec_from_unit
+
+    rows = []
+    for e, a in zip(constraints.events, constraints.admissible or (None,) * len(constraints.events), strict=True):
+        if a is None:
+            continue
+        ra, dec = (np.nan, np.nan) if a.axis is None else (float(np.degrees(x)) for x in radec_from_unit(a.axis))
+        rows.append({"event": e.label, "found": int(a.axis is not None),
+                     "offset_deg": np.nan if a.offset is None else float(np.degrees(a.offset)),
+                     "ra_deg": ra, "dec_deg": dec,
+                     "delta_v_cost_m_s": np.nan if a.delta_v_penalty is None else float(a.delta_v_penalty),
+                     "inclination_error_deg": np.nan if a.inclination_error is None
+                     else float(np.degrees(a.inclination_error)),
+                     "step_deg": float(np.degrees(a.step)), "max_offset_deg": float(np.degrees(a.max_offset)),
+                     "reason": a.reason})
     return rows
 
 

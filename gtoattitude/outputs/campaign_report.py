@@ -66,8 +66,32 @@ def _allowed(row) -> str:
     return f"{row['low']:.2f} .. {row['high']:.2f}{unit}"
 
 
-def constraint_lines(rows: list[dict]) -> list[str]:
-    """The checks over each burn's window and the GO/NO-GO, from the plan file's constraint rows."""
+def violated_text(row) -> str:
+    """" from <first> .. <last> failing sample (<n> of <samples> samples)" of a failed check row.
+
+    "" when it passes or the row has no interval (a file written before the rows had one).
+    """
+    if row["ok"] or not row.get("violated_from_utc"):
+        return ""
+    return (f" from {row['violated_from_utc'][:19]} .. {row['violated_to_utc'][:19]} "
+            f"({row['violated_samples']} of {row['samples']} samples)")
+
+
+def admissible_line(row) -> str:
+    """One line on a NO-GO burn's nearest admissible axis (a row of the plan file's ``/admissible``)."""
+    if not row["found"]:
+        return f"{row['event']}: no admissible axis: {row['reason']}"
+    return (f"{row['event']}: nearest admissible axis RA {row['ra_deg']:.3f} deg, Dec {row['dec_deg']:.3f} deg, "
+            f"{row['offset_deg']:.2f} deg from the planned one (rings every {row['step_deg']:g} deg): burn re-solved "
+            f"along it, Delta v {row['delta_v_cost_m_s']:+.3f} m/s, inclination error {row['inclination_error_deg']:+.4f} "
+            "deg")
+
+
+def constraint_lines(rows: list[dict], admissible: list[dict] = ()) -> list[str]:
+    """The checks over each burn's window and the GO/NO-GO, from the plan file's constraint rows.
+
+    ``admissible``: the plan file's admissible-axis rows of the NO-GO burns.
+    """
     if not rows:
         return []
     out = ["", "constraints over each burn (worst sample of the window, on the trajectory flown with the thrust; "
@@ -82,9 +106,11 @@ def constraint_lines(rows: list[dict]) -> list[str]:
                        f"{r['step_s']:g} s): {'GO' if go else 'NO-GO'}")
         worst = f"{r['worst']:.3f}" + (" deg" if r["unit"] == "deg" else "")
         result = "ok" if r["ok"] else "violated" if r["decides"] else "not met (does not decide)"
-        out.append(f"    {r['check']:24s} worst {worst:>11s} at {r['at_utc'][:19]}, allowed {_allowed(r)}: {result}")
+        out.append(f"    {r['check']:24s} worst {worst:>11s} at {r['at_utc'][:19]}, allowed {_allowed(r)}: {result}"
+                   + violated_text(r))
     failed = [f"{r['event']}: {r['check']}" for r in rows if r["decides"] and not r["ok"]]
     out.append("  plan: " + ("GO" if not failed else "NO-GO (" + "; ".join(failed) + ")"))
+    out += [f"  {admissible_line(a)}" for a in admissible]
     return out
 
 
@@ -124,7 +150,7 @@ def campaign_plan_text(tables) -> str:
         cells = [[label] + [fmt.format(b[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
                  for key, label, fmt in ORBIT_ROWS]
         out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
-    out += constraint_lines(tables.constraints)
+    out += constraint_lines(tables.constraints, tables.admissible)
     return "\n".join(out)
 
 

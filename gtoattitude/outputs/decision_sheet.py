@@ -60,7 +60,7 @@ def _constraints_section(constraints) -> Section:
     verdict = "GO" if constraints.go else "NO-GO: " + "; ".join(constraints.failed)
     return Section(f"Constraints over every phase: {'GO' if constraints.go else 'NO-GO'}",
                    table_header=("event", "check", "worst", "at", "allowed", "result"),
-                   table_rows=tuple(tuple(r[:5]) + (r[5].upper(),) for r in constraint_rows(constraints)),
+                   table_rows=tuple(tuple(r[:5]) + (r[5].upper() + r[6],) for r in constraint_rows(constraints)),
                    note=f"Plan {verdict}. Worst sample of each event's whole window ({sampling})."
                         + ("" if constraints.admissible is None else f" {admissible_text(constraints.admissible)}."))
 
@@ -160,14 +160,15 @@ def write_decision_sheet(plan: FiringPlan, path, timeline=None) -> Path:
 _SIGMAS = ("nominal", "mean", "sigma", "p99")
 
 
-def _campaign_constraints_section(rows) -> Section:
-    """The checks over each burn's window (the plan file's constraint rows) and the verdict."""
-    from .campaign_report import _allowed
+def _campaign_constraints_section(rows, admissible=()) -> Section:
+    """The checks over each burn's window (the plan file's constraint rows), the verdict, the admissible axes."""
+    from .campaign_report import _allowed, admissible_line, violated_text
 
     failed = [f"{r['event']}: {r['check']}" for r in rows if r["decides"] and not r["ok"]]
     table = tuple((r["event"], r["check"], f"{r['worst']:.3f}" + (" deg" if r["unit"] == "deg" else ""),
                    r["at_utc"][:19], _allowed(r),
-                   "OK" if r["ok"] else "VIOLATED" if r["decides"] else "NOT MET (does not decide)") for r in rows)
+                   ("OK" if r["ok"] else "VIOLATED" if r["decides"] else "NOT MET (does not decide)")
+                   + violated_text(r)) for r in rows)
     windows = []
     for r in rows:
         text = f"{r['event']}: {r['start_utc'][:19]} .. {r['end_utc'][:19]}, {r['samples']} samples every {r['step_s']:g} s"
@@ -178,7 +179,8 @@ def _campaign_constraints_section(rows) -> Section:
                                                                            "result"),
                    table_rows=table, note=f"Plan {verdict}" + (": " + "; ".join(failed) if failed else "")
                    + ". Worst sample of each burn's window, on the trajectory flown with the thrust, the axis held "
-                     "along the thrust (" + "; ".join(windows) + ").")
+                     "along the thrust (" + "; ".join(windows) + ")."
+                   + "".join(f" {admissible_line(a)}." for a in admissible))
 
 
 def build_campaign_sheet(tables, images: tuple = (), timeline=None) -> Sheet:
@@ -236,7 +238,7 @@ def build_campaign_sheet(tables, images: tuple = (), timeline=None) -> Sheet:
                                 note="Osculating at cut-off, EME2000; drift rate of the mean elements, deg/day "
                                      "eastward." if last else ""))
     if tables.constraints:
-        sections.append(_campaign_constraints_section(tables.constraints))
+        sections.append(_campaign_constraints_section(tables.constraints, tables.admissible))
     if timeline is not None:
         sections.append(_timeline_section(timeline))
     return Sheet(title=f"Campaign decision sheet: {h['scenario_name']}, {len(burns)} burns",

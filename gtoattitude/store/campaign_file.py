@@ -11,7 +11,11 @@ Layout::
     /members/<k>/<key>      (n_members,) burn k's member values (edge units in the name)
     /constraints/<key>      (n_checks,)  one row a check of a burn's window (``firing.campaign_constraints.
                                          constraint_rows``: event, window, check, worst value and when, the
-                                         allowed band, decides, ok); absent when not evaluated
+                                         allowed band, decides, ok, the violated interval); absent when not
+                                         evaluated
+    /admissible/<key>       (n_no_go,)   one row a NO-GO burn: its nearest admissible axis, offset and cost
+                                         (``firing.campaign_constraints.admissible_rows``); absent when every
+                                         burn is GO
 
 Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the tables print it:
 ``gtoattitude summary`` reprints the plan from the file alone.
@@ -32,13 +36,15 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True, slots=True)
 class CampaignPlanTables:
-    """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, constraint rows."""
+    """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, constraint rows,
+    the admissible-axis rows of the NO-GO burns."""
 
     header: dict
     burns: list[dict]
     budget: list[dict]
     members: list[dict[str, np.ndarray]]
     constraints: list[dict] = field(default_factory=list)
+    admissible: list[dict] = field(default_factory=list)
 
 
 def _columns(group, rows: list[dict]) -> None:
@@ -69,7 +75,8 @@ def write_campaign_plan(path, tables: CampaignPlanTables, *, overwrite: bool) ->
         f.attrs["format"], f.attrs["format_version"] = FORMAT, FORMAT_VERSION
         for key, value in tables.header.items():
             f.attrs[key] = value
-        for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("constraints", tables.constraints)):
+        for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("constraints", tables.constraints),
+                           ("admissible", tables.admissible)):
             if not rows:
                 continue
             g = f.create_group(name)
@@ -91,4 +98,5 @@ def read_campaign_plan(path) -> CampaignPlanTables:
         burns, budget = _rows(f["burns"]), _rows(f["budget"])
         members = [{key: g[key][()] for key in g} for g in (f["members"][str(k)] for k in range(len(burns)))]
         constraints = _rows(f["constraints"]) if "constraints" in f else []
-    return CampaignPlanTables(header, burns, budget, members, constraints)
+        admissible = _rows(f["admissible"]) if "admissible" in f else []
+    return CampaignPlanTables(header, burns, budget, members, constraints, admissible)

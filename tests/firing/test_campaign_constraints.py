@@ -7,6 +7,7 @@ import pytest
 
 from gtoattitude.cli import main
 from gtoattitude.firing.campaign_constraints import (
+    admissible_rows,
     burn_window,
     campaign_constraints,
     constraint_rows,
@@ -17,7 +18,7 @@ from gtoattitude.firing.constraints import coast_positions, window_checks
 from gtoattitude.scenarios.loader import builtin_text, parse_scenario
 from gtoattitude.store.campaign_file import read_campaign_plan
 
-from cowell_reference import cowell_burn
+from cowell_reference import apsides_and_inclination, cowell_burn
 
 BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                 "--disable-component-update", "--disable-sync", "--no-first-run"]
@@ -106,6 +107,82 @@ def _with_band(low_deg: float) -> str:
     return text.replace(second, second + f"sun_aspect_min_deg = {low_deg}\n")
 
 
+def test_admissible_axis_of_a_violated_campaign_burn_re_solved(leop):
+    """Burn 2 with a Sun-aspect band from 68.5 deg: the nearest admissible axis and its cost, against Cowell.
+
+    The axis is checked at every flown sample with the Sun of ``models.sun.sun_position`` (angle by
+    atan2); its cost by an independent Cowell integration (scipy DOP853, J2 + Sun + Moon, mass a
+    state) from the nominal ignition state: coasted by half the change of duration (the burn stays
+    centred on its apogee), then burnt along the axis for the duration the reported Delta v gives
+    (constant thrust: m1 = m0 exp(-dv / (g0 Isp)), T = (m0 - m1) g0 Isp / F).  Cowell's perigee
+    meets the target to 1.5 km (the solver's 1 km and the two integrators), its inclination the
+    reported error to 1e-4 deg.
+    """
+    from gtoattitude.constants import G0
+    from gtoattitude.models.sun import sun_position
+
+    _, setup, campaign, nominal = leop
+    scenario = parse_scenario(_with_band(68.5), "band.toml")
+    constraints = campaign_constraints(campaign, setup, nominal, scenario)
+    assert constraints.failed == ("burn at apogee 6: sun aspect",)
+    first, found, last = constraints.admissible
+    assert first is None and last is None and found.axis is not None
+    rec = nominal.records[1]
+    epochs, r, v = flown_burn_positions(campaign, setup, nominal)[1]
+
+    def aspect(axis):
+        s = sun_position(epochs) - r
+        return np.arctan2(np.linalg.norm(np.cross(axis, s), axis=-1), s @ axis)
+
+    assert np.degrees(aspect(rec.direction).min()) < 68.5  # the commanded axis fails
+    bad = np.flatnonzero(np.degrees(aspect(rec.direction)) < 68.5)  # the violated interval, scanned
+    (check,) = [c for c in constraints.events[1].checks if c.name == "sun aspect"]
+    assert (check.violated_from, check.violated_to, check.violated_samples) == (epochs[bad[0]], epochs[bad[-1]],
+                                                                               len(bad))
+    assert np.degrees(aspect(found.axis).min()) >= 68.5  # the admissible one passes at every sample
+    offset = np.arctan2(np.linalg.norm(np.cross(found.axis, rec.direction)), found.axis @ rec.direction)
+    assert offset == pytest.approx(found.offset, abs=1e-9) and found.offset == pytest.approx(found.step)
+    event = campaign.events[1]
+    m0, f, isp = rec.mass_before, campaign.engine.thrust, campaign.engine.isp
+    dv = rec.delta_v + found.delta_v_penalty
+    duration = (m0 - m0 * np.exp(-dv / (G0 * isp))) * G0 * isp / f
+    shift = 0.5 * (rec.duration - duration)
+    start = epochs[0] + np.round(shift * 1e9).astype("timedelta64[ns]")
+    r0, v0, _ = cowell_burn(r[0], v[0], m0, found.axis, shift, epochs[0], thrust=0.0, isp=isp)
+    r1, v1, _ = cowell_burn(r0, v0, m0, found.axis, duration, start, thrust=f, isp=isp)
+    rp, _, inclination = apsides_and_inclination(r1, v1, start + np.round(duration * 1e9).astype("timedelta64[ns]"))
+    assert abs(rp - event.perigee_radius) < 1.5e3
+    assert np.degrees(inclination - event.inclination) == pytest.approx(np.degrees(found.inclination_error),
+                                                                        abs=1e-4)
+    assert abs(found.delta_v_penalty) < 0.1  # 0.5 deg off a 1.2 km/s burn: ~0.02 m/s
+    (row,) = admissible_rows(constraints)
+    assert row["event"] == "burn at apogee 6" and row["found"] == 1 and row["offset_deg"] == pytest.approx(0.5)
+    assert row["delta_v_cost_m_s"] == found.delta_v_penalty
+
+
+def test_power_sun_band_over_each_campaign_burn(leop):
+    """[constraints] power_sun_angle_max_deg = 68.0: each burn against the angle scanned on its flown samples."""
+    from gtoattitude.models.sun import sun_position
+
+    _, setup, campaign, nominal = leop
+    scenario = parse_scenario(builtin_text("spinner-leop") + "\n[constraints]\npower_sun_angle_max_deg = 68.0\n",
+                              "power.toml")
+    constraints = campaign_constraints(campaign, setup, nominal, scenario)
+    for event, rec, (epochs, r, _), admissible in zip(constraints.events, nominal.records,
+                                                     flown_burn_positions(campaign, setup, nominal),
+                                                     constraints.admissible, strict=True):
+        s = sun_position(epochs) - r
+        angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(rec.direction, s), axis=-1), s @ rec.direction))
+        (power,) = [c for c in event.checks if c.name == "power sun angle"]
+        (sensor,) = [c for c in event.checks if c.name == "sun aspect"]
+        assert sensor.ok  # the burns' own Sun-aspect bands are 0..180 deg
+        assert np.degrees(power.worst) == pytest.approx(angle.max(), abs=1e-9)
+        assert power.ok == bool(angle.max() <= 68.0) == (admissible is None)
+        assert power.violated_samples == int((angle > 68.0).sum())
+    # 69.0 and 68.1 deg at worst on burns 1 and 2 (every sample above 68), 66.8 on burn 3
+    assert [e.go for e in constraints.events] == [False, False, True]
+
+
 def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys):
     path = tmp_path / "band.toml"
     path.write_text(_with_band(68.5))
@@ -116,12 +193,21 @@ def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys
     assert "NO-GO (burn at apogee 6: sun aspect); exit code 3 (--report-only: exit 0)" in captured.err
     assert "  burn at apogee 6:" in captured.out and ": NO-GO" in captured.out
     assert "  burn at apogee 4:" in captured.out and "plan: NO-GO (burn at apogee 6: sun aspect)" in captured.out
+    assert "  burn at apogee 6: nearest admissible axis RA " in captured.out and "0.50 deg from the planned one" in \
+        captured.out
     stored = read_campaign_plan(out)
     assert not rows_go(stored.constraints)
+    (row,) = stored.admissible
+    assert row["event"] == "burn at apogee 6" and row["found"] == 1
+    (bad,) = [r for r in stored.constraints if not r["ok"]]
+    assert bad["violated_samples"] > 0 and bad["violated_from_utc"] >= bad["start_utc"]
+    assert bad["violated_to_utc"] <= bad["end_utc"]
     assert main(args + ["--overwrite", "--report-only"]) == 0
     capsys.readouterr()
     assert main(["summary", str(out)]) == 0  # the verdict is reprinted from the file
-    assert "plan: NO-GO (burn at apogee 6: sun aspect)" in capsys.readouterr().out
+    reprinted = capsys.readouterr().out
+    assert "plan: NO-GO (burn at apogee 6: sun aspect)" in reprinted
+    assert "  burn at apogee 6: nearest admissible axis RA " in reprinted
 
 
 def test_campaign_decision_sheet(tmp_path):
