@@ -1,7 +1,8 @@
 """``gtoattitude montecarlo``: a dispersed ensemble of a scenario into one HDF5 file.
 
-A scenario with ``[[apogee_burn]]`` tables: the members flown through the burns (``firing/campaign_plan.py``),
-into the campaign plan file (``store/campaign_file.py``).
+A scenario with ``[[apogee_burn]]`` tables: the members flown through the burns (``firing/campaign_plan.py``)
+and on to the scenario's revolutions (``firing/campaign_coast.py``), into the campaign plan file
+(``store/campaign_file.py``).
 """
 
 from __future__ import annotations
@@ -125,8 +126,9 @@ def register(subparsers) -> None:
         description="Propagate a dispersed ensemble of a scenario (its [dispersions] table, or --dispersions) "
                     "and write every sample into one HDF5 file; results do not depend on --chunk-size or the engine. "
                     "A scenario with [[apogee_burn]] tables: every member flies the commanded burns with its "
-                    "execution errors ([engine] thrust/Isp/pointing sigmas) into the campaign plan file of `plan` "
-                    "(no constraints; --revolutions, --initial-from and the engines do not apply).",
+                    "execution errors ([engine] thrust/Isp/pointing sigmas), then on to [propagation] revolutions, "
+                    "into the campaign plan file of `plan` (no constraints; --revolutions, --initial-from and the "
+                    "engines do not apply).",
     )
     add_run_options(parser, command="montecarlo", default_samples=None)
     parser.add_argument("--revolutions", type=int, help="perigee passes (default: propagation.revolutions)")
@@ -171,7 +173,7 @@ def run(args) -> int:
 
 
 _NOT_FOR_CAMPAIGNS = ("revolutions", "initial_from", "filter_method", "workers", "dask_local", "scheduler", "resume")
-"""Options of ``montecarlo`` a campaign scenario refuses (its members fly to the last burn, in one process)."""
+"""Options of ``montecarlo`` a campaign scenario refuses (its members fly the scenario's revolutions, in one process)."""
 
 
 def _run_campaign(args, scenario) -> int:
@@ -179,12 +181,14 @@ def _run_campaign(args, scenario) -> int:
 
     The file is the campaign plan file (``store/campaign_file.py``, header ``command`` =
     "montecarlo"): the nominal burns, the per-burn dispersion and every member's values after
-    each burn; ``summary`` reprints it, ``plot`` draws it.
+    each burn, and the orbit at the end of the run: the members flown on after the last burn to
+    the scenario's revolutions (``firing.campaign_coast``); ``summary`` reprints it, ``plot`` draws it.
     """
     import dataclasses
     import sys
 
     from ..firing.campaign import parse_campaign
+    from ..firing.campaign_coast import coast_after_burns, coast_tables
     from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo
     from ..montecarlo.propagation import load_montecarlo_scenario
     from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
@@ -206,6 +210,10 @@ def _run_campaign(args, scenario) -> int:
                                       seed=args.seed, dispersions=dispersions, progress=bar.update)
     tables = campaign_tables(mc, scenario)
     tables = dataclasses.replace(tables, header={**tables.header, "command": "montecarlo"})
+    coast = coast_after_burns(mc, setup, scenario, dispersions=dispersions)
+    if coast is not None:
+        row, columns = coast_tables(coast)
+        tables = dataclasses.replace(tables, coast=row, coast_members=columns)
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     if mc.not_dispersed:
         print(f"gtoattitude montecarlo: warning: the campaign Monte Carlo does not apply [dispersions] "

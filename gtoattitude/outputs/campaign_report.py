@@ -150,6 +150,14 @@ def campaign_plan_text(tables) -> str:
         cells = [[label] + [fmt.format(b[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
                  for key, label, fmt in ORBIT_ROWS]
         out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
+    coast = getattr(tables, "coast", None)
+    if coast:
+        out += ["", f"orbit at the end of the run ({coast['passes']} passes: the members flown on "
+                f"{coast['after_burns']} passes after the last burn, {coast['n_completed']} active; nominal epoch "
+                f"{coast['end_utc'][:19]} UTC; firing/campaign_coast.py):"]
+        cells = [[label] + [fmt.format(coast[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
+                 for key, label, fmt in ORBIT_ROWS]
+        out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
     out += constraint_lines(tables.constraints, tables.admissible)
     return "\n".join(out)
 

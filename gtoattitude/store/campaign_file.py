@@ -16,6 +16,11 @@ Layout::
     /admissible/<key>       (n_no_go,)   one row a NO-GO burn: its nearest admissible axis, offset and cost
                                          (``firing.campaign_constraints.admissible_rows``); absent when every
                                          burn is GO
+    /coast/<key>            (1,)         ``montecarlo`` only: the orbit at the end of the run, the members flown
+                                         on after the last burn (``firing.campaign_coast.coast_tables``:
+                                         passes, after_burns, n_completed, end_utc, <quantity>_{nominal,mean,
+                                         sigma,p99}); absent when the run ends at the last burn
+    /coast_members/<key>    (n_members,) the members' values at the end of the run (edge units in the name)
 
 Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the tables print it:
 ``gtoattitude summary`` reprints the plan from the file alone.
@@ -37,7 +42,7 @@ FORMAT_VERSION = 1
 @dataclass(frozen=True, slots=True)
 class CampaignPlanTables:
     """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, constraint rows,
-    the admissible-axis rows of the NO-GO burns."""
+    the admissible-axis rows of the NO-GO burns, the orbit at the end of a ``montecarlo`` run (row and members)."""
 
     header: dict
     burns: list[dict]
@@ -45,6 +50,8 @@ class CampaignPlanTables:
     members: list[dict[str, np.ndarray]]
     constraints: list[dict] = field(default_factory=list)
     admissible: list[dict] = field(default_factory=list)
+    coast: dict = field(default_factory=dict)
+    coast_members: dict = field(default_factory=dict)
 
 
 def _columns(group, rows: list[dict]) -> None:
@@ -82,6 +89,13 @@ def write_campaign_plan(path, tables: CampaignPlanTables, *, overwrite: bool) ->
             g = f.create_group(name)
             _columns(g, rows)
             g.attrs["order"] = list(rows[0])
+        if tables.coast:
+            g = f.create_group("coast")
+            _columns(g, [tables.coast])
+            g.attrs["order"] = list(tables.coast)
+            g = f.create_group("coast_members")
+            for key, values in tables.coast_members.items():
+                g.create_dataset(key, data=np.asarray(values, dtype=float), compression="gzip")
         for k, columns in enumerate(tables.members):
             g = f.create_group(f"members/{k}")
             for key, values in columns.items():
@@ -99,4 +113,6 @@ def read_campaign_plan(path) -> CampaignPlanTables:
         members = [{key: g[key][()] for key in g} for g in (f["members"][str(k)] for k in range(len(burns)))]
         constraints = _rows(f["constraints"]) if "constraints" in f else []
         admissible = _rows(f["admissible"]) if "admissible" in f else []
-    return CampaignPlanTables(header, burns, budget, members, constraints, admissible)
+        coast = _rows(f["coast"])[0] if "coast" in f else {}
+        coast_members = {key: f["coast_members"][key][()] for key in f["coast_members"]} if "coast_members" in f else {}
+    return CampaignPlanTables(header, burns, budget, members, constraints, admissible, coast, coast_members)
