@@ -39,8 +39,15 @@ from ..propagator.loop.revolutions import propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.orbit.kepler import KeplerElements
 from ..scenarios.build import BLOCK_MEMBERS
-from .campaign_plan import (INPUT_STREAM, QUANTILE, SIGMA_KEYS, BurnErrors, CampaignMonteCarlo, _scenario_draws,
-                            orbit_quantities)
+from .campaign_plan import (
+    INPUT_STREAM,
+    QUANTILE,
+    SIGMA_KEYS,
+    BurnErrors,
+    CampaignMonteCarlo,
+    _scenario_draws,
+    orbit_quantities,
+)
 
 COAST_STREAM = 2**31 - 2
 """Spawn key of the density-variability streams after the last burn (module notes)."""

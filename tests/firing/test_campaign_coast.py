@@ -1,11 +1,9 @@
 """The campaign Monte Carlo's members flown on after the last burn (firing/campaign_coast.py), against Cowell."""
 
-import dataclasses
-
 import numpy as np
 import pytest
-
 from cowell_reference import apsides_and_inclination, cowell_burn
+
 from gtoattitude.cli import main
 from gtoattitude.constants import MU_EARTH
 from gtoattitude.firing.campaign_coast import coast_after_burns, coast_tables
@@ -54,7 +52,7 @@ def test_members_flown_on_to_the_scenario_revolutions_against_cowell(leop, coast
 
 
 def test_coast_rows_and_the_run_that_ends_at_the_last_burn(leop, coasted):
-    scenario, _, campaign, nominal = leop
+    scenario, _, _, nominal = leop
     mc, coast = coasted
     row, columns = coast_tables(coast)
     x = columns["perigee_altitude_km"]
@@ -62,7 +60,7 @@ def test_coast_rows_and_the_run_that_ends_at_the_last_burn(leop, coasted):
     assert row["perigee_altitude_km_sigma"] == pytest.approx(np.std(x, ddof=1), rel=1e-12)
     assert row["n_completed"] == 8 and len(x) == 8
     short = build_setup(scenario, n_revolutions=nominal.records[-1].passes_before)
-    assert coast_after_burns(dataclasses.replace(mc), short, scenario) is None
+    assert coast_after_burns(mc, short, scenario) is None
 
 
 def test_montecarlo_file_holds_the_end_of_the_run(tmp_path, capsys):
