@@ -19,7 +19,7 @@ The Sun-aspect band of a burn is its ``[[apogee_burn]]`` ``sun_aspect_min_deg`` 
 ``sun_aspect_max_deg`` (default 0 .. 180 deg: no band), the power/thermal band the scenario's
 ``[constraints]`` (``firing.constraints.power_sun_band``; no such check without it); the Earth sensors are the scenario's
 ``[earth_sensors]`` at their nominal mounting angles, the stations its ``[[station]]`` tables
-(``firing.operations.scenario_sensors_and_stations`` reads the same).  A burn is GO when every
+(``firing.operations.scenario_sensors_and_stations``).  A burn is GO when every
 deciding check passes; the campaign when every burn is.  Epochs UTC.
 
 A burn NO-GO on the checks its axis can mend (``constraints.AXIS_CHECKS``) gets the nearest
@@ -71,6 +71,7 @@ from .constraints import (
     window_checks,
 )
 from .finite_burn import apsides_and_inclination, fly_burn
+from .operations import scenario_sensors_and_stations
 
 SECANT_ITERATIONS = 12
 """Most secant steps of :func:`resolved_burns` on the duration (each one finite-burn integration of every axis)."""
@@ -84,21 +85,6 @@ def burn_window(record, step: float = STEP) -> np.ndarray:
     dt = np.arange(0.0, float(record.duration), step)
     epochs = ignition + np.round(dt * 1e9).astype("timedelta64[ns]")
     return np.append(epochs, np.datetime64(record.cutoff, "ns"))
-
-
-def scenario_sensors(scenario) -> tuple[tuple, tuple]:
-    """(Earth sensors, stations) of a scenario for the checks (none of either without its tables)."""
-    from ..estimation.sensor_arcs import EarthSetup
-    from ..scenarios.stations import scenario_stations
-
-    setup = EarthSetup.from_scenario(scenario)
-    stations = scenario_stations(scenario) if scenario.values.get("station") else ()
-    return (() if setup is None else setup.sensors), stations
-
-
-def sun_aspect_band(table: dict) -> tuple[float, float]:
-    """(low, high) rad of one validated ``[[apogee_burn]]`` table."""
-    return float(table.get("sun_aspect_min_deg", 0.0)) * DEG, float(table.get("sun_aspect_max_deg", 180.0)) * DEG
 
 
 def _flown(campaign: Campaign, setup, nominal: FlownCampaign, step: float):
@@ -180,13 +166,12 @@ def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scen
     the inclination after the re-solved burn minus the target's, or minus the nominal burn's
     for a "delta_v" or "fixed" target, rad).
     """
-    sensors, stations = scenario_sensors(scenario)
-    power = power_sun_band(scenario.values)
-    tables = scenario.values["apogee_burn"]
+    sensors, stations = scenario_sensors_and_stations(scenario.records)
+    power = power_sun_band(scenario.records)
     events, admissible = [], []
     for rec, event, table, (elements, model, epochs, r, _) in zip(
-            nominal.records, campaign.events, tables, _flown(campaign, setup, nominal, step), strict=True):
-        band = sun_aspect_band(table)
+            nominal.records, campaign.events, scenario.apogee_burns, _flown(campaign, setup, nominal, step), strict=True):
+        band = (table.sun_aspect_min, table.sun_aspect_max)
         checks = window_checks(epochs, r, rec.direction, sun_aspect_limits=band, sensors=sensors,
                                stations=stations, power_sun_limits=power)
         apogee = event.apogee if event.apogee is not None else rec.passes_before

@@ -192,17 +192,17 @@ class PlanConstraints:
         return tuple(f"{e.label}: {c.name}" for e in self.events for c in e.checks if c.decides and not c.ok)
 
 
-def power_sun_band(values: dict) -> tuple[float, float] | None:
-    """The power/thermal band (low, high) rad of a scenario's validated values.
+def power_sun_band(tables) -> tuple[float, float] | None:
+    """The power/thermal band (low, high) rad of a scenario's records (``Scenario.records`` or a model's ``tables``).
 
     None (no such check) without a ``[constraints]`` table giving ``power_sun_angle_min_deg`` or
     ``power_sun_angle_max_deg``; the one not given is 0 or 180 deg.
     """
-    table = values.get("constraints") or {}
-    low, high = table.get("power_sun_angle_min_deg"), table.get("power_sun_angle_max_deg")
-    if low is None and high is None:
+    table = tables.get("constraints")
+    if table is None or (table.power_sun_angle_min is None and table.power_sun_angle_max is None):
         return None
-    return (0.0 if low is None else float(low) * np.pi / 180.0, np.pi if high is None else float(high) * np.pi / 180.0)
+    low, high = table.power_sun_angle_min, table.power_sun_angle_max
+    return (0.0 if low is None else float(low), np.pi if high is None else float(high))
 
 
 def coast_positions(epoch, r, v, dt) -> tuple[np.ndarray, np.ndarray]:

@@ -72,12 +72,13 @@ class PropellantBudget:
         return text
 
 
-def propellant_budget(manoeuvre_plans=(), burn_records=(), values: dict | None = None) -> PropellantBudget:
+def propellant_budget(manoeuvre_plans=(), burn_records=(), tables=None) -> PropellantBudget:
     """The budget of the ``ManoeuvrePlan`` sequences and the campaign ``BurnRecord`` burns.
 
-    ``values``: the validated scenario tables, for ``[spacecraft] propellant_kg``.
+    ``tables``: the scenario's records (``Scenario.records``), for ``[spacecraft] propellant_kg``.
     """
-    available = ((values or {}).get("spacecraft") or {}).get("propellant_kg")
+    craft = None if tables is None else tables.spacecraft
+    available = None if craft is None else craft.propellant
     return PropellantBudget(tuple(float(m.sequence.propellant) for m in manoeuvre_plans),
                             tuple(float(r.propellant) for r in burn_records),
                             None if available is None else float(available))

@@ -382,13 +382,13 @@ def test_power_sun_band_from_the_scenario(tmp_path):
     from gtoattitude.scenarios.schema import ScenarioError
 
     text = EXAMPLE.read_text()
-    assert power_sun_band(load_scenario(EXAMPLE).values) is None
+    assert power_sun_band(load_scenario(EXAMPLE).records) is None
     for extra, band in (("power_sun_angle_min_deg = 40.0\n", (40.0, 180.0)),
                         ("power_sun_angle_max_deg = 120.0\n", (0.0, 120.0)),
                         ("power_sun_angle_min_deg = 40.0\npower_sun_angle_max_deg = 120.0\n", (40.0, 120.0))):
         path = tmp_path / "c.toml"
         path.write_text(text + "\n[constraints]\n" + extra)
-        assert np.degrees(power_sun_band(load_scenario(path).values)) == pytest.approx(band)
+        assert np.degrees(power_sun_band(load_scenario(path).records)) == pytest.approx(band)
     path.write_text(text + "\n[constraints]\npower_sun_angle_min_deg = 190.0\n")
     with pytest.raises(ScenarioError, match=r"constraints.power_sun_angle_min_deg"):
         load_scenario(path)
