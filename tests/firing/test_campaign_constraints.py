@@ -202,8 +202,12 @@ def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys
     (bad,) = [r for r in stored.constraints if not r["ok"]]
     assert bad["violated_samples"] > 0 and bad["violated_from_utc"] >= bad["start_utc"]
     assert bad["violated_to_utc"] <= bad["end_utc"]
-    assert main(args + ["--overwrite", "--report-only"]) == 0
+    sheet = tmp_path / "band.html"
+    assert main(args + ["--overwrite", "--report-only", "--report", str(sheet)]) == 0
     capsys.readouterr()
+    text = sheet.read_text()
+    assert "Constraints over each burn: NO-GO" in text and "VIOLATED from " in text
+    assert "burn at apogee 6: nearest admissible axis RA " in text
     assert main(["summary", str(out)]) == 0  # the verdict is reprinted from the file
     reprinted = capsys.readouterr().out
     assert "plan: NO-GO (burn at apogee 6: sun aspect)" in reprinted
