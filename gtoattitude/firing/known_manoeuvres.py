@@ -11,7 +11,7 @@ target).  The record carries:
   normals), the telemetry simulator's truth;
 * the linearised end-axis covariance of those errors (``reorientation.endpoint_covariance``,
   along and across the path at its planned end), in EME2000;
-* with a mass (``propellant.manoeuvre_mass``) the pulses' push on the orbit, the impulse
+* with a mass (``commands.manoeuvre_mass``) the pulses' push on the orbit, the impulse
   ``propagate`` applies (``propellant.manoeuvre_impulses``).
 
 Times: s from the scenario epoch (UTC); the pulse train starts at the plan's epoch and lasts
@@ -24,7 +24,8 @@ import numpy as np
 
 from ..estimation.manoeuvres import KnownManoeuvre
 from .operations import nominal_manoeuvres
-from .propellant import manoeuvre_impulses, manoeuvre_mass
+from .commands import manoeuvre_mass
+from .propellant import manoeuvre_impulses
 from .reorientation import endpoint_covariance, path_direction_at_end, precession_per_pulse, pulse_ends
 
 
