@@ -73,11 +73,16 @@ def run(args: argparse.Namespace) -> int:
 
     _check_outputs(args)
     from ..estimation.config import load_filter_scenario
+    from ..firing.known_burns import known_burns
     from ..firing.known_manoeuvres import known_manoeuvres
 
-    manoeuvres = known_manoeuvres(load_filter_scenario(args.scenario)[0])
+    scenario = load_filter_scenario(args.scenario)[0]
+    burns = known_burns(scenario)
     job = run_batch_job(args.scenario, measurements=args.measurements, passes=args.passes, seed=args.seed,
-                        n_truth_runs=args.runs, manoeuvres=manoeuvres)
+                        n_truth_runs=args.runs, manoeuvres=known_manoeuvres(scenario), burns=burns)
+    if job.truth.burns:
+        print(f"batch: the truth flies {len(job.truth.burns)} of the campaign's {len(burns)} [[apogee_burn]] in the "
+              "arc (the orbit, inertia and spin rate after each, the axis held, no data from ignition to cut-off)")
     print(format_batch(job), end="")
     from ..store.batch_file import write_batch_file
 

@@ -76,13 +76,19 @@ def run(args: argparse.Namespace) -> int:
                          f"got --report-epoch {args.report_epoch!r} alone")
     seed = run_seed(args.seed)
     scenario, fsc = load_filter_scenario(args.scenario)
+    from ..firing.known_burns import known_burns
     from ..firing.known_manoeuvres import known_manoeuvres
 
     manoeuvres = known_manoeuvres(scenario)
+    burns = known_burns(scenario)
     if manoeuvres and not args.quiet:
         print(f"filter: the truth flies {len(manoeuvres)} [[manoeuvre]] (apogee "
               f"{', '.join(str(m.apogee) for m in manoeuvres)}) with its execution errors; the filters know the "
               "planned rotation and its execution covariance")
+    if burns and not args.quiet:
+        print(f"filter: the truth flies the campaign's {len(burns)} [[apogee_burn]] (after passes "
+              f"{', '.join(str(b.passes_before) for b in burns)}): the orbit, inertia and spin rate after each, the "
+              "axis held through it, no data from ignition to cut-off; the filters know the post-burn orbit")
     if args.method:
         fsc = replace(fsc, methods=("ekf", "ukf") if args.method == "both" else (args.method,))
     if args.tuning:
@@ -95,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         cells = len(fsc.tuning_measurement_factors) * len(fsc.tuning_sigma_ln_factors)
         with bar(cells * fsc.tuning_runs * len(fsc.methods), "filter --tuning", unit="run", quiet=args.quiet) as b:
             reports = [tuning_report(scenario, fsc, seed=seed, method=method, progress=b.update, earth=earth,
-                                     manoeuvres=manoeuvres) for method in fsc.methods]
+                                     manoeuvres=manoeuvres, burns=burns) for method in fsc.methods]
         for report in reports:
             print(report.to_text())
         return 0
@@ -112,19 +118,20 @@ def run(args: argparse.Namespace) -> int:
         with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on the measurements of {args.measurements}",
                      quiet=args.quiet):
             truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed,
-                                                               report_time=report, manoeuvres=manoeuvres)
+                                                               report_time=report, manoeuvres=manoeuvres,
+                                                               burns=burns)
     elif args.runs == 1 and earth is not None:
         from ..estimation.filter_runs import simulate_truth
         from ..estimation.sensor_arcs import filter_simulated
 
         with elapsed(f"filter: simulating the truth, Sun and {len(earth.sensors)} Earth sensors, running the "
                      f"{' and '.join(fsc.methods).upper()}", quiet=args.quiet):
-            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres)
+            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres, burns=burns)
             output_run = filter_simulated(truth, fsc, earth, 0, seed=seed)
     elif args.runs == 1:
         with elapsed(f"filter: simulating the truth and the data, running the {' and '.join(fsc.methods).upper()}",
                      quiet=args.quiet):
-            mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres)
+            mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres, burns=burns)
         truth, output_run = mc.truth, mc.runs[0]
     else:
         if earth is not None and not args.quiet:
@@ -132,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
                   "measurement schedule and the passes (each run's estimate in force at each time)")
         with bar(args.runs, "filter", unit="run", quiet=args.quiet) as b:
             mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update, earth=earth,
-                             manoeuvres=manoeuvres)
+                             manoeuvres=manoeuvres, burns=burns)
         truth, output_run = mc.truth, mc.runs[0]
         if not args.quiet and args.runs > 1:
             for name, s in mc.summaries.items():

@@ -284,7 +284,8 @@ class _Model:
 
     def _turned(self, head, z_start, arcs) -> np.ndarray:
         """Arc-start axes turned by the torques' impulse ``head`` (TD1), |H| of each arc."""
-        return self.torques.turned(head, z_start, self.torques.angular_momentum[np.asarray(arcs)])
+        return self.torques.turned(head, z_start, self.torques.angular_momentum[np.asarray(arcs)],
+                                   np.asarray(arcs))
 
     def evaluate(self, p, keep) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Residuals y - h (M,), weighted Jacobian rows (M, n), usable mask, axes (P+1, 3)."""

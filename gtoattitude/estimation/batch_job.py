@@ -67,7 +67,7 @@ class BatchJob:
 
 
 def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | None = None, seed: int | None = None,
-                  n_truth_runs: int = 1, manoeuvres=()) -> BatchJob:
+                  n_truth_runs: int = 1, manoeuvres=(), burns=()) -> BatchJob:
     """Simulate (or read) the arc of a scenario and fit it.
 
     Parameters
@@ -85,6 +85,9 @@ def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | Non
     manoeuvres : sequence of KnownManoeuvre, optional
         The scenario's reorientations (``firing.known_manoeuvres``): flown by the truth, fitted as
         known rotations with their execution errors.
+    burns : sequence of KnownBurn, optional
+        The campaign's apogee burns (``firing.known_burns``): flown by the truth, the orbit after
+        each known (the axis is unchanged by a burn).
 
     Raises
     ------
@@ -110,7 +113,7 @@ def run_batch_job(scenario_name_or_path, *, measurements=None, passes: int | Non
         rows = read_telemetry(measurements, epoch=np.datetime64(built.elements.epoch, "ns"), sensors=sensor_ids(setup))
         end = float(rows.times.max()) if rows.times.size else 0.0
     truth = simulate_truth(scenario, fsc, n_runs=max(n_truth_runs, 1), seed=seed, end_time=end, revolutions=cap,
-                           manoeuvres=manoeuvres)
+                           manoeuvres=manoeuvres, burns=burns)
     if rows is not None:
         meas = from_telemetry(truth, rows, fsc, setup)
     else:

@@ -43,7 +43,7 @@ from .consistency import ConsistencySummary, nodes_at, summarize, take_nodes
 from .ekf import run_ekf
 from .engine import FilterProblem
 from .kick_map import ModelKicks
-from .manoeuvres import check_chain, during_pulses
+from .manoeuvres import check_burns, check_chain, during_pulses
 from .smoother import smooth
 from ..models.tangent_plane import exp_map, tangent_basis
 from .torque_drift import TorqueDrift
@@ -96,7 +96,10 @@ class TruthArc:
     orbit_times : ndarray, shape (len(orbit_table),), s, or None
         Epoch of each row of ``orbit_table`` when it has more rows than the start and the passes:
         the mean elements right after a manoeuvre's push on the orbit (``KnownManoeuvre.impulse``).
-        None: 0 and ``pass_times``.
+        None: 0 and ``pass_times``.  A burn's row is its cut-off's mean orbit (``KnownBurn.mean_after``).
+    burns : tuple of KnownBurn
+        The apogee burns flown (``manoeuvres.py``), in time order; the axis is unchanged by them, no
+        sample lies between ignition and cut-off.
     """
 
     @property
@@ -121,6 +124,7 @@ class TruthArc:
     manoeuvres: tuple = ()
     moved: np.ndarray | None = None
     orbit_times: np.ndarray | None = None
+    burns: tuple = ()
 
     @property
     def n_runs(self) -> int:
@@ -229,42 +233,66 @@ def manoeuvre_generators(seed: int | None, n_runs: int) -> list[np.random.Genera
     return [np.random.default_rng(s.spawn(3)[2]) for s in np.random.SeedSequence(seed).spawn(n_runs)]
 
 
-def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres) -> tuple[dict, np.ndarray]:
+def _after_burn(state, model, burn, epoch0):
+    """The ensemble at ``burn``'s cut-off: every run on the burn's mean orbit, axis and |H| kept; the model's
+    torques with the inertia after it (``firing.campaign.model_after``, which the propagator flies)."""
+    n = state.elements.a.shape[0]
+    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+    cutoff = epoch0 + np.timedelta64(int(round(burn.end * 1e9)), "ns")
+    elements = state.elements.with_(**{f: np.full(n, burn.mean_after[k]) for k, f in enumerate(fields)},
+                                    epoch=np.full(n, cutoff))
+    if model.torques is not None:
+        transverse = None if model.torques.transverse_inertia is None else burn.transverse_inertia
+        model = replace(model, torques=replace(model.torques, axial_inertia=burn.axial_inertia,
+                                               transverse_inertia=transverse))
+    return replace(state, elements=elements), model
+
+
+def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres, burns=()) -> tuple:
     """Records of ``n_rev`` passes with the manoeuvres whose apogee is at most ``n_rev`` flown, and the
     moved axes (R, K, 3) of those (as ``scenarios.build.propagate_chunks``: propagate to the
     apogee, turn the axes, push the orbit by the pulses' impulse when the manoeuvre has one,
-    continue with the same generators), and run 0's (time, mean elements) after each push."""
+    continue with the same generators), run 0's (time, mean elements) after each push or burn, and
+    the torque models from each burn on ((arc, model) pairs).
+
+    Burns (``KnownBurn``) after at most ``n_rev`` passes are flown as ``firing.campaign.fly_campaign``
+    flies them: after ``passes_before`` passes every run continues from the burn's cut-off on its
+    mean orbit, with the inertia after it; the axis and |H| are kept (``KnownBurn``).
+    """
     from ..scenarios.build import _impulse_on_members  # the push exactly as propagate applies it
 
     gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
-    flown = [m for m in manoeuvres if m.apogee <= n_rev]
-    stages = np.diff([0] + [m.apogee for m in flown] + [n_rev])
-    movers = manoeuvre_generators(seed, n_runs) if flown else []
-    state, parts, moved, pushed = setup.initial_state(n_runs), [], [], []
-    for k, n_passes in enumerate(stages):
-        if k:
-            fly = flown[k - 1].fly
-            axes = np.stack([fly(state.spin_axis[j:j + 1], movers[j])[0] for j in range(n_runs)])
+    epoch0 = np.datetime64(setup.elements.epoch, "ns")
+    events = sorted([(m.apogee, m.start, 0, k, m) for k, m in enumerate(manoeuvres) if m.apogee <= n_rev]
+                    + [(b.passes_before, b.start, 1, k, b) for k, b in enumerate(burns) if b.passes_before <= n_rev],
+                    key=lambda x: x[:4])
+    movers = manoeuvre_generators(seed, n_runs) if any(e[2] == 0 for e in events) else []
+    state, model, parts, moved, pushed, models, done = setup.initial_state(n_runs), setup.model, [], [], [], [], 0
+    for n_passes, _, kind, _, event in events + [(n_rev, np.inf, 2, 0, None)]:
+        if n_passes > done:
+            history = propagate_ensemble(state, model, n_revolutions=int(n_passes - done), rng=gens,
+                                         end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
+            parts.append({name: np.asarray(history[name]) for name in _RECORD})
+            state, done = history.final, n_passes
+        if kind == 0:
+            axes = np.stack([event.fly(state.spin_axis[j:j + 1], movers[j])[0] for j in range(n_runs)])
             moved.append(axes)
             state = replace(state, spin_axis=axes)
-            if flown[k - 1].impulse is not None:
-                state = _impulse_on_members(state, *flown[k - 1].impulse, setup.model)
+            if event.impulse is not None:
+                state = _impulse_on_members(state, *event.impulse, model)
                 el = state.elements
-                pushed.append((float((np.datetime64(el.epoch[0], "ns") - np.datetime64(setup.elements.epoch, "ns"))
-                                     / np.timedelta64(1, "s")),
+                pushed.append((float((np.datetime64(el.epoch[0], "ns") - epoch0) / np.timedelta64(1, "s")),
                                [float(getattr(el, f)[0]) for f in ("a", "e", "i", "raan", "argp", "mean_anomaly")]))
-        if n_passes == 0:  # a manoeuvre after the last pass: its arc has data, no pass follows
-            continue
-        history = propagate_ensemble(state, setup.model, n_revolutions=int(n_passes), rng=gens,
-                                     end_epoch=setup.end_epoch, record=_RECORD, rng_block=1)
-        parts.append({name: np.asarray(history[name]) for name in _RECORD})
-        state = history.final
+        elif kind == 1:
+            state, model = _after_burn(state, model, event, epoch0)
+            pushed.append((event.end, [float(x) for x in event.mean_after]))
+            models.append((n_passes, model.torques))
     rec = {name: np.concatenate([p[name] for p in parts]) for name in _RECORD}
-    return rec, (np.stack(moved, axis=1) if moved else np.zeros((n_runs, 0, 3))), pushed
+    return rec, (np.stack(moved, axis=1) if moved else np.zeros((n_runs, 0, 3))), pushed, models
 
 
 def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: int | None = None,
-               manoeuvres=()) -> tuple[dict, np.ndarray, list]:
+               manoeuvres=(), burns=()) -> tuple[dict, np.ndarray, list, list]:
     """Per-pass records of the truth, passes at or before ``end_time`` only (all of the scenario's if None),
     the axes right after the manoeuvres flown (R, K, 3) and the pushes of the orbit (``_flown_stages``).
 
@@ -275,20 +303,21 @@ def _propagate(setup, n_runs: int, seed, end_time: float | None, revolutions: in
         setup = replace(setup, n_revolutions=min(setup.n_revolutions, revolutions))
     n_rev = setup.n_revolutions if end_time is None else _revolutions_to(setup, end_time)
     while True:
-        rec, moved, pushed = _flown_stages(setup, n_runs, seed, n_rev, manoeuvres)
+        rec, moved, pushed, models = _flown_stages(setup, n_runs, seed, n_rev, manoeuvres, burns)
         if end_time is None:
-            return rec, moved, pushed
+            return rec, moved, pushed, models
         epoch0 = np.datetime64(setup.elements.epoch, "ns")
         t = (rec["epoch"][:, 0] - epoch0) / np.timedelta64(1, "s")
         keep = int(np.searchsorted(t, end_time, side="right"))
         if keep < n_rev or n_rev >= setup.n_revolutions:
             keep = max(keep, 1)
-            return {name: v[:keep] for name, v in rec.items()}, moved, pushed
+            return {name: v[:keep] for name, v in rec.items()}, moved, pushed, models
         n_rev = min(setup.n_revolutions, 2 * n_rev)  # the estimate fell short (drag decay): propagate further
 
 
 def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None,
-                   end_time: float | None = None, revolutions: int | None = None, manoeuvres=()) -> TruthArc:
+                   end_time: float | None = None, revolutions: int | None = None, manoeuvres=(),
+                   burns=()) -> TruthArc:
     """Propagate ``n_runs`` truths of ``scenario`` and lay out the measurement schedule.
 
     Parameters
@@ -313,6 +342,14 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
         generator :func:`manoeuvre_generators`) at the apogee after ``apogee`` passes, the later
         kicks and torques act on the moved axis, and no sample is scheduled during the pulses.
         Those after the arc that follows the last pass propagated are left out.
+    burns : sequence of KnownBurn, optional
+        The campaign's apogee burns (``firing.known_burns.known_burns(scenario)``): after
+        ``passes_before`` passes every run continues from the cut-off on the burn's mean orbit
+        with the inertia after it (the torques' I_z, I_t; the spin rate H / I_z), the axis held
+        through the burn (``manoeuvres.KnownBurn``); the known orbit (sensor geometry) follows,
+        and no sample is scheduled from ignition to cut-off.  The runs share the nominal
+        post-burn orbit (their pre-burn drag decay differs by metres).  Those after the arc that
+        follows the last pass propagated are left out.
 
     Raises
     ------
@@ -330,7 +367,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
                                     or revolutions < 1):
         raise ValueError(f"revolutions must be an integer >= 1, got {revolutions!r}")
     chain = check_chain(manoeuvres, [])  # time order and no overlap; the arcs are checked below
-    history, moved, pushed = _propagate(setup, n_runs, seed, end_time, revolutions, chain)
+    history, moved, pushed, burn_models = _propagate(setup, n_runs, seed, end_time, revolutions, chain, burns)
     if (history["status"] != ACTIVE).any():
         raise ValueError("the truth propagation stopped early (status "
                          f"{int(history['status'].max())} of propagator/loop/state.py); shorten propagation.revolutions")
@@ -340,6 +377,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     chain = tuple(m for m in chain if m.apogee <= pass_times.size)
     moved = moved[:, :len(chain)]
     check_chain(chain, pass_times)
+    burns = check_burns(burns, pass_times)
     table = _orbit_table(setup, history)
     table_times = np.concatenate([[0.0], pass_times])
     orbit_times = None
@@ -357,7 +395,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
         times = _schedule(fsc, pass_times, rev_period)
     if end_time is not None:
         times = times[times <= end_time]
-    times = times[~during_pulses(times, chain)]
+    times = times[~during_pulses(times, chain + burns)]
     r, epochs = _positions(table, table_times, times, epoch0, setup.model.j2)
     osc = history["osculating_elements"][:, 0]
     osc_el = KeplerElements(*osc.T, epoch=history["epoch"][:, 0])
@@ -370,12 +408,18 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
     torques = None
     if setup.model.torques is not None and setup.model.torques.enabled:
         m0 = float(setup.initial_state(1).elements.mean_anomaly[0]) % (2.0 * np.pi)
+        late = [(b.passes_before, b.end, 1.0 - (b.mean_after[5] % (2.0 * np.pi)) / (2.0 * np.pi)) for b in burns
+                if b.passes_before < pass_times.size]
+        models = [setup.model.torques] * (pass_times.size + 1)
+        for arc, model in burn_models:
+            models[arc:] = [model] * (len(models) - arc) if arc < len(models) else []
         torques = TorqueDrift.from_passes(setup.model.torques, pass_times, osc, history["epoch"][:, 0],
-                                          1.0 - m0 / (2.0 * np.pi), H_arc[0], setup.spin_axis)
+                                          1.0 - m0 / (2.0 * np.pi), H_arc[0], setup.spin_axis, late_starts=late,
+                                          models=models if burns else ())
     return TruthArc(epoch0, pass_times, times, sun_direction_from_satellite(r, epochs), in_eclipse(r, epochs),
                     setup.spin_axis, np.swapaxes(history["spin_axis_after"], 0, 1),
                     history["density_factor"].T.copy(), kicks, table, setup.model.j2, r, pole_of_date(epochs),
-                    torques, H_arc if torques is not None else None, chain, moved, orbit_times)
+                    torques, H_arc if torques is not None else None, chain, moved, orbit_times, burns)
 
 
 def _stations(scenario) -> tuple:
@@ -470,7 +514,7 @@ class MonteCarloOutput:
 
 def monte_carlo(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None, config: FilterConfig | None = None,
                 methods=None, truth: TruthArc | None = None, progress=None, earth=None,
-                measurement_factor: float = 1.0, manoeuvres=()) -> MonteCarloOutput:
+                measurement_factor: float = 1.0, manoeuvres=(), burns=()) -> MonteCarloOutput:
     """Run the filters over ``n_runs`` truths and summarise their consistency (``consistency.py``).
 
     ``progress``, if given, is called with 1 after each run (``tqdm.update``).
@@ -483,9 +527,10 @@ def monte_carlo(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | None,
     it) against the truth at that node (``consistency.nodes_at``).  The NEES is over (axis, k, b),
     the mounting biases marginalised.
 
-    ``manoeuvres`` (``KnownManoeuvre``) are flown by the truth simulated here (not by a given ``truth``).
+    ``manoeuvres`` (``KnownManoeuvre``) and ``burns`` (``KnownBurn``) are flown by the truth simulated
+    here (not by a given ``truth``).
     """
-    truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed, manoeuvres=manoeuvres)
+    truth = truth or simulate_truth(scenario, fsc, n_runs=n_runs, seed=seed, manoeuvres=manoeuvres, burns=burns)
     runs = []
     for j in range(n_runs):
         if earth is None:

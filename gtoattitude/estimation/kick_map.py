@@ -220,13 +220,16 @@ class ModelKicks:
 
         Delta H (Eq. 52/55) is linear in rho_p, so k scales it exactly; it is normal to z
         (the torque of Eq. 43b is along z x v), and exp_z(t) equals the propagator's
-        z+ = (H z + Delta H)/|H z + Delta H| to O(|t|^3).
+        z+ = (H z + Delta H)/|H z + Delta H| to O(|t|^3).  A pass with rho_p = 0 (the loop's
+        airless pass) has no kick.
         """
         from ..propagator.kick.co_rotation import EARTH_ROTATION
         from ..propagator.kick.perigee_kick import kick_from_coefficients
 
         z = np.atleast_2d(np.asarray(z, dtype=float))
         n = z.shape[0]
+        if self.rho_p[index] == 0.0:  # an airless pass (above pass_geometry.AIRLESS_ALTITUDE, e.g. after a burn)
+            return np.zeros_like(z)
 
         def rep(x):
             return np.repeat(np.asarray(x)[index][None, ...], n, axis=0)
@@ -246,6 +249,8 @@ class ModelKicks:
         """
         z = np.atleast_2d(np.asarray(z, dtype=float))
         eta = self.perigee_frame[index, 1]
+        if self.rho_p[index] == 0.0:  # no kick: its Jacobian is the identity whatever g (kick_jacobian)
+            return eta, np.zeros(z.shape[0])
         if self.co_rotation:
             from ..propagator.kick.co_rotation import flow_pass
 

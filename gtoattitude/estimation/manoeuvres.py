@@ -130,9 +130,91 @@ def check_chain(manoeuvres, pass_times) -> tuple:
 
 
 def during_pulses(times, manoeuvres) -> np.ndarray:
-    """True for the ``times`` (M,) inside a manoeuvre's pulse train (start to end, inclusive)."""
+    """True for the ``times`` (M,) inside a manoeuvre's pulse train or a burn (start to end, inclusive)."""
     times = np.asarray(times, float).reshape(-1)
     inside = np.zeros(times.shape, bool)
     for m in manoeuvres:
         inside |= (times >= m.start) & (times <= m.end)
     return inside
+
+
+@dataclass(frozen=True, slots=True)
+class KnownBurn:
+    """One finite apogee-engine burn of the campaign, as the estimators and the telemetry simulator see it.
+
+    Built from the nominal campaign's flown record (``firing/known_burns.py``, from
+    ``firing.campaign.plan_campaign``).  In the spin-averaged model the thrust acts along the spin
+    axis through the centre of mass: the burn does not turn the axis, which is held inertially
+    fixed from ignition to cut-off.  What the burn changes is the orbit (the sensors' geometry,
+    the kick and the torques after it), the mass and inertia (the torques' I_z, I_t) and the spin
+    rate H / I_z (H kept: the exhaust carries no axial angular momentum).  No data are simulated
+    from ignition to cut-off.
+
+    Parameters
+    ----------
+    passes_before : int, >= 0
+        Perigee passes of the loop before ignition (``BurnRecord.passes_before``).
+    start, end : float, s from the scenario epoch (UTC)
+        Ignition and cut-off.
+    mean_after : ndarray, shape (6,)
+        The loop's mean elements at cut-off (a m, e, i, raan, argp, M rad; EME2000; J2 mean,
+        ``propagator.ephemeris.mean_elements``): the orbit the truth continues on.
+    osculating_after : ndarray, shape (6,)
+        Osculating elements (same order, EME2000) at cut-off, from the burn's integration.
+    axial_inertia : float, kg m^2, > 0
+        I_z after the burn.
+    transverse_inertia : float or None, kg m^2
+        I_t after the burn (None when the scenario gives none).
+    spin_rate : float, rad/s
+        Nominal spin rate after the burn (the nominal |H| over ``axial_inertia``).
+    direction : ndarray, shape (3,)
+        Commanded thrust attitude (EME2000 unit vector).
+    """
+
+    passes_before: int
+    start: float
+    end: float
+    mean_after: np.ndarray
+    osculating_after: np.ndarray
+    axial_inertia: float
+    transverse_inertia: float | None
+    spin_rate: float
+    direction: np.ndarray
+
+    def __post_init__(self):
+        if isinstance(self.passes_before, bool) or not isinstance(self.passes_before, (int, np.integer)) \
+                or self.passes_before < 0:
+            raise ValueError(f"passes_before must be an integer >= 0, got {self.passes_before!r}")
+        if not (np.isfinite(self.start) and np.isfinite(self.end) and self.end > self.start):
+            raise ValueError(f"start and end must be finite with end > start (s), got {self.start!r}, {self.end!r}")
+        for name in ("mean_after", "osculating_after"):
+            el = np.asarray(getattr(self, name), float).reshape(6)
+            if not np.isfinite(el).all() or el[0] <= 0.0 or not 0.0 <= el[1] < 1.0:
+                raise ValueError(f"{name} must be finite elements (a > 0 m, 0 <= e < 1), got {el!r}")
+            object.__setattr__(self, name, el)
+        if not (np.isfinite(self.axial_inertia) and self.axial_inertia > 0.0):
+            raise ValueError(f"axial_inertia must be > 0 kg m^2, got {self.axial_inertia!r}")
+        object.__setattr__(self, "direction", unit_vectors("direction", np.asarray(self.direction, float).reshape(3)))
+
+    @property
+    def duration(self) -> float:
+        """Ignition to cut-off, s."""
+        return self.end - self.start
+
+
+def check_burns(burns, pass_times) -> tuple:
+    """The ``burns`` after at most ``len(pass_times)`` passes, sorted by ignition, each inside its arc.
+
+    Burn k after ``passes_before`` = N passes must ignite after pass N and cut off before pass
+    N + 1 (when those are in ``pass_times``); ``ValueError`` naming the burn, its times and the arc.
+    """
+    pass_times = np.asarray(pass_times, float)
+    chain = tuple(sorted((b for b in burns if b.passes_before <= pass_times.size), key=lambda b: b.start))
+    for k, b in enumerate(chain):
+        n = b.passes_before
+        low = pass_times[n - 1] if n >= 1 else -np.inf
+        high = pass_times[n] if n < pass_times.size else np.inf
+        if not (low < b.start and b.end < high):
+            raise ValueError(f"burn {k} (after {n} passes): ignition to cut-off [{b.start:.1f}, {b.end:.1f}] s must lie "
+                             f"between pass {n} and pass {n + 1} ([{low:.1f}, {high:.1f}] s)")
+    return chain

@@ -119,7 +119,8 @@ def report_epoch_seconds(scenario, fsc, utc: str) -> float:
     return float(t)
 
 
-def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float | None = None, manoeuvres=()):
+def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float | None = None, manoeuvres=(),
+                         burns=()):
     """The scenario's filters on the measurements of ``path`` (either format).
 
     The truth (orbit, passes, kick and torque models) is propagated only over the data's arc:
@@ -128,7 +129,8 @@ def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float |
     scenario epoch, UTC) extends the arc to that time, whose passes the filter then crosses
     (its last node is then the last pass before ``report_time``, or the last measurement).
     ``manoeuvres`` (``KnownManoeuvre``) inside the arc are known events of the filters; rows
-    during their pulses are refused.
+    during their pulses are refused.  ``burns`` (``KnownBurn``) are flown by the truth (the
+    known orbit after each), rows between ignition and cut-off are refused.
 
     Returns
     -------
@@ -154,7 +156,8 @@ def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float |
             raise ValueError(f"--report-epoch must not precede the last measurement ({end:.1f} s from the scenario "
                              f"epoch), got {report_time:.1f} s")
         end = float(report_time)
-    truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, end_time=max(end, 0.0), manoeuvres=manoeuvres)
+    truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, end_time=max(end, 0.0), manoeuvres=manoeuvres,
+                           burns=burns)
     if report_time is not None:
         from ..propagator.orbit.kepler import period
 
@@ -170,6 +173,11 @@ def filter_measured_file(scenario, fsc, path, *, seed: int, report_time: float |
     if moving.any():
         raise ValueError(f"{path}: {int(moving.sum())} Sun-aspect row(s) lie inside a manoeuvre's pulses, where the "
                          f"axis is moving; the first at {float(times[moving][0]):.1f} s from the scenario epoch")
+    burning = finite & during_pulses(np.where(finite, times, -np.inf), truth.burns)
+    if burning.any():
+        raise ValueError(f"{path}: {int(burning.sum())} Sun-aspect row(s) lie inside an apogee burn (ignition to "
+                         f"cut-off), where no data are modelled; the first at {float(times[burning][0]):.1f} s from "
+                         "the scenario epoch")
     sun = np.full((times.size, 3), np.nan)
     sun[finite], shadow = truth.geometry_at(times[finite])
     if shadow.any():  # the Sun sensor sees no Sun there (models.sun.in_eclipse, the simulator's criterion)

@@ -124,7 +124,7 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
     """A measurement set from telemetry rows, with the geometry of the (known) orbit of ``truth``.
 
     Rows outside the propagated arc, rows during a manoeuvre's pulses (the axis is moving: the
-    estimators know it only before and after), and Sun-aspect rows in the Earth's shadow (where
+    estimators know it only before and after) or an apogee burn (ignition to cut-off), and Sun-aspect rows in the Earth's shadow (where
     the Sun sensor has no Sun: ``models.sun.in_eclipse``, the simulator's own criterion), are
     refused (``ValueError`` naming the file and line of the first, and the count).
     """
@@ -147,6 +147,12 @@ def from_telemetry(truth, rows: TelemetryRows, fsc, setup: EarthSetup | None) ->
         raise ValueError(f"{rows.where(i)}: the row at {rows.times[i]:.1f} s from the scenario epoch lies inside a "
                          f"manoeuvre's pulses, where the axis is moving; {n} such row{'s' if n > 1 else ''} in all "
                          "(drop them)")
+    burning = during_pulses(rows.times, getattr(truth, "burns", ()))
+    if burning.any():
+        i, n = int(np.flatnonzero(burning)[0]), int(burning.sum())
+        raise ValueError(f"{rows.where(i)}: the row at {rows.times[i]:.1f} s from the scenario epoch lies inside an "
+                         f"apogee burn (ignition to cut-off), where no data are modelled; {n} such "
+                         f"row{'s' if n > 1 else ''} in all (drop them)")
     sensors = () if setup is None else setup.sensors
     r, epochs = truth.positions_at(rows.times)
     shadow = (rows.kind == SUN_ASPECT) & in_eclipse(r, epochs)

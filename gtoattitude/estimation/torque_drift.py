@@ -66,6 +66,9 @@ class TorqueDrift:
         |H| at the start of each arc on the nominal truth (the filter's H_a).
     spin_axis0 : ndarray (3,)
         Scenario axis, where :attr:`noise_rate` is evaluated.
+    models : tuple of TorqueModel
+        The torque model of each arc (P + 1) when the inertia changes along the schedule (an
+        apogee burn burns propellant: ``manoeuvres.KnownBurn``); empty: ``model`` on every arc.
     """
 
     model: TorqueModel
@@ -78,10 +81,11 @@ class TorqueDrift:
     head: RevolutionIntegrals
     angular_momentum: np.ndarray
     spin_axis0: np.ndarray
+    models: tuple = ()
 
     @classmethod
     def from_passes(cls, model: TorqueModel, pass_times, osculating, epochs, first_arc: float, angular_momentum,
-                    spin_axis0) -> TorqueDrift:
+                    spin_axis0, late_starts=(), models=()) -> TorqueDrift:
         """Tabulate the arcs of a propagated schedule.
 
         Parameters
@@ -97,6 +101,13 @@ class TorqueDrift:
         angular_momentum : array_like (P + 1,), N m s
             |H| at the start of each arc.
         spin_axis0 : array_like (3,)
+        late_starts : sequence of (int, float, float), optional
+            (arc, start s, length in revolutions) of arcs that start after their pass: the arc
+            after an apogee burn runs from the cut-off (the propagator's torques act from the
+            state's epoch, ``(2 pi - M) / 2 pi`` of the post-burn revolution, as arc 0 from the
+            scenario epoch) on the post-burn orbit (the osculating ellipse of the pass that ends it).
+        models : sequence of TorqueModel, optional
+            One per arc (P + 1): the model with each arc's inertia (empty: ``model`` throughout).
         """
         t = np.asarray(pass_times, dtype=float)
         osc = np.asarray(osculating, dtype=float)
@@ -108,6 +119,8 @@ class TorqueDrift:
         periods = np.concatenate([[first_period], spacing, [last]])
         starts = np.concatenate([[0.0], t])
         ends = np.concatenate([t, [t[-1] + last]])
+        for arc, start, length in late_starts:
+            starts[arc], periods[arc] = start, (ends[arc] - start) / length
         orbit_rows = np.concatenate([np.arange(t.size), [t.size - 1]])
         arc_epochs = np.concatenate([epochs, [epochs[-1] + np.timedelta64(int(round(last * 1e9)), "ns")]])
         orbits = _osculating(osc[orbit_rows], arc_epochs)
@@ -123,9 +136,11 @@ class TorqueDrift:
                   for name in _LINEAR}
         head = RevolutionIntegrals(fields["gg_matrix"], whole.sun_direction[:, None], fields["pressure_impulse"],
                                    fields["field_impulse"], fields["field_gram"])
+        if models and len(models) != ends.size:
+            raise ValueError(f"models must hold one torque model per arc ({ends.size}), got {len(models)}")
         return cls(model, t, starts, ends, periods, nodes, orbits, head,
                    np.asarray(angular_momentum, dtype=float).reshape(ends.size),
-                   np.asarray(spin_axis0, dtype=float).reshape(3))
+                   np.asarray(spin_axis0, dtype=float).reshape(3), tuple(models))
 
     def arc_of(self, times) -> np.ndarray:
         """Arc of each time (M,): the one that starts at the last pass t_p <= t (a measurement at t_p is after it)."""
@@ -146,12 +161,21 @@ class TorqueDrift:
         return RevolutionIntegrals(fields["gg_matrix"], self.head.sun_direction[arcs, 0], fields["pressure_impulse"],
                                    fields["field_impulse"], fields["field_gram"])
 
-    def delta_h(self, integrals: RevolutionIntegrals, spin_axis, angular_momentum) -> np.ndarray:
-        """Summed impulse (M, 3), N m s, of the enabled torques over ``integrals`` on axes (M, 3), |H| (M,)."""
+    def delta_h(self, integrals: RevolutionIntegrals, spin_axis, angular_momentum, arcs=None) -> np.ndarray:
+        """Summed impulse (M, 3), N m s, of the enabled torques over ``integrals`` on axes (M, 3), |H| (M,).
+
+        ``arcs`` (M,) or an int: the arc of each row, whose model (:attr:`models`) applies; None: ``model``.
+        """
         z = np.asarray(spin_axis, dtype=float).reshape(-1, 3)
         H = np.broadcast_to(np.asarray(angular_momentum, dtype=float), z.shape[:1])
-        step = torque_step(self.model, integrals, z, H)
-        return sum(step.delta_h.values()) if step.delta_h else np.zeros_like(z)
+        if not self.models or arcs is None:
+            return _summed(torque_step(self.model, integrals, z, H), z)
+        arcs = np.broadcast_to(np.asarray(arcs), z.shape[:1])
+        out = np.zeros_like(z)
+        for a in np.unique(arcs):
+            rows = np.flatnonzero(arcs == a)
+            out[rows] = _summed(torque_step(self.models[int(a)], integrals.take(rows), z[rows], H[rows]), z[rows])
+        return out
 
     def axes(self, times, spin_axis0, after, angular_momentum) -> np.ndarray:
         """True axes (M, 3) at ``times`` by (TD1), the axis held at its arc-start value.
@@ -161,13 +185,15 @@ class TorqueDrift:
         times = np.asarray(times, dtype=float).reshape(-1)
         arcs = self.arc_of(times)
         start = np.vstack([np.asarray(spin_axis0, dtype=float).reshape(1, 3), np.asarray(after).reshape(-1, 3)])
-        return self.turned(self.head_at(times, arcs), start[arcs], np.asarray(angular_momentum, dtype=float)[arcs])
+        return self.turned(self.head_at(times, arcs), start[arcs], np.asarray(angular_momentum, dtype=float)[arcs],
+                           arcs)
 
-    def turned(self, integrals: RevolutionIntegrals, spin_axis, angular_momentum) -> np.ndarray:
-        """(TD1): the arc-start axes (M, 3) turned by the impulse of ``integrals``, |H| (M,) held."""
+    def turned(self, integrals: RevolutionIntegrals, spin_axis, angular_momentum, arcs=None) -> np.ndarray:
+        """(TD1): the arc-start axes (M, 3) turned by the impulse of ``integrals``, |H| (M,) held
+        (``arcs`` as in :meth:`delta_h`)."""
         z = np.asarray(spin_axis, dtype=float).reshape(-1, 3)
         H = np.broadcast_to(np.asarray(angular_momentum, dtype=float), z.shape[:1])
-        dh = self.delta_h(integrals, z, H)
+        dh = self.delta_h(integrals, z, H, arcs)
         turned = z + (dh - np.sum(dh * z, -1, keepdims=True) * z) / H[:, None]
         return turned / np.linalg.norm(turned, axis=-1, keepdims=True)
 
@@ -176,7 +202,7 @@ class TorqueDrift:
         whole = self.head_at(self.ends[1:], np.arange(1, self.ends.size))
         z = np.broadcast_to(self.spin_axis0, (self.ends.size - 1, 3))
         H = self.angular_momentum[1:]
-        dh = self.delta_h(whole, z, H)
+        dh = self.delta_h(whole, z, H, np.arange(1, self.ends.size))
         return np.linalg.norm(dh - np.sum(dh * z, -1, keepdims=True) * z, axis=-1) / H
 
     @property
@@ -216,10 +242,14 @@ class EventDrift:
             rows = np.flatnonzero(self.arcs == a)
             dh = np.zeros((self.arcs.size, 3))
             dh[rows] = self.drift.delta_h(self.head.take(rows), np.broadcast_to(z, (rows.size, 3)),
-                                          self.drift.angular_momentum[a])
+                                          self.drift.angular_momentum[a], a)
             self._arc, self._dh = a, dh / self.drift.angular_momentum[a]
         before = self._dh[j - 1] if self.arcs[j - 1] == a else 0.0
         return self._dh[j] - before
+
+
+def _summed(step, z) -> np.ndarray:
+    return sum(step.delta_h.values()) if step.delta_h else np.zeros_like(z)
 
 
 def _arc_nodes(orbits, starts, ends, lengths) -> np.ndarray:

@@ -83,7 +83,7 @@ class TuningReport:
 
 
 def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: str = "ekf",
-                  n_runs: int | None = None, progress=None, earth=None, manoeuvres=()) -> TuningReport:
+                  n_runs: int | None = None, progress=None, earth=None, manoeuvres=(), burns=()) -> TuningReport:
     """Run the ``[tuning]`` grid of ``fsc`` with filter ``method`` ("ekf" or "ukf").
 
     Parameters
@@ -102,12 +102,14 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
         Sun and Earth sensors alike.
     manoeuvres : sequence of KnownManoeuvre, optional
         Flown by the truth and known to the filter (``filter_runs.simulate_truth``).
+    burns : sequence of KnownBurn, optional
+        Flown by the truth, the orbit after each known to the filter (``filter_runs.simulate_truth``).
     """
     if method not in ("ekf", "ukf"):
         raise ValueError(f"method must be one of 'ekf', 'ukf', got {method!r}")
     runs = fsc.tuning_runs if n_runs is None else n_runs
     fsc = replace(fsc, smoother=False)
-    truth = simulate_truth(scenario, fsc, n_runs=runs, seed=seed, manoeuvres=manoeuvres)
+    truth = simulate_truth(scenario, fsc, n_runs=runs, seed=seed, manoeuvres=manoeuvres, burns=burns)
     a, c = np.array(fsc.tuning_measurement_factors), np.array(fsc.tuning_sigma_ln_factors)
     shape = (a.size, c.size)
     anees, anis, within, rms = (np.zeros(shape) for _ in range(4))
