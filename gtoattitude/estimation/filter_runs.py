@@ -259,7 +259,7 @@ def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres, burns=()) ->
     flies them: after ``passes_before`` passes every run continues from the burn's cut-off on its
     mean orbit, with the inertia after it; the axis and |H| are kept (``KnownBurn``).
     """
-    from ..scenarios.build import _impulse_on_members  # the push exactly as propagate applies it
+    from ..scenarios.build import impulse_on_members  # the push exactly as propagate applies it
 
     gens = [np.random.default_rng(g[0]) for g in run_generators(seed, n_runs)]
     epoch0 = np.datetime64(setup.elements.epoch, "ns")
@@ -279,7 +279,7 @@ def _flown_stages(setup, n_runs: int, seed, n_rev: int, manoeuvres, burns=()) ->
             moved.append(axes)
             state = replace(state, spin_axis=axes)
             if event.impulse is not None:
-                state = _impulse_on_members(state, *event.impulse, model)
+                state = impulse_on_members(state, *event.impulse, model)
                 el = state.elements
                 pushed.append((float((np.datetime64(el.epoch[0], "ns") - epoch0) / np.timedelta64(1, "s")),
                                [float(getattr(el, f)[0]) for f in ("a", "e", "i", "raan", "argp", "mean_anomaly")]))
@@ -425,7 +425,7 @@ def simulate_truth(scenario, fsc: FilterScenario, *, n_runs: int, seed: int | No
 def _stations(scenario) -> tuple:
     """The scenario's ``[[station]]`` tables as ``Station`` records; () without one (the built-in
     examples of the timeline are not ground contacts of the telemetry)."""
-    if not getattr(scenario, "values", {}).get("station"):
+    if not getattr(scenario, "stations", ()):
         return ()
     from ..scenarios.stations import scenario_stations
 

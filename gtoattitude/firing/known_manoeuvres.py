@@ -23,8 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..estimation.manoeuvres import KnownManoeuvre
-from .operations import nominal_manoeuvres
 from .commands import manoeuvre_mass
+from .operations import nominal_manoeuvres
 from .propellant import manoeuvre_impulses
 from .reorientation import endpoint_covariance, path_direction_at_end, precession_per_pulse, pulse_ends
 
@@ -52,7 +52,8 @@ def known_manoeuvres(scenario) -> tuple[KnownManoeuvre, ...]:
     from ..scenarios.build import build_setup
 
     epoch0 = np.datetime64(build_setup(scenario).elements.epoch, "ns")
-    impulses = manoeuvre_impulses([plan for plan, _ in chain], manoeuvre_mass(scenario.values)) or (None,) * len(chain)
+    plans = [plan for plan, _ in chain]
+    impulses = manoeuvre_impulses(plans, manoeuvre_mass(scenario.records)) or (None,) * len(chain)
     out = []
     for (plan, move), impulse in zip(chain, impulses):
         seq, event = plan.sequence, plan.event
