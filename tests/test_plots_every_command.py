@@ -91,6 +91,8 @@ def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name):
             assert main(["plot", output, "-o", str(folder), "--quiet"]) == 0, capsys.readouterr().err
             written = {p.stem for p in folder.iterdir()}
             expected = EXPECTED_PLOTS[kind]
+            if kind == "campaign":  # named after the file: montecarlo's mc.h5 too
+                expected = {name.replace("plan", output.removesuffix(".h5"), 1) for name in expected}
             if kind == "filter" and "k" not in _state_names(output):
                 expected = {e for e in expected if not e.endswith("scale-factor")}
             assert written == expected, (output, written)
