@@ -205,6 +205,12 @@ ROWS = [
         lambda d, m: ((d / "c").mkdir(), _write(d, "c/campaign.opm", "x"),
                       ["plan", "spinner-leop", "--samples", "8", "--ccsds-dir", "c"])[2],
         "--ccsds-dir 'c/campaign.opm' exists; use --overwrite", leaves=("c", "c/campaign.opm")),
+    Row("plan-ccsds-dir-no-mass", "limits",
+        lambda d, m: ((d / "c").mkdir(), ["plan", str(_scenario(d, "nomass.toml", "mass_kg = 1000.0\n", "", base=None)),
+                                          "--samples", "16", "--sensitivity-samples", "0", "--quiet",
+                                          "--ccsds-dir", "c"])[1],
+        "--ccsds-dir with [[manoeuvre]] needs the satellite mass: [spacecraft] wet_mass_kg, [attitude] mass_kg or "
+        "[drag] mass_kg", leaves=("c", "nomass.toml")),
     Row("plan-campaign-report-extension", "outputs",
         lambda d, m: ["plan", "spinner-leop", "--samples", "8", "--report", "r.pdf"],
         "--report 'r.pdf': must end in .txt or .html or .htm"),

@@ -105,7 +105,7 @@ def run(args) -> int:
     from ..models.vectors import unit_from_radec
     from ..firing.operations import firing_extras, plan_operations
     from ..firing.plan_file import plan_or_partial, save_plan
-    from ..firing.commands import manoeuvre_mass
+    from ..firing.commands import MASS_SOURCES, manoeuvre_mass
     from ..firing.propellant import propellant_budget
     from ..firing.products import plan_product_paths, write_plan_products
     from ..scenarios.loader import load_scenario
