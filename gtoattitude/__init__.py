@@ -29,7 +29,7 @@ timeline           ``scenario_timeline`` (perigees, shadow, station passes, mano
                    ``Station``
 =================  ======================================================================
 
-``run_filters`` is ``estimation.filter_runs.monte_carlo`` (truth, measurements and EKF/UKF runs).
+``run_filters`` is ``estimation.filter_monte_carlo.monte_carlo`` (truth, measurements and EKF/UKF runs).
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ _HOMES = {
     "load_scenario": "scenarios.loader", "builtin_names": "scenarios.loader",
     "build_setup": "scenarios.build", "run_scenario": "scenarios.build",
     "load_filter_scenario": "estimation.config", "FilterConfig": "estimation.config",
-    "run_filters": "estimation.filter_runs:monte_carlo",
+    "run_filters": "estimation.filter_monte_carlo:monte_carlo",
     "problem_from_scenario": "montecarlo.propagation", "run_montecarlo": "montecarlo.runner",
     "plan_firing": "firing.planning", "attitude_statistics": "firing.planning",
     "scenario_timeline": "firing.timeline", "Station": "models.stations",

@@ -3,7 +3,7 @@
 A scenario with ``[earth_sensors]`` is simulated with every sensor (Sun aspect, chord widths,
 dihedral angles; the mounting biases as filter states, ``estimation/sensor_arcs.py``), in every
 run of ``--runs N`` and ``--tuning`` too (scored on the common measurement schedule,
-``filter_runs.monte_carlo``).
+``filter_monte_carlo.monte_carlo``).
 With ``--runs N`` the filters also run over N Monte Carlo truths and a consistency line is
 printed per method (run 0 is the one written).  ``--tuning`` prints the tuning report of the
 scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured data
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..estimation.config import load_filter_scenario
-    from ..estimation.filter_runs import monte_carlo
+    from ..estimation.filter_monte_carlo import monte_carlo
     from ..estimation.sensor_arcs import EarthSetup
     from ..estimation.result import STATUS
     from ..store.filter_file import write_filter_file

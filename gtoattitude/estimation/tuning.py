@@ -19,7 +19,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .config import TORQUE_MODES, FilterScenario
-from .filter_runs import monte_carlo, simulate_truth
+from .filter_monte_carlo import monte_carlo
+from .filter_runs import simulate_truth
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,7 +99,7 @@ def tuning_report(scenario, fsc: FilterScenario, *, seed: int | None, method: st
         (``tqdm.update``; the torque comparison's runs are not counted).
     earth : sensor_arcs.EarthSetup, optional
         The scenario's Earth sensors: every run has Sun and Earth-sensor data with the mounting
-        biases as states (``filter_runs.monte_carlo``), and a scales the sigma each row assumes,
+        biases as states (``filter_monte_carlo.monte_carlo``), and a scales the sigma each row assumes,
         Sun and Earth sensors alike.
     manoeuvres : sequence of KnownManoeuvre, optional
         Flown by the truth and known to the filter (``filter_runs.simulate_truth``).

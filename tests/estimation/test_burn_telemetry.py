@@ -18,13 +18,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.stats import chi2
 
 from gtoattitude.cli import main
 from gtoattitude.constants import J2_EARTH as J2, MU_EARTH, R_EARTH
 from gtoattitude.estimation.config import load_filter_scenario
-from gtoattitude.estimation.filter_runs import monte_carlo, simulate_truth
-from gtoattitude.estimation.manoeuvres import KnownBurn, check_burns, during_pulses
+from gtoattitude.estimation.filter_monte_carlo import monte_carlo
+from gtoattitude.estimation.filter_runs import simulate_truth
+from gtoattitude.estimation.manoeuvres import check_burns, during_pulses
 from gtoattitude.estimation.measurements import CHORD, SUN_ASPECT
 from gtoattitude.estimation.sensor_arcs import EarthSetup, simulate_run
 from gtoattitude.estimation.torque_drift import TorqueDrift

@@ -1,7 +1,7 @@
 """`filter --runs N` and `filter --tuning` with the scenario's Earth sensors (marecs-a-ses).
 
 Each run's Earth-sensor rows depend on its own axis and mounting biases, so the runs have
-different nodes; ``filter_runs.monte_carlo`` scores them on one common grid (the schedule and
+different nodes; ``filter_monte_carlo.monte_carlo`` scores them on one common grid (the schedule and
 the passes), each run's estimate in force at each grid time.  The checks: the grid selection
 against a brute-force scan of the node times, the NEES of one run recomputed by hand from its
 posterior and the truth, and the ANEES of 12 runs inside its 95 % chi^2(3 x 12) interval
@@ -16,7 +16,8 @@ import pytest
 
 from gtoattitude.estimation.config import load_filter_scenario
 from gtoattitude.estimation.consistency import nodes_at, take_nodes
-from gtoattitude.estimation.filter_runs import monte_carlo, simulate_truth
+from gtoattitude.estimation.filter_monte_carlo import monte_carlo
+from gtoattitude.estimation.filter_runs import simulate_truth
 from gtoattitude.estimation.measurements import CHORD, DIHEDRAL
 from gtoattitude.estimation.sensor_arcs import EarthSetup, filter_simulated
 from gtoattitude.estimation.tuning import tuning_report

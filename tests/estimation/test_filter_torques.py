@@ -13,7 +13,8 @@ import pytest
 from scipy.integrate import quad_vec
 
 from gtoattitude.estimation.config import TORQUE_MODES, FilterConfig, build_filter_scenario
-from gtoattitude.estimation.filter_runs import monte_carlo, simulate_truth
+from gtoattitude.estimation.filter_monte_carlo import monte_carlo
+from gtoattitude.estimation.filter_runs import simulate_truth
 from gtoattitude.estimation.tuning import TuningReport, tuning_report
 from gtoattitude.models.gravity_gradient import spin_averaged_torque
 from gtoattitude.propagator.orbit.kepler import propagate_kepler, state_vectors

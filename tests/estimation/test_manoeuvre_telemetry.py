@@ -25,7 +25,8 @@ from gtoattitude.estimation import result as R
 from gtoattitude.estimation.config import FilterConfig, InitialEstimate, load_filter_scenario
 from gtoattitude.estimation.ekf import run_ekf
 from gtoattitude.estimation.engine import FilterProblem, State, manoeuvre_transition
-from gtoattitude.estimation.filter_runs import monte_carlo, run_generators, simulate_truth
+from gtoattitude.estimation.filter_monte_carlo import monte_carlo
+from gtoattitude.estimation.filter_runs import run_generators, simulate_truth
 from gtoattitude.estimation.kick_map import apply_kick
 from gtoattitude.estimation.manoeuvres import KnownManoeuvre, check_chain, during_pulses
 from gtoattitude.estimation.measurements import SUN_ASPECT

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from gtoattitude.estimation.config import load_filter_scenario
-from gtoattitude.estimation.filter_runs import monte_carlo, simulate_truth
+from gtoattitude.estimation.filter_monte_carlo import monte_carlo
+from gtoattitude.estimation.filter_runs import simulate_truth
 from gtoattitude.estimation.truth import axis_error
 
 
