@@ -203,7 +203,7 @@ def _run_campaign(args, scenario) -> int:
         raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {args.samples}")
     dispersions = None
     if args.dispersions:
-        scenario, dispersions, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
+        scenario, dispersions, _, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     with progress_bar(args.samples, args.quiet, "montecarlo") as bar:
         mc = plan_campaign_montecarlo(parse_campaign(scenario), setup, scenario, n_members=args.samples,

@@ -45,13 +45,15 @@ def test_montecarlo_flies_the_burns_with_their_execution_errors(tmp_path, capsys
 
 
 def test_montecarlo_and_plan_fly_the_same_members(tmp_path, capsys):
-    """The same seed and sample: the same members (one path, firing.campaign_plan.fly_members)."""
-    assert main(["montecarlo", "spinner-leop", "--samples", "6", "--seed", "9", "-o", str(tmp_path / "mc.h5"),
-                 "--quiet"]) == 0
-    assert main(["plan", "spinner-leop", "--samples", "6", "--seed", "9", "-o", str(tmp_path / "p.h5"),
-                 "--quiet"]) == 0
+    """The same seed, sample and --dispersions file: the same members (one path, firing.campaign_plan.fly_members)."""
+    disp = tmp_path / "disp.toml"
+    disp.write_text('[dispersions.angular_momentum_Nms]\ndistribution = "normal"\nsigma = 30.0\n')
+    for command, out in (("montecarlo", "mc.h5"), ("plan", "p.h5")):
+        assert main([command, "spinner-leop", "--samples", "6", "--seed", "9", "-o", str(tmp_path / out),
+                     "--dispersions", str(disp), "--quiet"]) == 0
     capsys.readouterr()
     mc, plan = read_campaign_plan(tmp_path / "mc.h5"), read_campaign_plan(tmp_path / "p.h5")
+    assert mc.header["dispersed"].startswith("angular_momentum_Nms") and plan.header["dispersed"] == mc.header["dispersed"]
     for a, b in zip(mc.members, plan.members, strict=True):
         for key in a:
             np.testing.assert_array_equal(a[key], b[key])
