@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 import shutil
 from importlib import resources
+from pathlib import Path
 
 import matplotlib
 import numpy as np
@@ -34,7 +35,7 @@ EXPECTED_PLOTS = {
     "filter": {f"{m}-{k}" for m in ("ekf", "ukf") for k in ("axis-error", "residuals", "nees", "scale-factor")},
     "montecarlo": {"mc_scatter", "mc_dz"},
     "plan": {"plan_scatter", "plan_dz", "plan_sensitivity"},
-    "campaign": {"plan_campaign_orbit"},
+    "campaign": {"{stem}_campaign_orbit"},  # montecarlo and plan of a campaign both write this kind
 }
 
 
@@ -90,7 +91,7 @@ def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name):
             folder = tmp_path / f"{output}-plots"
             assert main(["plot", output, "-o", str(folder), "--quiet"]) == 0, capsys.readouterr().err
             written = {p.stem for p in folder.iterdir()}
-            expected = EXPECTED_PLOTS[kind]
+            expected = {e.format(stem=Path(output).stem) for e in EXPECTED_PLOTS[kind]}
             if kind == "filter" and "k" not in _state_names(output):
                 expected = {e for e in expected if not e.endswith("scale-factor")}
             assert written == expected, (output, written)
