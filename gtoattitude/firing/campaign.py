@@ -35,7 +35,11 @@ centre (yaw from the along-track direction towards the orbit normal, pitch towar
 pitch 0 without an apogee target).  A target not met within 1 km and 0.001 deg, or one needing
 more propellant than is on board, is refused before anything is flown, with the nearest
 reachable orbit.  A target inclination of 0 is matched on the two components of the orbit
-normal (the inclination itself has a corner there).
+normal (the inclination itself has a corner there).  "campaign" burns (the last ones) share the
+``[campaign]`` final orbit: when the first of them is reached, the split of ``firing/sequence.py``
+gives each its target orbit from the osculating orbit there, and each is then solved as an "orbit"
+burn in order, on the orbit, mass and axis the burns before it left; the last one targets the
+final orbit itself (:func:`campaign_targets`).
 """
 
 from __future__ import annotations
@@ -59,6 +63,7 @@ from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, stat
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
 from ..scenarios.schema import ScenarioError
 from .finite_burn import ArcLoss, BurnArc, apsides_and_inclination, arc_loss, fly_burn
+from .sequence import FinalOrbit, split_targets
 
 PERIGEE_TOL = 1e3
 """m, largest miss of a target perigee (or apogee) radius that counts as reached."""
@@ -160,20 +165,26 @@ class BurnRecord:
 
 @dataclass(frozen=True, slots=True)
 class Campaign:
-    """A scenario's burns, parsed (``engine``, ``mass``, ``events``)."""
+    """A scenario's burns, parsed (``engine``, ``mass``, ``events``; ``final``: the ``[campaign]`` table, if any)."""
 
     engine: EngineModel
     mass: MassModel
     events: tuple[BurnEvent, ...]
+    final: FinalOrbit | None = None
 
 
 @dataclass(frozen=True, slots=True)
 class FlownCampaign:
-    """The nominal campaign: one record per burn, the state and model after the last burn."""
+    """The nominal campaign: one record per burn, the state and model after the last burn.
+
+    ``events`` are the burns as solved: those with ``target = "campaign"`` carry the target orbit
+    of their share of the split (``firing/sequence.py``).
+    """
 
     records: tuple[BurnRecord, ...]
     state: EnsembleState
     model: PropagationModel
+    events: tuple[BurnEvent, ...] = ()
 
 
 def _utc(epoch) -> str:
@@ -195,7 +206,9 @@ def parse_campaign(scenario) -> Campaign | None:
     events = tuple(_event(n, t, scenario) for n, t in enumerate(tables))
     engine = EngineModel(eng["thrust_N"], eng["isp_s"], *(tuple(eng[k] or ()) for k in
                                                           ("profile_time_s", "profile_thrust_factor", "profile_isp_factor")))
-    return Campaign(engine, MassModel(sc["wet_mass_kg"], sc["propellant_kg"], wet, dry), events)
+    table = scenario.values.get("campaign")
+    final = None if table is None else FinalOrbit.from_table(table, lambda key: scenario.where(f"campaign.{key}"))
+    return Campaign(engine, MassModel(sc["wet_mass_kg"], sc["propellant_kg"], wet, dry), events, final)
 
 
 def _event(n: int, t: dict, scenario) -> BurnEvent:
@@ -204,6 +217,8 @@ def _event(n: int, t: dict, scenario) -> BurnEvent:
 
     ignition = None if t["ignition_epoch"] is None else np.datetime64(t["ignition_epoch"], "ns")
     common = dict(index=n, target=t["target"], apogee=t["apogee"], ignition=ignition, where=where)
+    if t["target"] == "campaign":  # its target orbit follows from [campaign] (campaign_targets)
+        return BurnEvent(**common)
     if t["target"] == "orbit":
         ha = t["target_apogee_altitude_km"]
         return BurnEvent(**common, perigee_radius=R_EARTH + t["target_perigee_altitude_km"] * 1e3,
@@ -375,7 +390,7 @@ def solve_burn(event: BurnEvent, geometry: _Geometry, mass: float, engine: Engin
 
 def _direction_and_duration(event: BurnEvent, geometry: _Geometry, mass: float, engine: EngineModel,
                             propellant: float):
-    if event.target == "orbit":
+    if event.target in ("orbit", "campaign"):
         return solve_burn(event, geometry, mass, engine, propellant)
     duration = event.duration if event.target == "fixed" else engine.duration_for_delta_v(event.delta_v, mass)
     needed = float(engine.propellant(duration))
@@ -383,6 +398,35 @@ def _direction_and_duration(event: BurnEvent, geometry: _Geometry, mass: float, 
         raise ScenarioError(f"{event.where('target')}: the {duration:.1f}-s burn needs {needed:.1f} kg of propellant, "
                             f"{propellant:.1f} kg are left")
     return event.direction, duration
+
+
+def campaign_targets(campaign: Campaign, elements: KeplerElements, model: PropagationModel,
+                     first: int) -> tuple[BurnEvent, ...]:
+    """The events with the ``[campaign]`` split's targets filled in (``firing.sequence.split_targets``).
+
+    ``elements`` are the loop's mean elements (one orbit, shape (1,)) before burn ``first``, the
+    first campaign burn: the split is planned from their osculating apogee radius, semi-major
+    axis and inclination.  The last burn targets the final orbit (with its apogee, if given);
+    a campaign burn's messages name its ``[[apogee_burn]]`` table, the last one's the
+    ``[campaign]`` final orbit.
+    """
+    osc = osculating_elements(elements, model)
+    a, e, i = float(osc.a[0]), float(osc.e[0]), float(osc.i[0])
+    own = campaign.events[first:]
+    final = campaign.final
+    try:
+        split = split_targets(final, len(own), apsis=a * (1.0 + e), semi_major_axis=a, inclination=i, mu=model.mu)
+    except ValueError as exc:
+        raise ScenarioError(f"{final.where('final_perigee_altitude_km')}: {exc}") from None
+    out = list(campaign.events[:first])
+    for k, event in enumerate(own):
+        last = k == len(own) - 1
+        where = event.where if not last else (lambda key, _w=event.where: final.where("final_inclination_deg")
+                                              if key == "target" else _w(key))
+        out.append(dataclasses.replace(event, perigee_radius=float(split.perigee_radius[k]),
+                                       inclination=float(split.inclination[k]),
+                                       apogee_radius=final.apogee_radius if last else None, where=where))
+    return tuple(out)
 
 
 def fly_on_members(state: EnsembleState, record: BurnRecord, engine: EngineModel, model: PropagationModel
@@ -454,7 +498,9 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
     rng = np.random.default_rng(0)
     mass, propellant, records = campaign.mass.wet_mass, campaign.mass.propellant, []
     m0 = float(setup.elements.mean_anomaly)
-    for event in campaign.events:
+    events = list(campaign.events)
+    for n in range(len(events)):
+        event = events[n]
         done = int(state.passes[0])
         if event.apogee is not None:
             todo = passes_before_apogee(event.apogee, m0) - done
@@ -472,6 +518,9 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
             raise ScenarioError(f"{event.where(key)}: the satellite stopped (status {int(state.status[0])}) "
                                 "before this burn")
         el = state.elements
+        if event.target == "campaign" and event.perigee_radius is None:  # the first campaign burn: plan the split
+            events = list(campaign_targets(campaign, el, model, n))
+            event = events[n]
         if event.apogee is not None:
             geometry = _Geometry(el, model, float(time_to_apogee(el, model)[0]), None)
         else:
@@ -493,7 +542,7 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
         model = model_after(model, axial, transverse)
         records.append(dataclasses.replace(provisional, mean=state.elements[0]))
         mass, propellant = mass_after, propellant - float(arc.propellant)
-    return FlownCampaign(tuple(records), state, model)
+    return FlownCampaign(tuple(records), state, model, tuple(events))
 
 
 def burn_attributes(plan: FlownCampaign, n_flown: int | None = None) -> dict:

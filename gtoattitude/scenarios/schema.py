@@ -297,7 +297,7 @@ class BurnSequence:
                     if item[key] is not None and before[key] is not None and not item[key] > before[key]:
                         raise ScenarioError(f"{where(f'{here}.{key}')}: must be after '{path}[{n - 1}].{key}' = "
                                             f"{before[key]!s} (burns in time order), got {item[key]!s}")
-            if item["target"] == "orbit":
+            if item["target"] in ("orbit", "campaign"):
                 continue
             if item["target"] == "fixed":
                 duration = item["duration_s"]
@@ -314,6 +314,53 @@ class BurnSequence:
                                     f"{left:.1f} kg are left of 'spacecraft.propellant_kg' after the burns before it, "
                                     f"enough for {longest:.1f} s or {most:.1f} m/s from {mass:.1f} kg")
             mass, left = mass - spent, left - spent
+
+
+@dataclass(frozen=True, slots=True)
+class CampaignSplit:
+    """Rule of ``[campaign]`` and ``[[apogee_burn]]``: the burns with ``target = "campaign"`` and the table go together.
+
+    The campaign burns are the last ones of the sequence (the final orbit is what the last burn
+    leaves); ``delta_v_fractions`` and ``inclination_fractions`` have one entry a campaign burn
+    and sum to 1 (within :data:`FRACTION_SUM_TOL`).
+    """
+
+    @property
+    def text(self) -> str:
+        """The rule in words (for the docs)."""
+        return ("[campaign] given exactly when some [[apogee_burn]] has `target = \"campaign\"`; those burns last; "
+                "one fraction a campaign burn, summing to 1")
+
+    def check(self, items, path: str, where, document: dict) -> None:
+        """Raise ScenarioError at the table or key that breaks the rule (run from either table)."""
+        burns = document.get("apogee_burn") or []
+        table = document.get("campaign")
+        own = [n for n, b in enumerate(burns) if b["target"] == "campaign"]
+        if own and table is None:
+            raise ScenarioError(f"{where(f'apogee_burn[{own[0]}].target')}: target = 'campaign' needs a [campaign] "
+                                "table (the final orbit)")
+        if table is None:
+            return
+        if not own:
+            raise ScenarioError(f"{where('campaign')}: [campaign] gives the final orbit of the [[apogee_burn]] tables "
+                                "with target = 'campaign'; there are none")
+        if own != list(range(len(burns) - len(own), len(burns))):
+            late = next(n for n in range(own[0], len(burns)) if n not in own)
+            raise ScenarioError(f"{where(f'apogee_burn[{late}].target')}: the burns with target = 'campaign' must be "
+                                f"the last ones (their final orbit is the campaign's), got {burns[late]['target']!r}")
+        for key in ("delta_v_fractions", "inclination_fractions"):
+            values = table.get(key)
+            if values is None:
+                continue
+            if len(values) != len(own):
+                raise ScenarioError(f"{where(f'campaign.{key}')}: must have one entry a burn with target = "
+                                    f"'campaign' ({len(own)}), got {len(values)}")
+            if abs(sum(values) - 1.0) > FRACTION_SUM_TOL:
+                raise ScenarioError(f"{where(f'campaign.{key}')}: must sum to 1, got {sum(values)!r}")
+
+
+FRACTION_SUM_TOL = 1e-6
+"""Largest departure from 1 of the sum of the ``[campaign]`` fractions."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -342,7 +389,7 @@ class Section:
     entry : Section or None
     array : bool
         ``[[name]]``: an array of tables, each validated against this section.
-    array_rules : tuple of Increasing, AllButLast, Below or BurnSequence
+    array_rules : tuple of Increasing, AllButLast, Below, BurnSequence or CampaignSplit
         Rules across the tables of an array (checked once every table is validated).
     """
 
@@ -958,7 +1005,8 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         "or a fixed duration and attitude. (Not the "
         "`[burn]` table, which holds the pointing-budget terms of the one impulsive `[firing]`.)",
         (
-            Key("target", "str", "What the burn must do.", REQUIRED, choices=("orbit", "delta_v", "fixed")),
+            Key("target", "str", "What the burn must do (\"campaign\": its share of the [campaign] final orbit).",
+                REQUIRED, choices=("orbit", "delta_v", "fixed", "campaign")),
             Key("apogee", "int", "Centre the burn on this apogee: the N-th after the epoch (a scenario starting at "
                 "perigee counts that perigee as pass 1; one starting at apogee does not count that apogee).", None,
                 "-", 1, 1_000_000),
@@ -987,9 +1035,33 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
                 _f("thrust_ra_deg", "Right ascension of the thrust (spin) axis, EME2000.", REQUIRED, "deg", 0.0, 360.0),
                 _f("thrust_dec_deg", "Declination of the thrust (spin) axis, EME2000.", REQUIRED, "deg", -90.0, 90.0),
             ),
+            "campaign": (),
         },
         rules=(Exclusive(("apogee", "ignition_epoch")),),
-        array_rules=(BurnSequence(),),
+        array_rules=(BurnSequence(), CampaignSplit()),
+    ),
+    Section(
+        "campaign",
+        "The final orbit of the `[[apogee_burn]]` burns with `target = \"campaign\"` (the last burns of the "
+        "sequence) and how they share the way there (firing/sequence.py): the Delta v in `delta_v_fractions` "
+        "(default equal shares), the inclination removal in `inclination_fractions` (default: the optimal split, "
+        "every burn pushing along the one direction of the single burn, which spends the least impulsive Delta v). "
+        "Each burn's target orbit follows; each is solved in order on the orbit, mass and axis the burns before "
+        "it left (firing/campaign.py).",
+        (
+            _f("final_perigee_altitude_km", "Osculating perigee altitude above R_EARTH after the last burn.", REQUIRED,
+               "km", 80.0, 1.0e6),
+            _f("final_inclination_deg", "Osculating inclination (EME2000) after the last burn.", REQUIRED, "deg", 0.0,
+               180.0),
+            _f("final_apogee_altitude_km", "Osculating apogee altitude after the last burn (default: free; the "
+               "burns' thrust then has no radial component at their centres).", None, "km", 80.0, 1.0e6),
+            Key("delta_v_fractions", "floats", "Share of the campaign's impulsive Delta v of each campaign burn, in "
+                "burn order (they sum to 1).", None, "-", 0.0, 1.0, low_inclusive=False),
+            Key("inclination_fractions", "floats", "Share of the inclination removal of each campaign burn, in burn "
+                "order (they sum to 1; default: the optimal split).", None, "-", 0.0, 1.0),
+        ),
+        optional=True,
+        array_rules=(CampaignSplit(),),
     ),
 )
 
