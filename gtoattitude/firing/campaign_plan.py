@@ -66,7 +66,7 @@ from ..propagator.orbit.kepler import KeplerElements
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
 from .campaign import Campaign, FlownCampaign, advance, mean_elements, model_after, osculating_state, plan_campaign
 from .finite_burn import fly_burn
-from .planning import attitude_statistics, pointing_cone
+from .retarget import Retargeting, burn_sensitivity, determined_elements, retarget_members
 
 CAMPAIGN_INPUTS = ("initial_attitude", "angular_momentum_Nms", "density_variability")
 """The scenario dispersions the campaign Monte Carlo applies (module docstring)."""
@@ -97,7 +97,9 @@ class MemberDraws:
     """What makes the members differ: initial axis offsets (n, 2) rad, H (n,), per-burn factors and errors.
 
     ``thrust_scale`` and ``isp_scale`` have shape (n_burns, n); ``pointing`` (n_burns, n, 2), rad,
-    (East, North) about the commanded direction.
+    (East, North) about the commanded direction; ``determination`` (n_burns, n, 6) standard
+    normal draws of the orbit-determination error before each burn (position, velocity; scaled
+    by the ``[retargeting]`` sigmas; None: none).
     """
 
     axis_offset: np.ndarray
@@ -105,6 +107,7 @@ class MemberDraws:
     thrust_scale: np.ndarray
     isp_scale: np.ndarray
     pointing: np.ndarray
+    determination: np.ndarray | None = None
 
     @classmethod
     def nominal(cls, n: int, n_burns: int, angular_momentum: float) -> MemberDraws:
@@ -118,8 +121,11 @@ class MemberBurn:
     """One burn as every member flew it (shapes (n, 3), (n,), (n, 2); SI, EME2000).
 
     ``axis`` is the member's axis at ignition, ``nominal_axis`` (3,) the nominal one there,
-    ``carried`` the carried axis offset (module docstring), ``direction`` the thrust direction flown; ``osculating`` the orbit at cut-off, ``mean`` the
-    loop's mean elements after it.
+    ``carried`` the carried axis offset (module docstring), ``direction`` the thrust direction
+    flown, ``commanded`` the one commanded (the nominal, or the member's re-targeted one,
+    ``firing/retarget.py``), ``duration`` and ``ignition`` the commanded ones, ``miss`` the
+    re-targeting's largest scaled miss on the determined orbit (0 for a burn not re-targeted);
+    ``osculating`` the orbit at cut-off, ``mean`` the loop's mean elements after it.
     """
 
     axis: np.ndarray
@@ -131,11 +137,20 @@ class MemberBurn:
     mass_after: np.ndarray
     osculating: KeplerElements
     mean: KeplerElements
+    commanded: np.ndarray
+    duration: np.ndarray
+    ignition: np.ndarray
+    miss: np.ndarray
 
 
 @dataclass(frozen=True, slots=True)
 class CampaignMonteCarlo:
-    """The nominal campaign and N members flown through its commanded burns."""
+    """The nominal campaign and N members flown through its burns (closed loop: re-targeted, ``retargeting``).
+
+    With the closed loop, ``open_loop`` is the final burn of the same members (same draws and
+    density streams) flown open loop, every burn as the nominal plan commands it, and
+    ``open_status`` their status; otherwise both are None.
+    """
 
     nominal: FlownCampaign
     burns: tuple[MemberBurn, ...]
@@ -144,6 +159,9 @@ class CampaignMonteCarlo:
     dispersed: tuple[str, ...]
     not_dispersed: tuple[str, ...]
     seed: int
+    retargeting: Retargeting = Retargeting(closed_loop=False)
+    open_loop: MemberBurn | None = None
+    open_status: np.ndarray | None = None
 
     @property
     def n_members(self) -> int:
@@ -171,7 +189,9 @@ def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, r
     pointing = errors.pointing * rng.standard_normal((n_burns, n, 2))
     if np.any(thrust <= 0.0) or np.any(isp <= 0.0):
         raise ValueError("[engine] thrust_sigma_percent or isp_sigma_percent: a drawn thrust or Isp is not positive")
-    draws = dataclasses.replace(draws, thrust_scale=thrust, isp_scale=isp, pointing=pointing)
+    determination = rng.standard_normal((n_burns, n, 6))  # drawn last: the draws before keep their streams
+    draws = dataclasses.replace(draws, thrust_scale=thrust, isp_scale=isp, pointing=pointing,
+                                determination=determination)
     dispersed = tuple(x for x in spec.names) + tuple(name for name, s in (("thrust", errors.thrust),
                                                                            ("isp", errors.isp),
                                                                            ("pointing", errors.pointing)) if s > 0)
@@ -180,16 +200,23 @@ def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, r
 
 
 def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: MemberDraws, *, model=None,
-                generators=None, nominal_axes=None) -> tuple[tuple[MemberBurn, ...], np.ndarray, list]:
-    """Fly the members of ``draws`` through the commanded burns of ``nominal`` (module docstring).
+                generators=None, nominal_axes=None, retargeting: Retargeting | None = None, sensitivities=None):
+    """Fly the members of ``draws`` through the burns of ``nominal`` (module docstring).
 
     ``nominal_axes`` (one (3,) per burn) are the nominal axes at ignition the members' offsets are
-    taken about (default: each member's own axis, i.e. no offset carried).  Returns the per-burn
-    records, the final status and the members' axes at each ignition.
+    taken about (default: each member's own axis, i.e. no offset carried).  With
+    ``retargeting.closed_loop`` every "orbit" or "campaign" burn after the first is re-targeted
+    for each member from its determined orbit (``firing/retarget.py``) about the nominal burn's
+    sensitivity, one per burn in ``sensitivities`` (None, or None entries: computed here from the
+    first member, which is how the nominal run makes them).  Returns the per-burn records, the
+    final status, the members' axes at each ignition and the sensitivities used (None for the
+    burns flown as commanded).
     """
     n = draws.angular_momentum.size
     model = setup.model if model is None else model
     generators = block_generators(0, n) if generators is None else generators
+    closed = retargeting is not None and retargeting.closed_loop
+    sensitivities = list(sensitivities) if sensitivities is not None else [None] * len(nominal.records)
     state = setup.initial_state(n)
     state = EnsembleState(state.elements, apply_attitude_offset(setup.spin_axis, draws.axis_offset),
                           draws.angular_momentum, state.log_factor, state.passes, state.status)
@@ -205,11 +232,26 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
         carried = np.zeros((n, 2)) if nominal_axes is None else attitude_offset_of(ref, axis)
         if j and nominal_axes is not None:
             carried = carried - attitude_offset_of(nominal.records[j - 1].direction, out[-1].direction)
-        direction = apply_attitude_offset(rec.direction, carried + draws.pointing[j])
         el = state.elements
-        mean0 = advance(el, (rec.ignition - el.epoch) / np.timedelta64(1, "s"), model)
+        event = nominal.events[j] if nominal.events else None
+        if closed and j and event is not None and event.target in ("orbit", "campaign"):
+            if sensitivities[j] is None:
+                sensitivities[j] = burn_sensitivity(event, el[:1], model, float(mass[0]), campaign.engine,
+                                                    rec.direction, rec.duration)
+            determined = el
+            if (retargeting.position_sigma or retargeting.velocity_sigma) and draws.determination is not None:
+                sigma = np.repeat([retargeting.position_sigma, retargeting.velocity_sigma], 3)
+                determined = determined_elements(el, model, sigma * draws.determination[j])
+            cmd = retarget_members(sensitivities[j], determined, model, mass, campaign.engine,
+                                   mass - campaign.mass.dry_mass)
+            commanded, duration, ignition, miss = cmd.direction, cmd.duration, cmd.ignition, cmd.miss
+        else:
+            commanded, duration = np.tile(rec.direction, (n, 1)), np.full(n, rec.duration)
+            ignition, miss = np.full(n, rec.ignition), np.zeros(n)
+        direction = apply_attitude_offset(commanded, carried + draws.pointing[j])
+        mean0 = advance(el, (ignition - el.epoch) / np.timedelta64(1, "s"), model)
         r0, v0 = osculating_state(mean0, model)
-        arc = fly_burn(r0, v0, np.full(n, rec.ignition), mass, campaign.engine, direction, np.full(n, rec.duration),
+        arc = fly_burn(r0, v0, ignition, mass, campaign.engine, direction, duration,
                        j2=model.j2, luni_solar=model.luni_solar, thrust_scale=draws.thrust_scale[j],
                        isp_scale=draws.isp_scale[j])
         active = state.active
@@ -223,18 +265,22 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
                               state.status)
         mass = np.where(active, arc.mass, mass)
         out.append(MemberBurn(axis, ref, carried, direction, arc.delta_v, arc.propellant, mass.copy(),
-                              osc, after))
+                              osc, after, commanded, duration, ignition, miss))
         model = model_after(model, rec.axial_inertia, rec.transverse_inertia)
-    return tuple(out), np.asarray(state.status), axes
+    return tuple(out), np.asarray(state.status), axes, sensitivities
 
 
 def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: int, seed: int | None,
                              errors: BurnErrors | None = None, dispersions=None,
-                             nominal: FlownCampaign | None = None, progress=None) -> CampaignMonteCarlo:
+                             nominal: FlownCampaign | None = None, progress=None,
+                             retargeting: Retargeting | None = None) -> CampaignMonteCarlo:
     """The nominal campaign and its Monte Carlo of ``n_members`` (module docstring).
 
     ``errors`` default to the scenario's ``[engine]`` sigmas; ``dispersions`` replaces the
-    scenario's ``[dispersions]`` table.  The random streams: ``SeedSequence(seed, spawn_key=
+    scenario's ``[dispersions]`` table; ``retargeting`` the scenario's ``[retargeting]`` (closed
+    loop by default: operations re-plan each burn from the orbit determined after the previous
+    one, ``firing/retarget.py``).  With the closed loop the members are also flown open loop (the
+    same draws and density streams) for ``CampaignMonteCarlo.open_loop``.  The random streams: ``SeedSequence(seed, spawn_key=
     (INPUT_STREAM,))`` draws the inputs and burn errors, the loop's density variability draws
     from ``scenarios.build.block_generators(seed, n_members)``, one block of
     ``BLOCK_MEMBERS`` members at a time (memory stays bounded); a seed of None is drawn from
@@ -251,26 +297,35 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
         raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {n_members!r}")
     nominal = plan_campaign(campaign, setup) if nominal is None else nominal
     errors = BurnErrors.from_scenario(scenario) if errors is None else errors
+    retargeting = Retargeting.from_scenario(scenario) if retargeting is None else retargeting
     seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
     stream = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(INPUT_STREAM,)))
     draws, spec, dispersed, ignored = _scenario_draws(scenario, setup, n_members, len(nominal.records), errors,
                                                       stream, dispersions)
     nominal_model = dataclasses.replace(setup.model, variability=None)
     one = MemberDraws.nominal(1, len(nominal.records), setup.angular_momentum)
-    _, _, nominal_axes = fly_members(campaign, setup, nominal, one, model=nominal_model)
+    _, _, nominal_axes, sensitivities = fly_members(campaign, setup, nominal, one, model=nominal_model,
+                                                    retargeting=retargeting)
     model = dataclasses.replace(setup.model, variability=spec.variability or setup.model.variability)
-    generators = block_generators(seed, n_members)
-    parts = []
-    for b, start in enumerate(range(0, n_members, BLOCK_MEMBERS)):
-        block = slice(start, min(start + BLOCK_MEMBERS, n_members))
-        chunk = MemberDraws(draws.axis_offset[block], draws.angular_momentum[block], draws.thrust_scale[:, block],
-                            draws.isp_scale[:, block], draws.pointing[:, block])
-        parts.append(fly_members(campaign, setup, nominal, chunk, model=model, generators=generators[b:b + 1],
-                                 nominal_axes=[a[0] for a in nominal_axes])[:2])
-        if progress is not None:
-            progress(block.stop - block.start)
-    burns = tuple(_join([p[0][j] for p in parts]) for j in range(len(nominal.records)))
-    return CampaignMonteCarlo(nominal, burns, np.concatenate([p[1] for p in parts]), errors, dispersed, ignored, seed)
+    loops = (retargeting, None) if retargeting.closed_loop else (None,)
+    runs = []
+    for loop in loops:
+        generators, parts = block_generators(seed, n_members), []  # the same density streams in both loops
+        for b, start in enumerate(range(0, n_members, BLOCK_MEMBERS)):
+            block = slice(start, min(start + BLOCK_MEMBERS, n_members))
+            chunk = MemberDraws(draws.axis_offset[block], draws.angular_momentum[block], draws.thrust_scale[:, block],
+                                draws.isp_scale[:, block], draws.pointing[:, block], draws.determination[:, block])
+            parts.append(fly_members(campaign, setup, nominal, chunk, model=model, generators=generators[b:b + 1],
+                                     nominal_axes=[a[0] for a in nominal_axes], retargeting=loop,
+                                     sensitivities=sensitivities)[:2])
+            if progress is not None and loop is loops[0]:
+                progress(block.stop - block.start)
+        runs.append((tuple(_join([p[0][j] for p in parts]) for j in range(len(nominal.records))),
+                     np.concatenate([p[1] for p in parts])))
+    (burns, status), open_run = runs[0], (runs[1] if len(runs) > 1 else (None, None))
+    return CampaignMonteCarlo(nominal, burns, status, errors, dispersed, ignored, seed,
+                              retargeting if retargeting.closed_loop else Retargeting(closed_loop=False),
+                              None if open_run[0] is None else open_run[0][-1], open_run[1])
 
 
 def _join(parts: list[MemberBurn]) -> MemberBurn:
@@ -278,7 +333,8 @@ def _join(parts: list[MemberBurn]) -> MemberBurn:
     if len(parts) == 1:
         return parts[0]
     cat = {f: np.concatenate([getattr(p, f) for p in parts]) for f in ("axis", "carried", "direction", "delta_v",
-                                                                        "propellant", "mass_after")}
+                                                                        "propellant", "mass_after", "commanded",
+                                                                        "duration", "ignition", "miss")}
     elements = {}
     for name in ("osculating", "mean"):
         first = getattr(parts[0], name)
@@ -336,8 +392,9 @@ def burn_statistics(mc: CampaignMonteCarlo) -> list[dict]:
     """One dict a burn: the pointing budget, the Delta v dispersion and the orbit dispersion after it.
 
     Keys (edge units): ``axis_cone_deg`` (99 % of the carried axis offset at ignition, module
-    docstring), ``axis_sigma_deg`` (its major, minor 1-sigma), ``pointing_cone_deg`` and
-    ``pointing_sigma_deg`` (the thrust direction flown about the commanded one),
+    docstring), ``axis_sigma_deg`` (its major, minor 1-sigma), ``pointing_cone_deg``,
+    ``pointing_sigma_deg`` and ``pointing_mean_offset_deg`` (the thrust direction flown about
+    the member's commanded one, tangent-plane offsets: 99 % cone, 1-sigma ellipse, |mean|),
     ``delta_v`` {nominal, mean, sigma, p99} m/s, ``propellant`` the same in kg, ``orbit`` of
     :func:`orbit_dispersion`.
     """
@@ -345,7 +402,8 @@ def burn_statistics(mc: CampaignMonteCarlo) -> list[dict]:
     rows = []
     for rec, burn in zip(mc.nominal.records, mc.burns, strict=True):
         nominal_orbit = orbit_quantities(rec.osculating, rec.mean)
-        thrust_stats = attitude_statistics(burn.direction, mc.status)
+        # the execution error: each member's thrust direction about its own command (closed loop: re-targeted)
+        flown = attitude_offset_of(burn.commanded[ok], burn.direction[ok])
 
         def scalar(x, nominal):
             x = np.asarray(x, dtype=float)[ok]
@@ -356,9 +414,9 @@ def burn_statistics(mc: CampaignMonteCarlo) -> list[dict]:
             "burn": rec.index + 1,
             "axis_cone_deg": float(np.degrees(np.quantile(np.hypot(*burn.carried[ok].T), QUANTILE))),
             "axis_sigma_deg": tuple(float(np.degrees(s)) for s in _principal_sigmas(burn.carried[ok])),
-            "pointing_cone_deg": float(np.degrees(pointing_cone(burn.direction, rec.direction, QUANTILE, mc.status))),
-            "pointing_sigma_deg": tuple(float(np.degrees(s)) for s in thrust_stats.principal_sigmas),
-            "pointing_mean_offset_deg": float(np.degrees(angle_between(thrust_stats.mean_axis, rec.direction))),
+            "pointing_cone_deg": float(np.degrees(np.quantile(np.hypot(*flown.T), QUANTILE))),
+            "pointing_sigma_deg": tuple(float(np.degrees(s)) for s in _principal_sigmas(flown)),
+            "pointing_mean_offset_deg": float(np.degrees(np.hypot(*np.mean(flown, axis=0)))),
             "delta_v": scalar(burn.delta_v, rec.delta_v),
             "propellant": scalar(burn.propellant, rec.propellant),
             "orbit": orbit_dispersion(burn, {k: float(v) for k, v in nominal_orbit.items()}, ok),
@@ -393,14 +451,14 @@ def budget_rows(stats: list[dict]) -> list[dict]:
 
 
 def member_columns(mc: CampaignMonteCarlo) -> list[dict[str, np.ndarray]]:
-    """Per burn, the members' thrust direction (RA/Dec deg, error from the commanded one), Delta v, propellant, orbit."""
+    """Per burn, the members' thrust direction (RA/Dec deg, error from its command), Delta v, propellant, orbit."""
     from ..models.vectors import radec_from_unit
 
     out = []
     for rec, burn in zip(mc.nominal.records, mc.burns, strict=True):
         ra, dec = radec_from_unit(burn.direction)
         cols = {"thrust_ra_deg": np.degrees(ra), "thrust_dec_deg": np.degrees(dec),
-                "pointing_error_deg": np.degrees(angle_between(burn.direction, rec.direction)),
+                "pointing_error_deg": np.degrees(angle_between(burn.direction, burn.commanded)),
                 "delta_v_m_s": burn.delta_v, "propellant_kg": burn.propellant, "mass_after_kg": burn.mass_after,
                 "status": mc.status.astype(float)}
         cols.update(orbit_quantities(burn.osculating, burn.mean))

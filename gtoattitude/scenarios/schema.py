@@ -1063,6 +1063,21 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
         optional=True,
         array_rules=(CampaignSplit(),),
     ),
+    Section(
+        "retargeting",
+        "Closed-loop burns in the campaign Monte Carlo of `plan` (firing/retarget.py): after each burn, operations "
+        "determine the orbit and re-plan the next \"orbit\" or \"campaign\" burn's attitude, duration and ignition "
+        "for its target; each member is re-targeted from its own orbit, determined with these errors.",
+        (
+            Key("closed_loop", "bool", "Re-target each member's later burns (false: every member flies the nominal "
+                "commands; `plan` then reports no open-loop comparison).", True),
+            _f("od_position_sigma_m", "1-sigma orbit-determination error of each position axis (osculating EME2000, "
+               "at the perigee pass before the burn), independent from burn to burn.", 0.0, "m", 0.0, 1.0e6),
+            _f("od_velocity_sigma_m_s", "1-sigma orbit-determination error of each velocity axis.", 0.0, "m/s", 0.0,
+               100.0),
+        ),
+        optional=True,
+    ),
 )
 
 TABLES: tuple[Section, ...] = SECTIONS + FILTER_SECTIONS + MONTECARLO_SECTIONS

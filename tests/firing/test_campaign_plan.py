@@ -13,6 +13,7 @@ from gtoattitude.constants import DEG, G0, MU_EARTH
 from gtoattitude.firing.campaign import fly_on_members
 from gtoattitude.firing import campaign_plan
 from gtoattitude.firing.campaign_plan import BurnErrors, burn_statistics, plan_campaign_montecarlo
+from gtoattitude.firing.retarget import Retargeting
 from gtoattitude.models.engine import EngineModel
 from gtoattitude.montecarlo.sampling import attitude_offset_of
 from gtoattitude.propagator.loop.revolutions import propagate_ensemble
@@ -23,13 +24,16 @@ from gtoattitude.store.kinds import result_kind
 def test_with_every_error_zero_each_member_is_the_nominal(leop):
     scenario, setup, campaign, nominal = leop
     mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=3, seed=5, errors=BurnErrors(),
-                                  nominal=nominal)
+                                  nominal=nominal, retargeting=Retargeting())  # closed loop, exact determination
     for rec, burn in zip(nominal.records, mc.burns, strict=True):
         assert np.max(np.abs(burn.osculating.a - rec.osculating.a)) < 1e-3  # m
         assert np.max(np.abs(burn.osculating.e - rec.osculating.e)) < 1e-12
         assert np.max(np.abs(burn.osculating.i - rec.osculating.i)) < 1e-12
         assert np.max(np.abs(burn.mean.a - rec.mean.a)) < 1e-3
-        assert np.allclose(burn.direction, rec.direction, atol=1e-15, rtol=0)
+        # closed loop: burns 2 and 3 are re-planned, their command rebuilt from (yaw, duration) in the member's
+        # local frame, which round-off alone moves from the nominal
+        assert np.allclose(burn.direction, rec.direction, atol=1e-13, rtol=0)
+        assert np.max(burn.miss) < 1e-6  # the nominal command meets the target at once
         assert np.allclose(burn.mass_after, rec.mass_after, atol=1e-9, rtol=0)
         assert np.allclose(burn.delta_v, rec.delta_v, atol=1e-9, rtol=0)
     stats = burn_statistics(mc)
@@ -74,7 +78,8 @@ def test_thrust_error_alone_gives_the_linear_dispersion(leop):
     slopes = np.array([(_chain(setup, campaign, nominal, [1.0 + h * (k == j) for k in range(3)]) - base) / h
                        for j in range(3)])  # slopes[j, b]: d a_after_burn_b / d s_j
     mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=n, seed=11,
-                                  errors=BurnErrors(thrust=sigma), nominal=nominal)
+                                  errors=BurnErrors(thrust=sigma), nominal=nominal,
+                                  retargeting=Retargeting(closed_loop=False))  # the commanded burns' chain
     # the thrust factors the members flew: the first draws of the input stream (no scenario dispersions)
     stream = np.random.default_rng(np.random.SeedSequence(11, spawn_key=(campaign_plan.INPUT_STREAM,)))
     scales = 1.0 + sigma * stream.standard_normal((3, n))
@@ -99,7 +104,8 @@ def test_pointing_error_alone_gives_the_rayleigh_cone(leop):
     scenario, setup, campaign, nominal = leop
     sigma = 0.2 * DEG
     mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=400, seed=3,
-                                  errors=BurnErrors(pointing=sigma), nominal=nominal)
+                                  errors=BurnErrors(pointing=sigma), nominal=nominal,
+                                  retargeting=Retargeting(closed_loop=False))  # the commanded durations
     for row in burn_statistics(mc):
         assert row["pointing_cone_deg"] == pytest.approx(0.2 * np.sqrt(-2.0 * np.log(0.01)), rel=0.12)
         assert row["pointing_sigma_deg"][0] == pytest.approx(0.2, rel=0.15)
