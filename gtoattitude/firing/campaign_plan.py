@@ -217,6 +217,7 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
     generators = block_generators(0, n) if generators is None else generators
     closed = retargeting is not None and retargeting.closed_loop
     sensitivities = list(sensitivities) if sensitivities is not None else [None] * len(nominal.records)
+    retargeted = retargeted_burns(nominal)
     state = setup.initial_state(n)
     state = EnsembleState(state.elements, apply_attitude_offset(setup.spin_axis, draws.axis_offset),
                           draws.angular_momentum, state.log_factor, state.passes, state.status)
@@ -234,7 +235,7 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
             carried = carried - attitude_offset_of(nominal.records[j - 1].direction, out[-1].direction)
         el = state.elements
         event = nominal.events[j] if nominal.events else None
-        if closed and j and event is not None and event.target in ("orbit", "campaign"):
+        if closed and j in retargeted:
             if sensitivities[j] is None:
                 sensitivities[j] = burn_sensitivity(event, el[:1], model, float(mass[0]), campaign.engine,
                                                     rec.direction, rec.duration)
@@ -467,12 +468,42 @@ def member_columns(mc: CampaignMonteCarlo) -> list[dict[str, np.ndarray]]:
 
 
 def plan_header(mc: CampaignMonteCarlo, scenario) -> dict:
-    """The plan file's header: scenario, sample, seed, burn errors (edge units), dispersed inputs."""
+    """The plan file's header: scenario, sample, seed, burn errors (edge units), dispersed inputs, the loop."""
+    rt = mc.retargeting
     return {"scenario_name": scenario.name, "scenario_text": scenario.text, "seed": int(mc.seed),
             "n_members": mc.n_members, "n_completed": int((mc.status == ACTIVE).sum()),
             "thrust_sigma_percent": mc.errors.thrust * 100.0, "isp_sigma_percent": mc.errors.isp * 100.0,
             "pointing_sigma_deg": float(np.degrees(mc.errors.pointing)),
-            "dispersed": ", ".join(mc.dispersed), "not_dispersed": ", ".join(mc.not_dispersed)}
+            "dispersed": ", ".join(mc.dispersed), "not_dispersed": ", ".join(mc.not_dispersed),
+            "closed_loop": int(rt.closed_loop), "od_position_sigma_m": rt.position_sigma,
+            "od_velocity_sigma_m_s": rt.velocity_sigma, "retargeted_burns": ", ".join(
+                str(j + 1) for j in retargeted_burns(mc.nominal) if rt.closed_loop)}
+
+
+def retargeted_burns(nominal: FlownCampaign) -> tuple[int, ...]:
+    """Indices of the burns the closed loop re-targets: the "orbit" and "campaign" burns after the first."""
+    return tuple(j for j, event in enumerate(nominal.events) if j and event.target in ("orbit", "campaign"))
+
+
+def final_rows(mc: CampaignMonteCarlo) -> list[dict]:
+    """The final orbit's dispersion, one row a loop flown: ``loop`` ("closed" or "open") and ``<key>_<stat>``.
+
+    The members' orbit after the last burn (:func:`orbit_dispersion` about the nominal final
+    orbit): closed loop then open loop when the plan re-targeted; the open loop alone otherwise.
+    """
+    rec = mc.nominal.records[-1]
+    nominal = {k: float(v) for k, v in orbit_quantities(rec.osculating, rec.mean).items()}
+    loops = [("closed" if mc.retargeting.closed_loop else "open", mc.burns[-1], mc.status)]
+    if mc.open_loop is not None:
+        loops.append(("open", mc.open_loop, mc.open_status))
+    rows = []
+    for name, burn, status in loops:
+        stats = orbit_dispersion(burn, nominal, status == ACTIVE)
+        row = {"loop": name, "n_completed": int((status == ACTIVE).sum())}
+        for key, _ in ORBIT_QUANTITIES:
+            row.update({f"{key}_{s}": stats[key][s] for s in SIGMA_KEYS})
+        rows.append(row)
+    return rows
 
 
 def campaign_tables(mc: CampaignMonteCarlo, scenario):
@@ -480,7 +511,7 @@ def campaign_tables(mc: CampaignMonteCarlo, scenario):
     from ..store.campaign_file import CampaignPlanTables
 
     return CampaignPlanTables(plan_header(mc, scenario), [r.as_row() for r in mc.nominal.records],
-                              budget_rows(burn_statistics(mc)), member_columns(mc))
+                              budget_rows(burn_statistics(mc)), member_columns(mc), final_rows(mc))
 
 
 def write_plan_opm(path, scenario, setup, nominal: FlownCampaign):

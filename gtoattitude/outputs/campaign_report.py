@@ -90,7 +90,28 @@ def campaign_plan_text(tables) -> str:
         cells = [[label] + [fmt.format(b[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
                  for key, label, fmt in ORBIT_ROWS]
         out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
+    out += _final_lines(tables)
     return "\n".join(out)
+
+
+def _final_lines(tables) -> list[str]:
+    """The final orbit's dispersion, closed loop against open loop (``firing.campaign_plan.final_rows``)."""
+    h, rows = tables.header, tables.final
+    if not rows:
+        return []
+    if h.get("closed_loop"):
+        od = (f"orbit determined to {h['od_position_sigma_m']:g} m and {h['od_velocity_sigma_m_s']:g} m/s per axis"
+              if h["od_position_sigma_m"] or h["od_velocity_sigma_m_s"] else "orbit determined exactly")
+        what = (f"closed loop: burns {h['retargeted_burns'] or '-'} re-targeted for each member from its orbit "
+                f"after the burn before ({od}); open loop: every burn as the nominal plan commands it")
+    else:
+        what = "open loop: every burn as the nominal plan commands it"
+    out = ["", f"final orbit of the campaign (after burn {len(tables.burns)}; {what}):"]
+    cells = [[label, fmt.format(rows[0][f"{key}_nominal"])]
+             + [fmt.format(row[f"{key}_{s}"]) for row in rows for s in ("sigma", "p99")]
+             for key, label, fmt in ORBIT_ROWS]
+    heads = [f"{row['loop']} {s}" for row in rows for s in ("1 sigma", "99%")]
+    return out + _table(["", "nominal"] + heads, cells)
 
 
 def write_campaign_plots(tables, stem, *, overwrite: bool = False) -> dict:

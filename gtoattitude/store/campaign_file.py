@@ -9,6 +9,8 @@ Layout::
                                          ``firing.campaign.BurnRecord.as_row`` (edge units in the name)
     /budget/<key>           (n_burns,)   the per-burn dispersion rows (``firing.campaign_plan.budget_rows``)
     /members/<k>/<key>      (n_members,) burn k's member values (edge units in the name)
+    /final/<key>            (n_loops,)   the final orbit's dispersion, one row a loop ("closed", then
+                                         "open" when the plan flew both; ``firing.campaign_plan.final_rows``)
 
 Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the tables print it:
 ``gtoattitude summary`` reprints the plan from the file alone.
@@ -16,7 +18,7 @@ Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the table
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import h5py
 import numpy as np
@@ -29,12 +31,13 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True, slots=True)
 class CampaignPlanTables:
-    """A campaign plan as stored: header attributes, burn rows, budget rows and member columns."""
+    """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, final-orbit rows."""
 
     header: dict
     burns: list[dict]
     budget: list[dict]
     members: list[dict[str, np.ndarray]]
+    final: list[dict] = field(default_factory=list)
 
 
 def _columns(group, rows: list[dict]) -> None:
@@ -65,7 +68,9 @@ def write_campaign_plan(path, tables: CampaignPlanTables, *, overwrite: bool) ->
         f.attrs["format"], f.attrs["format_version"] = FORMAT, FORMAT_VERSION
         for key, value in tables.header.items():
             f.attrs[key] = value
-        for name, rows in (("burns", tables.burns), ("budget", tables.budget)):
+        for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("final", tables.final)):
+            if not rows:
+                continue
             g = f.create_group(name)
             _columns(g, rows)
             g.attrs["order"] = list(rows[0])
@@ -83,5 +88,6 @@ def read_campaign_plan(path) -> CampaignPlanTables:
         header = {k: (list(v) if isinstance(v, np.ndarray) and v.dtype.kind in "OSU" else v)
                   for k, v in header.items()}
         burns, budget = _rows(f["burns"]), _rows(f["budget"])
+        final = _rows(f["final"]) if "final" in f else []
         members = [{key: g[key][()] for key in g} for g in (f["members"][str(k)] for k in range(len(burns)))]
-    return CampaignPlanTables(header, burns, budget, members)
+    return CampaignPlanTables(header, burns, budget, members, final)

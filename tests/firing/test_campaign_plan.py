@@ -124,7 +124,9 @@ def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
     text = capsys.readouterr().out
     for needle in ("3 apogee-engine burns, Monte Carlo of 24 members", "thrust 1 %, Isp 0.3 %, pointing 0.2 deg",
                    "pointing budget at ignition", "orbit after burn 3 (the final orbit of the campaign)",
-                   "drift deg/day", nominal.records[0].as_row()["ignition_utc"]):
+                   "drift deg/day", nominal.records[0].as_row()["ignition_utc"],
+                   "final orbit of the campaign (after burn 3; closed loop: burns 2, 3 re-targeted",
+                   "orbit determined to 1000 m and 0.1 m/s per axis", "closed 1 sigma"):
         assert needle in text
     assert (tmp_path / "pl_campaign_orbit.png").stat().st_size > 0
     with open(table, newline="") as fh:
@@ -141,6 +143,10 @@ def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
     assert result_kind(out) == "campaign"
     stored = read_campaign_plan(out)
     assert [len(m["perigee_altitude_km"]) for m in stored.members] == [24, 24, 24]
+    # the final orbit closed loop (the budget's last row) and open loop
+    assert [row["loop"] for row in stored.final] == ["closed", "open"]
+    assert stored.final[0]["perigee_altitude_km_sigma"] == pytest.approx(stored.budget[-1]["perigee_altitude_km_sigma"])
+    assert stored.header["closed_loop"] == 1 and stored.header["od_velocity_sigma_m_s"] == 0.1
     assert main(["summary", str(out)]) == 0
     summary = capsys.readouterr().out
     assert summary.strip() == report.read_text().split("\nwrote ")[0].strip()  # the same plan, from the file alone
