@@ -119,6 +119,12 @@ class BurnRecord:
 
     ``osculating`` is the osculating orbit at cut-off, ``mean`` its mean elements (those the
     loop carries); ``passes_before`` the perigee passes of the loop before ignition.
+    ``prebias_ra``, ``prebias_dec`` are the pre-biased attitude (:func:`prebias`): the axis the
+    reorientation before the burn aims at, at the start of the arc before it (the epoch for the
+    first burn, the previous cut-off for the others), so that the arc's drift brings it to the
+    thrust direction at ignition; ``drift`` is the angle the nominal arc turns the axis,
+    ``prebias_miss`` the angle by which the pre-biased axis, flown over the arc, misses the
+    thrust direction.
     """
 
     index: int
@@ -140,6 +146,10 @@ class BurnRecord:
     transverse_inertia: float | None
     spin_rate: float
     passes_before: int
+    prebias_ra: float = 0.0
+    prebias_dec: float = 0.0
+    drift: float = 0.0
+    prebias_miss: float = 0.0
 
     @property
     def direction(self) -> np.ndarray:
@@ -159,7 +169,8 @@ class BurnRecord:
             "arc_loss_delta_v_m_s": self.loss.delta_v_loss, "arc_loss_perigee_km": self.loss.perigee / 1e3,
             "arc_loss_inclination_deg": float(np.degrees(self.loss.inclination)),
             "axial_inertia_kg_m2": self.axial_inertia, "spin_rate_rpm": self.spin_rate * 30.0 / np.pi,
-            "passes_before": self.passes_before,
+            "passes_before": self.passes_before, "prebias_ra_deg": float(np.degrees(self.prebias_ra)),
+            "prebias_dec_deg": float(np.degrees(self.prebias_dec)), "drift_deg": float(np.degrees(self.drift)),
         }
 
 
@@ -469,6 +480,38 @@ def model_after(model: PropagationModel, axial: float, transverse: float | None)
     return dataclasses.replace(model, torques=torques)
 
 
+def prebias(start: EnsembleState, model: PropagationModel, n_revolutions: int, target: np.ndarray, *,
+            end_epoch=None) -> tuple[np.ndarray, float, float]:
+    """The axis to set at the start of an arc so that the loop's drift over it ends on ``target`` (3,).
+
+    ``start`` (one member) is the state at the start of the arc, ``n_revolutions`` the passes
+    to the burn.  The nominal arc turns ``start``'s axis a to a' (the offset d of a' about a,
+    tangent plane); the first guess p_0 = exp_target(-d) is flown over the arc, and the miss of
+    its arrival about the target, applied at p_0, gives p_1 (the drift map is near a translation
+    over the arc: the correction is second order).  Returns (p_1, |d| in rad, the angle by
+    which p_1 flown over the arc misses the target, rad).
+    """
+    from ..models.vectors import angle_between
+    from ..montecarlo.sampling import apply_attitude_offset, attitude_offset_of
+
+    target = np.asarray(target, dtype=float)
+    if n_revolutions == 0:
+        return target, 0.0, 0.0
+
+    def arrival(axis):
+        state = EnsembleState(start.elements, np.reshape(axis, (1, 3)), start.angular_momentum, start.log_factor,
+                              start.passes, start.status)
+        final = propagate_ensemble(state, model, n_revolutions=n_revolutions, rng=np.random.default_rng(0),
+                                   end_epoch=end_epoch, record=("status",)).final
+        return np.asarray(final.spin_axis[0], dtype=float)
+
+    a = np.asarray(start.spin_axis[0], dtype=float)
+    d = attitude_offset_of(a, arrival(a)[None])
+    guess = apply_attitude_offset(target, -d)[0]
+    p = apply_attitude_offset(guess, attitude_offset_of(arrival(guess), target[None]))[0]
+    return p, float(np.hypot(*d[0])), float(angle_between(arrival(p), target))
+
+
 def passes_before_apogee(apogee: int, initial_mean_anomaly: float) -> int:
     """Loop passes between the epoch and the scenario's apogee ``apogee`` (the ``apogee``-th after the epoch).
 
@@ -510,6 +553,7 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
             key = "apogee" if event.apogee is not None else "ignition_epoch"
             raise ScenarioError(f"{event.where(key)}: this burn comes before the end of the previous one "
                                 f"(after pass {done}, {_utc(state.elements.epoch[0])})")
+        start, start_model = state, model
         if todo:
             state = propagate_ensemble(state, model, n_revolutions=todo, rng=rng, end_epoch=setup.end_epoch,
                                        record=("status",)).final
@@ -533,11 +577,14 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
         mass_after = float(arc.mass)
         axial, transverse = campaign.mass.inertia(mass_after)
         ra, dec = radec_from_unit(direction)
+        axis, drift, miss = prebias(start, start_model, todo, direction, end_epoch=setup.end_epoch)
+        pre_ra, pre_dec = radec_from_unit(axis)
         ignition = el.epoch[0] + seconds_to_timedelta(float(geometry.ignition(duration)))
         provisional = BurnRecord(event.index, ignition, arc.cutoff, duration, float(ra), float(dec),
                                  campaign.engine.thrust, campaign.engine.isp, float(arc.delta_v),
                                  float(arc.propellant), mass, mass_after, arc.elements(), el, loss, axial, transverse,
-                                 float(state.angular_momentum[0] / axial), done + todo)
+                                 float(state.angular_momentum[0] / axial), done + todo, float(pre_ra), float(pre_dec),
+                                 drift, miss)
         state = fly_on_members(state, provisional, campaign.engine, model)
         model = model_after(model, axial, transverse)
         records.append(dataclasses.replace(provisional, mean=state.elements[0]))

@@ -72,6 +72,7 @@ def campaign_plan_text(tables) -> str:
                                                if h["not_dispersed"] else ""),
            "", "nominal burns (post-burn orbit osculating at cut-off, EME2000):"]
     out += campaign_lines(burns)
+    out += _prebias_lines(burns)
     out += ["", "pointing budget at ignition (deg; axis: the drift offset carried into the burn, thrust: the "
             "direction flown about the commanded one, mean offset: the angle of its mean from the commanded one):"]
     cells = [[str(b["burn"]), f"{b['axis_cone_deg']:.4f}", f"{b['axis_sigma_major_deg']:.4f}",
@@ -92,6 +93,17 @@ def campaign_plan_text(tables) -> str:
         out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
     out += _final_lines(tables)
     return "\n".join(out)
+
+
+def _prebias_lines(burns) -> list[str]:
+    """Each burn's pre-biased attitude and the drift of the arc before it (``BurnRecord.as_row``)."""
+    if not burns or "prebias_ra_deg" not in burns[0]:
+        return []
+    cells = [[str(b["burn"]), f"{b['prebias_ra_deg']:.4f}", f"{b['prebias_dec_deg']:.4f}", f"{b['drift_deg']:.4f}"]
+             for b in burns]
+    return ["", "pre-bias (the axis the reorientation aims at, at the epoch or the previous cut-off, so that the "
+                "drift of the arc brings it to the burn's RA/Dec at ignition; EME2000):"] + _table(
+        ["burn", "pre RA deg", "pre Dec deg", "drift deg"], cells)
 
 
 def _final_lines(tables) -> list[str]:

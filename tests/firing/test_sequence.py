@@ -143,3 +143,31 @@ def test_scenario_check_names_an_unreachable_final_orbit(tmp_path, capsys):
     path.write_text(campaign_text())
     assert main(["scenario", "check", str(path)]) == 0
     assert "3 burns solved" in capsys.readouterr().out
+
+
+def test_each_burn_has_the_prebias_that_the_drift_brings_onto_its_attitude(leop):
+    """Each pre-biased axis flown over the arc before its burn by the campaign Monte Carlo's own chain
+    (fly_members, one nominal member, the axis set to the pre-bias at the arc's start) ends on the burn's
+    thrust direction; the drift is the angle the nominal arc turns the axis (0.0013, 0.0008, 0.0011 deg:
+    one 250-km FMF arc, then no air above 1000 km, only gravity-gradient and solar-pressure torques)."""
+    import dataclasses
+
+    from gtoattitude.firing.campaign_plan import MemberDraws, fly_members
+    from gtoattitude.models.vectors import angle_between, unit_from_radec
+    from gtoattitude.montecarlo.sampling import attitude_offset_of
+
+    _, setup, campaign, nominal = leop
+    model = dataclasses.replace(setup.model, variability=None)
+    one = MemberDraws.nominal(1, 3, setup.angular_momentum)
+    burns, _, axes, _ = fly_members(campaign, setup, nominal, one, model=model)
+    starts = [setup.spin_axis] + [rec.direction for rec in nominal.records[:-1]]
+    for rec, start, axis in zip(nominal.records, starts, axes, strict=True):
+        assert rec.drift == pytest.approx(float(angle_between(start, axis[0])), rel=1e-9, abs=1e-15)
+        assert 1e-6 * DEG < rec.drift < 0.01 * DEG
+        assert rec.prebias_miss < 1e-9  # rad
+    # burn 1: the epoch's axis set to the pre-bias; the same passes flown by fly_members arrive on burn 1's attitude
+    p = unit_from_radec(nominal.records[0].prebias_ra, nominal.records[0].prebias_dec)
+    offset = attitude_offset_of(setup.spin_axis, p[None])
+    moved = MemberDraws(offset, one.angular_momentum, one.thrust_scale, one.isp_scale, one.pointing)
+    _, _, axes, _ = fly_members(campaign, setup, nominal, moved, model=model)
+    assert float(angle_between(axes[0][0], nominal.records[0].direction)) < 1e-9  # rad
