@@ -73,6 +73,14 @@ def _write(folder: Path, name: str, text: str | bytes) -> Path:
     return path
 
 
+def _campaign_text(final_inclination_deg: str) -> str:
+    """spinner-leop with its three burns as shares of one [campaign] final orbit (35 480 km)."""
+    head = builtin_text("spinner-leop").split("[[apogee_burn]]")[0]
+    burns = "".join(f'[[apogee_burn]]\napogee = {a}\ntarget = "campaign"\n\n' for a in (4, 6, 8))
+    return (head + burns + "[campaign]\nfinal_perigee_altitude_km = 35480.0\n"
+            f"final_inclination_deg = {final_inclination_deg}\n")
+
+
 def _scenario(folder: Path, name: str, old: str, new: str, base: str | None = "marecs-a") -> Path:
     """A built-in scenario (None: the worked example ``AMF``) with ``old`` replaced by ``new``."""
     text = AMF.read_text() if base is None else builtin_text(base)
@@ -269,6 +277,13 @@ ROWS = [
                                                       "dry_transverse_inertia_kg_m2 = 250.0\n"))],
         "key 'spacecraft.propellant_kg': the manoeuvres and burns need 0.076 kg", before_work=False,
         leaves=("budget.toml",)),  # the nominal chain is planned (propagated) to count its propellant
+    Row("check-campaign-final-orbit-unreachable", "limits",  # i = 0 at apogee 8, 1.3 deg from the node
+        lambda d, m: ["scenario", "check", str(_write(d, "geo.toml", _campaign_text("0.0")))],
+        "key 'campaign.final_inclination_deg': the target orbit (perigee 35480.0 km, i 0.0000 deg) is not reachable",
+        before_work=False, leaves=("geo.toml",)),  # the burns before the last are solved and flown
+    Row("plan-campaign-final-orbit-unreachable", "limits",  # named before any Monte Carlo member is flown
+        lambda d, m: ["plan", str(_write(d, "geo.toml", _campaign_text("0.0"))), "--samples", "8"],
+        "the nearest reachable: perigee", before_work=False, leaves=("geo.toml",)),
     # --- damaged inputs: one line naming the file ---
     Row("check-truncated-opm", "damaged", lambda d, m: ["scenario", "check", str(_truncated_opm(d))],
         "cut.opm: incomplete OPM", leaves=("cut.opm", "opm.toml")),

@@ -15,9 +15,15 @@ N members through the commanded burns, each member with
   direction is turned by a circular normal tangent-plane error of ``pointing_sigma_deg`` per
   axis.
 
-The burns are commanded as an operator would command them from the nominal plan: each member
-ignites at the planned epoch and burns the planned duration.  Its thrust direction is the
-commanded one moved by the member's carried axis offset, then by its pointing error (offsets
+The burns are commanded as an operator would command them.  Open loop, every member ignites at
+the planned epoch and burns the planned duration.  Closed loop (``[retargeting]``, the
+default; ``firing/retarget.py``), every "orbit" or "campaign" burn after the first is re-planned
+for each member from its orbit determined before it (with the stated determination error): its
+own attitude, duration and ignition (centred on its own apogee) for the burn's target; the
+plan then also flies the members open loop, with the same draws and density streams, for the
+comparison of the final orbit (:func:`final_rows`).  Its thrust direction is the
+commanded one (nominal or re-targeted) moved by the member's carried axis offset, then by its
+pointing error (offsets
 are (East, North) tangent-plane vectors, applied about the commanded direction by
 ``montecarlo.sampling.apply_attitude_offset``).  The carried offset is the part of the axis
 error at ignition that the plan does not know of:
