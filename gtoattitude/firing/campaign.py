@@ -436,8 +436,40 @@ def campaign_targets(campaign: Campaign, elements: KeplerElements, model: Propag
                                               if key == "target" else _w(key))
         out.append(dataclasses.replace(event, perigee_radius=float(split.perigee_radius[k]),
                                        inclination=float(split.inclination[k]),
-                                       apogee_radius=final.apogee_radius if last else None, where=where))
+                                       apogee_radius=final.final_apogee if last else None, where=where))
     return tuple(out)
+
+
+DRIFT_TOL = 1e-4 * DEG / 86400.0
+"""rad/s, largest miss of a final drift-rate target (``[campaign] final_drift_deg_per_day``)."""
+
+
+def _solve_drift(event: BurnEvent, geometry: _Geometry, mass: float, campaign: Campaign, propellant: float,
+                 model: PropagationModel, solved) -> tuple[BurnEvent, np.ndarray, float]:
+    """The last campaign burn re-solved until its mean drift rate meets ``[campaign] final_drift_deg_per_day``.
+
+    The burn is solved for an osculating apogee (``FinalOrbit.apogee_for_drift``, from the
+    drift of mean elements); the loop's mean elements after it (``mean_elements``) drift at a
+    slightly different rate (the J2 short-period terms of a), so the apogee target is moved by
+    the miss over d(drift)/d(r_a) = -3/4 n / a and the burn solved again, until the drift is
+    within :data:`DRIFT_TOL`.
+    """
+    from .sequence import drift_rate
+
+    direction, duration = solved
+    for _ in range(4):
+        arc = geometry.fly(direction, duration, mass, campaign.engine)[0]
+        mean = mean_elements(arc.elements(), model)
+        miss = float(drift_rate(mean.a, mean.e, mean.i) - campaign.final.drift)
+        if abs(miss) <= DRIFT_TOL:
+            break
+        slope = -0.75 * np.sqrt(model.mu / float(mean.a) ** 3) / float(mean.a)
+        event = dataclasses.replace(event, apogee_radius=event.apogee_radius - miss / slope)
+        direction, duration = solve_burn(event, geometry, mass, campaign.engine, propellant)
+    else:
+        raise ScenarioError(f"{campaign.final.where('final_drift_deg_per_day')}: the drift rate is missed by "
+                            f"{np.degrees(miss) * 86400.0:.5f} deg/day after 4 solves of the last burn")
+    return event, direction, duration
 
 
 def fly_on_members(state: EnsembleState, record: BurnRecord, engine: EngineModel, model: PropagationModel
@@ -571,6 +603,10 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
             dt = float((event.ignition - el.epoch[0]) / np.timedelta64(1, "s"))
             geometry = _Geometry(el, model, None, dt)
         direction, duration = _direction_and_duration(event, geometry, mass, campaign.engine, propellant)
+        if event.target == "campaign" and n == len(events) - 1 and campaign.final.drift is not None:
+            event, direction, duration = _solve_drift(event, geometry, mass, campaign, propellant, model,
+                                                      (direction, duration))
+            events[n] = event
         arc = geometry.fly(direction, duration, mass, campaign.engine)[0]
         r_c, v_c, t_c = (x[0] for x in geometry.coasting(duration))
         loss = arc_loss(arc, r_c, v_c, t_c, direction)

@@ -21,7 +21,7 @@ default; ``firing/retarget.py``), every "orbit" or "campaign" burn after the fir
 for each member from its orbit determined before it (with the stated determination error): its
 own attitude, duration and ignition (centred on its own apogee) for the burn's target; the
 plan then also flies the members open loop, with the same draws and density streams, for the
-comparison of the final orbit (:func:`final_rows`).  Its thrust direction is the
+comparison of the final orbit (:func:`final_rows`).  A member's thrust direction is the
 commanded one (nominal or re-targeted) moved by the member's carried axis offset, then by its
 pointing error (offsets
 are (East, North) tangent-plane vectors, applied about the commanded direction by
@@ -50,8 +50,9 @@ ellipse, ``attitude_statistics``), the Delta v magnitude (ideal, int F / m dt), 
 after the burn: osculating perigee and apogee heights, inclination and node (EME2000) at
 cut-off, and the drift rate of the mean longitude, dOmega/dt + domega/dt + dM/dt - omega_E
 (first-order secular J2 rates of the loop's mean elements right after the burn,
-``propagator.orbit.j2.secular_rates``; the Sun's and Moon's secular rates, ~1e-4 deg/day near
-GEO, are left out), deg/day, positive eastward.  The orbit after the last burn is the final
+``propagator.orbit.j2.secular_rates``; the Sun's and Moon's secular rates are left out: they add
+-0.0065 deg/day on spinner-leop's final orbit, ``tests/firing/test_sequence.py``), deg/day,
+positive eastward.  The orbit after the last burn is the final
 orbit of the campaign.
 """
 
@@ -62,17 +63,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import DEG, OMEGA_EARTH, R_EARTH
+from ..constants import DEG, R_EARTH
 from ..models.vectors import angle_between
 from ..montecarlo.sampling import apply_attitude_offset, attitude_offset_of
 from ..propagator.loop.revolutions import propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
-from ..propagator.orbit import j2
 from ..propagator.orbit.kepler import KeplerElements
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
 from .campaign import Campaign, FlownCampaign, advance, mean_elements, model_after, osculating_state, plan_campaign
 from .finite_burn import fly_burn
 from .retarget import Retargeting, burn_sensitivity, determined_elements, retarget_members
+from .sequence import drift_rate as sequence_drift_rate
 
 CAMPAIGN_INPUTS = ("initial_attitude", "angular_momentum_Nms", "density_variability")
 """The scenario dispersions the campaign Monte Carlo applies (module docstring)."""
@@ -357,8 +358,7 @@ def _join(parts: list[MemberBurn]) -> MemberBurn:
 
 def drift_rate(mean: KeplerElements) -> np.ndarray:
     """Mean-longitude drift rate dOmega/dt + domega/dt + dM/dt - omega_E of mean elements, rad/s (eastward > 0)."""
-    d_raan, d_argp, d_m = j2.secular_rates(mean.a, mean.e, mean.i)
-    return d_raan + d_argp + d_m - OMEGA_EARTH
+    return sequence_drift_rate(mean.a, mean.e, mean.i)
 
 
 ORBIT_QUANTITIES = (("perigee_altitude_km", "hp km"), ("apogee_altitude_km", "ha km"),

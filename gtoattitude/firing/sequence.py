@@ -39,7 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import DEG, MU_EARTH, R_EARTH
+from ..constants import DEG, MU_EARTH, OMEGA_EARTH, R_EARTH
+from ..propagator.orbit import j2
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,7 +48,9 @@ class FinalOrbit:
     """The validated ``[campaign]`` table, SI: the final orbit and the split over the campaign's burns.
 
     ``delta_v_fractions`` and ``inclination_fractions`` (None: equal shares and the optimal
-    split) have one entry a burn with ``target = "campaign"``; ``where(key)`` names a key.
+    split) have one entry a burn with ``target = "campaign"``; ``where(key)`` names a key;
+    ``drift`` (rad/s, eastward > 0; instead of the apogee) is the final mean-longitude drift rate
+    (:func:`drift_rate`).
     """
 
     perigee_radius: float
@@ -56,16 +59,49 @@ class FinalOrbit:
     delta_v_fractions: tuple[float, ...] | None = None
     inclination_fractions: tuple[float, ...] | None = None
     where: object = None
+    drift: float | None = None
 
     @classmethod
     def from_table(cls, table: dict, where) -> FinalOrbit:
         """From ``scenario.values["campaign"]`` (edge units) and ``where(key)`` of ``campaign.<key>``."""
-        ha = table["final_apogee_altitude_km"]
+        ha, drift = table["final_apogee_altitude_km"], table.get("final_drift_deg_per_day")
         return cls(R_EARTH + table["final_perigee_altitude_km"] * 1e3, table["final_inclination_deg"] * DEG,
                    None if ha is None else R_EARTH + ha * 1e3,
                    None if table["delta_v_fractions"] is None else tuple(table["delta_v_fractions"]),
                    None if table["inclination_fractions"] is None else tuple(table["inclination_fractions"]),
-                   where)
+                   where, None if drift is None else drift * DEG / 86400.0)
+
+    def apogee_for_drift(self) -> float:
+        """m, the apogee radius whose orbit (this perigee and inclination, taken as mean elements) drifts at ``drift``.
+
+        drift_rate(a, 1 - r_p / a, i) = drift solved for a (scipy ``brentq``; the drift falls
+        monotonically with a), r_a = 2 a - r_p.  The osculating apogee the burn is solved for
+        differs from the mean one by the J2 short-period terms (~1 km near GEO):
+        ``firing.campaign`` corrects it on the solved burn.
+        """
+        from scipy.optimize import brentq
+
+        rp = self.perigee_radius
+
+        def miss(a):
+            return float(drift_rate(a, 1.0 - rp / a, self.inclination) - self.drift)
+
+        return 2.0 * brentq(miss, rp * (1.0 + 1e-9), 50.0 * rp, xtol=1e-3) - rp
+
+    @property
+    def final_apogee(self) -> float | None:
+        """m, the last burn's apogee target: the given one, or the one of the drift rate, or None (free)."""
+        return self.apogee_radius if self.drift is None else self.apogee_for_drift()
+
+
+def drift_rate(a, e, i) -> np.ndarray:
+    """Mean-longitude drift rate dOmega/dt + domega/dt + dM/dt - omega_E of mean elements, rad/s (eastward > 0).
+
+    Secular J2 rates (``propagator.orbit.j2.secular_rates``); the Sun's and Moon's secular rates
+    are left out (-0.0065 deg/day on spinner-leop's final orbit, ``tests/firing/test_sequence.py``).
+    """
+    d_raan, d_argp, d_m = j2.secular_rates(a, e, i)
+    return d_raan + d_argp + d_m - OMEGA_EARTH
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,7 +141,7 @@ def split_targets(final: FinalOrbit, n_burns: int, *, apsis: float, semi_major_a
     c = np.cumsum(np.full(n_burns, 1.0 / n_burns) if final.delta_v_fractions is None
                   else np.asarray(final.delta_v_fractions, dtype=float))
     c[-1] = 1.0
-    ra_final = apsis if final.apogee_radius is None else final.apogee_radius
+    ra_final = apsis if final.final_apogee is None else final.final_apogee
     speed0_sq = mu * (2.0 / apsis - 1.0 / semi_major_axis)
     speedf_sq = mu * (2.0 / apsis - 2.0 / (final.perigee_radius + ra_final))
     if speed0_sq <= 0.0 or speedf_sq <= 0.0:

@@ -1055,12 +1055,15 @@ MONTECARLO_SECTIONS: tuple[Section, ...] = (
                180.0),
             _f("final_apogee_altitude_km", "Osculating apogee altitude after the last burn (default: free; the "
                "burns' thrust then has no radial component at their centres).", None, "km", 80.0, 1.0e6),
+            _f("final_drift_deg_per_day", "Mean-longitude drift rate after the last burn (J2 secular rates of the "
+               "loop's mean elements, eastward > 0), instead of the apogee.", None, "deg/day", -100.0, 100.0),
             Key("delta_v_fractions", "floats", "Share of the campaign's impulsive Delta v of each campaign burn, in "
                 "burn order (they sum to 1).", None, "-", 0.0, 1.0, low_inclusive=False),
             Key("inclination_fractions", "floats", "Share of the inclination removal of each campaign burn, in burn "
                 "order (they sum to 1; default: the optimal split).", None, "-", 0.0, 1.0),
         ),
         optional=True,
+        rules=(Exclusive(("final_apogee_altitude_km", "final_drift_deg_per_day")),),
         array_rules=(CampaignSplit(),),
     ),
     Section(

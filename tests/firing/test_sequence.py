@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -171,3 +173,33 @@ def test_each_burn_has_the_prebias_that_the_drift_brings_onto_its_attitude(leop)
     moved = MemberDraws(offset, one.angular_momentum, one.thrust_scale, one.isp_scale, one.pointing)
     _, _, axes, _ = fly_members(campaign, setup, nominal, moved, model=model)
     assert float(angle_between(axes[0][0], nominal.records[0].direction)) < 1e-9  # rad
+
+
+def test_a_final_drift_rate_target_is_met():
+    """final_drift_deg_per_day = 2: the mean longitude Omega + omega + M of the orbit after the last burn, advanced
+    10 days by the loop's secular propagation with J2 alone (the target's rates), gains 2 deg/day on the Earth's
+    rotation; the Sun and Moon add -0.0065 deg/day (their secular rates are not in the target)."""
+    from gtoattitude.constants import OMEGA_EARTH
+    from gtoattitude.propagator.ephemeris import advance
+
+    scenario = parse_scenario(campaign_text(FINAL + "final_drift_deg_per_day = 2.0\n"), "campaign.toml")
+    setup = build_setup(scenario)
+    plan = plan_campaign(parse_campaign(scenario), setup)
+    mean = plan.records[-1].mean
+    mean = mean[None] if np.ndim(mean.a) == 0 else mean
+    seconds = 10.0 * 86400.0
+    n_rev = round(seconds * np.sqrt(MU_EARTH / float(mean.a[0]) ** 3) / (2 * np.pi))  # whole turns of M
+    rates = {}
+    for luni_solar in (False, True):
+        later = advance(mean, seconds, dataclasses.replace(plan.model, luni_solar=luni_solar))
+        turned = sum(float(getattr(later, f)[0] - getattr(mean, f)[0]) for f in ("raan", "argp", "mean_anomaly"))
+        turned = np.mod(turned + np.pi, 2 * np.pi) - np.pi + 2 * np.pi * n_rev
+        rates[luni_solar] = np.degrees(turned - OMEGA_EARTH * seconds) / 10.0  # deg/day
+    assert rates[False] == pytest.approx(2.0, abs=1e-4)  # deg/day: the first-order J2 rates against the loop's
+    # the Sun's and Moon's secular rates on this orbit: -0.0065 deg/day (measured), left out of the drift rate
+    assert -0.01 < rates[True] - rates[False] < -0.003
+    el = plan.records[-1].osculating
+    assert abs(float(el.a * (1 - el.e)) - (R_EARTH + 35480e3)) <= PERIGEE_TOL
+    with pytest.raises(ScenarioError, match=r"key 'campaign.final_drift_deg_per_day': give at most one of"):
+        parse_scenario(campaign_text(FINAL + "final_apogee_altitude_km = 35786.0\nfinal_drift_deg_per_day = 1.0\n"),
+                       "campaign.toml")
