@@ -207,7 +207,8 @@ def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, r
 
 
 def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: MemberDraws, *, model=None,
-                generators=None, nominal_axes=None, retargeting: Retargeting | None = None, sensitivities=None):
+                generators=None, nominal_axes=None, retargeting: Retargeting | None = None, sensitivities=None,
+                open_loop_too: bool = False):
     """Fly the members of ``draws`` through the burns of ``nominal`` (module docstring).
 
     ``nominal_axes`` (one (3,) per burn) are the nominal axes at ignition the members' offsets are
@@ -217,65 +218,86 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
     sensitivity, one per burn in ``sensitivities`` (None, or None entries: computed here from the
     first member, which is how the nominal run makes them).  Returns the per-burn records, the
     final status, the members' axes at each ignition and the sensitivities used (None for the
-    burns flown as commanded).
+    burns flown as commanded).  With ``open_loop_too`` a fifth element holds the open-loop
+    records and final status of the same members: the arcs and burns before the first
+    re-targeted burn are flown once and shared, the density streams copied where the loops part,
+    so the open loop is the run without ``retargeting`` (``tests/firing/test_retarget.py``).
     """
+    import copy
+
     n = draws.angular_momentum.size
-    model = setup.model if model is None else model
-    generators = block_generators(0, n) if generators is None else generators
     closed = retargeting is not None and retargeting.closed_loop
     sensitivities = list(sensitivities) if sensitivities is not None else [None] * len(nominal.records)
     retargeted = retargeted_burns(nominal)
     state = setup.initial_state(n)
     state = EnsembleState(state.elements, apply_attitude_offset(setup.spin_axis, draws.axis_offset),
                           draws.angular_momentum, state.log_factor, state.passes, state.status)
-    mass, done, out, axes = np.full(n, campaign.mass.wet_mass), 0, [], []
-    for j, rec in enumerate(nominal.records):
-        if rec.passes_before > done:
-            state = propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, rng=generators,
-                                       end_epoch=setup.end_epoch, record=("status",), rng_block=BLOCK_MEMBERS).final
-        done = rec.passes_before
-        axis = np.array(state.spin_axis, dtype=float)
-        axes.append(axis)
-        ref = axis[0] if nominal_axes is None else np.asarray(nominal_axes[j], dtype=float)
-        carried = np.zeros((n, 2)) if nominal_axes is None else attitude_offset_of(ref, axis)
-        if j and nominal_axes is not None:
-            carried = carried - attitude_offset_of(nominal.records[j - 1].direction, out[-1].direction)
-        el = state.elements
-        event = nominal.events[j] if nominal.events else None
-        if closed and j in retargeted:
-            if sensitivities[j] is None:
-                sensitivities[j] = burn_sensitivity(event, el[:1], model, float(mass[0]), campaign.engine,
-                                                    rec.direction, rec.duration)
-            determined = el
-            if (retargeting.position_sigma or retargeting.velocity_sigma) and draws.determination is not None:
-                sigma = np.repeat([retargeting.position_sigma, retargeting.velocity_sigma], 3)
-                determined = determined_elements(el, model, sigma * draws.determination[j])
-            cmd = retarget_members(sensitivities[j], determined, model, mass, campaign.engine,
-                                   mass - campaign.mass.dry_mass)
-            commanded, duration, ignition, miss = cmd.direction, cmd.duration, cmd.ignition, cmd.miss
-        else:
-            commanded, duration = np.tile(rec.direction, (n, 1)), np.full(n, rec.duration)
-            ignition, miss = np.full(n, rec.ignition), np.zeros(n)
-        direction = apply_attitude_offset(commanded, carried + draws.pointing[j])
-        mean0 = advance(el, (ignition - el.epoch) / np.timedelta64(1, "s"), model)
-        r0, v0 = osculating_state(mean0, model)
-        arc = fly_burn(r0, v0, ignition, mass, campaign.engine, direction, duration,
-                       j2=model.j2, luni_solar=model.luni_solar, thrust_scale=draws.thrust_scale[j],
-                       isp_scale=draws.isp_scale[j])
-        active = state.active
-        osc = arc.elements()
-        after = mean_elements(osc, model)
-        fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
-        elements = el.with_(**{f: np.where(active, getattr(after, f), getattr(el, f)) for f in fields},
-                            epoch=np.where(active, after.epoch, el.epoch))
-        spin_axis = np.where(active[:, None], direction, state.spin_axis)
-        state = EnsembleState(elements, spin_axis, state.angular_momentum, state.log_factor, state.passes,
-                              state.status)
-        mass = np.where(active, arc.mass, mass)
-        out.append(MemberBurn(axis, ref, carried, direction, arc.delta_v, arc.propellant, mass.copy(),
-                              osc, after, commanded, duration, ignition, miss))
-        model = model_after(model, rec.axial_inertia, rec.transverse_inertia)
-    return tuple(out), np.asarray(state.status), axes, sensitivities
+    flight = (state, np.full(n, campaign.mass.wet_mass), setup.model if model is None else model, 0, [], [],
+              block_generators(0, n) if generators is None else generators)
+
+    def fly(burns, flight, closed):
+        state, mass, model, done, out, axes, generators = flight
+        for j in burns:
+            rec = nominal.records[j]
+            if rec.passes_before > done:
+                state = propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, rng=generators,
+                                           end_epoch=setup.end_epoch, record=("status",),
+                                           rng_block=BLOCK_MEMBERS).final
+            done = rec.passes_before
+            axis = np.array(state.spin_axis, dtype=float)
+            axes.append(axis)
+            ref = axis[0] if nominal_axes is None else np.asarray(nominal_axes[j], dtype=float)
+            carried = np.zeros((n, 2)) if nominal_axes is None else attitude_offset_of(ref, axis)
+            if j and nominal_axes is not None:
+                carried = carried - attitude_offset_of(nominal.records[j - 1].direction, out[-1].direction)
+            el = state.elements
+            if closed and j in retargeted:
+                if sensitivities[j] is None:
+                    sensitivities[j] = burn_sensitivity(nominal.events[j], el[:1], model, float(mass[0]),
+                                                        campaign.engine, rec.direction, rec.duration)
+                determined = el
+                if (retargeting.position_sigma or retargeting.velocity_sigma) and draws.determination is not None:
+                    sigma = np.repeat([retargeting.position_sigma, retargeting.velocity_sigma], 3)
+                    determined = determined_elements(el, model, sigma * draws.determination[j])
+                cmd = retarget_members(sensitivities[j], determined, model, mass, campaign.engine,
+                                       mass - campaign.mass.dry_mass)
+                commanded, duration, ignition, miss = cmd.direction, cmd.duration, cmd.ignition, cmd.miss
+            else:
+                commanded, duration = np.tile(rec.direction, (n, 1)), np.full(n, rec.duration)
+                ignition, miss = np.full(n, rec.ignition), np.zeros(n)
+            direction = apply_attitude_offset(commanded, carried + draws.pointing[j])
+            mean0 = advance(el, (ignition - el.epoch) / np.timedelta64(1, "s"), model)
+            r0, v0 = osculating_state(mean0, model)
+            arc = fly_burn(r0, v0, ignition, mass, campaign.engine, direction, duration,
+                           j2=model.j2, luni_solar=model.luni_solar, thrust_scale=draws.thrust_scale[j],
+                           isp_scale=draws.isp_scale[j])
+            active = state.active
+            osc = arc.elements()
+            after = mean_elements(osc, model)
+            fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
+            elements = el.with_(**{f: np.where(active, getattr(after, f), getattr(el, f)) for f in fields},
+                                epoch=np.where(active, after.epoch, el.epoch))
+            spin_axis = np.where(active[:, None], direction, state.spin_axis)
+            state = EnsembleState(elements, spin_axis, state.angular_momentum, state.log_factor, state.passes,
+                                  state.status)
+            mass = np.where(active, arc.mass, mass)
+            out.append(MemberBurn(axis, ref, carried, direction, arc.delta_v, arc.propellant, mass.copy(),
+                                  osc, after, commanded, duration, ignition, miss))
+            model = model_after(model, rec.axial_inertia, rec.transverse_inertia)
+        return state, mass, model, done, out, axes, generators
+
+    n_burns = len(nominal.records)
+    fork = retargeted[0] if closed and open_loop_too and retargeted else n_burns
+    flight = fly(range(fork), flight, closed)
+    if fork < n_burns:
+        state, mass, model_at, done, out, axes, gens = flight
+        saved = (state, mass.copy(), model_at, done, list(out), list(axes), copy.deepcopy(gens))
+    flight = fly(range(fork, n_burns), flight, closed)
+    result = (tuple(flight[4]), np.asarray(flight[0].status), flight[5], sensitivities)
+    if not open_loop_too:
+        return result
+    opened = fly(range(fork, n_burns), saved, False) if fork < n_burns else flight
+    return result + ((tuple(opened[4]), np.asarray(opened[0].status)),)
 
 
 def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: int, seed: int | None,
@@ -315,25 +337,24 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
     _, _, nominal_axes, sensitivities = fly_members(campaign, setup, nominal, one, model=nominal_model,
                                                     retargeting=retargeting)
     model = dataclasses.replace(setup.model, variability=spec.variability or setup.model.variability)
-    loops = (retargeting, None) if retargeting.closed_loop else (None,)
-    runs = []
-    for loop in loops:
-        generators, parts = block_generators(seed, n_members), []  # the same density streams in both loops
-        for b, start in enumerate(range(0, n_members, BLOCK_MEMBERS)):
-            block = slice(start, min(start + BLOCK_MEMBERS, n_members))
-            chunk = MemberDraws(draws.axis_offset[block], draws.angular_momentum[block], draws.thrust_scale[:, block],
-                                draws.isp_scale[:, block], draws.pointing[:, block], draws.determination[:, block])
-            parts.append(fly_members(campaign, setup, nominal, chunk, model=model, generators=generators[b:b + 1],
-                                     nominal_axes=[a[0] for a in nominal_axes], retargeting=loop,
-                                     sensitivities=sensitivities)[:2])
-            if progress is not None and loop is loops[0]:
-                progress(block.stop - block.start)
-        runs.append((tuple(_join([p[0][j] for p in parts]) for j in range(len(nominal.records))),
-                     np.concatenate([p[1] for p in parts])))
-    (burns, status), open_run = runs[0], (runs[1] if len(runs) > 1 else (None, None))
+    closed = retargeting.closed_loop
+    generators, parts = block_generators(seed, n_members), []
+    for b, start in enumerate(range(0, n_members, BLOCK_MEMBERS)):
+        block = slice(start, min(start + BLOCK_MEMBERS, n_members))
+        chunk = MemberDraws(draws.axis_offset[block], draws.angular_momentum[block], draws.thrust_scale[:, block],
+                            draws.isp_scale[:, block], draws.pointing[:, block], draws.determination[:, block])
+        parts.append(fly_members(campaign, setup, nominal, chunk, model=model, generators=generators[b:b + 1],
+                                 nominal_axes=[a[0] for a in nominal_axes], retargeting=retargeting,
+                                 sensitivities=sensitivities, open_loop_too=closed))
+        if progress is not None:
+            progress(block.stop - block.start)
+    burns = tuple(_join([p[0][j] for p in parts]) for j in range(len(nominal.records)))
+    status = np.concatenate([p[1] for p in parts])
+    open_run = (_join([p[4][0][-1] for p in parts]), np.concatenate([p[4][1] for p in parts])) if closed \
+        else (None, None)
     return CampaignMonteCarlo(nominal, burns, status, errors, dispersed, ignored, seed,
                               retargeting if retargeting.closed_loop else Retargeting(closed_loop=False),
-                              None if open_run[0] is None else open_run[0][-1], open_run[1])
+                              open_run[0], open_run[1])
 
 
 def _join(parts: list[MemberBurn]) -> MemberBurn:

@@ -80,8 +80,12 @@ def test_with_only_the_first_burn_dispersed_the_closed_loop_lands_every_member_o
     draws = MemberDraws.nominal(n, 3, setup.angular_momentum)
     draws.thrust_scale[0] = 1.0 + 0.01 * np.random.default_rng(7).standard_normal(n)
     kwargs = dict(model=model, nominal_axes=[a[0] for a in axes], sensitivities=sensitivities)
-    closed, status, _, _ = fly_members(campaign, setup, nominal, draws, retargeting=Retargeting(), **kwargs)
+    closed, status, _, _, (shared, _) = fly_members(campaign, setup, nominal, draws, retargeting=Retargeting(),
+                                                    open_loop_too=True, **kwargs)
     opened, _, _, _ = fly_members(campaign, setup, nominal, draws, retargeting=None, **kwargs)
+    # the open loop flown beside the closed one (burn 1 and the arcs before it shared) is the open-loop run
+    for mine, alone in zip(shared, opened, strict=True):
+        assert np.array_equal(mine.osculating.a, alone.osculating.a) and np.array_equal(mine.direction, alone.direction)
     final = nominal.events[-1]
     for burns, bound in ((closed, (RETARGET_TOL * PERIGEE_TOL + 1.0, RETARGET_TOL * INCLINATION_TOL)), (opened, None)):
         el = burns[-1].osculating
