@@ -218,7 +218,8 @@ def parse_campaign(scenario) -> Campaign | None:
     engine = EngineModel(eng["thrust_N"], eng["isp_s"], *(tuple(eng[k] or ()) for k in
                                                           ("profile_time_s", "profile_thrust_factor", "profile_isp_factor")))
     table = scenario.values.get("campaign")
-    final = None if table is None else FinalOrbit.from_table(table, lambda key: scenario.where(f"campaign.{key}"))
+    final = None if table is None else FinalOrbit.from_table(table,
+                                                             lambda key: scenario.where(f"campaign.{key}"))
     return Campaign(engine, MassModel(sc["wet_mass_kg"], sc["propellant_kg"], wet, dry), events, final)
 
 

@@ -310,7 +310,8 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
     scenario's ``[dispersions]`` table; ``retargeting`` the scenario's ``[retargeting]`` (closed
     loop by default: operations re-plan each burn from the orbit determined after the previous
     one, ``firing/retarget.py``).  With the closed loop the members are also flown open loop (the
-    same draws and density streams) for ``CampaignMonteCarlo.open_loop``.  The random streams: ``SeedSequence(seed, spawn_key=
+    same draws and density streams) for ``CampaignMonteCarlo.open_loop``.  The random streams:
+    ``SeedSequence(seed, spawn_key=
     (INPUT_STREAM,))`` draws the inputs and burn errors, the loop's density variability draws
     from ``scenarios.build.block_generators(seed, n_members)``, one block of
     ``BLOCK_MEMBERS`` members at a time (memory stays bounded); a seed of None is drawn from

@@ -129,8 +129,9 @@ def _smooth_residuals(event: BurnEvent, r, v) -> np.ndarray:
     r_p = a (1 - s |e|), r_a = a (1 + s |e|), s = -1 when the eccentricity vector e points
     within 90 deg of the cut-off position r, else +1: the perigee and apogee while the perigee
     lies on the far side of the burn (an apogee burn), and their smooth continuation through the
-    circular orbit (where a (1 - |e|) has a corner and stops rising with the burn).  At a solution with the perigee opposite the burn they are the true
-    misses; :func:`retarget_members` reports those.
+    circular orbit (where a (1 - |e|) has a corner and stops rising with the burn).  At a
+    solution with the perigee opposite the burn they are the true misses;
+    :func:`retarget_members` reports those.
     """
     rn = np.linalg.norm(r, axis=-1, keepdims=True)
     v2 = np.sum(v * v, axis=-1, keepdims=True)

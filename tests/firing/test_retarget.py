@@ -31,11 +31,16 @@ def nominal_run(leop):
     return model, burns, axes, sensitivities
 
 
-def _perturbed(elements, rng, n):
-    """n orbits about the nominal one: a +-30 km, e +-3e-4, i +-0.05 deg, node +-1 deg, mean anomaly +-0.002 rad."""
+def _perturbed(elements, rng, n, *, keep_apogee=False):
+    """n orbits about the nominal one: a +-30 km, e +-3e-4, i +-0.05 deg, node +-1 deg, mean anomaly +-0.002 rad.
+
+    With ``keep_apogee`` the apogee radius stays (e follows a), as after an apogee burn (ha 1 sigma 0.1 km).
+    """
     el = elements[np.zeros(n, dtype=int)]
-    return el.with_(a=el.a + 30e3 * rng.uniform(-1, 1, n), e=el.e + 3e-4 * rng.uniform(-1, 1, n),
-                    i=el.i + 0.05 * DEG * rng.uniform(-1, 1, n), raan=el.raan + 1.0 * DEG * rng.uniform(-1, 1, n),
+    a = el.a + 30e3 * rng.uniform(-1, 1, n)
+    e = el.a * (1 + el.e) / a - 1 if keep_apogee else el.e + 3e-4 * rng.uniform(-1, 1, n)
+    return el.with_(a=a, e=e, i=el.i + 0.05 * DEG * rng.uniform(-1, 1, n),
+                    raan=el.raan + 1.0 * DEG * rng.uniform(-1, 1, n),
                     mean_anomaly=np.mod(el.mean_anomaly + 0.002 * rng.uniform(-1, 1, n), 2 * np.pi))
 
 
@@ -127,9 +132,49 @@ def test_the_plan_reports_the_final_orbit_closed_and_open_loop(leop):
     from gtoattitude.firing.campaign_plan import orbit_dispersion, orbit_quantities
 
     rec = nominal.records[-1]
-    opened = orbit_dispersion(mc.open_loop, {k: float(v) for k, v in orbit_quantities(rec.osculating, rec.mean).items()},
-                              mc.open_status == 0)
+    nominal_final = {k: float(v) for k, v in orbit_quantities(rec.osculating, rec.mean).items()}
+    opened = orbit_dispersion(mc.open_loop, nominal_final, mc.open_status == 0)
     for key in ("perigee_altitude_km", "apogee_altitude_km", "inclination_deg"):
         assert closed[key]["sigma"] < 0.6 * opened[key]["sigma"], key
     assert np.all(mc.burns[1].miss <= RETARGET_TOL) and np.all(mc.burns[2].miss <= RETARGET_TOL)
     assert BurnErrors.from_scenario(scenario).thrust == 0.01
+
+
+def test_an_apogee_target_and_a_fixed_ignition_are_retargeted_as_solved():
+    """Burn 2 also holds an apogee (pitch free: three unknowns), burn 3 ignites at a fixed epoch: against
+    campaign.solve_burn member by member, as above."""
+    from gtoattitude.firing.campaign import parse_campaign, plan_campaign
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import builtin_text, parse_scenario
+
+    text = builtin_text("spinner-leop").replace("target_inclination_deg = 1.2",
+                                                "target_inclination_deg = 1.2\ntarget_apogee_altitude_km = 35605.0")
+    # burn 3 at a fixed epoch, to a perigee short of circular (near it, a burn off the apogee cannot hold the
+    # perigee without a radial push, and solve_burn's start finds no way back)
+    text = text.replace("apogee = 8\n", "ignition_epoch = 2026-09-24T21:46:00Z\n").replace(
+        "target_perigee_altitude_km = 35480.0", "target_perigee_altitude_km = 30000.0")
+    scenario = parse_scenario(text, "x.toml")
+    setup, campaign = build_setup(scenario), parse_campaign(scenario)
+    nominal = plan_campaign(campaign, setup)
+    model = dataclasses.replace(setup.model, variability=None)
+    one = MemberDraws.nominal(1, 3, setup.angular_momentum)
+    sensitivities = fly_members(campaign, setup, nominal, one, model=model, retargeting=Retargeting())[3]
+    for burn in (1, 2):
+        sens = sensitivities[burn]
+        assert sens.apogee_centred == (burn == 1) and sens.x0.size == (3 if burn == 1 else 2)
+        n = 4
+        el = _perturbed(sens.elements, np.random.default_rng(10 + burn), n, keep_apogee=True)
+        left = sens.mass - campaign.mass.dry_mass
+        cmd = retarget_members(sens, el, model, np.full(n, sens.mass), campaign.engine, np.full(n, left))
+        assert np.all(cmd.miss <= RETARGET_TOL)
+        for k in range(n):
+            one_orbit = el[k:k + 1]
+            if burn == 1:
+                geometry = _Geometry(one_orbit, model, float(time_to_apogee(one_orbit, model)[0]), None)
+            else:
+                geometry = _Geometry(one_orbit, model, None,
+                                     float((sens.event.ignition - one_orbit.epoch[0]) / np.timedelta64(1, "s")))
+                assert cmd.ignition[k] == sens.event.ignition  # the commanded epoch is kept
+            u, duration = solve_burn(sens.event, geometry, sens.mass, campaign.engine, left)
+            assert cmd.duration[k] == pytest.approx(duration, abs=0.2)  # s
+            assert np.degrees(angle_between(cmd.direction[k], u)) < 5e-3
