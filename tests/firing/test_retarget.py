@@ -178,3 +178,17 @@ def test_an_apogee_target_and_a_fixed_ignition_are_retargeted_as_solved():
             u, duration = solve_burn(sens.event, geometry, sens.mass, campaign.engine, left)
             assert cmd.duration[k] == pytest.approx(duration, abs=0.2)  # s
             assert np.degrees(angle_between(cmd.direction[k], u)) < 5e-3
+
+
+def test_the_retargeting_table():
+    """spinner-leop states its determination error; a negative sigma is refused with its line."""
+    from gtoattitude.scenarios.loader import builtin_text, load_scenario, parse_scenario
+    from gtoattitude.scenarios.schema import ScenarioError
+
+    assert Retargeting.from_scenario(load_scenario("spinner-leop")) == Retargeting(True, 1000.0, 0.1)
+    assert Retargeting.from_scenario(load_scenario("spinner-leop-fixed")) == Retargeting(True, 0.0, 0.0)  # defaults
+    text = builtin_text("spinner-leop").replace("od_velocity_sigma_m_s = 0.1", "od_velocity_sigma_m_s = -0.1")
+    line = text.splitlines().index("od_velocity_sigma_m_s = -0.1") + 1
+    with pytest.raises(ScenarioError, match=rf"x.toml, line {line}, key 'retargeting.od_velocity_sigma_m_s': must be "
+                                            r"in \[0, 100\] m/s, got -0.1"):
+        parse_scenario(text, "x.toml")
