@@ -72,10 +72,11 @@ class Retargeting:
 
     @classmethod
     def from_scenario(cls, scenario) -> Retargeting:
-        """``[retargeting]`` of ``scenario`` (its defaults when the table is omitted)."""
-        t = scenario.values.get("retargeting") or {}
-        return cls(bool(t.get("closed_loop", True)), float(t.get("od_position_sigma_m", 0.0)),
-                   float(t.get("od_velocity_sigma_m_s", 0.0)))
+        """The ``[retargeting]`` record of ``scenario`` (its defaults when the table is omitted)."""
+        t = scenario.retargeting
+        if t is None:
+            return cls()
+        return cls(bool(t.closed_loop), float(t.od_position_sigma), float(t.od_velocity_sigma))
 
     @property
     def determination_text(self) -> str:

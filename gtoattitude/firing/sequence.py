@@ -39,13 +39,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import DEG, MU_EARTH, OMEGA_EARTH, R_EARTH
+from ..constants import MU_EARTH, OMEGA_EARTH, R_EARTH
 from ..propagator.orbit import j2
 
 
 @dataclass(frozen=True, slots=True)
 class FinalOrbit:
-    """The validated ``[campaign]`` table, SI: the final orbit and the split over the campaign's burns.
+    """The ``[campaign]`` table, SI: the final orbit and the split over the campaign's burns.
 
     ``delta_v_fractions`` and ``inclination_fractions`` (None: equal shares and the optimal
     split) have one entry a burn with ``target = "campaign"``; ``where(key)`` names a key;
@@ -62,14 +62,12 @@ class FinalOrbit:
     drift: float | None = None
 
     @classmethod
-    def from_table(cls, table: dict, where) -> FinalOrbit:
-        """From ``scenario.values["campaign"]`` (edge units) and ``where(key)`` of ``campaign.<key>``."""
-        ha, drift = table["final_apogee_altitude_km"], table.get("final_drift_deg_per_day")
-        return cls(R_EARTH + table["final_perigee_altitude_km"] * 1e3, table["final_inclination_deg"] * DEG,
-                   None if ha is None else R_EARTH + ha * 1e3,
-                   None if table["delta_v_fractions"] is None else tuple(table["delta_v_fractions"]),
-                   None if table["inclination_fractions"] is None else tuple(table["inclination_fractions"]),
-                   where, None if drift is None else drift * DEG / 86400.0)
+    def from_record(cls, table, where) -> FinalOrbit:
+        """From the ``[campaign]`` record (``scenario.campaign``, SI) and ``where(key)`` of ``campaign.<key>``."""
+        ha = table.final_apogee_altitude
+        return cls(R_EARTH + table.final_perigee_altitude, table.final_inclination,
+                   None if ha is None else R_EARTH + ha, table.delta_v_fractions, table.inclination_fractions,
+                   where, table.final_drift)
 
     def apogee_for_drift(self) -> float:
         """m, the apogee radius whose orbit (this perigee and inclination, taken as mean elements) drifts at ``drift``.

@@ -11,6 +11,9 @@ Layout::
     /members/<k>/<key>      (n_members,) burn k's member values (edge units in the name)
     /final/<key>            (n_loops,)   the final orbit's dispersion, one row a loop ("closed", then
                                          "open" when the plan flew both; ``firing.campaign_plan.final_rows``)
+    /constraints/<key>      (n_checks,)  one row a check of a burn's window (``firing.campaign_constraints.
+                                         constraint_rows``: event, window, check, worst value and when, the
+                                         allowed band, decides, ok); absent when not evaluated
 
 Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the tables print it:
 ``gtoattitude summary`` reprints the plan from the file alone.
@@ -31,13 +34,15 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True, slots=True)
 class CampaignPlanTables:
-    """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, final-orbit rows."""
+    """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, final-orbit rows,
+    constraint rows."""
 
     header: dict
     burns: list[dict]
     budget: list[dict]
     members: list[dict[str, np.ndarray]]
     final: list[dict] = field(default_factory=list)
+    constraints: list[dict] = field(default_factory=list)
 
 
 def _columns(group, rows: list[dict]) -> None:
@@ -68,7 +73,8 @@ def write_campaign_plan(path, tables: CampaignPlanTables, *, overwrite: bool) ->
         f.attrs["format"], f.attrs["format_version"] = FORMAT, FORMAT_VERSION
         for key, value in tables.header.items():
             f.attrs[key] = value
-        for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("final", tables.final)):
+        for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("final", tables.final),
+                           ("constraints", tables.constraints)):
             if not rows:
                 continue
             g = f.create_group(name)
@@ -90,4 +96,5 @@ def read_campaign_plan(path) -> CampaignPlanTables:
         burns, budget = _rows(f["burns"]), _rows(f["budget"])
         final = _rows(f["final"]) if "final" in f else []
         members = [{key: g[key][()] for key in g} for g in (f["members"][str(k)] for k in range(len(burns)))]
-    return CampaignPlanTables(header, burns, budget, members, final)
+        constraints = _rows(f["constraints"]) if "constraints" in f else []
+    return CampaignPlanTables(header, burns, budget, members, final, constraints)
