@@ -9,6 +9,8 @@ Layout::
                                          ``firing.campaign.BurnRecord.as_row`` (edge units in the name)
     /budget/<key>           (n_burns,)   the per-burn dispersion rows (``firing.campaign_plan.budget_rows``)
     /members/<k>/<key>      (n_members,) burn k's member values (edge units in the name)
+    /final/<key>            (n_loops,)   the final orbit's dispersion, one row a loop ("closed", then
+                                         "open" when the plan flew both; ``firing.campaign_plan.final_rows``)
     /constraints/<key>      (n_checks,)  one row a check of a burn's window (``firing.campaign_constraints.
                                          constraint_rows``: event, window, check, worst value and when, the
                                          allowed band, decides, ok, the violated interval); absent when not
@@ -41,13 +43,15 @@ FORMAT_VERSION = 1
 
 @dataclass(frozen=True, slots=True)
 class CampaignPlanTables:
-    """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, constraint rows,
-    the admissible-axis rows of the NO-GO burns, the orbit at the end of a ``montecarlo`` run (row and members)."""
+    """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, final-orbit rows,
+    constraint rows, the admissible-axis rows of the NO-GO burns, the orbit at the end of a ``montecarlo`` run
+    (row and members)."""
 
     header: dict
     burns: list[dict]
     budget: list[dict]
     members: list[dict[str, np.ndarray]]
+    final: list[dict] = field(default_factory=list)
     constraints: list[dict] = field(default_factory=list)
     admissible: list[dict] = field(default_factory=list)
     coast: dict = field(default_factory=dict)
@@ -82,8 +86,8 @@ def write_campaign_plan(path, tables: CampaignPlanTables, *, overwrite: bool) ->
         f.attrs["format"], f.attrs["format_version"] = FORMAT, FORMAT_VERSION
         for key, value in tables.header.items():
             f.attrs[key] = value
-        for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("constraints", tables.constraints),
-                           ("admissible", tables.admissible)):
+        for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("final", tables.final),
+                           ("constraints", tables.constraints), ("admissible", tables.admissible)):
             if not rows:
                 continue
             g = f.create_group(name)
@@ -110,9 +114,10 @@ def read_campaign_plan(path) -> CampaignPlanTables:
         header = {k: (list(v) if isinstance(v, np.ndarray) and v.dtype.kind in "OSU" else v)
                   for k, v in header.items()}
         burns, budget = _rows(f["burns"]), _rows(f["budget"])
+        final = _rows(f["final"]) if "final" in f else []
         members = [{key: g[key][()] for key in g} for g in (f["members"][str(k)] for k in range(len(burns)))]
         constraints = _rows(f["constraints"]) if "constraints" in f else []
         admissible = _rows(f["admissible"]) if "admissible" in f else []
         coast = _rows(f["coast"])[0] if "coast" in f else {}
         coast_members = {key: f["coast_members"][key][()] for key in f["coast_members"]} if "coast_members" in f else {}
-    return CampaignPlanTables(header, burns, budget, members, constraints, admissible, coast, coast_members)
+    return CampaignPlanTables(header, burns, budget, members, final, constraints, admissible, coast, coast_members)

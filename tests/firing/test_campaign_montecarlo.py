@@ -14,10 +14,11 @@ def test_montecarlo_flies_the_burns_with_their_execution_errors(tmp_path, capsys
 
     Independent of the integration: a burn of fixed duration T from m0 spends
     m0 - m1 = s_F / s_I F T / (Isp g0) and gives Delta v = s_I Isp g0 ln(m0 / m1), so each member's
-    s_I and s_F follow from its stored propellant and Delta v; their spreads are the [engine]
-    sigmas (1 % and 0.3 %; 300 members: the sample sigma within ~4 % of the true one, 1 sigma).
+    s_I and s_F follow from its stored propellant, Delta v and commanded duration (closed loop:
+    burns 2 and 3 re-targeted, each member its own T); their spreads are the [engine] sigmas (1 %
+    and 0.3 %; 300 members: the sample sigma within ~4 % of the true one, 1 sigma).
     """
-    _, _, campaign, nominal = leop
+    campaign = leop[2]
     out = tmp_path / "mc.h5"
     assert main(["montecarlo", "spinner-leop", "--samples", "300", "--seed", "4", "-o", str(out), "--quiet"]) == 0
     captured = capsys.readouterr()
@@ -29,11 +30,11 @@ def test_montecarlo_flies_the_burns_with_their_execution_errors(tmp_path, capsys
     assert tables.header["command"] == "montecarlo"
     engine = campaign.engine
     m0 = np.full(300, campaign.mass.wet_mass)
-    for rec, members in zip(nominal.records, tables.members, strict=True):
+    for members in tables.members:
         prop, dv = members["propellant_kg"], members["delta_v_m_s"]
         np.testing.assert_allclose(members["mass_after_kg"], m0 - prop, rtol=1e-12)
         s_isp = dv / (engine.isp * G0 * np.log(m0 / (m0 - prop)))
-        s_thrust = s_isp * prop * engine.isp * G0 / (engine.thrust * rec.duration)
+        s_thrust = s_isp * prop * engine.isp * G0 / (engine.thrust * members["duration_s"])
         assert np.std(s_thrust, ddof=1) == pytest.approx(0.01, rel=0.15)
         assert np.std(s_isp, ddof=1) == pytest.approx(0.003, rel=0.15)
         assert abs(np.mean(s_thrust) - 1.0) < 4 * 0.01 / np.sqrt(300)

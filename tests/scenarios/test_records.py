@@ -11,12 +11,13 @@ from gtoattitude.scenarios.records import RECORD_TYPES, ScalarDispersion
 
 # The conversions written out independently of records.UNITS: numpy's own degree and the SI prefixes.
 TO_SI = {"deg": np.radians(1.0), "deg^2": np.radians(1.0) ** 2, "rpm": 2.0 * np.pi / 60.0, "km": 1000.0,
-         "km/s": 1000.0, "mm": 0.001, "h": 3600.0, "deg/sqrt(h)": np.radians(1.0) / np.sqrt(3600.0), "%": 0.01}
+         "km/s": 1000.0, "mm": 0.001, "h": 3600.0, "deg/sqrt(h)": np.radians(1.0) / np.sqrt(3600.0), "%": 0.01,
+         "deg/day": np.radians(1.0) / 86400.0}
 # (rtol 1e-15: a product of two roundings against the records' one or two)
 SUFFIX = {"deg": "_deg", "deg^2": "_deg2", "rpm": "_rpm", "km": "_km", "km/s": "_km_s", "mm": "_mm", "h": "_h",
           "deg/sqrt(h)": "_deg_per_sqrt_h", "%": "_percent", "s": "_s", "m": "_m", "m/s": "_m_s", "m^2": "_m2",
           "kg": "_kg", "kg m^2": "_kg_m2", "kg/m^3": "_kg_m3", "N": "_N", "N m s": "_Nms", "A m^2": "_A_m2",
-          "sfu": "_sfu"}
+          "sfu": "_sfu", "deg/day": "_deg_per_day"}
 
 
 def _flat(value):
@@ -125,3 +126,22 @@ def test_rules_of_the_schema_name_file_and_line(edit, message):
     with pytest.raises(ScenarioError, match=message) as info:
         parse_scenario(edit(text), "x.toml")
     assert str(info.value).startswith("x.toml, line ") and "\n" not in str(info.value)
+
+
+def test_campaign_and_retargeting_records_in_si():
+    """[campaign] and [retargeting] (firing/sequence.py, firing/retarget.py): km -> m, deg -> rad, deg/day -> rad/s."""
+    text = load_scenario("spinner-leop").text
+    head, tail = text.split("[[apogee_burn]]")[0], text[text.index("[retargeting]"):]
+    burns = "".join(f'[[apogee_burn]]\napogee = {a}\ntarget = "campaign"\n\n' for a in (4, 6, 8))
+    scenario = parse_scenario(head + burns + "[campaign]\nfinal_perigee_altitude_km = 35480.0\n"
+                              "final_inclination_deg = 0.1\nfinal_drift_deg_per_day = 2.0\n"
+                              "delta_v_fractions = [0.2, 0.3, 0.5]\n\n" + tail, "c.toml")
+    final = scenario.campaign
+    assert final.final_perigee_altitude == 35480e3 and final.final_apogee_altitude is None
+    assert final.final_inclination == pytest.approx(np.radians(0.1), rel=1e-15)
+    # 2 deg a day: 2 pi / 180 rad over 86 400 s
+    assert final.final_drift == pytest.approx(2.0 * np.pi / 180.0 / 86400.0, rel=1e-15)
+    assert final.delta_v_fractions == (0.2, 0.3, 0.5) and final.inclination_fractions is None
+    rt = scenario.retargeting
+    assert (rt.closed_loop, rt.od_position_sigma, rt.od_velocity_sigma) == (True, 1000.0, 0.1)
+    assert load_scenario("marecs-a").campaign is None
