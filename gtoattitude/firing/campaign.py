@@ -35,7 +35,11 @@ centre (yaw from the along-track direction towards the orbit normal, pitch towar
 pitch 0 without an apogee target).  A target not met within 1 km and 0.001 deg, or one needing
 more propellant than is on board, is refused before anything is flown, with the nearest
 reachable orbit.  A target inclination of 0 is matched on the two components of the orbit
-normal (the inclination itself has a corner there).
+normal (the inclination itself has a corner there).  "campaign" burns (the last ones) share the
+``[campaign]`` final orbit: when the first of them is reached, the split of ``firing/sequence.py``
+gives each its target orbit from the osculating orbit there, and each is then solved as an "orbit"
+burn in order, on the orbit, mass and axis the burns before it left; the last one targets the
+final orbit itself (:func:`campaign_targets`).
 """
 
 from __future__ import annotations
@@ -59,6 +63,7 @@ from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, stat
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
 from ..scenarios.schema import ScenarioError
 from .finite_burn import ArcLoss, BurnArc, apsides_and_inclination, arc_loss, fly_burn
+from .sequence import FinalOrbit, split_targets
 
 PERIGEE_TOL = 1e3
 """m, largest miss of a target perigee (or apogee) radius that counts as reached."""
@@ -114,6 +119,12 @@ class BurnRecord:
 
     ``osculating`` is the osculating orbit at cut-off, ``mean`` its mean elements (those the
     loop carries); ``passes_before`` the perigee passes of the loop before ignition.
+    ``prebias_ra``, ``prebias_dec`` are the pre-biased attitude (:func:`prebias`): the axis the
+    reorientation before the burn aims at, at the start of the arc before it (the epoch for the
+    first burn, the previous cut-off for the others), so that the arc's drift brings it to the
+    thrust direction at ignition; ``drift`` is the angle the nominal arc turns the axis,
+    ``prebias_miss`` the angle by which the pre-biased axis, flown over the arc, misses the
+    thrust direction.
     """
 
     index: int
@@ -135,6 +146,10 @@ class BurnRecord:
     transverse_inertia: float | None
     spin_rate: float
     passes_before: int
+    prebias_ra: float = 0.0
+    prebias_dec: float = 0.0
+    drift: float = 0.0
+    prebias_miss: float = 0.0
 
     @property
     def direction(self) -> np.ndarray:
@@ -154,26 +169,33 @@ class BurnRecord:
             "arc_loss_delta_v_m_s": self.loss.delta_v_loss, "arc_loss_perigee_km": self.loss.perigee / 1e3,
             "arc_loss_inclination_deg": float(np.degrees(self.loss.inclination)),
             "axial_inertia_kg_m2": self.axial_inertia, "spin_rate_rpm": self.spin_rate * 30.0 / np.pi,
-            "passes_before": self.passes_before,
+            "passes_before": self.passes_before, "prebias_ra_deg": float(np.degrees(self.prebias_ra)),
+            "prebias_dec_deg": float(np.degrees(self.prebias_dec)), "drift_deg": float(np.degrees(self.drift)),
         }
 
 
 @dataclass(frozen=True, slots=True)
 class Campaign:
-    """A scenario's burns, parsed (``engine``, ``mass``, ``events``)."""
+    """A scenario's burns, parsed (``engine``, ``mass``, ``events``; ``final``: the ``[campaign]`` table, if any)."""
 
     engine: EngineModel
     mass: MassModel
     events: tuple[BurnEvent, ...]
+    final: FinalOrbit | None = None
 
 
 @dataclass(frozen=True, slots=True)
 class FlownCampaign:
-    """The nominal campaign: one record per burn, the state and model after the last burn."""
+    """The nominal campaign: one record per burn, the state and model after the last burn.
+
+    ``events`` are the burns as solved: those with ``target = "campaign"`` carry the target orbit
+    of their share of the split (``firing/sequence.py``).
+    """
 
     records: tuple[BurnRecord, ...]
     state: EnsembleState
     model: PropagationModel
+    events: tuple[BurnEvent, ...] = ()
 
 
 def _utc(epoch) -> str:
@@ -195,7 +217,9 @@ def parse_campaign(scenario) -> Campaign | None:
     events = tuple(_event(n, t, scenario) for n, t in enumerate(tables))
     engine = EngineModel(eng.thrust, eng.isp, *(tuple(getattr(eng, k) or ()) for k in
                                                 ("profile_time", "profile_thrust_factor", "profile_isp_factor")))
-    return Campaign(engine, MassModel(sc.wet_mass, sc.propellant, wet, dry), events)
+    table = scenario.campaign
+    final = None if table is None else FinalOrbit.from_record(table, lambda key: scenario.where(f"campaign.{key}"))
+    return Campaign(engine, MassModel(sc.wet_mass, sc.propellant, wet, dry), events, final)
 
 
 def _event(n: int, t, scenario) -> BurnEvent:
@@ -205,6 +229,8 @@ def _event(n: int, t, scenario) -> BurnEvent:
 
     ignition = None if t.ignition_epoch is None else np.datetime64(t.ignition_epoch, "ns")
     common = dict(index=n, target=t.target, apogee=t.apogee, ignition=ignition, where=where)
+    if t.target == "campaign":  # its target orbit follows from [campaign] (campaign_targets)
+        return BurnEvent(**common)
     if t.target == "orbit":
         ha = t.target_apogee_altitude
         return BurnEvent(**common, perigee_radius=R_EARTH + t.target_perigee_altitude,
@@ -375,7 +401,7 @@ def solve_burn(event: BurnEvent, geometry: _Geometry, mass: float, engine: Engin
 
 def _direction_and_duration(event: BurnEvent, geometry: _Geometry, mass: float, engine: EngineModel,
                             propellant: float):
-    if event.target == "orbit":
+    if event.target in ("orbit", "campaign"):
         return solve_burn(event, geometry, mass, engine, propellant)
     duration = event.duration if event.target == "fixed" else engine.duration_for_delta_v(event.delta_v, mass)
     needed = float(engine.propellant(duration))
@@ -383,6 +409,67 @@ def _direction_and_duration(event: BurnEvent, geometry: _Geometry, mass: float, 
         raise ScenarioError(f"{event.where('target')}: the {duration:.1f}-s burn needs {needed:.1f} kg of propellant, "
                             f"{propellant:.1f} kg are left")
     return event.direction, duration
+
+
+def campaign_targets(campaign: Campaign, elements: KeplerElements, model: PropagationModel,
+                     first: int) -> tuple[BurnEvent, ...]:
+    """The events with the ``[campaign]`` split's targets filled in (``firing.sequence.split_targets``).
+
+    ``elements`` are the loop's mean elements (one orbit, shape (1,)) before burn ``first``, the
+    first campaign burn: the split is planned from their osculating apogee radius, semi-major
+    axis and inclination.  The last burn targets the final orbit (with its apogee, if given);
+    a campaign burn's messages name its ``[[apogee_burn]]`` table, the last one's the
+    ``[campaign]`` final orbit.
+    """
+    osc = osculating_elements(elements, model)
+    a, e, i = float(osc.a[0]), float(osc.e[0]), float(osc.i[0])
+    own = campaign.events[first:]
+    final = campaign.final
+    try:
+        split = split_targets(final, len(own), apsis=a * (1.0 + e), semi_major_axis=a, inclination=i, mu=model.mu)
+    except ValueError as exc:
+        raise ScenarioError(f"{final.where('final_perigee_altitude_km')}: {exc}") from None
+    out = list(campaign.events[:first])
+    for k, event in enumerate(own):
+        last = k == len(own) - 1
+        where = event.where if not last else (lambda key, _w=event.where: final.where("final_inclination_deg")
+                                              if key == "target" else _w(key))
+        out.append(dataclasses.replace(event, perigee_radius=float(split.perigee_radius[k]),
+                                       inclination=float(split.inclination[k]),
+                                       apogee_radius=final.final_apogee if last else None, where=where))
+    return tuple(out)
+
+
+DRIFT_TOL = 1e-4 * DEG / 86400.0
+"""rad/s, largest miss of a final drift-rate target (``[campaign] final_drift_deg_per_day``)."""
+
+
+def _solve_drift(event: BurnEvent, geometry: _Geometry, mass: float, campaign: Campaign, propellant: float,
+                 model: PropagationModel, solved) -> tuple[BurnEvent, np.ndarray, float]:
+    """The last campaign burn re-solved until its mean drift rate meets ``[campaign] final_drift_deg_per_day``.
+
+    The burn is solved for an osculating apogee (``FinalOrbit.apogee_for_drift``, from the
+    drift of mean elements); the loop's mean elements after it (``mean_elements``) drift at a
+    slightly different rate (the J2 short-period terms of a), so the apogee target is moved by
+    the miss over d(drift)/d(r_a) = -3/4 n / a and the burn solved again, until the drift is
+    within :data:`DRIFT_TOL`.
+    """
+    from .sequence import drift_rate
+
+    direction, duration = solved
+    for _ in range(4):
+        arc = geometry.fly(direction, duration, mass, campaign.engine)[0]
+        mean = mean_elements(arc.elements(), model)
+        miss = float(drift_rate(mean.a, mean.e, mean.i) - campaign.final.drift)
+        if abs(miss) <= DRIFT_TOL:
+            break
+        slope = -0.75 * np.sqrt(model.mu / float(mean.a) ** 3) / float(mean.a)
+        event = dataclasses.replace(event, apogee_radius=event.apogee_radius - miss / slope)
+        direction, duration = solve_burn(event, geometry, mass, campaign.engine, propellant)
+    else:
+        raise ScenarioError(f"{campaign.final.where('final_drift_deg_per_day')}: the drift rate is missed by "
+                            f"{np.degrees(miss) * 86400.0:.5f} deg/day after 4 solves of the last burn")
+    return event, direction, duration
 
 
 def fly_on_members(state: EnsembleState, record: BurnRecord, engine: EngineModel, model: PropagationModel
@@ -425,6 +512,38 @@ def model_after(model: PropagationModel, axial: float, transverse: float | None)
     return dataclasses.replace(model, torques=torques)
 
 
+def prebias(start: EnsembleState, model: PropagationModel, n_revolutions: int, target: np.ndarray, *,
+            end_epoch=None) -> tuple[np.ndarray, float, float]:
+    """The axis to set at the start of an arc so that the loop's drift over it ends on ``target`` (3,).
+
+    ``start`` (one member) is the state at the start of the arc, ``n_revolutions`` the passes
+    to the burn.  The nominal arc turns ``start``'s axis a to a' (the offset d of a' about a,
+    tangent plane); the first guess p_0 = exp_target(-d) is flown over the arc, and the miss of
+    its arrival about the target, applied at p_0, gives p_1 (the drift map is near a translation
+    over the arc: the correction is second order).  Returns (p_1, |d| in rad, the angle by
+    which p_1 flown over the arc misses the target, rad).
+    """
+    from ..models.vectors import angle_between
+    from ..montecarlo.sampling import apply_attitude_offset, attitude_offset_of
+
+    target = np.asarray(target, dtype=float)
+    if n_revolutions == 0:
+        return target, 0.0, 0.0
+
+    def arrival(axis):
+        state = EnsembleState(start.elements, np.reshape(axis, (1, 3)), start.angular_momentum, start.log_factor,
+                              start.passes, start.status)
+        final = propagate_ensemble(state, model, n_revolutions=n_revolutions, rng=np.random.default_rng(0),
+                                   end_epoch=end_epoch, record=("status",)).final
+        return np.asarray(final.spin_axis[0], dtype=float)
+
+    a = np.asarray(start.spin_axis[0], dtype=float)
+    d = attitude_offset_of(a, arrival(a)[None])
+    guess = apply_attitude_offset(target, -d)[0]
+    p = apply_attitude_offset(guess, attitude_offset_of(arrival(guess), target[None]))[0]
+    return p, float(np.hypot(*d[0])), float(angle_between(arrival(p), target))
+
+
 def passes_before_apogee(apogee: int, initial_mean_anomaly: float) -> int:
     """Loop passes between the epoch and the scenario's apogee ``apogee`` (the ``apogee``-th after the epoch).
 
@@ -454,7 +573,9 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
     rng = np.random.default_rng(0)
     mass, propellant, records = campaign.mass.wet_mass, campaign.mass.propellant, []
     m0 = float(setup.elements.mean_anomaly)
-    for event in campaign.events:
+    events = list(campaign.events)
+    for n in range(len(events)):
+        event = events[n]
         done = int(state.passes[0])
         if event.apogee is not None:
             todo = passes_before_apogee(event.apogee, m0) - done
@@ -464,6 +585,7 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
             key = "apogee" if event.apogee is not None else "ignition_epoch"
             raise ScenarioError(f"{event.where(key)}: this burn comes before the end of the previous one "
                                 f"(after pass {done}, {_utc(state.elements.epoch[0])})")
+        start, start_model = state, model
         if todo:
             state = propagate_ensemble(state, model, n_revolutions=todo, rng=rng, end_epoch=setup.end_epoch,
                                        record=("status",)).final
@@ -472,28 +594,38 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
             raise ScenarioError(f"{event.where(key)}: the satellite stopped (status {int(state.status[0])}) "
                                 "before this burn")
         el = state.elements
+        if event.target == "campaign" and event.perigee_radius is None:  # the first campaign burn: plan the split
+            events = list(campaign_targets(campaign, el, model, n))
+            event = events[n]
         if event.apogee is not None:
             geometry = _Geometry(el, model, float(time_to_apogee(el, model)[0]), None)
         else:
             dt = float((event.ignition - el.epoch[0]) / np.timedelta64(1, "s"))
             geometry = _Geometry(el, model, None, dt)
         direction, duration = _direction_and_duration(event, geometry, mass, campaign.engine, propellant)
+        if event.target == "campaign" and n == len(events) - 1 and campaign.final.drift is not None:
+            event, direction, duration = _solve_drift(event, geometry, mass, campaign, propellant, model,
+                                                      (direction, duration))
+            events[n] = event
         arc = geometry.fly(direction, duration, mass, campaign.engine)[0]
         r_c, v_c, t_c = (x[0] for x in geometry.coasting(duration))
         loss = arc_loss(arc, r_c, v_c, t_c, direction)
         mass_after = float(arc.mass)
         axial, transverse = campaign.mass.inertia(mass_after)
         ra, dec = radec_from_unit(direction)
+        axis, drift, miss = prebias(start, start_model, todo, direction, end_epoch=setup.end_epoch)
+        pre_ra, pre_dec = radec_from_unit(axis)
         ignition = el.epoch[0] + seconds_to_timedelta(float(geometry.ignition(duration)))
         provisional = BurnRecord(event.index, ignition, arc.cutoff, duration, float(ra), float(dec),
                                  campaign.engine.thrust, campaign.engine.isp, float(arc.delta_v),
                                  float(arc.propellant), mass, mass_after, arc.elements(), el, loss, axial, transverse,
-                                 float(state.angular_momentum[0] / axial), done + todo)
+                                 float(state.angular_momentum[0] / axial), done + todo, float(pre_ra), float(pre_dec),
+                                 drift, miss)
         state = fly_on_members(state, provisional, campaign.engine, model)
         model = model_after(model, axial, transverse)
         records.append(dataclasses.replace(provisional, mean=state.elements[0]))
         mass, propellant = mass_after, propellant - float(arc.propellant)
-    return FlownCampaign(tuple(records), state, model)
+    return FlownCampaign(tuple(records), state, model, tuple(events))
 
 
 def burn_attributes(plan: FlownCampaign, n_flown: int | None = None) -> dict:

@@ -132,6 +132,7 @@ def campaign_plan_text(tables) -> str:
                                                if h["not_dispersed"] else ""),
            "", "nominal burns (post-burn orbit osculating at cut-off, EME2000):"]
     out += campaign_lines(burns)
+    out += _prebias_lines(burns)
     out += ["", "pointing budget at ignition (deg; axis: the drift offset carried into the burn, thrust: the "
             "direction flown about the commanded one, mean offset: the angle of its mean from the commanded one):"]
     cells = [[str(b["burn"]), f"{b['axis_cone_deg']:.4f}", f"{b['axis_sigma_major_deg']:.4f}",
@@ -150,6 +151,7 @@ def campaign_plan_text(tables) -> str:
         cells = [[label] + [fmt.format(b[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
                  for key, label, fmt in ORBIT_ROWS]
         out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
+    out += _final_lines(tables)
     coast = getattr(tables, "coast", None)
     if coast:
         out += ["", f"orbit at the end of the run ({coast['passes']} passes: the members flown on "
@@ -160,6 +162,37 @@ def campaign_plan_text(tables) -> str:
         out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
     out += constraint_lines(tables.constraints, tables.admissible)
     return "\n".join(out)
+
+
+def _prebias_lines(burns) -> list[str]:
+    """Each burn's pre-biased attitude and the drift of the arc before it (``BurnRecord.as_row``)."""
+    if not burns or "prebias_ra_deg" not in burns[0]:
+        return []
+    cells = [[str(b["burn"]), f"{b['prebias_ra_deg']:.4f}", f"{b['prebias_dec_deg']:.4f}", f"{b['drift_deg']:.4f}"]
+             for b in burns]
+    return ["", "pre-bias (the axis the reorientation aims at, at the epoch or the previous cut-off, so that the "
+                "drift of the arc brings it to the burn's RA/Dec at ignition; EME2000):"] + _table(
+        ["burn", "pre RA deg", "pre Dec deg", "drift deg"], cells)
+
+
+def _final_lines(tables) -> list[str]:
+    """The final orbit's dispersion, closed loop against open loop (``firing.campaign_plan.final_rows``)."""
+    h, rows = tables.header, tables.final
+    if not rows:
+        return []
+    if h.get("closed_loop"):
+        od = (f"orbit determined to {h['od_position_sigma_m']:g} m and {h['od_velocity_sigma_m_s']:g} m/s per axis"
+              if h["od_position_sigma_m"] or h["od_velocity_sigma_m_s"] else "orbit determined exactly")
+        what = (f"closed loop: burns {h['retargeted_burns'] or '-'} re-targeted for each member from its orbit "
+                f"after the burn before ({od}); open loop: every burn as the nominal plan commands it")
+    else:
+        what = "open loop: every burn as the nominal plan commands it"
+    out = ["", f"final orbit of the campaign (after burn {len(tables.burns)}; {what}):"]
+    cells = [[label, fmt.format(rows[0][f"{key}_nominal"])]
+             + [fmt.format(row[f"{key}_{s}"]) for row in rows for s in ("sigma", "p99")]
+             for key, label, fmt in ORBIT_ROWS]
+    heads = [f"{row['loop']} {s}" for row in rows for s in ("1 sigma", "99%")]
+    return out + _table(["", "nominal"] + heads, cells)
 
 
 def write_campaign_plots(tables, stem, *, overwrite: bool = False) -> dict:
