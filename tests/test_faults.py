@@ -283,6 +283,15 @@ ROWS = [
                                                       "dry_transverse_inertia_kg_m2 = 250.0\n"))],
         "key 'spacecraft.propellant_kg': the manoeuvres and burns need 0.076 kg", before_work=False,
         leaves=("budget.toml",)),  # the nominal chain is planned (propagated) to count its propellant
+    Row("check-determination-arc-after-its-manoeuvre", "limits",  # the arc is placed on the planned chain
+        lambda d, m: ["scenario", "check", str(_scenario(d, "arc.toml", "end_h = 10.0", "end_h = 11.0",
+                                                         base="spinner-leop-loop"))],
+        "key 'determination[0].end_h': must be <= 10.476 h", before_work=False, leaves=("arc.toml",)),
+    Row("check-determination-not-after-a-manoeuvre", "limits",
+        lambda d, m: ["scenario", "check", str(_scenario(d, "det.toml", "[[determination]]\napogee = 3",
+                                                         "[[determination]]\napogee = 2", base="spinner-leop-loop"))],
+        "key 'determination[0].apogee': must be the apogee of a [[manoeuvre]] after the first",
+        leaves=("det.toml",)),
     Row("check-campaign-final-orbit-unreachable", "limits",  # i = 0 at apogee 8, 1.3 deg from the node
         lambda d, m: ["scenario", "check", str(_write(d, "geo.toml", _campaign_text("0.0")))],
         "key 'campaign.final_inclination_deg': the target orbit (perigee 35480.0 km, i 0.0000 deg) is not reachable",

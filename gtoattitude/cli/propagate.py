@@ -110,6 +110,10 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
     from ._options import check_memory
     from ._products import write_campaign_products
 
+    if scenario.manoeuvres:  # the chain before the first burn is not flown here (nor checked against the run)
+        print("gtoattitude propagate: warning: the [[manoeuvre]] chain before the first burn is flown by `plan` "
+              "(closed loop, docs/campaign.md); propagate flies the burns on their commanded attitudes",
+              file=sys.stderr)
     check_memory(setup.n_revolutions, args.samples, member_pass_bytes=_member_pass_bytes(record))
     with _progress_bar(setup.n_revolutions, scenario.name, quiet=args.quiet) as update:
         flown = fly_campaign(campaign, setup, n_members=args.samples, seed=seed, progress=update, record=record)
@@ -172,9 +176,9 @@ def run(args: argparse.Namespace) -> int:
     if campaign is not None:
         check_campaign_products(products, args, scenario)
     record = _record(args, scenario, setup, products)
-    chain = run_chain(scenario, setup)
     if campaign is not None:
         return _run_campaign(args, scenario, setup, campaign, output, run_seed(args.seed, found), products, record)
+    chain = run_chain(scenario, setup)
     # the chunks are joined in memory before writing
     check_memory(setup.n_revolutions, args.samples, member_pass_bytes=_member_pass_bytes(record))
     plan = plan_run(output, scenario_text=scenario.text, scenario_name=scenario.name, n_members=args.samples,

@@ -222,6 +222,16 @@ class FilterScenario:
         return np.diag(np.square(sig))
 
 
+def sun_sensor_config(record):
+    """The ``models.sun_sensor.SunSensorConfig`` of a ``[sensor]`` record (SI, ``Scenario.sensor``)."""
+    from ..models.sun_sensor import SunSensorConfig
+
+    return SunSensorConfig(
+        noise_sigma=record.noise_sigma, sample_interval=record.sample_interval, bias=record.bias,
+        quantization=record.quantization, outlier_probability=record.outlier_probability,
+        outlier_sigma=record.outlier_sigma, aspect_min=record.aspect_min, aspect_max=record.aspect_max)
+
+
 def build_filter_scenario(scenario) -> FilterScenario:
     """The :class:`FilterScenario` of a loaded scenario, from its validated tables.
 
@@ -235,13 +245,8 @@ def build_filter_scenario(scenario) -> FilterScenario:
         If the filter's measurement sigma would be 0 (``filter.measurement_sigma_deg`` omitted
         and a sensor without noise).
     """
-    from ..models.sun_sensor import SunSensorConfig
-
     s, f, t, g, var = scenario.sensor, scenario.filter, scenario.truth, scenario.tuning, scenario.variability
-    sensor = SunSensorConfig(
-        noise_sigma=s.noise_sigma, sample_interval=s.sample_interval, bias=s.bias, quantization=s.quantization,
-        outlier_probability=s.outlier_probability, outlier_sigma=s.outlier_sigma, aspect_min=s.aspect_min,
-        aspect_max=s.aspect_max)
+    sensor = sun_sensor_config(s)
     if f.measurement_sigma is None and sensor.variance == 0.0:
         raise ValueError(f"{scenario.where('sensor.noise_sigma_deg')}: the filter needs a noise > 0 deg; give "
                          f"filter.measurement_sigma_deg or a sensor noise, got {math.degrees(s.noise_sigma)!r}")

@@ -211,7 +211,7 @@ def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, r
 
 def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: MemberDraws, *, model=None,
                 generators=None, nominal_axes=None, retargeting: Retargeting | None = None, sensitivities=None,
-                open_loop_too: bool = False):
+                open_loop_too: bool = False, first_axes=None):
     """Fly the members of ``draws`` through the burns of ``nominal`` (module docstring).
 
     ``nominal_axes`` (one (3,) per burn) are the nominal axes at ignition the members' offsets are
@@ -225,6 +225,9 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
     records and final status of the same members: the arcs and burns before the first
     re-targeted burn are flown once and shared, the density streams copied where the loops part,
     so the open loop is the run without ``retargeting`` (``tests/firing/test_retarget.py``).
+    ``first_axes`` (n, 3), if given, are the members' axes at the first ignition (the
+    ``[[manoeuvre]]`` chain's, ``firing/closed_loop.py``), carried about the first burn's commanded
+    direction.
     """
     import copy
 
@@ -247,9 +250,11 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
                                            end_epoch=setup.end_epoch, record=("status",),
                                            rng_block=BLOCK_MEMBERS).final
             done = rec.passes_before
-            axis = np.array(state.spin_axis, dtype=float)
+            axis = np.array(state.spin_axis if j or first_axes is None else first_axes, dtype=float)
             axes.append(axis)
             ref = axis[0] if nominal_axes is None else np.asarray(nominal_axes[j], dtype=float)
+            if j == 0 and first_axes is not None:
+                ref = rec.direction
             carried = np.zeros((n, 2)) if nominal_axes is None else attitude_offset_of(ref, axis)
             if j and nominal_axes is not None:
                 carried = carried - attitude_offset_of(nominal.records[j - 1].direction, out[-1].direction)
@@ -306,7 +311,7 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
 def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: int, seed: int | None,
                              errors: BurnErrors | None = None, dispersions=None,
                              nominal: FlownCampaign | None = None, progress=None,
-                             retargeting: Retargeting | None = None) -> CampaignMonteCarlo:
+                             retargeting: Retargeting | None = None, first_axes=None) -> CampaignMonteCarlo:
     """The nominal campaign and its Monte Carlo of ``n_members`` (module docstring).
 
     ``errors`` default to the scenario's ``[engine]`` sigmas; ``dispersions`` (a ``[dispersions]``
@@ -319,6 +324,7 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
     from ``scenarios.build.block_generators(seed, n_members)``, one block of
     ``BLOCK_MEMBERS`` members at a time (memory stays bounded); a seed of None is drawn from
     fresh entropy and kept in the result.  ``progress(k)`` is called after each block of k members.
+    ``first_axes`` (n_members, 3): the members' axes at the first ignition (``fly_members``).
 
     Raises
     ------
@@ -339,7 +345,9 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
     nominal_model = dataclasses.replace(setup.model, variability=None)
     one = MemberDraws.nominal(1, len(nominal.records), setup.angular_momentum)
     _, _, nominal_axes, sensitivities = fly_members(campaign, setup, nominal, one, model=nominal_model,
-                                                    retargeting=retargeting)
+                                                    retargeting=retargeting,
+                                                    first_axes=None if first_axes is None
+                                                    else nominal.records[0].direction[None])
     model = dataclasses.replace(setup.model, variability=spec.variability or setup.model.variability)
     closed = retargeting.closed_loop
     generators, parts = block_generators(seed, n_members), []
@@ -349,7 +357,8 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
                             draws.isp_scale[:, block], draws.pointing[:, block], draws.determination[:, block])
         parts.append(fly_members(campaign, setup, nominal, chunk, model=model, generators=generators[b:b + 1],
                                  nominal_axes=[a[0] for a in nominal_axes], retargeting=retargeting,
-                                 sensitivities=sensitivities, open_loop_too=closed))
+                                 sensitivities=sensitivities, open_loop_too=closed,
+                                 first_axes=None if first_axes is None else first_axes[block]))
         if progress is not None:
             progress(block.stop - block.start)
     burns = tuple(_join([p[0][j] for p in parts]) for j in range(len(nominal.records)))

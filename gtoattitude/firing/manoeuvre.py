@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..constants import R_EARTH
-from ..models.tangent_plane import log_map, tangent_basis
+from ..models.tangent_plane import exp_map, log_map, tangent_basis
 from ..models.vectors import angle_between, unit_from_radec
 from ..models.sun import in_eclipse, sun_direction_from_satellite
 from ..store.montecarlo_file import read_datasets
@@ -59,6 +59,7 @@ from .planning import (FiringPlan, SensitivityRow, attitude_statistics, determin
 from ..montecarlo.propagation import ScenarioEnsembleModel
 from ..montecarlo.runner import MonteCarloProblem, run_in_memory
 from ..montecarlo.sampling import ATTITUDE_OFFSET, BlockPlan
+from .trims import fly_trims, plan_trims
 
 @dataclass(frozen=True, slots=True)
 class ManoeuvreEvent:
@@ -203,6 +204,11 @@ class ManoeuvreEnsembleModel:
     event : ManoeuvreEvent
     with_execution_errors : bool
         Disperse the pulses (False: the planned sequence exactly).
+    determination : ndarray (2, 2) or None
+        Closed loop (``firing/closed_loop.py``): covariance (rad^2, tangent basis at
+        ``sequence.start``) of the axis determined before the manoeuvre.  Each member's estimate
+        is its own axis at the manoeuvre plus an error drawn from it, and its pulses are planned
+        from that estimate to the target (``firing/trims.py``).  None: the open-loop sequence.
     """
 
     before: ScenarioEnsembleModel
@@ -211,6 +217,7 @@ class ManoeuvreEnsembleModel:
     sun: np.ndarray
     event: ManoeuvreEvent
     with_execution_errors: bool = True
+    determination: np.ndarray | None = None
 
     @property
     def label(self) -> str:
@@ -237,7 +244,9 @@ class ManoeuvreEnsembleModel:
                 "manoeuvre": {"apogee": self.event.apogee, "path": self.sequence.path,
                               "phases": [float(x) for x in self.sequence.phases], "delta": self.sequence.delta,
                               "errors": [getattr(self.event.errors, f) for f in self.event.errors.__slots__],
-                              "with_execution_errors": self.with_execution_errors}}
+                              "with_execution_errors": self.with_execution_errors,
+                              "determination": None if self.determination is None
+                              else [float(x) for x in np.ravel(self.determination)]}}
 
     @property
     def chain(self) -> tuple[ManoeuvreEnsembleModel, ...]:
@@ -261,6 +270,27 @@ class ManoeuvreEnsembleModel:
             return dataclasses.replace(self, after=stage)
         return dataclasses.replace(self, after=self.after.ending_after(k - 1, stage))
 
+    def _closed_loop_ends(self, axes, rngs, block_sizes) -> np.ndarray:
+        """End axes (n, 3) of the members' own trims, each planned from its estimate (``determination``).
+
+        Each block draws from its own generator, after the first stage: the estimation errors
+        (size, 2) (standard normals times the transposed square root of ``determination``), then the
+        execution errors of ``trims.fly_trims`` (none without ``with_execution_errors``).
+        """
+        target = self.after.initial_axis
+        eig, vec = np.linalg.eigh(np.asarray(self.determination, dtype=float))
+        root = vec * np.sqrt(np.maximum(eig, 0.0))  # root @ root.T = the covariance (semi-definite allowed)
+        ends, start = [], 0
+        for size, rng in zip(block_sizes, rngs):
+            z = axes[start:start + size]
+            start += size
+            error = rng.standard_normal((size, 2)) @ root.T
+            estimate = exp_map(z, tangent_basis(z), error)
+            plans = plan_trims(estimate, target, self.sun, self.event.thrusters, self.event.path)
+            ends.append(fly_trims(z, plans, self.sun, self.event.thrusters, self.event.errors,
+                                  rng if self.with_execution_errors else None))
+        return np.concatenate(ends)
+
     def evaluate(self, inputs, *, variability, rngs, block_sizes) -> dict[str, np.ndarray]:
         """First stage, manoeuvre, second stage; outputs of ``runner.OUTPUT_FIELDS``.
 
@@ -271,14 +301,17 @@ class ManoeuvreEnsembleModel:
         first = self.before.evaluate(inputs, variability=variability, rngs=rngs, block_sizes=block_sizes)
         seq, target = self.sequence, self.after.initial_axis
         b_start, b_target = tangent_basis(seq.start), tangent_basis(target)
-        # the open-loop sequence carries each member's error at the start over to the target
-        carried = log_map(seq.start, b_start, first["z_final"]) @ transport_matrix(seq.start, target).T
-        if self.with_execution_errors:
-            ends = np.concatenate([dispersed_endpoints(seq, self.sun, self.event.thrusters, self.event.errors, size, rng)
-                                   for size, rng in zip(block_sizes, rngs)])
+        if self.determination is not None:
+            offsets = log_map(target, b_target, self._closed_loop_ends(first["z_final"], rngs, block_sizes))
         else:
-            ends = seq.axes[-1][None]
-        offsets = carried + log_map(target, b_target, ends)
+            # the open-loop sequence carries each member's error at the start over to the target
+            carried = log_map(seq.start, b_start, first["z_final"]) @ transport_matrix(seq.start, target).T
+            if self.with_execution_errors:
+                ends = np.concatenate([dispersed_endpoints(seq, self.sun, self.event.thrusters, self.event.errors,
+                                                           size, rng) for size, rng in zip(block_sizes, rngs)])
+            else:
+                ends = seq.axes[-1][None]
+            offsets = carried + log_map(target, b_target, ends)
         nominal_before, nominal_after = self.before.nominal_inputs(), self.after.nominal_inputs()
         second_inputs = {name: np.asarray(value) + (nominal_after[name] - nominal_before[name])
                          if name in nominal_after else value for name, value in inputs.items()}
@@ -341,7 +374,8 @@ def _check_chain(events, n_revolutions: int, explicit_last: bool) -> None:
                              "remove its target_ra_deg/target_dec_deg")
 
 
-def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last_target=None) -> tuple:
+def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last_target=None, determine=None,
+               push_mass: float | None = None) -> tuple:
     """(PreBias or None, ManoeuvrePlan per event): the manoeuvres of ``events`` planned in apogee order.
 
     Each manoeuvre starts from the nominal axis at its apogee (the drift from the previous
@@ -358,6 +392,17 @@ def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last
         Apogees counted from ``model``'s start, increasing and before the firing apogee.
     firing_target, last_target : ndarray (3,), optional
         One of them.
+    determine : callable, optional
+        ``determine(k, start)``: the covariance (2, 2) of the axis determined before manoeuvre k
+        (tangent basis at its predicted start axis ``start``), or None (open loop); the
+        manoeuvre is then planned member by member (``ManoeuvreEnsembleModel.determination``).
+    push_mass : float, kg, optional
+        Apply each planned sequence's net Delta v (``reorientation.net_delta_v`` on this mass
+        less the propellant of the sequences before) to the orbit of the stages after it, at the
+        mean pulse centre (``propagator.ephemeris.with_impulse``, as ``propagate`` does); the
+        last manoeuvre's pre-bias is then solved again on the pushed stage and its sequence
+        re-planned (one fixed-point step: the push of the re-planned sequence is the one applied).
+        None: the stages fly the unpushed orbit.
 
     Returns
     -------
@@ -368,27 +413,51 @@ def plan_chain(model: ScenarioEnsembleModel, events, firing_target=None, *, last
     _check_chain(events, model.n_revolutions, last_target is not None)
     prebias, legs = None, []
     previous, axis, flown = 0, np.asarray(model.initial_axis, dtype=float), np.asarray(model.initial_axis, dtype=float)
+    root, base, left = model, 0, None if push_mass is None else float(push_mass)  # root: the orbit after `base` passes
     for k, event in enumerate(events):
-        before = model.after_passes(previous).with_initial_axis(axis).with_revolutions(event.apogee - previous)
+        before = root.after_passes(previous - base).with_initial_axis(axis).with_revolutions(event.apogee - previous)
         start = deterministic_final_axes(before, flown[None])[0]
-        if k < len(events) - 1 or last_target is not None:
-            target = event.target if k < len(events) - 1 else last_target
-        else:
-            after = model.after_passes(event.apogee)
-            prebias = solve_prebias(lambda z0: deterministic_final_axes(after, z0), firing_target, start)
-            target = prebias.initial_axis
-        epoch, r, v, _ = model.apogee_state(event.apogee)
+        epoch, r, v, _ = root.apogee_state(event.apogee - base)
         sun = sun_direction_from_satellite(r, epoch)
-        seq = plan_sequence(start, target, sun, event.thrusters, event.path)
-        legs.append((event, before, start, epoch, sun, seq, path_checks(seq, event, epoch, r, v)))
+        after = unpushed = root.after_passes(event.apogee - base)
+        solved = k == len(events) - 1 and last_target is None
+        for _ in range(2 if solved and left is not None else 1):  # a pre-bias with a push: again, on the pushed stage
+            if not solved:
+                target = event.target if k < len(events) - 1 else last_target
+            else:
+                prebias = solve_prebias(lambda z0: deterministic_final_axes(after, z0), firing_target, start)
+                target = prebias.initial_axis
+            seq = plan_sequence(start, target, sun, event.thrusters, event.path)
+            if left is not None:
+                after = pushed_stage(unpushed, seq, event.thrusters, epoch, left)
+        cov = None if determine is None else determine(k, start)
+        legs.append((event, before, start, epoch, sun, seq, path_checks(seq, event, epoch, r, v), cov))
+        if left is not None:
+            root, base, left = after, event.apogee, left - float(seq.propellant)
         # the next stage starts nominally at the target; its predicted axis drifts from the sequence's planned end
         previous, axis, flown = event.apogee, np.asarray(target, dtype=float), seq.axes[-1]
-    node, plans = model.after_passes(previous).with_initial_axis(axis), []
-    for event, before, start, epoch, sun, seq, checks in reversed(legs):
+    node, plans = root.after_passes(previous - base).with_initial_axis(axis), []
+    for event, before, start, epoch, sun, seq, checks, cov in reversed(legs):
         target = node.initial_axis
-        node = ManoeuvreEnsembleModel(before, node, seq, sun, event)
+        node = ManoeuvreEnsembleModel(before, node, seq, sun, event, determination=cov)
         plans.append(ManoeuvrePlan(event, epoch, start, target, seq, checks, node))
     return prebias, tuple(reversed(plans))
+
+
+def pushed_stage(stage: ScenarioEnsembleModel, seq: PulseSequence, thrusters: Thrusters, epoch, mass: float
+                 ) -> ScenarioEnsembleModel:
+    """``stage`` (restarted at the perigee before the manoeuvre) starting from its orbit pushed by ``seq``'s pulses.
+
+    The summed impulse on ``mass`` (kg) is applied at the mean pulse centre after ``epoch`` (the
+    manoeuvre start, UTC) by ``propagator.ephemeris.with_impulse``: the stage's mean elements then
+    have that epoch, and its next pass is the next perigee.
+    """
+    from ..propagator.ephemeris import with_impulse
+    from .reorientation import impulse_centre, net_delta_v
+
+    centre = np.datetime64(epoch, "ns") + np.timedelta64(round(impulse_centre(seq, thrusters.spin_rate) * 1e9), "ns")
+    elements = with_impulse(stage.setup.elements, centre, net_delta_v(seq, thrusters, mass), stage.setup.model)
+    return dataclasses.replace(stage, setup=dataclasses.replace(stage.setup, elements=elements))
 
 
 #: Name of the manoeuvre-execution row of the sensitivity table (one manoeuvre; with several,
@@ -403,16 +472,16 @@ def execution_input(k: int, count: int) -> str:
 
 def plan_firing_with_manoeuvre(problem: MonteCarloProblem, events, target, output, *, engine=None,
                                sensitivity_samples: int = 4096, resume: bool = False, overwrite: bool = False,
-                               progress=None) -> FiringPlan:
+                               progress=None, determine=None) -> FiringPlan:
     """Pre-bias of the last manoeuvre's target, the manoeuvre plans, Monte Carlo through them, sensitivity.
 
     The pre-bias is solved on the stage after the last manoeuvre (deterministic, from its
     apogee to the firing apogee); the Monte Carlo starts from the scenario's (or the
     determined) initial axis with its dispersions.  The sensitivity table gets one more row
     per manoeuvre (:func:`execution_input`: only that manoeuvre's pulses dispersed); the other
-    rows fly the planned pulses exactly.
+    rows fly the planned pulses exactly.  ``determine``: as ``plan_chain``'s (the closed loop).
     """
-    prebias, plans = plan_chain(problem.model, events, target)
+    prebias, plans = plan_chain(problem.model, events, target, determine=determine)
     run = dataclasses.replace(problem, model=plans[0].model)
     plan = plan_firing(run, target, output, engine=engine, prebias=prebias, sensitivity_samples=0, resume=resume,
                        overwrite=overwrite, progress=progress)

@@ -189,9 +189,13 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
                                              scenario_epoch=model.setup.elements.epoch)
         problem, offset = problem_from_estimate(problem, estimate)
     if events:
-        plan = plan_firing_with_manoeuvre(problem, shifted_events(events, offset), target, output, engine=engine,
+        from .closed_loop import scenario_determiner
+
+        shifted = shifted_events(events, offset)
+        plan = plan_firing_with_manoeuvre(problem, shifted, target, output, engine=engine,
                                           sensitivity_samples=sensitivity_samples, resume=resume,
-                                          overwrite=overwrite, progress=progress)
+                                          overwrite=overwrite, progress=progress,
+                                          determine=scenario_determiner(model, shifted, offset))
         plan = dataclasses.replace(plan, manoeuvres=_restore_events(plan.manoeuvres, events))
     else:
         plan = plan_firing(problem, target, output, engine=engine,
@@ -313,7 +317,8 @@ def manoeuvre_from_scenario(scenario, *, path=None, estimate_file=None, filter_m
     """The scenario's ``[[manoeuvre]]`` chain planned as ``plan`` plans it (``manoeuvre.plan_chain``).
 
     ``path`` overrides every manoeuvre's path; ``target`` the last manoeuvre's target (default:
-    the pre-bias for the ``[firing]`` target).  With ``estimate_file`` the chain starts from the
+    the pre-bias for the ``[firing]`` target, or with ``[[apogee_burn]]`` tables for the first
+    burn's commanded attitude, ``closed_loop.first_burn_target``).  With ``estimate_file`` the chain starts from the
     filter's last estimate before the first manoeuvre.
 
     Returns
@@ -325,7 +330,13 @@ def manoeuvre_from_scenario(scenario, *, path=None, estimate_file=None, filter_m
 
     problem, table = problem_from_scenario(scenario, n_samples=1, seed=0, chunk_size=1, block_size=1)
     model = problem.model
-    apogee, firing_axis = firing_target(model, table)
+    if model.tables.apogee_burns:  # the chain ends on the first burn's attitude (firing/closed_loop.py)
+        from ..scenarios.loader import load_scenario
+        from .closed_loop import first_burn_target
+
+        apogee, firing_axis, _ = first_burn_target(load_scenario(scenario), model.setup)
+    else:
+        apogee, firing_axis = firing_target(model, table)
     if apogee > model.n_revolutions:
         raise ValueError(f"[firing] apogee {apogee} is beyond the propagation ({model.n_revolutions} revolutions)")
     problem = dataclasses.replace(problem, model=model.with_revolutions(apogee))
@@ -391,8 +402,14 @@ def nominal_manoeuvres(scenario, setup=None) -> tuple:
         return ()
     model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
     events = scenario_manoeuvres(model)
-    return tuple((m, _mover(m.sequence, m.model.sun))
-                 for m in _prebiased_for_firing(model, events, scenario.firing))
+    if scenario.apogee_burns:  # the chain to the first burn's attitude (firing/closed_loop.py)
+        from .closed_loop import first_burn_target
+
+        passes, direction, _ = first_burn_target(scenario, model.setup)
+        plans = plan_chain(model.with_revolutions(passes), events, direction)[1]
+    else:
+        plans = _prebiased_for_firing(model, events, scenario.firing)
+    return tuple((m, _mover(m.sequence, m.model.sun)) for m in plans)
 
 
 def _mover(seq, sun):

@@ -70,7 +70,8 @@ UNITS: dict[str, tuple[str, float, str]] = {
 DIVISORS = {"deg/sqrt(h)": 60.0, "%": 100.0}
 """Units whose SI value is (value x factor) / divisor: sqrt(3600 s) per sqrt(h), 100 per percent."""
 
-PLURAL = {"manoeuvre": "manoeuvres", "station": "stations", "apogee_burn": "apogee_burns", "panel": "panels"}
+PLURAL = {"manoeuvre": "manoeuvres", "station": "stations", "apogee_burn": "apogee_burns", "panel": "panels",
+          "determination": "determinations"}
 """Arrays of tables: the record field (tuple of records) of ``[[name]]``."""
 
 
