@@ -202,8 +202,9 @@ def write_campaign_plots(tables, stem, *, overwrite: bool = False) -> dict:
     """
     from pathlib import Path
 
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    from .png import save_png
 
     stem = Path(stem)
     path = stem.with_name(stem.name + "_campaign_orbit.png")
@@ -219,6 +220,4 @@ def write_campaign_plots(tables, stem, *, overwrite: bool = False) -> dict:
         ax.set_ylabel("perigee altitude, km")
         ax.set_title(f"burn {row['burn']} (osculating at cut-off)", fontsize=9)
         ax.legend(fontsize=7)
-    FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=110)
-    return {"campaign_orbit": path}
+    return {"campaign_orbit": save_png(fig, path, dpi=110)}

@@ -22,7 +22,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..store.filter_file import read_filter_file
-from ..store.paths import atomic_file
+from .png import save_png
 
 HOUR = 3600.0
 
@@ -45,11 +45,7 @@ def _passes(ax, f):
 
 
 def _save(fig, path: Path, written: list, overwrite: bool):
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"plot file {str(path)!r} exists; use --overwrite to replace it")
-    with atomic_file(path) as tmp:  # a full disk leaves no truncated PNG
-        fig.savefig(tmp, dpi=110, format="png")
-    written.append(path)
+    written.append(save_png(fig, path, dpi=110, overwrite=overwrite))
 
 
 def plot_filter_file(path, out_dir, *, overwrite: bool = False) -> list[Path]:

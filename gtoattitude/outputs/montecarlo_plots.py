@@ -11,20 +11,13 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..store.paths import atomic_file
+from .png import save_png
 from .sky import sky_axes, unwrap_ra
 
 #: Most points drawn in a scatter (every k-th sample beyond it; the statistics use all).
 MAX_SCATTER_POINTS = 20000
-
-
-def _save(fig: Figure, path) -> None:
-    FigureCanvasAgg(fig)
-    with atomic_file(path) as tmp:  # a full disk leaves no truncated PNG
-        fig.savefig(tmp, dpi=120, format="png")
 
 
 def plot_firing_scatter(path, *, ra_deg, dec_deg, ellipses: Mapping[int, tuple[np.ndarray, np.ndarray]],
@@ -65,7 +58,7 @@ def plot_firing_scatter(path, *, ra_deg, dec_deg, ellipses: Mapping[int, tuple[n
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title or "spin axis at firing", fontsize=10)
-    _save(fig, path)
+    save_png(fig, path, dpi=120)
 
 
 def plot_attitude_change_histogram(path, change_deg, *, title: str = "") -> None:
@@ -82,7 +75,7 @@ def plot_attitude_change_histogram(path, change_deg, *, title: str = "") -> None
     ax.legend(fontsize=8, loc="upper right")  # "best" searches the patches: > 1 s (a warning) on a busy machine
     ax.grid(alpha=0.3)
     ax.set_title(title or "total attitude change", fontsize=10)
-    _save(fig, path)
+    save_png(fig, path, dpi=120)
 
 
 def plot_sensitivity(path, names: Sequence[str], fractions: Sequence[float], *, title: str = "") -> None:
@@ -97,4 +90,4 @@ def plot_sensitivity(path, names: Sequence[str], fractions: Sequence[float], *, 
     ax.set_xlim(0.0, max(105.0, values.max() * 1.15 if values.size else 105.0))
     ax.grid(axis="x", alpha=0.3)
     ax.set_title(title or "what drives the pointing error", fontsize=10)
-    _save(fig, path)
+    save_png(fig, path, dpi=120)

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 from ..models.vectors import radec_from_unit
 from ..propagator.loop.state import STATUS
-from ..store.paths import atomic_file
+from .png import save_png
 from ..store.run_file import RunFile
 from .run_report import active_mask, recorded, torque_budget
 from .sky import pass_axis, plain_y, sky_axes, unwrap_ra
@@ -139,11 +139,6 @@ def check_plottable(run: RunFile) -> np.ndarray:
     return mask
 
 
-def _save(fig: Figure, target: Path) -> None:
-    with atomic_file(target) as tmp:
-        fig.savefig(tmp, format="png")
-
-
 def _torque_budget(run: RunFile, ax, passes, epochs) -> None:
     """Stacked bars of the per-pass |Δz| shares (deg); the FMF kick alone without torque records."""
     budget = torque_budget(run) or {"fmf_kick": np.median(run.records["delta_z_norm"], axis=1)}
@@ -199,7 +194,7 @@ def plot_run(run: RunFile, folder, *, overwrite: bool = False) -> list[Path]:
                 plain_y(ax, shown, min_span=MIN_SPAN.get(name, 0.0), from_zero=name in ("delta_z", "drift"))
             if run.n_members > 1:
                 ax.legend(fontsize=8)
-        _save(fig, target)
+        save_png(fig, target)
     return targets
 
 

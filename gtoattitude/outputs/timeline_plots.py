@@ -15,7 +15,7 @@ from matplotlib import dates as mdates
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .run_plots import _save
+from .png import save_png
 
 _COLOURS = {"umbra": "#222222", "penumbra": "#888888", "annular": "#aa7722", "pass": "#1f5fa8",
             "manoeuvre": "#2e8b57", "burn": "#b22222"}
@@ -67,5 +67,5 @@ def plot_timeline(timeline, path, *, title: str) -> Path:
     span = " .. ".join(np.datetime_as_string(np.asarray([start, end], dtype="datetime64[m]"))) + " UTC"
     ax.set_title(f"{title}\n{span}", fontsize=11)
     target = Path(path)
-    _save(fig, target)
+    save_png(fig, target)
     return target
