@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 
-def _first_offender(name: str, values: np.ndarray, bad: np.ndarray, allowed: str) -> ValueError:
+def first_offender(name: str, values: np.ndarray, bad: np.ndarray, allowed: str) -> ValueError:
+    """The one-line error for the members ``bad`` of ``values``: how many, and the first one's index and value."""
     flat_bad = np.flatnonzero(bad)
     if values.ndim == 0:
         return ValueError(f"{name} must be {allowed}, got {values.item()!r}")
@@ -29,7 +30,7 @@ def as_finite(name: str, value) -> np.ndarray:
         raise ValueError(f"{name} must be a real number or array of real numbers, got {value!r}") from exc
     bad = ~np.isfinite(arr)
     if bad.any():
-        raise _first_offender(name, arr, bad, "finite (no NaN or infinity)")
+        raise first_offender(name, arr, bad, "finite (no NaN or infinity)")
     return arr
 
 
@@ -71,7 +72,7 @@ def in_range(
     if bad.any():
         suffix = f" {unit}" if unit else ""
         interval = interval_text(low, high, low_inclusive=low_inclusive, high_inclusive=high_inclusive)
-        raise _first_offender(name, arr, bad, f"in {interval}{suffix}")
+        raise first_offender(name, arr, bad, f"in {interval}{suffix}")
     return arr
 
 
@@ -98,7 +99,7 @@ def unit_vectors(name: str, value) -> np.ndarray:
     norm = np.linalg.norm(arr, axis=-1)
     bad = norm <= 1e-12
     if bad.any():
-        raise _first_offender(f"|{name}|", norm, bad, "> 1e-12 (a direction needs a non-zero length)")
+        raise first_offender(f"|{name}|", norm, bad, "> 1e-12 (a direction needs a non-zero length)")
     return arr / norm[..., None]
 
 

@@ -99,10 +99,10 @@ def report_epoch_seconds(scenario, fsc, utc: str) -> float:
     of the last pass before it holds at that epoch exactly.
     """
     from ..scenarios.build import build_setup
-    from .telemetry import _parse_utc
+    from .telemetry import parse_utc
 
     try:
-        value = _parse_utc(utc)
+        value = parse_utc(utc)
     except ValueError as err:
         raise ValueError(f"--report-epoch must be an ISO UTC time (e.g. 1981-12-21T00:00:00Z), got {utc!r}: {err}") \
             from None

@@ -50,7 +50,8 @@ class TelemetryRows:
         return f"{self.path}, line {self.line[i]}" if self.line else f"telemetry row {i + 1}"
 
 
-def _parse_utc(text: str) -> np.datetime64:
+def parse_utc(text: str) -> np.datetime64:
+    """ISO 8601 UTC text (an optional trailing Z, no time-zone offset) as datetime64[ns]; ValueError otherwise."""
     text = text.strip()
     if text.endswith("Z"):
         text = text[:-1]
@@ -106,7 +107,7 @@ def read_telemetry(path, *, epoch, sensors) -> TelemetryRows:
             raise ValueError(f"{where}: expected 4 comma-separated fields ({HEADER}), got {len(fields)}")
         utc, sensor, kind, value = fields
         try:
-            t = _parse_utc(utc)
+            t = parse_utc(utc)
         except ValueError as exc:
             raise ValueError(f"{where}: utc must be an ISO 8601 UTC time such as 1981-12-20T01:00:00Z, got "
                              f"{utc!r} ({exc})") from None

@@ -317,7 +317,7 @@ class _Geometry:
         return r, v, mean.epoch
 
 
-def _local_direction(r, v, yaw, pitch):
+def local_direction(r, v, yaw, pitch):
     """Unit vectors (k, 3) at yaw from the along-track direction towards the orbit normal, pitch towards the radius."""
     rh = r / np.linalg.norm(r, axis=-1, keepdims=True)
     n = np.cross(r, v)
@@ -327,7 +327,7 @@ def _local_direction(r, v, yaw, pitch):
     return np.cos(pitch) * (np.cos(yaw) * t + np.sin(yaw) * n) + np.sin(pitch) * rh
 
 
-def _residuals(event: BurnEvent, r, v, epoch) -> np.ndarray:
+def target_residuals(event: BurnEvent, r, v, epoch) -> np.ndarray:
     """Misses (k, m) of the target after k burns, scaled by the tolerances (|x| <= 1 means reached)."""
     rp, ra, i = apsides_and_inclination(r, v, epoch)
     out = [(rp - event.perigee_radius) / PERIGEE_TOL]
@@ -364,15 +364,15 @@ def solve_burn(event: BurnEvent, geometry: _Geometry, mass: float, engine: Engin
     max_duration = engine.duration_for_propellant(propellant)
 
     def attitude(X, r, v):
-        return _local_direction(r, v, X[:, 0], X[:, 1] if p == 3 else 0.0)
+        return local_direction(r, v, X[:, 0], X[:, 1] if p == 3 else 0.0)
 
     def impulsive(X):  # X[:, -1]: Delta v in km/s
-        return _residuals(event, r_c, v_c + X[:, -1:] * 1e3 * attitude(X, r_c, v_c), t_c)
+        return target_residuals(event, r_c, v_c + X[:, -1:] * 1e3 * attitude(X, r_c, v_c), t_c)
 
     def finite(X):  # X[:, -1]: duration in ks
         r, v, _ = geometry.coasting(X[:, -1] * 1e3)
         arc = geometry.fly(attitude(X, r, v), X[:, -1] * 1e3, mass, engine)
-        return _residuals(event, arc.r, arc.v, arc.cutoff)
+        return target_residuals(event, arc.r, arc.v, arc.cutoff)
 
     angles = ([-np.pi / 2] * (p - 1), [np.pi / 2] * (p - 1))
     step = np.array([1e-6] * (p - 1) + [1e-6])

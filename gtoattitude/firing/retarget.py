@@ -14,7 +14,7 @@ Monte Carlo (``firing/campaign_plan.py``) does the same for every member at once
    known; the engine as nominal (the member's thrust and Isp errors are unknown to the plan).
 2. **Re-targeting**, by a quasi-Newton iteration over the whole ensemble: the unknowns
    x = (yaw, [pitch], duration) of the nominal solve (the attitude in the local frame of the
-   coasting orbit at the burn's centre, ``campaign._local_direction``), started at the nominal
+   coasting orbit at the burn's centre, ``campaign.local_direction``), started at the nominal
    burn's x_0, are moved by x <- x - J^+ F(x), where F are the misses of the target after the
    burn integrated from each member's determined orbit (``finite_burn.fly_burn``: all members in
    one vectorised DOP853 system; no linearisation in F) and J^+ the pseudo-inverse of each
@@ -48,7 +48,7 @@ from ..models.engine import EngineModel
 from ..propagator.ephemeris import advance
 from ..propagator.loop.model import PropagationModel
 from ..propagator.orbit.kepler import KeplerElements, elements_from_state
-from .campaign import (INCLINATION_TOL, PERIGEE_TOL, BurnEvent, _local_direction, _residuals, mean_elements,
+from .campaign import (INCLINATION_TOL, PERIGEE_TOL, BurnEvent, local_direction, target_residuals, mean_elements,
                        osculating_state, time_to_apogee)
 from .finite_burn import fly_burn
 
@@ -90,7 +90,7 @@ class Retargeting:
 class BurnSensitivity:
     """The nominal burn's unknowns ``x0`` (p,) (rad, rad, ks), its sensitivity ``jacobian`` (m, p) and pseudo-inverse.
 
-    The misses are scaled by the target tolerances (``campaign._residuals``); ``apogee_centred``
+    The misses are scaled by the target tolerances (``campaign.target_residuals``); ``apogee_centred``
     says whether the burn is centred on an apogee (else it ignites at a fixed epoch);
     ``elements`` (shape (1,)) and ``mass`` (kg) are the nominal mean orbit at the perigee pass
     before the burn and the mass at ignition.
@@ -125,7 +125,7 @@ class MemberCommands:
 
 
 def _smooth_residuals(event: BurnEvent, r, v) -> np.ndarray:
-    """The misses of ``campaign._residuals`` with the apsides taken on the far side of the burn point (k, m).
+    """The misses of ``campaign.target_residuals`` with the apsides taken on the far side of the burn point (k, m).
 
     r_p = a (1 - s |e|), r_a = a (1 + s |e|), s = -1 when the eccentricity vector e points
     within 90 deg of the cut-off position r, else +1: the perigee and apogee while the perigee
@@ -158,7 +158,7 @@ def _centre_frame(elements: KeplerElements, model: PropagationModel, centre_dt):
 
 
 def _x_of(direction, r, v, n_params: int) -> np.ndarray:
-    """(yaw, [pitch]) of unit ``direction`` (k, 3) in the local frame of (r, v): the inverse of ``_local_direction``."""
+    """(yaw, [pitch]) of unit ``direction`` (k, 3) in the local frame of (r, v): the inverse of ``local_direction``."""
     rh = r / np.linalg.norm(r, axis=-1, keepdims=True)
     h = np.cross(r, v)
     h = h / np.linalg.norm(h, axis=-1, keepdims=True)
@@ -190,11 +190,11 @@ class _Trials:
         pitch = x[:, 1] if self.event.apogee_radius is not None else 0.0
         if self.apogee_centred:
             start = self.centre_dt[idx] - 0.5 * duration
-            u = _local_direction(self.r_c[idx], self.v_c[idx], x[:, 0], pitch)
+            u = local_direction(self.r_c[idx], self.v_c[idx], x[:, 0], pitch)
         else:
             start = self.ignition_dt[idx]
             r, v = _centre_frame(elements, self.model, start + 0.5 * duration)
-            u = _local_direction(r, v, x[:, 0], pitch)
+            u = local_direction(r, v, x[:, 0], pitch)
         mean = advance(elements, start, self.model)
         r0, v0 = osculating_state(mean, self.model)
         arc = fly_burn(r0, v0, mean.epoch, mass, engine, u, duration, j2=self.model.j2,
@@ -265,7 +265,7 @@ def retarget_members(sensitivity: BurnSensitivity, elements: KeplerElements, mod
         better = np.sum(F * F, axis=-1) < np.sum(best_F[todo] ** 2, axis=-1)
         kept = todo[better]
         best_x[kept], best_F[kept], u[kept], ignition[kept] = x[kept], F[better], ut[better], it[better]
-        miss[kept] = np.max(np.abs(_residuals(event, arc.r[better], arc.v[better], arc.cutoff[better])), axis=-1)
+        miss[kept] = np.max(np.abs(target_residuals(event, arc.r[better], arc.v[better], arc.cutoff[better])), axis=-1)
         lam[kept] = 1.0
         lam[todo[~better]] *= 0.5
         todo = todo[(miss[todo] > RETARGET_TOL) & (lam[todo] > 1e-3)]

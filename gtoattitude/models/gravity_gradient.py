@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import _first_offender, as_finite, positive, unit_vectors
+from .._validation import first_offender, as_finite, positive, unit_vectors
 from ..constants import MU_EARTH
 
 
@@ -63,7 +63,7 @@ def check_inertia(axial_inertia, transverse_inertia, *, name: str = "transverse_
     i_z, i_t = np.broadcast_arrays(i_z, i_t)
     bad = i_z > 2.0 * i_t
     if bad.any():
-        raise _first_offender(name, i_t, bad, f">= axial_inertia / 2 (triangle inequality of inertia, I_z = "
+        raise first_offender(name, i_t, bad, f">= axial_inertia / 2 (triangle inequality of inertia, I_z = "
                               f"{float(i_z.flat[np.flatnonzero(bad)[0]]):g} kg m^2)")
     return i_z, i_t
 

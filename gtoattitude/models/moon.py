@@ -27,7 +27,7 @@ import numpy as np
 
 from .._validation import as_epochs
 from ..constants import DEG, J2000_EPOCH, OBLIQUITY_J2000
-from .sun import _satellite_positions
+from .sun import satellite_positions
 
 VALID_YEARS = (1950, 2050)
 """Years (UTC, start of the first to end of the last) over which the series was checked against DE421."""
@@ -99,5 +99,5 @@ def moon_direction_from_satellite(r_sat, epoch) -> np.ndarray:
 
     The parallax is large: up to 6.3 deg from a GTO apogee (42 000 km against 384 000 km).
     """
-    to_moon = moon_position(epoch) - _satellite_positions(r_sat)
+    to_moon = moon_position(epoch) - satellite_positions(r_sat)
     return to_moon / np.linalg.norm(to_moon, axis=-1, keepdims=True)

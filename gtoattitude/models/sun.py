@@ -98,7 +98,8 @@ def sun_position(epoch) -> np.ndarray:
     return AU * _sun_vector_au(epoch)
 
 
-def _satellite_positions(r_sat) -> np.ndarray:
+def satellite_positions(r_sat) -> np.ndarray:
+    """``r_sat`` (m, EME2000, shape (..., 3)) as float64, refusing NaN, a bad shape and a point inside the Earth."""
     r = as_finite("r_sat", r_sat)
     if r.shape[-1:] != (3,):
         raise ValueError(f"r_sat must have shape (..., 3), got shape {r.shape}")
@@ -160,7 +161,7 @@ def occultation_angles(r_sat, epoch=None, *, body=None, body_radius: float = R_E
     -------
     a, b, c : ndarray, rad, shape of the broadcast inputs without the last axis
     """
-    r = _satellite_positions(r_sat) if body is None else as_finite("r_sat", r_sat)
+    r = satellite_positions(r_sat) if body is None else as_finite("r_sat", r_sat)
     sun = sun_position(epoch) if sun is None else _sun_positions(sun)
     body = np.zeros(3) if body is None else as_finite("body", body)
     return _disc_angles(*np.broadcast_arrays(r, sun, body), body_radius)
@@ -187,7 +188,7 @@ def shadow_function(r_sat, epoch, model: str = "conical", *, sun=None) -> np.nda
         nu: 0 in umbra, 1 in full Sun.
     """
     choice("model", model, ("conical", "cylindrical"))
-    r = _satellite_positions(r_sat)
+    r = satellite_positions(r_sat)
     sun = sun_position(epoch) if sun is None else _sun_positions(sun)
     r, sun = np.broadcast_arrays(r, sun)
     if model == "cylindrical":
@@ -221,7 +222,7 @@ def sun_direction_from_satellite(r_sat, epoch) -> np.ndarray:
     Differs from the geocentric ``sun_direction`` by the parallax |r_sat| / 1 AU:
     up to 0.016 deg at a GTO apogee.
     """
-    r = _satellite_positions(r_sat)
+    r = satellite_positions(r_sat)
     to_sun = sun_position(epoch) - r
     return to_sun / np.linalg.norm(to_sun, axis=-1, keepdims=True)
 

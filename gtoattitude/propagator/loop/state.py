@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..._validation import _first_offender, positive, unit_vectors
+from ..._validation import first_offender, positive, unit_vectors
 from ..orbit.kepler import KeplerElements
 
 ACTIVE = 0
@@ -90,7 +90,7 @@ class EnsembleState:
         status = np.zeros(n, dtype=np.int8) if self.status is None else np.asarray(self.status, dtype=np.int8)
         bad = ~np.isin(status, list(STATUS))
         if bad.any():
-            raise _first_offender("status", status, bad, f"one of {sorted(STATUS)}")
+            raise first_offender("status", status, bad, f"one of {sorted(STATUS)}")
         fields = {"spin_axis": z, "angular_momentum": h, "log_factor": lf, "passes": passes, "status": status}
         for name, value in fields.items():
             expected = (n, 3) if name == "spin_axis" else (n,)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..._validation import _first_offender, as_finite, choice, in_range, positive
+from ..._validation import first_offender, as_finite, choice, in_range, positive
 from ...constants import DEG, MU_EARTH, R_EARTH
 
 TWO_PI = 2.0 * np.pi
@@ -56,7 +56,7 @@ def _as_epoch(epoch) -> np.ndarray:
         raise ValueError(f"epoch must be a numpy.datetime64 (UTC) or an array of them, got {epoch!r}") from exc
     bad = np.isnat(arr)
     if bad.any():
-        raise _first_offender("epoch", arr, bad, "a valid date (not NaT)")
+        raise first_offender("epoch", arr, bad, "a valid date (not NaT)")
     return arr
 
 
@@ -158,7 +158,7 @@ class KeplerElements:
         r_a = R_EARTH + ha
         bad = r_a < r_p
         if bad.any():
-            raise _first_offender(
+            raise first_offender(
                 "apogee_altitude_km", np.broadcast_to(ha / 1e3, bad.shape), bad, ">= perigee_altitude_km"
             )
         return cls(
