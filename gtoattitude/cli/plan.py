@@ -225,13 +225,15 @@ def _run_campaign(args, scenario) -> int:
     chain, nominal, seed = None, None, args.seed
     if scenario.manoeuvres:  # the chain to the first burn, closed loop where determined
         from ..firing.campaign import plan_campaign
-        from ..firing.closed_loop import campaign_chain
+        from ..firing.closed_loop import campaign_chain, chain_pushes
         from ..outputs.closed_loop_report import closed_loop_text
 
         import numpy as np
 
         seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
         nominal = plan_campaign(campaign, setup)
+        pushes = chain_pushes(scenario, setup, nominal)  # the campaign solved again on the pushed orbit
+        nominal = plan_campaign(campaign, setup, pushes) if pushes else nominal
         with progress_bar(2 * args.samples, args.quiet, "chain") as bar:
             chain = campaign_chain(scenario, setup, nominal, n_members=args.samples, seed=seed, dispersions=dispersions,
                                    progress=bar.update)

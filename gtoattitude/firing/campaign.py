@@ -189,13 +189,15 @@ class FlownCampaign:
     """The nominal campaign: one record per burn, the state and model after the last burn.
 
     ``events`` are the burns as solved: those with ``target = "campaign"`` carry the target orbit
-    of their share of the split (``firing/sequence.py``).
+    of their share of the split (``firing/sequence.py``); ``pushes`` the reorientations' pushes
+    flown before the first burn (:class:`Push`; every flight of the campaign applies them).
     """
 
     records: tuple[BurnRecord, ...]
     state: EnsembleState
     model: PropagationModel
     events: tuple[BurnEvent, ...] = ()
+    pushes: tuple = ()
 
 
 def _utc(epoch) -> str:
@@ -555,11 +557,50 @@ def passes_before_apogee(apogee: int, initial_mean_anomaly: float) -> int:
     return apogee - 1 + int(float(initial_mean_anomaly) >= np.pi - APOGEE_AT_EPOCH)
 
 
-def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
+@dataclass(frozen=True, slots=True)
+class Push:
+    """A reorientation's push on the orbit before the campaign's first burn (``propellant.manoeuvre_impulses``).
+
+    After ``passes`` loop passes (the manoeuvre's apogee, as ``propagate`` flies it) the impulse
+    ``delta_v`` (3,) m/s EME2000 at ``epoch`` (UTC, the mean pulse centre), spending ``propellant`` kg.
+    """
+
+    passes: int
+    epoch: np.datetime64
+    delta_v: np.ndarray
+    propellant: float
+
+
+def coast(state: EnsembleState, model: PropagationModel, n_revolutions: int, *, pushes=(), **kwargs) -> tuple:
+    """(state, kg spent) after ``n_revolutions`` loop passes with the ``pushes`` (:class:`Push`) that fall in them.
+
+    Each push inside the arc (``state.passes`` < ``passes`` <= the arc's last pass) is applied to
+    the active members' mean elements where the loop reaches its pass
+    (``scenarios.build.impulse_on_members``, as ``propagate`` applies a manoeuvre's impulse);
+    ``kwargs`` go to ``propagate_ensemble`` (``rng``, ``end_epoch``, ``rng_block``).
+    """
+    from ..scenarios.build import impulse_on_members
+
+    done, end, spent = int(state.passes.max(initial=0)), int(state.passes.max(initial=0)) + int(n_revolutions), 0.0
+    for push in pushes:
+        if done < push.passes <= end:
+            if push.passes > done:
+                state = propagate_ensemble(state, model, n_revolutions=push.passes - done, record=("status",),
+                                           **kwargs).final
+            state, done, spent = impulse_on_members(state, push.epoch, push.delta_v, model), push.passes, \
+                spent + push.propellant
+    if end > done:
+        state = propagate_ensemble(state, model, n_revolutions=end - done, record=("status",), **kwargs).final
+    return state, spent
+
+
+def plan_campaign(campaign: Campaign, setup, pushes=()) -> FlownCampaign:
     """Fly the nominal campaign of ``setup`` (a ``scenarios.build.ScenarioSetup``): solve and record each burn.
 
     The loop runs without density variability (nominal); each burn's attitude and duration
-    are solved in order, from the orbit, mass and spin the previous burns left.
+    are solved in order, from the orbit, mass and spin the previous burns left.  ``pushes``
+    (:class:`Push`, before the first burn) move the orbit and spend propellant on the way
+    (:func:`coast`); their change of the inertias (a few kg) is neglected.
 
     Raises
     ------
@@ -587,8 +628,8 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
                                 f"(after pass {done}, {_utc(state.elements.epoch[0])})")
         start, start_model = state, model
         if todo:
-            state = propagate_ensemble(state, model, n_revolutions=todo, rng=rng, end_epoch=setup.end_epoch,
-                                       record=("status",)).final
+            state, spent = coast(state, model, todo, pushes=pushes, rng=rng, end_epoch=setup.end_epoch)
+            mass, propellant = mass - spent, propellant - spent
         if not state.active[0]:
             key = "apogee" if event.apogee is not None else "ignition_epoch"
             raise ScenarioError(f"{event.where(key)}: the satellite stopped (status {int(state.status[0])}) "
@@ -625,7 +666,7 @@ def plan_campaign(campaign: Campaign, setup) -> FlownCampaign:
         model = model_after(model, axial, transverse)
         records.append(dataclasses.replace(provisional, mean=state.elements[0]))
         mass, propellant = mass_after, propellant - float(arc.propellant)
-    return FlownCampaign(tuple(records), state, model, tuple(events))
+    return FlownCampaign(tuple(records), state, model, tuple(events), tuple(pushes))
 
 
 def burn_attributes(plan: FlownCampaign, n_flown: int | None = None) -> dict:

@@ -47,11 +47,11 @@ import numpy as np
 
 from ..constants import DEG
 from ..propagator.ephemeris import advance
-from ..propagator.loop.revolutions import propagate_ensemble
 from .campaign import (
     PERIGEE_TOL,
     Campaign,
     FlownCampaign,
+    coast,
     fly_on_members,
     model_after,
     osculating_state,
@@ -93,8 +93,8 @@ def _flown(campaign: Campaign, setup, nominal: FlownCampaign, step: float):
     state, rng, done = setup.initial_state(1), np.random.default_rng(0), 0
     for rec in nominal.records:
         if rec.passes_before > done:
-            state = propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, rng=rng,
-                                       end_epoch=setup.end_epoch, record=("status",)).final
+            state = coast(state, model, rec.passes_before - done, pushes=nominal.pushes, rng=rng,
+                          end_epoch=setup.end_epoch)[0]
         done = rec.passes_before
         epochs = burn_window(rec, step)
         r, v, _ = fly_member_burn(state.elements, rec, campaign.engine, model, epochs)

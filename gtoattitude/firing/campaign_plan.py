@@ -66,11 +66,11 @@ import numpy as np
 from ..constants import R_EARTH
 from ..models.vectors import angle_between
 from ..montecarlo.sampling import apply_attitude_offset, attitude_offset_of
-from ..propagator.loop.revolutions import propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.orbit.kepler import KeplerElements
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
-from .campaign import Campaign, FlownCampaign, advance, mean_elements, model_after, osculating_state, plan_campaign
+from .campaign import (Campaign, FlownCampaign, advance, coast, mean_elements, model_after, osculating_state,
+                       plan_campaign)
 from .finite_burn import fly_burn
 from .retarget import Retargeting, burn_sensitivity, determined_elements, retarget_members
 from .sequence import drift_rate as sequence_drift_rate
@@ -246,9 +246,9 @@ def fly_members(campaign: Campaign, setup, nominal: FlownCampaign, draws: Member
         for j in burns:
             rec = nominal.records[j]
             if rec.passes_before > done:
-                state = propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, rng=generators,
-                                           end_epoch=setup.end_epoch, record=("status",),
-                                           rng_block=BLOCK_MEMBERS).final
+                state, spent = coast(state, model, rec.passes_before - done, pushes=nominal.pushes, rng=generators,
+                                     end_epoch=setup.end_epoch, rng_block=BLOCK_MEMBERS)
+                mass = np.where(state.active, mass - spent, mass)
             done = rec.passes_before
             axis = np.array(state.spin_axis if j or first_axes is None else first_axes, dtype=float)
             axes.append(axis)

@@ -433,6 +433,43 @@ class ClosedLoopChain:
     open_linear: Budget
 
 
+def _closed_chain(scenario, setup, nominal, push: bool) -> tuple:
+    """(model to the first burn, manoeuvre events, determinations, push mass or None, closed-loop plans)."""
+    from ..montecarlo.propagation import ScenarioEnsembleModel
+    from .campaign import passes_before_apogee
+    from .commands import manoeuvre_mass
+    from .manoeuvre import parse_manoeuvres, plan_chain
+
+    model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
+    passes = passes_before_apogee(scenario.apogee_burns[0].apogee, float(setup.elements.mean_anomaly))
+    model = model.with_revolutions(passes)
+    events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=setup.angular_momentum,
+                              spin_rate=scenario.attitude.spin_rate)
+    if events[-1].apogee >= passes:
+        raise ScenarioError(f"{scenario.where(f'manoeuvre[{len(events) - 1}].apogee')}: must be before the first "
+                            f"burn (after {passes} loop passes), got {events[-1].apogee}")
+    dets = parse_determinations(scenario.determinations)
+    mass = manoeuvre_mass(scenario.records) if push else None
+    determine = determiner(model, events, dets, scenario.where)
+    _, plans = plan_chain(model, events, nominal.records[0].direction, determine=determine, push_mass=mass)
+    return model, events, dets, mass, plans
+
+
+def chain_pushes(scenario, setup, nominal) -> tuple:
+    """The nominal chain's pushes on the campaign's orbit before the first burn (``campaign.Push``, in order).
+
+    The closed-loop chain planned as :func:`campaign_chain` plans it (on ``nominal``'s first burn
+    attitude), each manoeuvre's impulse and propellant as ``propagate`` applies them
+    (``propellant.manoeuvre_impulses`` on ``commands.manoeuvre_mass``); () without a mass.
+    """
+    from .campaign import Push
+    from .propellant import manoeuvre_impulses
+
+    _, _, _, mass, plans = _closed_chain(scenario, setup, nominal, True)
+    return tuple(Push(int(p.event.apogee), epoch, np.asarray(dv, dtype=float), float(p.sequence.propellant))
+                 for p, (epoch, dv) in zip(plans, manoeuvre_impulses(plans, mass)))
+
+
 def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_loop: bool = True,
                    push: bool = True, dispersions=None, progress=None) -> ClosedLoopChain:
     """Fly the scenario's ``[[manoeuvre]]`` chain to its first ``[[apogee_burn]]`` (closed loop where determined).
@@ -445,29 +482,16 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
     errors; ``open_loop`` also flies the same chain without determinations.
     ``push``: the stages after each manoeuvre fly the orbit pushed by its pulses
     (``plan_chain(push_mass=)``, the scenario's ``manoeuvre_mass``; none without a mass).
-    The campaign's own orbit to the first burn (``campaign_plan.fly_members``) is not pushed.
+    The campaign's own orbit to the first burn is pushed when ``nominal`` carries the pushes
+    (:func:`chain_pushes`, ``campaign.plan_campaign(pushes=)``, as ``plan`` solves it).
     """
-    from ..montecarlo.propagation import ScenarioEnsembleModel
     from ..montecarlo.runner import MonteCarloProblem, run_in_memory
     from ..montecarlo.dispersions import parse_dispersions
     from ..montecarlo.sampling import BlockPlan
-    from .campaign import passes_before_apogee
-    from .commands import manoeuvre_mass
-    from .manoeuvre import parse_manoeuvres, plan_chain
+    from .manoeuvre import plan_chain
 
     first = nominal.records[0]
-    model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
-    passes = passes_before_apogee(scenario.apogee_burns[0].apogee, float(setup.elements.mean_anomaly))
-    model = model.with_revolutions(passes)
-    events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=setup.angular_momentum,
-                              spin_rate=scenario.attitude.spin_rate)
-    if events[-1].apogee >= passes:
-        raise ScenarioError(f"{scenario.where(f'manoeuvre[{len(events) - 1}].apogee')}: must be before the first "
-                            f"burn (after {passes} loop passes), got {events[-1].apogee}")
-    dets = parse_determinations(scenario.determinations)
-    mass = manoeuvre_mass(scenario.records) if push else None
-    determine = determiner(model, events, dets, scenario.where)
-    _, closed_plans = plan_chain(model, events, first.direction, determine=determine, push_mass=mass)
+    model, events, dets, mass, closed_plans = _closed_chain(scenario, setup, nominal, push)
     check_arcs_after_manoeuvres(closed_plans, dets, scenario.where)
     spec = parse_dispersions(scenario.dispersions if dispersions is None else dispersions, model.nominal_inputs(),
                              scenario.where)

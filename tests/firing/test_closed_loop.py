@@ -330,3 +330,49 @@ def test_the_pushed_chain_raises_the_perigee_by_the_two_body_amount_and_still_hi
     end = deterministic_final_axes(last, last.initial_axis[None])[0]
     assert float(angle_between(end, direction)) < 1e-8
     assert prebias.miss < 1e-8
+
+
+def test_the_campaign_flies_the_chains_pushes_and_spends_their_propellant():
+    """``chain_pushes`` -> ``plan_campaign(pushes=)`` and ``fly_members``: the orbit at burn 1 raised by the
+    pulses as two-body vis-viva says, the mass less the pulses' propellant, members without errors the nominal."""
+    from gtoattitude.constants import MU_EARTH
+    from gtoattitude.firing.campaign import coast, osculating_state, parse_campaign, plan_campaign
+    from gtoattitude.firing.campaign_plan import BurnErrors, plan_campaign_montecarlo
+    from gtoattitude.firing.closed_loop import chain_pushes
+    from gtoattitude.firing.retarget import Retargeting
+    from gtoattitude.propagator.ephemeris import advance
+    from gtoattitude.scenarios.build import build_setup
+
+    scenario = load_scenario("spinner-leop-loop")
+    setup, campaign = build_setup(scenario), parse_campaign(scenario)
+    plain = plan_campaign(campaign, setup)
+    pushes = chain_pushes(scenario, setup, plain)
+    assert [p.passes for p in pushes] == [2, 3]  # the slew and the trim, at their apogees
+    assert np.linalg.norm(pushes[0].delta_v) == pytest.approx(4.50, abs=0.01)  # the slew's, as the chain's test
+    pushed = plan_campaign(campaign, setup, pushes)
+    spent = sum(p.propellant for p in pushes)
+    assert pushed.records[0].mass_before == pytest.approx(campaign.mass.wet_mass - spent, abs=1e-9)
+    assert pushed.records[1].mass_before < plain.records[1].mass_before
+    # the loop's mean a before burn 1 with and without the pushes, against vis-viva at each impulse:
+    # 1/a' = 2/r - |v + dv|^2 / mu on the unpushed orbit (the second push on the first's orbit: a 1e-4 effect)
+    before = plain.records[0].passes_before
+    kwargs = dict(rng=np.random.default_rng(0), end_epoch=setup.end_epoch)
+    a0 = coast(setup.initial_state(1), setup.model, before, **kwargs)[0].elements.a[0]
+    state1, spent1 = coast(setup.initial_state(1), setup.model, before, pushes=pushes, **kwargs)
+    assert spent1 == pytest.approx(spent, abs=1e-12)
+    expected = 0.0
+    for p in pushes:
+        at = coast(setup.initial_state(1), setup.model, p.passes, **kwargs)[0].elements
+        r, v = osculating_state(advance(at, (p.epoch - at.epoch) / np.timedelta64(1, "s"), setup.model),
+                                setup.model)
+        a_before = 1.0 / (2.0 / np.linalg.norm(r) - np.sum(v**2) / MU_EARTH)
+        a_after = 1.0 / (2.0 / np.linalg.norm(r) - np.sum((v + p.delta_v) ** 2) / MU_EARTH)
+        expected += float(a_after - a_before)
+    assert abs(expected) > 1e3  # kilometres: a push the test can see
+    assert float(state1.elements.a[0] - a0) == pytest.approx(expected, rel=0.02)
+    # members without errors fly the pushed nominal (fly_members applies the same pushes)
+    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=2, seed=5, errors=BurnErrors(),
+                                  nominal=pushed, retargeting=Retargeting())
+    burn = mc.burns[0]
+    assert np.max(np.abs(burn.osculating.a - pushed.records[0].osculating.a)) < 1e-3  # m
+    assert np.allclose(burn.mass_after, pushed.records[0].mass_after, atol=1e-9, rtol=0)
