@@ -206,8 +206,13 @@ def _math_namespace():
 
     for name in ("exp", "erfc", "erf", "tan", "atan", "acos", "asin", "sin", "cos", "log"):
         setattr(namespace, name, one(getattr(math, name)))
-    for name in ("atan2", "hypot"):
-        setattr(namespace, name, two(getattr(math, name)))
+    namespace.atan2 = two(math.atan2)
+    # libm's hypot, as compiled (CPython's math.hypot has its own algorithm: 0.6 % of results differ by one ulp)
+    def hypot(x, y):
+        return np.hypot(x, y)
+
+    overload(hypot, inline="always")(lambda x, y: lambda x, y: math.hypot(x, y))
+    namespace.hypot = hypot
 
     def sqrt(x):
         return np.sqrt(x)  # correctly rounded as math.sqrt

@@ -100,6 +100,29 @@ def test_torque_kernel_gives_the_same_bits_on_both_paths():
             np.testing.assert_array_equal(p, c, err_msg=str(k))
 
 
+def test_luni_solar_kernel_gives_the_same_bits_on_both_paths():
+    # 40 passes of three orbits (e from 0.01 to 0.73, i from 0.5 to 28.5 deg) through J2 + Sun + Moon
+    from gtoattitude.propagator.orbit import luni_solar
+
+    mean = KeplerElements(np.full(3, 24363e3), np.r_[0.73, 0.2, 0.01], np.radians([0.5, 10.565, 28.5]),
+                          np.radians([273.7, 10.0, 120.0]), np.radians([174.8, 0.0, 300.0]), np.r_[0.0, 1.0, 4.0],
+                          np.full(3, np.datetime64("1981-12-20T00:00", "ns")), "mean")
+    plain, compiled = both_paths(lambda: luni_solar.perigee_passes(mean, 40))
+    np.testing.assert_array_equal(plain[1], compiled[1])
+    for name in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"):
+        np.testing.assert_array_equal(getattr(plain[0], name), getattr(compiled[0], name), err_msg=name)
+
+
+def test_kernel_math_hypot_is_libm_hypot_on_both_paths():
+    # CPython's math.hypot rounds differently from libm's (which the compiled path calls) in ~0.6 % of cases
+    km = _jit.kernel_math
+    x = np.random.default_rng(9).uniform(0.0, 1.0, 2000)
+    plain, compiled = both_paths(lambda: [_jit.standalone(_hypot_of)(v) for v in x])
+    np.testing.assert_array_equal(plain, compiled)
+    np.testing.assert_array_equal(plain, np.hypot(x, 0.3))
+    assert km.hypot(3.0, 4.0) == 5.0
+
+
 def test_kick_checks_give_the_same_bits_on_both_paths():
     rng = np.random.default_rng(6)
     q, _ = np.linalg.qr(rng.normal(size=(20, 3, 3)))
@@ -130,6 +153,10 @@ def test_propagate_marecs_a_gives_the_same_bits_on_both_paths():
     assert plain.records.keys() == compiled.records.keys()
     for name in plain.records:
         np.testing.assert_array_equal(plain.records[name], compiled.records[name], err_msg=name)
+
+
+def _hypot_of(x):
+    return _jit.kernel_math.hypot(x, 0.3)
 
 
 def _scaled_sum(x, out):

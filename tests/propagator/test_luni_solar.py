@@ -63,14 +63,14 @@ def test_milankovitch_round_trip():
 
 @pytest.mark.parametrize("orbit", [MARECS_OSC, GTO_OSC, "ensemble"], ids=["marecs-a", "gto", "ensemble"])
 def test_next_perigee_has_the_bits_of_the_checked_step_chain(orbit, monkeypatch):
-    # next_perigee skips the checks on its inner copies (KeplerElements._derived), shares the pole and
+    # next_perigee_arrays (the numpy reference of the compiled next_perigee) skips the checks on its inner copies (KeplerElements._derived), shares the pole and
     # the Milankovitch vectors, and takes the Sun and the Moon in one call: 30 passes bit for bit
     if isinstance(orbit, str):  # three members at different inclinations and anomalies
         orbit = MARECS_OSC.with_(i=np.r_[2.0, 10.565, 28.5] * DEG, mean_anomaly=np.r_[0.0, 1.0, 4.0])
     fast = slow = luni_solar.osculating_to_mean(orbit)
     fast_dt, slow_dt = [], []
     for _ in range(30):
-        fast, dt = luni_solar.next_perigee(fast)
+        fast, dt = luni_solar.next_perigee_arrays(fast)
         fast_dt.append(dt)
     with monkeypatch.context() as patch:
         patch.setattr(luni_solar, "_cross", np.cross)

@@ -99,16 +99,11 @@ def luni_solar_passes(mean_now: KeplerElements, model: PropagationModel, n_passe
     """Mean elements at the next mean perigee (n_passes None) or at the next n_passes of a 0-d orbit.
 
     The Sun and Moon change the orbit from pass to pass, so the passes of a shared orbit are
-    stepped one after the other (``luni_solar.next_perigee``) instead of in one J2 step.
+    stepped one after the other (``luni_solar.perigee_passes``) instead of in one J2 step.
     """
     if n_passes is None:
         return luni_solar.next_perigee(mean_now, mu=model.mu)[0]
-    passes = []
-    for _ in range(n_passes):
-        mean_now = luni_solar.next_perigee(mean_now, mu=model.mu)[0]
-        passes.append(mean_now)
-    fields = ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch")
-    return KeplerElements(*(np.stack([getattr(p, f) for p in passes]) for f in fields), element_type="mean")
+    return luni_solar.perigee_passes(mean_now, n_passes, mu=model.mu)[0]  # one compiled loop over the passes
 
 
 def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns=None, dt=None) -> PassGeometry:

@@ -287,8 +287,48 @@ def advance_mean_elements(elements: KeplerElements, dt, *, mu: float = MU_EARTH)
     return _step(mid, half, dt, _rates(mid, *vectors, mu), mu, vectors).with_()  # checked once
 
 
-def next_perigee(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[KeplerElements, np.ndarray]:
+def next_perigee(elements: KeplerElements, *, mu: float = MU_EARTH, path=None) -> tuple[KeplerElements, np.ndarray]:
     """Mean elements at the next mean-perigee passage (M = 0) under J2 + Sun + Moon, and the time to it.
+
+    The time is (2 pi - M) / (dM/dt of J2 + that of the Sun and Moon), the rates taken half-way
+    (the midpoint found with the J2 rate alone, 0.1 s from the true one; the splitting of
+    ``_step`` takes its J2 half-steps on either side of that point).  Computed by the compiled
+    loop of ``luni_solar_kernel`` (its plain path on small jobs, ``gtoattitude._jit``), which
+    agrees with :func:`next_perigee_arrays` to rounding; ``path`` as the switch's.
+
+    Returns
+    -------
+    (KeplerElements with mean_anomaly 0, dt in s)
+    """
+    passes, dt = perigee_passes(elements, 1, mu=mu, path=path)
+    return passes[0], dt[0]
+
+
+def perigee_passes(elements: KeplerElements, n_passes: int, *, mu: float = MU_EARTH,
+                   path=None) -> tuple[KeplerElements, np.ndarray]:
+    """The next ``n_passes`` mean perigees of each orbit, stepped one after the other (:func:`next_perigee`).
+
+    Returns KeplerElements of shape (n_passes,) + elements.shape (mean, M = 0) and the times
+    between passes, s, of the same shape.  Epochs within the Moon series' 1950-2050.
+    """
+    from ...models.moon import _centuries as _moon_centuries
+    from .luni_solar_kernel import perigee_steps
+
+    j2._require(elements, "mean", "next_perigee", "convert with luni_solar.osculating_to_mean(elements) first")
+    _moon_centuries(elements.epoch)  # the Moon series' years (the midpoints lie between the passes)
+    shape = elements.shape
+    angles, epochs, dt = perigee_steps(elements.a, elements.e, elements.i, elements.raan, elements.argp,
+                                       elements.mean_anomaly, elements.epoch, n_passes, mu=mu, path=path)
+    _moon_centuries(epochs)
+    full = (n_passes,) + shape
+    a = np.broadcast_to(elements.a, shape)
+    passes = KeplerElements(np.broadcast_to(a, full), *(angles[..., k].reshape(full) for k in range(4)),
+                            np.zeros(full), epochs.reshape(full), "mean")  # the one check of the chain
+    return passes, dt.reshape(full)
+
+
+def next_perigee_arrays(elements: KeplerElements, *, mu: float = MU_EARTH) -> tuple[KeplerElements, np.ndarray]:
+    """:func:`next_perigee` in numpy calls on the element arrays: the reference of its compiled loop.
 
     The time is (2 pi - M) / (dM/dt of J2 + that of the Sun and Moon), the rates taken half-way
     (the midpoint found with the J2 rate alone, 0.1 s from the true one; the splitting of
@@ -314,7 +354,7 @@ def next_perigee_reference(elements: KeplerElements, *, mu: float = MU_EARTH) ->
 
     Every copy of the elements goes through the checks of the public functions
     (``j2.propagate_with_long_period``, :func:`with_milankovitch_vectors`, ``with_``), the Sun
-    and the Moon in two calls of :func:`third_body_rates`.  Same bits as :func:`next_perigee`
+    and the Moon in two calls of :func:`third_body_rates`.  Same bits as :func:`next_perigee_arrays`
     when ``_cross`` is ``np.cross`` (tests/propagator/test_luni_solar.py); scripts/bench_propagate.py
     times one against the other.
     """
