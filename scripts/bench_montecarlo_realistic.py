@@ -33,7 +33,7 @@ from pathlib import Path
 
 from gtoattitude.montecarlo.propagation import problem_from_scenario
 from gtoattitude.montecarlo.runner import run_in_memory
-from gtoattitude.propagator.on_demand import KERNELS
+from gtoattitude._jit import KERNELS
 
 #: Everything but the orbit: space weather, density, body, H, attitude, torque factors.
 MEMBERS = """

@@ -45,9 +45,12 @@ and ``store.run_file.RUN_COMPRESSION`` -- with gzip level 1, LZF and no compress
 target: writing <= 20 % of the run time.
 
 With --one-satellite (alone): E. one MARECS-A satellite x 1000 revolutions with all four torques
-(as D) against the same run computed as before (the field by ``ppigrf.igrf_gc``, which reads and
-interpolates its coefficient file at every call; the pressure impulses of all passes at once) and
-against the FMF alone (target: <= 1 s);
+(as D; target: <= 1 s), against the same run with the numpy references of its two loops (the
+baseline "before": the shared orbit stepped pass by pass by ``luni_solar.next_perigee_arrays``, the
+revolution integrals by ``between_passes.revolution_integrals_reference``), with only the orbit
+stepping compiled, with the first version (also the field by ``ppigrf.igrf_gc``, which reads and
+interpolates its coefficient file at every call; the pressure impulses of all passes at once), and
+against the FMF alone;
 and ``kick_from_coefficients`` for one member, co-rotating air and still air, against the flow
 pass of the array path (``co_rotation._flow_pass_arrays``, the path every call took before).
 
@@ -305,26 +308,52 @@ def _one_satellite(repeat: int) -> None:
     def run(model):
         return propagate_ensemble(full.initial_state(1), model, n_revolutions=1000, rng=np.random.default_rng(1))
 
-    def ppigrf_gc(r_km, theta, phi, date):  # the field as evaluated before: the file read at every call
+    def ppigrf_gc(r_km, theta, phi, date):  # the field as evaluated first: the file read at every call
         return tuple(c[0] for c in ppigrf.igrf_gc(r_km, theta, phi, date))
 
-    ours, chunk = magnetic._igrf_gc, between_passes.PRESSURE_CHUNK_PASSES
-    magnetic._igrf_gc, between_passes.PRESSURE_CHUNK_PASSES = ppigrf_gc, 10**9  # all passes' pressure at once
-    try:
-        t_before, _ = _timed(lambda: run(torqued), repeat)
-        before = run(torqued)
-    finally:
-        magnetic._igrf_gc, between_passes.PRESSURE_CHUNK_PASSES = ours, chunk
-    t_after, _ = _timed(lambda: run(torqued), repeat)
-    after = run(torqued)
+    def arrays_passes(elements, n_passes, *, mu, path=None):  # the shared orbit stepped by numpy calls
+        passes, dts = [], []
+        for _ in range(n_passes):
+            elements, dt = luni_solar.next_perigee_arrays(elements, mu=mu)
+            passes.append(elements)
+            dts.append(dt)
+        fields = ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch")
+        return KeplerElements(*(np.stack([getattr(p, f) for p in passes]) for f in fields), "mean"), np.stack(dts)
+
+    def timed_as(label, patches):
+        saved = [(module, name, getattr(module, name)) for module, name, _ in patches]
+        for module, name, value in patches:
+            setattr(module, name, value)
+        try:
+            seconds, _ = _timed(lambda: run(torqued), repeat)
+            return label, seconds, run(torqued)
+        finally:
+            for module, name, value in saved:
+                setattr(module, name, value)
+
+    numpy_integrals = [(perigee_step, "revolution_integrals", between_passes.revolution_integrals_reference)]
+    numpy_orbit = [(luni_solar, "perigee_passes", arrays_passes)]
+    cases = [timed_as("first (ppigrf.igrf_gc per date, numpy steps and integrals) ",
+                      numpy_integrals + numpy_orbit + [(magnetic, "_igrf_gc", ppigrf_gc),
+                                                       (between_passes, "PRESSURE_CHUNK_PASSES", 10**9)]),
+             timed_as("before (numpy orbit steps, numpy integrals)              ", numpy_integrals + numpy_orbit),
+             timed_as("compiled orbit steps, numpy integrals                    ", numpy_integrals),
+             timed_as("after (compiled orbit steps and integrals)               ", [])]
     t_fmf, _ = _timed(lambda: run(fmf), repeat)
-    same = all(np.array_equal(before.records[k], after.records[k]) for k in after.records)
-    print("E. one satellite x 1000 revolutions, marecs-a, all four torques (IGRF-14), Sun and Moon on")
-    print(f"   before (ppigrf.igrf_gc per date, all passes' pressure at once) {t_before:6.2f} s")
-    print(f"   after (coefficients read once, pressure in 64-pass chunks)   {t_after:6.2f} s  ratio {t_before / t_after:.2f}x faster; "
-          f"records {'bit-identical' if same else 'DIFFERENT'}; target <= 1 s: {'met' if t_after <= 1.0 else 'MISSED'}")
-    print(f"   FMF alone (torques off)                                      {t_fmf:6.2f} s  torques add {t_after - t_fmf:.2f} s "
-          f"(before: {t_before - t_fmf:.2f} s, ratio {(t_before - t_fmf) / (t_after - t_fmf):.2f}x)")
+    print("E. one satellite x 1000 revolutions, marecs-a, all four torques (IGRF-14), Sun and Moon on; "
+          f"load average {os.getloadavg()[0]:.1f}")
+    t_before, before = cases[1][1], cases[1][2]
+    after = cases[-1][2]
+    for label, seconds, result in cases:
+        print(f"   {label}{seconds:6.2f} s  ratio {t_before / seconds:5.2f}x the before-baseline")
+    t_after = cases[-1][1]
+    close = all(np.allclose(before.records[k], after.records[k], rtol=1e-6, atol=1e-12)
+                for k in after.records if np.issubdtype(np.asarray(after.records[k]).dtype, np.floating))
+    print(f"   after: target <= 1 s: {'met' if t_after <= 1.0 else 'MISSED'}; records against before: "
+          f"{'within 1e-6' if close else 'DIFFERENT'} (kernels agree with their numpy references to rounding, "
+          f"W to 1e-7)")
+    print(f"   FMF alone (torques off)                                   {t_fmf:6.2f} s  torques add {t_after - t_fmf:.2f} s "
+          f"(before: {t_before - t_fmf:.2f} s)")
 
     coeffs = TorqueCoefficients(C0=0.1, C1=0.2, C2=1.0, C3=0.05)
     kw = dict(a=2.4363e7, e=0.73, perigee_frame=perigee_frame(full.elements), rho_p=2.4e-10, H_p=37.5e3,

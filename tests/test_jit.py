@@ -113,6 +113,21 @@ def test_luni_solar_kernel_gives_the_same_bits_on_both_paths():
         np.testing.assert_array_equal(getattr(plain[0], name), getattr(compiled[0], name), err_msg=name)
 
 
+def test_integrals_kernel_gives_the_same_bits_on_both_paths():
+    # W (lit cells, umbra cells, nodes at the shadow edges) and the IGRF field integrals of 4 passes
+    import dataclasses
+
+    from gtoattitude.propagator.orbit import luni_solar
+
+    model = dataclasses.replace(_torque_model(), eddy_coefficient=1e3, residual_dipole=0.5, field_model="igrf")
+    mean = KeplerElements(24363e3, 0.73, np.radians(10.565), np.radians(273.7), np.radians(174.8), 0.0,
+                          np.datetime64("1981-12-22T00:00", "ns"), "mean")
+    osc = luni_solar.mean_to_osculating(luni_solar.perigee_passes(mean, 4)[0])
+    plain, compiled = both_paths(lambda: torques.revolution_integrals(model, osc, np.r_[0.4, 1.0, 1.0, 1.0]))
+    for name in ("pressure_impulse", "field_impulse", "field_gram"):
+        np.testing.assert_array_equal(getattr(plain, name), getattr(compiled, name), err_msg=name)
+
+
 def test_kernel_math_hypot_is_libm_hypot_on_both_paths():
     # CPython's math.hypot rounds differently from libm's (which the compiled path calls) in ~0.6 % of cases
     km = _jit.kernel_math

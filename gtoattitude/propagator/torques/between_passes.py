@@ -242,8 +242,47 @@ def field_integrals(osc: KeplerElements, model: str = "igrf", n_nodes: int = N_F
     return np.einsum("...k,...ki->...i", weight, B), np.einsum("...k,...ki,...kj->...ij", weight, B, B)
 
 
-def revolution_integrals(model: TorqueModel, osc: KeplerElements, arc=1.0) -> RevolutionIntegrals:
+def revolution_integrals(model: TorqueModel, osc: KeplerElements, arc=1.0, *, path=None) -> RevolutionIntegrals:
     """Orbit parts of every enabled torque over the arcs ending at the perigees ``osc``.
+
+    The gravity gradient in closed form; W and the IGRF field integrals by the loop of
+    ``torques/integrals_kernel.py`` (plain or compiled as ``path`` or the switch of
+    ``gtoattitude._jit`` says), which agrees with :func:`revolution_integrals_reference` to
+    < 1e-8 relative in W and to rounding in the field; the "dipole" field by
+    :func:`field_integrals`.
+
+    Parameters
+    ----------
+    model : TorqueModel
+    osc : KeplerElements, shape (P,)
+        Osculating elements at each perigee (mean anomaly 0), epoch the perigee epoch (UTC).
+    arc : array_like, shape (P,) or scalar, in [0, 1]
+        Length of the arc in revolutions (1: from the previous perigee; less for a member's
+        first pass, from its initial epoch).
+    """
+    from .integrals_kernel import pass_integrals
+
+    P = osc.shape
+    arc = np.broadcast_to(np.asarray(arc, dtype=float), P)
+    T = 2.0 * np.pi / mean_motion(osc.a, model.mu)
+    srp = model.solar_pressure is not None
+    s, sun = np.zeros(P + (3,)), np.zeros(P + (3,))
+    if srp:  # the Sun at the middle of the arc: its motion (0.04 deg/h) then errs only to second order
+        sun = sun_position(osc.epoch - seconds_to_timedelta(0.5 * arc * T))
+        s = sun / np.linalg.norm(sun, axis=-1, keepdims=True)
+    field = model.needs_field and model.field_model == "igrf"
+    f1 = _arc_start(osc, arc)[1] if field else np.zeros(P)
+    W, B1, B2 = pass_integrals(osc.a, osc.e, perigee_frame(osc), osc.epoch, arc, f1, sun, srp=srp,
+                               n_shadow=model.n_shadow_nodes, conical=model.shadow == "conical", field=field,
+                               n_field=model.n_field_nodes, period=T, mu=model.mu, path=path)
+    if model.needs_field and not field:
+        B1, B2 = field_integrals(osc, model.field_model, model.n_field_nodes, arc=arc, mu=model.mu)
+    return RevolutionIntegrals(gravity_gradient_matrix(osc, arc, mu=model.mu), s, W.reshape(P), B1.reshape(P + (3,)),
+                               B2.reshape(P + (3, 3)))
+
+
+def revolution_integrals_reference(model: TorqueModel, osc: KeplerElements, arc=1.0) -> RevolutionIntegrals:
+    """:func:`revolution_integrals` in numpy over all passes and nodes at once: the reference of its loop.
 
     Parameters
     ----------
