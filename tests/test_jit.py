@@ -128,6 +128,26 @@ def test_integrals_kernel_gives_the_same_bits_on_both_paths():
         np.testing.assert_array_equal(getattr(plain, name), getattr(compiled, name), err_msg=name)
 
 
+def test_geometry_kernel_gives_the_same_bits_on_both_paths():
+    # the pass geometry of 12 members (J2 + Sun + Moon, J2 alone, two-body) plain against compiled
+    import dataclasses
+
+    from gtoattitude.propagator.loop import pass_geometry
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import load_scenario
+
+    model = build_setup(load_scenario("marecs-a")).model
+    rng = np.random.default_rng(8)
+    mean = KeplerElements(rng.uniform(7e6, 2.5e7, 12), rng.uniform(0.0, 0.74, 12), rng.uniform(0.0, 1.0, 12),
+                          rng.uniform(0.0, 6.0, 12), rng.uniform(0.0, 6.0, 12), np.zeros(12),
+                          np.full(12, np.datetime64("1981-12-22T00:00", "ns")), "mean")
+    for forces in ({}, {"luni_solar": False}, {"luni_solar": False, "j2": False}):
+        m = dataclasses.replace(model, **forces)
+        plain, compiled = both_paths(lambda m=m: pass_geometry.geometry_at(mean, m))
+        for name in plain._fields:
+            np.testing.assert_array_equal(getattr(plain, name), getattr(compiled, name), err_msg=name)
+
+
 def test_kernel_math_hypot_is_libm_hypot_on_both_paths():
     # CPython's math.hypot rounds differently from libm's (which the compiled path calls) in ~0.6 % of cases
     km = _jit.kernel_math

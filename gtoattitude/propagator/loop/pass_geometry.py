@@ -119,6 +119,31 @@ def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns
         if dt is None:
             dt = (2.0 * np.pi - mean_now.mean_anomaly) / mean_anomaly_rate(mean_now, model)
         mean = move_to_perigee(mean_now, dt, model)
+    return geometry_at(mean, model, end_ns)
+
+
+def geometry_at(mean: KeplerElements, model: PropagationModel, end_ns=None, *, path=None) -> PassGeometry:
+    """The pass geometry at mean perigees ``mean`` (any shape, flattened to the leading size).
+
+    Computed per orbit by the compiled loop of ``loop/geometry_kernel.py`` (plain or compiled as
+    ``path`` or the switch of ``gtoattitude._jit`` says), which agrees with
+    :func:`geometry_at_reference` to rounding; the osculating elements are checked once here.
+    """
+    from .geometry_kernel import member_geometry
+
+    out, frame, r_p = member_geometry(mean.a, mean.e, mean.i, mean.raan, mean.argp, mean.mean_anomaly,
+                                      mean.epoch, mu=model.mu, luni_solar=model.luni_solar, j2=model.j2, path=path)
+    shape = mean.shape
+    osc = KeplerElements(*(out[:, k].reshape(shape) for k in range(6)), epoch=mean.epoch,
+                         element_type="osculating")  # the check of the osculating ellipse
+    alt, lat, lon, lst = (out[:, k].reshape(shape) for k in range(6, 10))
+    sun = out[:, 10:13].reshape(shape + (3,))
+    return _assembled(mean, osc, frame.reshape(shape + (3, 3)), alt, lat, lon, lst, sun,
+                      (out[:, 13] == 1.0).reshape(shape), model, end_ns)
+
+
+def geometry_at_reference(mean: KeplerElements, model: PropagationModel, end_ns=None) -> PassGeometry:
+    """:func:`geometry_at` from the models' numpy functions: the readable reference of its loop."""
     if model.luni_solar:
         osc = luni_solar.mean_to_osculating(mean, mu=model.mu)
     else:
@@ -127,6 +152,13 @@ def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns
     lat, lon, alt = geodetic_from_eci(r_p, mean.epoch)
     sun_m = sun_position(mean.epoch)  # once, for the direction and the shadow
     sun = sun_m / np.linalg.norm(sun_m, axis=-1, keepdims=True)
+    return _assembled(mean, osc, perigee_frame(osc), alt, lat, lon,
+                      local_solar_time(lon, mean.epoch, np.arctan2(sun[..., 1], sun[..., 0])), sun,
+                      in_eclipse(r_p, mean.epoch, sun=sun_m), model, end_ns)
+
+
+def _assembled(mean, osc, frame, alt, lat, lon, lst, sun, eclipse, model, end_ns) -> PassGeometry:
+    """The PassGeometry of the pieces, with the stop status (re-entry, end epoch)."""
     # below the re-entry altitude (geodetic) or the kick's 100-km limit (spherical)
     below = (alt < model.reentry_altitude) | (osc.a * (1.0 - osc.e) - R_EARTH < MIN_PERIGEE_ALTITUDE)
     stop = np.where(below, REENTERED, ACTIVE)
@@ -136,9 +168,8 @@ def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns
         epoch=mean.epoch,
         mean=np.stack([mean.a, mean.e, mean.i, mean.raan, mean.argp, mean.mean_anomaly], axis=-1),
         osculating=np.stack([osc.a, osc.e, osc.i, osc.raan, osc.argp, osc.mean_anomaly], axis=-1),
-        frame=perigee_frame(osc), altitude=alt, latitude=lat, longitude=lon,
-        local_solar_time=local_solar_time(lon, mean.epoch, np.arctan2(sun[..., 1], sun[..., 0])),
-        sun_direction=sun, eclipse=in_eclipse(r_p, mean.epoch, sun=sun_m), stop=stop.astype(np.int8),
+        frame=frame, altitude=alt, latitude=lat, longitude=lon, local_solar_time=lst,
+        sun_direction=sun, eclipse=np.asarray(eclipse, dtype=bool), stop=stop.astype(np.int8),
     )
 
 

@@ -304,9 +304,10 @@ def _kernel(a, e, frame, epoch, arc, f1, sun, srp_on, n_shadow, cell, conical, f
             B2[p, 2, 1] = B2[p, 1, 2]
 
 
-THRESHOLD = 3
-"""Passes (of the call, or member-passes of the job) from which "auto" compiles: ~0.1-0.3 s a pass as
-plain Python (2048 shadow nodes' Kepler solves, 48 IGRF evaluations) against ~0.5 s of loading."""
+THRESHOLD = 20
+"""Passes (of the call, or member-passes of the job) from which "auto" compiles: ~30 ms a pass as plain
+Python (~300 Kepler solves and shadow tests, 48 IGRF evaluations) against ~0.5 s of loading from numba's
+cache (a 3-pass ``propagate marecs-a`` compiles nothing)."""
 _KERNEL = Kernel(_kernel, threshold=THRESHOLD)
 
 
