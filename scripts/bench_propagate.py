@@ -326,8 +326,15 @@ def _one_satellite(repeat: int) -> None:
         for module, name, value in patches:
             setattr(module, name, value)
         try:
-            seconds, _ = _timed(lambda: run(torqued), repeat)
-            return label, seconds, run(torqued)
+            cpu = []
+
+            def one():
+                start = time.process_time()
+                run(torqued)
+                cpu.append(time.process_time() - start)
+
+            seconds, _ = _timed(one, repeat)
+            return label, seconds, run(torqued), min(cpu)
         finally:
             for module, name, value in saved:
                 setattr(module, name, value)
@@ -346,11 +353,12 @@ def _one_satellite(repeat: int) -> None:
           f"load average {os.getloadavg()[0]:.1f}")
     t_before, before = cases[1][1], cases[1][2]
     after = cases[-1][2]
-    for label, seconds, result in cases:
-        print(f"   {label}{seconds:6.2f} s  ratio {t_before / seconds:5.2f}x the before-baseline")
+    for label, seconds, result, cpu in cases:
+        print(f"   {label}{seconds:6.2f} s wall ({cpu:6.2f} s CPU)  ratio {t_before / seconds:5.2f}x the before-baseline")
     t_after = cases[-1][1]
     axis = np.abs(np.asarray(after.records["spin_axis_after"]) - np.asarray(before.records["spin_axis_after"])).max()
-    print(f"   after: target <= 1 s: {'met' if t_after <= 1.0 else 'MISSED'}; spin axis after 1000 passes within "
+    print(f"   after: target <= 1 s: {'met' if t_after <= 1.0 else 'MISSED'} (wall; CPU: "
+          f"{'met' if cases[-1][3] <= 1.0 else 'MISSED'}); spin axis after 1000 passes within "
           f"{axis:.1e} of before's (the kernels agree with their numpy references to rounding, W to 1e-7)")
     print(f"   FMF alone (torques off)                                   {t_fmf:6.2f} s  torques add {t_after - t_fmf:.2f} s "
           f"(before: {t_before - t_fmf:.2f} s)")

@@ -250,7 +250,7 @@ def member_geometry(a, e, i, raan, argp, M, epoch, *, mu: float, luni_solar: boo
     Inputs (N,) J2 mean elements (EME2000) and datetime64[ns] UTC epochs; trusted (the caller
     checks the osculating result).  Sun x, y, z: the unit Sun direction; eclipse 1.0 / 0.0.
     """
-    a, e, i, raan, argp, M = (np.ascontiguousarray(x, dtype=np.float64).reshape(-1) for x in (a, e, i, raan, argp, M))
+    a, e, i, raan, argp, M = (np.array(x, dtype=np.float64, order="C").reshape(-1) for x in (a, e, i, raan, argp, M))
     ns = np.ascontiguousarray(np.asarray(epoch, dtype="datetime64[ns]").astype(np.int64)).reshape(-1)
     n = a.shape[0]
     out, frame, r_perigee = np.empty((n, len(OUTPUTS))), np.empty((n, 3, 3)), np.empty((n, 3))

@@ -371,7 +371,7 @@ def perigee_steps(a, e, i, raan, argp, M, epoch, n_passes: int, *, mu: float, pa
     datetime64[ns] UTC; unchecked (``luni_solar.next_perigee`` checks).  ``path`` as
     ``gtoattitude._jit``'s switch.
     """
-    a, e, i, raan, argp, M = (np.ascontiguousarray(x, dtype=np.float64).reshape(-1) for x in (a, e, i, raan, argp, M))
+    a, e, i, raan, argp, M = (np.array(x, dtype=np.float64, order="C").reshape(-1) for x in (a, e, i, raan, argp, M))
     ns = np.ascontiguousarray(np.asarray(epoch, dtype="datetime64[ns]").astype(np.int64)).reshape(-1)
     n = a.shape[0]
     out, out_epoch, out_dt = np.empty((n_passes, n, 4)), np.empty((n_passes, n), np.int64), np.empty((n_passes, n))

@@ -362,10 +362,10 @@ def pass_integrals(a, e, frame, epoch, arc, f1, sun, *, srp: bool, n_shadow: int
     """
     from ...models.solar_pressure import PRESSURE_1AU
 
-    a, e, arc, f1 = (np.ascontiguousarray(v, dtype=np.float64).reshape(-1) for v in (a, e, arc, f1))
+    a, e, arc, f1 = (np.array(v, dtype=np.float64, order="C").reshape(-1) for v in (a, e, arc, f1))
     n_passes = a.shape[0]
-    frame = np.ascontiguousarray(frame, dtype=np.float64).reshape(n_passes, 3, 3)
-    sun = np.ascontiguousarray(np.broadcast_to(sun, (n_passes, 3)), dtype=np.float64)
+    frame = np.array(frame, dtype=np.float64, order="C").reshape(n_passes, 3, 3)
+    sun = np.array(np.broadcast_to(sun, (n_passes, 3)), dtype=np.float64, order="C")
     ns = np.ascontiguousarray(np.asarray(epoch, dtype="datetime64[ns]").astype(np.int64)).reshape(-1)
     x, w = np.polynomial.legendre.leggauss(int(n_field))
     if field and n_passes:
