@@ -59,11 +59,16 @@ def test_kernel_agrees_with_the_reference(forces, model, jit_path):
 
 
 def test_eclipses_and_shared_orbit_passes(model, jit_path):
-    # the MARECS-A passes of December 1981 (perigee in the shadow on some): flags as the reference's
-    mean = luni_solar.perigee_passes(luni_solar.osculating_to_mean(
+    # the MARECS-A passes of December 1981 (perigee in the Earth's shadow) and 20 random members
+    # (perigee lit for most): the flags as the reference's, both values present
+    passes = luni_solar.perigee_passes(luni_solar.osculating_to_mean(
         KeplerElements(24_363e3, 0.73, 10.565 * DEG, 273.7 * DEG, 174.8 * DEG, 0.0,
-                       np.datetime64("1981-12-20T00:00:00", "ns"))), 30)[0]
+                       np.datetime64("1981-12-20T00:00:00", "ns"))), 10)[0]
+    others = _members(20, seed=11)
+    mean = KeplerElements(*(np.concatenate([getattr(passes, f), getattr(others, f)])
+                            for f in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch")), element_type="mean")
     new, ref = pg.geometry_at(mean, model), pg.geometry_at_reference(mean, model)
+    assert ref.eclipse.any() and not ref.eclipse.all()
     np.testing.assert_array_equal(new.eclipse, ref.eclipse)
     np.testing.assert_allclose(new.altitude, ref.altitude, rtol=0, atol=1e-6)
 

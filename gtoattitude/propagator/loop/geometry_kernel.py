@@ -53,19 +53,6 @@ def _year_pole(epoch):
 
 
 @helper
-def _e_minus_sin(E):
-    if abs(E) < 0.5:
-        E2 = E * E
-        series = E * E2 / 6.0
-        term = series
-        for k in range(1, 8):
-            term = -term * E2 / ((2 * k + 2) * (2 * k + 3))
-            series = series + term
-        return series
-    return E - math.sin(E)
-
-
-@helper
 def _true_from_eccentric(E, e):
     b = e / (1.0 + math.sqrt(1.0 - e * e))
     return E + 2.0 * math.atan2(b * math.sin(E), 1.0 - b * math.cos(E))

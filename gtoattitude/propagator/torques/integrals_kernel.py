@@ -9,8 +9,9 @@ the readable reference; this loop computes the same integrals per pass without i
   whose centre is farther from the Earth's shadow than the satellite can move in half a cell
   (the clearance below, 1-Lipschitz in the position, against v_perigee x half the cell's
   time plus :data:`CLEARANCE_MARGIN`) is lit at every node (nu = 1), and its nodes' P(d) are
-  replaced by CELL x P at the centre (P varies by < 1e-4 over a revolution: the change is
-  < 1e-8 of W, tests/propagator/test_integrals_kernel.py); every other cell is summed node by
+  replaced by CELL x P at the centre (P varies by < 1e-3 over a revolution: the change is
+  < 1e-7 of W, 1.3e-8 measured for MARECS-A, tests/propagator/test_integrals_kernel.py); a cell
+  as deep in the umbra adds nothing (nu = 0 at every node); every other cell is summed node by
   node with the conical (or cylindrical) shadow, on the nodes of the reference.  Clearance:
   a line from the satellite r to a point of the Sun's disc meets the Earth's ball only if
   r . s < R_E and |r_perp| < R_lit = (R_E + t R_sun) / (1 - t), t = (R_E + r_apogee) /
@@ -22,8 +23,9 @@ the readable reference; this loop computes the same integrals per pass without i
   ``models.magnetic`` at the node's 10-day coefficient date, the Earth-fixed frame R3(GMST) P
   of ``models/earth.py`` at the node's epoch).
 
-Agreement with the reference: rounding for the field (1e-13 relative) and < 1e-8 relative for
-W (tests/propagator/test_integrals_kernel.py).  A ``gtoattitude._jit.Kernel``: plain and
+Agreement with the reference: rounding for the field (1e-13 relative) and < 1e-7 relative for
+W (tests/propagator/test_integrals_kernel.py).  Kepler's equation at the nodes by Newton from the
+neighbouring node's E (``_kepler_from``), the full solve where that does not converge.  A ``gtoattitude._jit.Kernel``: plain and
 compiled give the same bits.  Positions EME2000, epochs UTC (int64 ns), SI.
 """
 
