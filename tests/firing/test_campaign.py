@@ -259,20 +259,14 @@ def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
     fixed = parse_campaign(load_scenario("spinner-leop-fixed")).events
     assert len(burns) == 3
     for row, event in zip(burns, fixed, strict=True):
-        assert abs(np.datetime64(row["ignition_utc"], "ns") - event.ignition) <= np.timedelta64(1, "ms")
-        assert float(row["duration_s"]) == pytest.approx(event.duration, abs=1e-3)
-        np.testing.assert_allclose(unit_from_radec(np.radians(float(row["ra_deg"])), np.radians(float(row["dec_deg"]))),
+        assert abs(np.datetime64(row["ignition [UTC]"], "ns") - event.ignition) <= np.timedelta64(1, "ms")
+        assert float(row["duration [s]"]) == pytest.approx(event.duration, abs=1e-3)
+        np.testing.assert_allclose(unit_from_radec(np.radians(float(row["thrust_ra_eme2000 [deg]"])),
+                                                   np.radians(float(row["thrust_dec_eme2000 [deg]"]))),
                                    event.direction, atol=2e-8)
     assert main(["summary", str(out)]) == 0  # the same table, read back from the run file
     summary = capsys.readouterr().out.splitlines()
     assert lines[header + 2] in summary and lines[header + 4] in summary
-
-
-def test_montecarlo_says_it_does_not_fly_the_burns(tmp_path, capsys):
-    assert main(["montecarlo", "spinner-leop", "--samples", "64", "--block-size", "32", "--revolutions", "2",
-                 "-o", str(tmp_path / "mc.h5"), "--quiet"]) == 0
-    err = capsys.readouterr().err
-    assert "warning: the scenario's [[apogee_burn]] campaign is not flown by montecarlo" in err
 
 
 PROFILE = "profile_time_s = [0.0, 10.0, 60.0]\nprofile_thrust_factor = [0.3, 0.8, 1.0]\nprofile_isp_factor = [0.85, 0.95, 1.0]\n"

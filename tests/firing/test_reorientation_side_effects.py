@@ -7,6 +7,7 @@ import pytest
 
 from gtoattitude.constants import G0, MU_EARTH
 from gtoattitude.firing.propellant import check_budget, manoeuvre_impulses, propellant_budget
+from gtoattitude.scenarios.records import RECORD_TYPES, Records
 from gtoattitude.firing.reorientation import (Thrusters, impulse_centre, net_delta_v, plan_sequence, pulse_impulses,
                                              pulse_start_times, torque_direction)
 from gtoattitude.models.vectors import angle_between
@@ -154,21 +155,58 @@ def test_manoeuvre_impulses_use_the_mass_left_by_the_previous_ones():
     assert manoeuvre_impulses(plans, None) == ()
 
 
+
+def test_opm_maneuvers_and_orbit_pushes_take_one_mass():
+    """The OPM's maneuver blocks and the orbit's pushes: [spacecraft] wet mass first, less the earlier propellant.
+
+    Independent: the impulse of the pulses by brute-force integration over each pulse's spin arc,
+    divided by the mass by hand (2000 kg wet, then less the first slew's n F Dt / (Isp g0)).
+    """
+    from gtoattitude.firing.commands import manoeuvre_maneuvers, manoeuvre_mass
+
+    thr = _thrusters()
+    seq = plan_sequence(START, TARGET, SUN, thr, "great-circle")
+    epoch = np.datetime64("2026-09-21T03:00:00", "ns")
+    plans = [types.SimpleNamespace(sequence=seq, event=types.SimpleNamespace(thrusters=thr, apogee=2 + k),
+                                   epoch=epoch + np.timedelta64(k, "D")) for k in range(2)]
+    # [attitude] mass_kg (1500) is the older key: [spacecraft] wet_mass_kg decides
+    from gtoattitude.scenarios.records import RECORD_TYPES, Records
+
+    def tables(**given):  # scenario records holding only the tables given (SI field names)
+        return Records({name: RECORD_TYPES[name](**fields) for name, fields in given.items()})
+
+    mass = manoeuvre_mass(tables(spacecraft={"wet_mass": MASS}, attitude={"mass": 1500.0}, drag={"mass": 1200.0}))
+    assert mass == MASS
+    assert manoeuvre_mass(tables(attitude={"mass": 1500.0}, drag={"mass": 1200.0})) == 1500.0
+    assert manoeuvre_mass(tables(attitude={}, drag={"mass": 1200.0})) == 1200.0
+    maneuvers = manoeuvre_maneuvers(plans, mass)
+    pushes = manoeuvre_impulses(plans, mass)
+    impulse, _ = _brute_force_impulses(seq, thr)
+    spent = seq.n_pulses * thr.thrust * seq.pulse_width / (thr.isp * G0)
+    for k, (man, (_, dv)) in enumerate(zip(maneuvers, pushes, strict=True)):
+        np.testing.assert_array_equal(man.delta_v, dv)  # one function: the same numbers to the bit
+        by_hand = impulse / (MASS - k * spent)
+        assert np.linalg.norm(man.delta_v - by_hand) < 5e-4 * np.linalg.norm(by_hand)
+        assert man.delta_mass == pytest.approx(-spent, rel=1e-12)
+    # the second slew's push is larger by the first's propellant (~1e-3 of the mass here): resolved
+    assert np.linalg.norm(maneuvers[1].delta_v) / np.linalg.norm(maneuvers[0].delta_v) == pytest.approx(
+        MASS / (MASS - spent), rel=1e-12)
+
 def test_budget_sums_reorientations_and_burns():
     thr = _thrusters()
     seq = plan_sequence(START, TARGET, SUN, thr, "great-circle")
     burns = [types.SimpleNamespace(propellant=250.0), types.SimpleNamespace(propellant=180.5)]
-    budget = propellant_budget([_plan(seq, thr, None)], burns, {"spacecraft": {"propellant_kg": 500.0}})
+    budget = propellant_budget([_plan(seq, thr, None)], burns, _tanks(500.0))
     # the propellant from the pulses' own numbers: n F Dt / (Isp g0)
     by_hand = seq.n_pulses * thr.thrust * seq.pulse_width / (thr.isp * G0) + 430.5
     assert budget.total == pytest.approx(by_hand, rel=1e-12)
     assert budget.margin == pytest.approx(500.0 - by_hand, rel=1e-12)
     assert f"margin {500.0 - by_hand:.3f} kg" in budget.line()
     check_budget(budget, "spacecraft.propellant_kg")
-    tight = propellant_budget([_plan(seq, thr, None)], burns, {"spacecraft": {"propellant_kg": 430.0}})
+    tight = propellant_budget([_plan(seq, thr, None)], burns, _tanks(430.0))
     with pytest.raises(ValueError, match=r"spacecraft.propellant_kg: the manoeuvres and burns need"):
         check_budget(tight, "spacecraft.propellant_kg")
-    assert propellant_budget([], burns, {}).margin is None
+    assert propellant_budget([], burns, Records({})).margin is None
 
 
 @pytest.mark.parametrize("j2, luni_solar", [(False, False), (True, True)])
@@ -183,3 +221,8 @@ def test_impulse_on_several_members_is_each_members(j2, luni_solar):
         one = with_impulse(many[k], at, dv, model)
         for f in ("a", "e", "i", "raan", "argp", "mean_anomaly"):
             assert np.asarray(getattr(out, f))[k] == pytest.approx(float(getattr(one, f)), rel=1e-12, abs=1e-12)
+
+
+def _tanks(propellant: float):
+    """Scenario records whose ``[spacecraft]`` holds ``propellant`` kg (the one key the budget reads)."""
+    return Records({"spacecraft": RECORD_TYPES["spacecraft"](propellant=propellant)})
