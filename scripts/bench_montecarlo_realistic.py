@@ -12,7 +12,8 @@ solar-pressure and eddy-current torques with the IGRF field).  Cases, all in-pro
 * realistic, dispersed injection orbit as well (perigee and apogee height, inclination, node,
   argument of perigee): each member its own perigee, so direct MSIS calls per member.
 
-Printed per case: member-passes per second, its ratio to the clean case and the peak resident
+Printed per case: member-passes per second (wall), its ratio to the clean case, member-passes
+per CPU second of the run (the figure a shared, loaded machine distorts least) and the peak resident
 set (``resource.getrusage``) of the forked process that ran it (it starts from the warmed-up
 parent's, printed first); then table against direct.  Manoeuvres and
 burns are not part of these cases.
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import os
 import resource
 import sys
 import tempfile
@@ -132,22 +134,22 @@ def scenario_file(folder: Path, name: str, dispersions: str = "", member_indices
     return path
 
 
-def _run(scenario: Path, samples: int, revolutions: int) -> float:
-    """Seconds of one in-process run (the problem's set-up excluded)."""
+def _run(scenario: Path, samples: int, revolutions: int) -> tuple[float, float]:
+    """Wall and CPU seconds of one in-process run (the problem's set-up excluded)."""
     problem, _ = problem_from_scenario(scenario, n_samples=samples, seed=1, chunk_size=max(samples, 4096),
                                        block_size=4096, n_revolutions=revolutions)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     run_in_memory(problem)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def _child(queue, scenario: Path, samples: int, revolutions: int) -> None:
-    seconds = _run(scenario, samples, revolutions)
-    queue.put((seconds, resident_mb()))
+    seconds, cpu = _run(scenario, samples, revolutions)
+    queue.put((seconds, cpu, resident_mb()))
 
 
-def measure(scenario: Path, samples: int, revolutions: int) -> tuple[float, float]:
-    """(seconds, peak resident MB) of one run in a forked child (which inherits the warmed-up kernels)."""
+def measure(scenario: Path, samples: int, revolutions: int) -> tuple[float, float, float]:
+    """(wall s, CPU s, peak resident MB) of one run in a forked child (which inherits the warmed-up kernels)."""
     context = multiprocessing.get_context("fork")
     queue = context.Queue()
     child = context.Process(target=_child, args=(queue, scenario, samples, revolutions))
@@ -184,14 +186,16 @@ def main(argv=None) -> int:
         for label in ("clean", "realistic + injection orbit"):
             _run(cases[label], 4096, 2)
         base = resident_mb()
-        print(f"resident after the warm-up: {base:.0f} MB (each case runs in a fork of this process)")
+        print(f"resident after the warm-up: {base:.0f} MB (each case runs in a fork of this process); "
+              f"load average {os.getloadavg()[0]:.1f}")
         rates = {}
         for label, path in cases.items():
-            seconds, peak = measure(path, n, revs)
+            seconds, cpu, peak = measure(path, n, revs)
             rates[label] = n * revs / seconds
             ratio = "baseline" if label == "clean" else f"{rates[label] / rates['clean']:.3f} x clean"
             print(f"{label:31s}: {n} x {revs} in {seconds:6.2f} s = {rates[label]:9.4g} member-passes/s "
-                  f"({1e6 / rates[label]:6.1f} us each; {ratio}); peak resident {peak:6.0f} MB")
+                  f"({1e6 / rates[label]:6.1f} us each; {ratio}); {n * revs / cpu:9.4g} per CPU second; "
+                  f"peak resident {peak:6.0f} MB")
     table, direct = rates["realistic, shared orbit, table"], rates["realistic, shared orbit, direct"]
     print(f"index table vs direct MSIS calls: {table / direct:.2f} x the member-passes per second")
     return 0
