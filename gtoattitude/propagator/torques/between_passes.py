@@ -248,7 +248,7 @@ def revolution_integrals(model: TorqueModel, osc: KeplerElements, arc=1.0, *, pa
     The gravity gradient in closed form; W and the IGRF field integrals by the loop of
     ``torques/integrals_kernel.py`` (plain or compiled as ``path`` or the switch of
     ``gtoattitude._jit`` says), which agrees with :func:`revolution_integrals_reference` to
-    < 1e-8 relative in W and to rounding in the field; the "dipole" field by
+    < 1e-7 relative in W (as tested) and to rounding in the field; the "dipole" field by
     :func:`field_integrals`.
 
     Parameters
