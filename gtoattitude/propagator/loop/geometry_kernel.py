@@ -28,9 +28,9 @@ import numpy as np
 from ..._jit import Kernel, helper
 from ..._jit import kernel_math as math
 from ...constants import FLATTENING_EARTH, J2_EARTH, MU_MOON, MU_SUN, OBLIQUITY_J2000, R_EARTH
-from ..orbit.luni_solar_kernel import _lyddane, _moon_position, _revolution_averages, _sun_position, _to_equator, \
-    _true_equator, _wrap
-from ..torques.integrals_kernel import _earth_fixed, _kepler, _precession, _shadow
+from ..orbit.luni_solar_kernel import _lyddane, _moon_position, _precession, _revolution_averages, _sun_position, \
+    _to_equator, _true_equator, _wrap
+from ..torques.integrals_kernel import _earth_fixed, _kepler, _shadow
 
 _NS_PER_DAY = 86_400_000_000_000
 _J2000_NS = int(np.datetime64("2000-01-01T12:00:00", "ns").astype(np.int64))

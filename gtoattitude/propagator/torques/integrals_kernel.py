@@ -36,6 +36,7 @@ import numpy as np
 from ..._jit import Kernel, helper
 from ..._jit import kernel_math as math
 from ...constants import AU, R_EARTH, R_SUN
+from ..orbit.luni_solar_kernel import _precession
 
 CELL = 16
 """Shadow nodes per cell of the lit-cell shortcut (n_shadow_nodes not a multiple: cells of 1 node)."""
@@ -44,7 +45,6 @@ CLEARANCE_MARGIN = 10e3
 _TWO_PI = 2.0 * np.pi
 _NS_PER_DAY = 86_400_000_000_000
 _J2000_NS = int(np.datetime64("2000-01-01T12:00:00", "ns").astype(np.int64))
-_ARCSEC = np.pi / (180.0 * 3600.0)
 _RE_KM = 6371.2  # ppigrf's RE, km (the IGRF reference radius)
 _N_MAX = 13
 
@@ -189,21 +189,6 @@ def _earth_fixed(epoch):
     T = (np.float64(days) + fraction) / 36525.0
     seconds = 67310.54841 + 86400.0 * fraction + T * (8640184.812866 + T * (0.093104 - 6.2e-6 * T))
     return T, (seconds % 86400.0) * (_TWO_PI / 86400.0)
-
-
-@helper
-def _precession(T):
-    """Entries of the IAU 1976 precession matrix (``models.earth.precession_entries``), row by row."""
-    zeta = (2306.2181 + (0.30188 + 0.017998 * T) * T) * T * _ARCSEC
-    theta = (2004.3109 - (0.42665 + 0.041833 * T) * T) * T * _ARCSEC
-    z = (2306.2181 + (1.09468 + 0.018203 * T) * T) * T * _ARCSEC
-    cz, sz = math.cos(zeta), math.sin(zeta)
-    cZ, sZ = math.cos(z), math.sin(z)
-    ct, st = math.cos(theta), math.sin(theta)
-    ctcZ, ctsZ = ct * cZ, ct * sZ
-    return (cz * ctcZ - sz * sZ, -sz * ctcZ - cz * sZ, -st * cZ,
-            cz * ctsZ + sz * cZ, -sz * ctsZ + cz * cZ, -st * sZ,
-            cz * st, -sz * st, ct)
 
 
 @helper
