@@ -8,8 +8,9 @@ B. An ensemble of --members through the commanded burns (``fly_campaign``, the s
    passes) against the same ensemble over the same passes without burns, same invocation.
 
 C. The campaign Monte Carlo of ``plan`` and ``montecarlo`` (``plan_campaign_montecarlo``: --mc-members,
-   default 10^4, flown through the three burns with their execution errors, given the nominal plan)
-   against the no-burn run of the same invocation: the same members, model (with the scenario's
+   default 10^4, flown open loop through the three burns with their execution errors, given the
+   nominal plan; the closed loop is ``scripts/bench_retarget.py``'s) against the no-burn run of the
+   same invocation: the same members, model (with the scenario's
    density variability) and member streams over the same passes (to the last burn's), without the
    burns (issue 19 scope 8).
 
@@ -78,14 +79,17 @@ def _no_burns(setup, model, n_members: int, n_passes: int, seed: int) -> None:
 
 def _campaign_montecarlo(scenario, setup, campaign, plan, n_members: int, seed: int = 1) -> None:
     from gtoattitude.firing.campaign_plan import burn_statistics, plan_campaign_montecarlo
+    from gtoattitude.firing.retarget import Retargeting
 
     mc, wall, cpu = _timed(lambda: plan_campaign_montecarlo(campaign, setup, scenario, n_members=n_members,
-                                                            seed=seed, nominal=plan))
+                                                            seed=seed, nominal=plan,
+                                                            retargeting=Retargeting(closed_loop=False)))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # Linux: kB
     n_passes = plan.records[-1].passes_before
     _, wall0, cpu0 = _timed(lambda: _no_burns(setup, setup.model, n_members, n_passes, seed))
     final = burn_statistics(mc)[-1]["orbit"]["perigee_altitude_km"]
-    print(f"C. campaign Monte Carlo, {n_members} members through {len(plan.records)} burns ({n_passes} passes): "
+    print(f"C. campaign Monte Carlo (open loop), {n_members} members through {len(plan.records)} burns "
+          f"({n_passes} passes): "
           f"{wall:.1f} s wall, {cpu:.1f} s CPU, peak RSS {peak:.2f} GiB; the no-burn run of the same members and "
           f"passes: {wall0:.2f} s wall, {cpu0:.2f} s CPU; ratio {wall / wall0:.1f} (wall), {cpu / cpu0:.1f} (CPU); "
           f"final hp 1 sigma {final['sigma']:.1f} km")

@@ -73,6 +73,14 @@ def _write(folder: Path, name: str, text: str | bytes) -> Path:
     return path
 
 
+def _campaign_text(final_inclination_deg: str) -> str:
+    """spinner-leop with its three burns as shares of one [campaign] final orbit (35 480 km)."""
+    head = builtin_text("spinner-leop").split("[[apogee_burn]]")[0]
+    burns = "".join(f'[[apogee_burn]]\napogee = {a}\ntarget = "campaign"\n\n' for a in (4, 6, 8))
+    return (head + burns + "[campaign]\nfinal_perigee_altitude_km = 35480.0\n"
+            f"final_inclination_deg = {final_inclination_deg}\n")
+
+
 def _scenario(folder: Path, name: str, old: str, new: str, base: str | None = "marecs-a") -> Path:
     """A built-in scenario (None: the worked example ``AMF``) with ``old`` replaced by ``new``."""
     text = AMF.read_text() if base is None else builtin_text(base)
@@ -205,6 +213,12 @@ ROWS = [
         lambda d, m: ((d / "c").mkdir(), _write(d, "c/campaign.opm", "x"),
                       ["plan", "spinner-leop", "--samples", "8", "--ccsds-dir", "c"])[2],
         "--ccsds-dir 'c/campaign.opm' exists; use --overwrite", leaves=("c", "c/campaign.opm")),
+    Row("plan-ccsds-dir-no-mass", "limits",
+        lambda d, m: ((d / "c").mkdir(), ["plan", str(_scenario(d, "nomass.toml", "mass_kg = 1000.0\n", "", base=None)),
+                                          "--samples", "16", "--sensitivity-samples", "0", "--quiet",
+                                          "--ccsds-dir", "c"])[1],
+        "--ccsds-dir with [[manoeuvre]] needs the satellite mass: [spacecraft] wet_mass_kg, [attitude] mass_kg or "
+        "[drag] mass_kg", leaves=("c", "nomass.toml")),
     Row("plan-campaign-report-extension", "outputs",
         lambda d, m: ["plan", "spinner-leop", "--samples", "8", "--report", "r.pdf"],
         "--report 'r.pdf': must end in .txt or .html or .htm"),
@@ -269,6 +283,13 @@ ROWS = [
                                                       "dry_transverse_inertia_kg_m2 = 250.0\n"))],
         "key 'spacecraft.propellant_kg': the manoeuvres and burns need 0.076 kg", before_work=False,
         leaves=("budget.toml",)),  # the nominal chain is planned (propagated) to count its propellant
+    Row("check-campaign-final-orbit-unreachable", "limits",  # i = 0 at apogee 8, 1.3 deg from the node
+        lambda d, m: ["scenario", "check", str(_write(d, "geo.toml", _campaign_text("0.0")))],
+        "key 'campaign.final_inclination_deg': the target orbit (perigee 35480.0 km, i 0.0000 deg) is not reachable",
+        before_work=False, leaves=("geo.toml",)),  # the burns before the last are solved and flown
+    Row("plan-campaign-final-orbit-unreachable", "limits",  # named before any Monte Carlo member is flown
+        lambda d, m: ["plan", str(_write(d, "geo.toml", _campaign_text("0.0"))), "--samples", "8"],
+        "the nearest reachable: perigee", before_work=False, leaves=("geo.toml",)),
     # --- damaged inputs: one line naming the file ---
     Row("check-truncated-opm", "damaged", lambda d, m: ["scenario", "check", str(_truncated_opm(d))],
         "cut.opm: incomplete OPM", leaves=("cut.opm", "opm.toml")),
@@ -328,6 +349,22 @@ ROWS = [
                                                          "100.0\nsun_aspect_max_deg = 90.0\n", base="spinner-leop"))],
         "key 'apogee_burn[1].sun_aspect_max_deg': must be > 'apogee_burn[1].sun_aspect_min_deg' = 100.0, got 90.0",
         leaves=("band.toml",)),
+    Row("constraints-power-band-order", "limits",
+        lambda d, m: ["scenario", "check", str(_write(d, "power.toml", builtin_text("spinner-leop")
+                                                      + "\n[constraints]\npower_sun_angle_min_deg = 100.0\n"
+                                                        "power_sun_angle_max_deg = 90.0\n"))],
+        "key 'constraints.power_sun_angle_max_deg': must be > 'constraints.power_sun_angle_min_deg' = 100.0, got 90.0",
+        leaves=("power.toml",)),
+    Row("constraints-power-band-range", "limits",
+        lambda d, m: ["plan", str(_write(d, "power.toml", AMF.read_text()
+                                         + "\n[constraints]\npower_sun_angle_min_deg = 190.0\n")), "--samples", "8"],
+        "key 'constraints.power_sun_angle_min_deg'", leaves=("power.toml",)),
+    Row("plan-campaign-power-no-go", "no-go",
+        lambda d, m: ["plan", str(_write(d, "power.toml", builtin_text("spinner-leop")
+                                         + "\n[constraints]\npower_sun_angle_max_deg = 68.0\n")),
+                      "--samples", "8", "--quiet", "-o", "p.h5"],
+        "gtoattitude plan: NO-GO (burn at apogee 4: power sun angle; burn at apogee 6: power sun angle); exit code 3 "
+        "(--report-only: exit 0)", before_work=False, code=3, leaves=("power.toml", "p.h5")),
     Row("montecarlo-campaign-revolutions", "limits",
         lambda d, m: ["montecarlo", "spinner-leop", "--samples", "8", "--revolutions", "4"],
         "--revolutions: scenario 'spinner-leop' has [[apogee_burn]] tables; its Monte Carlo flies every member from "

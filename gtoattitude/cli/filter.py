@@ -3,7 +3,7 @@
 A scenario with ``[earth_sensors]`` is simulated with every sensor (Sun aspect, chord widths,
 dihedral angles; the mounting biases as filter states, ``estimation/sensor_arcs.py``), in every
 run of ``--runs N`` and ``--tuning`` too (scored on the common measurement schedule,
-``filter_runs.monte_carlo``).
+``filter_monte_carlo.monte_carlo``).
 With ``--runs N`` the filters also run over N Monte Carlo truths and a consistency line is
 printed per method (run 0 is the one written).  ``--tuning`` prints the tuning report of the
 scenario's ``[tuning]`` grid instead.  ``--measurements FILE.csv`` filters measured data
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..estimation.config import load_filter_scenario
-    from ..estimation.filter_runs import monte_carlo
+    from ..estimation.filter_monte_carlo import monte_carlo
     from ..estimation.sensor_arcs import EarthSetup
     from ..estimation.result import STATUS
     from ..store.filter_file import write_filter_file
@@ -76,13 +76,19 @@ def run(args: argparse.Namespace) -> int:
                          f"got --report-epoch {args.report_epoch!r} alone")
     seed = run_seed(args.seed)
     scenario, fsc = load_filter_scenario(args.scenario)
+    from ..firing.known_burns import known_burns
     from ..firing.known_manoeuvres import known_manoeuvres
 
     manoeuvres = known_manoeuvres(scenario)
+    burns = known_burns(scenario)
     if manoeuvres and not args.quiet:
         print(f"filter: the truth flies {len(manoeuvres)} [[manoeuvre]] (apogee "
               f"{', '.join(str(m.apogee) for m in manoeuvres)}) with its execution errors; the filters know the "
               "planned rotation and its execution covariance")
+    if burns and not args.quiet:
+        print(f"filter: the truth flies the campaign's {len(burns)} [[apogee_burn]] (after passes "
+              f"{', '.join(str(b.passes_before) for b in burns)}): the orbit, inertia and spin rate after each, the "
+              "axis held through it, no data from ignition to cut-off; the filters know the post-burn orbit")
     if args.method:
         fsc = replace(fsc, methods=("ekf", "ukf") if args.method == "both" else (args.method,))
     if args.tuning:
@@ -95,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         cells = len(fsc.tuning_measurement_factors) * len(fsc.tuning_sigma_ln_factors)
         with bar(cells * fsc.tuning_runs * len(fsc.methods), "filter --tuning", unit="run", quiet=args.quiet) as b:
             reports = [tuning_report(scenario, fsc, seed=seed, method=method, progress=b.update, earth=earth,
-                                     manoeuvres=manoeuvres) for method in fsc.methods]
+                                     manoeuvres=manoeuvres, burns=burns) for method in fsc.methods]
         for report in reports:
             print(report.to_text())
         return 0
@@ -112,19 +118,20 @@ def run(args: argparse.Namespace) -> int:
         with elapsed(f"filter: {' and '.join(fsc.methods).upper()} on the measurements of {args.measurements}",
                      quiet=args.quiet):
             truth, output_run, measured = filter_measured_file(scenario, fsc, args.measurements, seed=seed,
-                                                               report_time=report, manoeuvres=manoeuvres)
+                                                               report_time=report, manoeuvres=manoeuvres,
+                                                               burns=burns)
     elif args.runs == 1 and earth is not None:
         from ..estimation.filter_runs import simulate_truth
         from ..estimation.sensor_arcs import filter_simulated
 
         with elapsed(f"filter: simulating the truth, Sun and {len(earth.sensors)} Earth sensors, running the "
                      f"{' and '.join(fsc.methods).upper()}", quiet=args.quiet):
-            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres)
+            truth = simulate_truth(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres, burns=burns)
             output_run = filter_simulated(truth, fsc, earth, 0, seed=seed)
     elif args.runs == 1:
         with elapsed(f"filter: simulating the truth and the data, running the {' and '.join(fsc.methods).upper()}",
                      quiet=args.quiet):
-            mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres)
+            mc = monte_carlo(scenario, fsc, n_runs=1, seed=seed, manoeuvres=manoeuvres, burns=burns)
         truth, output_run = mc.truth, mc.runs[0]
     else:
         if earth is not None and not args.quiet:
@@ -132,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
                   "measurement schedule and the passes (each run's estimate in force at each time)")
         with bar(args.runs, "filter", unit="run", quiet=args.quiet) as b:
             mc = monte_carlo(scenario, fsc, n_runs=args.runs, seed=seed, progress=b.update, earth=earth,
-                             manoeuvres=manoeuvres)
+                             manoeuvres=manoeuvres, burns=burns)
         truth, output_run = mc.truth, mc.runs[0]
         if not args.quiet and args.runs > 1:
             for name, s in mc.summaries.items():

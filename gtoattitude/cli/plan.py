@@ -105,7 +105,7 @@ def run(args) -> int:
     from ..models.vectors import unit_from_radec
     from ..firing.operations import firing_extras, plan_operations
     from ..firing.plan_file import plan_or_partial, save_plan
-    from ..firing.commands import manoeuvre_mass
+    from ..firing.commands import MASS_SOURCES, manoeuvre_mass
     from ..firing.propellant import propellant_budget
     from ..firing.products import plan_product_paths, write_plan_products
     from ..scenarios.loader import load_scenario
@@ -190,7 +190,7 @@ def _run_campaign(args, scenario) -> int:
     import dataclasses
 
     from ..firing.campaign import parse_campaign
-    from ..firing.campaign_constraints import campaign_constraints, constraint_rows
+    from ..firing.campaign_constraints import admissible_rows, campaign_constraints, constraint_rows
     from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
     from ..firing.commands import campaign_burn_records
     from ..firing.propellant import propellant_budget
@@ -226,7 +226,8 @@ def _run_campaign(args, scenario) -> int:
         mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=args.seed,
                                       dispersions=dispersions, progress=bar.update)
     constraints = campaign_constraints(campaign, setup, mc.nominal, scenario)
-    tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints))
+    tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints),
+                                 admissible=admissible_rows(constraints))
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     burn_rows = campaign_burn_records(mc.nominal.records)
     if args.burns_csv:

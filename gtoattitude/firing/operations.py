@@ -29,7 +29,7 @@ from .amf_targeting import AmfBurn, amf_burn, burn_outcome
 from .reorientation import pulse_ends
 from ..propagator.loop.state import ACTIVE
 from .burn_budget import BurnTerms, ignition_axes, parse_burn
-from .constraints import plan_constraints
+from .constraints import plan_constraints, power_sun_band
 from .handoff import estimate_from_filter_file, problem_from_estimate
 from .manoeuvre import ManoeuvrePlan, parse_manoeuvres, plan_chain, plan_firing_with_manoeuvre
 from ..models.vectors import unit_from_radec
@@ -214,7 +214,8 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
         plan = dataclasses.replace(plan, amf=amf_consequence(*amf, z, status, *amf_target))
     sensors, stations = scenario_sensors_and_stations(model.tables)
     constraints = plan_constraints(model, plan, sensors=sensors, stations=stations,
-                                   burn_duration=None if terms is None else terms.burn.duration, amf=amf)
+                                   burn_duration=None if terms is None else terms.burn.duration, amf=amf,
+                                   power_sun_limits=power_sun_band(model.tables))
     return dataclasses.replace(plan, constraints=constraints)
 
 

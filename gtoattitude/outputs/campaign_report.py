@@ -66,8 +66,32 @@ def _allowed(row) -> str:
     return f"{row['low']:.2f} .. {row['high']:.2f}{unit}"
 
 
-def constraint_lines(rows: list[dict]) -> list[str]:
-    """The checks over each burn's window and the GO/NO-GO, from the plan file's constraint rows."""
+def violated_text(row) -> str:
+    """" from <first> .. <last> failing sample (<n> of <samples> samples)" of a failed check row.
+
+    "" when it passes or the row has no interval (a file written before the rows had one).
+    """
+    if row["ok"] or not row.get("violated_from_utc"):
+        return ""
+    return (f" from {row['violated_from_utc'][:19]} .. {row['violated_to_utc'][:19]} "
+            f"({row['violated_samples']} of {row['samples']} samples)")
+
+
+def admissible_line(row) -> str:
+    """One line on a NO-GO burn's nearest admissible axis (a row of the plan file's ``/admissible``)."""
+    if not row["found"]:
+        return f"{row['event']}: no admissible axis: {row['reason']}"
+    return (f"{row['event']}: nearest admissible axis RA {row['ra_deg']:.3f} deg, Dec {row['dec_deg']:.3f} deg, "
+            f"{row['offset_deg']:.2f} deg from the planned one (rings every {row['step_deg']:g} deg): burn re-solved "
+            f"along it, Delta v {row['delta_v_cost_m_s']:+.3f} m/s, inclination error {row['inclination_error_deg']:+.4f} "
+            "deg")
+
+
+def constraint_lines(rows: list[dict], admissible: list[dict] = ()) -> list[str]:
+    """The checks over each burn's window and the GO/NO-GO, from the plan file's constraint rows.
+
+    ``admissible``: the plan file's admissible-axis rows of the NO-GO burns.
+    """
     if not rows:
         return []
     out = ["", "constraints over each burn (worst sample of the window, on the trajectory flown with the thrust; "
@@ -82,9 +106,11 @@ def constraint_lines(rows: list[dict]) -> list[str]:
                        f"{r['step_s']:g} s): {'GO' if go else 'NO-GO'}")
         worst = f"{r['worst']:.3f}" + (" deg" if r["unit"] == "deg" else "")
         result = "ok" if r["ok"] else "violated" if r["decides"] else "not met (does not decide)"
-        out.append(f"    {r['check']:24s} worst {worst:>11s} at {r['at_utc'][:19]}, allowed {_allowed(r)}: {result}")
+        out.append(f"    {r['check']:24s} worst {worst:>11s} at {r['at_utc'][:19]}, allowed {_allowed(r)}: {result}"
+                   + violated_text(r))
     failed = [f"{r['event']}: {r['check']}" for r in rows if r["decides"] and not r["ok"]]
     out.append("  plan: " + ("GO" if not failed else "NO-GO (" + "; ".join(failed) + ")"))
+    out += [f"  {admissible_line(a)}" for a in admissible]
     return out
 
 
@@ -106,6 +132,7 @@ def campaign_plan_text(tables) -> str:
                                                if h["not_dispersed"] else ""),
            "", "nominal burns (post-burn orbit osculating at cut-off, EME2000):"]
     out += campaign_lines(burns)
+    out += _prebias_lines(burns)
     out += ["", "pointing budget at ignition (deg; axis: the drift offset carried into the burn, thrust: the "
             "direction flown about the commanded one, mean offset: the angle of its mean from the commanded one):"]
     cells = [[str(b["burn"]), f"{b['axis_cone_deg']:.4f}", f"{b['axis_sigma_major_deg']:.4f}",
@@ -124,8 +151,48 @@ def campaign_plan_text(tables) -> str:
         cells = [[label] + [fmt.format(b[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
                  for key, label, fmt in ORBIT_ROWS]
         out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
-    out += constraint_lines(tables.constraints)
+    out += _final_lines(tables)
+    coast = getattr(tables, "coast", None)
+    if coast:
+        out += ["", f"orbit at the end of the run ({coast['passes']} passes: the members flown on "
+                f"{coast['after_burns']} passes after the last burn, {coast['n_completed']} active; nominal epoch "
+                f"{coast['end_utc'][:19]} UTC; firing/campaign_coast.py):"]
+        cells = [[label] + [fmt.format(coast[f"{key}_{s}"]) for s in ("nominal", "mean", "sigma", "p99")]
+                 for key, label, fmt in ORBIT_ROWS]
+        out += _table(["", "nominal", "mean", "1 sigma", "99% |x - nom|"], cells)
+    out += constraint_lines(tables.constraints, tables.admissible)
     return "\n".join(out)
+
+
+def _prebias_lines(burns) -> list[str]:
+    """Each burn's pre-biased attitude and the drift of the arc before it (``BurnRecord.as_row``)."""
+    if not burns or "prebias_ra_deg" not in burns[0]:
+        return []
+    cells = [[str(b["burn"]), f"{b['prebias_ra_deg']:.4f}", f"{b['prebias_dec_deg']:.4f}", f"{b['drift_deg']:.4f}"]
+             for b in burns]
+    return ["", "pre-bias (the axis the reorientation aims at, at the epoch or the previous cut-off, so that the "
+                "drift of the arc brings it to the burn's RA/Dec at ignition; EME2000):"] + _table(
+        ["burn", "pre RA deg", "pre Dec deg", "drift deg"], cells)
+
+
+def _final_lines(tables) -> list[str]:
+    """The final orbit's dispersion, closed loop against open loop (``firing.campaign_plan.final_rows``)."""
+    h, rows = tables.header, tables.final
+    if not rows:
+        return []
+    if h.get("closed_loop"):
+        od = (f"orbit determined to {h['od_position_sigma_m']:g} m and {h['od_velocity_sigma_m_s']:g} m/s per axis"
+              if h["od_position_sigma_m"] or h["od_velocity_sigma_m_s"] else "orbit determined exactly")
+        what = (f"closed loop: burns {h['retargeted_burns'] or '-'} re-targeted for each member from its orbit "
+                f"after the burn before ({od}); open loop: every burn as the nominal plan commands it")
+    else:
+        what = "open loop: every burn as the nominal plan commands it"
+    out = ["", f"final orbit of the campaign (after burn {len(tables.burns)}; {what}):"]
+    cells = [[label, fmt.format(rows[0][f"{key}_nominal"])]
+             + [fmt.format(row[f"{key}_{s}"]) for row in rows for s in ("sigma", "p99")]
+             for key, label, fmt in ORBIT_ROWS]
+    heads = [f"{row['loop']} {s}" for row in rows for s in ("1 sigma", "99%")]
+    return out + _table(["", "nominal"] + heads, cells)
 
 
 def write_campaign_plots(tables, stem, *, overwrite: bool = False) -> dict:

@@ -13,6 +13,7 @@ rpm                 ``spin_rate_rpm`` -> ``spin_rate``         rad/s
 km, km/s            ``a_km`` -> ``a``                          m, m/s
 mm                  ``com_offset_sigma_mm`` -> ``com_offset_sigma``  m
 h, deg/sqrt(h)      ``contact_windows_h`` -> ``contact_windows``     s, rad/sqrt(s)
+deg/day             ``final_drift_deg_per_day`` -> ``final_drift``   rad/s
 %                   ``thrust_sigma_percent`` -> ``thrust_sigma``     fraction
 SI units            ``thrust_N`` -> ``thrust``, ``mass_kg`` -> ``mass``  unchanged
 ==================  ===========================  =====================================
@@ -50,6 +51,7 @@ UNITS: dict[str, tuple[str, float, str]] = {
     "mm": ("_mm", 1e-3, "m"),
     "h": ("_h", 3600.0, "s"),
     "deg/sqrt(h)": ("_deg_per_sqrt_h", DEG, "rad/sqrt(s)"),  # then / 60 (DIVISORS)
+    "deg/day": ("_deg_per_day", DEG / 86400.0, "rad/s"),
     "%": ("_percent", 1.0, "fraction"),  # then / 100
     "s": ("_s", 1.0, "s"),
     "m": ("_m", 1.0, "m"),
