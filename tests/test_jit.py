@@ -100,6 +100,64 @@ def test_torque_kernel_gives_the_same_bits_on_both_paths():
             np.testing.assert_array_equal(p, c, err_msg=str(k))
 
 
+def test_luni_solar_kernel_gives_the_same_bits_on_both_paths():
+    # 40 passes of three orbits (e from 0.01 to 0.73, i from 0.5 to 28.5 deg) through J2 + Sun + Moon
+    from gtoattitude.propagator.orbit import luni_solar
+
+    mean = KeplerElements(np.full(3, 24363e3), np.r_[0.73, 0.2, 0.01], np.radians([0.5, 10.565, 28.5]),
+                          np.radians([273.7, 10.0, 120.0]), np.radians([174.8, 0.0, 300.0]), np.r_[0.0, 1.0, 4.0],
+                          np.full(3, np.datetime64("1981-12-20T00:00", "ns")), "mean")
+    plain, compiled = both_paths(lambda: luni_solar.perigee_passes(mean, 40))
+    np.testing.assert_array_equal(plain[1], compiled[1])
+    for name in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"):
+        np.testing.assert_array_equal(getattr(plain[0], name), getattr(compiled[0], name), err_msg=name)
+
+
+def test_integrals_kernel_gives_the_same_bits_on_both_paths():
+    # W (lit cells, umbra cells, nodes at the shadow edges) and the IGRF field integrals of 4 passes
+    import dataclasses
+
+    from gtoattitude.propagator.orbit import luni_solar
+
+    model = dataclasses.replace(_torque_model(), eddy_coefficient=1e3, residual_dipole=0.5, field_model="igrf")
+    mean = KeplerElements(24363e3, 0.73, np.radians(10.565), np.radians(273.7), np.radians(174.8), 0.0,
+                          np.datetime64("1981-12-22T00:00", "ns"), "mean")
+    osc = luni_solar.mean_to_osculating(luni_solar.perigee_passes(mean, 4)[0])
+    plain, compiled = both_paths(lambda: torques.revolution_integrals(model, osc, np.r_[0.4, 1.0, 1.0, 1.0]))
+    for name in ("pressure_impulse", "field_impulse", "field_gram"):
+        np.testing.assert_array_equal(getattr(plain, name), getattr(compiled, name), err_msg=name)
+
+
+def test_geometry_kernel_gives_the_same_bits_on_both_paths():
+    # the pass geometry of 12 members (J2 + Sun + Moon, J2 alone, two-body) plain against compiled
+    import dataclasses
+
+    from gtoattitude.propagator.loop import pass_geometry
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import load_scenario
+
+    model = build_setup(load_scenario("marecs-a")).model
+    rng = np.random.default_rng(8)
+    mean = KeplerElements(rng.uniform(7e6, 2.5e7, 12), rng.uniform(0.0, 0.74, 12), rng.uniform(0.0, 1.0, 12),
+                          rng.uniform(0.0, 6.0, 12), rng.uniform(0.0, 6.0, 12), np.zeros(12),
+                          np.full(12, np.datetime64("1981-12-22T00:00", "ns")), "mean")
+    for forces in ({}, {"luni_solar": False}, {"luni_solar": False, "j2": False}):
+        m = dataclasses.replace(model, **forces)
+        plain, compiled = both_paths(lambda m=m: pass_geometry.geometry_at(mean, m))
+        for name in plain._fields:
+            np.testing.assert_array_equal(getattr(plain, name), getattr(compiled, name), err_msg=name)
+
+
+def test_kernel_math_hypot_is_libm_hypot_on_both_paths():
+    # CPython's math.hypot rounds differently from libm's (which the compiled path calls) in ~0.6 % of cases
+    km = _jit.kernel_math
+    x = np.random.default_rng(9).uniform(0.0, 1.0, 2000)
+    plain, compiled = both_paths(lambda: [_jit.standalone(_hypot_of)(v) for v in x])
+    np.testing.assert_array_equal(plain, compiled)
+    np.testing.assert_array_equal(plain, np.hypot(x, 0.3))
+    assert km.hypot(3.0, 4.0) == 5.0
+
+
 def test_kick_checks_give_the_same_bits_on_both_paths():
     rng = np.random.default_rng(6)
     q, _ = np.linalg.qr(rng.normal(size=(20, 3, 3)))
@@ -130,6 +188,10 @@ def test_propagate_marecs_a_gives_the_same_bits_on_both_paths():
     assert plain.records.keys() == compiled.records.keys()
     for name in plain.records:
         np.testing.assert_array_equal(plain.records[name], compiled.records[name], err_msg=name)
+
+
+def _hypot_of(x):
+    return _jit.kernel_math.hypot(x, 0.3)
 
 
 def _scaled_sum(x, out):
