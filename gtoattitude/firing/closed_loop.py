@@ -547,3 +547,50 @@ def check_chain(scenario, model, setup=None, nominal=None) -> str:
               if p.model.determination is not None]
     return "; " + ", ".join(f"determination at apogee {d.apogee}: {s[0]:.4f}/{s[1]:.4f} deg" for d, s in
                             zip(dets, sigmas))
+
+
+# ----------------------------------------------------------------------------------------------
+# As tables (edge units), for the campaign plan file and the report
+# ----------------------------------------------------------------------------------------------
+
+
+def _percent(p: float) -> int:
+    return int(round(100 * p))
+
+
+def budget_row(loop: str, budget: Budget, delta_v: float) -> dict:
+    """One budget as a row of numbers (deg, m/s; key names carry the unit); ``method`` "monte carlo" or "linear".
+
+    ``cone_<q>_deg``, ``cone_<q>_error_deg`` (0 for the linear analysis), ``penalty_<q>_m_s`` for each
+    of :data:`QUANTILES` (q in percent), the principal 1-sigma of the offset covariance, the sample size
+    (0 for the linear analysis) and the burn's ideal Delta v.
+    """
+    major, minor = np.degrees(np.sqrt(np.maximum(np.linalg.eigvalsh(budget.covariance)[::-1], 0.0)))
+    row = {"loop": loop, "method": "monte carlo" if budget.n_samples else "linear", "n_samples": int(budget.n_samples),
+           "delta_v_m_s": float(delta_v)}
+    for p in QUANTILES:
+        row[f"cone_{_percent(p)}_deg"] = float(np.degrees(budget.cone[p]))
+        row[f"cone_{_percent(p)}_error_deg"] = float(np.degrees(budget.cone_error[p]))
+        row[f"penalty_{_percent(p)}_m_s"] = float(budget.penalty[p])
+    row["sigma_major_deg"], row["sigma_minor_deg"] = float(major), float(minor)
+    return row
+
+
+def chain_rows(chain: ClosedLoopChain) -> list[dict]:
+    """The chain's budgets at the first ignition, one :func:`budget_row` each: closed loop (Monte Carlo, linear),
+    open loop (Monte Carlo when flown, linear)."""
+    budgets = [("closed", chain.closed), ("closed", chain.linear)]
+    budgets += [] if chain.open is None else [("open", chain.open)]
+    return [budget_row(loop, b, chain.delta_v) for loop, b in budgets + [("open", chain.open_linear)]]
+
+
+def determination_rows(chain: ClosedLoopChain) -> list[dict]:
+    """One row a determination of the chain: its manoeuvre's apogee, its arc (h after the previous manoeuvre's
+    apogee) and the principal 1-sigma (deg) of the determined axis."""
+    determined = [p for p in chain.plans if p.model.determination is not None]
+    rows = []
+    for det, plan in zip(chain.determinations, determined, strict=True):
+        major, minor = np.degrees(np.sqrt(np.maximum(np.linalg.eigvalsh(plan.model.determination)[::-1], 0.0)))
+        rows.append({"apogee": int(det.apogee), "start_h": det.start / 3600.0, "end_h": det.end / 3600.0,
+                     "sigma_major_deg": float(major), "sigma_minor_deg": float(minor)})
+    return rows

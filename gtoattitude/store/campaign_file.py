@@ -23,6 +23,14 @@ Layout::
                                          passes, after_burns, n_completed, end_utc, <quantity>_{nominal,mean,
                                          sigma,p99}); absent when the run ends at the last burn
     /coast_members/<key>    (n_members,) the members' values at the end of the run (edge units in the name)
+    /chain/<key>            (n_budgets,) ``plan`` with ``[[manoeuvre]]`` tables: the manoeuvre chain's budget at the
+                                         first ignition, one row a budget (``firing.closed_loop.chain_rows``:
+                                         loop "closed"/"open", method "monte carlo"/"linear", n_samples,
+                                         cone_{50,99}_deg and their standard errors, penalty_{50,99}_m_s, the
+                                         1-sigma major/minor, delta_v_m_s); absent without a chain
+    /chain_determinations/<key> (n_det,) one row a ``[[determination]]`` of the chain
+                                         (``firing.closed_loop.determination_rows``: apogee, start_h, end_h,
+                                         sigma_major_deg, sigma_minor_deg); absent without one
 
 Everything is stored in edge units (UTC strings, deg, km, kg, m/s), as the tables print it:
 ``gtoattitude summary`` reprints the plan from the file alone.
@@ -45,7 +53,7 @@ FORMAT_VERSION = 1
 class CampaignPlanTables:
     """A campaign plan as stored: header attributes, burn rows, budget rows, member columns, final-orbit rows,
     constraint rows, the admissible-axis rows of the NO-GO burns, the orbit at the end of a ``montecarlo`` run
-    (row and members)."""
+    (row and members), the ``[[manoeuvre]]`` chain's budget rows and its determinations' rows."""
 
     header: dict
     burns: list[dict]
@@ -56,6 +64,8 @@ class CampaignPlanTables:
     admissible: list[dict] = field(default_factory=list)
     coast: dict = field(default_factory=dict)
     coast_members: dict = field(default_factory=dict)
+    chain: list[dict] = field(default_factory=list)
+    chain_determinations: list[dict] = field(default_factory=list)
 
 
 def _columns(group, rows: list[dict]) -> None:
@@ -87,7 +97,8 @@ def write_campaign_plan(path, tables: CampaignPlanTables, *, overwrite: bool) ->
         for key, value in tables.header.items():
             f.attrs[key] = value
         for name, rows in (("burns", tables.burns), ("budget", tables.budget), ("final", tables.final),
-                           ("constraints", tables.constraints), ("admissible", tables.admissible)):
+                           ("constraints", tables.constraints), ("admissible", tables.admissible),
+                           ("chain", tables.chain), ("chain_determinations", tables.chain_determinations)):
             if not rows:
                 continue
             g = f.create_group(name)
@@ -120,4 +131,6 @@ def read_campaign_plan(path) -> CampaignPlanTables:
         admissible = _rows(f["admissible"]) if "admissible" in f else []
         coast = _rows(f["coast"])[0] if "coast" in f else {}
         coast_members = {key: f["coast_members"][key][()] for key in f["coast_members"]} if "coast_members" in f else {}
-    return CampaignPlanTables(header, burns, budget, members, final, constraints, admissible, coast, coast_members)
+        chain, determinations = (_rows(f[name]) if name in f else [] for name in ("chain", "chain_determinations"))
+    return CampaignPlanTables(header, burns, budget, members, final, constraints, admissible, coast, coast_members,
+                              chain, determinations)
