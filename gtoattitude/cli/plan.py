@@ -226,7 +226,6 @@ def _run_campaign(args, scenario) -> int:
     if scenario.manoeuvres:  # the chain to the first burn, closed loop where determined
         from ..firing.campaign import plan_campaign
         from ..firing.closed_loop import campaign_chain
-        from ..outputs.closed_loop_report import closed_loop_text
 
         import numpy as np
 
@@ -242,6 +241,10 @@ def _run_campaign(args, scenario) -> int:
     constraints = campaign_constraints(campaign, setup, mc.nominal, scenario)
     tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints),
                                  admissible=admissible_rows(constraints))
+    if chain is not None:
+        from ..firing.closed_loop import chain_rows, determination_rows
+
+        tables = dataclasses.replace(tables, chain=chain_rows(chain), chain_determinations=determination_rows(chain))
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     burn_rows = campaign_burn_records(mc.nominal.records)
     if args.burns_csv:
@@ -259,8 +262,7 @@ def _run_campaign(args, scenario) -> int:
         from ..outputs.decision_sheet import write_campaign_sheet
 
         write_campaign_sheet(tables, args.report, timeline=plan_timeline(scenario, mc.nominal.records[-1].cutoff))
-    chain_text = "" if chain is None else closed_loop_text(chain) + "\n"
-    print_with_plots(lambda plots: chain_text + campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
+    print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
                                                                              for p in (plots or {}).values()),
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},
                      report=None if html else args.report)

@@ -117,7 +117,8 @@ def constraint_lines(rows: list[dict], admissible: list[dict] = ()) -> list[str]
 def campaign_plan_text(tables) -> str:
     """The campaign plan (``store.campaign_file.CampaignPlanTables``) as ``gtoattitude plan`` prints it.
 
-    The burns (nominal), then per burn the pointing budget (the carried axis offset at ignition
+    The ``[[manoeuvre]]`` chain's budget at the first ignition when the plan flew one
+    (``outputs.closed_loop_report.closed_loop_text``), the burns (nominal), then per burn the pointing budget (the carried axis offset at ignition
     and the thrust direction flown, 99 % cones and 1-sigma), the Delta v and propellant
     dispersion, and the orbit after the burn (osculating at cut-off, EME2000; drift rate of the
     mean elements); the orbit after the last burn is the campaign's final orbit.
@@ -129,8 +130,12 @@ def campaign_plan_text(tables) -> str:
            f"execution errors per burn (1 sigma): thrust {h['thrust_sigma_percent']:g} %, Isp "
            f"{h['isp_sigma_percent']:g} %, pointing {h['pointing_sigma_deg']:g} deg per axis; dispersed: "
            f"{h['dispersed'] or 'nothing'}" + (f"; not applied by the campaign: {h['not_dispersed']}"
-                                               if h["not_dispersed"] else ""),
-           "", "nominal burns (post-burn orbit osculating at cut-off, EME2000):"]
+                                               if h["not_dispersed"] else "")]
+    if tables.chain:
+        from .closed_loop_report import closed_loop_text
+
+        out += [""] + closed_loop_text(tables.chain, tables.chain_determinations).splitlines()
+    out += ["", "nominal burns (post-burn orbit osculating at cut-off, EME2000):"]
     out += campaign_lines(burns)
     out += _prebias_lines(burns)
     out += ["", "pointing budget at ignition (deg; axis: the drift offset carried into the burn, thrust: the "
