@@ -5,7 +5,7 @@ the pointing budget at ignition, the AMF burn and its Delta v consequence, const
 the constraints over every phase with the GO/NO-GO (``firing/constraints.py``), the timeline's
 events table when one is given (``firing.timeline.plan_timeline``: the columns of
 ``store/timeline_csv.py``), and the scatter/ellipse plot.  A transfer campaign's sheet (:func:`build_campaign_sheet`, from the
-campaign plan file's tables) has the burns burn by burn, their pointing, Delta v and orbit
+campaign plan file's tables) has the manoeuvre chain's budget at the first ignition, the burns burn by burn, their pointing, Delta v and orbit
 dispersion, the final orbit's and the constraints over each burn.  Degrees and UTC here (an
 edge); the page itself is rendered by ``outputs.sheet_html``.
 
@@ -183,10 +183,28 @@ def _campaign_constraints_section(rows, admissible=()) -> Section:
                    + "".join(f" {admissible_line(a)}." for a in admissible))
 
 
+def _chain_section(rows, determinations) -> Section:
+    """The ``[[manoeuvre]]`` chain's budget at the first ignition (the plan file's chain rows), one row a budget."""
+    from .closed_loop_report import budget_label, cone_ratio, determination_line
+
+    table = tuple((budget_label(r), f"{r['cone_50_deg']:.4f}", f"{r['cone_99_deg']:.4f}",
+                   f"{r['cone_99_error_deg']:.4f}" if r["n_samples"] else "-", f"{r['sigma_major_deg']:.4f}",
+                   f"{r['sigma_minor_deg']:.4f}", f"{r['penalty_50_m_s']:.2f}", f"{r['penalty_99_m_s']:.2f}")
+                  for r in rows)
+    return Section("Manoeuvre chain to the first burn (axis at ignition)", table_header=(
+        "budget", "50 % deg", "99 % deg", "99 % std error deg", "1s major deg", "1s minor deg", "dv 50 % m/s",
+        "dv 99 % m/s"), table_rows=table,
+        note=f"About the first burn's attitude; Delta v penalty 2 dv sin(theta/2), dv {rows[0]['delta_v_m_s']:.1f} "
+             f"m/s. Closed loop: the manoeuvres after a determination planned from each member's determined axis; "
+             f"open loop: without the determinations. 99 % cone MC / linear: {cone_ratio(rows):.3f} (standard error: "
+             "rank interval)." + "".join(f" The {determination_line(d)}." for d in determinations))
+
+
 def build_campaign_sheet(tables, images: tuple = (), timeline=None) -> Sheet:
     """The sheet of a campaign plan (``store.campaign_file.CampaignPlanTables``, edge units), burn by burn.
 
-    Sections: the campaign (sample, errors), the nominal burns (ignition and cut-off UTC,
+    Sections: the campaign (sample, errors), the ``[[manoeuvre]]`` chain's budget at the first ignition when the
+    plan flew one (closed and open loop, Monte Carlo and linear; the determinations' 1-sigma), the nominal burns (ignition and cut-off UTC,
     duration, attitude RA/Dec EME2000, Delta v, propellant, arc loss, post-burn orbit osculating
     at cut-off), the pointing budget per burn, the Delta v and propellant dispersion, the orbit
     dispersion after each burn (the last: the final orbit), the constraints over each burn's window
@@ -203,6 +221,8 @@ def build_campaign_sheet(tables, images: tuple = (), timeline=None) -> Sheet:
                                                 "deg per axis"),
         ("dispersed", str(h["dispersed"]) or "nothing"),
     ) + ((("not applied by the campaign", str(h["not_dispersed"])),) if h["not_dispersed"] else ()))]
+    if tables.chain:
+        sections.append(_chain_section(tables.chain, tables.chain_determinations))
     sections.append(Section("Burns (nominal)", table_header=(
         "burn", "ignition UTC", "cut-off UTC", "duration s", "RA deg", "Dec deg", "dv m/s", "propellant kg",
         "loss m/s", "loss hp km", "loss i deg", "hp km", "ha km", "i deg", "node deg", "mass after kg"),
