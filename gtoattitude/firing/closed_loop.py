@@ -53,7 +53,10 @@ theta off the planned one), a monotone function of theta: its quantiles are thos
 
 The Monte Carlo budget (:func:`sample_budget`) takes the members' axes at ignition; the
 standard error of a quantile is half the spread of the order statistics at N p +- sqrt(N p (1 - p))
-(the binomial interval of the rank, distribution-free).
+(the binomial interval of the rank, distribution-free).  :func:`chain_rows` and
+:func:`determination_rows` give the chain's budgets and its determinations' 1-sigma as rows in
+edge units (deg, m/s, h): what the campaign plan file stores (``store/campaign_file.py``) and
+``outputs/closed_loop_report.py`` prints.
 
 Frame EME2000; time scale UTC; the orbit of the arc is osculating two-body; angles rad.
 """
