@@ -558,7 +558,7 @@ def check_chain(scenario, model, setup=None, nominal=None) -> str:
 
 
 def _percent(p: float) -> int:
-    return int(round(100 * p))
+    return round(100 * p)
 
 
 def budget_row(loop: str, budget: Budget, delta_v: float) -> dict:
