@@ -224,15 +224,12 @@ def _run_campaign(args, scenario) -> int:
     campaign = parse_campaign(scenario)
     chain, nominal, seed = None, None, args.seed
     if scenario.manoeuvres:  # the chain to the first burn, closed loop where determined
-        from ..firing.campaign import plan_campaign
-        from ..firing.closed_loop import campaign_chain, chain_pushes
+        from ..firing.closed_loop import campaign_chain, pushed_campaign
 
         import numpy as np
 
         seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
-        nominal = plan_campaign(campaign, setup)
-        pushes = chain_pushes(scenario, setup, nominal)  # the campaign solved again on the pushed orbit
-        nominal = plan_campaign(campaign, setup, pushes) if pushes else nominal
+        nominal = pushed_campaign(scenario, setup, campaign)
         with progress_bar(2 * args.samples, args.quiet, "chain") as bar:
             chain = campaign_chain(scenario, setup, nominal, n_members=args.samples, seed=seed, dispersions=dispersions,
                                    progress=bar.update)

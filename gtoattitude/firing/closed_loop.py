@@ -521,6 +521,20 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
                            closed_plans, dets, open_linear)
 
 
+def pushed_campaign(scenario, setup, campaign):
+    """The nominal ``campaign.FlownCampaign`` of a scenario with a ``[[manoeuvre]]`` chain, as ``plan`` flies it.
+
+    Solved once (``campaign.plan_campaign``) for the chain's target, the first burn's attitude;
+    then, when the chain pushes the orbit (:func:`chain_pushes`: a mass is known), solved again
+    on the pushed orbit with the mass the pulses leave, carrying the pushes.
+    """
+    from .campaign import plan_campaign
+
+    nominal = plan_campaign(campaign, setup)
+    pushes = chain_pushes(scenario, setup, nominal)
+    return plan_campaign(campaign, setup, pushes) if pushes else nominal
+
+
 def first_burn_target(scenario, setup=None, nominal=None) -> tuple[int, np.ndarray, float]:
     """(loop passes before the first ``[[apogee_burn]]``, its commanded attitude (3,), its ideal Delta v m/s)."""
     from ..scenarios.build import build_setup

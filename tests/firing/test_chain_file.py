@@ -43,16 +43,16 @@ def _chain_block(text: str) -> str:
 
 
 def test_the_file_holds_the_budgets_campaign_chain_returns(planned):
-    from gtoattitude.firing.campaign import parse_campaign, plan_campaign
-    from gtoattitude.firing.closed_loop import campaign_chain
+    from gtoattitude.firing.campaign import parse_campaign
+    from gtoattitude.firing.closed_loop import campaign_chain, pushed_campaign
     from gtoattitude.scenarios.build import build_setup
     from gtoattitude.scenarios.loader import load_scenario
 
     stored = read_campaign_plan(planned[0])
     scenario = load_scenario("spinner-leop-loop")
     setup = build_setup(scenario)
-    chain = campaign_chain(scenario, setup, plan_campaign(parse_campaign(scenario), setup), n_members=SAMPLES,
-                           seed=SEED)
+    chain = campaign_chain(scenario, setup, pushed_campaign(scenario, setup, parse_campaign(scenario)),
+                           n_members=SAMPLES, seed=SEED)
     expected = [("closed", chain.closed), ("closed", chain.linear), ("open", chain.open), ("open", chain.open_linear)]
     assert [(r["loop"], r["method"], r["n_samples"]) for r in stored.chain] == [
         ("closed", "monte carlo", SAMPLES), ("closed", "linear", 0), ("open", "monte carlo", SAMPLES),
