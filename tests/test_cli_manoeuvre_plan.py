@@ -338,7 +338,7 @@ def test_sheet_renders_offline_in_headless_chromium(planned):
 
 
 def test_montecarlo_flies_the_manoeuvre(tmp_path):
-    from gtoattitude.firing.operations import firing_target
+    from gtoattitude.firing.firing_target import firing_target
     from gtoattitude.models.vectors import angle_between
     from gtoattitude.firing.planning import attitude_statistics
     from gtoattitude.montecarlo.propagation import problem_from_scenario
@@ -355,7 +355,7 @@ def test_montecarlo_flies_the_manoeuvre(tmp_path):
 
 
 def test_montecarlo_flies_both_manoeuvres(tmp_path):
-    from gtoattitude.firing.operations import firing_target
+    from gtoattitude.firing.firing_target import firing_target
     from gtoattitude.models.vectors import angle_between
     from gtoattitude.firing.planning import attitude_statistics
     from gtoattitude.montecarlo.propagation import problem_from_scenario

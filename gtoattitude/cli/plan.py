@@ -103,7 +103,8 @@ def run(args) -> int:
     import numpy as np
 
     from ..models.vectors import unit_from_radec
-    from ..firing.operations import firing_extras, plan_operations
+    from ..firing.firing_target import firing_extras
+    from ..firing.operations import plan_operations
     from ..firing.plan_file import plan_or_partial, save_plan
     from ..firing.commands import MASS_SOURCES, manoeuvre_mass
     from ..firing.propellant import propellant_budget

@@ -45,12 +45,12 @@ def _check_firing_target(scenario, model) -> None:
     """The ``[firing]`` AMF target can be reached by one burn at the firing apogee (else ValueError).
 
     ``plan``, ``montecarlo`` and ``propagate`` with a ``[[manoeuvre]]`` chain all need it
-    (``firing.operations.amf_at_apogee`` at the nominal apogee state).
+    (``firing.firing_target.amf_at_apogee`` at the nominal apogee state).
     """
     firing = scenario.firing
     if firing is None or firing.apogee is None:
         return
-    from ..firing.operations import amf_at_apogee, firing_extras
+    from ..firing.firing_target import amf_at_apogee, firing_extras
 
     amf, _ = firing_extras(firing)
     if amf is None:

@@ -569,7 +569,7 @@ def check_chain(scenario, model, setup=None, nominal=None) -> str:
     unobservable; "" without determinations.
     """
     from .manoeuvre import parse_manoeuvres, plan_chain
-    from .operations import firing_target
+    from .firing_target import firing_target
 
     dets = parse_determinations(scenario.determinations)
     if not dets:

@@ -370,7 +370,7 @@ def admissible_axis(epochs, r_sat, target, *, sun_aspect_limits, sensors=(), mou
         As :func:`window_checks` (the burn's samples).
     target : ndarray (3,)
     amf : (epoch, r, v, AmfBurn), optional
-        The burn at the firing apogee (``operations.amf_at_apogee``): the costs of the axis.
+        The burn at the firing apogee (``firing_target.amf_at_apogee``): the costs of the axis.
     cost : callable, optional
         Instead of ``amf``: ``cost(axes (k, 3)) -> (delta_v_penalty (k,) m/s, inclination_error
         (k,) rad, score (k,))`` of firing along each axis (a campaign burn re-solved from it,

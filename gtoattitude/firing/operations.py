@@ -25,14 +25,14 @@ import numpy as np
 
 from ..store.montecarlo_file import read_datasets
 from ..models.sun import in_eclipse, sun_direction_from_satellite
-from .amf_targeting import AmfBurn, amf_burn, burn_outcome
+from .amf_targeting import AmfBurn, burn_outcome
+from .firing_target import amf_at_apogee, firing_target
 from .reorientation import pulse_ends
 from ..propagator.loop.state import ACTIVE
 from .burn_budget import BurnTerms, ignition_axes, parse_burn
 from .constraints import plan_constraints, power_sun_band
 from .handoff import estimate_from_filter_file, problem_from_estimate
 from .manoeuvre import ManoeuvrePlan, parse_manoeuvres, plan_chain, plan_firing_with_manoeuvre
-from ..models.vectors import unit_from_radec
 from .planning import FiringPlan, attitude_statistics, plan_firing, pointing_cone
 from ..montecarlo.propagation import ScenarioEnsembleModel
 
@@ -105,13 +105,6 @@ def firing_conditions(model, apogee: int, target, limits=(0.0, np.pi)) -> Firing
     epoch, r, _, _ = model.apogee_state(apogee)
     aspect = float(np.arccos(np.clip(np.dot(sun_direction_from_satellite(r, epoch), target), -1.0, 1.0)))
     return FiringConditions(epoch, aspect, bool(in_eclipse(r, epoch)), tuple(float(x) for x in limits))
-
-
-def amf_at_apogee(model, apogee: int, inclination: float, raan: float | None = None):
-    """(epoch, r, v, AmfBurn) at the nominal firing apogee; raises if the target orbit is unreachable."""
-    epoch, r, v, _ = model.apogee_state(apogee)
-    burn = amf_burn(r, v, inclination, raan).require_reachable(inclination, raan)
-    return epoch, r, v, burn
 
 
 def amf_consequence(epoch, r, v, burn: AmfBurn, z, status, inclination: float, raan) -> AmfConsequence:
@@ -275,41 +268,6 @@ def burn_budget(plan: FiringPlan, terms: BurnTerms, z, status) -> BurnBudget:
     axes, draws = ignition_axes(np.asarray(z)[ok], terms, plan.seed)
     rms = {name: float(np.sqrt(np.mean(np.sum(d * d, axis=-1)))) for name, d in draws.items()}
     return BurnBudget(terms, axes, attitude_statistics(axes), pointing_cone(axes, plan.target, 0.99), rms)
-
-
-def _float(value) -> float | None:
-    return None if value is None else float(value)
-
-
-def firing_extras(table) -> tuple:
-    """(AMF target (inclination, raan or None) or None, Sun-aspect limits or None), rad, from ``[firing]``.
-
-    ``table`` is the ``[firing]`` record (``Scenario.firing``, SI); its keys
-    (``target_inclination_deg``, ``target_raan_deg``, ``sun_aspect_min_deg``,
-    ``sun_aspect_max_deg``) are declared and checked by ``scenarios/schema.py``.
-    """
-    inclination, raan = _float(table.target_inclination), _float(table.target_raan)
-    if raan is not None and inclination is None:
-        raise ValueError("[firing] target_raan_deg needs target_inclination_deg")
-    low, high = _float(table.sun_aspect_min), _float(table.sun_aspect_max)
-    limits = None if low is None and high is None else (0.0 if low is None else low, np.pi if high is None else high)
-    if limits is not None and not limits[0] < limits[1]:
-        raise ValueError(f"[firing] needs sun_aspect_min_deg < sun_aspect_max_deg, got "
-                         f"{np.degrees(limits[0]):g}, {np.degrees(limits[1]):g}")
-    return (None if inclination is None else (inclination, raan)), limits
-
-
-def firing_target(model, table):
-    """(firing apogee, target axis) from a scenario's ``[firing]`` record: RA/Dec, else the AMF thrust direction."""
-    apogee = None if table is None else table.apogee
-    if apogee is None:
-        raise ValueError("[firing] needs apogee (the manoeuvre target is pre-biased for the firing apogee)")
-    if table.target_ra is not None:
-        return apogee, unit_from_radec(table.target_ra, table.target_dec)
-    amf, _ = firing_extras(table)
-    if amf is not None:
-        return apogee, amf_at_apogee(model, apogee, *amf)[3].thrust_direction
-    raise ValueError("[firing] needs target_ra_deg and target_dec_deg, or target_inclination_deg")
 
 
 def manoeuvre_from_scenario(scenario, *, path=None, estimate_file=None, filter_method=None,

@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 from gtoattitude.constants import FLATTENING_EARTH, MU_EARTH, R_EARTH, R_SUN
 from gtoattitude.firing.constraints import (STEP, PlanConstraints, admissible_axis, burn_checks, coast_positions,
                                             manoeuvre_checks, plan_constraints, window_checks)
-from gtoattitude.firing.operations import amf_at_apogee
+from gtoattitude.firing.firing_target import amf_at_apogee
 from gtoattitude.firing.operations import nominal_manoeuvres
 from gtoattitude.models.earth import eci_to_ecef, pole_of_date
 from gtoattitude.models.earth_sensor import EarthSensorConfig
