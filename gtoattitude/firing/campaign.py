@@ -60,7 +60,7 @@ from ..propagator.ephemeris import mean_elements as ephemeris_mean_elements
 from ..propagator.loop.state import EnsembleState
 from ..propagator.orbit import j2
 from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
-from ..scenarios.build import BLOCK_MEMBERS, block_generators
+from ..scenarios.build import BLOCK_MEMBERS, block_generators, impulse_on_members
 from ..scenarios.schema import ScenarioError
 from .finite_burn import ArcLoss, BurnArc, apsides_and_inclination, arc_loss, fly_burn
 from .sequence import FinalOrbit, split_targets
@@ -579,16 +579,12 @@ def coast(state: EnsembleState, model: PropagationModel, n_revolutions: int, *, 
     (``scenarios.build.impulse_on_members``, as ``propagate`` applies a manoeuvre's impulse);
     ``kwargs`` go to ``propagate_ensemble`` (``rng``, ``end_epoch``, ``rng_block``).
     """
-    from ..scenarios.build import impulse_on_members
-
-    done, end, spent = int(state.passes.max(initial=0)), int(state.passes.max(initial=0)) + int(n_revolutions), 0.0
-    for push in pushes:
-        if done < push.passes <= end:
-            if push.passes > done:
-                state = propagate_ensemble(state, model, n_revolutions=push.passes - done, record=("status",),
-                                           **kwargs).final
-            state, done, spent = impulse_on_members(state, push.epoch, push.delta_v, model), push.passes, \
-                spent + push.propellant
+    done = int(state.passes.max(initial=0))
+    end, spent = done + int(n_revolutions), 0.0
+    for push in [p for p in pushes if done < p.passes <= end]:
+        state = propagate_ensemble(state, model, n_revolutions=push.passes - done, record=("status",), **kwargs).final
+        state = impulse_on_members(state, push.epoch, push.delta_v, model)
+        done, spent = push.passes, spent + push.propellant
     if end > done:
         state = propagate_ensemble(state, model, n_revolutions=end - done, record=("status",), **kwargs).final
     return state, spent
