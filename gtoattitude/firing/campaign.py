@@ -13,8 +13,9 @@ A scenario with ``[[apogee_burn]]`` tables, an ``[engine]`` and a ``[spacecraft]
    a burn centred on an apogee ignites half its duration before the mean apogee epoch (M = pi);
 3. the osculating state at cut-off becomes mean elements again (``luni_solar.osculating_to_mean``,
    or ``j2.osculating_to_mean`` without the Sun and Moon) and the loop goes on on the new orbit;
-   the spin axis is the burn's attitude (the reorientation before each burn is taken as exact:
-   the ``[[manoeuvre]]`` chain is not coupled to the burns), H is kept (no torque about the axis),
+   the spin axis is the burn's attitude (the reorientation before each burn is taken as exact;
+   a ``[[manoeuvre]]`` chain before the first burn pushes the orbit and spends propellant,
+   ``pushes``, and :func:`fly_campaign` also turns the axis by it), H is kept (no torque about the axis),
    the mass drops by the propellant burnt, I_z and I_t move linearly in the propellant mass
    between the dry and wet values, and the spin rate is H / I_z (the exhaust leaves along the
    axis and carries no axial angular momentum; jet damping and propellant swirl are not
@@ -60,7 +61,7 @@ from ..propagator.ephemeris import mean_elements as ephemeris_mean_elements
 from ..propagator.loop.state import EnsembleState
 from ..propagator.orbit import j2
 from ..propagator.orbit.kepler import KeplerElements, seconds_to_timedelta, state_vectors
-from ..scenarios.build import BLOCK_MEMBERS, block_generators
+from ..scenarios.build import BLOCK_MEMBERS, block_generators, manoeuvre_on_members
 from ..scenarios.schema import ScenarioError
 from .finite_burn import ArcLoss, BurnArc, apsides_and_inclination, arc_loss, fly_burn
 from .sequence import FinalOrbit, split_targets
@@ -689,7 +690,7 @@ class CampaignRun:
 
 
 def fly_campaign(campaign: Campaign, setup, *, n_members: int, seed: int | None, record=None, progress=None,
-                 plan: FlownCampaign | None = None) -> CampaignRun:
+                 plan: FlownCampaign | None = None, manoeuvres=()) -> CampaignRun:
     """Propagate ``n_members`` copies of the scenario's satellite through the campaign's burns.
 
     The burns are those of the nominal :func:`plan_campaign` (``plan``, solved here when not
@@ -698,7 +699,11 @@ def fly_campaign(campaign: Campaign, setup, *, n_members: int, seed: int | None,
     density variability only.  The loop runs ``setup.n_revolutions`` passes in all, with the
     random streams of ``scenarios.build.block_generators(seed, n_members)`` carried across the
     burns (the results do not depend on where the burns split the run); the burns after the
-    run's last pass are not flown (``CampaignRun.n_flown``).
+    run's last pass are not flown (``CampaignRun.n_flown``).  ``manoeuvres`` (the stages
+    ``(apogee, move, impulse)`` of ``firing.run_chain``, before the first burn) are flown after
+    ``apogee`` passes as ``scenarios.build.propagate_chunks`` flies them
+    (``scenarios.build.manoeuvre_on_members``); their impulses should be ``plan``'s pushes
+    (``closed_loop.pushed_chain``), so that the burns start from the orbit and mass they were solved on.
 
     Raises
     ------
@@ -710,10 +715,16 @@ def fly_campaign(campaign: Campaign, setup, *, n_members: int, seed: int | None,
     generators = block_generators(seed, n_members)
     state, model, parts, done = setup.initial_state(n_members), setup.model, [], 0
     kwargs = dict(rng=generators, end_epoch=setup.end_epoch, progress=progress, record=record, rng_block=BLOCK_MEMBERS)
-    for rec in flown:
-        parts.append(propagate_ensemble(state, model, n_revolutions=rec.passes_before - done, **kwargs))
-        state, done = fly_on_members(parts[-1].final, rec, campaign.engine, model), rec.passes_before
-        model = model_after(model, rec.axial_inertia, rec.transverse_inertia)
+    events = sorted([(int(m[0]), m) for m in manoeuvres] + [(rec.passes_before, rec) for rec in flown],
+                    key=lambda e: (e[0], isinstance(e[1], BurnRecord)))
+    for passes, event in events:
+        parts.append(propagate_ensemble(state, model, n_revolutions=passes - done, **kwargs))
+        state, done = parts[-1].final, passes
+        if isinstance(event, BurnRecord):
+            state = fly_on_members(state, event, campaign.engine, model)
+            model = model_after(model, event.axial_inertia, event.transverse_inertia)
+        else:
+            state = manoeuvre_on_members(state, event, model)
     parts.append(propagate_ensemble(state, model, n_revolutions=setup.n_revolutions - done, **kwargs))
     records = {k: np.concatenate([p.records[k] for p in parts]) for k in parts[0].records}
     return CampaignRun(plan, History(records, parts[0].initial, parts[-1].final), len(flown))

@@ -469,12 +469,7 @@ def propagate_chunks(
         parts, current = [], state[start:stop]
         for k, n_passes in enumerate(stages):
             if k:  # manoeuvre k - 1 at the apogee between the stages, by the members still flying
-                flying = (current.status == ACTIVE)[:, None]
-                move = manoeuvres[k - 1][1]
-                current = dataclasses.replace(current, spin_axis=np.where(flying, move(current.spin_axis),
-                                                                          current.spin_axis))
-                if len(manoeuvres[k - 1]) > 2 and manoeuvres[k - 1][2] is not None:
-                    current = impulse_on_members(current, *manoeuvres[k - 1][2], setup.model)
+                current = manoeuvre_on_members(current, manoeuvres[k - 1], setup.model)
             parts.append(propagate_ensemble(current, setup.model, n_revolutions=int(n_passes), rng=gens,
                                             end_epoch=setup.end_epoch, progress=progress, record=record,
                                             rng_block=BLOCK_MEMBERS))
@@ -482,6 +477,19 @@ def propagate_chunks(
         yield parts[0] if len(parts) == 1 else History(
             {k: np.concatenate([p.records[k] for p in parts]) for k in parts[0].records}, parts[0].initial,
             parts[-1].final)
+
+
+def manoeuvre_on_members(state: EnsembleState, stage: tuple, model: PropagationModel) -> EnsembleState:
+    """``state`` after the manoeuvre ``stage`` = ``(apogee, move[, (epoch, delta_v) or None])`` of the active members.
+
+    Their axes (N, 3) become ``move(axes)``; with an impulse, their orbit is moved by it
+    (:func:`impulse_on_members`).  As :func:`propagate_chunks` flies its ``manoeuvres``.
+    """
+    flying = (state.status == ACTIVE)[:, None]
+    state = dataclasses.replace(state, spin_axis=np.where(flying, stage[1](state.spin_axis), state.spin_axis))
+    if len(stage) > 2 and stage[2] is not None:
+        state = impulse_on_members(state, *stage[2], model)
+    return state
 
 
 def impulse_on_members(state: EnsembleState, epoch, delta_v, model: PropagationModel) -> EnsembleState:
