@@ -436,8 +436,12 @@ class ClosedLoopChain:
     open_linear: Budget
 
 
-def _closed_chain(scenario, setup, nominal, push: bool) -> tuple:
-    """(model to the first burn, manoeuvre events, determinations, push mass or None, closed-loop plans)."""
+def _closed_chain(scenario, setup, nominal, push: bool, determined: bool = True) -> tuple:
+    """(model to the first burn, manoeuvre events, determinations, push mass or None, closed-loop plans).
+
+    ``determined`` False: the plans without the determinations' covariances (the nominal sequences
+    do not depend on them, ``manoeuvre.plan_chain``), which are then not computed.
+    """
     from ..montecarlo.propagation import ScenarioEnsembleModel
     from .campaign import passes_before_apogee
     from .commands import manoeuvre_mass
@@ -453,24 +457,38 @@ def _closed_chain(scenario, setup, nominal, push: bool) -> tuple:
                             f"burn (after {passes} loop passes), got {events[-1].apogee}")
     dets = parse_determinations(scenario.determinations)
     mass = manoeuvre_mass(scenario.records) if push else None
-    determine = determiner(model, events, dets, scenario.where)
+    determine = determiner(model, events, dets, scenario.where) if determined else None
     _, plans = plan_chain(model, events, nominal.records[0].direction, determine=determine, push_mass=mass)
     return model, events, dets, mass, plans
+
+
+def nominal_chain(scenario, setup, nominal) -> tuple:
+    """The chain's nominal plans (``manoeuvre.ManoeuvrePlan``, in order), as :func:`chain_pushes` plans them.
+
+    Planned as :func:`campaign_chain` plans the chain (on ``nominal``'s first burn attitude, the
+    stages after each manoeuvre on the orbit its pulses push when a mass is known), without the
+    determinations' covariances: the sequences ``propagate`` flies (``operations.nominal_manoeuvres``).
+    """
+    return _closed_chain(scenario, setup, nominal, True, determined=False)[4]
+
+
+def _pushes(plans, mass) -> tuple:
+    from .campaign import Push
+    from .propellant import manoeuvre_impulses
+
+    return tuple(Push(int(p.event.apogee), epoch, np.asarray(dv, dtype=float), float(p.sequence.propellant))
+                 for p, (epoch, dv) in zip(plans, manoeuvre_impulses(plans, mass)))
 
 
 def chain_pushes(scenario, setup, nominal) -> tuple:
     """The nominal chain's pushes on the campaign's orbit before the first burn (``campaign.Push``, in order).
 
-    The closed-loop chain planned as :func:`campaign_chain` plans it (on ``nominal``'s first burn
-    attitude), each manoeuvre's impulse and propellant as ``propagate`` applies them
-    (``propellant.manoeuvre_impulses`` on ``commands.manoeuvre_mass``); () without a mass.
+    The chain of :func:`nominal_chain`, each manoeuvre's impulse and propellant as ``propagate``
+    applies them (``propellant.manoeuvre_impulses`` on ``commands.manoeuvre_mass``); () without a mass.
     """
-    from .campaign import Push
-    from .propellant import manoeuvre_impulses
+    from .commands import manoeuvre_mass
 
-    _, _, _, mass, plans = _closed_chain(scenario, setup, nominal, True)
-    return tuple(Push(int(p.event.apogee), epoch, np.asarray(dv, dtype=float), float(p.sequence.propellant))
-                 for p, (epoch, dv) in zip(plans, manoeuvre_impulses(plans, mass)))
+    return _pushes(nominal_chain(scenario, setup, nominal), manoeuvre_mass(scenario.records))
 
 
 def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_loop: bool = True,
@@ -521,18 +539,28 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
                            closed_plans, dets, open_linear)
 
 
-def pushed_campaign(scenario, setup, campaign):
-    """The nominal ``campaign.FlownCampaign`` of a scenario with a ``[[manoeuvre]]`` chain, as ``plan`` flies it.
+def pushed_chain(scenario, setup, campaign) -> tuple:
+    """(the chain's nominal plans, the nominal ``campaign.FlownCampaign``) of a scenario with a ``[[manoeuvre]]`` chain.
 
-    Solved once (``campaign.plan_campaign``) for the chain's target, the first burn's attitude;
-    then, when the chain pushes the orbit (:func:`chain_pushes`: a mass is known), solved again
-    on the pushed orbit with the mass the pulses leave, carrying the pushes.
+    The campaign is solved once (``campaign.plan_campaign``) for the chain's target, the first
+    burn's attitude, on which the chain is planned (:func:`nominal_chain`); then, when the chain
+    pushes the orbit (a mass is known), solved again on the pushed orbit with the mass the pulses
+    leave, carrying the pushes (:func:`chain_pushes`).  ``plan`` flies this campaign; ``propagate``
+    flies these plans and this campaign.
     """
     from .campaign import plan_campaign
+    from .commands import manoeuvre_mass
 
     nominal = plan_campaign(campaign, setup)
-    pushes = chain_pushes(scenario, setup, nominal)
-    return plan_campaign(campaign, setup, pushes) if pushes else nominal
+    plans = nominal_chain(scenario, setup, nominal)
+    pushes = _pushes(plans, manoeuvre_mass(scenario.records))
+    return plans, (plan_campaign(campaign, setup, pushes) if pushes else nominal)
+
+
+def pushed_campaign(scenario, setup, campaign):
+    """The nominal ``campaign.FlownCampaign`` of a scenario with a ``[[manoeuvre]]`` chain, as ``plan`` flies it
+    (:func:`pushed_chain`)."""
+    return pushed_chain(scenario, setup, campaign)[1]
 
 
 def first_burn_target(scenario, setup=None, nominal=None) -> tuple[int, np.ndarray, float]:

@@ -346,7 +346,9 @@ def nominal_manoeuvres(scenario, setup=None) -> tuple:
 
     The sequences are the ones ``plan`` and ``montecarlo`` fly (``manoeuvre.plan_chain``: each
     from the nominal axis at its apogee to its target, the last to the pre-bias for the
-    ``[firing]`` target), executed without errors.
+    ``[firing]`` target), executed without errors.  With ``[[apogee_burn]]`` tables, the chain
+    ``plan`` pushes its campaign with (``closed_loop.nominal_chain``: to the pre-bias for the first
+    burn's attitude, the stages on the orbit the pulses push).
 
     Returns
     -------
@@ -359,14 +361,18 @@ def nominal_manoeuvres(scenario, setup=None) -> tuple:
     if not scenario.manoeuvres:
         return ()
     model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
-    events = scenario_manoeuvres(model)
     if scenario.apogee_burns:  # the chain to the first burn's attitude (firing/closed_loop.py)
-        from .closed_loop import first_burn_target
+        from .campaign import parse_campaign, plan_campaign
+        from .closed_loop import nominal_chain
 
-        passes, direction, _ = first_burn_target(scenario, model.setup)
-        plans = plan_chain(model.with_revolutions(passes), events, direction)[1]
+        plans = nominal_chain(scenario, model.setup, plan_campaign(parse_campaign(scenario), model.setup))
     else:
-        plans = _prebiased_for_firing(model, events, scenario.firing)
+        plans = _prebiased_for_firing(model, scenario_manoeuvres(model), scenario.firing)
+    return planned_moves(plans)
+
+
+def planned_moves(plans) -> tuple:
+    """Each ``ManoeuvrePlan`` of ``plans`` with its ``move(axes)`` (:func:`nominal_manoeuvres`)."""
     return tuple((m, _mover(m.sequence, m.model.sun)) for m in plans)
 
 
