@@ -99,10 +99,25 @@ def _print_written(output, run_arrays, written) -> None:
         print(f"wrote {path}")
 
 
+def _print_manoeuvres(chain) -> None:
+    """One line per manoeuvre ``chain`` (``firing.run_chain.ManoeuvreChain``) flew."""
+    import numpy as np
+
+    for k, (apogee, _, impulse) in enumerate(chain.stages):
+        pushed = ("its pulses' Delta v not applied to the orbit (no mass: [spacecraft] wet_mass_kg or "
+                  "[attitude] mass_kg)") if impulse is None else \
+            f"Delta v {np.linalg.norm(impulse[1]):.4f} m/s applied to the orbit at {str(impulse[0])[:23]} UTC"
+        print(f"applied the [[manoeuvre]] at apogee {apogee}: {chain.attrs['manoeuvre_n_pulses'][k]} "
+              f"pulses, {chain.attrs['manoeuvre_delta_z_deg'][k]:.4f} deg planned, "
+              f"{chain.attrs['manoeuvre_propellant_kg'][k]:.3f} kg; {pushed}")
+
+
 def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: dict, record) -> int:
-    """Fly the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run and products, print them."""
+    """Fly the chain and the nominal campaign's burns (``firing.campaign.fly_campaign``), write the run and products,
+    print them."""
     from ..firing.campaign import burn_attributes, fly_campaign
     from ..firing.propellant import propellant_budget
+    from ..firing.run_chain import campaign_run_chain
     from ..outputs.campaign_report import campaign_lines
     from ..store.run_file import RunArrays, write_run
     from ..firing.commands import campaign_burn_records
@@ -110,26 +125,28 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
     from ._options import check_memory
     from ._products import write_campaign_products
 
-    if scenario.manoeuvres:  # the chain before the first burn is not flown here (nor checked against the run)
-        print("gtoattitude propagate: warning: the [[manoeuvre]] chain before the first burn is flown by `plan` "
-              "(closed loop, docs/campaign.md); propagate flies the burns on their commanded attitudes",
-              file=sys.stderr)
+    chain, nominal = campaign_run_chain(scenario, setup, campaign)  # plan's chain and the burns solved after it
     check_memory(setup.n_revolutions, args.samples, member_pass_bytes=_member_pass_bytes(record))
     with _progress_bar(setup.n_revolutions, scenario.name, quiet=args.quiet) as update:
-        flown = fly_campaign(campaign, setup, n_members=args.samples, seed=seed, progress=update, record=record)
+        flown = fly_campaign(campaign, setup, n_members=args.samples, seed=seed, progress=update, record=record,
+                             plan=nominal, manoeuvres=chain.stages)
     run_arrays = RunArrays.from_history(flown.history)
     write_run(output, run_arrays, scenario_text=scenario.text, scenario_name=scenario.name,
               scenario_source=scenario.source, seed=seed, overwrite=args.overwrite,
-              extra_attrs=burn_attributes(flown.plan, flown.n_flown))
+              extra_attrs=chain.attrs | burn_attributes(flown.plan, flown.n_flown))
     if args.burns_csv and flown.n_flown:
         write_burns_csv(args.burns_csv, campaign_burn_records(flown.plan.records[:flown.n_flown]))
     written = write_campaign_products(products, scenario, setup, run_arrays, flown, campaign.engine)
     if not args.quiet:
+        _print_manoeuvres(chain)
+        if scenario.determinations:
+            print("the manoeuvres after a [[determination]] fly their nominal commands (open loop); `plan` plans "
+                  "them member by member from each member's determined axis (closed loop)")
         print(f"{len(flown.plan.records)} apogee-engine burns (nominal plan, flown by every member; post-burn orbit "
               "osculating at cut-off, EME2000):")
         for line in campaign_lines([r.as_row() for r in flown.plan.records]):
             print(line)
-        print(propellant_budget((), flown.plan.records, scenario.records).line())
+        print(propellant_budget(chain.plans, flown.plan.records, scenario.records).line())
         if flown.n_flown < len(flown.plan.records):
             later = flown.plan.records[flown.n_flown]
             print(f"burns {flown.n_flown + 1} to {len(flown.plan.records)} lie beyond the run's {setup.n_revolutions} "
@@ -195,13 +212,7 @@ def run(args: argparse.Namespace) -> int:
         return 130
     written = write_products(products, scenario, setup, run_arrays, chain.plans)
     if not args.quiet:
-        for k, (apogee, _, impulse) in enumerate(chain.stages):
-            pushed = ("its pulses' Delta v not applied to the orbit (no mass: [spacecraft] wet_mass_kg or "
-                      "[attitude] mass_kg)") if impulse is None else \
-                f"Delta v {np.linalg.norm(impulse[1]):.4f} m/s applied to the orbit at {str(impulse[0])[:23]} UTC"
-            print(f"applied the [[manoeuvre]] at apogee {apogee}: {chain.attrs['manoeuvre_n_pulses'][k]} "
-                  f"pulses, {chain.attrs['manoeuvre_delta_z_deg'][k]:.4f} deg planned, "
-                  f"{chain.attrs['manoeuvre_propellant_kg'][k]:.3f} kg; {pushed}")
+        _print_manoeuvres(chain)
         if chain.stages:
             print(chain.budget.line())
         _print_written(output, run_arrays, written)

@@ -3,8 +3,11 @@
 The sequences are the nominal ones of ``plan`` and ``montecarlo`` (``operations.nominal_manoeuvres``,
 from the scenario's records and the ``ScenarioSetup`` the run already built); with a mass
 (``commands.manoeuvre_mass``) each entry carries the impulse of its pulses for the orbit
-(``propellant.manoeuvre_impulses``).  Angles in the attributes are degrees, as the run file's
-layout (docs/hdf5-layout.md) has them; epochs UTC.
+(``propellant.manoeuvre_impulses``).  For a transfer campaign (:func:`campaign_run_chain`) they
+are the chain ``plan`` pushes its nominal campaign with (``closed_loop.pushed_chain``), flown
+open loop: a trim after a ``[[determination]]`` flies its nominal commands, where ``plan``
+plans it member by member from each member's determined axis.  Angles in the attributes are
+degrees, as the run file's layout (docs/hdf5-layout.md) has them; epochs UTC.
 """
 
 from __future__ import annotations
@@ -51,13 +54,40 @@ def run_chain(scenario, setup) -> ManoeuvreChain:
         return ManoeuvreChain()
     from .operations import nominal_manoeuvres  # scipy.stats with it: only when there is a chain
 
+    _check_apogees(scenario, setup)
+    return _chain(scenario, nominal_manoeuvres(scenario, setup))
+
+
+def campaign_run_chain(scenario, setup, campaign) -> tuple:
+    """(the chain, the nominal ``campaign.FlownCampaign``) a ``propagate`` of the campaign ``campaign`` flies.
+
+    The chain (empty without ``[[manoeuvre]]``) and the campaign are ``plan``'s
+    (``closed_loop.pushed_chain``): the burns solved on the orbit the chain's pulses push, with the
+    mass they leave; the budget counts the burns' propellant too.  Raises as :func:`run_chain`.
+    """
+    from .campaign import plan_campaign
+
+    if not scenario.manoeuvres:
+        return ManoeuvreChain(), plan_campaign(campaign, setup)
+    from .closed_loop import pushed_chain
+    from .operations import planned_moves
+
+    _check_apogees(scenario, setup)
+    plans, nominal = pushed_chain(scenario, setup, campaign)
+    return _chain(scenario, planned_moves(plans), nominal.records), nominal
+
+
+def _check_apogees(scenario, setup) -> None:
     n_revolutions = setup.n_revolutions
     for k, table in enumerate(scenario.manoeuvres):
         if table.apogee >= n_revolutions:
             raise ValueError(f"{scenario.where(f'manoeuvre[{k}].apogee')}: apogee {table.apogee} lies at or beyond "
                              f"the end of the run (revolutions = {n_revolutions}); the manoeuvre needs revolutions "
                              f">= {table.apogee + 1}")
-    chain = nominal_manoeuvres(scenario, setup)
+
+
+def _chain(scenario, chain, burns=()) -> ManoeuvreChain:
+    """The run's chain of the planned ``(plan, move)`` pairs ``chain``; ``burns`` the campaign's ``BurnRecord``s."""
     plans = tuple(m for m, _ in chain)
     impulses = manoeuvre_impulses(plans, manoeuvre_mass(scenario.records)) or (None,) * len(chain)
     ends = [radec_from_unit(m.sequence.axes[-1]) for m in plans]
@@ -69,7 +99,7 @@ def run_chain(scenario, setup) -> ManoeuvreChain:
              "manoeuvre_end_dec_deg": np.degrees([dec for _, dec in ends]),
              "manoeuvre_epoch": [str(np.datetime_as_string(m.epoch, unit="ms")) for m in plans],
              "manoeuvre_propellant_kg": np.array([m.sequence.propellant for m in plans])}
-    budget = propellant_budget(plans, (), scenario.records)
+    budget = propellant_budget(plans, burns, scenario.records)
     attrs["propellant_total_kg"] = budget.total
     if budget.margin is not None:
         attrs["propellant_margin_kg"] = budget.margin
