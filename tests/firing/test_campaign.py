@@ -243,6 +243,7 @@ def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
     out, table = tmp_path / "leop.h5", tmp_path / "burns.csv"
     assert main(["propagate", "spinner-leop", "-o", str(out), "--seed", "1", "--burns-csv", str(table)]) == 0
     text = capsys.readouterr().out
+    assert "[[manoeuvre]]" not in text  # spinner-leop has none: the burns only, from the epoch's orbit and mass
     lines = text.splitlines()
     header = next(n for n, row in enumerate(lines) if row.startswith("burn "))
     assert "ignition UTC" in lines[header] and "loss m/s" in lines[header] and "spin rpm" in lines[header]
@@ -253,6 +254,7 @@ def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
         assert list(f.attrs["burn_burn"]) == [1, 2, 3]
         np.testing.assert_allclose(f.attrs["burn_inclination_deg"], [t[1] for t in TARGETS], atol=1e-3)
         assert len(f.attrs["burn_ignition_utc"]) == 3
+        assert "manoeuvre_apogee" not in f.attrs and "propellant_total_kg" not in f.attrs
     # the CSV: what an operator commands, as spinner-leop-fixed holds it (its digits: 1 ms, 1e-6 deg)
     with table.open() as handle:
         burns = list(csv.DictReader(handle))

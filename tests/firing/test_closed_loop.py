@@ -281,17 +281,6 @@ def test_plan_prints_the_closed_loop_budget(tmp_path, capsys):
     assert "propellant: 2 reorientation(s)" in out
 
 
-def test_propagate_of_the_campaign_warns_that_plan_flies_the_chain(tmp_path, capsys):
-    from gtoattitude.cli import main
-
-    # 2 passes: the trim at apogee 3 lies beyond the run, which a [[manoeuvre]] flown by propagate may not
-    assert main(["propagate", "spinner-leop-loop", "--revolutions", "2", "--seed", "1", "-o",
-                 str(tmp_path / "r.h5")]) == 0
-    captured = capsys.readouterr()
-    assert "warning: the [[manoeuvre]] chain before the first burn is flown by `plan`" in captured.err
-    assert "applied the [[manoeuvre]]" not in captured.out
-
-
 # ----------------------------------------------------------------------------------------------
 # The pulses' push on the chain's orbit
 # ----------------------------------------------------------------------------------------------

@@ -1,0 +1,117 @@
+"""``gtoattitude propagate`` of a campaign flies its ``[[manoeuvre]]`` chain, as ``plan`` does (issue 19 §5, 20 §1).
+
+spinner-leop-loop: a slew at apogee 2, a trim at apogee 3 (after a determination), burns at
+apogees 4, 6, 8.  One member (no density variability: the nominal), nominal pulses (propagate
+flies no execution errors).  The run is checked against independent paths: the sequences
+``manoeuvre.plan_chain`` plans (the slew's planned end ``sequence.axes[-1]``, from
+``reorientation.plan_sequence``'s pulses, not the ``pulse_ends`` kernel the run moves the axis
+with), the orbit ``campaign.coast`` flies with ``plan``'s pushes, and the masses and burn
+attitudes of ``closed_loop.pushed_campaign``, the campaign ``plan`` solves.
+"""
+
+import dataclasses
+
+import h5py
+import numpy as np
+import pytest
+
+from gtoattitude.cli import main
+from gtoattitude.firing.campaign import coast, fly_campaign, parse_campaign, plan_campaign
+from gtoattitude.firing.closed_loop import first_burn_target, pushed_campaign
+from gtoattitude.firing.manoeuvre import parse_manoeuvres, plan_chain
+from gtoattitude.firing.run_chain import campaign_run_chain
+from gtoattitude.models.vectors import angle_between
+from gtoattitude.scenarios.build import build_setup
+from gtoattitude.scenarios.loader import load_scenario
+
+ROUNDING = 1e-12  # rad: the same rotation through two code paths, differing only by float rounding
+WET = 2000.0  # kg, spinner-leop-loop's [spacecraft] wet_mass_kg, the chain's push mass
+
+
+@pytest.fixture(scope="module")
+def leop():
+    scenario = load_scenario("spinner-leop-loop")
+    setup = build_setup(scenario)
+    return scenario, setup, parse_campaign(scenario)
+
+
+@pytest.fixture(scope="module")
+def pushed(leop):
+    return pushed_campaign(*leop)
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    """propagate spinner-leop-loop over 5 passes (the chain and burn 1, after pass 4): (attrs, axes before each
+    kick, stdout, stderr)."""
+    import contextlib
+    import io
+
+    out = tmp_path_factory.mktemp("chain") / "loop.h5"
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        assert main(["propagate", "spinner-leop-loop", "--revolutions", "5", "--seed", "1", "-o", str(out)]) == 0
+    with h5py.File(out) as f:
+        return dict(f.attrs), f["perigee/spin_axis_before"][:, 0], stdout.getvalue(), stderr.getvalue()
+
+
+def test_the_axis_after_each_manoeuvre_is_its_planned_end_and_after_burn_1_its_attitude(leop, pushed, flown):
+    scenario, setup, _ = leop
+    attrs, before, out, _ = flown
+    from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
+
+    # the chain as plan_chain plans it for the campaign: to the pre-bias for the first burn's attitude, the
+    # stages on the orbit the pulses push (2000 kg less the propellant before)
+    model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
+    passes, direction, _ = first_burn_target(scenario, setup)
+    events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=setup.angular_momentum,
+                              spin_rate=scenario.attitude.spin_rate)
+    _, plans = plan_chain(model.with_revolutions(passes), events, direction, push_mass=WET)
+    assert passes == 4 and list(attrs["manoeuvre_apogee"]) == [2, 3]
+    # the loop moves the axis at perigees only: the axis at perigee 3 (4) is the slew's (trim's) end
+    assert angle_between(before[2], plans[0].sequence.axes[-1]) < ROUNDING
+    assert angle_between(before[3], plans[1].sequence.axes[-1]) < ROUNDING
+    assert angle_between(before[2], before[1]) > np.radians(17.0)  # the slew turned it (17.1 deg planned)
+    assert list(attrs["manoeuvre_n_pulses"]) == [p.sequence.n_pulses for p in plans]
+    # burn 1 (after pass 4) flies plan's commanded attitude, solved on the pushed orbit
+    assert angle_between(before[4], pushed.records[0].direction) < ROUNDING
+    assert "applied the [[manoeuvre]] at apogee 2: 3015 pulses" in out
+    assert "applied the [[manoeuvre]] at apogee 3:" in out
+
+
+def test_the_mass_at_burn_1_is_plans_less_the_pulses_propellant(leop, pushed, flown):
+    _, setup, campaign = leop
+    attrs, _, out, err = flown
+    spent = float(np.sum(attrs["manoeuvre_propellant_kg"]))
+    assert spent == pytest.approx(4.926, abs=1e-3)  # 4.191 + 0.735 kg: 3544 pulses of 20 N at Isp 220 s
+    assert WET - spent == pytest.approx(pushed.records[0].mass_before, abs=1e-6)
+    assert attrs["burn_mass_after_kg"][0] == pytest.approx(pushed.records[0].mass_after, abs=1e-6)
+    plain = plan_campaign(campaign, setup)  # without the chain: ~5 kg heavier, which the run no longer flies
+    assert abs(attrs["burn_mass_after_kg"][0] - plain.records[0].mass_after) > 1.0
+    np.testing.assert_allclose(np.linalg.norm(attrs["manoeuvre_delta_v_m_s"], axis=1), [4.504, 0.794], atol=1e-3)
+    assert "open loop" in out and "2 reorientation(s) 4.926 kg + 3 burn(s)" in out
+    assert "warning" not in err
+
+
+def test_the_orbit_at_burn_1_is_the_one_plan_solved_it_on(leop, pushed):
+    scenario, setup, campaign = leop
+    chain, nominal = campaign_run_chain(scenario, setup, campaign)
+    assert [s[0] for s in chain.stages] == [p.passes for p in pushed.pushes]
+    short = build_setup(scenario, n_revolutions=4)  # up to burn 1, which is then not flown
+    run = fly_campaign(campaign, short, n_members=1, seed=0, plan=nominal, manoeuvres=chain.stages)
+    assert run.n_flown == 0
+    model = dataclasses.replace(setup.model, variability=None)
+    kwargs = dict(rng=np.random.default_rng(0), end_epoch=setup.end_epoch)
+    expected = coast(setup.initial_state(1), model, 4, pushes=pushed.pushes, **kwargs)[0].elements
+    unpushed = coast(setup.initial_state(1), model, 4, **kwargs)[0].elements
+    got = run.history.final.elements
+    perigee = [float(el.a[0] * (1.0 - el.e[0])) for el in (got, expected, unpushed)]
+    assert abs(perigee[0] - perigee[1]) < 1.0  # m
+    assert abs(float(got.a[0] - expected.a[0])) < 1.0
+    assert abs(perigee[1] - perigee[2]) > 10e3  # the pushes raise perigee 4 by tens of km: the test can see them
+
+
+def test_a_run_ending_before_a_manoeuvre_is_a_one_line_error(tmp_path, capsys):
+    assert main(["propagate", "spinner-leop-loop", "--revolutions", "3", "-o", str(tmp_path / "r.h5")]) == 2
+    err = capsys.readouterr().err
+    assert "manoeuvre[1].apogee" in err and "needs revolutions >= 4" in err
