@@ -66,11 +66,17 @@ def check_campaign_products(checked: dict, args, scenario) -> None:
     if "aem" in checked["paths"] and args.samples > 1:
         raise ValueError(f"--aem with --samples {args.samples}: a scenario with [[apogee_burn]] tables "
                          f"({scenario.name}) writes member 0's spin axis only; use --samples 1")
+    for name in ("oem", "aem"):  # their segments are cut at the burns only, not at the chain's slews and pushes
+        if name in checked["paths"] and scenario.manoeuvres:
+            raise ValueError(f"--{name}: not written for a scenario with both [[apogee_burn]] and [[manoeuvre]] "
+                             f"tables ({scenario.name}); --opm and --pulses-csv are")
 
 
-def write_campaign_products(checked: dict, scenario, setup, run_arrays, flown, engine) -> list:
-    """Write the requested products of a run through a campaign (``flown``: ``firing.campaign.CampaignRun``)."""
+def write_campaign_products(checked: dict, scenario, setup, run_arrays, flown, engine, plans=()) -> list:
+    """Write the requested products of a run through a campaign (``flown``: ``firing.campaign.CampaignRun``;
+    ``plans``: the ``ManoeuvrePlan`` chain flown before the burns)."""
     from ..firing import campaign_products as cp
+    from ..firing.commands import manoeuvre_maneuvers, manoeuvre_mass
     from ..store.ccsds import SpaceObject
 
     paths, written = checked["paths"], []
@@ -84,8 +90,19 @@ def write_campaign_products(checked: dict, scenario, setup, run_arrays, flown, e
         written.append(cp.write_campaign_aem(paths["aem"], space_object, run_arrays.initial, run_arrays.records, burns,
                                              scenario.attitude.axial_inertia))
     if "opm" in paths:
-        written.append(_initial_opm(paths["opm"], space_object, run_arrays, setup, cp.campaign_maneuvers(burns)))
+        chain = manoeuvre_maneuvers(plans, manoeuvre_mass(scenario.records)) if plans else []
+        written.append(_initial_opm(paths["opm"], space_object, run_arrays, setup,
+                                    chain + cp.campaign_maneuvers(burns)))
+    if "pulses_csv" in paths:
+        written.append(_pulses_csv(paths["pulses_csv"], plans))
     return written
+
+
+def _pulses_csv(path, plans):
+    from ..firing.commands import pulse_records
+    from ..store.csv_tables import write_pulses_csv
+
+    return write_pulses_csv(path, pulse_records(plans))
 
 
 def _initial_opm(path, space_object, run_arrays, setup, maneuvers):
@@ -129,8 +146,5 @@ def write_products(checked: dict, scenario, setup, run_arrays, plans) -> list:
         maneuvers = manoeuvre_maneuvers(plans, manoeuvre_mass(scenario.records)) if plans else []
         written.append(_initial_opm(paths["opm"], space_object, run_arrays, setup, maneuvers))
     if "pulses_csv" in paths:
-        from ..firing.commands import pulse_records
-        from ..store.csv_tables import write_pulses_csv
-
-        written.append(write_pulses_csv(paths["pulses_csv"], pulse_records(plans)))
+        written.append(_pulses_csv(paths["pulses_csv"], plans))
     return written

@@ -136,7 +136,7 @@ def _run_campaign(args, scenario, setup, campaign, output, seed: int, products: 
               extra_attrs=chain.attrs | burn_attributes(flown.plan, flown.n_flown))
     if args.burns_csv and flown.n_flown:
         write_burns_csv(args.burns_csv, campaign_burn_records(flown.plan.records[:flown.n_flown]))
-    written = write_campaign_products(products, scenario, setup, run_arrays, flown, campaign.engine)
+    written = write_campaign_products(products, scenario, setup, run_arrays, flown, campaign.engine, chain.plans)
     if not args.quiet:
         _print_manoeuvres(chain)
         if scenario.determinations:

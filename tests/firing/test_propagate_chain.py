@@ -47,17 +47,19 @@ def flown(tmp_path_factory):
     import contextlib
     import io
 
-    out = tmp_path_factory.mktemp("chain") / "loop.h5"
+    folder = tmp_path_factory.mktemp("chain")
+    out = folder / "loop.h5"
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        assert main(["propagate", "spinner-leop-loop", "--revolutions", "5", "--seed", "1", "-o", str(out)]) == 0
+        assert main(["propagate", "spinner-leop-loop", "--revolutions", "5", "--seed", "1", "-o", str(out),
+                     "--opm", str(folder / "loop.opm"), "--pulses-csv", str(folder / "pulses.csv")]) == 0
     with h5py.File(out) as f:
-        return dict(f.attrs), f["perigee/spin_axis_before"][:, 0], stdout.getvalue(), stderr.getvalue()
+        return dict(f.attrs), f["perigee/spin_axis_before"][:, 0], stdout.getvalue(), stderr.getvalue(), folder
 
 
 def test_the_axis_after_each_manoeuvre_is_its_planned_end_and_after_burn_1_its_attitude(leop, pushed, flown):
     scenario, setup, _ = leop
-    attrs, before, out, _ = flown
+    attrs, before, out, _, _ = flown
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
 
     # the chain as plan_chain plans it for the campaign: to the pre-bias for the first burn's attitude, the
@@ -81,7 +83,7 @@ def test_the_axis_after_each_manoeuvre_is_its_planned_end_and_after_burn_1_its_a
 
 def test_the_mass_at_burn_1_is_plans_less_the_pulses_propellant(leop, pushed, flown):
     _, setup, campaign = leop
-    attrs, _, out, err = flown
+    attrs, _, out, err, _ = flown
     spent = float(np.sum(attrs["manoeuvre_propellant_kg"]))
     assert spent == pytest.approx(4.926, abs=1e-3)  # 4.191 + 0.735 kg: 3544 pulses of 20 N at Isp 220 s
     assert WET - spent == pytest.approx(pushed.records[0].mass_before, abs=1e-6)
@@ -115,3 +117,25 @@ def test_a_run_ending_before_a_manoeuvre_is_a_one_line_error(tmp_path, capsys):
     assert main(["propagate", "spinner-leop-loop", "--revolutions", "3", "-o", str(tmp_path / "r.h5")]) == 2
     err = capsys.readouterr().err
     assert "manoeuvre[1].apogee" in err and "needs revolutions >= 4" in err
+
+
+def test_the_opm_and_the_pulse_list_hold_the_chain_before_the_burns(flown):
+    attrs, _, _, _, folder = flown
+    opm = (folder / "loop.opm").read_text()
+    # the slew, the trim and burn 1 (the only burn within the 5 passes), in time order
+    ignitions = [line.split("=")[1].strip() for line in opm.splitlines() if line.startswith("MAN_EPOCH_IGNITION")]
+    assert len(ignitions) == 3 and ignitions == sorted(ignitions)
+    gap = [np.datetime64(ignitions[k], "ns") - np.datetime64(t, "ns") for k, t in
+           ((0, attrs["manoeuvre_epoch"][0]), (1, attrs["manoeuvre_epoch"][1]), (2, attrs["burn_ignition_utc"][0]))]
+    spin = np.timedelta64(600, "ms")  # 100 rpm: each first pulse within a spin of its manoeuvre's epoch
+    assert np.timedelta64(0) <= gap[0] < spin and np.timedelta64(0) <= gap[1] < spin
+    assert abs(gap[2]) <= np.timedelta64(1, "ms")
+    rows = (folder / "pulses.csv").read_text().strip().splitlines()
+    assert len(rows) - 1 == int(np.sum(attrs["manoeuvre_n_pulses"]))  # a header, then one row a pulse
+
+
+def test_the_oem_of_a_campaign_with_a_chain_is_refused_before_any_work(tmp_path, capsys):
+    assert main(["propagate", "spinner-leop-loop", "-o", str(tmp_path / "r.h5"), "--oem", str(tmp_path / "r.oem")]) == 2
+    err = capsys.readouterr().err
+    assert "--oem: not written for a scenario with both [[apogee_burn]] and [[manoeuvre]]" in err
+    assert not (tmp_path / "r.h5").exists()
