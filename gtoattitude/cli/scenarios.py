@@ -61,16 +61,16 @@ def _check_firing_target(scenario, model) -> None:
         raise ValueError(f"{scenario.where('firing.target_inclination_deg')}: {exc}") from None
 
 
-def _check_propellant(scenario, setup, burn_records) -> str:
+def _check_propellant(scenario, setup, burn_records, plans=()) -> str:
     """The reorientations' and burns' propellant within ``[spacecraft] propellant_kg`` (else ValueError).
 
-    The reorientations are the nominal ``[[manoeuvre]]`` chain ``propagate`` flies (it needs the
-    ``[firing]`` target); returns the budget for the printed line ("" without reorientations).
+    The reorientations are the nominal ``[[manoeuvre]]`` chain ``propagate`` flies: ``plans``
+    (a campaign's chain), else the chain to the ``[firing]`` target; returns the budget for the
+    printed line ("" without reorientations).
     """
     from ..firing.propellant import check_budget, propellant_budget
 
-    plans = ()
-    if scenario.manoeuvres and scenario.firing is not None:
+    if not plans and scenario.manoeuvres and scenario.firing is not None:
         from ..firing.operations import nominal_manoeuvres
 
         plans = tuple(m for m, _ in nominal_manoeuvres(scenario, setup))
@@ -93,12 +93,17 @@ def check_scenario(args: argparse.Namespace) -> int:
     spec = parse_dispersions(scenario.dispersions, model.nominal_inputs(), scenario.where)
     _check_firing_target(scenario, model)
     campaign = parse_campaign(scenario)
-    burns, records, flown = "", (), None
+    burns, records, flown, chain = "", (), None, ()
     if campaign is not None:  # every target solved and its propellant counted: an unreachable one is named
-        flown = plan_campaign(campaign, model.setup)
+        if scenario.manoeuvres:  # as plan and propagate fly it: after the chain's pushes
+            from ..firing.closed_loop import pushed_chain
+
+            chain, flown = pushed_chain(scenario, model.setup, campaign)
+        else:
+            flown = plan_campaign(campaign, model.setup)
         records = flown.records
         burns = f"; {len(records)} burns solved, {sum(r.propellant for r in records):.1f} kg of propellant"
-    burns += _check_propellant(scenario, model.setup, records)
+    burns += _check_propellant(scenario, model.setup, records, chain)
     if scenario.determinations:
         from ..firing.closed_loop import check_chain
 

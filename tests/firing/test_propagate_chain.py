@@ -139,3 +139,12 @@ def test_the_oem_of_a_campaign_with_a_chain_is_refused_before_any_work(tmp_path,
     err = capsys.readouterr().err
     assert "--oem: not written for a scenario with both [[apogee_burn]] and [[manoeuvre]]" in err
     assert not (tmp_path / "r.h5").exists()
+
+
+def test_scenario_check_counts_the_propellant_plan_and_propagate_fly(pushed, capsys):
+    """``scenario check`` solves the campaign after the chain's pushes too, and counts the chain's pulses."""
+    assert main(["scenario", "check", "spinner-leop-loop"]) == 0
+    out = capsys.readouterr().out
+    burns = sum(r.propellant for r in pushed.records)
+    assert f"3 burns solved, {burns:.1f} kg of propellant" in out
+    assert f"2 reorientation(s) 4.926 kg + 3 burn(s) {burns:.3f} kg" in out
