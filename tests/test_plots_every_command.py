@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 import shutil
+import tomllib
 from importlib import resources
 from pathlib import Path
 
@@ -40,8 +41,11 @@ EXPECTED_PLOTS = {
 
 
 def _small_scenario(name: str, folder) -> str:
-    """The built-in TOML with 2 revolutions and one Sun-sensor sample every 20 min (a fast filter)."""
-    text = re.sub(r"(?m)^revolutions = .*$", "revolutions = 2", builtin_text(name))
+    """The built-in TOML with 2 revolutions (or one past its last [[manoeuvre]]'s apogee, which propagate
+    flies) and one Sun-sensor sample every 20 min (a fast filter)."""
+    text = builtin_text(name)
+    apogees = [m["apogee"] for m in tomllib.loads(text).get("manoeuvre", [])]
+    text = re.sub(r"(?m)^revolutions = .*$", f"revolutions = {max([2] + [a + 1 for a in apogees])}", text)
     if "[sensor]" in text:
         text = re.sub(r"(?m)^sample_interval_s = .*$", "sample_interval_s = 1200.0", text)
     else:
