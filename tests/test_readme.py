@@ -23,7 +23,7 @@ def test_python_example_runs_and_prints_a_plausible_kick(capsys):
 def test_the_first_two_commands_are_install_and_main_job_then_install_and_tests():
     blocks = re.findall(r"```\n(.*?)\n```", README, re.S)
     assert blocks[0].startswith("pip install -e . && gtoattitude propagate marecs-a -o run.h5")
-    assert blocks[1] == "pip install -e '.[test]' && pytest"
+    assert blocks[1] == "pip install -e '.[test]' && pytest -n 2 --dist loadfile"
     ci = (Path(__file__).parents[1] / ".ci" / "run").read_text(encoding="utf-8")
     assert blocks[1] in ci.splitlines()  # CI runs exactly the README's test command
 
