@@ -28,15 +28,7 @@ from gtoattitude.firing.campaign import fly_campaign, parse_campaign, plan_campa
 from gtoattitude.scenarios.build import build_setup, run_scenario
 from gtoattitude.scenarios.loader import load_scenario
 
-
-def _best(fn, repeat: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeat):
-        start = time.process_time()
-        fn()
-        times.append(time.process_time() - start)
-    return min(times)
+from _timing import best_cpu_time  # scripts/, first on sys.path when a script runs
 
 
 def main() -> None:
@@ -48,11 +40,11 @@ def main() -> None:
     scenario = load_scenario("spinner-leop")
     setup, campaign = build_setup(scenario), parse_campaign(scenario)
     plan = plan_campaign(campaign, setup)
-    seconds = _best(lambda: plan_campaign(campaign, setup), args.repeat)
+    seconds = best_cpu_time(lambda: plan_campaign(campaign, setup), args.repeat)
     print(f"A. nominal campaign, {len(plan.records)} burns solved: {seconds:.2f} s CPU (target <= 5 s: "
           f"{'met' if seconds <= 5.0 else 'NOT met'})")
-    burns = _best(lambda: fly_campaign(campaign, setup, n_members=args.members, seed=1, plan=plan), args.repeat)
-    plain = _best(lambda: run_scenario(setup, n_members=args.members, seed=1), args.repeat)
+    burns = best_cpu_time(lambda: fly_campaign(campaign, setup, n_members=args.members, seed=1, plan=plan), args.repeat)
+    plain = best_cpu_time(lambda: run_scenario(setup, n_members=args.members, seed=1), args.repeat)
     print(f"B. {args.members} members x {setup.n_revolutions} passes through the burns: {burns:.2f} s CPU; "
           f"without burns {plain:.2f} s; ratio {burns / plain:.2f}")
     if args.mc_members:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import time
 
 import numpy as np
 
@@ -27,15 +26,7 @@ from gtoattitude.propagator.ephemeris import advance
 from gtoattitude.scenarios.build import build_setup
 from gtoattitude.scenarios.loader import load_scenario
 
-
-def _best(fn, repeat: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeat):
-        start = time.process_time()
-        fn()
-        times.append(time.process_time() - start)
-    return min(times)
+from _timing import best_cpu_time  # scripts/, first on sys.path when a script runs
 
 
 def main() -> None:
@@ -49,7 +40,7 @@ def main() -> None:
     n = args.members
     runs = {}
     for name, rt in (("open", Retargeting(closed_loop=False)), ("closed", Retargeting.from_scenario(scenario))):
-        runs[name] = _best(lambda rt=rt: plan_campaign_montecarlo(campaign, setup, scenario, n_members=n, seed=1,
+        runs[name] = best_cpu_time(lambda rt=rt: plan_campaign_montecarlo(campaign, setup, scenario, n_members=n, seed=1,
                                                                   nominal=plan, retargeting=rt), args.repeat)
     mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=n, seed=1, nominal=plan)
     hp = burn_statistics(mc)[-1]["orbit"]["perigee_altitude_km"]["sigma"]
@@ -66,7 +57,7 @@ def main() -> None:
     el = determined_elements(el, model, errors)
     mass = mc.burns[1].mass_after
     cmd = retarget_members(sens, el, model, mass, campaign.engine, mass - campaign.mass.dry_mass)
-    seconds = _best(lambda: retarget_members(sens, el, model, mass, campaign.engine, mass - campaign.mass.dry_mass),
+    seconds = best_cpu_time(lambda: retarget_members(sens, el, model, mass, campaign.engine, mass - campaign.mass.dry_mass),
                     args.repeat)
     print(f"B. re-targeting burn 3 for {n} members: {seconds:.2f} s CPU, {cmd.iterations} quasi-Newton passes, "
           f"largest miss {np.max(cmd.miss):.4f} of the tolerances")
