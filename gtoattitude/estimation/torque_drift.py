@@ -36,8 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..propagator.orbit.kepler import KeplerElements, eccentric_to_mean, true_to_eccentric
-from ..propagator.torques.between_passes import RevolutionIntegrals, TorqueModel, _arc_start, _osculating, revolution_integrals, \
-    torque_step
+from ..propagator.torques.between_passes import (RevolutionIntegrals, TorqueModel, arc_start_anomalies,
+                                                 perigee_elements_from_rows, revolution_integrals, torque_step)
 
 N_TIME_NODES = 17
 N_ANOMALY_NODES = 49
@@ -123,7 +123,7 @@ class TorqueDrift:
             starts[arc], periods[arc] = start, (ends[arc] - start) / length
         orbit_rows = np.concatenate([np.arange(t.size), [t.size - 1]])
         arc_epochs = np.concatenate([epochs, [epochs[-1] + np.timedelta64(int(round(last * 1e9)), "ns")]])
-        orbits = _osculating(osc[orbit_rows], arc_epochs)
+        orbits = perigee_elements_from_rows(osc[orbit_rows], arc_epochs)
         lengths = (ends - starts) / periods
         nodes = _arc_nodes(orbits, starts, ends, lengths)
         K = nodes.shape[1]
@@ -256,7 +256,7 @@ def _arc_nodes(orbits, starts, ends, lengths) -> np.ndarray:
     """Node times (P + 1, K): uniform in time and in true anomaly over each arc, sorted."""
     u = np.linspace(0.0, 1.0, N_TIME_NODES)
     in_time = starts[:, None] + u * (ends - starts)[:, None]
-    _, f1 = _arc_start(orbits, lengths)
+    _, f1 = arc_start_anomalies(orbits, lengths)
     f = f1[:, None] * (1.0 - np.linspace(0.0, 1.0, N_ANOMALY_NODES))  # f_1 .. 0
     e = orbits.e[:, None]
     M = eccentric_to_mean(true_to_eccentric(f, e), e)  # in [-2 pi lengths, 0]

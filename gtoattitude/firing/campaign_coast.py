@@ -45,7 +45,7 @@ from .campaign_plan import (
     SIGMA_KEYS,
     BurnErrors,
     CampaignMonteCarlo,
-    _scenario_draws,
+    scenario_draws,
     orbit_quantities,
 )
 
@@ -97,7 +97,7 @@ def coast_after_burns(mc: CampaignMonteCarlo, setup, scenario, *, dispersions=No
     n, burn = mc.n_members, mc.burns[-1]
     errors = mc.errors if isinstance(mc.errors, BurnErrors) else BurnErrors.from_scenario(scenario)
     stream = np.random.default_rng(np.random.SeedSequence(mc.seed, spawn_key=(INPUT_STREAM,)))
-    draws, spec, _, _ = _scenario_draws(scenario, setup, n, len(mc.nominal.records), errors, stream, dispersions)
+    draws, spec, _, _ = scenario_draws(scenario, setup, n, len(mc.nominal.records), errors, stream, dispersions)
     state = EnsembleState(burn.mean, burn.direction, draws.angular_momentum, np.zeros(n),
                           np.full(n, int(last.passes_before)), np.asarray(mc.status))
     model = dataclasses.replace(mc.nominal.model, variability=spec.variability or setup.model.variability)

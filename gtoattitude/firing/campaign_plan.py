@@ -175,7 +175,7 @@ class CampaignMonteCarlo:
         return int(self.status.size)
 
 
-def _scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, rng: np.random.Generator,
+def scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, rng: np.random.Generator,
                     dispersions=None):
     """(MemberDraws, spec, dispersed, not dispersed) from ``[dispersions]`` (or ``dispersions``) and the burn errors."""
     from ..montecarlo.dispersions import parse_dispersions
@@ -340,7 +340,7 @@ def plan_campaign_montecarlo(campaign: Campaign, setup, scenario, *, n_members: 
     retargeting = Retargeting.from_scenario(scenario) if retargeting is None else retargeting
     seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
     stream = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(INPUT_STREAM,)))
-    draws, spec, dispersed, ignored = _scenario_draws(scenario, setup, n_members, len(nominal.records), errors,
+    draws, spec, dispersed, ignored = scenario_draws(scenario, setup, n_members, len(nominal.records), errors,
                                                       stream, dispersions)
     nominal_model = dataclasses.replace(setup.model, variability=None)
     one = MemberDraws.nominal(1, len(nominal.records), setup.angular_momentum)

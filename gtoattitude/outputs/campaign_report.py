@@ -55,7 +55,8 @@ def _table(headers, cells) -> list[str]:
     return [line(headers), line("-" * w for w in widths)] + [line(c) for c in cells]
 
 
-def _allowed(row) -> str:
+def allowed_band_text(row) -> str:
+    """The allowed band of one constraint row, as the report and the sheet print it."""
     unit = " deg" if row["unit"] == "deg" else ""
     if row["check"] == "eclipse":
         return "no shadow (visible Sun fraction 1)"
@@ -106,7 +107,8 @@ def constraint_lines(rows: list[dict], admissible: list[dict] = ()) -> list[str]
                        f"{r['step_s']:g} s): {'GO' if go else 'NO-GO'}")
         worst = f"{r['worst']:.3f}" + (" deg" if r["unit"] == "deg" else "")
         result = "ok" if r["ok"] else "violated" if r["decides"] else "not met (does not decide)"
-        out.append(f"    {r['check']:24s} worst {worst:>11s} at {r['at_utc'][:19]}, allowed {_allowed(r)}: {result}"
+        out.append(f"    {r['check']:24s} worst {worst:>11s} at {r['at_utc'][:19]}, "
+                   f"allowed {allowed_band_text(r)}: {result}"
                    + violated_text(r))
     failed = [f"{r['event']}: {r['check']}" for r in rows if r["decides"] and not r["ok"]]
     out.append("  plan: " + ("GO" if not failed else "NO-GO (" + "; ".join(failed) + ")"))

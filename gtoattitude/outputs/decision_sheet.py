@@ -162,11 +162,11 @@ _SIGMAS = ("nominal", "mean", "sigma", "p99")
 
 def _campaign_constraints_section(rows, admissible=()) -> Section:
     """The checks over each burn's window (the plan file's constraint rows), the verdict, the admissible axes."""
-    from .campaign_report import _allowed, admissible_line, violated_text
+    from .campaign_report import allowed_band_text, admissible_line, violated_text
 
     failed = [f"{r['event']}: {r['check']}" for r in rows if r["decides"] and not r["ok"]]
     table = tuple((r["event"], r["check"], f"{r['worst']:.3f}" + (" deg" if r["unit"] == "deg" else ""),
-                   r["at_utc"][:19], _allowed(r),
+                   r["at_utc"][:19], allowed_band_text(r),
                    ("OK" if r["ok"] else "VIOLATED" if r["decides"] else "NOT MET (does not decide)")
                    + violated_text(r)) for r in rows)
     windows = []

@@ -50,7 +50,8 @@ from ..orbit.kepler import KeplerElements
 from .pass_geometry import PassGeometry, atmosphere_at_perigee
 from .state import ACTIVE, EnsembleState
 from ..torques.kernel import torque_step_arrays
-from ..torques.between_passes import TORQUES, RevolutionIntegrals, _osculating, member_integrals, revolution_integrals
+from ..torques.between_passes import (TORQUES, RevolutionIntegrals, member_integrals, perigee_elements_from_rows,
+                                      revolution_integrals)
 
 
 class Members:
@@ -232,10 +233,11 @@ class PerigeeStep:
         arcs, which = np.unique(arc, return_inverse=True)
         if arcs.size == 1 and arcs[0] == 1.0 and geo.epoch.shape[0] > 1 and isinstance(row, slice):
             if self._whole is None or self._whole[0] is not geo:
-                self._whole = (geo, revolution_integrals(model, _osculating(geo.osculating, geo.epoch), 1.0))
+                whole = perigee_elements_from_rows(geo.osculating, geo.epoch)
+                self._whole = (geo, revolution_integrals(model, whole, 1.0))
             return self._whole[1].take(row)
         rows = np.zeros(arcs.size, dtype=np.int64)
-        integrals = revolution_integrals(model, _osculating(osc[rows], epoch[rows]), arcs)
+        integrals = revolution_integrals(model, perigee_elements_from_rows(osc[rows], epoch[rows]), arcs)
         return integrals if arcs.size == 1 else integrals.take(which.ravel())
 
     def who_passes(self, cur: Members, stop: np.ndarray):

@@ -183,7 +183,7 @@ def _nodes(osc: KeplerElements, mean_anomaly: np.ndarray):
     return x[..., None] * A[..., None, 0, :] + y[..., None] * A[..., None, 1, :]
 
 
-def _arc_start(osc: KeplerElements, arc) -> tuple[np.ndarray, np.ndarray]:
+def arc_start_anomalies(osc: KeplerElements, arc) -> tuple[np.ndarray, np.ndarray]:
     """(M_1, f_1) in [-2 pi, 0] where the arc of ``arc`` revolutions ending at the perigee starts."""
     arc = np.broadcast_to(np.asarray(arc, dtype=float), osc.shape)
     M1 = -2.0 * np.pi * arc
@@ -201,7 +201,7 @@ def gravity_gradient_matrix(osc: KeplerElements, arc=1.0, *, mu: float = MU_EART
     ``models/gravity_gradient.py``.
     """
     e = osc.e
-    _, f1 = _arc_start(osc, arc)
+    _, f1 = arc_start_anomalies(osc, arc)
 
     def primitive(f):
         s, c = np.sin(f), np.cos(f)
@@ -228,7 +228,7 @@ def field_integrals(osc: KeplerElements, model: str = "igrf", n_nodes: int = N_F
     epoch is the perigee epoch plus its (negative) time from perigee, for the Earth's rotation.
     """
     x, w = np.polynomial.legendre.leggauss(int(n_nodes))
-    _, f1 = _arc_start(osc, arc)
+    _, f1 = arc_start_anomalies(osc, arc)
     half = -0.5 * f1[..., None]  # (P, 1), > 0
     f = half * (x - 1.0)  # (P, K) in (f_1, 0)
     e = osc.e[..., None]
@@ -271,7 +271,7 @@ def revolution_integrals(model: TorqueModel, osc: KeplerElements, arc=1.0, *, pa
         sun = sun_position(osc.epoch - seconds_to_timedelta(0.5 * arc * T))
         s = sun / np.linalg.norm(sun, axis=-1, keepdims=True)
     field = model.needs_field and model.field_model == "igrf"
-    f1 = _arc_start(osc, arc)[1] if field else np.zeros(P)
+    f1 = arc_start_anomalies(osc, arc)[1] if field else np.zeros(P)
     W, B1, B2 = pass_integrals(osc.a, osc.e, perigee_frame(osc), osc.epoch, arc, f1, sun, srp=srp,
                                n_shadow=model.n_shadow_nodes, conical=model.shadow == "conical", field=field,
                                n_field=model.n_field_nodes, period=T, mu=model.mu, path=path)
@@ -389,7 +389,7 @@ def torque_step(model: TorqueModel, integrals: RevolutionIntegrals, spin_axis, a
     return TorqueStep(dh, turned / np.linalg.norm(turned, axis=-1, keepdims=True), H + axial)
 
 
-def _osculating(osc: np.ndarray, epoch) -> KeplerElements:
+def perigee_elements_from_rows(osc: np.ndarray, epoch) -> KeplerElements:
     """Osculating elements (P,) from (P, 6) rows (a, e, i, raan, argp, M) at their perigee (M = 0)."""
     return KeplerElements(osc[:, 0], osc[:, 1], osc[:, 2], osc[:, 3], osc[:, 4], np.zeros(osc.shape[0]),
                           np.broadcast_to(epoch, osc.shape[:1]))
@@ -416,7 +416,8 @@ def member_integrals(model: TorqueModel, osc: np.ndarray, epoch, altitude, arc, 
     # one integral per (reference orbit, arc): members of a block on their first pass and later ones differ
     pairs, which = np.unique(np.stack([np.array(refs)[rows], arc[members]], axis=-1), axis=0, return_inverse=True)
     ref = pairs[:, 0].astype(np.int64)
-    at_ref = revolution_integrals(model, _osculating(osc[ref], epoch[ref]), pairs[:, 1]).take(which.ravel())
-    gg = gravity_gradient_matrix(_osculating(osc[members], epoch[members]), arc[members], mu=model.mu)
+    at_ref = revolution_integrals(model, perigee_elements_from_rows(osc[ref], epoch[ref]),
+                                  pairs[:, 1]).take(which.ravel())
+    gg = gravity_gradient_matrix(perigee_elements_from_rows(osc[members], epoch[members]), arc[members], mu=model.mu)
     return RevolutionIntegrals(gg, at_ref.sun_direction, at_ref.pressure_impulse, at_ref.field_impulse,
                                at_ref.field_gram)
