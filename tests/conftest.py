@@ -27,3 +27,37 @@ def jit_path(request):
 
     with _jit.use(request.param):
         yield request.param
+
+
+BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+@pytest.fixture
+def render_offline():
+    """``render(path) -> (body text, [(complete, natural width)] of the images, every URL requested)``: an HTML
+    file in headless Debian chromium (playwright) with every request but ``file:`` and ``data:`` aborted.
+
+    Skips without playwright or ``/usr/bin/chromium`` (``.ci/run`` installs both).
+    """
+    from pathlib import Path
+
+    playwright = pytest.importorskip("playwright.sync_api")
+    if not Path("/usr/bin/chromium").exists():
+        pytest.skip("Debian chromium is not installed (.ci/run installs it)")
+
+    def render(path):
+        requests = []
+        with playwright.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=BROWSER_ARGS)
+            page = browser.new_page(viewport={"width": 1100, "height": 900})
+            page.on("request", lambda r: requests.append(r.url))
+            page.route("**/*", lambda route: route.continue_() if route.request.url.startswith(("file:", "data:"))
+                       else route.abort())
+            page.goto(Path(path).as_uri())
+            text = page.inner_text("body")
+            sizes = page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
+            browser.close()
+        return text, sizes, requests
+
+    return render

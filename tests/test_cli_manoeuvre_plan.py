@@ -13,8 +13,6 @@ import pytest
 from gtoattitude.cli import main
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "docs" / "examples" / "marecs-a-amf.toml"
-BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
 _TABLE = EXAMPLE.read_text().split("[[manoeuvre]]\n")[1].split("\n\n")[0]
@@ -315,21 +313,8 @@ def test_ccsds_dir_checked_before_the_plan(planned, capsys):
 
 
 @pytest.mark.slow
-def test_sheet_renders_offline_in_headless_chromium(planned):
-    playwright = pytest.importorskip("playwright.sync_api")
-    if not Path("/usr/bin/chromium").exists():
-        pytest.skip("Debian chromium is not installed (.ci/run installs it)")
-    requests = []
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=BROWSER_ARGS)
-        page = browser.new_page(viewport={"width": 1100, "height": 900})
-        page.on("request", lambda r: requests.append(r.url))
-        page.route("**/*", lambda route: route.continue_() if route.request.url.startswith(("file:", "data:"))
-                   else route.abort())
-        page.goto((planned / "plan.html").as_uri())
-        text = page.inner_text("body")
-        sizes = page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
-        browser.close()
+def test_sheet_renders_offline_in_headless_chromium(planned, render_offline):
+    text, sizes, requests = render_offline(planned / "plan.html")
     for key in ("UTC timeline", "99 % pointing-error cone", "Pointing budget at ignition", "ideal thrust axis",
                 "Sun aspect at ignition", "Reorientation manoeuvre at apogee 1", "Reorientation manoeuvre at apogee 2"):
         assert key in text

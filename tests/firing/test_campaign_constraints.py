@@ -1,6 +1,5 @@
 """Constraints over each campaign burn on the trajectory flown with the thrust; GO/NO-GO; the campaign's sheet."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,10 +18,6 @@ from gtoattitude.scenarios.loader import builtin_text, parse_scenario
 from gtoattitude.store.campaign_file import read_campaign_plan
 
 from cowell_reference import apsides_and_inclination, cowell_burn
-
-BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                "--disable-component-update", "--disable-sync", "--no-first-run"]
-"""As tests/test_cli_manoeuvre_plan.py launches chromium."""
 
 STATIONS = """
 [[station]]
@@ -235,24 +230,11 @@ def test_campaign_decision_sheet(tmp_path):
 
 
 @pytest.mark.slow
-def test_campaign_sheet_renders_offline_in_headless_chromium(tmp_path):
-    playwright = pytest.importorskip("playwright.sync_api")
-    if not Path("/usr/bin/chromium").exists():
-        pytest.skip("Debian chromium is not installed (.ci/run installs it)")
+def test_campaign_sheet_renders_offline_in_headless_chromium(tmp_path, render_offline):
     sheet = tmp_path / "leop.html"
     assert main(["plan", "spinner-leop", "--samples", "8", "--seed", "2", "-o", str(tmp_path / "p.h5"),
                  "--report", str(sheet), "--quiet"]) == 0
-    requests = []
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=BROWSER_ARGS)
-        page = browser.new_page(viewport={"width": 1100, "height": 900})
-        page.on("request", lambda r: requests.append(r.url))
-        page.route("**/*", lambda route: route.continue_() if route.request.url.startswith(("file:", "data:"))
-                   else route.abort())
-        page.goto(sheet.as_uri())
-        text = page.inner_text("body")
-        sizes = page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
-        browser.close()
+    text, sizes, requests = render_offline(sheet)
     for key in ("Burns (nominal)", "Final orbit dispersion (after burn 3)", "Constraints over each burn: GO",
                 "burn at apogee 8"):
         assert key in text
