@@ -261,7 +261,8 @@ def _run_campaign(args, scenario) -> int:
         from ..firing.timeline import plan_timeline
         from ..outputs.decision_sheet import write_campaign_sheet
 
-        write_campaign_sheet(tables, args.report, timeline=plan_timeline(scenario, mc.nominal.records[-1].cutoff))
+        write_campaign_sheet(tables, args.report, timeline=plan_timeline(scenario, mc.nominal.records[-1].cutoff,
+                                                                         nominal=mc.nominal))
     print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
                                                                              for p in (plots or {}).values()),
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},

@@ -1,4 +1,4 @@
-"""``gtoattitude timeline``: perigees, apogees, Earth and Moon shadow, station passes, manoeuvres and burn over a span.
+"""``gtoattitude timeline``: perigees, apogees, shadow, station passes, manoeuvres, determinations and burns over a span.
 
     gtoattitude timeline SCENARIO --days D -o timeline.csv [--plot timeline.png] [--station NAME ...]
 
@@ -46,10 +46,11 @@ def register(subparsers) -> None:
     """Add the ``timeline`` sub-command."""
     parser = subparsers.add_parser(
         "timeline",
-        help="perigees, apogees, Earth/Moon shadow, station passes, manoeuvres and burn over a span (CSV, plot)",
+        help="perigees, apogees, Earth/Moon shadow, station passes, manoeuvres, determinations and burns over a span "
+             "(CSV, plot)",
         description="List every perigee and apogee, umbra and penumbra of the Earth and the Moon (conical shadow), "
-                    "station pass (AOS, LOS, maximum elevation), manoeuvre and apogee-motor burn of a scenario over "
-                    "--days from its orbit epoch, as a CSV with columns event,body,station,start_utc,end_utc,"
+                    "station pass (AOS, LOS, maximum elevation), manoeuvre, determination arc and apogee-motor burn of a "
+                    "scenario over --days from its orbit epoch, as a CSV with columns event,body,station,start_utc,end_utc,"
                     "duration_s,max_elevation_deg (empty where a field does not apply), and optionally a Gantt-like "
                     "plot. Stations: --station, else the scenario's [[station]] tables, else the built-in Kourou, "
                     "New Norcia, Malargue and Villafranca (height 0, 5 deg mask).",

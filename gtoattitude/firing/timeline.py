@@ -9,12 +9,14 @@ osculating EME2000 states) from its orbit epoch over ``days`` and lists, in orde
 * penumbra and umbra of the Earth and of the Moon (conical shadow; annular for the Moon);
 * station passes, AOS to LOS with the maximum elevation (the scenario's ``[[station]]`` tables,
   else the built-in ESTRACK examples of ``models/stations.py``);
-* the windows of the chain (:func:`chain_windows`): each ``[[manoeuvre]]``'s pulse train, the
-  apogee-motor burn of ``[firing]`` and each ``[[apogee_burn]]`` of a transfer campaign.
+* the windows of the chain (:func:`chain_windows`): each ``[[manoeuvre]]``'s pulse train, each
+  ``[[determination]]``'s data arc, the apogee-motor burn of ``[firing]`` and each
+  ``[[apogee_burn]]`` of a transfer campaign.
 
 A transfer campaign's orbit is flown through its burns (:func:`campaign_trajectory`): the nominal
-plan's burns (``firing/campaign.py``), the loop's arcs joined at each cut-off by the post-burn
-mean elements.  During a burn (ignition to cut-off, 20-40 min) the events are those of the
+plan's burns as ``plan`` and ``propagate`` fly them (:func:`nominal_campaign`: with a
+``[[manoeuvre]]`` chain, on the orbit its pulses push), the loop's arcs joined at each push by
+the pushed mean elements and at each cut-off by the post-burn ones.  During a burn (ignition to cut-off, 20-40 min) the events are those of the
 coasting pre-burn orbit: the thrust arc itself is not resolved (the burn is listed as a window).
 
 The span starts at the scenario's orbit epoch (UTC); the orbit must last the whole span (no
@@ -27,13 +29,14 @@ import numpy as np
 
 from ..constants import SECONDS_PER_DAY
 from ..montecarlo.propagation import ScenarioEnsembleModel
-from ..propagator.trajectory import fly
 from ..propagator.loop.state import EnsembleState
 from ..propagator.orbit.kepler import KeplerElements
 from ..propagator.timeline import STEP, Timeline, Window, timeline
-from ..propagator.trajectory import Trajectory
+from ..propagator.trajectory import Trajectory, fly
+from ..scenarios.build import impulse_on_members
 from ..scenarios.stations import scenario_stations
-from .campaign import parse_campaign, plan_campaign
+from .campaign import Push, parse_campaign, plan_campaign
+from .closed_loop import parse_determinations
 from .operations import nominal_manoeuvres
 
 MAX_DAYS = 3660.0
@@ -55,24 +58,31 @@ def firing_apogee(model: ScenarioEnsembleModel, table) -> int | None:
     return None
 
 
-def chain_windows(scenario, model: ScenarioEnsembleModel | None = None) -> tuple[Window, ...]:
-    """The manoeuvres and the burn of ``scenario`` as timeline windows (UTC), in apogee order.
+def chain_windows(scenario, model: ScenarioEnsembleModel | None = None, nominal=None) -> tuple[Window, ...]:
+    """The manoeuvres, determinations and burns of ``scenario`` as timeline windows (UTC).
 
     * ``manoeuvre``: each ``[[manoeuvre]]``'s planned pulse train as ``plan`` and ``propagate``
-      fly it (``operations.nominal_manoeuvres``), from its apogee (the first pulse) to the end
-      of its last pulse, one spin period apart (``manoeuvre.PathChecks.epochs``);
-    * ``burn``: the apogee-motor burn at the ``[firing]`` apogee (the nominal orbit's apogee
-      after that many passes, ``ScenarioEnsembleModel.apogee_state``), centred on it for
+      fly it (``operations.nominal_manoeuvres``), from its first pulse to the end of its last
+      pulse, one spin period apart (``manoeuvre.PathChecks.epochs``);
+    * ``determination``: each ``[[determination]]``'s data arc, ``start_h`` to ``end_h`` after the
+      apogee of the manoeuvre before the one it serves (the nominal orbit's apogee,
+      ``ScenarioEnsembleModel.apogee_state``, as ``closed_loop.arc_geometry`` takes it);
+    * ``burn``: each ``[[apogee_burn]]`` from ignition to cut-off (``nominal``, the
+      :func:`nominal_campaign`, computed when not given); the apogee-motor burn at the
+      ``[firing]`` apogee (the nominal orbit's apogee after that many passes), centred on it for
       ``[burn] duration_s``, or an instant without a ``[burn]`` table (the impulsive burn of
       ``firing/amf_targeting.py``).
 
     ``model``: the scenario's ``ScenarioEnsembleModel`` when already built.
     """
     model = ScenarioEnsembleModel.from_scenario(scenario) if model is None else model
-    windows = [Window("burn", rec.ignition, rec.cutoff) for rec in _campaign_burns(scenario, model.setup)]
+    if nominal is None:
+        nominal = nominal_campaign(scenario, model.setup)
+    windows = [] if nominal is None else [Window("burn", rec.ignition, rec.cutoff) for rec in nominal.records]
     for plan, _ in nominal_manoeuvres(scenario, model.setup):
         epochs = plan.checks.epochs
         windows.append(Window("manoeuvre", np.datetime64(epochs[0], "ns"), np.datetime64(epochs[-1], "ns")))
+    windows.extend(determination_windows(scenario, model))
     apogee = firing_apogee(model, scenario.firing)
     if apogee is not None:
         epoch = np.datetime64(model.apogee_state(apogee)[0], "ns")
@@ -85,7 +95,36 @@ def chain_windows(scenario, model: ScenarioEnsembleModel | None = None) -> tuple
     return tuple(windows)
 
 
-def scenario_timeline(scenario, days: float, *, stations=None, step: float = STEP, moon: bool = True) -> Timeline:
+def determination_windows(scenario, model: ScenarioEnsembleModel) -> tuple[Window, ...]:
+    """Each ``[[determination]]``'s data arc as a ``determination`` window (UTC), in order (:func:`chain_windows`)."""
+    apogees = sorted(m.apogee for m in scenario.manoeuvres)
+    windows = []
+    for det in parse_determinations(scenario.determinations):
+        previous = max(a for a in apogees if a < det.apogee)  # the schema's rules: one exists
+        t0 = np.datetime64(model.apogee_state(previous)[0], "ns")
+        windows.append(Window("determination", t0 + _ns(det.start), t0 + _ns(det.end)))
+    return tuple(windows)
+
+
+def nominal_campaign(scenario, setup):
+    """The nominal transfer campaign as ``plan`` and ``propagate`` fly it (``campaign.FlownCampaign``), or None.
+
+    With a ``[[manoeuvre]]`` chain, solved on the orbit its pulses push, spending their
+    propellant (``closed_loop.pushed_campaign``); else ``campaign.plan_campaign``.  None without
+    ``[[apogee_burn]]`` tables.
+    """
+    campaign = parse_campaign(scenario)
+    if campaign is None:
+        return None
+    if scenario.manoeuvres:
+        from .closed_loop import pushed_campaign
+
+        return pushed_campaign(scenario, setup, campaign)
+    return plan_campaign(campaign, setup)
+
+
+def scenario_timeline(scenario, days: float, *, stations=None, step: float = STEP, moon: bool = True,
+                      nominal=None) -> Timeline:
     """Every event of ``scenario`` over ``days`` from its orbit epoch, in order of start (module docstring).
 
     Parameters
@@ -99,6 +138,8 @@ def scenario_timeline(scenario, days: float, *, stations=None, step: float = STE
         Grid step of the event search (``propagator/events.py``).
     moon : bool
         Search the Moon's shadow too.
+    nominal : campaign.FlownCampaign, optional
+        The scenario's :func:`nominal_campaign` when already solved (``plan`` has it).
     """
     if not (np.isfinite(days) and 0.0 < days <= MAX_DAYS):
         raise ValueError(f"days must be in (0, {MAX_DAYS:g}], got {days!r}")
@@ -108,38 +149,39 @@ def scenario_timeline(scenario, days: float, *, stations=None, step: float = STE
     setup = model.setup
     start = np.datetime64(setup.elements.epoch, "ns")
     end = start + _ns(days * SECONDS_PER_DAY)
-    campaign = parse_campaign(scenario)
-    trajectory = (fly(setup.initial_state(1), setup.model, end, end_epoch=setup.end_epoch) if campaign is None
-                  else campaign_trajectory(campaign, setup, end))
+    nominal = nominal_campaign(scenario, setup) if nominal is None else nominal
+    trajectory = (fly(setup.initial_state(1), setup.model, end, end_epoch=setup.end_epoch) if nominal is None
+                  else campaign_trajectory(nominal, setup, end))
     stations = scenario_stations(scenario) if stations is None else tuple(stations)
-    return timeline(trajectory, start, end, stations=stations, windows=chain_windows(scenario, model), step=step,
-                    moon=moon)
+    return timeline(trajectory, start, end, stations=stations, windows=chain_windows(scenario, model, nominal),
+                    step=step, moon=moon)
 
 
-def _campaign_burns(scenario, setup) -> tuple:
-    """The nominal burn records of a transfer campaign (empty without ``[[apogee_burn]]`` tables)."""
-    campaign = parse_campaign(scenario)
-    if campaign is None:
-        return ()
-    return plan_campaign(campaign, setup).records
+def campaign_trajectory(nominal, setup, until) -> Trajectory:
+    """The nominal orbit of a transfer campaign up to UTC ``until``: the loop's arcs joined at each push and burn.
 
-
-def campaign_trajectory(campaign, setup, until) -> Trajectory:
-    """The nominal orbit of a transfer campaign up to UTC ``until``: the loop's arcs joined at each burn.
-
-    Each arc is ``propagator.trajectory.fly`` from the state after the previous burn (its mean
-    elements at cut-off, ``BurnRecord.mean``); its anchors are kept up to the next burn's
-    ignition, and the burn's post-burn mean elements at cut-off become the next anchor.  Burns
+    ``nominal`` is the flown campaign (``campaign.FlownCampaign``, :func:`nominal_campaign`).  Each
+    arc is ``propagator.trajectory.fly`` from the state after the previous event; its anchors
+    are kept up to the next event.  A push (``FlownCampaign.pushes``, a reorientation's impulse
+    before the first burn) is applied at its epoch to the mean elements of the last pass before
+    it (``scenarios.build.impulse_on_members``, as ``campaign.coast`` applies it); a burn's
+    post-burn mean elements at cut-off (``BurnRecord.mean``) become the next anchor.  Events
     after ``until`` are not flown.
     """
     until = np.datetime64(until, "ns")
     state, parts = setup.initial_state(1), []
-    for rec in plan_campaign(campaign, setup).records:
-        if rec.ignition >= until:
+    events = [(np.datetime64(p.epoch, "ns"), p) for p in nominal.pushes] + [(r.ignition, r) for r in nominal.records]
+    for epoch, event in events:
+        if epoch >= until:
             break
-        arc = fly(state, setup.model, rec.ignition, end_epoch=setup.end_epoch).anchors
-        parts.append(arc[np.flatnonzero(arc.epoch < rec.ignition)])
-        state = EnsembleState.identical(rec.mean, rec.direction, float(setup.angular_momentum), 1)
+        arc = fly(state, setup.model, epoch, end_epoch=setup.end_epoch).anchors
+        kept = arc[np.flatnonzero(arc.epoch < epoch)]
+        parts.append(kept)
+        if isinstance(event, Push):  # the impulse on the last pass's mean elements
+            last = EnsembleState.identical(kept[-1], state.spin_axis[0], float(setup.angular_momentum), 1)
+            state = impulse_on_members(last, epoch, event.delta_v, setup.model)
+        else:
+            state = EnsembleState.identical(event.mean, event.direction, float(setup.angular_momentum), 1)
     parts.append(fly(state, setup.model, until, end_epoch=setup.end_epoch).anchors)
     fields = ("a", "e", "i", "raan", "argp", "mean_anomaly")
     anchors = KeplerElements(*(np.concatenate([getattr(p, f) for p in parts]) for f in fields),
@@ -151,11 +193,12 @@ TIMELINE_MARGIN = 3600.0
 """Time the plan's timeline runs on after the end of its last event, s."""
 
 
-def plan_timeline(scenario, until, *, step: float = STEP) -> Timeline:
+def plan_timeline(scenario, until, *, step: float = STEP, nominal=None) -> Timeline:
     """:func:`scenario_timeline` from the orbit epoch to ``until`` (UTC) plus :data:`TIMELINE_MARGIN`.
 
     The decision sheet's table: ``until`` is the end of the plan's last event (the burn).  The
-    margin stops at the scenario's ``propagation.end_epoch`` if that comes first.
+    margin stops at the scenario's ``propagation.end_epoch`` if that comes first.  ``nominal``:
+    the campaign plan's nominal (``scenario_timeline``).
     """
     setup = ScenarioEnsembleModel.from_scenario(scenario).setup
     start = np.datetime64(setup.elements.epoch, "ns")
@@ -163,4 +206,4 @@ def plan_timeline(scenario, until, *, step: float = STEP) -> Timeline:
     if setup.end_epoch is not None:
         end = max(min(end, np.datetime64(setup.end_epoch, "ns")), np.datetime64(until, "ns"))
     seconds = float((end - start).astype("int64")) / 1e9
-    return scenario_timeline(scenario, seconds / SECONDS_PER_DAY, step=step)
+    return scenario_timeline(scenario, seconds / SECONDS_PER_DAY, step=step, nominal=nominal)

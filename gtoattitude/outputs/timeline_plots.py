@@ -1,6 +1,6 @@
 """The timeline as a Gantt-like PNG (``gtoattitude timeline --plot``).
 
-One lane per kind of interval (the shadow of each body, the chain's manoeuvres and burns, each
+One lane per kind of interval (the shadow of each body, the chain's manoeuvres, determination arcs and burns, each
 station), the intervals as bars on a UTC axis, perigees and instant events as ticks on their
 own lane (apogees are left out: half-way between the perigees).  Written to a temporary file
 and moved into place.
@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from .png import save_png
 
 _COLOURS = {"umbra": "#222222", "penumbra": "#888888", "annular": "#aa7722", "pass": "#1f5fa8",
-            "manoeuvre": "#2e8b57", "burn": "#b22222"}
+            "manoeuvre": "#2e8b57", "determination": "#d4a017", "burn": "#b22222"}
 
 
 def _lane(e) -> str:

@@ -71,7 +71,7 @@ def test_campaign_timeline_flies_through_the_burns():
     each is the post-burn one -- its perigees one post-burn period apart, its state at cut-off the
     burn's own finite-burn end state (BurnRecord.osculating, from the DOP853 burn integration)."""
     from gtoattitude.firing.campaign import parse_campaign, plan_campaign
-    from gtoattitude.firing.timeline import campaign_trajectory
+    from gtoattitude.firing.timeline import campaign_trajectory, nominal_campaign
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
     from gtoattitude.propagator.orbit.kepler import period, state_vectors
 
@@ -81,7 +81,7 @@ def test_campaign_timeline_flies_through_the_burns():
     records = plan_campaign(parse_campaign(scenario), setup).records
     burns = [e for e in found.events if e.event == "burn"]
     assert [(b.start, b.end) for b in burns] == [(r.ignition, r.cutoff) for r in records]
-    trajectory = campaign_trajectory(parse_campaign(scenario), setup, found.end)
+    trajectory = campaign_trajectory(nominal_campaign(scenario, setup), setup, found.end)
     for rec in records:
         r_t, v_t = trajectory.states(rec.cutoff + np.timedelta64(1, "ms"))
         r_b, v_b = state_vectors(rec.osculating)
@@ -93,3 +93,61 @@ def test_campaign_timeline_flies_through_the_burns():
     assert after_last.size >= 3
     expected = float(period(records[-1].osculating.a))  # the post-burn (osculating) period, s
     np.testing.assert_allclose(np.diff(after_last), expected, rtol=0, atol=120.0)  # mean vs osculating period
+
+
+@pytest.fixture(scope="module")
+def loop_timeline():
+    """spinner-leop-loop (slew at apogee 2, determination arc, trim at apogee 3, first burn at apogee 4):
+    its setup, its nominal campaign as `plan` solves it, and its timeline over 1.6 days (through the
+    first burn)."""
+    from gtoattitude.firing.timeline import nominal_campaign
+    from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
+
+    scenario = load_scenario("spinner-leop-loop")
+    setup = ScenarioEnsembleModel.from_scenario(scenario).setup
+    nominal = nominal_campaign(scenario, setup)
+    return scenario, setup, nominal, scenario_timeline(scenario, 1.6, stations=[], moon=False, nominal=nominal)
+
+
+def test_campaign_chain_timeline_is_the_pushed_plan(loop_timeline):
+    """The burns are those `plan` and `propagate` fly (closed_loop.pushed_campaign: the orbit pushed by
+    the chain's pulses); the trajectory flies the pushes, so the trim's pulse train (planned on the
+    pushed orbit) starts at the timeline's own apogee (r . v = 0), and the burn is centred on one."""
+    _, _, nominal, found = loop_timeline
+    assert nominal.pushes  # nominal_campaign: closed_loop.pushed_campaign, as cli/plan.py solves it
+    (burn,) = [e for e in found.events if e.event == "burn"]
+    assert (burn.start, burn.end) == (nominal.records[0].ignition, nominal.records[0].cutoff)
+    apogees = np.array([_s(e.start, found.start) for e in found.events if e.event == "apogee"])
+    for row in (e for e in found.events if e.event == "manoeuvre"):
+        # measured 0.02 s; on the unpushed orbit the trim's apogee is 51 s earlier (and the burn 120 s)
+        assert np.abs(apogees - _s(row.start, found.start)).min() < 1.0
+    assert np.abs(apogees - _s(burn.start + (burn.end - burn.start) / 2, found.start)).min() < 2.0
+
+
+def test_campaign_trajectory_jumps_by_each_push_in_velocity_only(loop_timeline):
+    """Across each push the trajectory's osculating velocity changes by the push's Delta v (the impulse,
+    propellant.manoeuvre_impulses) and its position only by the 2 ms of motion (< 2 km/s x 2 ms)."""
+    from gtoattitude.firing.timeline import campaign_trajectory
+
+    _, setup, nominal, _ = loop_timeline
+    assert len(nominal.pushes) == 2
+    trajectory = campaign_trajectory(nominal, setup, nominal.records[0].ignition)
+    ms = np.timedelta64(1, "ms")
+    for push in nominal.pushes:
+        epoch = np.datetime64(push.epoch, "ns")
+        (r0, v0), (r1, v1) = trajectory.states(epoch - ms), trajectory.states(epoch + ms)
+        # measured: 0.46 mm/s (the mean -> osculating reading on either side), 3.2-3.4 m
+        assert np.linalg.norm(v1 - v0 - push.delta_v) < 2e-3
+        assert np.linalg.norm(r1 - r0) < 4.0
+
+
+def test_determination_arc_is_on_the_timeline(loop_timeline):
+    """The [[determination]] arc runs start_h .. end_h (6 h .. 10 h, the scenario's) after the apogee of
+    the slew before the trim it serves: the timeline's own second apogee (r . v = 0)."""
+    scenario, _, _, found = loop_timeline
+    (det,) = [e for e in found.events if e.event == "determination"]
+    (record,) = scenario.determinations
+    assert (record.start, record.end) == (6 * 3600.0, 10 * 3600.0)
+    apogee = _s([e for e in found.events if e.event == "apogee"][1].start, found.start)  # the slew's (apogee 2)
+    assert _s(det.start, found.start) - apogee == pytest.approx(6 * 3600.0, abs=1.0)
+    assert _s(det.end, found.start) - apogee == pytest.approx(10 * 3600.0, abs=1.0)
