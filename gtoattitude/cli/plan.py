@@ -175,8 +175,11 @@ def run(args) -> int:
     print_with_plots(lambda plots: format_plan(plan, engine=description, plots=plots),
                      lambda: write_plan_plots(plan, args.plots) if args.plots else None,
                      report=None if html else args.report)
-    if plan.manoeuvres and not args.quiet:
-        print(propellant_budget(plan.manoeuvres, (), tables).line())
+    if not args.quiet:
+        if plan.manoeuvres:
+            print(propellant_budget(plan.manoeuvres, (), tables).line())
+        for path in [p for p in (args.report, args.ccsds) if p] + list(products.values()):
+            print(f"wrote {path}")
     return no_go_exit(plan.constraints, args.report_only)
 
 
@@ -269,7 +272,7 @@ def _run_campaign(args, scenario) -> int:
                      report=None if html else args.report)
     if not args.quiet:
         print(propellant_budget(() if chain is None else chain.plans, mc.nominal.records, scenario.records).line())
-        for path in [args.burns_csv] * bool(args.burns_csv) + list(products.values()):
+        for path in [p for p in (args.report, args.burns_csv) if p] + list(products.values()):
             print(f"wrote {path}")
         print(f"wrote {args.output}; `gtoattitude summary {args.output}` reprints the plan")
     return no_go_exit(constraints, args.report_only)

@@ -127,7 +127,8 @@ def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
                    "pointing budget at ignition", "orbit after burn 3 (the final orbit of the campaign)",
                    "drift deg/day", nominal.records[0].as_row()["ignition_utc"],
                    "final orbit of the campaign (after burn 3; closed loop: burns 2, 3 re-targeted",
-                   "orbit determined to 1000 m and 0.1 m/s per axis", "closed 1 sigma"):
+                   "orbit determined to 1000 m and 0.1 m/s per axis", "closed 1 sigma",
+                   f"wrote {report}\n", f"wrote {table}\n", f"wrote {products / 'campaign.opm'}\n"):
         assert needle in text
     assert (tmp_path / "pl_campaign_orbit.png").stat().st_size > 0
     with open(table, newline="") as fh:
