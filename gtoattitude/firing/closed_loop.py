@@ -542,19 +542,27 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
 def pushed_chain(scenario, setup, campaign) -> tuple:
     """(the chain's nominal plans, the nominal ``campaign.FlownCampaign``) of a scenario with a ``[[manoeuvre]]`` chain.
 
-    The campaign is solved once (``campaign.plan_campaign``) for the chain's target, the first
-    burn's attitude, on which the chain is planned (:func:`nominal_chain`); then, when the chain
-    pushes the orbit (a mass is known), solved again on the pushed orbit with the mass the pulses
-    leave, carrying the pushes (:func:`chain_pushes`).  ``plan`` flies this campaign; ``propagate``
+    The chain ends on the first burn's attitude, which depends on the orbit the chain's pulses
+    push: a fixed point.  The campaign is solved (``campaign.plan_campaign``) and the chain
+    planned on its first burn's attitude (:func:`nominal_chain`); when the chain pushes the orbit
+    (a mass is known), the campaign is solved again on the pushed orbit with the mass the pulses
+    leave, carrying the pushes (:func:`chain_pushes`), the chain planned again on that attitude,
+    and the campaign solved once more with this chain's pushes.  On spinner-leop-loop the first
+    push moves the burn's attitude by 0.016 deg, the second by 1.3e-5 deg (its pushes by 0.6 mm/s,
+    the ignition by 7 ms): the chain's last target is the burn's attitude to 1.3e-5 deg and the
+    campaign carries exactly the chain's pushes.  ``plan`` flies this campaign; ``propagate``
     flies these plans and this campaign.
     """
     from .campaign import plan_campaign
     from .commands import manoeuvre_mass
 
+    mass = manoeuvre_mass(scenario.records)
     nominal = plan_campaign(campaign, setup)
     plans = nominal_chain(scenario, setup, nominal)
-    pushes = _pushes(plans, manoeuvre_mass(scenario.records))
-    return plans, (plan_campaign(campaign, setup, pushes) if pushes else nominal)
+    if mass is None:
+        return plans, nominal
+    plans = nominal_chain(scenario, setup, plan_campaign(campaign, setup, _pushes(plans, mass)))
+    return plans, plan_campaign(campaign, setup, _pushes(plans, mass))
 
 
 def pushed_campaign(scenario, setup, campaign):

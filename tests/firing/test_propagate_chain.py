@@ -62,17 +62,21 @@ def test_the_axis_after_each_manoeuvre_is_its_planned_end_and_after_burn_1_its_a
     attrs, before, out, _, _ = flown
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
 
-    # the chain as plan_chain plans it for the campaign: to the pre-bias for the first burn's attitude, the
-    # stages on the orbit the pulses push (2000 kg less the propellant before)
+    # the chain as plan_chain plans it for the campaign: to the pre-bias for the first burn's attitude as plan
+    # commands it (solved on the pushed orbit), the stages on the orbit the pulses push (2000 kg less the
+    # propellant before)
     model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
-    passes, direction, _ = first_burn_target(scenario, setup)
+    passes, unpushed, _ = first_burn_target(scenario, setup)
     events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=setup.angular_momentum,
                               spin_rate=scenario.attitude.spin_rate)
-    _, plans = plan_chain(model.with_revolutions(passes), events, direction, push_mass=WET)
+    _, plans = plan_chain(model.with_revolutions(passes), events, pushed.records[0].direction, push_mass=WET)
     assert passes == 4 and list(attrs["manoeuvre_apogee"]) == [2, 3]
-    # the loop moves the axis at perigees only: the axis at perigee 3 (4) is the slew's (trim's) end
-    assert angle_between(before[2], plans[0].sequence.axes[-1]) < ROUNDING
-    assert angle_between(before[3], plans[1].sequence.axes[-1]) < ROUNDING
+    # the loop moves the axis at perigees only: the axis at perigee 3 (4) is the slew's (trim's) end; the run's
+    # chain is planned on the attitude of the campaign pushed once (closed_loop.pushed_chain), 1.3e-5 deg
+    # (2.3e-7 rad) from the final one; planned on the unpushed attitude it would end 0.016 deg (2.8e-4 rad) off
+    assert angle_between(unpushed, pushed.records[0].direction) > np.radians(0.01)
+    assert angle_between(before[2], plans[0].sequence.axes[-1]) < 1e-6
+    assert angle_between(before[3], plans[1].sequence.axes[-1]) < 1e-6
     assert angle_between(before[2], before[1]) > np.radians(17.0)  # the slew turned it (17.1 deg planned)
     assert list(attrs["manoeuvre_n_pulses"]) == [p.sequence.n_pulses for p in plans]
     # burn 1 (after pass 4) flies plan's commanded attitude, solved on the pushed orbit
