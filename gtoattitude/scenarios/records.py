@@ -22,10 +22,11 @@ Numbers lists become tuples (windows and 2 x 2 matrices tuples of tuples), date-
 ``numpy.datetime64[ns]`` UTC, strings and booleans are unchanged.  Every key of every variant
 of a table is a field (a key of a variant not chosen is None).  Sub-tables are nested records,
 arrays of tables tuples of records; the ``[dispersions.<input>]`` tables are
-:class:`ScalarDispersion` records in ``scalars``, the one exception to SI: a dispersed input is
-named with its unit (``perigee_altitude_km``) as the Monte Carlo's input columns are
-(``inputs/<name>`` of the result file, docs/montecarlo.md), so its numbers stay in that unit and
-:attr:`ScalarDispersion.factor` gives SI per unit.
+:class:`ScalarDispersion` records in ``scalars``.  A dispersion's numbers are those of the TOML
+(in the unit of its input's name, ``perigee_altitude_km``) with :attr:`ScalarDispersion.factor`
+beside them: ``montecarlo.dispersions`` multiplies them by it once, and from there the Monte Carlo
+runs in SI under the input's SI name (``perigee_altitude``).  :data:`DISPERSED_INPUTS` is the one
+mapping between the two names (SI name -> TOML key, factor, SI unit).
 
 The record types are made from the schema (:data:`RECORD_TYPES`, one per table, named after it:
 ``AttitudeRecord``, ``ManoeuvreRecord``, ...); :class:`Records` holds a scenario's records and
@@ -120,7 +121,7 @@ def _all_keys(section: Section) -> dict[str, Key]:
 @dataclass(frozen=True, slots=True)
 class ScalarDispersion:
     """One ``[dispersions.<input>]`` table: ``low``, ``high``, ``mean``, ``sigma``, ``median`` in the unit of
-    the input's name (module notes).
+    the input's name, as the TOML gives them (module notes).
 
     ``input`` is that name (``perigee_altitude_km``), ``name`` the SI one (``perigee_altitude``);
     ``factor`` is SI per unit of the name (1e3 for km, pi / 180 for deg).  Keys the
@@ -139,13 +140,54 @@ class ScalarDispersion:
     sigma_ln: float | None = None
 
 
-_INPUT_KEYS = {k.name: k for k in DISPERSION_INPUTS}
+@dataclass(frozen=True, slots=True)
+class DispersedInput:
+    """A scalar input a ``[dispersions.<input>]`` table may name: its SI name, its TOML key and the factor.
+
+    ``name`` is the SI name (the record field, the Monte Carlo's input column ``inputs/<name>``,
+    ``perigee_altitude``); ``key`` the schema key of the TOML (``perigee_altitude_km``, its domain
+    in the key's unit); ``factor`` SI per unit of the key (1e3 for km, pi / 180 for deg); ``unit``
+    the SI unit ("m", "rad"; the key's own for sfu and dimensionless inputs); ``domain`` the key
+    with its bounds in SI (the bounds times the factor), for checking SI values.
+    """
+
+    name: str
+    key: Key
+    factor: float
+    unit: str
+    domain: Key
+
+    @property
+    def toml_name(self) -> str:
+        """The key of the TOML (``perigee_altitude_km``), as messages and reports name the input."""
+        return self.key.name
+
+    def to_user(self, value):
+        """``value`` (SI) in the unit of the TOML key."""
+        return value / self.factor if self.factor != 1.0 else value
+
+
+def _dispersed_input(key: Key) -> DispersedInput:
+    factor, unit = si_factor(key.unit), UNITS[key.unit][2] if key.unit in UNITS else key.unit
+    domain = dataclasses.replace(key, name=si_name(key), unit=unit, low=key.low * factor, high=key.high * factor)
+    return DispersedInput(si_name(key), key, factor, unit, domain)
+
+
+DISPERSED_INPUTS: dict[str, DispersedInput] = {si_name(k): _dispersed_input(k) for k in DISPERSION_INPUTS}
+"""Every dispersible scalar input by SI name, in the order of ``schema.DISPERSION_INPUTS`` (the draw order)."""
+
+_BY_TOML_NAME = {d.toml_name: d for d in DISPERSED_INPUTS.values()}
+
+
+def toml_name(name: str) -> str:
+    """The TOML key of the dispersed input ``name`` (SI); any other name (``initial_attitude``) as given."""
+    return DISPERSED_INPUTS[name].toml_name if name in DISPERSED_INPUTS else name
 
 
 def _scalar_dispersion(name: str, table: dict) -> ScalarDispersion:
-    key = _INPUT_KEYS[name]
+    given = _BY_TOML_NAME[name]
     values = {k: table.get(k) for k in ("mean", "sigma", "low", "high", "median", "sigma_ln")}
-    return ScalarDispersion(name, si_name(key), si_factor(key.unit), table["distribution"], **values)
+    return ScalarDispersion(name, given.name, given.factor, table["distribution"], **values)
 
 
 def _make_type(section: Section, path: str) -> type:
