@@ -69,14 +69,15 @@ from ..montecarlo.sampling import apply_attitude_offset, attitude_offset_of
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.orbit.kepler import KeplerElements
 from ..scenarios.build import BLOCK_MEMBERS, block_generators
+from ..scenarios.records import toml_name
 from .campaign import (Campaign, FlownCampaign, advance, coast, mean_elements, model_after, osculating_state,
                        plan_campaign)
 from .finite_burn import fly_burn
 from .retarget import Retargeting, burn_sensitivity, determined_elements, retarget_members
 from .sequence import drift_rate as sequence_drift_rate
 
-CAMPAIGN_INPUTS = ("initial_attitude", "angular_momentum_Nms", "density_variability")
-"""The scenario dispersions the campaign Monte Carlo applies (module docstring)."""
+CAMPAIGN_INPUTS = ("initial_attitude", "angular_momentum", "density_variability")
+"""The scenario dispersions the campaign Monte Carlo applies, by SI name (module docstring)."""
 INPUT_STREAM = 2**31 - 1
 """Spawn key of the random stream of the inputs and burn errors (the loop's member blocks use 0, 1, ...)."""
 QUANTILE = 0.99
@@ -155,7 +156,8 @@ class CampaignMonteCarlo:
 
     With the closed loop, ``open_loop`` is the final burn of the same members (same draws and
     density streams) flown open loop, every burn as the nominal plan commands it, and
-    ``open_status`` their status; otherwise both are None.
+    ``open_status`` their status; otherwise both are None.  ``dispersed`` and ``not_dispersed``
+    name the inputs as the TOML does (``angular_momentum_Nms``), for the reports.
     """
 
     nominal: FlownCampaign
@@ -185,14 +187,14 @@ def scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, rn
     given = scenario.dispersions if dispersions is None else dispersions
     if isinstance(given, dict):  # the table as TOML holds it: through the schema
         given = dispersions_from_table(given, scenario.where)
-    nominal = {"angular_momentum_Nms": float(setup.angular_momentum)}
+    nominal = {"angular_momentum": float(setup.angular_momentum)}  # SI, as the model's nominal_inputs()
     record = None if given is None else dataclasses.replace(  # the scalars the campaign loop carries
-        given, scalars=tuple(e for e in given.scalars if e.input in nominal))
+        given, scalars=tuple(e for e in given.scalars if e.name in nominal))
     spec = parse_dispersions(record, nominal, scenario.where)
     draws = MemberDraws.nominal(n, n_burns, setup.angular_momentum)
     if spec.attitude is not None:
         draws = dataclasses.replace(draws, axis_offset=spec.attitude.sample(n, rng))
-    for _, dist in spec.scalars:  # angular_momentum_Nms, the one scalar the campaign loop carries
+    for _, dist in spec.scalars:  # angular_momentum (N m s), the one scalar the campaign loop carries
         draws = dataclasses.replace(draws, angular_momentum=dist.sample(n, rng))
     thrust = 1.0 + errors.thrust * rng.standard_normal((n_burns, n))
     isp = 1.0 + errors.isp * rng.standard_normal((n_burns, n))
@@ -202,10 +204,10 @@ def scenario_draws(scenario, setup, n: int, n_burns: int, errors: BurnErrors, rn
     determination = rng.standard_normal((n_burns, n, 6))  # drawn last: the draws before keep their streams
     draws = dataclasses.replace(draws, thrust_scale=thrust, isp_scale=isp, pointing=pointing,
                                 determination=determination)
-    dispersed = tuple(x for x in spec.names) + tuple(name for name, s in (("thrust", errors.thrust),
+    dispersed = tuple(toml_name(x) for x in spec.names) + tuple(name for name, s in (("thrust", errors.thrust),
                                                                            ("isp", errors.isp),
                                                                            ("pointing", errors.pointing)) if s > 0)
-    ignored = () if given is None else tuple(e.input for e in given.scalars if e.input not in CAMPAIGN_INPUTS)
+    ignored = () if given is None else tuple(e.input for e in given.scalars if e.name not in CAMPAIGN_INPUTS)
     return draws, spec, dispersed, ignored
 
 

@@ -31,6 +31,7 @@ from ..models.tangent_plane import exp_map, log_map, tangent_basis
 from ..models.vectors import angle_between, radec_from_unit
 from ..store.montecarlo_file import read_datasets
 from ..propagator.loop.state import ACTIVE
+from ..scenarios.records import toml_name
 from ..montecarlo.dispersions import ATTITUDE_INPUT
 from ..montecarlo.runner import MonteCarloProblem, run_in_memory, run_montecarlo
 from ..montecarlo.sampling import ATTITUDE_OFFSET, BlockPlan, attitude_offset_of
@@ -235,6 +236,8 @@ class SensitivityRow:
     Parameters
     ----------
     name : str
+        The term as reports print it: a dispersed input's TOML key (``perigee_altitude_km``,
+        ``scenarios.records.toml_name``; Spearman's rho is the same in any unit), or another term.
     variance_fraction : float
         Total tangent-plane variance with only this input dispersed over that of the full
         run (one-at-a-time; the fractions sum to about 1 when the inputs act linearly).
@@ -301,12 +304,12 @@ def sensitivity(problem: MonteCarloProblem, full: AttitudeStatistics, inputs: di
         arrays = run_in_memory(single, engine=engine, progress=progress)
         stats = attitude_statistics(arrays["outputs/z_final"], arrays["outputs/status"])
         share = stats.total_variance / full.total_variance if full.total_variance > 0.0 else 0.0
-        rows.append(SensitivityRow(name, share, rho.get(name)))
+        rows.append(SensitivityRow(toml_name(name), share, rho.get(name)))
     return tuple(sorted(rows, key=lambda row: -row.variance_fraction))
 
 
 def sampled_inputs(arrays: dict[str, np.ndarray], spec) -> dict[str, np.ndarray]:
-    """The dispersed inputs of a run's arrays, by input name (``initial_attitude`` -> offsets)."""
+    """The dispersed inputs of a run's arrays (SI), by SI input name (``initial_attitude`` -> offsets)."""
     out = {name: arrays[f"inputs/{name}"] for name, _ in spec.scalars}
     if spec.attitude is not None:
         out[ATTITUDE_INPUT] = arrays[f"inputs/{ATTITUDE_OFFSET}"]

@@ -2,9 +2,15 @@
 
 A scenario's ``[dispersions]`` table names dispersed inputs; each entry is a distribution
 (normal, truncated normal, uniform, log-normal) of that input, stated in the unit carried by
-the input's name (``perigee_altitude_km`` in km, ``sigma_d`` dimensionless).  A centre value
-(``mean`` of a normal, ``median`` of a log-normal) that is left out defaults to the
-scenario's nominal value, so ``sigma = 0`` everywhere reproduces the deterministic run.
+the input's name (``perigee_altitude_km`` in km, ``sigma_d`` dimensionless).  That is the
+TOML's edge: :func:`parse_dispersions` builds every distribution in SI (metres, radians) under
+the input's SI name (``perigee_altitude``; ``scenarios.records.DISPERSED_INPUTS``), the TOML's
+numbers times the input's factor, and from there the draws, the models' nominal inputs and the
+result files are SI.  Messages about a dispersion name its TOML key
+(``dispersions.perigee_altitude_km``) and give values in its unit.  A centre value (``mean`` of
+a normal, ``median`` of a log-normal) that is left out defaults to the scenario's nominal
+value (SI, the model's own number), so ``sigma = 0`` everywhere reproduces the deterministic
+run bit for bit.
 The table's keys, ranges and rules are declared in ``scenarios/schema.py``
 (``MONTECARLO_SECTIONS``) and checked when the scenario is loaded; this module builds the
 distributions and checks what needs the scenario's models (:func:`parse_dispersions`).
@@ -25,6 +31,10 @@ Example (TOML)::
     [dispersions.angular_momentum_Nms]
     distribution = "normal"
     sigma = 24.0
+
+    [dispersions.perigee_altitude_km]     # drawn in metres: a normal of sigma 2000 m
+    distribution = "normal"
+    sigma = 2.0
 
     [dispersions.sigma_d]
     distribution = "truncated_normal"
@@ -56,8 +66,7 @@ from scipy.special import ndtr, ndtri
 from .._validation import choice, in_range, non_negative, positive
 from ..models.variability import DensityVariability
 from ..propagator.torques.between_passes import TORQUES
-from ..scenarios.records import dispersions_from_table
-from ..scenarios.schema import DISPERSION_INPUTS, Key
+from ..scenarios.records import DISPERSED_INPUTS, DispersedInput, dispersions_from_table
 
 #: Standard deviations beyond which an unbounded distribution is taken never to reach: a
 #: normal input whose physical domain lies outside mean +- this many sigma is accepted
@@ -69,10 +78,10 @@ UNBOUNDED_REACH_SIGMA = 8.0
 LOGNORMAL_CUT_MAX = 1e-3
 
 
-#: Every scalar input a dispersion may name, with its domain (``scenarios/schema.py``, where the
-#: ``[dispersions]`` table is declared and checked).  Which of them a given model supports is
-#: the model's ``nominal_inputs()``.
-SCALAR_INPUTS: dict[str, Key] = {key.name: key for key in DISPERSION_INPUTS}
+#: Every scalar input a dispersion may name, by SI name, with its TOML key, factor and domain
+#: (``scenarios/records.py``, from the ``[dispersions]`` table of ``scenarios/schema.py``).  Which of
+#: them a given model supports is the model's ``nominal_inputs()`` (SI values).
+SCALAR_INPUTS: dict[str, DispersedInput] = DISPERSED_INPUTS
 
 #: Prefix of the factor on one environmental torque's impulse (``torque_scale_<name>``, ``torques.TORQUES``).
 TORQUE_SCALE = "torque_scale_"
@@ -83,7 +92,7 @@ _FACES = ('flow.model = "hyperthermal" and body.type "box" or "cylinder" (the to
 #: What a scenario needs for the inputs that only some models list in ``nominal_inputs()``.
 INPUT_REQUIREMENTS: dict[str, str] = {
     "f107": _CONSTANT_MSIS, "f107a": _CONSTANT_MSIS, "ap": _CONSTANT_MSIS,
-    **{name: _HYPERTHERMAL for name in ("sigma_d", "speed_ratio", "temperature_ratio", "cm_offset_z_m")},
+    **{name: _HYPERTHERMAL for name in ("sigma_d", "speed_ratio", "temperature_ratio", "cm_offset_z")},
     **{name: _FACES for name in ("area_factor_top", "area_factor_side")},
     **{f"{TORQUE_SCALE}{name}": f"[torques] with the {name} torque on" for name in TORQUES},
 }
@@ -371,8 +380,9 @@ class DispersionSpec:
     Parameters
     ----------
     scalars : tuple of (name, Distribution)
-        Dispersed scalar inputs in the order they are drawn (the order of ``SCALAR_INPUTS``,
-        so the random stream does not depend on the order of the TOML table).
+        Dispersed scalar inputs by SI name, their distributions in SI (m, rad), in the order
+        they are drawn (the order of ``SCALAR_INPUTS``, so the random stream does not depend on
+        the order of the TOML table).
     attitude : AttitudeError or None
         Initial-attitude error; ``None`` for an exact initial attitude.
     variability : DensityVariability or None
@@ -414,7 +424,7 @@ class DispersionSpec:
         )
 
     def as_dict(self) -> dict:
-        """A plain, JSON-serialisable description (for fingerprints and reports)."""
+        """A plain, JSON-serialisable description (for fingerprints): SI names and values, as drawn."""
         out: dict = {name: {"distribution": _kind(d), **_fields(d)} for name, d in self.scalars}
         if self.attitude is not None:
             out[ATTITUDE_INPUT] = _fields(self.attitude)
@@ -438,9 +448,9 @@ def _kind(dist: Distribution) -> str:
 
 
 def _check_support(name: str, dist: Distribution, where=None) -> None:
-    domain = SCALAR_INPUTS[name]
+    given = SCALAR_INPUTS[name]
     low, high = dist.support
-    if domain.contains(low) and domain.contains(high):
+    if given.domain.contains(low) and given.domain.contains(high):
         return
     hint = ""
     if isinstance(dist, Normal):
@@ -448,9 +458,11 @@ def _check_support(name: str, dist: Distribution, where=None) -> None:
             f" (a normal is accepted when mean +- {UNBOUNDED_REACH_SIGMA:g} sigma stays inside; "
             "use distribution = 'truncated_normal' with low/high inside the domain)"
         )
+    key = given.toml_name
     raise ValueError(
-        f"{(where or _plain)(f'dispersions.{name}')}: a {_kind(dist)} distribution reaching [{low:g}, {high:g}] "
-        f"leaves the allowed range {domain.range_text()} of {name}{hint}"
+        f"{(where or _plain)(f'dispersions.{key}')}: a {_kind(dist)} distribution reaching "
+        f"[{given.to_user(low):g}, {given.to_user(high):g}] leaves the allowed range {given.key.range_text()} of "
+        f"{key}{hint}"
     )
 
 
@@ -458,20 +470,36 @@ def _plain(dotted: str) -> str:
     return dotted
 
 
-def _scalar(name: str, entry, nominal: float) -> Distribution:
+def _scalar(given: DispersedInput, entry, nominal: float) -> Distribution:
+    """The distribution of the ``[dispersions.<input>]`` record ``entry`` in SI: its numbers times the
+    input's factor, an omitted centre the SI ``nominal`` itself (so sigma = 0 gives it bit for bit).
+
+    Raises ValueError, in the TOML's unit, for an omitted centre outside the entry's bounds (the
+    schema has checked the numbers the entry gives).
+    """
+    f = given.factor
     kind = entry.distribution
+
+    def si(value):
+        return value * f if value is not None and f != 1.0 else value
+
     if kind == "normal":
-        return Normal(mean=_or(entry.mean, nominal), sigma=entry.sigma)
+        return Normal(mean=_or(si(entry.mean), nominal), sigma=si(entry.sigma))
     if kind == "truncated_normal":
-        return TruncatedNormal(mean=_or(entry.mean, nominal), sigma=entry.sigma, low=entry.low, high=entry.high)
+        if entry.mean is None:
+            in_range("mean", given.to_user(nominal), entry.low, entry.high)
+        return TruncatedNormal(mean=_or(si(entry.mean), nominal), sigma=si(entry.sigma), low=si(entry.low),
+                               high=si(entry.high))
     if kind == "uniform":
-        return Uniform(low=entry.low, high=entry.high)
-    return _cut_to_domain(name, LogNormal(median=_or(entry.median, nominal), sigma_ln=entry.sigma_ln))
+        return Uniform(low=si(entry.low), high=si(entry.high))
+    if entry.median is None:
+        positive("median", given.to_user(nominal))
+    return _cut_to_domain(given, LogNormal(median=_or(si(entry.median), nominal), sigma_ln=entry.sigma_ln))
 
 
-def _cut_to_domain(name: str, dist: LogNormal) -> LogNormal:
-    """``dist`` cut at the domain bounds of input ``name`` that its reach crosses (none: itself)."""
-    domain = SCALAR_INPUTS[name]
+def _cut_to_domain(given: DispersedInput, dist: LogNormal) -> LogNormal:
+    """``dist`` (SI) cut at the domain bounds of the input that its reach crosses (none: itself)."""
+    domain = given.domain
     low, high = dist.support
     if domain.contains(low) and domain.contains(high):
         return dist
@@ -485,10 +513,10 @@ def _cut_to_domain(name: str, dist: LogNormal) -> LogNormal:
     cut = LogNormal(dist.median, dist.sigma_ln, cut_low, cut_high)
     mass = cut.cut_mass()
     if mass > LOGNORMAL_CUT_MAX:
-        raise ValueError(f"a lognormal distribution of median {dist.median:g} and sigma_ln {dist.sigma_ln:g} puts "
-                         f"{mass:.2g} of its probability outside the allowed range {domain.range_text()} of {name} "
-                         f"(at most {LOGNORMAL_CUT_MAX:g} is cut off at the bounds); use a smaller sigma_ln or "
-                         "distribution = 'truncated_normal'")
+        raise ValueError(f"a lognormal distribution of median {given.to_user(dist.median):g} and sigma_ln "
+                         f"{dist.sigma_ln:g} puts {mass:.2g} of its probability outside the allowed range "
+                         f"{given.key.range_text()} of {given.toml_name} (at most {LOGNORMAL_CUT_MAX:g} is cut off at the "
+                         "bounds); use a smaller sigma_ln or distribution = 'truncated_normal'")
     return cut
 
 
@@ -521,43 +549,48 @@ def parse_dispersions(record, nominal: Mapping[str, float], where=None) -> Dispe
     ----------
     record : DispersionsRecord, mapping or None
         ``Scenario.dispersions`` (``None`` or empty: no dispersion); its scalar entries in the
-        unit of their input's name, the initial attitude in radians.  A mapping is the table as
-        TOML holds it (``{"sigma_d": {"distribution": "normal", ...}}``), checked by the schema.
+        unit of their input's TOML name (with the factor to SI), the initial attitude in
+        radians.  A mapping is the table as TOML holds it
+        (``{"sigma_d": {"distribution": "normal", ...}}``), checked by the schema.
     nominal : mapping of str to float
-        Nominal value of every scalar input the model supports (in the unit of the name);
-        it supplies omitted means/medians and defines which inputs may be dispersed.
+        Nominal value of every scalar input the model supports, by SI name, in SI (the model's
+        ``nominal_inputs()``); it supplies omitted means/medians and defines which inputs may be
+        dispersed.
     where : callable, optional
         ``where(dotted_key)`` -> location prefix of messages (``Scenario.where``).
 
     Returns
     -------
     DispersionSpec
+        Its distributions in SI, under the inputs' SI names.
 
     Raises
     ------
     ValueError
-        For an input the model does not support (naming what it needs,
-        ``INPUT_REQUIREMENTS``), a nominal centre outside a truncated normal's bounds, or a
-        distribution that reaches outside the input's physical domain.
+        Naming the TOML key, with values in its unit: for an input the model does not support
+        (naming what it needs, ``INPUT_REQUIREMENTS``), a nominal centre outside a truncated
+        normal's bounds, or a distribution that reaches outside the input's physical domain.
     """
     where = where or _plain
     if isinstance(record, Mapping):  # the table as TOML holds it: through the schema first
         record = dispersions_from_table(record)
-    table = {} if record is None else {entry.input: entry for entry in record.scalars}
+    table = {} if record is None else {entry.name: entry for entry in record.scalars}
     allowed = tuple(n for n in SCALAR_INPUTS if n in nominal)
-    for name in table:
+    for name, entry in table.items():
+        key = entry.input
         if name not in allowed and name in INPUT_REQUIREMENTS:
-            raise ValueError(f"{where(f'dispersions.{name}')}: needs {INPUT_REQUIREMENTS[name]}; this scenario does "
+            raise ValueError(f"{where(f'dispersions.{key}')}: needs {INPUT_REQUIREMENTS[name]}; this scenario does "
                              "not have it")
         if name not in allowed:
-            raise ValueError(f"{where(f'dispersions.{name}')}: unknown or unsupported input {name!r} "
-                             f"(allowed: {', '.join(allowed)})")
+            raise ValueError(f"{where(f'dispersions.{key}')}: unknown or unsupported input {key!r} "
+                             f"(allowed: {', '.join(SCALAR_INPUTS[n].toml_name for n in allowed)})")
     scalars = []
     for name in (n for n in SCALAR_INPUTS if n in table):
+        given = SCALAR_INPUTS[name]
         try:
-            dist = _scalar(name, table[name], float(nominal[name]))
+            dist = _scalar(given, table[name], float(nominal[name]))
         except ValueError as exc:
-            raise ValueError(f"{where(f'dispersions.{name}')}: {exc}") from None
+            raise ValueError(f"{where(f'dispersions.{given.toml_name}')}: {exc}") from None
         _check_support(name, dist, where)
         scalars.append((name, dist))
     given = None if record is None else record.initial_attitude

@@ -2,8 +2,8 @@
 
 :class:`ScenarioEnsembleModel` implements the ``EnsembleModel`` protocol of
 :mod:`.runner` on top of ``scenarios.build.build_setup`` and
-``propagator.loop.revolutions.propagate_ensemble``.  The dispersible inputs (names and units of
-``dispersions.SCALAR_INPUTS``) map onto the physics as follows:
+``propagator.loop.revolutions.propagate_ensemble``.  The dispersible inputs (the SI names of
+``dispersions.SCALAR_INPUTS``, values in SI: m, rad, s, N m s) map onto the physics as follows:
 
 =====================  ==================================================================
 input                  effect
@@ -12,16 +12,16 @@ density_multiplier     ``PropagationModel.density_multiplier`` (per member)
 sigma_d, speed_ratio,  ``FlowConditions`` per member -> C0..C3 of Table 1 (hyperthermal
 temperature_ratio      flow model only: the exact model's fit is not vectorized); a panel
                        or mesh body combines 8 fits (``PanelFlowBasis``)
-cm_offset_z_m          centre of mass moved by +dz along the body z axis: box R_z, R0 -dz,
+cm_offset_z            centre of mass moved by +dz along the body z axis: box R_z, R0 -dz,
                        R0_bottom +dz; cylinder l_1 -dz, l_2 +dz; panels' centres -dz
                        (as sigma_d)
 area_factor_top/side   C0..C3 are linear in each face's area: C = f_side C(sides) +
                        f_top (C(all) - C(sides)) (as sigma_d; box and cylinder only)
-angular_momentum_Nms   H of every member
+angular_momentum       H of every member
 perigee/apogee alt.,   the J2 *mean* elements of the setup (after the osculating-to-mean
 inclination, argp,     conversion of the scenario's elements)
 raan
-epoch_offset_s         shifts the injection epoch (orbit, Sun and atmosphere timeline)
+epoch_offset           shifts the injection epoch (orbit, Sun and atmosphere timeline)
 f107, f107a, ap        member's NRLMSIS indices (``NRLMSISAtmosphere.with_member_indices``;
                        constant-index NRLMSIS atmospheres only); F10.7 and F10.7a are
                        drawn independently: disperse both for a change of solar activity;
@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..constants import DEG, R_EARTH
+from ..constants import R_EARTH
 from ..models.atmosphere import NRLMSISAtmosphere
 from ..models.fmf import FlowConditions
 from ..models.generic_torque import TorqueCoefficients
@@ -62,7 +62,7 @@ from ..propagator.torques.between_passes import TORQUES
 from ..scenarios.build import HYPERTHERMAL_PANEL_NODES, ScenarioSetup, build_setup
 from ..scenarios.loader import load_scenario, load_tables, locator, read_toml_text
 from ..scenarios.records import Records, dispersions_record
-from .dispersions import TORQUE_SCALE
+from .dispersions import SCALAR_INPUTS, TORQUE_SCALE
 from .sampling import ATTITUDE_OFFSET, apply_attitude_offset
 
 _COEFF_FIELDS = ("C0", "C1", "C2", "C3", "C0_below", "C1_below", "C2_below", "C3_below")
@@ -116,8 +116,7 @@ class PanelFlowBasis:
         return TorqueCoefficients(*np.moveaxis(table, -1, 0))
 _RECORD = ("delta_z_norm",)
 #: Inputs that move a member's orbit or epoch away from the nominal one.
-_ORBIT_INPUTS = ("perigee_altitude_km", "apogee_altitude_km", "inclination_deg", "arg_perigee_deg", "raan_deg",
-                 "epoch_offset_s")
+_ORBIT_INPUTS = ("perigee_altitude", "apogee_altitude", "inclination", "arg_perigee", "raan", "epoch_offset")
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,21 +193,19 @@ class ScenarioEnsembleModel:
         return isinstance(atm, NRLMSISAtmosphere) and atm.epochs is None and atm.n_members is None
 
     def nominal_inputs(self) -> dict[str, float]:
-        """Nominal value of every dispersible input (unit in the name)."""
+        """Nominal value of every dispersible input by SI name, in SI (m, rad; the setup's numbers)."""
         s = self.setup
         el = s.elements
         out = {"density_multiplier": float(np.asarray(s.model.density_multiplier))}
         if self._vectorized_body:
             out.update(sigma_d=float(s.flow.sigma_d), speed_ratio=float(s.flow.speed_ratio),
-                       temperature_ratio=float(s.flow.temperature_ratio), cm_offset_z_m=0.0)
+                       temperature_ratio=float(s.flow.temperature_ratio), cm_offset_z=0.0)
             if isinstance(s.body, (Box, Cylinder)):  # top and side faces
                 out.update(area_factor_top=1.0, area_factor_side=1.0)
         out.update(
-            angular_momentum_Nms=float(s.angular_momentum),
-            perigee_altitude_km=float((el.a * (1.0 - el.e) - R_EARTH) / 1e3),
-            apogee_altitude_km=float((el.a * (1.0 + el.e) - R_EARTH) / 1e3),
-            inclination_deg=float(el.i / DEG), arg_perigee_deg=float(el.argp / DEG), raan_deg=float(el.raan / DEG),
-            epoch_offset_s=0.0,
+            angular_momentum=float(s.angular_momentum),
+            perigee_altitude=float(el.a * (1.0 - el.e) - R_EARTH), apogee_altitude=float(el.a * (1.0 + el.e) - R_EARTH),
+            inclination=float(el.i), arg_perigee=float(el.argp), raan=float(el.raan), epoch_offset=0.0,
         )
         if self._constant_msis:
             atm = s.model.atmosphere
@@ -263,32 +260,28 @@ class ScenarioEnsembleModel:
         return out
 
     def _elements(self, inputs) -> KeplerElements:
-        """The members' J2 mean elements: the setup's own (bit for bit) where an orbit input is nominal.
+        """The members' J2 mean elements from their SI orbit inputs (the angles are the elements themselves).
 
-        The inputs are in the unit of their names (km, deg); converting a nominal value back to SI
-        would not give the setup's element to the last bit, so a member at the nominal value of an
-        input takes the setup's element itself (a and e both nominal: the setup's a and e).
+        a and e come from the perigee and apogee radii R_EARTH + h; the altitudes' round trip
+        a (1 -+ e) - R_EARTH -> a, e is not exact to the last bit, so a member whose two altitudes
+        are both nominal takes the setup's a and e themselves.
         """
         el = self.setup.elements
         nominal = self.nominal_inputs()
-        r_p = R_EARTH + 1e3 * inputs["perigee_altitude_km"]
-        r_a = R_EARTH + 1e3 * inputs["apogee_altitude_km"]
+        r_p = R_EARTH + inputs["perigee_altitude"]
+        r_a = R_EARTH + inputs["apogee_altitude"]
         if np.any(r_a < r_p):
             bad = int(np.argmax(r_a < r_p))
-            raise ValueError(f"dispersed apogee below perigee (member {bad}: apogee_altitude_km = "
-                             f"{inputs['apogee_altitude_km'][bad]:g}, perigee_altitude_km = "
-                             f"{inputs['perigee_altitude_km'][bad]:g}); narrow the orbit dispersions")
-        offset = np.round(inputs["epoch_offset_s"] * 1e9).astype("timedelta64[ns]")
+            toml = SCALAR_INPUTS["apogee_altitude"], SCALAR_INPUTS["perigee_altitude"]
+            raise ValueError(f"dispersed apogee below perigee (member {bad}: " + ", ".join(
+                f"{d.toml_name} = {d.to_user(inputs[d.name][bad]):g}" for d in toml) + "); narrow the orbit dispersions")
+        offset = np.round(inputs["epoch_offset"] * 1e9).astype("timedelta64[ns]")
         n = len(r_p)
-
-        def angle(name, value):
-            return np.where(inputs[name] == nominal[name], float(value), inputs[name] * DEG)
-
-        shape = (inputs["perigee_altitude_km"] == nominal["perigee_altitude_km"]) & (
-            inputs["apogee_altitude_km"] == nominal["apogee_altitude_km"])
+        shape = (inputs["perigee_altitude"] == nominal["perigee_altitude"]) & (
+            inputs["apogee_altitude"] == nominal["apogee_altitude"])
         return KeplerElements(
             a=np.where(shape, float(el.a), 0.5 * (r_p + r_a)), e=np.where(shape, float(el.e), (r_a - r_p) / (r_a + r_p)),
-            i=angle("inclination_deg", el.i), raan=angle("raan_deg", el.raan), argp=angle("arg_perigee_deg", el.argp),
+            i=inputs["inclination"], raan=inputs["raan"], argp=inputs["arg_perigee"],
             mean_anomaly=np.full(n, float(el.mean_anomaly)), epoch=np.full(n, el.epoch) + offset, element_type="mean",
         )
 
@@ -297,13 +290,13 @@ class ScenarioEnsembleModel:
         if not self._vectorized_body:
             return s.model.coefficients
         if self.panel_basis is not None:
-            names = ("speed_ratio", "temperature_ratio", "sigma_d", "cm_offset_z_m")
+            names = ("speed_ratio", "temperature_ratio", "sigma_d", "cm_offset_z")
             nominal = (s.flow.speed_ratio, s.flow.temperature_ratio, s.flow.sigma_d, 0.0)
             if all(np.all(inputs[n] == v) for n, v in zip(names, nominal)):
                 return s.model.coefficients  # the fit of build_setup itself, bit for bit
             return self.panel_basis.coefficients(*(inputs[n] for n in names))
         flow = FlowConditions(inputs["speed_ratio"], inputs["temperature_ratio"], inputs["sigma_d"], "hyperthermal")
-        dz = inputs["cm_offset_z_m"]
+        dz = inputs["cm_offset_z"]
         body = s.body
         if isinstance(body, Box):
             bottom = None if body.R0_bottom is None else body.R0_bottom + dz
@@ -347,7 +340,7 @@ class ScenarioEnsembleModel:
                 coefficients=TorqueCoefficients(**{f: c[rows] for f, c in coefficients.items()}),
                 atmosphere=self._atmosphere(inputs, rows), torques=self._torques(inputs, rows),
             )
-            state = EnsembleState(elements[rows], z0[rows], inputs["angular_momentum_Nms"][rows])
+            state = EnsembleState(elements[rows], z0[rows], inputs["angular_momentum"][rows])
             history = propagate_ensemble(state, model, n_revolutions=self.n_revolutions, rng=generators,
                                          rng_block=int(block), end_epoch=self.setup.end_epoch, record=_RECORD)
             z_final[rows] = history.final.spin_axis

@@ -27,7 +27,7 @@ from .. import __version__
 from ..models.variability import DensityVariability
 from ..store.montecarlo_file import RunFileWriter
 from ..store.checkpoint import finish, fingerprint, open_checkpoint
-from .dispersions import DispersionSpec
+from .dispersions import SCALAR_INPUTS, DispersionSpec
 from .engines import InProcessEngine
 from .sampling import ATTITUDE_OFFSET, BlockPlan, block_generator, draw_inputs
 
@@ -40,18 +40,16 @@ OUTPUT_FIELDS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
     "status": ((), "int8", "code", "status code after the last pass (propagator/loop/state.py)"),
 }
 
-#: Unit of an input from the suffix of its name (the edge units of the scenario TOML).
-_INPUT_UNITS = {"_m": "m", "_km": "km", "_deg": "deg", "_s": "s", "_Nms": "N m s"}
 _INDEX_UNITS = {"f107": "sfu (1e-22 W m^-2 Hz^-1)", "f107a": "sfu (1e-22 W m^-2 Hz^-1)", "ap": "2 nT (ap index)"}
 
 
 def input_unit(name: str) -> str:
-    """The unit of the dispersed input ``name`` ("-" for a dimensionless factor)."""
+    """The SI unit of the input column ``name`` (``dispersions.SCALAR_INPUTS``; "-" for a dimensionless factor)."""
     if name == ATTITUDE_OFFSET:
         return "rad (East, North tangent-plane offset)"
     if name in _INDEX_UNITS:
         return _INDEX_UNITS[name]
-    return next((unit for suffix, unit in _INPUT_UNITS.items() if name.endswith(suffix)), "-")
+    return SCALAR_INPUTS[name].unit
 
 
 class EnsembleModel(Protocol):
@@ -71,7 +69,7 @@ class EnsembleModel(Protocol):
     initial_axis: np.ndarray
 
     def nominal_inputs(self) -> dict[str, float]:
-        """Nominal value of every scalar input the model supports (unit in the name)."""
+        """Nominal value of every scalar input the model supports, by SI name, in SI (m, rad)."""
         ...
 
     def identity(self) -> dict:

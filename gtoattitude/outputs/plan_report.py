@@ -14,6 +14,7 @@ import numpy as np
 
 from ..models.tangent_plane import log_map
 from ..store.montecarlo_file import read_attributes, read_datasets
+from ..scenarios.records import toml_name
 from .montecarlo_plots import plot_attitude_change_histogram, plot_firing_scatter, plot_sensitivity
 from ..firing.reorientation import endpoint_covariance, path_direction_at_end
 from ..propagator.loop.state import ACTIVE, STATUS
@@ -357,7 +358,7 @@ def format_run_summary(path, *, engine: str | None = "in-process", plots: dict |
     lines = [
         f"gtoattitude Monte Carlo: scenario {header['scenario']}, {header['n_samples']} samples, seed {header['seed']}, "
         f"{header['n_revolutions']} revolutions" + (f" ({engine})" if engine else ""),
-        f"  dispersed inputs        {header['dispersed_inputs'] or '(none)'}",
+        f"  dispersed inputs        {_toml_names(header['dispersed_inputs']) or '(none)'}",
         *(_statistics_lines(stats, summary) if stats is not None else [
             f"  statistics              none: {summary['completed']} of {header['n_samples']} members completed "
             "every pass (fewer than 2)"]),
@@ -367,6 +368,11 @@ def format_run_summary(path, *, engine: str | None = "in-process", plots: dict |
     if plots:
         lines.append("  plots                   " + ", ".join(str(p) for p in plots.values()))
     return "\n".join(lines) + "\n"
+
+
+def _toml_names(dispersed: str) -> str:
+    """The file's comma-separated SI input names as the TOML names them (``perigee_altitude_km``)."""
+    return ",".join(toml_name(name) for name in dispersed.split(",")) if dispersed else ""
 
 
 def _statistics_lines(stats: AttitudeStatistics, summary: dict) -> list[str]:

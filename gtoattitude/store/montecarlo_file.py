@@ -4,9 +4,17 @@ Layout (one file per run)::
 
     /                       attrs: format, format_version, and the run header (scenario,
                             fingerprint, seed, n_samples, block_size, ... as given)
-    /inputs/<name>          (N,) or (N, 2) float64   dispersed inputs, unit in the name
+    /inputs/<name>          (N,) or (N, 2) float64   every input of every sample, SI
     /outputs/<name>         (N, ...)                 per-sample results (SI, rad)
     /run/blocks_done        (n_blocks,) bool         checkpoint: which blocks are written
+
+Every dataset has a ``units`` attribute.  The inputs are stored as the Monte Carlo draws them:
+under their SI names (``inputs/perigee_altitude`` in m, ``inputs/inclination`` in rad; the
+TOML's ``[dispersions.perigee_altitude_km]`` in km is converted once, when the dispersions are
+read, ``montecarlo/dispersions.py``), so are the ``dispersed_inputs`` and ``dispersions_json``
+attributes.  What people read converts back at the edge: ``gtoattitude summary`` and the CSV
+export (``store/result_csv.py``) show the TOML names and units (``scenarios.records.DISPERSED_INPUTS``).
+Format version 2; version 1 held the inputs in the unit of their TOML names.
 
 Every dataset is created at full size when the run starts and chunked by block, so writing
 a block touches only its own rows; nothing in the file depends on the order in which blocks
@@ -29,7 +37,7 @@ __all__ = ["check_output", "create_run_file", "read_header", "RunFileWriter", "r
            "read_attributes"]
 
 FORMAT = "gtoattitude-montecarlo"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 BLOCKS_DONE = "run/blocks_done"
 
 

@@ -9,8 +9,10 @@ filter      one row per filter and node (initial, measurement, pass): time, axis
             North, FMF scale factor
 batch       the solved axis before the first pass, then one row per pass: time, axis, 1-sigma
             East and North
-montecarlo  one row per sample: every dispersed input (angles in deg, tangent offsets East/North),
-            the initial and final axes, the attitude change, the path length, the status
+montecarlo  one row per sample: every dispersed input under its TOML name and in its unit
+            (``perigee_altitude_km`` in km; the file holds ``inputs/perigee_altitude`` in m),
+            tangent offsets East/North, the initial and final axes, the attitude change, the
+            path length, the status
 plan        one row per term of the pointing budget at ignition: 1 sigma, share of the variance
 campaign    one row per burn of a campaign plan: pointing budget, Delta v, propellant and orbit
             dispersion (unit in each column name)
@@ -27,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.vectors import radec_from_unit
+from ..scenarios.records import DISPERSED_INPUTS
 from .csv_tables import write_csv
 
 DEG = 180.0 / np.pi
@@ -112,7 +115,11 @@ def montecarlo_table(path) -> tuple[list, list]:
         for group in ("inputs", "outputs"):
             for key, ds in f[group].items():
                 data, unit = ds[()], str(ds.attrs.get("units", "-"))
-                if data.ndim == 2 and data.shape[1] == 3:  # unit axes
+                if group == "inputs" and key in DISPERSED_INPUTS:  # SI -> the TOML's name and unit
+                    given = DISPERSED_INPUTS[key]
+                    names.append((given.toml_name, given.key.unit or "-"))
+                    cells.append(given.to_user(data))
+                elif data.ndim == 2 and data.shape[1] == 3:  # unit axes
                     ra, dec = _radec(data)
                     names += [(f"{key}_ra", "deg"), (f"{key}_dec", "deg")]
                     cells += [ra, dec]

@@ -35,7 +35,8 @@ class StandInModel:
     label: str = "stand-in"
 
     def nominal_inputs(self):
-        return {"density_multiplier": 1.0, "sigma_d": 0.95, "angular_momentum_Nms": NOMINAL_H, "arg_perigee_deg": 174.8}
+        return {"density_multiplier": 1.0, "sigma_d": 0.95, "angular_momentum": NOMINAL_H,
+                "arg_perigee": np.radians(174.8)}  # SI, as ScenarioEnsembleModel
 
     def identity(self):
         return {"model": "stand-in", "n_revolutions": self.n_revolutions, "axis": self.initial_axis.tolist(),
@@ -50,9 +51,9 @@ class StandInModel:
     def evaluate(self, inputs, *, variability, rngs, block_sizes):
         z0 = apply_attitude_offset(self.initial_axis, inputs[ATTITUDE_OFFSET])
         n = len(z0)
-        base = self.eps0 * inputs["density_multiplier"] * (NOMINAL_H / inputs["angular_momentum_Nms"]) * (
+        base = self.eps0 * inputs["density_multiplier"] * (NOMINAL_H / inputs["angular_momentum"]) * (
             0.5 + 0.5 * inputs["sigma_d"])
-        argp = np.radians(inputs["arg_perigee_deg"])
+        argp = inputs["arg_perigee"]
         starts = np.cumsum([0] + list(block_sizes))
         x = np.zeros(n)
         z, path = z0.copy(), np.zeros(n)

@@ -142,7 +142,7 @@ def test_covariance_matches_linear_propagation_jacobian(tmp_path):
     nominal = model.nominal_inputs()
     z_nom = deterministic_final_axes(model, model.initial_axis[None])[0]
     basis = tangent_basis(z_nom)
-    steps = {"density_multiplier": 0.02, "angular_momentum_Nms": 12.0, "speed_ratio": 0.1,
+    steps = {"density_multiplier": 0.02, "angular_momentum": 12.0, "speed_ratio": 0.1,
              "east": np.radians(0.002), "north": np.radians(0.002)}  # one sigma each: linear regime
     columns = []
     for name, h in steps.items():

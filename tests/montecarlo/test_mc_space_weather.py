@@ -155,7 +155,7 @@ def test_lognormal_ap_run_and_a_wide_one_refused(tmp_path, ariane):
 def test_the_index_table_serves_shared_orbits_only(ariane):
     inputs = _inputs(ariane, 3, f107=[70.0, 150.0, 250.0])
     assert ariane._atmosphere(inputs, slice(0, 3)).member_indices == "table"
-    inputs["raan_deg"] = inputs["raan_deg"] + np.array([0.0, 0.0, 0.1])
+    inputs["raan"] = inputs["raan"] + np.radians([0.0, 0.0, 0.1])  # SI: rad
     # one member off the nominal orbit: every member of the call direct (a lone member would share its orbit)
     assert ariane._atmosphere(inputs, slice(0, 3)).member_indices == "direct"
     assert ariane._atmosphere(inputs, slice(0, 2)).member_indices == "table"

@@ -333,7 +333,7 @@ def test_dispersed_flow_and_centre_of_mass_of_a_panel_body_match_table_1():
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
 
     model = ScenarioEnsembleModel.from_scenario(parse_scenario(_with_body(_panels_toml(_box_faces())), "p.toml"))
-    assert {"sigma_d", "speed_ratio", "temperature_ratio", "cm_offset_z_m"} <= set(model.nominal_inputs())
+    assert {"sigma_d", "speed_ratio", "temperature_ratio", "cm_offset_z"} <= set(model.nominal_inputs())  # SI names
     assert "area_factor_top" not in model.nominal_inputs()  # a panel body has no top and side faces
     rng = np.random.default_rng(4)
     S, tau, sigma, dz = (rng.uniform(8.0, 13.0, 50), rng.uniform(0.1, 1.0, 50), rng.uniform(0.7, 1.0, 50),

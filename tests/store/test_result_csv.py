@@ -53,11 +53,15 @@ def test_montecarlo_and_plan_files(tmp_path, capsys):
     header, rows = _summary_csv(mc, tmp_path / "mc.csv", capsys)
     assert len(rows) == 64 and "z_final_ra [deg]" in header and "perigee_altitude_km [km]" in header
     with h5py.File(mc) as f:
-        z, hp = f["outputs/z_final"][()], f["inputs/perigee_altitude_km"][()]
+        z, hp = f["outputs/z_final"][()], f["inputs/perigee_altitude"][()]  # SI: m
+        assert f["inputs/perigee_altitude"].attrs["units"] == "m" and f["inputs/inclination"].attrs["units"] == "rad"
+        i = f["inputs/inclination"][()]
         change = f["outputs/attitude_change"][()]
     ra, _ = _radec_deg(z)
     assert [float(r[header.index("z_final_ra [deg]")]) for r in rows] == pytest.approx(ra, abs=1e-12)
-    assert [float(r[header.index("perigee_altitude_km [km]")]) for r in rows] == pytest.approx(hp, rel=1e-15)
+    # the CSV's edge: the TOML's names and units (km, deg), 1 km = 1e3 m and 1 deg = pi / 180 rad exactly
+    assert [float(r[header.index("perigee_altitude_km [km]")]) for r in rows] == pytest.approx(hp / 1e3, rel=1e-15)
+    assert [float(r[header.index("inclination_deg [deg]")]) for r in rows] == pytest.approx(np.degrees(i), rel=1e-15)
     assert [float(r[header.index("attitude_change [deg]")]) for r in rows] == pytest.approx(np.degrees(change),
                                                                                             rel=1e-15)
     plan = tmp_path / "plan.h5"
