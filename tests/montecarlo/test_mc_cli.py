@@ -53,6 +53,9 @@ def test_montecarlo_command_writes_the_file_and_a_summary(tmp_path, disp, capsys
     assert "density_multiplier,sigma_d,angular_momentum_Nms,initial_attitude,density_variability" in text
     attrs = read_attributes(out)
     assert attrs["n_samples"] == 600
+    # the file holds what is drawn, under the SI names; the summary above names them as the TOML does
+    assert attrs["dispersed_inputs"] == "density_multiplier,sigma_d,angular_momentum,initial_attitude,density_variability"
+    assert attrs["format_version"] == 2
     # the scenario's own text, and the dispersions file's beside it (not appended to it)
     assert attrs["scenario_toml"] == load_scenario("marecs-a").text
     assert attrs["dispersions_toml"] == DISPERSIONS and attrs["dispersions_source"] == str(disp)

@@ -102,6 +102,9 @@ def test_sensitivity_ranks_the_dominant_input_first():
     rows = sensitivity(problem, full, sampled_inputs(arrays, spec), arrays["outputs/z_final"],
                        arrays["outputs/status"], n_samples=4096)
     assert [r.name for r in rows][0] == "initial_attitude"
+    # the rows are the report's: named as the TOML names the inputs (spec.names are SI)
+    assert spec.names == ("density_multiplier", "angular_momentum", "initial_attitude")
+    assert {r.name for r in rows} == {"density_multiplier", "angular_momentum_Nms", "initial_attitude"}
     assert rows[0].variance_fraction > 0.95
     # nearly linear, independent inputs: the one-at-a-time shares add up to ~1 (sampling
     # error of a variance from 4096 samples ~ 2 %, three runs)
