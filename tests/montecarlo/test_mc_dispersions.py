@@ -102,14 +102,14 @@ def test_attitude_error_is_circular_with_the_stated_sigma():
         ({"density_multiplier": {"distribution": "normal", "sigma": 0.2}}, r"leaves the allowed range \(0, inf\)"),
         # the TOML's key and unit, though the distribution is built in rad / m: 10.565 +- 8 x 2 deg
         ({"inclination_deg": {"distribution": "normal", "sigma": 2.0}},
-         r"^dispersions.inclination_deg: a normal distribution reaching \[-5.435, 26.565\] leaves the allowed range "
-         r"\[0, 180\] of inclination_deg"),
+         (r"^dispersions.inclination_deg: a normal distribution reaching \[-5.435, 26.565\] leaves the allowed range "
+          r"\[0, 180\] of inclination_deg")),
         ({"perigee_altitude_km": {"distribution": "truncated_normal", "sigma": 5.0, "low": 150.0, "high": 190.0}},
          r"^dispersions.perigee_altitude_km: mean must be in \[150, 190\], got 200.0$"),
         ({"perigee_altitude_km": {"distribution": "lognormal", "median": 200.0, "sigma_ln": 0.5},
           "raan_deg": {"distribution": "normal", "sigma": 0.1}},
-         r"dispersions.raan_deg: unknown or unsupported input 'raan_deg' \(allowed: density_multiplier, sigma_d, "
-         r"angular_momentum_Nms, perigee_altitude_km, inclination_deg\)"),
+         (r"dispersions.raan_deg: unknown or unsupported input 'raan_deg' \(allowed: density_multiplier, sigma_d, "
+          r"angular_momentum_Nms, perigee_altitude_km, inclination_deg\)")),
     ],
 )
 def test_invalid_dispersions_are_refused_with_a_clear_message(table, message):

@@ -80,3 +80,13 @@ def test_a_sigma_zero_orbit_run_is_the_deterministic_run_bit_for_bit(name):
     arrays = run_in_memory(problem)
     deterministic = deterministic_final_axes(model, model.initial_axis[None])[0]
     np.testing.assert_array_equal(arrays["outputs/z_final"], np.tile(deterministic, (6, 1)))
+
+
+def test_an_apogee_drawn_below_the_perigee_is_named_in_the_toml_units():
+    model = ScenarioEnsembleModel.from_scenario(load_scenario("marecs-a"))
+    inputs = {k: np.full(2, v) for k, v in model.nominal_inputs().items()}
+    inputs["perigee_altitude"] = np.array([200e3, 200e3])  # m
+    inputs["apogee_altitude"] = np.array([3e7, 150e3])
+    with pytest.raises(ValueError, match=r"^dispersed apogee below perigee \(member 1: apogee_altitude_km = 150, "
+                                         r"perigee_altitude_km = 200\); narrow the orbit dispersions$"):
+        model._elements(inputs)
