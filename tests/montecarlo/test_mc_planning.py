@@ -102,6 +102,9 @@ def test_sensitivity_ranks_the_dominant_input_first():
     rows = sensitivity(problem, full, sampled_inputs(arrays, spec), arrays["outputs/z_final"],
                        arrays["outputs/status"], n_samples=4096)
     assert [r.name for r in rows][0] == "initial_attitude"
+    # the rows are the report's: named as the TOML names the inputs (spec.names are SI)
+    assert spec.names == ("density_multiplier", "angular_momentum", "initial_attitude")
+    assert {r.name for r in rows} == {"density_multiplier", "angular_momentum_Nms", "initial_attitude"}
     assert rows[0].variance_fraction > 0.95
     # nearly linear, independent inputs: the one-at-a-time shares add up to ~1 (sampling
     # error of a variance from 4096 samples ~ 2 %, three runs)
@@ -142,7 +145,7 @@ def test_covariance_matches_linear_propagation_jacobian(tmp_path):
     nominal = model.nominal_inputs()
     z_nom = deterministic_final_axes(model, model.initial_axis[None])[0]
     basis = tangent_basis(z_nom)
-    steps = {"density_multiplier": 0.02, "angular_momentum_Nms": 12.0, "speed_ratio": 0.1,
+    steps = {"density_multiplier": 0.02, "angular_momentum": 12.0, "speed_ratio": 0.1,
              "east": np.radians(0.002), "north": np.radians(0.002)}  # one sigma each: linear regime
     columns = []
     for name, h in steps.items():
