@@ -90,13 +90,16 @@ def read_header(path) -> tuple[dict, np.ndarray]:
     Raises
     ------
     ValueError
-        If the file is not a readable gtoattitude Monte Carlo file.
+        If the file is not a readable gtoattitude Monte Carlo file of this ``FORMAT_VERSION``.
     """
     try:
         with h5py.File(path, "r") as f:
             attrs = {key: _plain(value) for key, value in f.attrs.items()}
             if attrs.get("format") != FORMAT:
                 raise ValueError(f"{path} is not a gtoattitude Monte Carlo file (format attribute {attrs.get('format')!r})")
+            if attrs.get("format_version") != FORMAT_VERSION:
+                raise ValueError(f"{path} is a Monte Carlo file of format_version {attrs.get('format_version')!r}, "
+                                 f"this version reads {FORMAT_VERSION} (the inputs in SI); run it again")
             if BLOCKS_DONE not in f:
                 raise ValueError(f"{path} is an incomplete Monte Carlo file (no {BLOCKS_DONE}, left by an older "
                                  "version that failed while creating it); start again with --overwrite")

@@ -226,3 +226,20 @@ def test_resume_after_sigkill_equals_an_uninterrupted_run(tmp_path, reference):
     assert not out.exists() and partial_path(out).exists()
     run_montecarlo(problem(blocks_per_chunk=3), out, resume=True)
     assert_same_file(reference, out)
+
+
+def test_a_file_of_another_format_version_is_a_one_line_error(tmp_path, reference, capsys):
+    """Version 1 held the inputs in the unit of their TOML names (km, deg): read as SI they would be wrong
+    by 1e3 or 57, so summary (and a resume) refuse such a file, naming its version."""
+    import shutil
+
+    from gtoattitude.cli import main
+
+    old = tmp_path / "old.h5"
+    shutil.copy(reference, old)
+    with h5py.File(old, "r+") as f:
+        f.attrs["format_version"] = 1
+    assert main(["summary", str(old)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a Monte Carlo file of format_version 1, this version reads 2" in err
+    assert main(["summary", str(reference)]) == 0
