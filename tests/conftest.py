@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+# The sub-folders' conftest.py files are conftests, not modules for --doctest-modules to collect: two of
+# them, both named "conftest" (no __init__.py), would clash when a run selects both folders.
+collect_ignore_glob = ["*/conftest.py"]
+
 
 @pytest.fixture(autouse=True)
 def no_timing_dependent_output(monkeypatch):
