@@ -2,8 +2,8 @@
 
 A scenario with ``[[apogee_burn]]`` tables is planned as a transfer campaign instead
 (``firing/campaign_plan.py``: the nominal burns and their Monte Carlo; the plan file of
-``store/campaign_file.py``; the checks over each burn's window flown with the thrust,
-``firing/campaign_constraints.py``).
+``store/campaign_file.py``; the checks over each ``[[manoeuvre]]``'s window and each burn's
+flown with the thrust, ``firing/campaign_constraints.py``).
 
 Exit codes: 0 GO (or ``--report-only``), 3 NO-GO (a constraint of ``firing/constraints.py``
 violated somewhere in a manoeuvre's, the burn's or a campaign burn's window), 2 bad input.
@@ -241,7 +241,8 @@ def _run_campaign(args, scenario) -> int:
         mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=seed,
                                       dispersions=dispersions, progress=bar.update, nominal=nominal,
                                       first_axes=None if chain is None else chain.axes)
-    constraints = campaign_constraints(campaign, setup, mc.nominal, scenario)
+    constraints = campaign_constraints(campaign, setup, mc.nominal, scenario,
+                                       manoeuvres=() if chain is None else chain.plans)
     tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints),
                                  admissible=admissible_rows(constraints))
     if chain is not None:
@@ -264,8 +265,9 @@ def _run_campaign(args, scenario) -> int:
         from ..firing.timeline import plan_timeline
         from ..outputs.decision_sheet import write_campaign_sheet
 
+        flown = (() if chain is None else chain.plans, mc.nominal)
         write_campaign_sheet(tables, args.report, timeline=plan_timeline(scenario, mc.nominal.records[-1].cutoff,
-                                                                         nominal=mc.nominal))
+                                                                         chain=flown))
     print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
                                                                              for p in (plots or {}).values()),
                      lambda: write_campaign_plots(tables, args.plots, overwrite=args.overwrite) if args.plots else {},

@@ -1,4 +1,9 @@
-"""Constraints over each burn of a transfer campaign, on the trajectory flown with the thrust; GO/NO-GO.
+"""Constraints over each manoeuvre and burn of a transfer campaign (the burns on the trajectory flown with the thrust); GO/NO-GO.
+
+The ``[[manoeuvre]]`` chain to the first burn (``firing/closed_loop.py``), when the plan has one,
+is checked as a single firing's manoeuvres are (``constraints.manoeuvre_checks``: every pulse, the
+axis along the planned sequence, the orbit the two-body ellipse through the manoeuvre apogee's
+state on the orbit the earlier pulses pushed), with the manoeuvre's own Sun-aspect band.
 
 Every nominal burn of a campaign plan (``firing.campaign.plan_campaign``) is sampled from
 ignition to cut-off every :data:`firing.constraints.STEP` seconds (and at cut-off), and the
@@ -19,8 +24,8 @@ The Sun-aspect band of a burn is its ``[[apogee_burn]]`` ``sun_aspect_min_deg`` 
 ``sun_aspect_max_deg`` (default 0 .. 180 deg: no band), the power/thermal band the scenario's
 ``[constraints]`` (``firing.constraints.power_sun_band``; no such check without it); the Earth sensors are the scenario's
 ``[earth_sensors]`` at their nominal mounting angles, the stations its ``[[station]]`` tables
-(``firing.operations.scenario_sensors_and_stations``).  A burn is GO when every
-deciding check passes; the campaign when every burn is.  Epochs UTC.
+(``firing.operations.scenario_sensors_and_stations``).  An event is GO when every
+deciding check passes; the campaign when every manoeuvre and burn is.  Epochs UTC.
 
 A burn NO-GO on the checks its axis can mend (``constraints.AXIS_CHECKS``) gets the nearest
 admissible axis (``constraints.admissible_axis``: rings about the thrust direction every 0.5
@@ -67,6 +72,7 @@ from .constraints import (
     EventChecks,
     PlanConstraints,
     admissible_axis,
+    manoeuvre_checks,
     power_sun_band,
     window_checks,
 )
@@ -155,20 +161,25 @@ def resolved_burns(elements, model, engine, rec, event, axes) -> tuple[np.ndarra
     return d1, dv, i, speed
 
 
-def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scenario, *,
+def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scenario, *, manoeuvres=(),
                          step: float = STEP) -> PlanConstraints:
-    """The checks of every nominal burn over its window (module notes); GO when every burn is GO.
+    """The checks of every manoeuvre and nominal burn over its window (module notes); GO when every one is GO.
 
-    Each event is labelled "burn at apogee N" (N the ``[[apogee_burn]]`` apogee; for a burn
-    given by its ignition epoch, the loop's passes before it).  ``PlanConstraints.admissible``
-    is a tuple, one entry a burn: None for a GO burn, else its ``constraints.AdmissibleAxis``
-    (``delta_v_penalty``: the Delta v beyond the nominal burn's, m/s; ``inclination_error``:
-    the inclination after the re-solved burn minus the target's, or minus the nominal burn's
-    for a "delta_v" or "fixed" target, rad).
+    ``manoeuvres``: the chain's ``manoeuvre.ManoeuvrePlan``s (``closed_loop.ClosedLoopChain.plans``),
+    labelled "manoeuvre at apogee N"; then each burn, labelled "burn at apogee N" (N the
+    ``[[apogee_burn]]`` apogee; for a burn given by its ignition epoch, the loop's passes before
+    it).  ``PlanConstraints.admissible`` is a tuple, one entry an event: None for a manoeuvre and
+    a GO burn, else the burn's ``constraints.AdmissibleAxis`` (``delta_v_penalty``: the Delta v
+    beyond the nominal burn's, m/s; ``inclination_error``: the inclination after the re-solved
+    burn minus the target's, or minus the nominal burn's for a "delta_v" or "fixed" target, rad).
     """
     sensors, stations = scenario_sensors_and_stations(scenario.records)
     power = power_sun_band(scenario.records)
     events, admissible = [], []
+    for m in manoeuvres:  # the state at its apogee on the stage it starts from (pushed by the pulses before)
+        _, r, v, _ = m.model.before.apogee_state(m.model.before.n_revolutions)
+        events.append(manoeuvre_checks(m, r, v, sensors=sensors, stations=stations, power_sun_limits=power))
+        admissible.append(None)
     for rec, event, table, (elements, model, epochs, r, _) in zip(
             nominal.records, campaign.events, scenario.apogee_burns, _flown(campaign, setup, nominal, step), strict=True):
         band = (table.sun_aspect_min, table.sun_aspect_max)
@@ -200,9 +211,9 @@ def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scen
 
 
 def constraint_rows(constraints: PlanConstraints) -> list[dict]:
-    """One row a check of every burn (edge units: UTC strings, deg; the plan file's ``/constraints``).
+    """One row a check of every event (edge units: UTC strings, deg; the plan file's ``/constraints``).
 
-    Keys: ``event`` ("burn at apogee N"), ``start_utc``, ``end_utc``, ``samples``, ``step_s``,
+    Keys: ``event`` ("manoeuvre at apogee N", "burn at apogee N"), ``start_utc``, ``end_utc``, ``samples``, ``step_s``,
     ``check``, ``worst`` and ``low``, ``high`` (deg, or the visible Sun fraction for the eclipse:
     ``unit`` "deg" or "-"), ``at_utc``, ``decides`` and ``ok`` (0 or 1), and the violated interval
     ``violated_from_utc`` / ``violated_to_utc`` (first and last failing sample; "" when ok) with

@@ -37,7 +37,12 @@ how many samples fail (``Check.violated_samples``: fewer than the samples betwee
 the violation comes and goes).  An event is GO when every deciding check passes; the
 plan is GO when every event is.  The per-sensor checks are reported but do not decide
 (``Check.decides`` False): a spinner carries sensors for different geometries, and what the
-operations need is one usable sensor at every sample, the ``earth sensing`` check.
+operations need is one usable sensor at every sample, the ``earth sensing`` check.  It decides
+for the burn (the attitude is watched while the engine fires) and for a manoeuvre that gives
+``earth_sensor_mount_deg`` (a path planned to keep that sensor on the Earth); along other
+manoeuvres it is reported only: the pulses are phased on the Sun sensor's pulse, and a slew from
+the separation attitude starts where no Earth sensor sees the Earth (spinner-leop-loop's 17 deg
+slew: none for its first 13 of 30 minutes).
 
 Windows and sampling (:attr:`EventChecks.step`):
 
@@ -227,7 +232,7 @@ def _band(name, theta, limits) -> tuple:
 
 
 def _sampled(epochs, r, z, *, sun_aspect_limits, sensors=(), mounts=(), stations=(),
-             power_sun_limits=None) -> list[tuple]:
+             power_sun_limits=None, earth_sensing_decides: bool = True) -> list[tuple]:
     """(name, value, ok, margin, low, high, unit, decides) per check, arrays over the samples (module table)."""
     n = len(r)
     sun = sun_direction_from_satellite(r, epochs)
@@ -259,7 +264,7 @@ def _sampled(epochs, r, z, *, sun_aspect_limits, sensors=(), mounts=(), stations
         best = np.where(sees & clear, np.maximum(best, w), best)
     if sensors or mounts:
         low = min([s.min_chord for s in sensors] + [0.0] * len(mounts))
-        rows.append(("earth sensing", best, best > 0.0, best, low, 2.0 * np.pi, "rad", True))
+        rows.append(("earth sensing", best, best > 0.0, best, low, 2.0 * np.pi, "rad", earth_sensing_decides))
     nu = shadow_function(r, epochs)
     rows.append(("eclipse", nu, nu >= 1.0, nu, 1.0, 1.0, "-", True))
     if stations:
@@ -270,7 +275,7 @@ def _sampled(epochs, r, z, *, sun_aspect_limits, sensors=(), mounts=(), stations
 
 
 def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=(), stations=(),
-                  power_sun_limits=None) -> tuple:
+                  power_sun_limits=None, earth_sensing_decides: bool = True) -> tuple:
     """Every check of one window, sampled at ``epochs`` (module table).
 
     Parameters
@@ -290,6 +295,8 @@ def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=
         With any, the station-visibility check.
     power_sun_limits : (float, float) or None, rad
         The power/thermal band of the angle between the axis and the Sun (None: no such check).
+    earth_sensing_decides : bool
+        Whether the ``earth sensing`` check counts for the GO/NO-GO (module notes).
 
     Returns
     -------
@@ -299,7 +306,7 @@ def window_checks(epochs, r_sat, axes, *, sun_aspect_limits, sensors=(), mounts=
     r = np.asarray(r_sat, dtype=float).reshape(-1, 3)
     z = np.broadcast_to(np.asarray(axes, dtype=float), r.shape)
     rows = _sampled(epochs, r, z, sun_aspect_limits=sun_aspect_limits, sensors=sensors, mounts=mounts,
-                    stations=stations, power_sun_limits=power_sun_limits)
+                    stations=stations, power_sun_limits=power_sun_limits, earth_sensing_decides=earth_sensing_decides)
     return tuple(_worst(value, ok, margin, epochs, name, low, high, unit, decides)
                  for name, value, ok, margin, low, high, unit, decides in rows)
 
@@ -419,11 +426,16 @@ def admissible_axis(epochs, r_sat, target, *, sun_aspect_limits, sensors=(), mou
 
 
 def manoeuvre_checks(m, r, v, *, sensors=(), stations=(), power_sun_limits=None) -> EventChecks:
-    """The checks of a ``manoeuvre.ManoeuvrePlan`` at every pulse, from the state (r, v) at its apogee ``m.epoch``."""
+    """The checks of a ``manoeuvre.ManoeuvrePlan`` at every pulse, from the state (r, v) at its apogee ``m.epoch``.
+
+    Earth sensing decides only when the manoeuvre asks for it (``earth_sensor_mount_deg``; module notes).
+    """
     seq, period = m.sequence, m.event.thrusters.spin_period
     epochs, pos = coast_positions(m.epoch, r, v, np.arange(seq.n_pulses + 1) * period)
+    mounts = _mounts(m)
     checks = window_checks(epochs, pos, seq.axes, sun_aspect_limits=m.event.sun_aspect_limits, sensors=sensors,
-                           mounts=_mounts(m), stations=stations, power_sun_limits=power_sun_limits)
+                           mounts=mounts, stations=stations, power_sun_limits=power_sun_limits,
+                           earth_sensing_decides=bool(mounts))
     return EventChecks("manoeuvre", int(m.event.apogee), epochs[0], epochs[-1], float(period), len(epochs), checks)
 
 

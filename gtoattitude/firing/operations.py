@@ -346,9 +346,9 @@ def nominal_manoeuvres(scenario, setup=None) -> tuple:
 
     The sequences are the ones ``plan`` and ``montecarlo`` fly (``manoeuvre.plan_chain``: each
     from the nominal axis at its apogee to its target, the last to the pre-bias for the
-    ``[firing]`` target), executed without errors.  With ``[[apogee_burn]]`` tables, the chain
-    ``plan`` pushes its campaign with (``closed_loop.nominal_chain``: to the pre-bias for the first
-    burn's attitude, the stages on the orbit the pulses push).
+    ``[firing]`` target), executed without errors.  With ``[[apogee_burn]]`` tables, the chain of
+    ``closed_loop.pushed_chain`` (to the pre-bias for the first burn's attitude, the fixed point
+    of the chain and the campaign it pushes).
 
     Returns
     -------
@@ -362,10 +362,10 @@ def nominal_manoeuvres(scenario, setup=None) -> tuple:
         return ()
     model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
     if scenario.apogee_burns:  # the chain to the first burn's attitude (firing/closed_loop.py)
-        from .campaign import parse_campaign, plan_campaign
-        from .closed_loop import nominal_chain
+        from .campaign import parse_campaign
+        from .closed_loop import pushed_chain
 
-        plans = nominal_chain(scenario, model.setup, plan_campaign(parse_campaign(scenario), model.setup))
+        plans = pushed_chain(scenario, model.setup, parse_campaign(scenario))[0]
     else:
         plans = _prebiased_for_firing(model, scenario_manoeuvres(model), scenario.firing)
     return planned_moves(plans)

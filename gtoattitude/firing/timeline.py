@@ -14,7 +14,7 @@ osculating EME2000 states) from its orbit epoch over ``days`` and lists, in orde
   ``[[apogee_burn]]`` of a transfer campaign.
 
 A transfer campaign's orbit is flown through its burns (:func:`campaign_trajectory`): the nominal
-plan's burns as ``plan`` and ``propagate`` fly them (:func:`nominal_campaign`: with a
+plan's burns as ``plan`` and ``propagate`` fly them (:func:`flown_chain`: with a
 ``[[manoeuvre]]`` chain, on the orbit its pulses push), the loop's arcs joined at each push by
 the pushed mean elements and at each cut-off by the post-burn ones.  During a burn (ignition to cut-off, 20-40 min) the events are those of the
 coasting pre-burn orbit: the thrust arc itself is not resolved (the burn is listed as a window).
@@ -58,28 +58,27 @@ def firing_apogee(model: ScenarioEnsembleModel, table) -> int | None:
     return None
 
 
-def chain_windows(scenario, model: ScenarioEnsembleModel | None = None, nominal=None) -> tuple[Window, ...]:
+def chain_windows(scenario, model: ScenarioEnsembleModel | None = None, chain=None) -> tuple[Window, ...]:
     """The manoeuvres, determinations and burns of ``scenario`` as timeline windows (UTC).
 
     * ``manoeuvre``: each ``[[manoeuvre]]``'s planned pulse train as ``plan`` and ``propagate``
-      fly it (``operations.nominal_manoeuvres``), from its first pulse to the end of its last
-      pulse, one spin period apart (``manoeuvre.PathChecks.epochs``);
+      fly it, from its first pulse to the end of its last pulse, one spin period apart
+      (``manoeuvre.PathChecks.epochs``);
     * ``determination``: each ``[[determination]]``'s data arc, ``start_h`` to ``end_h`` after the
       apogee of the manoeuvre before the one it serves (the nominal orbit's apogee,
       ``ScenarioEnsembleModel.apogee_state``, as ``closed_loop.arc_geometry`` takes it);
-    * ``burn``: each ``[[apogee_burn]]`` from ignition to cut-off (``nominal``, the
-      :func:`nominal_campaign`, computed when not given); the apogee-motor burn at the
+    * ``burn``: each ``[[apogee_burn]]`` from ignition to cut-off; the apogee-motor burn at the
       ``[firing]`` apogee (the nominal orbit's apogee after that many passes), centred on it for
       ``[burn] duration_s``, or an instant without a ``[burn]`` table (the impulsive burn of
       ``firing/amf_targeting.py``).
 
-    ``model``: the scenario's ``ScenarioEnsembleModel`` when already built.
+    ``model``: the scenario's ``ScenarioEnsembleModel`` when already built; ``chain``: its
+    :func:`flown_chain` when already solved.
     """
     model = ScenarioEnsembleModel.from_scenario(scenario) if model is None else model
-    if nominal is None:
-        nominal = nominal_campaign(scenario, model.setup)
+    plans, nominal = flown_chain(scenario, model.setup) if chain is None else chain
     windows = [] if nominal is None else [Window("burn", rec.ignition, rec.cutoff) for rec in nominal.records]
-    for plan, _ in nominal_manoeuvres(scenario, model.setup):
+    for plan in plans:
         epochs = plan.checks.epochs
         windows.append(Window("manoeuvre", np.datetime64(epochs[0], "ns"), np.datetime64(epochs[-1], "ns")))
     windows.extend(determination_windows(scenario, model))
@@ -106,25 +105,25 @@ def determination_windows(scenario, model: ScenarioEnsembleModel) -> tuple[Windo
     return tuple(windows)
 
 
-def nominal_campaign(scenario, setup):
-    """The nominal transfer campaign as ``plan`` and ``propagate`` fly it (``campaign.FlownCampaign``), or None.
+def flown_chain(scenario, setup) -> tuple:
+    """(the ``[[manoeuvre]]`` plans, the nominal transfer campaign or None) as ``plan`` and ``propagate`` fly them.
 
-    With a ``[[manoeuvre]]`` chain, solved on the orbit its pulses push, spending their
-    propellant (``closed_loop.pushed_campaign``); else ``campaign.plan_campaign``.  None without
-    ``[[apogee_burn]]`` tables.
+    A transfer campaign with a chain: ``closed_loop.pushed_chain`` (the burns solved on the orbit
+    the pulses push, spending their propellant); without a chain ``campaign.plan_campaign``;
+    without ``[[apogee_burn]]`` tables the chain of ``operations.nominal_manoeuvres`` and None.
     """
     campaign = parse_campaign(scenario)
     if campaign is None:
-        return None
+        return tuple(plan for plan, _ in nominal_manoeuvres(scenario, setup)), None
     if scenario.manoeuvres:
-        from .closed_loop import pushed_campaign
+        from .closed_loop import pushed_chain
 
-        return pushed_campaign(scenario, setup, campaign)
-    return plan_campaign(campaign, setup)
+        return pushed_chain(scenario, setup, campaign)
+    return (), plan_campaign(campaign, setup)
 
 
 def scenario_timeline(scenario, days: float, *, stations=None, step: float = STEP, moon: bool = True,
-                      nominal=None) -> Timeline:
+                      chain=None) -> Timeline:
     """Every event of ``scenario`` over ``days`` from its orbit epoch, in order of start (module docstring).
 
     Parameters
@@ -138,8 +137,8 @@ def scenario_timeline(scenario, days: float, *, stations=None, step: float = STE
         Grid step of the event search (``propagator/events.py``).
     moon : bool
         Search the Moon's shadow too.
-    nominal : campaign.FlownCampaign, optional
-        The scenario's :func:`nominal_campaign` when already solved (``plan`` has it).
+    chain : (plans, campaign.FlownCampaign or None), optional
+        The scenario's :func:`flown_chain` when already solved (``plan`` has it).
     """
     if not (np.isfinite(days) and 0.0 < days <= MAX_DAYS):
         raise ValueError(f"days must be in (0, {MAX_DAYS:g}], got {days!r}")
@@ -149,18 +148,19 @@ def scenario_timeline(scenario, days: float, *, stations=None, step: float = STE
     setup = model.setup
     start = np.datetime64(setup.elements.epoch, "ns")
     end = start + _ns(days * SECONDS_PER_DAY)
-    nominal = nominal_campaign(scenario, setup) if nominal is None else nominal
+    chain = flown_chain(scenario, setup) if chain is None else chain
+    nominal = chain[1]
     trajectory = (fly(setup.initial_state(1), setup.model, end, end_epoch=setup.end_epoch) if nominal is None
                   else campaign_trajectory(nominal, setup, end))
     stations = scenario_stations(scenario) if stations is None else tuple(stations)
-    return timeline(trajectory, start, end, stations=stations, windows=chain_windows(scenario, model, nominal),
+    return timeline(trajectory, start, end, stations=stations, windows=chain_windows(scenario, model, chain),
                     step=step, moon=moon)
 
 
 def campaign_trajectory(nominal, setup, until) -> Trajectory:
     """The nominal orbit of a transfer campaign up to UTC ``until``: the loop's arcs joined at each push and burn.
 
-    ``nominal`` is the flown campaign (``campaign.FlownCampaign``, :func:`nominal_campaign`).  Each
+    ``nominal`` is the flown campaign (``campaign.FlownCampaign``, :func:`flown_chain`).  Each
     arc is ``propagator.trajectory.fly`` from the state after the previous event; its anchors
     are kept up to the next event.  A push (``FlownCampaign.pushes``, a reorientation's impulse
     before the first burn) is applied at its epoch to the mean elements of the last pass before
@@ -193,12 +193,12 @@ TIMELINE_MARGIN = 3600.0
 """Time the plan's timeline runs on after the end of its last event, s."""
 
 
-def plan_timeline(scenario, until, *, step: float = STEP, nominal=None) -> Timeline:
+def plan_timeline(scenario, until, *, step: float = STEP, chain=None) -> Timeline:
     """:func:`scenario_timeline` from the orbit epoch to ``until`` (UTC) plus :data:`TIMELINE_MARGIN`.
 
     The decision sheet's table: ``until`` is the end of the plan's last event (the burn).  The
-    margin stops at the scenario's ``propagation.end_epoch`` if that comes first.  ``nominal``:
-    the campaign plan's nominal (``scenario_timeline``).
+    margin stops at the scenario's ``propagation.end_epoch`` if that comes first.  ``chain``: the
+    plan's manoeuvres and campaign (``scenario_timeline``).
     """
     setup = ScenarioEnsembleModel.from_scenario(scenario).setup
     start = np.datetime64(setup.elements.epoch, "ns")
@@ -206,4 +206,4 @@ def plan_timeline(scenario, until, *, step: float = STEP, nominal=None) -> Timel
     if setup.end_epoch is not None:
         end = max(min(end, np.datetime64(setup.end_epoch, "ns")), np.datetime64(until, "ns"))
     seconds = float((end - start).astype("int64")) / 1e9
-    return scenario_timeline(scenario, seconds / SECONDS_PER_DAY, step=step, nominal=nominal)
+    return scenario_timeline(scenario, seconds / SECONDS_PER_DAY, step=step, chain=chain)

@@ -89,14 +89,14 @@ def admissible_line(row) -> str:
 
 
 def constraint_lines(rows: list[dict], admissible: list[dict] = ()) -> list[str]:
-    """The checks over each burn's window and the GO/NO-GO, from the plan file's constraint rows.
+    """The checks over each manoeuvre's and burn's window and the GO/NO-GO, from the plan file's constraint rows.
 
     ``admissible``: the plan file's admissible-axis rows of the NO-GO burns.
     """
     if not rows:
         return []
-    out = ["", "constraints over each burn (worst sample of the window, on the trajectory flown with the thrust; "
-           "firing/campaign_constraints.py):"]
+    out = ["", "constraints over each manoeuvre and burn (worst sample of the window; a burn's on the trajectory "
+           "flown with the thrust; firing/campaign_constraints.py):"]
     event = None
     for r in rows:
         if r["event"] != event:

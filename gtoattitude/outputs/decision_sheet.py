@@ -6,7 +6,7 @@ the constraints over every phase with the GO/NO-GO (``firing/constraints.py``), 
 events table when one is given (``firing.timeline.plan_timeline``: the columns of
 ``store/timeline_csv.py``), and the scatter/ellipse plot.  A transfer campaign's sheet (:func:`build_campaign_sheet`, from the
 campaign plan file's tables) has the manoeuvre chain's budget at the first ignition, the burns burn by burn, their pointing, Delta v and orbit
-dispersion, the final orbit's and the constraints over each burn.  Degrees and UTC here (an
+dispersion, the final orbit's and the constraints over each manoeuvre and burn.  Degrees and UTC here (an
 edge); the page itself is rendered by ``outputs.sheet_html``.
 
 The pointing budget (``firing/planning.py: budget_rows``) lists every dispersed term with its 1-sigma RMS
@@ -161,7 +161,8 @@ _SIGMAS = ("nominal", "mean", "sigma", "p99")
 
 
 def _campaign_constraints_section(rows, admissible=()) -> Section:
-    """The checks over each burn's window (the plan file's constraint rows), the verdict, the admissible axes."""
+    """The checks over each manoeuvre's and burn's window (the plan file's constraint rows), the verdict, the admissible
+    axes."""
     from .campaign_report import allowed_band_text, admissible_line, violated_text
 
     failed = [f"{r['event']}: {r['check']}" for r in rows if r["decides"] and not r["ok"]]
@@ -175,7 +176,7 @@ def _campaign_constraints_section(rows, admissible=()) -> Section:
         if text not in windows:
             windows.append(text)
     verdict = "GO" if not failed else "NO-GO"
-    return Section(f"Constraints over each burn: {verdict}", table_header=("event", "check", "worst", "at", "allowed",
+    return Section(f"Constraints over each manoeuvre and burn: {verdict}", table_header=("event", "check", "worst", "at", "allowed",
                                                                            "result"),
                    table_rows=table, note=f"Plan {verdict}" + (": " + "; ".join(failed) if failed else "")
                    + ". Worst sample of each burn's window, on the trajectory flown with the thrust, the axis held "
@@ -207,8 +208,8 @@ def build_campaign_sheet(tables, images: tuple = (), timeline=None) -> Sheet:
     plan flew one (closed and open loop, Monte Carlo and linear; the determinations' 1-sigma), the nominal burns (ignition and cut-off UTC,
     duration, attitude RA/Dec EME2000, Delta v, propellant, arc loss, post-burn orbit osculating
     at cut-off), the pointing budget per burn, the Delta v and propellant dispersion, the orbit
-    dispersion after each burn (the last: the final orbit), the constraints over each burn's window
-    when evaluated, and ``timeline``'s events table when one is given.
+    dispersion after each burn (the last: the final orbit), the constraints over each manoeuvre's and burn's
+    window when evaluated, and ``timeline``'s events table when one is given.
     """
     from .campaign_report import ORBIT_ROWS
 

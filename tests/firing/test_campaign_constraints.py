@@ -201,7 +201,7 @@ def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys
     assert main(args + ["--overwrite", "--report-only", "--report", str(sheet)]) == 0
     capsys.readouterr()
     text = sheet.read_text()
-    assert "Constraints over each burn: NO-GO" in text and "VIOLATED from " in text
+    assert "Constraints over each manoeuvre and burn: NO-GO" in text and "VIOLATED from " in text
     assert "burn at apogee 6: nearest admissible axis RA " in text
     assert main(["summary", str(out)]) == 0  # the verdict is reprinted from the file
     reprinted = capsys.readouterr().out
@@ -218,7 +218,7 @@ def test_campaign_decision_sheet(tmp_path):
     stored = read_campaign_plan(tmp_path / "p.h5")
     for key in ("Campaign decision sheet: spinner-leop, 3 burns", "Burns (nominal)", "Pointing budget at ignition",
                 "Delta v and propellant per burn", "Orbit after burn 1", "Final orbit dispersion (after burn 3)",
-                "Constraints over each burn: GO", "Timeline of events (UTC)", "data:image/png;base64,"):
+                "Constraints over each manoeuvre and burn: GO", "Timeline of events (UTC)", "data:image/png;base64,"):
         assert key in text
     for row in stored.burns:  # each burn's ignition and cut-off UTC, attitude, Delta v as the plan file holds them
         for cell in (row["ignition_utc"], row["cutoff_utc"], f"{row['ra_deg']:.3f}", f"{row['delta_v_m_s']:.2f}",
@@ -235,8 +235,41 @@ def test_campaign_sheet_renders_offline_in_headless_chromium(tmp_path, render_of
     assert main(["plan", "spinner-leop", "--samples", "8", "--seed", "2", "-o", str(tmp_path / "p.h5"),
                  "--report", str(sheet), "--quiet"]) == 0
     text, sizes, requests = render_offline(sheet)
-    for key in ("Burns (nominal)", "Final orbit dispersion (after burn 3)", "Constraints over each burn: GO",
+    for key in ("Burns (nominal)", "Final orbit dispersion (after burn 3)", "Constraints over each manoeuvre and burn: GO",
                 "burn at apogee 8"):
         assert key in text
     assert sizes and all(done and width > 100 for done, width in sizes)
     assert all(url.startswith(("file:", "data:")) for url in requests), requests
+
+
+def test_the_chains_manoeuvres_are_checked_before_the_burns():
+    """spinner-leop-loop: the slew and the trim are events of the campaign's constraints, each sampled at every
+    pulse on the state of its own (pushed) stage; the Sun aspect over the window is the one manoeuvre.path_checks
+    computes along the same sequence (two-body ellipse through the apogee state, its own Sun direction)."""
+    from gtoattitude.firing.campaign import parse_campaign
+    from gtoattitude.firing.closed_loop import pushed_chain
+    from gtoattitude.scenarios.build import build_setup
+    from gtoattitude.scenarios.loader import load_scenario
+
+    scenario = load_scenario("spinner-leop-loop")
+    setup, campaign = build_setup(scenario), parse_campaign(scenario)
+    plans, nominal = pushed_chain(scenario, setup, campaign)
+    constraints = campaign_constraints(campaign, setup, nominal, scenario, manoeuvres=plans)
+    assert [e.label for e in constraints.events] == ["manoeuvre at apogee 2", "manoeuvre at apogee 3",
+                                                     "burn at apogee 4", "burn at apogee 6", "burn at apogee 8"]
+    assert constraints.admissible[:2] == (None, None) and constraints.go
+    for event, plan in zip(constraints.events, plans):
+        path = plan.checks
+        assert (event.start, event.end, event.samples) == (path.epochs[0], path.epochs[-1], len(path.epochs))
+        (sun,) = [c for c in event.checks if c.name == "sun aspect"]
+        lo, hi = plan.event.sun_aspect_limits
+        margin = np.minimum(path.sun_aspect - lo, hi - path.sun_aspect)
+        k = int(np.argmin(margin))
+        assert sun.worst == pytest.approx(path.sun_aspect[k], abs=1e-9) and sun.at == path.epochs[k]
+    # the slew starts from the separation attitude, where neither Earth sensor sees the Earth: reported, not
+    # deciding (it gives no earth_sensor_mount_deg; constraints.py module notes); the burns' Earth sensing decides
+    (sensing,) = [c for c in constraints.events[0].checks if c.name == "earth sensing"]
+    assert not sensing.ok and not sensing.decides and sensing.violated_from == constraints.events[0].start
+    assert all(c.decides for e in constraints.events[2:] for c in e.checks if c.name == "earth sensing")
+    rows = constraint_rows(constraints)
+    assert {r["event"] for r in rows} >= {"manoeuvre at apogee 2", "manoeuvre at apogee 3"}

@@ -166,6 +166,23 @@ def test_earth_sensor_coverage_against_a_ray_cast(chain):
     assert not c.ok and chords[np.flatnonzero(epochs == c.at)[0]] <= chords.min() + cast
 
 
+def test_earth_sensing_decides_a_manoeuvre_only_when_it_asks_for_a_sensor(chain):
+    """The example's manoeuvre gives earth_sensor_mount_deg = 90: its Earth sensing decides; the same pulses
+    without it (the scenario's sensors only) report Earth sensing without deciding (constraints.py notes)."""
+    import dataclasses
+
+    from gtoattitude.firing.constraints import manoeuvre_checks
+
+    _, m, r, v = chain
+    blind = EarthSensorConfig("es2", 30.0 * DEG, 0.0)  # never sees the Earth here
+    asked = manoeuvre_checks(m, r, v, sensors=(blind,))
+    assert _by_name(asked.checks, "earth sensing").decides and _by_name(asked.checks, "earth sensing").ok
+    plain = dataclasses.replace(m, event=dataclasses.replace(m.event, earth_sensor_mount=None))
+    told = manoeuvre_checks(plain, r, v, sensors=(blind,))
+    sensing = _by_name(told.checks, "earth sensing")
+    assert not sensing.ok and not sensing.decides and told.go
+
+
 def test_moon_in_the_field_against_a_scan(chain):
     _, m, r, v = chain
     t = _pulse_times(m)

@@ -71,7 +71,7 @@ def test_campaign_timeline_flies_through_the_burns():
     each is the post-burn one -- its perigees one post-burn period apart, its state at cut-off the
     burn's own finite-burn end state (BurnRecord.osculating, from the DOP853 burn integration)."""
     from gtoattitude.firing.campaign import parse_campaign, plan_campaign
-    from gtoattitude.firing.timeline import campaign_trajectory, nominal_campaign
+    from gtoattitude.firing.timeline import campaign_trajectory, flown_chain
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
     from gtoattitude.propagator.orbit.kepler import period, state_vectors
 
@@ -81,7 +81,7 @@ def test_campaign_timeline_flies_through_the_burns():
     records = plan_campaign(parse_campaign(scenario), setup).records
     burns = [e for e in found.events if e.event == "burn"]
     assert [(b.start, b.end) for b in burns] == [(r.ignition, r.cutoff) for r in records]
-    trajectory = campaign_trajectory(nominal_campaign(scenario, setup), setup, found.end)
+    trajectory = campaign_trajectory(flown_chain(scenario, setup)[1], setup, found.end)
     for rec in records:
         r_t, v_t = trajectory.states(rec.cutoff + np.timedelta64(1, "ms"))
         r_b, v_b = state_vectors(rec.osculating)
@@ -100,13 +100,13 @@ def loop_timeline():
     """spinner-leop-loop (slew at apogee 2, determination arc, trim at apogee 3, first burn at apogee 4):
     its setup, its nominal campaign as `plan` solves it, and its timeline over 1.6 days (through the
     first burn)."""
-    from gtoattitude.firing.timeline import nominal_campaign
+    from gtoattitude.firing.timeline import flown_chain
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
 
     scenario = load_scenario("spinner-leop-loop")
     setup = ScenarioEnsembleModel.from_scenario(scenario).setup
-    nominal = nominal_campaign(scenario, setup)
-    return scenario, setup, nominal, scenario_timeline(scenario, 1.6, stations=[], moon=False, nominal=nominal)
+    chain = flown_chain(scenario, setup)
+    return scenario, setup, chain[1], scenario_timeline(scenario, 1.6, stations=[], moon=False, chain=chain)
 
 
 def test_campaign_chain_timeline_is_the_pushed_plan(loop_timeline):
@@ -114,7 +114,7 @@ def test_campaign_chain_timeline_is_the_pushed_plan(loop_timeline):
     the chain's pulses); the trajectory flies the pushes, so the trim's pulse train (planned on the
     pushed orbit) starts at the timeline's own apogee (r . v = 0), and the burn is centred on one."""
     _, _, nominal, found = loop_timeline
-    assert nominal.pushes  # nominal_campaign: closed_loop.pushed_campaign, as cli/plan.py solves it
+    assert nominal.pushes  # flown_chain: closed_loop.pushed_chain, as cli/plan.py solves it
     (burn,) = [e for e in found.events if e.event == "burn"]
     assert (burn.start, burn.end) == (nominal.records[0].ignition, nominal.records[0].cutoff)
     apogees = np.array([_s(e.start, found.start) for e in found.events if e.event == "apogee"])
