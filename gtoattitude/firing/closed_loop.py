@@ -361,15 +361,15 @@ class LinearStep:
 
 
 def linear_chain(chain: tuple[ManoeuvreEnsembleModel, ...], initial_covariance=None, *, target,
-                 delta_v: float) -> tuple[Budget, tuple[LinearStep, ...]]:
+                 delta_v: float, stage=None) -> tuple[Budget, tuple[LinearStep, ...]]:
     """Linear covariance analysis of the manoeuvre chain ``chain`` (``plans[0].model.chain``; module docstring).
 
     ``initial_covariance`` (2, 2) rad^2 of the axis at the epoch (tangent basis at the first stage's
     initial axis; default 0); ``target`` the axis at ignition the budget is about; ``delta_v`` the
-    burn's ideal Delta v, m/s.  Returns the budget at ignition and the covariance after each step.
+    burn's ideal Delta v, m/s; ``stage`` the model to ignition when ``chain`` is empty (no manoeuvre:
+    the drift alone).  Returns the budget at ignition and the covariance after each step.
     """
-    first = chain[0]
-    z = np.asarray(first.before.initial_axis, dtype=float)
+    z = np.asarray(chain[0].before.initial_axis if chain else stage.initial_axis, dtype=float)
     cov = np.zeros((2, 2)) if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
     steps = []
     for k, node in enumerate(chain):
@@ -394,7 +394,7 @@ def linear_chain(chain: tuple[ManoeuvreEnsembleModel, ...], initial_covariance=N
         steps.append(LinearStep(f"manoeuvre {k + 1}" + (" (closed loop)" if node.determination is not None else ""),
                                 cov))
         z = np.asarray(target_k, dtype=float)
-    last = chain[-1].after
+    last = chain[-1].after if chain else stage
     phi, z_end = _drift_matrix(last, z)
     # offsets about the nominal end, re-expressed about the target (the nominal miss as a mean)
     basis_t = tangent_basis(target)
@@ -472,7 +472,9 @@ def nominal_chain(scenario, setup, nominal) -> tuple:
     return _closed_chain(scenario, setup, nominal, True, determined=False)[4]
 
 
-def _pushes(plans, mass) -> tuple:
+def plan_pushes(plans, mass) -> tuple:
+    """The pushes (``campaign.Push``, in order) of the manoeuvre plans ``plans`` (apogees counted from the epoch)
+    flown from the mass ``mass`` kg (``propellant.manoeuvre_impulses``); () without a mass."""
     from .campaign import Push
     from .propellant import manoeuvre_impulses
 
@@ -488,11 +490,11 @@ def chain_pushes(scenario, setup, nominal) -> tuple:
     """
     from .commands import manoeuvre_mass
 
-    return _pushes(nominal_chain(scenario, setup, nominal), manoeuvre_mass(scenario.records))
+    return plan_pushes(nominal_chain(scenario, setup, nominal), manoeuvre_mass(scenario.records))
 
 
 def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_loop: bool = True,
-                   push: bool = True, dispersions=None, progress=None) -> ClosedLoopChain:
+                   push: bool = True, dispersions=None, progress=None, start=None) -> ClosedLoopChain:
     """Fly the scenario's ``[[manoeuvre]]`` chain to its first ``[[apogee_burn]]`` (closed loop where determined).
 
     The chain (``manoeuvre.plan_chain``) ends on the first burn's commanded attitude at the
@@ -505,6 +507,11 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
     (``plan_chain(push_mass=)``, the scenario's ``manoeuvre_mass``; none without a mass).
     The campaign's own orbit to the first burn is pushed when ``nominal`` carries the pushes
     (:func:`chain_pushes`, ``campaign.plan_campaign(pushes=)``, as ``plan`` solves it).
+    ``start`` (a ``chain_restart.ChainStart``): the chain restarted at a determined axis, the
+    manoeuvres before it flown (its ``history``), those after it planned from its axis, the members'
+    axes drawn from its covariance (``handoff.AttitudeEstimate.apply_to``, the initial covariance of
+    the linear analysis too), closed loop through the determinations it keeps; ``plans`` then
+    holds the history and the manoeuvres planned after it, apogees counted from the epoch.
     """
     from ..montecarlo.runner import MonteCarloProblem, run_in_memory
     from ..montecarlo.dispersions import parse_dispersions
@@ -512,31 +519,41 @@ def campaign_chain(scenario, setup, nominal, *, n_members: int, seed: int, open_
     from .manoeuvre import plan_chain
 
     first = nominal.records[0]
-    model, events, dets, mass, closed_plans = _closed_chain(scenario, setup, nominal, push)
-    check_arcs_after_manoeuvres(closed_plans, dets, scenario.where)
+    if start is None:
+        model, events, dets, mass, closed_plans = _closed_chain(scenario, setup, nominal, push)
+        flown = closed_plans
+    else:
+        model, events, dets, mass = start.model, start.events, start.determinations, start.mass if push else None
+        _, closed_plans = plan_chain(model, events, first.direction, determine=start.determine, push_mass=mass)
+        flown = start.history + start.absolute(closed_plans)
+    check_arcs_after_manoeuvres(flown, dets, scenario.where)
     spec = parse_dispersions(scenario.dispersions if dispersions is None else dispersions, model.nominal_inputs(),
                              scenario.where)
     if spec.variability is None and model.setup.model.variability is not None:  # as problem_from_scenario
         spec = dataclasses.replace(spec, variability=model.setup.model.variability)
+    initial = None if spec.attitude is None else spec.attitude.covariance_matrix
+    if start is not None:  # the determined axis's covariance (and FMF scale factor) in place of the scenario's
+        spec, initial = start.estimate.apply_to(spec), start.estimate.covariance
     plan = BlockPlan(int(n_members))
 
-    def fly(chain_model):
-        out = run_in_memory(MonteCarloProblem(chain_model, spec, seed, plan), progress=progress)
+    def fly(plans):
+        out = run_in_memory(MonteCarloProblem(plans[0].model if plans else model, spec, seed, plan), progress=progress)
         return out["outputs/z_final"], out["outputs/status"]
 
-    z, status = fly(closed_plans[0].model)
+    def linear(plans):
+        return linear_chain(plans[0].model.chain if plans else (), initial, target=first.direction,
+                            delta_v=first.delta_v, stage=model)
+
+    z, status = fly(closed_plans)
     closed = sample_budget(z, first.direction, first.delta_v, status)
     _, open_plans = plan_chain(model, events, first.direction, push_mass=mass)
     opened = None
     if open_loop:
-        z_open, status_open = fly(open_plans[0].model)
+        z_open, status_open = fly(open_plans)
         opened = sample_budget(z_open, first.direction, first.delta_v, status_open)
-    initial = None if spec.attitude is None else spec.attitude.covariance_matrix
-    linear, steps = linear_chain(closed_plans[0].model.chain, initial, target=first.direction,
-                                 delta_v=first.delta_v)
-    open_linear, _ = linear_chain(open_plans[0].model.chain, initial, target=first.direction, delta_v=first.delta_v)
-    return ClosedLoopChain(closed, opened, linear, steps, z, status, first.direction, float(first.delta_v),
-                           closed_plans, dets, open_linear)
+    closed_linear, steps = linear(closed_plans)
+    return ClosedLoopChain(closed, opened, closed_linear, steps, z, status, first.direction, float(first.delta_v),
+                           flown, dets, linear(open_plans)[0])
 
 
 def pushed_chain(scenario, setup, campaign) -> tuple:
@@ -553,7 +570,7 @@ def pushed_chain(scenario, setup, campaign) -> tuple:
 
     nominal = plan_campaign(campaign, setup)
     plans = nominal_chain(scenario, setup, nominal)
-    pushes = _pushes(plans, manoeuvre_mass(scenario.records))
+    pushes = plan_pushes(plans, manoeuvre_mass(scenario.records))
     return plans, (plan_campaign(campaign, setup, pushes) if pushes else nominal)
 
 

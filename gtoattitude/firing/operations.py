@@ -132,7 +132,7 @@ def shifted_events(events, offset: int) -> tuple:
     return tuple(dataclasses.replace(e, apogee=e.apogee - offset) for e in events)
 
 
-def _restore_events(plans, events) -> tuple:
+def restore_events(plans, events) -> tuple:
     """The manoeuvre plans with their events' apogees counted from the scenario's start again."""
     return tuple(dataclasses.replace(m, event=e) for m, e in zip(plans, events))
 
@@ -189,7 +189,7 @@ def plan_operations(problem, target, output, *, estimate_file=None, filter_metho
                                           sensitivity_samples=sensitivity_samples, resume=resume,
                                           overwrite=overwrite, progress=progress,
                                           determine=scenario_determiner(model, shifted, offset))
-        plan = dataclasses.replace(plan, manoeuvres=_restore_events(plan.manoeuvres, events))
+        plan = dataclasses.replace(plan, manoeuvres=restore_events(plan.manoeuvres, events))
     else:
         plan = plan_firing(problem, target, output, engine=engine,
                            apply_prebias=apply_prebias and estimate_file is None,
@@ -310,7 +310,7 @@ def manoeuvre_from_scenario(scenario, *, path=None, estimate_file=None, filter_m
                                              scenario_epoch=problem.model.setup.elements.epoch)
         problem, offset = problem_from_estimate(problem, estimate)
     prebias, plans = plan_chain(problem.model, shifted_events(events, offset), firing_axis, last_target=target)
-    return _restore_events(plans, events), prebias
+    return restore_events(plans, events), prebias
 
 
 def with_scenario_manoeuvre(problem, firing_table):
