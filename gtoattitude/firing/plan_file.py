@@ -322,6 +322,18 @@ def _load_estimate(a: dict, d: dict) -> AttitudeEstimate | None:
                             str(a["estimate_source"]))
 
 
+def estimate_attributes(e: AttitudeEstimate) -> dict:
+    """The estimate as the plan file stores it, in one dict of attributes (the axis and covariance as arrays):
+    the campaign plan file's header (``store/campaign_file.py``)."""
+    attrs, datasets = _estimate(e)
+    return {**attrs, **{key: np.asarray(value, dtype=float) for key, (value, _) in datasets.items()}}
+
+
+def estimate_from_attributes(a: dict) -> AttitudeEstimate | None:
+    """The estimate of :func:`estimate_attributes`' dict (a campaign plan file's header); None without one."""
+    return _load_estimate(a, a)
+
+
 def _constraints(p: PlanConstraints | None) -> tuple[dict, dict]:
     if p is None:
         return {}, {}

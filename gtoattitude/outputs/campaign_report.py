@@ -119,7 +119,8 @@ def constraint_lines(rows: list[dict], admissible: list[dict] = ()) -> list[str]
 def campaign_plan_text(tables) -> str:
     """The campaign plan (``store.campaign_file.CampaignPlanTables``) as ``gtoattitude plan`` prints it.
 
-    The ``[[manoeuvre]]`` chain's budget at the first ignition when the plan flew one
+    The attitude estimate the plan started from (``plan --initial-from``, ``plan_report.estimate_lines``), the
+    ``[[manoeuvre]]`` chain's budget at the first ignition when the plan flew one
     (``outputs.closed_loop_report.closed_loop_text``), the burns (nominal), then per burn the pointing budget (the carried axis offset at ignition
     and the thrust direction flown, 99 % cones and 1-sigma), the Delta v and propellant
     dispersion, and the orbit after the burn (osculating at cut-off, EME2000; drift rate of the
@@ -133,6 +134,13 @@ def campaign_plan_text(tables) -> str:
            f"{h['isp_sigma_percent']:g} %, pointing {h['pointing_sigma_deg']:g} deg per axis; dispersed: "
            f"{h['dispersed'] or 'nothing'}" + (f"; not applied by the campaign: {h['not_dispersed']}"
                                                if h["not_dispersed"] else "")]
+    from ..firing.plan_file import estimate_from_attributes
+
+    estimate = estimate_from_attributes(h)
+    if estimate is not None:
+        from .plan_report import estimate_lines
+
+        out += [""] + estimate_lines(estimate)
     if tables.chain:
         from .closed_loop_report import closed_loop_text
 

@@ -74,6 +74,15 @@ def _timeline_section(timeline) -> Section:
                         "and the burn (propagator/timeline.py).")
 
 
+def _estimate_section(e) -> Section:
+    """The attitude estimate a plan starts from (``firing.handoff.AttitudeEstimate``; single firing and campaign)."""
+    k = "-" if e.scale_factor is None else f"{e.scale_factor:.4f} +- {e.scale_factor_sigma:.4f}"
+    return Section("Attitude determination used", (
+        ("source", e.source), ("determined axis", radec_text(e.spin_axis)),
+        ("1-sigma major axis", f"{np.degrees(np.sqrt(np.linalg.eigvalsh(e.covariance)[1])):.4f} deg"),
+        ("FMF scale factor", k)))
+
+
 def build_sheet(plan: FiringPlan, images: tuple = (), timeline=None) -> Sheet:
     """The sheet of ``plan`` (plain data for ``outputs.sheet_html.render``); ``timeline`` adds its events table."""
     pb, stats = plan.prebias, plan.stats
@@ -99,12 +108,7 @@ def build_sheet(plan: FiringPlan, images: tuple = (), timeline=None) -> Sheet:
                     ("Monte Carlo", f"{plan.n_samples} samples, seed {plan.seed}"),
                 ))]
     if plan.estimate is not None:
-        e = plan.estimate
-        k = "-" if e.scale_factor is None else f"{e.scale_factor:.4f} +- {e.scale_factor_sigma:.4f}"
-        sections.append(Section("Attitude determination used", (
-            ("source", e.source), ("determined axis", radec_text(e.spin_axis)),
-            ("1-sigma major axis", f"{np.degrees(np.sqrt(np.linalg.eigvalsh(e.covariance)[1])):.4f} deg"),
-            ("FMF scale factor", k))))
+        sections.append(_estimate_section(plan.estimate))
     sections += [_manoeuvre_section(m) for m in plan.manoeuvres]
     if plan.sensitivity or plan.burn is not None:
         rows, rss, total = budget_rows(plan)
@@ -210,6 +214,7 @@ def build_campaign_sheet(tables, images: tuple = (), timeline=None) -> Sheet:
     dispersion after each burn (the last: the final orbit), the constraints over each burn's window
     when evaluated, and ``timeline``'s events table when one is given.
     """
+    from ..firing.plan_file import estimate_from_attributes
     from .campaign_report import ORBIT_ROWS
 
     h, burns, budget = tables.header, tables.burns, tables.budget
@@ -221,6 +226,9 @@ def build_campaign_sheet(tables, images: tuple = (), timeline=None) -> Sheet:
                                                 "deg per axis"),
         ("dispersed", str(h["dispersed"]) or "nothing"),
     ) + ((("not applied by the campaign", str(h["not_dispersed"])),) if h["not_dispersed"] else ()))]
+    estimate = estimate_from_attributes(h)
+    if estimate is not None:
+        sections.append(_estimate_section(estimate))
     if tables.chain:
         sections.append(_chain_section(tables.chain, tables.chain_determinations))
     sections.append(Section("Burns (nominal)", table_header=(

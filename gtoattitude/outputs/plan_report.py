@@ -179,15 +179,18 @@ def _budget_lines(plan: FiringPlan) -> list[str]:
     return lines
 
 
+def estimate_lines(e) -> list[str]:
+    """The attitude estimate a plan starts from (``firing.handoff.AttitudeEstimate``): its source (file, method,
+    epoch), axis, 1-sigma major axis and FMF scale factor; the single-firing and the campaign plan print it."""
+    major = np.sqrt(np.linalg.eigvalsh(e.covariance)[1])
+    k = "" if e.scale_factor is None else f"; FMF scale factor {e.scale_factor:.4f} +- {e.scale_factor_sigma:.4f}"
+    return [f"Initial attitude from    {e.source}",
+            f"  determined axis {_radec(e.spin_axis)}, 1-sigma major {_deg(major)}{k}"]
+
+
 def _operations_lines(plan: FiringPlan) -> list[str]:
     """Manoeuvre, AMF burn and firing conditions of a plan (empty when absent)."""
-    lines = []
-    e = plan.estimate
-    if e is not None:
-        major = np.sqrt(np.linalg.eigvalsh(e.covariance)[1])
-        k = "" if e.scale_factor is None else f"; FMF scale factor {e.scale_factor:.4f} +- {e.scale_factor_sigma:.4f}"
-        lines += ["", f"Initial attitude from    {e.source}",
-                  f"  determined axis {_radec(e.spin_axis)}, 1-sigma major {_deg(major)}{k}"]
+    lines = [] if plan.estimate is None else [""] + estimate_lines(plan.estimate)
     if plan.firing_epoch is not None:
         lines += ["", f"Firing apogee epoch      {utc_text(plan.firing_epoch)}"]
     c = plan.conditions

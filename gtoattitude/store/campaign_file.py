@@ -4,7 +4,10 @@ Layout::
 
     /                       attrs: format, format_version, and the header (scenario_name,
                             scenario_text, seed, n_members, the burn errors, the dispersed and
-                            the not-dispersed inputs), as given
+                            the not-dispersed inputs), as given; ``plan --initial-from``: the
+                            estimate's ``estimate_epoch``, ``estimate_source``, ``estimate_scale_factor``,
+                            ``estimate_scale_factor_sigma``, ``estimate_spin_axis`` (3,) and
+                            ``estimate_covariance`` (2, 2) rad^2 (``firing.plan_file.estimate_attributes``)
     /burns/<key>            (n_burns,)   the nominal burns, one dataset a column of
                                          ``firing.campaign.BurnRecord.as_row`` (edge units in the name)
     /budget/<key>           (n_burns,)   the per-burn dispersion rows (``firing.campaign_plan.budget_rows``)
