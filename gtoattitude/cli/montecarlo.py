@@ -128,7 +128,8 @@ def register(subparsers) -> None:
                     "A scenario with [[apogee_burn]] tables: every member flies the commanded burns with its "
                     "execution errors ([engine] thrust/Isp/pointing sigmas), then on to [propagation] revolutions, "
                     "into the campaign plan file of `plan` (no constraints; --revolutions, --initial-from and the "
-                    "engines do not apply).",
+                    "engines do not apply); with [[manoeuvre]] tables the members first fly the chain to the first "
+                    "burn as `plan` flies it (closed loop through its [[determination]] tables).",
     )
     add_run_options(parser, command="montecarlo", default_samples=None)
     parser.add_argument("--revolutions", type=int, help="perigee passes (default: propagation.revolutions)")
@@ -177,19 +178,21 @@ _NOT_FOR_CAMPAIGNS = ("revolutions", "initial_from", "filter_method", "workers",
 
 
 def _run_campaign(args, scenario) -> int:
-    """Fly the members through the scenario's burns (``firing.campaign_plan.plan_campaign_montecarlo``), store them.
+    """Fly the members through the scenario's burns (``firing.campaign_run.fly_campaign``: through its
+    ``[[manoeuvre]]`` chain first, as ``plan`` flies it), store them.
 
     The file is the campaign plan file (``store/campaign_file.py``, header ``command`` =
     "montecarlo"): the nominal burns, the per-burn dispersion and every member's values after
-    each burn, and the orbit at the end of the run: the members flown on after the last burn to
-    the scenario's revolutions (``firing.campaign_coast``); ``summary`` reprints it, ``plot`` draws it.
+    each burn, the chain's budget at the first ignition, and the orbit at the end of the run: the members flown
+    on after the last burn to the scenario's revolutions (``firing.campaign_coast``); ``summary`` reprints it,
+    ``plot`` draws it.
     """
     import dataclasses
     import sys
 
     from ..firing.campaign import parse_campaign
     from ..firing.campaign_coast import coast_after_burns, coast_tables
-    from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo
+    from ..firing.campaign_run import fly_campaign, members_to_fly, run_tables
     from ..montecarlo.propagation import load_montecarlo_scenario
     from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
     from ..scenarios.build import build_setup
@@ -205,10 +208,11 @@ def _run_campaign(args, scenario) -> int:
     if args.dispersions:
         scenario, dispersions, _, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
-    with progress_bar(args.samples, args.quiet, "montecarlo") as bar:
-        mc = plan_campaign_montecarlo(parse_campaign(scenario), setup, scenario, n_members=args.samples,
-                                      seed=args.seed, dispersions=dispersions, progress=bar.update)
-    tables = campaign_tables(mc, scenario)
+    with progress_bar(members_to_fly(scenario, args.samples), args.quiet, "montecarlo") as bar:
+        run = fly_campaign(scenario, setup, parse_campaign(scenario), n_members=args.samples, seed=args.seed,
+                           dispersions=dispersions, progress=bar.update)
+    mc = run.mc
+    tables = run_tables(run, scenario)
     tables = dataclasses.replace(tables, header={**tables.header, "command": "montecarlo"})
     coast = coast_after_burns(mc, setup, scenario, dispersions=dispersions)
     if coast is not None:

@@ -186,13 +186,14 @@ _NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_
 
 
 def _run_campaign(args, scenario) -> int:
-    """Plan the scenario's transfer campaign (``firing.campaign_plan``), check each burn's window
+    """Plan the scenario's transfer campaign (``firing.campaign_run``), check each burn's window
     (``firing.campaign_constraints``), store it, print it; exit code 3 on NO-GO (``--report-only``: 0)."""
     import dataclasses
 
     from ..firing.campaign import parse_campaign
     from ..firing.campaign_constraints import admissible_rows, campaign_constraints, constraint_rows
-    from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
+    from ..firing.campaign_plan import write_plan_opm
+    from ..firing.campaign_run import fly_campaign, members_to_fly, run_tables
     from ..firing.commands import campaign_burn_records
     from ..firing.propellant import propellant_budget
     from ..montecarlo.propagation import load_montecarlo_scenario
@@ -223,28 +224,13 @@ def _run_campaign(args, scenario) -> int:
         scenario, dispersions, _, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     campaign = parse_campaign(scenario)
-    chain, nominal, seed = None, None, args.seed
-    if scenario.manoeuvres:  # the chain to the first burn, closed loop where determined
-        from ..firing.closed_loop import campaign_chain, pushed_campaign
-
-        import numpy as np
-
-        seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
-        nominal = pushed_campaign(scenario, setup, campaign)
-        with progress_bar(2 * args.samples, args.quiet, "chain") as bar:
-            chain = campaign_chain(scenario, setup, nominal, n_members=args.samples, seed=seed, dispersions=dispersions,
-                                   progress=bar.update)
-    with progress_bar(args.samples, args.quiet, "plan") as bar:
-        mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=seed,
-                                      dispersions=dispersions, progress=bar.update, nominal=nominal,
-                                      first_axes=None if chain is None else chain.axes)
+    with progress_bar(members_to_fly(scenario, args.samples), args.quiet, "plan") as bar:
+        run = fly_campaign(scenario, setup, campaign, n_members=args.samples, seed=args.seed, dispersions=dispersions,
+                           progress=bar.update)
+    mc, chain = run.mc, run.chain
     constraints = campaign_constraints(campaign, setup, mc.nominal, scenario)
-    tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints),
+    tables = dataclasses.replace(run_tables(run, scenario), constraints=constraint_rows(constraints),
                                  admissible=admissible_rows(constraints))
-    if chain is not None:
-        from ..firing.closed_loop import chain_rows, determination_rows
-
-        tables = dataclasses.replace(tables, chain=chain_rows(chain), chain_determinations=determination_rows(chain))
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     burn_rows = campaign_burn_records(mc.nominal.records)
     if args.burns_csv:
