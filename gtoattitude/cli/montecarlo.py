@@ -178,7 +178,7 @@ _NOT_FOR_CAMPAIGNS = ("revolutions", "initial_from", "filter_method", "workers",
 
 
 def _run_campaign(args, scenario) -> int:
-    """Fly the members through the scenario's burns (``firing.campaign_run.fly_campaign``: through its
+    """Fly the members through the scenario's burns (``firing.campaign_run.run_campaign``: through its
     ``[[manoeuvre]]`` chain first, as ``plan`` flies it), store them.
 
     The file is the campaign plan file (``store/campaign_file.py``, header ``command`` =
@@ -192,7 +192,7 @@ def _run_campaign(args, scenario) -> int:
 
     from ..firing.campaign import parse_campaign
     from ..firing.campaign_coast import coast_after_burns, coast_tables
-    from ..firing.campaign_run import fly_campaign, members_to_fly, run_tables
+    from ..firing.campaign_run import members_to_fly, run_campaign, run_tables
     from ..montecarlo.propagation import load_montecarlo_scenario
     from ..outputs.campaign_report import campaign_plan_text, write_campaign_plots
     from ..scenarios.build import build_setup
@@ -209,7 +209,7 @@ def _run_campaign(args, scenario) -> int:
         scenario, dispersions, _, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     with progress_bar(members_to_fly(scenario, args.samples), args.quiet, "montecarlo") as bar:
-        run = fly_campaign(scenario, setup, parse_campaign(scenario), n_members=args.samples, seed=args.seed,
+        run = run_campaign(scenario, setup, parse_campaign(scenario), n_members=args.samples, seed=args.seed,
                            dispersions=dispersions, progress=bar.update)
     mc = run.mc
     tables = run_tables(run, scenario)

@@ -34,7 +34,9 @@ def register(subparsers) -> None:
                     "pointing budget, Delta v and orbit dispersion, the final orbit's); --samples members (default "
                     "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, "
                     "--burns-csv, --report (FILE.txt, or FILE.html: the campaign's decision sheet), --report-only and "
-                    "--ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; burns.csv) apply, "
+                    "--ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; burns.csv) and --initial-from "
+                    "(the rest of the campaign from a determined axis: the manoeuvres before the estimate flown, the "
+                    "ones after it and the burns planned from it) apply, "
                     "--sensitivity-samples, --chunk-size and --block-size do not; each burn's window is checked on "
                     "the trajectory flown with the thrust (GO/NO-GO, exit code 3 on NO-GO).",
     )
@@ -52,7 +54,8 @@ def register(subparsers) -> None:
     parser.add_argument("--report", metavar="FILE", help="also write the summary to FILE (FILE.html: the one-page "
                         "decision sheet, self-contained)")
     parser.add_argument("--initial-from", metavar="RESULT_H5", help="initial attitude (axis, 2x2 covariance, FMF "
-                        "scale factor) from a filter or batch file: its last estimate before the manoeuvre or firing")
+                        "scale factor) from a filter or batch file: its last estimate before the manoeuvre or firing; "
+                        "for a campaign its last estimate, between the epoch and the first burn")
     parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of a filter file's --initial-from (default "
                         "ukf if present)")
     parser.add_argument("--ccsds", metavar="FILE.xml", help="write the target attitude as a CCSDS APM (FILE.xml: "
@@ -180,20 +183,21 @@ def run(args) -> int:
     return no_go_exit(plan.constraints, args.report_only)
 
 
-_NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_dec_deg", "initial_from",
-                      "filter_method", "ccsds", "workers", "dask_local", "scheduler")
+_NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_dec_deg", "ccsds", "workers",
+                      "dask_local", "scheduler")
 """Options of the single-firing plan a campaign plan refuses (its burns and targets are the scenario's)."""
 
 
 def _run_campaign(args, scenario) -> int:
-    """Plan the scenario's transfer campaign (``firing.campaign_run``), check each burn's window
-    (``firing.campaign_constraints``), store it, print it; exit code 3 on NO-GO (``--report-only``: 0)."""
+    """Plan the scenario's transfer campaign (``firing.campaign_run``: from the epoch, or with ``--initial-from``
+    from a determined axis, ``firing.chain_restart``), check each burn's window (``firing.campaign_constraints``),
+    store it, print it; exit code 3 on NO-GO (``--report-only``: 0)."""
     import dataclasses
 
     from ..firing.campaign import parse_campaign
     from ..firing.campaign_constraints import admissible_rows, campaign_constraints, constraint_rows
     from ..firing.campaign_plan import write_plan_opm
-    from ..firing.campaign_run import fly_campaign, members_to_fly, run_tables
+    from ..firing.campaign_run import members_to_fly, run_campaign, run_tables
     from ..firing.commands import campaign_burn_records
     from ..firing.propellant import propellant_budget
     from ..montecarlo.propagation import load_montecarlo_scenario
@@ -206,6 +210,8 @@ def _run_campaign(args, scenario) -> int:
         if getattr(args, name, None):
             raise ValueError(f"--{name.replace('_', '-')}: scenario {scenario.name!r} has [[apogee_burn]] tables; its "
                              "campaign plan takes the burns and targets from them and runs in one process")
+    if args.filter_method and not args.initial_from:
+        raise ValueError(f"--filter-method {args.filter_method}: needs --initial-from RESULT_H5")
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {args.samples}")
@@ -224,9 +230,14 @@ def _run_campaign(args, scenario) -> int:
         scenario, dispersions, _, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     campaign = parse_campaign(scenario)
-    with progress_bar(members_to_fly(scenario, args.samples), args.quiet, "plan") as bar:
-        run = fly_campaign(scenario, setup, campaign, n_members=args.samples, seed=args.seed, dispersions=dispersions,
-                           progress=bar.update)
+    estimate = None
+    if args.initial_from:
+        from ..firing.chain_restart import campaign_estimate
+
+        estimate = campaign_estimate(args.initial_from, args.filter_method, setup)
+    with progress_bar(members_to_fly(scenario, args.samples, estimate), args.quiet, "plan") as bar:
+        run = run_campaign(scenario, setup, campaign, n_members=args.samples, seed=args.seed, dispersions=dispersions,
+                           estimate=estimate, progress=bar.update)
     mc, chain = run.mc, run.chain
     constraints = campaign_constraints(campaign, setup, mc.nominal, scenario)
     tables = dataclasses.replace(run_tables(run, scenario), constraints=constraint_rows(constraints),

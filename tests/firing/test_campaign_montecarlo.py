@@ -63,7 +63,7 @@ def test_montecarlo_and_plan_fly_the_same_members(tmp_path, capsys):
 
 def test_montecarlo_flies_the_manoeuvre_chain_as_plan_does(tmp_path, capsys):
     """spinner-leop-loop: the members reach the first burn through the slew, the determination and the trim
-    (firing.campaign_run.fly_campaign, the one path of both commands): the same first-burn thrust directions
+    (firing.campaign_run.run_campaign, the one path of both commands): the same first-burn thrust directions
     and chain budget as ``plan`` for the same seed.  Without the chain (the members' axes at ignition the nominal
     one) the first burn's carried axis offsets would be zero; with it they are the chain's closed-loop errors."""
     for command, out in (("montecarlo", "mc.h5"), ("plan", "p.h5")):
