@@ -90,6 +90,26 @@ def _stage_after(plan):
     return after.before if isinstance(after, ManoeuvreEnsembleModel) else after
 
 
+def _restart(base, history, offset: int, axis):
+    """The stage from the restart after ``offset`` passes to the first burn (``base``'s end), from ``axis``: the
+    stage after the last manoeuvre of ``history`` (``base`` itself without one), restarted at that pass."""
+    stage, done = (base, 0) if not history else (_stage_after(history[-1]), history[-1].event.apogee)
+    return stage.with_revolutions(base.n_revolutions - done).after_passes(offset - done).with_initial_axis(axis)
+
+
+def _kept_determinations(scenario, base, events, n_flown: int, epoch) -> tuple:
+    """The ``[[determination]]`` events of the manoeuvres after the first ``n_flown`` whose arc starts at or after
+    ``epoch`` (UTC): the arc starts ``start`` s after the previous manoeuvre's apogee (``closed_loop.arc_geometry``)."""
+    later = {e.apogee for e in events[n_flown:]}
+
+    def arc_start(det):
+        previous = next(k for k, e in enumerate(events) if e.apogee == det.apogee) - 1
+        return base.apogee_state(events[previous].apogee)[0] + np.timedelta64(round(det.start * 1e9), "ns")
+
+    return tuple(d for d in parse_determinations(scenario.determinations)
+                 if d.apogee in later and arc_start(d) >= epoch)
+
+
 def restarted_chain(scenario, setup, campaign, estimate: AttitudeEstimate):
     """(:class:`ChainStart`, the nominal ``campaign.FlownCampaign`` on the pushed orbit) of the campaign from ``estimate``.
 
@@ -110,29 +130,21 @@ def restarted_chain(scenario, setup, campaign, estimate: AttitudeEstimate):
     events = scenario_manoeuvres(base)
     nominal_plans = nominal_chain(scenario, setup, unpushed) if events else ()
     t = np.datetime64(estimate.epoch, "ns")
-    h = sum(np.datetime64(p.epoch, "ns") < t for p in nominal_plans)
-    history = tuple(nominal_plans[:h])
-    offset = base.passes_before(t)
-    stage, done = (base, 0) if not history else (_stage_after(history[-1]), history[-1].event.apogee)
-    model = stage.with_revolutions(passes - done).after_passes(offset - done).with_initial_axis(estimate.spin_axis)
+    h = int(sum(np.datetime64(p.epoch, "ns") < t for p in nominal_plans))  # manoeuvres begun before the estimate
+    history, offset = tuple(nominal_plans[:h]), base.passes_before(t)
     mass = manoeuvre_mass(scenario.records)
     left = None if mass is None else mass - sum(float(p.sequence.propellant) for p in history)
-    later = tuple(events[h:])
-    dets = parse_determinations(scenario.determinations)
-
-    def arc_start(det):
-        previous = next(k for k, e in enumerate(events) if e.apogee == det.apogee) - 1
-        return base.apogee_state(events[previous].apogee)[0] + np.timedelta64(round(det.start * 1e9), "ns")
-
-    kept = tuple(d for d in dets if d.apogee in {e.apogee for e in later} and arc_start(d) >= t)
+    kept = _kept_determinations(scenario, base, events, h, t)
     determine = None
     if kept:
         full = determiner(base, events, kept, scenario.where)
 
-        def determine(k, start):
+        def determine(k, start):  # k counted from the restart, the determiner's from the epoch
             return full(k + h, start)
 
-    start = ChainStart(estimate, model, offset, shifted_events(later, offset), later, left, kept, determine, history)
-    _, replanned = plan_chain(model, start.events, unpushed.records[0].direction, push_mass=left)
+    later = tuple(events[h:])
+    start = ChainStart(estimate, _restart(base, history, offset, estimate.spin_axis), offset,
+                       shifted_events(later, offset), later, left, kept, determine, history)
+    _, replanned = plan_chain(start.model, start.events, unpushed.records[0].direction, push_mass=left)
     pushes = plan_pushes(history, mass) + plan_pushes(start.absolute(replanned), left)
     return start, (plan_campaign(campaign, setup, pushes) if pushes else unpushed)

@@ -53,7 +53,7 @@ def loop():
 
 
 def _estimate_after_slew(loop, tmp_path, hours):
-    scenario, setup, _, _, plans = loop
+    _, setup, _, _, plans = loop
     after_slew = plans[1].predicted_start  # the nominal axis after the slew, at the trim's apogee
     axis = exp_map(after_slew, tangent_basis(after_slew), OFFSET)
     epoch = plans[0].epoch + np.timedelta64(round(hours * 3600), "s")
