@@ -34,7 +34,9 @@ def register(subparsers) -> None:
                     "pointing budget, Delta v and orbit dispersion, the final orbit's); --samples members (default "
                     "20000; 2048 take ~30 s for spinner-leop), --seed, --dispersions, -o, --plots, "
                     "--burns-csv, --report (FILE.txt, or FILE.html: the campaign's decision sheet), --report-only and "
-                    "--ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; burns.csv) apply, "
+                    "--ccsds-dir (campaign.opm: the initial state and a maneuver block a burn; burns.csv) and --initial-from "
+                    "(the rest of the campaign from a determined axis: the manoeuvres before the estimate flown, the "
+                    "ones after it and the burns planned from it) apply, "
                     "--sensitivity-samples, --chunk-size and --block-size do not; each burn's window is checked on "
                     "the trajectory flown with the thrust (GO/NO-GO, exit code 3 on NO-GO).",
     )
@@ -52,7 +54,8 @@ def register(subparsers) -> None:
     parser.add_argument("--report", metavar="FILE", help="also write the summary to FILE (FILE.html: the one-page "
                         "decision sheet, self-contained)")
     parser.add_argument("--initial-from", metavar="RESULT_H5", help="initial attitude (axis, 2x2 covariance, FMF "
-                        "scale factor) from a filter or batch file: its last estimate before the manoeuvre or firing")
+                        "scale factor) from a filter or batch file: its last estimate before the manoeuvre or firing; "
+                        "for a campaign its last estimate, between the epoch and the first burn")
     parser.add_argument("--filter-method", choices=("ekf", "ukf"), help="which estimate of a filter file's --initial-from (default "
                         "ukf if present)")
     parser.add_argument("--ccsds", metavar="FILE.xml", help="write the target attitude as a CCSDS APM (FILE.xml: "
@@ -183,19 +186,21 @@ def run(args) -> int:
     return no_go_exit(plan.constraints, args.report_only)
 
 
-_NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_dec_deg", "initial_from",
-                      "filter_method", "ccsds", "workers", "dask_local", "scheduler")
+_NOT_FOR_CAMPAIGNS = ("firing_apogee", "firing_epoch", "target_ra_deg", "target_dec_deg", "ccsds", "workers",
+                      "dask_local", "scheduler")
 """Options of the single-firing plan a campaign plan refuses (its burns and targets are the scenario's)."""
 
 
 def _run_campaign(args, scenario) -> int:
-    """Plan the scenario's transfer campaign (``firing.campaign_plan``), check each burn's window
-    (``firing.campaign_constraints``), store it, print it; exit code 3 on NO-GO (``--report-only``: 0)."""
+    """Plan the scenario's transfer campaign (``firing.campaign_run``: from the epoch, or with ``--initial-from``
+    from a determined axis, ``firing.chain_restart``), check each burn's window (``firing.campaign_constraints``),
+    store it, print it; exit code 3 on NO-GO (``--report-only``: 0)."""
     import dataclasses
 
     from ..firing.campaign import parse_campaign
     from ..firing.campaign_constraints import admissible_rows, campaign_constraints, constraint_rows
-    from ..firing.campaign_plan import campaign_tables, plan_campaign_montecarlo, write_plan_opm
+    from ..firing.campaign_plan import write_plan_opm
+    from ..firing.campaign_run import members_to_fly, run_campaign, run_tables
     from ..firing.commands import campaign_burn_records
     from ..firing.propellant import propellant_budget
     from ..montecarlo.propagation import load_montecarlo_scenario
@@ -208,6 +213,8 @@ def _run_campaign(args, scenario) -> int:
         if getattr(args, name, None):
             raise ValueError(f"--{name.replace('_', '-')}: scenario {scenario.name!r} has [[apogee_burn]] tables; its "
                              "campaign plan takes the burns and targets from them and runs in one process")
+    if args.filter_method and not args.initial_from:
+        raise ValueError(f"--filter-method {args.filter_method}: needs --initial-from RESULT_H5")
     html = bool(args.report) and str(args.report).lower().endswith((".html", ".htm"))
     if args.samples < 2:
         raise ValueError(f"--samples must be an integer >= 2 for the campaign Monte Carlo, got {args.samples}")
@@ -226,29 +233,19 @@ def _run_campaign(args, scenario) -> int:
         scenario, dispersions, _, _, _ = load_montecarlo_scenario(args.scenario, dispersions_file=args.dispersions)
     setup = build_setup(scenario)
     campaign = parse_campaign(scenario)
-    chain, nominal, seed = None, None, args.seed
-    if scenario.manoeuvres:  # the chain to the first burn, closed loop where determined
-        from ..firing.closed_loop import campaign_chain, pushed_campaign
+    estimate = None
+    if args.initial_from:
+        from ..firing.chain_restart import campaign_estimate
 
-        import numpy as np
-
-        seed = int(np.random.SeedSequence().entropy % (2**63)) if seed is None else int(seed)
-        nominal = pushed_campaign(scenario, setup, campaign)
-        with progress_bar(2 * args.samples, args.quiet, "chain") as bar:
-            chain = campaign_chain(scenario, setup, nominal, n_members=args.samples, seed=seed, dispersions=dispersions,
-                                   progress=bar.update)
-    with progress_bar(args.samples, args.quiet, "plan") as bar:
-        mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=args.samples, seed=seed,
-                                      dispersions=dispersions, progress=bar.update, nominal=nominal,
-                                      first_axes=None if chain is None else chain.axes)
+        estimate = campaign_estimate(args.initial_from, args.filter_method, setup)
+    with progress_bar(members_to_fly(scenario, args.samples, estimate), args.quiet, "plan") as bar:
+        run = run_campaign(scenario, setup, campaign, n_members=args.samples, seed=args.seed, dispersions=dispersions,
+                           estimate=estimate, progress=bar.update)
+    mc, chain = run.mc, run.chain
     constraints = campaign_constraints(campaign, setup, mc.nominal, scenario,
                                        manoeuvres=() if chain is None else chain.plans)
-    tables = dataclasses.replace(campaign_tables(mc, scenario), constraints=constraint_rows(constraints),
+    tables = dataclasses.replace(run_tables(run, scenario), constraints=constraint_rows(constraints),
                                  admissible=admissible_rows(constraints))
-    if chain is not None:
-        from ..firing.closed_loop import chain_rows, determination_rows
-
-        tables = dataclasses.replace(tables, chain=chain_rows(chain), chain_determinations=determination_rows(chain))
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)
     burn_rows = campaign_burn_records(mc.nominal.records)
     if args.burns_csv:
@@ -265,7 +262,8 @@ def _run_campaign(args, scenario) -> int:
         from ..firing.timeline import plan_timeline
         from ..outputs.decision_sheet import write_campaign_sheet
 
-        flown = (() if chain is None else chain.plans, mc.nominal)
+        # the plan's chain and campaign; restarted from an estimate, the scenario's own from its epoch
+        flown = None if estimate is not None else (() if chain is None else chain.plans, mc.nominal)
         write_campaign_sheet(tables, args.report, timeline=plan_timeline(scenario, mc.nominal.records[-1].cutoff,
                                                                          chain=flown))
     print_with_plots(lambda plots: campaign_plan_text(tables) + "\n" + "".join(f"wrote {p}\n"
