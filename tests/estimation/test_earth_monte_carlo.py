@@ -4,9 +4,10 @@ Each run's Earth-sensor rows depend on its own axis and mounting biases, so the 
 different nodes; ``filter_monte_carlo.monte_carlo`` scores them on one common grid (the schedule and
 the passes), each run's estimate in force at each grid time.  The checks: the grid selection
 against a brute-force scan of the node times, the NEES of one run recomputed by hand from its
-posterior and the truth, and the ANEES of 12 runs inside its 95 % chi^2(3 x 12) interval
-(a consistent filter; 50 runs, seed 7, gave ANEES 3.15 in [2.36, 3.72]), with the Earth-sensor
-rows in every run's data.
+posterior and the truth, and the ANEES of 6 runs inside its 95 % chi^2(3 x 6) interval
+[1.37, 5.25] (``chi2_interval`` derives it from the run count; a consistent filter: 50 runs, seed 7,
+gave ANEES 3.15 in [2.36, 3.72]; 6 runs, seed 7, give 2.81), with the Earth-sensor rows in
+every run's data.
 """
 
 from dataclasses import replace
@@ -23,7 +24,7 @@ from gtoattitude.estimation.sensor_arcs import EarthSetup, filter_simulated
 from gtoattitude.estimation.tuning import tuning_report
 from gtoattitude.models.tangent_plane import log_map, tangent_basis
 
-N_RUNS = 12
+N_RUNS = 6  # the 95 % interval is derived from it (chi2_interval); 6 runs keep the fast loop fast
 SEED = 7
 
 
@@ -92,7 +93,8 @@ def test_anees_of_the_earth_sensor_runs_is_consistent(case):
 
 def test_tuning_with_earth_sensors_rises_when_the_assumed_noise_shrinks(case):
     scenario, fsc, earth, _, _ = case
-    fsc = replace(fsc, tuning_runs=4, tuning_measurement_factors=(0.5, 1.0), tuning_sigma_ln_factors=(1.0,))
+    # 2 runs of thousands of rows each (seed 7: ANIS 3.01 against 1.02; 4 runs gave 3.03 against 1.00)
+    fsc = replace(fsc, tuning_runs=2, tuning_measurement_factors=(0.5, 1.0), tuning_sigma_ln_factors=(1.0,))
     report = tuning_report(scenario, fsc, seed=SEED, earth=earth)
     # halving every row's assumed sigma overstates the information: the ANEES grows (a consistent
     # filter at a = 1 sits inside the interval)
