@@ -74,6 +74,17 @@ def test_the_file_holds_the_budgets_campaign_chain_returns(planned):
                                np.linalg.eigvalsh(p), rtol=1e-10)
 
 
+def test_plan_prints_the_closed_loop_budget(planned):
+    printed = planned[2]
+    assert "Manoeuvre chain to the first burn" in printed
+    for row in (f"closed loop, MC n={SAMPLES}", "closed loop, linear", f"open loop, MC n={SAMPLES}", "open loop, linear",
+                "99 % cone MC / linear", "determination for apogee 3: data 6.0-10.0 h"):
+        assert row in printed, row
+    linear = next(line for line in printed.splitlines() if "closed loop, linear" in line).split()
+    assert float(linear[4]) == pytest.approx(0.157, abs=0.001)  # the 99 % cone, deg (docs/design/firing-chain.md)
+    assert "propellant: 2 reorientation(s)" in printed
+
+
 def test_summary_reprints_the_chain_plan_printed(planned, capsys):
     out, _, printed = planned
     assert main(["summary", str(out)]) == 0

@@ -267,20 +267,6 @@ def test_closed_loop_monte_carlo_agrees_with_the_linear_covariance_analysis(loop
         assert chain.open.cone[p] == pytest.approx(chain.open_linear.cone[p], rel=0.05)
 
 
-def test_plan_prints_the_closed_loop_budget(tmp_path, capsys):
-    from gtoattitude.cli import main
-
-    assert main(["plan", "spinner-leop-loop", "--samples", "64", "--seed", "4", "-o", str(tmp_path / "p.h5")]) == 0
-    out = capsys.readouterr().out
-    assert "Manoeuvre chain to the first burn" in out
-    for row in ("closed loop, MC n=64", "closed loop, linear", "open loop, MC n=64", "open loop, linear",
-                "99 % cone MC / linear", "determination for apogee 3: data 6.0-10.0 h"):
-        assert row in out, row
-    linear = next(line for line in out.splitlines() if "closed loop, linear" in line).split()
-    assert float(linear[4]) == pytest.approx(0.157, abs=0.001)  # the 99 % cone, deg (docs/design/firing-chain.md)
-    assert "propellant: 2 reorientation(s)" in out
-
-
 # ----------------------------------------------------------------------------------------------
 # The pulses' push on the chain's orbit
 # ----------------------------------------------------------------------------------------------
