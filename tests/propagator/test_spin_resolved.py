@@ -109,7 +109,9 @@ def test_matches_spin_averaged_moving_axis(lam_p_deg):
     assert err < AVERAGING_RTOL
 
 
-@pytest.mark.parametrize("lam_p_deg", [75.0, 162.6])
+# 162.6 deg flies a second full pass (as the slow test_matches_spin_averaged_moving_axis[162.6]); the
+# fast loop keeps the 75-deg case, the same code path on the pass test_matches_spin_averaged_moving_axis[75.0] flies
+@pytest.mark.parametrize("lam_p_deg", [75.0, pytest.param(162.6, marks=pytest.mark.slow)])
 def test_quadrature_kick_differs_by_the_frozen_axis(lam_p_deg):
     """The quadrature kick (kick.py, spin-averaged torque, axis frozen at z-) misses the motion of
     the axis during the pass.  As z moves by |Delta z| the torque direction z x v / |z x v|
