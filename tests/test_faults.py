@@ -442,7 +442,15 @@ def _files(folder: Path) -> set:
     return {str(p.relative_to(folder)) for p in folder.rglob("*")}
 
 
-@pytest.mark.parametrize("row", ROWS, ids=[f"{r.family}:{r.id}" for r in ROWS])
+SLOW = {"plan-campaign-no-go", "plan-campaign-no-go-report-only"}
+"""Rows of the full suite only: their campaign plan is what
+tests/firing/test_campaign_constraints.py::test_plan_exits_3_on_a_violated_burn_and_0_with_report_only runs
+(the same band.toml, exit 3 with this line, exit 0 with --report-only, the kept file's summary), and the
+``plan-no-go`` rows keep the fault checks of cli/plan.py's exit 3 in the fast loop."""
+
+
+@pytest.mark.parametrize("row", [pytest.param(r, marks=pytest.mark.slow) if r.id in SLOW else r for r in ROWS],
+                         ids=[f"{r.family}:{r.id}" for r in ROWS])
 def test_bad_input(row, made, tmp_path, capsys, monkeypatch):
     work = tmp_path / "work"
     work.mkdir()
