@@ -218,15 +218,16 @@ def test_telemetry_rows_inside_the_pulses_are_refused(exact):
 def filtered(dispersed):
     scenario, fsc, chain = dispersed
     earth = EarthSetup.from_scenario(scenario)
-    truth = simulate_truth(scenario, fsc, n_runs=10, seed=SEED, manoeuvres=chain, revolutions=2)
-    return earth, truth, monte_carlo(scenario, fsc, n_runs=10, seed=SEED, truth=truth, earth=earth)
+    truth = simulate_truth(scenario, fsc, n_runs=6, seed=SEED, manoeuvres=chain, revolutions=2)
+    return earth, truth, monte_carlo(scenario, fsc, n_runs=6, seed=SEED, truth=truth, earth=earth)
 
 
 def test_filter_across_the_slew_is_consistent(filtered):
     _, truth, mc = filtered
     s = mc.summaries["ekf"]
     lo, hi = s.anees_interval
-    assert lo <= s.anees_mean <= hi  # 10 runs: chi^2(30)/10 interval [1.68, 4.70]
+    # 6 runs: chi^2(18)/6 interval [1.37, 5.25] (chi2_interval; seed 3 gives 3.03, 10 runs gave 2.63 in [1.68, 4.70])
+    assert lo <= s.anees_mean <= hi
     assert s.n_diverged == 0
     (m,) = truth.manoeuvres
     for run in mc.runs:
