@@ -133,6 +133,20 @@ def loop():
     return scenario, ScenarioEnsembleModel.from_scenario(scenario)
 
 
+@pytest.fixture(scope="module")
+def loop_nominal(loop):
+    """spinner-leop-loop's (setup, nominal campaign plan), as ``first_burn_target`` solves them when not given.
+
+    The tests' edits of its ``[[determination]]`` leave the burns alone, so the plan is solved once
+    and handed to ``check_chain`` (as ``scenario check`` hands it the plan it solved).
+    """
+    from gtoattitude.firing.campaign import parse_campaign, plan_campaign
+    from gtoattitude.scenarios.build import build_setup
+
+    setup = build_setup(loop[0])
+    return setup, plan_campaign(parse_campaign(loop[0]), setup)
+
+
 def test_the_information_matrix_is_that_of_finite_differences_of_the_measurements(loop):
     from gtoattitude.estimation.config import build_filter_scenario
     from gtoattitude.estimation.measurements import BiasLayout, predict, simulate_set
@@ -191,19 +205,19 @@ def test_a_determination_must_serve_a_manoeuvre_after_the_first(loop):
     ("end_h = 10.0", "end_h = 10.0\nsensors = [\"sun\"]", r"determination\[0\].*unobservable"),
     ("end_h = 10.0", "end_h = 10.0\nsensors = [\"moon\"]", r"sensors.*one of sun, earth, got 'moon'"),
 ])
-def test_scenario_check_refuses_an_arc_that_does_not_fit(loop, old, new, message):
+def test_scenario_check_refuses_an_arc_that_does_not_fit(loop, loop_nominal, old, new, message):
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
 
     scenario = _with(loop[0], old, new)
     with pytest.raises(ScenarioError, match=message):
-        check_chain(scenario, ScenarioEnsembleModel.from_scenario(scenario))
+        check_chain(scenario, ScenarioEnsembleModel.from_scenario(scenario), *loop_nominal)
 
 
-def test_a_given_sigma_is_the_determination_and_the_check_prints_it(loop):
+def test_a_given_sigma_is_the_determination_and_the_check_prints_it(loop, loop_nominal):
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
 
     scenario = _with(loop[0], "end_h = 10.0", "end_h = 10.0\nsigma_deg = 0.02")
-    text = check_chain(scenario, ScenarioEnsembleModel.from_scenario(scenario))
+    text = check_chain(scenario, ScenarioEnsembleModel.from_scenario(scenario), *loop_nominal)
     assert text == "; determination at apogee 3: 0.0200/0.0200 deg"
 
 
@@ -274,7 +288,7 @@ def test_closed_loop_monte_carlo_agrees_with_the_linear_covariance_analysis(loop
 # ----------------------------------------------------------------------------------------------
 
 
-def test_the_pushed_chain_raises_the_perigee_by_the_two_body_amount_and_still_hits_the_target(loop):
+def test_the_pushed_chain_raises_the_perigee_by_the_two_body_amount_and_still_hits_the_target(loop, loop_nominal):
     from gtoattitude.firing.closed_loop import first_burn_target
     from gtoattitude.firing.manoeuvre import parse_manoeuvres, plan_chain
     from gtoattitude.firing.planning import deterministic_final_axes
@@ -283,7 +297,7 @@ def test_the_pushed_chain_raises_the_perigee_by_the_two_body_amount_and_still_hi
     from gtoattitude.propagator.orbit.kepler import elements_from_state, propagate_kepler, state_vectors
 
     scenario, model = loop
-    passes, direction, _ = first_burn_target(scenario)
+    passes, direction, _ = first_burn_target(scenario, *loop_nominal)
     chain_model = model.with_revolutions(passes)
     events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=model.setup.angular_momentum,
                               spin_rate=100.0 * RPM)
@@ -309,7 +323,7 @@ def test_the_pushed_chain_raises_the_perigee_by_the_two_body_amount_and_still_hi
     assert prebias.miss < 1e-8
 
 
-def test_the_campaign_flies_the_chains_pushes_and_spends_their_propellant():
+def test_the_campaign_flies_the_chains_pushes_and_spends_their_propellant(loop, loop_nominal):
     """``chain_pushes`` -> ``plan_campaign(pushes=)`` and ``fly_members``: the orbit at burn 1 raised by the
     pulses as two-body vis-viva says, the mass less the pulses' propellant, members without errors the nominal."""
     from gtoattitude.constants import MU_EARTH
@@ -318,11 +332,9 @@ def test_the_campaign_flies_the_chains_pushes_and_spends_their_propellant():
     from gtoattitude.firing.closed_loop import chain_pushes
     from gtoattitude.firing.retarget import Retargeting
     from gtoattitude.propagator.ephemeris import advance
-    from gtoattitude.scenarios.build import build_setup
 
-    scenario = load_scenario("spinner-leop-loop")
-    setup, campaign = build_setup(scenario), parse_campaign(scenario)
-    plain = plan_campaign(campaign, setup)
+    scenario, (setup, plain) = loop[0], loop_nominal
+    campaign = parse_campaign(scenario)
     pushes = chain_pushes(scenario, setup, plain)
     assert [p.passes for p in pushes] == [2, 3]  # the slew and the trim, at their apogees
     assert np.linalg.norm(pushes[0].delta_v) == pytest.approx(4.50, abs=0.01)  # the slew's, as the chain's test
