@@ -41,6 +41,13 @@ def pushed(leop):
 
 
 @pytest.fixture(scope="module")
+def plain(leop):
+    """The campaign planned without the chain (``first_burn_target``'s nominal when none is given)."""
+    _, setup, campaign = leop
+    return plan_campaign(campaign, setup)
+
+
+@pytest.fixture(scope="module")
 def flown(tmp_path_factory):
     """propagate spinner-leop-loop over 5 passes (the chain and burn 1, after pass 4): (attrs, axes before each
     kick, stdout, stderr)."""
@@ -57,7 +64,7 @@ def flown(tmp_path_factory):
         return dict(f.attrs), f["perigee/spin_axis_before"][:, 0], stdout.getvalue(), stderr.getvalue(), folder
 
 
-def test_the_axis_after_each_manoeuvre_is_its_planned_end_and_after_burn_1_its_attitude(leop, pushed, flown):
+def test_the_axis_after_each_manoeuvre_is_its_planned_end_and_after_burn_1_its_attitude(leop, pushed, plain, flown):
     scenario, setup, _ = leop
     attrs, before, out, _, _ = flown
     from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
@@ -65,7 +72,7 @@ def test_the_axis_after_each_manoeuvre_is_its_planned_end_and_after_burn_1_its_a
     # the chain as plan_chain plans it for the campaign: to the pre-bias for the first burn's attitude, the
     # stages on the orbit the pulses push (2000 kg less the propellant before)
     model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
-    passes, direction, _ = first_burn_target(scenario, setup)
+    passes, direction, _ = first_burn_target(scenario, setup, plain)
     events = parse_manoeuvres(scenario.manoeuvres, angular_momentum=setup.angular_momentum,
                               spin_rate=scenario.attitude.spin_rate)
     _, plans = plan_chain(model.with_revolutions(passes), events, direction, push_mass=WET)
@@ -81,14 +88,13 @@ def test_the_axis_after_each_manoeuvre_is_its_planned_end_and_after_burn_1_its_a
     assert "applied the [[manoeuvre]] at apogee 3:" in out
 
 
-def test_the_mass_at_burn_1_is_plans_less_the_pulses_propellant(leop, pushed, flown):
-    _, setup, campaign = leop
+def test_the_mass_at_burn_1_is_plans_less_the_pulses_propellant(pushed, plain, flown):
     attrs, _, out, err, _ = flown
     spent = float(np.sum(attrs["manoeuvre_propellant_kg"]))
     assert spent == pytest.approx(4.926, abs=1e-3)  # 4.191 + 0.735 kg: 3544 pulses of 20 N at Isp 220 s
     assert WET - spent == pytest.approx(pushed.records[0].mass_before, abs=1e-6)
     assert attrs["burn_mass_after_kg"][0] == pytest.approx(pushed.records[0].mass_after, abs=1e-6)
-    plain = plan_campaign(campaign, setup)  # without the chain: ~5 kg heavier, which the run no longer flies
+    # plain: planned without the chain, ~5 kg heavier, which the run no longer flies
     assert abs(attrs["burn_mass_after_kg"][0] - plain.records[0].mass_after) > 1.0
     np.testing.assert_allclose(np.linalg.norm(attrs["manoeuvre_delta_v_m_s"], axis=1), [4.504, 0.794], atol=1e-3)
     assert "open loop" in out and "2 reorientation(s) 4.926 kg + 3 burn(s)" in out
