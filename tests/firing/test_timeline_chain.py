@@ -66,22 +66,19 @@ def test_an_orbit_that_ends_before_the_span_is_refused():
         scenario_timeline(scenario, 3.0, stations=[], moon=False)
 
 
-def test_campaign_timeline_flies_through_the_burns():
+def test_campaign_timeline_flies_through_the_burns(leop):
     """spinner-leop: the burns are windows at their planned ignition and cut-off, and the orbit after
     each is the post-burn one -- its perigees one post-burn period apart, its state at cut-off the
     burn's own finite-burn end state (BurnRecord.osculating, from the DOP853 burn integration)."""
-    from gtoattitude.firing.campaign import parse_campaign, plan_campaign
     from gtoattitude.firing.timeline import campaign_trajectory
-    from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
     from gtoattitude.propagator.orbit.kepler import period, state_vectors
 
-    scenario = load_scenario("spinner-leop")
+    scenario, setup, campaign, nominal = leop  # tests/firing/conftest.py: the plan solved once per session
     found = scenario_timeline(scenario, 8.0, stations=[], moon=False)
-    setup = ScenarioEnsembleModel.from_scenario(scenario).setup
-    records = plan_campaign(parse_campaign(scenario), setup).records
+    records = nominal.records
     burns = [e for e in found.events if e.event == "burn"]
     assert [(b.start, b.end) for b in burns] == [(r.ignition, r.cutoff) for r in records]
-    trajectory = campaign_trajectory(parse_campaign(scenario), setup, found.end)
+    trajectory = campaign_trajectory(campaign, setup, found.end)
     for rec in records:
         r_t, v_t = trajectory.states(rec.cutoff + np.timedelta64(1, "ms"))
         r_b, v_b = state_vectors(rec.osculating)
