@@ -83,7 +83,10 @@ def test_bad_value_in_any_table_names_file_line_key_and_range(scenario, old, new
         parse_scenario(text, "x.toml")
 
 
-@pytest.mark.parametrize("name", builtin_names())
+# spinner-leop-loop's check (its chain planned, the campaign solved after the pushes) runs in the fast loop as
+# tests/firing/test_propagate_chain.py::test_scenario_check_counts_the_propellant_plan_and_propagate_fly
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "spinner-leop-loop" else n
+                                  for n in builtin_names()])
 def test_every_builtin_scenario_checks_ok(name, capsys):
     assert main(["scenario", "check", name]) == 0
     assert capsys.readouterr().out.startswith(f"builtin:{name}: ok")
