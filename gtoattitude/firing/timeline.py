@@ -1,4 +1,4 @@
-"""The timeline of a scenario: its orbit's events over a span, with the chain's manoeuvres and burn.
+"""The timeline of a scenario: its orbit's events over a span, with the chain's manoeuvres, determinations and burns.
 
 :func:`scenario_timeline` flies the scenario's nominal orbit (``propagator.trajectory.fly``: the
 revolution loop's J2 (+ Sun + Moon) mean elements, the drag decay at each pass, read as
@@ -16,8 +16,9 @@ osculating EME2000 states) from its orbit epoch over ``days`` and lists, in orde
 A transfer campaign's orbit is flown through its burns (:func:`campaign_trajectory`): the nominal
 plan's burns as ``plan`` and ``propagate`` fly them (:func:`flown_chain`: with a
 ``[[manoeuvre]]`` chain, on the orbit its pulses push), the loop's arcs joined at each push by
-the pushed mean elements and at each cut-off by the post-burn ones.  During a burn (ignition to cut-off, 20-40 min) the events are those of the
-coasting pre-burn orbit: the thrust arc itself is not resolved (the burn is listed as a window).
+the pushed mean elements and at each cut-off by the post-burn ones.  During a burn (ignition to
+cut-off, 20-40 min) the events are those of the coasting pre-burn orbit: the thrust arc itself is
+not resolved (the burn is listed as a window).
 
 The span starts at the scenario's orbit epoch (UTC); the orbit must last the whole span (no
 re-entry, nor the scenario's end epoch, before it).
