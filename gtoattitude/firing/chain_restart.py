@@ -20,9 +20,10 @@ rest from that estimate.  The estimate's epoch t_e (its last node) splits the ch
   ``closed_loop.campaign_chain(start=)``.
 
 The nominal campaign is then solved on the orbit the history's and the replanned manoeuvres'
-pulses push (``campaign.plan_campaign(pushes=)``), as :func:`closed_loop.pushed_chain` does from
-the epoch.  An estimate before the scenario epoch or at or after the first burn's ignition is
-refused.
+pulses push (``campaign.plan_campaign(pushes=)``), and the manoeuvres replanned on its first
+burn's attitude and the campaign solved again with their pushes: the fixed point
+:func:`closed_loop.pushed_chain` solves from the epoch.  An estimate before the scenario epoch or
+at or after the first burn's ignition is refused.
 
 Frame EME2000; time scale UTC; angles rad.
 """
