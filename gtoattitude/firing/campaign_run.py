@@ -36,6 +36,17 @@ class CampaignRun:
     chain: ClosedLoopChain | None
     estimate: AttitudeEstimate | None = None
 
+    @property
+    def manoeuvres_to_fly(self) -> tuple:
+        """The chain's manoeuvre plans still to fly: all of them, or those starting after the estimate (the ones
+        before it are history)."""
+        if self.chain is None:
+            return ()
+        if self.estimate is None:
+            return tuple(self.chain.plans)
+        t = np.datetime64(self.estimate.epoch, "ns")
+        return tuple(p for p in self.chain.plans if np.datetime64(p.epoch, "ns") >= t)
+
 
 def members_to_fly(scenario, n_members: int, estimate=None) -> int:
     """Members :func:`run_campaign` flies in all: the chain's closed and open loops (when it flies one), the burns."""

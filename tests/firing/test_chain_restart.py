@@ -199,8 +199,12 @@ def test_plan_initial_from_prints_and_stores_the_estimate(loop, tmp_path, capsys
                  "--filter-method", "ekf", "-o", str(out), "--report", str(sheet), "--report-only"]) == 0
     text = capsys.readouterr().out
     assert f"Initial attitude from    {estimate.source}" in text
-    header = read_campaign_plan(out).header
+    tables = read_campaign_plan(out)
+    header = tables.header
     assert header["estimate_source"] == estimate.source
+    # the constraints cover what is still to fly: the trim and the burns, not the slew (history)
+    events = {row["event"] for row in tables.constraints}
+    assert "manoeuvre at apogee 3" in events and "manoeuvre at apogee 2" not in events
     assert np.datetime64(header["estimate_epoch"].rstrip("Z"), "ns") == estimate.epoch
     np.testing.assert_array_equal(header["estimate_covariance"], P)
     assert "Attitude determination used" in sheet.read_text() and estimate.source in sheet.read_text()
