@@ -242,7 +242,8 @@ def _run_campaign(args, scenario) -> int:
         run = run_campaign(scenario, setup, campaign, n_members=args.samples, seed=args.seed, dispersions=dispersions,
                            estimate=estimate, progress=bar.update)
     mc, chain = run.mc, run.chain
-    constraints = campaign_constraints(campaign, setup, mc.nominal, scenario, manoeuvres=run.manoeuvres_to_fly)
+    constraints = campaign_constraints(campaign, setup, mc.nominal, scenario, manoeuvres=run.manoeuvres_to_fly,
+                                       determinations=run.determinations_to_come)
     tables = dataclasses.replace(run_tables(run, scenario), constraints=constraint_rows(constraints),
                                  admissible=admissible_rows(constraints))
     write_campaign_plan(args.output, tables, overwrite=args.overwrite)

@@ -3,7 +3,13 @@
 The ``[[manoeuvre]]`` chain to the first burn (``firing/closed_loop.py``), when the plan has one,
 is checked as a single firing's manoeuvres are (``constraints.manoeuvre_checks``: every pulse, the
 axis along the planned sequence, the orbit the two-body ellipse through the manoeuvre apogee's
-state on the orbit the earlier pulses pushed), with the manoeuvre's own Sun-aspect band.
+state on the orbit the earlier pulses pushed), with the manoeuvre's own Sun-aspect band.  Each
+``[[determination]]``'s data arc is sampled as the determination samples it
+(``closed_loop.arc_geometry``: every ``[sensor] sample_interval_s``, the axis the nominal one at
+the manoeuvre it serves, constant along the arc), the Sun-aspect band the Sun sensor's field: its
+checks say where the data come from (Sun in the field, each Earth sensor, eclipse, stations) and
+none decides -- gaps only thin the data, and whether what is left determines the axis is decided
+when the plan is built (``closed_loop.determination_covariance`` refuses an unobservable arc).
 
 Every nominal burn of a campaign plan (``firing.campaign.plan_campaign``) is sampled from
 ignition to cut-off every :data:`firing.constraints.STEP` seconds (and at cut-off), and the
@@ -162,21 +168,28 @@ def resolved_burns(elements, model, engine, rec, event, axes) -> tuple[np.ndarra
 
 
 def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scenario, *, manoeuvres=(),
-                         step: float = STEP) -> PlanConstraints:
+                         determinations=(), step: float = STEP) -> PlanConstraints:
     """The checks of every manoeuvre and nominal burn over its window (module notes); GO when every one is GO.
 
     ``manoeuvres``: the chain's ``manoeuvre.ManoeuvrePlan``s (``closed_loop.ClosedLoopChain.plans``),
-    labelled "manoeuvre at apogee N"; then each burn, labelled "burn at apogee N" (N the
+    labelled "manoeuvre at apogee N", each after the arc of its determination among ``determinations``
+    (``closed_loop.DeterminationEvent``s, labelled "determination for apogee N"); then each burn, labelled "burn at apogee N" (N the
     ``[[apogee_burn]]`` apogee; for a burn given by its ignition epoch, the loop's passes before
-    it).  ``PlanConstraints.admissible`` is a tuple, one entry an event: None for a manoeuvre and
-    a GO burn, else the burn's ``constraints.AdmissibleAxis`` (``delta_v_penalty``: the Delta v
+    it).  ``PlanConstraints.admissible`` is a tuple, one entry an event: None for a manoeuvre, a
+    determination and a GO burn, else the burn's ``constraints.AdmissibleAxis`` (``delta_v_penalty``: the Delta v
     beyond the nominal burn's, m/s; ``inclination_error``: the inclination after the re-solved
     burn minus the target's, or minus the nominal burn's for a "delta_v" or "fixed" target, rad).
     """
     sensors, stations = scenario_sensors_and_stations(scenario.records)
     power = power_sun_band(scenario.records)
     events, admissible = [], []
-    for m in manoeuvres:  # the state at its apogee on the stage it starts from (pushed by the pulses before)
+    arcs = {d.apogee: d for d in determinations}
+    for m in manoeuvres:
+        if m.event.apogee in arcs:
+            events.append(_determination_checks(scenario, setup, arcs[m.event.apogee], m, sensors=sensors,
+                                                stations=stations, power=power))
+            admissible.append(None)
+        # the state at its apogee on the stage it starts from (pushed by the pulses before)
         _, r, v, _ = m.model.before.apogee_state(m.model.before.n_revolutions)
         events.append(manoeuvre_checks(m, r, v, sensors=sensors, stations=stations, power_sun_limits=power))
         admissible.append(None)
@@ -210,10 +223,27 @@ def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scen
     return PlanConstraints(tuple(events), tuple(admissible))
 
 
+def _determination_checks(scenario, setup, det, served, *, sensors, stations, power) -> EventChecks:
+    """The reported checks of the arc of ``det`` (module notes), which serves the manoeuvre plan ``served``."""
+    from ..estimation.config import sun_sensor_config
+    from ..montecarlo.propagation import ScenarioEnsembleModel
+    from .closed_loop import arc_geometry
+
+    sun_sensor = sun_sensor_config(scenario.records.sensor)
+    model = ScenarioEnsembleModel.from_scenario(scenario, setup=setup)
+    previous = max(m.apogee for m in scenario.manoeuvres if m.apogee < det.apogee)  # the schema's rules: one exists
+    arc = arc_geometry(model, det, int(previous), sun_sensor.sample_interval, scenario.where)
+    checks = window_checks(arc.epochs, arc.r, served.predicted_start, sensors=sensors, stations=stations,
+                           sun_aspect_limits=(sun_sensor.aspect_min, sun_sensor.aspect_max), power_sun_limits=power)
+    checks = tuple(dataclasses.replace(c, decides=False) for c in checks)
+    return EventChecks("determination", int(det.apogee), arc.epochs[0], arc.epochs[-1], sun_sensor.sample_interval,
+                       len(arc.epochs), checks)
+
+
 def constraint_rows(constraints: PlanConstraints) -> list[dict]:
     """One row a check of every event (edge units: UTC strings, deg; the plan file's ``/constraints``).
 
-    Keys: ``event`` ("manoeuvre at apogee N", "burn at apogee N"), ``start_utc``, ``end_utc``, ``samples``, ``step_s``,
+    Keys: ``event`` ("manoeuvre at apogee N", "determination for apogee N", "burn at apogee N"), ``start_utc``, ``end_utc``, ``samples``, ``step_s``,
     ``check``, ``worst`` and ``low``, ``high`` (deg, or the visible Sun fraction for the eclipse:
     ``unit`` "deg" or "-"), ``at_utc``, ``decides`` and ``ok`` (0 or 1), and the violated interval
     ``violated_from_utc`` / ``violated_to_utc`` (first and last failing sample; "" when ok) with

@@ -47,6 +47,11 @@ class CampaignRun:
         t = np.datetime64(self.estimate.epoch, "ns")
         return tuple(p for p in self.chain.plans if np.datetime64(p.epoch, "ns") >= t)
 
+    @property
+    def determinations_to_come(self) -> tuple:
+        """The chain's determinations (``closed_loop.DeterminationEvent``) still ahead: all, or those the restart kept."""
+        return () if self.chain is None else tuple(self.chain.determinations)
+
 
 def members_to_fly(scenario, n_members: int, estimate=None) -> int:
     """Members :func:`run_campaign` flies in all: the chain's closed and open loops (when it flies one), the burns."""

@@ -145,7 +145,7 @@ class EventChecks:
 
     Parameters
     ----------
-    event : {"manoeuvre", "burn"}
+    event : {"manoeuvre", "burn", "determination"}
     apogee : int
         The event's apogee (after this many perigee passes).
     start, end : numpy.datetime64[ns], UTC
@@ -171,8 +171,8 @@ class EventChecks:
 
     @property
     def label(self) -> str:
-        """"manoeuvre at apogee 2", "burn at apogee 4"."""
-        return f"{self.event} at apogee {self.apogee}"
+        """"manoeuvre at apogee 2", "burn at apogee 4", "determination for apogee 3" (the arc before it)."""
+        return f"{self.event} {'for' if self.event == 'determination' else 'at'} apogee {self.apogee}"
 
 
 @dataclass(frozen=True, slots=True)

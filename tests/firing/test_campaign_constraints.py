@@ -247,18 +247,24 @@ def test_the_chains_manoeuvres_are_checked_before_the_burns():
     pulse on the state of its own (pushed) stage; the Sun aspect over the window is the one manoeuvre.path_checks
     computes along the same sequence (two-body ellipse through the apogee state, its own Sun direction)."""
     from gtoattitude.firing.campaign import parse_campaign
-    from gtoattitude.firing.closed_loop import pushed_chain
+    from gtoattitude.firing.closed_loop import parse_determinations, pushed_chain
     from gtoattitude.scenarios.build import build_setup
     from gtoattitude.scenarios.loader import load_scenario
 
     scenario = load_scenario("spinner-leop-loop")
     setup, campaign = build_setup(scenario), parse_campaign(scenario)
     plans, nominal = pushed_chain(scenario, setup, campaign)
-    constraints = campaign_constraints(campaign, setup, nominal, scenario, manoeuvres=plans)
-    assert [e.label for e in constraints.events] == ["manoeuvre at apogee 2", "manoeuvre at apogee 3",
-                                                     "burn at apogee 4", "burn at apogee 6", "burn at apogee 8"]
-    assert constraints.admissible[:2] == (None, None) and constraints.go
-    for event, plan in zip(constraints.events, plans):
+    constraints = campaign_constraints(campaign, setup, nominal, scenario, manoeuvres=plans,
+                                       determinations=parse_determinations(scenario.determinations))
+    assert [e.label for e in constraints.events] == ["manoeuvre at apogee 2", "determination for apogee 3",
+                                                     "manoeuvre at apogee 3", "burn at apogee 4", "burn at apogee 6",
+                                                     "burn at apogee 8"]
+    assert constraints.admissible[:3] == (None, None, None) and constraints.go
+    # the arc: 6 h to 10 h after the slew's apogee (its first pulse), a sample a minute ([sensor]), reported only
+    arc = constraints.events[1]
+    assert (arc.start, arc.end) == (plans[0].epoch + np.timedelta64(6, "h"), plans[0].epoch + np.timedelta64(10, "h"))
+    assert arc.samples == 4 * 60 + 1 and not any(c.decides for c in arc.checks)
+    for event, plan in zip(constraints.events[::2], plans):
         path = plan.checks
         assert (event.start, event.end, event.samples) == (path.epochs[0], path.epochs[-1], len(path.epochs))
         (sun,) = [c for c in event.checks if c.name == "sun aspect"]
@@ -270,6 +276,6 @@ def test_the_chains_manoeuvres_are_checked_before_the_burns():
     # deciding (it gives no earth_sensor_mount_deg; constraints.py module notes); the burns' Earth sensing decides
     (sensing,) = [c for c in constraints.events[0].checks if c.name == "earth sensing"]
     assert not sensing.ok and not sensing.decides and sensing.violated_from == constraints.events[0].start
-    assert all(c.decides for e in constraints.events[2:] for c in e.checks if c.name == "earth sensing")
+    assert all(c.decides for e in constraints.events[3:] for c in e.checks if c.name == "earth sensing")
     rows = constraint_rows(constraints)
-    assert {r["event"] for r in rows} >= {"manoeuvre at apogee 2", "manoeuvre at apogee 3"}
+    assert {r["event"] for r in rows} >= {"manoeuvre at apogee 2", "determination for apogee 3", "manoeuvre at apogee 3"}
