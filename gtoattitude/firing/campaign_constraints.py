@@ -169,16 +169,18 @@ def resolved_burns(elements, model, engine, rec, event, axes) -> tuple[np.ndarra
 
 def campaign_constraints(campaign: Campaign, setup, nominal: FlownCampaign, scenario, *, manoeuvres=(),
                          determinations=(), step: float = STEP) -> PlanConstraints:
-    """The checks of every manoeuvre and nominal burn over its window (module notes); GO when every one is GO.
+    """The checks of every manoeuvre, determination arc and nominal burn over its window (module notes); GO when
+    every deciding check passes.
 
     ``manoeuvres``: the chain's ``manoeuvre.ManoeuvrePlan``s (``closed_loop.ClosedLoopChain.plans``),
-    labelled "manoeuvre at apogee N", each after the arc of its determination among ``determinations``
-    (``closed_loop.DeterminationEvent``s, labelled "determination for apogee N"); then each burn, labelled "burn at apogee N" (N the
-    ``[[apogee_burn]]`` apogee; for a burn given by its ignition epoch, the loop's passes before
-    it).  ``PlanConstraints.admissible`` is a tuple, one entry an event: None for a manoeuvre, a
-    determination and a GO burn, else the burn's ``constraints.AdmissibleAxis`` (``delta_v_penalty``: the Delta v
-    beyond the nominal burn's, m/s; ``inclination_error``: the inclination after the re-solved
-    burn minus the target's, or minus the nominal burn's for a "delta_v" or "fixed" target, rad).
+    labelled "manoeuvre at apogee N", each after the arc of its determination among
+    ``determinations`` (``closed_loop.DeterminationEvent``s, labelled "determination for apogee N");
+    then each burn, labelled "burn at apogee N" (N the ``[[apogee_burn]]`` apogee; for a burn given
+    by its ignition epoch, the loop's passes before it).  ``PlanConstraints.admissible`` is a tuple,
+    one entry an event: None for a manoeuvre, a determination and a GO burn, else the burn's
+    ``constraints.AdmissibleAxis`` (``delta_v_penalty``: the Delta v beyond the nominal burn's, m/s;
+    ``inclination_error``: the inclination after the re-solved burn minus the target's, or minus
+    the nominal burn's for a "delta_v" or "fixed" target, rad).
     """
     sensors, stations = scenario_sensors_and_stations(scenario.records)
     power = power_sun_band(scenario.records)
