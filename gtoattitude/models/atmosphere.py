@@ -601,6 +601,19 @@ class NRLMSISAtmosphere:
             rho.reshape(-1)[piece], H.reshape(-1)[piece] = self._stencil(h, lat, lon, t, *self._indices(t, offsets))
         return rho, H
 
+    def at_nodes(self, altitude, latitude_deg, longitude_deg, epoch, f107, f107a, ap) -> tuple[np.ndarray, np.ndarray]:
+        """rho (kg/m^3) and H (m) at flat points (n,) with the daily indices given, for tables' nodes.
+
+        Altitude in m, latitude and longitude in degrees (the pymsis edge), epochs datetime64,
+        F10.7, F10.7a (sfu) and Ap (n,): MSIS's daily-Ap mode, three evaluations per point as
+        ``density_and_scale_height``.  Unchecked: a caller building a table on this model's
+        grids passes nodes in range, and gets NaN or inf where MSIS overflows (F10.7 near
+        60 sfu with F10.7a near 400 sfu).
+        """
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            return self._stencil(altitude, latitude_deg, longitude_deg, epoch, f107, f107a,
+                                 np.repeat(np.asarray(ap, dtype=float)[:, None], 7, axis=1))
+
     def _stencil(self, h, lat, lon, t, f107s, f107as, aps) -> tuple[np.ndarray, np.ndarray]:
         """rho and H at flat points with their indices: three MSIS evaluations each."""
         delta = MSIS_SCALE_HEIGHT_STEP

@@ -38,10 +38,11 @@ GRID_SHAPE = (F107_NODES.size, F107_NODES.size, AP_NODES.size)
 _STENCIL = np.arange(4)
 
 
-def _axis(u: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+def cubic_stencil(u: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """First stencil node j0 (int, shape of u) and the 4 cubic Lagrange weights (..., 4) at u.
 
-    ``u`` is the coordinate in units of the node step from node 0 (in [0, n - 1]).
+    ``u`` is the coordinate in units of the node step from node 0 (in [0, n - 1]) of an axis of
+    ``n`` >= 4 uniform nodes; the stencil is the 4 nodes around u (the 4 end nodes at the ends).
     """
     cell = np.clip(np.floor(u), 0, n - 2)
     j0 = np.clip(cell - 1, 0, n - 4)
@@ -58,17 +59,19 @@ def grid_coordinates(f107, f107a, ap) -> tuple[tuple[np.ndarray, ...], tuple[np.
     """
     coords = ((np.asarray(f107) - F107_NODES[0]) / F107_STEP, (np.asarray(f107a) - F107_NODES[0]) / F107_STEP,
               np.sqrt(np.asarray(ap)))
-    starts, weights = zip(*(_axis(u, n) for u, n in zip(coords, GRID_SHAPE)))
+    starts, weights = zip(*(cubic_stencil(u, n) for u, n in zip(coords, GRID_SHAPE)))
     return starts, weights
 
 
 def stencil_nodes(starts) -> np.ndarray:
     """Flat node ids (into ``GRID_SHAPE``) of every node some stencil needs, sorted, unique."""
-    corner = np.ravel_multi_index(starts, GRID_SHAPE)
-    corners = np.unravel_index(np.unique(corner), GRID_SHAPE)
+    used = np.zeros(int(np.prod(GRID_SHAPE)), dtype=bool)  # marks instead of a sort: O(members)
+    used[np.ravel_multi_index(starts, GRID_SHAPE).ravel()] = True
+    corners = np.unravel_index(np.flatnonzero(used), GRID_SHAPE)
     offsets = np.stack(np.meshgrid(_STENCIL, _STENCIL, _STENCIL, indexing="ij"), axis=-1).reshape(-1, 3)
-    nodes = [c[:, None] + offsets[None, :, axis] for axis, c in enumerate(corners)]
-    return np.unique(np.ravel_multi_index(nodes, GRID_SHAPE))
+    used[np.ravel_multi_index([c[:, None] + offsets[None, :, axis] for axis, c in enumerate(corners)],
+                              GRID_SHAPE).ravel()] = True
+    return np.flatnonzero(used)
 
 
 def node_values(nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -77,15 +80,17 @@ def node_values(nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return F107_NODES[i], F107_NODES[j], AP_NODES[k]
 
 
-def interpolate(table: np.ndarray, starts, weights) -> np.ndarray:
+def interpolate(table: np.ndarray, starts, weights, offset=0) -> np.ndarray:
     """Tricubic value of ``table`` (flat over ``GRID_SHAPE``, defined at the stencils' nodes).
 
     ``starts``, ``weights``: from :func:`grid_coordinates` for values of shape S; returns S.
+    ``offset`` (int or int array of shape S): where the grid starts in ``table``, for a stack
+    of grids flattened into one (grid j of the stack: j times the grid's size).
     Contracted Ap first, then F10.7a, then F10.7, each sum in node order.
     """
     (i0, j0, k0), (wi, wj, wk) = starts, weights
     n_j, n_k = GRID_SHAPE[1], GRID_SHAPE[2]
-    base = (i0 * n_j + j0) * n_k + k0
+    base = (i0 * n_j + j0) * n_k + k0 + offset
     wi, wj, wk = (np.moveaxis(w, -1, 0).copy() for w in (wi, wj, wk))  # (4, *S), each row contiguous
     out = 0.0
     for a in range(4):
