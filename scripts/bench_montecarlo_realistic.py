@@ -10,12 +10,13 @@ solar-pressure and eddy-current torques with the IGRF field).  Cases, all in-pro
   attitude, the factor on each torque -- with the NRLMSIS index table
   (``atmosphere.member_indices = "table"``, the default) and with direct MSIS calls;
 * realistic, dispersed injection orbit as well (perigee and apogee height, inclination, node,
-  argument of perigee): each member its own perigee, so direct MSIS calls per member.
+  argument of perigee): each member its own perigee, with the tables about the nominal
+  orbit's perigees (``models/perigee_table.py``, the default) and with direct MSIS calls.
 
 Printed per case: member-passes per second (wall), its ratio to the clean case, member-passes
 per CPU second of the run (the figure a shared, loaded machine distorts least) and the peak resident
 set (``resource.getrusage``) of the forked process that ran it (it starts from the warmed-up
-parent's, printed first); then table against direct.  Manoeuvres and
+parent's, printed first); then the tables against direct calls.  Manoeuvres and
 burns are not part of these cases.
 
 Usage: python scripts/bench_montecarlo_realistic.py [--samples 4096] [--revolutions 10]
@@ -178,6 +179,7 @@ def main(argv=None) -> int:
             "realistic, shared orbit, table": scenario_file(folder, "table", MEMBERS),
             "realistic, shared orbit, direct": scenario_file(folder, "direct", MEMBERS, "direct"),
             "realistic + injection orbit": scenario_file(folder, "orbit", MEMBERS + ORBIT),
+            "realistic + orbit, direct": scenario_file(folder, "orbit-direct", MEMBERS + ORBIT, "direct"),
         }
         # imports, pymsis, IGRF and the numba kernels (loaded from numba's cache, or compiled once:
         # ~15 s each after an install) out of the timings
@@ -198,6 +200,8 @@ def main(argv=None) -> int:
                   f"peak resident {peak:6.0f} MB")
     table, direct = rates["realistic, shared orbit, table"], rates["realistic, shared orbit, direct"]
     print(f"index table vs direct MSIS calls: {table / direct:.2f} x the member-passes per second")
+    table, direct = rates["realistic + injection orbit"], rates["realistic + orbit, direct"]
+    print(f"perigee tables vs direct MSIS calls: {table / direct:.2f} x the member-passes per second")
     return 0
 
 

@@ -25,7 +25,8 @@ epoch_offset           shifts the injection epoch (orbit, Sun and atmosphere tim
 f107, f107a, ap        member's NRLMSIS indices (``NRLMSISAtmosphere.with_member_indices``;
                        constant-index NRLMSIS atmospheres only); F10.7 and F10.7a are
                        drawn independently: disperse both for a change of solar activity;
-                       interpolated on the index grid when the orbit is shared
+                       interpolated on the index grid when the orbit is shared, on tables
+                       about the nominal orbit's perigees when orbits are dispersed
                        (``atmosphere.member_indices``, ``_atmosphere``)
 torque_scale_<name>    factor on that environmental torque's impulse, per member
                        (``TorqueModel.scale``; torques the scenario's ``[torques]`` turns on)
@@ -40,6 +41,8 @@ tests compare files made with different chunk sizes and engines bit for bit.
 from __future__ import annotations
 
 import dataclasses
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,11 +54,13 @@ from ..models.fmf import FlowConditions
 from ..models.generic_torque import TorqueCoefficients
 from ..models.geometry import Box, Cylinder
 from ..models.panels import PanelBody
+from ..models.perigee_table import PerigeeTableAtmosphere, ReferencePerigees
 from ..models.variability import DensityVariability
 from ..models.vectors import angle_between
 from ..propagator.orbit.j2 import mean_anomaly_rate, mean_to_osculating, propagate_mean_elements
 from ..propagator.orbit.luni_solar import advance_mean_elements, luni_solar_rates
 from ..propagator.orbit.kepler import KeplerElements, mean_motion, propagate_kepler, state_vectors
+from ..propagator.loop.pass_geometry import pass_schedule
 from ..propagator.loop.revolutions import propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
 from ..propagator.torques.between_passes import TORQUES
@@ -224,15 +229,17 @@ class ScenarioEnsembleModel:
         scale = np.stack([inputs[name][rows] if name in inputs else ones for name in names], axis=-1)
         return dataclasses.replace(torques, scale=scale)
 
-    def _atmosphere(self, inputs, rows: slice):
+    def _atmosphere(self, inputs, rows: slice, references: Callable[[], ReferencePerigees | None]):
         """The scenario's atmosphere, with the members' own indices for a constant-index NRLMSIS.
 
-        The index table (``atmosphere.member_indices = "table"``) serves perigees the members
-        share; it is kept only when every member of the call has the nominal orbit and epoch
-        and there is no drag decay (then every chunk, whatever its size, flies one shared
-        orbit), or with ``density_sampling = "reference"`` (one reference perigee per block).
-        Otherwise direct calls: a member alone in a chunk would share its orbit with nobody
-        else and take the table, the same member among dispersed orbits not.
+        With ``atmosphere.member_indices = "table"`` (the default) the members' indices are
+        interpolated on tables, chosen so that a member's numbers never depend on its
+        chunk-mates: when every member of the call has the nominal orbit and epoch and there
+        is no drag decay (then every chunk, whatever its size, flies one shared orbit), or with
+        ``density_sampling = "reference"`` (one reference perigee per block), the index table at
+        the shared perigee (``models/index_grid.py``); otherwise the tables about the nominal
+        orbit's perigees ``references()`` (``models/perigee_table.py``; direct calls for members
+        outside their limits).  ``member_indices = "direct"``: direct MSIS calls.
         """
         atm = self.setup.model.atmosphere
         if not self._constant_msis:
@@ -248,8 +255,26 @@ class ScenarioEnsembleModel:
             shared = model.ballistic_coefficient is None and all(
                 np.all(inputs[name][rows] == nominal[name]) for name in _ORBIT_INPUTS)
             if not shared:
+                if references() is not None:
+                    return PerigeeTableAtmosphere(atm.with_member_indices(**offsets), references())
                 atm = dataclasses.replace(atm, member_indices="direct")
         return atm.with_member_indices(**offsets)
+
+    def reference_perigees(self) -> ReferencePerigees | None:
+        """The nominal orbit's first ``n_revolutions`` + 1 perigees (no drag decay), or None if it makes none.
+
+        The references of ``PerigeeTableAtmosphere`` for members with dispersed orbits: a
+        function of the scenario alone, so the same for every chunk.
+        """
+        s = self.setup
+        nominal = {name: np.array([value]) for name, value in self.nominal_inputs().items()}
+        end = None if s.end_epoch is None else np.datetime64(s.end_epoch, "ns")
+        schedule = pass_schedule(self._elements(nominal), dataclasses.replace(s.model, ballistic_coefficient=None),
+                                 self.n_revolutions + 1, end)
+        geo, made = schedule.geometry, schedule.made
+        if made == 0:
+            return None
+        return ReferencePerigees(geo.epoch[:made], geo.altitude[:made], geo.latitude[:made], geo.longitude[:made])
 
     def identity(self) -> dict:
         """What determines the results: scenario text (and a dispersions file's), revolutions, nominal initial axis."""
@@ -333,12 +358,13 @@ class ScenarioEnsembleModel:
             (start, start + size, [rng], size) for start, size, rng in zip(np.cumsum([0] + sizes[:-1]), sizes, rngs)
         ]
         z_final, path, status = np.empty_like(z0), np.empty(n), np.empty(n, dtype=np.int8)
+        references = functools.cache(self.reference_perigees)  # computed if some group needs them
         for start, stop, generators, block in groups:
             rows = slice(int(start), int(stop))
             model = dataclasses.replace(
                 self.setup.model, variability=variability, density_multiplier=inputs["density_multiplier"][rows],
                 coefficients=TorqueCoefficients(**{f: c[rows] for f, c in coefficients.items()}),
-                atmosphere=self._atmosphere(inputs, rows), torques=self._torques(inputs, rows),
+                atmosphere=self._atmosphere(inputs, rows, references), torques=self._torques(inputs, rows),
             )
             state = EnsembleState(elements[rows], z0[rows], inputs["angular_momentum"][rows])
             history = propagate_ensemble(state, model, n_revolutions=self.n_revolutions, rng=generators,

@@ -1,10 +1,12 @@
 """Dispersed F10.7, F10.7a and Ap: mapping onto NRLMSIS per member, chunk identity, refusals."""
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
 
+from gtoattitude.models.perigee_table import PerigeeTableAtmosphere
 from gtoattitude.montecarlo.dispersions import parse_dispersions
 from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel, problem_from_scenario
 from gtoattitude.montecarlo.runner import run_in_memory
@@ -152,13 +154,31 @@ def test_lognormal_ap_run_and_a_wide_one_refused(tmp_path, ariane):
         parse_dispersions({"ap": {"distribution": "lognormal", "sigma_ln": 2.0}}, ariane.nominal_inputs())
 
 
-def test_the_index_table_serves_shared_orbits_only(ariane):
+def test_the_index_table_serves_shared_orbits_and_the_perigee_tables_dispersed_ones(ariane):
     inputs = _inputs(ariane, 3, f107=[70.0, 150.0, 250.0])
-    assert ariane._atmosphere(inputs, slice(0, 3)).member_indices == "table"
+    references = functools.cache(ariane.reference_perigees)
+    assert ariane._atmosphere(inputs, slice(0, 3), references).member_indices == "table"
     inputs["raan"] = inputs["raan"] + np.radians([0.0, 0.0, 0.1])  # SI: rad
-    # one member off the nominal orbit: every member of the call direct (a lone member would share its orbit)
-    assert ariane._atmosphere(inputs, slice(0, 3)).member_indices == "direct"
-    assert ariane._atmosphere(inputs, slice(0, 2)).member_indices == "table"
+    # one member off the nominal orbit: every member of the call on the perigee tables (a lone member
+    # would share its orbit), whose fallback is direct
+    atm = ariane._atmosphere(inputs, slice(0, 3), references)
+    assert isinstance(atm, PerigeeTableAtmosphere) and atm.atmosphere.member_indices == "direct"
+    assert ariane._atmosphere(inputs, slice(0, 2), references).member_indices == "table"
+    # the references: the nominal orbit's perigees, one more than the passes
+    refs = references()
+    assert refs.epoch.size == REVS + 1
+    assert np.all(np.abs(refs.altitude - ariane.nominal_inputs()["perigee_altitude"]) < 5e3)
+
+
+def _runs(ariane, inputs, n):
+    """attitude_change of ``inputs`` with the scenario's atmosphere and with direct MSIS calls."""
+    setup = ariane.setup
+    direct_atm = dataclasses.replace(setup.model.atmosphere, member_indices="direct")
+    direct = dataclasses.replace(ariane, setup=dataclasses.replace(
+        setup, model=dataclasses.replace(setup.model, atmosphere=direct_atm)))
+    runs = [m.evaluate(inputs, variability=None, rngs=[np.random.default_rng(0)], block_sizes=[n])
+            for m in (ariane, direct)]
+    return (r["attitude_change"] for r in runs)
 
 
 def test_index_table_run_is_the_direct_run_within_its_error(ariane):
@@ -167,15 +187,23 @@ def test_index_table_run_is_the_direct_run_within_its_error(ariane):
     n = 24
     inputs = _inputs(ariane, n, f107=rng.uniform(80.0, 250.0, n), f107a=rng.uniform(100.0, 200.0, n),
                      ap=rng.uniform(2.0, 60.0, n))
-    setup = ariane.setup
-    direct_atm = dataclasses.replace(setup.model.atmosphere, member_indices="direct")
-    direct = dataclasses.replace(ariane, setup=dataclasses.replace(
-        setup, model=dataclasses.replace(setup.model, atmosphere=direct_atm)))
-    runs = [m.evaluate(inputs, variability=None, rngs=[np.random.default_rng(0)], block_sizes=[n])
-            for m in (ariane, direct)]
-    change_t, change_d = (r["attitude_change"] for r in runs)
+    change_t, change_d = _runs(ariane, inputs, n)
     assert np.max(np.abs(change_t / change_d - 1.0)) <= 5e-3
     assert not np.array_equal(change_t, change_d)  # the table really served the first run
+
+
+def test_perigee_tables_run_is_the_direct_run_within_their_error(ariane):
+    """Dispersed orbits and indices: attitude change within 0.5 % of direct calls' (the densities' bound)."""
+    rng = np.random.default_rng(12)
+    n = 24
+    nominal = ariane.nominal_inputs()
+    inputs = _inputs(ariane, n, f107=rng.uniform(90.0, 250.0, n), f107a=rng.uniform(110.0, 200.0, n),
+                     ap=rng.uniform(4.0, 60.0, n), perigee_altitude=nominal["perigee_altitude"] + rng.normal(0, 2e3, n),
+                     apogee_altitude=nominal["apogee_altitude"] + rng.normal(0, 3e4, n),
+                     raan=nominal["raan"] + np.radians(rng.normal(0, 0.1, n)))
+    change_t, change_d = _runs(ariane, inputs, n)
+    assert np.max(np.abs(change_t / change_d - 1.0)) <= 5e-3
+    assert not np.array_equal(change_t, change_d)  # the tables really served the first run
 
 
 def test_member_indices_key_is_checked_with_its_line():
