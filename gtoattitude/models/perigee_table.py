@@ -55,10 +55,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _jit
 from .._validation import as_epochs, as_finite, in_range
 from ..constants import OMEGA_EARTH
 from . import index_grid
 from .atmosphere import MSIS_ALTITUDE_RANGE, MSIS_F107_RANGE, NRLMSISAtmosphere
+from . import perigee_table_kernel
 
 #: m, spacing of the altitude nodes h_r + j H_STEP, j in ``H_NODES``.
 H_STEP = 5e3
@@ -206,33 +208,30 @@ class PerigeeTableAtmosphere:
                 & (np.abs(dphi) <= MAX_POSITION_OFFSET) & (np.abs(dlon) <= MAX_POSITION_OFFSET)
                 & (h_r + H_NODES[0] * H_STEP >= MSIS_ALTITUDE_RANGE[0]) & (h_r <= MAX_REFERENCE_ALTITUDE))
 
-    def _about(self, r, tau, dh, dphi, dlon, member_offsets) -> np.ndarray:
-        """(2, n): ln rho and ln H of n members about reference ``r`` by Eq. (1)."""
+    def _about(self, r, tau, dh, dphi, dlon, member_offsets, path=None) -> np.ndarray:
+        """(2, n): ln rho and ln H of n members about reference ``r`` by Eq. (1); ``path`` as ``_jit``'s switch."""
+        args = self._stencils_and_tables(r, tau, dh, dphi, dlon, member_offsets)
+        if _jit.chosen_path(tau.size, perigee_table_kernel.THRESHOLD, path) == "compiled":
+            return perigee_table_kernel.contract(*args, path="compiled")
+        return contract_reference(*args)  # the same bits (perigee_table_kernel)
+
+    def _stencils_and_tables(self, r, tau, dh, dphi, dlon, member_offsets) -> tuple:
+        """The arguments of ``contract`` for n members about reference ``r``."""
         atm = self.atmosphere
         f107, f107a, ap = (base + member_offsets[:, c] for c, base in enumerate((atm.f107, atm.f107a, atm.ap)))
         j0, w_h = index_grid.cubic_stencil(dh / H_STEP - H_NODES[0], H_NODES.size)
         k0, w_t = index_grid.cubic_stencil(tau / TAU_STEP - TAU_NODES[0], TAU_NODES.size)
-        T = self._reference_point(r, j0, w_h, f107, f107a, ap)
-        G, S, g = self._time_line(r)
-        zero = -TAU_NODES[0]  # the node tau = 0
-        index_change = (f107 - float(atm.f107), f107a - float(atm.f107a), np.sqrt(ap) - np.sqrt(float(atm.ap)))
-        G = G.reshape(2, -1)  # flat (altitude node, tau node), tau the inner axis
-        n_tau = TAU_NODES.size
-        out = T
-        for a in range(4):
-            row = (j0 + a) * n_tau
-            along = sum(w_t[:, b] * G[:, row + k0 + b] for b in range(4))
-            out = out + w_h[:, a] * (along - G[:, row + zero])
-        for terms, change, since in ((S, index_change, True), (g, (dphi, dlon), False)):
-            for c, d in enumerate(change):
-                at_tau = sum(w_t[:, b] * terms[:, c, k0 + b] for b in range(4))  # (2, n)
-                out = out + (at_tau - terms[:, c, zero][:, None] if since else at_tau) * d
-        return out
-
-    def _reference_point(self, r, j0, w_h, f107, f107a, ap) -> np.ndarray:
-        """(2, n) T of Eq. (1): ln rho, ln H at the reference point, cubic in h times tricubic in the indices."""
-        refs = self.references
         starts, weights = index_grid.grid_coordinates(f107, f107a, ap)
+        changes = np.stack([f107 - float(atm.f107), f107a - float(atm.f107a), np.sqrt(ap) - np.sqrt(float(atm.ap)),
+                            dphi, dlon], axis=-1)
+        G, S, g = self._time_line(r)
+        return (j0, w_h, k0, w_t, starts, weights, changes, self._reference_table(r, j0, starts), G.reshape(2, -1),
+                S, g)
+
+    def _reference_table(self, r, j0, starts) -> np.ndarray:
+        """T of Eq. (1) at its nodes: ln rho, ln H (2, altitude nodes x grid size) at the reference point, NaN
+        at the nodes no stencil of the members (altitude ``j0``, indices ``starts``) reaches."""
+        refs = self.references
         nodes = index_grid.stencil_nodes(starts)
         layers = np.unique(j0[:, None] + _STENCIL)  # the altitude nodes some member needs
         f, fa, a = (np.repeat(v, layers.size) for v in index_grid.node_values(nodes))
@@ -242,11 +241,7 @@ class PerigeeTableAtmosphere:
         table = np.full((2, H_NODES.size, _GRID_SIZE), np.nan)
         with np.errstate(divide="ignore", invalid="ignore"):
             table[:, layers[None, :], nodes[:, None]] = np.log(np.stack([rho, H]).reshape(2, nodes.size, layers.size))
-        table = table.reshape(2, -1)
-        with np.errstate(invalid="ignore", over="ignore"):
-            return sum(w_h[:, a] * np.stack([index_grid.interpolate(table[q], starts, weights,
-                                                                    offset=(j0 + a) * _GRID_SIZE) for q in range(2)])
-                       for a in range(4))
+        return table.reshape(2, -1)
 
     def _time_line(self, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """G (2, h nodes, tau nodes), S (2, 3, tau nodes), g (2, 2, tau nodes) of Eq. (1) on reference r's line."""
@@ -287,3 +282,27 @@ class PerigeeTableAtmosphere:
     def _msis(self, lat, lon, t, h, f107, f107a, ap):
         """rho, H at flat points with their indices (radians here, degrees at the pymsis edge)."""
         return self.atmosphere.at_nodes(h, np.degrees(lat), np.mod(np.degrees(lon), 360.0), t, f107, f107a, ap)
+
+
+def contract_reference(j0, w_h, k0, w_t, starts, weights, changes, T, G, S, g) -> np.ndarray:
+    """(2, n) ln rho, ln H of Eq. (1): the readable numpy form of ``perigee_table_kernel.contract`` (same bits).
+
+    ``j0``, ``w_h``: the altitude stencil; ``k0``, ``w_t``: the tau stencil; ``starts``,
+    ``weights``: the index grid's (``index_grid.grid_coordinates``); ``changes`` (n, 5): the
+    index changes (F10.7, F10.7a, sqrt(Ap)) and the offsets (dphi, dlambda); ``T``, ``G``,
+    ``S``, ``g``: the tables (``G`` flat over altitude x tau nodes, tau the inner axis).
+    """
+    zero = (S.shape[2] - 1) // 2  # the node tau = 0
+    n_tau = S.shape[2]
+    with np.errstate(invalid="ignore", over="ignore"):
+        out = sum(w_h[:, a] * np.stack([index_grid.interpolate(T[q], starts, weights, offset=(j0 + a) * _GRID_SIZE)
+                                        for q in range(2)]) for a in range(4))
+        for a in range(4):
+            row = (j0 + a) * n_tau
+            along = sum(w_t[:, b] * G[:, row + k0 + b] for b in range(4))
+            out = out + w_h[:, a] * (along - G[:, row + zero])
+        for c in range(5):
+            terms = S[:, c] if c < 3 else g[:, c - 3]  # (2, tau nodes)
+            at_tau = sum(w_t[:, b] * terms[:, k0 + b] for b in range(4))  # (2, n)
+            out = out + (at_tau - terms[:, zero][:, None] if c < 3 else at_tau) * changes[:, c]
+    return out

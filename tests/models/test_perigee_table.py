@@ -123,6 +123,24 @@ def test_a_members_values_do_not_depend_on_its_call_mates():
         np.testing.assert_array_equal(s, H[sel])
 
 
+def test_compiled_contraction_is_the_numpy_reference_bit_for_bit():
+    """The kernel's loop (its own source in CPython, and compiled) and the numpy reference: the same bits."""
+    from gtoattitude.models import perigee_table, perigee_table_kernel
+
+    members, _ = _atmospheres(50, seed=13)
+    ref = _reference(*REFERENCES[1])
+    tables = PerigeeTableAtmosphere(members, ref)
+    rng = np.random.default_rng(14)
+    offsets = (rng.uniform(-MAX_TAU, MAX_TAU, 50), rng.uniform(-1.0, 1.0, 50) * MAX_ALTITUDE_OFFSET,
+               rng.uniform(-1.0, 1.0, 50) * MAX_POSITION_OFFSET, rng.uniform(-1.0, 1.0, 50) * MAX_POSITION_OFFSET)
+    args = tables._stencils_and_tables(0, *offsets, tables.atmosphere.member_offsets)
+    want = perigee_table.contract_reference(*args)
+    assert np.isfinite(want).all()
+    for path in ("plain", "compiled"):
+        np.testing.assert_array_equal(perigee_table_kernel.contract(*args, path=path), want)
+        np.testing.assert_array_equal(tables._about(0, *offsets, tables.atmosphere.member_offsets, path=path), want)
+
+
 def test_nearest_reference_in_time():
     refs = ReferencePerigees(T0 + np.array([0, 10, 20], dtype="timedelta64[h]"), np.full(3, 200 * KM),
                              np.zeros(3), np.zeros(3))
