@@ -217,7 +217,7 @@ def gravity_gradient_matrix(osc: KeplerElements, arc=1.0, *, mu: float = MU_EART
     p = osc.a * (1.0 - e**2)
     A = perigee_frame(osc)
     scale = 3.0 * mu / (np.sqrt(mu * p) * p)
-    return scale[..., None, None] * np.einsum("...ai,...ab,...bj->...ij", A, Q, A)
+    return scale[..., None, None] * (np.swapaxes(A, -1, -2) @ Q @ A)  # A^T Q A
 
 
 def field_integrals(osc: KeplerElements, model: str = "igrf", n_nodes: int = N_FIELD_NODES, *, arc=1.0,
@@ -414,7 +414,11 @@ def member_integrals(model: TorqueModel, osc: np.ndarray, epoch, altitude, arc, 
             refs.append(mine[int(np.argsort(altitude[mine], kind="stable")[mine.size // 2])])
             rows[inside] = len(refs) - 1
     # one integral per (reference orbit, arc): members of a block on their first pass and later ones differ
-    pairs, which = np.unique(np.stack([np.array(refs)[rows], arc[members]], axis=-1), axis=0, return_inverse=True)
+    arcs = arc[members]
+    if np.all(arcs == arcs[0]):  # one arc (every pass but a run's first): the references, in order
+        pairs, which = np.stack([np.array(refs, dtype=float), np.full(len(refs), arcs[0])], axis=-1), rows
+    else:
+        pairs, which = np.unique(np.stack([np.array(refs)[rows], arcs], axis=-1), axis=0, return_inverse=True)
     ref = pairs[:, 0].astype(np.int64)
     at_ref = revolution_integrals(model, perigee_elements_from_rows(osc[ref], epoch[ref]),
                                   pairs[:, 1]).take(which.ravel())
