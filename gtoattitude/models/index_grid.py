@@ -4,7 +4,8 @@ The per-member space weather of a dispersed ensemble (F10.7, F10.7a, Ap of each 
 makes every NRLMSIS point a full MSIS evaluation.  Where many members share one point (one
 shared orbit, or the reference perigee of ``density_sampling = "reference"``), the
 atmosphere evaluates MSIS at the nodes of this grid around the members' indices and
-interpolates ln rho and ln H per member (``NRLMSISAtmosphere``, ``member_indices = "table"``).
+interpolates ln rho and ln H per member (``NRLMSISAtmosphere``, ``member_indices = "table"``);
+``perigee_table`` stacks such grids over altitude for members with their own perigees.
 
 Grid (fixed, the same for every run, so a member's value depends only on its own indices
 and the point, never on which other members share the call):

@@ -26,11 +26,11 @@ I = (F10.7, F10.7a, sqrt(Ap)) takes, for q = ln rho and q = ln H,
 
 Each term is exact in its own variables up to its interpolation; (1) neglects the
 second-order cross terms (indices x time beyond first order, altitude x time x indices, the
-position offsets x anything).  Measured against direct calls (NRLMSIS 2.1, reference perigees
-at 140-300 km at several geometries, members within the limits below, F10.7 90-250 sfu, F10.7a
-110-200 sfu, Ap 4-60 about I0 = (150, 150, 15)): see ``tests/models/test_perigee_table.py``;
-the bound asked for is 0.5 % in rho_p and H_p.  Without the S term the error reaches
-~1.1 % at 250 km, without the g term ~0.5 % (measured in writing this module).
+position offsets x anything).  Measured against direct calls (NRLMSIS 2.1, 4000 members per
+reference uniform over the limits below and over F10.7 90-250 sfu, F10.7a 110-200 sfu, Ap 4-60
+about I0 = (150, 150, 15)): at most 0.27 % in rho and 0.14 % in H for reference perigees at
+140-250 km, 0.42 % and 0.25 % at 300 km; tests/models/test_perigee_table.py holds them to
+0.5 %.  Without the S term the error reaches ~1.1 % at 250 km, without the g term ~0.5 %.
 
 A member uses the reference nearest to its epoch when that reference is at most
 ``MAX_REFERENCE_ALTITUDE`` high (above, the neglected terms grow: 0.6 % at 400 km, 1.1 % at
@@ -43,9 +43,9 @@ of the call: results do not depend on how an ensemble is chunked.
 
 Cost per reference and call: MSIS at (index nodes the members need) x (altitude nodes) x 3
 (the index changes cost a full evaluation, the altitude steps ~0.1 of one) plus ~460 points
-of the time line; per member ~600 multiply-adds.  For an ensemble call of thousands of
-members this replaces three MSIS evaluations per member (measured:
-``scripts/bench_montecarlo_realistic.py``).
+of the time line; per member ~600 multiply-adds (``perigee_table_kernel``, ~0.3 us compiled).
+For an ensemble call of thousands of members this replaces three MSIS evaluations per member
+(~15 us; measured: ``scripts/bench_montecarlo_realistic.py``).
 """
 
 from __future__ import annotations
@@ -58,9 +58,8 @@ import numpy as np
 from .. import _jit
 from .._validation import as_epochs, as_finite, in_range
 from ..constants import OMEGA_EARTH
-from . import index_grid
+from . import index_grid, perigee_table_kernel
 from .atmosphere import MSIS_ALTITUDE_RANGE, MSIS_F107_RANGE, NRLMSISAtmosphere
-from . import perigee_table_kernel
 
 #: m, spacing of the altitude nodes h_r + j H_STEP, j in ``H_NODES``.
 H_STEP = 5e3
