@@ -75,7 +75,7 @@ def test_zero_space_weather_dispersion_is_the_deterministic_run(tmp_path):
     assert np.unique(a["outputs/z_final"][:, 0]).size == 1  # every member the nominal one
 
 
-@pytest.mark.parametrize("orbit", [True, False])  # per-member perigees (direct MSIS); one shared orbit (the table)
+@pytest.mark.parametrize("orbit", [True, False])  # per-member perigees (perigee tables); one shared orbit (index table)
 def test_space_weather_file_does_not_depend_on_chunking(tmp_path, orbit):
     table = dict(SPACE_WEATHER, initial_attitude={"sigma_deg": 0.05})
     if orbit:
