@@ -45,11 +45,12 @@ OUTPUTS = ("a", "e", "i", "raan", "argp", "mean_anomaly", "altitude", "latitude"
 
 
 @helper
-def _year_pole(epoch):
-    """N P at the nearest whole Julian year from J2000 (``j2._pole_of_date`` without ``exact``)."""
+def _year_centuries(epoch):
+    """Julian centuries of the whole Julian year from J2000 nearest to the epoch (``j2._pole_of_date`` without
+    ``exact``: the pole there, ``_true_equator`` of this, is the same for every epoch of the year bin)."""
     ns = epoch - _J2000_NS
     days = ns // _NS_PER_DAY
-    return _true_equator(np.rint(np.float64(days) / 365.25) * 365.25 / 36525.0)
+    return np.rint(np.float64(days) / 365.25) * 365.25 / 36525.0
 
 
 @helper
@@ -59,8 +60,8 @@ def _true_from_eccentric(E, e):
 
 
 @helper
-def _short_period_map(a, e, i, raan, argp, M):
-    """``j2._short_period_map`` on one orbit (J2 and R_EARTH of constants.py): osculating (a, e, i, Omega, omega, M)."""
+def _short_period_angles(e, i, argp, M):
+    """The parts of ``_short_period_from`` that do not depend on a (shared by two a's of one orbit)."""
     E = _kepler(M, e)
     f = _true_from_eccentric(E, e)
     c = math.cos(i)
@@ -68,29 +69,39 @@ def _short_period_map(a, e, i, raan, argp, M):
     s2 = 1.0 - c2
     eta2 = 1.0 - e * e
     eta = math.sqrt(eta2)
-    ra = R_EARTH / a
-    gamma2 = 0.5 * J2_EARTH * (ra * ra)
-    gamma2p = gamma2 / (eta2 * eta2)
     cos_f, sin_f = math.cos(f), math.sin(f)
     a_r = (1.0 + e * cos_f) / eta2
     two_w = 2.0 * argp
     c2wf2 = math.cos(two_w + 2.0 * f)
     phi = f - M + e * sin_f
-    S = 3.0 * math.sin(two_w + 2.0 * f) + 3.0 * e * math.sin(two_w + f) + e * math.sin(two_w + 3.0 * f)
-    C = 3.0 * c2wf2 + 3.0 * e * math.cos(two_w + f) + e * math.cos(two_w + 3.0 * f)
+    sin_wf, sin_w3f = math.sin(two_w + f), math.sin(two_w + 3.0 * f)
+    cos_wf, cos_w3f = math.cos(two_w + f), math.cos(two_w + 3.0 * f)
+    S = 3.0 * math.sin(two_w + 2.0 * f) + 3.0 * e * sin_wf + e * sin_w3f
+    C = 3.0 * c2wf2 + 3.0 * e * cos_wf + e * cos_w3f
+    poly = 3.0 * cos_f + 3.0 * e * (cos_f * cos_f) + e * e * (cos_f * cos_f * cos_f)
+    ar_eta2 = (a_r * eta) * (a_r * eta)
+    B = 2.0 * (3.0 * c2 - 1.0) * (ar_eta2 + a_r + 1.0) * sin_f + 3.0 * s2 * (
+        (-ar_eta2 - a_r + 1.0) * sin_wf + (ar_eta2 + a_r + 1.0 / 3.0) * sin_w3f)
+    return c, c2, s2, eta2, eta, a_r, two_w, c2wf2, phi, S, C, poly, cos_wf, cos_w3f, B, math.sin(i)
+
+
+@helper
+def _short_period_from(a, e, i, raan, argp, M, angles):
+    """``j2._short_period_map`` on one orbit (J2 and R_EARTH of constants.py) from its a-free ``angles``
+    (``_short_period_angles``): osculating (a, e, i, Omega, omega, M)."""
+    c, c2, s2, eta2, eta, a_r, two_w, c2wf2, phi, S, C, poly, cos_wf, cos_w3f, B, si = angles
+    ra = R_EARTH / a
+    gamma2 = 0.5 * J2_EARTH * (ra * ra)
+    gamma2p = gamma2 / (eta2 * eta2)
     a_r3 = a_r * a_r * a_r
     da = a * gamma2 * ((3.0 * c2 - 1.0) * (a_r3 - 1.0 / (eta * eta * eta)) + 3.0 * s2 * a_r3 * c2wf2)
-    poly = 3.0 * cos_f + 3.0 * e * (cos_f * cos_f) + e * e * (cos_f * cos_f * cos_f)
     de = 0.5 * eta2 * (
         gamma2 / (eta2 * eta2 * eta2) * ((3.0 * c2 - 1.0) * (e * eta + e / (1.0 + eta) + poly)
                                          + 3.0 * s2 * (e + poly) * c2wf2)
-        - gamma2p * s2 * (3.0 * math.cos(two_w + f) + math.cos(two_w + 3.0 * f)))
+        - gamma2p * s2 * (3.0 * cos_wf + cos_w3f))
     di = 0.5 * gamma2p * c * math.sqrt(s2) * C
     d_lambda = 0.25 * gamma2p * (-6.0 * (1.0 - 5.0 * c2) * phi + (3.0 - 5.0 * c2) * S) - 0.5 * gamma2p * c * (
         6.0 * phi - S)
-    ar_eta2 = (a_r * eta) * (a_r * eta)
-    B = 2.0 * (3.0 * c2 - 1.0) * (ar_eta2 + a_r + 1.0) * sin_f + 3.0 * s2 * (
-        (-ar_eta2 - a_r + 1.0) * math.sin(two_w + f) + (ar_eta2 + a_r + 1.0 / 3.0) * math.sin(two_w + 3.0 * f))
     e_dM = -0.25 * gamma2p * (eta * eta * eta) * B
     d_lambda = d_lambda + 0.25 * gamma2p * e * eta2 / (1.0 + eta) * B
     d_raan = -0.5 * gamma2p * c * (6.0 * phi - S)
@@ -102,7 +113,6 @@ def _short_period_map(a, e, i, raan, argp, M):
     E_osc = _kepler(M_new, e_new)
     f_osc = _true_from_eccentric(E_osc, e_new)
     sin_lat = math.sin(i_new) * math.sin(argp_new + f_osc)
-    si = math.sin(i)
     inv_mean = 1.0 / a + 2.0 * (0.5 * J2_EARTH * (R_EARTH * R_EARTH) / (a * a * a * eta2 * eta)
                                 * (1.0 - 1.5 * (si * si)))
     for _ in range(2):
@@ -113,11 +123,14 @@ def _short_period_map(a, e, i, raan, argp, M):
 
 
 @helper
-def _j2_osculating(a, e, i, raan, argp, M, epoch):
-    """``j2.mean_to_osculating``: (a, e, i, Omega, omega, M) osculating, angles wrapped as ``KeplerElements``."""
-    P = _year_pole(epoch)
-    i1, raan1, argp1 = _to_equator(i, raan, argp, P, False)
-    a2, e2, i2, raan2, argp2, M2 = _short_period_map(a, e, i1, raan1, argp1, M)
+def _j2_osculating(a, e, equator, M, P, angles):
+    """``j2.mean_to_osculating``: (a, e, i, Omega, omega, M) osculating, angles wrapped as ``KeplerElements``.
+
+    ``equator``: (i, Omega, omega) on the equator of the year-binned pole ``P`` (``_to_equator``);
+    ``angles``: ``_short_period_angles`` of them.
+    """
+    i1, raan1, argp1 = equator
+    a2, e2, i2, raan2, argp2, M2 = _short_period_from(a, e, i1, raan1, argp1, M, angles)
     i3, raan3, argp3 = _to_equator(i2, raan2, argp2, P, True)
     return a2, e2, i3, _wrap(raan3), _wrap(argp3), _wrap(M2)
 
@@ -166,19 +179,29 @@ def _third_body_r(a, e, i, raan, argp, rx, ry, rz, bx, by, bz, mu_body):
 
 def _kernel(a, e, i, raan, argp, M, epoch, mu, luni_solar, j2, out, frame, r_perigee):
     """Per member m: out[m] (columns ``OUTPUTS``), frame[m] (3, 3), r_perigee[m] (3,)."""
+    if a.shape[0] == 0:
+        return
+    year = _year_centuries(epoch[0])
+    P = _true_equator(year)  # the year-binned pole, computed again only when a member's bin differs
     for m in range(a.shape[0]):
         t = epoch[m]
         sx, sy, sz = _sun_position(t)
-        if luni_solar:
-            oa, oe, oi, oraan, oargp, oM = _j2_osculating(a[m], e[m], i[m], raan[m], argp[m], M[m], t)
+        if j2 or luni_solar:
+            if _year_centuries(t) != year:
+                year = _year_centuries(t)
+                P = _true_equator(year)
+            equator = _to_equator(i[m], raan[m], argp[m], P, False)
+            angles = _short_period_angles(e[m], equator[0], equator[2], M[m])
+        if luni_solar:  # the J2 osculating position, the third bodies' short-period 1/a there, then J2 again
+            oa, oe, oi, oraan, oargp, oM = _j2_osculating(a[m], e[m], equator, M[m], P, angles)
             rx, ry, rz = _position(oa, oe, oi, oraan, oargp, oM)
             mx, my, mz = _moon_position(t)
             correction = (_third_body_r(a[m], e[m], i[m], raan[m], argp[m], rx, ry, rz, sx, sy, sz, MU_SUN) / mu
                           + _third_body_r(a[m], e[m], i[m], raan[m], argp[m], rx, ry, rz, mx, my, mz, MU_MOON) / mu)
-            oa, oe, oi, oraan, oargp, oM = _j2_osculating(1.0 / (1.0 / a[m] + correction), e[m], i[m], raan[m],
-                                                          argp[m], M[m], t)
+            oa, oe, oi, oraan, oargp, oM = _j2_osculating(1.0 / (1.0 / a[m] + correction), e[m], equator, M[m], P,
+                                                          angles)
         elif j2:
-            oa, oe, oi, oraan, oargp, oM = _j2_osculating(a[m], e[m], i[m], raan[m], argp[m], M[m], t)
+            oa, oe, oi, oraan, oargp, oM = _j2_osculating(a[m], e[m], equator, M[m], P, angles)
         else:
             oa, oe, oi, oraan, oargp, oM = a[m], e[m], i[m], raan[m], argp[m], M[m]
         A = _frame(oi, oraan, oargp)
