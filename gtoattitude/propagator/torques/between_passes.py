@@ -187,8 +187,12 @@ def arc_start_anomalies(osc: KeplerElements, arc) -> tuple[np.ndarray, np.ndarra
     """(M_1, f_1) in [-2 pi, 0] where the arc of ``arc`` revolutions ending at the perigee starts."""
     arc = np.broadcast_to(np.asarray(arc, dtype=float), osc.shape)
     M1 = -2.0 * np.pi * arc
-    f1 = eccentric_to_true(solve_kepler(M1 + 2.0 * np.pi, osc.e), osc.e) - 2.0 * np.pi
-    return M1, np.where(arc >= 1.0, -2.0 * np.pi, f1)
+    f1 = np.full(osc.shape, -2.0 * np.pi)  # whole revolutions (every pass but a run's first)
+    part = arc < 1.0
+    if part.any():  # Kepler's equation is solved element by element: the subset gives the same values
+        e = np.broadcast_to(osc.e, osc.shape)[part]
+        f1[part] = eccentric_to_true(solve_kepler(M1[part] + 2.0 * np.pi, e), e) - 2.0 * np.pi
+    return M1, f1
 
 
 def gravity_gradient_matrix(osc: KeplerElements, arc=1.0, *, mu: float = MU_EARTH) -> np.ndarray:
