@@ -392,14 +392,11 @@ def _long_period_terms(a, e, i, argp, j2: float, r_earth: float):
     return de + avg_de, e_dM + avg_e_dM, di + avg_di, d_raan + avg_draan, d_lambda + avg_dlambda
 
 
-def _shift_long_period(elements: KeplerElements, sign: float, P, j2: float, r_earth: float) -> KeplerElements:
-    """Mean elements plus ``sign`` x the long-period terms (``_long_period_terms``), in the frame x' = P x."""
-    i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
-    changes = [sign * x for x in _long_period_terms(elements.a, elements.e, i, argp, j2, r_earth)]
-    e, i, raan, argp, M = _lyddane(elements.e, i, raan, argp, elements.mean_anomaly, *changes)
-    i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
-    M = elements.mean_anomaly + np.angle(np.exp(1j * (M - elements.mean_anomaly)))  # keep the revolution count
-    return elements._derived(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M)  # checked by the caller
+def _shift_in_frame(a, e, i, raan, argp, M, sign: float, j2: float, r_earth: float):
+    """(e, i, Omega, omega, M) in the frame of date plus ``sign`` x the long-period terms (``_long_period_terms``)."""
+    changes = [sign * x for x in _long_period_terms(a, e, i, argp, j2, r_earth)]
+    e_new, i_new, raan_new, argp_new, M_new = _lyddane(e, i, raan, argp, M, *changes)
+    return e_new, i_new, raan_new, argp_new, M + np.angle(np.exp(1j * (M_new - M)))  # keep the revolution count
 
 
 def propagate_with_long_period(elements: KeplerElements, dt, *, mu: float = MU_EARTH, exact_pole: bool = False,
@@ -430,11 +427,19 @@ def long_period_step(elements: KeplerElements, dt: np.ndarray, *, mu: float = MU
 
     ``elements`` mean and valid, dt a finite float array; the output is not checked (the
     long-period terms are singular at the critical inclination).  One pole serves the
-    long-period shifts and the secular step (the Brouwer elements keep the epoch).
+    long-period shifts and the secular step, so the three run in its frame x' = P x: the
+    elements are turned into it once and back once (the Brouwer elements keep the epoch).
     """
     P = _step_pole(elements.epoch, dt, exact_pole)
-    brouwer = _secular_step(_shift_long_period(elements, -1.0, P, j2, r_earth), dt, P, mu)
-    return _shift_long_period(brouwer, 1.0, P, j2, r_earth)
+    a, e, dt = np.broadcast_arrays(elements.a, elements.e, dt)
+    i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
+    e, i, raan, argp, M = _shift_in_frame(a, e, i, raan, argp, elements.mean_anomaly, -1.0, j2, r_earth)  # Brouwer's
+    raan_rate, argp_rate, m_rate = secular_rates(a, e, i, mu=mu)
+    e, i, raan, argp, M = _shift_in_frame(a, e, i, raan + raan_rate * dt, argp + argp_rate * dt, M + m_rate * dt,
+                                          1.0, j2, r_earth)
+    i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
+    return elements._derived(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M,
+                             epoch=elements.epoch + seconds_to_timedelta(dt))
 
 
 def _disturbing_function_ratio(r, sin_lat, j2: float, r_earth: float):

@@ -207,29 +207,26 @@ def _lyddane(e, i, raan, argp, M, de, e_dM, di, d_raan, d_lambda):
 
 
 @helper
-def _shift_long_period(a, e, i, raan, argp, M, sign, P):
-    """``j2._shift_long_period``: mean elements plus ``sign`` x the long-period terms about the pole P."""
-    i1, raan1, argp1 = _to_equator(i, raan, argp, P, False)
-    de, e_dM, di, d_raan, d_lambda = _long_period_terms(a, e, i1, argp1)
-    e2, i2, raan2, argp2, M2 = _lyddane(e, i1, raan1, argp1, M, sign * de, sign * e_dM, sign * di, sign * d_raan,
+def _shift_in_frame(a, e, i, raan, argp, M, sign):
+    """``j2._shift_in_frame``: (e, i, Omega, omega, M) in the frame of date plus ``sign`` x the long-period terms."""
+    de, e_dM, di, d_raan, d_lambda = _long_period_terms(a, e, i, argp)
+    e2, i2, raan2, argp2, M2 = _lyddane(e, i, raan, argp, M, sign * de, sign * e_dM, sign * di, sign * d_raan,
                                         sign * d_lambda)
-    i3, raan3, argp3 = _to_equator(i2, raan2, argp2, P, True)
     d = M2 - M
-    M3 = M + math.atan2(math.sin(d), math.cos(d))  # keep the revolution count
-    return e2, i3, _wrap(raan3), _wrap(argp3), _wrap(M3)
+    return e2, i2, raan2, argp2, M + math.atan2(math.sin(d), math.cos(d))  # keep the revolution count
 
 
 @helper
 def _long_period_step(a, e, i, raan, argp, M, epoch, dt, mu):
     """``j2.long_period_step`` with ``exact_pole``: (e, i, Omega, omega, M, epoch) dt s later."""
     P = _true_equator(_centuries_ns(_add_seconds(epoch, 0.5 * dt)))
-    e, i, raan, argp, M = _shift_long_period(a, e, i, raan, argp, M, -1.0, P)
-    i1, raan1, argp1 = _to_equator(i, raan, argp, P, False)
-    raan_rate, argp_rate, m_rate = _secular_rates(a, e, i1, mu)
-    i2, raan2, argp2 = _to_equator(i1, raan1 + raan_rate * dt, argp1 + argp_rate * dt, P, True)
-    M2 = _wrap(M + m_rate * dt)
-    e, i, raan, argp, M = _shift_long_period(a, e, i2, _wrap(raan2), _wrap(argp2), M2, 1.0, P)
-    return e, i, raan, argp, M, _add_seconds(epoch, dt)
+    i, raan, argp = _to_equator(i, raan, argp, P, False)
+    e, i, raan, argp, M = _shift_in_frame(a, e, i, raan, argp, M, -1.0)
+    raan_rate, argp_rate, m_rate = _secular_rates(a, e, i, mu)
+    e, i, raan, argp, M = _shift_in_frame(a, e, i, raan + raan_rate * dt, argp + argp_rate * dt, M + m_rate * dt,
+                                          1.0)
+    i, raan, argp = _to_equator(i, raan, argp, P, True)
+    return e, i, _wrap(raan), _wrap(argp), _wrap(M), _add_seconds(epoch, dt)
 
 
 @helper
