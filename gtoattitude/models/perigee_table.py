@@ -232,7 +232,8 @@ class PerigeeTableAtmosphere:
         at the nodes no stencil of the members (altitude ``j0``, indices ``starts``) reaches."""
         refs = self.references
         nodes = index_grid.stencil_nodes(starts)
-        layers = np.unique(j0[:, None] + _STENCIL)  # the altitude nodes some member needs
+        first = np.flatnonzero(np.bincount(j0, minlength=H_NODES.size - 3))  # the distinct stencil starts
+        layers = np.unique(first[:, None] + _STENCIL)  # the altitude nodes some member's stencil needs
         f, fa, a = (np.repeat(v, layers.size) for v in index_grid.node_values(nodes))
         h = np.tile(refs.altitude[r] + H_NODES[layers] * H_STEP, nodes.size)  # node-major: altitude steps consecutive
         rho, H = self._msis(np.full(h.size, refs.latitude[r]), np.full(h.size, refs.longitude[r]),
