@@ -11,7 +11,9 @@ solar-pressure and eddy-current torques with the IGRF field).  Cases, all in-pro
   (``atmosphere.member_indices = "table"``, the default) and with direct MSIS calls;
 * realistic, dispersed injection orbit as well (perigee and apogee height, inclination, node,
   argument of perigee): each member its own perigee, with the tables about the nominal
-  orbit's perigees (``models/perigee_table.py``, the default) and with direct MSIS calls.
+  orbit's perigees (``models/perigee_table.py``, the default) and with direct MSIS calls;
+* the injection orbit and the body dispersed, the space weather not (every member at the
+  scenario's indices): the perigee tables without their index grid, and direct calls.
 
 Printed per case: member-passes per second (wall), its ratio to the clean case, member-passes
 per CPU second of the run (the figure a shared, loaded machine distorts least) and the peak resident
@@ -38,8 +40,8 @@ from gtoattitude.montecarlo.propagation import problem_from_scenario
 from gtoattitude.montecarlo.runner import run_in_memory
 from gtoattitude._jit import KERNELS
 
-#: Everything but the orbit: space weather, density, body, H, attitude, torque factors.
-MEMBERS = """
+#: Space weather: F10.7, F10.7a and Ap per member.
+SPACE_WEATHER = """
 [dispersions.f107]
 distribution = "truncated_normal"
 sigma = 20.0
@@ -55,7 +57,10 @@ high = 200.0
 [dispersions.ap]
 distribution = "lognormal"
 sigma_ln = 0.3
+"""
 
+#: Density, body, H, attitude, torque factors.
+BODY = """
 [dispersions.density_multiplier]
 distribution = "lognormal"
 sigma_ln = 0.2
@@ -99,6 +104,9 @@ sigma = 0.3
 low = 0.1
 high = 1.9
 """
+
+#: Everything but the orbit: space weather, density, body, H, attitude, torque factors.
+MEMBERS = SPACE_WEATHER + BODY
 
 #: The injection orbit (J2 mean elements about gto-ariane's).
 ORBIT = """
@@ -180,6 +188,8 @@ def main(argv=None) -> int:
             "realistic, shared orbit, direct": scenario_file(folder, "direct", MEMBERS, "direct"),
             "realistic + injection orbit": scenario_file(folder, "orbit", MEMBERS + ORBIT),
             "realistic + orbit, direct": scenario_file(folder, "orbit-direct", MEMBERS + ORBIT, "direct"),
+            "orbit, scenario's indices": scenario_file(folder, "orbit-only", BODY + ORBIT),
+            "orbit, scenario's, direct": scenario_file(folder, "orbit-only-direct", BODY + ORBIT, "direct"),
         }
         # imports, pymsis, IGRF and the numba kernels (loaded from numba's cache, or compiled once:
         # ~15 s each after an install) out of the timings
@@ -200,8 +210,10 @@ def main(argv=None) -> int:
                   f"peak resident {peak:6.0f} MB")
     table, direct = rates["realistic, shared orbit, table"], rates["realistic, shared orbit, direct"]
     print(f"index table vs direct MSIS calls: {table / direct:.2f} x the member-passes per second")
-    table, direct = rates["realistic + injection orbit"], rates["realistic + orbit, direct"]
-    print(f"perigee tables vs direct MSIS calls: {table / direct:.2f} x the member-passes per second")
+    for table, direct in (("realistic + injection orbit", "realistic + orbit, direct"),
+                          ("orbit, scenario's indices", "orbit, scenario's, direct")):
+        print(f"{table}: perigee tables vs direct MSIS calls: {rates[table] / rates[direct]:.2f} x the member-passes "
+              "per second")
     return 0
 
 

@@ -1,8 +1,9 @@
-"""NRLMSIS for members with their own perigees and indices: tables about a reference perigee.
+"""NRLMSIS for members with their own perigees (and indices): tables about a reference perigee.
 
-With the injection orbit dispersed, every member of an ensemble has its own perigee point and
-its own space weather, so the index table of ``index_grid`` (members sharing one point) does
-not apply and a direct call costs three MSIS evaluations per member and pass.  The members'
+With the injection orbit dispersed, every member of an ensemble has its own perigee point (and,
+with dispersed space weather, its own indices), so one MSIS call per pass no longer serves the
+ensemble, nor does the index table of ``index_grid`` (members sharing one point): a direct
+call costs three MSIS evaluations per member and pass.  The members'
 k-th perigees, however, lie close to the nominal orbit's k-th perigee in inertial space (the
 apsides drift alike); they differ mostly in altitude (km), epoch (hours, from the spread of
 the periods) and indices, and a point fixed in inertial space moves west along its parallel
@@ -40,6 +41,10 @@ any other member, and one whose stencil reaches a node where MSIS overflows, is 
 directly.  Every node's value is a function of the node alone, so a member's values depend
 only on its own point and indices and on the reference perigees, never on the other members
 of the call: results do not depend on how an ensemble is chunked.
+
+At the atmosphere's own indices (no per-member indices) I = I0 and T(h, I0) = G(h, 0), so (1)
+is G(h, tau) + g(tau) . (dphi, dlambda): no index grid (measured as above: <= 0.08 % in rho,
+<= 0.04 % in H).
 
 Cost per reference and call: MSIS at (index nodes the members need) x (altitude nodes) x 3
 (the index changes cost a full evaluation, the altitude steps ~0.1 of one) plus ~460 points
@@ -130,8 +135,10 @@ class PerigeeTableAtmosphere:
     ----------
     atmosphere : NRLMSISAtmosphere
         Constant indices (no ``epochs``), daily-Ap mode, with per-member indices
-        (``with_member_indices``); members outside the tables' limits are evaluated by it
-        directly (its ``member_indices`` is set to "direct" for that).
+        (``with_member_indices``) or without (every point at the atmosphere's own indices
+        I0: then T(h, I0) = G(h, 0) and Eq. (1) is G(h, tau) + g(tau) . (dphi, dlambda), no
+        index grid); points outside the tables' limits are evaluated by it directly (its
+        ``member_indices`` is set to "direct" for that).
     references : ReferencePerigees
     """
 
@@ -140,8 +147,8 @@ class PerigeeTableAtmosphere:
 
     def __post_init__(self):
         atm = self.atmosphere
-        if not isinstance(atm, NRLMSISAtmosphere) or atm.member_offsets is None:
-            raise ValueError("PerigeeTableAtmosphere needs an NRLMSISAtmosphere with per-member indices")
+        if not isinstance(atm, NRLMSISAtmosphere):
+            raise ValueError(f"PerigeeTableAtmosphere needs an NRLMSISAtmosphere, got {type(atm).__name__}")
         if atm.epochs is not None or atm.three_hourly_ap is not None:
             raise ValueError("PerigeeTableAtmosphere needs constant indices in daily-Ap mode (no epochs table, "
                              "no three_hourly_ap)")
@@ -150,8 +157,8 @@ class PerigeeTableAtmosphere:
         object.__setattr__(self, "atmosphere", dataclasses.replace(atm, member_indices="direct"))
 
     @property
-    def n_members(self) -> int:
-        """Member count N of the per-member indices."""
+    def n_members(self) -> int | None:
+        """Member count N of the per-member indices, or None when every point has the atmosphere's own."""
         return self.atmosphere.n_members
 
     def take(self, members) -> PerigeeTableAtmosphere:
@@ -159,7 +166,7 @@ class PerigeeTableAtmosphere:
         return dataclasses.replace(self, atmosphere=self.atmosphere.take(members))
 
     def density_and_scale_height(self, altitude, *, latitude, longitude, epoch) -> tuple[np.ndarray, np.ndarray]:
-        """rho (kg/m^3) and H (m) of every member at the points, shape of the points broadcast with (N,).
+        """rho (kg/m^3) and H (m) at the points: shape of the points, broadcast with (N,) with per-member indices.
 
         Points are checked as ``NRLMSISAtmosphere.density_and_scale_height`` checks them.
         """
@@ -169,26 +176,28 @@ class PerigeeTableAtmosphere:
         t = as_epochs("epoch", epoch, "us")
         n = self.n_members
         try:
-            h, lat, lon, t, member = np.broadcast_arrays(h, lat, lon, t, np.arange(n))
+            h, lat, lon, t, member = np.broadcast_arrays(h, lat, lon, t, np.zeros((), dtype=np.int64) if n is None
+                                                         else np.arange(n))
         except ValueError:
             raise ValueError(f"altitude, latitude, longitude, epoch (shapes {np.shape(h)}, {np.shape(lat)}, "
                              f"{np.shape(lon)}, {np.shape(t)}) do not broadcast with the N = {n} members") from None
         shape = h.shape
         h, lat, lon, t, member = (x.ravel() for x in (h, lat, lon, t, member))
+        indices = self.atmosphere.member_offsets
         logs = np.full((2, h.size), np.nan)
         ref = self.references.nearest(t)
         offsets = self._offsets(ref, h, lat, lon, t)
         near = self._within_limits(ref, offsets)
         for r in np.unique(ref[near]):
             at = np.flatnonzero(near & (ref == r))
-            logs[:, at] = self._about(int(r), *(x[at] for x in offsets), self.atmosphere.member_offsets[member[at]])
+            logs[:, at] = self._about(int(r), *(x[at] for x in offsets), None if indices is None else indices[member[at]])
         with np.errstate(over="ignore", invalid="ignore"):
             rho, H = np.exp(logs)
         direct = ~(np.isfinite(rho) & np.isfinite(H) & (rho > 0.0) & (H > 0.0))
         if direct.any():
             k = np.flatnonzero(direct)
-            rho[k], H[k] = self.atmosphere.take(member[k]).density_and_scale_height(
-                h[k], latitude=lat[k], longitude=lon[k], epoch=t[k])
+            atm = self.atmosphere if indices is None else self.atmosphere.take(member[k])
+            rho[k], H[k] = atm.density_and_scale_height(h[k], latitude=lat[k], longitude=lon[k], epoch=t[k])
         return rho.reshape(shape), H.reshape(shape)
 
     def _offsets(self, ref, h, lat, lon, t):
@@ -208,7 +217,15 @@ class PerigeeTableAtmosphere:
                 & (h_r + H_NODES[0] * H_STEP >= MSIS_ALTITUDE_RANGE[0]) & (h_r <= MAX_REFERENCE_ALTITUDE))
 
     def _about(self, r, tau, dh, dphi, dlon, member_offsets, path=None) -> np.ndarray:
-        """(2, n): ln rho and ln H of n members about reference ``r`` by Eq. (1); ``path`` as ``_jit``'s switch."""
+        """(2, n): ln rho and ln H of n points about reference ``r`` by Eq. (1); ``path`` as ``_jit``'s switch.
+
+        ``member_offsets`` (n, 3), or None for points at the atmosphere's own indices (the time line alone).
+        """
+        if member_offsets is None:
+            j0, w_h = index_grid.cubic_stencil(dh / H_STEP - H_NODES[0], H_NODES.size)
+            k0, w_t = index_grid.cubic_stencil(tau / TAU_STEP - TAU_NODES[0], TAU_NODES.size)
+            G, _, g = self._time_line(r)
+            return contract_line(j0, w_h, k0, w_t, (dphi, dlon), G.reshape(2, -1), g)
         args = self._stencils_and_tables(r, tau, dh, dphi, dlon, member_offsets)
         if _jit.chosen_path(tau.size, perigee_table_kernel.THRESHOLD, path) == "compiled":
             return perigee_table_kernel.contract(*args, path="compiled")
@@ -305,4 +322,17 @@ def contract_reference(j0, w_h, k0, w_t, starts, weights, changes, T, G, S, g) -
             terms = S[:, c] if c < 3 else g[:, c - 3]  # (2, tau nodes)
             at_tau = sum(w_t[:, b] * terms[:, k0 + b] for b in range(4))  # (2, n)
             out = out + (at_tau - terms[:, zero][:, None] if c < 3 else at_tau) * changes[:, c]
+    return out
+
+
+def contract_line(j0, w_h, k0, w_t, offsets, G, g) -> np.ndarray:
+    """(2, n) ln rho, ln H of Eq. (1) at the atmosphere's own indices: G(h, tau) + g(tau) . (dphi, dlambda).
+
+    There T(h, I0) = G(h, 0) (the line's node tau = 0 is the reference point), so the index grid
+    and S drop out.  Arguments as ``contract_reference``; ``offsets`` = (dphi, dlambda).
+    """
+    n_tau = g.shape[2]
+    out = sum(w_h[:, a] * sum(w_t[:, b] * G[:, (j0 + a) * n_tau + k0 + b] for b in range(4)) for a in range(4))
+    for c in range(2):
+        out = out + sum(w_t[:, b] * g[:, c, k0 + b] for b in range(4)) * offsets[c]
     return out

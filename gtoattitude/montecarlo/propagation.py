@@ -25,8 +25,9 @@ epoch_offset           shifts the injection epoch (orbit, Sun and atmosphere tim
 f107, f107a, ap        member's NRLMSIS indices (``NRLMSISAtmosphere.with_member_indices``;
                        constant-index NRLMSIS atmospheres only); F10.7 and F10.7a are
                        drawn independently: disperse both for a change of solar activity;
-                       interpolated on the index grid when the orbit is shared, on tables
-                       about the nominal orbit's perigees when orbits are dispersed
+                       interpolated on the index grid when the orbit is shared; with
+                       dispersed orbits (whether or not the indices are) the density comes
+                       from tables about the nominal orbit's perigees
                        (``atmosphere.member_indices``, ``_atmosphere``)
 torque_scale_<name>    factor on that environmental torque's impulse, per member
                        (``TorqueModel.scale``; torques the scenario's ``[torques]`` turns on)
@@ -232,33 +233,33 @@ class ScenarioEnsembleModel:
     def _atmosphere(self, inputs, rows: slice, references: Callable[[], ReferencePerigees | None]):
         """The scenario's atmosphere, with the members' own indices for a constant-index NRLMSIS.
 
-        With ``atmosphere.member_indices = "table"`` (the default) the members' indices are
-        interpolated on tables, chosen so that a member's numbers never depend on its
-        chunk-mates: when every member of the call has the nominal orbit and epoch and there
-        is no drag decay (then every chunk, whatever its size, flies one shared orbit), or with
+        With ``atmosphere.member_indices = "table"`` (the default) the members' densities come
+        from tables, chosen so that a member's numbers never depend on its chunk-mates: when
+        every member of the call has the nominal orbit and epoch and there is no drag decay
+        (then every chunk, whatever its size, flies one shared orbit), or with
         ``density_sampling = "reference"`` (one reference perigee per block), the index table at
-        the shared perigee (``models/index_grid.py``); otherwise the tables about the nominal
-        orbit's perigees ``references()`` (``models/perigee_table.py``; direct calls for members
-        outside their limits).  ``member_indices = "direct"``: direct MSIS calls.
+        the shared perigee for dispersed indices (``models/index_grid.py``); otherwise, dispersed
+        indices or not, the tables about the nominal orbit's perigees ``references()``
+        (``models/perigee_table.py``; direct calls for members outside their limits).
+        ``member_indices = "direct"``: direct MSIS calls.
         """
         atm = self.setup.model.atmosphere
         if not self._constant_msis:
             return atm
         offsets = {name: inputs[name][rows] - float(getattr(atm, name)) for name in ("f107", "f107a", "ap")}
-        if not any(np.any(d != 0.0) for d in offsets.values()):
-            # nominal indices: the shared atmosphere (one MSIS point per pass, not one per member)
-            # gives the same numbers bit for bit (tests/models/test_atmosphere.py)
-            return atm
+        # nominal indices: the shared atmosphere (one MSIS point per pass for a shared orbit, not one per
+        # member) gives the same numbers bit for bit (tests/models/test_atmosphere.py)
+        members = atm.with_member_indices(**offsets) if any(np.any(d != 0.0) for d in offsets.values()) else atm
         model = self.setup.model
         if atm.member_indices == "table" and model.density_sampling != "reference":
             nominal = self.nominal_inputs()
             shared = model.ballistic_coefficient is None and all(
                 np.all(inputs[name][rows] == nominal[name]) for name in _ORBIT_INPUTS)
-            if not shared:
-                if references() is not None:
-                    return PerigeeTableAtmosphere(atm.with_member_indices(**offsets), references())
-                atm = dataclasses.replace(atm, member_indices="direct")
-        return atm.with_member_indices(**offsets)
+            if not shared and references() is not None:
+                return PerigeeTableAtmosphere(members, references())
+            if not shared and members is not atm:
+                return dataclasses.replace(members, member_indices="direct")
+        return members
 
     def reference_perigees(self) -> ReferencePerigees | None:
         """The nominal orbit's first ``n_revolutions`` + 1 perigees (no drag decay), or None if it makes none.

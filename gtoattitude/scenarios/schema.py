@@ -802,12 +802,12 @@ SECTIONS: tuple[Section, ...] = (
                     "81-day mean and 3-hourly ap in MSIS's storm-time mode (models/space_weather.py). Overrides "
                     "f107_sfu, f107a_sfu and ap; not with space_weather_csv.", ""),
                 Key("version", "float", "NRLMSIS version (0 = NRLMSISE-00).", 2.1, choices=(2.1, 2.0, 0.0)),
-                Key("member_indices", "str", "Monte Carlo with dispersed f107, f107a or ap: 'table' interpolates "
-                    "NRLMSIS on a fixed grid of the three indices when the members share their perigees (no orbit or "
-                    "epoch dispersion and no drag decay), error <= 0.2 % in rho_p and H_p (models/index_grid.py), "
-                    "and on tables about the nominal orbit's perigees when their orbits are dispersed (perigees up "
-                    "to 300 km, error <= 0.5 %; models/perigee_table.py); 'direct' calls NRLMSIS for every "
-                    "member.", "table", choices=("table", "direct")),
+                Key("member_indices", "str", "Monte Carlo: 'table' interpolates NRLMSIS, for dispersed f107, f107a "
+                    "or ap on a fixed grid of the three indices when the members share their perigees (no orbit or "
+                    "epoch dispersion and no drag decay), error <= 0.2 % in rho_p and H_p (models/index_grid.py), and "
+                    "on tables about the nominal orbit's perigees when their orbits are dispersed, indices dispersed "
+                    "or not (perigees up to 300 km, error <= 0.5 %; models/perigee_table.py); 'direct' calls NRLMSIS "
+                    "for every member.", "table", choices=("table", "direct")),
             ),
         },
         rules=(Sized(("densities_kg_m3",), like="altitudes_km", at_least=2), Monotonic("altitudes_km"),

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gtoattitude.constants import OMEGA_EARTH
-from gtoattitude.models.atmosphere import NRLMSISAtmosphere
+from gtoattitude.models.atmosphere import ExponentialAtmosphere, NRLMSISAtmosphere
 from gtoattitude.models.perigee_table import (
     MAX_ALTITUDE_OFFSET,
     MAX_POSITION_OFFSET,
@@ -68,6 +68,26 @@ def test_error_against_direct_msis_calls(reference):
     assert np.max(np.abs(rho_t / rho_d - 1.0)) <= 5e-3
     assert np.max(np.abs(H_t / H_d - 1.0)) <= 5e-3
     assert np.max(np.abs(rho_t / rho_d - 1.0)) > 1e-6  # the tables served, not the direct calls
+
+
+@pytest.mark.parametrize("reference", REFERENCES, ids=lambda r: f"{r[0]:.0f}km")
+def test_at_the_atmospheres_own_indices_the_time_line_alone(reference):
+    """No per-member indices (orbits dispersed, space weather not): G(h, tau) + g . (dphi, dlambda) alone.
+
+    Measured in writing it (4000 points per reference): <= 0.08 % in rho and 0.04 % in H; held to 0.5 %.
+    """
+    atm = NRLMSISAtmosphere(150.0, 150.0, 15.0)
+    ref = _reference(*reference)
+    tables = PerigeeTableAtmosphere(atm, ref)
+    assert tables.n_members is None
+    (rho_t, H_t), (rho_d, H_d) = _both(tables, atm, _perigees(ref, 300, seed=15))
+    assert np.max(np.abs(rho_t / rho_d - 1.0)) <= 5e-3
+    assert np.max(np.abs(H_t / H_d - 1.0)) <= 5e-3
+    assert np.max(np.abs(rho_t / rho_d - 1.0)) > 1e-7  # the tables served
+    # at the reference point itself: the line's node, MSIS there (interpolation weights 0 and 1)
+    point = {"latitude": ref.latitude, "longitude": ref.longitude, "epoch": ref.epoch}
+    np.testing.assert_allclose(tables.density_and_scale_height(ref.altitude, **point),
+                               atm.density_and_scale_height(ref.altitude, **point), rtol=1e-12)
 
 
 def test_at_its_reference_point_a_member_gets_the_index_table_value():
@@ -151,8 +171,8 @@ def test_nearest_reference_in_time():
 def test_bad_input_is_refused_in_one_line():
     members, _ = _atmospheres(3)
     ref = _reference(*REFERENCES[0])
-    with pytest.raises(ValueError, match="^PerigeeTableAtmosphere needs an NRLMSISAtmosphere with per-member"):
-        PerigeeTableAtmosphere(NRLMSISAtmosphere(150.0, 150.0, 15.0), ref)
+    with pytest.raises(ValueError, match="^PerigeeTableAtmosphere needs an NRLMSISAtmosphere, got Exponential"):
+        PerigeeTableAtmosphere(ExponentialAtmosphere(1e-10, 40e3, 200e3), ref)
     with pytest.raises(ValueError, match="^reference perigees: epochs must be strictly increasing$"):
         ReferencePerigees(np.array([T0, T0]), np.full(2, 2e5), np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="^altitude must"):

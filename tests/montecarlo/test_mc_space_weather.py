@@ -75,17 +75,20 @@ def test_zero_space_weather_dispersion_is_the_deterministic_run(tmp_path):
     assert np.unique(a["outputs/z_final"][:, 0]).size == 1  # every member the nominal one
 
 
-@pytest.mark.parametrize("orbit", [True, False])  # per-member perigees (perigee tables); one shared orbit (index table)
-def test_space_weather_file_does_not_depend_on_chunking(tmp_path, orbit):
-    table = dict(SPACE_WEATHER, initial_attitude={"sigma_deg": 0.05})
+# per-member perigees and indices (perigee tables); one shared orbit (index table); per-member perigees at the
+# scenario's indices (perigee tables without the index grid)
+@pytest.mark.parametrize(("orbit", "indices"), [(True, True), (False, True), (True, False)])
+def test_space_weather_file_does_not_depend_on_chunking(tmp_path, orbit, indices):
+    table = dict(SPACE_WEATHER if indices else {}, initial_attitude={"sigma_deg": 0.05})
     if orbit:
         table["perigee_altitude_km"] = {"distribution": "normal", "sigma": 1.0}
     a = run_in_memory(_problem(tmp_path, table, 150, block_size=32, chunk=32))
     b = run_in_memory(_problem(tmp_path, table, 150, block_size=32, chunk=96))
     for key in a:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-    f107 = a["inputs/f107"]
-    assert f107.min() >= 70.0 and f107.max() <= 300.0 and np.unique(f107).size == 150
+    if indices:
+        f107 = a["inputs/f107"]
+        assert f107.min() >= 70.0 and f107.max() <= 300.0 and np.unique(f107).size == 150
 
 
 @pytest.mark.parametrize(
@@ -192,13 +195,15 @@ def test_index_table_run_is_the_direct_run_within_its_error(ariane):
     assert not np.array_equal(change_t, change_d)  # the table really served the first run
 
 
-def test_perigee_tables_run_is_the_direct_run_within_their_error(ariane):
+@pytest.mark.parametrize("space_weather", [True, False], ids=["dispersed-indices", "nominal-indices"])
+def test_perigee_tables_run_is_the_direct_run_within_their_error(ariane, space_weather):
     """Dispersed orbits and indices: attitude change within 0.5 % of direct calls' (the densities' bound)."""
     rng = np.random.default_rng(12)
     n = 24
     nominal = ariane.nominal_inputs()
-    inputs = _inputs(ariane, n, f107=rng.uniform(90.0, 250.0, n), f107a=rng.uniform(110.0, 200.0, n),
-                     ap=rng.uniform(4.0, 60.0, n), perigee_altitude=nominal["perigee_altitude"] + rng.normal(0, 2e3, n),
+    indices = dict(f107=rng.uniform(90.0, 250.0, n), f107a=rng.uniform(110.0, 200.0, n), ap=rng.uniform(4.0, 60.0, n))
+    inputs = _inputs(ariane, n, **(indices if space_weather else {}),
+                     perigee_altitude=nominal["perigee_altitude"] + rng.normal(0, 2e3, n),
                      apogee_altitude=nominal["apogee_altitude"] + rng.normal(0, 3e4, n),
                      raan=nominal["raan"] + np.radians(rng.normal(0, 0.1, n)))
     change_t, change_d = _runs(ariane, inputs, n)
