@@ -202,8 +202,24 @@ def gravity_gradient_matrix(osc: KeplerElements, arc=1.0, *, mu: float = MU_EART
     to Delta H = (I_z - I_t) (M z) x z, M this matrix; in the perigee frame its entries are
     the elementary integrals of (1 + e cos f) (cos^2 f, sin f cos f, sin^2 f).  For a whole
     revolution M = 3 pi sqrt(mu) p^(-3/2) (1 - n n^T), which is (GG2) of
-    ``models/gravity_gradient.py``.
+    ``models/gravity_gradient.py``, and is taken so (every pass but a run's first); arcs
+    shorter than a revolution take the integrals.
     """
+    e = osc.e
+    arc = np.broadcast_to(np.asarray(arc, dtype=float), osc.shape)
+    p = osc.a * (1.0 - e**2)
+    scale = 3.0 * mu / (np.sqrt(mu * p) * p)
+    si = np.sin(osc.i)
+    n = np.stack([np.sin(osc.raan) * si, -np.cos(osc.raan) * si, np.cos(osc.i)], axis=-1)  # orbit normal
+    M = (np.pi * scale)[..., None, None] * (np.eye(3) - n[..., :, None] * n[..., None, :])
+    partial = arc < 1.0
+    if np.any(partial):
+        M = np.where(partial[..., None, None], _arc_matrix(osc, arc, scale), M)
+    return M
+
+
+def _arc_matrix(osc: KeplerElements, arc, scale) -> np.ndarray:
+    """``scale`` A^T Q A of ``gravity_gradient_matrix`` for arcs of ``arc`` revolutions, from the primitives."""
     e = osc.e
     _, f1 = arc_start_anomalies(osc, arc)
 
@@ -218,9 +234,7 @@ def gravity_gradient_matrix(osc: KeplerElements, arc=1.0, *, mu: float = MU_EART
     Q = np.zeros(osc.shape + (3, 3))
     Q[..., 0, 0], Q[..., 1, 1] = xx0 - xx1, yy0 - yy1
     Q[..., 0, 1] = Q[..., 1, 0] = xy0 - xy1
-    p = osc.a * (1.0 - e**2)
     A = perigee_frame(osc)
-    scale = 3.0 * mu / (np.sqrt(mu * p) * p)
     return scale[..., None, None] * (np.swapaxes(A, -1, -2) @ Q @ A)  # A^T Q A
 
 
