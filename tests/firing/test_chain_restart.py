@@ -11,15 +11,11 @@ import h5py
 import numpy as np
 import pytest
 
-from gtoattitude.firing.campaign import parse_campaign, plan_campaign
 from gtoattitude.firing.chain_restart import campaign_estimate, restarted_chain
-from gtoattitude.firing.closed_loop import (campaign_chain, determination_covariance, linear_chain, nominal_chain,
-                                            parse_determinations, pushed_chain)
+from gtoattitude.firing.closed_loop import campaign_chain, determination_covariance, linear_chain, parse_determinations
 from gtoattitude.models.tangent_plane import exp_map, tangent_basis
 from gtoattitude.models.vectors import angle_between
 from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
-from gtoattitude.scenarios.build import build_setup
-from gtoattitude.scenarios.loader import load_scenario
 
 OFFSET = np.radians([0.3, 0.0])  # East, North of the nominal axis after the slew, rad
 S1, S2, RHO = np.radians(0.06), np.radians(0.03), 0.5
@@ -42,16 +38,6 @@ def write_estimate(path, epoch, axis, covariance, scenario_epoch):
     return path
 
 
-@pytest.fixture(scope="module")
-def loop():
-    """(scenario, setup, campaign, the unpushed nominal campaign, the nominal chain's plans)."""
-    scenario = load_scenario("spinner-leop-loop")
-    setup = build_setup(scenario)
-    campaign = parse_campaign(scenario)
-    nominal = plan_campaign(campaign, setup)
-    return scenario, setup, campaign, nominal, nominal_chain(scenario, setup, nominal)
-
-
 def _estimate_after_slew(loop, tmp_path, hours):
     _, setup, _, _, plans = loop
     after_slew = plans[1].predicted_start  # the nominal axis after the slew, at the trim's apogee
@@ -71,14 +57,14 @@ def restarted(loop, tmp_path_factory):
     return estimate, axis, start, nominal, chain
 
 
-def test_the_slew_is_history_and_its_push_and_propellant_are_counted(loop, restarted):
+def test_the_slew_is_history_and_its_push_and_propellant_are_counted(loop, loop_pushed, restarted):
     scenario, setup, campaign, _, plans = loop
     _, _, start, nominal, chain = restarted
     slew, trim = chain.plans
     assert slew is start.history[0] and slew.event.apogee == 2 and trim.event.apogee == 3
     assert start.offset == 3 and start.model.n_revolutions == 1  # after perigee 3, one pass to the burn's apogee 4
-    # the slew's push on the orbit is pushed_chain's (the same nominal sequence from the epoch) ...
-    flown = pushed_chain(scenario, setup, campaign)[1].pushes[0]
+    # the slew's push on the orbit is pushed_chain's (conftest.loop_pushed: the same nominal sequence from the epoch) ...
+    flown = loop_pushed[1].pushes[0]
     assert nominal.pushes[0].epoch == flown.epoch
     np.testing.assert_array_equal(nominal.pushes[0].delta_v, flown.delta_v)
     # ... and its propellant is spent before the trim: the mass left is the wet mass less the slew's
@@ -156,18 +142,26 @@ def test_an_estimate_after_the_trim_leaves_the_drift_to_the_first_burn(loop, tmp
     """1 h after the trim's apogee: both manoeuvres are history, the members drift from the file's axis (0.3 deg
     off the first burn's attitude) to the burn; the campaign's members fly the burn from those axes
     (``campaign_run.run_campaign``).  The 99 % cone against the linear drift from the file's covariance within
-    3 standard errors (4 000 members: ~0.004 deg; measured MC 0.4405 +- 0.0041 deg, linear 0.4433 deg)."""
+    3 standard errors (4 000 members: ~0.004 deg; measured MC 0.4405 +- 0.0041 deg, linear 0.4433 deg).
+
+    The cone is the chain ``run_campaign`` flies (``campaign_chain`` from ``restarted_chain``, the same seed and
+    members; its closed loop is flown before the open one, so leaving the open one out changes no member); that the
+    burns start from the chain's axes is checked on a ``run_campaign`` of 40 members."""
     from gtoattitude.firing.campaign_run import run_campaign
 
     scenario, setup, campaign, nominal, plans = loop
     z = nominal.records[0].direction
     epoch = plans[1].epoch + np.timedelta64(3600, "s")
     path = write_estimate(tmp_path / "od.h5", epoch, exp_map(z, tangent_basis(z), OFFSET), P, setup.elements.epoch)
-    run = run_campaign(scenario, setup, campaign, n_members=4000, seed=2, estimate=campaign_estimate(path, None, setup))
-    chain = run.chain
+    estimate = campaign_estimate(path, None, setup)
+    start, pushed = restarted_chain(scenario, setup, campaign, estimate)
+    chain = campaign_chain(scenario, setup, pushed, n_members=4000, seed=2, open_loop=False, start=start)
     assert [p.event.apogee for p in chain.plans] == [2, 3] and [s.label for s in chain.steps] == ["drift to ignition"]
     assert abs(chain.closed.cone[0.99] - chain.linear.cone[0.99]) < 3.0 * chain.closed.cone_error[0.99]
-    np.testing.assert_array_equal(run.mc.burns[0].axis, chain.axes)
+    run = run_campaign(scenario, setup, campaign, n_members=40, seed=2, estimate=estimate)
+    assert [p.event.apogee for p in run.chain.plans] == [2, 3]
+    assert [s.label for s in run.chain.steps] == ["drift to ignition"]
+    np.testing.assert_array_equal(run.mc.burns[0].axis, run.chain.axes)
 
 
 @pytest.mark.parametrize("where", ["after the first ignition", "before the epoch"])
@@ -186,6 +180,37 @@ def test_an_estimate_outside_the_window_is_refused(loop, tmp_path, where):
         restarted_chain(scenario, setup, campaign, estimate)
 
 
+def test_plan_initial_from_prints_and_stores_the_estimate_fast(loop, tmp_path, capsys):
+    """The CLI option: the campaign plan from the file, its source (file, method, epoch) printed, stored in the
+    plan file (``summary`` reprints it) and on the sheet built from that file (``write_campaign_sheet``, as
+    ``plan --report`` builds it from the same tables; the sheet written by ``plan`` itself, with its timeline of
+    the scenario's own chain solved again, is the slow test below)."""
+    from gtoattitude.cli import main
+    from gtoattitude.outputs.decision_sheet import write_campaign_sheet
+    from gtoattitude.store.campaign_file import read_campaign_plan
+
+    estimate, _ = _estimate_after_slew(loop, tmp_path, 10.0)
+    path = tmp_path / "od.h5"
+    out = tmp_path / "p.h5"
+    assert main(["plan", "spinner-leop-loop", "--samples", "16", "--seed", "3", "--initial-from", str(path),
+                 "--filter-method", "ekf", "-o", str(out), "--report-only"]) == 0
+    text = capsys.readouterr().out
+    assert f"Initial attitude from    {estimate.source}" in text
+    tables = read_campaign_plan(out)
+    header = tables.header
+    assert header["estimate_source"] == estimate.source
+    # the constraints cover what is still to fly: the trim and the burns, not the slew (history)
+    events = {row["event"] for row in tables.constraints}
+    assert "manoeuvre at apogee 3" in events and "manoeuvre at apogee 2" not in events
+    assert np.datetime64(header["estimate_epoch"].rstrip("Z"), "ns") == estimate.epoch
+    np.testing.assert_array_equal(header["estimate_covariance"], P)
+    sheet = write_campaign_sheet(tables, tmp_path / "p.html").read_text()
+    assert "Attitude determination used" in sheet and estimate.source in sheet
+    assert main(["summary", str(out)]) == 0
+    assert f"Initial attitude from    {estimate.source}" in capsys.readouterr().out
+
+
+@pytest.mark.slow  # the fast sibling: test_plan_initial_from_prints_and_stores_the_estimate_fast (all but the timeline)
 def test_plan_initial_from_prints_and_stores_the_estimate(loop, tmp_path, capsys):
     """The CLI option: the campaign plan from the file, its source (file, method, epoch) printed, stored in the
     plan file (``summary`` reprints it) and on the sheet."""
