@@ -17,7 +17,7 @@ def leop():
 
 
 @pytest.fixture(scope="session")
-def loop():
+def leop_loop():
     """spinner-leop-loop: (scenario, setup, campaign, the unpushed nominal campaign, ``closed_loop.nominal_chain``'s
     plans on it), solved once for the session."""
     from gtoattitude.firing.closed_loop import nominal_chain
@@ -30,10 +30,10 @@ def loop():
 
 
 @pytest.fixture(scope="session")
-def loop_pushed(loop):
+def leop_loop_pushed(leop_loop):
     """spinner-leop-loop's ``closed_loop.pushed_chain``: (the chain's plans, the campaign solved on the orbit its
     pulses push), as ``plan`` solves it, once for the session (~7 s: three campaign solves, two chains)."""
     from gtoattitude.firing.closed_loop import pushed_chain
 
-    scenario, setup, campaign, _, _ = loop
+    scenario, setup, campaign, _, _ = leop_loop
     return pushed_chain(scenario, setup, campaign)

@@ -242,18 +242,14 @@ def test_campaign_sheet_renders_offline_in_headless_chromium(tmp_path, render_of
     assert all(url.startswith(("file:", "data:")) for url in requests), requests
 
 
-def test_the_chains_manoeuvres_are_checked_before_the_burns():
+def test_the_chains_manoeuvres_are_checked_before_the_burns(leop_loop, leop_loop_pushed):
     """spinner-leop-loop: the slew and the trim are events of the campaign's constraints, each sampled at every
     pulse on the state of its own (pushed) stage; the Sun aspect over the window is the one manoeuvre.path_checks
     computes along the same sequence (two-body ellipse through the apogee state, its own Sun direction)."""
-    from gtoattitude.firing.campaign import parse_campaign
-    from gtoattitude.firing.closed_loop import parse_determinations, pushed_chain
-    from gtoattitude.scenarios.build import build_setup
-    from gtoattitude.scenarios.loader import load_scenario
+    from gtoattitude.firing.closed_loop import parse_determinations
 
-    scenario = load_scenario("spinner-leop-loop")
-    setup, campaign = build_setup(scenario), parse_campaign(scenario)
-    plans, nominal = pushed_chain(scenario, setup, campaign)
+    scenario, setup, campaign = leop_loop[:3]
+    plans, nominal = leop_loop_pushed  # closed_loop.pushed_chain, as plan solves it (conftest)
     constraints = campaign_constraints(campaign, setup, nominal, scenario, manoeuvres=plans,
                                        determinations=parse_determinations(scenario.determinations))
     assert [e.label for e in constraints.events] == ["manoeuvre at apogee 2", "determination for apogee 3",

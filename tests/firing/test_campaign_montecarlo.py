@@ -61,22 +61,6 @@ def test_montecarlo_and_plan_fly_the_same_members(tmp_path, capsys):
     assert mc.constraints == [] and plan.constraints  # montecarlo checks no constraints
 
 
-def test_montecarlo_flies_the_manoeuvre_chain_as_plan_does(tmp_path, capsys):
-    """spinner-leop-loop: the members reach the first burn through the slew, the determination and the trim
-    (firing.campaign_run.run_campaign, the one path of both commands): the same first-burn thrust directions
-    and chain budget as ``plan`` for the same seed.  Without the chain (the members' axes at ignition the nominal
-    one) the first burn's carried axis offsets would be zero; with it they are the chain's closed-loop errors."""
-    for command, out in (("montecarlo", "mc.h5"), ("plan", "p.h5")):
-        assert main([command, "spinner-leop-loop", "--samples", "4", "--seed", "7", "-o", str(tmp_path / out),
-                     "--quiet", "--report-only"][:None if command == "plan" else -1]) == 0
-    capsys.readouterr()
-    mc, plan = read_campaign_plan(tmp_path / "mc.h5"), read_campaign_plan(tmp_path / "p.h5")
-    for key in ("thrust_ra_deg", "thrust_dec_deg", "pointing_error_deg"):
-        np.testing.assert_array_equal(mc.members[0][key], plan.members[0][key])
-    assert mc.chain == plan.chain and mc.chain_determinations == plan.chain_determinations
-    assert mc.budget[0]["axis_sigma_major_deg"] > 0.01  # the chain's errors carried into burn 1 (~0.05 deg)
-
-
 @pytest.mark.parametrize(("option", "value"), [("--revolutions", "4"), ("--workers", "2")])
 def test_montecarlo_campaign_refuses_what_does_not_apply(tmp_path, capsys, option, value):
     assert main(["montecarlo", "spinner-leop", "--samples", "6", "-o", str(tmp_path / "mc.h5"), option, value]) == 2

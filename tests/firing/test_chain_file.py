@@ -4,7 +4,8 @@
 determination's 1-sigma; the stored rows are checked against ``campaign_chain`` re-run in the
 test with the same seed (the radian values of its budgets, the eigenvalues of the covariances),
 ``summary`` against the text ``plan`` printed, and the decision sheets (txt: the printed text;
-html: built from the file) against the rows.
+html: built from the file) against the rows; ``montecarlo`` with the same seed and sample stores the
+same chain rows and first-burn members.
 """
 
 import contextlib
@@ -42,17 +43,13 @@ def _chain_block(text: str) -> str:
     return "\n".join(lines[start:end])
 
 
-def test_the_file_holds_the_budgets_campaign_chain_returns(planned):
-    from gtoattitude.firing.campaign import parse_campaign
-    from gtoattitude.firing.closed_loop import campaign_chain, pushed_campaign
-    from gtoattitude.scenarios.build import build_setup
-    from gtoattitude.scenarios.loader import load_scenario
+def test_the_file_holds_the_budgets_campaign_chain_returns(planned, leop_loop, leop_loop_pushed):
+    from gtoattitude.firing.closed_loop import campaign_chain
 
     stored = read_campaign_plan(planned[0])
-    scenario = load_scenario("spinner-leop-loop")
-    setup = build_setup(scenario)
-    chain = campaign_chain(scenario, setup, pushed_campaign(scenario, setup, parse_campaign(scenario)),
-                           n_members=SAMPLES, seed=SEED)
+    scenario, setup = leop_loop[:2]
+    # the campaign plan solves: closed_loop.pushed_campaign (conftest.leop_loop_pushed)
+    chain = campaign_chain(scenario, setup, leop_loop_pushed[1], n_members=SAMPLES, seed=SEED)
     expected = [("closed", chain.closed), ("closed", chain.linear), ("open", chain.open), ("open", chain.open_linear)]
     assert [(r["loop"], r["method"], r["n_samples"]) for r in stored.chain] == [
         ("closed", "monte carlo", SAMPLES), ("closed", "linear", 0), ("open", "monte carlo", SAMPLES),
@@ -111,6 +108,23 @@ def test_the_decision_sheets_show_the_chain(planned, tmp_path):
         assert all(f'<td class="num">{c}</td>' in section for c in cells), (row, section)
     d = stored.chain_determinations[0]
     assert f"1-sigma {d['sigma_major_deg']:.4f} x {d['sigma_minor_deg']:.4f} deg" in section
+
+
+def test_montecarlo_flies_the_manoeuvre_chain_as_plan_does(planned, tmp_path, capsys):
+    """The members reach the first burn through the slew, the determination and the trim
+    (firing.campaign_run.run_campaign, the one path of both commands): the same first-burn thrust directions
+    and chain budget as ``plan`` for the same seed and sample.  Without the chain (the members' axes at ignition
+    the nominal one) the first burn's carried axis offsets would be zero; with it they are the chain's closed-loop
+    errors."""
+    out = tmp_path / "mc.h5"
+    assert main(["montecarlo", "spinner-leop-loop", "--samples", str(SAMPLES), "--seed", str(SEED), "-o", str(out),
+                 "--quiet"]) == 0
+    capsys.readouterr()
+    mc, plan = read_campaign_plan(out), read_campaign_plan(planned[0])
+    for key in ("thrust_ra_deg", "thrust_dec_deg", "pointing_error_deg"):
+        np.testing.assert_array_equal(mc.members[0][key], plan.members[0][key])
+    assert mc.chain == plan.chain and mc.chain_determinations == plan.chain_determinations
+    assert mc.budget[0]["axis_sigma_major_deg"] > 0.01  # the chain's errors carried into burn 1 (~0.05 deg)
 
 
 def test_a_plan_without_a_chain_has_no_chain_group(tmp_path, capsys):

@@ -38,6 +38,12 @@ def write_estimate(path, epoch, axis, covariance, scenario_epoch):
     return path
 
 
+@pytest.fixture(scope="module")
+def loop(leop_loop):
+    """(scenario, setup, campaign, the unpushed nominal campaign, the nominal chain's plans): conftest.leop_loop."""
+    return leop_loop
+
+
 def _estimate_after_slew(loop, tmp_path, hours):
     _, setup, _, _, plans = loop
     after_slew = plans[1].predicted_start  # the nominal axis after the slew, at the trim's apogee
@@ -57,14 +63,14 @@ def restarted(loop, tmp_path_factory):
     return estimate, axis, start, nominal, chain
 
 
-def test_the_slew_is_history_and_its_push_and_propellant_are_counted(loop, loop_pushed, restarted):
+def test_the_slew_is_history_and_its_push_and_propellant_are_counted(loop, leop_loop_pushed, restarted):
     scenario, setup, campaign, _, plans = loop
     _, _, start, nominal, chain = restarted
     slew, trim = chain.plans
     assert slew is start.history[0] and slew.event.apogee == 2 and trim.event.apogee == 3
     assert start.offset == 3 and start.model.n_revolutions == 1  # after perigee 3, one pass to the burn's apogee 4
-    # the slew's push on the orbit is pushed_chain's (conftest.loop_pushed: the same nominal sequence from the epoch) ...
-    flown = loop_pushed[1].pushes[0]
+    # the slew's push on the orbit is pushed_chain's (conftest): the same nominal sequence from the epoch ...
+    flown = leop_loop_pushed[1].pushes[0]
     assert nominal.pushes[0].epoch == flown.epoch
     np.testing.assert_array_equal(nominal.pushes[0].delta_v, flown.delta_v)
     # ... and its propellant is spent before the trim: the mass left is the wet mass less the slew's

@@ -134,17 +134,13 @@ def loop():
 
 
 @pytest.fixture(scope="module")
-def loop_nominal(loop):
+def loop_nominal(leop_loop):
     """spinner-leop-loop's (setup, nominal campaign plan), as ``first_burn_target`` solves them when not given.
 
     The tests' edits of its ``[[determination]]`` leave the burns alone, so the plan is solved once
     and handed to ``check_chain`` (as ``scenario check`` hands it the plan it solved).
     """
-    from gtoattitude.firing.campaign import parse_campaign, plan_campaign
-    from gtoattitude.scenarios.build import build_setup
-
-    setup = build_setup(loop[0])
-    return setup, plan_campaign(parse_campaign(loop[0]), setup)
+    return leop_loop[1], leop_loop[3]  # conftest: plan_campaign on build_setup's setup
 
 
 def test_the_information_matrix_is_that_of_finite_differences_of_the_measurements(loop):

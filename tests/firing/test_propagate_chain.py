@@ -16,35 +16,33 @@ import numpy as np
 import pytest
 
 from gtoattitude.cli import main
-from gtoattitude.firing.campaign import coast, fly_campaign, parse_campaign, plan_campaign
-from gtoattitude.firing.closed_loop import first_burn_target, pushed_campaign
+from gtoattitude.firing.campaign import coast, fly_campaign
+from gtoattitude.firing.closed_loop import first_burn_target
 from gtoattitude.firing.manoeuvre import parse_manoeuvres, plan_chain
 from gtoattitude.firing.run_chain import campaign_run_chain
 from gtoattitude.models.vectors import angle_between
 from gtoattitude.scenarios.build import build_setup
-from gtoattitude.scenarios.loader import load_scenario
 
 ROUNDING = 1e-12  # rad: the same rotation through two code paths, differing only by float rounding
 WET = 2000.0  # kg, spinner-leop-loop's [spacecraft] wet_mass_kg, the chain's push mass
 
 
 @pytest.fixture(scope="module")
-def leop():
-    scenario = load_scenario("spinner-leop-loop")
-    setup = build_setup(scenario)
-    return scenario, setup, parse_campaign(scenario)
+def leop(leop_loop):
+    """spinner-leop-loop: (scenario, setup, campaign), conftest.leop_loop's."""
+    return leop_loop[:3]
 
 
 @pytest.fixture(scope="module")
-def pushed(leop):
-    return pushed_campaign(*leop)
+def pushed(leop_loop_pushed):
+    """``closed_loop.pushed_campaign``: the campaign ``plan`` solves (conftest.leop_loop_pushed)."""
+    return leop_loop_pushed[1]
 
 
 @pytest.fixture(scope="module")
-def plain(leop):
+def plain(leop_loop):
     """The campaign planned without the chain (``first_burn_target``'s nominal when none is given)."""
-    _, setup, campaign = leop
-    return plan_campaign(campaign, setup)
+    return leop_loop[3]
 
 
 @pytest.fixture(scope="module")
