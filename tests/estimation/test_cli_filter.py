@@ -42,6 +42,7 @@ def test_same_seed_same_file_contents(filter_file, tmp_path):
     np.testing.assert_array_equal(a["measurements"]["aspect"], b["measurements"]["aspect"])
 
 
+@pytest.mark.slow  # the fast sibling test_plot_command_dispatches_on_filter_files draws and checks the same files
 def test_plots_are_written(filter_file, tmp_path):
     written = plot_filter_file(filter_file, tmp_path / "plots")
     names = sorted(p.name for p in written)
@@ -57,6 +58,12 @@ def test_plot_command_dispatches_on_filter_files(filter_file, tmp_path, capsys):
     printed = capsys.readouterr().out.split()
     assert sorted(printed) == sorted(str(p) for p in (tmp_path / "cli-plots").glob("*.png"))
     assert any(name.endswith("ekf-nees.png") for name in printed)
+    # what plot_filter_file drew: every figure of both filters, refused when there (before it draws again)
+    assert sorted(p.name for p in (tmp_path / "cli-plots").glob("*.png")) == sorted(
+        f"{m}-{kind}.png" for m in ("ekf", "ukf") for kind in ("axis-error", "residuals", "nees", "scale-factor"))
+    assert all(p.stat().st_size > 10_000 for p in (tmp_path / "cli-plots").glob("*.png"))
+    with pytest.raises(FileExistsError, match="exists; use --overwrite"):
+        plot_filter_file(filter_file, tmp_path / "cli-plots")
 
 
 def test_existing_output_refused(filter_file, capsys):
