@@ -93,17 +93,31 @@ def test_campaign_timeline_flies_through_the_burns(leop):
 
 
 @pytest.fixture(scope="module")
-def loop_timeline():
+def loop_timeline(leop_loop, leop_loop_pushed):
     """spinner-leop-loop (slew at apogee 2, determination arc, trim at apogee 3, first burn at apogee 4):
-    its setup, its nominal campaign as `plan` solves it, and its timeline over 1.6 days (through the
-    first burn)."""
-    from gtoattitude.firing.timeline import flown_chain
-    from gtoattitude.montecarlo.propagation import ScenarioEnsembleModel
-
-    scenario = load_scenario("spinner-leop-loop")
-    setup = ScenarioEnsembleModel.from_scenario(scenario).setup
-    chain = flown_chain(scenario, setup)
+    its setup, its nominal campaign as `plan` solves it (``flown_chain``: ``closed_loop.pushed_chain``,
+    conftest.leop_loop_pushed, test_flown_chain_of_a_chain_is_the_pushed_chain), and its timeline over 1.6 days
+    (through the first burn)."""
+    scenario, setup = leop_loop[:2]
+    chain = leop_loop_pushed
     return scenario, setup, chain[1], scenario_timeline(scenario, 1.6, stations=[], moon=False, chain=chain)
+
+
+def test_flown_chain_of_a_chain_is_the_pushed_chain(leop_loop, monkeypatch):
+    """A campaign with a ``[[manoeuvre]]`` chain: ``flown_chain`` is ``closed_loop.pushed_chain`` of the scenario's
+    campaign (the solve itself replaced by a marker, which only this dispatch can return)."""
+    from gtoattitude.firing import closed_loop
+    from gtoattitude.firing.timeline import flown_chain
+
+    scenario, setup, campaign = leop_loop[:3]
+    calls = []
+    monkeypatch.setattr(closed_loop, "pushed_chain", lambda *args: calls.append(args) or "pushed")
+    assert flown_chain(scenario, setup) == "pushed"
+    ((got_scenario, got_setup, got_campaign),) = calls
+    assert got_scenario is scenario and got_setup is setup
+    # parse_campaign of the scenario (its events carry locator closures, so compared by their fields)
+    assert (got_campaign.engine, got_campaign.mass) == (campaign.engine, campaign.mass)
+    assert [(e.index, e.apogee) for e in got_campaign.events] == [(e.index, e.apogee) for e in campaign.events]
 
 
 def test_campaign_chain_timeline_is_the_pushed_plan(loop_timeline):
