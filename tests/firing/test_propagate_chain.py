@@ -103,9 +103,18 @@ def test_the_mass_at_burn_1_is_plans_less_the_pulses_propellant(pushed, plain, f
     assert "warning" not in err
 
 
-def test_the_orbit_at_burn_1_is_the_one_plan_solved_it_on(leop, pushed):
+def test_the_orbit_at_burn_1_is_the_one_plan_solved_it_on(leop, pushed, leop_loop_pushed, monkeypatch):
+    from gtoattitude.firing import closed_loop
+
     scenario, setup, campaign = leop
+
+    def solved(*args):  # closed_loop.pushed_chain of these very arguments, solved once for the session (conftest)
+        assert args[0] is scenario and args[1] is setup and args[2] is campaign
+        return leop_loop_pushed
+
+    monkeypatch.setattr(closed_loop, "pushed_chain", solved)
     chain, nominal = campaign_run_chain(scenario, setup, campaign)
+    assert nominal is pushed
     assert [s[0] for s in chain.stages] == [p.passes for p in pushed.pushes]
     short = build_setup(scenario, n_revolutions=4)  # up to burn 1, which is then not flown
     run = fly_campaign(campaign, short, n_members=1, seed=0, plan=nominal, manoeuvres=chain.stages)
