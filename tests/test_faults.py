@@ -442,11 +442,15 @@ def _files(folder: Path) -> set:
     return {str(p.relative_to(folder)) for p in folder.rglob("*")}
 
 
-SLOW = {"plan-campaign-no-go", "plan-campaign-no-go-report-only"}
+SLOW = {"plan-campaign-no-go", "plan-campaign-no-go-report-only", "check-determination-arc-after-its-manoeuvre"}
 """Rows of the full suite only: their campaign plan is what
 tests/firing/test_campaign_constraints.py::test_plan_exits_3_on_a_violated_burn_and_0_with_report_only runs
 (the same band.toml, exit 3 with this line, exit 0 with --report-only, the kept file's summary), and the
-``plan-no-go`` rows keep the fault checks of cli/plan.py's exit 3 in the fast loop."""
+``plan-no-go`` rows keep the fault checks of cli/plan.py's exit 3 in the fast loop.  The arc after its
+manoeuvre (``scenario check`` of spinner-leop-loop, its chain planned, ~6 s): the same edit and message are
+tests/firing/test_closed_loop.py::test_scenario_check_refuses_an_arc_that_does_not_fit's (``check_chain`` on the
+session's campaign, ~1.5 s), and the other ``check-determination`` row keeps this scenario's one-line
+``scenario check`` refusal in the fast loop."""
 
 
 @pytest.mark.parametrize("row", [pytest.param(r, marks=pytest.mark.slow) if r.id in SLOW else r for r in ROWS],

@@ -194,9 +194,9 @@ def test_a_determination_must_serve_a_manoeuvre_after_the_first(loop):
 
 
 @pytest.mark.parametrize("old, new, message", [
-    # slow: tests/test_faults.py's row limits:check-determination-arc-after-its-manoeuvre makes the same edit
-    # and finds the same line through `scenario check` in the fast loop
-    pytest.param("end_h = 10.0", "end_h = 11.0", r"end_h.*must be <= 10\.476 h", marks=pytest.mark.slow),
+    # tests/test_faults.py's row limits:check-determination-arc-after-its-manoeuvre (slow) makes the same edit
+    # and finds the same line through `scenario check`
+    ("end_h = 10.0", "end_h = 11.0", r"end_h.*must be <= 10\.476 h"),
     ("start_h = 6.0", "start_h = 4.0", r"start_h.*must be >= 5\.2\d* h .*last perigee"),
     ("end_h = 10.0", "end_h = 10.0\nsensors = [\"sun\"]", r"determination\[0\].*unobservable"),
     ("end_h = 10.0", "end_h = 10.0\nsensors = [\"moon\"]", r"sensors.*one of sun, earth, got 'moon'"),
