@@ -110,6 +110,10 @@ def test_the_decision_sheets_show_the_chain(planned, tmp_path):
     assert f"1-sigma {d['sigma_major_deg']:.4f} x {d['sigma_minor_deg']:.4f} deg" in section
 
 
+# slow (a second spinner-leop-loop run, ~9 s): both commands call run_campaign (cli/montecarlo.py, cli/plan.py);
+# the fast loop has test_campaign_montecarlo.py::test_montecarlo_and_plan_fly_the_same_members (the same members
+# from both) and the chain run_campaign flies in plan's file (the tests above)
+@pytest.mark.slow
 def test_montecarlo_flies_the_manoeuvre_chain_as_plan_does(planned, tmp_path, capsys):
     """The members reach the first burn through the slew, the determination and the trim
     (firing.campaign_run.run_campaign, the one path of both commands): the same first-burn thrust directions
