@@ -134,17 +134,13 @@ def loop():
 
 
 @pytest.fixture(scope="module")
-def loop_nominal(loop):
+def loop_nominal(leop_loop):
     """spinner-leop-loop's (setup, nominal campaign plan), as ``first_burn_target`` solves them when not given.
 
     The tests' edits of its ``[[determination]]`` leave the burns alone, so the plan is solved once
     and handed to ``check_chain`` (as ``scenario check`` hands it the plan it solved).
     """
-    from gtoattitude.firing.campaign import parse_campaign, plan_campaign
-    from gtoattitude.scenarios.build import build_setup
-
-    setup = build_setup(loop[0])
-    return setup, plan_campaign(parse_campaign(loop[0]), setup)
+    return leop_loop[1], leop_loop[3]  # conftest: plan_campaign on build_setup's setup
 
 
 def test_the_information_matrix_is_that_of_finite_differences_of_the_measurements(loop):
@@ -198,9 +194,9 @@ def test_a_determination_must_serve_a_manoeuvre_after_the_first(loop):
 
 
 @pytest.mark.parametrize("old, new, message", [
-    # slow: tests/test_faults.py's row limits:check-determination-arc-after-its-manoeuvre makes the same edit
-    # and finds the same line through `scenario check` in the fast loop
-    pytest.param("end_h = 10.0", "end_h = 11.0", r"end_h.*must be <= 10\.476 h", marks=pytest.mark.slow),
+    # tests/test_faults.py's row limits:check-determination-arc-after-its-manoeuvre (slow) makes the same edit
+    # and finds the same line through `scenario check`
+    ("end_h = 10.0", "end_h = 11.0", r"end_h.*must be <= 10\.476 h"),
     ("start_h = 6.0", "start_h = 4.0", r"start_h.*must be >= 5\.2\d* h .*last perigee"),
     ("end_h = 10.0", "end_h = 10.0\nsensors = [\"sun\"]", r"determination\[0\].*unobservable"),
     ("end_h = 10.0", "end_h = 10.0\nsensors = [\"moon\"]", r"sensors.*one of sun, earth, got 'moon'"),

@@ -16,35 +16,33 @@ import numpy as np
 import pytest
 
 from gtoattitude.cli import main
-from gtoattitude.firing.campaign import coast, fly_campaign, parse_campaign, plan_campaign
-from gtoattitude.firing.closed_loop import first_burn_target, pushed_campaign
+from gtoattitude.firing.campaign import coast, fly_campaign
+from gtoattitude.firing.closed_loop import first_burn_target
 from gtoattitude.firing.manoeuvre import parse_manoeuvres, plan_chain
 from gtoattitude.firing.run_chain import campaign_run_chain
 from gtoattitude.models.vectors import angle_between
 from gtoattitude.scenarios.build import build_setup
-from gtoattitude.scenarios.loader import load_scenario
 
 ROUNDING = 1e-12  # rad: the same rotation through two code paths, differing only by float rounding
 WET = 2000.0  # kg, spinner-leop-loop's [spacecraft] wet_mass_kg, the chain's push mass
 
 
 @pytest.fixture(scope="module")
-def leop():
-    scenario = load_scenario("spinner-leop-loop")
-    setup = build_setup(scenario)
-    return scenario, setup, parse_campaign(scenario)
+def leop(leop_loop):
+    """spinner-leop-loop: (scenario, setup, campaign), conftest.leop_loop's."""
+    return leop_loop[:3]
 
 
 @pytest.fixture(scope="module")
-def pushed(leop):
-    return pushed_campaign(*leop)
+def pushed(leop_loop_pushed):
+    """``closed_loop.pushed_campaign``: the campaign ``plan`` solves (conftest.leop_loop_pushed)."""
+    return leop_loop_pushed[1]
 
 
 @pytest.fixture(scope="module")
-def plain(leop):
+def plain(leop_loop):
     """The campaign planned without the chain (``first_burn_target``'s nominal when none is given)."""
-    _, setup, campaign = leop
-    return plan_campaign(campaign, setup)
+    return leop_loop[3]
 
 
 @pytest.fixture(scope="module")
@@ -105,9 +103,18 @@ def test_the_mass_at_burn_1_is_plans_less_the_pulses_propellant(pushed, plain, f
     assert "warning" not in err
 
 
-def test_the_orbit_at_burn_1_is_the_one_plan_solved_it_on(leop, pushed):
+def test_the_orbit_at_burn_1_is_the_one_plan_solved_it_on(leop, pushed, leop_loop_pushed, monkeypatch):
+    from gtoattitude.firing import closed_loop
+
     scenario, setup, campaign = leop
+
+    def solved(*args):  # closed_loop.pushed_chain of these very arguments, solved once for the session (conftest)
+        assert args[0] is scenario and args[1] is setup and args[2] is campaign
+        return leop_loop_pushed
+
+    monkeypatch.setattr(closed_loop, "pushed_chain", solved)
     chain, nominal = campaign_run_chain(scenario, setup, campaign)
+    assert nominal is pushed
     assert [s[0] for s in chain.stages] == [p.passes for p in pushed.pushes]
     short = build_setup(scenario, n_revolutions=4)  # up to burn 1, which is then not flown
     run = fly_campaign(campaign, short, n_members=1, seed=0, plan=nominal, manoeuvres=chain.stages)
