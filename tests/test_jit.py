@@ -268,7 +268,7 @@ def test_earth_sensor_crossing_row_gives_the_same_bits_on_both_paths():
 
 
 def test_pulse_end_kernel_gives_the_same_bits_on_both_paths():
-    from gtoattitude.firing.reorientation import pulse_ends
+    from gtoattitude.firing.reorientation import pulse_axes, pulse_ends
 
     rng = np.random.default_rng(15)
     z0 = rng.normal(size=(50, 3))
@@ -278,6 +278,8 @@ def test_pulse_end_kernel_gives_the_same_bits_on_both_paths():
     plain, compiled = both_paths(lambda: pulse_ends(z0, sun, phases, deltas))
     np.testing.assert_array_equal(plain, compiled)
     assert np.abs(plain - z0).max() > 1e-2  # the pulses turned the axes
+    plain, compiled = both_paths(lambda: pulse_axes(z0[0], sun, phases[0], deltas[0]))
+    np.testing.assert_array_equal(plain, compiled)
 
 
 def test_the_environment_sets_the_default_and_a_bad_value_is_named():

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import Kernel
+from .._jit import Kernel, helper
 from .._jit import kernel_math as math  # math with float64 results on the plain path (_jit)
 from .._validation import choice, in_range, non_negative, positive, unit_vectors
 from ..constants import G0
@@ -143,40 +143,59 @@ def apply_pulses(z0, sun, phases, deltas) -> np.ndarray:
     return out
 
 
-def _pulse_end_kernel(z0, sun, phases, deltas, out):
-    """:func:`apply_pulses` returning only the end axes (``out`` (n, 3)), one loop (`PULSE_END_KERNEL`).
+@helper
+def _pulse(x, y, z, s0, s1, s2, psi, delta):
+    """The unit axis (x, y, z) after one pulse of :func:`apply_pulses` (phase ``psi``, precession ``delta``).
 
     Uses cos(theta) = z . s, sin(theta) = |z - (z . s) s| and e_lambda = s x rho, which equal
     ``sun_polar``'s for unit z (tests/firing/test_reorientation.py compares the two).
     """
+    c = x * s0 + y * s1 + z * s2
+    p0, p1, p2 = x - c * s0, y - c * s1, z - c * s2
+    pn = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    r0, r1, r2 = p0 / pn, p1 / pn, p2 / pn
+    # e_theta = cos(theta) rho - sin(theta) s;  e_lambda = s x rho
+    t0, t1, t2 = c * r0 - pn * s0, c * r1 - pn * s1, c * r2 - pn * s2
+    l0, l1, l2 = s1 * r2 - s2 * r1, s2 * r0 - s0 * r2, s0 * r1 - s1 * r0
+    cp, sp = math.cos(psi), math.sin(psi)
+    cd, sd = math.cos(delta), math.sin(delta)
+    # z <- cos(delta) z + sin(delta) (-cos(psi) e_theta - sin(psi) e_lambda)
+    x = cd * x - sd * (cp * t0 + sp * l0)
+    y = cd * y - sd * (cp * t1 + sp * l1)
+    z = cd * z - sd * (cp * t2 + sp * l2)
+    norm = math.sqrt(x * x + y * y + z * z)
+    return x / norm, y / norm, z / norm
+
+
+def _pulse_end_kernel(z0, sun, phases, deltas, out):
+    """:func:`apply_pulses` returning only the end axes (``out`` (n, 3)), one loop (`PULSE_END_KERNEL`)."""
     s0, s1, s2 = sun[0], sun[1], sun[2]
     n, k = phases.shape
     for m in range(n):
         x, y, z = z0[m, 0], z0[m, 1], z0[m, 2]
         for j in range(k):
-            c = x * s0 + y * s1 + z * s2
-            p0, p1, p2 = x - c * s0, y - c * s1, z - c * s2
-            pn = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-            r0, r1, r2 = p0 / pn, p1 / pn, p2 / pn
-            # e_theta = cos(theta) rho - sin(theta) s;  e_lambda = s x rho
-            t0, t1, t2 = c * r0 - pn * s0, c * r1 - pn * s1, c * r2 - pn * s2
-            l0, l1, l2 = s1 * r2 - s2 * r1, s2 * r0 - s0 * r2, s0 * r1 - s1 * r0
-            cp, sp = math.cos(phases[m, j]), math.sin(phases[m, j])
-            cd, sd = math.cos(deltas[m, j]), math.sin(deltas[m, j])
-            # z <- cos(delta) z + sin(delta) (-cos(psi) e_theta - sin(psi) e_lambda)
-            x = cd * x - sd * (cp * t0 + sp * l0)
-            y = cd * y - sd * (cp * t1 + sp * l1)
-            z = cd * z - sd * (cp * t2 + sp * l2)
-            norm = math.sqrt(x * x + y * y + z * z)
-            x, y, z = x / norm, y / norm, z / norm
+            x, y, z = _pulse(x, y, z, s0, s1, s2, phases[m, j], deltas[m, j])
         out[m, 0], out[m, 1], out[m, 2] = x, y, z
     return out
 
 
-PULSE_END_THRESHOLD = 50_000  # pulses (members x pulses of the call) from which "auto" compiles the loop: ~10 us a
+def _pulse_axes_kernel(z0, sun, phases, deltas, out):
+    """:func:`apply_pulses` of one axis z0 (3,): the start and every axis after a pulse (``out`` (k + 1, 3))."""
+    s0, s1, s2 = sun[0], sun[1], sun[2]
+    x, y, z = z0[0], z0[1], z0[2]
+    out[0, 0], out[0, 1], out[0, 2] = x, y, z
+    for j in range(phases.shape[0]):
+        x, y, z = _pulse(x, y, z, s0, s1, s2, phases[j], deltas[j])
+        out[j + 1, 0], out[j + 1, 1], out[j + 1, 2] = x, y, z
+    return out
+
+
+PULSE_END_THRESHOLD = 50_000  # pulses (members x pulses of the call) from which "auto" compiles the loops: ~10 us a
 # pulse as plain Python (~0.5 s) against ~0.5 s of loading from numba's cache
 #: `_pulse_end_kernel`, compiled (for the argument types of the call) or run as plain Python
 PULSE_END_KERNEL = Kernel(_pulse_end_kernel, threshold=PULSE_END_THRESHOLD)
+#: `_pulse_axes_kernel`, likewise (a planned sequence: one axis, every pulse)
+PULSE_AXES_KERNEL = Kernel(_pulse_axes_kernel, threshold=PULSE_END_THRESHOLD)
 
 
 def pulse_ends(z0, sun, phases, deltas) -> np.ndarray:
@@ -186,6 +205,14 @@ def pulse_ends(z0, sun, phases, deltas) -> np.ndarray:
     z0 = np.ascontiguousarray(np.broadcast_to(z0, (phases.shape[0], 3)), dtype=float)
     return PULSE_END_KERNEL(phases.size, z0, np.ascontiguousarray(sun, dtype=float), phases, deltas,
                             np.empty_like(z0))
+
+
+def pulse_axes(z0, sun, phases, deltas) -> np.ndarray:
+    """:func:`apply_pulses` of one unit axis ``z0`` (3,) and k pulses (``phases``, ``deltas`` (k,)): (k + 1, 3)."""
+    phases = np.ascontiguousarray(phases, dtype=float)
+    deltas = np.ascontiguousarray(np.broadcast_to(deltas, phases.shape), dtype=float)
+    return PULSE_AXES_KERNEL(phases.size, np.ascontiguousarray(z0, dtype=float), np.ascontiguousarray(sun, dtype=float),
+                             phases, deltas, np.empty((phases.size + 1, 3)))
 
 
 @dataclass(frozen=True, slots=True)
@@ -312,7 +339,7 @@ def plan_sequence(start, target, sun, thrusters: Thrusters, path: str = "rhumb")
     phases = np.full(n, psi) if path == "rhumb" else great_circle_phases(z1, z2, s, n)
     delta = length / n
     width = float(t.pulse_width_for(delta))
-    axes = apply_pulses(z1, s, phases, np.full(n, delta))
+    axes = pulse_axes(z1, s, phases, np.full(n, delta))
     return PulseSequence(path=path, start=z1, target=z2, phases=phases, delta=delta, pulse_width=width, length=length,
                          axes=axes, n_pulses=n, duration=(n - 1) * t.spin_period + width,
                          propellant=n * t.thrust * width / (t.isp * G0))

@@ -8,7 +8,7 @@ from gtoattitude.constants import G0
 from gtoattitude.models.tangent_plane import log_map
 from gtoattitude.models.vectors import angle_between
 from gtoattitude.firing.reorientation import (ExecutionErrors, Thrusters, apply_pulses, dispersed_endpoints,
-                                                  endpoint_covariance, path_direction_at_end, pulse_ends,
+                                                  endpoint_covariance, path_direction_at_end, pulse_axes, pulse_ends,
                                                   plan_sequence, precession_per_pulse, rhumb_line, sun_polar)
 
 # MARECS-A, Table 3: I_z = 352.7 kg m^2 at 65.3 rpm, H = 2412 N m s; thrusters are an assumption
@@ -199,6 +199,10 @@ def test_pulse_kernel_agrees_with_the_reference(jit_path):
     z0 /= np.linalg.norm(z0, axis=-1, keepdims=True)
     phases = rng.uniform(-np.pi, np.pi, (300, 40))
     deltas = rng.uniform(0.0, 1e-2, (300, 40))
-    reference = apply_pulses(z0, SUN, phases, deltas)[:, -1]
+    reference = apply_pulses(z0, SUN, phases, deltas)
     # same formulas up to the identities cos(theta) = z.s, sin(theta) = |z_perp| for |z| = 1 (round-off)
-    np.testing.assert_allclose(pulse_ends(z0, SUN, phases, deltas), reference, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(pulse_ends(z0, SUN, phases, deltas), reference[:, -1], rtol=0, atol=1e-13)
+    # every axis of one sequence (what plan_sequence stores), and its end the ensemble kernel's bit for bit
+    axes = pulse_axes(z0[7], SUN, phases[7], deltas[7])
+    np.testing.assert_allclose(axes, reference[7], rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(axes[-1], pulse_ends(z0[7:8], SUN, phases[7:8], deltas[7:8])[0])
