@@ -451,6 +451,18 @@ def test_carry_to_perigee_against_scipy():
     assert_allclose(solve_kepler(carried.mean_anomaly, carried.e), 0.0, atol=1e-3)  # at the perigee (E = 0)
 
 
+def test_carry_kernel_agrees_with_its_numpy_reference(jit_path):
+    # the compiled loop (carry_kernel) against j2.carry_to_perigee_arrays, starts all round the orbit
+    el = MARECS_OSC.with_(mean_anomaly=np.linspace(-3.1, 3.1, 9))
+    ref, dt_ref = j2.carry_to_perigee_arrays(el, MU_EARTH, J2_EARTH, R_EARTH)
+    got, dt = j2._carry_to_perigee(el, MU_EARTH, J2_EARTH, R_EARTH)
+    assert_allclose(dt, dt_ref, rtol=0, atol=1e-9)  # s
+    r_ref, v_ref = state_vectors(ref)
+    r, v = state_vectors(got)
+    assert_allclose(r, r_ref, rtol=0, atol=1e-6)  # m: rounding, against the carry's 4 cm to DOP853
+    assert_allclose(v, v_ref, rtol=0, atol=1e-9)  # m/s
+
+
 def test_equator_of_date_rotation_is_exact_and_invertible():
     # Independent: rotate the state vectors with P and read the elements off them.
     el = MARECS_MEAN.with_(element_type="osculating", i=np.r_[0.0, 1e-3, 10.565 * DEG, 60 * DEG], mean_anomaly=0.7)

@@ -72,6 +72,7 @@ import numpy as np
 from ..._validation import as_finite
 from ...constants import J2_EARTH, MU_EARTH, R_EARTH
 from ...models.earth import days_since_j2000, rotate, true_equator_entries
+from .carry_kernel import carry_steps
 from .kepler import (KeplerElements, eccentric_to_true, elements_from_state, mean_motion, seconds_to_timedelta,
                     solve_kepler, state_vectors)
 
@@ -507,7 +508,7 @@ def _classical(a, k, h, q1, q2, lam):
     return a, np.hypot(k, h), 2.0 * np.arcsin(np.minimum(np.hypot(q1, q2), 1.0)), raan, varpi - raan, lam - varpi
 
 
-def _carry_to_perigee(elements: KeplerElements, mu: float, j2: float, r_earth: float):
+def _carry_to_perigee(elements: KeplerElements, mu: float, j2: float, r_earth: float, path=None):
     """The osculating state carried to its nearest perigee (E = 0) by a Cowell integration, and the time.
 
     Point mass + J2 about the pole of ``_pole_of_date``, all members at once: classical RK4 in
@@ -515,7 +516,23 @@ def _carry_to_perigee(elements: KeplerElements, mu: float, j2: float, r_earth: f
     equal steps from E0 in (-pi, pi] to 0 (half a revolution at most).  Returns (osculating
     elements, EME2000, at epoch + dt; dt in s, rounded to the ns of the epoch).  Against
     scipy's DOP853 at rtol 1e-13 the end state of an apogee start agrees to 4 cm (MARECS-A and GTO, measured).
+    The steps run in one compiled loop (``carry_kernel``, ``path`` as ``_jit``'s switch); its numpy
+    reference is :func:`carry_to_perigee_arrays`.
     """
+    r, v = state_vectors(elements, mu)
+    n_a = mean_motion(elements.a, mu) * elements.a
+    E0 = solve_kepler(elements.mean_anomaly, elements.e)
+    h = -np.angle(np.exp(1j * E0)) / _CARRY_STEPS
+    pole = np.broadcast_to(np.stack(_pole_of_date(elements.epoch)[2], axis=-1), r.shape)
+    r, v, t = carry_steps(r, v, np.broadcast_to(h, elements.shape), np.broadcast_to(n_a, elements.shape), pole,
+                          mu=mu, k=1.5 * j2 * mu * r_earth**2, j2_r2=j2 * r_earth**2, steps=_CARRY_STEPS, path=path)
+    step = seconds_to_timedelta(t.reshape(elements.shape))
+    return (elements_from_state(r.reshape(elements.shape + (3,)), v.reshape(elements.shape + (3,)),
+                                elements.epoch + step, mu), step / np.timedelta64(1, "s"))
+
+
+def carry_to_perigee_arrays(elements: KeplerElements, mu: float, j2: float, r_earth: float):
+    """:func:`_carry_to_perigee` in numpy over all members at once: the readable reference of ``carry_kernel``."""
     r, v = state_vectors(elements, mu)
     a = elements.a[..., None]
     n = mean_motion(a, mu)
