@@ -90,7 +90,7 @@ def restarted(loop, tmp_path_factory):
 
 
 def test_the_slew_is_history_and_its_push_and_propellant_are_counted(loop, leop_loop_pushed, restarted):
-    scenario, setup, campaign, _, plans = loop
+    scenario, _, _, _, plans = loop
     _, _, start, nominal, chain = restarted
     slew, trim = chain.plans
     assert slew is start.history[0] and slew.event.apogee == 2 and trim.event.apogee == 3
