@@ -219,15 +219,24 @@ def test_plan_initial_from_prints_and_stores_the_estimate_fast(loop, tmp_path, c
     the scenario's own chain solved again, is the slow test below)."""
     from gtoattitude.cli import main
     from gtoattitude.outputs.decision_sheet import write_campaign_sheet
-    from gtoattitude.store.campaign_file import read_campaign_plan
 
     estimate, _ = _estimate_after_slew(loop, tmp_path, 10.0)
     path = tmp_path / "od.h5"
     out = tmp_path / "p.h5"
     assert main(["plan", "spinner-leop-loop", "--samples", "16", "--seed", "3", "--initial-from", str(path),
                  "--filter-method", "ekf", "-o", str(out), "--report-only"]) == 0
-    text = capsys.readouterr().out
-    assert f"Initial attitude from    {estimate.source}" in text
+    tables = _check_restarted_plan(out, estimate, capsys)
+    sheet = write_campaign_sheet(tables, tmp_path / "p.html").read_text()
+    assert "Attitude determination used" in sheet and estimate.source in sheet
+
+
+def _check_restarted_plan(out, estimate, capsys):
+    """The printout and plan file of ``plan --initial-from``: the estimate's source, epoch and covariance, the
+    constraints over what is still to fly, ``summary``'s reprint; returns the file's tables."""
+    from gtoattitude.cli import main
+    from gtoattitude.store.campaign_file import read_campaign_plan
+
+    assert f"Initial attitude from    {estimate.source}" in capsys.readouterr().out
     tables = read_campaign_plan(out)
     header = tables.header
     assert header["estimate_source"] == estimate.source
@@ -236,10 +245,9 @@ def test_plan_initial_from_prints_and_stores_the_estimate_fast(loop, tmp_path, c
     assert "manoeuvre at apogee 3" in events and "manoeuvre at apogee 2" not in events
     assert np.datetime64(header["estimate_epoch"].rstrip("Z"), "ns") == estimate.epoch
     np.testing.assert_array_equal(header["estimate_covariance"], P)
-    sheet = write_campaign_sheet(tables, tmp_path / "p.html").read_text()
-    assert "Attitude determination used" in sheet and estimate.source in sheet
     assert main(["summary", str(out)]) == 0
     assert f"Initial attitude from    {estimate.source}" in capsys.readouterr().out
+    return tables
 
 
 @pytest.mark.slow  # the fast sibling: test_plan_initial_from_prints_and_stores_the_estimate_fast (all but the timeline)
@@ -247,23 +255,11 @@ def test_plan_initial_from_prints_and_stores_the_estimate(loop, tmp_path, capsys
     """The CLI option: the campaign plan from the file, its source (file, method, epoch) printed, stored in the
     plan file (``summary`` reprints it) and on the sheet."""
     from gtoattitude.cli import main
-    from gtoattitude.store.campaign_file import read_campaign_plan
 
     estimate, _ = _estimate_after_slew(loop, tmp_path, 10.0)
     path = tmp_path / "od.h5"
     out, sheet = tmp_path / "p.h5", tmp_path / "p.html"
     assert main(["plan", "spinner-leop-loop", "--samples", "16", "--seed", "3", "--initial-from", str(path),
                  "--filter-method", "ekf", "-o", str(out), "--report", str(sheet), "--report-only"]) == 0
-    text = capsys.readouterr().out
-    assert f"Initial attitude from    {estimate.source}" in text
-    tables = read_campaign_plan(out)
-    header = tables.header
-    assert header["estimate_source"] == estimate.source
-    # the constraints cover what is still to fly: the trim and the burns, not the slew (history)
-    events = {row["event"] for row in tables.constraints}
-    assert "manoeuvre at apogee 3" in events and "manoeuvre at apogee 2" not in events
-    assert np.datetime64(header["estimate_epoch"].rstrip("Z"), "ns") == estimate.epoch
-    np.testing.assert_array_equal(header["estimate_covariance"], P)
+    _check_restarted_plan(out, estimate, capsys)
     assert "Attitude determination used" in sheet.read_text() and estimate.source in sheet.read_text()
-    assert main(["summary", str(out)]) == 0
-    assert f"Initial attitude from    {estimate.source}" in capsys.readouterr().out
