@@ -201,13 +201,15 @@ def _secular_step(elements: KeplerElements, dt, P, mu: float) -> KeplerElements:
     """
     a, e, dt = np.broadcast_arrays(elements.a, elements.e, dt)
     i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
+    raan, argp, M = _secular_in_frame(a, e, i, raan, argp, elements.mean_anomaly, dt, mu)
+    i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
+    return elements._derived(i=i, raan=raan, argp=argp, mean_anomaly=M, epoch=elements.epoch + seconds_to_timedelta(dt))
+
+
+def _secular_in_frame(a, e, i, raan, argp, M, dt, mu: float):
+    """(Omega, omega, M) dt later by the secular rates, the angles in the frame of the pole of date."""
     raan_rate, argp_rate, m_rate = secular_rates(a, e, i, mu=mu)
-    i, raan, argp = _to_equator_of_date(i, raan + raan_rate * dt, argp + argp_rate * dt, P, back=True)
-    return elements._derived(
-        i=i, raan=raan, argp=argp,
-        mean_anomaly=elements.mean_anomaly + m_rate * dt,
-        epoch=elements.epoch + seconds_to_timedelta(dt),
-    )
+    return raan + raan_rate * dt, argp + argp_rate * dt, M + m_rate * dt
 
 
 def _pole_of_date(epoch, *, exact: bool = False):
@@ -435,9 +437,7 @@ def long_period_step(elements: KeplerElements, dt: np.ndarray, *, mu: float = MU
     a, e, dt = np.broadcast_arrays(elements.a, elements.e, dt)
     i, raan, argp = _to_equator_of_date(elements.i, elements.raan, elements.argp, P)
     e, i, raan, argp, M = _shift_in_frame(a, e, i, raan, argp, elements.mean_anomaly, -1.0, j2, r_earth)  # Brouwer's
-    raan_rate, argp_rate, m_rate = secular_rates(a, e, i, mu=mu)
-    e, i, raan, argp, M = _shift_in_frame(a, e, i, raan + raan_rate * dt, argp + argp_rate * dt, M + m_rate * dt,
-                                          1.0, j2, r_earth)
+    e, i, raan, argp, M = _shift_in_frame(a, e, i, *_secular_in_frame(a, e, i, raan, argp, M, dt, mu), 1.0, j2, r_earth)
     i, raan, argp = _to_equator_of_date(i, raan, argp, P, back=True)
     return elements._derived(e=e, i=i, raan=raan, argp=argp, mean_anomaly=M,
                              epoch=elements.epoch + seconds_to_timedelta(dt))
@@ -511,7 +511,7 @@ def _classical(a, k, h, q1, q2, lam):
 def _carry_to_perigee(elements: KeplerElements, mu: float, j2: float, r_earth: float, path=None):
     """The osculating state carried to its nearest perigee (E = 0) by a Cowell integration, and the time.
 
-    Point mass + J2 about the pole of ``_pole_of_date``, all members at once: classical RK4 in
+    Point mass + J2 about the pole of ``_pole_of_date``, member by member: classical RK4 in
     the Sundman variable s (dt = r / (n a) ds, s = E on the two-body ellipse), _CARRY_STEPS
     equal steps from E0 in (-pi, pi] to 0 (half a revolution at most).  Returns (osculating
     elements, EME2000, at epoch + dt; dt in s, rounded to the ns of the epoch).  Against
