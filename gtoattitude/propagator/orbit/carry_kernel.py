@@ -1,7 +1,7 @@
 """Compiled carry of osculating states to their nearest perigee: ``j2.carry_to_perigee_arrays``' RK4 as one loop.
 
 The readable numpy reference, ``j2.carry_to_perigee_arrays``, steps every member at once:
-~40 numpy calls per RK4 step, 200 steps, ~35 ms for a single state (a campaign's burn
+~40 numpy calls per RK4 step, 200 steps, ~27 ms for a single state (a campaign's burn
 converts one post-burn state at a time).  This loop makes the same steps member by member on
 float64 scalars (point mass + J2 about the member's pole of date, classical RK4 in the
 Sundman variable, the energy integral restored by the speed at the end): the two agree to
@@ -73,8 +73,9 @@ def _kernel(r, v, h, n_a, pole, mu, k, j2_r2, steps, out_r, out_v, out_t):
 
 
 THRESHOLD = 20_000
-"""Member-steps (of the call, or member-passes of the job) from which "auto" compiles: ~10 us a step as plain
-Python (~0.2 s) against ~0.5 s of loading the kernel from numba's cache."""
+"""Member-steps (of the call, or member-passes of the job) from which "auto" compiles: ~21 us a step as plain
+Python (~0.4 s; one state's 200 steps 4.2 ms, compiled 0.9 ms with its set-up) against ~0.5 s of loading
+the kernel from numba's cache."""
 _KERNEL = Kernel(_kernel, threshold=THRESHOLD)
 
 
