@@ -106,20 +106,38 @@ def luni_solar_passes(mean_now: KeplerElements, model: PropagationModel, n_passe
     return luni_solar.perigee_passes(mean_now, n_passes, mu=model.mu)[0]  # one compiled loop over the passes
 
 
-def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns=None, dt=None) -> PassGeometry:
-    """Geometry of the next pass (or, with ``dt``, of the passes dt seconds ahead).
+def next_perigee_mean(mean_now: KeplerElements, model: PropagationModel, dt=None) -> KeplerElements:
+    """Mean elements at the next mean perigee (or, with ``dt``, at the perigees dt seconds ahead).
 
     Without ``dt``: the next mean-perigee passage strictly after the epoch, dt = (2 pi - M)/Mdot
-    (a full period at M = 0).  ``end_ns`` (datetime64[ns] or None): passes after it stop with
-    END_EPOCH.  Returns arrays with the leading size of the input (or of dt).
+    (a full period at M = 0).  With the Sun and Moon (``model.luni_solar``) a 0-d orbit is
+    stepped through ``np.size(dt)`` passes instead (:func:`luni_solar_passes`).
     """
     if model.luni_solar:
-        mean = luni_solar_passes(mean_now, model, None if dt is None else np.size(dt))
-    else:
-        if dt is None:
-            dt = (2.0 * np.pi - mean_now.mean_anomaly) / mean_anomaly_rate(mean_now, model)
-        mean = move_to_perigee(mean_now, dt, model)
-    return geometry_at(mean, model, end_ns)
+        return luni_solar_passes(mean_now, model, None if dt is None else np.size(dt))
+    if dt is None:
+        dt = (2.0 * np.pi - mean_now.mean_anomaly) / mean_anomaly_rate(mean_now, model)
+    return move_to_perigee(mean_now, dt, model)
+
+
+def next_pass_geometry(mean_now: KeplerElements, model: PropagationModel, end_ns=None) -> PassGeometry:
+    """Geometry of the next pass (:func:`next_perigee_mean`) of each orbit, with the input's leading size.
+
+    ``end_ns`` (datetime64[ns] or None): passes after it stop with END_EPOCH.
+    """
+    return geometry_at(next_perigee_mean(mean_now, model), model, end_ns)
+
+
+def shared_passes(el1: KeplerElements, model: PropagationModel, n_passes: int) -> KeplerElements:
+    """Mean elements (n_passes,) at the next ``n_passes`` mean perigees of one orbit ``el1`` (shape (1,)) without drag.
+
+    Without drag the orbit does not depend on the attitude, so pass k is at
+    t_k = t_0 + (2 pi - M_0)/Mdot + k 2 pi/Mdot (J2 or two-body; with the Sun and Moon the
+    passes are stepped one after the other).
+    """
+    m_dot = mean_anomaly_rate(el1, model)
+    dt = (2.0 * np.pi - el1.mean_anomaly[0]) / m_dot[0] + np.arange(n_passes) * (2.0 * np.pi / m_dot[0])
+    return next_perigee_mean(el1[0], model, dt)
 
 
 def geometry_at(mean: KeplerElements, model: PropagationModel, end_ns=None, *, path=None) -> PassGeometry:
@@ -131,8 +149,14 @@ def geometry_at(mean: KeplerElements, model: PropagationModel, end_ns=None, *, p
     """
     from .geometry_kernel import member_geometry
 
-    out, frame, r_p = member_geometry(mean.a, mean.e, mean.i, mean.raan, mean.argp, mean.mean_anomaly,
-                                      mean.epoch, mu=model.mu, luni_solar=model.luni_solar, j2=model.j2, path=path)
+    out, frame, _ = member_geometry(mean.a, mean.e, mean.i, mean.raan, mean.argp, mean.mean_anomaly,
+                                    mean.epoch, mu=model.mu, luni_solar=model.luni_solar, j2=model.j2, path=path)
+    return geometry_from_kernel(mean, out, frame, model, end_ns)
+
+
+def geometry_from_kernel(mean: KeplerElements, out, frame, model: PropagationModel, end_ns=None) -> PassGeometry:
+    """The PassGeometry of a geometry kernel's rows (``geometry_kernel.OUTPUTS`` (L, 14), frames (L, 3, 3)) at mean
+    perigees ``mean``; the osculating elements are checked here."""
     shape = mean.shape
     osc = KeplerElements(*(out[:, k].reshape(shape) for k in range(6)), epoch=mean.epoch,
                          element_type="osculating")  # the check of the osculating ellipse
@@ -148,6 +172,13 @@ def geometry_at_reference(mean: KeplerElements, model: PropagationModel, end_ns=
         osc = luni_solar.mean_to_osculating(mean, mu=model.mu)
     else:
         osc = j2.mean_to_osculating(mean) if model.j2 else mean.with_(element_type="osculating")
+    return geometry_from_osculating(mean, osc, model, end_ns)
+
+
+def geometry_from_osculating(mean: KeplerElements, osc: KeplerElements, model: PropagationModel,
+                             end_ns=None) -> PassGeometry:
+    """The pass geometry at mean perigees ``mean`` whose osculating elements are ``osc``: perigee frame, WGS 84
+    perigee point, Sun, local solar time and shadow from the models' numpy functions."""
     r_p = perigee_position(osc)
     lat, lon, alt = geodetic_from_eci(r_p, mean.epoch)
     sun_m = sun_position(mean.epoch)  # once, for the direction and the shadow
@@ -190,13 +221,10 @@ class PassSchedule(NamedTuple):
 def pass_schedule(el1: KeplerElements, model: PropagationModel, n_passes: int, end_ns) -> PassSchedule:
     """Geometry and density of all passes of one shared orbit without drag, in one vector call each.
 
-    Without drag the orbit does not depend on the attitude, so pass k is at
-    t_k = t_0 + (2 pi - M_0)/Mdot + k 2 pi/Mdot.  The atmosphere is called once (fly-through
-    over the passes) for the passes before the first stop (end epoch or re-entry).
+    The passes are :func:`shared_passes`; the atmosphere is called once (fly-through over the
+    passes) for the passes before the first stop (end epoch or re-entry).
     """
-    m_dot = mean_anomaly_rate(el1, model)
-    dt = (2.0 * np.pi - el1.mean_anomaly[0]) / m_dot[0] + np.arange(n_passes) * (2.0 * np.pi / m_dot[0])
-    geo = next_pass_geometry(el1[0], model, end_ns, dt)
+    geo = geometry_at(shared_passes(el1, model, n_passes), model, end_ns)
     stopped = geo.stop != ACTIVE
     made = n_passes if not stopped.any() else int(np.argmax(stopped))
     columns = getattr(model.atmosphere, "n_members", None) or 1
