@@ -177,6 +177,55 @@ def _third_body_r(a, e, i, raan, argp, rx, ry, rz, bx, by, bz, mu_body):
     return 2.0 * (mean_R - here)
 
 
+@helper
+def _write_pass(m, t, oa, oe, oi, oraan, oargp, oM, sx, sy, sz, out, frame, r_perigee):
+    """Row m of the outputs from the osculating elements at the pass (epoch t, UTC ns) and the Sun (m, EME2000):
+    the perigee frame A, the actual perigee, its geodetic coordinates, the Sun's direction, local solar time
+    and the shadow there."""
+    A = _frame(oi, oraan, oargp)
+    for k in range(9):
+        frame[m, k // 3, k % 3] = A[k]
+    rp = oa * (1.0 - oe)
+    px, py, pz = rp * A[0], rp * A[1], rp * A[2]
+    r_perigee[m, 0], r_perigee[m, 1], r_perigee[m, 2] = px, py, pz
+    # geodetic perigee: R3(GMST) P, then Bowring (``models.earth.ecef_to_geodetic``)
+    T, theta = _earth_fixed(t)
+    p00, p01, p02, p10, p11, p12, p20, p21, p22 = _precession(T)
+    qx, qy, qz = p00 * px + p01 * py + p02 * pz, p10 * px + p11 * py + p12 * pz, p20 * px + p21 * py + p22 * pz
+    c, s = math.cos(theta), math.sin(theta)
+    x, y, z = c * qx + s * qy, c * qy - s * qx, qz
+    p = math.hypot(x, y)
+    u0, w0 = (1.0 - FLATTENING_EARTH) * p, z
+    h = math.hypot(u0, w0)
+    cos_b, sin_b = (u0 / h, w0 / h) if h != 0.0 else (1.0, 0.0)
+    u, w, cos_lat, sin_lat = 0.0, 0.0, 1.0, 0.0
+    for _ in range(4):
+        u, w = p - _E2 * R_EARTH * (cos_b * cos_b * cos_b), z + _EP2 * _B * (sin_b * sin_b * sin_b)
+        h = math.hypot(u, w)
+        cos_lat, sin_lat = (u / h, w / h) if h != 0.0 else (1.0, 0.0)
+        u1, w1 = cos_lat, (1.0 - FLATTENING_EARTH) * sin_lat
+        h = math.hypot(u1, w1)
+        cos_b, sin_b = (u1 / h, w1 / h) if h != 0.0 else (1.0, 0.0)
+    lat = math.atan2(w, u)
+    alt = p * cos_lat + z * sin_lat - R_EARTH * math.sqrt(1.0 - _E2 * (sin_lat * sin_lat))
+    lon = math.atan2(y, x)
+    # the Sun: direction, local solar time (from its RA on the J2000 ecliptic), shadow at the perigee
+    d = math.sqrt(sx * sx + sy * sy + sz * sz)
+    ux, uy, uz = sx / d, sy / d, sz / d
+    ra = math.atan2(uy, ux)
+    dec = math.atan(math.sin(ra) * _TAN_EPS0)
+    vx, vy, vz = math.cos(dec) * math.cos(ra), math.cos(dec) * math.sin(ra), math.sin(dec)
+    qx, qy = p00 * vx + p01 * vy + p02 * vz, p10 * vx + p11 * vy + p12 * vz
+    sun_lon = math.atan2(c * qy - s * qx, c * qx + s * qy)
+    hours = (12.0 + (lon - sun_lon) * (12.0 / math.pi)) % 24.0
+    if hours >= 24.0:
+        hours = 0.0 * hours
+    row = (oa, oe, oi, oraan, oargp, oM, alt, lat, lon, hours, ux, uy, uz,
+           1.0 if _shadow(px, py, pz, sx, sy, sz, True) < 1.0 else 0.0)
+    for k in range(14):
+        out[m, k] = row[k]
+
+
 def _kernel(a, e, i, raan, argp, M, epoch, mu, luni_solar, j2, out, frame, r_perigee):
     """Per member m: out[m] (columns ``OUTPUTS``), frame[m] (3, 3), r_perigee[m] (3,)."""
     if a.shape[0] == 0:
@@ -204,48 +253,7 @@ def _kernel(a, e, i, raan, argp, M, epoch, mu, luni_solar, j2, out, frame, r_per
             oa, oe, oi, oraan, oargp, oM = _j2_osculating(a[m], e[m], equator, M[m], P, angles)
         else:
             oa, oe, oi, oraan, oargp, oM = a[m], e[m], i[m], raan[m], argp[m], M[m]
-        A = _frame(oi, oraan, oargp)
-        for k in range(9):
-            frame[m, k // 3, k % 3] = A[k]
-        rp = oa * (1.0 - oe)
-        px, py, pz = rp * A[0], rp * A[1], rp * A[2]
-        r_perigee[m, 0], r_perigee[m, 1], r_perigee[m, 2] = px, py, pz
-        # geodetic perigee: R3(GMST) P, then Bowring (``models.earth.ecef_to_geodetic``)
-        T, theta = _earth_fixed(t)
-        p00, p01, p02, p10, p11, p12, p20, p21, p22 = _precession(T)
-        qx, qy, qz = p00 * px + p01 * py + p02 * pz, p10 * px + p11 * py + p12 * pz, p20 * px + p21 * py + p22 * pz
-        c, s = math.cos(theta), math.sin(theta)
-        x, y, z = c * qx + s * qy, c * qy - s * qx, qz
-        p = math.hypot(x, y)
-        u0, w0 = (1.0 - FLATTENING_EARTH) * p, z
-        h = math.hypot(u0, w0)
-        cos_b, sin_b = (u0 / h, w0 / h) if h != 0.0 else (1.0, 0.0)
-        u, w, cos_lat, sin_lat = 0.0, 0.0, 1.0, 0.0
-        for _ in range(4):
-            u, w = p - _E2 * R_EARTH * (cos_b * cos_b * cos_b), z + _EP2 * _B * (sin_b * sin_b * sin_b)
-            h = math.hypot(u, w)
-            cos_lat, sin_lat = (u / h, w / h) if h != 0.0 else (1.0, 0.0)
-            u1, w1 = cos_lat, (1.0 - FLATTENING_EARTH) * sin_lat
-            h = math.hypot(u1, w1)
-            cos_b, sin_b = (u1 / h, w1 / h) if h != 0.0 else (1.0, 0.0)
-        lat = math.atan2(w, u)
-        alt = p * cos_lat + z * sin_lat - R_EARTH * math.sqrt(1.0 - _E2 * (sin_lat * sin_lat))
-        lon = math.atan2(y, x)
-        # the Sun: direction, local solar time (from its RA on the J2000 ecliptic), shadow at the perigee
-        d = math.sqrt(sx * sx + sy * sy + sz * sz)
-        ux, uy, uz = sx / d, sy / d, sz / d
-        ra = math.atan2(uy, ux)
-        dec = math.atan(math.sin(ra) * _TAN_EPS0)
-        vx, vy, vz = math.cos(dec) * math.cos(ra), math.cos(dec) * math.sin(ra), math.sin(dec)
-        qx, qy = p00 * vx + p01 * vy + p02 * vz, p10 * vx + p11 * vy + p12 * vz
-        sun_lon = math.atan2(c * qy - s * qx, c * qx + s * qy)
-        hours = (12.0 + (lon - sun_lon) * (12.0 / math.pi)) % 24.0
-        if hours >= 24.0:
-            hours = 0.0 * hours
-        row = (oa, oe, oi, oraan, oargp, oM, alt, lat, lon, hours, ux, uy, uz,
-               1.0 if _shadow(px, py, pz, sx, sy, sz, True) < 1.0 else 0.0)
-        for k in range(14):
-            out[m, k] = row[k]
+        _write_pass(m, t, oa, oe, oi, oraan, oargp, oM, sx, sy, sz, out, frame, r_perigee)
 
 
 THRESHOLD = 500
