@@ -64,6 +64,10 @@ class PropagationModel:
     torques : TorqueModel or None
         Environmental torques over the arc before each pass (``propagator/torques/between_passes.py``);
         None for none (and no ``spin_rate`` record).
+    orbit_map : OrbitMap or None
+        Members' orbits as a nominal orbit plus a linear map per pass (``propagator/loop/orbit_map.py``:
+        an ``OrbitMap`` built for this model's mu, j2 and luni_solar; needs no drag decay); None: each
+        member's orbit stepped exactly.
     """
 
     coefficients: TorqueCoefficients
@@ -80,6 +84,7 @@ class PropagationModel:
     luni_solar: bool = False
     co_rotation: bool = True
     torques: TorqueModel | None = None
+    orbit_map: object = None
 
     def __post_init__(self):
         if not isinstance(self.coefficients, TorqueCoefficients):
@@ -103,6 +108,12 @@ class PropagationModel:
                                positive("ballistic_coefficient", self.ballistic_coefficient, unit="m^2/kg"))
         if self.torques is not None and not isinstance(self.torques, TorqueModel):
             raise ValueError(f"torques must be a TorqueModel or None, got {type(self.torques).__name__}")
+        if self.orbit_map is not None:
+            built_for = getattr(self.orbit_map, "built_for", None)
+            if built_for != (self.mu, self.j2, self.luni_solar) or self.ballistic_coefficient is not None:
+                raise ValueError(f"orbit_map must be an OrbitMap built for this model (mu, j2, luni_solar = {self.mu}, "
+                                 f"{self.j2}, {self.luni_solar}) without drag decay, got {built_for!r} with "
+                                 f"ballistic_coefficient {self.ballistic_coefficient}")
 
 
 def check_member_arrays(model: PropagationModel, n: int) -> None:

@@ -26,7 +26,8 @@ the Monte Carlo without orbit dispersions) the geometry, the stops and the atmos
 *all* passes are computed before the loop in one vector call each
 (``pass_geometry.pass_schedule``; an NRLMSIS run is one fly-through MSIS call) and the
 geometry fields are recorded in one operation each.  Otherwise the geometry is computed pass
-by pass (once per pass for members sharing one orbit).  For dispersed orbits,
+by pass (once per pass for members sharing one orbit), or with ``model.orbit_map`` from the
+nominal orbit's passes and a linear map (``orbit_map.py``).  For dispersed orbits,
 ``density_sampling="reference"`` calls the atmosphere once per pass at the median perigee
 and scales each member by the local exponential profile.  An atmosphere with per-member
 indices (``n_members`` set, e.g. ``NRLMSISAtmosphere.with_member_indices`` for dispersed
@@ -193,7 +194,8 @@ def propagate_ensemble(
                     progress(1)
         else:
             for k in range(n_revolutions):
-                geo = next_pass_geometry(cur.elements(), model, end_ns)
+                geo = (next_pass_geometry(cur.elements(), model, end_ns) if model.orbit_map is None
+                       else model.orbit_map.pass_geometry(k, cur.mean, cur.epoch, model, end_ns))
                 recorder.geometry(slice(k, k + 1), geo)
                 recorder.step(k, step(cur, geo))
                 if progress is not None:
