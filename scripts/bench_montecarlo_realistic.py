@@ -132,14 +132,18 @@ sigma = 0.1
 """
 
 
-def scenario_file(folder: Path, name: str, dispersions: str = "", member_indices: str = "table") -> Path:
-    """gto-ariane with ``dispersions`` appended and the given ``atmosphere.member_indices``."""
+def scenario_file(folder: Path, name: str, dispersions: str = "", member_indices: str = "table",
+                  member_orbits: str = "linear") -> Path:
+    """gto-ariane with ``dispersions`` appended, ``atmosphere.member_indices`` and ``propagation.member_orbits``."""
     text = resources.files("gtoattitude.scenarios.builtin").joinpath("gto-ariane.toml").read_text()
-    head, found, tail = text.partition("version = 2.1\n")
-    if not found:
-        raise SystemExit("gto-ariane.toml: its [atmosphere] version line changed; update scenario_file")
+    for line, key, value in (("version = 2.1\n", "member_indices", member_indices),
+                             ("j2 = true\n", "member_orbits", member_orbits)):
+        head, found, tail = text.partition(line)
+        if not found:
+            raise SystemExit(f"gto-ariane.toml: its {line.strip()!r} line changed; update scenario_file")
+        text = head + found + f'{key} = "{value}"\n' + tail
     path = folder / f"{name}.toml"
-    path.write_text(head + found + f'member_indices = "{member_indices}"\n' + tail + dispersions)
+    path.write_text(text + dispersions)
     return path
 
 
@@ -187,6 +191,8 @@ def main(argv=None) -> int:
             "realistic, shared orbit, table": scenario_file(folder, "table", MEMBERS),
             "realistic, shared orbit, direct": scenario_file(folder, "direct", MEMBERS, "direct"),
             "realistic + injection orbit": scenario_file(folder, "orbit", MEMBERS + ORBIT),
+            "realistic + orbit, exact orbits": scenario_file(folder, "orbit-exact", MEMBERS + ORBIT,
+                                                             member_orbits="exact"),
             "realistic + orbit, direct": scenario_file(folder, "orbit-direct", MEMBERS + ORBIT, "direct"),
             "orbit, scenario's indices": scenario_file(folder, "orbit-only", BODY + ORBIT),
             "orbit, scenario's, direct": scenario_file(folder, "orbit-only-direct", BODY + ORBIT, "direct"),

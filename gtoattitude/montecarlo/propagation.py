@@ -61,6 +61,7 @@ from ..models.vectors import angle_between
 from ..propagator.orbit.j2 import mean_anomaly_rate, mean_to_osculating, propagate_mean_elements
 from ..propagator.orbit.luni_solar import advance_mean_elements, luni_solar_rates
 from ..propagator.orbit.kepler import KeplerElements, mean_motion, propagate_kepler, state_vectors
+from ..propagator.loop.orbit_map import OrbitMap
 from ..propagator.loop.pass_geometry import pass_schedule
 from ..propagator.loop.revolutions import propagate_ensemble
 from ..propagator.loop.state import ACTIVE, EnsembleState
@@ -250,16 +251,37 @@ class ScenarioEnsembleModel:
         # nominal indices: the shared atmosphere (one MSIS point per pass for a shared orbit, not one per
         # member) gives the same numbers bit for bit (tests/models/test_atmosphere.py)
         members = atm.with_member_indices(**offsets) if any(np.any(d != 0.0) for d in offsets.values()) else atm
-        model = self.setup.model
-        if atm.member_indices == "table" and model.density_sampling != "reference":
-            nominal = self.nominal_inputs()
-            shared = model.ballistic_coefficient is None and all(
-                np.all(inputs[name][rows] == nominal[name]) for name in _ORBIT_INPUTS)
+        if atm.member_indices == "table" and self.setup.model.density_sampling != "reference":
+            shared = self._shared_orbit(inputs, rows)
             if not shared and references() is not None:
                 return PerigeeTableAtmosphere(members, references())
             if not shared and members is not atm:
                 return dataclasses.replace(members, member_indices="direct")
         return members
+
+    def _shared_orbit(self, inputs, rows: slice) -> bool:
+        """True when the members ``rows`` fly one orbit: no drag decay, orbit and epoch inputs all nominal."""
+        nominal = self.nominal_inputs()
+        return self.setup.model.ballistic_coefficient is None and all(
+            np.all(inputs[name][rows] == nominal[name]) for name in _ORBIT_INPUTS)
+
+    def _orbit_map(self, inputs, rows: slice, orbit_map: Callable[[], OrbitMap]) -> OrbitMap | None:
+        """The linear orbit map for members ``rows`` with dispersed orbits (``propagation.member_orbits = "linear"``,
+        no drag decay), else None (each member's orbit stepped exactly)."""
+        s = self.setup
+        if (s.member_orbits != "linear" or s.model.ballistic_coefficient is not None or self.n_revolutions == 0
+                or self._shared_orbit(inputs, rows)):
+            return None
+        return orbit_map()
+
+    def orbit_map(self) -> OrbitMap:
+        """The nominal orbit's first ``n_revolutions`` passes and their linear maps (``propagator/loop/orbit_map.py``).
+
+        Members with dispersed orbits fly them; a function of the scenario alone, so the same
+        for every chunk.  Needs a model without drag decay.
+        """
+        nominal = {name: np.array([value]) for name, value in self.nominal_inputs().items()}
+        return OrbitMap.of(self._elements(nominal), self.setup.model, self.n_revolutions)
 
     def reference_perigees(self) -> ReferencePerigees | None:
         """The nominal orbit's first ``n_revolutions`` + 1 perigees (no drag decay), or None if it makes none.
@@ -360,12 +382,14 @@ class ScenarioEnsembleModel:
         ]
         z_final, path, status = np.empty_like(z0), np.empty(n), np.empty(n, dtype=np.int8)
         references = functools.cache(self.reference_perigees)  # computed if some group needs them
+        orbit_map = functools.cache(self.orbit_map)
         for start, stop, generators, block in groups:
             rows = slice(int(start), int(stop))
             model = dataclasses.replace(
                 self.setup.model, variability=variability, density_multiplier=inputs["density_multiplier"][rows],
                 coefficients=TorqueCoefficients(**{f: c[rows] for f, c in coefficients.items()}),
                 atmosphere=self._atmosphere(inputs, rows, references), torques=self._torques(inputs, rows),
+                orbit_map=self._orbit_map(inputs, rows, orbit_map),
             )
             state = EnsembleState(elements[rows], z0[rows], inputs["angular_momentum"][rows])
             history = propagate_ensemble(state, model, n_revolutions=self.n_revolutions, rng=generators,

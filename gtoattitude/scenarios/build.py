@@ -79,6 +79,9 @@ class ScenarioSetup:
         prints them.
     speeds : FlowSpeeds or None
         v_i and v_m of ``flow``: given in ``[flow]`` (overriding) or derived at the first pass.
+    member_orbits : {"linear", "exact"}
+        ``propagation.member_orbits``: how a Monte Carlo flies dispersed orbits
+        (``montecarlo/propagation.py``).
     """
 
     elements: KeplerElements
@@ -92,6 +95,7 @@ class ScenarioSetup:
     torques: TorqueModel | None = None
     warnings: tuple[str, ...] = ()
     speeds: FlowSpeeds | None = None
+    member_orbits: str = "linear"
 
     def initial_state(self, n_members: int = 1) -> EnsembleState:
         """``n_members`` identical copies of the scenario's initial state."""
@@ -410,7 +414,7 @@ def build_setup(scenario: Scenario, *, n_revolutions: int | None = None) -> Scen
                                     att["nutation_time_constant_s"])
         warn += () if message is None else (f"{scenario.name}: {message}",)
     return ScenarioSetup(elements, spin_axis, angular_momentum, body, flow, model, int(revolutions), end_epoch,
-                         torques, warn, derived)
+                         torques, warn, derived, prop["member_orbits"])
 
 
 def block_generators(seed: int | None, n_members: int, block: int = BLOCK_MEMBERS) -> list[np.random.Generator]:
