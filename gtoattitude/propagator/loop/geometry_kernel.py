@@ -182,12 +182,22 @@ def _write_pass(m, t, oa, oe, oi, oraan, oargp, oM, sx, sy, sz, out, frame, r_pe
     """Row m of the outputs from the osculating elements at the pass (epoch t, UTC ns) and the Sun (m, EME2000):
     the perigee frame A, the actual perigee, its geodetic coordinates, the Sun's direction, local solar time
     and the shadow there."""
+    A, px, py, pz = _perigee_point(oa, oe, oi, oraan, oargp)
+    alt, lat, lon, hours = _earth_fixed_point(t, px, py, pz, sx, sy, sz)
+    _store(m, A, px, py, pz, (oa, oe, oi, oraan, oargp, oM, alt, lat, lon, hours), sx, sy, sz, out, frame, r_perigee)
+
+
+@helper
+def _perigee_point(oa, oe, oi, oraan, oargp):
+    """The perigee frame A (9 entries) and the actual perigee r_p xi_p, m, EME2000."""
     A = _frame(oi, oraan, oargp)
-    for k in range(9):
-        frame[m, k // 3, k % 3] = A[k]
     rp = oa * (1.0 - oe)
-    px, py, pz = rp * A[0], rp * A[1], rp * A[2]
-    r_perigee[m, 0], r_perigee[m, 1], r_perigee[m, 2] = px, py, pz
+    return A, rp * A[0], rp * A[1], rp * A[2]
+
+
+@helper
+def _earth_fixed_point(t, px, py, pz, sx, sy, sz):
+    """(altitude, latitude, longitude, local solar time h) of the perigee p at epoch t with the Sun s."""
     # geodetic perigee: R3(GMST) P, then Bowring (``models.earth.ecef_to_geodetic``)
     T, theta = _earth_fixed(t)
     p00, p01, p02, p10, p11, p12, p20, p21, p22 = _precession(T)
@@ -209,9 +219,9 @@ def _write_pass(m, t, oa, oe, oi, oraan, oargp, oM, sx, sy, sz, out, frame, r_pe
     lat = math.atan2(w, u)
     alt = p * cos_lat + z * sin_lat - R_EARTH * math.sqrt(1.0 - _E2 * (sin_lat * sin_lat))
     lon = math.atan2(y, x)
-    # the Sun: direction, local solar time (from its RA on the J2000 ecliptic), shadow at the perigee
+    # local solar time, from the Sun's RA on the J2000 ecliptic
     d = math.sqrt(sx * sx + sy * sy + sz * sz)
-    ux, uy, uz = sx / d, sy / d, sz / d
+    ux, uy = sx / d, sy / d
     ra = math.atan2(uy, ux)
     dec = math.atan(math.sin(ra) * _TAN_EPS0)
     vx, vy, vz = math.cos(dec) * math.cos(ra), math.cos(dec) * math.sin(ra), math.sin(dec)
@@ -220,10 +230,21 @@ def _write_pass(m, t, oa, oe, oi, oraan, oargp, oM, sx, sy, sz, out, frame, r_pe
     hours = (12.0 + (lon - sun_lon) * (12.0 / math.pi)) % 24.0
     if hours >= 24.0:
         hours = 0.0 * hours
-    row = (oa, oe, oi, oraan, oargp, oM, alt, lat, lon, hours, ux, uy, uz,
-           1.0 if _shadow(px, py, pz, sx, sy, sz, True) < 1.0 else 0.0)
-    for k in range(14):
+    return alt, lat, lon, hours
+
+
+@helper
+def _store(m, A, px, py, pz, row, sx, sy, sz, out, frame, r_perigee):
+    """Row m: frame[m] = A, r_perigee[m] = p, out[m] = the 10 values ``row`` (``OUTPUTS`` a .. local_solar_time),
+    the Sun's direction and the conical shadow at p."""
+    for k in range(9):
+        frame[m, k // 3, k % 3] = A[k]
+    r_perigee[m, 0], r_perigee[m, 1], r_perigee[m, 2] = px, py, pz
+    for k in range(10):
         out[m, k] = row[k]
+    d = math.sqrt(sx * sx + sy * sy + sz * sz)
+    out[m, 10], out[m, 11], out[m, 12] = sx / d, sy / d, sz / d
+    out[m, 13] = 1.0 if _shadow(px, py, pz, sx, sy, sz, True) < 1.0 else 0.0
 
 
 def _kernel(a, e, i, raan, argp, M, epoch, mu, luni_solar, j2, out, frame, r_perigee):

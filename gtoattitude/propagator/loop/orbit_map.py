@@ -11,13 +11,15 @@ orbit's own state x_ref(k) before pass k:
 x = (a, e, i, Omega, omega, M, t): the J2 mean elements (EME2000; Omega and omega differences
 wrapped to (-pi, pi]) and the UTC epoch in s before the pass; x' = (a, e, i, Omega, omega, t)
 at the pass (a is constant without drag, M = 0 there); o the osculating a, e, i, Omega,
-omega, M at the pass.  T_k (5 x 7: e, i, Omega, omega, t of x') and S_k (6 x 6) are central
+omega, M at the pass and the perigee's WGS 84 coordinates and local solar time (:data:`VALUES`;
+the altitude as its difference from the perigee radius a (1 - e), which is taken from the mapped a
+and e: a (1 - e) is not linear in them).  T_k (5 x 7: e, i, Omega, omega, t of x') and S_k (10 x 6) are central
 differences, steps :data:`STEPS`, of the exact per-pass functions on the nominal orbit
 (``pass_geometry.next_perigee_mean``: J2 and with ``model.luni_solar`` the Sun and Moon;
-``pass_geometry.geometry_at``).  Everything else of the pass -- perigee frame, perigee point and
-its WGS 84 coordinates, Sun, local solar time, shadow, stops -- is computed from the mapped
-elements as the exact path computes it from its own (``orbit_map_kernel.py``, with the
-geometry kernel's pass point; :meth:`OrbitMap.pass_geometry_reference` in numpy).
+``pass_geometry.geometry_at``).  The rest of the pass -- perigee frame and point, Sun, shadow,
+stops -- is computed from the mapped values as the exact path computes it from its own
+(``orbit_map_kernel.py``, with the geometry kernel's helpers; :meth:`OrbitMap.pass_geometry_reference`
+in numpy).
 
 What it neglects: the second-order terms of (1)-(2), which grow as the square of the deviation
 and accumulate over the passes.  Measured against the exact per-member path on gto-ariane
@@ -49,6 +51,11 @@ STATE = ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch")
 """Components of x in Eq. (1) (SI, rad, s)."""
 LIMITS = np.array([35e3, 2e-3, 0.005, 0.01, 0.01, 0.01, 12 * 3600.0])
 """|x_m - x_ref(k)| up to which a member is mapped, per component of :data:`STATE` (m, -, rad, rad, rad, rad, s)."""
+VALUES = ("a", "e", "i", "raan", "argp", "mean_anomaly", "altitude_minus_radius", "latitude", "longitude",
+          "local_solar_time")
+"""Rows of o in Eq. (2): the osculating elements, the perigee's WGS 84 altitude minus its radius a (1 - e),
+latitude and longitude (m, rad) and local solar time (in rad of the Earth's turn relative to the Sun, so that
+its differences wrap as angles)."""
 STEPS = np.array([10e3, 5e-4, 2e-3, 2e-3, 2e-3, 2e-3, 1800.0])
 """Half-widths of the central differences of T_k and S_k, per component of :data:`STATE`."""
 _WRAPPED = (3, 4)  # Omega, omega: differences to (-pi, pi]; M is compared within one revolution
@@ -124,12 +131,12 @@ class OrbitMap:
     """(P, 6) nominal mean elements at pass k (M = 0)."""
     after_epoch: np.ndarray
     """(P,) the pass epochs."""
-    osculating: np.ndarray
-    """(P, 6) nominal osculating elements at pass k."""
+    values: np.ndarray
+    """(P, 10) nominal :data:`VALUES` at pass k."""
     transition: np.ndarray
     """(P, 5, 7) T_k: d(e, i, Omega, omega, t at the pass) / d(x before it)."""
     sensitivity: np.ndarray
-    """(P, 6, 6) S_k: d(osculating a, e, i, Omega, omega, M) / d(a, e, i, Omega, omega, t at the pass)."""
+    """(P, 10, 6) S_k: d(:data:`VALUES`) / d(a, e, i, Omega, omega, t at the pass)."""
     built_for: tuple
     """(mu, j2, luni_solar) of the model the map was built with."""
 
@@ -153,7 +160,7 @@ class OrbitMap:
             return _rows(nxt)[:, 1:5], nxt.epoch.astype("datetime64[ns]").astype(np.int64)
 
         def osculate(rows, epoch_ns):
-            return geometry_at(_elements(rows, epoch_ns, "mean"), model).osculating, epoch_ns
+            return _values(geometry_at(_elements(rows, epoch_ns, "mean"), model)), epoch_ns
 
         # near-circular or near-equatorial passes (omega or Omega ill-defined) and those after them stay exact
         regular = [(x[:, 1] > 2.0 * LIMITS[1]) & (np.abs(np.cos(x[:, 2])) < np.cos(2.0 * LIMITS[2]))
@@ -162,9 +169,10 @@ class OrbitMap:
         before, before_epoch, after, after_rows, after_epoch = (x[:n] for x in (before, before_epoch, after,
                                                                                   after_rows, after_epoch))
         transition = _central_differences(step, before, before_epoch, range(7), [2, 3])
-        sensitivity = _central_differences(osculate, after_rows, after_epoch, (0, 1, 2, 3, 4, 6), [3, 4, 5])[:, :-1]
-        return cls(before, before_epoch, after_rows, after_epoch, geometry_at(after, model).osculating,
-                   transition, sensitivity, (float(model.mu), bool(model.j2), bool(model.luni_solar)))
+        sensitivity = _central_differences(osculate, after_rows, after_epoch, (0, 1, 2, 3, 4, 6),
+                                           [3, 4, 5, 8, 9])[:, :-1]
+        return cls(before, before_epoch, after_rows, after_epoch, _values(geometry_at(after, model)), transition,
+                   sensitivity, (float(model.mu), bool(model.j2), bool(model.luni_solar)))
 
     @property
     def n_passes(self) -> int:
@@ -212,9 +220,13 @@ class OrbitMap:
         at_pass = np.concatenate([mean_in[:, :1], self.after[k, 1:5] + y[:, :4], np.zeros((len(y), 1))], axis=1)
         pass_ns = self.after_epoch[k] + np.rint(y[:, 4] * 1e9).astype(np.int64)
         dz = np.concatenate([dx[:, :1], y], axis=1)  # (N, 6): a, e, i, Omega, omega, t at the pass
-        osc = self.osculating[k] + _linear(dz, self.sensitivity[k])
-        mapped = geometry_from_osculating(_elements(at_pass, pass_ns, "mean"), _elements(osc, pass_ns, "osculating"),
-                                          model, end_ns)
+        o = self.values[k] + _linear(dz, self.sensitivity[k])
+        hours = np.mod(o[:, 9], 2.0 * np.pi) * (12.0 / np.pi)
+        earth_fixed = (o[:, 0] * (1.0 - o[:, 1]) + o[:, 6], o[:, 7], _wrap(o[:, 8]),
+                       np.where(hours >= 24.0, 0.0, hours))
+        mapped = geometry_from_osculating(_elements(at_pass, pass_ns, "mean"), _elements(o[:, :6], pass_ns,
+                                                                                          "osculating"),
+                                          model, end_ns, earth_fixed)
         if inside.all():
             return mapped
         exact = next_pass_geometry(_elements(mean[~inside], epoch_ns[~inside], "mean"), model, end_ns)
@@ -226,6 +238,13 @@ def _replaced(field, rows, value):
     out = field if field.flags.writeable else field.copy()
     out[rows] = value
     return out
+
+
+def _values(geo: PassGeometry) -> np.ndarray:
+    """:data:`VALUES` (L, 10) of a pass geometry."""
+    radius = geo.osculating[:, 0] * (1.0 - geo.osculating[:, 1])
+    return np.concatenate([geo.osculating, np.stack([geo.altitude - radius, geo.latitude, geo.longitude,
+                                                     geo.local_solar_time * (np.pi / 12.0)], axis=-1)], axis=-1)
 
 
 def _merged(inside, mapped, exact):

@@ -2,9 +2,8 @@
 
 Per member: the deviation from the nominal state before the pass and its test against
 ``orbit_map.LIMITS``; the linear maps T_k and S_k (sums in the order of ``orbit_map._linear``);
-then, from the mapped osculating elements, what ``loop/geometry_kernel.py`` computes after its
-mean-to-osculating step (``_write_pass``: perigee frame, perigee point, WGS 84 coordinates, Sun,
-local solar time, shadow).  The readable reference is ``OrbitMap.pass_geometry_reference``
+then, from the mapped values, the perigee frame and point, the Sun and the shadow by the helpers
+of ``loop/geometry_kernel.py`` (``_perigee_point``, ``_store``).  The readable reference is ``OrbitMap.pass_geometry_reference``
 (numpy, through ``pass_geometry.geometry_from_osculating``); the two agree to rounding
 (tests/propagator/test_orbit_map.py), not bit for bit (numpy's vectorised functions round
 differently from libm).  A ``gtoattitude._jit.Kernel``: plain and compiled give the same bits, and
@@ -18,7 +17,7 @@ import numpy as np
 
 from ..._jit import Kernel, helper
 from ..orbit.luni_solar_kernel import _sun_position, _wrap
-from .geometry_kernel import OUTPUTS, _write_pass
+from .geometry_kernel import OUTPUTS, _perigee_point, _store
 
 _PI = np.pi
 _TWO_PI = 2.0 * np.pi
@@ -30,11 +29,11 @@ def _signed(x):
     return (x + _PI) % _TWO_PI - _PI
 
 
-def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, osculating, T, S, out, frame, r_perigee,
+def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, values, T, S, out, frame, r_perigee,
             at_pass, pass_epoch, inside):
     """Per member m: inside[m], out[m] (``OUTPUTS``), frame[m], r_perigee[m], at_pass[m] (e, i, Omega, omega) and
     pass_epoch[m]; for a member not inside, those of the nominal pass (with the member's a)."""
-    dx, dz, y, o = np.empty(7), np.empty(6), np.empty(5), np.empty(6)
+    dx, dz, y, o = np.empty(7), np.empty(6), np.empty(5), np.empty(10)
     for m in range(mean.shape[0]):
         for j in range(6):
             d = mean[m, j] - before[j]
@@ -60,14 +59,20 @@ def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, oscul
         dz[0] = dx[0]
         for r in range(5):
             dz[r + 1] = y[r]
-        for r in range(6):
+        for r in range(10):
             acc = dz[0] * S[r, 0]
             for j in range(1, 6):
                 acc = acc + dz[j] * S[r, j]
-            o[r] = osculating[r] + acc
+            o[r] = values[r] + acc
+        raan, argp = _wrap(o[3]), _wrap(o[4])
+        hours = _wrap(o[9]) * (12.0 / _PI)
+        if hours >= 24.0:
+            hours = 0.0 * hours
+        A, px, py, pz = _perigee_point(o[0], o[1], o[2], raan, argp)
         sx, sy, sz = _sun_position(t)
-        _write_pass(m, t, o[0], o[1], o[2], _wrap(o[3]), _wrap(o[4]), _wrap(o[5]), sx, sy, sz, out, frame,
-                    r_perigee)
+        alt = o[0] * (1.0 - o[1]) + o[6]
+        _store(m, A, px, py, pz, (o[0], o[1], o[2], raan, argp, _wrap(o[5]), alt, o[7], _signed(o[8]), hours), sx, sy,
+               sz, out, frame, r_perigee)
 
 
 THRESHOLD = 2_000
@@ -92,6 +97,6 @@ def mapped_geometry(mean, epoch_ns, k: int, orbit_map, limits, *, path=None):
     at_pass, pass_epoch = np.empty((n, 4)), np.empty(n, dtype=np.int64)
     om = orbit_map
     _KERNEL.pick(n, path=path)(mean, epoch_ns, om.before[k], np.int64(om.before_epoch[k]), limits, om.after[k],
-                               np.int64(om.after_epoch[k]), om.osculating[k], om.transition[k], om.sensitivity[k],
+                               np.int64(om.after_epoch[k]), om.values[k], om.transition[k], om.sensitivity[k],
                                out, frame, r_perigee, at_pass, pass_epoch, inside)
     return inside, out, frame, r_perigee, at_pass, pass_epoch

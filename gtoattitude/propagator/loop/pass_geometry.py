@@ -176,16 +176,21 @@ def geometry_at_reference(mean: KeplerElements, model: PropagationModel, end_ns=
 
 
 def geometry_from_osculating(mean: KeplerElements, osc: KeplerElements, model: PropagationModel,
-                             end_ns=None) -> PassGeometry:
+                             end_ns=None, earth_fixed=None) -> PassGeometry:
     """The pass geometry at mean perigees ``mean`` whose osculating elements are ``osc``: perigee frame, WGS 84
-    perigee point, Sun, local solar time and shadow from the models' numpy functions."""
+    perigee point, Sun, local solar time and shadow from the models' numpy functions.
+
+    ``earth_fixed``: the perigee's (altitude, latitude, longitude, local solar time) when known
+    (``orbit_map.py``), else computed here.
+    """
     r_p = perigee_position(osc)
-    lat, lon, alt = geodetic_from_eci(r_p, mean.epoch)
     sun_m = sun_position(mean.epoch)  # once, for the direction and the shadow
     sun = sun_m / np.linalg.norm(sun_m, axis=-1, keepdims=True)
-    return _assembled(mean, osc, perigee_frame(osc), alt, lat, lon,
-                      local_solar_time(lon, mean.epoch, np.arctan2(sun[..., 1], sun[..., 0])), sun,
-                      in_eclipse(r_p, mean.epoch, sun=sun_m), model, end_ns)
+    if earth_fixed is None:
+        lat, lon, alt = geodetic_from_eci(r_p, mean.epoch)
+        earth_fixed = alt, lat, lon, local_solar_time(lon, mean.epoch, np.arctan2(sun[..., 1], sun[..., 0]))
+    return _assembled(mean, osc, perigee_frame(osc), *earth_fixed, sun, in_eclipse(r_p, mean.epoch, sun=sun_m), model,
+                      end_ns)
 
 
 def _assembled(mean, osc, frame, alt, lat, lon, lst, sun, eclipse, model, end_ns) -> PassGeometry:
