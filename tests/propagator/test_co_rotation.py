@@ -76,6 +76,34 @@ def test_bad_air_angular_velocity_is_refused():
         _kick([0.0, 0.6, 0.8], 37.5e3, "asymptotic", omega=[0.0, 0.0, np.nan])
 
 
+@pytest.mark.parametrize("per_member_air", [False, True])
+def test_a_line_of_members_flows_through_the_kernel_as_the_array_path_bit_for_bit(jit_path, per_member_air):
+    """The loop of co_rotation_kernel.py (plain and compiled) against the array path, 400 random GTO members;
+    a member with e' outside (0, 1) is refused with the array path's message."""
+    from gtoattitude.propagator.kick import co_rotation
+    from gtoattitude.propagator.orbit.kepler import KeplerElements
+
+    rng = np.random.default_rng(6)
+    n = 400
+    a, e = rng.uniform(2.0e7, 3.0e7, n), rng.uniform(0.6, 0.8, n)
+    angles = [rng.uniform(0.0, hi, n) for hi in (np.pi, 2 * np.pi, 2 * np.pi)]
+    frame = perigee_frame(KeplerElements(a, e, *angles, np.zeros(n), np.datetime64("2020-01-01")))
+    H_p = rng.uniform(3e4, 7e4, n)
+    omega = EARTH_ROTATION * rng.uniform(0.5, 1.5, (n, 1)) if per_member_air else EARTH_ROTATION
+    ours, reference = flow_pass(a, e, frame, H_p, omega), co_rotation._flow_pass_arrays(a, e, frame, H_p, omega,
+                                                                                          MU_EARTH)
+    for got, want in zip(ours, reference):
+        assert got.shape == want.shape
+        np.testing.assert_array_equal(got, want)
+    # nearly circular, prograde in the equator: the slower relative flow's pass is not an ellipse
+    a[7], e[7], frame[7], omega = 6.9e6, 1e-3, np.eye(3), EARTH_ROTATION
+    with pytest.raises(ValueError) as caught:
+        co_rotation._flow_pass_arrays(a, e, frame, H_p, omega, MU_EARTH)
+    with pytest.raises(ValueError, match=r"1 of 400 do not \(first: index 7"):
+        flow_pass(a, e, frame, H_p, omega)
+    assert "1 of 400 do not (first: index 7" in str(caught.value)
+
+
 def test_one_member_flow_pass_is_the_array_path_bit_for_bit():
     """The scalar path of one member (``_flow_pass_one``) against the array path, over random GTOs
     and air angular velocities, for member shapes (), (1,) and (1, 1)."""

@@ -43,7 +43,6 @@ Symbols: Omega air angular velocity (rad/s, inertial), (xi_p, eta_p, zeta_p) per
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -120,19 +119,24 @@ def flow_pass(a, e, perigee_frame, H_p, air_angular_velocity=EARTH_ROTATION, mu:
 
     Notes
     -----
-    Inputs are validated by the caller (``kick.kick_from_coefficients``).  Costs ~20 numpy
-    operations over the members.
+    Inputs are validated by the caller (``kick.kick_from_coefficients``).  One member and a
+    line of members go through ``co_rotation_kernel.py`` (the same numbers as the numpy array path,
+    which serves other shapes).
     """
     a, e, H_p = (np.asarray(x, dtype=float) for x in (a, e, H_p))
     frame = np.asarray(perigee_frame, dtype=float)
     omega = np.asarray(air_angular_velocity, dtype=float)
     if a.size == 1 and e.size == 1 and H_p.size == 1 and frame.size == 9 and omega.size == 3:
         return _flow_pass_one(a, e, frame, H_p, omega, float(mu))
+    shape = np.broadcast_shapes(a.shape, e.shape, H_p.shape, frame.shape[:-2], omega.shape[:-1])
+    if len(shape) == 1:
+        return _flow_pass_members(a, e, frame, H_p, omega, float(mu))
     return _flow_pass_arrays(a, e, frame, H_p, omega, mu)
 
 
 def _flow_pass_arrays(a, e, frame, H_p, omega, mu) -> FlowPass:
-    """`flow_pass` over arrays of members (float64 inputs): the reference of `_flow_pass_one`."""
+    """`flow_pass` over arrays of members (float64 inputs): the readable reference of ``co_rotation_kernel.py``
+    (and the path of members in more than one dimension)."""
     xi, eta = frame[..., 0, :], frame[..., 1, :]
     r_p = a * (1.0 - e)
     v_p = np.sqrt(mu / a * (1.0 + e) / (1.0 - e))
@@ -168,68 +172,31 @@ def _bad_pass(e_new, e) -> ValueError:
     )
 
 
-def _cross3(a, b) -> tuple[float, float, float]:
-    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
-
-
-def _dot3(a, b) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
 def _flow_pass_one(a_arr, e_arr, frame, H_arr, omega_arr, mu: float) -> FlowPass:
-    """`flow_pass` of one member with Python floats: the operations of the array path in its order
-    (IEEE-exact + - * / and sqrt; powers as numpy computes them), so the same numbers without
-    ~60 numpy calls on one-element arrays (tests/propagator/test_co_rotation.py compares the two)."""
+    """`flow_pass` of one member: ``co_rotation_kernel._flow_pass_of`` on Python floats (the array path's numbers
+    bit for bit, without ~60 numpy calls on one-element arrays)."""
+    from .co_rotation_kernel import _flow_pass_of
+
     shape = np.broadcast_shapes(a_arr.shape, e_arr.shape, H_arr.shape, frame.shape[:-2], omega_arr.shape[:-1])
-    a, e, H_p = float(a_arr.reshape(-1)[0]), float(e_arr.reshape(-1)[0]), float(H_arr.reshape(-1)[0])
-    rows = frame.reshape(3, 3).tolist()
-    xi, eta = rows[0], rows[1]
-    omega = omega_arr.reshape(3).tolist()
-    sqrt = math.sqrt
-    r_p = a * (1.0 - e)
-    v_p = sqrt(mu / a * (1.0 + e) / (1.0 - e))
-    c = _cross3(omega, [r_p * x for x in xi])
-    u = [v_p * eta[k] - c[k] for k in range(3)]
-    V = sqrt(_dot3(u, u))
-    eta_new = [x / V for x in u]
-    g = -(mu / (r_p * r_p))
-    c = _cross3(omega, [v_p * x for x in eta])
-    du = [g * xi[k] - c[k] for k in range(3)]
-    along = _dot3(du, eta_new)
-    across = [du[k] - along * eta_new[k] for k in range(3)]
-    turn = sqrt(_dot3(across, across))
-    xi_new = [-x / turn for x in across]
-    frame_new = np.array([xi_new, eta_new, _cross3(xi_new, eta_new)])
-    varpi = turn / V
-    r_p_new = sqrt(mu / (varpi * V))
-    e_new = V * V * r_p_new / mu - 1.0
-    if not (0.0 < e_new < 1.0):
-        raise _bad_pass(np.full(shape, e_new), e_arr)
-    a_new = r_p_new / (1.0 - e_new)
-    # _matched_beta
-    beta = a * e / H_p
-    w2 = _dot3(omega, omega)
-    norm = sqrt(w2 if w2 > 0.0 else 1.0)
-    k = [x / norm for x in omega]
-    k_xi, k_eta = _dot3(k, xi), _dot3(k, eta)
-    s_e2 = 1.0 - e * e
-    r1 = a * (1.0 - e)
-    f0 = w2 * (r1 * r1) * (1.0 - k_xi * k_xi)
-    f2 = 2.0 * w2 * a * a * ((1.0 - e) * e - s_e2 * (k_eta * k_eta) + (1.0 - e) * (k_xi * k_xi))
-    cc = 2.0 * sqrt(mu * a * s_e2) * _dot3(omega, _cross3(xi, eta))
-    root_mu_a, t = sqrt(mu * a), sqrt(float(np.power(np.float64(a), 3)) / mu)
-    G0 = root_mu_a * (1.0 + e) + t * (1.0 - e) * (f0 - cc)
-    G2 = -root_mu_a * e + t * (e * (f0 - cc) + (1.0 - e) * f2)
-    integral = sqrt(2.0 * np.pi / beta) * (G0 * (1.0 + 1.0 / (8.0 * beta)) + G2 / (2.0 * beta))
-    g0, g2 = sqrt(mu * a_new) * (1.0 + e_new), -sqrt(mu * a_new) * e_new
-    beta_new = beta
-    for _ in range(BETA_ITERATIONS):
-        q = (g0 * (1.0 + 1.0 / (8.0 * beta_new)) + g2 / (2.0 * beta_new)) / integral
-        beta_new = 2.0 * np.pi * (q * q)
-    H_p_new = a_new * e_new / beta_new
-    ratio = V / v_p
-    return FlowPass(np.full(shape, a_new), np.full(shape, e_new), np.broadcast_to(frame_new, shape + (3, 3)).copy(),
-                    np.full(shape, H_p_new), np.full(shape, ratio * ratio))
+    xi, eta = frame.reshape(3, 3).tolist()[:2]
+    r = _flow_pass_of(float(a_arr.reshape(-1)[0]), float(e_arr.reshape(-1)[0]), *xi, *eta, *omega_arr.reshape(3).tolist(),
+                      float(H_arr.reshape(-1)[0]), mu, BETA_ITERATIONS)
+    if not (0.0 < r[1] < 1.0):
+        raise _bad_pass(np.full(shape, r[1]), e_arr)
+    return FlowPass(np.full(shape, r[0]), np.full(shape, r[1]),
+                    np.broadcast_to(np.reshape(r[2:11], (3, 3)), shape + (3, 3)).copy(), np.full(shape, r[11]),
+                    np.full(shape, r[12]))
+
+
+def _flow_pass_members(a, e, frame, H_p, omega, mu: float) -> FlowPass:
+    """`flow_pass` of N members (shape (N,)) by the loop of ``co_rotation_kernel.py``, plain or compiled as
+    ``gtoattitude._jit``'s switch says: the array path's numbers bit for bit."""
+    from .co_rotation_kernel import flow_pass_members
+
+    out, frame_new = flow_pass_members(a, e, frame, H_p, omega, mu, BETA_ITERATIONS)
+    if not ((out[:, 1] > 0.0) & (out[:, 1] < 1.0)).all():
+        raise _bad_pass(out[:, 1], e)
+    return FlowPass(out[:, 0], out[:, 1], frame_new, out[:, 2], out[:, 3])
 
 
 def _matched_beta(a, e, H_p, xi, eta, omega, a_new, e_new, mu):
@@ -244,7 +211,7 @@ def _matched_beta(a, e, H_p, xi, eta, omega, a_new, e_new, mu):
     f2 = 2.0 * w2 * a * a * ((1.0 - e) * e - s_e2 * k_eta**2 + (1.0 - e) * k_xi**2)  # f''(0)
     # 2 Omega . h, h = r_p x v_p = sqrt(mu a (1 - e^2)) zeta_p
     c = 2.0 * np.sqrt(mu * a * s_e2) * np.sum(omega * _cross(xi, eta), axis=-1)
-    root_mu_a, t = np.sqrt(mu * a), np.sqrt(a**3 / mu)
+    root_mu_a, t = np.sqrt(mu * a), np.sqrt(a * a * a / mu)
     G0 = root_mu_a * (1.0 + e) + t * (1.0 - e) * (f0 - c)
     G2 = -root_mu_a * e + t * (e * (f0 - c) + (1.0 - e) * f2)
     integral = np.sqrt(2.0 * np.pi / beta) * (G0 * (1.0 + 1.0 / (8.0 * beta)) + G2 / (2.0 * beta))
