@@ -133,7 +133,7 @@ sigma = 0.1
 
 
 def scenario_file(folder: Path, name: str, dispersions: str = "", member_indices: str = "table",
-                  member_orbits: str = "linear") -> Path:
+                  member_orbits: str = "map") -> Path:
     """gto-ariane with ``dispersions`` appended, ``atmosphere.member_indices`` and ``propagation.member_orbits``."""
     text = resources.files("gtoattitude.scenarios.builtin").joinpath("gto-ariane.toml").read_text()
     for line, key, value in (("version = 2.1\n", "member_indices", member_indices),

@@ -266,16 +266,16 @@ class ScenarioEnsembleModel:
             np.all(inputs[name][rows] == nominal[name]) for name in _ORBIT_INPUTS)
 
     def _orbit_map(self, inputs, rows: slice, orbit_map: Callable[[], OrbitMap]) -> OrbitMap | None:
-        """The linear orbit map for members ``rows`` with dispersed orbits (``propagation.member_orbits = "linear"``,
+        """The orbit map for members ``rows`` with dispersed orbits (``propagation.member_orbits = "map"``,
         no drag decay), else None (each member's orbit stepped exactly)."""
         s = self.setup
-        if (s.member_orbits != "linear" or s.model.ballistic_coefficient is not None or self.n_revolutions == 0
+        if (s.member_orbits != "map" or s.model.ballistic_coefficient is not None or self.n_revolutions == 0
                 or self._shared_orbit(inputs, rows)):
             return None
         return orbit_map()
 
     def orbit_map(self) -> OrbitMap:
-        """The nominal orbit's first ``n_revolutions`` passes and their linear maps (``propagator/loop/orbit_map.py``).
+        """The nominal orbit's first ``n_revolutions`` passes and their maps (``propagator/loop/orbit_map.py``).
 
         Members with dispersed orbits fly them; a function of the scenario alone, so the same
         for every chunk.  Needs a model without drag decay.

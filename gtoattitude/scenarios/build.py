@@ -79,7 +79,7 @@ class ScenarioSetup:
         prints them.
     speeds : FlowSpeeds or None
         v_i and v_m of ``flow``: given in ``[flow]`` (overriding) or derived at the first pass.
-    member_orbits : {"linear", "exact"}
+    member_orbits : {"map", "exact"}
         ``propagation.member_orbits``: how a Monte Carlo flies dispersed orbits
         (``montecarlo/propagation.py``).
     """
@@ -95,7 +95,7 @@ class ScenarioSetup:
     torques: TorqueModel | None = None
     warnings: tuple[str, ...] = ()
     speeds: FlowSpeeds | None = None
-    member_orbits: str = "linear"
+    member_orbits: str = "map"
 
     def initial_state(self, n_members: int = 1) -> EnsembleState:
         """``n_members`` identical copies of the scenario's initial state."""

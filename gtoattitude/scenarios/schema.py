@@ -869,10 +869,10 @@ SECTIONS: tuple[Section, ...] = (
             Key("luni_solar", "bool", "Apply the Sun and Moon perturbations of the mean elements between passes "
                 "(propagator/orbit/luni_solar.py; needs j2 = true and epochs in 1950-2050).", True),
             Key("member_orbits", "str", "Monte Carlo with a dispersed injection orbit and no drag decay: "
-                "'linear' flies each member as the nominal orbit plus a linear map per pass "
-                "(propagator/loop/orbit_map.py: perigee altitudes within 42 m of 'exact', median 3 m, over 300 "
-                "passes at 2 km / 30 km perigee / apogee dispersions; members beyond its limits exact), 'exact' "
-                "steps every member's orbit.", "linear", choices=("linear", "exact")),
+                "'map' flies each member as the nominal orbit plus a map per pass, linear plus the square of "
+                "each deviation (propagator/loop/orbit_map.py: perigee altitudes within 13 m of 'exact', median "
+                "1 m, over 300 passes at 2 km / 30 km perigee / apogee dispersions; members beyond its limits "
+                "exact), 'exact' steps every member's orbit.", "map", choices=("map", "exact")),
             Key("record", "strs", "Per-pass fields `propagate` writes (names of RECORD_FIELDS in "
                 "propagator/loop/records.py; \"default\", \"all\"; epoch and status always); `--record` overrides; "
                 "empty = every field for one satellite, the fields of `summary` and `plot` for an ensemble.", None),

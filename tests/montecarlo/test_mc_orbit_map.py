@@ -1,4 +1,4 @@
-"""A Monte Carlo with a dispersed injection orbit flies the linear orbit map (``propagation.member_orbits``).
+"""A Monte Carlo with a dispersed injection orbit flies the orbit map (``propagation.member_orbits``).
 
 The independent computation is the same Monte Carlo with every member's orbit stepped exactly
 (``member_orbits = "exact"``).
@@ -48,14 +48,14 @@ def test_dispersed_orbits_fly_the_map_and_the_exact_orbits_within_its_error(aria
         return propagate(state, model, **kwargs)
 
     monkeypatch.setattr("gtoattitude.montecarlo.propagation.propagate_ensemble", spy)
-    linear = _evaluate(ariane, inputs, n)
+    mapped = _evaluate(ariane, inputs, n)
     exact = _evaluate(dataclasses.replace(ariane, setup=dataclasses.replace(ariane.setup, member_orbits="exact")),
                       inputs, n)
     assert maps[0] is not None and maps[0].n_passes == REVS and maps[1] is None
     # after 30 passes the perigees are within ~1 m of the exact ones (tests/propagator/test_orbit_map.py): the
     # densities within ~0.01 %, the attitude change within 1e-4 of itself
-    np.testing.assert_allclose(linear["attitude_change"], exact["attitude_change"], rtol=1e-4)
-    assert not np.array_equal(linear["attitude_change"], exact["attitude_change"])  # the map really served
+    np.testing.assert_allclose(mapped["attitude_change"], exact["attitude_change"], rtol=1e-4)
+    assert not np.array_equal(mapped["attitude_change"], exact["attitude_change"])  # the map really served
 
 
 def test_a_shared_orbit_and_a_dragged_one_fly_without_the_map(ariane, monkeypatch):
@@ -88,5 +88,5 @@ def test_member_orbits_key_is_checked_with_its_line():
     text = text.replace("j2 = true\n", 'j2 = true\nmember_orbits = "variational"\n')
     line = text.splitlines().index('member_orbits = "variational"') + 1
     with pytest.raises(ScenarioError, match=rf"x.toml, line {line}, key 'propagation.member_orbits': must be one of "
-                                            r"'linear', 'exact', got 'variational'"):
+                                            r"'map', 'exact', got 'variational'"):
         parse_scenario(text, "x.toml")

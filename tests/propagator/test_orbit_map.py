@@ -58,13 +58,13 @@ def _fly(model, rows, epoch, n_passes, orbit_map=None):
 
 @pytest.mark.parametrize(("case", "spread", "altitude_m", "epoch_s"), [
     # 1 sigma: perigee 2 km, apogee 30 km, i 0.03 deg, node and perigee 0.1 deg (bench_montecarlo_realistic's);
-    # measured over 1000 members and 300 passes: 42 m (99 % of the members within 33 m, median 3 m) and 9 s
+    # measured over 1000 members and 300 passes: 13 m (99 % of the members within 8 m, median 1 m) and 0.02 s
     ("realistic", dict(perigee=2e3, apogee=30e3, inclination=np.radians(0.03), node=np.radians(0.1),
-                       argp=np.radians(0.1)), 60.0, 15.0),
-    # uniform over the limits (a within 35 km, i 0.005 rad, node and perigee 0.01 rad) and epochs +-1 h:
-    # measured over 1000 members, 170 m (99 % within 62 m) and 9 s
+                       argp=np.radians(0.1)), 20.0, 0.5),
+    # uniform over the limits (a within 50 km, i 0.005 rad, node and perigee 0.01 rad) and epochs +-1 h:
+    # measured over 1000 members, 108 m (99 % within 39 m) and 0.1 s
     ("limits", dict(perigee=0.0, apogee=2 * LIMITS[0] * 0.999, inclination=LIMITS[2], node=LIMITS[3],
-                    argp=LIMITS[4], epoch=3600.0, uniform=True), 200.0, 15.0),
+                    argp=LIMITS[4], epoch=3600.0, uniform=True), 150.0, 0.5),
 ])
 def test_mapped_members_fly_within_the_measured_error_of_their_exact_orbits(ariane, case, spread, altitude_m,
                                                                             epoch_s):

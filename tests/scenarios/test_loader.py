@@ -134,7 +134,7 @@ def test_defaults_are_filled(marecs):
     values = parse_scenario(text, "x.toml").values
     assert values["propagation"] == {"revolutions": 10, "end_epoch": None, "reentry_altitude_km": 100.0,
                                      "kick_method": "asymptotic", "j2": True, "luni_solar": True,
-                                     "member_orbits": "linear", "record": None}
+                                     "member_orbits": "map", "record": None}
     assert "variability" not in values and "drag" not in values
 
 

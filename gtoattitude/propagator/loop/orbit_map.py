@@ -1,37 +1,39 @@
-"""Dispersed orbits as the nominal orbit plus a linear map per pass.
+"""Dispersed orbits as the nominal orbit plus a map per pass, quadratic in each deviation.
 
 Without drag decay an orbit does not depend on the attitude: a member's mean elements and
 epoch at pass k are a function of its state before the pass alone.  For members near the
-nominal orbit that function is replaced by its first-order expansion about the nominal
-orbit's own state x_ref(k) before pass k:
+nominal orbit that function is replaced by its expansion about the nominal orbit's own state
+x_ref(k) before pass k, linear plus the square of each component of the deviation
+d = x_m - x_ref(k):
 
-    x'_m = x'_ref(k) + T_k (x_m - x_ref(k)),                                        (1)
-    o_m  = o_ref(k)  + S_k (x'_m - x'_ref(k)),                                       (2)
+    x'_m = x'_ref(k) + T_k d + C_k (d * d) / 2,                                      (1)
+    o_m  = o_ref(k)  + S_k d' + D_k (d' * d') / 2,   d' = x'_m - x'_ref(k),          (2)
 
 x = (a, e, i, Omega, omega, M, t): the J2 mean elements (EME2000; Omega and omega differences
 wrapped to (-pi, pi]) and the UTC epoch in s before the pass; x' = (a, e, i, Omega, omega, t)
 at the pass (a is constant without drag, M = 0 there); o the osculating a, e, i, Omega,
 omega, M at the pass and the perigee's WGS 84 coordinates and local solar time (:data:`VALUES`;
 the altitude as its difference from the perigee radius a (1 - e), which is taken from the mapped a
-and e: a (1 - e) is not linear in them).  T_k (5 x 7: e, i, Omega, omega, t of x') and S_k (10 x 6) are central
-differences, steps :data:`STEPS`, of the exact per-pass functions on the nominal orbit
-(``pass_geometry.next_perigee_mean``: J2 and with ``model.luni_solar`` the Sun and Moon;
-``pass_geometry.geometry_at``).  The rest of the pass -- perigee frame and point, Sun, shadow,
+and e: a (1 - e) is not linear in them).  T_k (5 x 7: e, i, Omega, omega, t of x') and S_k
+(10 x 6) are central differences, half-width :data:`STEPS`, of the exact per-pass functions on
+the nominal orbit (``pass_geometry.next_perigee_mean``: J2 and with ``model.luni_solar`` the Sun and
+Moon; ``pass_geometry.geometry_at``), C_k and D_k the second differences of the same evaluations
+(the diagonal of the Hessians).  The rest of the pass -- perigee frame and point, Sun, shadow,
 stops -- is computed from the mapped values as the exact path computes it from its own
 (``orbit_map_kernel.py``, with the geometry kernel's helpers; :meth:`OrbitMap.pass_geometry_reference`
 in numpy).
 
-What it neglects: the second-order terms of (1)-(2), which grow as the square of the deviation
-and accumulate over the passes.  Measured against the exact per-member path on gto-ariane
-(J2 + Sun + Moon; tests/propagator/test_orbit_map.py), 1000 members over 300 passes: with the
-injection orbit dispersed by 2 km in perigee and 30 km in apogee height, 0.03 deg in
-inclination and 0.1 deg in node and perigee argument (1 sigma), the perigee altitudes are
-within 42 m of the exact ones (99 % of the members within 33 m, the median member 3 m; 6 m
-over the first 100 passes), the pass epochs within 9 s; with the deviations uniform over the
-whole of :data:`LIMITS` (epochs +-1 h) within 170 m (99 % within 62 m; 27 m over 100 passes):
-at a 40-km scale height ~0.4 % in rho_p.  A member outside :data:`LIMITS` in any component
-at a pass, or a pass beyond the map's, or a near-circular or near-equatorial nominal pass
-(omega or Omega ill-defined), takes the exact path (``pass_geometry.next_pass_geometry``).
+What it neglects: the mixed second-order terms (d_i d_j) and the higher ones, which accumulate
+over the passes.  Measured against the exact per-member path on gto-ariane (J2 + Sun + Moon;
+tests/propagator/test_orbit_map.py), 1000 members over 300 passes: with the injection orbit
+dispersed by 2 km in perigee and 30 km in apogee height, 0.03 deg in inclination and 0.1 deg
+in node and perigee argument (1 sigma), the perigee altitudes are within 13 m of the exact ones
+(99 % of the members within 8 m, the median member 1 m; 42 m without C and D), the pass
+epochs within 0.02 s; with the deviations uniform over the whole of :data:`LIMITS` (epochs
++-1 h) within 108 m (99 % within 39 m): at a 40-km scale height ~0.3 % in rho_p.  A member
+outside :data:`LIMITS` in any component at a pass, or a pass beyond the map's, or a
+near-circular or near-equatorial nominal pass (omega or Omega ill-defined), takes the exact
+path (``pass_geometry.next_pass_geometry``).
 
 A member's numbers depend on its own state and on the map -- a function of the nominal orbit
 alone -- and the sums of (1)-(2) run in a fixed order, so they do not depend on its chunk-mates.
@@ -49,7 +51,7 @@ from .pass_geometry import PassGeometry, geometry_at, geometry_from_kernel, geom
 
 STATE = ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch")
 """Components of x in Eq. (1) (SI, rad, s)."""
-LIMITS = np.array([35e3, 2e-3, 0.005, 0.01, 0.01, 0.01, 12 * 3600.0])
+LIMITS = np.array([50e3, 2e-3, 0.005, 0.01, 0.01, 0.01, 12 * 3600.0])
 """|x_m - x_ref(k)| up to which a member is mapped, per component of :data:`STATE` (m, -, rad, rad, rad, rad, s)."""
 VALUES = ("a", "e", "i", "raan", "argp", "mean_anomaly", "altitude_minus_radius", "latitude", "longitude",
           "local_solar_time")
@@ -80,44 +82,55 @@ def _rows(el: KeplerElements) -> np.ndarray:
     return np.stack([el.a, el.e, el.i, el.raan, el.argp, el.mean_anomaly], axis=-1)
 
 
-def _linear(dx, jacobian):
-    """dx (N, n) @ jacobian.T (m, n) as a sum over n in a fixed order (each row alone, not BLAS-blocked)."""
+def _quadratic(dx, jacobian, curvature):
+    """J dx + C (dx * dx) / 2 of rows dx (N, n), J and C (m, n): sums over n in a fixed order (each row alone,
+    not BLAS-blocked), the linear one first."""
     y = dx[:, :1] * jacobian[:, 0]
     for j in range(1, dx.shape[1]):
         y = y + dx[:, j:j + 1] * jacobian[:, j]
-    return y
+    q = (dx[:, :1] * dx[:, :1]) * curvature[:, 0]
+    for j in range(1, dx.shape[1]):
+        q = q + (dx[:, j:j + 1] * dx[:, j:j + 1]) * curvature[:, j]
+    return y + 0.5 * q
 
 
-def _central_differences(f, rows, epoch_ns, inputs, wrapped):
-    """d f / d x per state row: (L, m + 1, len(inputs)) of f(rows (L, 6), epoch_ns (L,)) -> (values (L, m), epoch_ns).
+def _differences(f, rows, epoch_ns, center, center_ns, inputs, wrapped):
+    """First and diagonal second derivatives of f per state row: two arrays (L, m + 1, len(inputs)).
 
-    ``inputs``: the columns of :data:`STATE` differenced (6: the epoch); the last output row is
-    the derivative of f's epoch (s).  ``wrapped``: output columns whose differences are angles.
-    Where a step would leave an element's range (e, i or M below 0, M past 2 pi: a perigee
-    just passed or a revolution later) the difference is one-sided.
+    f(rows (L, 6), epoch_ns (L,)) -> (values (L, m), epoch_ns (L,)); ``center``, ``center_ns``: its
+    values at ``rows`` themselves.  ``inputs``: the columns of :data:`STATE` differenced (6: the
+    epoch); the last output row is that of f's epoch (s).  ``wrapped``: output columns whose
+    differences are angles.  Central differences of half-width :data:`STEPS`; where a step would
+    leave an element's range (e, i or M below 0, M past 2 pi: a perigee just passed or a
+    revolution later) the first derivative is one-sided and the second taken as 0.
     """
     L = rows.shape[0]
-    columns = []
+    first, second = [], []
     for j in inputs:
         lo, hi, t_lo, t_hi = rows.copy(), rows.copy(), epoch_ns, epoch_ns
         if j == 6:
             shift = round(STEPS[6] * 1e9)
-            t_lo, t_hi, width = epoch_ns - shift, epoch_ns + shift, np.full(L, 2.0 * shift / 1e9)
+            t_lo, t_hi, h = epoch_ns - shift, epoch_ns + shift, shift / 1e9
+            width, central = np.full(L, 2.0 * h), np.ones(L, dtype=bool)
         else:
-            x = rows[:, j]
-            lo[:, j] = np.where(x < STEPS[j], x, x - STEPS[j]) if j in (1, 2, 5) else x - STEPS[j]
-            hi[:, j] = np.where(x > 2.0 * np.pi - STEPS[j], x, x + STEPS[j]) if j == 5 else x + STEPS[j]
+            x, h = rows[:, j], STEPS[j]
+            lo[:, j] = np.where(x < h, x, x - h) if j in (1, 2, 5) else x - h
+            hi[:, j] = np.where(x > 2.0 * np.pi - h, x, x + h) if j == 5 else x + h
             width = hi[:, j] - lo[:, j]
+            central = (lo[:, j] != x) & (hi[:, j] != x)
         values, t = f(np.concatenate([hi, lo]), np.concatenate([t_hi, t_lo]))
-        dv = values[:L] - values[L:]
-        dv[:, wrapped] = _wrap(dv[:, wrapped])
-        columns.append(np.concatenate([dv, ((t[:L] - t[L:]) / 1e9)[:, None]], axis=1) / width[:, None])
-    return np.stack(columns, axis=-1)
+        up, down = values[:L] - center, values[L:] - center
+        up[:, wrapped], down[:, wrapped] = _wrap(up[:, wrapped]), _wrap(down[:, wrapped])
+        up = np.concatenate([up, ((t[:L] - center_ns) / 1e9)[:, None]], axis=1)
+        down = np.concatenate([down, ((t[L:] - center_ns) / 1e9)[:, None]], axis=1)
+        first.append((up - down) / width[:, None])
+        second.append(np.where(central[:, None], (up + down) / (h * h), 0.0))
+    return np.stack(first, axis=-1), np.stack(second, axis=-1)
 
 
 @dataclass(frozen=True, slots=True)
 class OrbitMap:
-    """The nominal orbit's passes and the Jacobians of Eqs. (1)-(2), for passes 0 .. P-1 of a run.
+    """The nominal orbit's passes and the derivatives of Eqs. (1)-(2), for passes 0 .. P-1 of a run.
 
     Build it with :meth:`of`; the revolution loop uses it through ``PropagationModel.orbit_map``
     (:meth:`pass_geometry`).  Arrays: P rows, SI and rad, epochs int64 ns of UTC.
@@ -135,8 +148,12 @@ class OrbitMap:
     """(P, 10) nominal :data:`VALUES` at pass k."""
     transition: np.ndarray
     """(P, 5, 7) T_k: d(e, i, Omega, omega, t at the pass) / d(x before it)."""
+    transition_curvature: np.ndarray
+    """(P, 5, 7) C_k: their second derivatives in each component of x alone (Eq. 1)."""
     sensitivity: np.ndarray
     """(P, 10, 6) S_k: d(:data:`VALUES`) / d(a, e, i, Omega, omega, t at the pass)."""
+    sensitivity_curvature: np.ndarray
+    """(P, 10, 6) D_k: their second derivatives in each component of x' alone (Eq. 2)."""
     built_for: tuple
     """(mu, j2, luni_solar) of the model the map was built with."""
 
@@ -168,11 +185,12 @@ class OrbitMap:
         n = int(np.argmin(regular[0] & regular[1])) if not (regular[0] & regular[1]).all() else len(before)
         before, before_epoch, after, after_rows, after_epoch = (x[:n] for x in (before, before_epoch, after,
                                                                                   after_rows, after_epoch))
-        transition = _central_differences(step, before, before_epoch, range(7), [2, 3])
-        sensitivity = _central_differences(osculate, after_rows, after_epoch, (0, 1, 2, 3, 4, 6),
-                                           [3, 4, 5, 8, 9])[:, :-1]
-        return cls(before, before_epoch, after_rows, after_epoch, _values(geometry_at(after, model)), transition,
-                   sensitivity, (float(model.mu), bool(model.j2), bool(model.luni_solar)))
+        values = _values(geometry_at(after, model))
+        transition = _differences(step, before, before_epoch, after_rows[:, 1:5], after_epoch, range(7), [2, 3])
+        sensitivity = _differences(osculate, after_rows, after_epoch, values, after_epoch, (0, 1, 2, 3, 4, 6),
+                                   [3, 4, 5, 8, 9])
+        return cls(before, before_epoch, after_rows, after_epoch, values, *transition, sensitivity[0][:, :-1],
+                   sensitivity[1][:, :-1], (float(model.mu), bool(model.j2), bool(model.luni_solar)))
 
     @property
     def n_passes(self) -> int:
@@ -216,11 +234,11 @@ class OrbitMap:
         mean_in, ns_in = mean[inside], epoch_ns[inside]
         dx = np.concatenate([_deviation(mean_in, self.before[k]), ((ns_in - self.before_epoch[k]) / 1e9)[:, None]],
                             axis=1)
-        y = _linear(dx, self.transition[k])  # (N, 5): e, i, Omega, omega, t at the pass
+        y = _quadratic(dx, self.transition[k], self.transition_curvature[k])  # (N, 5): e, i, Omega, omega, t
         at_pass = np.concatenate([mean_in[:, :1], self.after[k, 1:5] + y[:, :4], np.zeros((len(y), 1))], axis=1)
         pass_ns = self.after_epoch[k] + np.rint(y[:, 4] * 1e9).astype(np.int64)
         dz = np.concatenate([dx[:, :1], y], axis=1)  # (N, 6): a, e, i, Omega, omega, t at the pass
-        o = self.values[k] + _linear(dz, self.sensitivity[k])
+        o = self.values[k] + _quadratic(dz, self.sensitivity[k], self.sensitivity_curvature[k])
         hours = np.mod(o[:, 9], 2.0 * np.pi) * (12.0 / np.pi)
         earth_fixed = (o[:, 0] * (1.0 - o[:, 1]) + o[:, 6], o[:, 7], _wrap(o[:, 8]),
                        np.where(hours >= 24.0, 0.0, hours))

@@ -1,7 +1,7 @@
 """Compiled pass geometry of mapped members: Eqs. (1)-(2) of ``orbit_map.py`` and the pass point, one loop.
 
 Per member: the deviation from the nominal state before the pass and its test against
-``orbit_map.LIMITS``; the linear maps T_k and S_k (sums in the order of ``orbit_map._linear``);
+``orbit_map.LIMITS``; the maps of Eqs. (1)-(2) (sums in the order of ``orbit_map._quadratic``);
 then, from the mapped values, the perigee frame and point, the Sun and the shadow by the helpers
 of ``loop/geometry_kernel.py`` (``_perigee_point``, ``_store``).  The readable reference is ``OrbitMap.pass_geometry_reference``
 (numpy, through ``pass_geometry.geometry_from_osculating``); the two agree to rounding
@@ -29,8 +29,20 @@ def _signed(x):
     return (x + _PI) % _TWO_PI - _PI
 
 
-def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, values, T, S, out, frame, r_perigee,
-            at_pass, pass_epoch, inside):
+@helper
+def _quadratic(dx, J, C, r):
+    """Row r of J dx + C (dx * dx) / 2 in the order of ``orbit_map._quadratic``."""
+    acc = dx[0] * J[r, 0]
+    for j in range(1, dx.shape[0]):
+        acc = acc + dx[j] * J[r, j]
+    q = (dx[0] * dx[0]) * C[r, 0]
+    for j in range(1, dx.shape[0]):
+        q = q + (dx[j] * dx[j]) * C[r, j]
+    return acc + 0.5 * q
+
+
+def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, values, T, C, S, D, out, frame,
+            r_perigee, at_pass, pass_epoch, inside):
     """Per member m: inside[m], out[m] (``OUTPUTS``), frame[m], r_perigee[m], at_pass[m] (e, i, Omega, omega) and
     pass_epoch[m]; for a member not inside, those of the nominal pass (with the member's a)."""
     dx, dz, y, o = np.empty(7), np.empty(6), np.empty(5), np.empty(10)
@@ -48,10 +60,7 @@ def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, value
             for j in range(7):
                 dx[j] = 0.0 * dx[j]
         for r in range(5):
-            acc = dx[0] * T[r, 0]
-            for j in range(1, 7):
-                acc = acc + dx[j] * T[r, j]
-            y[r] = acc
+            y[r] = _quadratic(dx, T, C, r)
         t = after_epoch + np.int64(np.rint(y[4] * 1e9))
         pass_epoch[m] = t
         for r in range(4):
@@ -60,10 +69,7 @@ def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, value
         for r in range(5):
             dz[r + 1] = y[r]
         for r in range(10):
-            acc = dz[0] * S[r, 0]
-            for j in range(1, 6):
-                acc = acc + dz[j] * S[r, j]
-            o[r] = values[r] + acc
+            o[r] = values[r] + _quadratic(dz, S, D, r)
         raan, argp = _wrap(o[3]), _wrap(o[4])
         hours = _wrap(o[9]) * (12.0 / _PI)
         if hours >= 24.0:
@@ -97,6 +103,7 @@ def mapped_geometry(mean, epoch_ns, k: int, orbit_map, limits, *, path=None):
     at_pass, pass_epoch = np.empty((n, 4)), np.empty(n, dtype=np.int64)
     om = orbit_map
     _KERNEL.pick(n, path=path)(mean, epoch_ns, om.before[k], np.int64(om.before_epoch[k]), limits, om.after[k],
-                               np.int64(om.after_epoch[k]), om.values[k], om.transition[k], om.sensitivity[k],
+                               np.int64(om.after_epoch[k]), om.values[k], om.transition[k], om.transition_curvature[k],
+                               om.sensitivity[k], om.sensitivity_curvature[k],
                                out, frame, r_perigee, at_pass, pass_epoch, inside)
     return inside, out, frame, r_perigee, at_pass, pass_epoch
