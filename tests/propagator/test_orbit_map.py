@@ -138,3 +138,17 @@ def test_a_map_is_refused_by_a_model_with_drag_or_other_physics(ariane):
         dataclasses.replace(model, ballistic_coefficient=0.01, orbit_map=omap)
     with pytest.raises(ValueError, match="OrbitMap needs a model without drag decay"):
         OrbitMap.of(nominal, dataclasses.replace(model, ballistic_coefficient=0.01), 3)
+
+
+def test_an_equatorial_orbit_is_not_mapped(ariane):
+    """Omega is undefined at i = 0 (and omega with it): no pass of such an orbit is mapped, its members fly exactly."""
+    model, nominal, _ = ariane
+    equatorial = nominal.with_(i=np.zeros(1))
+    omap = OrbitMap.of(equatorial, model, 5)
+    assert omap.n_passes == 0
+    rows = np.array([[nominal.a[0], nominal.e[0], 0.0, 1.0, 3.0, np.pi]])
+    epoch = np.array([nominal.epoch[0]], dtype="datetime64[ns]")
+    geo = omap.pass_geometry(0, rows, epoch, model)
+    exact = next_pass_geometry(KeplerElements(*rows.T, epoch=epoch, element_type="mean"), model)
+    for name, a, b in zip(geo._fields, geo, exact):
+        np.testing.assert_array_equal(a, b, err_msg=name)

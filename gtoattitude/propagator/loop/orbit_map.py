@@ -59,7 +59,8 @@ VALUES = ("a", "e", "i", "raan", "argp", "mean_anomaly", "altitude_minus_radius"
 latitude and longitude (m, rad) and local solar time (in rad of the Earth's turn relative to the Sun, so that
 its differences wrap as angles)."""
 STEPS = np.array([10e3, 5e-4, 2e-3, 2e-3, 2e-3, 2e-3, 1800.0])
-"""Half-widths of the central differences of T_k and S_k, per component of :data:`STATE`."""
+"""Half-widths of the central differences (T_k, S_k and their second differences C_k, D_k), per component of
+:data:`STATE`."""
 _WRAPPED = (3, 4)  # Omega, omega: differences to (-pi, pi]; M is compared within one revolution
 
 
