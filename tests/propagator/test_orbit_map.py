@@ -56,22 +56,27 @@ def _fly(model, rows, epoch, n_passes, orbit_map=None):
     return alt, ep
 
 
-@pytest.mark.parametrize(("case", "spread", "altitude_m", "epoch_s"), [
-    # 1 sigma: perigee 2 km, apogee 30 km, i 0.03 deg, node and perigee 0.1 deg (bench_montecarlo_realistic's);
-    # measured over 1000 members and 300 passes: 13 m (99 % of the members within 8 m, median 1 m) and 0.02 s
-    ("realistic", dict(perigee=2e3, apogee=30e3, inclination=np.radians(0.03), node=np.radians(0.1),
-                       argp=np.radians(0.1)), 20.0, 0.5),
-    # uniform over the limits (a within 50 km, i 0.005 rad, node and perigee 0.01 rad) and epochs +-1 h:
-    # measured over 1000 members, 108 m (99 % within 39 m) and 0.1 s
-    ("limits", dict(perigee=0.0, apogee=2 * LIMITS[0] * 0.999, inclination=LIMITS[2], node=LIMITS[3],
-                    argp=LIMITS[4], epoch=3600.0, uniform=True), 150.0, 0.5),
+REALISTIC = dict(perigee=2e3, apogee=30e3, inclination=np.radians(0.03), node=np.radians(0.1), argp=np.radians(0.1))
+"""1 sigma: perigee 2 km, apogee 30 km, i 0.03 deg, node and perigee 0.1 deg (bench_montecarlo_realistic's)."""
+AT_LIMITS = dict(perigee=0.0, apogee=2 * LIMITS[0] * 0.999, inclination=LIMITS[2], node=LIMITS[3], argp=LIMITS[4],
+                 epoch=3600.0, uniform=True)
+"""Uniform over the limits (a within 50 km, i 0.005 rad, node and perigee 0.01 rad), epochs +-1 h."""
+
+
+# bounds: the largest errors measured over 1000 members (300 passes: 13 m and 0.02 s realistic, 99 % of the
+# members within 8 m, median 1 m; 108 m and 0.1 s at the limits, 99 % within 39 m; 100 passes: 3.6 m, 24 m)
+@pytest.mark.parametrize(("spread", "n_passes", "altitude_m", "epoch_s"), [
+    pytest.param(REALISTIC, 100, 6.0, 0.5, id="realistic-100"),
+    pytest.param(AT_LIMITS, 100, 35.0, 0.5, id="limits-100"),
+    pytest.param(REALISTIC, PASSES, 20.0, 0.5, id="realistic-300", marks=pytest.mark.slow),
+    pytest.param(AT_LIMITS, PASSES, 150.0, 0.5, id="limits-300", marks=pytest.mark.slow),
 ])
-def test_mapped_members_fly_within_the_measured_error_of_their_exact_orbits(ariane, case, spread, altitude_m,
+def test_mapped_members_fly_within_the_measured_error_of_their_exact_orbits(ariane, spread, n_passes, altitude_m,
                                                                             epoch_s):
     model, nominal, omap = ariane
     rows, epoch = _members(nominal, 150, np.random.default_rng(4), **spread)
-    alt_map, ep_map = _fly(model, rows, epoch, PASSES, omap)
-    alt, ep = _fly(model, rows, epoch, PASSES)
+    alt_map, ep_map = _fly(model, rows, epoch, n_passes, omap)
+    alt, ep = _fly(model, rows, epoch, n_passes)
     assert np.abs(alt_map - alt).max() <= altitude_m
     assert np.abs((ep_map - ep) / np.timedelta64(1, "s")).max() <= epoch_s
     assert np.ptp(alt[-1]) > 20 * np.abs(alt_map - alt).max()  # the members really part
