@@ -10,16 +10,18 @@ solar-pressure and eddy-current torques with the IGRF field).  Cases, all in-pro
   attitude, the factor on each torque -- with the NRLMSIS index table
   (``atmosphere.member_indices = "table"``, the default) and with direct MSIS calls;
 * realistic, dispersed injection orbit as well (perigee and apogee height, inclination, node,
-  argument of perigee): each member its own perigee, with the tables about the nominal
-  orbit's perigees (``models/perigee_table.py``, the default) and with direct MSIS calls;
+  argument of perigee): each member its own perigee, with the orbit map
+  (``propagator/loop/orbit_map.py``, the default) and with every member's orbit stepped exactly
+  (``propagation.member_orbits = "exact"``), with the tables about the nominal orbit's perigees
+  (``models/perigee_table.py``, the default) and with direct MSIS calls;
 * the injection orbit and the body dispersed, the space weather not (every member at the
   scenario's indices): the perigee tables without their index grid, and direct calls.
 
 Printed per case: member-passes per second (wall), its ratio to the clean case, member-passes
 per CPU second of the run (the figure a shared, loaded machine distorts least) and the peak resident
 set (``resource.getrusage``) of the forked process that ran it (it starts from the warmed-up
-parent's, printed first); then the tables against direct calls.  Manoeuvres and
-burns are not part of these cases.
+parent's, printed first); then the orbit map against exact orbits and the tables against direct
+calls.  Manoeuvres and burns are not part of these cases.
 
 Usage: python scripts/bench_montecarlo_realistic.py [--samples 4096] [--revolutions 10]
 """
@@ -216,6 +218,9 @@ def main(argv=None) -> int:
                   f"peak resident {peak:6.0f} MB")
     table, direct = rates["realistic, shared orbit, table"], rates["realistic, shared orbit, direct"]
     print(f"index table vs direct MSIS calls: {table / direct:.2f} x the member-passes per second")
+    print("realistic + injection orbit: the orbit map vs every member's orbit stepped exactly: "
+          f"{rates['realistic + injection orbit'] / rates['realistic + orbit, exact orbits']:.2f} x the member-passes "
+          "per second")
     for table, direct in (("realistic + injection orbit", "realistic + orbit, direct"),
                           ("orbit, scenario's indices", "orbit, scenario's, direct")):
         print(f"{table}: perigee tables vs direct MSIS calls: {rates[table] / rates[direct]:.2f} x the member-passes "
