@@ -29,18 +29,6 @@ def _signed(x):
     return (x + _PI) % _TWO_PI - _PI
 
 
-@helper
-def _quadratic(dx, J, C, r):
-    """Row r of J dx + C (dx * dx) / 2 in the order of ``orbit_map._quadratic``."""
-    acc = dx[0] * J[r, 0]
-    for j in range(1, dx.shape[0]):
-        acc = acc + dx[j] * J[r, j]
-    q = (dx[0] * dx[0]) * C[r, 0]
-    for j in range(1, dx.shape[0]):
-        q = q + (dx[j] * dx[j]) * C[r, j]
-    return acc + 0.5 * q
-
-
 def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, values, T, C, S, D, out, frame,
             r_perigee, at_pass, pass_epoch, inside):
     """Per member m: inside[m], out[m] (``OUTPUTS``), frame[m], r_perigee[m], at_pass[m] (e, i, Omega, omega) and
@@ -59,8 +47,13 @@ def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, value
         if not ok:  # the nominal pass: valid numbers for the caller to replace
             for j in range(7):
                 dx[j] = 0.0 * dx[j]
-        for r in range(5):
-            y[r] = _quadratic(dx, T, C, r)
+        for r in range(5):  # Eq. (1), in the order of orbit_map._quadratic
+            acc, q = dx[0] * T[r, 0], (dx[0] * dx[0]) * C[r, 0]
+            for j in range(1, 7):
+                acc = acc + dx[j] * T[r, j]
+            for j in range(1, 7):
+                q = q + (dx[j] * dx[j]) * C[r, j]
+            y[r] = acc + 0.5 * q
         t = after_epoch + np.int64(np.rint(y[4] * 1e9))
         pass_epoch[m] = t
         for r in range(4):
@@ -68,8 +61,13 @@ def _kernel(mean, epoch, before, before_epoch, limits, after, after_epoch, value
         dz[0] = dx[0]
         for r in range(5):
             dz[r + 1] = y[r]
-        for r in range(10):
-            o[r] = values[r] + _quadratic(dz, S, D, r)
+        for r in range(10):  # Eq. (2)
+            acc, q = dz[0] * S[r, 0], (dz[0] * dz[0]) * D[r, 0]
+            for j in range(1, 6):
+                acc = acc + dz[j] * S[r, j]
+            for j in range(1, 6):
+                q = q + (dz[j] * dz[j]) * D[r, j]
+            o[r] = values[r] + (acc + 0.5 * q)
         raan, argp = _wrap(o[3]), _wrap(o[4])
         hours = _wrap(o[9]) * (12.0 / _PI)
         if hours >= 24.0:
