@@ -3,8 +3,9 @@
 Per member: the deviation from the nominal state before the pass and its test against
 ``orbit_map.LIMITS``; the maps of Eqs. (1)-(2) (sums in the order of ``orbit_map._quadratic``);
 then, from the mapped values, the perigee frame and point, the Sun and the shadow by the helpers
-of ``loop/geometry_kernel.py`` (``_perigee_point``, ``_store``).  The readable reference is ``OrbitMap.pass_geometry_reference``
-(numpy, through ``pass_geometry.geometry_from_osculating``); the two agree to rounding
+of ``loop/geometry_kernel.py`` (``_perigee_point``, ``_store``).  The readable reference is
+``OrbitMap.pass_geometry_reference`` (numpy, through ``pass_geometry.geometry_from_osculating``);
+the two agree to rounding
 (tests/propagator/test_orbit_map.py), not bit for bit (numpy's vectorised functions round
 differently from libm).  A ``gtoattitude._jit.Kernel``: plain and compiled give the same bits, and
 each member's result depends on its inputs and the map alone.
