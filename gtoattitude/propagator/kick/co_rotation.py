@@ -179,8 +179,8 @@ def _flow_pass_one(a_arr, e_arr, frame, H_arr, omega_arr, mu: float) -> FlowPass
 
     shape = np.broadcast_shapes(a_arr.shape, e_arr.shape, H_arr.shape, frame.shape[:-2], omega_arr.shape[:-1])
     xi, eta = frame.reshape(3, 3).tolist()[:2]
-    r = _flow_pass_of(float(a_arr.reshape(-1)[0]), float(e_arr.reshape(-1)[0]), *xi, *eta, *omega_arr.reshape(3).tolist(),
-                      float(H_arr.reshape(-1)[0]), mu, BETA_ITERATIONS)
+    a, e, H_p = (float(x.reshape(-1)[0]) for x in (a_arr, e_arr, H_arr))
+    r = _flow_pass_of(a, e, *xi, *eta, *omega_arr.reshape(3).tolist(), H_p, mu, BETA_ITERATIONS)
     if not (0.0 < r[1] < 1.0):
         raise _bad_pass(np.full(shape, r[1]), e_arr)
     return FlowPass(np.full(shape, r[0]), np.full(shape, r[1]),
