@@ -18,7 +18,9 @@ PLAN = ["--firing-apogee", "2", "--target-ra-deg", "10", "--target-dec-deg", "-2
 COMMANDS = [  # command line without -o and --seed, the file it writes, a dataset that depends on the seed
     (["propagate", "density-storm", "--samples", "2", "--revolutions", "2", "--quiet"], "density-storm-propagate.h5",
      "perigee/density"),  # density-storm: variability drawn from the seed (an ensemble's default record)
-    (["filter", "marecs-a-ses", "--quiet"], "marecs-a-ses-filter.h5", "measurements/value"),
+    # filter on marecs-a (Sun sensor only): the defaults are the command's whatever the sensors; half the time of
+    # marecs-a-ses's Earth sensors (the batch case below keeps those)
+    (["filter", "marecs-a", "--quiet"], "marecs-a-filter.h5", "measurements/aspect"),
     (["batch", "marecs-a-ses", "--passes", "1"], "marecs-a-ses-batch.h5", "residuals/value"),
     (["montecarlo", "marecs-a", "--samples", "16", "--quiet"], "marecs-a-montecarlo.h5", "outputs/z_final"),
     (["plan", "marecs-a", *PLAN, "--quiet"], "marecs-a-plan.h5", "outputs/z_final"),
