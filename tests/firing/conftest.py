@@ -29,11 +29,41 @@ def leop_loop():
     return scenario, setup, campaign, nominal, nominal_chain(scenario, setup, nominal)
 
 
+def serve_the_unpushed_solves(mp, loop) -> None:
+    """Serve ``plan_campaign(campaign, setup)`` and ``nominal_chain`` on it, called on ``loop``'s very objects
+    (:func:`leop_loop`), from the session's solve of the same calls; any other call (the campaign solved with
+    pushes, another scenario's, a copy's) is the library's.  ``closed_loop.pushed_chain`` and
+    ``chain_restart.restarted_chain`` both begin with these two calls."""
+    from gtoattitude.firing import campaign as campaign_module, chain_restart, closed_loop
+
+    scenario, setup, campaign, unpushed, plans = loop
+    plan_campaign, nominal_chain = campaign_module.plan_campaign, closed_loop.nominal_chain
+
+    def served_plan(c, s, pushes=()):
+        return unpushed if (c is campaign and s is setup and not pushes) else plan_campaign(c, s, pushes)
+
+    def served_chain(sc, s, nominal):
+        return plans if (sc is scenario and s is setup and nominal is unpushed) else nominal_chain(sc, s, nominal)
+
+    mp.setattr(campaign_module, "plan_campaign", served_plan)
+    mp.setattr(closed_loop, "nominal_chain", served_chain)
+    mp.setattr(chain_restart, "nominal_chain", served_chain)
+
+
+@pytest.fixture(scope="session")
+def serve_unpushed(leop_loop):
+    """``serve(monkeypatch)``: :func:`serve_the_unpushed_solves` on :func:`leop_loop`."""
+    return lambda mp: serve_the_unpushed_solves(mp, leop_loop)
+
+
 @pytest.fixture(scope="session")
 def leop_loop_pushed(leop_loop):
     """spinner-leop-loop's ``closed_loop.pushed_chain``: (the chain's plans, the campaign solved on the orbit its
-    pulses push), as ``plan`` solves it, once for the session (~7 s: three campaign solves, two chains)."""
+    pulses push), as ``plan`` solves it, once for the session (~3.5 s: two campaign solves on the pushed orbits,
+    one chain; its first solve and chain, on the unpushed orbit, are :func:`leop_loop`'s, served)."""
     from gtoattitude.firing.closed_loop import pushed_chain
 
     scenario, setup, campaign, _, _ = leop_loop
-    return pushed_chain(scenario, setup, campaign)
+    with pytest.MonkeyPatch.context() as mp:
+        serve_the_unpushed_solves(mp, leop_loop)
+        return pushed_chain(scenario, setup, campaign)

@@ -44,28 +44,11 @@ def loop(leop_loop):
     return leop_loop
 
 
-def _serve_the_unpushed_solves(mp, loop):
-    """``restarted_chain`` begins with ``plan_campaign(campaign, setup)`` and ``nominal_chain`` on it: on ``loop``'s
-    very objects these are served from the session's solve of the same calls (conftest.leop_loop); any other call
-    (the campaign solved again with the pushes, another scenario's) is the library's."""
-    from gtoattitude.firing import campaign as campaign_module, chain_restart
-
-    scenario, setup, campaign, unpushed, plans = loop
-    plan_campaign, nominal_chain = campaign_module.plan_campaign, chain_restart.nominal_chain
-
-    def served_plan(c, s, pushes=()):
-        return unpushed if (c is campaign and s is setup and not pushes) else plan_campaign(c, s, pushes)
-
-    def served_chain(sc, s, nominal):
-        return plans if (sc is scenario and s is setup and nominal is unpushed) else nominal_chain(sc, s, nominal)
-
-    mp.setattr(campaign_module, "plan_campaign", served_plan)
-    mp.setattr(chain_restart, "nominal_chain", served_chain)
-
-
 @pytest.fixture(autouse=True)
-def served(loop, monkeypatch):
-    _serve_the_unpushed_solves(monkeypatch, loop)
+def served(serve_unpushed, monkeypatch):
+    """``restarted_chain`` begins with ``plan_campaign(campaign, setup)`` and ``nominal_chain`` on it: on ``loop``'s
+    objects served from the session's solve (conftest.serve_the_unpushed_solves)."""
+    serve_unpushed(monkeypatch)
 
 
 def _estimate_after_slew(loop, tmp_path, hours):
@@ -78,12 +61,12 @@ def _estimate_after_slew(loop, tmp_path, hours):
 
 
 @pytest.fixture(scope="module")
-def restarted(loop, tmp_path_factory):
+def restarted(loop, serve_unpushed, tmp_path_factory):
     """The estimate at the arc's end and the chain restarted from it, its Monte Carlo of N_MEMBERS members."""
     scenario, setup, campaign, _, _ = loop
     estimate, axis = _estimate_after_slew(loop, tmp_path_factory.mktemp("od"), 10.0)
     with pytest.MonkeyPatch.context() as mp:
-        _serve_the_unpushed_solves(mp, loop)
+        serve_unpushed(mp)
         start, nominal = restarted_chain(scenario, setup, campaign, estimate)
     chain = campaign_chain(scenario, setup, nominal, n_members=N_MEMBERS, seed=21, open_loop=False, start=start)
     return estimate, axis, start, nominal, chain
