@@ -1,5 +1,6 @@
 """Fixtures shared by the firing-chain tests."""
 
+import numpy as np
 import pytest
 
 from gtoattitude.firing.campaign import parse_campaign, plan_campaign
@@ -67,3 +68,37 @@ def leop_loop_pushed(leop_loop):
     with pytest.MonkeyPatch.context() as mp:
         serve_the_unpushed_solves(mp, leop_loop)
         return pushed_chain(scenario, setup, campaign)
+
+
+def _same_setup(a, b) -> bool:
+    """Two ``build_setup`` results of one scenario text with the same options: the same orbit, axis, revolutions."""
+    same_orbit = all(np.array_equal(getattr(a.elements, k), getattr(b.elements, k))
+                     for k in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"))
+    return (same_orbit and a.n_revolutions == b.n_revolutions and a.end_epoch == b.end_epoch
+            and np.array_equal(a.spin_axis, b.spin_axis) and a.angular_momentum == b.angular_momentum)
+
+
+def serve_the_pushed_chain(mp, loop, pushed) -> list:
+    """Serve ``closed_loop.pushed_chain`` of spinner-leop-loop as a command loads it (its own scenario of the same
+    TOML text, its ``build_setup`` with the same revolutions, its ``parse_campaign``) from ``pushed``
+    (:func:`leop_loop_pushed`: the same call on ``loop``'s objects); any other call is the library's.  Returns the
+    list of the served calls' scenarios, for a test to assert that the command did make the call."""
+    from gtoattitude.firing import closed_loop
+
+    scenario, setup = loop[:2]
+    real, served = closed_loop.pushed_chain, []
+
+    def pushed_chain(sc, s, campaign):
+        if sc.text == scenario.text and _same_setup(s, setup):
+            served.append(sc)
+            return pushed
+        return real(sc, s, campaign)
+
+    mp.setattr(closed_loop, "pushed_chain", pushed_chain)
+    return served
+
+
+@pytest.fixture(scope="session")
+def serve_pushed(leop_loop, leop_loop_pushed):
+    """``serve(monkeypatch)``: :func:`serve_the_pushed_chain` from :func:`leop_loop_pushed`."""
+    return lambda mp: serve_the_pushed_chain(mp, leop_loop, leop_loop_pushed)

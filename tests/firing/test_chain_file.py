@@ -24,14 +24,20 @@ SAMPLES, SEED = 24, 11
 
 
 @pytest.fixture(scope="module")
-def planned(tmp_path_factory):
-    """plan spinner-leop-loop (SAMPLES members, SEED): (plan file, its txt report, what plan printed)."""
+def planned(tmp_path_factory, serve_pushed):
+    """plan spinner-leop-loop (SAMPLES members, SEED): (plan file, its txt report, what plan printed).
+
+    The command's ``closed_loop.pushed_chain`` (the nominal campaign ``plan`` flies) is served from the session's
+    solve of the same call (conftest.leop_loop_pushed, serve_the_pushed_chain); the chain's and the campaign's
+    Monte Carlo are the command's own."""
     tmp = tmp_path_factory.mktemp("chain")
     out, report = tmp / "p.h5", tmp / "p.txt"
     printed = io.StringIO()
-    with contextlib.redirect_stdout(printed):
+    with contextlib.redirect_stdout(printed), pytest.MonkeyPatch.context() as mp:
+        served = serve_pushed(mp)
         assert main(["plan", "spinner-leop-loop", "--samples", str(SAMPLES), "--seed", str(SEED), "-o", str(out),
                      "--report", str(report)]) == 0
+    assert len(served) == 1  # plan flies closed_loop.pushed_chain's campaign
     return out, report, printed.getvalue()
 
 

@@ -158,9 +158,12 @@ def test_the_oem_of_a_campaign_with_a_chain_is_refused_before_any_work(tmp_path,
     assert not (tmp_path / "r.h5").exists()
 
 
-def test_scenario_check_counts_the_propellant_plan_and_propagate_fly(pushed, capsys):
-    """``scenario check`` solves the campaign after the chain's pushes too, and counts the chain's pulses."""
+def test_scenario_check_counts_the_propellant_plan_and_propagate_fly(pushed, serve_pushed, monkeypatch, capsys):
+    """``scenario check`` solves the campaign after the chain's pushes too (``closed_loop.pushed_chain``, its call
+    served from the session's solve: conftest.serve_the_pushed_chain), and counts the chain's pulses."""
+    served = serve_pushed(monkeypatch)
     assert main(["scenario", "check", "spinner-leop-loop"]) == 0
+    assert len(served) == 1  # the check solved the campaign as plan and propagate fly it
     out = capsys.readouterr().out
     burns = sum(r.propellant for r in pushed.records)
     assert f"3 burns solved, {burns:.1f} kg of propellant" in out
