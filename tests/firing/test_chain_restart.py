@@ -60,6 +60,31 @@ def _estimate_after_slew(loop, tmp_path, hours):
     return campaign_estimate(path, None, setup), axis
 
 
+def _serve_the_restart(mp, scenario, estimate, solved) -> list:
+    """Serve ``restarted_chain`` on a scenario of ``scenario``'s TOML text and an estimate of ``estimate``'s epoch,
+    axis, covariance and scale factor (a command's own load of them, or the very objects) from ``solved``, the
+    test's own ``restarted_chain(scenario, ..., estimate)``, its ``ChainStart`` carrying the caller's estimate (its
+    source); any other call is the library's.  Returns the served calls' estimates."""
+    import dataclasses
+
+    from gtoattitude.firing import chain_restart
+
+    real, served = chain_restart.restarted_chain, []
+
+    def same(e):
+        return (e.epoch == estimate.epoch and np.array_equal(e.spin_axis, estimate.spin_axis)
+                and np.array_equal(e.covariance, estimate.covariance) and e.scale_factor == estimate.scale_factor)
+
+    def restart(sc, setup, campaign, e):
+        if sc.text == scenario.text and same(e):
+            served.append(e)
+            return dataclasses.replace(solved[0], estimate=e), solved[1]
+        return real(sc, setup, campaign, e)
+
+    mp.setattr(chain_restart, "restarted_chain", restart)
+    return served
+
+
 @pytest.fixture(scope="module")
 def restarted(loop, serve_unpushed, tmp_path_factory):
     """The estimate at the arc's end and the chain restarted from it, its Monte Carlo of N_MEMBERS members."""
@@ -173,7 +198,10 @@ def test_an_estimate_after_the_trim_leaves_the_drift_to_the_first_burn(loop, tmp
     chain = campaign_chain(scenario, setup, pushed, n_members=4000, seed=2, open_loop=False, start=start)
     assert [p.event.apogee for p in chain.plans] == [2, 3] and [s.label for s in chain.steps] == ["drift to ignition"]
     assert abs(chain.closed.cone[0.99] - chain.linear.cone[0.99]) < 3.0 * chain.closed.cone_error[0.99]
-    run = run_campaign(scenario, setup, campaign, n_members=40, seed=2, estimate=estimate)
+    with pytest.MonkeyPatch.context() as mp:  # run_campaign's restart: the one just solved, not solved again
+        served = _serve_the_restart(mp, scenario, estimate, (start, pushed))
+        run = run_campaign(scenario, setup, campaign, n_members=40, seed=2, estimate=estimate)
+    assert served == [estimate]
     assert [p.event.apogee for p in run.chain.plans] == [2, 3]
     assert [s.label for s in run.chain.steps] == ["drift to ignition"]
     np.testing.assert_array_equal(run.mc.burns[0].axis, run.chain.axes)
@@ -195,19 +223,23 @@ def test_an_estimate_outside_the_window_is_refused(loop, tmp_path, where):
         restarted_chain(scenario, setup, campaign, estimate)
 
 
-def test_plan_initial_from_prints_and_stores_the_estimate_fast(loop, tmp_path, capsys):
+def test_plan_initial_from_prints_and_stores_the_estimate_fast(loop, restarted, tmp_path, monkeypatch, capsys):
     """The CLI option: the campaign plan from the file, its source (file, method, epoch) printed, stored in the
     plan file (``summary`` reprints it) and on the sheet built from that file (``write_campaign_sheet``, as
     ``plan --report`` builds it from the same tables; the sheet written by ``plan`` itself, with its timeline of
-    the scenario's own chain solved again, is the slow test below)."""
+    the scenario's own chain solved again, is the slow test below).  The command's ``restarted_chain`` on the
+    file's estimate is served from ``restarted``'s solve of the same estimate (the tests above check that solve;
+    the slow test below runs it in the command)."""
     from gtoattitude.cli import main
     from gtoattitude.outputs.decision_sheet import write_campaign_sheet
 
     estimate, _ = _estimate_after_slew(loop, tmp_path, 10.0)
     path = tmp_path / "od.h5"
     out = tmp_path / "p.h5"
+    served = _serve_the_restart(monkeypatch, loop[0], restarted[0], restarted[2:4])
     assert main(["plan", "spinner-leop-loop", "--samples", "16", "--seed", "3", "--initial-from", str(path),
                  "--filter-method", "ekf", "-o", str(out), "--report-only"]) == 0
+    assert [e.source for e in served] == [estimate.source]  # the command restarted the chain at the file's estimate
     tables = _check_restarted_plan(out, estimate, capsys)
     sheet = write_campaign_sheet(tables, tmp_path / "p.html").read_text()
     assert "Attitude determination used" in sheet and estimate.source in sheet
