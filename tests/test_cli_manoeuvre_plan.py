@@ -179,7 +179,19 @@ def test_ccsds_apm_read_back_by_an_independent_parser(planned):
     assert apm.body.segment.data.euler_elements_spin.spin_alpha.value == pytest.approx(ra, abs=1e-12)
 
 
-def test_ccsds_dir_products_read_back(planned):
+def _oem_head(path, folder, states: int = 8):
+    """A copy in ``folder`` of the KVN OEM ``path`` cut after its first ``states`` data lines (header, metadata,
+    comment and those states, as written): its first state read by the parser without the rest of the file (the
+    1.3 MB after-firing OEM: ~3 s to parse whole; ``store.oem.write_oem``'s files are read whole by the
+    independent parser in tests/store/test_ccsds_products.py and tests/firing/test_campaign_products.py)."""
+    lines = path.read_text().splitlines(keepends=True)
+    data = [k for k, line in enumerate(lines) if line[:1].isdigit()]
+    head = folder / path.name
+    head.write_text("".join(lines[:data[states - 1] + 1]))
+    return head
+
+
+def test_ccsds_dir_products_read_back(planned, tmp_path):
     """plan --ccsds-dir: APM, OPM with maneuver blocks, the OEMs before and after the burn, the command lists."""
     import csv
 
@@ -207,7 +219,7 @@ def test_ccsds_dir_products_read_back(planned):
     # the plan's nominal state leaves out the Sun and Moon part of a (firing/products.py): 73 m
     assert 1.0 < np.linalg.norm(r - plan.amf.position) < 100.0
     before = NdmIo().from_path(folder / "before-firing.oem").body.segment[0].data.state_vector
-    after = NdmIo().from_path(folder / "after-firing.oem").body.segment[0].data.state_vector
+    after = NdmIo().from_path(_oem_head(folder / "after-firing.oem", tmp_path)).body.segment[0].data.state_vector
     last, first = before[-1], after[0]
     assert np.linalg.norm(np.array([last.x.value, last.y.value, last.z.value]) * 1e3 - r) < 1e-6
     r1 = np.array([first.x.value, first.y.value, first.z.value]) * 1e3
