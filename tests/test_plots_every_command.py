@@ -77,16 +77,20 @@ def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name):
     scenario = _small_scenario(name, tmp_path)
     previous = matplotlib.get_backend()
     matplotlib.use("svg")  # a backend the plots must leave alone
+    campaign = "[[apogee_burn]]" in builtin_text(name)
+    # a campaign's montecarlo and plan fly their members in one process (--block-size is the plain scenarios'):
+    # 16 members draw the same plots as 64, with a quarter of the members flown through the burns
+    samples = "16" if campaign else "64"
     try:
         runs = [
             (["propagate", scenario, "-o", "run.h5", "--samples", "3", "--seed", "1", "--quiet"], "run.h5"),
             *([(["propagate", scenario, "-o", "one.h5", "--seed", "1", "--quiet"], "one.h5")]
               if name == "marecs-a" else []),  # one satellite: lines instead of bands, once
             (["filter", scenario, "-o", "filt.h5", "--seed", "1", "--method", "both", "--quiet"], "filt.h5"),
-            (["montecarlo", scenario, "--samples", "64", "--block-size", "32", "-o", "mc.h5", "--quiet"], "mc.h5"),
-            (["plan", scenario, "--samples", "64", "--block-size", "32", "--sensitivity-samples", "32", "-o", "plan.h5",
-              "--quiet"] + ([] if "[[apogee_burn]]" in builtin_text(name) else  # a campaign plans its own burns
-                            ["--firing-apogee", "2", "--target-ra-deg", "0.5", "--target-dec-deg", "-7.5"]),
+            (["montecarlo", scenario, "--samples", samples, "--block-size", "32", "-o", "mc.h5", "--quiet"], "mc.h5"),
+            (["plan", scenario, "--samples", samples, "--block-size", "32", "--sensitivity-samples", "32", "-o",
+              "plan.h5", "--quiet"] + ([] if campaign else  # a campaign plans its own burns
+                                       ["--firing-apogee", "2", "--target-ra-deg", "0.5", "--target-dec-deg", "-7.5"]),
              "plan.h5"),
         ]
         for argv, output in runs:
