@@ -442,11 +442,19 @@ def _files(folder: Path) -> set:
     return {str(p.relative_to(folder)) for p in folder.rglob("*")}
 
 
-SLOW = {"plan-campaign-no-go", "plan-campaign-no-go-report-only", "check-determination-arc-after-its-manoeuvre"}
+SLOW = {"plan-campaign-no-go", "plan-campaign-no-go-report-only", "plan-campaign-power-no-go",
+        "check-campaign-final-orbit-unreachable", "check-determination-arc-after-its-manoeuvre"}
 """Rows of the full suite only: their campaign plan is what
 tests/firing/test_campaign_constraints.py::test_plan_exits_3_on_a_violated_burn_and_0_with_report_only runs
 (the same band.toml, exit 3 with this line, exit 0 with --report-only, the kept file's summary), and the
-``plan-no-go`` rows keep the fault checks of cli/plan.py's exit 3 in the fast loop.  The arc after its
+``plan-no-go`` rows keep the fault checks of cli/plan.py's exit 3 in the fast loop.  The campaign's power
+NO-GO (~3 s, the three burns solved and 8 members flown): the same exit 3 as that sun-aspect one, the campaign's
+power band decided by tests/firing/test_campaign_constraints.py::test_power_sun_band_over_each_campaign_burn
+and the power line of the NO-GO (two events joined) printed by
+tests/test_cli_manoeuvre_plan.py::test_power_sun_band_decides_with_its_violated_intervals.  The unreachable
+final orbit's ``scenario check`` (~3 s, burns 1 and 2 solved first): the same geo.toml, message and exit 2 are
+tests/firing/test_sequence.py::test_scenario_check_names_an_unreachable_final_orbit's (with its line), and the
+``plan`` row of the same file stays.  The arc after its
 manoeuvre (``scenario check`` of spinner-leop-loop, its chain planned, ~6 s): the same edit and message are
 tests/firing/test_closed_loop.py::test_scenario_check_refuses_an_arc_that_does_not_fit's (``check_chain`` on the
 session's campaign, ~1.5 s), and the other ``check-determination`` row keeps this scenario's one-line
