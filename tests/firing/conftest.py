@@ -70,17 +70,19 @@ def leop_loop_pushed(leop_loop):
         return pushed_chain(scenario, setup, campaign)
 
 
-def _same_setup(a, b) -> bool:
-    """Two ``build_setup`` results of one scenario text with the same options: the same orbit, axis, revolutions."""
+def _same_start(a, b) -> bool:
+    """Two ``build_setup`` results of one scenario text: the same orbit, axis, angular momentum and end epoch (their
+    ``n_revolutions``, a run's ``--revolutions``, may differ: ``pushed_chain`` never reads it, ``plan_campaign``
+    flying the burns at their apogees and ``closed_loop._closed_chain`` its model to the first burn's)."""
     same_orbit = all(np.array_equal(getattr(a.elements, k), getattr(b.elements, k))
                      for k in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"))
-    return (same_orbit and a.n_revolutions == b.n_revolutions and a.end_epoch == b.end_epoch
-            and np.array_equal(a.spin_axis, b.spin_axis) and a.angular_momentum == b.angular_momentum)
+    return (same_orbit and a.end_epoch == b.end_epoch and np.array_equal(a.spin_axis, b.spin_axis)
+            and a.angular_momentum == b.angular_momentum)
 
 
 def serve_the_pushed_chain(mp, loop, pushed) -> list:
     """Serve ``closed_loop.pushed_chain`` of spinner-leop-loop as a command loads it (its own scenario of the same
-    TOML text, its ``build_setup`` with the same revolutions, its ``parse_campaign``) from ``pushed``
+    TOML text, its ``build_setup`` (:func:`_same_start`), its ``parse_campaign``) from ``pushed``
     (:func:`leop_loop_pushed`: the same call on ``loop``'s objects); any other call is the library's.  Returns the
     list of the served calls' scenarios, for a test to assert that the command did make the call."""
     from gtoattitude.firing import closed_loop
@@ -89,7 +91,7 @@ def serve_the_pushed_chain(mp, loop, pushed) -> list:
     real, served = closed_loop.pushed_chain, []
 
     def pushed_chain(sc, s, campaign):
-        if sc.text == scenario.text and _same_setup(s, setup):
+        if sc.text == scenario.text and _same_start(s, setup):
             served.append(sc)
             return pushed
         return real(sc, s, campaign)

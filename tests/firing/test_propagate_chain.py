@@ -46,18 +46,21 @@ def plain(leop_loop):
 
 
 @pytest.fixture(scope="module")
-def flown(tmp_path_factory):
+def flown(tmp_path_factory, serve_pushed):
     """propagate spinner-leop-loop over 5 passes (the chain and burn 1, after pass 4): (attrs, axes before each
-    kick, stdout, stderr)."""
+    kick, stdout, stderr).  The command's ``closed_loop.pushed_chain`` (the chain and campaign it flies) is served
+    from the session's solve of the same call (conftest.serve_the_pushed_chain); the flight is the command's."""
     import contextlib
     import io
 
     folder = tmp_path_factory.mktemp("chain")
     out = folder / "loop.h5"
     stdout, stderr = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr), pytest.MonkeyPatch.context() as mp:
+        served = serve_pushed(mp)
         assert main(["propagate", "spinner-leop-loop", "--revolutions", "5", "--seed", "1", "-o", str(out),
                      "--opm", str(folder / "loop.opm"), "--pulses-csv", str(folder / "pulses.csv")]) == 0
+    assert len(served) == 1  # propagate flies the chain and campaign plan solves (run_chain.campaign_run_chain)
     with h5py.File(out) as f:
         return dict(f.attrs), f["perigee/spin_axis_before"][:, 0], stdout.getvalue(), stderr.getvalue(), folder
 
