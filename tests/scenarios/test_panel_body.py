@@ -301,7 +301,7 @@ def _cli_scenario(tmp_path, kind: str):
 
 
 @pytest.mark.parametrize("kind", ["panels", "mesh"])
-def test_panel_and_mesh_bodies_run_through_propagate_plan_and_montecarlo(tmp_path, capsys, kind):
+def test_panel_and_mesh_bodies_run_through_propagate(tmp_path, capsys, kind):
     from gtoattitude.cli import main
     from gtoattitude.store.run_file import read_run
 
@@ -318,6 +318,16 @@ def test_panel_and_mesh_bodies_run_through_propagate_plan_and_montecarlo(tmp_pat
     assert main(["propagate", str(box), "-o", str(tmp_path / "box.h5"), "--samples", "2", "--seed", "3", "--quiet"]) == 0
     assert np.allclose(run.records["spin_axis_after"], read_run(tmp_path / "box.h5").records["spin_axis_after"],
                        rtol=0, atol=1e-12)
+
+
+# a mesh body is read into the PanelBody a panels body is (scenarios/panel_body.py; ScenarioSetup.body), which
+# montecarlo and plan then fly alike: the fast loop keeps the panels case (the mesh's reading and its run:
+# test_panel_and_mesh_bodies_run_through_propagate[mesh])
+@pytest.mark.parametrize("kind", ["panels", pytest.param("mesh", marks=pytest.mark.slow)])
+def test_panel_and_mesh_bodies_run_through_plan_and_montecarlo(tmp_path, capsys, kind):
+    from gtoattitude.cli import main
+
+    path = _cli_scenario(tmp_path, kind)
     assert main(["montecarlo", str(path), "--samples", "20", "--seed", "1", "--quiet", "-o", str(tmp_path / "mc.h5")]) == 0
     assert main(["plan", str(path), "--samples", "20", "--sensitivity-samples", "0", "--seed", "1", "--quiet",
                  "-o", str(tmp_path / "plan.h5")]) == 0
