@@ -29,6 +29,7 @@ from .._validation import as_finite, in_range, non_negative, positive, unit_vect
 from .fmf import FlowConditions, coefficients_from_cosine
 from .generic_torque import TorqueCoefficients
 from .optics import check_fractions
+from .vectors import cross
 
 DEFAULT_N_PHASE = 128  # nodes per panel: exact model < 1e-15 relative at S = 10.7 (64: 8e-8); test_panels.py
 
@@ -114,7 +115,7 @@ class PanelBody:
         beta = self.areas * C_tau
         force = alpha @ self.normals + beta.sum(axis=-1)[..., None] * u
         # M / q = sum_k alpha_k (R_k x n_k) + (sum_k beta_k R_k) x u
-        torque = alpha @ self._r_cross_n + np.cross(beta @ self.centres, u)
+        torque = alpha @ self._r_cross_n + cross(beta @ self.centres, u)
         return force, torque
 
     def instantaneous_force(self, flow_direction, *, density, speed, flow: FlowConditions) -> np.ndarray:

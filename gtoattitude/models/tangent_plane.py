@@ -27,15 +27,10 @@ import math
 
 import numpy as np
 
+from .vectors import cross
+
 POLE_SWITCH = 0.98
 """|z_3| above which the tangent basis is built from the X axis instead of the pole Z."""
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b on the last axis by components (np.cross costs ~20 us per call on 3-vectors)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def tangent_basis(z) -> np.ndarray:
@@ -65,9 +60,9 @@ def tangent_basis(z) -> np.ndarray:
     if z.shape == (3,):
         return _tangent_basis_one(z)
     helper = np.where((np.abs(z[..., 2]) < POLE_SWITCH)[..., None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
-    e1 = _cross(helper, z)
+    e1 = cross(helper, z)
     e1 /= np.sqrt(np.sum(e1 * e1, axis=-1, keepdims=True))
-    e2 = _cross(z, e1)
+    e2 = cross(z, e1)
     return np.stack([e1, e2], axis=-1)
 
 

@@ -49,6 +49,16 @@ def radec_from_unit(z) -> tuple[np.ndarray, np.ndarray]:
     return np.where(ra < TWO_PI, ra, 0.0), np.arcsin(np.clip(z[..., 2], -1.0, 1.0))
 
 
+def cross(a, b) -> np.ndarray:
+    """a x b over the last axis (length 3), shapes broadcast: the products and differences ``np.cross`` forms, in
+    its order (a_1 b_2 - a_2 b_1, a_2 b_0 - a_0 b_2, a_0 b_1 - a_1 b_0), so the same numbers, without its axis
+    handling (np.cross costs ~20 us a call on 3-vectors, ten times this in a per-step loop)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def angle_between(a, b) -> np.ndarray:
     """Angle between directions ``a`` and ``b`` (..., 3), rad, in [0, pi].
 

@@ -65,6 +65,7 @@ from ..models import gravity_gradient as gg
 from ..models import magnetic
 from ..models import solar_pressure as sp
 from ..models.sun import shadow_function, sun_position
+from ..models.vectors import cross
 from .kick.co_rotation import EARTH_ROTATION
 from .kick.perigee_kick import perigee_density
 from .orbit.kepler import (
@@ -362,7 +363,7 @@ def spin_resolved_kick(
         rot = _quat_to_matrix(q)
         state = spline(t)
         r_n = state[:3]
-        v_n = state[3:] - np.cross(omega_air, r_n)  # relative to the air (zero omega_air: inertial)
+        v_n = state[3:] - cross(omega_air, r_n)  # relative to the air (zero omega_air: inertial)
         speed = math.sqrt(v_n @ v_n)
         # rho = rho_p exp(-(r - r_p) / H_p)                                   (46)
         rho = rho_p * math.exp(-(math.sqrt(r_n @ r_n) - r_p) / h_p)
