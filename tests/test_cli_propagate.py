@@ -36,6 +36,15 @@ def test_each_builtin_end_to_end(tmp_path, capsys, name):
     assert np.isfinite(run.records["spin_axis_after"]).all()
     code, out, _ = _run(["summary", out_file], capsys)
     assert code == 0 and f"scenario   {name}" in out and "final state:" in out
+
+
+# a run's plots are outputs/run_plots.py's whatever the scenario: the fast loop draws marecs-a's here and
+# density-storm's in tests/test_plots_every_command.py (the same 2 passes x 3 members); the rest in the full suite
+@pytest.mark.parametrize("name", ["marecs-a", pytest.param("density-storm", marks=pytest.mark.slow),
+                                  pytest.param("gto-ariane", marks=pytest.mark.slow)])
+def test_each_builtin_run_is_plotted(tmp_path, capsys, name):
+    out_file = tmp_path / f"{name}.h5"
+    assert _run(["propagate", name, "-o", out_file, "--revolutions", 2, "--samples", 3, "--seed", 5], capsys)[0] == 0
     code, out, _ = _run(["plot", out_file, "-o", tmp_path / "plots", "--quiet"], capsys)
     assert code == 0 and len(list((tmp_path / "plots").glob("*.png"))) == 7  # with torque_budget.png
 
