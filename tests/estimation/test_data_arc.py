@@ -124,8 +124,10 @@ def test_filter_simulates_every_sensor_of_the_scenario(tmp_path, capsys):
 
 
 def test_filter_runs_use_the_earth_sensors(tmp_path, capsys):
+    """On marecs-a-ses cut to one revolution (the runs' sensors are the scenario's whatever its length; a third of
+    the 3-revolution runs' time): every run carries the Earth sensors."""
     out = tmp_path / "f.h5"
-    assert main(["filter", "marecs-a-ses", "--seed", "4", "--runs", "2", "-o", str(out)]) == 0
+    assert main(["filter", str(_copy(tmp_path, 1)), "--seed", "4", "--runs", "2", "-o", str(out)]) == 0
     assert "Sun and 2 Earth sensors in every run" in capsys.readouterr().out
     with h5py.File(out, "r") as f:  # run 0 written, with the mounting biases among its states
         assert str(f.attrs["state_names"]).split(", ")[-2:] == ["es1.mounting", "es2.mounting"]
