@@ -109,10 +109,11 @@ def test_batch_passes_caps_the_propagation(copies):
 
 
 def test_filter_simulates_every_sensor_of_the_scenario(tmp_path, capsys):
-    out = tmp_path / "f.h5"
-    assert main(["filter", "marecs-a-ses", "--seed", "4", "-o", str(out)]) == 0
+    """On marecs-a-ses cut to one revolution (every sensor sees the Earth or the Sun in that arc)."""
+    out, path = tmp_path / "f.h5", _copy(tmp_path, 1)
+    assert main(["filter", str(path), "--seed", "4", "-o", str(out)]) == 0
     printed = capsys.readouterr().out
-    scenario, fsc = load_filter_scenario("marecs-a-ses")
+    scenario, fsc = load_filter_scenario(path)
     truth = simulate_truth(scenario, fsc, n_runs=1, seed=4)
     expected, _ = simulate_run(truth, fsc, EarthSetup.from_scenario(scenario), 0, seed=4)
     kinds = set(np.unique(expected.kind).tolist())
@@ -134,7 +135,9 @@ def test_filter_runs_use_the_earth_sensors(tmp_path, capsys):
 
 
 def test_filter_tuning_uses_the_earth_sensors(tmp_path, capsys):
-    text = load_scenario("marecs-a-ses").text + "\n[tuning]\nruns = 2\nmeasurement_sigma_factors = [1.0]\nsigma_ln_factors = [1.0]\n"
+    """On marecs-a-ses cut to one revolution, as above."""
+    text = (_copy(tmp_path, 1).read_text(encoding="utf-8")
+            + "\n[tuning]\nruns = 2\nmeasurement_sigma_factors = [1.0]\nsigma_ln_factors = [1.0]\n")
     path = tmp_path / "t.toml"
     path.write_text(text, encoding="utf-8")
     assert main(["filter", str(path), "--tuning", "--seed", "1"]) == 0
