@@ -46,18 +46,21 @@ def plain(leop_loop):
 
 
 @pytest.fixture(scope="module")
-def flown(tmp_path_factory):
+def flown(tmp_path_factory, serve_pushed):
     """propagate spinner-leop-loop over 5 passes (the chain and burn 1, after pass 4): (attrs, axes before each
-    kick, stdout, stderr)."""
+    kick, stdout, stderr).  The command's ``closed_loop.pushed_chain`` (the chain and campaign it flies) is served
+    from the session's solve of the same call (conftest.serve_the_pushed_chain); the flight is the command's."""
     import contextlib
     import io
 
     folder = tmp_path_factory.mktemp("chain")
     out = folder / "loop.h5"
     stdout, stderr = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr), pytest.MonkeyPatch.context() as mp:
+        served = serve_pushed(mp)
         assert main(["propagate", "spinner-leop-loop", "--revolutions", "5", "--seed", "1", "-o", str(out),
                      "--opm", str(folder / "loop.opm"), "--pulses-csv", str(folder / "pulses.csv")]) == 0
+    assert len(served) == 1  # propagate flies the chain and campaign plan solves (run_chain.campaign_run_chain)
     with h5py.File(out) as f:
         return dict(f.attrs), f["perigee/spin_axis_before"][:, 0], stdout.getvalue(), stderr.getvalue(), folder
 
@@ -158,9 +161,12 @@ def test_the_oem_of_a_campaign_with_a_chain_is_refused_before_any_work(tmp_path,
     assert not (tmp_path / "r.h5").exists()
 
 
-def test_scenario_check_counts_the_propellant_plan_and_propagate_fly(pushed, capsys):
-    """``scenario check`` solves the campaign after the chain's pushes too, and counts the chain's pulses."""
+def test_scenario_check_counts_the_propellant_plan_and_propagate_fly(pushed, serve_pushed, monkeypatch, capsys):
+    """``scenario check`` solves the campaign after the chain's pushes too (``closed_loop.pushed_chain``, its call
+    served from the session's solve: conftest.serve_the_pushed_chain), and counts the chain's pulses."""
+    served = serve_pushed(monkeypatch)
     assert main(["scenario", "check", "spinner-leop-loop"]) == 0
+    assert len(served) == 1  # the check solved the campaign as plan and propagate fly it
     out = capsys.readouterr().out
     burns = sum(r.propellant for r in pushed.records)
     assert f"3 burns solved, {burns:.1f} kg of propellant" in out
