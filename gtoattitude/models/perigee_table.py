@@ -83,6 +83,9 @@ MAX_TAU = 6 * 3600.0
 MAX_ALTITUDE_OFFSET = 10e3
 MAX_POSITION_OFFSET = np.radians(0.5)
 
+#: References whose tables ``PerigeeTableAtmosphere.cache`` keeps (the latest ones: a run's passes go forward).
+CACHED_REFERENCES = 4
+
 _GRID_SIZE = int(np.prod(index_grid.GRID_SHAPE))
 _STENCIL = np.arange(4)
 _US = 1e6  # microseconds per second
@@ -140,10 +143,17 @@ class PerigeeTableAtmosphere:
         index grid); points outside the tables' limits are evaluated by it directly (its
         ``member_indices`` is set to "direct" for that).
     references : ReferencePerigees
+    cache : dict, optional
+        Tables already built (the time lines and the nodes of T computed so far, by reference and
+        nominal indices): a function of the references and the indices alone, so shared with the
+        copies ``take`` makes; a reference serves the passes whose members are nearest to it in
+        time (one to three consecutive passes of a run), and its tables are built once for all of
+        them.  Only the last :data:`CACHED_REFERENCES` references are kept.
     """
 
     atmosphere: NRLMSISAtmosphere
     references: ReferencePerigees
+    cache: dict | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         atm = self.atmosphere
@@ -155,6 +165,8 @@ class PerigeeTableAtmosphere:
         if not isinstance(self.references, ReferencePerigees):
             raise ValueError(f"references must be a ReferencePerigees, got {type(self.references).__name__}")
         object.__setattr__(self, "atmosphere", dataclasses.replace(atm, member_indices="direct"))
+        if self.cache is None:
+            object.__setattr__(self, "cache", {})
 
     @property
     def n_members(self) -> int | None:
@@ -246,22 +258,42 @@ class PerigeeTableAtmosphere:
 
     def _reference_table(self, r, j0, starts) -> np.ndarray:
         """T of Eq. (1) at its nodes: ln rho, ln H (2, altitude nodes x grid size) at the reference point, NaN
-        at the nodes no stencil of the members (altitude ``j0``, indices ``starts``) reaches."""
+        at the nodes no stencil of the members (altitude ``j0``, indices ``starts``) reaches and no earlier call
+        needed (``cache``)."""
         refs = self.references
+        table, done = self._cached("table", r, lambda: (np.full((2, H_NODES.size, _GRID_SIZE), np.nan),
+                                                        np.zeros((H_NODES.size, _GRID_SIZE), dtype=bool)))
         nodes = index_grid.stencil_nodes(starts)
         first = np.flatnonzero(np.bincount(j0, minlength=H_NODES.size - 3))  # the distinct stencil starts
         layers = np.unique(first[:, None] + _STENCIL)  # the altitude nodes some member's stencil needs
-        f, fa, a = (np.repeat(v, layers.size) for v in index_grid.node_values(nodes))
-        h = np.tile(refs.altitude[r] + H_NODES[layers] * H_STEP, nodes.size)  # node-major: altitude steps consecutive
-        rho, H = self._msis(np.full(h.size, refs.latitude[r]), np.full(h.size, refs.longitude[r]),
-                            np.full(h.size, refs.epoch[r]), h, f, fa, a)
-        table = np.full((2, H_NODES.size, _GRID_SIZE), np.nan)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            table[:, layers[None, :], nodes[:, None]] = np.log(np.stack([rho, H]).reshape(2, nodes.size, layers.size))
+        nodes = nodes[~done[layers[:, None], nodes[None, :]].all(axis=0)]  # those not evaluated yet
+        if nodes.size:
+            f, fa, a = (np.repeat(v, layers.size) for v in index_grid.node_values(nodes))
+            h = np.tile(refs.altitude[r] + H_NODES[layers] * H_STEP, nodes.size)  # node-major: altitude consecutive
+            rho, H = self._msis(np.full(h.size, refs.latitude[r]), np.full(h.size, refs.longitude[r]),
+                                np.full(h.size, refs.epoch[r]), h, f, fa, a)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                table[:, layers[None, :], nodes[:, None]] = np.log(np.stack([rho, H]).reshape(2, nodes.size,
+                                                                                              layers.size))
+            done[layers[None, :], nodes[:, None]] = True
         return table.reshape(2, -1)
+
+    def _cached(self, kind: str, r: int, build):
+        """``build()`` for reference r, or what an earlier call built (``cache``; the oldest references dropped)."""
+        atm = self.atmosphere
+        key = (kind, int(r), float(atm.f107), float(atm.f107a), float(atm.ap), atm.version)
+        value = self.cache.get(key)
+        if value is None:
+            value = self.cache[key] = build()
+            for old in [k for k in self.cache if k[1] <= r - CACHED_REFERENCES]:
+                del self.cache[old]
+        return value
 
     def _time_line(self, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """G (2, h nodes, tau nodes), S (2, 3, tau nodes), g (2, 2, tau nodes) of Eq. (1) on reference r's line."""
+        return self._cached("line", r, lambda: self._build_time_line(r))
+
+    def _build_time_line(self, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         atm, refs = self.atmosphere, self.references
         tau = TAU_NODES * TAU_STEP
         t = refs.epoch[r] + (TAU_NODES * int(TAU_STEP * _US)).astype("timedelta64[us]")

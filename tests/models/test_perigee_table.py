@@ -138,9 +138,19 @@ def test_a_members_values_do_not_depend_on_its_call_mates():
     tables = PerigeeTableAtmosphere(members, refs)
     rho, H = tables.density_and_scale_height(h, latitude=lat, longitude=lon, epoch=t)
     for sel in (np.array([5]), np.array([59, 3, 31, 17]), slice(20, 45)):
-        r, s = tables.take(sel).density_and_scale_height(h[sel], latitude=lat[sel], longitude=lon[sel], epoch=t[sel])
-        np.testing.assert_array_equal(r, rho[sel])
-        np.testing.assert_array_equal(s, H[sel])
+        # with the tables the first call built (take shares them) and with tables of their own (a fresh cache)
+        for atm in (tables.take(sel), PerigeeTableAtmosphere(members, refs).take(sel)):
+            r, s = atm.density_and_scale_height(h[sel], latitude=lat[sel], longitude=lon[sel], epoch=t[sel])
+            np.testing.assert_array_equal(r, rho[sel])
+            np.testing.assert_array_equal(s, H[sel])
+    # tables built in pieces: a subset's call first, then every member's
+    pieces = PerigeeTableAtmosphere(members, refs)
+    pieces.take(slice(20, 45)).density_and_scale_height(h[20:45], latitude=lat[20:45], longitude=lon[20:45],
+                                                         epoch=t[20:45])
+    r, s = pieces.density_and_scale_height(h, latitude=lat, longitude=lon, epoch=t)
+    np.testing.assert_array_equal(r, rho)
+    np.testing.assert_array_equal(s, H)
+    assert pieces.cache and set(pieces.cache) == set(tables.cache)
 
 
 def test_compiled_contraction_is_the_numpy_reference_bit_for_bit():
