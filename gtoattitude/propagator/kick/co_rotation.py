@@ -119,9 +119,9 @@ def flow_pass(a, e, perigee_frame, H_p, air_angular_velocity=EARTH_ROTATION, mu:
 
     Notes
     -----
-    Inputs are validated by the caller (``kick.kick_from_coefficients``).  One member and a
-    line of members go through ``co_rotation_kernel.py`` (the same numbers as the numpy array path,
-    which serves other shapes).
+    Inputs are validated by the caller (``kick.kick_from_coefficients``).  One member, and a
+    line of members on their own orbits, go through ``co_rotation_kernel.py`` (the same numbers as
+    the numpy array path, which serves other shapes and members sharing one orbit).
     """
     a, e, H_p = (np.asarray(x, dtype=float) for x in (a, e, H_p))
     frame = np.asarray(perigee_frame, dtype=float)
@@ -129,9 +129,9 @@ def flow_pass(a, e, perigee_frame, H_p, air_angular_velocity=EARTH_ROTATION, mu:
     if a.size == 1 and e.size == 1 and H_p.size == 1 and frame.size == 9 and omega.size == 3:
         return _flow_pass_one(a, e, frame, H_p, omega, float(mu))
     shape = np.broadcast_shapes(a.shape, e.shape, H_p.shape, frame.shape[:-2], omega.shape[:-1])
-    if len(shape) == 1:
+    if len(shape) == 1 and frame.shape[:-2] == shape:  # a line of members, each on its own orbit
         return _flow_pass_members(a, e, frame, H_p, omega, float(mu))
-    return _flow_pass_arrays(a, e, frame, H_p, omega, mu)
+    return _flow_pass_arrays(a, e, frame, H_p, omega, mu)  # members sharing one orbit: mostly 1-element arrays
 
 
 def _flow_pass_arrays(a, e, frame, H_p, omega, mu) -> FlowPass:

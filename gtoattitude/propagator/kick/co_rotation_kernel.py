@@ -99,9 +99,13 @@ def flow_pass_members(a, e, frame, H_p, omega, mu: float, iterations: int, *, pa
     """(a', e', H_p', V^2 / v_p^2 (N, 4), A' (N, 3, 3)) of N members: inputs broadcast to (N,), (N, 3, 3), (N, 3)."""
     n = int(np.broadcast_shapes(np.shape(a), np.shape(e), np.shape(H_p), np.shape(frame)[:-2],
                                 np.shape(omega)[:-1])[0])
-    a, e, H_p = (np.ascontiguousarray(np.broadcast_to(x, (n,)), dtype=np.float64) for x in (a, e, H_p))
-    frame = np.ascontiguousarray(np.broadcast_to(frame, (n, 3, 3)), dtype=np.float64)
-    omega = np.ascontiguousarray(np.broadcast_to(omega, (n, 3)), dtype=np.float64)
+    # writable C arrays whatever the inputs (one compiled signature: numba types read-only arrays apart)
+    a, e, H_p = (_writable(x, (n,)) for x in (a, e, H_p))
+    frame, omega = _writable(frame, (n, 3, 3)), _writable(omega, (n, 3))
     out, out_frame = np.empty((n, 4)), np.empty((n, 3, 3))
     _KERNEL.pick(n, path=path)(a, e, frame, H_p, omega, float(mu), int(iterations), out, out_frame)
     return out, out_frame
+
+
+def _writable(x, shape):
+    return np.require(np.broadcast_to(x, shape), dtype=np.float64, requirements=("C", "W"))
