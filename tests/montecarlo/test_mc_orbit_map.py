@@ -37,17 +37,23 @@ def _evaluate(model, inputs, n):
     return model.evaluate(inputs, variability=None, rngs=[np.random.default_rng(0)], block_sizes=[n])
 
 
-def test_dispersed_orbits_fly_the_map_and_the_exact_orbits_within_its_error(ariane, monkeypatch):
-    n = 32
-    inputs = _inputs(ariane, n, np.random.default_rng(2))
-    maps = []
+@pytest.fixture
+def maps(monkeypatch):
+    """The ``orbit_map`` of every model the Monte Carlo hands to the revolution loop, in order."""
+    seen = []
     propagate = revolutions.propagate_ensemble
 
     def spy(state, model, **kwargs):
-        maps.append(model.orbit_map)
+        seen.append(model.orbit_map)
         return propagate(state, model, **kwargs)
 
     monkeypatch.setattr("gtoattitude.montecarlo.propagation.propagate_ensemble", spy)
+    return seen
+
+
+def test_dispersed_orbits_fly_the_map_and_the_exact_orbits_within_its_error(ariane, maps):
+    n = 32
+    inputs = _inputs(ariane, n, np.random.default_rng(2))
     mapped = _evaluate(ariane, inputs, n)
     exact = _evaluate(dataclasses.replace(ariane, setup=dataclasses.replace(ariane.setup, member_orbits="exact")),
                       inputs, n)
@@ -58,16 +64,8 @@ def test_dispersed_orbits_fly_the_map_and_the_exact_orbits_within_its_error(aria
     assert not np.array_equal(mapped["attitude_change"], exact["attitude_change"])  # the map really served
 
 
-def test_a_shared_orbit_and_a_dragged_one_fly_without_the_map(ariane, monkeypatch):
+def test_a_shared_orbit_and_a_dragged_one_fly_without_the_map(ariane, maps):
     n = 4
-    maps = []
-    propagate = revolutions.propagate_ensemble
-
-    def spy(state, model, **kwargs):
-        maps.append(model.orbit_map)
-        return propagate(state, model, **kwargs)
-
-    monkeypatch.setattr("gtoattitude.montecarlo.propagation.propagate_ensemble", spy)
     nominal = {k: np.full(n, v) for k, v in ariane.nominal_inputs().items()}
     nominal[ATTITUDE_OFFSET] = np.zeros((n, 2))
     _evaluate(ariane.with_revolutions(2), nominal, n)
