@@ -1,4 +1,4 @@
-"""Dispersed orbits by the nominal orbit plus a linear map per pass (propagator/loop/orbit_map.py).
+"""Dispersed orbits by the nominal orbit plus a map per pass (propagator/loop/orbit_map.py).
 
 The independent computation is the exact per-member path (``pass_geometry.next_pass_geometry``:
 each member's mean elements stepped under J2 + Sun + Moon and its own mean-to-osculating map);

@@ -65,7 +65,7 @@ class PropagationModel:
         Environmental torques over the arc before each pass (``propagator/torques/between_passes.py``);
         None for none (and no ``spin_rate`` record).
     orbit_map : OrbitMap or None
-        Members' orbits as a nominal orbit plus a linear map per pass (``propagator/loop/orbit_map.py``:
+        Members' orbits as a nominal orbit plus a map per pass (``propagator/loop/orbit_map.py``:
         an ``OrbitMap`` built for this model's mu, j2 and luni_solar; needs no drag decay); None: each
         member's orbit stepped exactly.
     """

@@ -27,7 +27,7 @@ the Monte Carlo without orbit dispersions) the geometry, the stops and the atmos
 (``pass_geometry.pass_schedule``; an NRLMSIS run is one fly-through MSIS call) and the
 geometry fields are recorded in one operation each.  Otherwise the geometry is computed pass
 by pass (once per pass for members sharing one orbit), or with ``model.orbit_map`` from the
-nominal orbit's passes and a linear map (``orbit_map.py``).  For dispersed orbits,
+nominal orbit's passes and a map per pass (``orbit_map.py``).  For dispersed orbits,
 ``density_sampling="reference"`` calls the atmosphere once per pass at the median perigee
 and scales each member by the local exponential profile.  An atmosphere with per-member
 indices (``n_members`` set, e.g. ``NRLMSISAtmosphere.with_member_indices`` for dispersed
