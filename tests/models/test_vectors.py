@@ -65,3 +65,15 @@ def test_shapes_broadcast():
     ra, dec = radec_from_unit(z)
     assert ra.shape == dec.shape == (4, 5)
     assert angle_between(z, z[0, 0]).shape == (4, 5)
+
+
+def test_cross_has_the_bits_of_numpy_cross():
+    """vectors.cross (shared by the numpy paths of the orbit, the co-rotating air, the panels, the spin-resolved
+    pass) against np.cross bit for bit: equal shapes, and a (3,) vector against a stack."""
+    from gtoattitude.models.vectors import cross
+
+    x, y = np.random.default_rng(3).normal(size=(2, 5, 4, 3)) * np.array([1.0, 1e-7, 1e9])
+    np.testing.assert_array_equal(cross(x, y), np.cross(x, y))
+    np.testing.assert_array_equal(cross(x[0, 0], y), np.cross(x[0, 0], y))
+    np.testing.assert_array_equal(cross(x, y[0, 0]), np.cross(x, y[0, 0]))
+

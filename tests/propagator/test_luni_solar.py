@@ -73,18 +73,13 @@ def test_next_perigee_has_the_bits_of_the_checked_step_chain(orbit, monkeypatch)
         fast, dt = luni_solar.next_perigee_arrays(fast)
         fast_dt.append(dt)
     with monkeypatch.context() as patch:
-        patch.setattr(luni_solar, "_cross", np.cross)
+        patch.setattr(luni_solar, "cross", np.cross)
         for _ in range(30):
             slow, dt = luni_solar.next_perigee_reference(slow)
             slow_dt.append(dt)
     np.testing.assert_array_equal(fast_dt, slow_dt)
     for name in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
-
-
-def test_cross_has_the_bits_of_numpy_cross():
-    x, y = np.random.default_rng(3).normal(size=(2, 5, 4, 3)) * np.array([1.0, 1e-7, 1e9])
-    np.testing.assert_array_equal(luni_solar._cross(x, y), np.cross(x, y))
 
 
 def test_advance_mean_elements_checks_its_input():

@@ -48,6 +48,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ...constants import MU_EARTH, OMEGA_EARTH
+from ...models.vectors import cross
 
 #: angular velocity of an atmosphere co-rotating with the Earth, rad/s, EME2000 axes
 EARTH_ROTATION = np.array([0.0, 0.0, OMEGA_EARTH])
@@ -70,18 +71,6 @@ class FlowPass(NamedTuple):
     perigee_frame: np.ndarray
     H_p: np.ndarray
     speed_ratio2: np.ndarray
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (length 3), broadcast: the products and differences of ``np.cross``
-    in its order, so the same numbers, without its axis handling (~20 us a call for one member)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
 
 
 def _norm(x: np.ndarray) -> np.ndarray:
@@ -141,15 +130,15 @@ def _flow_pass_arrays(a, e, frame, H_p, omega, mu) -> FlowPass:
     r_p = a * (1.0 - e)
     v_p = np.sqrt(mu / a * (1.0 + e) / (1.0 - e))
     # relative flow at perigee: u_p = v_p eta_p - Omega x r_p
-    u = v_p[..., None] * eta - _cross(omega, r_p[..., None] * xi)
+    u = v_p[..., None] * eta - cross(omega, r_p[..., None] * xi)
     V = _norm(u)
     eta_new = u / V[..., None]
     # du/dt = g - Omega x v; its part across eta' is V varpi (-xi')
-    du = -(mu / r_p**2)[..., None] * xi - _cross(omega, v_p[..., None] * eta)
+    du = -(mu / r_p**2)[..., None] * xi - cross(omega, v_p[..., None] * eta)
     across = du - np.sum(du * eta_new, axis=-1, keepdims=True) * eta_new
     turn = _norm(across)
     xi_new = -across / turn[..., None]
-    frame_new = np.stack([xi_new, eta_new, _cross(xi_new, eta_new)], axis=-2)
+    frame_new = np.stack([xi_new, eta_new, cross(xi_new, eta_new)], axis=-2)
     varpi = turn / V
     r_p_new = np.sqrt(mu / (varpi * V))
     e_new = V * V * r_p_new / mu - 1.0
@@ -210,7 +199,7 @@ def _matched_beta(a, e, H_p, xi, eta, omega, a_new, e_new, mu):
     f0 = w2 * (a * (1.0 - e)) ** 2 * (1.0 - k_xi**2)
     f2 = 2.0 * w2 * a * a * ((1.0 - e) * e - s_e2 * k_eta**2 + (1.0 - e) * k_xi**2)  # f''(0)
     # 2 Omega . h, h = r_p x v_p = sqrt(mu a (1 - e^2)) zeta_p
-    c = 2.0 * np.sqrt(mu * a * s_e2) * np.sum(omega * _cross(xi, eta), axis=-1)
+    c = 2.0 * np.sqrt(mu * a * s_e2) * np.sum(omega * cross(xi, eta), axis=-1)
     root_mu_a, t = np.sqrt(mu * a), np.sqrt(a * a * a / mu)
     G0 = root_mu_a * (1.0 + e) + t * (1.0 - e) * (f0 - c)
     G2 = -root_mu_a * e + t * (e * (f0 - c) + (1.0 - e) * f2)

@@ -62,6 +62,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...constants import MU_EARTH, MU_MOON, MU_SUN
+from ...models.vectors import cross
 from ...models.moon import moon_position
 from ...models.sun import sun_position
 from ..._validation import as_finite
@@ -145,21 +146,14 @@ def third_body_rates(a, e_vec, j_vec, r_body, mu_body: float, *, mu: float = MU_
     grad_e = 2.0 * dR_de2 * e_vec + dR_du * d_hat
     grad_j = dR_dw * d_hat
     scale = 1.0 / (np.sqrt(mu / a**3) * a * a)  # 1 / (n a^2)
-    de_dt = scale * (_cross(j_vec, grad_e) + _cross(e_vec, grad_j))
-    dj_dt = scale * (_cross(j_vec, grad_j) + _cross(e_vec, grad_e))
+    de_dt = scale * (cross(j_vec, grad_e) + cross(e_vec, grad_j))
+    dj_dt = scale * (cross(j_vec, grad_j) + cross(e_vec, grad_e))
     # Lagrange: dM/dt - n = -2/(n a) dR/da - eta^2/(n a^2 e) dR/de (angles fixed), with
     # eta^2/e dR/de = eta^2/e^2 (e . grad_e R) - j . grad_j R
     inv_e2 = np.divide(1.0, e2, out=np.zeros_like(e2), where=e2 > 0.0)  # M is undefined for e = 0
     dR_de = (1.0 - e2) * inv_e2 * np.sum(e_vec * grad_e, axis=-1, keepdims=True) - w * dR_dw
     dM_dt = -scale * (2.0 * a_dR_da + dR_de)
     return de_dt, dj_dt, dM_dt[..., 0]
-
-
-def _cross(x, y):
-    """np.cross of (..., 3) arrays, the same products and differences without its axis handling (10x faster for one orbit)."""
-    x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
-    y0, y1, y2 = y[..., 0], y[..., 1], y[..., 2]
-    return np.stack([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0], axis=-1)
 
 
 def luni_solar_rates(elements: KeplerElements, *, mu: float = MU_EARTH):
