@@ -169,13 +169,39 @@ def spin_frame(spin_axis, sun_direction) -> tuple[np.ndarray, np.ndarray, np.nda
     return x0, np.cross(z, x0), cos_t
 
 
+_TABLES: dict[bytes, np.ndarray] = {}  # `_tabulated`'s values by body content and node count, oldest first
+MAX_TABLES = 16
+
+
+def _tabulated(body: PanelBody, n_nodes: int) -> np.ndarray:
+    """``spin_averaged_torque(body, linspace(0, pi, n_nodes))``, read-only, computed once per body content.
+
+    The key is every value the average reads (areas, normals, centres, specular and diffuse
+    fractions, as stored by ``PanelBody``) and the node count, so a body with equal fields gets
+    the values its own call would give, bit for bit; the last `MAX_TABLES` are kept.
+    """
+    fields = (body.areas, body.normals, body.centres, body.specular, body.diffuse)
+    key = repr((n_nodes, [(f.shape, f.dtype.str) for f in fields])).encode() + b"".join(f.tobytes() for f in fields)
+    tau = _TABLES.get(key)
+    if tau is None:
+        tau = spin_averaged_torque(body, np.linspace(0.0, np.pi, n_nodes))
+        tau.setflags(write=False)
+        while len(_TABLES) >= MAX_TABLES:
+            del _TABLES[next(iter(_TABLES))]
+        _TABLES[key] = tau
+    return tau
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class SpinAveragedTable:
     """The spin-averaged SRP torque per unit pressure of one body, tabulated in theta_s for ensembles.
 
     ``spin_averaged_torque`` on ``N_TABLE`` uniform nodes of [0, pi], linearly interpolated:
     three ``np.interp`` per call instead of the panel x phase sum (scripts/bench_propagate.py).
-    Error measured against the exact average in tests/models/test_solar_pressure.py.
+    Error measured against the exact average in tests/models/test_solar_pressure.py.  The
+    nodes' values (0.01-0.25 s of panel x phase sums) are computed once per body and node
+    count in a process (`_tabulated`): a scenario built again, by each chunk or command of a
+    session, gets the same read-only array.
     """
 
     body: PanelBody
@@ -186,9 +212,8 @@ class SpinAveragedTable:
     def __post_init__(self):
         if int(self.n_nodes) != self.n_nodes or self.n_nodes < 3:
             raise ValueError(f"n_nodes must be an integer >= 3, got {self.n_nodes!r}")
-        theta = np.linspace(0.0, np.pi, int(self.n_nodes))
-        object.__setattr__(self, "theta", theta)
-        object.__setattr__(self, "tau", spin_averaged_torque(self.body, theta))
+        object.__setattr__(self, "theta", np.linspace(0.0, np.pi, int(self.n_nodes)))
+        object.__setattr__(self, "tau", _tabulated(self.body, int(self.n_nodes)))
 
     def torque(self, spin_axis, sun_direction) -> np.ndarray:
         """Inertial spin-averaged torque per unit pressure, m^3, shape (..., 3) (inputs unit vectors)."""

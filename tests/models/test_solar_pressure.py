@@ -89,6 +89,24 @@ def test_table_against_exact_average():
     np.testing.assert_allclose(got, exact, rtol=0.0, atol=1e-6 * np.abs(exact).max())
 
 
+def test_a_body_with_equal_fields_gets_the_table_its_own_call_gives():
+    # independent computation: spin_averaged_torque on the table's nodes, called directly (no table involved)
+    body = _random_body(seed=21)
+    first = sp.SpinAveragedTable(body, n_nodes=65)
+    again = sp.SpinAveragedTable(_random_body(seed=21), n_nodes=65)  # another body of the same inputs
+    assert again.tau is first.tau and not first.tau.flags.writeable
+    np.testing.assert_array_equal(first.tau, sp.spin_averaged_torque(body, np.linspace(0.0, np.pi, 65)))
+    # other fractions on one panel, or another node count: a table of its own
+    diffuse = body.diffuse.copy()
+    diffuse[0], absorbed = diffuse[0] + 0.01, body.absorbed.copy()
+    absorbed[0] -= 0.01
+    other = PanelBody(body.areas, body.normals, body.centres, absorbed, body.specular, diffuse)
+    for table, direct in ((sp.SpinAveragedTable(other, n_nodes=65), sp.spin_averaged_torque(other, first.theta)),
+                          (sp.SpinAveragedTable(body, n_nodes=33), sp.spin_averaged_torque(body, first.theta[::2]))):
+        np.testing.assert_array_equal(table.tau, direct)
+        assert not np.array_equal(table.tau, first.tau[: len(table.tau)])
+
+
 def test_pressure_scales_with_inverse_square_distance():
     # IAU 2015 B3 nominal irradiance over c: 4.5398e-6 Pa at 1 AU
     np.testing.assert_allclose(sp.solar_pressure(AU), SOLAR_IRRADIANCE_1AU / SPEED_OF_LIGHT, rtol=1e-15)
