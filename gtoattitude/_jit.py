@@ -153,9 +153,9 @@ _standalone: dict[Callable, Callable] = {}  # compiled code of `standalone` made
 def standalone(func: Callable, path: str | None = None) -> Callable:
     """A `helper` or `inline` function callable by itself on ``path`` (else the switch; ``"auto"``: compiled).
 
-    For the tests of the one-step functions a kernel calls: compiled alone (``njit``, options
-    as `HELPER_OPTIONS`), or plain as `Kernel.plain` runs code (float arguments as float64,
-    floating-point warnings off).
+    For the tests of the one-step functions a kernel calls: compiled alone (``njit`` with
+    `OPTIONS`, so cached on disk as a kernel is), or plain as `Kernel.plain` runs code (float
+    arguments as float64, floating-point warnings off).
     """
     path = _checked(path) if path is not None else current_path()
     if path == "plain":
@@ -166,9 +166,7 @@ def standalone(func: Callable, path: str | None = None) -> Callable:
         return plain
     compiled = _standalone.get(func)
     if compiled is None:
-        from numba import njit
-
-        compiled = _standalone.setdefault(func, njit(**HELPER_OPTIONS)(func))
+        compiled = _standalone.setdefault(func, _cached_njit(func))
     return compiled
 
 
