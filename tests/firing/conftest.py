@@ -104,3 +104,30 @@ def serve_the_pushed_chain(mp, loop, pushed) -> list:
 def serve_pushed(leop_loop, leop_loop_pushed):
     """``serve(monkeypatch)``: :func:`serve_the_pushed_chain` from :func:`leop_loop_pushed`."""
     return lambda mp: serve_the_pushed_chain(mp, leop_loop, leop_loop_pushed)
+
+
+def serve_the_nominal_campaign(mp, solved) -> list:
+    """Serve the nominal campaign ``campaign_plan.plan_campaign_montecarlo`` solves when given none (its
+    ``plan_campaign(campaign, setup)``), as ``plan`` and ``montecarlo`` call it through ``campaign_run.run_campaign``,
+    from ``solved`` ((scenario, setup, campaign, nominal): :func:`leop`, the same call) when the command's scenario
+    has ``solved``'s TOML text and the same start (:func:`_same_start`); any other call solves its own.  Returns the
+    list of the served calls' scenarios, for a test to assert that the command did make the call."""
+    from gtoattitude.firing import campaign_run
+
+    scenario, setup, _, nominal = solved
+    real, served = campaign_run.plan_campaign_montecarlo, []
+
+    def plan_campaign_montecarlo(campaign, s, sc, **kwargs):
+        if kwargs.get("nominal") is None and sc.text == scenario.text and _same_start(s, setup):
+            served.append(sc)
+            kwargs["nominal"] = nominal
+        return real(campaign, s, sc, **kwargs)
+
+    mp.setattr(campaign_run, "plan_campaign_montecarlo", plan_campaign_montecarlo)
+    return served
+
+
+@pytest.fixture(scope="session")
+def serve_leop(leop):
+    """``serve(monkeypatch)``: :func:`serve_the_nominal_campaign` from :func:`leop`."""
+    return lambda mp: serve_the_nominal_campaign(mp, leop)
