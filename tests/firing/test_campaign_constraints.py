@@ -178,11 +178,32 @@ def test_power_sun_band_over_each_campaign_burn(leop):
     assert [e.go for e in constraints.events] == [False, False, True]
 
 
-def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys):
+def _run_once(mp) -> list:
+    """Serve a repeated ``campaign_run.run_campaign`` call (the same scenario text, members, seed, no dispersions
+    file, no estimate) from its first, as a second ``plan`` of the same file computes it alike; returns the list
+    of the served calls, for the test to assert that the command did make the call."""
+    from gtoattitude.firing import campaign_run
+
+    real, runs, served = campaign_run.run_campaign, {}, []
+
+    def run_campaign(scenario, setup, campaign, **kwargs):
+        key = (scenario.text, kwargs["n_members"], kwargs["seed"], kwargs.get("dispersions"), kwargs.get("estimate"))
+        if key in runs and key[3:] == (None, None):
+            served.append(key)
+            return runs[key]
+        runs[key] = real(scenario, setup, campaign, **kwargs)
+        return runs[key]
+
+    mp.setattr(campaign_run, "run_campaign", run_campaign)
+    return served
+
+
+def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys, monkeypatch):
     path = tmp_path / "band.toml"
     path.write_text(_with_band(68.5))
     out = tmp_path / "p.h5"
     args = ["plan", str(path), "--samples", "8", "--seed", "1", "-o", str(out), "--quiet"]
+    served = _run_once(monkeypatch)  # the --report-only run below flies the members this one flies
     assert main(args) == 3
     captured = capsys.readouterr()
     assert "NO-GO (burn at apogee 6: sun aspect); exit code 3 (--report-only: exit 0)" in captured.err
@@ -199,6 +220,7 @@ def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys
     assert bad["violated_to_utc"] <= bad["end_utc"]
     sheet = tmp_path / "band.html"
     assert main(args + ["--overwrite", "--report-only", "--report", str(sheet)]) == 0
+    assert len(served) == 1
     capsys.readouterr()
     text = sheet.read_text()
     assert "Constraints over each manoeuvre and burn: NO-GO" in text and "VIOLATED from " in text
@@ -209,11 +231,13 @@ def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys
     assert "  burn at apogee 6: nearest admissible axis RA " in reprinted
 
 
-def test_campaign_decision_sheet(tmp_path):
+def test_campaign_decision_sheet(tmp_path, monkeypatch, serve_leop):
     """plan --report FILE.html on a campaign: the burns, budget, final orbit and constraints on one page."""
     sheet = tmp_path / "leop.html"
-    assert main(["plan", "spinner-leop", "--samples", "16", "--seed", "2", "-o", str(tmp_path / "p.h5"),
+    served = serve_leop(monkeypatch)  # the nominal campaign: the session's solve of spinner-leop (conftest)
+    assert main(["plan", "spinner-leop", "--samples", "8", "--seed", "2", "-o", str(tmp_path / "p.h5"),
                  "--report", str(sheet), "--quiet"]) == 0
+    assert len(served) == 1
     text = sheet.read_text()
     stored = read_campaign_plan(tmp_path / "p.h5")
     for key in ("Campaign decision sheet: spinner-leop, 3 burns", "Burns (nominal)", "Pointing budget at ignition",
