@@ -115,15 +115,18 @@ def test_pointing_error_alone_gives_the_rayleigh_cone(leop):
         assert row["delta_v"]["sigma"] < 1e-6  # m/s: pointing does not change |Delta v|
 
 
-def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
+def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop, monkeypatch, serve_leop):
     nominal = leop[3]
+    served = serve_leop(monkeypatch)  # the nominal campaign: the session's solve of spinner-leop (conftest)
     out, table, report = tmp_path / "p.h5", tmp_path / "b.csv", tmp_path / "r.txt"
     products = tmp_path / "ccsds"
     products.mkdir()
-    assert main(["plan", "spinner-leop", "--samples", "24", "--seed", "2", "-o", str(out), "--burns-csv", str(table),
+    # 8 members: what is printed, stored and exported, not the sample size, is tested
+    assert main(["plan", "spinner-leop", "--samples", "8", "--seed", "2", "-o", str(out), "--burns-csv", str(table),
                  "--report", str(report), "--plots", str(tmp_path / "pl"), "--ccsds-dir", str(products)]) == 0
+    assert len(served) == 1
     text = capsys.readouterr().out
-    for needle in ("3 apogee-engine burns, Monte Carlo of 24 members", "thrust 1 %, Isp 0.3 %, pointing 0.2 deg",
+    for needle in ("3 apogee-engine burns, Monte Carlo of 8 members", "thrust 1 %, Isp 0.3 %, pointing 0.2 deg",
                    "pointing budget at ignition", "orbit after burn 3 (the final orbit of the campaign)",
                    "drift deg/day", nominal.records[0].as_row()["ignition_utc"],
                    "final orbit of the campaign (after burn 3; closed loop: burns 2, 3 re-targeted",
@@ -152,7 +155,7 @@ def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop):
     assert durations == pytest.approx([rec.duration for rec in nominal.records], abs=1e-9)
     assert result_kind(out) == "campaign"
     stored = read_campaign_plan(out)
-    assert [len(m["perigee_altitude_km"]) for m in stored.members] == [24, 24, 24]
+    assert [len(m["perigee_altitude_km"]) for m in stored.members] == [8, 8, 8]
     # the final orbit closed loop (the budget's last row) and open loop
     assert [row["loop"] for row in stored.final] == ["closed", "open"]
     assert stored.final[0]["perigee_altitude_km_sigma"] == pytest.approx(stored.budget[-1]["perigee_altitude_km_sigma"])
