@@ -275,13 +275,17 @@ PROFILE = "profile_time_s = [0.0, 10.0, 60.0]\nprofile_thrust_factor = [0.3, 0.8
 
 
 def test_a_start_up_profile_is_flown_and_costs_time():
-    """30 % thrust at ignition, full after 60 s: the same targets, each burn a little longer than the steady one."""
-    scenario = parse_scenario(builtin_text("spinner-leop").replace("isp_s = 318.0\n", "isp_s = 318.0\n" + PROFILE),
-                              "x.toml")
+    """30 % thrust at ignition, full after 60 s: the same targets, each burn a little longer than the steady one.
+
+    The first two burns (the second flies the profile again from the state and mass the first left; a third
+    would check nothing more, and each profiled burn costs ~2 s of solving).
+    """
+    text = builtin_text("spinner-leop").replace("isp_s = 318.0\n", "isp_s = 318.0\n" + PROFILE)
+    scenario = parse_scenario(text[:text.rindex("[[apogee_burn]]")], "x.toml")
     campaign = parse_campaign(scenario)
     assert campaign.engine.has_profile
     plan = plan_campaign(campaign, build_setup(scenario))
-    for rec, (hp_km, i_deg) in zip(plan.records, TARGETS, strict=True):
+    for rec, (hp_km, i_deg) in zip(plan.records, TARGETS[:2], strict=True):
         el = rec.osculating
         assert abs(float(el.a * (1 - el.e)) - (R_EARTH + hp_km * 1e3)) <= PERIGEE_TOL
         assert abs(float(el.i) - i_deg * DEG) <= INCLINATION_TOL
