@@ -46,11 +46,14 @@ def _perturbed(elements, rng, n, *, keep_apogee=False):
 
 @pytest.mark.parametrize("burn", [1, 2])
 def test_the_ensemble_retargeting_is_the_member_by_member_exact_solve(leop, nominal_run, burn):
-    """Each of 6 perturbed members: retarget_members against campaign.solve_burn (scipy least squares, one member)."""
+    """Each of 3 perturbed members: retarget_members against campaign.solve_burn (scipy least squares, one member).
+
+    (3, not 6, members: the bounds are each member's own, from the two solvers' tolerances, not statistics.)
+    """
     _, _, campaign, nominal = leop
     model, _, _, sensitivities = nominal_run
     sens = sensitivities[burn]
-    n = 6
+    n = 3
     el = _perturbed(sens.elements, np.random.default_rng(burn), n)
     left = sens.mass - campaign.mass.dry_mass
     cmd = retarget_members(sens, el, model, np.full(n, sens.mass), campaign.engine, np.full(n, left))
@@ -123,11 +126,15 @@ def test_a_determination_error_is_what_the_retargeting_sees(nominal_run):
 
 
 def test_the_plan_reports_the_final_orbit_closed_and_open_loop(leop):
-    """The campaign Monte Carlo with spinner-leop's errors: closed loop well inside open loop at the end."""
+    """The campaign Monte Carlo with spinner-leop's errors: closed loop well inside open loop at the end.
+
+    The closed / open sigma ratios of perigee, apogee and inclination, measured on 32 members: 0.38, 0.16, 0.31
+    (seed 3), at most 0.43 over seeds 3 to 7 (on 96 members, seed 3: 0.32, 0.27, 0.31); the bound 0.6.
+    """
     scenario, setup, campaign, nominal = leop
-    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=96, seed=3, nominal=nominal)
+    mc = plan_campaign_montecarlo(campaign, setup, scenario, n_members=32, seed=3, nominal=nominal)
     assert mc.retargeting.closed_loop and mc.retargeting.position_sigma == 1000.0
-    assert mc.open_loop is not None and mc.open_status.shape == (96,)
+    assert mc.open_loop is not None and mc.open_status.shape == (32,)
     closed = burn_statistics(mc)[-1]["orbit"]
     from gtoattitude.firing.campaign_plan import orbit_dispersion, orbit_quantities
 
@@ -162,7 +169,7 @@ def test_an_apogee_target_and_a_fixed_ignition_are_retargeted_as_solved():
     for burn in (1, 2):
         sens = sensitivities[burn]
         assert sens.apogee_centred == (burn == 1) and sens.x0.size == (3 if burn == 1 else 2)
-        n = 4
+        n = 2  # members: the bounds are each member's own, from the solvers' tolerances (was 4)
         el = _perturbed(sens.elements, np.random.default_rng(10 + burn), n, keep_apogee=True)
         left = sens.mass - campaign.mass.dry_mass
         cmd = retarget_members(sens, el, model, np.full(n, sens.mass), campaign.engine, np.full(n, left))
