@@ -23,7 +23,7 @@ WET, PROPELLANT, IZ_WET, IZ_DRY, THRUST, ISP = 2000.0, 800.0, 2600.0, 1900.0, 40
 BURNS = [("2026-09-22T10:30:45.397", 2307.016, 247.941318, -7.453180),
          ("2026-09-23T11:28:02.450", 2282.232, 248.036129, -7.415772),
          ("2026-09-24T21:45:53.634", 1350.537, 247.997323, -7.323075)]
-STEP = 60.0
+STEP = 300.0  # s: the OEM's sampling is not what is tested; at 60 s reading its ~6000 states back took 4 s
 
 
 @functools.cache  # the module's files are written once (the `flown` fixture); parsing the OEM takes seconds
