@@ -131,3 +131,41 @@ def serve_the_nominal_campaign(mp, solved) -> list:
 def serve_leop(leop):
     """``serve(monkeypatch)``: :func:`serve_the_nominal_campaign` from :func:`leop`."""
     return lambda mp: serve_the_nominal_campaign(mp, leop)
+
+
+def _unlocated(value):
+    """A ``campaign.Campaign`` as plain nested tuples (arrays as lists), its tables' source lines (``where``) aside:
+    equal for two parses of one scenario text whatever the file's name."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(value):
+        return tuple((f.name, _unlocated(getattr(value, f.name))) for f in dataclasses.fields(value) if f.name != "where")
+    if isinstance(value, (tuple, list)):
+        return tuple(_unlocated(v) for v in value)
+    return ("array", np.asarray(value).tolist()) if isinstance(value, np.ndarray) else value
+
+
+def serve_the_campaign_solve(mp, solved) -> list:
+    """Serve ``campaign.plan_campaign(campaign, setup)`` (no pushes), as a command calls it on its own parse of
+    ``solved``'s scenario (the same start, :func:`_same_start`, and the same campaign, :func:`_unlocated`), from
+    ``solved`` ((scenario, setup, campaign, its nominal plan): the same call); any other call is the library's.
+    Returns the list of the served calls' campaigns, for a test to assert that the command did make the call."""
+    from gtoattitude.firing import campaign as campaign_module
+
+    _, setup, campaign, plan = solved
+    real, served = campaign_module.plan_campaign, []
+
+    def plan_campaign(c, s, pushes=()):
+        if not pushes and _same_start(s, setup) and _unlocated(c) == _unlocated(campaign):
+            served.append(c)
+            return plan
+        return real(c, s, pushes)
+
+    mp.setattr(campaign_module, "plan_campaign", plan_campaign)
+    return served
+
+
+@pytest.fixture(scope="session")
+def serve_solve():
+    """``serve(monkeypatch, solved)``: :func:`serve_the_campaign_solve`."""
+    return serve_the_campaign_solve
