@@ -132,8 +132,9 @@ def test_campaign_rules_of_the_schema(text, pattern):
         parse_scenario(text, "campaign.toml")
 
 
-def test_scenario_check_names_an_unreachable_final_orbit(tmp_path, capsys):
+def test_scenario_check_names_an_unreachable_final_orbit(tmp_path, capsys, monkeypatch, serve_solve, sequence):
     """i = 0 at apogee 8, ~1.3 deg of argument of latitude off the node: out of reach; named with its line."""
+    served = serve_solve(monkeypatch, sequence)  # the reachable one below: the module's solve (conftest)
     text = campaign_text(FINAL.replace("final_inclination_deg = 0.1", "final_inclination_deg = 0.0"))
     path = tmp_path / "geo.toml"
     path.write_text(text)
@@ -142,9 +143,11 @@ def test_scenario_check_names_an_unreachable_final_orbit(tmp_path, capsys):
     line = text.splitlines().index("final_inclination_deg = 0.0") + 1
     assert f"geo.toml, line {line}, key 'campaign.final_inclination_deg'" in err
     assert "is not reachable by this burn; the nearest reachable" in err
+    assert served == []  # the unreachable final orbit was solved (and refused) by the library
     path.write_text(campaign_text())
     assert main(["scenario", "check", str(path)]) == 0
     assert "3 burns solved" in capsys.readouterr().out
+    assert len(served) == 1
 
 
 def test_each_burn_has_the_prebias_that_the_drift_brings_onto_its_attitude(leop):
