@@ -239,9 +239,11 @@ def test_scenario_check_names_an_unreachable_target(tmp_path, capsys):
     assert "is not reachable by this burn; the nearest reachable" in err and "(all the propellant on board)" in err
 
 
-def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys):
+def test_propagate_prints_the_burns_and_stores_them(tmp_path, capsys, monkeypatch, serve_solve, leop):
     out, table = tmp_path / "leop.h5", tmp_path / "burns.csv"
+    served = serve_solve(monkeypatch, leop)  # the nominal campaign: the session's solve of spinner-leop (conftest)
     assert main(["propagate", "spinner-leop", "-o", str(out), "--seed", "1", "--burns-csv", str(table)]) == 0
+    assert len(served) == 1
     text = capsys.readouterr().out
     assert "[[manoeuvre]]" not in text  # spinner-leop has none: the burns only, from the epoch's orbit and mass
     lines = text.splitlines()
