@@ -42,13 +42,18 @@ def _states(segment):
 
 
 @pytest.fixture(scope="module")
-def flown(tmp_path_factory):
+def flown(tmp_path_factory, serve_solve):
+    """The run and its products, and the nominal plan (the command's own solve of it served from this one)."""
     out = tmp_path_factory.mktemp("campaign")
-    assert main(["propagate", "spinner-leop-fixed", "-o", str(out / "run.h5"), "--seed", "1", "--quiet",
-                 "--oem", str(out / "run.oem"), "--oem-step", str(STEP), "--aem", str(out / "run.aem"),
-                 "--opm", str(out / "run.opm")]) == 0
     scenario = load_scenario("spinner-leop-fixed")
-    plan = plan_campaign(parse_campaign(scenario), build_setup(scenario))
+    setup, campaign = build_setup(scenario), parse_campaign(scenario)
+    plan = plan_campaign(campaign, setup)
+    with pytest.MonkeyPatch.context() as mp:
+        served = serve_solve(mp, (scenario, setup, campaign, plan))
+        assert main(["propagate", "spinner-leop-fixed", "-o", str(out / "run.h5"), "--seed", "1", "--quiet",
+                     "--oem", str(out / "run.oem"), "--oem-step", str(STEP), "--aem", str(out / "run.aem"),
+                     "--opm", str(out / "run.opm")]) == 0
+    assert len(served) == 1
     return out, plan
 
 
