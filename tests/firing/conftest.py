@@ -106,33 +106,6 @@ def serve_pushed(leop_loop, leop_loop_pushed):
     return lambda mp: serve_the_pushed_chain(mp, leop_loop, leop_loop_pushed)
 
 
-def serve_the_nominal_campaign(mp, solved) -> list:
-    """Serve the nominal campaign ``campaign_plan.plan_campaign_montecarlo`` solves when given none (its
-    ``plan_campaign(campaign, setup)``), as ``plan`` and ``montecarlo`` call it through ``campaign_run.run_campaign``,
-    from ``solved`` ((scenario, setup, campaign, nominal): :func:`leop`, the same call) when the command's scenario
-    has ``solved``'s TOML text and the same start (:func:`_same_start`); any other call solves its own.  Returns the
-    list of the served calls' scenarios, for a test to assert that the command did make the call."""
-    from gtoattitude.firing import campaign_run
-
-    scenario, setup, _, nominal = solved
-    real, served = campaign_run.plan_campaign_montecarlo, []
-
-    def plan_campaign_montecarlo(campaign, s, sc, **kwargs):
-        if kwargs.get("nominal") is None and sc.text == scenario.text and _same_start(s, setup):
-            served.append(sc)
-            kwargs["nominal"] = nominal
-        return real(campaign, s, sc, **kwargs)
-
-    mp.setattr(campaign_run, "plan_campaign_montecarlo", plan_campaign_montecarlo)
-    return served
-
-
-@pytest.fixture(scope="session")
-def serve_leop(leop):
-    """``serve(monkeypatch)``: :func:`serve_the_nominal_campaign` from :func:`leop`."""
-    return lambda mp: serve_the_nominal_campaign(mp, leop)
-
-
 def _unlocated(value):
     """A ``campaign.Campaign`` as plain nested tuples (arrays as lists), its tables' source lines (``where``) aside:
     equal for two parses of one scenario text whatever the file's name."""
@@ -146,22 +119,26 @@ def _unlocated(value):
 
 
 def serve_the_campaign_solve(mp, solved) -> list:
-    """Serve ``campaign.plan_campaign(campaign, setup)`` (no pushes), as a command calls it on its own parse of
-    ``solved``'s scenario (the same start, :func:`_same_start`, and the same campaign, :func:`_unlocated`), from
-    ``solved`` ((scenario, setup, campaign, its nominal plan): the same call); any other call is the library's.
-    Returns the list of the served calls' campaigns, for a test to assert that the command did make the call."""
-    from gtoattitude.firing import campaign as campaign_module
+    """Serve ``campaign.plan_campaign(campaign, setup)`` (no pushes; also as ``campaign_plan`` imports it, the
+    nominal of ``plan`` and ``montecarlo``), as a command calls it on its own parse of ``solved``'s scenario or of
+    one that differs from it in no table the solve reads (the same start, :func:`_same_start`, model and campaign,
+    :func:`_unlocated`), from ``solved`` ((scenario, setup, campaign, its nominal plan): the same call); any other
+    call is the library's.  Returns the list of the served calls' campaigns, for a test to assert that the command
+    did make the call."""
+    from gtoattitude.firing import campaign as campaign_module, campaign_plan
 
     _, setup, campaign, plan = solved
     real, served = campaign_module.plan_campaign, []
+    key = (_unlocated(setup.model), _unlocated(campaign))
 
     def plan_campaign(c, s, pushes=()):
-        if not pushes and _same_start(s, setup) and _unlocated(c) == _unlocated(campaign):
+        if not pushes and _same_start(s, setup) and (_unlocated(s.model), _unlocated(c)) == key:
             served.append(c)
             return plan
         return real(c, s, pushes)
 
     mp.setattr(campaign_module, "plan_campaign", plan_campaign)
+    mp.setattr(campaign_plan, "plan_campaign", plan_campaign)
     return served
 
 

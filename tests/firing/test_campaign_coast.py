@@ -63,9 +63,9 @@ def test_coast_rows_and_the_run_that_ends_at_the_last_burn(leop, coasted):
     assert coast_after_burns(mc, short, scenario) is None
 
 
-def test_montecarlo_file_holds_the_end_of_the_run(tmp_path, capsys, monkeypatch, serve_leop):
+def test_montecarlo_file_holds_the_end_of_the_run(tmp_path, capsys, monkeypatch, serve_solve, leop):
     out = tmp_path / "mc.h5"
-    served = serve_leop(monkeypatch)  # the nominal campaign: the session's solve of spinner-leop (conftest)
+    served = serve_solve(monkeypatch, leop)  # the nominal campaign: the session's solve of spinner-leop (conftest)
     assert main(["montecarlo", "spinner-leop", "--samples", "6", "--seed", "9", "-o", str(out), "--quiet"]) == 0
     assert len(served) == 1
     printed = capsys.readouterr().out

@@ -198,13 +198,16 @@ def _run_once(mp) -> list:
     return served
 
 
-def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys, monkeypatch):
+def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys, monkeypatch, serve_solve, leop):
     path = tmp_path / "band.toml"
     path.write_text(_with_band(68.5))
     out = tmp_path / "p.h5"
     args = ["plan", str(path), "--samples", "8", "--seed", "1", "-o", str(out), "--quiet"]
+    # the band changes no table the nominal solve reads: spinner-leop's, the session's (conftest)
+    solved = serve_solve(monkeypatch, leop)
     served = _run_once(monkeypatch)  # the --report-only run below flies the members this one flies
     assert main(args) == 3
+    assert len(solved) == 1
     captured = capsys.readouterr()
     assert "NO-GO (burn at apogee 6: sun aspect); exit code 3 (--report-only: exit 0)" in captured.err
     assert "  burn at apogee 6:" in captured.out and ": NO-GO" in captured.out
@@ -231,10 +234,10 @@ def test_plan_exits_3_on_a_violated_burn_and_0_with_report_only(tmp_path, capsys
     assert "  burn at apogee 6: nearest admissible axis RA " in reprinted
 
 
-def test_campaign_decision_sheet(tmp_path, monkeypatch, serve_leop):
+def test_campaign_decision_sheet(tmp_path, monkeypatch, serve_solve, leop):
     """plan --report FILE.html on a campaign: the burns, budget, final orbit and constraints on one page."""
     sheet = tmp_path / "leop.html"
-    served = serve_leop(monkeypatch)  # the nominal campaign: the session's solve of spinner-leop (conftest)
+    served = serve_solve(monkeypatch, leop)  # the nominal campaign: the session's solve of spinner-leop (conftest)
     assert main(["plan", "spinner-leop", "--samples", "8", "--seed", "2", "-o", str(tmp_path / "p.h5"),
                  "--report", str(sheet), "--quiet"]) == 0
     assert len(served) == 1

@@ -9,7 +9,7 @@ from gtoattitude.store.campaign_file import read_campaign_plan
 from gtoattitude.store.kinds import result_kind
 
 
-def test_montecarlo_flies_the_burns_with_their_execution_errors(tmp_path, capsys, leop, monkeypatch, serve_leop):
+def test_montecarlo_flies_the_burns_with_their_execution_errors(tmp_path, capsys, leop, monkeypatch, serve_solve):
     """Each member's thrust and Isp factors, recovered from its propellant and Delta v by the rocket equation.
 
     Independent of the integration: a burn of fixed duration T from m0 spends
@@ -20,7 +20,7 @@ def test_montecarlo_flies_the_burns_with_their_execution_errors(tmp_path, capsys
     """
     campaign = leop[2]
     out = tmp_path / "mc.h5"
-    served = serve_leop(monkeypatch)  # the nominal campaign: the session's solve of spinner-leop (conftest)
+    served = serve_solve(monkeypatch, leop)  # the nominal campaign: the session's solve of spinner-leop (conftest)
     assert main(["montecarlo", "spinner-leop", "--samples", "300", "--seed", "4", "-o", str(out), "--quiet"]) == 0
     assert len(served) == 1
     captured = capsys.readouterr()
@@ -47,11 +47,11 @@ def test_montecarlo_flies_the_burns_with_their_execution_errors(tmp_path, capsys
     assert capsys.readouterr().out.strip() == captured.out.strip()  # the same text, from the file alone
 
 
-def test_montecarlo_and_plan_fly_the_same_members(tmp_path, capsys, monkeypatch, serve_leop):
+def test_montecarlo_and_plan_fly_the_same_members(tmp_path, capsys, monkeypatch, serve_solve, leop):
     """The same seed, sample and --dispersions file: the same members (one path, firing.campaign_plan.fly_members)."""
     disp = tmp_path / "disp.toml"
     disp.write_text('[dispersions.angular_momentum_Nms]\ndistribution = "normal"\nsigma = 30.0\n')
-    served = serve_leop(monkeypatch)  # the nominal campaign both solve: the session's of spinner-leop (conftest)
+    served = serve_solve(monkeypatch, leop)  # the nominal campaign both solve: the session's of spinner-leop (conftest)
     for command, out in (("montecarlo", "mc.h5"), ("plan", "p.h5")):
         assert main([command, "spinner-leop", "--samples", "6", "--seed", "9", "-o", str(tmp_path / out),
                      "--dispersions", str(disp), "--quiet"]) == 0

@@ -115,9 +115,9 @@ def test_pointing_error_alone_gives_the_rayleigh_cone(leop):
         assert row["delta_v"]["sigma"] < 1e-6  # m/s: pointing does not change |Delta v|
 
 
-def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop, monkeypatch, serve_leop):
+def test_plan_prints_stores_and_exports_the_campaign(tmp_path, capsys, leop, monkeypatch, serve_solve):
     nominal = leop[3]
-    served = serve_leop(monkeypatch)  # the nominal campaign: the session's solve of spinner-leop (conftest)
+    served = serve_solve(monkeypatch, leop)  # the nominal campaign: the session's solve of spinner-leop (conftest)
     out, table, report = tmp_path / "p.h5", tmp_path / "b.csv", tmp_path / "r.txt"
     products = tmp_path / "ccsds"
     products.mkdir()
