@@ -107,12 +107,13 @@ def serve_pushed(leop_loop, leop_loop_pushed):
 
 
 def _unlocated(value):
-    """A ``campaign.Campaign`` as plain nested tuples (arrays as lists), its tables' source lines (``where``) aside:
-    equal for two parses of one scenario text whatever the file's name."""
+    """A ``campaign.Campaign`` or a ``PropagationModel`` as plain nested tuples (arrays as lists), the tables' source
+    lines (``where``) aside: equal for two parses of one scenario text whatever the file's name."""
     import dataclasses
 
     if dataclasses.is_dataclass(value):
-        return tuple((f.name, _unlocated(getattr(value, f.name))) for f in dataclasses.fields(value) if f.name != "where")
+        fields = [f.name for f in dataclasses.fields(value) if f.name != "where"]
+        return tuple((name, _unlocated(getattr(value, name))) for name in fields)
     if isinstance(value, (tuple, list)):
         return tuple(_unlocated(v) for v in value)
     return ("array", np.asarray(value).tolist()) if isinstance(value, np.ndarray) else value
