@@ -104,3 +104,46 @@ def serve_the_pushed_chain(mp, loop, pushed) -> list:
 def serve_pushed(leop_loop, leop_loop_pushed):
     """``serve(monkeypatch)``: :func:`serve_the_pushed_chain` from :func:`leop_loop_pushed`."""
     return lambda mp: serve_the_pushed_chain(mp, leop_loop, leop_loop_pushed)
+
+
+def _unlocated(value):
+    """A ``campaign.Campaign`` or a ``PropagationModel`` as plain nested tuples (arrays as lists), the tables' source
+    lines (``where``) aside: equal for two parses of one scenario text whatever the file's name."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(value):
+        fields = [f.name for f in dataclasses.fields(value) if f.name != "where"]
+        return tuple((name, _unlocated(getattr(value, name))) for name in fields)
+    if isinstance(value, (tuple, list)):
+        return tuple(_unlocated(v) for v in value)
+    return ("array", np.asarray(value).tolist()) if isinstance(value, np.ndarray) else value
+
+
+def serve_the_campaign_solve(mp, solved) -> list:
+    """Serve ``campaign.plan_campaign(campaign, setup)`` (no pushes; also as ``campaign_plan`` imports it, the
+    nominal of ``plan`` and ``montecarlo``), as a command calls it on its own parse of ``solved``'s scenario or of
+    one that differs from it in no table the solve reads (the same start, :func:`_same_start`, model and campaign,
+    :func:`_unlocated`), from ``solved`` ((scenario, setup, campaign, its nominal plan): the same call); any other
+    call is the library's.  Returns the list of the served calls' campaigns, for a test to assert that the command
+    did make the call."""
+    from gtoattitude.firing import campaign as campaign_module, campaign_plan
+
+    _, setup, campaign, plan = solved
+    real, served = campaign_module.plan_campaign, []
+    key = (_unlocated(setup.model), _unlocated(campaign))
+
+    def plan_campaign(c, s, pushes=()):
+        if not pushes and _same_start(s, setup) and (_unlocated(s.model), _unlocated(c)) == key:
+            served.append(c)
+            return plan
+        return real(c, s, pushes)
+
+    mp.setattr(campaign_module, "plan_campaign", plan_campaign)
+    mp.setattr(campaign_plan, "plan_campaign", plan_campaign)
+    return served
+
+
+@pytest.fixture(scope="session")
+def serve_solve():
+    """``serve(monkeypatch, solved)``: :func:`serve_the_campaign_solve`."""
+    return serve_the_campaign_solve
