@@ -146,29 +146,40 @@ def test_the_first_burn_cone_agrees_with_the_linear_chain_from_the_files_covaria
     assert mc.cone[0.99] - bare.cone[0.99] > 10.0 * mc.cone_error[0.99]
 
 
-def test_an_estimate_on_the_slews_planned_end_reproduces_the_nominal_trim_start(loop, tmp_path):
+@pytest.fixture(scope="module")
+def before_the_arc(loop, serve_unpushed, tmp_path_factory):
+    """The chain restarted 2 h after the slew's apogee (before perigee 3 and the arc at 6-10 h) from a file whose axis
+    is the slew's planned end: (that axis, the ``ChainStart``), for the two tests below, which read only the start."""
+    scenario, setup, campaign, _, plans = loop
+    axis = plans[0].sequence.axes[-1]
+    path = write_estimate(tmp_path_factory.mktemp("od") / "od.h5", plans[0].epoch + np.timedelta64(2 * 3600, "s"),
+                          axis, P, setup.elements.epoch)
+    with pytest.MonkeyPatch.context() as mp:
+        serve_unpushed(mp)
+        start, _ = restarted_chain(scenario, setup, campaign, campaign_estimate(path, None, setup))
+    return axis, start
+
+
+def test_an_estimate_on_the_slews_planned_end_reproduces_the_nominal_trim_start(loop, before_the_arc):
     """2 h after the slew's apogee (before perigee 3), the file's axis the slew's planned end: the restart
     propagates it over pass 3 on the orbit the slew pushed to the trim's apogee, as the nominal chain planned from
     the epoch does (``plan_chain`` through the slew): the same stage from the same axis, so the same start to
     rounding (1e-12 rad; measured 0), although pass 3 turns the axis by 3.7e-6 rad."""
     from gtoattitude.firing.manoeuvre import plan_chain
 
-    scenario, setup, campaign, nominal, plans = loop
-    axis = plans[0].sequence.axes[-1]
-    path = write_estimate(tmp_path / "od.h5", plans[0].epoch + np.timedelta64(2 * 3600, "s"), axis, P,
-                          setup.elements.epoch)
-    start, _ = restarted_chain(scenario, setup, campaign, campaign_estimate(path, None, setup))
+    _, _, _, nominal, plans = loop
+    axis, start = before_the_arc
     _, (trim,) = plan_chain(start.model, start.events, nominal.records[0].direction, push_mass=start.mass)
     assert angle_between(trim.predicted_start, plans[1].predicted_start) < 1e-12
     assert angle_between(trim.predicted_start, axis) > 1e-6
 
 
-def test_an_estimate_before_the_arc_keeps_the_determination(loop, tmp_path):
+def test_an_estimate_before_the_arc_keeps_the_determination(loop, before_the_arc):
     """2 h after the slew's apogee (before perigee 3 and the arc at 6-10 h): the trim stays closed loop, its
-    determination the scenario's arc about the trim's predicted start."""
-    scenario, setup, campaign, _, _ = loop
-    estimate, _ = _estimate_after_slew(loop, tmp_path, 2.0)
-    start, _ = restarted_chain(scenario, setup, campaign, estimate)
+    determination the scenario's arc about the trim's predicted start (the restart of ``before_the_arc``: where
+    the file's axis lies does not move the arc's epoch nor the kept determination)."""
+    scenario, setup, _, _, _ = loop
+    _, start = before_the_arc
     assert start.offset == 2 and [e.apogee for e in start.events] == [1]
     det = parse_determinations(scenario.determinations)
     assert start.determinations == det
