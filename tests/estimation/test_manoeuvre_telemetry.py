@@ -280,11 +280,18 @@ def test_batch_across_the_slew_recovers_the_post_slew_axis(dispersed, filtered):
 
 
 def test_batch_and_filter_commands_fly_the_manoeuvre(exact, tmp_path, capsys):
-    _, _, (m,), truth, path = exact
+    """The commands on ``exact``'s scenario cut to one revolution: the slew (between pass 1 and pass 2) and data on
+    both sides of it are in that arc, as in the batch fits of test_batch_across_the_slew_recovers_the_post_slew_axis
+    (the data before pass 2: within 0.05 deg of the moved axis)."""
+    path = tmp_path / "exact-1.toml"
+    text = exact[4].read_text(encoding="utf-8")
+    assert "\nrevolutions = 3\n" in text
+    path.write_text(text.replace("\nrevolutions = 3\n", "\nrevolutions = 1\n"), encoding="utf-8")
     assert main(["batch", str(path), "--seed", "2", "-o", str(tmp_path / "b.h5")]) == 0
     printed = capsys.readouterr().out
     line = next(x for x in printed.splitlines() if x.strip().startswith("after manoeuvre 1:"))
     ra = float(line.split("RA ")[1].split(" deg")[0])
-    assert abs(ra - 12.07) < 0.3  # the slewed axis (planned end RA 12.07 deg), not the pre-slew 358.7
+    # the slewed axis (planned end RA 12.07 deg; seed 2 gives 12.075), not the pre-slew 358.7
+    assert abs(ra - 12.07) < 0.3
     assert main(["filter", str(path), "--seed", "2", "-o", str(tmp_path / "f.h5")]) == 0
     assert "the truth flies 1 [[manoeuvre]] (apogee 1)" in capsys.readouterr().out
