@@ -93,8 +93,9 @@ def test_anees_of_the_earth_sensor_runs_is_consistent(case):
 
 def test_tuning_with_earth_sensors_rises_when_the_assumed_noise_shrinks(case):
     scenario, fsc, earth, _, _ = case
-    # 2 runs of thousands of rows each (seed 7: ANIS 3.01 against 1.02; 4 runs gave 3.03 against 1.00)
-    fsc = replace(fsc, tuning_runs=2, tuning_measurement_factors=(0.5, 1.0), tuning_sigma_ln_factors=(1.0,))
+    # 1 run of thousands of rows (seed 7: ANIS 3.05 against 1.04, ANEES 5.21 against 1.75; measured again at this
+    # size: 2 runs gave ANIS 3.01 against 1.02, ANEES 8.84 against 2.90; 4 runs ANIS 3.03 against 1.00)
+    fsc = replace(fsc, tuning_runs=1, tuning_measurement_factors=(0.5, 1.0), tuning_sigma_ln_factors=(1.0,))
     report = tuning_report(scenario, fsc, seed=SEED, earth=earth)
     # halving every row's assumed sigma overstates the information: the ANEES grows (a consistent
     # filter at a = 1 sits inside the interval)
@@ -103,8 +104,10 @@ def test_tuning_with_earth_sensors_rises_when_the_assumed_noise_shrinks(case):
 
 
 def test_measurement_factor_scales_every_assumed_sigma(case):
-    _, fsc, earth, truth, _ = case
-    one = filter_simulated(truth, fsc, earth, 0, seed=SEED, methods=("ekf",))
+    _, fsc, earth, truth, mc = case
+    # run 0 of the case's Monte Carlo: filter_simulated(truth, fsc, earth, 0, seed=SEED) (filter_monte_carlo.monte_carlo
+    # with earth), the scenario's filter (ekf), at measurement factor 1
+    one = mc.runs[0]
     two = filter_simulated(truth, fsc, earth, 0, seed=SEED, methods=("ekf",), measurement_factor=2.0)
     np.testing.assert_array_equal(two.data.value, one.data.value)  # the same simulated data
     np.testing.assert_allclose(two.data.sigma, 2.0 * one.data.sigma, rtol=1e-15)
