@@ -105,8 +105,8 @@ def test_tuning_with_earth_sensors_rises_when_the_assumed_noise_shrinks(case):
 
 def test_measurement_factor_scales_every_assumed_sigma(case):
     _, fsc, earth, truth, mc = case
-    # run 0 of the case's Monte Carlo: filter_simulated(truth, fsc, earth, 0, seed=SEED) (filter_monte_carlo.monte_carlo
-    # with earth), the scenario's filter (ekf), at measurement factor 1
+    # run 0 of the case's Monte Carlo: filter_simulated(truth, fsc, earth, 0, seed=SEED)
+    # (filter_monte_carlo.monte_carlo with earth), the scenario's filter (ekf), at measurement factor 1
     one = mc.runs[0]
     two = filter_simulated(truth, fsc, earth, 0, seed=SEED, methods=("ekf",), measurement_factor=2.0)
     np.testing.assert_array_equal(two.data.value, one.data.value)  # the same simulated data
