@@ -25,20 +25,29 @@ SAMPLES, SEED = 24, 11
 
 @pytest.fixture(scope="module")
 def planned(tmp_path_factory, serve_pushed):
-    """plan spinner-leop-loop (SAMPLES members, SEED): (plan file, its txt report, what plan printed).
+    """plan spinner-leop-loop (SAMPLES members, SEED): (plan file, its txt report, what plan printed, the calls of
+    ``campaign_run.campaign_chain`` the command made: [(its arguments, its keywords, what it returned)]).
 
     The command's ``closed_loop.pushed_chain`` (the nominal campaign ``plan`` flies) is served from the session's
     solve of the same call (conftest.leop_loop_pushed, serve_the_pushed_chain); the chain's and the campaign's
-    Monte Carlo are the command's own."""
+    Monte Carlo are the command's own (``campaign_chain`` is only recorded)."""
+    from gtoattitude.firing import campaign_run
+
     tmp = tmp_path_factory.mktemp("chain")
     out, report = tmp / "p.h5", tmp / "p.txt"
-    printed = io.StringIO()
+    printed, chains, real = io.StringIO(), [], campaign_run.campaign_chain
+
+    def recorded(*args, **kwargs):
+        chains.append((args, kwargs, real(*args, **kwargs)))
+        return chains[-1][2]
+
     with contextlib.redirect_stdout(printed), pytest.MonkeyPatch.context() as mp:
         served = serve_pushed(mp)
+        mp.setattr(campaign_run, "campaign_chain", recorded)
         assert main(["plan", "spinner-leop-loop", "--samples", str(SAMPLES), "--seed", str(SEED), "-o", str(out),
                      "--report", str(report)]) == 0
     assert len(served) == 1  # plan flies closed_loop.pushed_chain's campaign
-    return out, report, printed.getvalue()
+    return out, report, printed.getvalue(), chains
 
 
 def _chain_block(text: str) -> str:
@@ -50,12 +59,16 @@ def _chain_block(text: str) -> str:
 
 
 def test_the_file_holds_the_budgets_campaign_chain_returns(planned, leop_loop, leop_loop_pushed):
-    from gtoattitude.firing.closed_loop import campaign_chain
-
+    """The stored rows against the chain the command's one ``campaign_chain`` call returned: on the scenario, the
+    campaign plan solves (closed_loop.pushed_campaign: conftest.leop_loop_pushed, served) and the command's members
+    and seed, without a restart or a dispersions file (the call this test used to make itself)."""
     stored = read_campaign_plan(planned[0])
-    scenario, setup = leop_loop[:2]
-    # the campaign plan solves: closed_loop.pushed_campaign (conftest.leop_loop_pushed)
-    chain = campaign_chain(scenario, setup, leop_loop_pushed[1], n_members=SAMPLES, seed=SEED)
+    ((args, kwargs, chain),) = planned[3]
+    scenario, setup, nominal = args
+    assert scenario.text == leop_loop[0].text and nominal is leop_loop_pushed[1]
+    assert np.array_equal(setup.spin_axis, leop_loop[1].spin_axis)
+    assert setup.elements.epoch == leop_loop[1].elements.epoch
+    assert (kwargs["n_members"], kwargs["seed"], kwargs["dispersions"], kwargs["start"]) == (SAMPLES, SEED, None, None)
     expected = [("closed", chain.closed), ("closed", chain.linear), ("open", chain.open), ("open", chain.open_linear)]
     assert [(r["loop"], r["method"], r["n_samples"]) for r in stored.chain] == [
         ("closed", "monte carlo", SAMPLES), ("closed", "linear", 0), ("open", "monte carlo", SAMPLES),
@@ -89,7 +102,7 @@ def test_plan_prints_the_closed_loop_budget(planned):
 
 
 def test_summary_reprints_the_chain_plan_printed(planned, capsys):
-    out, _, printed = planned
+    out, _, printed, _ = planned
     assert main(["summary", str(out)]) == 0
     summary = capsys.readouterr().out
     block = _chain_block(printed)
@@ -101,7 +114,7 @@ def test_summary_reprints_the_chain_plan_printed(planned, capsys):
 def test_the_decision_sheets_show_the_chain(planned, tmp_path):
     from gtoattitude.outputs.decision_sheet import write_campaign_sheet
 
-    out, report, printed = planned
+    out, report, printed, _ = planned
     assert _chain_block(report.read_text()) == _chain_block(printed)  # the txt sheet: the printed plan
     stored = read_campaign_plan(out)
     html = write_campaign_sheet(stored, tmp_path / "sheet.html").read_text()
