@@ -144,24 +144,38 @@ def test_filter_tuning_uses_the_earth_sensors(tmp_path, capsys):
     assert "Sun and 2 Earth sensors, mounting biases as states" in capsys.readouterr().out
 
 
-def test_report_epoch_carries_the_estimate_across_the_passes_on_request(copies, tmp_path, capsys):
+def test_report_epoch_carries_the_estimate_across_the_passes_on_request(copies, tmp_path, capsys, monkeypatch):
     """Reported at the last measurement by default; --report-epoch crosses the passes up to that epoch.
 
     Independent check: the filter run on the arc up to 40 h (passes at 0, 37 632, 75 265, 112 897 s)
     ends at the node of the pass at 112 897 s; the same filter with the data arc only ends at the
     last measurement (< 86 400 s) and has one kick node fewer.
     """
+    from gtoattitude.estimation import measured
+
     short, _, csv, meas = copies
     scenario, fsc = load_filter_scenario(short)
-    _, plain, _ = filter_measured_file(scenario, fsc, csv, seed=1)
-    _, later, _ = filter_measured_file(scenario, fsc, csv, seed=1, report_time=40 * 3600.0)
-    p0, p1 = plain.results["ekf"].posterior, later.results["ekf"].posterior
+    _, plain, _ = filter_measured_file(scenario, fsc, csv, seed=0)
+    solved = filter_measured_file(scenario, fsc, csv, seed=0, report_time=40 * 3600.0)
+    p0, p1 = plain.results["ekf"].posterior, solved[1].results["ekf"].posterior
     assert p0.time[-1] == pytest.approx(meas.times[-1], abs=1e-6) and p0.kind[-1] == 1
     assert p1.kind[-1] == 2 and p1.time[-1] == pytest.approx(112897.0, abs=1.0)
     assert p1.time.size == p0.time.size + 1
+    # the command's filter_measured_file on the same file, scenario text, seed (the default 0) and report time
+    # (1981-12-21T16:00:00Z: 40 h after the epoch) is served from ``solved``; any other call is the library's
+    real, served = measured.filter_measured_file, []
+
+    def serve(sc, f, path, *, seed, report_time=None, **kwargs):
+        if (sc.text, str(path), seed, report_time) == (scenario.text, str(csv), 0, 40 * 3600.0):
+            served.append(report_time)
+            return solved
+        return real(sc, f, path, seed=seed, report_time=report_time, **kwargs)
+
+    monkeypatch.setattr(measured, "filter_measured_file", serve)
     out = tmp_path / "r.h5"
     assert main(["filter", str(short), "--measurements", str(csv), "--report-epoch", "1981-12-21T16:00:00Z",
                  "-o", str(out)]) == 0
+    assert served == [40 * 3600.0]  # the command filtered the file up to the report epoch
     assert "ekf: estimate dated 1981-12-21T07:21:36Z (the last pass)" in capsys.readouterr().out
     with pytest.raises(ValueError, match="--report-epoch must not precede the last measurement"):
         filter_measured_file(scenario, fsc, csv, seed=1, report_time=3600.0)
