@@ -94,8 +94,10 @@ def test_torque_mode_is_inert_without_torques(marecs):
     from gtoattitude.estimation.filter_runs import run_one
 
     scenario, fsc = marecs
-    truth = simulate_truth(scenario, replace(fsc, smoother=False), n_runs=1, seed=0)
-    assert truth.torques is None and truth.angular_momentum is None
+    # the arc cut after pass 2 (50 000 s: the data of two passes' windows, not three): the modes' equality needs no
+    # longer arc
+    truth = simulate_truth(scenario, replace(fsc, smoother=False), n_runs=1, seed=0, end_time=50000.0)
+    assert truth.torques is None and truth.angular_momentum is None and truth.pass_times.size == 2
     runs = [run_one(truth, fsc, 0, seed=0, config=replace(fsc.filter, torques=mode), methods=("ekf",))
             for mode in ("model", "ignore")]
     axes = [run.results["ekf"].posterior.spin_axis for run in runs]
