@@ -319,19 +319,32 @@ def test_the_pushed_chain_raises_the_perigee_by_the_two_body_amount_and_still_hi
     assert prebias.miss < 1e-8
 
 
-def test_the_campaign_flies_the_chains_pushes_and_spends_their_propellant(loop, loop_nominal):
+def test_the_campaign_flies_the_chains_pushes_and_spends_their_propellant(leop_loop, monkeypatch):
     """``chain_pushes`` -> ``plan_campaign(pushes=)`` and ``fly_members``: the orbit at burn 1 raised by the
-    pulses as two-body vis-viva says, the mass less the pulses' propellant, members without errors the nominal."""
+    pulses as two-body vis-viva says, the mass less the pulses' propellant, members without errors the nominal.
+
+    ``chain_pushes`` on the session's spinner-leop-loop (conftest.leop_loop) begins with ``nominal_chain`` on its
+    nominal campaign: that call is served from the session's solve of it."""
     from gtoattitude.constants import MU_EARTH
-    from gtoattitude.firing.campaign import coast, osculating_state, parse_campaign, plan_campaign
+    from gtoattitude.firing import closed_loop
+    from gtoattitude.firing.campaign import coast, osculating_state, plan_campaign
     from gtoattitude.firing.campaign_plan import BurnErrors, plan_campaign_montecarlo
     from gtoattitude.firing.closed_loop import chain_pushes
     from gtoattitude.firing.retarget import Retargeting
     from gtoattitude.propagator.ephemeris import advance
 
-    scenario, (setup, plain) = loop[0], loop_nominal
-    campaign = parse_campaign(scenario)
+    scenario, setup, campaign, plain, plans = leop_loop
+    real, served = closed_loop.nominal_chain, []
+
+    def nominal_chain(sc, s, nominal):
+        if sc is scenario and s is setup and nominal is plain:
+            served.append(nominal)
+            return plans
+        return real(sc, s, nominal)
+
+    monkeypatch.setattr(closed_loop, "nominal_chain", nominal_chain)
     pushes = chain_pushes(scenario, setup, plain)
+    assert served == [plain]
     assert [p.passes for p in pushes] == [2, 3]  # the slew and the trim, at their apogees
     assert np.linalg.norm(pushes[0].delta_v) == pytest.approx(4.50, abs=0.01)  # the slew's, as the chain's test
     pushed = plan_campaign(campaign, setup, pushes)
