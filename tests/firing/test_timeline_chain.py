@@ -66,15 +66,40 @@ def test_an_orbit_that_ends_before_the_span_is_refused():
         scenario_timeline(scenario, 3.0, stations=[], moon=False)
 
 
-def test_campaign_timeline_flies_through_the_burns(leop):
+def _same_plan_call(campaign, setup, leop) -> bool:
+    """``plan_campaign(campaign, setup)`` is the call ``leop``'s plan answers: the same parsed burns (their events
+    carry locator closures, so compared by their fields) on the same orbit, axis and angular momentum."""
+    _, s, c, _ = leop
+    same_orbit = all(np.array_equal(getattr(setup.elements, k), getattr(s.elements, k))
+                     for k in ("a", "e", "i", "raan", "argp", "mean_anomaly", "epoch"))
+    return (same_orbit and np.array_equal(setup.spin_axis, s.spin_axis)
+            and setup.angular_momentum == s.angular_momentum and (campaign.engine, campaign.mass) == (c.engine, c.mass)
+            and [(e.index, e.apogee) for e in campaign.events] == [(e.index, e.apogee) for e in c.events])
+
+
+def test_campaign_timeline_flies_through_the_burns(leop, monkeypatch):
     """spinner-leop: the burns are windows at their planned ignition and cut-off, and the orbit after
     each is the post-burn one -- its perigees one post-burn period apart, its state at cut-off the
-    burn's own finite-burn end state (BurnRecord.osculating, from the DOP853 burn integration)."""
+    burn's own finite-burn end state (BurnRecord.osculating, from the DOP853 burn integration).
+
+    The timeline solves the campaign itself (``flown_chain``: ``plan_campaign`` of its own parse and setup); that
+    solve, the one ``leop`` made, is served from it (:func:`_same_plan_call`) and must be made."""
+    from gtoattitude.firing import timeline
     from gtoattitude.firing.timeline import campaign_trajectory
     from gtoattitude.propagator.orbit.kepler import period, state_vectors
 
     scenario, setup, campaign, nominal = leop  # tests/firing/conftest.py: the plan solved once per session
-    found = scenario_timeline(scenario, 8.0, stations=[], moon=False)  # solves the campaign itself
+    real, served = timeline.plan_campaign, []
+
+    def plan_campaign(c, s, pushes=()):
+        if not pushes and _same_plan_call(c, s, leop):
+            served.append(c)
+            return nominal
+        return real(c, s, pushes)
+
+    monkeypatch.setattr(timeline, "plan_campaign", plan_campaign)
+    found = scenario_timeline(scenario, 8.0, stations=[], moon=False)
+    assert len(served) == 1  # flown_chain solved the campaign (no chain: plan_campaign)
     records = nominal.records
     burns = [e for e in found.events if e.event == "burn"]
     assert [(b.start, b.end) for b in burns] == [(r.ignition, r.cutoff) for r in records]
