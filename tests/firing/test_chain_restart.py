@@ -197,7 +197,8 @@ def test_an_estimate_after_the_trim_leaves_the_drift_to_the_first_burn(loop, tmp
 
     The cone is the chain ``run_campaign`` flies (``campaign_chain`` from ``restarted_chain``, the same seed and
     members; its closed loop is flown before the open one, so leaving the open one out changes no member); that the
-    burns start from the chain's axes is checked on a ``run_campaign`` of 40 members."""
+    burns start from the chain's axes is checked on a ``run_campaign`` of 8 members (an equality, whatever their
+    count)."""
     from gtoattitude.firing.campaign_run import run_campaign
 
     scenario, setup, campaign, nominal, plans = loop
@@ -211,7 +212,7 @@ def test_an_estimate_after_the_trim_leaves_the_drift_to_the_first_burn(loop, tmp
     assert abs(chain.closed.cone[0.99] - chain.linear.cone[0.99]) < 3.0 * chain.closed.cone_error[0.99]
     with pytest.MonkeyPatch.context() as mp:  # run_campaign's restart: the one just solved, not solved again
         served = _serve_the_restart(mp, scenario, estimate, (start, pushed))
-        run = run_campaign(scenario, setup, campaign, n_members=40, seed=2, estimate=estimate)
+        run = run_campaign(scenario, setup, campaign, n_members=8, seed=2, estimate=estimate)
     assert served == [estimate]
     assert [p.event.apogee for p in run.chain.plans] == [2, 3]
     assert [s.label for s in run.chain.steps] == ["drift to ignition"]
