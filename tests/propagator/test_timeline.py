@@ -42,7 +42,26 @@ def _seconds(start, t):
 
 
 def _blocked_fraction(r, centre, radius, sun):
-    """Fraction of the 360 limb rays (and the centre ray, last) from positions r (N, 3) blocked by the sphere."""
+    """Which of the 360 limb rays (and the centre ray, last) from positions r (N, 3) the sphere blocks.
+
+    Every ray lies within the Sun's apparent radius a of the Sun direction s, and the sphere, seen
+    from r, within its apparent radius b of its centre direction w: no ray can be blocked where the
+    angle between s and w exceeds a + b, so the rays are traced only where it is below a + b + 0.01 rad
+    (all False elsewhere, exactly what tracing would give; it spares the coarse scan most of its rays).
+    """
+    to_sun, w = sun - r, centre - r
+    d_sun, d_body = np.linalg.norm(to_sun, axis=-1), np.linalg.norm(w, axis=-1)
+    cos_angle = np.einsum("ni,ni->n", to_sun, w) / (d_sun * d_body)
+    reach = np.arcsin(R_SUN / d_sun) + np.arcsin(np.minimum(1.0, radius / d_body)) + 0.01
+    near = np.arccos(np.clip(cos_angle, -1.0, 1.0)) < reach
+    blocked = np.zeros((len(r), N_LIMB + 1), dtype=bool)
+    if near.any():
+        blocked[near] = _trace_rays(r[near], centre[near], radius, sun[near])
+    return blocked
+
+
+def _trace_rays(r, centre, radius, sun):
+    """The limb and centre rays of ``_blocked_fraction`` from r (N, 3), each tested against the sphere."""
     to_sun = sun - r
     d = np.linalg.norm(to_sun, axis=-1, keepdims=True)
     s = to_sun / d
@@ -111,6 +130,20 @@ def _compare(found, brute, tolerance=TOLERANCE):
     return worst
 
 
+class _Memo:
+    """``trajectory.states`` remembered per epoch array: the coarse scans of the shadow, station and
+    apsis tests sample the same 10-s grid (same arrays, same states; 7 evaluations become 1)."""
+
+    def __init__(self, trajectory):
+        self.trajectory, self.seen = trajectory, {}
+
+    def states(self, epochs):
+        key = np.asarray(epochs, dtype="datetime64[ns]").tobytes()
+        if key not in self.seen:
+            self.seen[key] = self.trajectory.states(epochs)
+        return self.seen[key]
+
+
 @pytest.fixture(scope="module", params=["gto-ariane", pytest.param("marecs-a", marks=pytest.mark.slow)])
 def flown(request):
     setup = build_setup(load_scenario(request.param))
@@ -118,7 +151,8 @@ def flown(request):
     end = start + np.timedelta64(int(DAYS * 86400), "s")
     trajectory = fly(setup.initial_state(1), setup.model, end)
     found = timeline(trajectory, start, end, stations=BUILTIN_STATIONS)
-    return trajectory, start, end, found, _Scan(lambda t: trajectory.states(t)[0], start, DAYS * 86400)
+    memo = _Memo(trajectory)
+    return memo, start, end, found, _Scan(lambda t: memo.states(t)[0], start, DAYS * 86400)
 
 
 def test_earth_shadow_against_a_ray_traced_scan(flown):
@@ -184,7 +218,8 @@ def test_apsides_against_a_brute_force_scan_of_r_dot_v(flown):
 
 
 def test_windows_are_listed_and_cut_to_the_span(flown):
-    trajectory, start, end, _, _ = flown
+    memo, start, end, _, _ = flown
+    trajectory = memo.trajectory
     windows = [Window("manoeuvre", start + np.timedelta64(3600, "s"), start + np.timedelta64(4000, "s")),
                Window("manoeuvre", end - np.timedelta64(100, "s"), end + np.timedelta64(100, "s")),
                Window("burn", start + np.timedelta64(7200, "s")), Window("burn", end + np.timedelta64(1, "s"))]
