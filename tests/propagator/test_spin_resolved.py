@@ -149,11 +149,13 @@ def test_rk4_converged_by_halving_step():
 
 
 def test_rk4_and_dop853_agree_on_smooth_exact_model():
-    """Two integrators on the smooth "exact" torque: fixed-step RK4 and adaptive DOP853 (30 s arc).
+    """Two integrators on the smooth "exact" torque: fixed-step RK4 and adaptive DOP853 (15 s arc,
+    ~16 spins; the arc length is not what is tested).
 
-    Measured difference 1e-7 (DOP853 1e-10 -> 1e-11 changes it by 1.3e-7)."""
+    Measured difference 1.9e-7 (DOP853 1e-10 -> 1e-11 changes DOP853 by 2.3e-7); on the former
+    30 s arc 1.1e-7 and 1.4e-7 (re-measured when the arc was halved)."""
     z0 = spin_axis(162.6 * DEG)
-    kwargs = dict(half_width=15.0)
+    kwargs = dict(half_width=7.5)
     rk4 = spin_resolved_kick(PANELS, INERTIA, ORBIT, z0, H_TABLE3, ATMOSPHERE, EXACT, method="rk4", **kwargs)
     dop = spin_resolved_kick(
         PANELS, INERTIA, ORBIT, z0, H_TABLE3, ATMOSPHERE, EXACT, method="DOP853", rtol=1e-10, **kwargs
@@ -202,10 +204,11 @@ def test_result_fields_consistent():
     phase=st.floats(0.0, 2.0 * math.pi),
 )
 def test_invariants_short_arc(lam_p, mu_p, phase):
-    """Unit axis, finite output, and |H| changed only by the torque along the axis (short arcs)."""
+    """Unit axis, finite output, and |H| changed only by the torque along the axis (short arcs:
+    2 s, ~2 spins, enough for every panel to enter and leave the flow)."""
     z0 = spin_axis(lam_p, mu_p)
     result = spin_resolved_kick(
-        PANELS, INERTIA, ORBIT, z0, H_TABLE3, ATMOSPHERE, HYPER, half_width=2.0, initial_phase=phase
+        PANELS, INERTIA, ORBIT, z0, H_TABLE3, ATMOSPHERE, HYPER, half_width=1.0, initial_phase=phase
     )
     assert np.linalg.norm(result.spin_axis_new) == pytest.approx(1.0, abs=1e-15)
     assert np.all(np.isfinite(result.delta_h))
