@@ -23,7 +23,7 @@ def _random_body(seed=7, n=6):
     return PanelBody(rng.uniform(0.2, 2.0, n), rng.normal(size=(n, 3)), rng.normal(size=(n, 3)), *fractions.T)
 
 
-def _brute_spin_average(body, theta, n_phase=2**17):
+def _brute_spin_average(body, theta, n_phase=2**16):
     """Independent: the instantaneous lit-panel torque at n_phase uniform spin phases, averaged."""
     phi = 2.0 * np.pi * np.arange(n_phase) / n_phase
     c, s = np.cos(phi), np.sin(phi)
@@ -38,7 +38,9 @@ def test_spin_average_exact_against_brute_force(body):
     theta = np.array([0.0, 0.2, 0.9, np.pi / 2, 2.1, 3.0, np.pi])
     got = sp.spin_averaged_torque(body, theta)
     expected = np.array([_brute_spin_average(body, t) for t in theta])
-    # 2^17 phases: the lit mask puts a kink in the integrand, trapezoid error ~ h^2 ~ 2e-9 / 12
+    # 2^16 phases: the lit mask puts a kink in the integrand, trapezoid error ~ h^2 ~ 9e-9 / 12; measured
+    # (max over theta, of the maximum) 4.6e-10 box, 1.7e-10 cylinder, 0.9e-10 random (at 2^17: 1.2e-10,
+    # 0.4e-10, 0.2e-10; x4 per halving, the h^2 law), re-measured when 2^17 became 2^16
     np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-9 * np.abs(expected).max())
 
 
