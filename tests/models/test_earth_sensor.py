@@ -20,25 +20,22 @@ SPHERE = SimpleNamespace(equatorial=R_EARTH, polar=R_EARTH)  # the kernel's surf
 
 
 def _geometries(n, rng):
-    """n random geometries whose scan cone crosses the Earth: (z, s, r, pole, gamma)."""
-    out = []
+    """n random geometries whose scan cone crosses the Earth: (z, s, r, pole, gamma), drawn as arrays."""
     pole = pole_of_date(np.datetime64("1981-06-20"))
-    while len(out) < n:
-        dist = rng.uniform(12e6, 42e6)
-        r = rng.normal(size=3)
-        r *= dist / np.linalg.norm(r)
-        nadir = -r / dist
-        rho = math.asin(R_EARTH / dist)
-        gamma = rng.uniform(30, 150) * DEG
-        # choose the nadir angle so the cone crosses the Earth: |eta - gamma| < rho
-        eta = gamma + rng.uniform(-0.8, 0.8) * rho
-        w = np.cross(nadir, rng.normal(size=3))
-        w /= np.linalg.norm(w)
-        z = math.cos(eta) * nadir + math.sin(eta) * w
-        s = rng.normal(size=3)
-        s /= np.linalg.norm(s)
-        out.append((z, s, r, pole, gamma))
-    return [np.array(x) for x in zip(*out)]
+    dist = rng.uniform(12e6, 42e6, n)
+    r = rng.normal(size=(n, 3))
+    r *= (dist / np.linalg.norm(r, axis=1))[:, None]
+    nadir = -r / dist[:, None]
+    rho = np.arcsin(R_EARTH / dist)
+    gamma = rng.uniform(30, 150, n) * DEG
+    # choose the nadir angle so the cone crosses the Earth: |eta - gamma| < rho
+    eta = gamma + rng.uniform(-0.8, 0.8, n) * rho
+    w = np.cross(nadir, rng.normal(size=(n, 3)))
+    w /= np.linalg.norm(w, axis=1, keepdims=True)
+    z = np.cos(eta)[:, None] * nadir + np.sin(eta)[:, None] * w
+    s = rng.normal(size=(n, 3))
+    s /= np.linalg.norm(s, axis=1, keepdims=True)
+    return z, s, r, np.broadcast_to(pole, (n, 3)).copy(), gamma
 
 
 def _beam(z, s, gamma, phi):
