@@ -59,7 +59,10 @@ def test_leading_term_has_the_factor_one_half():
     np.testing.assert_allclose(ref.delta_z_norm, eps * math.sin(lam), rtol=5e-3)
 
 
-@pytest.mark.parametrize("H_p", [37.5e3, 25.5e3])  # Table 3: beta = 474 and 697
+# Table 3: beta = 474 and 697; 697 runs with the slow set: [37500.0] makes the same comparison in the fast
+# loop at the lower beta, where the asymptotic series' O(1/beta) remainder is largest (measured worst error
+# 2.3e-4 of |dz| at beta 474, 1.6e-4 at 697)
+@pytest.mark.parametrize("H_p", [37.5e3, pytest.param(25.5e3, marks=pytest.mark.slow)])
 def test_asymptotic_matches_quadrature_table3(H_p):
     lam = [15.0, 30.0, 60.0, 75.0, 88.0, 90.0, 92.0, 120.0, 150.0, 165.0]
     mu = [0.0, 45.0, 90.0, 180.0, 270.0, 359.0]
