@@ -21,7 +21,10 @@ def _kick(z, H_p, method, omega=EARTH_ROTATION):
                                   spin_axis=z, angular_momentum=H, method=method, air_angular_velocity=omega)
 
 
-@pytest.mark.parametrize("H_p", [37.5e3, 25.5e3])  # Table 3: beta = 474 and 697
+# Table 3: beta = 474 and 697; 697 runs with the slow set: [37500.0] makes the same comparison in the fast
+# loop at the lower beta, where the asymptotic series' O(1/beta) remainder is largest (measured worst error
+# 2.8e-4 of |dz| at beta 474, 1.5e-4 at 697)
+@pytest.mark.parametrize("H_p", [37.5e3, pytest.param(25.5e3, marks=pytest.mark.slow)])
 def test_asymptotic_matches_quadrature_of_the_relative_velocity(H_p):
     # independent computation: quad_vec of Eq. (52) with the exact v - Omega x r at every point of the arc
     lam, mu = np.meshgrid(np.radians([15.0, 30.0, 60.0, 90.0, 120.0, 150.0, 165.0]),
