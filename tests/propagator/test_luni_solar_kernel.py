@@ -21,6 +21,20 @@ ENSEMBLE = MARECS.with_(i=np.r_[0.5, 10.565, 28.5] * DEG, mean_anomaly=np.r_[0.0
                         e=np.r_[0.73, 0.2, 0.01])
 
 
+def _numpy_chain(mean, n, chains={}):
+    """[(elements, dt)] of ``n`` numpy steps ``next_perigee_arrays`` from ``mean``: numpy only, the same on both
+    paths of the switch, so computed once per start (keyed by its bits) and served to the other path."""
+    key = tuple(np.asarray(getattr(mean, name)).tobytes() for name in ("a", "e", "i", "raan", "argp", "mean_anomaly",
+                                                                        "epoch")) + (n,)
+    if key not in chains:
+        ref, chain = mean, []
+        for _ in range(n):
+            ref, dt = luni_solar.next_perigee_arrays(ref)
+            chain.append((ref, dt))
+        chains[key] = chain
+    return chains[key]
+
+
 def _angle_error(x, y):
     return np.abs(np.angle(np.exp(1j * (x - y))))
 
@@ -31,9 +45,7 @@ def test_kernel_follows_the_numpy_step_over_300_passes(orbit, jit_path):
     # in the angles (a few ulps per step, not growing: measured 2e-15 and 3e-14), the epochs within 1 ns
     mean = luni_solar.osculating_to_mean(orbit)
     passes, dt = luni_solar.perigee_passes(mean, 300)
-    ref = mean
-    for k in range(300):
-        ref, ref_dt = luni_solar.next_perigee_arrays(ref)
+    for k, (ref, ref_dt) in enumerate(_numpy_chain(mean, 300)):
         assert_allclose(dt[k], ref_dt, rtol=1e-13)
         assert_allclose(passes.e[k], ref.e, rtol=0, atol=1e-13)
         for name in ("i", "raan", "argp"):
