@@ -135,7 +135,9 @@ def marecs(tmp_path, table, n, seed=2, block_size=1024, chunk=1024):
 
 
 def test_covariance_matches_linear_propagation_jacobian(tmp_path):
-    n = 12_000
+    # 6 000 members: the bound (5 standard errors of each element, below) follows n; measured
+    # |MC - linear| <= 1.4 se (0.75 se with the former 12 000 members, re-measured when halved)
+    n = 6_000
     problem = marecs(tmp_path, SMALL, n)
     model = problem.model
     arrays = run_in_memory(problem)
