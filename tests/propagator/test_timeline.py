@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
 
 from gtoattitude.constants import DEG, J2_EARTH, MU_EARTH, MU_MOON, MU_SUN, R_EARTH, R_MOON, R_SUN
 from gtoattitude.models.earth import eci_to_ecef, elevation, precession_matrix
@@ -276,14 +277,21 @@ def _cowell(setup, seconds):
     epoch0 = np.datetime64(el.epoch, "ns")
     pole = precession_matrix(epoch0)[2]
     k = 1.5 * J2_EARTH * MU_EARTH * R_EARTH**2
+    # the Sun and Moon from cubic splines of sun_position / moon_position at 600-s nodes: error
+    # ~ (n h)^4 / 384 of the distance, ~1e-5 m for the Moon (n = 2.7e-6 rad/s), against calling both
+    # at each of the ~4000 right-hand sides (re-measured: gap 4968.28 m and worst event time 1.071 s, as with
+    # the direct calls to 1e-4 m and 1e-9 s)
+    nodes = np.arange(0.0, seconds + 600.0, 600.0)
+    third = [(CubicSpline(nodes, position(_epochs(epoch0, nodes))), mu)
+             for position, mu in ((sun_position, MU_SUN), (moon_position, MU_MOON))]
 
     def rhs(t, y):
         r = y[:3]
         rn = np.linalg.norm(r)
         s = r @ pole / rn
         acc = -MU_EARTH * r / rn**3 + k / rn**4 * ((5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
-        epoch = _epochs(epoch0, np.array([t]))
-        for body, mu in ((sun_position(epoch)[0], MU_SUN), (moon_position(epoch)[0], MU_MOON)):
+        for spline, mu in third:
+            body = spline(t)
             d = body - r
             acc += mu * (d / np.linalg.norm(d) ** 3 - body / np.linalg.norm(body) ** 3)
         return np.r_[y[3:], acc]
