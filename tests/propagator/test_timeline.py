@@ -89,15 +89,17 @@ class _Scan:
         """Times (s) where the boolean ``inside(seconds)`` changes, and the direction (True: entering)."""
         coarse = np.arange(0.0, self.duration + 1e-9, 10.0)
         flags = np.concatenate([inside(part) for part in np.array_split(coarse, max(1, len(coarse) // 4000))])
-        found = []
-        for k in np.flatnonzero(flags[1:] != flags[:-1]):
-            lo = coarse[k]
-            for step, reach in ((1.0, 10.0), (0.01, 1.0)):
-                fine = lo + np.arange(0.0, reach + 1e-9, step)
-                f = inside(fine)
-                lo = fine[int(np.flatnonzero(f != f[0])[0]) - 1]
-            found.append((lo + 0.005, bool(flags[k + 1])))
-        return found
+        ks = np.flatnonzero(flags[1:] != flags[:-1])
+        if ks.size == 0:
+            return []
+        lo = coarse[ks]
+        for step, reach in ((1.0, 10.0), (0.01, 1.0)):  # every bracket refined at once: one call per level
+            fine = lo[:, None] + np.arange(0.0, reach + 1e-9, step)
+            f = inside(fine.ravel()).reshape(fine.shape)
+            changed = f != f[:, :1]
+            assert changed.any(axis=1).all()  # each bracket holds its transition
+            lo = fine[np.arange(ks.size), np.argmax(changed, axis=1) - 1]
+        return [(t + 0.005, bool(flags[k + 1])) for t, k in zip(lo, ks)]
 
     def shadow(self, body_position, radius, umbra: bool):
         def inside(seconds):
