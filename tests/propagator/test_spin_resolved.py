@@ -187,13 +187,13 @@ def test_slow_torque_leaves_little_nutation():
 
 def test_result_fields_consistent():
     z0 = spin_axis(120.0 * DEG)
-    result = spin_resolved_kick(PANELS, INERTIA, ORBIT, z0, H_10RPM, ATMOSPHERE, HYPER, half_width=20.0)
+    result = spin_resolved_kick(PANELS, INERTIA, ORBIT, z0, H_10RPM, ATMOSPHERE, HYPER, half_width=5.0)
     h_new = H_10RPM * z0 + result.delta_h
     np.testing.assert_allclose(result.spin_axis_new, h_new / np.linalg.norm(h_new), rtol=0, atol=1e-15)
     np.testing.assert_allclose(result.delta_z, result.spin_axis_new - z0, rtol=0, atol=1e-15)
     assert result.angular_momentum_new == pytest.approx(np.linalg.norm(h_new), rel=1e-15)
-    np.testing.assert_array_equal(result.t_span, [-20.0, 20.0])
-    assert result.spin_count == pytest.approx(40.0 * 10.0 / 60.0, rel=1e-12)  # 40 s at 10 rpm
+    np.testing.assert_array_equal(result.t_span, [-5.0, 5.0])
+    assert result.spin_count == pytest.approx(10.0 * 10.0 / 60.0, rel=1e-12)  # 10 s at 10 rpm
     assert result.n_torque_evaluations == 4 * math.ceil(result.spin_count * 64)
 
 
