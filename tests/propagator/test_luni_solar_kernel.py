@@ -21,18 +21,21 @@ ENSEMBLE = MARECS.with_(i=np.r_[0.5, 10.565, 28.5] * DEG, mean_anomaly=np.r_[0.0
                         e=np.r_[0.73, 0.2, 0.01])
 
 
-def _numpy_chain(mean, n, chains={}):
+_CHAINS = {}  # _numpy_chain's results, by the bits of their start
+
+
+def _numpy_chain(mean, n):
     """[(elements, dt)] of ``n`` numpy steps ``next_perigee_arrays`` from ``mean``: numpy only, the same on both
     paths of the switch, so computed once per start (keyed by its bits) and served to the other path."""
     key = tuple(np.asarray(getattr(mean, name)).tobytes() for name in ("a", "e", "i", "raan", "argp", "mean_anomaly",
                                                                         "epoch")) + (n,)
-    if key not in chains:
+    if key not in _CHAINS:
         ref, chain = mean, []
         for _ in range(n):
             ref, dt = luni_solar.next_perigee_arrays(ref)
             chain.append((ref, dt))
-        chains[key] = chain
-    return chains[key]
+        _CHAINS[key] = chain
+    return _CHAINS[key]
 
 
 def _angle_error(x, y):
