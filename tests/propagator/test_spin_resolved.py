@@ -149,11 +149,13 @@ def test_rk4_converged_by_halving_step():
 
 
 def test_rk4_and_dop853_agree_on_smooth_exact_model():
-    """Two integrators on the smooth "exact" torque: fixed-step RK4 and adaptive DOP853 (30 s arc).
+    """Two integrators on the smooth "exact" torque: fixed-step RK4 and adaptive DOP853 (15 s arc,
+    ~16 spins; the arc length is not what is tested).
 
-    Measured difference 1e-7 (DOP853 1e-10 -> 1e-11 changes it by 1.3e-7)."""
+    Measured difference 1.9e-7 (DOP853 1e-10 -> 1e-11 changes DOP853 by 2.3e-7); on the former
+    30 s arc 1.1e-7 and 1.4e-7 (re-measured when the arc was halved)."""
     z0 = spin_axis(162.6 * DEG)
-    kwargs = dict(half_width=15.0)
+    kwargs = dict(half_width=7.5)
     rk4 = spin_resolved_kick(PANELS, INERTIA, ORBIT, z0, H_TABLE3, ATMOSPHERE, EXACT, method="rk4", **kwargs)
     dop = spin_resolved_kick(
         PANELS, INERTIA, ORBIT, z0, H_TABLE3, ATMOSPHERE, EXACT, method="DOP853", rtol=1e-10, **kwargs
@@ -185,13 +187,13 @@ def test_slow_torque_leaves_little_nutation():
 
 def test_result_fields_consistent():
     z0 = spin_axis(120.0 * DEG)
-    result = spin_resolved_kick(PANELS, INERTIA, ORBIT, z0, H_10RPM, ATMOSPHERE, HYPER, half_width=20.0)
+    result = spin_resolved_kick(PANELS, INERTIA, ORBIT, z0, H_10RPM, ATMOSPHERE, HYPER, half_width=5.0)
     h_new = H_10RPM * z0 + result.delta_h
     np.testing.assert_allclose(result.spin_axis_new, h_new / np.linalg.norm(h_new), rtol=0, atol=1e-15)
     np.testing.assert_allclose(result.delta_z, result.spin_axis_new - z0, rtol=0, atol=1e-15)
     assert result.angular_momentum_new == pytest.approx(np.linalg.norm(h_new), rel=1e-15)
-    np.testing.assert_array_equal(result.t_span, [-20.0, 20.0])
-    assert result.spin_count == pytest.approx(40.0 * 10.0 / 60.0, rel=1e-12)  # 40 s at 10 rpm
+    np.testing.assert_array_equal(result.t_span, [-5.0, 5.0])
+    assert result.spin_count == pytest.approx(10.0 * 10.0 / 60.0, rel=1e-12)  # 10 s at 10 rpm
     assert result.n_torque_evaluations == 4 * math.ceil(result.spin_count * 64)
 
 
@@ -202,10 +204,11 @@ def test_result_fields_consistent():
     phase=st.floats(0.0, 2.0 * math.pi),
 )
 def test_invariants_short_arc(lam_p, mu_p, phase):
-    """Unit axis, finite output, and |H| changed only by the torque along the axis (short arcs)."""
+    """Unit axis, finite output, and |H| changed only by the torque along the axis (short arcs:
+    2 s, ~2 spins, enough for every panel to enter and leave the flow)."""
     z0 = spin_axis(lam_p, mu_p)
     result = spin_resolved_kick(
-        PANELS, INERTIA, ORBIT, z0, H_TABLE3, ATMOSPHERE, HYPER, half_width=2.0, initial_phase=phase
+        PANELS, INERTIA, ORBIT, z0, H_TABLE3, ATMOSPHERE, HYPER, half_width=1.0, initial_phase=phase
     )
     assert np.linalg.norm(result.spin_axis_new) == pytest.approx(1.0, abs=1e-15)
     assert np.all(np.isfinite(result.delta_h))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
 
 from gtoattitude.constants import DEG, J2_EARTH, MU_EARTH, MU_MOON, MU_SUN, R_EARTH, R_MOON, R_SUN
 from gtoattitude.models.earth import eci_to_ecef, elevation, precession_matrix
@@ -42,7 +43,26 @@ def _seconds(start, t):
 
 
 def _blocked_fraction(r, centre, radius, sun):
-    """Fraction of the 360 limb rays (and the centre ray, last) from positions r (N, 3) blocked by the sphere."""
+    """Which of the 360 limb rays (and the centre ray, last) from positions r (N, 3) the sphere blocks.
+
+    Every ray lies within the Sun's apparent radius a of the Sun direction s, and the sphere, seen
+    from r, within its apparent radius b of its centre direction w: no ray can be blocked where the
+    angle between s and w exceeds a + b, so the rays are traced only where it is below a + b + 0.01 rad
+    (all False elsewhere, exactly what tracing would give; it spares the coarse scan most of its rays).
+    """
+    to_sun, w = sun - r, centre - r
+    d_sun, d_body = np.linalg.norm(to_sun, axis=-1), np.linalg.norm(w, axis=-1)
+    cos_angle = np.einsum("ni,ni->n", to_sun, w) / (d_sun * d_body)
+    reach = np.arcsin(R_SUN / d_sun) + np.arcsin(np.minimum(1.0, radius / d_body)) + 0.01
+    near = np.arccos(np.clip(cos_angle, -1.0, 1.0)) < reach
+    blocked = np.zeros((len(r), N_LIMB + 1), dtype=bool)
+    if near.any():
+        blocked[near] = _trace_rays(r[near], centre[near], radius, sun[near])
+    return blocked
+
+
+def _trace_rays(r, centre, radius, sun):
+    """The limb and centre rays of ``_blocked_fraction`` from r (N, 3), each tested against the sphere."""
     to_sun = sun - r
     d = np.linalg.norm(to_sun, axis=-1, keepdims=True)
     s = to_sun / d
@@ -69,15 +89,17 @@ class _Scan:
         """Times (s) where the boolean ``inside(seconds)`` changes, and the direction (True: entering)."""
         coarse = np.arange(0.0, self.duration + 1e-9, 10.0)
         flags = np.concatenate([inside(part) for part in np.array_split(coarse, max(1, len(coarse) // 4000))])
-        found = []
-        for k in np.flatnonzero(flags[1:] != flags[:-1]):
-            lo = coarse[k]
-            for step, reach in ((1.0, 10.0), (0.01, 1.0)):
-                fine = lo + np.arange(0.0, reach + 1e-9, step)
-                f = inside(fine)
-                lo = fine[int(np.flatnonzero(f != f[0])[0]) - 1]
-            found.append((lo + 0.005, bool(flags[k + 1])))
-        return found
+        ks = np.flatnonzero(flags[1:] != flags[:-1])
+        if ks.size == 0:
+            return []
+        lo = coarse[ks]
+        for step, reach in ((1.0, 10.0), (0.01, 1.0)):  # every bracket refined at once: one call per level
+            fine = lo[:, None] + np.arange(0.0, reach + 1e-9, step)
+            f = inside(fine.ravel()).reshape(fine.shape)
+            changed = f != f[:, :1]
+            assert changed.any(axis=1).all()  # each bracket holds its transition
+            lo = fine[np.arange(ks.size), np.argmax(changed, axis=1) - 1]
+        return [(t + 0.005, bool(flags[k + 1])) for t, k in zip(lo, ks)]
 
     def shadow(self, body_position, radius, umbra: bool):
         def inside(seconds):
@@ -111,6 +133,20 @@ def _compare(found, brute, tolerance=TOLERANCE):
     return worst
 
 
+class _Memo:
+    """``trajectory.states`` remembered per epoch array: the coarse scans of the shadow, station and
+    apsis tests sample the same 10-s grid (same arrays, same states; 7 evaluations become 1)."""
+
+    def __init__(self, trajectory):
+        self.trajectory, self.seen = trajectory, {}
+
+    def states(self, epochs):
+        key = np.asarray(epochs, dtype="datetime64[ns]").tobytes()
+        if key not in self.seen:
+            self.seen[key] = self.trajectory.states(epochs)
+        return self.seen[key]
+
+
 @pytest.fixture(scope="module", params=["gto-ariane", pytest.param("marecs-a", marks=pytest.mark.slow)])
 def flown(request):
     setup = build_setup(load_scenario(request.param))
@@ -118,7 +154,8 @@ def flown(request):
     end = start + np.timedelta64(int(DAYS * 86400), "s")
     trajectory = fly(setup.initial_state(1), setup.model, end)
     found = timeline(trajectory, start, end, stations=BUILTIN_STATIONS)
-    return trajectory, start, end, found, _Scan(lambda t: trajectory.states(t)[0], start, DAYS * 86400)
+    memo = _Memo(trajectory)
+    return memo, start, end, found, _Scan(lambda t: memo.states(t)[0], start, DAYS * 86400)
 
 
 def test_earth_shadow_against_a_ray_traced_scan(flown):
@@ -184,7 +221,8 @@ def test_apsides_against_a_brute_force_scan_of_r_dot_v(flown):
 
 
 def test_windows_are_listed_and_cut_to_the_span(flown):
-    trajectory, start, end, _, _ = flown
+    memo, start, end, _, _ = flown
+    trajectory = memo.trajectory
     windows = [Window("manoeuvre", start + np.timedelta64(3600, "s"), start + np.timedelta64(4000, "s")),
                Window("manoeuvre", end - np.timedelta64(100, "s"), end + np.timedelta64(100, "s")),
                Window("burn", start + np.timedelta64(7200, "s")), Window("burn", end + np.timedelta64(1, "s"))]
@@ -241,14 +279,21 @@ def _cowell(setup, seconds):
     epoch0 = np.datetime64(el.epoch, "ns")
     pole = precession_matrix(epoch0)[2]
     k = 1.5 * J2_EARTH * MU_EARTH * R_EARTH**2
+    # the Sun and Moon from cubic splines of sun_position / moon_position at 600-s nodes: error
+    # ~ (n h)^4 / 384 of the distance, ~1e-5 m for the Moon (n = 2.7e-6 rad/s), against calling both
+    # at each of the ~4000 right-hand sides (re-measured: gap 4968.28 m and worst event time 1.071 s, as with
+    # the direct calls to 1e-4 m and 1e-9 s)
+    nodes = np.arange(0.0, seconds + 600.0, 600.0)
+    third = [(CubicSpline(nodes, position(_epochs(epoch0, nodes))), mu)
+             for position, mu in ((sun_position, MU_SUN), (moon_position, MU_MOON))]
 
     def rhs(t, y):
         r = y[:3]
         rn = np.linalg.norm(r)
         s = r @ pole / rn
         acc = -MU_EARTH * r / rn**3 + k / rn**4 * ((5.0 * s * s - 1.0) * r / rn - 2.0 * s * pole)
-        epoch = _epochs(epoch0, np.array([t]))
-        for body, mu in ((sun_position(epoch)[0], MU_SUN), (moon_position(epoch)[0], MU_MOON)):
+        for spline, mu in third:
+            body = spline(t)
             d = body - r
             acc += mu * (d / np.linalg.norm(d) ** 3 - body / np.linalg.norm(body) ** 3)
         return np.r_[y[3:], acc]
