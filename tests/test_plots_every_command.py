@@ -79,8 +79,8 @@ def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name):
     matplotlib.use("svg")  # a backend the plots must leave alone
     campaign = "[[apogee_burn]]" in builtin_text(name)
     # a campaign's montecarlo and plan fly their members in one process (--block-size is the plain scenarios'):
-    # 16 members draw the same plots as 64, with a quarter of the members flown through the burns
-    samples = "16" if campaign else "64"
+    # 8 members draw the same plots as 64, with an eighth of the members flown through the burns
+    samples = "8" if campaign else "64"
     try:
         runs = [
             (["propagate", scenario, "-o", "run.h5", "--samples", "3", "--seed", "1", "--quiet"], "run.h5"),
