@@ -12,15 +12,20 @@ import numpy as np
 import pytest
 
 from gtoattitude.cli import build_parser, main
+from gtoattitude.scenarios.loader import builtin_text
 
+SPARSE = "sparse marecs-a"
+"""Stands for the path of :func:`sparse_marecs` in a command line below."""
 PLAN = ["--firing-apogee", "2", "--target-ra-deg", "10", "--target-dec-deg", "-20", "--samples", "64",
         "--sensitivity-samples", "0"]
 COMMANDS = [  # command line without -o and --seed, the file it writes, a dataset that depends on the seed
     (["propagate", "density-storm", "--samples", "2", "--revolutions", "2", "--quiet"], "density-storm-propagate.h5",
      "perigee/density"),  # density-storm: variability drawn from the seed (an ensemble's default record)
     # filter on marecs-a (Sun sensor only): the defaults are the command's whatever the sensors; half the time of
-    # marecs-a-ses's Earth sensors (the batch case below keeps those)
-    (["filter", "marecs-a", "--quiet"], "marecs-a-filter.h5", "measurements/aspect"),
+    # marecs-a-ses's Earth sensors (the batch case below keeps those).  SPARSE: marecs-a's own text with one Sun-sensor
+    # sample every 20 min instead of every minute (its name, so its default file name, unchanged): a twentieth of the
+    # rows, 0.27 s of CPU a filter run instead of 0.86 s (measured), the same defaults
+    (["filter", SPARSE, "--quiet"], "marecs-a-filter.h5", "measurements/aspect"),
     (["batch", "marecs-a-ses", "--passes", "1"], "marecs-a-ses-batch.h5", "residuals/value"),
     (["montecarlo", "marecs-a", "--samples", "16", "--quiet"], "marecs-a-montecarlo.h5", "outputs/z_final"),
     (["plan", "marecs-a", *PLAN, "--quiet"], "marecs-a-plan.h5", "outputs/z_final"),
@@ -32,8 +37,19 @@ def _seed_and_data(path, dataset):
         return int(f.attrs["seed"]), f[dataset][...]
 
 
+@pytest.fixture(scope="module")
+def sparse_marecs(tmp_path_factory):
+    """marecs-a.toml, the built-in's text with a ``[sensor]`` table sampling every 1200 s (default 60 s)."""
+    text = builtin_text("marecs-a")
+    assert "[sensor]" not in text  # the table appended is the only one
+    path = tmp_path_factory.mktemp("scenario") / "marecs-a.toml"
+    path.write_text(text + "\n[sensor]\nsample_interval_s = 1200.0\n")
+    return path
+
+
 @pytest.mark.parametrize("argv, name, dataset", COMMANDS, ids=[c[0][0] for c in COMMANDS])
-def test_default_name_and_seed(argv, name, dataset, tmp_path, monkeypatch, capsys):
+def test_default_name_and_seed(argv, name, dataset, tmp_path, monkeypatch, capsys, sparse_marecs):
+    argv = [str(sparse_marecs) if a == SPARSE else a for a in argv]
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 0, capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == [name]
