@@ -27,7 +27,10 @@ def planned(tmp_path_factory):
     out = tmp_path_factory.mktemp("plan")
     (out / "two.toml").write_text(TWO)
     (out / "ccsds").mkdir()
-    args = ["plan", str(out / "two.toml"), "--samples", "2000", "--sensitivity-samples", "1024", "--quiet",
+    # 128 samples for each one-at-a-time sensitivity run (1024 before): the tests below compare the budget's terms
+    # (its Monte Carlo ones from those runs) between the printed text, the summary, the file and the sheet, and none
+    # checks the size of a term
+    args = ["plan", str(out / "two.toml"), "--samples", "2000", "--sensitivity-samples", "128", "--quiet",
             "-o", str(out / "plan.h5"), "--report", str(out / "plan.html"), "--ccsds", str(out / "target.xml"),
             "--ccsds-dir", str(out / "ccsds")]
     printed = io.StringIO()
