@@ -66,7 +66,7 @@ def test_montecarlo_command_writes_the_file_and_a_summary(tmp_path, disp, capsys
 def test_plan_command_reports_prebias_cone_and_sensitivity(tmp_path, disp, capsys):
     out, report = tmp_path / "plan.h5", tmp_path / "plan.txt"
     code = main(["plan", "marecs-a", "--firing-apogee", "3", "--target-ra-deg", "0.5", "--target-dec-deg", "-7.5",
-                 "--samples", "2000", "--sensitivity-samples", "1024", "--block-size", "512",
+                 "--samples", "2000", "--sensitivity-samples", "128", "--block-size", "512",
                  "--dispersions", str(disp), "-o", str(out), "--quiet", "--report", str(report),
                  "--plots", str(tmp_path / "plan")])
     assert code == 0
@@ -75,6 +75,8 @@ def test_plan_command_reports_prebias_cone_and_sensitivity(tmp_path, disp, capsy
     for phrase in ("Firing apogee            3", "pre-biased initial axis", "(requirement <= 0.01 deg)",
                    "99 % pointing-error cone half-angle", "3-sigma ellipse", "Sensitivity", "density_variability"):
         assert phrase in text
+    # the sensitivity table's rows and plot are there whatever the size of its one-at-a-time runs (5 inputs x 128
+    # samples, 1024 each before); the mean below is the 2000-sample run's, not theirs
     for suffix in ("scatter", "dz", "sensitivity"):
         assert (tmp_path / f"plan_{suffix}.png").stat().st_size > 10_000
     # the Monte Carlo ran from the pre-bias: its mean is near the target (dispersion-limited)
