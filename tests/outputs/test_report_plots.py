@@ -49,16 +49,19 @@ def test_ensemble_summary_has_percentiles(ensemble_run):
     assert "per pass, member 0:" in summary_text(ensemble_run, per_pass=True)
 
 
-def test_plots_are_written(tmp_path, single_run, ensemble_run):
-    for run, folder in ((single_run, tmp_path / "one"), (ensemble_run, tmp_path / "many")):
-        paths = plot_run(run, folder)
-        assert [p.name for p in paths] == [f"{n}.png" for n in PLOT_NAMES]
-        for p in paths:
-            assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
-        assert sorted(q.name for q in folder.iterdir()) == sorted(p.name for p in paths)  # no temporaries
+# the ensemble's bands are drawn in the fast loop by tests/test_plots_every_command.py[density-storm] (a 3-member run:
+# every plot written, not blank) and tests/test_cli_propagate.py::test_each_builtin_run_is_plotted[marecs-a]
+@pytest.mark.parametrize("members", ["single_run", pytest.param("ensemble_run", marks=pytest.mark.slow)])
+def test_plots_are_written(tmp_path, request, members):
+    run, folder = request.getfixturevalue(members), tmp_path / "plots"
+    paths = plot_run(run, folder)
+    assert [p.name for p in paths] == [f"{n}.png" for n in PLOT_NAMES]
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+    assert sorted(q.name for q in folder.iterdir()) == sorted(p.name for p in paths)  # no temporaries
     with pytest.raises(FileExistsError, match="ra_dec.png' exists; use --overwrite"):
-        plot_run(single_run, tmp_path / "one")
-    plot_run(single_run, tmp_path / "one", overwrite=True)
+        plot_run(run, folder)
+    plot_run(run, folder, overwrite=True)
 
 
 def test_final_ra_statistics_across_ra_zero(single_run):
