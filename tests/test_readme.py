@@ -161,12 +161,19 @@ def test_the_hindcast_kick_is_what_its_run_gives(tmp_path):
 
 
 def test_the_timeline_event_count_is_what_timeline_prints(tmp_path, capsys):
+    import time
+
     from gtoattitude.cli import main
 
     text = " ".join(_section("Timeline: shadow, station passes, manoeuvres").split())
     days, name, count = re.search(r"(\d+) days of `([a-z0-9-]+)` with four stations: (\d+) events", text).groups()
+    t0 = time.perf_counter()
     assert main(["timeline", name, "--days", days, "-o", str(tmp_path / "t.csv")]) == 0
+    seconds = time.perf_counter() - t0
     assert f": {count} events over {days} days" in capsys.readouterr().out
+    # and in seconds: the README's 4.4 s for the whole command (1.3 s of it the search), measured on a quiet
+    # machine (the bound tests/test_cli_timeline.py held before it ran ten days)
+    assert seconds < 60.0
 
 
 def test_the_plan_figures_are_what_plan_prints(tmp_path, capsys):
