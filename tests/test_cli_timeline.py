@@ -1,6 +1,8 @@
-"""``gtoattitude timeline``: the CSV (exact columns, one row per event), the plot, the options and their errors."""
+"""``gtoattitude timeline``: the CSV (exact columns, one row per event), the plot, the options and their errors.
 
-import time
+The README's 30 days of gto-ariane (its event count, and that they take seconds) are
+tests/test_readme.py::test_the_timeline_event_count_is_what_timeline_prints's run; here ten days of it.
+"""
 
 import numpy as np
 import pytest
@@ -11,31 +13,29 @@ from gtoattitude.store.timeline_csv import COLUMNS, read_timeline_csv
 
 
 @pytest.fixture(scope="module")
-def thirty_days(tmp_path_factory):
+def ten_days(tmp_path_factory):
     folder = tmp_path_factory.mktemp("timeline")
     csv, png = folder / "timeline.csv", folder / "timeline.png"
-    t0 = time.perf_counter()
-    code = main(["timeline", "gto-ariane", "--days", "30", "-o", str(csv), "--plot", str(png)])
-    return code, time.perf_counter() - t0, csv, png
+    code = main(["timeline", "gto-ariane", "--days", "10", "-o", str(csv), "--plot", str(png)])
+    return code, csv, png
 
 
-def test_a_30_day_timeline_runs_in_seconds_and_lists_every_kind_of_event(thirty_days, capsys):
-    code, seconds, csv, _ = thirty_days
+def test_a_10_day_timeline_lists_every_kind_of_event(ten_days, capsys):
+    code, csv, _ = ten_days
     assert code == 0
-    assert seconds < 60.0  # measured 4.4 s on a quiet machine (1.3 s of it the search itself)
     assert csv.read_text().splitlines()[0] == "event,body,station,start_utc,end_utc,duration_s,max_elevation_deg"
     rows = read_timeline_csv(csv)
     kinds = {(r["event"], r["body"]) for r in rows}
     assert {("perigee", ""), ("apogee", ""), ("penumbra", "earth"), ("umbra", "earth"), ("pass", "")} <= kinds
     perigees = [r for r in rows if r["event"] == "perigee"]
-    assert 60 <= len(perigees) <= 75  # 30 days of a 10.6 h GTO
+    assert 20 <= len(perigees) <= 25  # 10 days of a 10.6 h GTO: 22.6 revolutions
     # one Earth shadow a revolution in June for this orbit (apogee near the anti-Sun direction)
     assert len([r for r in rows if r["event"] == "umbra"]) == len([r for r in rows if r["event"] == "penumbra"])
     assert {r["station"] for r in rows if r["event"] == "pass"} == {"Kourou", "New Norcia", "Malargue", "Villafranca"}
 
 
-def test_csv_cells_are_consistent_and_empty_where_they_do_not_apply(thirty_days):
-    _, _, csv, _ = thirty_days
+def test_csv_cells_are_consistent_and_empty_where_they_do_not_apply(ten_days):
+    _, csv, _ = ten_days
     rows = read_timeline_csv(csv)
     starts = [np.datetime64(r["start_utc"], "ms") for r in rows]
     assert starts == sorted(starts)
@@ -52,8 +52,8 @@ def test_csv_cells_are_consistent_and_empty_where_they_do_not_apply(thirty_days)
             assert r["max_elevation_deg"] == "" and r["station"] == ""
 
 
-def test_the_plot_is_written_and_not_blank(thirty_days):
-    _, _, _, png = thirty_days
+def test_the_plot_is_written_and_not_blank(ten_days):
+    _, _, png = ten_days
     image = imread(png)
     assert image.shape[0] > 200 and image.shape[1] > 800
     assert np.std(image[..., :3]) > 0.05
