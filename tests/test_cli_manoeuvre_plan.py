@@ -389,7 +389,9 @@ def test_sun_aspect_at_ignition_is_flagged(tmp_path, capsys):
     # the target axis sees the Sun at 85.9 deg at ignition (the sheet of the worked example)
     scenario.write_text(EXAMPLE.read_text().replace("target_inclination_deg = 1.0",
                                                     "target_inclination_deg = 1.0\nsun_aspect_max_deg = 80.0"))
-    args = ["plan", str(scenario), "--samples", "500", "--sensitivity-samples", "0", "--quiet", "-o", str(tmp_path / "p.h5")]
+    # 100 members (500 before), as the power-band test below: the checks read the nominal windows and the search,
+    # and of the budget its lines, no sampled figure
+    args = ["plan", str(scenario), "--samples", "100", "--sensitivity-samples", "0", "--quiet", "-o", str(tmp_path / "p.h5")]
     assert main(args) == 3  # NO-GO (cli/plan.py)
     captured = capsys.readouterr()
     assert captured.err == ("gtoattitude plan: NO-GO (burn at apogee 3: sun aspect); exit code 3 "
