@@ -229,6 +229,18 @@ def small_chunks(monkeypatch):
 _RESUMABLE = ["propagate", "density-storm", "--revolutions", 2, "--samples", 2500, "--seed", 3, "--quiet"]
 
 
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The uninterrupted ``_RESUMABLE`` run in chunks of one block (as :func:`small_chunks`), run once for the module:
+    the file each interrupted and resumed run below must equal bit for bit."""
+    path = tmp_path_factory.mktemp("reference") / "ref.h5"
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr("gtoattitude.store.run_resume.CHUNK_MEMBER_PASSES", 1)
+        assert main([str(a) for a in [*_RESUMABLE, "-o", path]]) == 0
+    assert not path.with_name("ref.h5.partial").exists()  # removed once the run file is written
+    return path
+
+
 def _interrupt_after(monkeypatch, k):
     """Ctrl-C once k chunks are checkpointed (as the next one is about to be)."""
     from gtoattitude.store import run_file as hdf5
@@ -257,10 +269,7 @@ def _assert_same_run(path_a, path_b):
 
 
 @pytest.mark.parametrize("k", [1, 2])
-def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, capsys, monkeypatch, small_chunks, k):
-    reference = tmp_path / "ref.h5"
-    assert _run([*_RESUMABLE, "-o", reference], capsys)[0] == 0
-    assert not (tmp_path / "ref.h5.partial").exists()  # removed once the run file is written
+def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, capsys, monkeypatch, small_chunks, k, reference):
     target = tmp_path / "run.h5"
     with monkeypatch.context() as m:
         _interrupt_after(m, k)
@@ -274,16 +283,14 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, capsys, monkeyp
     _assert_same_run(reference, target)
 
 
-def test_multi_chunk_file_equals_one_chunk_file(tmp_path, capsys, monkeypatch):
-    # the chunks' arrays are written unchanged, so chunking does not change a single bit
+def test_multi_chunk_file_equals_one_chunk_file(tmp_path, capsys, reference):
+    # the chunks' arrays are written unchanged, so chunking does not change a single bit: one chunk of 2500 members
+    # (the default chunking) against the reference's three
     _run([*_RESUMABLE, "-o", tmp_path / "one.h5"], capsys)
-    monkeypatch.setattr("gtoattitude.store.run_resume.CHUNK_MEMBER_PASSES", 1)
-    _run([*_RESUMABLE, "-o", tmp_path / "three.h5"], capsys)
-    _assert_same_run(tmp_path / "one.h5", tmp_path / "three.h5")
+    _assert_same_run(tmp_path / "one.h5", reference)
 
 
-def test_torn_last_checkpoint_is_ignored(tmp_path, capsys, monkeypatch, small_chunks):
-    _run([*_RESUMABLE, "-o", tmp_path / "ref.h5"], capsys)
+def test_torn_last_checkpoint_is_ignored(tmp_path, capsys, monkeypatch, small_chunks, reference):
     target = tmp_path / "run.h5"
     with monkeypatch.context() as m:
         _interrupt_after(m, 2)
@@ -295,7 +302,7 @@ def test_torn_last_checkpoint_is_ignored(tmp_path, capsys, monkeypatch, small_ch
 
     assert len(read_partial(partial).chunks) == 1
     assert _run([*_RESUMABLE, "-o", target, "--resume"], capsys)[0] == 0
-    _assert_same_run(tmp_path / "ref.h5", target)
+    _assert_same_run(reference, target)
 
 
 @pytest.fixture
