@@ -171,8 +171,8 @@ def test_the_timeline_event_count_is_what_timeline_prints(tmp_path, capsys):
     assert main(["timeline", name, "--days", days, "-o", str(tmp_path / "t.csv")]) == 0
     seconds = time.perf_counter() - t0
     assert f": {count} events over {days} days" in capsys.readouterr().out
-    # and in seconds: the README's 4.4 s for the whole command (1.3 s of it the search), measured on a quiet
-    # machine (the bound tests/test_cli_timeline.py held before it ran ten days)
+    # and in seconds: the README's 4.4 s for the whole command (1.3 s of it the search) were measured on a quiet
+    # machine; the bound leaves room for a busy one
     assert seconds < 60.0
 
 
