@@ -2,7 +2,8 @@
 
 Each scenario is run small (2 revolutions, a few members, a sparse Sun sensor) through
 ``propagate``, ``filter``, ``montecarlo`` and ``plan`` (the campaign plan for a scenario with
-``[[apogee_burn]]`` tables), and ``gtoattitude plot`` draws each result file; ``summary`` prints each.  The caller's matplotlib backend must survive.
+``[[apogee_burn]]`` tables), and ``gtoattitude plot`` draws each result file; ``summary`` prints each.  The
+caller's matplotlib backend must survive.
 """
 
 from __future__ import annotations
@@ -69,31 +70,42 @@ FAST = {"density-storm", "spinner-leop-fixed"}
 """The scenarios of the fast loop (``-m "not slow"``): one plain run and one campaign; every other built-in
 runs in the full suite."""
 
+COMMANDS = ("propagate", "filter", "montecarlo", "plan")
 
-@pytest.mark.parametrize("name", [n if n in FAST else pytest.param(n, marks=pytest.mark.slow)
-                                  for n in builtin_names()])
-def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name):
-    monkeypatch.chdir(tmp_path)
-    scenario = _small_scenario(name, tmp_path)
-    previous = matplotlib.get_backend()
-    matplotlib.use("svg")  # a backend the plots must leave alone
+
+def _runs(name: str, command: str, scenario: str) -> list[tuple[list[str], str]]:
+    """(argv, result file) of ``command``'s runs of the small copy ``scenario`` of built-in ``name``."""
     campaign = "[[apogee_burn]]" in builtin_text(name)
     # a campaign's montecarlo and plan fly their members in one process (--block-size is the plain scenarios'):
     # 8 members draw the same plots as 64, with an eighth of the members flown through the burns
     samples = "8" if campaign else "64"
-    try:
-        runs = [
-            (["propagate", scenario, "-o", "run.h5", "--samples", "3", "--seed", "1", "--quiet"], "run.h5"),
-            *([(["propagate", scenario, "-o", "one.h5", "--seed", "1", "--quiet"], "one.h5")]
-              if name == "marecs-a" else []),  # one satellite: lines instead of bands, once
-            (["filter", scenario, "-o", "filt.h5", "--seed", "1", "--method", "both", "--quiet"], "filt.h5"),
-            (["montecarlo", scenario, "--samples", samples, "--block-size", "32", "-o", "mc.h5", "--quiet"], "mc.h5"),
-            (["plan", scenario, "--samples", samples, "--block-size", "32", "--sensitivity-samples", "32", "-o",
+    if command == "propagate":
+        return [(["propagate", scenario, "-o", "run.h5", "--samples", "3", "--seed", "1", "--quiet"], "run.h5"),
+                *([(["propagate", scenario, "-o", "one.h5", "--seed", "1", "--quiet"], "one.h5")]
+                  if name == "marecs-a" else [])]  # one satellite: lines instead of bands, once
+    if command == "filter":
+        return [(["filter", scenario, "-o", "filt.h5", "--seed", "1", "--method", "both", "--quiet"], "filt.h5")]
+    if command == "montecarlo":
+        return [(["montecarlo", scenario, "--samples", samples, "--block-size", "32", "-o", "mc.h5", "--quiet"],
+                 "mc.h5")]
+    return [(["plan", scenario, "--samples", samples, "--block-size", "32", "--sensitivity-samples", "32", "-o",
               "plan.h5", "--quiet"] + ([] if campaign else  # a campaign plans its own burns
                                        ["--firing-apogee", "2", "--target-ra-deg", "0.5", "--target-dec-deg", "-7.5"]),
-             "plan.h5"),
-        ]
-        for argv, output in runs:
+             "plan.h5")]
+
+
+# one test per scenario and command (pytest-xdist's loadfile hands out files with more tests first: a file of
+# two long tests would be the run's last)
+@pytest.mark.parametrize("name, command", [
+    pytest.param(n, c, id=f"{n}-{c}", marks=() if n in FAST else pytest.mark.slow)
+    for n in builtin_names() for c in COMMANDS])
+def test_every_plot_of_every_command(tmp_path, capsys, monkeypatch, name, command):
+    monkeypatch.chdir(tmp_path)
+    scenario = _small_scenario(name, tmp_path)
+    previous = matplotlib.get_backend()
+    matplotlib.use("svg")  # a backend the plots must leave alone
+    try:
+        for argv, output in _runs(name, command, scenario):
             assert main(argv) == 0, (argv, capsys.readouterr().err)
             kind = result_kind(output)
             folder = tmp_path / f"{output}-plots"

@@ -49,7 +49,7 @@ def test_ensemble_summary_has_percentiles(ensemble_run):
     assert "per pass, member 0:" in summary_text(ensemble_run, per_pass=True)
 
 
-# the ensemble's bands are drawn in the fast loop by tests/test_plots_every_command.py[density-storm] (a 3-member run:
+# the ensemble's bands are drawn in the fast loop by tests/test_plots_every_command.py[density-storm-propagate] (a 3-member run:
 # every plot written, not blank) and tests/test_cli_propagate.py::test_each_builtin_run_is_plotted[marecs-a]
 @pytest.mark.parametrize("members", ["single_run", pytest.param("ensemble_run", marks=pytest.mark.slow)])
 def test_plots_are_written(tmp_path, request, members):
