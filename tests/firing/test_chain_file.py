@@ -61,7 +61,7 @@ def _chain_block(text: str) -> str:
 def test_the_file_holds_the_budgets_campaign_chain_returns(planned, leop_loop, leop_loop_pushed):
     """The stored rows against the chain the command's one ``campaign_chain`` call returned: on the scenario, the
     campaign plan solves (closed_loop.pushed_campaign: conftest.leop_loop_pushed, served) and the command's members
-    and seed, without a restart or a dispersions file (the call this test used to make itself)."""
+    and seed, without a restart or a dispersions file."""
     stored = read_campaign_plan(planned[0])
     ((args, kwargs, chain),) = planned[3]
     scenario, setup, nominal = args
