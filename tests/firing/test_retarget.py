@@ -48,7 +48,7 @@ def _perturbed(elements, rng, n, *, keep_apogee=False):
 def test_the_ensemble_retargeting_is_the_member_by_member_exact_solve(leop, nominal_run, burn):
     """Each of 3 perturbed members: retarget_members against campaign.solve_burn (scipy least squares, one member).
 
-    (3, not 6, members: the bounds are each member's own, from the two solvers' tolerances, not statistics.)
+    (3 members suffice: the bounds are each member's own, from the two solvers' tolerances, not statistics.)
     """
     _, _, campaign, nominal = leop
     model, _, _, sensitivities = nominal_run
@@ -169,7 +169,7 @@ def test_an_apogee_target_and_a_fixed_ignition_are_retargeted_as_solved():
     for burn in (1, 2):
         sens = sensitivities[burn]
         assert sens.apogee_centred == (burn == 1) and sens.x0.size == (3 if burn == 1 else 2)
-        n = 2  # members: the bounds are each member's own, from the solvers' tolerances (was 4)
+        n = 2  # members: the bounds are each member's own, from the solvers' tolerances
         el = _perturbed(sens.elements, np.random.default_rng(10 + burn), n, keep_apogee=True)
         left = sens.mass - campaign.mass.dry_mass
         cmd = retarget_members(sens, el, model, np.full(n, sens.mass), campaign.engine, np.full(n, left))
